@@ -1,0 +1,169 @@
+"""Putting a state on the constraint manifold: initial assembly and projection.
+
+* :func:`assemble` -- the initial configuration by Newton's method from the scene's
+  modal amplitudes (held fixed) and the material position of A1 (xi1 held fixed):
+  nine equations Eq. 15-17 in y (3), theta (3), xi2, xi3, xi4; then consistent
+  velocities from the five kept velocity constraints plus the rail speed of A.
+* :func:`project` -- geometric constraint control (Yoon et al., paper Ref. 17):
+  the cart coordinates (y, theta) and xi brought back onto Phi = 0 by minimum-norm
+  Gauss-Newton steps, and the cart rates onto J5 nu_dot = 0 by a minimum-norm
+  correction.  The plate's modal state is never changed: it is the independent
+  part of the state.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import eliminate, jacobians, material_points, plate_surface, residual
+from .errors import AssemblyError, ContactLeftPlate, SingularConstraints
+from .kinematics import cart_kinematics
+from .model import Model
+
+#: Position residual (max |Phi_i|, m) the initial assembly must reach.
+ASSEMBLY_TOL = 1e-13
+#: Newton iterations allowed for the initial assembly.
+ASSEMBLY_MAX_ITER = 40
+#: Position residual (m) above which a step's end state is projected.
+PROJECTION_TOL = 1e-13
+#: Velocity residual (m/s) above which the cart rates are projected.
+VELOCITY_TOL = 1e-14
+#: Gauss-Newton iterations allowed per projection.
+PROJECTION_MAX_ITER = 8
+
+
+@dataclass
+class ProjectionStats:
+    """Counters of the projection work (projections done, Newton iterations)."""
+
+    projections: int = 0
+    newton_iterations: int = 0
+
+
+def _position_system(model: Model, q: np.ndarray, xi: np.ndarray):
+    zero = np.zeros(model.n_coords)
+    kin = cart_kinematics(model, q, zero)
+    surf = plate_surface(model, xi, q[6:])
+    Phi_q, Phi_xi = jacobians(model, kin, surf)
+    return residual(kin.points, surf), Phi_q, Phi_xi
+
+
+def assemble(model: Model) -> tuple[np.ndarray, int]:
+    """Initial flat state on the constraints, and the Newton iterations used.
+
+    Raises :class:`AssemblyError` when Newton's method does not converge (an absurd
+    amplitude) or the assembled contact points lie outside the plate.
+    """
+    sc = model.scene
+    n = model.n_coords
+    eta = np.zeros(model.n_modes)
+    for k, val in sc.initial.eta.items():
+        eta[k - 1] = val
+    eta_dot = np.zeros(model.n_modes)
+    for k, val in sc.initial.eta_dot.items():
+        eta_dot[k - 1] = val
+    a2, b2, c2 = (np.array(p) for p in (sc.cart.leg_a, sc.cart.leg_b, sc.cart.leg_c))
+    A1 = np.array([sc.initial.a1_x, model.rail1_y, 0.0])
+    q = np.zeros(n)
+    q[6:] = eta
+    q[0:3] = A1 + (model.r_q - a2) - model.r_p
+    q[2] += float(model.basis.evaluate(A1[0], A1[1]).u[0, 2] @ eta)
+    xi = np.array([A1[0], A1[0] + b2[0] - a2[0], A1[0] + c2[0] - a2[0], A1[1] + c2[1] - a2[1]])
+    amplitude = _describe_initial(sc)
+    for it in range(1, ASSEMBLY_MAX_ITER + 1):
+        Phi, Phi_q, Phi_xi = _position_system(model, q, xi)
+        if not np.all(np.isfinite(Phi)):
+            break
+        if np.max(np.abs(Phi)) <= ASSEMBLY_TOL:
+            break
+        A = np.hstack([Phi_q[:, :6], Phi_xi[:, 1:]])
+        try:
+            step = np.linalg.solve(A, -Phi)
+        except np.linalg.LinAlgError:
+            raise AssemblyError(amplitude[0], amplitude[1], "assembly Jacobian is singular") from None
+        q[:6] += step[:6]
+        xi[1:] += step[6:]
+        if np.max(np.abs(step)) > 1e3 * max(model.basis.length_x, model.basis.length_y):
+            break
+    else:
+        it = ASSEMBLY_MAX_ITER + 1
+    Phi = _position_system(model, q, xi)[0]
+    if not (np.all(np.isfinite(Phi)) and np.max(np.abs(Phi)) <= ASSEMBLY_TOL):
+        raise AssemblyError(amplitude[0], amplitude[1],
+                            f"Newton assembly of the cart on the deformed plate did not converge "
+                            f"in {ASSEMBLY_MAX_ITER} iterations (residual {np.max(np.abs(Phi)):.3g} m)")
+    _check_on_plate(model, xi, 0.0, AssemblyError, amplitude)
+    # Consistent velocities: J5 nu_dot = 0 and xi1_dot = cart_speed, eta_dot given.
+    v = np.zeros(n)
+    v[6:] = eta_dot
+    kin = cart_kinematics(model, q, v)
+    surf = plate_surface(model, xi, eta)
+    elim = eliminate(*jacobians(model, kin, surf))
+    A = np.vstack([elim.J5[:, :6], elim.xi_of_v[0, :6]])
+    b = -np.concatenate([elim.J5[:, 6:] @ eta_dot, [elim.xi_of_v[0, 6:] @ eta_dot - sc.initial.cart_speed]])
+    try:
+        v[:6] = np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        raise AssemblyError("initial.cart_speed", sc.initial.cart_speed,
+                            "velocity constraints are singular at the initial configuration") from None
+    return model.layout.pack(q, v, xi), it
+
+
+def _describe_initial(scene) -> tuple[str, object]:
+    eta = dict(scene.initial.eta)
+    if len(eta) == 1:
+        k, val = next(iter(eta.items()))
+        return f"initial.eta{k}", val
+    return "initial.eta", eta
+
+
+def _check_on_plate(model: Model, xi: np.ndarray, t: float, error, amplitude=None) -> None:
+    r = material_points(model, xi)
+    a, b = model.basis.length_x, model.basis.length_y
+    for name, (x, y) in zip("ABC", r):
+        if not (0.0 <= x <= a and 0.0 <= y <= b):
+            msg = f"contact point {name}1 at ({x:.6g}, {y:.6g}) m left the plate (0..{a:g}, 0..{b:g})"
+            if error is AssemblyError:
+                raise AssemblyError(amplitude[0], amplitude[1], msg)
+            raise error(t, msg)
+
+
+def check_on_plate(model: Model, flat: np.ndarray, t: float) -> None:
+    """Raise :class:`ContactLeftPlate` if a contact point's material coordinates left the plate."""
+    _check_on_plate(model, flat[model.layout.xi], t, ContactLeftPlate)
+
+
+def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = np.nan) -> np.ndarray:
+    """Geometric constraint control: positions then velocities onto the constraints.
+
+    Returns a new flat state (or ``flat`` itself when it is already within
+    :data:`PROJECTION_TOL` and :data:`VELOCITY_TOL`).  Only y, theta, xi and
+    their rates change.
+    """
+    lay = model.layout
+    q, v, xi = flat[lay.q].copy(), flat[lay.v].copy(), flat[lay.xi].copy()
+    changed = False
+    for _ in range(PROJECTION_MAX_ITER):
+        Phi, Phi_q, Phi_xi = _position_system(model, q, xi)
+        if np.max(np.abs(Phi)) <= PROJECTION_TOL:
+            break
+        A = np.hstack([Phi_q[:, :6], Phi_xi])
+        step = np.linalg.lstsq(A, -Phi, rcond=None)[0]
+        q[:6] += step[:6]
+        xi += step[6:]
+        stats.newton_iterations += 1
+        changed = True
+    else:
+        raise SingularConstraints(t, f"position projection did not converge (residual {np.max(np.abs(Phi)):.3g} m)")
+    kin = cart_kinematics(model, q, v)
+    surf = plate_surface(model, xi, q[6:])
+    elim = eliminate(*jacobians(model, kin, surf))
+    err = elim.J5 @ v
+    if np.max(np.abs(err)) > VELOCITY_TOL:
+        v[:6] -= np.linalg.lstsq(elim.J5[:, :6], err, rcond=None)[0]
+        changed = True
+    if not changed:
+        return flat
+    stats.projections += 1
+    return lay.pack(q, v, xi)

@@ -1,0 +1,134 @@
+"""The three moving contacts (paper Sec. III, Eq. 15-24).
+
+Contact points on the plate are *material* points that move over it:
+A1 = (xi1, y_r), B1 = (xi2, y_r) on rail 1 (the material line y = y_r, direction
+n1 = b11) and C1 = (xi3, xi4) free in the plate plane.  A material point r sits at
+``S(r) = r + U(r) eta`` (Eq. 11).  The nine scalar position constraints are
+
+    Phi = [P_A2 - S_A1, P_B2 - S_B1, P_C2 - S_C1] = 0               (Eq. 15-17)
+
+Differentiating (Eq. 18-24) gives ``Phi_q nu_dot + Phi_xi xi_dot = 0`` where
+``Phi_xi`` holds minus the surface tangents ``t_x = n1 + U_x eta``,
+``t_y = n2 + U_y eta`` (the moving-point terms, Eq. 19-20, 23-24).  Once more:
+
+    Phi_q nu_ddot + Phi_xi xi_ddot + gamma = 0
+
+with the complete quadratic-velocity term ``gamma = b_cart - b_plate``; for the
+point C, ``b_plate = (xi3'^2 U_xx + 2 xi3' xi4' U_xy + xi4'^2 U_yy) eta
++ 2 (xi3' U_x + xi4' U_y) eta_dot`` (for A and B only the x terms).
+
+Approach 1 (Sec. IV): the four rows ``ELIMINATING_ROWS`` (the n1 components at A
+and B, the n1 and n2 components at C) give xi_dot as a function of nu_dot; the
+other five rows, with xi_dot substituted, are the constraints kept: ``J5 = L Phi_q``
+with ``L = P - Phi_xi[P] Phi_xi[S]^-1 S`` (5, 9).  Since ``L Phi_xi = 0``, the
+contact forces ``L^T lambda5`` do no work along the tangents: frictionless.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kinematics import CartKinematics
+from .model import Model
+
+#: Rows of the nine constraints used to eliminate xi_dot (A.x, B.x, C.x, C.y).
+ELIMINATING_ROWS = np.array([0, 3, 6, 7])
+#: The five rows kept as constraints on nu (A.y, A.z, B.y, B.z, C.z).
+KEPT_ROWS = np.array([1, 2, 4, 5, 8])
+
+
+@dataclass(frozen=True)
+class Surface:
+    """The plate at the three contact points. Arrays per point k = A, B, C.
+
+    S : (3, 3) positions S_k in b1, m
+    U, Ux, Uy, Uxx, Uxy, Uyy : (3, 3, NM) modes and derivatives at the points
+    tx, ty : (3, 3) deformed surface tangents d S / d x, d S / d y
+    """
+
+    S: np.ndarray
+    U: np.ndarray
+    Ux: np.ndarray
+    Uy: np.ndarray
+    Uxx: np.ndarray
+    Uxy: np.ndarray
+    Uyy: np.ndarray
+    tx: np.ndarray
+    ty: np.ndarray
+
+
+def material_points(model: Model, xi: np.ndarray) -> np.ndarray:
+    """Material coordinates (x, y) of A1, B1, C1, (3, 2) m."""
+    yr = model.rail1_y
+    return np.array([[xi[0], yr], [xi[1], yr], [xi[2], xi[3]]])
+
+
+def plate_surface(model: Model, xi: np.ndarray, eta: np.ndarray) -> Surface:
+    """Evaluate the deformed plate at the contact points (Eq. 11 at A1, B1, C1)."""
+    r = material_points(model, xi)
+    s = model.basis.evaluate(r[:, 0], r[:, 1])
+    r3 = np.zeros((3, 3))
+    r3[:, :2] = r
+    S = r3 + s.u @ eta
+    tx = s.ux @ eta
+    tx[:, 0] += 1.0
+    ty = s.uy @ eta
+    ty[:, 1] += 1.0
+    return Surface(S, s.u, s.ux, s.uy, s.uxx, s.uxy, s.uyy, tx, ty)
+
+
+def residual(kin_points: np.ndarray, surf: Surface) -> np.ndarray:
+    """Nine position constraints Phi (Eq. 15-17), (9,) m."""
+    return (kin_points[:3] - surf.S).reshape(9)
+
+
+def jacobians(model: Model, kin: CartKinematics, surf: Surface) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi_q`` (9, n) and ``Phi_xi`` (9, 4) of the position constraints."""
+    Phi_q = kin.J[:3].copy()
+    Phi_q[:, :, 6:] -= surf.U
+    Phi_xi = np.zeros((3, 3, 4))
+    Phi_xi[0, :, 0] = -surf.tx[0]
+    Phi_xi[1, :, 1] = -surf.tx[1]
+    Phi_xi[2, :, 2] = -surf.tx[2]
+    Phi_xi[2, :, 3] = -surf.ty[2]
+    return Phi_q.reshape(9, -1), Phi_xi.reshape(9, 4)
+
+
+@dataclass(frozen=True)
+class Elimination:
+    """Approach 1: xi_dot eliminated with four rows, five constraints kept.
+
+    xi_of_v : (4, n) with ``xi_dot = xi_of_v @ nu_dot`` (paper Eq. 31 and its kin)
+    L : (5, 9) map from the nine constraint rows to the five kept
+    J5 : (5, n) Jacobian of the kept constraints, ``J5 = L Phi_q``
+    """
+
+    xi_of_v: np.ndarray
+    L: np.ndarray
+    J5: np.ndarray
+
+
+def eliminate(Phi_q: np.ndarray, Phi_xi: np.ndarray) -> Elimination:
+    """Split the nine velocity constraints into xi_dot equations and five constraints."""
+    S_inv = np.linalg.inv(Phi_xi[ELIMINATING_ROWS])       # (4, 4); -I on a transverse-mode plate
+    xi_of_v = -S_inv @ Phi_q[ELIMINATING_ROWS]
+    L = np.zeros((5, 9))
+    L[np.arange(5), KEPT_ROWS] = 1.0
+    L[:, ELIMINATING_ROWS] -= Phi_xi[KEPT_ROWS] @ S_inv
+    return Elimination(xi_of_v, L, L @ Phi_q)
+
+
+def gamma(kin: CartKinematics, surf: Surface, xi_dot: np.ndarray, eta: np.ndarray,
+          eta_dot: np.ndarray) -> np.ndarray:
+    """Quadratic-velocity term of the nine acceleration constraints, (9,) m/s^2.
+
+    ``d2/dt2 Phi = Phi_q nu_ddot + Phi_xi xi_ddot + gamma``; the plate part holds
+    every term of a point sliding over a moving surface.
+    """
+    sx = np.array([xi_dot[0], xi_dot[1], xi_dot[2]])   # x-rate of A1, B1, C1
+    sy = np.array([0.0, 0.0, xi_dot[3]])               # y-rate
+    curv = (sx[:, None, None] ** 2 * surf.Uxx + 2.0 * (sx * sy)[:, None, None] * surf.Uxy
+            + sy[:, None, None] ** 2 * surf.Uyy) @ eta
+    conv = 2.0 * (sx[:, None, None] * surf.Ux + sy[:, None, None] * surf.Uy) @ eta_dot
+    return (kin.bias[:3] - curv - conv).reshape(9)

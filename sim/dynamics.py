@@ -1,0 +1,148 @@
+"""Equations of motion with multipliers (paper Eq. 14, 25) and their solution.
+
+    M(nu) nu_ddot = Q(nu, nu_dot) + J5^T lambda5,   J5 nu_ddot = -L gamma
+
+M and Q come from the rigid cart's Newton-Euler equations projected on the
+generalised speeds plus the plate's modal equations (Eq. 28, mass-normalised
+modes: unit modal mass, stiffness Omega^2).  The saddle-point system is solved by
+the null-space method (paper Refs. 14-15): a complete QR factorisation of the
+row-scaled J5^T gives both a range basis Y and a null-space basis Z, and a rank
+check on R that raises :class:`~sim.errors.SingularConstraints` when the
+constraints no longer fix the cart.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import Surface, eliminate, gamma, jacobians, plate_surface, residual
+from .errors import SingularConstraints
+from .kinematics import CartKinematics, cart_kinematics, cart_points_exact
+from .model import Model
+
+#: Relative size of R's smallest diagonal entry (rows of J5 scaled to unit norm)
+#: below which the constraint Jacobian is declared singular.
+RANK_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything the right-hand side computes at one state.
+
+    derivative : (2n + 4,) time derivative of the flat state
+    nu_ddot : (n,) generalised accelerations
+    xi_dot : (4,) contact-point rates along the plate, m/s
+    forces : (3, 3) force of the plate on the cart at A, B, C in b1, N
+    kin : CartKinematics
+    surf : Surface
+    """
+
+    derivative: np.ndarray
+    nu_ddot: np.ndarray
+    xi_dot: np.ndarray
+    forces: np.ndarray
+    kin: CartKinematics
+    surf: Surface
+
+
+def mass_and_forces(model: Model, kin: CartKinematics, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mass matrix M (n, n) and generalised forces Q (n,) of Eq. 14 (G moved to Q).
+
+    Cart: ``M = m Jc^T Jc + Jw^T I Jw``, ``Q = -m Jc^T b_c - Jw^T (I alpha_b + w x I w)``
+    with the spatial inertia ``I = R I_b R^T`` (exact) or ``I_b`` (small-angle,
+    where the consistent linearised kinetic energy has no gyroscopic term).
+    Plate: unit modal mass, modal stiffness ``Omega^2``.
+    """
+    m = model.mass
+    Jc, bc = kin.J[3], kin.bias[3]
+    if model.small_angle:
+        I_s = model.inertia
+        gyro = np.zeros(3)
+    else:
+        I_s = kin.R @ model.inertia @ kin.R.T
+        gyro = np.cross(kin.omega, I_s @ kin.omega)
+    M = m * (Jc.T @ Jc) + kin.Jw.T @ I_s @ kin.Jw
+    idx = np.arange(6, model.n_coords)
+    M[idx, idx] += 1.0
+    Q = -m * (Jc.T @ bc) - kin.Jw.T @ (I_s @ kin.alpha_bias + gyro)
+    Q[6:] -= model.omega2 * eta
+    return M, Q
+
+
+def solve_saddle(M: np.ndarray, Q: np.ndarray, J: np.ndarray, c: np.ndarray, t: float = np.nan):
+    """Solve ``M a = Q + J^T lam``, ``J a = c`` by the null-space method.
+
+    Parameters
+    ----------
+    M : (n, n) symmetric, positive definite on the null space of J
+    Q : (n,)
+    J : (m, n) constraint Jacobian, full row rank
+    c : (m,)
+    t : float
+        Simulated time, only for the error message.
+
+    Returns ``a`` (n,) and ``lam`` (m,).
+    """
+    m = J.shape[0]
+    w = 1.0 / np.linalg.norm(J, axis=1)
+    Qfull, R = np.linalg.qr((J * w[:, None]).T, mode="complete")
+    diag = np.abs(np.diag(R))
+    if not diag.min() > RANK_TOL:
+        raise SingularConstraints(t, f"constraint Jacobian is singular (|R_ii| min {diag.min():.3g} "
+                                     f"< {RANK_TOL:g} after row scaling)")
+    Y, Z, Rm = Qfull[:, :m], Qfull[:, m:], R[:m]
+    a = Y @ np.linalg.solve(Rm.T, w * c)
+    if Z.shape[1]:
+        rhs = Z.T @ (Q - M @ a)
+        a = a + Z @ np.linalg.solve(Z.T @ M @ Z, rhs)
+    lam = w * np.linalg.solve(Rm, Y.T @ (M @ a - Q))
+    return a, lam
+
+
+def evaluate(model: Model, flat: np.ndarray, t: float = np.nan) -> Evaluation:
+    """The right-hand side of approach 1 with all its intermediate results."""
+    lay = model.layout
+    q, v, xi = flat[lay.q], flat[lay.v], flat[lay.xi]
+    eta, eta_dot = q[6:], v[6:]
+    kin = cart_kinematics(model, q, v)
+    surf = plate_surface(model, xi, eta)
+    Phi_q, Phi_xi = jacobians(model, kin, surf)
+    elim = eliminate(Phi_q, Phi_xi)
+    xi_dot = elim.xi_of_v @ v
+    g = gamma(kin, surf, xi_dot, eta, eta_dot)
+    M, Q = mass_and_forces(model, kin, eta)
+    a, lam5 = solve_saddle(M, Q, elim.J5, -elim.L @ g, t)
+    forces = (elim.L.T @ lam5).reshape(3, 3)
+    derivative = np.concatenate([v, a, xi_dot])
+    return Evaluation(derivative, a, xi_dot, forces, kin, surf)
+
+
+def rhs(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
+    """Time derivative of the flat state (approach 1, index-1 form)."""
+    return evaluate(model, flat, t).derivative
+
+
+def energy(model: Model, flat: np.ndarray) -> float:
+    """Total energy in J: plate kinetic + strain energy + cart kinetic energy."""
+    lay = model.layout
+    q, v = flat[lay.q], flat[lay.v]
+    kin = cart_kinematics(model, q, v)
+    eta, eta_dot = q[6:], v[6:]
+    vc = kin.J[3] @ v
+    if model.small_angle:
+        I_s = model.inertia
+    else:
+        I_s = kin.R @ model.inertia @ kin.R.T
+    return float(0.5 * eta_dot @ eta_dot + 0.5 * (model.omega2 * eta) @ eta
+                 + 0.5 * model.mass * vc @ vc + 0.5 * kin.omega @ I_s @ kin.omega)
+
+
+def constraint_residual(model: Model, flat: np.ndarray) -> np.ndarray:
+    """The nine position constraints Eq. 15-17 at the state, with the stored xi, (9,) m.
+
+    Always evaluated with the exact kinematics, whatever the model's fidelity.
+    """
+    lay = model.layout
+    q, xi = flat[lay.q], flat[lay.xi]
+    return residual(cart_points_exact(model, q), plate_surface(model, xi, q[6:]))

@@ -1,0 +1,139 @@
+"""Recursive kinematics of the cart through the hinge at node p (paper Eq. 1-10).
+
+Chain: plate node p (material point r_p, elastic displacement u_p = U_p eta and
+elastic rotation beta = B_p eta) -> p frame ``C_p = Rot(beta)`` -> hinge translation
+y (in the p frame, Eq. 10) and Euler 1-2-3 angles theta (Eq. 6) -> cart frame
+``C = C_p R123(theta)``.  A cart point with offset d from q (in b2, Eq. 7) sits at
+
+    P = r_p + U_p eta + C_p y + C d                                  (Eq. 2, 3, 9)
+
+For each cart point the module returns the position, the velocity Jacobian
+``J`` (3, n) with ``P_dot = J nu_dot`` and the velocity-quadratic acceleration
+``b`` (3,) with ``P_ddot = J nu_ddot + b``; likewise for the cart's angular
+velocity (Eq. 5, 8).  All vectors in b1 (the inertial frame).
+
+Two kinematic fidelities:
+
+* exact (default): proper rotations throughout, exact Coriolis and centripetal terms;
+* small-angle (the paper's Sec. V assumption): the position map linearised in the
+  rotations, ``C_p ~ I + skew(beta)`` acting on y and ``C ~ I + skew(beta + theta)``
+  acting on d, differentiated consistently; omega = beta_dot + theta_dot.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Model
+from .rotations import Euler123, skew
+
+
+@dataclass(frozen=True)
+class CartKinematics:
+    """Cart kinematics at one state. ``n`` = 6 + NM; vectors in b1.
+
+    points : (4, 3) positions of A2, B2, C2 and the mass centre, m
+    J : (4, 3, n) their velocity Jacobians
+    bias : (4, 3) their velocity-quadratic accelerations, m/s^2
+    R : (3, 3) rotation of b2 in b1 as the model uses it (not orthogonal in small-angle mode)
+    omega : (3,) angular velocity of b2, rad/s
+    Jw : (3, n) angular-velocity Jacobian
+    alpha_bias : (3,) velocity-quadratic angular acceleration, rad/s^2
+    """
+
+    points: np.ndarray
+    J: np.ndarray
+    bias: np.ndarray
+    R: np.ndarray
+    omega: np.ndarray
+    Jw: np.ndarray
+    alpha_bias: np.ndarray
+
+
+def cart_kinematics(model: Model, q: np.ndarray, v: np.ndarray) -> CartKinematics:
+    """Positions, Jacobians and bias accelerations of the cart points."""
+    if model.small_angle:
+        return _small_angle(model, q, v)
+    return _exact(model, q, v)
+
+
+def cart_rotation(model: Model, q: np.ndarray) -> np.ndarray:
+    """Exact rotation of b2 in b1, (3, 3), whatever the model's fidelity."""
+    beta = model.B_p @ q[6:]
+    return model.p_rotation.matrix(beta) @ Euler123.matrix(q[3:6])
+
+
+def cart_points_exact(model: Model, q: np.ndarray) -> np.ndarray:
+    """Exact positions of A2, B2, C2 and the mass centre, (4, 3) m."""
+    eta = q[6:]
+    Cp = model.p_rotation.matrix(model.B_p @ eta)
+    R = Cp @ Euler123.matrix(q[3:6])
+    origin = model.r_p + model.U_p @ eta + Cp @ q[0:3]
+    return origin + model.d_points @ R.T
+
+
+def _exact(model: Model, q, v) -> CartKinematics:
+    n = model.n_coords
+    y, theta, eta = q[0:3], q[3:6], q[6:]
+    yd, thd, etad = v[0:3], v[3:6], v[6:]
+    rot = model.p_rotation
+    beta = model.B_p @ eta
+    beta_d = model.B_p @ etad
+    Cp = rot.matrix(beta)
+    Hb = rot.H(beta)
+    Rh = Euler123.matrix(theta)
+    Ht = Euler123.H(theta)
+    R = Cp @ Rh
+    HbB = Hb @ model.B_p            # (3, NM): omega_p = HbB eta_dot
+    G = Cp @ Ht                     # (3, 3): hinge part of omega
+    omega_p = HbB @ etad
+    w_rel = G @ thd
+    omega = omega_p + w_rel
+    alpha_p_bias = rot.Hdot(beta, beta_d)
+    alpha_bias = alpha_p_bias + np.cross(omega_p, w_rel) + Cp @ Euler123.Hdot(theta, thd)
+    rho = Cp @ y                    # p -> q in b1
+    rho_d_rel = Cp @ yd
+    D = model.d_points @ R.T        # (4, 3): q -> point in b1
+    points = model.r_p + model.U_p @ eta + rho + D
+    Jw = np.zeros((3, n))
+    Jw[:, 3:6] = G
+    Jw[:, 6:] = HbB
+    J = np.zeros((4, 3, n))
+    J[:, :, 0:3] = Cp
+    J[:, :, 3:6] = -_skew_stack(D) @ G
+    J[:, :, 6:] = model.U_p - _skew_stack(rho + D) @ HbB
+    common = (np.cross(alpha_p_bias, rho) + np.cross(omega_p, np.cross(omega_p, rho))
+              + 2.0 * np.cross(omega_p, rho_d_rel))
+    bias = common + np.cross(alpha_bias, D) + np.cross(omega, np.cross(omega, D))
+    return CartKinematics(points, J, bias, R, omega, Jw, alpha_bias)
+
+
+def _small_angle(model: Model, q, v) -> CartKinematics:
+    n = model.n_coords
+    y, theta, eta = q[0:3], q[3:6], q[6:]
+    yd, thd, etad = v[0:3], v[3:6], v[6:]
+    beta = model.B_p @ eta
+    beta_d = model.B_p @ etad
+    phi = beta + theta
+    R = np.eye(3) + skew(phi)
+    d = model.d_points
+    points = model.r_p + model.U_p @ eta + y + np.cross(beta, y) + d + np.cross(phi, d)
+    Jw = np.zeros((3, n))
+    Jw[:, 3:6] = np.eye(3)
+    Jw[:, 6:] = model.B_p
+    J = np.zeros((4, 3, n))
+    J[:, :, 0:3] = np.eye(3) + skew(beta)
+    J[:, :, 3:6] = -_skew_stack(d)
+    J[:, :, 6:] = model.U_p - (skew(y) + _skew_stack(d)) @ model.B_p
+    bias = np.broadcast_to(2.0 * np.cross(beta_d, yd), (4, 3)).copy()
+    return CartKinematics(points, J, bias, R, beta_d + thd, Jw, np.zeros(3))
+
+
+def _skew_stack(V: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of stacked vectors, (P, 3) -> (P, 3, 3)."""
+    S = np.zeros(V.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -V[..., 2], V[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = V[..., 2], -V[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -V[..., 1], V[..., 0]
+    return S

@@ -1,0 +1,121 @@
+"""Output channels of a state, trajectory files and the paper's Fig. 4 panels.
+
+Channel meanings (all in the plate frame b1 = inertial frame):
+
+* ``X, Y, Z`` -- cart mass centre, m;
+* ``roll, pitch, yaw`` -- body-fixed 1-2-3 angles of b2 in b1, rad
+  (``R = Rx(roll) Ry(pitch) Rz(yaw)``), never the hinge angles theta;
+* ``w_mid`` -- deflection of the plate midpoint (a/2, b/2), m;
+* ``xi1..xi4`` -- contact coordinates, m; ``eta1..etaN`` -- modal amplitudes, sqrt(kg) m;
+* ``energy`` -- total energy, J;
+* ``residual`` -- largest |component| of the nine position constraints Eq. 15-17
+  at the state with its stored xi, evaluated with the exact kinematics, m;
+* ``fA_x .. fC_z`` -- force of the plate on the cart at A, B, C, N.
+"""
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .dynamics import constraint_residual, energy, evaluate
+from .kinematics import cart_points_exact, cart_rotation
+from .model import Model
+from .rotations import euler123_angles
+
+FORCE_COLUMNS = tuple(f"f{p}_{c}" for p in "ABC" for c in "xyz")
+
+
+def channel_names(model: Model) -> tuple[str, ...]:
+    """Column names of a trajectory, in order."""
+    etas = tuple(f"eta{k}" for k in range(1, model.n_modes + 1))
+    return ("t", "X", "Y", "Z", "roll", "pitch", "yaw", "w_mid", "xi1", "xi2", "xi3", "xi4",
+            *etas, "energy", "residual", *FORCE_COLUMNS)
+
+
+def channels(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
+    """One row of channel values at a state, in :func:`channel_names` order."""
+    lay = model.layout
+    q = flat[lay.q]
+    eta = q[6:]
+    cm = cart_points_exact(model, q)[3]
+    rpy = euler123_angles(cart_rotation(model, q))
+    forces = evaluate(model, flat, t).forces.reshape(9)
+    res = np.max(np.abs(constraint_residual(model, flat)))
+    return np.concatenate([[t], cm, rpy, [model.mid_row @ eta], flat[lay.xi], eta,
+                           [energy(model, flat), res], forces])
+
+
+@dataclass
+class Trajectory:
+    """Sampled run: ``data`` (K, C) with columns ``names``; ``status`` says how it ended."""
+
+    names: tuple[str, ...]
+    data: np.ndarray
+    status: str = "finished"
+    finished: bool = True
+    header: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[:, self.names.index(name)]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self["t"]
+
+
+def write_csv(path: str | Path, traj: Trajectory) -> None:
+    """CSV: ``#`` provenance lines, one header, numeric rows, a last ``# status:`` line."""
+    buf = io.StringIO()
+    for key, value in traj.header.items():
+        for line in str(value).splitlines() or [""]:
+            buf.write(f"# {key}: {line}\n")
+    buf.write(",".join(traj.names) + "\n")
+    np.savetxt(buf, traj.data, delimiter=",", fmt="%.16g")
+    buf.write(f"# status: {traj.status}\n")
+    Path(path).write_text(buf.getvalue())
+
+
+def read_csv(path: str | Path) -> Trajectory:
+    """Read a file written by :func:`write_csv`."""
+    header: dict[str, str] = {}
+    names: tuple[str, ...] = ()
+    rows = []
+    status = "no status line (the file is incomplete)"
+    for line in Path(path).read_text().splitlines():
+        if line.startswith("# status: "):
+            status = line[len("# status: "):]
+        elif line.startswith("# "):
+            key, _, value = line[2:].partition(": ")
+            header[key] = header[key] + "\n" + value if key in header else value
+        elif not names:
+            names = tuple(line.split(","))
+        elif line:
+            rows.append([float(x) for x in line.split(",")])
+    data = np.array(rows) if rows else np.zeros((0, len(names)))
+    return Trajectory(names, data, status, status.startswith("finished"), header)
+
+
+def plot_fig4(traj: Trajectory, path: str | Path, title: str = "") -> None:
+    """The paper's Fig. 4 panels: a) X, b) roll, c) pitch, d) plate midpoint deflection."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = traj.t
+    panels = (("X", "a) cart mass centre X (m)", 1.0), ("roll", "b) roll (deg)", 180 / np.pi),
+              ("pitch", "c) pitch (deg)", 180 / np.pi), ("w_mid", "d) plate midpoint deflection (m)", 1.0))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    for ax, (name, label, scale) in zip(axes.flat, panels):
+        ax.plot(t, traj[name] * scale, lw=1.2)
+        ax.set_title(label, fontsize=10, loc="left")
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title or "tricontact: cart on flexible plate (paper Fig. 4)", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,146 @@
+"""Headless runner: assemble, step, sample, and stop cleanly.
+
+:class:`Simulation` is the one loop both the headless command and the web app
+use: it assembles the initial state, owns a :class:`~sim.stepper.Stepper` and
+returns states at requested times from the steps' dense output.  :func:`run`
+samples a whole run on a regular grid into a :class:`~sim.output.Trajectory`.
+A run that must stop keeps every sample up to its last good step, and its status
+says why and when.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+import numpy as np
+
+from . import __version__
+from .assembly import assemble
+from .errors import Interrupted, RunStopped
+from .model import Model
+from .output import Trajectory, channel_names, channels
+from .stepper import Stepper
+
+#: Seconds of wall clock between two progress callbacks.
+PROGRESS_INTERVAL = 1.0
+
+
+class Simulation:
+    """A simulation in progress: model, stepper and the latest committed state.
+
+    Parameters
+    ----------
+    model : Model
+    t_end : float
+        Simulated time at which the run ends, s (``inf`` for an open-ended run).
+    method, tol : optional overrides of the scene's ``solver`` settings.
+    projection : bool
+        Geometric constraint control after every step (default on).
+    """
+
+    def __init__(self, model: Model, t_end: float = math.inf, method: str | None = None,
+                 tol: float | None = None, projection: bool = True):
+        sv = model.scene.solver
+        self.model = model
+        self.y0, self.assembly_iterations = assemble(model)
+        self.method = method or sv.method
+        self.tol = tol if tol is not None else sv.tol
+        bound = t_end if math.isfinite(t_end) else 1e300
+        self.stepper = Stepper(model, self.y0, 0.0, bound, method=self.method, tol=self.tol,
+                               projection=projection, max_steps=sv.max_steps, max_wall_time=sv.max_wall_time)
+
+    @property
+    def stopped(self) -> RunStopped | None:
+        return self.stepper.stopped
+
+    @property
+    def done(self) -> bool:
+        return self.stepper.status != "running"
+
+    def states_at(self, times: np.ndarray, should_stop: Callable[[], bool] | None = None):
+        """Yield ``(t, state)`` for each of the increasing ``times`` the run reaches.
+
+        Steps as far as needed; stops early (without raising) when the stepper fails
+        or ``should_stop()`` returns true, in which case ``stopped`` says why.
+        """
+        st = self.stepper
+        i = 0
+        n = len(times)
+        while i < n and times[i] <= st.t:      # times already covered (e.g. t = 0)
+            yield float(times[i]), (st.y.copy() if times[i] == st.t else self._dense()(times[i]))
+            i += 1
+        while i < n and st.status == "running":
+            if should_stop is not None and should_stop():
+                st.status = "failed"
+                st.stopped = Interrupted(st.t, "interrupted")
+                return
+            st.step()
+            if st.status == "failed":
+                return
+            dense = None
+            while i < n and times[i] <= st.t:
+                if times[i] == st.t:
+                    yield float(times[i]), st.y.copy()
+                else:
+                    dense = dense or st.dense_output()
+                    yield float(times[i]), dense(times[i])
+                i += 1
+
+    def _dense(self):
+        return self.stepper.dense_output()
+
+
+def sample_times(t_end: float, dt_out: float) -> np.ndarray:
+    """Regular output grid 0, dt, 2 dt, ... up to and including ``t_end``."""
+    n = int(math.floor(t_end / dt_out + 1e-9))
+    times = np.arange(n + 1) * dt_out
+    if t_end - times[-1] > 1e-9 * dt_out:
+        times = np.append(times, t_end)
+    return times
+
+
+def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
+        method: str | None = None, tol: float | None = None,
+        progress: Callable[[float, float], None] | None = None,
+        should_stop: Callable[[], bool] | None = None) -> Trajectory:
+    """Run a scene's model and sample it every ``dt_out`` up to ``t_end``.
+
+    ``progress(t, t_end)`` is called about every :data:`PROGRESS_INTERVAL` s of
+    wall clock.  Bad input raises before the run; a run that must stop returns the
+    trajectory so far with ``finished = False`` and a status naming the reason.
+    """
+    out = model.scene.output
+    t_end = out.t_end if t_end is None else float(t_end)
+    dt_out = out.dt_out if dt_out is None else float(dt_out)
+    cpu0 = time.process_time()
+    sim = Simulation(model, t_end, method=method, tol=tol)
+    names = channel_names(model)
+    rows = []
+    last = time.perf_counter()
+    for t, state in sim.states_at(sample_times(t_end, dt_out), should_stop):
+        rows.append(channels(model, t, state))
+        if progress is not None and time.perf_counter() - last > PROGRESS_INTERVAL:
+            progress(t, t_end)
+            last = time.perf_counter()
+    st = sim.stepper
+    cpu = time.process_time() - cpu0
+    counters = (f"steps {st.nsteps}, rhs evaluations {st.nfev}, projections {st.nprojections}, "
+                f"newton iterations {st.nnewton}, cpu {cpu:.3f} s")
+    if sim.stopped is None:
+        status = f"finished at t = {st.t:.6g} s ({counters})"
+    else:
+        status = f"{sim.stopped} ({counters})"
+    header = {
+        "tricontact": __version__,
+        "scene": model.scene.name,
+        "options": f"method={sim.method} tol={sim.tol:g} small_angle={model.small_angle} "
+                   f"t_end={t_end:g} dt_out={dt_out:g} modes={model.n_modes}",
+        "mode order": " ".join(f"eta{k + 1}=({lab[0]},{lab[1:]})" for k, lab in enumerate(model.basis.labels)),
+        "scene toml": model.scene.to_toml().strip(),
+    }
+    traj = Trajectory(names, np.array(rows) if rows else np.zeros((0, len(names))), status,
+                      sim.stopped is None, header)
+    traj.cpu_seconds = cpu
+    traj.stepper = st
+    return traj

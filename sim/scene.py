@@ -1,0 +1,362 @@
+"""Scenes as data: a scene file fully defines a run.
+
+A scene is a TOML file (``sim/scenes/<name>.toml`` ships with the package) loaded
+into the frozen :class:`Scene` dataclass tree.  ``load_scene(name_or_path,
+overrides)`` applies ``KEY=VALUE`` overrides (dotted keys, TOML values) and
+checks every parameter once; a bad value raises :class:`~sim.errors.SceneError`
+naming the key and showing the value.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import SceneError
+from .rotations import ROTATION_MAPS
+
+#: Method names the scene may ask for (the stepper module holds their meaning).
+METHODS = ("dop853", "rk45")
+
+
+@dataclass(frozen=True)
+class PlateParams:
+    length_x: float = 25.0
+    length_y: float = 25.0
+    thickness: float = 0.01
+    density: float = 2770.0
+    youngs_modulus: float = 6.9e10
+    poisson_ratio: float = 0.3
+    modes: int = 4
+
+
+@dataclass(frozen=True)
+class CartParams:
+    mass: float = 100.0
+    inertia: tuple[float, float, float] = (100.0, 100.0, 100.0)
+    leg_a: tuple[float, float, float] = (-2.0, -2.0, -1.0)
+    leg_b: tuple[float, float, float] = (2.0, -2.0, -1.0)
+    leg_c: tuple[float, float, float] = (0.0, 2.0, -1.0)
+
+
+@dataclass(frozen=True)
+class HingeParams:
+    p_node: tuple[float, float, float] = (8.0, 8.0, 0.0)
+    q_node: tuple[float, float, float] = (-2.0, 0.0, 0.0)
+    p_frame: str = "euler123"
+
+
+@dataclass(frozen=True)
+class RailParams:
+    rail1_y: float = 15.0
+    rail2_y: float = 19.0
+
+
+@dataclass(frozen=True)
+class InitialParams:
+    """Initial conditions: ``eta`` and ``eta_dot`` map mode number (1-based) to value."""
+
+    eta: Mapping[int, float] = field(default_factory=lambda: {1: -20.0})
+    eta_dot: Mapping[int, float] = field(default_factory=dict)
+    a1_x: float = 10.0
+    cart_speed: float = 0.0
+
+
+@dataclass(frozen=True)
+class SolverParams:
+    method: str = "dop853"
+    tol: float = 1e-10
+    small_angle: bool = False
+    max_steps: int = 2_000_000
+    max_wall_time: float = 3600.0
+
+
+@dataclass(frozen=True)
+class OutputParams:
+    t_end: float = 100.0
+    dt_out: float = 0.1
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str = "paper"
+    description: str = ""
+    plate: PlateParams = PlateParams()
+    cart: CartParams = CartParams()
+    hinge: HingeParams = HingeParams()
+    rails: RailParams = RailParams()
+    initial: InitialParams = InitialParams()
+    solver: SolverParams = SolverParams()
+    output: OutputParams = OutputParams()
+
+    def replace(self, **overrides: Any) -> "Scene":
+        """A new scene with dotted keys replaced, e.g. ``replace(**{"cart.mass": 50})``."""
+        data = scene_to_dict(self)
+        for key, value in overrides.items():
+            _set_dotted(data, key, value)
+        return scene_from_dict(data)
+
+    def to_toml(self) -> str:
+        """The scene as TOML text (round-trips through :func:`scene_from_dict`)."""
+        return _dict_to_toml(scene_to_dict(self))
+
+
+_SECTIONS = {
+    "plate": PlateParams,
+    "cart": CartParams,
+    "hinge": HingeParams,
+    "rails": RailParams,
+    "initial": InitialParams,
+    "solver": SolverParams,
+    "output": OutputParams,
+}
+
+
+def available_scenes() -> list[str]:
+    """Names of the scenes shipped inside the package."""
+    return sorted(p.name[:-5] for p in resources.files("sim.scenes").iterdir() if p.name.endswith(".toml"))
+
+
+def load_scene(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] | None = None) -> Scene:
+    """Load a shipped scene by name, or a TOML file by path, then apply overrides.
+
+    ``overrides`` maps dotted keys (``"cart.mass"``, ``"initial.eta1"``) to values;
+    string values are parsed as TOML values (``"1e-9"``, ``"[1, 2, 3]"``, ``"true"``).
+    """
+    text = _scene_text(name_or_path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError("scene", str(name_or_path), f"is not valid TOML ({exc})") from None
+    for key, value in (overrides or {}).items():
+        _set_dotted(data, key, parse_value(value) if isinstance(value, str) else value)
+    return scene_from_dict(data)
+
+
+def parse_value(text: str) -> Any:
+    """Parse a command-line value as a TOML value; fall back to the bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE`` into a dotted key and a parsed value."""
+    key, sep, value = item.partition("=")
+    if not sep or not key.strip():
+        raise SceneError("--set", item, "must have the form KEY=VALUE, e.g. cart.mass=50")
+    return key.strip(), parse_value(value.strip())
+
+
+def _scene_text(name_or_path: str | Path) -> str:
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise SceneError("scene", str(name_or_path), "no such scene file")
+        return path.read_text()
+    name = str(name_or_path)
+    res = resources.files("sim.scenes") / f"{name}.toml"
+    if not res.is_file():
+        raise SceneError("scene", name, f"unknown scene; shipped scenes: {', '.join(available_scenes())}")
+    return res.read_text()
+
+
+def _set_dotted(data: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    if len(parts) == 1 and key in ("name", "description"):
+        data[key] = value
+        return
+    if len(parts) != 2 or parts[0] not in _SECTIONS:
+        raise SceneError(key, value, f"unknown key; keys are SECTION.NAME with SECTION one of {', '.join(_SECTIONS)}")
+    data.setdefault(parts[0], {})[parts[1]] = value
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """Plain nested dict of a scene, in the TOML file's key layout."""
+    out: dict[str, Any] = {"name": scene.name, "description": scene.description}
+    for sec in _SECTIONS:
+        obj = getattr(scene, sec)
+        d = {}
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if sec == "initial" and f.name in ("eta", "eta_dot"):
+                for k in sorted(v):
+                    d[f"{f.name}{k}"] = float(v[k])
+            elif isinstance(v, tuple):
+                d[f.name] = list(v)
+            else:
+                d[f.name] = v
+        out[sec] = d
+    return out
+
+
+def scene_from_dict(data: Mapping[str, Any]) -> Scene:
+    """Build and validate a :class:`Scene` from the TOML key layout."""
+    unknown = set(data) - set(_SECTIONS) - {"name", "description"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise SceneError(key, data[key], "unknown scene section")
+    sections = {}
+    for sec, cls in _SECTIONS.items():
+        raw = dict(data.get(sec, {}))
+        if not isinstance(raw, dict):
+            raise SceneError(sec, raw, "must be a table")
+        sections[sec] = _build_initial(raw) if sec == "initial" else _build(sec, cls, raw)
+    scene = Scene(name=str(data.get("name", "custom")), description=str(data.get("description", "")), **sections)
+    validate(scene)
+    return scene
+
+
+def _build(sec: str, cls, raw: dict):
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in raw.items():
+        if key not in names:
+            raise SceneError(f"{sec}.{key}", value, f"unknown key; {sec} keys are {', '.join(names)}")
+        default = names[key].default
+        kwargs[key] = _coerce(f"{sec}.{key}", value, default)
+    return cls(**kwargs)
+
+
+def _coerce(key: str, value: Any, default: Any) -> Any:
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise SceneError(key, value, "must be true or false")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+            raise SceneError(key, value, "must be an integer")
+        return int(value)
+    if isinstance(default, float):
+        return _number(key, value)
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or len(value) != len(default):
+            raise SceneError(key, value, f"must be a list of {len(default)} numbers")
+        return tuple(_number(key, v) for v in value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise SceneError(key, value, "must be a string")
+        return value
+    return value
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(key, value, "must be a number")
+    return float(value)
+
+
+def _build_initial(raw: dict) -> InitialParams:
+    eta: dict[int, float] = {}
+    eta_dot: dict[int, float] = {}
+    kwargs: dict[str, float] = {}
+    for key, value in raw.items():
+        for prefix, target in (("eta_dot", eta_dot), ("eta", eta)):
+            rest = key[len(prefix):]
+            if key.startswith(prefix) and rest.isdigit():
+                if int(rest) < 1:
+                    raise SceneError(f"initial.{key}", value, "mode numbers start at 1")
+                target[int(rest)] = _number(f"initial.{key}", value)
+                break
+        else:
+            if key not in ("a1_x", "cart_speed"):
+                raise SceneError(f"initial.{key}", value, "unknown key; initial keys are etaN, eta_dotN, a1_x, cart_speed")
+            kwargs[key] = _number(f"initial.{key}", value)
+    if "eta1" not in raw and not eta:
+        eta = {1: -20.0}
+    return InitialParams(eta=eta, eta_dot=eta_dot, **kwargs)
+
+
+def _check(cond: bool, key: str, value: Any, reason: str) -> None:
+    if not cond:
+        raise SceneError(key, value, reason)
+
+
+def _finite_positive(key: str, value: float) -> None:
+    _check(math.isfinite(value) and value > 0, key, value, "must be finite and > 0")
+
+
+def validate(scene: Scene) -> None:
+    """Check every parameter of a scene; raise :class:`SceneError` on the first bad one."""
+    p, c, h, r, i, s, o = (scene.plate, scene.cart, scene.hinge, scene.rails, scene.initial,
+                           scene.solver, scene.output)
+    for key in ("length_x", "length_y", "thickness", "density", "youngs_modulus"):
+        _finite_positive(f"plate.{key}", getattr(p, key))
+    _check(math.isfinite(p.poisson_ratio) and -1.0 < p.poisson_ratio < 0.5,
+           "plate.poisson_ratio", p.poisson_ratio, "must lie in (-1, 0.5)")
+    _check(p.modes >= 1, "plate.modes", p.modes, "need at least one mode")
+    _finite_positive("cart.mass", c.mass)
+    for k, v in enumerate(c.inertia):
+        _finite_positive(f"cart.inertia[{k}]", v)
+    I1, I2, I3 = c.inertia
+    _check(I1 <= I2 + I3 and I2 <= I1 + I3 and I3 <= I1 + I2, "cart.inertia", list(c.inertia),
+           "principal inertias must satisfy the triangle inequality")
+    legs = np.array([c.leg_a, c.leg_b, c.leg_c])
+    _check(bool(np.all(np.isfinite(legs))), "cart.leg_a/leg_b/leg_c", legs.tolist(), "must be finite")
+    size = max(np.linalg.norm(legs - legs.mean(axis=0), axis=1).max(), 1e-300)
+    _check(min(np.linalg.norm(legs[0] - legs[1]), np.linalg.norm(legs[0] - legs[2]),
+               np.linalg.norm(legs[1] - legs[2])) > 1e-9 * size, "cart.leg_a/leg_b/leg_c", legs.tolist(),
+           "legs must not coincide")
+    area = np.linalg.norm(np.cross(legs[1] - legs[0], legs[2] - legs[0]))
+    _check(area > 1e-6 * size**2, "cart.leg_a/leg_b/leg_c", legs.tolist(), "legs must not be collinear")
+    _check(abs(c.leg_a[1] - c.leg_b[1]) <= 1e-12 * size and abs(c.leg_a[2] - c.leg_b[2]) <= 1e-12 * size,
+           "cart.leg_b", list(c.leg_b), "A2 and B2 ride on one rail along b21: they must share y and z")
+    for key in ("p_node", "q_node"):
+        _check(bool(np.all(np.isfinite(getattr(h, key)))), f"hinge.{key}", list(getattr(h, key)), "must be finite")
+    _check(0.0 <= h.p_node[0] <= p.length_x and 0.0 <= h.p_node[1] <= p.length_y and h.p_node[2] == 0.0,
+           "hinge.p_node", list(h.p_node), "must be a point of the plate's mid-surface (0..a, 0..b, 0)")
+    _check(h.p_frame in ROTATION_MAPS, "hinge.p_frame", h.p_frame, f"must be one of {', '.join(ROTATION_MAPS)}")
+    for key in ("rail1_y", "rail2_y"):
+        v = getattr(r, key)
+        _check(math.isfinite(v) and 0.0 < v < p.length_y, f"rails.{key}", v,
+               f"rail lies outside the plate (0 < y < {p.length_y:g})")
+    for k in list(i.eta) + list(i.eta_dot):
+        _check(k <= p.modes, f"initial.eta{k}", i.eta.get(k, i.eta_dot.get(k)),
+               f"mode {k} is not in the basis (plate.modes = {p.modes})")
+    for k, v in list(i.eta.items()) + list(i.eta_dot.items()):
+        _check(math.isfinite(v), f"initial.eta{k}", v, "must be finite")
+    _check(math.isfinite(i.cart_speed), "initial.cart_speed", i.cart_speed, "must be finite")
+    # Initial contact points inside the plate (nominal, undeformed geometry).
+    x_a = i.a1_x
+    _check(math.isfinite(x_a) and 0.0 < x_a < p.length_x, "initial.a1_x", x_a,
+           f"contact point A1 lies outside the plate (0 < x < {p.length_x:g})")
+    offset = np.array(c.leg_b) - np.array(c.leg_a)
+    x_b = x_a + offset[0]
+    _check(0.0 < x_b < p.length_x, "initial.a1_x", x_a, f"puts B1 at x = {x_b:g}, outside the plate")
+    xc = x_a + c.leg_c[0] - c.leg_a[0]
+    yc = r.rail1_y + c.leg_c[1] - c.leg_a[1]
+    _check(0.0 < xc < p.length_x and 0.0 < yc < p.length_y, "cart.leg_c", list(c.leg_c),
+           f"puts C1 at ({xc:g}, {yc:g}), outside the plate")
+    _check(s.method in METHODS, "solver.method", s.method, f"must be one of {', '.join(METHODS)}")
+    _check(math.isfinite(s.tol) and 1e-14 <= s.tol <= 1e-2, "solver.tol", s.tol, "must lie in [1e-14, 1e-2]")
+    _check(s.max_steps >= 1, "solver.max_steps", s.max_steps, "must be >= 1")
+    _finite_positive("solver.max_wall_time", s.max_wall_time)
+    _check(math.isfinite(o.t_end) and o.t_end >= 0, "output.t_end", o.t_end, "must be finite and >= 0")
+    _finite_positive("output.dt_out", o.dt_out)
+
+
+def _dict_to_toml(data: dict) -> str:
+    def fmt(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(fmt(x) for x in v) + "]"
+        if isinstance(v, float):
+            return repr(v)
+        return str(v)
+
+    lines = [f"{k} = {fmt(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for sec, d in data.items():
+        if isinstance(d, dict):
+            lines.append(f"\n[{sec}]")
+            lines += [f"{k} = {fmt(v)}" for k, v in d.items()]
+    return "\n".join(lines) + "\n"
