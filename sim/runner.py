@@ -87,6 +87,17 @@ class Simulation:
                     yield float(times[i]), dense(times[i])
                 i += 1
 
+    def advance_to(self, t_target: float) -> np.ndarray | None:
+        """State at ``t_target`` (>= the last step's start), or None if the run stopped first."""
+        for _, state in self.states_at(np.array([float(t_target)])):
+            return state
+        return None
+
+    @property
+    def t(self) -> float:
+        """Time of the last committed step, s."""
+        return self.stepper.t
+
     def _dense(self):
         return self.stepper.dense_output()
 

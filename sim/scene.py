@@ -71,7 +71,7 @@ class InitialParams:
 @dataclass(frozen=True)
 class SolverParams:
     method: str = "dop853"
-    tol: float = 1e-10
+    tol: float = 1e-9
     small_angle: bool = False
     max_steps: int = 2_000_000
     max_wall_time: float = 3600.0

@@ -1,0 +1,75 @@
+"""Command line of tricontact (``python -m app`` and the ``tricontact`` script).
+
+Without ``--headless`` it serves the viser web UI (``app.server``, imported only
+then); with ``--headless`` it runs the scene to ``--t-end`` and writes the CSV and
+the Fig. 4 PNG (``app.headless``).  Bad input prints one line naming the
+parameter and exits 2; a run that had to stop writes what it has and exits 1.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from sim.errors import InputError
+from sim.scene import load_scene, parse_override
+
+#: Exit status of a run stopped before t_end.
+EXIT_STOPPED = 1
+#: Exit status of bad input (scene, option, assembly).
+EXIT_BAD_INPUT = 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="tricontact",
+        description="One body translating over a flexible body through three moving contact points "
+                    "(the paper's Section V cart on a plate). Serves a web UI, or runs headless.")
+    p.add_argument("--scene", default="paper", help="shipped scene name or path to a scene TOML file (default: paper)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene key, e.g. --set cart.mass=50 --set initial.eta1=-10 (repeatable)")
+    p.add_argument("--modes", type=int, help="number of plate modes (the N lowest; default: the scene's)")
+    p.add_argument("--small-angle", action="store_true", help="the paper's small-angle kinematics instead of exact")
+    p.add_argument("--tol", type=float, help="local relative error tolerance of the integrator (default: the scene's, 1e-9)")
+    p.add_argument("--method", choices=("dop853", "rk45"), help="integrator (default: the scene's, dop853)")
+    g = p.add_argument_group("headless run")
+    g.add_argument("--headless", action="store_true", help="run without a server and write the trajectory files")
+    g.add_argument("--t-end", type=float, help="simulated time to run, s (default: the scene's, 100)")
+    g.add_argument("--dt-out", type=float, help="output sample interval, s (default: the scene's, 0.1)")
+    g.add_argument("--out", default="run.csv", help="trajectory CSV path; the Fig. 4 PNG goes beside it (default: run.csv)")
+    g.add_argument("--no-plot", action="store_true", help="do not write the Fig. 4 PNG")
+    g.add_argument("--quiet", action="store_true", help="no progress lines")
+    s = p.add_argument_group("web UI")
+    s.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1, this machine only)")
+    s.add_argument("--port", type=int, default=8080, help="port to serve on (default: 8080)")
+    return p
+
+
+def scene_from_args(args: argparse.Namespace):
+    """The scene the options describe (scene file, then --set, then the shorthand options)."""
+    overrides = dict(parse_override(item) for item in args.overrides)
+    shorthands = {"plate.modes": args.modes, "solver.tol": args.tol, "solver.method": args.method,
+                  "output.t_end": args.t_end, "output.dt_out": args.dt_out}
+    overrides.update({k: v for k, v in shorthands.items() if v is not None})
+    if args.small_angle:
+        overrides["solver.small_angle"] = True
+    return load_scene(args.scene, overrides)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scene = scene_from_args(args)
+        if args.headless:
+            from app.headless import run_headless
+
+            return run_headless(scene, args)
+        from app.server import serve
+
+        return serve(scene, host=args.host, port=args.port)
+    except InputError as exc:
+        print(f"tricontact: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

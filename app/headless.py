@@ -1,0 +1,51 @@
+"""Headless mode: the runner without a server, writing the CSV and the Fig. 4 PNG."""
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from sim import build_model, run
+from sim.output import plot_fig4, write_csv
+from sim.scene import Scene
+
+from .cli import EXIT_STOPPED
+
+
+def run_headless(scene: Scene, args: argparse.Namespace) -> int:
+    """Run ``scene`` to its ``output.t_end``; return the process exit status."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = build_model(scene)
+    for w in caught:
+        print(f"tricontact: warning: {w.message}", file=sys.stderr)
+    t_end = scene.output.t_end
+
+    def progress(t: float, t_end: float) -> None:
+        if not args.quiet:
+            print(f"  t = {t:9.3f} s of {t_end:g} s ({100 * t / t_end:5.1f} %)", file=sys.stderr, flush=True)
+
+    traj = run(model, progress=progress)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for path in ([out] if args.no_plot else [out, out.with_suffix(".png")]):
+        verb = "replaced" if path.exists() else "wrote"
+        if path.suffix == ".png":
+            if len(traj.data):
+                plot_fig4(traj, path, f"{scene.name}: {scene.description}")
+        else:
+            write_csv(path, traj)
+        print(f"{verb} {path}")
+    e = traj["energy"]
+    drift = float(np.max(np.abs(e - e[0])) / abs(e[0])) if len(e) and e[0] != 0 else float("nan")
+    res = float(np.max(traj["residual"])) if len(e) else float("nan")
+    t_final = float(traj.t[-1]) if len(e) else 0.0
+    print(f"t = {t_final:g} s of {t_end:g} s, energy drift {drift:.2e} (relative), "
+          f"largest residual {res:.2e} m, cpu {traj.cpu_seconds:.2f} s")
+    if not traj.finished:
+        print(f"tricontact: run {traj.status}", file=sys.stderr)
+        return EXIT_STOPPED
+    return 0
