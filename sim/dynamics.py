@@ -112,7 +112,11 @@ def evaluate(model: Model, flat: np.ndarray, t: float = np.nan) -> Evaluation:
     xi_dot = elim.xi_of_v @ v
     g = gamma(kin, surf, xi_dot, eta, eta_dot)
     M, Q = mass_and_forces(model, kin, eta)
-    a, lam5 = solve_saddle(M, Q, elim.J5, -elim.L @ g, t)
+    if model.scene.plate.frozen:       # eta_ddot = 0: solve for the cart coordinates only
+        a = np.zeros(model.n_coords)
+        a[:6], lam5 = solve_saddle(M[:6, :6], Q[:6], elim.J5[:, :6], -elim.L @ g, t)
+    else:
+        a, lam5 = solve_saddle(M, Q, elim.J5, -elim.L @ g, t)
     forces = (elim.L.T @ lam5).reshape(3, 3)
     derivative = np.concatenate([v, a, xi_dot])
     return Evaluation(derivative, a, xi_dot, forces, kin, surf)

@@ -34,6 +34,7 @@ class PlateParams:
     youngs_modulus: float = 6.9e10
     poisson_ratio: float = 0.3
     modes: int = 4
+    frozen: bool = False  # hold the modal amplitudes at their initial values (a rigid, deformed plate)
 
 
 @dataclass(frozen=True)
@@ -322,6 +323,8 @@ def validate(scene: Scene) -> None:
                f"mode {k} is not in the basis (plate.modes = {p.modes})")
     for k, v in list(i.eta.items()) + list(i.eta_dot.items()):
         _check(math.isfinite(v), f"initial.eta{k}", v, "must be finite")
+    _check(not (p.frozen and any(i.eta_dot.values())), "initial.eta_dot", dict(i.eta_dot),
+           "must be zero when plate.frozen = true")
     _check(math.isfinite(i.cart_speed), "initial.cart_speed", i.cart_speed, "must be finite")
     # Initial contact points inside the plate (nominal, undeformed geometry).
     x_a = i.a1_x
