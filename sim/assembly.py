@@ -129,6 +129,13 @@ def _check_on_plate(model: Model, xi: np.ndarray, t: float, error, amplitude=Non
             raise error(t, msg)
 
 
+def plate_margin(model: Model, xi: np.ndarray) -> float:
+    """Smallest distance (m) of a contact point's material coordinates inside the plate; < 0 outside."""
+    r = material_points(model, xi)
+    a, b = model.basis.length_x, model.basis.length_y
+    return float(min(r[:, 0].min(), (a - r[:, 0]).min(), r[:, 1].min(), (b - r[:, 1]).min()))
+
+
 def check_on_plate(model: Model, flat: np.ndarray, t: float) -> None:
     """Raise :class:`ContactLeftPlate` if a contact point's material coordinates left the plate."""
     _check_on_plate(model, flat[model.layout.xi], t, ContactLeftPlate)

@@ -77,6 +77,11 @@ class Simulation:
                 return
             st.step()
             if st.status == "failed":
+                if st.valid_until > st.t_old:      # e.g. up to where a foot left the plate
+                    dense = st.dense_output()
+                    while i < n and times[i] <= st.valid_until:
+                        yield float(times[i]), dense(times[i])
+                        i += 1
                 return
             dense = None
             while i < n and times[i] <= st.t:

@@ -27,10 +27,11 @@ import time
 
 import numpy as np
 from scipy.integrate import DOP853, RK45
+from scipy.optimize import brentq
 
-from .assembly import ProjectionStats, check_on_plate, project
+from .assembly import ProjectionStats, check_on_plate, plate_margin, project
 from .dynamics import rhs
-from .errors import LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
+from .errors import ContactLeftPlate, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
 from .model import Model
 
 #: scipy solver class of each method name.
@@ -72,6 +73,8 @@ class Stepper:
         self._proj = ProjectionStats()
         self.status = "running" if t_bound > t0 else "finished"
         self.stopped: RunStopped | None = None
+        #: After a failure: the last time up to which ``dense_output()`` is still valid, s.
+        self.valid_until = t0
         self._started = time.perf_counter()
         self._solver = METHOD_CLASSES[method](self._fun, t0, np.array(y0, dtype=float), t_bound,
                                               rtol=tol, atol=tol * ATOL_PER_RTOL)
@@ -105,7 +108,11 @@ class Stepper:
 
     def _fun(self, t, y):
         self.nfev += 1
-        return rhs(self.model, t, y)
+        f = rhs(self.model, t, y)
+        if not np.all(np.isfinite(f)):
+            what = "state" if not np.all(np.isfinite(y)) else "right-hand side"
+            raise NonFiniteState(t, f"the {what} became non-finite")
+        return f
 
     def step(self) -> None:
         """Advance by one accepted step, or fail with ``stopped`` set."""
@@ -129,11 +136,37 @@ class Stepper:
                 raise LimitReached(s.t, f"reached solver.max_steps = {self.max_steps}")
             if time.perf_counter() - self._started > self.max_wall_time and s.status == "running":
                 raise LimitReached(s.t, f"reached solver.max_wall_time = {self.max_wall_time:g} s")
+        except ContactLeftPlate:
+            self.status = "failed"
+            self.valid_until = self._leaving_time()
+            self.stopped = ContactLeftPlate(self.valid_until, self._leaving_message(self.valid_until))
+            return
         except RunStopped as exc:
             self.status = "failed"
             self.stopped = exc
+            self.valid_until = float(s.t_old) if s.t_old is not None else float(s.t)
             return
         self.status = "finished" if s.status == "finished" else "running"
+
+    def _leaving_time(self) -> float:
+        """Time within the last step at which a contact point reached the plate's edge."""
+        dense = self._solver.dense_output()
+        xi = self.model.layout.xi
+
+        def margin(t: float) -> float:
+            return plate_margin(self.model, dense(t)[xi])
+
+        t0, t1 = float(self._solver.t_old), float(self._solver.t)
+        if margin(t0) < 0:
+            return t0
+        return brentq(margin, t0, t1, xtol=1e-12)
+
+    def _leaving_message(self, t: float) -> str:
+        try:
+            check_on_plate(self.model, self._solver.dense_output()(min(t + 1e-9, self._solver.t)), t)
+        except ContactLeftPlate as exc:
+            return exc.reason
+        return "a contact point left the plate"
 
     def dense_output(self):
         """Interpolant of the last accepted step, callable on times in [t_old, t]."""
