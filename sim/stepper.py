@@ -76,8 +76,17 @@ class Stepper:
         #: After a failure: the last time up to which ``dense_output()`` is still valid, s.
         self.valid_until = t0
         self._started = time.perf_counter()
-        self._solver = METHOD_CLASSES[method](self._fun, t0, np.array(y0, dtype=float), t_bound,
-                                              rtol=tol, atol=tol * ATOL_PER_RTOL)
+        y0 = np.array(y0, dtype=float)
+        self._t_start, self._y_start = float(t0), y0
+        self._solver = None
+        try:
+            if not np.all(np.isfinite(y0)):
+                raise NonFiniteState(t0, "the initial state is non-finite")
+            self._solver = METHOD_CLASSES[method](self._fun, t0, y0, t_bound, rtol=tol,
+                                                  atol=tol * ATOL_PER_RTOL)
+        except RunStopped as exc:        # the right-hand side already fails at t0
+            self.status = "failed"
+            self.stopped = exc
 
     @property
     def nprojections(self) -> int:
@@ -89,22 +98,23 @@ class Stepper:
 
     @property
     def t(self) -> float:
-        return float(self._solver.t)
+        return float(self._solver.t) if self._solver else self._t_start
 
     @property
     def t_old(self) -> float:
-        return float(self._solver.t_old)
+        old = self._solver.t_old if self._solver else None
+        return self._t_start if old is None else float(old)
 
     @property
     def y(self) -> np.ndarray:
         """Committed state; a read-only view."""
-        y = self._solver.y.view()
+        y = (self._solver.y if self._solver else self._y_start).view()
         y.setflags(write=False)
         return y
 
     @property
     def step_size(self) -> float | None:
-        return self._solver.step_size
+        return self._solver.step_size if self._solver else None
 
     def _fun(self, t, y):
         self.nfev += 1
@@ -144,7 +154,7 @@ class Stepper:
         except RunStopped as exc:
             self.status = "failed"
             self.stopped = exc
-            self.valid_until = float(s.t_old) if s.t_old is not None else float(s.t)
+            self.valid_until = self.t_old
             return
         self.status = "finished" if s.status == "finished" else "running"
 
