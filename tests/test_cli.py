@@ -1,0 +1,62 @@
+"""The headless command: files, header, status line, summary, exit codes."""
+import subprocess
+import sys
+
+import pytest
+
+from sim.output import read_csv
+
+REQUIRED = "t,X,Y,Z,roll,pitch,yaw,w_mid,xi1,xi2,xi3,xi4,eta1,eta2,eta3,eta4,energy,residual".split(",")
+FORCES = [f"f{p}_{c}" for p in "ABC" for c in "xyz"]
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True,
+                          timeout=120, cwd=cwd)
+
+
+def test_headless_run_writes_csv_and_figure(tmp_path):
+    out = tmp_path / "run.csv"
+    r = cli("--headless", "--t-end", "2", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert f"wrote {out}" in r.stdout and f"wrote {out.with_suffix('.png')}" in r.stdout
+    assert "energy drift" in r.stdout and "largest residual" in r.stdout and "cpu" in r.stdout
+    lines = out.read_text().splitlines()
+    header = next(line for line in lines if not line.startswith("#"))
+    assert " " not in header
+    cols = header.split(",")
+    assert cols[:len(REQUIRED)] == REQUIRED and cols[-9:] == FORCES
+    assert lines[-1].startswith("# status: finished at t = 2 s")
+    traj = read_csv(out)
+    assert len(traj.t) == 21 and traj.header["scene"] == "paper"
+    assert "tricontact" in traj.header and "options" in traj.header
+    assert out.with_suffix(".png").stat().st_size > 10_000
+    r = cli("--headless", "--t-end", "1", "--dt-out", "0.5", "--modes", "9", "--out", str(out))
+    assert r.returncode == 0 and f"replaced {out}" in r.stdout
+    assert "warning" in r.stderr and "drops mode (1, 4)" in r.stderr
+    assert len(read_csv(out).t) == 3 and "eta9" in read_csv(out).names
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--set", "cart.mass=-1"], "cart.mass = -1"),
+    (["--set", "plate.poisson_ratio=0.7"], "plate.poisson_ratio = 0.7"),
+    (["--set", "initial.eta1=1e6"], "initial.eta1 = 1000000.0"),
+    (["--scene", "nowhere.toml"], "no such scene file"),
+    (["--set", "nonsense"], "KEY=VALUE"),
+    (["--tol", "0"], "solver.tol = 0.0"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
+    r = cli("--headless", "--t-end", "1", "--out", str(tmp_path / "x.csv"), *args)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+
+
+def test_stopped_run_keeps_its_samples_and_exits_1(tmp_path):
+    out = tmp_path / "stop.csv"
+    r = cli("--headless", "--t-end", "20", "--set", "initial.cart_speed=1.0", "--out", str(out))
+    assert r.returncode == 1
+    assert "left the plate" in r.stderr
+    traj = read_csv(out)
+    assert not traj.finished and traj.status.startswith("stopped at t = 11.0")
+    assert 10.9 <= traj.t[-1] <= 11.1
