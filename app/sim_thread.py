@@ -1,0 +1,484 @@
+"""The simulation thread: the one owner of the simulation state.
+
+Threads and who writes what (DESIGN.md, "The app"):
+
+* GUI callbacks (viser's pool threads) only *post intents* -- restart with a new
+  :class:`~app.run_spec.RunSpec`, play/pause, time scale, single step -- into one
+  lock-guarded slot and wake the thread.  A newer restart replaces an older one
+  that has not been applied yet, so rapid slider moves coalesce to the newest value.
+* This thread takes the intents at the top of each iteration, between integrator
+  steps (a step boundary), builds a fresh model and assembly for a restart, and
+  advances the run by the simulated time it owes: wall clock x time scale since
+  the last anchor.  It never integrates for more than :data:`STEP_BUDGET_FRACTION`
+  of a frame before publishing, so the UI never stalls; when it falls behind by
+  more than :data:`MAX_LAG` it drops the debt and the snapshot says it cannot
+  keep up.
+* After each iteration it publishes an immutable :class:`Snapshot` (read-only
+  arrays) that the render loop reads; the rolling chart history is read through
+  :meth:`SimThread.history`.
+* Any exception is caught and shown in the snapshot; the thread keeps running
+  and a restart (reset) recovers.
+
+States are read from the stepper's dense output (one interpolant per accepted
+step, cached), following the stepper contract of :mod:`sim.stepper`.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+import traceback
+import warnings
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from sim import InputError, Model, Simulation, build_model
+from sim.kinematics import cart_points_exact, cart_rotation
+from sim.output import channel_names, channels
+from sim.rotations import euler123_angles
+
+from .run_spec import RunSpec
+
+#: Snapshots published per second of wall clock, Hz (the render loop runs at the same rate).
+FRAME_RATE = 30.0
+#: Fraction of a frame period the thread may spend integrating before it publishes.
+STEP_BUDGET_FRACTION = 0.7
+#: Wall-clock seconds the simulation may fall behind its pacing target before the
+#: debt is dropped (re-anchored) and the readout says it cannot keep up.
+MAX_LAG = 0.25
+#: Seconds the "cannot keep up" flag stays up after the debt was last dropped.
+LAG_HOLD = 1.0
+#: Achieved / requested real-time factor below which the readout says it cannot keep up.
+LAG_RATIO = 0.85
+#: Wall-clock window over which the achieved real-time factor is measured, s.
+RTF_WINDOW = 1.0
+#: Full readouts (contact forces, energy, residual: one saddle-point solve each) per second of wall clock, Hz.
+READOUT_RATE = 5.0
+#: Simulated time between two chart samples, s (the paper's Fig. 4 sample interval).
+HISTORY_DT = 0.1
+#: Simulated time the rolling chart window holds, s (the paper's Fig. 4 spans 100 s).
+HISTORY_WINDOW = 100.0
+#: Wall-clock limit of one single-step request, s (at many modes a step is slow).
+SINGLE_STEP_BUDGET = 2.0
+#: Seconds :meth:`SimThread.stop` waits for the thread to finish.
+JOIN_TIMEOUT = 1.0
+#: Default time scale: simulated seconds per wall-clock second.
+DEFAULT_TIME_SCALE = 5.0
+#: Time-scale limits the thread accepts.
+TIME_SCALE_RANGE = (0.1, 100.0)
+
+#: Chart channels kept in the history, in order (angles in rad).
+HISTORY_CHANNELS = ("t", "X", "roll", "pitch", "w_mid")
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """What the render loop may show: one immutable picture of the simulation.
+
+    seq : int -- increases with every publish.
+    run_id : int -- increases with every run started (0: none yet).
+    spec, model : the running run's definition and model (None before the first run).
+    t : float -- simulated time of the state shown, s.
+    q : (6 + NM,) generalised coordinates (hinge y in m, theta in rad, eta in sqrt(kg) m).
+    points : (4, 3) A2, B2, C2 and the cart mass centre in the plate frame b1, m (exact kinematics).
+    rotation : (3, 3) rotation of the cart frame b2 in b1.
+    readout : dict channel name -> value (:func:`sim.output.channels`), refreshed at
+        :data:`READOUT_RATE`; ``readout["t"]`` says when; empty before the first.
+    energy0 : float -- energy of the assembled initial state, J.
+    reference : dict or None -- the stabilised reference run's ``t``, ``drift`` and ``residual``.
+    playing, time_scale : the pacing the user asked for.
+    rtf : float or None -- achieved real-time factor (simulated s per wall s) over :data:`RTF_WINDOW`.
+    lagging : bool -- the simulation cannot keep up with the requested time scale.
+    stopped : str or None -- why the run stopped (e.g. a contact point left the plate).
+    error : str or None -- the last change that could not be applied, or an exception.
+    notice : str -- warnings from building the model (e.g. a split equal-frequency pair).
+    restart_requested_at : float or None -- ``time.perf_counter()`` when the GUI
+        message that started this run arrived.
+    published_at : float -- ``time.perf_counter()`` of this publish.
+    """
+
+    seq: int = 0
+    run_id: int = 0
+    spec: RunSpec | None = None
+    model: Model | None = None
+    t: float = 0.0
+    q: np.ndarray | None = None
+    points: np.ndarray | None = None
+    rotation: np.ndarray | None = None
+    readout: dict[str, float] = field(default_factory=dict)
+    energy0: float = math.nan
+    reference: dict[str, float] | None = None
+    playing: bool = True
+    time_scale: float = DEFAULT_TIME_SCALE
+    rtf: float | None = None
+    lagging: bool = False
+    stopped: str | None = None
+    error: str | None = None
+    notice: str = ""
+    restart_requested_at: float | None = None
+    published_at: float = 0.0
+
+
+@dataclass
+class _Intents:
+    """The lock-guarded slot GUI callbacks write into (see :class:`SimThread`)."""
+
+    restart: RunSpec | None = None
+    restart_at: float | None = None
+    playing: bool = True
+    time_scale: float = DEFAULT_TIME_SCALE
+    steps: int = 0
+
+
+class _Cursor:
+    """Reads states of one :class:`~sim.Simulation` at increasing times.
+
+    Steps the simulation's stepper as far as needed and interpolates inside the
+    last accepted step with its dense output, built once per step.
+    """
+
+    def __init__(self, simulation: Simulation):
+        self.simulation = simulation
+        self.stepper = simulation.stepper
+        self._dense = None
+        self._dense_key = math.nan
+
+    @property
+    def failed(self) -> bool:
+        return self.stepper.status == "failed"
+
+    def reach(self, t_target: float, deadline: float,
+              on_step: Callable[["_Cursor", float], None] | None = None) -> float:
+        """Step until the last step ends at or after ``t_target``, the run fails or
+        ``time.perf_counter()`` passes ``deadline`` (at least one step is taken when
+        one is needed).  ``on_step(cursor, t_upto)`` runs before each step and at the
+        end, while the interval up to ``t_upto`` can still be read (chart samples).
+        Returns the latest time a state can be read at, s."""
+        st = self.stepper
+        while st.t < t_target and st.status == "running":
+            if on_step is not None:
+                on_step(self, st.t)
+            st.step()
+            if time.perf_counter() > deadline:
+                break
+        t_reached = min(float(t_target), self.valid_time())
+        if on_step is not None:
+            on_step(self, t_reached)
+        return t_reached
+
+    def valid_time(self) -> float:
+        """Latest time a state can be read at: the last step's end, or after a
+        failure the time up to which the failed step is still good, s."""
+        st = self.stepper
+        if st.status != "failed":
+            return st.t
+        valid = getattr(st, "valid_until", None)
+        try:
+            t_old = st.t_old
+        except TypeError:          # failed before any step was taken
+            t_old = st.t
+        return float(valid) if valid is not None and valid >= t_old else float(t_old)
+
+    def state_at(self, t: float) -> np.ndarray:
+        """Flat state at ``t`` within the last accepted step (or its end), a fresh array."""
+        st = self.stepper
+        if t == st.t and not self.failed:
+            return np.array(st.y)
+        if self._dense_key != st.t or self._dense is None:
+            self._dense = st.dense_output()
+            self._dense_key = st.t
+        return np.asarray(self._dense(t), dtype=float)
+
+
+@dataclass
+class _Run:
+    """A run in progress; owned by the simulation thread."""
+
+    run_id: int
+    spec: RunSpec
+    model: Model
+    cursor: _Cursor
+    reference: _Cursor | None
+    energy0: float
+    notice: str
+    restart_requested_at: float | None
+    t: float = 0.0
+    state: np.ndarray | None = None
+    stopped: str | None = None
+    halted: bool = False
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+class SimThread:
+    """Background thread running the simulation of a :class:`RunSpec`, paced to the wall clock.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The first run (started as soon as the thread starts).
+    time_scale : float
+        Simulated seconds per wall-clock second.
+    playing : bool
+        Start running (True) or paused at t = 0.
+    frame_rate : float
+        Snapshots published per second, Hz.
+    simulation_factory : callable, optional
+        ``factory(model, projection) -> Simulation``; tests substitute it.
+    """
+
+    def __init__(self, spec: RunSpec, time_scale: float = DEFAULT_TIME_SCALE, playing: bool = True,
+                 frame_rate: float = FRAME_RATE,
+                 simulation_factory: Callable[[Model, bool], Simulation] | None = None):
+        self._lock = threading.Lock()
+        self._intents = _Intents(restart=spec, playing=playing, time_scale=_clamp_scale(time_scale))
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._period = 1.0 / frame_rate
+        self._factory = simulation_factory or (lambda model, projection: Simulation(model, projection=projection))
+        self._latest = Snapshot(playing=playing, time_scale=self._intents.time_scale)
+        self._history: deque[tuple[float, ...]] = deque(maxlen=int(round(HISTORY_WINDOW / HISTORY_DT)) + 1)
+        self._history_lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        # Owned by the thread from here on.
+        self._run: _Run | None = None
+        self._run_count = 0
+        self._seq = 0
+        self._playing = playing
+        self._scale = self._intents.time_scale
+        self._anchor = (0.0, time.perf_counter())   # (simulated t, wall clock) of the pacing anchor
+        self._lag_until = 0.0
+        self._rtf_samples: deque[tuple[float, float]] = deque()
+        self._readout: dict[str, float] = {}
+        self._next_readout = 0.0
+        self._next_history_t = 0.0
+        self._reference: dict[str, float] | None = None
+        self._error: str | None = None
+
+    # ---- lifecycle -------------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the thread (once)."""
+        if self._thread is not None:
+            raise RuntimeError("SimThread already started")
+        self._thread = threading.Thread(target=self._main, name="tricontact-sim", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = JOIN_TIMEOUT) -> bool:
+        """Ask the thread to finish and wait up to ``timeout`` s; True once it has ended."""
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            return not self._thread.is_alive()
+        return True
+
+    @property
+    def alive(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    # ---- intents (any thread) --------------------------------------------------------------------------
+    def post_restart(self, spec: RunSpec, received_at: float | None = None) -> None:
+        """Restart from a fresh assembly of ``spec`` at the next step boundary (newest wins)."""
+        with self._lock:
+            self._intents.restart = spec
+            self._intents.restart_at = time.perf_counter() if received_at is None else received_at
+        self._wake.set()
+
+    def post_playing(self, playing: bool) -> None:
+        with self._lock:
+            self._intents.playing = bool(playing)
+        self._wake.set()
+
+    def post_time_scale(self, time_scale: float) -> None:
+        with self._lock:
+            self._intents.time_scale = _clamp_scale(time_scale)
+        self._wake.set()
+
+    def post_step(self) -> None:
+        """Advance by one output interval of the scene (``output.dt_out``), paused or not."""
+        with self._lock:
+            self._intents.steps += 1
+        self._wake.set()
+
+    # ---- reading (any thread) --------------------------------------------------------------------------
+    def latest(self) -> Snapshot:
+        """The newest published snapshot (immutable)."""
+        return self._latest
+
+    def history(self) -> dict[str, np.ndarray]:
+        """Rolling chart history of the current run: :data:`HISTORY_CHANNELS` -> (K,) arrays."""
+        with self._history_lock:
+            rows = np.array(self._history, dtype=float).reshape(-1, len(HISTORY_CHANNELS))
+        return {name: rows[:, k] for k, name in enumerate(HISTORY_CHANNELS)}
+
+    # ---- the thread ------------------------------------------------------------------------------------
+    def _main(self) -> None:
+        next_tick = time.perf_counter()
+        while not self._stop.is_set():
+            self._wake.clear()
+            try:
+                self._iterate()
+            except Exception as exc:  # shown in the UI; the thread and the server keep running
+                self._error = f"{type(exc).__name__}: {exc}"
+                traceback.print_exc(file=sys.stderr)
+                if self._run is not None:
+                    self._run.halted = True
+            try:
+                self._publish()
+            except Exception as exc:
+                self._error = f"{type(exc).__name__} while publishing: {exc}"
+                traceback.print_exc(file=sys.stderr)
+            next_tick += self._period
+            now = time.perf_counter()
+            if next_tick < now:          # no catching up on missed frames
+                next_tick = now
+            self._wake.wait(next_tick - now)
+
+    def _take_intents(self) -> tuple[RunSpec | None, float | None, bool, float, int]:
+        with self._lock:
+            it = self._intents
+            out = (it.restart, it.restart_at, it.playing, it.time_scale, it.steps)
+            it.restart, it.restart_at, it.steps = None, None, 0
+        return out
+
+    def _iterate(self) -> None:
+        restart, restart_at, playing, scale, steps = self._take_intents()
+        now = time.perf_counter()
+        if restart is not None:
+            self._start_run(restart, restart_at)
+        if playing != self._playing or scale != self._scale:
+            self._playing, self._scale = playing, scale
+            self._reanchor(now)
+        run = self._run
+        if run is None or run.halted or run.stopped is not None:
+            return
+        if steps:
+            target = run.t + steps * run.model.scene.output.dt_out
+            self._advance(run, target, now + SINGLE_STEP_BUDGET)
+            self._reanchor(time.perf_counter())
+        elif self._playing:
+            sim0, wall0 = self._anchor
+            target = sim0 + (now - wall0) * self._scale
+            self._advance(run, target, now + STEP_BUDGET_FRACTION * self._period)
+            after = time.perf_counter()
+            if (sim0 + (after - wall0) * self._scale) - run.t > MAX_LAG * self._scale:
+                self._reanchor(after)
+                self._lag_until = after + LAG_HOLD
+
+    def _reanchor(self, now: float) -> None:
+        self._anchor = (self._run.t if self._run is not None else 0.0, now)
+        self._rtf_samples.clear()
+
+    def _start_run(self, spec: RunSpec, requested_at: float | None) -> None:
+        """Build and assemble ``spec``; on bad input keep the current run and show the message."""
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                scene = spec.scene()
+                model = build_model(scene)
+                simulation = self._factory(model, spec.projection)
+                reference = self._factory(model, True) if spec.reference else None
+        except InputError as exc:
+            self._error = f"not applied: {exc}"
+            return
+        self._run_count += 1
+        cursor = _Cursor(simulation)
+        state = cursor.state_at(cursor.stepper.t)
+        energy0 = float(channels(model, 0.0, state)[channel_names(model).index("energy")])
+        self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference) if reference else None,
+                         energy0, "; ".join(str(w.message) for w in caught), requested_at,
+                         t=cursor.stepper.t, state=state)
+        self._error = None
+        self._readout, self._reference = {}, None
+        self._next_readout = 0.0
+        with self._history_lock:
+            self._history.clear()
+        self._next_history_t = run_t = self._run.t
+        self._record_history(self._run, run_t, state)
+        self._next_history_t = run_t + HISTORY_DT
+        self._reanchor(time.perf_counter())
+
+    def _advance(self, run: _Run, target: float, deadline: float) -> None:
+        """Advance ``run`` toward ``target`` (s) within ``deadline``; record chart samples on the way."""
+        cur = run.cursor
+
+        def sample(c: _Cursor, t_valid: float) -> None:
+            while self._next_history_t <= t_valid:
+                ts = self._next_history_t
+                self._record_history(run, ts, c.state_at(ts))
+                self._next_history_t += HISTORY_DT
+
+        t_new = cur.reach(target, deadline, sample)
+        if t_new > run.t or cur.failed:
+            run.t = t_new
+            run.state = cur.state_at(t_new)
+        if cur.failed:
+            run.stopped = str(cur.stepper.stopped)
+        if run.reference is not None and not run.reference.failed:
+            t_ref = run.reference.reach(run.t, deadline + STEP_BUDGET_FRACTION * self._period)
+            ref_state = run.reference.state_at(t_ref)
+            row = dict(zip(channel_names(run.model), channels(run.model, t_ref, ref_state)))
+            self._reference = {"t": t_ref, "drift": _drift(row["energy"], run.energy0),
+                               "residual": row["residual"]}
+
+    def _record_history(self, run: _Run, t: float, state: np.ndarray) -> None:
+        q = state[run.model.layout.q]
+        cm = cart_points_exact(run.model, q)[3]
+        roll, pitch, _ = euler123_angles(cart_rotation(run.model, q))
+        with self._history_lock:
+            self._history.append((t, cm[0], roll, pitch, float(run.model.mid_row @ q[6:])))
+
+    def _publish(self) -> None:
+        now = time.perf_counter()
+        run = self._run
+        fields: dict[str, Any] = {}
+        if run is not None and run.state is not None:
+            q = run.state[run.model.layout.q]
+            if now >= self._next_readout or not self._readout:
+                self._readout = dict(zip(channel_names(run.model), map(float, channels(run.model, run.t, run.state))))
+                self._next_readout = now + 1.0 / READOUT_RATE
+            running = self._playing and not run.halted and run.stopped is None
+            if running:
+                self._rtf_samples.append((now, run.t))
+                while len(self._rtf_samples) > 2 and now - self._rtf_samples[0][0] > RTF_WINDOW:
+                    self._rtf_samples.popleft()
+            rtf = None
+            if len(self._rtf_samples) >= 2 and self._rtf_samples[-1][0] - self._rtf_samples[0][0] > 0.25 * RTF_WINDOW:
+                (w0, s0), (w1, s1) = self._rtf_samples[0], self._rtf_samples[-1]
+                rtf = (s1 - s0) / (w1 - w0)
+            full = len(self._rtf_samples) >= 2 and self._rtf_samples[-1][0] - self._rtf_samples[0][0] > 0.5 * RTF_WINDOW
+            lagging = running and (now < self._lag_until or (full and rtf is not None and rtf < LAG_RATIO * self._scale))
+            fields = dict(run_id=run.run_id, spec=run.spec, model=run.model, t=run.t, q=_readonly(q),
+                          points=_readonly(cart_points_exact(run.model, q)),
+                          rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
+                          energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
+                          rtf=rtf, lagging=lagging, stopped=run.stopped, notice=run.notice,
+                          restart_requested_at=run.restart_requested_at)
+        self._seq += 1
+        self._latest = Snapshot(seq=self._seq, playing=self._playing, time_scale=self._scale, error=self._error,
+                                published_at=now, **fields)
+
+
+def _drift(energy: float, energy0: float) -> float:
+    """Relative energy drift (E - E0) / |E0|, dimensionless."""
+    return (energy - energy0) / abs(energy0) if energy0 else math.nan
+
+
+def energy_drift(snapshot: Snapshot) -> float:
+    """Relative energy drift of a snapshot's latest readout, dimensionless (nan before the first)."""
+    if "energy" not in snapshot.readout:
+        return math.nan
+    return _drift(snapshot.readout["energy"], snapshot.energy0)
+
+
+def _clamp_scale(x: float) -> float:
+    lo, hi = TIME_SCALE_RANGE
+    return float(min(max(float(x), lo), hi))
