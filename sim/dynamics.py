@@ -20,6 +20,7 @@ from .contact import Surface, eliminate, gamma, jacobians, plate_surface, residu
 from .errors import SingularConstraints
 from .kinematics import CartKinematics, cart_kinematics, cart_points_exact
 from .model import Model
+from .rotations import cross
 
 #: Relative size of R's smallest diagonal entry (rows of J5 scaled to unit norm)
 #: below which the constraint Jacobian is declared singular.
@@ -61,7 +62,7 @@ def mass_and_forces(model: Model, kin: CartKinematics, eta: np.ndarray) -> tuple
         gyro = np.zeros(3)
     else:
         I_s = kin.R @ model.inertia @ kin.R.T
-        gyro = np.cross(kin.omega, I_s @ kin.omega)
+        gyro = cross(kin.omega, I_s @ kin.omega)
     M = m * (Jc.T @ Jc) + kin.Jw.T @ I_s @ kin.Jw
     idx = np.arange(6, model.n_coords)
     M[idx, idx] += 1.0

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import AssemblyError, SingularConstraints
+from .errors import AssemblyError, InputError, SingularConstraints
 from .model import Model
 from .rotations import euler123_angles, skew
 
@@ -355,6 +355,15 @@ def outputs_inertial(model: Model, y: np.ndarray) -> dict:
 
 
 # --------------------------------------------------------------------------- assembly / projection
+def check_supported(model: Model) -> None:
+    """Raise :class:`~sim.errors.InputError` for scene options this formulation does not model."""
+    if model.scene.plate.frozen:
+        raise InputError("plate.frozen", True, "the inertial formulation has no frozen-plate option")
+    if model.small_angle:
+        raise InputError("solver.small_angle", True, "the inertial formulation is exact only; "
+                         "the small-angle model is a hinge-chain approximation")
+
+
 def _scene_modal(model: Model):
     eta = np.zeros(model.n_modes)
     for k, val in model.scene.initial.eta.items():
@@ -383,6 +392,7 @@ def assemble_inertial(model: Model) -> np.ndarray:
     x, attitude and xi2..xi4.  Velocities: eta_dot from ``initial.eta_dot``, the nine
     velocity constraints plus ``xi1_dot = initial.cart_speed`` for v, omega, xi_dot.
     """
+    check_supported(model)
     sc = model.scene
     lay = layout_of(model)
     eta, eta_dot = _scene_modal(model)
@@ -464,12 +474,18 @@ def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     """
     from .kinematics import cart_points_exact, cart_rotation   # conversion only
 
+    check_supported(model)
     lay1 = model.layout
     q, v, xi = flat[lay1.q], flat[lay1.v], flat[lay1.xi]
     h = COMPLEX_STEP
     qc = q + 1j * h * v
-    pts = cart_points_exact(model, qc)
-    Rc = cart_rotation(model, qc)
+    try:
+        pts = cart_points_exact(model, qc)
+        Rc = cart_rotation(model, qc)
+    except TypeError:
+        raise InputError("hinge.p_frame", model.scene.hinge.p_frame,
+                         "from_hinge_state needs a p-frame map that accepts complex arguments "
+                         "(euler123); start from assemble_inertial instead") from None
     x, xdot = pts[3].real, pts[3].imag / h
     R, Rdot = Rc.real, Rc.imag / h
     W = R.T @ Rdot

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Model
-from .rotations import Euler123, skew
+from .rotations import Euler123, cross, skew
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ def _exact(model: Model, q, v) -> CartKinematics:
     w_rel = G @ thd
     omega = omega_p + w_rel
     alpha_p_bias = rot.Hdot(beta, beta_d)
-    alpha_bias = alpha_p_bias + np.cross(omega_p, w_rel) + Cp @ Euler123.Hdot(theta, thd)
+    alpha_bias = alpha_p_bias + cross(omega_p, w_rel) + Cp @ Euler123.Hdot(theta, thd)
     rho = Cp @ y                    # p -> q in b1
     rho_d_rel = Cp @ yd
     D = model.d_points @ R.T        # (4, 3): q -> point in b1
@@ -103,9 +103,9 @@ def _exact(model: Model, q, v) -> CartKinematics:
     J[:, :, 0:3] = Cp
     J[:, :, 3:6] = -_skew_stack(D) @ G
     J[:, :, 6:] = model.U_p - _skew_stack(rho + D) @ HbB
-    common = (np.cross(alpha_p_bias, rho) + np.cross(omega_p, np.cross(omega_p, rho))
-              + 2.0 * np.cross(omega_p, rho_d_rel))
-    bias = common + np.cross(alpha_bias, D) + np.cross(omega, np.cross(omega, D))
+    common = (cross(alpha_p_bias, rho) + cross(omega_p, cross(omega_p, rho))
+              + 2.0 * cross(omega_p, rho_d_rel))
+    bias = common + cross(alpha_bias, D) + cross(omega, cross(omega, D))
     return CartKinematics(points, J, bias, R, omega, Jw, alpha_bias)
 
 
@@ -118,7 +118,7 @@ def _small_angle(model: Model, q, v) -> CartKinematics:
     phi = beta + theta
     R = np.eye(3) + skew(phi)
     d = model.d_points
-    points = model.r_p + model.U_p @ eta + y + np.cross(beta, y) + d + np.cross(phi, d)
+    points = model.r_p + model.U_p @ eta + y + cross(beta, y) + d + cross(phi, d)
     Jw = np.zeros((3, n))
     Jw[:, 3:6] = np.eye(3)
     Jw[:, 6:] = model.B_p
@@ -126,7 +126,7 @@ def _small_angle(model: Model, q, v) -> CartKinematics:
     J[:, :, 0:3] = np.eye(3) + skew(beta)
     J[:, :, 3:6] = -_skew_stack(d)
     J[:, :, 6:] = model.U_p - (skew(y) + _skew_stack(d)) @ model.B_p
-    bias = np.broadcast_to(2.0 * np.cross(beta_d, yd), (4, 3)).copy()
+    bias = np.broadcast_to(2.0 * cross(beta_d, yd), (4, 3)).copy()
     return CartKinematics(points, J, bias, R, beta_d + thd, Jw, np.zeros(3))
 
 

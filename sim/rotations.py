@@ -26,6 +26,13 @@ import numpy as np
 EXP_SERIES_ANGLE = 1e-3
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` for (..., 3) arrays, without its axis handling (ten times cheaper on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrix: ``skew(v) @ x == np.cross(v, x)``. (3,) -> (3, 3)."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -131,8 +138,8 @@ class ExpMap:
     def Hdot(phi: np.ndarray, phi_dot: np.ndarray) -> np.ndarray:
         a, b, da, db = _exp_coefficients(float(phi @ phi))
         pd = float(phi @ phi_dot)  # t * t_dot
-        c = np.cross(phi, phi_dot)
-        return da * pd * c + db * pd * np.cross(phi, c) + b * np.cross(phi_dot, c)
+        c = cross(phi, phi_dot)
+        return da * pd * c + db * pd * cross(phi, c) + b * cross(phi_dot, c)
 
 
 ROTATION_MAPS = {m.name: m for m in (Euler123, ExpMap)}

@@ -180,3 +180,32 @@ def test_small_angle_against_exact(paper_scene, paper_run):
     # Its own energy is conserved; the exact constraints it violates at second order.
     assert np.ptp(sa["energy"]) / sa["energy"][0] < ENERGY_REL_BOUND
     assert 1e-4 < np.max(sa["residual"]) < SMALL_ANGLE_RESIDUAL_BOUND
+
+
+#: Central differences of the dense output with h = 1e-3 s: truncation h^2/6 x (third
+#: derivative ~1e-3) ~ 2e-10, interpolation error ~1e-13 / h ~ 1e-10.
+TRAJECTORY_FD_TOL = 1e-8
+
+
+def test_kinematics_consistent_along_a_trajectory(paper_model):
+    """omega = vee(R_dot R^T) and v_cm = dX/dt by differences of the integrated motion."""
+    from sim.kinematics import cart_points_exact, cart_rotation
+    from sim.runner import Simulation
+
+    lay = paper_model.layout
+    sim = Simulation(paper_model, t_end=12.0, tol=1e-12)
+    h = 1e-3
+    for t0 in (1.0, 4.3, 9.7):
+        times = np.array([t0 - h, t0, t0 + h])
+        states = dict(sim.states_at(times))
+        ym, y0, yp = (states[float(t)] for t in times)
+        q0, v0 = y0[lay.q], y0[lay.v]
+        kin = cart_kinematics(paper_model, q0, v0)
+        R = cart_rotation(paper_model, q0)
+        W = (cart_rotation(paper_model, yp[lay.q]) - cart_rotation(paper_model, ym[lay.q])) / (2 * h) @ R.T
+        np.testing.assert_allclose(kin.omega, [W[2, 1], W[0, 2], W[1, 0]], atol=TRAJECTORY_FD_TOL)
+        dX = (cart_points_exact(paper_model, yp[lay.q])[3] - cart_points_exact(paper_model, ym[lay.q])[3]) / (2 * h)
+        np.testing.assert_allclose(kin.J[3] @ v0, dX, atol=TRAJECTORY_FD_TOL)
+        # The integrated xi follow the contact points: xi_dot from the elimination = d xi / dt.
+        dxi = (ym[lay.xi] - yp[lay.xi]) / (-2 * h)
+        np.testing.assert_allclose(evaluate(paper_model, y0).xi_dot, dxi, atol=TRAJECTORY_FD_TOL)
