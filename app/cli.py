@@ -31,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--small-angle", action="store_true", help="the paper's small-angle kinematics instead of exact")
     p.add_argument("--tol", type=float, help="local relative error tolerance of the integrator (default: the scene's, 1e-9)")
     p.add_argument("--method", choices=("dop853", "rk45"), help="integrator (default: the scene's, dop853)")
+    p.add_argument("--stabilization", choices=("projection", "none"),
+                   help="constraint stabilisation (default: the scene's, projection)")
     g = p.add_argument_group("headless run")
     g.add_argument("--headless", action="store_true", help="run without a server and write the trajectory files")
     g.add_argument("--t-end", type=float, help="simulated time to run, s (default: the scene's, 100)")
@@ -41,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = p.add_argument_group("web UI")
     s.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1, this machine only)")
     s.add_argument("--port", type=int, default=8080, help="port to serve on (default: 8080)")
+    s.add_argument("--grid", type=int, default=61, help="plate grid vertices per side (default: 61)")
+    s.add_argument("--time-scale", type=float, default=5.0,
+                   help="simulated seconds per wall-clock second, 0.1 to 100 (default: 5)")
     return p
 
 
@@ -48,6 +53,7 @@ def scene_from_args(args: argparse.Namespace):
     """The scene the options describe (scene file, then --set, then the shorthand options)."""
     overrides = dict(parse_override(item) for item in args.overrides)
     shorthands = {"plate.modes": args.modes, "solver.tol": args.tol, "solver.method": args.method,
+                  "solver.stabilization": args.stabilization,
                   "output.t_end": args.t_end, "output.dt_out": args.dt_out}
     overrides.update({k: v for k, v in shorthands.items() if v is not None})
     if args.small_angle:
@@ -65,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             return run_headless(scene, args)
         from app.server import serve
 
-        return serve(scene, host=args.host, port=args.port)
+        return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale)
     except InputError as exc:
         print(f"tricontact: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

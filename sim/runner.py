@@ -35,18 +35,22 @@ class Simulation:
     t_end : float
         Simulated time at which the run ends, s (``inf`` for an open-ended run).
     method, tol : optional overrides of the scene's ``solver`` settings.
-    projection : bool
-        Geometric constraint control after every step (default on).
+    projection : bool, optional
+        Geometric constraint control after every step (default: the scene's
+        ``solver.stabilization``, "projection").
     """
 
     def __init__(self, model: Model, t_end: float = math.inf, method: str | None = None,
-                 tol: float | None = None, projection: bool = True):
+                 tol: float | None = None, projection: bool | None = None):
         sv = model.scene.solver
         self.model = model
         self.y0, self.assembly_iterations = assemble(model)
         self.method = method or sv.method
         self.tol = tol if tol is not None else sv.tol
         bound = t_end if math.isfinite(t_end) else 1e300
+        if projection is None:
+            projection = sv.stabilization == "projection"
+        self.projection = projection
         self.stepper = Stepper(model, self.y0, 0.0, bound, method=self.method, tol=self.tol,
                                projection=projection, max_steps=sv.max_steps, max_wall_time=sv.max_wall_time)
 
@@ -150,7 +154,8 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     header = {
         "tricontact": __version__,
         "scene": model.scene.name,
-        "options": f"method={sim.method} tol={sim.tol:g} small_angle={model.small_angle} "
+        "options": f"method={sim.method} tol={sim.tol:g} stabilization={model.scene.solver.stabilization} "
+                   f"small_angle={model.small_angle} "
                    f"t_end={t_end:g} dt_out={dt_out:g} modes={model.n_modes}",
         "mode order": " ".join(f"eta{k + 1}=({lab[0]},{lab[1:]})" for k, lab in enumerate(model.basis.labels)),
         "scene toml": model.scene.to_toml().strip(),

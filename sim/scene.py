@@ -23,6 +23,8 @@ from .rotations import ROTATION_MAPS
 
 #: Method names the scene may ask for (the stepper module holds their meaning).
 METHODS = ("dop853", "rk45")
+#: Constraint stabilisation schemes: geometric constraint control after every step, or none.
+STABILIZATIONS = ("projection", "none")
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,7 @@ class InitialParams:
 class SolverParams:
     method: str = "dop853"
     tol: float = 1e-9
+    stabilization: str = "projection"
     small_angle: bool = False
     max_steps: int = 2_000_000
     max_wall_time: float = 3600.0
@@ -338,6 +341,8 @@ def validate(scene: Scene) -> None:
     _check(0.0 < xc < p.length_x and 0.0 < yc < p.length_y, "cart.leg_c", list(c.leg_c),
            f"puts C1 at ({xc:g}, {yc:g}), outside the plate")
     _check(s.method in METHODS, "solver.method", s.method, f"must be one of {', '.join(METHODS)}")
+    _check(s.stabilization in STABILIZATIONS, "solver.stabilization", s.stabilization,
+           f"must be one of {', '.join(STABILIZATIONS)}")
     _check(math.isfinite(s.tol) and 1e-14 <= s.tol <= 1e-2, "solver.tol", s.tol, "must lie in [1e-14, 1e-2]")
     _check(s.max_steps >= 1, "solver.max_steps", s.max_steps, "must be >= 1")
     _finite_positive("solver.max_wall_time", s.max_wall_time)
