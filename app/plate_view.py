@@ -71,6 +71,16 @@ class PlateGrid:
             segs.append(np.stack([pts[:-1], pts[1:]], axis=1))
         return np.concatenate(segs)
 
+    def grid_lines(self, eta: np.ndarray, exaggeration: float = 1.0, every: int = 5) -> np.ndarray:
+        """Every ``every``-th grid line in x and y on the drawn surface, (L, 2, 3) m (shows the deflection)."""
+        nx, ny = len(self.xs), len(self.ys)
+        V = self.vertices(eta, exaggeration).reshape(nx, ny, 3)
+        V[:, :, 2] += RAIL_LIFT / 2
+        along_y = V[::every]                 # lines x = const, (Lx, ny, 3)
+        along_x = V[:, ::every].transpose(1, 0, 2)
+        segs = [np.stack([L[:, :-1], L[:, 1:]], axis=2).reshape(-1, 2, 3) for L in (along_y, along_x)]
+        return np.concatenate(segs)
+
     def outline(self) -> np.ndarray:
         """The undeformed plate edge (simply supported, w = 0), (4, 2, 3) m."""
         a, b = self.xs[-1], self.ys[-1]

@@ -9,10 +9,11 @@ builds specs.  Building the scene validates it and raises
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-from sim import Scene, load_scene
+from sim import InputError, Scene, load_scene
 from sim.scene import available_scenes
 
 #: Overrides every app run gets: an interactive run is open-ended, so the scene's
@@ -72,20 +73,35 @@ class Preset:
         return RunSpec(self.base, tuple(merged.items()), self.projection, self.reference, self.label)
 
 
+def stabilised(scene: Scene) -> bool:
+    """Whether a scene asks for constraint stabilisation (``solver.stabilization``, when the scene has it)."""
+    return getattr(scene.solver, "stabilization", "projection") != "none"
+
+
 def presets(start: Scene, start_label: str = "") -> dict[str, Preset]:
-    """Presets by label: the start scene, every shipped scene, and the unstabilised run.
+    """Presets by label: the start scene, every shipped scene, and a method failing.
 
     ``start`` is the scene the command line built (it may carry ``--set`` changes);
-    it is listed first under ``start_label`` (default: its name).  The unstabilised
-    preset runs the paper scene with rk45 at tol 1e-2 and no projection, beside a
-    stabilised reference run of the same scene, so the constraint residual can be
-    seen drifting away from the stabilised run's.
+    it is listed first under ``start_label`` (default: its name).  A scene without
+    stabilisation (``solver.stabilization = "none"``) runs beside a stabilised
+    reference run of the same scene, so its constraint residual and energy can be
+    seen drifting away from the stabilised run's.  When no shipped scene is
+    unstabilised, the app adds its own: the paper scene by rk45 at tol 1e-2 without
+    projection.  A shipped scene that does not load is left out (with a message
+    on stderr).
     """
     label = start_label or start.name
-    out = {label: Preset(label, start)}
+    out = {label: Preset(label, start, projection=stabilised(start), reference=not stabilised(start))}
     for name in available_scenes():
-        if name not in out:
-            out[name] = Preset(name, load_scene(name))
-    out[UNSTABILISED_PRESET] = Preset(UNSTABILISED_PRESET, load_scene("paper"), dict(UNSTABILISED_OVERRIDES),
-                                      projection=False, reference=True)
+        if name in out:
+            continue
+        try:
+            scene = load_scene(name)
+        except InputError as exc:
+            print(f"tricontact: warning: scene {name!r} left out of the presets: {exc}", file=sys.stderr)
+            continue
+        out[name] = Preset(name, scene, projection=stabilised(scene), reference=not stabilised(scene))
+    if all(p.projection for p in out.values()):
+        out[UNSTABILISED_PRESET] = Preset(UNSTABILISED_PRESET, load_scene("paper"), dict(UNSTABILISED_OVERRIDES),
+                                          projection=False, reference=True)
     return out

@@ -1,0 +1,314 @@
+"""The control panel: handles gathered in one dataclass, and the callbacks that post intents.
+
+:func:`build_gui` makes every element once (server-wide, so all browsers share
+them); :class:`Controls` attaches the callbacks.  A callback never touches the
+simulation: it reads the handle values, builds a :class:`~app.run_spec.RunSpec`
+and posts it to the :class:`~app.sim_thread.SimThread` (which coalesces rapid
+changes).  Readouts (status, charts, the eta1 equivalent) are written by the
+render loop alone.
+
+Slider units: eta in sqrt(kg) m, mass kg, stiffness as log10 of the factor on the
+preset's Young's modulus, time scale as log10 of simulated s per wall s.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import viser
+
+from sim import Scene
+from sim.basis import SimplySupportedPlate, select_plate_modes
+
+from .readouts import CHARTS
+from .run_spec import Preset, RunSpec
+from .sim_thread import DEFAULT_TIME_SCALE, TIME_SCALE_RANGE, SimThread
+from .teaching import TEACHING_MARKDOWN
+
+#: Modal amplitude slider range, sqrt(kg) m (eta1 = -20 in the paper deflects the midpoint by 0.30 m).
+ETA_RANGE = (-60.0, 60.0)
+#: Modal amplitude slider step, sqrt(kg) m.
+ETA_STEP = 0.5
+#: Cart mass slider range and step, kg.
+MASS_RANGE = (10.0, 1000.0)
+MASS_STEP = 1.0
+#: Stiffness slider: log10 of the factor on Young's modulus, range and step.
+STIFFNESS_LOG_RANGE = (-2.0, 2.0)
+STIFFNESS_LOG_STEP = 0.05
+#: Time-scale slider step, in log10 units.
+TIME_SCALE_LOG_STEP = 0.05
+#: Largest mode count the slider offers (the command line may ask for more).
+MAX_MODES_SLIDER = 64
+#: Deflection exaggeration slider range and step (view only), and its default.
+EXAGGERATION_RANGE = (1.0, 50.0)
+EXAGGERATION_STEP = 1.0
+DEFAULT_EXAGGERATION = 10.0
+#: Dropdown entry when there is no other mode to set.
+NO_OTHER_MODE = "(only one mode)"
+
+#: Labels the tests use.
+MASS_LABEL = "Cart mass (kg)"
+ETA1_LABEL = "eta1 (sqrt(kg) m)"
+STIFFNESS_LABEL = "Stiffness log10(E/E0)"
+TIME_SCALE_LABEL = "Time scale log10"
+MODES_LABEL = "Plate modes"
+EXAGGERATION_LABEL = "Exaggeration (view)"
+OTHER_MODE_LABEL = "Other mode"
+OTHER_AMPLITUDE_LABEL = "Its amplitude (sqrt(kg) m)"
+
+
+@dataclass
+class GuiHandles:
+    """Every GUI element of the app (server-wide)."""
+
+    play: viser.GuiButtonHandle
+    step: viser.GuiButtonHandle
+    reset: viser.GuiButtonHandle
+    preset: viser.GuiDropdownHandle
+    time_scale: viser.GuiSliderHandle
+    eta1: viser.GuiSliderHandle
+    eta1_equivalent: viser.GuiMarkdownHandle
+    other_mode: viser.GuiDropdownHandle
+    other_amplitude: viser.GuiSliderHandle
+    mass: viser.GuiSliderHandle
+    stiffness: viser.GuiSliderHandle
+    modes: viser.GuiSliderHandle
+    exaggeration: viser.GuiSliderHandle
+    show_forces: viser.GuiCheckboxHandle
+    show_trace: viser.GuiCheckboxHandle
+    status: viser.GuiMarkdownHandle
+    charts: dict[str, viser.GuiUplotHandle]
+    teaching: viser.GuiMarkdownHandle
+
+
+def _log_marks(lo: float, hi: float, fmt) -> tuple[tuple[float, str], ...]:
+    return tuple((float(e), fmt(10.0**e)) for e in range(int(math.ceil(lo)), int(math.floor(hi)) + 1))
+
+
+def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str, time_scale: float,
+              exaggeration: float = DEFAULT_EXAGGERATION) -> GuiHandles:
+    """Create the control panel for the preset ``start``; returns its handles."""
+    scene = presets[start].base
+    gui = server.gui
+    with gui.add_folder("Simulation"):
+        play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
+        step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT,
+                              hint="pause and advance by one output interval (output.dt_out)")
+        reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="restart from t = 0 with the values below")
+        preset = gui.add_dropdown("Preset", tuple(presets), initial_value=start)
+        lo, hi = (math.log10(x) for x in TIME_SCALE_RANGE)
+        ts = gui.add_slider(TIME_SCALE_LABEL, lo, hi, TIME_SCALE_LOG_STEP, round(math.log10(time_scale), 2),
+                            marks=_log_marks(lo, hi, lambda x: f"{x:g}x"),
+                            hint="simulated seconds per wall-clock second, log10")
+    with gui.add_folder("Model (changes restart the run)"):
+        eta0 = scene.initial.eta.get(1, 0.0)
+        eta1 = gui.add_slider(ETA1_LABEL, *ETA_RANGE, ETA_STEP, _clip(eta0, ETA_RANGE),
+                              hint="initial amplitude of mode 1, the (1,1) mode")
+        eta1_eq = gui.add_markdown("")
+        modes_now = scene.plate.modes
+        other = gui.add_dropdown(OTHER_MODE_LABEL, _other_mode_options(scene, modes_now))
+        other_amp = gui.add_slider(OTHER_AMPLITUDE_LABEL, *ETA_RANGE, ETA_STEP, 0.0,
+                                   hint="initial amplitude of the mode chosen above")
+        mass = gui.add_slider(MASS_LABEL, *MASS_RANGE, MASS_STEP, _clip(scene.cart.mass, MASS_RANGE))
+        lo, hi = STIFFNESS_LOG_RANGE
+        stiff = gui.add_slider(STIFFNESS_LABEL, lo, hi, STIFFNESS_LOG_STEP, 0.0,
+                               marks=_log_marks(lo, hi, lambda x: f"x{x:g}"),
+                               hint="log10 of the factor on the preset's Young's modulus E0")
+        modes = gui.add_slider(MODES_LABEL, 1, max(MAX_MODES_SLIDER, modes_now), 1, modes_now)
+    with gui.add_folder("View"):
+        exag = gui.add_slider(EXAGGERATION_LABEL, *EXAGGERATION_RANGE, EXAGGERATION_STEP,
+                              _clip(exaggeration, EXAGGERATION_RANGE),
+                              hint="drawn deflection = factor x simulated deflection; the cart follows")
+        forces = gui.add_checkbox("Contact-force arrows", True)
+        trace = gui.add_checkbox("Trace of the cart", True)
+    with gui.add_folder("Readouts"):
+        status = gui.add_markdown("**t = 0 s** · starting")
+        charts = {}
+        for key, (_, title, unit, _) in CHARTS.items():
+            charts[key] = gui.add_uplot(
+                data=(np.zeros(1), np.zeros(1)),
+                series=({"label": "t (s)"}, {"label": f"{key} ({unit})", "stroke": "#1f77b4", "width": 1.5}),
+                scales={"x": {"time": False}}, title=f"{title} ({unit})", aspect=2.5)
+    with gui.add_folder("About this model", expand_by_default=False):
+        teaching = gui.add_markdown(TEACHING_MARKDOWN)
+    return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, modes, exag,
+                      forces, trace, status, charts, teaching)
+
+
+def _clip(x: float, lohi: tuple[float, float]) -> float:
+    return float(min(max(x, lohi[0]), lohi[1]))
+
+
+def _other_mode_options(scene: Scene, n_modes: int) -> tuple[str, ...]:
+    """Dropdown entries ``eta<k> (i,k)`` for modes 2..n of the scene's plate."""
+    p = scene.plate
+    modes = select_plate_modes(n_modes, p.length_x, p.length_y)
+    opts = tuple(f"eta{k + 1} ({i},{j})" for k, (i, j) in enumerate(modes) if k >= 1)
+    return opts or (NO_OTHER_MODE,)
+
+
+def midpoint_per_eta1(scene: Scene) -> float:
+    """Plate-midpoint deflection per unit eta1 (mode (1,1)), m per sqrt(kg) m."""
+    p = scene.plate
+    plate = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
+                                 p.poisson_ratio, [(1, 1)])
+    return float(plate.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
+
+
+class Controls:
+    """Wires the GUI to the simulation thread: callbacks only build specs and post them.
+
+    Callbacks run on viser's pool threads, or synchronously in the caller when a
+    handle's value is set from Python; the re-entrant lock guards the few values
+    kept here (the preset, the other modes' amplitudes) and the suspension flag
+    used while a preset rewrites the sliders.
+    """
+
+    def __init__(self, handles: GuiHandles, runner: SimThread, presets: dict[str, Preset], start: str):
+        self.h = handles
+        self.runner = runner
+        self.presets = presets
+        self._lock = threading.RLock()
+        self._preset = presets[start]
+        self._other_etas: dict[int, float] = {k: v for k, v in self._preset.base.initial.eta.items() if k >= 2}
+        self._mid_per_eta1 = midpoint_per_eta1(self._preset.base)
+        self._suspended = False
+        self._playing = runner.latest().playing
+        h = handles
+        for handle in (h.eta1, h.mass, h.stiffness):
+            handle.on_update(self._on_model_change)
+        h.modes.on_update(self._on_modes)
+        h.other_mode.on_update(self._on_other_mode)
+        h.other_amplitude.on_update(self._on_other_amplitude)
+        h.preset.on_update(self._on_preset)
+        h.time_scale.on_update(lambda _: self.runner.post_time_scale(self.time_scale()))
+        h.play.on_click(self._on_play)
+        h.step.on_click(self._on_step)
+        h.reset.on_click(lambda _: self.runner.post_restart(self.current_spec(), time.perf_counter()))
+
+    # ---- what the handles ask for ----------------------------------------------------------------------
+    def time_scale(self) -> float:
+        """Requested time scale, simulated s per wall s."""
+        return 10.0 ** float(self.h.time_scale.value)
+
+    def gui_overrides(self) -> dict[str, Any]:
+        """Dotted-key overrides the handles stand for (on the preset's scene)."""
+        with self._lock:
+            base = self._preset.base
+            n = int(self.h.modes.value)
+            out: dict[str, Any] = {
+                "cart.mass": float(self.h.mass.value),
+                "plate.youngs_modulus": base.plate.youngs_modulus * 10.0 ** float(self.h.stiffness.value),
+                "plate.modes": n,
+                "initial.eta1": float(self.h.eta1.value),
+            }
+            for k in base.initial.eta:            # modes beyond n are dropped, the rest set below
+                if k >= 2:
+                    out[f"initial.eta{k}"] = 0.0
+            for k, v in self._other_etas.items():
+                out[f"initial.eta{k}"] = v
+            return {key: v for key, v in out.items() if not (key.startswith("initial.eta") and
+                                                            int(key[len("initial.eta"):]) > n)}
+
+    def current_spec(self) -> RunSpec:
+        """The run the handles describe now."""
+        with self._lock:
+            return self._preset.spec(self.gui_overrides())
+
+    def eta1_equivalent(self) -> str:
+        """Readout text: the requested eta1 as a midpoint deflection (written by the render loop)."""
+        from .readouts import eta1_equivalent_text
+
+        return eta1_equivalent_text(float(self.h.eta1.value), self._mid_per_eta1)
+
+    # ---- callbacks -------------------------------------------------------------------------------------
+    def _post(self) -> None:
+        received = time.perf_counter()
+        with self._lock:
+            if self._suspended:
+                return
+            spec = self.current_spec()
+        self.runner.post_restart(spec, received)
+
+    def _on_model_change(self, _event) -> None:
+        self._post()
+
+    def _on_modes(self, _event) -> None:
+        with self._lock:
+            outer, self._suspended = self._suspended, True
+            try:
+                opts = _other_mode_options(self._preset.base, int(self.h.modes.value))
+                if tuple(self.h.other_mode.options) != opts:
+                    keep = self.h.other_mode.value if self.h.other_mode.value in opts else opts[0]
+                    self.h.other_mode.options = opts
+                    self.h.other_mode.value = keep
+                    self._show_other_amplitude()
+            finally:
+                self._suspended = outer
+        self._post()
+
+    def _selected_other(self) -> int | None:
+        v = self.h.other_mode.value
+        return int(v.split(" ")[0][3:]) if v.startswith("eta") else None
+
+    def _show_other_amplitude(self) -> None:
+        k = self._selected_other()
+        self.h.other_amplitude.value = _clip(self._other_etas.get(k, 0.0), ETA_RANGE) if k else 0.0
+
+    def _on_other_mode(self, _event) -> None:
+        with self._lock:
+            outer, self._suspended = self._suspended, True
+            try:
+                self._show_other_amplitude()
+            finally:
+                self._suspended = outer
+
+    def _on_other_amplitude(self, _event) -> None:
+        with self._lock:
+            if self._suspended:
+                return
+            k = self._selected_other()
+            if k is None:
+                return
+            self._other_etas[k] = float(self.h.other_amplitude.value)
+        self._post()
+
+    def _on_preset(self, _event) -> None:
+        with self._lock:
+            preset = self.presets[self.h.preset.value]
+            self._preset = preset
+            base = preset.base
+            self._other_etas = {k: v for k, v in base.initial.eta.items() if k >= 2}
+            self._mid_per_eta1 = midpoint_per_eta1(base)
+            outer, self._suspended = self._suspended, True
+            try:
+                self.h.eta1.value = _clip(base.initial.eta.get(1, 0.0), ETA_RANGE)
+                self.h.mass.value = _clip(base.cart.mass, MASS_RANGE)
+                self.h.stiffness.value = 0.0
+                self.h.modes.value = base.plate.modes
+                opts = _other_mode_options(base, base.plate.modes)
+                self.h.other_mode.options = opts
+                self.h.other_mode.value = opts[0]
+                self._show_other_amplitude()
+            finally:
+                self._suspended = outer
+        self._post()
+
+    def _on_play(self, _event) -> None:
+        with self._lock:
+            self._playing = not self._playing
+            playing = self._playing
+        self.runner.post_playing(playing)
+
+    def _on_step(self, _event) -> None:
+        with self._lock:
+            self._playing = False
+        self.runner.post_playing(False)
+        self.runner.post_step()
+
+
+__all__ = ["Controls", "GuiHandles", "build_gui", "midpoint_per_eta1", "DEFAULT_TIME_SCALE"]

@@ -1,0 +1,151 @@
+"""The web app: a viser server, the simulation thread and the render loop, started and stopped together.
+
+``serve(scene, host, port)`` is what ``python -m app`` runs; :func:`create_app`
+builds the same app for tests and benchmarks (``port=0`` picks a free port).
+The server binds 127.0.0.1 unless told otherwise, refuses a busy port instead of
+moving to the next one, hides viser's Share button (which would contact an
+outside service), and stops the simulation thread before the server.
+"""
+from __future__ import annotations
+
+import errno
+import signal
+import socket
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+import viser
+
+from sim import Scene
+from sim.errors import InputError
+from sim.scene import load_scene
+
+from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui
+from .render import DEFAULT_GRID, RenderLoop
+from .run_spec import presets
+from .sim_thread import DEFAULT_TIME_SCALE, SimThread
+
+#: Address served by default: this machine only.
+DEFAULT_HOST = "127.0.0.1"
+#: Port served by default.
+DEFAULT_PORT = 8080
+#: Exit status when the server cannot start (busy port, bad address).
+EXIT_CANNOT_SERVE = 2
+#: Interval at which the main thread checks for a stop request, s.
+MAIN_POLL = 0.2
+#: Title shown in the viser title bar.
+TITLE = "tricontact"
+
+
+class PortBusyError(InputError):
+    """The requested port is taken; the message says how to choose another."""
+
+    def __init__(self, host: str, port: int):
+        super().__init__("--port", port, f"is already in use on {host}; choose a free one, e.g. --port {port + 1}")
+
+
+def check_port_free(host: str, port: int) -> None:
+    """Raise :class:`PortBusyError` if ``(host, port)`` cannot be bound (port 0 always can)."""
+    if port == 0:
+        return
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # as asyncio's server does
+        try:
+            s.bind((host, port))
+        except OSError as exc:
+            if exc.errno in (errno.EADDRINUSE, errno.EACCES):
+                raise PortBusyError(host, port) from None
+            raise InputError("--host", host, f"cannot be bound ({exc.strerror})") from None
+
+
+@dataclass
+class App:
+    """A running app: server, simulation thread, GUI and render loop."""
+
+    server: viser.ViserServer
+    runner: SimThread
+    gui: GuiHandles
+    controls: Controls
+    render: RenderLoop
+    host: str
+    port: int
+
+    @property
+    def url(self) -> str:
+        host = self.host
+        if host in ("0.0.0.0", "::", ""):
+            host = socket.gethostname()
+        return f"http://{'[' + host + ']' if ':' in host else host}:{self.port}/"
+
+    def close(self) -> None:
+        """Stop the simulation thread, then the render loop, then the server."""
+        self.runner.stop()
+        self.render.stop()
+        self.server.stop()
+
+
+def _start_label(scene: Scene) -> str:
+    """The preset label of the command-line scene: its name, marked if ``--set`` changed it."""
+    try:
+        shipped = load_scene(scene.name)
+    except InputError:
+        return scene.name
+    return scene.name if shipped.to_toml() == scene.to_toml() else f"{scene.name} (command line)"
+
+
+def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, grid: int = DEFAULT_GRID,
+               time_scale: float = DEFAULT_TIME_SCALE, exaggeration: float = DEFAULT_EXAGGERATION,
+               playing: bool = True) -> App:
+    """Start the server and the threads for ``scene``; raises :class:`PortBusyError` or ``InputError``."""
+    if grid < 2:
+        raise InputError("--grid", grid, "must be >= 2")
+    check_port_free(host, port)
+    server = viser.ViserServer(host=host, port=port, label=TITLE, verbose=False)
+    actual = server.get_port()
+    if port != 0 and actual != port:        # lost a race for the port: viser moved on silently
+        server.stop()
+        raise PortBusyError(host, port)
+    server.gui.configure_theme(show_share_button=False, control_width="large", dark_mode=False)
+    table = presets(scene, _start_label(scene))
+    start = next(iter(table))
+    gui = build_gui(server, table, start, time_scale, exaggeration)
+    runner = SimThread(table[start].spec({}), time_scale=10.0 ** float(gui.time_scale.value), playing=playing)
+    controls = Controls(gui, runner, table, start)
+    runner.post_restart(controls.current_spec())   # the sliders' values (clipped to their ranges)
+    render = RenderLoop(server, runner, gui, controls, grid=grid)
+    runner.start()
+    render.start()
+    return App(server, runner, gui, controls, render, host, actual)
+
+
+def serve(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, grid: int = DEFAULT_GRID,
+          time_scale: float = DEFAULT_TIME_SCALE) -> int:
+    """Serve the web UI until Ctrl-C (or SIGTERM); returns the exit status (0 after a clean stop)."""
+    try:
+        app = create_app(scene, host=host, port=port, grid=grid, time_scale=time_scale)
+    except InputError as exc:
+        print(f"tricontact: error: {exc}", file=sys.stderr)
+        return EXIT_CANNOT_SERVE
+    stop = threading.Event()
+
+    def on_term(signum, frame):        # SIGTERM stops like Ctrl-C
+        stop.set()
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"tricontact: note: serving on {host}, reachable from other machines", flush=True)
+    print(f"tricontact: serving scene '{scene.name}' at {app.url}  (Ctrl-C to stop)", flush=True)
+    try:
+        while not stop.wait(MAIN_POLL):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        t0 = time.perf_counter()
+        app.close()
+        signal.signal(signal.SIGTERM, previous)
+        print(f"tricontact: stopped in {time.perf_counter() - t0:.2f} s", flush=True)
+    return 0

@@ -1,0 +1,35 @@
+"""The teaching panel: what the UI shows and what the model leaves out (markdown)."""
+
+#: Markdown of the "About this model" panel.
+TEACHING_MARKDOWN = """\
+**What you see.** A rigid three-legged cart (orange) rides on a thin, simply supported
+aluminium plate (25 m x 25 m x 1 cm, blue), the example of Section V of the paper.
+Feet A and B slide along rail 1 (y = 15 m); foot C slides freely over the plate near
+rail 2 (y = 19 m). Red discs mark the three moving contact points; the arrows, the
+contact forces the plate exerts on the cart; the yellow line, the path of the cart's
+mass centre.
+
+**What moves it.** Nothing pushes the cart. The plate starts bent in its first mode
+(eta1) and vibrates; the cart rides the moving slopes and drifts along the rails. The
+charts show the quantities of the paper's Fig. 4: X of the cart, its roll and pitch,
+and the plate's midpoint deflection w_mid.
+
+**The model.** The plate is a sum of assumed modes (its lowest natural modes, with
+modal amplitudes eta); the cart is joined to a plate node by a six-degree-of-freedom
+hinge; nine constraint equations keep the three feet on the moving plate, and their
+Lagrange multipliers are the contact forces. Changing mass, stiffness, modes or the
+initial amplitudes restarts the run from a freshly assembled initial state.
+
+**Idealisations.** No gravity, no damping, no friction: contacts are bilateral (a foot
+can pull on the plate) and frictionless, so total energy is conserved and its drift
+measures the integrator's error. The plate is a linear Kirchhoff plate (small
+deflection, transverse modes only); truncating to a few modes ignores the higher ones.
+
+**Methods.** The default run integrates with DOP853 and projects the state back onto
+the constraints after every step, so the constraint residual stays at rounding level.
+The "no stabilisation" preset integrates at a loose tolerance without projection: its
+residual drifts away from the stabilised reference shown beside it.
+
+**View only.** The deflection exaggeration scales the drawn plate and moves the drawn
+cart with it (its feet stay on the drawn plate); the simulation is not affected.
+"""
