@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -126,7 +127,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         forces = gui.add_checkbox("Contact-force arrows", True)
         trace = gui.add_checkbox("Trace of the cart", True)
     with gui.add_folder("Readouts"):
-        status = gui.add_markdown("**t = 0 s** · starting")
+        status = gui.add_markdown("starting the simulation ...")
         charts = {}
         for key, (_, title, unit, _) in CHARTS.items():
             charts[key] = gui.add_uplot(
@@ -146,7 +147,9 @@ def _clip(x: float, lohi: tuple[float, float]) -> float:
 def _other_mode_options(scene: Scene, n_modes: int) -> tuple[str, ...]:
     """Dropdown entries ``eta<k> (i,k)`` for modes 2..n of the scene's plate."""
     p = scene.plate
-    modes = select_plate_modes(n_modes, p.length_x, p.length_y)
+    with warnings.catch_warnings():      # a split equal-frequency pair: the run's status says so
+        warnings.simplefilter("ignore")
+        modes = select_plate_modes(n_modes, p.length_x, p.length_y)
     opts = tuple(f"eta{k + 1} ({i},{j})" for k, (i, j) in enumerate(modes) if k >= 1)
     return opts or (NO_OTHER_MODE,)
 

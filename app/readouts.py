@@ -39,7 +39,7 @@ def status_markdown(snap: Snapshot) -> str:
     lines = []
     scale = f"{snap.time_scale:.3g}x"
     if snap.model is None:
-        lines.append("**t = 0 s** · no run")
+        lines.append("no run yet")
     else:
         pace = "playing" if snap.playing else "paused"
         rtf = f"real-time factor {_fmt(snap.rtf)}x (requested {scale}, {pace})" if snap.rtf is not None \

@@ -1,0 +1,143 @@
+"""GUI logic without a browser: set handle values from Python, check restarts and parameters."""
+import time
+
+import pytest
+
+from app.run_spec import UNSTABILISED_PRESET
+from sim import load_scene
+
+from .conftest import status_time, wait_until
+
+
+def run_with(app, predicate, what):
+    return wait_until(lambda: (s := app.runner.latest()).model is not None and predicate(s) and s, what=what)
+
+
+@pytest.fixture
+def app(make_app):
+    a = make_app(grid=21)
+    run_with(a, lambda s: s.run_id >= 1, "first run")
+    return a
+
+
+def test_default_first_look(app):
+    g = app.gui
+    assert 10.0 ** g.time_scale.value == pytest.approx(5.0, rel=0.02)     # several times real time
+    assert g.exaggeration.value == 10.0 and g.show_trace.value and g.show_forces.value
+    assert app.host == "127.0.0.1"
+    wait_until(lambda: status_time(g.status.content) is not None, what="status line")
+    assert "real-time factor" in g.status.content and "energy drift" in g.status.content
+    assert "residual" in g.status.content and "contact forces" in g.status.content
+    assert "cart mass 100 kg" in g.status.content
+    assert "-0.304 m" in g.eta1_equivalent.content          # eta1 = -20 as the midpoint deflection
+
+
+def test_model_sliders_restart_with_the_new_values(app):
+    g = app.gui
+    run_with(app, lambda s: s.t > 2.0, "t > 2 s")
+    g.mass.value = 50.0
+    snap = run_with(app, lambda s: s.model.mass == 50.0, "restart with mass 50")
+    assert snap.t < 1.5
+    wait_until(lambda: "cart mass 50 kg" in g.status.content, what="status shows mass 50")
+    g.stiffness.value = 1.0
+    snap = run_with(app, lambda s: s.model.scene.plate.youngs_modulus == pytest.approx(6.9e11), "stiffer plate")
+    assert snap.model.mass == 50.0
+    g.eta1.value = -10.0
+    snap = run_with(app, lambda s: s.model.scene.initial.eta[1] == -10.0, "new eta1")
+    wait_until(lambda: "-0.152 m" in g.eta1_equivalent.content, what="eta1 equivalent")
+
+
+def test_rapid_changes_coalesce(app):
+    g = app.gui
+    first = app.runner.latest().run_id
+    for m in range(200, 260):
+        g.mass.value = float(m)
+    snap = run_with(app, lambda s: s.model.mass == 259.0, "newest mass")
+    assert snap.run_id - first < 60             # not one run per slider value
+
+
+def test_modes_and_other_mode_amplitudes(app):
+    g = app.gui
+    g.modes.value = 8
+    snap = run_with(app, lambda s: s.model.n_modes == 8, "8 modes")
+    assert len(g.other_mode.options) == 7 and g.other_mode.options[0].startswith("eta2 (")
+    g.other_mode.value = g.other_mode.options[2]                # eta4
+    assert g.other_amplitude.value == 0.0
+    g.other_amplitude.value = 5.0
+    snap = run_with(app, lambda s: s.model.scene.initial.eta.get(4) == 5.0, "eta4 = 5")
+    g.other_mode.value = g.other_mode.options[0]
+    assert g.other_amplitude.value == 0.0                        # shows eta2's value
+    g.other_mode.value = g.other_mode.options[2]
+    assert g.other_amplitude.value == 5.0
+    g.modes.value = 2                                            # eta4 is dropped, not an error
+    snap = run_with(app, lambda s: s.model.n_modes == 2, "2 modes")
+    assert 4 not in snap.model.scene.initial.eta and snap.error is None
+
+
+def test_buttons_pause_step_and_reset(app):
+    g = app.gui
+    run_with(app, lambda s: s.t > 1.0, "t > 1 s")
+    g.play.value = True                                          # a click
+    snap = run_with(app, lambda s: not s.playing, "paused")
+    time.sleep(0.3)
+    t_paused = app.runner.latest().t
+    time.sleep(0.3)
+    assert app.runner.latest().t == t_paused
+    g.step.value = True
+    run_with(app, lambda s: s.t == pytest.approx(t_paused + 0.1), "one step of dt_out")
+    run_id = app.runner.latest().run_id
+    g.reset.value = True
+    snap = run_with(app, lambda s: s.run_id == run_id + 1, "reset")
+    assert snap.t == 0.0 and not snap.playing
+    g.play.value = True
+    run_with(app, lambda s: s.playing and s.t > 0.5, "playing again")
+
+
+def test_time_scale_slider(app):
+    app.gui.time_scale.value = 0.0
+    run_with(app, lambda s: s.time_scale == pytest.approx(1.0), "1x")
+    app.gui.time_scale.value = 2.0
+    run_with(app, lambda s: s.time_scale == pytest.approx(100.0), "100x")
+
+
+def test_presets_include_a_failing_method_beside_a_stabilised_reference(app):
+    g = app.gui
+    g.mass.value = 70.0
+    run_with(app, lambda s: s.model.mass == 70.0, "mass 70")
+    failing = [o for o in g.preset.options if o == UNSTABILISED_PRESET or "unstabilised" in o]
+    assert failing, g.preset.options
+    g.preset.value = failing[0]
+    snap = run_with(app, lambda s: s.spec.label == failing[0] and s.reference is not None, "failing preset")
+    assert not snap.spec.projection and g.mass.value == 100.0    # the preset's values
+    assert snap.model.scene.solver.method == "rk45"
+    wait_until(lambda: "stabilised reference" in g.status.content and "no stabilisation" in g.status.content,
+               what="both runs' numbers in the status")
+    g.preset.value = g.preset.options[0]
+    snap = run_with(app, lambda s: s.spec.projection and s.reference is None, "back to the start preset")
+
+
+def test_an_invalid_combination_shows_the_models_message(app):
+    spec = app.controls.current_spec().with_overrides({"initial.a1_x": 30.0})
+    app.runner.post_restart(spec)
+    wait_until(lambda: "initial.a1_x" in app.gui.status.content and "error" in app.gui.status.content,
+               what="error in the status")
+    assert app.render.alive and app.runner.alive
+
+
+def test_start_scene_from_the_command_line_is_the_first_preset(make_app):
+    a = make_app(load_scene("paper", {"cart.mass": 42.0}), grid=11)
+    assert a.gui.preset.value == "paper (command line)" and a.gui.mass.value == 42.0
+    run_with(a, lambda s: s.model.mass == 42.0, "mass 42")
+
+
+def test_render_loop_publishes_frames_and_measures_restart_latency(app):
+    frames = app.render.stats.frames
+    time.sleep(0.5)
+    assert app.render.stats.frames - frames >= 5
+    n = len(app.render.stats.restart_latencies)
+    app.gui.mass.value = 123.0
+    wait_until(lambda: len(app.render.stats.restart_latencies) > n, what="restart latency")
+    assert 0 < app.render.stats.restart_latencies[-1] < 2.0
+    v = app.render._scene.plate.vertices.copy()
+    time.sleep(0.4)
+    assert (app.render._scene.plate.vertices != v).any()          # the plate moves
