@@ -11,6 +11,7 @@ import argparse
 import sys
 
 from sim.errors import InputError
+from sim.methods import FORMULATIONS, METHODS, STABILIZATIONS
 from sim.scene import load_scene, parse_override
 
 #: Exit status of a run stopped before t_end.
@@ -30,9 +31,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--modes", type=int, help="number of plate modes (the N lowest; default: the scene's)")
     p.add_argument("--small-angle", action="store_true", help="the paper's small-angle kinematics instead of exact")
     p.add_argument("--tol", type=float, help="local relative error tolerance of the integrator (default: the scene's, 1e-9)")
-    p.add_argument("--method", choices=("dop853", "rk45"), help="integrator (default: the scene's, dop853)")
-    p.add_argument("--stabilization", choices=("projection", "none"),
-                   help="constraint stabilisation (default: the scene's, projection)")
+    p.add_argument("--method", choices=METHODS,
+                   help="integrator (default: the scene's, dop853); rk4 and midpoint are fixed-step (--dt); "
+                        "nullspace integrates independent coordinates exactly on the constraints")
+    p.add_argument("--dt", type=float, help="step of the fixed-step methods rk4 and midpoint, s")
+    p.add_argument("--stabilization", choices=STABILIZATIONS,
+                   help="constraint stabilisation (default: the scene's, projection); energy = projection plus "
+                        "energy constraint control; baumgarte gains via --set solver.baumgarte_alpha=... ")
+    p.add_argument("--formulation", choices=FORMULATIONS,
+                   help="eliminated (the paper's approach 1, default), augmented (approach 2) or inertial "
+                        "(independent check)")
     g = p.add_argument_group("headless run")
     g.add_argument("--headless", action="store_true", help="run without a server and write the trajectory files")
     g.add_argument("--t-end", type=float, help="simulated time to run, s (default: the scene's, 100)")
@@ -53,7 +61,8 @@ def scene_from_args(args: argparse.Namespace):
     """The scene the options describe (scene file, then --set, then the shorthand options)."""
     overrides = dict(parse_override(item) for item in args.overrides)
     shorthands = {"plate.modes": args.modes, "solver.tol": args.tol, "solver.method": args.method,
-                  "solver.stabilization": args.stabilization,
+                  "solver.stabilization": args.stabilization, "solver.formulation": args.formulation,
+                  "solver.dt": args.dt,
                   "output.t_end": args.t_end, "output.dt_out": args.dt_out}
     overrides.update({k: v for k, v in shorthands.items() if v is not None})
     if args.small_angle:

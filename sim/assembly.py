@@ -93,7 +93,7 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
         raise AssemblyError(amplitude[0], amplitude[1],
                             f"Newton assembly of the cart on the deformed plate did not converge "
                             f"in {ASSEMBLY_MAX_ITER} iterations (residual {np.max(np.abs(Phi)):.3g} m)")
-    _check_on_plate(model, xi, 0.0, AssemblyError, amplitude)
+    check_xi_on_plate(model, xi, 0.0, AssemblyError, amplitude)
     # Consistent velocities: J5 nu_dot = 0 and xi1_dot = cart_speed, eta_dot given.
     v = np.zeros(n)
     v[6:] = eta_dot
@@ -118,7 +118,9 @@ def _describe_initial(scene) -> tuple[str, object]:
     return "initial.eta", eta
 
 
-def _check_on_plate(model: Model, xi: np.ndarray, t: float, error, amplitude=None) -> None:
+def check_xi_on_plate(model: Model, xi: np.ndarray, t: float, error=ContactLeftPlate, amplitude=None) -> None:
+    """Raise ``error`` (ContactLeftPlate, or AssemblyError naming ``amplitude``) if a contact
+    point's material coordinates ``xi`` (4,) lie outside the plate."""
     r = material_points(model, xi)
     a, b = model.basis.length_x, model.basis.length_y
     for name, (x, y) in zip("ABC", r):
@@ -134,11 +136,6 @@ def plate_margin(model: Model, xi: np.ndarray) -> float:
     r = material_points(model, xi)
     a, b = model.basis.length_x, model.basis.length_y
     return float(min(r[:, 0].min(), (a - r[:, 0]).min(), r[:, 1].min(), (b - r[:, 1]).min()))
-
-
-def check_on_plate(model: Model, flat: np.ndarray, t: float) -> None:
-    """Raise :class:`ContactLeftPlate` if a contact point's material coordinates left the plate."""
-    _check_on_plate(model, flat[model.layout.xi], t, ContactLeftPlate)
 
 
 def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = np.nan) -> np.ndarray:
@@ -172,5 +169,4 @@ def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = n
         changed = True
     if not changed:
         return flat
-    stats.projections += 1
     return lay.pack(q, v, xi)

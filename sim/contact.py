@@ -102,11 +102,13 @@ class Elimination:
     xi_of_v : (4, n) with ``xi_dot = xi_of_v @ nu_dot`` (paper Eq. 31 and its kin)
     L : (5, 9) map from the nine constraint rows to the five kept
     J5 : (5, n) Jacobian of the kept constraints, ``J5 = L Phi_q``
+    S_inv : (4, 4) inverse of the eliminating rows of ``Phi_xi``
     """
 
     xi_of_v: np.ndarray
     L: np.ndarray
     J5: np.ndarray
+    S_inv: np.ndarray
 
 
 def eliminate(Phi_q: np.ndarray, Phi_xi: np.ndarray) -> Elimination:
@@ -116,7 +118,7 @@ def eliminate(Phi_q: np.ndarray, Phi_xi: np.ndarray) -> Elimination:
     L = np.zeros((5, 9))
     L[np.arange(5), KEPT_ROWS] = 1.0
     L[:, ELIMINATING_ROWS] -= Phi_xi[KEPT_ROWS] @ S_inv
-    return Elimination(xi_of_v, L, L @ Phi_q)
+    return Elimination(xi_of_v, L, L @ Phi_q, S_inv)
 
 
 def gamma(kin: CartKinematics, surf: Surface, xi_dot: np.ndarray, eta: np.ndarray,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import Surface, eliminate, gamma, jacobians, plate_surface, residual
+from .contact import ELIMINATING_ROWS, Surface, eliminate, gamma, jacobians, plate_surface, residual
 from .errors import SingularConstraints
 from .kinematics import CartKinematics, cart_kinematics, cart_points_exact
 from .model import Model
@@ -101,8 +101,15 @@ def solve_saddle(M: np.ndarray, Q: np.ndarray, J: np.ndarray, c: np.ndarray, t: 
     return a, lam
 
 
-def evaluate(model: Model, flat: np.ndarray, t: float = np.nan) -> Evaluation:
-    """The right-hand side of approach 1 with all its intermediate results."""
+def evaluate(model: Model, flat: np.ndarray, t: float = np.nan,
+             baumgarte: tuple[float, float] | None = None) -> Evaluation:
+    """The right-hand side of approach 1 with all its intermediate results.
+
+    ``baumgarte = (alpha, beta)`` (1/s) adds Baumgarte's stabilisation (J. Baumgarte,
+    *Comput. Methods Appl. Mech. Eng.* 1, 1972): the kept constraints obey
+    ``d2/dt2 (L Phi) + 2 alpha d/dt (L Phi) + beta^2 L Phi = 0`` and the contact
+    coordinates ``d/dt (S Phi) + beta S Phi = 0`` instead of the undamped forms.
+    """
     lay = model.layout
     q, v, xi = flat[lay.q], flat[lay.v], flat[lay.xi]
     eta, eta_dot = q[6:], v[6:]
@@ -112,12 +119,18 @@ def evaluate(model: Model, flat: np.ndarray, t: float = np.nan) -> Evaluation:
     elim = eliminate(Phi_q, Phi_xi)
     xi_dot = elim.xi_of_v @ v
     g = gamma(kin, surf, xi_dot, eta, eta_dot)
+    c = -elim.L @ g
+    if baumgarte is not None:
+        alpha, beta = baumgarte
+        Phi = residual(kin.points, surf)
+        xi_dot = xi_dot - beta * (elim.S_inv @ Phi[ELIMINATING_ROWS])
+        c = c - 2.0 * alpha * (elim.J5 @ v) - beta**2 * (elim.L @ Phi)
     M, Q = mass_and_forces(model, kin, eta)
     if model.scene.plate.frozen:       # eta_ddot = 0: solve for the cart coordinates only
         a = np.zeros(model.n_coords)
-        a[:6], lam5 = solve_saddle(M[:6, :6], Q[:6], elim.J5[:, :6], -elim.L @ g, t)
+        a[:6], lam5 = solve_saddle(M[:6, :6], Q[:6], elim.J5[:, :6], c, t)
     else:
-        a, lam5 = solve_saddle(M, Q, elim.J5, -elim.L @ g, t)
+        a, lam5 = solve_saddle(M, Q, elim.J5, c, t)
     forces = (elim.L.T @ lam5).reshape(3, 3)
     derivative = np.concatenate([v, a, xi_dot])
     return Evaluation(derivative, a, xi_dot, forces, kin, surf)

@@ -35,17 +35,28 @@ def channel_names(model: Model) -> tuple[str, ...]:
             *etas, "energy", "residual", *FORCE_COLUMNS)
 
 
-def channels(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
-    """One row of channel values at a state, in :func:`channel_names` order."""
+def outputs(model: Model, flat: np.ndarray) -> dict:
+    """Channel values of an approach-1 state as a dict (keys as :func:`row`)."""
     lay = model.layout
     q = flat[lay.q]
-    eta = q[6:]
+    roll, pitch, yaw = euler123_angles(cart_rotation(model, q))
     cm = cart_points_exact(model, q)[3]
-    rpy = euler123_angles(cart_rotation(model, q))
-    forces = evaluate(model, flat, t).forces.reshape(9)
-    res = np.max(np.abs(constraint_residual(model, flat)))
-    return np.concatenate([[t], cm, rpy, [model.mid_row @ eta], flat[lay.xi], eta,
-                           [energy(model, flat), res], forces])
+    return dict(X=cm[0], Y=cm[1], Z=cm[2], roll=roll, pitch=pitch, yaw=yaw,
+                w_mid=float(model.mid_row @ q[6:]), xi=flat[lay.xi], eta=q[6:], energy=energy(model, flat),
+                residual=float(np.max(np.abs(constraint_residual(model, flat)))),
+                forces=evaluate(model, flat).forces)
+
+
+def row(model: Model, t: float, out: dict) -> np.ndarray:
+    """One row in :func:`channel_names` order from an ``outputs`` dict of any formulation."""
+    return np.concatenate([[t, out["X"], out["Y"], out["Z"], out["roll"], out["pitch"], out["yaw"],
+                            out["w_mid"]], out["xi"], out["eta"], [out["energy"], out["residual"]],
+                           np.asarray(out["forces"]).reshape(9)])
+
+
+def channels(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
+    """One row of channel values at an approach-1 state, in :func:`channel_names` order."""
+    return row(model, t, outputs(model, flat))
 
 
 @dataclass

@@ -16,11 +16,10 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
-from .assembly import assemble
 from .errors import Interrupted, RunStopped
 from .model import Model
-from .output import Trajectory, channel_names, channels
-from .stepper import Stepper
+from .output import Trajectory, channel_names, row
+from .stepper import Stepper, make_formulation
 
 #: Seconds of wall clock between two progress callbacks.
 PROGRESS_INTERVAL = 1.0
@@ -34,25 +33,35 @@ class Simulation:
     model : Model
     t_end : float
         Simulated time at which the run ends, s (``inf`` for an open-ended run).
-    method, tol : optional overrides of the scene's ``solver`` settings.
+    method, tol, stabilization, formulation, dt : optional overrides of the scene's
+        ``solver`` settings (see :mod:`sim.stepper` and :mod:`sim.formulation`).
     projection : bool, optional
-        Geometric constraint control after every step (default: the scene's
-        ``solver.stabilization``, "projection").
+        Shorthand: True means ``stabilization = "projection"``, False ``"none"``.
     """
 
     def __init__(self, model: Model, t_end: float = math.inf, method: str | None = None,
-                 tol: float | None = None, projection: bool | None = None):
+                 tol: float | None = None, projection: bool | None = None, stabilization: str | None = None,
+                 formulation: str | None = None, dt: float | None = None):
         sv = model.scene.solver
         self.model = model
-        self.y0, self.assembly_iterations = assemble(model)
         self.method = method or sv.method
         self.tol = tol if tol is not None else sv.tol
+        if projection is not None:
+            stabilization = "projection" if projection else "none"
+        self.stabilization = stabilization or sv.stabilization
+        dt = dt if dt is not None else (sv.dt if sv.dt > 0 else None)
+        from .assembly import assemble
+
+        self.y0_eliminated, self.assembly_iterations = assemble(model)
+        self.formulation = make_formulation(model, formulation or sv.formulation, self.method,
+                                            self.y0_eliminated)
+        self.y0 = (self.y0_eliminated if self.formulation.name == "eliminated"
+                   else self.formulation.assemble(model))
         bound = t_end if math.isfinite(t_end) else 1e300
-        if projection is None:
-            projection = sv.stabilization == "projection"
-        self.projection = projection
         self.stepper = Stepper(model, self.y0, 0.0, bound, method=self.method, tol=self.tol,
-                               projection=projection, max_steps=sv.max_steps, max_wall_time=sv.max_wall_time)
+                               stabilization=self.stabilization, formulation=self.formulation, dt=dt,
+                               baumgarte=(sv.baumgarte_alpha, sv.baumgarte_beta),
+                               max_steps=sv.max_steps, max_wall_time=sv.max_wall_time)
 
     @property
     def stopped(self) -> RunStopped | None:
@@ -62,8 +71,18 @@ class Simulation:
     def done(self) -> bool:
         return self.stepper.status != "running"
 
+    @property
+    def t(self) -> float:
+        """Time of the last committed step, s."""
+        return self.stepper.t
+
+    def describe(self) -> str:
+        """One line naming the method, stabilisation and formulation of the run."""
+        return (f"method={self.method} tol={self.tol:g} stabilization={self.stabilization} "
+                f"formulation={self.formulation.name}")
+
     def states_at(self, times: np.ndarray, should_stop: Callable[[], bool] | None = None):
-        """Yield ``(t, state)`` for each of the increasing ``times`` the run reaches.
+        """Yield ``(t, state)`` (the formulation's own state) for each of the increasing ``times``.
 
         Steps as far as needed; stops early (without raising) when the stepper fails
         or ``should_stop()`` returns true, in which case ``stopped`` says why.
@@ -72,7 +91,7 @@ class Simulation:
         i = 0
         n = len(times)
         while i < n and times[i] <= st.t:      # times already covered (e.g. t = 0)
-            yield float(times[i]), (st.y.copy() if times[i] == st.t else self._dense()(times[i]))
+            yield float(times[i]), (st.y.copy() if times[i] == st.t else st.dense_output()(times[i]))
             i += 1
         while i < n and st.status == "running":
             if should_stop is not None and should_stop():
@@ -80,16 +99,10 @@ class Simulation:
                 st.stopped = Interrupted(st.t, "interrupted")
                 return
             st.step()
-            if st.status == "failed":
-                if st.valid_until > st.t_old:      # e.g. up to where a foot left the plate
-                    dense = st.dense_output()
-                    while i < n and times[i] <= st.valid_until:
-                        yield float(times[i]), dense(times[i])
-                        i += 1
-                return
             dense = None
-            while i < n and times[i] <= st.t:
-                if times[i] == st.t:
+            end = st.t if st.status != "failed" else st.valid_until
+            while i < n and times[i] <= end and (st.status != "failed" or end > st.t_old):
+                if times[i] == st.t and st.status != "failed":
                     yield float(times[i]), st.y.copy()
                 else:
                     dense = dense or st.dense_output()
@@ -97,18 +110,14 @@ class Simulation:
                 i += 1
 
     def advance_to(self, t_target: float) -> np.ndarray | None:
-        """State at ``t_target`` (>= the last step's start), or None if the run stopped first."""
+        """Approach-1 state at ``t_target`` (>= the last step's start), or None if the run stopped first."""
         for _, state in self.states_at(np.array([float(t_target)])):
-            return state
+            return self.formulation.to_eliminated(self.model, state)
         return None
 
-    @property
-    def t(self) -> float:
-        """Time of the last committed step, s."""
-        return self.stepper.t
-
-    def _dense(self):
-        return self.stepper.dense_output()
+    def outputs(self, state: np.ndarray) -> dict:
+        """Channel values of one of this run's states (see :mod:`sim.output`)."""
+        return self.formulation.outputs(self.model, state)
 
 
 def sample_times(t_end: float, dt_out: float) -> np.ndarray:
@@ -123,23 +132,25 @@ def sample_times(t_end: float, dt_out: float) -> np.ndarray:
 def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         method: str | None = None, tol: float | None = None,
         progress: Callable[[float, float], None] | None = None,
-        should_stop: Callable[[], bool] | None = None) -> Trajectory:
+        should_stop: Callable[[], bool] | None = None, **solver) -> Trajectory:
     """Run a scene's model and sample it every ``dt_out`` up to ``t_end``.
 
-    ``progress(t, t_end)`` is called about every :data:`PROGRESS_INTERVAL` s of
-    wall clock.  Bad input raises before the run; a run that must stop returns the
-    trajectory so far with ``finished = False`` and a status naming the reason.
+    ``solver`` takes the other :class:`Simulation` overrides (``stabilization``,
+    ``formulation``, ``dt``).  ``progress(t, t_end)`` is called about every
+    :data:`PROGRESS_INTERVAL` s of wall clock.  Bad input raises before the run; a
+    run that must stop returns the trajectory so far with ``finished = False`` and a
+    status naming the reason.
     """
     out = model.scene.output
     t_end = out.t_end if t_end is None else float(t_end)
     dt_out = out.dt_out if dt_out is None else float(dt_out)
     cpu0 = time.process_time()
-    sim = Simulation(model, t_end, method=method, tol=tol)
+    sim = Simulation(model, t_end, method=method, tol=tol, **solver)
     names = channel_names(model)
     rows = []
     last = time.perf_counter()
     for t, state in sim.states_at(sample_times(t_end, dt_out), should_stop):
-        rows.append(channels(model, t, state))
+        rows.append(row(model, t, sim.outputs(state)))
         if progress is not None and time.perf_counter() - last > PROGRESS_INTERVAL:
             progress(t, t_end)
             last = time.perf_counter()
@@ -154,8 +165,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     header = {
         "tricontact": __version__,
         "scene": model.scene.name,
-        "options": f"method={sim.method} tol={sim.tol:g} stabilization={model.scene.solver.stabilization} "
-                   f"small_angle={model.small_angle} "
+        "options": f"{sim.describe()} small_angle={model.small_angle} "
                    f"t_end={t_end:g} dt_out={dt_out:g} modes={model.n_modes}",
         "mode order": " ".join(f"eta{k + 1}=({lab[0]},{lab[1:]})" for k, lab in enumerate(model.basis.labels)),
         "scene toml": model.scene.to_toml().strip(),

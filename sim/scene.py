@@ -18,13 +18,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .errors import SceneError
+from .errors import InputError, SceneError
+from .methods import check_combination
 from .rotations import ROTATION_MAPS
-
-#: Method names the scene may ask for (the stepper module holds their meaning).
-METHODS = ("dop853", "rk45")
-#: Constraint stabilisation schemes: geometric constraint control after every step, or none.
-STABILIZATIONS = ("projection", "none")
 
 
 @dataclass(frozen=True)
@@ -76,6 +72,10 @@ class SolverParams:
     method: str = "dop853"
     tol: float = 1e-9
     stabilization: str = "projection"
+    formulation: str = "eliminated"
+    dt: float = 0.0                 # step of fixed-step methods, s (0: not set)
+    baumgarte_alpha: float = 1.0    # 1/s
+    baumgarte_beta: float = 1.0     # 1/s
     small_angle: bool = False
     max_steps: int = 2_000_000
     max_wall_time: float = 3600.0
@@ -340,9 +340,14 @@ def validate(scene: Scene) -> None:
     yc = r.rail1_y + c.leg_c[1] - c.leg_a[1]
     _check(0.0 < xc < p.length_x and 0.0 < yc < p.length_y, "cart.leg_c", list(c.leg_c),
            f"puts C1 at ({xc:g}, {yc:g}), outside the plate")
-    _check(s.method in METHODS, "solver.method", s.method, f"must be one of {', '.join(METHODS)}")
-    _check(s.stabilization in STABILIZATIONS, "solver.stabilization", s.stabilization,
-           f"must be one of {', '.join(STABILIZATIONS)}")
+    try:
+        check_combination(s.method, s.stabilization, s.formulation, s.dt if s.dt > 0 else None)
+    except InputError as exc:
+        raise SceneError(exc.parameter, exc.value, exc.reason) from None
+    _check(math.isfinite(s.dt) and s.dt >= 0, "solver.dt", s.dt, "must be finite and >= 0")
+    for key in ("baumgarte_alpha", "baumgarte_beta"):
+        _check(math.isfinite(getattr(s, key)) and getattr(s, key) >= 0, f"solver.{key}", getattr(s, key),
+               "must be finite and >= 0 (1/s)")
     _check(math.isfinite(s.tol) and 1e-14 <= s.tol <= 1e-2, "solver.tol", s.tol, "must lie in [1e-14, 1e-2]")
     _check(s.max_steps >= 1, "solver.max_steps", s.max_steps, "must be >= 1")
     _finite_positive("solver.max_wall_time", s.max_wall_time)

@@ -1,45 +1,66 @@
 """The stepper: owns the change of state, in the manner of scipy's ``OdeSolver``.
 
-Contract (every stepper in this package keeps it):
+Contract (every method in this package keeps it):
 
 1. ``Stepper(model, y0, t0, t_bound, ...)`` starts at a state on the constraints.
 2. ``step()`` advances by one accepted step.  ``t`` and ``y`` change only when a
-   step is accepted and, if the method projects, after the projection.
+   step is accepted and, if the stabilisation corrects states, after the correction.
 3. ``status`` is ``"running"``, ``"finished"`` (``t == t_bound``) or ``"failed"``;
    after a failure ``step()`` refuses to run (raises ``RuntimeError``) and
    ``stopped`` holds the :class:`~sim.errors.RunStopped` that explains it.
 4. Counters: ``nfev`` right-hand-side evaluations, ``nsteps`` accepted steps,
-   ``nprojections`` projections and ``nnewton`` Gauss-Newton iterations in them.
+   ``nprojections`` corrected states and ``nnewton`` Newton iterations (those of the
+   projections and of implicit stage equations).
 5. ``dense_output()`` interpolates the last accepted step (its end is the
-   committed, projected state).
+   committed, corrected state).
 6. Limits: ``max_steps`` accepted steps and ``max_wall_time`` seconds of wall
    clock; reaching either fails with :class:`~sim.errors.LimitReached`.
 
-The default method is scipy's DOP853 (Hairer, Norsett and Wanner, *Solving ODEs
-I*, Sec. II.10) on the index-1 equations, with geometric constraint control after
-every accepted step (Yoon et al., paper Ref. 17): positions and velocities
-projected back onto the constraints, so the constraint residual stays at rounding
-level however long the run.
+Methods (``METHODS``): scipy's ``solve_ivp`` family -- ``dop853`` (Hairer, Norsett
+and Wanner, *Solving ODEs I*, Sec. II.10; the default), ``rk45``, ``radau``,
+``bdf``, ``lsoda``; the fixed-step ``rk4`` and ``midpoint`` (A-stable, symmetric;
+:mod:`sim.fixed_step`); and ``nullspace``, DOP853 on independent coordinates
+(:class:`~sim.formulation.NullSpace`), exact on the constraints at every stage.
+
+Stabilisation (``STABILIZATIONS``), for the index-1 forms:
+
+* ``none`` -- plain index-1 integration: the constraints drift;
+* ``baumgarte`` -- Baumgarte's feedback in the acceleration constraints
+  (J. Baumgarte, *Comput. Methods Appl. Mech. Eng.* 1, 1-16, 1972), gains alpha,
+  beta in 1/s;
+* ``projection`` -- geometric constraint control (S. Yoon, R. M. Howe and D. T.
+  Greenwood, *J. Mech. Des.* 116, 1058-1064, 1994; paper Ref. 17): after each
+  accepted step positions, then velocities, brought back onto the constraints;
+* ``energy`` -- geometric plus energy constraint control (Yoon et al.): after the
+  projection the rates are scaled so the total energy equals its initial value.
+  Scaling all rates by one factor keeps every (linear, homogeneous) velocity
+  constraint and is the smallest change in the kinetic-energy metric that
+  restores the energy integral of this conservative system.
 """
 from __future__ import annotations
 
 import time
 
 import numpy as np
-from scipy.integrate import DOP853, RK45
+from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 from scipy.optimize import brentq
 
-from .assembly import ProjectionStats, check_on_plate, plate_margin, project
-from .dynamics import rhs
+from .assembly import ProjectionStats, check_xi_on_plate, plate_margin
 from .errors import ContactLeftPlate, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
+from .fixed_step import RK4, ImplicitMidpoint
+from .formulation import FORMULATIONS, Formulation, NullSpace
+from .methods import FIXED_STEP, check_combination
 from .model import Model
 
-#: scipy solver class of each method name.
-METHOD_CLASSES = {"dop853": DOP853, "rk45": RK45}
+#: Integrator class of each method name (``nullspace`` integrates with DOP853).
+METHOD_CLASSES = {"dop853": DOP853, "rk45": RK45, "radau": Radau, "bdf": BDF, "lsoda": LSODA,
+                  "rk4": RK4, "midpoint": ImplicitMidpoint, "nullspace": DOP853}
 #: Absolute tolerance per unit of relative tolerance: components are m, rad,
 #: sqrt(kg) m and their rates; 1e-2 puts the absolute floor at 1 % of the
 #: relative one, below the size of any angle or modal amplitude that matters.
 ATOL_PER_RTOL = 1e-2
+#: Smallest kinetic energy (J) the energy control will rescale; below it, it skips.
+ENERGY_MIN_KINETIC = 1e-12
 
 
 class Stepper:
@@ -48,28 +69,38 @@ class Stepper:
     Parameters
     ----------
     model : Model
-    y0 : (2n + 4,) flat state on the constraints
+    y0 : flat state of ``formulation`` on the constraints
     t0, t_bound : float, s
     method : str
         Key of :data:`METHOD_CLASSES`.
     tol : float
-        Local relative error tolerance (absolute: ``tol * ATOL_PER_RTOL``).
-    projection : bool
-        Project onto the constraints after every accepted step.
+        Local relative error tolerance of adaptive methods (absolute: ``tol * ATOL_PER_RTOL``).
+    stabilization : str
+        One of :data:`STABILIZATIONS`.
+    formulation : Formulation
+        How ``y0`` is laid out; defaults to the eliminated formulation.
+    dt : float, optional
+        Step of fixed-step methods, s.
+    baumgarte : (alpha, beta), 1/s
     max_steps : int
     max_wall_time : float, s
     """
 
     def __init__(self, model: Model, y0, t0: float, t_bound: float, method: str = "dop853",
-                 tol: float = 1e-10, projection: bool = True, max_steps: int = 2_000_000,
-                 max_wall_time: float = 3600.0):
+                 tol: float = 1e-9, stabilization: str = "projection", formulation: Formulation | None = None,
+                 dt: float | None = None, baumgarte: tuple[float, float] = (1.0, 1.0),
+                 max_steps: int = 2_000_000, max_wall_time: float = 3600.0):
+        self.formulation = formulation or FORMULATIONS["eliminated"]
+        check_combination(method, stabilization, "eliminated" if method == "nullspace" else self.formulation.name, dt)
         self.model = model
         self.method = method
-        self.projection = projection
+        self.stabilization = stabilization
+        self.baumgarte = baumgarte
         self.max_steps = max_steps
         self.max_wall_time = max_wall_time
         self.nfev = 0
         self.nsteps = 0
+        self.nprojections = 0
         self._proj = ProjectionStats()
         self.status = "running" if t_bound > t0 else "finished"
         self.stopped: RunStopped | None = None
@@ -79,22 +110,20 @@ class Stepper:
         y0 = np.array(y0, dtype=float)
         self._t_start, self._y_start = float(t0), y0
         self._solver = None
+        self._velocity_index = self.formulation.velocity_index(model)
         try:
             if not np.all(np.isfinite(y0)):
                 raise NonFiniteState(t0, "the initial state is non-finite")
-            self._solver = METHOD_CLASSES[method](self._fun, t0, y0, t_bound, rtol=tol,
-                                                  atol=tol * ATOL_PER_RTOL)
+            self.energy0 = self.formulation.energy(model, y0)
+            options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
+            self._solver = METHOD_CLASSES[method](self._fun, t0, y0, t_bound, **options)
         except RunStopped as exc:        # the right-hand side already fails at t0
             self.status = "failed"
             self.stopped = exc
 
     @property
-    def nprojections(self) -> int:
-        return self._proj.projections
-
-    @property
     def nnewton(self) -> int:
-        return self._proj.newton_iterations
+        return self._proj.newton_iterations + getattr(self._solver, "nnewton", 0)
 
     @property
     def t(self) -> float:
@@ -118,11 +147,28 @@ class Stepper:
 
     def _fun(self, t, y):
         self.nfev += 1
-        f = rhs(self.model, t, y)
+        if self.stabilization == "baumgarte":
+            f = self.formulation.rhs_baumgarte(self.model, t, y, *self.baumgarte)
+        else:
+            f = self.formulation.rhs(self.model, t, y)
         if not np.all(np.isfinite(f)):
             what = "state" if not np.all(np.isfinite(y)) else "right-hand side"
             raise NonFiniteState(t, f"the {what} became non-finite")
         return f
+
+    def _correct(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Projection and energy control of a step's end state (Yoon et al.)."""
+        y_new = self.formulation.project(self.model, y, t, self._proj)
+        if self.stabilization == "energy":
+            model, form = self.model, self.formulation
+            eta = form.eta(model, y_new)
+            potential = 0.5 * float((model.omega2 * eta) @ eta)
+            kinetic = form.energy(model, y_new) - potential
+            target = self.energy0 - potential
+            if kinetic > ENERGY_MIN_KINETIC and target > 0:
+                y_new = np.array(y_new)
+                y_new[self._velocity_index] *= np.sqrt(target / kinetic)
+        return y_new
 
     def step(self) -> None:
         """Advance by one accepted step, or fail with ``stopped`` set."""
@@ -135,12 +181,13 @@ class Stepper:
                 raise StepSizeCollapse(s.t, f"step size collapsed ({message})")
             if not np.all(np.isfinite(s.y)):
                 raise NonFiniteState(s.t, "the state became non-finite")
-            if self.projection:
-                y_new = project(self.model, s.y, self._proj, s.t)
+            if self.stabilization in ("projection", "energy"):
+                y_new = self._correct(s.t, s.y)
                 if y_new is not s.y:
+                    self.nprojections += 1
                     s.y = y_new
                     s.f = self._fun(s.t, y_new)
-            check_on_plate(self.model, s.y, s.t)
+            self._check_on_plate(s.y, s.t)
             self.nsteps += 1
             if self.nsteps >= self.max_steps and s.status == "running":
                 raise LimitReached(s.t, f"reached solver.max_steps = {self.max_steps}")
@@ -158,13 +205,18 @@ class Stepper:
             return
         self.status = "finished" if s.status == "finished" else "running"
 
+    def _margin(self, y: np.ndarray) -> float:
+        return plate_margin(self.model, self.formulation.xi(self.model, y))
+
+    def _check_on_plate(self, y: np.ndarray, t: float) -> None:
+        check_xi_on_plate(self.model, self.formulation.xi(self.model, y), t)
+
     def _leaving_time(self) -> float:
         """Time within the last step at which a contact point reached the plate's edge."""
         dense = self._solver.dense_output()
-        xi = self.model.layout.xi
 
         def margin(t: float) -> float:
-            return plate_margin(self.model, dense(t)[xi])
+            return self._margin(dense(t))
 
         t0, t1 = float(self._solver.t_old), float(self._solver.t)
         if margin(t0) < 0:
@@ -172,8 +224,9 @@ class Stepper:
         return brentq(margin, t0, t1, xtol=1e-12)
 
     def _leaving_message(self, t: float) -> str:
+        y = self._solver.dense_output()(min(t + 1e-9, self._solver.t))
         try:
-            check_on_plate(self.model, self._solver.dense_output()(min(t + 1e-9, self._solver.t)), t)
+            self._check_on_plate(y, t)
         except ContactLeftPlate as exc:
             return exc.reason
         return "a contact point left the plate"
@@ -181,3 +234,12 @@ class Stepper:
     def dense_output(self):
         """Interpolant of the last accepted step, callable on times in [t_old, t]."""
         return self._solver.dense_output()
+
+
+def make_formulation(model: Model, name: str, method: str, y_full: np.ndarray | None = None) -> Formulation:
+    """The formulation object of a run (``nullspace`` builds one from the assembled state)."""
+    if method == "nullspace":
+        return NullSpace(model, y_full)
+    form = FORMULATIONS[name]
+    form.check(model)
+    return form
