@@ -155,18 +155,17 @@ class RenderLoop:
         return self._thread is not None and self._thread.is_alive()
 
     def _main(self) -> None:
-        next_tick = time.perf_counter()
+        """Publish each new snapshot as it comes (the simulation thread sets the frame rate);
+        wake at least once a frame period for the status readouts."""
         while not self._stop.is_set():
+            self.runner.wait_newer(self._seq, self.period)
+            if self._stop.is_set():
+                break
             try:
                 self.render_once()
             except Exception as exc:   # keep serving; show it in the status line
                 self._error = f"render: {type(exc).__name__}: {exc}"
                 traceback.print_exc(file=sys.stderr)
-            next_tick += self.period
-            now = time.perf_counter()
-            if next_tick < now:
-                next_tick = now
-            self._stop.wait(next_tick - now)
 
     # ---- one frame -------------------------------------------------------------------------------------
     def render_once(self) -> bool:

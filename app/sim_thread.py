@@ -245,6 +245,7 @@ class SimThread:
         self._period = 1.0 / frame_rate
         self._factory = simulation_factory or (lambda model, projection: Simulation(model, projection=projection))
         self._latest = Snapshot(playing=playing, time_scale=self._intents.time_scale)
+        self._published = threading.Condition()
         self._history: deque[tuple[float, ...]] = deque(maxlen=int(round(HISTORY_WINDOW / HISTORY_DT)) + 1)
         self._history_lock = threading.Lock()
         self._thread: threading.Thread | None = None
@@ -312,6 +313,12 @@ class SimThread:
     def latest(self) -> Snapshot:
         """The newest published snapshot (immutable)."""
         return self._latest
+
+    def wait_newer(self, seq: int, timeout: float) -> Snapshot:
+        """The newest snapshot once its ``seq`` differs from ``seq``, or after ``timeout`` s anyway."""
+        with self._published:
+            self._published.wait_for(lambda: self._latest.seq != seq, timeout)
+            return self._latest
 
     def history(self) -> dict[str, np.ndarray]:
         """Rolling chart history of the current run: :data:`HISTORY_CHANNELS` -> (K,) arrays."""
@@ -463,8 +470,11 @@ class SimThread:
                           rtf=rtf, lagging=lagging, stopped=run.stopped, notice=run.notice,
                           restart_requested_at=run.restart_requested_at)
         self._seq += 1
-        self._latest = Snapshot(seq=self._seq, playing=self._playing, time_scale=self._scale, error=self._error,
-                                published_at=now, **fields)
+        snap = Snapshot(seq=self._seq, playing=self._playing, time_scale=self._scale, error=self._error,
+                        published_at=now, **fields)
+        with self._published:
+            self._latest = snap
+            self._published.notify_all()
 
 
 def _drift(energy: float, energy0: float) -> float:

@@ -1,0 +1,118 @@
+"""Web-app throughput: frames published per second, Python CPU share, restart latency.
+
+Runs the app in-process on a free 127.0.0.1 port with a 101 x 101 plate and the
+simulation at 1x, at 4 and at 256 modes, with one protocol-level websocket client
+connected (it registers like a browser and drains every message, so viser's
+serialise-and-send cost is included; no browser renders).  Prints, per mode count:
+
+* frames published per second by the render loop (atomic blocks with a new snapshot);
+* the achieved real-time factor of the simulation;
+* Python CPU as a share of one core: the whole process, the simulation thread, the
+  render loop, and the rest (viser's event loop and pool);
+* restart latency, measured on the server: the cart-mass change arriving in the GUI
+  callback to the first frame of the new run published (median and worst of a few).
+
+Targets (issue 5): >= 30 frames/s at <= 25 % of one core; restart latency <= 0.5 s.
+
+    python -m benchmarks.app_frames [--modes 4 256] [--grid 101] [--seconds 8]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import threading
+import time
+import warnings
+
+import psutil
+
+#: Wall-clock seconds to let a run settle before measuring.
+WARMUP = 2.0
+#: Number of restarts timed per mode count, and the pause between them, s.
+RESTARTS = 6
+RESTART_GAP = 0.8
+
+
+def _drain_client(port: int, stop: threading.Event) -> None:
+    """A minimal viser client: register with a camera message, then read and drop every frame."""
+    import msgspec
+    import viser
+    from websockets.sync.client import connect
+
+    camera = {"type": "ViewerCameraMessage", "wxyz": [1, 0, 0, 0], "position": [0, -30, 20], "fov": 1.0,
+              "near": 0.01, "far": 1000.0, "image_height": 480, "image_width": 640, "look_at": [12.5, 12.5, 0],
+              "up_direction": [0, 0, 1]}
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None) as ws:
+        ws.send(msgspec.msgpack.encode(camera))
+        while not stop.is_set():
+            try:
+                ws.recv(timeout=0.2)
+            except TimeoutError:
+                continue
+
+
+def _thread_cpu(proc: psutil.Process) -> dict[int, float]:
+    return {t.id: t.user_time + t.system_time for t in proc.threads()}
+
+
+def measure(modes: int, grid: int, seconds: float) -> dict[str, float]:
+    """Run the app at ``modes`` and return the figures (see the module docstring)."""
+    from app.server import create_app
+    from sim import load_scene
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = load_scene("paper", {"plate.modes": modes})
+    app = create_app(scene, port=0, grid=grid, time_scale=1.0)
+    stop = threading.Event()
+    client = threading.Thread(target=_drain_client, args=(app.port, stop), daemon=True)
+    client.start()
+    proc = psutil.Process()
+    try:
+        time.sleep(WARMUP)
+        sim_id, render_id = app.runner._thread.native_id, app.render._thread.native_id
+        cpu0, thr0, wall0 = proc.cpu_times(), _thread_cpu(proc), time.perf_counter()
+        frames0, t_sim0 = app.render.stats.frames, app.runner.latest().t
+        time.sleep(seconds)
+        cpu1, thr1, wall1 = proc.cpu_times(), _thread_cpu(proc), time.perf_counter()
+        frames1, t_sim1 = app.render.stats.frames, app.runner.latest().t
+        dt = wall1 - wall0
+        total = (cpu1.user + cpu1.system - cpu0.user - cpu0.system) / dt
+        sim_cpu = (thr1.get(sim_id, 0) - thr0.get(sim_id, 0)) / dt
+        render_cpu = (thr1.get(render_id, 0) - thr0.get(render_id, 0)) / dt
+        n0 = len(app.render.stats.restart_latencies)
+        for k in range(RESTARTS):
+            app.gui.mass.value = 100.0 + k + 1          # as the GUI callback receives it
+            time.sleep(RESTART_GAP)
+        lat = app.render.stats.restart_latencies[n0:]
+    finally:
+        stop.set()
+        client.join(2.0)
+        app.close()
+    return {"modes": modes, "fps": (frames1 - frames0) / dt, "rtf": (t_sim1 - t_sim0) / dt,
+            "cpu": 100 * total, "cpu_sim": 100 * sim_cpu, "cpu_render": 100 * render_cpu,
+            "cpu_rest": 100 * (total - sim_cpu - render_cpu),
+            "restart_median": statistics.median(lat) if lat else float("nan"),
+            "restart_max": max(lat) if lat else float("nan"), "restarts": len(lat)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description="Frames per second, CPU share and restart latency of the web app.")
+    p.add_argument("--modes", type=int, nargs="+", default=[4, 256], help="plate mode counts (default: 4 256)")
+    p.add_argument("--grid", type=int, default=101, help="plate grid vertices per side (default: 101)")
+    p.add_argument("--seconds", type=float, default=8.0, help="measuring window per mode count, s (default: 8)")
+    args = p.parse_args(argv)
+    print(f"app_frames: {args.grid} x {args.grid} plate, time scale 1x, one draining websocket client, "
+          f"{args.seconds:g} s window; CPU in % of one core ({psutil.cpu_count()} cores)")
+    print(f"{'modes':>5} {'frames/s':>9} {'rtf':>6} {'CPU':>6} {'sim':>6} {'render':>7} {'viser+':>7} "
+          f"{'restart median / max (s)':>26}")
+    for modes in args.modes:
+        r = measure(modes, args.grid, args.seconds)
+        print(f"{r['modes']:>5} {r['fps']:>9.1f} {r['rtf']:>6.2f} {r['cpu']:>5.1f}% {r['cpu_sim']:>5.1f}% "
+              f"{r['cpu_render']:>6.1f}% {r['cpu_rest']:>6.1f}%   {r['restart_median']:>8.3f} / "
+              f"{r['restart_max']:.3f} (n={r['restarts']})", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
