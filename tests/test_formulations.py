@@ -9,7 +9,6 @@ All start from the same assembled state and are integrated by DOP853 at rtol 1e-
 The 100 s comparisons of issue 3 are marked ``slow``; run them with
 ``pytest -m slow tests/test_formulations.py -s`` (``-s`` prints the measured errors).
 """
-import time
 import warnings
 
 import numpy as np
@@ -20,9 +19,7 @@ from sim import augmented as aug
 from sim import inertial as ine
 from sim.assembly import assemble
 from sim.dynamics import evaluate
-from sim.formulations import integrate
 from sim.output import FORCE_COLUMNS
-from sim.stepper import Stepper
 
 #: Cart and plate positions (m): issue 3's agreement target.
 POS_TOL = 1e-9
@@ -60,36 +57,25 @@ def _model(**overrides):
 
 
 def _run_formulation(model, name, t_end, projection):
-    y1, _ = assemble(model)
-    times = sim.sample_times(t_end, DT_OUT)
-    if name == "inertial":
-        y0, fun, proj, out = (ine.from_hinge_state(model, y1), ine.rhs_inertial,
-                              ine.project_inertial, ine.outputs_inertial)
-    else:
-        y0, fun, proj, out = (aug.from_hinge_state(model, y1), aug.rhs_augmented,
-                              aug.project_augmented, aug.outputs_augmented)
-    res = integrate(lambda t, y: fun(model, t, y), y0, times,
-                    (lambda y, t: proj(model, y, t)) if projection else None, rtol=RTOL, atol=ATOL)
-    rows = [out(model, y) for y in res.ys]
-    return res, rows
+    """The runner's own path: each formulation assembles itself (the inertial one without the hinge chain)."""
+    return sim.run(model, t_end=t_end, dt_out=DT_OUT, tol=RTOL, formulation=name,
+                   stabilization="projection" if projection else "none")
 
 
-def _compare(model, traj, rows):
-    """Max errors of one formulation against the approach-1 trajectory, per channel."""
+def _compare(model, traj, other):
+    """Max errors of one formulation's trajectory against the approach-1 trajectory, per channel."""
     err = {}
     for k in LENGTH_CHANNELS + ANGLE_CHANNELS:
-        err[k] = float(np.max(np.abs(np.array([r[k] for r in rows]) - traj[k])))
-    xi = np.array([r["xi"] for r in rows])
-    err["xi"] = float(max(np.max(np.abs(xi[:, j] - traj[f"xi{j + 1}"])) for j in range(4)))
-    eta = np.array([r["eta"] for r in rows])
-    err["eta"] = float(max(np.max(np.abs(eta[:, j] - traj[f"eta{j + 1}"])) for j in range(model.n_modes)))
-    F = np.array([r["forces"].reshape(9) for r in rows])
+        err[k] = float(np.max(np.abs(other[k] - traj[k])))
+    err["xi"] = float(max(np.max(np.abs(other[f"xi{j}"] - traj[f"xi{j}"])) for j in range(1, 5)))
+    err["eta"] = float(max(np.max(np.abs(other[f"eta{j}"] - traj[f"eta{j}"])) for j in range(1, model.n_modes + 1)))
+    F = np.column_stack([other[c] for c in FORCE_COLUMNS])
     F1 = np.column_stack([traj[c] for c in FORCE_COLUMNS])
     err["force_rel"] = float(np.max(np.abs(F - F1)) / np.max(np.abs(F1)))
-    e = np.array([r["energy"] for r in rows])
+    e = other["energy"]
     err["energy_vs_a1_rel"] = float(np.max(np.abs(e - traj["energy"])) / abs(e[0]))
     err["energy_drift_rel"] = float(np.max(np.abs(e - e[0])) / abs(e[0]))
-    err["residual"] = float(max(r["residual"] for r in rows))
+    err["residual"] = float(other["residual"].max())
     return err
 
 
@@ -98,9 +84,10 @@ def _check_agreement(model, t_end, projection, label):
     assert traj.finished, traj.status
     report = {}
     for name in ("inertial", "augmented"):
-        res, rows = _run_formulation(model, name, t_end, projection)
-        err = _compare(model, traj, rows)
-        err["nprojections"] = res.nprojections
+        other = _run_formulation(model, name, t_end, projection)
+        assert other.finished, other.status
+        err = _compare(model, traj, other)
+        err["nprojections"] = other.stepper.nprojections
         report[name] = err
     e1 = traj["energy"]
     a1 = {"energy_drift_rel": float(np.max(np.abs(e1 - e1[0])) / abs(e1[0])),
@@ -301,23 +288,3 @@ def test_three_formulations_agree_paper_scene_100s(paper):
 @pytest.mark.slow
 def test_three_formulations_agree_nine_modes_100s():
     _check_agreement(_model(**{"plate.modes": 9}), 100.0, projection=True, label="9 modes")
-
-
-def test_relative_speed_is_reported(paper):
-    """CPU seconds of 10 s of integration (no output) per formulation, in one process; printed, not asserted."""
-    m = paper
-    y1, _ = assemble(m)
-    times = np.array([0.0, 10.0])
-    cpu = {}
-    t0 = time.process_time()
-    st = Stepper(m, y1, 0.0, 10.0, tol=RTOL)
-    while st.status == "running":
-        st.step()
-    cpu["approach 1"] = time.process_time() - t0
-    for name, y0, fun, proj in (
-            ("inertial", ine.from_hinge_state(m, y1), ine.rhs_inertial, ine.project_inertial),
-            ("augmented", aug.from_hinge_state(m, y1), aug.rhs_augmented, aug.project_augmented)):
-        r = integrate(lambda t, y: fun(m, t, y), y0, times, lambda y, t: proj(m, y, t), rtol=RTOL, atol=ATOL)
-        cpu[name] = r.cpu_seconds
-    print("CPU s for 10 s:", {k: f"{v:.3f} ({v / cpu['approach 1']:.2f}x)" for k, v in cpu.items()})
-    assert st.status == "finished"
