@@ -18,8 +18,12 @@ import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
 from scipy.linalg import lu_factor, lu_solve
 
-#: Newton iterations allowed per implicit-midpoint step before the Jacobian is refreshed.
-NEWTON_MAX_ITER = 8
+#: Newton iterations allowed per implicit-midpoint step (over all Jacobian refreshes).
+NEWTON_MAX_ITER = 40
+#: Jacobian refreshes allowed within one step.
+JACOBIAN_MAX_REFRESH = 6
+#: Convergence rate |dK_k| / |dK_k-1| above which the Jacobian is refreshed at the current iterate.
+SLOW_RATE = 0.2
 #: Newton convergence: update norm (RMS, scaled by ``1 + |y|``) below this.
 NEWTON_TOL = 1e-13
 #: Relative perturbation of the finite-difference Jacobian columns.
@@ -104,23 +108,33 @@ class ImplicitMidpoint(_FixedStep):
         self.njev += 1
         return J
 
+    def _refresh(self, t, y, h):
+        J = self._jacobian(t, y, self.fun(t, y))
+        self._lu = lu_factor(np.eye(y.size) - h / 2 * J)
+        self._lu_h = h
+
     def _advance(self, t, y, f, h):
+        """Solve ``K = f(t + h/2, y + h/2 K)`` by Newton's method; ``y + h K``, or None."""
         tm = t + h / 2
-        for attempt in range(2):
-            if self._lu is None or self._lu_h != h:
-                J = self._jacobian(t, y, f)
-                self._lu = lu_factor(np.eye(y.size) - h / 2 * J)
-                self._lu_h = h
-            K = f.copy()
-            scale = 1.0 + np.abs(y)
-            for _ in range(NEWTON_MAX_ITER):
-                r = K - self.fun(tm, y + h / 2 * K)
-                dK = lu_solve(self._lu, r)
-                K -= dK
-                self.nnewton += 1
-                if not np.all(np.isfinite(K)):
-                    break
-                if np.sqrt(np.mean((h * dK / scale) ** 2)) < NEWTON_TOL:
-                    return y + h * K
-            self._lu = None                      # slow convergence: refresh the Jacobian once
+        if self._lu is None or self._lu_h != h:
+            self._refresh(t, y, h)
+        K = f.copy()
+        scale = 1.0 + np.abs(y)
+        previous = np.inf
+        refreshes = 0
+        for _ in range(NEWTON_MAX_ITER):
+            r = K - self.fun(tm, y + h / 2 * K)
+            dK = lu_solve(self._lu, r)
+            K -= dK
+            self.nnewton += 1
+            if not np.all(np.isfinite(K)):
+                return None
+            size = np.sqrt(np.mean((h * dK / scale) ** 2))
+            if size < NEWTON_TOL:
+                return y + h * K
+            if size > SLOW_RATE * previous and refreshes < JACOBIAN_MAX_REFRESH:
+                self._refresh(tm, y + h / 2 * K, h)      # slow: Jacobian at the current iterate
+                refreshes += 1
+            previous = size
+        self._lu = None
         return None

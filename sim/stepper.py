@@ -35,7 +35,10 @@ Stabilisation (``STABILIZATIONS``), for the index-1 forms:
   projection the rates are scaled so the total energy equals its initial value.
   Scaling all rates by one factor keeps every (linear, homogeneous) velocity
   constraint and is the smallest change in the kinetic-energy metric that
-  restores the energy integral of this conservative system.
+  restores the energy integral of this conservative system.  Where the strain
+  energy alone exceeds the initial energy (at a loose tolerance near a turning
+  point) no scaling of the rates can restore it; the step is left as projected and
+  counted in ``nenergy_skipped``.
 """
 from __future__ import annotations
 
@@ -101,6 +104,7 @@ class Stepper:
         self.nfev = 0
         self.nsteps = 0
         self.nprojections = 0
+        self.nenergy_skipped = 0
         self._proj = ProjectionStats()
         self.status = "running" if t_bound > t0 else "finished"
         self.stopped: RunStopped | None = None
@@ -168,6 +172,8 @@ class Stepper:
             if kinetic > ENERGY_MIN_KINETIC and target > 0:
                 y_new = np.array(y_new)
                 y_new[self._velocity_index] *= np.sqrt(target / kinetic)
+            else:
+                self.nenergy_skipped += 1
         return y_new
 
     def step(self) -> None:
