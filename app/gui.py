@@ -24,6 +24,7 @@ import viser
 
 from sim import Scene
 from sim.basis import SimplySupportedPlate, select_plate_modes
+from sim.methods import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS
 
 from .readouts import CHARTS
 from .run_spec import Preset, RunSpec
@@ -51,6 +52,9 @@ DEFAULT_EXAGGERATION = 10.0
 #: Dropdown entry when there is no other mode to set.
 NO_OTHER_MODE = "(only one mode)"
 
+#: Step of fixed-step methods when the scene gives none, s.
+DEFAULT_FIXED_DT = 0.01
+
 #: Labels the tests use.
 MASS_LABEL = "Cart mass (kg)"
 ETA1_LABEL = "eta1 (sqrt(kg) m)"
@@ -60,6 +64,9 @@ MODES_LABEL = "Plate modes"
 EXAGGERATION_LABEL = "Exaggeration (view)"
 OTHER_MODE_LABEL = "Other mode"
 OTHER_AMPLITUDE_LABEL = "Its amplitude (sqrt(kg) m)"
+METHOD_LABEL = "Integrator"
+STABILIZATION_LABEL = "Stabilisation"
+FORMULATION_LABEL = "Formulation"
 
 
 @dataclass
@@ -78,6 +85,9 @@ class GuiHandles:
     mass: viser.GuiSliderHandle
     stiffness: viser.GuiSliderHandle
     modes: viser.GuiSliderHandle
+    method: viser.GuiDropdownHandle
+    stabilization: viser.GuiDropdownHandle
+    formulation: viser.GuiDropdownHandle
     exaggeration: viser.GuiSliderHandle
     show_forces: viser.GuiCheckboxHandle
     show_trace: viser.GuiCheckboxHandle
@@ -120,6 +130,14 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
                                marks=_log_marks(lo, hi, lambda x: f"x{x:g}"),
                                hint="log10 of the factor on the preset's Young's modulus E0")
         modes = gui.add_slider(MODES_LABEL, 1, max(MAX_MODES_SLIDER, modes_now), 1, modes_now)
+    solver = presets[start].scene().solver
+    with gui.add_folder("Method (changes restart the run)"):
+        method = gui.add_dropdown(METHOD_LABEL, METHODS, initial_value=solver.method,
+                                  hint="time integrator (rk4 and midpoint are fixed-step)")
+        stab = gui.add_dropdown(STABILIZATION_LABEL, STABILIZATIONS, initial_value=solver.stabilization,
+                                hint="constraint stabilisation; 'none' runs a stabilised reference beside it")
+        form = gui.add_dropdown(FORMULATION_LABEL, FORMULATIONS, initial_value=solver.formulation,
+                                hint="eliminated: the paper's approach 1; augmented: approach 2")
     with gui.add_folder("View"):
         exag = gui.add_slider(EXAGGERATION_LABEL, *EXAGGERATION_RANGE, EXAGGERATION_STEP,
                               _clip(exaggeration, EXAGGERATION_RANGE),
@@ -136,7 +154,8 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
                 scales={"x": {"time": False}}, title=f"{title} ({unit})", aspect=2.5)
     with gui.add_folder("About this model", expand_by_default=False):
         teaching = gui.add_markdown(TEACHING_MARKDOWN)
-    return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, modes, exag,
+    return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, modes,
+                      method, stab, form, exag,
                       forces, trace, status, charts, teaching)
 
 
@@ -182,7 +201,7 @@ class Controls:
         self._suspended = False
         self._playing = runner.latest().playing
         h = handles
-        for handle in (h.eta1, h.mass, h.stiffness):
+        for handle in (h.eta1, h.mass, h.stiffness, h.method, h.stabilization, h.formulation):
             handle.on_update(self._on_model_change)
         h.modes.on_update(self._on_modes)
         h.other_mode.on_update(self._on_other_mode)
@@ -214,6 +233,12 @@ class Controls:
                     out[f"initial.eta{k}"] = 0.0
             for k, v in self._other_etas.items():
                 out[f"initial.eta{k}"] = v
+            method = str(self.h.method.value)
+            out["solver.method"] = method
+            out["solver.stabilization"] = str(self.h.stabilization.value)
+            out["solver.formulation"] = str(self.h.formulation.value)
+            if method in FIXED_STEP and not self._preset.scene().solver.dt > 0:
+                out["solver.dt"] = DEFAULT_FIXED_DT
             return {key: v for key, v in out.items() if not (key.startswith("initial.eta") and
                                                             int(key[len("initial.eta"):]) > n)}
 
@@ -293,6 +318,10 @@ class Controls:
                 self.h.mass.value = _clip(base.cart.mass, MASS_RANGE)
                 self.h.stiffness.value = 0.0
                 self.h.modes.value = base.plate.modes
+                solver = preset.scene().solver
+                self.h.method.value = solver.method
+                self.h.stabilization.value = solver.stabilization
+                self.h.formulation.value = solver.formulation
                 opts = _other_mode_options(base, base.plate.modes)
                 self.h.other_mode.options = opts
                 self.h.other_mode.value = opts[0]

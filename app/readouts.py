@@ -10,7 +10,7 @@ import numpy as np
 
 from sim import Scene
 
-from .sim_thread import Snapshot, energy_drift
+from .sim_thread import REFERENCE_STABILIZATION, Snapshot, energy_drift
 
 #: Charts of the paper's Fig. 4: key -> (history channel, title, unit, factor from SI/rad to the unit).
 CHARTS = {
@@ -25,13 +25,21 @@ def _fmt(x: float, spec: str = ".3g") -> str:
     return "n/a" if x is None or not math.isfinite(x) else format(x, spec)
 
 
-def parameters_text(scene: Scene, projection: bool) -> str:
+def method_text(scene: Scene) -> str:
+    """The integration method of a scene: method, tolerance or step, stabilisation, formulation."""
+    s = scene.solver
+    step = f"dt {s.dt:g} s" if getattr(s, "dt", 0.0) > 0 else f"tol {s.tol:g}"
+    stab = getattr(s, "stabilization", "projection")
+    stab = "no stabilisation" if stab == "none" else f"{stab} stabilisation"
+    return f"{s.method} {step}, {stab}, {getattr(s, 'formulation', 'eliminated')} formulation"
+
+
+def parameters_text(scene: Scene) -> str:
     """One line of the parameters a run uses."""
-    p, c, s = scene.plate, scene.cart, scene.solver
+    p, c = scene.plate, scene.cart
     etas = ", ".join(f"eta{k} = {v:g}" for k, v in sorted(scene.initial.eta.items()) if v)
-    method = f"{s.method} tol {s.tol:g}, " + ("projected (stabilised)" if projection else "no stabilisation")
     return (f"cart mass {c.mass:g} kg · E {p.youngs_modulus:.3g} Pa · {p.modes} modes · "
-            f"{etas or 'all eta = 0'} · {method}" + (" · small-angle" if s.small_angle else ""))
+            f"{etas or 'all eta = 0'} · {method_text(scene)}" + (" · small-angle" if scene.solver.small_angle else ""))
 
 
 def status_markdown(snap: Snapshot) -> str:
@@ -52,13 +60,14 @@ def status_markdown(snap: Snapshot) -> str:
                      f"{_fmt(r.get('residual', math.nan), '.2e')} m · w_mid {_fmt(r.get('w_mid', math.nan), '.3f')} m")
         if snap.reference is not None:
             ref = snap.reference
-            lines.append(f"stabilised reference run (projected, same scene): energy drift {_fmt(ref['drift'], '.2e')}"
+            lines.append(f"stabilised reference run (same scene and method, {REFERENCE_STABILIZATION} "
+                         f"stabilisation): energy drift {_fmt(ref['drift'], '.2e')}"
                          f" · residual {_fmt(ref['residual'], '.2e')} m")
         if "fA_z" in r:
             forces = " · ".join(f"{p} ({r[f'f{p}_x']:.2f}, {r[f'f{p}_y']:.2f}, {r[f'f{p}_z']:.2f})" for p in "ABC")
             lines.append(f"contact forces on the cart, N: {forces}")
         if snap.spec is not None:
-            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.spec.projection)}")
+            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene)}")
         if snap.notice:
             lines.append(f"note: {snap.notice}")
         if snap.stopped:

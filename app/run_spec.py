@@ -1,11 +1,11 @@
-"""What one run of the app is made of: a scene plus the app's choices, and the presets.
+"""What one run of the app is made of: a scene plus the GUI's changes, and the presets.
 
-A :class:`RunSpec` is a value: the base scene (from the command line or a preset),
-the dotted-key overrides the GUI has set (``cart.mass``, ``plate.youngs_modulus``,
-``plate.modes``, ``initial.etaN``), and whether the stepper projects onto the
-constraints.  The simulation thread turns a spec into a model; the GUI only ever
-builds specs.  Building the scene validates it and raises
-:class:`~sim.errors.SceneError` with the model's message.
+A :class:`RunSpec` is a value: the base scene (from the command line or a preset)
+and the dotted-key overrides the GUI has set (``cart.mass``,
+``plate.youngs_modulus``, ``plate.modes``, ``initial.etaN``, ``solver.method`` ...).
+The simulation thread turns a spec into a model; the GUI only ever builds specs.
+Building the scene validates it and raises :class:`~sim.errors.SceneError` (an
+``InputError``) with the model's message.
 """
 from __future__ import annotations
 
@@ -20,10 +20,11 @@ from sim.scene import available_scenes
 #: wall-clock and step limits (meant for batch runs) are lifted.
 APP_OVERRIDES: dict[str, Any] = {"solver.max_wall_time": 1e12, "solver.max_steps": 10**15}
 
-#: Label of the preset that shows a method failing (see :func:`presets`).
+#: Label of the app's own method-failing preset (added only when no shipped scene is unstabilised).
 UNSTABILISED_PRESET = "paper: no stabilisation, rk45 at tol 1e-2"
-#: Its solver overrides: the loosest tolerance the scene accepts and the lower-order method.
-UNSTABILISED_OVERRIDES: dict[str, Any] = {"solver.method": "rk45", "solver.tol": 1e-2}
+#: Its solver overrides: the lower-order method at the loosest tolerance the scene accepts, no stabilisation.
+UNSTABILISED_OVERRIDES: dict[str, Any] = {"solver.method": "rk45", "solver.tol": 1e-2,
+                                          "solver.stabilization": "none"}
 
 
 @dataclass(frozen=True)
@@ -33,19 +34,13 @@ class RunSpec:
     base : Scene
         The scene the overrides apply to.
     overrides : tuple of (dotted key, value)
-        GUI and preset changes, applied in order.
-    projection : bool
-        Geometric constraint control after every step (the stabilised method).
-    reference : bool
-        Also run the same scene with projection on, for side-by-side numbers.
+        Preset and GUI changes, applied in order.
     label : str
         Preset name shown in the UI.
     """
 
     base: Scene
     overrides: tuple[tuple[str, Any], ...] = ()
-    projection: bool = True
-    reference: bool = False
     label: str = ""
 
     def scene(self) -> Scene:
@@ -53,28 +48,30 @@ class RunSpec:
         return self.base.replace(**dict(self.overrides), **APP_OVERRIDES)
 
     def with_overrides(self, overrides: dict[str, Any]) -> "RunSpec":
-        """The same preset with a new set of GUI overrides (replacing the GUI's previous ones)."""
-        return RunSpec(self.base, tuple(overrides.items()), self.projection, self.reference, self.label)
+        """The same base and label with ``overrides`` added (later keys win)."""
+        return RunSpec(self.base, tuple({**dict(self.overrides), **overrides}.items()), self.label)
 
 
 @dataclass(frozen=True)
 class Preset:
-    """A named starting point: a base scene, solver overrides, projection on or off."""
+    """A named starting point: a base scene and solver overrides on it."""
 
     label: str
     base: Scene
     solver_overrides: dict[str, Any] = field(default_factory=dict)
-    projection: bool = True
-    reference: bool = False
+
+    def scene(self) -> Scene:
+        """The preset's own scene (its solver overrides applied)."""
+        return self.base.replace(**self.solver_overrides) if self.solver_overrides else self.base
 
     def spec(self, gui_overrides: dict[str, Any]) -> RunSpec:
         """The run of this preset with the GUI's overrides on top."""
         merged = {**self.solver_overrides, **gui_overrides}
-        return RunSpec(self.base, tuple(merged.items()), self.projection, self.reference, self.label)
+        return RunSpec(self.base, tuple(merged.items()), self.label)
 
 
 def stabilised(scene: Scene) -> bool:
-    """Whether a scene asks for constraint stabilisation (``solver.stabilization``, when the scene has it)."""
+    """Whether a scene asks for some constraint stabilisation (``solver.stabilization != "none"``)."""
     return getattr(scene.solver, "stabilization", "projection") != "none"
 
 
@@ -82,26 +79,21 @@ def presets(start: Scene, start_label: str = "") -> dict[str, Preset]:
     """Presets by label: the start scene, every shipped scene, and a method failing.
 
     ``start`` is the scene the command line built (it may carry ``--set`` changes);
-    it is listed first under ``start_label`` (default: its name).  A scene without
-    stabilisation (``solver.stabilization = "none"``) runs beside a stabilised
-    reference run of the same scene, so its constraint residual and energy can be
-    seen drifting away from the stabilised run's.  When no shipped scene is
-    unstabilised, the app adds its own: the paper scene by rk45 at tol 1e-2 without
-    projection.  A shipped scene that does not load is left out (with a message
-    on stderr).
+    it is listed first under ``start_label`` (default: its name).  A shipped scene
+    without stabilisation (the paper's failing method) is one of them; when there is
+    none, the app adds its own, the paper scene by rk45 at tol 1e-2 without
+    stabilisation.  A shipped scene that does not load is left out, with a message
+    on stderr.
     """
     label = start_label or start.name
-    out = {label: Preset(label, start, projection=stabilised(start), reference=not stabilised(start))}
+    out = {label: Preset(label, start)}
     for name in available_scenes():
         if name in out:
             continue
         try:
-            scene = load_scene(name)
+            out[name] = Preset(name, load_scene(name))
         except InputError as exc:
             print(f"tricontact: warning: scene {name!r} left out of the presets: {exc}", file=sys.stderr)
-            continue
-        out[name] = Preset(name, scene, projection=stabilised(scene), reference=not stabilised(scene))
-    if all(p.projection for p in out.values()):
-        out[UNSTABILISED_PRESET] = Preset(UNSTABILISED_PRESET, load_scene("paper"), dict(UNSTABILISED_OVERRIDES),
-                                          projection=False, reference=True)
+    if all(stabilised(p.base) for p in out.values()):
+        out[UNSTABILISED_PRESET] = Preset(UNSTABILISED_PRESET, load_scene("paper"), dict(UNSTABILISED_OVERRIDES))
     return out

@@ -24,6 +24,7 @@ step, cached), following the stepper contract of :mod:`sim.stepper`.
 """
 from __future__ import annotations
 
+import inspect
 import math
 import sys
 import threading
@@ -38,10 +39,10 @@ import numpy as np
 
 from sim import InputError, Model, Simulation, build_model
 from sim.kinematics import cart_points_exact, cart_rotation
-from sim.output import channel_names, channels
+from sim.output import channel_names, channels, row
 from sim.rotations import euler123_angles
 
-from .run_spec import RunSpec
+from .run_spec import RunSpec, stabilised
 
 #: Snapshots published per second of wall clock, Hz (the render loop runs at the same rate).
 FRAME_RATE = 30.0
@@ -70,6 +71,10 @@ JOIN_TIMEOUT = 1.0
 DEFAULT_TIME_SCALE = 5.0
 #: Time-scale limits the thread accepts.
 TIME_SCALE_RANGE = (0.1, 100.0)
+
+#: Stabilisation of the reference run shown beside an unstabilised one (same method and
+#: tolerance): geometric plus energy constraint control (Yoon et al., the paper's Ref. 17).
+REFERENCE_STABILIZATION = "energy"
 
 #: Chart channels kept in the history, in order (angles in rad).
 HISTORY_CHANNELS = ("t", "X", "roll", "pitch", "w_mid")
@@ -141,9 +146,14 @@ class _Cursor:
     last accepted step with its dense output, built once per step.
     """
 
-    def __init__(self, simulation: Simulation):
+    def __init__(self, simulation: Simulation, model: Model):
         self.simulation = simulation
+        self.model = model
         self.stepper = simulation.stepper
+        self.formulation = getattr(simulation, "formulation", None)
+        conv = getattr(self.formulation, "to_eliminated", None)
+        self._to_eliminated_takes_t = conv is not None and "t" in inspect.signature(conv).parameters
+        self._names = channel_names(model)
         self._dense = None
         self._dense_key = math.nan
 
@@ -193,6 +203,21 @@ class _Cursor:
             self._dense_key = st.t
         return np.asarray(self._dense(t), dtype=float)
 
+    def eliminated(self, y: np.ndarray, t: float) -> np.ndarray:
+        """The approach-1 state (:mod:`sim.state` layout) of a state ``y`` of the run's formulation."""
+        f = self.formulation
+        if f is None or getattr(f, "name", "eliminated") == "eliminated":
+            return y
+        return f.to_eliminated(self.model, y, t) if self._to_eliminated_takes_t else f.to_eliminated(self.model, y)
+
+    def readout(self, t: float, y: np.ndarray) -> dict[str, float]:
+        """Channel values (:func:`sim.output.channel_names`) of a state ``y`` of the run's formulation."""
+        if self.formulation is None:
+            values = channels(self.model, t, y)
+        else:
+            values = row(self.model, t, self.formulation.outputs(self.model, y))
+        return dict(zip(self._names, map(float, values)))
+
 
 @dataclass
 class _Run:
@@ -207,7 +232,8 @@ class _Run:
     notice: str
     restart_requested_at: float | None
     t: float = 0.0
-    state: np.ndarray | None = None
+    raw: np.ndarray | None = None          # state in the formulation's layout
+    state: np.ndarray | None = None        # the same state in the approach-1 layout
     stopped: str | None = None
     halted: bool = False
 
@@ -232,18 +258,19 @@ class SimThread:
     frame_rate : float
         Snapshots published per second, Hz.
     simulation_factory : callable, optional
-        ``factory(model, projection) -> Simulation``; tests substitute it.
+        ``factory(model, stabilization) -> Simulation`` (``stabilization`` None: the
+        scene's); tests substitute it.
     """
 
     def __init__(self, spec: RunSpec, time_scale: float = DEFAULT_TIME_SCALE, playing: bool = True,
                  frame_rate: float = FRAME_RATE,
-                 simulation_factory: Callable[[Model, bool], Simulation] | None = None):
+                 simulation_factory: Callable[[Model, str | None], Simulation] | None = None):
         self._lock = threading.Lock()
         self._intents = _Intents(restart=spec, playing=playing, time_scale=_clamp_scale(time_scale))
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._period = 1.0 / frame_rate
-        self._factory = simulation_factory or (lambda model, projection: Simulation(model, projection=projection))
+        self._factory = simulation_factory or (lambda model, stab: Simulation(model, stabilization=stab))
         self._latest = Snapshot(playing=playing, time_scale=self._intents.time_scale)
         self._published = threading.Condition()
         self._history: deque[tuple[float, ...]] = deque(maxlen=int(round(HISTORY_WINDOW / HISTORY_DT)) + 1)
@@ -391,18 +418,25 @@ class SimThread:
                 warnings.simplefilter("always")
                 scene = spec.scene()
                 model = build_model(scene)
-                simulation = self._factory(model, spec.projection)
-                reference = self._factory(model, True) if spec.reference else None
+                simulation = self._factory(model, None)
+                reference, notes = None, [str(w.message) for w in caught]
+                if not stabilised(scene):
+                    try:
+                        reference = self._factory(model, REFERENCE_STABILIZATION)
+                    except InputError as exc:
+                        notes.append(f"no stabilised reference run: {exc}")
         except InputError as exc:
             self._error = f"not applied: {exc}"
             return
         self._run_count += 1
-        cursor = _Cursor(simulation)
-        state = cursor.state_at(cursor.stepper.t)
-        energy0 = float(channels(model, 0.0, state)[channel_names(model).index("energy")])
-        self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference) if reference else None,
-                         energy0, "; ".join(str(w.message) for w in caught), requested_at,
-                         t=cursor.stepper.t, state=state)
+        cursor = _Cursor(simulation, model)
+        t0 = cursor.stepper.t
+        raw = cursor.state_at(t0)
+        energy0 = cursor.readout(t0, raw)["energy"]
+        self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference, model) if reference else None,
+                         energy0, "; ".join(notes), requested_at, t=t0, raw=raw,
+                         state=cursor.eliminated(raw, t0))
+        state = self._run.state
         self._error = None
         self._readout, self._reference = {}, None
         self._next_readout = 0.0
@@ -420,21 +454,21 @@ class SimThread:
         def sample(c: _Cursor, t_valid: float) -> None:
             while self._next_history_t <= t_valid:
                 ts = self._next_history_t
-                self._record_history(run, ts, c.state_at(ts))
+                self._record_history(run, ts, c.eliminated(c.state_at(ts), ts))
                 self._next_history_t += HISTORY_DT
 
         t_new = cur.reach(target, deadline, sample)
         if t_new > run.t or cur.failed:
             run.t = t_new
-            run.state = cur.state_at(t_new)
+            run.raw = cur.state_at(t_new)
+            run.state = cur.eliminated(run.raw, t_new)
         if cur.failed:
             run.stopped = str(cur.stepper.stopped)
         if run.reference is not None and not run.reference.failed:
             t_ref = run.reference.reach(run.t, deadline + STEP_BUDGET_FRACTION * self._period)
-            ref_state = run.reference.state_at(t_ref)
-            row = dict(zip(channel_names(run.model), channels(run.model, t_ref, ref_state)))
-            self._reference = {"t": t_ref, "drift": _drift(row["energy"], run.energy0),
-                               "residual": row["residual"]}
+            ref = run.reference.readout(t_ref, run.reference.state_at(t_ref))
+            self._reference = {"t": t_ref, "drift": _drift(ref["energy"], run.energy0),
+                               "residual": ref["residual"]}
 
     def _record_history(self, run: _Run, t: float, state: np.ndarray) -> None:
         q = state[run.model.layout.q]
@@ -450,7 +484,7 @@ class SimThread:
         if run is not None and run.state is not None:
             q = run.state[run.model.layout.q]
             if now >= self._next_readout or not self._readout:
-                self._readout = dict(zip(channel_names(run.model), map(float, channels(run.model, run.t, run.state))))
+                self._readout = run.cursor.readout(run.t, run.raw)
                 self._next_readout = now + 1.0 / READOUT_RATE
             running = self._playing and not run.halted and run.stopped is None
             if running:

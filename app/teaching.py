@@ -27,8 +27,11 @@ deflection, transverse modes only); truncating to a few modes ignores the higher
 
 **Methods.** The default run integrates with DOP853 and projects the state back onto
 the constraints after every step, so the constraint residual stays at rounding level.
-The "no stabilisation" preset integrates at a loose tolerance without projection: its
-residual drifts away from the stabilised reference shown beside it.
+The unstabilised preset integrates at a loose tolerance with no stabilisation, as the
+paper warns against: its constraint residual and energy drift away from those of a
+reference run of the same method with geometric and energy constraint control (Yoon
+et al.), shown beside it. The Method folder picks the integrator, the stabilisation
+and the formulation (the paper's approach 1, "eliminated", or approach 2, "augmented").
 
 **View only.** The deflection exaggeration scales the drawn plate and moves the drawn
 cart with it (its feet stay on the drawn plate); the simulation is not affected.

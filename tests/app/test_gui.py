@@ -108,12 +108,31 @@ def test_presets_include_a_failing_method_beside_a_stabilised_reference(app):
     assert failing, g.preset.options
     g.preset.value = failing[0]
     snap = run_with(app, lambda s: s.spec.label == failing[0] and s.reference is not None, "failing preset")
-    assert not snap.spec.projection and g.mass.value == 100.0    # the preset's values
-    assert snap.model.scene.solver.method == "rk45"
+    assert g.mass.value == 100.0 and g.stabilization.value == "none"          # the preset's values
+    assert snap.model.scene.solver.stabilization == "none" and snap.model.scene.solver.method == "rk45"
     wait_until(lambda: "stabilised reference" in g.status.content and "no stabilisation" in g.status.content,
                what="both runs' numbers in the status")
     g.preset.value = g.preset.options[0]
-    snap = run_with(app, lambda s: s.spec.projection and s.reference is None, "back to the start preset")
+    snap = run_with(app, lambda s: s.spec.label == g.preset.options[0] and s.reference is None,
+                    "back to the start preset")
+    assert snap.model.scene.solver.stabilization == "projection"
+
+
+def test_method_dropdowns_restart_and_bad_combinations_show_the_message(app):
+    g = app.gui
+    g.formulation.value = "augmented"
+    snap = run_with(app, lambda s: s.model.scene.solver.formulation == "augmented" and s.t > 0.5, "augmented")
+    assert snap.readout and snap.points.shape == (4, 3)
+    g.formulation.value = "eliminated"
+    g.method.value = "rk4"                                       # fixed step: the app supplies a dt
+    snap = run_with(app, lambda s: s.model.scene.solver.method == "rk4", "rk4")
+    assert snap.model.scene.solver.dt > 0
+    g.method.value = "bdf"                                       # multistep with projection: refused
+    wait_until(lambda: "solver.stabilization" in g.status.content and "multistep" in g.status.content,
+               what="the model's message")
+    assert app.runner.latest().model.scene.solver.method == "rk4" and app.runner.alive
+    g.method.value = "dop853"
+    run_with(app, lambda s: s.model.scene.solver.method == "dop853" and s.error is None, "dop853 again")
 
 
 def test_an_invalid_combination_shows_the_models_message(app):

@@ -92,8 +92,8 @@ def test_a_stopped_run_is_shown_and_reset_recovers(spec, threads):
 def test_an_exception_in_the_simulation_is_caught_and_shown(spec, threads):
     calls = {"n": 0}
 
-    def factory(model, projection):
-        sim_ = Simulation(model, projection=projection)
+    def factory(model, stabilization):
+        sim_ = Simulation(model, stabilization=stabilization)
         if model.mass == 13.0:
             def broken_step():
                 calls["n"] += 1
@@ -129,8 +129,8 @@ def test_pause_step_and_time_scale(spec, threads):
 
 
 def test_a_slow_simulation_says_it_cannot_keep_up(spec, threads):
-    def slow(model, projection):
-        sim_ = Simulation(model, projection=projection)
+    def slow(model, stabilization):
+        sim_ = Simulation(model, stabilization=stabilization)
         step = sim_.stepper.step
 
         def slow_step():
