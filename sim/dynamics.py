@@ -12,13 +12,12 @@ constraints no longer fix the cart.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .contact import ELIMINATING_ROWS, Surface, eliminate, gamma, jacobians, plate_surface, residual
 from .errors import SingularConstraints
-from .kinematics import CartKinematics, cart_kinematics, cart_points_exact
+from .kinematics import CartKinematics, cart_kinematics, cart_points_exact, cart_velocity
+from .lean import contact_positions, evaluate_lean
 from .model import Model
 from .rotations import cross
 
@@ -27,7 +26,6 @@ from .rotations import cross
 RANK_TOL = 1e-9
 
 
-@dataclass(frozen=True)
 class Evaluation:
     """Everything the right-hand side computes at one state.
 
@@ -37,14 +35,30 @@ class Evaluation:
     forces : (3, 3) force of the plate on the cart at A, B, C in b1, N
     kin : CartKinematics
     surf : Surface
+
+    The fast path (:mod:`sim.lean`) never forms ``kin`` and ``surf``; they are
+    computed from the state on first access.
     """
 
-    derivative: np.ndarray
-    nu_ddot: np.ndarray
-    xi_dot: np.ndarray
-    forces: np.ndarray
-    kin: CartKinematics
-    surf: Surface
+    __slots__ = ("derivative", "nu_ddot", "xi_dot", "forces", "_kin", "_surf", "_model", "_flat")
+
+    def __init__(self, derivative, nu_ddot, xi_dot, forces, kin=None, surf=None, model=None, flat=None):
+        self.derivative, self.nu_ddot, self.xi_dot, self.forces = derivative, nu_ddot, xi_dot, forces
+        self._kin, self._surf, self._model, self._flat = kin, surf, model, flat
+
+    @property
+    def kin(self) -> CartKinematics:
+        if self._kin is None:
+            lay = self._model.layout
+            self._kin = cart_kinematics(self._model, self._flat[lay.q], self._flat[lay.v])
+        return self._kin
+
+    @property
+    def surf(self) -> Surface:
+        if self._surf is None:
+            lay = self._model.layout
+            self._surf = plate_surface(self._model, self._flat[lay.xi], self._flat[lay.q][6:])
+        return self._surf
 
 
 def mass_and_forces(model: Model, kin: CartKinematics, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -109,6 +123,23 @@ def evaluate(model: Model, flat: np.ndarray, t: float = np.nan,
     *Comput. Methods Appl. Mech. Eng.* 1, 1972): the kept constraints obey
     ``d2/dt2 (L Phi) + 2 alpha d/dt (L Phi) + beta^2 L Phi = 0`` and the contact
     coordinates ``d/dt (S Phi) + beta S Phi = 0`` instead of the undamped forms.
+
+    For the analytic transverse-mode plate this is the O(NM) fast path
+    (:func:`sim.lean.evaluate_lean`, structured saddle-point solve); otherwise, and
+    in :func:`evaluate_staged`, the stage functions with the dense solve.
+    """
+    if model.transverse:
+        derivative, a, xi_dot, forces = evaluate_lean(model, flat, t, baumgarte)
+        return Evaluation(derivative, a, xi_dot, forces, model=model, flat=flat)
+    return evaluate_staged(model, flat, t, baumgarte)
+
+
+def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
+                    baumgarte: tuple[float, float] | None = None) -> Evaluation:
+    """:func:`evaluate` by the paper's stages, with the dense null-space solve (the reference).
+
+    Each stage is its own function (kinematics, contact surface, Jacobians,
+    elimination, gamma, mass matrix, :func:`solve_saddle`): O(NM^3) in the solve.
     """
     lay = model.layout
     q, v, xi = flat[lay.q], flat[lay.v], flat[lay.xi]
@@ -138,22 +169,23 @@ def evaluate(model: Model, flat: np.ndarray, t: float = np.nan,
 
 def rhs(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
     """Time derivative of the flat state (approach 1, index-1 form)."""
-    return evaluate(model, flat, t).derivative
+    if model.transverse:
+        return evaluate_lean(model, flat, t)[0]
+    return evaluate_staged(model, flat, t).derivative
 
 
 def energy(model: Model, flat: np.ndarray) -> float:
     """Total energy in J: plate kinetic + strain energy + cart kinetic energy."""
     lay = model.layout
     q, v = flat[lay.q], flat[lay.v]
-    kin = cart_kinematics(model, q, v)
+    vc, omega, R = cart_velocity(model, q, v)
     eta, eta_dot = q[6:], v[6:]
-    vc = kin.J[3] @ v
     if model.small_angle:
         I_s = model.inertia
     else:
-        I_s = kin.R @ model.inertia @ kin.R.T
+        I_s = R @ model.inertia @ R.T
     return float(0.5 * eta_dot @ eta_dot + 0.5 * (model.omega2 * eta) @ eta
-                 + 0.5 * model.mass * vc @ vc + 0.5 * kin.omega @ I_s @ kin.omega)
+                 + 0.5 * model.mass * vc @ vc + 0.5 * omega @ I_s @ omega)
 
 
 def constraint_residual(model: Model, flat: np.ndarray) -> np.ndarray:
@@ -163,4 +195,6 @@ def constraint_residual(model: Model, flat: np.ndarray) -> np.ndarray:
     """
     lay = model.layout
     q, xi = flat[lay.q], flat[lay.xi]
+    if model.transverse:
+        return (cart_points_exact(model, q)[:3] - contact_positions(model, xi, q[6:])).reshape(9)
     return residual(cart_points_exact(model, q), plate_surface(model, xi, q[6:]))

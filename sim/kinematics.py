@@ -26,7 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Model
-from .rotations import Euler123, cross, skew
+from .rotations import Euler123, accel_matrix, cross, cross3, skew, skew3
+
+
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -59,13 +62,16 @@ def cart_kinematics(model: Model, q: np.ndarray, v: np.ndarray) -> CartKinematic
 
 
 def cart_rotation(model: Model, q: np.ndarray) -> np.ndarray:
-    """Exact rotation of b2 in b1, (3, 3), whatever the model's fidelity."""
+    """Exact rotation of b2 in b1, (3, 3), whatever the model's fidelity.
+
+    Accepts a complex ``q`` (complex-step derivatives, :func:`sim.inertial.from_hinge_state`).
+    """
     beta = model.B_p @ q[6:]
     return model.p_rotation.matrix(beta) @ Euler123.matrix(q[3:6])
 
 
 def cart_points_exact(model: Model, q: np.ndarray) -> np.ndarray:
-    """Exact positions of A2, B2, C2 and the mass centre, (4, 3) m."""
+    """Exact positions of A2, B2, C2 and the mass centre, (4, 3) m (``q`` may be complex)."""
     eta = q[6:]
     Cp = model.p_rotation.matrix(model.B_p @ eta)
     R = Cp @ Euler123.matrix(q[3:6])
@@ -73,39 +79,54 @@ def cart_points_exact(model: Model, q: np.ndarray) -> np.ndarray:
     return origin + model.d_points @ R.T
 
 
+def cart_velocity(model: Model, q: np.ndarray, v: np.ndarray):
+    """Mass-centre velocity (3,) m/s and angular velocity (3,) rad/s of the cart in b1, and R (3, 3).
+
+    The same values as ``kin.J[3] @ v``, ``kin.omega`` and ``kin.R`` of
+    :func:`cart_kinematics`, without the Jacobians (for the energy).
+    """
+    if model.small_angle:
+        kin = _small_angle(model, q, v)
+        return kin.J[3] @ v, kin.omega, kin.R
+    P6 = model.W_p @ np.array([q[6:], v[6:]]).T
+    Cp, Hb, _ = model.p_rotation.frame(P6[3:, 0].tolist(), _ZERO3)
+    Rh, Ht, _ = Euler123.frame(q[3:6].tolist(), _ZERO3)
+    R = Cp @ Rh
+    omega_p = Hb @ P6[3:, 1]
+    omega = omega_p + Cp @ (Ht @ v[3:6])
+    rr = Cp @ np.array([q[0:3], v[0:3]]).T
+    v_cm = (P6[:3, 1] + rr[:, 1] + cross3(omega_p.tolist(), rr[:, 0].tolist())
+            + cross3(omega.tolist(), (R @ model.d_points[3]).tolist()))
+    return v_cm, omega, R
+
+
 def _exact(model: Model, q, v) -> CartKinematics:
     n = model.n_coords
-    y, theta, eta = q[0:3], q[3:6], q[6:]
-    yd, thd, etad = v[0:3], v[3:6], v[6:]
-    rot = model.p_rotation
-    beta = model.B_p @ eta
-    beta_d = model.B_p @ etad
-    Cp = rot.matrix(beta)
-    Hb = rot.H(beta)
-    Rh = Euler123.matrix(theta)
-    Ht = Euler123.H(theta)
+    P6 = model.W_p @ np.array([q[6:], v[6:]]).T     # (6, 2): [u_p; beta] of eta and of eta_dot
+    beta, beta_d = P6[3:, 0], P6[3:, 1]
+    Cp, Hb, alpha_p_bias = model.p_rotation.frame(beta.tolist(), beta_d.tolist())
+    Rh, Ht, Htd = Euler123.frame(q[3:6].tolist(), v[3:6].tolist())
     R = Cp @ Rh
     HbB = Hb @ model.B_p            # (3, NM): omega_p = HbB eta_dot
     G = Cp @ Ht                     # (3, 3): hinge part of omega
-    omega_p = HbB @ etad
-    w_rel = G @ thd
+    omega_p = Hb @ beta_d
+    w_rel = G @ v[3:6]
     omega = omega_p + w_rel
-    alpha_p_bias = rot.Hdot(beta, beta_d)
-    alpha_bias = alpha_p_bias + cross(omega_p, w_rel) + Cp @ Euler123.Hdot(theta, thd)
-    rho = Cp @ y                    # p -> q in b1
-    rho_d_rel = Cp @ yd
+    rr = Cp @ np.array([q[0:3], v[0:3], Htd]).T     # rho (p -> q in b1), its relative rate, Cp Htd
+    rho, rho_d_rel = rr[:, 0], rr[:, 1]
+    wp = omega_p.tolist()
+    alpha_bias = alpha_p_bias + rr[:, 2] + cross3(wp, w_rel.tolist())
     D = model.d_points @ R.T        # (4, 3): q -> point in b1
-    points = model.r_p + model.U_p @ eta + rho + D
+    points = (model.r_p + P6[:3, 0] + rho) + D
     Jw = np.zeros((3, n))
     Jw[:, 3:6] = G
     Jw[:, 6:] = HbB
-    J = np.zeros((4, 3, n))
+    J = np.empty((4, 3, n))
     J[:, :, 0:3] = Cp
     J[:, :, 3:6] = -_skew_stack(D) @ G
     J[:, :, 6:] = model.U_p - _skew_stack(rho + D) @ HbB
-    common = (cross(alpha_p_bias, rho) + cross(omega_p, cross(omega_p, rho))
-              + 2.0 * cross(omega_p, rho_d_rel))
-    bias = common + cross(alpha_bias, D) + cross(omega, cross(omega, D))
+    common = accel_matrix(alpha_p_bias.tolist(), wp) @ rho + 2.0 * (skew3(wp) @ rho_d_rel)
+    bias = common + D @ accel_matrix(alpha_bias.tolist(), omega.tolist()).T
     return CartKinematics(points, J, bias, R, omega, Jw, alpha_bias)
 
 

@@ -53,6 +53,24 @@ class Model:
         Use the paper's small-angle kinematics (Sec. V) instead of exact rotations.
     mid_row : (NM,) array
         Transverse mode values at the plate centre (w_mid = mid_row @ eta).
+
+    Precomputed constant pieces of the fast right-hand side (:mod:`sim.lean`):
+
+    W_p : (6, NM) array
+        ``[U_p; B_p]``: one product with ``[eta, eta_dot]`` gives u_p, beta and their rates.
+    inertia_inv : (3, 3) array
+        Inverse of ``inertia``, 1/(kg m^2).
+    d_lever : (3, 3) array
+        Feet A2, B2, C2 relative to the mass centre in b2, m.
+    transverse : bool
+        The basis is the analytic plate with transverse modes only (``u = psi e3``):
+        the fast path applies; otherwise the staged path of :mod:`sim.dynamics` is used.
+    rail_trig : (2, NM) array
+        ``[sin(k pi y_r / b), cos(k pi y_r / b)]`` at rail 1 (fixed y of A1 and B1).
+    contact_weights : (2, 4, NM, 4) array
+        Per-mode weights turning the trig products at the contact points into the
+        surface values (see :func:`sim.lean.plate_at_contacts`): index 0 multiplies
+        eta, index 1 eta_dot.
     """
 
     scene: Scene
@@ -70,6 +88,12 @@ class Model:
     p_rotation: type
     small_angle: bool
     mid_row: np.ndarray
+    W_p: np.ndarray
+    inertia_inv: np.ndarray
+    d_lever: np.ndarray
+    transverse: bool
+    rail_trig: np.ndarray
+    contact_weights: np.ndarray
 
     @property
     def n_modes(self) -> int:
@@ -91,15 +115,23 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     r_q = np.array(scene.hinge.q_node, dtype=float)
     legs = np.array([scene.cart.leg_a, scene.cart.leg_b, scene.cart.leg_c, (0.0, 0.0, 0.0)])
     mid = basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2]
+    U_p, B_p = at_p.u[0], basis.rotation(at_p)[0]
+    inertia = np.diag(np.array(scene.cart.inertia, dtype=float))
+    rail1_y = float(scene.rails.rail1_y)
     arrays = dict(
         omega2=basis.frequencies**2,
-        inertia=np.diag(np.array(scene.cart.inertia, dtype=float)),
+        inertia=inertia,
         r_p=r_p,
-        U_p=at_p.u[0],
-        B_p=basis.rotation(at_p)[0],
+        U_p=U_p,
+        B_p=B_p,
         r_q=r_q,
         d_points=legs - r_q,
         mid_row=mid,
+        W_p=np.vstack([U_p, B_p]),
+        inertia_inv=np.linalg.inv(inertia),
+        d_lever=legs[:3] - legs[3],
+        rail_trig=np.array([np.sin(basis.ky * rail1_y), np.cos(basis.ky * rail1_y)]),
+        contact_weights=_contact_weights(basis),
     )
     for a in arrays.values():
         a.setflags(write=False)
@@ -108,8 +140,30 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         basis=basis,
         layout=Layout(len(modes)),
         mass=float(scene.cart.mass),
-        rail1_y=float(scene.rails.rail1_y),
+        rail1_y=rail1_y,
+        transverse=isinstance(basis, SimplySupportedPlate),
         p_rotation=ROTATION_MAPS[scene.hinge.p_frame],
         small_angle=scene.solver.small_angle if small_angle is None else small_angle,
         **arrays,
     )
+
+
+def _contact_weights(basis: SimplySupportedPlate) -> np.ndarray:
+    """Weights (2, 4, NM, 4) of the trig products at the contact points (see :class:`Model`).
+
+    Products, in order: sx sy, sx cy, cx sy, cx cy (s = sin, c = cos of k x, k y).
+    Columns of the result, per product (zero where unused):
+
+    * sx sy: c eta -> w; -c kx^2 eta -> w_xx; -c ky^2 eta -> w_yy; c eta_dot -> w_dot;
+    * sx cy: c ky eta -> w_y; c ky eta_dot -> w_y_dot;
+    * cx sy: c kx eta -> w_x; c kx eta_dot -> w_x_dot;
+    * cx cy: c kx ky eta -> w_xy.
+    """
+    c, kx, ky = basis.amplitude, basis.kx, basis.ky
+    nm = len(kx)
+    w = np.zeros((2, 4, nm, 4))
+    w[0, 0, :, 0], w[0, 0, :, 1], w[0, 0, :, 2], w[1, 0, :, 3] = c, -c * kx**2, -c * ky**2, c
+    w[0, 1, :, 0], w[1, 1, :, 1] = c * ky, c * ky
+    w[0, 2, :, 0], w[1, 2, :, 1] = c * kx, c * kx
+    w[0, 3, :, 0] = c * kx * ky
+    return w

@@ -19,6 +19,8 @@ The small-angle model does not use these classes (see ``sim.kinematics``).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Below this rotation angle (rad) the exponential map's coefficients use their
@@ -31,6 +33,33 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def accel_matrix(alpha, omega) -> np.ndarray:
+    """``K`` (3, 3) with ``K d = alpha x d + omega x (omega x d)``; sequences of floats in.
+
+    The velocity-quadratic acceleration of a point at offset d on a body turning at
+    omega (rad/s) with angular acceleration alpha (rad/s^2), as one matrix for many d.
+    """
+    a1, a2, a3 = alpha
+    w1, w2, w3 = omega
+    ww = w1 * w1 + w2 * w2 + w3 * w3
+    return np.array([[w1 * w1 - ww, w1 * w2 - a3, w1 * w3 + a2],
+                     [w2 * w1 + a3, w2 * w2 - ww, w2 * w3 - a1],
+                     [w3 * w1 - a2, w3 * w2 + a1, w3 * w3 - ww]])
+
+
+def cross3(a, b) -> tuple[float, float, float]:
+    """Cross product of two sequences of three Python floats (no numpy call)."""
+    a1, a2, a3 = a
+    b1, b2, b3 = b
+    return (a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1)
+
+
+def skew3(v) -> np.ndarray:
+    """:func:`skew` of a sequence of three Python floats."""
+    v1, v2, v3 = v
+    return np.array([[0.0, -v3, v2], [v3, 0.0, -v1], [-v2, v1, 0.0]])
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -76,6 +105,30 @@ class Euler123:
         c1, c2 = np.cos(phi[0]), np.cos(phi[1])
         s1, s2 = np.sin(phi[0]), np.sin(phi[1])
         return np.array([[1.0, 0.0, s2], [0.0, c1, -s1 * c2], [0.0, s1, c1 * c2]])
+
+    @staticmethod
+    def frame(phi, phi_dot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(matrix(phi), H(phi), Hdot(phi, phi_dot))`` in one pass on Python floats.
+
+        ``phi``, ``phi_dot``: sequences of three floats (rad, rad/s).  The hot path's
+        form: the same values as the three methods for about a tenth of the calls.
+        """
+        p1, p2, p3 = phi
+        d1, d2, d3 = phi_dot
+        c1, c2, c3 = math.cos(p1), math.cos(p2), math.cos(p3)
+        s1, s2, s3 = math.sin(p1), math.sin(p2), math.sin(p3)
+        R = np.array([
+            [c2 * c3, -c2 * s3, s2],
+            [c1 * s3 + s1 * s2 * c3, c1 * c3 - s1 * s2 * s3, -s1 * c2],
+            [s1 * s3 - c1 * s2 * c3, s1 * c3 + c1 * s2 * s3, c1 * c2],
+        ])
+        H = np.array([[1.0, 0.0, s2], [0.0, c1, -s1 * c2], [0.0, s1, c1 * c2]])
+        Hd = np.array([
+            c2 * d2 * d3,
+            -s1 * d1 * d2 + (s1 * s2 * d2 - c1 * c2 * d1) * d3,
+            c1 * d1 * d2 + (-s1 * c2 * d1 - c1 * s2 * d2) * d3,
+        ])
+        return R, H, Hd
 
     @staticmethod
     def Hdot(phi: np.ndarray, phi_dot: np.ndarray) -> np.ndarray:
@@ -133,6 +186,12 @@ class ExpMap:
         a, b, _, _ = _exp_coefficients(float(phi @ phi))
         K = skew(phi)
         return np.eye(3) + a * K + b * (K @ K)
+
+    @classmethod
+    def frame(cls, phi, phi_dot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(matrix(phi), H(phi), Hdot(phi, phi_dot))`` (see :meth:`Euler123.frame`)."""
+        phi, phi_dot = np.asarray(phi, dtype=float), np.asarray(phi_dot, dtype=float)
+        return cls.matrix(phi), cls.H(phi), cls.Hdot(phi, phi_dot)
 
     @staticmethod
     def Hdot(phi: np.ndarray, phi_dot: np.ndarray) -> np.ndarray:
