@@ -1,0 +1,260 @@
+"""Speed: the right-hand side against the dense solve, cost against the number of modes, real-time factor.
+
+``python -m benchmarks.speed [--modes 1,4,16,64,256,1024] [--out DIR]`` prints, in one process:
+
+1. **Scaling** (issue 4 item 2): per right-hand-side evaluation, the fast path
+   (:func:`sim.dynamics.rhs`: :mod:`sim.lean` with the structured solve of
+   :mod:`sim.saddle`) beside the staged path with the dense (6 + NM)-square
+   null-space solve (:func:`sim.dynamics.evaluate_staged`), and their ratio; and per
+   simulated second, default runs of ``--t-scale`` s minus ``SHORT_FRACTION`` of it
+   (CPU difference over the simulated-time difference; the dense path's figure measured up to ``--dense-run-max`` modes and
+   estimated above it from its evaluation count, marked ``~``).  Draws both against NM,
+   log-log, to ``DIR/speed_scaling.png``.
+2. **Real-time factor** (issue 4 item 1) of the paper scene at default settings
+   (``sim.run``: projected DOP853 at the scene's tol, output channels every dt_out,
+   the CSV written) against a plain baseline in the same command: the same model
+   with scipy ``solve_ivp`` DOP853 on the staged right-hand side with the dense
+   saddle-point solve, no projection, at :data:`BASELINE_TOL` (the tolerance that
+   gives it the default path's error, found once with ``--calibrate``), channels X and
+   w_mid every dt_out, a CSV written.  Protocol: CPU of a ``--t-long`` run minus a
+   ``--t-short`` run (start-up cancels); errors in X and w_mid against a tol
+   :data:`REFERENCE_TOL` run of the fast path over ``--t-long``.
+
+BLAS is pinned to one thread before numpy is imported.  Figures only; nothing is asserted.
+"""
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+#: Tolerance of the plain baseline (solve_ivp DOP853, dense solve) that matches the
+#: default path's error over 1000 s of the paper scene; from ``--calibrate`` (README).
+BASELINE_TOL = 1e-10
+#: Baseline tolerances ``--calibrate`` tries, loosest first.
+CALIBRATION_TOLS = (1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
+#: Tolerance of the tight reference run the errors are measured against.
+REFERENCE_TOL = 1e-13
+#: Absolute tolerance per unit of relative tolerance in the baseline (as ``sim.stepper``).
+BASELINE_ATOL_PER_RTOL = 1e-2
+#: CPU seconds each per-evaluation timing aims to take (repeats adapt to it).
+TIMING_BUDGET = 0.3
+#: The short run of a scaling figure, as a fraction of the long one.
+SHORT_FRACTION = 0.2
+#: Output samples of a scaling run (a few: the figure is about the stepping).
+SAMPLES_PER_RUN = 20
+#: Repeats of each timing; the smallest is kept (the least disturbed by other processes).
+TIMING_REPEATS = 5
+
+
+def _blas_single_thread():
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return None
+    return threadpool_limits(1)
+
+
+def build(modes: int, **overrides):
+    from sim import build_model, load_scene
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # equal-frequency pairs cut at some NM
+        return build_model(load_scene("paper").replace(**{"plate.modes": modes, **overrides}))
+
+
+def dense_model(model):
+    """The same model routed through the staged path and the dense solve everywhere."""
+    return dataclasses.replace(model, transverse=False)
+
+
+def cpu_per_call(fn, budget: float = TIMING_BUDGET) -> float:
+    """Smallest CPU time of one call of ``fn()`` over :data:`TIMING_REPEATS` batches, s."""
+    t0 = time.process_time()
+    fn()
+    one = max(time.process_time() - t0, 1e-6)
+    number = max(1, int(budget / TIMING_REPEATS / one))
+    best = np.inf
+    for _ in range(TIMING_REPEATS):
+        t0 = time.process_time()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.process_time() - t0) / number)
+    return best
+
+
+def scaling(modes_list, t_scale: float, dense_run_max: int):
+    """Rows of the scaling table: per evaluation and per simulated second, fast and dense."""
+    from sim.assembly import assemble
+    from sim.dynamics import evaluate_staged, rhs
+    rows = []
+    for nm in modes_list:
+        model = build(nm)
+        y0, _ = assemble(model)
+        fast = cpu_per_call(lambda: rhs(model, 0.0, y0))
+        dense = cpu_per_call(lambda: evaluate_staged(model, y0, 0.0), budget=TIMING_BUDGET if nm < 512 else 1.0)
+        tr, per_s = per_simulated_second(model, t_scale)
+        nfev = tr.stepper.nfev
+        if nm <= dense_run_max:
+            per_s_dense, measured = per_simulated_second(dense_model(model), t_scale)[1], True
+        else:   # the fast run's evaluations at the dense path's price
+            per_s_dense, measured = per_s + nfev * (dense - fast) / t_scale, False
+        rows.append(dict(modes=nm, fast_us=fast * 1e6, dense_us=dense * 1e6, ratio=dense / fast,
+                         fast_cpu_per_s=per_s, dense_cpu_per_s=per_s_dense, dense_measured=measured,
+                         steps=tr.stepper.nsteps, nfev=nfev, status=tr.status))
+        d = "" if measured else "~"
+        print(f"{nm:5d} {fast * 1e6:10.1f} {dense * 1e6:12.1f} {dense / fast:8.1f}x "
+              f"{per_s:12.4f} {d:>3}{per_s_dense:10.4f} {per_s_dense / per_s:8.1f}x "
+              f"{tr.stepper.nsteps:7d} {1.0 / per_s:9.1f}x", flush=True)
+    return rows
+
+
+def per_simulated_second(model, t_end: float):
+    """CPU s per simulated s: a ``t_end`` run minus a ``SHORT_FRACTION * t_end`` run (start-up cancels).
+
+    Returns the long run's trajectory and the figure.
+    """
+    from sim import run
+    long_tr = run(model, t_end, dt_out=t_end / SAMPLES_PER_RUN)
+    short_tr = run(model, SHORT_FRACTION * t_end, dt_out=t_end / SAMPLES_PER_RUN)
+    return long_tr, (long_tr.cpu_seconds - short_tr.cpu_seconds) / ((1.0 - SHORT_FRACTION) * t_end)
+
+
+def plot_scaling(rows, out: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    nm = np.array([r["modes"] for r in rows])
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    a1.loglog(nm, [r["fast_us"] for r in rows], "o-", label="fast path (structured solve)")
+    a1.loglog(nm, [r["dense_us"] for r in rows], "s--", label="staged path, dense solve")
+    a1.loglog(nm, rows[0]["fast_us"] * nm / nm[0], ":", color="gray", label="~ NM")
+    a1.set_xlabel("modes NM")
+    a1.set_ylabel("CPU per evaluation (us)")
+    a1.set_title("right-hand side")
+    a1.legend()
+    a2.loglog(nm, [r["fast_cpu_per_s"] for r in rows], "o-", label="fast path")
+    a2.loglog(nm, [r["dense_cpu_per_s"] for r in rows], "s--", label="dense solve (open: estimated)")
+    est = [r for r in rows if not r["dense_measured"]]
+    if est:
+        a2.loglog([r["modes"] for r in est], [r["dense_cpu_per_s"] for r in est], "s", mfc="white", color="C1")
+    a2.set_xlabel("modes NM")
+    a2.set_ylabel("CPU s per simulated s")
+    a2.set_title("paper scene, default DOP853 + projection")
+    a2.legend()
+    fig.tight_layout()
+    path = out / "speed_scaling.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def default_run(model, t_end: float, tol, out_dir: Path):
+    """``sim.run`` at the given tol (None: the scene's), CSV written; returns (traj, CPU s)."""
+    from sim import run
+    from sim.output import write_csv
+    t0 = time.process_time()
+    traj = run(model, t_end, tol=tol)
+    write_csv(out_dir / f"default_{t_end:g}.csv", traj)
+    return traj, time.process_time() - t0
+
+
+def baseline_run(model, t_end: float, tol: float, out_dir: Path):
+    """The plain baseline: solve_ivp DOP853 on the staged RHS with the dense solve, channels X, w_mid.
+
+    Returns ``(t, X, w_mid)`` arrays and the CPU seconds of the whole run (assembly,
+    integration, channels, CSV).
+    """
+    from scipy.integrate import solve_ivp
+
+    from sim.assembly import assemble
+    from sim.dynamics import evaluate_staged
+    from sim.kinematics import cart_points_exact
+    from sim.runner import sample_times
+    t0 = time.process_time()
+    dm = dense_model(model)
+    y0, _ = assemble(dm)
+    times = sample_times(t_end, model.scene.output.dt_out)
+    sol = solve_ivp(lambda t, y: evaluate_staged(dm, y, t).derivative, (0.0, t_end), y0, method="DOP853",
+                    t_eval=times, rtol=tol, atol=tol * BASELINE_ATOL_PER_RTOL)
+    lay = dm.layout
+    X = np.array([cart_points_exact(dm, y[lay.q])[3, 0] for y in sol.y.T])
+    w_mid = dm.mid_row @ sol.y[6:lay.n_coords]
+    np.savetxt(out_dir / f"baseline_{t_end:g}.csv", np.column_stack([sol.t, X, w_mid]), delimiter=",",
+               header="t,X,w_mid", fmt="%.16g")
+    return (sol.t, X, w_mid), time.process_time() - t0, sol.nfev
+
+
+def realtime(t_long: float, t_short: float, tol, calibrate: bool):
+    """Real-time factors of the default path and of the baseline, their errors and ratio."""
+    from sim import run
+    model = build(4)
+    print(f"\nreal-time factor, paper scene (4 modes), CPU({t_long:g} s run) - CPU({t_short:g} s run); "
+          f"errors over {t_long:g} s against a tol {REFERENCE_TOL:g} run", flush=True)
+    ref = run(model, t_long, tol=REFERENCE_TOL)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        long_tr, cpu_long = default_run(model, t_long, tol, tmp)
+        _, cpu_short = default_run(model, t_short, tol, tmp)
+        err_fast = max(np.abs(long_tr["X"] - ref["X"]).max(), np.abs(long_tr["w_mid"] - ref["w_mid"]).max())
+        rt_fast = (t_long - t_short) / (cpu_long - cpu_short)
+        print(f"  default path (tol {tol if tol is not None else model.scene.solver.tol:g}): "
+              f"real-time factor {rt_fast:8.1f}x  error {err_fast:.2e} m  "
+              f"({long_tr.stepper.nsteps} steps, {long_tr.stepper.nfev} evaluations)", flush=True)
+        tols = CALIBRATION_TOLS if calibrate else (BASELINE_TOL,)
+        for btol in tols:
+            (tb, Xb, wb), cpu_bl, nfev = baseline_run(model, t_long, btol, tmp)
+            err_b = max(np.abs(Xb - ref["X"]).max(), np.abs(wb - ref["w_mid"]).max())
+            if calibrate:
+                print(f"  calibration: baseline tol {btol:g}: error {err_b:.2e} m, CPU {cpu_bl:.2f} s", flush=True)
+                if err_b <= err_fast:
+                    break
+        _, cpu_bs, _ = baseline_run(model, t_short, btol, tmp)
+        rt_base = (t_long - t_short) / (cpu_bl - cpu_bs)
+        print(f"  plain baseline (solve_ivp DOP853, dense solve, tol {btol:g}): real-time factor "
+              f"{rt_base:8.1f}x  error {err_b:.2e} m  ({nfev} evaluations)")
+        print(f"  ratio default / baseline: {rt_fast / rt_base:.2f}x")
+    return dict(rt_fast=rt_fast, err_fast=err_fast, rt_base=rt_base, err_base=err_b, baseline_tol=btol)
+
+
+def main(argv=None) -> None:
+    """Print the scaling table and the real-time factors; draw the scaling chart."""
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__.split("\n")[0])
+    ap.add_argument("--modes", default="1,4,16,64,256,1024",
+                    help="comma-separated mode counts for the scaling table (default: %(default)s)")
+    ap.add_argument("--t-scale", type=float, default=2.0,
+                    help="simulated seconds of each scaling run, s (default: %(default)s)")
+    ap.add_argument("--dense-run-max", type=int, default=16,
+                    help="largest NM whose dense run is measured rather than estimated (default: %(default)s)")
+    ap.add_argument("--t-long", type=float, default=1000.0, help="long run, s (default: %(default)s)")
+    ap.add_argument("--t-short", type=float, default=100.0, help="short run, s (default: %(default)s)")
+    ap.add_argument("--tol", type=float, default=None, help="tol of the default path (default: the scene's)")
+    ap.add_argument("--calibrate", action="store_true",
+                    help="search the baseline tolerance that matches the default path's error")
+    ap.add_argument("--skip-realtime", action="store_true", help="only the scaling table")
+    ap.add_argument("--out", type=Path, default=Path("."), help="directory of the PNG (default: .)")
+    args = ap.parse_args(argv)
+    limits = _blas_single_thread()
+    modes = [int(m) for m in args.modes.split(",")]
+    print("cost against NM (CPU, BLAS single-threaded); per evaluation in us, per simulated second in CPU s")
+    print(f"{'NM':>5} {'fast us':>10} {'dense us':>12} {'ratio':>9} {'fast s/s':>12} {'dense s/s':>13} "
+          f"{'ratio':>9} {'steps':>7} {'real-time':>10}")
+    rows = scaling(modes, args.t_scale, args.dense_run_max)
+    args.out.mkdir(parents=True, exist_ok=True)
+    print(f"chart: {plot_scaling(rows, args.out)}")
+    if not args.skip_realtime:
+        realtime(args.t_long, args.t_short, args.tol, args.calibrate)
+    del limits
+
+
+if __name__ == "__main__":
+    main()
