@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import threading
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -166,9 +165,7 @@ def _clip(x: float, lohi: tuple[float, float]) -> float:
 def _other_mode_options(scene: Scene, n_modes: int) -> tuple[str, ...]:
     """Dropdown entries ``eta<k> (i,k)`` for modes 2..n of the scene's plate."""
     p = scene.plate
-    with warnings.catch_warnings():      # a split equal-frequency pair: the run's status says so
-        warnings.simplefilter("ignore")
-        modes = select_plate_modes(n_modes, p.length_x, p.length_y)
+    modes = select_plate_modes(n_modes, p.length_x, p.length_y)   # may warn of a split pair (stderr)
     opts = tuple(f"eta{k + 1} ({i},{j})" for k, (i, j) in enumerate(modes) if k >= 1)
     return opts or (NO_OTHER_MODE,)
 

@@ -30,7 +30,6 @@ import sys
 import threading
 import time
 import traceback
-import warnings
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -414,17 +413,17 @@ class SimThread:
     def _start_run(self, spec: RunSpec, requested_at: float | None) -> None:
         """Build and assemble ``spec``; on bad input keep the current run and show the message."""
         try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                scene = spec.scene()
-                model = build_model(scene)
-                simulation = self._factory(model, None)
-                reference, notes = None, [str(w.message) for w in caught]
-                if not stabilised(scene):
-                    try:
-                        reference = self._factory(model, REFERENCE_STABILIZATION)
-                    except InputError as exc:
-                        notes.append(f"no stabilised reference run: {exc}")
+            # (warnings.catch_warnings is not thread-safe: the model's warnings go to stderr,
+            # and the split-pair notice is worked out here)
+            scene = spec.scene()
+            model = build_model(scene)
+            simulation = self._factory(model, None)
+            reference, notes = None, [split_pair_notice(model)]
+            if not stabilised(scene):
+                try:
+                    reference = self._factory(model, REFERENCE_STABILIZATION)
+                except InputError as exc:
+                    notes.append(f"no stabilised reference run: {exc}")
         except InputError as exc:
             self._error = f"not applied: {exc}"
             return
@@ -434,7 +433,7 @@ class SimThread:
         raw = cursor.state_at(t0)
         energy0 = cursor.readout(t0, raw)["energy"]
         self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference, model) if reference else None,
-                         energy0, "; ".join(notes), requested_at, t=t0, raw=raw,
+                         energy0, "; ".join(n for n in notes if n), requested_at, t=t0, raw=raw,
                          state=cursor.eliminated(raw, t0))
         state = self._run.state
         self._error = None
@@ -509,6 +508,27 @@ class SimThread:
         with self._published:
             self._latest = snap
             self._published.notify_all()
+
+
+def split_pair_notice(model: Model) -> str:
+    """A note when the model's modes keep one of an equal-frequency pair and drop the other, else ''.
+
+    Only the highest kept frequency can split a pair (every lower mode is kept).
+    Frequency key (i/a)^2 + (k/b)^2, as :func:`sim.basis.select_plate_modes` orders them.
+    """
+    basis = model.basis
+    modes = getattr(basis, "modes", None)
+    if not modes:
+        return ""
+    a, b = basis.length_x, basis.length_y
+    kept = set(modes)
+    last = max((i / a) ** 2 + (k / b) ** 2 for i, k in kept)
+    for i in range(1, int(a * math.sqrt(last)) + 2):
+        for k in range(1, int(b * math.sqrt(last)) + 2):
+            if (i, k) not in kept and math.isclose((i / a) ** 2 + (k / b) ** 2, last, rel_tol=1e-12):
+                return (f"{len(modes)} modes keep one of an equal-frequency pair and drop mode ({i},{k}); "
+                        "the response loses that symmetry")
+    return ""
 
 
 def _drift(energy: float, energy0: float) -> float:

@@ -8,6 +8,9 @@ from sim import load_scene
 
 from .conftest import status_time, wait_until
 
+#: Mode counts that split an equal-frequency pair warn (the status line says so too).
+pytestmark = pytest.mark.filterwarnings("ignore:plate.modes = .* of the same frequency")
+
 
 def run_with(app, predicate, what):
     return wait_until(lambda: (s := app.runner.latest()).model is not None and predicate(s) and s, what=what)
@@ -72,6 +75,7 @@ def test_modes_and_other_mode_amplitudes(app):
     g.modes.value = 2                                            # eta4 is dropped, not an error
     snap = run_with(app, lambda s: s.model.n_modes == 2, "2 modes")
     assert 4 not in snap.model.scene.initial.eta and snap.error is None
+    assert "drop mode (1,2)" in snap.notice                      # (2,1) kept, (1,2) dropped
 
 
 def test_buttons_pause_step_and_reset(app):
