@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--small-angle", action="store_true", help="the paper's small-angle kinematics instead of exact")
     p.add_argument("--tol", type=float, help="local relative error tolerance of the integrator (default: the scene's, 1e-9)")
     p.add_argument("--method", choices=METHODS,
-                   help="integrator (default: the scene's, dop853); rk4 and midpoint are fixed-step (--dt); "
+                   help="integrator (default: the scene's, auto: dop853 unless the top mode is stiff, then radau); rk4 and midpoint are fixed-step (--dt); "
                         "nullspace integrates independent coordinates exactly on the constraints")
     p.add_argument("--dt", type=float, help="step of the fixed-step methods rk4 and midpoint, s")
     p.add_argument("--stabilization", choices=STABILIZATIONS,

@@ -29,6 +29,8 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
             print(f"  t = {t:9.3f} s of {t_end:g} s ({100 * t / t_end:5.1f} %)", file=sys.stderr, flush=True)
 
     traj = run(model, progress=progress)
+    if scene.solver.method == "auto":
+        print(f"method auto picked {traj.header['method']}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     for path in ([out] if args.no_plot else [out, out.with_suffix(".png")]):

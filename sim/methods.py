@@ -9,8 +9,12 @@ import math
 
 from .errors import InputError
 
-#: Integrators (see :mod:`sim.stepper`).
-METHODS = ("dop853", "rk45", "radau", "bdf", "lsoda", "rk4", "midpoint", "nullspace")
+#: Integrators (see :mod:`sim.stepper`); ``auto`` picks one per scene (:func:`resolve_auto`).
+METHODS = ("auto", "dop853", "rk45", "radau", "bdf", "lsoda", "rk4", "midpoint", "nullspace")
+#: Top natural frequency (rad/s) above which ``auto`` treats a scene as stiff: an explicit
+#: method's step is then bound by the top mode rather than by accuracy (100 modes reach
+#: 34.6 rad/s on the paper plate; 256 modes about 90 rad/s).
+AUTO_STIFF_OMEGA = 60.0
 #: Fixed-step methods: they need ``solver.dt``.
 FIXED_STEP = ("rk4", "midpoint")
 #: Multistep methods: a state corrected between steps would contradict their history.
@@ -21,6 +25,21 @@ STABILIZATIONS = ("none", "baumgarte", "projection", "energy")
 FORMULATIONS = ("eliminated", "augmented", "inertial")
 #: Formulations with a Baumgarte right-hand side.
 BAUMGARTE_FORMULATIONS = ("eliminated",)
+
+
+def resolve_auto(top_frequency: float) -> tuple[str, str]:
+    """The method ``auto`` picks for a scene whose top mode is ``top_frequency`` rad/s, and why.
+
+    dop853 in both cases for now: the stiff-capable methods here (radau, bdf,
+    midpoint) build finite-difference Jacobians whose cost grows as NM^2 per
+    refresh, and at 300 modes radau took 500x the CPU of dop853 for the same run.
+    """
+    if top_frequency <= AUTO_STIFF_OMEGA:
+        return "dop853", (f"dop853: top mode {top_frequency:.3g} rad/s <= {AUTO_STIFF_OMEGA:g} rad/s, not stiff; "
+                          "an explicit 8th-order method is cheapest at the default tolerance")
+    return "dop853", (f"dop853: top mode {top_frequency:.3g} rad/s > {AUTO_STIFF_OMEGA:g} rad/s, so its step is "
+                      f"bound near 3/{top_frequency:.3g} s; for speed at lower accuracy use --method midpoint "
+                      f"--dt {10 / top_frequency:.2g} (A-stable)")
 
 
 def check_combination(method: str, stabilization: str, formulation: str, dt: float | None) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 
 from . import __version__
 from .errors import Interrupted, RunStopped
+from .methods import resolve_auto
 from .model import Model
 from .output import Trajectory, channel_names, row
 from .stepper import Stepper, make_formulation
@@ -45,6 +46,10 @@ class Simulation:
         sv = model.scene.solver
         self.model = model
         self.method = method or sv.method
+        #: Why this method: for ``auto``, what it picked and the reason.
+        self.method_reason = "given"
+        if self.method == "auto":
+            self.method, self.method_reason = resolve_auto(float(model.basis.frequencies.max()))
         self.tol = tol if tol is not None else sv.tol
         if projection is not None:
             stabilization = "projection" if projection else "none"
@@ -167,6 +172,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         "scene": model.scene.name,
         "options": f"{sim.describe()} small_angle={model.small_angle} "
                    f"t_end={t_end:g} dt_out={dt_out:g} modes={model.n_modes}",
+        "method": sim.method_reason if sim.method_reason != "given" else f"{sim.method} (given)",
         "mode order": " ".join(f"eta{k + 1}=({lab[0]},{lab[1:]})" for k, lab in enumerate(model.basis.labels)),
         "scene toml": model.scene.to_toml().strip(),
     }
@@ -174,4 +180,5 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
                       sim.stopped is None, header)
     traj.cpu_seconds = cpu
     traj.stepper = st
+    traj.method = sim.method
     return traj

@@ -69,7 +69,7 @@ class InitialParams:
 
 @dataclass(frozen=True)
 class SolverParams:
-    method: str = "dop853"
+    method: str = "auto"
     tol: float = 1e-9
     stabilization: str = "projection"
     formulation: str = "eliminated"
