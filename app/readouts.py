@@ -34,12 +34,15 @@ def method_text(scene: Scene) -> str:
     return f"{s.method} {step}, {stab}, {getattr(s, 'formulation', 'eliminated')} formulation"
 
 
-def parameters_text(scene: Scene) -> str:
-    """One line of the parameters a run uses."""
+def parameters_text(scene: Scene, method: str = "") -> str:
+    """One line of the parameters a run uses; ``method``: the simulation's own account of its method."""
     p, c = scene.plate, scene.cart
     etas = ", ".join(f"eta{k} = {v:g}" for k, v in sorted(scene.initial.eta.items()) if v)
+    if method and "stabilization=none" in method:
+        method += " (no stabilisation)"
     return (f"cart mass {c.mass:g} kg · E {p.youngs_modulus:.3g} Pa · {p.modes} modes · "
-            f"{etas or 'all eta = 0'} · {method_text(scene)}" + (" · small-angle" if scene.solver.small_angle else ""))
+            f"{etas or 'all eta = 0'} · {method or method_text(scene)}"
+            + (" · small-angle" if scene.solver.small_angle else ""))
 
 
 def status_markdown(snap: Snapshot) -> str:
@@ -67,7 +70,7 @@ def status_markdown(snap: Snapshot) -> str:
             forces = " · ".join(f"{p} ({r[f'f{p}_x']:.2f}, {r[f'f{p}_y']:.2f}, {r[f'f{p}_z']:.2f})" for p in "ABC")
             lines.append(f"contact forces on the cart, N: {forces}")
         if snap.spec is not None:
-            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene)}")
+            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.method)}")
         if snap.notice:
             lines.append(f"note: {snap.notice}")
         if snap.stopped:

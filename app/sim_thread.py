@@ -100,6 +100,7 @@ class Snapshot:
     stopped : str or None -- why the run stopped (e.g. a contact point left the plate).
     error : str or None -- the last change that could not be applied, or an exception.
     notice : str -- warnings from building the model (e.g. a split equal-frequency pair).
+    method : str -- the integration the run uses, as the simulation describes it (``auto`` resolved).
     restart_requested_at : float or None -- ``time.perf_counter()`` when the GUI
         message that started this run arrived.
     published_at : float -- ``time.perf_counter()`` of this publish.
@@ -123,6 +124,7 @@ class Snapshot:
     stopped: str | None = None
     error: str | None = None
     notice: str = ""
+    method: str = ""
     restart_requested_at: float | None = None
     published_at: float = 0.0
 
@@ -501,6 +503,7 @@ class SimThread:
                           rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
                           rtf=rtf, lagging=lagging, stopped=run.stopped, notice=run.notice,
+                          method=_describe(run.cursor.simulation),
                           restart_requested_at=run.restart_requested_at)
         self._seq += 1
         snap = Snapshot(seq=self._seq, playing=self._playing, time_scale=self._scale, error=self._error,
@@ -529,6 +532,12 @@ def split_pair_notice(model: Model) -> str:
                 return (f"{len(modes)} modes keep one of an equal-frequency pair and drop mode ({i},{k}); "
                         "the response loses that symmetry")
     return ""
+
+
+def _describe(simulation: Simulation) -> str:
+    """The simulation's own one-line account of its method, or '' if it has none."""
+    describe = getattr(simulation, "describe", None)
+    return describe() if callable(describe) else ""
 
 
 def _drift(energy: float, energy0: float) -> float:
