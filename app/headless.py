@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from sim import build_model, run
-from sim.output import plot_fig4, write_csv
+from sim.output import normal_force_events, plot_fig4, write_csv
 from sim.scene import Scene
 
 from .cli import EXIT_STOPPED
@@ -47,6 +47,11 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
     t_final = float(traj.t[-1]) if len(e) else 0.0
     print(f"t = {t_final:g} s of {t_end:g} s, energy drift {drift:.2e} (relative), "
           f"largest residual {res:.2e} m, cpu {traj.cpu_seconds:.2f} s")
+    for ev in normal_force_events(traj) if len(e) > 1 else []:
+        times = ev["sign_changes"]
+        first = ", ".join(f"{x:.2f}" for x in times[:3]) + (" ..." if len(times) > 3 else "")
+        print(f"foot {ev['foot']}: normal force changed sign {len(times)} times" + (f" (t = {first} s)" if len(times) else "")
+              + f"; peak compression {ev['peak_compression']:.3g} N, peak tension {ev['peak_tension']:.3g} N")
     if not traj.finished:
         print(f"tricontact: run {traj.status}", file=sys.stderr)
         return EXIT_STOPPED

@@ -10,7 +10,10 @@ Channel meanings (all in the plate frame b1 = inertial frame):
 * ``energy`` -- total energy, J;
 * ``residual`` -- largest |component| of the nine position constraints Eq. 15-17
   at the state with its stored xi, evaluated with the exact kinematics, m;
-* ``fA_x .. fC_z`` -- force of the plate on the cart at A, B, C, N.
+* ``fA_x .. fC_z`` -- force of the plate on the cart at A, B, C, N;
+* ``fA_n, fB_n, fC_n`` -- its component along the deformed plate's normal (toward
+  the cart), N: positive pushes the foot away from the plate (compression),
+  negative holds it on (tension, which a real roller unit needs preload for).
 """
 from __future__ import annotations
 
@@ -20,19 +23,21 @@ from pathlib import Path
 
 import numpy as np
 
+from .contact import plate_surface
 from .dynamics import constraint_residual, energy, evaluate
 from .kinematics import cart_points_exact, cart_rotation
 from .model import Model
-from .rotations import euler123_angles
+from .rotations import cross, euler123_angles
 
 FORCE_COLUMNS = tuple(f"f{p}_{c}" for p in "ABC" for c in "xyz")
+NORMAL_COLUMNS = ("fA_n", "fB_n", "fC_n")
 
 
 def channel_names(model: Model) -> tuple[str, ...]:
     """Column names of a trajectory, in order."""
     etas = tuple(f"eta{k}" for k in range(1, model.n_modes + 1))
     return ("t", "X", "Y", "Z", "roll", "pitch", "yaw", "w_mid", "xi1", "xi2", "xi3", "xi4",
-            *etas, "energy", "residual", *FORCE_COLUMNS)
+            *etas, "energy", "residual", *FORCE_COLUMNS, *NORMAL_COLUMNS)
 
 
 def outputs(model: Model, flat: np.ndarray) -> dict:
@@ -47,11 +52,35 @@ def outputs(model: Model, flat: np.ndarray) -> dict:
                 forces=evaluate(model, flat).forces)
 
 
+def surface_normals(model: Model, xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """Unit normals (3, 3) of the deformed plate at A1, B1, C1, pointing toward the cart (+z side)."""
+    s = plate_surface(model, xi, eta)
+    n = cross(s.tx, s.ty)
+    return n / np.linalg.norm(n, axis=1)[:, None]
+
+
 def row(model: Model, t: float, out: dict) -> np.ndarray:
     """One row in :func:`channel_names` order from an ``outputs`` dict of any formulation."""
+    forces = np.asarray(out["forces"]).reshape(3, 3)
+    normal = np.einsum("kj,kj->k", forces, surface_normals(model, np.asarray(out["xi"]), np.asarray(out["eta"])))
     return np.concatenate([[t, out["X"], out["Y"], out["Z"], out["roll"], out["pitch"], out["yaw"],
                             out["w_mid"]], out["xi"], out["eta"], [out["energy"], out["residual"]],
-                           np.asarray(out["forces"]).reshape(9)])
+                           forces.reshape(9), normal])
+
+
+def normal_force_events(traj: "Trajectory") -> list[dict]:
+    """Per foot: sign changes of the normal force (times, s, by linear interpolation) and the
+    peak compressive and tensile forces, N.  Information, not errors: with bilateral contacts
+    and no gravity they happen routinely in the paper scene."""
+    events = []
+    t = traj.t
+    for foot, col in zip("ABC", NORMAL_COLUMNS):
+        f = traj[col]
+        k = np.nonzero(np.sign(f[1:]) * np.sign(f[:-1]) < 0)[0]
+        crossings = t[k] - f[k] * (t[k + 1] - t[k]) / (f[k + 1] - f[k])
+        events.append(dict(foot=foot, sign_changes=crossings, peak_compression=float(max(f.max(), 0.0)),
+                           peak_tension=float(max(-f.min(), 0.0))))
+    return events
 
 
 def channels(model: Model, t: float, flat: np.ndarray) -> np.ndarray:

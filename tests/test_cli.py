@@ -7,7 +7,7 @@ import pytest
 from sim.output import read_csv
 
 REQUIRED = "t,X,Y,Z,roll,pitch,yaw,w_mid,xi1,xi2,xi3,xi4,eta1,eta2,eta3,eta4,energy,residual".split(",")
-FORCES = [f"f{p}_{c}" for p in "ABC" for c in "xyz"]
+FORCES = [f"f{p}_{c}" for p in "ABC" for c in "xyz"] + ["fA_n", "fB_n", "fC_n"]
 
 
 def cli(*args, cwd=None):
@@ -25,7 +25,7 @@ def test_headless_run_writes_csv_and_figure(tmp_path):
     header = next(line for line in lines if not line.startswith("#"))
     assert " " not in header
     cols = header.split(",")
-    assert cols[:len(REQUIRED)] == REQUIRED and cols[-9:] == FORCES
+    assert cols[:len(REQUIRED)] == REQUIRED and cols[-12:] == FORCES
     assert lines[-1].startswith("# status: finished at t = 2 s")
     traj = read_csv(out)
     assert len(traj.t) == 21 and traj.header["scene"] == "paper"

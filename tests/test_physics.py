@@ -209,3 +209,23 @@ def test_kinematics_consistent_along_a_trajectory(paper_model):
         # The integrated xi follow the contact points: xi_dot from the elimination = d xi / dt.
         dxi = (ym[lay.xi] - yp[lay.xi]) / (-2 * h)
         np.testing.assert_allclose(evaluate(paper_model, y0).xi_dot, dxi, atol=TRAJECTORY_FD_TOL)
+
+
+def test_normal_forces_change_sign_twice_a_period(paper_model, paper_run):
+    """The cart rides the plate's vibration: the normal forces swing through zero twice per
+    first-mode period (bilateral contacts hold the feet on), and they are the forces' components
+    along the deformed surface normal."""
+    from sim.output import normal_force_events, surface_normals
+
+    period = 2 * np.pi / paper_model.basis.frequencies[0]
+    for ev in normal_force_events(paper_run):
+        assert abs(len(ev["sign_changes"]) - 2 * 100.0 / period) <= 1.0, ev
+        assert ev["peak_tension"] == pytest.approx(ev["peak_compression"], rel=0.1)
+    k = 500
+    xi = np.array([paper_run[f"xi{j}"][k] for j in range(1, 5)])
+    eta = np.array([paper_run[f"eta{j}"][k] for j in range(1, 5)])
+    f = np.array([[paper_run[f"f{p}_{c}"][k] for c in "xyz"] for p in "ABC"])
+    n = surface_normals(paper_model, xi, eta)
+    np.testing.assert_allclose([paper_run[c][k] for c in ("fA_n", "fB_n", "fC_n")],
+                               np.einsum("kj,kj->k", f, n), atol=1e-12)
+    assert np.all(n[:, 2] > 0.99)
