@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -28,7 +29,18 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"  t = {t:9.3f} s of {t_end:g} s ({100 * t / t_end:5.1f} %)", file=sys.stderr, flush=True)
 
-    traj = run(model, progress=progress)
+    received: list[int] = []
+
+    def on_signal(signum, _frame):
+        received.append(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        traj = run(model, progress=progress,
+                   should_stop=lambda: received and f"{signal.Signals(received[0]).name} received")
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     if scene.solver.method == "auto":
         print(f"method auto picked {traj.header['method']}")
     out = Path(args.out)
@@ -54,5 +66,5 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
               + f"; peak compression {ev['peak_compression']:.3g} N, peak tension {ev['peak_tension']:.3g} N")
     if not traj.finished:
         print(f"tricontact: run {traj.status}", file=sys.stderr)
-        return EXIT_STOPPED
+        return 128 + received[0] if received else EXIT_STOPPED
     return 0

@@ -75,3 +75,7 @@ class LimitReached(RunStopped):
 
 class Interrupted(RunStopped):
     """The run was interrupted from outside (a signal, or a stop request)."""
+
+    def __init__(self, t: float, reason: str):
+        super().__init__(t, reason)
+        self.args = (f"interrupted at t = {self.t:.6g} s: {reason}",)

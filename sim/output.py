@@ -18,6 +18,7 @@ Channel meanings (all in the plate frame b1 = inertial frame):
 from __future__ import annotations
 
 import io
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -107,7 +108,11 @@ class Trajectory:
 
 
 def write_csv(path: str | Path, traj: Trajectory) -> None:
-    """CSV: ``#`` provenance lines, one header, numeric rows, a last ``# status:`` line."""
+    """CSV: ``#`` provenance lines, one header, numeric rows, a last ``# status:`` line.
+
+    Written to a temporary file beside ``path`` and renamed over it, so that a file
+    at ``path`` is always whole: an old one, or the new one with its status line.
+    """
     buf = io.StringIO()
     for key, value in traj.header.items():
         for line in str(value).splitlines() or [""]:
@@ -115,7 +120,10 @@ def write_csv(path: str | Path, traj: Trajectory) -> None:
     buf.write(",".join(traj.names) + "\n")
     np.savetxt(buf, traj.data, delimiter=",", fmt="%.16g")
     buf.write(f"# status: {traj.status}\n")
-    Path(path).write_text(buf.getvalue())
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_text(buf.getvalue())
+    os.replace(tmp, path)
 
 
 def read_csv(path: str | Path) -> Trajectory:

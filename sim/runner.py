@@ -86,11 +86,12 @@ class Simulation:
         return (f"method={self.method} tol={self.tol:g} stabilization={self.stabilization} "
                 f"formulation={self.formulation.name}")
 
-    def states_at(self, times: np.ndarray, should_stop: Callable[[], bool] | None = None):
+    def states_at(self, times: np.ndarray, should_stop: Callable[[], str | bool | None] | None = None):
         """Yield ``(t, state)`` (the formulation's own state) for each of the increasing ``times``.
 
         Steps as far as needed; stops early (without raising) when the stepper fails
-        or ``should_stop()`` returns true, in which case ``stopped`` says why.
+        or ``should_stop()`` returns something true (a string is taken as the reason),
+        in which case ``stopped`` says why.
         """
         st = self.stepper
         i = 0
@@ -99,9 +100,10 @@ class Simulation:
             yield float(times[i]), (st.y.copy() if times[i] == st.t else st.dense_output()(times[i]))
             i += 1
         while i < n and st.status == "running":
-            if should_stop is not None and should_stop():
+            why = should_stop() if should_stop is not None else None
+            if why:
                 st.status = "failed"
-                st.stopped = Interrupted(st.t, "interrupted")
+                st.stopped = Interrupted(st.t, why if isinstance(why, str) else "stop requested")
                 return
             st.step()
             dense = None

@@ -60,3 +60,28 @@ def test_stopped_run_keeps_its_samples_and_exits_1(tmp_path):
     traj = read_csv(out)
     assert not traj.finished and traj.status.startswith("stopped at t = 11.0")
     assert 10.9 <= traj.t[-1] <= 11.1
+
+
+@pytest.mark.parametrize("sig,code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_interrupted_run_writes_what_it_has(tmp_path, sig, code):
+    import signal
+    import time
+
+    out = tmp_path / "long.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "app", "--headless", "--t-end", "100000", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 60
+        line = ""
+        while "t =" not in line and time.time() < deadline:     # progress lines: the run is under way
+            line = proc.stderr.readline()
+        proc.send_signal(getattr(signal, sig))
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == code, stderr
+    traj = read_csv(out)
+    assert not traj.finished
+    assert traj.status.startswith("interrupted at t = ") and f"{sig} received" in traj.status
+    assert len(traj.t) > 10 and traj.t[-1] < 100000
+    assert not list(tmp_path.glob(".*partial"))
