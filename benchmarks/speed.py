@@ -40,7 +40,7 @@ import numpy as np  # noqa: E402
 
 #: Tolerance of the plain baseline (solve_ivp DOP853, dense solve) that matches the
 #: default path's error over 1000 s of the paper scene; from ``--calibrate`` (README).
-BASELINE_TOL = 1e-10
+BASELINE_TOL = 1e-9
 #: Baseline tolerances ``--calibrate`` tries, loosest first.
 CALIBRATION_TOLS = (1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 #: Tolerance of the tight reference run the errors are measured against.
@@ -169,16 +169,18 @@ def default_run(model, t_end: float, tol, out_dir: Path):
 
 
 def baseline_run(model, t_end: float, tol: float, out_dir: Path):
-    """The plain baseline: solve_ivp DOP853 on the staged RHS with the dense solve, channels X, w_mid.
+    """The plain baseline: solve_ivp DOP853 on the staged RHS with the dense solve, no projection.
 
-    Returns ``(t, X, w_mid)`` arrays and the CPU seconds of the whole run (assembly,
-    integration, channels, CSV).
+    The same output as the default path: every channel (:func:`sim.output.channels`,
+    through the staged functions) every dt_out, and the CSV.  Returns the trajectory,
+    the CPU seconds of the whole run (assembly, integration, channels, CSV) and the
+    number of right-hand-side evaluations.
     """
     from scipy.integrate import solve_ivp
 
     from sim.assembly import assemble
     from sim.dynamics import evaluate_staged
-    from sim.kinematics import cart_points_exact
+    from sim.output import Trajectory, channel_names, channels, write_csv
     from sim.runner import sample_times
     t0 = time.process_time()
     dm = dense_model(model)
@@ -186,15 +188,13 @@ def baseline_run(model, t_end: float, tol: float, out_dir: Path):
     times = sample_times(t_end, model.scene.output.dt_out)
     sol = solve_ivp(lambda t, y: evaluate_staged(dm, y, t).derivative, (0.0, t_end), y0, method="DOP853",
                     t_eval=times, rtol=tol, atol=tol * BASELINE_ATOL_PER_RTOL)
-    lay = dm.layout
-    X = np.array([cart_points_exact(dm, y[lay.q])[3, 0] for y in sol.y.T])
-    w_mid = dm.mid_row @ sol.y[6:lay.n_coords]
-    np.savetxt(out_dir / f"baseline_{t_end:g}.csv", np.column_stack([sol.t, X, w_mid]), delimiter=",",
-               header="t,X,w_mid", fmt="%.16g")
-    return (sol.t, X, w_mid), time.process_time() - t0, sol.nfev
+    rows = np.array([channels(dm, t, y) for t, y in zip(sol.t, sol.y.T)])
+    traj = Trajectory(channel_names(dm), rows, sol.message, sol.success, {"baseline": f"solve_ivp DOP853 tol {tol:g}"})
+    write_csv(out_dir / f"baseline_{t_end:g}.csv", traj)
+    return traj, time.process_time() - t0, sol.nfev
 
 
-def realtime(t_long: float, t_short: float, tol, calibrate: bool):
+def realtime(t_long: float, t_short: float, tol, calibrate: bool, fast_tols=()):
     """Real-time factors of the default path and of the baseline, their errors and ratio."""
     from sim import run
     model = build(4)
@@ -212,8 +212,8 @@ def realtime(t_long: float, t_short: float, tol, calibrate: bool):
               f"({long_tr.stepper.nsteps} steps, {long_tr.stepper.nfev} evaluations)", flush=True)
         tols = CALIBRATION_TOLS if calibrate else (BASELINE_TOL,)
         for btol in tols:
-            (tb, Xb, wb), cpu_bl, nfev = baseline_run(model, t_long, btol, tmp)
-            err_b = max(np.abs(Xb - ref["X"]).max(), np.abs(wb - ref["w_mid"]).max())
+            base, cpu_bl, nfev = baseline_run(model, t_long, btol, tmp)
+            err_b = max(np.abs(base["X"] - ref["X"]).max(), np.abs(base["w_mid"] - ref["w_mid"]).max())
             if calibrate:
                 print(f"  calibration: baseline tol {btol:g}: error {err_b:.2e} m, CPU {cpu_bl:.2f} s", flush=True)
                 if err_b <= err_fast:
@@ -223,6 +223,13 @@ def realtime(t_long: float, t_short: float, tol, calibrate: bool):
         print(f"  plain baseline (solve_ivp DOP853, dense solve, tol {btol:g}): real-time factor "
               f"{rt_base:8.1f}x  error {err_b:.2e} m  ({nfev} evaluations)")
         print(f"  ratio default / baseline: {rt_fast / rt_base:.2f}x")
+        for ftol in fast_tols:          # looser settings of the default path, for the error budget of issue 4
+            tr_l, cpu_l = default_run(model, t_long, ftol, tmp)
+            _, cpu_s = default_run(model, t_short, ftol, tmp)
+            err = max(np.abs(tr_l["X"] - ref["X"]).max(), np.abs(tr_l["w_mid"] - ref["w_mid"]).max())
+            rt = (t_long - t_short) / (cpu_l - cpu_s)
+            print(f"  default path at --tol {ftol:g}: real-time factor {rt:8.1f}x  error {err:.2e} m  "
+                  f"({tr_l.stepper.nsteps} steps; {rt / rt_base:.2f}x the baseline)", flush=True)
     return dict(rt_fast=rt_fast, err_fast=err_fast, rt_base=rt_base, err_base=err_b, baseline_tol=btol)
 
 
@@ -238,21 +245,27 @@ def main(argv=None) -> None:
     ap.add_argument("--t-long", type=float, default=1000.0, help="long run, s (default: %(default)s)")
     ap.add_argument("--t-short", type=float, default=100.0, help="short run, s (default: %(default)s)")
     ap.add_argument("--tol", type=float, default=None, help="tol of the default path (default: the scene's)")
+    ap.add_argument("--fast-tols", default="1e-6,1e-4",
+                    help="further tols of the default path to report (errors against the same reference; "
+                         "default: %(default)s; '' for none)")
     ap.add_argument("--calibrate", action="store_true",
                     help="search the baseline tolerance that matches the default path's error")
     ap.add_argument("--skip-realtime", action="store_true", help="only the scaling table")
+    ap.add_argument("--skip-scaling", action="store_true", help="only the real-time factors")
     ap.add_argument("--out", type=Path, default=Path("."), help="directory of the PNG (default: .)")
     args = ap.parse_args(argv)
     limits = _blas_single_thread()
-    modes = [int(m) for m in args.modes.split(",")]
-    print("cost against NM (CPU, BLAS single-threaded); per evaluation in us, per simulated second in CPU s")
-    print(f"{'NM':>5} {'fast us':>10} {'dense us':>12} {'ratio':>9} {'fast s/s':>12} {'dense s/s':>13} "
-          f"{'ratio':>9} {'steps':>7} {'real-time':>10}")
-    rows = scaling(modes, args.t_scale, args.dense_run_max)
-    args.out.mkdir(parents=True, exist_ok=True)
-    print(f"chart: {plot_scaling(rows, args.out)}")
+    if not args.skip_scaling:
+        modes = [int(m) for m in args.modes.split(",")]
+        print("cost against NM (CPU, BLAS single-threaded); per evaluation in us, per simulated second in CPU s")
+        print(f"{'NM':>5} {'fast us':>10} {'dense us':>12} {'ratio':>9} {'fast s/s':>12} {'dense s/s':>13} "
+              f"{'ratio':>9} {'steps':>7} {'real-time':>10}")
+        rows = scaling(modes, args.t_scale, args.dense_run_max)
+        args.out.mkdir(parents=True, exist_ok=True)
+        print(f"chart: {plot_scaling(rows, args.out)}")
     if not args.skip_realtime:
-        realtime(args.t_long, args.t_short, args.tol, args.calibrate)
+        realtime(args.t_long, args.t_short, args.tol, args.calibrate,
+                 [float(x) for x in args.fast_tols.split(",")] if args.fast_tols else [])
     del limits
 
 

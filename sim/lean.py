@@ -16,8 +16,9 @@ modes (``model.transverse``) and solved through the structure of the mass matrix
    ``S = -I`` and the five kept constraints are the y rows of A, B and the
    *normal* rows ``n = (-w_x, -w_y, 1)`` of A, B, C; the kept Jacobian in cart-space
    variables is ``[n, r x n | -n_z psi]`` per row (r: the foot from the mass centre);
-5. the saddle-point system in cart-space variables, a 5 x 5 Schur complement
-   (:func:`sim.saddle.solve_cart_space`), mapped back to nu_ddot with one 6 x 6 solve.
+5. the saddle-point system in cart-space variables whitened by ``Mc^-1/2``, a 5 x 5
+   Schur complement (:func:`sim.saddle.solve_whitened`), mapped back to nu_ddot with
+   one 6 x 6 solve.
 
 A test checks every output against the staged path with the dense solve at 4, 16
 and 64 modes (``tests/test_saddle.py``).
@@ -29,8 +30,8 @@ from scipy.linalg.lapack import dgesv
 
 from .errors import SingularConstraints
 from .model import Model
-from .rotations import Euler123, accel_matrix, cross, skew3
-from .saddle import solve_cart_space
+from .rotations import Euler123, accel_matrix, cross, cross3, skew3
+from .saddle import solve_whitened
 
 #: Foot (0 = A, 1 = B, 2 = C) of each of the five kept constraint rows (A.y, A.z, B.y, B.z, C.z).
 KEPT_POINT = np.array([0, 0, 1, 1, 2])
@@ -95,7 +96,7 @@ def _cart(model: Model, X: np.ndarray, P6: np.ndarray):
     velocities of A2, B2, C2 (m/s), ``bias`` (4, 3) bias accelerations of the feet and
     the mass centre (m/s^2), ``alpha_bias`` (3,) rad/s^2, ``lever`` (3, 3) feet from
     the mass centre, ``arm`` (3,) mass centre from q, ``rho_c`` (3,) mass centre from
-    p (m), ``I_inv``, ``I_s`` (3, 3) spatial inertia and its inverse, ``gyro``
+    p (m), ``I_s``, ``I_isqrt`` (3, 3) spatial inertia and its inverse square root, ``gyro``
     (whether the gyroscopic term applies), ``feet`` (3, 3) positions of A2, B2, C2, m.
     """
     u = P6.T.tolist()                       # [[u_p, beta], [u_p_dot, beta_dot]]
@@ -115,7 +116,7 @@ def _cart(model: Model, X: np.ndarray, P6: np.ndarray):
         feet = model.r_p + P6[:3, 0] + yq[0] + cross(P6[3:, 0], yq[0]) + d[:3] + cross(phi, d[:3])
         return dict(Cy=Cy, G=np.eye(3), Hb=np.eye(3), omega=omega, v_feet=v_pts[:3], bias=bias,
                     alpha_bias=np.zeros(3), lever=model.d_lever, arm=d[3], rho_c=yq[0] + d[3],
-                    I_inv=model.inertia_inv, I_s=model.inertia, gyro=False, feet=feet)
+                    I_isqrt=model.inertia_inv_sqrt, I_s=model.inertia, gyro=False, feet=feet)
     Cp, Hb, Hbd = model.p_rotation.frame(beta, beta_d)
     Rh, Ht, Htd = Euler123.frame(X[0, 3:6].tolist(), X[1, 3:6].tolist())
     R = Cp @ Rh
@@ -138,7 +139,7 @@ def _cart(model: Model, X: np.ndarray, P6: np.ndarray):
     I_s = R @ model.inertia @ R.T
     return dict(Cy=Cp, G=G, Hb=Hb, omega=omega, v_feet=v_pts[:3], bias=bias,
                 alpha_bias=alpha, lever=D[:3] - D[3], arm=D[3], rho_c=rho + D[3],
-                I_inv=R @ model.inertia_inv @ R.T, I_s=I_s, gyro=True,
+                I_isqrt=R @ model.inertia_inv_sqrt @ R.T, I_s=I_s, gyro=True,
                 feet=(model.r_p + P6[:3, 0] + rho) + D[:3])
 
 
@@ -194,28 +195,32 @@ def evaluate_lean(model: Model, flat: np.ndarray, t: float = np.nan,
              - beta_b**2 * (N * Phi[KEPT_POINT]).sum(1))
     else:
         c = np.array(c)
-    # Cart-space inertia and bias (Newton-Euler of the rigid cart).
+    # Cart-space inertia and bias (Newton-Euler of the rigid cart), whitened by L = Mc^-1/2.
     m = model.mass
-    Minv = np.zeros((6, 6))
-    Minv[0, 0] = Minv[1, 1] = Minv[2, 2] = 1.0 / m
-    Minv[3:, 3:] = k["I_inv"]
     I_s = k["I_s"]
-    f = np.empty(6)
-    f[:3] = m * k["bias"][3]
-    f[3:] = I_s @ k["alpha_bias"]
+    w = k["omega"]
+    Lr = k["I_isqrt"]                               # rotational block of L (3, 3)
+    ls = 1.0 / np.sqrt(m)
+    f_rot = I_s @ k["alpha_bias"]
     if k["gyro"]:
-        w1, w2, w3 = k["omega"].tolist()
-        i1, i2, i3 = (I_s @ k["omega"]).tolist()
-        f[3] += w2 * i3 - w3 * i2
-        f[4] += w3 * i1 - w1 * i3
-        f[5] += w1 * i2 - w2 * i1
-    if model.scene.plate.frozen:
-        x_c, _, lam = solve_cart_space(Minv, f, Kc, None, None, c, t)
-        x_e = np.zeros(n - 6)
-    else:
-        Ke = psi[KEPT_POINT]
-        Ke *= _MINUS_NZ                             # -n_z psi: the plate under the foot
-        x_c, x_e, lam = solve_cart_space(Minv, f, Kc, Ke, model.omega2 * E[0], c, t)
+        f_rot = f_rot + cross3(w.tolist(), (I_s @ w).tolist())
+    nm = n - 6
+    frozen = model.scene.plate.frozen
+    N = 6 if frozen else n
+    K = np.empty((5, N))
+    K[:, :3] = Kc[:, :3] * ls
+    K[:, 3:6] = Kc[:, 3:] @ Lr
+    g = np.empty(N)
+    g[:3] = (m * ls) * k["bias"][3]
+    g[3:6] = Lr @ f_rot
+    if not frozen:
+        np.multiply(psi[KEPT_POINT], _MINUS_NZ, out=K[:, 6:])    # -n_z psi: the plate under the foot
+        np.multiply(model.omega2, E[0], out=g[6:])
+    y, lam = solve_whitened(K, g, c, t)
+    x_c = np.empty(6)
+    x_c[:3] = ls * y[:3]
+    x_c[3:] = Lr @ y[3:6]
+    x_e = np.zeros(nm) if frozen else y[6:]
     # Back to nu_ddot: A [y_dd; th_dd] = x_c - B eta_dd (sim.saddle), A, B of the cart Jacobian.
     e6 = model.W_p @ x_e                            # [U_p eta_dd, B_p eta_dd]
     o1, o2, o3 = (k["Hb"] @ e6[3:]).tolist()

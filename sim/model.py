@@ -60,6 +60,8 @@ class Model:
         ``[U_p; B_p]``: one product with ``[eta, eta_dot]`` gives u_p, beta and their rates.
     inertia_inv : (3, 3) array
         Inverse of ``inertia``, 1/(kg m^2).
+    inertia_inv_sqrt : (3, 3) array
+        Its symmetric square root, 1/sqrt(kg m^2) (whitens the cart's rotation rates).
     d_lever : (3, 3) array
         Feet A2, B2, C2 relative to the mass centre in b2, m.
     transverse : bool
@@ -90,6 +92,7 @@ class Model:
     mid_row: np.ndarray
     W_p: np.ndarray
     inertia_inv: np.ndarray
+    inertia_inv_sqrt: np.ndarray
     d_lever: np.ndarray
     transverse: bool
     rail_trig: np.ndarray
@@ -129,6 +132,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         mid_row=mid,
         W_p=np.vstack([U_p, B_p]),
         inertia_inv=np.linalg.inv(inertia),
+        inertia_inv_sqrt=_inv_sqrt(inertia),
         d_lever=legs[:3] - legs[3],
         rail_trig=np.array([np.sin(basis.ky * rail1_y), np.cos(basis.ky * rail1_y)]),
         contact_weights=_contact_weights(basis),
@@ -167,3 +171,9 @@ def _contact_weights(basis: SimplySupportedPlate) -> np.ndarray:
     w[0, 2, :, 0], w[1, 2, :, 1] = c * kx, c * kx
     w[0, 3, :, 0] = c * kx * ky
     return w
+
+
+def _inv_sqrt(A: np.ndarray) -> np.ndarray:
+    """Symmetric inverse square root of a symmetric positive definite matrix."""
+    w, V = np.linalg.eigh(A)
+    return (V / np.sqrt(w)) @ V.T

@@ -21,6 +21,10 @@ small (m, m) Schur complement ``S = Kc Mc^-1 Kc^T + Ke Ke^T``: O(m^2 NM) work fo
 constraints, never a dense (6 + NM)-square factorisation.  The dense null-space
 solve :func:`sim.dynamics.solve_saddle` stays as the reference (a test compares them).
 
+In practice the metric is factored out first (:func:`solve_whitened`):
+with ``L L^T = Mc^-1`` the rows ``[Kc L | Ke]`` act on variables with an identity
+metric, and ``S`` is one (m, N) @ (N, m) product.
+
 Rank check: ``S = (K W^-1/2)(K W^-1/2)^T`` with the block-diagonal metric
 ``W = diag(Mc, I)``; the Cholesky factor of the unit-diagonal scaling of S is the
 R^T of a QR factorisation of the row-scaled ``(K W^-1/2)^T``, so its smallest
@@ -41,6 +45,37 @@ from .errors import SingularConstraints
 RANK_TOL = 1e-9
 
 
+def solve_whitened(K: np.ndarray, g: np.ndarray, c: np.ndarray, t: float = np.nan):
+    """Solve ``x = K^T lam - g``, ``K x = c``: the saddle-point system with an identity metric.
+
+    The cart-space system with its metric factored out (``x_c = L y``, ``L L^T = Mc^-1``):
+    ``K = [Kc L | Ke]``, ``g = [L^T f; k]``.  The multipliers solve ``(K K^T) lam = c + K g``
+    by Cholesky of the unit-diagonal form, whose diagonal is the rank check (module docstring).
+
+    Parameters
+    ----------
+    K : (m, N) whitened constraint rows
+    g : (N,) whitened bias
+    c : (m,) right-hand side of the constraints
+    t : float
+        Simulated time, only for the error message.
+
+    Returns ``x`` (N,) and ``lam`` (m,).
+    """
+    S = K @ K.T
+    d = 1.0 / np.sqrt(S.diagonal())
+    chol, y, info = dposv(S * np.multiply.outer(d, d), (c + K @ g) * d)
+    if info:
+        raise SingularConstraints(t, "constraint Jacobian is singular (Schur complement of the "
+                                     "constraints not positive definite)")
+    low = chol.diagonal().min()
+    if not low > RANK_TOL:
+        raise SingularConstraints(t, f"constraint Jacobian is singular (Cholesky diagonal min {low:.3g} "
+                                     f"< {RANK_TOL:g} after scaling)")
+    lam = y * d
+    return K.T @ lam - g, lam
+
+
 def solve_cart_space(Minv_c: np.ndarray, f: np.ndarray, Kc: np.ndarray, Ke: np.ndarray | None,
                      k: np.ndarray | None, c: np.ndarray, t: float = np.nan):
     """Solve the saddle-point system in cart-space variables (module docstring).
@@ -59,25 +94,12 @@ def solve_cart_space(Minv_c: np.ndarray, f: np.ndarray, Kc: np.ndarray, Ke: np.n
 
     Returns ``x_c`` (6,), ``x_e`` (NM,) or None, ``lam`` (m,).
     """
-    KM = Kc @ Minv_c                                    # (m, 6)
-    S = KM @ Kc.T
-    r = c + KM @ f
-    if Ke is not None:
-        S += Ke @ Ke.T
-        r += Ke @ k
-    d = 1.0 / np.sqrt(S.diagonal())
-    chol, y, info = dposv(S * d * d[:, None], r * d)   # Cholesky solve of the unit-diagonal form
-    if info:
-        raise SingularConstraints(t, "constraint Jacobian is singular (Schur complement of the "
-                                     "constraints not positive definite)")
-    low = chol.diagonal().min()
-    if not low > RANK_TOL:
-        raise SingularConstraints(t, f"constraint Jacobian is singular (Cholesky diagonal min {low:.3g} "
-                                     f"< {RANK_TOL:g} after scaling)")
-    lam = y * d
-    x_c = Minv_c @ (Kc.T @ lam - f)
-    x_e = None if Ke is None else Ke.T @ lam - k
-    return x_c, x_e, lam
+    L = np.linalg.cholesky(Minv_c)
+    if Ke is None:
+        y, lam = solve_whitened(Kc @ L, L.T @ f, c, t)
+        return L @ y, None, lam
+    y, lam = solve_whitened(np.hstack([Kc @ L, Ke]), np.concatenate([L.T @ f, k]), c, t)
+    return L @ y[:6], y[6:], lam
 
 
 def solve_saddle_structured(Mc: np.ndarray, Jcart: np.ndarray, Q: np.ndarray, J: np.ndarray,
