@@ -20,8 +20,15 @@ EXIT_STOPPED = 1
 EXIT_BAD_INPUT = 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``tricontact: error: ...``, exit 2), like the model's."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="tricontact",
         description="One body translating over a flexible body through three moving contact points "
                     "(the paper's Section V cart on a plate). Serves a web UI, or runs headless.")

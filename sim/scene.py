@@ -235,7 +235,8 @@ def _coerce(key: str, value: Any, default: Any) -> Any:
             raise SceneError(key, value, "must be true or false")
         return value
     if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value):
+        if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                or value != int(value)):
             raise SceneError(key, value, "must be an integer")
         return int(value)
     if isinstance(default, float):
