@@ -15,16 +15,23 @@ the script solves
 
 for p per channel (sup norms over time) and takes y_inf = y_N3 + (y_N3 - y_N2)
 N3^-p / (N2^-p - N3^-p), sample by sample.  Where the differences do not shrink
-(no p in range) it keeps y_N3 and says so; the printed "reference error" column is
-|y_inf - y_N3|, the estimated truncation error of the largest run.
+(no p in range), or shrink so slowly (p < 0.5) that the correction would exceed
+the last difference, it keeps y_N3 and says so, printing |y_N2 - y_N3| instead;
+the printed "estimated truncation error" is |y_inf - y_N3| for the largest run.
+Over 100 s the sup-norm differences are dominated by slowly accumulating phase
+(each added mode shifts the coupled low frequencies slightly), so the fitted
+orders are lower than the static modal-series rates.
 
 The initial condition (eta1 = -20 alone) excites the high modes only through the
-cart's coupling; the top of 256 modes is about 80 rad/s, so DOP853 needs short
-steps and the 256-mode run dominates the cost.  The default is therefore 20 s of
-simulated time (the README's 100 s table uses the same scene); ``--t-end 100``
-runs the full interval when the budget allows.  Every run has a wall-time cap,
-and the whole study a budget: runs whose estimated cost does not fit are skipped
-and listed.
+cart's coupling; the top of 256 modes is 83 rad/s, so DOP853 needs short steps and
+the 256-mode runs dominate the cost (with the O(N) right-hand side, sim.lean,
+about 15 s each for 100 s).  The default is the paper's 100 s; ``--t-end 20``
+gives a quicker study.  Every run has a wall-time cap, and the whole study a
+budget: runs whose estimated cost does not fit are skipped and listed.
+
+N = 9, 16 and 256 each keep one mode of an equal-frequency pair and drop the
+other (the model warns; the warnings are silenced here): that is why the error
+does not fall monotonically from 9 to 16.
 
 Writes DIR/truncation.csv (one row per run) and DIR/truncation.png (error against
 CPU per channel, and error against N), and prints the markdown table the README
@@ -54,8 +61,8 @@ from sim import build_model, load_scene, run  # noqa: E402
 
 #: Mode counts compared (the issue's list).
 DEFAULT_MODES = "1,4,9,16,25,64,256"
-#: Simulated seconds per run (see the module docstring for why not 100).
-DEFAULT_T_END = 20.0
+#: Simulated seconds per run (the paper's interval).
+DEFAULT_T_END = 100.0
 #: Output interval, s.
 DT_OUT = 0.1
 #: Relative tolerance of every run: its integration error (~1e-10 m in X, 1e-9 m
@@ -68,6 +75,10 @@ DEFAULT_BUDGET = 900.0
 DEFAULT_RUN_CAP = 400.0
 #: Bounds of the fitted convergence order p in e(N) ~ N^-p.
 ORDER_RANGE = (0.05, 8.0)
+#: Smallest order trusted for extrapolation: below it the Richardson correction
+#: exceeds the last difference |y_N2 - y_N3| (for N2, N3 = 64, 256 it equals it
+#: at p = 0.5), i.e. the estimate would rest on extrapolating an unclear trend.
+ORDER_TRUSTED = 0.5
 #: Bounds of the exponent k in the cost model cpu(N) ~ N^k used to skip runs.
 COST_EXPONENT_RANGE = (1.0, 2.5)
 #: Accuracy targets of the README table, m (on X and w_mid).
@@ -150,8 +161,12 @@ def extrapolated_reference(exact: list[Result]):
         else:
             r2, p = fin[-2], None
             y2 = columns(r2.traj, names)
-        if p is None:
-            out[ch] = (y3, None, math.nan, f"N = {top.modes} as is (differences do not shrink algebraically)")
+        if p is None or p < ORDER_TRUSTED:
+            why = ("differences do not shrink algebraically" if p is None else
+                   f"fitted p = {p:.2f} < {ORDER_TRUSTED:g}, too slow to extrapolate")
+            last = float(np.max(np.abs(y3 - y2)))
+            out[ch] = (y3, None, math.nan, f"N = {top.modes} as is ({why}; |y_{r2.modes} - y_{top.modes}| = "
+                                           f"{last:.3g}, a lower bound of the error of N = {r2.modes})")
         else:
             n2, n3 = r2.modes, top.modes
             corr = (y3 - y2) * n3 ** -p / (n2 ** -p - n3 ** -p)
@@ -204,8 +219,14 @@ def main(argv: list[str] | None = None) -> int:
     ref, top = extrapolated_reference(exact)
     cost_unit = next((r.traj.cpu_seconds for r in exact if r.modes == PAPER_MODES and r.traj is not None), math.nan)
     print(f"\nreference: exact kinematics, N = {top.modes}, t_end = {args.t_end:g} s, tol {RUN_TOL:g}")
-    for ch, (_, p_, err, text) in ref.items():
-        print(f"  {ch:6s} {text}; estimated truncation error of N = {top.modes}: {err:.3g}")
+    for ch, (arr, p_, err, text) in ref.items():
+        print(f"  {ch:6s} {text}; estimated truncation error of N = {top.modes}: {err:.3g} "
+              f"(largest |value| {np.max(np.abs(arr)):.3g} {CHANNELS[ch][1]})")
+    sa0 = [r for r in results if r.kinematics == "small-angle" and r.modes == top.modes and r.traj is not None]
+    if sa0:
+        print(f"  small-angle - exact at t = 0 (assembly), N = {top.modes}: X "
+              f"{abs(sa0[0].traj['X'][0] - top.traj['X'][0]):.3g} m, w_mid "
+              f"{abs(sa0[0].traj['w_mid'][0] - top.traj['w_mid'][0]):.3g} m")
 
     exact_by_n = {r.modes: r for r in exact if r.traj is not None and r.traj.finished}
     head = ["modes", "kinematics", *(f"err_{c} ({u})" for c, (_, u) in CHANNELS.items()),
