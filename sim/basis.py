@@ -58,18 +58,7 @@ class ModalBasis(Protocol):
     def rotation(self, sample: ModalSample) -> np.ndarray: ...
 
 
-def select_plate_modes(n_modes: int, length_x: float, length_y: float) -> list[tuple[int, int]]:
-    """The ``n_modes`` lowest (i, k) modes of a simply supported rectangle.
-
-    Ordered by the frequency key ``(i/a)^2 + (k/b)^2`` -- for the square plate the
-    integer key ``i^2 + k^2`` -- with ties broken by ``-i``, so the four lowest
-    modes of the square are (1,1), (2,1), (1,2), (2,2) as in the paper
-    (eta1 = gamma11, eta2 = gamma21, eta3 = gamma12, eta4 = gamma22).  A warning
-    is issued when ``n_modes`` keeps one mode of an equal-frequency pair and drops
-    the other.
-    """
-    if not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
-        raise SceneError("plate.modes", n_modes, "must be an integer >= 1")
+def _candidates(n_modes: int, length_x: float, length_y: float) -> tuple[list, bool]:
     square = length_x == length_y
     m = int(np.ceil(np.sqrt(n_modes))) + 2
     cand = []
@@ -78,17 +67,38 @@ def select_plate_modes(n_modes: int, length_x: float, length_y: float) -> list[t
             key = i * i + k * k if square else (i / length_x) ** 2 + (k / length_y) ** 2
             cand.append((key, -i, (i, k)))
     cand.sort()
-    keep = cand[:n_modes]
-    if n_modes < len(cand):
-        last, nxt = cand[n_modes - 1][0], cand[n_modes][0]
-        tie = last == nxt if square else np.isclose(last, nxt, rtol=1e-12)
-        if tie:
-            warnings.warn(
-                f"plate.modes = {n_modes} keeps mode {cand[n_modes - 1][2]} but drops mode "
-                f"{cand[n_modes][2]} of the same frequency; the response loses that symmetry",
-                stacklevel=2,
-            )
-    return [c[2] for c in keep]
+    return cand, square
+
+
+def split_pair_notice(n_modes: int, length_x: float, length_y: float) -> str | None:
+    """The warning text when ``n_modes`` keeps one mode of an equal-frequency pair, else None."""
+    cand, square = _candidates(n_modes, length_x, length_y)
+    if n_modes >= len(cand):
+        return None
+    last, nxt = cand[n_modes - 1][0], cand[n_modes][0]
+    if (last == nxt) if square else np.isclose(last, nxt, rtol=1e-12):
+        return (f"plate.modes = {n_modes} keeps mode {cand[n_modes - 1][2]} but drops mode "
+                f"{cand[n_modes][2]} of the same frequency; the response loses that symmetry")
+    return None
+
+
+def select_plate_modes(n_modes: int, length_x: float, length_y: float) -> list[tuple[int, int]]:
+    """The ``n_modes`` lowest (i, k) modes of a simply supported rectangle.
+
+    Ordered by the frequency key ``(i/a)^2 + (k/b)^2`` -- for the square plate the
+    integer key ``i^2 + k^2`` -- with ties broken by ``-i``, so the four lowest
+    modes of the square are (1,1), (2,1), (1,2), (2,2) as in the paper
+    (eta1 = gamma11, eta2 = gamma21, eta3 = gamma12, eta4 = gamma22).  A warning
+    (:func:`split_pair_notice`) is issued when ``n_modes`` keeps one mode of an
+    equal-frequency pair and drops the other.
+    """
+    if not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
+        raise SceneError("plate.modes", n_modes, "must be an integer >= 1")
+    cand, _ = _candidates(n_modes, length_x, length_y)
+    notice = split_pair_notice(n_modes, length_x, length_y)
+    if notice:
+        warnings.warn(notice, stacklevel=2)
+    return [c[2] for c in cand[:n_modes]]
 
 
 class SimplySupportedPlate:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .basis import SimplySupportedPlate, select_plate_modes
+from .basis import SimplySupportedPlate, select_plate_modes, split_pair_notice
 from .rotations import ROTATION_MAPS
 from .scene import Scene
 from .state import Layout
@@ -97,6 +97,8 @@ class Model:
     transverse: bool
     rail_trig: np.ndarray
     contact_weights: np.ndarray
+    #: Warnings issued while building (e.g. a split equal-frequency pair), kept as values.
+    notices: tuple[str, ...] = ()
 
     @property
     def n_modes(self) -> int:
@@ -148,6 +150,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         transverse=isinstance(basis, SimplySupportedPlate),
         p_rotation=ROTATION_MAPS[scene.hinge.p_frame],
         small_angle=scene.solver.small_angle if small_angle is None else small_angle,
+        notices=tuple(n for n in (split_pair_notice(p.modes, p.length_x, p.length_y),) if n),
         **arrays,
     )
 
