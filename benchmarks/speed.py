@@ -110,11 +110,11 @@ def scaling(modes_list, t_scale: float, dense_run_max: int):
             per_s_dense, measured = per_s + nfev * (dense - fast) / t_scale, False
         rows.append(dict(modes=nm, fast_us=fast * 1e6, dense_us=dense * 1e6, ratio=dense / fast,
                          fast_cpu_per_s=per_s, dense_cpu_per_s=per_s_dense, dense_measured=measured,
-                         steps=tr.stepper.nsteps, nfev=nfev, status=tr.status))
+                         steps=tr.stepper.nsteps, nfev=nfev, status=tr.status, ms_per_step=tr.cpu_per_step * 1e3))
         d = "" if measured else "~"
         print(f"{nm:5d} {fast * 1e6:10.1f} {dense * 1e6:12.1f} {dense / fast:8.1f}x "
               f"{per_s:12.4f} {d:>3}{per_s_dense:10.4f} {per_s_dense / per_s:8.1f}x "
-              f"{tr.stepper.nsteps:7d} {1.0 / per_s:9.1f}x", flush=True)
+              f"{tr.stepper.nsteps:7d} {tr.cpu_per_step * 1e3:9.2f} {1.0 / per_s:9.1f}x", flush=True)
     return rows
 
 
@@ -126,7 +126,10 @@ def per_simulated_second(model, t_end: float):
     from sim import run
     long_tr = run(model, t_end, dt_out=t_end / SAMPLES_PER_RUN)
     short_tr = run(model, SHORT_FRACTION * t_end, dt_out=t_end / SAMPLES_PER_RUN)
-    return long_tr, (long_tr.cpu_seconds - short_tr.cpu_seconds) / ((1.0 - SHORT_FRACTION) * t_end)
+    cpu = long_tr.cpu_seconds - short_tr.cpu_seconds
+    steps = max(long_tr.stepper.nsteps - short_tr.stepper.nsteps, 1)
+    long_tr.cpu_per_step = cpu / steps
+    return long_tr, cpu / ((1.0 - SHORT_FRACTION) * t_end)
 
 
 def plot_scaling(rows, out: Path) -> Path:
@@ -137,7 +140,8 @@ def plot_scaling(rows, out: Path) -> Path:
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
     a1.loglog(nm, [r["fast_us"] for r in rows], "o-", label="fast path (structured solve)")
     a1.loglog(nm, [r["dense_us"] for r in rows], "s--", label="staged path, dense solve")
-    a1.loglog(nm, rows[0]["fast_us"] * nm / nm[0], ":", color="gray", label="~ NM")
+    a1.loglog(nm, rows[-1]["fast_us"] * nm / nm[-1], ":", color="gray", label="slope 1 (~ NM)")
+    a1.loglog(nm, rows[-1]["dense_us"] * (nm / nm[-1]) ** 3, "-.", color="silver", label="slope 3 (~ NM^3)")
     a1.set_xlabel("modes NM")
     a1.set_ylabel("CPU per evaluation (us)")
     a1.set_title("right-hand side")
@@ -238,7 +242,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__.split("\n")[0])
     ap.add_argument("--modes", default="1,4,16,64,256,1024",
                     help="comma-separated mode counts for the scaling table (default: %(default)s)")
-    ap.add_argument("--t-scale", type=float, default=2.0,
+    ap.add_argument("--t-scale", type=float, default=10.0,
                     help="simulated seconds of each scaling run, s (default: %(default)s)")
     ap.add_argument("--dense-run-max", type=int, default=16,
                     help="largest NM whose dense run is measured rather than estimated (default: %(default)s)")
@@ -259,7 +263,7 @@ def main(argv=None) -> None:
         modes = [int(m) for m in args.modes.split(",")]
         print("cost against NM (CPU, BLAS single-threaded); per evaluation in us, per simulated second in CPU s")
         print(f"{'NM':>5} {'fast us':>10} {'dense us':>12} {'ratio':>9} {'fast s/s':>12} {'dense s/s':>13} "
-              f"{'ratio':>9} {'steps':>7} {'real-time':>10}")
+              f"{'ratio':>9} {'steps':>7} {'ms/step':>9} {'real-time':>10}")
         rows = scaling(modes, args.t_scale, args.dense_run_max)
         args.out.mkdir(parents=True, exist_ok=True)
         print(f"chart: {plot_scaling(rows, args.out)}")

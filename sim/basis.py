@@ -150,15 +150,118 @@ class SimplySupportedPlate:
         sx, cx = np.sin(self.kx * x), np.cos(self.kx * x)
         sy, cy = np.sin(self.ky * y), np.cos(self.ky * y)
         kx, ky = self.kx, self.ky
-        scalars = (
-            c * sx * sy,
-            c * kx * cx * sy,
-            c * ky * sx * cy,
-            -c * kx * kx * sx * sy,
-            c * kx * ky * cx * cy,
-            -c * ky * ky * sx * sy,
-        )
-        return ModalSample(*(self._transverse(s) for s in scalars))
+        out = np.zeros((6, x.shape[0], 3, kx.shape[0]))   # one allocation for the six arrays
+        z = out[:, :, 2, :]
+        np.multiply(sx, sy, out=z[0])
+        z[0] *= c
+        np.multiply(cx, sy, out=z[1])
+        z[1] *= c * kx
+        np.multiply(sx, cy, out=z[2])
+        z[2] *= c * ky
+        np.multiply(z[0], -kx * kx, out=z[3])
+        np.multiply(cx, cy, out=z[4])
+        z[4] *= c * kx * ky
+        np.multiply(z[0], -ky * ky, out=z[5])
+        return ModalSample(*out)
+
+    def rotation(self, sample: ModalSample) -> np.ndarray: ...
+
+
+def select_plate_modes(n_modes: int, length_x: float, length_y: float) -> list[tuple[int, int]]:
+    """The ``n_modes`` lowest (i, k) modes of a simply supported rectangle.
+
+    Ordered by the frequency key ``(i/a)^2 + (k/b)^2`` -- for the square plate the
+    integer key ``i^2 + k^2`` -- with ties broken by ``-i``, so the four lowest
+    modes of the square are (1,1), (2,1), (1,2), (2,2) as in the paper
+    (eta1 = gamma11, eta2 = gamma21, eta3 = gamma12, eta4 = gamma22).  A warning
+    is issued when ``n_modes`` keeps one mode of an equal-frequency pair and drops
+    the other.
+    """
+    if not (isinstance(n_modes, (int, np.integer)) and n_modes >= 1):
+        raise SceneError("plate.modes", n_modes, "must be an integer >= 1")
+    square = length_x == length_y
+    m = int(np.ceil(np.sqrt(n_modes))) + 2
+    cand = []
+    for i in range(1, 2 * m + 1):
+        for k in range(1, 2 * m + 1):
+            key = i * i + k * k if square else (i / length_x) ** 2 + (k / length_y) ** 2
+            cand.append((key, -i, (i, k)))
+    cand.sort()
+    keep = cand[:n_modes]
+    if n_modes < len(cand):
+        last, nxt = cand[n_modes - 1][0], cand[n_modes][0]
+        tie = last == nxt if square else np.isclose(last, nxt, rtol=1e-12)
+        if tie:
+            warnings.warn(
+                f"plate.modes = {n_modes} keeps mode {cand[n_modes - 1][2]} but drops mode "
+                f"{cand[n_modes][2]} of the same frequency; the response loses that symmetry",
+                stacklevel=2,
+            )
+    return [c[2] for c in keep]
+
+
+class SimplySupportedPlate:
+    """Mass-normalised modes of a uniform simply supported rectangular plate.
+
+    ``psi_ik(x, y) = 2 / sqrt(a b mu h) sin(i pi x / a) sin(k pi y / b)``
+    (paper Eq. 27 with a = b), transverse only, ``u = psi e3``.
+    ``Omega_ik^2 = D/(mu h) [(i pi/a)^2 + (k pi/b)^2]^2`` with
+    ``D = E h^3 / (12 (1 - nu^2))`` (Eq. 28).
+
+    Parameters
+    ----------
+    length_x, length_y : float
+        Plate sides a, b in m.
+    thickness : float
+        h in m.
+    density : float
+        mu in kg/m^3.
+    youngs_modulus : float
+        E in Pa.
+    poisson_ratio : float
+        nu, dimensionless.
+    modes : sequence of (i, k)
+        Half-wave numbers along x and y, in mode order.
+    """
+
+    def __init__(self, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio, modes):
+        self.length_x = float(length_x)
+        self.length_y = float(length_y)
+        self.modes = tuple((int(i), int(k)) for i, k in modes)
+        self.labels = tuple(f"{i}{k}" for i, k in self.modes)
+        ik = np.array(self.modes, dtype=float)
+        self.kx = ik[:, 0] * np.pi / self.length_x  # (NM,) rad/m
+        self.ky = ik[:, 1] * np.pi / self.length_y
+        self.amplitude = 2.0 / np.sqrt(self.length_x * self.length_y * density * thickness)
+        rigidity = youngs_modulus * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
+        self.frequencies = np.sqrt(rigidity / (density * thickness)) * (self.kx**2 + self.ky**2)
+        self.frequencies.setflags(write=False)
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.modes)
+
+    def evaluate(self, x, y) -> ModalSample:
+        """Modes and derivatives at material points ``(x[j], y[j])`` (m); arrays (P, 3, NM)."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))[:, None]
+        y = np.atleast_1d(np.asarray(y, dtype=float))[:, None]
+        c = self.amplitude
+        sx, cx = np.sin(self.kx * x), np.cos(self.kx * x)
+        sy, cy = np.sin(self.ky * y), np.cos(self.ky * y)
+        kx, ky = self.kx, self.ky
+        out = np.zeros((6, x.shape[0], 3, kx.shape[0]))   # one allocation for the six arrays
+        z = out[:, :, 2, :]
+        np.multiply(sx, sy, out=z[0])
+        z[0] *= c
+        np.multiply(cx, sy, out=z[1])
+        z[1] *= c * kx
+        np.multiply(sx, cy, out=z[2])
+        z[2] *= c * ky
+        np.multiply(z[0], -kx * kx, out=z[3])
+        np.multiply(cx, cy, out=z[4])
+        z[4] *= c * kx * ky
+        np.multiply(z[0], -ky * ky, out=z[5])
+        return ModalSample(*out)
 
     @staticmethod
     def _transverse(s: np.ndarray) -> np.ndarray:

@@ -87,6 +87,18 @@ def contact_positions(model: Model, xi: np.ndarray, eta: np.ndarray) -> np.ndarr
     return S
 
 
+def contact_slopes(model: Model, xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """Slopes ``(w_x, w_y)`` of the transverse plate at A1, B1, C1, (3, 2) (Eq. 11)."""
+    basis = model.basis
+    kxx = np.multiply.outer(xi[:3], basis.kx)
+    sy = np.empty((2, 3, len(eta)))
+    sy[:, :2] = model.rail_trig[:, None]
+    np.sin(basis.ky * xi[3], out=sy[0, 2])
+    np.cos(basis.ky * xi[3], out=sy[1, 2])
+    ce = basis.amplitude * eta
+    return np.column_stack([(np.cos(kxx) * sy[0]) @ (basis.kx * ce), (np.sin(kxx) * sy[1]) @ (basis.ky * ce)])
+
+
 def _cart(model: Model, X: np.ndarray, P6: np.ndarray):
     """Stage 2: cart kinematics from ``X`` = (2, n) [q; v] and ``P6`` = W_p [eta, eta_dot].
 

@@ -27,6 +27,7 @@ import numpy as np
 from .contact import plate_surface
 from .dynamics import constraint_residual, energy, evaluate
 from .kinematics import cart_points_exact, cart_rotation
+from .lean import contact_slopes
 from .model import Model
 from .rotations import cross, euler123_angles
 
@@ -55,6 +56,10 @@ def outputs(model: Model, flat: np.ndarray) -> dict:
 
 def surface_normals(model: Model, xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
     """Unit normals (3, 3) of the deformed plate at A1, B1, C1, pointing toward the cart (+z side)."""
+    if model.transverse:                   # tangents (1, 0, w_x), (0, 1, w_y): n ~ (-w_x, -w_y, 1)
+        n = np.ones((3, 3))
+        n[:, :2] = -contact_slopes(model, xi, eta)
+        return n / np.sqrt((n * n).sum(axis=1))[:, None]
     s = plate_surface(model, xi, eta)
     n = cross(s.tx, s.ty)
     return n / np.linalg.norm(n, axis=1)[:, None]

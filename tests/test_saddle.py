@@ -141,3 +141,9 @@ def test_fast_energy_and_residual_pieces_agree_with_the_stages(paper_scene, vari
     np.testing.assert_allclose(contact_positions(model, xi, q[6:]), surf.S, atol=1e-14)
     np.testing.assert_allclose(constraint_residual(model, y), residual(cart_points_exact(model, q), surf),
                                atol=1e-14)
+    # The surface normals of the output channels: closed form against the tangents' cross product.
+    from sim.output import surface_normals
+    from sim.rotations import cross
+    nrm = cross(surf.tx, surf.ty)
+    np.testing.assert_allclose(surface_normals(model, xi, q[6:]), nrm / np.linalg.norm(nrm, axis=1)[:, None],
+                               atol=1e-15)
