@@ -288,8 +288,10 @@ def plot(results: list[Result], ref, top, path: Path, t_end: float) -> None:
                    for r in results if r.kinematics == kin and r.traj is not None and r.traj.finished]
             if not pts:
                 continue
+            pts = [pt for pt in pts if pt[1] > 0]       # the reference run itself, where not extrapolated
+            if not pts:
+                continue
             cpu, err, ns = zip(*pts)
-            err = np.maximum(err, 1e-16)
             ax.loglog(cpu, err, label=kin, **st)
             for c, e, n in zip(cpu, err, ns):
                 ax.annotate(str(n), (c, e), textcoords="offset points", xytext=(4, 3), fontsize=7)
@@ -303,7 +305,8 @@ def plot(results: list[Result], ref, top, path: Path, t_end: float) -> None:
     for ch, (ns, err, unit) in conv.items():
         ax.loglog(ns, err, marker="o", label=f"{ch} ({unit})")
     ax.set_xlabel("plate modes N")
-    ax.set_title(f"exact kinematics: error against N (ref: N = {top.modes}, extrapolated)", fontsize=9, loc="left")
+    ax.set_title(f"exact: error against N (ref: N = {top.modes}, extrapolated where p >= {ORDER_TRUSTED:g})",
+                 fontsize=9, loc="left")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     fig.suptitle("Modal truncation and small-angle kinematics, paper scene (labels: N)", fontsize=11)
