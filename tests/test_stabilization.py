@@ -9,8 +9,10 @@ import pytest
 from sim import build_model, load_scene, run
 from sim.dynamics import constraint_residual
 
-#: Growth of the unstabilised residual from the first to the last third of 300 s (measured ~8000x).
-MIN_RESIDUAL_GROWTH = 100.0
+#: Window over which the residual's envelope is taken, s.
+ENVELOPE_WINDOW = 30.0
+#: The envelope grows exponentially: log-linear fit over 300 s (measured rate 0.038 /s, R^2 0.88).
+MIN_GROWTH_RATE, MIN_FIT_R2 = 0.01, 0.8
 #: The committed (projected) states sit on the constraints to the projection tolerance.
 PROJECTED_RESIDUAL = 1e-12
 #: Energy error at this tolerance, either way (measured ~100 J of 45.5 J at 300 s).
@@ -22,12 +24,17 @@ def scene():
     return load_scene("paper-unstabilised")
 
 
-def test_unstabilised_residual_grows(scene):
+def test_unstabilised_residual_grows_exponentially(scene):
     tr = run(build_model(scene))
     assert tr.finished, tr.status
-    third = len(tr.t) // 3
-    early, late = tr["residual"][:third].max(), tr["residual"][-third:].max()
-    assert late > MIN_RESIDUAL_GROWTH * early, f"residual {early:.3g} -> {late:.3g}"
+    starts = np.arange(0.0, tr.t[-1], ENVELOPE_WINDOW)
+    centres = starts + ENVELOPE_WINDOW / 2
+    envelope = np.array([tr["residual"][(tr.t >= a) & (tr.t < a + ENVELOPE_WINDOW)].max() for a in starts])
+    A = np.vstack([centres, np.ones_like(centres)]).T
+    (rate, _), *_ = np.linalg.lstsq(A, np.log(envelope), rcond=None)
+    fit = A @ np.array([rate, _])
+    r2 = 1 - np.sum((np.log(envelope) - fit) ** 2) / np.sum((np.log(envelope) - np.log(envelope).mean()) ** 2)
+    assert rate > MIN_GROWTH_RATE and r2 > MIN_FIT_R2, f"rate {rate:.3g} /s, R^2 {r2:.2f}"
     assert np.max(np.abs(tr["energy"] - tr["energy"][0])) > MIN_ENERGY_ERROR
 
 
