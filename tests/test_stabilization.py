@@ -31,8 +31,8 @@ def test_unstabilised_residual_grows_exponentially(scene):
     centres = starts + ENVELOPE_WINDOW / 2
     envelope = np.array([tr["residual"][(tr.t >= a) & (tr.t < a + ENVELOPE_WINDOW)].max() for a in starts])
     A = np.vstack([centres, np.ones_like(centres)]).T
-    (rate, _), *_ = np.linalg.lstsq(A, np.log(envelope), rcond=None)
-    fit = A @ np.array([rate, _])
+    coef = np.linalg.lstsq(A, np.log(envelope), rcond=None)[0]
+    rate, fit = coef[0], A @ coef
     r2 = 1 - np.sum((np.log(envelope) - fit) ** 2) / np.sum((np.log(envelope) - np.log(envelope).mean()) ** 2)
     assert rate > MIN_GROWTH_RATE and r2 > MIN_FIT_R2, f"rate {rate:.3g} /s, R^2 {r2:.2f}"
     assert np.max(np.abs(tr["energy"] - tr["energy"][0])) > MIN_ENERGY_ERROR
