@@ -18,6 +18,10 @@ from sim.scene import load_scene, parse_override
 EXIT_STOPPED = 1
 #: Exit status of bad input (scene, option, assembly).
 EXIT_BAD_INPUT = 2
+#: Integrator tolerance of the web UI when --tol is not given: a viewer needs far less than
+#: the scene's 1e-9 (at 1e-6 the paper scene's error is 1e-8 m, README accuracy table), and at
+#: 256 modes it costs a third of the CPU.
+VIEW_TOL = 1e-6
 
 
 class _Parser(argparse.ArgumentParser):
@@ -87,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
             return run_headless(scene, args)
         from app.server import serve
 
+        if args.tol is None:
+            scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
         return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale)
     except InputError as exc:
         print(f"tricontact: error: {exc}", file=sys.stderr)

@@ -57,12 +57,13 @@ def _thread_cpu(proc: psutil.Process) -> dict[int, float]:
 
 def measure(modes: int, grid: int, seconds: float) -> dict[str, float]:
     """Run the app at ``modes`` and return the figures (see the module docstring)."""
+    from app.cli import VIEW_TOL
     from app.server import create_app
     from sim import load_scene
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        scene = load_scene("paper", {"plate.modes": modes})
+        scene = load_scene("paper", {"plate.modes": modes, "solver.tol": VIEW_TOL})  # what `python -m app` serves
     app = create_app(scene, port=0, grid=grid, time_scale=1.0)
     stop = threading.Event()
     client = threading.Thread(target=_drain_client, args=(app.port, stop), daemon=True)
