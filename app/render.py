@@ -27,6 +27,7 @@ from .gui import Controls, GuiHandles
 from .plate_view import PlateGrid, drawn_points, exaggerated_cart_pose, matrix_to_wxyz, plate_grid
 from .readouts import CHARTS, chart_data, status_markdown
 from .sim_thread import FRAME_RATE, SimThread, Snapshot
+from .worker import Worker
 
 #: Default plate grid resolution (vertices per side).
 DEFAULT_GRID = 61
@@ -39,8 +40,6 @@ TRACE_DT = 0.2
 TRACE_POINTS = 600
 #: Force-arrow length per newton of contact force, m/N (the paper scene's forces are about 1 N).
 FORCE_ARROW_M_PER_N = 2.0
-#: Seconds :meth:`RenderLoop.stop` waits for the loop to finish.
-JOIN_TIMEOUT = 1.0
 #: Colours (RGB): plate, rails, plate outline, contact markers, force arrows, trace.
 PLATE_COLOUR = (30, 70, 130)
 RAIL_COLOUR = (235, 235, 235)
@@ -97,7 +96,7 @@ def frame_camera(server: viser.ViserServer, length_x: float, length_y: float) ->
     server.initial_camera.up = (0.0, 0.0, 1.0)
 
 
-class RenderLoop:
+class RenderLoop(Worker):
     """Publishes snapshots of ``runner`` into ``server`` at ``frame_rate`` (a thread).
 
     Parameters
@@ -111,8 +110,11 @@ class RenderLoop:
         Plate grid resolution, vertices per side.
     """
 
+    thread_name = "tricontact-render"
+
     def __init__(self, server: viser.ViserServer, runner: SimThread, gui: GuiHandles, controls: Controls,
                  grid: int = DEFAULT_GRID, frame_rate: float = FRAME_RATE):
+        super().__init__()
         self.server = server
         self.runner = runner
         self.gui = gui
@@ -120,8 +122,6 @@ class RenderLoop:
         self.grid_n = int(grid)
         self.period = 1.0 / frame_rate
         self.stats = RenderStats()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
         self._scene: SceneHandles | None = None
         self._grid: PlateGrid | None = None
         self._model: Model | None = None
@@ -135,24 +135,6 @@ class RenderLoop:
         self._last_text = ""
         self._last_eta1_text = ""
         self._error: str | None = None
-
-    # ---- lifecycle -------------------------------------------------------------------------------------
-    def start(self) -> None:
-        if self._thread is not None:
-            raise RuntimeError("RenderLoop already started")
-        self._thread = threading.Thread(target=self._main, name="tricontact-render", daemon=True)
-        self._thread.start()
-
-    def stop(self, timeout: float = JOIN_TIMEOUT) -> bool:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout)
-            return not self._thread.is_alive()
-        return True
-
-    @property
-    def alive(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
 
     def _main(self) -> None:
         """Publish each new snapshot as it comes (the simulation thread sets the frame rate);
@@ -235,7 +217,7 @@ class RenderLoop:
 
     def _write_scene(self, snap: Snapshot) -> None:
         h, grid = self._scene, self._grid
-        k = float(self.gui.exaggeration.value)
+        k = float(self.controls.accepted(self.gui.exaggeration))   # a client may send any value
         eta = snap.q[6:]
         h.plate.vertices = grid.vertices(eta, k)
         h.grid_lines.points = grid.grid_lines(eta, k, GRID_LINE_EVERY)

@@ -42,6 +42,7 @@ from sim.output import channel_names, channels, row
 from sim.rotations import euler123_angles
 
 from .run_spec import RunSpec, stabilised
+from .worker import Worker
 
 #: Snapshots published per second of wall clock, Hz (the render loop runs at the same rate).
 FRAME_RATE = 30.0
@@ -64,8 +65,6 @@ HISTORY_DT = 0.1
 HISTORY_WINDOW = 100.0
 #: Wall-clock limit of one single-step request, s (at many modes a step is slow).
 SINGLE_STEP_BUDGET = 2.0
-#: Seconds :meth:`SimThread.stop` waits for the thread to finish.
-JOIN_TIMEOUT = 1.0
 #: Default time scale: simulated seconds per wall-clock second.
 DEFAULT_TIME_SCALE = 5.0
 #: Time-scale limits the thread accepts.
@@ -245,7 +244,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-class SimThread:
+class SimThread(Worker):
     """Background thread running the simulation of a :class:`RunSpec`, paced to the wall clock.
 
     Parameters
@@ -263,20 +262,21 @@ class SimThread:
         scene's); tests substitute it.
     """
 
+    thread_name = "tricontact-sim"
+
     def __init__(self, spec: RunSpec, time_scale: float = DEFAULT_TIME_SCALE, playing: bool = True,
                  frame_rate: float = FRAME_RATE,
                  simulation_factory: Callable[[Model, str | None], Simulation] | None = None):
+        super().__init__()
         self._lock = threading.Lock()
         self._intents = _Intents(restart=spec, playing=playing, time_scale=_clamp_scale(time_scale))
         self._wake = threading.Event()
-        self._stop = threading.Event()
         self._period = 1.0 / frame_rate
         self._factory = simulation_factory or (lambda model, stab: Simulation(model, stabilization=stab))
         self._latest = Snapshot(playing=playing, time_scale=self._intents.time_scale)
         self._published = threading.Condition()
         self._history: deque[tuple[float, ...]] = deque(maxlen=int(round(HISTORY_WINDOW / HISTORY_DT)) + 1)
         self._history_lock = threading.Lock()
-        self._thread: threading.Thread | None = None
         # Owned by the thread from here on.
         self._run: _Run | None = None
         self._run_count = 0
@@ -292,26 +292,9 @@ class SimThread:
         self._reference: dict[str, float] | None = None
         self._error: str | None = None
 
-    # ---- lifecycle -------------------------------------------------------------------------------------
-    def start(self) -> None:
-        """Start the thread (once)."""
-        if self._thread is not None:
-            raise RuntimeError("SimThread already started")
-        self._thread = threading.Thread(target=self._main, name="tricontact-sim", daemon=True)
-        self._thread.start()
-
-    def stop(self, timeout: float = JOIN_TIMEOUT) -> bool:
-        """Ask the thread to finish and wait up to ``timeout`` s; True once it has ended."""
-        self._stop.set()
+    # ---- lifecycle (start, stop, alive: app.worker.Worker) ----------------------------------------------
+    def _wake_up(self) -> None:
         self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout)
-            return not self._thread.is_alive()
-        return True
-
-    @property
-    def alive(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
 
     # ---- intents (any thread) --------------------------------------------------------------------------
     def post_restart(self, spec: RunSpec, received_at: float | None = None) -> None:
