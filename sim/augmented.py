@@ -40,6 +40,7 @@ from .errors import InputError, SingularConstraints
 from .kinematics import cart_kinematics, cart_points_exact, cart_rotation
 from .model import Model
 from .rotations import euler123_angles
+from .saddle import solve_massless
 
 #: Position residual (m) above which :func:`project_augmented` corrects positions.
 PROJECTION_TOL = 1e-13
@@ -113,16 +114,7 @@ def solve_partitioned(M, Q, Phi_q, Phi_xi, g, t: float = np.nan):
         raise SingularConstraints(t, "mass matrix M(nu) is not positive definite") from None
     X = cho_solve(cf, np.column_stack([Q, Phi_q.T]))      # M^-1 [Q, Phi_q^T]
     MiQ, MiJT = X[:, 0], X[:, 1:]
-    K = np.zeros((13, 13))
-    K[:9, :9] = Phi_q @ MiJT
-    K[:9, 9:] = Phi_xi
-    K[9:, :9] = Phi_xi.T
-    rhs = np.concatenate([-g - Phi_q @ MiQ, np.zeros(4)])
-    try:
-        sol = np.linalg.solve(K, rhs)
-    except np.linalg.LinAlgError:
-        raise SingularConstraints(t, "augmented saddle-point matrix is singular") from None
-    lam, xi_ddot = sol[:9], sol[9:]
+    lam, xi_ddot = solve_massless(Phi_q @ MiJT, Phi_xi, -g - Phi_q @ MiQ, t, "augmented saddle-point")
     return MiQ + MiJT @ lam, xi_ddot, lam
 
 

@@ -61,6 +61,7 @@ import numpy as np
 from .errors import AssemblyError, InputError, SingularConstraints
 from .model import Model
 from .rotations import euler123_angles, skew
+from .saddle import solve_massless
 
 #: Position residual (max |Phi_i|, m) the initial assembly must reach.
 ASSEMBLY_TOL = 1e-13
@@ -293,16 +294,7 @@ def solve_partitioned(model: Model, c: Contacts, omega, eta, g, t: float = np.na
     Minv_G1T[3:6] = np.linalg.solve(Ib, G1[:, 3:6].T)
     Minv_G1T[6:] = G1[:, 6:].T
     Minv_Q1 = np.concatenate([Q1[0:3] / m, np.linalg.solve(Ib, Q1[3:6]), Q1[6:]])
-    K = np.zeros((13, 13))
-    K[:9, :9] = G1 @ Minv_G1T
-    K[:9, 9:] = G2
-    K[9:, :9] = G2.T
-    rhs = np.concatenate([-g - G1 @ Minv_Q1, np.zeros(4)])
-    try:
-        sol = np.linalg.solve(K, rhs)
-    except np.linalg.LinAlgError:
-        raise SingularConstraints(t, "inertial saddle-point matrix is singular") from None
-    f, xi_ddot = sol[:9], sol[9:]
+    f, xi_ddot = solve_massless(G1 @ Minv_G1T, G2, -g - G1 @ Minv_Q1, t, "inertial saddle-point")
     z1 = Minv_Q1 + Minv_G1T @ f
     return z1, xi_ddot, f
 

@@ -131,3 +131,25 @@ def solve_saddle_structured(Mc: np.ndarray, Jcart: np.ndarray, Q: np.ndarray, J:
     a[6:] = x_e
     a[:6] = np.linalg.solve(A, x_c - B @ x_e)
     return a, lam
+
+
+def solve_massless(A: np.ndarray, G2: np.ndarray, r: np.ndarray, t: float = np.nan, what: str = "saddle-point"):
+    """Multipliers and massless-coordinate accelerations of a partitioned saddle-point system.
+
+    With the invertible mass block already eliminated, solve
+    ``[[A, G2], [G2^T, 0]] [lam; s] = [r; 0]`` for ``lam`` (m,) and ``s`` (k,), where
+    ``A = G1 M1^-1 G1^T`` (m, m), ``G2`` (m, k) the columns of the massless coordinates
+    (the contact coordinates xi: their force ``G2^T lam`` vanishes, frictionless) and ``r`` (m,).
+    Used by approach 2 (:mod:`sim.augmented`) and the inertial formulation; raises
+    :class:`~sim.errors.SingularConstraints` naming ``what`` when the matrix is singular.
+    """
+    m, k = G2.shape
+    K = np.zeros((m + k, m + k))
+    K[:m, :m] = A
+    K[:m, m:] = G2
+    K[m:, :m] = G2.T
+    try:
+        sol = np.linalg.solve(K, np.concatenate([r, np.zeros(k)]))
+    except np.linalg.LinAlgError:
+        raise SingularConstraints(t, f"{what} matrix is singular") from None
+    return sol[:m], sol[m:]
