@@ -185,6 +185,11 @@ class Controls:
     handle's value is set from Python; the re-entrant lock guards the few values
     kept here (the preset, the other modes' amplitudes) and the suspension flag
     used while a preset rewrites the sliders.
+
+    A client can send any value for any control: viser checks it neither against
+    a slider's range nor against a dropdown's options.  Every value is read
+    through :meth:`accepted`, which rejects such a value (the last valid one
+    stands), and a guard callback writes the accepted value back to all clients.
     """
 
     def __init__(self, handles: GuiHandles, runner: SimThread, presets: dict[str, Preset], start: str):
@@ -198,6 +203,12 @@ class Controls:
         self._suspended = False
         self._playing = runner.latest().playing
         h = handles
+        self._preset_label = start
+        self._guarded = (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes, h.exaggeration,
+                         h.preset, h.other_mode, h.method, h.stabilization, h.formulation)
+        self._accepted: dict[int, Any] = {id(g): g.value for g in self._guarded}
+        for g in self._guarded:
+            g.on_update(lambda event: self._guard(event.target))
         for handle in (h.eta1, h.mass, h.stiffness, h.method, h.stabilization, h.formulation):
             handle.on_update(self._on_model_change)
         h.modes.on_update(self._on_modes)
@@ -208,32 +219,56 @@ class Controls:
         h.play.on_click(self._on_play)
         h.step.on_click(self._on_step)
         h.reset.on_click(lambda _: self.runner.post_restart(self.current_spec(), time.perf_counter()))
+        self._posted = self.current_spec()        # what create_app starts with
 
     # ---- what the handles ask for ----------------------------------------------------------------------
+    def accepted(self, handle) -> Any:
+        """``handle``'s value if it is in the slider's range (finite) or among the dropdown's
+        options, else the last value that was (a value from a client is not checked by viser)."""
+        v = handle.value
+        if isinstance(handle, viser.GuiDropdownHandle):
+            ok = v in handle.options
+        else:
+            ok = isinstance(v, (int, float)) and math.isfinite(v) and handle.min <= v <= handle.max
+        with self._lock:
+            if ok:
+                self._accepted[id(handle)] = v
+                return v
+            last = self._accepted[id(handle)]
+            if isinstance(handle, viser.GuiDropdownHandle) and last not in handle.options:
+                last = handle.options[0]
+            return last
+
+    def _guard(self, handle) -> None:
+        """Put a rejected value back to the accepted one, on the server and every client."""
+        good = self.accepted(handle)
+        if handle.value != good:
+            handle.value = good
+
     def time_scale(self) -> float:
         """Requested time scale, simulated s per wall s."""
-        return 10.0 ** float(self.h.time_scale.value)
+        return 10.0 ** float(self.accepted(self.h.time_scale))
 
     def gui_overrides(self) -> dict[str, Any]:
         """Dotted-key overrides the handles stand for (on the preset's scene)."""
         with self._lock:
             base = self._preset.base
-            n = int(self.h.modes.value)
+            n = int(self.accepted(self.h.modes))
             out: dict[str, Any] = {
-                "cart.mass": float(self.h.mass.value),
-                "plate.youngs_modulus": base.plate.youngs_modulus * 10.0 ** float(self.h.stiffness.value),
+                "cart.mass": float(self.accepted(self.h.mass)),
+                "plate.youngs_modulus": base.plate.youngs_modulus * 10.0 ** float(self.accepted(self.h.stiffness)),
                 "plate.modes": n,
-                "initial.eta1": float(self.h.eta1.value),
+                "initial.eta1": float(self.accepted(self.h.eta1)),
             }
             for k in base.initial.eta:            # modes beyond n are dropped, the rest set below
                 if k >= 2:
                     out[f"initial.eta{k}"] = 0.0
             for k, v in self._other_etas.items():
                 out[f"initial.eta{k}"] = v
-            method = str(self.h.method.value)
+            method = str(self.accepted(self.h.method))
             out["solver.method"] = method
-            out["solver.stabilization"] = str(self.h.stabilization.value)
-            out["solver.formulation"] = str(self.h.formulation.value)
+            out["solver.stabilization"] = str(self.accepted(self.h.stabilization))
+            out["solver.formulation"] = str(self.accepted(self.h.formulation))
             if method in FIXED_STEP and not self._preset.scene().solver.dt > 0:
                 out["solver.dt"] = DEFAULT_FIXED_DT
             return {key: v for key, v in out.items() if not (key.startswith("initial.eta") and
@@ -248,7 +283,7 @@ class Controls:
         """Readout text: the requested eta1 as a midpoint deflection (written by the render loop)."""
         from .readouts import eta1_equivalent_text
 
-        return eta1_equivalent_text(float(self.h.eta1.value), self._mid_per_eta1)
+        return eta1_equivalent_text(float(self.accepted(self.h.eta1)), self._mid_per_eta1)
 
     # ---- callbacks -------------------------------------------------------------------------------------
     def _post(self) -> None:
@@ -257,6 +292,9 @@ class Controls:
             if self._suspended:
                 return
             spec = self.current_spec()
+            if spec == self._posted:              # e.g. a rejected value put back: no restart
+                return
+            self._posted = spec
         self.runner.post_restart(spec, received)
 
     def _on_model_change(self, _event) -> None:
@@ -266,7 +304,7 @@ class Controls:
         with self._lock:
             outer, self._suspended = self._suspended, True
             try:
-                opts = _other_mode_options(self._preset.base, int(self.h.modes.value))
+                opts = _other_mode_options(self._preset.base, int(self.accepted(self.h.modes)))
                 if tuple(self.h.other_mode.options) != opts:
                     keep = self.h.other_mode.value if self.h.other_mode.value in opts else opts[0]
                     self.h.other_mode.options = opts
@@ -277,7 +315,7 @@ class Controls:
         self._post()
 
     def _selected_other(self) -> int | None:
-        v = self.h.other_mode.value
+        v = self.accepted(self.h.other_mode)
         return int(v.split(" ")[0][3:]) if v.startswith("eta") else None
 
     def _show_other_amplitude(self) -> None:
@@ -299,12 +337,16 @@ class Controls:
             k = self._selected_other()
             if k is None:
                 return
-            self._other_etas[k] = float(self.h.other_amplitude.value)
+            self._other_etas[k] = float(self.accepted(self.h.other_amplitude))
         self._post()
 
     def _on_preset(self, _event) -> None:
         with self._lock:
-            preset = self.presets[self.h.preset.value]
+            label = self.accepted(self.h.preset)
+            if label == self._preset_label:      # a rejected value put back: nothing changed
+                return
+            self._preset_label = label
+            preset = self.presets[label]
             self._preset = preset
             base = preset.base
             self._other_etas = {k: v for k, v in base.initial.eta.items() if k >= 2}

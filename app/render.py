@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import sys
-import threading
 import time
 import traceback
 from dataclasses import dataclass, field

@@ -44,7 +44,6 @@ import time  # noqa: E402
 from dataclasses import dataclass, field  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import numpy as np  # noqa: E402
 
 from benchmarks.common import (Budget, channel_error, energy_drift, markdown_table, max_residual,  # noqa: E402
                                write_rows)

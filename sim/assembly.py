@@ -41,7 +41,8 @@ class ProjectionStats:
     newton_iterations: int = 0
 
 
-def _position_system(model: Model, q: np.ndarray, xi: np.ndarray):
+def position_system(model: Model, q: np.ndarray, xi: np.ndarray):
+    """Nine position constraints Phi (9,) m and their Jacobians Phi_q (9, n), Phi_xi (9, 4) at (q, xi)."""
     zero = np.zeros(model.n_coords)
     kin = cart_kinematics(model, q, zero)
     surf = plate_surface(model, xi, q[6:])
@@ -72,7 +73,7 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
     xi = np.array([A1[0], A1[0] + b2[0] - a2[0], A1[0] + c2[0] - a2[0], A1[1] + c2[1] - a2[1]])
     amplitude = _describe_initial(sc)
     for it in range(1, ASSEMBLY_MAX_ITER + 1):
-        Phi, Phi_q, Phi_xi = _position_system(model, q, xi)
+        Phi, Phi_q, Phi_xi = position_system(model, q, xi)
         if not np.all(np.isfinite(Phi)):
             break
         if np.max(np.abs(Phi)) <= ASSEMBLY_TOL:
@@ -88,7 +89,7 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
             break
     else:
         it = ASSEMBLY_MAX_ITER + 1
-    Phi = _position_system(model, q, xi)[0]
+    Phi = position_system(model, q, xi)[0]
     if not (np.all(np.isfinite(Phi)) and np.max(np.abs(Phi)) <= ASSEMBLY_TOL):
         raise AssemblyError(amplitude[0], amplitude[1],
                             f"Newton assembly of the cart on the deformed plate did not converge "
@@ -149,7 +150,7 @@ def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = n
     q, v, xi = flat[lay.q].copy(), flat[lay.v].copy(), flat[lay.xi].copy()
     changed = False
     for _ in range(PROJECTION_MAX_ITER):
-        Phi, Phi_q, Phi_xi = _position_system(model, q, xi)
+        Phi, Phi_q, Phi_xi = position_system(model, q, xi)
         if np.max(np.abs(Phi)) <= PROJECTION_TOL:
             break
         A = np.hstack([Phi_q[:, :6], Phi_xi])

@@ -28,9 +28,8 @@ import numpy as np
 from scipy.linalg import qr
 
 from . import augmented, inertial
-from .assembly import ASSEMBLY_TOL, ProjectionStats, _position_system, assemble as assemble_eliminated
+from .assembly import ASSEMBLY_TOL, ProjectionStats, position_system, assemble as assemble_eliminated
 from .assembly import project as project_eliminated
-from .contact import eliminate, jacobians, plate_surface
 from .dynamics import energy as energy_eliminated
 from .dynamics import evaluate
 from .errors import InputError, SingularConstraints
@@ -197,7 +196,7 @@ class NullSpace(Formulation):
         self.model = model
         lay = model.layout
         q, xi = y_full[lay.q], y_full[lay.xi]
-        _, Phi_q, Phi_xi = _position_system(model, q, xi)
+        _, Phi_q, Phi_xi = position_system(model, q, xi)
         A = np.hstack([Phi_q[:, :6], Phi_xi])                       # (9, 10): cart coordinates and xi
         _, _, piv = qr(A / np.linalg.norm(A, axis=0), pivoting=True, mode="economic")
         #: Index (0..5) of the independent cart coordinate: the column QR pivots last.
@@ -228,7 +227,7 @@ class NullSpace(Formulation):
         q, xi = self._guess[0].copy(), self._guess[1].copy()
         q[k], q[6:] = z[0], z[1:1 + nm]
         for _ in range(NULLSPACE_MAX_ITER):
-            Phi, Phi_q, Phi_xi = _position_system(model, q, xi)
+            Phi, Phi_q, Phi_xi = position_system(model, q, xi)
             if np.max(np.abs(Phi)) <= ASSEMBLY_TOL:
                 break
             step = np.linalg.solve(np.hstack([Phi_q[:, dep], Phi_xi]), -Phi)

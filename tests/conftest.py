@@ -1,5 +1,4 @@
 """Shared fixtures: the paper scene's model and its assembled initial state."""
-import numpy as np
 import pytest
 
 from sim import build_model, load_scene

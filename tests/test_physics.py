@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from sim import build_model, run
-from sim.assembly import assemble
 from sim.dynamics import energy, evaluate
 from sim.kinematics import cart_kinematics
 

@@ -12,7 +12,6 @@ import pytest
 
 from app.server import PortBusyError, check_port_free, serve
 
-from .conftest import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The issue's stop budget, s (sim thread, render loop, server).
