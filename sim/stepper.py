@@ -207,7 +207,8 @@ class Stepper:
         except RunStopped as exc:
             self.status = "failed"
             self.stopped = exc
-            self.valid_until = self.t_old
+            # A limit stops after a good step: its samples are kept; otherwise the step is not.
+            self.valid_until = self.t if isinstance(exc, LimitReached) else self.t_old
             return
         self.status = "finished" if s.status == "finished" else "running"
 

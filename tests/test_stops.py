@@ -82,3 +82,5 @@ def test_the_wall_time_limit_stops_cleanly(paper_scene):
     assert 0.0 < t_stop < LONG_T_END and t_stop == pytest.approx(st.t, rel=STATUS_REL)
     assert WALL_LIMIT <= wall < WALL_LIMIT + WALL_SLACK
     _kept_up_to(tr, t_stop, paper_scene.output.dt_out)
+    # The limit stops after a good step, so its samples are kept: the last is within one dt_out.
+    assert t_stop - tr.t[-1] < paper_scene.output.dt_out + 1e-9
