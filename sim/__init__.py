@@ -1,6 +1,6 @@
 """tricontact.sim -- one body translating over a flexible body through three moving contacts.
 
-The model of Kumar's three-point moving contact (paper Sec. II-V): a rigid cart on
+The paper's model of a three-point moving contact (Sec. II-V): a rigid cart on
 a flexible plate, a six-DOF hinge between plate node p and cart node q, assumed
 modes for the plate, nine position constraints with four contact coordinates xi,
 Lagrange multipliers and constraint stabilisation.  numpy and scipy only; no
@@ -14,14 +14,14 @@ Typical use::
 """
 __version__ = "0.1.0"
 
-from .errors import (AssemblyError, ContactLeftPlate, InputError, LimitReached, NonFiniteState,  # noqa: E402
-                     RunStopped, SceneError, SingularConstraints, StepSizeCollapse)
+from .errors import (AssemblyError, ContactLeftPlate, InputError, Interrupted, LimitReached,  # noqa: E402
+                     NonFiniteState, RunStopped, SceneError, SingularConstraints, StepSizeCollapse)
 from .model import Model, build_model  # noqa: E402
 from .runner import Simulation, run, sample_times  # noqa: E402
 from .scene import Scene, available_scenes, load_scene  # noqa: E402
 
 __all__ = [
-    "AssemblyError", "ContactLeftPlate", "InputError", "LimitReached", "NonFiniteState", "RunStopped",
+    "AssemblyError", "ContactLeftPlate", "InputError", "Interrupted", "LimitReached", "NonFiniteState", "RunStopped",
     "SceneError", "SingularConstraints", "StepSizeCollapse", "Model", "build_model", "Simulation", "run",
     "sample_times", "Scene", "available_scenes", "load_scene",
 ]

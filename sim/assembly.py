@@ -35,9 +35,8 @@ PROJECTION_MAX_ITER = 8
 
 @dataclass
 class ProjectionStats:
-    """Counters of the projection work (projections done, Newton iterations)."""
+    """Counter of the projection work: Gauss-Newton iterations (the stepper counts projections)."""
 
-    projections: int = 0
     newton_iterations: int = 0
 
 
