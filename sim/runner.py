@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
-from .errors import Interrupted, RunStopped
+from .errors import Interrupted, NonFiniteState, RunStopped
 from .methods import resolve_auto
 from .model import Model
 from .output import Trajectory, channel_names, row
@@ -157,7 +157,12 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     rows = []
     last = time.perf_counter()
     for t, state in sim.states_at(sample_times(t_end, dt_out), should_stop):
-        rows.append(row(model, t, sim.outputs(state)))
+        values = row(model, t, sim.outputs(state))
+        if not np.all(np.isfinite(values)):         # e.g. an energy that overflows: stop, do not write it
+            sim.stepper.status = "failed"
+            sim.stepper.stopped = NonFiniteState(t, "an output channel became non-finite")
+            break
+        rows.append(values)
         if progress is not None and time.perf_counter() - last > PROGRESS_INTERVAL:
             progress(t, t_end)
             last = time.perf_counter()

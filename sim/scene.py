@@ -22,6 +22,13 @@ from .errors import InputError, SceneError
 from .methods import check_combination
 from .rotations import ROTATION_MAPS
 
+#: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
+#: this speed; beyond it the kinetic energy of a run overflows long before anything is learnt.
+MAX_CART_SPEED = 1e3
+#: Largest initial modal rate accepted, sqrt(kg) m/s (the paper's eta1 = -20 at Omega = 0.48
+#: rad/s swings at 9.5): the same reason.
+MAX_ETA_DOT = 1e4
+
 
 @dataclass(frozen=True)
 class PlateParams:
@@ -329,7 +336,10 @@ def validate(scene: Scene) -> None:
         _check(math.isfinite(v), f"initial.eta{k}", v, "must be finite")
     _check(not (p.frozen and any(i.eta_dot.values())), "initial.eta_dot", dict(i.eta_dot),
            "must be zero when plate.frozen = true")
-    _check(math.isfinite(i.cart_speed), "initial.cart_speed", i.cart_speed, "must be finite")
+    _check(math.isfinite(i.cart_speed) and abs(i.cart_speed) <= MAX_CART_SPEED, "initial.cart_speed",
+           i.cart_speed, f"must be finite with |value| <= {MAX_CART_SPEED:g} m/s")
+    for k, v in i.eta_dot.items():
+        _check(abs(v) <= MAX_ETA_DOT, f"initial.eta_dot{k}", v, f"|value| must be <= {MAX_ETA_DOT:g} sqrt(kg) m/s")
     # Initial contact points inside the plate (nominal, undeformed geometry).
     x_a = i.a1_x
     _check(math.isfinite(x_a) and 0.0 < x_a < p.length_x, "initial.a1_x", x_a,

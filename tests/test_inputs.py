@@ -23,6 +23,7 @@ BAD = [
     ("initial.a1_x", -1.0), ("initial.a1_x", 23.0),          # A1 outside, B1 outside
     ("cart.leg_c", [0.0, 12.0, -1.0]),                       # C1 outside the plate
     ("initial.eta7", 1.0),                                   # mode not in the basis
+    ("initial.cart_speed", 1.9e153), ("initial.eta_dot2", 1e9),   # found by fuzzing: energies overflow
     ("hinge.p_node", [30.0, 8.0, 0.0]), ("hinge.p_frame", "quaternion"),
     ("solver.method", "euler"), ("solver.tol", 0.0), ("output.dt_out", 0.0),
     ("plate.colour", "red"), ("colour", 1),
@@ -107,3 +108,14 @@ def test_stop_reasons_are_run_stopped_subclasses():
     for cls in (ContactLeftPlate, LimitReached, NonFiniteState, SingularConstraints):
         exc = cls(1.25, "why")
         assert str(exc) == "stopped at t = 1.25 s: why"
+
+
+def test_non_finite_output_stops_instead_of_being_written(paper_scene, monkeypatch):
+    """A state whose channels overflow (found by fuzzing: a 1e153 m/s cart) stops the run cleanly."""
+    import sim.runner as runner
+
+    real = runner.row
+    monkeypatch.setattr(runner, "row", lambda model, t, out: real(model, t, out) * (np.inf if t >= 1.0 else 1.0))
+    tr = run(build_model(paper_scene), t_end=3.0)
+    assert not tr.finished and "output channel became non-finite" in tr.status
+    assert np.all(np.isfinite(tr.data)) and tr.t[-1] == pytest.approx(0.9)
