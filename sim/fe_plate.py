@@ -202,12 +202,20 @@ class NodalPlateModes:
         Allowed ``max |Phi^T M Phi - I|``.
     source : str
         Where the data came from, used in error messages.
+    margin : float
+        Points up to ``margin`` (m) outside the mesh are evaluated with the polynomials
+        of the nearest edge element extended (as the analytic basis extends its sines);
+        farther ones raise :class:`~sim.errors.InputError` naming the point.  0 by
+        default; the model uses one element width, so that the trial stages of an
+        integrator step that carries a foot off the plate can be evaluated before the
+        stepper stops the run with :class:`~sim.errors.ContactLeftPlate`.
     """
 
     def __init__(self, nodes, elements, mode_dofs, frequencies, thickness, density, labels=None,
                  youngs_modulus=None, poisson_ratio=None, boundary="unknown", tolerance=1e-6,
-                 source="modes"):
+                 source="modes", margin=0.0):
         self.source = source
+        self.margin = float(margin)
         nodes = self._array("nodes", nodes, float, 2, (None, 2))
         elements = self._array("elements", elements, None, 2, (None, 4))
         if not np.issubdtype(elements.dtype, np.integer):
@@ -343,7 +351,7 @@ class NodalPlateModes:
         """Element index and local coordinates (s, t) in [0, 1] of points (m); ValueError outside."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         y = np.atleast_1d(np.asarray(y, dtype=float))
-        tol_x, tol_y = 1e-9 * self.length_x, 1e-9 * self.length_y
+        tol_x, tol_y = 1e-9 * self.length_x + self.margin, 1e-9 * self.length_y + self.margin
         out = ~((x >= -tol_x) & (x <= self.length_x + tol_x) & (y >= -tol_y) & (y <= self.length_y + tol_y))
         if out.any():
             j = int(np.flatnonzero(out)[0])
@@ -387,10 +395,12 @@ class FEPlate(NodalPlateModes):
         Uniform mesh.
     boundary : "simply_supported" | "clamped" | "free"
         Same condition on all four edges (module docstring).
+    margin : float
+        See :class:`NodalPlateModes`.
     """
 
     def __init__(self, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio,
-                 n_modes, elements=(16, 16), boundary="simply_supported"):
+                 n_modes, elements=(16, 16), boundary="simply_supported", margin=0.0):
         if boundary not in BOUNDARIES:
             raise InputError("boundary", boundary, f"must be one of {', '.join(BOUNDARIES)}")
         try:
@@ -448,7 +458,7 @@ class FEPlate(NodalPlateModes):
         super().__init__(nodes, elems, phi.reshape(nodes.shape[0], 4, n_extra)[:, :, :n_modes],
                          omega[:n_modes], thickness, density, youngs_modulus=youngs_modulus,
                          poisson_ratio=poisson_ratio, boundary=boundary, tolerance=1e-8,
-                         source="FEPlate")
+                         source="FEPlate", margin=margin)
 
 
 def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h):

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .basis import SimplySupportedPlate, select_plate_modes, split_pair_notice
+from .basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
+from .fe_plate import FEPlate
 from .rotations import ROTATION_MAPS
 from .scene import Scene
 from .state import Layout
@@ -26,8 +27,10 @@ class Model:
     Attributes
     ----------
     scene : Scene
-    basis : SimplySupportedPlate
-        Plate modes (any :class:`~sim.basis.ModalBasis`).
+    basis : ModalBasis
+        Plate modes: :class:`~sim.basis.SimplySupportedPlate` (``plate.basis = "analytic"``)
+        or :class:`~sim.fe_plate.FEPlate` (``"fe"``, simply supported, ``plate.fe_elements``
+        per side; its canonical signs make ``initial.eta1`` mean the same deflection).
     layout : Layout
     omega2 : (NM,) array
         Squared natural frequencies, rad^2/s^2 (modal stiffness of mass-normalised modes).
@@ -76,7 +79,7 @@ class Model:
     """
 
     scene: Scene
-    basis: SimplySupportedPlate
+    basis: ModalBasis
     layout: Layout
     omega2: np.ndarray
     mass: float
@@ -113,8 +116,14 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     """Build the constant model of a (validated) scene."""
     p = scene.plate
     modes = select_plate_modes(p.modes, p.length_x, p.length_y)
-    basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density,
-                                 p.youngs_modulus, p.poisson_ratio, modes)
+    if p.basis == "fe":
+        basis = FEPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
+                        p.poisson_ratio, p.modes, elements=(p.fe_elements, p.fe_elements),
+                        margin=min(p.length_x, p.length_y) / p.fe_elements)
+    else:
+        basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density,
+                                     p.youngs_modulus, p.poisson_ratio, modes)
+    transverse = isinstance(basis, SimplySupportedPlate)   # the fast path of sim.lean
     r_p = np.array(scene.hinge.p_node, dtype=float)
     at_p = basis.evaluate(r_p[0], r_p[1])
     r_q = np.array(scene.hinge.q_node, dtype=float)
@@ -136,8 +145,10 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         inertia_inv=np.linalg.inv(inertia),
         inertia_inv_sqrt=_inv_sqrt(inertia),
         d_lever=legs[:3] - legs[3],
-        rail_trig=np.array([np.sin(basis.ky * rail1_y), np.cos(basis.ky * rail1_y)]),
-        contact_weights=_contact_weights(basis),
+        # fast-path tables: only for the analytic basis (zeros, unused, otherwise)
+        rail_trig=(np.array([np.sin(basis.ky * rail1_y), np.cos(basis.ky * rail1_y)]) if transverse
+                   else np.zeros((2, len(modes)))),
+        contact_weights=_contact_weights(basis) if transverse else np.zeros((2, 4, len(modes), 4)),
     )
     for a in arrays.values():
         a.setflags(write=False)
@@ -147,7 +158,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         layout=Layout(len(modes)),
         mass=float(scene.cart.mass),
         rail1_y=rail1_y,
-        transverse=isinstance(basis, SimplySupportedPlate),
+        transverse=transverse,
         p_rotation=ROTATION_MAPS[scene.hinge.p_frame],
         small_angle=scene.solver.small_angle if small_angle is None else small_angle,
         notices=tuple(n for n in (split_pair_notice(p.modes, p.length_x, p.length_y),) if n),

@@ -30,6 +30,12 @@ MAX_CART_SPEED = 1e3
 MAX_ETA_DOT = 1e4
 
 
+#: Modal bases of the plate (``plate.basis``).
+PLATE_BASES = ("analytic", "fe")
+#: Largest FE mesh per side (the modal analysis grows as its square).
+MAX_FE_ELEMENTS = 64
+
+
 @dataclass(frozen=True)
 class PlateParams:
     length_x: float = 25.0
@@ -40,6 +46,8 @@ class PlateParams:
     poisson_ratio: float = 0.3
     modes: int = 4
     frozen: bool = False  # hold the modal amplitudes at their initial values (a rigid, deformed plate)
+    basis: str = "analytic"  # "analytic" (Eq. 27-28) or "fe" (BFS finite elements, sim.fe_plate)
+    fe_elements: int = 16  # elements per side of the FE mesh (plate.basis = "fe")
 
 
 @dataclass(frozen=True)
@@ -304,6 +312,9 @@ def validate(scene: Scene) -> None:
     _check(math.isfinite(p.poisson_ratio) and -1.0 < p.poisson_ratio < 0.5,
            "plate.poisson_ratio", p.poisson_ratio, "must lie in (-1, 0.5)")
     _check(p.modes >= 1, "plate.modes", p.modes, "need at least one mode")
+    _check(p.basis in PLATE_BASES, "plate.basis", p.basis, f"must be one of {', '.join(PLATE_BASES)}")
+    _check(2 <= p.fe_elements <= MAX_FE_ELEMENTS, "plate.fe_elements", p.fe_elements,
+           f"must be an integer in 2..{MAX_FE_ELEMENTS}")
     _finite_positive("cart.mass", c.mass)
     for k, v in enumerate(c.inertia):
         _finite_positive(f"cart.inertia[{k}]", v)

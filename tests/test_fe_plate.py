@@ -184,3 +184,36 @@ def test_bad_constructor_arguments():
     with pytest.raises(InputError, match="elements"):
         FEPlate(*PAPER, 4, elements=(0, 4))
     assert isinstance(FEPlate(*PAPER, 1, elements=(2, 2)), NodalPlateModes)
+
+
+def test_paper_scene_on_fe_modes_tracks_analytic():
+    """plate.basis = "fe" (16 x 16, staged path) against the analytic fast path, 20 s."""
+    from sim import build_model, load_scene, run
+
+    fe_model = build_model(load_scene("paper", {"plate.basis": "fe", "plate.fe_elements": 16}))
+    assert isinstance(fe_model.basis, FEPlate) and not fe_model.transverse
+    assert fe_model.basis.labels == ("fe1", "fe2", "fe3", "fe4")
+    ref = run(build_model(load_scene("paper")), t_end=20.0, dt_out=0.5)
+    fe = run(fe_model, t_end=20.0, dt_out=0.5)
+    assert fe.finished, fe.status
+    dx = np.abs(fe["X"] - ref["X"]).max()
+    dw = np.abs(fe["w_mid"] - ref["w_mid"]).max()
+    print(f"\nFE vs analytic over 20 s: max |dX| = {dx:.3g} m, max |dw_mid| = {dw:.3g} m")
+    assert dx < 1e-4 and dw < 2e-3
+
+
+@pytest.mark.parametrize("key, value", [("plate.basis", "spline"), ("plate.fe_elements", 1),
+                                        ("plate.fe_elements", 1000), ("plate.fe_elements", 4.5)])
+def test_scene_basis_keys_rejected_by_name(key, value):
+    from sim import SceneError, load_scene
+
+    with pytest.raises(SceneError, match=key.replace(".", r"\.")):
+        load_scene("paper", {key: value})
+
+
+def test_margin_extends_edge_element(fe16):
+    wide = FEPlate(*PAPER, 4, elements=(16, 16), margin=1.0)
+    out = wide.evaluate([-0.5, 25.5], [12.5, 12.5])
+    assert np.all(np.isfinite(out.u))
+    with pytest.raises(InputError, match="outside the FE mesh"):
+        wide.evaluate([26.5], [12.5])
