@@ -40,6 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene key, e.g. --set cart.mass=50 --set initial.eta1=-10 (repeatable)")
     p.add_argument("--modes", type=int, help="number of plate modes (the N lowest; default: the scene's)")
+    p.add_argument("--basis", choices=("analytic", "fe"),
+                   help="plate modes: analytic (Eq. 27, default) or fe (Bogner-Fox-Schmit finite elements, "
+                        "slopes interpolated with the element's shape functions)")
+    p.add_argument("--fe-elements", type=int, help="elements per side of the FE plate mesh (default 16)")
     p.add_argument("--small-angle", action="store_true", help="the paper's small-angle kinematics instead of exact")
     p.add_argument("--tol", type=float, help="local relative error tolerance of the integrator (default: the scene's, 1e-9)")
     p.add_argument("--method", choices=METHODS,
@@ -71,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
 def scene_from_args(args: argparse.Namespace):
     """The scene the options describe (scene file, then --set, then the shorthand options)."""
     overrides = dict(parse_override(item) for item in args.overrides)
-    shorthands = {"plate.modes": args.modes, "solver.tol": args.tol, "solver.method": args.method,
+    shorthands = {"plate.modes": args.modes, "plate.basis": args.basis, "plate.fe_elements": args.fe_elements, "solver.tol": args.tol, "solver.method": args.method,
                   "solver.stabilization": args.stabilization, "solver.formulation": args.formulation,
                   "solver.dt": args.dt,
                   "output.t_end": args.t_end, "output.dt_out": args.dt_out}
@@ -91,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
             return run_headless(scene, args)
         from app.server import serve
 
+        if scene.plate.basis != "analytic":
+            raise InputError("plate.basis", scene.plate.basis,
+                             "the web UI draws the analytic plate only; run FE scenes with --headless")
         if args.tol is None:
             scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
         return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale)

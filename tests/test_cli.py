@@ -85,3 +85,12 @@ def test_interrupted_run_writes_what_it_has(tmp_path, sig, code):
     assert traj.status.startswith("interrupted at t = ") and f"{sig} received" in traj.status
     assert len(traj.t) > 10 and traj.t[-1] < 100000
     assert not list(tmp_path.glob(".*partial"))
+
+
+def test_fe_basis_from_the_command_line(tmp_path):
+    out = tmp_path / "fe.csv"
+    r = cli("--headless", "--basis", "fe", "--fe-elements", "4", "--t-end", "0.5", "--no-plot", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "plate.basis = \"fe\"" in read_csv(out).header["scene toml"]
+    r = cli("--basis", "fe", "--port", "0")
+    assert r.returncode == 2 and "web UI draws the analytic plate only" in r.stderr
