@@ -55,8 +55,9 @@ from .formulation import FORMULATIONS, Formulation, NullSpace
 from .methods import FIXED_STEP, check_combination
 from .model import Model
 
-#: Integrator class of each method name (``nullspace`` integrates with DOP853).
-METHOD_CLASSES = {"dop853": DOP853, "rk45": RK45, "radau": Radau, "bdf": BDF, "lsoda": LSODA,
+#: Integrator class of each method name (``nullspace`` integrates with DOP853; ``auto`` is
+#: resolved per scene by :class:`~sim.runner.Simulation`, and means DOP853 if it gets here).
+METHOD_CLASSES = {"auto": DOP853, "dop853": DOP853, "rk45": RK45, "radau": Radau, "bdf": BDF, "lsoda": LSODA,
                   "rk4": RK4, "midpoint": ImplicitMidpoint, "nullspace": DOP853}
 #: Absolute tolerance per unit of relative tolerance: components are m, rad,
 #: sqrt(kg) m and their rates; 1e-2 puts the absolute floor at 1 % of the
