@@ -8,28 +8,22 @@ assert state (values, vertex versions), never a frame rate.
 """
 from __future__ import annotations
 
-import os
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from .browser import STATUS_SHOWS_TIME, launch, require_browser
+from .browser import open_page as browser_page
 from .conftest import wait_until
 
 pytestmark = pytest.mark.browser
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "test-artifacts"
-#: Plate grid of the browser tests (vertices per side) and the viewport, px.
+#: Plate grid of the browser tests (vertices per side).
 GRID = 41
-VIEWPORT = {"width": 1100, "height": 720}
-#: Longest wait on the page, ms (software rendering stalls for seconds now and then).
-PAGE_TIMEOUT_MS = 60_000
-HIDE_TOAST = ".mantine-Notifications-root{display:none !important}"
 
 PLATE_Z = """(nv) => { const m = window.__viserMutable; if (!m || !m.scene) return null; let g = null;
   m.scene.traverse(o => { if (!g && o.isMesh && o.geometry?.attributes?.position?.count === nv) g = o.geometry; });
@@ -38,25 +32,9 @@ PLATE_Z = """(nv) => { const m = window.__viserMutable; if (!m || !m.scene) retu
 T_RE = re.compile(r"t = ([0-9.]+) s")
 
 
-def _require_browser():
-    reason = None
-    if not Path(CHROMIUM).exists():
-        reason = f"{CHROMIUM} not found (apt-get install chromium)"
-    else:
-        try:
-            import playwright.sync_api  # noqa: F401
-        except ImportError:
-            reason = "playwright is not installed"
-    if reason:
-        if os.environ.get("TRICONTACT_REQUIRE_BROWSER") == "1":
-            pytest.fail(f"browser required (TRICONTACT_REQUIRE_BROWSER=1) but {reason}")
-        print(f"skipping browser tests: {reason}")
-        pytest.skip(reason)
-
-
 @pytest.fixture(scope="module")
 def browser_app(paper_scene):
-    _require_browser()
+    require_browser()
     from playwright.sync_api import sync_playwright
 
     from app.server import create_app
@@ -64,7 +42,7 @@ def browser_app(paper_scene):
     app = create_app(paper_scene, port=0, grid=GRID)
     try:
         with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+            browser = launch(p)
             try:
                 yield app, browser
             finally:
@@ -74,16 +52,8 @@ def browser_app(paper_scene):
 
 
 def open_page(browser, app):
-    ctx = browser.new_context(viewport=VIEWPORT)
-    page = ctx.new_page()
-    page.set_default_timeout(PAGE_TIMEOUT_MS)
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(app.url)
-    page.wait_for_selector("canvas")
-    page.add_style_tag(content=HIDE_TOAST)
-    page.wait_for_function(f"() => ({PLATE_Z})({GRID * GRID}) !== null")
-    return ctx, page, errors
+    """A page on the app, waited until the plate mesh is in the scene."""
+    return browser_page(browser, app.url, ready=f"() => ({PLATE_Z})({GRID * GRID}) !== null")
 
 
 def page_time(page) -> float | None:
@@ -151,7 +121,7 @@ def test_two_pages_see_the_same_simulation(browser_app):
     ctx2, page2, errors2 = open_page(browser, app)              # joins late: gets the current state
     try:
         for page in (page1, page2):
-            page.wait_for_function("() => /t = [0-9.]+ s/.test(document.body.innerText)")
+            page.wait_for_function(STATUS_SHOWS_TIME)
             assert slider_number_input(page, "Cart mass (kg)").input_value() == "50"
         t1, t2 = page_time(page1), page_time(page2)
         assert abs(t1 - t2) < 10.0 * app.runner.latest().time_scale, (t1, t2)   # one run, not two

@@ -33,6 +33,7 @@ from websockets.sync.client import connect
 
 from app.gui import ETA1_LABEL, EXAGGERATION_LABEL, MASS_LABEL, MODES_LABEL, STIFFNESS_LABEL, TIME_SCALE_LABEL
 
+from .browser import launch, open_page, require_browser
 from .conftest import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -193,26 +194,16 @@ def test_out_of_range_values_from_a_client_are_rejected(make_app, capfd, error_l
 
 # ---- churn with a real browser while the simulation runs -------------------------------------------------
 def test_churn_of_200_connections_and_a_browser_while_the_simulation_runs(make_app, capfd, error_log):
-    from .test_browser import ARGS, CHROMIUM, HIDE_TOAST, PAGE_TIMEOUT_MS, VIEWPORT, _require_browser
-
-    _require_browser()
+    require_browser()
     from playwright.sync_api import sync_playwright
 
     threads_before = set(threading.enumerate())
     app = make_app(grid=GRID)
     wait_until(lambda: app.runner.latest().run_id >= 1 and app.runner.latest().t > 0.5, what="first run")
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        browser = launch(p)
         try:
-            ctx = browser.new_context(viewport=VIEWPORT)
-            page = ctx.new_page()
-            page.set_default_timeout(PAGE_TIMEOUT_MS)
-            page_errors: list[str] = []
-            page.on("pageerror", lambda e: page_errors.append(str(e)))
-            page.goto(app.url)
-            page.wait_for_selector("canvas")
-            page.add_style_tag(content=HIDE_TOAST)
-            page.wait_for_function("() => /t = [0-9.]+ s/.test(document.body.innerText)")
+            ctx, page, page_errors = open_page(browser, app.url)
             wait_until(lambda: len(app.server.get_clients()) == 1, what="the page to register")
             threads_loaded = set(threading.enumerate())
 
