@@ -45,10 +45,6 @@ class PlateGrid:
     rail_ys: np.ndarray
     Sy_rails: np.ndarray
 
-    @property
-    def n_vertices(self) -> int:
-        return len(self.xs) * len(self.ys)
-
     def deflection(self, eta: np.ndarray) -> np.ndarray:
         """Plate deflection w on the grid, (nx, ny) m, for modal amplitudes eta (NM,) sqrt(kg) m."""
         return self.amplitude * (self.Sx @ self._amplitudes(eta)) @ self.Sy.T

@@ -104,8 +104,7 @@ class Augmented(Formulation):
         return augmented.rhs_augmented(model, t, y)
 
     def project(self, model, y, t, stats):
-        out = augmented.project_augmented(model, y, t)
-        return out
+        return augmented.project_augmented(model, y, t)
 
     def outputs(self, model, y):
         return augmented.outputs_augmented(model, y)
