@@ -9,7 +9,8 @@ coordinates ``xi`` integrated from their first-order equations::
 
 Units: y in m (components in the p frame), theta in rad (Euler 1-2-3 of b2
 relative to the p frame), eta in sqrt(kg) m, xi in m (material coordinates on the
-plate: xi1, xi2 = x of A1, B1 on rail 1; xi3, xi4 = x, y of C1).
+plate: xi1, xi2 = x of A1, B1 on rail 1; xi3, xi4 = x, y of C1).  In planar mode
+(``Layout.n_xi = 6``) the block is xi (6) = x, y of A1, then of B1, then of C1.
 """
 from __future__ import annotations
 
@@ -20,9 +21,14 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Layout:
-    """Slices of the flat state for ``n_modes`` modes."""
+    """Slices of the flat state for ``n_modes`` modes.
+
+    ``n_xi`` is the number of contact coordinates: 4 on the rails (the paper), 6 in
+    planar mode (``rails.mode = "planar"``: x, y of A1, B1, C1; :mod:`sim.planar`).
+    """
 
     n_modes: int
+    n_xi: int = 4
 
     @property
     def n_coords(self) -> int:
@@ -31,7 +37,7 @@ class Layout:
 
     @property
     def size(self) -> int:
-        return 2 * self.n_coords + 4
+        return 2 * self.n_coords + self.n_xi
 
     @property
     def q(self) -> slice:
@@ -43,10 +49,10 @@ class Layout:
 
     @property
     def xi(self) -> slice:
-        return slice(2 * self.n_coords, 2 * self.n_coords + 4)
+        return slice(2 * self.n_coords, 2 * self.n_coords + self.n_xi)
 
     def pack(self, q: np.ndarray, v: np.ndarray, xi: np.ndarray) -> np.ndarray:
-        """Flat state (size,) from q (n,), v (n,), xi (4,)."""
+        """Flat state (size,) from q (n,), v (n,), xi (n_xi,)."""
         return np.concatenate([q, v, xi])
 
     def unpack(self, flat: np.ndarray) -> "State":
@@ -74,7 +80,7 @@ class State:
 
     @property
     def xi(self) -> np.ndarray:
-        """Contact coordinates (4,), m."""
+        """Contact coordinates (n_xi,), m."""
         return self.flat[self.layout.xi]
 
     @property
