@@ -4,6 +4,9 @@
   modal amplitudes (held fixed) and the material position of A1 (xi1 held fixed):
   nine equations Eq. 15-17 in y (3), theta (3), xi2, xi3, xi4; then consistent
   velocities from the five kept velocity constraints plus the rail speed of A.
+  Planar mode (six xi): A1 = (a1_x, rail1_y) and B1's y = rail1_y held, the other
+  nine unknowns solved; velocities from the three kept constraints plus the
+  mass-centre velocity (x, y) and the yaw rate (:func:`sim.planar.launch_rows`).
 * :func:`project` -- geometric constraint control (Yoon et al., paper Ref. 17):
   the cart coordinates (y, theta) and xi brought back onto Phi = 0 by minimum-norm
   Gauss-Newton steps, and the cart rates onto J5 nu_dot = 0 by a minimum-norm
@@ -70,6 +73,10 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
     q[0:3] = A1 + (model.r_q - a2) - model.r_p
     q[2] += float(model.basis.evaluate(A1[0], A1[1]).u[0, 2] @ eta)
     xi = np.array([A1[0], A1[0] + b2[0] - a2[0], A1[0] + c2[0] - a2[0], A1[1] + c2[1] - a2[1]])
+    free = np.array([1, 2, 3])                  # xi solved by the Newton assembly (xi1 held)
+    if model.planar:                            # A1 and B1's y held, on the line y = rail1_y
+        xi = np.array([A1[0], A1[1], xi[1], A1[1], xi[2], xi[3]])
+        free = np.array([2, 4, 5])
     amplitude = _describe_initial(sc)
     for it in range(1, ASSEMBLY_MAX_ITER + 1):
         Phi, Phi_q, Phi_xi = position_system(model, q, xi)
@@ -77,13 +84,13 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
             break
         if np.max(np.abs(Phi)) <= ASSEMBLY_TOL:
             break
-        A = np.hstack([Phi_q[:, :6], Phi_xi[:, 1:]])
+        A = np.hstack([Phi_q[:, :6], Phi_xi[:, free]])
         try:
             step = np.linalg.solve(A, -Phi)
         except np.linalg.LinAlgError:
             raise AssemblyError(amplitude[0], amplitude[1], "assembly Jacobian is singular") from None
         q[:6] += step[:6]
-        xi[1:] += step[6:]
+        xi[free] += step[6:]
         if np.max(np.abs(step)) > 1e3 * max(model.basis.length_x, model.basis.length_y):
             break
     else:
@@ -100,12 +107,18 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
     kin = cart_kinematics(model, q, v)
     surf = plate_surface(model, xi, eta)
     elim = eliminate(*jacobians(model, kin, surf))
-    A = np.vstack([elim.J5[:, :6], elim.xi_of_v[0, :6]])
-    b = -np.concatenate([elim.J5[:, 6:] @ eta_dot, [elim.xi_of_v[0, 6:] @ eta_dot - sc.initial.cart_speed]])
+    if model.planar:
+        from .planar import launch_rows
+
+        rows, rates, key = launch_rows(model, kin, sc.initial)
+    else:
+        rows, rates, key = elim.xi_of_v[[0]], np.array([sc.initial.cart_speed]), "initial.cart_speed"
+    A = np.vstack([elim.J5[:, :6], rows[:, :6]])
+    b = -np.concatenate([elim.J5[:, 6:] @ eta_dot, rows[:, 6:] @ eta_dot - rates])
     try:
         v[:6] = np.linalg.solve(A, b)
     except np.linalg.LinAlgError:
-        raise AssemblyError("initial.cart_speed", sc.initial.cart_speed,
+        raise AssemblyError(key, getattr(sc.initial, key.split(".")[1]),
                             "velocity constraints are singular at the initial configuration") from None
     return model.layout.pack(q, v, xi), it
 
@@ -120,7 +133,7 @@ def _describe_initial(scene) -> tuple[str, object]:
 
 def check_xi_on_plate(model: Model, xi: np.ndarray, t: float, error=ContactLeftPlate, amplitude=None) -> None:
     """Raise ``error`` (ContactLeftPlate, or AssemblyError naming ``amplitude``) if a contact
-    point's material coordinates ``xi`` (4,) lie outside the plate."""
+    point's material coordinates ``xi`` (4,) or, planar, (6,) lie outside the plate."""
     r = material_points(model, xi)
     a, b = model.basis.length_x, model.basis.length_y
     for name, (x, y) in zip("ABC", r):

@@ -22,6 +22,13 @@ and B, the n1 and n2 components at C) give xi_dot as a function of nu_dot; the
 other five rows, with xi_dot substituted, are the constraints kept: ``J5 = L Phi_q``
 with ``L = P - Phi_xi[P] Phi_xi[S]^-1 S`` (5, 9).  Since ``L Phi_xi = 0``, the
 contact forces ``L^T lambda5`` do no work along the tangents: frictionless.
+
+Planar mode (``rails.mode = "planar"``, the three-DOF extension at the end of the
+paper's Sec. VI; six contact coordinates, ``Layout.n_xi = 6``): A1 = (xi1, xi2),
+B1 = (xi3, xi4), C1 = (xi5, xi6) are all free in the plate plane.  The six in-plane
+rows ``PLANAR_ELIMINATING_ROWS`` give xi_dot, the three normal rows are kept, so the
+six hinge DOFs less three constraints leave x, y and yaw (plus the modes).  Every
+function below takes its branch from the number of contact coordinates.
 """
 from __future__ import annotations
 
@@ -36,6 +43,17 @@ from .model import Model
 ELIMINATING_ROWS = np.array([0, 3, 6, 7])
 #: The five rows kept as constraints on nu (A.y, A.z, B.y, B.z, C.z).
 KEPT_ROWS = np.array([1, 2, 4, 5, 8])
+#: Planar mode: the six in-plane rows eliminate xi_dot (A.x, A.y, B.x, B.y, C.x, C.y) ...
+PLANAR_ELIMINATING_ROWS = np.array([0, 1, 3, 4, 6, 7])
+#: ... and the three normal rows are kept (A.z, B.z, C.z).
+PLANAR_KEPT_ROWS = np.array([2, 5, 8])
+
+
+def contact_rows(n_xi: int) -> tuple[np.ndarray, np.ndarray]:
+    """Eliminating and kept rows of the nine constraints for ``n_xi`` = 4 (rails) or 6 (planar)."""
+    if n_xi == 6:
+        return PLANAR_ELIMINATING_ROWS, PLANAR_KEPT_ROWS
+    return ELIMINATING_ROWS, KEPT_ROWS
 
 
 @dataclass(frozen=True)
@@ -59,7 +77,9 @@ class Surface:
 
 
 def material_points(model: Model, xi: np.ndarray) -> np.ndarray:
-    """Material coordinates (x, y) of A1, B1, C1, (3, 2) m."""
+    """Material coordinates (x, y) of A1, B1, C1, (3, 2) m, from ``xi`` (4,) or, planar, (6,)."""
+    if len(xi) == 6:
+        return np.array(xi).reshape(3, 2)
     yr = model.rail1_y
     return np.array([[xi[0], yr], [xi[1], yr], [xi[2], xi[3]]])
 
@@ -84,9 +104,15 @@ def residual(kin_points: np.ndarray, surf: Surface) -> np.ndarray:
 
 
 def jacobians(model: Model, kin: CartKinematics, surf: Surface) -> tuple[np.ndarray, np.ndarray]:
-    """``Phi_q`` (9, n) and ``Phi_xi`` (9, 4) of the position constraints."""
+    """``Phi_q`` (9, n) and ``Phi_xi`` (9, n_xi) of the position constraints (n_xi = 4, planar 6)."""
     Phi_q = kin.J[:3].copy()
     Phi_q[:, :, 6:] -= surf.U
+    if model.layout.n_xi == 6:        # planar: column 2k is x, 2k + 1 is y of point k
+        Phi_xi = np.zeros((3, 3, 6))
+        for k in range(3):
+            Phi_xi[k, :, 2 * k] = -surf.tx[k]
+            Phi_xi[k, :, 2 * k + 1] = -surf.ty[k]
+        return Phi_q.reshape(9, -1), Phi_xi.reshape(9, 6)
     Phi_xi = np.zeros((3, 3, 4))
     Phi_xi[0, :, 0] = -surf.tx[0]
     Phi_xi[1, :, 1] = -surf.tx[1]
@@ -99,26 +125,32 @@ def jacobians(model: Model, kin: CartKinematics, surf: Surface) -> tuple[np.ndar
 class Elimination:
     """Approach 1: xi_dot eliminated with four rows, five constraints kept.
 
+    Shapes on the rails (planar mode: six rows eliminate, three are kept, k = 3):
+
     xi_of_v : (4, n) with ``xi_dot = xi_of_v @ nu_dot`` (paper Eq. 31 and its kin)
     L : (5, 9) map from the nine constraint rows to the five kept
     J5 : (5, n) Jacobian of the kept constraints, ``J5 = L Phi_q``
     S_inv : (4, 4) inverse of the eliminating rows of ``Phi_xi``
+    rows : (4,) the eliminating rows (:data:`ELIMINATING_ROWS` or :data:`PLANAR_ELIMINATING_ROWS`)
     """
 
     xi_of_v: np.ndarray
     L: np.ndarray
     J5: np.ndarray
     S_inv: np.ndarray
+    rows: np.ndarray
 
 
 def eliminate(Phi_q: np.ndarray, Phi_xi: np.ndarray) -> Elimination:
-    """Split the nine velocity constraints into xi_dot equations and five constraints."""
-    S_inv = np.linalg.inv(Phi_xi[ELIMINATING_ROWS])       # (4, 4); -I on a transverse-mode plate
-    xi_of_v = -S_inv @ Phi_q[ELIMINATING_ROWS]
-    L = np.zeros((5, 9))
-    L[np.arange(5), KEPT_ROWS] = 1.0
-    L[:, ELIMINATING_ROWS] -= Phi_xi[KEPT_ROWS] @ S_inv
-    return Elimination(xi_of_v, L, L @ Phi_q, S_inv)
+    """Split the nine velocity constraints into xi_dot equations and five constraints
+    (planar, ``Phi_xi`` (9, 6): six xi_dot equations and three constraints)."""
+    rows, kept = contact_rows(Phi_xi.shape[1])
+    S_inv = np.linalg.inv(Phi_xi[rows])       # (4, 4) or (6, 6); -I on a transverse-mode plate
+    xi_of_v = -S_inv @ Phi_q[rows]
+    L = np.zeros((len(kept), 9))
+    L[np.arange(len(kept)), kept] = 1.0
+    L[:, rows] -= Phi_xi[kept] @ S_inv
+    return Elimination(xi_of_v, L, L @ Phi_q, S_inv, rows)
 
 
 def gamma(kin: CartKinematics, surf: Surface, xi_dot: np.ndarray, eta: np.ndarray,
@@ -126,10 +158,14 @@ def gamma(kin: CartKinematics, surf: Surface, xi_dot: np.ndarray, eta: np.ndarra
     """Quadratic-velocity term of the nine acceleration constraints, (9,) m/s^2.
 
     ``d2/dt2 Phi = Phi_q nu_ddot + Phi_xi xi_ddot + gamma``; the plate part holds
-    every term of a point sliding over a moving surface.
+    every term of a point sliding over a moving surface.  ``xi_dot`` (4,) or, planar,
+    (6,): then A1 and B1 have y-rates too, and their w_xy, w_yy and U_y terms.
     """
-    sx = np.array([xi_dot[0], xi_dot[1], xi_dot[2]])   # x-rate of A1, B1, C1
-    sy = np.array([0.0, 0.0, xi_dot[3]])               # y-rate
+    if len(xi_dot) == 6:
+        sx, sy = xi_dot[0::2], xi_dot[1::2]             # x- and y-rates of A1, B1, C1
+    else:
+        sx = np.array([xi_dot[0], xi_dot[1], xi_dot[2]])   # x-rate of A1, B1, C1
+        sy = np.array([0.0, 0.0, xi_dot[3]])               # y-rate
     curv = (sx[:, None, None] ** 2 * surf.Uxx + 2.0 * (sx * sy)[:, None, None] * surf.Uxy
             + sy[:, None, None] ** 2 * surf.Uyy) @ eta
     conv = 2.0 * (sx[:, None, None] * surf.Ux + sy[:, None, None] * surf.Uy) @ eta_dot

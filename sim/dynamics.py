@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .contact import ELIMINATING_ROWS, Surface, eliminate, gamma, jacobians, plate_surface, residual
+from .base_motion import base_forces
+from .contact import Surface, eliminate, gamma, jacobians, plate_surface, residual
+from .drive import applied_loads
 from .errors import SingularConstraints
 from .kinematics import CartKinematics, cart_kinematics, cart_points_exact, cart_velocity
 from .lean import contact_positions, evaluate_lean
@@ -29,21 +31,25 @@ RANK_TOL = 1e-9
 class Evaluation:
     """Everything the right-hand side computes at one state.
 
-    derivative : (2n + 4,) time derivative of the flat state
+    derivative : (2n + n_xi,) time derivative of the flat state (n_xi = 4, planar 6)
     nu_ddot : (n,) generalised accelerations
-    xi_dot : (4,) contact-point rates along the plate, m/s
+    xi_dot : (n_xi,) contact-point rates along the plate, m/s
     forces : (3, 3) force of the plate on the cart at A, B, C in b1, N
     kin : CartKinematics
     surf : Surface
+    loads : :class:`~sim.drive.Loads` or None
+        The drive and modal damping at this state (staged path, scenes with them only).
 
     The fast path (:mod:`sim.lean`) never forms ``kin`` and ``surf``; they are
     computed from the state on first access.
     """
 
-    __slots__ = ("derivative", "nu_ddot", "xi_dot", "forces", "_kin", "_surf", "_model", "_flat")
+    __slots__ = ("derivative", "nu_ddot", "xi_dot", "forces", "_kin", "_surf", "_model", "_flat", "loads")
 
-    def __init__(self, derivative, nu_ddot, xi_dot, forces, kin=None, surf=None, model=None, flat=None):
+    def __init__(self, derivative, nu_ddot, xi_dot, forces, kin=None, surf=None, model=None, flat=None,
+                 loads=None):
         self.derivative, self.nu_ddot, self.xi_dot, self.forces = derivative, nu_ddot, xi_dot, forces
+        self.loads = loads
         self._kin, self._surf, self._model, self._flat = kin, surf, model, flat
 
     @property
@@ -67,20 +73,34 @@ def mass_and_forces(model: Model, kin: CartKinematics, eta: np.ndarray) -> tuple
     Cart: ``M = m Jc^T Jc + Jw^T I Jw``, ``Q = -m Jc^T b_c - Jw^T (I alpha_b + w x I w)``
     with the spatial inertia ``I = R I_b R^T`` (exact) or ``I_b`` (small-angle,
     where the consistent linearised kinetic energy has no gyroscopic term).
-    Plate: unit modal mass, modal stiffness ``Omega^2``.
+    A flexible cart (:mod:`sim.cart_modes`): the rigid deck (mass and inertia ``I0``
+    about its centre, point 4) plus every lumped leg mass k,
+    ``M = sum_k m_k J_k^T J_k + Jw^T I0 Jw``, ``Q = -sum_k m_k J_k^T b_k - Jw^T (...)``:
+    the complete kinetic energy of the lumped model, cart modes included.
+    Plate: unit modal mass, modal stiffness ``Omega^2``; the cart's modal stiffness
+    ``Omega_c^2`` likewise (its modal mass comes from the point sums).
     """
-    m = model.mass
-    Jc, bc = kin.J[3], kin.bias[3]
+    if model.cart is None:
+        m, J, b, inertia = model.mass, kin.J[3], kin.bias[3], model.inertia
+    else:
+        m, J, b, inertia = model.point_masses[4:], kin.J[4:], kin.bias[4:], model.cart.deck_inertia
     if model.small_angle:
-        I_s = model.inertia
+        I_s = inertia
         gyro = np.zeros(3)
     else:
-        I_s = kin.R @ model.inertia @ kin.R.T
+        I_s = kin.R @ inertia @ kin.R.T
         gyro = cross(kin.omega, I_s @ kin.omega)
-    M = m * (Jc.T @ Jc) + kin.Jw.T @ I_s @ kin.Jw
-    idx = np.arange(6, model.n_coords)
+    if model.cart is None:
+        M = m * (J.T @ J)
+        Q = -m * (J.T @ b)
+    else:
+        mJ = m[:, None, None] * J
+        M = np.einsum("kin,kim->nm", mJ, J)
+        Q = -np.einsum("kin,ki->n", mJ, b)
+    M += kin.Jw.T @ I_s @ kin.Jw
+    Q -= kin.Jw.T @ (I_s @ kin.alpha_bias + gyro)
+    idx = np.arange(6, 6 + model.n_plate_modes)
     M[idx, idx] += 1.0
-    Q = -m * (Jc.T @ bc) - kin.Jw.T @ (I_s @ kin.alpha_bias + gyro)
     Q[6:] -= model.omega2 * eta
     return M, Q
 
@@ -154,9 +174,15 @@ def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
     if baumgarte is not None:
         alpha, beta = baumgarte
         Phi = residual(kin.points, surf)
-        xi_dot = xi_dot - beta * (elim.S_inv @ Phi[ELIMINATING_ROWS])
+        xi_dot = xi_dot - beta * (elim.S_inv @ Phi[elim.rows])
         c = c - 2.0 * alpha * (elim.J5 @ v) - beta**2 * (elim.L @ Phi)
     M, Q = mass_and_forces(model, kin, eta)
+    loads = None
+    if model.controller is not None or (model.damping is not None and model.damping.any()):   # the MT's drive, modal damping (sim.drive)
+        loads = applied_loads(model, t, Phi_q, surf.tx[0], xi[0], float(elim.xi_of_v[0] @ v), eta_dot)
+        Q = Q + loads.Q
+    if model.base is not None:         # the moving base frame's inertial terms (sim.base_motion)
+        Q = Q + base_forces(model, kin, q, v, t)
     if model.scene.plate.frozen:       # eta_ddot = 0: solve for the cart coordinates only
         a = np.zeros(model.n_coords)
         a[:6], lam5 = solve_saddle(M[:6, :6], Q[:6], elim.J5[:, :6], c, t)
@@ -164,7 +190,7 @@ def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
         a, lam5 = solve_saddle(M, Q, elim.J5, c, t)
     forces = (elim.L.T @ lam5).reshape(3, 3)
     derivative = np.concatenate([v, a, xi_dot])
-    return Evaluation(derivative, a, xi_dot, forces, kin, surf)
+    return Evaluation(derivative, a, xi_dot, forces, kin, surf, loads=loads)
 
 
 def rhs(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
@@ -175,9 +201,16 @@ def rhs(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
 
 
 def energy(model: Model, flat: np.ndarray) -> float:
-    """Total energy in J: plate kinetic + strain energy + cart kinetic energy."""
+    """Total energy in J: plate kinetic + strain energy + cart kinetic energy.
+
+    A flexible cart: ``1/2 nu_dot^T M nu_dot`` (:func:`mass_and_forces`, the lumped model's
+    whole kinetic energy) plus the strain energy of plate and cart modes.
+    """
     lay = model.layout
     q, v = flat[lay.q], flat[lay.v]
+    if model.cart is not None:
+        M = mass_and_forces(model, cart_kinematics(model, q, v), q[6:])[0]
+        return float(0.5 * v @ M @ v + 0.5 * (model.omega2 * q[6:]) @ q[6:])
     vc, omega, R = cart_velocity(model, q, v)
     eta, eta_dot = q[6:], v[6:]
     if model.small_angle:

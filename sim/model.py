@@ -10,11 +10,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .base_motion import MovingBase, build_moving_base
 from .basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
+from .cart_modes import FlexibleCart, WithCartModes, build_flexible_cart
+from .drive import Controller, controller_from_scene, has_loads
+from .errors import SceneError
 from .fe_plate import FEPlate
 from .rotations import ROTATION_MAPS
 from .scene import Scene
 from .state import Layout
+from .truss import modal_damping, truss_from_scene
 
 #: Order of the cart points in ``Model.cart_points``: the three feet, then the mass centre.
 POINT_NAMES = ("A", "B", "C", "cm")
@@ -31,6 +36,8 @@ class Model:
         Plate modes: :class:`~sim.basis.SimplySupportedPlate` (``plate.basis = "analytic"``)
         or :class:`~sim.fe_plate.FEPlate` (``"fe"``, simply supported, ``plate.fe_elements``
         per side; its canonical signs make ``initial.eta1`` mean the same deflection).
+        With a flexible cart, :class:`~sim.cart_modes.WithCartModes`: the plate's modes then
+        the cart's, whose columns do not move the plate (NM below counts both).
     layout : Layout
     omega2 : (NM,) array
         Squared natural frequencies, rad^2/s^2 (modal stiffness of mass-normalised modes).
@@ -46,8 +53,10 @@ class Model:
         Mode rotations at p (the elastic turn of the p frame, Eq. 5, 8).
     r_q : (3,) array
         Node q in b2, m.
-    d_points : (4, 3) array
-        Cart points relative to q in b2: A2, B2, C2 and the mass centre (r - r_q, Eq. 7), m.
+    d_points : (P, 3) array
+        Cart points relative to q in b2, undeformed: A2, B2, C2 and the mass centre (r - r_q,
+        Eq. 7), m; P = 4 for the rigid cart.  A flexible cart adds the deck centre and its
+        lumped leg masses (P = 5 + K); their elastic offsets are ``cart_phi @ eta``.
     rail1_y : float
         Material y of rail 1 (carries A1 and B1), m.
     p_rotation : type
@@ -68,8 +77,11 @@ class Model:
     d_lever : (3, 3) array
         Feet A2, B2, C2 relative to the mass centre in b2, m.
     transverse : bool
-        The basis is the analytic plate with transverse modes only (``u = psi e3``):
-        the fast path applies; otherwise the staged path of :mod:`sim.dynamics` is used.
+        The fast path applies: the basis is the analytic plate with transverse modes only
+        (``u = psi e3``), the contacts are the paper's rails (not ``rails.mode =
+        "planar"``), no drive or modal damping loads it (:func:`sim.drive.has_loads`) and
+        the plate's base is fixed (``base.motion = "none"``);
+        otherwise the staged path of :mod:`sim.dynamics` is used.
     rail_trig : (2, NM) array
         ``[sin(k pi y_r / b), cos(k pi y_r / b)]`` at rail 1 (fixed y of A1 and B1).
     contact_weights : (2, 4, NM, 4) array
@@ -102,6 +114,22 @@ class Model:
     contact_weights: np.ndarray
     #: Warnings issued while building (e.g. a split equal-frequency pair), kept as values.
     notices: tuple[str, ...] = ()
+    #: The flexible cart (``cart.modes > 0``, :mod:`sim.cart_modes`), or None for the rigid cart.
+    cart: FlexibleCart | None = None
+    #: Flexible cart only: mode displacements (P, 3, NM) at the points of ``d_points`` (zero in
+    #: the plate's columns, at the mass centre and the deck centre), m per sqrt(kg) m, b2.
+    cart_phi: np.ndarray | None = None
+    #: Flexible cart only: mass (P,) at each point of ``d_points``, kg (the feet's own mass
+    #: sits in the lumped-mass rows, so rows 0-3 are 0; row 4 is the deck).
+    point_masses: np.ndarray | None = None
+    #: The MT's translation controller (``drive.enabled``, :mod:`sim.drive`), or None.
+    controller: Controller | None = None
+    #: Modal damping coefficients 2 zeta Omega (NM,), 1/s (:func:`sim.truss.modal_damping`;
+    #: zero for the plate's modes and a flexible cart's).
+    damping: np.ndarray | None = None
+    #: The prescribed motion of the plate's base and the plate's modal invariants
+    #: (``base.motion``, :mod:`sim.base_motion`), or None for the paper's fixed plate.
+    base: MovingBase | None = None
 
     @property
     def n_modes(self) -> int:
@@ -111,23 +139,47 @@ class Model:
     def n_coords(self) -> int:
         return self.layout.n_coords
 
+    @property
+    def n_plate_modes(self) -> int:
+        """Modes of the plate (the first ones); the rest, if any, are the flexible cart's."""
+        return self.n_modes - (0 if self.cart is None else self.cart.n_modes)
+
+    @property
+    def planar(self) -> bool:
+        """Planar mode (``rails.mode = "planar"``): six contact coordinates, x, y and yaw free."""
+        return self.layout.n_xi == 6
+
 
 def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     """Build the constant model of a (validated) scene."""
     p = scene.plate
-    modes = select_plate_modes(p.modes, p.length_x, p.length_y)
-    if p.basis == "fe":
+    truss = p.basis == "truss"              # the Mobile Transporter's truss (sim.truss)
+    modes = list(range(p.modes)) if truss else select_plate_modes(p.modes, p.length_x, p.length_y)
+    if truss:
+        basis = truss_from_scene(scene)
+    elif p.basis == "fe":
         basis = FEPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
                         p.poisson_ratio, p.modes, elements=(p.fe_elements, p.fe_elements),
                         margin=min(p.length_x, p.length_y) / p.fe_elements)
     else:
         basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density,
                                      p.youngs_modulus, p.poisson_ratio, modes)
-    transverse = isinstance(basis, SimplySupportedPlate)   # the fast path of sim.lean
+    planar = scene.rails.mode == "planar"                  # six contact coordinates (sim.planar)
+    cart = build_flexible_cart(scene.cart) if scene.cart.modes else None
+    if cart is not None and small_angle:
+        raise SceneError("solver.small_angle", True, "the flexible cart (cart.modes > 0) uses the exact "
+                         "kinematics only")
+    transverse = (isinstance(basis, SimplySupportedPlate) and not planar   # the fast path of sim.lean
+                  and cart is None and not has_loads(scene)        # drive, damping: sim.drive
+                  and scene.base.motion == "none")                 # a moving base: sim.base_motion
+    damping = np.zeros(p.modes) if not truss else modal_damping(scene, basis.frequencies)
+    if cart is not None:      # the cart's modes after the plate's (sim.cart_modes)
+        basis = WithCartModes(basis, cart)
     r_p = np.array(scene.hinge.p_node, dtype=float)
     at_p = basis.evaluate(r_p[0], r_p[1])
     r_q = np.array(scene.hinge.q_node, dtype=float)
     legs = np.array([scene.cart.leg_a, scene.cart.leg_b, scene.cart.leg_c, (0.0, 0.0, 0.0)])
+    points = legs if cart is None else np.vstack([legs, cart.deck_centre, cart.points])
     mid = basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2]
     U_p, B_p = at_p.u[0], basis.rotation(at_p)[0]
     inertia = np.diag(np.array(scene.cart.inertia, dtype=float))
@@ -139,7 +191,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         U_p=U_p,
         B_p=B_p,
         r_q=r_q,
-        d_points=legs - r_q,
+        d_points=points - r_q,
         mid_row=mid,
         W_p=np.vstack([U_p, B_p]),
         inertia_inv=np.linalg.inv(inertia),
@@ -150,20 +202,36 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
                    else np.zeros((2, len(modes)))),
         contact_weights=_contact_weights(basis) if transverse else np.zeros((2, 4, len(modes), 4)),
     )
+    if cart is not None:
+        arrays.update(_flexible_cart_arrays(cart, len(basis.frequencies)))
     for a in arrays.values():
         a.setflags(write=False)
     return Model(
         scene=scene,
         basis=basis,
-        layout=Layout(len(modes)),
+        layout=Layout(len(basis.frequencies), n_xi=6 if planar else 4),
+        cart=cart,
         mass=float(scene.cart.mass),
         rail1_y=rail1_y,
         transverse=transverse,
         p_rotation=ROTATION_MAPS[scene.hinge.p_frame],
         small_angle=scene.solver.small_angle if small_angle is None else small_angle,
-        notices=tuple(n for n in (split_pair_notice(p.modes, p.length_x, p.length_y),) if n),
+        notices=tuple(n for n in (None if truss else split_pair_notice(p.modes, p.length_x, p.length_y),) if n),
+        controller=controller_from_scene(scene),
+        base=build_moving_base(scene, basis),
+        damping=np.concatenate([damping, np.zeros(len(basis.frequencies) - p.modes)]),
         **arrays,
     )
+
+
+def _flexible_cart_arrays(cart: FlexibleCart, n_modes: int) -> dict:
+    """``cart_phi`` (P, 3, n_modes) and ``point_masses`` (P,) of a flexible cart (see :class:`Model`)."""
+    nc = cart.n_modes
+    phi = np.zeros((5 + len(cart.masses), 3, n_modes))
+    phi[cart.foot_rows, :, n_modes - nc:] = cart.phi[cart.foot_rows]
+    phi[5:, :, n_modes - nc:] = cart.phi
+    masses = np.concatenate([np.zeros(4), [cart.deck_mass], cart.masses])
+    return dict(cart_phi=phi, point_masses=masses)
 
 
 def _contact_weights(basis: SimplySupportedPlate) -> np.ndarray:

@@ -6,7 +6,9 @@ Channel meanings (all in the plate frame b1 = inertial frame):
 * ``roll, pitch, yaw`` -- body-fixed 1-2-3 angles of b2 in b1, rad
   (``R = Rx(roll) Ry(pitch) Rz(yaw)``), never the hinge angles theta;
 * ``w_mid`` -- deflection of the plate midpoint (a/2, b/2), m;
-* ``xi1..xi4`` -- contact coordinates, m; ``eta1..etaN`` -- modal amplitudes, sqrt(kg) m;
+* ``xi1..xi4`` -- contact coordinates, m (planar mode: ``xi1..xi6``, x, y of A1, B1, C1);
+  ``eta1..etaN`` -- modal amplitudes, sqrt(kg) m; a flexible cart's modes follow as
+  ``zeta1..zetaK`` (same units), and ``X, Y, Z`` is then its current mass centre;
 * ``energy`` -- total energy, J;
 * ``residual`` -- largest |component| of the nine position constraints Eq. 15-17
   at the state with its stored xi, evaluated with the exact kinematics, m;
@@ -26,32 +28,47 @@ import numpy as np
 
 from .contact import plate_surface
 from .dynamics import constraint_residual, energy, evaluate
-from .kinematics import cart_points_exact, cart_rotation
+from .kinematics import cart_rotation, mass_centre
 from .lean import contact_slopes
 from .model import Model
 from .rotations import cross, euler123_angles
 
 FORCE_COLUMNS = tuple(f"f{p}_{c}" for p in "ABC" for c in "xyz")
 NORMAL_COLUMNS = ("fA_n", "fB_n", "fC_n")
+#: The MT's translation controller (scenes with ``drive.enabled`` only, :mod:`sim.drive`):
+#: reference s_ref(t) (m), s = xi1 (m), its rate (m/s), s - s_ref (m), drive force along the
+#: rail at the LDU (N), its power on both bodies and the modal damping's dissipation (W).
+DRIVE_COLUMNS = ("s_target", "s", "s_dot", "tracking_error", "drive_force", "drive_power", "damping_power")
 
 
 def channel_names(model: Model) -> tuple[str, ...]:
     """Column names of a trajectory, in order."""
-    etas = tuple(f"eta{k}" for k in range(1, model.n_modes + 1))
-    return ("t", "X", "Y", "Z", "roll", "pitch", "yaw", "w_mid", "xi1", "xi2", "xi3", "xi4",
-            *etas, "energy", "residual", *FORCE_COLUMNS, *NORMAL_COLUMNS)
+    etas = tuple(f"eta{k}" for k in range(1, model.n_plate_modes + 1))
+    etas += tuple(f"zeta{k}" for k in range(1, model.n_modes - model.n_plate_modes + 1))   # cart modes
+    xis = tuple(f"xi{k}" for k in range(1, model.layout.n_xi + 1))
+    return ("t", "X", "Y", "Z", "roll", "pitch", "yaw", "w_mid", *xis,
+            *etas, "energy", "residual", *FORCE_COLUMNS, *NORMAL_COLUMNS,
+            *(DRIVE_COLUMNS if model.controller is not None else ()))
 
 
-def outputs(model: Model, flat: np.ndarray) -> dict:
-    """Channel values of an approach-1 state as a dict (keys as :func:`row`)."""
+def outputs(model: Model, flat: np.ndarray, t: float = np.nan) -> dict:
+    """Channel values of an approach-1 state at time t (s) as a dict (keys as :func:`row`).
+
+    ``t`` matters only for a scene with a drive (its controller's reference depends on it).
+    """
     lay = model.layout
     q = flat[lay.q]
     roll, pitch, yaw = euler123_angles(cart_rotation(model, q))
-    cm = cart_points_exact(model, q)[3]
-    return dict(X=cm[0], Y=cm[1], Z=cm[2], roll=roll, pitch=pitch, yaw=yaw,
-                w_mid=float(model.mid_row @ q[6:]), xi=flat[lay.xi], eta=q[6:], energy=energy(model, flat),
-                residual=float(np.max(np.abs(constraint_residual(model, flat)))),
-                forces=evaluate(model, flat).forces)
+    cm = mass_centre(model, q)
+    ev = evaluate(model, flat, t)
+    out = dict(X=cm[0], Y=cm[1], Z=cm[2], roll=roll, pitch=pitch, yaw=yaw,
+               w_mid=float(model.mid_row @ q[6:]), xi=flat[lay.xi], eta=q[6:], energy=energy(model, flat),
+               residual=float(np.max(np.abs(constraint_residual(model, flat)))),
+               forces=ev.forces)
+    if model.controller is not None:
+        ld, s, s_dot = ev.loads, float(flat[lay.xi][0]), float(ev.xi_dot[0])
+        out["drive"] = (ld.s_ref, s, s_dot, s - ld.s_ref, ld.force, ld.drive_power, ld.damping_power)
+    return out
 
 
 def surface_normals(model: Model, xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
@@ -71,7 +88,7 @@ def row(model: Model, t: float, out: dict) -> np.ndarray:
     normal = np.einsum("kj,kj->k", forces, surface_normals(model, np.asarray(out["xi"]), np.asarray(out["eta"])))
     return np.concatenate([[t, out["X"], out["Y"], out["Z"], out["roll"], out["pitch"], out["yaw"],
                             out["w_mid"]], out["xi"], out["eta"], [out["energy"], out["residual"]],
-                           forces.reshape(9), normal])
+                           forces.reshape(9), normal, out.get("drive", ())])
 
 
 def normal_force_events(traj: "Trajectory") -> list[dict]:

@@ -30,8 +30,21 @@ MAX_CART_SPEED = 1e3
 MAX_ETA_DOT = 1e4
 
 
+#: Largest initial yaw rate accepted in planar mode, rad/s: the feet of a metre-size cart
+#: then move at MAX_CART_SPEED (the same reason as that bound).
+MAX_YAW_RATE = 1e3
+#: Contact models (``rails.mode``): the paper's rails (A, B on rail 1; one rigid DOF along
+#: it) or planar (A, B, C free over the plate: x, y and yaw; the end of Sec. VI, sim.planar).
+CONTACT_MODES = ("rails", "planar")
+
+
+#: Largest number of beam elements per leg of a flexible cart.
+MAX_LEG_ELEMENTS = 64
+#: Formulations that carry the flexible cart's modes (the inertial one has its own cart kinematics).
+FLEXIBLE_CART_FORMULATIONS = ("eliminated", "augmented")
+
 #: Modal bases of the plate (``plate.basis``).
-PLATE_BASES = ("analytic", "fe")
+PLATE_BASES = ("analytic", "fe", "truss")
 #: Largest FE mesh per side (the modal analysis grows as its square).
 MAX_FE_ELEMENTS = 64
 
@@ -57,6 +70,13 @@ class CartParams:
     leg_a: tuple[float, float, float] = (-2.0, -2.0, -1.0)
     leg_b: tuple[float, float, float] = (2.0, -2.0, -1.0)
     leg_c: tuple[float, float, float] = (0.0, 2.0, -1.0)
+    # A flexible cart (sim.cart_modes): cart.modes > 0 keeps that many leg modes of a rigid deck
+    # on three cantilever legs; 0 is the paper's rigid cart and the keys below are unused.
+    modes: int = 0
+    leg_length: float = 1.0            # hip (on the deck) to foot, along b23, m
+    leg_mass: float = 2.0              # per leg, kg (part of cart.mass)
+    leg_bending_stiffness: float = 2.5   # EI of each leg in both bending planes, N m^2
+    leg_elements: int = 8              # beam elements per leg (lumped masses at their nodes)
 
 
 @dataclass(frozen=True)
@@ -70,6 +90,7 @@ class HingeParams:
 class RailParams:
     rail1_y: float = 15.0
     rail2_y: float = 19.0
+    mode: str = "rails"  # "rails" (the paper) or "planar" (A, B, C free over the plate; sim.planar)
 
 
 @dataclass(frozen=True)
@@ -80,6 +101,10 @@ class InitialParams:
     eta_dot: Mapping[int, float] = field(default_factory=dict)
     a1_x: float = 10.0
     cart_speed: float = 0.0
+    # planar mode only: mass-centre velocity (x, y in b1), m/s, and yaw rate (about b1's z), rad/s
+    cart_vx: float = 0.0
+    cart_vy: float = 0.0
+    yaw_rate: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -97,9 +122,71 @@ class SolverParams:
 
 
 @dataclass(frozen=True)
+class TrussParams:
+    """The Mobile Transporter's truss (``plate.basis = "truss"``, :mod:`sim.truss`).
+
+    The truss's extent comes from [plate]: ``length_x`` its length L (clamped at x = 0),
+    ``length_y`` the width of its rail face; [plate]'s material keys are unused then.
+    """
+
+    boundary: str = "cantilever"            # clamped at x = 0, free at x = L (the only one so far)
+    mass_per_length: float = 1000.0         # mu, kg/m
+    polar_inertia_per_length: float = 4000.0   # J_p about the beam axis, kg m
+    bending_stiffness_z: float = 3.0e9      # EI, deflection normal to the rail face, N m^2
+    bending_stiffness_y: float = 4.0e9      # EI, deflection across the face in its plane, N m^2
+    torsional_stiffness: float = 1.5e8      # GJ, N m^2
+    axis_depth: float = 2.25                # depth of the beam axis below the rail face, m
+    damping_ratio: float = 0.0              # modal damping ratio zeta of every truss mode
+
+
+@dataclass(frozen=True)
+class DriveParams:
+    """The MT's translation controller acting through the LDU at contact A (:mod:`sim.drive`)."""
+
+    enabled: bool = False
+    target: float = 10.0                    # final station: material x of A1 (s), m
+    t_start: float = 0.0                    # start of the move, s
+    top_speed: float = 0.025                # m/s
+    acceleration: float = 0.0025            # of the trapezoidal profile, m/s^2
+    kp: float = 0.0                         # N/m
+    kd: float = 0.0                         # N s/m
+    feedforward_mass: float = 0.0           # kg (multiplies the reference acceleration)
+    max_force: float = 100.0                # actuator saturation, N
+    settle_tolerance: float = 0.00254       # |s - target| bound of "settled", m (0.1 in)
+    settle_speed: float = 0.001             # |s_dot| bound of "settled", m/s
+    settle_hold: float = 10.0               # settled must hold this long before the run ends, s
+
+
+@dataclass(frozen=True)
 class OutputParams:
     t_end: float = 100.0
     dt_out: float = 0.1
+
+
+@dataclass(frozen=True)
+class BaseParams:
+    """A prescribed rigid motion of the plate's base frame b1 (:mod:`sim.base_motion`).
+
+    ``motion``: none (the paper: plate fixed to ground) | rotation | translation |
+    rotation+translation.  Rotation about the fixed axis ``rotation_axis`` through
+    ``rotation_centre`` (b1 at t = 0, m) at ``rotation_rate`` + ``rotation_acceleration`` t
+    (rad/s, rad/s^2); translation along the inertial ``translation_direction`` by
+    ``translation_law``: constant_acceleration (``translation_velocity`` m/s at t = 0,
+    ``translation_acceleration`` m/s^2) or sinusoid (``translation_amplitude`` m,
+    ``translation_frequency`` Hz, s = A sin(2 pi f t)).
+    """
+
+    motion: str = "none"
+    rotation_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    rotation_centre: tuple[float, float, float] = (12.5, 12.5, 0.0)
+    rotation_rate: float = 0.0
+    rotation_acceleration: float = 0.0
+    translation_law: str = "constant_acceleration"
+    translation_direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    translation_velocity: float = 0.0
+    translation_acceleration: float = 0.0
+    translation_amplitude: float = 0.0
+    translation_frequency: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -113,6 +200,9 @@ class Scene:
     initial: InitialParams = InitialParams()
     solver: SolverParams = SolverParams()
     output: OutputParams = OutputParams()
+    truss: TrussParams = TrussParams()
+    drive: DriveParams = DriveParams()
+    base: BaseParams = BaseParams()
 
     def replace(self, **overrides: Any) -> "Scene":
         """A new scene with dotted keys replaced, e.g. ``replace(**{"cart.mass": 50})``."""
@@ -134,6 +224,9 @@ _SECTIONS = {
     "initial": InitialParams,
     "solver": SolverParams,
     "output": OutputParams,
+    "truss": TrussParams,
+    "drive": DriveParams,
+    "base": BaseParams,
 }
 
 
@@ -202,6 +295,8 @@ def scene_to_dict(scene: Scene) -> dict:
     out: dict[str, Any] = {"name": scene.name, "description": scene.description}
     for sec in _SECTIONS:
         obj = getattr(scene, sec)
+        if sec == "base" and obj == BaseParams():     # a fixed base: the scene's text as before
+            continue
         d = {}
         for f in dataclasses.fields(obj):
             v = getattr(obj, f.name)
@@ -286,8 +381,9 @@ def _build_initial(raw: dict) -> InitialParams:
                 target[int(rest)] = _number(f"initial.{key}", value)
                 break
         else:
-            if key not in ("a1_x", "cart_speed"):
-                raise SceneError(f"initial.{key}", value, "unknown key; initial keys are etaN, eta_dotN, a1_x, cart_speed")
+            if key not in ("a1_x", "cart_speed", "cart_vx", "cart_vy", "yaw_rate"):
+                raise SceneError(f"initial.{key}", value, "unknown key; initial keys are etaN, eta_dotN, a1_x, "
+                                 "cart_speed, cart_vx, cart_vy, yaw_rate")
             kwargs[key] = _number(f"initial.{key}", value)
     if "eta1" not in raw and not eta:
         eta = {1: -20.0}
@@ -331,6 +427,7 @@ def validate(scene: Scene) -> None:
     _check(area > 1e-6 * size**2, "cart.leg_a/leg_b/leg_c", legs.tolist(), "legs must not be collinear")
     _check(abs(c.leg_a[1] - c.leg_b[1]) <= 1e-12 * size and abs(c.leg_a[2] - c.leg_b[2]) <= 1e-12 * size,
            "cart.leg_b", list(c.leg_b), "A2 and B2 ride on one rail along b21: they must share y and z")
+    _validate_flexible_cart(scene)
     for key in ("p_node", "q_node"):
         _check(bool(np.all(np.isfinite(getattr(h, key)))), f"hinge.{key}", list(getattr(h, key)), "must be finite")
     _check(0.0 <= h.p_node[0] <= p.length_x and 0.0 <= h.p_node[1] <= p.length_y and h.p_node[2] == 0.0,
@@ -366,6 +463,8 @@ def validate(scene: Scene) -> None:
         check_combination(s.method, s.stabilization, s.formulation, s.dt if s.dt > 0 else None)
     except InputError as exc:
         raise SceneError(exc.parameter, exc.value, exc.reason) from None
+    _validate_contact_mode(scene)
+    _validate_base(scene)
     _check(math.isfinite(s.dt) and s.dt >= 0, "solver.dt", s.dt, "must be finite and >= 0")
     for key in ("baumgarte_alpha", "baumgarte_beta"):
         _check(math.isfinite(getattr(s, key)) and getattr(s, key) >= 0, f"solver.{key}", getattr(s, key),
@@ -375,6 +474,129 @@ def validate(scene: Scene) -> None:
     _finite_positive("solver.max_wall_time", s.max_wall_time)
     _check(math.isfinite(o.t_end) and o.t_end >= 0, "output.t_end", o.t_end, "must be finite and >= 0")
     _finite_positive("output.dt_out", o.dt_out)
+    _validate_truss_and_drive(scene)
+
+
+#: Truss boundary conditions (``truss.boundary``).
+TRUSS_BOUNDARIES = ("cantilever",)
+
+
+def _validate_truss_and_drive(scene: Scene) -> None:
+    """The [truss] and [drive] keys (:mod:`sim.truss`, :mod:`sim.drive`) and what they exclude."""
+    t, d, s, c, i = scene.truss, scene.drive, scene.solver, scene.cart, scene.initial
+    _check(t.boundary in TRUSS_BOUNDARIES, "truss.boundary", t.boundary,
+           f"must be one of {', '.join(TRUSS_BOUNDARIES)}")
+    for key in ("mass_per_length", "polar_inertia_per_length", "bending_stiffness_z", "bending_stiffness_y",
+                "torsional_stiffness"):
+        _finite_positive(f"truss.{key}", getattr(t, key))
+    _check(math.isfinite(t.axis_depth) and t.axis_depth >= 0, "truss.axis_depth", t.axis_depth,
+           "must be finite and >= 0 (m)")
+    _check(math.isfinite(t.damping_ratio) and 0 <= t.damping_ratio < 1, "truss.damping_ratio", t.damping_ratio,
+           "must lie in [0, 1)")
+    if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0):
+        _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
+               "the drive and modal damping are applied in the eliminated formulation only")
+        _check(s.stabilization != "energy", "solver.stabilization", s.stabilization,
+               "energy constraint control restores a conserved energy; with a drive or damping it is not")
+    if not d.enabled:
+        return
+    for key in ("kp", "kd", "feedforward_mass"):
+        _check(math.isfinite(getattr(d, key)) and getattr(d, key) >= 0, f"drive.{key}", getattr(d, key),
+               "must be finite and >= 0")
+    for key in ("top_speed", "acceleration", "max_force", "settle_tolerance", "settle_speed", "settle_hold"):
+        _finite_positive(f"drive.{key}", getattr(d, key))
+    _check(math.isfinite(d.t_start) and d.t_start >= 0, "drive.t_start", d.t_start, "must be finite and >= 0 (s)")
+    _check(d.kp > 0 or d.kd > 0 or d.feedforward_mass > 0, "drive.kp", d.kp,
+           "the controller needs a gain: kp, kd or feedforward_mass > 0")
+    p = scene.plate
+    x_b = d.target + c.leg_b[0] - c.leg_a[0]
+    x_c = d.target + c.leg_c[0] - c.leg_a[0]
+    _check(math.isfinite(d.target) and 0 < min(d.target, x_b, x_c) and max(d.target, x_b, x_c) < p.length_x,
+           "drive.target", d.target, f"puts a contact outside the rails (0 < x < {p.length_x:g}) at the target")
+    _check(i.cart_speed == 0.0, "initial.cart_speed", i.cart_speed,
+           "a driven MT starts at rest (the reference starts at rest at initial.a1_x)")
+    _check(scene.rails.mode == "rails", "rails.mode", scene.rails.mode, "the drive acts along rail 1: rails only")
+
+
+def _validate_base(scene: Scene) -> None:
+    """The ``[base]`` keys (:mod:`sim.base_motion`) and the options a moving base excludes."""
+    from .base_motion import MOTIONS, TRANSLATION_LAWS
+
+    b, s = scene.base, scene.solver
+    _check(b.motion in MOTIONS, "base.motion", b.motion, f"must be one of {', '.join(MOTIONS)}")
+    for key in ("rotation_axis", "rotation_centre", "translation_direction"):
+        _check(bool(np.all(np.isfinite(getattr(b, key)))), f"base.{key}", list(getattr(b, key)), "must be finite")
+    for key in ("rotation_axis", "translation_direction"):
+        _check(float(np.linalg.norm(getattr(b, key))) > 0.0, f"base.{key}", list(getattr(b, key)),
+               "must be a non-zero vector (it is normalised)")
+    for key in ("rotation_rate", "rotation_acceleration", "translation_velocity", "translation_acceleration",
+                "translation_amplitude"):
+        _check(math.isfinite(getattr(b, key)), f"base.{key}", getattr(b, key), "must be finite")
+    _check(math.isfinite(b.translation_frequency) and b.translation_frequency >= 0.0,
+           "base.translation_frequency", b.translation_frequency, "must be finite and >= 0 (Hz)")
+    _check(b.translation_law in TRANSLATION_LAWS, "base.translation_law", b.translation_law,
+           f"must be one of {', '.join(TRANSLATION_LAWS)}")
+    if b.motion == "none":
+        return
+    _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
+           f"a moving base (base.motion = {b.motion!r}) is implemented in the eliminated formulation only")
+    _check(s.stabilization != "energy", "solver.stabilization", s.stabilization,
+           "energy constraint control restores a conserved energy; with a moving base the energy "
+           "changes by the base's work: use projection")
+    _check(not s.small_angle, "solver.small_angle", s.small_angle,
+           "a moving base is implemented with the exact kinematics only")
+    _check(scene.plate.basis in ("analytic", "fe"), "plate.basis", scene.plate.basis,
+           "a moving base is implemented for the plate bases (analytic, fe)")
+    _check(scene.cart.modes == 0, "cart.modes", scene.cart.modes,
+           "a moving base is implemented for the rigid cart (cart.modes = 0)")
+    _check(scene.rails.mode == "rails", "rails.mode", scene.rails.mode,
+           "a moving base is implemented for the paper's rails")
+
+
+def _validate_contact_mode(scene: Scene) -> None:
+    """``rails.mode`` and the keys and methods that go with it (planar mode: :mod:`sim.planar`)."""
+    r, i, s = scene.rails, scene.initial, scene.solver
+    _check(r.mode in CONTACT_MODES, "rails.mode", r.mode, f"must be one of {', '.join(CONTACT_MODES)}")
+    for key in ("cart_vx", "cart_vy"):
+        v = getattr(i, key)
+        _check(math.isfinite(v) and abs(v) <= MAX_CART_SPEED, f"initial.{key}", v,
+               f"must be finite with |value| <= {MAX_CART_SPEED:g} m/s")
+    _check(math.isfinite(i.yaw_rate) and abs(i.yaw_rate) <= MAX_YAW_RATE, "initial.yaw_rate", i.yaw_rate,
+           f"must be finite with |value| <= {MAX_YAW_RATE:g} rad/s")
+    if r.mode == "rails":
+        for key in ("cart_vx", "cart_vy", "yaw_rate"):
+            _check(getattr(i, key) == 0.0, f"initial.{key}", getattr(i, key),
+                   'applies in planar mode only (rails.mode = "planar"); on the rails use initial.cart_speed')
+        return
+    _check(i.cart_speed == 0.0, "initial.cart_speed", i.cart_speed,
+           "is the speed along the rail; in planar mode give initial.cart_vx, cart_vy and yaw_rate")
+    _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
+           "planar mode (rails.mode = \"planar\") is implemented in the eliminated formulation only")
+    _check(s.method != "nullspace", "solver.method", s.method,
+           "the null-space reduction assumes the rails' single cart DOF; planar mode has three")
+
+
+def _validate_flexible_cart(scene: Scene) -> None:
+    """The flexible-cart keys (``cart.modes > 0``, :mod:`sim.cart_modes`) and what they exclude."""
+    c, s = scene.cart, scene.solver
+    _check(0 <= c.modes <= 6 * MAX_LEG_ELEMENTS, "cart.modes", c.modes,
+           f"must be an integer in 0..{6 * MAX_LEG_ELEMENTS} (0: rigid cart)")
+    if c.modes == 0:
+        return
+    for key in ("leg_length", "leg_mass", "leg_bending_stiffness"):
+        _finite_positive(f"cart.{key}", getattr(c, key))
+    _check(1 <= c.leg_elements <= MAX_LEG_ELEMENTS, "cart.leg_elements", c.leg_elements,
+           f"must be an integer in 1..{MAX_LEG_ELEMENTS}")
+    _check(c.modes <= 6 * c.leg_elements, "cart.modes", c.modes,
+           f"the legs have 6 x cart.leg_elements = {6 * c.leg_elements} modes")
+    _check(3 * c.leg_mass < c.mass, "cart.leg_mass", c.leg_mass,
+           f"three legs must weigh less than the cart (cart.mass = {c.mass:g} kg)")
+    _check(not s.small_angle, "solver.small_angle", s.small_angle,
+           "the flexible cart (cart.modes > 0) uses the exact kinematics only")
+    _check(s.formulation in FLEXIBLE_CART_FORMULATIONS, "solver.formulation", s.formulation,
+           f"the flexible cart (cart.modes > 0) runs with {' or '.join(FLEXIBLE_CART_FORMULATIONS)}")
+    _check(s.method != "nullspace", "solver.method", s.method,
+           "the flexible cart (cart.modes > 0) is not implemented for the null-space method")
 
 
 def _dict_to_toml(data: dict) -> str:

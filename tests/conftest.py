@@ -30,5 +30,5 @@ def random_state(model, rng, scale=1.0):
     n = model.n_coords
     y[lay.q] += scale * rng.normal(0, [0.3] * 3 + [0.05] * 3 + [3.0] * (n - 6))
     y[lay.v] = scale * rng.normal(0, [0.2] * 3 + [0.02] * 3 + [2.0] * (n - 6))
-    y[lay.xi] += scale * rng.normal(0, 0.3, 4)
+    y[lay.xi] += scale * rng.normal(0, 0.3, lay.n_xi)
     return y
