@@ -49,7 +49,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 from scipy.optimize import brentq
 
 from .assembly import ProjectionStats, check_xi_on_plate, plate_margin
-from .errors import ContactLeftPlate, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
+from .errors import ContactLeftPlate, InputError, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
 from .fixed_step import RK4, ImplicitMidpoint
 from .formulation import FORMULATIONS, Formulation, NullSpace
 from .methods import FIXED_STEP, check_combination
@@ -246,6 +246,12 @@ class Stepper:
 
 def make_formulation(model: Model, name: str, method: str, y_full: np.ndarray | None = None) -> Formulation:
     """The formulation object of a run (``nullspace`` builds one from the assembled state)."""
+    if model.planar and method == "nullspace":        # the scene loader refuses these too
+        raise InputError("solver.method", method, "the null-space reduction assumes the rails' single cart "
+                         "DOF; planar mode (rails.mode = \"planar\") has three")
+    if model.planar and name != "eliminated":
+        raise InputError("solver.formulation", name, "planar mode (rails.mode = \"planar\") is implemented "
+                         "in the eliminated formulation only")
     if method == "nullspace":
         return NullSpace(model, y_full)
     form = FORMULATIONS[name]

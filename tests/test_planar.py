@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from sim import SceneError, build_model, load_scene, run
+from sim import InputError, SceneError, build_model, load_scene, run
 from sim.assembly import assemble
 from sim.contact import PLANAR_ELIMINATING_ROWS, eliminate, gamma, jacobians, plate_surface, residual
 from sim.dynamics import constraint_residual, evaluate, rhs
@@ -234,3 +234,14 @@ def test_foot_leaving_the_plate_sideways_stops_cleanly():
     assert not tr.finished and "C1" in tr.status
     assert tr.t[-1] <= 6.0 < tr.t[-1] + 0.1 + 1e-9          # every sample up to the stop kept
     assert np.all(np.isfinite(tr.data)) and tr["xi6"][-1] <= 25.0
+
+
+@pytest.mark.parametrize("option,value", [("formulation", "augmented"), ("formulation", "inertial"),
+                                          ("method", "nullspace")])
+def test_planar_run_refuses_unsupported_overrides(option, value):
+    """Options given to the run (not through the scene) are refused the same way."""
+    model = build_model(load_scene("paper-planar"))
+    kwargs = {option: value, **({"stabilization": "none"} if value == "nullspace" else {})}
+    with pytest.raises(InputError) as info:
+        Simulation(model, t_end=1.0, **kwargs)
+    assert info.value.parameter == f"solver.{option}" and info.value.value == value
