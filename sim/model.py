@@ -165,6 +165,9 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density,
                                      p.youngs_modulus, p.poisson_ratio, modes)
     planar = scene.rails.mode == "planar"                  # six contact coordinates (sim.planar)
+    if planar and small_angle:
+        raise SceneError("solver.small_angle", True, "planar mode uses the exact kinematics only "
+                         "(its yaw is a finite rotation)")
     cart = build_flexible_cart(scene.cart) if scene.cart.modes else None
     if cart is not None and small_angle:
         raise SceneError("solver.small_angle", True, "the flexible cart (cart.modes > 0) uses the exact "

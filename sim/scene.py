@@ -76,6 +76,7 @@ class CartParams:
     leg_length: float = 1.0            # hip (on the deck) to foot, along b23, m
     leg_mass: float = 2.0              # per leg, kg (part of cart.mass)
     leg_bending_stiffness: float = 2.5   # EI of each leg in both bending planes, N m^2
+    leg_axial_stiffness: float = math.inf  # EA of each leg, N (inf: rigid along the leg, no axial modes)
     leg_elements: int = 8              # beam elements per leg (lumped masses at their nodes)
 
 
@@ -574,21 +575,29 @@ def _validate_contact_mode(scene: Scene) -> None:
            "planar mode (rails.mode = \"planar\") is implemented in the eliminated formulation only")
     _check(s.method != "nullspace", "solver.method", s.method,
            "the null-space reduction assumes the rails' single cart DOF; planar mode has three")
+    _check(not s.small_angle, "solver.small_angle", s.small_angle,
+           "planar mode uses the exact kinematics only: the small-angle form linearises the cart's "
+           "rotation, and its yaw over the plate is a finite rotation")
+    _check(scene.plate.basis in ("analytic", "fe"), "plate.basis", scene.plate.basis,
+           "planar mode needs a plate (analytic or fe): its feet move over the plate's mid-surface")
 
 
 def _validate_flexible_cart(scene: Scene) -> None:
     """The flexible-cart keys (``cart.modes > 0``, :mod:`sim.cart_modes`) and what they exclude."""
     c, s = scene.cart, scene.solver
-    _check(0 <= c.modes <= 6 * MAX_LEG_ELEMENTS, "cart.modes", c.modes,
-           f"must be an integer in 0..{6 * MAX_LEG_ELEMENTS} (0: rigid cart)")
+    _check(0 <= c.modes <= 9 * MAX_LEG_ELEMENTS, "cart.modes", c.modes,
+           f"must be an integer in 0..{9 * MAX_LEG_ELEMENTS} (0: rigid cart)")
     if c.modes == 0:
         return
     for key in ("leg_length", "leg_mass", "leg_bending_stiffness"):
         _finite_positive(f"cart.{key}", getattr(c, key))
+    _check(c.leg_axial_stiffness > 0 and not math.isnan(c.leg_axial_stiffness), "cart.leg_axial_stiffness",
+           c.leg_axial_stiffness, "must be > 0 (inf: legs rigid along their axis)")
     _check(1 <= c.leg_elements <= MAX_LEG_ELEMENTS, "cart.leg_elements", c.leg_elements,
            f"must be an integer in 1..{MAX_LEG_ELEMENTS}")
-    _check(c.modes <= 6 * c.leg_elements, "cart.modes", c.modes,
-           f"the legs have 6 x cart.leg_elements = {6 * c.leg_elements} modes")
+    directions = 3 if math.isfinite(c.leg_axial_stiffness) else 2
+    _check(c.modes <= 3 * directions * c.leg_elements, "cart.modes", c.modes,
+           f"the legs have 3 x {directions} x cart.leg_elements = {3 * directions * c.leg_elements} modes")
     _check(3 * c.leg_mass < c.mass, "cart.leg_mass", c.leg_mass,
            f"three legs must weigh less than the cart (cart.mass = {c.mass:g} kg)")
     _check(not s.small_angle, "solver.small_angle", s.small_angle,

@@ -137,7 +137,7 @@ def planar_models():
     return {
         "exact-euler": build_model(sc),
         "exact-exp": build_model(sc.replace(**{"hinge.p_frame": "exp"})),
-        "small-angle": build_model(sc.replace(**{"solver.small_angle": True})),
+        "p-moved": build_model(sc.replace(**{"hinge.p_node": [12.0, 6.0, 0.0]})),
         "exact-10modes": build_model(sc.replace(**{"plate.modes": 10})),
     }
 
@@ -147,7 +147,7 @@ def constraint_positions(model, q, xi):
     return residual(kin.points, plate_surface(model, xi, q[6:]))
 
 
-@pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "small-angle", "exact-10modes"])
+@pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "p-moved", "exact-10modes"])
 def test_planar_jacobians_and_gamma_against_finite_differences(planar_models, name):
     """Phi_xi (9, 6) and gamma with the y-rates of A1 and B1 (their w_xy, w_yy, U_y terms)."""
     model = planar_models[name]
@@ -212,6 +212,7 @@ BAD_PLANAR = [
     ({"rails.mode": "planar", "solver.method": "nullspace", "solver.stabilization": "none"},
      "solver.method", "nullspace"),
     ({"rails.mode": "planar", "initial.a1_x": 24.0}, "initial.a1_x", 24.0),   # B1 outside the plate
+    ({"rails.mode": "planar", "solver.small_angle": True}, "solver.small_angle", True),
 ]
 
 
@@ -245,3 +246,9 @@ def test_planar_run_refuses_unsupported_overrides(option, value):
     with pytest.raises(InputError) as info:
         Simulation(model, t_end=1.0, **kwargs)
     assert info.value.parameter == f"solver.{option}" and info.value.value == value
+
+
+def test_planar_model_refuses_small_angle_kinematics():
+    with pytest.raises(SceneError) as info:
+        build_model(load_scene("paper-planar"), small_angle=True)
+    assert info.value.parameter == "solver.small_angle"
