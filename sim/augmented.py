@@ -37,7 +37,7 @@ from scipy.linalg import cho_factor, cho_solve
 from .contact import gamma, jacobians, plate_surface, residual
 from .dynamics import energy, mass_and_forces
 from .errors import InputError, SingularConstraints
-from .kinematics import cart_kinematics, cart_points_exact, cart_rotation
+from .kinematics import cart_kinematics, cart_points_exact, cart_rotation, mass_centre
 from .model import Model
 from .rotations import euler123_angles
 from .saddle import solve_massless
@@ -209,7 +209,7 @@ def outputs_augmented(model: Model, y: np.ndarray) -> dict:
     """Output channels of one state; same keys and units as :func:`sim.inertial.outputs_inertial`."""
     lay = layout_of(model)
     q, xi = y[lay.q], y[lay.xi]
-    cm = cart_points_exact(model, q)[3]
+    cm = mass_centre(model, q)
     roll, pitch, yaw = euler123_angles(cart_rotation(model, q))
     res = _constraint_system(model, q, xi)[0]
     return dict(X=cm[0], Y=cm[1], Z=cm[2], roll=roll, pitch=pitch, yaw=yaw,

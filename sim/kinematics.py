@@ -36,9 +36,10 @@ _ZERO3 = (0.0, 0.0, 0.0)
 class CartKinematics:
     """Cart kinematics at one state. ``n`` = 6 + NM; vectors in b1.
 
-    points : (4, 3) positions of A2, B2, C2 and the mass centre, m
-    J : (4, 3, n) their velocity Jacobians
-    bias : (4, 3) their velocity-quadratic accelerations, m/s^2
+    points : (P, 3) positions of A2, B2, C2 and the (undeformed) mass centre, m; a flexible
+        cart's deck centre and lumped leg masses follow (P = len(model.d_points))
+    J : (P, 3, n) their velocity Jacobians
+    bias : (P, 3) their velocity-quadratic accelerations, m/s^2
     R : (3, 3) rotation of b2 in b1 as the model uses it (not orthogonal in small-angle mode)
     omega : (3,) angular velocity of b2, rad/s
     Jw : (3, n) angular-velocity Jacobian
@@ -76,7 +77,27 @@ def cart_points_exact(model: Model, q: np.ndarray) -> np.ndarray:
     Cp = model.p_rotation.matrix(model.B_p @ eta)
     R = Cp @ Euler123.matrix(q[3:6])
     origin = model.r_p + model.U_p @ eta + Cp @ q[0:3]
-    return origin + model.d_points @ R.T
+    return origin + cart_offsets(model, eta) @ R.T
+
+
+def mass_centre(model: Model, q: np.ndarray) -> np.ndarray:
+    """The cart's current mass centre in b1, (3,) m: the b2 origin for the rigid cart, the
+    mass-weighted mean of the deck and the deformed legs for a flexible one."""
+    points = cart_points_exact(model, q)
+    if model.cart is None:
+        return points[3]
+    return model.point_masses @ points / model.mass
+
+
+def cart_offsets(model: Model, eta: np.ndarray) -> np.ndarray:
+    """Cart points relative to q in b2 at the modal state ``eta``, (P, 3) m (Eq. 7, 11 for body j).
+
+    The rigid cart's ``d_points``; a flexible cart's add their elastic displacement
+    ``cart_phi @ eta`` (the cart's modes vanish at q: :mod:`sim.cart_modes`).
+    """
+    if model.cart_phi is None:
+        return model.d_points
+    return model.d_points + model.cart_phi @ eta
 
 
 def cart_velocity(model: Model, q: np.ndarray, v: np.ndarray):
@@ -116,17 +137,21 @@ def _exact(model: Model, q, v) -> CartKinematics:
     rho, rho_d_rel = rr[:, 0], rr[:, 1]
     wp = omega_p.tolist()
     alpha_bias = alpha_p_bias + rr[:, 2] + cross3(wp, w_rel.tolist())
-    D = model.d_points @ R.T        # (4, 3): q -> point in b1
+    D = cart_offsets(model, q[6:]) @ R.T        # (P, 3): q -> point in b1
     points = (model.r_p + P6[:3, 0] + rho) + D
     Jw = np.zeros((3, n))
     Jw[:, 3:6] = G
     Jw[:, 6:] = HbB
-    J = np.empty((4, 3, n))
+    J = np.empty((len(D), 3, n))
     J[:, :, 0:3] = Cp
     J[:, :, 3:6] = -_skew_stack(D) @ G
     J[:, :, 6:] = model.U_p - _skew_stack(rho + D) @ HbB
     common = accel_matrix(alpha_p_bias.tolist(), wp) @ rho + 2.0 * (skew3(wp) @ rho_d_rel)
     bias = common + D @ accel_matrix(alpha_bias.tolist(), omega.tolist()).T
+    if model.cart_phi is not None:      # a flexible cart: d/dt of R Phi zeta (Eq. 9, 22)
+        RPhi = np.einsum("ij,pjk->pik", R, model.cart_phi)         # (P, 3, NM)
+        J[:, :, 6:] += RPhi
+        bias += 2.0 * cross(omega, RPhi @ v[6:])
     return CartKinematics(points, J, bias, R, omega, Jw, alpha_bias)
 
 

@@ -9,7 +9,11 @@ Channel meanings (all in the plate frame b1 = inertial frame):
 * ``xi1..xi4`` -- contact coordinates, m (planar mode: ``xi1..xi6``, x, y of A1, B1, C1);
   ``eta1..etaN`` -- modal amplitudes, sqrt(kg) m; a flexible cart's modes follow as
   ``zeta1..zetaK`` (same units), and ``X, Y, Z`` is then its current mass centre;
-* ``energy`` -- total energy, J;
+* ``energy`` -- total energy, J (with a moving base: relative to the base frame b1);
+* ``energy_inertial, base_power, base_work`` -- scenes with a moving base only
+  (:mod:`sim.base_energy`): energy in the inertial frame (J), power of the base's
+  reactions (W) and its integral since t = 0 (J); ``energy_inertial(t) - energy_inertial(0)
+  = base_work(t)``;
 * ``residual`` -- largest |component| of the nine position constraints Eq. 15-17
   at the state with its stored xi, evaluated with the exact kinematics, m;
 * ``fA_x .. fC_z`` -- force of the plate on the cart at A, B, C, N;
@@ -26,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .base_energy import BASE_COLUMNS, base_outputs
 from .contact import plate_surface
 from .dynamics import constraint_residual, energy, evaluate
 from .kinematics import cart_rotation, mass_centre
@@ -48,7 +53,8 @@ def channel_names(model: Model) -> tuple[str, ...]:
     xis = tuple(f"xi{k}" for k in range(1, model.layout.n_xi + 1))
     return ("t", "X", "Y", "Z", "roll", "pitch", "yaw", "w_mid", *xis,
             *etas, "energy", "residual", *FORCE_COLUMNS, *NORMAL_COLUMNS,
-            *(DRIVE_COLUMNS if model.controller is not None else ()))
+            *(DRIVE_COLUMNS if model.controller is not None else ()),
+            *(BASE_COLUMNS if model.base is not None else ()))
 
 
 def outputs(model: Model, flat: np.ndarray, t: float = np.nan) -> dict:
@@ -68,6 +74,8 @@ def outputs(model: Model, flat: np.ndarray, t: float = np.nan) -> dict:
     if model.controller is not None:
         ld, s, s_dot = ev.loads, float(flat[lay.xi][0]), float(ev.xi_dot[0])
         out["drive"] = (ld.s_ref, s, s_dot, s - ld.s_ref, ld.force, ld.drive_power, ld.damping_power)
+    if model.base is not None:        # a moving base (sim.base_energy); the runner fills in base_work
+        out["base"] = base_outputs(model, flat, t, ev)
     return out
 
 
@@ -88,7 +96,7 @@ def row(model: Model, t: float, out: dict) -> np.ndarray:
     normal = np.einsum("kj,kj->k", forces, surface_normals(model, np.asarray(out["xi"]), np.asarray(out["eta"])))
     return np.concatenate([[t, out["X"], out["Y"], out["Z"], out["roll"], out["pitch"], out["yaw"],
                             out["w_mid"]], out["xi"], out["eta"], [out["energy"], out["residual"]],
-                           forces.reshape(9), normal, out.get("drive", ())])
+                           forces.reshape(9), normal, out.get("drive", ()), out.get("base", ())])
 
 
 def normal_force_events(traj: "Trajectory") -> list[dict]:

@@ -25,6 +25,8 @@ def variants(paper_scene):
         "exact-exp": build_model(paper_scene.replace(**{"hinge.p_frame": "exp"})),
         "small-angle": build_model(paper_scene.replace(**{"solver.small_angle": True})),
         "exact-9modes": build_model(paper_scene.replace(**{"plate.modes": 10})),
+        # the flexible cart (sim.cart_modes): its lumped leg masses are points too
+        "exact-flexcart": build_model(paper_scene.replace(**{"cart.modes": 6})),
     }
 
 
@@ -38,7 +40,7 @@ def models(paper_scene):
     return variants(paper_scene)
 
 
-@pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "small-angle", "exact-9modes"])
+@pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "small-angle", "exact-9modes", "exact-flexcart"])
 def test_jacobians_and_bias_against_finite_differences(models, name):
     model = models[name]
     lay = model.layout
@@ -66,7 +68,7 @@ def test_jacobians_and_bias_against_finite_differences(models, name):
         np.testing.assert_allclose(g, (r2p - 2 * r0 + r2m) / h2**2, atol=FD2_TOL)
 
 
-@pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "exact-9modes"])
+@pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "exact-9modes", "exact-flexcart"])
 def test_angular_velocity_is_vee_of_Rdot_RT(models, name):
     model = models[name]
     lay = model.layout
@@ -86,8 +88,9 @@ def test_angular_velocity_is_vee_of_Rdot_RT(models, name):
     np.testing.assert_allclose(kin.alpha_bias, (kp.omega - km.omega) / (2 * h), atol=FD1_TOL)
 
 
-def test_exact_points_agree_with_model_kinematics(models):
-    model = models["exact-exp"]
+@pytest.mark.parametrize("name", ["exact-exp", "exact-flexcart"])
+def test_exact_points_agree_with_model_kinematics(models, name):
+    model = models[name]
     rng = np.random.default_rng(11)
     y = random_state(model, rng)
     q = y[model.layout.q]
