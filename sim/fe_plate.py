@@ -61,8 +61,10 @@ compared with analytic mode n), interpolated onto the nodes:
    analytic shape of the same index positive; where that too is ~0 (possible for
    clamped or free plates), the sign that makes its largest nodal ``w`` positive.
 
-Modes of a file (:func:`load_modes_npz`) are used as they are: the file's
-producer is responsible for their signs.
+Modes of a file get the same rules (:func:`canonical_modes`, which the model
+applies to ``plate.basis = "file"``), so ``initial.eta1 = -20`` means the same
+deflection on imported modes too; :func:`load_modes_npz` alone returns them as
+stored.
 
 Second derivatives
 ------------------
@@ -110,7 +112,7 @@ import scipy.sparse.linalg as spla
 from .basis import ModalSample, SimplySupportedPlate, mid_surface_rotation, select_plate_modes
 from .errors import InputError
 
-__all__ = ["FEPlate", "NodalPlateModes", "load_modes_npz", "save_modes_npz", "element_matrices",
+__all__ = ["FEPlate", "NodalPlateModes", "canonical_modes", "load_modes_npz", "save_modes_npz", "element_matrices",
            "shape_functions", "BOUNDARIES", "FORMAT"]
 
 BOUNDARIES = ("simply_supported", "clamped", "free")
@@ -501,6 +503,29 @@ def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h):
             sgn = np.sign(w[np.argmax(np.abs(w))]) or 1.0
         out[:, i0] = sgn * v
     return out
+
+
+def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: float = 0.0) -> NodalPlateModes:
+    """The first ``n_modes`` modes of ``basis`` made canonical ("Canonical eigenvectors" above).
+
+    All the basis's modes are canonicalised before the cut, so an equal-frequency group
+    that the cut would split is still rotated as a whole.  Raises
+    :class:`~sim.errors.InputError` when ``n_modes`` exceeds what the basis holds.
+    """
+    nm = basis.n_modes
+    n = nm if n_modes is None else int(n_modes)
+    if not 1 <= n <= nm:
+        raise InputError("plate.modes", n, f"the modes file {basis.source} holds {nm} modes")
+    nodes = basis.nodes
+    phi = _canonical(basis.mode_dofs.reshape(-1, nm), np.asarray(basis.frequencies), basis.mass_matrix(), nodes,
+                     basis.length_x, basis.length_y, basis.thickness, basis.density,
+                     basis.youngs_modulus or 1.0, 0.3 if basis.poisson_ratio is None else basis.poisson_ratio,
+                     basis.density * basis.thickness)
+    return NodalPlateModes(nodes, basis.elements, phi.reshape(nodes.shape[0], 4, nm)[:, :, :n],
+                           np.asarray(basis.frequencies)[:n], basis.thickness, basis.density,
+                           labels=basis.labels[:n], youngs_modulus=basis.youngs_modulus,
+                           poisson_ratio=basis.poisson_ratio, boundary=basis.boundary,
+                           tolerance=1e-6, source=basis.source, margin=margin)
 
 
 def save_modes_npz(path, basis: NodalPlateModes) -> None:

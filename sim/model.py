@@ -14,8 +14,8 @@ from .base_motion import MovingBase, build_moving_base
 from .basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
 from .cart_modes import FlexibleCart, WithCartModes, build_flexible_cart
 from .drive import Controller, controller_from_scene, has_loads
-from .errors import SceneError
-from .fe_plate import FEPlate
+from .errors import InputError, SceneError
+from .fe_plate import FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
 from .rotations import ROTATION_MAPS
 from .scene import Scene
 from .state import Layout
@@ -160,7 +160,9 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     elif p.basis == "fe":
         basis = FEPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
                         p.poisson_ratio, p.modes, elements=(p.fe_elements, p.fe_elements),
-                        margin=min(p.length_x, p.length_y) / p.fe_elements)
+                        boundary=p.edges, margin=min(p.length_x, p.length_y) / p.fe_elements)
+    elif p.basis == "file":
+        basis = plate_from_file(p)
     else:
         basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density,
                                      p.youngs_modulus, p.poisson_ratio, modes)
@@ -225,6 +227,23 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         damping=np.concatenate([damping, np.zeros(len(basis.frequencies) - p.modes)]),
         **arrays,
     )
+
+
+def plate_from_file(p) -> NodalPlateModes:
+    """The first ``plate.modes`` modes of ``plate.mode_file``, canonical (:func:`sim.fe_plate.canonical_modes`).
+
+    The file's mesh must span the scene's plate (``plate.length_x`` x ``plate.length_y``);
+    the feet may stray one element width off it before the run stops (as for ``"fe"``).
+    """
+    try:
+        raw = load_modes_npz(p.mode_file)
+    except InputError as exc:
+        raise SceneError("plate.mode_file", p.mode_file, f"{exc.parameter}: {exc.reason}") from None
+    if not (np.isclose(raw.length_x, p.length_x) and np.isclose(raw.length_y, p.length_y)):
+        raise SceneError("plate.mode_file", p.mode_file, f"its mesh spans {raw.length_x:g} x {raw.length_y:g} m, "
+                         f"not the scene's plate {p.length_x:g} x {p.length_y:g} m")
+    hx, hy = raw.element_sizes()
+    return canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())))
 
 
 def _flexible_cart_arrays(cart: FlexibleCart, n_modes: int) -> dict:

@@ -44,7 +44,9 @@ MAX_LEG_ELEMENTS = 64
 FLEXIBLE_CART_FORMULATIONS = ("eliminated", "augmented")
 
 #: Modal bases of the plate (``plate.basis``).
-PLATE_BASES = ("analytic", "fe", "truss")
+PLATE_BASES = ("analytic", "fe", "truss", "file")
+#: Edge conditions of the FE plate (``plate.edges``); the analytic basis is simply supported.
+PLATE_EDGES = ("simply_supported", "clamped", "free")
 #: Largest FE mesh per side (the modal analysis grows as its square).
 MAX_FE_ELEMENTS = 64
 
@@ -61,6 +63,8 @@ class PlateParams:
     frozen: bool = False  # hold the modal amplitudes at their initial values (a rigid, deformed plate)
     basis: str = "analytic"  # "analytic" (Eq. 27-28) or "fe" (BFS finite elements, sim.fe_plate)
     fe_elements: int = 16  # elements per side of the FE mesh (plate.basis = "fe")
+    edges: str = "simply_supported"  # "simply_supported", "clamped" or "free" (plate.basis = "fe" only)
+    mode_file: str = ""    # plate.basis = "file": an .npz of nodal modes (sim.fe_plate; path from the cwd)
 
 
 @dataclass(frozen=True)
@@ -410,6 +414,11 @@ def validate(scene: Scene) -> None:
            "plate.poisson_ratio", p.poisson_ratio, "must lie in (-1, 0.5)")
     _check(p.modes >= 1, "plate.modes", p.modes, "need at least one mode")
     _check(p.basis in PLATE_BASES, "plate.basis", p.basis, f"must be one of {', '.join(PLATE_BASES)}")
+    _check(p.edges in PLATE_EDGES, "plate.edges", p.edges, f"must be one of {', '.join(PLATE_EDGES)}")
+    _check(p.edges == "simply_supported" or p.basis == "fe", "plate.edges", p.edges,
+           f"needs plate.basis = \"fe\" (the {p.basis} basis has its own edges)")
+    _check((p.basis == "file") == bool(p.mode_file), "plate.mode_file", p.mode_file,
+           "is the .npz of nodal modes that plate.basis = \"file\" reads (give both, or neither)")
     _check(2 <= p.fe_elements <= MAX_FE_ELEMENTS, "plate.fe_elements", p.fe_elements,
            f"must be an integer in 2..{MAX_FE_ELEMENTS}")
     _finite_positive("cart.mass", c.mass)

@@ -217,3 +217,53 @@ def test_margin_extends_edge_element(fe16):
     assert np.all(np.isfinite(out.u))
     with pytest.raises(InputError, match="outside the FE mesh"):
         wide.evaluate([26.5], [12.5])
+
+
+def test_imported_modes_are_made_canonical(fe16, tmp_path):
+    """A file whose modes carry random signs and a rotated equal-frequency pair runs the paper
+    scene exactly as the FE basis it came from: plate.basis = "file" canonicalises them."""
+    from sim import build_model, load_scene, run
+
+    dofs = fe16.mode_dofs.copy()
+    dofs[:, :, 0] *= -1.0                                # sign of the fundamental flipped
+    c, s = np.cos(0.7), np.sin(0.7)                      # the (2,1)/(1,2) pair rotated
+    pair = dofs[:, :, 1:3].copy()
+    dofs[:, :, 1], dofs[:, :, 2] = c * pair[..., 0] - s * pair[..., 1], s * pair[..., 0] + c * pair[..., 1]
+    dofs[:, :, 3] *= -1.0
+    path = _write(tmp_path / "scrambled.npz", fe16, mode_dofs=dofs)
+    file_model = build_model(load_scene("paper", {"plate.basis": "file", "plate.mode_file": str(path)}))
+    x, y = np.array([3.0, 12.5, 20.0]), np.array([4.0, 12.5, 17.0])
+    for name in ("u", "ux", "uxy"):
+        np.testing.assert_allclose(getattr(file_model.basis.evaluate(x, y), name),
+                                   getattr(fe16.evaluate(x, y), name), atol=1e-12)
+    fe_model = build_model(load_scene("paper", {"plate.basis": "fe", "plate.fe_elements": 16}))
+    a, b = run(file_model, t_end=5.0, dt_out=0.5), run(fe_model, t_end=5.0, dt_out=0.5)
+    assert a.finished and b.finished
+    np.testing.assert_allclose(a["X"], b["X"], atol=1e-10)
+    np.testing.assert_allclose(a["w_mid"], b["w_mid"], atol=1e-10)
+
+
+@pytest.mark.parametrize("overrides, key", [
+    ({"plate.basis": "file"}, "plate.mode_file"),
+    ({"plate.mode_file": "x.npz"}, "plate.mode_file"),
+    ({"plate.basis": "file", "plate.mode_file": "/no/such/file.npz"}, "plate.mode_file"),
+    ({"plate.edges": "clamped"}, "plate.edges"),
+    ({"plate.basis": "fe", "plate.edges": "hinged"}, "plate.edges"),
+])
+def test_file_and_edge_keys_rejected_by_name(overrides, key):
+    from sim import SceneError, build_model, load_scene
+
+    with pytest.raises(SceneError, match=key.replace(".", r"\.")):
+        build_model(load_scene("paper", overrides))
+
+
+def test_clamped_plate_scene_runs_and_conserves_energy():
+    """plate.edges = "clamped" (FE, 8 x 8): the paper's cart on a clamped plate keeps its energy."""
+    from sim import build_model, load_scene, run
+
+    model = build_model(load_scene("paper", {"plate.basis": "fe", "plate.fe_elements": 8,
+                                             "plate.edges": "clamped"}))
+    assert model.basis.boundary == "clamped"
+    tr = run(model, t_end=10.0, dt_out=0.5)
+    assert tr.finished, tr.status
+    assert np.ptp(tr["energy"]) / tr["energy"][0] < 1e-10
