@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
+from .base_energy import BaseWork
 from .errors import Interrupted, NonFiniteState, RunStopped
 from .methods import resolve_auto
 from .model import Model
@@ -122,9 +123,9 @@ class Simulation:
             return self.formulation.to_eliminated(self.model, state)
         return None
 
-    def outputs(self, state: np.ndarray) -> dict:
-        """Channel values of one of this run's states (see :mod:`sim.output`)."""
-        return self.formulation.outputs(self.model, state)
+    def outputs(self, state: np.ndarray, t: float = np.nan) -> dict:
+        """Channel values of one of this run's states at time t, s (see :mod:`sim.output`)."""
+        return self.formulation.outputs(self.model, state, t)   # t: a drive's reference (sim.drive)
 
 
 def sample_times(t_end: float, dt_out: float) -> np.ndarray:
@@ -156,8 +157,14 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     names = channel_names(model)
     rows = []
     last = time.perf_counter()
-    for t, state in sim.states_at(sample_times(t_end, dt_out), should_stop):
-        values = row(model, t, sim.outputs(state))
+    samples = sim.states_at(sample_times(t_end, dt_out), should_stop)
+    if model.base is not None:      # a moving base: its work by quadrature over the dense output
+        samples = BaseWork(model, sim, sample_times(t_end, dt_out), should_stop)
+    for t, state in samples:
+        out = sim.outputs(state, t)
+        if model.base is not None:
+            out["base"] = (*out["base"][:2], samples.work)
+        values = row(model, t, out)
         if not np.all(np.isfinite(values)):         # e.g. an energy that overflows: stop, do not write it
             sim.stepper.status = "failed"
             sim.stepper.stopped = NonFiniteState(t, "an output channel became non-finite")

@@ -1,0 +1,145 @@
+"""Energy of a run on a moving base: the inertial energy and the work the base supplies.
+
+With a prescribed base motion (:mod:`sim.base_motion`) the energy is not conserved: the
+base's reactions on the plate do work.  The balance is
+
+    E(t) - E(0) = W_base(t),   W_base = int_0^t P dt,   P = v0 . F + omega . G        (1)
+
+* ``E`` -- the energy in the inertial frame N: the plate's kinetic energy with its rigid
+  transport (``1/2 int |v0 + omega x r + Phi eta_dot|^2 dm``), its strain energy, and the
+  cart's kinetic energy with its absolute velocity and angular velocity ``omega + w_rel``;
+* ``P`` -- the power of the base's reactions, from Kane's equations with the base's six
+  velocities ``(v0, omega)`` (b1 components) as prescribed speeds: their partial
+  velocities are ``e_i`` and ``e_i x r``, so the reactions' generalised forces are the
+  rates of the total momentum ``F = int a dm`` and of its moment about b1's origin
+  ``G = int r x a dm`` (plate and cart, ``a`` the inertial acceleration).  The contact
+  forces are frictionless and act between coincident points: they do no work in N
+  either, so (1) holds exactly for the true motion; an error in the equations of motion
+  (a missing Coriolis term, a wrong Euler equation) breaks it.
+
+``W_base`` has no closed form for the general law; :class:`BaseWork` integrates ``P``
+by Gauss-Legendre quadrature (:data:`WORK_NODES` nodes per output interval) over the
+steps' dense output.  ``P`` is smooth on the scale of an output interval (the plate's
+periods are seconds, dt_out a tenth of one), so the rule's error ``~ h^(2n+1) P^(2n)``
+is far below the integrator's; a test doubles the nodes and sees no change beyond the
+integration tolerance.
+
+The output channels stay in b1 (the base frame): ``energy`` there is the energy
+relative to b1 (kinetic energy of the relative motion plus strain energy).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .base_motion import axial
+from .dynamics import evaluate_staged
+from .kinematics import cart_kinematics, cart_points_exact, cart_velocity
+from .rotations import cross, skew
+
+#: Gauss-Legendre nodes per output interval in the quadrature of the base's power.
+WORK_NODES = 4
+#: Output channels of a scene with a moving base: inertial energy (J), base power (W), base work (J).
+BASE_COLUMNS = ("energy_inertial", "base_power", "base_work")
+
+
+def inertial_energy(model, flat: np.ndarray, t: float) -> float:
+    """Total energy in the inertial frame N at time t (s), J (see the module docstring)."""
+    lay = model.layout
+    q, v = flat[lay.q], flat[lay.v]
+    plate = slice(6, 6 + model.n_modes)
+    eta, eta_dot = q[plate], v[plate]
+    bs = model.base.motion.at(t)
+    pl = model.base.plate
+    w, v0 = bs.omega, bs.v0
+    # plate: rigid transport, its cross terms with the elastic rates, the elastic kinetic and strain energy
+    M2 = pl.second_moment(eta)
+    J = np.trace(M2) * np.eye(3) - M2
+    t_plate = (0.5 * pl.mass * v0 @ v0 + v0 @ cross(w, pl.first + pl.A @ eta) + v0 @ (pl.A @ eta_dot)
+               + 0.5 * w @ J @ w + w @ axial(pl.moment_of(eta, eta_dot)) + 0.5 * eta_dot @ eta_dot)
+    strain = 0.5 * (model.omega2 * eta) @ eta
+    # cart: absolute mass-centre velocity and angular velocity
+    vc, w_rel, R = cart_velocity(model, q, v)
+    r_cm = cart_points_exact(model, q)[3]
+    V = bs.velocity_of(r_cm) + vc
+    W = w + w_rel
+    t_cart = 0.5 * model.mass * V @ V + 0.5 * W @ (R @ model.inertia @ R.T) @ W
+    return float(t_plate + strain + t_cart)
+
+
+def base_power(model, flat: np.ndarray, t: float, nu_ddot: np.ndarray | None = None, kin=None) -> float:
+    """Power P (W) of the base's reactions at time t (s), Eq. (1) of the module docstring.
+
+    ``nu_ddot`` (n,) and ``kin`` (the cart kinematics) are those of the state's evaluation;
+    computed here when not given.
+    """
+    lay = model.layout
+    q, v = flat[lay.q], flat[lay.v]
+    if nu_ddot is None:
+        ev = evaluate_staged(model, flat, t)
+        nu_ddot, kin = ev.nu_ddot, ev.kin
+    if kin is None:
+        kin = cart_kinematics(model, q, v)
+    plate = slice(6, 6 + model.n_modes)
+    eta, eta_dot, eta_ddot = q[plate], v[plate], nu_ddot[plate]
+    bs = model.base.motion.at(t)
+    pl = model.base.plate
+    w = bs.omega
+    Wx = skew(w)
+    B = skew(bs.alpha) + Wx @ Wx
+    # plate: int a dm and int r x a dm with a = a0 + B r + 2 omega x Phi eta_dot + Phi eta_ddot
+    centre = pl.first + pl.A @ eta
+    F = pl.mass * bs.a0 + B @ centre + 2.0 * cross(w, pl.A @ eta_dot) + pl.A @ eta_ddot
+    G = (cross(centre, bs.a0) + axial(pl.second_moment(eta) @ B.T)
+         + 2.0 * axial(pl.moment_of(eta, eta_dot) @ Wx.T) + axial(pl.moment_of(eta, eta_ddot)))
+    # cart: m a_cm and r_cm x m a_cm + d/dt (I W) (inertial rate)
+    Jc, r_cm = kin.J[3], kin.points[3]
+    a_cm = bs.acceleration_of(r_cm, Jc @ v, Jc @ nu_ddot + kin.bias[3])
+    w_rel = kin.omega
+    W = w + w_rel
+    W_dot = bs.alpha + kin.Jw @ nu_ddot + kin.alpha_bias + cross(w, w_rel)
+    I_s = kin.R @ model.inertia @ kin.R.T
+    f_cart = model.mass * a_cm
+    F = F + f_cart
+    G = G + cross(r_cm, f_cart) + I_s @ W_dot + cross(W, I_s @ W)
+    return float(bs.v0 @ F + w @ G)
+
+
+def base_outputs(model, flat: np.ndarray, t: float, ev) -> tuple[float, float, float]:
+    """``(energy_inertial, base_power, nan)``: the :data:`BASE_COLUMNS` one state gives.
+
+    ``ev`` is the state's :class:`~sim.dynamics.Evaluation`.  The work needs the run's
+    history: :class:`BaseWork` fills it in (the runner does).
+    """
+    return (inertial_energy(model, flat, t), base_power(model, flat, t, ev.nu_ddot, ev.kin), np.nan)
+
+
+class BaseWork:
+    """The states of a run at output times, with the base's work ``W_base(t)`` (J) up to each.
+
+    Iterating yields ``(t, state)`` at ``times`` (s, increasing, starting at the run's start)
+    as :meth:`sim.runner.Simulation.states_at` does; ``work`` is then ``W_base`` at that t.
+    Between two output times the power is sampled at :data:`WORK_NODES` Gauss-Legendre
+    nodes of the dense output.
+    """
+
+    def __init__(self, model, sim, times: np.ndarray, should_stop=None, nodes: int = WORK_NODES):
+        self.model, self.sim, self.should_stop = model, sim, should_stop
+        self.times = np.asarray(times, dtype=float)
+        self.nodes = nodes
+        self.work = 0.0
+
+    def __iter__(self):
+        g, w = np.polynomial.legendre.leggauss(self.nodes)
+        grid, weights = [], []
+        for k, t0 in enumerate(self.times):
+            grid.append(t0)
+            weights.append(np.nan)            # an output time
+            if k + 1 < len(self.times):
+                h = self.times[k + 1] - t0
+                grid += list(t0 + 0.5 * h * (g + 1.0))
+                weights += list(0.5 * h * w)
+        for (t, state), wt in zip(self.sim.states_at(np.array(grid), self.should_stop), weights):
+            if np.isnan(wt):
+                yield t, state
+            else:
+                self.work += wt * base_power(self.model, state, t)
