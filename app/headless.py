@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from sim import build_model, run
+from sim.drive import summary_lines
+from sim.base_energy import summary_lines as base_summary_lines
 from sim.output import normal_force_events, plot_fig4, write_csv
 from sim.scene import Scene
 
@@ -64,6 +66,12 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         first = ", ".join(f"{x:.2f}" for x in times[:3]) + (" ..." if len(times) > 3 else "")
         print(f"foot {ev['foot']}: normal force changed sign {len(times)} times" + (f" (t = {first} s)" if len(times) else "")
               + f"; peak compression {ev['peak_compression']:.3g} N, peak tension {ev['peak_tension']:.3g} N")
+    if "drive_force" in traj.names and len(e) > 1:     # the Mobile Transporter's move (sim.drive)
+        for line in summary_lines(traj, scene):
+            print(line)
+    if "base_work" in traj.names and len(e) > 1:       # a moving plate base (sim.base_energy)
+        for line in base_summary_lines(traj):
+            print(line)
     if not traj.finished:
         print(f"tricontact: run {traj.status}", file=sys.stderr)
         return 128 + received[0] if received else EXIT_STOPPED

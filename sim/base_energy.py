@@ -143,3 +143,16 @@ class BaseWork:
                 yield t, state
             else:
                 self.work += wt * base_power(self.model, state, t)
+
+
+def summary_lines(traj) -> list[str]:
+    """The headless summary of a run on a moving base: the balance Eq. (1) and the base's work.
+
+    (The ``energy drift`` line of the summary is that of the ``energy`` column, relative to the
+    base frame b1, which the base's motion changes.)
+    """
+    E, W = traj["energy_inertial"], traj["base_work"]
+    gap = float(np.max(np.abs(E - E[0] - W)))
+    scale = float(np.max(np.abs(E)))
+    return [f"moving base: inertial energy {E[0]:.6g} J -> {E[-1]:.6g} J, base work {W[-1]:.6g} J, "
+            f"balance |E - E0 - W_base| <= {gap:.2e} J ({gap / scale if scale else float('nan'):.2e} of max |E|)"]

@@ -239,7 +239,8 @@ def build_moving_base(scene, basis) -> MovingBase | None:
     if scene.base.motion == "none":
         return None
     p = scene.plate
-    return MovingBase(BaseMotion.from_params(scene.base), PlateInertia.of(basis, p.density * p.thickness))
+    cells = p.fe_elements if p.basis == "fe" else QUAD_CELLS     # FE: one cell per element, no kinks inside
+    return MovingBase(BaseMotion.from_params(scene.base), PlateInertia.of(basis, p.density * p.thickness, cells))
 
 
 def axial(Y: np.ndarray) -> np.ndarray:

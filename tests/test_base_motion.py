@@ -42,6 +42,10 @@ CLOSED_FORM_TOL = 1e3 * RUN_TOL
 #: at tol 1e-9 and 1e-11 (a missing Coriolis term gives 6 J, 1e-3 relative); we accept 0.05
 #: (5x the measured ratio) at both tolerances.
 BALANCE_GAP_PER_TOL = 0.05
+#: The same on the FE plate basis: measured 0.15 (tol 1e-9) and 0.41 (tol 1e-11); its
+#: piecewise-polynomial curvatures make the right-hand side less smooth where a foot crosses
+#: an element edge, so the ratio is larger than on the sine modes.  We accept 2.
+FE_BALANCE_GAP_PER_TOL = 2.0
 #: The work quadrature's share of that bound (4 against 8 Gauss-Legendre nodes per interval).
 QUADRATURE_SHARE = 0.1
 
@@ -249,6 +253,20 @@ def test_energy_balance_closes_on_the_flexible_plate(general, tol):
     assert np.ptp(traj["eta1"]) > 1.0           # on a vibrating plate
 
 
+def test_energy_balance_closes_on_the_fe_plate():
+    tol = 1e-9
+    model = model_of(**GENERAL, **{"plate.basis": "fe", "plate.fe_elements": 8, "solver.tol": tol,
+                                   "output.t_end": 10.0, "output.dt_out": 0.25})
+    K = model.base.plate.K
+    np.testing.assert_allclose(np.trace(K, axis1=0, axis2=1), np.eye(model.n_modes), atol=1e-13)   # FE modes
+    traj = run(model)
+    assert traj.finished, traj.status
+    E, W = traj["energy_inertial"], traj["base_work"]
+    gap = np.max(np.abs(E - E[0] - W))
+    assert gap <= FE_BALANCE_GAP_PER_TOL * tol * np.max(np.abs(E)), gap / (tol * np.max(np.abs(E)))
+    assert np.ptp(W) > 1e3
+
+
 def test_work_quadrature_is_converged(general):
     """Twice the Gauss-Legendre nodes change W_base by a small share of the balance's bound."""
     tol, t_end = 1e-9, 10.0
@@ -353,3 +371,23 @@ def test_unsupported_combinations_are_refused(key, value):
     with pytest.raises(SceneError) as exc:
         load_scene("paper", {**SPIN, key: value})
     assert exc.value.parameter == key
+
+
+def test_headless_run_on_a_moving_base(tmp_path):
+    import subprocess
+    import sys
+
+    from sim.base_energy import BASE_COLUMNS
+    from sim.output import read_csv
+
+    out = tmp_path / "rot.csv"
+    r = subprocess.run([sys.executable, "-m", "app", "--headless", "--scene", "paper-rotating-base", "--t-end", "2",
+                        "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "moving base: inertial energy" in r.stdout and "balance" in r.stdout
+    traj = read_csv(out)
+    assert traj.names[-3:] == BASE_COLUMNS and "[base]" in traj.header["scene toml"]
+    assert traj["base_work"][0] == 0.0 and np.all(np.isfinite(traj.data))
+    r = subprocess.run([sys.executable, "-m", "app", "--headless", "--set", "base.motion=wobble", "--t-end", "1",
+                        "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "base.motion" in r.stderr and "wobble" in r.stderr
