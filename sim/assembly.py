@@ -56,13 +56,59 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
     """Initial flat state on the constraints, and the Newton iterations used.
 
     Raises :class:`AssemblyError` when Newton's method does not converge (an absurd
-    amplitude) or the assembled contact points lie outside the plate.
+    amplitude) or the assembled contact points lie outside the plate.  A flexible cart
+    with ``cart.start_deflected`` (the default) starts with its legs at their
+    quasi-static deflection under the initial loads (:func:`_settle_cart_modes`).
     """
+    state, it = _assemble(model)
+    if model.cart is not None and model.scene.cart.start_deflected:
+        state, more = _settle_cart_modes(model, state)
+        it += more
+    return state, it
+
+
+#: The flexible cart's legs are settled when the cart modes' accelerations are below this
+#: fraction of their elastic accelerations Omega_c^2 |zeta| (a fixed point converging linearly).
+SETTLE_TOL = 1e-12
+#: Fixed-point iterations allowed to settle the legs.
+SETTLE_MAX_ITER = 60
+
+
+def _settle_cart_modes(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
+    """Cart modes at rest and in equilibrium at t = 0: ``zeta_ddot = 0`` with ``zeta_dot = 0``.
+
+    ``zeta_ddot = -Omega_c^2 zeta + F(zeta)``: the fixed point ``zeta <- zeta + zeta_ddot /
+    Omega_c^2`` (the plate and cart re-assembled on the constraints each time) converges
+    when the load changes little with the deflection, as for legs stiff against the plate.
+    """
+    from .dynamics import evaluate_staged
+
+    lay, npl = model.layout, model.n_plate_modes
+    om2 = model.omega2[npl:]
+    zeta = np.zeros(model.n_modes - npl)
+    total = 0
+    for it in range(1, SETTLE_MAX_ITER + 1):
+        zdd = evaluate_staged(model, state).nu_ddot[6 + npl:]
+        step = zdd / om2
+        zeta = zeta + step
+        state, more = _assemble(model, zeta)
+        total += more
+        if np.max(np.abs(zdd)) <= SETTLE_TOL * max(1.0, np.max(np.abs(om2 * zeta))):
+            return state, total
+    raise AssemblyError("cart.start_deflected", True, f"the legs did not settle in {SETTLE_MAX_ITER} "
+                        f"iterations (last change {np.max(np.abs(step)):.3g} sqrt(kg) m); start them "
+                        f"undeformed with cart.start_deflected = false")
+
+
+def _assemble(model: Model, cart_zeta: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """:func:`assemble` with the flexible cart's modes held at ``cart_zeta`` (default 0)."""
     sc = model.scene
     n = model.n_coords
     eta = np.zeros(model.n_modes)
     for k, val in sc.initial.eta.items():
         eta[k - 1] = val
+    if cart_zeta is not None:
+        eta[model.n_plate_modes:] = cart_zeta
     eta_dot = np.zeros(model.n_modes)
     for k, val in sc.initial.eta_dot.items():
         eta_dot[k - 1] = val

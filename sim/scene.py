@@ -82,6 +82,7 @@ class CartParams:
     leg_bending_stiffness: float = 2.5   # EI of each leg in both bending planes, N m^2
     leg_axial_stiffness: float = math.inf  # EA of each leg, N (inf: rigid along the leg, no axial modes)
     leg_elements: int = 8              # beam elements per leg (lumped masses at their nodes)
+    start_deflected: bool = True       # legs start at their quasi-static deflection (else undeformed)
 
 
 @dataclass(frozen=True)

@@ -121,9 +121,9 @@ STIFFEN_RATIO_RANGE = (30.0, 300.0)
 
 @pytest.mark.slow
 def test_stiffened_legs_converge_to_the_rigid_cart(flex_scene, paper_scene):
-    """Contact forces do not converge this way: the legs start undeformed, not at their
-    quasi-static deflection, and the resulting vibration carries a force that does not vanish
-    as k grows (README); positions and angles do."""
+    """Positions, angles and contact forces, the legs starting at their quasi-static deflection
+    (cart.start_deflected, the default; undeformed legs would ring with a force amplitude set
+    by the initial load whatever k, README)."""
     t_end = 5.0
     rigid = run(build_model(paper_scene), t_end=t_end)
     diffs = []
@@ -132,11 +132,30 @@ def test_stiffened_legs_converge_to_the_rigid_cart(flex_scene, paper_scene):
                                    "cart.leg_axial_stiffness": 10.0 * factor})
         tr = run(build_model(sc), t_end=t_end)
         assert tr.finished, tr.status
-        diffs.append({n: np.max(np.abs(tr[n] - rigid[n])) for n in ("X", "Z", "w_mid", "roll", "pitch")})
+        diffs.append({n: np.max(np.abs(tr[n] - rigid[n])) for n in ("X", "Z", "w_mid", "roll", "pitch",
+                                                                     "fA_n", "fB_n", "fC_n")})
     for name in diffs[0]:
         ratio = diffs[0][name] / diffs[1][name]
         assert STIFFEN_RATIO_RANGE[0] < ratio < STIFFEN_RATIO_RANGE[1], (name, ratio, diffs)
-    assert diffs[1]["X"] < 1e-8 and diffs[1]["w_mid"] < 1e-8
+    assert diffs[1]["X"] < 1e-8 and diffs[1]["w_mid"] < 1e-8 and diffs[1]["fC_n"] < 1e-5
+
+
+#: The settled start: cart-mode accelerations against their elastic ones (sim.assembly.SETTLE_TOL).
+SETTLED_TOL = 1e-11
+
+
+def test_legs_start_settled(flex_model, flex_scene):
+    from sim.assembly import assemble
+    from sim.dynamics import evaluate
+
+    npl = flex_model.n_plate_modes
+    y0, _ = assemble(flex_model)
+    zeta = y0[6 + npl:flex_model.n_coords]
+    assert np.max(np.abs(zeta)) > 1e-3                 # the initial loads do deflect the soft legs
+    zdd = evaluate(flex_model, y0).nu_ddot[6 + npl:]
+    assert np.max(np.abs(zdd)) <= SETTLED_TOL * np.max(np.abs(flex_model.omega2[npl:] * zeta))
+    raw, _ = assemble(build_model(flex_scene.replace(**{"cart.start_deflected": False})))
+    assert np.all(raw[6 + npl:flex_model.n_coords] == 0)
 
 
 @pytest.mark.parametrize("key, value, match", [
