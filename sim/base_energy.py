@@ -142,7 +142,8 @@ class BaseWork:
             if np.isnan(wt):
                 yield t, state
             else:
-                self.work += wt * base_power(self.model, state, t)
+                full = self.sim.formulation.to_eliminated(self.model, state)   # nullspace: rebuilt
+                self.work += wt * base_power(self.model, full, t)
 
 
 def summary_lines(traj) -> list[str]:

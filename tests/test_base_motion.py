@@ -267,6 +267,25 @@ def test_energy_balance_closes_on_the_fe_plate():
     assert np.ptp(W) > 1e3
 
 
+#: The null-space method (independent coordinates, Newton-rebuilt dependent ones) against
+#: DOP853 on the eliminated form, both at tol 1e-9 over 10 s: measured 1.3e-11 m; accepted 1e-9 m.
+METHODS_AGREE_TOL = 1e-9
+
+
+def test_nullspace_method_agrees_and_balances(general):
+    """The moving base through another reduction (sim.formulation.NullSpace): same motion, same balance."""
+    tol = 1e-9
+    a = general_run(general, tol, 10.0)[1]
+    model = build_model(general.scene.replace(**{"solver.method": "nullspace", "solver.stabilization": "none",
+                                                 "solver.tol": tol, "output.t_end": 10.0, "output.dt_out": 0.25}))
+    b = run(model)
+    assert b.finished, b.status
+    for ch in ("X", "w_mid", "roll", "pitch"):
+        assert np.max(np.abs(a[ch] - b[ch])) <= METHODS_AGREE_TOL, ch
+    E, W = b["energy_inertial"], b["base_work"]
+    assert np.max(np.abs(E - E[0] - W)) <= BALANCE_GAP_PER_TOL * tol * np.max(np.abs(E))
+
+
 def test_work_quadrature_is_converged(general):
     """Twice the Gauss-Legendre nodes change W_base by a small share of the balance's bound."""
     tol, t_end = 1e-9, 10.0
