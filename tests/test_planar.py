@@ -213,6 +213,7 @@ BAD_PLANAR = [
      "solver.method", "nullspace"),
     ({"rails.mode": "planar", "initial.a1_x": 24.0}, "initial.a1_x", 24.0),   # B1 outside the plate
     ({"rails.mode": "planar", "solver.small_angle": True}, "solver.small_angle", True),
+    ({"rails.mode": "planar", "plate.basis": "truss"}, "plate.basis", "truss"),
 ]
 
 
