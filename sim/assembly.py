@@ -44,7 +44,7 @@ class ProjectionStats:
 
 
 def position_system(model: Model, q: np.ndarray, xi: np.ndarray):
-    """Nine position constraints Phi (9,) m and their Jacobians Phi_q (9, n), Phi_xi (9, 4) at (q, xi)."""
+    """Nine position constraints Phi (9,) m and their Jacobians Phi_q (9, n), Phi_xi (9, n_xi) at (q, xi)."""
     zero = np.zeros(model.n_coords)
     kin = cart_kinematics(model, q, zero)
     surf = plate_surface(model, xi, q[6:])

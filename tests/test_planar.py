@@ -253,3 +253,15 @@ def test_planar_model_refuses_small_angle_kinematics():
     with pytest.raises(SceneError) as info:
         build_model(load_scene("paper-planar"), small_angle=True)
     assert info.value.parameter == "solver.small_angle"
+
+
+def test_flexible_cart_over_the_plate_in_planar_mode_conserves_energy():
+    """Planar mode composes with the flexible cart (its modes after the plate's): 20 s, energy and residual."""
+    scene = load_scene("paper-flexible-cart", {"rails.mode": "planar", "initial.cart_speed": 0.0,
+                                               "initial.cart_vx": VX, "initial.cart_vy": VY,
+                                               "initial.yaw_rate": YAW_RATE})
+    tr = run(build_model(scene), t_end=20.0, dt_out=0.5)
+    assert tr.finished, tr.status
+    e = tr["energy"]
+    assert np.ptp(e) / e[0] <= ENERGY_REL_BOUND and tr["residual"].max() <= RESIDUAL_BOUND
+    assert np.ptp(tr["xi2"]) > 0.01                 # A1 left the line y = 15 m
