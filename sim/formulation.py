@@ -67,8 +67,8 @@ class Formulation:
     def project(self, model: Model, y: np.ndarray, t: float, stats: ProjectionStats) -> np.ndarray:
         return project_eliminated(model, y, stats, t)
 
-    def outputs(self, model: Model, y: np.ndarray) -> dict:
-        return outputs_eliminated(model, y)
+    def outputs(self, model: Model, y: np.ndarray, t: float = np.nan) -> dict:
+        return outputs_eliminated(model, y, t)      # t: a drive's reference (sim.drive)
 
     def energy(self, model: Model, y: np.ndarray) -> float:
         return energy_eliminated(model, y)
@@ -106,7 +106,7 @@ class Augmented(Formulation):
     def project(self, model, y, t, stats):
         return augmented.project_augmented(model, y, t)
 
-    def outputs(self, model, y):
+    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
         return augmented.outputs_augmented(model, y)
 
     def energy(self, model, y):
@@ -143,7 +143,7 @@ class Inertial(Formulation):
     def project(self, model, y, t, stats):
         return inertial.project_inertial(model, y, t)
 
-    def outputs(self, model, y):
+    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
         return inertial.outputs_inertial(model, y)
 
     def energy(self, model, y):
@@ -252,8 +252,8 @@ class NullSpace(Formulation):
     def project(self, model, z, t, stats):
         return z
 
-    def outputs(self, model, z):
-        return outputs_eliminated(model, self.to_eliminated(model, z))
+    def outputs(self, model, z, t=np.nan):
+        return outputs_eliminated(model, self.to_eliminated(model, z), t)
 
     def energy(self, model, z):
         return energy_eliminated(model, self.to_eliminated(model, z))

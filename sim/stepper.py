@@ -49,6 +49,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 from scipy.optimize import brentq
 
 from .assembly import ProjectionStats, check_xi_on_plate, plate_margin
+from .drive import rhs_breakpoints
 from .errors import ContactLeftPlate, InputError, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
 from .fixed_step import RK4, ImplicitMidpoint
 from .formulation import FORMULATIONS, Formulation, NullSpace
@@ -121,7 +122,11 @@ class Stepper:
                 raise NonFiniteState(t0, "the initial state is non-finite")
             self.energy0 = self.formulation.energy(model, y0)
             options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
-            self._solver = METHOD_CLASSES[method](self._fun, t0, y0, t_bound, **options)
+            self._options, self._t_final = options, float(t_bound)
+            #: Times in (t0, t_bound) where the right-hand side jumps (a drive's reference corners,
+            #: :func:`sim.drive.rhs_breakpoints`): a step ends on each, and the method restarts there.
+            self._breaks = [b for b in rhs_breakpoints(model) if t0 < b < t_bound]
+            self._solver = METHOD_CLASSES[method](self._fun, t0, y0, self._segment_end(t0), **options)
         except RunStopped as exc:        # the right-hand side already fails at t0
             self.status = "failed"
             self.stopped = exc
@@ -183,6 +188,9 @@ class Stepper:
             raise RuntimeError(f"step() called on a stepper whose status is {self.status!r}")
         s = self._solver
         try:
+            if s.status == "finished" and s.t < self._t_final:     # on a breakpoint: restart the method
+                s = self._solver = METHOD_CLASSES[self.method](self._fun, s.t, s.y, self._segment_end(s.t),
+                                                               **self._options)
             message = s.step()
             if s.status == "failed":
                 raise StepSizeCollapse(s.t, f"step size collapsed ({message})")
@@ -211,7 +219,11 @@ class Stepper:
             # A limit stops after a good step: its samples are kept; otherwise the step is not.
             self.valid_until = self.t if isinstance(exc, LimitReached) else self.t_old
             return
-        self.status = "finished" if s.status == "finished" else "running"
+        self.status = "finished" if s.status == "finished" and s.t >= self._t_final else "running"
+
+    def _segment_end(self, t: float) -> float:
+        """The first breakpoint after t, or the final bound."""
+        return next((b for b in self._breaks if b > t), self._t_final)
 
     def _margin(self, y: np.ndarray) -> float:
         return plate_margin(self.model, self.formulation.xi(self.model, y))

@@ -1,0 +1,252 @@
+"""The Mobile Transporter on the truss (sim.drive, scene mt-truss): the trapezoidal reference,
+the rigid-truss closed form, the default move settling, the energy balance with drive work and
+modal damping, the drive's generalised force and power, outputs, and bad controller input.
+Each tolerance is a named constant with its reason."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sim.assembly import assemble
+from sim.drive import (Controller, cumulative_work, drive_power_limits, make_profile, move_metrics, reference,
+                       settling_time)
+from sim.dynamics import evaluate
+from sim.errors import SceneError
+from sim.model import build_model
+from sim.output import DRIVE_COLUMNS, channel_names, read_csv
+from sim.runner import run
+from sim.scene import load_scene
+
+#: Quadrature of the reference's own acceleration and velocity (trapezoid on 1e-3 s steps over
+#: piecewise-polynomial data): exact to rounding on the linear pieces, h^2 a / 12 ~ 2e-10 on the
+#: quadratic ones; 1e-9 m.
+PROFILE_TOL = 1e-9
+#: Rigid-truss closed form: solver tol 1e-11 gives a global error ~1e-11 relative on s ~ 20 m
+#: over the run (the README's accuracy table scales like this); 1e-8 m leaves a factor 50.
+CLOSED_FORM_TOL = 1e-8
+CLOSED_FORM_SOLVER_TOL = 1e-11
+#: Required by the issue: the default move settles within 2.5 mm of its target.
+SETTLE_BOUND = 2.5e-3
+#: Energy balance, integrator part: the global energy error of DOP853 at relative tolerance tol
+#: stays below ~10 tol E_peak over this 30 s run (measured: 1e-8 J at tol 1e-9, 6e-10 J at
+#: 1e-11, E_peak 1.1 J, with a step ending on every feed-forward jump); 100 tol E_peak bounds it.
+BALANCE_SOLVER_TOL, BALANCE_PER_TOL = 1e-10, 100.0
+#: Quadrature part: the works come from the samples (h = 0.025 s, omega_max h = 0.4; the
+#: corners 5, 6, 25, 26 s lie on the h, 2h and 4h grids) by the trapezoid, Richardson-extrapolated
+#: (h with 2h, and 2h with 4h); the difference of the two extrapolations bounds the error of the
+#: finer one (it is O(h^4) with a factor 16 between the levels) and is added to the bound.
+BALANCE_DT = 0.025
+#: The truss must take part: its elastic energy and the damping's dissipation this large (J),
+#: 100 x the bound, or the balance test would not see a missing reaction on the truss.
+TRUSS_ENERGY_FLOOR = 1e-5
+#: Power identity Q . v = P_drive - P_damping at one state: rounding of sums of ~1e3 terms.
+POWER_REL_TOL = 1e-12
+
+
+def _scene(**overrides):
+    return load_scene("mt-truss", {k.replace("__", "."): v for k, v in overrides.items()})
+
+
+# ---- the reference profile ----------------------------------------------------------------
+
+@pytest.mark.parametrize("s0, target, v, a", [(20.0, 25.0, 0.025, 0.0025),     # trapezoid
+                                              (25.0, 24.9, 0.025, 0.0025),     # short move back: triangle
+                                              (3.0, 9.0, 0.05, 0.01)])
+def test_profile_is_a_consistent_trapezoid(s0, target, v, a):
+    prof = make_profile(s0, target, 2.0, v, a)
+    t = np.arange(0.0, prof.t_end + 5.0, 1e-3)
+    pos, vel, acc = reference(prof, t)
+    assert pos[0] == s0 and pos[-1] == pytest.approx(target, abs=1e-12) and vel[-1] == 0.0
+    assert prof.v_peak == pytest.approx(min(v, np.sqrt(abs(target - s0) * a)), rel=1e-12)
+    assert np.max(np.abs(vel)) <= prof.v_peak
+    assert abs(reference(prof, prof.corners[1])[1]) == pytest.approx(prof.v_peak, rel=1e-12)
+    assert np.max(np.abs(acc)) == pytest.approx(a, rel=1e-12)
+    assert np.max(np.abs(cumulative_work(t, vel) - (pos - s0))) < PROFILE_TOL
+    away = np.min(np.abs(t[:, None] - np.array(prof.corners)[None, :]), axis=1) > 2e-3   # acc jumps there
+    assert np.max(np.abs(np.gradient(vel, t) - acc)[away]) < PROFILE_TOL * 10       # v linear: exact to rounding
+    assert np.all(np.sign(vel) * np.sign(target - s0) >= 0)
+
+
+def test_settling_definition():
+    t = np.arange(0.0, 30.0, 1.0)
+    s = np.where(t < 12, 1.0, 0.0) + 0.001 * (t == 20)
+    v = np.zeros_like(t)
+    assert settling_time(t, s, v, 0.0, 0.0005, 0.01, 5.0) == 21.0       # the blip at 20 s resets it
+    assert np.isnan(settling_time(t, s, v, 0.0, 0.0005, 0.01, 9.0))    # held 8 s only
+    assert settling_time(t, s, v, 0.0, 0.002, 0.01, 5.0) == 12.0
+
+
+# ---- the rigid-truss limit: a closed form --------------------------------------------------
+
+def _pd_closed_form(t, prof: "Profile", m: float, ctrl: Controller):
+    """s(t) of m s'' = m_ff a_ref + kp (s_ref - s) + kd (v_ref - s') from rest on the reference:
+    e = s - s_ref obeys m e'' + kd e' + kp e = (m_ff - m) a_ref, a sum of step responses at the
+    profile's corners (underdamped gains)."""
+    w = np.sqrt(ctrl.kp / m)
+    zeta = ctrl.kd / (2.0 * np.sqrt(ctrl.kp * m))
+    assert zeta < 1.0
+    wd = w * np.sqrt(1.0 - zeta**2)
+    sign = np.sign(prof.distance)
+    e = np.zeros_like(t)
+    for tc, jump in zip(prof.corners, (1.0, -1.0, -1.0, 1.0)):
+        tau = np.clip(t - tc, 0.0, None)
+        step = 1.0 - np.exp(-zeta * w * tau) * (np.cos(wd * tau) + zeta * w / wd * np.sin(wd * tau))
+        e += jump * sign * prof.a * (ctrl.feedforward_mass - m) / ctrl.kp * step
+    return reference(prof, t)[0] + e
+
+
+def test_rigid_truss_follows_the_closed_form():
+    """Frozen truss (plate.frozen = true, eta = 0: a flat, rigid rail face): the MT's travel obeys
+    m s'' = F exactly (the frictionless contacts have no force along the rail), so with a
+    mismatched feed-forward (600 kg for a 900 kg MT) its tracking error is the PD loop's
+    closed-form response to the reference's acceleration steps."""
+    sc = _scene(plate__frozen=True, drive__target=21.0, drive__feedforward_mass=600.0, output__t_end=60.0,
+                output__dt_out=0.25, solver__tol=CLOSED_FORM_SOLVER_TOL)
+    model = build_model(sc)
+    traj = run(model)
+    assert traj.finished, traj.status
+    exact = _pd_closed_form(traj.t, model.controller.profile, model.mass, model.controller)
+    err = np.max(np.abs(traj["s"] - exact))
+    assert err < CLOSED_FORM_TOL, f"{err:.3g} m"
+    assert np.max(np.abs(traj["tracking_error"])) > 1e4 * CLOSED_FORM_TOL    # the error is not trivial
+    assert np.max(np.abs(traj["X"] - traj["s"] - (traj["X"][0] - traj["s"][0]))) < CLOSED_FORM_TOL
+
+
+# ---- the default move ----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def default_run():
+    sc = load_scene("mt-truss")
+    return sc, run(build_model(sc))
+
+
+@pytest.mark.slow
+def test_default_move_settles_at_the_target(default_run):
+    sc, traj = default_run
+    assert traj.finished, traj.status
+    m = move_metrics(traj, sc)
+    assert abs(m["final_error"]) <= SETTLE_BOUND
+    assert np.all(np.abs(traj["s"][traj.t >= m["settling_time"]] - sc.drive.target) <= SETTLE_BOUND)
+    assert m["settling_time"] + sc.drive.settle_hold <= traj.t[-1]
+    assert traj["s"][-1] - traj["s"][0] == pytest.approx(5.0, abs=SETTLE_BOUND)   # "several metres"
+
+
+@pytest.mark.slow
+def test_default_move_contact_forces_finite_and_reported(default_run):
+    sc, traj = default_run
+    names = set(traj.names)
+    assert set(DRIVE_COLUMNS) <= names
+    for f in ("fA_x", "fA_y", "fA_z", "fB_z", "fC_z", "fA_n", "fB_n", "fC_n"):
+        assert np.all(np.isfinite(traj[f]))
+    assert np.max(np.abs(traj["fA_n"])) > 0.0          # the truss does push back
+    assert np.max(np.abs(traj["drive_force"])) <= sc.drive.max_force
+    assert np.max(traj["residual"]) < 1e-12
+
+
+# ---- energy balance --------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_energy_balance_closes():
+    """E(t) - E(0) = W_drive(t) - D_damping(t) at every sample, on a flexible, damped truss under a
+    brisk 1 m move (a = 0.05 m/s^2: 45 N of drive), feed-forward on (the power jumps at the
+    corners: one-sided limits there).  Works by the trapezoid at h and 2h, Richardson-extrapolated."""
+    sc = _scene(drive__target=21.0, drive__acceleration=0.05, drive__top_speed=0.05, truss__damping_ratio=0.05,
+                plate__modes=4, output__t_end=30.0, output__dt_out=BALANCE_DT, solver__tol=BALANCE_SOLVER_TOL)
+    model = build_model(sc)
+    traj = run(model)
+    assert traj.finished, traj.status
+    t, e = traj.t, traj["energy"]
+    limits = drive_power_limits(traj, model.controller)
+
+    def work(k):        # drive work minus dissipation by the trapezoid on every k-th sample
+        return (cumulative_work(t[::k], traj["drive_power"][::k], tuple(x[::k] for x in limits))
+                - cumulative_work(t[::k], traj["damping_power"][::k]))
+
+    w1, w2, w4 = work(1)[::4], work(2)[::2], work(4)
+    rich_h, rich_2h = w1 + (w1 - w2) / 3.0, w2 + (w2 - w4) / 3.0
+    err = np.max(np.abs(e[::4] - e[0] - rich_h))
+    bound = BALANCE_PER_TOL * BALANCE_SOLVER_TOL * np.max(e) + np.max(np.abs(rich_h - rich_2h))
+    assert err < bound, f"{err:.3g} J >= {bound:.3g} J"
+    dissipated = cumulative_work(t, traj["damping_power"])[-1]
+    eta = traj.data[:, [traj.names.index(f"eta{k}") for k in range(1, model.n_modes + 1)]]
+    strain = np.max(0.5 * (model.omega2 * eta**2).sum(axis=1))
+    assert dissipated > TRUSS_ENERGY_FLOOR and strain > TRUSS_ENERGY_FLOOR and bound < 1e-2 * TRUSS_ENERGY_FLOOR
+
+
+def test_generalised_loads_have_the_stated_power():
+    """Q . nu_dot of the drive and damping equals F |t_x| s_dot - sum 2 zeta Omega eta_dot^2: the
+    drive acts on the MT at A2 and on the truss at A1, its net power through the contact's
+    sliding rate alone (the constraint Jacobian's rows of A carry both bodies)."""
+    model = build_model(_scene(truss__damping_ratio=0.02))
+    y0, _ = assemble(model)
+    rng = np.random.default_rng(3)
+    lay = model.layout
+    y = y0.copy()
+    y[lay.q][6:] = 0.0                                  # undeformed truss: any modal rates are consistent
+    v = y[lay.v]
+    v[6:] = rng.normal(scale=0.01, size=model.n_modes)
+    # cart rates on the five kept velocity constraints: minimum-norm correction
+    from sim.contact import eliminate, jacobians, plate_surface
+    from sim.kinematics import cart_kinematics
+    kin = cart_kinematics(model, y[lay.q], v)
+    elim = eliminate(*jacobians(model, kin, plate_surface(model, y[lay.xi], y[lay.q][6:])))
+    v[:6] = 0.01
+    J = elim.J5
+    v[:6] -= np.linalg.lstsq(J[:, :6], J @ v, rcond=None)[0]
+    y[lay.v] = v
+    ev = evaluate(model, y, 10.0)
+    ld = ev.loads
+    assert ld.force != 0.0 and ld.damping_power > 0.0
+    lhs = ld.Q @ v
+    assert lhs == pytest.approx(ld.drive_power - ld.damping_power, rel=POWER_REL_TOL, abs=1e-15)
+
+
+# ---- outputs, scene, CLI ---------------------------------------------------------------------
+
+def test_paper_scene_keeps_its_columns_and_fast_path():
+    model = build_model(load_scene("paper"))
+    assert model.transverse and model.controller is None
+    assert not set(DRIVE_COLUMNS) & set(channel_names(model))
+
+
+def test_scene_round_trips_through_toml(tmp_path):
+    sc = load_scene("mt-truss")
+    path = tmp_path / "mt.toml"
+    path.write_text(sc.to_toml())
+    assert load_scene(path) == sc
+
+
+def test_headless_cli_writes_the_drive_columns(tmp_path):
+    out = tmp_path / "mt.csv"
+    proc = subprocess.run([sys.executable, "-m", "app", "--headless", "--scene", "mt-truss", "--t-end", "8",
+                           "--dt-out", "1", "--out", str(out), "--no-plot"], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    traj = read_csv(out)
+    for col in ("s_target", "s", "tracking_error", "drive_force", "fA_n", "fB_n", "fC_n", "fA_x"):
+        assert col in traj.names and np.all(np.isfinite(traj[col]))
+    assert traj["s_target"][-1] > traj["s_target"][0] == 20.0
+    assert "drive: s = " in proc.stdout
+
+
+# ---- bad input -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("key, value", [
+    ("drive.kp", -1.0), ("drive.kd", -5.0), ("drive.feedforward_mass", -900.0), ("drive.top_speed", 0.0),
+    ("drive.top_speed", -0.01), ("drive.acceleration", 0.0), ("drive.max_force", 0.0),
+    ("drive.settle_tolerance", 0.0), ("drive.t_start", -1.0), ("drive.target", 49.0), ("drive.target", 0.0),
+    ("truss.damping_ratio", -0.1), ("truss.damping_ratio", 1.0), ("truss.mass_per_length", 0.0),
+    ("truss.torsional_stiffness", -1.0), ("truss.axis_depth", -1.0), ("truss.boundary", "free-free"),
+    ("solver.formulation", "augmented"), ("solver.formulation", "inertial"), ("solver.stabilization", "energy"),
+    ("initial.cart_speed", 0.01), ("drive.top_speed", float("nan")),
+])
+def test_bad_controller_and_truss_input(key, value):
+    with pytest.raises(SceneError) as info:
+        load_scene("mt-truss", {key: value})
+    assert info.value.parameter == key
+
+
+def test_no_gain_at_all_is_refused():
+    with pytest.raises(SceneError, match="drive.kp"):
+        load_scene("mt-truss", {"drive.kp": 0.0, "drive.kd": 0.0, "drive.feedforward_mass": 0.0})
