@@ -95,9 +95,6 @@ def main(argv: list[str] | None = None) -> int:
             return run_headless(scene, args)
         from app.server import serve
 
-        if scene.plate.basis != "analytic":
-            raise InputError("plate.basis", scene.plate.basis,
-                             "the web UI draws the analytic plate only; run FE scenes with --headless")
         if args.tol is None:
             scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
         return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale)

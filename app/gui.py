@@ -8,10 +8,20 @@ changes).  Readouts (status, charts, the eta1 equivalent) are written by the
 render loop alone.
 
 Slider units: eta in sqrt(kg) m, mass kg, stiffness as log10 of the factor on the
-preset's Young's modulus, time scale as log10 of simulated s per wall s.
+preset's Young's modulus (for the truss: on its bending and torsional stiffnesses),
+time scale as log10 of simulated s per wall s; the drive's target in m, top speed
+m/s, gains N/m and N s/m.
+
+Sliders per scene: every slider means the same for every preset where it applies.
+eta1 is mode 1's initial amplitude whatever the basis (the plate's (1,1), the truss's
+first bending mode z1); its readout gives the midpoint deflection with the running
+model's mode.  The "Other mode" entries name the analytic plate's (i,k) or the
+truss's modes (z1, y1, t1 ...).  The Drive folder is shown only for a scene with a
+drive (``drive.enabled``, the Mobile Transporter); its values are ignored otherwise.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -23,6 +33,7 @@ import viser
 
 from sim import Scene
 from sim.basis import SimplySupportedPlate, select_plate_modes
+from sim.truss import truss_from_scene
 from sim.methods import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS
 
 from .readouts import CHARTS
@@ -50,6 +61,18 @@ EXAGGERATION_STEP = 1.0
 DEFAULT_EXAGGERATION = 10.0
 #: Dropdown entry when there is no other mode to set.
 NO_OTHER_MODE = "(only one mode)"
+#: The truss's stiffness keys the stiffness slider scales (plate.basis = "truss").
+TRUSS_STIFFNESS_KEYS = ("truss.bending_stiffness_z", "truss.bending_stiffness_y", "truss.torsional_stiffness")
+#: Drive sliders (scenes with drive.enabled): target step (m; the range is the body's length),
+#: top speed range and step (m/s; the MT's is 0.025), gain ranges and steps (N/m, N s/m; the
+#: MT's kp = 144 and kd = 648 sit in the lower part).
+TARGET_STEP = 0.1
+TOP_SPEED_RANGE = (0.001, 0.1)
+TOP_SPEED_STEP = 0.001
+KP_RANGE = (0.0, 1500.0)
+KP_STEP = 1.0
+KD_RANGE = (0.0, 5000.0)
+KD_STEP = 1.0
 
 #: Step of fixed-step methods when the scene gives none, s.
 DEFAULT_FIXED_DT = 0.01
@@ -66,6 +89,10 @@ OTHER_AMPLITUDE_LABEL = "Its amplitude (sqrt(kg) m)"
 METHOD_LABEL = "Integrator"
 STABILIZATION_LABEL = "Stabilisation"
 FORMULATION_LABEL = "Formulation"
+TARGET_LABEL = "Target station (m)"
+TOP_SPEED_LABEL = "Top speed (m/s)"
+KP_LABEL = "kp (N/m)"
+KD_LABEL = "kd (N s/m)"
 
 
 @dataclass
@@ -93,6 +120,11 @@ class GuiHandles:
     status: viser.GuiMarkdownHandle
     charts: dict[str, viser.GuiUplotHandle]
     teaching: viser.GuiMarkdownHandle
+    drive_folder: viser.GuiFolderHandle
+    target: viser.GuiSliderHandle
+    top_speed: viser.GuiSliderHandle
+    kp: viser.GuiSliderHandle
+    kd: viser.GuiSliderHandle
 
 
 def _log_marks(lo: float, hi: float, fmt) -> tuple[tuple[float, str], ...]:
@@ -117,7 +149,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
     with gui.add_folder("Model (changes restart the run)"):
         eta0 = scene.initial.eta.get(1, 0.0)
         eta1 = gui.add_slider(ETA1_LABEL, *ETA_RANGE, ETA_STEP, _clip(eta0, ETA_RANGE),
-                              hint="initial amplitude of mode 1, the (1,1) mode")
+                              hint="initial amplitude of mode 1: the plate's (1,1), the truss's z1")
         eta1_eq = gui.add_markdown("")
         modes_now = scene.plate.modes
         other = gui.add_dropdown(OTHER_MODE_LABEL, _other_mode_options(scene, modes_now))
@@ -127,8 +159,18 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         lo, hi = STIFFNESS_LOG_RANGE
         stiff = gui.add_slider(STIFFNESS_LABEL, lo, hi, STIFFNESS_LOG_STEP, 0.0,
                                marks=_log_marks(lo, hi, lambda x: f"x{x:g}"),
-                               hint="log10 of the factor on the preset's Young's modulus E0")
+                               hint="log10 of the factor on the preset's Young's modulus E0 "
+                                    "(the truss: on its EI and GJ)")
         modes = gui.add_slider(MODES_LABEL, 1, max(MAX_MODES_SLIDER, modes_now), 1, modes_now)
+    with gui.add_folder("Drive (changes restart the run)") as drive_folder:
+        d, length = scene.drive, scene.plate.length_x
+        target = gui.add_slider(TARGET_LABEL, 0.0, length, TARGET_STEP, _clip(d.target, (0.0, length)),
+                                hint="station s the drive moves the cart to: material x of contact A on rail 1")
+        top_speed = gui.add_slider(TOP_SPEED_LABEL, *TOP_SPEED_RANGE, TOP_SPEED_STEP,
+                                   _clip(d.top_speed, TOP_SPEED_RANGE), hint="cruise speed of the reference")
+        kp = gui.add_slider(KP_LABEL, *KP_RANGE, KP_STEP, _clip(d.kp, KP_RANGE), hint="position gain")
+        kd = gui.add_slider(KD_LABEL, *KD_RANGE, KD_STEP, _clip(d.kd, KD_RANGE), hint="velocity gain")
+    drive_folder.visible = bool(scene.drive.enabled)
     solver = presets[start].scene().solver
     with gui.add_folder("Method (changes restart the run)"):
         method = gui.add_dropdown(METHOD_LABEL, METHODS, initial_value=solver.method,
@@ -155,7 +197,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         teaching = gui.add_markdown(TEACHING_MARKDOWN)
     return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, modes,
                       method, stab, form, exag,
-                      forces, trace, status, charts, teaching)
+                      forces, trace, status, charts, teaching, drive_folder, target, top_speed, kp, kd)
 
 
 def _clip(x: float, lohi: tuple[float, float]) -> float:
@@ -163,19 +205,35 @@ def _clip(x: float, lohi: tuple[float, float]) -> float:
 
 
 def _other_mode_options(scene: Scene, n_modes: int) -> tuple[str, ...]:
-    """Dropdown entries ``eta<k> (i,k)`` for modes 2..n of the scene's plate."""
+    """Dropdown entries for modes 2..n: ``eta<k> (i,k)`` of the analytic plate, ``eta<k> (z2)`` of
+    the truss, plain ``eta<k>`` of an FE or imported plate (its modes have no (i,k) in general)."""
     p = scene.plate
-    modes = select_plate_modes(n_modes, p.length_x, p.length_y)   # may warn of a split pair (stderr)
-    opts = tuple(f"eta{k + 1} ({i},{j})" for k, (i, j) in enumerate(modes) if k >= 1)
+    if p.basis == "truss":
+        labels = truss_from_scene(scene.replace(**{"plate.modes": n_modes})).labels
+        opts = tuple(f"eta{k + 1} ({s})" for k, s in enumerate(labels) if k >= 1)
+    elif p.basis == "analytic":
+        modes = select_plate_modes(n_modes, p.length_x, p.length_y)   # may warn of a split pair (stderr)
+        opts = tuple(f"eta{k + 1} ({i},{j})" for k, (i, j) in enumerate(modes) if k >= 1)
+    else:
+        opts = tuple(f"eta{k}" for k in range(2, n_modes + 1))
     return opts or (NO_OTHER_MODE,)
 
 
+def _same_shapes(a, b) -> bool:
+    """Whether two [plate] sections give the same mode shapes (the GUI changes only E and the count)."""
+    return dataclasses.replace(a, youngs_modulus=b.youngs_modulus, modes=b.modes) == b
+
+
 def midpoint_per_eta1(scene: Scene) -> float:
-    """Plate-midpoint deflection per unit eta1 (mode (1,1)), m per sqrt(kg) m."""
+    """Midpoint deflection (normal to the body) per unit eta1, m per sqrt(kg) m: the analytic
+    plate's (1,1) mode (an FE plate's mode 1 is close to it), or the truss's mode 1."""
     p = scene.plate
-    plate = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
-                                 p.poisson_ratio, [(1, 1)])
-    return float(plate.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
+    if p.basis == "truss":
+        basis = truss_from_scene(scene.replace(**{"plate.modes": 1}))
+    else:
+        basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
+                                     p.poisson_ratio, [(1, 1)])
+    return float(basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
 
 
 class Controls:
@@ -205,11 +263,13 @@ class Controls:
         h = handles
         self._preset_label = start
         self._guarded = (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes, h.exaggeration,
-                         h.preset, h.other_mode, h.method, h.stabilization, h.formulation)
+                         h.preset, h.other_mode, h.method, h.stabilization, h.formulation,
+                         h.target, h.top_speed, h.kp, h.kd)
         self._accepted: dict[int, Any] = {id(g): g.value for g in self._guarded}
         for g in self._guarded:
             g.on_update(lambda event: self._guard(event.target))
-        for handle in (h.eta1, h.mass, h.stiffness, h.method, h.stabilization, h.formulation):
+        for handle in (h.eta1, h.mass, h.stiffness, h.method, h.stabilization, h.formulation,
+                       h.target, h.top_speed, h.kp, h.kd):
             handle.on_update(self._on_model_change)
         h.modes.on_update(self._on_modes)
         h.other_mode.on_update(self._on_other_mode)
@@ -254,12 +314,20 @@ class Controls:
         with self._lock:
             base = self._preset.base
             n = int(self.accepted(self.h.modes))
-            out: dict[str, Any] = {
-                "cart.mass": float(self.accepted(self.h.mass)),
-                "plate.youngs_modulus": base.plate.youngs_modulus * 10.0 ** float(self.accepted(self.h.stiffness)),
-                "plate.modes": n,
-                "initial.eta1": float(self.accepted(self.h.eta1)),
-            }
+            factor = 10.0 ** float(self.accepted(self.h.stiffness))
+            out: dict[str, Any] = {"cart.mass": float(self.accepted(self.h.mass))}
+            if base.plate.basis == "truss":       # the truss's stiffnesses; its [plate] material keys are unused
+                for key in TRUSS_STIFFNESS_KEYS:
+                    section, name = key.split(".")
+                    out[key] = getattr(getattr(base, section), name) * factor
+            else:
+                out["plate.youngs_modulus"] = base.plate.youngs_modulus * factor
+            out.update({"plate.modes": n, "initial.eta1": float(self.accepted(self.h.eta1))})
+            if base.drive.enabled:
+                out.update({"drive.target": float(self.accepted(self.h.target)),
+                            "drive.top_speed": float(self.accepted(self.h.top_speed)),
+                            "drive.kp": float(self.accepted(self.h.kp)),
+                            "drive.kd": float(self.accepted(self.h.kd))})
             for k in base.initial.eta:            # modes beyond n are dropped, the rest set below
                 if k >= 2:
                     out[f"initial.eta{k}"] = 0.0
@@ -283,7 +351,14 @@ class Controls:
         """Readout text: the requested eta1 as a midpoint deflection (written by the render loop)."""
         from .readouts import eta1_equivalent_text
 
-        return eta1_equivalent_text(float(self.accepted(self.h.eta1)), self._mid_per_eta1)
+        with self._lock:
+            base = self._preset.base
+            mid = self._mid_per_eta1
+        model = self.runner.latest().model        # the running model's mode 1, when it is this preset's body
+        if model is not None and _same_shapes(model.scene.plate, base.plate):
+            mid = float(model.mid_row[0])
+        body = "truss face's" if base.plate.basis == "truss" else "plate"
+        return eta1_equivalent_text(float(self.accepted(self.h.eta1)), mid, body)
 
     # ---- callbacks -------------------------------------------------------------------------------------
     def _post(self) -> None:
@@ -361,6 +436,7 @@ class Controls:
                 self.h.method.value = solver.method
                 self.h.stabilization.value = solver.stabilization
                 self.h.formulation.value = solver.formulation
+                self._show_drive(base)
                 opts = _other_mode_options(base, base.plate.modes)
                 self.h.other_mode.options = opts
                 self.h.other_mode.value = opts[0]
@@ -368,6 +444,20 @@ class Controls:
             finally:
                 self._suspended = outer
         self._post()
+
+    def _show_drive(self, base: Scene) -> None:
+        """Show the Drive folder for a scene with a drive, with its values (the target's range: the body's length)."""
+        h, d = self.h, base.drive
+        h.drive_folder.visible = bool(d.enabled)
+        if not d.enabled:
+            return
+        length = base.plate.length_x
+        if h.target.max != length:
+            h.target.max = length
+        h.target.value = _clip(d.target, (0.0, length))
+        h.top_speed.value = _clip(d.top_speed, TOP_SPEED_RANGE)
+        h.kp.value = _clip(d.kp, KP_RANGE)
+        h.kd.value = _clip(d.kd, KD_RANGE)
 
     def _on_play(self, _event) -> None:
         with self._lock:

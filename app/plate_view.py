@@ -1,18 +1,27 @@
-"""Geometry of what is drawn: the plate grid, its rails, and the cart pose under exaggeration.
+"""Geometry of what is drawn: the flexible body's grid, its rails, and the cart pose under exaggeration.
 
-Pure numpy; no viser.  All positions in the plate frame b1 (= the inertial frame;
-z is the plate normal), in metres.
+Pure numpy; no viser.  All positions in the body frame b1 (the plate's; with a
+moving base, the base frame), in metres.
 
-The plate deflection on the grid comes from the separable sine tables of the
-analytic plate basis (:meth:`sim.basis.SimplySupportedPlate.sine_tables`):
-``W = c Sx E Sy^T`` with ``E[i-1, k-1] = eta_ik`` -- O(nx I K + nx K ny) per frame,
-never a dense (vertices x modes) product.
+Two ways to deflect the grid, chosen by :func:`body_grid`:
 
-Exaggeration k is view-only: the drawn surface is ``z = k w(x, y)``.  The modes
-are transverse, so a contact point at material (x, y) sits at (x, y, w): its
-drawn position is (x, y, k w).  The drawn cart is the rigid pose that best maps
+* the analytic plate (a basis with ``sine_tables``,
+  :meth:`sim.basis.SimplySupportedPlate.sine_tables`): ``W = c Sx E Sy^T`` with
+  ``E[i-1, k-1] = eta_ik`` -- O(nx I K + nx K ny) per frame, never a dense
+  (vertices x modes) product (:class:`PlateGrid`);
+* any other basis (the FE plate :class:`sim.fe_plate.FEPlate`, the truss
+  :class:`sim.truss.CantileverTruss`, a flexible cart's
+  :class:`sim.cart_modes.WithCartModes` around either): the basis is evaluated once
+  at the grid's material points into a table (V, 3, NM), and each frame deflects the
+  vertices by one (3 V, NM) @ (NM,) product, all three displacement components
+  (the truss's modes are vector-valued) (:class:`ModalGrid`).
+
+Exaggeration k is view-only: a material point r of the reference surface z = 0
+with displacement u is drawn at ``r + k u`` (for the transverse plate, z = k w).
+A contact point is drawn the same way from its material point
+(:func:`drawn_contact_points`), and the drawn cart is the rigid pose that best maps
 its three feet onto the drawn contact points (Kabsch), so its feet stay on the
-drawn plate; at k = 1 that is the simulated pose exactly.
+drawn surface; at k = 1 that is the simulated pose exactly.
 """
 from __future__ import annotations
 
@@ -24,13 +33,53 @@ import numpy as np
 RAIL_LIFT = 0.03
 
 
+#: Fewest grid vertices along the shorter side of an elongated body (the truss's face is 11 times
+#: longer than wide: its torsion and in-plane bending vary linearly across it).
+MIN_SHORT_SIDE = 5
+
+
+class _GridView:
+    """What both grids share: the grid lines and the outline drawn from the vertices.
+
+    Subclasses hold ``xs`` (nx,), ``ys`` (ny,) and ``faces`` and implement ``vertices``.
+    """
+
+    xs: np.ndarray
+    ys: np.ndarray
+    faces: np.ndarray
+
+    def vertices(self, eta: np.ndarray, exaggeration: float = 1.0) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def grid_lines(self, eta: np.ndarray, exaggeration: float = 1.0, every: int = 5,
+                   vertices: np.ndarray | None = None) -> np.ndarray:
+        """Every ``every``-th grid line in x and y on the drawn surface, (L, 2, 3) m (shows the deflection).
+
+        ``vertices``: this frame's :meth:`vertices` if already computed (saves a second product).
+        """
+        nx, ny = len(self.xs), len(self.ys)
+        V = (self.vertices(eta, exaggeration) if vertices is None else np.array(vertices)).reshape(nx, ny, 3)
+        V[:, :, 2] += RAIL_LIFT / 2
+        along_y = V[::every]                 # lines x = const, (Lx, ny, 3)
+        along_x = V[:, ::every].transpose(1, 0, 2)
+        segs = [np.stack([L[:, :-1], L[:, 1:]], axis=2).reshape(-1, 2, 3) for L in (along_y, along_x)]
+        return np.concatenate(segs)
+
+    def outline(self) -> np.ndarray:
+        """The edge of the undeformed reference surface z = 0, (4, 2, 3) m."""
+        a, b = self.xs[-1], self.ys[-1]
+        c = np.array([[0, 0, 0], [a, 0, 0], [a, b, 0], [0, b, 0]], dtype=float)
+        return np.stack([c, np.roll(c, -1, axis=0)], axis=1)
+
+
 @dataclass(frozen=True, eq=False)
-class PlateGrid:
-    """A regular (n x n) grid over the plate and the tables to deflect it.
+class PlateGrid(_GridView):
+    """A regular (nx x ny) grid over the analytic plate and the sine tables to deflect it.
 
     xs : (nx,) and ys : (ny,) grid lines, m.
     faces : (2 (nx-1)(ny-1), 3) triangle vertex indices (vertex ``ix * ny + iy``).
-    Sx : (nx, I) and Sy : (ny, K) sine tables; index : (NM, 2) zero-based (i-1, k-1) of each mode.
+    Sx : (nx, I) and Sy : (ny, K) sine tables; index : (NMp, 2) zero-based (i-1, k-1) of each
+    plate mode (the first NMp entries of eta; a flexible cart's modes follow and do not move the plate).
     amplitude : float -- the modes' normalisation c, 1/sqrt(kg).
     rail_ys : (2,) material y of the rails, m; Sy_rails : (2, K).
     """
@@ -67,38 +116,90 @@ class PlateGrid:
             segs.append(np.stack([pts[:-1], pts[1:]], axis=1))
         return np.concatenate(segs)
 
-    def grid_lines(self, eta: np.ndarray, exaggeration: float = 1.0, every: int = 5) -> np.ndarray:
-        """Every ``every``-th grid line in x and y on the drawn surface, (L, 2, 3) m (shows the deflection)."""
-        nx, ny = len(self.xs), len(self.ys)
-        V = self.vertices(eta, exaggeration).reshape(nx, ny, 3)
-        V[:, :, 2] += RAIL_LIFT / 2
-        along_y = V[::every]                 # lines x = const, (Lx, ny, 3)
-        along_x = V[:, ::every].transpose(1, 0, 2)
-        segs = [np.stack([L[:, :-1], L[:, 1:]], axis=2).reshape(-1, 2, 3) for L in (along_y, along_x)]
-        return np.concatenate(segs)
-
-    def outline(self) -> np.ndarray:
-        """The undeformed plate edge (simply supported, w = 0), (4, 2, 3) m."""
-        a, b = self.xs[-1], self.ys[-1]
-        c = np.array([[0, 0, 0], [a, 0, 0], [a, b, 0], [0, b, 0]], dtype=float)
-        return np.stack([c, np.roll(c, -1, axis=0)], axis=1)
-
     def _amplitudes(self, eta: np.ndarray) -> np.ndarray:
+        """The (I, K) table E of the plate's modes: the first NMp entries of eta (plate modes first)."""
         E = np.zeros((self.Sx.shape[1], self.Sy.shape[1]))
-        E[self.index[:, 0], self.index[:, 1]] = eta
+        E[self.index[:, 0], self.index[:, 1]] = eta[:len(self.index)]
         return E
 
 
-def plate_grid(basis, n: int, rail_ys: tuple[float, float]) -> PlateGrid:
-    """An (n x n) grid over a plate basis with ``length_x``, ``length_y``, ``amplitude`` and ``sine_tables``."""
+@dataclass(frozen=True, eq=False)
+class ModalGrid(_GridView):
+    """A regular (nx x ny) grid over any basis, deflected through a table of its mode shapes.
+
+    xs, ys, faces : as :class:`PlateGrid`.
+    reference : (V, 3) undeformed vertices (x, y, 0), m, V = nx ny (vertex ``ix * ny + iy``).
+    table : (3 V, NM) mode displacements at the vertices, row ``3 v + c`` the component c (b1)
+        of vertex v, m per modal unit (``basis.evaluate(...).u`` reshaped).
+    rail_reference : (2 nx, 3) and rail_table (6 nx, NM): the same along the two rails.
+    """
+
+    xs: np.ndarray
+    ys: np.ndarray
+    faces: np.ndarray
+    reference: np.ndarray
+    table: np.ndarray
+    rail_reference: np.ndarray
+    rail_table: np.ndarray
+
+    def vertices(self, eta: np.ndarray, exaggeration: float = 1.0) -> np.ndarray:
+        """Drawn vertices (V, 3), m: ``reference + exaggeration x u`` with u = table @ eta."""
+        return self.reference + exaggeration * (self.table @ eta).reshape(-1, 3)
+
+    def rail_segments(self, eta: np.ndarray, exaggeration: float = 1.0) -> np.ndarray:
+        """The two rails as line segments on the drawn surface, (2 (nx-1), 2, 3) m."""
+        pts = self.rail_reference + exaggeration * (self.rail_table @ eta).reshape(-1, 3)
+        pts[:, 2] += RAIL_LIFT
+        nx = len(self.xs)
+        return np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in (pts[:nx], pts[nx:])])
+
+
+def grid_shape(n: int, length_x: float, length_y: float) -> tuple[int, int]:
+    """Vertices per side (nx, ny): ``n`` along the longer side, the shorter in proportion
+    (at least :data:`MIN_SHORT_SIDE`, at most ``n``); a square gets (n, n)."""
     if n < 2:
         raise ValueError(f"grid resolution n = {n} must be >= 2")
-    xs = np.linspace(0.0, basis.length_x, n)
-    ys = np.linspace(0.0, basis.length_y, n)
+    short = lambda ratio: int(min(n, max(MIN_SHORT_SIDE, round(n * ratio))))
+    if length_x >= length_y:
+        return n, short(length_y / length_x)
+    return short(length_x / length_y), n
+
+
+def body_grid(basis, n: int, rail_ys: tuple[float, float]) -> PlateGrid | ModalGrid:
+    """The grid of a basis: sine tables when it has them (the analytic plate, alone or with a
+    flexible cart's modes), else the general mode table (:class:`ModalGrid`)."""
+    if hasattr(basis, "sine_tables"):
+        return plate_grid(basis, n, rail_ys)
+    return modal_grid(basis, n, rail_ys)
+
+
+def plate_grid(basis, n: int, rail_ys: tuple[float, float]) -> PlateGrid:
+    """A grid (:func:`grid_shape`) over a plate basis with ``length_x``, ``length_y``, ``amplitude``
+    and ``sine_tables``."""
+    nx, ny = grid_shape(n, basis.length_x, basis.length_y)
+    xs = np.linspace(0.0, basis.length_x, nx)
+    ys = np.linspace(0.0, basis.length_y, ny)
     Sx, Sy, index = basis.sine_tables(xs, ys)
     _, Sy_rails, _ = basis.sine_tables(xs[:1], np.asarray(rail_ys, dtype=float))
-    return PlateGrid(xs, ys, grid_faces(n, n), Sx, Sy, np.asarray(index), float(basis.amplitude),
+    return PlateGrid(xs, ys, grid_faces(nx, ny), Sx, Sy, np.asarray(index), float(basis.amplitude),
                      np.asarray(rail_ys, dtype=float), Sy_rails)
+
+
+def modal_grid(basis, n: int, rail_ys: tuple[float, float]) -> ModalGrid:
+    """A grid (:func:`grid_shape`) over any :class:`~sim.basis.ModalBasis`, its mode table
+    evaluated once (``basis.evaluate`` at the V vertices and along the rails)."""
+    nx, ny = grid_shape(n, basis.length_x, basis.length_y)
+    xs = np.linspace(0.0, basis.length_x, nx)
+    ys = np.linspace(0.0, basis.length_y, ny)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    reference = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
+    u = basis.evaluate(X.ravel(), Y.ravel()).u                           # (V, 3, NM)
+    rx = np.concatenate([xs, xs])
+    ry = np.repeat(np.asarray(rail_ys, dtype=float), nx)
+    rail_reference = np.column_stack([rx, ry, np.zeros(rx.size)])
+    ur = basis.evaluate(rx, ry).u
+    tables = [np.ascontiguousarray(a.reshape(-1, a.shape[2])) for a in (u, ur)]
+    return ModalGrid(xs, ys, grid_faces(nx, ny), reference, tables[0], rail_reference, tables[1])
 
 
 def grid_faces(nx: int, ny: int) -> np.ndarray:
@@ -110,24 +211,39 @@ def grid_faces(nx: int, ny: int) -> np.ndarray:
 
 
 def drawn_points(points: np.ndarray, exaggeration: float) -> np.ndarray:
-    """Drawn positions of points on the plate surface: z scaled by the exaggeration, (P, 3) m."""
+    """Drawn positions of points on a transverse plate's surface: z scaled by the exaggeration, (P, 3) m."""
     out = np.array(points, dtype=float)
     out[:, 2] *= exaggeration
     return out
 
 
+def drawn_contact_points(points: np.ndarray, material: np.ndarray, exaggeration: float) -> np.ndarray:
+    """Drawn positions of the contact points on any body's surface, (3, 3) m.
+
+    points : (3, 3) A, B, C in b1 (on the deformed surface), m; material : (3, 2) their
+    material (x, y) (:func:`sim.contact.material_points`), m.  A point r + u is drawn at
+    r + k u, as the grid's vertices are; for the transverse plate that is
+    :func:`drawn_points` up to k times the constraint residual.
+    """
+    r = np.zeros((len(material), 3))
+    r[:, :2] = material
+    return r + exaggeration * (np.asarray(points, dtype=float) - r)
+
+
 def exaggerated_cart_pose(legs: np.ndarray, feet: np.ndarray, rotation: np.ndarray, centre: np.ndarray,
-                          exaggeration: float) -> tuple[np.ndarray, np.ndarray]:
+                          exaggeration: float, drawn_feet: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Rigid pose of the drawn cart: rotation (3, 3) and position (3,) of its frame b2 in b1.
 
-    legs : (3, 3) feet A2, B2, C2 in the cart frame (mass centre at the origin), m.
+    legs : (3, 3) feet A2, B2, C2 in the cart frame (origin at the undeformed mass centre), m.
     feet : (3, 3) simulated feet in b1, m; rotation, centre: the simulated pose.
+    drawn_feet : (3, 3) where the feet are drawn, m (default :func:`drawn_points` of ``feet``).
     At exaggeration 1 the simulated pose is returned; otherwise the least-squares
     rigid map of ``legs`` onto the drawn feet (Kabsch).
     """
     if exaggeration == 1.0:
         return np.asarray(rotation, dtype=float), np.asarray(centre, dtype=float)
-    target = drawn_points(feet, exaggeration)
+    target = drawn_points(feet, exaggeration) if drawn_feet is None else np.asarray(drawn_feet, dtype=float)
     lc, tc = legs.mean(axis=0), target.mean(axis=0)
     H = (legs - lc).T @ (target - tc)
     U, _, Vt = np.linalg.svd(H)

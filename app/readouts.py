@@ -10,7 +10,7 @@ import numpy as np
 
 from sim import Scene
 
-from .sim_thread import REFERENCE_STABILIZATION, Snapshot, energy_drift
+from .sim_thread import REFERENCE_STABILIZATION, Snapshot, energy_balance, energy_drift, work_sources
 
 #: Charts of the paper's Fig. 4: key -> (history channel, title, unit, factor from SI/rad to the unit).
 CHARTS = {
@@ -34,15 +34,54 @@ def method_text(scene: Scene) -> str:
     return f"{s.method} {step}, {stab}, {getattr(s, 'formulation', 'eliminated')} formulation"
 
 
+def body_text(scene: Scene) -> str:
+    """The flexible body's stiffness and modes: the plate's E, or the truss's EI and GJ."""
+    p = scene.plate
+    if p.basis == "truss":
+        t = scene.truss
+        return (f"truss EI {t.bending_stiffness_z:.3g} / {t.bending_stiffness_y:.3g} N m^2, "
+                f"GJ {t.torsional_stiffness:.3g} N m^2 · {p.modes} truss modes")
+    body = f"E {p.youngs_modulus:.3g} Pa · {p.modes} {'FE ' if p.basis != 'analytic' else ''}plate modes"
+    return body + (f" + {scene.cart.modes} cart modes" if scene.cart.modes else "")
+
+
 def parameters_text(scene: Scene, method: str = "") -> str:
     """One line of the parameters a run uses; ``method``: the simulation's own account of its method."""
-    p, c = scene.plate, scene.cart
+    c = scene.cart
     etas = ", ".join(f"eta{k} = {v:g}" for k, v in sorted(scene.initial.eta.items()) if v)
     if method and "stabilization=none" in method:
         method += " (no stabilisation)"
-    return (f"cart mass {c.mass:g} kg · E {p.youngs_modulus:.3g} Pa · {p.modes} modes · "
-            f"{etas or 'all eta = 0'} · {method or method_text(scene)}"
+    extra = ""
+    if scene.base.motion != "none":
+        extra += f" · base {scene.base.motion}"
+    if scene.drive.enabled:
+        d = scene.drive
+        extra += (f" · drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m")
+    return (f"cart mass {c.mass:g} kg · {body_text(scene)} · "
+            f"{etas or 'all eta = 0'}{extra} · {method or method_text(scene)}"
             + (" · small-angle" if scene.solver.small_angle else ""))
+
+
+def energy_text(snap: Snapshot) -> str:
+    """The energy readout: the relative drift of a conservative run; for a run with work sources
+    (a moving base, a drive, damping) the balance ``E - E0 - W`` in J, which is what is conserved."""
+    r = snap.readout
+    if "work" not in r:
+        return f"energy drift {_fmt(energy_drift(snap), '.2e')}"
+    sources = work_sources(snap.model)
+    who = " and ".join({"base": "the moving base", "drive": "the drive and damping"}[k] for k in sources)
+    kind = "inertial energy" if "base" in sources else "energy"
+    return (f"energy balance E - E0 - W {_fmt(energy_balance(snap), '.2e')} J (E the {kind}, "
+            f"W = {_fmt(r['work'], '.4g')} J done by {who})")
+
+
+def drive_text(snap: Snapshot) -> str:
+    """The MT's move (scenes with a drive): s, its reference, the tracking error, the drive force; else ''."""
+    r = snap.readout
+    if "s_target" not in r:
+        return ""
+    return (f"drive: s = {r['s']:.5f} m · s_target = {r['s_target']:.5f} m (goal {snap.model.scene.drive.target:g} m)"
+            f" · tracking error {r['tracking_error']:.2e} m · drive force {r['drive_force']:.3g} N")
 
 
 def status_markdown(snap: Snapshot) -> str:
@@ -59,8 +98,10 @@ def status_markdown(snap: Snapshot) -> str:
         if snap.lagging:
             lines.append(f"**cannot keep up:** the simulation runs slower than the requested {scale}")
         r = snap.readout
-        lines.append(f"energy drift {_fmt(energy_drift(snap), '.2e')} · constraint residual "
-                     f"{_fmt(r.get('residual', math.nan), '.2e')} m · w_mid {_fmt(r.get('w_mid', math.nan), '.3f')} m")
+        lines.append(f"{energy_text(snap)} · constraint residual "
+                     f"{_fmt(r.get('residual', math.nan), '.2e')} m · w_mid {_fmt(r.get('w_mid', math.nan), '.3g')} m")
+        if drive_text(snap):
+            lines.append(drive_text(snap))
         if snap.reference is not None:
             ref = snap.reference
             lines.append(f"stabilised reference run (same scene and method, {REFERENCE_STABILIZATION} "
@@ -86,9 +127,10 @@ def chart_data(history: dict[str, np.ndarray], key: str) -> tuple[np.ndarray, np
     return history["t"].copy(), history[channel] * factor
 
 
-def eta1_equivalent_text(eta1: float, mid_per_eta1: float) -> str:
-    """eta1 shown as the initial midpoint deflection it gives alone, m."""
-    return f"eta1 = {eta1:g} sqrt(kg) m alone deflects the plate midpoint by **{eta1 * mid_per_eta1:.3f} m** at t = 0"
+def eta1_equivalent_text(eta1: float, mid_per_eta1: float, body: str = "plate") -> str:
+    """eta1 shown as the initial midpoint deflection it gives alone, m (``body``: whose midpoint)."""
+    return f"eta1 = {eta1:g} sqrt(kg) m alone deflects the {body} midpoint by **{eta1 * mid_per_eta1:.3f} m** at t = 0"
 
 
-__all__ = ["CHARTS", "chart_data", "eta1_equivalent_text", "parameters_text", "status_markdown"]
+__all__ = ["CHARTS", "body_text", "chart_data", "drive_text", "energy_text", "eta1_equivalent_text",
+           "parameters_text", "status_markdown"]

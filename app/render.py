@@ -2,11 +2,13 @@
 
 About :data:`~app.sim_thread.FRAME_RATE` times a second it takes the newest
 :class:`~app.sim_thread.Snapshot` and, inside one ``server.atomic()`` block,
-writes the plate vertices (deflected through the sine tables, z exaggerated),
-the rails, the cart pose (posed from the simulation's rotation matrix, moved with
-the exaggerated surface), the contact markers, the force arrows and the trace;
-at lower rates the status text and the charts.  Heavy geometry (faces, the cart
-mesh) is sent once per model.  All positions in the plate frame b1, metres.
+writes the flexible body's vertices (deflected through the analytic plate's sine
+tables, or through the general mode table of any other basis: :mod:`app.plate_view`;
+exaggerated), the rails, the cart pose (posed from the simulation's rotation matrix,
+moved with the exaggerated surface) and a flexible cart's deformed legs
+(:mod:`app.cart_view`), the contact markers, the force arrows and the trace; at lower
+rates the status text and the charts.  Heavy geometry (faces, the cart mesh, the mode
+table) is made once per model.  All positions in the body frame b1, metres.
 """
 from __future__ import annotations
 
@@ -20,10 +22,12 @@ import numpy as np
 import viser
 
 from sim import Model
+from sim.contact import material_points
 
 from .cart_mesh import load_cart_mesh
+from .cart_view import cart_figure
 from .gui import Controls, GuiHandles
-from .plate_view import PlateGrid, drawn_points, exaggerated_cart_pose, matrix_to_wxyz, plate_grid
+from .plate_view import ModalGrid, PlateGrid, body_grid, drawn_contact_points, matrix_to_wxyz
 from .readouts import CHARTS, chart_data, status_markdown
 from .sim_thread import FRAME_RATE, SimThread, Snapshot
 from .worker import Worker
@@ -50,6 +54,9 @@ TRACE_COLOUR = (250, 200, 0)
 GRID_LINE_EVERY = 5
 GRID_LINE_COLOUR = (150, 190, 230)
 GRID_LINE_THICKNESS = 0.03
+#: A flexible cart's legs: colour (as the cart mesh's legs) and thickness, m.
+LEG_COLOUR = (70, 70, 80)
+LEG_THICKNESS = 0.2
 #: Contact marker radius, m; line thicknesses (world units), m.
 CONTACT_RADIUS = 0.25
 RAIL_THICKNESS = 0.08
@@ -73,6 +80,7 @@ class SceneHandles:
     contacts: list
     forces: viser.LineSegmentsHandle
     trace: viser.LineSegmentsHandle
+    legs: viser.LineSegmentsHandle
 
 
 @dataclass
@@ -122,9 +130,9 @@ class RenderLoop(Worker):
         self.period = 1.0 / frame_rate
         self.stats = RenderStats()
         self._scene: SceneHandles | None = None
-        self._grid: PlateGrid | None = None
+        self._grid: PlateGrid | ModalGrid | None = None
         self._model: Model | None = None
-        self._legs: np.ndarray | None = None
+        self._legs: tuple | None = None
         self._seq = -1
         self._run_id = -1
         self._trace: list[np.ndarray] = []
@@ -182,9 +190,10 @@ class RenderLoop(Worker):
         scene = model.scene
         rails = (scene.rails.rail1_y, scene.rails.rail2_y)
         old = self._grid
-        self._grid = grid = plate_grid(model.basis, self.grid_n, rails)
+        self._grid = grid = body_grid(model.basis, self.grid_n, rails)
         self._model = model
-        legs = np.array([scene.cart.leg_a, scene.cart.leg_b, scene.cart.leg_c], dtype=float)
+        # the cart mesh depends on the legs and on whether they bend (a flexible cart: deck only)
+        legs = (tuple(map(tuple, (scene.cart.leg_a, scene.cart.leg_b, scene.cart.leg_c))), scene.cart.modes > 0)
         zero = np.zeros(model.n_modes)
         s = self.server.scene
         if self._scene is None or old is None or old.xs[-1] != grid.xs[-1] or old.ys[-1] != grid.ys[-1]:
@@ -203,28 +212,42 @@ class RenderLoop(Worker):
             forces = s.add_line_segments("/forces", np.zeros((3, 2, 3)), FORCE_COLOUR, thickness=ARROW_THICKNESS)
             trace = s.add_line_segments("/trace", np.zeros((1, 2, 3)), TRACE_COLOUR, thickness=TRACE_THICKNESS,
                                         visible=False)
-            self._scene = SceneHandles(plate, lines, rail_h, cart, cart_mesh, contacts, forces, trace)
+            leg_lines = s.add_line_segments("/cart_legs", np.zeros((1, 2, 3)), LEG_COLOUR, thickness=LEG_THICKNESS,
+                                            visible=False)
+            self._scene = SceneHandles(plate, lines, rail_h, cart, cart_mesh, contacts, forces, trace, leg_lines)
         else:
             h = self._scene
-            h.plate.vertices = grid.vertices(zero)
-            if len(h.plate.faces) != len(grid.faces) or not np.array_equal(h.plate.faces, grid.faces):
-                h.plate.faces = grid.faces
-            if self._legs is None or not np.array_equal(legs, self._legs):
+            V = grid.vertices(zero)
+            if len(h.plate.vertices) != len(V):      # a new vertex count: the old faces would not fit
+                h.plate.remove()
+                h.plate = s.add_mesh_simple("/plate", V, grid.faces, color=PLATE_COLOUR, flat_shading=True,
+                                            side="double", cast_shadow=False, receive_shadow=True)
+            else:
+                h.plate.vertices = V
+                if len(h.plate.faces) != len(grid.faces) or not np.array_equal(h.plate.faces, grid.faces):
+                    h.plate.faces = grid.faces
+            if self._legs != legs:
                 h.cart_mesh.remove()
                 h.cart_mesh = s.add_mesh_trimesh("/cart/mesh", load_cart_mesh(scene.cart))
+            h.legs.visible = False
         self._legs = legs
 
     def _write_scene(self, snap: Snapshot) -> None:
-        h, grid = self._scene, self._grid
+        h, grid, model = self._scene, self._grid, self._model
         k = float(self.controls.accepted(self.gui.exaggeration))   # a client may send any value
         eta = snap.q[6:]
-        h.plate.vertices = grid.vertices(eta, k)
-        h.grid_lines.points = grid.grid_lines(eta, k, GRID_LINE_EVERY)
+        V = grid.vertices(eta, k)
+        h.plate.vertices = V
+        h.grid_lines.points = grid.grid_lines(eta, k, GRID_LINE_EVERY, vertices=V)
         h.rails.points = grid.rail_segments(eta, k)
-        R, pos = exaggerated_cart_pose(self._legs, snap.points[:3], snap.rotation, snap.points[3], k)
+        feet = drawn_contact_points(snap.points[:3], material_points(model, snap.xi), k)
+        fig = cart_figure(model, snap.q, snap.points, snap.rotation, feet, k)
+        pos = fig.position
         h.cart.position = pos
-        h.cart.wxyz = matrix_to_wxyz(R)
-        feet = drawn_points(snap.points[:3], k)
+        h.cart.wxyz = matrix_to_wxyz(fig.rotation)
+        if fig.legs is not None:
+            h.legs.points = fig.legs
+        h.legs.visible = fig.legs is not None
         for marker, p in zip(h.contacts, feet):
             marker.position = p
         show_forces = bool(self.gui.show_forces.value) and "fA_z" in snap.readout

@@ -37,7 +37,9 @@ from typing import Any, Callable
 import numpy as np
 
 from sim import InputError, Model, Simulation, build_model
-from sim.kinematics import cart_points_exact, cart_rotation
+from sim.base_energy import WORK_NODES, base_power
+from sim.dynamics import evaluate
+from sim.kinematics import cart_points_exact, cart_rotation, mass_centre
 from sim.output import channel_names, channels, row
 from sim.rotations import euler123_angles
 
@@ -87,11 +89,17 @@ class Snapshot:
     spec, model : the running run's definition and model (None before the first run).
     t : float -- simulated time of the state shown, s.
     q : (6 + NM,) generalised coordinates (hinge y in m, theta in rad, eta in sqrt(kg) m).
-    points : (4, 3) A2, B2, C2 and the cart mass centre in the plate frame b1, m (exact kinematics).
+    xi : (n_xi,) contact coordinates, m (4 on the rails, 6 in planar mode; :mod:`sim.state`).
+    points : (P, 3) A2, B2, C2, the cart's b2 origin (its undeformed mass centre) and, for a
+        flexible cart, the deck centre and the lumped leg points, in b1, m
+        (:func:`sim.kinematics.cart_points_exact`).
     rotation : (3, 3) rotation of the cart frame b2 in b1.
     readout : dict channel name -> value (:func:`sim.output.channels`), refreshed at
-        :data:`READOUT_RATE`; ``readout["t"]`` says when; empty before the first.
-    energy0 : float -- energy of the assembled initial state, J.
+        :data:`READOUT_RATE`; ``readout["t"]`` says when; empty before the first.  A run
+        whose energy is not conserved (:func:`work_sources`) adds ``work``: the work its
+        sources did since t = 0, J (:class:`_WorkMeter`).
+    energy0 : float -- energy of the assembled initial state, J (with a moving base the
+        inertial energy ``energy_inertial``, the one the base's work changes).
     reference : dict or None -- the stabilised reference run's ``t``, ``drift`` and ``residual``.
     playing, time_scale : the pacing the user asked for.
     rtf : float or None -- achieved real-time factor (simulated s per wall s) over :data:`RTF_WINDOW`.
@@ -111,6 +119,7 @@ class Snapshot:
     model: Model | None = None
     t: float = 0.0
     q: np.ndarray | None = None
+    xi: np.ndarray | None = None
     points: np.ndarray | None = None
     rotation: np.ndarray | None = None
     readout: dict[str, float] = field(default_factory=dict)
@@ -211,12 +220,70 @@ class _Cursor:
         return f.to_eliminated(self.model, y, t) if self._to_eliminated_takes_t else f.to_eliminated(self.model, y)
 
     def readout(self, t: float, y: np.ndarray) -> dict[str, float]:
-        """Channel values (:func:`sim.output.channel_names`) of a state ``y`` of the run's formulation."""
+        """Channel values (:func:`sim.output.channel_names`) of a state ``y`` of the run's formulation
+        at time ``t`` (s; a drive's reference and a moving base depend on it)."""
         if self.formulation is None:
             values = channels(self.model, t, y)
         else:
-            values = row(self.model, t, self.formulation.outputs(self.model, y))
+            values = row(self.model, t, self.formulation.outputs(self.model, y, t))
         return dict(zip(self._names, map(float, values)))
+
+
+def work_sources(model: Model) -> tuple[str, ...]:
+    """What does work on a run, making its energy change: ``"base"`` (a prescribed base motion,
+    :mod:`sim.base_energy`), ``"drive"`` (the MT's drive and the truss's modal damping,
+    :mod:`sim.drive`); empty for the paper's conservative scenes."""
+    out = ("base",) if model.base is not None else ()
+    if model.controller is not None or (model.damping is not None and np.any(model.damping)):
+        out += ("drive",)
+    return out
+
+
+class _WorkMeter:
+    """The work ``W(t) = int_0^t P dt`` (J) of a run's work sources, step by step.
+
+    ``P`` (W) is the power of the base's reactions (:func:`sim.base_energy.base_power`) plus
+    the drive's power less the modal damping's dissipation (:attr:`sim.drive.Loads`), so that
+    ``E(t) - E(0) = W(t)`` with ``E`` the inertial energy for a moving base, else the energy.
+    Each accepted step's interval is integrated by Gauss-Legendre quadrature with
+    :data:`sim.base_energy.WORK_NODES` nodes on the step's dense output (the rule
+    :class:`sim.base_energy.BaseWork` applies per output interval; a step is as smooth).
+    """
+
+    def __init__(self, cursor: _Cursor, sources: tuple[str, ...]):
+        self.cursor = cursor
+        self.sources = sources
+        self.done_until = cursor.stepper.t          # W is complete up to here
+        self.done = 0.0
+        self._nodes, self._weights = np.polynomial.legendre.leggauss(WORK_NODES)
+
+    def power(self, t: float) -> float:
+        """P at time t (s) within the last accepted step, W."""
+        c = self.cursor
+        flat = c.eliminated(c.state_at(t), t)
+        p = 0.0
+        if "base" in self.sources:
+            p += base_power(c.model, flat, t)
+        if "drive" in self.sources:
+            loads = evaluate(c.model, flat, t).loads
+            p += loads.drive_power - loads.damping_power
+        return p
+
+    def _integral(self, a: float, b: float) -> float:
+        if b <= a:
+            return 0.0
+        h = b - a
+        return 0.5 * h * sum(w * self.power(a + 0.5 * h * (g + 1.0)) for g, w in zip(self._nodes, self._weights))
+
+    def advance(self) -> None:
+        """Add the last accepted step (call before every step: its dense output is still readable)."""
+        end = self.cursor.valid_time()
+        self.done += self._integral(self.done_until, end)
+        self.done_until = max(self.done_until, end)
+
+    def at(self, t: float) -> float:
+        """W(t), J, for t within the last accepted step."""
+        return self.done + self._integral(self.done_until, t) - self._integral(t, self.done_until)
 
 
 @dataclass
@@ -231,6 +298,7 @@ class _Run:
     energy0: float
     notice: str
     restart_requested_at: float | None
+    work: _WorkMeter | None = None
     t: float = 0.0
     raw: np.ndarray | None = None          # state in the formulation's layout
     state: np.ndarray | None = None        # the same state in the approach-1 layout
@@ -416,9 +484,12 @@ class SimThread(Worker):
         cursor = _Cursor(simulation, model)
         t0 = cursor.stepper.t
         raw = cursor.state_at(t0)
-        energy0 = cursor.readout(t0, raw)["energy"]
+        sources = work_sources(model)
+        first = cursor.readout(t0, raw)
+        energy0 = first["energy_inertial" if "base" in sources else "energy"]
         self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference, model) if reference else None,
-                         energy0, "; ".join(n for n in notes if n), requested_at, t=t0, raw=raw,
+                         energy0, "; ".join(n for n in notes if n), requested_at,
+                         work=_WorkMeter(cursor, sources) if sources else None, t=t0, raw=raw,
                          state=cursor.eliminated(raw, t0))
         state = self._run.state
         self._error = None
@@ -436,6 +507,8 @@ class SimThread(Worker):
         cur = run.cursor
 
         def sample(c: _Cursor, t_valid: float) -> None:
+            if run.work is not None:
+                run.work.advance()
             while self._next_history_t <= t_valid:
                 ts = self._next_history_t
                 self._record_history(run, ts, c.eliminated(c.state_at(ts), ts))
@@ -456,7 +529,7 @@ class SimThread(Worker):
 
     def _record_history(self, run: _Run, t: float, state: np.ndarray) -> None:
         q = state[run.model.layout.q]
-        cm = cart_points_exact(run.model, q)[3]
+        cm = mass_centre(run.model, q)             # the X channel (a flexible cart's current mass centre)
         roll, pitch, _ = euler123_angles(cart_rotation(run.model, q))
         with self._history_lock:
             self._history.append((t, cm[0], roll, pitch, float(run.model.mid_row @ q[6:])))
@@ -469,6 +542,8 @@ class SimThread(Worker):
             q = run.state[run.model.layout.q]
             if now >= self._next_readout or not self._readout:
                 self._readout = run.cursor.readout(run.t, run.raw)
+                if run.work is not None:
+                    self._readout["work"] = run.work.at(run.t)
                 self._next_readout = now + 1.0 / READOUT_RATE
             running = self._playing and not run.halted and run.stopped is None
             if running:
@@ -482,6 +557,7 @@ class SimThread(Worker):
             full = len(self._rtf_samples) >= 2 and self._rtf_samples[-1][0] - self._rtf_samples[0][0] > 0.5 * RTF_WINDOW
             lagging = running and (now < self._lag_until or (full and rtf is not None and rtf < LAG_RATIO * self._scale))
             fields = dict(run_id=run.run_id, spec=run.spec, model=run.model, t=run.t, q=_readonly(q),
+                          xi=_readonly(run.state[run.model.layout.xi]),
                           points=_readonly(cart_points_exact(run.model, q)),
                           rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
@@ -504,7 +580,7 @@ def split_pair_notice(model: Model) -> str:
     """
     basis = model.basis
     modes = getattr(basis, "modes", None)
-    if not modes:
+    if not modes or not isinstance(modes[0], tuple):      # not the analytic plate's (i, k) (e.g. the truss's)
         return ""
     a, b = basis.length_x, basis.length_y
     kept = set(modes)
@@ -529,10 +605,20 @@ def _drift(energy: float, energy0: float) -> float:
 
 
 def energy_drift(snapshot: Snapshot) -> float:
-    """Relative energy drift of a snapshot's latest readout, dimensionless (nan before the first)."""
-    if "energy" not in snapshot.readout:
+    """Relative energy drift of a snapshot's latest readout, dimensionless (nan before the first,
+    and for a run whose energy is not conserved: see :func:`energy_balance`)."""
+    if "energy" not in snapshot.readout or "work" in snapshot.readout:
         return math.nan
     return _drift(snapshot.readout["energy"], snapshot.energy0)
+
+
+def energy_balance(snapshot: Snapshot) -> float:
+    """``E - E0 - W`` of a snapshot's latest readout, J: zero up to the integration error for a
+    run with work sources (E the inertial energy with a moving base), nan for the others."""
+    r = snapshot.readout
+    if "work" not in r:
+        return math.nan
+    return r.get("energy_inertial", r["energy"]) - snapshot.energy0 - r["work"]
 
 
 def _clamp_scale(x: float) -> float:

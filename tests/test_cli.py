@@ -92,5 +92,4 @@ def test_fe_basis_from_the_command_line(tmp_path):
     r = cli("--headless", "--basis", "fe", "--fe-elements", "4", "--t-end", "0.5", "--no-plot", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "basis = \"fe\"" in read_csv(out).header["scene toml"]
-    r = cli("--basis", "fe", "--port", "0")
-    assert r.returncode == 2 and "web UI draws the analytic plate only" in r.stderr
+    # (the web UI draws FE scenes too: tests/app/test_presets.py)
