@@ -45,11 +45,15 @@ from .rotations import cross, skew
 MOTIONS = ("none", "rotation", "translation", "rotation+translation")
 #: Values of ``base.translation_law``.
 TRANSLATION_LAWS = ("constant_acceleration", "sinusoid")
-#: Composite Gauss-Legendre rule of the plate's modal invariants: cells per side ...
+#: Composite Gauss-Legendre rule of the plate's modal invariants: fewest cells per side ...
 QUAD_CELLS = 12
-#: ... and points per cell (exact for polynomials of degree 15 per cell; the sine modes
-#: up to wave number 30 are resolved to ~1e-15 relative).
+#: ... cells per half-wave of the analytic plate's highest wave number (a product of two modes
+#: then has at most one period per cell: 8 points integrate it to 1e-15; two periods, 1e-10) ...
+QUAD_CELLS_PER_HALF_WAVE = 2
+#: ... and points per cell (exact for polynomials of degree 15 per cell).
 QUAD_POINTS = 8
+#: Mode values evaluated at once while integrating (doubles; 4e6 = 32 MB).
+QUAD_BLOCK = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -190,17 +194,20 @@ class PlateInertia:
         nm = len(basis.frequencies)
         A, E, K = np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm, nm))
         first, second, mass = np.zeros(3), np.zeros((3, 3)), 0.0
-        for x, wxi in zip(xs, wx):                 # one line of points at a time (memory)
-            u = basis.evaluate(np.full_like(ys, x), ys).u          # (P, 3, NM)
-            dm = areal_density * wxi * wy                          # (P,)
-            r0 = np.zeros((len(ys), 3))
-            r0[:, 0], r0[:, 1] = x, ys
+        lines = max(1, QUAD_BLOCK // (3 * nm * len(ys)))
+        for k in range(0, len(xs), lines):          # a block of lines of points at a time (memory)
+            X, Y = (g.ravel() for g in np.meshgrid(xs[k:k + lines], ys, indexing="ij"))
+            u = basis.evaluate(X, Y).u                             # (P, 3, NM)
+            dm = areal_density * np.outer(wx[k:k + lines], wy).ravel()   # (P,)
+            r0 = np.stack([X, Y, np.zeros_like(X)], axis=1)
             mass += dm.sum()
             first += dm @ r0
             second += np.einsum("p,pi,pj->ij", dm, r0, r0)
             A += np.einsum("p,pik->ik", dm, u)
             E += np.einsum("p,pik,pj->ijk", dm, u, r0)
-            K += np.einsum("p,pik,pjl->ijkl", dm, u, u)
+            c = np.flatnonzero(np.any(u != 0.0, axis=(0, 2)))     # components that move (transverse: z)
+            Ud = (u[:, c, :] * np.sqrt(dm)[:, None, None]).reshape(len(X), -1)
+            K[np.ix_(c, c)] += (Ud.T @ Ud).reshape(len(c), nm, len(c), nm).transpose(0, 2, 1, 3)
         for a in (first, second, A, E, K):
             a.setflags(write=False)
         return cls(float(mass), first, second, A, E, K)
@@ -239,7 +246,11 @@ def build_moving_base(scene, basis) -> MovingBase | None:
     if scene.base.motion == "none":
         return None
     p = scene.plate
-    cells = p.fe_elements if p.basis == "fe" else QUAD_CELLS     # FE: one cell per element, no kinks inside
+    if p.basis == "fe":               # one cell per element: no kinks inside a cell
+        cells = p.fe_elements
+    else:                             # the analytic plate: resolve its highest wave number
+        waves = max(np.max(basis.kx) * basis.length_x, np.max(basis.ky) * basis.length_y) / np.pi
+        cells = max(QUAD_CELLS, int(np.ceil(QUAD_CELLS_PER_HALF_WAVE * waves)))
     return MovingBase(BaseMotion.from_params(scene.base), PlateInertia.of(basis, p.density * p.thickness, cells))
 
 
