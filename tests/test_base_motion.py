@@ -132,7 +132,9 @@ def test_cart_inertial_acceleration_and_angular_rates_against_finite_differences
 
 # --- the plate's modal invariants ------------------------------------------------------------
 
-def test_plate_invariants_match_the_sine_modes_closed_forms(general):
+@pytest.mark.parametrize("modes", [4, 25])
+def test_plate_invariants_match_the_sine_modes_closed_forms(modes):
+    general = model_of(**GENERAL, **{"plate.modes": modes})
     pl, basis, sc = general.base.plate, general.basis, general.scene.plate
     a, b, mu = sc.length_x, sc.length_y, sc.density * sc.thickness
     i, k, c = basis.kx * a / np.pi, basis.ky * b / np.pi, basis.amplitude
