@@ -132,7 +132,7 @@ def test_cart_inertial_acceleration_and_angular_rates_against_finite_differences
 
 # --- the plate's modal invariants ------------------------------------------------------------
 
-@pytest.mark.parametrize("modes", [4, 25])
+@pytest.mark.parametrize("modes", [4, 30])
 def test_plate_invariants_match_the_sine_modes_closed_forms(modes):
     general = model_of(**GENERAL, **{"plate.modes": modes})
     pl, basis, sc = general.base.plate, general.basis, general.scene.plate
