@@ -1,0 +1,151 @@
+"""Every shipped scene as a preset: it runs and draws; the drive's sliders; the energy balance of
+scenes whose energy is not conserved (a moving base, a drive).
+
+Each tolerance is a named constant with its reason.
+"""
+import numpy as np
+import pytest
+
+from app.plate_view import ModalGrid, PlateGrid
+from app.run_spec import RunSpec
+from app.sim_thread import SimThread, energy_balance
+from sim import build_model, load_scene, run
+from sim.scene import available_scenes
+
+from .conftest import app_threads, wait_until
+
+#: The app's work (Gauss-Legendre per accepted step) against the runner's (per output interval,
+#: sim.base_energy.BaseWork), relative to |W|: the same power on the same steps' dense output by two
+#: 4-node rules, each exact to far below the tol-1e-9 integration error (measured 5e-13).
+WORK_REL = 1e-10
+#: E - E0 - W, relative to the run's energy scale max(|E0|, |E|, |W|): the conserved quantity of a
+#: run with work sources, held to the paper scene's energy bound (1e-10, tests/test_physics.py;
+#: measured 2.5e-13 for the rotating base after 1 s, 4e-13 for the drive after 2 s).
+BALANCE_REL = 1e-10
+
+
+def _balance_ok(snap) -> bool:
+    r = snap.readout
+    scale = max(abs(snap.energy0), abs(r.get("energy_inertial", r["energy"])), abs(r["work"]))
+    return abs(energy_balance(snap)) < BALANCE_REL * scale
+
+#: Mode counts that split an equal-frequency pair warn (the status line says so too).
+pytestmark = pytest.mark.filterwarnings("ignore:plate.modes = .* of the same frequency")
+
+
+def _showing(app, label):
+    """The snapshot once the run of preset ``label`` is past t = 0.3 s and the render loop has drawn it."""
+    def ready():
+        s = app.runner.latest()
+        return (s.spec is not None and s.spec.label == label and s.t > 0.3 and s.readout
+                and app.render._model is s.model and app.render.stats.frames > 0 and s)
+    return wait_until(ready, what=f"preset {label} running and drawn")
+
+
+def test_every_shipped_scene_runs_and_draws_finite_geometry(make_app):
+    app = make_app(grid=15, time_scale=10.0)
+    g = app.gui
+    assert set(available_scenes()) <= set(g.preset.options)
+    for label in available_scenes():
+        g.preset.value = label
+        snap = _showing(app, label)
+        frames = app.render.stats.frames
+        wait_until(lambda: app.render.stats.frames > frames + 1, what="two more frames")
+        assert snap.error is None, (label, snap.error)
+        assert app.render._error is None, (label, app.render._error)
+        model, h = snap.model, app.render._scene
+        expected = PlateGrid if hasattr(model.basis, "sine_tables") else ModalGrid
+        assert isinstance(app.render._grid, expected), label
+        V = h.plate.vertices
+        assert len(V) == len(app.render._grid.xs) * len(app.render._grid.ys) and np.all(np.isfinite(V)), label
+        assert all(np.all(np.isfinite(m.position)) for m in h.contacts), label
+        assert np.all(np.isfinite(h.cart.position)) and np.all(np.isfinite(h.cart.wxyz)), label
+        assert h.legs.visible == (model.cart is not None), label
+        if model.cart is not None:
+            assert np.all(np.isfinite(h.legs.points)) and len(h.legs.points) == len(model.cart.masses)
+        assert g.drive_folder.visible == model.scene.drive.enabled, label
+        wait_until(lambda: f"{label}:" in g.status.content, what=f"{label} status")
+        text = g.status.content
+        conservative = model.base is None and model.controller is None and not np.any(model.damping)
+        assert ("energy drift" in text) == conservative and ("energy balance" in text) != conservative, label
+        assert ("drive: s = " in text) == model.scene.drive.enabled, label
+
+
+def test_drive_sliders_restart_the_run_with_their_values(make_app):
+    app = make_app(load_scene("mt-truss"), grid=15)
+    g, c = app.gui, app.controls
+    assert g.drive_folder.visible
+    wait_until(lambda: app.runner.latest().model is not None, what="first run")
+    over = dict(c.current_spec().overrides)
+    assert (over["drive.target"], over["drive.kp"], over["drive.kd"], over["drive.top_speed"]) == (25.0, 144.0, 648.0,
+                                                                                                   0.025)
+    assert "plate.youngs_modulus" not in over                        # unused by the truss
+    g.stiffness.value = 1.0                                           # x10 on EI and GJ
+    over = dict(c.current_spec().overrides)
+    assert over["truss.bending_stiffness_z"] == pytest.approx(3.0e10) and over["truss.torsional_stiffness"] == \
+        pytest.approx(1.5e9)
+    for handle, key, value in ((g.target, "target", 30.0), (g.kp, "kp", 300.0), (g.kd, "kd", 900.0),
+                               (g.top_speed, "top_speed", 0.05)):
+        handle.value = value
+        snap = wait_until(lambda: (s := app.runner.latest()).model is not None
+                          and getattr(s.model.scene.drive, key) == value and s, what=f"drive.{key} = {value}")
+        assert snap.error is None
+    d = snap.model.scene.drive
+    assert (d.target, d.kp, d.kd, d.top_speed) == (30.0, 300.0, 900.0, 0.05)
+    assert snap.model.scene.truss.bending_stiffness_y == pytest.approx(4.0e10)
+    assert g.other_mode.options[:2] == ("eta2 (y1)", "eta3 (t1)")    # the truss's modes, not (i,k)
+    wait_until(lambda: "truss face's midpoint" in g.eta1_equivalent.content, what="eta1 readout")
+    g.preset.value = "paper"
+    assert not g.drive_folder.visible
+    assert not any(k.startswith(("drive.", "truss.")) for k, _ in c.current_spec().overrides)
+    g.preset.value = "mt-truss"                                       # back: the scene's own values
+    assert g.drive_folder.visible and (g.target.value, g.kp.value) == (25.0, 144.0)
+
+
+@pytest.fixture
+def paused():
+    made = []
+
+    def make(spec):
+        th = SimThread(spec, playing=False)
+        made.append(th)
+        th.start()
+        wait_until(lambda: th.latest().run_id == 1, what="first run")
+        return th
+
+    yield make
+    for th in made:
+        assert th.stop()
+    assert not app_threads()
+
+
+def _stepped(th, n, t_end):
+    for _ in range(n):
+        th.post_step()
+    return wait_until(lambda: (s := th.latest()).readout.get("t", -1.0) == pytest.approx(t_end, abs=1e-12) and s,
+                      what=f"readout at t = {t_end}")
+
+
+def test_moving_base_balance_and_work_agree_with_the_runner(paused):
+    scene = load_scene("paper-rotating-base")
+    th = paused(RunSpec(scene, label="paper-rotating-base"))
+    snap = _stepped(th, 10, 1.0)                                      # dt_out = 0.1 s
+    traj = run(build_model(scene), t_end=1.0, dt_out=0.1)
+    assert traj.t[-1] == pytest.approx(1.0)
+    work = snap.readout["work"]
+    assert abs(work) > 1e-3                                           # J: the base does work (2.2e-3 J by t = 1 s)
+    assert abs(work - traj["base_work"][-1]) < WORK_REL * abs(work)
+    assert _balance_ok(snap)
+    assert snap.energy0 == pytest.approx(traj["energy_inertial"][0], rel=1e-12)
+
+
+def test_drive_balance(paused):
+    scene = load_scene("mt-truss", {"drive.t_start": 0.0})
+    th = paused(RunSpec(scene, label="mt-truss"))
+    th.post_playing(True)
+    snap = wait_until(lambda: (s := th.latest()).readout.get("t", 0.0) > 2.0 and s, what="readout past t = 2 s")
+    r = snap.readout
+    assert r["work"] > 0.5 * r["energy"] > 0                          # the drive does the work the MT gains
+    assert _balance_ok(snap)
+    assert r["s_target"] == pytest.approx(20.0 + 0.5 * 0.0025 * r["t"] ** 2, rel=1e-12)   # the trapezoid's ramp
+    assert r["tracking_error"] == pytest.approx(r["s"] - r["s_target"], abs=1e-15)
