@@ -59,6 +59,10 @@ MAX_MODES_SLIDER = 64
 EXAGGERATION_RANGE = (1.0, 50.0)
 EXAGGERATION_STEP = 1.0
 DEFAULT_EXAGGERATION = 10.0
+#: The same for the truss (plate.basis = "truss"): the Mobile Transporter's drive bends the 50 m
+#: truss by micrometres (w_mid ~1e-6 m), so only ~1e5 shows it (~0.1 m at mid-length).
+TRUSS_EXAGGERATION_RANGE = (1.0, 1e6)
+TRUSS_EXAGGERATION = 1e5
 #: Dropdown entry when there is no other mode to set.
 NO_OTHER_MODE = "(only one mode)"
 #: The truss's stiffness keys the stiffness slider scales (plate.basis = "truss").
@@ -180,8 +184,9 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         form = gui.add_dropdown(FORMULATION_LABEL, FORMULATIONS, initial_value=solver.formulation,
                                 hint="eliminated: the paper's approach 1; augmented: approach 2")
     with gui.add_folder("View"):
-        exag = gui.add_slider(EXAGGERATION_LABEL, *EXAGGERATION_RANGE, EXAGGERATION_STEP,
-                              _clip(exaggeration, EXAGGERATION_RANGE),
+        lohi, preset_value = exaggeration_for(scene)
+        exag = gui.add_slider(EXAGGERATION_LABEL, *lohi, EXAGGERATION_STEP,
+                              _clip(exaggeration if lohi == EXAGGERATION_RANGE else preset_value, lohi),
                               hint="drawn deflection = factor x simulated deflection; the cart follows")
         forces = gui.add_checkbox("Contact-force arrows", True)
         trace = gui.add_checkbox("Trace of the cart", True)
@@ -198,6 +203,14 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
     return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, modes,
                       method, stab, form, exag,
                       forces, trace, status, charts, teaching, drive_folder, target, top_speed, kp, kd)
+
+
+def exaggeration_for(scene: Scene) -> tuple[tuple[float, float], float]:
+    """The exaggeration slider's range and default for a scene's body: the truss deflects by
+    micrometres (:data:`TRUSS_EXAGGERATION_RANGE`), a plate by tenths of a metre."""
+    if scene.plate.basis == "truss":
+        return TRUSS_EXAGGERATION_RANGE, TRUSS_EXAGGERATION
+    return EXAGGERATION_RANGE, DEFAULT_EXAGGERATION
 
 
 def _clip(x: float, lohi: tuple[float, float]) -> float:
@@ -437,6 +450,10 @@ class Controls:
                 self.h.stabilization.value = solver.stabilization
                 self.h.formulation.value = solver.formulation
                 self._show_drive(base)
+                lohi, value = exaggeration_for(base)
+                if (self.h.exaggeration.min, self.h.exaggeration.max) != lohi:   # another kind of body
+                    self.h.exaggeration.min, self.h.exaggeration.max = lohi
+                    self.h.exaggeration.value = value
                 opts = _other_mode_options(base, base.plate.modes)
                 self.h.other_mode.options = opts
                 self.h.other_mode.value = opts[0]

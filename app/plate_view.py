@@ -14,7 +14,8 @@ Two ways to deflect the grid, chosen by :func:`body_grid`:
   :class:`sim.cart_modes.WithCartModes` around either): the basis is evaluated once
   at the grid's material points into a table (V, 3, NM), and each frame deflects the
   vertices by one (3 V, NM) @ (NM,) product, all three displacement components
-  (the truss's modes are vector-valued) (:class:`ModalGrid`).
+  (the truss's modes are vector-valued; a component no mode moves, as x and y of an
+  FE plate, is left out of the table) (:class:`ModalGrid`).
 
 Exaggeration k is view-only: a material point r of the reference surface z = 0
 with displacement u is drawn at ``r + k u`` (for the transverse plate, z = k w).
@@ -129,26 +130,34 @@ class ModalGrid(_GridView):
 
     xs, ys, faces : as :class:`PlateGrid`.
     reference : (V, 3) undeformed vertices (x, y, 0), m, V = nx ny (vertex ``ix * ny + iy``).
-    table : (3 V, NM) mode displacements at the vertices, row ``3 v + c`` the component c (b1)
-        of vertex v, m per modal unit (``basis.evaluate(...).u`` reshaped).
-    rail_reference : (2 nx, 3) and rail_table (6 nx, NM): the same along the two rails.
+    components : (C,) the displacement components (0, 1, 2 = x, y, z of b1) some mode moves
+        anywhere on the grid: all three for the truss, z alone for an FE plate.
+    table : (C V, NM) mode displacements at the vertices, row ``C v + j`` the component
+        ``components[j]`` of vertex v, m per modal unit (``basis.evaluate(...).u`` reshaped).
+    rail_reference : (2 nx, 3) and rail_table (2 nx C, NM): the same along the two rails.
     """
 
     xs: np.ndarray
     ys: np.ndarray
     faces: np.ndarray
     reference: np.ndarray
+    components: np.ndarray
     table: np.ndarray
     rail_reference: np.ndarray
     rail_table: np.ndarray
 
+    def _deflect(self, reference: np.ndarray, table: np.ndarray, eta: np.ndarray, k: float) -> np.ndarray:
+        out = reference.copy()
+        out[:, self.components] += k * (table @ eta).reshape(len(reference), -1)
+        return out
+
     def vertices(self, eta: np.ndarray, exaggeration: float = 1.0) -> np.ndarray:
         """Drawn vertices (V, 3), m: ``reference + exaggeration x u`` with u = table @ eta."""
-        return self.reference + exaggeration * (self.table @ eta).reshape(-1, 3)
+        return self._deflect(self.reference, self.table, eta, exaggeration)
 
     def rail_segments(self, eta: np.ndarray, exaggeration: float = 1.0) -> np.ndarray:
         """The two rails as line segments on the drawn surface, (2 (nx-1), 2, 3) m."""
-        pts = self.rail_reference + exaggeration * (self.rail_table @ eta).reshape(-1, 3)
+        pts = self._deflect(self.rail_reference, self.rail_table, eta, exaggeration)
         pts[:, 2] += RAIL_LIFT
         nx = len(self.xs)
         return np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in (pts[:nx], pts[nx:])])
@@ -198,8 +207,10 @@ def modal_grid(basis, n: int, rail_ys: tuple[float, float]) -> ModalGrid:
     ry = np.repeat(np.asarray(rail_ys, dtype=float), nx)
     rail_reference = np.column_stack([rx, ry, np.zeros(rx.size)])
     ur = basis.evaluate(rx, ry).u
-    tables = [np.ascontiguousarray(a.reshape(-1, a.shape[2])) for a in (u, ur)]
-    return ModalGrid(xs, ys, grid_faces(nx, ny), reference, tables[0], rail_reference, tables[1])
+    moved = np.any(u != 0.0, axis=(0, 2)) | np.any(ur != 0.0, axis=(0, 2))
+    comps = np.flatnonzero(moved) if moved.any() else np.array([2])
+    tables = [np.ascontiguousarray(a[:, comps, :].reshape(-1, a.shape[2])) for a in (u, ur)]
+    return ModalGrid(xs, ys, grid_faces(nx, ny), reference, comps, tables[0], rail_reference, tables[1])
 
 
 def grid_faces(nx: int, ny: int) -> np.ndarray:

@@ -70,7 +70,7 @@ def test_truss_view_moves_all_three_components_onto_the_deformed_face(truss):
     """The drawn vertices at k = 1 are the deformed face r + u(r) eta that the contacts see
     (sim.contact.plate_surface), in-plane components included (the truss's modes are vector-valued)."""
     grid = body_grid(truss.basis, 31, (1.1, 3.5))
-    assert isinstance(grid, ModalGrid)
+    assert isinstance(grid, ModalGrid) and list(grid.components) == [0, 1, 2]
     assert (len(grid.xs), len(grid.ys)) == grid_shape(31, 50.0, 4.6) == (31, 5)
     eta = np.random.default_rng(3).normal(0.0, 1.0, truss.n_modes)
     V = grid.vertices(eta).reshape(len(grid.xs), len(grid.ys), 3)
@@ -94,7 +94,7 @@ def test_fe_plate_view_converges_to_the_analytic_plate(paper9):
     for n in (8, 16):
         fe = build_model(load_scene("paper", {"plate.basis": "fe", "plate.fe_elements": n}))
         grid = body_grid(fe.basis, 21, RAILS)
-        assert isinstance(grid, ModalGrid)
+        assert isinstance(grid, ModalGrid) and list(grid.components) == [2]     # transverse modes only
         errs.append(np.abs(grid.vertices(eta) - ref).max())
     order = np.log2(errs[0] / errs[1])
     assert FE_ORDER_RANGE[0] < order < FE_ORDER_RANGE[1], (errs, order)

@@ -6,6 +6,7 @@ Each tolerance is a named constant with its reason.
 import numpy as np
 import pytest
 
+from app.gui import DEFAULT_EXAGGERATION, TRUSS_EXAGGERATION
 from app.plate_view import ModalGrid, PlateGrid
 from app.run_spec import RunSpec
 from app.sim_thread import SimThread, energy_balance
@@ -95,11 +96,13 @@ def test_drive_sliders_restart_the_run_with_their_values(make_app):
     assert snap.model.scene.truss.bending_stiffness_y == pytest.approx(4.0e10)
     assert g.other_mode.options[:2] == ("eta2 (y1)", "eta3 (t1)")    # the truss's modes, not (i,k)
     wait_until(lambda: "truss face's midpoint" in g.eta1_equivalent.content, what="eta1 readout")
+    assert g.exaggeration.value == TRUSS_EXAGGERATION                 # micrometre deflections
     g.preset.value = "paper"
-    assert not g.drive_folder.visible
+    assert not g.drive_folder.visible and g.exaggeration.value == DEFAULT_EXAGGERATION
     assert not any(k.startswith(("drive.", "truss.")) for k, _ in c.current_spec().overrides)
     g.preset.value = "mt-truss"                                       # back: the scene's own values
     assert g.drive_folder.visible and (g.target.value, g.kp.value) == (25.0, 144.0)
+    assert g.exaggeration.value == TRUSS_EXAGGERATION
 
 
 @pytest.fixture
