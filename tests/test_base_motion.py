@@ -156,25 +156,70 @@ def test_plate_invariants_match_the_sine_modes_closed_forms(modes):
         assert np.all(arr == 0.0)                                # transverse modes
 
 
+#: Fields over the plate integrated point by point with one global 60 x 60 Gauss-Legendre rule
+#: (exact for the 4 sine modes' products and the quadratic rigid-body terms, to rounding):
+#: agreement with the invariants' algebra to this relative size.
+FIELD_REL_TOL = 1e-12
+
+
+def plate_points(model, n=60):
+    """Material points X, Y (P,) and masses dm (P,) of a global n x n Gauss-Legendre rule."""
+    g, w = np.polynomial.legendre.leggauss(n)
+    sc = model.scene.plate
+    x, y = 0.5 * sc.length_x * (g + 1), 0.5 * sc.length_y * (g + 1)
+    X, Y = (m.ravel() for m in np.meshgrid(x, y, indexing="ij"))
+    dm = sc.density * sc.thickness * 0.25 * sc.length_x * sc.length_y * np.outer(w, w).ravel()
+    return X, Y, dm
+
+
 def test_modal_inertial_force_equals_the_integral_of_the_acceleration_field(general):
-    """f = int Phi^T a dm (a without Phi eta_ddot), by a different rule than PlateInertia's."""
+    """f = int Phi^T a dm (a without Phi eta_ddot), point by point instead of by the invariants."""
     model = general
     rng = np.random.default_rng(1)
     eta, eta_dot = rng.normal(0, 5, model.n_modes), rng.normal(0, 2, model.n_modes)
     bs = model.base.motion.at(3.7)
-    n = 200                                               # midpoint rule, 200 x 200
-    sc = model.scene.plate
-    x = (np.arange(n) + 0.5) * sc.length_x / n
-    yy = (np.arange(n) + 0.5) * sc.length_y / n
-    X, Y = (g.ravel() for g in np.meshgrid(x, yy, indexing="ij"))
+    X, Y, dm = plate_points(model)
     u = model.basis.evaluate(X, Y).u                                        # (P, 3, NM)
     r = np.stack([X, Y, 0 * X], axis=1) + u @ eta
     acc = bs.acceleration_of(r, u @ eta_dot, np.zeros_like(r))
-    dm = sc.density * sc.thickness * sc.length_x * sc.length_y / n**2
-    direct = dm * np.einsum("pik,pi->k", u, acc)
-    # the midpoint rule's error on these smooth fields: ~(h pi/a)^2/24 ~ 1e-5 relative
+    direct = np.einsum("p,pik,pi->k", dm, u, acc)
     np.testing.assert_allclose(model.base.plate.modal_inertial_force(bs, eta, eta_dot), direct,
-                               rtol=0, atol=3e-5 * np.max(np.abs(direct)))
+                               rtol=0, atol=FIELD_REL_TOL * np.max(np.abs(direct)))
+
+
+def test_inertial_energy_and_base_power_equal_their_integrals(general):
+    """The plate's kinetic energy and base power from the invariants against the integrals of
+    the velocity and acceleration fields point by point; the cart's from its absolute velocities.  Independent of
+    the equations of motion: any nu_ddot will do."""
+    model = general
+    lay = model.layout
+    rng = np.random.default_rng(8)
+    y = random_state(model, rng)
+    q, v = y[lay.q], y[lay.v]
+    a = rng.normal(0, 0.1, model.n_coords)
+    t = 4.2
+    bs = model.base.motion.at(t)
+    eta, eta_dot, eta_ddot = q[6:], v[6:], a[6:]
+    X, Y, dm = plate_points(model)
+    u = model.basis.evaluate(X, Y).u
+    r = np.stack([X, Y, 0 * X], axis=1) + u @ eta
+    vel = bs.velocity_of(r) + u @ eta_dot
+    acc = bs.acceleration_of(r, u @ eta_dot, u @ eta_ddot)
+    kin = cart_kinematics(model, q, v)
+    V = bs.velocity_of(kin.points[3]) + kin.J[3] @ v
+    W = bs.omega + kin.omega
+    I_s = kin.R @ model.inertia @ kin.R.T
+    cart = 0.5 * model.mass * V @ V + 0.5 * W @ I_s @ W
+    strain = 0.5 * (model.omega2 * eta) @ eta
+    direct_E = 0.5 * dm @ np.sum(vel * vel, axis=1) + strain + cart
+    # cart power: its momentum rates against the transport velocity field
+    a_cm = bs.acceleration_of(kin.points[3], kin.J[3] @ v, kin.J[3] @ a + kin.bias[3])
+    W_dot = bs.alpha + kin.Jw @ a + kin.alpha_bias + np.cross(bs.omega, kin.omega)
+    G_cm = I_s @ W_dot + np.cross(W, I_s @ W)
+    p_cart = model.mass * a_cm @ bs.velocity_of(kin.points[3]) + bs.omega @ G_cm
+    direct_P = dm @ np.sum(acc * bs.velocity_of(r), axis=1) + p_cart
+    assert inertial_energy(model, y, t) == pytest.approx(direct_E, rel=FIELD_REL_TOL)
+    assert base_power(model, y, t, a, kin) == pytest.approx(direct_P, rel=FIELD_REL_TOL)
 
 
 # --- closed-form cart motions on a frozen flat plate -----------------------------------------
