@@ -88,7 +88,7 @@ def _settle_cart_modes(model: Model, state: np.ndarray) -> tuple[np.ndarray, int
     zeta = np.zeros(model.n_modes - npl)
     total = 0
     for it in range(1, SETTLE_MAX_ITER + 1):
-        zdd = evaluate_staged(model, state).nu_ddot[6 + npl:]
+        zdd = evaluate_staged(model, state, 0.0).nu_ddot[6 + npl:]     # t = 0: a drive's reference (sim.drive)
         step = zdd / om2
         zeta = zeta + step
         state, more = _assemble(model, zeta)
