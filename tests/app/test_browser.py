@@ -137,3 +137,23 @@ def test_two_pages_see_the_same_simulation(browser_app):
     finally:
         ctx1.close()
         ctx2.close()
+
+
+def test_the_truss_preset_draws_in_the_page(browser_app):
+    """A new preset reaches the page: the truss's mode-table grid and the Drive folder, shown only for it."""
+    from app.plate_view import grid_shape
+
+    app, browser = browser_app
+    ctx, page, errors = open_page(browser, app)
+    try:
+        assert "Target station (m)" not in page.evaluate("() => document.body.innerText")   # paper: hidden
+        app.gui.preset.value = "mt-truss"
+        nx, ny = grid_shape(GRID, 50.0, 4.6)
+        page.wait_for_function(f"() => ({PLATE_Z})({nx * ny}) !== null")
+        page.wait_for_function("() => document.body.innerText.includes('Target station (m)')"
+                               " && /drive: s = [0-9.]+ m/.test(document.body.innerText)")
+        page.screenshot(path=str(ARTIFACTS / "app-browser-truss.png"))
+        assert not errors, errors
+    finally:
+        app.gui.preset.value = "paper"
+        ctx.close()
