@@ -35,4 +35,15 @@ and the formulation (the paper's approach 1, "eliminated", or approach 2, "augme
 
 **View only.** The deflection exaggeration scales the drawn plate and moves the drawn
 cart with it (its feet stay on the drawn plate); the simulation is not affected.
+
+**Other presets.** *paper-flexible-cart*: the same plate with a cart whose three legs bend
+and stretch (drawn as grey polylines; the exaggeration bends them too). *paper-planar*:
+all three feet free over the plate, the cart drifting in x, y and yaw. *paper-rotating-base*:
+the plate's base spins slowly about its normal; the scene is drawn in the spinning frame,
+and since the base does work the readout shows the energy balance E - E0 - W instead of a
+drift. *mt-truss*: the paper's Section VII Mobile Transporter, driven along the rails of a
+flexible cantilevered truss by a PD controller (the Drive folder sets its target, speed and
+gains; the readout shows s, its reference, the tracking error and the drive force); the
+truss bends by micrometres, hence the large exaggeration. FE plate scenes
+(`--basis fe`) are drawn from their finite-element modes.
 """
