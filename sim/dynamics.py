@@ -178,7 +178,7 @@ def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
         c = c - 2.0 * alpha * (elim.J5 @ v) - beta**2 * (elim.L @ Phi)
     M, Q = mass_and_forces(model, kin, eta)
     loads = None
-    if model.controller is not None or (model.damping is not None and model.damping.any()):   # the MT's drive, modal damping (sim.drive)
+    if model.controller is not None or (model.damping is not None and model.damping.any()):   # sim.drive
         loads = applied_loads(model, t, Phi_q, surf.tx[0], xi[0], float(elim.xi_of_v[0] @ v), eta_dot)
         Q = Q + loads.Q
     if model.base is not None:         # the moving base frame's inertial terms (sim.base_motion)

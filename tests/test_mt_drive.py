@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sim.assembly import assemble
-from sim.drive import (Controller, cumulative_work, drive_power_limits, make_profile, move_metrics, reference,
+from sim.drive import (Controller, Profile, cumulative_work, drive_power_limits, make_profile, move_metrics, reference,
                        settling_time)
 from sim.dynamics import evaluate
 from sim.errors import SceneError
@@ -22,9 +22,9 @@ from sim.scene import load_scene
 #: piecewise-polynomial data): exact to rounding on the linear pieces, h^2 a / 12 ~ 2e-10 on the
 #: quadratic ones; 1e-9 m.
 PROFILE_TOL = 1e-9
-#: Rigid-truss closed form: solver tol 1e-11 gives a global error ~1e-11 relative on s ~ 20 m
-#: over the run (the README's accuracy table scales like this); 1e-8 m leaves a factor 50.
-CLOSED_FORM_TOL = 1e-8
+#: Rigid-truss closed forms: the global error on s scales with the solver's tol (measured 3.7e-10 m
+#: at tol 1e-9, 4.7e-12 m at 1e-11 over 60 s); at tol 1e-11, 1e-10 m leaves a factor 20.
+CLOSED_FORM_TOL = 1e-10
 CLOSED_FORM_SOLVER_TOL = 1e-11
 #: Required by the issue: the default move settles within 2.5 mm of its target.
 SETTLE_BOUND = 2.5e-3
@@ -79,7 +79,7 @@ def test_settling_definition():
 
 # ---- the rigid-truss limit: a closed form --------------------------------------------------
 
-def _pd_closed_form(t, prof: "Profile", m: float, ctrl: Controller):
+def _pd_closed_form(t, prof: Profile, m: float, ctrl: Controller):
     """s(t) of m s'' = m_ff a_ref + kp (s_ref - s) + kd (v_ref - s') from rest on the reference:
     e = s - s_ref obeys m e'' + kd e' + kp e = (m_ff - m) a_ref, a sum of step responses at the
     profile's corners (underdamped gains)."""
@@ -111,6 +111,23 @@ def test_rigid_truss_follows_the_closed_form():
     assert err < CLOSED_FORM_TOL, f"{err:.3g} m"
     assert np.max(np.abs(traj["tracking_error"])) > 1e4 * CLOSED_FORM_TOL    # the error is not trivial
     assert np.max(np.abs(traj["X"] - traj["s"] - (traj["X"][0] - traj["s"][0]))) < CLOSED_FORM_TOL
+
+
+def test_saturated_drive_gives_constant_acceleration():
+    """Rigid truss, actuator limit 1 N below the 2.25 N the feed-forward asks for: while the
+    command exceeds the limit the MT accelerates at exactly F_max / m from rest,
+    s = s0 + F_max (t - t0)^2 / (2 m)."""
+    sc = _scene(plate__frozen=True, drive__max_force=1.0, output__t_end=15.0, output__dt_out=0.25,
+                solver__tol=CLOSED_FORM_SOLVER_TOL)
+    model = build_model(sc)
+    traj = run(model)
+    assert traj.finished, traj.status
+    t0 = sc.drive.t_start
+    on = (traj.t > t0) & (traj.t < model.controller.profile.corners[1])
+    assert np.all(traj["drive_force"][on] == sc.drive.max_force)       # saturated throughout the ramp
+    parabola = sc.initial.a1_x + sc.drive.max_force * (traj.t - t0) ** 2 / (2.0 * model.mass)
+    assert np.max(np.abs(traj["s"][on] - parabola[on])) < CLOSED_FORM_TOL
+    assert np.all(np.abs(traj["drive_force"]) <= sc.drive.max_force)
 
 
 # ---- the default move ----------------------------------------------------------------------
