@@ -10,13 +10,15 @@ import math
 from .errors import InputError
 
 #: Integrators (see :mod:`sim.stepper`); ``auto`` picks one per scene (:func:`resolve_auto`).
-METHODS = ("auto", "dop853", "rk45", "radau", "bdf", "lsoda", "rk4", "midpoint", "nullspace")
+METHODS = ("auto", "dop853", "rk45", "radau", "bdf", "lsoda", "rk4", "midpoint", "nullspace", "trig", "trig4")
 #: Top natural frequency (rad/s) above which ``auto`` treats a scene as stiff: an explicit
 #: method's step is then bound by the top mode rather than by accuracy (100 modes reach
 #: 34.6 rad/s on the paper plate; 256 modes about 90 rad/s).
 AUTO_STIFF_OMEGA = 60.0
 #: Fixed-step methods: they need ``solver.dt``.
-FIXED_STEP = ("rk4", "midpoint")
+FIXED_STEP = ("rk4", "midpoint", "trig", "trig4")
+#: The constrained trigonometric methods (:mod:`sim.trig`): they move the inertial formulation's state.
+TRIG_METHODS = ("trig", "trig4")
 #: Multistep methods: a state corrected between steps would contradict their history.
 MULTISTEP = ("bdf", "lsoda")
 #: Constraint stabilisation schemes (see :mod:`sim.stepper`).
@@ -57,6 +59,9 @@ def check_combination(method: str, stabilization: str, formulation: str, dt: flo
     if method == "nullspace" and (stabilization != "none" or formulation != "eliminated"):
         raise InputError("solver.method", method, "nullspace is exact on the constraints by construction: "
                          "use it with stabilization = none and formulation = eliminated")
+    if method in TRIG_METHODS and formulation != "inertial":
+        raise InputError("solver.formulation", formulation, f"{method} integrates the cart in inertial "
+                         "coordinates (a constant mass matrix): use formulation = inertial")
     if stabilization == "baumgarte" and formulation not in BAUMGARTE_FORMULATIONS:
         raise InputError("solver.stabilization", stabilization,
                          f"Baumgarte stabilisation is implemented for the eliminated formulation, not {formulation}")

@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import InputError, SceneError
-from .methods import check_combination
+from .methods import TRIG_METHODS, check_combination
 from .rotations import ROTATION_MAPS
 
 #: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
@@ -474,6 +474,8 @@ def validate(scene: Scene) -> None:
         check_combination(s.method, s.stabilization, s.formulation, s.dt if s.dt > 0 else None)
     except InputError as exc:
         raise SceneError(exc.parameter, exc.value, exc.reason) from None
+    _check(s.method not in TRIG_METHODS or p.basis == "analytic", "plate.basis", p.basis,
+           f"{s.method} (sim.trig) integrates the analytic plate's transverse modes in closed form")
     _validate_contact_mode(scene)
     _validate_base(scene)
     _check(math.isfinite(s.dt) and s.dt >= 0, "solver.dt", s.dt, "must be finite and >= 0")

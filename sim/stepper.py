@@ -20,7 +20,8 @@ Methods (``METHODS``): scipy's ``solve_ivp`` family -- ``dop853`` (Hairer, Norse
 and Wanner, *Solving ODEs I*, Sec. II.10; the default), ``rk45``, ``radau``,
 ``bdf``, ``lsoda``; the fixed-step ``rk4`` and ``midpoint`` (A-stable, symmetric;
 :mod:`sim.fixed_step`); and ``nullspace``, DOP853 on independent coordinates
-(:class:`~sim.formulation.NullSpace`), exact on the constraints at every stage.
+(:class:`~sim.formulation.NullSpace`), exact on the constraints at every stage; and
+``trig``/``trig4`` (:mod:`sim.trig`), the plate's modes exact, steps not bound by the top mode.
 
 Stabilisation (``STABILIZATIONS``), for the index-1 forms:
 
@@ -53,13 +54,15 @@ from .drive import rhs_breakpoints
 from .errors import ContactLeftPlate, InputError, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
 from .fixed_step import RK4, ImplicitMidpoint
 from .formulation import FORMULATIONS, Formulation, NullSpace
-from .methods import FIXED_STEP, check_combination
+from .methods import FIXED_STEP, TRIG_METHODS, check_combination
 from .model import Model
+from .trig import ConstrainedTrig, ConstrainedTrig4
 
 #: Integrator class of each method name (``nullspace`` integrates with DOP853; ``auto`` is
 #: resolved per scene by :class:`~sim.runner.Simulation`, and means DOP853 if it gets here).
 METHOD_CLASSES = {"auto": DOP853, "dop853": DOP853, "rk45": RK45, "radau": Radau, "bdf": BDF, "lsoda": LSODA,
-                  "rk4": RK4, "midpoint": ImplicitMidpoint, "nullspace": DOP853}
+                  "rk4": RK4, "midpoint": ImplicitMidpoint, "nullspace": DOP853,
+                  "trig": ConstrainedTrig, "trig4": ConstrainedTrig4}
 #: Absolute tolerance per unit of relative tolerance: components are m, rad,
 #: sqrt(kg) m and their rates; 1e-2 puts the absolute floor at 1 % of the
 #: relative one, below the size of any angle or modal amplitude that matters.
@@ -122,6 +125,8 @@ class Stepper:
                 raise NonFiniteState(t0, "the initial state is non-finite")
             self.energy0 = self.formulation.energy(model, y0)
             options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
+            if method in TRIG_METHODS:      # sim.trig needs the plate and the cart, not just f(t, y)
+                options["model"] = model
             self._options, self._t_final = options, float(t_bound)
             #: Times in (t0, t_bound) where the right-hand side jumps (a drive's reference corners,
             #: :func:`sim.drive.rhs_breakpoints`): a step ends on each, and the method restarts there.

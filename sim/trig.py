@@ -1,0 +1,477 @@
+"""A constrained trigonometric integrator: the plate's modes exact, the contact forces linear in a step.
+
+Issue 4's integrator whose step is not bound by the top plate mode (``solver.method =
+"trig"``, order 2, or ``"trig4"``, its fourth-order composition; ``solver.dt`` the step).
+It moves the state of the inertial formulation (:mod:`sim.inertial`: the cart a free rigid
+body, constant mass matrix ``diag(m I3, I_b, I_NM)``), on the analytic plate with
+transverse modes (``u = psi e3``, paper Eq. 26-28).
+
+Equations (paper Eq. 25 for these coordinates).  With the feet ``F_k = x + R s_k``
+(k = A, B, C; ``s_k`` in b2 from the mass centre), the transverse plate makes the
+contact coordinates the feet's own x, y (``xi = (F_A.x, F_B.x, F_C.x, F_C.y)``), and the
+nine constraints of Eq. 15-17 reduce to five holonomic ones on ``q = (x, R, eta)``::
+
+    g = [F_A.y - y_r,  F_A.z - w(F_A),  F_B.y - y_r,  F_B.z - w(F_B),  F_C.z - w(F_C)] = 0,
+    w(F) = psi(F.x, F.y) . eta
+
+(the same five rows as :mod:`sim.lean` keeps).  Their gradient ``G`` (5, 6 + NM) has per row
+``[d, r_k x d, -psi_k]`` with ``d`` = e_y or the normal ``n_k = (-w_x, -w_y, 1)`` and
+``r_k = R s_k`` (the modal part on the three surface rows only); the generalised
+constraint force is ``G^T lambda``: Newton, Euler in the space frame (angular momentum
+``L = R I_b omega``) and the loaded modes ``eta'' + Omega^2 eta = Fe``.
+
+One step of length h (:meth:`TrigCore.step`).  Over the step the constraint force is
+taken linear in time, from ``G(q_n)^T lambda_a`` at its start to ``G(q_n+1)^T lambda_b``
+at its end.  Then every coordinate has a closed-form update:
+
+* the modes, exactly by variation of constants (xi = h Omega, per mode)::
+
+      eta_1  = cos(xi) eta + h c1 eta_dot + h^2 (c2 - c3) Fe_a + h^2 c3 Fe_b
+      eta_1' = -Omega sin(xi) eta + cos(xi) eta_dot + h (c1 - c2) Fe_a + h c2 Fe_b
+      c1 = sin(xi)/xi,  c2 = (1 - cos xi)/xi^2,  c3 = (xi - sin xi)/xi^3
+
+  (exact for the free plate at any h; every weight is bounded, and the position weights of
+  the step-end force, c3 > 0 and c2 - c3, keep the quasi-static response of a stiff mode,
+  ``Fe / Omega^2`` for a constant force, exact);
+* the cart's translation, the same formulas at Omega = 0 (weights h^2/3, h^2/6, h/2, h/2);
+* its rotation: ``L_1 = L + h/2 (tau_a + tau_b)``; the step's mean angular momentum
+  ``L_bar = L + h (tau_a/3 + tau_b/6)`` turns R by ``R_1 = exp(h [w_bar]) R`` with
+  ``w_bar = R_m I_b^-1 R_m^T L_bar`` at the mid rotation ``R_m = exp(h/2 [w_bar]) R``
+  (a fixed point; time-symmetric).
+
+The ten multipliers solve the ten step-end equations ``g(q_1) = 0`` and
+``G(q_1) [v_1, omega_1, eta_1'] = 0`` (positions and velocities on the constraints at
+every step end: the projection is part of the step) by Newton's method with the
+Jacobian of the linear updates (blocks ``G_1 W G_0^T``, ``G_1 W G_1^T`` with the weights
+above and the inverse mass ``diag(1/m, I_s^-1, 1)``; O(NM) to build).  Each iteration
+evaluates the plate at the three feet only: O(NM).
+
+The step map is symmetric (the reversed step from the end state solves the same ten
+equations), consistent of order 1, hence of order 2; its error has no term in the top
+mode's frequency beyond the coupling.  ``trig4`` composes it as Yoshida's triple jump
+(H. Yoshida, Phys. Lett. A 150, 262-268, 1990; Hairer, Lubich and Wanner, *Geometric
+Numerical Integration*, Sec. II.4) into order 4.
+
+Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
+Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
+(H. C. Andersen, J. Comput. Phys. 52, 24-34, 1983) for constraints held at the step
+ends.  Dense output: cubic Hermite for the cart and xi; for the modes the exact response
+to the step's linear force.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import DenseOutput, OdeSolver
+from scipy.linalg import lu_factor, lu_solve
+
+from .basis import SimplySupportedPlate
+from .errors import InputError
+from .fixed_step import HermiteDenseOutput
+from .inertial import check_supported, feet_b2, layout_of, quat_matrix, quat_multiply, quat_rate
+from .model import Model
+
+#: Method names of this module and their order.
+TRIG_ORDERS = {"trig": 2, "trig4": 4}
+#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, A.z, B.y, B.z, C.z).
+ROW_FOOT = np.array([0, 0, 1, 1, 2])
+#: The rows on the plate's surface (the others are rail-y rows).
+SURFACE_ROWS = np.array([1, 3, 4])
+#: Below this |xi| = |h Omega| the phi-functions are summed as series: 1 - cos and
+#: xi - sin lose about 2 log10(1/xi) digits; at 0.2 the directly computed c3 keeps ~1e-14
+#: relative and the series' first omitted term (xi^14/17!) is below 1e-25.
+SERIES_XI = 0.2
+#: Terms of the series.
+SERIES_TERMS = 7
+#: Step-end position residual (max |g|, m) at which Newton stops: six orders below the
+#: 1e-6 m accuracy the method is run for, and not accumulated (every step end is solved
+#: onto the constraints afresh); each further order costs about one more iteration.
+POSITION_TOL = 1e-12
+#: Step-end velocity residual (max |g'|, m/s) at which Newton stops (as POSITION_TOL).
+VELOCITY_TOL = 1e-12
+#: Newton iterations allowed per step (each O(NM)); beyond, the step fails cleanly.
+NEWTON_MAX_ITER = 25
+#: Fixed-point iterations for the mid rotation, and their tolerance (rad/s on w_bar).
+ROTATION_MAX_ITER = 20
+ROTATION_TOL = 1e-15
+#: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
+#: by milliradians per step at the steps this method is stable for).
+ROTATION_MAX_ANGLE = 1.0
+#: A last step shorter than this fraction of dt is merged into the one before it.
+DT_SNAP = 1e-9
+#: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
+_G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
+
+
+def phi_functions(xi: np.ndarray):
+    """``c1 = sin(xi)/xi``, ``c2 = (1 - cos xi)/xi^2``, ``c3 = (xi - sin xi)/xi^3`` elementwise.
+
+    Even functions of xi, equal to 1, 1/2, 1/6 at 0; series below :data:`SERIES_XI`.
+    """
+    xi = np.asarray(xi, dtype=float)
+    x2 = xi * xi
+    small = np.abs(xi) < SERIES_XI
+    out = []
+    for shift in (1, 2, 3):
+        series = np.zeros_like(xi)
+        for k in reversed(range(SERIES_TERMS)):           # sum (-1)^k x^2k / (2k + shift)!
+            series = series * (-x2) + 1.0 / math.factorial(2 * k + shift)
+        out.append(series)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s, c = np.sin(xi), np.cos(xi)
+        direct = (s / xi, (1.0 - c) / x2, (xi - s) / (x2 * xi))
+    return tuple(np.where(small, ser, d) for ser, d in zip(out, direct))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (..., 3) arrays (np.cross costs ~30 us of axis handling)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
+_I3 = np.eye(3)
+
+
+def _rotation(phi: np.ndarray) -> np.ndarray:
+    """``exp([phi])`` (3, 3) by Rodrigues' formula."""
+    p0, p1, p2 = phi.tolist()
+    th2 = p0 * p0 + p1 * p1 + p2 * p2
+    K = np.array([[0.0, -p2, p1], [p2, 0.0, -p0], [-p1, p0, 0.0]])
+    if th2 < 1e-8:
+        a, b = 1.0 - th2 / 6.0 + th2 * th2 / 120.0, 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+    else:
+        th = math.sqrt(th2)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    return _I3 + a * K + b * (K @ K)
+
+
+def _quat_of_rotvec(phi: np.ndarray) -> np.ndarray:
+    th = math.sqrt(float(phi @ phi))
+    if th < 1e-8:
+        return np.concatenate([[1.0 - th * th / 8.0], (0.5 - th * th / 48.0) * phi])
+    return np.concatenate([[math.cos(th / 2)], math.sin(th / 2) / th * phi])
+
+
+class _Weights:
+    """The step-length-dependent constants of one step of length h (s, may be negative)."""
+
+    def __init__(self, h: float, Omega: np.ndarray):
+        xi = h * Omega
+        c1, c2, c3 = phi_functions(xi)
+        self.h = h
+        self.cos = np.cos(xi)
+        self.msin = -Omega * np.sin(xi)          # d/dt of cos: eta' row of the free flow
+        self.sin_over = h * c1                    # sin(xi)/Omega
+        self.qa, self.qb = h * h * (c2 - c3), h * h * c3
+        self.pa, self.pb = h * (c1 - c2), h * c2
+
+
+class TrigCore:
+    """The model's constants and one step of the method (module docstring).
+
+    A configuration is ``(x (3,) m, R (3, 3), eta (NM,))``, velocities ``(v (3,) m/s,
+    L (3,) kg m^2/s space-frame angular momentum, eta_dot (NM,))``, all in b1.
+    """
+
+    def __init__(self, model: Model):
+        self.model = model
+        basis = model.basis
+        self.kx, self.ky, self.amp = basis.kx, basis.ky, basis.amplitude
+        self.Omega = np.sqrt(model.omega2)
+        self.omega2 = model.omega2
+        self.m = model.mass
+        self.Ib = model.inertia
+        self.Ib_inv = model.inertia_inv
+        self.s = feet_b2(model)                   # (3, 3) feet from the mass centre, b2
+        self.yr = model.rail1_y
+        self.nm = model.n_modes
+        self._weights: dict[float, _Weights] = {}
+        self.newton_iterations = 0
+
+    def weights(self, h: float) -> _Weights:
+        w = self._weights.get(h)
+        if w is None:
+            w = self._weights[h] = _Weights(h, self.Omega)
+        return w
+
+    # ------------------------------------------------------------------ constraints
+    def rows(self, x, R, eta):
+        """Constraint values ``g`` (5,) m, gradient ``G`` (5, 6 + NM) and the feet's levers ``r`` (3, 3).
+
+        ``G`` acts on ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.
+        """
+        r = self.s @ R.T
+        F = x + r
+        kxx = np.multiply.outer(F[:, 0], self.kx)
+        kyy = np.multiply.outer(F[:, 1], self.ky)
+        sx, cx, sy, cy = np.sin(kxx), np.cos(kxx), np.sin(kyy), np.cos(kyy)
+        psi = self.amp * sx * sy
+        w = psi @ eta
+        wx = ((self.amp * self.kx) * cx * sy) @ eta
+        wy = ((self.amp * self.ky) * sx * cy) @ eta
+        g = np.array([F[0, 1] - self.yr, F[0, 2] - w[0], F[1, 1] - self.yr, F[1, 2] - w[1], F[2, 2] - w[2]])
+        D = np.zeros((5, 3))
+        D[0, 1] = D[2, 1] = 1.0
+        D[SURFACE_ROWS, 0] = -wx
+        D[SURFACE_ROWS, 1] = -wy
+        D[SURFACE_ROWS, 2] = 1.0
+        G = np.zeros((5, 6 + self.nm))
+        G[:, :3] = D
+        G[:, 3:6] = _cross(r[ROW_FOOT], D)
+        G[SURFACE_ROWS, 6:] = -psi
+        return g, G, r, F
+
+    def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
+        """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (5, 5): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
+        return ((wt / self.m) * Gb[:, :3] @ Ga[:, :3].T + Gb[:, 3:6] @ (wt * Is_inv) @ Ga[:, 3:6].T
+                + (Gb[:, 6:] * we) @ Ga[:, 6:].T)
+
+    def _apply(self, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """``Gb diag(wt/m, wt Is^-1, we) f`` (5,): the rows' response to a generalised force f."""
+        return ((wt / self.m) * Gb[:, :3] @ f[:3] + Gb[:, 3:6] @ (wt * (Is_inv @ f[3:6]))
+                + Gb[:, 6:] @ (we * f[6:]))
+
+    # ------------------------------------------------------------------ one step
+    def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess):
+        """One step of length h (s) from a state on the constraints with gradient ``G0``.
+
+        Returns a dict of the end state (``x, R, quat, v, L, eta, eta_dot``, ``G`` at the
+        end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (10,) N and the
+        generalised forces ``fa``, ``fb`` (6 + NM,) at the step's ends; or None when
+        Newton's method does not converge.
+        """
+        W = self.weights(h)
+        e_free = W.cos * eta + W.sin_over * eta_dot
+        ed_free = W.msin * eta + W.cos * eta_dot
+        x_free = x + h * v
+        m = self.m
+        lam = np.array(lam_guess, dtype=float)
+        G1 = G0
+        lu = None
+        Is_inv = R @ self.Ib_inv @ R.T              # space-frame inverse inertia at the start
+        wbar = Is_inv @ L
+        for it in range(NEWTON_MAX_ITER):
+            fa = lam[:5] @ G0
+            fb = lam[5:] @ G1
+            x1 = x_free + (h * h / m) * (fa[:3] / 3.0 + fb[:3] / 6.0)
+            v1 = v + (h / (2.0 * m)) * (fa[:3] + fb[:3])
+            Lbar = L + h * (fa[3:6] / 3.0 + fb[3:6] / 6.0)
+            L1 = L + (h / 2.0) * (fa[3:6] + fb[3:6])
+            if not np.all(np.isfinite(Lbar)) or np.max(np.abs(h * wbar)) > ROTATION_MAX_ANGLE:
+                return None                                 # diverging: a clean failure, not a bad rotation
+            for _ in range(ROTATION_MAX_ITER):              # w_bar at the mid rotation
+                Rm = _rotation((h / 2.0) * wbar) @ R
+                w_new = Rm @ (self.Ib_inv @ (Rm.T @ Lbar))
+                done = np.max(np.abs(w_new - wbar)) <= ROTATION_TOL * (1.0 + np.max(np.abs(w_new)))
+                wbar = w_new
+                if done:
+                    break
+            R1 = _rotation(h * wbar) @ R
+            e1 = e_free + W.qa * fa[6:] + W.qb * fb[6:]
+            ed1 = ed_free + W.pa * fa[6:] + W.pb * fb[6:]
+            w1 = R1 @ (self.Ib_inv @ (R1.T @ L1))
+            g1, G1n, r1, F1 = self.rows(x1, R1, e1)
+            gd1 = G1n[:, :3] @ v1 + G1n[:, 3:6] @ w1 + G1n[:, 6:] @ ed1
+            self.newton_iterations += 1
+            if not (np.all(np.isfinite(g1)) and np.all(np.isfinite(gd1))):
+                return None
+            # The end force was applied along the previous iterate's rows G1; to first order,
+            # the residual had it been applied along the new rows G1n (removes the lag).
+            dfb = lam[5:] @ (G1n - G1)
+            res = np.concatenate([g1 + self._apply(G1n, h * h / 6.0, Is_inv, W.qb, dfb),
+                                  gd1 + self._apply(G1n, h / 2.0, Is_inv, W.pb, dfb)])
+            if (it > 0 and np.max(np.abs(g1)) <= POSITION_TOL and np.max(np.abs(gd1)) <= VELOCITY_TOL
+                    and np.max(np.abs(res[:5])) <= POSITION_TOL and np.max(np.abs(res[5:])) <= VELOCITY_TOL):
+                quat1 = quat_multiply(_quat_of_rotvec(h * wbar), quat)
+                return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=v1, L=L1, omega_s=w1,
+                            eta=e1, eta_dot=ed1, G=G1n, F=F1, r=r1, lam=lam, fa=fa, fb=fb)
+            if lu is None:
+                J = np.block([[self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa),
+                               self._block(G1n, G1n, h * h / 6.0, Is_inv, W.qb)],
+                              [self._block(G0, G1n, h / 2.0, Is_inv, W.pa),
+                               self._block(G1n, G1n, h / 2.0, Is_inv, W.pb)]])
+                lu = lu_factor(J)
+            lam = lam - lu_solve(lu, res)
+            if not np.all(np.isfinite(lam)):
+                return None
+            G1 = G1n
+        return None
+
+
+class TrigDenseOutput(DenseOutput):
+    """Cubic Hermite for the cart and xi; the modes by their exact response to a linear force.
+
+    ``modal = (eta, eta_dot, Fe_a, Fe_b, d_eta, d_eta_dot, Omega)``: the step's start values,
+    the modal forces at its ends, and the defect of the linear-force prediction at its end
+    (zero for ``trig``; for ``trig4`` the composition's difference), spread linearly.
+    """
+
+    def __init__(self, hermite: HermiteDenseOutput, eta_slice: slice, eta_dot_slice: slice, modal):
+        super().__init__(hermite.t_old, hermite.t)
+        self.hermite, self.se, self.sd, self.modal = hermite, eta_slice, eta_dot_slice, modal
+
+    def _call_impl(self, t):
+        out = self.hermite(t)
+        e0, d0, fa, fb, de, dd, Omega = self.modal
+        h = self.t - self.t_old
+        for j, tj in enumerate(np.atleast_1d(t)):
+            e, ed = _linear_force_flow(tj - self.t_old, h, e0, d0, fa, fb, Omega)
+            frac = (tj - self.t_old) / h
+            col = out if np.ndim(t) == 0 else out[:, j]
+            col[self.se] = e + frac * de
+            col[self.sd] = ed + frac * dd
+        return out
+
+
+def _linear_force_flow(s: float, h: float, e0, d0, fa, fb, Omega):
+    """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h``."""
+    xi = s * Omega
+    c1, c2, c3 = phi_functions(xi)
+    cs, sn = np.cos(xi), np.sin(xi)
+    df = (fb - fa) / h
+    e = cs * e0 + s * c1 * d0 + s * s * c2 * fa + s ** 3 * c3 * df
+    ed = -Omega * sn * e0 + cs * d0 + s * c1 * fa + s * s * c2 * df
+    return e, ed
+
+
+class ConstrainedTrig(OdeSolver):
+    """``trig`` / ``trig4`` in scipy's ``OdeSolver`` contract (fixed step ``dt`` in s).
+
+    Works on the inertial formulation's flat state (:class:`~sim.inertial.InertialLayout`);
+    ``model`` gives the plate and the cart.  Counters: ``nnewton`` (Newton iterations, each
+    one O(NM) evaluation of the plate at the three feet); ``nfev`` counts only calls of
+    ``fun`` (none: the method needs no right-hand side).
+    """
+
+    #: Order of the method: 2 (one symmetric step) or 4 (its triple-jump composition).
+    ORDER = 2
+
+    def __init__(self, fun, t0, y0, t_bound, dt: float, model: Model | None = None, **_ignored):
+        check_trig_model(model, len(y0))
+        super().__init__(fun, t0, y0, t_bound, vectorized=False)
+        self.dt = float(dt)
+        self.order = self.ORDER
+        self.core = TrigCore(model)
+        self.lay = layout_of(model)
+        self.sl = self.lay.slices()
+        self._t0 = float(t0)
+        self._n = 0
+        self._old = None
+        self._lam = np.zeros(10)
+        self._h_prev = 0.0             # length of the last substep, s (0: no history)
+        self._cache = None          # (state array, G) of the last step's end
+        self.f = None
+
+    @property
+    def nnewton(self) -> int:
+        return self.core.newton_iterations
+
+    @property
+    def step_size(self):
+        return self.dt
+
+    def _unpack(self, y):
+        st = self.lay.unpack(y)
+        quat = st.quat / np.linalg.norm(st.quat)
+        R = quat_matrix(quat)
+        L = R @ (self.core.Ib @ st.omega)
+        if self._cache is not None and self._cache[0] is y:
+            G = self._cache[1]
+        else:
+            G = self.core.rows(st.x, R, st.eta)[1]
+        return st, quat, R, L, G
+
+    def _step_impl(self):
+        t_next = min(self._t0 + (self._n + 1) * self.dt, self.t_bound)
+        if self.t_bound - t_next < DT_SNAP * self.dt:
+            t_next = self.t_bound
+        h = t_next - self.t
+        st, quat, R, L, G = self._unpack(self.y)
+        state = dict(x=st.x, R=R, quat=quat, v=st.v, L=L, eta=st.eta, eta_dot=st.eta_dot, G=G)
+        fractions = (1.0,) if self.order == 2 else TRIPLE_JUMP
+        lam, h_prev = self._lam, self._h_prev
+        first = last = None
+        for frac in fractions:
+            hs = h * frac
+            if h_prev:          # predictor: the force continuous, extrapolated linearly in time
+                la, lb = lam[:5], lam[5:]
+                lam = np.concatenate([lb, lb + (hs / h_prev) * (lb - la)])
+            new = self.core.step(hs, state["x"], state["R"], state["quat"], state["v"], state["L"],
+                                 state["eta"], state["eta_dot"], state["G"], lam)
+            if new is None:
+                return False, f"the step's Newton iteration did not converge (dt = {self.dt:g} s)"
+            first = first or new
+            last = new
+            lam, h_prev = new["lam"], hs
+            state = new
+        self._h_prev = h_prev
+        self._lam = lam
+        y1 = self._pack(last)
+        f0 = self._derivative(st.x, R, quat, st.v, L, st.eta, st.eta_dot, first["fa"])
+        f1 = self._derivative(last["x"], last["R"], last["quat"], last["v"], last["L"], last["eta"],
+                              last["eta_dot"], last["fb"])
+        Om = self.core.Omega
+        fa_e, fb_e = first["fa"][6:], last["fb"][6:]
+        e_pred, d_pred = _linear_force_flow(h, h, st.eta, st.eta_dot, fa_e, fb_e, Om)
+        self._old = (self.t, self.y, f0, (st.eta.copy(), st.eta_dot.copy(), fa_e, fb_e,
+                                           last["eta"] - e_pred, last["eta_dot"] - d_pred, Om))
+        self.t, self.y, self.f = t_next, y1, f1
+        self._cache = (y1, last["G"])
+        self._n += 1
+        return True, None
+
+    def _pack(self, s) -> np.ndarray:
+        F, r, w = s["F"], s["r"], s["omega_s"]
+        vf = s["v"] + _cross(w, r)
+        xi = np.array([F[0, 0], F[1, 0], F[2, 0], F[2, 1]])
+        xi_dot = np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]])
+        omega_b = self.core.Ib_inv @ (s["R"].T @ s["L"])
+        return self.lay.pack(s["x"], s["quat"], s["eta"], s["v"], omega_b, s["eta_dot"], xi, xi_dot)
+
+    def _derivative(self, x, R, quat, v, L, eta, eta_dot, f) -> np.ndarray:
+        """Time derivative of the inertial state under the generalised constraint force f (6 + NM,)."""
+        c = self.core
+        omega_b = c.Ib_inv @ (R.T @ L)
+        a = f[:3] / c.m
+        wdot_b = c.Ib_inv @ (R.T @ f[3:6] - _cross(omega_b, c.Ib @ omega_b))
+        w_s, alpha_s = R @ omega_b, R @ wdot_b
+        r = c.s @ R.T
+        wr = _cross(w_s, r)
+        vf = v + wr
+        af = a + _cross(alpha_s, r) + _cross(w_s, wr)
+        return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta + f[6:],
+                             np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]]),
+                             np.array([af[0, 0], af[1, 0], af[2, 0], af[2, 1]]))
+
+    def _dense_output_impl(self):
+        t_old, y_old, f_old, modal = self._old
+        herm = HermiteDenseOutput(t_old, self.t, y_old, f_old, self.y, self.f)
+        return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
+
+
+def check_trig_model(model: Model | None, size: int | None = None) -> None:
+    """Refuse models the trigonometric method does not integrate, naming the key and value."""
+    if model is None:
+        raise InputError("solver.method", "trig", "the trigonometric method needs the model")
+    if not (isinstance(model.basis, SimplySupportedPlate) and model.transverse and model.cart is None):
+        raise InputError("plate.basis", model.scene.plate.basis,
+                         "the trigonometric methods (trig, trig4) integrate the analytic plate's transverse "
+                         "modes under the paper's rigid cart on the rails, without loads or base motion")
+    check_supported(model)
+    if size is not None and size != layout_of(model).slices()["xi_dot"].stop:
+        raise InputError("solver.formulation", model.scene.solver.formulation,
+                         "the trigonometric methods move the inertial formulation's state: "
+                         "use formulation = inertial")
+
+
+class ConstrainedTrig4(ConstrainedTrig):
+    """``trig4``: :class:`ConstrainedTrig`'s step composed as Yoshida's triple jump (order 4)."""
+
+    ORDER = 4

@@ -1,0 +1,186 @@
+"""The constrained trigonometric integrator (sim.trig): exactness, order, symmetry, energy, stability.
+
+Accuracy only (issue 4: speed lives in benchmarks/speed.py).  References are tight DOP853
+runs of the *eliminated* formulation (the hinge chain), so every comparison is also two
+independent formulations agreeing.  Runs are sampled at the method's own step ends
+(``dt_out`` a multiple of ``dt``).
+"""
+import warnings
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from sim import SceneError, build_model, load_scene, run
+from sim.errors import InputError
+from sim.runner import Simulation
+from sim.trig import SERIES_XI, TrigCore, _linear_force_flow, phi_functions
+
+#: Tolerance of the reference runs (DOP853 on the eliminated formulation); their error
+#: (~1e-12 m) is far below the smallest error measured here (~1e-9 m).
+REFERENCE_TOL = 1e-12
+#: Observed order log2(e(2h) / e(h)) must lie within this of the nominal order: the
+#: asymptotic constant still moves a little between the two steps measured (measured
+#: 1.99-2.01 for trig, 3.9-4.1 for trig4).
+ORDER_SLACK = 0.25
+#: Series and direct forms of the phi-functions agree to this at the switch (the direct
+#: form's cancellation costs ~2 log10(1/xi) digits there: ~1e-14).
+PHI_SWITCH_TOL = 1e-13
+#: The modal update against a tight numerical solution of the forced oscillator,
+#: relative to the amplitude (DOP853 at rtol 1e-13 over ~5 periods).
+FORCED_OSC_TOL = 1e-10
+#: Step forward then back by the same h returns to the start to this (Newton stops at
+#: 1e-12 m / 1e-12 m/s per step; the reverse step re-solves the same equations).
+REVERSAL_TOL = 1e-10
+#: Step-end constraint residual, m: Newton's stopping tolerance plus rounding.
+RESIDUAL_TOL = 2e-12
+#: Energy bounded: the largest |E - E0| in the second half of a long run is at most this
+#: multiple of the first half's (a drift linear in t would double it).
+ENERGY_HALVES_RATIO = 1.5
+#: "Bounded": the energy stays within this relative error (with the top mode excited the
+#: step-end sampling of its motion under the feet costs up to 3e-2 at 64 modes, dt 0.5 s:
+#: bounded, not accurate; RK4 beyond its limit grows without bound).
+BOUNDED_ENERGY = 0.1
+#: The same accuracy as a tight run at many modes, dt far beyond the top mode's
+#: explicit limit: errors in X and w_mid below this, m (issue 4's error target).
+TARGET_ERROR = 1e-6
+
+
+def model(**overrides):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)            # 16 and 64 modes split a pair
+        return build_model(load_scene("paper").replace(**overrides))
+
+
+_REFS = {}
+
+
+def reference(n_modes, t_end, dt_out):
+    key = (n_modes, t_end, dt_out)
+    if key not in _REFS:
+        _REFS[key] = run(model(**{"plate.modes": n_modes}), t_end=t_end, dt_out=dt_out, tol=REFERENCE_TOL)
+    return _REFS[key]
+
+
+def trig_run(n_modes, method, dt, t_end, dt_out, **overrides):
+    m = model(**{"plate.modes": n_modes, **overrides})
+    return run(m, t_end=t_end, dt_out=dt_out, method=method, dt=dt, formulation="inertial", stabilization="none")
+
+
+def error(tr, ref):
+    assert tr.finished, tr.status
+    return max(np.abs(tr["X"] - ref["X"]).max(), np.abs(tr["w_mid"] - ref["w_mid"]).max())
+
+
+def test_phi_functions_series_meets_direct_form():
+    xi = np.array([SERIES_XI * (1 - 1e-12), SERIES_XI * (1 + 1e-12)])
+    below, above = phi_functions(xi[:1]), phi_functions(xi[1:])
+    for b, a in zip(below, above):
+        assert abs(b[0] - a[0]) <= PHI_SWITCH_TOL * abs(a[0])
+    c1, c2, c3 = phi_functions(np.array([0.0, 1e-9]))
+    np.testing.assert_allclose([c1[0], c2[0], c3[0]], [1.0, 0.5, 1.0 / 6.0], rtol=1e-15)
+
+
+@pytest.mark.parametrize("h_omega", [0.05, 3.0, 30.0])
+def test_modal_update_is_exact_for_a_linear_force(h_omega):
+    """The modal update solves eta'' + Omega^2 eta = fa + (fb - fa) t/h exactly, at any h Omega."""
+    Omega, h = np.array([2.0]), h_omega / 2.0
+    e0, d0, fa, fb = np.array([0.3]), np.array([-0.7]), np.array([1.1]), np.array([-0.4])
+    sol = solve_ivp(lambda t, y: [y[1], -Omega[0] ** 2 * y[0] + fa[0] + (fb[0] - fa[0]) * t / h],
+                    (0, h), [e0[0], d0[0]], method="DOP853", rtol=1e-13, atol=1e-15)
+    e, d = _linear_force_flow(h, h, e0, d0, fa, fb, Omega)
+    scale = np.abs(sol.y).max()
+    assert abs(e[0] - sol.y[0, -1]) <= FORCED_OSC_TOL * scale
+    assert abs(d[0] - sol.y[1, -1]) <= FORCED_OSC_TOL * scale
+
+
+@pytest.mark.parametrize("n_modes", [4, 16])
+def test_trig_is_second_order(n_modes):
+    ref = reference(n_modes, 20.0, 0.2)
+    e1 = error(trig_run(n_modes, "trig", 0.1, 20.0, 0.2), ref)
+    e2 = error(trig_run(n_modes, "trig", 0.05, 20.0, 0.2), ref)
+    assert abs(np.log2(e1 / e2) - 2.0) <= ORDER_SLACK, (e1, e2)
+
+
+@pytest.mark.parametrize("n_modes", [4, 16])
+def test_trig4_is_fourth_order(n_modes):
+    ref = reference(n_modes, 20.0, 0.2)
+    e1 = error(trig_run(n_modes, "trig4", 0.2, 20.0, 0.2), ref)
+    e2 = error(trig_run(n_modes, "trig4", 0.1, 20.0, 0.2), ref)
+    assert abs(np.log2(e1 / e2) - 4.0) <= ORDER_SLACK, (e1, e2)
+
+
+def test_step_is_symmetric():
+    """Stepping h then -h returns to the start: the method is time-reversible."""
+    m = model(**{"plate.modes": 16})
+    sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
+    for _ in range(5):
+        sim.stepper.step()
+    s = sim.stepper._solver
+    st, quat, R, L, G = s._unpack(s.y)
+    core = TrigCore(m)
+    fwd = core.step(0.2, st.x, R, quat, st.v, L, st.eta, st.eta_dot, G, s._lam)
+    back = core.step(-0.2, fwd["x"], fwd["R"], fwd["quat"], fwd["v"], fwd["L"], fwd["eta"], fwd["eta_dot"],
+                     fwd["G"], np.concatenate([fwd["lam"][5:], fwd["lam"][:5]]))
+    for a, b in ((back["x"], st.x), (back["v"], st.v), (back["L"], L), (back["eta"], st.eta),
+                 (back["eta_dot"], st.eta_dot), (back["R"], R)):
+        assert np.max(np.abs(a - b)) <= REVERSAL_TOL * (1.0 + np.max(np.abs(b)))
+
+
+def test_constraints_hold_at_step_ends():
+    tr = trig_run(16, "trig", 0.5, 50.0, 0.5)
+    assert tr.finished, tr.status
+    assert tr["residual"].max() <= RESIDUAL_TOL
+
+
+def test_energy_bounded_over_a_long_run():
+    """Symmetric method: the energy error oscillates without drift (paper scene, 2000 steps)."""
+    tr = trig_run(4, "trig", 0.25, 500.0, 2.5)
+    assert tr.finished, tr.status
+    err = np.abs(tr["energy"] - tr["energy"][0])
+    half = len(err) // 2
+    assert err[half:].max() <= ENERGY_HALVES_RATIO * err[:half].max(), (err[:half].max(), err[half:].max())
+
+
+@pytest.mark.parametrize("n_modes", [64, 256])
+def test_bounded_with_the_top_mode_excited_at_ten_times_rk4s_limit(n_modes):
+    """(At 4 and 16 modes ten times the top mode's limit, 15 s and 4.6 s, exceeds the cart's own
+    limit, see the next test.)"""
+    probe = model(**{"plate.modes": n_modes})
+    dt = 10 * 2 * np.sqrt(2) / probe.basis.frequencies.max()
+    tr = trig_run(n_modes, "trig", dt, 30.0, dt, **{f"initial.eta{n_modes}": 0.5})
+    assert tr.finished, tr.status
+    assert np.abs(tr["energy"] / tr["energy"][0] - 1).max() <= BOUNDED_ENERGY
+    assert tr["residual"].max() <= RESIDUAL_TOL
+
+
+def test_many_modes_accurate_beyond_the_explicit_limit():
+    """256 modes (top 83 rad/s) at dt = 0.05 s, h Omega_max = 4.2 (RK4's bound is 2.83): the
+    issue's 1e-6 m holds in X and w_mid over 10 s (measured 1.1e-7 m and 1.6e-7 m)."""
+    ref = reference(256, 10.0, 0.1)
+    tr = trig_run(256, "trig", 0.05, 10.0, 0.1)
+    assert error(tr, ref) <= TARGET_ERROR
+
+
+def test_refused_combinations():
+    with pytest.raises(SceneError, match="solver.formulation"):
+        load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1})
+    with pytest.raises(SceneError, match="solver.dt"):
+        load_scene("paper").replace(**{"solver.method": "trig", "solver.formulation": "inertial"})
+    with pytest.raises(SceneError, match="plate.basis"):
+        load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial",
+                                       "plate.basis": "fe"})
+    with pytest.raises(InputError, match="solver.formulation"):
+        run(model(), t_end=1.0, method="trig", dt=0.1)
+
+
+@pytest.mark.parametrize("n_modes", [4, 64])
+def test_stability_limit_is_set_by_the_cart_not_the_top_mode(n_modes):
+    """Bounded at dt = 4 s whatever the top mode (4 modes: 1.9 rad/s, 64: 21.5 rad/s, h Omega 86);
+    at dt = 6 s the step's Newton iteration stops converging, for both: the limit is the
+    coupled cart-plate motion's (periods of a few seconds), not the plate's top mode."""
+    ok = trig_run(n_modes, "trig", 4.0, 52.0, 4.0)
+    assert ok.finished, ok.status
+    assert np.abs(ok["energy"] / ok["energy"][0] - 1).max() <= BOUNDED_ENERGY
+    bad = trig_run(n_modes, "trig", 6.0, 60.0, 6.0)
+    assert not bad.finished and "Newton" in bad.status, bad.status
