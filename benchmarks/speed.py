@@ -19,6 +19,16 @@
    w_mid every dt_out, a CSV written.  Protocol: CPU of a ``--t-long`` run minus a
    ``--t-short`` run (start-up cancels); errors in X and w_mid against a tol
    :data:`REFERENCE_TOL` run of the fast path over ``--t-long``.
+3. **The trigonometric method** (issue 4's integrator whose step is not bound by the top
+   mode, :mod:`sim.trig`; ``--trig paper,100,1024``) at each of the issue's three
+   settings (:data:`TRIG_SETTINGS`): real-time factor by the same protocol (whole
+   ``sim.run`` with every channel every dt_out and the CSV, long minus short run), its
+   errors in X and w_mid against a tol :data:`REFERENCE_TOL` run of the same length, its
+   energy drift and largest residual; beside it, in the same command, the default path
+   (projected DOP853, fast right-hand side) at the loosest of :data:`TRIG_BASELINE_TOLS`
+   whose error is at most the trig run's, and for the paper scene also the plain baseline
+   (dense solve) matched the same way.  ``--trig-scaling`` adds CPU per step and per
+   simulated second of ``trig`` at :data:`TRIG_SCALING_DT` for each ``--modes``.
 
 BLAS is pinned to one thread before numpy is imported.  Figures only; nothing is asserted.
 """
@@ -55,6 +65,18 @@ SHORT_FRACTION = 0.2
 SAMPLES_PER_RUN = 20
 #: Repeats of each timing; the smallest is kept (the least disturbed by other processes).
 TIMING_REPEATS = 5
+#: The trigonometric method at issue 4's three settings: key -> (modes, t_long, t_short,
+#: method, dt in s).  dt: the largest tried whose errors in X and w_mid stay below 1e-6 m over
+#: t_long (docs/speed.md has the sweeps: 4 modes over 1000 s, trig4 at 0.2 s gives 6.8e-6 m,
+#: at 0.1 s 4e-7 m; 100 modes, trig at 0.1 s 1.9e-6 m, 0.05 s 4.9e-7 m; 1024 modes, trig at
+#: 0.1 s 1.3e-6 m, 0.05 s 8.6e-7 m).
+TRIG_SETTINGS = {"paper": (4, 1000.0, 100.0, "trig4", 0.1),
+                 "100": (100, 20.0, 4.0, "trig", 0.05),
+                 "1024": (1024, 5.0, 1.0, "trig", 0.05)}
+#: Tolerances tried for the DOP853 baselines of the trig figures, loosest first.
+TRIG_BASELINE_TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
+#: Step of the trig scaling table, s (h Omega_max = 16 at 1024 modes).
+TRIG_SCALING_DT = 0.05
 
 
 def _blas_single_thread():
@@ -237,6 +259,95 @@ def realtime(t_long: float, t_short: float, tol, calibrate: bool, fast_tols=()):
     return dict(rt_fast=rt_fast, err_fast=err_fast, rt_base=rt_base, err_base=err_b, baseline_tol=btol)
 
 
+def trig_run(model, t_end: float, method: str, dt: float, out_dir: Path):
+    """``sim.run`` with the trigonometric method (inertial formulation), CSV written; (traj, CPU s)."""
+    from sim import run
+    from sim.output import write_csv
+    t0 = time.process_time()
+    traj = run(model, t_end, method=method, dt=dt, formulation="inertial", stabilization="none")
+    write_csv(out_dir / f"trig_{t_end:g}.csv", traj)
+    return traj, time.process_time() - t0
+
+
+def _err(traj, ref) -> float:
+    n = min(len(traj["X"]), len(ref["X"]))
+    return max(np.abs(traj["X"][:n] - ref["X"][:n]).max(), np.abs(traj["w_mid"][:n] - ref["w_mid"][:n]).max())
+
+
+def _matched(runner, model, t_long, t_short, target, tmp):
+    """The loosest of TRIG_BASELINE_TOLS whose error is <= target: (tol, error, real-time factor)."""
+    for btol in TRIG_BASELINE_TOLS:
+        tr, cpu_l = runner(model, t_long, btol, tmp)[:2]
+        if tr["X"].size and _err(tr, target[0]) <= target[1]:
+            break
+    cpu_s = runner(model, t_short, btol, tmp)[1]
+    return btol, _err(tr, target[0]), (t_long - t_short) / (cpu_l - cpu_s)
+
+
+def trig_figures(keys, out_dir: Path):
+    """Issue 4's three settings with the trigonometric method, each beside a matched DOP853 baseline."""
+    from sim import run
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for key in keys:
+            nm, t_long, t_short, method, dt = TRIG_SETTINGS[key]
+            model = build(nm)
+            print(f"\n{method} --dt {dt:g}, {nm} modes (top {model.basis.frequencies.max():.1f} rad/s, "
+                  f"h Omega_max {dt * model.basis.frequencies.max():.1f}): CPU({t_long:g} s) - CPU({t_short:g} s), "
+                  f"every channel every {model.scene.output.dt_out:g} s, CSV written", flush=True)
+            t0 = time.process_time()
+            ref = run(model, t_long, tol=REFERENCE_TOL)
+            print(f"  reference: DOP853 tol {REFERENCE_TOL:g}, {ref.stepper.nsteps} steps, "
+                  f"CPU {time.process_time() - t0:.1f} s", flush=True)
+            long_tr, cpu_l = trig_run(model, t_long, method, dt, tmp)
+            _, cpu_s = trig_run(model, t_short, method, dt, tmp)
+            err = _err(long_tr, ref)
+            rt = (t_long - t_short) / (cpu_l - cpu_s)
+            e = long_tr["energy"]
+            print(f"  {method}: real-time factor {rt:8.1f}x  error {err:.2e} m  energy drift "
+                  f"{np.abs(e - e[0]).max() / e[0]:.1e} (relative)  residual {long_tr['residual'].max():.1e} m  "
+                  f"({long_tr.stepper.nsteps} steps, {long_tr.stepper.nnewton} Newton iterations; {long_tr.status[:8]})",
+                  flush=True)
+            row = dict(key=key, modes=nm, method=method, dt=dt, rt=rt, err=err)
+            btol, err_b, rt_b = _matched(lambda m, t, tol, d: default_run(m, t, tol, d), model, t_long, t_short,
+                                         (ref, err), tmp)
+            print(f"  default path (projected DOP853, fast RHS) at tol {btol:g}: real-time factor {rt_b:8.1f}x  "
+                  f"error {err_b:.2e} m;  {method} / default: {rt / rt_b:.2f}x", flush=True)
+            row.update(default_tol=btol, default_rt=rt_b, default_err=err_b)
+            if nm <= 16:        # the plain baseline (dense solve) of issue 4 item 1
+                ptol, err_p, rt_p = _matched(lambda m, t, tol, d: baseline_run(m, t, tol, d), model, t_long,
+                                             t_short, (ref, err), tmp)
+                print(f"  plain baseline (solve_ivp DOP853, dense solve) at tol {ptol:g}: real-time factor "
+                      f"{rt_p:8.1f}x  error {err_p:.2e} m;  {method} / plain: {rt / rt_p:.2f}x", flush=True)
+                row.update(plain_tol=ptol, plain_rt=rt_p, plain_err=err_p)
+            rows.append(row)
+    return rows
+
+
+def trig_scaling(modes_list, dt: float = TRIG_SCALING_DT, t_end: float = 2.0):
+    """CPU per step and per simulated second of ``trig`` (stepping only, no output) against NM."""
+    from sim.runner import Simulation
+    print(f"\ntrig at dt {dt:g} s: CPU per step (stepping only), against NM")
+    print(f"{'NM':>5} {'h Omega_max':>12} {'us/step':>9} {'Newton/step':>12} {'CPU s/s':>9} {'real-time':>10}")
+    rows = []
+    for nm in modes_list:
+        model = build(nm)
+
+        def steps():
+            sim = Simulation(model, t_end, method="trig", dt=dt, formulation="inertial", stabilization="none")
+            while sim.stepper.status == "running":
+                sim.stepper.step()
+            return sim.stepper
+        st = steps()
+        cpu = cpu_per_call(steps, budget=1.0)
+        per_step = cpu / st.nsteps
+        print(f"{nm:5d} {dt * model.basis.frequencies.max():12.1f} {per_step * 1e6:9.0f} "
+              f"{st.nnewton / st.nsteps:12.2f} {cpu / t_end:9.4f} {t_end / cpu:9.0f}x", flush=True)
+        rows.append(dict(modes=nm, us_per_step=per_step * 1e6, cpu_per_s=cpu / t_end))
+    return rows
+
+
 def main(argv=None) -> None:
     """Print the scaling table and the real-time factors; draw the scaling chart."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__.split("\n")[0])
@@ -256,6 +367,10 @@ def main(argv=None) -> None:
                     help="search the baseline tolerance that matches the default path's error")
     ap.add_argument("--skip-realtime", action="store_true", help="only the scaling table")
     ap.add_argument("--skip-scaling", action="store_true", help="only the real-time factors")
+    ap.add_argument("--trig", default="",
+                    help=f"trigonometric-method settings to run: comma-separated of {', '.join(TRIG_SETTINGS)} "
+                         "(default: none)")
+    ap.add_argument("--trig-scaling", action="store_true", help="CPU per step of trig against --modes")
     ap.add_argument("--out", type=Path, default=Path("."), help="directory of the PNG (default: .)")
     args = ap.parse_args(argv)
     limits = _blas_single_thread()
@@ -270,6 +385,10 @@ def main(argv=None) -> None:
     if not args.skip_realtime:
         realtime(args.t_long, args.t_short, args.tol, args.calibrate,
                  [float(x) for x in args.fast_tols.split(",")] if args.fast_tols else [])
+    if args.trig_scaling:
+        trig_scaling([int(m) for m in args.modes.split(",")])
+    if args.trig:
+        trig_figures([k for k in args.trig.split(",") if k], args.out)
     del limits
 
 

@@ -74,10 +74,9 @@ from .model import Model
 
 #: Method names of this module and their order.
 TRIG_ORDERS = {"trig": 2, "trig4": 4}
-#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, A.z, B.y, B.z, C.z).
-ROW_FOOT = np.array([0, 0, 1, 1, 2])
-#: The rows on the plate's surface (the others are rail-y rows).
-SURFACE_ROWS = np.array([1, 3, 4])
+#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z):
+#: two rail-y rows, then the three rows on the plate's surface.
+ROW_FOOT = np.array([0, 1, 0, 1, 2])
 #: Below this |xi| = |h Omega| the phi-functions are summed as series: 1 - cos and
 #: xi - sin lose about 2 log10(1/xi) digits; at 0.2 the directly computed c3 keeps ~1e-14
 #: relative and the series' first omitted term (xi^14/17!) is below 1e-25.
@@ -88,13 +87,16 @@ SERIES_TERMS = 7
 #: 1e-6 m accuracy the method is run for, and not accumulated (every step end is solved
 #: onto the constraints afresh); each further order costs about one more iteration.
 POSITION_TOL = 1e-12
-#: Step-end velocity residual (max |g'|, m/s) at which Newton stops (as POSITION_TOL).
-VELOCITY_TOL = 1e-12
+#: Step-end velocity residual (max |g'|, m/s) at which Newton stops: over a step of at most
+#: a few seconds it moves a foot off the surface by well under 1e-9 m, which the next step's
+#: position equations remove (1e-12 m/s would cost a third iteration per step).
+VELOCITY_TOL = 1e-10
 #: Newton iterations allowed per step (each O(NM)); beyond, the step fails cleanly.
 NEWTON_MAX_ITER = 25
-#: Fixed-point iterations for the mid rotation, and their tolerance (rad/s on w_bar).
+#: Fixed-point iterations for the mid rotation per Newton iteration, and their tolerance
+#: (rad/s on w_bar; the cart turns at ~1e-3 rad/s, each iteration gains ~h |omega|).
 ROTATION_MAX_ITER = 20
-ROTATION_TOL = 1e-15
+ROTATION_TOL = 1e-17
 #: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
 #: by milliradians per step at the steps this method is stable for).
 ROTATION_MAX_ANGLE = 1.0
@@ -136,20 +138,24 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-_I3 = np.eye(3)
 
 
-def _rotation(phi: np.ndarray) -> np.ndarray:
-    """``exp([phi])`` (3, 3) by Rodrigues' formula."""
+def _rotation(phi) -> np.ndarray | None:
+    """``exp([phi])`` (3, 3) by Rodrigues' formula, ``I + a K + b (phi phi^T - |phi|^2 I)``;
+    None for a non-finite phi or one larger than :data:`ROTATION_MAX_ANGLE` (a diverging step)."""
     p0, p1, p2 = phi.tolist()
     th2 = p0 * p0 + p1 * p1 + p2 * p2
-    K = np.array([[0.0, -p2, p1], [p2, 0.0, -p0], [-p1, p0, 0.0]])
+    if not th2 <= ROTATION_MAX_ANGLE * ROTATION_MAX_ANGLE:
+        return None
     if th2 < 1e-8:
         a, b = 1.0 - th2 / 6.0 + th2 * th2 / 120.0, 0.5 - th2 / 24.0 + th2 * th2 / 720.0
     else:
         th = math.sqrt(th2)
         a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
-    return _I3 + a * K + b * (K @ K)
+    c = 1.0 - b * th2
+    return np.array([[c + b * p0 * p0, b * p0 * p1 - a * p2, b * p0 * p2 + a * p1],
+                     [b * p0 * p1 + a * p2, c + b * p1 * p1, b * p1 * p2 - a * p0],
+                     [b * p0 * p2 - a * p1, b * p1 * p2 + a * p0, c + b * p2 * p2]])
 
 
 def _quat_of_rotvec(phi: np.ndarray) -> np.ndarray:
@@ -172,6 +178,10 @@ class _Weights:
         self.qa, self.qb = h * h * (c2 - c3), h * h * c3
         self.pa, self.pb = h * (c1 - c2), h * c2
 
+    def full(self, cart: float, modal: np.ndarray) -> np.ndarray:
+        """A weight on ``[v (3), omega (3), eta_dot (NM)]``: ``cart`` on v, 0 on omega, ``modal``."""
+        return np.concatenate([[cart] * 3, [0.0] * 3, modal])
+
 
 class TrigCore:
     """The model's constants and one step of the method (module docstring).
@@ -192,6 +202,13 @@ class TrigCore:
         self.s = feet_b2(model)                   # (3, 3) feet from the mass centre, b2
         self.yr = model.rail1_y
         self.nm = model.n_modes
+        ik = np.array(basis.modes)
+        self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
+        self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
+        self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
+        self._D0 = np.zeros((5, 3))                               # row directions: e_y, e_y, normals
+        self._D0[:2, 1] = 1.0
+        self._D0[2:, 2] = 1.0
         self._weights: dict[float, _Weights] = {}
         self.newton_iterations = 0
 
@@ -205,27 +222,37 @@ class TrigCore:
     def rows(self, x, R, eta):
         """Constraint values ``g`` (5,) m, gradient ``G`` (5, 6 + NM) and the feet's levers ``r`` (3, 3).
 
-        ``G`` acts on ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.
+        Rows in the order A.y, B.y, A.z, B.z, C.z (:data:`ROW_FOOT`); ``G`` acts on
+        ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.  The sines and
+        cosines come from tables of the harmonics i pi x / a, k pi y / b at the three feet
+        (I + K of each instead of NM), gathered per mode.
         """
         r = self.s @ R.T
         F = x + r
-        kxx = np.multiply.outer(F[:, 0], self.kx)
-        kyy = np.multiply.outer(F[:, 1], self.ky)
-        sx, cx, sy, cy = np.sin(kxx), np.cos(kxx), np.sin(kyy), np.cos(kyy)
-        psi = self.amp * sx * sy
-        w = psi @ eta
-        wx = ((self.amp * self.kx) * cx * sy) @ eta
-        wy = ((self.amp * self.ky) * sx * cy) @ eta
-        g = np.array([F[0, 1] - self.yr, F[0, 2] - w[0], F[1, 1] - self.yr, F[1, 2] - w[1], F[2, 2] - w[2]])
-        D = np.zeros((5, 3))
-        D[0, 1] = D[2, 1] = 1.0
-        D[SURFACE_ROWS, 0] = -wx
-        D[SURFACE_ROWS, 1] = -wy
-        D[SURFACE_ROWS, 2] = 1.0
+        tx = np.empty((2, 3, self.hx.size))
+        ax = np.multiply.outer(F[:, 0], self.hx)
+        np.sin(ax, out=tx[0])
+        np.cos(ax, out=tx[1])
+        ty = np.empty((2, 3, self.hy.size))
+        ay = np.multiply.outer(F[:, 1], self.hy)
+        np.sin(ay, out=ty[0])
+        np.cos(ay, out=ty[1])
+        SX = tx.take(self.ii, axis=2)                # (2, 3, NM): sin, cos of kx x
+        SY = ty.take(self.kk, axis=2)                # (2, 3, NM): sin, cos of ky y
+        unit = SX[0] * SY[0]                         # psi / amplitude at the feet
+        ae = self.amp * eta
+        w = (unit @ ae).tolist()
+        wx = (SX[1] * SY[0]) @ (self.kx * ae)
+        wy = (SX[0] * SY[1]) @ (self.ky * ae)
+        f = F.tolist()
+        g = np.array([f[0][1] - self.yr, f[1][1] - self.yr, f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2]])
+        D = self._D0.copy()
+        D[2:, 0] = -wx
+        D[2:, 1] = -wy
         G = np.zeros((5, 6 + self.nm))
         G[:, :3] = D
         G[:, 3:6] = _cross(r[ROW_FOOT], D)
-        G[SURFACE_ROWS, 6:] = -psi
+        np.multiply(unit, -self.amp, out=G[2:, 6:])
         return g, G, r, F
 
     def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
@@ -233,14 +260,12 @@ class TrigCore:
         return ((wt / self.m) * Gb[:, :3] @ Ga[:, :3].T + Gb[:, 3:6] @ (wt * Is_inv) @ Ga[:, 3:6].T
                 + (Gb[:, 6:] * we) @ Ga[:, 6:].T)
 
-    def _apply(self, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """``Gb diag(wt/m, wt Is^-1, we) f`` (5,): the rows' response to a generalised force f."""
-        return ((wt / self.m) * Gb[:, :3] @ f[:3] + Gb[:, 3:6] @ (wt * (Is_inv @ f[3:6]))
-                + Gb[:, 6:] @ (we * f[6:]))
-
     # ------------------------------------------------------------------ one step
-    def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess):
+    def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess, G1_guess=None):
         """One step of length h (s) from a state on the constraints with gradient ``G0``.
+
+        ``lam_guess`` (10,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
+        start Newton's iteration; with good guesses one evaluation of the plate suffices.
 
         Returns a dict of the end state (``x, R, quat, v, L, eta, eta_dot``, ``G`` at the
         end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (10,) N and the
@@ -253,54 +278,68 @@ class TrigCore:
         x_free = x + h * v
         m = self.m
         lam = np.array(lam_guess, dtype=float)
-        G1 = G0
+        G1 = G0 if G1_guess is None else G1_guess
         lu = None
         Is_inv = R @ self.Ib_inv @ R.T              # space-frame inverse inertia at the start
         wbar = Is_inv @ L
+        hh6, h2 = h * h / 6.0, h / 2.0
+        wq_b = W.full(hh6 / m, W.qb)                      # end-force weights on [v, ., eta_dot]
+        wp_b = W.full(h2 / m, W.pb)
+        u1 = np.empty(6 + self.nm)
+        J = np.empty((10, 10))
+        Ib_inv = self.Ib_inv
         for it in range(NEWTON_MAX_ITER):
             fa = lam[:5] @ G0
             fb = lam[5:] @ G1
-            x1 = x_free + (h * h / m) * (fa[:3] / 3.0 + fb[:3] / 6.0)
-            v1 = v + (h / (2.0 * m)) * (fa[:3] + fb[:3])
-            Lbar = L + h * (fa[3:6] / 3.0 + fb[3:6] / 6.0)
-            L1 = L + (h / 2.0) * (fa[3:6] + fb[3:6])
-            if not np.all(np.isfinite(Lbar)) or np.max(np.abs(h * wbar)) > ROTATION_MAX_ANGLE:
-                return None                                 # diverging: a clean failure, not a bad rotation
+            s6 = (2.0 * hh6) * (fa[:6] + 0.5 * fb[:6])      # h^2 (f_a/3 + f_b/6), cart rows
+            p6 = h2 * (fa[:6] + fb[:6])                     # h (f_a + f_b)/2
+            x1 = x_free + s6[:3] / m
+            Lbar = L + s6[3:] / h
+            u1[:3] = v + p6[:3] / m
+            L1 = L + p6[3:]
             for _ in range(ROTATION_MAX_ITER):              # w_bar at the mid rotation
-                Rm = _rotation((h / 2.0) * wbar) @ R
-                w_new = Rm @ (self.Ib_inv @ (Rm.T @ Lbar))
-                done = np.max(np.abs(w_new - wbar)) <= ROTATION_TOL * (1.0 + np.max(np.abs(w_new)))
+                E = _rotation(h2 * wbar)
+                if E is None:
+                    return None                             # diverging: a clean failure
+                Rm = E @ R
+                w_new = Rm @ (Ib_inv @ (Rm.T @ Lbar))
+                dw = np.abs(w_new - wbar).max()
                 wbar = w_new
-                if done:
+                if dw <= ROTATION_TOL:
                     break
-            R1 = _rotation(h * wbar) @ R
-            e1 = e_free + W.qa * fa[6:] + W.qb * fb[6:]
-            ed1 = ed_free + W.pa * fa[6:] + W.pb * fb[6:]
-            w1 = R1 @ (self.Ib_inv @ (R1.T @ L1))
-            g1, G1n, r1, F1 = self.rows(x1, R1, e1)
-            gd1 = G1n[:, :3] @ v1 + G1n[:, 3:6] @ w1 + G1n[:, 6:] @ ed1
-            self.newton_iterations += 1
-            if not (np.all(np.isfinite(g1)) and np.all(np.isfinite(gd1))):
+            E = _rotation(h * wbar)
+            if E is None:
                 return None
+            R1 = E @ R
+            e1 = e_free + W.qa * fa[6:] + W.qb * fb[6:]
+            u1[6:] = ed_free + W.pa * fa[6:] + W.pb * fb[6:]
+            u1[3:6] = R1 @ (Ib_inv @ (R1.T @ L1))
+            g1, G1n, r1, F1 = self.rows(x1, R1, e1)
+            gd1 = G1n @ u1
+            self.newton_iterations += 1
             # The end force was applied along the previous iterate's rows G1; to first order,
             # the residual had it been applied along the new rows G1n (removes the lag).
             dfb = lam[5:] @ (G1n - G1)
-            res = np.concatenate([g1 + self._apply(G1n, h * h / 6.0, Is_inv, W.qb, dfb),
-                                  gd1 + self._apply(G1n, h / 2.0, Is_inv, W.pb, dfb)])
-            if (it > 0 and np.max(np.abs(g1)) <= POSITION_TOL and np.max(np.abs(gd1)) <= VELOCITY_TOL
-                    and np.max(np.abs(res[:5])) <= POSITION_TOL and np.max(np.abs(res[5:])) <= VELOCITY_TOL):
-                quat1 = quat_multiply(_quat_of_rotvec(h * wbar), quat)
-                return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=v1, L=L1, omega_s=w1,
-                            eta=e1, eta_dot=ed1, G=G1n, F=F1, r=r1, lam=lam, fa=fa, fb=fb)
-            if lu is None:
-                J = np.block([[self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa),
-                               self._block(G1n, G1n, h * h / 6.0, Is_inv, W.qb)],
-                              [self._block(G0, G1n, h / 2.0, Is_inv, W.pa),
-                               self._block(G1n, G1n, h / 2.0, Is_inv, W.pb)]])
-                lu = lu_factor(J)
-            lam = lam - lu_solve(lu, res)
-            if not np.all(np.isfinite(lam)):
+            rot = Is_inv @ dfb[3:6]
+            res = np.concatenate([g1 + G1n @ (wq_b * dfb) + G1n[:, 3:6] @ (hh6 * rot),
+                                  gd1 + G1n @ (wp_b * dfb) + G1n[:, 3:6] @ (h2 * rot)])
+            a_res = np.abs(res)
+            pos = max(np.abs(g1).max(), a_res[:5].max())
+            vel = max(np.abs(gd1).max(), a_res[5:].max())
+            if not (math.isfinite(pos) and math.isfinite(vel)):
                 return None
+            if pos <= POSITION_TOL and vel <= VELOCITY_TOL:
+                quat1 = quat_multiply(_quat_of_rotvec(h * wbar), quat)
+                return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
+                            omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
+                            lam=lam, fa=fa, fb=fb)
+            if lu is None:
+                J[:5, :5] = self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa)
+                J[:5, 5:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)
+                J[5:, :5] = self._block(G0, G1n, h2, Is_inv, W.pa)
+                J[5:, 5:] = self._block(G1n, G1n, h2, Is_inv, W.pb)
+                lu = lu_factor(J, check_finite=False)
+            lam = lam - lu_solve(lu, res, check_finite=False)
             G1 = G1n
         return None
 
@@ -366,8 +405,8 @@ class ConstrainedTrig(OdeSolver):
         self._old = None
         self._lam = np.zeros(10)
         self._h_prev = 0.0             # length of the last substep, s (0: no history)
+        self._G_prev = None            # the rows at the last substep's start
         self._cache = None          # (state array, G) of the last step's end
-        self.f = None
 
     @property
     def nnewton(self) -> int:
@@ -396,33 +435,30 @@ class ConstrainedTrig(OdeSolver):
         st, quat, R, L, G = self._unpack(self.y)
         state = dict(x=st.x, R=R, quat=quat, v=st.v, L=L, eta=st.eta, eta_dot=st.eta_dot, G=G)
         fractions = (1.0,) if self.order == 2 else TRIPLE_JUMP
-        lam, h_prev = self._lam, self._h_prev
+        lam, h_prev, G_prev = self._lam, self._h_prev, self._G_prev
         first = last = None
         for frac in fractions:
             hs = h * frac
-            if h_prev:          # predictor: the force continuous, extrapolated linearly in time
+            G_guess = None
+            if h_prev:          # predictor: the force and the rows extrapolated linearly in time
                 la, lb = lam[:5], lam[5:]
                 lam = np.concatenate([lb, lb + (hs / h_prev) * (lb - la)])
+                G_guess = state["G"] + (hs / h_prev) * (state["G"] - G_prev)
+            G_prev = state["G"]
             new = self.core.step(hs, state["x"], state["R"], state["quat"], state["v"], state["L"],
-                                 state["eta"], state["eta_dot"], state["G"], lam)
+                                 state["eta"], state["eta_dot"], state["G"], lam, G_guess)
             if new is None:
                 return False, f"the step's Newton iteration did not converge (dt = {self.dt:g} s)"
             first = first or new
             last = new
             lam, h_prev = new["lam"], hs
             state = new
-        self._h_prev = h_prev
+        self._h_prev, self._G_prev = h_prev, G_prev
         self._lam = lam
         y1 = self._pack(last)
-        f0 = self._derivative(st.x, R, quat, st.v, L, st.eta, st.eta_dot, first["fa"])
-        f1 = self._derivative(last["x"], last["R"], last["quat"], last["v"], last["L"], last["eta"],
-                              last["eta_dot"], last["fb"])
-        Om = self.core.Omega
-        fa_e, fb_e = first["fa"][6:], last["fb"][6:]
-        e_pred, d_pred = _linear_force_flow(h, h, st.eta, st.eta_dot, fa_e, fb_e, Om)
-        self._old = (self.t, self.y, f0, (st.eta.copy(), st.eta_dot.copy(), fa_e, fb_e,
-                                           last["eta"] - e_pred, last["eta_dot"] - d_pred, Om))
-        self.t, self.y, self.f = t_next, y1, f1
+        # Dense output is built only when asked for (most samples fall on step ends).
+        self._old = (self.t, self.y, (st.x, R, quat, st.v, L, st.eta, st.eta_dot), first["fa"], last)
+        self.t, self.y = t_next, y1
         self._cache = (y1, last["G"])
         self._n += 1
         return True, None
@@ -451,8 +487,16 @@ class ConstrainedTrig(OdeSolver):
                              np.array([af[0, 0], af[1, 0], af[2, 0], af[2, 1]]))
 
     def _dense_output_impl(self):
-        t_old, y_old, f_old, modal = self._old
-        herm = HermiteDenseOutput(t_old, self.t, y_old, f_old, self.y, self.f)
+        t_old, y_old, start, fa, last = self._old
+        x, R, quat, v, L, eta, eta_dot = start
+        f0 = self._derivative(x, R, quat, v, L, eta, eta_dot, fa)
+        f1 = self._derivative(last["x"], last["R"], last["quat"], last["v"], last["L"], last["eta"],
+                              last["eta_dot"], last["fb"])
+        h = self.t - t_old
+        Om = self.core.Omega
+        e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], last["fb"][6:], Om)
+        modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om)
+        herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
 
 
