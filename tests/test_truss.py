@@ -42,10 +42,12 @@ def test_roots_and_frequencies_closed_form(truss):
         if m.family == "t":
             closed = (2 * m.number - 1) * np.pi / (2 * L) * np.sqrt(sc.torsional_stiffness
                                                                    / sc.polar_inertia_per_length)
+            rel = EXACT_TOL                                           # the same formula: rounding only
         else:
             ei = sc.bending_stiffness_z if m.family == "z" else sc.bending_stiffness_y
             closed = (PRINTED_ROOTS[m.number - 1] / L) ** 2 * np.sqrt(ei / sc.mass_per_length)
-        assert om == pytest.approx(closed, rel=2 * PRINTED_TOL / PRINTED_ROOTS[m.number - 1])   # Omega ~ (bL)^2
+            rel = 2 * PRINTED_TOL / PRINTED_ROOTS[m.number - 1]      # Omega ~ (bL)^2
+        assert om == pytest.approx(closed, rel=rel), m
     assert list(truss.frequencies) == sorted(truss.frequencies)
     assert truss.labels[:6] == ("z1", "y1", "t1", "z2", "y2", "t2")
 
