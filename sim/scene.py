@@ -506,6 +506,8 @@ def _validate_truss_and_drive(scene: Scene) -> None:
            "must be finite and >= 0 (m)")
     _check(math.isfinite(t.damping_ratio) and 0 <= t.damping_ratio < 1, "truss.damping_ratio", t.damping_ratio,
            "must lie in [0, 1)")
+    _check(t.damping_ratio == 0 or scene.plate.basis == "truss", "truss.damping_ratio", t.damping_ratio,
+           'damps the truss modes: it needs plate.basis = "truss"')
     if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0):
         _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
                "the drive and modal damping are applied in the eliminated formulation only")

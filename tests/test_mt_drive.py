@@ -264,6 +264,11 @@ def test_bad_controller_and_truss_input(key, value):
     assert info.value.parameter == key
 
 
+def test_damping_without_the_truss_is_refused():
+    with pytest.raises(SceneError, match="truss.damping_ratio"):
+        load_scene("paper", {"truss.damping_ratio": 0.01})
+
+
 def test_no_gain_at_all_is_refused():
     with pytest.raises(SceneError, match="drive.kp"):
         load_scene("mt-truss", {"drive.kp": 0.0, "drive.kd": 0.0, "drive.feedforward_mass": 0.0})
