@@ -62,6 +62,9 @@ def check_combination(method: str, stabilization: str, formulation: str, dt: flo
     if method in TRIG_METHODS and formulation != "inertial":
         raise InputError("solver.formulation", formulation, f"{method} integrates the cart in inertial "
                          "coordinates (a constant mass matrix): use formulation = inertial")
+    if method in TRIG_METHODS and stabilization != "none":
+        raise InputError("solver.stabilization", stabilization, f"{method} solves the position and velocity "
+                         "constraints at every step end (its own projection): use stabilization = none")
     if stabilization == "baumgarte" and formulation not in BAUMGARTE_FORMULATIONS:
         raise InputError("solver.stabilization", stabilization,
                          f"Baumgarte stabilisation is implemented for the eliminated formulation, not {formulation}")

@@ -56,7 +56,7 @@ from .fixed_step import RK4, ImplicitMidpoint
 from .formulation import FORMULATIONS, Formulation, NullSpace
 from .methods import FIXED_STEP, TRIG_METHODS, check_combination
 from .model import Model
-from .trig import ConstrainedTrig, ConstrainedTrig4
+from .trig import ConstrainedTrig, ConstrainedTrig4, TrigInertial
 
 #: Integrator class of each method name (``nullspace`` integrates with DOP853; ``auto`` is
 #: resolved per scene by :class:`~sim.runner.Simulation`, and means DOP853 if it gets here).
@@ -271,6 +271,8 @@ def make_formulation(model: Model, name: str, method: str, y_full: np.ndarray | 
                          "in the eliminated formulation only")
     if method == "nullspace":
         return NullSpace(model, y_full)
+    if method in TRIG_METHODS and name == "inertial":     # the same formulation, O(NM) output channels
+        return TrigInertial(model)
     form = FORMULATIONS[name]
     form.check(model)
     return form

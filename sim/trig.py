@@ -69,14 +69,18 @@ from scipy.linalg import lu_factor, lu_solve
 from .basis import SimplySupportedPlate
 from .errors import InputError
 from .fixed_step import HermiteDenseOutput
-from .inertial import check_supported, feet_b2, layout_of, quat_matrix, quat_multiply, quat_rate
+from .formulation import Inertial
+from .inertial import check_supported, energy_inertial, feet_b2, layout_of, quat_matrix, quat_multiply, quat_rate
 from .model import Model
+from .rotations import euler123_angles
 
 #: Method names of this module and their order.
 TRIG_ORDERS = {"trig": 2, "trig4": 4}
 #: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z):
 #: two rail-y rows, then the three rows on the plate's surface.
 ROW_FOOT = np.array([0, 1, 0, 1, 2])
+#: (3, 5): sums the rows' forces into the three feet.
+_ROW_TO_FOOT = np.array([[1.0, 0, 1, 0, 0], [0, 1, 0, 1, 0], [0, 0, 0, 0, 1]])
 #: Below this |xi| = |h Omega| the phi-functions are summed as series: 1 - cos and
 #: xi - sin lose about 2 log10(1/xi) digits; at 0.2 the directly computed c3 keeps ~1e-14
 #: relative and the series' first omitted term (xi^14/17!) is below 1e-25.
@@ -219,6 +223,19 @@ class TrigCore:
         return w
 
     # ------------------------------------------------------------------ constraints
+    def tables(self, P: np.ndarray):
+        """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at three points ``P`` (3, >= 2) m:
+        two (2, 3, NM) arrays, from tables of the I + K harmonics gathered per mode."""
+        tx = np.empty((2, 3, self.hx.size))
+        ax = np.multiply.outer(P[:, 0], self.hx)
+        np.sin(ax, out=tx[0])
+        np.cos(ax, out=tx[1])
+        ty = np.empty((2, 3, self.hy.size))
+        ay = np.multiply.outer(P[:, 1], self.hy)
+        np.sin(ay, out=ty[0])
+        np.cos(ay, out=ty[1])
+        return tx.take(self.ii, axis=2), ty.take(self.kk, axis=2)
+
     def rows(self, x, R, eta):
         """Constraint values ``g`` (5,) m, gradient ``G`` (5, 6 + NM) and the feet's levers ``r`` (3, 3).
 
@@ -229,16 +246,7 @@ class TrigCore:
         """
         r = self.s @ R.T
         F = x + r
-        tx = np.empty((2, 3, self.hx.size))
-        ax = np.multiply.outer(F[:, 0], self.hx)
-        np.sin(ax, out=tx[0])
-        np.cos(ax, out=tx[1])
-        ty = np.empty((2, 3, self.hy.size))
-        ay = np.multiply.outer(F[:, 1], self.hy)
-        np.sin(ay, out=ty[0])
-        np.cos(ay, out=ty[1])
-        SX = tx.take(self.ii, axis=2)                # (2, 3, NM): sin, cos of kx x
-        SY = ty.take(self.kk, axis=2)                # (2, 3, NM): sin, cos of ky y
+        SX, SY = self.tables(F)
         unit = SX[0] * SY[0]                         # psi / amplitude at the feet
         ae = self.amp * eta
         w = (unit @ ae).tolist()
@@ -519,3 +527,64 @@ class ConstrainedTrig4(ConstrainedTrig):
     """``trig4``: :class:`ConstrainedTrig`'s step composed as Yoshida's triple jump (order 4)."""
 
     ORDER = 4
+
+
+def outputs_trig(core: TrigCore, y: np.ndarray) -> dict:
+    """The inertial formulation's output channels (:func:`sim.inertial.outputs_inertial`'s keys
+    and values) for the transverse plate in O(NM) with a few dozen numpy calls.
+
+    The contact forces come from the five rows' acceleration equations
+    ``G [a, alpha, eta''] + c = 0`` with Newton, Euler (space frame, ``alpha = Is^-1 (tau -
+    omega x L)``) and the loaded modes: ``(G M^-1 G^T) lambda = -c + G [0, Is^-1 (omega x L),
+    Omega^2 eta]``, ``M^-1 = diag(1/m, Is^-1, I)``, where for a surface row ``c = n .
+    (omega x (omega x r)) - (w_xx Fx'^2 + 2 w_xy Fx' Fy' + w_yy Fy'^2) - 2 (psi_x . eta') Fx'
+    - 2 (psi_y . eta') Fy'`` (``F'`` the foot's velocity) and for a rail row ``c = e_y .
+    (omega x (omega x r))``.  A test holds it to :func:`~sim.inertial.outputs_inertial`.
+    """
+    model = core.model
+    st = layout_of(model).unpack(y)
+    R = quat_matrix(st.quat)
+    g, G, r, F = core.rows(st.x, R, st.eta)
+    SX, SY = core.tables(F)
+    w_s = R @ st.omega
+    L = R @ (core.Ib @ st.omega)
+    Is_inv = R @ core.Ib_inv @ R.T
+    wr = _cross(w_s, r)
+    vf = st.v + wr                                     # foot velocities (3, 3)
+    cen = _cross(w_s, wr)                              # omega x (omega x r)
+    ae = core.amp * st.eta
+    ad = core.amp * st.eta_dot
+    ss, cs, sc, cc = SX[0] * SY[0], SX[1] * SY[0], SX[0] * SY[1], SX[1] * SY[1]
+    wxx = ss @ (-core.kx * core.kx * ae)
+    wyy = ss @ (-core.ky * core.ky * ae)
+    wxy = cc @ (core.kx * core.ky * ae)
+    pxd = cs @ (core.kx * ad)
+    pyd = sc @ (core.ky * ad)
+    D = G[:, :3]
+    c = (D * cen[ROW_FOOT]).sum(axis=1)
+    fx, fy = vf[:, 0], vf[:, 1]
+    c[2:] -= wxx * fx * fx + 2.0 * wxy * fx * fy + wyy * fy * fy + 2.0 * (pxd * fx + pyd * fy)
+    A = D @ D.T / core.m + G[:, 3:6] @ Is_inv @ G[:, 3:6].T + G[:, 6:] @ G[:, 6:].T
+    b = -c + G[:, 3:6] @ (Is_inv @ _cross(w_s, L)) + G[:, 6:] @ (core.omega2 * st.eta)
+    lam = np.linalg.solve(A, b)
+    forces = _ROW_TO_FOOT @ (lam[:, None] * D)
+    # The nine position constraints at the material points xi (Eq. 15-17 for the free cart).
+    P = np.array([[st.xi[0], core.yr], [st.xi[1], core.yr], [st.xi[2], st.xi[3]]])
+    TX, TY = core.tables(P)
+    S = np.column_stack([P, (TX[0] * TY[0]) @ ae])
+    roll, pitch, yaw = euler123_angles(R)
+    return dict(X=st.x[0], Y=st.x[1], Z=st.x[2], roll=roll, pitch=pitch, yaw=yaw,
+                w_mid=float(model.mid_row @ st.eta), xi=st.xi.copy(), eta=st.eta.copy(),
+                energy=energy_inertial(model, y), residual=float(np.abs(F - S).max()), forces=forces)
+
+
+class TrigInertial(Inertial):
+    """The inertial formulation as the trigonometric methods run it: the same state and
+    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate)."""
+
+    def __init__(self, model: Model):
+        check_trig_model(model)
+        self._core = TrigCore(model)
+
+    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
+        return outputs_trig(self._core, y)

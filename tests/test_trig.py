@@ -41,6 +41,9 @@ ENERGY_HALVES_RATIO = 1.5
 #: step-end sampling of its motion under the feet costs up to 3e-2 at 64 modes, dt 0.5 s:
 #: bounded, not accurate; RK4 beyond its limit grows without bound).
 BOUNDED_ENERGY = 0.1
+#: The fast output channels against the inertial formulation's, relative to 1 + |value|
+#: (two solves of the same multipliers: rounding, measured 5e-14 N on ~2 N forces).
+OUTPUT_MATCH = 1e-12
 #: The same accuracy as a tight run at many modes, dt far beyond the top mode's
 #: explicit limit: errors in X and w_mid below this, m (issue 4's error target).
 TARGET_ERROR = 1e-6
@@ -165,13 +168,16 @@ def test_many_modes_accurate_beyond_the_explicit_limit():
 def test_refused_combinations():
     with pytest.raises(SceneError, match="solver.formulation"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1})
+    with pytest.raises(SceneError, match="solver.stabilization"):
+        load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial"})
     with pytest.raises(SceneError, match="solver.dt"):
-        load_scene("paper").replace(**{"solver.method": "trig", "solver.formulation": "inertial"})
+        load_scene("paper").replace(**{"solver.method": "trig", "solver.formulation": "inertial",
+                                       "solver.stabilization": "none"})
     with pytest.raises(SceneError, match="plate.basis"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial",
-                                       "plate.basis": "fe"})
+                                       "solver.stabilization": "none", "plate.basis": "fe"})
     with pytest.raises(InputError, match="solver.formulation"):
-        run(model(), t_end=1.0, method="trig", dt=0.1)
+        run(model(), t_end=1.0, method="trig", dt=0.1, stabilization="none")
 
 
 @pytest.mark.parametrize("n_modes", [4, 64])
@@ -184,3 +190,19 @@ def test_stability_limit_is_set_by_the_cart_not_the_top_mode(n_modes):
     assert np.abs(ok["energy"] / ok["energy"][0] - 1).max() <= BOUNDED_ENERGY
     bad = trig_run(n_modes, "trig", 6.0, 60.0, 6.0)
     assert not bad.finished and "Newton" in bad.status, bad.status
+
+
+def test_fast_output_channels_match_the_inertial_formulations():
+    """outputs_trig (the five rows' acceleration equations) against sim.inertial.outputs_inertial
+    (all nine constraints, the partitioned 13 x 13 solve), on a moving cart over a vibrating plate."""
+    from sim.inertial import outputs_inertial
+    from sim.trig import outputs_trig
+    m = model(**{"plate.modes": 64, "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0})
+    sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
+    core = TrigCore(m)
+    for _ in range(20):
+        sim.stepper.step()
+    a, b = outputs_inertial(m, sim.stepper.y), outputs_trig(core, sim.stepper.y)
+    for key in a:
+        scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
+        assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key
