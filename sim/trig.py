@@ -64,13 +64,13 @@ import math
 
 import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg.lapack import dgetrf, dgetrs
 
 from .basis import SimplySupportedPlate
 from .errors import InputError
 from .fixed_step import HermiteDenseOutput
 from .formulation import Inertial
-from .inertial import check_supported, energy_inertial, feet_b2, layout_of, quat_matrix, quat_multiply, quat_rate
+from .inertial import InertialState, check_supported, energy_inertial, feet_b2, layout_of, quat_matrix, quat_rate
 from .model import Model
 from .rotations import euler123_angles
 
@@ -133,7 +133,7 @@ def phi_functions(xi: np.ndarray):
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (..., 3) arrays (np.cross costs ~30 us of axis handling)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out = np.empty(a.shape if a.ndim >= b.ndim else b.shape)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     out[..., 0] = a1 * b2 - a2 * b1
@@ -142,6 +142,12 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _quat_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p (x) q`` of quaternions ``[w, x, y, z]`` (as sim.inertial.quat_multiply)."""
+    pw, px, py, pz = p.tolist()
+    qw, qx, qy, qz = q.tolist()
+    return np.array([pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw])
 
 
 def _rotation(phi) -> np.ndarray | None:
@@ -213,8 +219,13 @@ class TrigCore:
         self._D0 = np.zeros((5, 3))                               # row directions: e_y, e_y, normals
         self._D0[:2, 1] = 1.0
         self._D0[2:, 2] = 1.0
+        self._slices = layout_of(model).slices()
         self._weights: dict[float, _Weights] = {}
         self.newton_iterations = 0
+
+    def unpack(self, y: np.ndarray) -> InertialState:
+        """Named views of an inertial flat state (the layout's slices computed once)."""
+        return InertialState(**{k: y[sl] for k, sl in self._slices.items()})
 
     def weights(self, h: float) -> _Weights:
         w = self._weights.get(h)
@@ -337,7 +348,7 @@ class TrigCore:
             if not (math.isfinite(pos) and math.isfinite(vel)):
                 return None
             if pos <= POSITION_TOL and vel <= VELOCITY_TOL:
-                quat1 = quat_multiply(_quat_of_rotvec(h * wbar), quat)
+                quat1 = _quat_product(_quat_of_rotvec(h * wbar), quat)
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
                             lam=lam, fa=fa, fb=fb)
@@ -346,8 +357,8 @@ class TrigCore:
                 J[:5, 5:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)
                 J[5:, :5] = self._block(G0, G1n, h2, Is_inv, W.pa)
                 J[5:, 5:] = self._block(G1n, G1n, h2, Is_inv, W.pb)
-                lu = lu_factor(J, check_finite=False)
-            lam = lam - lu_solve(lu, res, check_finite=False)
+                lu = dgetrf(J)[:2]
+            lam = lam - dgetrs(lu[0], lu[1], res)[0]
             G1 = G1n
         return None
 
@@ -425,7 +436,7 @@ class ConstrainedTrig(OdeSolver):
         return self.dt
 
     def _unpack(self, y):
-        st = self.lay.unpack(y)
+        st = self.core.unpack(y)
         quat = st.quat / np.linalg.norm(st.quat)
         R = quat_matrix(quat)
         L = R @ (self.core.Ib @ st.omega)
@@ -542,7 +553,7 @@ def outputs_trig(core: TrigCore, y: np.ndarray) -> dict:
     (omega x (omega x r))``.  A test holds it to :func:`~sim.inertial.outputs_inertial`.
     """
     model = core.model
-    st = layout_of(model).unpack(y)
+    st = core.unpack(y)
     R = quat_matrix(st.quat)
     g, G, r, F = core.rows(st.x, R, st.eta)
     SX, SY = core.tables(F)
