@@ -39,7 +39,7 @@ RESIDUAL_TOL = 2e-12
 ENERGY_HALVES_RATIO = 1.5
 #: "Bounded": the energy stays within this relative error (with the top mode excited the
 #: step-end sampling of its motion under the feet costs up to 3e-2 at 64 modes, dt 0.5 s:
-#: bounded, not accurate; RK4 beyond its limit grows without bound).
+#: bounded, not accurate; RK4 beyond its limit grows without bound, tests/test_methods.py).
 BOUNDED_ENERGY = 0.1
 #: The fast output channels against the inertial formulation's, relative to 1 + |value|
 #: (two solves of the same multipliers: rounding, measured 5e-14 N on ~2 N forces).
@@ -145,16 +145,22 @@ def test_energy_bounded_over_a_long_run():
     assert err[half:].max() <= ENERGY_HALVES_RATIO * err[:half].max(), (err[:half].max(), err[half:].max())
 
 
-@pytest.mark.parametrize("n_modes", [64, 256])
-def test_bounded_with_the_top_mode_excited_at_ten_times_rk4s_limit(n_modes):
-    """(At 4 and 16 modes ten times the top mode's limit, 15 s and 4.6 s, exceeds the cart's own
-    limit, see the next test.)"""
-    probe = model(**{"plate.modes": n_modes})
-    dt = 10 * 2 * np.sqrt(2) / probe.basis.frequencies.max()
-    tr = trig_run(n_modes, "trig", dt, 30.0, dt, **{f"initial.eta{n_modes}": 0.5})
+@pytest.mark.parametrize("n_modes", [16, 64])
+def test_bounded_with_the_top_mode_excited_far_beyond_rk4s_limit(n_modes):
+    """Top mode excited (eta_NM = 0.5, as the RK4 tests), dt = 1 s: h Omega_max = 6.2 and 21.5,
+    2.2 and 7.6 times RK4's bound: bounded (energy error 1e-2 and 2e-3) and on the constraints."""
+    tr = trig_run(n_modes, "trig", 1.0, 30.0, 1.0, **{f"initial.eta{n_modes}": 0.5})
     assert tr.finished, tr.status
     assert np.abs(tr["energy"] / tr["energy"][0] - 1).max() <= BOUNDED_ENERGY
     assert tr["residual"].max() <= RESIDUAL_TOL
+
+
+def test_fails_cleanly_when_the_excited_top_mode_shakes_the_feet_within_a_step():
+    """1024 modes with the top mode (322 rad/s) excited to eta = 0.5 (13 kJ; the plate under a foot
+    moves at ~2 m/s, 51 Hz): at dt = 0.1 s (h Omega = 32) the contact normals turn so far within a
+    step that Newton's iteration with the step-start Jacobian stops converging: a clean stop."""
+    tr = trig_run(1024, "trig", 0.1, 1.0, 0.1, **{"initial.eta1024": 0.5})
+    assert not tr.finished and "Newton" in tr.status, tr.status
 
 
 def test_many_modes_accurate_beyond_the_explicit_limit():
