@@ -38,6 +38,9 @@ MAX_YAW_RATE = 1e3
 CONTACT_MODES = ("rails", "planar")
 
 
+#: Most plate modes a scene may ask for: ten times the largest the speed benchmark runs (1024);
+#: far beyond, the mode tables alone fill memory (the fuzzer found plate.modes = 2.5e16 did).
+MAX_PLATE_MODES = 10_000
 #: Largest number of beam elements per leg of a flexible cart.
 MAX_LEG_ELEMENTS = 64
 #: Formulations that carry the flexible cart's modes (the inertial one has its own cart kinematics).
@@ -413,7 +416,8 @@ def validate(scene: Scene) -> None:
         _finite_positive(f"plate.{key}", getattr(p, key))
     _check(math.isfinite(p.poisson_ratio) and -1.0 < p.poisson_ratio < 0.5,
            "plate.poisson_ratio", p.poisson_ratio, "must lie in (-1, 0.5)")
-    _check(p.modes >= 1, "plate.modes", p.modes, "need at least one mode")
+    _check(1 <= p.modes <= MAX_PLATE_MODES, "plate.modes", p.modes,
+           f"must be an integer in 1..{MAX_PLATE_MODES}")
     _check(p.basis in PLATE_BASES, "plate.basis", p.basis, f"must be one of {', '.join(PLATE_BASES)}")
     _check(p.edges in PLATE_EDGES, "plate.edges", p.edges, f"must be one of {', '.join(PLATE_EDGES)}")
     _check(p.edges == "simply_supported" or p.basis == "fe", "plate.edges", p.edges,
