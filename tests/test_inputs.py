@@ -16,7 +16,7 @@ BAD = [
     ("plate.youngs_modulus", 0.0), ("plate.youngs_modulus", float("inf")), ("plate.thickness", -0.01),
     ("plate.density", 0.0), ("plate.poisson_ratio", 0.5), ("plate.poisson_ratio", -1.0),
     ("plate.length_x", 0.0), ("plate.modes", 0), ("plate.modes", 2.5),
-    ("plate.modes", 2.5e16),                                 # found by fuzzing: the mode tables filled memory
+    ("plate.modes", 25369619094175396),                      # found by fuzzing: the mode tables filled memory
     ("cart.leg_b", [-2.0, -2.0, -1.0]),                      # coincident with A2
     ("cart.leg_c", [6.0, -2.0, -1.0]),                       # collinear with A2, B2
     ("cart.leg_b", [2.0, -1.0, -1.0]),                       # A2, B2 not along the rail
