@@ -68,36 +68,52 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
 
 
 #: The flexible cart's legs are settled when the cart modes' accelerations are below this
-#: fraction of their elastic accelerations Omega_c^2 |zeta| (a fixed point converging linearly).
+#: fraction of their elastic accelerations Omega_c^2 |zeta| (Newton converges quadratically).
 SETTLE_TOL = 1e-12
-#: Fixed-point iterations allowed to settle the legs.
-SETTLE_MAX_ITER = 60
+#: Newton iterations allowed to settle the legs.
+SETTLE_MAX_ITER = 20
+#: Relative step of the finite-difference Jacobian of the settling Newton iteration (on zeta
+#: scaled by the static deflection size; the residual is linear to ~1e-8 there).
+SETTLE_FD_STEP = 1e-6
 
 
 def _settle_cart_modes(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
-    """Cart modes at rest and in equilibrium at t = 0: ``zeta_ddot = 0`` with ``zeta_dot = 0``.
+    """Cart modes at rest and in equilibrium at t = 0: ``zeta_ddot(zeta) = 0`` with ``zeta_dot = 0``.
 
-    ``zeta_ddot = -Omega_c^2 zeta + F(zeta)``: the fixed point ``zeta <- zeta + zeta_ddot /
-    Omega_c^2`` (the plate and cart re-assembled on the constraints each time) converges
-    when the load changes little with the deflection, as for legs stiff against the plate.
+    The legs carry the contact forces, so their modal accelerations depend strongly on
+    their deflection through the constraints (a foot held on the plate): Newton's method
+    on ``zeta_ddot(zeta) = 0``, the cart re-assembled on the constraints at each trial
+    zeta, with a finite-difference Jacobian (NMc re-assemblies per iteration).
     """
     from .dynamics import evaluate_staged
 
-    lay, npl = model.layout, model.n_plate_modes
+    npl = model.n_plate_modes
     om2 = model.omega2[npl:]
-    zeta = np.zeros(model.n_modes - npl)
+    nc = len(om2)
     total = 0
-    for it in range(1, SETTLE_MAX_ITER + 1):
-        zdd = evaluate_staged(model, state, 0.0).nu_ddot[6 + npl:]     # t = 0: a drive's reference (sim.drive)
-        step = zdd / om2
-        zeta = zeta + step
-        state, more = _assemble(model, zeta)
+
+    def accel(zeta):
+        nonlocal total
+        st, more = _assemble(model, zeta)
         total += more
+        return st, evaluate_staged(model, st, 0.0).nu_ddot[6 + npl:]
+
+    zeta = np.zeros(nc)
+    zdd = evaluate_staged(model, state, 0.0).nu_ddot[6 + npl:]
+    for _ in range(SETTLE_MAX_ITER):
         if np.max(np.abs(zdd)) <= SETTLE_TOL * max(1.0, np.max(np.abs(om2 * zeta))):
             return state, total
-    raise AssemblyError("cart.start_deflected", True, f"the legs did not settle in {SETTLE_MAX_ITER} "
-                        f"iterations (last change {np.max(np.abs(step)):.3g} sqrt(kg) m); start them "
-                        f"undeformed with cart.start_deflected = false")
+        h = SETTLE_FD_STEP * max(np.max(np.abs(zdd / om2)), np.max(np.abs(zeta)), 1e-9)
+        Jac = np.column_stack([(accel(zeta + h * e)[1] - zdd) / h for e in np.eye(nc)])
+        try:
+            step = np.linalg.solve(Jac, -zdd)
+        except np.linalg.LinAlgError:
+            break
+        zeta = zeta + step
+        state, zdd = accel(zeta)
+    raise AssemblyError("cart.start_deflected", True, f"the legs did not settle in {SETTLE_MAX_ITER} Newton "
+                        f"iterations (modal accelerations {np.max(np.abs(zdd)):.3g}); start them undeformed "
+                        f"with cart.start_deflected = false")
 
 
 def _assemble(model: Model, cart_zeta: np.ndarray | None = None) -> tuple[np.ndarray, int]:

@@ -250,7 +250,7 @@ def _flexible_cart_arrays(cart: FlexibleCart, n_modes: int) -> dict:
     """``cart_phi`` (P, 3, n_modes) and ``point_masses`` (P,) of a flexible cart (see :class:`Model`)."""
     nc = cart.n_modes
     phi = np.zeros((5 + len(cart.masses), 3, n_modes))
-    phi[cart.foot_rows, :, n_modes - nc:] = cart.phi[cart.foot_rows]
+    phi[:3, :, n_modes - nc:] = cart.phi[cart.foot_rows]           # the feet A2, B2, C2
     phi[5:, :, n_modes - nc:] = cart.phi
     masses = np.concatenate([np.zeros(4), [cart.deck_mass], cart.masses])
     return dict(cart_phi=phi, point_masses=masses)

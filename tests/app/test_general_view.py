@@ -146,9 +146,6 @@ def test_flexible_cart_legs_run_from_the_hips_to_the_feet(flex):
     np.testing.assert_allclose(bent.reshape(-1, 3), rigid + k * elastic, rtol=0, atol=LEG_TOL)
 
 
-@pytest.mark.xfail(strict=True, reason="sim/model.py _flexible_cart_arrays fills rows foot_rows (7, 15, 23) of "
-                                       "cart_phi instead of rows 0-2: the contact feet A2, B2, C2 do not move "
-                                       "with the legs' modes, so the drawn legs end off the contact points")
 def test_flexible_cart_legs_end_at_the_contact_points(flex):
     model, y0 = flex
     q = y0[model.layout.q]
