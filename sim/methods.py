@@ -40,8 +40,9 @@ def resolve_auto(top_frequency: float) -> tuple[str, str]:
         return "dop853", (f"dop853: top mode {top_frequency:.3g} rad/s <= {AUTO_STIFF_OMEGA:g} rad/s, not stiff; "
                           "an explicit 8th-order method is cheapest at the default tolerance")
     return "dop853", (f"dop853: top mode {top_frequency:.3g} rad/s > {AUTO_STIFF_OMEGA:g} rad/s, so its step is "
-                      f"bound near 3/{top_frequency:.3g} s; for speed at lower accuracy use --method midpoint "
-                      f"--dt {10 / top_frequency:.2g} (A-stable)")
+                      f"bound near 3/{top_frequency:.3g} s; for speed use --method trig --dt 0.05 --formulation "
+                      f"inertial --stabilization none (the plate's modes exact, analytic plate; docs/speed.md), "
+                      f"or at lower accuracy --method midpoint --dt {10 / top_frequency:.2g} (A-stable)")
 
 
 def check_combination(method: str, stabilization: str, formulation: str, dt: float | None) -> None:
