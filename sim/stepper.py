@@ -160,8 +160,13 @@ class Stepper:
     def step_size(self) -> float | None:
         return self._solver.step_size if self._solver else None
 
+    #: Latest time the right-hand side is evaluated at in the current segment (:meth:`_segment_end`).
+    _t_cap = np.inf
+
     def _fun(self, t, y):
         self.nfev += 1
+        if t > self._t_cap:     # the segment's last stages: the left limit of a jump at its end
+            t = self._t_cap
         if self.stabilization == "baumgarte":
             f = self.formulation.rhs_baumgarte(self.model, t, y, *self.baumgarte)
         else:
@@ -227,8 +232,14 @@ class Stepper:
         self.status = "finished" if s.status == "finished" and s.t >= self._t_final else "running"
 
     def _segment_end(self, t: float) -> float:
-        """The first breakpoint after t, or the final bound."""
-        return next((b for b in self._breaks if b > t), self._t_final)
+        """The first breakpoint after t, or the final bound; sets the time cap of the right-hand side.
+
+        A segment ending on a breakpoint evaluates its right-hand side at most one ulp before
+        it (``_t_cap``), so its last stage sees the left limit of the jump, not the next phase.
+        """
+        end = next((b for b in self._breaks if b > t), self._t_final)
+        self._t_cap = float(np.nextafter(end, -np.inf)) if end < self._t_final else np.inf
+        return end
 
     def _margin(self, y: np.ndarray) -> float:
         return plate_margin(self.model, self.formulation.xi(self.model, y))
