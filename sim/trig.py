@@ -95,6 +95,9 @@ POSITION_TOL = 1e-12
 #: a few seconds it moves a foot off the surface by well under 1e-9 m, which the next step's
 #: position equations remove (1e-12 m/s would cost a third iteration per step).
 VELOCITY_TOL = 1e-10
+#: A Newton iteration that shrinks the residual by less than this factor rebuilds the Jacobian
+#: at the current end rows (the contact normals turned within the step).
+SLOW_RATE = 0.5
 #: Newton iterations allowed per step (each O(NM)); beyond, the step fails cleanly.
 NEWTON_MAX_ITER = 25
 #: Fixed-point iterations for the mid rotation per Newton iteration, and their tolerance
@@ -307,6 +310,7 @@ class TrigCore:
         u1 = np.empty(6 + self.nm)
         J = np.empty((10, 10))
         Ib_inv = self.Ib_inv
+        previous = np.inf
         for it in range(NEWTON_MAX_ITER):
             fa = lam[:5] @ G0
             fb = lam[5:] @ G1
@@ -352,6 +356,10 @@ class TrigCore:
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
                             lam=lam, fa=fa, fb=fb)
+            size = pos + h * vel                            # residual in m
+            if size > SLOW_RATE * previous:                 # slow: the Jacobian at the current rows
+                lu = None
+            previous = size
             if lu is None:
                 J[:5, :5] = self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa)
                 J[:5, 5:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)

@@ -157,9 +157,9 @@ def test_bounded_with_the_top_mode_excited_far_beyond_rk4s_limit(n_modes):
 
 def test_fails_cleanly_when_the_excited_top_mode_shakes_the_feet_within_a_step():
     """1024 modes with the top mode (322 rad/s) excited to eta = 0.5 (13 kJ; the plate under a foot
-    moves at ~2 m/s, 51 Hz): at dt = 0.1 s (h Omega = 32) the contact normals turn so far within a
-    step that Newton's iteration with the step-start Jacobian stops converging: a clean stop."""
-    tr = trig_run(1024, "trig", 0.1, 1.0, 0.1, **{"initial.eta1024": 0.5})
+    moves at ~2 m/s, 51 Hz): at dt = 0.5 s (h Omega = 161) the contact normals turn so far within a
+    step that Newton's iteration stops converging even with its Jacobian rebuilt: a clean stop."""
+    tr = trig_run(1024, "trig", 0.5, 2.0, 0.5, **{"initial.eta1024": 0.5})
     assert not tr.finished and "Newton" in tr.status, tr.status
 
 
@@ -189,12 +189,12 @@ def test_refused_combinations():
 @pytest.mark.parametrize("n_modes", [4, 64])
 def test_stability_limit_is_set_by_the_cart_not_the_top_mode(n_modes):
     """Bounded at dt = 4 s whatever the top mode (4 modes: 1.9 rad/s, 64: 21.5 rad/s, h Omega 86);
-    at dt = 6 s the step's Newton iteration stops converging, for both: the limit is the
-    coupled cart-plate motion's (periods of a few seconds), not the plate's top mode."""
-    ok = trig_run(n_modes, "trig", 4.0, 52.0, 4.0)
+    at dt = 12 s the step's Newton iteration stops converging, for both (at t = 24 s): the limit is
+    the coupled cart-plate motion's (periods of a few seconds), not the plate's top mode."""
+    ok = trig_run(n_modes, "trig", 4.0, 60.0, 4.0)
     assert ok.finished, ok.status
     assert np.abs(ok["energy"] / ok["energy"][0] - 1).max() <= BOUNDED_ENERGY
-    bad = trig_run(n_modes, "trig", 6.0, 60.0, 6.0)
+    bad = trig_run(n_modes, "trig", 12.0, 60.0, 12.0)
     assert not bad.finished and "Newton" in bad.status, bad.status
 
 
