@@ -42,23 +42,28 @@ def models(paper_scene):
 
 @pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "small-angle", "exact-9modes", "exact-flexcart"])
 def test_jacobians_and_bias_against_finite_differences(models, name):
-    model = models[name]
+    check_derivatives_against_finite_differences(models[name], np.random.default_rng(7))
+
+
+def check_derivatives_against_finite_differences(model, rng, states=3):
+    """Point Jacobians and bias accelerations, ``Phi_q``, ``Phi_xi`` and gamma, at random states,
+    against central differences along the straight path (q + s v, xi + s xi_dot)."""
     lay = model.layout
-    rng = np.random.default_rng(7)
-    for _ in range(3):
+    for _ in range(states):
         y = random_state(model, rng)
         q, v, xi = y[lay.q], y[lay.v], y[lay.xi]
-        xid = rng.normal(0, 0.3, 4)
+        xid = rng.normal(0, 0.3, lay.n_xi)
         kin = cart_kinematics(model, q, v)
         surf = plate_surface(model, xi, q[6:])
         Phi_q, Phi_xi = jacobians(model, kin, surf)
+        assert Phi_xi.shape == (9, lay.n_xi)
         h = 1e-6
         # Point velocities and the constraint Jacobians.
         pp, rp = positions(model, q + h * v, xi + h * xid)
         pm, rm = positions(model, q - h * v, xi - h * xid)
         np.testing.assert_allclose(kin.J @ v, (pp - pm) / (2 * h), atol=FD1_TOL)
         np.testing.assert_allclose(Phi_q @ v + Phi_xi @ xid, (rp - rm) / (2 * h), atol=FD1_TOL)
-        # Bias accelerations: second derivative along the straight path (q + s v, xi + s xid).
+        # Bias accelerations: second derivative along the straight path.
         h2 = 1e-4
         p2p, r2p = positions(model, q + h2 * v, xi + h2 * xid)
         p2m, r2m = positions(model, q - h2 * v, xi - h2 * xid)

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 
 from sim import InputError, SceneError, build_model, load_scene, run
 from sim.assembly import assemble
-from sim.contact import PLANAR_ELIMINATING_ROWS, eliminate, gamma, jacobians, plate_surface, residual
+from sim.contact import PLANAR_ELIMINATING_ROWS, eliminate, jacobians, plate_surface
 from sim.dynamics import constraint_residual, evaluate, rhs
 from sim.kinematics import cart_kinematics
 from sim.output import channel_names
@@ -21,7 +21,7 @@ from sim.planar import planar_state_from_rails, rails_state_from_planar, rhs_on_
 from sim.runner import Simulation
 
 from .conftest import random_state
-from .test_kinematics import FD1_TOL, FD2_TOL
+from .test_kinematics import check_derivatives_against_finite_differences
 from .test_physics import ENERGY_REL_BOUND
 
 #: The launch of the frozen-flat runs: mass-centre velocity (m/s) and yaw rate (rad/s).
@@ -142,36 +142,12 @@ def planar_models():
     }
 
 
-def constraint_positions(model, q, xi):
-    kin = cart_kinematics(model, q, np.zeros_like(q))
-    return residual(kin.points, plate_surface(model, xi, q[6:]))
-
-
 @pytest.mark.parametrize("name", ["exact-euler", "exact-exp", "p-moved", "exact-10modes"])
 def test_planar_jacobians_and_gamma_against_finite_differences(planar_models, name):
     """Phi_xi (9, 6) and gamma with the y-rates of A1 and B1 (their w_xy, w_yy, U_y terms)."""
     model = planar_models[name]
-    lay = model.layout
-    assert lay.n_xi == 6 and not model.transverse
-    rng = np.random.default_rng(5)
-    for _ in range(3):
-        y = random_state(model, rng)
-        q, v, xi = y[lay.q], y[lay.v], y[lay.xi]
-        xid = rng.normal(0, 0.3, 6)
-        kin = cart_kinematics(model, q, v)
-        surf = plate_surface(model, xi, q[6:])
-        Phi_q, Phi_xi = jacobians(model, kin, surf)
-        assert Phi_xi.shape == (9, 6)
-        h = 1e-6
-        rp = constraint_positions(model, q + h * v, xi + h * xid)
-        rm = constraint_positions(model, q - h * v, xi - h * xid)
-        np.testing.assert_allclose(Phi_q @ v + Phi_xi @ xid, (rp - rm) / (2 * h), atol=FD1_TOL)
-        h2 = 1e-4
-        r2p = constraint_positions(model, q + h2 * v, xi + h2 * xid)
-        r2m = constraint_positions(model, q - h2 * v, xi - h2 * xid)
-        r0 = constraint_positions(model, q, xi)
-        g = gamma(kin, surf, xid, q[6:], v[6:])
-        np.testing.assert_allclose(g, (r2p - 2 * r0 + r2m) / h2**2, atol=FD2_TOL)
+    assert model.layout.n_xi == 6 and not model.transverse
+    check_derivatives_against_finite_differences(model, np.random.default_rng(5))
 
 
 def test_planar_elimination_is_frictionless_and_consistent(planar_models):
