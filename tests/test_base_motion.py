@@ -16,7 +16,6 @@ from scipy.integrate import solve_ivp
 from sim import build_model, load_scene
 from sim.assembly import assemble
 from sim.base_energy import BaseWork, base_power, inertial_energy
-from sim.base_motion import PlateInertia
 from sim.dynamics import energy, evaluate_staged
 from sim.errors import SceneError
 from sim.kinematics import cart_kinematics, cart_points_exact, cart_rotation
