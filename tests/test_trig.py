@@ -21,7 +21,7 @@ from sim.trig import SERIES_XI, TrigCore, _linear_force_flow, phi_functions
 REFERENCE_TOL = 1e-12
 #: Observed order log2(e(2h) / e(h)) must lie within this of the nominal order: the
 #: asymptotic constant still moves a little between the two steps measured (measured
-#: 1.99-2.01 for trig, 3.9-4.1 for trig4).
+#: 2.00 for trig at 4 and 16 modes, 3.98 and 3.83 for trig4).
 ORDER_SLACK = 0.25
 #: Series and direct forms of the phi-functions agree to this at the switch (the direct
 #: form's cancellation costs ~2 log10(1/xi) digits there: ~1e-14).
