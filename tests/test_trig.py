@@ -44,6 +44,10 @@ BOUNDED_ENERGY = 0.1
 #: The fast output channels against the inertial formulation's, relative to 1 + |value|
 #: (two solves of the same multipliers: rounding, measured 5e-14 N on ~2 N forces).
 OUTPUT_MATCH = 1e-12
+#: Time at which a contact leaves the plate, against the default path's, s (at dt 0.2 s the
+#: 2nd-order method is ~1e-5 m off the tight trajectory after 11 s; at 1 m/s that is ~1e-5 s;
+#: measured 8e-6 s).
+LEAVING_TIME_TOL = 5e-5
 #: The same accuracy as a tight run at many modes, dt far beyond the top mode's
 #: explicit limit: errors in X and w_mid below this, m (issue 4's error target).
 TARGET_ERROR = 1e-6
@@ -212,3 +216,12 @@ def test_fast_output_channels_match_the_inertial_formulations():
     for key in a:
         scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
         assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key
+
+
+def test_a_contact_leaving_the_plate_stops_the_run_when_the_default_path_does():
+    """Clean stop through the stepper's machinery (dense output, root on the plate margin)."""
+    m = model(**{"initial.cart_speed": 1.0})
+    tr = run(m, t_end=30.0, dt_out=0.5, method="trig", dt=0.2, formulation="inertial", stabilization="none")
+    ref = run(m, t_end=30.0, dt_out=0.5)
+    assert not tr.finished and "left the plate" in tr.status
+    assert tr.stepper.valid_until == pytest.approx(ref.stepper.valid_until, abs=LEAVING_TIME_TOL)
