@@ -334,7 +334,7 @@ def trig_scaling(modes_list, dt: float = TRIG_SCALING_DT, t_end: float = 2.0):
     for nm in modes_list:
         model = build(nm)
 
-        def steps():
+        def steps(model=model):
             sim = Simulation(model, t_end, method="trig", dt=dt, formulation="inertial", stabilization="none")
             while sim.stepper.status == "running":
                 sim.stepper.step()

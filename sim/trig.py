@@ -563,7 +563,7 @@ def outputs_trig(core: TrigCore, y: np.ndarray) -> dict:
     model = core.model
     st = core.unpack(y)
     R = quat_matrix(st.quat)
-    g, G, r, F = core.rows(st.x, R, st.eta)
+    _, G, r, F = core.rows(st.x, R, st.eta)
     SX, SY = core.tables(F)
     w_s = R @ st.omega
     L = R @ (core.Ib @ st.omega)
