@@ -11,7 +11,7 @@ Equations (paper Eq. 25 for these coordinates).  With the feet ``F_k = x + R s_k
 contact coordinates the feet's own x, y (``xi = (F_A.x, F_B.x, F_C.x, F_C.y)``), and the
 nine constraints of Eq. 15-17 reduce to five holonomic ones on ``q = (x, R, eta)``::
 
-    g = [F_A.y - y_r,  F_A.z - w(F_A),  F_B.y - y_r,  F_B.z - w(F_B),  F_C.z - w(F_C)] = 0,
+    g = [F_A.y - y_r,  F_B.y - y_r,  F_A.z - w(F_A),  F_B.z - w(F_B),  F_C.z - w(F_C)] = 0,
     w(F) = psi(F.x, F.y) . eta
 
 (the same five rows as :mod:`sim.lean` keeps).  Their gradient ``G`` (5, 6 + NM) has per row
@@ -30,9 +30,9 @@ at its end.  Then every coordinate has a closed-form update:
       eta_1' = -Omega sin(xi) eta + cos(xi) eta_dot + h (c1 - c2) Fe_a + h c2 Fe_b
       c1 = sin(xi)/xi,  c2 = (1 - cos xi)/xi^2,  c3 = (xi - sin xi)/xi^3
 
-  (exact for the free plate at any h; every weight is bounded, and the position weights of
-  the step-end force, c3 > 0 and c2 - c3, keep the quasi-static response of a stiff mode,
-  ``Fe / Omega^2`` for a constant force, exact);
+  (exact for the free plate at any h and for any force linear in time; every weight is
+  bounded, the step-end force's position weight c3 is > 0 for every mode, and a constant
+  force gets a stiff mode's quasi-static response ``Fe / Omega^2`` exactly);
 * the cart's translation, the same formulas at Omega = 0 (weights h^2/3, h^2/6, h/2, h/2);
 * its rotation: ``L_1 = L + h/2 (tau_a + tau_b)``; the step's mean angular momentum
   ``L_bar = L + h (tau_a/3 + tau_b/6)`` turns R by ``R_1 = exp(h [w_bar]) R`` with
@@ -43,12 +43,13 @@ The ten multipliers solve the ten step-end equations ``g(q_1) = 0`` and
 ``G(q_1) [v_1, omega_1, eta_1'] = 0`` (positions and velocities on the constraints at
 every step end: the projection is part of the step) by Newton's method with the
 Jacobian of the linear updates (blocks ``G_1 W G_0^T``, ``G_1 W G_1^T`` with the weights
-above and the inverse mass ``diag(1/m, I_s^-1, 1)``; O(NM) to build).  Each iteration
-evaluates the plate at the three feet only: O(NM).
+above and the inverse mass ``diag(1/m, I_s^-1, 1)``; O(NM) to build), its residual
+corrected to first order for the end rows lagging one iterate behind, the Jacobian rebuilt
+when an iteration gains less than :data:`SLOW_RATE`.  Each iteration evaluates the plate at
+the three feet only: O(NM).  Hence ``stabilization = "none"``: the step is its own projection.
 
 The step map is symmetric (the reversed step from the end state solves the same ten
-equations), consistent of order 1, hence of order 2; its error has no term in the top
-mode's frequency beyond the coupling.  ``trig4`` composes it as Yoshida's triple jump
+equations), consistent of order 1, hence of order 2.  ``trig4`` composes it as Yoshida's triple jump
 (H. Yoshida, Phys. Lett. A 150, 262-268, 1990; Hairer, Lubich and Wanner, *Geometric
 Numerical Integration*, Sec. II.4) into order 4.
 
