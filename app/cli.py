@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--dt-out", type=float, help="output sample interval, s (default: the scene's, 0.1)")
     g.add_argument("--out", default="run.csv", help="trajectory CSV path; the Fig. 4 PNG goes beside it (default: run.csv)")
     g.add_argument("--no-plot", action="store_true", help="do not write the Fig. 4 PNG")
+    g.add_argument("--columns", metavar="LIST",
+                   help="CSV columns to write: comma-separated names or patterns (X,w_mid,'eta*','f?_n'); "
+                        "t always; default: all (a run with 1024 modes writes 1000+ columns)")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     s = p.add_argument_group("web UI")
     s.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1, this machine only)")

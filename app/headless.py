@@ -12,7 +12,7 @@ import numpy as np
 from sim import build_model, run
 from sim.drive import summary_lines
 from sim.base_energy import summary_lines as base_summary_lines
-from sim.output import normal_force_events, plot_fig4, write_csv
+from sim.output import channel_names, column_selection, normal_force_events, plot_fig4, select_columns, write_csv
 from sim.scene import Scene
 
 from .cli import EXIT_STOPPED
@@ -25,6 +25,7 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         model = build_model(scene)
     for w in caught:
         print(f"tricontact: warning: {w.message}", file=sys.stderr)
+    column_selection(channel_names(model), args.columns)     # a bad --columns fails before the run
     t_end = scene.output.t_end
 
     def progress(t: float, t_end: float) -> None:
@@ -53,7 +54,7 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
             if len(traj.data):
                 plot_fig4(traj, path, f"{scene.name}: {scene.description}")
         else:
-            write_csv(path, traj)
+            write_csv(path, select_columns(traj, args.columns))
         print(f"{verb} {path}")
     e = traj["energy"]
     drift = float(np.max(np.abs(e - e[0])) / abs(e[0])) if len(e) and e[0] != 0 else float("nan")

@@ -23,6 +23,8 @@ Channel meanings (all in the plate frame b1 = inertial frame):
 """
 from __future__ import annotations
 
+import dataclasses
+import fnmatch
 import io
 import os
 from dataclasses import dataclass, field
@@ -33,6 +35,7 @@ import numpy as np
 from .base_energy import BASE_COLUMNS, base_outputs
 from .contact import plate_surface
 from .dynamics import constraint_residual, energy, evaluate
+from .errors import InputError
 from .kinematics import cart_rotation, mass_centre
 from .lean import contact_slopes
 from .model import Model
@@ -135,6 +138,30 @@ class Trajectory:
     @property
     def t(self) -> np.ndarray:
         return self["t"]
+
+
+def column_selection(names: tuple[str, ...], spec: str | None) -> list[int]:
+    """Indices of the columns ``spec`` keeps, in the trajectory's order (``t`` always first).
+
+    ``spec``: comma-separated names or shell-style patterns (``"X,w_mid,eta1,f?_n"``,
+    ``"eta*"``); None or empty keeps every column.  A pattern that matches no column
+    raises :class:`~sim.errors.InputError` naming it and listing the columns.
+    """
+    if not spec:
+        return list(range(len(names)))
+    patterns = [p.strip() for p in spec.split(",") if p.strip()]
+    for pat in patterns:
+        if not fnmatch.filter(names, pat):
+            raise InputError("--columns", pat, f"matches no column; the columns are {','.join(names)}")
+    return [k for k, n in enumerate(names) if n == "t" or any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+
+
+def select_columns(traj: Trajectory, spec: str | None) -> Trajectory:
+    """The trajectory with only the columns of ``spec`` (:func:`column_selection`)."""
+    keep = column_selection(traj.names, spec)
+    if len(keep) == len(traj.names):
+        return traj
+    return dataclasses.replace(traj, names=tuple(traj.names[k] for k in keep), data=traj.data[:, keep])
 
 
 def write_csv(path: str | Path, traj: Trajectory) -> None:

@@ -2,6 +2,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from sim.output import read_csv
@@ -44,6 +45,7 @@ def test_headless_run_writes_csv_and_figure(tmp_path):
     (["--scene", "nowhere.toml"], "no such scene file"),
     (["--set", "nonsense"], "KEY=VALUE"),
     (["--tol", "0"], "solver.tol = 0.0"),
+    (["--columns", "X,zeta*"], "--columns = 'zeta*': matches no column"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
     r = cli("--headless", "--t-end", "1", "--out", str(tmp_path / "x.csv"), *args)
@@ -85,6 +87,18 @@ def test_interrupted_run_writes_what_it_has(tmp_path, sig, code):
     assert traj.status.startswith("interrupted at t = ") and f"{sig} received" in traj.status
     assert len(traj.t) > 10 and traj.t[-1] < 100000
     assert not list(tmp_path.glob(".*partial"))
+
+
+def test_columns_restrict_the_csv_not_the_run(tmp_path):
+    """--columns writes t and the chosen columns only, the same values as a full run's."""
+    full, part = tmp_path / "full.csv", tmp_path / "part.csv"
+    for out, extra in ((full, ()), (part, ("--columns", "X,w_mid,f?_n,eta[12]"))):
+        r = cli("--headless", "--t-end", "1", "--no-plot", "--out", str(out), *extra)
+        assert r.returncode == 0, r.stderr
+    a, b = read_csv(full), read_csv(part)
+    assert b.names == ("t", "X", "w_mid", "eta1", "eta2", "fA_n", "fB_n", "fC_n")
+    for name in b.names:
+        np.testing.assert_array_equal(a[name], b[name])
 
 
 def test_fe_basis_from_the_command_line(tmp_path):
