@@ -184,13 +184,14 @@ def plot_scaling(rows, out: Path) -> Path:
     return path
 
 
-def default_run(model, t_end: float, tol, out_dir: Path):
-    """``sim.run`` at the given tol (None: the scene's), CSV written; returns (traj, CPU s)."""
+def default_run(model, t_end: float, tol, out_dir: Path, columns: str | None = None):
+    """``sim.run`` at the given tol (None: the scene's), CSV (``columns``: as ``--columns``) written;
+    returns (traj, CPU s)."""
     from sim import run
-    from sim.output import write_csv
+    from sim.output import select_columns, write_csv
     t0 = time.process_time()
     traj = run(model, t_end, tol=tol)
-    write_csv(out_dir / f"default_{t_end:g}.csv", traj)
+    write_csv(out_dir / f"default_{t_end:g}.csv", select_columns(traj, columns))
     return traj, time.process_time() - t0
 
 
@@ -259,13 +260,14 @@ def realtime(t_long: float, t_short: float, tol, calibrate: bool, fast_tols=()):
     return dict(rt_fast=rt_fast, err_fast=err_fast, rt_base=rt_base, err_base=err_b, baseline_tol=btol)
 
 
-def trig_run(model, t_end: float, method: str, dt: float, out_dir: Path):
-    """``sim.run`` with the trigonometric method (inertial formulation), CSV written; (traj, CPU s)."""
+def trig_run(model, t_end: float, method: str, dt: float, out_dir: Path, columns: str | None = None):
+    """``sim.run`` with the trigonometric method (inertial formulation), CSV (``columns``) written;
+    (traj, CPU s)."""
     from sim import run
-    from sim.output import write_csv
+    from sim.output import select_columns, write_csv
     t0 = time.process_time()
     traj = run(model, t_end, method=method, dt=dt, formulation="inertial", stabilization="none")
-    write_csv(out_dir / f"trig_{t_end:g}.csv", traj)
+    write_csv(out_dir / f"trig_{t_end:g}.csv", select_columns(traj, columns))
     return traj, time.process_time() - t0
 
 
@@ -284,8 +286,9 @@ def _matched(runner, model, t_long, t_short, target, tmp):
     return btol, _err(tr, target[0]), (t_long - t_short) / (cpu_l - cpu_s)
 
 
-def trig_figures(keys, out_dir: Path):
-    """Issue 4's three settings with the trigonometric method, each beside a matched DOP853 baseline."""
+def trig_figures(keys, out_dir: Path, columns: str | None = None):
+    """Issue 4's three settings with the trigonometric method, each beside a matched DOP853 baseline
+    (both writing the CSV columns ``columns``, every channel by default)."""
     from sim import run
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -295,13 +298,14 @@ def trig_figures(keys, out_dir: Path):
             model = build(nm)
             print(f"\n{method} --dt {dt:g}, {nm} modes (top {model.basis.frequencies.max():.1f} rad/s, "
                   f"h Omega_max {dt * model.basis.frequencies.max():.1f}): CPU({t_long:g} s) - CPU({t_short:g} s), "
-                  f"every channel every {model.scene.output.dt_out:g} s, CSV written", flush=True)
+                  f"every channel every {model.scene.output.dt_out:g} s, CSV written"
+                  + (f" (columns {columns})" if columns else ""), flush=True)
             t0 = time.process_time()
             ref = run(model, t_long, tol=REFERENCE_TOL)
             print(f"  reference: DOP853 tol {REFERENCE_TOL:g}, {ref.stepper.nsteps} steps, "
                   f"CPU {time.process_time() - t0:.1f} s", flush=True)
-            long_tr, cpu_l = trig_run(model, t_long, method, dt, tmp)
-            _, cpu_s = trig_run(model, t_short, method, dt, tmp)
+            long_tr, cpu_l = trig_run(model, t_long, method, dt, tmp, columns)
+            _, cpu_s = trig_run(model, t_short, method, dt, tmp, columns)
             err = _err(long_tr, ref)
             rt = (t_long - t_short) / (cpu_l - cpu_s)
             e = long_tr["energy"]
@@ -310,7 +314,7 @@ def trig_figures(keys, out_dir: Path):
                   f"({long_tr.stepper.nsteps} steps, {long_tr.stepper.nnewton} Newton iterations; {long_tr.status[:8]})",
                   flush=True)
             row = dict(key=key, modes=nm, method=method, dt=dt, rt=rt, err=err)
-            btol, err_b, rt_b = _matched(lambda m, t, tol, d: default_run(m, t, tol, d), model, t_long, t_short,
+            btol, err_b, rt_b = _matched(lambda m, t, tol, d: default_run(m, t, tol, d, columns), model, t_long, t_short,
                                          (ref, err), tmp)
             print(f"  default path (projected DOP853, fast RHS) at tol {btol:g}: real-time factor {rt_b:8.1f}x  "
                   f"error {err_b:.2e} m;  {method} / default: {rt / rt_b:.2f}x", flush=True)
@@ -371,6 +375,9 @@ def main(argv=None) -> None:
                     help=f"trigonometric-method settings to run: comma-separated of {', '.join(TRIG_SETTINGS)} "
                          "(default: none)")
     ap.add_argument("--trig-scaling", action="store_true", help="CPU per step of trig against --modes")
+    ap.add_argument("--columns", default=None,
+                    help="CSV columns the --trig runs and their baselines write, as the CLI's --columns "
+                         "(default: every channel)")
     ap.add_argument("--out", type=Path, default=Path("."), help="directory of the PNG (default: .)")
     args = ap.parse_args(argv)
     limits = _blas_single_thread()
@@ -388,7 +395,7 @@ def main(argv=None) -> None:
     if args.trig_scaling:
         trig_scaling([int(m) for m in args.modes.split(",")])
     if args.trig:
-        trig_figures([k for k in args.trig.split(",") if k], args.out)
+        trig_figures([k for k in args.trig.split(",") if k], args.out, args.columns)
     del limits
 
 
