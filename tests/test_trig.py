@@ -102,19 +102,13 @@ def test_modal_update_is_exact_for_a_linear_force(h_omega):
 
 
 @pytest.mark.parametrize("n_modes", [4, 16])
-def test_trig_is_second_order(n_modes):
+@pytest.mark.parametrize("method, order, dt", [("trig", 2.0, 0.1), ("trig4", 4.0, 0.2)])
+def test_convergence_order(n_modes, method, order, dt):
+    """Halving dt divides the 20 s error by 2^order (trig: symmetric, 2; trig4: the triple jump, 4)."""
     ref = reference(n_modes, 20.0, 0.2)
-    e1 = error(trig_run(n_modes, "trig", 0.1, 20.0, 0.2), ref)
-    e2 = error(trig_run(n_modes, "trig", 0.05, 20.0, 0.2), ref)
-    assert abs(np.log2(e1 / e2) - 2.0) <= ORDER_SLACK, (e1, e2)
-
-
-@pytest.mark.parametrize("n_modes", [4, 16])
-def test_trig4_is_fourth_order(n_modes):
-    ref = reference(n_modes, 20.0, 0.2)
-    e1 = error(trig_run(n_modes, "trig4", 0.2, 20.0, 0.2), ref)
-    e2 = error(trig_run(n_modes, "trig4", 0.1, 20.0, 0.2), ref)
-    assert abs(np.log2(e1 / e2) - 4.0) <= ORDER_SLACK, (e1, e2)
+    e1 = error(trig_run(n_modes, method, dt, 20.0, 0.2), ref)
+    e2 = error(trig_run(n_modes, method, dt / 2, 20.0, 0.2), ref)
+    assert abs(np.log2(e1 / e2) - order) <= ORDER_SLACK, (e1, e2)
 
 
 def test_step_is_symmetric():
