@@ -38,6 +38,7 @@ import numpy as np
 
 from sim import InputError, Model, Simulation, build_model
 from sim.base_energy import WORK_NODES, base_power
+from sim.drive import has_loads
 from sim.dynamics import evaluate
 from sim.kinematics import cart_points_exact, cart_rotation, mass_centre
 from sim.output import channel_names, channels, row
@@ -234,7 +235,7 @@ def work_sources(model: Model) -> tuple[str, ...]:
     :mod:`sim.base_energy`), ``"drive"`` (the MT's drive and the truss's modal damping,
     :mod:`sim.drive`); empty for the paper's conservative scenes."""
     out = ("base",) if model.base is not None else ()
-    if model.controller is not None or (model.damping is not None and np.any(model.damping)):
+    if has_loads(model.scene):
         out += ("drive",)
     return out
 
