@@ -11,7 +11,7 @@ import argparse
 import sys
 
 from sim.errors import InputError
-from sim.methods import FORMULATIONS, METHODS, STABILIZATIONS
+from sim.methods import FORMULATIONS, KERNELS, METHODS, STABILIZATIONS
 from sim.scene import load_scene, parse_override
 
 #: Exit status of a run stopped before t_end.
@@ -50,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="integrator (default: the scene's, auto: dop853 unless the top mode is stiff, then radau); rk4 and midpoint are fixed-step (--dt); "
                         "nullspace integrates independent coordinates exactly on the constraints")
     p.add_argument("--dt", type=float, help="step of the fixed-step methods rk4, midpoint, trig and trig4, s")
+    p.add_argument("--kernel", choices=KERNELS,
+                   help="inner loop of trig and trig4: numba (compiled; pip install 'tricontact[fast]'), numpy, "
+                        "or auto (numba when installed; default)")
     p.add_argument("--stabilization", choices=STABILIZATIONS,
                    help="constraint stabilisation (default: the scene's, projection); energy = projection plus "
                         "energy constraint control; baumgarte gains via --set solver.baumgarte_alpha=... ")
@@ -80,7 +83,7 @@ def scene_from_args(args: argparse.Namespace):
     overrides = dict(parse_override(item) for item in args.overrides)
     shorthands = {"plate.modes": args.modes, "plate.basis": args.basis, "plate.fe_elements": args.fe_elements, "solver.tol": args.tol, "solver.method": args.method,
                   "solver.stabilization": args.stabilization, "solver.formulation": args.formulation,
-                  "solver.dt": args.dt,
+                  "solver.dt": args.dt, "solver.kernel": args.kernel,
                   "output.t_end": args.t_end, "output.dt_out": args.dt_out}
     overrides.update({k: v for k, v in shorthands.items() if v is not None})
     if args.small_angle:

@@ -260,15 +260,22 @@ def realtime(t_long: float, t_short: float, tol, calibrate: bool, fast_tols=()):
     return dict(rt_fast=rt_fast, err_fast=err_fast, rt_base=rt_base, err_base=err_b, baseline_tol=btol)
 
 
-def trig_run(model, t_end: float, method: str, dt: float, out_dir: Path, columns: str | None = None):
-    """``sim.run`` with the trigonometric method (inertial formulation), CSV (``columns``) written;
-    (traj, CPU s)."""
+def trig_run(model, t_end: float, method: str, dt: float, out_dir: Path, columns: str | None = None,
+             kernel: str = "auto"):
+    """``sim.run`` with the trigonometric method (inertial formulation, inner loop ``kernel``),
+    CSV (``columns``) written; (traj, CPU s)."""
     from sim import run
     from sim.output import select_columns, write_csv
     t0 = time.process_time()
-    traj = run(model, t_end, method=method, dt=dt, formulation="inertial", stabilization="none")
+    traj = run(model, t_end, method=method, dt=dt, formulation="inertial", stabilization="none", kernel=kernel)
     write_csv(out_dir / f"trig_{t_end:g}.csv", select_columns(traj, columns))
     return traj, time.process_time() - t0
+
+
+def trig_kernel_available() -> bool:
+    """Whether ``kernel = "auto"`` runs the compiled (numba) kernel here."""
+    import importlib.util
+    return importlib.util.find_spec("numba") is not None
 
 
 def _err(traj, ref) -> float:
@@ -314,6 +321,13 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
                   f"({long_tr.stepper.nsteps} steps, {long_tr.stepper.nnewton} Newton iterations; {long_tr.status[:8]})",
                   flush=True)
             row = dict(key=key, modes=nm, method=method, dt=dt, rt=rt, err=err)
+            if trig_kernel_available():     # the compiled kernel's gain: the numpy kernel, same settings
+                np_long, np_cpu_l = trig_run(model, t_long, method, dt, tmp, columns, kernel="numpy")
+                np_cpu_s = trig_run(model, t_short, method, dt, tmp, columns, kernel="numpy")[1]
+                rt_np = (t_long - t_short) / (np_cpu_l - np_cpu_s)
+                print(f"  {method} with the numpy kernel: real-time factor {rt_np:8.1f}x  error "
+                      f"{_err(np_long, ref):.2e} m;  numba / numpy: {rt / rt_np:.2f}x", flush=True)
+                row.update(numpy_rt=rt_np)
             btol, err_b, rt_b = _matched(lambda m, t, tol, d: default_run(m, t, tol, d, columns), model, t_long, t_short,
                                          (ref, err), tmp)
             print(f"  default path (projected DOP853, fast RHS) at tol {btol:g}: real-time factor {rt_b:8.1f}x  "

@@ -19,6 +19,9 @@ AUTO_STIFF_OMEGA = 60.0
 FIXED_STEP = ("rk4", "midpoint", "trig", "trig4")
 #: The constrained trigonometric methods (:mod:`sim.trig`): they move the inertial formulation's state.
 TRIG_METHODS = ("trig", "trig4")
+#: Inner loops of the trigonometric methods (:mod:`sim.trig_kernel`): ``numba`` compiled (the
+#: optional extra ``fast``), ``numpy`` the reference path; ``auto`` = numba when it is installed.
+KERNELS = ("auto", "numba", "numpy")
 #: Multistep methods: a state corrected between steps would contradict their history.
 MULTISTEP = ("bdf", "lsoda")
 #: Constraint stabilisation schemes (see :mod:`sim.stepper`).

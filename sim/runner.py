@@ -25,6 +25,14 @@ from .stepper import Stepper, make_formulation
 
 #: Seconds of wall clock between two progress callbacks.
 PROGRESS_INTERVAL = 1.0
+#: Most steps of one batch (:meth:`Simulation.sample_blocks`): a few ms to tens of ms of work,
+#: so that ``should_stop`` is polled often and a block's output channels fit in cache.
+BATCH_STEPS = 1000
+#: Most bytes of the states one batch records.
+BATCH_BYTES = 1 << 22
+#: A sample time within this fraction of a step of a fixed-step solver's step end is that step end
+#: (as :data:`sim.trig.DT_SNAP` merges a last step shorter than it).
+GRID_TOL = 1e-9
 
 
 class Simulation:
@@ -35,7 +43,7 @@ class Simulation:
     model : Model
     t_end : float
         Simulated time at which the run ends, s (``inf`` for an open-ended run).
-    method, tol, stabilization, formulation, dt : optional overrides of the scene's
+    method, tol, stabilization, formulation, dt, kernel : optional overrides of the scene's
         ``solver`` settings (see :mod:`sim.stepper` and :mod:`sim.formulation`).
     projection : bool, optional
         Shorthand: True means ``stabilization = "projection"``, False ``"none"``.
@@ -43,7 +51,7 @@ class Simulation:
 
     def __init__(self, model: Model, t_end: float = math.inf, method: str | None = None,
                  tol: float | None = None, projection: bool | None = None, stabilization: str | None = None,
-                 formulation: str | None = None, dt: float | None = None):
+                 formulation: str | None = None, dt: float | None = None, kernel: str | None = None):
         sv = model.scene.solver
         self.model = model
         self.method = method or sv.method
@@ -67,7 +75,8 @@ class Simulation:
         self.stepper = Stepper(model, self.y0, 0.0, bound, method=self.method, tol=self.tol,
                                stabilization=self.stabilization, formulation=self.formulation, dt=dt,
                                baumgarte=(sv.baumgarte_alpha, sv.baumgarte_beta),
-                               max_steps=sv.max_steps, max_wall_time=sv.max_wall_time)
+                               max_steps=sv.max_steps, max_wall_time=sv.max_wall_time,
+                               kernel=kernel or sv.kernel)
 
     @property
     def stopped(self) -> RunStopped | None:
@@ -117,6 +126,63 @@ class Simulation:
                     yield float(times[i]), dense(times[i])
                 i += 1
 
+    def sample_blocks(self, times: np.ndarray, should_stop: Callable[[], str | bool | None] | None = None):
+        """Yield ``(t (K,), states (K, n))`` blocks for the increasing ``times``: :meth:`states_at` in blocks.
+
+        Where the solver batches its steps (``trig``, ``trig4``: :meth:`Stepper.advance_many`) and
+        the times fall on its step ends (``dt_out`` a multiple of ``dt``), the steps up to a block's
+        last sample run in one call and its states are the recorded step ends; the block's last
+        step is a normal :meth:`Stepper.step`, with every check, stop and sample of
+        :meth:`states_at`.  Otherwise the blocks are single samples of :meth:`states_at`.
+        """
+        st = self.stepper
+        times = np.asarray(times, dtype=float)
+        grid = st.step_grid()
+        i, n = 0, len(times)
+        if grid is not None:
+            t0, dt = grid
+            k = np.rint((times - t0) / dt)
+            on = np.abs(times - (t0 + k * dt)) <= GRID_TOL * dt     # samples on step ends
+            k = k.astype(np.int64)                                   # ... and their step numbers
+            size = len(st.y)
+            most = max(1, min(BATCH_STEPS, BATCH_BYTES // (8 * size)))
+            buf = np.empty((most, size))
+        while grid is not None and i < n and st.status == "running" and on[i]:
+            j = i                                   # the block's last sample
+            if times[i] > st.t:
+                why = should_stop() if should_stop is not None else None
+                if why:
+                    st.status = "failed"
+                    st.stopped = Interrupted(st.t, why if isinstance(why, str) else "stop requested")
+                    return
+                n_cur = int(round((st.t - t0) / dt))
+                if k[i] - n_cur > most:             # no sample within a batch: steps only
+                    if st.advance_many(most, buf) == most:
+                        continue
+                else:
+                    while j + 1 < n and on[j + 1] and k[j + 1] - n_cur <= most:
+                        j += 1
+                    n_batch = int(k[j]) - n_cur - 1
+                    done = st.advance_many(n_batch, buf) if n_batch > 0 else 0
+                    reached = i + int(np.searchsorted(k[i:j + 1] - n_cur, done, side="right"))
+                    if reached > i:
+                        yield times[i:reached], buf[k[i:reached] - n_cur - 1]
+                        i = reached
+            # The rest of the block (its last step, or all after a batch that stopped short): single steps.
+            for t, y in self.states_at(times[i:j + 1], should_stop):
+                yield np.array([t]), y[None, :]
+            i = j + 1
+        if i < n and st.status == "running":
+            for t, y in self.states_at(times[i:], should_stop):
+                yield np.array([t]), y[None, :]
+
+    def output_rows(self, times: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Channel rows (K, C) of :func:`sim.output.channel_names` for ``states`` (K, n) at ``times`` (K,) s."""
+        block = getattr(self.formulation, "output_rows", None)
+        if block is not None:
+            return block(self.model, times, states)
+        return np.array([row(self.model, t, self.outputs(y, t)) for t, y in zip(times, states)])
+
     def advance_to(self, t_target: float) -> np.ndarray | None:
         """Approach-1 state at ``t_target`` (>= the last step's start), or None if the run stopped first."""
         for _, state in self.states_at(np.array([float(t_target)])):
@@ -157,21 +223,30 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     names = channel_names(model)
     rows = []
     last = time.perf_counter()
-    samples = sim.states_at(sample_times(t_end, dt_out), should_stop)
-    if model.base is not None:      # a moving base: its work by quadrature over the dense output
-        samples = BaseWork(model, sim, sample_times(t_end, dt_out), should_stop)
-    for t, state in samples:
-        out = sim.outputs(state, t)
-        if model.base is not None:
+    times = sample_times(t_end, dt_out)
+    if model.base is None:
+        blocks = sim.sample_blocks(times, should_stop)
+        block_rows = sim.output_rows
+    else:                           # a moving base: its work by quadrature over the dense output
+        samples = BaseWork(model, sim, times, should_stop)
+        blocks = ((np.array([t]), state[None, :]) for t, state in samples)
+
+        def block_rows(tb, states):
+            out = sim.outputs(states[0], tb[0])
             out["base"] = (*out["base"][:2], samples.work)
-        values = row(model, t, out)
-        if not np.all(np.isfinite(values)):         # e.g. an energy that overflows: stop, do not write it
+            return row(model, tb[0], out)[None, :]
+    for tb, states in blocks:
+        values = block_rows(tb, states)
+        good = np.all(np.isfinite(values), axis=1)
+        if not good.all():          # e.g. an energy that overflows: stop, do not write it
+            bad = int(np.argmin(good))
+            rows.append(values[:bad])
             sim.stepper.status = "failed"
-            sim.stepper.stopped = NonFiniteState(t, "an output channel became non-finite")
+            sim.stepper.stopped = NonFiniteState(float(tb[bad]), "an output channel became non-finite")
             break
         rows.append(values)
         if progress is not None and time.perf_counter() - last > PROGRESS_INTERVAL:
-            progress(t, t_end)
+            progress(float(tb[-1]), t_end)
             last = time.perf_counter()
     st = sim.stepper
     cpu = time.process_time() - cpu0
@@ -190,7 +265,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         "mode order": " ".join(f"eta{k + 1}=({lab[0]},{lab[1:]})" for k, lab in enumerate(model.basis.labels)),
         "scene toml": model.scene.to_toml().strip(),
     }
-    traj = Trajectory(names, np.array(rows) if rows else np.zeros((0, len(names))), status,
+    traj = Trajectory(names, np.concatenate(rows) if rows else np.zeros((0, len(names))), status,
                       sim.stopped is None, header)
     traj.cpu_seconds = cpu
     traj.stepper = st

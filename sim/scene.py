@@ -9,6 +9,7 @@ naming the key and showing the value.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -19,7 +20,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import InputError, SceneError
-from .methods import TRIG_METHODS, check_combination
+from .methods import KERNELS, TRIG_METHODS, check_combination
 from .rotations import ROTATION_MAPS
 
 #: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
@@ -128,6 +129,7 @@ class SolverParams:
     small_angle: bool = False
     max_steps: int = 2_000_000
     max_wall_time: float = 3600.0
+    kernel: str = "auto"            # inner loop of trig/trig4: auto | numba | numpy (sim.trig_kernel)
 
 
 @dataclass(frozen=True)
@@ -488,6 +490,9 @@ def validate(scene: Scene) -> None:
                "must be finite and >= 0 (1/s)")
     _check(math.isfinite(s.tol) and 1e-14 <= s.tol <= 1e-2, "solver.tol", s.tol, "must lie in [1e-14, 1e-2]")
     _check(s.max_steps >= 1, "solver.max_steps", s.max_steps, "must be >= 1")
+    _check(s.kernel in KERNELS, "solver.kernel", s.kernel, f"must be one of {', '.join(KERNELS)}")
+    _check(s.kernel != "numba" or importlib.util.find_spec("numba") is not None, "solver.kernel", s.kernel,
+           "numba is not installed (pip install 'tricontact[fast]'), or use auto or numpy")
     _finite_positive("solver.max_wall_time", s.max_wall_time)
     _check(math.isfinite(o.t_end) and o.t_end >= 0, "output.t_end", o.t_end, "must be finite and >= 0")
     _finite_positive("output.dt_out", o.dt_out)

@@ -92,12 +92,14 @@ class Stepper:
     baumgarte : (alpha, beta), 1/s
     max_steps : int
     max_wall_time : float, s
+    kernel : str
+        Inner loop of the trigonometric methods (:data:`sim.methods.KERNELS`).
     """
 
     def __init__(self, model: Model, y0, t0: float, t_bound: float, method: str = "dop853",
                  tol: float = 1e-9, stabilization: str = "projection", formulation: Formulation | None = None,
                  dt: float | None = None, baumgarte: tuple[float, float] = (1.0, 1.0),
-                 max_steps: int = 2_000_000, max_wall_time: float = 3600.0):
+                 max_steps: int = 2_000_000, max_wall_time: float = 3600.0, kernel: str = "auto"):
         self.formulation = formulation or FORMULATIONS["eliminated"]
         check_combination(method, stabilization, "eliminated" if method == "nullspace" else self.formulation.name, dt)
         self.model = model
@@ -126,7 +128,7 @@ class Stepper:
             self.energy0 = self.formulation.energy(model, y0)
             options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
             if method in TRIG_METHODS:      # sim.trig needs the plate and the cart, not just f(t, y)
-                options["model"] = model
+                options.update(model=model, kernel=kernel)
             self._options, self._t_final = options, float(t_bound)
             #: Times in (t0, t_bound) where the right-hand side jumps (a drive's reference corners,
             #: :func:`sim.drive.rhs_breakpoints`): a step ends on each, and the method restarts there.
@@ -230,6 +232,29 @@ class Stepper:
             self.valid_until = self.t if isinstance(exc, LimitReached) else self.t_old
             return
         self.status = "finished" if s.status == "finished" and s.t >= self._t_final else "running"
+
+    def step_grid(self) -> tuple[float, float] | None:
+        """``(t0, dt)`` of a solver whose step ends are ``t0 + k dt`` and which batches steps
+        (:meth:`advance_many`), else None."""
+        if getattr(self._solver, "advance_many", None) is None or self.stabilization != "none":
+            return None
+        return self._solver.t_grid
+
+    def advance_many(self, n_steps: int, out: np.ndarray) -> int:
+        """Up to ``n_steps`` steps in one call of a solver that batches them (``trig``, ``trig4``):
+        the state after each into the rows of ``out`` (>= n_steps, len(y)); returns the number done.
+
+        The batch stops before a step that would fail, at the step limit, or at the bound, so
+        that the next :meth:`step` does that step with every check and stop of this class; the
+        wall-clock limit is checked there too.  A solver without batches does none (returns 0).
+        """
+        batch = getattr(self._solver, "advance_many", None)
+        n_steps = min(n_steps, self.max_steps - self.nsteps - 1)
+        if batch is None or n_steps <= 0 or self.status != "running" or self.stabilization != "none":
+            return 0
+        done = batch(n_steps, 1, out)[0]
+        self.nsteps += done
+        return done
 
     def _segment_end(self, t: float) -> float:
         """The first breakpoint after t, or the final bound; sets the time cap of the right-hand side.

@@ -71,9 +71,9 @@ from .basis import SimplySupportedPlate
 from .errors import InputError
 from .fixed_step import HermiteDenseOutput
 from .formulation import Inertial
-from .inertial import InertialState, check_supported, energy_inertial, feet_b2, layout_of, quat_matrix, quat_rate
+from .inertial import InertialState, check_supported, feet_b2, layout_of, quat_matrix, quat_rate
 from .model import Model
-from .rotations import euler123_angles
+from .trig_output import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: part of sim.trig's API)
 
 #: Method names of this module and their order.
 TRIG_ORDERS = {"trig": 2, "trig4": 4}
@@ -444,6 +444,11 @@ class ConstrainedTrig(OdeSolver):
     def step_size(self):
         return self.dt
 
+    @property
+    def t_grid(self) -> tuple[float, float]:
+        """``(t0, dt)``: the step ends are ``t0 + k dt`` (the last one ``t_bound``)."""
+        return self._t0, self.dt
+
     def _unpack(self, y):
         st = self.core.unpack(y)
         quat = st.quat / np.linalg.norm(st.quat)
@@ -549,55 +554,6 @@ class ConstrainedTrig4(ConstrainedTrig):
     ORDER = 4
 
 
-def outputs_trig(core: TrigCore, y: np.ndarray) -> dict:
-    """The inertial formulation's output channels (:func:`sim.inertial.outputs_inertial`'s keys
-    and values) for the transverse plate in O(NM) with a few dozen numpy calls.
-
-    The contact forces come from the five rows' acceleration equations
-    ``G [a, alpha, eta''] + c = 0`` with Newton, Euler (space frame, ``alpha = Is^-1 (tau -
-    omega x L)``) and the loaded modes: ``(G M^-1 G^T) lambda = -c + G [0, Is^-1 (omega x L),
-    Omega^2 eta]``, ``M^-1 = diag(1/m, Is^-1, I)``, where for a surface row ``c = n .
-    (omega x (omega x r)) - (w_xx Fx'^2 + 2 w_xy Fx' Fy' + w_yy Fy'^2) - 2 (psi_x . eta') Fx'
-    - 2 (psi_y . eta') Fy'`` (``F'`` the foot's velocity) and for a rail row ``c = e_y .
-    (omega x (omega x r))``.  A test holds it to :func:`~sim.inertial.outputs_inertial`.
-    """
-    model = core.model
-    st = core.unpack(y)
-    R = quat_matrix(st.quat)
-    _, G, r, F = core.rows(st.x, R, st.eta)
-    SX, SY = core.tables(F)
-    w_s = R @ st.omega
-    L = R @ (core.Ib @ st.omega)
-    Is_inv = R @ core.Ib_inv @ R.T
-    wr = _cross(w_s, r)
-    vf = st.v + wr                                     # foot velocities (3, 3)
-    cen = _cross(w_s, wr)                              # omega x (omega x r)
-    ae = core.amp * st.eta
-    ad = core.amp * st.eta_dot
-    ss, cs, sc, cc = SX[0] * SY[0], SX[1] * SY[0], SX[0] * SY[1], SX[1] * SY[1]
-    wxx = ss @ (-core.kx * core.kx * ae)
-    wyy = ss @ (-core.ky * core.ky * ae)
-    wxy = cc @ (core.kx * core.ky * ae)
-    pxd = cs @ (core.kx * ad)
-    pyd = sc @ (core.ky * ad)
-    D = G[:, :3]
-    c = (D * cen[ROW_FOOT]).sum(axis=1)
-    fx, fy = vf[:, 0], vf[:, 1]
-    c[2:] -= wxx * fx * fx + 2.0 * wxy * fx * fy + wyy * fy * fy + 2.0 * (pxd * fx + pyd * fy)
-    A = D @ D.T / core.m + G[:, 3:6] @ Is_inv @ G[:, 3:6].T + G[:, 6:] @ G[:, 6:].T
-    b = -c + G[:, 3:6] @ (Is_inv @ _cross(w_s, L)) + G[:, 6:] @ (core.omega2 * st.eta)
-    lam = np.linalg.solve(A, b)
-    forces = _ROW_TO_FOOT @ (lam[:, None] * D)
-    # The nine position constraints at the material points xi (Eq. 15-17 for the free cart).
-    P = np.array([[st.xi[0], core.yr], [st.xi[1], core.yr], [st.xi[2], st.xi[3]]])
-    TX, TY = core.tables(P)
-    S = np.column_stack([P, (TX[0] * TY[0]) @ ae])
-    roll, pitch, yaw = euler123_angles(R)
-    return dict(X=st.x[0], Y=st.x[1], Z=st.x[2], roll=roll, pitch=pitch, yaw=yaw,
-                w_mid=float(model.mid_row @ st.eta), xi=st.xi.copy(), eta=st.eta.copy(),
-                energy=energy_inertial(model, y), residual=float(np.abs(F - S).max()), forces=forces)
-
-
 class TrigInertial(Inertial):
     """The inertial formulation as the trigonometric methods run it: the same state and
     functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate)."""
@@ -608,3 +564,8 @@ class TrigInertial(Inertial):
 
     def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
         return outputs_trig(self._core, y)
+
+    def output_rows(self, model, times, states):
+        """Rows (K, C) of :func:`sim.output.channel_names` for ``states`` (K, n) at ``times`` (K,),
+        computed as one block (:func:`sim.trig_output.channel_rows`)."""
+        return channel_rows(self._core, times, states)
