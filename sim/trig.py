@@ -62,6 +62,7 @@ to the step's linear force.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
@@ -420,9 +421,14 @@ class ConstrainedTrig(OdeSolver):
     #: Order of the method: 2 (one symmetric step) or 4 (its triple-jump composition).
     ORDER = 2
 
-    def __init__(self, fun, t0, y0, t_bound, dt: float, model: Model | None = None, **_ignored):
+    def __init__(self, fun, t0, y0, t_bound, dt: float, model: Model | None = None, kernel: str = "auto",
+                 **_ignored):
         check_trig_model(model, len(y0))
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
+        #: Inner loop of :meth:`advance_many`: "numba" (:mod:`sim.trig_kernel`) or "numpy";
+        #: the keyword's "auto" is numba when it is installed.
+        self.kernel = _resolve_kernel(kernel)
+        self._kernel_data = None       # sim.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
         self.order = self.ORDER
         self.core = TrigCore(model)
@@ -496,6 +502,78 @@ class ConstrainedTrig(OdeSolver):
         self._n += 1
         return True, None
 
+    def advance_many(self, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+        """Up to ``n_steps`` steps, as that many :meth:`step` calls would take them; ``(steps done,
+        rows written, reason)``.
+
+        The state after every ``record_every``-th step (counted from this call's start) goes to
+        the next row of ``out`` (>= n_steps // record_every, len(y)), preallocated by the caller.
+        Stops at ``t_bound`` (``status`` "finished") and *before* a step that would fail:
+        Newton's iteration not converging (or the diverging-rotation guard), a non-finite end
+        state, a contact point off the plate (as :func:`sim.assembly.check_xi_on_plate`).  The
+        solver then stays at the last good step's end, so that the next :meth:`step` redoes that
+        step and fails as it always does.  ``reason``: "" when all ``n_steps`` were done, else
+        "newton", "non-finite", "left plate" or "t_bound".  ``t``, ``y``, the multipliers, the
+        Newton count and ``t_old`` (the last step's start) end as after those steps; the last
+        step's dense output is not kept (:meth:`dense_output` raises until the next :meth:`step`).
+
+        ``kernel`` "numba": the compiled loop of :mod:`sim.trig_kernel` (agrees to rounding);
+        "numpy": :meth:`_step_impl` in a Python loop, the reference.
+        """
+        if self.status != "running":
+            raise RuntimeError(f"advance_many() called on a solver whose status is {self.status!r}")
+        if not (record_every >= 1 and out.ndim == 2 and out.shape[1] == self.y.size and out.dtype == float
+                and out.shape[0] >= max(n_steps, 0) // record_every):
+            raise ValueError(f"advance_many() needs record_every >= 1 and a float array out of at least "
+                             f"({max(n_steps, 0) // max(record_every, 1)}, {self.y.size}), not {record_every} "
+                             f"and {out.dtype} {out.shape}")
+        if n_steps <= 0:
+            return 0, 0, ""
+        if self.kernel == "numba":
+            from . import trig_kernel                  # imports numba: only for runs that use it
+            if trig_kernel.AVAILABLE:
+                return trig_kernel.advance(self, n_steps, record_every, out)
+            warnings.warn(f"solver.kernel: numba did not import ({trig_kernel.IMPORT_ERROR}); the numpy loop runs")
+            self.kernel = "numpy"
+        return self._advance_numpy(n_steps, record_every, out)
+
+    def _advance_numpy(self, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+        """:meth:`advance_many` as a loop of :meth:`_step_impl`, a failing step undone."""
+        from .assembly import check_xi_on_plate
+        from .errors import ContactLeftPlate
+        core, xi = self.core, self.sl["xi"]
+        done = rows = 0
+        reason = ""
+        while done < n_steps:
+            if self.t >= self.t_bound:
+                reason = "t_bound"
+                break
+            before = (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
+                      core.newton_iterations)
+            if not self._step_impl()[0]:
+                reason = "newton"
+            elif not np.all(np.isfinite(self.y)):
+                reason = "non-finite"
+            else:
+                try:
+                    check_xi_on_plate(core.model, self.y[xi], self.t)
+                except ContactLeftPlate:
+                    reason = "left plate"
+            if reason:                                  # back to the last good step's end
+                (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
+                 core.newton_iterations) = before
+                break
+            self.t_old = before[0]
+            done += 1
+            if done % record_every == 0:
+                out[rows] = self.y
+                rows += 1
+        if done:
+            self._old = None
+            if self.t >= self.t_bound:
+                self.status = "finished"
+        return done, rows, reason
+
     def _pack(self, s) -> np.ndarray:
         F, r, w = s["F"], s["r"], s["omega_s"]
         vf = s["v"] + _cross(w, r)
@@ -520,6 +598,8 @@ class ConstrainedTrig(OdeSolver):
                              np.array([af[0, 0], af[1, 0], af[2, 0], af[2, 1]]))
 
     def _dense_output_impl(self):
+        if self._old is None:
+            raise RuntimeError("no dense output of the last step: advance_many() took it (step() keeps one)")
         t_old, y_old, start, fa, last = self._old
         x, R, quat, v, L, eta, eta_dot = start
         f0 = self._derivative(x, R, quat, v, L, eta, eta_dot, fa)
@@ -531,6 +611,22 @@ class ConstrainedTrig(OdeSolver):
         modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om)
         herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
+
+
+def _resolve_kernel(kernel: str) -> str:
+    """``kernel`` ("auto", "numba" or "numpy") as the inner loop to run; numba is looked for
+    here, not imported (:mod:`sim.trig_kernel` imports it at a run's first batch)."""
+    import importlib.util
+
+    from .methods import KERNELS
+    if kernel not in KERNELS:
+        raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)}")
+    installed = importlib.util.find_spec("numba") is not None
+    if kernel == "numba" and not installed:
+        raise InputError("solver.kernel", kernel, "numba is not installed (pip install tricontact[fast])")
+    if kernel == "auto":
+        return "numba" if installed else "numpy"
+    return kernel
 
 
 def check_trig_model(model: Model | None, size: int | None = None) -> None:
