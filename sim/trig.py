@@ -530,7 +530,8 @@ class ConstrainedTrig(OdeSolver):
         if n_steps <= 0:
             return 0, 0, ""
         if self.kernel == "numba":
-            from . import trig_kernel                  # imports numba: only for runs that use it
+            # Imports numba: only runs that batch their steps with it pay for the import.
+            from . import trig_kernel
             if trig_kernel.AVAILABLE:
                 return trig_kernel.advance(self, n_steps, record_every, out)
             warnings.warn(f"solver.kernel: numba did not import ({trig_kernel.IMPORT_ERROR}); the numpy loop runs")
