@@ -37,12 +37,10 @@ from typing import Any, Callable
 import numpy as np
 
 from sim import InputError, Model, Simulation, build_model
-from sim.base_energy import WORK_NODES, base_power
-from sim.drive import has_loads
-from sim.dynamics import evaluate
 from sim.kinematics import cart_points_exact, cart_rotation, mass_centre
 from sim.output import channel_names, channels, row
 from sim.rotations import euler123_angles
+from sim.work import external_power, gauss_legendre, work_sources
 
 from .run_spec import RunSpec, stabilised
 from .worker import Worker
@@ -230,51 +228,29 @@ class _Cursor:
         return dict(zip(self._names, map(float, values)))
 
 
-def work_sources(model: Model) -> tuple[str, ...]:
-    """What does work on a run, making its energy change: ``"base"`` (a prescribed base motion,
-    :mod:`sim.base_energy`), ``"drive"`` (the MT's drive and the truss's modal damping,
-    :mod:`sim.drive`); empty for the paper's conservative scenes."""
-    out = ("base",) if model.base is not None else ()
-    if has_loads(model.scene):
-        out += ("drive",)
-    return out
-
-
 class _WorkMeter:
-    """The work ``W(t) = int_0^t P dt`` (J) of a run's work sources, step by step.
+    """The work ``W(t) = int_0^t P dt`` (J) of a run's work sources (:func:`sim.work.work_sources`), step by step.
 
-    ``P`` (W) is the power of the base's reactions (:func:`sim.base_energy.base_power`) plus
-    the drive's power less the modal damping's dissipation (:attr:`sim.drive.Loads`), so that
-    ``E(t) - E(0) = W(t)`` with ``E`` the inertial energy for a moving base, else the energy.
-    Each accepted step's interval is integrated by Gauss-Legendre quadrature with
-    :data:`sim.base_energy.WORK_NODES` nodes on the step's dense output (the rule
-    :class:`sim.base_energy.BaseWork` applies per output interval; a step is as smooth).
+    ``P`` (W) is :func:`sim.work.external_power`: the power of the base's reactions plus the
+    drive's power less the modal damping's dissipation, so that ``E(t) - E(0) = W(t)`` with
+    ``E`` the inertial energy for a moving base, else the energy.  Each accepted step's interval
+    is integrated by :func:`sim.work.gauss_legendre` on the step's dense output (the rule the
+    runner's :class:`sim.work.WorkSampler` applies per output interval; a step is as smooth,
+    and ends on every jump of the right-hand side).
     """
 
-    def __init__(self, cursor: _Cursor, sources: tuple[str, ...]):
+    def __init__(self, cursor: _Cursor):
         self.cursor = cursor
-        self.sources = sources
         self.done_until = cursor.stepper.t          # W is complete up to here
         self.done = 0.0
-        self._nodes, self._weights = np.polynomial.legendre.leggauss(WORK_NODES)
 
     def power(self, t: float) -> float:
         """P at time t (s) within the last accepted step, W."""
         c = self.cursor
-        flat = c.eliminated(c.state_at(t), t)
-        p = 0.0
-        if "base" in self.sources:
-            p += base_power(c.model, flat, t)
-        if "drive" in self.sources:
-            loads = evaluate(c.model, flat, t).loads
-            p += loads.drive_power - loads.damping_power
-        return p
+        return external_power(c.model, c.eliminated(c.state_at(t), t), t)
 
     def _integral(self, a: float, b: float) -> float:
-        if b <= a:
-            return 0.0
-        h = b - a
-        return 0.5 * h * sum(w * self.power(a + 0.5 * h * (g + 1.0)) for g, w in zip(self._nodes, self._weights))
+        return gauss_legendre(self.power, a, b)
 
     def advance(self) -> None:
         """Add the last accepted step (call before every step: its dense output is still readable)."""
@@ -490,7 +466,7 @@ class SimThread(Worker):
         energy0 = first["energy_inertial" if "base" in sources else "energy"]
         self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference, model) if reference else None,
                          energy0, "; ".join(n for n in notes if n), requested_at,
-                         work=_WorkMeter(cursor, sources) if sources else None, t=t0, raw=raw,
+                         work=_WorkMeter(cursor) if sources else None, t=t0, raw=raw,
                          state=cursor.eliminated(raw, t0))
         state = self._run.state
         self._error = None

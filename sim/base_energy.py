@@ -17,12 +17,12 @@ base's reactions on the plate do work.  The balance is
   either, so (1) holds exactly for the true motion; an error in the equations of motion
   (a missing Coriolis term, a wrong Euler equation) breaks it.
 
-``W_base`` has no closed form for the general law; :class:`BaseWork` integrates ``P``
-by Gauss-Legendre quadrature (:data:`WORK_NODES` nodes per output interval) over the
-steps' dense output.  ``P`` is smooth on the scale of an output interval (the plate's
-periods are seconds, dt_out a tenth of one), so the rule's error ``~ h^(2n+1) P^(2n)``
-is far below the integrator's; a test doubles the nodes and sees no change beyond the
-integration tolerance.
+``W_base`` has no closed form for the general law; :class:`sim.work.WorkSampler` integrates
+``P`` by Gauss-Legendre quadrature (:data:`sim.work.WORK_NODES` nodes per output interval) over
+the steps' dense output, with the other sources' work (:func:`sim.work.external_power`).
+``P`` is smooth on the scale of an output interval (the plate's periods are seconds, dt_out a
+tenth of one), so the rule's error ``~ h^(2n+1) P^(2n)`` is far below the integrator's; a
+test doubles the nodes and sees no change beyond the integration tolerance.
 
 The output channels stay in b1 (the base frame): ``energy`` there is the energy
 relative to b1 (kinetic energy of the relative motion plus strain energy).
@@ -36,8 +36,6 @@ from .dynamics import evaluate_staged
 from .kinematics import cart_kinematics, cart_points_exact, cart_velocity
 from .rotations import cross, skew
 
-#: Gauss-Legendre nodes per output interval in the quadrature of the base's power.
-WORK_NODES = 4
 #: Output channels of a scene with a moving base: inertial energy (J), base power (W), base work (J).
 BASE_COLUMNS = ("energy_inertial", "base_power", "base_work")
 
@@ -108,52 +106,22 @@ def base_outputs(model, flat: np.ndarray, t: float, ev) -> tuple[float, float, f
     """``(energy_inertial, base_power, nan)``: the :data:`BASE_COLUMNS` one state gives.
 
     ``ev`` is the state's :class:`~sim.dynamics.Evaluation`.  The work needs the run's
-    history: :class:`BaseWork` fills it in (the runner does).
+    history: :class:`sim.work.WorkSampler` fills it in (the runner does).
     """
     return (inertial_energy(model, flat, t), base_power(model, flat, t, ev.nu_ddot, ev.kin), np.nan)
 
 
-class BaseWork:
-    """The states of a run at output times, with the base's work ``W_base(t)`` (J) up to each.
-
-    Iterating yields ``(t, state)`` at ``times`` (s, increasing, starting at the run's start)
-    as :meth:`sim.runner.Simulation.states_at` does; ``work`` is then ``W_base`` at that t.
-    Between two output times the power is sampled at :data:`WORK_NODES` Gauss-Legendre
-    nodes of the dense output.
-    """
-
-    def __init__(self, model, sim, times: np.ndarray, should_stop=None, nodes: int = WORK_NODES):
-        self.model, self.sim, self.should_stop = model, sim, should_stop
-        self.times = np.asarray(times, dtype=float)
-        self.nodes = nodes
-        self.work = 0.0
-
-    def __iter__(self):
-        g, w = np.polynomial.legendre.leggauss(self.nodes)
-        grid, weights = [], []
-        for k, t0 in enumerate(self.times):
-            grid.append(t0)
-            weights.append(np.nan)            # an output time
-            if k + 1 < len(self.times):
-                h = self.times[k + 1] - t0
-                grid += list(t0 + 0.5 * h * (g + 1.0))
-                weights += list(0.5 * h * w)
-        for (t, state), wt in zip(self.sim.states_at(np.array(grid), self.should_stop), weights):
-            if np.isnan(wt):
-                yield t, state
-            else:
-                full = self.sim.formulation.to_eliminated(self.model, state)   # nullspace: rebuilt
-                self.work += wt * base_power(self.model, full, t)
-
-
 def summary_lines(traj) -> list[str]:
-    """The headless summary of a run on a moving base: the balance Eq. (1) and the base's work.
+    """The headless summary of a run on a moving base: the balance Eq. (1) and the base's work
+    (with a drive or damping too, the balance of all the work, :mod:`sim.work`).
 
     (The ``energy drift`` line of the summary is that of the ``energy`` column, relative to the
     base frame b1, which the base's motion changes.)
     """
-    E, W = traj["energy_inertial"], traj["base_work"]
+    E, W_base = traj["energy_inertial"], traj["base_work"]
+    total = "external_work" in traj.names          # a drive or damping works too (sim.work)
+    W, what = (traj["external_work"], "W (base, drive, damping)") if total else (W_base, "W_base")
     gap = float(np.max(np.abs(E - E[0] - W)))
     scale = float(np.max(np.abs(E)))
-    return [f"moving base: inertial energy {E[0]:.6g} J -> {E[-1]:.6g} J, base work {W[-1]:.6g} J, "
-            f"balance |E - E0 - W_base| <= {gap:.2e} J ({gap / scale if scale else float('nan'):.2e} of max |E|)"]
+    return [f"moving base: inertial energy {E[0]:.6g} J -> {E[-1]:.6g} J, base work {W_base[-1]:.6g} J, "
+            f"balance |E - E0 - {what}| <= {gap:.2e} J ({gap / scale if scale else float('nan'):.2e} of max |E|)"]

@@ -227,45 +227,6 @@ def settling_time(t: np.ndarray, s: np.ndarray, s_dot: np.ndarray, target: float
     return ts if t[-1] - ts >= hold else float("nan")
 
 
-def cumulative_work(t: np.ndarray, power: np.ndarray, limits: tuple | None = None) -> np.ndarray:
-    """Running integral of a sampled power (W) over sample times t (s): J, same shape as t.
-
-    The trapezoidal rule: its error over a step h is ``h^3 P'' / 12`` where P is smooth, so
-    halving the sampling step shows how far the sum is from the integral.  ``limits =
-    (left, right)`` (each shaped as ``power``) give the one-sided limits where P jumps at a
-    sample (the reference's acceleration corners, :func:`drive_power_limits`): the interval
-    ending at a sample uses its left limit, the one starting there its right limit.
-    """
-    left, right = (power, power) if limits is None else limits
-    inc = 0.5 * (right[:-1] + left[1:]) * np.diff(t)
-    return np.concatenate([[0.0], np.cumsum(inc)])
-
-
-#: A sample this close to a profile corner (relative to the corner time, s) is taken as on it:
-#: the output grid k dt_out meets the corners only to rounding.
-CORNER_MATCH = 1e-9
-
-
-def drive_power_limits(traj, controller: Controller) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided limits (left, right) of the drive power at the samples, W (:func:`cumulative_work`).
-
-    Equal to ``drive_power`` except at samples on the profile's corners, where the feed-forward
-    force jumps by ``m_ff`` times the jump of the reference acceleration.  There the force is
-    re-evaluated on either side of the corner from the same (s, s_dot), and the power moved by
-    ``(F(c+-) - F) s_dot``: the factor |t_x| of the rail tangent is taken as 1 there, an error
-    of the rail's strain (~1e-7 in the shipped scene) times the jump.
-    """
-    t, s, s_dot = traj.t, traj["s"], traj["s_dot"]
-    power, force = traj["drive_power"], traj["drive_force"]
-    left, right = power.copy(), power.copy()
-    for c in controller.profile.corners:
-        for k in np.nonzero(np.abs(t - c) <= CORNER_MATCH * max(abs(c), 1.0))[0]:
-            for out, side in ((left, -np.inf), (right, np.inf)):
-                f = controller.force(float(np.nextafter(c, side)), float(s[k]), float(s_dot[k]))[0]
-                out[k] = power[k] + (f - force[k]) * s_dot[k]
-    return left, right
-
-
 def move_metrics(traj, scene) -> dict:
     """Figures of a driven run (a :class:`~sim.output.Trajectory` with the drive columns).
 
@@ -277,18 +238,18 @@ def move_metrics(traj, scene) -> dict:
     * ``residual_deflection`` (m): largest ``|w_mid|`` (the truss face's mid-length deflection)
       after the reference has stopped: the truss's residual vibration;
     * ``peak_drive_force`` (N); ``peak_normal_force`` (N, per foot A, B, C: largest ``|f_n|``);
-    * ``energy_balance_error`` (J): largest ``|E - E0 - (W_drive - D_damping)|`` with the works
-      by :func:`cumulative_work` over the samples.
+    * ``energy_balance_error`` (J): largest ``|E - E0 - W|`` over the samples, W the
+      ``external_work`` column (:mod:`sim.work`: the drive's work less the damping's
+      dissipation, by Gauss-Legendre quadrature on the dense output) and E the ``energy``
+      (``energy_inertial`` on a moving base, whose work W then includes).
     """
     d = scene.drive
     prof = make_profile(scene.initial.a1_x, d.target, d.t_start, d.top_speed, d.acceleration)
     t, s = traj.t, traj["s"]
     after = t >= prof.t_end
     direction = np.sign(prof.distance) or 1.0
-    ctrl = controller_from_scene(scene)
-    work = (cumulative_work(t, traj["drive_power"], drive_power_limits(traj, ctrl))
-            - cumulative_work(t, traj["damping_power"]))
-    e = traj["energy"]
+    work = traj["external_work"]
+    e = traj["energy_inertial"] if "energy_inertial" in traj.names else traj["energy"]
     return dict(
         settling_time=settling_time(t, s, traj["s_dot"], d.target, d.settle_tolerance, d.settle_speed,
                                     d.settle_hold),
@@ -313,5 +274,5 @@ def summary_lines(traj, scene) -> list[str]:
     return [f"drive: s = {traj['s'][-1]:.6f} m, target {d.target:g} m, final error {m['final_error']:.3e} m; {settled}",
             f"drive: overshoot {m['overshoot']:.3e} m, peak tracking error {m['peak_tracking_error']:.3e} m, "
             f"peak drive force {m['peak_drive_force']:.3g} N",
-            f"drive: energy balance E - E0 - (W_drive - D_damping) within {m['energy_balance_error']:.2e} J "
-            "(trapezoidal quadrature of the sampled powers)"]
+            f"drive: energy balance E - E0 - W within {m['energy_balance_error']:.2e} J (W = external_work: "
+            "W_drive - D_damping by Gauss-Legendre quadrature of the power on the dense output)"]

@@ -14,6 +14,12 @@ Channel meanings (all in the plate frame b1 = inertial frame):
   (:mod:`sim.base_energy`): energy in the inertial frame (J), power of the base's
   reactions (W) and its integral since t = 0 (J); ``energy_inertial(t) - energy_inertial(0)
   = base_work(t)``;
+* ``external_work`` -- scenes with a drive or modal damping only (:mod:`sim.work`): the work
+  done on the system since t = 0 by all its sources, J: the drive's work less the damping's
+  dissipation, plus the base's work with a moving base, by Gauss-Legendre quadrature of the
+  power on the dense output; ``E(t) - E(0) = external_work(t)``, E the ``energy`` (with a
+  moving base, ``energy_inertial``).  A moving base alone has no such column: its
+  ``base_work`` is that work;
 * ``residual`` -- largest |component| of the nine position constraints Eq. 15-17
   at the state with its stored xi, evaluated with the exact kinematics, m;
 * ``fA_x .. fC_z`` -- force of the plate on the cart at A, B, C, N;
@@ -34,12 +40,14 @@ import numpy as np
 
 from .base_energy import BASE_COLUMNS, base_outputs
 from .contact import plate_surface
+from .drive import has_loads
 from .dynamics import constraint_residual, energy, evaluate
 from .errors import InputError
 from .kinematics import cart_rotation, mass_centre
 from .lean import contact_slopes
 from .model import Model
 from .rotations import cross, euler123_angles
+from .work import WORK_COLUMNS
 
 #: Number format of the CSV rows: 16 significant digits (within one unit in the last place of a double).
 CSV_FORMAT = "%.16g"
@@ -61,7 +69,8 @@ def channel_names(model: Model) -> tuple[str, ...]:
     return ("t", "X", "Y", "Z", "roll", "pitch", "yaw", "w_mid", *xis,
             *etas, "energy", "residual", *FORCE_COLUMNS, *NORMAL_COLUMNS,
             *(DRIVE_COLUMNS if model.controller is not None else ()),
-            *(BASE_COLUMNS if model.base is not None else ()))
+            *(BASE_COLUMNS if model.base is not None else ()),
+            *(WORK_COLUMNS if has_loads(model.scene) else ()))
 
 
 def outputs(model: Model, flat: np.ndarray, t: float = np.nan) -> dict:
@@ -83,6 +92,8 @@ def outputs(model: Model, flat: np.ndarray, t: float = np.nan) -> dict:
         out["drive"] = (ld.s_ref, s, s_dot, s - ld.s_ref, ld.force, ld.drive_power, ld.damping_power)
     if model.base is not None:        # a moving base (sim.base_energy); the runner fills in base_work
         out["base"] = base_outputs(model, flat, t, ev)
+    if has_loads(model.scene):        # a drive or damping: the runner fills in external_work (sim.work)
+        out["work"] = (np.nan,)
     return out
 
 
@@ -103,7 +114,8 @@ def row(model: Model, t: float, out: dict) -> np.ndarray:
     normal = np.einsum("kj,kj->k", forces, surface_normals(model, np.asarray(out["xi"]), np.asarray(out["eta"])))
     return np.concatenate([[t, out["X"], out["Y"], out["Z"], out["roll"], out["pitch"], out["yaw"],
                             out["w_mid"]], out["xi"], out["eta"], [out["energy"], out["residual"]],
-                           forces.reshape(9), normal, out.get("drive", ()), out.get("base", ())])
+                           forces.reshape(9), normal, out.get("drive", ()), out.get("base", ()),
+                           out.get("work", ())])
 
 
 def normal_force_events(traj: "Trajectory") -> list[dict]:

@@ -15,11 +15,12 @@ from scipy.integrate import solve_ivp
 
 from sim import build_model, load_scene
 from sim.assembly import assemble
-from sim.base_energy import BaseWork, base_power, inertial_energy
+from sim.base_energy import base_power, inertial_energy
 from sim.dynamics import energy, evaluate_staged
 from sim.errors import SceneError
 from sim.kinematics import cart_kinematics, cart_points_exact, cart_rotation
 from sim.runner import Simulation, run, sample_times
+from sim.work import WorkSampler
 
 from .conftest import random_state
 
@@ -337,7 +338,7 @@ def test_work_quadrature_is_converged(general):
     tol, t_end = 1e-9, 10.0
     model, traj = general_run(general, tol, t_end)
     times = sample_times(t_end, 0.25)
-    sampler = BaseWork(model, Simulation(model, t_end), times, nodes=8)
+    sampler = WorkSampler(model, Simulation(model, t_end), times, nodes=8)
     w8 = np.array([sampler.work for _ in sampler])
     bound = QUADRATURE_SHARE * BALANCE_GAP_PER_TOL * tol * np.max(np.abs(traj["energy_inertial"]))
     assert np.max(np.abs(w8 - traj["base_work"])) <= bound

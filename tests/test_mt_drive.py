@@ -9,37 +9,36 @@ import numpy as np
 import pytest
 
 from sim.assembly import assemble
-from sim.drive import (Controller, Profile, cumulative_work, drive_power_limits, make_profile, move_metrics, reference,
-                       settling_time)
+from sim.drive import Controller, Profile, make_profile, move_metrics, reference, settling_time
 from sim.dynamics import evaluate
 from sim.errors import SceneError
 from sim.model import build_model
 from sim.output import DRIVE_COLUMNS, channel_names, read_csv
 from sim.runner import run
 from sim.scene import load_scene
+from sim.work import gauss_legendre
 
-#: Quadrature of the reference's own acceleration and velocity (trapezoid on 1e-3 s steps over
-#: piecewise-polynomial data): exact to rounding on the linear pieces, h^2 a / 12 ~ 2e-10 on the
-#: quadratic ones; 1e-9 m.
+#: The reference's velocity against the finite-difference rate of its position (1e-3 s steps):
+#: v is linear in t on each piece, so the central difference is exact to rounding; 1e-9 m/s^2 x 10.
 PROFILE_TOL = 1e-9
+#: The reference's position against the integral of its velocity (sim.work.gauss_legendre between
+#: the corners, exact for the linear pieces): rounding of sums of ~10 terms of <= 25 m; 1e-12 m.
+PROFILE_INTEGRAL_TOL = 1e-12
 #: Rigid-truss closed forms: the global error on s scales with the solver's tol (measured 3.7e-10 m
 #: at tol 1e-9, 4.7e-12 m at 1e-11 over 60 s); at tol 1e-11, 1e-10 m leaves a factor 20.
 CLOSED_FORM_TOL = 1e-10
 CLOSED_FORM_SOLVER_TOL = 1e-11
 #: Required by the issue: the default move settles within 2.5 mm of its target.
 SETTLE_BOUND = 2.5e-3
-#: Energy balance, integrator part: the global energy error of DOP853 at relative tolerance tol
-#: stays below ~10 tol E_peak over this 30 s run (measured: 1e-8 J at tol 1e-9, 6e-10 J at
-#: 1e-11, E_peak 1.1 J, with a step ending on every feed-forward jump); 100 tol E_peak bounds it.
-BALANCE_SOLVER_TOL, BALANCE_PER_TOL = 1e-10, 100.0
-#: Quadrature part: the works come from the samples (h = 0.025 s, omega_max h = 0.4; the
-#: corners 5, 6, 25, 26 s lie on the h, 2h and 4h grids) by the trapezoid, Richardson-extrapolated
-#: (h with 2h, and 2h with 4h); the difference of the two extrapolations bounds the error of the
-#: finer one (it is O(h^4) with a factor 16 between the levels) and is added to the bound.
-BALANCE_DT = 0.025
-#: The truss must take part: its elastic energy and the damping's dissipation this large (J),
-#: 100 x the bound, or the balance test would not see a missing reaction on the truss.
-TRUSS_ENERGY_FLOOR = 1e-5
+#: Energy balance |E - E0 - external_work| of the brisk move below (E_peak 1.1 J, tol 1e-9, dt_out
+#: 0.5 s): the work is the 4-node Gauss-Legendre rule on pieces of pi rad of the top mode
+#: (sim.work.PIECE_PHASE), and its error sets the gap: measured 4.7e-11 J at tol 1e-9 and 1e-10
+#: alike (8 nodes: 2e-13 J, the integrator's part); 1e-9 J leaves a factor 20.
+BALANCE_TOL = 1e-9
+#: The truss and the drive must take part: the damping's dissipation and the drive's peak work
+#: each this large (J; measured 2.5e-4 J and 1.1 J), 1e5 x the bound, or the balance would not
+#: see either term dropped.
+TRUSS_ENERGY_FLOOR = 1e-4
 #: Power identity Q . v = P_drive - P_damping at one state: rounding of sums of ~1e3 terms.
 POWER_REL_TOL = 1e-12
 
@@ -62,7 +61,11 @@ def test_profile_is_a_consistent_trapezoid(s0, target, v, a):
     assert np.max(np.abs(vel)) <= prof.v_peak
     assert abs(reference(prof, prof.corners[1])[1]) == pytest.approx(prof.v_peak, rel=1e-12)
     assert np.max(np.abs(acc)) == pytest.approx(a, rel=1e-12)
-    assert np.max(np.abs(cumulative_work(t, vel) - (pos - s0))) < PROFILE_TOL
+    ends = (t[0], *(c for c in prof.corners if t[0] < c < t[-1]), t[-1])
+    every = t[::97]                                 # v is linear between corners: the rule is exact there
+    integral = [sum(gauss_legendre(lambda x: reference(prof, x)[1], a, min(b, x))
+                    for a, b in zip(ends[:-1], ends[1:]) if a < x) for x in every]
+    assert np.max(np.abs(np.array(integral) - (pos[::97] - s0))) < PROFILE_INTEGRAL_TOL
     away = np.min(np.abs(t[:, None] - np.array(prof.corners)[None, :]), axis=1) > 2e-3   # acc jumps there
     assert np.max(np.abs(np.gradient(vel, t) - acc)[away]) < PROFILE_TOL * 10       # v linear: exact to rounding
     assert np.all(np.sign(vel) * np.sign(target - s0) >= 0)
@@ -163,32 +166,22 @@ def test_default_move_contact_forces_finite_and_reported(default_run):
 
 # ---- energy balance --------------------------------------------------------------------------
 
-@pytest.mark.slow
 def test_energy_balance_closes():
-    """E(t) - E(0) = W_drive(t) - D_damping(t) at every sample, on a flexible, damped truss under a
-    brisk 1 m move (a = 0.05 m/s^2: 45 N of drive), feed-forward on (the power jumps at the
-    corners: one-sided limits there).  Works by the trapezoid at h and 2h, Richardson-extrapolated."""
+    """E(t) - E(0) = W(t) at every sample, on a flexible, damped truss under a brisk 1 m move
+    (a = 0.05 m/s^2: 45 N of drive), feed-forward on (the power jumps at the corners 5, 6, 25,
+    26 s: the quadrature's pieces end there).  W is the runner's ``external_work`` (sim.work), the
+    figure the headless summary prints (move_metrics); dropping the drive's power or the damping's
+    dissipation from sim.work.external_power would miss by 1e4 x the bound."""
     sc = _scene(drive__target=21.0, drive__acceleration=0.05, drive__top_speed=0.05, truss__damping_ratio=0.05,
-                plate__modes=4, output__t_end=30.0, output__dt_out=BALANCE_DT, solver__tol=BALANCE_SOLVER_TOL)
-    model = build_model(sc)
-    traj = run(model)
+                plate__modes=4, output__t_end=30.0)
+    traj = run(build_model(sc))
     assert traj.finished, traj.status
     t, e = traj.t, traj["energy"]
-    limits = drive_power_limits(traj, model.controller)
-
-    def work(k):        # drive work minus dissipation by the trapezoid on every k-th sample
-        return (cumulative_work(t[::k], traj["drive_power"][::k], tuple(x[::k] for x in limits))
-                - cumulative_work(t[::k], traj["damping_power"][::k]))
-
-    w1, w2, w4 = work(1)[::4], work(2)[::2], work(4)
-    rich_h, rich_2h = w1 + (w1 - w2) / 3.0, w2 + (w2 - w4) / 3.0
-    err = np.max(np.abs(e[::4] - e[0] - rich_h))
-    bound = BALANCE_PER_TOL * BALANCE_SOLVER_TOL * np.max(e) + np.max(np.abs(rich_h - rich_2h))
-    assert err < bound, f"{err:.3g} J >= {bound:.3g} J"
-    dissipated = cumulative_work(t, traj["damping_power"])[-1]
-    eta = traj.data[:, [traj.names.index(f"eta{k}") for k in range(1, model.n_modes + 1)]]
-    strain = np.max(0.5 * (model.omega2 * eta**2).sum(axis=1))
-    assert dissipated > TRUSS_ENERGY_FLOOR and strain > TRUSS_ENERGY_FLOOR and bound < 1e-2 * TRUSS_ENERGY_FLOOR
+    gap = move_metrics(traj, sc)["energy_balance_error"]
+    assert gap == np.max(np.abs(e - e[0] - traj["external_work"])) and gap < BALANCE_TOL, f"{gap:.3g} J"
+    dissipated = np.trapezoid(traj["damping_power"], t)        # magnitudes only: the trapezoid will do
+    drive_work = np.max(np.abs([np.trapezoid(traj["drive_power"][:k + 1], t[:k + 1]) for k in range(len(t))]))
+    assert dissipated > TRUSS_ENERGY_FLOOR and drive_work > TRUSS_ENERGY_FLOOR
 
 
 def test_generalised_loads_have_the_stated_power():

@@ -15,9 +15,10 @@ from sim.scene import available_scenes
 
 from .conftest import app_threads, wait_until
 
-#: The app's work (Gauss-Legendre per accepted step) against the runner's (per output interval,
-#: sim.base_energy.BaseWork), relative to |W|: the same power on the same steps' dense output by two
-#: 4-node rules, each exact to far below the tol-1e-9 integration error (measured 5e-13).
+#: The app's work (sim.work.gauss_legendre per accepted step) against the runner's (per output interval,
+#: sim.work.WorkSampler), relative to |W|: the same power on the same steps' dense output by the one
+#: 4-node rule on two sets of pieces, each exact to far below the tol-1e-9 integration error
+#: (measured 5e-13 for the rotating base after 1 s, 3e-13 for the drive after 2 s).
 WORK_REL = 1e-10
 #: E - E0 - W, relative to the run's energy scale max(|E0|, |E|, |W|): the conserved quantity of a
 #: run with work sources, held to the paper scene's energy bound (1e-10, tests/test_physics.py;
@@ -140,6 +141,18 @@ def test_moving_base_balance_and_work_agree_with_the_runner(paused):
     assert abs(work - traj["base_work"][-1]) < WORK_REL * abs(work)
     assert _balance_ok(snap)
     assert snap.energy0 == pytest.approx(traj["energy_inertial"][0], rel=1e-12)
+
+
+def test_drive_work_agrees_with_the_runner(paused):
+    """The app's meter and the runner's external_work: one power (sim.work.external_power), one rule."""
+    scene = load_scene("mt-truss", {"drive.t_start": 0.0})
+    th = paused(RunSpec(scene, label="mt-truss"))
+    snap = _stepped(th, 4, 2.0)                                       # dt_out = 0.5 s
+    traj = run(build_model(scene), t_end=2.0)
+    work = snap.readout["work"]
+    assert work > 1e-3                                                # J: the drive does work (1.1e-2 J by t = 2 s)
+    assert abs(work - traj["external_work"][-1]) < WORK_REL * abs(work)
+    assert _balance_ok(snap)
 
 
 def test_drive_balance(paused):
