@@ -311,6 +311,11 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
             ref = run(model, t_long, tol=REFERENCE_TOL)
             print(f"  reference: DOP853 tol {REFERENCE_TOL:g}, {ref.stepper.nsteps} steps, "
                   f"CPU {time.process_time() - t0:.1f} s", flush=True)
+            # The compiled kernel loads once per process (numba's cache; compiled on a cold cache):
+            # a start-up cost paid before both timed runs, printed, so that long minus short cancels it.
+            warm = trig_run(model, 2 * dt, method, dt, tmp, columns)[1]
+            print(f"  first run in this process ({2 * dt:g} s simulated, the kernel's load included): CPU {warm:.2f} s",
+                  flush=True)
             long_tr, cpu_l = trig_run(model, t_long, method, dt, tmp, columns)
             _, cpu_s = trig_run(model, t_short, method, dt, tmp, columns)
             err = _err(long_tr, ref)

@@ -131,9 +131,10 @@ class Simulation:
 
         Where the solver batches its steps (``trig``, ``trig4``: :meth:`Stepper.advance_many`) and
         the times fall on its step ends (``dt_out`` a multiple of ``dt``), the steps up to a block's
-        last sample run in one call and its states are the recorded step ends; the block's last
-        step is a normal :meth:`Stepper.step`, with every check, stop and sample of
-        :meth:`states_at`.  Otherwise the blocks are single samples of :meth:`states_at`.
+        last sample run in one call and its states are the recorded step ends.  A batch stops short
+        before a step that would fail (and at the step limit): the samples from there on come from
+        :meth:`states_at`, whose normal :meth:`Stepper.step` stops the run with every check and
+        sample of a run without batches.  Otherwise the blocks are single samples of :meth:`states_at`.
         """
         st = self.stepper
         times = np.asarray(times, dtype=float)
@@ -162,13 +163,15 @@ class Simulation:
                 else:
                     while j + 1 < n and on[j + 1] and k[j + 1] - n_cur <= most:
                         j += 1
-                    n_batch = int(k[j]) - n_cur - 1
-                    done = st.advance_many(n_batch, buf) if n_batch > 0 else 0
+                    n_batch = int(k[j]) - n_cur
+                    done = st.advance_many(n_batch, buf)
                     reached = i + int(np.searchsorted(k[i:j + 1] - n_cur, done, side="right"))
                     if reached > i:
                         yield times[i:reached], buf[k[i:reached] - n_cur - 1]
                         i = reached
-            # The rest of the block (its last step, or all after a batch that stopped short): single steps.
+                    if i > j:
+                        continue
+            # The rest of the block, after a batch that stopped short: single steps, which stop as they do.
             for t, y in self.states_at(times[i:j + 1], should_stop):
                 yield np.array([t]), y[None, :]
             i = j + 1

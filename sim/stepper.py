@@ -244,9 +244,10 @@ class Stepper:
         """Up to ``n_steps`` steps in one call of a solver that batches them (``trig``, ``trig4``):
         the state after each into the rows of ``out`` (>= n_steps, len(y)); returns the number done.
 
-        The batch stops before a step that would fail, at the step limit, or at the bound, so
-        that the next :meth:`step` does that step with every check and stop of this class; the
-        wall-clock limit is checked there too.  A solver without batches does none (returns 0).
+        The batch stops before a step that would fail, one step before the step limit, or at the
+        bound, so that the next :meth:`step` does the failing or last step with every check and
+        stop of this class; the wall-clock limit is checked after the batch (its steps are kept).
+        A solver without batches does none (returns 0).
         """
         batch = getattr(self._solver, "advance_many", None)
         n_steps = min(n_steps, self.max_steps - self.nsteps - 1)
@@ -254,6 +255,12 @@ class Stepper:
             return 0
         done = batch(n_steps, 1, out)[0]
         self.nsteps += done
+        if self._solver.status == "finished" and self._solver.t >= self._t_final:
+            self.status = "finished"
+        elif time.perf_counter() - self._started > self.max_wall_time:      # after good steps: all kept
+            self.status = "failed"
+            self.stopped = LimitReached(self.t, f"reached solver.max_wall_time = {self.max_wall_time:g} s")
+            self.valid_until = self.t
         return done
 
     def _segment_end(self, t: float) -> float:

@@ -26,7 +26,7 @@ BAD = [
     ("initial.eta7", 1.0),                                   # mode not in the basis
     ("initial.cart_speed", 1.9e153), ("initial.eta_dot2", 1e9),   # found by fuzzing: energies overflow
     ("hinge.p_node", [30.0, 8.0, 0.0]), ("hinge.p_frame", "quaternion"),
-    ("solver.method", "euler"), ("solver.tol", 0.0), ("output.dt_out", 0.0),
+    ("solver.method", "euler"), ("solver.tol", 0.0), ("output.dt_out", 0.0), ("solver.kernel", "fortran"),
     ("plate.colour", "red"), ("colour", 1),
 ]
 
@@ -39,6 +39,15 @@ def test_bad_scene_values_name_the_parameter(key, value):
     assert msg.startswith(key.split(".")[0])
     shown = [repr(v) for v in (value if isinstance(value, list) else [value])]
     assert any(s in msg for s in shown), msg
+
+
+def test_the_numba_kernel_without_numba_is_refused_by_name(monkeypatch):
+    """solver.kernel = "numba" where numba is not installed: named at load, with the remedy."""
+    import importlib.util
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "numba" else real(name, *a))
+    with pytest.raises(SceneError, match=r"solver\.kernel = 'numba'.*not installed"):
+        load_scene("paper", {"solver.kernel": "numba"})
 
 
 def test_absurd_amplitude_fails_assembly_with_its_name():

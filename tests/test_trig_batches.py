@@ -134,3 +134,11 @@ def test_block_channel_rows_are_the_rows_one_state_at_a_time(monkeypatch, n_mode
     single = np.array([row(m, t, outputs_trig(core, y)) for t, y in zip(times, states)])
     scale = 1.0 + np.abs(single).max(axis=0)
     assert (np.abs(block - single) / scale).max() <= SAME_ROWS
+
+
+def test_the_wall_clock_limit_stops_a_batched_run_after_its_good_steps():
+    m = model(**{"solver.max_wall_time": 1e-9})
+    tr = run(m, t_end=1000.0, dt_out=0.1, method="trig", dt=0.1, kernel="numpy", **TRIG)
+    assert not tr.finished and "max_wall_time" in tr.status
+    assert tr.t[-1] == pytest.approx(tr.stepper.t, abs=1e-9) and tr.t[-1] < 1000.0   # every step's sample kept
+    assert np.all(np.diff(tr.t) == pytest.approx(0.1))
