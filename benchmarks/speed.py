@@ -27,8 +27,11 @@
    energy drift and largest residual; beside it, in the same command, the default path
    (projected DOP853, fast right-hand side) at the loosest of :data:`TRIG_BASELINE_TOLS`
    whose error is at most the trig run's, and for the paper scene also the plain baseline
-   (dense solve) matched the same way.  ``--trig-scaling`` adds CPU per step and per
-   simulated second of ``trig`` at :data:`TRIG_SCALING_DT` for each ``--modes``.
+   (dense solve) matched the same way; where numba is installed, also the numpy kernel at the
+   same setting (the compiled kernel's gain).  The first ``trig`` run of each setting loads the
+   compiled kernel and is not timed.  ``--trig-scaling`` adds CPU per step of ``trig`` at
+   :data:`TRIG_SCALING_DT` for each ``--modes``, stepping only, per kernel, and draws it against
+   NM (log-log) to ``DIR/trig_scaling.png``.
 
 BLAS is pinned to one thread before numpy is imported.  Figures only; nothing is asserted.
 """
@@ -330,8 +333,8 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
                 np_long, np_cpu_l = trig_run(model, t_long, method, dt, tmp, columns, kernel="numpy")
                 np_cpu_s = trig_run(model, t_short, method, dt, tmp, columns, kernel="numpy")[1]
                 rt_np = (t_long - t_short) / (np_cpu_l - np_cpu_s)
-                print(f"  {method} with the numpy kernel: real-time factor {rt_np:8.1f}x  error "
-                      f"{_err(np_long, ref):.2e} m;  numba / numpy: {rt / rt_np:.2f}x", flush=True)
+                print(f"  {method} with the numpy kernel: real-time factor {rt_np:8.1f}x  "
+                      f"error {_err(np_long, ref):.2e} m;  numba / numpy: {rt / rt_np:.2f}x", flush=True)
                 row.update(numpy_rt=rt_np)
             btol, err_b, rt_b = _matched(lambda m, t, tol, d: default_run(m, t, tol, d, columns), model, t_long, t_short,
                                          (ref, err), tmp)
@@ -348,27 +351,60 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
     return rows
 
 
-def trig_scaling(modes_list, dt: float = TRIG_SCALING_DT, t_end: float = 2.0):
-    """CPU per step and per simulated second of ``trig`` (stepping only, no output) against NM."""
+def trig_scaling(modes_list, dt: float = TRIG_SCALING_DT, t_end: float = 10.0):
+    """CPU per step and per simulated second of ``trig`` (stepping only: batches of steps, no
+    output) against NM, for the compiled kernel and the numpy one; rows for :func:`plot_trig_scaling`."""
     from sim.runner import Simulation
-    print(f"\ntrig at dt {dt:g} s: CPU per step (stepping only), against NM")
-    print(f"{'NM':>5} {'h Omega_max':>12} {'us/step':>9} {'Newton/step':>12} {'CPU s/s':>9} {'real-time':>10}")
+    kernels = ("numba", "numpy") if trig_kernel_available() else ("numpy",)
+    print(f"\ntrig at dt {dt:g} s: CPU per step (stepping only, {t_end:g} s simulated), against NM")
+    print(f"{'NM':>5} {'h Omega_max':>12} {'Newton/step':>12}"
+          + "".join(f" {k + ' us/step':>16} {k + ' real-time':>16}" for k in kernels))
     rows = []
     for nm in modes_list:
         model = build(nm)
-
-        def steps(model=model):
-            sim = Simulation(model, t_end, method="trig", dt=dt, formulation="inertial", stabilization="none")
-            while sim.stepper.status == "running":
-                sim.stepper.step()
-            return sim.stepper
-        st = steps()
-        cpu = cpu_per_call(steps, budget=1.0)
-        per_step = cpu / st.nsteps
-        print(f"{nm:5d} {dt * model.basis.frequencies.max():12.1f} {per_step * 1e6:9.0f} "
-              f"{st.nnewton / st.nsteps:12.2f} {cpu / t_end:9.4f} {t_end / cpu:9.0f}x", flush=True)
-        rows.append(dict(modes=nm, us_per_step=per_step * 1e6, cpu_per_s=cpu / t_end))
+        row = dict(modes=nm)
+        for kernel in kernels:
+            best = np.inf
+            for _ in range(TIMING_REPEATS):
+                sim = Simulation(model, t_end, method="trig", dt=dt, formulation="inertial",
+                                 stabilization="none", kernel=kernel)
+                st = sim.stepper
+                buf = np.empty((1000, len(st.y)))
+                st.advance_many(1, buf)                 # the kernel's load, outside the timing
+                t0 = time.process_time()
+                while st.status == "running":
+                    if st.advance_many(len(buf), buf) == 0:
+                        st.step()
+                best = min(best, time.process_time() - t0)
+            row[kernel] = best / (st.nsteps - 1)
+            row["newton"] = st.nnewton / st.nsteps
+        rows.append(row)
+        print(f"{nm:5d} {dt * model.basis.frequencies.max():12.1f} {row['newton']:12.2f}"
+              + "".join(f" {row[k] * 1e6:16.1f} {dt / row[k]:15.0f}x" for k in kernels), flush=True)
     return rows
+
+
+def plot_trig_scaling(rows, dt: float, out: Path) -> Path:
+    """CPU per step of ``trig`` against NM, log-log, per kernel, with a slope-1 guide."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    nm = np.array([r["modes"] for r in rows])
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for kernel, style in (("numba", "o-"), ("numpy", "s--")):
+        if kernel in rows[0]:
+            ax.loglog(nm, [r[kernel] * 1e6 for r in rows], style, label=f"trig, {kernel} kernel")
+    top = rows[-1].get("numba", rows[-1]["numpy"]) * 1e6
+    ax.loglog(nm, top * nm / nm[-1], ":", color="gray", label="slope 1 (~ NM)")
+    ax.set_xlabel("modes NM")
+    ax.set_ylabel("CPU per step (us)")
+    ax.set_title(f"trig at dt {dt:g} s, stepping only")
+    ax.legend()
+    fig.tight_layout()
+    path = out / "trig_scaling.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def main(argv=None) -> None:
@@ -412,7 +448,9 @@ def main(argv=None) -> None:
         realtime(args.t_long, args.t_short, args.tol, args.calibrate,
                  [float(x) for x in args.fast_tols.split(",")] if args.fast_tols else [])
     if args.trig_scaling:
-        trig_scaling([int(m) for m in args.modes.split(",")])
+        args.out.mkdir(parents=True, exist_ok=True)
+        trig_rows = trig_scaling([int(m) for m in args.modes.split(",")])
+        print(f"chart: {plot_trig_scaling(trig_rows, TRIG_SCALING_DT, args.out)}")
     if args.trig:
         trig_figures([k for k in args.trig.split(",") if k], args.out, args.columns)
     del limits
