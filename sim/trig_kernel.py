@@ -8,7 +8,7 @@ it into loops over plain float64 / int64 arrays and scalars, helper by helper:
 :mod:`sim.trig`                              here
 ===========================================  ======================================
 ``TrigCore.tables``, ``TrigCore.rows``       :func:`_rows`
-``TrigCore._block``                          :func:`_block`
+``TrigCore._block``                          :func:`_block`, :func:`_modal_blocks`
 ``TrigCore.step`` (Newton, the rotation)     :func:`_step`, :func:`_rotation`
 ``ConstrainedTrig._unpack`` / ``_pack``      :func:`_unpack`, :func:`_pack`
 ``ConstrainedTrig._step_impl``               :func:`_advance` (the substeps, predictor, checks)
@@ -25,20 +25,22 @@ would freeze a global at compile time, and its cache is keyed on this file alone
 changed constant there would otherwise keep its old value here.
 
 Agreement: the same operations in the same order where it is cheap to keep them; the sums
-over modes run in index order where numpy's BLAS blocks them, and the 10 x 10 LU is a
-plain partial-pivoting one (LAPACK's dgetrf pivots the same way, rounds differently).  So
-the two paths agree to rounding, not bit for bit (tests/test_trig_kernel.py measures it).
-No ``fastmath``.  ``error_model="numpy"``: a zero pivot or a square root of a negative
-number gives inf / nan, as in numpy, which Newton's finiteness check then turns into a
-clean failure, rather than raising.  ``nogil``: the app's simulation thread releases the GIL
-while a batch runs.
+over modes run in index order where numpy's BLAS blocks them (the Jacobian's 36 modal sums
+as three passes of twelve independent ones), and the 10 x 10 LU is a plain partial-pivoting
+one (LAPACK's dgetrf pivots the same way, rounds differently).  So the two paths agree to
+rounding, not bit for bit (tests/test_trig_kernel.py measures it).  No ``fastmath``.
+``error_model="numpy"``: a zero pivot or a square root of a negative number gives inf / nan,
+as in numpy, which Newton's finiteness check then turns into a clean failure, rather than
+raising.  ``nogil``: a batch releases the GIL (the app's UI thread runs meanwhile).
 
 Import: numba is imported here only, inside ``try``; :mod:`sim.trig` imports this module
 lazily, at the first batch of a run whose kernel is numba, so runs of other methods never pay
-numba's import (~0.25 s).  Without numba the module imports, :data:`AVAILABLE` is False, the
-functions below stay plain (uncompiled) Python and are not called: ``advance_many`` takes its
-numpy path.  Compiled code is cached in ``sim/__pycache__`` (``cache=True``; numba's
-``NUMBA_CACHE_DIR`` moves it).
+numba's import.  Without numba the module imports, :data:`AVAILABLE` is False, the functions
+below stay plain (uncompiled) Python and are not called: ``advance_many`` takes its numpy
+path.  Compiled code is cached in ``sim/__pycache__`` (``cache=True``; numba's
+``NUMBA_CACHE_DIR`` moves it).  Start-up (``python -m benchmarks.trig_kernel``): the first
+compile of a cold cache takes 20-30 s; afterwards a process pays numba's import (0.15-0.3 s)
+and, at its first batch, numba's own initialisation and the cache load (0.3-0.45 s).
 """
 from __future__ import annotations
 
@@ -196,16 +198,17 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, g, G, r, F):
             tab[3, k, j] = math.cos(a)
     for k in range(3):                          # w, w_x, w_y at foot k; its row's modal part -psi_k
         row = _SURFACE + k
+        sin_x, cos_x, sin_y, cos_y, psi = tab[0, k], tab[1, k], tab[2, k], tab[3, k], G[row, 6:]
         w = wx = wy = 0.0
         for n in range(nm):
-            sx, cx = tab[0, k, ii[n]], tab[1, k, ii[n]]
-            sy, cy = tab[2, k, kk[n]], tab[3, k, kk[n]]
+            i, j = ii[n], kk[n]
+            sx, cx, sy, cy = sin_x[i], cos_x[i], sin_y[j], cos_y[j]
             unit = sx * sy                      # psi / amplitude
             ae = amp[n] * eta[n]
             w += unit * ae
             wx += (cx * sy) * (kx[n] * ae)
             wy += (sx * cy) * (ky[n] * ae)
-            G[row, 6 + n] = unit * -amp[n]
+            psi[n] = unit * -amp[n]
         g[row] = F[k, 2] - w
         G[row, 0], G[row, 1], G[row, 2] = -wx, -wy, 1.0
     for row in range(_SURFACE):                 # the rails: y of feet A, B; direction e_y
@@ -222,11 +225,41 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, g, G, r, F):
 
 
 @_jit
-def _block(Ga, Gb, wt, m, Is_inv, we, J, r0, c0, tmp):
+def _modal_blocks(G0, G1, qa, qb, pa, pb, M):
+    """The modal parts of the four Jacobian blocks (``TrigCore._block``'s last term),
+    ``M[b, i, j] = sum_n (G1[2 + i, 6 + n] w_b[n]) Ga[2 + j, 6 + n]`` with ``(w_b, Ga)`` =
+    ``(qa, G0), (qb, G1), (pa, G0), (pb, G1)``, over the surface rows (the rails' rows have no
+    modal part): per row i one pass over the modes with twelve independent sums."""
+    a0, a1, a2 = G0[_SURFACE, 6:], G0[_SURFACE + 1, 6:], G0[_SURFACE + 2, 6:]
+    e0, e1, e2 = G1[_SURFACE, 6:], G1[_SURFACE + 1, 6:], G1[_SURFACE + 2, 6:]
+    for i in range(3):
+        b = G1[_SURFACE + i, 6:]
+        q0 = q1 = q2 = Q0 = Q1 = Q2 = p0 = p1 = p2 = P0 = P1 = P2 = 0.0
+        for n in range(qa.size):
+            bqa, bqb, bpa, bpb = b[n] * qa[n], b[n] * qb[n], b[n] * pa[n], b[n] * pb[n]
+            q0 += bqa * a0[n]
+            q1 += bqa * a1[n]
+            q2 += bqa * a2[n]
+            Q0 += bqb * e0[n]
+            Q1 += bqb * e1[n]
+            Q2 += bqb * e2[n]
+            p0 += bpa * a0[n]
+            p1 += bpa * a1[n]
+            p2 += bpa * a2[n]
+            P0 += bpb * e0[n]
+            P1 += bpb * e1[n]
+            P2 += bpb * e2[n]
+        M[0, i, 0], M[0, i, 1], M[0, i, 2] = q0, q1, q2
+        M[1, i, 0], M[1, i, 1], M[1, i, 2] = Q0, Q1, Q2
+        M[2, i, 0], M[2, i, 1], M[2, i, 2] = p0, p1, p2
+        M[3, i, 0], M[3, i, 1], M[3, i, 2] = P0, P1, P2
+
+
+@_jit
+def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp):
     """``TrigCore._block`` into ``J[r0:r0 + 5, c0:c0 + 5]``: ``Gb diag(wt/m, wt Is^-1, we) Ga^T``,
-    d(Gb-rows of the update)/d(lambda on Ga-rows); ``tmp`` (5, 3) scratch.  The rails' rows
-    have no modal part: the modal sum runs over the surface rows only."""
-    nm = we.size
+    d(Gb-rows of the update)/d(lambda on Ga-rows), its modal part (3, 3) on the surface rows
+    from :func:`_modal_blocks`; ``tmp`` (5, 3) scratch."""
     cm = wt / m
     for i in range(5):                          # Gb[:, 3:6] @ (wt Is^-1)
         for j in range(3):
@@ -236,11 +269,9 @@ def _block(Ga, Gb, wt, m, Is_inv, we, J, r0, c0, tmp):
         for j in range(5):
             cart = (cm * Gb[i, 0]) * Ga[j, 0] + (cm * Gb[i, 1]) * Ga[j, 1] + (cm * Gb[i, 2]) * Ga[j, 2]
             rot = tmp[i, 0] * Ga[j, 3] + tmp[i, 1] * Ga[j, 4] + tmp[i, 2] * Ga[j, 5]
-            modal = 0.0
+            J[r0 + i, c0 + j] = cart + rot
             if i >= _SURFACE and j >= _SURFACE:
-                for n in range(nm):
-                    modal += (Gb[i, 6 + n] * we[n]) * Ga[j, 6 + n]
-            J[r0 + i, c0 + j] = cart + rot + modal
+                J[r0 + i, c0 + j] += modal[i - _SURFACE, j - _SURFACE]
 
 
 @_jit
@@ -307,6 +338,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
     e_free, ed_free, fa, fb, dfb, s6, p6 = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6]
     Is_inv, E, Rm, tmp33 = mw[0], mw[1], mw[2], mw[3]
     J, piv, res, g1, gd1, v3, tmp53 = mw[4], mw[5], mw[6], mw[7], mw[8], mw[9], mw[10]
+    M, aq, ap = mw[11], mw[12], mw[13]
     x_free, wbar, w_new, Lbar, rot = v3[0], v3[1], v3[2], v3[3], v3[4]
     tmp23 = v3[5:7]
     # The free flow: the modes' cos/sin update, the cart's drift.
@@ -375,38 +407,38 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
         G1n = Gs[new]
         _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, g1, G1n, r1, F1)
         iterations += 1
-        # g' = G1n u1; the lag correction: the end force applied along G1n instead of G1.
-        for i in range(5):
-            a = (G1n[i, 0] * v1[0] + G1n[i, 1] * v1[1] + G1n[i, 2] * v1[2]
-                 + G1n[i, 3] * om1[0] + G1n[i, 4] * om1[1] + G1n[i, 5] * om1[2])
-            if i >= _SURFACE:
-                for n in range(nm):
-                    a += G1n[i, 6 + n] * ed1[n]
-            gd1[i] = a
+        # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1):
+        # res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot, g' + G1n W_p dfb + ...],
+        # dfb = lam_b (G1n - G1); the cart and rotation columns first, then the modes in one pass.
         for c in range(6):
             a = 0.0
             for i in range(5):
                 a += lam[5 + i] * (G1n[i, c] - G1[i, c])
             dfb[c] = a
-        for n in range(nm):
-            a = 0.0
-            for i in range(_SURFACE, 5):
-                a += lam[5 + i] * (G1n[i, 6 + n] - G1[i, 6 + n])
-            dfb[6 + n] = a
         _vec3(Is_inv, dfb[3:6], rot)
+        for i in range(5):
+            gd1[i] = (G1n[i, 0] * v1[0] + G1n[i, 1] * v1[1] + G1n[i, 2] * v1[2]
+                      + G1n[i, 3] * om1[0] + G1n[i, 4] * om1[1] + G1n[i, 5] * om1[2])
+            aq[i] = G1n[i, 0] * (wq0 * dfb[0]) + G1n[i, 1] * (wq0 * dfb[1]) + G1n[i, 2] * (wq0 * dfb[2])
+            ap[i] = G1n[i, 0] * (wp0 * dfb[0]) + G1n[i, 1] * (wp0 * dfb[1]) + G1n[i, 2] * (wp0 * dfb[2])
+        for n in range(nm):
+            c = 6 + n
+            d = 0.0
+            for i in range(_SURFACE, 5):
+                d += lam[5 + i] * (G1n[i, c] - G1[i, c])
+            dq, dp = qb[n] * d, pb[n] * d
+            for i in range(_SURFACE, 5):
+                gn = G1n[i, c]
+                gd1[i] += gn * ed1[n]
+                aq[i] += gn * dq
+                ap[i] += gn * dp
         pos = vel = 0.0
         finite = True
         for i in range(5):
-            aq = G1n[i, 0] * (wq0 * dfb[0]) + G1n[i, 1] * (wq0 * dfb[1]) + G1n[i, 2] * (wq0 * dfb[2])
-            ap = G1n[i, 0] * (wp0 * dfb[0]) + G1n[i, 1] * (wp0 * dfb[1]) + G1n[i, 2] * (wp0 * dfb[2])
-            if i >= _SURFACE:
-                for n in range(nm):
-                    aq += G1n[i, 6 + n] * (qb[n] * dfb[6 + n])
-                    ap += G1n[i, 6 + n] * (pb[n] * dfb[6 + n])
             bq = G1n[i, 3] * (hh6 * rot[0]) + G1n[i, 4] * (hh6 * rot[1]) + G1n[i, 5] * (hh6 * rot[2])
             bp = G1n[i, 3] * (h2 * rot[0]) + G1n[i, 4] * (h2 * rot[1]) + G1n[i, 5] * (h2 * rot[2])
-            res[i] = g1[i] + aq + bq
-            res[5 + i] = gd1[i] + ap + bp
+            res[i] = g1[i] + aq[i] + bq
+            res[5 + i] = gd1[i] + ap[i] + bp
             pos = max(pos, abs(g1[i]), abs(res[i]))
             vel = max(vel, abs(gd1[i]), abs(res[5 + i]))
             finite = finite and math.isfinite(res[i]) and math.isfinite(res[5 + i])
@@ -423,10 +455,11 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
             lu_ok = False
         previous = size
         if not lu_ok:
-            _block(G0, G1n, h * h / 3.0, m, Is_inv, qa, J, 0, 0, tmp53)
-            _block(G1n, G1n, hh6, m, Is_inv, qb, J, 0, 5, tmp53)
-            _block(G0, G1n, h2, m, Is_inv, pa, J, 5, 0, tmp53)
-            _block(G1n, G1n, h2, m, Is_inv, pb, J, 5, 5, tmp53)
+            _modal_blocks(G0, G1n, qa, qb, pa, pb, M)
+            _block(G0, G1n, h * h / 3.0, m, Is_inv, M[0], J, 0, 0, tmp53)
+            _block(G1n, G1n, hh6, m, Is_inv, M[1], J, 0, 5, tmp53)
+            _block(G0, G1n, h2, m, Is_inv, M[2], J, 5, 0, tmp53)
+            _block(G1n, G1n, h2, m, Is_inv, M[3], J, 5, 5, tmp53)
             _lu_factor(J, piv)
             lu_ok = True
         _lu_solve(J, piv, res)
@@ -545,7 +578,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     wk = np.empty((7, ncol))
     mw = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((10, 10)),
           np.empty(10, dtype=np.int64), np.empty(10), np.empty(5), np.empty(5), np.empty((7, 3)),
-          np.empty((5, 3)))
+          np.empty((5, 3)), np.empty((4, 3, 3)), np.empty(5), np.empty(5))
     done = rows = iterations = 0
     code = OK
     for k in range(n_steps):

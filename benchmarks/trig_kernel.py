@@ -1,0 +1,137 @@
+"""CPU per step of trig / trig4: the compiled kernel (sim.trig_kernel) against the numpy loop.
+
+    python -m benchmarks.trig_kernel [--settings paper,100,1024] [--budget 1.0] [--no-compile]
+
+For each of issue 4's settings (:data:`benchmarks.speed.TRIG_SETTINGS`: the paper scene with
+4 modes, trig4 at dt 0.1 s over 1000 s; 100 modes, trig at 0.05 s over 20 s; 1024 modes, trig
+at 0.05 s over 5 s) a solver per kernel runs the setting's whole span from the assembled
+state in one ``ConstrainedTrig.advance_many(n, 1, out)`` batch (every state recorded, as
+``sim.run`` batches); CPU per step, the smallest of up to :data:`REPEATS` runs (fewer once
+``--budget`` s are spent), the kernel compiled or loaded before.  Stepping only: no output
+channels, no CSV.  Also Newton iterations per step and the real-time factor of the stepping
+alone (dt over CPU per step).
+
+Then, unless ``--no-compile``, the kernel's start-up in fresh processes sharing a new,
+empty ``NUMBA_CACHE_DIR``: the first compiles (cold cache), the second loads the cache;
+each prints numba's import and its first batch of one step.
+"""
+from __future__ import annotations
+
+import os
+
+from benchmarks.common import BLAS_THREAD_VARS
+
+for _var in BLAS_THREAD_VARS:          # single-threaded BLAS, before numpy loads
+    os.environ.setdefault(_var, "1")
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.speed import TRIG_SETTINGS, build
+
+#: Timed runs per kernel and setting (fewer when one run exceeds the budget); the smallest is kept.
+REPEATS = 3
+#: The start-up measurement, run in a fresh process: numba's import, then one step.
+STARTUP = """
+import time
+import numpy as np
+t0 = time.perf_counter()
+import numba  # noqa: F401
+t1 = time.perf_counter()
+from benchmarks.trig_kernel import solver
+s = solver(4, "trig4", 0.1, "numba", 1.0)
+t2 = time.perf_counter()
+s.advance_many(1, 1, np.empty((1, s.y.size)))
+print(t1 - t0, time.perf_counter() - t2)
+"""
+
+
+def solver(n_modes: int, method: str, dt: float, kernel: str, t_end: float):
+    """A ``ConstrainedTrig`` (or ``ConstrainedTrig4``) of the paper scene with ``n_modes`` at its
+    assembled inertial start, bound at ``t_end`` (s)."""
+    from sim.runner import Simulation
+    from sim.trig import ConstrainedTrig, ConstrainedTrig4
+    model = build(n_modes)
+    y0 = np.array(Simulation(model, t_end, method=method, dt=dt, formulation="inertial",
+                             stabilization="none", kernel="numpy").stepper.y)
+    cls = ConstrainedTrig4 if method == "trig4" else ConstrainedTrig
+    return cls(None, 0.0, y0, t_end, dt=dt, model=model, kernel=kernel)
+
+
+def cpu_per_step(n_modes: int, method: str, dt: float, t_end: float, kernel: str,
+                 budget: float) -> tuple[float, float]:
+    """Smallest CPU time per step (s) of the run from 0 to ``t_end`` in one ``advance_many``
+    batch (a fresh solver each time, built outside the timing), and Newton iterations per step."""
+    best, total = np.inf, 0.0
+    for _ in range(REPEATS):
+        s = solver(n_modes, method, dt, kernel, t_end)
+        n = round(t_end / dt)
+        out = np.empty((n, s.y.size))
+        t0 = time.process_time()
+        done, _, reason = s.advance_many(n, 1, out)
+        cpu = time.process_time() - t0
+        assert done == n and s.status == "finished", (reason, s.t)
+        best, total = min(best, cpu / n), total + cpu
+        if total > budget:
+            break
+    return best, s.nnewton / n
+
+
+def table(keys, budget: float):
+    """Print CPU per step of both kernels for each setting; returns the rows."""
+    print(f"{'setting':>8} {'method':>6} {'dt':>5} {'NM':>5} {'t_end':>6} {'Newton/step':>11} {'numba us/step':>13} "
+          f"{'numpy us/step':>13} {'ratio':>6} {'numba RT':>9} {'numpy RT':>9}")
+    rows = []
+    warm = solver(4, "trig", 0.1, "numba", 1.0)          # compile or load the kernel: not timed
+    warm.advance_many(1, 1, np.empty((1, warm.y.size)))
+    for key in keys:
+        nm, t_end, _, method, dt = TRIG_SETTINGS[key]
+        fast, newton = cpu_per_step(nm, method, dt, t_end, "numba", budget)
+        slow, _ = cpu_per_step(nm, method, dt, t_end, "numpy", budget)
+        print(f"{key:>8} {method:>6} {dt:5g} {nm:5d} {t_end:6g} {newton:11.2f} {fast * 1e6:13.1f} "
+              f"{slow * 1e6:13.1f} {slow / fast:6.1f} {dt / fast:8.0f}x {dt / slow:8.0f}x", flush=True)
+        rows.append({"setting": key, "modes": nm, "method": method, "dt": dt, "newton": newton,
+                     "numba": fast, "numpy": slow})
+    return rows
+
+
+def startup():
+    """Compile (cold cache) and cache-load times of the kernel, each in a fresh process."""
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("cold cache (compiles)", "cached"):
+            done = subprocess.run([sys.executable, "-c", STARTUP], cwd=root, env=env, capture_output=True,
+                                  text=True, check=True)
+            imp, first = (float(v) for v in done.stdout.split())
+            print(f"  {label:22s}: import numba {imp:.2f} s, first batch (1 step) {first:.2f} s", flush=True)
+
+
+def main(argv=None) -> None:
+    """Print the table of CPU per step and the kernel's start-up times."""
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.trig_kernel", description=__doc__.split("\n")[0])
+    ap.add_argument("--settings", default=",".join(TRIG_SETTINGS),
+                    help=f"comma-separated of {', '.join(TRIG_SETTINGS)} (default: %(default)s)")
+    ap.add_argument("--budget", type=float, default=2.0,
+                    help="CPU seconds after which a kernel's repeats stop, per setting (default: %(default)s)")
+    ap.add_argument("--no-compile", action="store_true", help="skip the start-up (compile / cache load) times")
+    args = ap.parse_args(argv)
+    from sim import trig_kernel
+    if not trig_kernel.AVAILABLE:
+        sys.exit(f"numba is not available ({trig_kernel.IMPORT_ERROR}): pip install -e '.[fast]'")
+    print("trig / trig4 stepping only (advance_many, every state recorded): CPU per step, numba kernel "
+          "against the numpy loop")
+    table([k for k in args.settings.split(",") if k], args.budget)
+    if not args.no_compile:
+        print("kernel start-up, fresh processes on a new NUMBA_CACHE_DIR:")
+        startup()
+
+
+if __name__ == "__main__":
+    main()
