@@ -428,6 +428,7 @@ class ConstrainedTrig(OdeSolver):
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`sim.trig_kernel`) or "numpy";
         #: the keyword's "auto" is numba when it is installed.
         self.kernel = _resolve_kernel(kernel)
+        self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # sim.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
         self.order = self.ORDER
@@ -529,11 +530,16 @@ class ConstrainedTrig(OdeSolver):
                              f"and {out.dtype} {out.shape}")
         if n_steps <= 0:
             return 0, 0, ""
+        if self.t >= self.t_bound:                      # nothing to integrate: step() finishes it
+            return 0, 0, "t_bound"
         if self.kernel == "numba":
             # Imports numba: only runs that batch their steps with it pay for the import.
             from . import trig_kernel
             if trig_kernel.AVAILABLE:
                 return trig_kernel.advance(self, n_steps, record_every, out)
+            if not self._kernel_auto:
+                raise InputError("solver.kernel", "numba", f"numba is installed but does not import: "
+                                 f"{trig_kernel.IMPORT_ERROR}")
             warnings.warn(f"solver.kernel: numba did not import ({trig_kernel.IMPORT_ERROR}); the numpy loop runs")
             self.kernel = "numpy"
         return self._advance_numpy(n_steps, record_every, out)

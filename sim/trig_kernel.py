@@ -549,9 +549,9 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
              record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, G_out, Gp_out):
     """``n_steps`` successive ``ConstrainedTrig._step_impl`` calls from the flat state ``y``.
 
-    ``y`` (the inertial layout, offsets ``lay``), ``lam`` (10,) and ``h_prev`` are the committed state, multipliers and
-    last substep length (0: no history); ``G_in`` (5, 6 + NM) the rows at ``y`` and ``Gp_in``
-    the rows at the last substep's start.  Step k has ``n_sub`` substeps; substep j's length
+    ``y`` (the inertial layout, offsets ``lay``), ``lam`` (10,) and ``h_prev`` are the committed
+    state, multipliers and last substep length (0: no history); ``G_in`` (5, 6 + NM) the rows
+    at ``y`` and ``Gp_in`` the rows at the last substep's start.  Step k has ``n_sub`` substeps; substep j's length
     and weights are ``hs_sets[q]``, ``W_sets[q]`` (7, NM), ``q = step_set[k] n_sub + j``.
 
     A step is committed (``y``, ``lam`` overwritten) only when its Newton iterations converge,
@@ -575,6 +575,8 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     E, ED = np.empty((2, nm)), np.empty((2, nm))
     om, F, r = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
     y_new, lam_w = np.empty_like(y), np.empty(10)
+    # _step's work arrays: e_free, ed_free, fa, fb, dfb, s6, p6 (rows of wk); Is_inv, E, Rm, a
+    # 3 x 3, J, piv, res, g1, gd1, seven 3-vectors, a 5 x 3, the modal blocks M, aq, ap (mw).
     wk = np.empty((7, ncol))
     mw = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((10, 10)),
           np.empty(10, dtype=np.int64), np.empty(10), np.empty(5), np.empty(5), np.empty((7, 3)),

@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def needs_numba(kernel: str) -> None:
-    if kernel == "numba":
+    if kernel in ("numba", "auto"):
         pytest.importorskip("numba")
 
 
@@ -181,6 +181,19 @@ def test_bad_arguments_are_refused():
         solver.advance_many(10, 2, np.empty((4, solver.y.size)))
     with pytest.raises(InputError, match="solver.kernel"):
         ConstrainedTrig(None, 0.0, solver.y, 1.0, dt=0.1, model=solver.core.model, kernel="fortran")
+
+
+def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
+    """auto: a warning and the numpy loop; an explicit numba: refused, naming the key."""
+    from sim import trig_kernel
+    auto, explicit = solvers(4, "trig", 0.1, 10.0, kernels=("auto", "numba"))
+    monkeypatch.setattr(trig_kernel, "AVAILABLE", False)
+    monkeypatch.setattr(trig_kernel, "IMPORT_ERROR", "a broken install")
+    with pytest.warns(UserWarning, match="a broken install"):
+        assert auto.advance_many(3, 1, np.empty((3, auto.y.size))) == (3, 3, "")
+    assert auto.kernel == "numpy"
+    with pytest.raises(InputError, match="solver.kernel"):
+        explicit.advance_many(3, 1, np.empty((3, explicit.y.size)))
 
 
 def run_python(code: str) -> None:
