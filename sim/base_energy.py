@@ -18,8 +18,9 @@ base's reactions on the plate do work.  The balance is
   (a missing Coriolis term, a wrong Euler equation) breaks it.
 
 ``W_base`` has no closed form for the general law; :class:`sim.work.WorkSampler` integrates
-``P`` by Gauss-Legendre quadrature (:data:`sim.work.WORK_NODES` nodes per output interval) over
-the steps' dense output, with the other sources' work (:func:`sim.work.external_power`).
+``P`` by Gauss-Legendre quadrature (:data:`sim.work.WORK_NODES` nodes per output interval, cut
+finer only where the modes turn by more than :data:`sim.work.PIECE_PHASE` within one) over the
+steps' dense output, with the other sources' work (:func:`sim.work.external_power`).
 ``P`` is smooth on the scale of an output interval (the plate's periods are seconds, dt_out a
 tenth of one), so the rule's error ``~ h^(2n+1) P^(2n)`` is far below the integrator's; a
 test doubles the nodes and sees no change beyond the integration tolerance.
