@@ -28,7 +28,9 @@
    (projected DOP853, fast right-hand side) at the loosest of :data:`TRIG_BASELINE_TOLS`
    whose error is at most the trig run's, and for the paper scene also the plain baseline
    (dense solve) matched the same way; where numba is installed, also the numpy kernel at the
-   same setting (the compiled kernel's gain).  The first ``trig`` run of each setting loads the
+   same setting (the compiled kernel's gain); the timed runs ask for the numba kernel (the
+   CLI's ``--kernel numba``: ``auto`` picks numpy for runs under 2000 steps, as the 100- and
+   1024-mode settings are).  The first ``trig`` run of each setting loads the
    compiled kernel and is not timed.  ``--trig-scaling`` adds CPU per step of ``trig`` at
    :data:`TRIG_SCALING_DT` for each ``--modes``, stepping only, per kernel, and draws it against
    NM (log-log) to ``DIR/trig_scaling.png``.
@@ -316,20 +318,21 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
                   f"CPU {time.process_time() - t0:.1f} s", flush=True)
             # The compiled kernel loads once per process (numba's cache; compiled on a cold cache):
             # a start-up cost paid before both timed runs, printed, so that long minus short cancels it.
-            warm = trig_run(model, 2 * dt, method, dt, tmp, columns)[1]
-            print(f"  first run in this process ({2 * dt:g} s simulated, the kernel's load included): CPU {warm:.2f} s",
-                  flush=True)
-            long_tr, cpu_l = trig_run(model, t_long, method, dt, tmp, columns)
-            _, cpu_s = trig_run(model, t_short, method, dt, tmp, columns)
+            kernel = "numba" if trig_kernel_available() else "numpy"     # --kernel numba: auto would pick
+            warm = trig_run(model, 2 * dt, method, dt, tmp, columns, kernel)[1]     # numpy below 2000 steps
+            print(f"  first run in this process ({2 * dt:g} s simulated, the {kernel} kernel's load included): "
+                  f"CPU {warm:.2f} s", flush=True)
+            long_tr, cpu_l = trig_run(model, t_long, method, dt, tmp, columns, kernel)
+            _, cpu_s = trig_run(model, t_short, method, dt, tmp, columns, kernel)
             err = _err(long_tr, ref)
             rt = (t_long - t_short) / (cpu_l - cpu_s)
             e = long_tr["energy"]
-            print(f"  {method}: real-time factor {rt:8.1f}x  error {err:.2e} m  energy drift "
+            print(f"  {method} ({kernel} kernel): real-time factor {rt:8.1f}x  error {err:.2e} m  energy drift "
                   f"{np.abs(e - e[0]).max() / e[0]:.1e} (relative)  residual {long_tr['residual'].max():.1e} m  "
                   f"({long_tr.stepper.nsteps} steps, {long_tr.stepper.nnewton} Newton iterations; {long_tr.status[:8]})",
                   flush=True)
             row = dict(key=key, modes=nm, method=method, dt=dt, rt=rt, err=err)
-            if trig_kernel_available():     # the compiled kernel's gain: the numpy kernel, same settings
+            if kernel == "numba":           # the compiled kernel's gain: the numpy kernel, same settings
                 np_long, np_cpu_l = trig_run(model, t_long, method, dt, tmp, columns, kernel="numpy")
                 np_cpu_s = trig_run(model, t_short, method, dt, tmp, columns, kernel="numpy")[1]
                 rt_np = (t_long - t_short) / (np_cpu_l - np_cpu_s)

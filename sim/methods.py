@@ -20,7 +20,8 @@ FIXED_STEP = ("rk4", "midpoint", "trig", "trig4")
 #: The constrained trigonometric methods (:mod:`sim.trig`): they move the inertial formulation's state.
 TRIG_METHODS = ("trig", "trig4")
 #: Inner loops of the trigonometric methods (:mod:`sim.trig_kernel`): ``numba`` compiled (the
-#: optional extra ``fast``), ``numpy`` the reference path; ``auto`` = numba when it is installed.
+#: optional extra ``fast``), ``numpy`` the reference path; ``auto`` = numba when it is installed
+#: and the run has at least :data:`sim.trig.AUTO_NUMBA_STEPS` steps (its start-up repaid).
 KERNELS = ("auto", "numba", "numpy")
 #: Multistep methods: a state corrected between steps would contradict their history.
 MULTISTEP = ("bdf", "lsoda")

@@ -111,6 +111,11 @@ ROTATION_TOL = 1e-17
 ROTATION_MAX_ANGLE = 1.0
 #: A last step shorter than this fraction of dt is merged into the one before it.
 DT_SNAP = 1e-9
+#: Steps from which ``kernel = "auto"`` runs the compiled kernel: numba's start-up in a process
+#: (import 0.15-0.3 s, first batch 0.2-0.45 s; benchmarks/trig_kernel.py) is what the numpy
+#: step (0.3-0.9 ms) spends in 1000-2000 steps, so shorter runs are faster without it.
+#: Open-ended runs (the web app) use it.
+AUTO_NUMBA_STEPS = 2000
 #: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
 _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
@@ -358,7 +363,7 @@ class TrigCore:
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
                             lam=lam, fa=fa, fb=fb)
-            size = pos + h * vel                            # residual in m
+            size = pos + abs(h) * vel                       # residual in m (h < 0 in trig4's middle substep)
             if size > SLOW_RATE * previous:                 # slow: the Jacobian at the current rows
                 lu = None
             previous = size
@@ -426,8 +431,9 @@ class ConstrainedTrig(OdeSolver):
         check_trig_model(model, len(y0))
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`sim.trig_kernel`) or "numpy";
-        #: the keyword's "auto" is numba when it is installed.
-        self.kernel = _resolve_kernel(kernel)
+        #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
+        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`).
+        self.kernel = _resolve_kernel(kernel, (t_bound - t0) / float(dt))
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # sim.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
@@ -620,9 +626,10 @@ class ConstrainedTrig(OdeSolver):
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
 
 
-def _resolve_kernel(kernel: str) -> str:
-    """``kernel`` ("auto", "numba" or "numpy") as the inner loop to run; numba is looked for
-    here, not imported (:mod:`sim.trig_kernel` imports it at a run's first batch)."""
+def _resolve_kernel(kernel: str, n_steps: float = math.inf) -> str:
+    """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_steps`` steps;
+    numba is looked for here, not imported (:mod:`sim.trig_kernel` imports it at a run's first
+    batch).  "auto" is numba when installed and the run has at least :data:`AUTO_NUMBA_STEPS` steps."""
     import importlib.util
 
     from .methods import KERNELS
@@ -632,7 +639,7 @@ def _resolve_kernel(kernel: str) -> str:
     if kernel == "numba" and not installed:
         raise InputError("solver.kernel", kernel, "numba is not installed (pip install tricontact[fast])")
     if kernel == "auto":
-        return "numba" if installed else "numpy"
+        return "numba" if installed and n_steps >= AUTO_NUMBA_STEPS else "numpy"
     return kernel
 
 

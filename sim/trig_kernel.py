@@ -450,7 +450,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
                 rot[i] = h * wbar[i]
             _turn_quat(rot, quat, quat1)
             return True, new, iterations
-        size = pos + h * vel                    # residual in m
+        size = pos + abs(h) * vel               # residual in m (h < 0 in trig4's middle substep)
         if size > tol[_SLOW] * previous:        # slow: the Jacobian at the current rows
             lu_ok = False
         previous = size

@@ -186,7 +186,7 @@ def test_bad_arguments_are_refused():
 def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
     """auto: a warning and the numpy loop; an explicit numba: refused, naming the key."""
     from sim import trig_kernel
-    auto, explicit = solvers(4, "trig", 0.1, 10.0, kernels=("auto", "numba"))
+    auto, explicit = solvers(4, "trig", 0.1, 1000.0, kernels=("auto", "numba"))     # auto: 10000 steps, numba
     monkeypatch.setattr(trig_kernel, "AVAILABLE", False)
     monkeypatch.setattr(trig_kernel, "IMPORT_ERROR", "a broken install")
     with pytest.warns(UserWarning, match="a broken install"):
@@ -194,6 +194,16 @@ def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
     assert auto.kernel == "numpy"
     with pytest.raises(InputError, match="solver.kernel"):
         explicit.advance_many(3, 1, np.empty((3, explicit.y.size)))
+
+
+def test_auto_runs_numba_only_where_its_start_up_is_repaid():
+    """kernel = "auto": numpy below AUTO_NUMBA_STEPS steps, numba from there (and open-ended)."""
+    from sim.trig import AUTO_NUMBA_STEPS
+    dt = 0.1
+    short, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_STEPS - 1), kernels=("auto",))
+    long, = solvers(4, "trig", dt, dt * AUTO_NUMBA_STEPS, kernels=("auto",))
+    open_ended, = solvers(4, "trig", dt, 1e300, kernels=("auto",))
+    assert (short.kernel, long.kernel, open_ended.kernel) == ("numpy", "numba", "numba")
 
 
 def run_python(code: str) -> None:
@@ -211,7 +221,7 @@ from sim import build_model, load_scene, run
 from sim.runner import Simulation
 m = build_model(load_scene("paper"))
 run(m, t_end=0.5)
-st = Simulation(m, 1.0, method="trig", dt=0.1, formulation="inertial", stabilization="none").stepper
+st = Simulation(m, 1000.0, method="trig", dt=0.1, formulation="inertial", stabilization="none").stepper
 st.step()
 assert "numba" not in sys.modules, "numba imported before a batch"
 if importlib.util.find_spec("numba") is not None:
