@@ -77,7 +77,10 @@ TIMING_REPEATS = 5
 #: 0.1 s 1.3e-6 m, 0.05 s 8.6e-7 m).
 TRIG_SETTINGS = {"paper": (4, 1000.0, 100.0, "trig4", 0.1),
                  "100": (100, 20.0, 4.0, "trig", 0.05),
-                 "1024": (1024, 5.0, 1.0, "trig", 0.05)}
+                 "1024": (1024, 5.0, 1.0, "trig", 0.05),
+                 # h Omega_max below pi: no step near a numerical resonance h Omega_k = k pi of any mode,
+                 # the step for long runs (docs/speed.md: at dt 0.05 s the energy grows from ~20 s on)
+                 "1024-long": (1024, 5.0, 1.0, "trig", 0.1 / 11)}
 #: Tolerances tried for the DOP853 baselines of the trig figures, loosest first.
 TRIG_BASELINE_TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
 #: Step of the trig scaling table, s (h Omega_max = 16 at 1024 modes).

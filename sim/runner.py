@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
+from .basis import SimplySupportedPlate
 from .errors import Interrupted, NonFiniteState, RunStopped
 from .methods import resolve_auto
 from .model import Model
@@ -197,6 +198,16 @@ class Simulation:
         return self.formulation.outputs(self.model, state, t)   # t: a drive's reference (sim.drive)
 
 
+def mode_order(basis) -> str:
+    """The header's ``eta1=(1,1) eta2=(2,1) ...``: the (i, k) of each sine mode (labels such as
+    "1119" do not say whether they are (1,119) or (11,19)), else the basis's labels."""
+    if isinstance(basis, SimplySupportedPlate):
+        names = [f"({i},{k})" for i, k in basis.modes]
+    else:
+        names = list(basis.labels)
+    return " ".join(f"eta{n + 1}={name}" for n, name in enumerate(names))
+
+
 def sample_times(t_end: float, dt_out: float) -> np.ndarray:
     """Regular output grid 0, dt, 2 dt, ... up to and including ``t_end``."""
     n = int(math.floor(t_end / dt_out + 1e-9))
@@ -263,7 +274,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         "options": f"{sim.describe()} small_angle={model.small_angle} "
                    f"t_end={t_end:g} dt_out={dt_out:g} modes={model.n_modes}",
         "method": sim.method_reason if sim.method_reason != "given" else f"{sim.method} (given)",
-        "mode order": " ".join(f"eta{k + 1}=({lab[0]},{lab[1:]})" for k, lab in enumerate(model.basis.labels)),
+        "mode order": mode_order(model.basis),
         "scene toml": model.scene.to_toml().strip(),
     }
     traj = Trajectory(names, np.concatenate(rows) if rows else np.zeros((0, len(names))), status,

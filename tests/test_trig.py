@@ -161,6 +161,28 @@ def test_fails_cleanly_when_the_excited_top_mode_shakes_the_feet_within_a_step()
     assert not tr.finished and "Newton" in tr.status, tr.status
 
 
+#: Numerical resonance: the energy grows to at least this multiple of its start (measured: x2500
+#: by t = 39.8 s, where Newton's iteration then fails, at 1024 modes and dt 0.05 s).
+RESONANCE_GROWTH = 10.0
+#: With h Omega_max < pi (no mode near h Omega_k = k pi) the energy error stays below this over
+#: the same 60 s (measured 2.4e-10 over 300 s at dt 0.009 s).
+NON_RESONANT_ENERGY = 1e-8
+
+
+def test_numerical_resonance_at_many_modes_and_the_step_that_avoids_it():
+    """1024 modes, high modes unexcited: at dt = 0.05 s (h Omega_max = 16) modes with h Omega_k
+    near 2 pi and 4 pi (e.g. (11,19) at 1.83 pi, (1,24) at 2.19 pi) gain energy through the
+    feet and the run blows up (trigonometric methods' resonances: Hairer, Lubich and Wanner,
+    Sec. XIII.4); at dt = 0.1/11 s (h Omega_max = 0.93 pi) no mode is near a resonance and the
+    energy holds."""
+    bad = trig_run(1024, "trig", 0.05, 60.0, 1.0)
+    e = bad["energy"]
+    assert e.max() >= RESONANCE_GROWTH * e[0], (e.max() / e[0], bad.status)
+    good = trig_run(1024, "trig", 0.1 / 11, 60.0, 1.0)
+    assert good.finished, good.status
+    assert np.abs(good["energy"] / good["energy"][0] - 1).max() <= NON_RESONANT_ENERGY
+
+
 def test_many_modes_accurate_beyond_the_explicit_limit():
     """256 modes (top 83 rad/s) at dt = 0.05 s, h Omega_max = 4.2 (RK4's bound is 2.83): the
     issue's 1e-6 m holds in X and w_mid over 10 s (measured 1.1e-7 m and 1.6e-7 m)."""
