@@ -162,6 +162,15 @@ def per_simulated_second(model, t_end: float):
     return long_tr, cpu / ((1.0 - SHORT_FRACTION) * t_end)
 
 
+def _save(fig, path: Path) -> Path:
+    """Lay out, write (110 dpi) and close a chart; its path."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_scaling(rows, out: Path) -> Path:
     import matplotlib
     matplotlib.use("Agg")
@@ -185,11 +194,7 @@ def plot_scaling(rows, out: Path) -> Path:
     a2.set_ylabel("CPU s per simulated s")
     a2.set_title("paper scene, default DOP853 + projection")
     a2.legend()
-    fig.tight_layout()
-    path = out / "speed_scaling.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, out / "speed_scaling.png")
 
 
 def default_run(model, t_end: float, tol, out_dir: Path, columns: str | None = None):
@@ -406,11 +411,7 @@ def plot_trig_scaling(rows, dt: float, out: Path) -> Path:
     ax.set_ylabel("CPU per step (us)")
     ax.set_title(f"trig at dt {dt:g} s, stepping only")
     ax.legend()
-    fig.tight_layout()
-    path = out / "trig_scaling.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, out / "trig_scaling.png")
 
 
 def main(argv=None) -> None:
