@@ -13,7 +13,9 @@ from sim import build_model, run
 from sim.drive import summary_lines
 from sim.base_energy import summary_lines as base_summary_lines
 from sim.output import channel_names, column_selection, normal_force_events, plot_fig4, select_columns, write_csv
+from sim.methods import TRIG_METHODS
 from sim.scene import Scene
+from sim.trig import resonance_note
 
 from .cli import EXIT_STOPPED
 
@@ -25,6 +27,8 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         model = build_model(scene)
     for w in caught:
         print(f"tricontact: warning: {w.message}", file=sys.stderr)
+    if scene.solver.method in TRIG_METHODS and (note := resonance_note(model, scene.solver.dt)):
+        print(f"tricontact: note: {note}", file=sys.stderr)
     column_selection(channel_names(model), args.columns)     # a bad --columns fails before the run
     t_end = scene.output.t_end
 

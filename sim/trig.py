@@ -643,6 +643,22 @@ def _resolve_kernel(kernel: str, n_steps: float = math.inf) -> str:
     return kernel
 
 
+def resonance_note(model: Model, dt: float) -> str | None:
+    """A note for a trig run whose step puts the top mode beyond h Omega = pi, else None.
+
+    There some mode can lie near a numerical resonance h Omega_k = k pi, and over long runs at
+    many modes the energy can grow (docs/speed.md, ``python -m benchmarks.trig_resonance``:
+    1024 modes at dt 0.05 s stop at t = 39.8 s; 256 modes at dt 0.1 s lose 31 % in 300 s;
+    100 modes held at every dt tried).  ``dt < pi / Omega_max`` avoids every resonance.
+    """
+    top = float(np.sqrt(model.omega2).max())
+    if dt * top <= math.pi:
+        return None
+    return (f"h Omega_max = {dt * top / math.pi:.2f} pi (dt {dt:g} s, top mode {top:.4g} rad/s): over long runs "
+            f"with many modes trig can meet numerical resonances (h Omega_k near k pi) and gain energy "
+            f"(docs/speed.md); dt < pi / Omega_max = {math.pi / top:.3g} s avoids them")
+
+
 def check_trig_model(model: Model | None, size: int | None = None) -> None:
     """Refuse models the trigonometric method does not integrate, naming the key and value."""
     if model is None:

@@ -107,3 +107,14 @@ def test_fe_basis_from_the_command_line(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "basis = \"fe\"" in read_csv(out).header["scene toml"]
     # (the web UI draws FE scenes too: tests/app/test_presets.py)
+
+
+def test_a_trig_step_beyond_h_omega_pi_gets_the_resonance_note(tmp_path):
+    """docs/speed.md: beyond h Omega_max = pi, long many-mode runs can meet numerical resonances."""
+    out = str(tmp_path / "run.csv")
+    trig = ("--method", "trig", "--formulation", "inertial", "--stabilization", "none", "--no-plot", "--out", out)
+    r = cli("--headless", "--modes", "64", "--dt", "0.5", "--t-end", "1", *trig)     # h Omega_max = 3.4 pi
+    assert r.returncode == 0, r.stderr
+    assert "note: h Omega_max = 3.42 pi" in r.stderr and "dt < pi / Omega_max = 0.146 s" in r.stderr
+    r = cli("--headless", "--scene", "paper-fast", "--t-end", "1", "--no-plot", "--out", out)  # 0.06 pi
+    assert r.returncode == 0 and "note" not in r.stderr, r.stderr
