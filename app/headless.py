@@ -27,7 +27,8 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         model = build_model(scene)
     for w in caught:
         print(f"tricontact: warning: {w.message}", file=sys.stderr)
-    if scene.solver.method in TRIG_METHODS and (note := resonance_note(model, scene.solver.dt)):
+    if scene.solver.method in TRIG_METHODS and (note := resonance_note(model, scene.solver.dt,
+                                                                       scene.solver.trig_filter)):
         print(f"tricontact: note: {note}", file=sys.stderr)
     column_selection(channel_names(model), args.columns)     # a bad --columns fails before the run
     t_end = scene.output.t_end

@@ -1,7 +1,7 @@
 """Where ``trig`` meets its numerical resonances: long runs at many modes against the step.
 
 ``python -m benchmarks.trig_resonance [--modes 100,256,1024] [--steps-per-second 160,110,80,64,56,40,20,10,5]
-[--t-end 300]`` runs the paper scene (high modes unexcited) with ``trig`` at dt = 1/k s for each k and
+[--t-end 300] [--filter none|average]`` runs the paper scene (high modes unexcited) with ``trig`` at dt = 1/k s for each k and
 prints, per mode count and step, h Omega_max / pi, how the run ended and the largest relative energy
 error.  Trigonometric methods can gain energy where h Omega_k of some mode lies near a multiple of pi
 (Hairer, Lubich and Wanner, *Geometric Numerical Integration*, Sec. XIII.4); with h Omega_max < pi no
@@ -25,13 +25,15 @@ def main(argv=None) -> None:
     ap.add_argument("--steps-per-second", default="160,110,80,64,56,40,20,10,5",
                     help="steps per simulated second k, dt = 1/k s (default: %(default)s)")
     ap.add_argument("--t-end", type=float, default=300.0, help="simulated time per run, s (default: %(default)s)")
+    ap.add_argument("--filter", default="none", help="solver.trig_filter: none or average (default: %(default)s)")
     args = ap.parse_args(argv)
     from sim import run
     kernel = "numba" if trig_kernel_available() else "numpy"
-    print(f"trig, paper scene, {args.t_end:g} s per run, {kernel} kernel: relative energy error against the step")
+    print(f"trig, paper scene, {args.t_end:g} s per run, {kernel} kernel, filter {args.filter}: "
+          "relative energy error against the step")
     print(f"{'NM':>5} {'dt (s)':>9} {'h Om_max/pi':>12} {'max |E/E0 - 1|':>15} {'CPU s':>7}  status")
     for nm in (int(m) for m in args.modes.split(",")):
-        model = build(nm)
+        model = build(nm, **{"solver.trig_filter": args.filter})
         top = float(model.basis.frequencies.max())
         for k in (int(s) for s in args.steps_per_second.split(",")):
             dt = 1.0 / k

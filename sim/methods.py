@@ -23,6 +23,9 @@ TRIG_METHODS = ("trig", "trig4")
 #: optional extra ``fast``), ``numpy`` the reference path; ``auto`` = numba when it is installed
 #: and the run has at least :data:`sim.trig.AUTO_NUMBA_STEPS` steps (its start-up repaid).
 KERNELS = ("auto", "numba", "numpy")
+#: How the contacts of ``trig``/``trig4`` see the plate's modes (:func:`sim.trig.mode_filter`):
+#: ``none`` as they are; ``average`` the modes of h Omega >= pi by their mean over a step.
+TRIG_FILTERS = ("none", "average")
 #: Multistep methods: a state corrected between steps would contradict their history.
 MULTISTEP = ("bdf", "lsoda")
 #: Constraint stabilisation schemes (see :mod:`sim.stepper`).

@@ -77,7 +77,7 @@ class Simulation:
                                stabilization=self.stabilization, formulation=self.formulation, dt=dt,
                                baumgarte=(sv.baumgarte_alpha, sv.baumgarte_beta),
                                max_steps=sv.max_steps, max_wall_time=sv.max_wall_time,
-                               kernel=kernel or sv.kernel)
+                               kernel=kernel or sv.kernel, trig_filter=sv.trig_filter)
 
     @property
     def stopped(self) -> RunStopped | None:

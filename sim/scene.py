@@ -20,7 +20,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import InputError, SceneError
-from .methods import KERNELS, TRIG_METHODS, check_combination
+from .methods import KERNELS, TRIG_FILTERS, TRIG_METHODS, check_combination
 from .rotations import ROTATION_MAPS
 
 #: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
@@ -130,6 +130,7 @@ class SolverParams:
     max_steps: int = 2_000_000
     max_wall_time: float = 3600.0
     kernel: str = "auto"            # inner loop of trig/trig4: auto | numba | numpy (sim.trig_kernel)
+    trig_filter: str = "none"       # trig/trig4: none | average (modes of dt Omega >= pi seen by their step mean)
 
 
 @dataclass(frozen=True)
@@ -491,6 +492,7 @@ def validate(scene: Scene) -> None:
     _check(math.isfinite(s.tol) and 1e-14 <= s.tol <= 1e-2, "solver.tol", s.tol, "must lie in [1e-14, 1e-2]")
     _check(s.max_steps >= 1, "solver.max_steps", s.max_steps, "must be >= 1")
     _check(s.kernel in KERNELS, "solver.kernel", s.kernel, f"must be one of {', '.join(KERNELS)}")
+    _check(s.trig_filter in TRIG_FILTERS, "solver.trig_filter", s.trig_filter, f"must be one of {', '.join(TRIG_FILTERS)}")
     _check(s.kernel != "numba" or importlib.util.find_spec("numba") is not None, "solver.kernel", s.kernel,
            "numba is not installed (pip install 'tricontact[fast]'), or use auto or numpy")
     _finite_positive("solver.max_wall_time", s.max_wall_time)

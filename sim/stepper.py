@@ -94,12 +94,15 @@ class Stepper:
     max_wall_time : float, s
     kernel : str
         Inner loop of the trigonometric methods (:data:`sim.methods.KERNELS`).
+    trig_filter : str
+        How the trigonometric methods' contacts see the modes (:data:`sim.methods.TRIG_FILTERS`).
     """
 
     def __init__(self, model: Model, y0, t0: float, t_bound: float, method: str = "dop853",
                  tol: float = 1e-9, stabilization: str = "projection", formulation: Formulation | None = None,
                  dt: float | None = None, baumgarte: tuple[float, float] = (1.0, 1.0),
-                 max_steps: int = 2_000_000, max_wall_time: float = 3600.0, kernel: str = "auto"):
+                 max_steps: int = 2_000_000, max_wall_time: float = 3600.0, kernel: str = "auto",
+                 trig_filter: str = "none"):
         self.formulation = formulation or FORMULATIONS["eliminated"]
         check_combination(method, stabilization, "eliminated" if method == "nullspace" else self.formulation.name, dt)
         self.model = model
@@ -128,7 +131,10 @@ class Stepper:
             self.energy0 = self.formulation.energy(model, y0)
             options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
             if method in TRIG_METHODS:      # sim.trig needs the plate and the cart, not just f(t, y)
-                options.update(model=model, kernel=kernel)
+                options.update(model=model, kernel=kernel, trig_filter=trig_filter)
+            elif trig_filter != "none":
+                raise InputError("solver.trig_filter", trig_filter, f"filters the contacts of the trigonometric "
+                                 f"methods (trig, trig4), not of {method}")
             self._options, self._t_final = options, float(t_bound)
             #: Times in (t0, t_bound) where the right-hand side jumps (a drive's reference corners,
             #: :func:`sim.drive.rhs_breakpoints`): a step ends on each, and the method restarts there.

@@ -427,7 +427,7 @@ class ConstrainedTrig(OdeSolver):
     ORDER = 2
 
     def __init__(self, fun, t0, y0, t_bound, dt: float, model: Model | None = None, kernel: str = "auto",
-                 **_ignored):
+                 trig_filter: str = "none", **_ignored):
         check_trig_model(model, len(y0))
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`sim.trig_kernel`) or "numpy";
@@ -439,6 +439,9 @@ class ConstrainedTrig(OdeSolver):
         self.dt = float(dt)
         self.order = self.ORDER
         self.core = TrigCore(model)
+        if trig_filter != "none":       # the contacts see the mode shapes filtered (both kernels read core.amp)
+            self.core.amp = np.broadcast_to(self.core.amp, self.core.Omega.shape) * mode_filter(
+                trig_filter, self.dt * self.core.Omega)
         self.lay = layout_of(model)
         self.sl = self.lay.slices()
         self._t0 = float(t0)
@@ -643,7 +646,27 @@ def _resolve_kernel(kernel: str, n_steps: float = math.inf) -> str:
     return kernel
 
 
-def resonance_note(model: Model, dt: float) -> str | None:
+def mode_filter(name: str, xi: np.ndarray) -> np.ndarray:
+    """Weights (NM,) of the mode shapes the contacts see, at ``xi = dt Omega`` per mode.
+
+    ``"none"``: 1.  ``"average"``: 1 below xi = pi; from pi on ``sinc(xi/2) = sin(xi/2)/(xi/2)``,
+    the mean of the free oscillation ``cos(Omega t)`` over a step centred on its end.  A step
+    cannot resolve such a mode (fewer than two steps per period), and a foot that sees it
+    through its step mean no longer meets the numerical resonances h Omega_k near k pi
+    (the mollified impulse method's idea: B. Garcia-Archilla, J. M. Sanz-Serna and R. D. Skeel,
+    SIAM J. Sci. Comput. 20, 930-963, 1999).  The filtered constraints are a conservative model
+    of their own: the feet sit on the filtered plate, off the plate itself by the filtered modes'
+    share (the ``residual`` column shows it); with every xi < pi the filter is the identity.
+    """
+    xi = np.abs(np.asarray(xi, dtype=float))
+    if name == "none":
+        return np.ones_like(xi)
+    if name == "average":
+        return np.where(xi < math.pi, 1.0, np.sinc(xi / (2.0 * math.pi)))
+    raise InputError("solver.trig_filter", name, "must be none or average")
+
+
+def resonance_note(model: Model, dt: float, trig_filter: str = "none") -> str | None:
     """A note for a trig run whose step puts the top mode beyond h Omega = pi, else None.
 
     There some mode can lie near a numerical resonance h Omega_k = k pi, and over long runs at
@@ -652,11 +675,12 @@ def resonance_note(model: Model, dt: float) -> str | None:
     100 modes held at every dt tried).  ``dt < pi / Omega_max`` avoids every resonance.
     """
     top = float(np.sqrt(model.omega2).max())
-    if dt * top <= math.pi:
+    if dt * top <= math.pi or trig_filter != "none":
         return None
     return (f"h Omega_max = {dt * top / math.pi:.2f} pi (dt {dt:g} s, top mode {top:.4g} rad/s): over long runs "
             f"with many modes trig can meet numerical resonances (h Omega_k near k pi) and gain energy "
-            f"(docs/speed.md); dt < pi / Omega_max = {math.pi / top:.3g} s avoids them")
+            f"(docs/speed.md); dt < pi / Omega_max = {math.pi / top:.3g} s avoids them, and so does "
+            f"--set solver.trig_filter=average (the unresolved modes seen by their step mean)")
 
 
 def check_trig_model(model: Model | None, size: int | None = None) -> None:

@@ -27,6 +27,7 @@ BAD = [
     ("initial.cart_speed", 1.9e153), ("initial.eta_dot2", 1e9),   # found by fuzzing: energies overflow
     ("hinge.p_node", [30.0, 8.0, 0.0]), ("hinge.p_frame", "quaternion"),
     ("solver.method", "euler"), ("solver.tol", 0.0), ("output.dt_out", 0.0), ("solver.kernel", "fortran"),
+    ("solver.trig_filter", "gauss"),
     ("plate.colour", "red"), ("colour", 1),
 ]
 
@@ -48,6 +49,12 @@ def test_the_numba_kernel_without_numba_is_refused_by_name(monkeypatch):
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "numba" else real(name, *a))
     with pytest.raises(SceneError, match=r"solver\.kernel = 'numba'.*not installed"):
         load_scene("paper", {"solver.kernel": "numba"})
+
+
+def test_a_trig_filter_on_another_method_is_refused_by_name():
+    from sim import InputError
+    with pytest.raises(InputError, match=r"solver\.trig_filter = 'average'.*not of dop853"):
+        Simulation(build_model(load_scene("paper", {"solver.trig_filter": "average"})), 1.0, method="dop853")
 
 
 def test_absurd_amplitude_fails_assembly_with_its_name():

@@ -183,6 +183,43 @@ def test_numerical_resonance_at_many_modes_and_the_step_that_avoids_it():
     assert np.abs(good["energy"] / good["energy"][0] - 1).max() <= NON_RESONANT_ENERGY
 
 
+#: The "average" filter at the resonant step (1024 modes, dt 0.05 s, 60 s): energy error (measured
+#: 5.3e-9; a decade above), and the filtered model's distance from the plate's own: the feet off
+#: the plate by the filtered modes' share (residual, measured 4.0e-7 m) and X, w_mid against the
+#: non-resonant step's run (measured 5.9e-6 and 3.7e-6 m: O((h Omega)^2) filtering of the unresolved
+#: modes, not convergence; each bound twice the measurement).
+FILTERED_ENERGY = 5e-8
+FILTERED_RESIDUAL = 1e-6
+FILTERED_MODEL_ERROR = 1.2e-5
+
+
+def test_the_average_filter_removes_the_resonance_and_is_the_identity_where_none_can_occur():
+    """solver.trig_filter = "average": the modes a step cannot resolve (h Omega >= pi) seen by their
+    step mean. At the resonant step the energy now holds; where every h Omega < pi nothing changes."""
+    good = trig_run(1024, "trig", 0.1 / 11, 60.0, 1.0)
+    filt = trig_run(1024, "trig", 0.05, 60.0, 1.0, **{"solver.trig_filter": "average"})
+    assert filt.finished, filt.status
+    assert np.abs(filt["energy"] / filt["energy"][0] - 1).max() <= FILTERED_ENERGY
+    assert filt["residual"].max() <= FILTERED_RESIDUAL
+    assert error(filt, good) <= FILTERED_MODEL_ERROR
+    plain = trig_run(4, "trig4", 0.1, 20.0, 0.1)
+    same = trig_run(4, "trig4", 0.1, 20.0, 0.1, **{"solver.trig_filter": "average"})
+    assert np.array_equal(plain.data, same.data)
+
+
+def test_the_average_filter_is_the_step_mean_of_the_free_oscillation():
+    """sinc(xi/2) = (1/h) int_{-h/2}^{h/2} cos(Omega t) dt from xi = h Omega = pi on; 1 below."""
+    from sim.trig import mode_filter
+    xi = np.array([0.5, 3.0, np.pi, 5.0, 2 * np.pi, 20.0])
+    t = np.linspace(-0.5, 0.5, 20001)                               # h = 1: Omega = xi
+    mean = np.trapezoid(np.cos(np.outer(xi, t)), t, axis=1)
+    w = mode_filter("average", xi)
+    assert np.all(w[:2] == 1.0)
+    assert np.allclose(w[2:], mean[2:], rtol=0, atol=1e-8)         # trapezoid error ~ (xi/20000)^2 / 12
+    assert abs(w[4]) < 1e-15
+    assert np.all(mode_filter("none", xi) == 1.0)
+
+
 def test_many_modes_accurate_beyond_the_explicit_limit():
     """256 modes (top 83 rad/s) at dt = 0.05 s, h Omega_max = 4.2 (RK4's bound is 2.83): the
     issue's 1e-6 m holds in X and w_mid over 10 s (measured 1.1e-7 m and 1.6e-7 m)."""
