@@ -15,6 +15,9 @@ METHODS = ("auto", "dop853", "rk45", "radau", "bdf", "lsoda", "rk4", "midpoint",
 #: method's step is then bound by the top mode rather than by accuracy (100 modes reach
 #: 34.6 rad/s on the paper plate; 256 modes about 90 rad/s).
 AUTO_STIFF_OMEGA = 60.0
+#: The step ``auto``'s advice gives trig: h Omega_max at most this fraction of pi (beyond pi some mode
+#: can lie near a numerical resonance h Omega_k = k pi: docs/speed.md).
+TRIG_SAFE_FRACTION = 0.9
 #: Fixed-step methods: they need ``solver.dt``.
 FIXED_STEP = ("rk4", "midpoint", "trig", "trig4")
 #: The constrained trigonometric methods (:mod:`sim.trig`): they move the inertial formulation's state.
@@ -46,10 +49,14 @@ def resolve_auto(top_frequency: float) -> tuple[str, str]:
     if top_frequency <= AUTO_STIFF_OMEGA:
         return "dop853", (f"dop853: top mode {top_frequency:.3g} rad/s <= {AUTO_STIFF_OMEGA:g} rad/s, not stiff; "
                           "an explicit 8th-order method is cheapest at the default tolerance")
+    # trig's step: h Omega_max below pi (no numerical resonance, docs/speed.md) and a divisor of the
+    # default 0.1 s output interval (samples on step ends: batched runs).
+    trig_dt = 0.1 / math.ceil(0.1 * top_frequency / (TRIG_SAFE_FRACTION * math.pi))
     return "dop853", (f"dop853: top mode {top_frequency:.3g} rad/s > {AUTO_STIFF_OMEGA:g} rad/s, so its step is "
-                      f"bound near 3/{top_frequency:.3g} s; for speed use --method trig --dt 0.05 --formulation "
-                      f"inertial --stabilization none (the plate's modes exact, analytic plate; docs/speed.md), "
-                      f"or at lower accuracy --method midpoint --dt {10 / top_frequency:.2g} (A-stable)")
+                      f"bound near 3/{top_frequency:.3g} s; for speed use --method trig --dt {trig_dt:.3g} "
+                      f"--formulation inertial --stabilization none (the plate's modes exact, analytic plate; "
+                      f"h Omega_max < pi, docs/speed.md), or at lower accuracy --method midpoint "
+                      f"--dt {10 / top_frequency:.2g} (A-stable)")
 
 
 def check_combination(method: str, stabilization: str, formulation: str, dt: float | None) -> None:

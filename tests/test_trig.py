@@ -278,3 +278,17 @@ def test_a_contact_leaving_the_plate_stops_the_run_when_the_default_path_does():
     ref = run(m, t_end=30.0, dt_out=0.5)
     assert not tr.finished and "left the plate" in tr.status
     assert tr.stepper.valid_until == pytest.approx(ref.stepper.valid_until, abs=LEAVING_TIME_TOL)
+
+
+@pytest.mark.parametrize("top", [61.0, 83.2, 322.5, 1000.0])
+def test_autos_advice_for_stiff_scenes_is_a_non_resonant_trig_step_on_the_output_grid(top):
+    """resolve_auto's advice: dt with h Omega_max < pi (no mode near h Omega_k = k pi) dividing 0.1 s."""
+    import math
+    import re
+
+    from sim.methods import resolve_auto
+    method, why = resolve_auto(top)
+    dt = float(re.search(r"--method trig --dt ([0-9.e-]+)", why).group(1))
+    assert method == "dop853" and dt * top < math.pi
+    steps = 0.1 / dt
+    assert abs(steps - round(steps)) < 1e-2 * steps          # the advice prints 3 significant digits
