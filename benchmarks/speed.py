@@ -31,7 +31,9 @@
    same setting (the compiled kernel's gain); the timed runs ask for the numba kernel (the
    CLI's ``--kernel numba``: ``auto`` picks numpy for runs under 2000 steps, as the 100- and
    1024-mode settings are).  The first ``trig`` run of each setting loads the
-   compiled kernel and is not timed.  ``--trig-scaling`` adds CPU per step of ``trig`` at
+   compiled kernel and is not timed.  ``--trig paper`` is the default, so that ``python -m
+   benchmarks.speed`` prints the paper scene's fastest accurate setting beside the plain
+   baseline (``--trig ''`` skips it).  ``--trig-scaling`` adds CPU per step of ``trig`` at
    :data:`TRIG_SCALING_DT` for each ``--modes``, stepping only, per kernel, and draws it against
    NM (log-log) to ``DIR/trig_scaling.png``.
 
@@ -433,9 +435,10 @@ def main(argv=None) -> None:
                     help="search the baseline tolerance that matches the default path's error")
     ap.add_argument("--skip-realtime", action="store_true", help="only the scaling table")
     ap.add_argument("--skip-scaling", action="store_true", help="only the real-time factors")
-    ap.add_argument("--trig", default="",
+    ap.add_argument("--trig", default="paper",
                     help=f"trigonometric-method settings to run: comma-separated of {', '.join(TRIG_SETTINGS)} "
-                         "(default: none)")
+                         "(default: %(default)s, the fastest accurate setting of the paper scene beside the plain "
+                         "baseline; '' for none)")
     ap.add_argument("--trig-scaling", action="store_true", help="CPU per step of trig against --modes")
     ap.add_argument("--columns", default=None,
                     help="CSV columns the --trig runs and their baselines write, as the CLI's --columns "
