@@ -241,10 +241,8 @@ class Stepper:
 
     def step_grid(self) -> tuple[float, float] | None:
         """``(t0, dt)`` of a solver whose step ends are ``t0 + k dt`` and which batches steps
-        (:meth:`advance_many`), else None."""
-        if getattr(self._solver, "advance_many", None) is None or self.stabilization != "none":
-            return None
-        return self._solver.t_grid
+        (:meth:`advance_many`: ``trig``, ``trig4``, whose stabilisation is always "none"), else None."""
+        return getattr(self._solver, "t_grid", None)
 
     def advance_many(self, n_steps: int, out: np.ndarray) -> int:
         """Up to ``n_steps`` steps in one call of a solver that batches them (``trig``, ``trig4``):
@@ -255,11 +253,10 @@ class Stepper:
         stop of this class; the wall-clock limit is checked after the batch (its steps are kept).
         A solver without batches does none (returns 0).
         """
-        batch = getattr(self._solver, "advance_many", None)
         n_steps = min(n_steps, self.max_steps - self.nsteps - 1)
-        if batch is None or n_steps <= 0 or self.status != "running" or self.stabilization != "none":
+        if self.step_grid() is None or n_steps <= 0 or self.status != "running":
             return 0
-        done = batch(n_steps, 1, out)[0]
+        done = self._solver.advance_many(n_steps, 1, out)[0]
         self.nsteps += done
         if self._solver.status == "finished" and self._solver.t >= self._t_final:
             self.status = "finished"

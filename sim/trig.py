@@ -74,15 +74,11 @@ from .fixed_step import HermiteDenseOutput
 from .formulation import Inertial
 from .inertial import InertialState, check_supported, feet_b2, layout_of, quat_matrix, quat_rate
 from .model import Model
-from .trig_output import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: part of sim.trig's API)
+from .rotations import cross
+from .trig_output import ROW_FOOT, channel_rows, outputs_trig  # noqa: F401 (outputs_trig: sim.trig's API)
 
 #: Method names of this module and their order.
 TRIG_ORDERS = {"trig": 2, "trig4": 4}
-#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z):
-#: two rail-y rows, then the three rows on the plate's surface.
-ROW_FOOT = np.array([0, 1, 0, 1, 2])
-#: (3, 5): sums the rows' forces into the three feet.
-_ROW_TO_FOOT = np.array([[1.0, 0, 1, 0, 0], [0, 1, 0, 1, 0], [0, 0, 0, 0, 1]])
 #: Below this |xi| = |h Omega| the phi-functions are summed as series: 1 - cos and
 #: xi - sin lose about 2 log10(1/xi) digits; at 0.2 the directly computed c3 keeps ~1e-14
 #: relative and the series' first omitted term (xi^14/17!) is below 1e-25.
@@ -139,17 +135,6 @@ def phi_functions(xi: np.ndarray):
         s, c = np.sin(xi), np.cos(xi)
         direct = (s / xi, (1.0 - c) / x2, (xi - s) / (x2 * xi))
     return tuple(np.where(small, ser, d) for ser, d in zip(out, direct))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (..., 3) arrays (np.cross costs ~30 us of axis handling)."""
-    out = np.empty(a.shape if a.ndim >= b.ndim else b.shape)
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
 
 
 def _quat_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -245,17 +230,19 @@ class TrigCore:
 
     # ------------------------------------------------------------------ constraints
     def tables(self, P: np.ndarray):
-        """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at three points ``P`` (3, >= 2) m:
-        two (2, 3, NM) arrays, from tables of the I + K harmonics gathered per mode."""
-        tx = np.empty((2, 3, self.hx.size))
-        ax = np.multiply.outer(P[:, 0], self.hx)
+        """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at points ``P`` (..., >= 2) m (the
+        three feet, or K states' three points): two (2, ..., NM) arrays, from tables of the
+        I + K harmonics gathered per mode."""
+        lead = P.shape[:-1]
+        tx = np.empty((2, *lead, self.hx.size))
+        ax = np.multiply.outer(P[..., 0], self.hx)
         np.sin(ax, out=tx[0])
         np.cos(ax, out=tx[1])
-        ty = np.empty((2, 3, self.hy.size))
-        ay = np.multiply.outer(P[:, 1], self.hy)
+        ty = np.empty((2, *lead, self.hy.size))
+        ay = np.multiply.outer(P[..., 1], self.hy)
         np.sin(ay, out=ty[0])
         np.cos(ay, out=ty[1])
-        return tx.take(self.ii, axis=2), ty.take(self.kk, axis=2)
+        return tx.take(self.ii, axis=-1), ty.take(self.kk, axis=-1)
 
     def rows(self, x, R, eta):
         """Constraint values ``g`` (5,) m, gradient ``G`` (5, 6 + NM) and the feet's levers ``r`` (3, 3).
@@ -280,7 +267,7 @@ class TrigCore:
         D[2:, 1] = -wy
         G = np.zeros((5, 6 + self.nm))
         G[:, :3] = D
-        G[:, 3:6] = _cross(r[ROW_FOOT], D)
+        G[:, 3:6] = cross(r[ROW_FOOT], D)
         np.multiply(unit, -self.amp, out=G[2:, 6:])
         return g, G, r, F
 
@@ -476,10 +463,18 @@ class ConstrainedTrig(OdeSolver):
             G = self.core.rows(st.x, R, st.eta)[1]
         return st, quat, R, L, G
 
+    def step_ends(self, n_steps: int) -> np.ndarray:
+        """The ends (s) of the next steps, at most ``n_steps``, up to and including ``t_bound``:
+        ``min(t0 + n dt, t_bound)``, a last step shorter than ``DT_SNAP dt`` merged into the one
+        before it.  One definition for :meth:`_step_impl` and :mod:`sim.trig_kernel`."""
+        n_steps = min(n_steps, int((self.t_bound - self.t) / self.dt) + 2)
+        ends = np.minimum(self._t0 + np.arange(self._n + 1, self._n + 1 + n_steps) * self.dt, self.t_bound)
+        ends[self.t_bound - ends < DT_SNAP * self.dt] = self.t_bound
+        last = np.flatnonzero(ends >= self.t_bound)
+        return ends[: last[0] + 1] if last.size else ends
+
     def _step_impl(self):
-        t_next = min(self._t0 + (self._n + 1) * self.dt, self.t_bound)
-        if self.t_bound - t_next < DT_SNAP * self.dt:
-            t_next = self.t_bound
+        t_next = float(self.step_ends(1)[0])
         h = t_next - self.t
         st, quat, R, L, G = self._unpack(self.y)
         state = dict(x=st.x, R=R, quat=quat, v=st.v, L=L, eta=st.eta, eta_dot=st.eta_dot, G=G)
@@ -592,7 +587,7 @@ class ConstrainedTrig(OdeSolver):
 
     def _pack(self, s) -> np.ndarray:
         F, r, w = s["F"], s["r"], s["omega_s"]
-        vf = s["v"] + _cross(w, r)
+        vf = s["v"] + cross(w, r)
         xi = np.array([F[0, 0], F[1, 0], F[2, 0], F[2, 1]])
         xi_dot = np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]])
         omega_b = self.core.Ib_inv @ (s["R"].T @ s["L"])
@@ -603,12 +598,12 @@ class ConstrainedTrig(OdeSolver):
         c = self.core
         omega_b = c.Ib_inv @ (R.T @ L)
         a = f[:3] / c.m
-        wdot_b = c.Ib_inv @ (R.T @ f[3:6] - _cross(omega_b, c.Ib @ omega_b))
+        wdot_b = c.Ib_inv @ (R.T @ f[3:6] - cross(omega_b, c.Ib @ omega_b))
         w_s, alpha_s = R @ omega_b, R @ wdot_b
         r = c.s @ R.T
-        wr = _cross(w_s, r)
+        wr = cross(w_s, r)
         vf = v + wr
-        af = a + _cross(alpha_s, r) + _cross(w_s, wr)
+        af = a + cross(alpha_s, r) + cross(w_s, wr)
         return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta + f[6:],
                              np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]]),
                              np.array([af[0, 0], af[1, 0], af[2, 0], af[2, 1]]))

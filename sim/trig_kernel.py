@@ -19,7 +19,7 @@ Not translated: the phi-functions.  The weights of every distinct substep length
 ``trig``, three for ``trig4``'s triple jump, more when a step ends on ``t_bound`` or the step
 length moves by an ulp with t) come from ``TrigCore.weights`` (:class:`sim.trig._Weights`),
 computed in Python and passed in as arrays, so they have one definition; so do the step ends
-(``DT_SNAP``), :func:`advance` computes them as ``_step_impl`` does.  Every tolerance and
+(``ConstrainedTrig.step_ends``, which ``_step_impl`` uses too).  Every tolerance and
 iteration limit is read from :mod:`sim.trig` at each call and passed in as arguments: numba
 would freeze a global at compile time, and its cache is keyed on this file alone, so a
 changed constant there would otherwise keep its old value here.
@@ -670,18 +670,6 @@ def _weight_set(solver, data, hs: float) -> np.ndarray:
     return w
 
 
-def step_ends(solver, n_steps: int) -> np.ndarray:
-    """The ends (s) of the solver's next steps, at most ``n_steps``, up to and including
-    ``t_bound``: ``min(t0 + n dt, t_bound)``, a last step shorter than ``DT_SNAP dt`` merged
-    into the one before it (as ``ConstrainedTrig._step_impl``)."""
-    from .trig import DT_SNAP
-    n_steps = min(n_steps, int((solver.t_bound - solver.t) / solver.dt) + 2)
-    ends = np.minimum(solver._t0 + np.arange(solver._n + 1, solver._n + 1 + n_steps) * solver.dt, solver.t_bound)
-    ends[solver.t_bound - ends < DT_SNAP * solver.dt] = solver.t_bound
-    last = np.flatnonzero(ends >= solver.t_bound)
-    return ends[: last[0] + 1] if last.size else ends
-
-
 def advance(solver, n_steps: int, record_every: int, out: np.ndarray):
     """``ConstrainedTrig.advance_many`` through the compiled loop (its docstring; arguments
     checked there): returns ``(steps done, rows written, reason)`` and updates the solver."""
@@ -691,7 +679,7 @@ def advance(solver, n_steps: int, record_every: int, out: np.ndarray):
     data = solver._kernel_data
     if data is None:
         data = solver._kernel_data = _constants(solver)
-    ends = step_ends(solver, n_steps)
+    ends = solver.step_ends(n_steps)
     n = ends.size
     if n == 0:
         return 0, 0, "t_bound"

@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import euler123_angles
+from .rotations import cross, euler123_angles
 
-#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z).
+#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z) of
+#: :mod:`sim.trig`: two rail-y rows, then the three rows on the plate's surface.
 ROW_FOOT = np.array([0, 1, 0, 1, 2])
 #: Elements of the (K, 3, NM) work arrays per block: blocks are split to stay near 16 MB each.
 BLOCK_ELEMENTS = 1 << 21
@@ -50,14 +51,11 @@ def quat_matrices(quat: np.ndarray) -> np.ndarray:
 
 class _Surface:
     """The plate at three points per state, ``P`` (K, 3, >= 2) m: per mode and point the
-    products of the sines and cosines (K, 3, NM) of ``kx x`` and ``ky y``, from tables of the
-    I + K harmonics gathered per mode (``core``: a :class:`sim.trig.TrigCore`)."""
+    products of the sines and cosines (K, 3, NM) of ``kx x`` and ``ky y``
+    (:meth:`sim.trig.TrigCore.tables`; ``core``: a :class:`sim.trig.TrigCore`)."""
 
     def __init__(self, core, P: np.ndarray):
-        ax = P[..., 0, None] * core.hx
-        ay = P[..., 1, None] * core.hy
-        sx, cx = np.sin(ax)[..., core.ii], np.cos(ax)[..., core.ii]
-        sy, cy = np.sin(ay)[..., core.kk], np.cos(ay)[..., core.kk]
+        (sx, cx), (sy, cy) = core.tables(P)
         self.ss, self.cs, self.sc = sx * sy, cx * sy, sx * cy
         self._cx, self._cy = cx, cy
 
@@ -69,13 +67,6 @@ class _Surface:
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``sum_m a[k, p, m] b[k, m]``: (K, 3, NM) against (K, NM) -> (K, 3)."""
     return np.einsum("kpm,km->kp", a, b)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product over the last axis, broadcasting (np.cross costs ~20 us of axis handling)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def channel_rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -105,14 +96,14 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     D = np.zeros((K, 5, 3))                                 # row directions: e_y, e_y, then the normals
     D[:, :2, 1] = 1.0
     D[:, 2:, 0], D[:, 2:, 1], D[:, 2:, 2] = -wx, -wy, 1.0
-    Grot = _cross(r[:, ROW_FOOT], D)                        # (K, 5, 3): r_k x d
+    Grot = cross(r[:, ROW_FOOT], D)                        # (K, 5, 3): r_k x d
     Gm = -core.amp * feet.ss                                # (K, 3, NM): modal part of the surface rows
     w_s = np.einsum("kij,kj->ki", R, om_b)
     L = np.einsum("kij,kj->ki", R, om_b @ core.Ib.T)
     Is_inv = R @ core.Ib_inv @ R.transpose(0, 2, 1)
-    wr = _cross(w_s[:, None, :], r)
+    wr = cross(w_s[:, None, :], r)
     vf = v[:, None, :] + wr                                 # foot velocities (K, 3, 3)
-    cen = _cross(w_s[:, None, :], wr)                       # omega x (omega x r)
+    cen = cross(w_s[:, None, :], wr)                       # omega x (omega x r)
     wxx = _dot(feet.ss, -core.kx * core.kx * ae)
     wyy = _dot(feet.ss, -core.ky * core.ky * ae)
     wxy = _dot(feet.cc, core.kx * core.ky * ae)
@@ -122,7 +113,7 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     c[:, 2:] -= wxx * fx * fx + 2.0 * wxy * fx * fy + wyy * fy * fy + 2.0 * (pxd * fx + pyd * fy)
     A = D @ D.transpose(0, 2, 1) / core.m + Grot @ Is_inv @ Grot.transpose(0, 2, 1)
     A[:, 2:, 2:] += Gm @ Gm.transpose(0, 2, 1)
-    b = -c + np.einsum("kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, _cross(w_s, L)))
+    b = -c + np.einsum("kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, cross(w_s, L)))
     b[:, 2:] += _dot(Gm, core.omega2 * eta)
     lam = np.linalg.solve(A, b[..., None])[..., 0]
     rowf = lam[..., None] * D                               # (K, 5, 3) force of each row

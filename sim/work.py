@@ -34,6 +34,7 @@ h.  The same rule serves:
 """
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import numpy as np
@@ -106,10 +107,16 @@ def external_power(model, flat: np.ndarray, t: float) -> float:
     return float(p_base + p_drive - p_damping)
 
 
+@functools.lru_cache(maxsize=None)
+def _legendre_rule(nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (leggauss costs ~0.1 ms: computed once per count)."""
+    return np.polynomial.legendre.leggauss(nodes)
+
+
 def gauss_nodes(a: float, b: float, nodes: int = WORK_NODES) -> tuple[np.ndarray, np.ndarray]:
     """Nodes (n,) s, increasing inside (a, b), and weights (n,) s (summing to b - a) of the
     ``nodes``-point Gauss-Legendre rule on [a, b]."""
-    g, w = np.polynomial.legendre.leggauss(nodes)
+    g, w = _legendre_rule(nodes)
     h = b - a
     return a + 0.5 * h * (g + 1.0), 0.5 * h * w
 
