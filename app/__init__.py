@@ -1,6 +1,6 @@
 """tricontact.app -- command line, headless runs and the viser web UI.
 
-``python -m app`` serves the web UI; ``python -m app --headless`` runs the same
+``python -m tricontact`` serves the web UI; ``python -m tricontact --headless`` runs the same
 simulation loop without a server and writes a trajectory CSV and a Fig. 4 PNG.
 Importing this package imports neither viser nor matplotlib.
 """

@@ -1,6 +1,5 @@
-"""``python -m app``: see :func:`app.cli.main`."""
-import sys
+"""``python -m tricontact.app`` (the same as ``python -m tricontact``): see :func:`tricontact.app.cli.main`."""
+from tricontact.app.cli import main
 
-from app.cli import main
-
-sys.exit(main())
+if __name__ == "__main__":
+    raise SystemExit(main())

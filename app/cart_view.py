@@ -3,17 +3,17 @@
 Pure numpy; no viser.  Positions in the body frame b1, metres; cart-frame
 coordinates in b2 with the origin at the undeformed mass centre (the cart mesh's frame).
 
-A flexible cart (``cart.modes > 0``, :mod:`sim.cart_modes`) is a rigid deck on three
+A flexible cart (``cart.modes > 0``, :mod:`tricontact.sim.bodies.flexible_cart`) is a rigid deck on three
 legs whose lumped points move elastically by ``cart_phi @ eta`` in b2
-(:func:`sim.kinematics.cart_offsets`).  It is drawn as the deck mesh at a rigid pose
+(:func:`tricontact.sim.contact.kinematics.cart_offsets`).  It is drawn as the deck mesh at a rigid pose
 plus each leg as a polyline from its hip (clamped to the deck, ``cart.leg_length``
 above the undeformed foot) through its lumped points to the foot.  The exaggeration
 k multiplies every elastic displacement, the plate's and the legs' alike: the legs'
 shape in b2 is ``d + k cart_phi @ eta``, and the rigid pose is the least-squares map
 of those exaggerated feet onto the drawn contact points
-(:func:`app.plate_view.exaggerated_cart_pose`), so the drawn legs end on the drawn
+(:func:`tricontact.app.plate_view.exaggerated_cart_pose`), so the drawn legs end on the drawn
 plate.  At k = 1 the pose is the simulated one and every drawn leg point is its
-exact position (:func:`sim.kinematics.cart_points_exact`).
+exact position (:func:`tricontact.sim.contact.kinematics.cart_points_exact`).
 """
 from __future__ import annotations
 
@@ -21,12 +21,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim import Model
+from tricontact.sim import Model
 
 from .plate_view import exaggerated_cart_pose
 
 #: Rows of ``Model.d_points`` before a flexible cart's lumped leg points: A2, B2, C2, the mass
-#: centre, the deck centre (:func:`sim.model.build_model`).
+#: centre, the deck centre (:func:`tricontact.sim.model.build_model`).
 FIRST_LEG_ROW = 5
 
 
@@ -61,7 +61,7 @@ def cart_figure(model: Model, q: np.ndarray, points: np.ndarray, rotation: np.nd
     """The drawn cart of a state (see the module docstring).
 
     q : (6 + NM,) generalised coordinates; points : (>= 4, 3) the simulated A, B, C and
-    mass centre (b2 origin) in b1 (:func:`sim.kinematics.cart_points_exact`), m;
+    mass centre (b2 origin) in b1 (:func:`tricontact.sim.contact.kinematics.cart_points_exact`), m;
     rotation : (3, 3) b2 in b1; drawn_feet : (3, 3) the drawn contact points, m.
     """
     shape = cart_shape(model, q[6:], exaggeration)

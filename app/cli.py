@@ -1,8 +1,8 @@
-"""Command line of tricontact (``python -m app`` and the ``tricontact`` script).
+"""Command line of tricontact (``python -m tricontact`` and the ``tricontact`` script).
 
-Without ``--headless`` it serves the viser web UI (``app.server``, imported only
+Without ``--headless`` it serves the viser web UI (``tricontact.app.server``, imported only
 then); with ``--headless`` it runs the scene to ``--t-end`` and writes the CSV and
-the Fig. 4 PNG (``app.headless``).  Bad input prints one line naming the
+the Fig. 4 PNG (``tricontact.app.headless``).  Bad input prints one line naming the
 parameter and exits 2; a run that had to stop writes what it has and exits 1.
 """
 from __future__ import annotations
@@ -10,12 +10,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sim.errors import InputError
-from sim.methods import FORMULATIONS, KERNELS, METHODS, STABILIZATIONS
-from sim.scene import load_scene, parse_override
+from tricontact.sim.core.errors import InputError
+from tricontact.sim.scenes.methods import FORMULATIONS, KERNELS, METHODS, STABILIZATIONS
+from tricontact.sim.scenes.scene import load_scene, parse_override
 
-#: Exit status of a run stopped before t_end.
-EXIT_STOPPED = 1
 #: Exit status of bad input (scene, option, assembly).
 EXIT_BAD_INPUT = 2
 #: Integrator tolerance of the web UI when --tol is not given: a viewer needs far less than
@@ -96,10 +94,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scene = scene_from_args(args)
         if args.headless:
-            from app.headless import run_headless
+            from tricontact.app.headless import run_headless
 
             return run_headless(scene, args)
-        from app.server import serve
+        from tricontact.app.server import serve
 
         if args.tol is None:
             scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})

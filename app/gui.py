@@ -2,8 +2,8 @@
 
 :func:`build_gui` makes every element once (server-wide, so all browsers share
 them); :class:`Controls` attaches the callbacks.  A callback never touches the
-simulation: it reads the handle values, builds a :class:`~app.run_spec.RunSpec`
-and posts it to the :class:`~app.sim_thread.SimThread` (which coalesces rapid
+simulation: it reads the handle values, builds a :class:`~tricontact.app.run_request.RunRequest`
+and posts it to the :class:`~tricontact.app.sim_thread.SimThread` (which coalesces rapid
 changes).  Readouts (status, charts, the eta1 equivalent) are written by the
 render loop alone.
 
@@ -31,13 +31,13 @@ from typing import Any
 import numpy as np
 import viser
 
-from sim import Scene
-from sim.basis import SimplySupportedPlate, select_plate_modes
-from sim.truss import truss_from_scene
-from sim.methods import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS
+from tricontact.sim import Scene
+from tricontact.sim.bodies.basis import SimplySupportedPlate, select_plate_modes
+from tricontact.sim.bodies.truss import truss_from_scene
+from tricontact.sim.scenes.methods import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS
 
 from .readouts import CHARTS
-from .run_spec import Preset, RunSpec
+from .run_request import Preset, RunRequest
 from .sim_thread import DEFAULT_TIME_SCALE, TIME_SCALE_RANGE, SimThread
 from .teaching import TEACHING_MARKDOWN
 
@@ -355,7 +355,7 @@ class Controls:
             return {key: v for key, v in out.items() if not (key.startswith("initial.eta") and
                                                             int(key[len("initial.eta"):]) > n)}
 
-    def current_spec(self) -> RunSpec:
+    def current_spec(self) -> RunRequest:
         """The run the handles describe now."""
         with self._lock:
             return self._preset.spec(self.gui_overrides())

@@ -9,15 +9,19 @@ from pathlib import Path
 
 import numpy as np
 
-from sim import build_model, run
-from sim.drive import summary_lines
-from sim.base_energy import summary_lines as base_summary_lines
-from sim.output import channel_names, column_selection, normal_force_events, plot_fig4, select_columns, write_csv
-from sim.methods import TRIG_METHODS
-from sim.scene import Scene
-from sim.trig import resonance_note
+from tricontact.sim import build_model, run
+from tricontact.sim.bodies.drive import summary_lines
+from tricontact.sim.observables.base_energy import summary_lines as base_summary_lines
+from tricontact.sim.observables.channels import channel_names, normal_force_events
+from tricontact.sim.io.trajectory import column_selection, select_columns, write_csv
+from tricontact.sim.io.plots import plot_fig4
+from tricontact.sim.scenes.methods import TRIG_METHODS
+from tricontact.sim.scenes.scene import Scene
+from tricontact.sim.integrators.trig import resonance_note
 
-from .cli import EXIT_STOPPED
+#: Exit status of a run stopped before t_end.
+EXIT_STOPPED = 1
+
 
 
 def run_headless(scene: Scene, args: argparse.Namespace) -> int:
@@ -72,10 +76,10 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         first = ", ".join(f"{x:.2f}" for x in times[:3]) + (" ..." if len(times) > 3 else "")
         print(f"foot {ev['foot']}: normal force changed sign {len(times)} times" + (f" (t = {first} s)" if len(times) else "")
               + f"; peak compression {ev['peak_compression']:.3g} N, peak tension {ev['peak_tension']:.3g} N")
-    if "drive_force" in traj.names and len(e) > 1:     # the Mobile Transporter's move (sim.drive)
+    if "drive_force" in traj.names and len(e) > 1:     # the Mobile Transporter's move (tricontact.sim.bodies.drive)
         for line in summary_lines(traj, scene):
             print(line)
-    if "base_work" in traj.names and len(e) > 1:       # a moving plate base (sim.base_energy)
+    if "base_work" in traj.names and len(e) > 1:       # a moving plate base (tricontact.sim.observables.base_energy)
         for line in base_summary_lines(traj):
             print(line)
     if not traj.finished:

@@ -6,12 +6,12 @@ moving base, the base frame), in metres.
 Two ways to deflect the grid, chosen by :func:`body_grid`:
 
 * the analytic plate (a basis with ``sine_tables``,
-  :meth:`sim.basis.SimplySupportedPlate.sine_tables`): ``W = c Sx E Sy^T`` with
+  :meth:`tricontact.sim.bodies.basis.SimplySupportedPlate.sine_tables`): ``W = c Sx E Sy^T`` with
   ``E[i-1, k-1] = eta_ik`` -- O(nx I K + nx K ny) per frame, never a dense
   (vertices x modes) product (:class:`PlateGrid`);
-* any other basis (the FE plate :class:`sim.fe_plate.FEPlate`, the truss
-  :class:`sim.truss.CantileverTruss`, a flexible cart's
-  :class:`sim.cart_modes.WithCartModes` around either): the basis is evaluated once
+* any other basis (the FE plate :class:`tricontact.sim.bodies.fe_plate.FEPlate`, the truss
+  :class:`tricontact.sim.bodies.truss.CantileverTruss`, a flexible cart's
+  :class:`tricontact.sim.bodies.flexible_cart.WithCartModes` around either): the basis is evaluated once
   at the grid's material points into a table (V, 3, NM), and each frame deflects the
   vertices by one (3 V, NM) @ (NM,) product, all three displacement components
   (the truss's modes are vector-valued; a component no mode moves, as x and y of an
@@ -195,7 +195,7 @@ def plate_grid(basis, n: int, rail_ys: tuple[float, float]) -> PlateGrid:
 
 
 def modal_grid(basis, n: int, rail_ys: tuple[float, float]) -> ModalGrid:
-    """A grid (:func:`grid_shape`) over any :class:`~sim.basis.ModalBasis`, its mode table
+    """A grid (:func:`grid_shape`) over any :class:`~tricontact.sim.bodies.basis.ModalBasis`, its mode table
     evaluated once (``basis.evaluate`` at the V vertices and along the rails)."""
     nx, ny = grid_shape(n, basis.length_x, basis.length_y)
     xs = np.linspace(0.0, basis.length_x, nx)
@@ -232,7 +232,7 @@ def drawn_contact_points(points: np.ndarray, material: np.ndarray, exaggeration:
     """Drawn positions of the contact points on any body's surface, (3, 3) m.
 
     points : (3, 3) A, B, C in b1 (on the deformed surface), m; material : (3, 2) their
-    material (x, y) (:func:`sim.contact.material_points`), m.  A point r + u is drawn at
+    material (x, y) (:func:`tricontact.sim.contact.constraints.material_points`), m.  A point r + u is drawn at
     r + k u, as the grid's vertices are; for the transverse plate that is
     :func:`drawn_points` up to k times the constraint residual.
     """

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from sim import Scene
+from tricontact.sim import Scene
 
 from .sim_thread import REFERENCE_STABILIZATION, Snapshot, energy_balance, energy_drift, work_sources
 

@@ -1,6 +1,6 @@
-"""The web app: a viser server, the simulation thread and the render loop, started and stopped together.
+"""The web app: a viser server, the simulation thread and the scene writer, started and stopped together.
 
-``serve(scene, host, port)`` is what ``python -m app`` runs; :func:`create_app`
+``serve(scene, host, port)`` is what ``python -m tricontact`` runs; :func:`create_app`
 builds the same app for tests and benchmarks (``port=0`` picks a free port).
 The server binds 127.0.0.1 unless told otherwise, refuses a busy port instead of
 moving to the next one, hides viser's Share button (which would contact an
@@ -18,13 +18,13 @@ from dataclasses import dataclass
 
 import viser
 
-from sim import Scene
-from sim.errors import InputError
-from sim.scene import load_scene
+from tricontact.sim import Scene
+from tricontact.sim.core.errors import InputError
+from tricontact.sim.scenes.scene import load_scene
 
 from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui
-from .render import DEFAULT_GRID, RenderLoop
-from .run_spec import presets
+from .scene_writer import DEFAULT_GRID, SceneWriter
+from .run_request import presets
 from .sim_thread import DEFAULT_TIME_SCALE, SimThread
 
 #: Address served by default: this machine only.
@@ -69,7 +69,7 @@ class App:
     runner: SimThread
     gui: GuiHandles
     controls: Controls
-    render: RenderLoop
+    scene_writer: SceneWriter
     host: str
     port: int
 
@@ -81,9 +81,9 @@ class App:
         return f"http://{'[' + host + ']' if ':' in host else host}:{self.port}/"
 
     def close(self) -> None:
-        """Stop the simulation thread, then the render loop, then the server."""
+        """Stop the simulation thread, then the scene writer, then the server."""
         self.runner.stop()
-        self.render.stop()
+        self.scene_writer.stop()
         self.server.stop()
 
 
@@ -115,10 +115,10 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     runner = SimThread(table[start].spec({}), time_scale=10.0 ** float(gui.time_scale.value), playing=playing)
     controls = Controls(gui, runner, table, start)
     runner.post_restart(controls.current_spec())   # the sliders' values (clipped to their ranges)
-    render = RenderLoop(server, runner, gui, controls, grid=grid)
+    scene_writer = SceneWriter(server, runner, gui, controls, grid=grid)
     runner.start()
-    render.start()
-    return App(server, runner, gui, controls, render, host, actual)
+    scene_writer.start()
+    return App(server, runner, gui, controls, scene_writer, host, actual)
 
 
 def serve(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, grid: int = DEFAULT_GRID,

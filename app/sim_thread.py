@@ -3,7 +3,7 @@
 Threads and who writes what (DESIGN.md, "The app"):
 
 * GUI callbacks (viser's pool threads) only *post intents* -- restart with a new
-  :class:`~app.run_spec.RunSpec`, play/pause, time scale, single step -- into one
+  :class:`~tricontact.app.run_request.RunRequest`, play/pause, time scale, single step -- into one
   lock-guarded slot and wake the thread.  A newer restart replaces an older one
   that has not been applied yet, so rapid slider moves coalesce to the newest value.
 * This thread takes the intents at the top of each iteration, between integrator
@@ -20,7 +20,7 @@ Threads and who writes what (DESIGN.md, "The app"):
   and a restart (reset) recovers.
 
 States are read from the stepper's dense output (one interpolant per accepted
-step, cached), following the stepper contract of :mod:`sim.stepper`.
+step, cached), following the stepper contract of :mod:`tricontact.sim.integrators.stepper`.
 """
 from __future__ import annotations
 
@@ -36,14 +36,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-from sim import InputError, Model, Simulation, build_model
-from sim.kinematics import cart_points_exact, cart_rotation, mass_centre
-from sim.output import channel_names, channels, row
-from sim.rotations import euler123_angles
-from sim.work import external_power, gauss_legendre, work_sources
+from tricontact.sim import InputError, Model, Simulation, build_model
+from tricontact.sim.contact.kinematics import cart_points_exact, cart_rotation, mass_centre
+from tricontact.sim.observables.channels import channel_names, channels, row
+from tricontact.sim.core.rotations import euler123_angles
+from tricontact.sim.observables.energy_balance import external_power, gauss_legendre, work_sources
 
-from .run_spec import RunSpec, stabilised
-from .worker import Worker
+from .run_request import RunRequest, stabilised
+from .background_thread import BackgroundThread
 
 #: Snapshots published per second of wall clock, Hz (the render loop runs at the same rate).
 FRAME_RATE = 30.0
@@ -88,12 +88,12 @@ class Snapshot:
     spec, model : the running run's definition and model (None before the first run).
     t : float -- simulated time of the state shown, s.
     q : (6 + NM,) generalised coordinates (hinge y in m, theta in rad, eta in sqrt(kg) m).
-    xi : (n_xi,) contact coordinates, m (4 on the rails, 6 in planar mode; :mod:`sim.state`).
+    xi : (n_xi,) contact coordinates, m (4 on the rails, 6 in planar mode; :mod:`tricontact.sim.core.state`).
     points : (P, 3) A2, B2, C2, the cart's b2 origin (its undeformed mass centre) and, for a
         flexible cart, the deck centre and the lumped leg points, in b1, m
-        (:func:`sim.kinematics.cart_points_exact`).
+        (:func:`tricontact.sim.contact.kinematics.cart_points_exact`).
     rotation : (3, 3) rotation of the cart frame b2 in b1.
-    readout : dict channel name -> value (:func:`sim.output.channels`), refreshed at
+    readout : dict channel name -> value (:func:`tricontact.sim.observables.channels.channels`), refreshed at
         :data:`READOUT_RATE`; ``readout["t"]`` says when; empty before the first.  A run
         whose energy is not conserved (:func:`work_sources`) adds ``work``: the work its
         sources did since t = 0, J (:class:`_WorkMeter`).
@@ -114,7 +114,7 @@ class Snapshot:
 
     seq: int = 0
     run_id: int = 0
-    spec: RunSpec | None = None
+    spec: RunRequest | None = None
     model: Model | None = None
     t: float = 0.0
     q: np.ndarray | None = None
@@ -140,7 +140,7 @@ class Snapshot:
 class _Intents:
     """The lock-guarded slot GUI callbacks write into (see :class:`SimThread`)."""
 
-    restart: RunSpec | None = None
+    restart: RunRequest | None = None
     restart_at: float | None = None
     playing: bool = True
     time_scale: float = DEFAULT_TIME_SCALE
@@ -148,7 +148,7 @@ class _Intents:
 
 
 class _Cursor:
-    """Reads states of one :class:`~sim.Simulation` at increasing times.
+    """Reads states of one :class:`~tricontact.sim.Simulation` at increasing times.
 
     Steps the simulation's stepper as far as needed and interpolates inside the
     last accepted step with its dense output, built once per step.
@@ -212,14 +212,14 @@ class _Cursor:
         return np.asarray(self._dense(t), dtype=float)
 
     def eliminated(self, y: np.ndarray, t: float) -> np.ndarray:
-        """The approach-1 state (:mod:`sim.state` layout) of a state ``y`` of the run's formulation."""
+        """The approach-1 state (:mod:`tricontact.sim.core.state` layout) of a state ``y`` of the run's formulation."""
         f = self.formulation
         if f is None or getattr(f, "name", "eliminated") == "eliminated":
             return y
         return f.to_eliminated(self.model, y, t) if self._to_eliminated_takes_t else f.to_eliminated(self.model, y)
 
     def readout(self, t: float, y: np.ndarray) -> dict[str, float]:
-        """Channel values (:func:`sim.output.channel_names`) of a state ``y`` of the run's formulation
+        """Channel values (:func:`tricontact.sim.observables.channels.channel_names`) of a state ``y`` of the run's formulation
         at time ``t`` (s; a drive's reference and a moving base depend on it)."""
         if self.formulation is None:
             values = channels(self.model, t, y)
@@ -229,13 +229,13 @@ class _Cursor:
 
 
 class _WorkMeter:
-    """The work ``W(t) = int_0^t P dt`` (J) of a run's work sources (:func:`sim.work.work_sources`), step by step.
+    """The work ``W(t) = int_0^t P dt`` (J) of a run's work sources (:func:`tricontact.sim.observables.energy_balance.work_sources`), step by step.
 
-    ``P`` (W) is :func:`sim.work.external_power`: the power of the base's reactions plus the
+    ``P`` (W) is :func:`tricontact.sim.observables.energy_balance.external_power`: the power of the base's reactions plus the
     drive's power less the modal damping's dissipation, so that ``E(t) - E(0) = W(t)`` with
     ``E`` the inertial energy for a moving base, else the energy.  Each accepted step's interval
-    is integrated by :func:`sim.work.gauss_legendre` on the step's dense output (the rule the
-    runner's :class:`sim.work.WorkSampler` applies per output interval; a step is as smooth,
+    is integrated by :func:`tricontact.sim.observables.energy_balance.gauss_legendre` on the step's dense output (the rule the
+    runner's :class:`tricontact.sim.observables.energy_balance.WorkSampler` applies per output interval; a step is as smooth,
     and ends on every jump of the right-hand side).
     """
 
@@ -268,7 +268,7 @@ class _Run:
     """A run in progress; owned by the simulation thread."""
 
     run_id: int
-    spec: RunSpec
+    spec: RunRequest
     model: Model
     cursor: _Cursor
     reference: _Cursor | None
@@ -289,12 +289,12 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-class SimThread(Worker):
-    """Background thread running the simulation of a :class:`RunSpec`, paced to the wall clock.
+class SimThread(BackgroundThread):
+    """Background thread running the simulation of a :class:`RunRequest`, paced to the wall clock.
 
     Parameters
     ----------
-    spec : RunSpec
+    spec : RunRequest
         The first run (started as soon as the thread starts).
     time_scale : float
         Simulated seconds per wall-clock second.
@@ -309,7 +309,7 @@ class SimThread(Worker):
 
     thread_name = "tricontact-sim"
 
-    def __init__(self, spec: RunSpec, time_scale: float = DEFAULT_TIME_SCALE, playing: bool = True,
+    def __init__(self, spec: RunRequest, time_scale: float = DEFAULT_TIME_SCALE, playing: bool = True,
                  frame_rate: float = FRAME_RATE,
                  simulation_factory: Callable[[Model, str | None], Simulation] | None = None):
         super().__init__()
@@ -337,12 +337,12 @@ class SimThread(Worker):
         self._reference: dict[str, float] | None = None
         self._error: str | None = None
 
-    # ---- lifecycle (start, stop, alive: app.worker.Worker) ----------------------------------------------
+    # ---- lifecycle (start, stop, alive: tricontact.app.background_thread.Worker) ----------------------------------------------
     def _wake_up(self) -> None:
         self._wake.set()
 
     # ---- intents (any thread) --------------------------------------------------------------------------
-    def post_restart(self, spec: RunSpec, received_at: float | None = None) -> None:
+    def post_restart(self, spec: RunRequest, received_at: float | None = None) -> None:
         """Restart from a fresh assembly of ``spec`` at the next step boundary (newest wins)."""
         with self._lock:
             self._intents.restart = spec
@@ -405,7 +405,7 @@ class SimThread(Worker):
                 next_tick = now
             self._wake.wait(next_tick - now)
 
-    def _take_intents(self) -> tuple[RunSpec | None, float | None, bool, float, int]:
+    def _take_intents(self) -> tuple[RunRequest | None, float | None, bool, float, int]:
         with self._lock:
             it = self._intents
             out = (it.restart, it.restart_at, it.playing, it.time_scale, it.steps)
@@ -440,7 +440,7 @@ class SimThread(Worker):
         self._anchor = (self._run.t if self._run is not None else 0.0, now)
         self._rtf_samples.clear()
 
-    def _start_run(self, spec: RunSpec, requested_at: float | None) -> None:
+    def _start_run(self, spec: RunRequest, requested_at: float | None) -> None:
         """Build and assemble ``spec``; on bad input keep the current run and show the message."""
         try:
             # (warnings.catch_warnings is not thread-safe: the model's warnings go to stderr,
@@ -553,7 +553,7 @@ def split_pair_notice(model: Model) -> str:
     """A note when the model's modes keep one of an equal-frequency pair and drop the other, else ''.
 
     Only the highest kept frequency can split a pair (every lower mode is kept).
-    Frequency key (i/a)^2 + (k/b)^2, as :func:`sim.basis.select_plate_modes` orders them.
+    Frequency key (i/a)^2 + (k/b)^2, as :func:`tricontact.sim.bodies.basis.select_plate_modes` orders them.
     """
     basis = model.basis
     modes = getattr(basis, "modes", None)

@@ -4,7 +4,7 @@ The cart (paper Sec. V) is drawn in its own frame b2, mass centre at the origin:
 a flat triangular deck through the mass centre, three legs going down to the
 feet A2, B2, C2 (the contact points), a small pad at each foot.  Units: m.
 
-Run ``python -m assets.make_cart [--scene paper]`` to regenerate ``assets/cart.glb``
+Run ``python -m tricontact.assets.make_cart [--scene paper]`` to regenerate ``assets/cart.glb``
 and ``assets/cart.json`` (the legs it was built from).
 """
 from __future__ import annotations
@@ -62,7 +62,7 @@ def _coloured(mesh: trimesh.Trimesh, rgba) -> trimesh.Trimesh:
 
 def main(argv: list[str] | None = None) -> int:
     """Write ``cart.glb`` and ``cart.json`` beside this file from a scene's legs."""
-    from sim import load_scene
+    from tricontact.sim import load_scene
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scene", default="paper", help="scene whose cart.leg_a/leg_b/leg_c to use (default: paper)")

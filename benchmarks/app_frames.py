@@ -58,13 +58,13 @@ def _thread_cpu(proc: psutil.Process) -> dict[int, float]:
 def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None) -> dict[str, float]:
     """Run the app at ``modes`` and return the figures (see the module docstring); with ``trig_dt``
     the simulation runs ``trig`` at that step (s) on the inertial formulation instead of DOP853."""
-    from app.cli import VIEW_TOL
-    from app.server import create_app
-    from sim import load_scene
+    from tricontact.app.cli import VIEW_TOL
+    from tricontact.app.server import create_app
+    from tricontact.sim import load_scene
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        keys = {"plate.modes": modes, "solver.tol": VIEW_TOL}             # what `python -m app` serves
+        keys = {"plate.modes": modes, "solver.tol": VIEW_TOL}             # what `python -m tricontact` serves
         if trig_dt:
             keys.update({"solver.method": "trig", "solver.dt": trig_dt, "solver.formulation": "inertial",
                          "solver.stabilization": "none"})
@@ -76,21 +76,21 @@ def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None)
     proc = psutil.Process()
     try:
         time.sleep(WARMUP)
-        sim_id, render_id = app.runner._thread.native_id, app.render._thread.native_id
+        sim_id, render_id = app.runner._thread.native_id, app.scene_writer._thread.native_id
         cpu0, thr0, wall0 = proc.cpu_times(), _thread_cpu(proc), time.perf_counter()
-        frames0, t_sim0 = app.render.stats.frames, app.runner.latest().t
+        frames0, t_sim0 = app.scene_writer.stats.frames, app.runner.latest().t
         time.sleep(seconds)
         cpu1, thr1, wall1 = proc.cpu_times(), _thread_cpu(proc), time.perf_counter()
-        frames1, t_sim1 = app.render.stats.frames, app.runner.latest().t
+        frames1, t_sim1 = app.scene_writer.stats.frames, app.runner.latest().t
         dt = wall1 - wall0
         total = (cpu1.user + cpu1.system - cpu0.user - cpu0.system) / dt
         sim_cpu = (thr1.get(sim_id, 0) - thr0.get(sim_id, 0)) / dt
         render_cpu = (thr1.get(render_id, 0) - thr0.get(render_id, 0)) / dt
-        n0 = len(app.render.stats.restart_latencies)
+        n0 = len(app.scene_writer.stats.restart_latencies)
         for k in range(RESTARTS):
             app.gui.mass.value = 100.0 + k + 1          # as the GUI callback receives it
             time.sleep(RESTART_GAP)
-        lat = app.render.stats.restart_latencies[n0:]
+        lat = app.scene_writer.stats.restart_latencies[n0:]
     finally:
         stop.set()
         client.join(2.0)

@@ -5,7 +5,7 @@
 Runs the shipped scene ``mt-truss`` (or it with ``--set`` overrides) twice: on the
 flexible truss, and on a rigid one (``plate.frozen = true``: the modal amplitudes held at
 zero, the rail face flat and fixed).  Prints, for both, the figures of
-:func:`sim.drive.move_metrics` -- settling time (the scene's ``drive.settle_*`` bounds),
+:func:`tricontact.sim.bodies.drive.move_metrics` -- settling time (the scene's ``drive.settle_*`` bounds),
 overshoot, peak tracking error, residual error of s and residual truss deflection after
 the reference has stopped, peak drive force, peak normal force per contact, energy balance
 closure -- and draws the interaction chart: travel and reference, tracking error, drive
@@ -25,10 +25,10 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 
-from sim.drive import move_metrics  # noqa: E402
-from sim.model import build_model  # noqa: E402
-from sim.runner import run  # noqa: E402
-from sim.scene import load_scene, parse_override  # noqa: E402
+from tricontact.sim.bodies.drive import move_metrics  # noqa: E402
+from tricontact.sim.model import build_model  # noqa: E402
+from tricontact.sim.runner import run  # noqa: E402
+from tricontact.sim.scenes.scene import load_scene, parse_override  # noqa: E402
 
 
 def run_pair(overrides: dict):

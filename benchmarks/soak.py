@@ -1,6 +1,6 @@
 """Soak: one simulated hour through the web app's simulation thread with the render loop publishing.
 
-Starts the app in-process (:func:`app.server.create_app`) on an ephemeral
+Starts the app in-process (:func:`tricontact.app.server.create_app`) on an ephemeral
 127.0.0.1 port with the paper scene, one protocol-level websocket client draining
 every frame (so viser serialises and sends as for a browser; no browser renders),
 and runs until the simulation thread reaches ``--sim-seconds`` of simulated time
@@ -53,15 +53,15 @@ def _windowed_min_fps(frame_times: np.ndarray, t0: float, t1: float, window: flo
 
 
 def soak(sim_seconds: float, time_scale: float, grid: int, client: bool) -> dict:
-    from app.server import create_app
-    from app.sim_thread import energy_drift
-    from sim import load_scene
+    from tricontact.app.server import create_app
+    from tricontact.app.sim_thread import energy_drift
+    from tricontact.sim import load_scene
 
     from .app_frames import _drain_client
 
     app = create_app(load_scene("paper"), port=0, grid=grid, time_scale=time_scale)
     frame_times: list[float] = []
-    render_once = app.render.render_once
+    render_once = app.scene_writer.render_once
 
     def timed_render_once() -> bool:           # instrumentation: when each new frame was published
         new = render_once()
@@ -69,7 +69,7 @@ def soak(sim_seconds: float, time_scale: float, grid: int, client: bool) -> dict
             frame_times.append(time.perf_counter())
         return new
 
-    app.render.render_once = timed_render_once
+    app.scene_writer.render_once = timed_render_once
     stop = threading.Event()
     drain = threading.Thread(target=_drain_client, args=(app.port, stop), daemon=True) if client else None
     if drain:
@@ -84,13 +84,13 @@ def soak(sim_seconds: float, time_scale: float, grid: int, client: bool) -> dict
             time.sleep(SAMPLE_PERIOD)
             snap = app.runner.latest()
             samples.append((time.perf_counter(), snap.t, proc.memory_info().rss / 2**20, energy_drift(snap)))
-            for e in (snap.error, snap.stopped, app.render._error):
+            for e in (snap.error, snap.stopped, app.scene_writer._error):
                 if e:
                     errors.add(str(e))
             if snap.t >= sim_seconds or snap.stopped:
                 break
         scale = app.runner.latest().time_scale
-        alive = app.runner.alive and app.render.alive
+        alive = app.runner.alive and app.scene_writer.alive
     finally:
         stop.set()
         if drain:

@@ -3,15 +3,15 @@
 ``python -m benchmarks.speed [--modes 1,4,16,64,256,1024] [--out DIR]`` prints, in one process:
 
 1. **Scaling** (issue 4 item 2): per right-hand-side evaluation, the fast path
-   (:func:`sim.dynamics.rhs`: :mod:`sim.lean` with the structured solve of
-   :mod:`sim.saddle`) beside the staged path with the dense (6 + NM)-square
-   null-space solve (:func:`sim.dynamics.evaluate_staged`), and their ratio; and per
+   (:func:`tricontact.sim.dynamics.eliminated.rhs`: :mod:`tricontact.sim.dynamics.fused` with the structured solve of
+   :mod:`tricontact.sim.core.saddle_point`) beside the staged path with the dense (6 + NM)-square
+   null-space solve (:func:`tricontact.sim.dynamics.eliminated.evaluate_staged`), and their ratio; and per
    simulated second, default runs of ``--t-scale`` s minus ``SHORT_FRACTION`` of it
    (CPU difference over the simulated-time difference; the dense path's figure measured up to ``--dense-run-max`` modes and
    estimated above it from its evaluation count, marked ``~``).  Draws both against NM,
    log-log, to ``DIR/speed_scaling.png``.
 2. **Real-time factor** (issue 4 item 1) of the paper scene at default settings
-   (``sim.run``: projected DOP853 at the scene's tol, output channels every dt_out,
+   (``tricontact.sim.run``: projected DOP853 at the scene's tol, output channels every dt_out,
    the CSV written) against a plain baseline in the same command: the same model
    with scipy ``solve_ivp`` DOP853 on the staged right-hand side with the dense
    saddle-point solve, no projection, at :data:`BASELINE_TOL` (the tolerance that
@@ -20,9 +20,9 @@
    ``--t-short`` run (start-up cancels); errors in X and w_mid against a tol
    :data:`REFERENCE_TOL` run of the fast path over ``--t-long``.
 3. **The trigonometric method** (issue 4's integrator whose step is not bound by the top
-   mode, :mod:`sim.trig`; ``--trig paper,100,1024``) at each of the issue's three
+   mode, :mod:`tricontact.sim.integrators.trig`; ``--trig paper,100,1024``) at each of the issue's three
    settings (:data:`TRIG_SETTINGS`): real-time factor by the same protocol (whole
-   ``sim.run`` with every channel every dt_out and the CSV, long minus short run), its
+   ``tricontact.sim.run`` with every channel every dt_out and the CSV, long minus short run), its
    errors in X and w_mid against a tol :data:`REFERENCE_TOL` run of the same length, its
    energy drift and largest residual; beside it, in the same command, the default path
    (projected DOP853, fast right-hand side) at the loosest of :data:`TRIG_BASELINE_TOLS`
@@ -62,7 +62,7 @@ BASELINE_TOL = 1e-9
 CALIBRATION_TOLS = (1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 #: Tolerance of the tight reference run the errors are measured against.
 REFERENCE_TOL = 1e-13
-#: Absolute tolerance per unit of relative tolerance in the baseline (as ``sim.stepper``).
+#: Absolute tolerance per unit of relative tolerance in the baseline (as ``tricontact.sim.integrators.stepper``).
 BASELINE_ATOL_PER_RTOL = 1e-2
 #: CPU seconds each per-evaluation timing aims to take (repeats adapt to it).
 TIMING_BUDGET = 0.3
@@ -98,7 +98,7 @@ def _blas_single_thread():
 
 
 def build(modes: int, **overrides):
-    from sim import build_model, load_scene
+    from tricontact.sim import build_model, load_scene
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # equal-frequency pairs cut at some NM
         return build_model(load_scene("paper").replace(**{"plate.modes": modes, **overrides}))
@@ -126,8 +126,8 @@ def cpu_per_call(fn, budget: float = TIMING_BUDGET) -> float:
 
 def scaling(modes_list, t_scale: float, dense_run_max: int):
     """Rows of the scaling table: per evaluation and per simulated second, fast and dense."""
-    from sim.assembly import assemble
-    from sim.dynamics import evaluate_staged, rhs
+    from tricontact.sim.dynamics.assembly import assemble
+    from tricontact.sim.dynamics.eliminated import evaluate_staged, rhs
     rows = []
     for nm in modes_list:
         model = build(nm)
@@ -155,7 +155,7 @@ def per_simulated_second(model, t_end: float):
 
     Returns the long run's trajectory and the figure.
     """
-    from sim import run
+    from tricontact.sim import run
     long_tr = run(model, t_end, dt_out=t_end / SAMPLES_PER_RUN)
     short_tr = run(model, SHORT_FRACTION * t_end, dt_out=t_end / SAMPLES_PER_RUN)
     cpu = long_tr.cpu_seconds - short_tr.cpu_seconds
@@ -200,10 +200,10 @@ def plot_scaling(rows, out: Path) -> Path:
 
 
 def default_run(model, t_end: float, tol, out_dir: Path, columns: str | None = None):
-    """``sim.run`` at the given tol (None: the scene's), CSV (``columns``: as ``--columns``) written;
+    """``tricontact.sim.run`` at the given tol (None: the scene's), CSV (``columns``: as ``--columns``) written;
     returns (traj, CPU s)."""
-    from sim import run
-    from sim.output import select_columns, write_csv
+    from tricontact.sim import run
+    from tricontact.sim.io.trajectory import select_columns, write_csv
     t0 = time.process_time()
     traj = run(model, t_end, tol=tol)
     write_csv(out_dir / f"default_{t_end:g}.csv", select_columns(traj, columns))
@@ -213,17 +213,18 @@ def default_run(model, t_end: float, tol, out_dir: Path, columns: str | None = N
 def baseline_run(model, t_end: float, tol: float, out_dir: Path):
     """The plain baseline: solve_ivp DOP853 on the staged RHS with the dense solve, no projection.
 
-    The same output as the default path: every channel (:func:`sim.output.channels`,
+    The same output as the default path: every channel (:func:`tricontact.sim.observables.channels.channels`,
     through the staged functions) every dt_out, and the CSV.  Returns the trajectory,
     the CPU seconds of the whole run (assembly, integration, channels, CSV) and the
     number of right-hand-side evaluations.
     """
     from scipy.integrate import solve_ivp
 
-    from sim.assembly import assemble
-    from sim.dynamics import evaluate_staged
-    from sim.output import Trajectory, channel_names, channels, write_csv
-    from sim.runner import sample_times
+    from tricontact.sim.dynamics.assembly import assemble
+    from tricontact.sim.dynamics.eliminated import evaluate_staged
+    from tricontact.sim.io.trajectory import Trajectory, write_csv
+    from tricontact.sim.observables.channels import channel_names, channels
+    from tricontact.sim.runner import sample_times
     t0 = time.process_time()
     dm = dense_model(model)
     y0, _ = assemble(dm)
@@ -238,7 +239,7 @@ def baseline_run(model, t_end: float, tol: float, out_dir: Path):
 
 def realtime(t_long: float, t_short: float, tol, calibrate: bool, fast_tols=()):
     """Real-time factors of the default path and of the baseline, their errors and ratio."""
-    from sim import run
+    from tricontact.sim import run
     model = build(4)
     print(f"\nreal-time factor, paper scene (4 modes), CPU({t_long:g} s run) - CPU({t_short:g} s run); "
           f"errors over {t_long:g} s against a tol {REFERENCE_TOL:g} run", flush=True)
@@ -277,10 +278,10 @@ def realtime(t_long: float, t_short: float, tol, calibrate: bool, fast_tols=()):
 
 def trig_run(model, t_end: float, method: str, dt: float, out_dir: Path, columns: str | None = None,
              kernel: str = "auto"):
-    """``sim.run`` with the trigonometric method (inertial formulation, inner loop ``kernel``),
+    """``tricontact.sim.run`` with the trigonometric method (inertial formulation, inner loop ``kernel``),
     CSV (``columns``) written; (traj, CPU s)."""
-    from sim import run
-    from sim.output import select_columns, write_csv
+    from tricontact.sim import run
+    from tricontact.sim.io.trajectory import select_columns, write_csv
     t0 = time.process_time()
     traj = run(model, t_end, method=method, dt=dt, formulation="inertial", stabilization="none", kernel=kernel)
     write_csv(out_dir / f"trig_{t_end:g}.csv", select_columns(traj, columns))
@@ -311,7 +312,7 @@ def _matched(runner, model, t_long, t_short, target, tmp):
 def trig_figures(keys, out_dir: Path, columns: str | None = None):
     """Issue 4's three settings with the trigonometric method, each beside a matched DOP853 baseline
     (both writing the CSV columns ``columns``, every channel by default)."""
-    from sim import run
+    from tricontact.sim import run
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -367,7 +368,7 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
 def trig_scaling(modes_list, dt: float = TRIG_SCALING_DT, t_end: float = 10.0):
     """CPU per step and per simulated second of ``trig`` (stepping only: batches of steps, no
     output) against NM, for the compiled kernel and the numpy one; rows for :func:`plot_trig_scaling`."""
-    from sim.runner import Simulation
+    from tricontact.sim.runner import Simulation
     kernels = ("numba", "numpy") if trig_kernel_available() else ("numpy",)
     print(f"\ntrig at dt {dt:g} s: CPU per step (stepping only, {t_end:g} s simulated), against NM")
     print(f"{'NM':>5} {'h Omega_max':>12} {'Newton/step':>12}"

@@ -44,7 +44,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks.common import energy_drift, markdown_table, max_residual, write_rows  # noqa: E402
-from sim import InputError, build_model, load_scene, run  # noqa: E402
+from tricontact.sim import InputError, build_model, load_scene, run  # noqa: E402
 
 #: Simulated seconds per run.
 DEFAULT_T_END = 50.0

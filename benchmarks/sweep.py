@@ -3,7 +3,7 @@
 ``python -m benchmarks.sweep [--set KEY=V1,V2,...]... [--t-end S] [--workers N] [--dask tcp://host:port] [--out DIR]``
 
 Without ``--set`` the grid is :data:`DEFAULT_GRID` (cart mass x plate stiffness x
-initial amplitude).  The points run through :func:`sim.sweep.sweep` on a
+initial amplitude).  The points run through :func:`tricontact.sim.sweep.sweep` on a
 ``ProcessPoolExecutor`` (``--workers``), or, with ``--dask``, on the Dask scheduler at
 that address (``dask.distributed`` is imported only then: an optional extra).
 Writes ``DIR/sweep.csv`` and ``DIR/sweep.png`` (peak contact force at C and the range of
@@ -80,7 +80,7 @@ def plot(rows, grid: dict, path: Path) -> Path:
 
 def main(argv=None) -> None:
     """Run the sweep, write the CSV and the plot, print the table."""
-    from sim.sweep import sweep, write_csv
+    from tricontact.sim.sweep import sweep, write_csv
     ap = argparse.ArgumentParser(prog="python -m benchmarks.sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...",
                     help="one grid axis (repeatable); default: cart.mass x plate.youngs_modulus x initial.eta1")

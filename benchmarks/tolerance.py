@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim import build_model, load_scene, run
+from tricontact.sim import build_model, load_scene, run
 
 #: Tolerance of the reference run.
 REFERENCE_TOL = 1e-13

@@ -5,7 +5,7 @@ paper scene with the contact constraints seen through filtered mode shapes, ``ps
 psi_k`` (the mollified impulse method's idea, B. Garcia-Archilla, J. M. Sanz-Serna and R. D. Skeel,
 SIAM J. Sci. Comput. 20, 930-963, 1999: the feet see the averaged plate), for ``phi = 1`` (trig as
 built), ``sinc(xi/2)`` (zero at every h Omega = 2 pi k), ``sinc(xi)``, and ``average`` (1 below
-h Omega = pi, sinc(xi/2) from there: :func:`sim.trig.mode_filter`, ``solver.trig_filter =
+h Omega = pi, sinc(xi/2) from there: :func:`tricontact.sim.integrators.trig.mode_filter`, ``solver.trig_filter =
 "average"``, the modes that cannot resonate left exact), and prints the energy error
 and the errors in X and w_mid against the same run at a step with h Omega_max < pi (no resonance:
 ``python -m benchmarks.trig_resonance``).  The filtered constraint is a different (conservative)
@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from benchmarks.speed import build
-from sim.trig import mode_filter
+from tricontact.sim.integrators.trig import mode_filter
 
 FILTERS = {"none": lambda xi: np.ones_like(xi), "sinc(xi/2)": lambda xi: np.sinc(xi / (2 * np.pi)),
            "sinc(xi)": lambda xi: np.sinc(xi / np.pi),
@@ -30,7 +30,7 @@ FILTERS = {"none": lambda xi: np.ones_like(xi), "sinc(xi/2)": lambda xi: np.sinc
 
 def filtered_run(model, dt: float, t_end: float, phi) -> tuple[np.ndarray, str, float]:
     """(rows every 1 s, status, CPU s) of trig with the solver's mode shapes at the feet scaled by phi(dt Omega)."""
-    from sim.runner import Simulation, sample_times
+    from tricontact.sim.runner import Simulation, sample_times
     sim = Simulation(model, t_end, method="trig", dt=dt, formulation="inertial", stabilization="none",
                      kernel="numpy")                    # the numpy step reads core.amp at every evaluation
     core = sim.stepper._solver.core
@@ -46,8 +46,8 @@ def main(argv=None) -> None:
     ap.add_argument("--dt", type=float, default=0.05)
     ap.add_argument("--t-end", type=float, default=100.0)
     args = ap.parse_args(argv)
-    from sim import run
-    from sim.output import channel_names
+    from tricontact.sim import run
+    from tricontact.sim.observables.channels import channel_names
     model = build(args.modes)
     names = channel_names(model)
     col = {k: names.index(k) for k in ("X", "w_mid", "energy", "residual")}

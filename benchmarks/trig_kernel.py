@@ -1,4 +1,4 @@
-"""CPU per step of trig / trig4: the compiled kernel (sim.trig_kernel) against the numpy loop.
+"""CPU per step of trig / trig4: the compiled kernel (tricontact.sim.integrators.trig_kernel) against the numpy loop.
 
     python -m benchmarks.trig_kernel [--settings paper,100,1024] [--budget 1.0] [--no-compile]
 
@@ -6,7 +6,7 @@ For each of issue 4's settings (:data:`benchmarks.speed.TRIG_SETTINGS`: the pape
 4 modes, trig4 at dt 0.1 s over 1000 s; 100 modes, trig at 0.05 s over 20 s; 1024 modes, trig
 at 0.05 s over 5 s) a solver per kernel runs the setting's whole span from the assembled
 state in one ``ConstrainedTrig.advance_many(n, 1, out)`` batch (every state recorded, as
-``sim.run`` batches); CPU per step, the smallest of up to :data:`REPEATS` runs (fewer once
+``tricontact.sim.run`` batches); CPU per step, the smallest of up to :data:`REPEATS` runs (fewer once
 ``--budget`` s are spent), the kernel compiled or loaded before.  Stepping only: no output
 channels, no CSV.  Also Newton iterations per step and the real-time factor of the stepping
 alone (dt over CPU per step).
@@ -55,8 +55,8 @@ print(t1 - t0, time.perf_counter() - t2)
 def solver(n_modes: int, method: str, dt: float, kernel: str, t_end: float):
     """A ``ConstrainedTrig`` (or ``ConstrainedTrig4``) of the paper scene with ``n_modes`` at its
     assembled inertial start, bound at ``t_end`` (s)."""
-    from sim.runner import Simulation
-    from sim.trig import ConstrainedTrig, ConstrainedTrig4
+    from tricontact.sim.runner import Simulation
+    from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
     model = build(n_modes)
     y0 = np.array(Simulation(model, t_end, method=method, dt=dt, formulation="inertial",
                              stabilization="none", kernel="numpy").stepper.y)
@@ -122,7 +122,7 @@ def main(argv=None) -> None:
                     help="CPU seconds after which a kernel's repeats stop, per setting (default: %(default)s)")
     ap.add_argument("--no-compile", action="store_true", help="skip the start-up (compile / cache load) times")
     args = ap.parse_args(argv)
-    from sim import trig_kernel
+    from tricontact.sim import trig_kernel
     if not trig_kernel.AVAILABLE:
         sys.exit(f"numba is not available ({trig_kernel.IMPORT_ERROR}): pip install -e '.[fast]'")
     print("trig / trig4 stepping only (advance_many, every state recorded): CPU per step, numba kernel "

@@ -6,7 +6,7 @@ prints, per mode count and step, h Omega_max / pi, how the run ended and the lar
 error.  Trigonometric methods can gain energy where h Omega_k of some mode lies near a multiple of pi
 (Hairer, Lubich and Wanner, *Geometric Numerical Integration*, Sec. XIII.4); with h Omega_max < pi no
 mode can.  Samples every second (a step end for these dt), the numba kernel where installed.
-Figures only; ``tests/test_trig.py`` asserts one failing and one safe setting.
+Figures only; ``tests/physics/test_trig.py`` asserts one failing and one safe setting.
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def main(argv=None) -> None:
     ap.add_argument("--t-end", type=float, default=300.0, help="simulated time per run, s (default: %(default)s)")
     ap.add_argument("--filter", default="none", help="solver.trig_filter: none or average (default: %(default)s)")
     args = ap.parse_args(argv)
-    from sim import run
+    from tricontact.sim import run
     kernel = "numba" if trig_kernel_available() else "numpy"
     print(f"trig, paper scene, {args.t_end:g} s per run, {kernel} kernel, filter {args.filter}: "
           "relative energy error against the step")

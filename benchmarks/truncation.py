@@ -24,7 +24,7 @@ orders are lower than the static modal-series rates.
 
 The initial condition (eta1 = -20 alone) excites the high modes only through the
 cart's coupling; the top of 256 modes is 83 rad/s, so DOP853 needs short steps and
-the 256-mode runs dominate the cost (with the O(N) right-hand side, sim.lean,
+the 256-mode runs dominate the cost (with the O(N) right-hand side, tricontact.sim.dynamics.fused,
 about 15 s each for 100 s).  The default is the paper's 100 s; ``--t-end 20``
 gives a quicker study.  Every run has a wall-time cap, and the whole study a
 budget: runs whose estimated cost does not fit are skipped and listed.
@@ -57,7 +57,7 @@ import numpy as np  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 from benchmarks.common import FORCE_COLUMNS, Budget, markdown_table, write_rows  # noqa: E402
-from sim import build_model, load_scene, run  # noqa: E402
+from tricontact.sim import build_model, load_scene, run  # noqa: E402
 
 #: Mode counts compared (the issue's list).
 DEFAULT_MODES = "1,4,9,16,25,64,256"

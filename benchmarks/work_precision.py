@@ -47,7 +47,7 @@ from pathlib import Path  # noqa: E402
 
 from benchmarks.common import (Budget, channel_error, energy_drift, markdown_table, max_residual,  # noqa: E402
                                write_rows)
-from sim import InputError, build_model, load_scene, run  # noqa: E402
+from tricontact.sim import InputError, build_model, load_scene, run  # noqa: E402
 
 #: Tolerance of the reference run (DOP853, projection, eliminated formulation).
 REFERENCE_TOL = 1e-13

@@ -1,4 +1,4 @@
-"""Regenerate the stored regression trajectory ``tests/data/paper_20s.csv``.
+"""Regenerate the stored regression trajectory ``tests/regression/data/paper_20s.csv``.
 
     python scripts/make_regression.py
 
@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import scipy
 
-from sim import __version__, build_model, load_scene, run
-from sim.output import write_csv
+from tricontact.sim import __version__, build_model, load_scene, run
+from tricontact.sim.io.trajectory import write_csv
 
 #: Duration of the stored trajectory, s.
 T_END = 20.0
@@ -24,7 +24,7 @@ T_END = 20.0
 DT_OUT = 0.5
 #: Tolerance of the reference run.
 TOL = 1e-13
-OUT = Path(__file__).resolve().parent.parent / "tests" / "data" / "paper_20s.csv"
+OUT = Path(__file__).resolve().parent.parent / "tests" / "regression" / "data" / "paper_20s.csv"
 
 
 def main() -> int:

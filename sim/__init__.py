@@ -8,17 +8,17 @@ threads, no UI, no global state.
 
 Typical use::
 
-    from sim import load_scene, build_model, run
+    from tricontact.sim import load_scene, build_model, run
     traj = run(build_model(load_scene("paper")), t_end=20.0)
     traj["X"], traj["w_mid"]
 """
-__version__ = "0.1.0"
 
-from .errors import (AssemblyError, ContactLeftPlate, InputError, Interrupted, LimitReached,  # noqa: E402
+from .core.version import __version__  # noqa: E402
+from .core.errors import (AssemblyError, ContactLeftPlate, InputError, Interrupted, LimitReached,  # noqa: E402
                      NonFiniteState, RunStopped, SceneError, SingularConstraints, StepSizeCollapse)
 from .model import Model, build_model  # noqa: E402
 from .runner import Simulation, run, sample_times  # noqa: E402
-from .scene import Scene, available_scenes, load_scene  # noqa: E402
+from .scenes.scene import Scene, available_scenes, load_scene  # noqa: E402
 
 __all__ = [
     "AssemblyError", "ContactLeftPlate", "InputError", "Interrupted", "LimitReached", "NonFiniteState", "RunStopped",

@@ -10,16 +10,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base_motion import MovingBase, build_moving_base
-from .basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
-from .cart_modes import FlexibleCart, WithCartModes, build_flexible_cart
-from .drive import Controller, controller_from_scene, has_loads
-from .errors import InputError, SceneError
-from .fe_plate import FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
-from .rotations import ROTATION_MAPS
-from .scene import Scene
-from .state import Layout
-from .truss import modal_damping, truss_from_scene
+from .bodies.base_motion import MovingBase, build_moving_base
+from .bodies.basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
+from .bodies.flexible_cart import FlexibleCart, WithCartModes, build_flexible_cart
+from .bodies.drive import Controller, controller_from_scene, has_loads
+from .core.errors import InputError, SceneError
+from .bodies.fe_plate import FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
+from .core.rotations import ROTATION_MAPS
+from .scenes.scene import Scene
+from .core.state import Layout
+from .bodies.truss import modal_damping, truss_from_scene
 
 #: Order of the cart points in ``Model.cart_points``: the three feet, then the mass centre.
 POINT_NAMES = ("A", "B", "C", "cm")
@@ -33,10 +33,10 @@ class Model:
     ----------
     scene : Scene
     basis : ModalBasis
-        Plate modes: :class:`~sim.basis.SimplySupportedPlate` (``plate.basis = "analytic"``)
-        or :class:`~sim.fe_plate.FEPlate` (``"fe"``, simply supported, ``plate.fe_elements``
+        Plate modes: :class:`~tricontact.sim.bodies.basis.SimplySupportedPlate` (``plate.basis = "analytic"``)
+        or :class:`~tricontact.sim.bodies.fe_plate.FEPlate` (``"fe"``, simply supported, ``plate.fe_elements``
         per side; its canonical signs make ``initial.eta1`` mean the same deflection).
-        With a flexible cart, :class:`~sim.cart_modes.WithCartModes`: the plate's modes then
+        With a flexible cart, :class:`~tricontact.sim.bodies.flexible_cart.WithCartModes`: the plate's modes then
         the cart's, whose columns do not move the plate (NM below counts both).
     layout : Layout
     omega2 : (NM,) array
@@ -60,13 +60,13 @@ class Model:
     rail1_y : float
         Material y of rail 1 (carries A1 and B1), m.
     p_rotation : type
-        Rotation map of the p frame (:class:`~sim.rotations.Euler123` or ``ExpMap``).
+        Rotation map of the p frame (:class:`~tricontact.sim.core.rotations.Euler123` or ``ExpMap``).
     small_angle : bool
         Use the paper's small-angle kinematics (Sec. V) instead of exact rotations.
     mid_row : (NM,) array
         Transverse mode values at the plate centre (w_mid = mid_row @ eta).
 
-    Precomputed constant pieces of the fast right-hand side (:mod:`sim.lean`):
+    Precomputed constant pieces of the fast right-hand side (:mod:`tricontact.sim.dynamics.fused`):
 
     W_p : (6, NM) array
         ``[U_p; B_p]``: one product with ``[eta, eta_dot]`` gives u_p, beta and their rates.
@@ -79,14 +79,14 @@ class Model:
     transverse : bool
         The fast path applies: the basis is the analytic plate with transverse modes only
         (``u = psi e3``), the contacts are the paper's rails (not ``rails.mode =
-        "planar"``), no drive or modal damping loads it (:func:`sim.drive.has_loads`) and
+        "planar"``), no drive or modal damping loads it (:func:`tricontact.sim.bodies.drive.has_loads`) and
         the plate's base is fixed (``base.motion = "none"``);
-        otherwise the staged path of :mod:`sim.dynamics` is used.
+        otherwise the staged path of :mod:`tricontact.sim.dynamics.eliminated` is used.
     rail_trig : (2, NM) array
         ``[sin(k pi y_r / b), cos(k pi y_r / b)]`` at rail 1 (fixed y of A1 and B1).
     contact_weights : (2, 4, NM, 4) array
         Per-mode weights turning the trig products at the contact points into the
-        surface values (see :func:`sim.lean.plate_at_contacts`): index 0 multiplies
+        surface values (see :func:`tricontact.sim.dynamics.fused.plate_at_contacts`): index 0 multiplies
         eta, index 1 eta_dot.
     """
 
@@ -114,7 +114,7 @@ class Model:
     contact_weights: np.ndarray
     #: Warnings issued while building (e.g. a split equal-frequency pair), kept as values.
     notices: tuple[str, ...] = ()
-    #: The flexible cart (``cart.modes > 0``, :mod:`sim.cart_modes`), or None for the rigid cart.
+    #: The flexible cart (``cart.modes > 0``, :mod:`tricontact.sim.bodies.flexible_cart`), or None for the rigid cart.
     cart: FlexibleCart | None = None
     #: Flexible cart only: mode displacements (P, 3, NM) at the points of ``d_points`` (zero in
     #: the plate's columns, at the mass centre and the deck centre), m per sqrt(kg) m, b2.
@@ -122,13 +122,13 @@ class Model:
     #: Flexible cart only: mass (P,) at each point of ``d_points``, kg (the feet's own mass
     #: sits in the lumped-mass rows, so rows 0-3 are 0; row 4 is the deck).
     point_masses: np.ndarray | None = None
-    #: The MT's translation controller (``drive.enabled``, :mod:`sim.drive`), or None.
+    #: The MT's translation controller (``drive.enabled``, :mod:`tricontact.sim.bodies.drive`), or None.
     controller: Controller | None = None
-    #: Modal damping coefficients 2 zeta Omega (NM,), 1/s (:func:`sim.truss.modal_damping`;
+    #: Modal damping coefficients 2 zeta Omega (NM,), 1/s (:func:`tricontact.sim.bodies.truss.modal_damping`;
     #: zero for the plate's modes and a flexible cart's).
     damping: np.ndarray | None = None
     #: The prescribed motion of the plate's base and the plate's modal invariants
-    #: (``base.motion``, :mod:`sim.base_motion`), or None for the paper's fixed plate.
+    #: (``base.motion``, :mod:`tricontact.sim.bodies.base_motion`), or None for the paper's fixed plate.
     base: MovingBase | None = None
 
     @property
@@ -153,7 +153,7 @@ class Model:
 def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     """Build the constant model of a (validated) scene."""
     p = scene.plate
-    truss = p.basis == "truss"              # the Mobile Transporter's truss (sim.truss)
+    truss = p.basis == "truss"              # the Mobile Transporter's truss (tricontact.sim.bodies.truss)
     modes = list(range(p.modes)) if truss else select_plate_modes(p.modes, p.length_x, p.length_y)
     if truss:
         basis = truss_from_scene(scene)
@@ -166,7 +166,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     else:
         basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density,
                                      p.youngs_modulus, p.poisson_ratio, modes)
-    planar = scene.rails.mode == "planar"                  # six contact coordinates (sim.planar)
+    planar = scene.rails.mode == "planar"                  # six contact coordinates (tricontact.sim.contact.planar)
     if planar and small_angle:
         raise SceneError("solver.small_angle", True, "planar mode uses the exact kinematics only "
                          "(its yaw is a finite rotation)")
@@ -174,11 +174,11 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     if cart is not None and small_angle:
         raise SceneError("solver.small_angle", True, "the flexible cart (cart.modes > 0) uses the exact "
                          "kinematics only")
-    transverse = (isinstance(basis, SimplySupportedPlate) and not planar   # the fast path of sim.lean
-                  and cart is None and not has_loads(scene)        # drive, damping: sim.drive
-                  and scene.base.motion == "none")                 # a moving base: sim.base_motion
+    transverse = (isinstance(basis, SimplySupportedPlate) and not planar   # the fast path of tricontact.sim.dynamics.fused
+                  and cart is None and not has_loads(scene)        # drive, damping: tricontact.sim.bodies.drive
+                  and scene.base.motion == "none")                 # a moving base: tricontact.sim.bodies.base_motion
     damping = np.zeros(p.modes) if not truss else modal_damping(scene, basis.frequencies)
-    if cart is not None:      # the cart's modes after the plate's (sim.cart_modes)
+    if cart is not None:      # the cart's modes after the plate's (tricontact.sim.bodies.flexible_cart)
         basis = WithCartModes(basis, cart)
     r_p = np.array(scene.hinge.p_node, dtype=float)
     at_p = basis.evaluate(r_p[0], r_p[1])
@@ -230,7 +230,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
 
 
 def plate_from_file(p) -> NodalPlateModes:
-    """The first ``plate.modes`` modes of ``plate.mode_file``, canonical (:func:`sim.fe_plate.canonical_modes`).
+    """The first ``plate.modes`` modes of ``plate.mode_file``, canonical (:func:`tricontact.sim.bodies.fe_plate.canonical_modes`).
 
     The file's mesh must span the scene's plate (``plate.length_x`` x ``plate.length_y``);
     the feet may stray one element width off it before the run stops (as for ``"fe"``).

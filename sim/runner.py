@@ -1,9 +1,9 @@
 """Headless runner: assemble, step, sample, and stop cleanly.
 
 :class:`Simulation` is the one loop both the headless command and the web app
-use: it assembles the initial state, owns a :class:`~sim.stepper.Stepper` and
+use: it assembles the initial state, owns a :class:`~tricontact.sim.integrators.stepper.Stepper` and
 returns states at requested times from the steps' dense output.  :func:`run`
-samples a whole run on a regular grid into a :class:`~sim.output.Trajectory`.
+samples a whole run on a regular grid into a :class:`~tricontact.sim.io.trajectory.Trajectory`.
 A run that must stop keeps every sample up to its last good step, and its status
 says why and when.
 """
@@ -15,14 +15,15 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__
-from .basis import SimplySupportedPlate
-from .errors import Interrupted, NonFiniteState, RunStopped
-from .methods import resolve_auto
+from .core.version import __version__
+from .bodies.basis import SimplySupportedPlate
+from .core.errors import Interrupted, NonFiniteState, RunStopped
+from .scenes.methods import resolve_auto
 from .model import Model
-from .output import Trajectory, channel_names, row
-from .stepper import Stepper, make_formulation
-from .work import WorkSampler, work_sources
+from .io.trajectory import Trajectory
+from .observables.channels import channel_names, row
+from .integrators.stepper import Stepper, make_formulation
+from .observables.energy_balance import WorkSampler, work_sources
 
 #: Seconds of wall clock between two progress callbacks.
 PROGRESS_INTERVAL = 1.0
@@ -32,7 +33,7 @@ BATCH_STEPS = 1000
 #: Most bytes of the states one batch records.
 BATCH_BYTES = 1 << 22
 #: A sample time within this fraction of a step of a fixed-step solver's step end is that step end
-#: (as :data:`sim.trig.DT_SNAP` merges a last step shorter than it).
+#: (as :data:`tricontact.sim.integrators.trig_core.DT_SNAP` merges a last step shorter than it).
 GRID_TOL = 1e-9
 
 
@@ -45,7 +46,7 @@ class Simulation:
     t_end : float
         Simulated time at which the run ends, s (``inf`` for an open-ended run).
     method, tol, stabilization, formulation, dt, kernel : optional overrides of the scene's
-        ``solver`` settings (see :mod:`sim.stepper` and :mod:`sim.formulation`).
+        ``solver`` settings (see :mod:`tricontact.sim.integrators.stepper` and :mod:`tricontact.sim.integrators.formulations`).
     projection : bool, optional
         Shorthand: True means ``stabilization = "projection"``, False ``"none"``.
     """
@@ -65,7 +66,7 @@ class Simulation:
             stabilization = "projection" if projection else "none"
         self.stabilization = stabilization or sv.stabilization
         dt = dt if dt is not None else (sv.dt if sv.dt > 0 else None)
-        from .assembly import assemble
+        from .dynamics.assembly import assemble
 
         self.y0_eliminated, self.assembly_iterations = assemble(model)
         self.formulation = make_formulation(model, formulation or sv.formulation, self.method,
@@ -181,7 +182,7 @@ class Simulation:
                 yield np.array([t]), y[None, :]
 
     def output_rows(self, times: np.ndarray, states: np.ndarray) -> np.ndarray:
-        """Channel rows (K, C) of :func:`sim.output.channel_names` for ``states`` (K, n) at ``times`` (K,) s."""
+        """Channel rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,) s."""
         block = getattr(self.formulation, "output_rows", None)
         if block is not None:
             return block(self.model, times, states)
@@ -194,8 +195,8 @@ class Simulation:
         return None
 
     def outputs(self, state: np.ndarray, t: float = np.nan) -> dict:
-        """Channel values of one of this run's states at time t, s (see :mod:`sim.output`)."""
-        return self.formulation.outputs(self.model, state, t)   # t: a drive's reference (sim.drive)
+        """Channel values of one of this run's states at time t, s (see :mod:`tricontact.sim.observables.channels`)."""
+        return self.formulation.outputs(self.model, state, t)   # t: a drive's reference (tricontact.sim.bodies.drive)
 
 
 def mode_order(basis) -> str:
@@ -241,7 +242,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     if not work_sources(model):
         blocks = sim.sample_blocks(times, should_stop)
         block_rows = sim.output_rows
-    else:                           # a moving base, a drive, damping: their work by quadrature (sim.work)
+    else:                           # a moving base, a drive, damping: their work by quadrature (tricontact.sim.observables.energy_balance)
         samples = WorkSampler(model, sim, times, should_stop)
         blocks = ((np.array([t]), state[None, :]) for t, state in samples)
 

@@ -54,8 +54,10 @@ def run_point(params: Mapping[str, Any], scene: str = "paper", t_end: float = DE
     magnitude of each contact force), ``X_min``, ``X_max`` (m, range of the cart's
     mass-centre x), ``steps`` and ``cpu_seconds`` (the run's CPU, s).
     """
-    from . import build_model, load_scene, run
-    from .errors import TricontactError
+    from .model import build_model
+    from .runner import run
+    from .scenes.scene import load_scene
+    from .core.errors import TricontactError
     row: dict[str, Any] = dict(params)
     cpu0 = time.process_time()
     try:

@@ -1,8 +1,8 @@
 """Shared fixtures: the paper scene's model and its assembled initial state."""
 import pytest
 
-from sim import build_model, load_scene
-from sim.assembly import assemble
+from tricontact.sim import build_model, load_scene
+from tricontact.sim.dynamics.assembly import assemble
 
 
 @pytest.fixture(scope="session")

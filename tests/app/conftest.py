@@ -41,7 +41,7 @@ def app_threads() -> list[threading.Thread]:
 def make_app(paper_scene):
     """Factory of apps on free ports (127.0.0.1, port 0); every app is closed after the test,
     and the test fails if an app thread outlives it."""
-    from app.server import create_app
+    from tricontact.app.server import create_app
 
     apps = []
 

@@ -37,7 +37,7 @@ def browser_app(paper_scene):
     require_browser()
     from playwright.sync_api import sync_playwright
 
-    from app.server import create_app
+    from tricontact.app.server import create_app
 
     app = create_app(paper_scene, port=0, grid=GRID)
     try:
@@ -141,7 +141,7 @@ def test_two_pages_see_the_same_simulation(browser_app):
 
 def test_the_truss_preset_draws_in_the_page(browser_app):
     """A new preset reaches the page: the truss's mode-table grid and the Drive folder, shown only for it."""
-    from app.plate_view import grid_shape
+    from tricontact.app.plate_view import grid_shape
 
     app, browser = browser_app
     ctx, page, errors = open_page(browser, app)

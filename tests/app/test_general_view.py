@@ -5,13 +5,13 @@ Each tolerance is a named constant with its reason.
 import numpy as np
 import pytest
 
-from app.cart_view import cart_figure
-from app.plate_view import (ModalGrid, PlateGrid, body_grid, drawn_contact_points, drawn_points, grid_shape,
+from tricontact.app.cart_view import cart_figure
+from tricontact.app.plate_view import (ModalGrid, PlateGrid, body_grid, drawn_contact_points, drawn_points, grid_shape,
                             modal_grid, plate_grid)
-from sim import build_model, load_scene
-from sim.assembly import assemble
-from sim.contact import material_points, plate_surface
-from sim.kinematics import cart_points_exact, cart_rotation
+from tricontact.sim import build_model, load_scene
+from tricontact.sim.dynamics.assembly import assemble
+from tricontact.sim.contact.constraints import material_points, plate_surface
+from tricontact.sim.contact.kinematics import cart_points_exact, cart_rotation
 
 #: The two views evaluate the same sines in a different order: rounding of ~1 m values.
 SAME_VIEW_TOL = 1e-12
@@ -68,7 +68,7 @@ def test_sine_view_of_a_flexible_cart_scene_uses_the_plate_modes_only(flex):
 
 def test_truss_view_moves_all_three_components_onto_the_deformed_face(truss):
     """The drawn vertices at k = 1 are the deformed face r + u(r) eta that the contacts see
-    (sim.contact.plate_surface), in-plane components included (the truss's modes are vector-valued)."""
+    (tricontact.sim.contact.constraints.plate_surface), in-plane components included (the truss's modes are vector-valued)."""
     grid = body_grid(truss.basis, 31, (1.1, 3.5))
     assert isinstance(grid, ModalGrid) and list(grid.components) == [0, 1, 2]
     assert (len(grid.xs), len(grid.ys)) == grid_shape(31, 50.0, 4.6) == (31, 5)

@@ -3,8 +3,8 @@ import time
 
 import pytest
 
-from app.run_spec import UNSTABILISED_PRESET
-from sim import load_scene
+from tricontact.app.run_request import UNSTABILISED_PRESET
+from tricontact.sim import load_scene
 
 from .conftest import status_time, wait_until
 
@@ -144,7 +144,7 @@ def test_an_invalid_combination_shows_the_models_message(app):
     app.runner.post_restart(spec)
     wait_until(lambda: "initial.a1_x" in app.gui.status.content and "error" in app.gui.status.content,
                what="error in the status")
-    assert app.render.alive and app.runner.alive
+    assert app.scene_writer.alive and app.runner.alive
 
 
 def test_start_scene_from_the_command_line_is_the_first_preset(make_app):
@@ -154,13 +154,13 @@ def test_start_scene_from_the_command_line_is_the_first_preset(make_app):
 
 
 def test_render_loop_publishes_frames_and_measures_restart_latency(app):
-    frames = app.render.stats.frames
+    frames = app.scene_writer.stats.frames
     time.sleep(0.5)
-    assert app.render.stats.frames - frames >= 5
-    n = len(app.render.stats.restart_latencies)
+    assert app.scene_writer.stats.frames - frames >= 5
+    n = len(app.scene_writer.stats.restart_latencies)
     app.gui.mass.value = 123.0
-    wait_until(lambda: len(app.render.stats.restart_latencies) > n, what="restart latency")
-    assert 0 < app.render.stats.restart_latencies[-1] < 2.0
-    v = app.render._scene.plate.vertices.copy()
+    wait_until(lambda: len(app.scene_writer.stats.restart_latencies) > n, what="restart latency")
+    assert 0 < app.scene_writer.stats.restart_latencies[-1] < 2.0
+    v = app.scene_writer._scene.plate.vertices.copy()
     time.sleep(0.4)
-    assert (app.render._scene.plate.vertices != v).any()          # the plate moves
+    assert (app.scene_writer._scene.plate.vertices != v).any()          # the plate moves

@@ -1,6 +1,6 @@
 """The server under load (issue 8, item 4).
 
-* ``python -m app`` binds 127.0.0.1 only by default, survives 200 protocol-level
+* ``python -m tricontact`` binds 127.0.0.1 only by default, survives 200 protocol-level
   connections and stops within 2 s of Ctrl-C afterwards;
 * values outside a control's range (or not among a dropdown's options) sent by a
   client are rejected on the server: the simulation does not take them;
@@ -31,7 +31,7 @@ import viser
 import zstandard
 from websockets.sync.client import connect
 
-from app.gui import ETA1_LABEL, EXAGGERATION_LABEL, MASS_LABEL, MODES_LABEL, STIFFNESS_LABEL, TIME_SCALE_LABEL
+from tricontact.app.gui import ETA1_LABEL, EXAGGERATION_LABEL, MASS_LABEL, MODES_LABEL, STIFFNESS_LABEL, TIME_SCALE_LABEL
 
 from .browser import launch, open_page, require_browser
 from .conftest import wait_until
@@ -214,8 +214,8 @@ def test_churn_of_200_connections_and_a_browser_while_the_simulation_runs(make_a
             snap = app.runner.latest()
 
             assert done == CHURN_CONNECTIONS
-            assert snap.run_id == run0 and snap.error is None and app.runner.alive and app.render.alive
-            assert app.render._error is None
+            assert snap.run_id == run0 and snap.error is None and app.runner.alive and app.scene_writer.alive
+            assert app.scene_writer._error is None
             pace = (s1 - s0) / ((w1 - w0) * snap.time_scale)
             with capfd.disabled():
                 print(f"\nchurn: {done} connections in {w1 - w0:.1f} s with a browser page; simulated "
@@ -241,7 +241,7 @@ def test_churn_of_200_connections_and_a_browser_while_the_simulation_runs(make_a
     assert not error_log.records, error_log.records
 
 
-# ---- python -m app: loopback by default, churn, Ctrl-C ---------------------------------------------------
+# ---- python -m tricontact: loopback by default, churn, Ctrl-C ---------------------------------------------------
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -251,7 +251,7 @@ def _free_port() -> int:
 def test_cli_binds_loopback_by_default_survives_churn_and_stops_on_ctrl_c_within_2_s():
     port = _free_port()
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port), "--grid", str(GRID)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "tricontact", "--port", str(port), "--grid", str(GRID)], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.time() + 60
@@ -272,7 +272,7 @@ def test_cli_binds_loopback_by_default_survives_churn_and_stops_on_ctrl_c_within
         rc = proc.wait(timeout=10)
         stop = time.perf_counter() - t0
         out, err = proc.communicate(timeout=5)
-        print(f"python -m app stopped {stop:.2f} s after SIGINT (after {CHURN_CONNECTIONS} connections)")
+        print(f"python -m tricontact stopped {stop:.2f} s after SIGINT (after {CHURN_CONNECTIONS} connections)")
         assert stop < STOP_BUDGET and rc == 0, (stop, rc, err)
         assert "stopped in" in out and not _server_errors(err), err
     finally:

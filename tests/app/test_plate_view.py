@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from app.plate_view import (drawn_points, exaggerated_cart_pose, grid_faces, matrix_to_wxyz, plate_grid)
-from sim import build_model, load_scene
-from sim.kinematics import cart_points_exact, cart_rotation
+from tricontact.app.plate_view import (drawn_points, exaggerated_cart_pose, grid_faces, matrix_to_wxyz, plate_grid)
+from tricontact.sim import build_model, load_scene
+from tricontact.sim.contact.kinematics import cart_points_exact, cart_rotation
 
 
 @pytest.fixture(scope="module")

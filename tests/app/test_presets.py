@@ -6,22 +6,22 @@ Each tolerance is a named constant with its reason.
 import numpy as np
 import pytest
 
-from app.gui import DEFAULT_EXAGGERATION, TRUSS_EXAGGERATION
-from app.plate_view import ModalGrid, PlateGrid
-from app.run_spec import RunSpec
-from app.sim_thread import SimThread, energy_balance
-from sim import build_model, load_scene, run
-from sim.scene import available_scenes
+from tricontact.app.gui import DEFAULT_EXAGGERATION, TRUSS_EXAGGERATION
+from tricontact.app.plate_view import ModalGrid, PlateGrid
+from tricontact.app.run_request import RunRequest
+from tricontact.app.sim_thread import SimThread, energy_balance
+from tricontact.sim import build_model, load_scene, run
+from tricontact.sim.scenes.scene import available_scenes
 
 from .conftest import app_threads, wait_until
 
-#: The app's work (sim.work.gauss_legendre per accepted step) against the runner's (per output interval,
-#: sim.work.WorkSampler), relative to |W|: the same power on the same steps' dense output by the one
+#: The app's work (tricontact.sim.observables.energy_balance.gauss_legendre per accepted step) against the runner's (per output interval,
+#: tricontact.sim.observables.energy_balance.WorkSampler), relative to |W|: the same power on the same steps' dense output by the one
 #: 4-node rule on two sets of pieces, each exact to far below the tol-1e-9 integration error
 #: (measured 5e-13 for the rotating base after 1 s, 3e-13 for the drive after 2 s).
 WORK_REL = 1e-10
 #: E - E0 - W, relative to the run's energy scale max(|E0|, |E|, |W|): the conserved quantity of a
-#: run with work sources, held to the paper scene's energy bound (1e-10, tests/test_physics.py;
+#: run with work sources, held to the paper scene's energy bound (1e-10, tests/physics/test_physics.py;
 #: measured 2.5e-13 for the rotating base after 1 s, 4e-13 for the drive after 2 s).
 BALANCE_REL = 1e-10
 
@@ -40,7 +40,7 @@ def _showing(app, label):
     def ready():
         s = app.runner.latest()
         return (s.spec is not None and s.spec.label == label and s.t > 0.3 and s.readout
-                and app.render._model is s.model and app.render.stats.frames > 0 and s)
+                and app.scene_writer._model is s.model and app.scene_writer.stats.frames > 0 and s)
     return wait_until(ready, what=f"preset {label} running and drawn")
 
 
@@ -51,15 +51,15 @@ def test_every_shipped_scene_runs_and_draws_finite_geometry(make_app):
     for label in available_scenes():
         g.preset.value = label
         snap = _showing(app, label)
-        frames = app.render.stats.frames
-        wait_until(lambda: app.render.stats.frames > frames + 1, what="two more frames")
+        frames = app.scene_writer.stats.frames
+        wait_until(lambda: app.scene_writer.stats.frames > frames + 1, what="two more frames")
         assert snap.error is None, (label, snap.error)
-        assert app.render._error is None, (label, app.render._error)
-        model, h = snap.model, app.render._scene
+        assert app.scene_writer._error is None, (label, app.scene_writer._error)
+        model, h = snap.model, app.scene_writer._scene
         expected = PlateGrid if hasattr(model.basis, "sine_tables") else ModalGrid
-        assert isinstance(app.render._grid, expected), label
+        assert isinstance(app.scene_writer._grid, expected), label
         V = h.plate.vertices
-        assert len(V) == len(app.render._grid.xs) * len(app.render._grid.ys) and np.all(np.isfinite(V)), label
+        assert len(V) == len(app.scene_writer._grid.xs) * len(app.scene_writer._grid.ys) and np.all(np.isfinite(V)), label
         assert all(np.all(np.isfinite(m.position)) for m in h.contacts), label
         assert np.all(np.isfinite(h.cart.position)) and np.all(np.isfinite(h.cart.wxyz)), label
         assert h.legs.visible == (model.cart is not None), label
@@ -132,7 +132,7 @@ def _stepped(th, n, t_end):
 
 def test_moving_base_balance_and_work_agree_with_the_runner(paused):
     scene = load_scene("paper-rotating-base")
-    th = paused(RunSpec(scene, label="paper-rotating-base"))
+    th = paused(RunRequest(scene, label="paper-rotating-base"))
     snap = _stepped(th, 10, 1.0)                                      # dt_out = 0.1 s
     traj = run(build_model(scene), t_end=1.0, dt_out=0.1)
     assert traj.t[-1] == pytest.approx(1.0)
@@ -144,9 +144,9 @@ def test_moving_base_balance_and_work_agree_with_the_runner(paused):
 
 
 def test_drive_work_agrees_with_the_runner(paused):
-    """The app's meter and the runner's external_work: one power (sim.work.external_power), one rule."""
+    """The app's meter and the runner's external_work: one power (tricontact.sim.observables.energy_balance.external_power), one rule."""
     scene = load_scene("mt-truss", {"drive.t_start": 0.0})
-    th = paused(RunSpec(scene, label="mt-truss"))
+    th = paused(RunRequest(scene, label="mt-truss"))
     snap = _stepped(th, 4, 2.0)                                       # dt_out = 0.5 s
     traj = run(build_model(scene), t_end=2.0)
     work = snap.readout["work"]
@@ -157,7 +157,7 @@ def test_drive_work_agrees_with_the_runner(paused):
 
 def test_drive_balance(paused):
     scene = load_scene("mt-truss", {"drive.t_start": 0.0})
-    th = paused(RunSpec(scene, label="mt-truss"))
+    th = paused(RunRequest(scene, label="mt-truss"))
     th.post_playing(True)
     snap = wait_until(lambda: (s := th.latest()).readout.get("t", 0.0) > 2.0 and s, what="readout past t = 2 s")
     r = snap.readout

@@ -10,7 +10,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from app.server import PortBusyError, check_port_free, serve
+from tricontact.app.server import PortBusyError, check_port_free, serve
 
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -63,7 +63,7 @@ def test_a_busy_port_is_refused_with_a_hint(make_app, capsys, paper_scene):
 
 def _start_cli(*args):
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "app", *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "tricontact", *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 

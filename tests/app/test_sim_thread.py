@@ -3,16 +3,16 @@ import time
 
 import pytest
 
-from app.run_spec import RunSpec
-from app.sim_thread import SimThread
-from sim import Simulation
+from tricontact.app.run_request import RunRequest
+from tricontact.app.sim_thread import SimThread
+from tricontact.sim import Simulation
 
 from .conftest import app_threads, wait_until
 
 
 @pytest.fixture
 def spec(paper_scene):
-    return RunSpec(paper_scene, label="paper")
+    return RunRequest(paper_scene, label="paper")
 
 
 @pytest.fixture

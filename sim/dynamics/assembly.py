@@ -1,0 +1,238 @@
+"""Putting a state on the constraint manifold: initial assembly and projection.
+
+* :func:`assemble` -- the initial configuration by Newton's method from the scene's
+  modal amplitudes (held fixed) and the material position of A1 (xi1 held fixed):
+  nine equations Eq. 15-17 in y (3), theta (3), xi2, xi3, xi4; then consistent
+  velocities from the five kept velocity constraints plus the rail speed of A.
+  Planar mode (six xi): A1 = (a1_x, rail1_y) and B1's y = rail1_y held, the other
+  nine unknowns solved; velocities from the three kept constraints plus the
+  mass-centre velocity (x, y) and the yaw rate (:func:`tricontact.sim.contact.planar.launch_rows`).
+* :func:`project` -- geometric constraint control (Yoon et al., paper Ref. 17):
+  the cart coordinates (y, theta) and xi brought back onto Phi = 0 by minimum-norm
+  Gauss-Newton steps, and the cart rates onto J5 nu_dot = 0 by a minimum-norm
+  correction.  The plate's modal state is never changed: it is the independent
+  part of the state.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..contact.constraints import eliminate, jacobians, material_points, plate_surface, residual
+from ..core.errors import AssemblyError, ContactLeftPlate, SingularConstraints
+from ..contact.kinematics import cart_kinematics
+from ..model import Model
+from ..core.tolerances import ASSEMBLY_MAX_ITER, ASSEMBLY_TOL, PROJECTION_MAX_ITER, PROJECTION_TOL, VELOCITY_TOL
+
+
+
+@dataclass
+class ProjectionStats:
+    """Counter of the projection work: Gauss-Newton iterations (the stepper counts projections)."""
+
+    newton_iterations: int = 0
+
+
+def position_system(model: Model, q: np.ndarray, xi: np.ndarray):
+    """Nine position constraints Phi (9,) m and their Jacobians Phi_q (9, n), Phi_xi (9, n_xi) at (q, xi)."""
+    zero = np.zeros(model.n_coords)
+    kin = cart_kinematics(model, q, zero)
+    surf = plate_surface(model, xi, q[6:])
+    Phi_q, Phi_xi = jacobians(model, kin, surf)
+    return residual(kin.points, surf), Phi_q, Phi_xi
+
+
+def assemble(model: Model) -> tuple[np.ndarray, int]:
+    """Initial flat state on the constraints, and the Newton iterations used.
+
+    Raises :class:`AssemblyError` when Newton's method does not converge (an absurd
+    amplitude) or the assembled contact points lie outside the plate.  A flexible cart
+    with ``cart.start_deflected`` (the default) starts with its legs at their
+    quasi-static deflection under the initial loads (:func:`_settle_cart_modes`).
+    """
+    state, it = _assemble(model)
+    if model.cart is not None and model.scene.cart.start_deflected:
+        state, more = _settle_cart_modes(model, state)
+        it += more
+    return state, it
+
+
+#: The flexible cart's legs are settled when the cart modes' accelerations are below this
+#: fraction of their elastic accelerations Omega_c^2 |zeta| (Newton converges quadratically).
+SETTLE_TOL = 1e-12
+#: Newton iterations allowed to settle the legs.
+SETTLE_MAX_ITER = 20
+#: Relative step of the finite-difference Jacobian of the settling Newton iteration (on zeta
+#: scaled by the static deflection size; the residual is linear to ~1e-8 there).
+SETTLE_FD_STEP = 1e-6
+
+
+def _settle_cart_modes(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
+    """Cart modes at rest and in equilibrium at t = 0: ``zeta_ddot(zeta) = 0`` with ``zeta_dot = 0``.
+
+    The legs carry the contact forces, so their modal accelerations depend strongly on
+    their deflection through the constraints (a foot held on the plate): Newton's method
+    on ``zeta_ddot(zeta) = 0``, the cart re-assembled on the constraints at each trial
+    zeta, with a finite-difference Jacobian (NMc re-assemblies per iteration).
+    """
+    from .eliminated import evaluate_staged
+
+    npl = model.n_plate_modes
+    om2 = model.omega2[npl:]
+    nc = len(om2)
+    total = 0
+
+    def accel(zeta):
+        nonlocal total
+        st, more = _assemble(model, zeta)
+        total += more
+        return st, evaluate_staged(model, st, 0.0).nu_ddot[6 + npl:]
+
+    zeta = np.zeros(nc)
+    zdd = evaluate_staged(model, state, 0.0).nu_ddot[6 + npl:]
+    for _ in range(SETTLE_MAX_ITER):
+        if np.max(np.abs(zdd)) <= SETTLE_TOL * max(1.0, np.max(np.abs(om2 * zeta))):
+            return state, total
+        h = SETTLE_FD_STEP * max(np.max(np.abs(zdd / om2)), np.max(np.abs(zeta)), 1e-9)
+        Jac = np.column_stack([(accel(zeta + h * e)[1] - zdd) / h for e in np.eye(nc)])
+        try:
+            step = np.linalg.solve(Jac, -zdd)
+        except np.linalg.LinAlgError:
+            break
+        zeta = zeta + step
+        state, zdd = accel(zeta)
+    raise AssemblyError("cart.start_deflected", True, f"the legs did not settle in {SETTLE_MAX_ITER} Newton "
+                        f"iterations (modal accelerations {np.max(np.abs(zdd)):.3g}); start them undeformed "
+                        f"with cart.start_deflected = false")
+
+
+def _assemble(model: Model, cart_zeta: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """:func:`assemble` with the flexible cart's modes held at ``cart_zeta`` (default 0)."""
+    sc = model.scene
+    n = model.n_coords
+    eta = np.zeros(model.n_modes)
+    for k, val in sc.initial.eta.items():
+        eta[k - 1] = val
+    if cart_zeta is not None:
+        eta[model.n_plate_modes:] = cart_zeta
+    eta_dot = np.zeros(model.n_modes)
+    for k, val in sc.initial.eta_dot.items():
+        eta_dot[k - 1] = val
+    a2, b2, c2 = (np.array(p) for p in (sc.cart.leg_a, sc.cart.leg_b, sc.cart.leg_c))
+    A1 = np.array([sc.initial.a1_x, model.rail1_y, 0.0])
+    q = np.zeros(n)
+    q[6:] = eta
+    q[0:3] = A1 + (model.r_q - a2) - model.r_p
+    q[2] += float(model.basis.evaluate(A1[0], A1[1]).u[0, 2] @ eta)
+    xi = np.array([A1[0], A1[0] + b2[0] - a2[0], A1[0] + c2[0] - a2[0], A1[1] + c2[1] - a2[1]])
+    free = np.array([1, 2, 3])                  # xi solved by the Newton assembly (xi1 held)
+    if model.planar:                            # A1 and B1's y held, on the line y = rail1_y
+        xi = np.array([A1[0], A1[1], xi[1], A1[1], xi[2], xi[3]])
+        free = np.array([2, 4, 5])
+    amplitude = _describe_initial(sc)
+    for it in range(1, ASSEMBLY_MAX_ITER + 1):
+        Phi, Phi_q, Phi_xi = position_system(model, q, xi)
+        if not np.all(np.isfinite(Phi)):
+            break
+        if np.max(np.abs(Phi)) <= ASSEMBLY_TOL:
+            break
+        A = np.hstack([Phi_q[:, :6], Phi_xi[:, free]])
+        try:
+            step = np.linalg.solve(A, -Phi)
+        except np.linalg.LinAlgError:
+            raise AssemblyError(amplitude[0], amplitude[1], "assembly Jacobian is singular") from None
+        q[:6] += step[:6]
+        xi[free] += step[6:]
+        if np.max(np.abs(step)) > 1e3 * max(model.basis.length_x, model.basis.length_y):
+            break
+    else:
+        it = ASSEMBLY_MAX_ITER + 1
+    Phi = position_system(model, q, xi)[0]
+    if not (np.all(np.isfinite(Phi)) and np.max(np.abs(Phi)) <= ASSEMBLY_TOL):
+        raise AssemblyError(amplitude[0], amplitude[1],
+                            f"Newton assembly of the cart on the deformed plate did not converge "
+                            f"in {ASSEMBLY_MAX_ITER} iterations (residual {np.max(np.abs(Phi)):.3g} m)")
+    check_xi_on_plate(model, xi, 0.0, AssemblyError, amplitude)
+    # Consistent velocities: J5 nu_dot = 0 and xi1_dot = cart_speed, eta_dot given.
+    v = np.zeros(n)
+    v[6:] = eta_dot
+    kin = cart_kinematics(model, q, v)
+    surf = plate_surface(model, xi, eta)
+    elim = eliminate(*jacobians(model, kin, surf))
+    if model.planar:
+        from ..contact.planar import launch_rows
+
+        rows, rates, key = launch_rows(model, kin, sc.initial)
+    else:
+        rows, rates, key = elim.xi_of_v[[0]], np.array([sc.initial.cart_speed]), "initial.cart_speed"
+    A = np.vstack([elim.J5[:, :6], rows[:, :6]])
+    b = -np.concatenate([elim.J5[:, 6:] @ eta_dot, rows[:, 6:] @ eta_dot - rates])
+    try:
+        v[:6] = np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        raise AssemblyError(key, getattr(sc.initial, key.split(".")[1]),
+                            "velocity constraints are singular at the initial configuration") from None
+    return model.layout.pack(q, v, xi), it
+
+
+def _describe_initial(scene) -> tuple[str, object]:
+    eta = dict(scene.initial.eta)
+    if len(eta) == 1:
+        k, val = next(iter(eta.items()))
+        return f"initial.eta{k}", val
+    return "initial.eta", eta
+
+
+def check_xi_on_plate(model: Model, xi: np.ndarray, t: float, error=ContactLeftPlate, amplitude=None) -> None:
+    """Raise ``error`` (ContactLeftPlate, or AssemblyError naming ``amplitude``) if a contact
+    point's material coordinates ``xi`` (4,) or, planar, (6,) lie outside the plate."""
+    r = material_points(model, xi)
+    a, b = model.basis.length_x, model.basis.length_y
+    for name, (x, y) in zip("ABC", r):
+        if not (0.0 <= x <= a and 0.0 <= y <= b):
+            msg = f"contact point {name}1 at ({x:.6g}, {y:.6g}) m left the plate (0..{a:g}, 0..{b:g})"
+            if error is AssemblyError:
+                raise AssemblyError(amplitude[0], amplitude[1], msg)
+            raise error(t, msg)
+
+
+def plate_margin(model: Model, xi: np.ndarray) -> float:
+    """Smallest distance (m) of a contact point's material coordinates inside the plate; < 0 outside."""
+    r = material_points(model, xi)
+    a, b = model.basis.length_x, model.basis.length_y
+    return float(min(r[:, 0].min(), (a - r[:, 0]).min(), r[:, 1].min(), (b - r[:, 1]).min()))
+
+
+def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = np.nan) -> np.ndarray:
+    """Geometric constraint control: positions then velocities onto the constraints.
+
+    Returns a new flat state (or ``flat`` itself when it is already within
+    :data:`PROJECTION_TOL` and :data:`VELOCITY_TOL`).  Only y, theta, xi and
+    their rates change.
+    """
+    lay = model.layout
+    q, v, xi = flat[lay.q].copy(), flat[lay.v].copy(), flat[lay.xi].copy()
+    changed = False
+    for _ in range(PROJECTION_MAX_ITER):
+        Phi, Phi_q, Phi_xi = position_system(model, q, xi)
+        if np.max(np.abs(Phi)) <= PROJECTION_TOL:
+            break
+        A = np.hstack([Phi_q[:, :6], Phi_xi])
+        step = np.linalg.lstsq(A, -Phi, rcond=None)[0]
+        q[:6] += step[:6]
+        xi += step[6:]
+        stats.newton_iterations += 1
+        changed = True
+    else:
+        raise SingularConstraints(t, f"position projection did not converge (residual {np.max(np.abs(Phi)):.3g} m)")
+    kin = cart_kinematics(model, q, v)
+    surf = plate_surface(model, xi, q[6:])
+    elim = eliminate(*jacobians(model, kin, surf))
+    err = elim.J5 @ v
+    if np.max(np.abs(err)) > VELOCITY_TOL:
+        v[:6] -= np.linalg.lstsq(elim.J5[:, :6], err, rcond=None)[0]
+        changed = True
+    if not changed:
+        return flat
+    return lay.pack(q, v, xi)

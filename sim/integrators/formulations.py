@@ -1,0 +1,272 @@
+"""Formulations: how the state of the same physics is laid out and moved.
+
+Three formulations of the paper's model, each a check on the others (a test makes
+them agree to ~1e-13 m over 100 s), and a constraint-exact reduction:
+
+* ``eliminated`` -- approach 1 of the paper's Sec. IV (the default): hinge
+  coordinates nu, xi_dot eliminated with four of the nine velocity equations, five
+  constraints kept, xi integrated from first-order equations (:mod:`tricontact.sim.dynamics.eliminated`).
+* ``augmented`` -- approach 2 (Hwang and Haug): xi as massless extra coordinates,
+  all nine constraints, a partitioned saddle-point solve (:mod:`tricontact.sim.dynamics.augmented`).
+* ``inertial`` -- the cart in inertial coordinates (position, quaternion),
+  sharing nothing with the hinge chain but the modal basis (:mod:`tricontact.sim.dynamics.inertial`).
+* ``nullspace`` (made by :class:`NullSpace` for ``--method nullspace``) --
+  independent coordinates: the modal amplitudes and one cart coordinate chosen by
+  a column-pivoted QR of the constraint Jacobian (paper Refs. 14-15, generalised
+  coordinate partitioning); the dependent coordinates and xi are solved from the
+  nine constraints by Newton's method at every evaluation, so every stage of the
+  integrator lies on the constraints.
+
+Every formulation provides: ``assemble``, ``rhs``, ``project`` (geometric
+constraint control), ``outputs`` (the channel values as a dict), ``energy``,
+``xi``, ``eta``, ``velocity_index`` (the components that are rates) and
+``to_eliminated`` (the equivalent approach-1 state, for the viewer).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import qr
+
+from ..dynamics import augmented, inertial
+from ..core.tolerances import ASSEMBLY_TOL
+from ..dynamics.assembly import ProjectionStats, position_system, assemble as assemble_eliminated
+from ..dynamics.assembly import project as project_eliminated
+from ..dynamics.eliminated import energy as energy_eliminated
+from ..dynamics.eliminated import evaluate
+from ..core.errors import InputError, SingularConstraints
+from ..contact.kinematics import cart_kinematics
+from ..model import Model
+from ..observables.channels import outputs as outputs_eliminated
+from ..core.rotations import euler123_angles
+
+#: Newton iterations allowed when the null-space formulation rebuilds its dependent coordinates.
+NULLSPACE_MAX_ITER = 12
+
+
+class Formulation:
+    """Interface (see the module docstring); the eliminated formulation's methods by default."""
+
+    name = "eliminated"
+    #: Whether ``rhs_baumgarte`` exists.
+    supports_baumgarte = True
+
+    def check(self, model: Model) -> None:
+        """Raise :class:`InputError` for scene options the formulation does not model."""
+
+    def size(self, model: Model) -> int:
+        return model.layout.size
+
+    def assemble(self, model: Model) -> np.ndarray:
+        return assemble_eliminated(model)[0]
+
+    def rhs(self, model: Model, t: float, y: np.ndarray) -> np.ndarray:
+        return evaluate(model, y, t).derivative
+
+    def rhs_baumgarte(self, model: Model, t: float, y: np.ndarray, alpha: float, beta: float) -> np.ndarray:
+        return evaluate(model, y, t, baumgarte=(alpha, beta)).derivative
+
+    def project(self, model: Model, y: np.ndarray, t: float, stats: ProjectionStats) -> np.ndarray:
+        return project_eliminated(model, y, stats, t)
+
+    def outputs(self, model: Model, y: np.ndarray, t: float = np.nan) -> dict:
+        return outputs_eliminated(model, y, t)      # t: a drive's reference (tricontact.sim.bodies.drive)
+
+    def energy(self, model: Model, y: np.ndarray) -> float:
+        return energy_eliminated(model, y)
+
+    def xi(self, model: Model, y: np.ndarray) -> np.ndarray:
+        return y[model.layout.xi]
+
+    def eta(self, model: Model, y: np.ndarray) -> np.ndarray:
+        return y[6:model.n_coords]
+
+    def velocity_index(self, model: Model) -> np.ndarray:
+        return np.arange(model.layout.size)[model.layout.v]
+
+    def to_eliminated(self, model: Model, y: np.ndarray) -> np.ndarray:
+        return y
+
+
+class Augmented(Formulation):
+    name = "augmented"
+    supports_baumgarte = False
+
+    def check(self, model):
+        if model.scene.plate.frozen:
+            raise InputError("plate.frozen", True, "the augmented formulation has no frozen-plate option")
+
+    def size(self, model):
+        return augmented.layout_of(model).size
+
+    def assemble(self, model):
+        return augmented.assemble_augmented(model)
+
+    def rhs(self, model, t, y):
+        return augmented.rhs_augmented(model, t, y)
+
+    def project(self, model, y, t, stats):
+        return augmented.project_augmented(model, y, t)
+
+    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
+        return augmented.outputs_augmented(model, y)
+
+    def energy(self, model, y):
+        return energy_eliminated(model, self.to_eliminated(model, y))
+
+    def xi(self, model, y):
+        return y[augmented.layout_of(model).xi]
+
+    def velocity_index(self, model):
+        lay = augmented.layout_of(model)
+        idx = np.arange(lay.size)
+        return np.concatenate([idx[lay.v], idx[lay.xi_dot]])
+
+    def to_eliminated(self, model, y):
+        return augmented.layout_of(model).to_eliminated(model, y)
+
+
+class Inertial(Formulation):
+    name = "inertial"
+    supports_baumgarte = False
+
+    def check(self, model):
+        inertial.check_supported(model)
+
+    def size(self, model):
+        return inertial.layout_of(model).size
+
+    def assemble(self, model):
+        return inertial.assemble_inertial(model)
+
+    def rhs(self, model, t, y):
+        return inertial.rhs_inertial(model, t, y)
+
+    def project(self, model, y, t, stats):
+        return inertial.project_inertial(model, y, t)
+
+    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
+        return inertial.outputs_inertial(model, y)
+
+    def energy(self, model, y):
+        return inertial.energy_inertial(model, y)
+
+    def _slices(self, model):
+        return inertial.layout_of(model).slices()
+
+    def xi(self, model, y):
+        return y[self._slices(model)["xi"]]
+
+    def eta(self, model, y):
+        return y[self._slices(model)["eta"]]
+
+    def velocity_index(self, model):
+        s = self._slices(model)
+        idx = np.arange(self.size(model))
+        return np.concatenate([idx[s[k]] for k in ("v", "omega", "eta_dot", "xi_dot")])
+
+    def to_eliminated(self, model, y):
+        """The hinge state of the same configuration: theta, y by inverting the chain of Eq. 2-3."""
+        st = inertial.layout_of(model).unpack(y)
+        R = inertial.quat_matrix(st.quat)
+        Cp = model.p_rotation.matrix(model.B_p @ st.eta)
+        q = np.zeros(model.n_coords)
+        q[6:] = st.eta
+        q[3:6] = euler123_angles(Cp.T @ R)
+        q[0:3] = Cp.T @ (st.x + R @ model.r_q - model.r_p - model.U_p @ st.eta)
+        v = np.zeros(model.n_coords)
+        v[6:] = st.eta_dot
+        kin = cart_kinematics(model, q, v)
+        A = np.vstack([kin.J[3][:, :6], kin.Jw[:, :6]])
+        b = np.concatenate([st.v - kin.J[3][:, 6:] @ st.eta_dot, R @ st.omega - kin.Jw[:, 6:] @ st.eta_dot])
+        v[:6] = np.linalg.solve(A, b)
+        return model.layout.pack(q, v, st.xi)
+
+
+class NullSpace(Formulation):
+    """Independent coordinates ``z = [u, eta, u_dot, eta_dot]``, u one cart coordinate.
+
+    One instance per run: it keeps the last reconstructed dependent coordinates as the
+    next Newton guess (the reconstruction itself is a function of z alone).
+    """
+
+    name = "nullspace"
+    supports_baumgarte = False
+
+    def __init__(self, model: Model, y_full: np.ndarray):
+        self.model = model
+        lay = model.layout
+        q, xi = y_full[lay.q], y_full[lay.xi]
+        _, Phi_q, Phi_xi = position_system(model, q, xi)
+        A = np.hstack([Phi_q[:, :6], Phi_xi])                       # (9, 10): cart coordinates and xi
+        _, _, piv = qr(A / np.linalg.norm(A, axis=0), pivoting=True, mode="economic")
+        #: Index (0..5) of the independent cart coordinate: the column QR pivots last.
+        self.independent = int(piv[-1])
+        if self.independent >= 6:
+            raise SingularConstraints(0.0, "null-space partition picked a contact coordinate as independent")
+        self.dependent = np.array([i for i in range(6) if i != self.independent])
+        self._guess = (q.copy(), xi.copy())
+        self._y0_full = y_full.copy()
+
+    def size(self, model):
+        return 2 * (1 + model.n_modes)
+
+    def reduce(self, y_full: np.ndarray) -> np.ndarray:
+        """z from a full approach-1 state."""
+        lay = self.model.layout
+        q, v = y_full[lay.q], y_full[lay.v]
+        k = self.independent
+        return np.concatenate([[q[k]], q[6:], [v[k]], v[6:]])
+
+    def assemble(self, model):
+        return self.reduce(self._y0_full)
+
+    def to_eliminated(self, model, z, t: float = np.nan):
+        """Rebuild the full state: Newton on the nine constraints, then the velocity constraints."""
+        nm = model.n_modes
+        k, dep = self.independent, self.dependent
+        q, xi = self._guess[0].copy(), self._guess[1].copy()
+        q[k], q[6:] = z[0], z[1:1 + nm]
+        for _ in range(NULLSPACE_MAX_ITER):
+            Phi, Phi_q, Phi_xi = position_system(model, q, xi)
+            if np.max(np.abs(Phi)) <= ASSEMBLY_TOL:
+                break
+            step = np.linalg.solve(np.hstack([Phi_q[:, dep], Phi_xi]), -Phi)
+            q[dep] += step[:5]
+            xi += step[5:]
+        else:
+            raise SingularConstraints(t, f"null-space reconstruction did not converge "
+                                         f"(residual {np.max(np.abs(Phi)):.3g} m)")
+        self._guess = (q.copy(), xi.copy())
+        v = np.zeros(model.n_coords)
+        v[k], v[6:] = z[1 + nm], z[2 + nm:]
+        b = -(Phi_q[:, [k]] @ v[[k]] + Phi_q[:, 6:] @ v[6:])
+        sol = np.linalg.solve(np.hstack([Phi_q[:, dep], Phi_xi]), b)
+        v[dep] = sol[:5]
+        return model.layout.pack(q, v, xi)
+
+    def rhs(self, model, t, z):
+        nm = model.n_modes
+        full = self.to_eliminated(model, z, t)
+        a = evaluate(model, full, t).nu_ddot
+        return np.concatenate([z[1 + nm:], [a[self.independent]], a[6:]])
+
+    def project(self, model, z, t, stats):
+        return z
+
+    def outputs(self, model, z, t=np.nan):
+        return outputs_eliminated(model, self.to_eliminated(model, z), t)
+
+    def energy(self, model, z):
+        return energy_eliminated(model, self.to_eliminated(model, z))
+
+    def xi(self, model, z):
+        return self.to_eliminated(model, z)[model.layout.xi]
+
+    def eta(self, model, z):
+        return z[1:1 + model.n_modes]
+
+    def velocity_index(self, model):
+        return np.arange(1 + model.n_modes, 2 * (1 + model.n_modes))
+
+
+FORMULATIONS = {f.name: f for f in (Formulation(), Augmented(), Inertial())}

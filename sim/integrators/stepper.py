@@ -1,0 +1,324 @@
+"""The stepper: owns the change of state, in the manner of scipy's ``OdeSolver``.
+
+Contract (every method in this package keeps it):
+
+1. ``Stepper(model, y0, t0, t_bound, ...)`` starts at a state on the constraints.
+2. ``step()`` advances by one accepted step.  ``t`` and ``y`` change only when a
+   step is accepted and, if the stabilisation corrects states, after the correction.
+3. ``status`` is ``"running"``, ``"finished"`` (``t == t_bound``) or ``"failed"``;
+   after a failure ``step()`` refuses to run (raises ``RuntimeError``) and
+   ``stopped`` holds the :class:`~tricontact.sim.core.errors.RunStopped` that explains it.
+4. Counters: ``nfev`` right-hand-side evaluations, ``nsteps`` accepted steps,
+   ``nprojections`` corrected states and ``nnewton`` Newton iterations (those of the
+   projections and of implicit stage equations).
+5. ``dense_output()`` interpolates the last accepted step (its end is the
+   committed, corrected state).
+6. Limits: ``max_steps`` accepted steps and ``max_wall_time`` seconds of wall
+   clock; reaching either fails with :class:`~tricontact.sim.core.errors.LimitReached`.
+
+Methods (``METHODS``): scipy's ``solve_ivp`` family -- ``dop853`` (Hairer, Norsett
+and Wanner, *Solving ODEs I*, Sec. II.10; the default), ``rk45``, ``radau``,
+``bdf``, ``lsoda``; the fixed-step ``rk4`` and ``midpoint`` (A-stable, symmetric;
+:mod:`tricontact.sim.integrators.fixed_step`); and ``nullspace``, DOP853 on independent coordinates
+(:class:`~tricontact.sim.integrators.formulations.NullSpace`), exact on the constraints at every stage; and
+``trig``/``trig4`` (:mod:`tricontact.sim.integrators.trig`), the plate's modes exact, steps not bound by the top mode.
+
+Stabilisation (``STABILIZATIONS``), for the index-1 forms:
+
+* ``none`` -- plain index-1 integration: the constraints drift;
+* ``baumgarte`` -- Baumgarte's feedback in the acceleration constraints
+  (J. Baumgarte, *Comput. Methods Appl. Mech. Eng.* 1, 1-16, 1972), gains alpha,
+  beta in 1/s;
+* ``projection`` -- geometric constraint control (S. Yoon, R. M. Howe and D. T.
+  Greenwood, *J. Mech. Des.* 116, 1058-1064, 1994; paper Ref. 17): after each
+  accepted step positions, then velocities, brought back onto the constraints;
+* ``energy`` -- geometric plus energy constraint control (Yoon et al.): after the
+  projection the rates are scaled so the total energy equals its initial value.
+  Scaling all rates by one factor keeps every (linear, homogeneous) velocity
+  constraint and is the smallest change in the kinetic-energy metric that
+  restores the energy integral of this conservative system.  Where the strain
+  energy alone exceeds the initial energy (at a loose tolerance near a turning
+  point) no scaling of the rates can restore it; the step is left as projected and
+  counted in ``nenergy_skipped``.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
+from scipy.optimize import brentq
+
+from ..dynamics.assembly import ProjectionStats, check_xi_on_plate, plate_margin
+from ..bodies.drive import rhs_breakpoints
+from ..core.errors import ContactLeftPlate, InputError, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
+from .fixed_step import RK4, ImplicitMidpoint
+from .formulations import FORMULATIONS, Formulation, NullSpace
+from ..scenes.methods import FIXED_STEP, TRIG_METHODS, check_combination
+from ..model import Model
+from .trig import ConstrainedTrig, ConstrainedTrig4, TrigInertial
+
+#: Integrator class of each method name (``nullspace`` integrates with DOP853; ``auto`` is
+#: resolved per scene by :class:`~tricontact.sim.runner.Simulation`, and means DOP853 if it gets here).
+METHOD_CLASSES = {"auto": DOP853, "dop853": DOP853, "rk45": RK45, "radau": Radau, "bdf": BDF, "lsoda": LSODA,
+                  "rk4": RK4, "midpoint": ImplicitMidpoint, "nullspace": DOP853,
+                  "trig": ConstrainedTrig, "trig4": ConstrainedTrig4}
+#: Absolute tolerance per unit of relative tolerance: components are m, rad,
+#: sqrt(kg) m and their rates; 1e-2 puts the absolute floor at 1 % of the
+#: relative one, below the size of any angle or modal amplitude that matters.
+ATOL_PER_RTOL = 1e-2
+#: Smallest kinetic energy (J) the energy control will rescale; below it, it skips.
+ENERGY_MIN_KINETIC = 1e-12
+
+
+class Stepper:
+    """One integration from ``t0`` towards ``t_bound`` (see the module contract).
+
+    Parameters
+    ----------
+    model : Model
+    y0 : flat state of ``formulation`` on the constraints
+    t0, t_bound : float, s
+    method : str
+        Key of :data:`METHOD_CLASSES`.
+    tol : float
+        Local relative error tolerance of adaptive methods (absolute: ``tol * ATOL_PER_RTOL``).
+    stabilization : str
+        One of :data:`STABILIZATIONS`.
+    formulation : Formulation
+        How ``y0`` is laid out; defaults to the eliminated formulation.
+    dt : float, optional
+        Step of fixed-step methods, s.
+    baumgarte : (alpha, beta), 1/s
+    max_steps : int
+    max_wall_time : float, s
+    kernel : str
+        Inner loop of the trigonometric methods (:data:`tricontact.sim.scenes.methods.KERNELS`).
+    trig_filter : str
+        How the trigonometric methods' contacts see the modes (:data:`tricontact.sim.scenes.methods.TRIG_FILTERS`).
+    """
+
+    def __init__(self, model: Model, y0, t0: float, t_bound: float, method: str = "dop853",
+                 tol: float = 1e-9, stabilization: str = "projection", formulation: Formulation | None = None,
+                 dt: float | None = None, baumgarte: tuple[float, float] = (1.0, 1.0),
+                 max_steps: int = 2_000_000, max_wall_time: float = 3600.0, kernel: str = "auto",
+                 trig_filter: str = "none"):
+        self.formulation = formulation or FORMULATIONS["eliminated"]
+        check_combination(method, stabilization, "eliminated" if method == "nullspace" else self.formulation.name, dt)
+        self.model = model
+        self.method = method
+        self.stabilization = stabilization
+        self.baumgarte = baumgarte
+        self.max_steps = max_steps
+        self.max_wall_time = max_wall_time
+        self.nfev = 0
+        self.nsteps = 0
+        self.nprojections = 0
+        self.nenergy_skipped = 0
+        self._proj = ProjectionStats()
+        self.status = "running" if t_bound > t0 else "finished"
+        self.stopped: RunStopped | None = None
+        #: After a failure: the last time up to which ``dense_output()`` is still valid, s.
+        self.valid_until = t0
+        self._started = time.perf_counter()
+        y0 = np.array(y0, dtype=float)
+        self._t_start, self._y_start = float(t0), y0
+        self._solver = None
+        self._velocity_index = self.formulation.velocity_index(model)
+        try:
+            if not np.all(np.isfinite(y0)):
+                raise NonFiniteState(t0, "the initial state is non-finite")
+            self.energy0 = self.formulation.energy(model, y0)
+            options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
+            if method in TRIG_METHODS:      # tricontact.sim.integrators.trig needs the plate and the cart, not just f(t, y)
+                options.update(model=model, kernel=kernel, trig_filter=trig_filter)
+            elif trig_filter != "none":
+                raise InputError("solver.trig_filter", trig_filter, f"filters the contacts of the trigonometric "
+                                 f"methods (trig, trig4), not of {method}")
+            self._options, self._t_final = options, float(t_bound)
+            #: Times in (t0, t_bound) where the right-hand side jumps (a drive's reference corners,
+            #: :func:`tricontact.sim.bodies.drive.rhs_breakpoints`): a step ends on each, and the method restarts there.
+            self._breaks = [b for b in rhs_breakpoints(model) if t0 < b < t_bound]
+            self._solver = METHOD_CLASSES[method](self._fun, t0, y0, self._segment_end(t0), **options)
+        except RunStopped as exc:        # the right-hand side already fails at t0
+            self.status = "failed"
+            self.stopped = exc
+
+    @property
+    def nnewton(self) -> int:
+        return self._proj.newton_iterations + getattr(self._solver, "nnewton", 0)
+
+    @property
+    def t(self) -> float:
+        return float(self._solver.t) if self._solver else self._t_start
+
+    @property
+    def t_old(self) -> float:
+        old = self._solver.t_old if self._solver else None
+        return self._t_start if old is None else float(old)
+
+    @property
+    def y(self) -> np.ndarray:
+        """Committed state; a read-only view."""
+        y = (self._solver.y if self._solver else self._y_start).view()
+        y.setflags(write=False)
+        return y
+
+    @property
+    def step_size(self) -> float | None:
+        return self._solver.step_size if self._solver else None
+
+    #: Latest time the right-hand side is evaluated at in the current segment (:meth:`_segment_end`).
+    _t_cap = np.inf
+
+    def _fun(self, t, y):
+        self.nfev += 1
+        if t > self._t_cap:     # the segment's last stages: the left limit of a jump at its end
+            t = self._t_cap
+        if self.stabilization == "baumgarte":
+            f = self.formulation.rhs_baumgarte(self.model, t, y, *self.baumgarte)
+        else:
+            f = self.formulation.rhs(self.model, t, y)
+        if not np.all(np.isfinite(f)):
+            what = "state" if not np.all(np.isfinite(y)) else "right-hand side"
+            raise NonFiniteState(t, f"the {what} became non-finite")
+        return f
+
+    def _correct(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Projection and energy control of a step's end state (Yoon et al.)."""
+        y_new = self.formulation.project(self.model, y, t, self._proj)
+        if self.stabilization == "energy":
+            model, form = self.model, self.formulation
+            eta = form.eta(model, y_new)
+            potential = 0.5 * float((model.omega2 * eta) @ eta)
+            kinetic = form.energy(model, y_new) - potential
+            target = self.energy0 - potential
+            if kinetic > ENERGY_MIN_KINETIC and target > 0:
+                y_new = np.array(y_new)
+                y_new[self._velocity_index] *= np.sqrt(target / kinetic)
+            else:
+                self.nenergy_skipped += 1
+        return y_new
+
+    def step(self) -> None:
+        """Advance by one accepted step, or fail with ``stopped`` set."""
+        if self.status != "running":
+            raise RuntimeError(f"step() called on a stepper whose status is {self.status!r}")
+        s = self._solver
+        try:
+            if s.status == "finished" and s.t < self._t_final:     # on a breakpoint: restart the method
+                s = self._solver = METHOD_CLASSES[self.method](self._fun, s.t, s.y, self._segment_end(s.t),
+                                                               **self._options)
+            message = s.step()
+            if s.status == "failed":
+                raise StepSizeCollapse(s.t, f"step size collapsed ({message})")
+            if not np.all(np.isfinite(s.y)):
+                raise NonFiniteState(s.t, "the state became non-finite")
+            if self.stabilization in ("projection", "energy"):
+                y_new = self._correct(s.t, s.y)
+                if y_new is not s.y:
+                    self.nprojections += 1
+                    s.y = y_new
+                    s.f = self._fun(s.t, y_new)
+            self._check_on_plate(s.y, s.t)
+            self.nsteps += 1
+            if self.nsteps >= self.max_steps and s.status == "running":
+                raise LimitReached(s.t, f"reached solver.max_steps = {self.max_steps}")
+            if time.perf_counter() - self._started > self.max_wall_time and s.status == "running":
+                raise LimitReached(s.t, f"reached solver.max_wall_time = {self.max_wall_time:g} s")
+        except ContactLeftPlate:
+            self.status = "failed"
+            self.valid_until = self._leaving_time()
+            self.stopped = ContactLeftPlate(self.valid_until, self._leaving_message(self.valid_until))
+            return
+        except RunStopped as exc:
+            self.status = "failed"
+            self.stopped = exc
+            # A limit stops after a good step: its samples are kept; otherwise the step is not.
+            self.valid_until = self.t if isinstance(exc, LimitReached) else self.t_old
+            return
+        self.status = "finished" if s.status == "finished" and s.t >= self._t_final else "running"
+
+    def step_grid(self) -> tuple[float, float] | None:
+        """``(t0, dt)`` of a solver whose step ends are ``t0 + k dt`` and which batches steps
+        (:meth:`advance_many`: ``trig``, ``trig4``, whose stabilisation is always "none"), else None."""
+        return getattr(self._solver, "t_grid", None)
+
+    def advance_many(self, n_steps: int, out: np.ndarray) -> int:
+        """Up to ``n_steps`` steps in one call of a solver that batches them (``trig``, ``trig4``):
+        the state after each into the rows of ``out`` (>= n_steps, len(y)); returns the number done.
+
+        The batch stops before a step that would fail, one step before the step limit, or at the
+        bound, so that the next :meth:`step` does the failing or last step with every check and
+        stop of this class; the wall-clock limit is checked after the batch (its steps are kept).
+        A solver without batches does none (returns 0).
+        """
+        n_steps = min(n_steps, self.max_steps - self.nsteps - 1)
+        if self.step_grid() is None or n_steps <= 0 or self.status != "running":
+            return 0
+        done = self._solver.advance_many(n_steps, 1, out)[0]
+        self.nsteps += done
+        if self._solver.status == "finished" and self._solver.t >= self._t_final:
+            self.status = "finished"
+        elif time.perf_counter() - self._started > self.max_wall_time:      # after good steps: all kept
+            self.status = "failed"
+            self.stopped = LimitReached(self.t, f"reached solver.max_wall_time = {self.max_wall_time:g} s")
+            self.valid_until = self.t
+        return done
+
+    def _segment_end(self, t: float) -> float:
+        """The first breakpoint after t, or the final bound; sets the time cap of the right-hand side.
+
+        A segment ending on a breakpoint evaluates its right-hand side at most one ulp before
+        it (``_t_cap``), so its last stage sees the left limit of the jump, not the next phase.
+        """
+        end = next((b for b in self._breaks if b > t), self._t_final)
+        self._t_cap = float(np.nextafter(end, -np.inf)) if end < self._t_final else np.inf
+        return end
+
+    def _margin(self, y: np.ndarray) -> float:
+        return plate_margin(self.model, self.formulation.xi(self.model, y))
+
+    def _check_on_plate(self, y: np.ndarray, t: float) -> None:
+        check_xi_on_plate(self.model, self.formulation.xi(self.model, y), t)
+
+    def _leaving_time(self) -> float:
+        """Time within the last step at which a contact point reached the plate's edge."""
+        dense = self._solver.dense_output()
+
+        def margin(t: float) -> float:
+            return self._margin(dense(t))
+
+        t0, t1 = float(self._solver.t_old), float(self._solver.t)
+        if margin(t0) < 0:
+            return t0
+        return brentq(margin, t0, t1, xtol=1e-12)
+
+    def _leaving_message(self, t: float) -> str:
+        y = self._solver.dense_output()(min(t + 1e-9, self._solver.t))
+        try:
+            self._check_on_plate(y, t)
+        except ContactLeftPlate as exc:
+            return exc.reason
+        return "a contact point left the plate"
+
+    def dense_output(self):
+        """Interpolant of the last accepted step, callable on times in [t_old, t]."""
+        return self._solver.dense_output()
+
+
+def make_formulation(model: Model, name: str, method: str, y_full: np.ndarray | None = None) -> Formulation:
+    """The formulation object of a run (``nullspace`` builds one from the assembled state)."""
+    if model.planar and method == "nullspace":        # the scene loader refuses these too
+        raise InputError("solver.method", method, "the null-space reduction assumes the rails' single cart "
+                         "DOF; planar mode (rails.mode = \"planar\") has three")
+    if model.planar and name != "eliminated":
+        raise InputError("solver.formulation", name, "planar mode (rails.mode = \"planar\") is implemented "
+                         "in the eliminated formulation only")
+    if method == "nullspace":
+        return NullSpace(model, y_full)
+    if method in TRIG_METHODS and name == "inertial":     # the same formulation, O(NM) output channels
+        return TrigInertial(model)
+    form = FORMULATIONS[name]
+    form.check(model)
+    return form

@@ -1,0 +1,411 @@
+"""``trig`` and ``trig4`` as scipy ``OdeSolver`` s: the step of :mod:`tricontact.sim.integrators.trig_core` run
+one at a time or many per call (:meth:`ConstrainedTrig.advance_many`, through the compiled loop of
+:mod:`tricontact.sim.integrators.trig_kernel` or the numpy reference), and the checks and notes that go with it
+(the models the method applies to, the numerical resonances at h Omega ~ k pi, the mode filter).
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+from scipy.integrate import OdeSolver
+
+from ..bodies.basis import SimplySupportedPlate
+from ..core.errors import InputError
+from .fixed_step import HermiteDenseOutput
+from .trig_core import (DT_SNAP, NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL,
+                        SLOW_RATE, TRIPLE_JUMP, VELOCITY_TOL, TrigCore, TrigDenseOutput, _linear_force_flow)
+from .formulations import Inertial
+from ..dynamics.inertial import check_supported, layout_of, quat_matrix, quat_rate
+from ..model import Model
+from ..core.rotations import cross
+from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
+#: Method names of this module and their order.
+TRIG_ORDERS = {"trig": 2, "trig4": 4}
+#: Steps from which ``kernel = "auto"`` runs the compiled kernel: numba's start-up in a process
+#: (import 0.15-0.3 s, first batch 0.2-0.45 s; benchmarks/trig_kernel.py) is what the numpy
+#: step (0.3-0.9 ms) spends in 1000-2000 steps, so shorter runs are faster without it.
+#: Open-ended runs (the web app) use it.
+AUTO_NUMBA_STEPS = 2000
+
+
+class ConstrainedTrig(OdeSolver):
+    """``trig`` / ``trig4`` in scipy's ``OdeSolver`` contract (fixed step ``dt`` in s).
+
+    Works on the inertial formulation's flat state (:class:`~tricontact.sim.dynamics.inertial.InertialLayout`);
+    ``model`` gives the plate and the cart.  Counters: ``nnewton`` (Newton iterations, each
+    one O(NM) evaluation of the plate at the three feet); ``nfev`` counts only calls of
+    ``fun`` (none: the method needs no right-hand side).
+    """
+
+    #: Order of the method: 2 (one symmetric step) or 4 (its triple-jump composition).
+    ORDER = 2
+
+    def __init__(self, fun, t0, y0, t_bound, dt: float, model: Model | None = None, kernel: str = "auto",
+                 trig_filter: str = "none", **_ignored):
+        check_trig_model(model, len(y0))
+        super().__init__(fun, t0, y0, t_bound, vectorized=False)
+        #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
+        #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
+        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`).
+        self.kernel = _resolve_kernel(kernel, (t_bound - t0) / float(dt))
+        self._kernel_auto = kernel == "auto"
+        self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
+        self.dt = float(dt)
+        self.order = self.ORDER
+        self.core = TrigCore(model)
+        if trig_filter != "none":       # the contacts see the mode shapes filtered (both kernels read core.amp)
+            self.core.amp = np.broadcast_to(self.core.amp, self.core.Omega.shape) * mode_filter(
+                trig_filter, self.dt * self.core.Omega)
+        self.lay = layout_of(model)
+        self.sl = self.lay.slices()
+        self._t0 = float(t0)
+        self._n = 0
+        self._old = None
+        self._lam = np.zeros(10)
+        self._h_prev = 0.0             # length of the last substep, s (0: no history)
+        self._G_prev = None            # the rows at the last substep's start
+        self._cache = None          # (state array, G) of the last step's end
+
+    @property
+    def nnewton(self) -> int:
+        return self.core.newton_iterations
+
+    @property
+    def step_size(self):
+        return self.dt
+
+    @property
+    def t_grid(self) -> tuple[float, float]:
+        """``(t0, dt)``: the step ends are ``t0 + k dt`` (the last one ``t_bound``)."""
+        return self._t0, self.dt
+
+    def _unpack(self, y):
+        st = self.core.unpack(y)
+        quat = st.quat / np.linalg.norm(st.quat)
+        R = quat_matrix(quat)
+        L = R @ (self.core.Ib @ st.omega)
+        if self._cache is not None and self._cache[0] is y:
+            G = self._cache[1]
+        else:
+            G = self.core.rows(st.x, R, st.eta)[1]
+        return st, quat, R, L, G
+
+    def step_ends(self, n_steps: int) -> np.ndarray:
+        """The ends (s) of the next steps, at most ``n_steps``, up to and including ``t_bound``:
+        ``min(t0 + n dt, t_bound)``, a last step shorter than ``DT_SNAP dt`` merged into the one
+        before it.  One definition for :meth:`_step_impl` and :mod:`tricontact.sim.integrators.trig_kernel`."""
+        n_steps = min(n_steps, int((self.t_bound - self.t) / self.dt) + 2)
+        ends = np.minimum(self._t0 + np.arange(self._n + 1, self._n + 1 + n_steps) * self.dt, self.t_bound)
+        ends[self.t_bound - ends < DT_SNAP * self.dt] = self.t_bound
+        last = np.flatnonzero(ends >= self.t_bound)
+        return ends[: last[0] + 1] if last.size else ends
+
+    def _step_impl(self):
+        t_next = float(self.step_ends(1)[0])
+        h = t_next - self.t
+        st, quat, R, L, G = self._unpack(self.y)
+        state = dict(x=st.x, R=R, quat=quat, v=st.v, L=L, eta=st.eta, eta_dot=st.eta_dot, G=G)
+        fractions = (1.0,) if self.order == 2 else TRIPLE_JUMP
+        lam, h_prev, G_prev = self._lam, self._h_prev, self._G_prev
+        first = last = None
+        for frac in fractions:
+            hs = h * frac
+            G_guess = None
+            if h_prev:          # predictor: the force and the rows extrapolated linearly in time
+                la, lb = lam[:5], lam[5:]
+                lam = np.concatenate([lb, lb + (hs / h_prev) * (lb - la)])
+                G_guess = state["G"] + (hs / h_prev) * (state["G"] - G_prev)
+            G_prev = state["G"]
+            new = self.core.step(hs, state["x"], state["R"], state["quat"], state["v"], state["L"],
+                                 state["eta"], state["eta_dot"], state["G"], lam, G_guess)
+            if new is None:
+                return False, f"the step's Newton iteration did not converge (dt = {self.dt:g} s)"
+            first = first or new
+            last = new
+            lam, h_prev = new["lam"], hs
+            state = new
+        self._h_prev, self._G_prev = h_prev, G_prev
+        self._lam = lam
+        y1 = self._pack(last)
+        # Dense output is built only when asked for (most samples fall on step ends).
+        self._old = (self.t, self.y, (st.x, R, quat, st.v, L, st.eta, st.eta_dot), first["fa"], last)
+        self.t, self.y = t_next, y1
+        self._cache = (y1, last["G"])
+        self._n += 1
+        return True, None
+
+    def advance_many(self, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+        """Up to ``n_steps`` steps, as that many :meth:`step` calls would take them; ``(steps done,
+        rows written, reason)``.
+
+        The state after every ``record_every``-th step (counted from this call's start) goes to
+        the next row of ``out`` (>= n_steps // record_every, len(y)), preallocated by the caller.
+        Stops at ``t_bound`` (``status`` "finished") and *before* a step that would fail:
+        Newton's iteration not converging (or the diverging-rotation guard), a non-finite end
+        state, a contact point off the plate (as :func:`tricontact.sim.dynamics.assembly.check_xi_on_plate`).  The
+        solver then stays at the last good step's end, so that the next :meth:`step` redoes that
+        step and fails as it always does.  ``reason``: "" when all ``n_steps`` were done, else
+        "newton", "non-finite", "left plate" or "t_bound".  ``t``, ``y``, the multipliers, the
+        Newton count and ``t_old`` (the last step's start) end as after those steps; the last
+        step's dense output is not kept (:meth:`dense_output` raises until the next :meth:`step`).
+
+        ``kernel`` "numba": the compiled loop of :mod:`tricontact.sim.integrators.trig_kernel` (agrees to rounding);
+        "numpy": :meth:`_step_impl` in a Python loop, the reference.
+        """
+        if self.status != "running":
+            raise RuntimeError(f"advance_many() called on a solver whose status is {self.status!r}")
+        if not (record_every >= 1 and out.ndim == 2 and out.shape[1] == self.y.size and out.dtype == float
+                and out.shape[0] >= max(n_steps, 0) // record_every):
+            raise ValueError(f"advance_many() needs record_every >= 1 and a float array out of at least "
+                             f"({max(n_steps, 0) // max(record_every, 1)}, {self.y.size}), not {record_every} "
+                             f"and {out.dtype} {out.shape}")
+        if n_steps <= 0:
+            return 0, 0, ""
+        if self.t >= self.t_bound:                      # nothing to integrate: step() finishes it
+            return 0, 0, "t_bound"
+        if self.kernel == "numba":
+            # Imports numba: only runs that batch their steps with it pay for the import.
+            from . import trig_kernel
+            if trig_kernel.AVAILABLE:
+                return self._advance_compiled(trig_kernel, n_steps, record_every, out)
+            if not self._kernel_auto:
+                raise InputError("solver.kernel", "numba", f"numba is installed but does not import: "
+                                 f"{trig_kernel.IMPORT_ERROR}")
+            warnings.warn(f"solver.kernel: numba did not import ({trig_kernel.IMPORT_ERROR}); the numpy loop runs")
+            self.kernel = "numpy"
+        return self._advance_numpy(n_steps, record_every, out)
+
+    def _kernel_constants(self, kernel) -> dict:
+        """This solver's model constants as contiguous arrays for the compiled loop, gathered once."""
+        c = self.core
+        f = np.ascontiguousarray
+        basis = c.model.basis
+        amp = np.broadcast_to(np.asarray(c.amp, dtype=float), c.kx.shape)
+        rc = (f(c.s, dtype=float), float(c.yr), f(c.hx, dtype=float), f(c.hy, dtype=float),
+              f(c.ii, dtype=np.int64), f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
+              f(amp, dtype=float), np.empty((4, 3, max(c.hx.size, c.hy.size))))
+        lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
+        return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
+                "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}}
+
+    def _kernel_weights(self, kernel, data: dict, hs: float) -> np.ndarray:
+        """The weights (7, NM) of a substep of length hs from ``TrigCore.weights`` (cached)."""
+        w = data["weights"].get(hs)
+        if w is None:
+            wt = self.core.weights(hs)
+            w = data["weights"][hs] = np.ascontiguousarray([getattr(wt, name) for name in kernel.WEIGHT_NAMES], dtype=float)
+        return w
+
+    def _advance_compiled(self, kernel, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+        """``ConstrainedTrig.advance_many`` through the compiled loop (its docstring; arguments
+        checked there): returns ``(steps done, rows written, reason)`` and updates this solver
+        (``kernel``: the module :mod:`tricontact.sim.integrators.trig_kernel`, imported by the caller)."""
+        data = self._kernel_data
+        if data is None:
+            data = self._kernel_data = self._kernel_constants(kernel)
+        ends = self.step_ends(n_steps)
+        n = ends.size
+        if n == 0:
+            return 0, 0, "t_bound"
+        starts = np.concatenate([[self.t], ends[:-1]])
+        h = ends - starts
+        fractions = (1.0,) if self.order == 2 else TRIPLE_JUMP
+        h_unique, step_set = np.unique(h, return_inverse=True)
+        hs_sets = np.array([hu * frac for hu in h_unique for frac in fractions])
+        W_sets = np.stack([self._kernel_weights(kernel, data, float(hs)) for hs in hs_sets])
+        tol = np.array([POSITION_TOL, VELOCITY_TOL, SLOW_RATE, ROTATION_TOL,
+                        ROTATION_MAX_ANGLE], dtype=float)
+        lim = np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER], dtype=np.int64)
+        y = np.array(self.y, dtype=float)
+        G = np.array(self._unpack(self.y)[4], dtype=float)
+        Gp = np.zeros_like(G) if self._G_prev is None else np.array(self._G_prev, dtype=float)
+        lam = np.array(self._lam, dtype=float)
+        G_out, Gp_out = np.empty_like(G), np.empty_like(G)
+        done, rows, code, iterations, h_prev = kernel._advance(
+            y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
+            len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
+            data["lay"], data["length_x"], data["length_y"], tol, lim, G_out, Gp_out)
+        if done:
+            self.t_old = float(starts[done - 1])
+            self.t = float(ends[done - 1])
+            self.y = y
+            self._n += done
+            self._lam, self._h_prev, self._G_prev = lam, float(h_prev), Gp_out
+            self._cache = (y, G_out)
+            self._old = None
+            self.core.newton_iterations += int(iterations)
+            if self.t >= self.t_bound:
+                self.status = "finished"
+        reason = kernel.REASONS[code]
+        if code == kernel.OK and done < n_steps:
+            reason = "t_bound"
+        return int(done), int(rows), reason
+
+    def _advance_numpy(self, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+        """:meth:`advance_many` as a loop of :meth:`_step_impl`, a failing step undone."""
+        from ..dynamics.assembly import check_xi_on_plate
+        from ..core.errors import ContactLeftPlate
+        core, xi = self.core, self.sl["xi"]
+        done = rows = 0
+        reason = ""
+        while done < n_steps:
+            if self.t >= self.t_bound:
+                reason = "t_bound"
+                break
+            before = (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
+                      core.newton_iterations)
+            if not self._step_impl()[0]:
+                reason = "newton"
+            elif not np.all(np.isfinite(self.y)):
+                reason = "non-finite"
+            else:
+                try:
+                    check_xi_on_plate(core.model, self.y[xi], self.t)
+                except ContactLeftPlate:
+                    reason = "left plate"
+            if reason:                                  # back to the last good step's end
+                (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
+                 core.newton_iterations) = before
+                break
+            self.t_old = before[0]
+            done += 1
+            if done % record_every == 0:
+                out[rows] = self.y
+                rows += 1
+        if done:
+            self._old = None
+            if self.t >= self.t_bound:
+                self.status = "finished"
+        return done, rows, reason
+
+    def _pack(self, s) -> np.ndarray:
+        F, r, w = s["F"], s["r"], s["omega_s"]
+        vf = s["v"] + cross(w, r)
+        xi = np.array([F[0, 0], F[1, 0], F[2, 0], F[2, 1]])
+        xi_dot = np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]])
+        omega_b = self.core.Ib_inv @ (s["R"].T @ s["L"])
+        return self.lay.pack(s["x"], s["quat"], s["eta"], s["v"], omega_b, s["eta_dot"], xi, xi_dot)
+
+    def _derivative(self, x, R, quat, v, L, eta, eta_dot, f) -> np.ndarray:
+        """Time derivative of the inertial state under the generalised constraint force f (6 + NM,)."""
+        c = self.core
+        omega_b = c.Ib_inv @ (R.T @ L)
+        a = f[:3] / c.m
+        wdot_b = c.Ib_inv @ (R.T @ f[3:6] - cross(omega_b, c.Ib @ omega_b))
+        w_s, alpha_s = R @ omega_b, R @ wdot_b
+        r = c.s @ R.T
+        wr = cross(w_s, r)
+        vf = v + wr
+        af = a + cross(alpha_s, r) + cross(w_s, wr)
+        return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta + f[6:],
+                             np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]]),
+                             np.array([af[0, 0], af[1, 0], af[2, 0], af[2, 1]]))
+
+    def _dense_output_impl(self):
+        if self._old is None:
+            raise RuntimeError("no dense output of the last step: advance_many() took it (step() keeps one)")
+        t_old, y_old, start, fa, last = self._old
+        x, R, quat, v, L, eta, eta_dot = start
+        f0 = self._derivative(x, R, quat, v, L, eta, eta_dot, fa)
+        f1 = self._derivative(last["x"], last["R"], last["quat"], last["v"], last["L"], last["eta"],
+                              last["eta_dot"], last["fb"])
+        h = self.t - t_old
+        Om = self.core.Omega
+        e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], last["fb"][6:], Om)
+        modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om)
+        herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
+        return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
+
+
+def _resolve_kernel(kernel: str, n_steps: float = math.inf) -> str:
+    """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_steps`` steps;
+    numba is looked for here, not imported (:mod:`tricontact.sim.integrators.trig_kernel` imports it at a run's first
+    batch).  "auto" is numba when installed and the run has at least :data:`AUTO_NUMBA_STEPS` steps."""
+    import importlib.util
+
+    from ..scenes.methods import KERNELS
+    if kernel not in KERNELS:
+        raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)}")
+    installed = importlib.util.find_spec("numba") is not None
+    if kernel == "numba" and not installed:
+        raise InputError("solver.kernel", kernel, "numba is not installed (pip install tricontact[fast])")
+    if kernel == "auto":
+        return "numba" if installed and n_steps >= AUTO_NUMBA_STEPS else "numpy"
+    return kernel
+
+
+def mode_filter(name: str, xi: np.ndarray) -> np.ndarray:
+    """Weights (NM,) of the mode shapes the contacts see, at ``xi = dt Omega`` per mode.
+
+    ``"none"``: 1.  ``"average"``: 1 below xi = pi; from pi on ``sinc(xi/2) = sin(xi/2)/(xi/2)``,
+    the mean of the free oscillation ``cos(Omega t)`` over a step centred on its end.  A step
+    cannot resolve such a mode (fewer than two steps per period), and a foot that sees it
+    through its step mean no longer meets the numerical resonances h Omega_k near k pi
+    (the mollified impulse method's idea: B. Garcia-Archilla, J. M. Sanz-Serna and R. D. Skeel,
+    SIAM J. Sci. Comput. 20, 930-963, 1999).  The filtered constraints are a conservative model
+    of their own: the feet sit on the filtered plate, off the plate itself by the filtered modes'
+    share (the ``residual`` column shows it); with every xi < pi the filter is the identity.
+    """
+    xi = np.abs(np.asarray(xi, dtype=float))
+    if name == "none":
+        return np.ones_like(xi)
+    if name == "average":
+        return np.where(xi < math.pi, 1.0, np.sinc(xi / (2.0 * math.pi)))
+    raise InputError("solver.trig_filter", name, "must be none or average")
+
+
+def resonance_note(model: Model, dt: float, trig_filter: str = "none") -> str | None:
+    """A note for a trig run whose step puts the top mode beyond h Omega = pi, else None.
+
+    There some mode can lie near a numerical resonance h Omega_k = k pi, and over long runs at
+    many modes the energy can grow (docs/speed.md, ``python -m benchmarks.trig_resonance``:
+    1024 modes at dt 0.05 s stop at t = 39.8 s; 256 modes at dt 0.1 s lose 31 % in 300 s;
+    100 modes held at every dt tried).  ``dt < pi / Omega_max`` avoids every resonance.
+    """
+    top = float(np.sqrt(model.omega2).max())
+    if dt * top <= math.pi or trig_filter != "none":
+        return None
+    return (f"h Omega_max = {dt * top / math.pi:.2f} pi (dt {dt:g} s, top mode {top:.4g} rad/s): over long runs "
+            f"with many modes trig can meet numerical resonances (h Omega_k near k pi) and gain energy "
+            f"(docs/speed.md); dt < pi / Omega_max = {math.pi / top:.3g} s avoids them, and so does "
+            f"--set solver.trig_filter=average (the unresolved modes seen by their step mean)")
+
+
+def check_trig_model(model: Model | None, size: int | None = None) -> None:
+    """Refuse models the trigonometric method does not integrate, naming the key and value."""
+    if model is None:
+        raise InputError("solver.method", "trig", "the trigonometric method needs the model")
+    if not (isinstance(model.basis, SimplySupportedPlate) and model.transverse and model.cart is None):
+        raise InputError("plate.basis", model.scene.plate.basis,
+                         "the trigonometric methods (trig, trig4) integrate the analytic plate's transverse "
+                         "modes under the paper's rigid cart on the rails, without loads or base motion")
+    check_supported(model)
+    if size is not None and size != layout_of(model).slices()["xi_dot"].stop:
+        raise InputError("solver.formulation", model.scene.solver.formulation,
+                         "the trigonometric methods move the inertial formulation's state: "
+                         "use formulation = inertial")
+
+
+class ConstrainedTrig4(ConstrainedTrig):
+    """``trig4``: :class:`ConstrainedTrig`'s step composed as Yoshida's triple jump (order 4)."""
+
+    ORDER = 4
+
+
+class TrigInertial(Inertial):
+    """The inertial formulation as the trigonometric methods run it: the same state and
+    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate)."""
+
+    def __init__(self, model: Model):
+        check_trig_model(model)
+        self._core = TrigCore(model)
+
+    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
+        return outputs_trig(self._core, y)
+
+    def output_rows(self, model, times, states):
+        """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),
+        computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`)."""
+        return channel_rows(self._core, times, states)

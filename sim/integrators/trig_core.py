@@ -1,0 +1,393 @@
+"""The step of the constrained trigonometric integrator: the plate's modes exact, the contact forces linear in a step.
+
+Issue 4's integrator whose step is not bound by the top plate mode (``solver.method =
+"trig"``, order 2, or ``"trig4"``, its fourth-order composition; ``solver.dt`` the step).
+It moves the state of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`: the cart a free rigid
+body, constant mass matrix ``diag(m I3, I_b, I_NM)``), on the analytic plate with
+transverse modes (``u = psi e3``, paper Eq. 26-28).
+
+Equations (paper Eq. 25 for these coordinates).  With the feet ``F_k = x + R s_k``
+(k = A, B, C; ``s_k`` in b2 from the mass centre), the transverse plate makes the
+contact coordinates the feet's own x, y (``xi = (F_A.x, F_B.x, F_C.x, F_C.y)``), and the
+nine constraints of Eq. 15-17 reduce to five holonomic ones on ``q = (x, R, eta)``::
+
+    g = [F_A.y - y_r,  F_B.y - y_r,  F_A.z - w(F_A),  F_B.z - w(F_B),  F_C.z - w(F_C)] = 0,
+    w(F) = psi(F.x, F.y) . eta
+
+(the same five rows as :mod:`tricontact.sim.dynamics.fused` keeps).  Their gradient ``G`` (5, 6 + NM) has per row
+``[d, r_k x d, -psi_k]`` with ``d`` = e_y or the normal ``n_k = (-w_x, -w_y, 1)`` and
+``r_k = R s_k`` (the modal part on the three surface rows only); the generalised
+constraint force is ``G^T lambda``: Newton, Euler in the space frame (angular momentum
+``L = R I_b omega``) and the loaded modes ``eta'' + Omega^2 eta = Fe``.
+
+One step of length h (:meth:`TrigCore.step`; the solver that runs it is
+:class:`tricontact.sim.integrators.trig.ConstrainedTrig`).  Over the step the constraint force is
+taken linear in time, from ``G(q_n)^T lambda_a`` at its start to ``G(q_n+1)^T lambda_b``
+at its end.  Then every coordinate has a closed-form update:
+
+* the modes, exactly by variation of constants (xi = h Omega, per mode)::
+
+      eta_1  = cos(xi) eta + h c1 eta_dot + h^2 (c2 - c3) Fe_a + h^2 c3 Fe_b
+      eta_1' = -Omega sin(xi) eta + cos(xi) eta_dot + h (c1 - c2) Fe_a + h c2 Fe_b
+      c1 = sin(xi)/xi,  c2 = (1 - cos xi)/xi^2,  c3 = (xi - sin xi)/xi^3
+
+  (exact for the free plate at any h and for any force linear in time; every weight is
+  bounded, the step-end force's position weight c3 is > 0 for every mode, and a constant
+  force gets a stiff mode's quasi-static response ``Fe / Omega^2`` exactly);
+* the cart's translation, the same formulas at Omega = 0 (weights h^2/3, h^2/6, h/2, h/2);
+* its rotation: ``L_1 = L + h/2 (tau_a + tau_b)``; the step's mean angular momentum
+  ``L_bar = L + h (tau_a/3 + tau_b/6)`` turns R by ``R_1 = exp(h [w_bar]) R`` with
+  ``w_bar = R_m I_b^-1 R_m^T L_bar`` at the mid rotation ``R_m = exp(h/2 [w_bar]) R``
+  (a fixed point; time-symmetric).
+
+The ten multipliers solve the ten step-end equations ``g(q_1) = 0`` and
+``G(q_1) [v_1, omega_1, eta_1'] = 0`` (positions and velocities on the constraints at
+every step end: the projection is part of the step) by Newton's method with the
+Jacobian of the linear updates (blocks ``G_1 W G_0^T``, ``G_1 W G_1^T`` with the weights
+above and the inverse mass ``diag(1/m, I_s^-1, 1)``; O(NM) to build), its residual
+corrected to first order for the end rows lagging one iterate behind, the Jacobian rebuilt
+when an iteration gains less than :data:`SLOW_RATE`.  Each iteration evaluates the plate at
+the three feet only: O(NM).  Hence ``stabilization = "none"``: the step is its own projection.
+
+The step map is symmetric (the reversed step from the end state solves the same ten
+equations), consistent of order 1, hence of order 2.  ``trig4`` composes it as Yoshida's triple jump
+(H. Yoshida, Phys. Lett. A 150, 262-268, 1990; Hairer, Lubich and Wanner, *Geometric
+Numerical Integration*, Sec. II.4) into order 4.
+
+Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
+Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
+(H. C. Andersen, J. Comput. Phys. 52, 24-34, 1983) for constraints held at the step
+ends.  Dense output: cubic Hermite for the cart and xi; for the modes the exact response
+to the step's linear force.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import DenseOutput
+from scipy.linalg.lapack import dgetrf, dgetrs
+
+from ..core.rotations import cross
+from ..dynamics.inertial import InertialState, feet_b2, layout_of
+from ..model import Model
+from ..observables.channel_blocks import ROW_FOOT
+from .fixed_step import HermiteDenseOutput
+
+#: Below this |xi| = |h Omega| the phi-functions are summed as series: 1 - cos and
+#: xi - sin lose about 2 log10(1/xi) digits; at 0.2 the directly computed c3 keeps ~1e-14
+#: relative and the series' first omitted term (xi^14/17!) is below 1e-25.
+SERIES_XI = 0.2
+#: Terms of the series.
+SERIES_TERMS = 7
+#: Step-end position residual (max |g|, m) at which Newton stops: six orders below the
+#: 1e-6 m accuracy the method is run for, and not accumulated (every step end is solved
+#: onto the constraints afresh); each further order costs about one more iteration.
+POSITION_TOL = 1e-12
+#: Step-end velocity residual (max |g'|, m/s) at which Newton stops: over a step of at most
+#: a few seconds it moves a foot off the surface by well under 1e-9 m, which the next step's
+#: position equations remove (1e-12 m/s would cost a third iteration per step).
+VELOCITY_TOL = 1e-10
+#: A Newton iteration that shrinks the residual by less than this factor rebuilds the Jacobian
+#: at the current end rows (the contact normals turned within the step).
+SLOW_RATE = 0.5
+#: Newton iterations allowed per step (each O(NM)); beyond, the step fails cleanly.
+NEWTON_MAX_ITER = 25
+#: Fixed-point iterations for the mid rotation per Newton iteration, and their tolerance
+#: (rad/s on w_bar; the cart turns at ~1e-3 rad/s, each iteration gains ~h |omega|).
+ROTATION_MAX_ITER = 20
+ROTATION_TOL = 1e-17
+#: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
+#: by milliradians per step at the steps this method is stable for).
+ROTATION_MAX_ANGLE = 1.0
+#: A last step shorter than this fraction of dt is merged into the one before it.
+DT_SNAP = 1e-9
+#: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
+_G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
+
+
+def phi_functions(xi: np.ndarray):
+    """``c1 = sin(xi)/xi``, ``c2 = (1 - cos xi)/xi^2``, ``c3 = (xi - sin xi)/xi^3`` elementwise.
+
+    Even functions of xi, equal to 1, 1/2, 1/6 at 0; series below :data:`SERIES_XI`.
+    """
+    xi = np.asarray(xi, dtype=float)
+    x2 = xi * xi
+    small = np.abs(xi) < SERIES_XI
+    out = []
+    for shift in (1, 2, 3):
+        series = np.zeros_like(xi)
+        for k in reversed(range(SERIES_TERMS)):           # sum (-1)^k x^2k / (2k + shift)!
+            series = series * (-x2) + 1.0 / math.factorial(2 * k + shift)
+        out.append(series)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s, c = np.sin(xi), np.cos(xi)
+        direct = (s / xi, (1.0 - c) / x2, (xi - s) / (x2 * xi))
+    return tuple(np.where(small, ser, d) for ser, d in zip(out, direct))
+
+
+def _quat_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p (x) q`` of quaternions ``[w, x, y, z]`` (as tricontact.sim.dynamics.inertial.quat_multiply)."""
+    pw, px, py, pz = p.tolist()
+    qw, qx, qy, qz = q.tolist()
+    return np.array([pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw])
+
+
+def _rotation(phi) -> np.ndarray | None:
+    """``exp([phi])`` (3, 3) by Rodrigues' formula, ``I + a K + b (phi phi^T - |phi|^2 I)``;
+    None for a non-finite phi or one larger than :data:`ROTATION_MAX_ANGLE` (a diverging step)."""
+    p0, p1, p2 = phi.tolist()
+    th2 = p0 * p0 + p1 * p1 + p2 * p2
+    if not th2 <= ROTATION_MAX_ANGLE * ROTATION_MAX_ANGLE:
+        return None
+    if th2 < 1e-8:
+        a, b = 1.0 - th2 / 6.0 + th2 * th2 / 120.0, 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+    else:
+        th = math.sqrt(th2)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    c = 1.0 - b * th2
+    return np.array([[c + b * p0 * p0, b * p0 * p1 - a * p2, b * p0 * p2 + a * p1],
+                     [b * p0 * p1 + a * p2, c + b * p1 * p1, b * p1 * p2 - a * p0],
+                     [b * p0 * p2 - a * p1, b * p1 * p2 + a * p0, c + b * p2 * p2]])
+
+
+def _quat_of_rotvec(phi: np.ndarray) -> np.ndarray:
+    th = math.sqrt(float(phi @ phi))
+    if th < 1e-8:
+        return np.concatenate([[1.0 - th * th / 8.0], (0.5 - th * th / 48.0) * phi])
+    return np.concatenate([[math.cos(th / 2)], math.sin(th / 2) / th * phi])
+
+
+class _Weights:
+    """The step-length-dependent constants of one step of length h (s, may be negative)."""
+
+    def __init__(self, h: float, Omega: np.ndarray):
+        xi = h * Omega
+        c1, c2, c3 = phi_functions(xi)
+        self.h = h
+        self.cos = np.cos(xi)
+        self.msin = -Omega * np.sin(xi)          # d/dt of cos: eta' row of the free flow
+        self.sin_over = h * c1                    # sin(xi)/Omega
+        self.qa, self.qb = h * h * (c2 - c3), h * h * c3
+        self.pa, self.pb = h * (c1 - c2), h * c2
+
+    def full(self, cart: float, modal: np.ndarray) -> np.ndarray:
+        """A weight on ``[v (3), omega (3), eta_dot (NM)]``: ``cart`` on v, 0 on omega, ``modal``."""
+        return np.concatenate([[cart] * 3, [0.0] * 3, modal])
+
+
+class TrigCore:
+    """The model's constants and one step of the method (module docstring).
+
+    A configuration is ``(x (3,) m, R (3, 3), eta (NM,))``, velocities ``(v (3,) m/s,
+    L (3,) kg m^2/s space-frame angular momentum, eta_dot (NM,))``, all in b1.
+    """
+
+    def __init__(self, model: Model):
+        self.model = model
+        basis = model.basis
+        self.kx, self.ky, self.amp = basis.kx, basis.ky, basis.amplitude
+        self.Omega = np.sqrt(model.omega2)
+        self.omega2 = model.omega2
+        self.m = model.mass
+        self.Ib = model.inertia
+        self.Ib_inv = model.inertia_inv
+        self.s = feet_b2(model)                   # (3, 3) feet from the mass centre, b2
+        self.yr = model.rail1_y
+        self.nm = model.n_modes
+        ik = np.array(basis.modes)
+        self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
+        self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
+        self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
+        self._D0 = np.zeros((5, 3))                               # row directions: e_y, e_y, normals
+        self._D0[:2, 1] = 1.0
+        self._D0[2:, 2] = 1.0
+        self._slices = layout_of(model).slices()
+        self._weights: dict[float, _Weights] = {}
+        self.newton_iterations = 0
+
+    def unpack(self, y: np.ndarray) -> InertialState:
+        """Named views of an inertial flat state (the layout's slices computed once)."""
+        return InertialState(**{k: y[sl] for k, sl in self._slices.items()})
+
+    def weights(self, h: float) -> _Weights:
+        w = self._weights.get(h)
+        if w is None:
+            w = self._weights[h] = _Weights(h, self.Omega)
+        return w
+
+    # ------------------------------------------------------------------ constraints
+    def tables(self, P: np.ndarray):
+        """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at points ``P`` (..., >= 2) m (the
+        three feet, or K states' three points): two (2, ..., NM) arrays, from tables of the
+        I + K harmonics gathered per mode."""
+        lead = P.shape[:-1]
+        tx = np.empty((2, *lead, self.hx.size))
+        ax = np.multiply.outer(P[..., 0], self.hx)
+        np.sin(ax, out=tx[0])
+        np.cos(ax, out=tx[1])
+        ty = np.empty((2, *lead, self.hy.size))
+        ay = np.multiply.outer(P[..., 1], self.hy)
+        np.sin(ay, out=ty[0])
+        np.cos(ay, out=ty[1])
+        return tx.take(self.ii, axis=-1), ty.take(self.kk, axis=-1)
+
+    def rows(self, x, R, eta):
+        """Constraint values ``g`` (5,) m, gradient ``G`` (5, 6 + NM) and the feet's levers ``r`` (3, 3).
+
+        Rows in the order A.y, B.y, A.z, B.z, C.z (:data:`ROW_FOOT`); ``G`` acts on
+        ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.  The sines and
+        cosines come from tables of the harmonics i pi x / a, k pi y / b at the three feet
+        (I + K of each instead of NM), gathered per mode.
+        """
+        r = self.s @ R.T
+        F = x + r
+        SX, SY = self.tables(F)
+        unit = SX[0] * SY[0]                         # psi / amplitude at the feet
+        ae = self.amp * eta
+        w = (unit @ ae).tolist()
+        wx = (SX[1] * SY[0]) @ (self.kx * ae)
+        wy = (SX[0] * SY[1]) @ (self.ky * ae)
+        f = F.tolist()
+        g = np.array([f[0][1] - self.yr, f[1][1] - self.yr, f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2]])
+        D = self._D0.copy()
+        D[2:, 0] = -wx
+        D[2:, 1] = -wy
+        G = np.zeros((5, 6 + self.nm))
+        G[:, :3] = D
+        G[:, 3:6] = cross(r[ROW_FOOT], D)
+        np.multiply(unit, -self.amp, out=G[2:, 6:])
+        return g, G, r, F
+
+    def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
+        """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (5, 5): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
+        return ((wt / self.m) * Gb[:, :3] @ Ga[:, :3].T + Gb[:, 3:6] @ (wt * Is_inv) @ Ga[:, 3:6].T
+                + (Gb[:, 6:] * we) @ Ga[:, 6:].T)
+
+    # ------------------------------------------------------------------ one step
+    def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess, G1_guess=None):
+        """One step of length h (s) from a state on the constraints with gradient ``G0``.
+
+        ``lam_guess`` (10,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
+        start Newton's iteration; with good guesses one evaluation of the plate suffices.
+
+        Returns a dict of the end state (``x, R, quat, v, L, eta, eta_dot``, ``G`` at the
+        end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (10,) N and the
+        generalised forces ``fa``, ``fb`` (6 + NM,) at the step's ends; or None when
+        Newton's method does not converge.
+        """
+        W = self.weights(h)
+        e_free = W.cos * eta + W.sin_over * eta_dot
+        ed_free = W.msin * eta + W.cos * eta_dot
+        x_free = x + h * v
+        m = self.m
+        lam = np.array(lam_guess, dtype=float)
+        G1 = G0 if G1_guess is None else G1_guess
+        lu = None
+        Is_inv = R @ self.Ib_inv @ R.T              # space-frame inverse inertia at the start
+        wbar = Is_inv @ L
+        hh6, h2 = h * h / 6.0, h / 2.0
+        wq_b = W.full(hh6 / m, W.qb)                      # end-force weights on [v, ., eta_dot]
+        wp_b = W.full(h2 / m, W.pb)
+        u1 = np.empty(6 + self.nm)
+        J = np.empty((10, 10))
+        Ib_inv = self.Ib_inv
+        previous = np.inf
+        for it in range(NEWTON_MAX_ITER):
+            fa = lam[:5] @ G0
+            fb = lam[5:] @ G1
+            s6 = (2.0 * hh6) * (fa[:6] + 0.5 * fb[:6])      # h^2 (f_a/3 + f_b/6), cart rows
+            p6 = h2 * (fa[:6] + fb[:6])                     # h (f_a + f_b)/2
+            x1 = x_free + s6[:3] / m
+            Lbar = L + s6[3:] / h
+            u1[:3] = v + p6[:3] / m
+            L1 = L + p6[3:]
+            for _ in range(ROTATION_MAX_ITER):              # w_bar at the mid rotation
+                E = _rotation(h2 * wbar)
+                if E is None:
+                    return None                             # diverging: a clean failure
+                Rm = E @ R
+                w_new = Rm @ (Ib_inv @ (Rm.T @ Lbar))
+                dw = np.abs(w_new - wbar).max()
+                wbar = w_new
+                if dw <= ROTATION_TOL:
+                    break
+            E = _rotation(h * wbar)
+            if E is None:
+                return None
+            R1 = E @ R
+            e1 = e_free + W.qa * fa[6:] + W.qb * fb[6:]
+            u1[6:] = ed_free + W.pa * fa[6:] + W.pb * fb[6:]
+            u1[3:6] = R1 @ (Ib_inv @ (R1.T @ L1))
+            g1, G1n, r1, F1 = self.rows(x1, R1, e1)
+            gd1 = G1n @ u1
+            self.newton_iterations += 1
+            # The end force was applied along the previous iterate's rows G1; to first order,
+            # the residual had it been applied along the new rows G1n (removes the lag).
+            dfb = lam[5:] @ (G1n - G1)
+            rot = Is_inv @ dfb[3:6]
+            res = np.concatenate([g1 + G1n @ (wq_b * dfb) + G1n[:, 3:6] @ (hh6 * rot),
+                                  gd1 + G1n @ (wp_b * dfb) + G1n[:, 3:6] @ (h2 * rot)])
+            a_res = np.abs(res)
+            pos = max(np.abs(g1).max(), a_res[:5].max())
+            vel = max(np.abs(gd1).max(), a_res[5:].max())
+            if not (math.isfinite(pos) and math.isfinite(vel)):
+                return None
+            if pos <= POSITION_TOL and vel <= VELOCITY_TOL:
+                quat1 = _quat_product(_quat_of_rotvec(h * wbar), quat)
+                return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
+                            omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
+                            lam=lam, fa=fa, fb=fb)
+            size = pos + abs(h) * vel                       # residual in m (h < 0 in trig4's middle substep)
+            if size > SLOW_RATE * previous:                 # slow: the Jacobian at the current rows
+                lu = None
+            previous = size
+            if lu is None:
+                J[:5, :5] = self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa)
+                J[:5, 5:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)
+                J[5:, :5] = self._block(G0, G1n, h2, Is_inv, W.pa)
+                J[5:, 5:] = self._block(G1n, G1n, h2, Is_inv, W.pb)
+                lu = dgetrf(J)[:2]
+            lam = lam - dgetrs(lu[0], lu[1], res)[0]
+            G1 = G1n
+        return None
+
+
+class TrigDenseOutput(DenseOutput):
+    """Cubic Hermite for the cart and xi; the modes by their exact response to a linear force.
+
+    ``modal = (eta, eta_dot, Fe_a, Fe_b, d_eta, d_eta_dot, Omega)``: the step's start values,
+    the modal forces at its ends, and the defect of the linear-force prediction at its end
+    (zero for ``trig``; for ``trig4`` the composition's difference), spread linearly.
+    """
+
+    def __init__(self, hermite: HermiteDenseOutput, eta_slice: slice, eta_dot_slice: slice, modal):
+        super().__init__(hermite.t_old, hermite.t)
+        self.hermite, self.se, self.sd, self.modal = hermite, eta_slice, eta_dot_slice, modal
+
+    def _call_impl(self, t):
+        out = self.hermite(t)
+        e0, d0, fa, fb, de, dd, Omega = self.modal
+        h = self.t - self.t_old
+        for j, tj in enumerate(np.atleast_1d(t)):
+            e, ed = _linear_force_flow(tj - self.t_old, h, e0, d0, fa, fb, Omega)
+            frac = (tj - self.t_old) / h
+            col = out if np.ndim(t) == 0 else out[:, j]
+            col[self.se] = e + frac * de
+            col[self.sd] = ed + frac * dd
+        return out
+
+
+def _linear_force_flow(s: float, h: float, e0, d0, fa, fb, Omega):
+    """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h``."""
+    xi = s * Omega
+    c1, c2, c3 = phi_functions(xi)
+    cs, sn = np.cos(xi), np.sin(xi)
+    df = (fb - fa) / h
+    e = cs * e0 + s * c1 * d0 + s * s * c2 * fa + s ** 3 * c3 * df
+    ed = -Omega * sn * e0 + cs * d0 + s * c1 * fa + s * s * c2 * df
+    return e, ed
+
+

@@ -1,0 +1,144 @@
+"""Output channels of many inertial states at once, for the trigonometric methods.
+
+:func:`channel_rows` turns K states of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`) on the
+analytic plate with transverse modes (the scenes :mod:`tricontact.sim.integrators.trig` integrates) into K rows of
+:func:`tricontact.sim.observables.channels.channel_names`, each array operation done once for the whole block rather
+than once per sample (a sample's channels cost ~0.3 ms one at a time, ~10 us in a block of a
+thousand); :func:`outputs_trig` is the same at K = 1, as a dict.  The equations:
+
+* the contact forces from the five constraint rows' acceleration equations
+  ``G [a, alpha, eta''] + c = 0`` with Newton, Euler in the space frame and the loaded modes:
+  ``(G M^-1 G^T) lambda = -c + G [0, Is^-1 (omega x L), Omega^2 eta]``,
+  ``M^-1 = diag(1/m, Is^-1, I)``, where for a surface row ``c = n . (omega x (omega x r))
+  - (w_xx Fx'^2 + 2 w_xy Fx' Fy' + w_yy Fy'^2) - 2 (psi_x . eta') Fx' - 2 (psi_y . eta') Fy'``
+  (``F'`` the foot's velocity) and for a rail row ``c = e_y . (omega x (omega x r))``;
+* the residual: the nine position constraints of paper Eq. 15-17 for the free cart, the feet
+  against the plate's points at the stored contact coordinates xi;
+* the normal components along the deformed plate's unit normal at xi (toward the cart).
+
+All arrays are in b1, SI units; a block of K states is ``Y`` (K, 2 NM + 24).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.rotations import cross, euler123_angles
+
+#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z) of
+#: :mod:`tricontact.sim.integrators.trig`: two rail-y rows, then the three rows on the plate's surface.
+ROW_FOOT = np.array([0, 1, 0, 1, 2])
+#: Elements of the (K, 3, NM) work arrays per block: blocks are split to stay near 16 MB each.
+BLOCK_ELEMENTS = 1 << 21
+
+
+def quat_matrices(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (K, 3, 3) of quaternions ``[w, x, y, z]`` (K, 4), normalised here
+    (as :func:`tricontact.sim.dynamics.inertial.quat_matrix`, stacked)."""
+    q = quat / np.linalg.norm(quat, axis=1)[:, None]
+    w, x, y, z = q.T
+    R = np.empty((len(q), 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - w * z)
+    R[:, 0, 2] = 2 * (x * z + w * y)
+    R[:, 1, 0] = 2 * (x * y + w * z)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - w * x)
+    R[:, 2, 0] = 2 * (x * z - w * y)
+    R[:, 2, 1] = 2 * (y * z + w * x)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+class _Surface:
+    """The plate at three points per state, ``P`` (K, 3, >= 2) m: per mode and point the
+    products of the sines and cosines (K, 3, NM) of ``kx x`` and ``ky y``
+    (:meth:`tricontact.sim.integrators.trig_core.TrigCore.tables`; ``core``: a :class:`tricontact.sim.integrators.trig_core.TrigCore`)."""
+
+    def __init__(self, core, P: np.ndarray):
+        (sx, cx), (sy, cy) = core.tables(P)
+        self.ss, self.cs, self.sc = sx * sy, cx * sy, sx * cy
+        self._cx, self._cy = cx, cy
+
+    @property
+    def cc(self) -> np.ndarray:
+        return self._cx * self._cy
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``sum_m a[k, p, m] b[k, m]``: (K, 3, NM) against (K, NM) -> (K, 3)."""
+    return np.einsum("kpm,km->kp", a, b)
+
+
+def channel_rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the states ``Y`` (K, n) at ``times`` (K,) s.
+
+    ``core`` is the run's :class:`tricontact.sim.integrators.trig_core.TrigCore` (the model's constants).  Split into
+    blocks of about :data:`BLOCK_ELEMENTS` work elements so 1024-mode runs stay in cache-sized arrays.
+    """
+    Y = np.atleast_2d(np.asarray(Y, dtype=float))
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    per = max(1, BLOCK_ELEMENTS // (3 * core.nm))
+    if len(Y) <= per:
+        return _rows(core, times, Y)
+    return np.concatenate([_rows(core, times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
+
+
+def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    sl = core._slices
+    x, eta, v, om_b, eta_d, xi = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi"))
+    K = len(Y)
+    R = quat_matrices(Y[:, sl["quat"]])
+    r = np.einsum("kij,fj->kfi", R, core.s)                 # levers of the feet (K, 3, 3)
+    F = x[:, None, :] + r                                   # feet
+    ae, ad = core.amp * eta, core.amp * eta_d
+    feet = _Surface(core, F)
+    wx, wy = _dot(feet.cs, core.kx * ae), _dot(feet.sc, core.ky * ae)
+    D = np.zeros((K, 5, 3))                                 # row directions: e_y, e_y, then the normals
+    D[:, :2, 1] = 1.0
+    D[:, 2:, 0], D[:, 2:, 1], D[:, 2:, 2] = -wx, -wy, 1.0
+    Grot = cross(r[:, ROW_FOOT], D)                        # (K, 5, 3): r_k x d
+    Gm = -core.amp * feet.ss                                # (K, 3, NM): modal part of the surface rows
+    w_s = np.einsum("kij,kj->ki", R, om_b)
+    L = np.einsum("kij,kj->ki", R, om_b @ core.Ib.T)
+    Is_inv = R @ core.Ib_inv @ R.transpose(0, 2, 1)
+    wr = cross(w_s[:, None, :], r)
+    vf = v[:, None, :] + wr                                 # foot velocities (K, 3, 3)
+    cen = cross(w_s[:, None, :], wr)                       # omega x (omega x r)
+    wxx = _dot(feet.ss, -core.kx * core.kx * ae)
+    wyy = _dot(feet.ss, -core.ky * core.ky * ae)
+    wxy = _dot(feet.cc, core.kx * core.ky * ae)
+    pxd, pyd = _dot(feet.cs, core.kx * ad), _dot(feet.sc, core.ky * ad)
+    c = (D * cen[:, ROW_FOOT]).sum(axis=2)
+    fx, fy = vf[..., 0], vf[..., 1]
+    c[:, 2:] -= wxx * fx * fx + 2.0 * wxy * fx * fy + wyy * fy * fy + 2.0 * (pxd * fx + pyd * fy)
+    A = D @ D.transpose(0, 2, 1) / core.m + Grot @ Is_inv @ Grot.transpose(0, 2, 1)
+    A[:, 2:, 2:] += Gm @ Gm.transpose(0, 2, 1)
+    b = -c + np.einsum("kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, cross(w_s, L)))
+    b[:, 2:] += _dot(Gm, core.omega2 * eta)
+    lam = np.linalg.solve(A, b[..., None])[..., 0]
+    rowf = lam[..., None] * D                               # (K, 5, 3) force of each row
+    forces = rowf[:, 2:].copy()                             # surface rows of A, B, C ...
+    forces[:, :2] += rowf[:, :2]                            # ... plus the rail rows of A, B
+    # The nine position constraints at the material points xi (Eq. 15-17 for the free cart).
+    P = np.empty((K, 3, 2))
+    P[:, :2, 1] = core.yr
+    P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
+    at = _Surface(core, P)
+    S = np.concatenate([P, _dot(at.ss, ae)[..., None]], axis=2)
+    residual = np.abs(F - S).max(axis=(1, 2))
+    n = np.ones((K, 3, 3))                                  # unit normals at xi, toward the cart
+    n[..., 0], n[..., 1] = -_dot(at.cs, core.kx * ae), -_dot(at.sc, core.ky * ae)
+    n /= np.sqrt((n * n).sum(axis=2))[..., None]
+    energy = 0.5 * (core.m * (v * v).sum(1) + ((om_b @ core.Ib) * om_b).sum(1)
+                    + (eta_d * eta_d).sum(1) + (core.omega2 * eta * eta).sum(1))
+    return np.column_stack([times, x, euler123_angles(R), eta @ core.model.mid_row, xi, eta, energy,
+                            residual, forces.reshape(K, 9), (forces * n).sum(axis=2)])
+
+
+def outputs_trig(core, y: np.ndarray) -> dict:
+    """The inertial formulation's output channels of one state ``y`` (the keys and values of
+    :func:`tricontact.sim.dynamics.inertial.outputs_inertial`), from :func:`channel_rows`; a test holds them to it."""
+    r = channel_rows(core, np.zeros(1), y[None, :])[0]
+    nm = core.nm
+    return dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:12],
+                eta=r[12:12 + nm], energy=r[12 + nm], residual=r[13 + nm], forces=r[14 + nm:23 + nm].reshape(3, 3))

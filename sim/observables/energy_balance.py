@@ -1,0 +1,209 @@
+"""The work done on a run by its non-conservative sources, and the quadrature that integrates it.
+
+Three sources make a scene's energy change (:func:`work_sources`):
+
+* ``"base"`` -- a prescribed base motion: the power of the base's reactions on the plate,
+  :func:`tricontact.sim.observables.base_energy.base_power` (``E`` is then the inertial energy
+  :func:`tricontact.sim.observables.base_energy.inertial_energy`);
+* ``"drive"`` -- the MT's drive and the truss's modal damping (:mod:`tricontact.sim.bodies.drive`): the drive's
+  power on both bodies ``F |t_x| s_dot`` less the damping's dissipation
+  ``sum 2 zeta Omega eta_dot^2`` (:class:`tricontact.sim.bodies.drive.Loads`).
+
+Their sum is the external power (:func:`external_power`), and the balance
+
+    E(t) - E(0) = W(t),   W(t) = int_0^t P_ext dt                                        (1)
+
+holds for the true motion: the contacts are frictionless and act between coincident points,
+so they do no work (:mod:`tricontact.sim.observables.base_energy`, :mod:`tricontact.sim.bodies.drive`).  ``E`` is the inertial energy
+with a moving base, else the energy.
+
+``W`` has no closed form; :func:`gauss_legendre` integrates ``P_ext`` by the
+:data:`WORK_NODES`-point Gauss-Legendre rule over an interval of the steps' dense output.  Its
+error over a piece of length h is ``h^9 P^(8) (4!)^4 / (9 (8!)^3)`` (Abramowitz and Stegun
+25.4.30; 5.6e-10 h^9 P^(8)), far below the integrator's where the power is smooth on the scale of
+h.  The same rule serves:
+
+* the runner (:class:`WorkSampler`): pieces are the output intervals, cut at the right-hand
+  side's jumps (:func:`tricontact.sim.bodies.drive.rhs_breakpoints`, the feed-forward's steps at the profile's
+  corners), since no polynomial rule converges across a jump, and into equal parts of at most
+  :data:`PIECE_PHASE` of the fastest motion (:func:`fastest_frequency`): an output interval may
+  span periods of the top modes (mt-truss: dt_out 0.5 s, 18.3 rad/s), which a 4-point rule does
+  not resolve;
+* the web app's meter (``tricontact.app.sim_thread._WorkMeter``): pieces are the accepted steps (the
+  stepper ends a step on every jump).
+"""
+from __future__ import annotations
+
+import functools
+from typing import Callable
+
+import numpy as np
+
+from .base_energy import base_power
+from ..bodies.drive import has_loads, rhs_breakpoints
+from ..dynamics.eliminated import evaluate
+
+#: Gauss-Legendre nodes per piece (an output interval in the runner, a step in the app) in the
+#: quadrature of the external power: exact for polynomials of degree 7.
+WORK_NODES = 4
+#: Largest phase (rad) of the fastest motion (:func:`fastest_frequency`) over one piece of the
+#: runner's quadrature.  The power is quadratic in the rates (``F s_dot`` with ``F`` linear in
+#: ``s_dot``; ``2 zeta Omega eta_dot^2``), so its fastest terms run at twice the top frequency:
+#: pi gives them one period per 4-node piece.  mt-truss over its four corners (220 s, tol 1e-9):
+#: |E - E0 - W| 1.2e-8 J with whole 0.5 s intervals (9.2 rad), 4e-11 J at 4.6 rad, 6e-13 J at 3.1 rad.
+PIECE_PHASE = np.pi
+#: Output channel of the total work W of Eq. (1) (J), in scenes with a drive or modal damping
+#: (a moving base alone: its ``base_work`` column is W).
+WORK_COLUMNS = ("external_work",)
+
+
+def work_sources(model) -> tuple[str, ...]:
+    """What does work on a run, making its energy change: ``"base"`` (a prescribed base motion,
+    :mod:`tricontact.sim.observables.base_energy`), ``"drive"`` (the MT's drive and the truss's modal damping,
+    :mod:`tricontact.sim.bodies.drive`); empty for the paper's conservative scenes."""
+    out = ("base",) if model.base is not None else ()
+    if has_loads(model.scene):
+        out += ("drive",)
+    return out
+
+
+def fastest_frequency(model) -> float:
+    """The fastest angular frequency (rad/s) in the power of a run: the top modal frequency
+    (none on a frozen plate, whose modes do not move) and a sinusoidal base translation's."""
+    omega = 0.0
+    if not model.scene.plate.frozen and len(model.omega2):
+        omega = float(np.sqrt(np.max(model.omega2)))
+    motion = model.base.motion if model.base is not None else None
+    if motion is not None and motion.translates and motion.law == "sinusoid":
+        omega = max(omega, 2.0 * np.pi * motion.frequency)
+    return omega
+
+
+def power_terms(model, flat: np.ndarray, t: float) -> np.ndarray:
+    """``(P_base, P_drive, P_damping)`` (3,) W at an approach-1 state ``flat`` at time t (s).
+
+    P_base the power of the base's reactions (0 on a fixed base), P_drive the drive's power on
+    both bodies, P_damping the modal damping's dissipation (>= 0; 0 without drive or damping).
+    One evaluation of the equations of motion serves all three; a conservative scene costs none.
+    """
+    out = np.zeros(3)
+    if model.base is None and not has_loads(model.scene):
+        return out
+    ev = evaluate(model, flat, t)
+    if model.base is not None:
+        out[0] = base_power(model, flat, t, ev.nu_ddot, ev.kin)
+    if ev.loads is not None:
+        out[1], out[2] = ev.loads.drive_power, ev.loads.damping_power
+    return out
+
+
+def external_power(model, flat: np.ndarray, t: float) -> float:
+    """External power P_ext (W) of Eq. (1) at an approach-1 state ``flat`` at time t (s):
+    ``P_base + P_drive - P_damping`` (:func:`power_terms`); 0 for a conservative scene.
+
+    Another formulation's state converts first with ``formulation.to_eliminated``.
+    """
+    p_base, p_drive, p_damping = power_terms(model, flat, t)
+    return float(p_base + p_drive - p_damping)
+
+
+@functools.lru_cache(maxsize=None)
+def _legendre_rule(nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1] (leggauss costs ~0.1 ms: computed once per count)."""
+    return np.polynomial.legendre.leggauss(nodes)
+
+
+def gauss_nodes(a: float, b: float, nodes: int = WORK_NODES) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes (n,) s, increasing inside (a, b), and weights (n,) s (summing to b - a) of the
+    ``nodes``-point Gauss-Legendre rule on [a, b]."""
+    g, w = _legendre_rule(nodes)
+    h = b - a
+    return a + 0.5 * h * (g + 1.0), 0.5 * h * w
+
+
+def gauss_legendre(power: Callable[[float], float | np.ndarray], a: float, b: float,
+                   nodes: int = WORK_NODES) -> float | np.ndarray:
+    """``int_a^b power(t) dt`` by the ``nodes``-point Gauss-Legendre rule (0 for b <= a).
+
+    ``power(t)`` (W, a float or an array of powers) is called once at each of the nodes of
+    :func:`gauss_nodes`, in increasing order, so that a caller may serve it from a dense output
+    (the app) or from a stream of states sampled at those nodes (:class:`WorkSampler`).
+    """
+    if b <= a:
+        return 0.0
+    total = 0.0
+    for t, w in zip(*gauss_nodes(a, b, nodes)):
+        total = total + w * power(float(t))
+    return total
+
+
+class WorkSampler:
+    """The states of a run at output times, with the work of its sources up to each.
+
+    Iterating yields ``(t, state)`` at ``times`` (s, increasing, starting at the run's start)
+    as :meth:`tricontact.sim.runner.Simulation.states_at` does; :attr:`works` is then
+    ``(W_base, W_drive, D_damping)`` (J) up to that t, :attr:`work` their balance
+    ``W = W_base + W_drive - D_damping`` of Eq. (1).  Between two output times the power terms
+    (:func:`power_terms`) are integrated by :func:`gauss_legendre` on each piece of the interval
+    between the right-hand side's jumps (:func:`tricontact.sim.bodies.drive.rhs_breakpoints`), each cut into equal
+    parts of at most :data:`PIECE_PHASE` rad of :func:`fastest_frequency`, on the dense output.
+    """
+
+    def __init__(self, model, sim, times: np.ndarray, should_stop=None, nodes: int = WORK_NODES):
+        self.model, self.sim, self.should_stop = model, sim, should_stop
+        self.times = np.asarray(times, dtype=float)
+        self.nodes = nodes
+        self.works = np.zeros(3)
+        self._breaks = rhs_breakpoints(model)
+        self._omega = fastest_frequency(model)
+
+    @property
+    def work(self) -> float:
+        """W = W_base + W_drive - D_damping up to the last time yielded, J."""
+        return float(self.works[0] + self.works[1] - self.works[2])
+
+    def _pieces(self, a: float, b: float) -> list[tuple[float, float]]:
+        """The quadrature's pieces of the output interval [a, b] (see the class docstring)."""
+        cuts = [a, *(c for c in self._breaks if a < c < b), b]
+        out = []
+        for lo, hi in zip(cuts[:-1], cuts[1:]):
+            parts = max(1, int(np.ceil((hi - lo) * self._omega / PIECE_PHASE)))
+            edges = lo + (hi - lo) * np.arange(parts + 1) / parts
+            edges[-1] = hi
+            out += list(zip(edges[:-1].tolist(), edges[1:].tolist()))
+        return out
+
+    def __iter__(self):
+        times = self.times
+        pieces = [self._pieces(a, b) for a, b in zip(times[:-1], times[1:])] + [[]]
+        grid = []
+        for t0, parts in zip(times, pieces):
+            grid.append(t0)
+            for a, b in parts:
+                grid += list(gauss_nodes(a, b, self.nodes)[0])
+        stream = self.sim.states_at(np.array(grid), self.should_stop)
+        to_eliminated = self.sim.formulation.to_eliminated
+
+        def terms(t: float) -> np.ndarray:            # the next node's state: the one at t
+            ts, state = next(stream)
+            return power_terms(self.model, to_eliminated(self.model, state), ts)
+
+        for parts in pieces:
+            sample = next(stream, None)
+            if sample is None:                         # the run stopped
+                return
+            yield sample
+            try:
+                for a, b in parts:
+                    self.works = self.works + gauss_legendre(terms, a, b, self.nodes)
+            except StopIteration:                      # ... inside this interval
+                return
+
+    def fill(self, out: dict) -> dict:
+        """An ``outputs`` dict (:func:`tricontact.sim.observables.channels.outputs`) of the time last yielded with its work
+        channels filled in: ``base_work`` (J, W_base) and ``external_work`` (J, W)."""
+        if "base" in out:
+            out["base"] = (*out["base"][:2], float(self.works[0]))
+        if "work" in out:
+            out["work"] = (self.work,)
+        return out

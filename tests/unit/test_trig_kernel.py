@@ -1,0 +1,256 @@
+"""The compiled trig / trig4 loop (tricontact.sim.integrators.trig_kernel) against the numpy step it translates.
+
+``ConstrainedTrig.advance_many`` must leave a solver where that many ``_step_impl`` calls would
+(to rounding with the numba kernel, exactly with the numpy one), write the right rows, stop at
+``t_bound``, and stop *before* a step that would fail so that the next ``step()`` fails as it
+always does.  The numba tests skip without numba (the optional extra ``fast``; CI installs it).
+The first of them in a process compiles the kernel when its cache (``sim/__pycache__``) is cold:
+about 18 s on the 2-core development machine, 0.3 s to import numba and load the cache after.
+"""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tricontact.sim.core.errors import ContactLeftPlate, InputError
+from tricontact.sim.runner import Simulation
+from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
+from tests.test_trig import model
+
+#: Kernel against numpy states, per column relative to 1 + the column's largest |value|: sums
+#: over modes in another order and another LU round differently, and the step map amplifies
+#: rounding (a one-ulp change of the start's eta grows as much in the numpy path alone).
+#: Measured: 5e-15 (4 modes, trig4, dt 0.1 s, 200 steps), 7.4e-13 (100 modes, trig, dt 0.05 s,
+#: 100 steps); 1.7e-12 at 1024 modes.  A decade above the 100-mode figure.
+KERNEL_MATCH = 1e-11
+#: The multipliers (N) of the last step, relative to their largest |value|: Newton stops at
+#: 1e-12 m / 1e-10 m/s, which fixes lambda only to ~1e-10 relative (measured 3e-11 at 4 modes,
+#: 2.9e-10 at 100), while the states stay within KERNEL_MATCH.  A decade above.
+LAM_MATCH = 3e-9
+#: Newton iterations, kernel against numpy, over a whole test run: equal in every run measured
+#: (4 to 1024 modes); the stopping and Jacobian-refresh tests compare rounding-level residuals
+#: with thresholds, so another BLAS may tip one borderline iteration.
+NEWTON_SLACK = 2
+
+TRIG = {"formulation": "inertial", "stabilization": "none"}
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def needs_numba(kernel: str) -> None:
+    if kernel in ("numba", "auto"):
+        pytest.importorskip("numba")
+
+
+def solvers(n_modes, method, dt, t_bound, kernels=("numba", "numpy"), **overrides):
+    """Solvers of the same assembled start (inertial state), one per kernel."""
+    for k in kernels:
+        needs_numba(k)
+    m = model(**{"plate.modes": n_modes, **overrides})
+    y0 = np.array(Simulation(m, t_bound, method=method, dt=dt, kernel="numpy", **TRIG).stepper.y)
+    cls = ConstrainedTrig4 if method == "trig4" else ConstrainedTrig
+    return [cls(None, 0.0, y0, t_bound, dt=dt, model=m, kernel=k) for k in kernels]
+
+
+def step_impl_loop(solver, n_steps: int) -> np.ndarray:
+    """The reference: ``n_steps`` calls of ``_step_impl`` (``t_old`` as ``OdeSolver.step`` sets it)."""
+    states = []
+    for _ in range(n_steps):
+        t = solver.t
+        assert solver._step_impl()[0]
+        solver.t_old = t
+        states.append(solver.y.copy())
+    return np.array(states)
+
+
+def mismatch(a, b) -> float:
+    """Largest |a - b| per column relative to 1 + that column's largest |b|."""
+    b = np.atleast_2d(b)
+    return float((np.abs(np.atleast_2d(a) - b) / (1.0 + np.abs(b).max(axis=0))).max())
+
+
+@pytest.mark.parametrize("n_modes, method, dt, n_steps", [(4, "trig4", 0.1, 200), (100, "trig", 0.05, 100)])
+def test_the_kernel_takes_the_steps_of_the_numpy_path(n_modes, method, dt, n_steps):
+    """Every state, the Newton count and what the next step starts from (t, rows, multipliers)."""
+    fast, ref = solvers(n_modes, method, dt, 100.0)
+    out = np.empty((n_steps, fast.y.size))
+    assert fast.advance_many(n_steps, 1, out) == (n_steps, n_steps, "")
+    states = step_impl_loop(ref, n_steps)
+    assert mismatch(out, states) <= KERNEL_MATCH
+    assert abs(fast.nnewton - ref.nnewton) <= NEWTON_SLACK, (fast.nnewton, ref.nnewton)
+    assert (fast.t, fast.t_old, fast._n, fast._h_prev) == (ref.t, ref.t_old, ref._n, ref._h_prev)
+    assert fast.status == "running" and fast._old is None
+    assert np.array_equal(fast.y, out[-1]) and fast._cache[0] is fast.y
+    assert mismatch(fast._cache[1], ref._cache[1]) <= KERNEL_MATCH
+    assert mismatch(fast._G_prev, ref._G_prev) <= KERNEL_MATCH
+    assert np.abs(fast._lam - ref._lam).max() <= LAM_MATCH * np.abs(ref._lam).max()
+    # The next ordinary step continues from there (and has its dense output).
+    fast.step()
+    ref.step()
+    assert mismatch(fast.y, ref.y) <= KERNEL_MATCH
+    assert mismatch(fast.dense_output()(fast.t - dt / 2), ref.dense_output()(ref.t - dt / 2)) <= KERNEL_MATCH
+
+
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+@pytest.mark.parametrize("t_bound, n_expected", [(2.03, 21),          # a last step of 0.03 s
+                                                 (2.0 + 1e-11, 20)])  # shorter than DT_SNAP dt: merged
+def test_every_kth_state_is_recorded_and_the_batch_ends_on_t_bound(kernel, t_bound, n_expected):
+    fast, ref = solvers(4, "trig", 0.1, t_bound, kernels=(kernel, "numpy"))
+    out = np.full((50 // 4, fast.y.size), np.nan)
+    done, rows, reason = fast.advance_many(50, 4, out)
+    assert (done, rows, reason) == (n_expected, n_expected // 4, "t_bound")
+    assert fast.status == "finished" and fast.t == t_bound
+    states = step_impl_loop(ref, n_expected)
+    assert ref.t == t_bound and fast.t_old == ref.t_old
+    assert mismatch(out[:rows], states[3::4]) <= KERNEL_MATCH
+    assert np.isnan(out[rows:]).all()
+    with pytest.raises(RuntimeError, match="finished"):
+        fast.advance_many(1, 1, out)
+    # Exactly the steps left: all done, no reason.
+    again, = solvers(4, "trig", 0.1, t_bound, kernels=(kernel,))
+    assert again.advance_many(n_expected, 1, np.empty((n_expected, again.y.size))) == (n_expected, n_expected, "")
+    assert again.status == "finished"
+
+
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+def test_a_batch_stops_before_a_step_whose_newton_iteration_fails(kernel):
+    """docs/speed.md: at dt = 12 s the step's Newton iteration fails at t = 24 s (the third step)."""
+    fast, ref = solvers(4, "trig", 12.0, 60.0, kernels=(kernel, "numpy"))
+    out = np.empty((10, fast.y.size))
+    assert fast.advance_many(10, 1, out) == (2, 2, "newton")
+    assert (fast.t, fast.t_old, fast.status) == (24.0, 12.0, "running")
+    ref.step()
+    ref.step()
+    assert mismatch(fast.y, ref.y) <= KERNEL_MATCH
+    assert abs(fast.nnewton - ref.nnewton) <= NEWTON_SLACK
+    # The ordinary step redoes the failing step and fails as before.
+    message, expected = fast.step(), ref.step()
+    assert fast.status == ref.status == "failed" and message == expected and "Newton" in message
+    assert fast.t == ref.t == 24.0
+
+
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+def test_a_batch_stops_before_a_foot_leaves_the_plate(kernel):
+    """The stepper's next step then finds the crossing in that step's dense output, as without batches."""
+    needs_numba(kernel)
+    m = model(**{"initial.cart_speed": 1.0})
+    batched = Simulation(m, 30.0, method="trig", dt=0.2, kernel=kernel, **TRIG).stepper
+    single = Simulation(m, 30.0, method="trig", dt=0.2, kernel="numpy", **TRIG).stepper
+    solver = batched._solver
+    done, rows, reason = solver.advance_many(150, 1, np.empty((150, solver.y.size)))
+    assert reason == "left plate" and 0 < done == rows < 150
+    for _ in range(done):
+        single.step()
+    assert single.status == "running" and single.t == batched.t
+    assert mismatch(batched.y, single.y) <= KERNEL_MATCH
+    batched.step()
+    single.step()
+    assert batched.status == single.status == "failed"
+    assert isinstance(batched.stopped, ContactLeftPlate) and "left the plate" in batched.stopped.reason
+    assert batched.valid_until == pytest.approx(single.valid_until, abs=1e-9)
+
+
+def test_the_numpy_kernel_is_the_loop_of_step_impl():
+    batch, ref = solvers(16, "trig4", 0.2, 10.0, kernels=("numpy", "numpy"), **{"initial.eta_dot2": 1.0})
+    out = np.empty((25, batch.y.size))
+    assert batch.advance_many(50, 2, out) == (50, 25, "")
+    states = step_impl_loop(ref, 50)
+    np.testing.assert_array_equal(out, states[1::2])
+    assert (batch.t, batch.t_old, batch.nnewton) == (ref.t, ref.t_old, ref.nnewton)
+    np.testing.assert_array_equal(batch._lam, ref._lam)
+
+
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+def test_no_dense_output_after_a_batch_until_the_next_step(kernel):
+    solver, = solvers(4, "trig", 0.1, 10.0, kernels=(kernel,))
+    solver.step()
+    solver.dense_output()
+    solver.advance_many(3, 1, np.empty((3, solver.y.size)))
+    with pytest.raises(RuntimeError, match="advance_many"):
+        solver.dense_output()
+    solver.step()
+    assert np.all(np.isfinite(solver.dense_output()(solver.t - 0.05)))
+
+
+def test_bad_arguments_are_refused():
+    solver, = solvers(4, "trig", 0.1, 10.0, kernels=("numpy",))
+    with pytest.raises(ValueError, match="record_every"):
+        solver.advance_many(10, 0, np.empty((10, solver.y.size)))
+    with pytest.raises(ValueError, match="out"):
+        solver.advance_many(10, 2, np.empty((4, solver.y.size)))
+    with pytest.raises(InputError, match="solver.kernel"):
+        ConstrainedTrig(None, 0.0, solver.y, 1.0, dt=0.1, model=solver.core.model, kernel="fortran")
+
+
+def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
+    """auto: a warning and the numpy loop; an explicit numba: refused, naming the key."""
+    from tricontact.sim import trig_kernel
+    auto, explicit = solvers(4, "trig", 0.1, 1000.0, kernels=("auto", "numba"))     # auto: 10000 steps, numba
+    monkeypatch.setattr(trig_kernel, "AVAILABLE", False)
+    monkeypatch.setattr(trig_kernel, "IMPORT_ERROR", "a broken install")
+    with pytest.warns(UserWarning, match="a broken install"):
+        assert auto.advance_many(3, 1, np.empty((3, auto.y.size))) == (3, 3, "")
+    assert auto.kernel == "numpy"
+    with pytest.raises(InputError, match="solver.kernel"):
+        explicit.advance_many(3, 1, np.empty((3, explicit.y.size)))
+
+
+def test_auto_runs_numba_only_where_its_start_up_is_repaid():
+    """kernel = "auto": numpy below AUTO_NUMBA_STEPS steps, numba from there (and open-ended)."""
+    from tricontact.sim.integrators.trig import AUTO_NUMBA_STEPS
+    dt = 0.1
+    short, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_STEPS - 1), kernels=("auto",))
+    long, = solvers(4, "trig", dt, dt * AUTO_NUMBA_STEPS, kernels=("auto",))
+    open_ended, = solvers(4, "trig", dt, 1e300, kernels=("auto",))
+    assert (short.kernel, long.kernel, open_ended.kernel) == ("numpy", "numba", "numba")
+
+
+def run_python(code: str) -> None:
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          check=False)
+    assert done.returncode == 0, done.stderr
+
+
+def test_numba_is_imported_only_by_a_batch_with_the_numba_kernel():
+    """Other runs never pay numba's import: not importing sim, not a default run, not a trig solver's step."""
+    run_python("""
+import sys, importlib.util
+import numpy as np
+from tricontact.sim import build_model, load_scene, run
+from tricontact.sim.runner import Simulation
+m = build_model(load_scene("paper"))
+run(m, t_end=0.5)
+st = Simulation(m, 1000.0, method="trig", dt=0.1, formulation="inertial", stabilization="none").stepper
+st.step()
+assert "numba" not in sys.modules, "numba imported before a batch"
+if importlib.util.find_spec("numba") is not None:
+    assert st._solver.kernel == "numba"
+    st._solver.advance_many(2, 1, np.empty((2, st.y.size)))
+    assert "numba" in sys.modules
+""")
+
+
+def test_without_numba_the_kernel_module_imports_and_auto_runs_numpy():
+    run_python("""
+import sys
+sys.modules["numba"] = None                      # numba's import now fails
+import numpy as np
+from tricontact.sim import trig_kernel
+assert not trig_kernel.AVAILABLE and trig_kernel.IMPORT_ERROR
+from tricontact.sim.core.errors import InputError
+from tricontact.sim.runner import Simulation
+from tricontact.sim import build_model, load_scene
+from tricontact.sim.integrators.trig import ConstrainedTrig
+m = build_model(load_scene("paper"))
+y0 = Simulation(m, 1.0, method="trig", dt=0.1, formulation="inertial", stabilization="none", kernel="numpy").y0
+s = ConstrainedTrig(None, 0.0, y0, 1.0, dt=0.1, model=m)
+assert s.kernel == "numpy"
+assert s.advance_many(20, 5, np.empty((4, y0.size))) == (10, 2, "t_bound")
+try:
+    ConstrainedTrig(None, 0.0, y0, 1.0, dt=0.1, model=m, kernel="numba")
+except InputError as exc:
+    assert "solver.kernel" in str(exc)
+else:
+    raise AssertionError("kernel = numba accepted without numba")
+""")
