@@ -8,6 +8,7 @@ render loop draws them as polylines (:mod:`tricontact.app.cart_view`).
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
 import trimesh
@@ -36,6 +37,32 @@ def load_cart_mesh(cart: CartParams) -> trimesh.Trimesh:
     except (OSError, KeyError, ValueError):
         pass
     return build_cart(*legs)
+
+
+@dataclass(frozen=True, eq=False)
+class MeshPart:
+    """One colour of a mesh: vertices (V, 3) in the mesh's frame (m), faces (F, 3), colour (r, g, b)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    colour: tuple[int, int, int]
+
+
+def mesh_parts(mesh: trimesh.Trimesh) -> list[MeshPart]:
+    """``mesh`` split by face colour, one part per colour (viser's simple meshes take one colour each).
+
+    The scene writer streams each part's vertices, posed in b1, as one property update per frame,
+    so that the cart reaches the browser in the same update as the plate (a pose message would be
+    applied a frame apart from the vertices: the cart would be drawn off the plate while a run plays).
+    """
+    colours = np.asarray(mesh.visual.face_colors)[:, :3]
+    parts = []
+    for colour in np.unique(colours, axis=0):
+        faces = np.flatnonzero((colours == colour).all(axis=1))
+        sub = mesh.submesh([faces], append=True)
+        parts.append(MeshPart(np.asarray(sub.vertices, dtype=float), np.asarray(sub.faces, dtype=np.uint32),
+                              tuple(int(c) for c in colour)))
+    return parts
 
 
 def deck_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:

@@ -1,14 +1,23 @@
-"""The render loop: the one writer of the 3D scene and of the GUI readouts.
+"""The scene writer: the one writer of the 3D scene and of the GUI readouts (a thread).
 
 About :data:`~tricontact.app.sim_thread.FRAME_RATE` times a second it takes the newest
 :class:`~tricontact.app.sim_thread.Snapshot` and, inside one ``server.atomic()`` block,
 writes the flexible body's vertices (deflected through the analytic plate's sine
 tables, or through the general mode table of any other basis: :mod:`tricontact.app.plate_view`;
-exaggerated), the rails, the cart pose (posed from the simulation's rotation matrix,
+exaggerated), the rails, the cart (posed from the simulation's rotation matrix,
 moved with the exaggerated surface) and a flexible cart's deformed legs
 (:mod:`tricontact.app.cart_view`), the contact markers, the force arrows and the trace; at lower
 rates the status text and the charts.  Heavy geometry (faces, the cart mesh, the mode
 table) is made once per model.  All positions in the body frame b1, metres.
+
+One instant per frame: everything drawn of a snapshot travels as *property* updates (mesh
+vertices, line-segment points), never as pose messages.  viser's client applies a node's pose
+in its render loop as soon as the message arrives but a mesh's vertices one React commit later,
+so a cart moved by its pose is drawn a frame apart from the plate it stands on (off the plate,
+into it or under it while a run plays).  The cart mesh (:func:`tricontact.app.cart_mesh.mesh_parts`)
+and the contact markers are therefore meshes whose vertices are posed here, in b1, each frame,
+and the client applies them in the same commit as the plate's (a browser test reads the drawn
+feet and plate back from the client in every frame of a playing run).
 """
 from __future__ import annotations
 
@@ -19,15 +28,16 @@ import traceback
 from dataclasses import dataclass, field
 
 import numpy as np
+import trimesh
 import viser
 
 from tricontact.sim import Model
 from tricontact.sim.contact.constraints import material_points
 
-from .cart_mesh import load_cart_mesh
+from .cart_mesh import MeshPart, load_cart_mesh, mesh_parts
 from .cart_view import cart_figure
 from .gui import Controls, GuiHandles
-from .plate_view import ModalGrid, PlateGrid, body_grid, drawn_contact_points, matrix_to_wxyz
+from .plate_view import ModalGrid, PlateGrid, body_grid, drawn_contact_points
 from .readouts import CHARTS, chart_data, status_markdown
 from .sim_thread import FRAME_RATE, SimThread, Snapshot
 from .background_thread import BackgroundThread
@@ -57,8 +67,10 @@ GRID_LINE_THICKNESS = 0.03
 #: A flexible cart's legs: colour (as the cart mesh's legs) and thickness, m.
 LEG_COLOUR = (70, 70, 80)
 LEG_THICKNESS = 0.2
-#: Contact marker radius, m; line thicknesses (world units), m.
+#: Contact marker radius, m, and the subdivisions of its icosphere (1: 42 vertices); line thicknesses
+#: (world units), m.
 CONTACT_RADIUS = 0.25
+CONTACT_SUBDIVISIONS = 1
 RAIL_THICKNESS = 0.08
 ARROW_THICKNESS = 0.10
 TRACE_THICKNESS = 0.08
@@ -75,9 +87,8 @@ class SceneHandles:
     plate: viser.MeshHandle
     grid_lines: viser.LineSegmentsHandle
     rails: viser.LineSegmentsHandle
-    cart: viser.FrameHandle
-    cart_mesh: viser.SceneNodeHandle
-    contacts: list
+    cart_parts: list          # viser.MeshHandle per colour of the cart mesh, vertices written in b1 each frame
+    contacts: viser.MeshHandle   # the three contact markers as one mesh, vertices written in b1 each frame
     forces: viser.LineSegmentsHandle
     trace: viser.LineSegmentsHandle
     legs: viser.LineSegmentsHandle
@@ -133,6 +144,11 @@ class SceneWriter(BackgroundThread):
         self._grid: PlateGrid | ModalGrid | None = None
         self._model: Model | None = None
         self._legs: tuple | None = None
+        self._cart: list[MeshPart] = []
+        sphere = trimesh.creation.icosphere(subdivisions=CONTACT_SUBDIVISIONS, radius=CONTACT_RADIUS)
+        V = np.asarray(sphere.vertices, dtype=float)
+        self._marker = MeshPart(V, np.concatenate([sphere.faces + k * len(V) for k in range(3)]).astype(np.uint32),
+                                CONTACT_COLOUR)
         self._seq = -1
         self._run_id = -1
         self._trace: list[np.ndarray] = []
@@ -205,16 +221,16 @@ class SceneWriter(BackgroundThread):
             lines = s.add_line_segments("/plate_lines", grid.grid_lines(zero, 1.0, GRID_LINE_EVERY),
                                         GRID_LINE_COLOUR, thickness=GRID_LINE_THICKNESS)
             rail_h = s.add_line_segments("/rails", grid.rail_segments(zero), RAIL_COLOUR, thickness=RAIL_THICKNESS)
-            cart = s.add_frame("/cart", show_axes=False)
-            cart_mesh = s.add_mesh_trimesh("/cart/mesh", load_cart_mesh(scene.cart))
-            contacts = [s.add_icosphere(f"/contacts/{p}", radius=CONTACT_RADIUS, color=CONTACT_COLOUR,
-                                        cast_shadow=False) for p in "ABC"]
+            self._cart = mesh_parts(load_cart_mesh(scene.cart))
+            cart_parts = self._add_cart_parts()
+            contacts = s.add_mesh_simple("/contacts", self._marker_vertices(np.zeros((3, 3))), self._marker.faces,
+                                         color=CONTACT_COLOUR, cast_shadow=False)
             forces = s.add_line_segments("/forces", np.zeros((3, 2, 3)), FORCE_COLOUR, thickness=ARROW_THICKNESS)
             trace = s.add_line_segments("/trace", np.zeros((1, 2, 3)), TRACE_COLOUR, thickness=TRACE_THICKNESS,
                                         visible=False)
             leg_lines = s.add_line_segments("/cart_legs", np.zeros((1, 2, 3)), LEG_COLOUR, thickness=LEG_THICKNESS,
                                             visible=False)
-            self._scene = SceneHandles(plate, lines, rail_h, cart, cart_mesh, contacts, forces, trace, leg_lines)
+            self._scene = SceneHandles(plate, lines, rail_h, cart_parts, contacts, forces, trace, leg_lines)
         else:
             h = self._scene
             V = grid.vertices(zero)
@@ -227,10 +243,22 @@ class SceneWriter(BackgroundThread):
                 if len(h.plate.faces) != len(grid.faces) or not np.array_equal(h.plate.faces, grid.faces):
                     h.plate.faces = grid.faces
             if self._legs != legs:
-                h.cart_mesh.remove()
-                h.cart_mesh = s.add_mesh_trimesh("/cart/mesh", load_cart_mesh(scene.cart))
+                for part in h.cart_parts:
+                    part.remove()
+                self._cart = mesh_parts(load_cart_mesh(scene.cart))
+                h.cart_parts = self._add_cart_parts()
             h.legs.visible = False
         self._legs = legs
+
+    def _add_cart_parts(self) -> list:
+        """One simple mesh per colour of the cart (:attr:`_cart`), drawn at the origin until the first frame."""
+        return [self.server.scene.add_mesh_simple(f"/cart/part{k}", part.vertices, part.faces, color=part.colour,
+                                                  flat_shading=True)
+                for k, part in enumerate(self._cart)]
+
+    def _marker_vertices(self, points: np.ndarray) -> np.ndarray:
+        """Vertices (3 V, 3) of the three contact markers centred on ``points`` (3, 3) in b1, m."""
+        return (self._marker.vertices[None, :, :] + np.asarray(points, dtype=float)[:, None, :]).reshape(-1, 3)
 
     def _write_scene(self, snap: Snapshot) -> None:
         h, grid, model = self._scene, self._grid, self._model
@@ -243,13 +271,12 @@ class SceneWriter(BackgroundThread):
         feet = drawn_contact_points(snap.points[:3], material_points(model, snap.xi), k)
         fig = cart_figure(model, snap.q, snap.points, snap.rotation, feet, k)
         pos = fig.position
-        h.cart.position = pos
-        h.cart.wxyz = matrix_to_wxyz(fig.rotation)
+        for handle, part in zip(h.cart_parts, self._cart):
+            handle.vertices = part.vertices @ fig.rotation.T + pos
         if fig.legs is not None:
             h.legs.points = fig.legs
         h.legs.visible = fig.legs is not None
-        for marker, p in zip(h.contacts, feet):
-            marker.position = p
+        h.contacts.vertices = self._marker_vertices(feet)
         show_forces = bool(self.gui.show_forces.value) and "fA_z" in snap.readout
         if show_forces:
             r = snap.readout

@@ -122,7 +122,7 @@ def main(argv=None) -> None:
                     help="CPU seconds after which a kernel's repeats stop, per setting (default: %(default)s)")
     ap.add_argument("--no-compile", action="store_true", help="skip the start-up (compile / cache load) times")
     args = ap.parse_args(argv)
-    from tricontact.sim import trig_kernel
+    from tricontact.sim.integrators import trig_kernel
     if not trig_kernel.AVAILABLE:
         sys.exit(f"numba is not available ({trig_kernel.IMPORT_ERROR}): pip install -e '.[fast]'")
     print("trig / trig4 stepping only (advance_many, every state recorded): CPU per step, numba kernel "

@@ -60,8 +60,8 @@ def test_every_shipped_scene_runs_and_draws_finite_geometry(make_app):
         assert isinstance(app.scene_writer._grid, expected), label
         V = h.plate.vertices
         assert len(V) == len(app.scene_writer._grid.xs) * len(app.scene_writer._grid.ys) and np.all(np.isfinite(V)), label
-        assert all(np.all(np.isfinite(m.position)) for m in h.contacts), label
-        assert np.all(np.isfinite(h.cart.position)) and np.all(np.isfinite(h.cart.wxyz)), label
+        assert np.all(np.isfinite(h.contacts.vertices)), label
+        assert all(np.all(np.isfinite(part.vertices)) for part in h.cart_parts), label
         assert h.legs.visible == (model.cart is not None), label
         if model.cart is not None:
             assert np.all(np.isfinite(h.legs.points)) and len(h.legs.points) == len(model.cart.masses)

@@ -22,7 +22,7 @@ from tricontact.sim.contact.kinematics import cart_kinematics, cart_points_exact
 from tricontact.sim.runner import Simulation, run, sample_times
 from tricontact.sim.observables.energy_balance import WorkSampler
 
-from .conftest import random_state
+from ..conftest import random_state
 
 #: Central differences of the base law (quantities ~10 m, h = 1e-5 s / 1e-3 s for the
 #: second derivative): truncation ~1e-10 and ~1e-8, rounding ~1e-10 and ~1e-8.

@@ -12,7 +12,7 @@ from tricontact.sim.core.errors import SceneError
 from tricontact.sim.contact.kinematics import cart_kinematics
 from tricontact.sim.core.rotations import cross
 
-from .conftest import random_state
+from ..conftest import random_state
 
 #: Energy constant over 100 s to the same relative bound as the paper scene (tests/physics/test_physics.py).
 ENERGY_REL_BOUND = 1e-10

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import tricontact.sim
-from tricontact.sim import augmented as aug
-from tricontact.sim import inertial as ine
+from tricontact.sim.dynamics import augmented as aug
+from tricontact.sim.dynamics import inertial as ine
 from tricontact.sim.dynamics.assembly import assemble
 from tricontact.sim.dynamics.eliminated import evaluate
 from tricontact.sim.observables.channels import FORCE_COLUMNS

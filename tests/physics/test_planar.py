@@ -21,8 +21,8 @@ from tricontact.sim.contact.planar import planar_state_from_rails, rails_state_f
 from tricontact.sim.dynamics.planar_on_rails import rhs_on_rails
 from tricontact.sim.runner import Simulation
 
-from .conftest import random_state
-from .test_kinematics import check_derivatives_against_finite_differences
+from ..conftest import random_state
+from ..unit.test_kinematics import check_derivatives_against_finite_differences
 from .test_physics import ENERGY_REL_BOUND
 
 #: The launch of the frozen-flat runs: mass-centre velocity (m/s) and yaw rate (rad/s).

@@ -11,7 +11,7 @@ from tricontact.sim import build_model
 from tricontact.sim.contact.constraints import ELIMINATING_ROWS, eliminate, gamma, jacobians, plate_surface, residual
 from tricontact.sim.contact.kinematics import cart_kinematics, cart_points_exact, cart_rotation
 
-from .conftest import random_state
+from ..conftest import random_state
 
 #: Central first differences, h = 1e-6, on quantities of size ~10: truncation ~1e-11, rounding ~1e-9.
 FD1_TOL = 2e-8

@@ -16,7 +16,7 @@ from tricontact.sim.core.errors import SingularConstraints
 from tricontact.sim.contact.kinematics import cart_kinematics
 from tricontact.sim.core.saddle_point import solve_cart_space, solve_saddle_structured
 
-from .conftest import random_state
+from ..conftest import random_state
 
 #: Agreement with the dense solve, relative to the largest component: rounding of
 #: a (6 + NM)-square QR and a 6 x 6 change of variables, with margin.

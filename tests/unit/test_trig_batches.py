@@ -14,7 +14,7 @@ import pytest
 
 from tricontact.sim import build_model, load_scene, run
 from tricontact.sim import runner as runner_module
-from tricontact.sim import trig_output
+from tricontact.sim.observables import channel_blocks as trig_output
 from tricontact.sim.observables.channels import row
 from tricontact.sim.runner import Simulation
 from tricontact.sim.integrators.stepper import Stepper

@@ -17,7 +17,7 @@ import pytest
 from tricontact.sim.core.errors import ContactLeftPlate, InputError
 from tricontact.sim.runner import Simulation
 from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
-from tests.test_trig import model
+from tests.physics.test_trig import model
 
 #: Kernel against numpy states, per column relative to 1 + the column's largest |value|: sums
 #: over modes in another order and another LU round differently, and the step map amplifies
@@ -185,7 +185,7 @@ def test_bad_arguments_are_refused():
 
 def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
     """auto: a warning and the numpy loop; an explicit numba: refused, naming the key."""
-    from tricontact.sim import trig_kernel
+    from tricontact.sim.integrators import trig_kernel
     auto, explicit = solvers(4, "trig", 0.1, 1000.0, kernels=("auto", "numba"))     # auto: 10000 steps, numba
     monkeypatch.setattr(trig_kernel, "AVAILABLE", False)
     monkeypatch.setattr(trig_kernel, "IMPORT_ERROR", "a broken install")
@@ -236,7 +236,7 @@ def test_without_numba_the_kernel_module_imports_and_auto_runs_numpy():
 import sys
 sys.modules["numba"] = None                      # numba's import now fails
 import numpy as np
-from tricontact.sim import trig_kernel
+from tricontact.sim.integrators import trig_kernel
 assert not trig_kernel.AVAILABLE and trig_kernel.IMPORT_ERROR
 from tricontact.sim.core.errors import InputError
 from tricontact.sim.runner import Simulation
