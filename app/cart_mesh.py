@@ -15,7 +15,7 @@ import trimesh
 
 from tricontact.assets import CART_LEGS, CART_MESH, asset
 from tricontact.assets.make_cart import DECK_COLOUR, build_cart
-from tricontact.sim.scenes.scene import CartParams
+from tricontact.sim import CartParams
 
 #: Largest leg-coordinate difference, m, at which the packaged mesh still fits a scene's cart.
 LEG_MATCH_TOLERANCE = 1e-9

@@ -10,9 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tricontact.sim.core.errors import InputError
-from tricontact.sim.scenes.methods import FORMULATIONS, KERNELS, METHODS, STABILIZATIONS
-from tricontact.sim.scenes.scene import load_scene, parse_override
+from tricontact.sim import InputError, FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, load_scene, parse_override
 
 #: Exit status of bad input (scene, option, assembly).
 EXIT_BAD_INPUT = 2
@@ -90,6 +88,11 @@ def scene_from_args(args: argparse.Namespace):
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["sweep"]:            # tricontact sweep ...: parameter studies (tricontact.app.sweep_command)
+        from tricontact.app.sweep_command import main as sweep_main
+
+        return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)
     try:
         scene = scene_from_args(args)

@@ -31,10 +31,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from tricontact.sim import Scene
-from tricontact.sim.bodies.basis import SimplySupportedPlate, select_plate_modes
-from tricontact.sim.bodies.truss import truss_from_scene
-from tricontact.sim.scenes.methods import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS
+from tricontact.sim import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS, Scene, body_of
 
 from .readouts import CHARTS
 from .run_request import Preset, RunRequest
@@ -55,18 +52,12 @@ STIFFNESS_LOG_STEP = 0.05
 TIME_SCALE_LOG_STEP = 0.05
 #: Largest mode count the slider offers (the command line may ask for more).
 MAX_MODES_SLIDER = 64
-#: Deflection exaggeration slider range and step (view only), and its default.
-EXAGGERATION_RANGE = (1.0, 50.0)
+#: Deflection exaggeration slider step (view only); its range and default are the body's
+#: (:attr:`tricontact.sim.FlexibleBody.exaggeration`: 10 in 1..50 for a plate).
 EXAGGERATION_STEP = 1.0
-DEFAULT_EXAGGERATION = 10.0
-#: The same for the truss (plate.basis = "truss"): the Mobile Transporter's drive bends the 50 m
-#: truss by micrometres (w_mid ~1e-6 m), so only ~1e5 shows it (~0.1 m at mid-length).
-TRUSS_EXAGGERATION_RANGE = (1.0, 1e6)
-TRUSS_EXAGGERATION = 1e5
+DEFAULT_EXAGGERATION, EXAGGERATION_RANGE = body_of(Scene()).exaggeration
 #: Dropdown entry when there is no other mode to set.
 NO_OTHER_MODE = "(only one mode)"
-#: The truss's stiffness keys the stiffness slider scales (plate.basis = "truss").
-TRUSS_STIFFNESS_KEYS = ("truss.bending_stiffness_z", "truss.bending_stiffness_y", "truss.torsional_stiffness")
 #: Drive sliders (scenes with drive.enabled): target step (m; the range is the body's length),
 #: top speed range and step (m/s; the MT's is 0.025), gain ranges and steps (N/m, N s/m; the
 #: MT's kp = 144 and kd = 648 sit in the lower part).
@@ -206,11 +197,10 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
 
 
 def exaggeration_for(scene: Scene) -> tuple[tuple[float, float], float]:
-    """The exaggeration slider's range and default for a scene's body: the truss deflects by
-    micrometres (:data:`TRUSS_EXAGGERATION_RANGE`), a plate by tenths of a metre."""
-    if scene.plate.basis == "truss":
-        return TRUSS_EXAGGERATION_RANGE, TRUSS_EXAGGERATION
-    return EXAGGERATION_RANGE, DEFAULT_EXAGGERATION
+    """The exaggeration slider's range and default for a scene's body (its registry entry: the truss
+    deflects by micrometres, a plate by tenths of a metre)."""
+    default, lohi = body_of(scene).exaggeration
+    return lohi, default
 
 
 def _clip(x: float, lohi: tuple[float, float]) -> float:
@@ -220,15 +210,8 @@ def _clip(x: float, lohi: tuple[float, float]) -> float:
 def _other_mode_options(scene: Scene, n_modes: int) -> tuple[str, ...]:
     """Dropdown entries for modes 2..n: ``eta<k> (i,k)`` of the analytic plate, ``eta<k> (z2)`` of
     the truss, plain ``eta<k>`` of an FE or imported plate (its modes have no (i,k) in general)."""
-    p = scene.plate
-    if p.basis == "truss":
-        labels = truss_from_scene(scene.replace(**{"plate.modes": n_modes})).labels
-        opts = tuple(f"eta{k + 1} ({s})" for k, s in enumerate(labels) if k >= 1)
-    elif p.basis == "analytic":
-        modes = select_plate_modes(n_modes, p.length_x, p.length_y)   # may warn of a split pair (stderr)
-        opts = tuple(f"eta{k + 1} ({i},{j})" for k, (i, j) in enumerate(modes) if k >= 1)
-    else:
-        opts = tuple(f"eta{k}" for k in range(2, n_modes + 1))
+    labels = body_of(scene).mode_labels(scene, n_modes)   # the analytic plate's may warn of a split pair (stderr)
+    opts = tuple(f"eta{k + 1} ({label})" if label else f"eta{k + 1}" for k, label in enumerate(labels) if k >= 1)
     return opts or (NO_OTHER_MODE,)
 
 
@@ -241,11 +224,8 @@ def midpoint_per_eta1(scene: Scene) -> float:
     """Midpoint deflection (normal to the body) per unit eta1, m per sqrt(kg) m: the analytic
     plate's (1,1) mode (an FE plate's mode 1 is close to it), or the truss's mode 1."""
     p = scene.plate
-    if p.basis == "truss":
-        basis = truss_from_scene(scene.replace(**{"plate.modes": 1}))
-    else:
-        basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
-                                     p.poisson_ratio, [(1, 1)])
+    one = scene.replace(**{"plate.modes": 1, "plate.basis": "analytic" if body_of(scene).noun == "plate" else p.basis})
+    basis = body_of(one).build(one)
     return float(basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
 
 
@@ -329,12 +309,9 @@ class Controls:
             n = int(self.accepted(self.h.modes))
             factor = 10.0 ** float(self.accepted(self.h.stiffness))
             out: dict[str, Any] = {"cart.mass": float(self.accepted(self.h.mass))}
-            if base.plate.basis == "truss":       # the truss's stiffnesses; its [plate] material keys are unused
-                for key in TRUSS_STIFFNESS_KEYS:
-                    section, name = key.split(".")
-                    out[key] = getattr(getattr(base, section), name) * factor
-            else:
-                out["plate.youngs_modulus"] = base.plate.youngs_modulus * factor
+            for key in body_of(base).stiffness_keys:     # E of a plate, EI and GJ of the truss
+                section, name = key.split(".")
+                out[key] = getattr(getattr(base, section), name) * factor
             out.update({"plate.modes": n, "initial.eta1": float(self.accepted(self.h.eta1))})
             if base.drive.enabled:
                 out.update({"drive.target": float(self.accepted(self.h.target)),
@@ -370,7 +347,7 @@ class Controls:
         model = self.runner.latest().model        # the running model's mode 1, when it is this preset's body
         if model is not None and _same_shapes(model.scene.plate, base.plate):
             mid = float(model.mid_row[0])
-        body = "truss face's" if base.plate.basis == "truss" else "plate"
+        body = body_of(base).noun
         return eta1_equivalent_text(float(self.accepted(self.h.eta1)), mid, body)
 
     # ---- callbacks -------------------------------------------------------------------------------------

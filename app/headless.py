@@ -9,15 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tricontact.sim import build_model, run
-from tricontact.sim.bodies.drive import summary_lines
-from tricontact.sim.observables.base_energy import summary_lines as base_summary_lines
-from tricontact.sim.observables.channels import channel_names, normal_force_events
-from tricontact.sim.io.trajectory import column_selection, select_columns, write_csv
-from tricontact.sim.io.plots import plot_fig4
-from tricontact.sim.scenes.methods import TRIG_METHODS
-from tricontact.sim.scenes.scene import Scene
-from tricontact.sim.integrators.trig import resonance_note
+from tricontact.sim import (build_model, run, drive_summary_lines as summary_lines, base_summary_lines,
+                            channel_names, normal_force_events, column_selection, select_columns, write_csv,
+                            plot_fig4, TRIG_METHODS, Scene, resonance_note)
 
 #: Exit status of a run stopped before t_end.
 EXIT_STOPPED = 1

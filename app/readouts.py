@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from tricontact.sim import Scene
+from tricontact.sim import Scene, body_of
 
 from .sim_thread import REFERENCE_STABILIZATION, Snapshot, energy_balance, energy_drift, work_sources
 
@@ -35,13 +35,8 @@ def method_text(scene: Scene) -> str:
 
 
 def body_text(scene: Scene) -> str:
-    """The flexible body's stiffness and modes: the plate's E, or the truss's EI and GJ."""
-    p = scene.plate
-    if p.basis == "truss":
-        t = scene.truss
-        return (f"truss EI {t.bending_stiffness_z:.3g} / {t.bending_stiffness_y:.3g} N m^2, "
-                f"GJ {t.torsional_stiffness:.3g} N m^2 · {p.modes} truss modes")
-    body = f"E {p.youngs_modulus:.3g} Pa · {p.modes} {'FE ' if p.basis != 'analytic' else ''}plate modes"
+    """The flexible body's stiffness and modes (its registry entry: the plate's E, the truss's EI and GJ)."""
+    body = body_of(scene).stiffness_text(scene)
     return body + (f" + {scene.cart.modes} cart modes" if scene.cart.modes else "")
 
 

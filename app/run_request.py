@@ -13,8 +13,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-from tricontact.sim import InputError, Scene, load_scene
-from tricontact.sim.scenes.scene import available_scenes
+from tricontact.sim import InputError, Scene, load_scene, available_scenes
 
 #: Overrides every app run gets: an interactive run is open-ended, so the scene's
 #: wall-clock and step limits (meant for batch runs) are lifted.

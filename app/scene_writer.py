@@ -31,8 +31,7 @@ import numpy as np
 import trimesh
 import viser
 
-from tricontact.sim import Model
-from tricontact.sim.contact.constraints import material_points
+from tricontact.sim import Model, material_points
 
 from .cart_mesh import MeshPart, load_cart_mesh, mesh_parts
 from .cart_view import cart_figure

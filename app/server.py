@@ -18,9 +18,7 @@ from dataclasses import dataclass
 
 import viser
 
-from tricontact.sim import Scene
-from tricontact.sim.core.errors import InputError
-from tricontact.sim.scenes.scene import load_scene
+from tricontact.sim import Scene, InputError, load_scene
 
 from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui
 from .scene_writer import DEFAULT_GRID, SceneWriter

@@ -36,11 +36,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from tricontact.sim import InputError, Model, Simulation, build_model
-from tricontact.sim.contact.kinematics import cart_points_exact, cart_rotation, mass_centre
-from tricontact.sim.observables.channels import channel_names, channels, row
-from tricontact.sim.core.rotations import euler123_angles
-from tricontact.sim.observables.energy_balance import external_power, gauss_legendre, work_sources
+from tricontact.sim import (InputError, Model, Simulation, build_model, cart_points_exact, cart_rotation,
+                            mass_centre, channel_names, channels, row, euler123_angles, external_power,
+                            gauss_legendre, work_sources)
 
 from .run_request import RunRequest, stabilised
 from .background_thread import BackgroundThread

@@ -3,7 +3,7 @@
 The paper's model of a three-point moving contact (Sec. II-V): a rigid cart on
 a flexible plate, a six-DOF hinge between plate node p and cart node q, assumed
 modes for the plate, nine position constraints with four contact coordinates xi,
-Lagrange multipliers and constraint stabilisation.  numpy and scipy only; no
+Lagrange multipliers and constraint stabilisation.  numpy, scipy and numba; no
 threads, no UI, no global state.
 
 Typical use::
@@ -11,17 +11,57 @@ Typical use::
     from tricontact.sim import load_scene, build_model, run
     traj = run(build_model(load_scene("paper")), t_end=20.0)
     traj["X"], traj["w_mid"]
+
+The names below are the public API: what the web UI, the command line, the benchmarks and
+users import.  The layers behind them (each a sub-package; they import downward only) are
+
+======================  =====================================================================
+``core``                exceptions, rotations, state layouts, saddle-point solve, tolerances
+``scenes``              scenes as data, the one validation pass, the method catalogue
+``bodies``              the flexible and moving bodies and their registry
+``model``               the constant model of a scene
+``contact``             hinge kinematics (Eq. 1-10) and the three moving contacts (Eq. 15-24)
+``dynamics``            the equations of motion of each formulation (Eq. 25), assembly
+``observables``         output channels, energies, the work of non-conservative sources
+``integrators``         the stepper, fixed-step and trigonometric methods, the compiled kernel
+``io``                  trajectory files and plots
+``runner``, ``sweep``   a run sampled into a trajectory; parameter sweeps
+======================  =====================================================================
 """
 
-from .core.version import __version__  # noqa: E402
-from .core.errors import (AssemblyError, ContactLeftPlate, InputError, Interrupted, LimitReached,  # noqa: E402
-                     NonFiniteState, RunStopped, SceneError, SingularConstraints, StepSizeCollapse)
-from .model import Model, build_model  # noqa: E402
-from .runner import Simulation, run, sample_times  # noqa: E402
-from .scenes.scene import Scene, available_scenes, load_scene  # noqa: E402
+from .core.version import __version__
+from .core.errors import (AssemblyError, ContactLeftPlate, InputError, Interrupted, LimitReached, NonFiniteState,
+                          RunStopped, SceneError, SingularConstraints, StepSizeCollapse, TricontactError)
+from .core.rotations import euler123_angles
+from .scenes.scene import CartParams, Scene, available_scenes, load_scene, parse_override, parse_value
+from .scenes.methods import FIXED_STEP, FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS
+from .bodies.registry import BODIES, FlexibleBody, body_of
+from .bodies.drive import summary_lines as drive_summary_lines
+from .model import Model, build_model
+from .contact.constraints import material_points
+from .contact.kinematics import cart_points_exact, cart_rotation, mass_centre
+from .observables.channels import channel_names, channels, normal_force_events, row
+from .observables.base_energy import summary_lines as base_summary_lines
+from .observables.energy_balance import external_power, gauss_legendre, work_sources
+from .integrators.trig import resonance_note
+from .io.trajectory import Trajectory, column_selection, read_csv, select_columns, write_csv
+from .io.plots import plot_fig4
+from .runner import Simulation, run, sample_times
 
 __all__ = [
+    # errors
     "AssemblyError", "ContactLeftPlate", "InputError", "Interrupted", "LimitReached", "NonFiniteState", "RunStopped",
-    "SceneError", "SingularConstraints", "StepSizeCollapse", "Model", "build_model", "Simulation", "run",
-    "sample_times", "Scene", "available_scenes", "load_scene",
+    "SceneError", "SingularConstraints", "StepSizeCollapse", "TricontactError",
+    # scenes and methods
+    "CartParams", "Scene", "available_scenes", "load_scene", "parse_override", "parse_value",
+    "FIXED_STEP", "FORMULATIONS", "KERNELS", "METHODS", "STABILIZATIONS", "TRIG_METHODS",
+    # bodies and the model
+    "BODIES", "FlexibleBody", "body_of", "Model", "build_model",
+    # kinematics and observables of a state
+    "euler123_angles", "material_points", "cart_points_exact", "cart_rotation", "mass_centre",
+    "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "work_sources",
+    "drive_summary_lines", "base_summary_lines", "resonance_note",
+    # runs and their files
+    "Simulation", "run", "sample_times", "Trajectory", "column_selection", "read_csv", "select_columns",
+    "write_csv", "plot_fig4", "__version__",
 ]

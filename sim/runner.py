@@ -9,6 +9,7 @@ says why and when.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Callable
@@ -54,22 +55,27 @@ class Simulation:
     def __init__(self, model: Model, t_end: float = math.inf, method: str | None = None,
                  tol: float | None = None, projection: bool | None = None, stabilization: str | None = None,
                  formulation: str | None = None, dt: float | None = None, kernel: str | None = None):
+        if projection is not None:
+            stabilization = "projection" if projection else "none"
+        overrides = {f"solver.{key}": value for key, value in dict(
+            method=method, tol=tol, stabilization=stabilization, formulation=formulation, dt=dt,
+            kernel=kernel).items() if value is not None}
+        if overrides:       # through the scene, which checks them: its TOML in a CSV header is the run
+            model = dataclasses.replace(model, scene=model.scene.replace(**overrides))
         sv = model.scene.solver
         self.model = model
-        self.method = method or sv.method
+        self.method = sv.method
         #: Why this method: for ``auto``, what it picked and the reason.
         self.method_reason = "given"
         if self.method == "auto":
             self.method, self.method_reason = resolve_auto(float(model.basis.frequencies.max()))
-        self.tol = tol if tol is not None else sv.tol
-        if projection is not None:
-            stabilization = "projection" if projection else "none"
-        self.stabilization = stabilization or sv.stabilization
-        dt = dt if dt is not None else (sv.dt if sv.dt > 0 else None)
+        self.tol = sv.tol
+        self.stabilization = sv.stabilization
+        dt = sv.dt if sv.dt > 0 else None
         from .dynamics.assembly import assemble
 
         self.y0_eliminated, self.assembly_iterations = assemble(model)
-        self.formulation = make_formulation(model, formulation or sv.formulation, self.method,
+        self.formulation = make_formulation(model, sv.formulation, self.method,
                                             self.y0_eliminated)
         self.y0 = (self.y0_eliminated if self.formulation.name == "eliminated"
                    else self.formulation.assemble(model))
@@ -78,7 +84,7 @@ class Simulation:
                                stabilization=self.stabilization, formulation=self.formulation, dt=dt,
                                baumgarte=(sv.baumgarte_alpha, sv.baumgarte_beta),
                                max_steps=sv.max_steps, max_wall_time=sv.max_wall_time,
-                               kernel=kernel or sv.kernel, trig_filter=sv.trig_filter)
+                               kernel=sv.kernel, trig_filter=sv.trig_filter)
 
     @property
     def stopped(self) -> RunStopped | None:
@@ -235,6 +241,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     dt_out = out.dt_out if dt_out is None else float(dt_out)
     cpu0 = time.process_time()
     sim = Simulation(model, t_end, method=method, tol=tol, **solver)
+    model = sim.model                  # its scene holds the overrides: the CSV header is the run
     names = channel_names(model)
     rows = []
     last = time.perf_counter()

@@ -6,14 +6,18 @@ Each tolerance is a named constant with its reason.
 import numpy as np
 import pytest
 
-from tricontact.app.gui import DEFAULT_EXAGGERATION, TRUSS_EXAGGERATION
+from tricontact.app.gui import DEFAULT_EXAGGERATION
+
 from tricontact.app.plate_view import ModalGrid, PlateGrid
 from tricontact.app.run_request import RunRequest
 from tricontact.app.sim_thread import SimThread, energy_balance
-from tricontact.sim import build_model, load_scene, run
+from tricontact.sim import BODIES, build_model, load_scene, run
 from tricontact.sim.scenes.scene import available_scenes
 
 from .conftest import app_threads, wait_until
+
+#: The truss's view exaggeration (its registry entry): micrometre deflections.
+TRUSS_EXAGGERATION = BODIES["truss"].exaggeration[0]
 
 #: The app's work (tricontact.sim.observables.energy_balance.gauss_legendre per accepted step) against the runner's (per output interval,
 #: tricontact.sim.observables.energy_balance.WorkSampler), relative to |W|: the same power on the same steps' dense output by the one
@@ -96,7 +100,7 @@ def test_drive_sliders_restart_the_run_with_their_values(make_app):
     assert (d.target, d.kp, d.kd, d.top_speed) == (30.0, 300.0, 900.0, 0.05)
     assert snap.model.scene.truss.bending_stiffness_y == pytest.approx(4.0e10)
     assert g.other_mode.options[:2] == ("eta2 (y1)", "eta3 (t1)")    # the truss's modes, not (i,k)
-    wait_until(lambda: "truss face's midpoint" in g.eta1_equivalent.content, what="eta1 readout")
+    wait_until(lambda: "truss midpoint" in g.eta1_equivalent.content, what="eta1 readout")
     assert g.exaggeration.value == TRUSS_EXAGGERATION                 # micrometre deflections
     g.preset.value = "paper"
     assert not g.drive_folder.visible and g.exaggeration.value == DEFAULT_EXAGGERATION
