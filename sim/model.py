@@ -11,15 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bodies.base_motion import MovingBase, build_moving_base
-from .bodies.basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
+from .bodies.basis import ModalBasis, SimplySupportedPlate
 from .bodies.flexible_cart import FlexibleCart, WithCartModes, build_flexible_cart
-from .bodies.drive import Controller, controller_from_scene, has_loads
-from .core.errors import InputError, SceneError
-from .bodies.fe_plate import FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
+from .bodies.drive import Controller, PrescribedDrive, controller_from_scene, has_loads
+from .bodies.load import AppliedLoad, build_load
+from .bodies.registry import body_of
 from .core.rotations import ROTATION_MAPS
 from .scenes.scene import Scene
 from .core.state import Layout
-from .bodies.truss import modal_damping, truss_from_scene
 
 #: Order of the cart points in ``Model.cart_points``: the three feet, then the mass centre.
 POINT_NAMES = ("A", "B", "C", "cm")
@@ -79,7 +78,7 @@ class Model:
     transverse : bool
         The fast path applies: the basis is the analytic plate with transverse modes only
         (``u = psi e3``), the contacts are the paper's rails (not ``rails.mode =
-        "planar"``), no drive or modal damping loads it (:func:`tricontact.sim.bodies.drive.has_loads`) and
+        "planar"``), no drive, modal damping or ``[load]`` loads it (:func:`tricontact.sim.bodies.drive.has_loads`) and
         the plate's base is fixed (``base.motion = "none"``);
         otherwise the staged path of :mod:`tricontact.sim.dynamics.eliminated` is used.
     rail_trig : (2, NM) array
@@ -122,8 +121,11 @@ class Model:
     #: Flexible cart only: mass (P,) at each point of ``d_points``, kg (the feet's own mass
     #: sits in the lumped-mass rows, so rows 0-3 are 0; row 4 is the deck).
     point_masses: np.ndarray | None = None
-    #: The MT's translation controller (``drive.enabled``, :mod:`tricontact.sim.bodies.drive`), or None.
-    controller: Controller | None = None
+    #: The MT's translation controller (``drive.enabled``, :mod:`tricontact.sim.bodies.drive`), or None;
+    #: a :class:`~tricontact.sim.bodies.drive.PrescribedDrive` for ``drive.mode = "prescribed"``.
+    controller: Controller | PrescribedDrive | None = None
+    #: The ``[load]``: force on the cart, gravity on cart and plate (:mod:`tricontact.sim.bodies.load`), or None.
+    load: AppliedLoad | None = None
     #: Modal damping coefficients 2 zeta Omega (NM,), 1/s (:func:`tricontact.sim.bodies.truss.modal_damping`;
     #: zero for the plate's modes and a flexible cart's).
     damping: np.ndarray | None = None
@@ -151,33 +153,23 @@ class Model:
 
 
 def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
-    """Build the constant model of a (validated) scene."""
+    """Build the constant model of a (validated) scene.
+
+    ``small_angle`` overrides ``solver.small_angle`` through the scene (validated there), so the
+    model's scene is always the run's whole configuration.
+    """
+    if small_angle is not None and small_angle != scene.solver.small_angle:
+        scene = scene.replace(**{"solver.small_angle": bool(small_angle)})
     p = scene.plate
-    truss = p.basis == "truss"              # the Mobile Transporter's truss (tricontact.sim.bodies.truss)
-    modes = list(range(p.modes)) if truss else select_plate_modes(p.modes, p.length_x, p.length_y)
-    if truss:
-        basis = truss_from_scene(scene)
-    elif p.basis == "fe":
-        basis = FEPlate(p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
-                        p.poisson_ratio, p.modes, elements=(p.fe_elements, p.fe_elements),
-                        boundary=p.edges, margin=min(p.length_x, p.length_y) / p.fe_elements)
-    elif p.basis == "file":
-        basis = plate_from_file(p)
-    else:
-        basis = SimplySupportedPlate(p.length_x, p.length_y, p.thickness, p.density,
-                                     p.youngs_modulus, p.poisson_ratio, modes)
+    body = body_of(scene)                   # the flexible body's registry entry (tricontact.sim.bodies.registry)
+    basis = body.build(scene)
     planar = scene.rails.mode == "planar"                  # six contact coordinates (tricontact.sim.contact.planar)
-    if planar and small_angle:
-        raise SceneError("solver.small_angle", True, "planar mode uses the exact kinematics only "
-                         "(its yaw is a finite rotation)")
     cart = build_flexible_cart(scene.cart) if scene.cart.modes else None
-    if cart is not None and small_angle:
-        raise SceneError("solver.small_angle", True, "the flexible cart (cart.modes > 0) uses the exact "
-                         "kinematics only")
     transverse = (isinstance(basis, SimplySupportedPlate) and not planar   # the fast path of tricontact.sim.dynamics.fused
                   and cart is None and not has_loads(scene)        # drive, damping: tricontact.sim.bodies.drive
                   and scene.base.motion == "none")                 # a moving base: tricontact.sim.bodies.base_motion
-    damping = np.zeros(p.modes) if not truss else modal_damping(scene, basis.frequencies)
+    damping = np.zeros(p.modes) if body.damping is None else body.damping(scene, basis.frequencies)
+    load = build_load(scene, basis, len(basis.frequencies) + (cart.n_modes if cart is not None else 0))
     if cart is not None:      # the cart's modes after the plate's (tricontact.sim.bodies.flexible_cart)
         basis = WithCartModes(basis, cart)
     r_p = np.array(scene.hinge.p_node, dtype=float)
@@ -204,8 +196,8 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         d_lever=legs[:3] - legs[3],
         # fast-path tables: only for the analytic basis (zeros, unused, otherwise)
         rail_trig=(np.array([np.sin(basis.ky * rail1_y), np.cos(basis.ky * rail1_y)]) if transverse
-                   else np.zeros((2, len(modes)))),
-        contact_weights=_contact_weights(basis) if transverse else np.zeros((2, 4, len(modes), 4)),
+                   else np.zeros((2, p.modes))),
+        contact_weights=_contact_weights(basis) if transverse else np.zeros((2, 4, p.modes, 4)),
     )
     if cart is not None:
         arrays.update(_flexible_cart_arrays(cart, len(basis.frequencies)))
@@ -220,30 +212,14 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         rail1_y=rail1_y,
         transverse=transverse,
         p_rotation=ROTATION_MAPS[scene.hinge.p_frame],
-        small_angle=scene.solver.small_angle if small_angle is None else small_angle,
-        notices=tuple(n for n in (None if truss else split_pair_notice(p.modes, p.length_x, p.length_y),) if n),
+        small_angle=scene.solver.small_angle,
+        notices=body.notices(scene),
         controller=controller_from_scene(scene),
+        load=load,
         base=build_moving_base(scene, basis),
         damping=np.concatenate([damping, np.zeros(len(basis.frequencies) - p.modes)]),
         **arrays,
     )
-
-
-def plate_from_file(p) -> NodalPlateModes:
-    """The first ``plate.modes`` modes of ``plate.mode_file``, canonical (:func:`tricontact.sim.bodies.fe_plate.canonical_modes`).
-
-    The file's mesh must span the scene's plate (``plate.length_x`` x ``plate.length_y``);
-    the feet may stray one element width off it before the run stops (as for ``"fe"``).
-    """
-    try:
-        raw = load_modes_npz(p.mode_file)
-    except InputError as exc:
-        raise SceneError("plate.mode_file", p.mode_file, f"{exc.parameter}: {exc.reason}") from None
-    if not (np.isclose(raw.length_x, p.length_x) and np.isclose(raw.length_y, p.length_y)):
-        raise SceneError("plate.mode_file", p.mode_file, f"its mesh spans {raw.length_x:g} x {raw.length_y:g} m, "
-                         f"not the scene's plate {p.length_x:g} x {p.length_y:g} m")
-    hx, hy = raw.element_sizes()
-    return canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())))
 
 
 def _flexible_cart_arrays(cart: FlexibleCart, n_modes: int) -> dict:

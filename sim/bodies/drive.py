@@ -42,6 +42,22 @@ since the velocity constraint gives v_A2 - v_A1,material = t_x(A1) xi1_dot.
 Settled (:func:`settling_time`): ``|s - target| <= drive.settle_tolerance`` and
 ``|s_dot| <= drive.settle_speed`` at every sample from the settling time to the end of
 the run, for at least ``drive.settle_hold`` seconds before the run ends.
+
+Prescribed travel (``drive.mode = "prescribed"``, :class:`PrescribedDrive`): no control law;
+``s = xi1`` follows the reference exactly, a rheonomic constraint added to the five kept ones
+of approach 1 (:func:`prescribed_row`).  Approach 1 gives ``xi_dot = X nu_dot`` (X the rows
+``xi_of_v`` of the elimination) from the eliminating rows of the velocity constraints, and
+from their time derivative ``xi_ddot = X nu_ddot - S^-1 gamma_E`` (S the eliminating rows of
+Phi_xi, gamma_E those of gamma, paper Eq. 18-24); so ``xi1_ddot = a_ref(t)`` reads
+
+    X_1 nu_ddot = a_ref(t) + (S^-1 gamma_E)_1,
+
+a sixth row ``X_1`` of the saddle-point system whose multiplier lambda_s (N) is the generalised
+force conjugate to s.  Its power is ``lambda_s s_dot``; the same force expressed along the
+deformed rail's unit tangent at A1, as the controlled drive's, is ``F = lambda_s / |t_x(A1)|``
+(the ``drive_force`` column), so that ``P_drive = F |t_x(A1)| s_dot`` in both modes.  The
+reference: the trapezoid above (``drive.profile = "trapezoid"``) or the constant speed
+``s = initial.a1_x + drive.speed t`` from t = 0 (``"constant"``, :class:`ConstantSpeed`).
 """
 from __future__ import annotations
 
@@ -50,6 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.errors import SceneError
+from .load import generalised_load, has_load
 
 
 @dataclass(frozen=True)
@@ -79,6 +96,37 @@ class Profile:
         t1 = self.t0 + self.ta
         return (self.t0, t1, t1 + self.tc, self.t_end)
 
+    def at(self, t: float) -> tuple[float, float, float]:
+        """Reference position (m), velocity (m/s) and acceleration (m/s^2) at one time t (s)."""
+        return reference_at(self, t)
+
+
+@dataclass(frozen=True)
+class ConstantSpeed:
+    """The constant-speed reference ``s = s0 + speed t`` (m, m/s) from t = 0, with no end."""
+
+    s0: float
+    speed: float
+    corners = ()          # its acceleration never jumps
+    t_end = np.inf        # it never comes to rest
+
+    @property
+    def distance(self) -> float:
+        """The direction of travel as a signed number (m per s of travel)."""
+        return self.speed
+
+    def at(self, t: float) -> tuple[float, float, float]:
+        """Reference position (m), velocity (m/s) and acceleration (m/s^2) at one time t (s)."""
+        return self.s0 + self.speed * t, self.speed, 0.0
+
+
+def profile_from_scene(scene) -> Profile | ConstantSpeed:
+    """The scene's drive reference (``drive.profile``) starting at ``initial.a1_x``."""
+    d = scene.drive
+    if d.profile == "constant":
+        return ConstantSpeed(float(scene.initial.a1_x), float(d.speed))
+    return make_profile(scene.initial.a1_x, d.target, d.t_start, d.top_speed, d.acceleration)
+
 
 def make_profile(s0: float, target: float, t0: float, top_speed: float, acceleration: float) -> Profile:
     """The trapezoidal profile from s0 to target (m) with the given top speed (m/s) and acceleration (m/s^2)."""
@@ -102,7 +150,7 @@ def make_profile(s0: float, target: float, t0: float, top_speed: float, accelera
 def reference(profile: Profile, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Reference position (m), velocity (m/s) and acceleration (m/s^2) at times t (array or scalar)."""
     t = np.asarray(t, dtype=float)
-    out = np.array([reference_at(profile, float(x)) for x in t.reshape(-1)]).reshape(t.shape + (3,))
+    out = np.array([profile.at(float(x)) for x in t.reshape(-1)]).reshape(t.shape + (3,))
     return out[..., 0], out[..., 1], out[..., 2]
 
 
@@ -128,47 +176,117 @@ def reference_at(profile: Profile, t: float) -> tuple[float, float, float]:
 class Controller:
     """The PD law with feed-forward and saturation (see the module docstring); gains in N/m, N s/m."""
 
-    profile: Profile
+    profile: Profile | ConstantSpeed
     kp: float
     kd: float
     feedforward_mass: float
     max_force: float
+    prescribed = False    # the force comes from the law, not from a constraint
 
     def force(self, t: float, s: float, s_dot: float) -> tuple[float, float, float, float]:
         """Drive force F (N, saturated) and the reference (s_ref, v_ref, a_ref) at time t (s)."""
-        s_ref, v_ref, a_ref = reference_at(self.profile, t)
+        s_ref, v_ref, a_ref = self.profile.at(t)
         f = self.feedforward_mass * a_ref + self.kp * (s_ref - s) + self.kd * (v_ref - s_dot)
         return min(max(f, -self.max_force), self.max_force), s_ref, v_ref, a_ref
 
 
-def controller_from_scene(scene) -> Controller | None:
-    """The scene's controller, or None when ``drive.enabled`` is false."""
+@dataclass(frozen=True)
+class PrescribedDrive:
+    """Prescribed travel (``drive.mode = "prescribed"``): s follows ``profile`` exactly; the drive
+    force is the multiplier of the constraint row :func:`prescribed_row` (module docstring)."""
+
+    profile: Profile | ConstantSpeed
+    prescribed = True
+
+
+def controller_from_scene(scene) -> Controller | PrescribedDrive | None:
+    """The scene's drive (its controller, or its prescribed travel), or None when ``drive.enabled`` is false."""
     d = scene.drive
     if not d.enabled:
         return None
-    return Controller(make_profile(scene.initial.a1_x, d.target, d.t_start, d.top_speed, d.acceleration),
-                      d.kp, d.kd, d.feedforward_mass, d.max_force)
+    if d.mode == "prescribed":
+        return PrescribedDrive(profile_from_scene(scene))
+    return Controller(profile_from_scene(scene), d.kp, d.kd, d.feedforward_mass, d.max_force)
+
+
+def prescribed_drive(model) -> PrescribedDrive | None:
+    """The model's prescribed travel, or None (no drive, or a controlled one)."""
+    ctrl = model.controller
+    return ctrl if ctrl is not None and ctrl.prescribed else None
+
+
+def prescribed_row(drive: PrescribedDrive, t: float, elim, g: np.ndarray, v: np.ndarray,
+                   baumgarte: tuple[float, float] | None = None, s: float = np.nan) -> tuple[np.ndarray, float]:
+    """The rheonomic constraint ``xi1 = s_ref(t)`` at acceleration level: ``row @ nu_ddot = rhs``.
+
+    Parameters
+    ----------
+    drive : PrescribedDrive
+    t : float
+        Time, s.
+    elim : :class:`~tricontact.sim.contact.constraints.Elimination`
+        Approach 1's elimination at the state (``xi_of_v`` (4, n), ``S_inv``, ``rows``).
+    g : (9,) array
+        The nine constraints' quadratic-velocity term gamma, m/s^2
+        (:func:`tricontact.sim.contact.constraints.gamma`).
+    v : (n,) array
+        Generalised speeds nu_dot.
+    baumgarte : (alpha, beta) in 1/s, optional
+        Adds ``- 2 alpha (s_dot - v_ref) - beta^2 (s - s_ref)`` (Baumgarte's feedback, as on the
+        kept constraints of :func:`tricontact.sim.dynamics.eliminated.evaluate`); needs ``s`` = xi1 (m).
+
+    Returns ``row`` (n,) = X_1 (the first row of ``xi_of_v``) and ``rhs`` (m/s^2) =
+    ``a_ref(t) + (S^-1 gamma_E)_1`` (module docstring).
+    """
+    s_ref, v_ref, a_ref = drive.profile.at(t)
+    row = elim.xi_of_v[0]
+    rhs = a_ref + float(elim.S_inv[0] @ g[elim.rows])
+    if baumgarte is not None:
+        alpha, beta = baumgarte
+        rhs -= 2.0 * alpha * (float(row @ v) - v_ref) + beta**2 * (s - s_ref)
+    return row, rhs
+
+
+def prescribed_force(elim, tx_a: np.ndarray, lam: float) -> tuple[np.ndarray, float]:
+    """The prescribed drive's force from its multiplier ``lam`` (N, conjugate to s).
+
+    Returns ``f9`` (9,) N, the force of ``row^T lam`` on the nine constraint components
+    (``row = X_1 = d^T Phi_q`` with ``d[rows] = -S^-1[0]``: on a rail basis only A's x
+    component), and ``F = lam / |t_x(A1)|`` (N), the drive force along the deformed rail's unit
+    tangent at A1 (``f9`` less ``F t_hat`` at A is normal to the rail: frictionless).
+    """
+    f9 = np.zeros(9)
+    f9[elim.rows] = -elim.S_inv[0] * lam
+    return f9, lam / float(np.linalg.norm(tx_a))
 
 
 def rhs_breakpoints(model) -> tuple[float, ...]:
     """Times (s) where the right-hand side jumps: the reference's acceleration corners, where the
-    feed-forward force steps (none without a drive or feed-forward).  :class:`~tricontact.sim.integrators.stepper.Stepper`
+    feed-forward force steps (none without a drive or feed-forward), or where a prescribed
+    travel's acceleration steps.  :class:`~tricontact.sim.integrators.stepper.Stepper`
     ends a step on each and restarts its method there, so that no step straddles a jump (an
     embedded error estimate does not control the error across one)."""
     ctrl = getattr(model, "controller", None)
-    if ctrl is None or ctrl.feedforward_mass == 0:
+    if ctrl is None or (not ctrl.prescribed and ctrl.feedforward_mass == 0):
         return ()
     return tuple(sorted(set(ctrl.profile.corners)))
 
 
 def has_loads(scene) -> bool:
-    """Whether the scene applies generalised loads beyond the paper's (a drive or modal damping)."""
-    return bool(scene.drive.enabled or (scene.plate.basis == "truss" and scene.truss.damping_ratio > 0))
+    """Whether the scene applies generalised loads beyond the paper's (a drive, modal damping, or
+    the ``[load]`` section's force and gravity, :mod:`tricontact.sim.bodies.load`)."""
+    return bool(scene.drive.enabled or (scene.plate.basis == "truss" and scene.truss.damping_ratio > 0)
+                or has_load(scene))
 
 
 @dataclass(frozen=True)
 class Loads:
-    """Applied loads at one state: generalised force Q (n,), drive force F (N), reference, powers (W)."""
+    """Applied loads at one state: generalised force Q (n,), drive force F (N), reference, powers (W).
+
+    A prescribed drive's ``force`` and ``drive_power`` come from its multiplier, after the
+    saddle-point solve (:func:`tricontact.sim.dynamics.eliminated.evaluate_staged` fills them in);
+    ``load_power`` is ``Q_load . nu_dot`` of the ``[load]`` (:mod:`tricontact.sim.bodies.load`).
+    """
 
     Q: np.ndarray
     force: float
@@ -176,11 +294,12 @@ class Loads:
     v_ref: float
     drive_power: float
     damping_power: float
+    load_power: float = 0.0
 
 
 def applied_loads(model, t: float, Phi_q: np.ndarray, tx_a: np.ndarray, s: float, s_dot: float,
-                  eta_dot: np.ndarray) -> Loads:
-    """Generalised forces of the drive and the modal damping at one state.
+                  eta_dot: np.ndarray, kin=None, v: np.ndarray | None = None) -> Loads:
+    """Generalised forces of the drive, the modal damping and the ``[load]`` at one state.
 
     Parameters
     ----------
@@ -195,21 +314,34 @@ def applied_loads(model, t: float, Phi_q: np.ndarray, tx_a: np.ndarray, s: float
         LDU contact coordinate xi1 (m) and its rate (m/s).
     eta_dot : (NM,) array
         Modal rates.
+    kin : CartKinematics, optional
+        The cart's kinematics at the state; needed with a ``[load]``.
+    v : (n,) array, optional
+        Generalised speeds nu_dot; needed with a ``[load]`` (its power).
 
     Returns :class:`Loads`; ``Q`` adds to the Q of :func:`tricontact.sim.dynamics.eliminated.mass_and_forces`.
     Modal damping: ``Q_eta -= 2 zeta Omega eta_dot``, dissipating ``sum 2 zeta Omega eta_dot^2``.
+    A prescribed drive adds nothing to Q (its force is a multiplier): ``force`` and
+    ``drive_power`` are nan here until the solve fills them in.
     """
     Q = np.zeros(model.n_coords)
-    force = s_ref = v_ref = drive_power = 0.0
+    force = s_ref = v_ref = drive_power = load_power = 0.0
     ctrl = model.controller
-    if ctrl is not None:
+    if ctrl is not None and ctrl.prescribed:
+        s_ref, v_ref, _ = ctrl.profile.at(t)
+        force = drive_power = np.nan
+    elif ctrl is not None:
         force, s_ref, v_ref, _ = ctrl.force(t, s, s_dot)
         norm = float(np.linalg.norm(tx_a))
         Q += Phi_q[0:3].T @ (force * tx_a / norm)
         drive_power = force * norm * s_dot
     c = model.damping
     Q[6:] -= c * eta_dot
-    return Loads(Q, force, s_ref, v_ref, drive_power, float(c @ (eta_dot * eta_dot)))
+    if model.load is not None:
+        q_load = generalised_load(model, kin)
+        Q += q_load
+        load_power = float(q_load @ v)
+    return Loads(Q, force, s_ref, v_ref, drive_power, float(c @ (eta_dot * eta_dot)), load_power)
 
 
 def settling_time(t: np.ndarray, s: np.ndarray, s_dot: np.ndarray, target: float, tolerance: float,
@@ -242,19 +374,23 @@ def move_metrics(traj, scene) -> dict:
       ``external_work`` column (:mod:`tricontact.sim.observables.energy_balance`: the drive's work less the damping's
       dissipation, by Gauss-Legendre quadrature on the dense output) and E the ``energy``
       (``energy_inertial`` on a moving base, whose work W then includes).
+
+    A constant-speed reference (``drive.profile = "constant"``) has no target: the figures that
+    refer to it (settling, final error, overshoot, residuals) are nan.
     """
     d = scene.drive
-    prof = make_profile(scene.initial.a1_x, d.target, d.t_start, d.top_speed, d.acceleration)
+    prof = profile_from_scene(scene)
+    target = d.target if d.profile == "trapezoid" else np.nan
     t, s = traj.t, traj["s"]
     after = t >= prof.t_end
     direction = np.sign(prof.distance) or 1.0
     work = traj["external_work"]
     e = traj["energy_inertial"] if "energy_inertial" in traj.names else traj["energy"]
     return dict(
-        settling_time=settling_time(t, s, traj["s_dot"], d.target, d.settle_tolerance, d.settle_speed,
+        settling_time=settling_time(t, s, traj["s_dot"], target, d.settle_tolerance, d.settle_speed,
                                     d.settle_hold),
-        final_error=float(s[-1] - d.target),
-        overshoot=float(max(0.0, np.max(direction * (s - d.target)))),
+        final_error=float(s[-1] - target),
+        overshoot=float(max(0.0, np.max(direction * (s - target)))) if target == target else float("nan"),
         peak_tracking_error=float(np.max(np.abs(traj["tracking_error"]))),
         residual_error=float(np.max(np.abs(s[after] - d.target))) if after.any() else float("nan"),
         residual_deflection=float(np.max(np.abs(traj["w_mid"][after]))) if after.any() else float("nan"),
@@ -271,8 +407,13 @@ def summary_lines(traj, scene) -> list[str]:
     settled = (f"settled at t = {m['settling_time']:.1f} s (|s - target| <= {d.settle_tolerance * 1e3:g} mm, "
                f"|s_dot| <= {d.settle_speed * 1e3:g} mm/s, held {d.settle_hold:g} s)"
                if m["settling_time"] == m["settling_time"] else "not settled by the end of the run")
-    return [f"drive: s = {traj['s'][-1]:.6f} m, target {d.target:g} m, final error {m['final_error']:.3e} m; {settled}",
+    first = (f"drive: s = {traj['s'][-1]:.6f} m, target {d.target:g} m, final error {m['final_error']:.3e} m; {settled}"
+             if d.profile == "trapezoid" else
+             f"drive: s = {traj['s'][-1]:.6f} m at constant speed {d.speed:g} m/s from {scene.initial.a1_x:g} m")
+    if d.mode == "prescribed":
+        first += " (prescribed: s follows the reference as a constraint)"
+    return [first,
             f"drive: overshoot {m['overshoot']:.3e} m, peak tracking error {m['peak_tracking_error']:.3e} m, "
             f"peak drive force {m['peak_drive_force']:.3g} N",
             f"drive: energy balance E - E0 - W within {m['energy_balance_error']:.2e} J (W = external_work: "
-            "W_drive - D_damping by Gauss-Legendre quadrature of the power on the dense output)"]
+            "W_drive - D_damping + W_load by Gauss-Legendre quadrature of the power on the dense output)"]

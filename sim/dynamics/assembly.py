@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bodies.drive import prescribed_drive
 from ..contact.constraints import eliminate, jacobians, material_points, plate_surface, residual
 from ..core.errors import AssemblyError, ContactLeftPlate, SingularConstraints
 from ..contact.kinematics import cart_kinematics
@@ -50,12 +51,90 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
     amplitude) or the assembled contact points lie outside the plate.  A flexible cart
     with ``cart.start_deflected`` (the default) starts with its legs at their
     quasi-static deflection under the initial loads (:func:`_settle_cart_modes`).
+    ``initial.static``: every mode starts at rest in its static deflection under the loads
+    (:func:`settle_static`; for a flexible cart that includes its legs).
     """
     state, it = _assemble(model)
+    if model.scene.initial.static:
+        state, more = settle_static(model, state)
+        return state, it + more
     if model.cart is not None and model.scene.cart.start_deflected:
         state, more = _settle_cart_modes(model, state)
         it += more
     return state, it
+
+
+#: The static start has converged when the modal accelerations (every rate zero, A1 held) are
+#: below this fraction of the modal forces in play (the largest of the first residual and of
+#: Omega^2 eta): Newton converges in 2-3 iterations to rounding on the near-linear equations.
+STATIC_TOL = 1e-12
+#: Newton iterations allowed for the static start.
+STATIC_MAX_ITER = 20
+#: Relative step of its finite-difference Jacobian (on eta scaled by the deflection's size: the
+#: residual is linear in eta but for the geometry's small part, so the difference is exact to ~1e-8).
+STATIC_FD_STEP = 1e-6
+#: A chord step (the last Jacobian kept) must cut the modal accelerations by this factor, or the
+#: Jacobian is rebuilt: NM re-assemblies each, so it is kept while it serves.
+STATIC_CHORD_RATE = 0.1
+
+
+def settle_static(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
+    """The static start (``initial.static``): every mode at rest in static equilibrium at t = 0.
+
+    Unknowns: all modal amplitudes eta (NM,) (a flexible cart's too).  Residual: their
+    accelerations ``eta_ddot(eta)`` (:func:`tricontact.sim.dynamics.eliminated.evaluate_staged` with every rate zero and
+    A1 held at its station, ``hold = True``), i.e. the modal equations of Eq. 25 at rest,
+    ``Omega^2 eta = Q_eta + Phi_eta^T lambda``: the loads (:mod:`tricontact.sim.bodies.load`) and the contact
+    forces that carry them, the cart held by the five kept constraints and the hold row.  At each
+    trial eta the cart is re-assembled on the deflected plate (xi1 held at ``initial.a1_x``);
+    Newton's method with a finite-difference Jacobian (NM re-assemblies), kept as a chord while
+    each step cuts the residual by :data:`STATIC_CHORD_RATE`: the equations are linear in eta but
+    for the geometry's small part, so one Jacobian usually serves every step.
+
+    Returns the assembled state with the modes at rest in that deflection and the cart launched
+    as :func:`assemble` launches it (``initial.cart_speed``, or a prescribed travel's speed at
+    t = 0), and the assembly's Newton iterations.  Raises :class:`AssemblyError` naming
+    ``initial.static`` when Newton's method does not converge (e.g. a mode of zero frequency: a
+    free plate has no static equilibrium under a net load).
+    """
+    from .eliminated import evaluate_staged
+
+    lay = model.layout
+    om2 = model.omega2
+    total = 0
+
+    def accel(eta):
+        nonlocal total
+        st, more = _assemble(model, modal=eta)
+        total += more
+        rest = st.copy()
+        rest[lay.v] = 0.0
+        return st, evaluate_staged(model, rest, 0.0, hold=True).nu_ddot[6:]
+
+    eta = np.array(state[lay.q][6:], dtype=float)
+    state, r = accel(eta)
+    scale = max(np.max(np.abs(r)), np.max(np.abs(om2 * eta)))
+    Jac = None
+    for _ in range(STATIC_MAX_ITER):
+        size = np.max(np.abs(r))
+        if size <= STATIC_TOL * scale:
+            return state, total
+        if Jac is None:                # chord steps: the Jacobian is refreshed only when they stall
+            h = STATIC_FD_STEP * max(np.max(np.abs(eta)), size / max(np.max(om2), 1e-300), 1e-9)
+            Jac = np.column_stack([(accel(eta + h * e)[1] - r) / h for e in np.eye(len(eta))])
+        try:
+            step = np.linalg.solve(Jac, -r)
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(step)):
+            break
+        eta = eta + step
+        state, r = accel(eta)
+        if np.max(np.abs(r)) > STATIC_CHORD_RATE * size:
+            Jac = None
+    raise AssemblyError("initial.static", True, f"the static start did not converge in {STATIC_MAX_ITER} Newton "
+                        f"iterations (modal accelerations {np.max(np.abs(r)):.3g} of {scale:.3g}); "
+                        "start from initial.etaN instead with initial.static = false")
 
 
 #: The flexible cart's legs are settled when the cart modes' accelerations are below this
@@ -107,8 +186,10 @@ def _settle_cart_modes(model: Model, state: np.ndarray) -> tuple[np.ndarray, int
                         f"with cart.start_deflected = false")
 
 
-def _assemble(model: Model, cart_zeta: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-    """:func:`assemble` with the flexible cart's modes held at ``cart_zeta`` (default 0)."""
+def _assemble(model: Model, cart_zeta: np.ndarray | None = None,
+              modal: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """:func:`assemble` with the flexible cart's modes held at ``cart_zeta`` (default 0), or
+    every mode (plate and cart, (NM,)) at ``modal`` (the static start's trial amplitudes)."""
     sc = model.scene
     n = model.n_coords
     eta = np.zeros(model.n_modes)
@@ -116,6 +197,8 @@ def _assemble(model: Model, cart_zeta: np.ndarray | None = None) -> tuple[np.nda
         eta[k - 1] = val
     if cart_zeta is not None:
         eta[model.n_plate_modes:] = cart_zeta
+    if modal is not None:
+        eta = np.array(modal, dtype=float)
     eta_dot = np.zeros(model.n_modes)
     for k, val in sc.initial.eta_dot.items():
         eta_dot[k - 1] = val
@@ -164,6 +247,8 @@ def _assemble(model: Model, cart_zeta: np.ndarray | None = None) -> tuple[np.nda
         from ..contact.planar import launch_rows
 
         rows, rates, key = launch_rows(model, kin, sc.initial)
+    elif prescribed_drive(model) is not None:     # launched at the prescribed travel's speed (tricontact.sim.bodies.drive)
+        rows, rates, key = elim.xi_of_v[[0]], np.array([model.controller.profile.at(0.0)[1]]), "drive.speed"
     else:
         rows, rates, key = elim.xi_of_v[[0]], np.array([sc.initial.cart_speed]), "initial.cart_speed"
     A = np.vstack([elim.J5[:, :6], rows[:, :6]])
@@ -171,7 +256,8 @@ def _assemble(model: Model, cart_zeta: np.ndarray | None = None) -> tuple[np.nda
     try:
         v[:6] = np.linalg.solve(A, b)
     except np.linalg.LinAlgError:
-        raise AssemblyError(key, getattr(sc.initial, key.split(".")[1]),
+        section, name = key.split(".")
+        raise AssemblyError(key, getattr(getattr(sc, section), name),
                             "velocity constraints are singular at the initial configuration") from None
     return model.layout.pack(q, v, xi), it
 
@@ -214,14 +300,22 @@ def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = n
     lay = model.layout
     q, v, xi = flat[lay.q].copy(), flat[lay.v].copy(), flat[lay.xi].copy()
     changed = False
+    drive = prescribed_drive(model) if np.isfinite(t) else None    # s = xi1 held on its reference
+    free = slice(0, None)
+    if drive is not None:
+        s_ref, v_ref, _ = drive.profile.at(t)
+        free = slice(1, None)
+        if abs(xi[0] - s_ref) > PROJECTION_TOL:
+            xi[0] = s_ref
+            changed = True
     for _ in range(PROJECTION_MAX_ITER):
         Phi, Phi_q, Phi_xi = position_system(model, q, xi)
         if np.max(np.abs(Phi)) <= PROJECTION_TOL:
             break
-        A = np.hstack([Phi_q[:, :6], Phi_xi])
+        A = np.hstack([Phi_q[:, :6], Phi_xi[:, free]])
         step = np.linalg.lstsq(A, -Phi, rcond=None)[0]
         q[:6] += step[:6]
-        xi += step[6:]
+        xi[free] += step[6:]
         stats.newton_iterations += 1
         changed = True
     else:
@@ -229,9 +323,11 @@ def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = n
     kin = cart_kinematics(model, q, v)
     surf = plate_surface(model, xi, q[6:])
     elim = eliminate(*jacobians(model, kin, surf))
-    err = elim.J5 @ v
+    J, err = elim.J5, elim.J5 @ v
+    if drive is not None:              # and s_dot on the reference's rate
+        J, err = np.vstack([J, elim.xi_of_v[0]]), np.append(err, elim.xi_of_v[0] @ v - v_ref)
     if np.max(np.abs(err)) > VELOCITY_TOL:
-        v[:6] -= np.linalg.lstsq(elim.J5[:, :6], err, rcond=None)[0]
+        v[:6] -= np.linalg.lstsq(J[:, :6], err, rcond=None)[0]
         changed = True
     if not changed:
         return flat

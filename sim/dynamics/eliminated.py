@@ -12,11 +12,14 @@ constraints no longer fix the cart.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..bodies.base_motion import base_forces
 from ..contact.constraints import Surface, eliminate, gamma, jacobians, plate_surface, residual
-from ..bodies.drive import applied_loads
+from ..bodies.drive import (ConstantSpeed, PrescribedDrive, applied_loads, prescribed_drive, prescribed_force,
+                            prescribed_row)
 from ..core.errors import SingularConstraints
 from ..contact.kinematics import CartKinematics, cart_kinematics, cart_points_exact, cart_velocity
 from .fused import contact_positions, evaluate_lean
@@ -153,11 +156,18 @@ def evaluate(model: Model, flat: np.ndarray, t: float = np.nan,
 
 
 def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
-                    baumgarte: tuple[float, float] | None = None) -> Evaluation:
+                    baumgarte: tuple[float, float] | None = None, hold: bool = False) -> Evaluation:
     """:func:`evaluate` by the paper's stages, with the dense null-space solve (the reference).
 
     Each stage is its own function (kinematics, contact surface, Jacobians,
-    elimination, gamma, mass matrix, :func:`solve_saddle`): O(NM^3) in the solve.
+    elimination, gamma, mass matrix, applied loads, :func:`solve_saddle`): O(NM^3) in the solve.
+    A prescribed drive (:class:`~tricontact.sim.bodies.drive.PrescribedDrive`) adds its row
+    :func:`~tricontact.sim.bodies.drive.prescribed_row` to the five kept constraints; its multiplier
+    gives ``loads.force`` and ``loads.drive_power``, and ``forces`` stays the contacts' own
+    (frictionless) force: the drive's ``F t_hat`` at A is reported in ``loads``, not in ``forces``,
+    as for the controlled drive.  ``hold = True`` holds A1 at its station instead
+    (``xi1_ddot = 0``, the same row with a zero reference): the static start's equilibrium
+    (:func:`tricontact.sim.dynamics.assembly.settle_static`).
     """
     lay = model.layout
     q, v, xi = flat[lay.q], flat[lay.v], flat[lay.xi]
@@ -176,19 +186,32 @@ def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
         c = c - 2.0 * alpha * (elim.J5 @ v) - beta**2 * (elim.L @ Phi)
     M, Q = mass_and_forces(model, kin, eta)
     loads = None
-    if model.controller is not None or (model.damping is not None and model.damping.any()):   # tricontact.sim.bodies.drive
-        loads = applied_loads(model, t, Phi_q, surf.tx[0], xi[0], float(elim.xi_of_v[0] @ v), eta_dot)
+    s_dot = float(elim.xi_of_v[0] @ v)
+    if (model.controller is not None or model.load is not None
+            or (model.damping is not None and model.damping.any())):   # tricontact.sim.bodies.drive, .load
+        loads = applied_loads(model, t, Phi_q, surf.tx[0], xi[0], s_dot, eta_dot, kin=kin, v=v)
         Q = Q + loads.Q
     if model.base is not None:         # the moving base frame's inertial terms (tricontact.sim.bodies.base_motion)
         Q = Q + base_forces(model, kin, q, v, t)
+    J, k = elim.J5, elim.J5.shape[0]
+    drive = PrescribedDrive(ConstantSpeed(float(xi[0]), 0.0)) if hold else prescribed_drive(model)
+    if drive is not None:              # the rheonomic row xi1 = s_ref(t) (tricontact.sim.bodies.drive)
+        row, rhs = prescribed_row(drive, t, elim, g, v, baumgarte, float(xi[0]))
+        J, c = np.vstack([J, row]), np.append(c, rhs)
     if model.scene.plate.frozen:       # eta_ddot = 0: solve for the cart coordinates only
         a = np.zeros(model.n_coords)
-        a[:6], lam5 = solve_saddle(M[:6, :6], Q[:6], elim.J5[:, :6], c, t)
+        a[:6], lam = solve_saddle(M[:6, :6], Q[:6], J[:, :6], c, t)
     else:
-        a, lam5 = solve_saddle(M, Q, elim.J5, c, t)
-    forces = (elim.L.T @ lam5).reshape(3, 3)
+        a, lam = solve_saddle(M, Q, J, c, t)
+    forces = elim.L.T @ lam[:k]
+    if drive is not None:              # the drive's multiplier: its force along the rail at A
+        f9, force = prescribed_force(elim, surf.tx[0], float(lam[k]))
+        forces = forces + f9
+        forces[0:3] -= force * surf.tx[0] / np.linalg.norm(surf.tx[0])
+        if loads is not None:
+            loads = dataclasses.replace(loads, force=force, drive_power=float(lam[k]) * s_dot)
     derivative = np.concatenate([v, a, xi_dot])
-    return Evaluation(derivative, a, xi_dot, forces, kin, surf, loads=loads)
+    return Evaluation(derivative, a, xi_dot, forces.reshape(3, 3), kin, surf, loads=loads)
 
 
 def rhs(model: Model, t: float, flat: np.ndarray) -> np.ndarray:

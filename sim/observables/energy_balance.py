@@ -5,9 +5,11 @@ Three sources make a scene's energy change (:func:`work_sources`):
 * ``"base"`` -- a prescribed base motion: the power of the base's reactions on the plate,
   :func:`tricontact.sim.observables.base_energy.base_power` (``E`` is then the inertial energy
   :func:`tricontact.sim.observables.base_energy.inertial_energy`);
-* ``"drive"`` -- the MT's drive and the truss's modal damping (:mod:`tricontact.sim.bodies.drive`): the drive's
-  power on both bodies ``F |t_x| s_dot`` less the damping's dissipation
-  ``sum 2 zeta Omega eta_dot^2`` (:class:`tricontact.sim.bodies.drive.Loads`).
+* ``"drive"`` -- the applied loads (:mod:`tricontact.sim.bodies.drive`): the MT's drive, its
+  power on both bodies ``F |t_x| s_dot`` (a prescribed drive: ``lambda_s s_dot`` of its
+  multiplier, the same), less the truss's modal damping's dissipation
+  ``sum 2 zeta Omega eta_dot^2``, plus the ``[load]``'s power ``Q_load . nu_dot``
+  (:mod:`tricontact.sim.bodies.load`) (:class:`tricontact.sim.bodies.drive.Loads`).
 
 Their sum is the external power (:func:`external_power`), and the balance
 
@@ -59,8 +61,9 @@ WORK_COLUMNS = ("external_work",)
 
 def work_sources(model) -> tuple[str, ...]:
     """What does work on a run, making its energy change: ``"base"`` (a prescribed base motion,
-    :mod:`tricontact.sim.observables.base_energy`), ``"drive"`` (the MT's drive and the truss's modal damping,
-    :mod:`tricontact.sim.bodies.drive`); empty for the paper's conservative scenes."""
+    :mod:`tricontact.sim.observables.base_energy`), ``"drive"`` (the applied loads of :mod:`tricontact.sim.bodies.drive`: the
+    MT's drive, controlled or prescribed, the truss's modal damping, and the ``[load]`` section's
+    force and gravity, :mod:`tricontact.sim.bodies.load`); empty for the paper's conservative scenes."""
     out = ("base",) if model.base is not None else ()
     if has_loads(model.scene):
         out += ("drive",)
@@ -80,31 +83,33 @@ def fastest_frequency(model) -> float:
 
 
 def power_terms(model, flat: np.ndarray, t: float) -> np.ndarray:
-    """``(P_base, P_drive, P_damping)`` (3,) W at an approach-1 state ``flat`` at time t (s).
+    """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an approach-1 state ``flat`` at time t (s).
 
     P_base the power of the base's reactions (0 on a fixed base), P_drive the drive's power on
-    both bodies, P_damping the modal damping's dissipation (>= 0; 0 without drive or damping).
-    One evaluation of the equations of motion serves all three; a conservative scene costs none.
+    both bodies (a prescribed drive's from its multiplier), P_damping the modal damping's
+    dissipation (>= 0; 0 without drive or damping), P_load = Q_load . nu_dot the ``[load]``'s
+    (:mod:`tricontact.sim.bodies.load`).  One evaluation of the equations of motion serves all four; a
+    conservative scene costs none.
     """
-    out = np.zeros(3)
+    out = np.zeros(4)
     if model.base is None and not has_loads(model.scene):
         return out
     ev = evaluate(model, flat, t)
     if model.base is not None:
         out[0] = base_power(model, flat, t, ev.nu_ddot, ev.kin)
     if ev.loads is not None:
-        out[1], out[2] = ev.loads.drive_power, ev.loads.damping_power
+        out[1], out[2], out[3] = ev.loads.drive_power, ev.loads.damping_power, ev.loads.load_power
     return out
 
 
 def external_power(model, flat: np.ndarray, t: float) -> float:
     """External power P_ext (W) of Eq. (1) at an approach-1 state ``flat`` at time t (s):
-    ``P_base + P_drive - P_damping`` (:func:`power_terms`); 0 for a conservative scene.
+    ``P_base + P_drive - P_damping + P_load`` (:func:`power_terms`); 0 for a conservative scene.
 
     Another formulation's state converts first with ``formulation.to_eliminated``.
     """
-    p_base, p_drive, p_damping = power_terms(model, flat, t)
-    return float(p_base + p_drive - p_damping)
+    p_base, p_drive, p_damping, p_load = power_terms(model, flat, t)
+    return float(p_base + p_drive - p_damping + p_load)
 
 
 @functools.lru_cache(maxsize=None)
@@ -142,8 +147,8 @@ class WorkSampler:
 
     Iterating yields ``(t, state)`` at ``times`` (s, increasing, starting at the run's start)
     as :meth:`tricontact.sim.runner.Simulation.states_at` does; :attr:`works` is then
-    ``(W_base, W_drive, D_damping)`` (J) up to that t, :attr:`work` their balance
-    ``W = W_base + W_drive - D_damping`` of Eq. (1).  Between two output times the power terms
+    ``(W_base, W_drive, D_damping, W_load)`` (J) up to that t, :attr:`work` their balance
+    ``W = W_base + W_drive - D_damping + W_load`` of Eq. (1).  Between two output times the power terms
     (:func:`power_terms`) are integrated by :func:`gauss_legendre` on each piece of the interval
     between the right-hand side's jumps (:func:`tricontact.sim.bodies.drive.rhs_breakpoints`), each cut into equal
     parts of at most :data:`PIECE_PHASE` rad of :func:`fastest_frequency`, on the dense output.
@@ -153,14 +158,14 @@ class WorkSampler:
         self.model, self.sim, self.should_stop = model, sim, should_stop
         self.times = np.asarray(times, dtype=float)
         self.nodes = nodes
-        self.works = np.zeros(3)
+        self.works = np.zeros(4)
         self._breaks = rhs_breakpoints(model)
         self._omega = fastest_frequency(model)
 
     @property
     def work(self) -> float:
-        """W = W_base + W_drive - D_damping up to the last time yielded, J."""
-        return float(self.works[0] + self.works[1] - self.works[2])
+        """W = W_base + W_drive - D_damping + W_load up to the last time yielded, J."""
+        return float(self.works[0] + self.works[1] - self.works[2] + self.works[3])
 
     def _pieces(self, a: float, b: float) -> list[tuple[float, float]]:
         """The quadrature's pieces of the output interval [a, b] (see the class docstring)."""

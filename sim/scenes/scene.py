@@ -81,6 +81,10 @@ class InitialParams:
     cart_vx: float = 0.0
     cart_vy: float = 0.0
     yaw_rate: float = 0.0
+    # true: the plate (and a flexible cart's legs) start at rest in their static deflection under the
+    # loads at t = 0, the cart held at its station (tricontact.sim.dynamics.assembly.settle_static); the
+    # etaN above are then only the Newton iteration's first guess
+    static: bool = False
 
 
 @dataclass(frozen=True)
@@ -133,6 +137,26 @@ class DriveParams:
     settle_tolerance: float = 0.00254       # |s - target| bound of "settled", m (0.1 in)
     settle_speed: float = 0.001             # |s_dot| bound of "settled", m/s
     settle_hold: float = 10.0               # settled must hold this long before the run ends, s
+    # "controlled": the PD law above drives A along the rail; "prescribed": s = xi1 follows the
+    # profile exactly, a rheonomic constraint whose multiplier is the drive force
+    mode: str = "controlled"
+    # the reference: "trapezoid" (target, t_start, top_speed, acceleration above) or "constant"
+    # (s = initial.a1_x + speed t from t = 0, no end: output.t_end bounds the travel)
+    profile: str = "trapezoid"
+    speed: float = 0.0                      # of the "constant" profile, m/s (signed: < 0 travels toward x = 0)
+
+
+@dataclass(frozen=True)
+class LoadParams:
+    """Applied loads (:mod:`tricontact.sim.bodies.load`); zero in the paper's scenes.
+
+    ``force`` (N, components in b1) acts on the cart at its mass centre, constant;
+    ``gravity`` (m/s^2, b1) acts on the cart (m g at its mass centre; on a flexible cart on
+    each of its lumped masses) and on the plate's own mass (its modal self-weight).
+    """
+
+    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -181,6 +205,7 @@ class Scene:
     truss: TrussParams = TrussParams()
     drive: DriveParams = DriveParams()
     base: BaseParams = BaseParams()
+    load: LoadParams = LoadParams()
 
     def replace(self, **overrides: Any) -> "Scene":
         """A new scene with dotted keys replaced, e.g. ``replace(**{"cart.mass": 50})``."""
@@ -205,6 +230,7 @@ _SECTIONS = {
     "truss": TrussParams,
     "drive": DriveParams,
     "base": BaseParams,
+    "load": LoadParams,
 }
 
 
@@ -274,6 +300,8 @@ def scene_to_dict(scene: Scene) -> dict:
     for sec in _SECTIONS:
         obj = getattr(scene, sec)
         if sec == "base" and obj == BaseParams():     # a fixed base: the scene's text as before
+            continue
+        if sec == "load" and obj == LoadParams():     # no load: likewise
             continue
         d = {}
         for f in dataclasses.fields(obj):
@@ -359,9 +387,12 @@ def _build_initial(raw: dict) -> InitialParams:
                 target[int(rest)] = _number(f"initial.{key}", value)
                 break
         else:
+            if key == "static":
+                kwargs[key] = _coerce(f"initial.{key}", value, False)
+                continue
             if key not in ("a1_x", "cart_speed", "cart_vx", "cart_vy", "yaw_rate"):
                 raise SceneError(f"initial.{key}", value, "unknown key; initial keys are etaN, eta_dotN, a1_x, "
-                                 "cart_speed, cart_vx, cart_vy, yaw_rate")
+                                 "cart_speed, cart_vx, cart_vy, yaw_rate, static")
             kwargs[key] = _number(f"initial.{key}", value)
     if "eta1" not in raw and not eta:
         eta = {1: -20.0}

@@ -134,8 +134,7 @@ def validate(scene) -> None:
         check_combination(s.method, s.stabilization, s.formulation, s.dt if s.dt > 0 else None)
     except InputError as exc:
         raise SceneError(exc.parameter, exc.value, exc.reason) from None
-    _check(s.method not in TRIG_METHODS or p.basis == "analytic", "plate.basis", p.basis,
-           f"{s.method} (tricontact.sim.integrators.trig) integrates the analytic plate's transverse modes in closed form")
+    _validate_formulation_and_method(scene)
     _validate_contact_mode(scene)
     _validate_base(scene)
     _check(math.isfinite(s.dt) and s.dt >= 0, "solver.dt", s.dt, "must be finite and >= 0")
@@ -152,6 +151,27 @@ def validate(scene) -> None:
     _check(math.isfinite(o.t_end) and o.t_end >= 0, "output.t_end", o.t_end, "must be finite and >= 0")
     _finite_positive("output.dt_out", o.dt_out)
     _validate_truss_and_drive(scene)
+    _validate_load_and_static(scene)
+
+
+def _validate_formulation_and_method(scene) -> None:
+    """What the check formulations (augmented, inertial) and the trigonometric methods model.
+
+    (The planar, moving-base and flexible-cart sections check their own combinations below.)"""
+    p, s, c = scene.plate, scene.solver, scene.cart
+    _check(not (p.frozen and s.formulation in ("augmented", "inertial")), "plate.frozen", True,
+           f"the {s.formulation} formulation has no frozen-plate option")
+    _check(not (s.small_angle and s.formulation == "inertial"), "solver.small_angle", True,
+           "the inertial formulation is exact only; the small-angle model is a hinge-chain approximation")
+    _check(s.method not in TRIG_METHODS or p.basis == "analytic", "plate.basis", p.basis,
+           f"{s.method} (tricontact.sim.integrators.trig) integrates the analytic plate's transverse modes in closed form")
+    if s.method in TRIG_METHODS:
+        _check(c.modes == 0 and scene.rails.mode == "rails" and not scene.drive.enabled and not _has_load(scene)
+               and scene.base.motion == "none", "plate.basis", p.basis,
+               "the trigonometric methods (trig, trig4) integrate the analytic plate's transverse "
+               "modes under the paper's rigid cart on the rails, without loads or base motion")
+    _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
+           f"filters the contacts of the trigonometric methods (trig, trig4), not of {s.method}")
 
 
 #: Truss boundary conditions (``truss.boundary``).
@@ -172,11 +192,14 @@ def _validate_truss_and_drive(scene) -> None:
            "must lie in [0, 1)")
     _check(t.damping_ratio == 0 or scene.plate.basis == "truss", "truss.damping_ratio", t.damping_ratio,
            'damps the truss modes: it needs plate.basis = "truss"')
-    if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0):
+    _check(d.mode in DRIVE_MODES, "drive.mode", d.mode, f"must be one of {', '.join(DRIVE_MODES)}")
+    _check(d.profile in DRIVE_PROFILES, "drive.profile", d.profile, f"must be one of {', '.join(DRIVE_PROFILES)}")
+    _check(math.isfinite(d.speed), "drive.speed", d.speed, "must be finite (m/s)")
+    if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0) or _has_load(scene):
         _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
-               "the drive and modal damping are applied in the eliminated formulation only")
+               "the drive, modal damping and [load] are applied in the eliminated formulation only")
         _check(s.stabilization != "energy", "solver.stabilization", s.stabilization,
-               "energy constraint control restores a conserved energy; with a drive or damping it is not")
+               "energy constraint control restores a conserved energy; with a drive, damping or load it is not")
     if not d.enabled:
         return
     for key in ("kp", "kd", "feedforward_mass"):
@@ -185,16 +208,66 @@ def _validate_truss_and_drive(scene) -> None:
     for key in ("top_speed", "acceleration", "max_force", "settle_tolerance", "settle_speed", "settle_hold"):
         _finite_positive(f"drive.{key}", getattr(d, key))
     _check(math.isfinite(d.t_start) and d.t_start >= 0, "drive.t_start", d.t_start, "must be finite and >= 0 (s)")
-    _check(d.kp > 0 or d.kd > 0 or d.feedforward_mass > 0, "drive.kp", d.kp,
+    _check(d.mode == "prescribed" or d.kp > 0 or d.kd > 0 or d.feedforward_mass > 0, "drive.kp", d.kp,
            "the controller needs a gain: kp, kd or feedforward_mass > 0")
+    _check(d.mode == "controlled" or s.method != "nullspace", "solver.method", s.method,
+           "the null-space method integrates the cart's rail coordinate freely; a prescribed travel fixes it")
     p = scene.plate
-    x_b = d.target + c.leg_b[0] - c.leg_a[0]
-    x_c = d.target + c.leg_c[0] - c.leg_a[0]
-    _check(math.isfinite(d.target) and 0 < min(d.target, x_b, x_c) and max(d.target, x_b, x_c) < p.length_x,
-           "drive.target", d.target, f"puts a contact outside the rails (0 < x < {p.length_x:g}) at the target")
+    if d.profile == "constant":         # s = a1_x + speed t over the whole run: every foot on the rails
+        t_end = scene.output.t_end
+        s_end = i.a1_x + d.speed * t_end
+        offsets = (0.0, c.leg_b[0] - c.leg_a[0], c.leg_c[0] - c.leg_a[0])
+        lo, hi = min(offsets), max(offsets)
+        if not (0 < s_end + lo and s_end + hi < p.length_x):      # then speed != 0
+            room = (p.length_x - hi - i.a1_x) if d.speed > 0 else (i.a1_x + lo)
+            raise SceneError("drive.speed", d.speed, f"takes a contact off the rails (0 < x < {p.length_x:g}) by "
+                             f"output.t_end = {t_end:g} s (A1 at x = {s_end:g} m); at this speed the travel "
+                             f"lasts at most {room / abs(d.speed):.6g} s")
+    else:
+        x_b = d.target + c.leg_b[0] - c.leg_a[0]
+        x_c = d.target + c.leg_c[0] - c.leg_a[0]
+        _check(math.isfinite(d.target) and 0 < min(d.target, x_b, x_c) and max(d.target, x_b, x_c) < p.length_x,
+               "drive.target", d.target, f"puts a contact outside the rails (0 < x < {p.length_x:g}) at the target")
     _check(i.cart_speed == 0.0, "initial.cart_speed", i.cart_speed,
            "a driven MT starts at rest (the reference starts at rest at initial.a1_x)")
     _check(scene.rails.mode == "rails", "rails.mode", scene.rails.mode, "the drive acts along rail 1: rails only")
+
+
+#: Drive modes (``drive.mode``, :mod:`tricontact.sim.bodies.drive`): the PD law, or the travel prescribed as a constraint.
+DRIVE_MODES = ("controlled", "prescribed")
+#: Drive references (``drive.profile``): the trapezoid to ``drive.target``, or a constant ``drive.speed`` from t = 0.
+DRIVE_PROFILES = ("trapezoid", "constant")
+#: Plate bases whose mass per area gives the self-weight of ``load.gravity`` (:mod:`tricontact.sim.bodies.load`).
+SELF_WEIGHT_BASES = ("analytic", "fe", "file")
+
+
+def _has_load(scene) -> bool:
+    return any(scene.load.force) or any(scene.load.gravity)
+
+
+def _validate_load_and_static(scene) -> None:
+    """The ``[load]`` keys (:mod:`tricontact.sim.bodies.load`) and ``initial.static`` (:func:`tricontact.sim.dynamics.assembly.settle_static`)."""
+    ld, i, s = scene.load, scene.initial, scene.solver
+    for key in ("force", "gravity"):
+        _check(bool(np.all(np.isfinite(getattr(ld, key)))), f"load.{key}", list(getattr(ld, key)), "must be finite")
+    _check(not any(ld.gravity) or scene.plate.basis in SELF_WEIGHT_BASES, "load.gravity", list(ld.gravity),
+           f"weighs the plate by its mass per area: plate.basis must be one of {', '.join(SELF_WEIGHT_BASES)} "
+           f"(the {scene.plate.basis} basis has none)")
+    if _has_load(scene):
+        key = "load.force" if any(ld.force) else "load.gravity"
+        _check(scene.base.motion == "none", key, list(getattr(ld, key.split(".")[1])),
+               "a load constant in b1 on a moving base is not implemented (base.motion must be \"none\")")
+    if not i.static:
+        return
+    _check(not any(i.eta_dot.values()), "initial.eta_dot", dict(i.eta_dot),
+           "a static start (initial.static = true) starts the modes at rest: give no eta_dotN")
+    _check(not scene.plate.frozen, "initial.static", True, "a frozen plate (plate.frozen = true) has no modes to settle")
+    _check(scene.base.motion == "none", "initial.static", True,
+           "a static start needs the plate's base at rest (base.motion = \"none\")")
+    _check(scene.rails.mode == "rails", "initial.static", True,
+           "a static start holds A1 at its station on rail 1: rails only (rails.mode = \"rails\")")
+    _check(s.formulation == "eliminated", "initial.static", True,
+           "the static start is assembled in the eliminated formulation only (solver.formulation = \"eliminated\")")
 
 
 def _validate_base(scene) -> None:

@@ -53,7 +53,7 @@ def test_external_power_is_the_drive_less_the_damping():
     ld = evaluate(model, y, t).loads
     assert abs(ld.drive_power) > 1e-3 and ld.damping_power > 1e-9
     assert external_power(model, y, t) == ld.drive_power - ld.damping_power
-    assert np.array_equal(power_terms(model, y, t), [0.0, ld.drive_power, ld.damping_power])
+    assert np.array_equal(power_terms(model, y, t), [0.0, ld.drive_power, ld.damping_power, 0.0])   # no [load]
     assert work_sources(model) == ("drive",)
 
 
