@@ -1,125 +1,90 @@
-"""A parameter sweep of the paper scene on local processes or a Dask cluster, as a CSV and a summary plot.
+"""Speed-up of ``tricontact sweep`` on local processes over the same sweep run serially.
 
-``python -m benchmarks.sweep [--set KEY=V1,V2,...]... [--t-end S] [--workers N] [--dask tcp://host:port] [--out DIR]``
+``python -m benchmarks.sweep [--grid KEY=START:STOP:N]... [--metric REDUCER:CHANNEL]... [--t-end S]
+[--workers N] [--repeat R] [--scene NAME]``
 
-Without ``--set`` the grid is :data:`DEFAULT_GRID` (cart mass x plate stiffness x
-initial amplitude).  The points run through :func:`tricontact.sim.sweep.sweep` on a
-``ProcessPoolExecutor`` (``--workers``), or, with ``--dask``, on the Dask scheduler at
-that address (``dask.distributed`` is imported only then: an optional extra).
-Writes ``DIR/sweep.csv`` and ``DIR/sweep.png`` (peak contact force at C and the range of
-X against the first key, one line per combination of the others) and prints the table.
+Runs the command (:mod:`tricontact.app.sweep_command`) as a user would, in a fresh interpreter each
+time, into a new directory: ``--workers 1`` (serial, in the command's own process) and ``--workers N``
+(N local processes), alternating, ``--repeat`` times each, and prints the wall time of every run (the
+whole command, interpreter start and imports included) and of the sweep as the command reports it
+(from its start to the last row), then the ratio of the best serial to the best parallel time.
+Default: :data:`DEFAULT_GRID` (40 cart masses) of :data:`DEFAULT_T_END` s of the paper scene on
+:data:`DEFAULT_WORKERS` processes.  No chart (``--no-plot``), so that both sides time the same work.
 """
 from __future__ import annotations
 
+import argparse
 import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+from benchmarks.common import BLAS_THREAD_VARS
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-#: The default grid: cart mass (kg) x Young's modulus (Pa) x initial amplitude of mode 1 (sqrt(kg) m).
-DEFAULT_GRID = {
-    "cart.mass": [50.0, 100.0, 200.0],
-    "plate.youngs_modulus": [3.45e10, 6.9e10, 1.38e11],
-    "initial.eta1": [-10.0, -20.0],
-}
+#: The default grid: 40 cart masses from 50 to 200 kg.
+DEFAULT_GRID = ("cart.mass=50:200:40",)
+#: The default metrics (the peak deflection of the plate's midpoint, m; the peak normal force at C, N).
+DEFAULT_METRICS = ("max:w_mid", "maxabs:fC_n")
 #: Simulated seconds per point by default.
-DEFAULT_T_END = 20.0
+DEFAULT_T_END = 5.0
+#: Local processes of the parallel side by default (the machine's two cores).
+DEFAULT_WORKERS = 2
+#: Runs of each side by default; the best of each is compared (other load only ever slows a run).
+DEFAULT_REPEAT = 3
+#: The command's summary line, from which its own wall time of the sweep is read.
+SUMMARY = re.compile(r"(\d+) points of .* wall ([0-9.]+) s, CPU of the runs ([0-9.]+) s")
 
 
-def parse_set(items) -> dict:
-    """``KEY=V1,V2,...`` strings to a grid dict (values as float where they parse)."""
-    grid = {}
-    for item in items:
-        key, _, values = item.partition("=")
-        if not key or not values:
-            raise SystemExit(f"--set {item!r}: expected KEY=V1,V2,...")
-        vals = []
-        for v in values.split(","):
-            try:
-                vals.append(float(v))
-            except ValueError:
-                vals.append(v)
-        grid[key.strip()] = vals
-    return grid
-
-
-def plot(rows, grid: dict, path: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    keys = list(grid)
-    first, rest = keys[0], keys[1:]
-    groups: dict = {}
-    for r in rows:
-        groups.setdefault(tuple(r[k] for k in rest), []).append(r)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for label, rs in groups.items():
-        rs = [r for r in rs if r["finished"]]
-        if not rs:
-            continue
-        x = [r[first] for r in rs]
-        name = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in zip(rest, label))
-        a1.plot(x, [r["peak_fC"] for r in rs], "o-", label=name or None)
-        a2.plot(x, [r["X_max"] - r["X_min"] for r in rs], "o-", label=name or None)
-    a1.set_xlabel(first)
-    a1.set_ylabel("peak |f_C| (N)")
-    a2.set_xlabel(first)
-    a2.set_ylabel("range of X (m)")
-    if rest:
-        a1.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+def run_command(args: argparse.Namespace, workers: int, out: Path) -> tuple[float, float, float]:
+    """One ``tricontact sweep`` run in a fresh interpreter: (whole wall s, the sweep's wall s, CPU s of the runs)."""
+    cmd = [sys.executable, "-m", "tricontact", "sweep", "--scene", args.scene, "--t-end", str(args.t_end),
+           "--workers", str(workers), "--out", str(out), "--no-plot", "--quiet"]
+    for g in args.grid or DEFAULT_GRID:
+        cmd += ["--grid", g]
+    for m in args.metric or DEFAULT_METRICS:
+        cmd += ["--metric", m]
+    env = dict(os.environ, **{v: "1" for v in BLAS_THREAD_VARS})
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    whole = time.perf_counter() - t0
+    m = SUMMARY.search(r.stdout)
+    if r.returncode != 0 or m is None:
+        raise SystemExit(f"tricontact sweep failed (exit {r.returncode}):\n{r.stdout}{r.stderr}")
+    return whole, float(m.group(2)), float(m.group(3))
 
 
 def main(argv=None) -> None:
-    """Run the sweep, write the CSV and the plot, print the table."""
-    from tricontact.sim.sweep import sweep, write_csv
+    """Time the sweep serially and on ``--workers`` processes; print each run and the ratio."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks.sweep", description=__doc__.split("\n")[0])
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...",
-                    help="one grid axis (repeatable); default: cart.mass x plate.youngs_modulus x initial.eta1")
+    ap.add_argument("--grid", action="append", metavar="KEY=START:STOP:N",
+                    help=f"a grid axis as tricontact sweep takes it (repeatable; default: {DEFAULT_GRID[0]})")
+    ap.add_argument("--metric", action="append", metavar="REDUCER:CHANNEL",
+                    help=f"a metric (repeatable; default: {', '.join(DEFAULT_METRICS)})")
     ap.add_argument("--scene", default="paper", help="scene name or TOML path (default: %(default)s)")
-    ap.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="simulated s per point (default: %(default)s)")
-    ap.add_argument("--tol", type=float, default=None, help="solver tol (default: the scene's)")
-    ap.add_argument("--workers", type=int, default=2, help="local worker processes (default: %(default)s)")
-    ap.add_argument("--dask", metavar="tcp://HOST:PORT", default=None,
-                    help="run on the Dask scheduler at this address (needs dask.distributed)")
-    ap.add_argument("--out", type=Path, default=Path("."), help="directory of sweep.csv and sweep.png")
+    ap.add_argument("--t-end", type=float, default=DEFAULT_T_END, metavar="S",
+                    help="simulated s per point (default: %(default)s)")
+    ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS, metavar="N",
+                    help="local processes of the parallel side (default: %(default)s)")
+    ap.add_argument("--repeat", type=int, default=DEFAULT_REPEAT, metavar="R",
+                    help="runs of each side, alternating; the best of each is compared (default: %(default)s)")
     args = ap.parse_args(argv)
-    grid = parse_set(args.set) if args.set else DEFAULT_GRID
-    args.out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    if args.dask:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise SystemExit("--dask needs dask.distributed: pip install 'dask[distributed]'") from None
-        with Client(args.dask) as client:
-            where = f"Dask at {args.dask}"
-            rows = sweep(grid, executor=client.get_executor(), scene=args.scene, t_end=args.t_end, tol=args.tol)
-    else:
-        where = f"{args.workers} local processes"
-        with ProcessPoolExecutor(max_workers=args.workers) as ex:
-            rows = sweep(grid, executor=ex, scene=args.scene, t_end=args.t_end, tol=args.tol)
-    wall = time.perf_counter() - t0
-    csv_path = write_csv(rows, args.out / "sweep.csv")
-    png = plot(rows, grid, args.out / "sweep.png")
-    keys = list(grid)
-    print(" ".join(f"{k:>20}" for k in keys) + f" {'ok':>3} {'drift':>9} {'residual':>9} {'peak fC N':>10} "
-          f"{'X range m':>10} {'cpu s':>7}")
-    for r in rows:
-        print(" ".join(f"{r[k]:>20g}" if isinstance(r[k], float) else f"{r[k]:>20}" for k in keys)
-              + f" {'yes' if r['finished'] else 'NO':>3} {r['energy_drift']:9.2e} {r['max_residual']:9.2e} "
-              f"{r['peak_fC']:10.4g} {r['X_max'] - r['X_min']:10.4g} {r['cpu_seconds']:7.2f}")
-    cpu = sum(r["cpu_seconds"] for r in rows)
-    print(f"{len(rows)} points of {args.t_end:g} s on {where}: wall {wall:.1f} s, CPU of the runs {cpu:.1f} s "
-          f"(speed-up {cpu / wall:.2f}x); {csv_path}, {png}")
+    best: dict[int, tuple[float, float]] = {}
+    print(f"{'workers':>7} {'run':>3} {'command s':>9} {'sweep s':>8} {'CPU of runs s':>13}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(args.repeat):
+            for workers in (1, args.workers):
+                whole, wall, cpu = run_command(args, workers, Path(tmp) / f"w{workers}-{k}")
+                print(f"{workers:>7} {k + 1:>3} {whole:9.2f} {wall:8.2f} {cpu:13.2f}", flush=True)
+                old = best.get(workers, (float("inf"), float("inf")))
+                best[workers] = (min(old[0], whole), min(old[1], wall))
+    grid = " ".join(f"--grid {g}" for g in args.grid or DEFAULT_GRID)
+    s, p = best[1], best[args.workers]
+    print(f"tricontact sweep --scene {args.scene} {grid} --t-end {args.t_end:g}: best of {args.repeat}, serial "
+          f"(--workers 1) {s[0]:.2f} s, {args.workers} processes {p[0]:.2f} s: ratio {s[0] / p[0]:.2f}x "
+          f"for the whole command, {s[1] / p[1]:.2f}x for the sweep ({s[1]:.2f} s / {p[1]:.2f} s)")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from tricontact.sim.sweep import SUMMARY_COLUMNS, grid_points, read_csv, sweep, write_csv
+from tricontact.sim.core.errors import InputError
+from tricontact.sim.sweep import SUMMARY_COLUMNS, InlineExecutor, grid_points, read_csv, sweep, write_csv
 
 GRID = {"cart.mass": [80.0, 120.0], "initial.eta1": [-10.0, -20.0]}
 #: Simulated seconds per point.
@@ -45,6 +46,17 @@ def test_sweep_on_processes(process_rows, tmp_path):
     assert list(back[0]) == ["cart.mass", "initial.eta1", *SUMMARY_COLUMNS]
     for a, b in zip(back, process_rows):
         assert all(a[k] == b[k] for k in b if k != "status")
+
+
+def test_metrics_are_columns_checked_before_any_run(process_rows, tmp_path):
+    with pytest.raises(InputError, match="metric = 'max:nope': no channel 'nope'"):
+        sweep(GRID, executor=InlineExecutor(), t_end=T_END, metrics=["max:nope"])
+    rows = sweep(GRID, executor=InlineExecutor(), t_end=T_END, metrics=["maxabs:fC_n", "final:X"])
+    for a, b in zip(rows, process_rows):       # the metrics beside the summary of the same run
+        assert a["maxabs:fC_n"] <= a["peak_fC"] and a["X_min"] <= a["final:X"] <= a["X_max"]
+        assert all(a[k] == b[k] for k in b if k not in ("cpu_seconds", "status"))
+    back = read_csv(write_csv(rows, tmp_path / "sweep.csv"))
+    assert list(back[0])[-2:] == ["maxabs:fC_n", "final:X"] and back[0]["final:X"] == rows[0]["final:X"]
 
 
 def test_refused_point_is_a_row_not_an_exception():
