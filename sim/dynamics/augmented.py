@@ -36,7 +36,7 @@ from scipy.linalg import cho_factor, cho_solve
 
 from ..contact.constraints import gamma, jacobians, plate_surface, residual
 from .eliminated import energy, mass_and_forces
-from ..core.errors import InputError, SingularConstraints
+from ..core.errors import SingularConstraints
 from ..contact.kinematics import cart_kinematics, cart_points_exact, cart_rotation, mass_centre
 from ..model import Model
 from ..core.rotations import euler123_angles
@@ -136,8 +136,6 @@ def rhs_augmented(model: Model, t: float, y: np.ndarray) -> np.ndarray:
 def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     """Augmented state from an approach-1 flat state: same q, v, xi; xi_dot from the nine
     velocity constraints ``Phi_q v + Phi_xi xi_dot = 0`` (least squares, exact on a consistent state)."""
-    if model.scene.plate.frozen:
-        raise InputError("plate.frozen", True, "the augmented formulation has no frozen-plate option")
     lay1 = model.layout
     q, v, xi = flat[lay1.q], flat[lay1.v], flat[lay1.xi]
     kin = cart_kinematics(model, q, v)

@@ -338,13 +338,6 @@ def outputs_inertial(model: Model, y: np.ndarray) -> dict:
 
 
 # --------------------------------------------------------------------------- assembly / projection
-def check_supported(model: Model) -> None:
-    """Raise :class:`~tricontact.sim.core.errors.InputError` for scene options this formulation does not model."""
-    if model.scene.plate.frozen:
-        raise InputError("plate.frozen", True, "the inertial formulation has no frozen-plate option")
-    if model.small_angle:
-        raise InputError("solver.small_angle", True, "the inertial formulation is exact only; "
-                         "the small-angle model is a hinge-chain approximation")
 
 
 def _scene_modal(model: Model):
@@ -375,7 +368,6 @@ def assemble_inertial(model: Model) -> np.ndarray:
     x, attitude and xi2..xi4.  Velocities: eta_dot from ``initial.eta_dot``, the nine
     velocity constraints plus ``xi1_dot = initial.cart_speed`` for v, omega, xi_dot.
     """
-    check_supported(model)
     sc = model.scene
     lay = layout_of(model)
     eta, eta_dot = _scene_modal(model)
@@ -457,7 +449,6 @@ def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     """
     from ..contact.kinematics import cart_points_exact, cart_rotation   # conversion only
 
-    check_supported(model)
     lay1 = model.layout
     q, v, xi = flat[lay1.q], flat[lay1.v], flat[lay1.xi]
     h = COMPLEX_STEP

@@ -33,7 +33,7 @@ from ..dynamics.assembly import ProjectionStats, position_system, assemble as as
 from ..dynamics.assembly import project as project_eliminated
 from ..dynamics.eliminated import energy as energy_eliminated
 from ..dynamics.eliminated import evaluate
-from ..core.errors import InputError, SingularConstraints
+from ..core.errors import SingularConstraints
 from ..contact.kinematics import cart_kinematics
 from ..model import Model
 from ..observables.channels import outputs as outputs_eliminated
@@ -49,9 +49,6 @@ class Formulation:
     name = "eliminated"
     #: Whether ``rhs_baumgarte`` exists.
     supports_baumgarte = True
-
-    def check(self, model: Model) -> None:
-        """Raise :class:`InputError` for scene options the formulation does not model."""
 
     def size(self, model: Model) -> int:
         return model.layout.size
@@ -91,10 +88,6 @@ class Augmented(Formulation):
     name = "augmented"
     supports_baumgarte = False
 
-    def check(self, model):
-        if model.scene.plate.frozen:
-            raise InputError("plate.frozen", True, "the augmented formulation has no frozen-plate option")
-
     def size(self, model):
         return augmented.layout_of(model).size
 
@@ -128,9 +121,6 @@ class Augmented(Formulation):
 class Inertial(Formulation):
     name = "inertial"
     supports_baumgarte = False
-
-    def check(self, model):
-        inertial.check_supported(model)
 
     def size(self, model):
         return inertial.layout_of(model).size

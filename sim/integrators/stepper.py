@@ -308,17 +308,11 @@ class Stepper:
 
 
 def make_formulation(model: Model, name: str, method: str, y_full: np.ndarray | None = None) -> Formulation:
-    """The formulation object of a run (``nullspace`` builds one from the assembled state)."""
-    if model.planar and method == "nullspace":        # the scene loader refuses these too
-        raise InputError("solver.method", method, "the null-space reduction assumes the rails' single cart "
-                         "DOF; planar mode (rails.mode = \"planar\") has three")
-    if model.planar and name != "eliminated":
-        raise InputError("solver.formulation", name, "planar mode (rails.mode = \"planar\") is implemented "
-                         "in the eliminated formulation only")
+    """The formulation object of a run (``nullspace`` builds one from the assembled state).
+
+    What each formulation models was checked with the scene (:mod:`tricontact.sim.scenes.validate`)."""
     if method == "nullspace":
         return NullSpace(model, y_full)
     if method in TRIG_METHODS and name == "inertial":     # the same formulation, O(NM) output channels
         return TrigInertial(model)
-    form = FORMULATIONS[name]
-    form.check(model)
-    return form
+    return FORMULATIONS[name]

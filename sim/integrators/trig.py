@@ -11,13 +11,12 @@ import warnings
 import numpy as np
 from scipy.integrate import OdeSolver
 
-from ..bodies.basis import SimplySupportedPlate
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
 from .trig_core import (DT_SNAP, NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL,
                         SLOW_RATE, TRIPLE_JUMP, VELOCITY_TOL, TrigCore, TrigDenseOutput, _linear_force_flow)
 from .formulations import Inertial
-from ..dynamics.inertial import check_supported, layout_of, quat_matrix, quat_rate
+from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
 from ..model import Model
 from ..core.rotations import cross
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
@@ -374,14 +373,10 @@ def resonance_note(model: Model, dt: float, trig_filter: str = "none") -> str | 
 
 
 def check_trig_model(model: Model | None, size: int | None = None) -> None:
-    """Refuse models the trigonometric method does not integrate, naming the key and value."""
+    """Refuse a call without the model or with another formulation's state (what the method models
+    was checked with the scene: :mod:`tricontact.sim.scenes.validate`)."""
     if model is None:
         raise InputError("solver.method", "trig", "the trigonometric method needs the model")
-    if not (isinstance(model.basis, SimplySupportedPlate) and model.transverse and model.cart is None):
-        raise InputError("plate.basis", model.scene.plate.basis,
-                         "the trigonometric methods (trig, trig4) integrate the analytic plate's transverse "
-                         "modes under the paper's rigid cart on the rails, without loads or base motion")
-    check_supported(model)
     if size is not None and size != layout_of(model).slices()["xi_dot"].stop:
         raise InputError("solver.formulation", model.scene.solver.formulation,
                          "the trigonometric methods move the inertial formulation's state: "

@@ -267,17 +267,15 @@ def test_three_formulations_agree_general_cart_20s():
     _check_agreement(m, 20.0, projection=False, label="general cart")
 
 
-def test_unsupported_options_are_refused():
-    from tricontact.sim.core.errors import InputError
+def test_unsupported_options_are_refused_with_the_scene():
+    """What a check formulation does not model is refused when the scene is loaded, naming the key."""
+    from tricontact.sim.core.errors import SceneError
 
-    m = _model(**{"plate.frozen": True})
-    y1, _ = assemble(m)
-    with pytest.raises(InputError, match="plate.frozen"):
-        ine.assemble_inertial(m)
-    with pytest.raises(InputError, match="plate.frozen"):
-        aug.from_hinge_state(m, y1)
-    with pytest.raises(InputError, match="small_angle"):
-        ine.assemble_inertial(_model(**{"solver.small_angle": True}))
+    for formulation in ("augmented", "inertial"):
+        with pytest.raises(SceneError, match=f"plate.frozen.*the {formulation} formulation has no frozen-plate"):
+            tricontact.sim.load_scene("paper", {"plate.frozen": True, "solver.formulation": formulation})
+    with pytest.raises(SceneError, match="solver.small_angle.*the inertial formulation is exact only"):
+        tricontact.sim.load_scene("paper", {"solver.small_angle": True, "solver.formulation": "inertial"})
 
 
 @pytest.mark.slow
