@@ -21,10 +21,11 @@ import numpy as np
 
 from ..bodies.drive import prescribed_drive
 from ..contact.constraints import eliminate, jacobians, material_points, plate_surface, residual
-from ..core.errors import AssemblyError, ContactLeftPlate, SingularConstraints
+from ..core.errors import AssemblyError, ContactLeftPlate, InputError, RunStopped, SingularConstraints
 from ..contact.kinematics import cart_kinematics
 from ..model import Model
 from ..core.tolerances import ASSEMBLY_MAX_ITER, ASSEMBLY_TOL, PROJECTION_MAX_ITER, PROJECTION_TOL, VELOCITY_TOL
+from ..core.state import MODAL, RIGID, TRANSLATION
 
 
 
@@ -39,7 +40,7 @@ def position_system(model: Model, q: np.ndarray, xi: np.ndarray):
     """Nine position constraints Phi (9,) m and their Jacobians Phi_q (9, n), Phi_xi (9, n_xi) at (q, xi)."""
     zero = np.zeros(model.n_coords)
     kin = cart_kinematics(model, q, zero)
-    surf = plate_surface(model, xi, q[6:])
+    surf = plate_surface(model, xi, q[MODAL])
     Phi_q, Phi_xi = jacobians(model, kin, surf)
     return residual(kin.points, surf), Phi_q, Phi_xi
 
@@ -105,11 +106,16 @@ def settle_static(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
 
     def accel(eta):
         nonlocal total
-        st, more = _assemble(model, modal=eta)
-        total += more
-        rest = st.copy()
-        rest[lay.v] = 0.0
-        return st, evaluate_staged(model, rest, 0.0, hold=True).nu_ddot[6:]
+        try:
+            st, more = _assemble(model, modal=eta)
+            total += more
+            rest = st.copy()
+            rest[lay.v] = 0.0
+            return st, evaluate_staged(model, rest, 0.0, hold=True).nu_ddot[6:]
+        except (InputError, RunStopped) as exc:     # a Newton step threw the plate out of shape
+            why = exc.reason if hasattr(exc, "reason") else str(exc)
+            raise AssemblyError("initial.static", True, f"the static start failed at a trial deflection ({why}); "
+                                "start from initial.etaN instead with initial.static = false") from None
 
     eta = np.array(state[lay.q][6:], dtype=float)
     state, r = accel(eta)
@@ -205,8 +211,8 @@ def _assemble(model: Model, cart_zeta: np.ndarray | None = None,
     a2, b2, c2 = (np.array(p) for p in (sc.cart.leg_a, sc.cart.leg_b, sc.cart.leg_c))
     A1 = np.array([sc.initial.a1_x, model.rail1_y, 0.0])
     q = np.zeros(n)
-    q[6:] = eta
-    q[0:3] = A1 + (model.r_q - a2) - model.r_p
+    q[MODAL] = eta
+    q[TRANSLATION] = A1 + (model.r_q - a2) - model.r_p
     q[2] += float(model.basis.evaluate(A1[0], A1[1]).u[0, 2] @ eta)
     xi = np.array([A1[0], A1[0] + b2[0] - a2[0], A1[0] + c2[0] - a2[0], A1[1] + c2[1] - a2[1]])
     free = np.array([1, 2, 3])                  # xi solved by the Newton assembly (xi1 held)
@@ -225,7 +231,7 @@ def _assemble(model: Model, cart_zeta: np.ndarray | None = None,
             step = np.linalg.solve(A, -Phi)
         except np.linalg.LinAlgError:
             raise AssemblyError(amplitude[0], amplitude[1], "assembly Jacobian is singular") from None
-        q[:6] += step[:6]
+        q[RIGID] += step[:6]
         xi[free] += step[6:]
         if np.max(np.abs(step)) > 1e3 * max(model.basis.length_x, model.basis.length_y):
             break
@@ -239,7 +245,7 @@ def _assemble(model: Model, cart_zeta: np.ndarray | None = None,
     check_xi_on_plate(model, xi, 0.0, AssemblyError, amplitude)
     # Consistent velocities: J5 nu_dot = 0 and xi1_dot = cart_speed, eta_dot given.
     v = np.zeros(n)
-    v[6:] = eta_dot
+    v[MODAL] = eta_dot
     kin = cart_kinematics(model, q, v)
     surf = plate_surface(model, xi, eta)
     elim = eliminate(*jacobians(model, kin, surf))
@@ -254,7 +260,7 @@ def _assemble(model: Model, cart_zeta: np.ndarray | None = None,
     A = np.vstack([elim.J5[:, :6], rows[:, :6]])
     b = -np.concatenate([elim.J5[:, 6:] @ eta_dot, rows[:, 6:] @ eta_dot - rates])
     try:
-        v[:6] = np.linalg.solve(A, b)
+        v[RIGID] = np.linalg.solve(A, b)
     except np.linalg.LinAlgError:
         section, name = key.split(".")
         raise AssemblyError(key, getattr(getattr(sc, section), name),
@@ -314,20 +320,20 @@ def project(model: Model, flat: np.ndarray, stats: ProjectionStats, t: float = n
             break
         A = np.hstack([Phi_q[:, :6], Phi_xi[:, free]])
         step = np.linalg.lstsq(A, -Phi, rcond=None)[0]
-        q[:6] += step[:6]
+        q[RIGID] += step[:6]
         xi[free] += step[6:]
         stats.newton_iterations += 1
         changed = True
     else:
         raise SingularConstraints(t, f"position projection did not converge (residual {np.max(np.abs(Phi)):.3g} m)")
     kin = cart_kinematics(model, q, v)
-    surf = plate_surface(model, xi, q[6:])
+    surf = plate_surface(model, xi, q[MODAL])
     elim = eliminate(*jacobians(model, kin, surf))
     J, err = elim.J5, elim.J5 @ v
     if drive is not None:              # and s_dot on the reference's rate
         J, err = np.vstack([J, elim.xi_of_v[0]]), np.append(err, elim.xi_of_v[0] @ v - v_ref)
     if np.max(np.abs(err)) > VELOCITY_TOL:
-        v[:6] -= np.linalg.lstsq(J[:, :6], err, rcond=None)[0]
+        v[RIGID] -= np.linalg.lstsq(J[:, :6], err, rcond=None)[0]
         changed = True
     if not changed:
         return flat

@@ -14,9 +14,9 @@ Channel meanings (all in the plate frame b1 = inertial frame):
   (:mod:`tricontact.sim.observables.base_energy`): energy in the inertial frame (J), power of the base's
   reactions (W) and its integral since t = 0 (J); ``energy_inertial(t) - energy_inertial(0)
   = base_work(t)``;
-* ``external_work`` -- scenes with a drive or modal damping only (:mod:`tricontact.sim.observables.energy_balance`): the work
+* ``external_work`` -- scenes with a drive, modal damping or a ``[load]`` only (:mod:`tricontact.sim.observables.energy_balance`): the work
   done on the system since t = 0 by all its sources, J: the drive's work less the damping's
-  dissipation, plus the base's work with a moving base, by Gauss-Legendre quadrature of the
+  dissipation plus the load's work, plus the base's work with a moving base, by Gauss-Legendre quadrature of the
   power on the dense output; ``E(t) - E(0) = external_work(t)``, E the ``energy`` (with a
   moving base, ``energy_inertial``).  A moving base alone has no such column: its
   ``base_work`` is that work;
@@ -41,12 +41,15 @@ from ..dynamics.fused import contact_slopes
 from ..model import Model
 from ..core.rotations import cross, euler123_angles
 from .energy_balance import WORK_COLUMNS
+from ..core.state import MODAL
 
 FORCE_COLUMNS = tuple(f"f{p}_{c}" for p in "ABC" for c in "xyz")
 NORMAL_COLUMNS = ("fA_n", "fB_n", "fC_n")
 #: The MT's translation controller (scenes with ``drive.enabled`` only, :mod:`tricontact.sim.bodies.drive`):
 #: reference s_ref(t) (m), s = xi1 (m), its rate (m/s), s - s_ref (m), drive force along the
-#: rail at the LDU (N), its power on both bodies and the modal damping's dissipation (W).
+#: rail at the LDU (N), its power on both bodies and the modal damping's dissipation (W).  A prescribed
+#: travel (``drive.mode = "prescribed"``) has the same columns: its drive force is the multiplier of
+#: the constraint s = s_ref(t), and its tracking error the constraint's residual.
 DRIVE_COLUMNS = ("s_target", "s", "s_dot", "tracking_error", "drive_force", "drive_power", "damping_power")
 
 
@@ -73,7 +76,7 @@ def outputs(model: Model, flat: np.ndarray, t: float = np.nan) -> dict:
     cm = mass_centre(model, q)
     ev = evaluate(model, flat, t)
     out = dict(X=cm[0], Y=cm[1], Z=cm[2], roll=roll, pitch=pitch, yaw=yaw,
-               w_mid=float(model.mid_row @ q[6:]), xi=flat[lay.xi], eta=q[6:], energy=energy(model, flat),
+               w_mid=float(model.mid_row @ q[MODAL]), xi=flat[lay.xi], eta=q[MODAL], energy=energy(model, flat),
                residual=float(np.max(np.abs(constraint_residual(model, flat)))),
                forces=ev.forces)
     if model.controller is not None:

@@ -259,8 +259,9 @@ def _validate_load_and_static(scene) -> None:
                "a load constant in b1 on a moving base is not implemented (base.motion must be \"none\")")
     if not i.static:
         return
-    _check(not any(i.eta_dot.values()), "initial.eta_dot", dict(i.eta_dot),
-           "a static start (initial.static = true) starts the modes at rest: give no eta_dotN")
+    for k, v in sorted(i.eta_dot.items()):
+        _check(v == 0.0, f"initial.eta_dot{k}", v,
+               "a static start (initial.static = true) starts the modes at rest: give no eta_dotN")
     _check(not scene.plate.frozen, "initial.static", True, "a frozen plate (plate.frozen = true) has no modes to settle")
     _check(scene.base.motion == "none", "initial.static", True,
            "a static start needs the plate's base at rest (base.motion = \"none\")")
