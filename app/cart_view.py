@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tricontact.sim import Model
+from tricontact.sim import MODAL, Model
 
 from .plate_view import exaggerated_cart_pose
 
@@ -64,7 +64,7 @@ def cart_figure(model: Model, q: np.ndarray, points: np.ndarray, rotation: np.nd
     mass centre (b2 origin) in b1 (:func:`tricontact.sim.contact.kinematics.cart_points_exact`), m;
     rotation : (3, 3) b2 in b1; drawn_feet : (3, 3) the drawn contact points, m.
     """
-    shape = cart_shape(model, q[6:], exaggeration)
+    shape = cart_shape(model, q[MODAL], exaggeration)
     R, pos = exaggerated_cart_pose(shape[:3], points[:3], rotation, points[3], exaggeration, drawn_feet)
     legs = None
     cart = model.cart

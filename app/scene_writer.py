@@ -31,7 +31,7 @@ import numpy as np
 import trimesh
 import viser
 
-from tricontact.sim import Model, material_points
+from tricontact.sim import MODAL, Model, material_points
 
 from .cart_mesh import MeshPart, load_cart_mesh, mesh_parts
 from .cart_view import cart_figure
@@ -262,7 +262,7 @@ class SceneWriter(BackgroundThread):
     def _write_scene(self, snap: Snapshot) -> None:
         h, grid, model = self._scene, self._grid, self._model
         k = float(self.controls.accepted(self.gui.exaggeration))   # a client may send any value
-        eta = snap.q[6:]
+        eta = snap.q[MODAL]
         V = grid.vertices(eta, k)
         h.plate.vertices = V
         h.grid_lines.points = grid.grid_lines(eta, k, GRID_LINE_EVERY, vertices=V)

@@ -33,6 +33,7 @@ from .core.version import __version__
 from .core.errors import (AssemblyError, ContactLeftPlate, InputError, Interrupted, LimitReached, NonFiniteState,
                           RunStopped, SceneError, SingularConstraints, StepSizeCollapse, TricontactError)
 from .core.rotations import euler123_angles
+from .core.state import MODAL, RIGID, ROTATION, TRANSLATION
 from .scenes.scene import CartParams, Scene, available_scenes, load_scene, parse_override, parse_value
 from .scenes.methods import FIXED_STEP, FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS
 from .bodies.registry import BODIES, FlexibleBody, body_of
@@ -58,7 +59,7 @@ __all__ = [
     # bodies and the model
     "BODIES", "FlexibleBody", "body_of", "Model", "build_model",
     # kinematics and observables of a state
-    "euler123_angles", "material_points", "cart_points_exact", "cart_rotation", "mass_centre",
+    "MODAL", "RIGID", "ROTATION", "TRANSLATION", "euler123_angles", "material_points", "cart_points_exact", "cart_rotation", "mass_centre",
     "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "work_sources",
     "drive_summary_lines", "base_summary_lines", "resonance_note",
     # runs and their files

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..model import Model
 from ..core.rotations import Euler123, accel_matrix, cross, cross3, skew, skew3
+from ..core.state import MODAL, ROTATION, TRANSLATION
 
 
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -67,16 +68,16 @@ def cart_rotation(model: Model, q: np.ndarray) -> np.ndarray:
 
     Accepts a complex ``q`` (complex-step derivatives, :func:`tricontact.sim.dynamics.inertial.from_hinge_state`).
     """
-    beta = model.B_p @ q[6:]
-    return model.p_rotation.matrix(beta) @ Euler123.matrix(q[3:6])
+    beta = model.B_p @ q[MODAL]
+    return model.p_rotation.matrix(beta) @ Euler123.matrix(q[ROTATION])
 
 
 def cart_points_exact(model: Model, q: np.ndarray) -> np.ndarray:
     """Exact positions of A2, B2, C2 and the mass centre, (4, 3) m (``q`` may be complex)."""
-    eta = q[6:]
+    eta = q[MODAL]
     Cp = model.p_rotation.matrix(model.B_p @ eta)
-    R = Cp @ Euler123.matrix(q[3:6])
-    origin = model.r_p + model.U_p @ eta + Cp @ q[0:3]
+    R = Cp @ Euler123.matrix(q[ROTATION])
+    origin = model.r_p + model.U_p @ eta + Cp @ q[TRANSLATION]
     return origin + cart_offsets(model, eta) @ R.T
 
 
@@ -109,13 +110,13 @@ def cart_velocity(model: Model, q: np.ndarray, v: np.ndarray):
     if model.small_angle:
         kin = _small_angle(model, q, v)
         return kin.J[3] @ v, kin.omega, kin.R
-    P6 = model.W_p @ np.array([q[6:], v[6:]]).T
+    P6 = model.W_p @ np.array([q[MODAL], v[MODAL]]).T
     Cp, Hb, _ = model.p_rotation.frame(P6[3:, 0].tolist(), _ZERO3)
-    Rh, Ht, _ = Euler123.frame(q[3:6].tolist(), _ZERO3)
+    Rh, Ht, _ = Euler123.frame(q[ROTATION].tolist(), _ZERO3)
     R = Cp @ Rh
     omega_p = Hb @ P6[3:, 1]
-    omega = omega_p + Cp @ (Ht @ v[3:6])
-    rr = Cp @ np.array([q[0:3], v[0:3]]).T
+    omega = omega_p + Cp @ (Ht @ v[ROTATION])
+    rr = Cp @ np.array([q[TRANSLATION], v[TRANSLATION]]).T
     v_cm = (P6[:3, 1] + rr[:, 1] + cross3(omega_p.tolist(), rr[:, 0].tolist())
             + cross3(omega.tolist(), (R @ model.d_points[3]).tolist()))
     return v_cm, omega, R
@@ -123,21 +124,21 @@ def cart_velocity(model: Model, q: np.ndarray, v: np.ndarray):
 
 def _exact(model: Model, q, v) -> CartKinematics:
     n = model.n_coords
-    P6 = model.W_p @ np.array([q[6:], v[6:]]).T     # (6, 2): [u_p; beta] of eta and of eta_dot
+    P6 = model.W_p @ np.array([q[MODAL], v[MODAL]]).T     # (6, 2): [u_p; beta] of eta and of eta_dot
     beta, beta_d = P6[3:, 0], P6[3:, 1]
     Cp, Hb, alpha_p_bias = model.p_rotation.frame(beta.tolist(), beta_d.tolist())
-    Rh, Ht, Htd = Euler123.frame(q[3:6].tolist(), v[3:6].tolist())
+    Rh, Ht, Htd = Euler123.frame(q[ROTATION].tolist(), v[ROTATION].tolist())
     R = Cp @ Rh
     HbB = Hb @ model.B_p            # (3, NM): omega_p = HbB eta_dot
     G = Cp @ Ht                     # (3, 3): hinge part of omega
     omega_p = Hb @ beta_d
-    w_rel = G @ v[3:6]
+    w_rel = G @ v[ROTATION]
     omega = omega_p + w_rel
-    rr = Cp @ np.array([q[0:3], v[0:3], Htd]).T     # rho (p -> q in b1), its relative rate, Cp Htd
+    rr = Cp @ np.array([q[TRANSLATION], v[TRANSLATION], Htd]).T     # rho (p -> q in b1), its relative rate, Cp Htd
     rho, rho_d_rel = rr[:, 0], rr[:, 1]
     wp = omega_p.tolist()
     alpha_bias = alpha_p_bias + rr[:, 2] + cross3(wp, w_rel.tolist())
-    D = cart_offsets(model, q[6:]) @ R.T        # (P, 3): q -> point in b1
+    D = cart_offsets(model, q[MODAL]) @ R.T        # (P, 3): q -> point in b1
     points = (model.r_p + P6[:3, 0] + rho) + D
     Jw = np.zeros((3, n))
     Jw[:, 3:6] = G
@@ -151,14 +152,14 @@ def _exact(model: Model, q, v) -> CartKinematics:
     if model.cart_phi is not None:      # a flexible cart: d/dt of R Phi zeta (Eq. 9, 22)
         RPhi = np.einsum("ij,pjk->pik", R, model.cart_phi)         # (P, 3, NM)
         J[:, :, 6:] += RPhi
-        bias += 2.0 * cross(omega, RPhi @ v[6:])
+        bias += 2.0 * cross(omega, RPhi @ v[MODAL])
     return CartKinematics(points, J, bias, R, omega, Jw, alpha_bias)
 
 
 def _small_angle(model: Model, q, v) -> CartKinematics:
     n = model.n_coords
-    y, theta, eta = q[0:3], q[3:6], q[6:]
-    yd, thd, etad = v[0:3], v[3:6], v[6:]
+    y, theta, eta = q[TRANSLATION], q[ROTATION], q[MODAL]
+    yd, thd, etad = v[TRANSLATION], v[ROTATION], v[MODAL]
     beta = model.B_p @ eta
     beta_d = model.B_p @ etad
     phi = beta + theta

@@ -1,4 +1,12 @@
-"""The state vector: the only module that knows the layout of the flat array.
+"""The state vectors: the only module that knows the layouts of the flat arrays.
+
+Three layouts, one per formulation's state (:mod:`tricontact.sim.integrators.formulations`): :class:`Layout`
+(approach 1, below), :class:`AugmentedLayout` (approach 2: xi and xi_dot as coordinates,
+:mod:`tricontact.sim.dynamics.augmented`) and :class:`InertialLayout` (the cart as a free body,
+:mod:`tricontact.sim.dynamics.inertial` and the trigonometric methods).  Vectors of generalised
+coordinates, rates or forces of approach 1 (``nu = [y, theta, eta]``) and of the inertial
+formulation (``[x, rotation, eta]``) share one order, translation, rotation, modes: slice them
+with :data:`TRANSLATION`, :data:`ROTATION`, :data:`RIGID` and :data:`MODAL`.
 
 Approach 1 of the paper's Section IV ("eliminated" formulation): generalised
 coordinates ``nu = [y (3), theta (3), eta (NM)]`` of the six-DOF hinge between node
@@ -17,6 +25,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+
+#: The parts of a generalised vector [translation (3), rotation (3), modes (NM)]: approach 1's
+#: nu = [y, theta, eta], its rates and forces; the inertial formulation's [x, rotation increment, eta].
+TRANSLATION = slice(0, 3)
+ROTATION = slice(3, 6)
+RIGID = slice(0, 6)
+MODAL = slice(6, None)
 
 
 @dataclass(frozen=True)
@@ -103,3 +119,78 @@ class State:
         """Plate modal rates (NM,), sqrt(kg) m/s."""
         n = self.layout.n_coords
         return self.flat[n + 6:2 * n]
+
+
+@dataclass(frozen=True)
+class AugmentedLayout:
+    """Slices of the augmented flat state for ``n_modes`` modes."""
+
+    n_modes: int
+
+    @property
+    def n(self) -> int:
+        return 6 + self.n_modes
+
+    @property
+    def size(self) -> int:
+        return 2 * self.n + 8
+
+    @property
+    def q(self) -> slice:
+        return slice(0, self.n)
+
+    @property
+    def xi(self) -> slice:
+        return slice(self.n, self.n + 4)
+
+    @property
+    def v(self) -> slice:
+        return slice(self.n + 4, 2 * self.n + 4)
+
+    @property
+    def xi_dot(self) -> slice:
+        return slice(2 * self.n + 4, 2 * self.n + 8)
+
+    def pack(self, q, xi, v, xi_dot) -> np.ndarray:
+        return np.concatenate([q, xi, v, xi_dot]).astype(float)
+
+    def to_eliminated(self, model, y: np.ndarray) -> np.ndarray:
+        """The approach-1 flat state (:mod:`tricontact.sim.core.state`) with the same q, v, xi (xi_dot dropped)."""
+        return model.layout.pack(y[self.q], y[self.v], y[self.xi])
+
+
+@dataclass(frozen=True)
+class InertialLayout:
+    """Slices of the inertial flat state for ``n_modes`` plate modes."""
+
+    n_modes: int
+
+    @property
+    def size(self) -> int:
+        return 2 * self.n_modes + 24
+
+    def slices(self):
+        nm = self.n_modes
+        edges = np.cumsum([0, 3, 4, nm, 3, 3, nm, 4, 4])
+        return {name: slice(int(a), int(b)) for name, a, b in
+                zip(("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"), edges[:-1], edges[1:])}
+
+    def pack(self, x, quat, eta, v, omega, eta_dot, xi, xi_dot) -> np.ndarray:
+        return np.concatenate([x, quat, eta, v, omega, eta_dot, xi, xi_dot]).astype(float)
+
+    def unpack(self, y: np.ndarray) -> "InertialState":
+        return InertialState(**{k: y[s] for k, s in self.slices().items()})
+
+
+@dataclass(frozen=True)
+class InertialState:
+    """Named views of an inertial flat state (see the module docstring for units)."""
+
+    x: np.ndarray
+    quat: np.ndarray
+    eta: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    eta_dot: np.ndarray
+    xi: np.ndarray
+    xi_dot: np.ndarray

@@ -41,46 +41,9 @@ from ..contact.kinematics import cart_kinematics, cart_points_exact, cart_rotati
 from ..model import Model
 from ..core.rotations import euler123_angles
 from ..core.saddle_point import solve_massless
+from ..core.state import AugmentedLayout, MODAL, RIGID
 from ..core.tolerances import PROJECTION_MAX_ITER, PROJECTION_TOL, VELOCITY_TOL
 
-
-
-@dataclass(frozen=True)
-class AugmentedLayout:
-    """Slices of the augmented flat state for ``n_modes`` modes."""
-
-    n_modes: int
-
-    @property
-    def n(self) -> int:
-        return 6 + self.n_modes
-
-    @property
-    def size(self) -> int:
-        return 2 * self.n + 8
-
-    @property
-    def q(self) -> slice:
-        return slice(0, self.n)
-
-    @property
-    def xi(self) -> slice:
-        return slice(self.n, self.n + 4)
-
-    @property
-    def v(self) -> slice:
-        return slice(self.n + 4, 2 * self.n + 4)
-
-    @property
-    def xi_dot(self) -> slice:
-        return slice(2 * self.n + 4, 2 * self.n + 8)
-
-    def pack(self, q, xi, v, xi_dot) -> np.ndarray:
-        return np.concatenate([q, xi, v, xi_dot]).astype(float)
-
-    def to_eliminated(self, model: Model, y: np.ndarray) -> np.ndarray:
-        """The approach-1 flat state (:mod:`tricontact.sim.core.state`) with the same q, v, xi (xi_dot dropped)."""
-        return model.layout.pack(y[self.q], y[self.v], y[self.xi])
 
 
 def layout_of(model: Model) -> AugmentedLayout:
@@ -117,7 +80,7 @@ def evaluate_augmented(model: Model, y: np.ndarray, t: float = np.nan) -> Augmen
     """Kinematics -> surface -> Jacobians, gamma -> M, Q -> partitioned solve."""
     lay = layout_of(model)
     q, xi, v, xi_dot = y[lay.q], y[lay.xi], y[lay.v], y[lay.xi_dot]
-    eta, eta_dot = q[6:], v[6:]
+    eta, eta_dot = q[MODAL], v[MODAL]
     kin = cart_kinematics(model, q, v)
     surf = plate_surface(model, xi, eta)
     Phi_q, Phi_xi = jacobians(model, kin, surf)
@@ -139,7 +102,7 @@ def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     lay1 = model.layout
     q, v, xi = flat[lay1.q], flat[lay1.v], flat[lay1.xi]
     kin = cart_kinematics(model, q, v)
-    Phi_q, Phi_xi = jacobians(model, kin, plate_surface(model, xi, q[6:]))
+    Phi_q, Phi_xi = jacobians(model, kin, plate_surface(model, xi, q[MODAL]))
     xi_dot = np.linalg.lstsq(Phi_xi, -Phi_q @ v, rcond=None)[0]
     return layout_of(model).pack(q, xi, v, xi_dot)
 
@@ -153,7 +116,7 @@ def assemble_augmented(model: Model) -> np.ndarray:
 
 def _constraint_system(model: Model, q, xi):
     kin = cart_kinematics(model, q, np.zeros_like(q))
-    surf = plate_surface(model, xi, q[6:])
+    surf = plate_surface(model, xi, q[MODAL])
     Phi_q, Phi_xi = jacobians(model, kin, surf)
     return residual(cart_points_exact(model, q), surf), Phi_q, Phi_xi
 
@@ -173,7 +136,7 @@ def project_augmented(model: Model, y: np.ndarray, t: float = np.nan) -> np.ndar
         if np.max(np.abs(Phi)) <= PROJECTION_TOL:
             break
         step = np.linalg.lstsq(np.hstack([Phi_q[:, :6], Phi_xi]), -Phi, rcond=None)[0]
-        q[:6] += step[:6]
+        q[RIGID] += step[:6]
         xi += step[6:]
         changed = True
     else:
@@ -182,7 +145,7 @@ def project_augmented(model: Model, y: np.ndarray, t: float = np.nan) -> np.ndar
     err = Phi_q @ v + Phi_xi @ xi_dot
     if np.max(np.abs(err)) > VELOCITY_TOL:
         corr = np.linalg.lstsq(np.hstack([Phi_q[:, :6], Phi_xi]), err, rcond=None)[0]
-        v[:6] -= corr[:6]
+        v[RIGID] -= corr[:6]
         xi_dot -= corr[6:]
         changed = True
     if not changed:
@@ -206,6 +169,6 @@ def outputs_augmented(model: Model, y: np.ndarray) -> dict:
     roll, pitch, yaw = euler123_angles(cart_rotation(model, q))
     res = _constraint_system(model, q, xi)[0]
     return dict(X=cm[0], Y=cm[1], Z=cm[2], roll=roll, pitch=pitch, yaw=yaw,
-                w_mid=float(model.mid_row @ q[6:]), xi=xi.copy(), eta=q[6:].copy(),
+                w_mid=float(model.mid_row @ q[MODAL]), xi=xi.copy(), eta=q[MODAL].copy(),
                 energy=energy(model, lay.to_eliminated(model, y)), residual=float(np.max(np.abs(res))),
                 forces=evaluate_augmented(model, y).forces)

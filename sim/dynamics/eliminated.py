@@ -26,6 +26,7 @@ from .fused import contact_positions, evaluate_lean
 from ..model import Model
 from ..core.rotations import cross
 from ..core.tolerances import RANK_TOL
+from ..core.state import MODAL, RIGID
 
 
 
@@ -171,7 +172,7 @@ def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
     """
     lay = model.layout
     q, v, xi = flat[lay.q], flat[lay.v], flat[lay.xi]
-    eta, eta_dot = q[6:], v[6:]
+    eta, eta_dot = q[MODAL], v[MODAL]
     kin = cart_kinematics(model, q, v)
     surf = plate_surface(model, xi, eta)
     Phi_q, Phi_xi = jacobians(model, kin, surf)
@@ -200,7 +201,7 @@ def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
         J, c = np.vstack([J, row]), np.append(c, rhs)
     if model.scene.plate.frozen:       # eta_ddot = 0: solve for the cart coordinates only
         a = np.zeros(model.n_coords)
-        a[:6], lam = solve_saddle(M[:6, :6], Q[:6], J[:, :6], c, t)
+        a[RIGID], lam = solve_saddle(M[:6, :6], Q[:6], J[:, :6], c, t)
     else:
         a, lam = solve_saddle(M, Q, J, c, t)
     forces = elim.L.T @ lam[:k]
@@ -230,10 +231,10 @@ def energy(model: Model, flat: np.ndarray) -> float:
     lay = model.layout
     q, v = flat[lay.q], flat[lay.v]
     if model.cart is not None:
-        M = mass_and_forces(model, cart_kinematics(model, q, v), q[6:])[0]
-        return float(0.5 * v @ M @ v + 0.5 * (model.omega2 * q[6:]) @ q[6:])
+        M = mass_and_forces(model, cart_kinematics(model, q, v), q[MODAL])[0]
+        return float(0.5 * v @ M @ v + 0.5 * (model.omega2 * q[MODAL]) @ q[MODAL])
     vc, omega, R = cart_velocity(model, q, v)
-    eta, eta_dot = q[6:], v[6:]
+    eta, eta_dot = q[MODAL], v[MODAL]
     if model.small_angle:
         I_s = model.inertia
     else:
@@ -250,5 +251,5 @@ def constraint_residual(model: Model, flat: np.ndarray) -> np.ndarray:
     lay = model.layout
     q, xi = flat[lay.q], flat[lay.xi]
     if model.transverse:
-        return (cart_points_exact(model, q)[:3] - contact_positions(model, xi, q[6:])).reshape(9)
-    return residual(cart_points_exact(model, q), plate_surface(model, xi, q[6:]))
+        return (cart_points_exact(model, q)[:3] - contact_positions(model, xi, q[MODAL])).reshape(9)
+    return residual(cart_points_exact(model, q), plate_surface(model, xi, q[MODAL]))

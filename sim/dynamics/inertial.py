@@ -62,49 +62,13 @@ from ..core.errors import AssemblyError, InputError, SingularConstraints
 from ..model import Model
 from ..core.rotations import euler123_angles, skew
 from ..core.saddle_point import solve_massless
+from ..core.state import InertialLayout
 from ..core.tolerances import ASSEMBLY_MAX_ITER, ASSEMBLY_TOL, PROJECTION_MAX_ITER, PROJECTION_TOL, VELOCITY_TOL
 
 #: Deviation of |quat| from 1 above which :func:`project_inertial` renormalises.
 QUAT_NORM_TOL = 1e-14
 #: Imaginary step of the complex-step derivative in :func:`from_hinge_state` (exact to rounding).
 COMPLEX_STEP = 1e-30
-
-
-@dataclass(frozen=True)
-class InertialLayout:
-    """Slices of the inertial flat state for ``n_modes`` plate modes."""
-
-    n_modes: int
-
-    @property
-    def size(self) -> int:
-        return 2 * self.n_modes + 24
-
-    def slices(self):
-        nm = self.n_modes
-        edges = np.cumsum([0, 3, 4, nm, 3, 3, nm, 4, 4])
-        return {name: slice(int(a), int(b)) for name, a, b in
-                zip(("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"), edges[:-1], edges[1:])}
-
-    def pack(self, x, quat, eta, v, omega, eta_dot, xi, xi_dot) -> np.ndarray:
-        return np.concatenate([x, quat, eta, v, omega, eta_dot, xi, xi_dot]).astype(float)
-
-    def unpack(self, y: np.ndarray) -> "InertialState":
-        return InertialState(**{k: y[s] for k, s in self.slices().items()})
-
-
-@dataclass(frozen=True)
-class InertialState:
-    """Named views of an inertial flat state (see the module docstring for units)."""
-
-    x: np.ndarray
-    quat: np.ndarray
-    eta: np.ndarray
-    v: np.ndarray
-    omega: np.ndarray
-    eta_dot: np.ndarray
-    xi: np.ndarray
-    xi_dot: np.ndarray
 
 
 def layout_of(model: Model) -> InertialLayout:

@@ -13,6 +13,7 @@ from ..contact.kinematics import cart_kinematics
 from ..contact.planar import RAIL_Y
 from ..model import Model
 from .eliminated import mass_and_forces, solve_saddle
+from ..core.state import MODAL
 
 
 def rhs_on_rails(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
@@ -29,7 +30,7 @@ def rhs_on_rails(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
     """
     lay = model.layout
     q, v, xi = flat[lay.q], flat[lay.v], flat[lay.xi]
-    eta, eta_dot = q[6:], v[6:]
+    eta, eta_dot = q[MODAL], v[MODAL]
     kin = cart_kinematics(model, q, v)
     surf = plate_surface(model, xi, eta)
     elim = eliminate(*jacobians(model, kin, surf))

@@ -38,6 +38,7 @@ from ..contact.kinematics import cart_kinematics
 from ..model import Model
 from ..observables.channels import outputs as outputs_eliminated
 from ..core.rotations import euler123_angles
+from ..core.state import MODAL, RIGID, ROTATION, TRANSLATION
 
 #: Newton iterations allowed when the null-space formulation rebuilds its dependent coordinates.
 NULLSPACE_MAX_ITER = 12
@@ -160,15 +161,15 @@ class Inertial(Formulation):
         R = inertial.quat_matrix(st.quat)
         Cp = model.p_rotation.matrix(model.B_p @ st.eta)
         q = np.zeros(model.n_coords)
-        q[6:] = st.eta
-        q[3:6] = euler123_angles(Cp.T @ R)
-        q[0:3] = Cp.T @ (st.x + R @ model.r_q - model.r_p - model.U_p @ st.eta)
+        q[MODAL] = st.eta
+        q[ROTATION] = euler123_angles(Cp.T @ R)
+        q[TRANSLATION] = Cp.T @ (st.x + R @ model.r_q - model.r_p - model.U_p @ st.eta)
         v = np.zeros(model.n_coords)
-        v[6:] = st.eta_dot
+        v[MODAL] = st.eta_dot
         kin = cart_kinematics(model, q, v)
         A = np.vstack([kin.J[3][:, :6], kin.Jw[:, :6]])
         b = np.concatenate([st.v - kin.J[3][:, 6:] @ st.eta_dot, R @ st.omega - kin.Jw[:, 6:] @ st.eta_dot])
-        v[:6] = np.linalg.solve(A, b)
+        v[RIGID] = np.linalg.solve(A, b)
         return model.layout.pack(q, v, st.xi)
 
 
@@ -205,7 +206,7 @@ class NullSpace(Formulation):
         lay = self.model.layout
         q, v = y_full[lay.q], y_full[lay.v]
         k = self.independent
-        return np.concatenate([[q[k]], q[6:], [v[k]], v[6:]])
+        return np.concatenate([[q[k]], q[MODAL], [v[k]], v[MODAL]])
 
     def assemble(self, model):
         return self.reduce(self._y0_full)
@@ -215,7 +216,7 @@ class NullSpace(Formulation):
         nm = model.n_modes
         k, dep = self.independent, self.dependent
         q, xi = self._guess[0].copy(), self._guess[1].copy()
-        q[k], q[6:] = z[0], z[1:1 + nm]
+        q[k], q[MODAL] = z[0], z[1:1 + nm]
         for _ in range(NULLSPACE_MAX_ITER):
             Phi, Phi_q, Phi_xi = position_system(model, q, xi)
             if np.max(np.abs(Phi)) <= ASSEMBLY_TOL:
@@ -228,8 +229,8 @@ class NullSpace(Formulation):
                                          f"(residual {np.max(np.abs(Phi)):.3g} m)")
         self._guess = (q.copy(), xi.copy())
         v = np.zeros(model.n_coords)
-        v[k], v[6:] = z[1 + nm], z[2 + nm:]
-        b = -(Phi_q[:, [k]] @ v[[k]] + Phi_q[:, 6:] @ v[6:])
+        v[k], v[MODAL] = z[1 + nm], z[2 + nm:]
+        b = -(Phi_q[:, [k]] @ v[[k]] + Phi_q[:, 6:] @ v[MODAL])
         sol = np.linalg.solve(np.hstack([Phi_q[:, dep], Phi_xi]), b)
         v[dep] = sol[:5]
         return model.layout.pack(q, v, xi)
@@ -238,7 +239,7 @@ class NullSpace(Formulation):
         nm = model.n_modes
         full = self.to_eliminated(model, z, t)
         a = evaluate(model, full, t).nu_ddot
-        return np.concatenate([z[1 + nm:], [a[self.independent]], a[6:]])
+        return np.concatenate([z[1 + nm:], [a[self.independent]], a[MODAL]])
 
     def project(self, model, z, t, stats):
         return z

@@ -32,7 +32,7 @@ AUTO_NUMBA_STEPS = 2000
 class ConstrainedTrig(OdeSolver):
     """``trig`` / ``trig4`` in scipy's ``OdeSolver`` contract (fixed step ``dt`` in s).
 
-    Works on the inertial formulation's flat state (:class:`~tricontact.sim.dynamics.inertial.InertialLayout`);
+    Works on the inertial formulation's flat state (:class:`~tricontact.sim.core.state.InertialLayout`);
     ``model`` gives the plate and the cart.  Counters: ``nnewton`` (Newton iterations, each
     one O(NM) evaluation of the plate at the three feet); ``nfev`` counts only calls of
     ``fun`` (none: the method needs no right-hand side).

@@ -69,7 +69,8 @@ from scipy.integrate import DenseOutput
 from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..core.rotations import cross
-from ..dynamics.inertial import InertialState, feet_b2, layout_of
+from ..core.state import InertialState
+from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
 from ..observables.channel_blocks import ROW_FOOT
 from .fixed_step import HermiteDenseOutput

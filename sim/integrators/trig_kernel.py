@@ -72,7 +72,7 @@ OK, NEWTON, NON_FINITE, LEFT_PLATE = 0, 1, 2, 3
 REASONS = ("", "newton", "non-finite", "left plate")
 #: Rows of a weight set (7, NM), :class:`tricontact.sim.integrators.trig_core._Weights`' attributes in this order.
 WEIGHT_NAMES = ("cos", "msin", "sin_over", "qa", "qb", "pa", "pb")
-#: The flat state's blocks in the offset vector ``lay`` (:meth:`tricontact.sim.dynamics.inertial.InertialLayout.slices`).
+#: The flat state's blocks in the offset vector ``lay`` (:meth:`tricontact.sim.core.state.InertialLayout.slices`).
 LAYOUT = ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot")
 _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
 #: Entries of the float tolerance vector ``tol`` and the integer limit vector ``lim``.
