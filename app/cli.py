@@ -47,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "nullspace integrates independent coordinates exactly on the constraints")
     p.add_argument("--dt", type=float, help="step of the fixed-step methods rk4, midpoint, trig and trig4, s")
     p.add_argument("--kernel", choices=KERNELS,
-                   help="inner loop of trig and trig4: numba (compiled; pip install 'tricontact[fast]'), numpy, "
+                   help="inner loop of trig and trig4: numba (compiled), numpy, "
                         "or auto (default: numba when installed and the run has >= 2000 steps)")
     p.add_argument("--stabilization", choices=STABILIZATIONS,
                    help="constraint stabilisation (default: the scene's, projection); energy = projection plus "

@@ -106,7 +106,7 @@ def build(modes: int, **overrides):
 
 def dense_model(model):
     """The same model routed through the staged path and the dense solve everywhere."""
-    return dataclasses.replace(model, transverse=False)
+    return dataclasses.replace(model, fused_path=False)
 
 
 def cpu_per_call(fn, budget: float = TIMING_BUDGET) -> float:

@@ -124,7 +124,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     from tricontact.sim.integrators import trig_kernel
     if not trig_kernel.AVAILABLE:
-        sys.exit(f"numba is not available ({trig_kernel.IMPORT_ERROR}): pip install -e '.[fast]'")
+        sys.exit(f"numba is not available ({trig_kernel.IMPORT_ERROR}): pip install numba")
     print("trig / trig4 stepping only (advance_many, every state recorded): CPU per step, numba kernel "
           "against the numpy loop")
     table([k for k in args.settings.split(",") if k], args.budget)

@@ -75,7 +75,7 @@ class Model:
         Its symmetric square root, 1/sqrt(kg m^2) (whitens the cart's rotation rates).
     d_lever : (3, 3) array
         Feet A2, B2, C2 relative to the mass centre in b2, m.
-    transverse : bool
+    fused_path : bool
         The fast path applies: the basis is the analytic plate with transverse modes only
         (``u = psi e3``), the contacts are the paper's rails (not ``rails.mode =
         "planar"``), no drive, modal damping or ``[load]`` loads it (:func:`tricontact.sim.bodies.drive.has_loads`) and
@@ -108,7 +108,7 @@ class Model:
     inertia_inv: np.ndarray
     inertia_inv_sqrt: np.ndarray
     d_lever: np.ndarray
-    transverse: bool
+    fused_path: bool
     rail_trig: np.ndarray
     contact_weights: np.ndarray
     #: Warnings issued while building (e.g. a split equal-frequency pair), kept as values.
@@ -165,7 +165,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
     basis = body.build(scene)
     planar = scene.rails.mode == "planar"                  # six contact coordinates (tricontact.sim.contact.planar)
     cart = build_flexible_cart(scene.cart) if scene.cart.modes else None
-    transverse = (isinstance(basis, SimplySupportedPlate) and not planar   # the fast path of tricontact.sim.dynamics.fused
+    fused_path = (isinstance(basis, SimplySupportedPlate) and not planar   # the fast path of tricontact.sim.dynamics.fused
                   and cart is None and not has_loads(scene)        # drive, damping: tricontact.sim.bodies.drive
                   and scene.base.motion == "none")                 # a moving base: tricontact.sim.bodies.base_motion
     damping = np.zeros(p.modes) if body.damping is None else body.damping(scene, basis.frequencies)
@@ -195,9 +195,9 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         inertia_inv_sqrt=_inv_sqrt(inertia),
         d_lever=legs[:3] - legs[3],
         # fast-path tables: only for the analytic basis (zeros, unused, otherwise)
-        rail_trig=(np.array([np.sin(basis.ky * rail1_y), np.cos(basis.ky * rail1_y)]) if transverse
+        rail_trig=(np.array([np.sin(basis.ky * rail1_y), np.cos(basis.ky * rail1_y)]) if fused_path
                    else np.zeros((2, p.modes))),
-        contact_weights=_contact_weights(basis) if transverse else np.zeros((2, 4, p.modes, 4)),
+        contact_weights=_contact_weights(basis) if fused_path else np.zeros((2, 4, p.modes, 4)),
     )
     if cart is not None:
         arrays.update(_flexible_cart_arrays(cart, len(basis.frequencies)))
@@ -210,7 +210,7 @@ def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
         cart=cart,
         mass=float(scene.cart.mass),
         rail1_y=rail1_y,
-        transverse=transverse,
+        fused_path=fused_path,
         p_rotation=ROTATION_MAPS[scene.hinge.p_frame],
         small_angle=scene.solver.small_angle,
         notices=body.notices(scene),

@@ -102,6 +102,11 @@ Optional: ``youngs_modulus``, ``poisson_ratio`` (float), ``boundary`` (str),
 On loading, the modes must be mass-normalised with the BFS consistent mass of
 the file's mesh: ``max |Phi^T M Phi - I|`` below ``tolerance`` (default 1e-6),
 else :class:`tricontact.sim.core.errors.InputError` says so (they are not renormalised silently).
+
+Size: one module (~580 lines) because the element's shape functions are used by all of it -- the
+modal analysis, the interpolation at the moving contacts, the canonical signs and the file
+format, whose ``mode_dofs`` are those shape functions' nodal values; split, each part would
+import the others' internals.
 """
 from __future__ import annotations
 

@@ -102,7 +102,7 @@ class FlexibleCart:
         Mode displacements at the lumped masses, m per sqrt(kg) m.
     foot_slopes : (3, 3, NMc) array
         Elastic rotation of the leg's tip section at A2, B2, C2 (rad per modal unit, b2):
-        reported (Eq. 22's slopes); point contacts do not use them.
+        reported; point contacts do not use them.
     frequencies : (NMc,) array
         Natural frequencies of the legs clamped to the deck, rad/s.
     labels : tuple of str

@@ -127,7 +127,8 @@ class Elimination:
 
     Shapes on the rails (planar mode: six rows eliminate, three are kept, k = 3):
 
-    xi_of_v : (4, n) with ``xi_dot = xi_of_v @ nu_dot`` (paper Eq. 31 and its kin)
+    xi_of_v : (4, n) with ``xi_dot = xi_of_v @ nu_dot`` (Eq. 18 dotted with n1, the remark after Eq. 34;
+        the paper's printed Eq. 31 is its small-angle form at eta = 0)
     L : (5, 9) map from the nine constraint rows to the five kept
     J5 : (5, n) Jacobian of the kept constraints, ``J5 = L Phi_q``
     S_inv : (4, 4) inverse of the eliminating rows of ``Phi_xi``

@@ -5,7 +5,7 @@ elastic rotation beta = B_p eta) -> p frame ``C_p = Rot(beta)`` -> hinge transla
 y (in the p frame, Eq. 10) and Euler 1-2-3 angles theta (Eq. 6) -> cart frame
 ``C = C_p R123(theta)``.  A cart point with offset d from q (in b2, Eq. 7) sits at
 
-    P = r_p + U_p eta + C_p y + C d                                  (Eq. 2, 3, 9)
+    P = r_p + U_p eta + C_p y + C d                                  (Eq. 1-3, 7)
 
 For each cart point the module returns the position, the velocity Jacobian
 ``J`` (3, n) with ``P_dot = J nu_dot`` and the velocity-quadratic acceleration

@@ -18,7 +18,7 @@ Where the code lives: the branches on the number of contact coordinates are in
 y-rates at A and B), :mod:`tricontact.sim.dynamics.assembly` (initial state: A1 = (a1_x, rail1_y) and
 B1's y = rail1_y held; launch velocities from :func:`launch_rows`) and
 :mod:`tricontact.sim.observables.channels` (columns xi1..xi6).  Planar mode always takes the staged path of
-:mod:`tricontact.sim.dynamics.eliminated` (``Model.transverse`` is False) and the eliminated formulation;
+:mod:`tricontact.sim.dynamics.eliminated` (``Model.fused_path`` is False) and the eliminated formulation;
 the scene loader refuses the augmented and inertial formulations and the null-space
 method with it.
 

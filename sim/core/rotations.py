@@ -202,3 +202,91 @@ class ExpMap:
 
 
 ROTATION_MAPS = {m.name: m for m in (Euler123, ExpMap)}
+
+# --------------------------------------------------------------------------- quaternions
+# Unit quaternions ``[w, x, y, z]`` (scalar first) of the inertial formulation and the
+# trigonometric methods (the cart a free rigid body): one definition of each map.
+
+def quat_matrix(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a quaternion ``[w, x, y, z]`` (normalised here)."""
+    w, x, y, z = quat / np.linalg.norm(quat)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def quat_matrices(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (K, 3, 3) of quaternions (K, 4), normalised here (:func:`quat_matrix`, stacked)."""
+    q = quat / np.linalg.norm(quat, axis=1)[:, None]
+    w, x, y, z = q.T
+    R = np.empty((len(q), 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - w * z)
+    R[:, 0, 2] = 2 * (x * z + w * y)
+    R[:, 1, 0] = 2 * (x * y + w * z)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - w * x)
+    R[:, 2, 0] = 2 * (x * z - w * y)
+    R[:, 2, 1] = 2 * (y * z + w * x)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def quat_rate(quat: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """``quat_dot = 1/2 quat (x) [0, omega]`` (4,) for the body angular velocity omega (3,) rad/s."""
+    w, qv = quat[0], quat[1:]
+    return 0.5 * np.concatenate([[-qv @ omega], w * omega + np.cross(qv, omega)])
+
+
+def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p (x) q`` (4,) of quaternions ``[w, x, y, z]``."""
+    pw, px, py, pz = p.tolist()
+    qw, qx, qy, qz = q.tolist()
+    return np.array([pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw])
+
+
+def quat_from_rotvec(phi: np.ndarray) -> np.ndarray:
+    """Unit quaternion (4,) of the rotation vector phi (3,) rad (series below 1e-8 rad)."""
+    th = math.sqrt(float(phi @ phi))
+    if th < 1e-8:
+        return np.concatenate([[1.0 - th * th / 8.0], (0.5 - th * th / 48.0) * phi])
+    return np.concatenate([[math.cos(th / 2)], math.sin(th / 2) / th * phi])
+
+
+def rotvec_matrix(phi: np.ndarray) -> np.ndarray:
+    """``exp([phi])`` (3, 3) of the rotation vector phi (3,) rad by Rodrigues' formula,
+    ``I + a K + b (phi phi^T - |phi|^2 I)`` (series below |phi|^2 = 1e-8)."""
+    p0, p1, p2 = phi.tolist()
+    th2 = p0 * p0 + p1 * p1 + p2 * p2
+    if th2 < 1e-8:
+        a, b = 1.0 - th2 / 6.0 + th2 * th2 / 120.0, 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+    else:
+        th = math.sqrt(th2)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    c = 1.0 - b * th2
+    return np.array([[c + b * p0 * p0, b * p0 * p1 - a * p2, b * p0 * p2 + a * p1],
+                     [b * p0 * p1 + a * p2, c + b * p1 * p1, b * p1 * p2 - a * p0],
+                     [b * p0 * p2 - a * p1, b * p1 * p2 + a * p0, c + b * p2 * p2]])
+
+
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``[w, x, y, z]`` (w >= 0) of a proper rotation matrix (Shepperd's method)."""
+    tr = np.trace(R)
+    cands = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
+    i = int(np.argmax(cands))
+    if i == 0:
+        w = 0.5 * np.sqrt(1.0 + tr)
+        q = np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)])
+    else:
+        j, k = (i % 3) + 1, ((i + 1) % 3) + 1
+        ii, jj, kk = i - 1, j - 1, k - 1
+        s = 0.5 * np.sqrt(1.0 + R[ii, ii] - R[jj, jj] - R[kk, kk])
+        q = np.empty(4)
+        q[i] = s
+        q[0] = (R[kk, jj] - R[jj, kk]) / (4 * s)
+        q[j] = (R[jj, ii] + R[ii, jj]) / (4 * s)
+        q[k] = (R[kk, ii] + R[ii, kk]) / (4 * s)
+    return q if q[0] >= 0 else -q

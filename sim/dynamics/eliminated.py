@@ -22,7 +22,7 @@ from ..bodies.drive import (ConstantSpeed, PrescribedDrive, applied_loads, presc
                             prescribed_row)
 from ..core.errors import SingularConstraints
 from ..contact.kinematics import CartKinematics, cart_kinematics, cart_points_exact, cart_velocity
-from .fused import contact_positions, evaluate_lean
+from .fused import contact_positions, evaluate_fused
 from ..model import Model
 from ..core.rotations import cross
 from ..core.tolerances import RANK_TOL
@@ -147,11 +147,11 @@ def evaluate(model: Model, flat: np.ndarray, t: float = np.nan,
     coordinates ``d/dt (S Phi) + beta S Phi = 0`` instead of the undamped forms.
 
     For the analytic transverse-mode plate this is the O(NM) fast path
-    (:func:`tricontact.sim.dynamics.fused.evaluate_lean`, structured saddle-point solve); otherwise, and
+    (:func:`tricontact.sim.dynamics.fused.evaluate_fused`, structured saddle-point solve); otherwise, and
     in :func:`evaluate_staged`, the stage functions with the dense solve.
     """
-    if model.transverse:
-        derivative, a, xi_dot, forces = evaluate_lean(model, flat, t, baumgarte)
+    if model.fused_path:
+        derivative, a, xi_dot, forces = evaluate_fused(model, flat, t, baumgarte)
         return Evaluation(derivative, a, xi_dot, forces, model=model, flat=flat)
     return evaluate_staged(model, flat, t, baumgarte)
 
@@ -217,8 +217,8 @@ def evaluate_staged(model: Model, flat: np.ndarray, t: float = np.nan,
 
 def rhs(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
     """Time derivative of the flat state (approach 1, index-1 form)."""
-    if model.transverse:
-        return evaluate_lean(model, flat, t)[0]
+    if model.fused_path:
+        return evaluate_fused(model, flat, t)[0]
     return evaluate_staged(model, flat, t).derivative
 
 
@@ -250,6 +250,6 @@ def constraint_residual(model: Model, flat: np.ndarray) -> np.ndarray:
     """
     lay = model.layout
     q, xi = flat[lay.q], flat[lay.xi]
-    if model.transverse:
+    if model.fused_path:
         return (cart_points_exact(model, q)[:3] - contact_positions(model, xi, q[MODAL])).reshape(9)
     return residual(cart_points_exact(model, q), plate_surface(model, xi, q[MODAL]))

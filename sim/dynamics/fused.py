@@ -3,7 +3,7 @@
 The same equations as the stages of :func:`tricontact.sim.dynamics.eliminated.evaluate` -- hinge
 kinematics (Eq. 2-10), the moving contacts (Eq. 15-24), approach 1's elimination
 of xi_dot (Sec. IV) and Eq. 25 -- fused for the analytic plate with transverse
-modes (``model.transverse``) and solved through the structure of the mass matrix
+modes (``model.fused_path``) and solved through the structure of the mass matrix
 (:mod:`tricontact.sim.core.saddle_point`).  Nothing of size (n, n) or (9, n) is ever formed:
 
 1. node p: ``[u_p, beta]`` and their rates from one (6, NM) @ (NM, 2) product;
@@ -155,9 +155,13 @@ def _cart(model: Model, X: np.ndarray, P6: np.ndarray):
                 feet=(model.r_p + P6[:3, 0] + rho) + D[:3])
 
 
-def evaluate_lean(model: Model, flat: np.ndarray, t: float = np.nan,
+def evaluate_fused(model: Model, flat: np.ndarray, t: float = np.nan,
                   baumgarte: tuple[float, float] | None = None):
     """Right-hand side of approach 1 for a transverse-mode plate (module docstring).
+
+    One function of ~100 lines on purpose: it is the fused rewrite of the staged stages, numbered
+    1-6 in the module docstring and marked in the body, and its intermediates stay local arrays
+    (one call per right-hand side evaluation is what makes it O(NM) in few numpy calls).
 
     Parameters
     ----------

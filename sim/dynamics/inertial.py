@@ -62,6 +62,7 @@ from ..core.errors import AssemblyError, InputError, SingularConstraints
 from ..model import Model
 from ..core.rotations import euler123_angles, skew
 from ..core.saddle_point import solve_massless
+from ..core.rotations import quat_from_matrix, quat_from_rotvec, quat_matrix, quat_multiply, quat_rate  # noqa: F401 (inertial's API)
 from ..core.state import InertialLayout
 from ..core.tolerances import ASSEMBLY_MAX_ITER, ASSEMBLY_TOL, PROJECTION_MAX_ITER, PROJECTION_TOL, VELOCITY_TOL
 
@@ -76,54 +77,6 @@ def layout_of(model: Model) -> InertialLayout:
 
 
 # --------------------------------------------------------------------------- rotations
-def quat_matrix(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a quaternion ``[w, x, y, z]`` (normalised here)."""
-    w, x, y, z = quat / np.linalg.norm(quat)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def quat_rate(quat: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """``quat_dot = 1/2 quat (x) [0, omega]`` for the body angular velocity omega (3,) rad/s."""
-    w, qv = quat[0], quat[1:]
-    return 0.5 * np.concatenate([[-qv @ omega], w * omega + np.cross(qv, omega)])
-
-
-def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    pw, pv, qw, qv = p[0], p[1:], q[0], q[1:]
-    return np.concatenate([[pw * qw - pv @ qv], pw * qv + qw * pv + np.cross(pv, qv)])
-
-
-def quat_from_rotvec(phi: np.ndarray) -> np.ndarray:
-    th = np.linalg.norm(phi)
-    if th < 1e-8:
-        return np.concatenate([[1.0 - th * th / 8.0], 0.5 * phi])
-    return np.concatenate([[np.cos(th / 2)], np.sin(th / 2) / th * phi])
-
-
-def quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``[w, x, y, z]`` (w >= 0) of a proper rotation matrix (Shepperd's method)."""
-    tr = np.trace(R)
-    cands = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    i = int(np.argmax(cands))
-    if i == 0:
-        w = 0.5 * np.sqrt(1.0 + tr)
-        q = np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)])
-    else:
-        j, k = (i % 3) + 1, ((i + 1) % 3) + 1
-        ii, jj, kk = i - 1, j - 1, k - 1
-        s = 0.5 * np.sqrt(1.0 + R[ii, ii] - R[jj, jj] - R[kk, kk])
-        q = np.empty(4)
-        q[i] = s
-        q[0] = (R[kk, jj] - R[jj, kk]) / (4 * s)
-        q[j] = (R[jj, ii] + R[ii, jj]) / (4 * s)
-        q[k] = (R[kk, ii] + R[ii, kk]) / (4 * s)
-    return q if q[0] >= 0 else -q
-
-
 # --------------------------------------------------------------------------- kinematics
 @dataclass(frozen=True)
 class Contacts:

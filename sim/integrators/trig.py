@@ -329,29 +329,29 @@ def _resolve_kernel(kernel: str, n_steps: float = math.inf) -> str:
         raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)}")
     installed = importlib.util.find_spec("numba") is not None
     if kernel == "numba" and not installed:
-        raise InputError("solver.kernel", kernel, "numba is not installed (pip install tricontact[fast])")
+        raise InputError("solver.kernel", kernel, "numba is not installed (pip install numba, a dependency of tricontact)")
     if kernel == "auto":
         return "numba" if installed and n_steps >= AUTO_NUMBA_STEPS else "numpy"
     return kernel
 
 
-def mode_filter(name: str, xi: np.ndarray) -> np.ndarray:
-    """Weights (NM,) of the mode shapes the contacts see, at ``xi = dt Omega`` per mode.
+def mode_filter(name: str, h_omega: np.ndarray) -> np.ndarray:
+    """Weights (NM,) of the mode shapes the contacts see, at ``h_omega = dt Omega`` per mode.
 
-    ``"none"``: 1.  ``"average"``: 1 below xi = pi; from pi on ``sinc(xi/2) = sin(xi/2)/(xi/2)``,
+    ``"none"``: 1.  ``"average"``: 1 below h_omega = pi; from pi on ``sinc(h_omega/2) = sin(h_omega/2)/(h_omega/2)``,
     the mean of the free oscillation ``cos(Omega t)`` over a step centred on its end.  A step
     cannot resolve such a mode (fewer than two steps per period), and a foot that sees it
     through its step mean no longer meets the numerical resonances h Omega_k near k pi
     (the mollified impulse method's idea: B. Garcia-Archilla, J. M. Sanz-Serna and R. D. Skeel,
     SIAM J. Sci. Comput. 20, 930-963, 1999).  The filtered constraints are a conservative model
     of their own: the feet sit on the filtered plate, off the plate itself by the filtered modes'
-    share (the ``residual`` column shows it); with every xi < pi the filter is the identity.
+    share (the ``residual`` column shows it); with every h_omega < pi the filter is the identity.
     """
-    xi = np.abs(np.asarray(xi, dtype=float))
+    h_omega = np.abs(np.asarray(h_omega, dtype=float))
     if name == "none":
-        return np.ones_like(xi)
+        return np.ones_like(h_omega)
     if name == "average":
-        return np.where(xi < math.pi, 1.0, np.sinc(xi / (2.0 * math.pi)))
+        return np.where(h_omega < math.pi, 1.0, np.sinc(h_omega / (2.0 * math.pi)))
     raise InputError("solver.trig_filter", name, "must be none or average")
 
 

@@ -25,11 +25,12 @@ One step of length h (:meth:`TrigCore.step`; the solver that runs it is
 taken linear in time, from ``G(q_n)^T lambda_a`` at its start to ``G(q_n+1)^T lambda_b``
 at its end.  Then every coordinate has a closed-form update:
 
-* the modes, exactly by variation of constants (xi = h Omega, per mode)::
+* the modes, exactly by variation of constants (h_omega = h Omega, per mode; not the paper's
+  contact coordinates xi)::
 
-      eta_1  = cos(xi) eta + h c1 eta_dot + h^2 (c2 - c3) Fe_a + h^2 c3 Fe_b
-      eta_1' = -Omega sin(xi) eta + cos(xi) eta_dot + h (c1 - c2) Fe_a + h c2 Fe_b
-      c1 = sin(xi)/xi,  c2 = (1 - cos xi)/xi^2,  c3 = (xi - sin xi)/xi^3
+      eta_1  = cos(h_omega) eta + h c1 eta_dot + h^2 (c2 - c3) Fe_a + h^2 c3 Fe_b
+      eta_1' = -Omega sin(h_omega) eta + cos(h_omega) eta_dot + h (c1 - c2) Fe_a + h c2 Fe_b
+      c1 = sin(h_omega)/h_omega,  c2 = (1 - cos h_omega)/h_omega^2,  c3 = (h_omega - sin h_omega)/h_omega^3
 
   (exact for the free plate at any h and for any force linear in time; every weight is
   bounded, the step-end force's position weight c3 is > 0 for every mode, and a constant
@@ -68,17 +69,17 @@ import numpy as np
 from scipy.integrate import DenseOutput
 from scipy.linalg.lapack import dgetrf, dgetrs
 
-from ..core.rotations import cross
+from ..core.rotations import cross, quat_from_rotvec, quat_multiply, rotvec_matrix
 from ..core.state import InertialState
 from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
 from ..observables.channel_blocks import ROW_FOOT
 from .fixed_step import HermiteDenseOutput
 
-#: Below this |xi| = |h Omega| the phi-functions are summed as series: 1 - cos and
-#: xi - sin lose about 2 log10(1/xi) digits; at 0.2 the directly computed c3 keeps ~1e-14
-#: relative and the series' first omitted term (xi^14/17!) is below 1e-25.
-SERIES_XI = 0.2
+#: Below this |h_omega| = |h Omega| the phi-functions are summed as series: 1 - cos and
+#: h_omega - sin lose about 2 log10(1/h_omega) digits; at 0.2 the directly computed c3 keeps ~1e-14
+#: relative and the series' first omitted term (h_omega^14/17!) is below 1e-25.
+SERIES_H_OMEGA = 0.2
 #: Terms of the series.
 SERIES_TERMS = 7
 #: Step-end position residual (max |g|, m) at which Newton stops: six orders below the
@@ -108,69 +109,45 @@ _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
 
 
-def phi_functions(xi: np.ndarray):
-    """``c1 = sin(xi)/xi``, ``c2 = (1 - cos xi)/xi^2``, ``c3 = (xi - sin xi)/xi^3`` elementwise.
+def phi_functions(h_omega: np.ndarray):
+    """``c1 = sin(h_omega)/h_omega``, ``c2 = (1 - cos h_omega)/h_omega^2``, ``c3 = (h_omega - sin h_omega)/h_omega^3`` elementwise.
 
-    Even functions of xi, equal to 1, 1/2, 1/6 at 0; series below :data:`SERIES_XI`.
+    Even functions of h_omega, equal to 1, 1/2, 1/6 at 0; series below :data:`SERIES_H_OMEGA`.
     """
-    xi = np.asarray(xi, dtype=float)
-    x2 = xi * xi
-    small = np.abs(xi) < SERIES_XI
+    h_omega = np.asarray(h_omega, dtype=float)
+    x2 = h_omega * h_omega
+    small = np.abs(h_omega) < SERIES_H_OMEGA
     out = []
     for shift in (1, 2, 3):
-        series = np.zeros_like(xi)
+        series = np.zeros_like(h_omega)
         for k in reversed(range(SERIES_TERMS)):           # sum (-1)^k x^2k / (2k + shift)!
             series = series * (-x2) + 1.0 / math.factorial(2 * k + shift)
         out.append(series)
     with np.errstate(divide="ignore", invalid="ignore"):
-        s, c = np.sin(xi), np.cos(xi)
-        direct = (s / xi, (1.0 - c) / x2, (xi - s) / (x2 * xi))
+        s, c = np.sin(h_omega), np.cos(h_omega)
+        direct = (s / h_omega, (1.0 - c) / x2, (h_omega - s) / (x2 * h_omega))
     return tuple(np.where(small, ser, d) for ser, d in zip(out, direct))
 
 
-def _quat_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product ``p (x) q`` of quaternions ``[w, x, y, z]`` (as tricontact.sim.dynamics.inertial.quat_multiply)."""
-    pw, px, py, pz = p.tolist()
-    qw, qx, qy, qz = q.tolist()
-    return np.array([pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw])
-
-
 def _rotation(phi) -> np.ndarray | None:
-    """``exp([phi])`` (3, 3) by Rodrigues' formula, ``I + a K + b (phi phi^T - |phi|^2 I)``;
-    None for a non-finite phi or one larger than :data:`ROTATION_MAX_ANGLE` (a diverging step)."""
-    p0, p1, p2 = phi.tolist()
-    th2 = p0 * p0 + p1 * p1 + p2 * p2
+    """``exp([phi])`` (3, 3) (:func:`tricontact.sim.core.rotations.rotvec_matrix`); None for a non-finite phi
+    or one larger than :data:`ROTATION_MAX_ANGLE` (a diverging step)."""
+    th2 = float(phi @ phi)
     if not th2 <= ROTATION_MAX_ANGLE * ROTATION_MAX_ANGLE:
         return None
-    if th2 < 1e-8:
-        a, b = 1.0 - th2 / 6.0 + th2 * th2 / 120.0, 0.5 - th2 / 24.0 + th2 * th2 / 720.0
-    else:
-        th = math.sqrt(th2)
-        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
-    c = 1.0 - b * th2
-    return np.array([[c + b * p0 * p0, b * p0 * p1 - a * p2, b * p0 * p2 + a * p1],
-                     [b * p0 * p1 + a * p2, c + b * p1 * p1, b * p1 * p2 - a * p0],
-                     [b * p0 * p2 - a * p1, b * p1 * p2 + a * p0, c + b * p2 * p2]])
-
-
-def _quat_of_rotvec(phi: np.ndarray) -> np.ndarray:
-    th = math.sqrt(float(phi @ phi))
-    if th < 1e-8:
-        return np.concatenate([[1.0 - th * th / 8.0], (0.5 - th * th / 48.0) * phi])
-    return np.concatenate([[math.cos(th / 2)], math.sin(th / 2) / th * phi])
+    return rotvec_matrix(phi)
 
 
 class _Weights:
     """The step-length-dependent constants of one step of length h (s, may be negative)."""
 
     def __init__(self, h: float, Omega: np.ndarray):
-        xi = h * Omega
-        c1, c2, c3 = phi_functions(xi)
+        h_omega = h * Omega
+        c1, c2, c3 = phi_functions(h_omega)
         self.h = h
-        self.cos = np.cos(xi)
-        self.msin = -Omega * np.sin(xi)          # d/dt of cos: eta' row of the free flow
-        self.sin_over = h * c1                    # sin(xi)/Omega
+        self.cos = np.cos(h_omega)
+        self.msin = -Omega * np.sin(h_omega)          # d/dt of cos: eta' row of the free flow
+        self.sin_over = h * c1                    # sin(h_omega)/Omega
         self.qa, self.qb = h * h * (c2 - c3), h * h * c3
         self.pa, self.pb = h * (c1 - c2), h * c2
 
@@ -271,6 +248,10 @@ class TrigCore:
     def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess, G1_guess=None):
         """One step of length h (s) from a state on the constraints with gradient ``G0``.
 
+        ~90 lines: the Newton loop of one step and its closed-form updates (the module docstring's
+        three bullets, in order), which share the iterate's state; the compiled translation
+        (:func:`tricontact.sim.integrators.trig_kernel._step`) follows it line by line.
+
         ``lam_guess`` (10,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
         start Newton's iteration; with good guesses one evaluation of the plate suffices.
 
@@ -337,7 +318,7 @@ class TrigCore:
             if not (math.isfinite(pos) and math.isfinite(vel)):
                 return None
             if pos <= POSITION_TOL and vel <= VELOCITY_TOL:
-                quat1 = _quat_product(_quat_of_rotvec(h * wbar), quat)
+                quat1 = quat_multiply(quat_from_rotvec(h * wbar), quat)
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
                             lam=lam, fa=fa, fb=fb)
@@ -383,9 +364,9 @@ class TrigDenseOutput(DenseOutput):
 
 def _linear_force_flow(s: float, h: float, e0, d0, fa, fb, Omega):
     """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h``."""
-    xi = s * Omega
-    c1, c2, c3 = phi_functions(xi)
-    cs, sn = np.cos(xi), np.sin(xi)
+    h_omega = s * Omega
+    c1, c2, c3 = phi_functions(h_omega)
+    cs, sn = np.cos(h_omega), np.sin(h_omega)
     df = (fb - fa) / h
     e = cs * e0 + s * c1 * d0 + s * s * c2 * fa + s ** 3 * c3 * df
     ed = -Omega * sn * e0 + cs * d0 + s * c1 * fa + s * s * c2 * df

@@ -1,26 +1,29 @@
 """A compiled (numba) inner loop of the trig / trig4 step: the fast path of ``ConstrainedTrig.advance_many``.
 
 Issue 4 allows numba "only with a measured gain and a pure-numpy path that still works": the
-numpy code of :mod:`tricontact.sim.integrators.trig` stays the reference and the fallback, and this module translates
-it into loops over plain float64 / int64 arrays and scalars, helper by helper:
+numpy code of :mod:`tricontact.sim.integrators.trig_core` and :mod:`tricontact.sim.integrators.trig` stays the
+reference and the fallback, and this module translates it into loops over plain float64 / int64
+arrays and scalars, helper by helper.  It imports nothing of the project: the solver
+(:meth:`tricontact.sim.integrators.trig.ConstrainedTrig.advance_many`) gathers its constants and calls
+:func:`_advance`.
 
-===========================================  ======================================
-:mod:`tricontact.sim.integrators.trig`                              here
-===========================================  ======================================
-``TrigCore.tables``, ``TrigCore.rows``       :func:`_rows`
-``TrigCore._block``                          :func:`_block`, :func:`_modal_blocks`
-``TrigCore.step`` (Newton, the rotation)     :func:`_step`, :func:`_rotation`
-``ConstrainedTrig._unpack`` / ``_pack``      :func:`_unpack`, :func:`_pack`
-``ConstrainedTrig._step_impl``               :func:`_advance` (the substeps, predictor, checks)
-``dgetrf`` / ``dgetrs``                      :func:`_lu_factor`, :func:`_lu_solve`
-===========================================  ======================================
+================================================  ======================================
+the numpy reference                               here
+================================================  ======================================
+``trig_core.TrigCore.tables``, ``.rows``          :func:`_rows`
+``trig_core.TrigCore._block``                     :func:`_block`, :func:`_modal_blocks`
+``trig_core.TrigCore.step`` (Newton, rotation)    :func:`_step`, :func:`_rotation`
+``trig.ConstrainedTrig._unpack`` / ``_pack``      :func:`_unpack`, :func:`_pack`
+``trig.ConstrainedTrig._step_impl``               :func:`_advance` (the substeps, predictor, checks)
+``dgetrf`` / ``dgetrs``                           :func:`_lu_factor`, :func:`_lu_solve`
+================================================  ======================================
 
 Not translated: the phi-functions.  The weights of every distinct substep length (one for
 ``trig``, three for ``trig4``'s triple jump, more when a step ends on ``t_bound`` or the step
 length moves by an ulp with t) come from ``TrigCore.weights`` (:class:`tricontact.sim.integrators.trig_core._Weights`),
 computed in Python and passed in as arrays, so they have one definition; so do the step ends
 (``ConstrainedTrig.step_ends``, which ``_step_impl`` uses too).  Every tolerance and
-iteration limit is read from :mod:`tricontact.sim.integrators.trig` at each call and passed in as arguments: numba
+iteration limit is read from :mod:`tricontact.sim.integrators.trig_core` at each call and passed in as arguments: numba
 would freeze a global at compile time, and its cache is keyed on this file alone, so a
 changed constant there would otherwise keep its old value here.
 
@@ -37,10 +40,15 @@ Import: numba is imported here only, inside ``try``; :mod:`tricontact.sim.integr
 lazily, at the first batch of a run whose kernel is numba, so runs of other methods never pay
 numba's import.  Without numba the module imports, :data:`AVAILABLE` is False, the functions
 below stay plain (uncompiled) Python and are not called: ``advance_many`` takes its numpy
-path.  Compiled code is cached in ``sim/__pycache__`` (``cache=True``; numba's
+path.  Compiled code is cached in ``sim/integrators/__pycache__`` (``cache=True``; numba's
 ``NUMBA_CACHE_DIR`` moves it).  Start-up (``python -m benchmarks.trig_kernel``): the first
 compile of a cold cache takes 20-30 s; afterwards a process pays numba's import (0.15-0.3 s)
 and, at its first batch, numba's own initialisation and the cache load (0.3-0.45 s).
+
+Size: one module (~650 lines, :func:`_step` ~150 and :func:`_advance` ~100 lines) because numba
+compiles and caches per file and inlines only what it sees: the translation stays one compilation
+unit, each function the counterpart of one numpy function named in the table above, its stages
+in the same order.
 """
 from __future__ import annotations
 
@@ -82,7 +90,7 @@ _NEWTON_MAX, _ROT_ITER = 0, 1
 #: (the committed end rows and their predecessor, a substep's start rows and its
 #: predecessor, the predicted guess), and Newton needs one more than the guess.
 _G_POOL = 6
-#: The five rows' order (:data:`tricontact.sim.integrators.trig.ROW_FOOT`): rails A.y, B.y (feet 0, 1; no modal
+#: The five rows' order (:data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`): rails A.y, B.y (feet 0, 1; no modal
 #: part), then the surface rows A.z, B.z, C.z (row 2 + k on foot k).
 _SURFACE = 2
 

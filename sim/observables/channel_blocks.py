@@ -22,31 +22,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.rotations import cross, euler123_angles
+from ..core.rotations import quat_matrices, cross, euler123_angles
 
 #: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z) of
-#: :mod:`tricontact.sim.integrators.trig`: two rail-y rows, then the three rows on the plate's surface.
+#: :mod:`tricontact.sim.integrators.trig_core`: two rail-y rows, then the three rows on the plate's surface.
 ROW_FOOT = np.array([0, 1, 0, 1, 2])
 #: Elements of the (K, 3, NM) work arrays per block: blocks are split to stay near 16 MB each.
 BLOCK_ELEMENTS = 1 << 21
-
-
-def quat_matrices(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (K, 3, 3) of quaternions ``[w, x, y, z]`` (K, 4), normalised here
-    (as :func:`tricontact.sim.dynamics.inertial.quat_matrix`, stacked)."""
-    q = quat / np.linalg.norm(quat, axis=1)[:, None]
-    w, x, y, z = q.T
-    R = np.empty((len(q), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
 
 
 class _Surface:

@@ -91,7 +91,7 @@ def outputs(model: Model, flat: np.ndarray, t: float = np.nan) -> dict:
 
 def surface_normals(model: Model, xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
     """Unit normals (3, 3) of the deformed plate at A1, B1, C1, pointing toward the cart (+z side)."""
-    if model.transverse:                   # tangents (1, 0, w_x), (0, 1, w_y): n ~ (-w_x, -w_y, 1)
+    if model.fused_path:                   # tangents (1, 0, w_x), (0, 1, w_y): n ~ (-w_x, -w_y, 1)
         n = np.ones((3, 3))
         n[:, :2] = -contact_slopes(model, xi, eta)
         return n / np.sqrt((n * n).sum(axis=1))[:, None]

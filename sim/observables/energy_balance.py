@@ -54,7 +54,7 @@ WORK_NODES = 4
 #: pi gives them one period per 4-node piece.  mt-truss over its four corners (220 s, tol 1e-9):
 #: |E - E0 - W| 1.2e-8 J with whole 0.5 s intervals (9.2 rad), 4e-11 J at 4.6 rad, 6e-13 J at 3.1 rad.
 PIECE_PHASE = np.pi
-#: Output channel of the total work W of Eq. (1) (J), in scenes with a drive or modal damping
+#: Output channel of the total work W of the balance (1) in the module docstring (J), in scenes with a drive or modal damping
 #: (a moving base alone: its ``base_work`` column is W).
 WORK_COLUMNS = ("external_work",)
 
@@ -103,7 +103,7 @@ def power_terms(model, flat: np.ndarray, t: float) -> np.ndarray:
 
 
 def external_power(model, flat: np.ndarray, t: float) -> float:
-    """External power P_ext (W) of Eq. (1) at an approach-1 state ``flat`` at time t (s):
+    """External power P_ext (W) of the balance (1) at an approach-1 state ``flat`` at time t (s):
     ``P_base + P_drive - P_damping + P_load`` (:func:`power_terms`); 0 for a conservative scene.
 
     Another formulation's state converts first with ``formulation.to_eliminated``.
@@ -148,7 +148,7 @@ class WorkSampler:
     Iterating yields ``(t, state)`` at ``times`` (s, increasing, starting at the run's start)
     as :meth:`tricontact.sim.runner.Simulation.states_at` does; :attr:`works` is then
     ``(W_base, W_drive, D_damping, W_load)`` (J) up to that t, :attr:`work` their balance
-    ``W = W_base + W_drive - D_damping + W_load`` of Eq. (1).  Between two output times the power terms
+    ``W = W_base + W_drive - D_damping + W_load`` of the balance (1).  Between two output times the power terms
     (:func:`power_terms`) are integrated by :func:`gauss_legendre` on each piece of the interval
     between the right-hand side's jumps (:func:`tricontact.sim.bodies.drive.rhs_breakpoints`), each cut into equal
     parts of at most :data:`PIECE_PHASE` rad of :func:`fastest_frequency`, on the dense output.

@@ -65,7 +65,11 @@ def _finite_positive(key: str, value: float) -> None:
 
 
 def validate(scene) -> None:
-    """Check every parameter of a scene; raise :class:`SceneError` on the first bad one."""
+    """Check every parameter of a scene; raise :class:`SceneError` on the first bad one.
+
+    The generic checks of each section in the order the scene lists them (~90 lines, one check a
+    line), then each feature's combinations in its own function below.
+    """
     p, c, h, r, i, s, o = (scene.plate, scene.cart, scene.hinge, scene.rails, scene.initial,
                            scene.solver, scene.output)
     for key in ("length_x", "length_y", "thickness", "density", "youngs_modulus"):
@@ -146,7 +150,7 @@ def validate(scene) -> None:
     _check(s.kernel in KERNELS, "solver.kernel", s.kernel, f"must be one of {', '.join(KERNELS)}")
     _check(s.trig_filter in TRIG_FILTERS, "solver.trig_filter", s.trig_filter, f"must be one of {', '.join(TRIG_FILTERS)}")
     _check(s.kernel != "numba" or importlib.util.find_spec("numba") is not None, "solver.kernel", s.kernel,
-           "numba is not installed (pip install 'tricontact[fast]'), or use auto or numpy")
+           "numba is not installed (pip install numba, a dependency of tricontact), or use auto or numpy")
     _finite_positive("solver.max_wall_time", s.max_wall_time)
     _check(math.isfinite(o.t_end) and o.t_end >= 0, "output.t_end", o.t_end, "must be finite and >= 0")
     _finite_positive("output.dt_out", o.dt_out)

@@ -153,6 +153,7 @@ def test_start_scene_from_the_command_line_is_the_first_preset(make_app):
     run_with(a, lambda s: s.model.mass == 42.0, "mass 42")
 
 
+@pytest.mark.timing
 def test_render_loop_publishes_frames_and_measures_restart_latency(app):
     frames = app.scene_writer.stats.frames
     time.sleep(0.5)

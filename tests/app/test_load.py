@@ -248,6 +248,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.timing
 def test_cli_binds_loopback_by_default_survives_churn_and_stops_on_ctrl_c_within_2_s():
     port = _free_port()
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")

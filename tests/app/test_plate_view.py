@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tricontact.app.plate_view import (drawn_points, exaggerated_cart_pose, grid_faces, matrix_to_wxyz, plate_grid)
+from tricontact.app.plate_view import drawn_points, exaggerated_cart_pose, grid_faces, plate_grid
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.contact.kinematics import cart_points_exact, cart_rotation
 
@@ -46,13 +46,3 @@ def test_cart_pose_is_exact_at_no_exaggeration_and_feet_stay_on_the_drawn_plate(
         target = drawn_points(pts[:3], k)
         # rigid best fit: within a few per cent of the drawn deflection of the feet
         assert np.max(np.linalg.norm(feet - target, axis=1)) < 0.05 * k * np.max(np.abs(pts[:3, 2])) + 1e-9
-
-
-def test_matrix_to_wxyz_agrees_with_scipy():
-    from scipy.spatial.transform import Rotation
-
-    for R in Rotation.random(20, random_state=3):
-        q = matrix_to_wxyz(R.as_matrix())
-        x, y, z, w = R.as_quat()
-        ref = np.array([w, x, y, z]) * (1 if w >= 0 else -1)
-        np.testing.assert_allclose(q, ref, atol=1e-12)

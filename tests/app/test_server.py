@@ -67,6 +67,7 @@ def _start_cli(*args):
                             stderr=subprocess.PIPE, text=True)
 
 
+@pytest.mark.timing
 def test_cli_serves_prints_the_url_last_and_stops_on_ctrl_c_within_2_s():
     port = free_port()
     proc = _start_cli("--port", str(port), "--grid", "21")

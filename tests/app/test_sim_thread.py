@@ -30,6 +30,7 @@ def threads():
     assert not app_threads()
 
 
+@pytest.mark.timing
 def test_start_paces_to_the_wall_clock_and_stops(spec, threads):
     th = threads(spec, time_scale=5.0)
     th.start()

@@ -368,11 +368,11 @@ def test_spin_work_equals_omega_times_angular_momentum_change():
 
 def test_zero_motion_reproduces_the_fixed_base_exactly(paper_scene):
     fixed = build_model(paper_scene)
-    assert fixed.base is None and fixed.transverse           # the paper scene keeps its fast path
+    assert fixed.base is None and fixed.fused_path           # the paper scene keeps its fast path
     still = build_model(paper_scene.replace(**{"base.motion": "rotation+translation", "base.rotation_rate": 0.0,
                                                "base.translation_acceleration": 0.0}))
-    assert not still.transverse
-    staged_fixed = dataclasses.replace(fixed, transverse=False)
+    assert not still.fused_path
+    staged_fixed = dataclasses.replace(fixed, fused_path=False)
     rng = np.random.default_rng(4)
     for _ in range(3):
         y = random_state(fixed, rng)

@@ -191,7 +191,7 @@ def test_paper_scene_on_fe_modes_tracks_analytic():
     from tricontact.sim import build_model, load_scene, run
 
     fe_model = build_model(load_scene("paper", {"plate.basis": "fe", "plate.fe_elements": 16}))
-    assert isinstance(fe_model.basis, FEPlate) and not fe_model.transverse
+    assert isinstance(fe_model.basis, FEPlate) and not fe_model.fused_path
     assert fe_model.basis.labels == ("fe1", "fe2", "fe3", "fe4")
     ref = run(build_model(load_scene("paper")), t_end=20.0, dt_out=0.5)
     fe = run(fe_model, t_end=20.0, dt_out=0.5)

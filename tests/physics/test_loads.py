@@ -236,7 +236,7 @@ def test_prescribed_travel_on_the_flexible_truss_balances():
 def test_paper_scene_has_no_load_and_keeps_its_fast_path():
     sc = load_scene("paper")
     model = build_model(sc)
-    assert model.transverse and model.load is None and not has_loads(sc) and not sc.initial.static
+    assert model.fused_path and model.load is None and not has_loads(sc) and not sc.initial.static
     assert "[load]" not in sc.to_toml()
 
 

@@ -217,7 +217,7 @@ def test_generalised_loads_have_the_stated_power():
 
 def test_paper_scene_keeps_its_columns_and_fast_path():
     model = build_model(load_scene("paper"))
-    assert model.transverse and model.controller is None
+    assert model.fused_path and model.controller is None
     assert not set(DRIVE_COLUMNS) & set(channel_names(model))
 
 

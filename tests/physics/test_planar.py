@@ -147,7 +147,7 @@ def planar_models():
 def test_planar_jacobians_and_gamma_against_finite_differences(planar_models, name):
     """Phi_xi (9, 6) and gamma with the y-rates of A1 and B1 (their w_xy, w_yy, U_y terms)."""
     model = planar_models[name]
-    assert model.layout.n_xi == 6 and not model.transverse
+    assert model.layout.n_xi == 6 and not model.fused_path
     check_derivatives_against_finite_differences(model, np.random.default_rng(5))
 
 

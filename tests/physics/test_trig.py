@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from tricontact.sim import SceneError, build_model, load_scene, run
 from tricontact.sim.core.errors import InputError
 from tricontact.sim.runner import Simulation
-from tricontact.sim.integrators.trig_core import SERIES_XI, TrigCore, _linear_force_flow, phi_functions
+from tricontact.sim.integrators.trig_core import SERIES_H_OMEGA, TrigCore, _linear_force_flow, phi_functions
 
 #: Tolerance of the reference runs (DOP853 on the eliminated formulation); their error
 #: (~1e-12 m) is far below the smallest error measured here (~1e-9 m).
@@ -80,7 +80,7 @@ def error(tr, ref):
 
 
 def test_phi_functions_series_meets_direct_form():
-    xi = np.array([SERIES_XI * (1 - 1e-12), SERIES_XI * (1 + 1e-12)])
+    xi = np.array([SERIES_H_OMEGA * (1 - 1e-12), SERIES_H_OMEGA * (1 + 1e-12)])
     below, above = phi_functions(xi[:1]), phi_functions(xi[1:])
     for b, a in zip(below, above):
         assert abs(b[0] - a[0]) <= PHI_SWITCH_TOL * abs(a[0])

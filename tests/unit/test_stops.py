@@ -69,6 +69,7 @@ def test_a_collapsing_step_size_stops_cleanly(paper_scene, monkeypatch):
         st.step()
 
 
+@pytest.mark.timing
 def test_the_wall_time_limit_stops_cleanly(paper_scene):
     model = build_model(paper_scene.replace(**{"solver.max_wall_time": WALL_LIMIT}))
     t0 = time.perf_counter()
