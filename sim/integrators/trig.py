@@ -11,6 +11,7 @@ import warnings
 import numpy as np
 from scipy.integrate import OdeSolver
 
+from ..bodies.fe_plate import NodalPlateModes
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
 from .trig_core import (DT_SNAP, NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL,
@@ -48,12 +49,13 @@ class ConstrainedTrig(OdeSolver):
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
         #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
         #: numba's start-up (:data:`AUTO_NUMBA_STEPS`).
-        self.kernel = _resolve_kernel(kernel, (t_bound - t0) / float(dt))
+        self.core = TrigCore(model)
+        self.kernel = _resolve_kernel(kernel, (t_bound - t0) / float(dt),
+                                      compiled=self.core.sine_tables or isinstance(model.basis, NodalPlateModes))
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
         self.order = self.ORDER
-        self.core = TrigCore(model)
         if trig_filter != "none":       # the contacts see the mode shapes filtered (both kernels read core.amp)
             self.core.amp = np.broadcast_to(self.core.amp, self.core.Omega.shape) * mode_filter(
                 trig_filter, self.dt * self.core.Omega)
@@ -181,10 +183,17 @@ class ConstrainedTrig(OdeSolver):
         c = self.core
         f = np.ascontiguousarray
         basis = c.model.basis
-        amp = np.broadcast_to(np.asarray(c.amp, dtype=float), c.kx.shape)
-        rc = (f(c.s, dtype=float), float(c.yr), f(c.hx, dtype=float), f(c.hy, dtype=float),
-              f(c.ii, dtype=np.int64), f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
-              f(amp, dtype=float), np.empty((4, 3, max(c.hx.size, c.hy.size))))
+        amp = np.broadcast_to(np.asarray(c.amp, dtype=float), c.Omega.shape)
+        z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
+        if c.sine_tables:       # kind 0: the analytic plate's harmonics (the nodal arrays unused)
+            rc = (f(c.s, dtype=float), float(c.yr), f(c.hx, dtype=float), f(c.hy, dtype=float),
+                  f(c.ii, dtype=np.int64), f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
+                  f(amp, dtype=float), np.empty((4, 3, max(c.hx.size, c.hy.size))),
+                  0, z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64), np.zeros((1, 4, 1)))
+        else:                   # kind 1: nodal BFS modes (tricontact.sim.bodies.fe_plate.NodalPlateModes)
+            rc = (f(c.s, dtype=float), float(c.yr), z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)),
+                  1, f(basis.xs, dtype=float), f(basis.ys, dtype=float), f(basis.cell, dtype=np.int64),
+                  f(basis.elements, dtype=np.int64), f(basis.mode_dofs, dtype=float))
         lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
         return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
                 "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}}
@@ -318,16 +327,22 @@ class ConstrainedTrig(OdeSolver):
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
 
 
-def _resolve_kernel(kernel: str, n_steps: float = math.inf) -> str:
+def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = True) -> str:
     """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_steps`` steps;
     numba is looked for here, not imported (:mod:`tricontact.sim.integrators.trig_kernel` imports it at a run's first
-    batch).  "auto" is numba when installed and the run has at least :data:`AUTO_NUMBA_STEPS` steps."""
+    batch).  "auto" is numba when installed and the run has at least :data:`AUTO_NUMBA_STEPS` steps.
+    ``compiled``: whether the kernel evaluates this run's basis (the analytic plate's sine tables,
+    nodal BFS modes); otherwise "auto" is numpy and "numba" is refused."""
     import importlib.util
 
     from ..scenes.methods import KERNELS
     if kernel not in KERNELS:
         raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)}")
     installed = importlib.util.find_spec("numba") is not None
+    if kernel == "numba" and not compiled:
+        raise InputError("solver.kernel", kernel, "the compiled kernel evaluates the analytic plate and nodal "
+                         "(FE, file) modes; this basis runs the numpy step (kernel auto or numpy)")
+    installed = installed and compiled
     if kernel == "numba" and not installed:
         raise InputError("solver.kernel", kernel, "numba is not installed (pip install numba, a dependency of tricontact)")
     if kernel == "auto":

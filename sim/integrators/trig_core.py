@@ -70,6 +70,7 @@ from scipy.integrate import DenseOutput
 from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..core.rotations import cross, quat_from_rotvec, quat_multiply, rotvec_matrix
+from ..bodies.basis import SimplySupportedPlate
 from ..core.state import InertialState
 from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
@@ -166,7 +167,16 @@ class TrigCore:
     def __init__(self, model: Model):
         self.model = model
         basis = model.basis
-        self.kx, self.ky, self.amp = basis.kx, basis.ky, basis.amplitude
+        #: The analytic plate's modes are evaluated from sine tables (and compiled, in
+        #: :mod:`tricontact.sim.integrators.trig_kernel`); any other transverse basis (an FE plate, a
+        #: mode file) through its own point evaluation, ``basis.evaluate`` (shapes, slopes, curvatures).
+        self.sine_tables = isinstance(basis, SimplySupportedPlate)
+        self.basis = basis
+        if self.sine_tables:
+            self.kx, self.ky, self.amp = basis.kx, basis.ky, basis.amplitude
+        else:
+            self.kx = self.ky = None
+            self.amp = 1.0                        # mode shapes as the basis gives them (the filter may scale them)
         self.Omega = np.sqrt(model.omega2)
         self.omega2 = model.omega2
         self.m = model.mass
@@ -175,10 +185,11 @@ class TrigCore:
         self.s = feet_b2(model)                   # (3, 3) feet from the mass centre, b2
         self.yr = model.rail1_y
         self.nm = model.n_modes
-        ik = np.array(basis.modes)
-        self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
-        self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
-        self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
+        if self.sine_tables:
+            ik = np.array(basis.modes)
+            self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
+            self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
+            self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
         self._D0 = np.zeros((5, 3))                               # row directions: e_y, e_y, normals
         self._D0[:2, 1] = 1.0
         self._D0[2:, 2] = 1.0
@@ -222,12 +233,19 @@ class TrigCore:
         """
         r = self.s @ R.T
         F = x + r
-        SX, SY = self.tables(F)
-        unit = SX[0] * SY[0]                         # psi / amplitude at the feet
-        ae = self.amp * eta
-        w = (unit @ ae).tolist()
-        wx = (SX[1] * SY[0]) @ (self.kx * ae)
-        wy = (SX[0] * SY[1]) @ (self.ky * ae)
+        if self.sine_tables:
+            SX, SY = self.tables(F)
+            unit = SX[0] * SY[0]                     # psi / amplitude at the feet
+            ae = self.amp * eta
+            w = (unit @ ae).tolist()
+            wx = (SX[1] * SY[0]) @ (self.kx * ae)
+            wy = (SX[0] * SY[1]) @ (self.ky * ae)
+            psi = self.amp * unit
+        else:                                        # any transverse basis: u = psi e3 at the feet
+            smp = self.basis.evaluate(F[:, 0], F[:, 1])
+            psi = self.amp * smp.u[:, 2, :]
+            w = (psi @ eta).tolist()
+            wx, wy = (self.amp * smp.ux[:, 2, :]) @ eta, (self.amp * smp.uy[:, 2, :]) @ eta
         f = F.tolist()
         g = np.array([f[0][1] - self.yr, f[1][1] - self.yr, f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2]])
         D = self._D0.copy()
@@ -236,7 +254,7 @@ class TrigCore:
         G = np.zeros((5, 6 + self.nm))
         G[:, :3] = D
         G[:, 3:6] = cross(r[ROW_FOOT], D)
-        np.multiply(unit, -self.amp, out=G[2:, 6:])
+        np.negative(psi, out=G[2:, 6:])
         return g, G, r, F
 
     def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:

@@ -181,21 +181,82 @@ def _quat_matrix(q, R):
 
 # ---------------------------------------------------------------------------- the constraints
 @_jit
-def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, g, G, r, F):
+def _hermite(s, h, v, d):
+    """1-D cubic Hermite functions on [0, h] at local s: values ``v`` (4,) and x-derivatives ``d`` (4,)
+    (``tricontact.sim.bodies.fe_plate._hermite``: value and slope at node 0, then at node 1)."""
+    s2 = s * s
+    s3 = s2 * s
+    v[0], v[1], v[2], v[3] = 1.0 - 3.0 * s2 + 2.0 * s3, h * (s - 2.0 * s2 + s3), 3.0 * s2 - 2.0 * s3, h * (s3 - s2)
+    d[0], d[1] = (6.0 * s2 - 6.0 * s) / h, 1.0 - 4.0 * s + 3.0 * s2
+    d[2], d[3] = (6.0 * s - 6.0 * s2) / h, 3.0 * s2 - 2.0 * s
+
+
+@_jit
+def _nodal_surface(F, eta, xs, ys, cell, elements, dofs, amp, g, G, hv):
+    """The surface rows of :func:`_rows` for a plate of nodal BFS modes (an FE plate, a mode file:
+    ``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``): per foot the element of the tensor grid
+    ``xs`` (NX,), ``ys`` (NY,) holding it (``cell`` (NX-1, NY-1) -> element, ``elements`` (E, 4) its
+    corner nodes counter-clockwise from the lower left), the Hermite products of the local
+    coordinates, and the nodal modes ``dofs`` (N, 4, NM) (w, w_x, w_y, w_xy per node).  ``hv`` (4, 4)
+    work: the Hermite values and slopes in x, then in y."""
+    nm = eta.size
+    nxs, nys = xs.size, ys.size
+    for k in range(3):
+        i = min(max(np.searchsorted(xs, F[k, 0], side="right") - 1, 0), nxs - 2)
+        j = min(max(np.searchsorted(ys, F[k, 1], side="right") - 1, 0), nys - 2)
+        hx, hy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
+        _hermite((F[k, 0] - xs[i]) / hx, hx, hv[0], hv[1])
+        _hermite((F[k, 1] - ys[j]) / hy, hy, hv[2], hv[3])
+        e = cell[i, j]
+        row = _SURFACE + k
+        psi = G[row, 6:]
+        for n in range(nm):
+            psi[n] = 0.0
+        wx_n = np.zeros(nm)
+        wy_n = np.zeros(nm)
+        for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
+            cx = 1 if (c == 1 or c == 2) else 0
+            cy = 1 if c >= 2 else 0
+            node = elements[e, c]
+            for q in range(4):                  # dofs w, w_x, w_y, w_xy
+                ax, ay = 2 * cx + (q & 1), 2 * cy + (q >> 1)
+                nv, nx_, ny_ = hv[0, ax] * hv[2, ay], hv[1, ax] * hv[2, ay], hv[0, ax] * hv[3, ay]
+                for n in range(nm):
+                    dn = dofs[node, q, n]
+                    psi[n] += nv * dn
+                    wx_n[n] += nx_ * dn
+                    wy_n[n] += ny_ * dn
+        w = wx = wy = 0.0
+        for n in range(nm):
+            ae = amp[n] * eta[n]
+            w += psi[n] * ae
+            wx += wx_n[n] * ae
+            wy += wy_n[n] * ae
+            psi[n] = psi[n] * -amp[n]
+        g[row] = F[k, 2] - w
+        G[row, 0], G[row, 1], G[row, 2] = -wx, -wy, 1.0
+
+
+@_jit
+def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, g, G, r, F):
     """``TrigCore.rows``: the five constraint values ``g`` (5,) m, their gradient ``G``
     (5, 6 + NM) on ``[v, omega_space, eta_dot]``, the feet's levers ``r`` (3, 3) and the feet
     ``F`` (3, 3), m, of the configuration ``x`` (3,) m, ``R`` (3, 3), ``eta`` (NM,).
 
     Rows A.y, B.y, A.z, B.z, C.z; per row ``[d, r_k x d, -psi_k]`` with ``d = e_y`` (rails)
-    or the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``.  The sines and cosines of the
-    harmonics ``i pi x / a``, ``k pi y / b`` at the three feet go to ``tab`` (4, 3, max(I, K)):
-    sin x, cos x, sin y, cos y (``TrigCore.tables``), gathered per mode by ``ii``, ``kk``.
+    or the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``.  ``kind`` 0, the analytic plate: the
+    sines and cosines of the harmonics ``i pi x / a``, ``k pi y / b`` at the three feet go to
+    ``tab`` (4, 3, max(I, K)): sin x, cos x, sin y, cos y (``TrigCore.tables``), gathered per mode by
+    ``ii``, ``kk``; ``kind`` 1, nodal modes: :func:`_nodal_surface` (``tab`` its work array).
     """
     nm = eta.size
     for k in range(3):                          # r_k = R s_k, F_k = x + r_k
         for i in range(3):
             r[k, i] = s[k, 0] * R[i, 0] + s[k, 1] * R[i, 1] + s[k, 2] * R[i, 2]
             F[k, i] = x[i] + r[k, i]
+    if kind == 1:
+        _nodal_surface(F, eta, xs, ys, cell, elements, dofs, amp, g, G, tab[0])
+    for k in range(3 if kind == 0 else 0):      # the analytic plate's harmonics at the feet
         for j in range(hx.size):
             a = F[k, 0] * hx[j]
             tab[0, k, j] = math.sin(a)
@@ -204,7 +265,7 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, g, G, r, F):
             a = F[k, 1] * hy[j]
             tab[2, k, j] = math.sin(a)
             tab[3, k, j] = math.cos(a)
-    for k in range(3):                          # w, w_x, w_y at foot k; its row's modal part -psi_k
+    for k in range(3 if kind == 0 else 0):      # w, w_x, w_y at foot k; its row's modal part -psi_k
         row = _SURFACE + k
         sin_x, cos_x, sin_y, cos_y, psi = tab[0, k], tab[1, k], tab[2, k], tab[3, k], G[row, 6:]
         w = wx = wy = 0.0
@@ -340,7 +401,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
     ``lam`` holds the multipliers and the outputs ``x1 .. r1`` the end state (``om1`` the
     space-frame angular velocity, ``F1``, ``r1`` the feet and levers).
     """
-    s, yr, hx, hy, ii, kk, kx, ky, amp, tab = rc
+    s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs = rc
     nm = eta.size
     cos, msin, sin_over, qa, qb, pa, pb = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
     e_free, ed_free, fa, fb, dfb, s6, p6 = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6]
@@ -413,7 +474,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
         _body_to_space(R1, Ib_inv, L1, tmp23, om1)
         new = sb if cur == sa else sa
         G1n = Gs[new]
-        _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, g1, G1n, r1, F1)
+        _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, g1, G1n, r1, F1)
         iterations += 1
         # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1):
         # res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot, g' + G1n W_p dfb + ...],

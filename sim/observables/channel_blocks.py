@@ -31,19 +31,77 @@ ROW_FOOT = np.array([0, 1, 0, 1, 2])
 BLOCK_ELEMENTS = 1 << 21
 
 
-class _Surface:
-    """The plate at three points per state, ``P`` (K, 3, >= 2) m: per mode and point the
-    products of the sines and cosines (K, 3, NM) of ``kx x`` and ``ky y``
-    (:meth:`tricontact.sim.integrators.trig_core.TrigCore.tables`; ``core``: a :class:`tricontact.sim.integrators.trig_core.TrigCore`)."""
+class _SineSurface:
+    """The analytic plate at three points per state, ``P`` (K, 3, >= 2) m, from the products of the
+    sines and cosines (K, 3, NM) of ``kx x`` and ``ky y`` (:meth:`tricontact.sim.integrators.trig_core.TrigCore.tables`;
+    ``core``: a :class:`tricontact.sim.integrators.trig_core.TrigCore`).  Each method contracts a derivative
+    of the mode shapes the contacts see (``core.amp`` times the unit sines) with modal amplitudes ``e`` (K, NM):
+    ``value`` w, ``dx``, ``dy`` its slopes, ``dxx``, ``dxy``, ``dyy`` its curvatures, (K, 3) each."""
 
     def __init__(self, core, P: np.ndarray):
         (sx, cx), (sy, cy) = core.tables(P)
         self.ss, self.cs, self.sc = sx * sy, cx * sy, sx * cy
         self._cx, self._cy = cx, cy
+        self.core = core
 
-    @property
-    def cc(self) -> np.ndarray:
-        return self._cx * self._cy
+    def shapes(self) -> np.ndarray:
+        """psi (K, 3, NM) at the points."""
+        return self.core.amp * self.ss
+
+    def value(self, e):
+        return _dot(self.ss, self.core.amp * e)
+
+    def dx(self, e):
+        return _dot(self.cs, self.core.kx * (self.core.amp * e))
+
+    def dy(self, e):
+        return _dot(self.sc, self.core.ky * (self.core.amp * e))
+
+    def dxx(self, e):
+        return _dot(self.ss, -self.core.kx * self.core.kx * (self.core.amp * e))
+
+    def dyy(self, e):
+        return _dot(self.ss, -self.core.ky * self.core.ky * (self.core.amp * e))
+
+    def dxy(self, e):
+        return _dot(self._cx * self._cy, self.core.kx * self.core.ky * (self.core.amp * e))
+
+
+class _ModalSurface(_SineSurface):
+    """Any transverse basis (``u = psi e3``: an FE plate, a mode file) at the points ``P`` (K, 3, >= 2) m,
+    through its own point evaluation (``basis.evaluate``): the same methods as :class:`_SineSurface`."""
+
+    def __init__(self, core, P: np.ndarray):
+        K = P.shape[0]
+        smp = core.basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
+        self._d = [core.amp * a[:, 2, :].reshape(K, 3, -1)            # psi, _x, _y, _xx, _xy, _yy
+                   for a in (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy)]
+
+    def shapes(self):
+        return self._d[0]
+
+    def value(self, e):
+        return _dot(self._d[0], e)
+
+    def dx(self, e):
+        return _dot(self._d[1], e)
+
+    def dy(self, e):
+        return _dot(self._d[2], e)
+
+    def dxx(self, e):
+        return _dot(self._d[3], e)
+
+    def dxy(self, e):
+        return _dot(self._d[4], e)
+
+    def dyy(self, e):
+        return _dot(self._d[5], e)
+
+
+def _surface(core, P: np.ndarray):
+    """The plate at points ``P`` (K, 3, >= 2) m of a block: from sine tables for the analytic plate."""
+    return _SineSurface(core, P) if core.sine_tables else _ModalSurface(core, P)
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -72,24 +130,21 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     R = quat_matrices(Y[:, sl["quat"]])
     r = np.einsum("kij,fj->kfi", R, core.s)                 # levers of the feet (K, 3, 3)
     F = x[:, None, :] + r                                   # feet
-    ae, ad = core.amp * eta, core.amp * eta_d
-    feet = _Surface(core, F)
-    wx, wy = _dot(feet.cs, core.kx * ae), _dot(feet.sc, core.ky * ae)
+    feet = _surface(core, F)
+    wx, wy = feet.dx(eta), feet.dy(eta)
     D = np.zeros((K, 5, 3))                                 # row directions: e_y, e_y, then the normals
     D[:, :2, 1] = 1.0
     D[:, 2:, 0], D[:, 2:, 1], D[:, 2:, 2] = -wx, -wy, 1.0
     Grot = cross(r[:, ROW_FOOT], D)                        # (K, 5, 3): r_k x d
-    Gm = -core.amp * feet.ss                                # (K, 3, NM): modal part of the surface rows
+    Gm = -feet.shapes()                                     # (K, 3, NM): modal part of the surface rows
     w_s = np.einsum("kij,kj->ki", R, om_b)
     L = np.einsum("kij,kj->ki", R, om_b @ core.Ib.T)
     Is_inv = R @ core.Ib_inv @ R.transpose(0, 2, 1)
     wr = cross(w_s[:, None, :], r)
     vf = v[:, None, :] + wr                                 # foot velocities (K, 3, 3)
     cen = cross(w_s[:, None, :], wr)                       # omega x (omega x r)
-    wxx = _dot(feet.ss, -core.kx * core.kx * ae)
-    wyy = _dot(feet.ss, -core.ky * core.ky * ae)
-    wxy = _dot(feet.cc, core.kx * core.ky * ae)
-    pxd, pyd = _dot(feet.cs, core.kx * ad), _dot(feet.sc, core.ky * ad)
+    wxx, wyy, wxy = feet.dxx(eta), feet.dyy(eta), feet.dxy(eta)
+    pxd, pyd = feet.dx(eta_d), feet.dy(eta_d)
     c = (D * cen[:, ROW_FOOT]).sum(axis=2)
     fx, fy = vf[..., 0], vf[..., 1]
     c[:, 2:] -= wxx * fx * fx + 2.0 * wxy * fx * fy + wyy * fy * fy + 2.0 * (pxd * fx + pyd * fy)
@@ -105,11 +160,11 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     P = np.empty((K, 3, 2))
     P[:, :2, 1] = core.yr
     P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
-    at = _Surface(core, P)
-    S = np.concatenate([P, _dot(at.ss, ae)[..., None]], axis=2)
+    at = _surface(core, P)
+    S = np.concatenate([P, at.value(eta)[..., None]], axis=2)
     residual = np.abs(F - S).max(axis=(1, 2))
     n = np.ones((K, 3, 3))                                  # unit normals at xi, toward the cart
-    n[..., 0], n[..., 1] = -_dot(at.cs, core.kx * ae), -_dot(at.sc, core.ky * ae)
+    n[..., 0], n[..., 1] = -at.dx(eta), -at.dy(eta)
     n /= np.sqrt((n * n).sum(axis=2))[..., None]
     energy = 0.5 * (core.m * (v * v).sum(1) + ((om_b @ core.Ib) * om_b).sum(1)
                     + (eta_d * eta_d).sum(1) + (core.omega2 * eta * eta).sum(1))

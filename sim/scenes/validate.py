@@ -158,6 +158,10 @@ def validate(scene) -> None:
     _validate_load_and_static(scene)
 
 
+#: Bases whose modes are transverse (``u = psi e3``), which the trigonometric methods integrate.
+TRANSVERSE_BASES = ("analytic", "fe", "file")
+
+
 def _validate_formulation_and_method(scene) -> None:
     """What the check formulations (augmented, inertial) and the trigonometric methods model.
 
@@ -167,13 +171,14 @@ def _validate_formulation_and_method(scene) -> None:
            f"the {s.formulation} formulation has no frozen-plate option")
     _check(not (s.small_angle and s.formulation == "inertial"), "solver.small_angle", True,
            "the inertial formulation is exact only; the small-angle model is a hinge-chain approximation")
-    _check(s.method not in TRIG_METHODS or p.basis == "analytic", "plate.basis", p.basis,
-           f"{s.method} (tricontact.sim.integrators.trig) integrates the analytic plate's transverse modes in closed form")
+    _check(s.method not in TRIG_METHODS or p.basis in TRANSVERSE_BASES, "plate.basis", p.basis,
+           f"{s.method} (tricontact.sim.integrators.trig) integrates a plate's transverse modes in closed form "
+           f"({', '.join(TRANSVERSE_BASES)})")
     if s.method in TRIG_METHODS:
         _check(c.modes == 0 and scene.rails.mode == "rails" and not scene.drive.enabled and not _has_load(scene)
                and scene.base.motion == "none", "plate.basis", p.basis,
-               "the trigonometric methods (trig, trig4) integrate the analytic plate's transverse "
-               "modes under the paper's rigid cart on the rails, without loads or base motion")
+               "the trigonometric methods (trig, trig4) integrate a plate's transverse modes "
+               "under the paper's rigid cart on the rails, without loads or base motion")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
            f"filters the contacts of the trigonometric methods (trig, trig4), not of {s.method}")
 

@@ -236,9 +236,9 @@ def test_refused_combinations():
     with pytest.raises(SceneError, match="solver.dt"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.formulation": "inertial",
                                        "solver.stabilization": "none"})
-    with pytest.raises(SceneError, match="plate.basis"):
-        load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial",
-                                       "solver.stabilization": "none", "plate.basis": "fe"})
+    with pytest.raises(SceneError, match="plate.basis = 'truss'.*transverse modes"):     # not a transverse basis
+        load_scene("mt-truss").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial",
+                                          "solver.stabilization": "none"})
     with pytest.raises(InputError, match="solver.formulation"):
         run(model(), t_end=1.0, method="trig", dt=0.1, stabilization="none")
 

@@ -1,0 +1,97 @@
+"""The fast core on bodies other than the analytic plate: each body's trig path held to its general path.
+
+The trigonometric step (:mod:`tricontact.sim.integrators.trig_core`) needs of a body only its point
+evaluation at the feet: the analytic plate's from sine tables, any other transverse basis (the FE
+plate, an imported mode file) from its own ``evaluate``; the compiled kernel evaluates the nodal
+BFS modes of both (:func:`tricontact.sim.integrators.trig_kernel._nodal_surface`).  References are
+DOP853 runs of the eliminated formulation (the hinge chain, staged): two independent formulations
+agreeing.
+"""
+import warnings
+
+import numpy as np
+import pytest
+
+from tricontact.sim import build_model, load_scene, run
+from tricontact.sim.integrators.trig_core import TrigCore
+from tricontact.sim.runner import Simulation
+
+#: Each body's fast path against its general path, m, on X, Y, Z and w_mid over :data:`T_END`
+#: (the issue's bound; trig4 at dt 0.05 s measured 5.0e-11 m on the FE plate).
+FAST_PATH_TOL = 1e-9
+#: Simulated time of the comparison, s, and the output step, s (a multiple of the trig step).
+T_END, DT_OUT = 20.0, 0.5
+#: trig4's step, s.
+DT = 0.05
+#: Reference tolerance (DOP853); its own error is ~1e-12 m.
+REFERENCE_TOL = 1e-12
+#: The compiled kernel against the numpy step on the same run, every channel, relative to
+#: 1 + |value| (the same arithmetic in another order: measured 3.7e-13 absolute on energies of 45 J).
+KERNEL_MATCH = 1e-11
+#: The fast output channels against the inertial formulation's, relative to 1 + |value| (the
+#: analytic plate's bound in tests/physics/test_trig.py).
+OUTPUT_MATCH = 1e-12
+CHANNELS = ("X", "Y", "Z", "w_mid")
+TRIG = dict(method="trig4", dt=DT, formulation="inertial", stabilization="none")
+
+
+@pytest.fixture(scope="module")
+def fe_model():
+    return build_model(load_scene("paper", {"plate.basis": "fe", "output.dt_out": DT_OUT}))
+
+
+@pytest.fixture(scope="module")
+def fe_reference(fe_model):
+    return run(fe_model, t_end=T_END, tol=REFERENCE_TOL)
+
+
+def worst(a, b) -> float:
+    return max(float(np.abs(a[c] - b[c]).max()) for c in CHANNELS)
+
+
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_the_fe_plates_fast_path_holds_to_its_general_path(fe_model, fe_reference, kernel):
+    if kernel == "numba":
+        pytest.importorskip("numba")
+    tr = run(fe_model, t_end=T_END, kernel=kernel, **TRIG)
+    assert tr.finished, tr.status
+    assert worst(tr, fe_reference) <= FAST_PATH_TOL
+
+
+def test_the_kernel_evaluates_nodal_modes_as_the_numpy_step_does(fe_model):
+    pytest.importorskip("numba")
+    a = run(fe_model, t_end=T_END, kernel="numpy", **TRIG)
+    b = run(fe_model, t_end=T_END, kernel="numba", **TRIG)
+    assert a.stepper.nnewton == b.stepper.nnewton
+    assert np.all(np.abs(a.data - b.data) <= KERNEL_MATCH * (1.0 + np.abs(a.data)))
+
+
+def test_a_mode_file_runs_the_fast_path_as_the_fe_plate_it_came_from(fe_model, tmp_path):
+    """plate.basis = "file": the FE plate's modes written and read back take the same path (nodal modes)."""
+    from tricontact.sim.bodies.fe_plate import save_modes_npz
+
+    path = tmp_path / "fe16.npz"
+    save_modes_npz(path, fe_model.basis)
+    file_model = build_model(load_scene("paper", {"plate.basis": "file", "plate.mode_file": str(path),
+                                                  "output.dt_out": DT_OUT}))
+    a = run(fe_model, t_end=5.0, kernel="numpy", **TRIG)
+    b = run(file_model, t_end=5.0, kernel="numpy", **TRIG)
+    assert worst(a, b) <= FAST_PATH_TOL
+
+
+def test_the_fast_output_channels_on_the_fe_plate_match_the_inertial_formulations(fe_model):
+    """channel_rows through the FE plate's own evaluate (feet and the contact points xi) against
+    tricontact.sim.dynamics.inertial.outputs_inertial, on a moving cart over a vibrating plate."""
+    from tricontact.sim.dynamics.inertial import outputs_inertial
+    from tricontact.sim.observables.channel_blocks import outputs_trig
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        m = build_model(load_scene("paper", {"plate.basis": "fe", "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0}))
+    sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none", kernel="numpy")
+    for _ in range(20):
+        sim.stepper.step()
+    a, b = outputs_inertial(m, sim.stepper.y), outputs_trig(TrigCore(m), sim.stepper.y)
+    for key in a:
+        scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
+        assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key
