@@ -413,7 +413,7 @@ def summary_lines(traj, scene) -> list[str]:
     if d.mode == "prescribed":
         first += " (prescribed: s follows the reference as a constraint)"
     return [first,
-            f"drive: overshoot {m['overshoot']:.3e} m, peak tracking error {m['peak_tracking_error']:.3e} m, "
-            f"peak drive force {m['peak_drive_force']:.3g} N",
+            (f"drive: overshoot {m['overshoot']:.3e} m, " if d.profile == "trapezoid" else "drive: ")
+            + f"peak tracking error {m['peak_tracking_error']:.3e} m, peak drive force {m['peak_drive_force']:.3g} N",
             f"drive: energy balance E - E0 - W within {m['energy_balance_error']:.2e} J (W = external_work: "
             "W_drive - D_damping + W_load by Gauss-Legendre quadrature of the power on the dense output)"]

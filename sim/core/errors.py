@@ -57,6 +57,10 @@ class ContactLeftPlate(RunStopped):
     """A contact point's material coordinates left the plate (0..a, 0..b)."""
 
 
+class FootLiftsOff(RunStopped):
+    """A unilateral contact (``rails.unilateral``): a foot's normal force would turn tensile, so it lifts off."""
+
+
 class SingularConstraints(RunStopped):
     """The constraint Jacobian lost rank (the constraints no longer fix the cart)."""
 

@@ -51,7 +51,9 @@ from scipy.optimize import brentq
 
 from ..dynamics.assembly import ProjectionStats, check_xi_on_plate, plate_margin
 from ..bodies.drive import rhs_breakpoints
-from ..core.errors import ContactLeftPlate, InputError, LimitReached, NonFiniteState, RunStopped, StepSizeCollapse
+from ..core.errors import (ContactLeftPlate, FootLiftsOff, InputError, LimitReached, NonFiniteState, RunStopped,
+                           StepSizeCollapse)
+from ..observables.channels import normal_forces
 from .fixed_step import RK4, ImplicitMidpoint
 from .formulations import FORMULATIONS, Formulation, NullSpace
 from ..scenes.methods import FIXED_STEP, TRIG_METHODS, check_combination
@@ -69,6 +71,21 @@ METHOD_CLASSES = {"auto": DOP853, "dop853": DOP853, "rk45": RK45, "radau": Radau
 ATOL_PER_RTOL = 1e-2
 #: Smallest kinetic energy (J) the energy control will rescale; below it, it skips.
 ENERGY_MIN_KINETIC = 1e-12
+#: Unilateral contacts: the lift-off time is the least normal force's zero within the step, found
+#: to this many seconds (as a foot's leaving the plate).
+LIFT_OFF_XTOL = 1e-12
+#: ... and the feet lifting off are those within this fraction of the largest normal force of the
+#: least one (two feet whose forces cross zero together by symmetry, A and B in the paper scene at 1e-4).
+LIFT_OFF_FORCE_TOL = 1e-9
+
+
+def _lift_off_text(mask: np.ndarray) -> str:
+    """``"foot B lifts off"`` / ``"feet A and B lift off"`` for the feet (A, B, C) marked in ``mask`` (3,)."""
+    names = [p for p, m in zip("ABC", mask) if m]
+    feet = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+    if len(names) == 1:
+        return f"foot {feet} lifts off (its normal force would turn tensile; rails.unilateral = true)"
+    return f"feet {feet} lift off (their normal forces would turn tensile; rails.unilateral = true)"
 
 
 class Stepper:
@@ -125,10 +142,14 @@ class Stepper:
         self._t_start, self._y_start = float(t0), y0
         self._solver = None
         self._velocity_index = self.formulation.velocity_index(model)
+        #: Unilateral contacts (``rails.unilateral``): every step end's normal forces are checked.
+        self._unilateral = bool(model.scene.rails.unilateral)
         try:
             if not np.all(np.isfinite(y0)):
                 raise NonFiniteState(t0, "the initial state is non-finite")
             self.energy0 = self.formulation.energy(model, y0)
+            if self._unilateral:         # a foot already pulling at t0 lifts off there
+                self._check_contacts(y0, t0)
             options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
             if method in TRIG_METHODS:      # tricontact.sim.integrators.trig needs the plate and the cart, not just f(t, y)
                 options.update(model=model, kernel=kernel, trig_filter=trig_filter)
@@ -221,6 +242,8 @@ class Stepper:
                     s.y = y_new
                     s.f = self._fun(s.t, y_new)
             self._check_on_plate(s.y, s.t)
+            if self._unilateral:
+                self._check_contacts(s.y, s.t)
             self.nsteps += 1
             if self.nsteps >= self.max_steps and s.status == "running":
                 raise LimitReached(s.t, f"reached solver.max_steps = {self.max_steps}")
@@ -230,6 +253,11 @@ class Stepper:
             self.status = "failed"
             self.valid_until = self._leaving_time()
             self.stopped = ContactLeftPlate(self.valid_until, self._leaving_message(self.valid_until))
+            return
+        except FootLiftsOff:
+            self.status = "failed"
+            self.valid_until = self._lift_off_time()
+            self.stopped = FootLiftsOff(self.valid_until, self._lift_off_reason(self.valid_until))
             return
         except RunStopped as exc:
             self.status = "failed"
@@ -301,6 +329,34 @@ class Stepper:
         except ContactLeftPlate as exc:
             return exc.reason
         return "a contact point left the plate"
+
+    def _normal_forces(self, y: np.ndarray, t: float) -> np.ndarray:
+        """fA_n, fB_n, fC_n (3,) N at the formulation's state y at time t (s)."""
+        return normal_forces(self.model, self.formulation.outputs(self.model, y, t))
+
+    def _check_contacts(self, y: np.ndarray, t: float) -> None:
+        """Raise :class:`FootLiftsOff` when a foot's normal force at (t, y) is tensile (``rails.unilateral``)."""
+        f = self._normal_forces(y, t)
+        if np.min(f) < 0.0:
+            raise FootLiftsOff(t, _lift_off_text(f < 0.0))
+
+    def _lift_off_time(self) -> float:
+        """Time within the last step at which the least normal force reached zero (the step's start
+        if it was already tensile there: the initial state)."""
+        dense = self._solver.dense_output()
+
+        def least(t: float) -> float:
+            return float(np.min(self._normal_forces(dense(t), t)))
+
+        t0, t1 = float(self._solver.t_old), float(self._solver.t)
+        if least(t0) <= 0.0:
+            return t0
+        return brentq(least, t0, t1, xtol=LIFT_OFF_XTOL)
+
+    def _lift_off_reason(self, t: float) -> str:
+        """Which feet lift off at t (s): those whose force is within :data:`LIFT_OFF_FORCE_TOL` of the least."""
+        f = self._normal_forces(self._solver.dense_output()(t), t)
+        return _lift_off_text((f < 0.0) | (f <= f.min() + LIFT_OFF_FORCE_TOL * max(1.0, float(np.max(np.abs(f))))))
 
     def dense_output(self):
         """Interpolant of the last accepted step, callable on times in [t_old, t]."""

@@ -100,10 +100,17 @@ def surface_normals(model: Model, xi: np.ndarray, eta: np.ndarray) -> np.ndarray
     return n / np.linalg.norm(n, axis=1)[:, None]
 
 
+def normal_forces(model: Model, out: dict) -> np.ndarray:
+    """``fA_n, fB_n, fC_n`` (3,) N of an ``outputs`` dict: the contact forces along the deformed
+    plate's normals (:func:`surface_normals`), > 0 compression, < 0 tension."""
+    forces = np.asarray(out["forces"]).reshape(3, 3)
+    return np.einsum("kj,kj->k", forces, surface_normals(model, np.asarray(out["xi"]), np.asarray(out["eta"])))
+
+
 def row(model: Model, t: float, out: dict) -> np.ndarray:
     """One row in :func:`channel_names` order from an ``outputs`` dict of any formulation."""
     forces = np.asarray(out["forces"]).reshape(3, 3)
-    normal = np.einsum("kj,kj->k", forces, surface_normals(model, np.asarray(out["xi"]), np.asarray(out["eta"])))
+    normal = normal_forces(model, out)
     return np.concatenate([[t, out["X"], out["Y"], out["Z"], out["roll"], out["pitch"], out["yaw"],
                             out["w_mid"]], out["xi"], out["eta"], [out["energy"], out["residual"]],
                            forces.reshape(9), normal, out.get("drive", ()), out.get("base", ()),

@@ -67,6 +67,9 @@ class RailParams:
     rail1_y: float = 15.0
     rail2_y: float = 19.0
     mode: str = "rails"  # "rails" (the paper) or "planar" (A, B, C free over the plate; tricontact.sim.contact.planar)
+    # true: the contacts push but cannot pull; a foot whose normal force would turn tensile lifts
+    # off and the run stops there (tricontact.sim.integrators.stepper); false: bilateral (the paper)
+    unilateral: bool = False
 
 
 @dataclass(frozen=True)

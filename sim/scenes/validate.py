@@ -323,6 +323,9 @@ def _validate_contact_mode(scene) -> None:
                f"must be finite with |value| <= {MAX_CART_SPEED:g} m/s")
     _check(math.isfinite(i.yaw_rate) and abs(i.yaw_rate) <= MAX_YAW_RATE, "initial.yaw_rate", i.yaw_rate,
            f"must be finite with |value| <= {MAX_YAW_RATE:g} rad/s")
+    _check(not r.unilateral or s.method not in TRIG_METHODS, "solver.method", s.method,
+           "rails.unilateral checks the feet's normal forces after every step; the trigonometric methods run "
+           "their steps in batches without that check: use another method")
     if r.mode == "rails":
         for key in ("cart_vx", "cart_vy", "yaw_rate"):
             _check(getattr(i, key) == 0.0, f"initial.{key}", getattr(i, key),
