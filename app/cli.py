@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tricontact.sim import InputError, FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, load_scene, parse_override
+from tricontact.sim import (FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, InputError, implied_settings, load_scene,
+                            parse_override)
 
 #: Exit status of bad input (scene, option, assembly).
 EXIT_BAD_INPUT = 2
@@ -42,6 +43,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fe-elements", type=int, help="elements per side of the FE plate mesh (default 16)")
     p.add_argument("--small-angle", action="store_true", help="the paper's small-angle kinematics instead of exact")
     p.add_argument("--tol", type=float, help="local relative error tolerance of the integrator (default: the scene's, 1e-9)")
+    p.add_argument("--accuracy", type=float, metavar="METRES",
+                   help="a global error bound on X, Y, Z and w_mid over the run, m, from which --method auto "
+                        "picks the cheapest method and step (calibrated; the trigonometric methods where they "
+                        "apply); default: none, auto runs DOP853 at --tol")
+    p.add_argument("--check-accuracy", action="store_true",
+                   help="headless: run a second, finer run and print the estimated actual error beside the "
+                        "prediction")
     p.add_argument("--method", choices=METHODS,
                    help="integrator (default: the scene's, auto: dop853 unless the top mode is stiff, then radau); rk4 and midpoint are fixed-step (--dt); "
                         "nullspace integrates independent coordinates exactly on the constraints")
@@ -77,11 +85,14 @@ def build_parser() -> argparse.ArgumentParser:
 def scene_from_args(args: argparse.Namespace):
     """The scene the options describe (scene file, then --set, then the shorthand options)."""
     overrides = dict(parse_override(item) for item in args.overrides)
-    shorthands = {"plate.modes": args.modes, "plate.basis": args.basis, "plate.fe_elements": args.fe_elements, "solver.tol": args.tol, "solver.method": args.method,
+    shorthands = {"plate.modes": args.modes, "plate.basis": args.basis, "plate.fe_elements": args.fe_elements, "solver.tol": args.tol, "solver.accuracy": args.accuracy, "solver.method": args.method,
                   "solver.stabilization": args.stabilization, "solver.formulation": args.formulation,
                   "solver.dt": args.dt, "solver.kernel": args.kernel,
                   "output.t_end": args.t_end, "output.dt_out": args.dt_out}
     overrides.update({k: v for k, v in shorthands.items() if v is not None})
+    if args.method is not None:     # --method trig alone: the formulation and stabilisation it implies
+        for key, value in implied_settings(args.method).items():
+            overrides.setdefault(key, value)
     if args.small_angle:
         overrides["solver.small_angle"] = True
     return load_scene(args.scene, overrides)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import warnings
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tricontact.sim import (build_model, run, drive_summary_lines as summary_lines, base_summary_lines,
+from tricontact.sim import (estimate_error, build_model, run, drive_summary_lines as summary_lines, base_summary_lines,
                             channel_names, normal_force_events, column_selection, select_columns, write_csv,
                             plot_fig4, TRIG_METHODS, Scene, resonance_note)
 
@@ -49,6 +50,10 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
             signal.signal(sig, handler)
     if scene.solver.method == "auto":
         print(f"method auto picked {traj.header['method']}")
+    if getattr(args, "check_accuracy", False) and traj.finished and len(traj.t) > 1:
+        estimate, how = estimate_error(traj)
+        predicted = "" if math.isnan(traj.predicted_error) else f", predicted {traj.predicted_error:.2g} m"
+        print(f"accuracy check: estimated error {estimate:.2g} m{predicted} (a second run: {how})")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     for path in ([out] if args.no_plot else [out, out.with_suffix(".png")]):

@@ -2,6 +2,7 @@
 
     python -m benchmarks.work_precision --out DIR [--budget 300] [--t-end 100]
                                         [--tols 1e-3,1e-5,...] [--dts 0.4,0.2,...]
+    python -m benchmarks.work_precision --calibrate [--write]    (benchmarks.calibrate: auto's constants)
 
 First a reference: DOP853 at tol 1e-13 with projection, and a cross-check that the
 augmented (approach 2) and inertial formulations agree with it at tight tolerance
@@ -127,6 +128,11 @@ def measure(traj, ref) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--calibrate" in argv:        # the error constants auto plans the trig methods with (benchmarks.calibrate)
+        from benchmarks.calibrate import main as calibrate
+
+        return calibrate([a for a in argv if a != "--calibrate"])
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="directory for work_precision.csv and work_precision.png")

@@ -35,7 +35,8 @@ from .core.errors import (AssemblyError, ContactLeftPlate, InputError, Interrupt
 from .core.rotations import euler123_angles
 from .core.state import MODAL, RIGID, ROTATION, TRANSLATION
 from .scenes.scene import CartParams, Scene, available_scenes, load_scene, parse_override, parse_value
-from .scenes.methods import FIXED_STEP, FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS
+from .scenes.methods import (FIXED_STEP, FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS, AutoPlan,
+                             implied_settings, plan_auto)
 from .bodies.registry import BODIES, FlexibleBody, body_of
 from .bodies.drive import summary_lines as drive_summary_lines
 from .model import Model, build_model
@@ -47,7 +48,7 @@ from .observables.energy_balance import external_power, gauss_legendre, work_sou
 from .integrators.trig import resonance_note
 from .io.trajectory import Trajectory, column_selection, read_csv, select_columns, write_csv
 from .io.plots import plot_fig4
-from .runner import Simulation, run, sample_times
+from .runner import Simulation, estimate_error, run, sample_times
 
 __all__ = [
     # errors
@@ -55,7 +56,8 @@ __all__ = [
     "SceneError", "SingularConstraints", "StepSizeCollapse", "TricontactError",
     # scenes and methods
     "CartParams", "Scene", "available_scenes", "load_scene", "parse_override", "parse_value",
-    "FIXED_STEP", "FORMULATIONS", "KERNELS", "METHODS", "STABILIZATIONS", "TRIG_METHODS",
+    "FIXED_STEP", "FORMULATIONS", "KERNELS", "METHODS", "STABILIZATIONS", "TRIG_METHODS", "AutoPlan",
+    "implied_settings", "plan_auto",
     # bodies and the model
     "BODIES", "FlexibleBody", "body_of", "Model", "build_model",
     # kinematics and observables of a state
@@ -63,6 +65,6 @@ __all__ = [
     "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "work_sources",
     "drive_summary_lines", "base_summary_lines", "resonance_note",
     # runs and their files
-    "Simulation", "run", "sample_times", "Trajectory", "column_selection", "read_csv", "select_columns",
+    "Simulation", "estimate_error", "run", "sample_times", "Trajectory", "column_selection", "read_csv", "select_columns",
     "write_csv", "plot_fig4", "__version__",
 ]

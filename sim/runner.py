@@ -19,7 +19,7 @@ import numpy as np
 from .core.version import __version__
 from .bodies.basis import SimplySupportedPlate
 from .core.errors import Interrupted, NonFiniteState, RunStopped
-from .scenes.methods import resolve_auto
+from .scenes.methods import OPEN_HORIZON, TRIG_DEFAULT_ACCURACY, TRIG_METHODS, plan_auto, plan_trig
 from .model import Model
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
@@ -62,13 +62,21 @@ class Simulation:
             kernel=kernel).items() if value is not None}
         if overrides:       # through the scene, which checks them: its TOML in a CSV header is the run
             model = dataclasses.replace(model, scene=model.scene.replace(**overrides))
+        #: What ``auto`` planned (:func:`tricontact.sim.scenes.methods.plan_auto`), None for a given method.
+        self.plan = None
+        sv, top = model.scene.solver, float(model.basis.frequencies.max())
+        horizon = t_end if math.isfinite(t_end) else OPEN_HORIZON
+        if sv.method == "auto":
+            self.plan = plan_auto(model.scene, top, horizon)
+        elif sv.method in TRIG_METHODS and not sv.dt > 0:      # a trig method without a step: plan it
+            self.plan = plan_trig(model.scene, sv.method, top, horizon, sv.accuracy or TRIG_DEFAULT_ACCURACY)
+        if self.plan is not None and self.plan.overrides:     # what it implies, through the scene as well
+            model = dataclasses.replace(model, scene=model.scene.replace(**self.plan.overrides))
         sv = model.scene.solver
         self.model = model
-        self.method = sv.method
-        #: Why this method: for ``auto``, what it picked and the reason.
-        self.method_reason = "given"
-        if self.method == "auto":
-            self.method, self.method_reason = resolve_auto(float(model.basis.frequencies.max()))
+        self.method = self.plan.method if self.plan is not None else sv.method
+        #: Why this method: for ``auto``, what it picked and the reason (and a trig method's planned step).
+        self.method_reason = self.plan.reason if self.plan is not None else "given"
         self.tol = sv.tol
         self.stabilization = sv.stabilization
         dt = sv.dt if sv.dt > 0 else None
@@ -290,4 +298,37 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     traj.cpu_seconds = cpu
     traj.stepper = st
     traj.method = sim.method
+    traj.model = model                          # with the scene as run (overrides and auto's plan applied)
+    traj.predicted_error = sim.plan.predicted if sim.plan is not None else math.nan
     return traj
+
+
+#: Channels whose error ``accuracy`` bounds (the issue's: the cart's mass centre and the plate's midpoint).
+ACCURACY_CHANNELS = ("X", "Y", "Z", "w_mid")
+#: The finer run of :func:`estimate_error` for a scipy method: its tol divided by this.
+CHECK_TOL_FACTOR = 100.0
+
+
+def estimate_error(traj: Trajectory) -> tuple[float, str]:
+    """An estimate (m) of the largest error of :data:`ACCURACY_CHANNELS` of a finished run ``traj`` of
+    :func:`run`, by a second, finer run of the same scene, and how it was made.
+
+    A fixed-step method of order p runs again at half the step: Richardson's estimate
+    ``|y_h - y_h/2| 2^p / (2^p - 1)``; an adaptive method at its tol / :data:`CHECK_TOL_FACTOR`:
+    ``|y_tol - y_fine|`` (the fine run's own error is about that factor smaller).
+    """
+    model = traj.model
+    sv = model.scene.solver
+    t_end, dt_out = float(traj.t[-1]), float(traj.t[1] - traj.t[0]) if len(traj.t) > 1 else model.scene.output.dt_out
+    orders = {"trig": 2, "trig4": 4, "rk4": 4, "midpoint": 2}
+    if sv.method in orders:
+        p = orders[sv.method]
+        fine = run(model, t_end=t_end, dt_out=dt_out, dt=sv.dt / 2.0)
+        factor, how = 2.0 ** p / (2.0 ** p - 1.0), f"{sv.method} at dt {sv.dt / 2:.4g} s (Richardson, order {p})"
+    else:
+        tol = max(sv.tol / CHECK_TOL_FACTOR, 1e-14)
+        fine = run(model, t_end=t_end, dt_out=dt_out, tol=tol)
+        factor, how = 1.0, f"{traj.method} at tol {tol:.2g}"
+    n = min(len(fine.t), len(traj.t))
+    diff = max(float(np.abs(traj[c][:n] - fine[c][:n]).max()) for c in ACCURACY_CHANNELS)
+    return factor * diff, how

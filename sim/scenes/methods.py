@@ -5,7 +5,12 @@ Kept apart from :mod:`tricontact.sim.integrators.stepper` so that scenes can be 
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
 
 from ..core.errors import InputError
 
@@ -37,6 +42,127 @@ STABILIZATIONS = ("none", "baumgarte", "projection", "energy")
 FORMULATIONS = ("eliminated", "augmented", "inertial")
 #: Formulations with a Baumgarte right-hand side.
 BAUMGARTE_FORMULATIONS = ("eliminated",)
+
+
+#: Bases whose modes are transverse (``u = psi e3``), which the trigonometric methods integrate.
+TRANSVERSE_BASES = ("analytic", "fe", "file")
+#: The error constants of the trigonometric methods per scene (``e = C h^p T^2``), measured by
+#: ``python -m benchmarks.work_precision --calibrate``.
+CALIBRATION_FILE = Path(__file__).with_name("calibration") / "trig.toml"
+#: Orders p of the trigonometric methods in the error model, and their substeps per step (the cost).
+TRIG_ORDERS = {"trig4": 4, "trig": 2}
+TRIG_SUBSTEPS = {"trig4": 3, "trig": 1}
+#: DOP853's largest error of X and w_mid per unit tol on the paper scene over 100 s (README's accuracy
+#: table: 3.2e-10 m at tol 1e-6, 3.7e-12 m at 1e-8): the tol ``auto`` gives it for an accuracy target.
+SCIPY_ERROR_PER_TOL = 3.2e-4
+#: The tolerance range ``auto`` chooses DOP853's tol in (the table's; beyond 1e-4 it is untested).
+AUTO_TOL_RANGE = (1e-13, 1e-4)
+#: The shortest trig step ``auto`` plans, s: below it DOP853 is cheaper (10k steps per simulated second).
+MIN_TRIG_STEP = 1e-4
+#: Horizon ``auto`` plans an open-ended run (the web UI) for, s: the chart history's window.
+OPEN_HORIZON = 100.0
+#: The accuracy a trigonometric method given without a step (``solver.dt = 0``) plans its step for, m
+#: (the issue's headless default; ``solver.accuracy`` overrides it).
+TRIG_DEFAULT_ACCURACY = 1e-9
+
+
+def trig_applies(scene) -> bool:
+    """Whether the trigonometric methods integrate this scene: a transverse basis, the rails, the rigid
+    cart, no drive, applied load or base motion (what :mod:`tricontact.sim.integrators.trig_core` models)."""
+    return (scene.plate.basis in TRANSVERSE_BASES and scene.rails.mode == "rails" and scene.cart.modes == 0
+            and not scene.drive.enabled and scene.base.motion == "none"
+            and not (any(scene.load.force) or any(scene.load.gravity)))
+
+
+@functools.lru_cache(maxsize=1)
+def calibration() -> dict:
+    """:data:`CALIBRATION_FILE` as a dict: per method, case -> C; ``safety``."""
+    return tomllib.loads(CALIBRATION_FILE.read_text())
+
+
+def calibration_key(scene) -> str:
+    """The case of :data:`CALIBRATION_FILE` that describes ``scene``: its name, ``-fe`` for the FE plate,
+    ``-N-modes`` for another mode count than its own file's (an unmeasured case takes ``default``)."""
+    key = scene.name
+    if scene.plate.basis == "fe":
+        key += "-fe"
+    if scene.plate.modes != 4:
+        key += f"-{scene.plate.modes}-modes"
+    return key
+
+
+def error_constant(method: str, scene) -> tuple[float, str]:
+    """C of ``method`` for ``scene`` (m per s^(p+2)) and where it comes from: the scene's own case,
+    else the largest measured times the file's safety factor."""
+    table, safety = calibration()[method], float(calibration()["safety"])
+    key = calibration_key(scene)
+    if key in table:
+        return float(table[key]), f"calibrated on {key}"
+    return safety * max(float(v) for v in table.values()), f"not calibrated: {safety:g} x the largest measured"
+
+
+@dataclass(frozen=True)
+class AutoPlan:
+    """What ``auto`` picked for a run: ``method``, the solver ``overrides`` it implies (dotted scene
+    keys), the ``predicted`` global error (m; nan when no target was given) and the ``reason``."""
+
+    method: str
+    reason: str
+    predicted: float = math.nan
+    overrides: dict = field(default_factory=dict)
+
+
+def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
+    """``auto`` for ``scene`` (its ``solver.accuracy`` target, m; 0: none) over ``horizon`` s, with the top
+    mode at ``top_frequency`` rad/s.
+
+    With a target and a scene the trigonometric methods integrate (:func:`trig_applies`): for trig4
+    and trig, the longest step that meets the target by the calibrated model ``e = C h^p T^2``, stays
+    clear of the numerical resonances (h Omega_max < :data:`TRIG_SAFE_FRACTION` pi) and divides the
+    output step (batched runs); the cheaper of the two (substeps per simulated second).  Otherwise
+    DOP853, at the tol the target needs (:data:`SCIPY_ERROR_PER_TOL`), or at the scene's tol without a
+    target (:func:`resolve_auto`).
+    """
+    target = scene.solver.accuracy
+    if not target > 0:
+        method, reason = resolve_auto(top_frequency)
+        return AutoPlan(method, reason)
+    T = horizon if math.isfinite(horizon) and horizon > 0 else OPEN_HORIZON
+    if trig_applies(scene):
+        plans = [plan_trig(scene, method, top_frequency, T, target) for method in TRIG_ORDERS]
+        plans = [p for p in plans if p.overrides["solver.dt"] >= MIN_TRIG_STEP]
+        if plans:
+            best = min(plans, key=lambda p: TRIG_SUBSTEPS[p.method] / p.overrides["solver.dt"])
+            return dataclasses.replace(best, reason=best.reason + ", the cheapest method that meets it")
+    lo, hi = AUTO_TOL_RANGE
+    tol = min(max(target / (SCIPY_ERROR_PER_TOL * float(calibration()["safety"])), lo), hi)
+    why = "the trigonometric methods do not model this scene" if not trig_applies(scene) else \
+        "a trig step would be below MIN_TRIG_STEP"
+    return AutoPlan("dop853", f"dop853 tol {tol:.2g}: predicted error {SCIPY_ERROR_PER_TOL * tol:.2g} m <= accuracy "
+                    f"{target:g} m (the paper scene's {SCIPY_ERROR_PER_TOL:g} m per unit tol); {why}",
+                    SCIPY_ERROR_PER_TOL * tol, {"solver.tol": tol})
+
+
+def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: float) -> AutoPlan:
+    """The step of ``method`` (trig or trig4) for ``scene`` that meets ``target`` (m) over ``horizon`` s by
+    the calibrated model ``e = C h^p T^2``, clear of the numerical resonances (h Omega_max <
+    :data:`TRIG_SAFE_FRACTION` pi, ``top_frequency`` in rad/s) and dividing the output step; with the
+    settings the method implies (:func:`implied_settings`)."""
+    p, dt_out = TRIG_ORDERS[method], scene.output.dt_out
+    C, source = error_constant(method, scene)
+    h = min((target / (C * horizon * horizon)) ** (1.0 / p), TRIG_SAFE_FRACTION * math.pi / top_frequency, dt_out)
+    h = dt_out / math.ceil(dt_out / h * (1.0 - 1e-12))
+    predicted = C * h ** p * horizon * horizon
+    reason = (f"{method} dt {h:.4g} s: predicted error {predicted:.2g} m over {horizon:g} s <= accuracy "
+              f"{target:g} m (e = C h^{p} T^2, {source}; h Omega_max = {h * top_frequency:.2f} < "
+              f"{TRIG_SAFE_FRACTION:g} pi; divides dt_out {dt_out:g} s)")
+    return AutoPlan(method, reason, predicted, {"solver.method": method, "solver.dt": h, **implied_settings(method)})
+
+
+def implied_settings(method: str) -> dict:
+    """The solver settings a method implies, as dotted scene keys: the trigonometric methods move
+    the inertial formulation's state and are their own projection."""
+    return {"solver.formulation": "inertial", "solver.stabilization": "none"} if method in TRIG_METHODS else {}
 
 
 def resolve_auto(top_frequency: float) -> tuple[str, str]:
@@ -83,5 +209,5 @@ def check_combination(method: str, stabilization: str, formulation: str, dt: flo
     if stabilization == "baumgarte" and formulation not in BAUMGARTE_FORMULATIONS:
         raise InputError("solver.stabilization", stabilization,
                          f"Baumgarte stabilisation is implemented for the eliminated formulation, not {formulation}")
-    if method in FIXED_STEP and not (dt is not None and math.isfinite(dt) and dt > 0):
+    if method in FIXED_STEP and method not in TRIG_METHODS and not (dt is not None and math.isfinite(dt) and dt > 0):
         raise InputError("solver.dt", dt, f"{method} is a fixed-step method: give a step dt > 0 in s")

@@ -94,6 +94,7 @@ class InitialParams:
 class SolverParams:
     method: str = "auto"
     tol: float = 1e-9
+    accuracy: float = 0.0           # auto's global error target on X, Y, Z, w_mid, m (0: none; scipy at tol)
     stabilization: str = "projection"
     formulation: str = "eliminated"
     dt: float = 0.0                 # step of fixed-step methods, s (0: not set)

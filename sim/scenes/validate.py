@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import InputError, SceneError
 from ..core.rotations import ROTATION_MAPS
-from .methods import KERNELS, TRIG_FILTERS, TRIG_METHODS, check_combination
+from .methods import KERNELS, TRANSVERSE_BASES, TRIG_FILTERS, TRIG_METHODS, check_combination, trig_applies
 
 #: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
 #: this speed; beyond it the kinetic energy of a run overflows long before anything is learnt.
@@ -146,6 +146,8 @@ def validate(scene) -> None:
         _check(math.isfinite(getattr(s, key)) and getattr(s, key) >= 0, f"solver.{key}", getattr(s, key),
                "must be finite and >= 0 (1/s)")
     _check(math.isfinite(s.tol) and 1e-14 <= s.tol <= 1e-2, "solver.tol", s.tol, "must lie in [1e-14, 1e-2]")
+    _check(math.isfinite(s.accuracy) and 0.0 <= s.accuracy <= 1.0, "solver.accuracy", s.accuracy,
+           "must lie in [0, 1] m (0: no target; auto then runs DOP853 at solver.tol)")
     _check(s.max_steps >= 1, "solver.max_steps", s.max_steps, "must be >= 1")
     _check(s.kernel in KERNELS, "solver.kernel", s.kernel, f"must be one of {', '.join(KERNELS)}")
     _check(s.trig_filter in TRIG_FILTERS, "solver.trig_filter", s.trig_filter, f"must be one of {', '.join(TRIG_FILTERS)}")
@@ -158,15 +160,11 @@ def validate(scene) -> None:
     _validate_load_and_static(scene)
 
 
-#: Bases whose modes are transverse (``u = psi e3``), which the trigonometric methods integrate.
-TRANSVERSE_BASES = ("analytic", "fe", "file")
-
-
 def _validate_formulation_and_method(scene) -> None:
     """What the check formulations (augmented, inertial) and the trigonometric methods model.
 
     (The planar, moving-base and flexible-cart sections check their own combinations below.)"""
-    p, s, c = scene.plate, scene.solver, scene.cart
+    p, s = scene.plate, scene.solver
     _check(not (p.frozen and s.formulation in ("augmented", "inertial")), "plate.frozen", True,
            f"the {s.formulation} formulation has no frozen-plate option")
     _check(not (s.small_angle and s.formulation == "inertial"), "solver.small_angle", True,
@@ -175,8 +173,7 @@ def _validate_formulation_and_method(scene) -> None:
            f"{s.method} (tricontact.sim.integrators.trig) integrates a plate's transverse modes in closed form "
            f"({', '.join(TRANSVERSE_BASES)})")
     if s.method in TRIG_METHODS:
-        _check(c.modes == 0 and scene.rails.mode == "rails" and not scene.drive.enabled and not _has_load(scene)
-               and scene.base.motion == "none", "plate.basis", p.basis,
+        _check(trig_applies(scene), "plate.basis", p.basis,
                "the trigonometric methods (trig, trig4) integrate a plate's transverse modes "
                "under the paper's rigid cart on the rails, without loads or base motion")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,

@@ -233,9 +233,6 @@ def test_refused_combinations():
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1})
     with pytest.raises(SceneError, match="solver.stabilization"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial"})
-    with pytest.raises(SceneError, match="solver.dt"):
-        load_scene("paper").replace(**{"solver.method": "trig", "solver.formulation": "inertial",
-                                       "solver.stabilization": "none"})
     with pytest.raises(SceneError, match="plate.basis = 'truss'.*transverse modes"):     # not a transverse basis
         load_scene("mt-truss").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial",
                                           "solver.stabilization": "none"})
@@ -292,3 +289,14 @@ def test_autos_advice_for_stiff_scenes_is_a_non_resonant_trig_step_on_the_output
     assert method == "dop853" and dt * top < math.pi
     steps = 0.1 / dt
     assert abs(steps - round(steps)) < 1e-2 * steps          # the advice prints 3 significant digits
+
+
+def test_a_trig_method_without_a_step_plans_one_that_meets_the_target():
+    """solver.dt = 0 with trig: the runner plans the step (tricontact.sim.scenes.methods.plan_trig) for the
+    scene's accuracy target, or 1e-9 m without one, and says so in the header."""
+    tr = run(model(**{"solver.method": "trig4", "solver.formulation": "inertial", "solver.stabilization": "none"}),
+             t_end=20.0)
+    h = tr.model.scene.solver.dt
+    assert tr.finished and h > 0 and "predicted error" in tr.header["method"]
+    assert abs(0.1 / h - round(0.1 / h)) < 1e-9
+

@@ -1,0 +1,92 @@
+"""The error constants ``auto`` plans the trigonometric methods with, measured per scene.
+
+    python -m benchmarks.calibrate [--write] [--t-end 100]
+    python -m benchmarks.work_precision --calibrate [--write]      (the same)
+
+For each case (a shipped scene, with overrides for the FE plate and 100 modes), a reference run
+(DOP853 at tol 1e-13, eliminated formulation), then ``trig4`` and ``trig`` at steps h of 0.2, 0.1,
+0.05, 0.025 s (those with h Omega_max below the resonance-free bound
+:data:`tricontact.sim.scenes.methods.TRIG_SAFE_FRACTION` pi, as ``auto`` uses them), all sampled
+every 0.2 s.  Per run and horizon T (25, 50, 100 s) the error e is the largest deviation of X, Y, Z
+and w_mid up to T; the model is ``e = C h^p T^2`` (p = 4, 2): the table prints ``e / (h^p T^2)``
+and each case's constant is the largest.  ``--write`` stores them in ``sim/scenes/calibration/trig.toml``
+(read by :func:`tricontact.sim.scenes.methods.plan_auto`).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from tricontact.sim import build_model, load_scene, run
+from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_SAFE_FRACTION
+
+#: (name in the calibration file, scene, overrides).
+CASES = (("paper", "paper", {}), ("paper-fe", "paper", {"plate.basis": "fe"}),
+         ("paper-100-modes", "paper", {"plate.modes": 100}))
+STEPS = (0.2, 0.1, 0.05, 0.025)
+HORIZONS = (25.0, 50.0, 100.0)
+ORDERS = {"trig4": 4, "trig": 2}
+DT_OUT = 0.2
+REFERENCE_TOL = 1e-13
+SAFETY = 3.0
+
+
+def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
+    """The constant C of each method for one case, with the table of its runs printed."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        model = build_model(load_scene(scene, {**overrides, "output.dt_out": DT_OUT}))
+    top = float(model.basis.frequencies.max())
+    cpu = time.process_time()
+    ref = run(model, t_end=t_end, tol=REFERENCE_TOL)
+    print(f"  reference: DOP853 tol {REFERENCE_TOL:g}, {time.process_time() - cpu:.1f} s CPU; top mode {top:.3g} rad/s")
+    out = {}
+    for method, p in ORDERS.items():
+        worst = 0.0
+        for h in STEPS:
+            if h * top >= TRIG_SAFE_FRACTION * math.pi:
+                print(f"  {method:5s} h {h:5.3f}: skipped (h Omega_max = {h * top:.2f} >= {TRIG_SAFE_FRACTION:g} pi)")
+                continue
+            tr = run(model, t_end=t_end, method=method, dt=h, formulation="inertial", stabilization="none")
+            for T in (x for x in HORIZONS if x <= t_end):
+                k = int(np.searchsorted(ref.t, T + 1e-9))
+                e = max(float(np.abs(tr[c][:k] - ref[c][:k]).max()) for c in ("X", "Y", "Z", "w_mid"))
+                worst = max(worst, e / (h ** p * T * T))
+                print(f"  {method:5s} h {h:5.3f} T {T:5.0f}: error {e:.3e} m, e/(h^{p} T^2) {e / (h ** p * T * T):.3e}")
+        out[method] = worst
+    return out
+
+
+def write(constants: dict[str, dict[str, float]], path: Path = CALIBRATION_FILE) -> None:
+    lines = [line for line in path.read_text().splitlines() if line.startswith("#")]
+    lines.append(f"safety = {SAFETY:g}")
+    for method in ORDERS:
+        lines += ["", f"[{method}]"] + [f"{name} = {c[method]:.3g}" for name, c in constants.items()]
+    path.write_text("\n".join(lines) + "\n")
+    print(f"wrote {path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=max(HORIZONS), help="longest horizon, s (default 100)")
+    ap.add_argument("--write", action="store_true", help="store the constants in sim/scenes/calibration/trig.toml")
+    args = ap.parse_args(argv)
+    constants = {}
+    for name, scene, overrides in CASES:
+        print(f"{name}: scene {scene} {overrides or ''}")
+        constants[name] = measure(scene, overrides, args.t_end)
+    print("\n| case | C trig4 (m/s^6) | C trig (m/s^4) |\n|---|---|---|")
+    for name, c in constants.items():
+        print(f"| {name} | {c['trig4']:.3g} | {c['trig']:.3g} |")
+    if args.write:
+        write(constants)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,83 @@
+"""``auto`` with an accuracy target: the method and step it plans meet the target, and the check says so.
+
+``solver.accuracy`` (``--accuracy``) is a global error bound on X, Y, Z and w_mid over the run;
+:func:`tricontact.sim.scenes.methods.plan_auto` picks from calibrated error constants
+(``sim/scenes/calibration.toml``) the cheapest method and step that meet it, and
+:func:`tricontact.sim.estimate_error` estimates the error actually made by a second, finer run.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from tricontact.sim import SceneError, build_model, estimate_error, load_scene, run
+from tricontact.sim.scenes.methods import SCIPY_ERROR_PER_TOL, TRIG_SAFE_FRACTION, plan_auto
+
+#: The issue's default target for headless runs, m.
+TARGET = 1e-9
+#: Reference of the true error: DOP853 at this tol (error ~1e-13 m, README accuracy table).
+REFERENCE_TOL = 1e-13
+#: The accuracy check's estimate against the true error: within this factor either way (the issue's).
+ESTIMATE_FACTOR = 10.0
+CHANNELS = ("X", "Y", "Z", "w_mid")
+
+
+def true_error(traj, ref) -> float:
+    return max(float(np.abs(traj[c] - ref[c]).max()) for c in CHANNELS)
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    model = build_model(load_scene("paper", {"solver.accuracy": TARGET}))
+    traj = run(model, t_end=100.0)
+    ref = run(build_model(load_scene("paper")), t_end=100.0, tol=REFERENCE_TOL)
+    return traj, ref
+
+
+def test_auto_meets_the_target_on_the_paper_scene_with_the_trig_method(paper_runs):
+    traj, ref = paper_runs
+    assert traj.method == "trig4" and traj.finished, traj.header["method"]
+    assert traj.predicted_error <= TARGET
+    assert true_error(traj, ref) <= TARGET                        # measured 2.0e-10 m (predicted 6.8e-10)
+
+
+def test_the_accuracy_check_estimates_the_true_error(paper_runs):
+    traj, ref = paper_runs
+    estimate, how = estimate_error(traj)
+    err = true_error(traj, ref)
+    assert err / ESTIMATE_FACTOR <= estimate <= err * ESTIMATE_FACTOR, (estimate, err, how)
+
+
+def test_without_a_target_auto_keeps_dop853_at_the_scenes_tol():
+    scene = load_scene("paper")
+    assert scene.solver.accuracy == 0.0
+    plan = plan_auto(scene, 0.48, 100.0)
+    assert plan.method == "dop853" and not plan.overrides and math.isnan(plan.predicted)
+
+
+def test_where_trig_does_not_apply_auto_picks_dop853_at_the_tol_the_target_needs():
+    scene = load_scene("paper-planar", {"solver.accuracy": 1e-9})
+    plan = plan_auto(scene, 0.48, 100.0)
+    assert plan.method == "dop853" and plan.predicted <= 1e-9
+    assert plan.overrides == {"solver.tol": pytest.approx(plan.predicted / SCIPY_ERROR_PER_TOL)}
+    assert "do not model this scene" in plan.reason
+
+
+@pytest.mark.parametrize("top", [0.48, 34.6, 311.0, 1400.0])
+def test_the_planned_step_meets_the_target_clear_of_the_resonances_on_the_output_grid(top):
+    scene = load_scene("paper", {"solver.accuracy": 1e-6})
+    plan = plan_auto(scene, top, 300.0)
+    h = plan.overrides["solver.dt"]
+    assert plan.method in ("trig", "trig4") and plan.predicted <= 1e-6
+    assert h * top < TRIG_SAFE_FRACTION * math.pi
+    assert abs(scene.output.dt_out / h - round(scene.output.dt_out / h)) < 1e-9      # batched: samples on step ends
+
+
+def test_auto_plans_the_fe_plate_on_the_fast_core():
+    plan = plan_auto(load_scene("paper", {"plate.basis": "fe", "solver.accuracy": TARGET}), 0.5, 100.0)
+    assert plan.method == "trig4" and plan.overrides["solver.formulation"] == "inertial"
+
+
+def test_a_bad_accuracy_is_refused_by_name():
+    with pytest.raises(SceneError, match="solver.accuracy"):
+        load_scene("paper", {"solver.accuracy": -1e-9})
