@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import OdeSolver
@@ -170,6 +171,8 @@ class ConstrainedTrig(OdeSolver):
             # Imports numba: only runs that batch their steps with it pay for the import.
             from . import trig_kernel
             if trig_kernel.AVAILABLE:
+                if not _KERNEL_READY:
+                    return _first_compiled_call(self, trig_kernel, n_steps, record_every, out)
                 return self._advance_compiled(trig_kernel, n_steps, record_every, out)
             if not self._kernel_auto:
                 raise InputError("solver.kernel", "numba", f"numba is installed but does not import: "
@@ -325,6 +328,35 @@ class ConstrainedTrig(OdeSolver):
         modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om)
         herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
+
+
+#: Whether this process has run the compiled kernel once (compiled it, or loaded it from numba's cache).
+_KERNEL_READY = False
+#: A first compiled call longer than this is reported with its time, s (a cache load takes ~0.3 s).
+COMPILE_REPORT_SECONDS = 2.0
+
+
+def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record_every: int, out: np.ndarray):
+    """The process's first call of the compiled kernel, saying what it does when numba must compile it
+    (no cache on disk yet: once per install, ~20-40 s on this project's machines) and how long it took."""
+    global _KERNEL_READY
+    import sys
+    import time
+
+    try:
+        cached = Path(kernel._advance._cache._cache_file._index_path).exists()
+    except AttributeError:          # another numba's internals: say nothing beforehand
+        cached = True
+    if not cached:
+        print("tricontact: compiling the trig kernel with numba (once per install, about 20-40 s; "
+              "cached for later runs) ...", file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    result = solver._advance_compiled(kernel, n_steps, record_every, out)
+    took = time.perf_counter() - t0
+    _KERNEL_READY = True
+    if took > COMPILE_REPORT_SECONDS:
+        print(f"tricontact: the trig kernel was ready after {took:.1f} s", file=sys.stderr, flush=True)
+    return result
 
 
 def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = True) -> str:
