@@ -4,13 +4,14 @@
 them); :class:`Controls` attaches the callbacks.  A callback never touches the
 simulation: it reads the handle values, builds a :class:`~tricontact.app.run_request.RunRequest`
 and posts it to the :class:`~tricontact.app.sim_thread.SimThread` (which coalesces rapid
-changes).  Readouts (status, charts, the eta1 equivalent) are written by the
-render loop alone.
+changes), or posts a view, camera or export request.  Readouts (status, charts, the eta1
+equivalent, the stiffness, the method note, the timeline line) are written by the render
+loop alone, from texts the controls keep.
 
-Slider units: eta in sqrt(kg) m, mass kg, stiffness as log10 of the factor on the
-preset's Young's modulus (for the truss: on its bending and torsional stiffnesses),
-time scale as log10 of simulated s per wall s; the drive's target in m, top speed
-m/s, gains N/m and N s/m.
+Units: eta in sqrt(kg) m, mass kg, stiffness as log10 of the factor on the preset's
+Young's modulus (for the truss: on its bending and torsional stiffnesses; its readout
+gives the factor and the stiffnesses in SI), time scale as a factor ("5x": simulated s per
+wall s), the drive's target in m, top speed m/s, gains N/m and N s/m, the step dt in s.
 
 Sliders per scene: every slider means the same for every preset where it applies.
 eta1 is mode 1's initial amplitude whatever the basis (the plate's (1,1), the truss's
@@ -18,6 +19,15 @@ first bending mode z1); its readout gives the midpoint deflection with the runni
 model's mode.  The "Other mode" entries name the analytic plate's (i,k) or the
 truss's modes (z1, y1, t1 ...).  The Drive folder is shown only for a scene with a
 drive (``drive.enabled``, the Mobile Transporter); its values are ignored otherwise.
+
+The Method folder's dropdowns are checked as a set by the model's own validation
+(:mod:`tricontact.app.method_choice`): picking a method brings the nearest accepted
+stabilisation and formulation with it (trig: inertial, none); a stabilisation or formulation
+the model refuses with the method is put back to the running value, the reason shown under the
+dropdowns.  A fixed-step method shows its step dt, the others their tolerance.
+
+Classroom (``presenter`` mode): only presenters change the run.  A viewer's change is put back
+and answered with a message; the view buttons (camera) and the exports stay open to everyone.
 """
 from __future__ import annotations
 
@@ -25,18 +35,22 @@ import dataclasses
 import math
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import viser
 
 from tricontact.sim import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS, Scene, body_of
 
-from .readouts import CHARTS
+from .method_choice import DEFAULT_FIXED_DT, MethodSet, compatible_set, refusal
+from .readouts import CHARTS, chart_series, eta1_equivalent_text, stiffness_text
 from .run_request import Preset, RunRequest
 from .sim_thread import DEFAULT_TIME_SCALE, TIME_SCALE_RANGE, SimThread
 from .teaching import TEACHING_MARKDOWN
+from .timeline import SAMPLE_DT
+from .units import factor_text
 
 #: Modal amplitude slider range, sqrt(kg) m (eta1 = -20 in the paper deflects the midpoint by 0.30 m).
 ETA_RANGE = (-60.0, 60.0)
@@ -48,8 +62,9 @@ MASS_STEP = 1.0
 #: Stiffness slider: log10 of the factor on Young's modulus, range and step.
 STIFFNESS_LOG_RANGE = (-2.0, 2.0)
 STIFFNESS_LOG_STEP = 0.05
-#: Time-scale slider step, in log10 units.
-TIME_SCALE_LOG_STEP = 0.05
+#: Time scales offered, simulated s per wall s (a 1-2-5 series within the thread's range); a
+#: --time-scale off the series is added to them.
+TIME_SCALES = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
 #: Largest mode count the slider offers (the command line may ask for more).
 MAX_MODES_SLIDER = 64
 #: Deflection exaggeration slider step (view only); its range and default are the body's
@@ -68,15 +83,21 @@ KP_RANGE = (0.0, 1500.0)
 KP_STEP = 1.0
 KD_RANGE = (0.0, 5000.0)
 KD_STEP = 1.0
-
-#: Step of fixed-step methods when the scene gives none, s.
-DEFAULT_FIXED_DT = 0.01
+#: Step input of fixed-step methods: range and increment, s.
+DT_RANGE = (1e-4, 1.0)
+DT_STEP = 1e-4
+#: Tolerances offered to the adaptive methods (a scene's own is added to them).
+TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
+#: Camera views (buttons; each browser moves its own camera).
+CAMERA_VIEWS = ("Overview", "Along the rail", "Follow the cart")
+#: Export buttons' kinds.
+EXPORT_HTML, EXPORT_CSV = "html", "csv"
 
 #: Labels the tests use.
 MASS_LABEL = "Cart mass (kg)"
 ETA1_LABEL = "eta1 (sqrt(kg) m)"
 STIFFNESS_LABEL = "Stiffness log10(E/E0)"
-TIME_SCALE_LABEL = "Time scale log10"
+TIME_SCALE_LABEL = "Time scale"
 MODES_LABEL = "Plate modes"
 EXAGGERATION_LABEL = "Exaggeration (view)"
 OTHER_MODE_LABEL = "Other mode"
@@ -84,10 +105,14 @@ OTHER_AMPLITUDE_LABEL = "Its amplitude (sqrt(kg) m)"
 METHOD_LABEL = "Integrator"
 STABILIZATION_LABEL = "Stabilisation"
 FORMULATION_LABEL = "Formulation"
+DT_LABEL = "Step dt (s)"
+TOL_LABEL = "Tolerance"
 TARGET_LABEL = "Target station (m)"
 TOP_SPEED_LABEL = "Top speed (m/s)"
 KP_LABEL = "kp (N/m)"
 KD_LABEL = "kd (N s/m)"
+VIEW_T_LABEL = "View t (s)"
+CAMERA_LABEL = "Camera"
 
 
 @dataclass
@@ -98,20 +123,28 @@ class GuiHandles:
     step: viser.GuiButtonHandle
     reset: viser.GuiButtonHandle
     preset: viser.GuiDropdownHandle
-    time_scale: viser.GuiSliderHandle
+    time_scale: viser.GuiDropdownHandle
     eta1: viser.GuiSliderHandle
     eta1_equivalent: viser.GuiMarkdownHandle
     other_mode: viser.GuiDropdownHandle
     other_amplitude: viser.GuiSliderHandle
     mass: viser.GuiSliderHandle
     stiffness: viser.GuiSliderHandle
+    stiffness_readout: viser.GuiMarkdownHandle
     modes: viser.GuiSliderHandle
     method: viser.GuiDropdownHandle
     stabilization: viser.GuiDropdownHandle
     formulation: viser.GuiDropdownHandle
+    dt: viser.GuiNumberHandle
+    tol: viser.GuiDropdownHandle
+    method_note: viser.GuiMarkdownHandle
     exaggeration: viser.GuiSliderHandle
     show_forces: viser.GuiCheckboxHandle
     show_trace: viser.GuiCheckboxHandle
+    show_colours: viser.GuiCheckboxHandle
+    camera: viser.GuiButtonGroupHandle
+    legend: viser.GuiMarkdownHandle
+    colour_bar: viser.GuiHtmlHandle
     status: viser.GuiMarkdownHandle
     charts: dict[str, viser.GuiUplotHandle]
     teaching: viser.GuiMarkdownHandle
@@ -120,10 +153,35 @@ class GuiHandles:
     top_speed: viser.GuiSliderHandle
     kp: viser.GuiSliderHandle
     kd: viser.GuiSliderHandle
+    view_t: viser.GuiSliderHandle
+    live: viser.GuiButtonHandle
+    resume: viser.GuiButtonHandle
+    timeline_info: viser.GuiMarkdownHandle
+    export_html: viser.GuiButtonHandle
+    export_csv: viser.GuiButtonHandle
+    export_info: viser.GuiMarkdownHandle
+    classroom: viser.GuiMarkdownHandle
 
 
-def _log_marks(lo: float, hi: float, fmt) -> tuple[tuple[float, str], ...]:
-    return tuple((float(e), fmt(10.0**e)) for e in range(int(math.ceil(lo)), int(math.floor(hi)) + 1))
+def time_scale_text(x: float) -> str:
+    """A time-scale dropdown entry: 5.0 -> "5x"."""
+    return factor_text(x)
+
+
+def time_scale_options(start: float) -> tuple[str, ...]:
+    """The time-scale entries: :data:`TIME_SCALES`, plus ``start`` (s per s) when it is off the series."""
+    values = sorted(set(TIME_SCALES) | {float(start)})
+    return tuple(time_scale_text(v) for v in values)
+
+
+def tol_text(tol: float) -> str:
+    return f"{tol:.0e}".replace("e-0", "e-")
+
+
+def tol_options(tol: float) -> tuple[str, ...]:
+    """The tolerance entries: :data:`TOLERANCES` and ``tol`` (the running scene's), loosest first."""
+    values = sorted(set(TOLERANCES) | {float(tol)}, reverse=True)
+    return tuple(tol_text(v) for v in values)
 
 
 def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str, time_scale: float,
@@ -131,16 +189,32 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
     """Create the control panel for the preset ``start``; returns its handles."""
     scene = presets[start].base
     gui = server.gui
+    classroom = gui.add_markdown("", visible=False)
     with gui.add_folder("Simulation"):
         play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
         step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT,
                               hint="pause and advance by one output interval (output.dt_out)")
         reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="restart from t = 0 with the values below")
         preset = gui.add_dropdown("Preset", tuple(presets), initial_value=start)
-        lo, hi = (math.log10(x) for x in TIME_SCALE_RANGE)
-        ts = gui.add_slider(TIME_SCALE_LABEL, lo, hi, TIME_SCALE_LOG_STEP, round(math.log10(time_scale), 2),
-                            marks=_log_marks(lo, hi, lambda x: f"{x:g}x"),
-                            hint="simulated seconds per wall-clock second, log10")
+        ts = gui.add_dropdown(TIME_SCALE_LABEL, time_scale_options(time_scale),
+                              initial_value=time_scale_text(time_scale),
+                              hint="simulated seconds per wall-clock second")
+    with gui.add_folder("Timeline"):
+        view_t = gui.add_slider(VIEW_T_LABEL, 0.0, 1.0, SAMPLE_DT, 0.0,
+                                hint="drag to pause and show an earlier instant of the history")
+        with gui.add_folder("", expand_by_default=True):
+            live = gui.add_button("Back to live", icon=viser.Icon.PLAYER_PLAY,
+                                  hint="leave the history and play the live run on")
+            resume = gui.add_button("Resume from here", icon=viser.Icon.ARROW_FORK,
+                                    hint="restart from the instant shown, with the sliders' values (a what-if)")
+        timeline_info = gui.add_markdown("")
+        export_html = gui.add_button("Export replay (HTML)", icon=viser.Icon.DOWNLOAD,
+                                     hint="the history as one HTML file that plays offline, with the "
+                                          "parameters and the Fig. 4 plot")
+        export_csv = gui.add_button("Export history (CSV)", icon=viser.Icon.TABLE,
+                                    hint="every channel of the history, one row per sample")
+        export_info = gui.add_markdown("")
+    body = body_of(scene)
     with gui.add_folder("Model (changes restart the run)"):
         eta0 = scene.initial.eta.get(1, 0.0)
         eta1 = gui.add_slider(ETA1_LABEL, *ETA_RANGE, ETA_STEP, _clip(eta0, ETA_RANGE),
@@ -156,7 +230,8 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
                                marks=_log_marks(lo, hi, lambda x: f"x{x:g}"),
                                hint="log10 of the factor on the preset's Young's modulus E0 "
                                     "(the truss: on its EI and GJ)")
-        modes = gui.add_slider(MODES_LABEL, 1, max(MAX_MODES_SLIDER, modes_now), 1, modes_now)
+        stiff_readout = gui.add_markdown("")
+        modes = gui.add_slider(modes_label(scene), 1, max(MAX_MODES_SLIDER, modes_now), 1, modes_now)
     with gui.add_folder("Drive (changes restart the run)") as drive_folder:
         d, length = scene.drive, scene.plate.length_x
         target = gui.add_slider(TARGET_LABEL, 0.0, length, TARGET_STEP, _clip(d.target, (0.0, length)),
@@ -169,31 +244,55 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
     solver = presets[start].scene().solver
     with gui.add_folder("Method (changes restart the run)"):
         method = gui.add_dropdown(METHOD_LABEL, METHODS, initial_value=solver.method,
-                                  hint="time integrator (rk4 and midpoint are fixed-step)")
+                                  hint="time integrator; rk4, midpoint, trig and trig4 are fixed-step (dt)")
         stab = gui.add_dropdown(STABILIZATION_LABEL, STABILIZATIONS, initial_value=solver.stabilization,
-                                hint="constraint stabilisation; 'none' runs a stabilised reference beside it")
+                                hint="constraint stabilisation; 'none' runs a stabilised reference beside it "
+                                     "when the method takes one")
         form = gui.add_dropdown(FORMULATION_LABEL, FORMULATIONS, initial_value=solver.formulation,
-                                hint="eliminated: the paper's approach 1; augmented: approach 2")
+                                hint="eliminated: the paper's approach 1; augmented: approach 2; inertial: "
+                                     "the cart in inertial coordinates")
+        dt0 = solver.dt if solver.dt > 0 else DEFAULT_FIXED_DT
+        dt = gui.add_number(DT_LABEL, _clip(dt0, DT_RANGE), min=DT_RANGE[0], max=DT_RANGE[1], step=DT_STEP,
+                            hint="step of the fixed-step method, s", visible=solver.method in FIXED_STEP)
+        tol = gui.add_dropdown(TOL_LABEL, tol_options(solver.tol), initial_value=tol_text(solver.tol),
+                               hint="local relative error tolerance of the adaptive method",
+                               visible=solver.method not in FIXED_STEP)
+        method_note = gui.add_markdown("")
     with gui.add_folder("View"):
+        camera = gui.add_button_group(CAMERA_LABEL, CAMERA_VIEWS)
         lohi, preset_value = exaggeration_for(scene)
         exag = gui.add_slider(EXAGGERATION_LABEL, *lohi, EXAGGERATION_STEP,
                               _clip(exaggeration if lohi == EXAGGERATION_RANGE else preset_value, lohi),
                               hint="drawn deflection = factor x simulated deflection; the cart follows")
+        colours = gui.add_checkbox(f"Colour by deflection", True,
+                                   hint="the body's surface coloured by its normal deflection (scale below)")
+        colour_bar = gui.add_html("")
         forces = gui.add_checkbox("Contact-force arrows", True)
-        trace = gui.add_checkbox("Trace of the cart", True)
+        legend = gui.add_markdown("")
+        trace = gui.add_checkbox("Trace of the cart", True,
+                                 hint="the path of the cart's mass centre, drawn on the surface")
     with gui.add_folder("Readouts"):
         status = gui.add_markdown("starting the simulation ...")
         charts = {}
-        for key, (_, title, unit, _) in CHARTS.items():
-            charts[key] = gui.add_uplot(
-                data=(np.zeros(1), np.zeros(1)),
-                series=({"label": "t (s)"}, {"label": f"{key} ({unit})", "stroke": "#1f77b4", "width": 1.5}),
-                scales={"x": {"time": False}}, title=f"{title} ({unit})", aspect=2.5)
+        for key in CHARTS:
+            data, series, title = chart_series({"t": np.zeros(1), CHARTS[key][0]: np.zeros(1)}, key, scene)
+            charts[key] = gui.add_uplot(data=data, series=series, scales={"x": {"time": False}}, title=title,
+                                        aspect=2.5)
     with gui.add_folder("About this model", expand_by_default=False):
         teaching = gui.add_markdown(TEACHING_MARKDOWN)
-    return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, modes,
-                      method, stab, form, exag,
-                      forces, trace, status, charts, teaching, drive_folder, target, top_speed, kp, kd)
+    return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, stiff_readout,
+                      modes, method, stab, form, dt, tol, method_note, exag, forces, trace, colours, camera, legend,
+                      colour_bar, status, charts, teaching, drive_folder, target, top_speed, kp, kd, view_t, live,
+                      resume, timeline_info, export_html, export_csv, export_info, classroom)
+
+
+def _log_marks(lo: float, hi: float, fmt) -> tuple[tuple[float, str], ...]:
+    return tuple((float(e), fmt(10.0**e)) for e in range(int(math.ceil(lo)), int(math.floor(hi)) + 1))
+
+
+def modes_label(scene: Scene) -> str:
+    """The mode-count slider's label, with the body's noun ("Plate modes", "Truss modes")."""
+    return f"{body_of(scene).noun.capitalize()} modes"
 
 
 def exaggeration_for(scene: Scene) -> tuple[tuple[float, float], float]:
@@ -229,50 +328,164 @@ def midpoint_per_eta1(scene: Scene) -> float:
     return float(basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
 
 
+def resume_overrides(sample) -> dict[str, Any]:
+    """Initial conditions that start a run at a history sample's state (:class:`tricontact.app.timeline.Sample`):
+    every mode's eta and eta_dot, A's station ``initial.a1_x`` (xi1, m) and its speed along rail 1
+    ``initial.cart_speed`` (m/s); a flexible cart's legs start where they are (not settled)."""
+    model = sample.model
+    n = model.n_modes
+    eta, eta_dot = sample.q[6:6 + n], sample.v[6:6 + n]
+    out: dict[str, Any] = {"initial.a1_x": float(sample.xi[0]), "initial.cart_speed": float(sample.xi_rate[0]),
+                           "initial.static": False, "cart.start_deflected": False}
+    for k in range(n):
+        out[f"initial.eta{k + 1}"] = float(eta[k])
+        out[f"initial.eta_dot{k + 1}"] = float(eta_dot[k])
+    return out
+
+
+def resume_refusal(snap) -> str | None:
+    """Why the instant shown cannot be resumed from, or None: a run resumed from an instant starts
+    at a new t = 0 from initial conditions that hold A's station and speed on rail 1, so the cart
+    must be on the rails and nothing may run on the clock (a drive, a moving base, a load)."""
+    from tricontact.sim import work_sources
+
+    if snap.model is None or not snap.viewing:
+        return "drag the timeline to the instant to resume from first"
+    if snap.model.layout.n_xi != 4:
+        return ("the scene's initial conditions hold the cart's station on the rails only: a planar cart's "
+                "position and yaw cannot be resumed; Reset restarts it from t = 0")
+    sources = work_sources(snap.model)
+    if sources:
+        who = " and ".join({"base": "the moving base", "drive": "the drive, damping or loads"}[k] for k in sources)
+        return (f"{who} run on the run's clock, which a resumed run would start again at t = 0; "
+                "Reset restarts the scene from t = 0")
+    return None
+
+
 class Controls:
     """Wires the GUI to the simulation thread: callbacks only build specs and post them.
 
     Callbacks run on viser's pool threads, or synchronously in the caller when a
     handle's value is set from Python; the re-entrant lock guards the few values
-    kept here (the preset, the other modes' amplitudes) and the suspension flag
-    used while a preset rewrites the sliders.
+    kept here (the preset, the other modes' amplitudes, the method set, the notes)
+    and the suspension flag used while a preset rewrites the sliders.
 
     A client can send any value for any control: viser checks it neither against
     a slider's range nor against a dropdown's options.  Every value is read
     through :meth:`accepted`, which rejects such a value (the last valid one
     stands), and a guard callback writes the accepted value back to all clients.
+
+    Parameters
+    ----------
+    handles, runner, presets, start : the panel, the simulation thread, the presets, the first preset.
+    camera_sink : ``camera_sink(client, view)`` -- a camera view asked for by a client (None: from Python).
+    export_sink : ``export_sink(client, kind)`` -- an export (:data:`EXPORT_HTML`, :data:`EXPORT_CSV`).
+    presenter : bool -- classroom mode: only presenters (:meth:`admit`) change the run.
     """
 
-    def __init__(self, handles: GuiHandles, runner: SimThread, presets: dict[str, Preset], start: str):
+    def __init__(self, handles: GuiHandles, runner: SimThread, presets: dict[str, Preset], start: str,
+                 camera_sink: Callable[[Any, str], None] | None = None,
+                 export_sink: Callable[[Any, str], None] | None = None, presenter: bool = False):
         self.h = handles
         self.runner = runner
         self.presets = presets
+        self.camera_sink = camera_sink
+        self.export_sink = export_sink
+        self.presenter_mode = bool(presenter)
+        self._presenters: set[int] = set()
         self._lock = threading.RLock()
+        self._local = threading.local()           # .programmatic: a readout write, not a user's move
         self._preset = presets[start]
         self._other_etas: dict[int, float] = {k: v for k, v in self._preset.base.initial.eta.items() if k >= 2}
         self._mid_per_eta1 = midpoint_per_eta1(self._preset.base)
         self._suspended = False
         self._playing = runner.latest().playing
+        self._method_note = ""
+        self._timeline_note = ""
+        self._export_note = ""
+        self._notes: deque[tuple[Any, str]] = deque(maxlen=64)    # (client, text) for the render loop to deliver
         h = handles
         self._preset_label = start
+        self._method_handles = (h.method, h.stabilization, h.formulation)
         self._guarded = (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes, h.exaggeration,
-                         h.preset, h.other_mode, h.method, h.stabilization, h.formulation,
-                         h.target, h.top_speed, h.kp, h.kd)
+                         h.preset, h.other_mode, h.method, h.stabilization, h.formulation, h.dt, h.tol,
+                         h.target, h.top_speed, h.kp, h.kd, h.view_t)
         self._accepted: dict[int, Any] = {id(g): g.value for g in self._guarded}
+        self._running_set = self.method_set()     # the accepted method set the last post carried
+        self._chosen = self._running_set          # the stabilisation and formulation the user chose last
+        #: Controls that change the run (refused to viewers in classroom mode).
+        self._run_controls = {id(x) for x in (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes,
+                                             h.preset, h.other_mode, h.method, h.stabilization, h.formulation, h.dt,
+                                             h.tol, h.target, h.top_speed, h.kp, h.kd, h.view_t, h.play, h.step,
+                                             h.reset, h.live, h.resume)}
         for g in self._guarded:
-            g.on_update(lambda event: self._guard(event.target))
-        for handle in (h.eta1, h.mass, h.stiffness, h.method, h.stabilization, h.formulation,
-                       h.target, h.top_speed, h.kp, h.kd):
-            handle.on_update(self._on_model_change)
-        h.modes.on_update(self._on_modes)
-        h.other_mode.on_update(self._on_other_mode)
-        h.other_amplitude.on_update(self._on_other_amplitude)
-        h.preset.on_update(self._on_preset)
-        h.time_scale.on_update(lambda _: self.runner.post_time_scale(self.time_scale()))
-        h.play.on_click(self._on_play)
-        h.step.on_click(self._on_step)
-        h.reset.on_click(lambda _: self.runner.post_restart(self.current_spec(), time.perf_counter()))
+            g.on_update(lambda event: self._guard(event))
+        for handle in (h.eta1, h.mass, h.stiffness, h.dt, h.tol, h.target, h.top_speed, h.kp, h.kd):
+            handle.on_update(self._admitted(self._on_model_change))
+        h.method.on_update(self._admitted(self._on_method))
+        h.stabilization.on_update(self._admitted(self._on_stab_or_form))
+        h.formulation.on_update(self._admitted(self._on_stab_or_form))
+        h.modes.on_update(self._admitted(self._on_modes))
+        h.other_mode.on_update(self._admitted(self._on_other_mode))
+        h.other_amplitude.on_update(self._admitted(self._on_other_amplitude))
+        h.preset.on_update(self._admitted(self._on_preset))
+        h.time_scale.on_update(self._admitted(lambda _: self.runner.post_time_scale(self.time_scale())))
+        h.view_t.on_update(self._admitted(self._on_view))
+        h.play.on_click(self._admitted(self._on_play))
+        h.step.on_click(self._admitted(self._on_step))
+        h.reset.on_click(self._admitted(lambda _: self.runner.post_restart(self.current_spec(), time.perf_counter())))
+        h.live.on_click(self._admitted(self._on_live))
+        h.resume.on_click(self._admitted(self._on_resume))
+        h.camera.on_click(self._on_camera)
+        h.export_html.on_click(lambda event: self._on_export(event, EXPORT_HTML))
+        h.export_csv.on_click(lambda event: self._on_export(event, EXPORT_CSV))
         self._posted = self.current_spec()        # what create_app starts with
+
+    # ---- classroom ---------------------------------------------------------------------------------------
+    def admit(self, client_id: int) -> None:
+        """Make a client a presenter (classroom mode: its changes are taken)."""
+        with self._lock:
+            self._presenters.add(int(client_id))
+
+    def forget(self, client_id: int) -> None:
+        """A client left: it is no longer a presenter."""
+        with self._lock:
+            self._presenters.discard(int(client_id))
+
+    def may_change(self, client_id: int | None) -> bool:
+        """Whether a change from ``client_id`` is taken (None: from Python, always)."""
+        if not self.presenter_mode or client_id is None:
+            return True
+        with self._lock:
+            return int(client_id) in self._presenters
+
+    def _refused(self, event) -> bool:
+        """True (and the viewer told) when ``event`` comes from a viewer in classroom mode."""
+        if self.may_change(getattr(event, "client_id", None)):
+            return False
+        self.note(event.client, "This browser is a viewer: the presenter runs the simulation. You can move "
+                                "your camera and export the history; the change was put back.")
+        return True
+
+    def _admitted(self, callback):
+        """``callback`` run only for an event this client may cause (the guard puts a viewer's value back)."""
+        def run(event):
+            if self._refused(event) or getattr(self._local, "programmatic", False):
+                return
+            callback(event)
+        return run
+
+    def note(self, client, text: str) -> None:
+        """Queue a message for one client (None: nobody to tell); the render loop delivers it."""
+        if client is not None:
+            self._notes.append((client, text))
+
+    def take_notes(self) -> list[tuple[Any, str]]:
+        """The queued (client, text) messages (called by the render loop)."""
+        out = []
+        while self._notes:
+            out.append(self._notes.popleft())
+        return out
 
     # ---- what the handles ask for ----------------------------------------------------------------------
     def accepted(self, handle) -> Any:
@@ -282,7 +495,8 @@ class Controls:
         if isinstance(handle, viser.GuiDropdownHandle):
             ok = v in handle.options
         else:
-            ok = isinstance(v, (int, float)) and math.isfinite(v) and handle.min <= v <= handle.max
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and \
+                (handle.min is None or handle.min <= v) and (handle.max is None or v <= handle.max)
         with self._lock:
             if ok:
                 self._accepted[id(handle)] = v
@@ -292,15 +506,57 @@ class Controls:
                 last = handle.options[0]
             return last
 
-    def _guard(self, handle) -> None:
-        """Put a rejected value back to the accepted one, on the server and every client."""
-        good = self.accepted(handle)
+    def _guard(self, event) -> None:
+        """Put a rejected value back to the accepted one, on the server and every client (also a
+        viewer's change in classroom mode, which is not accepted at all)."""
+        handle = event.target
+        if getattr(self._local, "programmatic", False):
+            self.accepted(handle)
+            return
+        if not self.may_change(getattr(event, "client_id", None)):
+            with self._lock:
+                good = self._accepted[id(handle)]
+        else:
+            good = self.accepted(handle)
         if handle.value != good:
-            handle.value = good
+            self._set(handle, good)
+
+    def _set(self, handle, value) -> None:
+        """Write a handle's value as the program (its callbacks ignore it)."""
+        outer = getattr(self._local, "programmatic", False)
+        self._local.programmatic = True
+        try:
+            handle.value = value
+        finally:
+            self._local.programmatic = outer
+        with self._lock:
+            self._accepted[id(handle)] = value
+
+    def show(self, handle, **props) -> None:
+        """Write a readout control's properties (value, min, max ...) from the render loop, without
+        the write counting as a user's move."""
+        outer = getattr(self._local, "programmatic", False)
+        self._local.programmatic = True
+        try:
+            for key, value in props.items():
+                if getattr(handle, key) != value:
+                    setattr(handle, key, value)
+        finally:
+            self._local.programmatic = outer
+        if "value" in props:
+            with self._lock:
+                self._accepted[id(handle)] = handle.value
 
     def time_scale(self) -> float:
         """Requested time scale, simulated s per wall s."""
-        return 10.0 ** float(self.accepted(self.h.time_scale))
+        text = str(self.accepted(self.h.time_scale))
+        return float(text.rstrip("x"))
+
+    def method_set(self) -> MethodSet:
+        """The method, stabilisation, formulation and step the dropdowns show now."""
+        h = self.h
+        return MethodSet(str(self.accepted(h.method)), str(self.accepted(h.stabilization)),
+                         str(self.accepted(h.formulation)), float(self.accepted(h.dt)))
 
     def gui_overrides(self) -> dict[str, Any]:
         """Dotted-key overrides the handles stand for (on the preset's scene)."""
@@ -323,12 +579,9 @@ class Controls:
                     out[f"initial.eta{k}"] = 0.0
             for k, v in self._other_etas.items():
                 out[f"initial.eta{k}"] = v
-            method = str(self.accepted(self.h.method))
-            out["solver.method"] = method
-            out["solver.stabilization"] = str(self.accepted(self.h.stabilization))
-            out["solver.formulation"] = str(self.accepted(self.h.formulation))
-            if method in FIXED_STEP and not self._preset.scene().solver.dt > 0:
-                out["solver.dt"] = DEFAULT_FIXED_DT
+            out.update(dataclasses.replace(self._running_set, dt=float(self.accepted(self.h.dt))).overrides())
+            if self._running_set.method not in FIXED_STEP:
+                out["solver.tol"] = float(self.accepted(self.h.tol))
             return {key: v for key, v in out.items() if not (key.startswith("initial.eta") and
                                                             int(key[len("initial.eta"):]) > n)}
 
@@ -337,18 +590,51 @@ class Controls:
         with self._lock:
             return self._preset.spec(self.gui_overrides())
 
+    # ---- readout texts (the render loop writes them) ------------------------------------------------------
     def eta1_equivalent(self) -> str:
-        """Readout text: the requested eta1 as a midpoint deflection (written by the render loop)."""
-        from .readouts import eta1_equivalent_text
-
+        """Readout text: the requested eta1 as a midpoint deflection."""
         with self._lock:
             base = self._preset.base
             mid = self._mid_per_eta1
         model = self.runner.latest().model        # the running model's mode 1, when it is this preset's body
         if model is not None and _same_shapes(model.scene.plate, base.plate):
             mid = float(model.mid_row[0])
-        body = body_of(base).noun
-        return eta1_equivalent_text(float(self.accepted(self.h.eta1)), mid, body)
+        return eta1_equivalent_text(float(self.accepted(self.h.eta1)), mid, base)
+
+    def stiffness_readout(self) -> str:
+        """Readout text: the requested stiffness factor and the stiffnesses it gives, in SI."""
+        with self._lock:
+            base = self._preset.base
+        return stiffness_text(base, 10.0 ** float(self.accepted(self.h.stiffness)))
+
+    def method_note(self) -> str:
+        """Readout text under the Method dropdowns: the last refusal or adjustment, and the step or
+        tolerance in use."""
+        with self._lock:
+            return self._method_note
+
+    def timeline_note(self) -> str:
+        """Readout text of the Timeline folder when there is something to say ('' otherwise)."""
+        with self._lock:
+            return self._timeline_note
+
+    def export_note(self) -> str:
+        """Readout text under the export buttons (the exporter's progress or result)."""
+        with self._lock:
+            return self._export_note
+
+    def set_export_note(self, text: str) -> None:
+        """The exporter's progress or result, shown under the export buttons by the render loop."""
+        with self._lock:
+            self._export_note = text
+
+    def classroom_text(self) -> str:
+        """Readout text of classroom mode: who may change the run."""
+        with self._lock:
+            n = len(self._presenters)
+        who = f"{n} presenter{'s' if n != 1 else ''} connected" if n else "no presenter connected yet"
+        return (f"**Classroom mode** ({who}): the presenter runs the simulation; viewers watch, move their "
+                "camera and export. Enter the presenter key under Classroom to present.")
 
     # ---- callbacks -------------------------------------------------------------------------------------
     def _post(self) -> None:
@@ -365,6 +651,57 @@ class Controls:
     def _on_model_change(self, _event) -> None:
         self._post()
 
+    def _show_method_set(self, choice: MethodSet) -> None:
+        """Put the dropdowns (and the dt / tolerance visibility) to ``choice`` without a post."""
+        h = self.h
+        outer, self._suspended = self._suspended, True
+        try:
+            for handle, value in ((h.method, choice.method), (h.stabilization, choice.stabilization),
+                                  (h.formulation, choice.formulation)):
+                if handle.value != value:
+                    self._set(handle, value)
+            fixed = choice.method in FIXED_STEP
+            if h.dt.visible != fixed:
+                h.dt.visible = fixed
+            if h.tol.visible == fixed:
+                h.tol.visible = not fixed
+        finally:
+            self._suspended = outer
+
+    def _on_method(self, _event) -> None:
+        with self._lock:
+            if self._suspended:
+                return
+            method = str(self.accepted(self.h.method))
+            preferred = dataclasses.replace(self._chosen, dt=float(self.accepted(self.h.dt)))
+            choice, why = compatible_set(self._preset.base, method, preferred)
+            if choice is None:                       # the model takes this method with nothing here
+                self._show_method_set(self._running_set)
+                self._method_note = f"**{method} refused:** {why}"
+                return
+            moved = [f"{name} {getattr(choice, attr)}" for name, attr in
+                     (("stabilisation", "stabilization"), ("formulation", "formulation"))
+                     if getattr(choice, attr) != getattr(self.method_set(), attr)]
+            self._show_method_set(choice)
+            self._running_set = choice
+            self._method_note = (f"{method} runs with {' and '.join(moved)} (set for it)" if moved else "")
+        self._post()
+
+    def _on_stab_or_form(self, event) -> None:
+        with self._lock:
+            if self._suspended:
+                return
+            asked = self.method_set()
+            why = refusal(self._preset.base, asked)
+            if why is not None:                      # back to the running value, with the reason
+                label, value = event.target.label, event.target.value
+                self._show_method_set(self._running_set)
+                self._method_note = f"**{label} {value} refused** with {asked.method}: {why.reason}"
+                return
+            self._running_set = self._chosen = asked
+            self._method_note = ""
+        self._post()
+
     def _on_modes(self, _event) -> None:
         with self._lock:
             outer, self._suspended = self._suspended, True
@@ -373,7 +710,7 @@ class Controls:
                 if tuple(self.h.other_mode.options) != opts:
                     keep = self.h.other_mode.value if self.h.other_mode.value in opts else opts[0]
                     self.h.other_mode.options = opts
-                    self.h.other_mode.value = keep
+                    self._set(self.h.other_mode, keep)
                     self._show_other_amplitude()
             finally:
                 self._suspended = outer
@@ -385,7 +722,7 @@ class Controls:
 
     def _show_other_amplitude(self) -> None:
         k = self._selected_other()
-        self.h.other_amplitude.value = _clip(self._other_etas.get(k, 0.0), ETA_RANGE) if k else 0.0
+        self._set(self.h.other_amplitude, _clip(self._other_etas.get(k, 0.0), ETA_RANGE) if k else 0.0)
 
     def _on_other_mode(self, _event) -> None:
         with self._lock:
@@ -418,22 +755,33 @@ class Controls:
             self._mid_per_eta1 = midpoint_per_eta1(base)
             outer, self._suspended = self._suspended, True
             try:
-                self.h.eta1.value = _clip(base.initial.eta.get(1, 0.0), ETA_RANGE)
-                self.h.mass.value = _clip(base.cart.mass, MASS_RANGE)
-                self.h.stiffness.value = 0.0
-                self.h.modes.value = base.plate.modes
+                h = self.h
+                self._set(h.eta1, _clip(base.initial.eta.get(1, 0.0), ETA_RANGE))
+                self._set(h.mass, _clip(base.cart.mass, MASS_RANGE))
+                self._set(h.stiffness, 0.0)
+                h.modes.label = modes_label(base)
+                if base.plate.modes > h.modes.max:
+                    h.modes.max = base.plate.modes
+                self._set(h.modes, base.plate.modes)
                 solver = preset.scene().solver
-                self.h.method.value = solver.method
-                self.h.stabilization.value = solver.stabilization
-                self.h.formulation.value = solver.formulation
+                if tol_text(solver.tol) not in h.tol.options:
+                    h.tol.options = tol_options(solver.tol)
+                self._set(h.tol, tol_text(solver.tol))
+                if solver.dt > 0:
+                    self._set(h.dt, _clip(solver.dt, DT_RANGE))
+                choice = MethodSet(solver.method, solver.stabilization, solver.formulation,
+                                   float(self.accepted(h.dt)))
+                self._show_method_set(choice)
+                self._running_set = self._chosen = choice
+                self._method_note = ""
                 self._show_drive(base)
                 lohi, value = exaggeration_for(base)
-                if (self.h.exaggeration.min, self.h.exaggeration.max) != lohi:   # another kind of body
-                    self.h.exaggeration.min, self.h.exaggeration.max = lohi
-                    self.h.exaggeration.value = value
+                if (h.exaggeration.min, h.exaggeration.max) != lohi:   # another kind of body
+                    h.exaggeration.min, h.exaggeration.max = lohi
+                    self._set(h.exaggeration, value)
                 opts = _other_mode_options(base, base.plate.modes)
-                self.h.other_mode.options = opts
-                self.h.other_mode.value = opts[0]
+                h.other_mode.options = opts
+                self._set(h.other_mode, opts[0])
                 self._show_other_amplitude()
             finally:
                 self._suspended = outer
@@ -448,14 +796,15 @@ class Controls:
         length = base.plate.length_x
         if h.target.max != length:
             h.target.max = length
-        h.target.value = _clip(d.target, (0.0, length))
-        h.top_speed.value = _clip(d.top_speed, TOP_SPEED_RANGE)
-        h.kp.value = _clip(d.kp, KP_RANGE)
-        h.kd.value = _clip(d.kd, KD_RANGE)
+        self._set(h.target, _clip(d.target, (0.0, length)))
+        self._set(h.top_speed, _clip(d.top_speed, TOP_SPEED_RANGE))
+        self._set(h.kp, _clip(d.kp, KP_RANGE))
+        self._set(h.kd, _clip(d.kd, KD_RANGE))
 
     def _on_play(self, _event) -> None:
         with self._lock:
-            self._playing = not self._playing
+            snap = self.runner.latest()
+            self._playing = not (snap.playing and not snap.viewing)   # Play leaves the history for the live run
             playing = self._playing
         self.runner.post_playing(playing)
 
@@ -465,5 +814,47 @@ class Controls:
         self.runner.post_playing(False)
         self.runner.post_step()
 
+    def _on_view(self, _event) -> None:
+        """The timeline slider moved by a user: pause and show that instant."""
+        with self._lock:
+            self._playing = False
+            self._timeline_note = ""
+        self.runner.post_view(float(self.accepted(self.h.view_t)), time.perf_counter())
 
-__all__ = ["Controls", "GuiHandles", "build_gui", "midpoint_per_eta1", "DEFAULT_TIME_SCALE"]
+    def _on_live(self, _event) -> None:
+        with self._lock:
+            self._playing = True
+        self.runner.post_playing(True)
+
+    def _on_resume(self, event) -> None:
+        """Restart from the instant shown with the sliders' values (a what-if), keeping the history before it."""
+        snap = self.runner.latest()
+        why = resume_refusal(snap)
+        sample = self.runner.timeline.nearest(snap.t) if why is None else None
+        if sample is None:
+            text = f"Resume from here: {why or 'no history yet'}"
+            self.note(event.client, text)
+            with self._lock:
+                self._timeline_note = text
+            return
+        with self._lock:
+            self._timeline_note = ""
+            spec = self.current_spec()
+            spec = dataclasses.replace(spec.with_overrides(resume_overrides(sample)), clock_start=sample.t)
+            self._posted = spec
+            self._playing = True
+        self.runner.post_restart(spec, time.perf_counter())
+        self.runner.post_playing(True)
+
+    def _on_camera(self, event) -> None:
+        view = str(event.target.value)
+        if self.camera_sink is not None and view in CAMERA_VIEWS:
+            self.camera_sink(event.client, view)
+
+    def _on_export(self, event, kind: str) -> None:
+        if self.export_sink is not None:
+            self.export_sink(event.client, kind)
+
+
+__all__ = ["CAMERA_VIEWS", "Controls", "GuiHandles", "build_gui", "midpoint_per_eta1", "resume_overrides",
+           "resume_refusal", "DEFAULT_TIME_SCALE"]

@@ -53,17 +53,33 @@ class _GridView:
         raise NotImplementedError
 
     def grid_lines(self, eta: np.ndarray, exaggeration: float = 1.0, every: int = 5,
-                   vertices: np.ndarray | None = None) -> np.ndarray:
+                   vertices: np.ndarray | None = None, step: int = 1) -> np.ndarray:
         """Every ``every``-th grid line in x and y on the drawn surface, (L, 2, 3) m (shows the deflection).
 
-        ``vertices``: this frame's :meth:`vertices` if already computed (saves a second product).
+        ``vertices``: this frame's :meth:`vertices` if already computed (saves a second product);
+        ``step``: the lines' segments join every ``step``-th vertex along them.
         """
-        nx, ny = len(self.xs), len(self.ys)
-        V = (self.vertices(eta, exaggeration) if vertices is None else np.array(vertices)).reshape(nx, ny, 3)
+        V = (self.vertices(eta, exaggeration) if vertices is None else np.array(vertices))
+        V = V.reshape(len(self.xs), len(self.ys), 3)
         V[:, :, 2] += RAIL_LIFT / 2
-        along_y = V[::every]                 # lines x = const, (Lx, ny, 3)
-        along_x = V[:, ::every].transpose(1, 0, 2)
-        segs = [np.stack([L[:, :-1], L[:, 1:]], axis=2).reshape(-1, 2, 3) for L in (along_y, along_x)]
+        return self._segments(V, every, step)
+
+    def grid_line_values(self, values: np.ndarray, every: int = 5, step: int = 1) -> np.ndarray:
+        """Per-vertex ``values`` (nx ny, ...) at the ends of :meth:`grid_lines`' segments, (L, 2, ...),
+        in the same order (for per-vertex colours of the lines)."""
+        W = np.asarray(values)
+        return self._segments(W.reshape(len(self.xs), len(self.ys), *W.shape[1:]), every, step)
+
+    @staticmethod
+    def _segments(W: np.ndarray, every: int, step: int) -> np.ndarray:
+        """Segments (L, 2, ...) along every ``every``-th line x = const, then y = const, of a (nx, ny, ...)
+        table, joining every ``step``-th entry (and the last) along each line."""
+        nx, ny = W.shape[:2]
+        iy = np.unique(np.r_[np.arange(0, ny, step), ny - 1])
+        ix = np.unique(np.r_[np.arange(0, nx, step), nx - 1])
+        along_y = W[::every][:, iy]                 # lines x = const
+        along_x = np.swapaxes(W[ix][:, ::every], 0, 1)
+        segs = [np.stack([L[:, :-1], L[:, 1:]], axis=2).reshape(-1, 2, *L.shape[2:]) for L in (along_y, along_x)]
         return np.concatenate(segs)
 
     def outline(self) -> np.ndarray:

@@ -1,6 +1,9 @@
 """Text and chart data the UI shows, computed from snapshots (pure functions, no viser).
 
-Units at this edge: time s, lengths m, forces N, angles in degrees (radians inside).
+Units at this edge: time s, lengths and forces in SI with a prefix chosen from the value
+(:mod:`tricontact.app.units`: "4.12 mN", a chart of w_mid in µm on the truss), angles in
+degrees (radians inside).  The flexible body is named with its registry noun ("plate",
+"truss": :func:`tricontact.sim.body_of`).
 """
 from __future__ import annotations
 
@@ -8,30 +11,52 @@ import math
 
 import numpy as np
 
-from tricontact.sim import Scene, body_of
+from tricontact.sim import FIXED_STEP, Scene, body_of
 
-from .sim_thread import REFERENCE_STABILIZATION, Snapshot, energy_balance, energy_drift, work_sources
+from .sim_thread import Snapshot, energy_balance, energy_drift, work_sources
+from .units import factor_text, prefix_for, si, si_vector
 
-#: Charts of the paper's Fig. 4: key -> (history channel, title, unit, factor from SI/rad to the unit).
+#: Charts of the paper's Fig. 4: key -> (history channel, title, SI unit ("m" or "rad")).
 CHARTS = {
-    "X": ("X", "X of the cart mass centre", "m", 1.0),
-    "roll": ("roll", "roll", "deg", 180.0 / math.pi),
-    "pitch": ("pitch", "pitch", "deg", 180.0 / math.pi),
-    "w_mid": ("w_mid", "w_mid (plate midpoint deflection)", "m", 1.0),
+    "X": ("X", "X of the cart mass centre", "m"),
+    "roll": ("roll", "roll of the cart", "rad"),
+    "pitch": ("pitch", "pitch of the cart", "rad"),
+    "w_mid": ("w_mid", "w_mid", "m"),
 }
+#: An angle chart is drawn in degrees when its largest value reaches this many degrees, else in
+#: mrad or µrad (a truss's cart tilts by micro-radians).
+DEGREES_FROM = 0.1
+#: Colour of the chart lines and of the marker of the instant shown.
+CHART_COLOUR = "#1f77b4"
+CURSOR_COLOUR = "#d62728"
+#: Symbol and SI unit of the scene keys a stiffness factor scales (the registry's stiffness_keys).
+STIFFNESS_SYMBOLS = {"youngs_modulus": ("E", "Pa"), "bending_stiffness_z": ("EI_z", "N m²"),
+                     "bending_stiffness_y": ("EI_y", "N m²"), "torsional_stiffness": ("GJ", "N m²")}
 
 
 def _fmt(x: float, spec: str = ".3g") -> str:
     return "n/a" if x is None or not math.isfinite(x) else format(x, spec)
 
 
-def method_text(scene: Scene) -> str:
-    """The integration method of a scene: method, tolerance or step, stabilisation, formulation."""
+def w_mid_title(scene: Scene) -> str:
+    """The w_mid chart's words: "plate midpoint deflection", "truss mid-length deflection"."""
+    body = body_of(scene)
+    return f"{body.noun} {body.middle} deflection"
+
+
+def method_text(scene: Scene, method: str = "", keeps_constraints: bool = False) -> str:
+    """The integration of a scene in words: method (``method``: what ``auto`` resolved to), its step
+    (a fixed-step method) or tolerance, how the constraints are kept, the formulation."""
     s = scene.solver
-    step = f"dt {s.dt:g} s" if getattr(s, "dt", 0.0) > 0 else f"tol {s.tol:g}"
-    stab = getattr(s, "stabilization", "projection")
-    stab = "no stabilisation" if stab == "none" else f"{stab} stabilisation"
-    return f"{s.method} {step}, {stab}, {getattr(s, 'formulation', 'eliminated')} formulation"
+    name = s.method if not method or method == s.method else f"{method} (auto)"
+    step = f"dt {s.dt:g} s" if s.method in FIXED_STEP or method in FIXED_STEP else f"tol {s.tol:g}"
+    if s.stabilization != "none":
+        stab = f"{s.stabilization} stabilisation"
+    elif keeps_constraints:
+        stab = "no stabilisation needed (the method solves the constraints itself)"
+    else:
+        stab = "no stabilisation"
+    return f"{name}, {step}, {stab}, {s.formulation} formulation"
 
 
 def body_text(scene: Scene) -> str:
@@ -40,12 +65,22 @@ def body_text(scene: Scene) -> str:
     return body + (f" + {scene.cart.modes} cart modes" if scene.cart.modes else "")
 
 
-def parameters_text(scene: Scene, method: str = "") -> str:
-    """One line of the parameters a run uses; ``method``: the simulation's own account of its method."""
+def stiffness_text(base: Scene, factor: float) -> str:
+    """The stiffness slider's readout: the factor on the preset's stiffness and what it gives, in SI
+    ("**x2 E0**: E = 138 GPa")."""
+    parts = []
+    for key in body_of(base).stiffness_keys:
+        section, name = key.split(".")
+        symbol, unit = STIFFNESS_SYMBOLS.get(name, (name, ""))
+        parts.append(f"{symbol} = {si(getattr(getattr(base, section), name) * factor, unit)}")
+    e0 = " E0" if len(parts) == 1 else " the preset's"
+    return f"**{factor_text(factor)}{e0}**: " + ", ".join(parts)
+
+
+def parameters_text(scene: Scene, method: str = "", keeps_constraints: bool = False) -> str:
+    """One line of the parameters a run uses (``method``: the integrator the run resolved)."""
     c = scene.cart
     etas = ", ".join(f"eta{k} = {v:g}" for k, v in sorted(scene.initial.eta.items()) if v)
-    if method and "stabilization=none" in method:
-        method += " (no stabilisation)"
     extra = ""
     if scene.base.motion != "none":
         extra += f" · base {scene.base.motion}"
@@ -53,7 +88,7 @@ def parameters_text(scene: Scene, method: str = "") -> str:
         d = scene.drive
         extra += (f" · drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m")
     return (f"cart mass {c.mass:g} kg · {body_text(scene)} · "
-            f"{etas or 'all eta = 0'}{extra} · {method or method_text(scene)}"
+            f"{etas or 'all eta = 0'}{extra} · {method_text(scene, method, keeps_constraints)}"
             + (" · small-angle" if scene.solver.small_angle else ""))
 
 
@@ -67,7 +102,7 @@ def energy_text(snap: Snapshot) -> str:
     who = " and ".join({"base": "the moving base", "drive": "the drive and damping"}[k] for k in sources)
     kind = "inertial energy" if "base" in sources else "energy"
     return (f"energy balance E - E0 - W {_fmt(energy_balance(snap), '.2e')} J (E the {kind}, "
-            f"W = {_fmt(r['work'], '.4g')} J done by {who})")
+            f"W = {si(r['work'], 'J')} done by {who})")
 
 
 def drive_text(snap: Snapshot) -> str:
@@ -76,56 +111,125 @@ def drive_text(snap: Snapshot) -> str:
     if "s_target" not in r:
         return ""
     return (f"drive: s = {r['s']:.5f} m · s_target = {r['s_target']:.5f} m (goal {snap.model.scene.drive.target:g} m)"
-            f" · tracking error {r['tracking_error']:.2e} m · drive force {r['drive_force']:.3g} N")
+            f" · tracking error {si(r['tracking_error'], 'm')} · drive force {si(r['drive_force'], 'N')}")
+
+
+def state_words(snap: Snapshot) -> str:
+    """The status line's first words: **playing**, **paused** (with the instant of the history shown)
+    or **stopped (why)**."""
+    if snap.model is None:
+        return f"**stopped ({snap.error})**" if snap.error else "**starting**"
+    if snap.stopped:
+        why = snap.stopped[len("stopped "):] if snap.stopped.startswith("stopped ") else snap.stopped
+        return f"**stopped ({why})**"
+    if snap.halted:
+        return f"**stopped ({snap.error or 'an error'})**"
+    if snap.viewing:
+        return f"**paused** (showing the history; the live run waits at t = {snap.live_t:.3f} s)"
+    return "**playing**" if snap.playing else "**paused**"
+
+
+def forces_text(readout: dict[str, float]) -> str:
+    """Contact forces on the cart, each foot's (x, y, z) in b1 with one SI prefix, 3 significant digits."""
+    return " · ".join(f"{p} {si_vector([readout[f'f{p}_{c}'] for c in 'xyz'], 'N')}" for p in "ABC")
 
 
 def status_markdown(snap: Snapshot) -> str:
-    """The status panel: ``t = <s> s``, real-time factor, drift, residual, forces, parameters, messages."""
+    """The status panel: state, ``t = <s> s``, real-time factor, drift, residual, forces, parameters, messages."""
     lines = []
-    scale = f"{snap.time_scale:.3g}x"
+    scale = factor_text(snap.time_scale)
     if snap.model is None:
-        lines.append("no run yet")
+        lines.append(state_words(snap))
     else:
-        pace = "playing" if snap.playing else "paused"
-        rtf = f"real-time factor {_fmt(snap.rtf)}x (requested {scale}, {pace})" if snap.rtf is not None \
-            else f"real-time factor — (requested {scale}, {pace})"
-        lines.append(f"**t = {snap.t:.3f} s** · {rtf}")
+        words = state_words(snap)
+        if snap.viewing or snap.stopped or snap.halted:
+            lines.append(f"{words} · **t = {snap.t:.3f} s**")
+        else:
+            rtf = f"real-time factor {_fmt(snap.rtf)}x (requested {scale})" if snap.rtf is not None \
+                else f"real-time factor — (requested {scale})"
+            lines.append(f"{words} · **t = {snap.t:.3f} s** · {rtf}")
         if snap.lagging:
             lines.append(f"**cannot keep up:** the simulation runs slower than the requested {scale}")
         r = snap.readout
-        lines.append(f"{energy_text(snap)} · constraint residual "
-                     f"{_fmt(r.get('residual', math.nan), '.2e')} m · w_mid {_fmt(r.get('w_mid', math.nan), '.3g')} m")
+        body = body_of(snap.model.scene)
+        lines.append(f"{energy_text(snap)} · constraint residual {si(r.get('residual', math.nan), 'm')} · "
+                     f"w_mid ({body.noun} {body.middle}) {si(r.get('w_mid', math.nan), 'm')}")
         if drive_text(snap):
             lines.append(drive_text(snap))
         if snap.reference is not None:
             ref = snap.reference
-            lines.append(f"stabilised reference run (same scene and method, {REFERENCE_STABILIZATION} "
+            lines.append(f"stabilised reference run (same scene and method, {ref.get('stabilization', '')} "
                          f"stabilisation): energy drift {_fmt(ref['drift'], '.2e')}"
-                         f" · residual {_fmt(ref['residual'], '.2e')} m")
+                         f" · residual {si(ref['residual'], 'm')}")
         if "fA_z" in r:
-            forces = " · ".join(f"{p} ({r[f'f{p}_x']:.2f}, {r[f'f{p}_y']:.2f}, {r[f'f{p}_z']:.2f})" for p in "ABC")
-            lines.append(f"contact forces on the cart, N: {forces}")
+            lines.append(f"contact forces on the cart: {forces_text(r)}")
         if snap.spec is not None:
-            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.method)}")
+            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.method, snap.keeps_constraints)}")
         if snap.notice:
             lines.append(f"note: {snap.notice}")
         if snap.stopped:
-            lines.append(f"**run stopped:** {snap.stopped} — press Reset")
-    if snap.error:
+            lines.append("the run stopped: press Reset")
+    if snap.error and not (snap.model is None or snap.halted):
         lines.append(f"**error:** {snap.error}")
     return "  \n".join(lines)
 
 
+def _length_scale(values: np.ndarray) -> tuple[str, float]:
+    big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
+    prefix, factor = prefix_for(big)
+    return f"{prefix}m", factor
+
+
+def _angle_scale(values: np.ndarray) -> tuple[str, float]:
+    big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
+    if math.degrees(big) >= DEGREES_FROM or big == 0.0:
+        return "deg", 180.0 / math.pi
+    prefix, factor = prefix_for(big)
+    return f"{prefix}rad", factor
+
+
+def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate", cursor: int | None = None):
+    """One chart of :data:`CHARTS` from a history: ``(data, series, title)`` for viser's uPlot.
+
+    The values are scaled to a unit chosen from their magnitude (m, mm, µm ...; deg, or mrad, µrad
+    for tiny angles), named in the series label and the title.  ``cursor``: index of the sample
+    shown (the instant being viewed, or the latest), marked by a dot (a second series, nan elsewhere).
+    ``noun_or_scene``: the scene (its body names the w_mid chart) or a noun.
+    """
+    channel, title, unit = CHARTS[key]
+    t = np.asarray(history["t"], dtype=float).copy()
+    y = np.asarray(history[channel], dtype=float)
+    label, factor = _length_scale(y) if unit == "m" else _angle_scale(y)
+    if key == "w_mid":
+        title = f"w_mid: {w_mid_title(noun_or_scene)}" if isinstance(noun_or_scene, Scene) \
+            else f"w_mid: {noun_or_scene} midpoint deflection"
+    ys = y * factor
+    mark = np.full_like(ys, np.nan)
+    if cursor is not None and len(ys):
+        k = int(np.clip(cursor, 0, len(ys) - 1))
+        mark[k] = ys[k]
+    series = ({"label": "t (s)"}, {"label": f"{key} ({label})", "stroke": CHART_COLOUR, "width": 1.5},
+              {"label": "shown", "stroke": CURSOR_COLOUR, "width": 0,
+               "points": {"show": True, "size": 8, "fill": CURSOR_COLOUR, "stroke": CURSOR_COLOUR}})
+    return (t, ys, mark), series, f"{title} ({label})"
+
+
 def chart_data(history: dict[str, np.ndarray], key: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, y)`` of chart ``key`` of :data:`CHARTS` from a history, in display units."""
-    channel, _, _, factor = CHARTS[key]
-    return history["t"].copy(), history[channel] * factor
+    """``(t, y)`` of chart ``key`` from a history, in the unit :func:`chart_series` picks."""
+    data, _, _ = chart_series(history, key)
+    return data[0], data[1]
 
 
-def eta1_equivalent_text(eta1: float, mid_per_eta1: float, body: str = "plate") -> str:
-    """eta1 shown as the initial midpoint deflection it gives alone, m (``body``: whose midpoint)."""
-    return f"eta1 = {eta1:g} sqrt(kg) m alone deflects the {body} midpoint by **{eta1 * mid_per_eta1:.3f} m** at t = 0"
+def eta1_equivalent_text(eta1: float, mid_per_eta1: float, scene_or_noun="plate") -> str:
+    """eta1 shown as the initial midpoint deflection it gives alone (``scene_or_noun``: whose midpoint)."""
+    if isinstance(scene_or_noun, Scene):
+        body = body_of(scene_or_noun)
+        where = f"{body.noun} {body.middle}"
+    else:
+        where = f"{scene_or_noun} midpoint"
+    return f"eta1 = {eta1:g} sqrt(kg) m alone deflects the {where} by **{si(eta1 * mid_per_eta1, 'm')}** at t = 0"
 
 
-__all__ = ["CHARTS", "body_text", "chart_data", "drive_text", "energy_text", "eta1_equivalent_text",
-           "parameters_text", "status_markdown"]
+__all__ = ["CHARTS", "body_text", "chart_data", "chart_series", "drive_text", "energy_text", "eta1_equivalent_text",
+           "forces_text", "method_text", "parameters_text", "state_words", "status_markdown", "stiffness_text",
+           "w_mid_title"]

@@ -36,11 +36,16 @@ class RunRequest:
         Preset and GUI changes, applied in order.
     label : str
         Preset name shown in the UI.
+    clock_start : float
+        Display time at the run's t = 0, s: 0 for a run from the scene's initial conditions; a
+        run resumed from an instant of the history (its state as the initial conditions) continues
+        that instant's clock, and the history before it is kept.
     """
 
     base: Scene
     overrides: tuple[tuple[str, Any], ...] = ()
     label: str = ""
+    clock_start: float = 0.0
 
     def scene(self) -> Scene:
         """The validated scene of this run (raises ``SceneError`` naming the bad key)."""
@@ -48,7 +53,8 @@ class RunRequest:
 
     def with_overrides(self, overrides: dict[str, Any]) -> "RunRequest":
         """The same base and label with ``overrides`` added (later keys win)."""
-        return RunRequest(self.base, tuple({**dict(self.overrides), **overrides}.items()), self.label)
+        return RunRequest(self.base, tuple({**dict(self.overrides), **overrides}.items()), self.label,
+                          self.clock_start)
 
 
 @dataclass(frozen=True)

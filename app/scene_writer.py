@@ -1,96 +1,74 @@
-"""The scene writer: the one writer of the 3D scene and of the GUI readouts (a thread).
+"""The scene writer: the one writer of the 3D scene, the cameras and the GUI readouts (a thread).
 
 About :data:`~tricontact.app.sim_thread.FRAME_RATE` times a second it takes the newest
 :class:`~tricontact.app.sim_thread.Snapshot` and, inside one ``server.atomic()`` block,
-writes the flexible body's vertices (deflected through the analytic plate's sine
-tables, or through the general mode table of any other basis: :mod:`tricontact.app.plate_view`;
-exaggerated), the rails, the cart (posed from the simulation's rotation matrix,
-moved with the exaggerated surface) and a flexible cart's deformed legs
-(:mod:`tricontact.app.cart_view`), the contact markers, the force arrows and the trace; at lower
-rates the status text and the charts.  Heavy geometry (faces, the cart mesh, the mode
-table) is made once per model.  All positions in the body frame b1, metres.
+draws it with the :class:`~tricontact.app.painter.ScenePainter` (the flexible body, its colours
+by deflection, the rails, the cart, the contact markers, the force arrows and the trace on the
+surface; :mod:`tricontact.app.painter` says how); at lower rates it writes the status text, the
+charts (with a dot at the instant shown), the timeline slider's span and the readouts under the
+controls.  Heavy geometry (faces, the cart mesh, the mode table) is made once per model.  All
+positions in the body frame b1, metres.
 
 One instant per frame: everything drawn of a snapshot travels as *property* updates (mesh
-vertices, line-segment points), never as pose messages.  viser's client applies a node's pose
-in its render loop as soon as the message arrives but a mesh's vertices one React commit later,
-so a cart moved by its pose is drawn a frame apart from the plate it stands on (off the plate,
-into it or under it while a run plays).  The cart mesh (:func:`tricontact.app.cart_mesh.mesh_parts`)
-and the contact markers are therefore meshes whose vertices are posed here, in b1, each frame,
-and the client applies them in the same commit as the plate's (a browser test reads the drawn
-feet and plate back from the client in every frame of a playing run).
+vertices, point and line positions, arrow ends), never as pose messages.  viser's client applies
+a node's pose in its render loop as soon as the message arrives but a mesh's vertices one React
+commit later, so a cart moved by its pose is drawn a frame apart from the plate it stands on (off
+the plate, into it or under it while a run plays).  The cart mesh
+(:func:`tricontact.app.cart_mesh.mesh_parts`) and the contact markers are therefore meshes whose
+vertices are posed here, in b1, each frame, and the client applies them in the same commit as the
+plate's (a browser test reads the drawn feet and plate back from the client in every frame).
+
+Scales chosen from the run (reset when a new run starts): the force arrows' length per newton,
+so that the largest contact force seen so far is drawn about :data:`ARROW_FRACTION` of the body's
+size long (a 1-2-5 number of newtons per metre, said in the legend), and the colour map's range,
+the largest deflection seen so far rounded up to two significant digits (said by the colour bar).
+
+Cameras are per browser: a view button moves the camera of the browser that pressed it;
+"Follow the cart" keeps that browser's camera on the drawn cart every frame until another view is
+picked.
 """
 from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
 
 import numpy as np
-import trimesh
 import viser
 
-from tricontact.sim import MODAL, Model, material_points
+from tricontact.sim import Model
 
-from .cart_mesh import MeshPart, load_cart_mesh, mesh_parts
-from .cart_view import cart_figure
-from .gui import Controls, GuiHandles
-from .plate_view import ModalGrid, PlateGrid, body_grid, drawn_contact_points
-from .readouts import CHARTS, chart_data, status_markdown
-from .sim_thread import FRAME_RATE, SimThread, Snapshot
 from .background_thread import BackgroundThread
+from .gui import CAMERA_VIEWS, Controls, GuiHandles
+from .painter import Frame, ScenePainter, ViewSettings, colour_bar_css, forces_of
+from .readouts import CHARTS, chart_series, status_markdown
+from .sim_thread import FRAME_RATE, SimThread, Snapshot
+from .timeline import summary
+from .units import nice_125, si
 
 #: Default plate grid resolution (vertices per side).
 DEFAULT_GRID = 61
 #: Status text updates per second, Hz.
 STATUS_RATE = 5.0
-#: Chart and trace updates per second, Hz (each chart update resends its arrays).
+#: Chart updates per second, Hz (each chart update resends its arrays).
 CHART_RATE = 4.0
-#: Simulated time between two trace points, s, and the most points the trace keeps.
-TRACE_DT = 0.2
+#: Most points of the trace drawn (the history's samples, thinned evenly beyond this).
 TRACE_POINTS = 600
-#: Force-arrow length per newton of contact force, m/N (the paper scene's forces are about 1 N).
-FORCE_ARROW_M_PER_N = 2.0
-#: Colours (RGB): plate, rails, plate outline, contact markers, force arrows, trace.
-PLATE_COLOUR = (30, 70, 130)
-RAIL_COLOUR = (235, 235, 235)
-OUTLINE_COLOUR = (120, 120, 120)
-CONTACT_COLOUR = (220, 30, 30)
-FORCE_COLOUR = (20, 170, 60)
-TRACE_COLOUR = (250, 200, 0)
-#: Grid lines drawn on the plate: every n-th grid line, colour, thickness (m).
-GRID_LINE_EVERY = 5
-GRID_LINE_COLOUR = (150, 190, 230)
-GRID_LINE_THICKNESS = 0.03
-#: A flexible cart's legs: colour (as the cart mesh's legs) and thickness, m.
-LEG_COLOUR = (70, 70, 80)
-LEG_THICKNESS = 0.2
-#: Contact marker radius, m, and the subdivisions of its icosphere (1: 42 vertices); line thicknesses
-#: (world units), m.
-CONTACT_RADIUS = 0.25
-CONTACT_SUBDIVISIONS = 1
-RAIL_THICKNESS = 0.08
-ARROW_THICKNESS = 0.10
-TRACE_THICKNESS = 0.08
+#: The largest contact force seen is drawn about this fraction of the body's larger side long.
+ARROW_FRACTION = 0.1
+#: Smallest deflection range of the colour map, m (a body at rest is not coloured by rounding noise).
+MIN_COLOUR_LIMIT = 1e-9
 #: Camera placement relative to the plate centre, in plate lengths (x, y, z).
 CAMERA_OFFSET = (-0.45, -1.1, 0.75)
 #: Shift of the camera's look-at point from the plate centre, in plate lengths (x, y).
 LOOK_SHIFT = (0.1, 0.0)
-
-
-@dataclass
-class SceneHandles:
-    """The scene nodes the render loop writes."""
-
-    plate: viser.MeshHandle
-    grid_lines: viser.LineSegmentsHandle
-    rails: viser.LineSegmentsHandle
-    cart_parts: list          # viser.MeshHandle per colour of the cart mesh, vertices written in b1 each frame
-    contacts: viser.MeshHandle   # the three contact markers as one mesh, vertices written in b1 each frame
-    forces: viser.LineSegmentsHandle
-    trace: viser.LineSegmentsHandle
-    legs: viser.LineSegmentsHandle
+#: "Along the rail": camera behind the plate's x = 0 edge on the rails' mid-line, in plate lengths (x, z).
+RAIL_VIEW = (-0.35, 0.12)
+#: "Follow the cart": camera offset from the drawn cart, in plate lengths (x, y, z).
+FOLLOW_OFFSET = (-0.2, -0.35, 0.22)
 
 
 @dataclass
@@ -100,17 +78,49 @@ class RenderStats:
     frames: int = 0                       # atomic blocks published with a new snapshot
     restart_latencies: list[float] = field(default_factory=list)   # s, GUI message -> first frame of the run
     last_frame_at: float = 0.0
+    last_frame_seq: int = -1              # the snapshot drawn last
 
 
 def frame_camera(server: viser.ViserServer, length_x: float, length_y: float) -> None:
     """Initial camera of every client: the whole plate and the cart in view, z up."""
-    cx, cy, size = length_x / 2, length_y / 2, max(length_x, length_y)
-    ox, oy, oz = CAMERA_OFFSET
+    position, look_at = camera_view("Overview", length_x, length_y, (1.0, 1.0), np.zeros(3))
     server.scene.set_up_direction("+z")
-    server.initial_camera.position = (cx + ox * size, cy + oy * size, oz * size)
-    # Look a little right of the centre, so the plate sits left of the control panel.
-    server.initial_camera.look_at = (cx + LOOK_SHIFT[0] * size, cy + LOOK_SHIFT[1] * size, 0.0)
+    server.initial_camera.position = position
+    server.initial_camera.look_at = look_at
     server.initial_camera.up = (0.0, 0.0, 1.0)
+
+
+def camera_view(view: str, length_x: float, length_y: float, rails: tuple[float, float],
+                cart: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Camera ``(position, look_at)`` in b1, m, of one of :data:`tricontact.app.gui.CAMERA_VIEWS`.
+
+    Overview: the whole body from the front left, looking a little right of its centre (the
+    control panel covers the right); along the rail: from behind x = 0 on the rails' mid-line,
+    low, down the length; follow the cart: from behind and left of the drawn cart ``cart`` (3,).
+    """
+    cx, cy, size = length_x / 2, length_y / 2, max(length_x, length_y)
+    if view == "Along the rail":
+        y = 0.5 * (rails[0] + rails[1])
+        return (RAIL_VIEW[0] * size, y, RAIL_VIEW[1] * size), (0.75 * length_x, y, 0.0)
+    if view == "Follow the cart":
+        c = np.asarray(cart, dtype=float)
+        return (tuple(float(v) for v in c + np.array(FOLLOW_OFFSET) * size),
+                (float(c[0]), float(c[1]), float(c[2])))
+    ox, oy, oz = CAMERA_OFFSET
+    return (cx + ox * size, cy + oy * size, oz * size), (cx + LOOK_SHIFT[0] * size, cy + LOOK_SHIFT[1] * size, 0.0)
+
+
+def arrow_scale(largest_force: float, size: float) -> float:
+    """Newtons per metre of arrow: a 1-2-5 number that draws ``largest_force`` (N) at most
+    :data:`ARROW_FRACTION` of ``size`` (m) long."""
+    return nice_125(max(largest_force, 1e-30) / (ARROW_FRACTION * size))
+
+
+def colour_limit(largest_deflection: float) -> float:
+    """The colour map's range, m: the largest deflection seen rounded up to two significant digits."""
+    x = max(largest_deflection, MIN_COLOUR_LIMIT)
+    unit = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return math.ceil(x / unit * (1 - 1e-12)) * unit
 
 
 class SceneWriter(BackgroundThread):
@@ -122,7 +132,7 @@ class SceneWriter(BackgroundThread):
     runner : SimThread
     gui : GuiHandles
     controls : Controls
-        Read for the view settings and the eta1 readout.
+        Read for the view settings and the readout texts.
     grid : int
         Plate grid resolution, vertices per side.
     """
@@ -139,24 +149,46 @@ class SceneWriter(BackgroundThread):
         self.grid_n = int(grid)
         self.period = 1.0 / frame_rate
         self.stats = RenderStats()
-        self._scene: SceneHandles | None = None
-        self._grid: PlateGrid | ModalGrid | None = None
+        self.painter = ScenePainter(server.scene, self.grid_n)
         self._model: Model | None = None
-        self._legs: tuple | None = None
-        self._cart: list[MeshPart] = []
-        sphere = trimesh.creation.icosphere(subdivisions=CONTACT_SUBDIVISIONS, radius=CONTACT_RADIUS)
-        V = np.asarray(sphere.vertices, dtype=float)
-        self._marker = MeshPart(V, np.concatenate([sphere.faces + k * len(V) for k in range(3)]).astype(np.uint32),
-                                CONTACT_COLOUR)
         self._seq = -1
         self._run_id = -1
-        self._trace: list[np.ndarray] = []
-        self._trace_t = -math.inf
         self._next_status = 0.0
         self._next_chart = 0.0
-        self._last_text = ""
-        self._last_eta1_text = ""
+        self._texts: dict[int, str] = {}
         self._error: str | None = None
+        self._largest_force = 0.0
+        self._largest_deflection = 0.0
+        self._trace_cache: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._camera_lock = threading.Lock()
+        self._camera_requests: list[tuple[object, str]] = []
+        self._following: dict[int, object] = {}       # client id -> client whose camera follows the cart
+
+    # ---- for the tests and the benchmarks ------------------------------------------------------------------
+    @property
+    def _grid(self):
+        return self.painter.grid
+
+    @property
+    def _cart(self):
+        return self.painter.cart
+
+    @property
+    def _scene(self):
+        return _NodeView(self.painter) if self.painter.nodes else None
+
+    # ---- intents (any thread) ------------------------------------------------------------------------------
+    def post_camera(self, client, view: str) -> None:
+        """Move ``client``'s camera to ``view`` (:data:`tricontact.app.gui.CAMERA_VIEWS`) at the next frame."""
+        if client is None:
+            return
+        with self._camera_lock:
+            self._camera_requests.append((client, view))
+
+    def forget_client(self, client_id: int) -> None:
+        """A browser left: stop following the cart with its camera."""
+        with self._camera_lock:
+            self._following.pop(int(client_id), None)
 
     def _main(self) -> None:
         """Publish each new snapshot as it comes (the simulation thread sets the frame rate);
@@ -180,140 +212,165 @@ class SceneWriter(BackgroundThread):
         status_due = now >= self._next_status
         if not new and not status_due:
             return False
+        frame = None
         with self.server.atomic():
             if snap.model is not None and new:
                 if snap.model is not self._model:
-                    self._setup_model(snap.model)
-                self._write_scene(snap)
+                    if self.painter.setup(snap.model):
+                        frame_camera(self.server, snap.model.basis.length_x, snap.model.basis.length_y)
+                    self._model = snap.model
+                frame = self._frame(snap)
+                self.painter.paint(frame, self.view_settings(snap))
             if status_due:
                 self._write_status(snap, now)
             if now >= self._next_chart:
                 self._write_charts(snap)
                 self._next_chart = now + 1.0 / CHART_RATE
+        if frame is not None:
+            self._move_cameras(frame)
+        for client, text in self.controls.take_notes():
+            try:
+                client.add_notification("tricontact", text, auto_close_seconds=8.0, color="yellow")
+            except Exception:          # the client left meanwhile
+                pass
         if new:
             self._seq = snap.seq
             self.stats.frames += 1
             self.stats.last_frame_at = time.perf_counter()
+            self.stats.last_frame_seq = snap.seq
             if snap.run_id != self._run_id:
                 self._run_id = snap.run_id
                 if snap.restart_requested_at is not None:
                     self.stats.restart_latencies.append(self.stats.last_frame_at - snap.restart_requested_at)
         return new
 
-    def _setup_model(self, model: Model) -> None:
-        """Send the geometry of a new model once: plate faces, rails, cart mesh (if its legs changed)."""
-        scene = model.scene
-        rails = (scene.rails.rail1_y, scene.rails.rail2_y)
-        old = self._grid
-        self._grid = grid = body_grid(model.basis, self.grid_n, rails)
-        self._model = model
-        # the cart mesh depends on the legs and on whether they bend (a flexible cart: deck only)
-        legs = (tuple(map(tuple, (scene.cart.leg_a, scene.cart.leg_b, scene.cart.leg_c))), scene.cart.modes > 0)
-        zero = np.zeros(model.n_modes)
-        s = self.server.scene
-        if self._scene is None or old is None or old.xs[-1] != grid.xs[-1] or old.ys[-1] != grid.ys[-1]:
-            frame_camera(self.server, model.basis.length_x, model.basis.length_y)
-            s.add_line_segments("/plate_outline", grid.outline(), OUTLINE_COLOUR, thickness=0.05)
-        if self._scene is None:
-            plate = s.add_mesh_simple("/plate", grid.vertices(zero), grid.faces, color=PLATE_COLOUR,
-                                      flat_shading=True, side="double", cast_shadow=False, receive_shadow=True)
-            lines = s.add_line_segments("/plate_lines", grid.grid_lines(zero, 1.0, GRID_LINE_EVERY),
-                                        GRID_LINE_COLOUR, thickness=GRID_LINE_THICKNESS)
-            rail_h = s.add_line_segments("/rails", grid.rail_segments(zero), RAIL_COLOUR, thickness=RAIL_THICKNESS)
-            self._cart = mesh_parts(load_cart_mesh(scene.cart))
-            cart_parts = self._add_cart_parts()
-            contacts = s.add_mesh_simple("/contacts", self._marker_vertices(np.zeros((3, 3))), self._marker.faces,
-                                         color=CONTACT_COLOUR, cast_shadow=False)
-            forces = s.add_line_segments("/forces", np.zeros((3, 2, 3)), FORCE_COLOUR, thickness=ARROW_THICKNESS)
-            trace = s.add_line_segments("/trace", np.zeros((1, 2, 3)), TRACE_COLOUR, thickness=TRACE_THICKNESS,
-                                        visible=False)
-            leg_lines = s.add_line_segments("/cart_legs", np.zeros((1, 2, 3)), LEG_COLOUR, thickness=LEG_THICKNESS,
-                                            visible=False)
-            self._scene = SceneHandles(plate, lines, rail_h, cart_parts, contacts, forces, trace, leg_lines)
-        else:
-            h = self._scene
-            V = grid.vertices(zero)
-            if len(h.plate.vertices) != len(V):      # a new vertex count: the old faces would not fit
-                h.plate.remove()
-                h.plate = s.add_mesh_simple("/plate", V, grid.faces, color=PLATE_COLOUR, flat_shading=True,
-                                            side="double", cast_shadow=False, receive_shadow=True)
-            else:
-                h.plate.vertices = V
-                if len(h.plate.faces) != len(grid.faces) or not np.array_equal(h.plate.faces, grid.faces):
-                    h.plate.faces = grid.faces
-            if self._legs != legs:
-                for part in h.cart_parts:
-                    part.remove()
-                self._cart = mesh_parts(load_cart_mesh(scene.cart))
-                h.cart_parts = self._add_cart_parts()
-            h.legs.visible = False
-        self._legs = legs
+    def _frame(self, snap: Snapshot) -> Frame:
+        """What is drawn of a snapshot: its state, its contact forces and the cart's path up to it."""
+        if snap.run_id != self._run_id and not snap.viewing:
+            self._largest_force, self._largest_deflection = 0.0, 0.0
+        forces = forces_of(snap.readout)
+        if forces is not None:
+            self._largest_force = max(self._largest_force, float(np.max(np.linalg.norm(forces, axis=1))))
+        return Frame(snap.model, snap.q, snap.xi, snap.points, snap.rotation, forces, self._trace(snap.t))
 
-    def _add_cart_parts(self) -> list:
-        """One simple mesh per colour of the cart (:attr:`_cart`), drawn at the origin until the first frame."""
-        return [self.server.scene.add_mesh_simple(f"/cart/part{k}", part.vertices, part.faces, color=part.colour,
-                                                  flat_shading=True)
-                for k, part in enumerate(self._cart)]
+    def _trace(self, t: float) -> np.ndarray | None:
+        """The cart's mass-centre path (K, 2) in the plate plane, m, from the history up to display time t."""
+        tl = self.runner.timeline
+        if self._trace_cache is None or self._trace_cache[0] != tl.version:
+            h = tl.chart_arrays()
+            self._trace_cache = (tl.version, h["t"], np.column_stack([h["X"], h["Y"]]))
+        _, ts, xy = self._trace_cache
+        xy = xy[: int(np.searchsorted(ts, t + 1e-9, side="right"))]
+        if len(xy) > TRACE_POINTS:
+            xy = xy[np.linspace(0, len(xy) - 1, TRACE_POINTS).round().astype(int)]
+        return xy
 
-    def _marker_vertices(self, points: np.ndarray) -> np.ndarray:
-        """Vertices (3 V, 3) of the three contact markers centred on ``points`` (3, 3) in b1, m."""
-        return (self._marker.vertices[None, :, :] + np.asarray(points, dtype=float)[:, None, :]).reshape(-1, 3)
+    def view_settings(self, snap: Snapshot | None = None) -> ViewSettings:
+        """The view the GUI asks for, with the arrow and colour scales of the run so far."""
+        c, g = self.controls, self.gui
+        k = float(c.accepted(g.exaggeration))         # a client may send any value
+        if snap is not None and snap.model is not None and self.painter.grid is not None:
+            V = self.painter.last_vertices
+            if V is not None and k:
+                self._largest_deflection = max(self._largest_deflection, float(np.max(np.abs(V[:, 2]))) / k)
+        size = self.painter.size() if self.painter.grid is not None else 1.0
+        return ViewSettings(exaggeration=k, forces=bool(g.show_forces.value), trace=bool(g.show_trace.value),
+                            colours=bool(g.show_colours.value),
+                            metres_per_newton=1.0 / arrow_scale(self._largest_force, size),
+                            colour_limit=colour_limit(self._largest_deflection))
 
-    def _write_scene(self, snap: Snapshot) -> None:
-        h, grid, model = self._scene, self._grid, self._model
-        k = float(self.controls.accepted(self.gui.exaggeration))   # a client may send any value
-        eta = snap.q[MODAL]
-        V = grid.vertices(eta, k)
-        h.plate.vertices = V
-        h.grid_lines.points = grid.grid_lines(eta, k, GRID_LINE_EVERY, vertices=V)
-        h.rails.points = grid.rail_segments(eta, k)
-        feet = drawn_contact_points(snap.points[:3], material_points(model, snap.xi), k)
-        fig = cart_figure(model, snap.q, snap.points, snap.rotation, feet, k)
-        pos = fig.position
-        for handle, part in zip(h.cart_parts, self._cart):
-            handle.vertices = part.vertices @ fig.rotation.T + pos
-        if fig.legs is not None:
-            h.legs.points = fig.legs
-        h.legs.visible = fig.legs is not None
-        h.contacts.vertices = self._marker_vertices(feet)
-        show_forces = bool(self.gui.show_forces.value) and "fA_z" in snap.readout
-        if show_forces:
-            r = snap.readout
-            f = np.array([[r[f"f{p}_x"], r[f"f{p}_y"], r[f"f{p}_z"]] for p in "ABC"])
-            h.forces.points = np.stack([feet, feet + FORCE_ARROW_M_PER_N * f], axis=1)
-        h.forces.visible = show_forces
-        if snap.run_id != self._run_id:
-            self._trace, self._trace_t = [], -math.inf
-        if snap.t >= self._trace_t + TRACE_DT:
-            self._trace.append(pos.copy())
-            self._trace = self._trace[-TRACE_POINTS:]
-            self._trace_t = snap.t
+    def _move_cameras(self, frame: Frame) -> None:
+        """Apply the camera requests, and keep the following browsers' cameras on the cart."""
+        with self._camera_lock:
+            requests, self._camera_requests = self._camera_requests, []
+            for client, view in requests:
+                if view == "Follow the cart":
+                    self._following[client.client_id] = client
+                else:
+                    self._following.pop(client.client_id, None)
+            following = list(self._following.values())
+        model = frame.model
+        sc = model.scene
+        rails = (sc.rails.rail1_y, sc.rails.rail2_y)
+        k = float(self.controls.accepted(self.gui.exaggeration))
+        cart = self.painter.cart_position(frame, k)
+        moves = [(client, view) for client, view in requests if view != "Follow the cart"]
+        moves += [(client, "Follow the cart") for client in following]
+        for client, view in moves:
+            position, look_at = camera_view(view, model.basis.length_x, model.basis.length_y, rails, cart)
+            try:
+                with client.atomic():
+                    client.camera.up_direction = (0.0, 0.0, 1.0)
+                    client.camera.position = position
+                    client.camera.look_at = look_at
+            except Exception:           # the browser left
+                self.forget_client(client.client_id)
+
+    def _write(self, handle, text: str) -> None:
+        """Write a markdown or html readout when its text changed."""
+        if self._texts.get(id(handle)) != text:
+            handle.content = text
+            self._texts[id(handle)] = text
 
     def _write_status(self, snap: Snapshot, now: float) -> None:
+        g, c = self.gui, self.controls
         text = status_markdown(snap)
         if self._error:
             text += f"  \n**error:** {self._error}"
-        if text != self._last_text:
-            self.gui.status.content = text
-            self._last_text = text
-        eta_text = self.controls.eta1_equivalent()
-        if eta_text != self._last_eta1_text:
-            self.gui.eta1_equivalent.content = eta_text
-            self._last_eta1_text = eta_text
+        self._write(g.status, text)
+        self._write(g.eta1_equivalent, c.eta1_equivalent())
+        self._write(g.stiffness_readout, c.stiffness_readout())
+        self._write(g.method_note, c.method_note())
+        self._write(g.timeline_info, c.timeline_note() or summary(self.runner.timeline))
+        self._write(g.export_info, c.export_note())
+        if c.presenter_mode:
+            self._write(g.classroom, c.classroom_text())
+        if snap.model is not None and self.painter.grid is not None:
+            size = self.painter.size()
+            force = self._largest_force
+            self._write(g.legend, f"arrows: 1 m = {si(arrow_scale(force, size), 'N')}" if force > 0
+                        else "arrows: no contact force yet")
+            lim = colour_limit(self._largest_deflection)
+            self._write(g.colour_bar, colour_bar_css(f"-{si(lim, 'm')}", f"+{si(lim, 'm')}"))
+        span = self.runner.timeline.span()
+        if span is not None:
+            lo, hi = span
+            if hi <= lo:
+                hi = lo + self.runner.timeline.sample_dt
+            props = {"min": round(lo, 6), "max": round(hi, 6)}
+            if not snap.viewing:
+                props["value"] = round(min(max(snap.t, lo), hi), 6)
+            c.show(g.view_t, **props)
         self._next_status = now + 1.0 / STATUS_RATE
 
     def _write_charts(self, snap: Snapshot) -> None:
         history = self.runner.history()
-        if len(history["t"]):
-            for key, handle in self.gui.charts.items():
-                handle.data = chart_data(history, key)
-        h = self._scene
-        if h is not None:
-            show = bool(self.gui.show_trace.value) and len(self._trace) >= 2
-            if show:
-                pts = np.array(self._trace)
-                h.trace.points = np.stack([pts[:-1], pts[1:]], axis=1)
-            h.trace.visible = show
+        if not len(history["t"]):
+            return
+        scene = snap.model.scene if snap.model is not None else None
+        cursor = int(np.clip(np.searchsorted(history["t"], snap.t - 1e-9), 0, len(history["t"]) - 1))
+        for key, handle in self.gui.charts.items():
+            data, series, title = chart_series(history, key, scene if scene is not None else "plate", cursor)
+            handle.data = data
+            if handle.title != title:
+                handle.title = title
+            if tuple(s.get("label") for s in handle.series) != tuple(s["label"] for s in series):
+                handle.series = series
 
 
-__all__ = ["CHARTS", "DEFAULT_GRID", "SceneWriter", "RenderStats", "SceneHandles", "frame_camera"]
+class _NodeView:
+    """The painter's nodes by the names the tests use (``plate``, ``contacts``, ``cart_parts`` ...)."""
+
+    def __init__(self, painter: ScenePainter):
+        self._p = painter
+
+    def __getattr__(self, name: str):
+        if name == "cart_parts":
+            return self._p.cart_nodes
+        if name == "grid_lines":
+            return self._p.nodes["lines"]
+        return self._p.nodes[name]
+
+
+__all__ = ["CHARTS", "DEFAULT_GRID", "SceneWriter", "RenderStats", "arrow_scale", "camera_view", "colour_limit",
+           "frame_camera"]

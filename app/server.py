@@ -9,6 +9,7 @@ outside service), and stops the simulation thread before the server.
 from __future__ import annotations
 
 import errno
+import secrets
 import signal
 import socket
 import sys
@@ -20,7 +21,9 @@ import viser
 
 from tricontact.sim import Scene, InputError, load_scene
 
+from .export import Exporter, ReplayStyle
 from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui
+from .readouts import parameters_text
 from .scene_writer import DEFAULT_GRID, SceneWriter
 from .run_request import presets
 from .sim_thread import DEFAULT_TIME_SCALE, SimThread
@@ -35,6 +38,10 @@ EXIT_CANNOT_SERVE = 2
 MAIN_POLL = 0.2
 #: Title shown in the viser title bar.
 TITLE = "tricontact"
+#: Bytes of randomness in a generated presenter key (printed at start; 6 bytes: 8 URL-safe characters).
+PRESENTER_KEY_BYTES = 6
+#: Label of the per-browser key field of classroom mode.
+PRESENTER_KEY_LABEL = "Presenter key"
 
 
 class PortBusyError(InputError):
@@ -70,6 +77,8 @@ class App:
     scene_writer: SceneWriter
     host: str
     port: int
+    exporter: Exporter | None = None
+    presenter_key: str | None = None
 
     @property
     def url(self) -> str:
@@ -79,7 +88,8 @@ class App:
         return f"http://{'[' + host + ']' if ':' in host else host}:{self.port}/"
 
     def close(self) -> None:
-        """Stop the simulation thread, then the scene writer, then the server."""
+        """Stop the simulation thread, then the scene writer, then the server (an export in progress
+        is left to its daemon thread)."""
         self.runner.stop()
         self.scene_writer.stop()
         self.server.stop()
@@ -96,8 +106,14 @@ def _start_label(scene: Scene) -> str:
 
 def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, grid: int = DEFAULT_GRID,
                time_scale: float = DEFAULT_TIME_SCALE, exaggeration: float = DEFAULT_EXAGGERATION,
-               playing: bool = True) -> App:
-    """Start the server and the threads for ``scene``; raises :class:`PortBusyError` or ``InputError``."""
+               playing: bool = True, presenter: bool = False, presenter_key: str | None = None) -> App:
+    """Start the server and the threads for ``scene``; raises :class:`PortBusyError` or ``InputError``.
+
+    ``presenter``: classroom mode.  Every browser starts as a viewer (it watches, moves its own
+    camera and exports, but its changes to the run are put back with a message); a browser
+    becomes a presenter by typing ``presenter_key`` (generated when None, and kept in
+    ``App.presenter_key``) into its "Presenter key" field.
+    """
     if grid < 2:
         raise InputError("--grid", grid, "must be >= 2")
     check_port_free(host, port)
@@ -110,20 +126,63 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     table = presets(scene, _start_label(scene))
     start = next(iter(table))
     gui = build_gui(server, table, start, time_scale, exaggeration)
-    runner = SimThread(table[start].spec({}), time_scale=10.0 ** float(gui.time_scale.value), playing=playing)
-    controls = Controls(gui, runner, table, start)
+    runner = SimThread(table[start].spec({}), time_scale=time_scale, playing=playing)
+    sinks: dict[str, object] = {}
+    controls = Controls(gui, runner, table, start, camera_sink=lambda client, view: sinks["camera"](client, view),
+                        export_sink=lambda client, kind: sinks["export"](client, kind), presenter=presenter)
+    key = None
+    if presenter:
+        key = presenter_key or secrets.token_urlsafe(PRESENTER_KEY_BYTES)
+        gui.classroom.visible = True
+        server.on_client_connect(lambda client: _classroom_client(client, controls, key))
+        server.on_client_disconnect(lambda client: controls.forget(client.client_id))
+    runner.post_time_scale(controls.time_scale())
     runner.post_restart(controls.current_spec())   # the sliders' values (clipped to their ranges)
     scene_writer = SceneWriter(server, runner, gui, controls, grid=grid)
+    exporter = Exporter(runner.timeline, lambda: _describe_export(runner, scene_writer), controls.set_export_note)
+    sinks["camera"] = scene_writer.post_camera
+    sinks["export"] = exporter.post
+    server.on_client_disconnect(lambda client: scene_writer.forget_client(client.client_id))
     runner.start()
     scene_writer.start()
-    return App(server, runner, gui, controls, scene_writer, host, actual)
+    return App(server, runner, gui, controls, scene_writer, host, actual, exporter, key)
+
+
+def _classroom_client(client: viser.ClientHandle, controls: Controls, key: str) -> None:
+    """A browser's own classroom controls: its role, and the key field that makes it a presenter."""
+    with client.gui.add_folder("Classroom", order=-100.0):
+        role = client.gui.add_markdown("You are **watching**: the presenter runs the simulation. You can move "
+                                       "your camera and export the history.")
+        field = client.gui.add_text(PRESENTER_KEY_LABEL, "", hint="the key the app printed when it started")
+
+    @field.on_update
+    def _(event) -> None:              # this browser's own field: its value is only a request
+        if secrets.compare_digest(str(field.value).strip(), key):
+            controls.admit(client.client_id)
+            role.content = "You are **presenting**: your changes run the simulation for everyone."
+            field.visible = False
+        else:
+            role.content = "That key is not the presenter key: you are **watching**."
+
+def _describe_export(runner: SimThread, writer: SceneWriter) -> tuple[str, str, ReplayStyle]:
+    """Title, parameters and view of an export of the history (read when it starts)."""
+    snap = runner.latest()
+    if snap.model is None:
+        return TITLE, "", ReplayStyle()
+    scene = snap.model.scene
+    view = writer.view_settings()
+    label = snap.spec.label if snap.spec is not None else scene.name
+    params = parameters_text(scene, snap.method, snap.keeps_constraints) + f" · drawn deflection x{view.exaggeration:g}"
+    return (f"{label}: {scene.description}" if scene.description else label, params,
+            ReplayStyle(view.exaggeration, view.forces, view.trace, view.colours))
 
 
 def serve(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, grid: int = DEFAULT_GRID,
-          time_scale: float = DEFAULT_TIME_SCALE) -> int:
+          time_scale: float = DEFAULT_TIME_SCALE, presenter: bool = False, presenter_key: str | None = None) -> int:
     """Serve the web UI until Ctrl-C (or SIGTERM); returns the exit status (0 after a clean stop)."""
     try:
-        app = create_app(scene, host=host, port=port, grid=grid, time_scale=time_scale)
+        app = create_app(scene, host=host, port=port, grid=grid, time_scale=time_scale, presenter=presenter,
+                         presenter_key=presenter_key)
     except InputError as exc:
         print(f"tricontact: error: {exc}", file=sys.stderr)
         return EXIT_CANNOT_SERVE
@@ -135,6 +194,9 @@ def serve(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, grid
     previous = signal.signal(signal.SIGTERM, on_term)
     if host not in ("127.0.0.1", "localhost", "::1"):
         print(f"tricontact: note: serving on {host}, reachable from other machines", flush=True)
+    if app.presenter_key is not None:
+        print(f"tricontact: classroom mode: browsers watch; to present, type the key {app.presenter_key} "
+              f"into 'Presenter key' under Classroom", flush=True)
     print(f"tricontact: serving scene '{scene.name}' at {app.url}  (Ctrl-C to stop)", flush=True)
     try:
         while not stop.wait(MAIN_POLL):

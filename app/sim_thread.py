@@ -36,12 +36,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-from tricontact.sim import (InputError, Model, Simulation, build_model, cart_points_exact, cart_rotation,
+from tricontact.sim import (MODAL, InputError, Model, Simulation, build_model, cart_points_exact, cart_rotation,
                             mass_centre, channel_names, channels, row, euler123_angles, external_power,
                             gauss_legendre, work_sources)
 
-from .run_request import RunRequest, stabilised
 from .background_thread import BackgroundThread
+from .method_choice import keeps_constraints_itself, reference_stabilization
+from .run_request import RunRequest
+from .timeline import CHART_CHANNELS, SAMPLE_DT, WINDOW, Sample, Timeline, make_sample
 
 #: Snapshots published per second of wall clock, Hz (the render loop runs at the same rate).
 FRAME_RATE = 30.0
@@ -58,10 +60,14 @@ LAG_RATIO = 0.85
 RTF_WINDOW = 1.0
 #: Full readouts (contact forces, energy, residual: one saddle-point solve each) per second of wall clock, Hz.
 READOUT_RATE = 5.0
-#: Simulated time between two chart samples, s (the paper's Fig. 4 sample interval).
-HISTORY_DT = 0.1
-#: Simulated time the rolling chart window holds, s (the paper's Fig. 4 spans 100 s).
-HISTORY_WINDOW = 100.0
+#: Simulated time between two history samples (charts, timeline, replay frames), s.
+HISTORY_DT = SAMPLE_DT
+#: Simulated time the history holds, s (the paper's Fig. 4 spans 100 s).
+HISTORY_WINDOW = WINDOW
+#: Step of the central difference that gives the contact coordinates' rates of a history sample
+#: on the step's dense output, as a fraction of the step (truncation ~1e-6 of the rate's change
+#: over a step, rounding ~1e-13 m/s for xi ~ 10 m and steps of 0.01-0.1 s).
+RATE_STEP_FRACTION = 1e-3
 #: Wall-clock limit of one single-step request, s (at many modes a step is slow).
 SINGLE_STEP_BUDGET = 2.0
 #: Default time scale: simulated seconds per wall-clock second.
@@ -69,12 +75,8 @@ DEFAULT_TIME_SCALE = 5.0
 #: Time-scale limits the thread accepts.
 TIME_SCALE_RANGE = (0.1, 100.0)
 
-#: Stabilisation of the reference run shown beside an unstabilised one (same method and
-#: tolerance): geometric plus energy constraint control (Yoon et al., the paper's Ref. 17).
-REFERENCE_STABILIZATION = "energy"
-
-#: Chart channels kept in the history, in order (angles in rad).
-HISTORY_CHANNELS = ("t", "X", "roll", "pitch", "w_mid")
+#: Chart channels kept in the history, in order (lengths in m, angles in rad).
+HISTORY_CHANNELS = ("t",) + CHART_CHANNELS
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,8 +85,10 @@ class Snapshot:
 
     seq : int -- increases with every publish.
     run_id : int -- increases with every run started (0: none yet).
-    spec, model : the running run's definition and model (None before the first run).
-    t : float -- simulated time of the state shown, s.
+    spec, model : the running run's definition and model (None before the first run); while an
+        instant of the history is viewed, the model of that instant's run.
+    t : float -- display time of the state shown, s: the run's simulated time plus its
+        ``spec.clock_start`` (a run resumed from an instant continues that instant's clock).
     q : (6 + NM,) generalised coordinates (hinge y in m, theta in rad, eta in sqrt(kg) m).
     xi : (n_xi,) contact coordinates, m (4 on the rails, 6 in planar mode; :mod:`tricontact.sim.core.state`).
     points : (P, 3) A2, B2, C2, the cart's b2 origin (its undeformed mass centre) and, for a
@@ -97,14 +101,21 @@ class Snapshot:
         sources did since t = 0, J (:class:`_WorkMeter`).
     energy0 : float -- energy of the assembled initial state, J (with a moving base the
         inertial energy ``energy_inertial``, the one the base's work changes).
-    reference : dict or None -- the stabilised reference run's ``t``, ``drift`` and ``residual``.
+    reference : dict or None -- the stabilised reference run's ``t``, ``drift``, ``residual`` and
+        ``stabilization`` (its name).
     playing, time_scale : the pacing the user asked for.
     rtf : float or None -- achieved real-time factor (simulated s per wall s) over :data:`RTF_WINDOW`.
     lagging : bool -- the simulation cannot keep up with the requested time scale.
     stopped : str or None -- why the run stopped (e.g. a contact point left the plate).
+    halted : bool -- the run was halted by an exception (shown in ``error``).
     error : str or None -- the last change that could not be applied, or an exception.
     notice : str -- warnings from building the model (e.g. a split equal-frequency pair).
-    method : str -- the integration the run uses, as the simulation describes it (``auto`` resolved).
+    method : str -- the integrator the run uses (``auto`` resolved to what it picked).
+    keeps_constraints : bool -- the run is unstabilised because its method accepts no stabilisation:
+        it solves the constraints itself (trig's step ends, nullspace's coordinates).
+    viewing : bool -- the state shown is an instant of the history (scrubbed), not the live run;
+        the live run is paused at ``live_t``.
+    live_t : float -- display time of the live run, s (equal to ``t`` unless ``viewing``).
     restart_requested_at : float or None -- ``time.perf_counter()`` when the GUI
         message that started this run arrived.
     published_at : float -- ``time.perf_counter()`` of this publish.
@@ -127,9 +138,13 @@ class Snapshot:
     rtf: float | None = None
     lagging: bool = False
     stopped: str | None = None
+    halted: bool = False
     error: str | None = None
     notice: str = ""
     method: str = ""
+    keeps_constraints: bool = False
+    viewing: bool = False
+    live_t: float = 0.0
     restart_requested_at: float | None = None
     published_at: float = 0.0
 
@@ -143,6 +158,8 @@ class _Intents:
     playing: bool = True
     time_scale: float = DEFAULT_TIME_SCALE
     steps: int = 0
+    view: float | None = None          # display time of the history instant to show, s
+    view_at: float | None = None       # time.perf_counter() when it was asked for
 
 
 class _Cursor:
@@ -208,6 +225,30 @@ class _Cursor:
             self._dense = st.dense_output()
             self._dense_key = st.t
         return np.asarray(self._dense(t), dtype=float)
+
+    def xi_rate(self, t: float) -> np.ndarray:
+        """Rates of the contact coordinates at ``t`` within the last accepted step, (n_xi,) m/s:
+        a central difference of the approach-1 states on the step's dense output (one-sided,
+        second order, at the step's ends; :data:`RATE_STEP_FRACTION`)."""
+        st = self.stepper
+        t1 = self.valid_time()
+        try:
+            t0 = float(st.t_old)
+        except TypeError:              # no step taken yet: the assembled state, at rest in xi by then
+            t0 = t1
+        if not t1 > t0:
+            return np.zeros(self.model.layout.n_xi)
+        h = RATE_STEP_FRACTION * (t1 - t0)
+        xi = self.model.layout.xi
+
+        def at(tt: float) -> np.ndarray:
+            return self.eliminated(self.state_at(tt), tt)[xi]
+
+        if t - h >= t0 and t + h <= t1:
+            return (at(t + h) - at(t - h)) / (2 * h)
+        if t - 2 * h >= t0:                                  # at the step's end
+            return (3 * at(t) - 4 * at(t - h) + at(t - 2 * h)) / (2 * h)
+        return (-3 * at(t) + 4 * at(t + h) - at(t + 2 * h)) / (2 * h)   # at its start
 
     def eliminated(self, y: np.ndarray, t: float) -> np.ndarray:
         """The approach-1 state (:mod:`tricontact.sim.core.state` layout) of a state ``y`` of the run's formulation."""
@@ -279,6 +320,8 @@ class _Run:
     state: np.ndarray | None = None        # the same state in the approach-1 layout
     stopped: str | None = None
     halted: bool = False
+    reference_stabilization: str | None = None
+    keeps_constraints: bool = False
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -303,13 +346,16 @@ class SimThread(BackgroundThread):
     simulation_factory : callable, optional
         ``factory(model, stabilization) -> Simulation`` (``stabilization`` None: the
         scene's); tests substitute it.
+    timeline : Timeline, optional
+        The history buffer this thread writes (default: a new one of :data:`HISTORY_WINDOW` s).
     """
 
     thread_name = "tricontact-sim"
 
     def __init__(self, spec: RunRequest, time_scale: float = DEFAULT_TIME_SCALE, playing: bool = True,
                  frame_rate: float = FRAME_RATE,
-                 simulation_factory: Callable[[Model, str | None], Simulation] | None = None):
+                 simulation_factory: Callable[[Model, str | None], Simulation] | None = None,
+                 timeline: Timeline | None = None):
         super().__init__()
         self._lock = threading.Lock()
         self._intents = _Intents(restart=spec, playing=playing, time_scale=_clamp_scale(time_scale))
@@ -318,8 +364,8 @@ class SimThread(BackgroundThread):
         self._factory = simulation_factory or (lambda model, stab: Simulation(model, stabilization=stab))
         self._latest = Snapshot(playing=playing, time_scale=self._intents.time_scale)
         self._published = threading.Condition()
-        self._history: deque[tuple[float, ...]] = deque(maxlen=int(round(HISTORY_WINDOW / HISTORY_DT)) + 1)
-        self._history_lock = threading.Lock()
+        #: The run's history (written by this thread only; read from any).
+        self.timeline = timeline or Timeline(HISTORY_WINDOW, HISTORY_DT)
         # Owned by the thread from here on.
         self._run: _Run | None = None
         self._run_count = 0
@@ -334,6 +380,11 @@ class SimThread(BackgroundThread):
         self._next_history_t = 0.0
         self._reference: dict[str, float] | None = None
         self._error: str | None = None
+        self._view: Sample | None = None            # the history instant shown instead of the live run
+        self._view_readout: dict[str, float] = {}
+        self._view_requested_at: float | None = None
+        #: perf_counter() of a view request -> of the publish that showed it, s (the benchmark reads them).
+        self.view_latencies: list[float] = []
 
     # ---- lifecycle (start, stop, alive: tricontact.app.background_thread.Worker) ----------------------------------------------
     def _wake_up(self) -> None:
@@ -348,8 +399,11 @@ class SimThread(BackgroundThread):
         self._wake.set()
 
     def post_playing(self, playing: bool) -> None:
+        """Play (True: back to the live run if an instant of the history is shown) or pause."""
         with self._lock:
             self._intents.playing = bool(playing)
+            if playing:
+                self._intents.view = None
         self._wake.set()
 
     def post_time_scale(self, time_scale: float) -> None:
@@ -361,6 +415,14 @@ class SimThread(BackgroundThread):
         """Advance by one output interval of the scene (``output.dt_out``), paused or not."""
         with self._lock:
             self._intents.steps += 1
+        self._wake.set()
+
+    def post_view(self, t: float, received_at: float | None = None) -> None:
+        """Pause the live run and show the history instant nearest to display time ``t`` (s)."""
+        with self._lock:
+            self._intents.view = float(t)
+            self._intents.view_at = time.perf_counter() if received_at is None else received_at
+            self._intents.playing = False
         self._wake.set()
 
     # ---- reading (any thread) --------------------------------------------------------------------------
@@ -375,10 +437,8 @@ class SimThread(BackgroundThread):
             return self._latest
 
     def history(self) -> dict[str, np.ndarray]:
-        """Rolling chart history of the current run: :data:`HISTORY_CHANNELS` -> (K,) arrays."""
-        with self._history_lock:
-            rows = np.array(self._history, dtype=float).reshape(-1, len(HISTORY_CHANNELS))
-        return {name: rows[:, k] for k, name in enumerate(HISTORY_CHANNELS)}
+        """Chart history: :data:`HISTORY_CHANNELS` -> (K,) arrays over the timeline (t the display time)."""
+        return self.timeline.chart_arrays()
 
     # ---- the thread ------------------------------------------------------------------------------------
     def _main(self) -> None:
@@ -403,18 +463,21 @@ class SimThread(BackgroundThread):
                 next_tick = now
             self._wake.wait(next_tick - now)
 
-    def _take_intents(self) -> tuple[RunRequest | None, float | None, bool, float, int]:
+    def _take_intents(self):
         with self._lock:
             it = self._intents
-            out = (it.restart, it.restart_at, it.playing, it.time_scale, it.steps)
-            it.restart, it.restart_at, it.steps = None, None, 0
+            out = (it.restart, it.restart_at, it.playing, it.time_scale, it.steps, it.view, it.view_at)
+            it.restart, it.restart_at, it.steps, it.view_at = None, None, 0, None
         return out
 
     def _iterate(self) -> None:
-        restart, restart_at, playing, scale, steps = self._take_intents()
+        restart, restart_at, playing, scale, steps, view, view_at = self._take_intents()
         now = time.perf_counter()
         if restart is not None:
+            with self._lock:                 # a new run shows itself, not an instant of the old one
+                self._intents.view = view = None
             self._start_run(restart, restart_at)
+        self._set_view(view, view_at)
         if playing != self._playing or scale != self._scale:
             self._playing, self._scale = playing, scale
             self._reanchor(now)
@@ -422,6 +485,10 @@ class SimThread(BackgroundThread):
         if run is None or run.halted or run.stopped is not None:
             return
         if steps:
+            if self._view is not None:       # Step leaves the history for the live run
+                with self._lock:
+                    self._intents.view = None
+                self._set_view(None, None)
             target = run.t + steps * run.model.scene.output.dt_out
             self._advance(run, target, now + SINGLE_STEP_BUDGET)
             self._reanchor(time.perf_counter())
@@ -433,6 +500,21 @@ class SimThread(BackgroundThread):
             if (sim0 + (after - wall0) * self._scale) - run.t > MAX_LAG * self._scale:
                 self._reanchor(after)
                 self._lag_until = after + LAG_HOLD
+
+    def _set_view(self, view: float | None, requested_at: float | None) -> None:
+        """Show the history instant nearest ``view`` (display time, s), or the live run (None)."""
+        if view is None:
+            self._view, self._view_readout = None, {}
+            return
+        sample = self.timeline.nearest(view)
+        if sample is None:
+            return
+        if sample is not self._view:
+            self._view = sample
+            self._view_readout = sample_readout(sample)
+            self._view_requested_at = requested_at
+        elif requested_at is not None and self._view_requested_at is None:
+            self._view_requested_at = requested_at
 
     def _reanchor(self, now: float) -> None:
         self._anchor = (self._run.t if self._run is not None else 0.0, now)
@@ -447,9 +529,11 @@ class SimThread(BackgroundThread):
             model = build_model(scene)
             simulation = self._factory(model, None)
             reference, notes = None, [split_pair_notice(model)]
-            if not stabilised(scene):
+            ref_stab = reference_stabilization(scene)
+            keeps = ref_stab is None and scene.solver.stabilization == "none" and keeps_constraints_itself(scene)
+            if ref_stab is not None:
                 try:
-                    reference = self._factory(model, REFERENCE_STABILIZATION)
+                    reference = self._factory(model, ref_stab)
                 except InputError as exc:
                     notes.append(f"no stabilised reference run: {exc}")
         except InputError as exc:
@@ -465,20 +549,20 @@ class SimThread(BackgroundThread):
         self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference, model) if reference else None,
                          energy0, "; ".join(n for n in notes if n), requested_at,
                          work=_WorkMeter(cursor) if sources else None, t=t0, raw=raw,
-                         state=cursor.eliminated(raw, t0))
+                         state=cursor.eliminated(raw, t0), reference_stabilization=ref_stab, keeps_constraints=keeps)
         state = self._run.state
         self._error = None
         self._readout, self._reference = {}, None
         self._next_readout = 0.0
-        with self._history_lock:
-            self._history.clear()
+        self._view, self._view_readout = None, {}
+        self.timeline.restart(keep_until=spec.clock_start if spec.clock_start > 0 else None)
         self._next_history_t = run_t = self._run.t
-        self._record_history(self._run, run_t, state)
+        self._record_history(self._run, run_t, state, cursor)
         self._next_history_t = run_t + HISTORY_DT
         self._reanchor(time.perf_counter())
 
     def _advance(self, run: _Run, target: float, deadline: float) -> None:
-        """Advance ``run`` toward ``target`` (s) within ``deadline``; record chart samples on the way."""
+        """Advance ``run`` toward ``target`` (s) within ``deadline``; record history samples on the way."""
         cur = run.cursor
 
         def sample(c: _Cursor, t_valid: float) -> None:
@@ -486,7 +570,7 @@ class SimThread(BackgroundThread):
                 run.work.advance()
             while self._next_history_t <= t_valid:
                 ts = self._next_history_t
-                self._record_history(run, ts, c.eliminated(c.state_at(ts), ts))
+                self._record_history(run, ts, c.eliminated(c.state_at(ts), ts), c)
                 self._next_history_t += HISTORY_DT
 
         t_new = cur.reach(target, deadline, sample)
@@ -499,15 +583,19 @@ class SimThread(BackgroundThread):
         if run.reference is not None and not run.reference.failed:
             t_ref = run.reference.reach(run.t, deadline + STEP_BUDGET_FRACTION * self._period)
             ref = run.reference.readout(t_ref, run.reference.state_at(t_ref))
-            self._reference = {"t": t_ref, "drift": _drift(ref["energy"], run.energy0),
-                               "residual": ref["residual"]}
+            self._reference = {"t": t_ref + run.spec.clock_start, "drift": _drift(ref["energy"], run.energy0),
+                               "residual": ref["residual"], "stabilization": run.reference_stabilization}
 
-    def _record_history(self, run: _Run, t: float, state: np.ndarray) -> None:
-        q = state[run.model.layout.q]
-        cm = mass_centre(run.model, q)             # the X channel (a flexible cart's current mass centre)
-        roll, pitch, _ = euler123_angles(cart_rotation(run.model, q))
-        with self._history_lock:
-            self._history.append((t, cm[0], roll, pitch, float(run.model.mid_row @ q[6:])))
+    def _record_history(self, run: _Run, t: float, state: np.ndarray, cursor: _Cursor) -> None:
+        """Append the history sample of ``run`` at its time ``t`` (s), ``state`` its approach-1 state."""
+        model = run.model
+        q = state[model.layout.q]
+        cm = mass_centre(model, q)             # the X, Y channels (a flexible cart's current mass centre)
+        roll, pitch, _ = euler123_angles(cart_rotation(model, q))
+        chart = (cm[0], cm[1], roll, pitch, float(model.mid_row @ q[6:]))
+        work = run.work.at(t) if run.work is not None else math.nan
+        self.timeline.append(make_sample(t + run.spec.clock_start, t, run.run_id, model, state, cursor.xi_rate(t),
+                                         chart, work, run.energy0))
 
     def _publish(self) -> None:
         now = time.perf_counter()
@@ -531,20 +619,72 @@ class SimThread(BackgroundThread):
                 rtf = (s1 - s0) / (w1 - w0)
             full = len(self._rtf_samples) >= 2 and self._rtf_samples[-1][0] - self._rtf_samples[0][0] > 0.5 * RTF_WINDOW
             lagging = running and (now < self._lag_until or (full and rtf is not None and rtf < LAG_RATIO * self._scale))
-            fields = dict(run_id=run.run_id, spec=run.spec, model=run.model, t=run.t, q=_readonly(q),
+            live_t = run.t + run.spec.clock_start
+            fields = dict(run_id=run.run_id, spec=run.spec, model=run.model, t=live_t, q=_readonly(q),
                           xi=_readonly(run.state[run.model.layout.xi]),
                           points=_readonly(cart_points_exact(run.model, q)),
                           rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
-                          rtf=rtf, lagging=lagging, stopped=run.stopped, notice=run.notice,
-                          method=_describe(run.cursor.simulation),
-                          restart_requested_at=run.restart_requested_at)
+                          rtf=rtf, lagging=lagging, stopped=run.stopped, halted=run.halted, notice=run.notice,
+                          method=run.cursor.simulation.method if hasattr(run.cursor.simulation, "method") else "",
+                          keeps_constraints=run.keeps_constraints, live_t=live_t, restart_requested_at=run.restart_requested_at)
+            view = self._view
+            if view is not None:             # an instant of the history instead of the live state
+                fields.update(model=view.model, t=view.t, q=view.q, xi=view.xi,
+                              points=_readonly(cart_points_exact(view.model, view.q)),
+                              rotation=_readonly(cart_rotation(view.model, view.q)),
+                              readout=dict(self._view_readout), energy0=view.energy0, reference=None, rtf=None,
+                              lagging=False, viewing=True)
         self._seq += 1
-        snap = Snapshot(seq=self._seq, playing=self._playing, time_scale=self._scale, error=self._error,
-                        published_at=now, **fields)
+        snap = Snapshot(seq=self._seq, playing=self._playing and self._view is None, time_scale=self._scale,
+                        error=self._error, published_at=now, **fields)
         with self._published:
             self._latest = snap
             self._published.notify_all()
+        if self._view is not None and self._view_requested_at is not None:
+            self.view_latencies.append(time.perf_counter() - self._view_requested_at)
+            self._view_requested_at = None
+
+
+def record_history(spec: RunRequest, t_end: float, window: float | None = None,
+                   progress: Callable[[float, float], None] | None = None,
+                   should_stop: Callable[[], bool] | None = None) -> tuple[Timeline, str | None]:
+    """Run ``spec`` to simulated time ``t_end`` (s) as fast as it goes, without a thread, recording the
+    history the app records of the same run (a replay's frames: :mod:`tricontact.app.export`).
+
+    ``window``: simulated time the history keeps, s (default: all of it).  ``progress(t, t_end)``
+    is called about once a second; ``should_stop()`` true ends the run early.  Returns the
+    timeline and why the run stopped early (None if it reached ``t_end``).  Raises ``InputError``
+    for a spec the model refuses.
+    """
+    recorder = SimThread(spec, playing=False,
+                         timeline=Timeline(window if window else t_end + 2 * HISTORY_DT, HISTORY_DT))
+    recorder._start_run(spec, None)
+    run = recorder._run
+    if run is None:
+        raise InputError("scene", spec.label or spec.base.name, recorder._error or "could not be started")
+    run.reference = None                      # no stabilised reference beside it: only this run is recorded
+    last = time.perf_counter()
+    while run.t < t_end - 1e-9 * max(1.0, t_end) and run.stopped is None:
+        if should_stop is not None and should_stop():
+            return recorder.timeline, "interrupted"
+        recorder._advance(run, t_end, time.perf_counter() + 1.0)
+        if progress is not None and time.perf_counter() - last > 1.0:
+            progress(run.t, t_end)
+            last = time.perf_counter()
+    return recorder.timeline, run.stopped
+
+
+def sample_readout(sample: Sample) -> dict[str, float]:
+    """The readout channels (:func:`tricontact.sim.channel_names`) of a history sample, computed from its
+    approach-1 state at its run's time, plus ``work`` (J) when its run has work sources."""
+    model = sample.model
+    values = channels(model, sample.run_time, sample.state)
+    out = dict(zip(channel_names(model), map(float, values)))
+    out["t"] = sample.t
+    if math.isfinite(sample.work):
+        out["work"] = sample.work
+    return out
 
 
 def split_pair_notice(model: Model) -> str:
@@ -566,12 +706,6 @@ def split_pair_notice(model: Model) -> str:
                 return (f"{len(modes)} modes keep one of an equal-frequency pair and drop mode ({i},{k}); "
                         "the response loses that symmetry")
     return ""
-
-
-def _describe(simulation: Simulation) -> str:
-    """The simulation's own one-line account of its method, or '' if it has none."""
-    describe = getattr(simulation, "describe", None)
-    return describe() if callable(describe) else ""
 
 
 def _drift(energy: float, energy0: float) -> float:

@@ -37,6 +37,8 @@ class FlexibleBody:
     exaggeration : (default, (lowest, highest)) -- the view-only factor a picture of this body
         needs for its deflection to show (a plate deflects by tenths of a metre, the truss by
         micrometres), for the web UI's slider.
+    middle : str -- what the point of the ``w_mid`` channel is called ("midpoint" of a plate,
+        "mid-length" of the truss), for labels.
     """
 
     name: str
@@ -48,6 +50,7 @@ class FlexibleBody:
     damping: Callable[..., np.ndarray] | None = None
     split_pairs: bool = True
     exaggeration: tuple[float, tuple[float, float]] = (10.0, (1.0, 50.0))
+    middle: str = "midpoint"
 
     def notices(self, scene) -> tuple[str, ...]:
         """Warnings the body's mode selection gives (a split equal-frequency pair), else ()."""
@@ -124,7 +127,8 @@ BODIES: dict[str, FlexibleBody] = {
     # ~1e5 shows it (~0.1 m at mid-length).
     "truss": FlexibleBody("truss", "truss", truss_from_scene,
                           ("truss.bending_stiffness_z", "truss.bending_stiffness_y", "truss.torsional_stiffness"),
-                          _truss_labels, _truss_text, damping=modal_damping, split_pairs=False, exaggeration=(1e5, (1.0, 1e6))),
+                          _truss_labels, _truss_text, damping=modal_damping, split_pairs=False, exaggeration=(1e5, (1.0, 1e6)),
+                          middle="mid-length"),
 }
 
 

@@ -25,14 +25,16 @@ def app(make_app):
 
 def test_default_first_look(app):
     g = app.gui
-    assert 10.0 ** g.time_scale.value == pytest.approx(5.0, rel=0.02)     # several times real time
+    assert g.time_scale.value == "5x"                                     # several times real time
+    assert app.runner.latest().time_scale == 5.0
     assert g.exaggeration.value == 10.0 and g.show_trace.value and g.show_forces.value
     assert app.host == "127.0.0.1"
     wait_until(lambda: status_time(g.status.content) is not None, what="status line")
     assert "real-time factor" in g.status.content and "energy drift" in g.status.content
     assert "residual" in g.status.content and "contact forces" in g.status.content
     assert "cart mass 100 kg" in g.status.content
-    assert "-0.304 m" in g.eta1_equivalent.content          # eta1 = -20 as the midpoint deflection
+    assert "-304 mm" in g.eta1_equivalent.content           # eta1 = -20 as the midpoint deflection
+    assert g.status.content.startswith("**playing**")
 
 
 def test_model_sliders_restart_with_the_new_values(app):
@@ -47,7 +49,7 @@ def test_model_sliders_restart_with_the_new_values(app):
     assert snap.model.mass == 50.0
     g.eta1.value = -10.0
     snap = run_with(app, lambda s: s.model.scene.initial.eta[1] == -10.0, "new eta1")
-    wait_until(lambda: "-0.152 m" in g.eta1_equivalent.content, what="eta1 equivalent")
+    wait_until(lambda: "-152 mm" in g.eta1_equivalent.content, what="eta1 equivalent")
 
 
 def test_rapid_changes_coalesce(app):
@@ -97,11 +99,13 @@ def test_buttons_pause_step_and_reset(app):
     run_with(app, lambda s: s.playing and s.t > 0.5, "playing again")
 
 
-def test_time_scale_slider(app):
-    app.gui.time_scale.value = 0.0
+def test_time_scale_reads_as_a_factor(app):
+    assert "5x" in app.gui.time_scale.options and "0.1x" in app.gui.time_scale.options
+    app.gui.time_scale.value = "1x"
     run_with(app, lambda s: s.time_scale == pytest.approx(1.0), "1x")
-    app.gui.time_scale.value = 2.0
+    app.gui.time_scale.value = "100x"
     run_with(app, lambda s: s.time_scale == pytest.approx(100.0), "100x")
+    wait_until(lambda: "requested 100x" in app.gui.status.content, what="the status says 100x")
 
 
 def test_presets_include_a_failing_method_beside_a_stabilised_reference(app):
@@ -131,12 +135,17 @@ def test_method_dropdowns_restart_and_bad_combinations_show_the_message(app):
     g.method.value = "rk4"                                       # fixed step: the app supplies a dt
     snap = run_with(app, lambda s: s.model.scene.solver.method == "rk4", "rk4")
     assert snap.model.scene.solver.dt > 0
-    g.method.value = "bdf"                                       # multistep with projection: refused
-    wait_until(lambda: "solver.stabilization" in g.status.content and "multistep" in g.status.content,
-               what="the model's message")
-    assert app.runner.latest().model.scene.solver.method == "rk4" and app.runner.alive
-    g.method.value = "dop853"
-    run_with(app, lambda s: s.model.scene.solver.method == "dop853" and s.error is None, "dop853 again")
+    g.method.value = "bdf"                     # multistep: projection refused, baumgarte brought with it
+    assert g.stabilization.value == "baumgarte"
+    run_with(app, lambda s: s.model.scene.solver.method == "bdf", "bdf")
+    g.stabilization.value = "projection"                         # refused with bdf: put back, reason shown
+    assert g.stabilization.value == "baumgarte"
+    wait_until(lambda: "multistep" in g.method_note.content and "refused" in g.method_note.content,
+               what="the model's message under the dropdowns")
+    assert app.runner.latest().model.scene.solver.method == "bdf" and app.runner.alive
+    g.method.value = "dop853"                  # the user's own projection comes back with it
+    snap = run_with(app, lambda s: s.model.scene.solver.method == "dop853" and s.error is None, "dop853 again")
+    assert snap.model.scene.solver.stabilization == "projection" and g.stabilization.value == "projection"
 
 
 def test_an_invalid_combination_shows_the_models_message(app):

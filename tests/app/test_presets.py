@@ -100,7 +100,8 @@ def test_drive_sliders_restart_the_run_with_their_values(make_app):
     assert (d.target, d.kp, d.kd, d.top_speed) == (30.0, 300.0, 900.0, 0.05)
     assert snap.model.scene.truss.bending_stiffness_y == pytest.approx(4.0e10)
     assert g.other_mode.options[:2] == ("eta2 (y1)", "eta3 (t1)")    # the truss's modes, not (i,k)
-    wait_until(lambda: "truss midpoint" in g.eta1_equivalent.content, what="eta1 readout")
+    wait_until(lambda: "truss mid-length" in g.eta1_equivalent.content, what="eta1 readout")
+    assert g.modes.label == "Truss modes"
     assert g.exaggeration.value == TRUSS_EXAGGERATION                 # micrometre deflections
     g.preset.value = "paper"
     assert not g.drive_folder.visible and g.exaggeration.value == DEFAULT_EXAGGERATION
