@@ -417,6 +417,51 @@ def plot_trig_scaling(rows, dt: float, out: Path) -> Path:
     return _save(fig, out / "trig_scaling.png")
 
 
+#: The scenes table (--scenes): simulated time of the short and long runs per scene, s (the long one the
+#: scene's own t_end where it is short enough to run twice), and the reference tol.
+SCENES_T = {"mt-truss": (30.0, 130.0), "paper-flexible-cart": (10.0, 40.0), "paper-rotating-base": (10.0, 60.0)}
+SCENES_T_DEFAULT = (20.0, 100.0)
+SCENES_REFERENCE_TOL = 1e-12
+
+
+def _marginal(model, t_short: float, t_long: float, **options):
+    """(long run, marginal real-time factor: (t_long - t_short) / (CPU long - CPU short))."""
+    from tricontact.sim import run
+    short = run(model, t_end=t_short, **options)
+    long = run(model, t_end=t_long, **options)
+    cpu = long.cpu_seconds - short.cpu_seconds
+    return long, (t_long - t_short) / cpu if cpu > 0 else float("inf")
+
+
+def scenes_table(accuracy: float, names=None) -> list[dict]:
+    """Per shipped scene: the method ``auto`` picks for ``accuracy`` (m), its step, its error against a
+    DOP853 tol 1e-12 run of the same scene (X, Y, Z, w_mid), its marginal real-time factor, and the
+    marginal real-time factor of the general path (``auto`` without a target: DOP853 at the scene's tol)."""
+    from tricontact.sim import available_scenes, build_model, load_scene, run
+    rows = []
+    for name in names or available_scenes():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            scene = load_scene(name, {"solver.method": "auto"})
+            t_short, t_long = SCENES_T.get(name, SCENES_T_DEFAULT)
+            if 0 < scene.output.t_end <= t_long:         # a scene that ends (moving-load: its travel)
+                t_short, t_long = scene.output.t_end / 5.0, scene.output.t_end
+            fast_model = build_model(scene.replace(**{"solver.accuracy": accuracy}))
+            general_model = build_model(scene)
+            fast, rtf = _marginal(fast_model, t_short, t_long)
+            general, rtf0 = _marginal(general_model, t_short, t_long)
+            ref = run(general_model, t_end=t_long, tol=SCENES_REFERENCE_TOL)
+        n = min(len(ref.t), len(fast.t))
+        err = max(float(np.abs(fast[c][:n] - ref[c][:n]).max()) for c in ("X", "Y", "Z", "w_mid"))
+        sv = fast.model.scene.solver
+        step = f"dt {sv.dt:.4g} s" if sv.method in ("trig", "trig4", "rk4", "midpoint") else f"tol {sv.tol:.2g}"
+        rows.append(dict(scene=name, method=fast.method, step=step, error=err, rtf=rtf, rtf_general=rtf0,
+                         finished=fast.finished))
+        print(f"| {name} | {fast.method} | {step} | {err:.2g} | {rtf:.0f} | {rtf0:.0f} | {rtf / rtf0:.0f}x |",
+              flush=True)
+    return rows
+
+
 def main(argv=None) -> None:
     """Print the scaling table and the real-time factors; draw the scaling chart."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__.split("\n")[0])
@@ -445,8 +490,18 @@ def main(argv=None) -> None:
                     help="CSV columns the --trig runs and their baselines write, as the CLI's --columns "
                          "(default: every channel)")
     ap.add_argument("--out", type=Path, default=Path("."), help="directory of the PNG (default: .)")
+    ap.add_argument("--scenes", nargs="?", const="", default=None, metavar="NAMES",
+                    help="only the table of every shipped scene (or the comma-separated NAMES) at --accuracy: "
+                         "method auto picks, step, error against DOP853 tol 1e-12, marginal real-time factor, "
+                         "and the general path's")
+    ap.add_argument("--accuracy", type=float, default=1e-9, help="accuracy target of --scenes, m (default 1e-9)")
     args = ap.parse_args(argv)
     limits = _blas_single_thread()
+    if args.scenes is not None:
+        print(f"accuracy {args.accuracy:g} m; real-time factors marginal (long run minus short run, CPU)")
+        print("| scene | method auto picked | step | error (m) | RTF | RTF general path | speed-up |\n|---|---|---|---|---|---|---|")
+        scenes_table(args.accuracy, [n for n in args.scenes.split(",") if n] or None)
+        return
     if not args.skip_scaling:
         modes = [int(m) for m in args.modes.split(",")]
         print("cost against NM (CPU, BLAS single-threaded); per evaluation in us, per simulated second in CPU s")

@@ -53,8 +53,10 @@ CALIBRATION_FILE = Path(__file__).with_name("calibration") / "trig.toml"
 TRIG_ORDERS = {"trig4": 4, "trig": 2}
 TRIG_SUBSTEPS = {"trig4": 3, "trig": 1}
 #: DOP853's largest error of X and w_mid per unit tol on the paper scene over 100 s (README's accuracy
-#: table: 3.2e-10 m at tol 1e-6, 3.7e-12 m at 1e-8): the tol ``auto`` gives it for an accuracy target.
+#: table: 3.2e-10 m at tol 1e-6, 3.7e-12 m at 1e-8): the tol ``auto`` gives it for an accuracy target ...
 SCIPY_ERROR_PER_TOL = 3.2e-4
+#: ... with this margin: other scenes make more error per unit tol (moving-load: 1.2e-3, 4x the paper's).
+SCIPY_SAFETY = 10.0
 #: The tolerance range ``auto`` chooses DOP853's tol in (the table's; beyond 1e-4 it is untested).
 AUTO_TOL_RANGE = (1e-13, 1e-4)
 #: The shortest trig step ``auto`` plans, s: below it DOP853 is cheaper (10k steps per simulated second).
@@ -135,12 +137,13 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
             best = min(plans, key=lambda p: TRIG_SUBSTEPS[p.method] / p.overrides["solver.dt"])
             return dataclasses.replace(best, reason=best.reason + ", the cheapest method that meets it")
     lo, hi = AUTO_TOL_RANGE
-    tol = min(max(target / (SCIPY_ERROR_PER_TOL * float(calibration()["safety"])), lo), hi)
+    tol = min(max(target / (SCIPY_ERROR_PER_TOL * SCIPY_SAFETY), lo), hi)
     why = "the trigonometric methods do not model this scene" if not trig_applies(scene) else \
         "a trig step would be below MIN_TRIG_STEP"
-    return AutoPlan("dop853", f"dop853 tol {tol:.2g}: predicted error {SCIPY_ERROR_PER_TOL * tol:.2g} m <= accuracy "
-                    f"{target:g} m (the paper scene's {SCIPY_ERROR_PER_TOL:g} m per unit tol); {why}",
-                    SCIPY_ERROR_PER_TOL * tol, {"solver.tol": tol})
+    predicted = SCIPY_ERROR_PER_TOL * SCIPY_SAFETY * tol
+    return AutoPlan("dop853", f"dop853 tol {tol:.2g}: predicted error {predicted:.2g} m <= accuracy {target:g} m "
+                    f"({SCIPY_SAFETY:g} x the paper scene's {SCIPY_ERROR_PER_TOL:g} m per unit tol); {why}",
+                    predicted, {"solver.tol": tol})
 
 
 def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: float) -> AutoPlan:
