@@ -25,9 +25,9 @@ import numpy as np
 from tricontact.sim import build_model, load_scene, run
 from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_SAFE_FRACTION
 
-#: (name in the calibration file, scene, overrides).
-CASES = (("paper", "paper", {}), ("paper-fe", "paper", {"plate.basis": "fe"}),
-         ("paper-100-modes", "paper", {"plate.modes": 100}))
+#: (case in the calibration file: basis-N-modes, tricontact.sim.scenes.methods.calibration_key; scene, overrides).
+CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basis": "fe"}),
+         ("analytic-100-modes", "paper", {"plate.modes": 100}))
 STEPS = (0.2, 0.1, 0.05, 0.025)
 HORIZONS = (25.0, 50.0, 100.0)
 ORDERS = {"trig4": 4, "trig": 2}

@@ -435,14 +435,17 @@ def _marginal(model, t_short: float, t_long: float, **options):
 
 def scenes_table(accuracy: float, names=None) -> list[dict]:
     """Per shipped scene: the method ``auto`` picks for ``accuracy`` (m), its step, its error against a
-    DOP853 tol 1e-12 run of the same scene (X, Y, Z, w_mid), its marginal real-time factor, and the
-    marginal real-time factor of the general path (``auto`` without a target: DOP853 at the scene's tol)."""
+    DOP853 tol 1e-12 run of the same scene (X, Y, Z, w_mid; eliminated formulation, projected), its
+    marginal real-time factor, and the marginal real-time factor of the general path (``auto`` without
+    a target: DOP853 at the scene's tol, eliminated, projected)."""
     from tricontact.sim import available_scenes, build_model, load_scene, run
     rows = []
     for name in names or available_scenes():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            scene = load_scene(name, {"solver.method": "auto"})
+            # the general path: auto without a target (DOP853 at the scene's tol), eliminated, projected
+            scene = load_scene(name, {"solver.method": "auto", "solver.formulation": "eliminated",
+                                      "solver.stabilization": "projection"})
             t_short, t_long = SCENES_T.get(name, SCENES_T_DEFAULT)
             if 0 < scene.output.t_end <= t_long:         # a scene that ends (moving-load: its travel)
                 t_short, t_long = scene.output.t_end / 5.0, scene.output.t_end

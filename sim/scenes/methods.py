@@ -83,14 +83,10 @@ def calibration() -> dict:
 
 
 def calibration_key(scene) -> str:
-    """The case of :data:`CALIBRATION_FILE` that describes ``scene``: its name, ``-fe`` for the FE plate,
-    ``-N-modes`` for another mode count than its own file's (an unmeasured case takes ``default``)."""
-    key = scene.name
-    if scene.plate.basis == "fe":
-        key += "-fe"
-    if scene.plate.modes != 4:
-        key += f"-{scene.plate.modes}-modes"
-    return key
+    """The case of :data:`CALIBRATION_FILE` that describes ``scene``: its basis and mode count
+    (``analytic-4-modes`` is the paper's plate; an unmeasured case takes the largest constant times
+    the file's ``safety``)."""
+    return f"{scene.plate.basis}-{scene.plate.modes}-modes"
 
 
 def error_constant(method: str, scene) -> tuple[float, str]:
