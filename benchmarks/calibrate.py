@@ -9,8 +9,10 @@ For each case (a shipped scene, with overrides for the FE plate and 100 modes), 
 :data:`tricontact.sim.scenes.methods.TRIG_SAFE_FRACTION` pi, as ``auto`` uses them), all sampled
 every 0.2 s.  Per run and horizon T (25, 50, 100 s) the error e is the largest deviation of X, Y, Z
 and w_mid up to T; the model is ``e = C h^p T^2`` (p = 4, 2): the table prints ``e / (h^p T^2)``
-and each case's constant is the largest.  ``--write`` stores them in ``sim/scenes/calibration/trig.toml``
-(read by :func:`tricontact.sim.scenes.methods.plan_auto`).
+and each case's constant is the largest.  Then DOP853's error per unit tol for every shipped scene
+(its case :func:`tricontact.sim.scenes.methods.calibration_key`): one run at tol :data:`SCIPY_TOL`
+against the tol 1e-13 reference over the scene's horizon (:data:`SCIPY_T`).  ``--write`` stores the
+constants in ``sim/scenes/calibration/trig.toml`` (read by :func:`tricontact.sim.scenes.methods.plan_auto`).
 """
 from __future__ import annotations
 
@@ -22,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tricontact.sim import build_model, load_scene, run
-from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_SAFE_FRACTION
+from tricontact.sim import available_scenes, build_model, load_scene, run
+from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_SAFE_FRACTION, calibration_key
 
 #: (case in the calibration file: basis-N-modes, tricontact.sim.scenes.methods.calibration_key; scene, overrides).
 CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basis": "fe"}),
@@ -34,6 +36,30 @@ ORDERS = {"trig4": 4, "trig": 2}
 DT_OUT = 0.2
 REFERENCE_TOL = 1e-13
 SAFETY = 3.0
+#: DOP853's calibration: the tol of the measured run, and the horizon per scene, s (default 100 s;
+#: shorter where the reference at tol 1e-13 is slow, or the scene's own t_end where it ends sooner).
+SCIPY_TOL = 1e-7
+SCIPY_T = {"mt-truss": 60.0, "paper-flexible-cart": 40.0, "paper-rotating-base": 60.0}
+
+
+def measure_dop853() -> dict[str, float]:
+    """DOP853's error (X, Y, Z, w_mid) per unit tol per case, from every shipped scene (eliminated, projected)."""
+    out = {}
+    for name in available_scenes():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            scene = load_scene(name, {"solver.method": "dop853", "solver.formulation": "eliminated",
+                                      "solver.stabilization": "projection"})
+            model = build_model(scene)
+        T = min(SCIPY_T.get(name, max(HORIZONS)), scene.output.t_end) if scene.output.t_end > 0 else max(HORIZONS)
+        ref = run(model, t_end=T, tol=REFERENCE_TOL)
+        tr = run(model, t_end=T, tol=SCIPY_TOL)
+        n = min(len(ref.t), len(tr.t))
+        e = max(float(np.abs(tr[c][:n] - ref[c][:n]).max()) for c in ("X", "Y", "Z", "w_mid"))
+        key = calibration_key(scene)
+        out[key] = max(out.get(key, 0.0), e / SCIPY_TOL)
+        print(f"  dop853 {name} ({key}), {T:g} s: error {e:.3e} m at tol {SCIPY_TOL:g}: {e / SCIPY_TOL:.3g} m per unit tol")
+    return out
 
 
 def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
@@ -62,11 +88,12 @@ def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
     return out
 
 
-def write(constants: dict[str, dict[str, float]], path: Path = CALIBRATION_FILE) -> None:
+def write(constants: dict[str, dict[str, float]], dop853: dict[str, float], path: Path = CALIBRATION_FILE) -> None:
     lines = [line for line in path.read_text().splitlines() if line.startswith("#")]
     lines.append(f"safety = {SAFETY:g}")
     for method in ORDERS:
         lines += ["", f"[{method}]"] + [f"{name} = {c[method]:.3g}" for name, c in constants.items()]
+    lines += ["", "[dop853]   # m of error per unit tol"] + [f"{k} = {c:.3g}" for k, c in dop853.items()]
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")
 
@@ -83,8 +110,10 @@ def main(argv: list[str] | None = None) -> int:
     print("\n| case | C trig4 (m/s^6) | C trig (m/s^4) |\n|---|---|---|")
     for name, c in constants.items():
         print(f"| {name} | {c['trig4']:.3g} | {c['trig']:.3g} |")
+    print("DOP853:")
+    dop853 = measure_dop853()
     if args.write:
-        write(constants)
+        write(constants, dop853)
     return 0
 
 

@@ -52,11 +52,9 @@ CALIBRATION_FILE = Path(__file__).with_name("calibration") / "trig.toml"
 #: Orders p of the trigonometric methods in the error model, and their substeps per step (the cost).
 TRIG_ORDERS = {"trig4": 4, "trig": 2}
 TRIG_SUBSTEPS = {"trig4": 3, "trig": 1}
-#: DOP853's largest error of X and w_mid per unit tol on the paper scene over 100 s (README's accuracy
-#: table: 3.2e-10 m at tol 1e-6, 3.7e-12 m at 1e-8): the tol ``auto`` gives it for an accuracy target ...
-SCIPY_ERROR_PER_TOL = 3.2e-4
-#: ... with this margin: other scenes make more error per unit tol (moving-load: 1.2e-3, 4x the paper's).
-SCIPY_SAFETY = 10.0
+#: DOP853's error per unit tol ([dop853] in :data:`CALIBRATION_FILE`, per case) is divided into the
+#: target with this margin (the constant is measured at one tol and one horizon per case).
+SCIPY_SAFETY = 3.0
 #: The tolerance range ``auto`` chooses DOP853's tol in (the table's; beyond 1e-4 it is untested).
 AUTO_TOL_RANGE = (1e-13, 1e-4)
 #: The shortest trig step ``auto`` plans, s: below it DOP853 is cheaper (10k steps per simulated second).
@@ -83,15 +81,25 @@ def calibration() -> dict:
 
 
 def calibration_key(scene) -> str:
-    """The case of :data:`CALIBRATION_FILE` that describes ``scene``: its basis and mode count
-    (``analytic-4-modes`` is the paper's plate; an unmeasured case takes the largest constant times
-    the file's ``safety``)."""
-    return f"{scene.plate.basis}-{scene.plate.modes}-modes"
+    """The case of :data:`CALIBRATION_FILE` that describes ``scene``: its basis and mode count, and what
+    changes its dynamics (planar contact, a flexible cart, a moving base, a drive or load);
+    ``analytic-4-modes`` is the paper's plate.  An unmeasured case takes the largest constant times the
+    file's ``safety``."""
+    key = f"{scene.plate.basis}-{scene.plate.modes}-modes"
+    if scene.rails.mode == "planar":
+        key += "-planar"
+    if scene.cart.modes:
+        key += f"-cart-{scene.cart.modes}"
+    if scene.base.motion != "none":
+        key += "-base"
+    if scene.drive.enabled or any(scene.load.force) or any(scene.load.gravity):
+        key += "-driven"
+    return key
 
 
 def error_constant(method: str, scene) -> tuple[float, str]:
-    """C of ``method`` for ``scene`` (m per s^(p+2)) and where it comes from: the scene's own case,
-    else the largest measured times the file's safety factor."""
+    """C of ``method`` for ``scene`` (trig, trig4: m per s^(p+2); dop853: m per unit tol) and where it
+    comes from: the scene's own case, else the largest measured times the file's safety factor."""
     table, safety = calibration()[method], float(calibration()["safety"])
     key = calibration_key(scene)
     if key in table:
@@ -118,7 +126,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
     and trig, the longest step that meets the target by the calibrated model ``e = C h^p T^2``, stays
     clear of the numerical resonances (h Omega_max < :data:`TRIG_SAFE_FRACTION` pi) and divides the
     output step (batched runs); the cheaper of the two (substeps per simulated second).  Otherwise
-    DOP853, at the tol the target needs (:data:`SCIPY_ERROR_PER_TOL`), or at the scene's tol without a
+    DOP853, at the tol the target needs (its calibrated error per unit tol), or at the scene's tol without a
     target (:func:`resolve_auto`).
     """
     target = scene.solver.accuracy
@@ -133,12 +141,13 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
             best = min(plans, key=lambda p: TRIG_SUBSTEPS[p.method] / p.overrides["solver.dt"])
             return dataclasses.replace(best, reason=best.reason + ", the cheapest method that meets it")
     lo, hi = AUTO_TOL_RANGE
-    tol = min(max(target / (SCIPY_ERROR_PER_TOL * SCIPY_SAFETY), lo), hi)
+    per_tol, source = error_constant("dop853", scene)
+    tol = min(max(target / (per_tol * SCIPY_SAFETY), lo), hi)
     why = "the trigonometric methods do not model this scene" if not trig_applies(scene) else \
         "a trig step would be below MIN_TRIG_STEP"
-    predicted = SCIPY_ERROR_PER_TOL * SCIPY_SAFETY * tol
+    predicted = per_tol * SCIPY_SAFETY * tol
     return AutoPlan("dop853", f"dop853 tol {tol:.2g}: predicted error {predicted:.2g} m <= accuracy {target:g} m "
-                    f"({SCIPY_SAFETY:g} x the paper scene's {SCIPY_ERROR_PER_TOL:g} m per unit tol); {why}",
+                    f"({SCIPY_SAFETY:g} x {per_tol:.2g} m per unit tol, {source}); {why}",
                     predicted, {"solver.tol": tol})
 
 

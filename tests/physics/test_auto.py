@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tricontact.sim import SceneError, build_model, estimate_error, load_scene, run
-from tricontact.sim.scenes.methods import SCIPY_ERROR_PER_TOL, SCIPY_SAFETY, TRIG_SAFE_FRACTION, plan_auto
+from tricontact.sim.scenes.methods import SCIPY_SAFETY, TRIG_SAFE_FRACTION, error_constant, plan_auto
 
 #: The issue's default target for headless runs, m.
 TARGET = 1e-9
@@ -59,7 +59,8 @@ def test_where_trig_does_not_apply_auto_picks_dop853_at_the_tol_the_target_needs
     scene = load_scene("paper-planar", {"solver.accuracy": 1e-9})
     plan = plan_auto(scene, 0.48, 100.0)
     assert plan.method == "dop853" and plan.predicted <= 1e-9
-    assert plan.overrides == {"solver.tol": pytest.approx(plan.predicted / (SCIPY_ERROR_PER_TOL * SCIPY_SAFETY))}
+    per_tol, _ = error_constant("dop853", scene)
+    assert plan.overrides == {"solver.tol": pytest.approx(plan.predicted / (per_tol * SCIPY_SAFETY))}
     assert "do not model this scene" in plan.reason
 
 
