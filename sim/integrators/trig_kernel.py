@@ -58,7 +58,7 @@ import numpy as np
 
 try:
     import numba
-except ImportError as exc:          # the optional extra ``fast`` is not installed
+except ImportError as exc:          # numba (a dependency) is missing or broken: the numpy loop runs
     numba = None
     IMPORT_ERROR: str | None = str(exc)
 else:

@@ -28,7 +28,7 @@ FIXED_STEP = ("rk4", "midpoint", "trig", "trig4")
 #: The constrained trigonometric methods (:mod:`tricontact.sim.integrators.trig`): they move the inertial formulation's state.
 TRIG_METHODS = ("trig", "trig4")
 #: Inner loops of the trigonometric methods (:mod:`tricontact.sim.integrators.trig_kernel`): ``numba`` compiled (the
-#: optional extra ``fast``), ``numpy`` the reference path; ``auto`` = numba when it is installed
+#: a dependency), ``numpy`` the reference path; ``auto`` = numba when it is installed
 #: and the run has at least :data:`tricontact.sim.integrators.trig.AUTO_NUMBA_STEPS` steps (its start-up repaid).
 KERNELS = ("auto", "numba", "numpy")
 #: How the contacts of ``trig``/``trig4`` see the plate's modes (:func:`tricontact.sim.integrators.trig.mode_filter`):

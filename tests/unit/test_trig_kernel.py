@@ -3,7 +3,7 @@
 ``ConstrainedTrig.advance_many`` must leave a solver where that many ``_step_impl`` calls would
 (to rounding with the numba kernel, exactly with the numpy one), write the right rows, stop at
 ``t_bound``, and stop *before* a step that would fail so that the next ``step()`` fails as it
-always does.  The numba tests skip without numba (the optional extra ``fast``; CI installs it).
+always does.  The numba tests skip without numba (a dependency; installed with the package).
 The first of them in a process compiles the kernel when its cache (``sim/__pycache__``) is cold:
 about 18 s on the 2-core development machine, 0.3 s to import numba and load the cache after.
 """
