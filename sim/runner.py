@@ -147,7 +147,9 @@ class Simulation:
 
         Where the solver batches its steps (``trig``, ``trig4``: :meth:`Stepper.advance_many`) and
         the times fall on its step ends (``dt_out`` a multiple of ``dt``), the steps up to a block's
-        last sample run in one call and its states are the recorded step ends.  A batch stops short
+        last sample run in one call and its states are the recorded step ends; a time between step
+        ends has the steps before it batched and the one holding it taken alone, for its dense output
+        (so any ``dt`` keeps the batched path).  A batch stops short
         before a step that would fail (and at the step limit): the samples from there on come from
         :meth:`states_at`, whose normal :meth:`Stepper.step` stops the run with every check and
         sample of a run without batches.  Otherwise the blocks are single samples of :meth:`states_at`.
@@ -164,7 +166,21 @@ class Simulation:
             size = len(st.y)
             most = max(1, min(BATCH_STEPS, BATCH_BYTES // (8 * size)))
             buf = np.empty((most, size))
-        while grid is not None and i < n and st.status == "running" and on[i]:
+        while grid is not None and i < n and st.status == "running":
+            if not on[i]:
+                # A sample between step ends (a dt that does not divide dt_out): the steps before it in
+                # batches, the one holding it alone (its dense output gives the sample).
+                below = int(np.floor((times[i] - t0) / dt + GRID_TOL))
+                n_cur = int(round((st.t - t0) / dt))
+                while below > n_cur and st.status == "running":
+                    done = st.advance_many(min(below - n_cur, most), buf)
+                    if done == 0:
+                        break
+                    n_cur += done
+                for t, y in self.states_at(times[i:i + 1], should_stop):
+                    yield np.array([t]), y[None, :]
+                i += 1
+                continue
             j = i                                   # the block's last sample
             if times[i] > st.t:
                 why = should_stop() if should_stop is not None else None

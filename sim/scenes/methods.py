@@ -59,6 +59,13 @@ SCIPY_SAFETY = 3.0
 AUTO_TOL_RANGE = (1e-13, 1e-4)
 #: The shortest trig step ``auto`` plans, s: below it DOP853 is cheaper (10k steps per simulated second).
 MIN_TRIG_STEP = 1e-4
+#: Below this step the trig methods' Newton residuals (stopped at 1e-10 m/s a step) add up in the
+#: cart's free rail coordinate: trig4 on the paper scene over 100 s, X drifted by 2.5e-9 m at dt
+#: 0.01 s and 4.1e-9 m at 0.00909 s, while at 0.0125 s its error was 4e-12 m (benchmarks.calibrate's
+#: runs stop at 0.025 s).  ``auto`` adds :data:`NEWTON_DRIFT` to the prediction of a shorter step.
+CLEAN_TRIG_STEP = 0.0125
+#: That drift over 100 s, m, scaled as T^1.5 (a random walk of the rail velocity, integrated).
+NEWTON_DRIFT = 5e-9
 #: Horizon ``auto`` plans an open-ended run (the web UI) for, s: the chart history's window.
 OPEN_HORIZON = 100.0
 #: The accuracy a trigonometric method given without a step (``solver.dt = 0``) plans its step for, m
@@ -136,7 +143,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
     T = horizon if math.isfinite(horizon) and horizon > 0 else OPEN_HORIZON
     if trig_applies(scene):
         plans = [plan_trig(scene, method, top_frequency, T, target) for method in TRIG_ORDERS]
-        plans = [p for p in plans if p.overrides["solver.dt"] >= MIN_TRIG_STEP]
+        plans = [p for p in plans if p.overrides["solver.dt"] >= MIN_TRIG_STEP and p.predicted <= target]
         if plans:
             best = min(plans, key=lambda p: TRIG_SUBSTEPS[p.method] / p.overrides["solver.dt"])
             return dataclasses.replace(best, reason=best.reason + ", the cheapest method that meets it")
@@ -144,7 +151,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
     per_tol, source = error_constant("dop853", scene)
     tol = min(max(target / (per_tol * SCIPY_SAFETY), lo), hi)
     why = "the trigonometric methods do not model this scene" if not trig_applies(scene) else \
-        "a trig step would be below MIN_TRIG_STEP"
+        "no trig step meets the target (the Newton drift below CLEAN_TRIG_STEP, or MIN_TRIG_STEP)"
     predicted = per_tol * SCIPY_SAFETY * tol
     return AutoPlan("dop853", f"dop853 tol {tol:.2g}: predicted error {predicted:.2g} m <= accuracy {target:g} m "
                     f"({SCIPY_SAFETY:g} x {per_tol:.2g} m per unit tol, {source}); {why}",
@@ -161,6 +168,8 @@ def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: 
     h = min((target / (C * horizon * horizon)) ** (1.0 / p), TRIG_SAFE_FRACTION * math.pi / top_frequency, dt_out)
     h = dt_out / math.ceil(dt_out / h * (1.0 - 1e-12))
     predicted = C * h ** p * horizon * horizon
+    if h < CLEAN_TRIG_STEP:              # the Newton residuals' drift (CLEAN_TRIG_STEP)
+        predicted += NEWTON_DRIFT * (horizon / 100.0) ** 1.5
     reason = (f"{method} dt {h:.4g} s: predicted error {predicted:.2g} m over {horizon:g} s <= accuracy "
               f"{target:g} m (e = C h^{p} T^2, {source}; h Omega_max = {h * top_frequency:.2f} < "
               f"{TRIG_SAFE_FRACTION:g} pi; divides dt_out {dt_out:g} s)")

@@ -70,6 +70,27 @@ def test_batched_run_is_the_single_step_run(unbatched, n_modes, method, dt, dt_o
     assert_same(batched, single)
 
 
+def test_a_step_that_does_not_divide_dt_out_keeps_the_batched_path(unbatched, monkeypatch):
+    """dt 0.03 s, samples every 0.1 s: the steps before each sample run in batches, the one holding it
+    alone (its dense output); the run is the single-step run."""
+    m = model(**{"initial.cart_speed": 0.05, "initial.eta_dot2": 1.0})
+    batched_steps = []
+    advance = Stepper.advance_many
+
+    def counted(self, n_steps, out):
+        done = advance(self, n_steps, out)
+        batched_steps.append(done)
+        return done
+
+    monkeypatch.setattr(Stepper, "advance_many", counted)
+    batched = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, kernel="numpy", **TRIG)
+    assert sum(batched_steps) >= 0.5 * batched.stepper.nsteps         # most steps batched (2 of every 3.3)
+    unbatched()
+    single = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, kernel="numpy", **TRIG)
+    assert batched.stepper.nsteps == single.stepper.nsteps
+    assert_same(batched, single)
+
+
 @pytest.mark.parametrize("batch_steps, dt_out", [(7, 0.3), (7, 2.0), (1, 0.2)])
 def test_batches_of_any_length_give_the_same_run(unbatched, monkeypatch, batch_steps, dt_out):
     """Short batches, samples several batches apart (steps without a sample), batches of one."""
