@@ -73,12 +73,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="CSV columns to write: comma-separated names or patterns (X,w_mid,'eta*','f?_n'); "
                         "t always; default: all (a run with 1024 modes writes 1000+ columns)")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
+    g.add_argument("--html", metavar="PATH",
+                   help="also write the run as one self-contained HTML replay that plays offline (the web UI's "
+                        "player, the parameters and the Fig. 4 plot; the scene is run a second time, sampled for "
+                        "the picture)")
+    g.add_argument("--html-fps", type=float, default=10.0,
+                   help="frames of the replay per simulated second, at most 10 (default: 10)")
+    g.add_argument("--html-grid", type=int, default=61,
+                   help="grid vertices along the body's longer side in the replay (default: 61)")
+    g.add_argument("--html-max-mb", type=float, default=25.0,
+                   help="largest replay written, MB; a larger one is refused before the run (default: 25)")
     s = p.add_argument_group("web UI")
     s.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1, this machine only)")
     s.add_argument("--port", type=int, default=8080, help="port to serve on (default: 8080)")
     s.add_argument("--grid", type=int, default=61, help="plate grid vertices per side (default: 61)")
     s.add_argument("--time-scale", type=float, default=5.0,
                    help="simulated seconds per wall-clock second, 0.1 to 100 (default: 5)")
+    s.add_argument("--presenter", action="store_true",
+                   help="classroom mode: browsers watch (camera, timeline view, exports) and only a presenter, "
+                        "who types the key printed at start into 'Presenter key', changes the run")
+    s.add_argument("--presenter-key", metavar="KEY",
+                   help="the presenter key of --presenter (default: a random one, printed at start)")
     return p
 
 
@@ -115,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.tol is None:
             scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
-        return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale)
+        return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale,
+                     presenter=args.presenter or args.presenter_key is not None, presenter_key=args.presenter_key)
     except InputError as exc:
         print(f"tricontact: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -35,10 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tricontact.sim import (Trajectory, __version__, cart_points_exact, cart_rotation, channel_names, channels,
-                            plot_fig4, write_csv)
+from tricontact.sim import (InputError, Trajectory, __version__, body_of, channel_names, channels, plot_fig4,
+                            write_csv)
 
-from .painter import Frame, ScenePainter, ViewSettings, forces_of
+from .painter import ScenePainter, ViewSettings, forces_of, frame_of_sample
 from .timeline import SAMPLE_DT, Sample
 
 #: Replay frames per simulated second (the history's samples are 0.1 s apart: 10 is every one).
@@ -67,7 +67,7 @@ REPLAY_COLOUR_LEVELS = 32
 REPLAY_TRACE_POINTS = 200
 
 
-class ExportTooLarge(ValueError):
+class ExportTooLarge(InputError):
     """A replay would exceed the size cap; the message says by how much and what lowers it."""
 
 
@@ -103,9 +103,9 @@ def check_size(n_frames: int, vertices: int, max_mb: float, fps_option: str = "-
     """Raise :class:`ExportTooLarge` when the estimate exceeds ``max_mb`` MB (options named in the message)."""
     est = estimate_bytes(n_frames, vertices)
     if est > max_mb * 1e6:
-        raise ExportTooLarge(f"the replay of {n_frames} frames of a {vertices}-vertex grid would be about "
-                             f"{est / 1e6:.0f} MB, over the cap of {max_mb:g} MB: lower {fps_option} (frames per "
-                             f"simulated second) or {grid_option}, shorten the run, or raise {cap_option}")
+        raise ExportTooLarge(cap_option, max_mb, f"the replay of {n_frames} frames of a {vertices}-vertex grid would "
+                             f"be about {est / 1e6:.0f} MB, over this cap: lower {fps_option} (frames per simulated "
+                             f"second) or {grid_option}, shorten the run, or raise {cap_option}")
 
 
 def fps_within(samples: tuple[Sample, ...], grid: int, max_mb: float, fps: float = REPLAY_FPS) -> float:
@@ -124,13 +124,6 @@ def _quiet_stdout():
     """viser prints a panel when a server starts and a line when it stops, even with verbose=False."""
     with contextlib.redirect_stdout(io.StringIO()):
         yield
-
-
-def _frame_of(sample: Sample, trace: np.ndarray) -> Frame:
-    model = sample.model
-    readout = dict(zip(channel_names(model), map(float, channels(model, sample.run_time, sample.state))))
-    return Frame(model, sample.q, sample.xi, cart_points_exact(model, sample.q), cart_rotation(model, sample.q),
-                 forces_of(readout), trace)
 
 
 def replay_scales(frames: tuple[Sample, ...], grid: int) -> tuple[float, float]:
@@ -210,7 +203,7 @@ def replay_html(samples: tuple[Sample, ...], title: str, parameters: str, style:
             trace = hist_xy[: int(np.searchsorted(hist_t, s.t + 1e-9, side="right"))]
             if len(trace) > REPLAY_TRACE_POINTS:
                 trace = trace[np.linspace(0, len(trace) - 1, REPLAY_TRACE_POINTS).round().astype(int)]
-            painter.paint(_frame_of(s, trace), view)
+            painter.paint(frame_of_sample(s, trace), view)
             if k + 1 < len(frames):
                 dt = frames[k + 1].t - s.t
             recorder.insert_sleep(max(dt, 0.0) if k + 1 < len(frames) else frame_dt)
@@ -240,6 +233,53 @@ def _with_panel(page: str, title: str, parameters: str, fig4: bytes, frames: tup
         'plays, pauses, seeks and changes speed; drag to turn the view.</p></details></div>')
     end = page.rindex("</body>")
     return page[:end] + panel + page[end:]
+
+
+def check_replay_options(scene, fps: float, grid: int, max_mb: float) -> int:
+    """Check the headless replay's options before the run; returns its frame count.  Raises
+    ``InputError`` naming the option (a rate above the history's, a grid below 2, a size over the cap)."""
+    from .plate_view import grid_shape
+
+    if not (fps > 0 and fps <= 1.0 / SAMPLE_DT + 1e-9):
+        raise InputError("--html-fps", fps, f"must be > 0 and at most {1.0 / SAMPLE_DT:g} (the history's samples are "
+                         f"{SAMPLE_DT:g} s apart)")
+    if grid < 2:
+        raise InputError("--html-grid", grid, "must be >= 2")
+    stride = max(1, int(round(1.0 / (fps * SAMPLE_DT))))
+    n_frames = int(math.floor(scene.output.t_end / SAMPLE_DT + 1e-9)) // stride + 1
+    nx, ny = grid_shape(grid, scene.plate.length_x, scene.plate.length_y)
+    check_size(n_frames, nx * ny, max_mb)
+    return n_frames
+
+
+def write_replay(scene, path: str | Path, fps: float = REPLAY_FPS, grid: int = REPLAY_GRID,
+                 max_mb: float = REPLAY_MAX_MB, progress=None, should_stop=None) -> tuple[int, int, str | None]:
+    """The headless runner's replay of ``scene`` to its ``output.t_end``: the app's history of the same run
+    (:func:`tricontact.app.sim_thread.record_history`: the scene is run a second time, sampled every
+    :data:`SAMPLE_DT` s for the picture) drawn by :func:`replay_html` and written to ``path``.
+
+    Returns (bytes written, frames, why the run stopped early or None).
+    """
+    from .readouts import parameters_text
+    from .run_request import RunRequest
+    from .sim_thread import record_history
+
+    check_replay_options(scene, fps, grid, max_mb)
+    timeline, stopped = record_history(RunRequest(scene, label=scene.name), scene.output.t_end,
+                                       progress=progress, should_stop=should_stop)
+    samples = timeline.samples()
+    exaggeration = body_of(scene).exaggeration[0]
+    title = f"{scene.name}: {scene.description}" if scene.description else scene.name
+    params = parameters_text(scene) + f" · drawn deflection x{exaggeration:g}"
+    page = replay_html(samples, title, params, ReplayStyle(exaggeration=exaggeration), fps=fps, grid=grid,
+                       max_mb=max_mb)
+    content = page.encode("utf-8")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".part")
+    tmp.write_bytes(content)
+    tmp.replace(out)                        # a file at path is always whole
+    return len(content), len(frame_samples(samples, fps)), stopped
 
 
 def window_trajectory(samples: tuple[Sample, ...]) -> Trajectory:
@@ -372,5 +412,5 @@ class Exporter:
 
 
 __all__ = ["BYTES_PER_VERTEX_FRAME", "REPLAY_FPS", "REPLAY_GRID", "REPLAY_MAX_MB", "ExportTooLarge", "Exporter",
-           "ReplayStyle", "check_size", "csv_bytes", "estimate_bytes", "fig4_png", "fps_within", "frame_samples",
+           "ReplayStyle", "check_replay_options", "check_size", "write_replay", "csv_bytes", "estimate_bytes", "fig4_png", "fps_within", "frame_samples",
            "quantum_for", "replay_html", "window_trajectory"]

@@ -90,6 +90,9 @@ DT_STEP = 1e-4
 TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 #: Camera views (buttons; each browser moves its own camera).
 CAMERA_VIEWS = ("Overview", "Along the rail", "Follow the cart")
+#: After a user moves the timeline slider, the render loop leaves its value alone this long, s (until
+#: the simulation thread shows the instant, so a live-time write does not snap the thumb back).
+VIEW_HOLD = 0.5
 #: Export buttons' kinds.
 EXPORT_HTML, EXPORT_CSV = "html", "csv"
 
@@ -403,6 +406,9 @@ class Controls:
         self._method_note = ""
         self._timeline_note = ""
         self._export_note = ""
+        self._view_asked_at = -math.inf
+        self._viewing = False                      # the timeline shows an instant of the history
+        self._pending = False                      # values changed meanwhile, not yet posted
         self._notes: deque[tuple[Any, str]] = deque(maxlen=64)    # (client, text) for the render loop to deliver
         h = handles
         self._preset_label = start
@@ -433,7 +439,7 @@ class Controls:
         h.view_t.on_update(self._admitted(self._on_view))
         h.play.on_click(self._admitted(self._on_play))
         h.step.on_click(self._admitted(self._on_step))
-        h.reset.on_click(self._admitted(lambda _: self.runner.post_restart(self.current_spec(), time.perf_counter())))
+        h.reset.on_click(self._admitted(self._on_reset))
         h.live.on_click(self._admitted(self._on_live))
         h.resume.on_click(self._admitted(self._on_resume))
         h.camera.on_click(self._on_camera)
@@ -547,6 +553,10 @@ class Controls:
             with self._lock:
                 self._accepted[id(handle)] = handle.value
 
+    def programmatic(self) -> bool:
+        """Whether the calling thread is writing a control as the program (its callbacks ignore it)."""
+        return bool(getattr(self._local, "programmatic", False))
+
     def time_scale(self) -> float:
         """Requested time scale, simulated s per wall s."""
         text = str(self.accepted(self.h.time_scale))
@@ -613,6 +623,11 @@ class Controls:
         with self._lock:
             return self._method_note
 
+    def view_asked_recently(self) -> bool:
+        """Whether a user moved the timeline slider within :data:`VIEW_HOLD` s."""
+        with self._lock:
+            return time.perf_counter() - self._view_asked_at < VIEW_HOLD
+
     def timeline_note(self) -> str:
         """Readout text of the Timeline folder when there is something to say ('' otherwise)."""
         with self._lock:
@@ -644,9 +659,26 @@ class Controls:
                 return
             spec = self.current_spec()
             if spec == self._posted:              # e.g. a rejected value put back: no restart
+                self._pending = False
+                return
+            if self._viewing:                     # a what-if in the making: Resume from here applies it
+                self._pending = True
+                self._timeline_note = ("**changed values wait** while the history is shown: *Resume from here* "
+                                       "starts from the instant shown with them; *Back to live*, Play or Reset "
+                                       "restart from t = 0 with them")
                 return
             self._posted = spec
         self.runner.post_restart(spec, received)
+
+    def _leave_view(self) -> None:
+        """The history is left for the live run: changed values held meanwhile restart it now."""
+        with self._lock:
+            self._viewing = False
+            pending, self._pending = self._pending, False
+            if self._timeline_note.startswith("**changed values wait**"):
+                self._timeline_note = ""
+        if pending:
+            self._post()
 
     def _on_model_change(self, _event) -> None:
         self._post()
@@ -748,6 +780,7 @@ class Controls:
             if label == self._preset_label:      # a rejected value put back: nothing changed
                 return
             self._preset_label = label
+            self._viewing = self._pending = False     # another scene: no what-if of the instant shown
             preset = self.presets[label]
             self._preset = preset
             base = preset.base
@@ -804,26 +837,39 @@ class Controls:
     def _on_play(self, _event) -> None:
         with self._lock:
             snap = self.runner.latest()
-            self._playing = not (snap.playing and not snap.viewing)   # Play leaves the history for the live run
+            viewing = self._viewing or snap.viewing
+            self._playing = not (snap.playing and not viewing)   # Play leaves the history for the live run
             playing = self._playing
+        self._leave_view()
         self.runner.post_playing(playing)
 
     def _on_step(self, _event) -> None:
         with self._lock:
             self._playing = False
+        self._leave_view()
         self.runner.post_playing(False)
         self.runner.post_step()
+
+    def _on_reset(self, _event) -> None:
+        with self._lock:
+            self._viewing = self._pending = False
+            spec = self._posted = self.current_spec()
+        self.runner.post_restart(spec, time.perf_counter())
 
     def _on_view(self, _event) -> None:
         """The timeline slider moved by a user: pause and show that instant."""
         with self._lock:
             self._playing = False
-            self._timeline_note = ""
+            self._viewing = True
+            if not self._pending:
+                self._timeline_note = ""
+            self._view_asked_at = time.perf_counter()
         self.runner.post_view(float(self.accepted(self.h.view_t)), time.perf_counter())
 
     def _on_live(self, _event) -> None:
         with self._lock:
             self._playing = True
+        self._leave_view()
         self.runner.post_playing(True)
 
     def _on_resume(self, event) -> None:
@@ -839,9 +885,9 @@ class Controls:
             return
         with self._lock:
             self._timeline_note = ""
-            spec = self.current_spec()
-            spec = dataclasses.replace(spec.with_overrides(resume_overrides(sample)), clock_start=sample.t)
-            self._posted = spec
+            self._viewing = self._pending = False
+            self._posted = self.current_spec()     # the sliders' run: a later change restarts from t = 0
+            spec = dataclasses.replace(self._posted.with_overrides(resume_overrides(sample)), clock_start=sample.t)
             self._playing = True
         self.runner.post_restart(spec, time.perf_counter())
         self.runner.post_playing(True)

@@ -30,6 +30,10 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
                                                                        scene.solver.trig_filter)):
         print(f"tricontact: note: {note}", file=sys.stderr)
     column_selection(channel_names(model), args.columns)     # a bad --columns fails before the run
+    if getattr(args, "html", None):                           # a replay over its size cap fails before the run
+        from tricontact.app.export import check_replay_options
+
+        check_replay_options(scene, args.html_fps, args.html_grid, args.html_max_mb)
     t_end = scene.output.t_end
 
     def progress(t: float, t_end: float) -> None:
@@ -64,6 +68,15 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         else:
             write_csv(path, select_columns(traj, args.columns))
         print(f"{verb} {path}")
+    if getattr(args, "html", None) and not received:
+        from tricontact.app.export import write_replay
+
+        html_path = Path(args.html)
+        verb = "replaced" if html_path.exists() else "wrote"
+        size, frames, _ = write_replay(scene, html_path, args.html_fps, args.html_grid, args.html_max_mb,
+                                       progress=progress)
+        print(f"{verb} {html_path} ({size / 1e6:.1f} MB, {frames} frames, {args.html_fps:g} per simulated second, "
+              f"a {args.html_grid}-vertex grid; opens offline)")
     e = traj["energy"]
     drift = float(np.max(np.abs(e - e[0])) / abs(e[0])) if len(e) and e[0] != 0 else float("nan")
     res = float(np.max(traj["residual"])) if len(e) else float("nan")

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from tricontact.sim import Model, material_points
+from tricontact.sim import Model, cart_points_exact, cart_rotation, channel_names, channels, material_points
 
 from .cart_mesh import MeshPart, load_cart_mesh, mesh_parts
 from .cart_view import cart_figure
@@ -161,6 +161,15 @@ def forces_of(readout: dict[str, float]) -> np.ndarray | None:
     return np.array([[readout[f"f{p}_{c}"] for c in "xyz"] for p in "ABC"])
 
 
+def frame_of_sample(sample, trace_xy: np.ndarray | None = None) -> Frame:
+    """The :class:`Frame` of a history sample (:class:`tricontact.app.timeline.Sample`), its contact forces
+    computed from its state (:func:`tricontact.sim.channels`)."""
+    model = sample.model
+    readout = dict(zip(channel_names(model), map(float, channels(model, sample.run_time, sample.state))))
+    return Frame(model, sample.q, sample.xi, cart_points_exact(model, sample.q), cart_rotation(model, sample.q),
+                 forces_of(readout), trace_xy)
+
+
 def surface_at(vertices: np.ndarray, xs: np.ndarray, ys: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Points of the drawn surface at material ``xy`` (K, 2), (K, 3) m: bilinear in the grid cell of the
     drawn vertices (nx ny, 3) (clamped to the grid)."""
@@ -262,6 +271,12 @@ class ScenePainter:
         n["legs"].visible = False
         return resized
 
+    def remove(self) -> None:
+        """Remove every node this painter made (a browser's own view goes back to the shared one)."""
+        for node in list(self.nodes.values()) + list(self.cart_nodes):
+            node.remove()
+        self.nodes, self.cart_nodes, self.grid, self.model, self._legs_key = {}, [], None, None, None
+
     def size(self) -> float:
         """The body's larger side, m."""
         return float(max(self.grid.xs[-1], self.grid.ys[-1]))
@@ -336,4 +351,4 @@ def _rounder(quantum: float | None):
 
 
 __all__ = ["COOL_WARM", "Frame", "ScenePainter", "ViewSettings", "colour_bar_css", "colour_map", "forces_of",
-           "surface_at"]
+           "frame_of_sample", "surface_at"]

@@ -25,7 +25,10 @@ the largest deflection seen so far rounded up to two significant digits (said by
 
 Cameras are per browser: a view button moves the camera of the browser that pressed it;
 "Follow the cart" keeps that browser's camera on the drawn cart every frame until another view is
-picked.
+picked.  In classroom mode a viewer can also show an instant of the history in its own browser
+(:meth:`SceneWriter.post_browser_view`): a painter of its own writes that instant into the
+browser's own scene, whose nodes shadow the shared ones of the same names for it alone, until it
+goes back to the shared view (its nodes removed).
 """
 from __future__ import annotations
 
@@ -43,7 +46,7 @@ from tricontact.sim import Model
 
 from .background_thread import BackgroundThread
 from .gui import CAMERA_VIEWS, Controls, GuiHandles
-from .painter import Frame, ScenePainter, ViewSettings, colour_bar_css, forces_of
+from .painter import Frame, ScenePainter, ViewSettings, colour_bar_css, forces_of, frame_of_sample
 from .readouts import CHARTS, chart_series, status_markdown
 from .sim_thread import FRAME_RATE, SimThread, Snapshot
 from .timeline import summary
@@ -79,6 +82,7 @@ class RenderStats:
     restart_latencies: list[float] = field(default_factory=list)   # s, GUI message -> first frame of the run
     last_frame_at: float = 0.0
     last_frame_seq: int = -1              # the snapshot drawn last
+    view_latencies: list[float] = field(default_factory=list)     # s, view request -> first frame drawing it
 
 
 def frame_camera(server: viser.ViserServer, length_x: float, length_y: float) -> None:
@@ -163,6 +167,10 @@ class SceneWriter(BackgroundThread):
         self._camera_lock = threading.Lock()
         self._camera_requests: list[tuple[object, str]] = []
         self._following: dict[int, object] = {}       # client id -> client whose camera follows the cart
+        self._browser_requests: list[tuple[object, float | None]] = []
+        self._browser_views: dict[int, tuple[object, ScenePainter, float]] = {}   # id -> (client, painter, t)
+        self._browser_sliders: dict[int, object] = {}   # id -> the browser's own timeline slider
+        self._view_drawn_for: float | None = None
 
     # ---- for the tests and the benchmarks ------------------------------------------------------------------
     @property
@@ -186,9 +194,54 @@ class SceneWriter(BackgroundThread):
             self._camera_requests.append((client, view))
 
     def forget_client(self, client_id: int) -> None:
-        """A browser left: stop following the cart with its camera."""
+        """A browser left: stop following the cart with its camera, forget its own view."""
         with self._camera_lock:
             self._following.pop(int(client_id), None)
+            self._browser_views.pop(int(client_id), None)
+            self._browser_sliders.pop(int(client_id), None)
+
+    def post_browser_view(self, client, t: float | None) -> None:
+        """Show ``client`` alone the history instant nearest display time ``t`` (s), or the shared view (None)."""
+        if client is None:
+            return
+        with self._camera_lock:
+            self._browser_requests.append((client, t))
+
+    def add_browser_slider(self, client_id: int, slider) -> None:
+        """A browser's own timeline slider: its span follows the history's (written at the status rate)."""
+        with self._camera_lock:
+            self._browser_sliders[int(client_id)] = slider
+
+    def browser_views(self) -> dict[int, float]:
+        """Display time each browser with a view of its own shows, s (for the tests)."""
+        with self._camera_lock:
+            return {cid: t for cid, (_, _, t) in self._browser_views.items()}
+
+    def _paint_browser_views(self) -> None:
+        """Apply the browsers' own view requests: paint the instant into the browser's own scene, or remove it."""
+        with self._camera_lock:
+            requests, self._browser_requests = self._browser_requests, []
+        for client, t in requests:
+            cid = client.client_id
+            try:
+                if t is None:
+                    entry = self._browser_views.pop(cid, None)
+                    if entry is not None:
+                        with client.atomic():
+                            entry[1].remove()
+                    continue
+                sample = self.runner.timeline.nearest(t)
+                if sample is None:
+                    continue
+                _, painter, _ = self._browser_views.get(cid, (client, ScenePainter(client.scene, self.grid_n), t))
+                with client.atomic():
+                    if sample.model is not painter.model:
+                        painter.setup(sample.model)
+                    painter.paint(frame_of_sample(sample, self._trace(sample.t)), self.view_settings())
+                self._browser_views[cid] = (client, painter, sample.t)
+            except Exception:            # the browser left meanwhile (or a bug: shown on stderr)
+                traceback.print_exc(file=sys.stderr)
+                self.forget_client(cid)
 
     def _main(self) -> None:
         """Publish each new snapshot as it comes (the simulation thread sets the frame rate);
@@ -228,6 +281,7 @@ class SceneWriter(BackgroundThread):
                 self._next_chart = now + 1.0 / CHART_RATE
         if frame is not None:
             self._move_cameras(frame)
+        self._paint_browser_views()
         for client, text in self.controls.take_notes():
             try:
                 client.add_notification("tricontact", text, auto_close_seconds=8.0, color="yellow")
@@ -238,6 +292,9 @@ class SceneWriter(BackgroundThread):
             self.stats.frames += 1
             self.stats.last_frame_at = time.perf_counter()
             self.stats.last_frame_seq = snap.seq
+            if snap.viewing and snap.view_requested_at is not None and snap.view_requested_at != self._view_drawn_for:
+                self.stats.view_latencies.append(self.stats.last_frame_at - snap.view_requested_at)
+                self._view_drawn_for = snap.view_requested_at
             if snap.run_id != self._run_id:
                 self._run_id = snap.run_id
                 if snap.restart_requested_at is not None:
@@ -338,9 +395,20 @@ class SceneWriter(BackgroundThread):
             if hi <= lo:
                 hi = lo + self.runner.timeline.sample_dt
             props = {"min": round(lo, 6), "max": round(hi, 6)}
-            if not snap.viewing:
+            if not snap.viewing and not c.view_asked_recently():
                 props["value"] = round(min(max(snap.t, lo), hi), 6)
             c.show(g.view_t, **props)
+            with self._camera_lock:
+                sliders = list(self._browser_sliders.items())
+            connected = self.server.get_clients() if sliders else {}
+            for cid, slider in sliders:        # the span only: its value is the browser's own
+                if cid not in connected:
+                    self.forget_client(cid)
+                    continue
+                try:
+                    c.show(slider, min=props["min"], max=props["max"])
+                except Exception:        # the browser left meanwhile
+                    self.forget_client(cid)
         self._next_status = now + 1.0 / STATUS_RATE
 
     def _write_charts(self, snap: Snapshot) -> None:

@@ -9,6 +9,7 @@ outside service), and stops the simulation thread before the server.
 from __future__ import annotations
 
 import errno
+import math
 import secrets
 import signal
 import socket
@@ -27,6 +28,7 @@ from .readouts import parameters_text
 from .scene_writer import DEFAULT_GRID, SceneWriter
 from .run_request import presets
 from .sim_thread import DEFAULT_TIME_SCALE, SimThread
+from .timeline import SAMPLE_DT
 
 #: Address served by default: this machine only.
 DEFAULT_HOST = "127.0.0.1"
@@ -40,8 +42,9 @@ MAIN_POLL = 0.2
 TITLE = "tricontact"
 #: Bytes of randomness in a generated presenter key (printed at start; 6 bytes: 8 URL-safe characters).
 PRESENTER_KEY_BYTES = 6
-#: Label of the per-browser key field of classroom mode.
+#: Labels of the per-browser controls of classroom mode: the key field, the viewer's own timeline.
 PRESENTER_KEY_LABEL = "Presenter key"
+OWN_VIEW_LABEL = "My view t (s)"
 
 
 class PortBusyError(InputError):
@@ -130,12 +133,7 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     sinks: dict[str, object] = {}
     controls = Controls(gui, runner, table, start, camera_sink=lambda client, view: sinks["camera"](client, view),
                         export_sink=lambda client, kind: sinks["export"](client, kind), presenter=presenter)
-    key = None
-    if presenter:
-        key = presenter_key or secrets.token_urlsafe(PRESENTER_KEY_BYTES)
-        gui.classroom.visible = True
-        server.on_client_connect(lambda client: _classroom_client(client, controls, key))
-        server.on_client_disconnect(lambda client: controls.forget(client.client_id))
+    key = (presenter_key or secrets.token_urlsafe(PRESENTER_KEY_BYTES)) if presenter else None
     runner.post_time_scale(controls.time_scale())
     runner.post_restart(controls.current_spec())   # the sliders' values (clipped to their ranges)
     scene_writer = SceneWriter(server, runner, gui, controls, grid=grid)
@@ -143,24 +141,45 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     sinks["camera"] = scene_writer.post_camera
     sinks["export"] = exporter.post
     server.on_client_disconnect(lambda client: scene_writer.forget_client(client.client_id))
+    if presenter:
+        gui.classroom.visible = True
+        server.on_client_connect(lambda client: _classroom_client(client, controls, scene_writer, key))
+        server.on_client_disconnect(lambda client: controls.forget(client.client_id))
     runner.start()
     scene_writer.start()
     return App(server, runner, gui, controls, scene_writer, host, actual, exporter, key)
 
 
-def _classroom_client(client: viser.ClientHandle, controls: Controls, key: str) -> None:
-    """A browser's own classroom controls: its role, and the key field that makes it a presenter."""
+def _classroom_client(client: viser.ClientHandle, controls: Controls, writer: SceneWriter, key: str) -> None:
+    """A browser's own classroom controls: its role, its own view of the history, and the key field
+    that makes it a presenter (all in the browser's own GUI: other browsers do not see them)."""
     with client.gui.add_folder("Classroom", order=-100.0):
         role = client.gui.add_markdown("You are **watching**: the presenter runs the simulation. You can move "
-                                       "your camera and export the history.")
+                                       "your camera, look back in the history below and export it.")
+        own = client.gui.add_slider(OWN_VIEW_LABEL, 0.0, 1.0, SAMPLE_DT, 0.0,
+                                    hint="show an earlier instant in this browser only")
+        live = client.gui.add_button("My view: live", hint="back to the shared view")
         field = client.gui.add_text(PRESENTER_KEY_LABEL, "", hint="the key the app printed when it started")
+    writer.add_browser_slider(client.client_id, own)
+
+    @own.on_update
+    def _(event) -> None:
+        if not controls.programmatic():
+            v = own.value
+            if isinstance(v, (int, float)) and math.isfinite(v):
+                writer.post_browser_view(client, float(v))
+
+    @live.on_click
+    def _(event) -> None:
+        writer.post_browser_view(client, None)
 
     @field.on_update
     def _(event) -> None:              # this browser's own field: its value is only a request
         if secrets.compare_digest(str(field.value).strip(), key):
             controls.admit(client.client_id)
             role.content = "You are **presenting**: your changes run the simulation for everyone."
-            field.visible = False
+            field.visible = own.visible = live.visible = False
+            writer.post_browser_view(client, None)
         else:
             role.content = "That key is not the presenter key: you are **watching**."
 

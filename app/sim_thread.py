@@ -118,6 +118,8 @@ class Snapshot:
     live_t : float -- display time of the live run, s (equal to ``t`` unless ``viewing``).
     restart_requested_at : float or None -- ``time.perf_counter()`` when the GUI
         message that started this run arrived.
+    view_requested_at : float or None -- ``time.perf_counter()`` when the view of the instant shown
+        was asked for (while ``viewing``).
     published_at : float -- ``time.perf_counter()`` of this publish.
     """
 
@@ -146,6 +148,7 @@ class Snapshot:
     viewing: bool = False
     live_t: float = 0.0
     restart_requested_at: float | None = None
+    view_requested_at: float | None = None
     published_at: float = 0.0
 
 
@@ -378,11 +381,14 @@ class SimThread(BackgroundThread):
         self._readout: dict[str, float] = {}
         self._next_readout = 0.0
         self._next_history_t = 0.0
+        self._history_t0 = 0.0
+        self._history_k = 0
         self._reference: dict[str, float] | None = None
         self._error: str | None = None
         self._view: Sample | None = None            # the history instant shown instead of the live run
         self._view_readout: dict[str, float] = {}
         self._view_requested_at: float | None = None
+        self._view_published_for: float | None = None
         #: perf_counter() of a view request -> of the publish that showed it, s (the benchmark reads them).
         self.view_latencies: list[float] = []
 
@@ -512,8 +518,7 @@ class SimThread(BackgroundThread):
         if sample is not self._view:
             self._view = sample
             self._view_readout = sample_readout(sample)
-            self._view_requested_at = requested_at
-        elif requested_at is not None and self._view_requested_at is None:
+        if requested_at is not None:
             self._view_requested_at = requested_at
 
     def _reanchor(self, now: float) -> None:
@@ -556,8 +561,9 @@ class SimThread(BackgroundThread):
         self._next_readout = 0.0
         self._view, self._view_readout = None, {}
         self.timeline.restart(keep_until=spec.clock_start if spec.clock_start > 0 else None)
-        self._next_history_t = run_t = self._run.t
+        self._history_t0 = run_t = self._run.t
         self._record_history(self._run, run_t, state, cursor)
+        self._history_k = 1
         self._next_history_t = run_t + HISTORY_DT
         self._reanchor(time.perf_counter())
 
@@ -571,7 +577,8 @@ class SimThread(BackgroundThread):
             while self._next_history_t <= t_valid:
                 ts = self._next_history_t
                 self._record_history(run, ts, c.eliminated(c.state_at(ts), ts), c)
-                self._next_history_t += HISTORY_DT
+                self._history_k += 1              # k dt, not a sum of dt's: the samples stay on the grid
+                self._next_history_t = self._history_t0 + self._history_k * HISTORY_DT
 
         t_new = cur.reach(target, deadline, sample)
         if t_new > run.t or cur.failed:
@@ -634,16 +641,17 @@ class SimThread(BackgroundThread):
                               points=_readonly(cart_points_exact(view.model, view.q)),
                               rotation=_readonly(cart_rotation(view.model, view.q)),
                               readout=dict(self._view_readout), energy0=view.energy0, reference=None, rtf=None,
-                              lagging=False, viewing=True)
+                              lagging=False, viewing=True, view_requested_at=self._view_requested_at)
         self._seq += 1
         snap = Snapshot(seq=self._seq, playing=self._playing and self._view is None, time_scale=self._scale,
                         error=self._error, published_at=now, **fields)
         with self._published:
             self._latest = snap
             self._published.notify_all()
-        if self._view is not None and self._view_requested_at is not None:
+        if self._view is not None and self._view_requested_at is not None and \
+                self._view_requested_at != self._view_published_for:
             self.view_latencies.append(time.perf_counter() - self._view_requested_at)
-            self._view_requested_at = None
+            self._view_published_for = self._view_requested_at
 
 
 def record_history(spec: RunRequest, t_end: float, window: float | None = None,
@@ -665,10 +673,10 @@ def record_history(spec: RunRequest, t_end: float, window: float | None = None,
         raise InputError("scene", spec.label or spec.base.name, recorder._error or "could not be started")
     run.reference = None                      # no stabilised reference beside it: only this run is recorded
     last = time.perf_counter()
-    while run.t < t_end - 1e-9 * max(1.0, t_end) and run.stopped is None:
+    while recorder._next_history_t <= t_end + 1e-9 * max(1.0, t_end) and run.stopped is None:
         if should_stop is not None and should_stop():
             return recorder.timeline, "interrupted"
-        recorder._advance(run, t_end, time.perf_counter() + 1.0)
+        recorder._advance(run, max(t_end, recorder._next_history_t), time.perf_counter() + 1.0)
         if progress is not None and time.perf_counter() - last > 1.0:
             progress(run.t, t_end)
             last = time.perf_counter()

@@ -10,7 +10,9 @@ serialise-and-send cost is included; no browser renders).  Prints, per mode coun
 * Python CPU as a share of one core: the whole process, the simulation thread, the
   render loop, and the rest (viser's event loop and pool);
 * restart latency, measured on the server: the cart-mass change arriving in the GUI
-  callback to the first frame of the new run published (median and worst of a few).
+  callback to the first frame of the new run published (median and worst of a few);
+* scrub latency, measured on the server: a timeline-slider move arriving in the GUI callback
+  to the first frame that draws that instant of the history (median and worst of a few).
 
 Targets (issue 5): >= 30 frames/s at <= 25 % of one core; restart latency <= 0.5 s.
 
@@ -31,6 +33,8 @@ WARMUP = 2.0
 #: Number of restarts timed per mode count, and the pause between them, s.
 RESTARTS = 6
 RESTART_GAP = 0.8
+#: Timeline scrubs timed per mode count (issue 16's target: the view within 0.2 s at 256 modes).
+SCRUBS = 8
 
 
 def _drain_client(port: int, stop: threading.Event) -> None:
@@ -91,6 +95,8 @@ def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None)
             app.gui.mass.value = 100.0 + k + 1          # as the GUI callback receives it
             time.sleep(RESTART_GAP)
         lat = app.scene_writer.stats.restart_latencies[n0:]
+        time.sleep(RESTART_GAP)
+        scrubs = _scrub(app)
     finally:
         stop.set()
         client.join(2.0)
@@ -99,7 +105,27 @@ def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None)
             "cpu": 100 * total, "cpu_sim": 100 * sim_cpu, "cpu_render": 100 * render_cpu,
             "cpu_rest": 100 * (total - sim_cpu - render_cpu),
             "restart_median": statistics.median(lat) if lat else float("nan"),
-            "restart_max": max(lat) if lat else float("nan"), "restarts": len(lat)}
+            "restart_max": max(lat) if lat else float("nan"), "restarts": len(lat),
+            "scrub_median": statistics.median(scrubs) if scrubs else float("nan"),
+            "scrub_max": max(scrubs) if scrubs else float("nan")}
+
+
+def _scrub(app) -> list[float]:
+    """Scrub the timeline to :data:`SCRUBS` instants of the history, as the GUI callback receives a
+    slider move; returns each request-to-frame-drawn time, s (the render loop's own measure)."""
+    stats = app.scene_writer.stats
+    span = app.runner.timeline.span()
+    if span is None:
+        return []
+    n0 = len(stats.view_latencies)
+    for k in range(SCRUBS):
+        n = len(stats.view_latencies)
+        app.gui.view_t.value = span[0] + (k + 0.5) / SCRUBS * (span[1] - span[0])
+        deadline = time.perf_counter() + 2.0
+        while len(stats.view_latencies) == n and time.perf_counter() < deadline:
+            time.sleep(0.005)
+    app.gui.live.value = True
+    return stats.view_latencies[n0:]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -114,12 +140,13 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.seconds:g} s window; CPU in % of one core ({psutil.cpu_count()} cores); "
           + (f"trig at dt {args.trig:g} s" if args.trig else "DOP853 at the app's tol"))
     print(f"{'modes':>5} {'frames/s':>9} {'rtf':>6} {'CPU':>6} {'sim':>6} {'render':>7} {'viser+':>7} "
-          f"{'restart median / max (s)':>26}")
+          f"{'restart median / max (s)':>26} {'scrub median / max (ms)':>24}")
     for modes in args.modes:
         r = measure(modes, args.grid, args.seconds, args.trig)
         print(f"{r['modes']:>5} {r['fps']:>9.1f} {r['rtf']:>6.2f} {r['cpu']:>5.1f}% {r['cpu_sim']:>5.1f}% "
               f"{r['cpu_render']:>6.1f}% {r['cpu_rest']:>6.1f}%   {r['restart_median']:>8.3f} / "
-              f"{r['restart_max']:.3f} (n={r['restarts']})", flush=True)
+              f"{r['restart_max']:.3f} (n={r['restarts']})   {1e3 * r['scrub_median']:>8.1f} / "
+              f"{1e3 * r['scrub_max']:.1f}", flush=True)
     return 0
 
 

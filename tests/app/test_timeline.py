@@ -1,0 +1,176 @@
+"""The timeline: the run's bounded history, scrubbing to an earlier instant, and resuming from it (a what-if).
+
+GUI logic without a browser (handle values set from Python), state read back from the
+snapshots, the timeline and the scene writer's nodes.  Each tolerance is a named constant with
+its reason.
+"""
+import math
+import time
+
+import numpy as np
+import pytest
+
+from tricontact.app.run_request import RunRequest
+from tricontact.app.sim_thread import record_history
+from tricontact.app.timeline import Timeline, make_sample, summary
+from tricontact.sim import build_model, load_scene, run
+
+from .conftest import wait_until
+
+pytestmark = pytest.mark.filterwarnings("ignore:plate.modes = .* of the same frequency")
+
+#: A run resumed from a history instant with the same sliders against the original run after it, on
+#: the whole approach-1 state: both integrate the same trajectory at tol 1e-9 from states equal to
+#: the reassembly's Newton tolerance and the rate's central difference (measured 8e-11 over 4 s).
+RESUME_STATE_TOL = 1e-8
+#: The history's chart channels against the headless runner's samples of the same scene: the same
+#: stepper's steps read on the same dense output (rounding only).
+SAME_RUN_TOL = 1e-12
+#: The scrub target of issue 16: the view of a buffered instant within 0.2 s, server-side, at 256 modes.
+SCRUB_BUDGET = 0.2
+
+
+def run_with(app, predicate, what, timeout=20.0):
+    return wait_until(lambda: (s := app.runner.latest()).model is not None and predicate(s) and s, what=what,
+                      timeout=timeout)
+
+
+def test_the_buffer_is_bounded_by_its_window_and_its_memory():
+    model = build_model(load_scene("paper"))
+    state = np.zeros(model.layout.size)
+    tl = Timeline(window=1.0, sample_dt=0.1)
+    for k in range(30):
+        tl.append(make_sample(0.1 * k, 0.1 * k, 1, model, state + k, np.zeros(4), np.zeros(5)))
+    assert len(tl) == 11 and tl.span() == pytest.approx((1.9, 2.9))
+    assert tl.nearest(2.34).t == pytest.approx(2.3) and tl.nearest(-5).t == pytest.approx(1.9)
+    assert not tl.nearest(2.0).state.flags.writeable                     # immutable samples
+    small = Timeline(window=100.0, sample_dt=0.1, max_bytes=5 * state.nbytes)
+    for k in range(30):
+        small.append(make_sample(0.1 * k, 0.1 * k, 1, model, state, np.zeros(4), np.zeros(5)))
+    assert len(small) == 5
+    tl.restart(keep_until=2.35)                 # a run resumed at 2.35 s keeps what came before
+    assert tl.span()[1] == pytest.approx(2.3)
+    tl.restart(keep_until=2.3)                  # ... and records its own first instant
+    assert tl.span()[1] == pytest.approx(2.2)
+    text = summary(tl)
+    assert text.startswith("history 1.9-2.2 s, 4 states every 0.1 s") and "MB" in text
+    tl.restart()
+    assert len(tl) == 0 and summary(tl) == "history: empty"
+
+
+def test_the_history_records_states_rates_and_charts_of_the_run():
+    tl, stopped = record_history(RunRequest(load_scene("paper"), label="paper"), 3.0)
+    assert stopped is None
+    samples = tl.samples()
+    assert len(samples) == 31 and samples[-1].t == pytest.approx(3.0)
+    ts = np.array([s.t for s in samples])
+    np.testing.assert_allclose(np.diff(ts), 0.1, atol=1e-12)
+    xi = np.array([s.xi for s in samples])
+    rate = np.array([s.xi_rate for s in samples])
+    # the sampled rates against the samples' own central differences (0.1 s apart: O(h^2) of the motion)
+    np.testing.assert_allclose((xi[2:] - xi[:-2]) / 0.2, rate[1:-1], atol=1e-4)
+    traj = run(build_model(load_scene("paper")), t_end=3.0, dt_out=0.1)    # the headless runner, same steps
+    np.testing.assert_allclose([s.chart[0] for s in samples], traj["X"], atol=SAME_RUN_TOL)
+    np.testing.assert_allclose([s.chart[4] for s in samples], traj["w_mid"], atol=SAME_RUN_TOL)
+
+
+def test_scrubbing_pauses_and_shows_the_instant_with_its_readouts_and_chart_dot(make_app):
+    app = make_app(grid=15, time_scale=20.0)
+    g = app.gui
+    run_with(app, lambda s: s.t > 6.0, "t > 6 s")
+    g.view_t.value = 2.0
+    snap = run_with(app, lambda s: s.viewing, "the instant shown")
+    sample = app.runner.timeline.nearest(2.0)
+    assert snap.t == sample.t and not snap.playing and snap.live_t > 6.0
+    np.testing.assert_array_equal(snap.q, sample.q)
+    assert snap.readout["t"] == sample.t and "fA_z" in snap.readout and snap.readout["X"] == pytest.approx(
+        sample.chart[0], abs=1e-12)
+    wait_until(lambda: g.status.content.startswith("**paused**") and "t = 2.000 s" in g.status.content,
+               what="the status of the instant")
+    k = int(np.argmin(np.abs(app.runner.history()["t"] - sample.t)))
+
+    def dot_at_sample():
+        mark = g.charts["X"].data[2]
+        return np.isfinite(mark).sum() == 1 and np.isfinite(mark[k])
+    wait_until(dot_at_sample, what="the chart's dot at the instant")
+    writer = app.scene_writer
+    wait_until(lambda: writer.stats.last_frame_seq >= snap.seq, what="the instant drawn")
+    k_view = float(g.exaggeration.value)
+    np.testing.assert_allclose(writer.painter.last_vertices, writer._grid.vertices(sample.q[6:], k_view), atol=1e-12)
+    t_live = snap.live_t
+    time.sleep(0.4)
+    assert app.runner.latest().live_t == t_live                      # the live run waits
+    g.live.value = True                                              # back to live: plays on from there
+    snap = run_with(app, lambda s: not s.viewing and s.playing and s.t > t_live + 0.5, "live again")
+    assert app.scene_writer.stats.view_latencies                     # measured for the benchmark
+
+
+def test_resume_from_here_continues_the_same_trajectory_and_keeps_the_history(make_app):
+    app = make_app(load_scene("paper"), grid=11, time_scale=20.0)      # the scene's tol 1e-9
+    g = app.gui
+    run_with(app, lambda s: s.t > 9.0, "t > 9 s")
+    g.view_t.value = 4.0
+    run_with(app, lambda s: s.viewing, "the instant shown")
+    original = app.runner.timeline.samples()
+    first = app.runner.latest().run_id
+    g.resume.value = True
+    snap = run_with(app, lambda s: s.run_id > first and not s.viewing and s.t > 8.5, "the resumed run past 8.5 s")
+    assert snap.spec.clock_start == pytest.approx(4.0) and snap.playing
+    resumed = app.runner.timeline.samples()
+    assert resumed[0].t == pytest.approx(original[0].t) and resumed[0].run_id == first   # the history kept
+    before = [s for s in resumed if s.run_id == first]
+    assert before[-1].t == pytest.approx(3.9)
+    for t in (4.0, 5.0, 8.0):
+        a = min(original, key=lambda s: abs(s.t - t))
+        b = min((s for s in resumed if s.run_id == snap.run_id), key=lambda s: abs(s.t - t))
+        assert abs(a.t - b.t) < 1e-9
+        assert np.max(np.abs(a.state - b.state)) < RESUME_STATE_TOL, t
+    # a what-if: values changed while the history is shown wait, and apply from the instant on
+    g.view_t.value = 6.0
+    run_with(app, lambda s: s.viewing and s.t == pytest.approx(6.0), "the instant shown")
+    sample = app.runner.timeline.nearest(6.0)
+    now = app.runner.latest().run_id
+    g.mass.value = 200.0
+    wait_until(lambda: "changed values wait" in g.timeline_info.content, what="the held change said")
+    time.sleep(0.3)
+    assert app.runner.latest().run_id == now and app.runner.latest().viewing     # nothing restarted
+    g.resume.value = True
+    snap = run_with(app, lambda s: s.run_id > now, "the what-if")
+    assert snap.model.mass == 200.0 and snap.spec.clock_start == pytest.approx(sample.t)
+    assert snap.model.scene.initial.eta[1] == pytest.approx(float(sample.q[6]))
+    assert snap.model.scene.initial.a1_x == pytest.approx(float(sample.xi[0]))
+    # held changes and Back to live: a restart from t = 0 with them
+    run_with(app, lambda s: s.t > 7.0, "past 7 s")
+    g.view_t.value = 6.5
+    run_with(app, lambda s: s.viewing, "the instant shown")
+    g.mass.value = 300.0
+    g.live.value = True
+    snap = run_with(app, lambda s: s.model.mass == 300.0 and not s.viewing, "mass 300 from t = 0")
+    assert snap.spec.clock_start == 0.0 and snap.t < 2.0
+
+
+def test_resume_is_refused_where_the_clock_matters(make_app):
+    app = make_app(load_scene("mt-truss"), grid=11, time_scale=20.0)
+    g = app.gui
+    run_with(app, lambda s: s.t > 2.0, "t > 2 s")
+    g.view_t.value = 1.0
+    run_with(app, lambda s: s.viewing, "the instant shown")
+    first = app.runner.latest().run_id
+    g.resume.value = True
+    wait_until(lambda: "drive" in g.timeline_info.content and "Reset" in g.timeline_info.content,
+               what="the reason in the Timeline folder")
+    assert app.runner.latest().run_id == first
+
+
+def test_scrubbing_at_256_modes_is_drawn_within_the_budget(make_app):
+    app = make_app(load_scene("paper", {"plate.modes": 256, "solver.tol": 1e-6}), grid=61, time_scale=1.0)
+    g = app.gui
+    run_with(app, lambda s: s.t > 1.5, "t > 1.5 s at 256 modes", timeout=60.0)
+    for t in (0.3, 1.0, 0.5, 1.2):
+        n = len(app.scene_writer.stats.view_latencies)
+        g.view_t.value = t
+        wait_until(lambda: len(app.scene_writer.stats.view_latencies) > n, what=f"view of t = {t} drawn")
+    worst = max(app.scene_writer.stats.view_latencies)
+    print(f"scrub at 256 modes: request to frame drawn, worst {worst * 1e3:.1f} ms")
+    assert worst < SCRUB_BUDGET
+    assert math.isfinite(app.runner.latest().readout["energy"])
