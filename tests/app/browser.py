@@ -6,6 +6,7 @@ a printed reason, unless ``TRICONTACT_REQUIRE_BROWSER=1`` (set by .ci/run), wher
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -59,3 +60,25 @@ def open_page(browser, url: str, ready: str = STATUS_SHOWS_TIME):
     page.add_style_tag(content=HIDE_TOAST)
     page.wait_for_function(ready)
     return ctx, page, errors
+
+
+@contextmanager
+def app_and_browser(scene, **app_options):
+    """The web app on ``scene`` (:func:`tricontact.app.server.create_app`, an ephemeral port) and a
+    headless chromium, both closed on leaving: ``with app_and_browser(scene, grid=41) as (app, browser)``."""
+    require_browser()
+    from playwright.sync_api import sync_playwright
+
+    from tricontact.app.server import create_app
+
+    app = create_app(scene, port=0, **app_options)
+    try:
+        with sync_playwright() as p:
+            browser = launch(p)
+            try:
+                yield app, browser
+            finally:
+                browser.close()
+    finally:
+        app.close()
+

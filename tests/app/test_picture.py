@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from .browser import launch, require_browser
+from .browser import app_and_browser
 from .browser import open_page as browser_page
 
 pytestmark = pytest.mark.browser
@@ -95,27 +95,16 @@ def plate_z_at(z: np.ndarray, xs: np.ndarray, ys: np.ndarray, x: float, y: float
 
 
 def test_feet_sit_on_the_drawn_plate_in_every_frame_of_a_playing_run(paper_scene):
-    require_browser()
-    from playwright.sync_api import sync_playwright
-
-    from tricontact.app.server import create_app
-
-    app = create_app(paper_scene, port=0, grid=GRID)
-    try:
-        with sync_playwright() as p:
-            browser = launch(p)
-            ctx, page, errors = browser_page(browser, app.url)
-            try:
-                n_pad, feet_idx = pad_feet(app)
-                grid = app.scene_writer._grid
-                frames = page.evaluate(RECORDER, [GRID * GRID, n_pad, feet_idx, FRAMES, RECORD_MS])
-                assert not errors, errors
-            finally:
-                ctx.close()
-                browser.close()
+    with app_and_browser(paper_scene, grid=GRID) as (app, browser):
+        ctx, page, errors = browser_page(browser, app.url)
+        try:
+            n_pad, feet_idx = pad_feet(app)
+            grid = app.scene_writer._grid
+            frames = page.evaluate(RECORDER, [GRID * GRID, n_pad, feet_idx, FRAMES, RECORD_MS])
+            assert not errors, errors
+        finally:
+            ctx.close()
         assert app.runner.latest().playing and app.runner.latest().t > 1.0
-    finally:
-        app.close()
     assert len(frames) >= FRAMES // 2, f"only {len(frames)} frames with a changed plate or cart were drawn"
     zs = np.array([f["z"] for f in frames])
     span = float(zs.max() - zs.min())
