@@ -7,7 +7,8 @@ Runs the command (:mod:`tricontact.app.sweep_command`) as a user would, in a fre
 time, into a new directory: ``--workers 1`` (serial, in the command's own process) and ``--workers N``
 (N local processes), alternating, ``--repeat`` times each, and prints the wall time of every run (the
 whole command, interpreter start and imports included) and of the sweep as the command reports it
-(from its start to the last row), then the ratio of the best serial to the best parallel time.
+(from its start to the last row), then the ratio of the best serial to the best parallel time and the
+machine's load average before and after (on a shared machine the ratio means little above a load of 1).
 Default: :data:`DEFAULT_GRID` (40 cart masses) of :data:`DEFAULT_T_END` s of the paper scene on
 :data:`DEFAULT_WORKERS` processes.  No chart (``--no-plot``), so that both sides time the same work.
 """
@@ -72,6 +73,7 @@ def main(argv=None) -> None:
                     help="runs of each side, alternating; the best of each is compared (default: %(default)s)")
     args = ap.parse_args(argv)
     best: dict[int, tuple[float, float]] = {}
+    load0 = os.getloadavg()[0]
     print(f"{'workers':>7} {'run':>3} {'command s':>9} {'sweep s':>8} {'CPU of runs s':>13}")
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeat):
@@ -84,7 +86,9 @@ def main(argv=None) -> None:
     s, p = best[1], best[args.workers]
     print(f"tricontact sweep --scene {args.scene} {grid} --t-end {args.t_end:g}: best of {args.repeat}, serial "
           f"(--workers 1) {s[0]:.2f} s, {args.workers} processes {p[0]:.2f} s: ratio {s[0] / p[0]:.2f}x "
-          f"for the whole command, {s[1] / p[1]:.2f}x for the sweep ({s[1]:.2f} s / {p[1]:.2f} s)")
+          f"for the whole command, {s[1] / p[1]:.2f}x for the sweep ({s[1]:.2f} s / {p[1]:.2f} s); "
+          f"1-minute load average {load0:.2f} before, {os.getloadavg()[0]:.2f} after (other work on the cores "
+          f"takes from the parallel side first)")
 
 
 if __name__ == "__main__":
