@@ -3,6 +3,7 @@
     python -m benchmarks.work_precision --out DIR [--budget 300] [--t-end 100]
                                         [--tols 1e-3,1e-5,...] [--dts 0.4,0.2,...]
     python -m benchmarks.work_precision --calibrate [--write]    (benchmarks.calibrate: auto's constants)
+    python -m benchmarks.work_precision --scenes [--out docs]     (benchmarks.pareto: per-scene fronts, auto)
 
 First a reference: DOP853 at tol 1e-13 with projection, and a cross-check that the
 augmented (approach 2) and inertial formulations agree with it at tight tolerance
@@ -133,6 +134,10 @@ def main(argv: list[str] | None = None) -> int:
         from benchmarks.calibrate import main as calibrate
 
         return calibrate([a for a in argv if a != "--calibrate"])
+    if "--scenes" in argv:           # per scene: Pareto fronts, the general path, auto (benchmarks.pareto)
+        from benchmarks.pareto import main as pareto
+
+        return pareto([a for a in argv if a != "--scenes"])
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="directory for work_precision.csv and work_precision.png")
