@@ -362,7 +362,8 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
 def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = True) -> str:
     """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_steps`` steps;
     numba is looked for here, not imported (:mod:`tricontact.sim.integrators.trig_kernel` imports it at a run's first
-    batch).  "auto" is numba when installed and the run has at least :data:`AUTO_NUMBA_STEPS` steps.
+    batch).  "auto" is numba when installed and the run has at least :data:`AUTO_NUMBA_STEPS` steps, or
+    when this process has run the compiled kernel already (its start-up paid).
     ``compiled``: whether the kernel evaluates this run's basis (the analytic plate's sine tables,
     nodal BFS modes); otherwise "auto" is numpy and "numba" is refused."""
     import importlib.util
@@ -377,8 +378,8 @@ def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = Tru
     installed = installed and compiled
     if kernel == "numba" and not installed:
         raise InputError("solver.kernel", kernel, "numba is not installed (pip install numba, a dependency of tricontact)")
-    if kernel == "auto":
-        return "numba" if installed and n_steps >= AUTO_NUMBA_STEPS else "numpy"
+    if kernel == "auto":      # numba once its start-up is repaid, or already paid in this process
+        return "numba" if installed and (n_steps >= AUTO_NUMBA_STEPS or _KERNEL_READY) else "numpy"
     return kernel
 
 

@@ -196,14 +196,20 @@ def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
         explicit.advance_many(3, 1, np.empty((3, explicit.y.size)))
 
 
-def test_auto_runs_numba_only_where_its_start_up_is_repaid():
-    """kernel = "auto": numpy below AUTO_NUMBA_STEPS steps, numba from there (and open-ended)."""
+def test_auto_runs_numba_only_where_its_start_up_is_repaid(monkeypatch):
+    """kernel = "auto": numpy below AUTO_NUMBA_STEPS steps, numba from there (and open-ended); once the
+    compiled kernel has run in the process (its start-up paid), numba for short runs too."""
+    from tricontact.sim.integrators import trig
     from tricontact.sim.integrators.trig import AUTO_NUMBA_STEPS
     dt = 0.1
+    monkeypatch.setattr(trig, "_KERNEL_READY", False)
     short, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_STEPS - 1), kernels=("auto",))
     long, = solvers(4, "trig", dt, dt * AUTO_NUMBA_STEPS, kernels=("auto",))
     open_ended, = solvers(4, "trig", dt, 1e300, kernels=("auto",))
     assert (short.kernel, long.kernel, open_ended.kernel) == ("numpy", "numba", "numba")
+    monkeypatch.setattr(trig, "_KERNEL_READY", True)
+    warm, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_STEPS - 1), kernels=("auto",))
+    assert warm.kernel == "numba"
 
 
 def run_python(code: str) -> None:
