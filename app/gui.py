@@ -278,9 +278,9 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         status = gui.add_markdown("starting the simulation ...")
         charts = {}
         for key in CHARTS:
-            data, series, title = chart_series({"t": np.zeros(1), CHARTS[key][0]: np.zeros(1)}, key, scene)
-            charts[key] = gui.add_uplot(data=data, series=series, scales={"x": {"time": False}}, title=title,
-                                        aspect=2.5)
+            data, series, title, bands = chart_series({"t": np.zeros(1), CHARTS[key][0]: np.zeros(1)}, key, scene)
+            charts[key] = gui.add_uplot(data=data, series=series, bands=bands, scales={"x": {"time": False}},
+                                        title=title, aspect=2.5)
     with gui.add_folder("About this model", expand_by_default=False):
         teaching = gui.add_markdown(TEACHING_MARKDOWN)
     return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, stiff_readout,
@@ -331,15 +331,15 @@ def midpoint_per_eta1(scene: Scene) -> float:
     return float(basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
 
 
-def resume_overrides(sample) -> dict[str, Any]:
+def resume_overrides(sample, modes: int | None = None) -> dict[str, Any]:
     """Initial conditions that start a run at a history sample's state (:class:`tricontact.app.timeline.Sample`):
-    every mode's eta and eta_dot, A's station ``initial.a1_x`` (xi1, m) and its speed along rail 1
-    ``initial.cart_speed`` (m/s); a flexible cart's legs start where they are (not settled)."""
-    model = sample.model
-    n = model.n_modes
+    each plate mode's eta and eta_dot (the first ``modes`` of them: a run with fewer modes drops the
+    rest, one with more starts them at rest; the assembly puts the cart back on the plate), A's
+    station ``initial.a1_x`` (xi1, m) and its speed along rail 1 ``initial.cart_speed`` (m/s)."""
+    n = min(sample.model.scene.plate.modes, sample.model.n_modes if modes is None else int(modes))
     eta, eta_dot = sample.q[6:6 + n], sample.v[6:6 + n]
     out: dict[str, Any] = {"initial.a1_x": float(sample.xi[0]), "initial.cart_speed": float(sample.xi_rate[0]),
-                           "initial.static": False, "cart.start_deflected": False}
+                           "initial.static": False}
     for k in range(n):
         out[f"initial.eta{k + 1}"] = float(eta[k])
         out[f"initial.eta_dot{k + 1}"] = float(eta_dot[k])
@@ -357,6 +357,9 @@ def resume_refusal(snap) -> str | None:
     if snap.model.layout.n_xi != 4:
         return ("the scene's initial conditions hold the cart's station on the rails only: a planar cart's "
                 "position and yaw cannot be resumed; Reset restarts it from t = 0")
+    if snap.model.scene.cart.modes > 0:
+        return ("a flexible cart's legs: their elastic state is not among the scene's initial conditions, so "
+                "the instant cannot be resumed; Reset restarts it from t = 0")
     sources = work_sources(snap.model)
     if sources:
         who = " and ".join({"base": "the moving base", "drive": "the drive, damping or loads"}[k] for k in sources)
@@ -500,6 +503,8 @@ class Controls:
         v = handle.value
         if isinstance(handle, viser.GuiDropdownHandle):
             ok = v in handle.options
+        elif handle is self.h.view_t:          # any finite time: the history's nearest instant is shown (the
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)   # range lags it)
         else:
             ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and \
                 (handle.min is None or handle.min <= v) and (handle.max is None or v <= handle.max)
@@ -887,7 +892,9 @@ class Controls:
             self._timeline_note = ""
             self._viewing = self._pending = False
             self._posted = self.current_spec()     # the sliders' run: a later change restarts from t = 0
-            spec = dataclasses.replace(self._posted.with_overrides(resume_overrides(sample)), clock_start=sample.t)
+            modes = int(self.accepted(self.h.modes))
+            spec = dataclasses.replace(self._posted.with_overrides(resume_overrides(sample, modes)),
+                                       clock_start=sample.t)
             self._playing = True
         self.runner.post_restart(spec, time.perf_counter())
         self.runner.post_playing(True)

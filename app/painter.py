@@ -23,6 +23,7 @@ lightness, symmetric about zero: blue down, grey zero, red up), linear in the de
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,21 +76,35 @@ COOL_WARM = np.array([(59, 76, 192), (98, 130, 234), (141, 176, 254), (185, 208,
                       (245, 196, 172), (244, 152, 122), (221, 95, 75), (180, 4, 38)], dtype=float)
 
 
+#: Entries of the colour map's lookup table (a frame's colours are one gather from it; 256 steps are
+#: finer than the map's own 8-bit channels change; odd, so that zero and the control points have their own).
+COLOUR_TABLE_SIZE = 257
+
+
 def colour_map(values: np.ndarray, limit: float, linear: bool = False) -> np.ndarray:
     """Colours (N, 3) uint8 of ``values`` (N,) on the cool-warm map, -limit blue .. 0 grey .. +limit red.
 
     ``linear``: in linear RGB rather than sRGB.  viser's client (three.js) takes per-vertex colours
     as linear and encodes its output as sRGB, so vertex colours sent as sRGB would be drawn washed
-    out; mesh colours it converts itself.
+    out; mesh colours it converts itself.  Looked up in a :data:`COLOUR_TABLE_SIZE`-entry table.
     """
-    s = np.clip(np.asarray(values, dtype=float) / (limit if limit > 0 else 1.0), -1.0, 1.0)
-    x = (s + 1.0) * 0.5 * (len(COOL_WARM) - 1)
+    s = np.clip(np.asarray(values, dtype=float) * (1.0 / (limit if limit > 0 else 1.0)), -1.0, 1.0)
+    k = np.rint((s + 1.0) * (0.5 * (COLOUR_TABLE_SIZE - 1))).astype(np.intp)
+    return _colour_table(bool(linear))[k]
+
+
+@functools.lru_cache(maxsize=2)
+def _colour_table(linear: bool) -> np.ndarray:
+    """The cool-warm map at :data:`COLOUR_TABLE_SIZE` points from -1 to 1, (T, 3) uint8, read-only."""
+    x = np.linspace(0.0, len(COOL_WARM) - 1, COLOUR_TABLE_SIZE)
     k = np.minimum(np.floor(x).astype(int), len(COOL_WARM) - 2)
     f = (x - k)[:, None]
     c = COOL_WARM[k] * (1 - f) + COOL_WARM[k + 1] * f
     if linear:
         c = 255.0 * srgb_to_linear(c / 255.0)
-    return np.rint(c).astype(np.uint8)
+    table = np.rint(c).astype(np.uint8)
+    table.setflags(write=False)
+    return table
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:

@@ -26,6 +26,7 @@ drawn surface; at k = 1 that is the simulated pose exactly.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,28 +60,15 @@ class _GridView:
         ``vertices``: this frame's :meth:`vertices` if already computed (saves a second product);
         ``step``: the lines' segments join every ``step``-th vertex along them.
         """
-        V = (self.vertices(eta, exaggeration) if vertices is None else np.array(vertices))
-        V = V.reshape(len(self.xs), len(self.ys), 3)
-        V[:, :, 2] += RAIL_LIFT / 2
-        return self._segments(V, every, step)
+        V = self.vertices(eta, exaggeration) if vertices is None else np.asarray(vertices)
+        out = V[segment_index(len(self.xs), len(self.ys), every, step)]
+        out[:, :, 2] += RAIL_LIFT / 2
+        return out
 
     def grid_line_values(self, values: np.ndarray, every: int = 5, step: int = 1) -> np.ndarray:
         """Per-vertex ``values`` (nx ny, ...) at the ends of :meth:`grid_lines`' segments, (L, 2, ...),
         in the same order (for per-vertex colours of the lines)."""
-        W = np.asarray(values)
-        return self._segments(W.reshape(len(self.xs), len(self.ys), *W.shape[1:]), every, step)
-
-    @staticmethod
-    def _segments(W: np.ndarray, every: int, step: int) -> np.ndarray:
-        """Segments (L, 2, ...) along every ``every``-th line x = const, then y = const, of a (nx, ny, ...)
-        table, joining every ``step``-th entry (and the last) along each line."""
-        nx, ny = W.shape[:2]
-        iy = np.unique(np.r_[np.arange(0, ny, step), ny - 1])
-        ix = np.unique(np.r_[np.arange(0, nx, step), nx - 1])
-        along_y = W[::every][:, iy]                 # lines x = const
-        along_x = np.swapaxes(W[ix][:, ::every], 0, 1)
-        segs = [np.stack([L[:, :-1], L[:, 1:]], axis=2).reshape(-1, 2, *L.shape[2:]) for L in (along_y, along_x)]
-        return np.concatenate(segs)
+        return np.asarray(values)[segment_index(len(self.xs), len(self.ys), every, step)]
 
     def outline(self) -> np.ndarray:
         """The edge of the undeformed reference surface z = 0, (4, 2, 3) m."""
@@ -177,6 +165,21 @@ class ModalGrid(_GridView):
         pts[:, 2] += RAIL_LIFT
         nx = len(self.xs)
         return np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in (pts[:nx], pts[nx:])])
+
+
+@functools.lru_cache(maxsize=32)
+def segment_index(nx: int, ny: int, every: int, step: int) -> np.ndarray:
+    """Vertex indices (L, 2) of the segments along every ``every``-th grid line x = const, then
+    y = const, joining every ``step``-th vertex (and the last) along each line (vertex ``ix * ny + iy``).
+    Made once per grid shape: a frame's lines are then one gather from its vertices."""
+    iy = np.unique(np.r_[np.arange(0, ny, step), ny - 1])
+    ix = np.unique(np.r_[np.arange(0, nx, step), nx - 1])
+    lines = [np.arange(0, nx, every)[:, None] * ny + iy[None, :],          # lines x = const, (Lx, m)
+             ix[None, :] * ny + np.arange(0, ny, every)[:, None]]          # lines y = const, (Ly, m)
+    segs = [np.stack([L[:, :-1], L[:, 1:]], axis=2).reshape(-1, 2) for L in lines]
+    out = np.concatenate(segs)
+    out.setflags(write=False)
+    return out
 
 
 def grid_shape(n: int, length_x: float, length_y: float) -> tuple[int, int]:

@@ -14,7 +14,7 @@ import numpy as np
 from tricontact.sim import FIXED_STEP, Scene, body_of
 
 from .sim_thread import Snapshot, energy_balance, energy_drift, work_sources
-from .units import factor_text, prefix_for, si, si_vector
+from .units import PREFIXES, factor_text, prefix_for, si, si_vector
 
 #: Charts of the paper's Fig. 4: key -> (history channel, title, SI unit ("m" or "rad")).
 CHARTS = {
@@ -26,9 +26,15 @@ CHARTS = {
 #: An angle chart is drawn in degrees when its largest value reaches this many degrees, else in
 #: mrad or µrad (a truss's cart tilts by micro-radians).
 DEGREES_FROM = 0.1
+#: Half width of the bar marking the instant shown on a chart, as a fraction of the samples drawn
+#: (0.3 %: about two pixels of a 300-pixel chart).
+CURSOR_HALF_WIDTH = 0.003
+#: A chart keeps its unit while its largest value reads between these in it (then it picks anew).
+UNIT_KEEP = (0.01, 10000.0)
 #: Colour of the chart lines and of the marker of the instant shown.
 CHART_COLOUR = "#1f77b4"
 CURSOR_COLOUR = "#d62728"
+CURSOR_FILL = "rgba(214, 39, 40, 0.85)"
 #: Symbol and SI unit of the scene keys a stiffness factor scales (the registry's stiffness_keys).
 STIFFNESS_SYMBOLS = {"youngs_modulus": ("E", "Pa"), "bending_stiffness_z": ("EI_z", "N m²"),
                      "bending_stiffness_y": ("EI_y", "N m²"), "torsional_stiffness": ("GJ", "N m²")}
@@ -174,49 +180,75 @@ def status_markdown(snap: Snapshot) -> str:
     return "  \n".join(lines)
 
 
-def _length_scale(values: np.ndarray) -> tuple[str, float]:
+def _length_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, float]:
     big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
+    if keep is not None and keep.endswith("m") and _keeps(big, _LENGTH_FACTORS.get(keep)):
+        return keep, _LENGTH_FACTORS[keep]
     prefix, factor = prefix_for(big)
     return f"{prefix}m", factor
 
 
-def _angle_scale(values: np.ndarray) -> tuple[str, float]:
+def _angle_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, float]:
     big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
+    factors = {"deg": 180.0 / math.pi, **{f"{p}rad": 10.0 ** -e for e, p in PREFIXES.items() if e <= 0}}
+    if keep is not None and keep in factors and _keeps(big, factors[keep]):
+        return keep, factors[keep]
     if math.degrees(big) >= DEGREES_FROM or big == 0.0:
         return "deg", 180.0 / math.pi
     prefix, factor = prefix_for(big)
     return f"{prefix}rad", factor
 
 
-def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate", cursor: int | None = None):
-    """One chart of :data:`CHARTS` from a history: ``(data, series, title)`` for viser's uPlot.
+#: Length units of the charts and their factors from metres.
+_LENGTH_FACTORS = {f"{p}m": 10.0 ** -e for e, p in PREFIXES.items()}
+
+
+def _keeps(big: float, factor: float | None) -> bool:
+    """Whether values of size ``big`` (SI) still read well in a unit of ``factor``: between
+    :data:`UNIT_KEEP` below 1 and above 1000 of it (a chart keeps its unit until then)."""
+    return factor is not None and (big == 0.0 or UNIT_KEEP[0] <= big * factor < UNIT_KEEP[1])
+
+
+def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate", cursor: int | None = None,
+                 keep: str | None = None):
+    """One chart of :data:`CHARTS` from a history: ``(data, series, title, bands)`` for viser's uPlot.
 
     The values are scaled to a unit chosen from their magnitude (m, mm, µm ...; deg, or mrad, µrad
-    for tiny angles), named in the series label and the title.  ``cursor``: index of the sample
-    shown (the instant being viewed, or the latest), marked by a dot (a second series, nan elsewhere).
-    ``noun_or_scene``: the scene (its body names the w_mid chart) or a noun.
+    for tiny angles), named in the series label and the title; ``keep``: the unit the chart has
+    now, kept while the values read well in it (a label change re-draws the chart in the browser).
+    ``cursor``: index of the sample shown (the instant being viewed, or the latest), marked by a
+    vertical bar: two more series equal to the curve but, within :data:`CURSOR_HALF_WIDTH` of the
+    chart's width around the cursor, at the curve's maximum and minimum, and a band filled between
+    each and the curve.  The chart's ranges stay uPlot's own (the bar stays within the curve's
+    extremes), and no value is nan (a nan, uPlot's gap, breaks viser's chart updates; so does a
+    y range set from here).  ``noun_or_scene``: the scene (its body names the w_mid chart) or a noun.
     """
     channel, title, unit = CHARTS[key]
     t = np.asarray(history["t"], dtype=float).copy()
     y = np.asarray(history[channel], dtype=float)
-    label, factor = _length_scale(y) if unit == "m" else _angle_scale(y)
+    label, factor = _length_scale(y, keep) if unit == "m" else _angle_scale(y, keep)
     if key == "w_mid":
         title = f"w_mid: {w_mid_title(noun_or_scene)}" if isinstance(noun_or_scene, Scene) \
             else f"w_mid: {noun_or_scene} midpoint deflection"
     ys = y * factor
-    mark = np.full_like(ys, np.nan)
+    top, bottom = ys.copy(), ys.copy()
     if cursor is not None and len(ys):
         k = int(np.clip(cursor, 0, len(ys) - 1))
-        mark[k] = ys[k]
+        w = max(1, int(round(CURSOR_HALF_WIDTH * len(ys))))
+        finite = ys[np.isfinite(ys)]
+        if len(finite):
+            top[max(0, k - w):k + w + 1] = finite.max()
+            bottom[max(0, k - w):k + w + 1] = finite.min()
     series = ({"label": "t (s)"}, {"label": f"{key} ({label})", "stroke": CHART_COLOUR, "width": 1.5},
-              {"label": "shown", "stroke": CURSOR_COLOUR, "width": 0,
-               "points": {"show": True, "size": 8, "fill": CURSOR_COLOUR, "stroke": CURSOR_COLOUR}})
-    return (t, ys, mark), series, f"{title} ({label})"
+              {"label": "shown", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}},
+              {"label": "", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}})
+    bands = ({"series": (2, 1), "fill": CURSOR_FILL}, {"series": (1, 3), "fill": CURSOR_FILL})
+    return (t, ys, top, bottom), series, f"{title} ({label})", bands
 
 
 def chart_data(history: dict[str, np.ndarray], key: str) -> tuple[np.ndarray, np.ndarray]:
     """``(t, y)`` of chart ``key`` from a history, in the unit :func:`chart_series` picks."""
-    data, _, _ = chart_series(history, key)
+    data = chart_series(history, key)[0]
     return data[0], data[1]
 
 

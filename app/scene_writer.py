@@ -346,6 +346,8 @@ class SceneWriter(BackgroundThread):
                 else:
                     self._following.pop(client.client_id, None)
             following = list(self._following.values())
+        if not requests and not following:
+            return
         model = frame.model
         sc = model.scene
         rails = (sc.rails.rail1_y, sc.rails.rail2_y)
@@ -418,7 +420,9 @@ class SceneWriter(BackgroundThread):
         scene = snap.model.scene if snap.model is not None else None
         cursor = int(np.clip(np.searchsorted(history["t"], snap.t - 1e-9), 0, len(history["t"]) - 1))
         for key, handle in self.gui.charts.items():
-            data, series, title = chart_series(history, key, scene if scene is not None else "plate", cursor)
+            keep = handle.series[1]["label"].rsplit("(", 1)[-1].rstrip(")")     # the chart's unit now
+            data, series, title, _ = chart_series(history, key, scene if scene is not None else "plate", cursor,
+                                                  keep)
             handle.data = data
             if handle.title != title:
                 handle.title = title

@@ -3,11 +3,20 @@
 #: Markdown of the "About this model" panel.
 TEACHING_MARKDOWN = """\
 **What you see.** A rigid three-legged cart (orange) rides on a thin, simply supported
-aluminium plate (25 m x 25 m x 1 cm, blue), the example of Section V of the paper.
+aluminium plate (25 m x 25 m x 1 cm), the example of Section V of the paper.
 Feet A and B slide along rail 1 (y = 15 m); foot C slides freely over the plate near
-rail 2 (y = 19 m). Red discs mark the three moving contact points; the arrows, the
-contact forces the plate exerts on the cart; the yellow line, the path of the cart's
-mass centre.
+rail 2 (y = 19 m). Red discs mark the three moving contact points; the green arrows, the
+contact forces the plate exerts on the cart (their scale is under the View folder's
+checkbox: the largest force so far is drawn a tenth of the plate long); the yellow line on
+the plate, the path of the cart's mass centre in the plate plane. The grid lines are
+coloured by the plate's deflection (blue down, grey zero, red up; the bar gives the
+range in metres).
+
+**Looking back.** The Timeline keeps the last 100 s of the run. Drag it to pause and show
+an earlier instant (the charts mark it with a red dot); *Back to live* plays on; *Resume
+from here* starts a new run from the instant shown with the sliders' values (change them
+first: a what-if). The export buttons save the history as a replay that plays offline in
+any browser, or as a CSV.
 
 **What moves it.** Nothing pushes the cart. The plate starts bent in its first mode
 (eta1) and vibrates; the cart rides the moving slopes and drifts along the rails. The

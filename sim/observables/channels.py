@@ -133,5 +133,6 @@ def normal_force_events(traj: "Trajectory") -> list[dict]:
 
 
 def channels(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
-    """One row of channel values at an approach-1 state, in :func:`channel_names` order."""
-    return row(model, t, outputs(model, flat))
+    """One row of channel values at an approach-1 state at time t (s), in :func:`channel_names` order
+    (t reaches :func:`outputs`: a drive's reference and a moving base depend on it)."""
+    return row(model, t, outputs(model, flat, t))

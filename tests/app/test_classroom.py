@@ -77,7 +77,8 @@ def test_two_browsers_in_class(paper_scene, tmp_path):
 
     from tricontact.app.server import create_app
 
-    app = create_app(paper_scene, port=0, grid=GRID, time_scale=10.0, presenter=True, presenter_key="k-test")
+    # 2x: the history (100 s) outlasts the test by far, so the instant the student picks stays in it
+    app = create_app(paper_scene, port=0, grid=GRID, time_scale=2.0, presenter=True, presenter_key="k-test")
     try:
         with sync_playwright() as p:
             browser = launch(p)

@@ -44,17 +44,25 @@ def test_a_micrometre_chart_is_drawn_in_micrometres_with_the_unit_in_its_label()
     t = np.arange(5) * 0.1
     w = np.array([0.0, 1.0e-6, -2.5e-6, 3.0e-6, 0.5e-6])          # the truss's w_mid, m
     truss = load_scene("mt-truss")
-    (x, y, mark), series, title = chart_series({"t": t, "w_mid": w}, "w_mid", truss, cursor=3)
+    (x, y, top, bottom), series, title, bands = chart_series({"t": t, "w_mid": w}, "w_mid", truss, cursor=3)
     assert series[1]["label"] == "w_mid (µm)" and title == "w_mid: truss mid-length deflection (µm)"
     np.testing.assert_allclose(y, w * 1e6, rtol=SCALE_RTOL)
-    assert np.isnan(mark[[0, 1, 2, 4]]).all() and mark[3] == y[3]  # the dot at the instant shown
-    (_, y, _), series, title = chart_series({"t": t, "X": 12.0 + w}, "X", truss)
+    # the instant shown: a bar from the curve's minimum to its maximum around the cursor, the curve elsewhere
+    assert top[3] == y.max() and bottom[3] == y.min() and top[0] == y[0] and bottom[0] == y[0]
+    assert bands == ({"series": (2, 1), "fill": bands[0]["fill"]}, {"series": (1, 3), "fill": bands[1]["fill"]})
+    assert np.isfinite(top).all() and np.isfinite(bottom).all()   # no nan: it stops viser's chart updates
+    # a chart keeps its unit while the values read well in it
+    _, series, _, _ = chart_series({"t": t, "w_mid": w * 1e3}, "w_mid", truss, keep="µm")
+    assert series[1]["label"] == "w_mid (µm)"
+    _, series, _, _ = chart_series({"t": t, "w_mid": w * 1e5}, "w_mid", truss, keep="µm")
+    assert series[1]["label"] == "w_mid (mm)"
+    (_, y, _, _), series, title, _ = chart_series({"t": t, "X": 12.0 + w}, "X", truss)
     assert series[1]["label"] == "X (m)"
-    (_, y, _), series, _ = chart_series({"t": t, "roll": np.radians([0.0, 1.0, -1.0, 0.5, 0.2])}, "roll", truss)
+    (_, y, _, _), series, _, _ = chart_series({"t": t, "roll": np.radians([0.0, 1.0, -1.0, 0.5, 0.2])}, "roll", truss)
     assert series[1]["label"] == "roll (deg)" and y[1] == pytest.approx(1.0)
-    (_, y, _), series, _ = chart_series({"t": t, "pitch": w}, "pitch", truss)   # micro-radians, not 0.0000 deg
+    (_, y, _, _), series, _, _ = chart_series({"t": t, "pitch": w}, "pitch", truss)   # micro-radians, not 0.0000 deg
     assert series[1]["label"] == "pitch (µrad)" and y[3] == pytest.approx(3.0)
-    (_, _, _), _, title = chart_series({"t": t, "w_mid": 0.3 + w}, "w_mid", load_scene("paper"))
+    _, _, title, _ = chart_series({"t": t, "w_mid": 0.3 + w}, "w_mid", load_scene("paper"))
     assert title == "w_mid: plate midpoint deflection (mm)"
 
 

@@ -90,9 +90,10 @@ def test_scrubbing_pauses_and_shows_the_instant_with_its_readouts_and_chart_dot(
     k = int(np.argmin(np.abs(app.runner.history()["t"] - sample.t)))
 
     def dot_at_sample():
-        mark = g.charts["X"].data[2]
-        return np.isfinite(mark).sum() == 1 and np.isfinite(mark[k])
-    wait_until(dot_at_sample, what="the chart's dot at the instant")
+        curve, top = g.charts["X"].data[1], g.charts["X"].data[2]
+        marked = np.flatnonzero(top != curve)
+        return len(marked) and marked.min() <= k <= marked.max() and marked.max() - marked.min() < 10
+    wait_until(dot_at_sample, what="the chart's bar at the instant")
     writer = app.scene_writer
     wait_until(lambda: writer.stats.last_frame_seq >= snap.seq, what="the instant drawn")
     k_view = float(g.exaggeration.value)
@@ -160,6 +161,29 @@ def test_resume_is_refused_where_the_clock_matters(make_app):
     wait_until(lambda: "drive" in g.timeline_info.content and "Reset" in g.timeline_info.content,
                what="the reason in the Timeline folder")
     assert app.runner.latest().run_id == first
+    flexible = make_app(load_scene("paper-flexible-cart"), grid=11, time_scale=20.0)
+    run_with(flexible, lambda s: s.t > 1.0, "t > 1 s")
+    flexible.gui.view_t.value = 0.5
+    run_with(flexible, lambda s: s.viewing, "the instant shown")
+    flexible.gui.resume.value = True
+    wait_until(lambda: "legs" in flexible.gui.timeline_info.content, what="the legs' reason")
+
+
+def test_a_what_if_with_fewer_modes_drops_the_rest(make_app):
+    app = make_app(grid=11, time_scale=20.0)
+    g = app.gui
+    run_with(app, lambda s: s.t > 3.0, "t > 3 s")
+    wait_until(lambda: g.timeline_info.content.startswith("history 0.0-") and " MB " in g.timeline_info.content,
+               what="the history's span and memory")
+    g.view_t.value = 2.0
+    run_with(app, lambda s: s.viewing, "the instant shown")
+    sample = app.runner.timeline.nearest(2.0)
+    g.modes.value = 2
+    first = app.runner.latest().run_id
+    g.resume.value = True
+    snap = run_with(app, lambda s: s.run_id > first, "the what-if with 2 modes")
+    assert snap.error is None and snap.model.n_modes == 2, (snap.error, snap.model.n_modes)
+    assert snap.model.scene.initial.eta[2] == pytest.approx(float(sample.q[7]))
 
 
 def test_scrubbing_at_256_modes_is_drawn_within_the_budget(make_app):
