@@ -155,7 +155,8 @@ def test_resume_is_refused_where_the_clock_matters(make_app):
     g = app.gui
     run_with(app, lambda s: s.t > 2.0, "t > 2 s")
     g.view_t.value = 1.0
-    run_with(app, lambda s: s.viewing, "the instant shown")
+    snap = run_with(app, lambda s: s.viewing, "the instant shown")
+    assert np.isfinite(snap.readout["s_target"]) and np.isfinite(snap.readout["drive_force"])   # t reaches the drive
     first = app.runner.latest().run_id
     g.resume.value = True
     wait_until(lambda: "drive" in g.timeline_info.content and "Reset" in g.timeline_info.content,
