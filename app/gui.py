@@ -331,14 +331,39 @@ def midpoint_per_eta1(scene: Scene) -> float:
     return float(basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
 
 
+#: Step of the central difference that gives A's speed along rail 1 from a state (q, v): the cart's
+#: points moved by +-this many seconds of their velocity (truncation ~1e-8 of their curvature,
+#: rounding ~1e-11 m/s for positions ~ 10 m).
+RAIL_SPEED_STEP = 1e-4
+#: A's material x (xi1) and its b1 x may differ by this much for A's speed along the rail to be the
+#: rate of xi1 (a body whose modes do not move its surface along x; rounding and the constraint
+#: residual only), m.
+IN_PLANE_TOL = 1e-7
+
+
+def rail_speed(sample) -> float:
+    """A's speed along rail 1 at a history sample, m/s: the rate of xi1, from the state alone.
+
+    A2 on the cart is the plate point at material (xi1, rail 1) moved normal to the plate (a
+    transverse body, checked by :func:`resume_refusal`), so its b1 x is xi1 and ``xi1_dot`` is the
+    derivative of A2's x along the generalised velocity: ``dA2/dq . v`` by a central difference.
+    """
+    from tricontact.sim import cart_points_exact
+
+    q, v, h = sample.q, sample.v, RAIL_SPEED_STEP
+    return float((cart_points_exact(sample.model, q + h * v)[0, 0] - cart_points_exact(sample.model, q - h * v)[0, 0])
+                 / (2 * h))
+
+
 def resume_overrides(sample, modes: int | None = None) -> dict[str, Any]:
     """Initial conditions that start a run at a history sample's state (:class:`tricontact.app.timeline.Sample`):
     each plate mode's eta and eta_dot (the first ``modes`` of them: a run with fewer modes drops the
     rest, one with more starts them at rest; the assembly puts the cart back on the plate), A's
-    station ``initial.a1_x`` (xi1, m) and its speed along rail 1 ``initial.cart_speed`` (m/s)."""
+    station ``initial.a1_x`` (xi1, m) and its speed along rail 1 ``initial.cart_speed``
+    (:func:`rail_speed`, m/s)."""
     n = min(sample.model.scene.plate.modes, sample.model.n_modes if modes is None else int(modes))
     eta, eta_dot = sample.q[6:6 + n], sample.v[6:6 + n]
-    out: dict[str, Any] = {"initial.a1_x": float(sample.xi[0]), "initial.cart_speed": float(sample.xi_rate[0]),
+    out: dict[str, Any] = {"initial.a1_x": float(sample.xi[0]), "initial.cart_speed": rail_speed(sample),
                            "initial.static": False}
     for k in range(n):
         out[f"initial.eta{k + 1}"] = float(eta[k])
@@ -360,6 +385,11 @@ def resume_refusal(snap) -> str | None:
     if snap.model.scene.cart.modes > 0:
         return ("a flexible cart's legs: their elastic state is not among the scene's initial conditions, so "
                 "the instant cannot be resumed; Reset restarts it from t = 0")
+    from tricontact.sim import cart_points_exact, material_points
+
+    if abs(cart_points_exact(snap.model, snap.q)[0, 0] - material_points(snap.model, snap.xi)[0, 0]) > IN_PLANE_TOL:
+        return ("the body's modes move its surface along the rail, so A's speed is not the rate of its station; "
+                "Reset restarts it from t = 0")
     sources = work_sources(snap.model)
     if sources:
         who = " and ".join({"base": "the moving base", "drive": "the drive, damping or loads"}[k] for k in sources)

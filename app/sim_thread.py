@@ -64,10 +64,6 @@ READOUT_RATE = 5.0
 HISTORY_DT = SAMPLE_DT
 #: Simulated time the history holds, s (the paper's Fig. 4 spans 100 s).
 HISTORY_WINDOW = WINDOW
-#: Step of the central difference that gives the contact coordinates' rates of a history sample
-#: on the step's dense output, as a fraction of the step (truncation ~1e-6 of the rate's change
-#: over a step, rounding ~1e-13 m/s for xi ~ 10 m and steps of 0.01-0.1 s).
-RATE_STEP_FRACTION = 1e-3
 #: Wall-clock limit of one single-step request, s (at many modes a step is slow).
 SINGLE_STEP_BUDGET = 2.0
 #: Default time scale: simulated seconds per wall-clock second.
@@ -228,30 +224,6 @@ class _Cursor:
             self._dense = st.dense_output()
             self._dense_key = st.t
         return np.asarray(self._dense(t), dtype=float)
-
-    def xi_rate(self, t: float) -> np.ndarray:
-        """Rates of the contact coordinates at ``t`` within the last accepted step, (n_xi,) m/s:
-        a central difference of the approach-1 states on the step's dense output (one-sided,
-        second order, at the step's ends; :data:`RATE_STEP_FRACTION`)."""
-        st = self.stepper
-        t1 = self.valid_time()
-        try:
-            t0 = float(st.t_old)
-        except TypeError:              # no step taken yet: the assembled state, at rest in xi by then
-            t0 = t1
-        if not t1 > t0:
-            return np.zeros(self.model.layout.n_xi)
-        h = RATE_STEP_FRACTION * (t1 - t0)
-        xi = self.model.layout.xi
-
-        def at(tt: float) -> np.ndarray:
-            return self.eliminated(self.state_at(tt), tt)[xi]
-
-        if t - h >= t0 and t + h <= t1:
-            return (at(t + h) - at(t - h)) / (2 * h)
-        if t - 2 * h >= t0:                                  # at the step's end
-            return (3 * at(t) - 4 * at(t - h) + at(t - 2 * h)) / (2 * h)
-        return (-3 * at(t) + 4 * at(t + h) - at(t + 2 * h)) / (2 * h)   # at its start
 
     def eliminated(self, y: np.ndarray, t: float) -> np.ndarray:
         """The approach-1 state (:mod:`tricontact.sim.core.state` layout) of a state ``y`` of the run's formulation."""
@@ -601,8 +573,8 @@ class SimThread(BackgroundThread):
         roll, pitch, _ = euler123_angles(cart_rotation(model, q))
         chart = (cm[0], cm[1], roll, pitch, float(model.mid_row @ q[6:]))
         work = run.work.at(t) if run.work is not None else math.nan
-        self.timeline.append(make_sample(t + run.spec.clock_start, t, run.run_id, model, state, cursor.xi_rate(t),
-                                         chart, work, run.energy0))
+        self.timeline.append(make_sample(t + run.spec.clock_start, t, run.run_id, model, state, chart, work,
+                                         run.energy0))
 
     def _publish(self) -> None:
         now = time.perf_counter()

@@ -4,8 +4,7 @@ The simulation thread is the only writer (:meth:`Timeline.append`, :meth:`Timeli
 the render loop, the controls and the exporter read immutable :class:`Sample` values from any
 thread.  A sample holds what it takes to draw an instant again, to chart it, to compute its
 readouts and to start a new run from it: the approach-1 state (:mod:`tricontact.sim`'s flat
-layout ``[q (6+NM) | v (6+NM) | xi (n_xi)]``), the contact coordinates' rates, the chart
-channels and the work done so far.  Samples are taken every :data:`SAMPLE_DT` of simulated time
+layout ``[q (6+NM) | v (6+NM) | xi (n_xi)]``), the chart channels and the work done so far.  Samples are taken every :data:`SAMPLE_DT` of simulated time
 on the steps' dense output; the buffer keeps the last :data:`WINDOW` s of them, and at most
 :data:`MAX_BYTES` of states.
 """
@@ -45,7 +44,6 @@ class Sample:
     run_id : int -- the run it belongs to.
     model : the run's (constant) model.
     state : (2 (6 + NM) + n_xi,) read-only approach-1 state (q, v, xi).
-    xi_rate : (n_xi,) read-only rates of the contact coordinates, m/s.
     chart : (len(CHART_CHANNELS),) read-only chart values (m, rad).
     work : float -- work of the run's sources since its t = 0, J (nan for a conservative run).
     energy0 : float -- the run's initial energy, J (the reference of its drift or balance).
@@ -56,7 +54,6 @@ class Sample:
     run_id: int
     model: object
     state: np.ndarray
-    xi_rate: np.ndarray
     chart: np.ndarray
     work: float = math.nan
     energy0: float = math.nan
@@ -77,11 +74,11 @@ class Sample:
         return self.state[self.model.layout.xi]
 
 
-def make_sample(t: float, run_time: float, run_id: int, model, state, xi_rate, chart, work: float = math.nan,
+def make_sample(t: float, run_time: float, run_id: int, model, state, chart, work: float = math.nan,
                 energy0: float = math.nan) -> Sample:
     """A :class:`Sample` with read-only copies of the arrays."""
-    return Sample(float(t), float(run_time), int(run_id), model, _frozen(state), _frozen(xi_rate), _frozen(chart),
-                  float(work), float(energy0))
+    return Sample(float(t), float(run_time), int(run_id), model, _frozen(state), _frozen(chart), float(work),
+                  float(energy0))
 
 
 class Timeline:
@@ -159,9 +156,9 @@ class Timeline:
             return (self._times[0], self._times[-1]) if self._times else None
 
     def nbytes(self) -> int:
-        """Bytes of the buffered arrays (states, rates, chart values)."""
+        """Bytes of the buffered arrays (states, chart values)."""
         with self._lock:
-            return sum(s.state.nbytes + s.xi_rate.nbytes + s.chart.nbytes for s in self._samples)
+            return sum(s.state.nbytes + s.chart.nbytes for s in self._samples)
 
     def nearest(self, t: float) -> Sample | None:
         """The buffered sample nearest to display time ``t`` (s), or None when empty."""

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from tricontact.app.gui import rail_speed
 from tricontact.app.run_request import RunRequest
 from tricontact.app.sim_thread import record_history
 from tricontact.app.timeline import Timeline, make_sample, summary
@@ -40,13 +41,13 @@ def test_the_buffer_is_bounded_by_its_window_and_its_memory():
     state = np.zeros(model.layout.size)
     tl = Timeline(window=1.0, sample_dt=0.1)
     for k in range(30):
-        tl.append(make_sample(0.1 * k, 0.1 * k, 1, model, state + k, np.zeros(4), np.zeros(5)))
+        tl.append(make_sample(0.1 * k, 0.1 * k, 1, model, state + k, np.zeros(5)))
     assert len(tl) == 11 and tl.span() == pytest.approx((1.9, 2.9))
     assert tl.nearest(2.34).t == pytest.approx(2.3) and tl.nearest(-5).t == pytest.approx(1.9)
     assert not tl.nearest(2.0).state.flags.writeable                     # immutable samples
     small = Timeline(window=100.0, sample_dt=0.1, max_bytes=5 * state.nbytes)
     for k in range(30):
-        small.append(make_sample(0.1 * k, 0.1 * k, 1, model, state, np.zeros(4), np.zeros(5)))
+        small.append(make_sample(0.1 * k, 0.1 * k, 1, model, state, np.zeros(5)))
     assert len(small) == 5
     tl.restart(keep_until=2.35)                 # a run resumed at 2.35 s keeps what came before
     assert tl.span()[1] == pytest.approx(2.3)
@@ -58,17 +59,17 @@ def test_the_buffer_is_bounded_by_its_window_and_its_memory():
     assert len(tl) == 0 and summary(tl) == "history: empty"
 
 
-def test_the_history_records_states_rates_and_charts_of_the_run():
+def test_the_history_records_states_and_charts_of_the_run():
     tl, stopped = record_history(RunRequest(load_scene("paper"), label="paper"), 3.0)
     assert stopped is None
     samples = tl.samples()
     assert len(samples) == 31 and samples[-1].t == pytest.approx(3.0)
     ts = np.array([s.t for s in samples])
     np.testing.assert_allclose(np.diff(ts), 0.1, atol=1e-12)
-    xi = np.array([s.xi for s in samples])
-    rate = np.array([s.xi_rate for s in samples])
-    # the sampled rates against the samples' own central differences (0.1 s apart: O(h^2) of the motion)
-    np.testing.assert_allclose((xi[2:] - xi[:-2]) / 0.2, rate[1:-1], atol=1e-4)
+    xi1 = np.array([s.xi[0] for s in samples])
+    speed = np.array([rail_speed(s) for s in samples])
+    # A's speed from each state against the samples' own central differences (0.1 s apart: O(h^2))
+    np.testing.assert_allclose((xi1[2:] - xi1[:-2]) / 0.2, speed[1:-1], atol=1e-5)
     traj = run(build_model(load_scene("paper")), t_end=3.0, dt_out=0.1)    # the headless runner, same steps
     np.testing.assert_allclose([s.chart[0] for s in samples], traj["X"], atol=SAME_RUN_TOL)
     np.testing.assert_allclose([s.chart[4] for s in samples], traj["w_mid"], atol=SAME_RUN_TOL)
