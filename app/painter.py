@@ -13,7 +13,7 @@ from vertex updates (a browser test, ``tests/app/test_picture.py``, reads it bac
 
 Colour by deflection: viser 1.1.1's meshes take one colour each (``add_mesh_simple`` has no
 vertex colours, a GLB cannot stream its vertices), but its line segments take a colour per end
-point.  So the deflection colours the grid lines: every :data:`COLOUR_LINE_EVERY`-th grid line
+point.  So the deflection colours the grid lines: about :data:`COLOUR_LINES` grid lines each way
 of the drawn surface, each vertex coloured by its deflection, over the plate drawn in a neutral
 grey.  (A point cloud, which also takes a colour per point, was tried: its points are squares
 facing the screen, and on a surface seen from aside the nearer ones cover the rails, the trace
@@ -48,10 +48,16 @@ TRACE_COLOUR = (250, 200, 0)
 GRID_LINE_EVERY = 5
 GRID_LINE_COLOUR = (150, 190, 230)
 GRID_LINE_THICKNESS = 0.03
-#: Grid lines coloured by deflection: every n-th grid line (at the default 61 x 61 grid, 20 lines
-#: 1.25 m apart each way on the paper plate) and their thickness, as a fraction of the line spacing.
-COLOUR_LINE_EVERY = 3
+#: Grid lines coloured by deflection: about this many each way whatever the grid (every 3rd at the
+#: default 61 x 61: 1.25 m apart on the paper plate; every 5th at 101 x 101, where every 3rd cost the
+#: render loop 4 % of a core more), and their thickness, as a fraction of the line spacing.
+COLOUR_LINES = 20
 COLOUR_LINE_THICKNESS = 0.12
+
+
+def colour_every(grid: int) -> int:
+    """Every how many grid lines the colour lines of a ``grid``-vertex side are (:data:`COLOUR_LINES`)."""
+    return max(1, int(round((grid - 1) / COLOUR_LINES)))
 #: A flexible cart's legs: colour (as the cart mesh's legs) and thickness, m.
 LEG_COLOUR = (70, 70, 80)
 LEG_THICKNESS = 0.2
@@ -132,7 +138,8 @@ class ViewSettings:
     metres_per_newton : arrow length per newton of contact force, m/N.
     colour_limit : deflection at the ends of the colour map, m.
     quantum : positions rounded to multiples of this, m (a replay file compresses better), or None.
-    colour_every, colour_step : the coloured grid lines: every n-th line, joining every m-th vertex.
+    colour_every, colour_step : the coloured grid lines: every n-th line (None: :func:`colour_every` of
+        the grid), joining every m-th vertex.
     colour_levels : the deflection colours take this many levels across the map (a replay file
         compresses better), or None (continuous).
     """
@@ -144,7 +151,7 @@ class ViewSettings:
     metres_per_newton: float = 1.0
     colour_limit: float = 1.0
     quantum: float | None = None
-    colour_every: int = COLOUR_LINE_EVERY
+    colour_every: int | None = None
     colour_step: int = 1
     colour_levels: int | None = None
 
@@ -258,7 +265,8 @@ class ScenePainter:
             if "colours" in n:
                 n["colours"].remove()
             n["colours"] = s.add_line_segments("/plate_colours", np.zeros((1, 2, 3)), np.zeros((1, 2, 3), np.uint8),
-                                               thickness=COLOUR_LINE_THICKNESS * COLOUR_LINE_EVERY * self._spacing(),
+                                               thickness=COLOUR_LINE_THICKNESS * colour_every(self.grid_n)
+                                               * self._spacing(),
                                                visible=False)
         if "rails" not in n:
             if self.draw_grid_lines:
@@ -319,7 +327,7 @@ class ScenePainter:
             n["plate"].color = colour
         if view.colours:
             w = V[:, 2] / k if k else V[:, 2]              # the simulated normal deflection, m
-            every, step = view.colour_every, view.colour_step
+            every, step = view.colour_every or colour_every(self.grid_n), view.colour_step
             values = grid.grid_line_values(w, every, step).ravel()
             if view.colour_levels:
                 half = view.colour_levels / 2

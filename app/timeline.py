@@ -102,6 +102,7 @@ class Timeline:
         self._samples: deque[Sample] = deque()
         self._times: deque[float] = deque()
         self._version = 0
+        self._charts: tuple[int, dict[str, np.ndarray]] | None = None   # (version, chart_arrays) cache
 
     # ---- writing (the simulation thread) -------------------------------------------------------------
     def _cap(self, sample: Sample) -> int:
@@ -171,11 +172,21 @@ class Timeline:
             return self._samples[k]
 
     def chart_arrays(self) -> dict[str, np.ndarray]:
-        """``t`` and every :data:`CHART_CHANNELS` as (K,) arrays (m, rad)."""
-        samples = self.samples()
+        """``t`` and every :data:`CHART_CHANNELS` as (K,) read-only arrays (m, rad), made once per version."""
+        with self._lock:
+            cached = self._charts
+            version = self._version
+            if cached is not None and cached[0] == version:
+                return cached[1]
+            samples = tuple(self._samples)
         out = {"t": np.array([s.t for s in samples], dtype=float)}
         values = np.array([s.chart for s in samples], dtype=float).reshape(-1, len(CHART_CHANNELS))
         out.update({name: values[:, k] for k, name in enumerate(CHART_CHANNELS)})
+        for a in out.values():
+            a.setflags(write=False)
+        with self._lock:
+            if self._version == version:
+                self._charts = (version, out)
         return out
 
 
