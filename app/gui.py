@@ -28,6 +28,11 @@ dropdowns.  A fixed-step method shows its step dt, the others their tolerance.
 
 Classroom (``presenter`` mode): only presenters change the run.  A viewer's change is put back
 and answered with a message; the view buttons (camera) and the exports stay open to everyone.
+
+Size: one module (~940 lines; :func:`build_gui` ~100 lines) because the handles and the callbacks
+that read them are one contract: :func:`build_gui` makes every element in the order the panel shows
+them, and :class:`Controls` is the only code that reads them; splitting the panel's folders into
+modules would spread that one dataclass's writers over several files.
 """
 from __future__ import annotations
 

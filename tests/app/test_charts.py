@@ -32,6 +32,7 @@ CHARTS = """(ids) => { const u = (window.__viserTestpoints || {}).uplots || {}; 
   return out; }"""
 
 
+@pytest.mark.timing
 def test_the_charts_keep_up_with_the_run_and_mark_the_instant_shown(paper_scene):
     require_browser()
     from playwright.sync_api import sync_playwright
