@@ -142,7 +142,9 @@ def test_camera_views_move_the_camera_of_the_browser_that_asked(make_app):
     wait_until(lambda: b.moves >= 3, what="following the cart frame after frame")
     snap = app.runner.latest()
     cart = writer.painter.cart_position(writer._frame(snap), float(app.gui.exaggeration.value))
-    assert np.linalg.norm(np.array(b.camera.look_at) - cart) < 0.5    # on the drawn cart (it moves slowly)
+    # On the drawn cart: in the plate plane it moves slowly (cm between frames); its drawn height follows
+    # the 10x exaggerated plate, which a frame or two later (a loaded machine) moves by tenths of a metre.
+    assert np.linalg.norm(np.array(b.camera.look_at)[:2] - cart[:2]) < 0.5
     writer.post_camera(b, "Overview")
     wait_until(lambda: tuple(b.camera.position) == pytest.approx(camera_view("Overview", 25.0, 25.0, rails,
                                                                              np.zeros(3))[0]), what="overview")
