@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .browser import STATUS_SHOWS_TIME, launch, require_browser
+from .browser import STATUS_SHOWS_TIME, app_and_browser
 from .browser import open_page as browser_page
 from .conftest import wait_until
 
@@ -34,21 +34,8 @@ T_RE = re.compile(r"t = ([0-9.]+) s")
 
 @pytest.fixture(scope="module")
 def browser_app(paper_scene):
-    require_browser()
-    from playwright.sync_api import sync_playwright
-
-    from tricontact.app.server import create_app
-
-    app = create_app(paper_scene, port=0, grid=GRID)
-    try:
-        with sync_playwright() as p:
-            browser = launch(p)
-            try:
-                yield app, browser
-            finally:
-                browser.close()
-    finally:
-        app.close()
+    with app_and_browser(paper_scene, grid=GRID) as (app, browser):
+        yield app, browser
 
 
 def open_page(browser, app):
