@@ -29,6 +29,7 @@ import numpy as np
 from ..core.errors import SceneError
 from .basis import SimplySupportedPlate
 from .fe_plate import NodalPlateModes
+from ..scenes.methods import has_load
 
 #: Gauss-Legendre nodes per element side in the self-weight quadrature of a nodal basis: the BFS
 #: element's shapes are bicubic, which 2 nodes integrate exactly; 4 are exact to degree 7.
@@ -48,11 +49,6 @@ class AppliedLoad:
     force: np.ndarray
     gravity: np.ndarray
     modal: np.ndarray
-
-
-def has_load(scene) -> bool:
-    """Whether the scene's ``[load]`` applies anything (the paper's scenes: no)."""
-    return any(scene.load.force) or any(scene.load.gravity)
 
 
 def build_load(scene, plate_basis, n_modes: int) -> AppliedLoad | None:

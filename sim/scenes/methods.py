@@ -73,12 +73,17 @@ OPEN_HORIZON = 100.0
 TRIG_DEFAULT_ACCURACY = 1e-9
 
 
+def has_load(scene) -> bool:
+    """Whether the scene's ``[load]`` applies anything (a force on the cart or gravity; the paper's: no)."""
+    return any(scene.load.force) or any(scene.load.gravity)
+
+
 def trig_applies(scene) -> bool:
     """Whether the trigonometric methods integrate this scene: a transverse basis, the rails, the rigid
     cart, no drive, applied load or base motion (what :mod:`tricontact.sim.integrators.trig_core` models)."""
     return (scene.plate.basis in TRANSVERSE_BASES and scene.rails.mode == "rails" and scene.cart.modes == 0
             and not scene.drive.enabled and scene.base.motion == "none"
-            and not (any(scene.load.force) or any(scene.load.gravity)))
+            and not has_load(scene))
 
 
 @functools.lru_cache(maxsize=1)
@@ -99,7 +104,7 @@ def calibration_key(scene) -> str:
         key += f"-cart-{scene.cart.modes}"
     if scene.base.motion != "none":
         key += "-base"
-    if scene.drive.enabled or any(scene.load.force) or any(scene.load.gravity):
+    if scene.drive.enabled or has_load(scene):
         key += "-driven"
     return key
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import InputError, SceneError
 from ..core.rotations import ROTATION_MAPS
-from .methods import KERNELS, TRANSVERSE_BASES, TRIG_FILTERS, TRIG_METHODS, check_combination, trig_applies
+from .methods import KERNELS, TRANSVERSE_BASES, TRIG_FILTERS, TRIG_METHODS, check_combination, has_load, trig_applies
 
 #: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
 #: this speed; beyond it the kinetic energy of a run overflows long before anything is learnt.
@@ -201,7 +201,7 @@ def _validate_truss_and_drive(scene) -> None:
     _check(d.mode in DRIVE_MODES, "drive.mode", d.mode, f"must be one of {', '.join(DRIVE_MODES)}")
     _check(d.profile in DRIVE_PROFILES, "drive.profile", d.profile, f"must be one of {', '.join(DRIVE_PROFILES)}")
     _check(math.isfinite(d.speed), "drive.speed", d.speed, "must be finite (m/s)")
-    if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0) or _has_load(scene):
+    if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0) or has_load(scene):
         _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
                "the drive, modal damping and [load] are applied in the eliminated formulation only")
         _check(s.stabilization != "energy", "solver.stabilization", s.stabilization,
@@ -247,10 +247,6 @@ DRIVE_PROFILES = ("trapezoid", "constant")
 SELF_WEIGHT_BASES = ("analytic", "fe", "file")
 
 
-def _has_load(scene) -> bool:
-    return any(scene.load.force) or any(scene.load.gravity)
-
-
 def _validate_load_and_static(scene) -> None:
     """The ``[load]`` keys (:mod:`tricontact.sim.bodies.load`) and ``initial.static`` (:func:`tricontact.sim.dynamics.assembly.settle_static`)."""
     ld, i, s = scene.load, scene.initial, scene.solver
@@ -259,7 +255,7 @@ def _validate_load_and_static(scene) -> None:
     _check(not any(ld.gravity) or scene.plate.basis in SELF_WEIGHT_BASES, "load.gravity", list(ld.gravity),
            f"weighs the plate by its mass per area: plate.basis must be one of {', '.join(SELF_WEIGHT_BASES)} "
            f"(the {scene.plate.basis} basis has none)")
-    if _has_load(scene):
+    if has_load(scene):
         key = "load.force" if any(ld.force) else "load.gravity"
         _check(scene.base.motion == "none", key, list(getattr(ld, key.split(".")[1])),
                "a load constant in b1 on a moving base is not implemented (base.motion must be \"none\")")
