@@ -7,8 +7,6 @@ while (the x scale went nan); this test holds the charts to the run over tens of
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -19,11 +17,12 @@ pytestmark = pytest.mark.browser
 
 #: Plate grid of this test (vertices per side): small, the charts are what is read.
 GRID = 21
-#: Wall-clock seconds the charts are watched (at 20x: 100 s of simulated time and more).
-WATCH = 8.0
-#: Largest lag of the charts' last sample behind the run at the end, simulated s: a few chart
-#: updates (4 a second) at 20x and the page's own delay under software rendering (5 s measured).
-LAG = 20.0
+#: Distinct last samples every chart must reach in turn while the run plays: moving on, not stalled
+#: (the defect this test guards stalled the charts after a while).
+MOVES = 4
+#: Seconds a browser step (charts moving on, catching up) may take: generous for a loaded CI machine,
+#: where a page evaluation under software rendering has taken seconds; the test reads no pace.
+BROWSER_WAIT = 90.0
 
 CHARTS = """(ids) => { const u = (window.__viserTestpoints || {}).uplots || {}; const out = {};
   for (const [k, id] of Object.entries(ids)) { const v = u[id]; if (!v) return null; const c = v.chart; const x = c.data[0];
@@ -32,8 +31,9 @@ CHARTS = """(ids) => { const u = (window.__viserTestpoints || {}).uplots || {}; 
   return out; }"""
 
 
-@pytest.mark.timing
 def test_the_charts_keep_up_with_the_run_and_mark_the_instant_shown(paper_scene):
+    """The charts move on while the run plays, fill and slide their window, and once the run pauses
+    they catch up with its last sample exactly: no stall, and no pace read from the wall clock."""
     require_browser()
     from playwright.sync_api import sync_playwright
 
@@ -47,18 +47,31 @@ def test_the_charts_keep_up_with_the_run_and_mark_the_instant_shown(paper_scene)
             ctx, page, errors = open_page(browser, app.url)
             try:
                 page.wait_for_function(f"() => ({CHARTS})({ids!r}) !== null")
-                start, lasts = time.perf_counter(), []
-                while time.perf_counter() - start < WATCH:
-                    time.sleep(WATCH / 4)
+                lasts = []
+
+                def read():
                     charts = page.evaluate(CHARTS, ids)
-                    t_live = app.runner.latest().t
                     for key, c in charts.items():
                         assert c["created"] == 1, key                      # updated in place, never rebuilt
                         assert np.isfinite(c["xmin"]) and np.isfinite(c["xmax"]), (key, c["xmin"], c["xmax"])
-                    lasts.append((min(c["last"] for c in charts.values()), t_live))
-                assert all(b[0] > a[0] for a, b in zip(lasts, lasts[1:])), lasts      # every chart moves on
-                assert lasts[-1][1] - lasts[-1][0] < LAG, lasts           # and keeps up with the run
-                assert t_live > 100.0 and charts["X"]["n"] == 1001        # the window has filled and slides
+                    return charts
+
+                def moved_on():
+                    last = min(c["last"] for c in read().values())
+                    if not lasts or last > lasts[-1]:
+                        lasts.append(last)
+                    return len(lasts) >= MOVES
+                wait_until(moved_on, timeout=BROWSER_WAIT, interval=0.5, what=f"every chart moving on {MOVES} times")
+                wait_until(lambda: app.runner.latest().t > 100.0 and read()["X"]["n"] == 1001,
+                           timeout=BROWSER_WAIT, interval=0.5, what="the window filling and sliding")
+                app.runner.post_playing(False)
+
+                def caught_up():
+                    t_run = float(app.runner.history()["t"][-1])
+                    charts = read()
+                    return all(c["last"] == pytest.approx(t_run, abs=1e-9) for c in charts.values()) and charts
+                charts = wait_until(caught_up, timeout=BROWSER_WAIT, interval=0.5,
+                                    what="the charts catching up with the paused run's last sample")
                 app.gui.view_t.value = 60.0 + charts["X"]["xmin"]
                 shown = wait_until(lambda: app.runner.latest().viewing and app.runner.latest().t, what="the instant")
 
