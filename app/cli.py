@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tricontact.sim import (FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, InputError, implied_settings, load_scene,
+from tricontact.sim import (FORMULATIONS, HEADLESS_ACCURACY, KERNELS, METHODS, STABILIZATIONS, InputError, implied_settings, load_scene,
                             parse_override)
 
 #: Exit status of bad input (scene, option, assembly).
@@ -46,7 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--accuracy", type=float, metavar="METRES",
                    help="a global error bound on X, Y, Z and w_mid over the run, m, from which --method auto "
                         "picks the cheapest method and step (calibrated; the trigonometric methods where they "
-                        "apply); default: none, auto runs DOP853 at --tol")
+                        "apply); default headless: 1e-9 unless --tol is given (then auto runs DOP853 at --tol); "
+                        "the web UI: none (DOP853 at 1e-6)")
     p.add_argument("--check-accuracy", action="store_true",
                    help="headless: run a second, finer run and print the estimated actual error beside the "
                         "prediction")
@@ -124,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
         scene = scene_from_args(args)
         if args.headless:
             from tricontact.app.headless import run_headless
+
+            if args.accuracy is None and args.tol is None and not scene.solver.accuracy > 0:
+                scene = scene.replace(**{"solver.accuracy": HEADLESS_ACCURACY})     # auto on the fast core
 
             return run_headless(scene, args)
         from tricontact.app.server import serve

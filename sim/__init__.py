@@ -35,8 +35,8 @@ from .core.errors import (AssemblyError, ContactLeftPlate, InputError, Interrupt
 from .core.rotations import euler123_angles
 from .core.state import MODAL, RIGID, ROTATION, TRANSLATION
 from .scenes.scene import CartParams, Scene, available_scenes, load_scene, parse_override, parse_value
-from .scenes.methods import (FIXED_STEP, FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS, AutoPlan,
-                             implied_settings, plan_auto)
+from .scenes.methods import (FIXED_STEP, FORMULATIONS, HEADLESS_ACCURACY, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS,
+                             AutoPlan, implied_settings, plan_auto)
 from .bodies.registry import BODIES, FlexibleBody, body_of
 from .bodies.drive import summary_lines as drive_summary_lines
 from .model import Model, build_model
@@ -51,6 +51,7 @@ from .io.plots import plot_fig4
 from .runner import Simulation, estimate_error, run, sample_times
 
 __all__ = [
+    "HEADLESS_ACCURACY",
     # errors
     "AssemblyError", "ContactLeftPlate", "InputError", "Interrupted", "LimitReached", "NonFiniteState", "RunStopped",
     "SceneError", "SingularConstraints", "StepSizeCollapse", "TricontactError",

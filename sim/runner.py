@@ -19,7 +19,7 @@ import numpy as np
 from .core.version import __version__
 from .bodies.basis import SimplySupportedPlate
 from .core.errors import Interrupted, NonFiniteState, RunStopped
-from .scenes.methods import OPEN_HORIZON, TRIG_DEFAULT_ACCURACY, TRIG_METHODS, plan_auto, plan_trig
+from .scenes.methods import OPEN_HORIZON, HEADLESS_ACCURACY, TRIG_METHODS, plan_auto, plan_trig
 from .model import Model
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
@@ -69,7 +69,7 @@ class Simulation:
         if sv.method == "auto":
             self.plan = plan_auto(model.scene, top, horizon)
         elif sv.method in TRIG_METHODS and not sv.dt > 0:      # a trig method without a step: plan it
-            self.plan = plan_trig(model.scene, sv.method, top, horizon, sv.accuracy or TRIG_DEFAULT_ACCURACY)
+            self.plan = plan_trig(model.scene, sv.method, top, horizon, sv.accuracy or HEADLESS_ACCURACY)
         if self.plan is not None and self.plan.overrides:     # what it implies, through the scene as well
             model = dataclasses.replace(model, scene=model.scene.replace(**self.plan.overrides))
         sv = model.scene.solver

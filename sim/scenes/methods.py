@@ -68,9 +68,10 @@ CLEAN_TRIG_STEP = 0.0125
 NEWTON_DRIFT = 5e-9
 #: Horizon ``auto`` plans an open-ended run (the web UI) for, s: the chart history's window.
 OPEN_HORIZON = 100.0
-#: The accuracy a trigonometric method given without a step (``solver.dt = 0``) plans its step for, m
-#: (the issue's headless default; ``solver.accuracy`` overrides it).
-TRIG_DEFAULT_ACCURACY = 1e-9
+#: The accuracy target of a headless run that names neither ``--accuracy`` nor ``--tol`` (the paper
+#: scene's default run stays within it of a tol 1e-13 run), and the one a trigonometric method given
+#: without a step (``solver.dt = 0``) plans its step for, m; ``solver.accuracy`` overrides both.
+HEADLESS_ACCURACY = 1e-9
 
 
 def has_load(scene) -> bool:
