@@ -21,6 +21,7 @@ from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
 from ..model import Model
 from ..core.rotations import cross
+from ..observables.channels import row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 #: Method names of this module and their order.
 TRIG_ORDERS = {"trig": 2, "trig4": 4}
@@ -293,9 +294,7 @@ class ConstrainedTrig(OdeSolver):
 
     def _pack(self, s) -> np.ndarray:
         F, r, w = s["F"], s["r"], s["omega_s"]
-        vf = s["v"] + cross(w, r)
-        xi = np.array([F[0, 0], F[1, 0], F[2, 0], F[2, 1]])
-        xi_dot = np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]])
+        xi, xi_dot = self.core.contact_coordinates(F, s["v"] + cross(w, r), s["eta"], s["eta_dot"])
         omega_b = self.core.Ib_inv @ (s["R"].T @ s["L"])
         return self.lay.pack(s["x"], s["quat"], s["eta"], s["v"], omega_b, s["eta_dot"], xi, xi_dot)
 
@@ -310,9 +309,21 @@ class ConstrainedTrig(OdeSolver):
         wr = cross(w_s, r)
         vf = v + wr
         af = a + cross(alpha_s, r) + cross(w_s, wr)
+        if c.transverse:         # xi are the feet's x, y: their rates and accelerations
+            xi_dot, xi_ddot = (np.array([u[0, 0], u[1, 0], u[2, 0], u[2, 1]]) for u in (vf, af))
+        else:                    # xi_dot exact; xi, xi_dot between step ends from the state (_refresh_xi)
+            xi_dot, xi_ddot = c.contact_coordinates(x + c.s @ R.T, vf, eta, eta_dot)[1], np.zeros(4)
         return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta + f[6:],
-                             np.array([vf[0, 0], vf[1, 0], vf[2, 0], vf[2, 1]]),
-                             np.array([af[0, 0], af[1, 0], af[2, 0], af[2, 1]]))
+                             xi_dot, xi_ddot)
+
+    def _refresh_xi(self, y: np.ndarray) -> None:
+        """Set ``xi``, ``xi_dot`` of a flat state ``y`` in place from its cart and modes (a body with in-plane
+        mode components: the material points are functions of the configuration, not interpolated)."""
+        st = self.core.unpack(y)
+        R = quat_matrix(st.quat / np.linalg.norm(st.quat))
+        r = self.core.s @ R.T
+        xi, xi_dot = self.core.contact_coordinates(st.x + r, st.v + cross(R @ st.omega, r), st.eta, st.eta_dot)
+        y[self.sl["xi"]], y[self.sl["xi_dot"]] = xi, xi_dot
 
     def _dense_output_impl(self):
         if self._old is None:
@@ -327,7 +338,8 @@ class ConstrainedTrig(OdeSolver):
         e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], last["fb"][6:], Om)
         modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om)
         herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
-        return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal)
+        return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal,
+                               None if self.core.transverse else self._refresh_xi)
 
 
 #: Whether this process has run the compiled kernel once (compiled it, or loaded it from numba's cache).
@@ -446,9 +458,14 @@ class TrigInertial(Inertial):
         self._core = TrigCore(model)
 
     def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
+        if not self._core.transverse:          # the truss: the inertial formulation's own channels
+            return super().outputs(model, y, t)
         return outputs_trig(self._core, y)
 
     def output_rows(self, model, times, states):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),
-        computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`)."""
+        computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss
+        row by row from :meth:`outputs`)."""
+        if not self._core.transverse:
+            return np.array([row(model, t, self.outputs(model, y, t)) for t, y in zip(times, states)])
         return channel_rows(self._core, times, states)

@@ -71,12 +71,18 @@ from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..core.rotations import cross, quat_from_rotvec, quat_multiply, rotvec_matrix
 from ..bodies.basis import SimplySupportedPlate
+from ..scenes.methods import TRANSVERSE_BASES
 from ..core.state import InertialState
 from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
 from ..observables.channel_blocks import ROW_FOOT
 from .fixed_step import HermiteDenseOutput
 
+#: Residual (m) at which the material point of a foot on a body with in-plane mode components (the
+#: truss) is taken as found: a tenth of :data:`POSITION_TOL`, so that the rows are exact to it.
+MATERIAL_TOL = 1e-13
+#: Newton iterations for a foot's material point (quadratic from the last step's point: 2-3 suffice).
+MATERIAL_MAX_ITER = 20
 #: Below this |h_omega| = |h Omega| the phi-functions are summed as series: 1 - cos and
 #: h_omega - sin lose about 2 log10(1/h_omega) digits; at 0.2 the directly computed c3 keeps ~1e-14
 #: relative and the series' first omitted term (h_omega^14/17!) is below 1e-25.
@@ -171,6 +177,9 @@ class TrigCore:
         #: :mod:`tricontact.sim.integrators.trig_kernel`); any other transverse basis (an FE plate, a
         #: mode file) through its own point evaluation, ``basis.evaluate`` (shapes, slopes, curvatures).
         self.sine_tables = isinstance(basis, SimplySupportedPlate)
+        #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
+        #: otherwise (the truss) a foot's material point solves ``P + u_xy(P) eta = F_xy`` (:meth:`material`).
+        self.transverse = model.scene.plate.basis in TRANSVERSE_BASES
         self.basis = basis
         if self.sine_tables:
             self.kx, self.ky, self.amp = basis.kx, basis.ky, basis.amplitude
@@ -241,11 +250,13 @@ class TrigCore:
             wx = (SX[1] * SY[0]) @ (self.kx * ae)
             wy = (SX[0] * SY[1]) @ (self.ky * ae)
             psi = self.amp * unit
-        else:                                        # any transverse basis: u = psi e3 at the feet
+        elif self.transverse:                        # any transverse basis: u = psi e3 at the feet
             smp = self.basis.evaluate(F[:, 0], F[:, 1])
             psi = self.amp * smp.u[:, 2, :]
             w = (psi @ eta).tolist()
             wx, wy = (self.amp * smp.ux[:, 2, :]) @ eta, (self.amp * smp.uy[:, 2, :]) @ eta
+        else:
+            return self._general_rows(F, r, eta)
         f = F.tolist()
         g = np.array([f[0][1] - self.yr, f[1][1] - self.yr, f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2]])
         D = self._D0.copy()
@@ -256,6 +267,68 @@ class TrigCore:
         G[:, 3:6] = cross(r[ROW_FOOT], D)
         np.negative(psi, out=G[2:, 6:])
         return g, G, r, F
+
+    def material(self, F: np.ndarray, eta: np.ndarray, start: np.ndarray | None = None):
+        """The material points ``P`` (3, 2) m of the feet ``F`` (3, 3) m on a body whose modes move its
+        face in its plane (the truss): ``P + u_xy(P) eta = F_xy`` by Newton's method from ``start``
+        (default ``F_xy``), with the body's point evaluation (``basis.evaluate``).
+
+        Returns ``(P, sample, A)``: the modes at P (:class:`tricontact.sim.bodies.basis.ModalSample`, the
+        filter's ``amp`` applied) and the in-plane part (3, 2, 2) of the deformed tangents
+        ``A = [t_x, t_y]_xy = I + [u_x eta, u_y eta]_xy``, Eq. 19-20.
+        """
+        P = np.array(F[:, :2] if start is None else start, dtype=float)
+        for _ in range(MATERIAL_MAX_ITER):
+            smp = self.basis.evaluate(P[:, 0], P[:, 1])
+            ae = self.amp * eta
+            A = np.empty((3, 2, 2))
+            A[:, :, 0] = smp.ux[:, :2, :] @ ae
+            A[:, :, 1] = smp.uy[:, :2, :] @ ae
+            A[:, 0, 0] += 1.0
+            A[:, 1, 1] += 1.0
+            res = P + smp.u[:, :2, :] @ ae - F[:, :2]
+            if np.abs(res).max() <= MATERIAL_TOL:
+                break
+            P = P - np.linalg.solve(A, res[:, :, None])[:, :, 0]
+        return P, smp, A
+
+    def _general_rows(self, F, r, eta):
+        """:meth:`rows` on a body with in-plane mode components (the truss).
+
+        With the feet's material points P (:meth:`material`), the five constraints of the
+        module docstring read ``g = [P_A.y - y_r, P_B.y - y_r, F_k.z - u_z(P_k) eta]``; by implicit
+        differentiation of ``P + u_xy(P) eta = F_xy``, a row's gradient on the foot is
+        ``d = (A^-T e_y, 0)`` (a rail) or ``(-A^-T (w_x, w_y), 1)`` (the surface, the deformed
+        normal scaled to unit z), and its modal part ``-d . U(P)``: the transverse rows of
+        :meth:`rows` when u_xy = 0.
+        """
+        P, smp, A = self.material(F, eta)
+        ae = self.amp * eta
+        At = np.transpose(A, (0, 2, 1))
+        slope = np.stack([smp.ux[:, 2, :] @ ae, smp.uy[:, 2, :] @ ae], axis=1)     # (w_x, w_y) (3, 2)
+        D = np.zeros((5, 3))
+        D[:2, :2] = np.linalg.solve(At[:2], np.broadcast_to([0.0, 1.0], (2, 2))[:, :, None])[:, :, 0]
+        D[2:, :2] = -np.linalg.solve(At, slope[:, :, None])[:, :, 0]
+        D[2:, 2] = 1.0
+        g = np.concatenate([P[:2, 1] - self.yr, F[:, 2] - smp.u[:, 2, :] @ ae])
+        U = self.amp * smp.u[ROW_FOOT]                         # (5, 3, NM): each row's foot
+        G = np.empty((5, 6 + self.nm))
+        G[:, :3] = D
+        G[:, 3:6] = cross(r[ROW_FOOT], D)
+        G[:, 6:] = -np.einsum("rc,rcn->rn", D, U)
+        return g, G, r, F
+
+    def contact_coordinates(self, F, Fdot, eta, eta_dot):
+        """``xi`` (4,) m and ``xi_dot`` (4,) m/s, the material points of the feet (A.x, B.x, C.x, C.y) and
+        their rates, from the feet ``F`` (3, 3) m and their velocities ``Fdot`` (3, 3) m/s: the feet's
+        own x, y on a transverse body; on the truss from :meth:`material`, ``P_dot = A^-1 (Fdot_xy -
+        u_xy(P) eta_dot)``."""
+        if self.transverse:
+            P, Pd = F[:, :2], Fdot[:, :2]
+        else:
+            P, smp, A = self.material(F, eta)
+            Pd = np.linalg.solve(A, (Fdot[:, :2] - smp.u[:, :2, :] @ (self.amp * eta_dot))[:, :, None])[:, :, 0]
+        return (np.array([P[0, 0], P[1, 0], P[2, 0], P[2, 1]]), np.array([Pd[0, 0], Pd[1, 0], Pd[2, 0], Pd[2, 1]]))
 
     def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
         """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (5, 5): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
@@ -356,16 +429,19 @@ class TrigCore:
 
 
 class TrigDenseOutput(DenseOutput):
-    """Cubic Hermite for the cart and xi; the modes by their exact response to a linear force.
+    """Cubic Hermite for the cart and xi; the modes by their exact response to a linear force; on a
+    body with in-plane mode components, xi and xi_dot recomputed from the interpolated configuration.
 
     ``modal = (eta, eta_dot, Fe_a, Fe_b, d_eta, d_eta_dot, Omega)``: the step's start values,
     the modal forces at its ends, and the defect of the linear-force prediction at its end
     (zero for ``trig``; for ``trig4`` the composition's difference), spread linearly.
     """
 
-    def __init__(self, hermite: HermiteDenseOutput, eta_slice: slice, eta_dot_slice: slice, modal):
+    def __init__(self, hermite: HermiteDenseOutput, eta_slice: slice, eta_dot_slice: slice, modal, refresh_xi=None):
         super().__init__(hermite.t_old, hermite.t)
         self.hermite, self.se, self.sd, self.modal = hermite, eta_slice, eta_dot_slice, modal
+        #: None, or a function setting xi, xi_dot of a state column in place from its configuration (the truss).
+        self.refresh_xi = refresh_xi
 
     def _call_impl(self, t):
         out = self.hermite(t)
@@ -377,6 +453,8 @@ class TrigDenseOutput(DenseOutput):
             col = out if np.ndim(t) == 0 else out[:, j]
             col[self.se] = e + frac * de
             col[self.sd] = ed + frac * dd
+            if self.refresh_xi is not None:
+                self.refresh_xi(col)
         return out
 
 

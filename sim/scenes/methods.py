@@ -46,6 +46,9 @@ BAUMGARTE_FORMULATIONS = ("eliminated",)
 
 #: Bases whose modes are transverse (``u = psi e3``), which the trigonometric methods integrate.
 TRANSVERSE_BASES = ("analytic", "fe", "file")
+#: Bases the trigonometric methods integrate: the transverse ones, and the truss, whose modes move its
+#: face in its plane too (the feet's material points solved for, :meth:`tricontact.sim.integrators.trig_core.TrigCore.material`).
+TRIG_BASES = TRANSVERSE_BASES + ("truss",)
 #: The error constants of the trigonometric methods per scene (``e = C h^p T^2``), measured by
 #: ``python -m benchmarks.work_precision --calibrate``.
 CALIBRATION_FILE = Path(__file__).with_name("calibration") / "trig.toml"
@@ -79,12 +82,28 @@ def has_load(scene) -> bool:
     return any(scene.load.force) or any(scene.load.gravity)
 
 
+def trig_blocker(scene) -> tuple[str, object, str] | None:
+    """What keeps the trigonometric methods from this scene, as ``(key, value, why)``, or None: they model
+    a basis of :data:`TRIG_BASES` under the rigid cart on the rails, with no drive, modal damping, applied
+    load or base motion (what :mod:`tricontact.sim.integrators.trig_core` models)."""
+    p = scene.plate
+    checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
+              ("rails.mode", scene.rails.mode, scene.rails.mode == "rails", "planar contact"),
+              ("cart.modes", scene.cart.modes, scene.cart.modes == 0, "a flexible cart"),
+              ("drive.enabled", scene.drive.enabled, not scene.drive.enabled, "a drive"),
+              ("base.motion", scene.base.motion, scene.base.motion == "none", "a moving base"),
+              ("truss.damping_ratio", scene.truss.damping_ratio,
+               not (p.basis == "truss" and scene.truss.damping_ratio > 0), "modal damping"),
+              ("load", "[load]", not has_load(scene), "an applied load"))
+    for key, value, ok, why in checks:
+        if not ok:
+            return key, value, why
+    return None
+
+
 def trig_applies(scene) -> bool:
-    """Whether the trigonometric methods integrate this scene: a transverse basis, the rails, the rigid
-    cart, no drive, applied load or base motion (what :mod:`tricontact.sim.integrators.trig_core` models)."""
-    return (scene.plate.basis in TRANSVERSE_BASES and scene.rails.mode == "rails" and scene.cart.modes == 0
-            and not scene.drive.enabled and scene.base.motion == "none"
-            and not has_load(scene))
+    """Whether the trigonometric methods integrate this scene (:func:`trig_blocker` finds nothing)."""
+    return trig_blocker(scene) is None
 
 
 @functools.lru_cache(maxsize=1)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import InputError, SceneError
 from ..core.rotations import ROTATION_MAPS
-from .methods import KERNELS, TRANSVERSE_BASES, TRIG_FILTERS, TRIG_METHODS, check_combination, has_load, trig_applies
+from .methods import KERNELS, TRIG_BASES, TRIG_FILTERS, TRIG_METHODS, check_combination, has_load, trig_blocker
 
 #: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
 #: this speed; beyond it the kinetic energy of a run overflows long before anything is learnt.
@@ -169,13 +169,12 @@ def _validate_formulation_and_method(scene) -> None:
            f"the {s.formulation} formulation has no frozen-plate option")
     _check(not (s.small_angle and s.formulation == "inertial"), "solver.small_angle", True,
            "the inertial formulation is exact only; the small-angle model is a hinge-chain approximation")
-    _check(s.method not in TRIG_METHODS or p.basis in TRANSVERSE_BASES, "plate.basis", p.basis,
-           f"{s.method} (tricontact.sim.integrators.trig) integrates a plate's transverse modes in closed form "
-           f"({', '.join(TRANSVERSE_BASES)})")
-    if s.method in TRIG_METHODS:
-        _check(trig_applies(scene), "plate.basis", p.basis,
-               "the trigonometric methods (trig, trig4) integrate a plate's transverse modes "
-               "under the paper's rigid cart on the rails, without loads or base motion")
+    blocker = trig_blocker(scene) if s.method in TRIG_METHODS else None
+    if blocker is not None:
+        key, value, why = blocker
+        _check(False, key, value, f"{s.method} (tricontact.sim.integrators.trig) integrates the modes of "
+               f"{', '.join(TRIG_BASES)} under the rigid cart on the rails, without a drive, modal damping, "
+               f"loads or base motion; this scene has {why}")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
            f"filters the contacts of the trigonometric methods (trig, trig4), not of {s.method}")
 

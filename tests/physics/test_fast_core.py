@@ -95,3 +95,53 @@ def test_the_fast_output_channels_on_the_fe_plate_match_the_inertial_formulation
     for key in a:
         scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
         assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key
+
+
+#: The truss: its modes move the rail face in its plane (bending's axial shortening, torsion's
+#: sideways shift), so the feet's material points differ from their x, y and are solved for
+#: (TrigCore.material).  Its comparison step, s: over 20 s of the free truss below, trig4's largest error
+#: (in Y, the lateral mode's) measured 2.7e-8 m at 0.05 s, 1.8e-9 m at 0.025 s and 1.1e-10 m at 0.0125 s
+#: against DOP853 at tol 1e-13 (which tol 1e-12 matches to 4e-15 m): order 4, a ratio of 15-16.
+TRUSS_DT = 0.0125
+#: Halving the step shrinks trig4's error by 2^4 = 16; at least this much shows order 4 and not 3 (8).
+ORDER_4_RATIO = 11.0
+#: The free truss: the MT coasting at 2 cm/s, the first bending (z1), lateral (y1) and torsion (t1)
+#: modes ringing; no drive and no damping (what the trigonometric methods model today).
+FREE_TRUSS = {"drive.enabled": False, "truss.damping_ratio": 0.0, "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
+              "initial.eta3": 0.01, "initial.cart_speed": 0.02, "output.dt_out": DT_OUT}
+
+
+@pytest.fixture(scope="module")
+def truss_model():
+    return build_model(load_scene("mt-truss", FREE_TRUSS))
+
+
+@pytest.fixture(scope="module")
+def truss_reference(truss_model):
+    return run(truss_model, t_end=T_END, method="dop853", tol=REFERENCE_TOL)
+
+
+def test_the_truss_fast_path_holds_to_its_general_path_at_order_4(truss_model, truss_reference):
+    """trig4 on the truss (numpy step) against DOP853 on the hinge chain: X, Y, Z, w_mid and the contact
+    coordinates (the material points) within the issue's bound, and the error of order 4 in the step."""
+    fine = run(truss_model, t_end=T_END, **{**TRIG, "dt": TRUSS_DT})
+    coarse = run(truss_model, t_end=T_END, **{**TRIG, "dt": 2 * TRUSS_DT})
+    assert fine.finished and coarse.finished, (fine.status, coarse.status)
+    assert worst(fine, truss_reference) <= FAST_PATH_TOL
+    for xi in ("xi1", "xi2", "xi3", "xi4"):
+        assert np.abs(fine[xi] - truss_reference[xi]).max() <= FAST_PATH_TOL, xi
+    assert worst(coarse, truss_reference) / worst(fine, truss_reference) >= ORDER_4_RATIO
+
+
+def test_the_truss_material_points_solve_the_face_map(truss_model):
+    """TrigCore.material: P + u_xy(P) eta = F_xy to MATERIAL_TOL for feet on a deformed truss, and the
+    in-plane tangents A = I + [u_x eta, u_y eta] of its last evaluation at P."""
+    from tricontact.sim.integrators.trig_core import MATERIAL_TOL
+
+    core = TrigCore(truss_model)
+    eta = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.01])     # sqrt(kg) m / sqrt(kg m^2) rad: mm-scale face motion
+    F = np.array([[20.0, 1.1, 0.0], [22.4, 1.1, 0.0], [21.2, 3.5, 0.0]])
+    P, smp, A = core.material(F, eta)
+    assert np.abs(P + smp.u[:, :2, :] @ eta - F[:, :2]).max() <= MATERIAL_TOL
+    assert np.abs(P - F[:, :2]).max() > 1e3 * MATERIAL_TOL          # the face did move in its plane
+    assert np.allclose(A[:, :, 0], np.eye(2)[0] + smp.ux[:, :2, :] @ eta, rtol=0, atol=1e-15)

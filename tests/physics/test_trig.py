@@ -233,7 +233,7 @@ def test_refused_combinations():
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1})
     with pytest.raises(SceneError, match="solver.stabilization"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial"})
-    with pytest.raises(SceneError, match="plate.basis = 'truss'.*transverse modes"):     # not a transverse basis
+    with pytest.raises(SceneError, match="drive.enabled = True.*this scene has a drive"):     # the truss, driven
         load_scene("mt-truss").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial",
                                           "solver.stabilization": "none"})
     with pytest.raises(InputError, match="solver.formulation"):
