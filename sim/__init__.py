@@ -44,7 +44,8 @@ from .contact.constraints import material_points
 from .contact.kinematics import cart_points_exact, cart_rotation, mass_centre
 from .observables.channels import channel_names, channels, normal_force_events, row
 from .observables.base_energy import summary_lines as base_summary_lines
-from .observables.energy_balance import external_power, gauss_legendre, work_sources
+from .observables.energy_balance import external_power, gauss_legendre, power_terms, work_sources
+from .observables.energy_parts import ENERGY_PARTS, energy_parts, mode_energies
 from .integrators.trig import resonance_note
 from .io.trajectory import Trajectory, column_selection, read_csv, select_columns, write_csv
 from .io.plots import plot_fig4
@@ -62,7 +63,8 @@ __all__ = [
     "BODIES", "FlexibleBody", "body_of", "Model", "build_model",
     # kinematics and observables of a state
     "MODAL", "RIGID", "ROTATION", "TRANSLATION", "euler123_angles", "material_points", "cart_points_exact", "cart_rotation", "mass_centre",
-    "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "work_sources",
+    "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "power_terms",
+    "work_sources", "ENERGY_PARTS", "energy_parts", "mode_energies",
     "drive_summary_lines", "base_summary_lines", "resonance_note",
     # runs and their files
     "Simulation", "estimate_error", "run", "sample_times", "Trajectory", "column_selection", "read_csv", "select_columns",
