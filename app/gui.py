@@ -55,15 +55,19 @@ from .run_request import Preset, RunRequest
 from .sim_thread import DEFAULT_TIME_SCALE, TIME_SCALE_RANGE, SimThread
 from .teaching import TEACHING_MARKDOWN
 from .timeline import SAMPLE_DT
-from .units import factor_text
+from .energy_panel import EnergyPanelHandles, build_energy_panel
+from .mode_panel import ModePanelHandles, build_mode_panel, mode_names
+from .units import factor_text, nice_125
 
 #: Modal amplitude slider range, sqrt(kg) m (eta1 = -20 in the paper deflects the midpoint by 0.30 m).
 ETA_RANGE = (-60.0, 60.0)
 #: Modal amplitude slider step, sqrt(kg) m.
 ETA_STEP = 0.5
-#: Cart mass slider range and step, kg.
-MASS_RANGE = (10.0, 1000.0)
-MASS_STEP = 1.0
+#: Cart mass slider: from the preset's cart mass divided by this factor to multiplied by it (the paper's
+#: 100 kg: 10 to 1000 kg; the moving-load's 10 g: 1 to 100 g; the MT's 900 kg: 90 to 9000 kg) ...
+MASS_FACTOR = 10.0
+#: ... in steps of the 1-2-5 number at or below the preset's mass over this (100 kg: 1 kg; 10 g: 0.1 g).
+MASS_STEPS = 100.0
 #: Stiffness slider: log10 of the factor on Young's modulus, range and step.
 STIFFNESS_LOG_RANGE = (-2.0, 2.0)
 STIFFNESS_LOG_STEP = 0.05
@@ -169,6 +173,8 @@ class GuiHandles:
     export_csv: viser.GuiButtonHandle
     export_info: viser.GuiMarkdownHandle
     classroom: viser.GuiMarkdownHandle
+    energy: EnergyPanelHandles
+    mode_panel: ModePanelHandles
 
 
 def time_scale_text(x: float) -> str:
@@ -232,7 +238,9 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         other = gui.add_dropdown(OTHER_MODE_LABEL, _other_mode_options(scene, modes_now))
         other_amp = gui.add_slider(OTHER_AMPLITUDE_LABEL, *ETA_RANGE, ETA_STEP, 0.0,
                                    hint="initial amplitude of the mode chosen above")
-        mass = gui.add_slider(MASS_LABEL, *MASS_RANGE, MASS_STEP, _clip(scene.cart.mass, MASS_RANGE))
+        lo, hi, mass_step = mass_range(scene)
+        mass = gui.add_slider(MASS_LABEL, lo, hi, mass_step, _clip(scene.cart.mass, (lo, hi)),
+                              hint=f"the preset's cart mass / {MASS_FACTOR:g} to x {MASS_FACTOR:g}")
         lo, hi = STIFFNESS_LOG_RANGE
         stiff = gui.add_slider(STIFFNESS_LABEL, lo, hi, STIFFNESS_LOG_STEP, 0.0,
                                marks=_log_marks(lo, hi, lambda x: f"x{x:g}"),
@@ -286,12 +294,14 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
             data, series, title, bands = chart_series({"t": np.zeros(1), CHARTS[key][0]: np.zeros(1)}, key, scene)
             charts[key] = gui.add_uplot(data=data, series=series, bands=bands, scales={"x": {"time": False}},
                                         title=title, aspect=2.5)
+    energy = build_energy_panel(gui, scene)
+    mode_panel = build_mode_panel(gui, scene)
     with gui.add_folder("About this model", expand_by_default=False):
         teaching = gui.add_markdown(TEACHING_MARKDOWN)
     return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, stiff_readout,
                       modes, method, stab, form, dt, tol, method_note, exag, forces, trace, colours, camera, legend,
                       colour_bar, status, charts, teaching, drive_folder, target, top_speed, kp, kd, view_t, live,
-                      resume, timeline_info, export_html, export_csv, export_info, classroom)
+                      resume, timeline_info, export_html, export_csv, export_info, classroom, energy, mode_panel)
 
 
 def _log_marks(lo: float, hi: float, fmt) -> tuple[tuple[float, str], ...]:
@@ -310,6 +320,23 @@ def exaggeration_for(scene: Scene) -> tuple[tuple[float, float], float]:
     return lohi, default
 
 
+def mass_range(scene: Scene) -> tuple[float, float, float]:
+    """The cart mass slider's ``(min, max, step)`` for a preset, kg: its cart mass over and times
+    :data:`MASS_FACTOR`, in steps of a 1-2-5 number (:data:`MASS_STEPS` of them or a few more per mass)."""
+    m = float(scene.cart.mass)
+    return (float(f"{m / MASS_FACTOR:.12g}"), float(f"{m * MASS_FACTOR:.12g}"), nice_125(m / MASS_STEPS, up=False))
+
+
+def display_digits(*values: float) -> int:
+    """Decimals a slider shows and takes so that every one of ``values`` (its min, max, step, value) reads
+    exactly (as viser sets them when it makes a slider; at most 7): 100 -> 0, 0.0001 -> 4."""
+    digits = 0
+    for x in values:
+        while x != round(x, digits) and digits < 7:
+            digits += 1
+    return digits
+
+
 def _clip(x: float, lohi: tuple[float, float]) -> float:
     return float(min(max(x, lohi[0]), lohi[1]))
 
@@ -317,9 +344,7 @@ def _clip(x: float, lohi: tuple[float, float]) -> float:
 def _other_mode_options(scene: Scene, n_modes: int) -> tuple[str, ...]:
     """Dropdown entries for modes 2..n: ``eta<k> (i,k)`` of the analytic plate, ``eta<k> (z2)`` of
     the truss, plain ``eta<k>`` of an FE or imported plate (its modes have no (i,k) in general)."""
-    labels = body_of(scene).mode_labels(scene, n_modes)   # the analytic plate's may warn of a split pair (stderr)
-    opts = tuple(f"eta{k + 1} ({label})" if label else f"eta{k + 1}" for k, label in enumerate(labels) if k >= 1)
-    return opts or (NO_OTHER_MODE,)
+    return mode_names(scene, n_modes)[1:] or (NO_OTHER_MODE,)
 
 
 def _same_shapes(a, b) -> bool:
@@ -830,7 +855,11 @@ class Controls:
             try:
                 h = self.h
                 self._set(h.eta1, _clip(base.initial.eta.get(1, 0.0), ETA_RANGE))
-                self._set(h.mass, _clip(base.cart.mass, MASS_RANGE))
+                lo, hi, mass_step = mass_range(base)
+                mass = _clip(base.cart.mass, (lo, hi))
+                h.mass.min, h.mass.max, h.mass.step = lo, hi, mass_step     # before the value: it is checked on them
+                h.mass.precision = display_digits(lo, hi, mass_step, mass)
+                self._set(h.mass, mass)
                 self._set(h.stiffness, 0.0)
                 h.modes.label = modes_label(base)
                 if base.plate.modes > h.modes.max:

@@ -274,8 +274,15 @@ def exaggerated_cart_pose(legs: np.ndarray, feet: np.ndarray, rotation: np.ndarr
     if exaggeration == 1.0:
         return np.asarray(rotation, dtype=float), np.asarray(centre, dtype=float)
     target = drawn_points(feet, exaggeration) if drawn_feet is None else np.asarray(drawn_feet, dtype=float)
-    lc, tc = legs.mean(axis=0), target.mean(axis=0)
-    H = (legs - lc).T @ (target - tc)
+    return rigid_fit(legs, target)
+
+
+def rigid_fit(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares rigid map ``x -> R x + t`` of points ``source`` (K, 3) onto ``target`` (K, 3)
+    (Kabsch: the SVD of the centred cross-covariance, a proper rotation): ``(R (3, 3), t (3,))``."""
+    source, target = np.asarray(source, dtype=float), np.asarray(target, dtype=float)
+    lc, tc = source.mean(axis=0), target.mean(axis=0)
+    H = (source - lc).T @ (target - tc)
     U, _, Vt = np.linalg.svd(H)
     d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
     R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T

@@ -180,12 +180,20 @@ def status_markdown(snap: Snapshot) -> str:
     return "  \n".join(lines)
 
 
-def _length_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, float]:
+def si_scale(values: np.ndarray, unit: str, keep: str | None = None) -> tuple[str, float]:
+    """A chart's unit for ``values`` (SI, in ``unit``) and the factor into it: ``unit`` with the SI prefix
+    of their largest magnitude ("mJ", 1e3), or ``keep`` (the chart's unit now, e.g. "µJ") while the
+    values still read well in it (:data:`UNIT_KEEP`)."""
     big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
-    if keep is not None and keep.endswith("m") and _keeps(big, _LENGTH_FACTORS.get(keep)):
-        return keep, _LENGTH_FACTORS[keep]
+    factors = {f"{p}{unit}": 10.0 ** -e for e, p in PREFIXES.items()}
+    if keep is not None and _keeps(big, factors.get(keep)):
+        return keep, factors[keep]
     prefix, factor = prefix_for(big)
-    return f"{prefix}m", factor
+    return f"{prefix}{unit}", factor
+
+
+def _length_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, float]:
+    return si_scale(values, "m", keep)
 
 
 def _angle_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, float]:
@@ -197,10 +205,6 @@ def _angle_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, floa
         return "deg", 180.0 / math.pi
     prefix, factor = prefix_for(big)
     return f"{prefix}rad", factor
-
-
-#: Length units of the charts and their factors from metres.
-_LENGTH_FACTORS = {f"{p}m": 10.0 ** -e for e, p in PREFIXES.items()}
 
 
 def _keeps(big: float, factor: float | None) -> bool:
@@ -231,19 +235,43 @@ def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate"
         title = f"w_mid: {w_mid_title(noun_or_scene)}" if isinstance(noun_or_scene, Scene) \
             else f"w_mid: {noun_or_scene} midpoint deflection"
     ys = y * factor
-    top, bottom = ys.copy(), ys.copy()
-    if cursor is not None and len(ys):
-        k = int(np.clip(cursor, 0, len(ys) - 1))
-        w = max(1, int(round(CURSOR_HALF_WIDTH * len(ys))))
-        finite = ys[np.isfinite(ys)]
+    top, bottom = cursor_bar(ys, ys, cursor)
+    series = ({"label": "t (s)"}, {"label": f"{key} ({label})", "stroke": CHART_COLOUR, "width": 1.5},
+              *CURSOR_SERIES)
+    return (t, ys, top, bottom), series, f"{title} ({label})", cursor_bands(1, 2)
+
+
+#: The two series of the bar marking the instant shown (:func:`cursor_bar`), drawn as bands only.
+CURSOR_SERIES = ({"label": "shown", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}},
+                 {"label": "", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}})
+
+
+def cursor_bar(curve: np.ndarray, curves: np.ndarray, cursor: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """The bar marking sample ``cursor`` on a chart: two series ``(top, bottom)`` (K,) equal to ``curve``
+    (K,) but, within :data:`CURSOR_HALF_WIDTH` of the chart's width around the cursor, at the largest and
+    smallest finite value of ``curves`` (any shape: every curve the chart draws), so the bar spans the
+    chart and its ranges stay uPlot's own; no value is nan (see :func:`chart_series`)."""
+    top, bottom = curve.copy(), curve.copy()
+    if cursor is not None and len(curve):
+        k = int(np.clip(cursor, 0, len(curve) - 1))
+        w = max(1, int(round(CURSOR_HALF_WIDTH * len(curve))))
+        finite = curves[np.isfinite(curves)]
         if len(finite):
             top[max(0, k - w):k + w + 1] = finite.max()
             bottom[max(0, k - w):k + w + 1] = finite.min()
-    series = ({"label": "t (s)"}, {"label": f"{key} ({label})", "stroke": CHART_COLOUR, "width": 1.5},
-              {"label": "shown", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}},
-              {"label": "", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}})
-    bands = ({"series": (2, 1), "fill": CURSOR_FILL}, {"series": (1, 3), "fill": CURSOR_FILL})
-    return (t, ys, top, bottom), series, f"{title} ({label})", bands
+    return top, bottom
+
+
+def cursor_bands(curve: int, first: int) -> tuple[dict, dict]:
+    """uPlot bands filling the bar of :func:`cursor_bar`: from series ``first`` (top) to ``curve`` and from
+    ``curve`` to ``first + 1`` (bottom) (series indices, 0 the x series)."""
+    return ({"series": (first, curve), "fill": CURSOR_FILL}, {"series": (curve, first + 1), "fill": CURSOR_FILL})
+
+
+def chart_unit(handle) -> str:
+    """The unit a uPlot chart of this module's making shows now, from its first curve's label
+    ("w_mid (mm)" -> "mm"): the ``keep`` of its next update."""
+    return handle.series[1]["label"].rsplit("(", 1)[-1].rstrip(")")
 
 
 def chart_data(history: dict[str, np.ndarray], key: str) -> tuple[np.ndarray, np.ndarray]:
@@ -262,6 +290,6 @@ def eta1_equivalent_text(eta1: float, mid_per_eta1: float, scene_or_noun="plate"
     return f"eta1 = {eta1:g} sqrt(kg) m alone deflects the {where} by **{si(eta1 * mid_per_eta1, 'm')}** at t = 0"
 
 
-__all__ = ["CHARTS", "body_text", "chart_data", "chart_series", "drive_text", "energy_text", "eta1_equivalent_text",
+__all__ = ["CHARTS", "CURSOR_SERIES", "body_text", "chart_data", "chart_series", "chart_unit", "cursor_bands", "cursor_bar", "drive_text", "energy_text", "eta1_equivalent_text",
            "forces_text", "method_text", "parameters_text", "state_words", "status_markdown", "stiffness_text",
-           "w_mid_title"]
+           "si_scale", "w_mid_title"]

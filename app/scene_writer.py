@@ -32,6 +32,7 @@ goes back to the shared view (its nodes removed).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import threading
@@ -45,9 +46,11 @@ import viser
 from tricontact.sim import Model
 
 from .background_thread import BackgroundThread
+from .energy_panel import energy_chart, energy_markdown
 from .gui import CAMERA_VIEWS, Controls, GuiHandles
+from .mode_panel import ModeView, mode_amplitude, mode_frame, mode_markdown, mode_peak
 from .painter import Frame, ScenePainter, ViewSettings, colour_bar_css, forces_of, frame_of_sample
-from .readouts import CHARTS, chart_series, status_markdown
+from .readouts import CHARTS, chart_series, chart_unit, status_markdown
 from .sim_thread import FRAME_RATE, SimThread, Snapshot
 from .timeline import summary
 from .units import nice_125, si
@@ -139,13 +142,19 @@ class SceneWriter(BackgroundThread):
         Read for the view settings and the readout texts.
     grid : int
         Plate grid resolution, vertices per side.
+    mode_view : ModeView, optional
+        The Modes panel's animation: while it shows a mode shape, that is drawn instead of the snapshot.
     """
 
     thread_name = "tricontact-render"
 
     def __init__(self, server: viser.ViserServer, runner: SimThread, gui: GuiHandles, controls: Controls,
-                 grid: int = DEFAULT_GRID, frame_rate: float = FRAME_RATE):
+                 grid: int = DEFAULT_GRID, frame_rate: float = FRAME_RATE, mode_view: ModeView | None = None):
         super().__init__()
+        self.mode_view = mode_view
+        self._mode_peak: tuple[object, int, tuple[float, float]] | None = None   # (model, mode, mode_peak)
+        self._mode_shown: tuple[int, float, float] | None = None   # (mode, amplitude, colour limit) drawn last
+        self._panel_model: Model | None = None
         self.server = server
         self.runner = runner
         self.gui = gui
@@ -266,14 +275,20 @@ class SceneWriter(BackgroundThread):
         if not new and not status_due:
             return False
         frame = None
+        mode = self.mode_view.showing(snap) if self.mode_view is not None and snap.model is not None else None
+        if mode is None:
+            self._mode_shown = None
         with self.server.atomic():
             if snap.model is not None and new:
                 if snap.model is not self._model:
                     if self.painter.setup(snap.model):
                         frame_camera(self.server, snap.model.basis.length_x, snap.model.basis.length_y)
                     self._model = snap.model
-                frame = self._frame(snap)
-                self.painter.paint(frame, self.view_settings(snap))
+                if mode is not None:
+                    frame, view = self._mode_frame(snap, *mode)
+                else:
+                    frame, view = self._frame(snap), self.view_settings(snap)
+                self.painter.paint(frame, view)
             if status_due:
                 self._write_status(snap, now)
             if now >= self._next_chart:
@@ -309,6 +324,21 @@ class SceneWriter(BackgroundThread):
         if forces is not None:
             self._largest_force = max(self._largest_force, float(np.max(np.linalg.norm(forces, axis=1))))
         return Frame(snap.model, snap.q, snap.xi, snap.points, snap.rotation, forces, self._trace(snap.t))
+
+    def _mode_frame(self, snap: Snapshot, mode: int, phase: float) -> tuple[Frame, ViewSettings]:
+        """The frame and view of ``mode`` (0-based) alone at ``phase`` (rad) of its animation
+        (:mod:`tricontact.app.mode_panel`): the body at the amplitude that draws it visibly, coloured on its own
+        range (the run's colour range is left as it was)."""
+        model = snap.model
+        if self._mode_peak is None or self._mode_peak[0] is not model or self._mode_peak[1] != mode:
+            self._mode_peak = (model, mode, mode_peak(self.painter.grid, model.n_modes, mode))
+        peak, peak_normal = self._mode_peak[2]
+        view = self.view_settings()
+        amplitude = mode_amplitude(peak, self.painter.size(), view.exaggeration)
+        limit = colour_limit(amplitude * peak_normal)
+        self._mode_shown = (mode, amplitude, limit)
+        frame = mode_frame(model, snap.q, snap.xi, mode, amplitude * math.sin(phase))
+        return frame, dataclasses.replace(view, colour_limit=limit)
 
     def _trace(self, t: float) -> np.ndarray | None:
         """The cart's mass-centre path (K, 2) in the plate plane, m, from the history up to display time t."""
@@ -389,8 +419,9 @@ class SceneWriter(BackgroundThread):
             force = self._largest_force
             self._write(g.legend, f"arrows: 1 m = {si(arrow_scale(force, size), 'N')}" if force > 0
                         else "arrows: no contact force yet")
-            lim = colour_limit(self._largest_deflection)
+            lim = colour_limit(self._largest_deflection) if self._mode_shown is None else self._mode_shown[2]
             self._write(g.colour_bar, colour_bar_css(f"-{si(lim, 'm')}", f"+{si(lim, 'm')}"))
+        self._write_panels(snap)
         span = self.runner.timeline.span()
         if span is not None:
             lo, hi = span
@@ -413,6 +444,18 @@ class SceneWriter(BackgroundThread):
                     self.forget_client(cid)
         self._next_status = now + 1.0 / STATUS_RATE
 
+    def _write_panels(self, snap: Snapshot) -> None:
+        """The Energy and Modes panels' texts, of the readout's instant; the mode list follows the model."""
+        g = self.gui
+        self._write(g.energy.table, energy_markdown(snap))
+        self._write(g.mode_panel.table, mode_markdown(snap))
+        if self.mode_view is not None:
+            if snap.model is not self._panel_model:
+                self.mode_view.sync_options(snap.model)
+                self._panel_model = snap.model
+            shown = self._mode_shown
+            self._write(g.mode_panel.note, self.mode_view.note_text(snap.model, shown[1] if shown else None))
+
     def _write_charts(self, snap: Snapshot) -> None:
         history = self.runner.history()
         if not len(history["t"]):
@@ -420,14 +463,20 @@ class SceneWriter(BackgroundThread):
         scene = snap.model.scene if snap.model is not None else None
         cursor = int(np.clip(np.searchsorted(history["t"], snap.t - 1e-9), 0, len(history["t"]) - 1))
         for key, handle in self.gui.charts.items():
-            keep = handle.series[1]["label"].rsplit("(", 1)[-1].rstrip(")")     # the chart's unit now
-            data, series, title, _ = chart_series(history, key, scene if scene is not None else "plate", cursor,
-                                                  keep)
-            handle.data = data
-            if handle.title != title:
-                handle.title = title
-            if tuple(s.get("label") for s in handle.series) != tuple(s["label"] for s in series):
-                handle.series = series
+            _update_chart(handle, *chart_series(history, key, scene if scene is not None else "plate", cursor,
+                                                chart_unit(handle)))
+        handle = self.gui.energy.chart
+        _update_chart(handle, *energy_chart(history, scene, cursor, chart_unit(handle)))
+
+
+def _update_chart(handle, data, series, title, _bands=None) -> None:
+    """Send a uPlot chart its new data, and its title and series when they changed (a series change
+    re-draws the chart in the browser)."""
+    handle.data = data
+    if handle.title != title:
+        handle.title = title
+    if tuple(s.get("label") for s in handle.series) != tuple(s["label"] for s in series):
+        handle.series = series
 
 
 class _NodeView:

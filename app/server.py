@@ -24,6 +24,7 @@ from tricontact.sim import Scene, InputError, load_scene
 
 from .export import Exporter, ReplayStyle
 from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui
+from .mode_panel import ModeView
 from .readouts import parameters_text
 from .scene_writer import DEFAULT_GRID, SceneWriter
 from .run_request import presets
@@ -136,7 +137,8 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     key = (presenter_key or secrets.token_urlsafe(PRESENTER_KEY_BYTES)) if presenter else None
     runner.post_time_scale(controls.time_scale())
     runner.post_restart(controls.current_spec())   # the sliders' values (clipped to their ranges)
-    scene_writer = SceneWriter(server, runner, gui, controls, grid=grid)
+    mode_view = ModeView(gui.mode_panel, runner, controls.may_change, controls.note)
+    scene_writer = SceneWriter(server, runner, gui, controls, grid=grid, mode_view=mode_view)
     exporter = Exporter(runner.timeline, lambda: _describe_export(runner, scene_writer), controls.set_export_note)
     sinks["camera"] = scene_writer.post_camera
     sinks["export"] = exporter.post

@@ -41,13 +41,13 @@ from typing import Any, Callable
 import numpy as np
 
 from tricontact.sim import (MODAL, InputError, Model, Simulation, build_model, cart_points_exact, cart_rotation,
-                            mass_centre, channel_names, channels, row, euler123_angles, external_power,
-                            gauss_legendre, work_sources)
+                            mass_centre, channel_names, channels, row, energy_parts, euler123_angles,
+                            gauss_legendre, power_terms, work_sources)
 
 from .background_thread import BackgroundThread
 from .method_choice import keeps_constraints_itself, reference_stabilization
 from .run_request import RunRequest
-from .timeline import CHART_CHANNELS, SAMPLE_DT, WINDOW, Sample, Timeline, make_sample
+from .timeline import CHART_CHANNELS, ENERGY_CHANNELS, SAMPLE_DT, WINDOW, WORK_TERMS, Sample, Timeline, make_sample
 
 #: Snapshots published per second of wall clock, Hz (the render loop runs at the same rate).
 FRAME_RATE = 30.0
@@ -98,7 +98,11 @@ class Snapshot:
     readout : dict channel name -> value (:func:`tricontact.sim.observables.channels.channels`), refreshed at
         :data:`READOUT_RATE`; ``readout["t"]`` says when; empty before the first.  A run
         whose energy is not conserved (:func:`work_sources`) adds ``work``: the work its
-        sources did since t = 0, J (:class:`_WorkMeter`).
+        sources did since t = 0, J (:class:`_WorkMeter`), and each source's share
+        (:data:`tricontact.app.timeline.WORK_TERMS`, J).
+    readout_state : (2 (6 + NM) + n_xi,) read-only approach-1 state of the readout's instant
+        (``readout["t"]``; the instant of the history shown while ``viewing``), or None before the
+        first readout: what the energy and mode panels show, all of one instant.
     energy0 : float -- energy of the assembled initial state, J (with a moving base the
         inertial energy ``energy_inertial``, the one the base's work changes).
     reference : dict or None -- the stabilised reference run's ``t``, ``drift``, ``residual`` and
@@ -133,6 +137,7 @@ class Snapshot:
     points: np.ndarray | None = None
     rotation: np.ndarray | None = None
     readout: dict[str, float] = field(default_factory=dict)
+    readout_state: np.ndarray | None = None
     energy0: float = math.nan
     reference: dict[str, float] | None = None
     playing: bool = True
@@ -250,8 +255,10 @@ class _WorkMeter:
     """The work ``W(t) = int_0^t P dt`` (J) of a run's work sources (:func:`tricontact.sim.observables.energy_balance.work_sources`), step by step.
 
     ``P`` (W) is :func:`tricontact.sim.observables.energy_balance.external_power`: the power of the base's reactions plus the
-    drive's power less the modal damping's dissipation, so that ``E(t) - E(0) = W(t)`` with
-    ``E`` the inertial energy for a moving base, else the energy.  Each accepted step's interval
+    drive's power less the modal damping's dissipation plus the load's, so that ``E(t) - E(0) = W(t)`` with
+    ``E`` the inertial energy for a moving base, else the energy.  Each of its four terms
+    (:func:`tricontact.sim.power_terms`, :data:`tricontact.app.timeline.WORK_TERMS`) is integrated on its own,
+    and W is their balance, as the runner's sampler forms it.  Each accepted step's interval
     is integrated by :func:`tricontact.sim.observables.energy_balance.gauss_legendre` on the step's dense output (the rule the
     runner's :class:`tricontact.sim.observables.energy_balance.WorkSampler` applies per output interval; a step is as smooth,
     and ends on every jump of the right-hand side).
@@ -260,15 +267,15 @@ class _WorkMeter:
     def __init__(self, cursor: _Cursor):
         self.cursor = cursor
         self.done_until = cursor.stepper.t          # W is complete up to here
-        self.done = 0.0
+        self.done = np.zeros(len(WORK_TERMS))
 
-    def power(self, t: float) -> float:
-        """P at time t (s) within the last accepted step, W."""
+    def power(self, t: float) -> np.ndarray:
+        """The power terms (P_base, P_drive, P_damping, P_load) (4,) at time t (s) within the last accepted step, W."""
         c = self.cursor
-        return external_power(c.model, c.eliminated(c.state_at(t), t), t)
+        return power_terms(c.model, c.eliminated(c.state_at(t), t), t)
 
-    def _integral(self, a: float, b: float) -> float:
-        return gauss_legendre(self.power, a, b)
+    def _integral(self, a: float, b: float) -> np.ndarray:
+        return np.asarray(gauss_legendre(self.power, a, b)) * np.ones(len(WORK_TERMS))
 
     def advance(self) -> None:
         """Add the last accepted step (call before every step: its dense output is still readable)."""
@@ -276,9 +283,14 @@ class _WorkMeter:
         self.done += self._integral(self.done_until, end)
         self.done_until = max(self.done_until, end)
 
+    def terms_at(self, t: float) -> np.ndarray:
+        """Each source's work up to t (:data:`tricontact.app.timeline.WORK_TERMS`) (4,) J, for t within the
+        last accepted step."""
+        return self.done + self._integral(self.done_until, t) - self._integral(t, self.done_until)
+
     def at(self, t: float) -> float:
         """W(t), J, for t within the last accepted step."""
-        return self.done + self._integral(self.done_until, t) - self._integral(t, self.done_until)
+        return work_total(self.terms_at(t))
 
 
 @dataclass
@@ -355,6 +367,7 @@ class SimThread(BackgroundThread):
         self._lag_until = 0.0
         self._rtf_samples: deque[tuple[float, float]] = deque()
         self._readout: dict[str, float] = {}
+        self._readout_state: np.ndarray | None = None
         self._next_readout = 0.0
         self._next_history_t = 0.0
         self._history_t0 = 0.0
@@ -534,6 +547,7 @@ class SimThread(BackgroundThread):
         state = self._run.state
         self._error = None
         self._readout, self._reference = {}, None
+        self._readout_state = None
         self._next_readout = 0.0
         self._view, self._view_readout = None, {}
         self.timeline.restart(keep_until=spec.clock_start if spec.clock_start > 0 else None)
@@ -576,9 +590,11 @@ class SimThread(BackgroundThread):
         cm = mass_centre(model, q)             # the X, Y channels (a flexible cart's current mass centre)
         roll, pitch, _ = euler123_angles(cart_rotation(model, q))
         chart = (cm[0], cm[1], roll, pitch, float(model.mid_row @ q[6:]))
-        work = run.work.at(t) if run.work is not None else math.nan
-        self.timeline.append(make_sample(t + run.spec.clock_start, t, run.run_id, model, state, chart, work,
-                                         run.energy0))
+        works = run.work.terms_at(t) if run.work is not None else None
+        parts = energy_parts(model, state)
+        self.timeline.append(make_sample(t + run.spec.clock_start, t, run.run_id, model, state, chart,
+                                         work_total(works) if works is not None else math.nan, run.energy0,
+                                         [parts[k] for k in ENERGY_CHANNELS], works))
 
     def _publish(self) -> None:
         now = time.perf_counter()
@@ -588,8 +604,11 @@ class SimThread(BackgroundThread):
             q = run.state[run.model.layout.q]
             if now >= self._next_readout or not self._readout:
                 self._readout = run.cursor.readout(run.t, run.raw)
+                self._readout_state = _readonly(run.state)
                 if run.work is not None:
-                    self._readout["work"] = run.work.at(run.t)
+                    works = run.work.terms_at(run.t)
+                    self._readout["work"] = work_total(works)
+                    self._readout.update(zip(WORK_TERMS, map(float, works)))
                 self._next_readout = now + 1.0 / READOUT_RATE
             running = self._playing and not run.halted and run.stopped is None
             if running:
@@ -607,6 +626,7 @@ class SimThread(BackgroundThread):
                           xi=_readonly(run.state[run.model.layout.xi]),
                           points=_readonly(cart_points_exact(run.model, q)),
                           rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
+                          readout_state=self._readout_state,
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
                           rtf=rtf, lagging=lagging, stopped=run.stopped, halted=run.halted, notice=run.notice,
                           method=run.cursor.simulation.method if hasattr(run.cursor.simulation, "method") else "",
@@ -616,7 +636,8 @@ class SimThread(BackgroundThread):
                 fields.update(model=view.model, t=view.t, q=view.q, xi=view.xi,
                               points=_readonly(cart_points_exact(view.model, view.q)),
                               rotation=_readonly(cart_rotation(view.model, view.q)),
-                              readout=dict(self._view_readout), energy0=view.energy0, reference=None, rtf=None,
+                              readout=dict(self._view_readout), readout_state=view.state, energy0=view.energy0,
+                              reference=None, rtf=None,
                               lagging=False, viewing=True, view_requested_at=self._view_requested_at)
         self._seq += 1
         snap = Snapshot(seq=self._seq, playing=self._playing and self._view is None, time_scale=self._scale,
@@ -668,7 +689,15 @@ def sample_readout(sample: Sample) -> dict[str, float]:
     out["t"] = sample.t
     if math.isfinite(sample.work):
         out["work"] = sample.work
+        out.update(zip(WORK_TERMS, map(float, sample.works)))
     return out
+
+
+def work_total(works: np.ndarray) -> float:
+    """The work W of the balance E - E0 = W from each source's (:data:`tricontact.app.timeline.WORK_TERMS`), J:
+    ``work_base + work_drive - damping_loss + work_load``."""
+    base, drive, damping, load = works
+    return float(base + drive - damping + load)
 
 
 def split_pair_notice(model: Model) -> str:

@@ -4,7 +4,8 @@ The simulation thread is the only writer (:meth:`Timeline.append`, :meth:`Timeli
 the render loop, the controls and the exporter read immutable :class:`Sample` values from any
 thread.  A sample holds what it takes to draw an instant again, to chart it, to compute its
 readouts and to start a new run from it: the approach-1 state (:mod:`tricontact.sim`'s flat
-layout ``[q (6+NM) | v (6+NM) | xi (n_xi)]``), the chart channels and the work done so far.  Samples are taken every :data:`SAMPLE_DT` of simulated time
+layout ``[q (6+NM) | v (6+NM) | xi (n_xi)]``), the chart channels, the energy's parts and the work
+done so far (in total and by each source).  Samples are taken every :data:`SAMPLE_DT` of simulated time
 on the steps' dense output; the buffer keeps the last :data:`WINDOW` s of them, and at most
 :data:`MAX_BYTES` of states.
 """
@@ -14,7 +15,7 @@ import bisect
 import math
 import threading
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,12 +27,22 @@ WINDOW = 100.0
 MAX_BYTES = 256 * 1024 * 1024
 #: Chart channels each sample carries, in order (lengths in m, angles in rad).
 CHART_CHANNELS = ("X", "Y", "roll", "pitch", "w_mid")
+#: Energy channels each sample carries, J: the parts of :func:`tricontact.sim.energy_parts` that sum
+#: to the ``energy`` channel, in order.
+ENERGY_CHANNELS = ("plate_kinetic", "plate_strain", "cart_kinetic", "cart_strain")
+#: Work of each source since the run's t = 0 (J), in the order of :func:`tricontact.sim.power_terms`:
+#: the moving base's, the drive's, the modal damping's dissipation (>= 0, taken away), the load's.
+WORK_TERMS = ("work_base", "work_drive", "damping_loss", "work_load")
 
 
 def _frozen(a) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
+
+
+_NAN_ENERGIES = _frozen(np.full(len(ENERGY_CHANNELS), math.nan))
+_NAN_WORKS = _frozen(np.full(len(WORK_TERMS), math.nan))
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,6 +58,9 @@ class Sample:
     chart : (len(CHART_CHANNELS),) read-only chart values (m, rad).
     work : float -- work of the run's sources since its t = 0, J (nan for a conservative run).
     energy0 : float -- the run's initial energy, J (the reference of its drift or balance).
+    energies : (len(ENERGY_CHANNELS),) read-only energy parts at the instant, J (nan: not computed).
+    works : (len(WORK_TERMS),) read-only work of each source since t = 0, J (nan for a conservative run);
+        ``work = work_base + work_drive - damping_loss + work_load``.
     """
 
     t: float
@@ -57,6 +71,8 @@ class Sample:
     chart: np.ndarray
     work: float = math.nan
     energy0: float = math.nan
+    energies: np.ndarray = field(default_factory=lambda: _NAN_ENERGIES)
+    works: np.ndarray = field(default_factory=lambda: _NAN_WORKS)
 
     @property
     def q(self) -> np.ndarray:
@@ -75,10 +91,11 @@ class Sample:
 
 
 def make_sample(t: float, run_time: float, run_id: int, model, state, chart, work: float = math.nan,
-                energy0: float = math.nan) -> Sample:
-    """A :class:`Sample` with read-only copies of the arrays."""
+                energy0: float = math.nan, energies=None, works=None) -> Sample:
+    """A :class:`Sample` with read-only copies of the arrays (``energies``, ``works``: None for nan)."""
     return Sample(float(t), float(run_time), int(run_id), model, _frozen(state), _frozen(chart), float(work),
-                  float(energy0))
+                  float(energy0), _NAN_ENERGIES if energies is None else _frozen(energies),
+                  _NAN_WORKS if works is None else _frozen(works))
 
 
 class Timeline:
@@ -172,7 +189,8 @@ class Timeline:
             return self._samples[k]
 
     def chart_arrays(self) -> dict[str, np.ndarray]:
-        """``t`` and every :data:`CHART_CHANNELS` as (K,) read-only arrays (m, rad), made once per version."""
+        """``t`` and every :data:`CHART_CHANNELS` as (K,) read-only arrays (m, rad), and the energy
+        channels (J): :data:`ENERGY_CHANNELS`, ``energy0`` and ``work``; made once per version."""
         with self._lock:
             cached = self._charts
             version = self._version
@@ -182,6 +200,10 @@ class Timeline:
         out = {"t": np.array([s.t for s in samples], dtype=float)}
         values = np.array([s.chart for s in samples], dtype=float).reshape(-1, len(CHART_CHANNELS))
         out.update({name: values[:, k] for k, name in enumerate(CHART_CHANNELS)})
+        energies = np.array([s.energies for s in samples], dtype=float).reshape(-1, len(ENERGY_CHANNELS))
+        out.update({name: energies[:, k] for k, name in enumerate(ENERGY_CHANNELS)})
+        out["energy0"] = np.array([s.energy0 for s in samples], dtype=float)
+        out["work"] = np.array([s.work for s in samples], dtype=float)
         for a in out.values():
             a.setflags(write=False)
         with self._lock:
@@ -200,4 +222,4 @@ def summary(timeline: Timeline) -> str:
             f"{mb:.1f} MB (keeps the last {timeline.window:g} s)")
 
 
-__all__ = ["CHART_CHANNELS", "MAX_BYTES", "SAMPLE_DT", "WINDOW", "Sample", "Timeline", "make_sample", "summary"]
+__all__ = ["CHART_CHANNELS", "ENERGY_CHANNELS", "WORK_TERMS", "MAX_BYTES", "SAMPLE_DT", "WINDOW", "Sample", "Timeline", "make_sample", "summary"]
