@@ -8,7 +8,7 @@ changes), or posts a view, camera or export request.  Readouts (status, charts, 
 equivalent, the stiffness, the method note, the timeline line) are written by the render
 loop alone, from texts the controls keep.
 
-Units: eta in sqrt(kg) m, mass kg, stiffness as log10 of the factor on the preset's
+Units: eta in sqrt(kg) m, mass kg (the slider spans the preset's cart mass / 10 to x 10: :func:`mass_range`), stiffness as log10 of the factor on the preset's
 Young's modulus (for the truss: on its bending and torsional stiffnesses; its readout
 gives the factor and the stiffnesses in SI), time scale as a factor ("5x": simulated s per
 wall s), the drive's target in m, top speed m/s, gains N/m and N s/m, the step dt in s.
@@ -29,10 +29,12 @@ dropdowns.  A fixed-step method shows its step dt, the others their tolerance.
 Classroom (``presenter`` mode): only presenters change the run.  A viewer's change is put back
 and answered with a message; the view buttons (camera) and the exports stay open to everyone.
 
-Size: one module (~940 lines; :func:`build_gui` ~100 lines) because the handles and the callbacks
+Size: one module (~980 lines; :func:`build_gui` ~100 lines) because the handles and the callbacks
 that read them are one contract: :func:`build_gui` makes every element in the order the panel shows
 them, and :class:`Controls` is the only code that reads them; splitting the panel's folders into
-modules would spread that one dataclass's writers over several files.
+modules would spread that one dataclass's writers over several files.  The Energy and Modes panels,
+which hold no run parameter, are built by their own modules (:mod:`tricontact.app.energy_panel`,
+:mod:`tricontact.app.mode_panel`).
 """
 from __future__ import annotations
 

@@ -23,6 +23,13 @@ any browser, or as a CSV.
 charts show the quantities of the paper's Fig. 4: X of the cart, its roll and pitch,
 and the plate's midpoint deflection w_mid.
 
+**Where the energy is.** The Energy folder splits the total energy of the instant shown into
+the plate's kinetic energy (1/2 eta_dot^2 summed over its mass-normalised modes), its strain
+energy (1/2 Omega^2 eta^2) and the cart's kinetic energy, with a chart of them over the
+history; where something does work (a drive, damping, a load, a moving base) it lists each
+source's work and the balance E - E0 - W, which stays at rounding level. The Modes folder lists
+the most energetic modes; *Animate this mode shape* pauses the run and draws one mode alone.
+
 **The model.** The plate is a sum of assumed modes (its lowest natural modes, with
 modal amplitudes eta); the cart is joined to a plate node by a six-degree-of-freedom
 hinge; nine constraint equations keep the three feet on the moving plate, and their
