@@ -29,7 +29,7 @@ from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_SAFE_FRACTION, 
 
 #: (case in the calibration file: basis-N-modes, tricontact.sim.scenes.methods.calibration_key; scene, overrides).
 CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basis": "fe"}),
-         ("analytic-100-modes", "paper", {"plate.modes": 100}))
+         ("analytic-100-modes", "paper", {"plate.modes": 100}), ("truss-6-modes-driven", "mt-truss", {}))
 STEPS = (0.2, 0.1, 0.05, 0.025)
 HORIZONS = (25.0, 50.0, 100.0)
 ORDERS = {"trig4": 4, "trig": 2}
@@ -102,14 +102,19 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=max(HORIZONS), help="longest horizon, s (default 100)")
     ap.add_argument("--write", action="store_true", help="store the constants in sim/scenes/calibration/trig.toml")
+    ap.add_argument("--case", action="append", help="measure only this trig case (repeatable; no --write then)")
     args = ap.parse_args(argv)
     constants = {}
     for name, scene, overrides in CASES:
+        if args.case and name not in args.case:
+            continue
         print(f"{name}: scene {scene} {overrides or ''}")
         constants[name] = measure(scene, overrides, args.t_end)
     print("\n| case | C trig4 (m/s^6) | C trig (m/s^4) |\n|---|---|---|")
     for name, c in constants.items():
         print(f"| {name} | {c['trig4']:.3g} | {c['trig']:.3g} |")
+    if args.case:
+        return 0
     print("DOP853:")
     dop853 = measure_dop853()
     if args.write:

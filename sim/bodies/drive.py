@@ -154,6 +154,14 @@ def reference(profile: Profile, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return out[..., 0], out[..., 1], out[..., 2]
 
 
+def reference_on_piece(profile, t: float, t_piece: float) -> tuple[float, float, float]:
+    """The reference (m, m/s, m/s^2) of the profile's piece holding ``t_piece`` (s), at time t (s): each
+    piece is at most quadratic in time, so its expansion about t_piece is exact on it and continues it."""
+    s, v, a = profile.at(t_piece)
+    d = t - t_piece
+    return s + v * d + 0.5 * a * d * d, v + a * d, a
+
+
 def reference_at(profile: Profile, t: float) -> tuple[float, float, float]:
     """:func:`reference` at one time t (s), as floats (the right-hand side's scalar path)."""
     sign = 1.0 if profile.distance >= 0 else -1.0
@@ -183,9 +191,13 @@ class Controller:
     max_force: float
     prescribed = False    # the force comes from the law, not from a constraint
 
-    def force(self, t: float, s: float, s_dot: float) -> tuple[float, float, float, float]:
-        """Drive force F (N, saturated) and the reference (s_ref, v_ref, a_ref) at time t (s)."""
-        s_ref, v_ref, a_ref = self.profile.at(t)
+    def force(self, t: float, s: float, s_dot: float, t_piece: float | None = None) -> tuple[float, float, float, float]:
+        """Drive force F (N, saturated) and the reference (s_ref, v_ref, a_ref) at time t (s).
+
+        ``t_piece``: the reference of the profile's piece holding that time instead, continued to t
+        (:func:`reference_on_piece`): a step that ends on a corner sees its own piece's feed-forward there,
+        and the substeps of a composition that overshoot the step's ends see it too."""
+        s_ref, v_ref, a_ref = self.profile.at(t) if t_piece is None else reference_on_piece(self.profile, t, t_piece)
         f = self.feedforward_mass * a_ref + self.kp * (s_ref - s) + self.kd * (v_ref - s_dot)
         return min(max(f, -self.max_force), self.max_force), s_ref, v_ref, a_ref
 

@@ -21,7 +21,8 @@ from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
 from ..model import Model
 from ..core.rotations import cross
-from ..observables.channels import row
+from ..bodies.drive import has_loads
+from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 #: Method names of this module and their order.
 TRIG_ORDERS = {"trig": 2, "trig4": 4}
@@ -53,7 +54,8 @@ class ConstrainedTrig(OdeSolver):
         #: numba's start-up (:data:`AUTO_NUMBA_STEPS`).
         self.core = TrigCore(model)
         self.kernel = _resolve_kernel(kernel, (t_bound - t0) / float(dt),
-                                      compiled=self.core.sine_tables or isinstance(model.basis, NodalPlateModes))
+                                      compiled=(self.core.sine_tables or isinstance(model.basis, NodalPlateModes))
+                                      and self.core.controller is None and self.core.damping is None)
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
@@ -113,6 +115,7 @@ class ConstrainedTrig(OdeSolver):
         fractions = (1.0,) if self.order == 2 else TRIPLE_JUMP
         lam, h_prev, G_prev = self._lam, self._h_prev, self._G_prev
         first = last = None
+        t_sub = self.t
         for frac in fractions:
             hs = h * frac
             G_guess = None
@@ -122,7 +125,8 @@ class ConstrainedTrig(OdeSolver):
                 G_guess = state["G"] + (hs / h_prev) * (state["G"] - G_prev)
             G_prev = state["G"]
             new = self.core.step(hs, state["x"], state["R"], state["quat"], state["v"], state["L"],
-                                 state["eta"], state["eta_dot"], state["G"], lam, G_guess)
+                                 state["eta"], state["eta_dot"], state["G"], lam, G_guess, t_sub, self.t + 0.5 * h)
+            t_sub += hs
             if new is None:
                 return False, f"the step's Newton iteration did not converge (dt = {self.dt:g} s)"
             first = first or new
@@ -313,7 +317,8 @@ class ConstrainedTrig(OdeSolver):
             xi_dot, xi_ddot = (np.array([u[0, 0], u[1, 0], u[2, 0], u[2, 1]]) for u in (vf, af))
         else:                    # xi_dot exact; xi, xi_dot between step ends from the state (_refresh_xi)
             xi_dot, xi_ddot = c.contact_coordinates(x + c.s @ R.T, vf, eta, eta_dot)[1], np.zeros(4)
-        return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta + f[6:],
+        damping = 0.0 if c.damping is None else c.damping * eta_dot
+        return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta - damping + f[6:],
                              xi_dot, xi_ddot)
 
     def _refresh_xi(self, y: np.ndarray) -> None:
@@ -335,8 +340,9 @@ class ConstrainedTrig(OdeSolver):
                               last["eta_dot"], last["fb"])
         h = self.t - t_old
         Om = self.core.Omega
-        e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], last["fb"][6:], Om)
-        modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om)
+        damping = self.core.damping
+        e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], last["fb"][6:], Om, damping)
+        modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om, damping)
         herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal,
                                None if self.core.transverse else self._refresh_xi)
@@ -457,7 +463,9 @@ class TrigInertial(Inertial):
         check_trig_model(model)
         self._core = TrigCore(model)
 
-    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
+    def outputs(self, model, y, t=np.nan):     # t: a drive's reference
+        if has_loads(model.scene):             # the drive's and damping's channels: the hinge chain's of the state
+            return outputs_eliminated(model, self.to_eliminated(model, y), t)
         if not self._core.transverse:          # the truss: the inertial formulation's own channels
             return super().outputs(model, y, t)
         return outputs_trig(self._core, y)
@@ -466,6 +474,6 @@ class TrigInertial(Inertial):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),
         computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss
         row by row from :meth:`outputs`)."""
-        if not self._core.transverse:
+        if not self._core.transverse or has_loads(model.scene):
             return np.array([row(model, t, self.outputs(model, y, t)) for t, y in zip(times, states)])
         return channel_rows(self._core, times, states)

@@ -83,6 +83,10 @@ from .fixed_step import HermiteDenseOutput
 MATERIAL_TOL = 1e-13
 #: Newton iterations for a foot's material point (quadratic from the last step's point: 2-3 suffice).
 MATERIAL_MAX_ITER = 20
+#: Change of the drive's end force (its generalised force's largest component, N) between two Newton
+#: iterates at which it is taken as settled: its effect on the step's end (h^2/6 per unit modal mass,
+#: h^2/(6 m) on the cart) is below 1e-14 m on the MT's truss at 0.05 s.
+DRIVE_FORCE_TOL = 1e-9
 #: Below this |h_omega| = |h Omega| the phi-functions are summed as series: 1 - cos and
 #: h_omega - sin lose about 2 log10(1/h_omega) digits; at 0.2 the directly computed c3 keeps ~1e-14
 #: relative and the series' first omitted term (h_omega^14/17!) is below 1e-25.
@@ -145,14 +149,66 @@ def _rotation(phi) -> np.ndarray | None:
     return rotvec_matrix(phi)
 
 
-class _Weights:
-    """The step-length-dependent constants of one step of length h (s, may be negative)."""
+#: Terms of the Taylor series of :func:`_expm_batch`, and the norm its matrices are scaled below: the
+#: first omitted term is below 0.5^18 / 18! ~ 6e-22 of the result.
+EXPM_TERMS, EXPM_NORM = 18, 0.5
 
-    def __init__(self, h: float, Omega: np.ndarray):
+
+def _expm_batch(M: np.ndarray) -> np.ndarray:
+    """``exp(M_k)`` of a stack of small matrices (K, n, n) at once: scaling and squaring with a Taylor
+    series (C. Moler and C. Van Loan, SIAM Rev. 45, 3-49, 2003, method 3; scipy's ``expm`` costs ~5 ms
+    per 4 x 4 here, this ~0.1 ms for a stack of a hundred)."""
+    norm = np.abs(M).sum(axis=1).max(axis=1)                  # the 1-norm of each
+    squarings = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / EXPM_NORM))).astype(int)
+    A = M / (2.0 ** squarings)[:, None, None]
+    E = np.broadcast_to(np.eye(M.shape[1]), M.shape).copy()
+    term = E.copy()
+    for k in range(1, EXPM_TERMS + 1):
+        term = term @ A / k
+        E += term
+    for _ in range(int(squarings.max(initial=0))):            # each matrix squared its own number of times
+        more = squarings > 0
+        E[more] = E[more] @ E[more]
+        squarings = squarings - more
+    return E
+
+
+def damped_weights(h: float, Omega: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The exact step of damped modes ``eta'' + c eta' + Omega^2 eta = f(t)``, f linear in time over the
+    step: rows ``(cos, msin, sin_over, cos_d, qa, qb, pa, pb)`` (8, NM) of :class:`_Weights`, from the
+    exponential of the augmented matrix ``[[A h, h b, 0], [0, 0, 1], [0, 0, 0]]`` per mode (A =
+    [[0, 1], [-Omega^2, -c]], b = e_2): its first two columns give exp(A h), the third ``h phi_1(A h) b``
+    (the response to a constant force), the fourth ``h phi_2(A h) b`` (to the ramp f_b - f_a) (N. J. Higham,
+    *Functions of Matrices*, 2008, Sec. 10.7.4; any h Omega, any damping)."""
+    M = np.zeros((Omega.size, 4, 4))
+    M[:, 0, 1] = h
+    M[:, 1, 0] = -Omega * Omega * h
+    M[:, 1, 1] = -c * h
+    M[:, 1, 2] = h
+    M[:, 2, 3] = 1.0
+    E = _expm_batch(M)
+    c1, c2 = E[:, :2, 2], E[:, :2, 3]
+    return np.stack([E[:, 0, 0], E[:, 1, 0], E[:, 0, 1], E[:, 1, 1], c1[:, 0] - c2[:, 0], c2[:, 0],
+                     c1[:, 1] - c2[:, 1], c2[:, 1]])
+
+
+class _Weights:
+    """The step-length-dependent constants of one step of length h (s, may be negative).
+
+    ``eta_1 = cos eta + sin_over eta_dot + qa Fe_a + qb Fe_b`` and ``eta_1' = msin eta + cos_d eta_dot +
+    pa Fe_a + pb Fe_b`` per mode; without damping ``cos_d = cos`` (the phi-functions), with damping
+    ``c = 2 zeta Omega`` > 0 on some mode from :func:`damped_weights`.
+    """
+
+    def __init__(self, h: float, Omega: np.ndarray, damping: np.ndarray | None = None):
+        self.h = h
+        if damping is not None and np.any(damping > 0):
+            (self.cos, self.msin, self.sin_over, self.cos_d, self.qa, self.qb, self.pa,
+             self.pb) = damped_weights(h, Omega, damping)
+            return
         h_omega = h * Omega
         c1, c2, c3 = phi_functions(h_omega)
-        self.h = h
-        self.cos = np.cos(h_omega)
+        self.cos = self.cos_d = np.cos(h_omega)
         self.msin = -Omega * np.sin(h_omega)          # d/dt of cos: eta' row of the free flow
         self.sin_over = h * c1                    # sin(h_omega)/Omega
         self.qa, self.qb = h * h * (c2 - c3), h * h * c3
@@ -188,6 +244,11 @@ class TrigCore:
             self.amp = 1.0                        # mode shapes as the basis gives them (the filter may scale them)
         self.Omega = np.sqrt(model.omega2)
         self.omega2 = model.omega2
+        #: Modal damping 2 zeta Omega (NM,) 1/s, or None (the truss's ``damping_ratio``: exact in the step).
+        self.damping = model.damping if model.damping is not None and np.any(model.damping > 0) else None
+        #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
+        #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_force`).
+        self.controller = model.controller
         self.m = model.mass
         self.Ib = model.inertia
         self.Ib_inv = model.inertia_inv
@@ -213,7 +274,7 @@ class TrigCore:
     def weights(self, h: float) -> _Weights:
         w = self._weights.get(h)
         if w is None:
-            w = self._weights[h] = _Weights(h, self.Omega)
+            w = self._weights[h] = _Weights(h, self.Omega, self.damping)
         return w
 
     # ------------------------------------------------------------------ constraints
@@ -330,13 +391,32 @@ class TrigCore:
             Pd = np.linalg.solve(A, (Fdot[:, :2] - smp.u[:, :2, :] @ (self.amp * eta_dot))[:, :, None])[:, :, 0]
         return (np.array([P[0, 0], P[1, 0], P[2, 0], P[2, 1]]), np.array([Pd[0, 0], Pd[1, 0], Pd[2, 0], Pd[2, 1]]))
 
+    def drive_force(self, t: float, x, R, v, omega_s, eta, eta_dot, t_piece: float | None = None) -> np.ndarray:
+        """The MT drive's generalised force (6 + NM,) on ``[x, rotation, eta]`` at a state at time t (s).
+
+        The controller's force F (N, :meth:`tricontact.sim.bodies.drive.Controller.force`) of ``s = xi1``
+        and its rate (:meth:`contact_coordinates`) acts along the deformed rail's unit tangent ``t_x``
+        at A1 on the cart at the foot A2 (force and moment ``r_A x F t_hat``) and, reacting, on the body
+        at A1 (``-U(A1)^T F t_hat``): ``Phi_A^T (F t_hat)`` of :func:`tricontact.sim.bodies.drive.applied_loads`
+        in these coordinates.
+        """
+        r = self.s @ R.T
+        F = x + r
+        xi, xi_dot = self.contact_coordinates(F, v + cross(omega_s, r), eta, eta_dot)
+        force = self.controller.force(t, float(xi[0]), float(xi_dot[0]), t_piece)[0]
+        smp = self.basis.evaluate(xi[:1], np.array([self.yr]))
+        tx = np.array([1.0, 0.0, 0.0]) + smp.ux[0] @ (self.amp * eta)
+        f_vec = force * tx / np.linalg.norm(tx)
+        return np.concatenate([f_vec, cross(r[0], f_vec), -(self.amp * smp.u[0]).T @ f_vec])
+
     def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
         """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (5, 5): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
         return ((wt / self.m) * Gb[:, :3] @ Ga[:, :3].T + Gb[:, 3:6] @ (wt * Is_inv) @ Ga[:, 3:6].T
                 + (Gb[:, 6:] * we) @ Ga[:, 6:].T)
 
     # ------------------------------------------------------------------ one step
-    def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess, G1_guess=None):
+    def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess, G1_guess=None, t: float = math.nan,
+             t_piece: float | None = None):
         """One step of length h (s) from a state on the constraints with gradient ``G0``.
 
         ~90 lines: the Newton loop of one step and its closed-form updates (the module docstring's
@@ -344,7 +424,12 @@ class TrigCore:
         (:func:`tricontact.sim.integrators.trig_kernel._step`) follows it line by line.
 
         ``lam_guess`` (10,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
-        start Newton's iteration; with good guesses one evaluation of the plate suffices.
+        start Newton's iteration; with good guesses one evaluation of the plate suffices.  ``t``: the
+        step's start time, s (a drive's reference; unused without one); ``t_piece`` a time inside the
+        whole step (a composition's, default this step's middle): the drive's reference is that of the
+        profile's piece holding it (its corners are step ends).  A drive's force
+        (:meth:`drive_force`) joins the contact forces at both ends, its end value taken at each
+        iterate's end state until it moves by less than :data:`DRIVE_FORCE_TOL`.
 
         Returns a dict of the end state (``x, R, quat, v, L, eta, eta_dot``, ``G`` at the
         end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (10,) N and the
@@ -353,7 +438,7 @@ class TrigCore:
         """
         W = self.weights(h)
         e_free = W.cos * eta + W.sin_over * eta_dot
-        ed_free = W.msin * eta + W.cos * eta_dot
+        ed_free = W.msin * eta + W.cos_d * eta_dot
         x_free = x + h * v
         m = self.m
         lam = np.array(lam_guess, dtype=float)
@@ -368,9 +453,17 @@ class TrigCore:
         J = np.empty((10, 10))
         Ib_inv = self.Ib_inv
         previous = np.inf
+        drive = self.controller is not None
+        if drive:                                   # the drive's force at the start, and the end's first guess
+            t_piece = t + 0.5 * h if t_piece is None else t_piece
+            fd_a = self.drive_force(t, x, R, v, Is_inv @ L, eta, eta_dot, t_piece)
+            fd_b = fd_a
         for it in range(NEWTON_MAX_ITER):
             fa = lam[:5] @ G0
             fb = lam[5:] @ G1
+            if drive:
+                fa = fa + fd_a
+                fb = fb + fd_b
             s6 = (2.0 * hh6) * (fa[:6] + 0.5 * fb[:6])      # h^2 (f_a/3 + f_b/6), cart rows
             p6 = h2 * (fa[:6] + fb[:6])                     # h (f_a + f_b)/2
             x1 = x_free + s6[:3] / m
@@ -408,7 +501,12 @@ class TrigCore:
             vel = max(np.abs(gd1).max(), a_res[5:].max())
             if not (math.isfinite(pos) and math.isfinite(vel)):
                 return None
-            if pos <= POSITION_TOL and vel <= VELOCITY_TOL:
+            settled = True
+            if drive:                                   # the end force at this iterate's end state
+                fd_new = self.drive_force(t + h, x1, R1, u1[:3], u1[3:6], e1, u1[6:], t_piece)
+                settled = np.abs(fd_new - fd_b).max() <= DRIVE_FORCE_TOL
+                fd_b = fd_new
+            if pos <= POSITION_TOL and vel <= VELOCITY_TOL and settled:
                 quat1 = quat_multiply(quat_from_rotvec(h * wbar), quat)
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
@@ -432,7 +530,7 @@ class TrigDenseOutput(DenseOutput):
     """Cubic Hermite for the cart and xi; the modes by their exact response to a linear force; on a
     body with in-plane mode components, xi and xi_dot recomputed from the interpolated configuration.
 
-    ``modal = (eta, eta_dot, Fe_a, Fe_b, d_eta, d_eta_dot, Omega)``: the step's start values,
+    ``modal = (eta, eta_dot, Fe_a, Fe_b, d_eta, d_eta_dot, Omega, damping)``: the step's start values,
     the modal forces at its ends, and the defect of the linear-force prediction at its end
     (zero for ``trig``; for ``trig4`` the composition's difference), spread linearly.
     """
@@ -445,10 +543,10 @@ class TrigDenseOutput(DenseOutput):
 
     def _call_impl(self, t):
         out = self.hermite(t)
-        e0, d0, fa, fb, de, dd, Omega = self.modal
+        e0, d0, fa, fb, de, dd, Omega, damping = self.modal
         h = self.t - self.t_old
         for j, tj in enumerate(np.atleast_1d(t)):
-            e, ed = _linear_force_flow(tj - self.t_old, h, e0, d0, fa, fb, Omega)
+            e, ed = _linear_force_flow(tj - self.t_old, h, e0, d0, fa, fb, Omega, damping)
             frac = (tj - self.t_old) / h
             col = out if np.ndim(t) == 0 else out[:, j]
             col[self.se] = e + frac * de
@@ -458,8 +556,14 @@ class TrigDenseOutput(DenseOutput):
         return out
 
 
-def _linear_force_flow(s: float, h: float, e0, d0, fa, fb, Omega):
-    """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h``."""
+def _linear_force_flow(s: float, h: float, e0, d0, fa, fb, Omega, damping=None):
+    """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h`` (damped: through
+    :class:`_Weights` of length s)."""
+    if damping is not None:
+        W = _Weights(s, Omega, damping)
+        fs = fa + (fb - fa) * (s / h)
+        return (W.cos * e0 + W.sin_over * d0 + W.qa * fa + W.qb * fs,
+                W.msin * e0 + W.cos_d * d0 + W.pa * fa + W.pb * fs)
     h_omega = s * Omega
     c1, c2, c3 = phi_functions(h_omega)
     cs, sn = np.cos(h_omega), np.sin(h_omega)
@@ -467,5 +571,3 @@ def _linear_force_flow(s: float, h: float, e0, d0, fa, fb, Omega):
     e = cs * e0 + s * c1 * d0 + s * s * c2 * fa + s ** 3 * c3 * df
     ed = -Omega * sn * e0 + cs * d0 + s * c1 * fa + s * s * c2 * df
     return e, ed
-
-

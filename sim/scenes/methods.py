@@ -84,16 +84,16 @@ def has_load(scene) -> bool:
 
 def trig_blocker(scene) -> tuple[str, object, str] | None:
     """What keeps the trigonometric methods from this scene, as ``(key, value, why)``, or None: they model
-    a basis of :data:`TRIG_BASES` under the rigid cart on the rails, with no drive, modal damping, applied
-    load or base motion (what :mod:`tricontact.sim.integrators.trig_core` models)."""
+    a basis of :data:`TRIG_BASES` under the rigid cart on the rails, with the PD drive and modal damping,
+    without a prescribed drive, an applied load or base motion (what :mod:`tricontact.sim.integrators.trig_core`
+    models)."""
     p = scene.plate
     checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
               ("rails.mode", scene.rails.mode, scene.rails.mode == "rails", "planar contact"),
               ("cart.modes", scene.cart.modes, scene.cart.modes == 0, "a flexible cart"),
-              ("drive.enabled", scene.drive.enabled, not scene.drive.enabled, "a drive"),
+              ("drive.mode", scene.drive.mode, not scene.drive.enabled or scene.drive.mode == "controlled",
+               "a prescribed drive (a rheonomic constraint)"),
               ("base.motion", scene.base.motion, scene.base.motion == "none", "a moving base"),
-              ("truss.damping_ratio", scene.truss.damping_ratio,
-               not (p.basis == "truss" and scene.truss.damping_ratio > 0), "modal damping"),
               ("load", "[load]", not has_load(scene), "an applied load"))
     for key, value, ok, why in checks:
         if not ok:
@@ -104,6 +104,15 @@ def trig_blocker(scene) -> tuple[str, object, str] | None:
 def trig_applies(scene) -> bool:
     """Whether the trigonometric methods integrate this scene (:func:`trig_blocker` finds nothing)."""
     return trig_blocker(scene) is None
+
+
+def trig_compiled(scene) -> bool:
+    """Whether the compiled kernel (:mod:`tricontact.sim.integrators.trig_kernel`) runs this scene's trig
+    steps: a transverse basis, no drive and no modal damping.  Elsewhere (the truss, the MT's drive)
+    trig runs its numpy step, correct but slower than DOP853 (mt-truss: ~65 ms a trig4 step of 0.1 s,
+    against DOP853's 28 s CPU for the 300 s run), so ``auto`` picks trig only here."""
+    return (trig_applies(scene) and scene.plate.basis in TRANSVERSE_BASES and not scene.drive.enabled
+            and not (scene.plate.basis == "truss" and scene.truss.damping_ratio > 0))
 
 
 @functools.lru_cache(maxsize=1)
@@ -154,7 +163,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
     """``auto`` for ``scene`` (its ``solver.accuracy`` target, m; 0: none) over ``horizon`` s, with the top
     mode at ``top_frequency`` rad/s.
 
-    With a target and a scene the trigonometric methods integrate (:func:`trig_applies`): for trig4
+    With a target and a scene the compiled trig kernel runs (:func:`trig_compiled`): for trig4
     and trig, the longest step that meets the target by the calibrated model ``e = C h^p T^2``, stays
     clear of the numerical resonances (h Omega_max < :data:`TRIG_SAFE_FRACTION` pi) and divides the
     output step (batched runs); the cheaper of the two (substeps per simulated second).  Otherwise
@@ -166,7 +175,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
         method, reason = resolve_auto(top_frequency)
         return AutoPlan(method, reason)
     T = horizon if math.isfinite(horizon) and horizon > 0 else OPEN_HORIZON
-    if trig_applies(scene):
+    if trig_compiled(scene):
         plans = [plan_trig(scene, method, top_frequency, T, target) for method in TRIG_ORDERS]
         plans = [p for p in plans if p.overrides["solver.dt"] >= MIN_TRIG_STEP and p.predicted <= target]
         if plans:
@@ -175,8 +184,10 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
     lo, hi = AUTO_TOL_RANGE
     per_tol, source = error_constant("dop853", scene)
     tol = min(max(target / (per_tol * SCIPY_SAFETY), lo), hi)
-    why = "the trigonometric methods do not model this scene" if not trig_applies(scene) else \
-        "no trig step meets the target (the Newton drift below CLEAN_TRIG_STEP, or MIN_TRIG_STEP)"
+    why = ("the trigonometric methods do not model this scene" if not trig_applies(scene) else
+           "the trigonometric methods run this scene on their numpy step only, slower than DOP853"
+           if not trig_compiled(scene) else
+           "no trig step meets the target (the Newton drift below CLEAN_TRIG_STEP, or MIN_TRIG_STEP)")
     predicted = per_tol * SCIPY_SAFETY * tol
     return AutoPlan("dop853", f"dop853 tol {tol:.2g}: predicted error {predicted:.2g} m <= accuracy {target:g} m "
                     f"({SCIPY_SAFETY:g} x {per_tol:.2g} m per unit tol, {source}); {why}",

@@ -173,8 +173,8 @@ def _validate_formulation_and_method(scene) -> None:
     if blocker is not None:
         key, value, why = blocker
         _check(False, key, value, f"{s.method} (tricontact.sim.integrators.trig) integrates the modes of "
-               f"{', '.join(TRIG_BASES)} under the rigid cart on the rails, without a drive, modal damping, "
-               f"loads or base motion; this scene has {why}")
+               f"{', '.join(TRIG_BASES)} under the rigid cart on the rails, with the PD drive and modal damping, "
+               f"without a prescribed drive, loads or base motion; this scene has {why}")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
            f"filters the contacts of the trigonometric methods (trig, trig4), not of {s.method}")
 
@@ -201,8 +201,10 @@ def _validate_truss_and_drive(scene) -> None:
     _check(d.profile in DRIVE_PROFILES, "drive.profile", d.profile, f"must be one of {', '.join(DRIVE_PROFILES)}")
     _check(math.isfinite(d.speed), "drive.speed", d.speed, "must be finite (m/s)")
     if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0) or has_load(scene):
-        _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
-               "the drive, modal damping and [load] are applied in the eliminated formulation only")
+        _check(s.formulation == "eliminated" or (s.method in TRIG_METHODS and trig_blocker(scene) is None),
+               "solver.formulation", s.formulation,
+               "the drive, modal damping and [load] are applied in the eliminated formulation (and the PD drive "
+               "and damping by the trigonometric methods on the inertial one)")
         _check(s.stabilization != "energy", "solver.stabilization", s.stabilization,
                "energy constraint control restores a conserved energy; with a drive, damping or load it is not")
     if not d.enabled:

@@ -145,3 +145,56 @@ def test_the_truss_material_points_solve_the_face_map(truss_model):
     assert np.abs(P + smp.u[:, :2, :] @ eta - F[:, :2]).max() <= MATERIAL_TOL
     assert np.abs(P - F[:, :2]).max() > 1e3 * MATERIAL_TOL          # the face did move in its plane
     assert np.allclose(A[:, :, 0], np.eye(2)[0] + smp.ux[:, :2, :] @ eta, rtol=0, atol=1e-15)
+
+
+#: The shipped mt-truss (the MT's PD drive, 0.5 % modal damping) on trig4 at this step, s, against
+#: DOP853 on the hinge chain over T_END: measured 1.9e-10 m (Y) at 0.05 s, 2.3e-9 m at 0.1 s.
+DRIVEN_DT = 0.05
+#: The drive force against the reference's, N (measured 1.2e-7 N at 0.05 s on a force of ~2 N).
+DRIVE_FORCE_MATCH = 1e-6
+#: E(t) - E(0) = W(t) (the drive's work less the damping's dissipation) closes to this fraction of the
+#: largest energy (the issue's target; measured 5e-10 at 0.05 s).
+BALANCE_REL = 1e-9
+
+
+def test_the_driven_damped_truss_fast_path_holds_to_its_general_path():
+    """trig4 with the MT's PD drive (its force at the step ends, the profile's corners step ends) and the
+    truss's damping (an exact damped propagator) against DOP853 on the hinge chain, which applies both as
+    generalised forces in its right-hand side: two formulations agreeing, and the energy balance closed."""
+    model = build_model(load_scene("mt-truss", {"output.t_end": T_END}))
+    ref = run(model, method="dop853", tol=REFERENCE_TOL)
+    tr = run(model, **{**TRIG, "dt": DRIVEN_DT})
+    assert tr.finished, tr.status
+    assert worst(tr, ref) <= FAST_PATH_TOL
+    assert np.abs(tr["drive_force"] - ref["drive_force"]).max() <= DRIVE_FORCE_MATCH
+    assert np.abs(tr["drive_force"]).max() > 0.1                    # the drive did act (t_start = 5 s)
+    balance = tr["energy"] - tr["energy"][0] - tr["external_work"]
+    assert np.abs(balance).max() <= BALANCE_REL * np.abs(tr["energy"]).max()
+
+
+def test_the_damped_step_is_the_damped_oscillators_closed_form():
+    """TrigCore's weights with damping c = 2 zeta Omega against the underdamped oscillator's solution:
+    the free flow e^(-sigma h) (cos wd h + sigma/wd sin wd h) etc., the constant force's response
+    (1 - E11)/Omega^2, and at c = 0 the phi-function weights of the undamped modes."""
+    from tricontact.sim.integrators.trig_core import _Weights, damped_weights
+
+    h, Omega, zeta = 0.05, np.array([0.5, 2.4, 6.1, 18.3, 80.0]), 0.005
+    c = 2 * zeta * Omega
+    W = _Weights(h, Omega, c)
+    sigma, wd = zeta * Omega, Omega * np.sqrt(1 - zeta * zeta)
+    decay, cs, sn = np.exp(-sigma * h), np.cos(wd * h), np.sin(wd * h)
+    E11, E12 = decay * (cs + sigma / wd * sn), decay * sn / wd
+    E22 = decay * (cs - sigma / wd * sn)
+    for got, want in ((W.cos, E11), (W.sin_over, E12), (W.msin, -Omega ** 2 * E12), (W.cos_d, E22),
+                      (W.qa + W.qb, (1 - E11) / Omega ** 2), (W.pa + W.pb, E12)):
+        assert np.allclose(got, want, rtol=WEIGHT_MATCH, atol=0), (got, want)
+    undamped = _Weights(h, Omega)
+    rows = damped_weights(h, Omega, np.zeros_like(Omega))
+    for got, name in zip(rows, ("cos", "msin", "sin_over", "cos_d", "qa", "qb", "pa", "pb")):
+        assert np.allclose(got, getattr(undamped, name), rtol=WEIGHT_MATCH, atol=0), name
+
+
+#: The damped weights (a 4 x 4 matrix exponential by scaling and squaring) against closed forms, relative:
+#: measured 3e-14 (the squarings' rounding; the constant force's response loses ~3 digits to 1 - E11
+#: at h Omega = 0.025 in the closed form itself).
+WEIGHT_MATCH = 1e-11

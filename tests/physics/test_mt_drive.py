@@ -266,3 +266,17 @@ def test_damping_without_the_truss_is_refused():
 def test_no_gain_at_all_is_refused():
     with pytest.raises(SceneError, match="drive.kp"):
         load_scene("mt-truss", {"drive.kp": 0.0, "drive.kd": 0.0, "drive.feedforward_mass": 0.0})
+
+
+def test_the_reference_continued_from_its_piece_is_the_piece_itself():
+    """reference_on_piece: inside a piece it is the profile; across a corner it continues the piece it was
+    asked for (a trig step ending on a corner sees its own piece's feed-forward there)."""
+    from tricontact.sim.bodies.drive import make_profile, reference_on_piece
+
+    prof = make_profile(20.0, 25.0, 5.0, 0.025, 0.0025)
+    t1 = prof.corners[1]                                   # acceleration ends: a_ref jumps from a to 0
+    for t in (6.0, 9.0, t1 - 1e-3):
+        assert np.allclose(reference_on_piece(prof, t, 7.0), prof.at(t), rtol=0, atol=1e-14)
+    s, v, a = reference_on_piece(prof, t1, 7.0)            # the accelerating piece, at its end
+    assert a == prof.a and v == pytest.approx(prof.v_peak, abs=1e-15)
+    assert reference_on_piece(prof, t1, t1 + 1.0)[2] == 0.0
