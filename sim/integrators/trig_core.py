@@ -3,8 +3,8 @@
 Issue 4's integrator whose step is not bound by the top plate mode (``solver.method =
 "trig"``, order 2, or ``"trig4"``, its fourth-order composition; ``solver.dt`` the step).
 It moves the state of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`: the cart a free rigid
-body, constant mass matrix ``diag(m I3, I_b, I_NM)``), on the analytic plate with
-transverse modes (``u = psi e3``, paper Eq. 26-28).
+body, constant mass matrix ``diag(m I3, I_b, I_NM)``), first described here on a plate with
+transverse modes (``u = psi e3``, paper Eq. 26-28; the truss, damping and the drive at the end).
 
 Equations (paper Eq. 25 for these coordinates).  With the feet ``F_k = x + R s_k``
 (k = A, B, C; ``s_k`` in b2 from the mass centre), the transverse plate makes the
@@ -54,6 +54,24 @@ The step map is symmetric (the reversed step from the end state solves the same 
 equations), consistent of order 1, hence of order 2.  ``trig4`` composes it as Yoshida's triple jump
 (H. Yoshida, Phys. Lett. A 150, 262-268, 1990; Hairer, Lubich and Wanner, *Geometric
 Numerical Integration*, Sec. II.4) into order 4.
+
+Beyond the transverse plate (issue 13):
+
+* **Bodies whose modes move the face in its plane** (the truss: bending's axial shortening ``-d w'``,
+  torsion's sideways ``-d theta``): a foot's material point P solves ``P + u_xy(P) eta = F_xy``
+  (:meth:`TrigCore.material`, Newton with the in-plane tangents ``A = I + [u_x eta, u_y eta]_xy``),
+  the rails read ``P.y = y_r`` and the surface ``F.z = u_z(P) eta``; implicit differentiation gives a
+  row's foot direction ``d = (A^-T e_y, 0)`` or ``(-A^-T (w_x, w_y), 1)`` and its modal part
+  ``-d . U(P)`` (:meth:`TrigCore._general_rows`), the rows above when u_xy = 0.  ``xi`` are the
+  material points and ``xi_dot = A^-1 (F_dot_xy - u_xy eta_dot)`` (:meth:`TrigCore.contact_coordinates`).
+* **Modal damping** ``eta'' + c eta' + Omega^2 eta = Fe`` (c = 2 zeta Omega): the same variation of
+  constants with the damped propagator (:func:`damped_weights`); ``eta_1'`` then weighs eta_dot by
+  ``cos_d``, not ``cos``.  Still exact for a force linear in time, and the flow of a group, so the
+  step stays symmetric.
+* **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
+  ``Phi_A^T (F t_hat)`` (:meth:`TrigCore.drive_force`) at the step's ends joins the constraint forces'
+  linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
+  profile's piece that holds the step (whose corners the stepper makes step ends).
 
 Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
 Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
