@@ -2,10 +2,12 @@
 
 :class:`ScenePainter` holds the scene nodes of one scene API (``server.scene`` of the live app,
 or of the exporter's offline server) and draws a :class:`Frame` with :class:`ViewSettings`:
-the flexible body's grid mesh (:mod:`tricontact.app.plate_view`), its colour by deflection, grid
-lines, rails, the cart (:mod:`tricontact.app.cart_view`, :mod:`tricontact.app.cart_mesh`), the contact
-markers, the force arrows and the trace of the cart on the surface.  All positions in the body
-frame b1, metres.
+the flexible body -- its grid mesh (:mod:`tricontact.app.plate_view`) with its colour by deflection
+and grid lines, or, for a body drawn as a figure (:data:`FIGURE_OF_BODY`: the truss's chords,
+battens and diagonals, :mod:`tricontact.app.truss_view`), that figure's members coloured by
+deflection --, rails, the cart (:mod:`tricontact.app.cart_view`, :mod:`tricontact.app.cart_mesh`: the
+paper's cart, or the Mobile Transporter on the truss), the contact markers, the force arrows and
+the trace of the cart on the surface.  All positions in the body frame b1, metres.
 
 One instant per frame: everything drawn travels as property updates (mesh vertices, point and
 line positions, arrow ends), never as pose messages, which viser's client applies a frame apart
@@ -29,11 +31,12 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from tricontact.sim import Model, cart_points_exact, cart_rotation, channel_names, channels, material_points
+from tricontact.sim import Model, body_of, cart_points_exact, cart_rotation, channel_names, channels, material_points
 
-from .cart_mesh import MeshPart, load_cart_mesh, mesh_parts
+from .cart_mesh import MeshPart, cart_asset, load_cart_mesh, mesh_parts
 from .cart_view import cart_figure
 from .plate_view import RAIL_LIFT, ModalGrid, PlateGrid, body_grid, drawn_contact_points
+from .truss_view import TrussFigure, figure_of_model
 
 #: Colours (RGB): plate (and the neutral plate under the deflection colours), rails, plate
 #: outline, contact markers, force arrows, trace.
@@ -44,6 +47,19 @@ OUTLINE_COLOUR = (120, 120, 120)
 CONTACT_COLOUR = (220, 30, 30)
 FORCE_COLOUR = (20, 170, 60)
 TRACE_COLOUR = (250, 200, 0)
+#: Bodies drawn as a figure of members rather than as their surface (``plate.basis`` -> the figure of a
+#: model, :mod:`tricontact.app.truss_view`); every other body is drawn as its grid surface.  A body drawn
+#: as a figure keeps its rails and trace (its undeformed outline would lie on its chords), and its
+#: members take the deflection colours.
+FIGURE_OF_BODY = {"truss": figure_of_model}
+#: The rails' colour on a body drawn as a figure: its face is open, so they are seen against the
+#: background and the light members rather than a dark surface (RGB).
+FIGURE_RAIL_COLOUR = (45, 45, 55)
+#: Node keys of a surface-drawn body, removed when the body changes; figure members are keyed
+#: MEMBER_PREFIX + kind.  Their colour when the deflection colours are off (RGB).
+BODY_NODES = ("outline", "plate", "colours", "lines")
+MEMBER_PREFIX = "members:"
+MEMBER_COLOUR = (150, 155, 165)
 #: Grid lines drawn on the plate: every n-th grid line, colour, thickness (m).
 GRID_LINE_EVERY = 5
 GRID_LINE_COLOUR = (150, 190, 230)
@@ -228,6 +244,8 @@ class ScenePainter:
         self.cart: list[MeshPart] = []
         self.cart_nodes: list = []
         self._legs_key = None
+        self.figure: TrussFigure | None = None
+        self._body_key = None
         sphere = trimesh.creation.icosphere(subdivisions=CONTACT_SUBDIVISIONS, radius=CONTACT_RADIUS)
         V = np.asarray(sphere.vertices, dtype=float)
         self.marker = MeshPart(V, np.concatenate([sphere.faces + k * len(V) for k in range(3)]).astype(np.uint32),
@@ -236,42 +254,35 @@ class ScenePainter:
 
     # ---- geometry, once per model ----------------------------------------------------------------------
     def setup(self, model: Model) -> bool:
-        """Send the geometry of a new model: plate faces, rails, cart mesh (if its legs changed).
-        Returns True when the body's size changed (the caller reframes the camera)."""
+        """Send the geometry of a new model: the body (its surface, or its figure: :data:`FIGURE_OF_BODY`),
+        rails, cart mesh (if its legs or kind changed).  The body's nodes are named after it (its
+        registry noun: ``/plate``, ``/truss/chords``).  Returns True when the body's size changed (the
+        caller reframes the camera)."""
         scene = model.scene
+        body = body_of(scene)
         rails = (scene.rails.rail1_y, scene.rails.rail2_y)
         old = self.grid
         self.grid = grid = body_grid(model.basis, self.grid_n, rails)
         self.model = model
-        legs = (tuple(map(tuple, (scene.cart.leg_a, scene.cart.leg_b, scene.cart.leg_c))), scene.cart.modes > 0)
+        make_figure = FIGURE_OF_BODY.get(body.name)
+        self.figure = make_figure(model) if make_figure is not None else None
+        kind = cart_asset(scene)
+        legs = (tuple(map(tuple, (scene.cart.leg_a, scene.cart.leg_b, scene.cart.leg_c))), scene.cart.modes > 0, kind)
         zero = np.zeros(model.n_modes)
         s, n = self.scene, self.nodes
         resized = old is None or old.xs[-1] != grid.xs[-1] or old.ys[-1] != grid.ys[-1]
-        if resized:
-            n["outline"] = s.add_line_segments("/plate_outline", grid.outline(), OUTLINE_COLOUR,
-                                               thickness=OUTLINE_THICKNESS)
-        V = grid.vertices(zero)
+        body_key = (body.noun, self.figure is not None)
+        if body_key != self._body_key:               # another body: its nodes go, with their names
+            for key in [key for key in n if key in BODY_NODES or key.startswith(MEMBER_PREFIX)]:
+                n.pop(key).remove()
+            self._body_key = body_key
+        noun = body.noun
         size = self.size()
-        if "plate" not in n or len(n["plate"].vertices) != len(V):   # a new vertex count: the old faces would not fit
-            if "plate" in n:
-                n["plate"].remove()
-            n["plate"] = s.add_mesh_simple("/plate", V, grid.faces, color=PLATE_COLOUR, flat_shading=True,
-                                           side="double", cast_shadow=False, receive_shadow=True)
+        if self.figure is None:
+            self._setup_surface(grid, noun, resized, zero)
         else:
-            n["plate"].vertices = V
-            if len(n["plate"].faces) != len(grid.faces) or not np.array_equal(n["plate"].faces, grid.faces):
-                n["plate"].faces = grid.faces
-        if resized or "colours" not in n:
-            if "colours" in n:
-                n["colours"].remove()
-            n["colours"] = s.add_line_segments("/plate_colours", np.zeros((1, 2, 3)), np.zeros((1, 2, 3), np.uint8),
-                                               thickness=COLOUR_LINE_THICKNESS * colour_every(self.grid_n)
-                                               * self._spacing(),
-                                               visible=False)
+            self._setup_figure(self.figure, noun, zero)
         if "rails" not in n:
-            if self.draw_grid_lines:
-                n["lines"] = s.add_line_segments("/plate_lines", grid.grid_lines(zero, 1.0, GRID_LINE_EVERY),
-                                                 GRID_LINE_COLOUR, thickness=GRID_LINE_THICKNESS)
             n["rails"] = s.add_line_segments("/rails", grid.rail_segments(zero), RAIL_COLOUR, thickness=RAIL_THICKNESS)
             n["contacts"] = s.add_mesh_simple("/contacts", self._marker_vertices(np.zeros((3, 3))), self.marker.faces,
                                               color=CONTACT_COLOUR, cast_shadow=False)
@@ -287,18 +298,63 @@ class ScenePainter:
         if self._legs_key != legs:
             for part in self.cart_nodes:
                 part.remove()
-            self.cart = mesh_parts(load_cart_mesh(scene.cart))
+            self.cart = mesh_parts(load_cart_mesh(scene.cart, kind))
             self.cart_nodes = [s.add_mesh_simple(f"/cart/part{k}", part.vertices, part.faces, color=part.colour,
                                                  flat_shading=True) for k, part in enumerate(self.cart)]
             self._legs_key = legs
+        rail_colour = RAIL_COLOUR if self.figure is None else FIGURE_RAIL_COLOUR
+        if tuple(np.atleast_1d(n["rails"].colors)) != rail_colour:
+            n["rails"].colors = np.array(rail_colour, dtype=np.uint8)
         n["legs"].visible = False
         return resized
+
+    def _setup_surface(self, grid: PlateGrid | ModalGrid, noun: str, resized: bool, zero: np.ndarray) -> None:
+        """The body drawn as its surface: the undeformed outline, the grid mesh, its deflection-coloured
+        lines and its grid lines."""
+        s, n = self.scene, self.nodes
+        if resized or "outline" not in n:
+            n["outline"] = s.add_line_segments(f"/{noun}_outline", grid.outline(), OUTLINE_COLOUR,
+                                               thickness=OUTLINE_THICKNESS)
+        V = grid.vertices(zero)
+        if "plate" not in n or len(n["plate"].vertices) != len(V):   # a new vertex count: the old faces would not fit
+            if "plate" in n:
+                n["plate"].remove()
+            n["plate"] = s.add_mesh_simple(f"/{noun}", V, grid.faces, color=PLATE_COLOUR, flat_shading=True,
+                                           side="double", cast_shadow=False, receive_shadow=True)
+        else:
+            n["plate"].vertices = V
+            if len(n["plate"].faces) != len(grid.faces) or not np.array_equal(n["plate"].faces, grid.faces):
+                n["plate"].faces = grid.faces
+        if resized or "colours" not in n:
+            if "colours" in n:
+                n["colours"].remove()
+            n["colours"] = s.add_line_segments(f"/{noun}_colours", np.zeros((1, 2, 3)), np.zeros((1, 2, 3), np.uint8),
+                                               thickness=COLOUR_LINE_THICKNESS * colour_every(self.grid_n)
+                                               * self._spacing(),
+                                               visible=False)
+        if self.draw_grid_lines and "lines" not in n:
+            n["lines"] = s.add_line_segments(f"/{noun}_lines", grid.grid_lines(zero, 1.0, GRID_LINE_EVERY),
+                                             GRID_LINE_COLOUR, thickness=GRID_LINE_THICKNESS)
+
+    def _setup_figure(self, figure: TrussFigure, noun: str, zero: np.ndarray) -> None:
+        """The body drawn as its figure: one line-segment node per member kind, ``/<noun>/<kind>``."""
+        s, n = self.scene, self.nodes
+        nodes = figure.nodes(zero)
+        for group in figure.groups:
+            key, points = MEMBER_PREFIX + group.name, figure.segments(group, nodes)
+            if key in n and len(n[key].points) == len(points):
+                n[key].points = points
+                continue
+            if key in n:
+                n[key].remove()
+            n[key] = s.add_line_segments(f"/{noun}/{group.name}", points, MEMBER_COLOUR, thickness=group.thickness)
 
     def remove(self) -> None:
         """Remove every node this painter made (a browser's own view goes back to the shared one)."""
         for node in list(self.nodes.values()) + list(self.cart_nodes):
             node.remove()
         self.nodes, self.cart_nodes, self.grid, self.model, self._legs_key = {}, [], None, None, None
+        self.figure, self._body_key = None, None
 
     def size(self) -> float:
         """The body's larger side, m."""
@@ -321,24 +377,10 @@ class ScenePainter:
         eta = frame.q[6:]
         V = grid.vertices(eta, k)
         self.last_vertices = V
-        n["plate"].vertices = r(V)
-        colour = NEUTRAL_PLATE_COLOUR if view.colours else PLATE_COLOUR
-        if n["plate"].color != colour:
-            n["plate"].color = colour
-        if view.colours:
-            w = V[:, 2] / k if k else V[:, 2]              # the simulated normal deflection, m
-            every, step = view.colour_every or colour_every(self.grid_n), view.colour_step
-            values = grid.grid_line_values(w, every, step).ravel()
-            if view.colour_levels:
-                half = view.colour_levels / 2
-                values = np.round(np.clip(values / view.colour_limit, -1, 1) * half) / half * view.colour_limit
-            n["colours"].points = r(grid.grid_lines(eta, k, every, vertices=V, step=step))
-            n["colours"].colors = colour_map(values, view.colour_limit, linear=True).reshape(-1, 2, 3)
-        n["colours"].visible = bool(view.colours)
-        if "lines" in n:
-            if not view.colours:
-                n["lines"].points = r(grid.grid_lines(eta, k, GRID_LINE_EVERY, vertices=V))
-            n["lines"].visible = not view.colours
+        if self.figure is None:
+            self._paint_surface(V, eta, k, view, r)
+        else:
+            self._paint_figure(self.figure, eta, k, view, r)
         n["rails"].points = r(grid.rail_segments(eta, k))
         feet = drawn_contact_points(frame.points[:3], material_points(model, frame.xi), k)
         fig = cart_figure(model, frame.q, frame.points, frame.rotation, feet, k)
@@ -360,10 +402,51 @@ class ScenePainter:
             n["trace"].points = r(np.stack([pts[:-1], pts[1:]], axis=1))
         n["trace"].visible = show_trace
 
+    def _paint_surface(self, V: np.ndarray, eta: np.ndarray, k: float, view: ViewSettings, r) -> None:
+        """The surface of this frame: the mesh (vertices V (V, 3), m), its colour lines or grid lines."""
+        n, grid = self.nodes, self.grid
+        n["plate"].vertices = r(V)
+        colour = NEUTRAL_PLATE_COLOUR if view.colours else PLATE_COLOUR
+        if n["plate"].color != colour:
+            n["plate"].color = colour
+        if view.colours:
+            w = V[:, 2] / k if k else V[:, 2]              # the simulated normal deflection, m
+            every, step = view.colour_every or colour_every(self.grid_n), view.colour_step
+            values = grid.grid_line_values(w, every, step).ravel()
+            n["colours"].points = r(grid.grid_lines(eta, k, every, vertices=V, step=step))
+            n["colours"].colors = _deflection_colours(values, view)
+        n["colours"].visible = bool(view.colours)
+        if "lines" in n:
+            if not view.colours:
+                n["lines"].points = r(grid.grid_lines(eta, k, GRID_LINE_EVERY, vertices=V))
+            n["lines"].visible = not view.colours
+
+    def _paint_figure(self, figure: TrussFigure, eta: np.ndarray, k: float, view: ViewSettings, r) -> None:
+        """The body's figure of this frame: every member kind's segments, coloured by deflection or plain."""
+        n = self.nodes
+        nodes = figure.nodes(eta, k)
+        w = figure.normal_deflection(eta) if view.colours else None     # m
+        for group in figure.groups:
+            handle = n[MEMBER_PREFIX + group.name]
+            handle.points = r(figure.segments(group, nodes))
+            if view.colours:
+                handle.colors = _deflection_colours(figure.segment_values(group, w).ravel(), view)
+            elif handle.colors.shape != (3,):
+                handle.colors = np.array(MEMBER_COLOUR, dtype=np.uint8)
+
     def cart_position(self, frame: Frame, exaggeration: float) -> np.ndarray:
         """Where the cart is drawn (its b2 origin), (3,) m (for a camera that follows it)."""
         feet = drawn_contact_points(frame.points[:3], material_points(self.model, frame.xi), exaggeration)
         return cart_figure(self.model, frame.q, frame.points, frame.rotation, feet, exaggeration).position
+
+
+def _deflection_colours(values: np.ndarray, view: ViewSettings) -> np.ndarray:
+    """Per-end colours (L, 2, 3) uint8, linear RGB, of line segments whose ends have the deflections
+    ``values`` (2 L,) m, on the map of ``view`` (its limit, and its levels when set)."""
+    if view.colour_levels:
+        half = view.colour_levels / 2
+        values = np.round(np.clip(values / view.colour_limit, -1, 1) * half) / half * view.colour_limit
+    return colour_map(values, view.colour_limit, linear=True).reshape(-1, 2, 3)
 
 
 def _rounder(quantum: float | None):

@@ -151,9 +151,7 @@ class ModalGrid(_GridView):
     rail_table: np.ndarray
 
     def _deflect(self, reference: np.ndarray, table: np.ndarray, eta: np.ndarray, k: float) -> np.ndarray:
-        out = reference.copy()
-        out[:, self.components] += k * (table @ eta).reshape(len(reference), -1)
-        return out
+        return deflect(reference, self.components, table, eta, k)
 
     def vertices(self, eta: np.ndarray, exaggeration: float = 1.0) -> np.ndarray:
         """Drawn vertices (V, 3), m: ``reference + exaggeration x u`` with u = table @ eta."""
@@ -165,6 +163,16 @@ class ModalGrid(_GridView):
         pts[:, 2] += RAIL_LIFT
         nx = len(self.xs)
         return np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in (pts[:nx], pts[nx:])])
+
+
+def deflect(reference: np.ndarray, components: np.ndarray, table: np.ndarray, eta: np.ndarray,
+            exaggeration: float) -> np.ndarray:
+    """Drawn points (P, 3), m: ``reference`` (P, 3) moved by ``exaggeration`` x the displacement
+    ``table @ eta`` of their ``components`` (C,) (table (C P, NM), row ``C p + j`` the component
+    ``components[j]`` of point p, m per modal unit; eta (NM,) modal amplitudes)."""
+    out = reference.copy()
+    out[:, components] += exaggeration * (table @ eta).reshape(len(reference), -1)
+    return out
 
 
 @functools.lru_cache(maxsize=32)
