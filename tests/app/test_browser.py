@@ -30,6 +30,13 @@ PLATE_Z = """(nv) => { const m = window.__viserMutable; if (!m || !m.scene) retu
   if (!g) return null; const p = g.attributes.position; const k = Math.floor(nv / 2);
   return {z: p.getZ(k), zq: p.getZ(Math.floor(nv / 4)), version: p.version}; }"""
 T_RE = re.compile(r"t = ([0-9.]+) s")
+#: The truss's chords as the client draws them (viser's line-segments node: a group over a LineSegments2
+#: whose geometry is made anew for each update): segment count, geometry id, the tip's drawn z, and
+#: whether the node is the one first seen (stored in window.__chordsNode).
+TRUSS_CHORDS = """() => { const m = window.__viserMutable; const node = m?.nodeRefFromName?.["/truss/chords"];
+  if (!node) return null; let g = null; node.traverse(c => { if (!g && c.geometry?.attributes?.instanceStart) g = c.geometry; });
+  if (!g) return null; if (!window.__chordsNode) window.__chordsNode = node; const a = g.attributes.instanceEnd;
+  return {count: a.count, uuid: g.uuid, z: a.getZ(a.count - 1), same: window.__chordsNode === node}; }"""
 
 
 @pytest.fixture(scope="module")
@@ -127,18 +134,24 @@ def test_two_pages_see_the_same_simulation(browser_app):
 
 
 def test_the_truss_preset_draws_in_the_page(browser_app):
-    """A new preset reaches the page: the truss's mode-table grid and the Drive folder, shown only for it."""
-    from tricontact.app.plate_view import grid_shape
-
+    """A new preset reaches the page: the truss drawn as a truss (its chords, no plate mesh), its chords
+    updated in place once the drive bends it, and the Drive folder, shown only for it."""
     app, browser = browser_app
     ctx, page, errors = open_page(browser, app)
     try:
         assert "Target station (m)" not in page.evaluate("() => document.body.innerText")   # paper: hidden
         app.gui.preset.value = "mt-truss"
-        nx, ny = grid_shape(GRID, 50.0, 4.6)
-        page.wait_for_function(f"() => ({PLATE_Z})({nx * ny}) !== null")
+        page.wait_for_function(f"() => ({TRUSS_CHORDS})() !== null")
+        bays = app.scene_writer.painter.figure.bays
+        first = page.evaluate(TRUSS_CHORDS)
+        assert first["count"] == 4 * bays                                      # four chords, one segment a bay
+        page.wait_for_function(f"() => ({PLATE_Z})({GRID * GRID}) === null")   # the paper's plate is gone
         page.wait_for_function("() => document.body.innerText.includes('Target station (m)')"
                                " && /drive: s = [0-9.]+ m/.test(document.body.innerText)")
+        # the drive starts at t = 5 s and bends the truss: the chords' drawn tip moves, in the same node
+        page.wait_for_function(f"() => {{ const c = ({TRUSS_CHORDS})(); "
+                               f"return c && c.uuid !== '{first['uuid']}' && c.z !== {first['z']}; }}")
+        assert page.evaluate(TRUSS_CHORDS)["same"]
         page.screenshot(path=str(ARTIFACTS / "app-browser-truss.png"))
         assert not errors, errors
     finally:

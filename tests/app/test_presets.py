@@ -8,10 +8,11 @@ import pytest
 
 from tricontact.app.gui import DEFAULT_EXAGGERATION
 
+from tricontact.app.painter import FIGURE_OF_BODY, MEMBER_PREFIX
 from tricontact.app.plate_view import ModalGrid, PlateGrid
 from tricontact.app.run_request import RunRequest
 from tricontact.app.sim_thread import SimThread, energy_balance
-from tricontact.sim import BODIES, build_model, load_scene, run
+from tricontact.sim import BODIES, body_of, build_model, load_scene, run
 from tricontact.sim.scenes.scene import available_scenes
 
 from .conftest import app_threads, wait_until
@@ -62,8 +63,14 @@ def test_every_shipped_scene_runs_and_draws_finite_geometry(make_app):
         model, h = snap.model, app.scene_writer._scene
         expected = PlateGrid if hasattr(model.basis, "sine_tables") else ModalGrid
         assert isinstance(app.scene_writer._grid, expected), label
-        V = h.plate.vertices
-        assert len(V) == len(app.scene_writer._grid.xs) * len(app.scene_writer._grid.ys) and np.all(np.isfinite(V)), label
+        painter = app.scene_writer.painter
+        if body_of(model.scene).name in FIGURE_OF_BODY:             # the truss: its members, no surface mesh
+            members = [node for key, node in painter.nodes.items() if key.startswith(MEMBER_PREFIX)]
+            assert members and "plate" not in painter.nodes, label
+            assert all(np.all(np.isfinite(node.points)) for node in members), label
+        else:
+            V = h.plate.vertices
+            assert len(V) == len(app.scene_writer._grid.xs) * len(app.scene_writer._grid.ys) and np.all(np.isfinite(V)), label
         assert np.all(np.isfinite(h.contacts.vertices)), label
         assert all(np.all(np.isfinite(part.vertices)) for part in h.cart_parts), label
         assert h.legs.visible == (model.cart is not None), label
