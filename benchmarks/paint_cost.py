@@ -6,8 +6,10 @@ Builds the scene's model and assembled initial state, gives every mode an amplit
 drawn node moves from frame to frame and viser sends every update), sets a painter up on an
 in-process viser server (127.0.0.1, ephemeral port, no browser) and times ``paint`` inside
 ``server.atomic()`` as the scene writer calls it, with the view the app opens with (the body's
-registry exaggeration, deflection colours, forces and trace on).  Prints the median and the 90th
-percentile per frame in ms, and the share of the 30 frames/s budget (33.3 ms) the median takes.
+registry exaggeration, deflection colours, forces and trace on).  Timed as the painting thread's
+CPU time (``time.thread_time``: on a shared machine wall time also counts other processes' turns;
+viser's event loop sends the messages in its own thread, not counted).  Prints the median and the
+90th percentile per frame in ms, and the share of the 30 frames/s budget (33.3 ms) the median takes.
 """
 from __future__ import annotations
 
@@ -32,7 +34,7 @@ AMPLITUDE = 1.0
 
 
 def measure(scene_name: str, grid: int, frames: int) -> dict[str, float]:
-    """Paint ``frames`` frames of ``scene_name`` and return the median and p90 paint time, s."""
+    """Paint ``frames`` frames of ``scene_name`` and return the median and p90 paint time (thread CPU), s."""
     import viser
 
     from tricontact.app.painter import Frame, ScenePainter, ViewSettings
@@ -57,11 +59,11 @@ def measure(scene_name: str, grid: int, frames: int) -> dict[str, float]:
             q[6:] = AMPLITUDE * np.sin(0.1 * k + np.arange(model.n_modes)) * 1e-3
             frame = Frame(model, q, xi, cart_points_exact(model, q), cart_rotation(model, q),
                           rng.normal(0.0, 10.0, (3, 3)), trace)
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             with server.atomic():
                 painter.paint(frame, view)
             if k >= WARMUP_FRAMES:
-                times.append(time.perf_counter() - t0)
+                times.append(time.thread_time() - t0)
     finally:
         server.stop()
     return {"median": float(np.median(times)), "p90": float(np.percentile(times, 90))}
@@ -75,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--frames", type=int, default=300, help="frames timed (default 300)")
     args = p.parse_args(argv)
     r = measure(args.scene, args.grid, args.frames)
-    print(f"{args.scene}, grid {args.grid}: paint {1e3 * r['median']:.3f} ms median, {1e3 * r['p90']:.3f} ms p90 "
+    print(f"{args.scene}, grid {args.grid}: paint {1e3 * r['median']:.3f} ms CPU median, {1e3 * r['p90']:.3f} ms p90 "
           f"per frame ({r['median'] * FRAME_RATE:.1%} of the {1e3 / FRAME_RATE:.1f} ms budget at "
           f"{FRAME_RATE:g} frames/s)")
     return 0
