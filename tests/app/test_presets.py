@@ -40,13 +40,18 @@ def _balance_ok(snap) -> bool:
 pytestmark = pytest.mark.filterwarnings("ignore:plate.modes = .* of the same frequency")
 
 
+#: Seconds a preset may take to start and reach t = 0.3 s: moving-load's 100 modes, static start and first
+#: steps took 3-15 s on a machine at load 5-9 (2 cores), under 2 s when idle; polled, not a pace.
+PRESET_WAIT = 90.0
+
+
 def _showing(app, label):
     """The snapshot once the run of preset ``label`` is past t = 0.3 s and the render loop has drawn it."""
     def ready():
         s = app.runner.latest()
         return (s.spec is not None and s.spec.label == label and s.t > 0.3 and s.readout
                 and app.scene_writer._model is s.model and app.scene_writer.stats.frames > 0 and s)
-    return wait_until(ready, what=f"preset {label} running and drawn")
+    return wait_until(ready, timeout=PRESET_WAIT, what=f"preset {label} running and drawn")
 
 
 def test_every_shipped_scene_runs_and_draws_finite_geometry(make_app):
