@@ -44,38 +44,46 @@ def build_cart(leg_a, leg_b, leg_c) -> trimesh.Trimesh:
     outline = np.array(outline)
     slab = np.concatenate([np.column_stack([outline, np.full(3, z)]) for z in (-DECK_THICKNESS / 2, DECK_THICKNESS / 2)])
     deck = trimesh.convex.convex_hull(slab)       # a triangular prism
-    parts.append(_coloured(deck, DECK_COLOUR))
+    parts.append(coloured(deck, DECK_COLOUR))
     for foot in feet:
         top = np.array([foot[0], foot[1], -DECK_THICKNESS / 2])
         bottom = foot + np.array([0.0, 0.0, PAD_HEIGHT])
         leg = trimesh.creation.cylinder(radius=LEG_RADIUS, segment=np.array([bottom, top]), sections=16)
-        parts.append(_coloured(leg, LEG_COLOUR))
+        parts.append(coloured(leg, LEG_COLOUR))
         pad = trimesh.creation.cylinder(radius=PAD_RADIUS, segment=np.array([foot, bottom]), sections=24)
-        parts.append(_coloured(pad, PAD_COLOUR))
+        parts.append(coloured(pad, PAD_COLOUR))
     return trimesh.util.concatenate(parts)
 
 
-def _coloured(mesh: trimesh.Trimesh, rgba) -> trimesh.Trimesh:
+def coloured(mesh: trimesh.Trimesh, rgba) -> trimesh.Trimesh:
+    """``mesh`` with every face in the colour ``rgba`` (4 ints, 0-255)."""
     mesh.visual.face_colors = np.tile(np.array(rgba, dtype=np.uint8), (len(mesh.faces), 1))
     return mesh
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Write ``cart.glb`` and ``cart.json`` beside this file from a scene's legs."""
+def write_asset(stem: str, build, default_scene: str, description: str, argv: list[str] | None = None) -> int:
+    """The command line of an asset script: ``build(leg_a, leg_b, leg_c)`` (b2, m) from a scene's legs,
+    written as ``STEM.glb`` and ``STEM.json`` (the legs it was built from) into ``--out``."""
     from tricontact.sim import load_scene
 
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scene", default="paper", help="scene whose cart.leg_a/leg_b/leg_c to use (default: paper)")
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--scene", default=default_scene,
+                   help=f"scene whose cart.leg_a/leg_b/leg_c to use (default: {default_scene})")
     p.add_argument("--out", default=str(Path(__file__).parent), help="directory to write into")
     args = p.parse_args(argv)
     cart = load_scene(args.scene).cart
-    mesh = build_cart(cart.leg_a, cart.leg_b, cart.leg_c)
+    mesh = build(cart.leg_a, cart.leg_b, cart.leg_c)
     out = Path(args.out)
-    (out / "cart.glb").write_bytes(mesh.export(file_type="glb"))
+    (out / f"{stem}.glb").write_bytes(mesh.export(file_type="glb"))
     legs = {"scene": args.scene, "leg_a": list(cart.leg_a), "leg_b": list(cart.leg_b), "leg_c": list(cart.leg_c)}
-    (out / "cart.json").write_text(json.dumps(legs, indent=1) + "\n")
-    print(f"wrote {out / 'cart.glb'} ({len(mesh.vertices)} vertices, {len(mesh.faces)} faces)")
+    (out / f"{stem}.json").write_text(json.dumps(legs, indent=1) + "\n")
+    print(f"wrote {out / f'{stem}.glb'} ({len(mesh.vertices)} vertices, {len(mesh.faces)} faces)")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write ``cart.glb`` and ``cart.json`` beside this file from a scene's legs."""
+    return write_asset("cart", build_cart, "paper", __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

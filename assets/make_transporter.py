@@ -21,14 +21,11 @@ deterministic: the same legs give the same mesh.
 """
 from __future__ import annotations
 
-import argparse
-import json
-from pathlib import Path
 
 import numpy as np
 import trimesh
 
-from .make_cart import PAD_COLOUR
+from .make_cart import PAD_COLOUR, coloured, write_asset
 
 #: Frame: box-beam section (width and height), m; how far it reaches past the feet along x, m;
 #: its underside above the highest foot (room for the trucks), m.
@@ -132,35 +129,17 @@ def _drive_unit(foot: np.ndarray, centre: np.ndarray) -> list[trimesh.Trimesh]:
 
 
 def _box(rgba, lo, hi) -> trimesh.Trimesh:
-    return _coloured(trimesh.creation.box(bounds=np.array([lo, hi], dtype=float)), rgba)
+    return coloured(trimesh.creation.box(bounds=np.array([lo, hi], dtype=float)), rgba)
 
 
 def _cylinder(rgba, radius: float, start, end) -> trimesh.Trimesh:
-    return _coloured(trimesh.creation.cylinder(radius=radius, segment=np.array([start, end], dtype=float),
+    return coloured(trimesh.creation.cylinder(radius=radius, segment=np.array([start, end], dtype=float),
                                                sections=ROUND_SECTIONS), rgba)
-
-
-def _coloured(mesh: trimesh.Trimesh, rgba) -> trimesh.Trimesh:
-    mesh.visual.face_colors = np.tile(np.array(rgba, dtype=np.uint8), (len(mesh.faces), 1))
-    return mesh
 
 
 def main(argv: list[str] | None = None) -> int:
     """Write ``transporter.glb`` and ``transporter.json`` beside this file from a scene's legs."""
-    from tricontact.sim import load_scene
-
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scene", default="mt-truss", help="scene whose cart.leg_a/leg_b/leg_c to use (default: mt-truss)")
-    p.add_argument("--out", default=str(Path(__file__).parent), help="directory to write into")
-    args = p.parse_args(argv)
-    cart = load_scene(args.scene).cart
-    mesh = build_transporter(cart.leg_a, cart.leg_b, cart.leg_c)
-    out = Path(args.out)
-    (out / "transporter.glb").write_bytes(mesh.export(file_type="glb"))
-    legs = {"scene": args.scene, "leg_a": list(cart.leg_a), "leg_b": list(cart.leg_b), "leg_c": list(cart.leg_c)}
-    (out / "transporter.json").write_text(json.dumps(legs, indent=1) + "\n")
-    print(f"wrote {out / 'transporter.glb'} ({len(mesh.vertices)} vertices, {len(mesh.faces)} faces)")
-    return 0
+    return write_asset("transporter", build_transporter, "mt-truss", __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

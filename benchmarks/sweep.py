@@ -1,7 +1,7 @@
 """Speed-up of ``tricontact sweep`` on local processes over the same sweep run serially.
 
 ``python -m benchmarks.sweep [--grid KEY=START:STOP:N]... [--metric REDUCER:CHANNEL]... [--t-end S]
-[--workers N] [--repeat R] [--scene NAME]``
+[--workers N] [--repeat R] [--scene NAME] [--set KEY=VALUE]...``
 
 Runs the command (:mod:`tricontact.app.sweep_command`) as a user would, in a fresh interpreter each
 time, into a new directory: ``--workers 1`` (serial, in the command's own process) and ``--workers N``
@@ -47,6 +47,8 @@ def run_command(args: argparse.Namespace, workers: int, out: Path) -> tuple[floa
         cmd += ["--grid", g]
     for m in args.metric or DEFAULT_METRICS:
         cmd += ["--metric", m]
+    for item in args.set or ():
+        cmd += ["--set", item]
     env = dict(os.environ, **{v: "1" for v in BLAS_THREAD_VARS})
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -64,6 +66,7 @@ def main(argv=None) -> None:
                     help=f"a grid axis as tricontact sweep takes it (repeatable; default: {DEFAULT_GRID[0]})")
     ap.add_argument("--metric", action="append", metavar="REDUCER:CHANNEL",
                     help=f"a metric (repeatable; default: {', '.join(DEFAULT_METRICS)})")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="a scene override of every point (repeatable)")
     ap.add_argument("--scene", default="paper", help="scene name or TOML path (default: %(default)s)")
     ap.add_argument("--t-end", type=float, default=DEFAULT_T_END, metavar="S",
                     help="simulated s per point (default: %(default)s)")

@@ -46,6 +46,17 @@ FRAMES = 40
 #: Longest recording, ms.
 RECORD_MS = 90_000
 
+#: The feet in the drawn body's frame (the pad's vertices through the matrix ``e`` into that frame, each foot the
+#: mean of its vertices ``feetIdx``): one JavaScript fragment of both recorders.
+FEET_JS = """        const pv = pad.geometry.attributes.position;
+        const feet = feetIdx.map(idx => { let s = [0, 0, 0];
+          for (const i of idx) { const x = pv.getX(i), y = pv.getY(i), z = pv.getZ(i);
+            s[0] += e[0] * x + e[4] * y + e[8] * z + e[12]; s[1] += e[1] * x + e[5] * y + e[9] * z + e[13];
+            s[2] += e[2] * x + e[6] * y + e[10] * z + e[14]; }
+          return s.map(v => v / idx.length); });
+"""
+
+
 RECORDER = """([nPlate, nPad, feetIdx, frames, timeoutMs]) => new Promise((resolve) => {
   const m = window.__viserMutable; const scene = m.scene; const out = []; const t0 = performance.now();
   let last = ""; let done = false; const previous = scene.onBeforeRender;
@@ -62,20 +73,15 @@ RECORDER = """([nPlate, nPad, feetIdx, frames, timeoutMs]) => new Promise((resol
       const key = pp.version + ":" + pad.geometry.attributes.position.version + ":" + toPlate.elements.join(",");
       if (key !== last) {           // a frame in which anything drawn of the plate or the cart changed
         last = key;
-        const e = toPlate.elements; const pv = pad.geometry.attributes.position;
-        const feet = feetIdx.map(idx => { let s = [0, 0, 0];
-          for (const i of idx) { const x = pv.getX(i), y = pv.getY(i), z = pv.getZ(i);
-            s[0] += e[0] * x + e[4] * y + e[8] * z + e[12]; s[1] += e[1] * x + e[5] * y + e[9] * z + e[13];
-            s[2] += e[2] * x + e[6] * y + e[10] * z + e[14]; }
-          return s.map(v => v / idx.length); });
-        const z = new Array(nPlate); for (let i = 0; i < nPlate; i++) z[i] = pp.getZ(i);
+        const e = toPlate.elements;
+/*FEET*/        const z = new Array(nPlate); for (let i = 0; i < nPlate; i++) z[i] = pp.getZ(i);
         out.push({feet, z});
       }
     }
     if (out.length >= frames || performance.now() - t0 > timeoutMs) finish();
   };
   setTimeout(finish, timeoutMs + 1000);
-})"""
+})""".replace("/*FEET*/\n", FEET_JS)
 
 
 RAIL_RECORDER = """([padName, nPad, feetIdx, frames, timeoutMs]) => new Promise((resolve) => {
@@ -98,13 +104,8 @@ RAIL_RECORDER = """([padName, nPad, feetIdx, frames, timeoutMs]) => new Promise(
       const key = rails.geometry.uuid + ":" + pad.geometry.attributes.position.version + ":" + toRails.elements.join(",");
       if (key !== last) {           // a frame in which anything drawn of the rails or the cart changed
         last = key;
-        const e = toRails.elements; const pv = pad.geometry.attributes.position;
-        const feet = feetIdx.map(idx => { let s = [0, 0, 0];
-          for (const i of idx) { const x = pv.getX(i), y = pv.getY(i), z = pv.getZ(i);
-            s[0] += e[0] * x + e[4] * y + e[8] * z + e[12]; s[1] += e[1] * x + e[5] * y + e[9] * z + e[13];
-            s[2] += e[2] * x + e[6] * y + e[10] * z + e[14]; }
-          return s.map(v => v / idx.length); });
-        const segs = []; for (let i = 0; i < a.count; i++)
+        const e = toRails.elements;
+/*FEET*/        const segs = []; for (let i = 0; i < a.count; i++)
           segs.push([[a.getX(i), a.getY(i), a.getZ(i)], [b.getX(i), b.getY(i), b.getZ(i)]]);
         out.push({feet, rails: segs});
       }
@@ -112,7 +113,7 @@ RAIL_RECORDER = """([padName, nPad, feetIdx, frames, timeoutMs]) => new Promise(
     if (out.length >= frames || performance.now() - t0 > timeoutMs) finish();
   };
   setTimeout(finish, timeoutMs + 1000);
-})"""
+})""".replace("/*FEET*/\n", FEET_JS)
 
 
 def pad_feet(app) -> tuple[int, list[list[int]]]:
