@@ -233,9 +233,11 @@ def test_refused_combinations():
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1})
     with pytest.raises(SceneError, match="solver.stabilization"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial"})
-    with pytest.raises(SceneError, match="drive.enabled = True.*this scene has a drive"):     # the truss, driven
-        load_scene("mt-truss").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial",
-                                          "solver.stabilization": "none"})
+    trig = {"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial", "solver.stabilization": "none"}
+    with pytest.raises(SceneError, match="rails.mode = 'planar'.*this scene has planar contact"):
+        load_scene("paper-planar").replace(**trig)
+    with pytest.raises(SceneError, match="drive.mode = 'prescribed'.*a prescribed drive"):
+        load_scene("moving-load").replace(**trig)
     with pytest.raises(InputError, match="solver.formulation"):
         run(model(), t_end=1.0, method="trig", dt=0.1, stabilization="none")
 
