@@ -19,6 +19,11 @@ EXIT_BAD_INPUT = 2
 #: the scene's 1e-9 (at 1e-6 the paper scene's error is 1e-8 m, README accuracy table), and at
 #: 256 modes it costs a third of the CPU.
 VIEW_TOL = 1e-6
+#: The web UI's accuracy target (m) when neither --accuracy nor --tol is given: ``auto`` then runs the
+#: fast core where it applies (the paper scene: trig4 at dt 0.1 s, predicted 5.5e-8 m over the 100 s the
+#: charts hold); a viewer needs no more, and at 256 modes it costs ~30 % of a core against DOP853's 48 %
+#: (``python -m benchmarks.app_frames --modes 256``, ``--trig 0.01``).
+VIEW_ACCURACY = 1e-6
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,8 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--accuracy", type=float, metavar="METRES",
                    help="a global error bound on X, Y, Z and w_mid over the run, m, from which --method auto "
                         "picks the cheapest method and step (calibrated; the trigonometric methods where they "
-                        "apply); default headless: 1e-9 unless --tol is given (then auto runs DOP853 at --tol); "
-                        "the web UI: none (DOP853 at 1e-6)")
+                        "apply); default unless --tol is given (then auto runs DOP853 at --tol): 1e-9 headless, "
+                        "1e-6 in the web UI")
     p.add_argument("--check-accuracy", action="store_true",
                    help="headless: run a second, finer run and print the estimated actual error beside the "
                         "prediction")
@@ -134,6 +139,8 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.tol is None:
             scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
+            if args.accuracy is None and not scene.solver.accuracy > 0:
+                scene = scene.replace(**{"solver.accuracy": VIEW_ACCURACY})
         return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale,
                      presenter=args.presenter or args.presenter_key is not None, presenter_key=args.presenter_key)
     except InputError as exc:

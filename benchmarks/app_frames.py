@@ -16,7 +16,7 @@ serialise-and-send cost is included; no browser renders).  Prints, per mode coun
 
 Targets (issue 5): >= 30 frames/s at <= 25 % of one core; restart latency <= 0.5 s.
 
-    python -m benchmarks.app_frames [--modes 4 256] [--grid 101] [--seconds 8] [--trig DT]
+    python -m benchmarks.app_frames [--modes 4 256] [--grid 101] [--seconds 8] [--trig DT | --general]
 """
 from __future__ import annotations
 
@@ -59,16 +59,19 @@ def _thread_cpu(proc: psutil.Process) -> dict[int, float]:
     return {t.id: t.user_time + t.system_time for t in proc.threads()}
 
 
-def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None) -> dict[str, float]:
-    """Run the app at ``modes`` and return the figures (see the module docstring); with ``trig_dt``
-    the simulation runs ``trig`` at that step (s) on the inertial formulation instead of DOP853."""
-    from tricontact.app.cli import VIEW_TOL
+def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None,
+            general: bool = False) -> dict[str, float]:
+    """Run the app at ``modes`` and return the figures (see the module docstring): what ``python -m
+    tricontact`` serves (``auto`` at the web UI's accuracy), or with ``trig_dt`` ``trig`` at that step (s)
+    on the inertial formulation, or with ``general`` DOP853 at the web UI's tol (the UI before its accuracy)."""
+    from tricontact.app.cli import VIEW_ACCURACY, VIEW_TOL
     from tricontact.app.server import create_app
     from tricontact.sim import load_scene
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        keys = {"plate.modes": modes, "solver.tol": VIEW_TOL}             # what `python -m tricontact` serves
+        keys = {"plate.modes": modes, "solver.tol": VIEW_TOL,             # what `python -m tricontact` serves
+                "solver.accuracy": 0.0 if general else VIEW_ACCURACY}
         if trig_dt:
             keys.update({"solver.method": "trig", "solver.dt": trig_dt, "solver.formulation": "inertial",
                          "solver.stabilization": "none"})
@@ -135,14 +138,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=8.0, help="measuring window per mode count, s (default: 8)")
     p.add_argument("--trig", type=float, metavar="DT",
                    help="run the trig method at this step (s) on the inertial formulation instead of DOP853")
+    p.add_argument("--general", action="store_true",
+                   help="DOP853 at the web UI's tol (the general path) instead of auto at its accuracy")
     args = p.parse_args(argv)
     print(f"app_frames: {args.grid} x {args.grid} plate, time scale 1x, one draining websocket client, "
           f"{args.seconds:g} s window; CPU in % of one core ({psutil.cpu_count()} cores); "
-          + (f"trig at dt {args.trig:g} s" if args.trig else "DOP853 at the app's tol"))
+          + (f"trig at dt {args.trig:g} s" if args.trig else "DOP853 at the app's tol" if args.general
+             else "auto at the app's accuracy"))
     print(f"{'modes':>5} {'frames/s':>9} {'rtf':>6} {'CPU':>6} {'sim':>6} {'render':>7} {'viser+':>7} "
           f"{'restart median / max (s)':>26} {'scrub median / max (ms)':>24}")
     for modes in args.modes:
-        r = measure(modes, args.grid, args.seconds, args.trig)
+        r = measure(modes, args.grid, args.seconds, args.trig, args.general)
         print(f"{r['modes']:>5} {r['fps']:>9.1f} {r['rtf']:>6.2f} {r['cpu']:>5.1f}% {r['cpu_sim']:>5.1f}% "
               f"{r['cpu_render']:>6.1f}% {r['cpu_rest']:>6.1f}%   {r['restart_median']:>8.3f} / "
               f"{r['restart_max']:.3f} (n={r['restarts']})   {1e3 * r['scrub_median']:>8.1f} / "
