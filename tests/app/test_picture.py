@@ -81,7 +81,7 @@ RECORDER = """([nPlate, nPad, feetIdx, frames, timeoutMs]) => new Promise((resol
     if (out.length >= frames || performance.now() - t0 > timeoutMs) finish();
   };
   setTimeout(finish, timeoutMs + 1000);
-})""".replace("/*FEET*/\n", FEET_JS)
+})""".replace("/*FEET*/", FEET_JS)
 
 
 RAIL_RECORDER = """([padName, nPad, feetIdx, frames, timeoutMs]) => new Promise((resolve) => {
@@ -113,7 +113,7 @@ RAIL_RECORDER = """([padName, nPad, feetIdx, frames, timeoutMs]) => new Promise(
     if (out.length >= frames || performance.now() - t0 > timeoutMs) finish();
   };
   setTimeout(finish, timeoutMs + 1000);
-})""".replace("/*FEET*/\n", FEET_JS)
+})""".replace("/*FEET*/", FEET_JS)
 
 
 def pad_feet(app) -> tuple[int, list[list[int]]]:
