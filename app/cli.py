@@ -119,6 +119,17 @@ def scene_from_args(args: argparse.Namespace):
     return load_scene(args.scene, overrides)
 
 
+def web_ui_scene(scene, tol_given: bool = False, accuracy_given: bool = False):
+    """The scene as the web UI serves it: without a --tol, the integrator's tol at least :data:`VIEW_TOL` and,
+    without an --accuracy either (nor one in the scene), ``auto`` at :data:`VIEW_ACCURACY`."""
+    if tol_given:
+        return scene
+    scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
+    if not accuracy_given and not scene.solver.accuracy > 0:
+        scene = scene.replace(**{"solver.accuracy": VIEW_ACCURACY})
+    return scene
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["sweep"]:            # tricontact sweep ...: parameter studies (tricontact.app.sweep_command)
@@ -137,10 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             return run_headless(scene, args)
         from tricontact.app.server import serve
 
-        if args.tol is None:
-            scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
-            if args.accuracy is None and not scene.solver.accuracy > 0:
-                scene = scene.replace(**{"solver.accuracy": VIEW_ACCURACY})
+        scene = web_ui_scene(scene, tol_given=args.tol is not None, accuracy_given=args.accuracy is not None)
         return serve(scene, host=args.host, port=args.port, grid=args.grid, time_scale=args.time_scale,
                      presenter=args.presenter or args.presenter_key is not None, presenter_key=args.presenter_key)
     except InputError as exc:

@@ -39,15 +39,17 @@ def app_threads() -> list[threading.Thread]:
 
 @pytest.fixture
 def make_app(paper_scene):
-    """Factory of apps on free ports (127.0.0.1, port 0); every app is closed after the test,
-    and the test fails if an app thread outlives it."""
+    """Factory of apps on free ports (127.0.0.1, port 0), by default on the paper scene as ``python -m
+    tricontact`` serves it (:func:`tricontact.app.cli.web_ui_scene`: auto at the UI's accuracy, the fast
+    core); every app is closed after the test, and the test fails if an app thread outlives it."""
+    from tricontact.app.cli import web_ui_scene
     from tricontact.app.server import create_app
 
     apps = []
 
     def make(scene=None, **kwargs):
         kwargs.setdefault("port", 0)
-        app = create_app(scene or paper_scene, **kwargs)
+        app = create_app(scene or web_ui_scene(paper_scene), **kwargs)
         apps.append(app)
         return app
 
