@@ -8,8 +8,8 @@ For each case (a shipped scene, with overrides for the FE plate and 100 modes), 
 0.05, 0.025 s (those with h Omega_max below the resonance-free bound
 :data:`tricontact.sim.scenes.methods.TRIG_SAFE_FRACTION` pi, as ``auto`` uses them), all sampled
 every 0.2 s.  Per run and horizon T (25, 50, 100 s) the error e is the largest deviation of X, Y, Z
-and w_mid up to T; the model is ``e = C h^p T^2`` (p = 4, 2): the table prints ``e / (h^p T^2)``
-and each case's constant is the largest.  Then DOP853's error per unit tol for every shipped scene
+and w_mid up to T; the model is ``e = C h^p T^q`` (p = 4, 2; q the error's growth over the horizons,
+:func:`growth`): the table prints ``e / (h^p T^q)`` and each case's constant is the largest.  Then DOP853's error per unit tol for every shipped scene
 (its case :func:`tricontact.sim.scenes.methods.calibration_key`): one run at tol :data:`SCIPY_TOL`
 against the tol 1e-13 reference over the scene's horizon (:data:`SCIPY_T`).  ``--write`` stores the
 constants in ``sim/scenes/calibration/trig.toml`` (read by :func:`tricontact.sim.scenes.methods.plan_auto`).
@@ -36,6 +36,9 @@ ORDERS = {"trig4": 4, "trig": 2}
 DT_OUT = 0.2
 REFERENCE_TOL = 1e-13
 SAFETY = 3.0
+#: The slowest growth of the error in T the model takes, whatever the measured horizons show: a phase
+#: error grows at least linearly, and a run longer than the calibration's may leave a bounded regime.
+MIN_GROWTH = 1.0
 #: DOP853's calibration: the tol of the measured run, and the horizon per scene, s (default 100 s;
 #: shorter where the reference at tol 1e-13 is slow, or the scene's own t_end where it ends sooner).
 SCIPY_TOL = 1e-7
@@ -73,7 +76,7 @@ def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
     print(f"  reference: DOP853 tol {REFERENCE_TOL:g}, {time.process_time() - cpu:.1f} s CPU; top mode {top:.3g} rad/s")
     out = {}
     for method, p in ORDERS.items():
-        worst = 0.0
+        errors = {}                                     # (h, T) -> e
         for h in STEPS:
             if h * top >= TRIG_SAFE_FRACTION * math.pi:
                 print(f"  {method:5s} h {h:5.3f}: skipped (h Omega_max = {h * top:.2f} >= {TRIG_SAFE_FRACTION:g} pi)")
@@ -81,18 +84,48 @@ def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
             tr = run(model, t_end=t_end, method=method, dt=h, formulation="inertial", stabilization="none")
             for T in (x for x in HORIZONS if x <= t_end):
                 k = int(np.searchsorted(ref.t, T + 1e-9))
-                e = max(float(np.abs(tr[c][:k] - ref[c][:k]).max()) for c in ("X", "Y", "Z", "w_mid"))
-                worst = max(worst, e / (h ** p * T * T))
-                print(f"  {method:5s} h {h:5.3f} T {T:5.0f}: error {e:.3e} m, e/(h^{p} T^2) {e / (h ** p * T * T):.3e}")
-        out[method] = worst
+                errors[h, T] = max(float(np.abs(tr[c][:k] - ref[c][:k]).max()) for c in ("X", "Y", "Z", "w_mid"))
+        q = math.ceil(growth(errors) * 100.0) / 100.0        # stored to two decimals, rounded up (T >= 1 s)
+        for (h, T), e in errors.items():
+            print(f"  {method:5s} h {h:5.3f} T {T:5.0f}: error {e:.3e} m, e/(h^{p} T^{q:.2f}) {e / (h ** p * T ** q):.3e}")
+        out[method] = max(e / (h ** p * T ** q) for (h, T), e in errors.items())
+        out[f"{method}-growth"] = q
     return out
 
 
+def growth(errors: dict) -> float:
+    """The exponent q of the error's growth in T, ``e ~ T^q``: per step the slope of log e over the
+    horizons measured (first to last), the largest, within [MIN_GROWTH, 2] (2 without two horizons)."""
+    slopes = []
+    for h in {h for h, _ in errors}:
+        Ts = sorted(T for hh, T in errors if hh == h)
+        if len(Ts) >= 2 and errors[h, Ts[0]] > 0:
+            slopes.append(math.log(errors[h, Ts[-1]] / errors[h, Ts[0]]) / math.log(Ts[-1] / Ts[0]))
+    return min(max(max(slopes, default=2.0), MIN_GROWTH), 2.0)
+
+
+def _up(x: float) -> str:
+    """x to three significant digits, rounded up: the stored model never predicts below the measured one."""
+    if x <= 0:
+        return f"{x:.3g}"
+    scale = 10.0 ** (math.floor(math.log10(x)) - 2)
+    return f"{math.ceil(x / scale - 1e-9) * scale:.3g}"
+
+
 def write(constants: dict[str, dict[str, float]], dop853: dict[str, float], path: Path = CALIBRATION_FILE) -> None:
+    """Store the constants: the cases measured now, beside those of the file not measured now (kept as
+    they are, with their growth where the file has one)."""
+    import tomllib
+
+    old = tomllib.loads(path.read_text()) if path.exists() else {}
     lines = [line for line in path.read_text().splitlines() if line.startswith("#")]
     lines.append(f"safety = {SAFETY:g}")
     for method in ORDERS:
-        lines += ["", f"[{method}]"] + [f"{name} = {c[method]:.3g}" for name, c in constants.items()]
+        for section in (method, f"{method}-growth"):
+            table = {k: float(v) for k, v in old.get(section, {}).items()}
+            table.update({name: c[section] for name, c in constants.items()})
+            note = "   # q of e = C h^p T^q" if section.endswith("growth") else ""
+            lines += ["", f"[{section}]{note}"] + [f"{name} = {_up(v)}" for name, v in table.items()]
     lines += ["", "[dop853]   # m of error per unit tol"] + [f"{k} = {c:.3g}" for k, c in dop853.items()]
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")
@@ -102,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=max(HORIZONS), help="longest horizon, s (default 100)")
     ap.add_argument("--write", action="store_true", help="store the constants in sim/scenes/calibration/trig.toml")
-    ap.add_argument("--case", action="append", help="measure only this trig case (repeatable; no --write then)")
+    ap.add_argument("--case", action="append",
+                    help="measure only this trig case (repeatable; --write then keeps the file's other values)")
     args = ap.parse_args(argv)
     constants = {}
     for name, scene, overrides in CASES:
@@ -110,10 +144,14 @@ def main(argv: list[str] | None = None) -> int:
             continue
         print(f"{name}: scene {scene} {overrides or ''}")
         constants[name] = measure(scene, overrides, args.t_end)
-    print("\n| case | C trig4 (m/s^6) | C trig (m/s^4) |\n|---|---|---|")
+    print("\n| case | C trig4 | q trig4 | C trig | q trig |\n|---|---|---|---|---|")
     for name, c in constants.items():
-        print(f"| {name} | {c['trig4']:.3g} | {c['trig']:.3g} |")
-    if args.case:
+        print(f"| {name} | {c['trig4']:.3g} | {c['trig4-growth']:.3g} | {c['trig']:.3g} | {c['trig-growth']:.3g} |")
+    if args.case:                  # the trig cases asked for; DOP853's constants kept as the file has them
+        if args.write:
+            import tomllib
+
+            write(constants, {k: float(v) for k, v in tomllib.loads(CALIBRATION_FILE.read_text())["dop853"].items()})
         return 0
     print("DOP853:")
     dop853 = measure_dop853()

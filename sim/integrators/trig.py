@@ -316,7 +316,7 @@ class ConstrainedTrig(OdeSolver):
         if c.transverse:         # xi are the feet's x, y: their rates and accelerations
             xi_dot, xi_ddot = (np.array([u[0, 0], u[1, 0], u[2, 0], u[2, 1]]) for u in (vf, af))
         else:                    # xi_dot exact; xi, xi_dot between step ends from the state (_refresh_xi)
-            xi_dot, xi_ddot = c.contact_coordinates(x + c.s @ R.T, vf, eta, eta_dot)[1], np.zeros(4)
+            xi_dot, xi_ddot = c.contact_coordinates(x + r, vf, eta, eta_dot)[1], np.zeros(4)
         damping = 0.0 if c.damping is None else c.damping * eta_dot
         return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta - damping + f[6:],
                              xi_dot, xi_ddot)

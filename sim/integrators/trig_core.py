@@ -347,16 +347,16 @@ class TrigCore:
         np.negative(psi, out=G[2:, 6:])
         return g, G, r, F
 
-    def material(self, F: np.ndarray, eta: np.ndarray, start: np.ndarray | None = None):
+    def material(self, F: np.ndarray, eta: np.ndarray):
         """The material points ``P`` (3, 2) m of the feet ``F`` (3, 3) m on a body whose modes move its
-        face in its plane (the truss): ``P + u_xy(P) eta = F_xy`` by Newton's method from ``start``
-        (default ``F_xy``), with the body's point evaluation (``basis.evaluate``).
+        face in its plane (the truss): ``P + u_xy(P) eta = F_xy`` by Newton's method from ``F_xy``, with
+        the body's point evaluation (``basis.evaluate``; the filter's ``amp`` on eta).
 
-        Returns ``(P, sample, A)``: the modes at P (:class:`tricontact.sim.bodies.basis.ModalSample`, the
-        filter's ``amp`` applied) and the in-plane part (3, 2, 2) of the deformed tangents
+        Returns ``(P, sample, A)``: the modes at P (:class:`tricontact.sim.bodies.basis.ModalSample`, as
+        the basis gives them) and the in-plane part (3, 2, 2) of the deformed tangents
         ``A = [t_x, t_y]_xy = I + [u_x eta, u_y eta]_xy``, Eq. 19-20.
         """
-        P = np.array(F[:, :2] if start is None else start, dtype=float)
+        P = np.array(F[:, :2], dtype=float)
         for _ in range(MATERIAL_MAX_ITER):
             smp = self.basis.evaluate(P[:, 0], P[:, 1])
             ae = self.amp * eta

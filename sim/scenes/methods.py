@@ -49,7 +49,7 @@ TRANSVERSE_BASES = ("analytic", "fe", "file")
 #: Bases the trigonometric methods integrate: the transverse ones, and the truss, whose modes move its
 #: face in its plane too (the feet's material points solved for, :meth:`tricontact.sim.integrators.trig_core.TrigCore.material`).
 TRIG_BASES = TRANSVERSE_BASES + ("truss",)
-#: The error constants of the trigonometric methods per scene (``e = C h^p T^2``), measured by
+#: The error constants of the trigonometric methods per scene (``e = C h^p T^q``), measured by
 #: ``python -m benchmarks.work_precision --calibrate``.
 CALIBRATION_FILE = Path(__file__).with_name("calibration") / "trig.toml"
 #: Orders p of the trigonometric methods in the error model, and their substeps per step (the cost).
@@ -138,6 +138,25 @@ def calibration_key(scene) -> str:
     return key
 
 
+#: The growth exponent q of a case the calibration file gives none for (a phase error's drift: T^2).
+DEFAULT_GROWTH = 2.0
+#: The shortest horizon the error model is used at, s: the calibration's shortest (benchmarks.calibrate's
+#: 25 s); a shorter run is planned as that long, since its error may peak early (mt-truss's during the
+#: drive's first acceleration) rather than grow as T^q from zero.
+MODEL_MIN_HORIZON = 25.0
+
+
+def trig_error_model(method: str, scene) -> tuple[float, float, str]:
+    """``(C, q, source)`` of the error model ``e = C h^p T^q`` of trig or trig4 on ``scene``: C as
+    :func:`error_constant`, q the growth in T measured on the same case (``[METHOD-growth]`` of the
+    calibration file; :data:`DEFAULT_GROWTH` where none was measured, or for an uncalibrated case)."""
+    C, source = error_constant(method, scene)
+    growth = calibration().get(f"{method}-growth", {})
+    key = calibration_key(scene)
+    q = float(growth[key]) if key in growth and key in calibration()[method] else DEFAULT_GROWTH
+    return C, q, source
+
+
 def error_constant(method: str, scene) -> tuple[float, str]:
     """C of ``method`` for ``scene`` (trig, trig4: m per s^(p+2); dop853: m per unit tol) and where it
     comes from: the scene's own case, else the largest measured times the file's safety factor."""
@@ -164,7 +183,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
     mode at ``top_frequency`` rad/s.
 
     With a target and a scene the compiled trig kernel runs (:func:`trig_compiled`): for trig4
-    and trig, the longest step that meets the target by the calibrated model ``e = C h^p T^2``, stays
+    and trig, the longest step that meets the target by the calibrated model ``e = C h^p T^q``, stays
     clear of the numerical resonances (h Omega_max < :data:`TRIG_SAFE_FRACTION` pi) and divides the
     output step (batched runs); the cheaper of the two (substeps per simulated second).  Otherwise
     DOP853, at the tol the target needs (its calibrated error per unit tol), or at the scene's tol without a
@@ -196,18 +215,19 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
 
 def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: float) -> AutoPlan:
     """The step of ``method`` (trig or trig4) for ``scene`` that meets ``target`` (m) over ``horizon`` s by
-    the calibrated model ``e = C h^p T^2``, clear of the numerical resonances (h Omega_max <
+    the calibrated model ``e = C h^p T^q`` (:func:`trig_error_model`), clear of the numerical resonances (h Omega_max <
     :data:`TRIG_SAFE_FRACTION` pi, ``top_frequency`` in rad/s) and dividing the output step; with the
     settings the method implies (:func:`implied_settings`)."""
     p, dt_out = TRIG_ORDERS[method], scene.output.dt_out
-    C, source = error_constant(method, scene)
-    h = min((target / (C * horizon * horizon)) ** (1.0 / p), TRIG_SAFE_FRACTION * math.pi / top_frequency, dt_out)
+    C, q, source = trig_error_model(method, scene)
+    grown = max(horizon, MODEL_MIN_HORIZON) ** q
+    h = min((target / (C * grown)) ** (1.0 / p), TRIG_SAFE_FRACTION * math.pi / top_frequency, dt_out)
     h = dt_out / math.ceil(dt_out / h * (1.0 - 1e-12))
-    predicted = C * h ** p * horizon * horizon
+    predicted = C * h ** p * grown
     if h < CLEAN_TRIG_STEP:              # the Newton residuals' drift (CLEAN_TRIG_STEP)
         predicted += NEWTON_DRIFT * (horizon / 100.0) ** 1.5
     reason = (f"{method} dt {h:.4g} s: predicted error {predicted:.2g} m over {horizon:g} s <= accuracy "
-              f"{target:g} m (e = C h^{p} T^2, {source}; h Omega_max = {h * top_frequency:.2f} < "
+              f"{target:g} m (e = C h^{p} T^{q:g}, {source}; h Omega_max = {h * top_frequency:.2f} < "
               f"{TRIG_SAFE_FRACTION:g} pi; divides dt_out {dt_out:g} s)")
     return AutoPlan(method, reason, predicted, {"solver.method": method, "solver.dt": h, **implied_settings(method)})
 

@@ -82,3 +82,23 @@ def test_auto_plans_the_fe_plate_on_the_fast_core():
 def test_a_bad_accuracy_is_refused_by_name():
     with pytest.raises(SceneError, match="solver.accuracy"):
         load_scene("paper", {"solver.accuracy": -1e-9})
+
+
+def test_the_truss_runs_trig_by_name_and_auto_keeps_dop853_until_it_is_compiled():
+    """mt-truss (the MT's drive, damping): the trigonometric step models it (tests/physics/test_fast_core.py), on
+    its numpy step only, slower than DOP853; so auto picks DOP853 and says why, while trig4 named alone plans a
+    step the calibrated growth of the truss's error allows (not the 1e-4 s a T^2 growth over 300 s would ask)."""
+    from tricontact.sim.scenes.methods import plan_trig, trig_applies, trig_compiled
+
+    scene = load_scene("mt-truss", {"solver.accuracy": TARGET})
+    assert trig_applies(scene) and not trig_compiled(scene)
+    plan = plan_auto(scene, 18.3, 300.0)
+    assert plan.method == "dop853" and "numpy step only" in plan.reason
+    trig4 = plan_trig(scene, "trig4", 18.3, 300.0, TARGET)
+    assert trig4.predicted <= TARGET and trig4.overrides["solver.dt"] >= MIN_NAMED_TRUSS_STEP
+
+
+#: The shortest step trig4 named alone may plan for mt-truss over its 300 s at 1e-9 m, s: its error grows
+#: at most linearly in T (benchmarks.calibrate --case truss-6-modes-driven; flat over 25-50 s, the model's
+#: floor is linear), which gives ~0.04 s; a T^2 growth would give 6e-4 s (half a million numpy steps).
+MIN_NAMED_TRUSS_STEP = 0.01
