@@ -254,6 +254,9 @@ class TrigCore:
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
         #: otherwise (the truss) a foot's material point solves ``P + u_xy(P) eta = F_xy`` (:meth:`material`).
         self.transverse = model.scene.plate.basis in TRANSVERSE_BASES
+        #: The last material solve, ``(F, eta, (P, sample, A))``: a memo for the same feet and modes and the
+        #: next solve's start (:meth:`material`).
+        self._material_last = None
         self.basis = basis
         if self.sine_tables:
             self.kx, self.ky, self.amp = basis.kx, basis.ky, basis.amplitude
@@ -350,13 +353,19 @@ class TrigCore:
     def material(self, F: np.ndarray, eta: np.ndarray):
         """The material points ``P`` (3, 2) m of the feet ``F`` (3, 3) m on a body whose modes move its
         face in its plane (the truss): ``P + u_xy(P) eta = F_xy`` by Newton's method from ``F_xy``, with
-        the body's point evaluation (``basis.evaluate``; the filter's ``amp`` on eta).
+        the body's point evaluation (``basis.evaluate``; the filter's ``amp`` on eta); the same feet and
+        modes as the last call return its result.
 
         Returns ``(P, sample, A)``: the modes at P (:class:`tricontact.sim.bodies.basis.ModalSample`, as
         the basis gives them) and the in-plane part (3, 2, 2) of the deformed tangents
         ``A = [t_x, t_y]_xy = I + [u_x eta, u_y eta]_xy``, Eq. 19-20.
         """
-        P = np.array(F[:, :2], dtype=float)
+        last = self._material_last
+        if last is not None and np.array_equal(last[0], F) and np.array_equal(last[1], eta):
+            return last[2]                          # the same feet and modes: the rows' solve, reused by the drive
+        # From F_xy, or the last solve moved with the feet (a Newton iterate, the next step: one or two
+        # evaluations fewer); the start changes only how fast it converges.
+        P = np.array(F[:, :2], dtype=float) if last is None else last[2][0] + (F[:, :2] - last[0][:, :2])
         for _ in range(MATERIAL_MAX_ITER):
             smp = self.basis.evaluate(P[:, 0], P[:, 1])
             ae = self.amp * eta
@@ -369,6 +378,7 @@ class TrigCore:
             if np.abs(res).max() <= MATERIAL_TOL:
                 break
             P = P - np.linalg.solve(A, res[:, :, None])[:, :, 0]
+        self._material_last = (np.array(F, dtype=float), np.array(eta, dtype=float), (P, smp, A))
         return P, smp, A
 
     def _general_rows(self, F, r, eta):
@@ -422,7 +432,8 @@ class TrigCore:
         F = x + r
         xi, xi_dot = self.contact_coordinates(F, v + cross(omega_s, r), eta, eta_dot)
         force = self.controller.force(t, float(xi[0]), float(xi_dot[0]), t_piece)[0]
-        smp = self.basis.evaluate(xi[:1], np.array([self.yr]))
+        # The modes at A1: the material solve's sample at foot A (A1 to MATERIAL_TOL), or evaluated there.
+        smp = self.material(F, eta)[1] if not self.transverse else self.basis.evaluate(xi[:1], np.array([self.yr]))
         tx = np.array([1.0, 0.0, 0.0]) + smp.ux[0] @ (self.amp * eta)
         f_vec = force * tx / np.linalg.norm(tx)
         return np.concatenate([f_vec, cross(r[0], f_vec), -(self.amp * smp.u[0]).T @ f_vec])
