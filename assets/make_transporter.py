@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from .make_cart import PAD_COLOUR, coloured, write_asset
+from .make_cart import DECK_COLOUR, LEG_COLOUR, PAD_COLOUR, coloured, write_asset
 
 #: Frame: box-beam section (width and height), m; how far it reaches past the feet along x, m;
 #: its underside above the highest foot (room for the trucks), m.
@@ -56,8 +56,7 @@ FIXTURE_THICKNESS = 0.06
 ROUND_SECTIONS = 20
 #: Colours (RGBA): frame, deck, trucks (struts and bogies), wheels, contact shoes, LDU, mast and fixture.
 FRAME_COLOUR = (185, 190, 200, 255)
-DECK_COLOUR = (230, 140, 40, 255)
-TRUCK_COLOUR = (70, 70, 80, 255)
+TRUCK_COLOUR = LEG_COLOUR                     # the paper cart's legs' grey; its deck's orange (DECK_COLOUR)
 WHEEL_COLOUR = (25, 25, 30, 255)
 SHOE_COLOUR = PAD_COLOUR
 LDU_COLOUR = (50, 90, 170, 255)
