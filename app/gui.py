@@ -54,7 +54,7 @@ from tricontact.sim import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS, Sc
 from .method_choice import DEFAULT_FIXED_DT, MethodSet, compatible_set, refusal
 from .readouts import CHARTS, chart_series, eta1_equivalent_text, stiffness_text
 from .run_request import Preset, RunRequest
-from .sim_thread import DEFAULT_TIME_SCALE, TIME_SCALE_RANGE, SimThread
+from .sim_thread import DEFAULT_TIME_SCALE, SimThread
 from .teaching import TEACHING_MARKDOWN
 from .timeline import SAMPLE_DT
 from .energy_panel import EnergyPanelHandles, build_energy_panel
@@ -230,7 +230,6 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         export_csv = gui.add_button("Export history (CSV)", icon=viser.Icon.TABLE,
                                     hint="every channel of the history, one row per sample")
         export_info = gui.add_markdown("")
-    body = body_of(scene)
     with gui.add_folder("Model (changes restart the run)"):
         eta0 = scene.initial.eta.get(1, 0.0)
         eta1 = gui.add_slider(ETA1_LABEL, *ETA_RANGE, ETA_STEP, _clip(eta0, ETA_RANGE),
@@ -282,7 +281,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         exag = gui.add_slider(EXAGGERATION_LABEL, *lohi, EXAGGERATION_STEP,
                               _clip(exaggeration if lohi == EXAGGERATION_RANGE else preset_value, lohi),
                               hint="drawn deflection = factor x simulated deflection; the cart follows")
-        colours = gui.add_checkbox(f"Colour by deflection", True,
+        colours = gui.add_checkbox("Colour by deflection", True,
                                    hint="the body's surface coloured by its normal deflection (scale below)")
         colour_bar = gui.add_html("")
         forces = gui.add_checkbox("Contact-force arrows", True)

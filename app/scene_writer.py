@@ -47,7 +47,7 @@ from tricontact.sim import Model
 
 from .background_thread import BackgroundThread
 from .energy_panel import energy_chart, energy_markdown
-from .gui import CAMERA_VIEWS, Controls, GuiHandles
+from .gui import Controls, GuiHandles
 from .mode_panel import ModeView, mode_amplitude, mode_frame, mode_markdown, mode_peak
 from .painter import Frame, ScenePainter, ViewSettings, colour_bar_css, forces_of, frame_of_sample
 from .readouts import CHARTS, chart_series, chart_unit, status_markdown

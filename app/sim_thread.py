@@ -40,7 +40,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from tricontact.sim import (MODAL, InputError, Model, Simulation, build_model, cart_points_exact, cart_rotation,
+from tricontact.sim import (InputError, Model, Simulation, build_model, cart_points_exact, cart_rotation,
                             mass_centre, channel_names, channels, row, energy_parts, euler123_angles,
                             gauss_legendre, power_terms, work_sources)
 
