@@ -50,11 +50,12 @@ def w_mid_title(scene: Scene) -> str:
     return f"{body.noun} {body.middle} deflection"
 
 
-def method_text(scene: Scene, method: str = "", keeps_constraints: bool = False) -> str:
+def method_text(scene: Scene, method: str = "", keeps_constraints: bool = False, solver_scene: Scene | None = None) -> str:
     """The integration of a scene in words: method (``method``: what ``auto`` resolved to), its step
-    (a fixed-step method) or tolerance, how the constraints are kept, the formulation."""
-    s = scene.solver
-    name = s.method if not method or method == s.method else f"{method} (auto)"
+    (a fixed-step method) or tolerance, how the constraints are kept, the formulation; ``solver_scene``:
+    the scene as run (``auto``'s plan applied: the step, stabilisation and formulation it picked)."""
+    s = (solver_scene or scene).solver
+    name = scene.solver.method if not method or method == scene.solver.method else f"{method} (auto)"
     step = f"dt {s.dt:g} s" if s.method in FIXED_STEP or method in FIXED_STEP else f"tol {s.tol:g}"
     if s.stabilization != "none":
         stab = f"{s.stabilization} stabilisation"
@@ -83,8 +84,10 @@ def stiffness_text(base: Scene, factor: float) -> str:
     return f"**{factor_text(factor)}{e0}**: " + ", ".join(parts)
 
 
-def parameters_text(scene: Scene, method: str = "", keeps_constraints: bool = False) -> str:
-    """One line of the parameters a run uses (``method``: the integrator the run resolved)."""
+def parameters_text(scene: Scene, method: str = "", keeps_constraints: bool = False,
+                    solver_scene: Scene | None = None) -> str:
+    """One line of the parameters a run uses (``method``: the integrator the run resolved; ``solver_scene``
+    the scene as run, :func:`method_text`)."""
     c = scene.cart
     etas = ", ".join(f"eta{k} = {v:g}" for k, v in sorted(scene.initial.eta.items()) if v)
     extra = ""
@@ -94,7 +97,7 @@ def parameters_text(scene: Scene, method: str = "", keeps_constraints: bool = Fa
         d = scene.drive
         extra += (f" · drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m")
     return (f"cart mass {c.mass:g} kg · {body_text(scene)} · "
-            f"{etas or 'all eta = 0'}{extra} · {method_text(scene, method, keeps_constraints)}"
+            f"{etas or 'all eta = 0'}{extra} · {method_text(scene, method, keeps_constraints, solver_scene)}"
             + (" · small-angle" if scene.solver.small_angle else ""))
 
 
@@ -170,7 +173,7 @@ def status_markdown(snap: Snapshot) -> str:
         if "fA_z" in r:
             lines.append(f"contact forces on the cart: {forces_text(r)}")
         if snap.spec is not None:
-            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.method, snap.keeps_constraints)}")
+            lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.method, snap.keeps_constraints, snap.solver_scene)}")
         if snap.notice:
             lines.append(f"note: {snap.notice}")
         if snap.stopped:

@@ -40,7 +40,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from tricontact.sim import (InputError, Model, Simulation, build_model, cart_points_exact, cart_rotation,
+from tricontact.sim import (InputError, Model, Scene, Simulation, build_model, cart_points_exact, cart_rotation,
                             mass_centre, channel_names, channels, row, energy_parts, euler123_angles,
                             gauss_legendre, power_terms, work_sources)
 
@@ -117,6 +117,8 @@ class Snapshot:
     method : str -- the integrator the run uses (``auto`` resolved to what it picked).
     keeps_constraints : bool -- the run is unstabilised because its method accepts no stabilisation:
         it solves the constraints itself (trig's step ends, nullspace's coordinates).
+    solver_scene : Scene or None -- the scene as run, ``auto``'s plan applied (its solver settings: the
+        step, stabilisation and formulation it picked); ``model.scene`` is the scene as asked.
     viewing : bool -- the state shown is an instant of the history (scrubbed), not the live run;
         the live run is paused at ``live_t``.
     live_t : float -- display time of the live run, s (equal to ``t`` unless ``viewing``).
@@ -150,6 +152,7 @@ class Snapshot:
     notice: str = ""
     method: str = ""
     keeps_constraints: bool = False
+    solver_scene: Scene | None = None
     viewing: bool = False
     live_t: float = 0.0
     restart_requested_at: float | None = None
@@ -313,6 +316,7 @@ class _Run:
     halted: bool = False
     reference_stabilization: str | None = None
     keeps_constraints: bool = False
+    solver_scene: Scene | None = None
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -523,8 +527,9 @@ class SimThread(BackgroundThread):
             model = build_model(scene)
             simulation = self._factory(model, None)
             reference, notes = None, [split_pair_notice(model)]
-            ref_stab = reference_stabilization(scene)
-            keeps = ref_stab is None and scene.solver.stabilization == "none" and keeps_constraints_itself(scene)
+            planned = getattr(simulation, "model", model).scene      # auto's plan applied (its method's settings)
+            ref_stab = reference_stabilization(planned)
+            keeps = ref_stab is None and planned.solver.stabilization == "none" and keeps_constraints_itself(planned)
             if ref_stab is not None:
                 try:
                     reference = self._factory(model, ref_stab)
@@ -543,7 +548,8 @@ class SimThread(BackgroundThread):
         self._run = _Run(self._run_count, spec, model, cursor, _Cursor(reference, model) if reference else None,
                          energy0, "; ".join(n for n in notes if n), requested_at,
                          work=_WorkMeter(cursor) if sources else None, t=t0, raw=raw,
-                         state=cursor.eliminated(raw, t0), reference_stabilization=ref_stab, keeps_constraints=keeps)
+                         state=cursor.eliminated(raw, t0), reference_stabilization=ref_stab, keeps_constraints=keeps,
+                         solver_scene=planned)
         state = self._run.state
         self._error = None
         self._readout, self._reference = {}, None
@@ -630,7 +636,8 @@ class SimThread(BackgroundThread):
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
                           rtf=rtf, lagging=lagging, stopped=run.stopped, halted=run.halted, notice=run.notice,
                           method=run.cursor.simulation.method if hasattr(run.cursor.simulation, "method") else "",
-                          keeps_constraints=run.keeps_constraints, live_t=live_t, restart_requested_at=run.restart_requested_at)
+                          keeps_constraints=run.keeps_constraints, solver_scene=run.solver_scene, live_t=live_t,
+                          restart_requested_at=run.restart_requested_at)
             view = self._view
             if view is not None:             # an instant of the history instead of the live state
                 fields.update(model=view.model, t=view.t, q=view.q, xi=view.xi,

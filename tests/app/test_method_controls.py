@@ -100,3 +100,13 @@ def test_the_status_line_says_playing_paused_or_stopped(app, make_app):
     wait_until(lambda: stopping.gui.status.content.startswith("**stopped (at t = ") and
                "left the plate" in stopping.gui.status.content.split("\n")[0], timeout=30, what="stopped (why)")
     assert status_time(stopping.gui.status.content) is not None
+
+
+def test_the_status_says_what_auto_picked_with_its_settings(app):
+    """The web UI's default (auto at the UI's accuracy, tricontact.app.cli.web_ui_scene) runs trig4 on the
+    paper scene; the status line names it with the step, stabilisation and formulation auto's plan set,
+    not the scene's own (tol, projection, eliminated), which that run does not use."""
+    wait_until(lambda: "paper" in app.gui.status.content and "(auto)" in app.gui.status.content, what="status")
+    text = app.gui.status.content
+    assert "trig4 (auto), dt 0.1 s, no stabilisation needed" in text and "inertial formulation" in text, text
+    assert "projection" not in text and "eliminated" not in text, text
