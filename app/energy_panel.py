@@ -115,7 +115,7 @@ def energy_markdown(snap: Snapshot) -> str:
     model, state, r = snap.model, snap.readout_state, snap.readout
     if model is None or state is None or "energy" not in r:
         return "energy: waiting for the first readout"
-    t = snap.t if snap.viewing else r.get("t", math.nan) + (snap.spec.clock_start if snap.spec else 0.0)
+    t = snap.readout_t
     parts = energy_parts(model, state)
     body = body_of(model.scene)
     rows = [(f"{body.noun} kinetic ½ η̇ᵀη̇", si(parts["plate_kinetic"], "J")),

@@ -529,18 +529,19 @@ class Controls:
         with self._lock:
             return int(client_id) in self._presenters
 
-    def _refused(self, event) -> bool:
-        """True (and the viewer told) when ``event`` comes from a viewer in classroom mode."""
+    def refused(self, event, what: str = "You can move your camera and export the history; the change was "
+                                         "put back.") -> bool:
+        """True (and the viewer told why, ``what`` after the first sentence) when ``event`` comes from a
+        viewer in classroom mode."""
         if self.may_change(getattr(event, "client_id", None)):
             return False
-        self.note(event.client, "This browser is a viewer: the presenter runs the simulation. You can move "
-                                "your camera and export the history; the change was put back.")
+        self.note(event.client, f"This browser is a viewer: the presenter runs the simulation. {what}")
         return True
 
     def _admitted(self, callback):
         """``callback`` run only for an event this client may cause (the guard puts a viewer's value back)."""
         def run(event):
-            if self._refused(event) or getattr(self._local, "programmatic", False):
+            if self.refused(event) or getattr(self._local, "programmatic", False):
                 return
             callback(event)
         return run

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from tricontact.sim import Model, Scene, body_of, material_points, mode_energies
+from tricontact.sim import MODAL, Model, Scene, body_of, material_points, mode_energies
 
 from .cart_view import cart_shape
 from .painter import Frame
@@ -102,7 +102,7 @@ def mode_table(model: Model, state: np.ndarray, rows: int = MODE_ROWS) -> list[t
     n = model.n_plate_modes
     energies = mode_energies(model, state)
     order = np.lexsort((np.arange(n), -energies))[:rows]
-    eta = state[model.layout.q][6:6 + n]
+    eta = state[model.layout.q][MODAL][:n]
     return [(int(k), math.sqrt(model.omega2[k]), float(eta[k]), float(energies[k])) for k in order]
 
 
@@ -111,7 +111,7 @@ def mode_markdown(snap: Snapshot, rows: int = MODE_ROWS) -> str:
     model, state = snap.model, snap.readout_state
     if model is None or state is None:
         return WAITING
-    t = snap.t if snap.viewing else snap.readout.get("t", math.nan) + (snap.spec.clock_start if snap.spec else 0.0)
+    t = snap.readout_t
     n = model.n_plate_modes
     total = float(mode_energies(model, state).sum())
     table = mode_table(model, state, rows)
@@ -178,15 +178,14 @@ class ModeView:
     ----------
     handles : ModePanelHandles
     runner : SimThread -- paused while a mode shows, played on after it if it was playing.
-    may_change : ``may_change(client_id) -> bool`` -- whether a browser may pause the run (classroom mode);
-        ``note(client, text)`` tells a refused one why.
+    refused : ``refused(event, why) -> bool`` -- True (the browser told ``why``) when the event's browser
+        may not pause the run (classroom mode: :meth:`tricontact.app.gui.Controls.refused`).
     """
 
-    def __init__(self, handles: ModePanelHandles, runner: SimThread, may_change=lambda client_id: True,
-                 note=lambda client, text: None):
+    def __init__(self, handles: ModePanelHandles, runner: SimThread, refused=lambda event, why: False):
         self.h = handles
         self.runner = runner
-        self._may_change, self._note = may_change, note
+        self._refuse = refused
         self._lock = threading.Lock()
         self._mode: int | None = None            # 0-based mode animated, or None
         self._model: Model | None = None         # the model it was started on
@@ -198,11 +197,7 @@ class ModeView:
         handles.back.on_click(self._on_back)
 
     def _refused(self, event) -> bool:
-        if self._may_change(getattr(event, "client_id", None)):
-            return False
-        self._note(event.client, "This browser is a viewer: the presenter runs the simulation, and a mode "
-                                 "shape pauses it for everyone.")
-        return True
+        return self._refuse(event, "A mode shape pauses it for everyone.")
 
     def _on_animate(self, event) -> None:
         if self._refused(event):

@@ -137,7 +137,7 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     key = (presenter_key or secrets.token_urlsafe(PRESENTER_KEY_BYTES)) if presenter else None
     runner.post_time_scale(controls.time_scale())
     runner.post_restart(controls.current_spec())   # the sliders' values (clipped to their ranges)
-    mode_view = ModeView(gui.mode_panel, runner, controls.may_change, controls.note)
+    mode_view = ModeView(gui.mode_panel, runner, controls.refused)
     scene_writer = SceneWriter(server, runner, gui, controls, grid=grid, mode_view=mode_view)
     exporter = Exporter(runner.timeline, lambda: _describe_export(runner, scene_writer), controls.set_export_note)
     sinks["camera"] = scene_writer.post_camera

@@ -42,7 +42,7 @@ import numpy as np
 
 from tricontact.sim import (InputError, Model, Scene, Simulation, build_model, cart_points_exact, cart_rotation,
                             mass_centre, channel_names, channels, row, energy_parts, euler123_angles,
-                            gauss_legendre, power_terms, work_sources)
+                            gauss_legendre, net_of_terms, power_terms, work_sources)
 
 from .background_thread import BackgroundThread
 from .method_choice import keeps_constraints_itself, reference_stabilization
@@ -158,6 +158,14 @@ class Snapshot:
     restart_requested_at: float | None = None
     view_requested_at: float | None = None
     published_at: float = 0.0
+
+    @property
+    def readout_t(self) -> float:
+        """Display time of the readout's instant (``readout_state``), s: the instant of the history shown
+        while ``viewing``, else the live readout's (on the run's clock, a resumed run's included)."""
+        if self.viewing:
+            return self.t
+        return self.readout.get("t", math.nan) + (self.spec.clock_start if self.spec else 0.0)
 
 
 @dataclass
@@ -293,7 +301,7 @@ class _WorkMeter:
 
     def at(self, t: float) -> float:
         """W(t), J, for t within the last accepted step."""
-        return work_total(self.terms_at(t))
+        return net_of_terms(self.terms_at(t))
 
 
 @dataclass
@@ -599,7 +607,7 @@ class SimThread(BackgroundThread):
         works = run.work.terms_at(t) if run.work is not None else None
         parts = energy_parts(model, state)
         self.timeline.append(make_sample(t + run.spec.clock_start, t, run.run_id, model, state, chart,
-                                         work_total(works) if works is not None else math.nan, run.energy0,
+                                         net_of_terms(works) if works is not None else math.nan, run.energy0,
                                          [parts[k] for k in ENERGY_CHANNELS], works))
 
     def _publish(self) -> None:
@@ -613,7 +621,7 @@ class SimThread(BackgroundThread):
                 self._readout_state = _readonly(run.state)
                 if run.work is not None:
                     works = run.work.terms_at(run.t)
-                    self._readout["work"] = work_total(works)
+                    self._readout["work"] = net_of_terms(works)
                     self._readout.update(zip(WORK_TERMS, map(float, works)))
                 self._next_readout = now + 1.0 / READOUT_RATE
             running = self._playing and not run.halted and run.stopped is None
@@ -698,13 +706,6 @@ def sample_readout(sample: Sample) -> dict[str, float]:
         out["work"] = sample.work
         out.update(zip(WORK_TERMS, map(float, sample.works)))
     return out
-
-
-def work_total(works: np.ndarray) -> float:
-    """The work W of the balance E - E0 = W from each source's (:data:`tricontact.app.timeline.WORK_TERMS`), J:
-    ``work_base + work_drive - damping_loss + work_load``."""
-    base, drive, damping, load = works
-    return float(base + drive - damping + load)
 
 
 def split_pair_notice(model: Model) -> str:

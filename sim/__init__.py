@@ -44,7 +44,7 @@ from .contact.constraints import material_points
 from .contact.kinematics import cart_points_exact, cart_rotation, mass_centre
 from .observables.channels import channel_names, channels, normal_force_events, row
 from .observables.base_energy import summary_lines as base_summary_lines
-from .observables.energy_balance import external_power, gauss_legendre, power_terms, work_sources
+from .observables.energy_balance import external_power, gauss_legendre, net_of_terms, power_terms, work_sources
 from .observables.energy_parts import ENERGY_PARTS, energy_parts, mode_energies
 from .integrators.trig import resonance_note
 from .io.trajectory import Trajectory, column_selection, read_csv, select_columns, write_csv
@@ -64,7 +64,7 @@ __all__ = [
     "BODIES", "FlexibleBody", "body_of", "Model", "build_model",
     # kinematics and observables of a state
     "MODAL", "RIGID", "ROTATION", "TRANSLATION", "euler123_angles", "material_points", "cart_points_exact", "cart_rotation", "mass_centre",
-    "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "power_terms",
+    "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "net_of_terms", "power_terms",
     "work_sources", "ENERGY_PARTS", "energy_parts", "mode_energies",
     "drive_summary_lines", "base_summary_lines", "resonance_note",
     # runs and their files

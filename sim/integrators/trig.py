@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import OdeSolver
 
-from ..bodies.fe_plate import NodalPlateModes
+from ..scenes.methods import trig_compiled
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
 from .trig_core import (DT_SNAP, NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL,
@@ -54,8 +54,7 @@ class ConstrainedTrig(OdeSolver):
         #: numba's start-up (:data:`AUTO_NUMBA_STEPS`).
         self.core = TrigCore(model)
         self.kernel = _resolve_kernel(kernel, (t_bound - t0) / float(dt),
-                                      compiled=(self.core.sine_tables or isinstance(model.basis, NodalPlateModes))
-                                      and self.core.controller is None and self.core.damping is None)
+                                      compiled=trig_compiled(model.scene))
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)

@@ -102,14 +102,21 @@ def power_terms(model, flat: np.ndarray, t: float) -> np.ndarray:
     return out
 
 
+def net_of_terms(terms) -> float:
+    """The net of the four terms ``(base, drive, damping, load)`` of :func:`power_terms` (W), or of their
+    integrals (J): ``base + drive - damping + load``, the right-hand side of the balance (1)."""
+    base, drive, damping, load = terms
+    return float(base + drive - damping + load)
+
+
 def external_power(model, flat: np.ndarray, t: float) -> float:
     """External power P_ext (W) of the balance (1) at an approach-1 state ``flat`` at time t (s):
-    ``P_base + P_drive - P_damping + P_load`` (:func:`power_terms`); 0 for a conservative scene.
+    ``P_base + P_drive - P_damping + P_load`` (:func:`power_terms`, :func:`net_of_terms`); 0 for a
+    conservative scene.
 
     Another formulation's state converts first with ``formulation.to_eliminated``.
     """
-    p_base, p_drive, p_damping, p_load = power_terms(model, flat, t)
-    return float(p_base + p_drive - p_damping + p_load)
+    return net_of_terms(power_terms(model, flat, t))
 
 
 @functools.lru_cache(maxsize=None)
@@ -165,7 +172,7 @@ class WorkSampler:
     @property
     def work(self) -> float:
         """W = W_base + W_drive - D_damping + W_load up to the last time yielded, J."""
-        return float(self.works[0] + self.works[1] - self.works[2] + self.works[3])
+        return net_of_terms(self.works)
 
     def _pieces(self, a: float, b: float) -> list[tuple[float, float]]:
         """The quadrature's pieces of the output interval [a, b] (see the class docstring)."""

@@ -108,11 +108,10 @@ def trig_applies(scene) -> bool:
 
 def trig_compiled(scene) -> bool:
     """Whether the compiled kernel (:mod:`tricontact.sim.integrators.trig_kernel`) runs this scene's trig
-    steps: a transverse basis, no drive and no modal damping.  Elsewhere (the truss, the MT's drive)
+    steps: a transverse basis (no modal damping: only the truss has it) and no drive.  Elsewhere (the truss, the MT's drive)
     trig runs its numpy step, correct but slower than DOP853 (mt-truss, 300 s: trig4 at its planned dt
     0.0357 s 110 s of CPU, ~13 ms a step, against DOP853's 20 s), so ``auto`` picks trig only here."""
-    return (trig_applies(scene) and scene.plate.basis in TRANSVERSE_BASES and not scene.drive.enabled
-            and not (scene.plate.basis == "truss" and scene.truss.damping_ratio > 0))
+    return trig_applies(scene) and scene.plate.basis in TRANSVERSE_BASES and not scene.drive.enabled
 
 
 @functools.lru_cache(maxsize=1)

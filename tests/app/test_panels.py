@@ -12,7 +12,8 @@ import pytest
 
 from tricontact.app.energy_panel import energy_chart, energy_markdown
 from tricontact.app.mode_panel import MODE_DRAWN_PEAK, MODE_ROWS, mode_markdown, mode_names, mode_table
-from tricontact.app.sim_thread import Snapshot, energy_balance, work_total
+from tricontact.app.sim_thread import Snapshot, energy_balance
+from tricontact.sim import net_of_terms
 from tricontact.app.timeline import ENERGY_CHANNELS
 from tricontact.app.units import si
 from tricontact.sim import build_model, energy_parts, load_scene
@@ -106,7 +107,7 @@ def test_a_driven_run_shows_each_sources_work_and_its_balance(make_app):
                     "the drive at work")
     r = snap.readout
     assert r["work_drive"] > 0 and r["damping_loss"] >= 0 and r["work_base"] == 0 and r["work_load"] == 0
-    assert work_total([r[k] for k in ("work_base", "work_drive", "damping_loss", "work_load")]) == r["work"]
+    assert net_of_terms([r[k] for k in ("work_base", "work_drive", "damping_loss", "work_load")]) == r["work"]
     scale = max(abs(snap.energy0), abs(r["energy"]), abs(r["work"]))
     assert abs(energy_balance(snap)) < BALANCE_REL * scale
     text = energy_markdown(snap)
