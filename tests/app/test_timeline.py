@@ -163,7 +163,11 @@ def test_resume_is_refused_where_the_clock_matters(make_app):
     wait_until(lambda: "drive" in g.timeline_info.content and "Reset" in g.timeline_info.content,
                what="the reason in the Timeline folder")
     assert app.runner.latest().run_id == first
-    flexible = make_app(load_scene("paper-flexible-cart"), grid=11, time_scale=20.0)
+
+
+def test_resume_is_refused_where_the_legs_would_restart_bent(make_app):
+    # (its own test: two apps at once, each running faster than real time, share two cores on CI)
+    flexible = make_app(load_scene("paper-flexible-cart"), grid=11, time_scale=5.0)
     run_with(flexible, lambda s: s.t > 1.0, "t > 1 s")
     flexible.gui.view_t.value = 0.5
     run_with(flexible, lambda s: s.viewing, "the instant shown")
