@@ -1,10 +1,11 @@
 """CPU per step of trig / trig4: the compiled kernel (tricontact.sim.integrators.trig_kernel) against the numpy loop.
 
-    python -m benchmarks.trig_kernel [--settings paper,100,1024] [--budget 1.0] [--no-compile]
+    python -m benchmarks.trig_kernel [--settings paper,100,1024,mt-truss] [--budget 1.0] [--no-compile]
 
 For each of issue 4's settings (:data:`benchmarks.speed.TRIG_SETTINGS`: the paper scene with
 4 modes, trig4 at dt 0.1 s over 1000 s; 100 modes, trig at 0.05 s over 20 s; 1024 modes, trig
-at 0.05 s over 5 s) a solver per kernel runs the setting's whole span from the assembled
+at 0.05 s over 5 s) and the shipped mt-truss (:data:`SCENE_SETTINGS`: the truss's material points,
+its damping and the MT's drive; trig4 at 0.05 s over 20 s, through the drive's start) a solver per kernel runs the setting's whole span from the assembled
 state in one ``ConstrainedTrig.advance_many(n, 1, out)`` batch (every state recorded, as
 ``tricontact.sim.run`` batches); CPU per step, the smallest of up to :data:`REPEATS` runs (fewer once
 ``--budget`` s are spent), the kernel compiled or loaded before.  Stepping only: no output
@@ -35,6 +36,8 @@ import numpy as np
 
 from benchmarks.speed import TRIG_SETTINGS, build
 
+#: Settings on a shipped scene as it is: (scene, t_end s, method, dt s).
+SCENE_SETTINGS = {"mt-truss": ("mt-truss", 20.0, "trig4", 0.05)}
 #: Timed runs per kernel and setting (fewer when one run exceeds the budget); the smallest is kept.
 REPEATS = 3
 #: The start-up measurement, run in a fresh process: numba's import, then one step.
@@ -52,12 +55,13 @@ print(t1 - t0, time.perf_counter() - t2)
 """
 
 
-def solver(n_modes: int, method: str, dt: float, kernel: str, t_end: float):
-    """A ``ConstrainedTrig`` (or ``ConstrainedTrig4``) of the paper scene with ``n_modes`` at its
-    assembled inertial start, bound at ``t_end`` (s)."""
+def solver(n_modes: int, method: str, dt: float, kernel: str, t_end: float, scene: str | None = None):
+    """A ``ConstrainedTrig`` (or ``ConstrainedTrig4``) of the paper scene with ``n_modes`` (or of the
+    shipped ``scene``) at its assembled inertial start, bound at ``t_end`` (s)."""
+    from tricontact.sim import build_model, load_scene
     from tricontact.sim.runner import Simulation
     from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
-    model = build(n_modes)
+    model = build(n_modes) if scene is None else build_model(load_scene(scene))
     y0 = np.array(Simulation(model, t_end, method=method, dt=dt, formulation="inertial",
                              stabilization="none", kernel="numpy").stepper.y)
     cls = ConstrainedTrig4 if method == "trig4" else ConstrainedTrig
@@ -65,12 +69,12 @@ def solver(n_modes: int, method: str, dt: float, kernel: str, t_end: float):
 
 
 def cpu_per_step(n_modes: int, method: str, dt: float, t_end: float, kernel: str,
-                 budget: float) -> tuple[float, float]:
+                 budget: float, scene: str | None = None) -> tuple[float, float]:
     """Smallest CPU time per step (s) of the run from 0 to ``t_end`` in one ``advance_many``
     batch (a fresh solver each time, built outside the timing), and Newton iterations per step."""
     best, total = np.inf, 0.0
     for _ in range(REPEATS):
-        s = solver(n_modes, method, dt, kernel, t_end)
+        s = solver(n_modes, method, dt, kernel, t_end, scene)
         n = round(t_end / dt)
         out = np.empty((n, s.y.size))
         t0 = time.process_time()
@@ -91,9 +95,13 @@ def table(keys, budget: float):
     warm = solver(4, "trig", 0.1, "numba", 1.0)          # compile or load the kernel: not timed
     warm.advance_many(1, 1, np.empty((1, warm.y.size)))
     for key in keys:
-        nm, t_end, _, method, dt = TRIG_SETTINGS[key]
-        fast, newton = cpu_per_step(nm, method, dt, t_end, "numba", budget)
-        slow, _ = cpu_per_step(nm, method, dt, t_end, "numpy", budget)
+        if key in SCENE_SETTINGS:
+            scene, t_end, method, dt = SCENE_SETTINGS[key]
+            nm = solver(None, method, dt, "numpy", t_end, scene).core.nm
+        else:
+            (nm, t_end, _, method, dt), scene = TRIG_SETTINGS[key], None
+        fast, newton = cpu_per_step(nm, method, dt, t_end, "numba", budget, scene)
+        slow, _ = cpu_per_step(nm, method, dt, t_end, "numpy", budget, scene)
         print(f"{key:>8} {method:>6} {dt:5g} {nm:5d} {t_end:6g} {newton:11.2f} {fast * 1e6:13.1f} "
               f"{slow * 1e6:13.1f} {slow / fast:6.1f} {dt / fast:8.0f}x {dt / slow:8.0f}x", flush=True)
         rows.append({"setting": key, "modes": nm, "method": method, "dt": dt, "newton": newton,
@@ -116,8 +124,9 @@ def startup():
 def main(argv=None) -> None:
     """Print the table of CPU per step and the kernel's start-up times."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks.trig_kernel", description=__doc__.split("\n")[0])
-    ap.add_argument("--settings", default=",".join(TRIG_SETTINGS),
-                    help=f"comma-separated of {', '.join(TRIG_SETTINGS)} (default: %(default)s)")
+    settings = [*TRIG_SETTINGS, *SCENE_SETTINGS]
+    ap.add_argument("--settings", default=",".join(settings),
+                    help=f"comma-separated of {', '.join(settings)} (default: %(default)s)")
     ap.add_argument("--budget", type=float, default=2.0,
                     help="CPU seconds after which a kernel's repeats stop, per setting (default: %(default)s)")
     ap.add_argument("--no-compile", action="store_true", help="skip the start-up (compile / cache load) times")

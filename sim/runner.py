@@ -24,7 +24,7 @@ from .model import Model
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
 from .integrators.stepper import Stepper, make_formulation
-from .observables.energy_balance import WorkSampler, work_sources
+from .observables.energy_balance import WorkSampler, fill_works, work_sources
 
 #: Seconds of wall clock between two progress callbacks.
 PROGRESS_INTERVAL = 1.0
@@ -142,7 +142,8 @@ class Simulation:
                     yield float(times[i]), dense(times[i])
                 i += 1
 
-    def sample_blocks(self, times: np.ndarray, should_stop: Callable[[], str | bool | None] | None = None):
+    def sample_blocks(self, times: np.ndarray, should_stop: Callable[[], str | bool | None] | None = None,
+                      works: bool = False):
         """Yield ``(t (K,), states (K, n))`` blocks for the increasing ``times``: :meth:`states_at` in blocks.
 
         Where the solver batches its steps (``trig``, ``trig4``: :meth:`Stepper.advance_many`) and
@@ -153,9 +154,23 @@ class Simulation:
         before a step that would fail (and at the step limit): the samples from there on come from
         :meth:`states_at`, whose normal :meth:`Stepper.step` stops the run with every check and
         sample of a run without batches.  Otherwise the blocks are single samples of :meth:`states_at`.
+
+        ``works``: the blocks are ``(t, states, works (K, 4))`` with the work the solver integrates itself
+        (:meth:`Stepper.track_work`, :meth:`Stepper.works_at`) at each sample; for samples on step ends.
         """
         st = self.stepper
         times = np.asarray(times, dtype=float)
+        for block in self._blocks(times, should_stop, works):
+            if not works:
+                yield block[:2]
+            elif block[2] is None:          # single samples: the work at the step end they fall on
+                yield block[0], block[1], np.array([st.works_at(float(t)) for t in block[0]], dtype=float)
+            else:
+                yield block[0], block[1], np.column_stack([np.zeros(len(block[0])), block[2], np.zeros(len(block[0]))])
+
+    def _blocks(self, times: np.ndarray, should_stop, works: bool):
+        """:meth:`sample_blocks`' blocks as ``(t, states, tracked works (K, 2) of a batch or None)``."""
+        st = self.stepper
         grid = st.step_grid()
         i, n = 0, len(times)
         if grid is not None:
@@ -166,6 +181,7 @@ class Simulation:
             size = len(st.y)
             most = max(1, min(BATCH_STEPS, BATCH_BYTES // (8 * size)))
             buf = np.empty((most, size))
+            wbuf = np.empty((most, 2)) if works else None
         while grid is not None and i < n and st.status == "running":
             if not on[i]:
                 # A sample between step ends (a dt that does not divide dt_out): the steps before it in
@@ -173,12 +189,12 @@ class Simulation:
                 below = int(np.floor((times[i] - t0) / dt + GRID_TOL))
                 n_cur = int(round((st.t - t0) / dt))
                 while below > n_cur and st.status == "running":
-                    done = st.advance_many(min(below - n_cur, most), buf)
+                    done = st.advance_many(min(below - n_cur, most), buf, wbuf)
                     if done == 0:
                         break
                     n_cur += done
                 for t, y in self.states_at(times[i:i + 1], should_stop):
-                    yield np.array([t]), y[None, :]
+                    yield np.array([t]), y[None, :], None
                 i += 1
                 continue
             j = i                                   # the block's last sample
@@ -190,26 +206,27 @@ class Simulation:
                     return
                 n_cur = int(round((st.t - t0) / dt))
                 if k[i] - n_cur > most:             # no sample within a batch: steps only
-                    if st.advance_many(most, buf) == most:
+                    if st.advance_many(most, buf, wbuf) == most:
                         continue
                 else:
                     while j + 1 < n and on[j + 1] and k[j + 1] - n_cur <= most:
                         j += 1
                     n_batch = int(k[j]) - n_cur
-                    done = st.advance_many(n_batch, buf)
+                    done = st.advance_many(n_batch, buf, wbuf)
                     reached = i + int(np.searchsorted(k[i:j + 1] - n_cur, done, side="right"))
                     if reached > i:
-                        yield times[i:reached], buf[k[i:reached] - n_cur - 1]
+                        rows_ = k[i:reached] - n_cur - 1
+                        yield times[i:reached], buf[rows_], (wbuf[rows_] if works else None)
                         i = reached
                     if i > j:
                         continue
             # The rest of the block, after a batch that stopped short: single steps, which stop as they do.
             for t, y in self.states_at(times[i:j + 1], should_stop):
-                yield np.array([t]), y[None, :]
+                yield np.array([t]), y[None, :], None
             i = j + 1
         if i < n and st.status == "running":
             for t, y in self.states_at(times[i:], should_stop):
-                yield np.array([t]), y[None, :]
+                yield np.array([t]), y[None, :], None
 
     def output_rows(self, times: np.ndarray, states: np.ndarray) -> np.ndarray:
         """Channel rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,) s."""
@@ -239,6 +256,17 @@ def mode_order(basis) -> str:
     return " ".join(f"eta{n + 1}={name}" for n, name in enumerate(names))
 
 
+def on_step_grid(sim: Simulation, times: np.ndarray) -> bool:
+    """Whether every one of ``times`` (s), and every breakpoint where the method restarts, is a step end of
+    ``sim``'s fixed-step solver (within :data:`GRID_TOL` of a step); False for an adaptive one."""
+    grid = sim.stepper.step_grid()
+    if grid is None:
+        return False
+    t0, dt = grid
+    every = np.concatenate([times, sim.stepper.breakpoints()])
+    return bool(np.all(np.abs(every - (t0 + np.rint((every - t0) / dt) * dt)) <= GRID_TOL * dt))
+
+
 def sample_times(t_end: float, dt_out: float) -> np.ndarray:
     """Regular output grid 0, dt, 2 dt, ... up to and including ``t_end``."""
     n = int(math.floor(t_end / dt_out + 1e-9))
@@ -266,6 +294,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     cpu0 = time.process_time()
     sim = Simulation(model, t_end, method=method, tol=tol, **solver)
     model = sim.model                  # its scene holds the overrides: the CSV header is the run
+    sim.stepper.ready_kernel()         # a compiled kernel for every step, also those taken one at a time
     names = channel_names(model)
     rows = []
     last = time.perf_counter()
@@ -273,14 +302,20 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     if not work_sources(model):
         blocks = sim.sample_blocks(times, should_stop)
         block_rows = sim.output_rows
+    elif on_step_grid(sim, times) and sim.stepper.track_work():
+        # trig, trig4 (a drive, damping): the steps integrate the work themselves, batched
+        blocks = sim.sample_blocks(times, should_stop, works=True)
+
+        def block_rows(tb, states, works):
+            return np.array([row(model, t, fill_works(sim.outputs(y, t), w)) for t, y, w in zip(tb, states, works)])
     else:                           # a moving base, a drive, damping: their work by quadrature (tricontact.sim.observables.energy_balance)
         samples = WorkSampler(model, sim, times, should_stop)
         blocks = ((np.array([t]), state[None, :]) for t, state in samples)
 
         def block_rows(tb, states):
             return row(model, tb[0], samples.fill(sim.outputs(states[0], tb[0])))[None, :]
-    for tb, states in blocks:
-        values = block_rows(tb, states)
+    for tb, states, *works in blocks:
+        values = block_rows(tb, states, *works)
         good = np.all(np.isfinite(values), axis=1)
         if not good.all():          # e.g. an energy that overflows: stop, do not write it
             bad = int(np.argmin(good))

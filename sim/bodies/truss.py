@@ -72,6 +72,38 @@ def cantilever_roots(n: int) -> np.ndarray:
                             rtol=4 * np.finfo(float).eps) for k in range(1, n + 1)])
 
 
+def cantilever_constants(beta_l) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x-independent parts of :func:`cantilever_shape` for the roots ``beta_l`` (b L): sigma, and
+    the numerator N and denominator D of ``A e^z = N e^(z - bL) / D`` (each shaped like beta_l).
+
+    1 - sigma = N / (sinh bL + sin bL) with N = sin bL - cos bL - e^-bL (since sinh - cosh = -e^-bL);
+    A e^z = N e^z / (2 (sinh bL + sin bL)) = N e^(z - bL) / (1 - e^-2bL + 2 e^-bL sin bL).
+    """
+    beta_l = np.asarray(beta_l, dtype=float)
+    e = np.exp(-beta_l)
+    sinh_l_plus_sin = 0.5 * (1.0 - e * e) / e + np.sin(beta_l)      # sinh bL + sin bL
+    sigma = (0.5 * (1.0 + e * e) / e + np.cos(beta_l)) / sinh_l_plus_sin
+    return sigma, np.sin(beta_l) - np.cos(beta_l) - e, 1.0 - e * e + 2.0 * e * np.sin(beta_l)
+
+
+def kernel_table(truss: "CantileverTruss") -> tuple[np.ndarray, np.ndarray]:
+    """The truss's modes for the compiled step (:func:`tricontact.sim.integrators.trig_kernel._truss_sample`):
+    ``tb`` (NM, 6), per mode the wavenumber b or k (1/m), sigma, N, D (:func:`cantilever_constants`;
+    zeros for torsion), b L and the mass normalisation, and ``fam`` (NM,) the index of its family in
+    :data:`FAMILIES`."""
+    tb = np.zeros((truss.n_modes, 6))
+    bend = truss._bending
+    bl = truss._wavenumbers[bend]
+    tb[bend, 0] = bl / truss.length_x
+    tb[bend, 1], tb[bend, 2], tb[bend, 3] = cantilever_constants(bl)
+    tb[bend, 4] = bl
+    tb[bend, 5] = truss._bend_norm
+    tb[truss._tw, 0] = truss._wavenumbers[truss._tw]
+    tb[truss._tw, 5] = truss._twist_norm
+    fam = np.array([FAMILIES.index(m.family) for m in truss.modes], dtype=np.int64)
+    return tb, fam
+
+
 def cantilever_shape(beta_l, length: float, x: np.ndarray) -> np.ndarray:
     """Clamped-free beam function W and its first three x-derivatives, (4, P).
 
@@ -87,13 +119,8 @@ def cantilever_shape(beta_l, length: float, x: np.ndarray) -> np.ndarray:
     beta_l = np.asarray(beta_l, dtype=float)
     b = beta_l / length
     z = b * np.asarray(x, dtype=float)
-    e = np.exp(-beta_l)
-    sinh_l_plus_sin = 0.5 * (1.0 - e * e) / e + np.sin(beta_l)      # sinh bL + sin bL
-    sigma = (0.5 * (1.0 + e * e) / e + np.cos(beta_l)) / sinh_l_plus_sin
-    # 1 - sigma = N / (sinh bL + sin bL) with N = sin bL - cos bL - e^-bL (since sinh - cosh = -e^-bL);
-    # A e^z = N e^z / (2 (sinh bL + sin bL)) = N e^(z - bL) / (1 - e^-2bL + 2 e^-bL sin bL)
-    numerator = np.sin(beta_l) - np.cos(beta_l) - e
-    Aez = numerator * np.exp(z - beta_l) / (1.0 - e * e + 2.0 * e * np.sin(beta_l))
+    sigma, numerator, denominator = cantilever_constants(beta_l)
+    Aez = numerator * np.exp(z - beta_l) / denominator
     Bez = 0.5 * (1.0 + sigma) * np.exp(-z)
     c, s = np.cos(z), np.sin(z)
     return np.array([Aez + Bez - c + sigma * s,

@@ -37,6 +37,7 @@ from ..core.errors import SingularConstraints
 from ..contact.kinematics import cart_kinematics
 from ..model import Model
 from ..observables.channels import outputs as outputs_eliminated
+from ..observables.energy_balance import power_terms
 from ..core.rotations import euler123_angles
 from ..core.state import MODAL, RIGID, ROTATION, TRANSLATION
 
@@ -83,6 +84,11 @@ class Formulation:
 
     def to_eliminated(self, model: Model, y: np.ndarray) -> np.ndarray:
         return y
+
+    def power_terms(self, model: Model, y: np.ndarray, t: float) -> np.ndarray:
+        """``(P_base, P_drive, P_damping, P_load)`` (4,) W at this formulation's state y at time t (s):
+        :func:`tricontact.sim.observables.energy_balance.power_terms` of the hinge chain's state."""
+        return power_terms(model, self.to_eliminated(model, y), t)
 
 
 class Augmented(Formulation):

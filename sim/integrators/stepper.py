@@ -88,6 +88,11 @@ def _lift_off_text(mask: np.ndarray) -> str:
     return f"feet {feet} lift off (their normal forces would turn tensile; rails.unilateral = true)"
 
 
+#: A time within this fraction of a step end (of 1 s) is that step end, for :meth:`Stepper.works_at` (the
+#: samples' grid against the steps' accumulated ends: a few ulps apart).
+WORK_TIME_TOL = 1e-9
+
+
 class Stepper:
     """One integration from ``t0`` towards ``t_bound`` (see the module contract).
 
@@ -152,7 +157,7 @@ class Stepper:
                 self._check_contacts(y0, t0)
             options = {"dt": dt} if method in FIXED_STEP else {"rtol": tol, "atol": tol * ATOL_PER_RTOL}
             if method in TRIG_METHODS:      # tricontact.sim.integrators.trig needs the plate and the cart, not just f(t, y)
-                options.update(model=model, kernel=kernel, trig_filter=trig_filter)
+                options.update(model=model, kernel=kernel, trig_filter=trig_filter, run_end=float(t_bound))
             elif trig_filter != "none":
                 raise InputError("solver.trig_filter", trig_filter, f"filters the contacts of the trigonometric "
                                  f"methods (trig, trig4), not of {method}")
@@ -225,11 +230,8 @@ class Stepper:
         """Advance by one accepted step, or fail with ``stopped`` set."""
         if self.status != "running":
             raise RuntimeError(f"step() called on a stepper whose status is {self.status!r}")
-        s = self._solver
         try:
-            if s.status == "finished" and s.t < self._t_final:     # on a breakpoint: restart the method
-                s = self._solver = METHOD_CLASSES[self.method](self._fun, s.t, s.y, self._segment_end(s.t),
-                                                               **self._options)
+            s = self._restart_at_breakpoint()
             message = s.step()
             if s.status == "failed":
                 raise StepSizeCollapse(s.t, f"step size collapsed ({message})")
@@ -267,24 +269,73 @@ class Stepper:
             return
         self.status = "finished" if s.status == "finished" and s.t >= self._t_final else "running"
 
+    def track_work(self) -> bool:
+        """Let the solver integrate the work of the drive and damping in its own steps, if it can
+        (``trig``, ``trig4``: ``ConstrainedTrig.track_work``), from the start (before any step);
+        whether it does.  Then :meth:`works_at` gives the work at its step ends."""
+        if self._solver is None or not hasattr(self._solver, "track_work") or self.nsteps:
+            return False
+        self._solver.track_work = True
+        self._options["track_work"] = True
+        return True
+
+    def works_at(self, t: float) -> np.ndarray | None:
+        """``(W_base, W_drive, D_damping, W_load)`` (4,) J from the start to t (s), the last step's start or
+        end, integrated by a solver that tracks it (:meth:`track_work`); else None (nan at another time)."""
+        s = self._solver
+        if not getattr(s, "track_work", False):
+            return None
+        near = lambda a: a is not None and abs(t - a) <= WORK_TIME_TOL * max(1.0, abs(t))   # noqa: E731
+        works = s.works if near(s.t) else s._works_old if near(s.t_old) else np.full(2, np.nan)
+        return np.array([0.0, works[0], works[1], 0.0])
+
+    def ready_kernel(self) -> bool:
+        """Load a compiled inner loop of the solver now, if it has one (``trig``, ``trig4``:
+        ``ConstrainedTrig.ready_kernel``); whether its single steps take it."""
+        ready = getattr(self._solver, "ready_kernel", None)
+        return bool(ready()) if ready is not None else False
+
+    def _restart_at_breakpoint(self):
+        """The solver, restarted on a breakpoint its segment ended on (the work it tracks carried on)."""
+        s = self._solver
+        if s.status == "finished" and s.t < self._t_final:
+            old = s
+            s = self._solver = METHOD_CLASSES[self.method](self._fun, s.t, s.y, self._segment_end(s.t),
+                                                           **self._options)
+            if getattr(old, "track_work", False):
+                s.works = s._works_old = old.works
+        return s
+
+    def breakpoints(self) -> list[float]:
+        """The times (s) where the method restarts (:func:`tricontact.sim.bodies.drive.rhs_breakpoints` inside the run)."""
+        return list(self._breaks)
+
     def step_grid(self) -> tuple[float, float] | None:
         """``(t0, dt)`` of a solver whose step ends are ``t0 + k dt`` and which batches steps
         (:meth:`advance_many`: ``trig``, ``trig4``, whose stabilisation is always "none"), else None."""
         return getattr(self._solver, "t_grid", None)
 
-    def advance_many(self, n_steps: int, out: np.ndarray) -> int:
+    def advance_many(self, n_steps: int, out: np.ndarray, works_out: np.ndarray | None = None) -> int:
         """Up to ``n_steps`` steps in one call of a solver that batches them (``trig``, ``trig4``):
         the state after each into the rows of ``out`` (>= n_steps, len(y)); returns the number done.
 
         The batch stops before a step that would fail, one step before the step limit, or at the
         bound, so that the next :meth:`step` does the failing or last step with every check and
         stop of this class; the wall-clock limit is checked after the batch (its steps are kept).
-        A solver without batches does none (returns 0).
+        A solver without batches does none (returns 0).  ``works_out`` (rows of ``out``, 2): the tracked work
+        ``(W_drive, D_damping)`` after each step (:meth:`track_work`).  A breakpoint inside the batch restarts
+        the method there, as :meth:`step` does, and the batch goes on.
         """
         n_steps = min(n_steps, self.max_steps - self.nsteps - 1)
         if self.step_grid() is None or n_steps <= 0 or self.status != "running":
             return 0
-        done = self._solver.advance_many(n_steps, 1, out)[0]
+        done = 0
+        while done < n_steps:
+            part = self._restart_at_breakpoint().advance_many(
+                n_steps - done, 1, out[done:], None if works_out is None else works_out[done:])[0]
+            done += part
+            if part == 0 or not (self._solver.status == "finished" and self._solver.t < self._t_final):
+                break
         self.nsteps += done
         if self._solver.status == "finished" and self._solver.t >= self._t_final:
             self.status = "finished"

@@ -12,16 +12,19 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import OdeSolver
 
-from ..scenes.methods import trig_compiled
+from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
-from .trig_core import (DT_SNAP, NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL,
-                        SLOW_RATE, TRIPLE_JUMP, VELOCITY_TOL, TrigCore, TrigDenseOutput, _linear_force_flow)
+from .trig_core import (DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, NEWTON_MAX_ITER, POSITION_TOL,
+                        ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE, TRIPLE_JUMP, VELOCITY_TOL,
+                        TrigCore, TrigDenseOutput, _linear_force_flow)
 from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
 from ..model import Model
 from ..core.rotations import cross
-from ..bodies.drive import has_loads
+from ..bodies.drive import has_loads, prescribed_drive
+
+from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 #: Method names of this module and their order.
@@ -31,6 +34,12 @@ TRIG_ORDERS = {"trig": 2, "trig4": 4}
 #: step (0.3-0.9 ms) spends in 1000-2000 steps, so shorter runs are faster without it.
 #: Open-ended runs (the web app) use it.
 AUTO_NUMBA_STEPS = 2000
+#: The same on a body with in-plane mode components (the truss), whose numpy step solves the material
+#: points and costs ~10 ms (mt-truss, trig4): 100 steps repay the start-up.
+AUTO_NUMBA_STEPS_MATERIAL = 100
+#: Nodes of the work's rule in the kernel's arrays, at least (a substep's rule padded with zero weights:
+#: one shape for trig4's three substep lengths and the few pieces a substep has).
+KERNEL_RULE_NODES = 8
 
 
 class ConstrainedTrig(OdeSolver):
@@ -46,15 +55,17 @@ class ConstrainedTrig(OdeSolver):
     ORDER = 2
 
     def __init__(self, fun, t0, y0, t_bound, dt: float, model: Model | None = None, kernel: str = "auto",
-                 trig_filter: str = "none", **_ignored):
+                 trig_filter: str = "none", run_end: float | None = None, track_work: bool = False, **_ignored):
         check_trig_model(model, len(y0))
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
         #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
-        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`).
+        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`) over the whole run (``run_end``, s: the stepper
+        #: restarts the method at a drive's corners, each solver a segment up to ``t_bound``).
         self.core = TrigCore(model)
-        self.kernel = _resolve_kernel(kernel, (t_bound - t0) / float(dt),
-                                      compiled=trig_compiled(model.scene))
+        self.kernel = _resolve_kernel(kernel, ((t_bound if run_end is None else run_end) - t0) / float(dt),
+                                      compiled=trig_compiled(model.scene),
+                                      repaid=AUTO_NUMBA_STEPS if self.core.transverse else AUTO_NUMBA_STEPS_MATERIAL)
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
@@ -71,6 +82,11 @@ class ConstrainedTrig(OdeSolver):
         self._h_prev = 0.0             # length of the last substep, s (0: no history)
         self._G_prev = None            # the rows at the last substep's start
         self._cache = None          # (state array, G) of the last step's end
+        self._row = np.empty((1, self.y.size))       # a single compiled step's output row
+        #: Whether steps integrate the work of the drive and damping (:meth:`TrigCore.step_work`), and that
+        #: work since the start, ``(W_drive, D_damping)`` J, at ``t`` (and at ``t_old``).
+        self.track_work = bool(track_work)
+        self.works = self._works_old = np.zeros(2)
 
     @property
     def nnewton(self) -> int:
@@ -107,6 +123,16 @@ class ConstrainedTrig(OdeSolver):
         return ends[: last[0] + 1] if last.size else ends
 
     def _step_impl(self):
+        if self.kernel == "numba" and _KERNEL_READY:      # the compiled step, its dense output kept
+            from . import trig_kernel
+            t = self.t
+            if self._advance_compiled(trig_kernel, 1, 1, self._row)[0] == 1:
+                self.t_old = t
+                return True, None
+        return self._numpy_step()          # the numpy step (also where the compiled one stopped: it fails there)
+
+    def _numpy_step(self):
+        """One step of :class:`tricontact.sim.integrators.trig_core.TrigCore` in numpy (``_step_impl``'s contract)."""
         t_next = float(self.step_ends(1)[0])
         h = t_next - self.t
         st, quat, R, L, G = self._unpack(self.y)
@@ -115,6 +141,7 @@ class ConstrainedTrig(OdeSolver):
         lam, h_prev, G_prev = self._lam, self._h_prev, self._G_prev
         first = last = None
         t_sub = self.t
+        works = self.works
         for frac in fractions:
             hs = h * frac
             G_guess = None
@@ -125,24 +152,28 @@ class ConstrainedTrig(OdeSolver):
             G_prev = state["G"]
             new = self.core.step(hs, state["x"], state["R"], state["quat"], state["v"], state["L"],
                                  state["eta"], state["eta_dot"], state["G"], lam, G_guess, t_sub, self.t + 0.5 * h)
-            t_sub += hs
             if new is None:
                 return False, f"the step's Newton iteration did not converge (dt = {self.dt:g} s)"
+            if self.track_work:
+                works = works + self.core.step_work(hs, t_sub, self.t + 0.5 * h, state, new)
+            t_sub += hs
             first = first or new
             last = new
             lam, h_prev = new["lam"], hs
             state = new
         self._h_prev, self._G_prev = h_prev, G_prev
         self._lam = lam
+        self._works_old, self.works = self.works, works
         y1 = self._pack(last)
         # Dense output is built only when asked for (most samples fall on step ends).
-        self._old = (self.t, self.y, (st.x, R, quat, st.v, L, st.eta, st.eta_dot), first["fa"], last)
+        self._old = (self.t, self.y, (st.x, R, quat, st.v, L, st.eta, st.eta_dot), first["fa"], last["fb"])
         self.t, self.y = t_next, y1
         self._cache = (y1, last["G"])
         self._n += 1
         return True, None
 
-    def advance_many(self, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+    def advance_many(self, n_steps: int, record_every: int, out: np.ndarray,
+                     works_out: np.ndarray | None = None) -> tuple[int, int, str]:
         """Up to ``n_steps`` steps, as that many :meth:`step` calls would take them; ``(steps done,
         rows written, reason)``.
 
@@ -153,7 +184,8 @@ class ConstrainedTrig(OdeSolver):
         state, a contact point off the plate (as :func:`tricontact.sim.dynamics.assembly.check_xi_on_plate`).  The
         solver then stays at the last good step's end, so that the next :meth:`step` redoes that
         step and fails as it always does.  ``reason``: "" when all ``n_steps`` were done, else
-        "newton", "non-finite", "left plate" or "t_bound".  ``t``, ``y``, the multipliers, the
+        "newton", "non-finite", "left plate" or "t_bound".  ``works_out`` (rows of ``out``, 2): the
+        work :attr:`works` after each recorded step (with :attr:`track_work`).  ``t``, ``y``, the multipliers, the
         Newton count and ``t_old`` (the last step's start) end as after those steps; the last
         step's dense output is not kept (:meth:`dense_output` raises until the next :meth:`step`).
 
@@ -176,14 +208,29 @@ class ConstrainedTrig(OdeSolver):
             from . import trig_kernel
             if trig_kernel.AVAILABLE:
                 if not _KERNEL_READY:
-                    return _first_compiled_call(self, trig_kernel, n_steps, record_every, out)
-                return self._advance_compiled(trig_kernel, n_steps, record_every, out)
+                    return _first_compiled_call(self, trig_kernel, n_steps, record_every, out, works_out)
+                return self._advance_compiled(trig_kernel, n_steps, record_every, out, works_out)
             if not self._kernel_auto:
                 raise InputError("solver.kernel", "numba", f"numba is installed but does not import: "
                                  f"{trig_kernel.IMPORT_ERROR}")
             warnings.warn(f"solver.kernel: numba did not import ({trig_kernel.IMPORT_ERROR}); the numpy loop runs")
             self.kernel = "numpy"
-        return self._advance_numpy(n_steps, record_every, out)
+        return self._advance_numpy(n_steps, record_every, out, works_out)
+
+    def ready_kernel(self) -> bool:
+        """Load the compiled kernel now (compiling it on a cold cache, :func:`_first_compiled_call`) when
+        this solver's inner loop is numba, so that single steps (:meth:`step`: samples between step ends,
+        the work's quadrature) take it too; whether they will.  A headless run calls it before its first
+        step (:func:`tricontact.sim.runner.run`); the web app does not (its steps run in numpy, never
+        waiting on a compile)."""
+        if self.kernel != "numba":
+            return False
+        from . import trig_kernel
+        if not trig_kernel.AVAILABLE:
+            return False
+        if not _KERNEL_READY:
+            _first_compiled_call(self, trig_kernel, 0, 1, self._row)
+        return True
 
     def _kernel_constants(self, kernel) -> dict:
         """This solver's model constants as contiguous arrays for the compiled loop, gathered once."""
@@ -192,37 +239,84 @@ class ConstrainedTrig(OdeSolver):
         basis = c.model.basis
         amp = np.broadcast_to(np.asarray(c.amp, dtype=float), c.Omega.shape)
         z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
-        if c.sine_tables:       # kind 0: the analytic plate's harmonics (the nodal arrays unused)
-            rc = (f(c.s, dtype=float), float(c.yr), f(c.hx, dtype=float), f(c.hy, dtype=float),
-                  f(c.ii, dtype=np.int64), f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
-                  f(amp, dtype=float), np.empty((4, 3, max(c.hx.size, c.hy.size))),
-                  0, z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64), np.zeros((1, 4, 1)))
-        else:                   # kind 1: nodal BFS modes (tricontact.sim.bodies.fe_plate.NodalPlateModes)
-            rc = (f(c.s, dtype=float), float(c.yr), z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)),
-                  1, f(basis.xs, dtype=float), f(basis.ys, dtype=float), f(basis.cell, dtype=np.int64),
-                  f(basis.elements, dtype=np.int64), f(basis.mode_dofs, dtype=float))
+        nodal = (z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64), np.zeros((1, 4, 1)))
+        truss = (np.zeros((1, 6)), zi, z)
+        if c.sine_tables:       # the analytic plate's harmonics (the nodal and truss arrays unused)
+            plate = (f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64), f(c.kk, dtype=np.int64),
+                     f(c.kx, dtype=float), f(c.ky, dtype=float), f(amp, dtype=float),
+                     np.empty((4, 3, max(c.hx.size, c.hy.size))), kernel.KIND_SINES) + nodal + truss
+        elif c.transverse:      # nodal BFS modes (tricontact.sim.bodies.fe_plate.NodalPlateModes)
+            plate = (z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)), kernel.KIND_NODAL,
+                     f(basis.xs, dtype=float), f(basis.ys, dtype=float), f(basis.cell, dtype=np.int64),
+                     f(basis.elements, dtype=np.int64), f(basis.mode_dofs, dtype=float)) + truss
+        else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
+            tb, fam = kernel_table(basis)
+            plate = (z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)), kernel.KIND_TRUSS) + nodal + (
+                f(tb), f(fam), np.array([0.5 * basis.length_y, basis.axis_depth]))
+        nm = c.nm
+        material = (np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64), np.zeros((3, 2, 2)),
+                    np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
+        material_w = tuple(np.zeros_like(a) for a in material)       # the work's material solves, apart
+        rc = (f(c.s, dtype=float), float(c.yr)) + plate + (material, material_w)
+        ctl = np.zeros(5)
+        if c.controller is not None:
+            d = c.controller
+            ctl[:] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
         lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
         return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
-                "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}}
+                "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}, "ctl": ctl,
+                "tol": np.array([POSITION_TOL, VELOCITY_TOL, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
+                                 MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
+                "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER], dtype=np.int64),
+                "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float),
+                "rules": {}, "weight_names": kernel.WEIGHT_NAMES,
+                "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm)))}
+
+    def _pieces(self, starts: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """The drive's reference per step, (steps, 4): the profile's piece holding the step's middle
+        (``_numpy_step``'s ``t_piece``) as ``(t_piece, s, v, a)`` there (the kernel's ``_reference``); zeros
+        without a drive."""
+        pieces = np.zeros((h.size, 4))
+        if self.core.controller is not None:
+            profile = self.core.controller.profile
+            for k, (t, hk) in enumerate(zip(starts.tolist(), h.tolist())):
+                middle = t + 0.5 * hk
+                pieces[k] = (middle, *profile.at(middle))
+        return pieces
+
+    def _kernel_rule(self, data: dict, hs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The work's rule over a substep of length hs (:meth:`TrigCore.quadrature`) as the kernel's arrays,
+        padded with zero weights to :data:`KERNEL_RULE_NODES` nodes (cached)."""
+        rule = data["rules"].get(hs)
+        if rule is None:
+            taus, wts, modal = self.core.quadrature(hs)
+            Q = max(KERNEL_RULE_NODES, taus.size)
+            tq, wq, Wq = np.zeros(Q), np.zeros(Q), np.zeros((Q, 8, self.core.nm))
+            tq[:taus.size], wq[:taus.size] = taus, wts
+            for i, W in enumerate(modal):
+                Wq[i] = [getattr(W, name) for name in data["weight_names"]]
+            rule = data["rules"][hs] = (tq, wq, Wq)
+        return rule
 
     def _kernel_weights(self, kernel, data: dict, hs: float) -> np.ndarray:
-        """The weights (7, NM) of a substep of length hs from ``TrigCore.weights`` (cached)."""
+        """The weights (8, NM) of a substep of length hs from ``TrigCore.weights`` (cached)."""
         w = data["weights"].get(hs)
         if w is None:
             wt = self.core.weights(hs)
             w = data["weights"][hs] = np.ascontiguousarray([getattr(wt, name) for name in kernel.WEIGHT_NAMES], dtype=float)
         return w
 
-    def _advance_compiled(self, kernel, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+    def _advance_compiled(self, kernel, n_steps: int, record_every: int, out: np.ndarray,
+                          works_out: np.ndarray | None = None) -> tuple[int, int, str]:
         """``ConstrainedTrig.advance_many`` through the compiled loop (its docstring; arguments
         checked there): returns ``(steps done, rows written, reason)`` and updates this solver
         (``kernel``: the module :mod:`tricontact.sim.integrators.trig_kernel`, imported by the caller)."""
         data = self._kernel_data
         if data is None:
             data = self._kernel_data = self._kernel_constants(kernel)
-        ends = self.step_ends(n_steps)
-        n = ends.size
-        if n == 0:
+        ends = self.step_ends(max(n_steps, 1))      # (n_steps 0: the kernel called for no step, to load it)
+        n = ends.size if n_steps > 0 else 0
+        if ends.size == 0:
             return 0, 0, "t_bound"
         starts = np.concatenate([[self.t], ends[:-1]])
         h = ends - starts
@@ -230,18 +324,30 @@ class ConstrainedTrig(OdeSolver):
         h_unique, step_set = np.unique(h, return_inverse=True)
         hs_sets = np.array([hu * frac for hu in h_unique for frac in fractions])
         W_sets = np.stack([self._kernel_weights(kernel, data, float(hs)) for hs in hs_sets])
-        tol = np.array([POSITION_TOL, VELOCITY_TOL, SLOW_RATE, ROTATION_TOL,
-                        ROTATION_MAX_ANGLE], dtype=float)
-        lim = np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER], dtype=np.int64)
+        if self.track_work:
+            rules = [self._kernel_rule(data, float(hs)) for hs in hs_sets]
+            size = max(r[0].size for r in rules)
+            tq_sets, wq_sets = np.zeros((len(rules), size)), np.zeros((len(rules), size))
+            Wq_sets = np.zeros((len(rules), size, 8, self.core.nm))
+            for q, (tq, wq, Wq) in enumerate(rules):
+                tq_sets[q, :tq.size], wq_sets[q, :tq.size], Wq_sets[q, :tq.size] = tq, wq, Wq
+        else:
+            tq_sets, wq_sets, Wq_sets = data["no_rule"]
+        works, works_old = np.array(self.works, dtype=float), np.array(self._works_old, dtype=float)
+        if works_out is None:
+            works_out = np.empty((max(n // record_every, 1), 2))
         y = np.array(self.y, dtype=float)
         G = np.array(self._unpack(self.y)[4], dtype=float)
         Gp = np.zeros_like(G) if self._G_prev is None else np.array(self._G_prev, dtype=float)
         lam = np.array(self._lam, dtype=float)
         G_out, Gp_out = np.empty_like(G), np.empty_like(G)
+        fab, y_old = np.empty((2, G.shape[1])), np.empty_like(y)
         done, rows, code, iterations, h_prev = kernel._advance(
             y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
             len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
-            data["lay"], data["length_x"], data["length_y"], tol, lim, G_out, Gp_out)
+            data["lay"], data["length_x"], data["length_y"], data["tol"], data["lim"], starts,
+            self._pieces(starts, h), data["ctl"], self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
+            works, works_old, works_out, G_out, Gp_out, fab, y_old)
         if done:
             self.t_old = float(starts[done - 1])
             self.t = float(ends[done - 1])
@@ -249,7 +355,8 @@ class ConstrainedTrig(OdeSolver):
             self._n += done
             self._lam, self._h_prev, self._G_prev = lam, float(h_prev), Gp_out
             self._cache = (y, G_out)
-            self._old = None
+            self._old = (self.t_old, y_old, _configuration(self.core, y_old), fab[0], fab[1])
+            self._works_old, self.works = works_old, works
             self.core.newton_iterations += int(iterations)
             if self.t >= self.t_bound:
                 self.status = "finished"
@@ -258,7 +365,8 @@ class ConstrainedTrig(OdeSolver):
             reason = "t_bound"
         return int(done), int(rows), reason
 
-    def _advance_numpy(self, n_steps: int, record_every: int, out: np.ndarray) -> tuple[int, int, str]:
+    def _advance_numpy(self, n_steps: int, record_every: int, out: np.ndarray,
+                       works_out: np.ndarray | None = None) -> tuple[int, int, str]:
         """:meth:`advance_many` as a loop of :meth:`_step_impl`, a failing step undone."""
         from ..dynamics.assembly import check_xi_on_plate
         from ..core.errors import ContactLeftPlate
@@ -270,8 +378,8 @@ class ConstrainedTrig(OdeSolver):
                 reason = "t_bound"
                 break
             before = (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
-                      core.newton_iterations)
-            if not self._step_impl()[0]:
+                      core.newton_iterations, self.works, self._works_old)
+            if not self._numpy_step()[0]:
                 reason = "newton"
             elif not np.all(np.isfinite(self.y)):
                 reason = "non-finite"
@@ -282,17 +390,17 @@ class ConstrainedTrig(OdeSolver):
                     reason = "left plate"
             if reason:                                  # back to the last good step's end
                 (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
-                 core.newton_iterations) = before
+                 core.newton_iterations, self.works, self._works_old) = before
                 break
             self.t_old = before[0]
             done += 1
             if done % record_every == 0:
                 out[rows] = self.y
+                if works_out is not None:
+                    works_out[rows] = self.works
                 rows += 1
-        if done:
-            self._old = None
-            if self.t >= self.t_bound:
-                self.status = "finished"
+        if done and self.t >= self.t_bound:
+            self.status = "finished"
         return done, rows, reason
 
     def _pack(self, s) -> np.ndarray:
@@ -314,8 +422,8 @@ class ConstrainedTrig(OdeSolver):
         af = a + cross(alpha_s, r) + cross(w_s, wr)
         if c.transverse:         # xi are the feet's x, y: their rates and accelerations
             xi_dot, xi_ddot = (np.array([u[0, 0], u[1, 0], u[2, 0], u[2, 1]]) for u in (vf, af))
-        else:                    # xi_dot exact; xi, xi_dot between step ends from the state (_refresh_xi)
-            xi_dot, xi_ddot = c.contact_coordinates(x + r, vf, eta, eta_dot)[1], np.zeros(4)
+        else:                    # unused: xi, xi_dot between step ends come from the state (_refresh_xi)
+            xi_dot = xi_ddot = np.zeros(4)
         damping = 0.0 if c.damping is None else c.damping * eta_dot
         return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta - damping + f[6:],
                              xi_dot, xi_ddot)
@@ -331,20 +439,29 @@ class ConstrainedTrig(OdeSolver):
 
     def _dense_output_impl(self):
         if self._old is None:
-            raise RuntimeError("no dense output of the last step: advance_many() took it (step() keeps one)")
-        t_old, y_old, start, fa, last = self._old
+            raise RuntimeError("no dense output before the first step")
+        t_old, y_old, start, fa, fb = self._old
         x, R, quat, v, L, eta, eta_dot = start
+        end = _configuration(self.core, self.y)
         f0 = self._derivative(x, R, quat, v, L, eta, eta_dot, fa)
-        f1 = self._derivative(last["x"], last["R"], last["quat"], last["v"], last["L"], last["eta"],
-                              last["eta_dot"], last["fb"])
+        f1 = self._derivative(*end, fb)
         h = self.t - t_old
         Om = self.core.Omega
         damping = self.core.damping
-        e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], last["fb"][6:], Om, damping)
-        modal = (eta, eta_dot, fa[6:], last["fb"][6:], last["eta"] - e_pred, last["eta_dot"] - d_pred, Om, damping)
+        e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], fb[6:], Om, damping)
+        modal = (eta, eta_dot, fa[6:], fb[6:], end[5] - e_pred, end[6] - d_pred, Om, damping)
         herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal,
                                None if self.core.transverse else self._refresh_xi)
+
+
+def _configuration(core: TrigCore, y: np.ndarray) -> tuple:
+    """``(x, R, quat, v, L, eta, eta_dot)`` of a flat inertial state (quat normalised, L the space-frame
+    angular momentum, kg m^2/s)."""
+    st = core.unpack(y)
+    quat = st.quat / np.linalg.norm(st.quat)
+    R = quat_matrix(quat)
+    return st.x, R, quat, st.v, R @ (core.Ib @ st.omega), st.eta, st.eta_dot
 
 
 #: Whether this process has run the compiled kernel once (compiled it, or loaded it from numba's cache).
@@ -353,7 +470,8 @@ _KERNEL_READY = False
 COMPILE_REPORT_SECONDS = 2.0
 
 
-def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record_every: int, out: np.ndarray):
+def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record_every: int, out: np.ndarray,
+                         works_out: np.ndarray | None = None):
     """The process's first call of the compiled kernel, saying what it does when numba must compile it
     (no cache on disk yet: once per install, ~20-40 s on this project's machines) and how long it took."""
     global _KERNEL_READY
@@ -368,7 +486,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
         print("tricontact: compiling the trig kernel with numba (once per install, about 20-40 s; "
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
-    result = solver._advance_compiled(kernel, n_steps, record_every, out)
+    result = solver._advance_compiled(kernel, n_steps, record_every, out, works_out)
     took = time.perf_counter() - t0
     _KERNEL_READY = True
     if took > COMPILE_REPORT_SECONDS:
@@ -376,13 +494,15 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
     return result
 
 
-def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = True) -> str:
+def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = True,
+                    repaid: int = AUTO_NUMBA_STEPS) -> str:
     """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_steps`` steps;
     numba is looked for here, not imported (:mod:`tricontact.sim.integrators.trig_kernel` imports it at a run's first
-    batch).  "auto" is numba when installed and the run has at least :data:`AUTO_NUMBA_STEPS` steps, or
+    batch).  "auto" is numba when installed and the run has at least ``repaid`` steps (the steps whose
+    numpy cost repays numba's start-up: :data:`AUTO_NUMBA_STEPS`, :data:`AUTO_NUMBA_STEPS_MATERIAL`), or
     when this process has run the compiled kernel already (its start-up paid).
-    ``compiled``: whether the kernel evaluates this run's basis (the analytic plate's sine tables,
-    nodal BFS modes); otherwise "auto" is numpy and "numba" is refused."""
+    ``compiled``: whether the kernel runs this scene (:func:`tricontact.sim.scenes.methods.trig_compiled`);
+    otherwise "auto" is numpy and "numba" is refused."""
     import importlib.util
 
     from ..scenes.methods import KERNELS
@@ -390,13 +510,13 @@ def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = Tru
         raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)}")
     installed = importlib.util.find_spec("numba") is not None
     if kernel == "numba" and not compiled:
-        raise InputError("solver.kernel", kernel, "the compiled kernel evaluates the analytic plate and nodal "
-                         "(FE, file) modes; this basis runs the numpy step (kernel auto or numpy)")
+        raise InputError("solver.kernel", kernel, "the compiled kernel evaluates the MT's drive on the truss "
+                         "only; this scene runs the numpy step (kernel auto or numpy)")
     installed = installed and compiled
     if kernel == "numba" and not installed:
         raise InputError("solver.kernel", kernel, "numba is not installed (pip install numba, a dependency of tricontact)")
     if kernel == "auto":      # numba once its start-up is repaid, or already paid in this process
-        return "numba" if installed and (n_steps >= AUTO_NUMBA_STEPS or _KERNEL_READY) else "numpy"
+        return "numba" if installed and (n_steps >= repaid or _KERNEL_READY) else "numpy"
     return kernel
 
 
@@ -468,6 +588,24 @@ class TrigInertial(Inertial):
         if not self._core.transverse:          # the truss: the inertial formulation's own channels
             return super().outputs(model, y, t)
         return outputs_trig(self._core, y)
+
+    def power_terms(self, model, y, t):
+        """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with the PD
+        drive and modal damping only (no base motion, no ``[load]``), in these coordinates, O(NM): the drive's
+        generalised force (:meth:`TrigCore.drive_force`) on the velocities ``[v, omega, eta_dot]``, and
+        ``sum c eta_dot^2``; otherwise the hinge chain's (the formulation's default)."""
+        core = self._core
+        if model.base is not None or has_load(model.scene) or prescribed_drive(model) is not None:
+            return super().power_terms(model, y, t)
+        x, R, _, v, L, eta, eta_dot = _configuration(core, y)
+        omega = R @ (core.Ib_inv @ (R.T @ L))
+        out = np.zeros(4)
+        if core.controller is not None:
+            fd = core.drive_force(t, x, R, v, omega, eta, eta_dot)
+            out[1] = fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot
+        if core.damping is not None:
+            out[2] = float(core.damping @ (eta_dot * eta_dot))
+        return out
 
     def output_rows(self, model, times, states):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),

@@ -94,6 +94,7 @@ from ..core.state import InertialState
 from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
 from ..observables.channel_blocks import ROW_FOOT
+from ..observables.energy_balance import PIECE_PHASE, WORK_NODES, gauss_nodes
 from .fixed_step import HermiteDenseOutput
 
 #: Residual (m) at which the material point of a foot on a body with in-plane mode components (the
@@ -286,6 +287,7 @@ class TrigCore:
         self._D0[2:, 2] = 1.0
         self._slices = layout_of(model).slices()
         self._weights: dict[float, _Weights] = {}
+        self._quadratures: dict[float, tuple] = {}
         self.newton_iterations = 0
 
     def unpack(self, y: np.ndarray) -> InertialState:
@@ -297,6 +299,54 @@ class TrigCore:
         if w is None:
             w = self._weights[h] = _Weights(h, self.Omega, self.damping)
         return w
+
+    def quadrature(self, h: float) -> tuple[np.ndarray, np.ndarray, list]:
+        """The work's rule over a step of length h (s, signed): nodes tau (Q,) s into the step, weights (Q,)
+        s (summing to h), and the modes' :class:`_Weights` of length tau at each (the step's own motion
+        there); Gauss-Legendre on pieces of at most :data:`PIECE_PHASE` rad of the top mode,
+        :data:`WORK_NODES` nodes each (the runner's rule, :class:`tricontact.sim.observables.energy_balance.WorkSampler`)."""
+        q = self._quadratures.get(h)
+        if q is None:
+            top = float(self.Omega.max()) if self.Omega.size else 0.0
+            pieces = max(1, math.ceil(abs(h) * top / PIECE_PHASE))
+            edges = h * np.arange(pieces + 1) / pieces
+            nodes = [gauss_nodes(a, b, WORK_NODES) for a, b in zip(edges[:-1], edges[1:])]
+            taus = np.concatenate([n[0] for n in nodes])
+            q = self._quadratures[h] = (taus, np.concatenate([n[1] for n in nodes]),
+                                        [_Weights(float(tau), self.Omega, self.damping) for tau in taus])
+        return q
+
+    def step_work(self, h: float, t: float, t_piece: float, start: dict, end: dict) -> np.ndarray:
+        """``(W_drive, D_damping)`` (2,) J over one step of length h (s, signed) from ``start`` (``x, R, v, L,
+        eta, eta_dot``) at time t (s) to ``end`` (:meth:`step`'s result): the powers of the drive (its force
+        at the state, :meth:`drive_force`, on the velocities ``[v, omega, eta_dot]``) and of the damping
+        (``sum c eta_dot^2``) integrated by :meth:`quadrature` along the step's own motion: the modes'
+        exact response to the step's linear force ``f_a -> f_b``, the cart's translation and angular
+        momentum under it, its rotation ``exp(tau [w_bar]) R``.  That motion is the same run backward from
+        the end, so the step with its work is symmetric and trig4's composition integrates the work to
+        order 4 as it does the state."""
+        taus, wts, modal = self.quadrature(h)
+        fa, fb = end["fa"], end["fb"]
+        df = (fb - fa) / h
+        x0, R0, v0, L0, e0, d0 = (start[k] for k in ("x", "R", "v", "L", "eta", "eta_dot"))
+        m = self.m
+        out = np.zeros(2)
+        for tau, w, W in zip(taus.tolist(), wts.tolist(), modal):
+            f = fa + df * tau
+            eta_dot = W.msin * e0 + W.cos_d * d0 + W.pa * fa[6:] + W.pb * f[6:]
+            if self.damping is not None:
+                out[1] += w * float(self.damping @ (eta_dot * eta_dot))
+            if self.controller is None:
+                continue
+            eta = W.cos * e0 + W.sin_over * d0 + W.qa * fa[6:] + W.qb * f[6:]
+            x = x0 + tau * v0 + (0.5 * tau * tau) * fa[:3] / m + (tau * tau * tau / 6.0) * df[:3] / m
+            v = v0 + tau * fa[:3] / m + (0.5 * tau * tau) * df[:3] / m
+            L = L0 + tau * fa[3:6] + (0.5 * tau * tau) * df[3:6]
+            R = rotvec_matrix(tau * end["wbar"]) @ R0
+            omega = R @ (self.Ib_inv @ (R.T @ L))
+            fd = self.drive_force(t + tau, x, R, v, omega, eta, eta_dot, t_piece)
+            out[0] += w * float(fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot)
+        return out
 
     # ------------------------------------------------------------------ constraints
     def tables(self, P: np.ndarray):
@@ -537,7 +587,7 @@ class TrigCore:
                 fd_b = fd_new
             if pos <= POSITION_TOL and vel <= VELOCITY_TOL and settled:
                 quat1 = quat_multiply(quat_from_rotvec(h * wbar), quat)
-                return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1,
+                return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1, wbar=wbar,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
                             lam=lam, fa=fa, fb=fb)
             size = pos + abs(h) * vel                       # residual in m (h < 0 in trig4's middle substep)

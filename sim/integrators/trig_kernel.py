@@ -79,19 +79,29 @@ def _jit(fn):
 OK, NEWTON, NON_FINITE, LEFT_PLATE = 0, 1, 2, 3
 REASONS = ("", "newton", "non-finite", "left plate")
 #: Rows of a weight set (7, NM), :class:`tricontact.sim.integrators.trig_core._Weights`' attributes in this order.
-WEIGHT_NAMES = ("cos", "msin", "sin_over", "qa", "qb", "pa", "pb")
+WEIGHT_NAMES = ("cos", "msin", "sin_over", "qa", "qb", "pa", "pb", "cos_d")
 #: The flat state's blocks in the offset vector ``lay`` (:meth:`tricontact.sim.core.state.InertialLayout.slices`).
 LAYOUT = ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot")
 _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
 #: Entries of the float tolerance vector ``tol`` and the integer limit vector ``lim``.
-_POS, _VEL, _SLOW, _ROT_TOL, _ROT_MAX = 0, 1, 2, 3, 4
-_NEWTON_MAX, _ROT_ITER = 0, 1
+_POS, _VEL, _SLOW, _ROT_TOL, _ROT_MAX, _MAT_TOL, _DRIVE_TOL = 0, 1, 2, 3, 4, 5, 6
+_NEWTON_MAX, _ROT_ITER, _MAT_ITER = 0, 1, 2
+#: The body kinds of :func:`_rows`: the analytic plate's sine tables, nodal BFS modes (FE, file), and
+#: the truss (modes with in-plane components: material points, every row with a modal part).
+KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
+#: Entries of the drive's constant vector ``ctl``: on (1.0) or off, and the controller's feed-forward
+#: mass (kg), gains kp (N/m), kd (N s/m) and saturation (N) (:class:`tricontact.sim.bodies.drive.Controller`).
+_CTL_ON, _CTL_FFM, _CTL_KP, _CTL_KD, _CTL_MAX = 0, 1, 2, 3, 4
+#: Entries of a truss mode's row of ``tb`` (NM, 6) (:func:`tricontact.sim.bodies.truss.kernel_table`): the
+#: beam wavenumber b (1/m), sigma, the numerator and denominator of ``A e^z = N e^(z - bL) / D``, b L,
+#: and the mass normalisation; a torsion mode's: k (1/m), 0, 0, 0, 0, its normalisation.
+_TB_B, _TB_SIGMA, _TB_NUM, _TB_DEN, _TB_BL, _TB_NORM = 0, 1, 2, 3, 4, 5
 #: Buffers of G (5, 6 + NM) in the pool of :func:`_advance`: at most five are in use at once
 #: (the committed end rows and their predecessor, a substep's start rows and its
 #: predecessor, the predicted guess), and Newton needs one more than the guess.
 _G_POOL = 6
 #: The five rows' order (:data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`): rails A.y, B.y (feet 0, 1; no modal
-#: part), then the surface rows A.z, B.z, C.z (row 2 + k on foot k).
+#: part on a transverse body), then the surface rows A.z, B.z, C.z (row 2 + k on foot k).
 _SURFACE = 2
 
 
@@ -238,7 +248,237 @@ def _nodal_surface(F, eta, xs, ys, cell, elements, dofs, amp, g, G, hv):
 
 
 @_jit
-def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, g, G, r, F):
+def _truss_sample(P, tb, fam, geo, U, UX, UY):
+    """``tricontact.sim.bodies.truss.CantileverTruss.evaluate`` at the rail-face points ``P`` (3, 2) m: the
+    mode displacements ``U`` (3, 3, NM) (per point, component, mode) and their x- and y-derivatives
+    ``UX``, ``UY``, as the basis gives them (the filter's ``amp`` not applied).  ``tb`` (NM, 6) the
+    modes' constants (:data:`_TB_B` ...), ``fam`` (NM,) 0 bending z, 1 bending y, 2 torsion (the
+    module's ``FAMILIES``), ``geo`` (2,) the face's half width and the axis depth d, m."""
+    half, d = geo[0], geo[1]
+    for k in range(3):
+        x, Y = P[k, 0], P[k, 1] - half
+        for n in range(fam.size):
+            b, norm = tb[n, _TB_B], tb[n, _TB_NORM]
+            z = b * x
+            c, sn = math.cos(z), math.sin(z)
+            if fam[n] == 2:                     # T_n = sin(k x) (cantilever_shape's torsion rows)
+                f, f1, f2 = norm * sn, norm * b * c, -norm * b * b * sn
+            else:                               # cantilever_shape, without cancellation
+                sigma = tb[n, _TB_SIGMA]
+                aez = tb[n, _TB_NUM] * math.exp(z - tb[n, _TB_BL]) / tb[n, _TB_DEN]
+                bez = 0.5 * (1.0 + sigma) * math.exp(-z)
+                f = norm * (aez + bez - c + sigma * sn)
+                f1 = norm * (b * (aez - bez + sn + sigma * c))
+                f2 = norm * (b * b * (aez + bez + c - sigma * sn))
+            for i in range(3):
+                U[k, i, n] = 0.0
+                UX[k, i, n] = 0.0
+                UY[k, i, n] = 0.0
+            if fam[n] == 0:                     # bending z: u = (-d w', 0, w)
+                U[k, 0, n], U[k, 2, n] = -d * f1, f
+                UX[k, 0, n], UX[k, 2, n] = -d * f2, f1
+            elif fam[n] == 1:                   # bending y: u = (-Y v', v, 0)
+                U[k, 0, n], U[k, 1, n] = -Y * f1, f
+                UX[k, 0, n], UX[k, 1, n] = -Y * f2, f1
+                UY[k, 0, n] = -f1
+            else:                               # torsion: u = (0, -d theta, Y theta)
+                U[k, 1, n], U[k, 2, n] = -d * f, Y * f
+                UX[k, 1, n], UX[k, 2, n] = -d * f1, Y * f1
+                UY[k, 2, n] = f
+
+
+@_jit
+def _material(F, eta, amp, tb, fam, geo, tol, lim, mat):
+    """``TrigCore.material``: the feet's material points ``P`` (3, 2) m solving ``P + u_xy(P) eta = F_xy``
+    (Newton from the last solve moved with the feet, or from F_xy), with the modes at P and the
+    in-plane tangents ``A = I + [u_x eta, u_y eta]_xy`` (3, 2, 2), into the work tuple ``mat`` =
+    ``(P, F_last (3, 3), eta_last (NM,), has_last (1,), A, U, UX, UY, ae (NM,), res (3, 2))``; the same
+    feet and modes as the last call keep its result."""
+    P, Fl, el, has, A, U, UX, UY, ae, res = mat
+    nm = eta.size
+    if has[0] == 1:
+        same = True
+        for k in range(3):
+            for i in range(3):
+                same = same and F[k, i] == Fl[k, i]
+        for n in range(nm):
+            same = same and eta[n] == el[n]
+        if same:
+            return
+        for k in range(3):
+            for i in range(2):
+                P[k, i] = P[k, i] + (F[k, i] - Fl[k, i])
+    else:
+        for k in range(3):
+            P[k, 0], P[k, 1] = F[k, 0], F[k, 1]
+    for n in range(nm):
+        ae[n] = amp[n] * eta[n]
+    for _ in range(lim[_MAT_ITER]):
+        _truss_sample(P, tb, fam, geo, U, UX, UY)
+        big = 0.0
+        for k in range(3):
+            for i in range(2):
+                ax = ay = u = 0.0
+                for n in range(nm):
+                    ax += UX[k, i, n] * ae[n]
+                    ay += UY[k, i, n] * ae[n]
+                    u += U[k, i, n] * ae[n]
+                A[k, i, 0], A[k, i, 1] = ax, ay
+                res[k, i] = P[k, i] + u - F[k, i]
+                big = max(big, abs(res[k, i]))
+            A[k, 0, 0] += 1.0
+            A[k, 1, 1] += 1.0
+        if big <= tol[_MAT_TOL]:
+            break
+        for k in range(3):                      # P -= A^-1 res, per foot
+            det = A[k, 0, 0] * A[k, 1, 1] - A[k, 0, 1] * A[k, 1, 0]
+            d0 = (A[k, 1, 1] * res[k, 0] - A[k, 0, 1] * res[k, 1]) / det
+            d1 = (A[k, 0, 0] * res[k, 1] - A[k, 1, 0] * res[k, 0]) / det
+            P[k, 0] -= d0
+            P[k, 1] -= d1
+    for k in range(3):
+        for i in range(3):
+            Fl[k, i] = F[k, i]
+    for n in range(nm):
+        el[n] = eta[n]
+    has[0] = 1
+
+
+@_jit
+def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
+    """``TrigCore._general_rows``: the five rows' values ``g`` and their foot directions and modal parts
+    (``G[:, :3]``, ``G[:, 6:]``; the levers' columns are :func:`_rows`' own) from the material points
+    (:func:`_material`): rail ``d = (A^-T e_y, 0)``, surface ``d = (-A^-T (w_x, w_y), 1)``, modal part
+    ``-d . U(P)`` with the filter's ``amp``."""
+    _material(F, eta, amp, tb, fam, geo, tol, lim, mat)
+    P, A, U, UX, UY, ae = mat[0], mat[4], mat[5], mat[6], mat[7], mat[8]
+    nm = eta.size
+    for k in range(3):
+        a00, a01, a10, a11 = A[k, 0, 0], A[k, 0, 1], A[k, 1, 0], A[k, 1, 1]
+        det = a00 * a11 - a01 * a10             # A^-T = [[a11, -a10], [-a01, a00]] / det
+        w = wx = wy = 0.0
+        for n in range(nm):
+            w += U[k, 2, n] * ae[n]
+            wx += UX[k, 2, n] * ae[n]
+            wy += UY[k, 2, n] * ae[n]
+        row = _SURFACE + k
+        g[row] = F[k, 2] - w
+        G[row, 0], G[row, 1], G[row, 2] = -(a11 * wx - a10 * wy) / det, -(a00 * wy - a01 * wx) / det, 1.0
+        if k < _SURFACE:                        # the rail of foot k: its material y
+            g[k] = P[k, 1] - yr
+            G[k, 0], G[k, 1], G[k, 2] = -a10 / det, a00 / det, 0.0
+    for row in range(5):
+        k = row if row < _SURFACE else row - _SURFACE
+        d0, d1, d2 = G[row, 0], G[row, 1], G[row, 2]
+        for n in range(nm):
+            G[row, 6 + n] = -(d0 * (amp[n] * U[k, 0, n]) + d1 * (amp[n] * U[k, 1, n]) + d2 * (amp[n] * U[k, 2, n]))
+
+
+@_jit
+def _foot_rates(v, om, r, eta_dot, amp, mat, k):
+    """The material rate ``P_dot`` of foot k, ``A^-1 (F_dot_xy - u_xy(P) eta_dot)`` with ``F_dot = v + om x
+    r_k`` (``TrigCore.contact_coordinates``), from the last :func:`_material` solve: (x, y) m/s."""
+    A, U = mat[4], mat[5]
+    b0 = v[0] + (om[1] * r[k, 2] - om[2] * r[k, 1])
+    b1 = v[1] + (om[2] * r[k, 0] - om[0] * r[k, 2])
+    for n in range(eta_dot.size):
+        ad = amp[n] * eta_dot[n]
+        b0 -= U[k, 0, n] * ad
+        b1 -= U[k, 1, n] * ad
+    det = A[k, 0, 0] * A[k, 1, 1] - A[k, 0, 1] * A[k, 1, 0]
+    return (A[k, 1, 1] * b0 - A[k, 0, 1] * b1) / det, (A[k, 0, 0] * b1 - A[k, 1, 0] * b0) / det
+
+
+@_jit
+def _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, r, F, out):
+    """``TrigCore.drive_force`` on the truss: the MT drive's generalised force ``out`` (6 + NM,) at a state
+    (``om`` the space-frame angular velocity), the controller's force (``ctl``, saturated) of
+    ``s = xi1`` and its rate against the reference ``ref`` (3,) (s, v, a of the profile's piece) along
+    the deformed rail's unit tangent at A1, on the cart at foot A and, reacting, on the body.
+    ``r``, ``F`` (3, 3) scratch: the levers and feet of this state."""
+    for k in range(3):
+        for i in range(3):
+            r[k, i] = s[k, 0] * R[i, 0] + s[k, 1] * R[i, 1] + s[k, 2] * R[i, 2]
+            F[k, i] = x[i] + r[k, i]
+    _material(F, eta, amp, tb, fam, geo, tol, lim, mat)
+    P, U, UX, ae = mat[0], mat[5], mat[6], mat[8]
+    rate = _foot_rates(v, om, r, eta_dot, amp, mat, 0)[0]
+    force = ctl[_CTL_FFM] * ref[2] + ctl[_CTL_KP] * (ref[0] - P[0, 0]) + ctl[_CTL_KD] * (ref[1] - rate)
+    force = min(max(force, -ctl[_CTL_MAX]), ctl[_CTL_MAX])
+    t0, t1, t2 = 1.0, 0.0, 0.0
+    for n in range(eta.size):
+        t0 += UX[0, 0, n] * ae[n]
+        t1 += UX[0, 1, n] * ae[n]
+        t2 += UX[0, 2, n] * ae[n]
+    scale = force / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    f0, f1, f2 = t0 * scale, t1 * scale, t2 * scale
+    out[0], out[1], out[2] = f0, f1, f2
+    out[3] = r[0, 1] * f2 - r[0, 2] * f1
+    out[4] = r[0, 2] * f0 - r[0, 0] * f2
+    out[5] = r[0, 0] * f1 - r[0, 1] * f0
+    for n in range(eta.size):
+        out[6 + n] = -(amp[n] * U[0, 0, n] * f0 + amp[n] * U[0, 1, n] * f1 + amp[n] * U[0, 2, n] * f2)
+
+
+@_jit
+def _reference(piece, t, ref):
+    """``tricontact.sim.bodies.drive.reference_on_piece``: the reference ``ref`` (3,) (s m, v m/s, a m/s^2) at
+    time t (s) of the profile's piece ``piece`` (4,) = (t_piece s, and its s, v, a there)."""
+    d = t - piece[0]
+    ref[0] = piece[1] + piece[2] * d + 0.5 * piece[3] * d * d
+    ref[1] = piece[2] + piece[3] * d
+    ref[2] = piece[3]
+
+
+@_jit
+def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_dot, fa, fb, wbar, m, Ib_inv,
+                  rc, tol, lim, ww, out):
+    """``TrigCore.step_work``: ``out`` (2,) += the drive's work and the damping's dissipation (J) over the
+    converged step of length h from time ``t0`` (s): the powers at the nodes ``tq`` (Q,) s of the rule
+    ``wq`` (Q,) s (zero weights pad it), along the step's own motion (the modes by their weights
+    ``Wq`` (Q, 8, NM) of length tau under the linear force ``fa -> fb``, the cart's translation and angular
+    momentum under it, its rotation ``exp(tau [wbar]) R``).  ``ww`` work arrays (:func:`_advance`)."""
+    s, amp, tb, fam, geo, matw = rc[0], rc[8], rc[16], rc[17], rc[18], rc[20]
+    e_n, d_n, f, fd, vec, mats, dF = ww
+    xq, vq, Lq, om, ref = vec[0], vec[1], vec[2], vec[3], vec[4]
+    E, Rq, dr, tmp = mats[0], mats[1], mats[2], mats[3]
+    nm, ncol = eta.size, fa.size
+    drive = ctl[_CTL_ON] > 0.0
+    for i in range(tq.size):
+        w = wq[i]
+        if w == 0.0:
+            continue
+        tau = tq[i]
+        W = Wq[i]
+        for c in range(ncol):
+            f[c] = fa[c] + (fb[c] - fa[c]) / h * tau
+        for n in range(nm):
+            d_n[n] = W[1, n] * eta[n] + W[7, n] * eta_dot[n] + W[5, n] * fa[6 + n] + W[6, n] * f[6 + n]
+        for n in range(nm):
+            out[1] += w * (damping[n] * (d_n[n] * d_n[n]))
+        if not drive:
+            continue
+        for n in range(nm):
+            e_n[n] = W[0, n] * eta[n] + W[2, n] * eta_dot[n] + W[3, n] * fa[6 + n] + W[4, n] * f[6 + n]
+        for k in range(3):
+            dfk = (fb[k] - fa[k]) / h
+            xq[k] = x[k] + tau * v[k] + (0.5 * tau * tau) * fa[k] / m + (tau * tau * tau / 6.0) * dfk / m
+            vq[k] = v[k] + tau * fa[k] / m + (0.5 * tau * tau) * dfk / m
+            Lq[k] = L[k] + tau * fa[3 + k] + (0.5 * tau * tau) * ((fb[3 + k] - fa[3 + k]) / h)
+        _rotation(tau * wbar[0], tau * wbar[1], tau * wbar[2], 1e300, E)
+        _mat3(E, R, Rq)
+        _body_to_space(Rq, Ib_inv, Lq, tmp[:2], om)
+        _reference(piece, t0 + tau, ref)
+        _drive_force(ref, ctl, xq, Rq, vq, om, e_n, d_n, s, amp, tb, fam, geo, tol, lim, matw, dr, dF, fd)
+        p = fd[0] * vq[0] + fd[1] * vq[1] + fd[2] * vq[2] + fd[3] * om[0] + fd[4] * om[1] + fd[5] * om[2]
+        for n in range(nm):
+            p += fd[6 + n] * d_n[n]
+        out[0] += w * p
+
+
+@_jit
+def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
+          tb, fam, geo, tol, lim, mat, g, G, r, F):
     """``TrigCore.rows``: the five constraint values ``g`` (5,) m, their gradient ``G``
     (5, 6 + NM) on ``[v, omega_space, eta_dot]``, the feet's levers ``r`` (3, 3) and the feet
     ``F`` (3, 3), m, of the configuration ``x`` (3,) m, ``R`` (3, 3), ``eta`` (NM,).
@@ -247,15 +487,19 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
     or the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``.  ``kind`` 0, the analytic plate: the
     sines and cosines of the harmonics ``i pi x / a``, ``k pi y / b`` at the three feet go to
     ``tab`` (4, 3, max(I, K)): sin x, cos x, sin y, cos y (``TrigCore.tables``), gathered per mode by
-    ``ii``, ``kk``; ``kind`` 1, nodal modes: :func:`_nodal_surface` (``tab`` its work array).
+    ``ii``, ``kk``; ``kind`` 1, nodal modes: :func:`_nodal_surface` (``tab`` its work array); ``kind`` 2,
+    the truss: :func:`_truss_rows` (``tb``, ``fam``, ``geo`` its constants, ``mat`` its work, ``tol`` and
+    ``lim`` its material solve's).
     """
     nm = eta.size
     for k in range(3):                          # r_k = R s_k, F_k = x + r_k
         for i in range(3):
             r[k, i] = s[k, 0] * R[i, 0] + s[k, 1] * R[i, 1] + s[k, 2] * R[i, 2]
             F[k, i] = x[i] + r[k, i]
-    if kind == 1:
+    if kind == KIND_NODAL:
         _nodal_surface(F, eta, xs, ys, cell, elements, dofs, amp, g, G, tab[0])
+    elif kind == KIND_TRUSS:
+        _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G)
     for k in range(3 if kind == 0 else 0):      # the analytic plate's harmonics at the feet
         for j in range(hx.size):
             a = F[k, 0] * hx[j]
@@ -280,7 +524,7 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
             psi[n] = unit * -amp[n]
         g[row] = F[k, 2] - w
         G[row, 0], G[row, 1], G[row, 2] = -wx, -wy, 1.0
-    for row in range(_SURFACE):                 # the rails: y of feet A, B; direction e_y
+    for row in range(_SURFACE if kind != KIND_TRUSS else 0):     # the rails: y of feet A, B; direction e_y
         g[row] = F[row, 1] - yr
         G[row, 0], G[row, 1], G[row, 2] = 0.0, 1.0, 0.0
         for n in range(nm):
@@ -325,10 +569,26 @@ def _modal_blocks(G0, G1, qa, qb, pa, pb, M):
 
 
 @_jit
-def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp):
+def _modal_blocks_all(G0, G1, qa, qb, pa, pb, M):
+    """:func:`_modal_blocks` over all five rows (the truss: the rails' rows have modal parts too),
+    ``M[b, i, j]`` (4, 5, 5), each sum over the modes in index order."""
+    for i in range(5):
+        for j in range(5):
+            q = Q = p = P = 0.0
+            for n in range(qa.size):
+                b, a, e = G1[i, 6 + n], G0[j, 6 + n], G1[j, 6 + n]
+                q += b * qa[n] * a
+                Q += b * qb[n] * e
+                p += b * pa[n] * a
+                P += b * pb[n] * e
+            M[0, i, j], M[1, i, j], M[2, i, j], M[3, i, j] = q, Q, p, P
+
+
+@_jit
+def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp, m0):
     """``TrigCore._block`` into ``J[r0:r0 + 5, c0:c0 + 5]``: ``Gb diag(wt/m, wt Is^-1, we) Ga^T``,
-    d(Gb-rows of the update)/d(lambda on Ga-rows), its modal part (3, 3) on the surface rows
-    from :func:`_modal_blocks`; ``tmp`` (5, 3) scratch."""
+    d(Gb-rows of the update)/d(lambda on Ga-rows), its modal part on the rows from ``m0`` on
+    (:data:`_SURFACE`, or 0 on the truss) from :func:`_modal_blocks`; ``tmp`` (5, 3) scratch."""
     cm = wt / m
     for i in range(5):                          # Gb[:, 3:6] @ (wt Is^-1)
         for j in range(3):
@@ -339,8 +599,8 @@ def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp):
             cart = (cm * Gb[i, 0]) * Ga[j, 0] + (cm * Gb[i, 1]) * Ga[j, 1] + (cm * Gb[i, 2]) * Ga[j, 2]
             rot = tmp[i, 0] * Ga[j, 3] + tmp[i, 1] * Ga[j, 4] + tmp[i, 2] * Ga[j, 5]
             J[r0 + i, c0 + j] = cart + rot
-            if i >= _SURFACE and j >= _SURFACE:
-                J[r0 + i, c0 + j] += modal[i - _SURFACE, j - _SURFACE]
+            if i >= m0 and j >= m0:
+                J[r0 + i, c0 + j] += modal[i - m0, j - m0]
 
 
 @_jit
@@ -384,27 +644,33 @@ def _lu_solve(A, piv, b):
 
 # ---------------------------------------------------------------------------- one step
 @_jit
-def _step(h, W, m, Ib_inv, rc, tol, lim,
+def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
           x, R, quat, v, L, eta, eta_dot,
           Gs, i0, i1, sa, sb, lam,
           x1, R1, quat1, v1, L1, om1, e1, ed1, F1, r1, wk, mw):
     """``TrigCore.step``: one step of length h (s, may be negative) from ``(x, R, quat, v, L,
     eta, eta_dot)`` on the constraints with rows ``Gs[i0]``.
 
-    ``W`` (7, NM) the step's weights (:data:`WEIGHT_NAMES`); ``rc`` the plate and cart
-    constants of :func:`_rows` (a tuple); ``tol``, ``lim`` the tolerances and limits.  Newton
+    ``W`` (8, NM) the step's weights (:data:`WEIGHT_NAMES`); ``rc`` the plate and cart
+    constants of :func:`_rows` (a tuple); ``tol``, ``lim`` the tolerances and limits.  ``ctl`` the
+    drive's constants (:data:`_CTL_ON` ...) and ``ref`` (2, 3) its reference at the step's start and
+    end (the profile's piece holding the whole step; unused without a drive).  Newton
     starts from the multipliers ``lam`` (10,) N and the end rows ``Gs[i1]`` (``i1`` is ``i0`` or
     ``sa``); each iterate's end rows go to ``Gs[sa]`` or ``Gs[sb]`` (neither ``i0`` nor ``i1``).
-    ``wk`` (7, 6 + NM) and ``mw`` (a tuple) work arrays (:func:`_advance`).
+    ``wk`` (10, 6 + NM) and ``mw`` (a tuple) work arrays (:func:`_advance`).
 
     Returns ``(converged, index in Gs of the end rows, Newton iterations)``; when converged,
-    ``lam`` holds the multipliers and the outputs ``x1 .. r1`` the end state (``om1`` the
-    space-frame angular velocity, ``F1``, ``r1`` the feet and levers).
+    ``lam`` holds the multipliers, ``wk[2]``, ``wk[3]`` the generalised forces at the step's ends
+    (a drive's included) and the outputs ``x1 .. r1`` the end state (``om1`` the space-frame
+    angular velocity, ``F1``, ``r1`` the feet and levers).
     """
-    s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs = rc
+    s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, tb, fam, geo, mat, _ = rc
     nm = eta.size
-    cos, msin, sin_over, qa, qb, pa, pb = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
+    m0 = 0 if kind == KIND_TRUSS else _SURFACE  # the first row with a modal part
+    cos, msin, sin_over, qa, qb, pa, pb, cos_d = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
     e_free, ed_free, fa, fb, dfb, s6, p6 = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6]
+    fd_a, fd_b, fd_new = wk[7], wk[8], wk[9]
+    drive = ctl[_CTL_ON] > 0.0
     Is_inv, E, Rm, tmp33 = mw[0], mw[1], mw[2], mw[3]
     J, piv, res, g1, gd1, v3, tmp53 = mw[4], mw[5], mw[6], mw[7], mw[8], mw[9], mw[10]
     M, aq, ap = mw[11], mw[12], mw[13]
@@ -413,7 +679,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
     # The free flow: the modes' cos/sin update, the cart's drift.
     for n in range(nm):
         e_free[n] = cos[n] * eta[n] + sin_over[n] * eta_dot[n]
-        ed_free[n] = msin[n] * eta[n] + cos[n] * eta_dot[n]
+        ed_free[n] = msin[n] * eta[n] + cos_d[n] * eta_dot[n]
     for i in range(3):
         x_free[i] = x[i] + h * v[i]
     _mat3(R, Ib_inv, tmp33)                     # space-frame inverse inertia at the start
@@ -426,6 +692,11 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
     lu_ok = False
     previous = np.inf
     iterations = 0
+    dr, dF = mw[14], mw[15]
+    if drive:                                   # the drive's force at the start, and the end's first guess
+        _drive_force(ref[0], ctl, x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, dr, dF, fd_a)
+        for c in range(fd_a.size):
+            fd_b[c] = fd_a[c]
     for _ in range(lim[_NEWTON_MAX]):
         G1 = Gs[cur]
         # The generalised forces at the step's ends, f_a = G0^T lam_a, f_b = G1^T lam_b.
@@ -437,10 +708,14 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
             fa[c], fb[c] = a, b
         for n in range(nm):
             a = b = 0.0
-            for i in range(_SURFACE, 5):
+            for i in range(m0, 5):
                 a += lam[i] * G0[i, 6 + n]
                 b += lam[5 + i] * G1[i, 6 + n]
             fa[6 + n], fb[6 + n] = a, b
+        if drive:
+            for c in range(fa.size):
+                fa[c] = fa[c] + fd_a[c]
+                fb[c] = fb[c] + fd_b[c]
         # The cart: translation h^2 (f_a/3 + f_b/6), h (f_a + f_b)/2; the angular momentum.
         for i in range(6):
             s6[i] = (2.0 * hh6) * (fa[i] + 0.5 * fb[i])
@@ -474,7 +749,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
         _body_to_space(R1, Ib_inv, L1, tmp23, om1)
         new = sb if cur == sa else sa
         G1n = Gs[new]
-        _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, g1, G1n, r1, F1)
+        _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
+              tb, fam, geo, tol, lim, mat, g1, G1n, r1, F1)
         iterations += 1
         # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1):
         # res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot, g' + G1n W_p dfb + ...],
@@ -493,10 +769,10 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
         for n in range(nm):
             c = 6 + n
             d = 0.0
-            for i in range(_SURFACE, 5):
+            for i in range(m0, 5):
                 d += lam[5 + i] * (G1n[i, c] - G1[i, c])
             dq, dp = qb[n] * d, pb[n] * d
-            for i in range(_SURFACE, 5):
+            for i in range(m0, 5):
                 gn = G1n[i, c]
                 gd1[i] += gn * ed1[n]
                 aq[i] += gn * dq
@@ -514,7 +790,15 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
             finite = finite and math.isfinite(g1[i]) and math.isfinite(gd1[i])
         if not finite:
             return False, new, iterations
-        if pos <= tol[_POS] and vel <= tol[_VEL]:
+        settled = True
+        if drive:                               # the end force at this iterate's end state
+            _drive_force(ref[1], ctl, x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo, tol, lim, mat, dr, dF, fd_new)
+            change = 0.0
+            for c in range(fd_new.size):
+                change = max(change, abs(fd_new[c] - fd_b[c]))
+                fd_b[c] = fd_new[c]
+            settled = change <= tol[_DRIVE_TOL]
+        if pos <= tol[_POS] and vel <= tol[_VEL] and settled:
             for i in range(3):
                 rot[i] = h * wbar[i]
             _turn_quat(rot, quat, quat1)
@@ -524,11 +808,14 @@ def _step(h, W, m, Ib_inv, rc, tol, lim,
             lu_ok = False
         previous = size
         if not lu_ok:
-            _modal_blocks(G0, G1n, qa, qb, pa, pb, M)
-            _block(G0, G1n, h * h / 3.0, m, Is_inv, M[0], J, 0, 0, tmp53)
-            _block(G1n, G1n, hh6, m, Is_inv, M[1], J, 0, 5, tmp53)
-            _block(G0, G1n, h2, m, Is_inv, M[2], J, 5, 0, tmp53)
-            _block(G1n, G1n, h2, m, Is_inv, M[3], J, 5, 5, tmp53)
+            if m0 == 0:
+                _modal_blocks_all(G0, G1n, qa, qb, pa, pb, M)
+            else:
+                _modal_blocks(G0, G1n, qa, qb, pa, pb, M)
+            _block(G0, G1n, h * h / 3.0, m, Is_inv, M[0], J, 0, 0, tmp53, m0)
+            _block(G1n, G1n, hh6, m, Is_inv, M[1], J, 0, 5, tmp53, m0)
+            _block(G0, G1n, h2, m, Is_inv, M[2], J, 5, 0, tmp53, m0)
+            _block(G1n, G1n, h2, m, Is_inv, M[3], J, 5, 5, tmp53, m0)
             _lu_factor(J, piv)
             lu_ok = True
         _lu_solve(J, piv, res)
@@ -564,10 +851,11 @@ def _unpack(y, lay, Ib, x, quat, R, v, L, eta, eta_dot):
 
 
 @_jit
-def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, y):
+def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat, y):
     """``ConstrainedTrig._pack``: the step's end into the flat inertial state ``y``
     (``omega_b = I_b^-1 R^T L``; xi the feet's x, y; xi_dot the feet's velocities
-    ``v + om x r_k``, om in space components); ``lay`` the layout's offsets."""
+    ``v + om x r_k``, om in space components; on the truss (``kind``) the material points of the
+    last :func:`_material` solve, the end state's, and their rates); ``lay`` the layout's offsets."""
     nm = eta.size
     for i in range(3):
         y[lay[_X] + i] = x[i]
@@ -583,6 +871,13 @@ def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, y):
         y[lay[_ETA] + n] = eta[n]
         y[lay[_ETA_DOT] + n] = eta_dot[n]
     o, d = lay[_XI], lay[_XI_DOT]
+    if kind == KIND_TRUSS:
+        P = mat[0]
+        y[o], y[o + 1], y[o + 2], y[o + 3] = P[0, 0], P[1, 0], P[2, 0], P[2, 1]
+        y[d] = _foot_rates(v, om, r, eta_dot, amp, mat, 0)[0]
+        y[d + 1] = _foot_rates(v, om, r, eta_dot, amp, mat, 1)[0]
+        y[d + 2], y[d + 3] = _foot_rates(v, om, r, eta_dot, amp, mat, 2)
+        return
     y[o], y[o + 1], y[o + 2], y[o + 3] = F[0, 0], F[1, 0], F[2, 0], F[2, 1]
     y[d] = v[0] + (om[1] * r[0, 2] - om[2] * r[0, 1])
     y[d + 1] = v[0] + (om[1] * r[1, 2] - om[2] * r[1, 1])
@@ -615,19 +910,27 @@ def _spare(a, b, c, d, e):
 
 @_jit
 def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_sub,
-             record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, G_out, Gp_out):
+             record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl,
+             work, damping, tq_sets, wq_sets, Wq_sets, works, works_old, works_out, G_out, Gp_out, fab_out, y_old):
     """``n_steps`` successive ``ConstrainedTrig._step_impl`` calls from the flat state ``y``.
 
     ``y`` (the inertial layout, offsets ``lay``), ``lam`` (10,) and ``h_prev`` are the committed
     state, multipliers and last substep length (0: no history); ``G_in`` (5, 6 + NM) the rows
     at ``y`` and ``Gp_in`` the rows at the last substep's start.  Step k has ``n_sub`` substeps; substep j's length
-    and weights are ``hs_sets[q]``, ``W_sets[q]`` (7, NM), ``q = step_set[k] n_sub + j``.
+    and weights are ``hs_sets[q]``, ``W_sets[q]`` (8, NM), ``q = step_set[k] n_sub + j``; step k starts
+    at ``starts[k]`` s, and a drive (``ctl``) follows the profile's piece ``pieces[k]`` (4,)
+    (:func:`_reference`).  With ``work`` true each substep adds its drive's work and damping's
+    dissipation (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``,
+    ``wq_sets[q]``, ``Wq_sets[q]``) to ``works`` (2,) J, committed with the step; recorded rows get the
+    committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
 
     A step is committed (``y``, ``lam`` overwritten) only when its Newton iterations converge,
     its end state is finite and its contact points are on the plate; else the batch stops
     before it.  Every ``record_every``-th committed state goes to the next row of ``out``.
     Returns ``(steps done, rows written, reason code, Newton iterations of the steps done,
-    h_prev)``; the committed rows and their predecessor go to ``G_out``, ``Gp_out``.
+    h_prev)``; the committed rows and their predecessor go to ``G_out``, ``Gp_out``, and the last
+    committed step's generalised forces at its start and end (its first substep's f_a, its last's f_b:
+    the dense output's) to ``fab_out`` (2, 6 + NM), the state it started from to ``y_old``.
     """
     ncol = G_in.shape[1]
     nm = ncol - 6
@@ -644,12 +947,18 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     E, ED = np.empty((2, nm)), np.empty((2, nm))
     om, F, r = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
     y_new, lam_w = np.empty_like(y), np.empty(10)
+    fa_first = np.empty(ncol)
+    refs2, trial = np.empty((2, 3)), np.empty(2)
+    ww = (np.empty(nm), np.empty(nm), np.empty(ncol), np.empty(ncol), np.empty((5, 3)), np.empty((4, 3, 3)),
+          np.empty((3, 3)))
     # _step's work arrays: e_free, ed_free, fa, fb, dfb, s6, p6 (rows of wk); Is_inv, E, Rm, a
     # 3 x 3, J, piv, res, g1, gd1, seven 3-vectors, a 5 x 3, the modal blocks M, aq, ap (mw).
-    wk = np.empty((7, ncol))
+    # fd_a, fd_b, fd_new (the drive's forces); the drive's levers and feet (mw[14], mw[15]).
+    wk = np.empty((10, ncol))
     mw = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((10, 10)),
           np.empty(10, dtype=np.int64), np.empty(10), np.empty(5), np.empty(5), np.empty((7, 3)),
-          np.empty((5, 3)), np.empty((4, 3, 3)), np.empty(5), np.empty(5))
+          np.empty((5, 3)), np.empty((4, 5, 5)), np.empty(5), np.empty(5), np.empty((3, 3)), np.empty((3, 3)))
+    kind, amp, mat = rc[10], rc[8], rc[19]
     done = rows = iterations = 0
     code = OK
     for k in range(n_steps):
@@ -659,9 +968,13 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         hp, i0, ip, b = h_prev, cg, cp, 0
         ok = True
         step_iterations = 0
+        t_sub = starts[k]
+        trial[0], trial[1] = works[0], works[1]
         for j in range(n_sub):
             q = step_set[k] * n_sub + j
             hs = hs_sets[q]
+            _reference(pieces[k], t_sub, refs2[0])
+            _reference(pieces[k], t_sub + hs, refs2[1])
             if hp != 0.0:      # predictor: the force and the rows extrapolated linearly in time
                 ratio = hs / hp
                 for i in range(5):
@@ -678,7 +991,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
                 sa = _spare(cg, cp, i0, -1, -1)
             ip = i0
             sb = _spare(cg, cp, i0, sa, -1)
-            ok, i_end, it = _step(hs, W_sets[q], m, Ib_inv, rc, tol, lim,
+            ok, i_end, it = _step(hs, W_sets[q], m, Ib_inv, rc, tol, lim, refs2, ctl,
                                   X[b], RR[b], Q[b], V[b], LL[b], E[b], ED[b],
                                   Gs, i0, ig, sa, sb, lam_w,
                                   X[1 - b], RR[1 - b], Q[1 - b], V[1 - b], LL[1 - b], om, E[1 - b], ED[1 - b],
@@ -686,11 +999,18 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
             step_iterations += it
             if not ok:
                 break
+            if j == 0:
+                fa_first[:] = wk[2]
+            if work:
+                _substep_work(hs, t_sub, pieces[k], ctl, damping, tq_sets[q], wq_sets[q], Wq_sets[q],
+                              X[b], RR[b], V[b], LL[b], E[b], ED[b], wk[2], wk[3], mw[9][1], m, Ib_inv,
+                              rc, tol, lim, ww, trial)
+            t_sub += hs
             hp, i0, b = hs, i_end, 1 - b
         if not ok:
             code = NEWTON
             break
-        _pack(X[b], Q[b], RR[b], V[b], LL[b], om, E[b], ED[b], F, r, Ib_inv, lay, y_new)
+        _pack(X[b], Q[b], RR[b], V[b], LL[b], om, E[b], ED[b], F, r, Ib_inv, lay, kind, amp, mat, y_new)
         finite = True
         for i in range(y_new.size):
             finite = finite and math.isfinite(y_new[i])
@@ -701,14 +1021,20 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
             code = LEFT_PLATE
             break
         # Commit the step.
+        y_old[:] = y
         y[:] = y_new
         for i in range(10):
             lam[i] = lam_w[i]
         h_prev, cg, cp = hp, i0, ip
         iterations += step_iterations
+        fab_out[0] = fa_first
+        fab_out[1] = wk[3]
+        works_old[0], works_old[1] = works[0], works[1]
+        works[0], works[1] = trial[0], trial[1]
         done += 1
         if done % record_every == 0:
             out[rows] = y
+            works_out[rows, 0], works_out[rows, 1] = works[0], works[1]
             rows += 1
     G_out[:] = Gs[cg]
     Gp_out[:] = Gs[cp]

@@ -194,11 +194,11 @@ class WorkSampler:
             for a, b in parts:
                 grid += list(gauss_nodes(a, b, self.nodes)[0])
         stream = self.sim.states_at(np.array(grid), self.should_stop)
-        to_eliminated = self.sim.formulation.to_eliminated
+        formulation_power = self.sim.formulation.power_terms
 
         def terms(t: float) -> np.ndarray:            # the next node's state: the one at t
             ts, state = next(stream)
-            return power_terms(self.model, to_eliminated(self.model, state), ts)
+            return formulation_power(self.model, state, ts)
 
         for parts in pieces:
             sample = next(stream, None)
@@ -213,9 +213,16 @@ class WorkSampler:
 
     def fill(self, out: dict) -> dict:
         """An ``outputs`` dict (:func:`tricontact.sim.observables.channels.outputs`) of the time last yielded with its work
-        channels filled in: ``base_work`` (J, W_base) and ``external_work`` (J, W)."""
-        if "base" in out:
-            out["base"] = (*out["base"][:2], float(self.works[0]))
-        if "work" in out:
-            out["work"] = (self.work,)
-        return out
+        channels filled in (:func:`fill_works`)."""
+        return fill_works(out, self.works)
+
+
+def fill_works(out: dict, works) -> dict:
+    """An ``outputs`` dict (:func:`tricontact.sim.observables.channels.outputs`) with its work channels filled in from
+    ``works`` = ``(W_base, W_drive, D_damping, W_load)`` (J): ``base_work`` (W_base) and ``external_work``
+    (W, :func:`net_of_terms`)."""
+    if "base" in out:
+        out["base"] = (*out["base"][:2], float(works[0]))
+    if "work" in out:
+        out["work"] = (net_of_terms(works),)
+    return out

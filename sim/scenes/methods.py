@@ -108,10 +108,11 @@ def trig_applies(scene) -> bool:
 
 def trig_compiled(scene) -> bool:
     """Whether the compiled kernel (:mod:`tricontact.sim.integrators.trig_kernel`) runs this scene's trig
-    steps: a transverse basis (no modal damping: only the truss has it) and no drive.  Elsewhere (the truss, the MT's drive)
-    trig runs its numpy step, correct but slower than DOP853 (mt-truss, 300 s: trig4 at its planned dt
-    0.0357 s 110 s of CPU, ~13 ms a step, against DOP853's 20 s), so ``auto`` picks trig only here."""
-    return trig_applies(scene) and scene.plate.basis in TRANSVERSE_BASES and not scene.drive.enabled
+    steps: every scene trig applies to, except a PD drive on a transverse basis (the kernel evaluates the
+    drive through the truss's material points only).  There trig runs its numpy step, correct but slower
+    than DOP853 (the numpy step on mt-truss: ~13 ms a trig4 step), so ``auto`` picks trig only where this
+    holds."""
+    return trig_applies(scene) and not (scene.drive.enabled and scene.plate.basis in TRANSVERSE_BASES)
 
 
 @functools.lru_cache(maxsize=1)

@@ -84,21 +84,28 @@ def test_a_bad_accuracy_is_refused_by_name():
         load_scene("paper", {"solver.accuracy": -1e-9})
 
 
-def test_the_truss_runs_trig_by_name_and_auto_keeps_dop853_until_it_is_compiled():
-    """mt-truss (the MT's drive, damping): the trigonometric step models it (tests/physics/test_fast_core.py), on
-    its numpy step only, slower than DOP853; so auto picks DOP853 and says why, while trig4 named alone plans a
-    step the calibrated growth of the truss's error allows (not the 1e-4 s a T^2 growth over 300 s would ask)."""
+def test_auto_picks_trig_on_the_truss_and_keeps_dop853_where_the_kernel_does_not_run():
+    """mt-truss (the MT's drive, damping): the compiled kernel runs it (the truss's material points, its
+    damping, the drive), so auto picks a trigonometric method that meets the target by the calibrated
+    growth of the truss's error (not the 1e-4 s a T^2 growth over 300 s would ask); a PD drive on the
+    analytic plate runs on the numpy step only, slower than DOP853, so auto keeps DOP853 there and says why."""
     from tricontact.sim.scenes.methods import plan_trig, trig_applies, trig_compiled
 
     scene = load_scene("mt-truss", {"solver.accuracy": TARGET})
-    assert trig_applies(scene) and not trig_compiled(scene)
+    assert trig_applies(scene) and trig_compiled(scene)
     plan = plan_auto(scene, 18.3, 300.0)
-    assert plan.method == "dop853" and "numpy step only" in plan.reason
+    assert plan.method in ("trig", "trig4") and plan.predicted <= TARGET
+    assert plan.overrides["solver.dt"] >= MIN_NAMED_TRUSS_STEP
     trig4 = plan_trig(scene, "trig4", 18.3, 300.0, TARGET)
     assert trig4.predicted <= TARGET and trig4.overrides["solver.dt"] >= MIN_NAMED_TRUSS_STEP
+    driven_plate = load_scene("paper", {"drive.enabled": True, "drive.kp": 50.0, "drive.kd": 100.0,
+                                        "drive.target": 15.0, "solver.accuracy": TARGET})
+    assert trig_applies(driven_plate) and not trig_compiled(driven_plate)
+    plan = plan_auto(driven_plate, 10.0, 100.0)
+    assert plan.method == "dop853" and "numpy step only" in plan.reason
 
 
-#: The shortest step trig4 named alone may plan for mt-truss over its 300 s at 1e-9 m, s: its error grows
+#: The shortest step auto or trig4 named alone may plan for mt-truss over its 300 s at 1e-9 m, s: its error grows
 #: at most linearly in T (benchmarks.calibrate --case truss-6-modes-driven; flat over 25-50 s, the model's
 #: floor is linear), which gives ~0.04 s; a T^2 growth would give 6e-4 s (half a million numpy steps).
 MIN_NAMED_TRUSS_STEP = 0.01

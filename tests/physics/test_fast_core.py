@@ -172,6 +172,56 @@ def test_the_driven_damped_truss_fast_path_holds_to_its_general_path():
     assert np.abs(balance).max() <= BALANCE_REL * np.abs(tr["energy"]).max()
 
 
+#: The trigonometric formulation's drive and damping power against the hinge chain's at the same states,
+#: W, relative to the largest drive power of the run (both evaluate the same force at the same material
+#: point, found to MATERIAL_TOL = 1e-13 m by each: measured 2.5e-14 W on 0.04 W).
+POWER_MATCH = 1e-10
+
+
+def test_the_inertial_power_of_the_drive_and_damping_is_the_hinge_chains():
+    """The work's quadrature on trig runs evaluates the power in the inertial coordinates (the drive's
+    generalised force on [v, omega, eta_dot], ``sum c eta_dot^2``): the same power as the hinge chain's
+    applied loads at the same states (two formulations), before, during and after the move."""
+    from tricontact.sim.observables.energy_balance import power_terms
+    model = build_model(load_scene("mt-truss"))
+    sim = Simulation(model, 60.0, **{**TRIG, "dt": DRIVEN_DT})
+    f = sim.formulation
+    times = np.array([3.0, 6.1, 7.33, 12.0, 25.0, 40.0, 55.0])         # the drive starts at 5 s
+    fast, chain = np.array([(f.power_terms(model, y, t), power_terms(model, f.to_eliminated(model, y), t))
+                            for t, y in sim.states_at(times)]).transpose(1, 0, 2)
+    scale = np.abs(chain[:, 1]).max()
+    assert scale > 1e-3 and np.abs(chain[:, 2]).max() > 0               # the drive works, the damping dissipates
+    assert np.abs(fast - chain).max() <= POWER_MATCH * scale
+
+
+#: The energy balance's error with the work the steps integrate, at dt 0.1 s over that at 0.05 s: above 8
+#: (order > 3; the step with its work is symmetric, so trig4's composition is order 4: measured 15.8).
+BALANCE_ORDER_RATIO = 8.0
+
+
+def test_the_work_the_steps_integrate_closes_the_balance_at_order_4():
+    """A batched trig run integrates the drive's work and the damping's dissipation in its own steps (the
+    power along each substep's motion: ``TrigCore.step_work``, the kernel's ``_substep_work``): the balance
+    E - E0 - W closes at order 4, and that work agrees with the runner's quadrature on the dense output
+    of the same run (``WorkSampler``) to within the two quadratures' bounds."""
+    from tricontact.sim.observables.energy_balance import WorkSampler
+    from tricontact.sim.runner import sample_times
+    model = build_model(load_scene("mt-truss", {"output.t_end": T_END}))
+    errors = []
+    for dt in (2 * DRIVEN_DT, DRIVEN_DT):
+        tr = run(model, **{**TRIG, "dt": dt})
+        assert tr.finished, tr.status
+        errors.append(np.abs(tr["energy"] - tr["energy"][0] - tr["external_work"]).max())
+    assert errors[0] / errors[1] >= BALANCE_ORDER_RATIO, errors
+    scale = BALANCE_REL * np.abs(tr["energy"]).max()
+    assert errors[1] <= scale
+    sampler = WorkSampler(model, Simulation(model, T_END, **{**TRIG, "dt": DRIVEN_DT}), sample_times(T_END, 0.5))
+    sampled = np.array([sampler.work for _ in sampler])
+    # two quadratures of the same work, each within the balance's bound of the run's energy change
+    # (the steps' 1.8e-10 J, the dense output's 5e-10 J here): apart by at most twice it (measured 3.0e-10 J)
+    assert np.abs(tr["external_work"] - sampled).max() <= 2 * scale
+
+
 def test_the_damped_step_is_the_damped_oscillators_closed_form():
     """TrigCore's weights with damping c = 2 zeta Omega against the underdamped oscillator's solution:
     the free flow e^(-sigma h) (cos wd h + sigma/wd sin wd h) etc., the constant force's response

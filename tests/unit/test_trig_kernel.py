@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from tricontact.sim.core.errors import ContactLeftPlate, InputError
+from tricontact.sim import build_model, load_scene
 from tricontact.sim.runner import Simulation
 from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
 from tests.physics.test_trig import model
@@ -43,14 +44,18 @@ def needs_numba(kernel: str) -> None:
         pytest.importorskip("numba")
 
 
-def solvers(n_modes, method, dt, t_bound, kernels=("numba", "numpy"), **overrides):
-    """Solvers of the same assembled start (inertial state), one per kernel."""
+def solvers(n_modes, method, dt, t_bound, kernels=("numba", "numpy"), scene=None, track_work=False, **overrides):
+    """Solvers of the same assembled start (inertial state), one per kernel: the paper scene with
+    ``n_modes`` modes, or the shipped ``scene``; ``track_work``: the steps integrate the work."""
     for k in kernels:
         needs_numba(k)
-    m = model(**{"plate.modes": n_modes, **overrides})
+    if scene is None:
+        m = model(**{"plate.modes": n_modes, **overrides})
+    else:
+        m = build_model(load_scene(scene).replace(**overrides))
     y0 = np.array(Simulation(m, t_bound, method=method, dt=dt, kernel="numpy", **TRIG).stepper.y)
     cls = ConstrainedTrig4 if method == "trig4" else ConstrainedTrig
-    return [cls(None, 0.0, y0, t_bound, dt=dt, model=m, kernel=k) for k in kernels]
+    return [cls(None, 0.0, y0, t_bound, dt=dt, model=m, kernel=k, track_work=track_work) for k in kernels]
 
 
 def step_impl_loop(solver, n_steps: int) -> np.ndarray:
@@ -80,7 +85,8 @@ def test_the_kernel_takes_the_steps_of_the_numpy_path(n_modes, method, dt, n_ste
     assert mismatch(out, states) <= KERNEL_MATCH
     assert abs(fast.nnewton - ref.nnewton) <= NEWTON_SLACK, (fast.nnewton, ref.nnewton)
     assert (fast.t, fast.t_old, fast._n, fast._h_prev) == (ref.t, ref.t_old, ref._n, ref._h_prev)
-    assert fast.status == "running" and fast._old is None
+    assert fast.status == "running"
+    assert mismatch(fast.dense_output()(fast.t - dt / 2), ref.dense_output()(ref.t - dt / 2)) <= KERNEL_MATCH
     assert np.array_equal(fast.y, out[-1]) and fast._cache[0] is fast.y
     assert mismatch(fast._cache[1], ref._cache[1]) <= KERNEL_MATCH
     assert mismatch(fast._G_prev, ref._G_prev) <= KERNEL_MATCH
@@ -90,6 +96,35 @@ def test_the_kernel_takes_the_steps_of_the_numpy_path(n_modes, method, dt, n_ste
     ref.step()
     assert mismatch(fast.y, ref.y) <= KERNEL_MATCH
     assert mismatch(fast.dense_output()(fast.t - dt / 2), ref.dense_output()(ref.t - dt / 2)) <= KERNEL_MATCH
+
+
+@pytest.mark.parametrize("overrides", [{}, {"drive.enabled": False, "truss.damping_ratio": 0.0,
+                                            "initial.eta_dot2": 0.05}])
+def test_the_kernel_takes_the_truss_steps_of_the_numpy_path(overrides):
+    """mt-truss (the truss's in-plane mode components: material points, a modal part on every row; its
+    damping; the MT's PD drive through its acceleration, cruise and first braking) and the free truss
+    ringing without either: every state, the work the steps integrate, the Newton count, the dense
+    output; and ``step()`` through the compiled kernel (once it is loaded) as the numpy step."""
+    fast, ref = solvers(None, "trig4", 0.05, 300.0, scene="mt-truss", track_work=True, **overrides)
+    n = 300                                            # 15 s
+    out, works = np.empty((n, fast.y.size)), np.empty((n, 2))
+    assert fast.advance_many(n, 1, out, works) == (n, n, "")
+    states, ref_works = [], []
+    for _ in range(n):
+        states.append(step_impl_loop(ref, 1)[0])
+        ref_works.append(ref.works)
+    assert mismatch(out, np.array(states)) <= KERNEL_MATCH
+    assert mismatch(works, np.array(ref_works)) <= KERNEL_MATCH
+    assert np.array_equal(fast.works, works[-1]) and mismatch(fast._works_old, ref._works_old) <= KERNEL_MATCH
+    if overrides == {}:
+        assert works[-1, 0] > 0.1 and works[-1, 1] > 0                   # the drive worked, the damping dissipated
+    assert abs(fast.nnewton - ref.nnewton) <= NEWTON_SLACK, (fast.nnewton, ref.nnewton)
+    assert mismatch(fast.dense_output()(fast.t - 0.02), ref.dense_output()(ref.t - 0.02)) <= KERNEL_MATCH
+    for _ in range(3):
+        fast.step()
+        ref.step()
+    assert mismatch(fast.y, ref.y) <= KERNEL_MATCH
+    assert mismatch(fast.dense_output()(fast.t - 0.03), ref.dense_output()(ref.t - 0.03)) <= KERNEL_MATCH
 
 
 @pytest.mark.parametrize("kernel", ["numba", "numpy"])
@@ -162,15 +197,14 @@ def test_the_numpy_kernel_is_the_loop_of_step_impl():
 
 
 @pytest.mark.parametrize("kernel", ["numba", "numpy"])
-def test_no_dense_output_after_a_batch_until_the_next_step(kernel):
-    solver, = solvers(4, "trig", 0.1, 10.0, kernels=(kernel,))
-    solver.step()
-    solver.dense_output()
+def test_a_batch_keeps_the_dense_output_of_its_last_step(kernel):
+    """After a batch, the dense output of its last step is the one ``step()`` would have left (the
+    samples between step ends of a batched run: ``Simulation.sample_blocks``, the work's quadrature)."""
+    solver, ref = solvers(4, "trig4", 0.1, 10.0, kernels=(kernel, "numpy"))
     solver.advance_many(3, 1, np.empty((3, solver.y.size)))
-    with pytest.raises(RuntimeError, match="advance_many"):
-        solver.dense_output()
-    solver.step()
-    assert np.all(np.isfinite(solver.dense_output()(solver.t - 0.05)))
+    step_impl_loop(ref, 3)
+    for t in (solver.t - 0.07, solver.t - 0.05, solver.t):
+        assert mismatch(solver.dense_output()(t), ref.dense_output()(t)) <= KERNEL_MATCH
 
 
 def test_bad_arguments_are_refused():
@@ -224,6 +258,7 @@ def test_numba_is_imported_only_by_a_batch_with_the_numba_kernel():
 import sys, importlib.util
 import numpy as np
 from tricontact.sim import build_model, load_scene, run
+from tricontact.sim import build_model, load_scene
 from tricontact.sim.runner import Simulation
 m = build_model(load_scene("paper"))
 run(m, t_end=0.5)
@@ -245,6 +280,7 @@ import numpy as np
 from tricontact.sim.integrators import trig_kernel
 assert not trig_kernel.AVAILABLE and trig_kernel.IMPORT_ERROR
 from tricontact.sim.core.errors import InputError
+from tricontact.sim import build_model, load_scene
 from tricontact.sim.runner import Simulation
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.integrators.trig import ConstrainedTrig
