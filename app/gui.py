@@ -54,7 +54,7 @@ from tricontact.sim import FIXED_STEP, FORMULATIONS, METHODS, STABILIZATIONS, Sc
 from .method_choice import DEFAULT_FIXED_DT, MethodSet, compatible_set, refusal
 from .readouts import CHARTS, chart_series, eta1_equivalent_text, stiffness_text
 from .run_request import Preset, RunRequest
-from .sim_thread import DEFAULT_TIME_SCALE, SimThread
+from .sim_thread import DEFAULT_TIME_SCALE, SimThread, Snapshot
 from .teaching import TEACHING_MARKDOWN
 from .timeline import SAMPLE_DT
 from .energy_panel import EnergyPanelHandles, build_energy_panel
@@ -101,9 +101,6 @@ DT_STEP = 1e-4
 TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 #: Camera views (buttons; each browser moves its own camera).
 CAMERA_VIEWS = ("Overview", "Along the rail", "Follow the cart")
-#: After a user moves the timeline slider, the render loop leaves its value alone this long, s (until
-#: the simulation thread shows the instant, so a live-time write does not snap the thumb back).
-VIEW_HOLD = 0.5
 #: Export buttons' kinds.
 EXPORT_HTML, EXPORT_CSV = "html", "csv"
 
@@ -470,7 +467,10 @@ class Controls:
         self._method_note = ""
         self._timeline_note = ""
         self._export_note = ""
-        self._view_asked_at = -math.inf
+        self._view_asked_at = -math.inf           # perf_counter() stamp of the last view a user asked for
+        #: The timeline slider's ``update_timestamp`` (viser's, of its last value change) that the controls
+        #: have taken: of the program's own last write, or of the user's move whose callback has run.
+        self._view_stamp = handles.view_t.update_timestamp
         self._viewing = False                      # the timeline shows an instant of the history
         self._pending = False                      # values changed meanwhile, not yet posted
         self._notes: deque[tuple[Any, str]] = deque(maxlen=64)    # (client, text) for the render loop to deliver
@@ -604,6 +604,8 @@ class Controls:
             self._local.programmatic = outer
         with self._lock:
             self._accepted[id(handle)] = value
+            if handle is self.h.view_t:          # the program's value (a rejected one put back)
+                self._view_stamp = handle.update_timestamp
 
     def show(self, handle, **props) -> None:
         """Write a readout control's properties (value, min, max ...) from the render loop, without
@@ -690,10 +692,31 @@ class Controls:
         with self._lock:
             return self._method_note
 
-    def view_asked_recently(self) -> bool:
-        """Whether a user moved the timeline slider within :data:`VIEW_HOLD` s."""
+    def show_timeline(self, lo: float, hi: float, live: float, snap: Snapshot) -> None:
+        """Write the timeline slider's span ``lo``..``hi`` and, while the live run plays on, its thumb at
+        ``live`` (display times, s; the render loop calls it with the snapshot ``snap`` it read).
+
+        A user's move wins over the live readout.  The thumb is left where a user put it while
+        ``snap`` shows the history, while the simulation thread has not taken the user's last view
+        (``snap.view_taken_at`` is older than it: ``snap`` is of the live run before the move, and
+        writing its time would snap the thumb back), and while a value is set whose callbacks have
+        not run yet (the slider's ``update_timestamp`` is not the one the controls took: viser sets
+        a browser's value before it calls the callbacks in its thread pool, a write from Python before
+        it calls them in the writer's thread).  The decision and the write are made under the lock
+        :meth:`_on_view` takes the user's value under, so neither comes between the other's steps.
+        (viser sets a value under no lock of ours: one set between the check and this write, a few
+        bytecodes of this thread, is still overwritten; its callback then takes the value written, so
+        the thumb and the instant shown agree.)
+        """
+        h = self.h.view_t
         with self._lock:
-            return time.perf_counter() - self._view_asked_at < VIEW_HOLD
+            taken = snap.view_taken_at if snap.view_taken_at is not None else -math.inf
+            props: dict[str, Any] = {"min": lo, "max": hi}
+            if not snap.viewing and taken >= self._view_asked_at and h.update_timestamp == self._view_stamp:
+                props["value"] = live
+            self.show(h, **props)
+            if "value" in props:
+                self._view_stamp = h.update_timestamp
 
     def timeline_note(self) -> str:
         """Readout text of the Timeline folder when there is something to say ('' otherwise)."""
@@ -928,14 +951,16 @@ class Controls:
         self.runner.post_restart(spec, time.perf_counter())
 
     def _on_view(self, _event) -> None:
-        """The timeline slider moved by a user: pause and show that instant."""
+        """The timeline slider moved by a user: pause and show that instant (the value taken and the
+        view posted under the lock :meth:`show_timeline` writes the live readout under)."""
         with self._lock:
             self._playing = False
             self._viewing = True
             if not self._pending:
                 self._timeline_note = ""
-            self._view_asked_at = time.perf_counter()
-        self.runner.post_view(float(self.accepted(self.h.view_t)), time.perf_counter())
+            self._view_stamp = self.h.view_t.update_timestamp
+            self._view_asked_at = asked = time.perf_counter()
+            self.runner.post_view(float(self.accepted(self.h.view_t)), asked)
 
     def _on_live(self, _event) -> None:
         with self._lock:

@@ -428,9 +428,7 @@ class SceneWriter(BackgroundThread):
             if hi <= lo:
                 hi = lo + self.runner.timeline.sample_dt
             props = {"min": round(lo, 6), "max": round(hi, 6)}
-            if not snap.viewing and not c.view_asked_recently():
-                props["value"] = round(min(max(snap.t, lo), hi), 6)
-            c.show(g.view_t, **props)
+            c.show_timeline(props["min"], props["max"], round(min(max(snap.t, lo), hi), 6), snap)
             with self._camera_lock:
                 sliders = list(self._browser_sliders.items())
             connected = self.server.get_clients() if sliders else {}

@@ -126,6 +126,9 @@ class Snapshot:
         message that started this run arrived.
     view_requested_at : float or None -- ``time.perf_counter()`` when the view of the instant shown
         was asked for (while ``viewing``).
+    view_taken_at : float or None -- the ``received_at`` stamp of the newest view request the thread
+        has taken (:meth:`SimThread.post_view`), shown or not (a restart, Back to live or an empty
+        history drop it): a snapshot whose stamp is older than a request is of the time before it.
     published_at : float -- ``time.perf_counter()`` of this publish.
     """
 
@@ -157,6 +160,7 @@ class Snapshot:
     live_t: float = 0.0
     restart_requested_at: float | None = None
     view_requested_at: float | None = None
+    view_taken_at: float | None = None
     published_at: float = 0.0
 
     @property
@@ -390,6 +394,7 @@ class SimThread(BackgroundThread):
         self._view_readout: dict[str, float] = {}
         self._view_requested_at: float | None = None
         self._view_published_for: float | None = None
+        self._view_taken_at: float | None = None   # Snapshot.view_taken_at
         #: perf_counter() of a view request -> of the publish that showed it, s (the benchmark reads them).
         self.view_latencies: list[float] = []
 
@@ -480,6 +485,8 @@ class SimThread(BackgroundThread):
     def _iterate(self) -> None:
         restart, restart_at, playing, scale, steps, view, view_at = self._take_intents()
         now = time.perf_counter()
+        if view_at is not None:
+            self._view_taken_at = view_at
         if restart is not None:
             with self._lock:                 # a new run shows itself, not an instant of the old one
                 self._intents.view = view = None
@@ -656,7 +663,7 @@ class SimThread(BackgroundThread):
                               lagging=False, viewing=True, view_requested_at=self._view_requested_at)
         self._seq += 1
         snap = Snapshot(seq=self._seq, playing=self._playing and self._view is None, time_scale=self._scale,
-                        error=self._error, published_at=now, **fields)
+                        error=self._error, view_taken_at=self._view_taken_at, published_at=now, **fields)
         with self._published:
             self._latest = snap
             self._published.notify_all()

@@ -27,6 +27,17 @@ def wait_until(predicate, timeout: float = WAIT_TIMEOUT, interval: float = 0.02,
         time.sleep(interval)
 
 
+def scrub(gui, t: float) -> None:
+    """Move the timeline slider to ``t`` (s, an instant the run is past) as a user does: from where its
+    thumb is to another place.  Writing the value the slider holds is no move (viser calls no callback
+    for it), and the live readout parks the thumb on the history's newest instant, the kind of time a
+    test asks for (it wrote 2.0 s, the test read "history 0.0-2.0 s" and asked for 2.0 s: the run
+    played on).  So first the thumb is waited off ``t``: it follows the live run at the status rate,
+    past ``t`` for good."""
+    wait_until(lambda: gui.view_t.value != t, what=f"the timeline's thumb off {t:g} s")
+    gui.view_t.value = t
+
+
 def status_time(text: str) -> float | None:
     """The simulated time in a status text (``t = <s> s``), or None."""
     m = _T_RE.search(text.replace("*", ""))

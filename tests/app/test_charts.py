@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from .browser import launch, open_page, require_browser
-from .conftest import wait_until
+from .conftest import scrub, wait_until
 
 pytestmark = pytest.mark.browser
 
@@ -72,7 +72,7 @@ def test_the_charts_keep_up_with_the_run_and_mark_the_instant_shown(paper_scene)
                     return all(c["last"] == pytest.approx(t_run, abs=1e-9) for c in charts.values()) and charts
                 charts = wait_until(caught_up, timeout=BROWSER_WAIT, interval=0.5,
                                     what="the charts catching up with the paused run's last sample")
-                app.gui.view_t.value = 60.0 + charts["X"]["xmin"]
+                scrub(app.gui, 60.0 + charts["X"]["xmin"])
                 shown = wait_until(lambda: app.runner.latest().viewing and app.runner.latest().t, what="the instant")
 
                 def bar_at_the_instant():

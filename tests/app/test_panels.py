@@ -19,7 +19,7 @@ from tricontact.app.units import si
 from tricontact.sim import build_model, energy_parts, load_scene
 
 from .browser import app_and_browser, open_page
-from .conftest import wait_until
+from .conftest import scrub, wait_until
 from .test_presets import BALANCE_REL
 
 pytestmark = pytest.mark.filterwarnings("ignore:plate.modes = .* of the same frequency")
@@ -79,7 +79,7 @@ def test_a_scrubbed_instant_shows_its_own_energy_and_modes(app):
     run_with(app, lambda s: s.t > 3.0, "t > 3 s")
     g.play.value = True
     run_with(app, lambda s: not s.playing, "paused")
-    g.view_t.value = 2.0
+    scrub(g, 2.0)
     snap = run_with(app, lambda s: s.viewing and s.t == pytest.approx(2.0), "the instant 2.0 s shown")
     sample = app.runner.timeline.nearest(2.0)
     np.testing.assert_array_equal(snap.readout_state, sample.state)        # the instant drawn, not the live one

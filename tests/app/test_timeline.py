@@ -5,6 +5,7 @@ snapshots, the timeline and the scene writer's nodes.  Each tolerance is a named
 its reason.
 """
 import math
+import threading
 import time
 
 import numpy as np
@@ -16,7 +17,7 @@ from tricontact.app.sim_thread import record_history
 from tricontact.app.timeline import Timeline, make_sample, summary
 from tricontact.sim import build_model, load_scene, run
 
-from .conftest import wait_until
+from .conftest import WAIT_TIMEOUT, scrub, wait_until
 
 pytestmark = pytest.mark.filterwarnings("ignore:plate.modes = .* of the same frequency")
 
@@ -79,7 +80,7 @@ def test_scrubbing_pauses_and_shows_the_instant_with_its_readouts_and_chart_dot(
     app = make_app(grid=15, time_scale=20.0)
     g = app.gui
     run_with(app, lambda s: s.t > 6.0, "t > 6 s")
-    g.view_t.value = 2.0
+    scrub(g, 2.0)
     snap = run_with(app, lambda s: s.viewing, "the instant shown")
     sample = app.runner.timeline.nearest(2.0)
     assert snap.t == sample.t and not snap.playing and snap.live_t > 6.0
@@ -111,7 +112,7 @@ def test_resume_from_here_continues_the_same_trajectory_and_keeps_the_history(ma
     app = make_app(load_scene("paper"), grid=11, time_scale=20.0)      # the scene's tol 1e-9
     g = app.gui
     run_with(app, lambda s: s.t > 9.0, "t > 9 s")
-    g.view_t.value = 4.0
+    scrub(g, 4.0)
     run_with(app, lambda s: s.viewing, "the instant shown")
     original = app.runner.timeline.samples()
     first = app.runner.latest().run_id
@@ -128,7 +129,7 @@ def test_resume_from_here_continues_the_same_trajectory_and_keeps_the_history(ma
         assert abs(a.t - b.t) < 1e-9
         assert np.max(np.abs(a.state - b.state)) < RESUME_STATE_TOL, t
     # a what-if: values changed while the history is shown wait, and apply from the instant on
-    g.view_t.value = 6.0
+    scrub(g, 6.0)
     run_with(app, lambda s: s.viewing and s.t == pytest.approx(6.0), "the instant shown")
     sample = app.runner.timeline.nearest(6.0)
     now = app.runner.latest().run_id
@@ -143,7 +144,7 @@ def test_resume_from_here_continues_the_same_trajectory_and_keeps_the_history(ma
     assert snap.model.scene.initial.a1_x == pytest.approx(float(sample.xi[0]))
     # held changes and Back to live: a restart from t = 0 with them
     run_with(app, lambda s: s.t > 7.0, "past 7 s")
-    g.view_t.value = 6.5
+    scrub(g, 6.5)
     run_with(app, lambda s: s.viewing, "the instant shown")
     g.mass.value = 300.0
     g.live.value = True
@@ -155,7 +156,7 @@ def test_resume_is_refused_where_the_clock_matters(make_app):
     app = make_app(load_scene("mt-truss"), grid=11, time_scale=20.0)
     g = app.gui
     run_with(app, lambda s: s.t > 2.0, "t > 2 s")
-    g.view_t.value = 1.0
+    scrub(g, 1.0)
     snap = run_with(app, lambda s: s.viewing, "the instant shown")
     assert np.isfinite(snap.readout["s_target"]) and np.isfinite(snap.readout["drive_force"])   # t reaches the drive
     first = app.runner.latest().run_id
@@ -169,7 +170,7 @@ def test_resume_is_refused_where_the_legs_would_restart_bent(make_app):
     # (its own test: two apps at once, each running faster than real time, share two cores on CI)
     flexible = make_app(load_scene("paper-flexible-cart"), grid=11, time_scale=5.0)
     run_with(flexible, lambda s: s.t > 1.0, "t > 1 s")
-    flexible.gui.view_t.value = 0.5
+    scrub(flexible.gui, 0.5)
     run_with(flexible, lambda s: s.viewing, "the instant shown")
     flexible.gui.resume.value = True
     wait_until(lambda: "legs" in flexible.gui.timeline_info.content, what="the legs' reason")
@@ -181,7 +182,7 @@ def test_a_what_if_with_fewer_modes_drops_the_rest(make_app):
     run_with(app, lambda s: s.t > 3.0, "t > 3 s")
     wait_until(lambda: g.timeline_info.content.startswith("history 0.0-") and " MB " in g.timeline_info.content,
                what="the history's span and memory")
-    g.view_t.value = 2.0
+    scrub(g, 2.0)
     run_with(app, lambda s: s.viewing, "the instant shown")
     sample = app.runner.timeline.nearest(2.0)
     g.modes.value = 2
@@ -192,13 +193,75 @@ def test_a_what_if_with_fewer_modes_drops_the_rest(make_app):
     assert snap.model.scene.initial.eta[2] == pytest.approx(float(sample.q[7]))
 
 
+#: Status ticks of the render loop a held scrub waits through: each writes the timeline slider's span
+#: and (before the fix) its live thumb; more than the old time hold's 0.5 s at the status rate of 5 Hz.
+HELD_TICKS = 5
+
+
+def status_ticks(app, n):
+    """Wait until the render loop has written its readouts ``n`` more times (its next status time moved on)."""
+    seen = [app.scene_writer._next_status]
+
+    def ticked():
+        if app.scene_writer._next_status != seen[-1]:
+            seen.append(app.scene_writer._next_status)
+        return len(seen) > n
+    wait_until(ticked, what=f"{n} status ticks")
+
+
+def test_a_scrub_wins_over_the_live_readout_until_its_callbacks_and_the_view_have_run(make_app):
+    # A user's value is set before its callbacks run (viser's thread pool runs a browser's; a write from
+    # Python runs them in its own thread), and the simulation thread takes the view later still.  The
+    # render loop's live readout must not overwrite the value meanwhile: held here, deterministically.
+    app = make_app(grid=11, time_scale=5.0)
+    g, c, runner = app.gui, app.controls, app.runner
+    run_with(app, lambda s: s.t > 3.0, "t > 3 s")
+    callbacks, sim = threading.Event(), threading.Event()       # set: go on
+    in_callbacks, in_sim = threading.Event(), threading.Event()
+    guard, take = c._guard, runner._take_intents
+
+    def held_guard(event):          # the first callback of the user's move (the Controls' guard) waits
+        if event.target is g.view_t and not c.programmatic():
+            in_callbacks.set()
+            callbacks.wait(WAIT_TIMEOUT)
+        guard(event)
+
+    def held_take():                # the simulation thread waits before it takes the view
+        if runner._intents.view is not None:
+            in_sim.set()
+            sim.wait(WAIT_TIMEOUT)
+        return take()
+    c._guard, runner._take_intents = held_guard, held_take
+    try:
+        wait_until(lambda: g.view_t.value != 1.0, what="the thumb off 1 s")
+        mover = threading.Thread(target=setattr, args=(g.view_t, "value", 1.0))
+        mover.start()
+        wait_until(in_callbacks.is_set, what="the move's callbacks held")
+        status_ticks(app, HELD_TICKS)
+        assert g.view_t.value == 1.0                       # the value set, its callbacks pending: kept
+        callbacks.set()
+        mover.join(WAIT_TIMEOUT)
+        wait_until(in_sim.is_set, what="the view's taking held")
+        status_ticks(app, HELD_TICKS)
+        assert g.view_t.value == 1.0 and not runner.latest().viewing   # the view not taken yet: kept
+    finally:
+        callbacks.set()
+        sim.set()
+    snap = run_with(app, lambda s: s.viewing, "the instant shown")
+    assert snap.t == runner.timeline.nearest(1.0).t
+    status_ticks(app, 2)
+    assert g.view_t.value == 1.0                           # the thumb where the user put it
+    g.live.value = True                                    # back to live: the thumb follows the run again
+    wait_until(lambda: not runner.latest().viewing and g.view_t.value > snap.live_t, what="the thumb live again")
+
+
 def test_scrubbing_at_256_modes_is_drawn_within_the_budget(make_app):
     app = make_app(load_scene("paper", {"plate.modes": 256, "solver.tol": 1e-6}), grid=61, time_scale=1.0)
     g = app.gui
     run_with(app, lambda s: s.t > 1.5, "t > 1.5 s at 256 modes", timeout=60.0)
     for t in (0.3, 1.0, 0.5, 1.2):
         n = len(app.scene_writer.stats.view_latencies)
-        g.view_t.value = t
+        scrub(g, t)
         wait_until(lambda: len(app.scene_writer.stats.view_latencies) > n, what=f"view of t = {t} drawn")
     worst = max(app.scene_writer.stats.view_latencies)
     print(f"scrub at 256 modes: request to frame drawn, worst {worst * 1e3:.1f} ms")
