@@ -384,7 +384,8 @@ def move_metrics(traj, scene) -> dict:
     * ``peak_drive_force`` (N); ``peak_normal_force`` (N, per foot A, B, C: largest ``|f_n|``);
     * ``energy_balance_error`` (J): largest ``|E - E0 - W|`` over the samples, W the
       ``external_work`` column (:mod:`tricontact.sim.observables.energy_balance`: the drive's work less the damping's
-      dissipation, by Gauss-Legendre quadrature on the dense output) and E the ``energy``
+      dissipation, by Gauss-Legendre quadrature of the power: on the dense output, or along the steps
+      of a batched trig run) and E the ``energy``
       (``energy_inertial`` on a moving base, whose work W then includes).
 
     A constant-speed reference (``drive.profile = "constant"``) has no target: the figures that
@@ -428,4 +429,4 @@ def summary_lines(traj, scene) -> list[str]:
             (f"drive: overshoot {m['overshoot']:.3e} m, " if d.profile == "trapezoid" else "drive: ")
             + f"peak tracking error {m['peak_tracking_error']:.3e} m, peak drive force {m['peak_drive_force']:.3g} N",
             f"drive: energy balance E - E0 - W within {m['energy_balance_error']:.2e} J (W = external_work: "
-            "W_drive - D_damping + W_load by Gauss-Legendre quadrature of the power on the dense output)"]
+            "W_drive - D_damping + W_load by Gauss-Legendre quadrature of the power)"]

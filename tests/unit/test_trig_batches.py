@@ -77,8 +77,8 @@ def test_a_step_that_does_not_divide_dt_out_keeps_the_batched_path(unbatched, mo
     batched_steps = []
     advance = Stepper.advance_many
 
-    def counted(self, n_steps, out):
-        done = advance(self, n_steps, out)
+    def counted(self, n_steps, out, works_out=None):
+        done = advance(self, n_steps, out, works_out)
         batched_steps.append(done)
         return done
 
