@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import viser
 
-from tricontact.sim import Scene, InputError, load_scene
+from tricontact.sim import Scene, InputError, load_kernel_in_background, load_scene
 
 from .export import Exporter, ReplayStyle
 from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui
@@ -148,6 +148,7 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
         server.on_client_connect(lambda client: _classroom_client(client, controls, scene_writer, key))
         server.on_client_disconnect(lambda client: controls.forget(client.client_id))
     runner.start()
+    load_kernel_in_background(lambda text: print(text, file=sys.stderr, flush=True))   # numpy steps until then
     scene_writer.start()
     return App(server, runner, gui, controls, scene_writer, host, actual, exporter, key)
 

@@ -29,7 +29,10 @@ from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_SAFE_FRACTION, 
 
 #: (case in the calibration file: basis-N-modes, tricontact.sim.scenes.methods.calibration_key; scene, overrides).
 CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basis": "fe"}),
-         ("analytic-100-modes", "paper", {"plate.modes": 100}), ("truss-6-modes-driven", "mt-truss", {}))
+         ("analytic-100-modes", "paper", {"plate.modes": 100}), ("truss-6-modes-driven", "mt-truss", {}),
+         # the truss without its drive: the MT coasting at 2 cm/s, z1, y1 and t1 ringing (tests/physics/test_fast_core.py)
+         ("truss-6-modes", "mt-truss", {"drive.enabled": False, "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
+                                        "initial.eta3": 0.01, "initial.cart_speed": 0.02}))
 STEPS = (0.2, 0.1, 0.05, 0.025)
 HORIZONS = (25.0, 50.0, 100.0)
 ORDERS = {"trig4": 4, "trig": 2}

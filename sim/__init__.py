@@ -46,7 +46,7 @@ from .observables.channels import channel_names, channels, normal_force_events, 
 from .observables.base_energy import summary_lines as base_summary_lines
 from .observables.energy_balance import external_power, gauss_legendre, net_of_terms, power_terms, work_sources
 from .observables.energy_parts import ENERGY_PARTS, energy_parts, mode_energies
-from .integrators.trig import resonance_note
+from .integrators.trig import load_kernel_in_background, resonance_note
 from .io.trajectory import Trajectory, column_selection, read_csv, select_columns, write_csv
 from .io.plots import plot_fig4
 from .runner import Simulation, estimate_error, run, sample_times
@@ -66,7 +66,7 @@ __all__ = [
     "MODAL", "RIGID", "ROTATION", "TRANSLATION", "euler123_angles", "material_points", "cart_points_exact", "cart_rotation", "mass_centre",
     "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "net_of_terms", "power_terms",
     "work_sources", "ENERGY_PARTS", "energy_parts", "mode_energies",
-    "drive_summary_lines", "base_summary_lines", "resonance_note",
+    "drive_summary_lines", "base_summary_lines", "resonance_note", "load_kernel_in_background",
     # runs and their files
     "Simulation", "estimate_error", "run", "sample_times", "Trajectory", "column_selection", "read_csv", "select_columns",
     "write_csv", "plot_fig4", "__version__",

@@ -468,6 +468,9 @@ def _configuration(core: TrigCore, y: np.ndarray) -> tuple:
 _KERNEL_READY = False
 #: A first compiled call longer than this is reported with its time, s (a cache load takes ~0.3 s).
 COMPILE_REPORT_SECONDS = 2.0
+#: Niceness of the web UI's background compile (:func:`load_kernel_in_background`): it takes what CPU the
+#: server and its simulation leave.
+BACKGROUND_NICE = 10
 
 
 def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record_every: int, out: np.ndarray,
@@ -492,6 +495,66 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
     if took > COMPILE_REPORT_SECONDS:
         print(f"tricontact: the trig kernel was ready after {took:.1f} s", file=sys.stderr, flush=True)
     return result
+
+
+def compile_kernel() -> float:
+    """Compile the kernel (or load it from numba's cache) in this process, on a small solver of the paper
+    scene (one signature serves every body); the seconds it took.  What the web UI's background process
+    runs (:func:`load_kernel_in_background`)."""
+    import time
+
+    from ..model import build_model
+    from ..scenes.scene import load_scene
+    t0 = time.perf_counter()
+    model = build_model(load_scene("paper"))
+    solver = ConstrainedTrig(None, 0.0, Inertial().assemble(model), 1.0, dt=0.1, model=model, kernel="numba")
+    solver.ready_kernel()
+    return time.perf_counter() - t0
+
+
+#: The web UI's background start of the kernel: None (not asked), or its thread.
+_BACKGROUND = None
+
+
+def load_kernel_in_background(report=print) -> bool:
+    """Make the compiled kernel ready without the caller waiting (the web UI: its steps run in numpy until
+    then, and take the kernel from the next step on): a background thread runs :func:`compile_kernel` in a
+    child process at low priority (a cold cache compiles there, 20-40 s, holding neither this process's GIL
+    nor its core), then loads numba's cache here (~0.5 s).  ``report(text)`` is told when a compile starts
+    and when the kernel is ready (not for a cache that was warm).  Once per process; False when numba is
+    not installed or the kernel is ready already."""
+    global _BACKGROUND
+    import importlib.util
+    import threading
+
+    if _KERNEL_READY or _BACKGROUND is not None or importlib.util.find_spec("numba") is None:
+        return False
+
+    def run():
+        import os
+        import subprocess
+        import sys
+        import time
+
+        from . import trig_kernel
+        t0 = time.perf_counter()
+        try:
+            cached = Path(trig_kernel._advance._cache._cache_file._index_path).exists()
+        except AttributeError:
+            cached = True
+        if not cached:
+            report("tricontact: compiling the trig kernel in the background (once per install, about 20-40 s); "
+                   "the steps run in numpy meanwhile")
+            subprocess.run([sys.executable, "-c", "from tricontact.sim.integrators.trig import compile_kernel; "
+                            "compile_kernel()"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                           preexec_fn=(lambda: os.nice(BACKGROUND_NICE)) if hasattr(os, "nice") else None)
+        compile_kernel()
+        if not cached:
+            report(f"tricontact: the trig kernel was ready after {time.perf_counter() - t0:.0f} s; the steps use it")
+
+    _BACKGROUND = threading.Thread(target=run, name="tricontact-kernel", daemon=True)
+    _BACKGROUND.start()
+    return True
 
 
 def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = True,

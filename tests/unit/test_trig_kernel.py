@@ -272,6 +272,34 @@ if importlib.util.find_spec("numba") is not None:
 """)
 
 
+def test_the_web_uis_steps_take_the_kernel_once_the_background_has_made_it_ready():
+    """``load_kernel_in_background`` (the web app's start): the caller does not wait, it runs once per
+    process, and a solver's single steps (the app's) run in numpy until it is done and compiled after,
+    the same steps to rounding."""
+    pytest.importorskip("numba")
+    run_python(f"""
+import numpy as np
+from tricontact.sim import build_model, load_scene, load_kernel_in_background
+from tricontact.sim.runner import Simulation
+from tricontact.sim.integrators import trig
+m = build_model(load_scene("paper"))
+fast, ref = (Simulation(m, float("inf"), method="trig4", dt=0.1, formulation="inertial", stabilization="none",
+                        kernel=k).stepper for k in ("auto", "numpy"))
+calls = []
+compiled = trig.ConstrainedTrig._advance_compiled
+trig.ConstrainedTrig._advance_compiled = lambda self, *a: calls.append(a[1]) or compiled(self, *a)
+fast.step(); ref.step()
+assert not calls and not trig._KERNEL_READY                 # numpy before the kernel is ready
+assert load_kernel_in_background(lambda text: None) and not load_kernel_in_background(lambda text: None)
+trig._BACKGROUND.join(600)
+assert trig._KERNEL_READY
+for _ in range(5):
+    fast.step(); ref.step()
+assert calls[-5:] == [1] * 5                                  # five single compiled steps
+assert np.abs(fast.y - ref.y).max() <= {KERNEL_MATCH} * (1 + np.abs(ref.y).max())
+""")
+
+
 def test_without_numba_the_kernel_module_imports_and_auto_runs_numpy():
     run_python("""
 import sys
