@@ -23,7 +23,6 @@ from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
 from ..model import Model
 from ..core.rotations import cross
 from ..bodies.drive import has_loads, prescribed_drive
-
 from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
@@ -186,8 +185,8 @@ class ConstrainedTrig(OdeSolver):
         step and fails as it always does.  ``reason``: "" when all ``n_steps`` were done, else
         "newton", "non-finite", "left plate" or "t_bound".  ``works_out`` (rows of ``out``, 2): the
         work :attr:`works` after each recorded step (with :attr:`track_work`).  ``t``, ``y``, the multipliers, the
-        Newton count and ``t_old`` (the last step's start) end as after those steps; the last
-        step's dense output is not kept (:meth:`dense_output` raises until the next :meth:`step`).
+        Newton count, ``t_old`` (the last step's start) and the last step's dense output end as after
+        those steps.
 
         ``kernel`` "numba": the compiled loop of :mod:`tricontact.sim.integrators.trig_kernel` (agrees to rounding);
         "numpy": :meth:`_step_impl` in a Python loop, the reference.
@@ -221,8 +220,8 @@ class ConstrainedTrig(OdeSolver):
         """Load the compiled kernel now (compiling it on a cold cache, :func:`_first_compiled_call`) when
         this solver's inner loop is numba, so that single steps (:meth:`step`: samples between step ends,
         the work's quadrature) take it too; whether they will.  A headless run calls it before its first
-        step (:func:`tricontact.sim.runner.run`); the web app does not (its steps run in numpy, never
-        waiting on a compile)."""
+        step (:func:`tricontact.sim.runner.run`); the web app does not wait for it
+        (:func:`load_kernel_in_background`: its steps run in numpy until the kernel is ready)."""
         if self.kernel != "numba":
             return False
         from . import trig_kernel

@@ -68,6 +68,10 @@ Beyond the transverse plate (issue 13):
   constants with the damped propagator (:func:`damped_weights`); ``eta_1'`` then weighs eta_dot by
   ``cos_d``, not ``cos``.  Still exact for a force linear in time, and the flow of a group, so the
   step stays symmetric.
+* **The work of the drive and the damping** (:meth:`TrigCore.step_work`): their power integrated by
+  Gauss-Legendre along the step's own motion (the modes' exact response to the step's linear force, the
+  cart's translation and angular momentum under it, its rotation ``exp(tau [w_bar]) R``), the same motion
+  run backward from the end: with it the step stays symmetric, so trig4 integrates the work to order 4.
 * **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
   ``Phi_A^T (F t_hat)`` (:meth:`TrigCore.drive_force`) at the step's ends joins the constraint forces'
   linear interpolation, the end value taken at each Newton iterate's end state; the reference is the

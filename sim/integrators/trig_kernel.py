@@ -11,10 +11,17 @@ arrays and scalars, helper by helper.  It imports nothing of the project: the so
 the numpy reference                               here
 ================================================  ======================================
 ``trig_core.TrigCore.tables``, ``.rows``          :func:`_rows`
-``trig_core.TrigCore._block``                     :func:`_block`, :func:`_modal_blocks`
+``fe_plate.NodalPlateModes.evaluate``             :func:`_nodal_surface`
+``truss.CantileverTruss.evaluate``                :func:`_truss_sample`
+``trig_core.TrigCore.material``                   :func:`_material`
+``trig_core.TrigCore._general_rows``              :func:`_truss_rows`
+``trig_core.TrigCore.contact_coordinates``        :func:`_foot_rates` (in :func:`_pack`)
+``trig_core.TrigCore.drive_force``                :func:`_drive_force`, :func:`_reference`
+``trig_core.TrigCore._block``                     :func:`_block`, :func:`_modal_blocks`, :func:`_modal_blocks_all`
 ``trig_core.TrigCore.step`` (Newton, rotation)    :func:`_step`, :func:`_rotation`
+``trig_core.TrigCore.step_work``                  :func:`_substep_work`
 ``trig.ConstrainedTrig._unpack`` / ``_pack``      :func:`_unpack`, :func:`_pack`
-``trig.ConstrainedTrig._step_impl``               :func:`_advance` (the substeps, predictor, checks)
+``trig.ConstrainedTrig._numpy_step``              :func:`_advance` (the substeps, predictor, checks)
 ``dgetrf`` / ``dgetrs``                           :func:`_lu_factor`, :func:`_lu_solve`
 ================================================  ======================================
 
@@ -22,7 +29,7 @@ Not translated: the phi-functions.  The weights of every distinct substep length
 ``trig``, three for ``trig4``'s triple jump, more when a step ends on ``t_bound`` or the step
 length moves by an ulp with t) come from ``TrigCore.weights`` (:class:`tricontact.sim.integrators.trig_core._Weights`),
 computed in Python and passed in as arrays, so they have one definition; so do the step ends
-(``ConstrainedTrig.step_ends``, which ``_step_impl`` uses too).  Every tolerance and
+(``ConstrainedTrig.step_ends``, which ``_numpy_step`` uses too).  Every tolerance and
 iteration limit is read from :mod:`tricontact.sim.integrators.trig_core` at each call and passed in as arguments: numba
 would freeze a global at compile time, and its cache is keyed on this file alone, so a
 changed constant there would otherwise keep its old value here.
@@ -45,7 +52,7 @@ path.  Compiled code is cached in ``sim/integrators/__pycache__`` (``cache=True`
 compile of a cold cache takes 20-30 s; afterwards a process pays numba's import (0.15-0.3 s)
 and, at its first batch, numba's own initialisation and the cache load (0.3-0.45 s).
 
-Size: one module (~650 lines, :func:`_step` ~150 and :func:`_advance` ~100 lines) because numba
+Size: one module (~1050 lines, :func:`_step` ~170 and :func:`_advance` ~120 lines) because numba
 compiles and caches per file and inlines only what it sees: the translation stays one compilation
 unit, each function the counterpart of one numpy function named in the table above, its stages
 in the same order.
@@ -912,7 +919,7 @@ def _spare(a, b, c, d, e):
 def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_sub,
              record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl,
              work, damping, tq_sets, wq_sets, Wq_sets, works, works_old, works_out, G_out, Gp_out, fab_out, y_old):
-    """``n_steps`` successive ``ConstrainedTrig._step_impl`` calls from the flat state ``y``.
+    """``n_steps`` successive ``ConstrainedTrig._numpy_step`` calls from the flat state ``y``.
 
     ``y`` (the inertial layout, offsets ``lay``), ``lam`` (10,) and ``h_prev`` are the committed
     state, multipliers and last substep length (0: no history); ``G_in`` (5, 6 + NM) the rows
