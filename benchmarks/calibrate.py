@@ -35,6 +35,8 @@ CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basi
          ("truss-6-modes", "mt-truss", {"drive.enabled": False, "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
                                         "initial.eta3": 0.01, "initial.cart_speed": 0.02}))
 STEPS = (0.2, 0.1, 0.05, 0.025)
+#: Halvings of the largest resonance-free step measured where STEPS has fewer than two (:func:`clear_steps`).
+STIFF_HALVINGS = 2
 HORIZONS = (25.0, 50.0, 100.0)
 ORDERS = {"trig4": 4, "trig": 2}
 DT_OUT = 0.2
@@ -81,7 +83,7 @@ def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
     out = {}
     for method, p in ORDERS.items():
         errors = {}                                     # (h, T) -> e
-        for h in STEPS:
+        for h in clear_steps(top):
             if h * top >= TRIG_SAFE_FRACTION * math.pi:
                 print(f"  {method:5s} h {h:5.3f}: skipped (h Omega_max = {h * top:.2f} >= {TRIG_SAFE_FRACTION:g} pi)")
                 continue
@@ -95,6 +97,19 @@ def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
         out[method] = max(e / (h ** p * T ** q) for (h, T), e in errors.items())
         out[f"{method}-growth"] = q
     return out
+
+
+def clear_steps(top: float) -> tuple[float, ...]:
+    """:data:`STEPS`, or, where fewer than two of them are clear of the resonances (h Omega_max below
+    :data:`TRIG_SAFE_FRACTION` pi; 1024 modes: 322 rad/s), the largest ``STEPS[0] / 2^k`` that is and its
+    next :data:`STIFF_HALVINGS` halvings."""
+    bound = TRIG_SAFE_FRACTION * math.pi
+    if sum(h * top < bound for h in STEPS) >= 2:
+        return STEPS
+    h = STEPS[0]
+    while h * top >= bound:
+        h /= 2.0
+    return tuple(h / 2.0 ** k for k in range(STIFF_HALVINGS + 1))
 
 
 def growth(errors: dict) -> float:
