@@ -23,7 +23,7 @@ from .scenes.methods import OPEN_HORIZON, HEADLESS_ACCURACY, TRIG_METHODS, plan_
 from .model import Model
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
-from .integrators.stepper import Stepper, make_formulation
+from .integrators.stepper import Stepper, make_formulation, work_terms
 from .observables.energy_balance import WorkSampler, fill_works, work_sources
 
 #: Seconds of wall clock between two progress callbacks.
@@ -166,7 +166,7 @@ class Simulation:
             elif block[2] is None:          # single samples: the work at the step end they fall on
                 yield block[0], block[1], np.array([st.works_at(float(t)) for t in block[0]], dtype=float)
             else:
-                yield block[0], block[1], np.column_stack([np.zeros(len(block[0])), block[2], np.zeros(len(block[0]))])
+                yield block[0], block[1], work_terms(block[2])
 
     def _blocks(self, times: np.ndarray, should_stop, works: bool):
         """:meth:`sample_blocks`' blocks as ``(t, states, tracked works (K, 2) of a batch or None)``."""

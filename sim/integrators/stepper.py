@@ -93,6 +93,15 @@ def _lift_off_text(mask: np.ndarray) -> str:
 WORK_TIME_TOL = 1e-9
 
 
+def work_terms(works) -> np.ndarray:
+    """``(W_base, W_drive, D_damping, W_load)`` (..., 4) J of the ``(W_drive, D_damping)`` (..., 2) a trig
+    solver integrates (:meth:`Stepper.track_work`; it models no base motion and no load)."""
+    works = np.asarray(works, dtype=float)
+    out = np.zeros(works.shape[:-1] + (4,))
+    out[..., 1:3] = works
+    return out
+
+
 class Stepper:
     """One integration from ``t0`` towards ``t_bound`` (see the module contract).
 
@@ -286,8 +295,7 @@ class Stepper:
         if not getattr(s, "track_work", False):
             return None
         near = lambda a: a is not None and abs(t - a) <= WORK_TIME_TOL * max(1.0, abs(t))   # noqa: E731
-        works = s.works if near(s.t) else s._works_old if near(s.t_old) else np.full(2, np.nan)
-        return np.array([0.0, works[0], works[1], 0.0])
+        return work_terms(s.works if near(s.t) else s._works_old if near(s.t_old) else np.full(2, np.nan))
 
     def ready_kernel(self) -> bool:
         """Load a compiled inner loop of the solver now, if it has one (``trig``, ``trig4``:

@@ -36,9 +36,6 @@ AUTO_NUMBA_STEPS = 2000
 #: The same on a body with in-plane mode components (the truss), whose numpy step solves the material
 #: points and costs ~10 ms (mt-truss, trig4): 100 steps repay the start-up.
 AUTO_NUMBA_STEPS_MATERIAL = 100
-#: Nodes of the work's rule in the kernel's arrays, at least (a substep's rule padded with zero weights:
-#: one shape for trig4's three substep lengths and the few pieces a substep has).
-KERNEL_RULE_NODES = 8
 
 
 class ConstrainedTrig(OdeSolver):
@@ -102,9 +99,7 @@ class ConstrainedTrig(OdeSolver):
 
     def _unpack(self, y):
         st = self.core.unpack(y)
-        quat = st.quat / np.linalg.norm(st.quat)
-        R = quat_matrix(quat)
-        L = R @ (self.core.Ib @ st.omega)
+        _, R, quat, _, L, _, _ = _configuration(self.core, y)
         if self._cache is not None and self._cache[0] is y:
             G = self._cache[1]
         else:
@@ -268,7 +263,7 @@ class ConstrainedTrig(OdeSolver):
                                  MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
                 "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER], dtype=np.int64),
                 "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float),
-                "rules": {}, "weight_names": kernel.WEIGHT_NAMES,
+                "rules": {},
                 "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm)))}
 
     def _pieces(self, starts: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -283,26 +278,20 @@ class ConstrainedTrig(OdeSolver):
                 pieces[k] = (middle, *profile.at(middle))
         return pieces
 
-    def _kernel_rule(self, data: dict, hs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The work's rule over a substep of length hs (:meth:`TrigCore.quadrature`) as the kernel's arrays,
-        padded with zero weights to :data:`KERNEL_RULE_NODES` nodes (cached)."""
+    def _kernel_rule(self, kernel, data: dict, hs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The work's rule over a substep of length hs (:meth:`TrigCore.quadrature`) as the kernel's arrays:
+        nodes (Q,) s, weights (Q,) s and the modes' weights at each node (Q, 8, NM) (cached)."""
         rule = data["rules"].get(hs)
         if rule is None:
             taus, wts, modal = self.core.quadrature(hs)
-            Q = max(KERNEL_RULE_NODES, taus.size)
-            tq, wq, Wq = np.zeros(Q), np.zeros(Q), np.zeros((Q, 8, self.core.nm))
-            tq[:taus.size], wq[:taus.size] = taus, wts
-            for i, W in enumerate(modal):
-                Wq[i] = [getattr(W, name) for name in data["weight_names"]]
-            rule = data["rules"][hs] = (tq, wq, Wq)
+            rule = data["rules"][hs] = (taus, wts, np.stack([_weight_rows(kernel, W) for W in modal]))
         return rule
 
     def _kernel_weights(self, kernel, data: dict, hs: float) -> np.ndarray:
         """The weights (8, NM) of a substep of length hs from ``TrigCore.weights`` (cached)."""
         w = data["weights"].get(hs)
         if w is None:
-            wt = self.core.weights(hs)
-            w = data["weights"][hs] = np.ascontiguousarray([getattr(wt, name) for name in kernel.WEIGHT_NAMES], dtype=float)
+            w = data["weights"][hs] = _weight_rows(kernel, self.core.weights(hs))
         return w
 
     def _advance_compiled(self, kernel, n_steps: int, record_every: int, out: np.ndarray,
@@ -323,8 +312,8 @@ class ConstrainedTrig(OdeSolver):
         h_unique, step_set = np.unique(h, return_inverse=True)
         hs_sets = np.array([hu * frac for hu in h_unique for frac in fractions])
         W_sets = np.stack([self._kernel_weights(kernel, data, float(hs)) for hs in hs_sets])
-        if self.track_work:
-            rules = [self._kernel_rule(data, float(hs)) for hs in hs_sets]
+        if self.track_work:             # each substep length's rule, padded with zero weights to one shape
+            rules = [self._kernel_rule(kernel, data, float(hs)) for hs in hs_sets]
             size = max(r[0].size for r in rules)
             tq_sets, wq_sets = np.zeros((len(rules), size)), np.zeros((len(rules), size))
             Wq_sets = np.zeros((len(rules), size, 8, self.core.nm))
@@ -452,6 +441,11 @@ class ConstrainedTrig(OdeSolver):
         herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
         return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal,
                                None if self.core.transverse else self._refresh_xi)
+
+
+def _weight_rows(kernel, W) -> np.ndarray:
+    """A :class:`tricontact.sim.integrators.trig_core._Weights` as the kernel's rows (8, NM) (its ``WEIGHT_NAMES``)."""
+    return np.ascontiguousarray([getattr(W, name) for name in kernel.WEIGHT_NAMES], dtype=float)
 
 
 def _configuration(core: TrigCore, y: np.ndarray) -> tuple:
@@ -659,15 +653,10 @@ class TrigInertial(Inertial):
         core = self._core
         if model.base is not None or has_load(model.scene) or prescribed_drive(model) is not None:
             return super().power_terms(model, y, t)
-        x, R, _, v, L, eta, eta_dot = _configuration(core, y)
-        omega = R @ (core.Ib_inv @ (R.T @ L))
-        out = np.zeros(4)
-        if core.controller is not None:
-            fd = core.drive_force(t, x, R, v, omega, eta, eta_dot)
-            out[1] = fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot
-        if core.damping is not None:
-            out[2] = float(core.damping @ (eta_dot * eta_dot))
-        return out
+        st = core.unpack(y)
+        R = quat_matrix(st.quat / np.linalg.norm(st.quat))
+        drive, damping = core.power(t, st.x, R, st.v, R @ st.omega, st.eta, st.eta_dot)
+        return np.array([0.0, drive, damping, 0.0])
 
     def output_rows(self, model, times, states):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),

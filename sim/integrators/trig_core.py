@@ -338,19 +338,27 @@ class TrigCore:
         for tau, w, W in zip(taus.tolist(), wts.tolist(), modal):
             f = fa + df * tau
             eta_dot = W.msin * e0 + W.cos_d * d0 + W.pa * fa[6:] + W.pb * f[6:]
-            if self.damping is not None:
-                out[1] += w * float(self.damping @ (eta_dot * eta_dot))
-            if self.controller is None:
-                continue
-            eta = W.cos * e0 + W.sin_over * d0 + W.qa * fa[6:] + W.qb * f[6:]
-            x = x0 + tau * v0 + (0.5 * tau * tau) * fa[:3] / m + (tau * tau * tau / 6.0) * df[:3] / m
-            v = v0 + tau * fa[:3] / m + (0.5 * tau * tau) * df[:3] / m
-            L = L0 + tau * fa[3:6] + (0.5 * tau * tau) * df[3:6]
-            R = rotvec_matrix(tau * end["wbar"]) @ R0
-            omega = R @ (self.Ib_inv @ (R.T @ L))
-            fd = self.drive_force(t + tau, x, R, v, omega, eta, eta_dot, t_piece)
-            out[0] += w * float(fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot)
+            x = R = v = omega = eta = None                     # the configuration: only a drive needs it
+            if self.controller is not None:
+                eta = W.cos * e0 + W.sin_over * d0 + W.qa * fa[6:] + W.qb * f[6:]
+                x = x0 + tau * v0 + (0.5 * tau * tau) * fa[:3] / m + (tau * tau * tau / 6.0) * df[:3] / m
+                v = v0 + tau * fa[:3] / m + (0.5 * tau * tau) * df[:3] / m
+                L = L0 + tau * fa[3:6] + (0.5 * tau * tau) * df[3:6]
+                R = rotvec_matrix(tau * end["wbar"]) @ R0
+                omega = R @ (self.Ib_inv @ (R.T @ L))
+            out += w * np.array(self.power(t + tau, x, R, v, omega, eta, eta_dot, t_piece))
         return out
+
+    def power(self, t: float, x, R, v, omega, eta, eta_dot, t_piece: float | None = None) -> tuple[float, float]:
+        """``(P_drive, P_damping)`` W at a state at time t (s) (``omega`` the space-frame angular velocity):
+        the drive's generalised force (:meth:`drive_force`) on the velocities ``[v, omega, eta_dot]``, and the
+        damping's ``sum c eta_dot^2``; 0 for what the model does not have (the configuration is unused
+        without a drive)."""
+        drive = 0.0
+        if self.controller is not None:
+            fd = self.drive_force(t, x, R, v, omega, eta, eta_dot, t_piece)
+            drive = float(fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot)
+        return drive, 0.0 if self.damping is None else float(self.damping @ (eta_dot * eta_dot))
 
     # ------------------------------------------------------------------ constraints
     def tables(self, P: np.ndarray):

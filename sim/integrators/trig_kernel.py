@@ -295,6 +295,15 @@ def _truss_sample(P, tb, fam, geo, U, UX, UY):
 
 
 @_jit
+def _solve2(A, k, b0, b1, transposed):
+    """``A_k^-1 (b0, b1)``, or ``A_k^-T (b0, b1)``, of foot k's in-plane tangents ``A`` (3, 2, 2) (Cramer's rule)."""
+    a00, a11 = A[k, 0, 0], A[k, 1, 1]
+    a01, a10 = (A[k, 1, 0], A[k, 0, 1]) if transposed else (A[k, 0, 1], A[k, 1, 0])
+    det = a00 * a11 - a01 * a10
+    return (a11 * b0 - a01 * b1) / det, (a00 * b1 - a10 * b0) / det
+
+
+@_jit
 def _material(F, eta, amp, tb, fam, geo, tol, lim, mat):
     """``TrigCore.material``: the feet's material points ``P`` (3, 2) m solving ``P + u_xy(P) eta = F_xy``
     (Newton from the last solve moved with the feet, or from F_xy), with the modes at P and the
@@ -338,9 +347,7 @@ def _material(F, eta, amp, tb, fam, geo, tol, lim, mat):
         if big <= tol[_MAT_TOL]:
             break
         for k in range(3):                      # P -= A^-1 res, per foot
-            det = A[k, 0, 0] * A[k, 1, 1] - A[k, 0, 1] * A[k, 1, 0]
-            d0 = (A[k, 1, 1] * res[k, 0] - A[k, 0, 1] * res[k, 1]) / det
-            d1 = (A[k, 0, 0] * res[k, 1] - A[k, 1, 0] * res[k, 0]) / det
+            d0, d1 = _solve2(A, k, res[k, 0], res[k, 1], False)
             P[k, 0] -= d0
             P[k, 1] -= d1
     for k in range(3):
@@ -361,8 +368,6 @@ def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
     P, A, U, UX, UY, ae = mat[0], mat[4], mat[5], mat[6], mat[7], mat[8]
     nm = eta.size
     for k in range(3):
-        a00, a01, a10, a11 = A[k, 0, 0], A[k, 0, 1], A[k, 1, 0], A[k, 1, 1]
-        det = a00 * a11 - a01 * a10             # A^-T = [[a11, -a10], [-a01, a00]] / det
         w = wx = wy = 0.0
         for n in range(nm):
             w += U[k, 2, n] * ae[n]
@@ -370,10 +375,12 @@ def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
             wy += UY[k, 2, n] * ae[n]
         row = _SURFACE + k
         g[row] = F[k, 2] - w
-        G[row, 0], G[row, 1], G[row, 2] = -(a11 * wx - a10 * wy) / det, -(a00 * wy - a01 * wx) / det, 1.0
+        d0, d1 = _solve2(A, k, wx, wy, True)
+        G[row, 0], G[row, 1], G[row, 2] = -d0, -d1, 1.0
         if k < _SURFACE:                        # the rail of foot k: its material y
             g[k] = P[k, 1] - yr
-            G[k, 0], G[k, 1], G[k, 2] = -a10 / det, a00 / det, 0.0
+            G[k, 0], G[k, 1] = _solve2(A, k, 0.0, 1.0, True)
+            G[k, 2] = 0.0
     for row in range(5):
         k = row if row < _SURFACE else row - _SURFACE
         d0, d1, d2 = G[row, 0], G[row, 1], G[row, 2]
@@ -392,8 +399,7 @@ def _foot_rates(v, om, r, eta_dot, amp, mat, k):
         ad = amp[n] * eta_dot[n]
         b0 -= U[k, 0, n] * ad
         b1 -= U[k, 1, n] * ad
-    det = A[k, 0, 0] * A[k, 1, 1] - A[k, 0, 1] * A[k, 1, 0]
-    return (A[k, 1, 1] * b0 - A[k, 0, 1] * b1) / det, (A[k, 0, 0] * b1 - A[k, 1, 0] * b0) / det
+    return _solve2(A, k, b0, b1, False)
 
 
 @_jit
@@ -472,7 +478,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
             xq[k] = x[k] + tau * v[k] + (0.5 * tau * tau) * fa[k] / m + (tau * tau * tau / 6.0) * dfk / m
             vq[k] = v[k] + tau * fa[k] / m + (0.5 * tau * tau) * dfk / m
             Lq[k] = L[k] + tau * fa[3 + k] + (0.5 * tau * tau) * ((fb[3 + k] - fa[3 + k]) / h)
-        _rotation(tau * wbar[0], tau * wbar[1], tau * wbar[2], 1e300, E)
+        _rotation(tau * wbar[0], tau * wbar[1], tau * wbar[2], math.inf, E)       # (the step's turn: no guard)
         _mat3(E, R, Rq)
         _body_to_space(Rq, Ib_inv, Lq, tmp[:2], om)
         _reference(piece, t0 + tau, ref)
