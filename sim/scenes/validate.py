@@ -64,6 +64,10 @@ def _finite_positive(key: str, value: float) -> None:
     _check(math.isfinite(value) and value > 0, key, value, "must be finite and > 0")
 
 
+#: log10 of the largest bending rigidity E h^3 accepted (N m): its frequencies' squares stay floats (1e308).
+MAX_RIGIDITY_LOG10 = 150.0
+
+
 def validate(scene) -> None:
     """Check every parameter of a scene; raise :class:`SceneError` on the first bad one.
 
@@ -76,6 +80,9 @@ def validate(scene) -> None:
         _finite_positive(f"plate.{key}", getattr(p, key))
     _check(math.isfinite(p.poisson_ratio) and -1.0 < p.poisson_ratio < 0.5,
            "plate.poisson_ratio", p.poisson_ratio, "must lie in (-1, 0.5)")
+    # the bending rigidity E h^3 / 12 (1 - nu^2) and its frequencies must be floats, not overflow
+    _check(math.log10(p.youngs_modulus) + 3.0 * math.log10(p.thickness) < MAX_RIGIDITY_LOG10, "plate.thickness",
+           p.thickness, f"with plate.youngs_modulus = {p.youngs_modulus:g} gives a bending rigidity beyond 1e{MAX_RIGIDITY_LOG10:g} N m")
     _check(1 <= p.modes <= MAX_PLATE_MODES, "plate.modes", p.modes,
            f"must be an integer in 1..{MAX_PLATE_MODES}")
     _check(p.basis in PLATE_BASES, "plate.basis", p.basis, f"must be one of {', '.join(PLATE_BASES)}")
