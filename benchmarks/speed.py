@@ -427,7 +427,7 @@ SCENES_REFERENCE_TOL = 1e-12
 def _marginal(model, t_short: float, t_long: float, **options):
     """(long run, marginal real-time factor: (t_long - t_short) / (CPU long - CPU short))."""
     from tricontact.sim import run
-    run(model, t_end=t_short, **options)           # warm-up: the compiled kernel's load, caches
+    run(model, t_end=t_long, **options)            # warm-up: the compiled kernel's load (a long run's), caches
     short = run(model, t_end=t_short, **options)
     long = run(model, t_end=t_long, **options)
     cpu = long.cpu_seconds - short.cpu_seconds

@@ -17,10 +17,11 @@ Where the code lives: the branches on the number of contact coordinates are in
 :mod:`tricontact.sim.contact.constraints` (material points, ``Phi_xi``, elimination, gamma with the
 y-rates at A and B), :mod:`tricontact.sim.dynamics.assembly` (initial state: A1 = (a1_x, rail1_y) and
 B1's y = rail1_y held; launch velocities from :func:`launch_rows`) and
-:mod:`tricontact.sim.observables.channels` (columns xi1..xi6).  Planar mode always takes the staged path of
-:mod:`tricontact.sim.dynamics.eliminated` (``Model.fused_path`` is False) and the eliminated formulation;
-the scene loader refuses the augmented and inertial formulations and the null-space
-method with it.
+:mod:`tricontact.sim.observables.channels` (columns xi1..xi6).  Planar mode takes the staged path of
+:mod:`tricontact.sim.dynamics.eliminated` (``Model.fused_path`` is False) in the eliminated formulation, or the
+inertial formulation (:mod:`tricontact.sim.dynamics.inertial`: six xi, three surface rows) and with it the
+trigonometric methods (:mod:`tricontact.sim.integrators.trig_core`); the scene loader refuses the augmented
+formulation and the null-space method with it.
 
 This module adds the launch conditions; :func:`tricontact.sim.dynamics.planar_on_rails.rhs_on_rails` is the
 planar model with the rails imposed again as two extra constraints (the check that the

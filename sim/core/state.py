@@ -161,17 +161,19 @@ class AugmentedLayout:
 
 @dataclass(frozen=True)
 class InertialLayout:
-    """Slices of the inertial flat state for ``n_modes`` plate modes."""
+    """Slices of the inertial flat state for ``n_modes`` plate modes and ``n_xi`` contact coordinates
+    (4 on the rails, 6 in planar mode: the x, y of A1, B1, C1)."""
 
     n_modes: int
+    n_xi: int = 4
 
     @property
     def size(self) -> int:
-        return 2 * self.n_modes + 24
+        return 2 * self.n_modes + 16 + 2 * self.n_xi
 
     def slices(self):
-        nm = self.n_modes
-        edges = np.cumsum([0, 3, 4, nm, 3, 3, nm, 4, 4])
+        nm, nx = self.n_modes, self.n_xi
+        edges = np.cumsum([0, 3, 4, nm, 3, 3, nm, nx, nx])
         return {name: slice(int(a), int(b)) for name, a, b in
                 zip(("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"), edges[:-1], edges[1:])}
 

@@ -14,7 +14,9 @@ The plate is the modal model of paper Eq. 11, 26-28 (mass-normalised modes: unit
 modal mass, stiffness Omega^2), amplitudes ``eta`` (NM,) in sqrt(kg) m.  The contact
 coordinates ``xi`` (4,) m are massless extra coordinates (the Hwang-Haug treatment
 of paper Sec. IV): A1 = (xi1, y_r), B1 = (xi2, y_r), C1 = (xi3, xi4) are material
-points of the plate, and ``xi_dot`` is a state variable integrated from ``xi_ddot``.
+points of the plate, and ``xi_dot`` is a state variable integrated from ``xi_ddot``.  In planar mode
+(``rails.mode = "planar"``, :mod:`tricontact.sim.contact.planar`) ``xi`` (6,) are the x, y of A1, B1, C1: no rail
+holds A1 and B1, and every foot's tangents ``t_x``, ``t_y`` carry a contact coordinate.
 
 Constraints: the nine position equations of paper Eq. 15-17 written for a free body,
 
@@ -30,7 +32,7 @@ level: ``G z + gamma = 0`` with the complete quadratic-velocity term
               - (sx^2 U_xx + 2 sx sy U_xy + sy^2 U_yy) eta - 2 (sx U_x + sy U_y) eta_dot
 
 (``sx, sy`` the material rates of the contact point: ``(xi1_dot, 0)`` for A,
-``(xi2_dot, 0)`` for B, ``(xi3_dot, xi4_dot)`` for C).
+``(xi2_dot, 0)`` for B, ``(xi3_dot, xi4_dot)`` for C; planar, ``(xi_dot[2k], xi_dot[2k + 1])`` for foot k).
 
 Equations of motion (paper Eq. 25 for this choice of coordinates), with ``f_k``
 (3,) N the force of the plate on the cart at k in b1 (the multipliers):
@@ -38,19 +40,22 @@ Equations of motion (paper Eq. 25 for this choice of coordinates), with ``f_k``
     m a                      = sum_k f_k                         (Newton)
     I omega_dot + w x I w    = sum_k s_k x (R^T f_k)             (Euler, in b2)
     eta_ddot + Omega^2 eta   = - sum_k U_k^T f_k                 (Eq. 28 loaded)
-    0                        = - t_x,k . f_k, - t_y,C . f_C     (massless xi: frictionless)
+    0                        = - t_x,k . f_k, - t_y,C . f_C     (massless xi: frictionless;
+                                                                   planar: - t_y,k . f_k at every k)
 
 so the tangential components of each contact force vanish: ``Phi_xi^T f = 0``.
 
 Saddle-point solve: the mass matrix ``blockdiag(m I, I_b, I_NM, 0_4)`` is singular
 in xi, so it is never inverted or Schur-complemented as a whole.  Partitioned
 solve: the invertible block ``M1 = blockdiag(m I, I_b, I_NM)`` is eliminated
-(diagonal apart from the 3x3 inertia: O(NM) work), leaving the 13 x 13 system
+(diagonal apart from the 3x3 inertia: O(NM) work), leaving the (9 + n_xi)-square system
 ``[[G1 M1^-1 G1^T, G2], [G2^T, 0]] [f; xi_ddot] = [-gamma - G1 M1^-1 Q1; 0]``.
 
 Flat state layout (only :class:`InertialLayout` knows it)::
 
     y = [ x (3) | quat (4) | eta (NM) | v (3) | omega (3) | eta_dot (NM) | xi (4) | xi_dot (4) ]
+
+(xi and xi_dot (6,) each in planar mode).
 """
 from __future__ import annotations
 
@@ -73,7 +78,7 @@ COMPLEX_STEP = 1e-30
 
 
 def layout_of(model: Model) -> InertialLayout:
-    return InertialLayout(model.n_modes)
+    return InertialLayout(model.n_modes, model.layout.n_xi)
 
 
 # --------------------------------------------------------------------------- rotations
@@ -87,7 +92,7 @@ class Contacts:
     S : (3, 3) plate points S_k in b1, m
     U, Ux, Uy, Uxx, Uxy, Uyy : (3, 3, NM) modes and derivatives at A1, B1, C1
     tx, ty : (3, 3) deformed tangents
-    G : (9, 10 + NM) velocity Jacobian on ``w = [v, omega, eta_dot, xi_dot]``
+    G : (9, 6 + NM + n_xi) velocity Jacobian on ``w = [v, omega, eta_dot, xi_dot]``
     """
 
     R: np.ndarray
@@ -111,7 +116,9 @@ def feet_b2(model: Model) -> np.ndarray:
 
 
 def contact_material(model: Model, xi: np.ndarray) -> np.ndarray:
-    """Material (x, y) of A1, B1, C1, (3, 2) m."""
+    """Material (x, y) of A1, B1, C1, (3, 2) m, from ``xi`` (4,) or, planar, (6,)."""
+    if xi.size == 6:
+        return np.array(xi, dtype=float).reshape(3, 2)
     yr = model.rail1_y
     return np.array([[xi[0], yr], [xi[1], yr], [xi[2], xi[3]]])
 
@@ -131,16 +138,21 @@ def contacts(model: Model, x, quat, eta, xi) -> Contacts:
     tx[:, 0] += 1.0
     ty = smp.uy @ eta
     ty[:, 1] += 1.0
-    G = np.zeros((3, 3, 10 + nm))
+    G = np.zeros((3, 3, 6 + nm + xi.size))
     G[:, :, 0:3] = np.eye(3)
     for k in range(3):
         G[k, :, 3:6] = -R @ skew(s[k])
     G[:, :, 6:6 + nm] = -smp.u
     o = 6 + nm
-    G[0, :, o + 0] = -tx[0]
-    G[1, :, o + 1] = -tx[1]
-    G[2, :, o + 2] = -tx[2]
-    G[2, :, o + 3] = -ty[2]
+    if xi.size == 6:                   # planar: x, y of every foot
+        for k in range(3):
+            G[k, :, o + 2 * k] = -tx[k]
+            G[k, :, o + 2 * k + 1] = -ty[k]
+    else:
+        G[0, :, o + 0] = -tx[0]
+        G[1, :, o + 1] = -tx[1]
+        G[2, :, o + 2] = -tx[2]
+        G[2, :, o + 3] = -ty[2]
     return Contacts(R, feet, S, smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy, tx, ty, G.reshape(9, -1))
 
 
@@ -150,7 +162,9 @@ def residual(c: Contacts) -> np.ndarray:
 
 
 def material_rates(xi_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Material x- and y-rates (3,) of A1, B1, C1 from xi_dot (4,), m/s."""
+    """Material x- and y-rates (3,) of A1, B1, C1 from xi_dot (4,) or, planar, (6,), m/s."""
+    if xi_dot.size == 6:
+        return xi_dot[0::2].copy(), xi_dot[1::2].copy()
     return (np.array([xi_dot[0], xi_dot[1], xi_dot[2]]), np.array([0.0, 0.0, xi_dot[3]]))
 
 
@@ -177,7 +191,7 @@ class InertialEvaluation:
 
     derivative : (size,) time derivative of the flat state
     forces : (3, 3) force of the plate on the cart at A, B, C in b1, N
-    xi_ddot : (4,) m/s^2
+    xi_ddot : (n_xi,) m/s^2
     contacts : Contacts
     """
 
@@ -190,7 +204,7 @@ class InertialEvaluation:
 def solve_partitioned(model: Model, c: Contacts, omega, eta, g, t: float = np.nan):
     """Partitioned solve of the singular-mass saddle-point system (module docstring).
 
-    Returns ``z1 = [a (3), omega_dot (3), eta_ddot (NM)]``, ``xi_ddot`` (4,) and the
+    Returns ``z1 = [a (3), omega_dot (3), eta_ddot (NM)]``, ``xi_ddot`` (n_xi,) and the
     multipliers ``f`` (9,) = forces of the plate on the cart, N.
     """
     nm = model.n_modes
@@ -284,6 +298,10 @@ def assemble_inertial(model: Model) -> np.ndarray:
     eta from ``scene.initial.eta`` (1-based), xi1 = ``initial.a1_x`` held; Newton in
     x, attitude and xi2..xi4.  Velocities: eta_dot from ``initial.eta_dot``, the nine
     velocity constraints plus ``xi1_dot = initial.cart_speed`` for v, omega, xi_dot.
+    Planar mode: A1 = (a1_x, rail1_y) and B1's y held (the hinge chain's assembly,
+    :func:`tricontact.sim.dynamics.assembly.assemble`), and the launch rows of
+    :func:`tricontact.sim.contact.planar.launch_rows` in these coordinates: ``v_x = initial.cart_vx``,
+    ``v_y = cart_vy`` and the space-frame yaw rate ``(R omega)_z = yaw_rate``.
     """
     sc = model.scene
     lay = layout_of(model)
@@ -292,6 +310,11 @@ def assemble_inertial(model: Model) -> np.ndarray:
     a1 = sc.initial.a1_x
     yr = model.rail1_y
     xi = np.array([a1, a1 + s[1, 0] - s[0, 0], a1 + s[2, 0] - s[0, 0], yr + s[2, 1] - s[0, 1]])
+    held = [0]                                      # xi1 (planar: and A1's, B1's y)
+    if lay.n_xi == 6:
+        xi = np.array([a1, yr, xi[1], yr, xi[2], xi[3]])
+        held = [0, 1, 3]
+    free = np.setdiff1d(np.arange(lay.n_xi), held)
     quat = np.array([1.0, 0.0, 0.0, 0.0])
     w_a = float(model.basis.evaluate(a1, yr).u[0, 2] @ eta)
     x = np.array([a1, yr, w_a]) - s[0]
@@ -301,18 +324,24 @@ def assemble_inertial(model: Model) -> np.ndarray:
         if np.max(np.abs(phi)) <= ASSEMBLY_TOL:
             break
         A = _position_jacobian(model, c)
-        step = np.linalg.solve(np.delete(A, 6, axis=1), -phi)     # xi1 held
+        step = np.linalg.solve(np.delete(A, 6 + np.array(held), axis=1), -phi)
         x = x + step[0:3]
         quat = _rotate(quat, step[3:6])
-        xi[1:] += step[6:]
+        xi[free] += step[6:]
     c = contacts(model, x, quat, eta, xi)
     res = np.max(np.abs(residual(c)))
     if not res <= ASSEMBLY_TOL:
         raise AssemblyError("initial.eta", dict(sc.initial.eta),
                             f"inertial assembly did not converge (residual {res:.3g} m)")
     nm = model.n_modes
-    A = np.vstack([np.hstack([c.G[:, :6], c.G[:, 6 + nm:]]), np.eye(10)[6]])
-    b = np.concatenate([-c.G[:, 6:6 + nm] @ eta_dot, [sc.initial.cart_speed]])
+    if lay.n_xi == 6:                               # v_x, v_y and the yaw rate about b1's z
+        launch = np.zeros((3, 12))
+        launch[0, 0], launch[1, 1], launch[2, 3:6] = 1.0, 1.0, c.R[2]
+        rates = [sc.initial.cart_vx, sc.initial.cart_vy, sc.initial.yaw_rate]
+    else:                                           # the speed along the rail
+        launch, rates = np.eye(10)[6:7], [sc.initial.cart_speed]
+    A = np.vstack([np.hstack([c.G[:, :6], c.G[:, 6 + nm:]]), launch])
+    b = np.concatenate([-c.G[:, 6:6 + nm] @ eta_dot, rates])
     w = np.linalg.solve(A, b)
     return lay.pack(x, quat, eta, w[0:3], w[3:6], eta_dot, xi, w[6:])
 

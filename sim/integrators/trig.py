@@ -261,7 +261,7 @@ class ConstrainedTrig(OdeSolver):
                 "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}, "ctl": ctl,
                 "tol": np.array([POSITION_TOL, VELOCITY_TOL, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
                                  MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
-                "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER], dtype=np.int64),
+                "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER, int(c.planar)], dtype=np.int64),
                 "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float),
                 "rules": {},
                 "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm)))}
@@ -408,7 +408,9 @@ class ConstrainedTrig(OdeSolver):
         wr = cross(w_s, r)
         vf = v + wr
         af = a + cross(alpha_s, r) + cross(w_s, wr)
-        if c.transverse:         # xi are the feet's x, y: their rates and accelerations
+        if c.planar:             # xi are the feet's x, y (all six): their rates and accelerations
+            xi_dot, xi_ddot = vf[:, :2].ravel(), af[:, :2].ravel()
+        elif c.transverse:       # xi are the feet's x, y: their rates and accelerations
             xi_dot, xi_ddot = (np.array([u[0, 0], u[1, 0], u[2, 0], u[2, 1]]) for u in (vf, af))
         else:                    # unused: xi, xi_dot between step ends come from the state (_refresh_xi)
             xi_dot = xi_ddot = np.zeros(4)

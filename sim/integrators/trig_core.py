@@ -72,6 +72,10 @@ Beyond the transverse plate (issue 13):
   Gauss-Legendre along the step's own motion (the modes' exact response to the step's linear force, the
   cart's translation and angular momentum under it, its rotation ``exp(tau [w_bar]) R``), the same motion
   run backward from the end: with it the step stays symmetric, so trig4 integrates the work to order 4.
+* **Planar contact** (``rails.mode = "planar"``, :mod:`tricontact.sim.contact.planar`): no rail holds A and B,
+  so only the three surface rows constrain the cart (x, y and yaw free) and ``xi`` (6,) are the feet's
+  x, y.  The two rail rows stay in the system as identity rows, ``g = 0``, ``G = 0``, their multipliers
+  identically zero (:data:`RAIL_ROWS`), so that one 10 x 10 layout serves both modes.
 * **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
   ``Phi_A^T (F t_hat)`` (:meth:`TrigCore.drive_force`) at the step's ends joins the constraint forces'
   linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
@@ -140,6 +144,9 @@ ROTATION_MAX_ANGLE = 1.0
 DT_SNAP = 1e-9
 #: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
 _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+#: The rail rows' indices in the ten multipliers (position rows A.y, B.y and their velocity rows): planar
+#: mode keeps them as identity rows (``J[i, i] = 1``, a zero residual), so their multipliers stay 0.
+RAIL_ROWS = (0, 1, 5, 6)
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
 
 
@@ -280,6 +287,8 @@ class TrigCore:
         self.Ib_inv = model.inertia_inv
         self.s = feet_b2(model)                   # (3, 3) feet from the mass centre, b2
         self.yr = model.rail1_y
+        #: Planar contact (xi (6,): the feet's x, y; no rail rows): module docstring.
+        self.planar = model.planar
         self.nm = model.n_modes
         if self.sine_tables:
             ik = np.array(basis.modes)
@@ -287,7 +296,7 @@ class TrigCore:
             self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
             self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
         self._D0 = np.zeros((5, 3))                               # row directions: e_y, e_y, normals
-        self._D0[:2, 1] = 1.0
+        self._D0[:2, 1] = 0.0 if self.planar else 1.0             # planar: no rails, zero rows
         self._D0[2:, 2] = 1.0
         self._slices = layout_of(model).slices()
         self._weights: dict[float, _Weights] = {}
@@ -380,7 +389,8 @@ class TrigCore:
         """Constraint values ``g`` (5,) m, gradient ``G`` (5, 6 + NM) and the feet's levers ``r`` (3, 3).
 
         Rows in the order A.y, B.y, A.z, B.z, C.z (:data:`ROW_FOOT`); ``G`` acts on
-        ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.  The sines and
+        ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.  Planar, the rail rows
+        are zero (``g`` and ``G``).  The sines and
         cosines come from tables of the harmonics i pi x / a, k pi y / b at the three feet
         (I + K of each instead of NM), gathered per mode.
         """
@@ -402,7 +412,9 @@ class TrigCore:
         else:
             return self._general_rows(F, r, eta)
         f = F.tolist()
-        g = np.array([f[0][1] - self.yr, f[1][1] - self.yr, f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2]])
+        rail = 0.0 if self.planar else 1.0
+        g = np.array([rail * (f[0][1] - self.yr), rail * (f[1][1] - self.yr),
+                      f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2]])
         D = self._D0.copy()
         D[2:, 0] = -wx
         D[2:, 1] = -wy
@@ -473,7 +485,9 @@ class TrigCore:
         """``xi`` (4,) m and ``xi_dot`` (4,) m/s, the material points of the feet (A.x, B.x, C.x, C.y) and
         their rates, from the feet ``F`` (3, 3) m and their velocities ``Fdot`` (3, 3) m/s: the feet's
         own x, y on a transverse body; on the truss from :meth:`material`, ``P_dot = A^-1 (Fdot_xy -
-        u_xy(P) eta_dot)``."""
+        u_xy(P) eta_dot)``.  Planar, (6,) each: the x, y of A, B, C."""
+        if self.planar:
+            return F[:, :2].ravel(), Fdot[:, :2].ravel()
         if self.transverse:
             P, Pd = F[:, :2], Fdot[:, :2]
         else:
@@ -611,6 +625,8 @@ class TrigCore:
                 J[:5, 5:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)
                 J[5:, :5] = self._block(G0, G1n, h2, Is_inv, W.pa)
                 J[5:, 5:] = self._block(G1n, G1n, h2, Is_inv, W.pb)
+                if self.planar:                             # the rail rows: identity, their multipliers 0
+                    J[RAIL_ROWS, RAIL_ROWS] = 1.0
                 lu = dgetrf(J)[:2]
             lam = lam - dgetrs(lu[0], lu[1], res)[0]
             G1 = G1n

@@ -90,9 +90,11 @@ WEIGHT_NAMES = ("cos", "msin", "sin_over", "qa", "qb", "pa", "pb", "cos_d")
 #: The flat state's blocks in the offset vector ``lay`` (:meth:`tricontact.sim.core.state.InertialLayout.slices`).
 LAYOUT = ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot")
 _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
-#: Entries of the float tolerance vector ``tol`` and the integer limit vector ``lim``.
+#: Entries of the float tolerance vector ``tol`` and the integer limit vector ``lim`` (its last entry: 1 in
+#: planar contact, whose rail rows are zero and whose rail multipliers identity rows,
+#: ``tricontact.sim.integrators.trig_core.RAIL_ROWS``).
 _POS, _VEL, _SLOW, _ROT_TOL, _ROT_MAX, _MAT_TOL, _DRIVE_TOL = 0, 1, 2, 3, 4, 5, 6
-_NEWTON_MAX, _ROT_ITER, _MAT_ITER = 0, 1, 2
+_NEWTON_MAX, _ROT_ITER, _MAT_ITER, _PLANAR = 0, 1, 2, 3
 #: The body kinds of :func:`_rows`: the analytic plate's sine tables, nodal BFS modes (FE, file), and
 #: the truss (modes with in-plane components: material points, every row with a modal part).
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
@@ -537,9 +539,10 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
             psi[n] = unit * -amp[n]
         g[row] = F[k, 2] - w
         G[row, 0], G[row, 1], G[row, 2] = -wx, -wy, 1.0
+    rail = 0.0 if lim[_PLANAR] else 1.0         # planar contact: zero rail rows
     for row in range(_SURFACE if kind != KIND_TRUSS else 0):     # the rails: y of feet A, B; direction e_y
-        g[row] = F[row, 1] - yr
-        G[row, 0], G[row, 1], G[row, 2] = 0.0, 1.0, 0.0
+        g[row] = rail * (F[row, 1] - yr)
+        G[row, 0], G[row, 1], G[row, 2] = 0.0, rail, 0.0
         for n in range(nm):
             G[row, 6 + n] = 0.0
     for row in range(5):                        # r_k x d
@@ -829,6 +832,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
             _block(G1n, G1n, hh6, m, Is_inv, M[1], J, 0, 5, tmp53, m0)
             _block(G0, G1n, h2, m, Is_inv, M[2], J, 5, 0, tmp53, m0)
             _block(G1n, G1n, h2, m, Is_inv, M[3], J, 5, 5, tmp53, m0)
+            if lim[_PLANAR]:                    # the rail rows: identity, their multipliers stay 0
+                J[0, 0] = J[1, 1] = J[5, 5] = J[6, 6] = 1.0
             _lu_factor(J, piv)
             lu_ok = True
         _lu_solve(J, piv, res)
@@ -867,8 +872,9 @@ def _unpack(y, lay, Ib, x, quat, R, v, L, eta, eta_dot):
 def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat, y):
     """``ConstrainedTrig._pack``: the step's end into the flat inertial state ``y``
     (``omega_b = I_b^-1 R^T L``; xi the feet's x, y; xi_dot the feet's velocities
-    ``v + om x r_k``, om in space components; on the truss (``kind``) the material points of the
-    last :func:`_material` solve, the end state's, and their rates); ``lay`` the layout's offsets."""
+    ``v + om x r_k``, om in space components, all six in planar contact (``lay``'s xi block 6 long); on the
+    truss (``kind``) the material points of the last :func:`_material` solve, the end state's, and their
+    rates); ``lay`` the layout's offsets."""
     nm = eta.size
     for i in range(3):
         y[lay[_X] + i] = x[i]
@@ -891,6 +897,12 @@ def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat,
         y[d + 1] = _foot_rates(v, om, r, eta_dot, amp, mat, 1)[0]
         y[d + 2], y[d + 3] = _foot_rates(v, om, r, eta_dot, amp, mat, 2)
         return
+    if d - o == 6:                              # planar: x, y of every foot and their rates
+        for k in range(3):
+            y[o + 2 * k], y[o + 2 * k + 1] = F[k, 0], F[k, 1]
+            y[d + 2 * k] = v[0] + (om[1] * r[k, 2] - om[2] * r[k, 1])
+            y[d + 2 * k + 1] = v[1] + (om[2] * r[k, 0] - om[0] * r[k, 2])
+        return
     y[o], y[o + 1], y[o + 2], y[o + 3] = F[0, 0], F[1, 0], F[2, 0], F[2, 1]
     y[d] = v[0] + (om[1] * r[0, 2] - om[2] * r[0, 1])
     y[d + 1] = v[0] + (om[1] * r[1, 2] - om[2] * r[1, 1])
@@ -901,8 +913,13 @@ def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat,
 @_jit
 def _on_plate(y, lay, yr, length_x, length_y):
     """``tricontact.sim.dynamics.assembly.check_xi_on_plate`` passes: A1 = (xi1, y_r), B1 = (xi2, y_r), C1 = (xi3, xi4)
-    inside [0, a] x [0, b] (False for nan)."""
+    inside [0, a] x [0, b] (planar: A1, B1, C1 = the pairs of xi (6,)); False for nan."""
     o = lay[_XI]
+    if lay[_XI_DOT] - o == 6:
+        for k in range(3):
+            if not (0.0 <= y[o + 2 * k] <= length_x and 0.0 <= y[o + 2 * k + 1] <= length_y):
+                return False
+        return True
     if not 0.0 <= yr <= length_y:
         return False
     for j in range(3):

@@ -11,7 +11,8 @@ thousand); :func:`outputs_trig` is the same at K = 1, as a dict.  The equations:
   ``(G M^-1 G^T) lambda = -c + G [0, Is^-1 (omega x L), Omega^2 eta]``,
   ``M^-1 = diag(1/m, Is^-1, I)``, where for a surface row ``c = n . (omega x (omega x r))
   - (w_xx Fx'^2 + 2 w_xy Fx' Fy' + w_yy Fy'^2) - 2 (psi_x . eta') Fx' - 2 (psi_y . eta') Fy'``
-  (``F'`` the foot's velocity) and for a rail row ``c = e_y . (omega x (omega x r))``;
+  (``F'`` the foot's velocity) and for a rail row ``c = e_y . (omega x (omega x r))`` (planar contact:
+  the three surface rows only, :mod:`tricontact.sim.contact.planar`);
 * the residual: the nine position constraints of paper Eq. 15-17 for the free cart, the feet
   against the plate's points at the stored contact coordinates xi;
 * the normal components along the deformed plate's unit normal at xi (toward the cart).
@@ -134,6 +135,7 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     wx, wy = feet.dx(eta), feet.dy(eta)
     D = np.zeros((K, 5, 3))                                 # row directions: e_y, e_y, then the normals
     D[:, :2, 1] = 1.0
+    kept = slice(2, 5) if core.planar else slice(0, 5)     # planar: no rail rows
     D[:, 2:, 0], D[:, 2:, 1], D[:, 2:, 2] = -wx, -wy, 1.0
     Grot = cross(r[:, ROW_FOOT], D)                        # (K, 5, 3): r_k x d
     Gm = -feet.shapes()                                     # (K, 3, NM): modal part of the surface rows
@@ -152,14 +154,18 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     A[:, 2:, 2:] += Gm @ Gm.transpose(0, 2, 1)
     b = -c + np.einsum("kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, cross(w_s, L)))
     b[:, 2:] += _dot(Gm, core.omega2 * eta)
-    lam = np.linalg.solve(A, b[..., None])[..., 0]
+    lam = np.zeros((K, 5))
+    lam[:, kept] = np.linalg.solve(A[:, kept, kept], b[:, kept, None])[..., 0]
     rowf = lam[..., None] * D                               # (K, 5, 3) force of each row
     forces = rowf[:, 2:].copy()                             # surface rows of A, B, C ...
     forces[:, :2] += rowf[:, :2]                            # ... plus the rail rows of A, B
     # The nine position constraints at the material points xi (Eq. 15-17 for the free cart).
-    P = np.empty((K, 3, 2))
-    P[:, :2, 1] = core.yr
-    P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
+    if core.planar:
+        P = xi.reshape(K, 3, 2)
+    else:
+        P = np.empty((K, 3, 2))
+        P[:, :2, 1] = core.yr
+        P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
     at = _surface(core, P)
     S = np.concatenate([P, at.value(eta)[..., None]], axis=2)
     residual = np.abs(F - S).max(axis=(1, 2))
@@ -176,6 +182,6 @@ def outputs_trig(core, y: np.ndarray) -> dict:
     """The inertial formulation's output channels of one state ``y`` (the keys and values of
     :func:`tricontact.sim.dynamics.inertial.outputs_inertial`), from :func:`channel_rows`; a test holds them to it."""
     r = channel_rows(core, np.zeros(1), y[None, :])[0]
-    nm = core.nm
-    return dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:12],
-                eta=r[12:12 + nm], energy=r[12 + nm], residual=r[13 + nm], forces=r[14 + nm:23 + nm].reshape(3, 3))
+    nm, o = core.nm, 8 + (6 if core.planar else 4)          # o: the first modal column, after xi
+    return dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:o],
+                eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm], forces=r[o + 2 + nm:o + 11 + nm].reshape(3, 3))

@@ -84,12 +84,12 @@ def has_load(scene) -> bool:
 
 def trig_blocker(scene) -> tuple[str, object, str] | None:
     """What keeps the trigonometric methods from this scene, as ``(key, value, why)``, or None: they model
-    a basis of :data:`TRIG_BASES` under the rigid cart on the rails, with the PD drive and modal damping,
+    a basis of :data:`TRIG_BASES` under the rigid cart, on the rails or in planar contact, with the PD drive and
+    modal damping,
     without a prescribed drive, an applied load or base motion (what :mod:`tricontact.sim.integrators.trig_core`
     models)."""
     p = scene.plate
     checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
-              ("rails.mode", scene.rails.mode, scene.rails.mode == "rails", "planar contact"),
               ("cart.modes", scene.cart.modes, scene.cart.modes == 0, "a flexible cart"),
               ("drive.mode", scene.drive.mode, not scene.drive.enabled or scene.drive.mode == "controlled",
                "a prescribed drive (a rheonomic constraint)"),

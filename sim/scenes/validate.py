@@ -180,7 +180,7 @@ def _validate_formulation_and_method(scene) -> None:
     if blocker is not None:
         key, value, why = blocker
         _check(False, key, value, f"{s.method} (tricontact.sim.integrators.trig) integrates the modes of "
-               f"{', '.join(TRIG_BASES)} under the rigid cart on the rails, with the PD drive and modal damping, "
+               f"{', '.join(TRIG_BASES)} under the rigid cart (on the rails or in planar contact), with the PD drive and modal damping, "
                f"without a prescribed drive, loads or base motion; this scene has {why}")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
            f"filters the contacts of the trigonometric methods (trig, trig4), not of {s.method}")
@@ -334,8 +334,8 @@ def _validate_contact_mode(scene) -> None:
         return
     _check(i.cart_speed == 0.0, "initial.cart_speed", i.cart_speed,
            "is the speed along the rail; in planar mode give initial.cart_vx, cart_vy and yaw_rate")
-    _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
-           "planar mode (rails.mode = \"planar\") is implemented in the eliminated formulation only")
+    _check(s.formulation in ("eliminated", "inertial"), "solver.formulation", s.formulation,
+           "planar mode (rails.mode = \"planar\") is implemented in the eliminated and inertial formulations")
     _check(s.method != "nullspace", "solver.method", s.method,
            "the null-space reduction assumes the rails' single cart DOF; planar mode has three")
     _check(not s.small_angle, "solver.small_angle", s.small_angle,

@@ -33,8 +33,9 @@ def test_the_model_judges_the_sets():
     assert compatible_set(paper, "bdf", mine)[0].stabilization == "baumgarte"
     assert compatible_set(paper, "rk45", mine)[0] == MethodSet("rk45", "projection", "eliminated")
     assert compatible_set(load_scene("mt-truss"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
-    choice, why = compatible_set(load_scene("paper-planar"), "trig", mine)
-    assert choice is None and why.parameter == "rails.mode"         # trig keeps the feet on the rails
+    assert compatible_set(load_scene("paper-planar"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
+    choice, why = compatible_set(load_scene("paper-flexible-cart"), "trig", mine)
+    assert choice is None and why.parameter == "cart.modes"         # trig moves a rigid cart
     fast = load_scene("paper-fast")
     assert reference_stabilization(fast) is None and keeps_constraints_itself(fast)
     unstab = load_scene("paper-unstabilised")

@@ -248,3 +248,72 @@ def test_the_damped_step_is_the_damped_oscillators_closed_form():
 #: measured 3e-14 (the squarings' rounding; the constant force's response loses ~3 digits to 1 - E11
 #: at h Omega = 0.025 in the closed form itself).
 WEIGHT_MATCH = 1e-11
+
+
+#: Planar contact (paper-planar: A, B, C free over the plate, the cart in x, y and yaw): trig4's comparison
+#: step, s.  Over 20 s trig4's largest error (X, Y, Z, w_mid) against DOP853 at tol 1e-12 measured 2.35e-8 m
+#: at 0.1 s and 1.47e-9 m at 0.05 s (a ratio of 16: order 4), so 0.025 s is inside FAST_PATH_TOL.
+PLANAR_DT = 0.025
+#: The inertial formulation in planar mode against the eliminated one, both DOP853 at tol 1e-12, m, on
+#: every position channel over T_END (measured 1.8e-14 m: two formulations, one motion).
+FORMULATION_MATCH = 1e-11
+
+
+@pytest.fixture(scope="module")
+def planar_model():
+    return build_model(load_scene("paper-planar", {"output.dt_out": DT_OUT}))
+
+
+@pytest.fixture(scope="module")
+def planar_reference(planar_model):
+    return run(planar_model, t_end=T_END, method="dop853", tol=REFERENCE_TOL)
+
+
+def test_the_inertial_formulation_in_planar_contact_is_the_hinge_chains(planar_model, planar_reference):
+    """The six-xi layout of the inertial formulation (no rail rows, every foot's tangents carrying a contact
+    coordinate, the launch rows v_x, v_y and the yaw rate) against the eliminated formulation's planar model."""
+    tr = run(planar_model, t_end=T_END, method="dop853", tol=REFERENCE_TOL, formulation="inertial")
+    assert tr.finished, tr.status
+    assert abs(planar_reference["yaw"][-1] - planar_reference["yaw"][0]) > 0.3     # the cart did turn
+    for c in ("X", "Y", "Z", "roll", "pitch", "yaw", "w_mid", *(f"xi{k}" for k in range(1, 7))):
+        assert np.abs(tr[c] - planar_reference[c]).max() <= FORMULATION_MATCH, c
+
+
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_the_planar_fast_path_holds_to_its_general_path_at_order_4(planar_model, planar_reference, kernel):
+    """trig4 with the cart free in x, y and yaw: X, Y, Z, w_mid and the six contact coordinates within the
+    issue's bound of DOP853 on the hinge chain, and the error of order 4 in the step."""
+    if kernel == "numba":
+        pytest.importorskip("numba")
+    fine = run(planar_model, t_end=T_END, kernel=kernel, **{**TRIG, "dt": PLANAR_DT})
+    coarse = run(planar_model, t_end=T_END, kernel=kernel, **{**TRIG, "dt": 2 * PLANAR_DT})
+    assert fine.finished and coarse.finished, (fine.status, coarse.status)
+    assert worst(fine, planar_reference) <= FAST_PATH_TOL
+    for xi in (f"xi{k}" for k in range(1, 7)):
+        assert np.abs(fine[xi] - planar_reference[xi]).max() <= FAST_PATH_TOL, xi
+    assert worst(coarse, planar_reference) / worst(fine, planar_reference) >= ORDER_4_RATIO
+
+
+def test_the_kernel_steps_planar_contact_as_the_numpy_step_does(planar_model):
+    pytest.importorskip("numba")
+    a = run(planar_model, t_end=T_END, kernel="numpy", **TRIG)
+    b = run(planar_model, t_end=T_END, kernel="numba", **TRIG)
+    assert a.stepper.nnewton == b.stepper.nnewton
+    assert np.all(np.abs(a.data - b.data) <= KERNEL_MATCH * (1.0 + np.abs(a.data)))
+
+
+def test_the_fast_output_channels_in_planar_contact_match_the_inertial_formulations(planar_model):
+    """channel_rows with three surface rows and six contact coordinates against
+    tricontact.sim.dynamics.inertial.outputs_inertial, the cart turning over a vibrating plate."""
+    from tricontact.sim.dynamics.inertial import outputs_inertial
+    from tricontact.sim.observables.channel_blocks import outputs_trig
+
+    sim = Simulation(planar_model, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none",
+                     kernel="numpy")
+    for _ in range(20):
+        sim.stepper.step()
+    a, b = outputs_inertial(planar_model, sim.stepper.y), outputs_trig(TrigCore(planar_model), sim.stepper.y)
+    assert a["xi"].size == 6
+    for key in a:
+        scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
+        assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key

@@ -185,7 +185,6 @@ BAD_PLANAR = [
     ({"rails.mode": "planar", "initial.cart_vx": 2e3}, "initial.cart_vx", 2e3),
     ({"rails.mode": "planar", "initial.yaw_rate": -1e9}, "initial.yaw_rate", -1e9),
     ({"rails.mode": "planar", "solver.formulation": "augmented"}, "solver.formulation", "augmented"),
-    ({"rails.mode": "planar", "solver.formulation": "inertial"}, "solver.formulation", "inertial"),
     ({"rails.mode": "planar", "solver.method": "nullspace", "solver.stabilization": "none"},
      "solver.method", "nullspace"),
     ({"rails.mode": "planar", "initial.a1_x": 24.0}, "initial.a1_x", 24.0),   # B1 outside the plate
@@ -215,7 +214,7 @@ def test_foot_leaving_the_plate_sideways_stops_cleanly():
     assert np.all(np.isfinite(tr.data)) and tr["xi6"][-1] <= 25.0
 
 
-@pytest.mark.parametrize("option,value", [("formulation", "augmented"), ("formulation", "inertial"),
+@pytest.mark.parametrize("option,value", [("formulation", "augmented"),
                                           ("method", "nullspace")])
 def test_planar_run_refuses_unsupported_overrides(option, value):
     """Options given to the run (not through the scene) are refused the same way."""

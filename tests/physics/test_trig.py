@@ -234,8 +234,8 @@ def test_refused_combinations():
     with pytest.raises(SceneError, match="solver.stabilization"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial"})
     trig = {"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial", "solver.stabilization": "none"}
-    with pytest.raises(SceneError, match="rails.mode = 'planar'.*this scene has planar contact"):
-        load_scene("paper-planar").replace(**trig)
+    with pytest.raises(SceneError, match="base.motion = 'rotation'.*this scene has a moving base"):
+        load_scene("paper-rotating-base").replace(**trig)
     with pytest.raises(SceneError, match="drive.mode = 'prescribed'.*a prescribed drive"):
         load_scene("moving-load").replace(**trig)
     with pytest.raises(InputError, match="solver.formulation"):
