@@ -24,7 +24,7 @@ from .model import Model
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
 from .integrators.stepper import Stepper, make_formulation, work_terms
-from .observables.energy_balance import WorkSampler, fill_works, work_sources
+from .observables.energy_balance import WorkSampler, fill_work_rows, work_sources
 
 #: Seconds of wall clock between two progress callbacks.
 PROGRESS_INTERVAL = 1.0
@@ -307,7 +307,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         blocks = sim.sample_blocks(times, should_stop, works=True)
 
         def block_rows(tb, states, works):
-            return np.array([row(model, t, fill_works(sim.outputs(y, t), w)) for t, y, w in zip(tb, states, works)])
+            return fill_work_rows(names, sim.output_rows(tb, states), works)
     else:                           # a moving base, a drive, damping: their work by quadrature (tricontact.sim.observables.energy_balance)
         samples = WorkSampler(model, sim, times, should_stop)
         blocks = ((np.array([t]), state[None, :]) for t, state in samples)

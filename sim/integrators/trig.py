@@ -26,6 +26,7 @@ from ..bodies.drive import has_loads, prescribed_drive
 from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
+from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
 #: Method names of this module and their order.
 TRIG_ORDERS = {"trig": 2, "trig4": 4}
 #: Steps from which ``kernel = "auto"`` runs the compiled kernel: numba's start-up in a process
@@ -632,18 +633,21 @@ class ConstrainedTrig4(ConstrainedTrig):
 
 class TrigInertial(Inertial):
     """The inertial formulation as the trigonometric methods run it: the same state and
-    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate)."""
+    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate) or, on
+    the truss and with the PD drive and damping, of :func:`tricontact.sim.observables.driven_rows.driven_rows`
+    (the inertial formulation's equations with the drive and the damping in its applied forces)."""
 
     def __init__(self, model: Model):
         check_trig_model(model)
         self._core = TrigCore(model)
 
     def outputs(self, model, y, t=np.nan):     # t: a drive's reference
-        if has_loads(model.scene):             # the drive's and damping's channels: the hinge chain's of the state
-            return outputs_eliminated(model, self.to_eliminated(model, y), t)
-        if not self._core.transverse:          # the truss: the inertial formulation's own channels
-            return super().outputs(model, y, t)
-        return outputs_trig(self._core, y)
+        if self._core.transverse and not has_loads(model.scene):
+            return outputs_trig(self._core, y)
+        if driven_rows_apply(model):           # the truss, the PD drive, the damping: in these coordinates
+            return driven_outputs(model, y, t)
+        # a moving base, a [load], a prescribed drive: the hinge chain's channels of the state
+        return outputs_eliminated(model, self.to_eliminated(model, y), t)
 
     def power_terms(self, model, y, t):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with the PD
@@ -660,8 +664,11 @@ class TrigInertial(Inertial):
 
     def output_rows(self, model, times, states):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),
-        computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss
+        computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss or
+        with the PD drive and damping :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
         row by row from :meth:`outputs`)."""
-        if not self._core.transverse or has_loads(model.scene):
-            return np.array([row(model, t, self.outputs(model, y, t)) for t, y in zip(times, states)])
-        return channel_rows(self._core, times, states)
+        if self._core.transverse and not has_loads(model.scene):
+            return channel_rows(self._core, times, states)
+        if driven_rows_apply(model):
+            return driven_rows(model, times, states)
+        return np.array([row(model, t, self.outputs(model, y, t)) for t, y in zip(times, states)])

@@ -226,3 +226,16 @@ def fill_works(out: dict, works) -> dict:
     if "work" in out:
         out["work"] = (net_of_terms(works),)
     return out
+
+
+def fill_work_rows(names, rows: np.ndarray, works: np.ndarray) -> np.ndarray:
+    """Channel rows (K, C) (columns ``names``, :func:`tricontact.sim.observables.channels.channel_names`) with their
+    work columns filled in, in place, from ``works`` (K, 4) = ``(W_base, W_drive, D_damping, W_load)`` J per row:
+    ``base_work`` (W_base) and ``external_work`` (W, :func:`net_of_terms`), as :func:`fill_works` fills a dict."""
+    works = np.asarray(works, dtype=float)
+    if "base_work" in names:
+        rows[:, names.index("base_work")] = works[:, 0]
+    if "external_work" in names:
+        base, drive, damping, load = works.T
+        rows[:, names.index("external_work")] = base + drive - damping + load
+    return rows

@@ -1,0 +1,168 @@
+"""Output channels of many inertial states at once with the MT's drive and the modal damping, on any body.
+
+:func:`driven_rows` turns K states of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`) into K rows
+of :func:`tricontact.sim.observables.channels.channel_names`, each array operation done once for the block: the
+channels of a trigonometric run (:mod:`tricontact.sim.integrators.trig`) on a body whose modes move its face in
+its plane (the truss), or with the PD drive (:class:`tricontact.sim.bodies.drive.Controller`) and the modal
+damping, without the hinge chain.  It is :func:`tricontact.sim.dynamics.inertial.evaluate_inertial` (``contacts``,
+``gamma``, ``solve_partitioned``) for a block, with the applied loads of
+:func:`tricontact.sim.bodies.drive.applied_loads` in these coordinates added to the applied forces Q1:
+
+* the drive: the controller's force F of ``s = xi1`` and ``s_dot = xi1_dot`` along the deformed rail's unit
+  tangent ``t_hat = t_x(A1) / |t_x(A1)|`` at the stored material point A1, on the cart at A2 (force ``F t_hat``,
+  body-frame moment ``s_A x R^T F t_hat``) and, reacting, on the body at A1 (``-U(A1)^T F t_hat``): the
+  hinge chain's ``Phi_A^T (F t_hat)``;
+* the modal damping ``-c eta_dot`` (``c = 2 zeta Omega``, ``model.damping``).
+
+The contact forces are the multipliers of the 13 x 13 saddle-point system of the inertial formulation (its
+module docstring), the constraint forces alone (frictionless: normal to the tangents): the drive's own
+``F t_hat`` at A is reported in the drive columns, as the hinge chain reports it.  The drive columns are
+:data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`: ``s_ref``, ``s``, ``s_dot``, ``s - s_ref``, ``F``,
+``P_drive = F |t_x(A1)| s_dot`` and ``P_damping = sum c eta_dot^2``; the work column is nan (the runner fills it).
+The scenes it applies to (:func:`applies`): no moving base, no ``[load]``, no prescribed drive.
+
+All arrays in b1, SI units; a block of K states is ``Y`` (K, 2 NM + 24).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..bodies.drive import has_loads, prescribed_drive
+from ..core.errors import SingularConstraints
+from ..core.rotations import cross, euler123_angles, quat_matrices
+from ..dynamics.inertial import feet_b2, layout_of
+from ..scenes.methods import has_load
+
+#: Points of the (K, 3, 3, NM) modal work arrays per block (six of them, from ``basis.evaluate``): blocks are
+#: split to stay near 16 MB each.
+BLOCK_ELEMENTS = 1 << 20
+#: Constraint components (rows of the nine) whose xi_dot columns are nonzero, per contact coordinate:
+#: xi1 on A's three, xi2 on B's, xi3 and xi4 on C's (``G2`` of :func:`tricontact.sim.dynamics.inertial.contacts`).
+_XI_FOOT = (0, 1, 2, 2)
+
+
+def applies(model) -> bool:
+    """Whether :func:`driven_rows` gives a model's channels: the inertial formulation with at most the PD drive
+    and the modal damping (no moving base, no ``[load]``, no prescribed drive, whose force is a multiplier)."""
+    return model.base is None and not has_load(model.scene) and prescribed_drive(model) is None
+
+
+def driven_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the inertial states ``Y``
+    (K, n) at ``times`` (K,) s (the drive's reference depends on them), in blocks of about
+    :data:`BLOCK_ELEMENTS` work elements."""
+    Y = np.atleast_2d(np.asarray(Y, dtype=float))
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    per = max(1, BLOCK_ELEMENTS // (9 * model.n_modes))
+    if len(Y) <= per:
+        return _rows(model, times, Y)
+    return np.concatenate([_rows(model, times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
+
+
+def driven_outputs(model, y: np.ndarray, t: float = np.nan) -> dict:
+    """:func:`driven_rows` of one state ``y`` at time t (s) as an ``outputs`` dict (the keys of
+    :func:`tricontact.sim.observables.channels.outputs`)."""
+    r = _rows(model, np.array([t], dtype=float), np.asarray(y, dtype=float)[None, :])[0]
+    nm = model.n_modes
+    out = dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:12],
+               eta=r[12:12 + nm], energy=r[12 + nm], residual=r[13 + nm], forces=r[14 + nm:23 + nm].reshape(3, 3))
+    if model.controller is not None:
+        out["drive"] = tuple(r[26 + nm:33 + nm])
+    if has_loads(model.scene):
+        out["work"] = (np.nan,)
+    return out
+
+
+def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    sl = layout_of(model).slices()
+    x, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
+    K, nm = len(Y), model.n_modes
+    m, Ib, Ib_inv = model.mass, model.inertia, model.inertia_inv
+    s = feet_b2(model)                                         # (3, 3) feet in b2
+    R = quat_matrices(Y[:, sl["quat"]])
+    # Contacts (inertial.contacts): the body at the stored material points A1, B1, C1.
+    P = np.empty((K, 3, 2))
+    P[:, :2, 1] = model.rail1_y
+    P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
+    smp = model.basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
+    U, Ux, Uy, Uxx, Uxy, Uyy = (a.reshape(K, 3, 3, nm) for a in (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy))
+
+    def at(A, e):                                              # (K, 3, 3, NM) . (K, NM) -> (K, 3, 3)
+        return np.einsum("kpcn,kn->kpc", A, e)
+
+    S = at(U, eta)
+    S[..., :2] += P
+    tx, ty = at(Ux, eta), at(Uy, eta)
+    tx[..., 0] += 1.0
+    ty[..., 1] += 1.0
+    feet = x[:, None, :] + np.einsum("kij,pj->kpi", R, s)
+    # The velocity Jacobian G = [G1 | G2] on [v, omega (b2), eta_dot | xi_dot], (K, 9, 6 + NM) and (K, 9, 4).
+    G1 = np.zeros((K, 3, 3, 6 + nm))
+    G1[:, :, :, 0:3] = np.eye(3)
+    G1[:, :, :, 3:6] = -np.einsum("kij,pjl->kpil", R, _skews(s))    # -R skew(s_k)
+    G1[:, :, :, 6:] = -U
+    G1 = G1.reshape(K, 9, 6 + nm)
+    G2 = np.zeros((K, 3, 3, 4))
+    for j, foot in enumerate(_XI_FOOT):
+        G2[:, foot, :, j] = -(ty[:, 2] if j == 3 else tx[:, foot])
+    G2 = G2.reshape(K, 9, 4)
+    # gamma (inertial.gamma): the cart's R (w x (w x s_k)) less the point sliding over the moving body.
+    cart = np.einsum("kij,kpj->kpi", R, cross(om[:, None, :], cross(om[:, None, :], s[None, :, :])))
+    sx = xi_d[:, :3]
+    sy = np.zeros((K, 3))
+    sy[:, 2] = xi_d[:, 3]
+    ex, ey = sx[..., None], sy[..., None]
+    curv = ex * ex * at(Uxx, eta) + 2.0 * ex * ey * at(Uxy, eta) + ey * ey * at(Uyy, eta)
+    conv = 2.0 * (ex * at(Ux, eta_d) + ey * at(Uy, eta_d))
+    g = (cart - curv - conv).reshape(K, 9)
+    # Applied forces Q1 on [x, rotation (b2), eta]: gyroscopic, modal stiffness, damping, the drive.
+    c = np.zeros(nm) if model.damping is None else model.damping
+    Q1 = np.zeros((K, 6 + nm))
+    Q1[:, 3:6] = -cross(om, om @ Ib.T)
+    Q1[:, 6:] = -model.omega2 * eta - c * eta_d
+    ctrl = model.controller
+    if ctrl is not None:
+        law = np.array([ctrl.force(float(t), float(a), float(b)) for t, a, b in zip(times, xi[:, 0], xi_d[:, 0])])
+        force, s_ref = law[:, 0], law[:, 1]
+        norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
+        f_drive = (force / norm)[:, None] * tx[:, 0]          # F t_hat (K, 3) at A
+        Q1[:, 0:3] += f_drive
+        Q1[:, 3:6] += cross(s[0], np.einsum("kji,kj->ki", R, f_drive))
+        Q1[:, 6:] -= np.einsum("kcn,kc->kn", U[:, 0], f_drive)
+    # The partitioned saddle-point solve (inertial.solve_partitioned).
+    Minv_G1T = np.empty((K, 6 + nm, 9))
+    Minv_G1T[:, 0:3] = G1[:, :, 0:3].transpose(0, 2, 1) / m
+    Minv_G1T[:, 3:6] = np.einsum("ij,krj->kir", Ib_inv, G1[:, :, 3:6])
+    Minv_G1T[:, 6:] = G1[:, :, 6:].transpose(0, 2, 1)
+    Minv_Q1 = np.concatenate([Q1[:, 0:3] / m, Q1[:, 3:6] @ Ib_inv.T, Q1[:, 6:]], axis=1)
+    A = np.zeros((K, 13, 13))
+    A[:, :9, :9] = G1 @ Minv_G1T
+    A[:, :9, 9:] = G2
+    A[:, 9:, :9] = G2.transpose(0, 2, 1)
+    b = np.zeros((K, 13))
+    b[:, :9] = -g - np.einsum("krn,kn->kr", G1, Minv_Q1)
+    try:
+        f = np.linalg.solve(A, b[..., None])[:, :9, 0]
+    except np.linalg.LinAlgError:
+        raise SingularConstraints(float(times[0]), "inertial saddle-point matrix is singular") from None
+    forces = f.reshape(K, 3, 3)
+    n = cross(tx, ty)                                          # unit normals at xi, toward the cart
+    n /= np.sqrt((n * n).sum(axis=2))[..., None]
+    energy = 0.5 * (m * (v * v).sum(1) + ((om @ Ib) * om).sum(1) + (eta_d * eta_d).sum(1)
+                    + (model.omega2 * eta * eta).sum(1))
+    cols = [times, x, euler123_angles(R), eta @ model.mid_row, xi, eta, energy,
+            np.abs(feet - S).max(axis=(1, 2)), forces.reshape(K, 9), (forces * n).sum(axis=2)]
+    if ctrl is not None:
+        sd = xi_d[:, 0]
+        cols += [s_ref, xi[:, 0], sd, xi[:, 0] - s_ref, force, force * norm * sd, (eta_d * eta_d) @ c]
+    if has_loads(model.scene):
+        cols.append(np.full(K, np.nan))
+    return np.column_stack(cols)
+
+
+def _skews(s: np.ndarray) -> np.ndarray:
+    """``skew(s_k)`` (3, 3, 3) of the three feet s (3, 3)."""
+    out = np.zeros((len(s), 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -s[:, 2], s[:, 1], -s[:, 0]
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = s[:, 2], -s[:, 1], s[:, 0]
+    return out

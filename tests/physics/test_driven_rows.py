@@ -1,0 +1,99 @@
+"""The output rows of trig runs on the truss with the MT's drive and the damping, in the inertial coordinates
+(:mod:`tricontact.sim.observables.driven_rows`), held to the hinge chain's rows of the same states
+(:func:`tricontact.sim.observables.channels.outputs` of ``TrigInertial.to_eliminated``): two formulations of the
+contact forces, the drive's force and the damping agreeing at every channel."""
+import numpy as np
+import pytest
+
+from tricontact.sim import build_model, load_scene
+from tricontact.sim.dynamics.inertial import outputs_inertial
+from tricontact.sim.integrators.trig import TrigInertial
+from tricontact.sim.observables import driven_rows as dr
+from tricontact.sim.observables.channels import channel_names, outputs as outputs_eliminated, row
+from tricontact.sim.observables.energy_balance import fill_work_rows, fill_works
+from tricontact.sim.runner import Simulation
+
+#: Every channel against the hinge chain's, relative to the channel's largest |value| over the states: both
+#: solve the same equations at the same state in other coordinates (measured 1.1e-13 on fC_x, 1e-15 elsewhere).
+ROW_MATCH = 1e-9
+#: The residual (max |Phi|, m) against the hinge chain's: both evaluate the feet against the body's points at
+#: the stored xi; its value is ~1e-11 m, so it is compared in metres (measured 2.2e-16 m).
+RESIDUAL_MATCH = 1e-13
+#: The same block computed whole and split into blocks, or one state at a time: the same arithmetic per state.
+SPLIT_MATCH = 1e-14
+#: trig4 on the numpy step (no compile); its step, s.
+TRIG = dict(method="trig4", dt=0.05, formulation="inertial", stabilization="none", kernel="numpy")
+#: A 5 cm move from 1 s: the triangular profile (0.0025 m/s^2) reaches 1.1 cm/s at 5.5 s and stops at 10 s.
+SHORT_MOVE = {"drive.target": 20.05, "drive.t_start": 1.0}
+#: States before (t < 1 s), during and after (t > 10 s) the move, s; between step ends as well as on them.
+TIMES = np.array([0.5, 1.0, 2.3, 5.5, 7.33, 10.0, 10.5, 13.0])
+
+
+@pytest.fixture(scope="module")
+def driven():
+    """The driven, damped truss (mt-truss with :data:`SHORT_MOVE`), its formulation and states at :data:`TIMES`."""
+    model = build_model(load_scene("mt-truss", SHORT_MOVE))
+    sim = Simulation(model, 14.0, **TRIG)
+    ts, ys = zip(*sim.states_at(TIMES))
+    return model, sim.formulation, np.array(ts), np.array(ys)
+
+
+def test_the_driven_rows_are_the_hinge_chains(driven):
+    """Every channel (pose, modes, energy, contact forces and their normal parts, the drive's columns) of the
+    inertial evaluation with the drive's generalised force and the damping in Q1, at states before, during and
+    after the move, against the hinge chain's equations of motion at the same states."""
+    model, f, ts, ys = driven
+    assert isinstance(f, TrigInertial)
+    fast = f.output_rows(model, ts, ys)
+    chain = np.array([row(model, t, outputs_eliminated(model, f.to_eliminated(model, y), t)) for t, y in zip(ts, ys)])
+    names = channel_names(model)
+    assert fast.shape == chain.shape == (len(ts), len(names))
+    for j, name in enumerate(names):
+        if name == "external_work":                  # the runner's, nan in both
+            assert np.isnan(fast[:, j]).all() and np.isnan(chain[:, j]).all()
+        elif name == "residual":
+            assert np.abs(fast[:, j] - chain[:, j]).max() <= RESIDUAL_MATCH
+        else:
+            scale = np.abs(chain[:, j]).max()
+            assert np.abs(fast[:, j] - chain[:, j]).max() <= ROW_MATCH * scale, name
+    col = {n: chain[:, j] for j, n in enumerate(names)}
+    moving = (ts > 1.0) & (ts < 10.0)
+    assert np.abs(col["drive_force"][moving]).min() > 0.1          # the drive acts during the move ...
+    assert np.abs(col["s_dot"][moving]).min() > 1e-3               # ... and the MT travels
+    assert col["damping_power"].max() > 0                           # the damping dissipates
+
+
+def test_one_state_and_split_blocks_give_the_blocks_rows(driven, monkeypatch):
+    """``TrigInertial.outputs`` (one state, as a dict) and a block split into pieces give the same rows as the
+    whole block."""
+    model, f, ts, ys = driven
+    whole = f.output_rows(model, ts, ys)
+    single = np.array([row(model, t, f.outputs(model, y, t)) for t, y in zip(ts, ys)])
+    monkeypatch.setattr(dr, "BLOCK_ELEMENTS", 9 * model.n_modes * 3)     # blocks of three states
+    split = dr.driven_rows(model, ts, ys)
+    for other in (single, split):
+        assert np.allclose(other, whole, rtol=SPLIT_MATCH, atol=SPLIT_MATCH, equal_nan=True)
+
+
+def test_without_drive_or_damping_the_rows_are_the_inertial_formulations():
+    """On the free truss the block's rows are :func:`tricontact.sim.dynamics.inertial.outputs_inertial`'s (the
+    formulation's own evaluation, one state at a time), which it translates to K states."""
+    model = build_model(load_scene("mt-truss", {"drive.enabled": False, "truss.damping_ratio": 0.0,
+                                                "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
+                                                "initial.cart_speed": 0.02}))
+    sim = Simulation(model, 2.0, **TRIG)
+    ts, ys = map(np.array, zip(*sim.states_at(np.array([0.0, 0.7, 1.5]))))
+    fast = sim.formulation.output_rows(model, ts, ys)
+    ref = np.array([row(model, t, outputs_inertial(model, y)) for t, y in zip(ts, ys)])
+    assert "drive_force" not in channel_names(model)
+    scale = np.abs(ref).max(axis=0)
+    assert (np.abs(fast - ref) <= ROW_MATCH * scale + RESIDUAL_MATCH).all()
+
+
+def test_the_work_columns_are_filled_as_the_dicts_are(driven):
+    """``fill_work_rows`` on a block writes the runner's work columns as ``fill_works`` writes them in a dict."""
+    model, f, ts, ys = driven
+    works = np.random.default_rng(3).normal(size=(len(ts), 4))
+    block = fill_work_rows(channel_names(model), f.output_rows(model, ts, ys), works)
+    rows = np.array([row(model, t, fill_works(f.outputs(model, y, t), w)) for t, y, w in zip(ts, ys, works)])
+    assert np.allclose(block, rows, rtol=SPLIT_MATCH, atol=SPLIT_MATCH)
