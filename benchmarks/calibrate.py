@@ -5,11 +5,12 @@
 
 For each case (a shipped scene, with overrides for the FE plate and 100 modes), a reference run
 (DOP853 at tol 1e-13, eliminated formulation), then ``trig4`` and ``trig`` at steps h of 0.2, 0.1,
-0.05, 0.025 s (those with h Omega_max below the resonance-free bound
+0.05, 0.025 s, ``trig6`` at 0.2 and 0.1 s (its error at 0.05 s is near the rounding floor; all
+steps those with h Omega_max below the resonance-free bound
 :data:`tricontact.sim.scenes.methods.TRIG_SAFE_FRACTION` pi, as ``auto`` uses them), all sampled
 every 0.2 s.  Per run and horizon T (25, 50, 100 s) the error e is the largest deviation of X, Y, Z
-and w_mid up to T; the model is ``e = C h^p T^q`` (p = 4, 2; q the error's growth over the horizons,
-:func:`growth`): the table prints ``e / (h^p T^q)`` and each case's constant is the largest.  Then DOP853's error per unit tol for every shipped scene
+and w_mid up to T; the model is ``e = C h^p T^q`` (p = 6, 4, 2; q the error's growth over the horizons,
+:func:`growth`): the table prints ``e / (h^p T^q)`` and each case's constant is the largest (of the errors above :data:`ERROR_FLOOR`).  Then DOP853's error per unit tol for every shipped scene
 (its case :func:`tricontact.sim.scenes.methods.calibration_key`): one run at tol :data:`SCIPY_TOL`
 against the tol 1e-13 reference over the scene's horizon (:data:`SCIPY_T`).  ``--write`` stores the
 constants in ``sim/scenes/calibration/trig.toml`` (read by :func:`tricontact.sim.scenes.methods.plan_auto`).
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tricontact.sim import available_scenes, build_model, load_scene, run
-from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_SAFE_FRACTION, calibration_key
+from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_ORDERS, TRIG_SAFE_FRACTION, calibration_key
 
 #: (case in the calibration file: basis-N-modes, tricontact.sim.scenes.methods.calibration_key; scene, overrides).
 CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basis": "fe"}),
@@ -36,13 +37,21 @@ CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basi
          ("truss-6-modes", "mt-truss", {"drive.enabled": False, "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
                                         "initial.eta3": 0.01, "initial.cart_speed": 0.02}))
 STEPS = (0.2, 0.1, 0.05, 0.025)
+#: trig6's steps: they divide DT_OUT (samples on step ends, as auto plans; a longer step's samples come from
+#: the dense output, cubic in the cart); at half of 0.1 s its error on the paper scene is near the floor
+#: of rounding and Newton residuals (5e-13 m over 100 s), where e / h^6 no longer holds.
+STEPS_6 = (0.2, 0.1)
 #: Halvings of the largest resonance-free step measured where STEPS has fewer than two (:func:`clear_steps`).
 STIFF_HALVINGS = 2
 HORIZONS = (25.0, 50.0, 100.0)
-ORDERS = {"trig4": 4, "trig": 2}
+ORDERS = TRIG_ORDERS
 DT_OUT = 0.2
 REFERENCE_TOL = 1e-13
 SAFETY = 3.0
+#: Errors below this (m) are not fitted: over 25-100 s they are the floor of rounding and of the Newton
+#: residuals (trig6 on the paper scene: 5e-13 m at h 0.1 s, where e / h^6 is 15x its value at 0.2 s), not
+#: the truncation error the model describes; a method whose every error lies below it is fitted on all.
+ERROR_FLOOR = 1e-11
 #: The slowest growth of the error in T the model takes, whatever the measured horizons show: a phase
 #: error grows at least linearly, and a run longer than the calibration's may leave a bounded regime.
 MIN_GROWTH = 1.0
@@ -72,8 +81,8 @@ def measure_dop853() -> dict[str, float]:
     return out
 
 
-def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
-    """The constant C of each method for one case, with the table of its runs printed."""
+def measure(scene: str, overrides: dict, t_end: float, methods=tuple(ORDERS)) -> dict[str, float]:
+    """The constant C of each of ``methods`` for one case, with the table of its runs printed."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         model = build_model(load_scene(scene, {**overrides, "output.dt_out": DT_OUT}))
@@ -82,9 +91,10 @@ def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
     ref = run(model, t_end=t_end, tol=REFERENCE_TOL)
     print(f"  reference: DOP853 tol {REFERENCE_TOL:g}, {time.process_time() - cpu:.1f} s CPU; top mode {top:.3g} rad/s")
     out = {}
-    for method, p in ORDERS.items():
+    for method in methods:
+        p = ORDERS[method]
         errors = {}                                     # (h, T) -> e
-        for h in clear_steps(top):
+        for h in clear_steps(top, STEPS_6 if p == 6 else STEPS):
             if h * top >= TRIG_SAFE_FRACTION * math.pi:
                 print(f"  {method:5s} h {h:5.3f}: skipped (h Omega_max = {h * top:.2f} >= {TRIG_SAFE_FRACTION:g} pi)")
                 continue
@@ -92,22 +102,24 @@ def measure(scene: str, overrides: dict, t_end: float) -> dict[str, float]:
             for T in (x for x in HORIZONS if x <= t_end):
                 k = int(np.searchsorted(ref.t, T + 1e-9))
                 errors[h, T] = max(float(np.abs(tr[c][:k] - ref[c][:k]).max()) for c in ("X", "Y", "Z", "w_mid"))
-        q = math.ceil(growth(errors) * 100.0) / 100.0        # stored to two decimals, rounded up (T >= 1 s)
+        fitted = {k: e for k, e in errors.items() if e >= ERROR_FLOOR} or errors
+        q = math.ceil(growth(fitted) * 100.0) / 100.0        # stored to two decimals, rounded up (T >= 1 s)
         for (h, T), e in errors.items():
-            print(f"  {method:5s} h {h:5.3f} T {T:5.0f}: error {e:.3e} m, e/(h^{p} T^{q:.2f}) {e / (h ** p * T ** q):.3e}")
-        out[method] = max(e / (h ** p * T ** q) for (h, T), e in errors.items())
+            print(f"  {method:5s} h {h:5.3f} T {T:5.0f}: error {e:.3e} m, e/(h^{p} T^{q:.2f}) {e / (h ** p * T ** q):.3e}"
+                  + ("" if (h, T) in fitted else " (below the floor: not fitted)"))
+        out[method] = max(e / (h ** p * T ** q) for (h, T), e in fitted.items())
         out[f"{method}-growth"] = q
     return out
 
 
-def clear_steps(top: float) -> tuple[float, ...]:
-    """:data:`STEPS`, or, where fewer than two of them are clear of the resonances (h Omega_max below
-    :data:`TRIG_SAFE_FRACTION` pi; 1024 modes: 322 rad/s), the largest ``STEPS[0] / 2^k`` that is and its
+def clear_steps(top: float, steps: tuple[float, ...] = STEPS) -> tuple[float, ...]:
+    """``steps``, or, where fewer than two of them are clear of the resonances (h Omega_max below
+    :data:`TRIG_SAFE_FRACTION` pi; 1024 modes: 322 rad/s), the largest ``steps[0] / 2^k`` that is and its
     next :data:`STIFF_HALVINGS` halvings."""
     bound = TRIG_SAFE_FRACTION * math.pi
-    if sum(h * top < bound for h in STEPS) >= 2:
-        return STEPS
-    h = STEPS[0]
+    if sum(h * top < bound for h in steps) >= 2:
+        return steps
+    h = steps[0]
     while h * top >= bound:
         h /= 2.0
     return tuple(h / 2.0 ** k for k in range(STIFF_HALVINGS + 1))
@@ -143,7 +155,7 @@ def write(constants: dict[str, dict[str, float]], dop853: dict[str, float], path
     for method in ORDERS:
         for section in (method, f"{method}-growth"):
             table = {k: float(v) for k, v in old.get(section, {}).items()}
-            table.update({name: c[section] for name, c in constants.items()})
+            table.update({name: c[section] for name, c in constants.items() if section in c})
             note = "   # q of e = C h^p T^q" if section.endswith("growth") else ""
             lines += ["", f"[{section}]{note}"] + [f"{name} = {_up(v)}" for name, v in table.items()]
     lines += ["", "[dop853]   # m of error per unit tol"] + [f"{k} = {c:.3g}" for k, c in dop853.items()]
@@ -157,17 +169,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write", action="store_true", help="store the constants in sim/scenes/calibration/trig.toml")
     ap.add_argument("--case", action="append",
                     help="measure only this trig case (repeatable; --write then keeps the file's other values)")
+    ap.add_argument("--methods", default=",".join(ORDERS),
+                    help="the trig methods to measure, comma-separated (default: %(default)s; --write keeps the others)")
     args = ap.parse_args(argv)
+    methods = tuple(m for m in args.methods.split(",") if m)
+    for m in methods:
+        if m not in ORDERS:
+            ap.error(f"--methods: {m!r} is not one of {', '.join(ORDERS)}")
     constants = {}
     for name, scene, overrides in CASES:
         if args.case and name not in args.case:
             continue
         print(f"{name}: scene {scene} {overrides or ''}")
-        constants[name] = measure(scene, overrides, args.t_end)
-    print("\n| case | C trig4 | q trig4 | C trig | q trig |\n|---|---|---|---|---|")
+        constants[name] = measure(scene, overrides, args.t_end, methods)
+    print("\n| case | " + " | ".join(f"C {m} | q {m}" for m in methods) + " |\n|---|" + "---|---|" * len(methods))
     for name, c in constants.items():
-        print(f"| {name} | {c['trig4']:.3g} | {c['trig4-growth']:.3g} | {c['trig']:.3g} | {c['trig-growth']:.3g} |")
-    if args.case:                  # the trig cases asked for; DOP853's constants kept as the file has them
+        print(f"| {name} | " + " | ".join(f"{c[m]:.3g} | {c[m + '-growth']:.3g}" for m in methods) + " |")
+    if args.case or len(methods) < len(ORDERS):  # some trig cases or methods; DOP853's constants kept as the file has them
         if args.write:
             import tomllib
 

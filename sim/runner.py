@@ -19,7 +19,7 @@ import numpy as np
 from .core.version import __version__
 from .bodies.basis import SimplySupportedPlate
 from .core.errors import Interrupted, NonFiniteState, RunStopped
-from .scenes.methods import OPEN_HORIZON, HEADLESS_ACCURACY, TRIG_METHODS, plan_auto, plan_trig
+from .scenes.methods import OPEN_HORIZON, HEADLESS_ACCURACY, TRIG_METHODS, TRIG_ORDERS, plan_auto, plan_trig
 from .model import Model
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
@@ -224,7 +224,9 @@ class Simulation:
             for t, y in self.states_at(times[i:j + 1], should_stop):
                 yield np.array([t]), y[None, :], None
             i = j + 1
-        if i < n and st.status == "running":
+        # The rest: steps one at a time; or, after the last step (a step longer than the output interval),
+        # the samples inside it from its dense output.
+        if i < n and st.status in ("running", "finished"):
             for t, y in self.states_at(times[i:], should_stop):
                 yield np.array([t]), y[None, :], None
 
@@ -371,7 +373,7 @@ def estimate_error(traj: Trajectory) -> tuple[float, str]:
     model = traj.model
     sv = model.scene.solver
     t_end, dt_out = float(traj.t[-1]), float(traj.t[1] - traj.t[0]) if len(traj.t) > 1 else model.scene.output.dt_out
-    orders = {"trig": 2, "trig4": 4, "rk4": 4, "midpoint": 2}
+    orders = {**TRIG_ORDERS, "rk4": 4, "midpoint": 2}
     if sv.method in orders:
         p = orders[sv.method]
         fine = run(model, t_end=t_end, dt_out=dt_out, dt=sv.dt / 2.0)

@@ -58,13 +58,13 @@ from .fixed_step import RK4, ImplicitMidpoint
 from .formulations import FORMULATIONS, Formulation, NullSpace
 from ..scenes.methods import FIXED_STEP, TRIG_METHODS, check_combination
 from ..model import Model
-from .trig import ConstrainedTrig, ConstrainedTrig4, TrigInertial
+from .trig import ConstrainedTrig, ConstrainedTrig4, ConstrainedTrig6, TrigInertial
 
 #: Integrator class of each method name (``nullspace`` integrates with DOP853; ``auto`` is
 #: resolved per scene by :class:`~tricontact.sim.runner.Simulation`, and means DOP853 if it gets here).
 METHOD_CLASSES = {"auto": DOP853, "dop853": DOP853, "rk45": RK45, "radau": Radau, "bdf": BDF, "lsoda": LSODA,
                   "rk4": RK4, "midpoint": ImplicitMidpoint, "nullspace": DOP853,
-                  "trig": ConstrainedTrig, "trig4": ConstrainedTrig4}
+                  "trig": ConstrainedTrig, "trig4": ConstrainedTrig4, "trig6": ConstrainedTrig6}
 #: Absolute tolerance per unit of relative tolerance: components are m, rad,
 #: sqrt(kg) m and their rates; 1e-2 puts the absolute floor at 1 % of the
 #: relative one, below the size of any angle or modal amplitude that matters.

@@ -15,8 +15,9 @@ from scipy.integrate import OdeSolver
 from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
-from .trig_core import (DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, NEWTON_MAX_ITER, POSITION_TOL,
-                        ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE, TRIPLE_JUMP, VELOCITY_TOL,
+from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, NEWTON_MAX_ITER,
+                        POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE, VELOCITY_TOL,
+                        VELOCITY_TOL_LONG,
                         TrigCore, TrigDenseOutput, _linear_force_flow)
 from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
@@ -27,8 +28,6 @@ from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
-#: Method names of this module and their order.
-TRIG_ORDERS = {"trig": 2, "trig4": 4}
 #: Steps from which ``kernel = "auto"`` runs the compiled kernel: numba's start-up in a process
 #: (import 0.15-0.3 s, first batch 0.2-0.45 s; benchmarks/trig_kernel.py) is what the numpy
 #: step (0.3-0.9 ms) spends in 1000-2000 steps, so shorter runs are faster without it.
@@ -48,8 +47,10 @@ class ConstrainedTrig(OdeSolver):
     ``fun`` (none: the method needs no right-hand side).
     """
 
-    #: Order of the method: 2 (one symmetric step) or 4 (its triple-jump composition).
+    #: Order of the method: 2 (one symmetric step), 4 or 6 (its compositions, ``trig_core.COMPOSITIONS``).
     ORDER = 2
+    #: Newton's velocity stop of the method's steps, m/s (``trig_core.VELOCITY_TOL``, ``VELOCITY_TOL_LONG``).
+    VELOCITY_STOP = VELOCITY_TOL
 
     def __init__(self, fun, t0, y0, t_bound, dt: float, model: Model | None = None, kernel: str = "auto",
                  trig_filter: str = "none", run_end: float | None = None, track_work: bool = False, **_ignored):
@@ -60,6 +61,7 @@ class ConstrainedTrig(OdeSolver):
         #: numba's start-up (:data:`AUTO_NUMBA_STEPS`) over the whole run (``run_end``, s: the stepper
         #: restarts the method at a drive's corners, each solver a segment up to ``t_bound``).
         self.core = TrigCore(model)
+        self.core.velocity_tol = self.VELOCITY_STOP
         self.kernel = _resolve_kernel(kernel, ((t_bound if run_end is None else run_end) - t0) / float(dt),
                                       compiled=trig_compiled(model.scene),
                                       repaid=AUTO_NUMBA_STEPS if self.core.transverse else AUTO_NUMBA_STEPS_MATERIAL)
@@ -132,7 +134,7 @@ class ConstrainedTrig(OdeSolver):
         h = t_next - self.t
         st, quat, R, L, G = self._unpack(self.y)
         state = dict(x=st.x, R=R, quat=quat, v=st.v, L=L, eta=st.eta, eta_dot=st.eta_dot, G=G)
-        fractions = (1.0,) if self.order == 2 else TRIPLE_JUMP
+        fractions = COMPOSITIONS[self.order]
         lam, h_prev, G_prev = self._lam, self._h_prev, self._G_prev
         first = last = None
         t_sub = self.t
@@ -260,7 +262,7 @@ class ConstrainedTrig(OdeSolver):
         lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
         return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
                 "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}, "ctl": ctl,
-                "tol": np.array([POSITION_TOL, VELOCITY_TOL, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
+                "tol": np.array([POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
                                  MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
                 "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER, int(c.planar)], dtype=np.int64),
                 "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float),
@@ -309,7 +311,7 @@ class ConstrainedTrig(OdeSolver):
             return 0, 0, "t_bound"
         starts = np.concatenate([[self.t], ends[:-1]])
         h = ends - starts
-        fractions = (1.0,) if self.order == 2 else TRIPLE_JUMP
+        fractions = COMPOSITIONS[self.order]
         h_unique, step_set = np.unique(h, return_inverse=True)
         hs_sets = np.array([hu * frac for hu in h_unique for frac in fractions])
         W_sets = np.stack([self._kernel_weights(kernel, data, float(hs)) for hs in hs_sets])
@@ -631,6 +633,14 @@ class ConstrainedTrig4(ConstrainedTrig):
     """``trig4``: :class:`ConstrainedTrig`'s step composed as Yoshida's triple jump (order 4)."""
 
     ORDER = 4
+
+
+class ConstrainedTrig6(ConstrainedTrig):
+    """``trig6``: :class:`ConstrainedTrig`'s step composed as Kahan and Li's nine substeps (order 6), Newton
+    stopped at ``trig_core.VELOCITY_TOL_LONG``."""
+
+    ORDER = 6
+    VELOCITY_STOP = VELOCITY_TOL_LONG
 
 
 class TrigInertial(Inertial):

@@ -1,7 +1,8 @@
 """The step of the constrained trigonometric integrator: the plate's modes exact, the contact forces linear in a step.
 
 Issue 4's integrator whose step is not bound by the top plate mode (``solver.method =
-"trig"``, order 2, or ``"trig4"``, its fourth-order composition; ``solver.dt`` the step).
+"trig"``, order 2, ``"trig4"``, its fourth-order composition, or ``"trig6"``, a sixth-order one;
+``solver.dt`` the step).
 It moves the state of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`: the cart a free rigid
 body, constant mass matrix ``diag(m I3, I_b, I_NM)``), first described here on a plate with
 transverse modes (``u = psi e3``, paper Eq. 26-28; the truss, damping and the drive at the end).
@@ -53,7 +54,9 @@ the three feet only: O(NM).  Hence ``stabilization = "none"``: the step is its o
 The step map is symmetric (the reversed step from the end state solves the same ten
 equations), consistent of order 1, hence of order 2.  ``trig4`` composes it as Yoshida's triple jump
 (H. Yoshida, Phys. Lett. A 150, 262-268, 1990; Hairer, Lubich and Wanner, *Geometric
-Numerical Integration*, Sec. II.4) into order 4.
+Numerical Integration*, Sec. II.4) into order 4, ``trig6`` as Kahan and Li's nine-stage symmetric
+composition of order 6 (W. Kahan and R.-C. Li, Math. Comp. 66, 1089-1099, 1997, s9odr6a; Hairer, Lubich
+and Wanner, Sec. V.3.2), whose long steps need the tighter Newton stop :data:`VELOCITY_TOL_LONG`.
 
 Beyond the transverse plate (issue 13):
 
@@ -128,6 +131,12 @@ POSITION_TOL = 1e-12
 #: a few seconds it moves a foot off the surface by well under 1e-9 m, which the next step's
 #: position equations remove (1e-12 m/s would cost a third iteration per step).
 VELOCITY_TOL = 1e-10
+#: The same for ``trig6``: a residual left at a step end is not random but biased (the predictor's error
+#: has a sign), and its effect on the free coordinate (the cart's X along the rail) adds up over the
+#: steps.  At VELOCITY_TOL the paper scene's X drifted 1.1e-9 m in 100 s at trig6 dt 0.25 s and 0.125 s
+#: alike (trig4 at dt 0.01 s: 2.5e-9 m), at this tol 8.6e-12 m and 4.9e-13 m (trig4 at 0.01 s: 1.7e-12 m),
+#: order 6 down to the rounding, for a third Newton iteration in some substeps (2.6 -> 3.0 per substep).
+VELOCITY_TOL_LONG = 1e-13
 #: A Newton iteration that shrinks the residual by less than this factor rebuilds the Jacobian
 #: at the current end rows (the contact normals turned within the step).
 SLOW_RATE = 0.5
@@ -148,6 +157,12 @@ _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 #: mode keeps them as identity rows (``J[i, i] = 1``, a zero residual), so their multipliers stay 0.
 RAIL_ROWS = (0, 1, 5, 6)
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
+#: Kahan and Li's s9odr6a: nine symmetric substeps of order 6 (Math. Comp. 66, 1997, Table 3).
+_KL = (0.39216144400731413928, 0.33259913678935943860, -0.70624617255763935981, 0.082213596293550800230,
+       0.79854399093482996340)
+KAHAN_LI_6 = _KL + _KL[-2::-1]
+#: The substeps (fractions of the step) of each order's composition.
+COMPOSITIONS = {2: (1.0,), 4: TRIPLE_JUMP, 6: KAHAN_LI_6}
 
 
 def phi_functions(h_omega: np.ndarray):
@@ -302,6 +317,8 @@ class TrigCore:
         self._weights: dict[float, _Weights] = {}
         self._quadratures: dict[float, tuple] = {}
         self.newton_iterations = 0
+        #: Newton's velocity stop, m/s (:data:`VELOCITY_TOL`; ``trig6`` sets :data:`VELOCITY_TOL_LONG`).
+        self.velocity_tol = VELOCITY_TOL
 
     def unpack(self, y: np.ndarray) -> InertialState:
         """Named views of an inertial flat state (the layout's slices computed once)."""
@@ -611,7 +628,7 @@ class TrigCore:
                 fd_new = self.drive_force(t + h, x1, R1, u1[:3], u1[3:6], e1, u1[6:], t_piece)
                 settled = np.abs(fd_new - fd_b).max() <= DRIVE_FORCE_TOL
                 fd_b = fd_new
-            if pos <= POSITION_TOL and vel <= VELOCITY_TOL and settled:
+            if pos <= POSITION_TOL and vel <= self.velocity_tol and settled:
                 quat1 = quat_multiply(quat_from_rotvec(h * wbar), quat)
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1, wbar=wbar,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,

@@ -43,8 +43,10 @@ _XI_FOOT = (0, 1, 2, 2)
 
 def applies(model) -> bool:
     """Whether :func:`driven_rows` gives a model's channels: the inertial formulation with at most the PD drive
-    and the modal damping (no moving base, no ``[load]``, no prescribed drive, whose force is a multiplier)."""
-    return model.base is None and not has_load(model.scene) and prescribed_drive(model) is None
+    and the modal damping on the rails (no moving base, no ``[load]``, no prescribed drive, whose force is a
+    multiplier; no planar contact, whose six contact coordinates these rows do not read)."""
+    return (model.base is None and not has_load(model.scene) and prescribed_drive(model) is None
+            and not model.planar)
 
 
 def driven_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:

@@ -15,7 +15,8 @@ from pathlib import Path
 from ..core.errors import InputError
 
 #: Integrators (see :mod:`tricontact.sim.integrators.stepper`); ``auto`` picks one per scene (:func:`resolve_auto`).
-METHODS = ("auto", "dop853", "rk45", "radau", "bdf", "lsoda", "rk4", "midpoint", "nullspace", "trig", "trig4")
+METHODS = ("auto", "dop853", "rk45", "radau", "bdf", "lsoda", "rk4", "midpoint", "nullspace", "trig", "trig4",
+           "trig6")
 #: Top natural frequency (rad/s) above which ``auto`` treats a scene as stiff: an explicit
 #: method's step is then bound by the top mode rather than by accuracy (100 modes reach
 #: 34.6 rad/s on the paper plate; 256 modes about 90 rad/s).
@@ -24,9 +25,9 @@ AUTO_STIFF_OMEGA = 60.0
 #: can lie near a numerical resonance h Omega_k = k pi: docs/speed.md).
 TRIG_SAFE_FRACTION = 0.9
 #: Fixed-step methods: they need ``solver.dt``.
-FIXED_STEP = ("rk4", "midpoint", "trig", "trig4")
+FIXED_STEP = ("rk4", "midpoint", "trig", "trig4", "trig6")
 #: The constrained trigonometric methods (:mod:`tricontact.sim.integrators.trig`): they move the inertial formulation's state.
-TRIG_METHODS = ("trig", "trig4")
+TRIG_METHODS = ("trig", "trig4", "trig6")
 #: Inner loops of the trigonometric methods (:mod:`tricontact.sim.integrators.trig_kernel`): ``numba`` compiled (the
 #: a dependency), ``numpy`` the reference path; ``auto`` = numba when it is installed
 #: and the run has at least :data:`tricontact.sim.integrators.trig.AUTO_NUMBA_STEPS` steps (its start-up repaid).
@@ -52,9 +53,12 @@ TRIG_BASES = TRANSVERSE_BASES + ("truss",)
 #: The error constants of the trigonometric methods per scene (``e = C h^p T^q``), measured by
 #: ``python -m benchmarks.work_precision --calibrate``.
 CALIBRATION_FILE = Path(__file__).with_name("calibration") / "trig.toml"
-#: Orders p of the trigonometric methods in the error model, and their substeps per step (the cost).
-TRIG_ORDERS = {"trig4": 4, "trig": 2}
-TRIG_SUBSTEPS = {"trig4": 3, "trig": 1}
+#: Orders p of the trigonometric methods in the error model.
+TRIG_ORDERS = {"trig6": 6, "trig4": 4, "trig": 2}
+#: The CPU of a step relative to trig's, the cost ``auto`` compares them by: trig4's three substeps, trig6's
+#: nine at ~1.3x the Newton iterations (its tighter stop): 137 us a trig6 step against 37 us a trig4 step on
+#: the paper scene, compiled (100 s at dt 0.25 s and 1/30 s: 0.055 s and 0.110 s of CPU).
+TRIG_STEP_COST = {"trig6": 11.0, "trig4": 3.0, "trig": 1.0}
 #: DOP853's error per unit tol ([dop853] in :data:`CALIBRATION_FILE`, per case) is divided into the
 #: target with this margin (the constant is measured at one tol and one horizon per case).
 SCIPY_SAFETY = 3.0
@@ -198,7 +202,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
         plans = [plan_trig(scene, method, top_frequency, T, target) for method in TRIG_ORDERS]
         plans = [p for p in plans if p.overrides["solver.dt"] >= MIN_TRIG_STEP and p.predicted <= target]
         if plans:
-            best = min(plans, key=lambda p: TRIG_SUBSTEPS[p.method] / p.overrides["solver.dt"])
+            best = min(plans, key=lambda p: TRIG_STEP_COST[p.method] / p.overrides["solver.dt"])
             return dataclasses.replace(best, reason=best.reason + ", the cheapest method that meets it")
     lo, hi = AUTO_TOL_RANGE
     per_tol, source = error_constant("dop853", scene)

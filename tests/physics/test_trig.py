@@ -111,6 +111,20 @@ def test_convergence_order(n_modes, method, order, dt):
     assert abs(np.log2(e1 / e2) - order) <= ORDER_SLACK, (e1, e2)
 
 
+#: trig6's order: Kahan and Li's composition of order 6, over 100 s of the paper scene at dt 0.5 and 0.25 s
+#: (samples on step ends; measured 5.54e-10 m and 8.58e-12 m, log2 of the ratio 6.01).  At the trig4 velocity
+#: stop (VELOCITY_TOL) the smaller step's error was 1.12e-9 m, the Newton residuals' bias (a ratio of 0.5).
+ORDER_6_DT = 0.5
+ORDER_6_T = 100.0
+
+
+def test_trig6_is_of_order_6_down_to_its_newton_stop():
+    ref = reference(4, ORDER_6_T, ORDER_6_DT)
+    e1 = error(trig_run(4, "trig6", ORDER_6_DT, ORDER_6_T, ORDER_6_DT), ref)
+    e2 = error(trig_run(4, "trig6", ORDER_6_DT / 2, ORDER_6_T, ORDER_6_DT), ref)
+    assert abs(np.log2(e1 / e2) - 6.0) <= ORDER_SLACK, (e1, e2)
+
+
 def test_step_is_symmetric():
     """Stepping h then -h returns to the start: the method is time-reversible."""
     m = model(**{"plate.modes": 16})

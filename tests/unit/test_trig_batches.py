@@ -59,6 +59,7 @@ def assert_same(a, b, tol=SAME_RUN):
     (64, "trig", 0.05, 0.1, 10.0),        # every second step
     (4, "trig", 0.1, 0.25, 20.0),         # samples off the step grid: dense output, one at a time
     (4, "trig", 0.1, 0.1, 10.05),         # a last step shorter than dt, and a last sample off the grid
+    (4, "trig6", 0.5, 0.1, 10.0),         # steps longer than dt_out: samples inside every step, the last's too
 ])
 def test_batched_run_is_the_single_step_run(unbatched, n_modes, method, dt, dt_out, t_end):
     m = model(**{"plate.modes": n_modes, "initial.cart_speed": 0.05, "initial.eta_dot2": 1.0})

@@ -75,7 +75,8 @@ def mismatch(a, b) -> float:
     return float((np.abs(np.atleast_2d(a) - b) / (1.0 + np.abs(b).max(axis=0))).max())
 
 
-@pytest.mark.parametrize("n_modes, method, dt, n_steps", [(4, "trig4", 0.1, 200), (100, "trig", 0.05, 100)])
+@pytest.mark.parametrize("n_modes, method, dt, n_steps", [(4, "trig4", 0.1, 200), (100, "trig", 0.05, 100),
+                                                        (4, "trig6", 0.5, 100)])
 def test_the_kernel_takes_the_steps_of_the_numpy_path(n_modes, method, dt, n_steps):
     """Every state, the Newton count and what the next step starts from (t, rows, multipliers)."""
     fast, ref = solvers(n_modes, method, dt, 100.0)
