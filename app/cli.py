@@ -59,9 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=METHODS,
                    help="integrator (default: the scene's, auto: dop853 unless the top mode is stiff, then radau); rk4 and midpoint are fixed-step (--dt); "
                         "nullspace integrates independent coordinates exactly on the constraints")
-    p.add_argument("--dt", type=float, help="step of the fixed-step methods rk4, midpoint, trig and trig4, s")
+    p.add_argument("--dt", type=float, help="step of the fixed-step methods rk4, midpoint, trig, trig4 and trig6, s")
     p.add_argument("--kernel", choices=KERNELS,
-                   help="inner loop of trig and trig4: numba (compiled), numpy, "
+                   help="inner loop of trig, trig4 and trig6: numba (compiled), numpy, "
                         "or auto (default: numba when installed and the run has >= 2000 steps)")
     p.add_argument("--stabilization", choices=STABILIZATIONS,
                    help="constraint stabilisation (default: the scene's, projection); energy = projection plus "

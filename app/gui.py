@@ -258,7 +258,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
     solver = presets[start].scene().solver
     with gui.add_folder("Method (changes restart the run)"):
         method = gui.add_dropdown(METHOD_LABEL, METHODS, initial_value=solver.method,
-                                  hint="time integrator; rk4, midpoint, trig and trig4 are fixed-step (dt)")
+                                  hint="time integrator; rk4, midpoint, trig, trig4 and trig6 are fixed-step (dt)")
         stab = gui.add_dropdown(STABILIZATION_LABEL, STABILIZATIONS, initial_value=solver.stabilization,
                                 hint="constraint stabilisation; 'none' runs a stabilised reference beside it "
                                      "when the method takes one")

@@ -1,11 +1,12 @@
 """Work against precision per scene: each method's Pareto front, the plain DOP853 path, and where ``auto`` lands.
 
-    python -m benchmarks.pareto [--out docs] [--t-end 50] [--cases paper,paper-100,paper-fe,mt-truss]
+    python -m benchmarks.pareto [--out docs] [--t-end 50] [--cases paper,paper-100,paper-fe,paper-planar,mt-truss]
     python -m benchmarks.work_precision --scenes [...]           (the same)
 
 Per case: a reference (DOP853 at tol 1e-13, eliminated formulation, projected), then DOP853 over a
-tolerance sweep (the general path), ``trig4`` and ``trig`` over a step sweep (the steps clear of the
-numerical resonances, h Omega_max < 0.9 pi, and dividing the 0.1 s output step; compiled kernel), and
+tolerance sweep (the general path), ``trig6``, ``trig4`` and ``trig`` over a step sweep (the steps clear of
+the numerical resonances, h Omega_max < 0.9 pi, and dividing the 0.1 s output step; compiled kernel, loaded
+before the first timed run), and
 ``auto`` at the accuracy targets 1e-6 and 1e-9 m.  Error: the largest deviation of X, Y, Z and w_mid
 from the reference, m; cost: CPU seconds of the run (process time, output channels included).  The
 chart has one panel per case: each method's Pareto front (its non-dominated runs) as a line, ``auto``'s
@@ -32,7 +33,10 @@ from tricontact.sim.scenes.methods import TRIG_SAFE_FRACTION  # noqa: E402
 
 #: case -> (scene, overrides).
 CASES = {"paper": ("paper", {}), "paper-100": ("paper", {"plate.modes": 100}),
-         "paper-fe": ("paper", {"plate.basis": "fe"}), "mt-truss": ("mt-truss", {})}
+         "paper-fe": ("paper", {"plate.basis": "fe"}), "paper-planar": ("paper-planar", {}),
+         "mt-truss": ("mt-truss", {})}
+#: The trigonometric methods swept, and their colours.
+TRIG_CURVES = {"trig6": "tab:green", "trig4": "tab:blue", "trig": "tab:orange"}
 TOLS = (1e-5, 1e-7, 1e-9, 1e-11)
 STEPS = (0.1, 0.05, 0.1 / 3, 0.025, 0.1 / 6, 0.0125, 0.1 / 12)
 TARGETS = (1e-6, 1e-9)
@@ -65,7 +69,8 @@ def measure(case: str, t_end: float) -> list[dict]:
         add("DOP853 (general path)", f"tol {tol:g}", run(model, t_end=t_end, tol=tol))
     from tricontact.sim.scenes.methods import trig_applies
     if trig_applies(scene):
-        for method in ("trig4", "trig"):
+        run(model, t_end=1.0, method="trig", dt=0.1, formulation="inertial", stabilization="none", kernel="numba")
+        for method in TRIG_CURVES:
             for h in STEPS:
                 if h * top < TRIG_SAFE_FRACTION * math.pi:
                     add(method, f"dt {h:.4g}", run(model, t_end=t_end, method=method, dt=h, formulation="inertial",
@@ -95,7 +100,7 @@ def plot(rows: list[dict], out: Path) -> Path:
 
     cases = list(dict.fromkeys(r["case"] for r in rows))
     fig, axes = plt.subplots(1, len(cases), figsize=(4.2 * len(cases), 3.8), squeeze=False)
-    colours = {"DOP853 (general path)": "tab:gray", "trig4": "tab:blue", "trig": "tab:orange"}
+    colours = {"DOP853 (general path)": "tab:gray", **TRIG_CURVES}
     for ax, case in zip(axes[0], cases):
         sel = [r for r in rows if r["case"] == case and r["finished"] and r["error"] > 0]
         for curve, colour in colours.items():

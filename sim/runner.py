@@ -305,7 +305,7 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         blocks = sim.sample_blocks(times, should_stop)
         block_rows = sim.output_rows
     elif on_step_grid(sim, times) and sim.stepper.track_work():
-        # trig, trig4 (a drive, damping): the steps integrate the work themselves, batched
+        # trig, trig4, trig6 (a drive, damping): the steps integrate the work themselves, batched
         blocks = sim.sample_blocks(times, should_stop, works=True)
 
         def block_rows(tb, states, works):

@@ -169,7 +169,7 @@ class Stepper:
                 options.update(model=model, kernel=kernel, trig_filter=trig_filter, run_end=float(t_bound))
             elif trig_filter != "none":
                 raise InputError("solver.trig_filter", trig_filter, f"filters the contacts of the trigonometric "
-                                 f"methods (trig, trig4), not of {method}")
+                                 f"methods (trig, trig4, trig6), not of {method}")
             self._options, self._t_final = options, float(t_bound)
             #: Times in (t0, t_bound) where the right-hand side jumps (a drive's reference corners,
             #: :func:`tricontact.sim.bodies.drive.rhs_breakpoints`): a step ends on each, and the method restarts there.

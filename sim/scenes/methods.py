@@ -162,7 +162,7 @@ def trig_error_model(method: str, scene) -> tuple[float, float, str]:
 
 
 def error_constant(method: str, scene) -> tuple[float, str]:
-    """C of ``method`` for ``scene`` (trig, trig4: m per s^(p+2); dop853: m per unit tol) and where it
+    """C of ``method`` for ``scene`` (trig, trig4, trig6: m per s^(p+2); dop853: m per unit tol) and where it
     comes from: the scene's own case, else the largest measured times the file's safety factor."""
     table, safety = calibration()[method], float(calibration()["safety"])
     key = calibration_key(scene)
@@ -186,10 +186,10 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
     """``auto`` for ``scene`` (its ``solver.accuracy`` target, m; 0: none) over ``horizon`` s, with the top
     mode at ``top_frequency`` rad/s.
 
-    With a target and a scene the compiled trig kernel runs (:func:`trig_compiled`): for trig4
+    With a target and a scene the compiled trig kernel runs (:func:`trig_compiled`): for trig6, trig4
     and trig, the longest step that meets the target by the calibrated model ``e = C h^p T^q``, stays
     clear of the numerical resonances (h Omega_max < :data:`TRIG_SAFE_FRACTION` pi) and divides the
-    output step (batched runs); the cheaper of the two (substeps per simulated second).  Otherwise
+    output step (batched runs); the cheapest (:data:`TRIG_STEP_COST` per simulated second).  Otherwise
     DOP853, at the tol the target needs (its calibrated error per unit tol), or at the scene's tol without a
     target (:func:`resolve_auto`).
     """

@@ -183,7 +183,7 @@ def _validate_formulation_and_method(scene) -> None:
                f"{', '.join(TRIG_BASES)} under the rigid cart (on the rails or in planar contact), with the PD drive and modal damping, "
                f"without a prescribed drive, loads or base motion; this scene has {why}")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
-           f"filters the contacts of the trigonometric methods (trig, trig4), not of {s.method}")
+           f"filters the contacts of the trigonometric methods (trig, trig4, trig6), not of {s.method}")
 
 
 #: Truss boundary conditions (``truss.boundary``).
