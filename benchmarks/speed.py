@@ -439,7 +439,7 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
     DOP853 tol 1e-12 run of the same scene (X, Y, Z, w_mid; eliminated formulation, projected), its
     marginal real-time factor, and the marginal real-time factor of the general path (``auto`` without
     a target: DOP853 at the scene's tol, eliminated, projected)."""
-    from tricontact.sim import available_scenes, build_model, load_scene, run
+    from tricontact.sim import FIXED_STEP, available_scenes, build_model, load_scene, run
     rows = []
     for name in names or available_scenes():
         with warnings.catch_warnings():
@@ -458,7 +458,7 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
         n = min(len(ref.t), len(fast.t))
         err = max(float(np.abs(fast[c][:n] - ref[c][:n]).max()) for c in ("X", "Y", "Z", "w_mid"))
         sv = fast.model.scene.solver
-        step = f"dt {sv.dt:.4g} s" if sv.method in ("trig", "trig4", "rk4", "midpoint") else f"tol {sv.tol:.2g}"
+        step = f"dt {sv.dt:.4g} s" if sv.method in FIXED_STEP else f"tol {sv.tol:.2g}"
         rows.append(dict(scene=name, method=fast.method, step=step, error=err, rtf=rtf, rtf_general=rtf0,
                          finished=fast.finished))
         print(f"| {name} | {fast.method} | {step} | {err:.2g} | {rtf:.0f} | {rtf0:.0f} | {rtf / rtf0:.0f}x |",
