@@ -56,7 +56,7 @@ def test_without_a_target_auto_keeps_dop853_at_the_scenes_tol():
 
 
 def test_where_trig_does_not_apply_auto_picks_dop853_at_the_tol_the_target_needs():
-    scene = load_scene("paper-planar", {"solver.accuracy": 1e-9})
+    scene = load_scene("paper-flexible-cart", {"solver.accuracy": 1e-9})
     plan = plan_auto(scene, 0.48, 100.0)
     assert plan.method == "dop853" and plan.predicted <= 1e-9
     per_tol, _ = error_constant("dop853", scene)
@@ -77,6 +77,12 @@ def test_the_planned_step_meets_the_target_clear_of_the_resonances_on_the_output
 def test_auto_plans_the_fe_plate_on_the_fast_core():
     plan = plan_auto(load_scene("paper", {"plate.basis": "fe", "solver.accuracy": TARGET}), 0.5, 100.0)
     assert plan.method == "trig4" and plan.overrides["solver.formulation"] == "inertial"
+
+
+def test_auto_plans_planar_contact_on_the_fast_core():
+    plan = plan_auto(load_scene("paper-planar", {"solver.accuracy": TARGET}), 1.91, 100.0)
+    assert plan.method in ("trig4", "trig6") and plan.overrides["solver.formulation"] == "inertial"
+    assert "analytic-4-modes-planar" in plan.reason and plan.predicted <= TARGET
 
 
 def test_a_bad_accuracy_is_refused_by_name():
