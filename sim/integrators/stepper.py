@@ -282,7 +282,7 @@ class Stepper:
         """Let the solver integrate the work of the drive and damping in its own steps, if it can
         (``trig``, ``trig4``: ``ConstrainedTrig.track_work``), from the start (before any step);
         whether it does.  Then :meth:`works_at` gives the work at its step ends."""
-        if self._solver is None or not hasattr(self._solver, "track_work") or self.nsteps:
+        if self._solver is None or not hasattr(self._solver, "track_work") or self.nsteps or self.model.base is not None:
             return False
         self._solver.track_work = True
         self._options["track_work"] = True

@@ -259,13 +259,27 @@ class ConstrainedTrig(OdeSolver):
         if c.controller is not None:
             d = c.controller
             ctl[:] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
+        bl = np.zeros(kernel.BASE_LAW_SIZE)
+        base = (bl, np.zeros((3, 1)), np.zeros((3, 3, 1)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
+        if c.base is not None:                  # the moving base's law and the plate's modal invariants
+            bm, pl = c.base.motion, c.base.plate
+            bl[kernel._BL_ON], bl[kernel._BL_ROT], bl[kernel._BL_TRANS] = 1.0, float(bm.rotates), float(bm.translates)
+            bl[kernel._BL_N:kernel._BL_N + 3], bl[kernel._BL_C:kernel._BL_C + 3] = bm.axis, bm.centre
+            bl[kernel._BL_RATE], bl[kernel._BL_ACC] = bm.rate, bm.angular_acceleration
+            bl[kernel._BL_D:kernel._BL_D + 3] = bm.direction
+            bl[kernel._BL_SIN] = 1.0 if bm.law == "sinusoid" else 0.0
+            bl[kernel._BL_VEL], bl[kernel._BL_TACC] = bm.velocity, bm.acceleration
+            bl[kernel._BL_AMP], bl[kernel._BL_FREQ] = bm.amplitude, bm.frequency
+            base = (bl, f(pl.A, dtype=float), f(pl.E, dtype=float), f(pl.K, dtype=float),
+                    f(np.any(pl.K != 0.0, axis=(2, 3)), dtype=np.int64))
+        base = base + (f(c.Ib, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)))
         lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
         return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
                 "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}, "ctl": ctl,
                 "tol": np.array([POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
                                  MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
                 "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER, int(c.planar)], dtype=np.int64),
-                "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float),
+                "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float), "base": base,
                 "rules": {},
                 "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm)))}
 
@@ -337,7 +351,7 @@ class ConstrainedTrig(OdeSolver):
             y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
             len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
             data["lay"], data["length_x"], data["length_y"], data["tol"], data["lim"], starts,
-            self._pieces(starts, h), data["ctl"], self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
+            self._pieces(starts, h), data["ctl"], data["base"], self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
             works, works_old, works_out, G_out, Gp_out, fab, y_old)
         if done:
             self.t_old = float(starts[done - 1])
@@ -653,8 +667,8 @@ class TrigInertial(Inertial):
         check_trig_model(model)
         self._core = TrigCore(model)
 
-    def outputs(self, model, y, t=np.nan):     # t: a drive's reference
-        if self._core.transverse and not has_loads(model.scene):
+    def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
+        if self._core.transverse and not has_loads(model.scene) and model.base is None:
             return outputs_trig(self._core, y)
         if driven_rows_apply(model):           # the truss, the PD drive, the damping: in these coordinates
             return driven_outputs(model, y, t)
@@ -679,7 +693,7 @@ class TrigInertial(Inertial):
         computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss or
         with the PD drive and damping :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
         row by row from :meth:`outputs`)."""
-        if self._core.transverse and not has_loads(model.scene):
+        if self._core.transverse and not has_loads(model.scene) and model.base is None:
             return channel_rows(self._core, times, states)
         if driven_rows_apply(model):
             return driven_rows(model, times, states)

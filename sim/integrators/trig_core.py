@@ -83,6 +83,12 @@ Beyond the transverse plate (issue 13):
   ``Phi_A^T (F t_hat)`` (:meth:`TrigCore.drive_force`) at the step's ends joins the constraint forces'
   linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
   profile's piece that holds the step (whose corners the stepper makes step ends).
+* **A moving base** (:mod:`tricontact.sim.bodies.base_motion`): every coordinate stays relative to b1 (``L``
+  the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
+  generalised force of the state and time (:meth:`TrigCore.base_force`: the cart's transport, centrifugal
+  and Coriolis forces, the torque that turns Euler's equation in b1 into the inertial one, the plate's
+  modal inertial force), join the drive's as applied forces of the state (:meth:`TrigCore.applied_force`),
+  taken at the step's ends as it is.
 
 Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
 Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
@@ -113,9 +119,11 @@ from .fixed_step import HermiteDenseOutput
 MATERIAL_TOL = 1e-13
 #: Newton iterations for a foot's material point (quadratic from the last step's point: 2-3 suffice).
 MATERIAL_MAX_ITER = 20
-#: Change of the drive's end force (its generalised force's largest component, N) between two Newton
-#: iterates at which it is taken as settled: its effect on the step's end (h^2/6 per unit modal mass,
-#: h^2/(6 m) on the cart) is below 1e-14 m on the MT's truss at 0.05 s.
+#: Change of the applied end force (the drive's and the moving base's generalised force's largest component,
+#: N) between two Newton iterates at which it is taken as settled: its effect on the step's end (h^2/6 per
+#: unit modal mass, h^2/(6 m) on the cart) is below 1e-14 m on the MT's truss at 0.05 s.  (The base's
+#: fictitious forces depend on the end velocities through the Coriolis terms, 2 omega = 0.02 1/s on
+#: paper-rotating-base: each iterate shrinks their change by ~h omega, so they settle with the contact rows.)
 DRIVE_FORCE_TOL = 1e-9
 #: Below this |h_omega| = |h Omega| the phi-functions are summed as series: 1 - cos and
 #: h_omega - sin lose about 2 log10(1/h_omega) digits; at 0.2 the directly computed c3 keeps ~1e-14
@@ -297,6 +305,11 @@ class TrigCore:
         #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
         #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_force`).
         self.controller = model.controller
+        #: The moving base (:class:`tricontact.sim.bodies.base_motion.MovingBase`) or None: its fictitious forces
+        #: (:meth:`base_force`) join the applied forces of the state with the drive's (:meth:`applied_force`).
+        self.base = model.base
+        #: Whether the step has applied forces of the state and time (the drive, the moving base).
+        self.applies = self.controller is not None or self.base is not None
         self.m = model.mass
         self.Ib = model.inertia
         self.Ib_inv = model.inertia_inv
@@ -531,6 +544,43 @@ class TrigCore:
         f_vec = force * tx / np.linalg.norm(tx)
         return np.concatenate([f_vec, cross(r[0], f_vec), -(self.amp * smp.u[0]).T @ f_vec])
 
+    def base_force(self, t: float, x, R, v, omega_s, eta, eta_dot) -> np.ndarray:
+        """The moving base's fictitious generalised force (6 + NM,) on ``[x, rotation, eta]`` at a state at
+        time t (s) (:mod:`tricontact.sim.bodies.base_motion`; every coordinate relative to b1, b1 components).
+
+        With the base's ``a0, omega, alpha`` (:meth:`~tricontact.sim.bodies.base_motion.BaseMotion.at`):
+
+        * the cart's mass centre ``x``: ``-m (a0 + alpha x x + omega x (omega x x) + 2 omega x v)``;
+        * its rotation, on the angular momentum relative to b1 ``L = I w`` (``w = omega_s`` the relative
+          angular velocity, ``I = R I_b R^T``): Euler's equation in N, ``d/dt_N (I W) = tau`` with
+          ``W = omega + w``, read in b1 (``d/dt_N = d/dt_b1 + omega x``, ``dI/dt_b1 = [w] I - I [w]``) is
+          ``dL/dt = tau - omega x I W - (dI/dt) omega - I alpha``, i.e. the torque
+          ``-(I (alpha + omega x w) + W x I W - w x I w)`` (the same expression as the eliminated
+          formulation's :func:`~tricontact.sim.bodies.base_motion.base_forces`, there on ``I w' + w x I w``,
+          which is ``dL/dt``);
+        * the modes: ``-f`` of :meth:`~tricontact.sim.bodies.base_motion.PlateInertia.modal_inertial_force`.
+        """
+        bs = self.base.motion.at(t)
+        om, al = bs.omega, bs.alpha
+        I_s = R @ self.Ib @ R.T
+        W = om + omega_s
+        out = np.empty(6 + self.nm)
+        out[:3] = -self.m * (bs.a0 + cross(al, x) + cross(om, cross(om, x)) + 2.0 * cross(om, v))
+        out[3:6] = -(I_s @ (al + cross(om, omega_s)) + cross(W, I_s @ W) - cross(omega_s, I_s @ omega_s))
+        out[6:] = -self.base.plate.modal_inertial_force(bs, eta, eta_dot)
+        return out
+
+    def applied_force(self, t: float, x, R, v, omega_s, eta, eta_dot, t_piece: float | None = None) -> np.ndarray:
+        """The applied generalised forces of the state (6 + NM,) at time t (s): the drive's
+        (:meth:`drive_force`) and the moving base's (:meth:`base_force`), each where the model has it
+        (:attr:`applies`: at least one)."""
+        out = np.zeros(6 + self.nm)
+        if self.controller is not None:
+            out += self.drive_force(t, x, R, v, omega_s, eta, eta_dot, t_piece)
+        if self.base is not None:
+            out += self.base_force(t, x, R, v, omega_s, eta, eta_dot)
+        return out
+
     def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
         """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (5, 5): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
         return ((wt / self.m) * Gb[:, :3] @ Ga[:, :3].T + Gb[:, 3:6] @ (wt * Is_inv) @ Ga[:, 3:6].T
@@ -547,11 +597,12 @@ class TrigCore:
 
         ``lam_guess`` (10,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
         start Newton's iteration; with good guesses one evaluation of the plate suffices.  ``t``: the
-        step's start time, s (a drive's reference; unused without one); ``t_piece`` a time inside the
-        whole step (a composition's, default this step's middle): the drive's reference is that of the
-        profile's piece holding it (its corners are step ends).  A drive's force
-        (:meth:`drive_force`) joins the contact forces at both ends, its end value taken at each
-        iterate's end state until it moves by less than :data:`DRIVE_FORCE_TOL`.
+        step's start time, s (a drive's reference and the base's law; unused without them); ``t_piece`` a
+        time inside the whole step (a composition's, default this step's middle): the drive's reference is
+        that of the profile's piece holding it (its corners are step ends).  The applied forces of the
+        state (:meth:`applied_force`: the drive's, the moving base's fictitious ones) join the contact
+        forces at both ends, their end value taken at each iterate's end state until it moves by less
+        than :data:`DRIVE_FORCE_TOL`.
 
         Returns a dict of the end state (``x, R, quat, v, L, eta, eta_dot``, ``G`` at the
         end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (10,) N and the
@@ -575,10 +626,10 @@ class TrigCore:
         J = np.empty((10, 10))
         Ib_inv = self.Ib_inv
         previous = np.inf
-        drive = self.controller is not None
-        if drive:                                   # the drive's force at the start, and the end's first guess
+        drive = self.applies
+        if drive:                                   # the applied forces at the start, and the end's first guess
             t_piece = t + 0.5 * h if t_piece is None else t_piece
-            fd_a = self.drive_force(t, x, R, v, Is_inv @ L, eta, eta_dot, t_piece)
+            fd_a = self.applied_force(t, x, R, v, Is_inv @ L, eta, eta_dot, t_piece)
             fd_b = fd_a
         for it in range(NEWTON_MAX_ITER):
             fa = lam[:5] @ G0
@@ -612,9 +663,16 @@ class TrigCore:
             g1, G1n, r1, F1 = self.rows(x1, R1, e1)
             gd1 = G1n @ u1
             self.newton_iterations += 1
-            # The end force was applied along the previous iterate's rows G1; to first order,
-            # the residual had it been applied along the new rows G1n (removes the lag).
+            # The end force was applied along the previous iterate's rows G1, and with the applied forces at
+            # the previous iterate's end state; to first order, the residual had it been applied along the new
+            # rows G1n and with the applied forces at this iterate's end (removes both lags).
             dfb = lam[5:] @ (G1n - G1)
+            settled = True
+            if drive:                                   # the applied end force at this iterate's end state
+                fd_new = self.applied_force(t + h, x1, R1, u1[:3], u1[3:6], e1, u1[6:], t_piece)
+                dfb = dfb + (fd_new - fd_b)
+                settled = np.abs(fd_new - fd_b).max() <= DRIVE_FORCE_TOL
+                fd_b = fd_new
             rot = Is_inv @ dfb[3:6]
             res = np.concatenate([g1 + G1n @ (wq_b * dfb) + G1n[:, 3:6] @ (hh6 * rot),
                                   gd1 + G1n @ (wp_b * dfb) + G1n[:, 3:6] @ (h2 * rot)])
@@ -623,11 +681,6 @@ class TrigCore:
             vel = max(np.abs(gd1).max(), a_res[5:].max())
             if not (math.isfinite(pos) and math.isfinite(vel)):
                 return None
-            settled = True
-            if drive:                                   # the end force at this iterate's end state
-                fd_new = self.drive_force(t + h, x1, R1, u1[:3], u1[3:6], e1, u1[6:], t_piece)
-                settled = np.abs(fd_new - fd_b).max() <= DRIVE_FORCE_TOL
-                fd_b = fd_new
             if pos <= POSITION_TOL and vel <= self.velocity_tol and settled:
                 quat1 = quat_multiply(quat_from_rotvec(h * wbar), quat)
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1, wbar=wbar,

@@ -101,6 +101,16 @@ KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
 #: Entries of the drive's constant vector ``ctl``: on (1.0) or off, and the controller's feed-forward
 #: mass (kg), gains kp (N/m), kd (N s/m) and saturation (N) (:class:`tricontact.sim.bodies.drive.Controller`).
 _CTL_ON, _CTL_FFM, _CTL_KP, _CTL_KD, _CTL_MAX = 0, 1, 2, 3, 4
+#: Entries of the moving base's law vector ``bl`` (:class:`tricontact.sim.bodies.base_motion.BaseMotion`): on (1.0)
+#: or off, rotates, translates, the axis n (3), the centre c (3, m), rate (rad/s) and angular acceleration
+#: (rad/s^2), the direction d (3), the law (1.0 sinusoid, 0.0 constant acceleration), velocity (m/s),
+#: acceleration (m/s^2), amplitude (m), frequency (Hz).
+(_BL_ON, _BL_ROT, _BL_TRANS, _BL_N, _BL_C, _BL_RATE, _BL_ACC, _BL_D, _BL_SIN, _BL_VEL, _BL_TACC, _BL_AMP,
+ _BL_FREQ) = 0, 1, 2, 3, 6, 9, 10, 11, 14, 15, 16, 17, 18
+#: Its length.
+BASE_LAW_SIZE = 19
+#: Rows of the base state ``bs`` (5, 3) of :func:`_base_state`: a0, omega, alpha, v0 (b1 components), scratch.
+_BS_A0, _BS_OM, _BS_AL, _BS_V0, _BS_TMP = 0, 1, 2, 3, 4
 #: Entries of a truss mode's row of ``tb`` (NM, 6) (:func:`tricontact.sim.bodies.truss.kernel_table`): the
 #: beam wavenumber b (1/m), sigma, the numerator and denominator of ``A e^z = N e^(z - bL) / D``, b L,
 #: and the mass normalisation; a torsion mode's: k (1/m), 0, 0, 0, 0, its normalisation.
@@ -436,6 +446,132 @@ def _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol,
 
 
 @_jit
+def _cross_add(a, b, scale, out):
+    """``out += scale (a x b)`` (3,)."""
+    out[0] += scale * (a[1] * b[2] - a[2] * b[1])
+    out[1] += scale * (a[2] * b[0] - a[0] * b[2])
+    out[2] += scale * (a[0] * b[1] - a[1] * b[0])
+
+
+@_jit
+def _base_state(bl, t, bs):
+    """``BaseMotion.at``: the base's ``a0``, ``omega``, ``alpha`` and ``v0`` (b1 components) at time t (s) in
+    the rows of ``bs`` (5, 3) (:data:`_BS_A0` ...) from the law ``bl`` (:data:`_BL_ON` ...)."""
+    th = rate = acc = 0.0
+    if bl[_BL_ROT] > 0.0:
+        acc = bl[_BL_ACC]
+        th, rate = bl[_BL_RATE] * t + 0.5 * acc * t * t, bl[_BL_RATE] + acc * t
+    sd = sdd = 0.0
+    if bl[_BL_TRANS] > 0.0:
+        if bl[_BL_SIN] > 0.0:
+            w = 2.0 * np.pi * bl[_BL_FREQ]
+            sn, cs = math.sin(w * t), math.cos(w * t)
+            sd, sdd = bl[_BL_AMP] * w * cs, -bl[_BL_AMP] * w * w * sn
+        else:
+            sd, sdd = bl[_BL_VEL] + bl[_BL_TACC] * t, bl[_BL_TACC]
+    n0, n1, n2 = bl[_BL_N], bl[_BL_N + 1], bl[_BL_N + 2]
+    st, ct = math.sin(th), 1.0 - math.cos(th)
+    # C0 = I + sin(th) K + (1 - cos th) K K, K = skew(n); d in b1 = C0^T d
+    K = ((0.0, -n2, n1), (n2, 0.0, -n0), (-n1, n0, 0.0))
+    a0, om, al, v0, tmp = bs[_BS_A0], bs[_BS_OM], bs[_BS_AL], bs[_BS_V0], bs[_BS_TMP]
+    for j in range(3):
+        dj = 0.0
+        for i in range(3):
+            kk = K[i][0] * K[0][j] + K[i][1] * K[1][j] + K[i][2] * K[2][j]
+            c0 = (1.0 if i == j else 0.0) + st * K[i][j] + ct * kk
+            dj += c0 * bl[_BL_D + i]
+        tmp[j] = dj
+    c = bl[_BL_C:_BL_C + 3]
+    for i in range(3):
+        om[i] = rate * bl[_BL_N + i]
+        al[i] = acc * bl[_BL_N + i]
+        v0[i] = sd * tmp[i]
+        a0[i] = sdd * tmp[i]
+    _cross_add(om, c, -1.0, v0)
+    _cross_add(al, c, -1.0, a0)
+    w0 = om[1] * c[2] - om[2] * c[1]
+    w1 = om[2] * c[0] - om[0] * c[2]
+    w2 = om[0] * c[1] - om[1] * c[0]
+    a0[0] -= om[1] * w2 - om[2] * w1
+    a0[1] -= om[2] * w0 - om[0] * w2
+    a0[2] -= om[0] * w1 - om[1] * w0
+
+
+@_jit
+def _base_force(bc, t, x, R, v, om_rel, eta, eta_dot, m, out):
+    """``TrigCore.base_force``: ``out`` (6 + NM,) += the moving base's fictitious generalised force at a state
+    at time t (s) (``om_rel`` the space-frame relative angular velocity): the cart's ``-m (a0 + alpha x x +
+    omega x (omega x x) + 2 omega x v)``, the torque ``-(I (alpha + omega x w) + W x I W - w x I w)``, the
+    modes' ``-f`` of ``PlateInertia.modal_inertial_force``.  ``bc = (bl, A, E, K, kmask, Ib, bs, I3)``: the
+    law, the plate's invariants (A (3, NM), E (3, 3, NM), K (3, 3, NM, NM) and the (3, 3) blocks of K that
+    are not zero), the cart's body inertia, scratch (5, 3) and (4, 3, 3)."""
+    bl, A, Ebl, Kbl, kmask, Ib, bs, I3 = bc
+    _base_state(bl, t, bs)
+    a0, om, al, tmp = bs[_BS_A0], bs[_BS_OM], bs[_BS_AL], bs[_BS_TMP]
+    # the cart's translation
+    for i in range(3):
+        tmp[i] = a0[i]
+    _cross_add(al, x, 1.0, tmp)
+    w0 = om[1] * x[2] - om[2] * x[1]
+    w1 = om[2] * x[0] - om[0] * x[2]
+    w2 = om[0] * x[1] - om[1] * x[0]
+    tmp[0] += om[1] * w2 - om[2] * w1
+    tmp[1] += om[2] * w0 - om[0] * w2
+    tmp[2] += om[0] * w1 - om[1] * w0
+    _cross_add(om, v, 2.0, tmp)
+    for i in range(3):
+        out[i] += -m * tmp[i]
+    # its rotation: I_s = R Ib R^T, W = omega + w
+    Is, T, B, Wx = I3[0], I3[1], I3[2], I3[3]
+    _mat3(R, Ib, T)
+    _mat3_bt(T, R, Is)
+    W0, W1, W2 = om[0] + om_rel[0], om[1] + om_rel[1], om[2] + om_rel[2]
+    u0 = al[0] + (om[1] * om_rel[2] - om[2] * om_rel[1])
+    u1 = al[1] + (om[2] * om_rel[0] - om[0] * om_rel[2])
+    u2 = al[2] + (om[0] * om_rel[1] - om[1] * om_rel[0])
+    IW0 = Is[0, 0] * W0 + Is[0, 1] * W1 + Is[0, 2] * W2
+    IW1 = Is[1, 0] * W0 + Is[1, 1] * W1 + Is[1, 2] * W2
+    IW2 = Is[2, 0] * W0 + Is[2, 1] * W1 + Is[2, 2] * W2
+    Iw0 = Is[0, 0] * om_rel[0] + Is[0, 1] * om_rel[1] + Is[0, 2] * om_rel[2]
+    Iw1 = Is[1, 0] * om_rel[0] + Is[1, 1] * om_rel[1] + Is[1, 2] * om_rel[2]
+    Iw2 = Is[2, 0] * om_rel[0] + Is[2, 1] * om_rel[1] + Is[2, 2] * om_rel[2]
+    for i in range(3):
+        ang = Is[i, 0] * u0 + Is[i, 1] * u1 + Is[i, 2] * u2
+        if i == 0:
+            ang += (W1 * IW2 - W2 * IW1) - (om_rel[1] * Iw2 - om_rel[2] * Iw1)
+        elif i == 1:
+            ang += (W2 * IW0 - W0 * IW2) - (om_rel[2] * Iw0 - om_rel[0] * Iw2)
+        else:
+            ang += (W0 * IW1 - W1 * IW0) - (om_rel[0] * Iw1 - om_rel[1] * Iw0)
+        out[3 + i] += -ang
+    # the modes: B = skew(alpha) + skew(omega)^2, f = A^T a0 + B : E + (B : K) eta + 2 (W : K) eta_dot
+    Wx[0, 0], Wx[0, 1], Wx[0, 2] = 0.0, -om[2], om[1]
+    Wx[1, 0], Wx[1, 1], Wx[1, 2] = om[2], 0.0, -om[0]
+    Wx[2, 0], Wx[2, 1], Wx[2, 2] = -om[1], om[0], 0.0
+    _mat3(Wx, Wx, B)
+    B[0, 1] -= al[2]
+    B[0, 2] += al[1]
+    B[1, 0] += al[2]
+    B[1, 2] -= al[0]
+    B[2, 0] -= al[1]
+    B[2, 1] += al[0]
+    nm = eta.size
+    for n in range(nm):
+        f = a0[0] * A[0, n] + a0[1] * A[1, n] + a0[2] * A[2, n]
+        for i in range(3):
+            for j in range(3):
+                f += B[i, j] * Ebl[i, j, n]
+        for i in range(3):
+            for j in range(3):
+                if kmask[i, j]:
+                    b, w = B[i, j], 2.0 * Wx[i, j]
+                    Kn = Kbl[i, j, n]
+                    for k in range(nm):
+                        f += b * (Kn[k] * eta[k]) + w * (Kn[k] * eta_dot[k])
+        out[6 + n] += -f
+
+
+@_jit
 def _reference(piece, t, ref):
     """``tricontact.sim.bodies.drive.reference_on_piece``: the reference ``ref`` (3,) (s m, v m/s, a m/s^2) at
     time t (s) of the profile's piece ``piece`` (4,) = (t_piece s, and its s, v, a there)."""
@@ -660,7 +796,7 @@ def _lu_solve(A, piv, b):
 
 # ---------------------------------------------------------------------------- one step
 @_jit
-def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
+def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
           x, R, quat, v, L, eta, eta_dot,
           Gs, i0, i1, sa, sb, lam,
           x1, R1, quat1, v1, L1, om1, e1, ed1, F1, r1, wk, mw):
@@ -670,7 +806,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
     ``W`` (8, NM) the step's weights (:data:`WEIGHT_NAMES`); ``rc`` the plate and cart
     constants of :func:`_rows` (a tuple); ``tol``, ``lim`` the tolerances and limits.  ``ctl`` the
     drive's constants (:data:`_CTL_ON` ...) and ``ref`` (2, 3) its reference at the step's start and
-    end (the profile's piece holding the whole step; unused without a drive).  Newton
+    end (the profile's piece holding the whole step; unused without a drive); ``bt`` (2,) the step's start
+    and end times (s) and ``bc`` the moving base's constants (:func:`_base_force`; off: ``bc[0][_BL_ON] = 0``).  Newton
     starts from the multipliers ``lam`` (10,) N and the end rows ``Gs[i1]`` (``i1`` is ``i0`` or
     ``sa``); each iterate's end rows go to ``Gs[sa]`` or ``Gs[sb]`` (neither ``i0`` nor ``i1``).
     ``wk`` (10, 6 + NM) and ``mw`` (a tuple) work arrays (:func:`_advance`).
@@ -687,6 +824,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
     e_free, ed_free, fa, fb, dfb, s6, p6 = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6]
     fd_a, fd_b, fd_new = wk[7], wk[8], wk[9]
     drive = ctl[_CTL_ON] > 0.0
+    base = bc[0][_BL_ON] > 0.0
+    applied = drive or base                     # applied forces of the state (TrigCore.applied_force)
     Is_inv, E, Rm, tmp33 = mw[0], mw[1], mw[2], mw[3]
     J, piv, res, g1, gd1, v3, tmp53 = mw[4], mw[5], mw[6], mw[7], mw[8], mw[9], mw[10]
     M, aq, ap = mw[11], mw[12], mw[13]
@@ -709,8 +848,14 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
     previous = np.inf
     iterations = 0
     dr, dF = mw[14], mw[15]
-    if drive:                                   # the drive's force at the start, and the end's first guess
-        _drive_force(ref[0], ctl, x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, dr, dF, fd_a)
+    if applied:                                 # the applied forces at the start, and the end's first guess
+        if drive:
+            _drive_force(ref[0], ctl, x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, dr, dF,
+                         fd_a)
+        else:
+            fd_a[:] = 0.0
+        if base:
+            _base_force(bc, bt[0], x, R, v, wbar, eta, eta_dot, m, fd_a)
         for c in range(fd_a.size):
             fd_b[c] = fd_a[c]
     for _ in range(lim[_NEWTON_MAX]):
@@ -728,7 +873,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
                 a += lam[i] * G0[i, 6 + n]
                 b += lam[5 + i] * G1[i, 6 + n]
             fa[6 + n], fb[6 + n] = a, b
-        if drive:
+        if applied:
             for c in range(fa.size):
                 fa[c] = fa[c] + fd_a[c]
                 fb[c] = fb[c] + fd_b[c]
@@ -768,13 +913,25 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
         _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
               tb, fam, geo, tol, lim, mat, g1, G1n, r1, F1)
         iterations += 1
-        # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1):
-        # res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot, g' + G1n W_p dfb + ...],
-        # dfb = lam_b (G1n - G1); the cart and rotation columns first, then the modes in one pass.
+        settled = True
+        if applied:                             # the applied end force at this iterate's end state
+            if drive:
+                _drive_force(ref[1], ctl, x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo, tol, lim, mat, dr, dF,
+                             fd_new)
+            else:
+                fd_new[:] = 0.0
+            if base:
+                _base_force(bc, bt[1], x1, R1, v1, om1, e1, ed1, m, fd_new)
+        # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1, and with the
+        # applied forces at this iterate's end): res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot,
+        # g' + G1n W_p dfb + ...], dfb = lam_b (G1n - G1) + (fd_new - fd_b); the cart and rotation columns
+        # first, then the modes in one pass.
         for c in range(6):
             a = 0.0
             for i in range(5):
                 a += lam[5 + i] * (G1n[i, c] - G1[i, c])
+            if applied:
+                a = a + (fd_new[c] - fd_b[c])
             dfb[c] = a
         _vec3(Is_inv, dfb[3:6], rot)
         for i in range(5):
@@ -787,6 +944,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
             d = 0.0
             for i in range(m0, 5):
                 d += lam[5 + i] * (G1n[i, c] - G1[i, c])
+            if applied:
+                d = d + (fd_new[c] - fd_b[c])
             dq, dp = qb[n] * d, pb[n] * d
             for i in range(m0, 5):
                 gn = G1n[i, c]
@@ -806,9 +965,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl,
             finite = finite and math.isfinite(g1[i]) and math.isfinite(gd1[i])
         if not finite:
             return False, new, iterations
-        settled = True
-        if drive:                               # the end force at this iterate's end state
-            _drive_force(ref[1], ctl, x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo, tol, lim, mat, dr, dF, fd_new)
+        if applied:
             change = 0.0
             for c in range(fd_new.size):
                 change = max(change, abs(fd_new[c] - fd_b[c]))
@@ -940,7 +1097,7 @@ def _spare(a, b, c, d, e):
 
 @_jit
 def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_sub,
-             record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl,
+             record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl, bc,
              work, damping, tq_sets, wq_sets, Wq_sets, works, works_old, works_out, G_out, Gp_out, fab_out, y_old):
     """``n_steps`` successive ``ConstrainedTrig._numpy_step`` calls from the flat state ``y``.
 
@@ -949,7 +1106,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     at ``y`` and ``Gp_in`` the rows at the last substep's start.  Step k has ``n_sub`` substeps; substep j's length
     and weights are ``hs_sets[q]``, ``W_sets[q]`` (8, NM), ``q = step_set[k] n_sub + j``; step k starts
     at ``starts[k]`` s, and a drive (``ctl``) follows the profile's piece ``pieces[k]`` (4,)
-    (:func:`_reference`).  With ``work`` true each substep adds its drive's work and damping's
+    (:func:`_reference`); ``bc`` the moving base's constants (:func:`_base_force`).  With ``work`` true each substep adds its drive's work and damping's
     dissipation (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``,
     ``wq_sets[q]``, ``Wq_sets[q]``) to ``works`` (2,) J, committed with the step; recorded rows get the
     committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
@@ -978,7 +1135,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     om, F, r = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
     y_new, lam_w = np.empty_like(y), np.empty(10)
     fa_first = np.empty(ncol)
-    refs2, trial = np.empty((2, 3)), np.empty(2)
+    refs2, trial, bt = np.empty((2, 3)), np.empty(2), np.empty(2)
     ww = (np.empty(nm), np.empty(nm), np.empty(ncol), np.empty(ncol), np.empty((5, 3)), np.empty((4, 3, 3)),
           np.empty((3, 3)))
     # _step's work arrays: e_free, ed_free, fa, fb, dfb, s6, p6 (rows of wk); Is_inv, E, Rm, a
@@ -1005,6 +1162,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
             hs = hs_sets[q]
             _reference(pieces[k], t_sub, refs2[0])
             _reference(pieces[k], t_sub + hs, refs2[1])
+            bt[0], bt[1] = t_sub, t_sub + hs
             if hp != 0.0:      # predictor: the force and the rows extrapolated linearly in time
                 ratio = hs / hp
                 for i in range(5):
@@ -1021,7 +1179,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
                 sa = _spare(cg, cp, i0, -1, -1)
             ip = i0
             sb = _spare(cg, cp, i0, sa, -1)
-            ok, i_end, it = _step(hs, W_sets[q], m, Ib_inv, rc, tol, lim, refs2, ctl,
+            ok, i_end, it = _step(hs, W_sets[q], m, Ib_inv, rc, tol, lim, refs2, ctl, bt, bc,
                                   X[b], RR[b], Q[b], V[b], LL[b], E[b], ED[b],
                                   Gs, i0, ig, sa, sb, lam_w,
                                   X[1 - b], RR[1 - b], Q[1 - b], V[1 - b], LL[1 - b], om, E[1 - b], ED[1 - b],

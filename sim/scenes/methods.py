@@ -88,16 +88,15 @@ def has_load(scene) -> bool:
 
 def trig_blocker(scene) -> tuple[str, object, str] | None:
     """What keeps the trigonometric methods from this scene, as ``(key, value, why)``, or None: they model
-    a basis of :data:`TRIG_BASES` under the rigid cart, on the rails or in planar contact, with the PD drive and
-    modal damping,
-    without a prescribed drive, an applied load or base motion (what :mod:`tricontact.sim.integrators.trig_core`
-    models)."""
+    a basis of :data:`TRIG_BASES` under the rigid cart, on the rails or in planar contact, with the PD drive,
+    modal damping and a moving base, without a prescribed drive or an applied load (what
+    :mod:`tricontact.sim.integrators.trig_core` models; what a moving base excludes besides,
+    :mod:`tricontact.sim.scenes.validate` checks)."""
     p = scene.plate
     checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
               ("cart.modes", scene.cart.modes, scene.cart.modes == 0, "a flexible cart"),
               ("drive.mode", scene.drive.mode, not scene.drive.enabled or scene.drive.mode == "controlled",
                "a prescribed drive (a rheonomic constraint)"),
-              ("base.motion", scene.base.motion, scene.base.motion == "none", "a moving base"),
               ("load", "[load]", not has_load(scene), "an applied load"))
     for key, value, ok, why in checks:
         if not ok:

@@ -180,8 +180,8 @@ def _validate_formulation_and_method(scene) -> None:
     if blocker is not None:
         key, value, why = blocker
         _check(False, key, value, f"{s.method} (tricontact.sim.integrators.trig) integrates the modes of "
-               f"{', '.join(TRIG_BASES)} under the rigid cart (on the rails or in planar contact), with the PD drive and modal damping, "
-               f"without a prescribed drive, loads or base motion; this scene has {why}")
+               f"{', '.join(TRIG_BASES)} under the rigid cart (on the rails or in planar contact), with the PD drive, modal damping "
+               f"and a moving base, without a prescribed drive or loads; this scene has {why}")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
            f"filters the contacts of the trigonometric methods (trig, trig4), not of {s.method}")
 
@@ -299,8 +299,10 @@ def _validate_base(scene) -> None:
            f"must be one of {', '.join(TRANSLATION_LAWS)}")
     if b.motion == "none":
         return
-    _check(s.formulation == "eliminated", "solver.formulation", s.formulation,
-           f"a moving base (base.motion = {b.motion!r}) is implemented in the eliminated formulation only")
+    _check(s.formulation == "eliminated" or (s.formulation == "inertial" and s.method in TRIG_METHODS),
+           "solver.formulation", s.formulation,
+           f"a moving base (base.motion = {b.motion!r}) is implemented in the eliminated formulation and in "
+           f"the trigonometric methods' steps ({', '.join(TRIG_METHODS)}, formulation inertial) only")
     _check(s.stabilization != "energy", "solver.stabilization", s.stabilization,
            "energy constraint control restores a conserved energy; with a moving base the energy "
            "changes by the base's work: use projection")
