@@ -24,6 +24,7 @@ from .model import Model
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
 from .integrators.stepper import Stepper, make_formulation, work_terms
+from .integrators.trig_core import N_WORKS
 from .observables.energy_balance import WorkSampler, fill_work_rows, work_sources
 
 #: Seconds of wall clock between two progress callbacks.
@@ -169,7 +170,7 @@ class Simulation:
                 yield block[0], block[1], work_terms(block[2])
 
     def _blocks(self, times: np.ndarray, should_stop, works: bool):
-        """:meth:`sample_blocks`' blocks as ``(t, states, tracked works (K, 2) of a batch or None)``."""
+        """:meth:`sample_blocks`' blocks as ``(t, states, tracked works (K, N_WORKS) of a batch or None)``."""
         st = self.stepper
         grid = st.step_grid()
         i, n = 0, len(times)
@@ -181,7 +182,7 @@ class Simulation:
             size = len(st.y)
             most = max(1, min(BATCH_STEPS, BATCH_BYTES // (8 * size)))
             buf = np.empty((most, size))
-            wbuf = np.empty((most, 2)) if works else None
+            wbuf = np.empty((most, N_WORKS)) if works else None
         while grid is not None and i < n and st.status == "running":
             if not on[i]:
                 # A sample between step ends (a dt that does not divide dt_out): the steps before it in

@@ -59,6 +59,7 @@ from .formulations import FORMULATIONS, Formulation, NullSpace
 from ..scenes.methods import FIXED_STEP, TRIG_METHODS, check_combination
 from ..model import Model
 from .trig import ConstrainedTrig, ConstrainedTrig4, ConstrainedTrig6, TrigInertial
+from .trig_core import N_WORKS
 
 #: Integrator class of each method name (``nullspace`` integrates with DOP853; ``auto`` is
 #: resolved per scene by :class:`~tricontact.sim.runner.Simulation`, and means DOP853 if it gets here).
@@ -94,11 +95,12 @@ WORK_TIME_TOL = 1e-9
 
 
 def work_terms(works) -> np.ndarray:
-    """``(W_base, W_drive, D_damping, W_load)`` (..., 4) J of the ``(W_drive, D_damping)`` (..., 2) a trig
-    solver integrates (:meth:`Stepper.track_work`; it models no base motion and no load)."""
+    """``(W_base, W_drive, D_damping, W_load)`` (..., 4) J of the ``(W_drive, D_damping, W_base)`` (...,
+    ``N_WORKS``) a trig solver integrates (:meth:`Stepper.track_work`; it models no load)."""
     works = np.asarray(works, dtype=float)
     out = np.zeros(works.shape[:-1] + (4,))
-    out[..., 1:3] = works
+    out[..., 1:3] = works[..., :2]
+    out[..., 0] = works[..., 2]
     return out
 
 
@@ -282,7 +284,7 @@ class Stepper:
         """Let the solver integrate the work of the drive and damping in its own steps, if it can
         (``trig``, ``trig4``: ``ConstrainedTrig.track_work``), from the start (before any step);
         whether it does.  Then :meth:`works_at` gives the work at its step ends."""
-        if self._solver is None or not hasattr(self._solver, "track_work") or self.nsteps or self.model.base is not None:
+        if self._solver is None or not hasattr(self._solver, "track_work") or self.nsteps:
             return False
         self._solver.track_work = True
         self._options["track_work"] = True
@@ -295,7 +297,7 @@ class Stepper:
         if not getattr(s, "track_work", False):
             return None
         near = lambda a: a is not None and abs(t - a) <= WORK_TIME_TOL * max(1.0, abs(t))   # noqa: E731
-        return work_terms(s.works if near(s.t) else s._works_old if near(s.t_old) else np.full(2, np.nan))
+        return work_terms(s.works if near(s.t) else s._works_old if near(s.t_old) else np.full(N_WORKS, np.nan))
 
     def ready_kernel(self) -> bool:
         """Load a compiled inner loop of the solver now, if it has one (``trig``, ``trig4``:
@@ -330,7 +332,7 @@ class Stepper:
         The batch stops before a step that would fail, one step before the step limit, or at the
         bound, so that the next :meth:`step` does the failing or last step with every check and
         stop of this class; the wall-clock limit is checked after the batch (its steps are kept).
-        A solver without batches does none (returns 0).  ``works_out`` (rows of ``out``, 2): the tracked work
+        A solver without batches does none (returns 0).  ``works_out`` (rows of ``out``, ``N_WORKS``): the tracked work
         ``(W_drive, D_damping)`` after each step (:meth:`track_work`).  A breakpoint inside the batch restarts
         the method there, as :meth:`step` does, and the batch goes on.
         """

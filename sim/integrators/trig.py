@@ -15,7 +15,7 @@ from scipy.integrate import OdeSolver
 from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
-from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, NEWTON_MAX_ITER,
+from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS, NEWTON_MAX_ITER,
                         POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE, VELOCITY_TOL,
                         VELOCITY_TOL_LONG,
                         TrigCore, TrigDenseOutput, _linear_force_flow)
@@ -85,7 +85,7 @@ class ConstrainedTrig(OdeSolver):
         #: Whether steps integrate the work of the drive and damping (:meth:`TrigCore.step_work`), and that
         #: work since the start, ``(W_drive, D_damping)`` J, at ``t`` (and at ``t_old``).
         self.track_work = bool(track_work)
-        self.works = self._works_old = np.zeros(2)
+        self.works = self._works_old = np.zeros(N_WORKS)
 
     @property
     def nnewton(self) -> int:
@@ -181,7 +181,7 @@ class ConstrainedTrig(OdeSolver):
         state, a contact point off the plate (as :func:`tricontact.sim.dynamics.assembly.check_xi_on_plate`).  The
         solver then stays at the last good step's end, so that the next :meth:`step` redoes that
         step and fails as it always does.  ``reason``: "" when all ``n_steps`` were done, else
-        "newton", "non-finite", "left plate" or "t_bound".  ``works_out`` (rows of ``out``, 2): the
+        "newton", "non-finite", "left plate" or "t_bound".  ``works_out`` (rows of ``out``, ``N_WORKS``): the
         work :attr:`works` after each recorded step (with :attr:`track_work`).  ``t``, ``y``, the multipliers, the
         Newton count, ``t_old`` (the last step's start) and the last step's dense output end as after
         those steps.
@@ -260,7 +260,8 @@ class ConstrainedTrig(OdeSolver):
             d = c.controller
             ctl[:] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
         bl = np.zeros(kernel.BASE_LAW_SIZE)
-        base = (bl, np.zeros((3, 1)), np.zeros((3, 3, 1)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
+        base = (bl, np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
+        pv = np.zeros((5, 3))
         if c.base is not None:                  # the moving base's law and the plate's modal invariants
             bm, pl = c.base.motion, c.base.plate
             bl[kernel._BL_ON], bl[kernel._BL_ROT], bl[kernel._BL_TRANS] = 1.0, float(bm.rotates), float(bm.translates)
@@ -272,7 +273,10 @@ class ConstrainedTrig(OdeSolver):
             bl[kernel._BL_AMP], bl[kernel._BL_FREQ] = bm.amplitude, bm.frequency
             base = (bl, f(pl.A, dtype=float), f(pl.E, dtype=float), f(pl.K, dtype=float),
                     f(np.any(pl.K != 0.0, axis=(2, 3)), dtype=np.int64))
-        base = base + (f(c.Ib, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)))
+            pv[0, 0], pv[1], pv[2:] = pl.mass, pl.first, pl.second
+        ncol = 6 + nm
+        base = base + (f(c.Ib, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)), pv, f(c.omega2, dtype=float),
+                       (np.zeros(ncol), np.zeros(nm), np.zeros((3, 3, 3)), np.zeros((4, 3))))
         lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
         return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
                 "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}, "ctl": ctl,
@@ -340,7 +344,7 @@ class ConstrainedTrig(OdeSolver):
             tq_sets, wq_sets, Wq_sets = data["no_rule"]
         works, works_old = np.array(self.works, dtype=float), np.array(self._works_old, dtype=float)
         if works_out is None:
-            works_out = np.empty((max(n // record_every, 1), 2))
+            works_out = np.empty((max(n // record_every, 1), N_WORKS))
         y = np.array(self.y, dtype=float)
         G = np.array(self._unpack(self.y)[4], dtype=float)
         Gp = np.zeros_like(G) if self._G_prev is None else np.array(self._G_prev, dtype=float)
@@ -668,8 +672,8 @@ class TrigInertial(Inertial):
         self._core = TrigCore(model)
 
     def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
-        if self._core.transverse and not has_loads(model.scene) and model.base is None:
-            return outputs_trig(self._core, y)
+        if self._core.transverse and not has_loads(model.scene):
+            return outputs_trig(self._core, y, 0.0 if np.isnan(t) else t)
         if driven_rows_apply(model):           # the truss, the PD drive, the damping: in these coordinates
             return driven_outputs(model, y, t)
         # a moving base, a [load], a prescribed drive: the hinge chain's channels of the state
@@ -679,8 +683,13 @@ class TrigInertial(Inertial):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with the PD
         drive and modal damping only (no base motion, no ``[load]``), in these coordinates, O(NM): the drive's
         generalised force (:meth:`TrigCore.drive_force`) on the velocities ``[v, omega, eta_dot]``, and
-        ``sum c eta_dot^2``; otherwise the hinge chain's (the formulation's default)."""
+        ``sum c eta_dot^2``; with a moving base alone on a transverse body, its power from the output rows
+        (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise the hinge chain's (the
+        formulation's default)."""
         core = self._core
+        if model.base is not None and core.transverse and not has_loads(model.scene):
+            # a moving base alone: its power from the output rows in these coordinates (channel_rows)
+            return np.array([outputs_trig(core, y, t)["base"][1], 0.0, 0.0, 0.0])
         if model.base is not None or has_load(model.scene) or prescribed_drive(model) is not None:
             return super().power_terms(model, y, t)
         st = core.unpack(y)
@@ -693,7 +702,7 @@ class TrigInertial(Inertial):
         computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss or
         with the PD drive and damping :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
         row by row from :meth:`outputs`)."""
-        if self._core.transverse and not has_loads(model.scene) and model.base is None:
+        if self._core.transverse and not has_loads(model.scene):
             return channel_rows(self._core, times, states)
         if driven_rows_apply(model):
             return driven_rows(model, times, states)

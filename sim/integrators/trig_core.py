@@ -104,7 +104,8 @@ import numpy as np
 from scipy.integrate import DenseOutput
 from scipy.linalg.lapack import dgetrf, dgetrs
 
-from ..core.rotations import cross, quat_from_rotvec, quat_multiply, rotvec_matrix
+from ..bodies.base_motion import axial
+from ..core.rotations import cross, quat_from_rotvec, quat_multiply, rotvec_matrix, skew
 from ..bodies.basis import SimplySupportedPlate
 from ..scenes.methods import TRANSVERSE_BASES
 from ..core.state import InertialState
@@ -157,6 +158,8 @@ ROTATION_TOL = 1e-17
 #: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
 #: by milliradians per step at the steps this method is stable for).
 ROTATION_MAX_ANGLE = 1.0
+#: The works a step integrates (:meth:`TrigCore.step_work`): the drive's, the damping's dissipation, the base's.
+N_WORKS = 3
 #: A last step shorter than this fraction of dt is merged into the one before it.
 DT_SNAP = 1e-9
 #: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
@@ -360,10 +363,11 @@ class TrigCore:
         return q
 
     def step_work(self, h: float, t: float, t_piece: float, start: dict, end: dict) -> np.ndarray:
-        """``(W_drive, D_damping)`` (2,) J over one step of length h (s, signed) from ``start`` (``x, R, v, L,
-        eta, eta_dot``) at time t (s) to ``end`` (:meth:`step`'s result): the powers of the drive (its force
-        at the state, :meth:`drive_force`, on the velocities ``[v, omega, eta_dot]``) and of the damping
-        (``sum c eta_dot^2``) integrated by :meth:`quadrature` along the step's own motion: the modes'
+        """``(W_drive, D_damping, W_base)`` (:data:`N_WORKS`,) J over one step of length h (s, signed) from
+        ``start`` (``x, R, v, L, eta, eta_dot``) at time t (s) to ``end`` (:meth:`step`'s result): the powers of
+        the drive (its force at the state, :meth:`drive_force`, on the velocities ``[v, omega, eta_dot]``), of
+        the damping (``sum c eta_dot^2``) and of the moving base's reactions (:meth:`base_power`, with the
+        step's force at the node) integrated by :meth:`quadrature` along the step's own motion: the modes'
         exact response to the step's linear force ``f_a -> f_b``, the cart's translation and angular
         momentum under it, its rotation ``exp(tau [w_bar]) R``.  That motion is the same run backward from
         the end, so the step with its work is symmetric and trig4's composition integrates the work to
@@ -373,20 +377,45 @@ class TrigCore:
         df = (fb - fa) / h
         x0, R0, v0, L0, e0, d0 = (start[k] for k in ("x", "R", "v", "L", "eta", "eta_dot"))
         m = self.m
-        out = np.zeros(2)
+        out = np.zeros(N_WORKS)
         for tau, w, W in zip(taus.tolist(), wts.tolist(), modal):
             f = fa + df * tau
             eta_dot = W.msin * e0 + W.cos_d * d0 + W.pa * fa[6:] + W.pb * f[6:]
-            x = R = v = omega = eta = None                     # the configuration: only a drive needs it
-            if self.controller is not None:
+            x = R = v = omega = eta = None                     # the configuration: only the applied forces need it
+            if self.applies:
                 eta = W.cos * e0 + W.sin_over * d0 + W.qa * fa[6:] + W.qb * f[6:]
                 x = x0 + tau * v0 + (0.5 * tau * tau) * fa[:3] / m + (tau * tau * tau / 6.0) * df[:3] / m
                 v = v0 + tau * fa[:3] / m + (0.5 * tau * tau) * df[:3] / m
                 L = L0 + tau * fa[3:6] + (0.5 * tau * tau) * df[3:6]
                 R = rotvec_matrix(tau * end["wbar"]) @ R0
                 omega = R @ (self.Ib_inv @ (R.T @ L))
-            out += w * np.array(self.power(t + tau, x, R, v, omega, eta, eta_dot, t_piece))
+            out[:2] += w * np.array(self.power(t + tau, x, R, v, omega, eta, eta_dot, t_piece))
+            if self.base is not None:
+                out[2] += w * self.base_power(t + tau, x, R, v, omega, eta, eta_dot, f)
         return out
+
+    def base_power(self, t: float, x, R, v, omega_s, eta, eta_dot, f) -> float:
+        """The power P (W) of the base's reactions, ``v0 . F + omega . G`` of
+        :mod:`tricontact.sim.observables.base_energy` (``F = int a dm``, ``G = int r x a dm`` over both bodies),
+        at a state at time t (s) moved by the generalised force ``f`` (6 + NM,) (contact and applied, as the
+        step's ``fa``, ``fb``): the cart's inertial ``m a = f[:3] - f_base[:3]`` and ``d/dt_N (I W) = f[3:6] -
+        f_base[3:6]`` (:meth:`base_force`: what remains is the force of the plate and the drive on it), the
+        plate's from its ``eta'' = -Omega^2 eta - c eta' + f[6:]`` and the transport field as
+        :func:`tricontact.sim.observables.base_energy.base_power` has it."""
+        bs = self.base.motion.at(t)
+        pl = self.base.plate
+        fc = f - self.base_force(t, x, R, v, omega_s, eta, eta_dot)
+        eta_ddot = -self.omega2 * eta + f[6:]
+        if self.damping is not None:
+            eta_ddot = eta_ddot - self.damping * eta_dot
+        w = bs.omega
+        Wx = skew(w)
+        B = skew(bs.alpha) + Wx @ Wx
+        centre = pl.first + pl.A @ eta
+        F = pl.mass * bs.a0 + B @ centre + 2.0 * cross(w, pl.A @ eta_dot) + pl.A @ eta_ddot + fc[:3]
+        G = (cross(centre, bs.a0) + axial(pl.second_moment(eta) @ B.T) + 2.0 * axial(pl.moment_of(eta, eta_dot) @ Wx.T)
+             + axial(pl.moment_of(eta, eta_ddot)) + cross(x, fc[:3]) + fc[3:6])
+        return float(bs.v0 @ F + w @ G)
 
     def power(self, t: float, x, R, v, omega, eta, eta_dot, t_piece: float | None = None) -> tuple[float, float]:
         """``(P_drive, P_damping)`` W at a state at time t (s) (``omega`` the space-frame angular velocity):

@@ -502,10 +502,11 @@ def _base_force(bc, t, x, R, v, om_rel, eta, eta_dot, m, out):
     """``TrigCore.base_force``: ``out`` (6 + NM,) += the moving base's fictitious generalised force at a state
     at time t (s) (``om_rel`` the space-frame relative angular velocity): the cart's ``-m (a0 + alpha x x +
     omega x (omega x x) + 2 omega x v)``, the torque ``-(I (alpha + omega x w) + W x I W - w x I w)``, the
-    modes' ``-f`` of ``PlateInertia.modal_inertial_force``.  ``bc = (bl, A, E, K, kmask, Ib, bs, I3)``: the
+    modes' ``-f`` of ``PlateInertia.modal_inertial_force``.  ``bc = (bl, A, E, K, kmask, Ib, bs, I3, ...)``: the
     law, the plate's invariants (A (3, NM), E (3, 3, NM), K (3, 3, NM, NM) and the (3, 3) blocks of K that
-    are not zero), the cart's body inertia, scratch (5, 3) and (4, 3, 3)."""
-    bl, A, Ebl, Kbl, kmask, Ib, bs, I3 = bc
+    are not zero), the cart's body inertia, scratch (5, 3) and (4, 3, 3) (the base state, then B and
+    omega~ in I3[2], I3[3]); the rest :func:`_base_power`'s."""
+    bl, A, Ebl, Kbl, kmask, Ib, bs, I3 = bc[0], bc[1], bc[2], bc[3], bc[4], bc[5], bc[6], bc[7]
     _base_state(bl, t, bs)
     a0, om, al, tmp = bs[_BS_A0], bs[_BS_OM], bs[_BS_AL], bs[_BS_TMP]
     # the cart's translation
@@ -582,9 +583,93 @@ def _reference(piece, t, ref):
 
 
 @_jit
+def _plate_moment(Ebl, Kbl, kmask, eta, xv, transpose_E, out):
+    """``out`` (3, 3) = ``E x`` (or its transpose) + ``sum_kl K[:, :, k, l] eta_k x_l`` of the plate's invariants
+    (``PlateInertia.moment_of``: transposed; ``second_moment``'s terms: both)."""
+    nm = eta.size
+    for i in range(3):
+        for j in range(3):
+            a = 0.0
+            for n in range(nm):
+                a += (Ebl[j, i, n] if transpose_E else Ebl[i, j, n]) * xv[n]
+            if kmask[i, j]:
+                Kij = Kbl[i, j]
+                for k in range(nm):
+                    b = 0.0
+                    for l in range(nm):
+                        b += Kij[k, l] * xv[l]
+                    a += eta[k] * b
+            out[i, j] = a
+
+
+@_jit
+def _axial_abt(M, B, scale, out):
+    """``out += scale axial(M B^T)`` (3,): ``axial(Y) = (Y_12 - Y_21, Y_20 - Y_02, Y_01 - Y_10)``."""
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        yjk = M[j, 0] * B[k, 0] + M[j, 1] * B[k, 1] + M[j, 2] * B[k, 2]
+        ykj = M[k, 0] * B[j, 0] + M[k, 1] * B[j, 1] + M[k, 2] * B[j, 2]
+        out[i] += scale * (yjk - ykj)
+
+
+@_jit
+def _base_power(bc, t, x, R, v, om_rel, eta, eta_dot, f, damping, m):
+    """``TrigCore.base_power``: the power (W) of the base's reactions ``v0 . F + omega . G`` at a state at time
+    t (s) moved by the generalised force ``f`` (6 + NM,).  From ``bc`` (:func:`_base_force`) besides: ``pv``
+    (5, 3) the plate's mass (kg, row 0), first (row 1) and second moments (rows 2-4), ``omega2`` (NM,) and the
+    scratch ``bw = (fb (6 + NM,), eta_ddot (NM,), (3, 3, 3), (4, 3))``."""
+    pv, omega2, bw = bc[8], bc[9], bc[10]
+    fbase, edd, M3, V4 = bw
+    fbase[:] = 0.0
+    _base_force(bc, t, x, R, v, om_rel, eta, eta_dot, m, fbase)   # also leaves the base state, B and omega~ in bc
+    A, Ebl, Kbl, kmask, bs, I3 = bc[1], bc[2], bc[3], bc[4], bc[6], bc[7]
+    a0, om, v0 = bs[_BS_A0], bs[_BS_OM], bs[_BS_V0]
+    B, Wx = I3[2], I3[3]
+    nm = eta.size
+    for n in range(nm):
+        edd[n] = -omega2[n] * eta[n] + f[6 + n]
+        edd[n] = edd[n] - damping[n] * eta_dot[n]
+    centre, Aed, F, G = V4[0], V4[1], V4[2], V4[3]
+    for i in range(3):
+        c = pv[1, i]
+        ad = add = 0.0
+        for n in range(nm):
+            c += A[i, n] * eta[n]
+            ad += A[i, n] * eta_dot[n]
+            add += A[i, n] * edd[n]
+        centre[i], Aed[i] = c, ad
+        F[i] = pv[0, 0] * a0[i] + add + (f[i] - fbase[i])
+    for i in range(3):
+        F[i] += B[i, 0] * centre[0] + B[i, 1] * centre[1] + B[i, 2] * centre[2]
+        G[i] = f[3 + i] - fbase[3 + i]
+    _cross_add(om, Aed, 2.0, F)
+    _cross_add(centre, a0, 1.0, G)
+    M2, N = M3[0], M3[1]
+    _plate_moment(Ebl, Kbl, kmask, eta, eta, True, M2)          # second moment: second + E eta + (E eta)^T + K eta eta
+    for i in range(3):
+        for j in range(3):
+            e = 0.0
+            for n in range(nm):
+                e += Ebl[i, j, n] * eta[n]
+            M2[i, j] += pv[2 + i, j] + e
+    _axial_abt(M2, B, 1.0, G)
+    _plate_moment(Ebl, Kbl, kmask, eta, eta_dot, True, N)
+    _axial_abt(N, Wx, 2.0, G)
+    _plate_moment(Ebl, Kbl, kmask, eta, edd, True, N)
+    for i in range(3):
+        G[i] += N[(i + 1) % 3, (i + 2) % 3] - N[(i + 2) % 3, (i + 1) % 3]
+    fc = M3[2, 0]
+    for i in range(3):
+        fc[i] = f[i] - fbase[i]
+    _cross_add(x, fc, 1.0, G)
+    return (v0[0] * F[0] + v0[1] * F[1] + v0[2] * F[2]) + (om[0] * G[0] + om[1] * G[1] + om[2] * G[2])
+
+
+@_jit
 def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_dot, fa, fb, wbar, m, Ib_inv,
-                  rc, tol, lim, ww, out):
-    """``TrigCore.step_work``: ``out`` (2,) += the drive's work and the damping's dissipation (J) over the
+                  rc, tol, lim, ww, bc, out):
+    """``TrigCore.step_work``: ``out`` (3,) += the drive's work, the damping's dissipation and the base's work
+    (J, :func:`_base_power`; ``bc`` its constants and scratch) over the
     converged step of length h from time ``t0`` (s): the powers at the nodes ``tq`` (Q,) s of the rule
     ``wq`` (Q,) s (zero weights pad it), along the step's own motion (the modes by their weights
     ``Wq`` (Q, 8, NM) of length tau under the linear force ``fa -> fb``, the cart's translation and angular
@@ -595,6 +680,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
     E, Rq, dr, tmp = mats[0], mats[1], mats[2], mats[3]
     nm, ncol = eta.size, fa.size
     drive = ctl[_CTL_ON] > 0.0
+    base = bc[0][_BL_ON] > 0.0
     for i in range(tq.size):
         w = wq[i]
         if w == 0.0:
@@ -607,7 +693,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
             d_n[n] = W[1, n] * eta[n] + W[7, n] * eta_dot[n] + W[5, n] * fa[6 + n] + W[6, n] * f[6 + n]
         for n in range(nm):
             out[1] += w * (damping[n] * (d_n[n] * d_n[n]))
-        if not drive:
+        if not (drive or base):
             continue
         for n in range(nm):
             e_n[n] = W[0, n] * eta[n] + W[2, n] * eta_dot[n] + W[3, n] * fa[6 + n] + W[4, n] * f[6 + n]
@@ -619,12 +705,15 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
         _rotation(tau * wbar[0], tau * wbar[1], tau * wbar[2], math.inf, E)       # (the step's turn: no guard)
         _mat3(E, R, Rq)
         _body_to_space(Rq, Ib_inv, Lq, tmp[:2], om)
-        _reference(piece, t0 + tau, ref)
-        _drive_force(ref, ctl, xq, Rq, vq, om, e_n, d_n, s, amp, tb, fam, geo, tol, lim, matw, dr, dF, fd)
-        p = fd[0] * vq[0] + fd[1] * vq[1] + fd[2] * vq[2] + fd[3] * om[0] + fd[4] * om[1] + fd[5] * om[2]
-        for n in range(nm):
-            p += fd[6 + n] * d_n[n]
-        out[0] += w * p
+        if drive:
+            _reference(piece, t0 + tau, ref)
+            _drive_force(ref, ctl, xq, Rq, vq, om, e_n, d_n, s, amp, tb, fam, geo, tol, lim, matw, dr, dF, fd)
+            p = fd[0] * vq[0] + fd[1] * vq[1] + fd[2] * vq[2] + fd[3] * om[0] + fd[4] * om[1] + fd[5] * om[2]
+            for n in range(nm):
+                p += fd[6 + n] * d_n[n]
+            out[0] += w * p
+        if base:
+            out[2] += w * _base_power(bc, t0 + tau, xq, Rq, vq, om, e_n, d_n, f, damping, m)
 
 
 @_jit
@@ -1107,8 +1196,8 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     and weights are ``hs_sets[q]``, ``W_sets[q]`` (8, NM), ``q = step_set[k] n_sub + j``; step k starts
     at ``starts[k]`` s, and a drive (``ctl``) follows the profile's piece ``pieces[k]`` (4,)
     (:func:`_reference`); ``bc`` the moving base's constants (:func:`_base_force`).  With ``work`` true each substep adds its drive's work and damping's
-    dissipation (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``,
-    ``wq_sets[q]``, ``Wq_sets[q]``) to ``works`` (2,) J, committed with the step; recorded rows get the
+    dissipation and the base's work (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``,
+    ``wq_sets[q]``, ``Wq_sets[q]``) to ``works`` (3,) J, committed with the step; recorded rows get the
     committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
 
     A step is committed (``y``, ``lam`` overwritten) only when its Newton iterations converge,
@@ -1135,7 +1224,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     om, F, r = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
     y_new, lam_w = np.empty_like(y), np.empty(10)
     fa_first = np.empty(ncol)
-    refs2, trial, bt = np.empty((2, 3)), np.empty(2), np.empty(2)
+    refs2, trial, bt = np.empty((2, 3)), np.empty(works.size), np.empty(2)
     ww = (np.empty(nm), np.empty(nm), np.empty(ncol), np.empty(ncol), np.empty((5, 3)), np.empty((4, 3, 3)),
           np.empty((3, 3)))
     # _step's work arrays: e_free, ed_free, fa, fb, dfb, s6, p6 (rows of wk); Is_inv, E, Rm, a
@@ -1156,7 +1245,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         ok = True
         step_iterations = 0
         t_sub = starts[k]
-        trial[0], trial[1] = works[0], works[1]
+        trial[:] = works
         for j in range(n_sub):
             q = step_set[k] * n_sub + j
             hs = hs_sets[q]
@@ -1192,7 +1281,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
             if work:
                 _substep_work(hs, t_sub, pieces[k], ctl, damping, tq_sets[q], wq_sets[q], Wq_sets[q],
                               X[b], RR[b], V[b], LL[b], E[b], ED[b], wk[2], wk[3], mw[9][1], m, Ib_inv,
-                              rc, tol, lim, ww, trial)
+                              rc, tol, lim, ww, bc, trial)
             t_sub += hs
             hp, i0, b = hs, i_end, 1 - b
         if not ok:
@@ -1217,12 +1306,12 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         iterations += step_iterations
         fab_out[0] = fa_first
         fab_out[1] = wk[3]
-        works_old[0], works_old[1] = works[0], works[1]
-        works[0], works[1] = trial[0], trial[1]
+        works_old[:] = works
+        works[:] = trial
         done += 1
         if done % record_every == 0:
             out[rows] = y
-            works_out[rows, 0], works_out[rows, 1] = works[0], works[1]
+            works_out[rows] = works
             rows += 1
     G_out[:] = Gs[cg]
     Gp_out[:] = Gs[cp]

@@ -154,6 +154,13 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     A[:, 2:, 2:] += Gm @ Gm.transpose(0, 2, 1)
     b = -c + np.einsum("kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, cross(w_s, L)))
     b[:, 2:] += _dot(Gm, core.omega2 * eta)
+    moving = getattr(core, "base", None) is not None
+    if moving:                                              # the base's fictitious forces join the applied ones
+        bstate = [core.base.motion.at(float(t)) for t in times]
+        Qb = _base_forces(core, bstate, x, R, v, w_s, eta, eta_d)
+        b -= (D @ (Qb[:, :3, None] / core.m))[..., 0] + np.einsum(
+            "kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, Qb[:, 3:6]))
+        b[:, 2:] -= _dot(Gm, Qb[:, 6:])
     lam = np.zeros((K, 5))
     lam[:, kept] = np.linalg.solve(A[:, kept, kept], b[:, kept, None])[..., 0]
     rowf = lam[..., None] * D                               # (K, 5, 3) force of each row
@@ -174,14 +181,95 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     n /= np.sqrt((n * n).sum(axis=2))[..., None]
     energy = 0.5 * (core.m * (v * v).sum(1) + ((om_b @ core.Ib) * om_b).sum(1)
                     + (eta_d * eta_d).sum(1) + (core.omega2 * eta * eta).sum(1))
-    return np.column_stack([times, x, euler123_angles(R), eta @ core.model.mid_row, xi, eta, energy,
-                            residual, forces.reshape(K, 9), (forces * n).sum(axis=2)])
+    cols = [times, x, euler123_angles(R), eta @ core.model.mid_row, xi, eta, energy, residual, forces.reshape(K, 9),
+            (forces * n).sum(axis=2)]
+    if moving:                 # energy_inertial, base_power; base_work nan (the runner fills it)
+        fc = np.concatenate([(lam[..., None] * D).sum(axis=1), (lam[..., None] * Grot).sum(axis=1)], axis=1)
+        eta_dd = -core.omega2 * eta + np.einsum("kr,krn->kn", lam[:, 2:], Gm) + Qb[:, 6:]
+        cols += list(_base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc)) + [np.full(K, np.nan)]
+    return np.column_stack(cols)
 
 
-def outputs_trig(core, y: np.ndarray) -> dict:
-    """The inertial formulation's output channels of one state ``y`` (the keys and values of
-    :func:`tricontact.sim.dynamics.inertial.outputs_inertial`), from :func:`channel_rows`; a test holds them to it."""
-    r = channel_rows(core, np.zeros(1), y[None, :])[0]
+def _base_arrays(bstate):
+    """a0, v0, omega, alpha (K, 3) each and skew(omega), B = skew(alpha) + skew(omega)^2 (K, 3, 3) of the
+    :class:`tricontact.sim.bodies.base_motion.BaseState` s of a block."""
+    a0, v0, om, al = (np.array([getattr(b, k) for b in bstate]) for k in ("a0", "v0", "omega", "alpha"))
+    Wx, Al = _skew(om), _skew(al)
+    return a0, v0, om, al, Wx, Al + Wx @ Wx
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    """skew(w) (K, 3, 3) of vectors w (K, 3)."""
+    out = np.zeros(w.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return out
+
+
+def _base_forces(core, bstate, x, R, v, w_s, eta, eta_d) -> np.ndarray:
+    """The moving base's fictitious generalised forces (K, 6 + NM) of a block of states
+    (:meth:`tricontact.sim.integrators.trig_core.TrigCore.base_force`, one state at a time there): the cart's
+    ``-m (a0 + alpha x x + omega x (omega x x) + 2 omega x v)``, the torque ``-(I (alpha + omega x w) + W x I W
+    - w x I w)`` (``w = w_s`` the relative angular velocity, I = R I_b R^T, W = omega + w), the modes' ``-f``
+    of :meth:`tricontact.sim.bodies.base_motion.PlateInertia.modal_inertial_force`."""
+    a0, _, om, al, Wx, B = _base_arrays(bstate)
+    pl = core.base.plate
+    Is = R @ core.Ib @ R.transpose(0, 2, 1)
+    W = om + w_s
+    iw = lambda u: np.einsum("kij,kj->ki", Is, u)        # noqa: E731
+    Q = np.empty((len(x), 6 + core.nm))
+    Q[:, :3] = -core.m * (a0 + cross(al, x) + cross(om, cross(om, x)) + 2.0 * cross(om, v))
+    Q[:, 3:6] = -(iw(al + cross(om, w_s)) + cross(W, iw(W)) - cross(w_s, iw(w_s)))
+    Q[:, 6:] = -(a0 @ pl.A + np.einsum("kij,ijn->kn", B, pl.E) + np.einsum("kij,ijnl,kl->kn", B, pl.K, eta)
+                 + 2.0 * np.einsum("kij,ijnl,kl->kn", Wx, pl.K, eta_d))
+    return Q
+
+
+def _axial(Y: np.ndarray) -> np.ndarray:
+    """``eps_ijk Y_jk`` (K, 3) of (K, 3, 3) matrices (:func:`tricontact.sim.bodies.base_motion.axial`)."""
+    return np.stack([Y[:, 1, 2] - Y[:, 2, 1], Y[:, 2, 0] - Y[:, 0, 2], Y[:, 0, 1] - Y[:, 1, 0]], axis=1)
+
+
+def _base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
+    """``energy_inertial`` (K,) J and ``base_power`` (K,) W of a block (:mod:`tricontact.sim.observables.base_energy`
+    in these coordinates): the plate's kinetic energy with its transport, its strain energy and the cart's with
+    its absolute velocity ``v0 + omega x x + v`` and angular velocity ``omega + w``; the power ``v0 . F + omega . G``
+    of the base's reactions with the plate's ``int a dm``, ``int r x a dm`` from ``eta_dd`` (K, NM) and the cart's
+    from the contact forces on it ``fc`` (K, 6) (force, moment about its mass centre: ``m a`` and ``d/dt_N (I W)``)."""
+    a0, v0, om, _, Wx, B = _base_arrays(bstate)
+    pl = core.base.plate
+    Ee = np.einsum("ijn,kn->kij", pl.E, eta)
+
+    def moment(e):                                      # int r (Phi e)^T dm (K, 3, 3): PlateInertia.moment_of
+        return np.einsum("ijn,kn->kji", pl.E, e) + np.einsum("ijnl,kn,kl->kij", pl.K, eta, e)
+
+    M2 = pl.second + Ee + Ee.transpose(0, 2, 1) + np.einsum("ijnl,kn,kl->kij", pl.K, eta, eta)
+    Jp = np.trace(M2, axis1=1, axis2=2)[:, None, None] * np.eye(3) - M2
+    dot = lambda a, b: (a * b).sum(axis=1)              # noqa: E731
+    Ae, Aed, Aedd = eta @ pl.A.T, eta_d @ pl.A.T, eta_dd @ pl.A.T
+    N_d = moment(eta_d)
+    t_plate = (0.5 * pl.mass * dot(v0, v0) + dot(v0, cross(om, pl.first + Ae)) + dot(v0, Aed)
+               + 0.5 * dot(om, np.einsum("kij,kj->ki", Jp, om)) + dot(om, _axial(N_d)) + 0.5 * dot(eta_d, eta_d))
+    strain = 0.5 * (core.omega2 * eta * eta).sum(axis=1)
+    Is = R @ core.Ib @ R.transpose(0, 2, 1)
+    V = v0 + cross(om, x) + v
+    W = om + w_s
+    t_cart = 0.5 * core.m * dot(V, V) + 0.5 * dot(W, np.einsum("kij,kj->ki", Is, W))
+    centre = pl.first + Ae
+    F = pl.mass * a0 + np.einsum("kij,kj->ki", B, centre) + 2.0 * cross(om, Aed) + Aedd + fc[:, :3]
+    G = (cross(centre, a0) + _axial(M2 @ B.transpose(0, 2, 1)) + 2.0 * _axial(N_d @ Wx.transpose(0, 2, 1))
+         + _axial(moment(eta_dd)) + cross(x, fc[:, :3]) + fc[:, 3:6])
+    return t_plate + strain + t_cart, dot(v0, F) + dot(om, G)
+
+
+def outputs_trig(core, y: np.ndarray, t: float = 0.0) -> dict:
+    """The inertial formulation's output channels of one state ``y`` at time t (s: a moving base's law) (the keys
+    and values of :func:`tricontact.sim.dynamics.inertial.outputs_inertial`, and a moving base's ``base``), from
+    :func:`channel_rows`; a test holds them to it."""
+    r = channel_rows(core, np.array([t], dtype=float), y[None, :])[0]
     nm, o = core.nm, 8 + (6 if core.planar else 4)          # o: the first modal column, after xi
-    return dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:o],
-                eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm], forces=r[o + 2 + nm:o + 11 + nm].reshape(3, 3))
+    out = dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:o],
+               eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm], forces=r[o + 2 + nm:o + 11 + nm].reshape(3, 3))
+    if getattr(core, "base", None) is not None:             # energy_inertial, base_power, base_work (nan)
+        out["base"] = tuple(r[o + 14 + nm:o + 17 + nm])
+    return out

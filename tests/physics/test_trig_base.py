@@ -11,6 +11,9 @@ import numpy as np
 import pytest
 
 from tricontact.sim import build_model, load_scene, run
+from tricontact.sim.integrators.trig import TrigInertial
+from tricontact.sim.observables.channels import channel_names, outputs as outputs_eliminated, row
+from tricontact.sim.runner import Simulation
 
 #: The fast path against the general path, m, on X, Y, Z and w_mid over :data:`T_END` (the issue's bound;
 #: trig4 at dt 0.05 s measured 1.19e-10 m on paper-rotating-base and 1.33e-10 m on the translating base).
@@ -31,6 +34,13 @@ GENERAL_TOL = 1e-7
 #: paper-rotating-base: the integrator's error (measured 1.28e-11, where the base's work over the run is
 #: 6.3e-5 of max |E|); 8x the measured value.
 BALANCE_REL = 1e-10
+#: The output rows of trig runs in the inertial coordinates (channel_rows: the contact forces with the base's
+#: forces among the applied ones, energy_inertial, base_power) against the hinge chain's channels of the same
+#: states, relative to 1 + |value| (measured 4.6e-15 on the general motion).
+ROWS_MATCH = 1e-12
+#: The compiled kernel against the numpy step, every channel (base_work: the steps' own work, _substep_work
+#: against TrigCore.step_work), relative to 1 + |value| (measured 1.1e-13 on the general motion over 10 s).
+KERNEL_MATCH = 1e-11
 CHANNELS = ("X", "Y", "Z", "w_mid")
 TRIG = dict(method="trig4", formulation="inertial", stabilization="none", kernel="numpy")
 
@@ -101,3 +111,35 @@ def test_the_energy_balance_closes_on_a_trig_run(rotating_trig4):
     E = rotating_trig4["energy_inertial"]
     assert np.ptp(rotating_trig4["base_work"]) > 1e4 * BALANCE_REL * np.abs(E).max()
     assert balance_gap(rotating_trig4) <= BALANCE_REL
+
+
+def test_the_fast_rows_are_the_hinge_chains_channels():
+    """channel_rows on a moving base (the general motion, states of a trig4 run between and on step ends)
+    gives every channel of the hinge chain's outputs of the same states: the contact forces, the inertial
+    energy and the base's power (its plate and cart parts from the accelerations these coordinates give)."""
+    m = build_model(load_scene("paper", GENERAL))
+    sim = Simulation(m, 10.0, method="trig4", dt=DT, formulation="inertial", stabilization="none", kernel="numpy")
+    times, states = zip(*[(t, np.array(y)) for t, y in sim.states_at(np.array([0.0, 1.3, 4.05, 7.7]))])
+    form = TrigInertial(m)
+    fast = form.output_rows(m, np.array(times), np.array(states))
+    slow = np.array([row(m, t, outputs_eliminated(m, form.to_eliminated(m, y), t)) for t, y in zip(times, states)])
+    names = channel_names(sim.model)
+    assert np.all(np.isnan(fast[:, names.index("base_work")]))              # the runner fills it
+    keep = [i for i, n in enumerate(names) if n != "base_work"]
+    assert np.abs(fast[:, keep] - slow[:, keep]).max(axis=0).max() <= ROWS_MATCH * (1 + np.abs(slow[:, keep]).max())
+    assert np.abs(slow[:, names.index("base_power")]).max() > 1.0                # the base does work
+
+
+@pytest.mark.parametrize("overrides", [{}, GENERAL, TRANSLATION], ids=["rotating", "general", "translation"])
+def test_the_kernel_steps_a_moving_base_as_the_numpy_step_does(overrides):
+    """The compiled step (_base_state, _base_force in _step; _base_power in _substep_work) against TrigCore's:
+    every channel, the base's work integrated in the steps, and the same Newton iterations."""
+    pytest.importorskip("numba")
+    m = build_model(load_scene("paper-rotating-base" if not overrides else "paper",
+                               {"output.dt_out": DT_OUT, **overrides}))
+    a = run(m, t_end=10.0, dt=DT, **TRIG)
+    b = run(m, t_end=10.0, dt=DT, **{**TRIG, "kernel": "numba"})
+    assert a.finished and b.finished, (a.status, b.status)
+    assert a.stepper.nnewton == b.stepper.nnewton
+    for c in a.names:
+        assert np.abs(a[c] - b[c]).max() <= KERNEL_MATCH * (1 + np.abs(a[c]).max()), c
