@@ -32,6 +32,7 @@ from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_ORDERS, TRIG_SA
 CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basis": "fe"}),
          ("analytic-100-modes", "paper", {"plate.modes": 100}), ("analytic-1024-modes", "paper", {"plate.modes": 1024}),
          ("analytic-4-modes-planar", "paper-planar", {}),    # A, B, C free over the plate (x, y, yaw)
+         ("analytic-4-modes-base", "paper-rotating-base", {}),   # the plate's base spinning at 0.01 rad/s
          ("truss-6-modes-driven", "mt-truss", {}),
          # the truss without its drive: the MT coasting at 2 cm/s, z1, y1 and t1 ringing (tests/physics/test_fast_core.py)
          ("truss-6-modes", "mt-truss", {"drive.enabled": False, "initial.eta1": 0.05, "initial.eta_dot2": 0.02,

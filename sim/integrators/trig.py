@@ -663,9 +663,11 @@ class ConstrainedTrig6(ConstrainedTrig):
 
 class TrigInertial(Inertial):
     """The inertial formulation as the trigonometric methods run it: the same state and
-    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate) or, on
-    the truss and with the PD drive and damping, of :func:`tricontact.sim.observables.driven_rows.driven_rows`
-    (the inertial formulation's equations with the drive and the damping in its applied forces)."""
+    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate; on a moving
+    base with the base's forces and channels) or, on the truss and with the PD drive and damping, of
+    :func:`tricontact.sim.observables.driven_rows.driven_rows` (the inertial formulation's equations with the
+    drive and the damping in its applied forces).  (Its ``rhs``, the inertial formulation's, has no base forces:
+    a moving base is refused to the inertial formulation under other methods, :mod:`tricontact.sim.scenes.validate`.)"""
 
     def __init__(self, model: Model):
         check_trig_model(model)
@@ -676,7 +678,7 @@ class TrigInertial(Inertial):
             return outputs_trig(self._core, y, 0.0 if np.isnan(t) else t)
         if driven_rows_apply(model):           # the truss, the PD drive, the damping: in these coordinates
             return driven_outputs(model, y, t)
-        # a moving base, a [load], a prescribed drive: the hinge chain's channels of the state
+        # a moving base with loads, a [load], a prescribed drive: the hinge chain's channels of the state
         return outputs_eliminated(model, self.to_eliminated(model, y), t)
 
     def power_terms(self, model, y, t):

@@ -88,7 +88,8 @@ Beyond the transverse plate (issue 13):
   generalised force of the state and time (:meth:`TrigCore.base_force`: the cart's transport, centrifugal
   and Coriolis forces, the torque that turns Euler's equation in b1 into the inertial one, the plate's
   modal inertial force), join the drive's as applied forces of the state (:meth:`TrigCore.applied_force`),
-  taken at the step's ends as it is.
+  taken at the step's ends as it is.  The base's work is integrated in the steps with the drive's
+  (:meth:`TrigCore.base_power`: the power ``v0 . F + omega . G`` of its reactions, from the step's force).
 
 Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
 Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE

@@ -15,7 +15,12 @@ thousand); :func:`outputs_trig` is the same at K = 1, as a dict.  The equations:
   the three surface rows only, :mod:`tricontact.sim.contact.planar`);
 * the residual: the nine position constraints of paper Eq. 15-17 for the free cart, the feet
   against the plate's points at the stored contact coordinates xi;
-* the normal components along the deformed plate's unit normal at xi (toward the cart).
+* the normal components along the deformed plate's unit normal at xi (toward the cart);
+* on a moving base (:mod:`tricontact.sim.bodies.base_motion`), the base's fictitious forces among the applied
+  ones of the multipliers' solve (:func:`_base_forces`), and the channels of
+  :mod:`tricontact.sim.observables.base_energy` in these coordinates (:func:`_base_columns`): ``energy_inertial``
+  and ``base_power`` (the plate's momentum rates from its modal accelerations, the cart's from the contact
+  forces on it), ``base_work`` nan (the runner fills it: the steps' own work).
 
 All arrays are in b1, SI units; a block of K states is ``Y`` (K, 2 NM + 24).
 """

@@ -248,8 +248,9 @@ def test_refused_combinations():
     with pytest.raises(SceneError, match="solver.stabilization"):
         load_scene("paper").replace(**{"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial"})
     trig = {"solver.method": "trig", "solver.dt": 0.1, "solver.formulation": "inertial", "solver.stabilization": "none"}
-    with pytest.raises(SceneError, match="base.motion = 'rotation'.*this scene has a moving base"):
-        load_scene("paper-rotating-base").replace(**trig)
+    load_scene("paper-rotating-base").replace(**trig)          # a moving base: trig's (tests/physics/test_trig_base.py)
+    with pytest.raises(SceneError, match="solver.formulation"):   # ... but not the inertial formulation's rhs
+        load_scene("paper-rotating-base").replace(**{"solver.method": "dop853", "solver.formulation": "inertial"})
     with pytest.raises(SceneError, match="drive.mode = 'prescribed'.*a prescribed drive"):
         load_scene("moving-load").replace(**trig)
     with pytest.raises(InputError, match="solver.formulation"):
