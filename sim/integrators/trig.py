@@ -15,7 +15,8 @@ from scipy.integrate import OdeSolver
 from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
-from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS, NEWTON_MAX_ITER,
+from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS,
+                        NEWTON_MAX_ITER,
                         POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE, VELOCITY_TOL,
                         VELOCITY_TOL_LONG,
                         TrigCore, TrigDenseOutput, _linear_force_flow)
@@ -36,6 +37,10 @@ AUTO_NUMBA_STEPS = 2000
 #: The same on a body with in-plane mode components (the truss), whose numpy step solves the material
 #: points and costs ~10 ms (mt-truss, trig4): 100 steps repay the start-up.
 AUTO_NUMBA_STEPS_MATERIAL = 100
+#: The same on a moving base, whose numpy step evaluates the base's forces at every Newton iterate and, tracking
+#: the work, its power at every node of the work's rule: ~15 ms a trig4 step (paper-rotating-base at dt 1/30 s:
+#: 27.2 s CPU for 1800 steps), so 100 steps repay the start-up too.
+AUTO_NUMBA_STEPS_BASE = 100
 
 
 class ConstrainedTrig(OdeSolver):
@@ -58,13 +63,15 @@ class ConstrainedTrig(OdeSolver):
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
         #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
-        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`) over the whole run (``run_end``, s: the stepper
-        #: restarts the method at a drive's corners, each solver a segment up to ``t_bound``).
+        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`; :data:`AUTO_NUMBA_STEPS_MATERIAL`,
+        #: :data:`AUTO_NUMBA_STEPS_BASE`) over the whole run (``run_end``, s: the stepper restarts the method at
+        #: a drive's corners, each solver a segment up to ``t_bound``).
         self.core = TrigCore(model)
         self.core.velocity_tol = self.VELOCITY_STOP
         self.kernel = _resolve_kernel(kernel, ((t_bound if run_end is None else run_end) - t0) / float(dt),
                                       compiled=trig_compiled(model.scene),
-                                      repaid=AUTO_NUMBA_STEPS if self.core.transverse else AUTO_NUMBA_STEPS_MATERIAL)
+                                      repaid=AUTO_NUMBA_STEPS_MATERIAL if not self.core.transverse else
+                                      AUTO_NUMBA_STEPS_BASE if self.core.base is not None else AUTO_NUMBA_STEPS)
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
@@ -355,7 +362,8 @@ class ConstrainedTrig(OdeSolver):
             y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
             len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
             data["lay"], data["length_x"], data["length_y"], data["tol"], data["lim"], starts,
-            self._pieces(starts, h), data["ctl"], data["base"], self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
+            self._pieces(starts, h), data["ctl"], data["base"],
+            self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
             works, works_old, works_out, G_out, Gp_out, fab, y_old)
         if done:
             self.t_old = float(starts[done - 1])

@@ -17,6 +17,8 @@ the numpy reference                               here
 ``trig_core.TrigCore._general_rows``              :func:`_truss_rows`
 ``trig_core.TrigCore.contact_coordinates``        :func:`_foot_rates` (in :func:`_pack`)
 ``trig_core.TrigCore.drive_force``                :func:`_drive_force`, :func:`_reference`
+``trig_core.TrigCore.base_force``                 :func:`_base_force`, :func:`_base_state` (``BaseMotion.at``)
+``trig_core.TrigCore.base_power``                 :func:`_base_power`, :func:`_plate_moment`, :func:`_axial_abt`
 ``trig_core.TrigCore._block``                     :func:`_block`, :func:`_modal_blocks`, :func:`_modal_blocks_all`
 ``trig_core.TrigCore.step`` (Newton, rotation)    :func:`_step`, :func:`_rotation`
 ``trig_core.TrigCore.step_work``                  :func:`_substep_work`
@@ -1195,9 +1197,9 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     at ``y`` and ``Gp_in`` the rows at the last substep's start.  Step k has ``n_sub`` substeps; substep j's length
     and weights are ``hs_sets[q]``, ``W_sets[q]`` (8, NM), ``q = step_set[k] n_sub + j``; step k starts
     at ``starts[k]`` s, and a drive (``ctl``) follows the profile's piece ``pieces[k]`` (4,)
-    (:func:`_reference`); ``bc`` the moving base's constants (:func:`_base_force`).  With ``work`` true each substep adds its drive's work and damping's
-    dissipation and the base's work (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``,
-    ``wq_sets[q]``, ``Wq_sets[q]``) to ``works`` (3,) J, committed with the step; recorded rows get the
+    (:func:`_reference`); ``bc`` the moving base's constants (:func:`_base_force`).  With ``work`` true each
+    substep adds its drive's work, the damping's dissipation and the base's work (:func:`_substep_work`, damping
+    ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``, ``wq_sets[q]``, ``Wq_sets[q]``) to ``works`` (3,) J, committed with the step; recorded rows get the
     committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
 
     A step is committed (``y``, ``lam`` overwritten) only when its Newton iterations converge,

@@ -274,7 +274,8 @@ def outputs_trig(core, y: np.ndarray, t: float = 0.0) -> dict:
     r = channel_rows(core, np.array([t], dtype=float), y[None, :])[0]
     nm, o = core.nm, 8 + (6 if core.planar else 4)          # o: the first modal column, after xi
     out = dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:o],
-               eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm], forces=r[o + 2 + nm:o + 11 + nm].reshape(3, 3))
+               eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm],
+               forces=r[o + 2 + nm:o + 11 + nm].reshape(3, 3))
     if getattr(core, "base", None) is not None:             # energy_inertial, base_power, base_work (nan)
         out["base"] = tuple(r[o + 14 + nm:o + 17 + nm])
     return out

@@ -18,6 +18,7 @@ from tricontact.sim.core.errors import ContactLeftPlate, InputError
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.runner import Simulation
 from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
+from tricontact.sim.integrators.trig_core import N_WORKS
 from tests.physics.test_trig import model
 
 #: Kernel against numpy states, per column relative to 1 + the column's largest |value|: sums
@@ -108,7 +109,7 @@ def test_the_kernel_takes_the_truss_steps_of_the_numpy_path(overrides):
     output; and ``step()`` through the compiled kernel (once it is loaded) as the numpy step."""
     fast, ref = solvers(None, "trig4", 0.05, 300.0, scene="mt-truss", track_work=True, **overrides)
     n = 300                                            # 15 s
-    out, works = np.empty((n, fast.y.size)), np.empty((n, 2))
+    out, works = np.empty((n, fast.y.size)), np.empty((n, N_WORKS))
     assert fast.advance_many(n, 1, out, works) == (n, n, "")
     states, ref_works = [], []
     for _ in range(n):
