@@ -15,7 +15,8 @@ from scipy.integrate import OdeSolver
 from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
-from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, NEWTON_MAX_ITER,
+from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS,
+                        NEWTON_MAX_ITER,
                         POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE, VELOCITY_TOL,
                         VELOCITY_TOL_LONG,
                         TrigCore, TrigDenseOutput, _linear_force_flow)
@@ -36,6 +37,10 @@ AUTO_NUMBA_STEPS = 2000
 #: The same on a body with in-plane mode components (the truss), whose numpy step solves the material
 #: points and costs ~10 ms (mt-truss, trig4): 100 steps repay the start-up.
 AUTO_NUMBA_STEPS_MATERIAL = 100
+#: The same on a moving base, whose numpy step evaluates the base's forces at every Newton iterate and, tracking
+#: the work, its power at every node of the work's rule: ~15 ms a trig4 step (paper-rotating-base at dt 1/30 s:
+#: 27.2 s CPU for 1800 steps), so 100 steps repay the start-up too.
+AUTO_NUMBA_STEPS_BASE = 100
 
 
 class ConstrainedTrig(OdeSolver):
@@ -58,13 +63,15 @@ class ConstrainedTrig(OdeSolver):
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
         #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
-        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`) over the whole run (``run_end``, s: the stepper
-        #: restarts the method at a drive's corners, each solver a segment up to ``t_bound``).
+        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`; :data:`AUTO_NUMBA_STEPS_MATERIAL`,
+        #: :data:`AUTO_NUMBA_STEPS_BASE`) over the whole run (``run_end``, s: the stepper restarts the method at
+        #: a drive's corners, each solver a segment up to ``t_bound``).
         self.core = TrigCore(model)
         self.core.velocity_tol = self.VELOCITY_STOP
         self.kernel = _resolve_kernel(kernel, ((t_bound if run_end is None else run_end) - t0) / float(dt),
                                       compiled=trig_compiled(model.scene),
-                                      repaid=AUTO_NUMBA_STEPS if self.core.transverse else AUTO_NUMBA_STEPS_MATERIAL)
+                                      repaid=AUTO_NUMBA_STEPS_MATERIAL if not self.core.transverse else
+                                      AUTO_NUMBA_STEPS_BASE if self.core.base is not None else AUTO_NUMBA_STEPS)
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
@@ -85,7 +92,7 @@ class ConstrainedTrig(OdeSolver):
         #: Whether steps integrate the work of the drive and damping (:meth:`TrigCore.step_work`), and that
         #: work since the start, ``(W_drive, D_damping)`` J, at ``t`` (and at ``t_old``).
         self.track_work = bool(track_work)
-        self.works = self._works_old = np.zeros(2)
+        self.works = self._works_old = np.zeros(N_WORKS)
 
     @property
     def nnewton(self) -> int:
@@ -181,7 +188,7 @@ class ConstrainedTrig(OdeSolver):
         state, a contact point off the plate (as :func:`tricontact.sim.dynamics.assembly.check_xi_on_plate`).  The
         solver then stays at the last good step's end, so that the next :meth:`step` redoes that
         step and fails as it always does.  ``reason``: "" when all ``n_steps`` were done, else
-        "newton", "non-finite", "left plate" or "t_bound".  ``works_out`` (rows of ``out``, 2): the
+        "newton", "non-finite", "left plate" or "t_bound".  ``works_out`` (rows of ``out``, ``N_WORKS``): the
         work :attr:`works` after each recorded step (with :attr:`track_work`).  ``t``, ``y``, the multipliers, the
         Newton count, ``t_old`` (the last step's start) and the last step's dense output end as after
         those steps.
@@ -259,13 +266,31 @@ class ConstrainedTrig(OdeSolver):
         if c.controller is not None:
             d = c.controller
             ctl[:] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
+        bl = np.zeros(kernel.BASE_LAW_SIZE)
+        base = (bl, np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
+        pv = np.zeros((5, 3))
+        if c.base is not None:                  # the moving base's law and the plate's modal invariants
+            bm, pl = c.base.motion, c.base.plate
+            bl[kernel._BL_ON], bl[kernel._BL_ROT], bl[kernel._BL_TRANS] = 1.0, float(bm.rotates), float(bm.translates)
+            bl[kernel._BL_N:kernel._BL_N + 3], bl[kernel._BL_C:kernel._BL_C + 3] = bm.axis, bm.centre
+            bl[kernel._BL_RATE], bl[kernel._BL_ACC] = bm.rate, bm.angular_acceleration
+            bl[kernel._BL_D:kernel._BL_D + 3] = bm.direction
+            bl[kernel._BL_SIN] = 1.0 if bm.law == "sinusoid" else 0.0
+            bl[kernel._BL_VEL], bl[kernel._BL_TACC] = bm.velocity, bm.acceleration
+            bl[kernel._BL_AMP], bl[kernel._BL_FREQ] = bm.amplitude, bm.frequency
+            base = (bl, f(pl.A, dtype=float), f(pl.E, dtype=float), f(pl.K, dtype=float),
+                    f(np.any(pl.K != 0.0, axis=(2, 3)), dtype=np.int64))
+            pv[0, 0], pv[1], pv[2:] = pl.mass, pl.first, pl.second
+        ncol = 6 + nm
+        base = base + (f(c.Ib, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)), pv, f(c.omega2, dtype=float),
+                       (np.zeros(ncol), np.zeros(nm), np.zeros((3, 3, 3)), np.zeros((4, 3))))
         lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
         return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
                 "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}, "ctl": ctl,
                 "tol": np.array([POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
                                  MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
                 "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER, int(c.planar)], dtype=np.int64),
-                "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float),
+                "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float), "base": base,
                 "rules": {},
                 "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm)))}
 
@@ -326,7 +351,7 @@ class ConstrainedTrig(OdeSolver):
             tq_sets, wq_sets, Wq_sets = data["no_rule"]
         works, works_old = np.array(self.works, dtype=float), np.array(self._works_old, dtype=float)
         if works_out is None:
-            works_out = np.empty((max(n // record_every, 1), 2))
+            works_out = np.empty((max(n // record_every, 1), N_WORKS))
         y = np.array(self.y, dtype=float)
         G = np.array(self._unpack(self.y)[4], dtype=float)
         Gp = np.zeros_like(G) if self._G_prev is None else np.array(self._G_prev, dtype=float)
@@ -337,7 +362,8 @@ class ConstrainedTrig(OdeSolver):
             y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
             len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
             data["lay"], data["length_x"], data["length_y"], data["tol"], data["lim"], starts,
-            self._pieces(starts, h), data["ctl"], self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
+            self._pieces(starts, h), data["ctl"], data["base"],
+            self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
             works, works_old, works_out, G_out, Gp_out, fab, y_old)
         if done:
             self.t_old = float(starts[done - 1])
@@ -645,28 +671,35 @@ class ConstrainedTrig6(ConstrainedTrig):
 
 class TrigInertial(Inertial):
     """The inertial formulation as the trigonometric methods run it: the same state and
-    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate) or, on
-    the truss and with the PD drive and damping, of :func:`tricontact.sim.observables.driven_rows.driven_rows`
-    (the inertial formulation's equations with the drive and the damping in its applied forces)."""
+    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate; on a moving
+    base with the base's forces and channels) or, on the truss and with the PD drive and damping, of
+    :func:`tricontact.sim.observables.driven_rows.driven_rows` (the inertial formulation's equations with the
+    drive and the damping in its applied forces).  (Its ``rhs``, the inertial formulation's, has no base forces:
+    a moving base is refused to the inertial formulation under other methods, :mod:`tricontact.sim.scenes.validate`.)"""
 
     def __init__(self, model: Model):
         check_trig_model(model)
         self._core = TrigCore(model)
 
-    def outputs(self, model, y, t=np.nan):     # t: a drive's reference
+    def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
         if self._core.transverse and not has_loads(model.scene):
-            return outputs_trig(self._core, y)
+            return outputs_trig(self._core, y, 0.0 if np.isnan(t) else t)
         if driven_rows_apply(model):           # the truss, the PD drive, the damping: in these coordinates
             return driven_outputs(model, y, t)
-        # a moving base, a [load], a prescribed drive: the hinge chain's channels of the state
+        # a moving base with loads, a [load], a prescribed drive: the hinge chain's channels of the state
         return outputs_eliminated(model, self.to_eliminated(model, y), t)
 
     def power_terms(self, model, y, t):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with the PD
         drive and modal damping only (no base motion, no ``[load]``), in these coordinates, O(NM): the drive's
         generalised force (:meth:`TrigCore.drive_force`) on the velocities ``[v, omega, eta_dot]``, and
-        ``sum c eta_dot^2``; otherwise the hinge chain's (the formulation's default)."""
+        ``sum c eta_dot^2``; with a moving base alone on a transverse body, its power from the output rows
+        (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise the hinge chain's (the
+        formulation's default)."""
         core = self._core
+        if model.base is not None and core.transverse and not has_loads(model.scene):
+            # a moving base alone: its power from the output rows in these coordinates (channel_rows)
+            return np.array([outputs_trig(core, y, t)["base"][1], 0.0, 0.0, 0.0])
         if model.base is not None or has_load(model.scene) or prescribed_drive(model) is not None:
             return super().power_terms(model, y, t)
         st = core.unpack(y)
