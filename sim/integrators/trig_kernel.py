@@ -18,6 +18,7 @@ the numpy reference                               here
 ``trig_core.TrigCore.contact_coordinates``        :func:`_foot_rates` (in :func:`_pack`)
 ``trig_core.TrigCore.drive_force``                :func:`_drive_force`, :func:`_reference`
 ``trig_core.TrigCore.base_force``                 :func:`_base_force`, :func:`_base_state` (``BaseMotion.at``)
+``trig_core.TrigCore.applied_force``              :func:`_applied_force`
 ``trig_core.TrigCore.base_power``                 :func:`_base_power`, :func:`_plate_moment`, :func:`_axial_abt`
 ``trig_core.TrigCore._block``                     :func:`_block`, :func:`_modal_blocks`, :func:`_modal_blocks_all`
 ``trig_core.TrigCore.step`` (Newton, rotation)    :func:`_step`, :func:`_rotation`
@@ -500,6 +501,20 @@ def _base_state(bl, t, bs):
 
 
 @_jit
+def _applied_force(drive, base, ref, ctl, bc, t, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat,
+                   r, F, m, out):
+    """``TrigCore.applied_force``: ``out`` (6 + NM,) = the drive's force (:func:`_drive_force`, with ``drive``)
+    plus the moving base's (:func:`_base_force`, with ``base``) at a state at time t (s), ``om`` the space-frame
+    (relative) angular velocity; ``r``, ``F`` the drive's scratch."""
+    if drive:
+        _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, r, F, out)
+    else:
+        out[:] = 0.0
+    if base:
+        _base_force(bc, t, x, R, v, om, eta, eta_dot, m, out)
+
+
+@_jit
 def _base_force(bc, t, x, R, v, om_rel, eta, eta_dot, m, out):
     """``TrigCore.base_force``: ``out`` (6 + NM,) += the moving base's fictitious generalised force at a state
     at time t (s) (``om_rel`` the space-frame relative angular velocity): the cart's ``-m (a0 + alpha x x +
@@ -940,13 +955,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
     iterations = 0
     dr, dF = mw[14], mw[15]
     if applied:                                 # the applied forces at the start, and the end's first guess
-        if drive:
-            _drive_force(ref[0], ctl, x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, dr, dF,
-                         fd_a)
-        else:
-            fd_a[:] = 0.0
-        if base:
-            _base_force(bc, bt[0], x, R, v, wbar, eta, eta_dot, m, fd_a)
+        _applied_force(drive, base, ref[0], ctl, bc, bt[0], x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo, tol,
+                       lim, mat, dr, dF, m, fd_a)
         for c in range(fd_a.size):
             fd_b[c] = fd_a[c]
     for _ in range(lim[_NEWTON_MAX]):
@@ -1006,13 +1016,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
         iterations += 1
         settled = True
         if applied:                             # the applied end force at this iterate's end state
-            if drive:
-                _drive_force(ref[1], ctl, x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo, tol, lim, mat, dr, dF,
-                             fd_new)
-            else:
-                fd_new[:] = 0.0
-            if base:
-                _base_force(bc, bt[1], x1, R1, v1, om1, e1, ed1, m, fd_new)
+            _applied_force(drive, base, ref[1], ctl, bc, bt[1], x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo, tol,
+                           lim, mat, dr, dF, m, fd_new)
         # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1, and with the
         # applied forces at this iterate's end): res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot,
         # g' + G1n W_p dfb + ...], dfb = lam_b (G1n - G1) + (fd_new - fd_b); the cart and rotation columns

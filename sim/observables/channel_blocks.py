@@ -121,12 +121,18 @@ def channel_rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     ``core`` is the run's :class:`tricontact.sim.integrators.trig_core.TrigCore` (the model's constants).  Split into
     blocks of about :data:`BLOCK_ELEMENTS` work elements so 1024-mode runs stay in cache-sized arrays.
     """
+    return in_blocks(lambda tb, Yb: _rows(core, tb, Yb), times, Y, 3 * core.nm)
+
+
+def in_blocks(rows, times: np.ndarray, Y: np.ndarray, per_state: int, elements: int = BLOCK_ELEMENTS) -> np.ndarray:
+    """``rows(times, Y)`` (K, C) for K states ``Y`` (K, n) at ``times`` (K,) s, evaluated in blocks of about
+    ``elements`` work elements, ``per_state`` of them a state (the (K, 3, NM) arrays: 3 NM)."""
     Y = np.atleast_2d(np.asarray(Y, dtype=float))
     times = np.atleast_1d(np.asarray(times, dtype=float))
-    per = max(1, BLOCK_ELEMENTS // (3 * core.nm))
+    per = max(1, elements // per_state)
     if len(Y) <= per:
-        return _rows(core, times, Y)
-    return np.concatenate([_rows(core, times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
+        return rows(times, Y)
+    return np.concatenate([rows(times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
 
 
 def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:

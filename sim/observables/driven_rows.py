@@ -32,6 +32,7 @@ from ..core.errors import SingularConstraints
 from ..core.rotations import cross, euler123_angles, quat_matrices
 from ..dynamics.inertial import feet_b2, layout_of
 from ..scenes.methods import has_load
+from .channel_blocks import in_blocks
 
 #: Points of the (K, 3, 3, NM) modal work arrays per block (six of them, from ``basis.evaluate``): blocks are
 #: split to stay near 16 MB each.
@@ -53,12 +54,7 @@ def driven_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the inertial states ``Y``
     (K, n) at ``times`` (K,) s (the drive's reference depends on them), in blocks of about
     :data:`BLOCK_ELEMENTS` work elements."""
-    Y = np.atleast_2d(np.asarray(Y, dtype=float))
-    times = np.atleast_1d(np.asarray(times, dtype=float))
-    per = max(1, BLOCK_ELEMENTS // (9 * model.n_modes))
-    if len(Y) <= per:
-        return _rows(model, times, Y)
-    return np.concatenate([_rows(model, times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
+    return in_blocks(lambda tb, Yb: _rows(model, tb, Yb), times, Y, 9 * model.n_modes, BLOCK_ELEMENTS)
 
 
 def driven_outputs(model, y: np.ndarray, t: float = np.nan) -> dict:
