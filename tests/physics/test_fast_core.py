@@ -58,12 +58,18 @@ def test_the_fe_plates_fast_path_holds_to_its_general_path(fe_model, fe_referenc
     assert worst(tr, fe_reference) <= FAST_PATH_TOL
 
 
-def test_the_kernel_evaluates_nodal_modes_as_the_numpy_step_does(fe_model):
+def assert_the_kernel_takes_the_numpy_steps(model):
+    """The same run through the compiled kernel and the numpy step: equal Newton counts, every channel within
+    KERNEL_MATCH."""
     pytest.importorskip("numba")
-    a = run(fe_model, t_end=T_END, kernel="numpy", **TRIG)
-    b = run(fe_model, t_end=T_END, kernel="numba", **TRIG)
+    a = run(model, t_end=T_END, kernel="numpy", **TRIG)
+    b = run(model, t_end=T_END, kernel="numba", **TRIG)
     assert a.stepper.nnewton == b.stepper.nnewton
     assert np.all(np.abs(a.data - b.data) <= KERNEL_MATCH * (1.0 + np.abs(a.data)))
+
+
+def test_the_kernel_evaluates_nodal_modes_as_the_numpy_step_does(fe_model):
+    assert_the_kernel_takes_the_numpy_steps(fe_model)
 
 
 def test_a_mode_file_runs_the_fast_path_as_the_fe_plate_it_came_from(fe_model, tmp_path):
@@ -295,11 +301,7 @@ def test_the_planar_fast_path_holds_to_its_general_path_at_order_4(planar_model,
 
 
 def test_the_kernel_steps_planar_contact_as_the_numpy_step_does(planar_model):
-    pytest.importorskip("numba")
-    a = run(planar_model, t_end=T_END, kernel="numpy", **TRIG)
-    b = run(planar_model, t_end=T_END, kernel="numba", **TRIG)
-    assert a.stepper.nnewton == b.stepper.nnewton
-    assert np.all(np.abs(a.data - b.data) <= KERNEL_MATCH * (1.0 + np.abs(a.data)))
+    assert_the_kernel_takes_the_numpy_steps(planar_model)
 
 
 def test_the_fast_output_channels_in_planar_contact_match_the_inertial_formulations(planar_model):
