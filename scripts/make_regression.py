@@ -57,7 +57,7 @@ WINDOWS = {
     "paper-planar": Window(20.0, why="as the paper scene, on the scene's own tol"),
     "paper-rotating-base": Window(20.0, why="the base's rotation and its work by quadrature; ~25x real time"),
     "paper-flexible-cart": Window(10.0, why="the flexible legs' modes (13 coordinates); ~9x real time"),
-    "paper-fast": Window(250.0, dt_out=5.0, why="2500 trig4 steps: at least AUTO_NUMBA_STEPS, so the compiled "
+    "paper-fast": Window(250.0, dt_out=5.0, why="2500 trig4 steps: at least AUTO_NUMBA_SUBSTEPS, so the compiled "
                          "kernel (the scene's real path) runs; 0.5 s CPU with numba's cache warm, 20-30 s cold"),
     "moving-load": Window(1.0, dt_out=0.25, why="the static start (a 100-mode Newton) and the first 2 m of "
                           "the prescribed travel with the load; the staged path at 100 modes is ~1 ms a "

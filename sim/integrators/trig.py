@@ -29,18 +29,19 @@ from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
-#: Steps from which ``kernel = "auto"`` runs the compiled kernel: numba's start-up in a process
-#: (import 0.15-0.3 s, first batch 0.2-0.45 s; benchmarks/trig_kernel.py) is what the numpy
-#: step (0.3-0.9 ms) spends in 1000-2000 steps, so shorter runs are faster without it.
+#: Substeps (steps times the composition's substeps: 1, 3, 9) from which ``kernel = "auto"`` runs the compiled
+#: kernel: numba's start-up in a process (import 0.15-0.3 s, first batch 0.2-0.45 s; benchmarks/trig_kernel.py)
+#: is what the numpy substep (0.1-0.3 ms) spends in 2000 of them, so shorter runs are faster without it.  In
+#: substeps, since a trig6 step costs nine of them (100 modes, trig6 at dt 0.05 s: 40 s in 8.9 s of numpy).
 #: Open-ended runs (the web app) use it.
-AUTO_NUMBA_STEPS = 2000
+AUTO_NUMBA_SUBSTEPS = 2000
 #: The same on a body with in-plane mode components (the truss), whose numpy step solves the material
-#: points and costs ~10 ms (mt-truss, trig4): 100 steps repay the start-up.
-AUTO_NUMBA_STEPS_MATERIAL = 100
+#: points and costs ~10 ms (mt-truss, trig4): 100 trig4 steps repay the start-up.
+AUTO_NUMBA_SUBSTEPS_MATERIAL = 300
 #: The same on a moving base, whose numpy step evaluates the base's forces at every Newton iterate and, tracking
 #: the work, its power at every node of the work's rule: ~15 ms a trig4 step (paper-rotating-base at dt 1/30 s:
-#: 27.2 s CPU for 1800 steps), so 100 steps repay the start-up too.
-AUTO_NUMBA_STEPS_BASE = 100
+#: 27.2 s CPU for 1800 steps), so 100 trig4 steps repay the start-up too.
+AUTO_NUMBA_SUBSTEPS_BASE = 300
 
 
 class ConstrainedTrig(OdeSolver):
@@ -63,15 +64,15 @@ class ConstrainedTrig(OdeSolver):
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
         #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
-        #: numba's start-up (:data:`AUTO_NUMBA_STEPS`; :data:`AUTO_NUMBA_STEPS_MATERIAL`,
-        #: :data:`AUTO_NUMBA_STEPS_BASE`) over the whole run (``run_end``, s: the stepper restarts the method at
+        #: numba's start-up (:data:`AUTO_NUMBA_SUBSTEPS`; :data:`AUTO_NUMBA_SUBSTEPS_MATERIAL`,
+        #: :data:`AUTO_NUMBA_SUBSTEPS_BASE`) over the whole run (``run_end``, s: the stepper restarts the method at
         #: a drive's corners, each solver a segment up to ``t_bound``).
         self.core = TrigCore(model)
         self.core.velocity_tol = self.VELOCITY_STOP
-        self.kernel = _resolve_kernel(kernel, ((t_bound if run_end is None else run_end) - t0) / float(dt),
-                                      compiled=trig_compiled(model.scene),
-                                      repaid=AUTO_NUMBA_STEPS_MATERIAL if not self.core.transverse else
-                                      AUTO_NUMBA_STEPS_BASE if self.core.base is not None else AUTO_NUMBA_STEPS)
+        substeps = ((t_bound if run_end is None else run_end) - t0) / float(dt) * len(COMPOSITIONS[self.ORDER])
+        self.kernel = _resolve_kernel(kernel, substeps, compiled=trig_compiled(model.scene),
+                                      repaid=AUTO_NUMBA_SUBSTEPS_MATERIAL if not self.core.transverse else
+                                      AUTO_NUMBA_SUBSTEPS_BASE if self.core.base is not None else AUTO_NUMBA_SUBSTEPS)
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
@@ -581,12 +582,12 @@ def load_kernel_in_background(report=print) -> bool:
     return True
 
 
-def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = True,
-                    repaid: int = AUTO_NUMBA_STEPS) -> str:
-    """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_steps`` steps;
+def _resolve_kernel(kernel: str, n_substeps: float = math.inf, compiled: bool = True,
+                    repaid: int = AUTO_NUMBA_SUBSTEPS) -> str:
+    """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_substeps`` substeps;
     numba is looked for here, not imported (:mod:`tricontact.sim.integrators.trig_kernel` imports it at a run's first
-    batch).  "auto" is numba when installed and the run has at least ``repaid`` steps (the steps whose
-    numpy cost repays numba's start-up: :data:`AUTO_NUMBA_STEPS`, :data:`AUTO_NUMBA_STEPS_MATERIAL`), or
+    batch).  "auto" is numba when installed and the run has at least ``repaid`` substeps (those whose
+    numpy cost repays numba's start-up: :data:`AUTO_NUMBA_SUBSTEPS`, :data:`AUTO_NUMBA_SUBSTEPS_MATERIAL`), or
     when this process has run the compiled kernel already (its start-up paid).
     ``compiled``: whether the kernel runs this scene (:func:`tricontact.sim.scenes.methods.trig_compiled`);
     otherwise "auto" is numpy and "numba" is refused."""
@@ -603,7 +604,7 @@ def _resolve_kernel(kernel: str, n_steps: float = math.inf, compiled: bool = Tru
     if kernel == "numba" and not installed:
         raise InputError("solver.kernel", kernel, "numba is not installed (pip install numba, a dependency of tricontact)")
     if kernel == "auto":      # numba once its start-up is repaid, or already paid in this process
-        return "numba" if installed and (n_steps >= repaid or _KERNEL_READY) else "numpy"
+        return "numba" if installed and (n_substeps >= repaid or _KERNEL_READY) else "numpy"
     return kernel
 
 

@@ -30,7 +30,7 @@ FIXED_STEP = ("rk4", "midpoint", "trig", "trig4", "trig6")
 TRIG_METHODS = ("trig", "trig4", "trig6")
 #: Inner loops of the trigonometric methods (:mod:`tricontact.sim.integrators.trig_kernel`): ``numba`` compiled (the
 #: a dependency), ``numpy`` the reference path; ``auto`` = numba when it is installed
-#: and the run has at least :data:`tricontact.sim.integrators.trig.AUTO_NUMBA_STEPS` steps (its start-up repaid).
+#: and the run has at least :data:`tricontact.sim.integrators.trig.AUTO_NUMBA_SUBSTEPS` substeps (its start-up repaid).
 KERNELS = ("auto", "numba", "numpy")
 #: How the contacts of ``trig``/``trig4`` see the plate's modes (:func:`tricontact.sim.integrators.trig.mode_filter`):
 #: ``none`` as they are; ``average`` the modes of h Omega >= pi by their mean over a step.

@@ -17,7 +17,8 @@ import pytest
 from tricontact.sim.core.errors import ContactLeftPlate, InputError
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.runner import Simulation
-from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
+from tricontact.sim.integrators.stepper import METHOD_CLASSES
+from tricontact.sim.integrators.trig import ConstrainedTrig
 from tricontact.sim.integrators.trig_core import N_WORKS
 from tests.physics.test_trig import model
 
@@ -55,7 +56,7 @@ def solvers(n_modes, method, dt, t_bound, kernels=("numba", "numpy"), scene=None
     else:
         m = build_model(load_scene(scene).replace(**overrides))
     y0 = np.array(Simulation(m, t_bound, method=method, dt=dt, kernel="numpy", **TRIG).stepper.y)
-    cls = ConstrainedTrig4 if method == "trig4" else ConstrainedTrig
+    cls = METHOD_CLASSES[method]
     return [cls(None, 0.0, y0, t_bound, dt=dt, model=m, kernel=k, track_work=track_work) for k in kernels]
 
 
@@ -233,18 +234,23 @@ def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
 
 
 def test_auto_runs_numba_only_where_its_start_up_is_repaid(monkeypatch):
-    """kernel = "auto": numpy below AUTO_NUMBA_STEPS steps, numba from there (and open-ended); once the
-    compiled kernel has run in the process (its start-up paid), numba for short runs too."""
+    """kernel = "auto": numpy below AUTO_NUMBA_SUBSTEPS substeps, numba from there (and open-ended), counted in
+    substeps (a trig6 step is nine); once the compiled kernel has run in the process (its start-up paid), numba
+    for short runs too."""
     from tricontact.sim.integrators import trig
-    from tricontact.sim.integrators.trig import AUTO_NUMBA_STEPS
+    from tricontact.sim.integrators.trig import AUTO_NUMBA_SUBSTEPS
     dt = 0.1
     monkeypatch.setattr(trig, "_KERNEL_READY", False)
-    short, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_STEPS - 1), kernels=("auto",))
-    long, = solvers(4, "trig", dt, dt * AUTO_NUMBA_STEPS, kernels=("auto",))
+    short, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_SUBSTEPS - 1), kernels=("auto",))
+    long, = solvers(4, "trig", dt, dt * AUTO_NUMBA_SUBSTEPS, kernels=("auto",))
     open_ended, = solvers(4, "trig", dt, 1e300, kernels=("auto",))
     assert (short.kernel, long.kernel, open_ended.kernel) == ("numpy", "numba", "numba")
+    steps6 = -(-AUTO_NUMBA_SUBSTEPS // 9)                 # the trig6 steps that make as many substeps
+    short6, = solvers(4, "trig6", dt, dt * (steps6 - 1), kernels=("auto",))
+    long6, = solvers(4, "trig6", dt, dt * steps6, kernels=("auto",))
+    assert (short6.kernel, long6.kernel) == ("numpy", "numba")
     monkeypatch.setattr(trig, "_KERNEL_READY", True)
-    warm, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_STEPS - 1), kernels=("auto",))
+    warm, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_SUBSTEPS - 1), kernels=("auto",))
     assert warm.kernel == "numba"
 
 
