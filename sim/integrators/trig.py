@@ -16,10 +16,8 @@ from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
 from .fixed_step import HermiteDenseOutput
 from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS,
-                        NEWTON_MAX_ITER,
-                        POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE, VELOCITY_TOL,
-                        VELOCITY_TOL_LONG,
-                        TrigCore, TrigDenseOutput, _linear_force_flow)
+                        NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE,
+                        VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, TrigDenseOutput, _linear_force_flow)
 from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
 from ..model import Model
@@ -90,8 +88,8 @@ class ConstrainedTrig(OdeSolver):
         self._G_prev = None            # the rows at the last substep's start
         self._cache = None          # (state array, G) of the last step's end
         self._row = np.empty((1, self.y.size))       # a single compiled step's output row
-        #: Whether steps integrate the work of the drive and damping (:meth:`TrigCore.step_work`), and that
-        #: work since the start, ``(W_drive, D_damping)`` J, at ``t`` (and at ``t_old``).
+        #: Whether steps integrate the work of the drive, damping and moving base (:meth:`TrigCore.step_work`), and
+        #: that work since the start, ``(W_drive, D_damping, W_base)`` J, at ``t`` (and at ``t_old``).
         self.track_work = bool(track_work)
         self.works = self._works_old = np.zeros(N_WORKS)
 
