@@ -5,6 +5,7 @@ one at a time or many per call (:meth:`ConstrainedTrig.advance_many`, through th
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 from pathlib import Path
@@ -539,6 +540,38 @@ def compile_kernel() -> float:
 _BACKGROUND = None
 
 
+@contextlib.contextmanager
+def _cache_lock():
+    """An exclusive lock, across processes, on numba's cache of the kernel (a file beside its index): one
+    process compiles and writes the cache at a time, and none loads it half written.  Without it every web UI
+    and CLI process on a cold cache compiled at once, and a process that found an index while another wrote
+    it could compile again in-process, holding its GIL (in a clean-clone test run two CLI processes did not
+    exit within 10 s of Ctrl-C while the suite's own background compile ran).  Waiting for the lock releases
+    the GIL.  No lock where fcntl is missing."""
+    try:
+        import fcntl
+
+        from . import trig_kernel
+        folder = Path(trig_kernel._advance._cache._cache_file._index_path).parent
+        folder.mkdir(parents=True, exist_ok=True)
+        handle = open(folder / "trig_kernel.compile.lock", "w")
+    except (ImportError, AttributeError, OSError):
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def compile_kernel_locked() -> float:
+    """:func:`compile_kernel` under :func:`_cache_lock` (what the background process runs)."""
+    with _cache_lock():
+        return compile_kernel()
+
+
 def load_kernel_in_background(report=print) -> bool:
     """Make the compiled kernel ready without the caller waiting (the web UI: its steps run in numpy until
     then, and take the kernel from the next step on): a background thread runs :func:`compile_kernel` in a
@@ -568,10 +601,10 @@ def load_kernel_in_background(report=print) -> bool:
         if not cached:
             report("tricontact: compiling the trig kernel in the background (once per install, about 20-40 s); "
                    "the steps run in numpy meanwhile")
-            subprocess.run([sys.executable, "-c", "from tricontact.sim.integrators.trig import compile_kernel; "
-                            "compile_kernel()"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            subprocess.run([sys.executable, "-c", "from tricontact.sim.integrators.trig import compile_kernel_locked; "
+                            "compile_kernel_locked()"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                            preexec_fn=(lambda: os.nice(BACKGROUND_NICE)) if hasattr(os, "nice") else None)
-        compile_kernel()
+        compile_kernel_locked()             # a load of the cache the child (or another process) wrote
         if not cached:
             report(f"tricontact: the trig kernel was ready after {time.perf_counter() - t0:.0f} s; the steps use it")
 
