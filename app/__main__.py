@@ -1,5 +1,5 @@
 """``python -m tricontact.app`` (the same as ``python -m tricontact``): see :func:`tricontact.app.cli.main`."""
-from tricontact.app.cli import main
+from tricontact.app.cli import main_and_exit
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main_and_exit()

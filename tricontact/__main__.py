@@ -1,5 +1,5 @@
 """``python -m tricontact``: the web UI on the paper scene, or ``--headless`` runs (:mod:`tricontact.app.cli`)."""
-from tricontact.app.cli import main
+from tricontact.app.cli import main_and_exit
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main_and_exit()
