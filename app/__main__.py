@@ -1,5 +1,5 @@
 """``python -m tricontact.app`` (the same as ``python -m tricontact``): see :func:`tricontact.app.cli.main`."""
-from tricontact.app.cli import main_and_exit
+from tricontact.app.cli import main
 
 if __name__ == "__main__":
-    main_and_exit()
+    raise SystemExit(main())

@@ -158,16 +158,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-
-
-def main_and_exit() -> None:
-    """``python -m tricontact``: :func:`main`, then the process ends with its status at once (``os._exit``, the
-    standard streams flushed): nothing of the run is left to do by then (files are written and closed), and the
-    web UI's daemon threads (viser's pool, the kernel's background compile and its child) cannot hold up the
-    interpreter's shutdown after a Ctrl-C.  An exception from :func:`main` propagates as usual."""
-    import os
-
-    status = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(int(status or 0))

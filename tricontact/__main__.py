@@ -1,5 +1,5 @@
 """``python -m tricontact``: the web UI on the paper scene, or ``--headless`` runs (:mod:`tricontact.app.cli`)."""
-from tricontact.app.cli import main_and_exit
+from tricontact.app.cli import main
 
 if __name__ == "__main__":
-    main_and_exit()
+    raise SystemExit(main())
