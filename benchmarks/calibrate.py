@@ -34,6 +34,8 @@ CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basi
          ("analytic-4-modes-planar", "paper-planar", {}),    # A, B, C free over the plate (x, y, yaw)
          ("analytic-4-modes-base", "paper-rotating-base", {}),   # the plate's base spinning at 0.01 rad/s
          ("truss-6-modes-driven", "mt-truss", {}),
+         # Fryba's moving load: 100 modes, the static start, the prescribed travel (its whole 10 s: HORIZONS_SHORT)
+         ("analytic-100-modes-driven", "moving-load", {}),
          # the truss without its drive: the MT coasting at 2 cm/s, z1, y1 and t1 ringing (tests/physics/test_fast_core.py)
          ("truss-6-modes", "mt-truss", {"drive.enabled": False, "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
                                         "initial.eta3": 0.01, "initial.cart_speed": 0.02}))
@@ -45,6 +47,10 @@ STEPS_6 = (0.2, 0.1)
 #: Halvings of the largest resonance-free step measured where STEPS has fewer than two (:func:`clear_steps`).
 STIFF_HALVINGS = 2
 HORIZONS = (25.0, 50.0, 100.0)
+#: The horizons of a case whose scene ends before the shortest of HORIZONS (moving-load: the cart reaches
+#: the plate's far side at 10 s), as fractions of its t_end.  The planner takes such a run as
+#: MODEL_MIN_HORIZON long (25 s), which the growth from a shorter horizon overestimates: conservative.
+HORIZONS_SHORT = (0.25, 0.5, 1.0)
 ORDERS = TRIG_ORDERS
 DT_OUT = 0.2
 REFERENCE_TOL = 1e-13
@@ -87,6 +93,11 @@ def measure(scene: str, overrides: dict, t_end: float, methods=tuple(ORDERS)) ->
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         model = build_model(load_scene(scene, {**overrides, "output.dt_out": DT_OUT}))
+    if model.scene.output.t_end < min(HORIZONS):     # a scene that ends sooner (moving-load)
+        t_end = model.scene.output.t_end
+        horizons = tuple(f * t_end for f in HORIZONS_SHORT)
+    else:
+        horizons = tuple(x for x in HORIZONS if x <= t_end)
     top = float(model.basis.frequencies.max())
     cpu = time.process_time()
     ref = run(model, t_end=t_end, tol=REFERENCE_TOL)
@@ -100,7 +111,7 @@ def measure(scene: str, overrides: dict, t_end: float, methods=tuple(ORDERS)) ->
                 print(f"  {method:5s} h {h:5.3f}: skipped (h Omega_max = {h * top:.2f} >= {TRIG_SAFE_FRACTION:g} pi)")
                 continue
             tr = run(model, t_end=t_end, method=method, dt=h, formulation="inertial", stabilization="none")
-            for T in (x for x in HORIZONS if x <= t_end):
+            for T in horizons:
                 k = int(np.searchsorted(ref.t, T + 1e-9))
                 errors[h, T] = max(float(np.abs(tr[c][:k] - ref[c][:k]).max()) for c in ("X", "Y", "Z", "w_mid"))
         fitted = {k: e for k, e in errors.items() if e >= ERROR_FLOOR} or errors

@@ -87,7 +87,7 @@ class Simulation:
         self.formulation = make_formulation(model, sv.formulation, self.method,
                                             self.y0_eliminated)
         self.y0 = (self.y0_eliminated if self.formulation.name == "eliminated"
-                   else self.formulation.assemble(model))
+                   else self.formulation.assemble(model, self.y0_eliminated))
         bound = t_end if math.isfinite(t_end) else 1e300
         self.stepper = Stepper(model, self.y0, 0.0, bound, method=self.method, tol=self.tol,
                                stabilization=self.stabilization, formulation=self.formulation, dt=dt,

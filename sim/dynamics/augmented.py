@@ -107,11 +107,12 @@ def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     return layout_of(model).pack(q, xi, v, xi_dot)
 
 
-def assemble_augmented(model: Model) -> np.ndarray:
-    """The scene's initial state (approach 1's assembly, :func:`tricontact.sim.dynamics.assembly.assemble`) in this layout."""
+def assemble_augmented(model: Model, hinge: np.ndarray | None = None) -> np.ndarray:
+    """The scene's initial state (approach 1's assembly, :func:`tricontact.sim.dynamics.assembly.assemble`, or
+    ``hinge``, its result) in this layout."""
     from .assembly import assemble
 
-    return from_hinge_state(model, assemble(model)[0])
+    return from_hinge_state(model, assemble(model)[0] if hinge is None else hinge)
 
 
 def _constraint_system(model: Model, q, xi):

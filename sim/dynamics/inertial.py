@@ -63,6 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bodies.drive import prescribed_drive
 from ..core.errors import AssemblyError, InputError, SingularConstraints
 from ..model import Model
 from ..core.rotations import euler123_angles, skew
@@ -292,7 +293,7 @@ def _rotate(quat: np.ndarray, dphi: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def assemble_inertial(model: Model) -> np.ndarray:
+def assemble_inertial(model: Model, hinge: np.ndarray | None = None) -> np.ndarray:
     """Initial inertial state on the nine constraints, from the scene.
 
     eta from ``scene.initial.eta`` (1-based), xi1 = ``initial.a1_x`` held; Newton in
@@ -302,8 +303,16 @@ def assemble_inertial(model: Model) -> np.ndarray:
     :func:`tricontact.sim.dynamics.assembly.assemble`), and the launch rows of
     :func:`tricontact.sim.contact.planar.launch_rows` in these coordinates: ``v_x = initial.cart_vx``,
     ``v_y = cart_vy`` and the space-frame yaw rate ``(R omega)_z = yaw_rate``.
+
+    The static start (``initial.static``, :func:`tricontact.sim.dynamics.assembly.settle_static`) and a
+    prescribed travel (launched at its reference speed) are the hinge chain's assembly, converted
+    (:func:`from_hinge_state`): the state the eliminated formulation starts from, in these coordinates
+    (``hinge``: that assembly's state, when the caller has it).
     """
     sc = model.scene
+    if sc.initial.static or prescribed_drive(model) is not None:
+        from .assembly import assemble          # the static settle is written once, in the hinge chain
+        return from_hinge_state(model, assemble(model)[0] if hinge is None else hinge)
     lay = layout_of(model)
     eta, eta_dot = _scene_modal(model)
     s = feet_b2(model)
@@ -390,8 +399,9 @@ def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     the mass-centre velocity and angular velocity by a complex-step derivative of
     those maps along nu_dot (exact to rounding; needs a p-frame map that accepts
     complex arguments, as ``euler123`` does); xi_dot from this module's own nine
-    velocity constraints (least squares, exact on a consistent state).  Meant for
-    tests: it is the only place this module touches the hinge chain.
+    velocity constraints (least squares, exact on a consistent state).  The tests' bridge between the
+    formulations, and :func:`assemble_inertial`'s for the starts the hinge chain's assembly makes (the only
+    places this module touches the hinge chain).
     """
     from ..contact.kinematics import cart_points_exact, cart_rotation   # conversion only
 

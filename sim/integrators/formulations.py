@@ -55,8 +55,10 @@ class Formulation:
     def size(self, model: Model) -> int:
         return model.layout.size
 
-    def assemble(self, model: Model) -> np.ndarray:
-        return assemble_eliminated(model)[0]
+    def assemble(self, model: Model, hinge: np.ndarray | None = None) -> np.ndarray:
+        """The initial state in this formulation's layout; ``hinge``: the hinge chain's assembled state
+        (:func:`tricontact.sim.dynamics.assembly.assemble`), when the caller has it (not assembled twice)."""
+        return assemble_eliminated(model)[0] if hinge is None else hinge
 
     def rhs(self, model: Model, t: float, y: np.ndarray) -> np.ndarray:
         return evaluate(model, y, t).derivative
@@ -98,8 +100,8 @@ class Augmented(Formulation):
     def size(self, model):
         return augmented.layout_of(model).size
 
-    def assemble(self, model):
-        return augmented.assemble_augmented(model)
+    def assemble(self, model, hinge=None):
+        return augmented.assemble_augmented(model, hinge)
 
     def rhs(self, model, t, y):
         return augmented.rhs_augmented(model, t, y)
@@ -132,8 +134,8 @@ class Inertial(Formulation):
     def size(self, model):
         return inertial.layout_of(model).size
 
-    def assemble(self, model):
-        return inertial.assemble_inertial(model)
+    def assemble(self, model, hinge=None):
+        return inertial.assemble_inertial(model, hinge)
 
     def rhs(self, model, t, y):
         return inertial.rhs_inertial(model, t, y)
@@ -214,7 +216,7 @@ class NullSpace(Formulation):
         k = self.independent
         return np.concatenate([[q[k]], q[MODAL], [v[k]], v[MODAL]])
 
-    def assemble(self, model):
+    def assemble(self, model, hinge=None):
         return self.reduce(self._y0_full)
 
     def to_eliminated(self, model, z, t: float = np.nan):

@@ -95,13 +95,10 @@ WORK_TIME_TOL = 1e-9
 
 
 def work_terms(works) -> np.ndarray:
-    """``(W_base, W_drive, D_damping, W_load)`` (..., 4) J of the ``(W_drive, D_damping, W_base)`` (...,
-    ``N_WORKS``) a trig solver integrates (:meth:`Stepper.track_work`; it models no load)."""
+    """``(W_base, W_drive, D_damping, W_load)`` (..., 4) J of the ``(W_drive, D_damping, W_base, W_load)`` (...,
+    ``N_WORKS``) a trig solver integrates (:meth:`Stepper.track_work`)."""
     works = np.asarray(works, dtype=float)
-    out = np.zeros(works.shape[:-1] + (4,))
-    out[..., 1:3] = works[..., :2]
-    out[..., 0] = works[..., 2]
-    return out
+    return works[..., [2, 0, 1, 3]]
 
 
 class Stepper:
@@ -332,12 +329,13 @@ class Stepper:
         The batch stops before a step that would fail, one step before the step limit, or at the
         bound, so that the next :meth:`step` does the failing or last step with every check and
         stop of this class; the wall-clock limit is checked after the batch (its steps are kept).
-        A solver without batches does none (returns 0).  ``works_out`` (rows of ``out``, ``N_WORKS``): the tracked work
+        A solver without batches does none (returns 0), nor does a run with unilateral contacts (every step's
+        normal forces are checked, :meth:`step`).  ``works_out`` (rows of ``out``, ``N_WORKS``): the tracked work
         ``(W_drive, D_damping)`` after each step (:meth:`track_work`).  A breakpoint inside the batch restarts
         the method there, as :meth:`step` does, and the batch goes on.
         """
         n_steps = min(n_steps, self.max_steps - self.nsteps - 1)
-        if self.step_grid() is None or n_steps <= 0 or self.status != "running":
+        if self.step_grid() is None or n_steps <= 0 or self.status != "running" or self._unilateral:
             return 0
         done = 0
         while done < n_steps:

@@ -37,10 +37,11 @@ AUTO_NUMBA_SUBSTEPS = 2000
 #: The same on a body with in-plane mode components (the truss), whose numpy step solves the material
 #: points and costs ~10 ms (mt-truss, trig4): 100 trig4 steps repay the start-up.
 AUTO_NUMBA_SUBSTEPS_MATERIAL = 300
-#: The same on a moving base, whose numpy step evaluates the base's forces at every Newton iterate and, tracking
-#: the work, its power at every node of the work's rule: ~15 ms a trig4 step (paper-rotating-base at dt 1/30 s:
-#: 27.2 s CPU for 1800 steps), so 100 trig4 steps repay the start-up too.
-AUTO_NUMBA_SUBSTEPS_BASE = 300
+#: The same with applied forces or a prescribed drive (a moving base, the ``[load]``), whose numpy step evaluates
+#: them at every Newton iterate and, tracking the work, the power at every node of the work's rule: ~15 ms a
+#: trig4 step (paper-rotating-base at dt 1/30 s: 27.2 s CPU for 1800 steps; moving-load at dt 1/60 s: 5.4 ms),
+#: so 100 trig4 steps repay the start-up too.
+AUTO_NUMBA_SUBSTEPS_APPLIED = 300
 
 
 class ConstrainedTrig(OdeSolver):
@@ -64,14 +65,15 @@ class ConstrainedTrig(OdeSolver):
         #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
         #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
         #: numba's start-up (:data:`AUTO_NUMBA_SUBSTEPS`; :data:`AUTO_NUMBA_SUBSTEPS_MATERIAL`,
-        #: :data:`AUTO_NUMBA_SUBSTEPS_BASE`) over the whole run (``run_end``, s: the stepper restarts the method at
+        #: :data:`AUTO_NUMBA_SUBSTEPS_APPLIED`) over the whole run (``run_end``, s: the stepper restarts the method at
         #: a drive's corners, each solver a segment up to ``t_bound``).
         self.core = TrigCore(model)
         self.core.velocity_tol = self.VELOCITY_STOP
         substeps = ((t_bound if run_end is None else run_end) - t0) / float(dt) * len(COMPOSITIONS[self.ORDER])
         self.kernel = _resolve_kernel(kernel, substeps, compiled=trig_compiled(model.scene),
                                       repaid=AUTO_NUMBA_SUBSTEPS_MATERIAL if not self.core.transverse else
-                                      AUTO_NUMBA_SUBSTEPS_BASE if self.core.base is not None else AUTO_NUMBA_SUBSTEPS)
+                                      AUTO_NUMBA_SUBSTEPS_APPLIED if self.core.applies or self.core.prescribed
+                                      else AUTO_NUMBA_SUBSTEPS)
         self._kernel_auto = kernel == "auto"
         self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
@@ -84,7 +86,7 @@ class ConstrainedTrig(OdeSolver):
         self._t0 = float(t0)
         self._n = 0
         self._old = None
-        self._lam = np.zeros(10)
+        self._lam = np.zeros(2 * self.core.nr)
         self._h_prev = 0.0             # length of the last substep, s (0: no history)
         self._G_prev = None            # the rows at the last substep's start
         self._cache = None          # (state array, G) of the last step's end
@@ -150,7 +152,7 @@ class ConstrainedTrig(OdeSolver):
             hs = h * frac
             G_guess = None
             if h_prev:          # predictor: the force and the rows extrapolated linearly in time
-                la, lb = lam[:5], lam[5:]
+                la, lb = lam[:self.core.nr], lam[self.core.nr:]
                 lam = np.concatenate([lb, lb + (hs / h_prev) * (lb - la)])
                 G_guess = state["G"] + (hs / h_prev) * (state["G"] - G_prev)
             G_prev = state["G"]
@@ -262,10 +264,12 @@ class ConstrainedTrig(OdeSolver):
                     np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
         material_w = tuple(np.zeros_like(a) for a in material)       # the work's material solves, apart
         rc = (f(c.s, dtype=float), float(c.yr)) + plate + (material, material_w)
-        ctl = np.zeros(5)
+        ctl = np.zeros(kernel.CTL_SIZE)
         if c.controller is not None:
             d = c.controller
-            ctl[:] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
+            ctl[:5] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
+        ctl[kernel._CTL_PRESCRIBED] = float(c.prescribed is not None)
+        ctl[kernel._CTL_LOAD] = float(c.load is not None)
         bl = np.zeros(kernel.BASE_LAW_SIZE)
         base = (bl, np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
         pv = np.zeros((5, 3))
@@ -291,6 +295,7 @@ class ConstrainedTrig(OdeSolver):
                                  MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
                 "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER, int(c.planar)], dtype=np.int64),
                 "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float), "base": base,
+                "load": np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
                 "rules": {},
                 "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm)))}
 
@@ -299,8 +304,8 @@ class ConstrainedTrig(OdeSolver):
         (``_numpy_step``'s ``t_piece``) as ``(t_piece, s, v, a)`` there (the kernel's ``_reference``); zeros
         without a drive."""
         pieces = np.zeros((h.size, 4))
-        if self.core.controller is not None:
-            profile = self.core.controller.profile
+        if self.core.profile is not None:
+            profile = self.core.profile
             for k, (t, hk) in enumerate(zip(starts.tolist(), h.tolist())):
                 middle = t + 0.5 * hk
                 pieces[k] = (middle, *profile.at(middle))
@@ -362,7 +367,7 @@ class ConstrainedTrig(OdeSolver):
             y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
             len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
             data["lay"], data["length_x"], data["length_y"], data["tol"], data["lim"], starts,
-            self._pieces(starts, h), data["ctl"], data["base"],
+            self._pieces(starts, h), data["ctl"], data["base"], data["load"],
             self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
             works, works_old, works_out, G_out, Gp_out, fab, y_old)
         if done:
@@ -704,9 +709,9 @@ class ConstrainedTrig6(ConstrainedTrig):
 class TrigInertial(Inertial):
     """The inertial formulation as the trigonometric methods run it: the same state and
     functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate; on a moving
-    base with the base's forces and channels) or, on the truss and with the PD drive and damping, of
+    base with the base's forces and channels) or, on the truss and with a drive, damping or the ``[load]``, of
     :func:`tricontact.sim.observables.driven_rows.driven_rows` (the inertial formulation's equations with the
-    drive and the damping in its applied forces).  (Its ``rhs``, the inertial formulation's, has no base forces:
+    drive, the damping and the load in its applied forces, a prescribed drive's row in its system).  (Its ``rhs``, the inertial formulation's, has no base forces:
     a moving base is refused to the inertial formulation under other methods, :mod:`tricontact.sim.scenes.validate`.)"""
 
     def __init__(self, model: Model):
@@ -716,9 +721,9 @@ class TrigInertial(Inertial):
     def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
         if self._core.transverse and not has_loads(model.scene):
             return outputs_trig(self._core, y, 0.0 if np.isnan(t) else t)
-        if driven_rows_apply(model):           # the truss, the PD drive, the damping: in these coordinates
+        if driven_rows_apply(model):           # the truss, a drive, the damping, the load: in these coordinates
             return driven_outputs(model, y, t)
-        # a moving base with loads, a [load], a prescribed drive: the hinge chain's channels of the state
+        # a moving base with a drive or damping, planar contact with one: the hinge chain's channels of the state
         return outputs_eliminated(model, self.to_eliminated(model, y), t)
 
     def power_terms(self, model, y, t):
@@ -742,7 +747,7 @@ class TrigInertial(Inertial):
     def output_rows(self, model, times, states):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),
         computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss or
-        with the PD drive and damping :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
+        with a drive, damping or load :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
         row by row from :meth:`outputs`)."""
         if self._core.transverse and not has_loads(model.scene):
             return channel_rows(self._core, times, states)

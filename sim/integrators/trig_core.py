@@ -78,11 +78,19 @@ Beyond the transverse plate (issue 13):
 * **Planar contact** (``rails.mode = "planar"``, :mod:`tricontact.sim.contact.planar`): no rail holds A and B,
   so only the three surface rows constrain the cart (x, y and yaw free) and ``xi`` (6,) are the feet's
   x, y.  The two rail rows stay in the system as identity rows, ``g = 0``, ``G = 0``, their multipliers
-  identically zero (:data:`RAIL_ROWS`), so that one 10 x 10 layout serves both modes.
+  identically zero (:data:`RAIL_ROWS`), so that one layout of rows serves both modes.
 * **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
   ``Phi_A^T (F t_hat)`` (:meth:`TrigCore.drive_force`) at the step's ends joins the constraint forces'
   linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
   profile's piece that holds the step (whose corners the stepper makes step ends).
+* **A prescribed drive** (``drive.mode = "prescribed"``): the rheonomic constraint ``xi1 = s_ref(t)`` is a sixth
+  row (:data:`DRIVE_ROW`; ``d = e_x`` at foot A on a transverse body, ``(A^-T e_x, 0)`` with its modal part on
+  the truss), held at every step end with its rate ``v_ref`` as the others are (RATTLE's rheonomic form:
+  the step stays symmetric); its multiplier is the drive's generalised force along the row, and the
+  Newton system is 12 x 12.
+* **The ``[load]``** (:mod:`tricontact.sim.bodies.load`): a constant generalised force (the cart's ``F + m g``
+  at its mass centre, the plate's self-weight on the modes) among the applied forces; its work over a
+  step is exactly ``F . (x_1 - x_0) + Q_eta . (eta_1 - eta_0)``.
 * **A moving base** (:mod:`tricontact.sim.bodies.base_motion`): every coordinate stays relative to b1 (``L``
   the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
   generalised force of the state and time (:meth:`TrigCore.base_force`: the cart's transport, centrifugal
@@ -106,6 +114,7 @@ from scipy.integrate import DenseOutput
 from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..bodies.base_motion import axial
+from ..bodies.drive import prescribed_drive, reference_on_piece
 from ..core.rotations import cross, quat_from_rotvec, quat_multiply, rotvec_matrix, skew
 from ..bodies.basis import SimplySupportedPlate
 from ..scenes.methods import TRANSVERSE_BASES
@@ -159,15 +168,19 @@ ROTATION_TOL = 1e-17
 #: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
 #: by milliradians per step at the steps this method is stable for).
 ROTATION_MAX_ANGLE = 1.0
-#: The works a step integrates (:meth:`TrigCore.step_work`): the drive's, the damping's dissipation, the base's.
-N_WORKS = 3
+#: The works a step integrates (:meth:`TrigCore.step_work`): the drive's, the damping's dissipation, the base's,
+#: the ``[load]``'s.
+N_WORKS = 4
 #: A last step shorter than this fraction of dt is merged into the one before it.
 DT_SNAP = 1e-9
 #: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
 _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
-#: The rail rows' indices in the ten multipliers (position rows A.y, B.y and their velocity rows): planar
+#: The rail rows' indices among the rows (A.y, B.y; their velocity rows are nr later in the multipliers): planar
 #: mode keeps them as identity rows (``J[i, i] = 1``, a zero residual), so their multipliers stay 0.
-RAIL_ROWS = (0, 1, 5, 6)
+RAIL_ROWS = (0, 1)
+#: The prescribed drive's row (``xi1 = s_ref(t)``, a rheonomic constraint on foot A's material x): the sixth
+#: row when the model has one (:attr:`TrigCore.nr`), after the five of :data:`ROW_FOOT`.
+DRIVE_ROW = 5
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
 #: Kahan and Li's s9odr6a: nine symmetric substeps of order 6 (Math. Comp. 66, 1997, Table 3).
 _KL = (0.39216144400731413928, 0.33259913678935943860, -0.70624617255763935981, 0.082213596293550800230,
@@ -308,12 +321,25 @@ class TrigCore:
         self.damping = model.damping if model.damping is not None and np.any(model.damping > 0) else None
         #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
         #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_force`).
-        self.controller = model.controller
+        self.controller = None if prescribed_drive(model) is not None else model.controller
+        #: The prescribed drive (:class:`tricontact.sim.bodies.drive.PrescribedDrive`) or None: its row
+        #: :data:`DRIVE_ROW` holds ``xi1 = s_ref(t)``.
+        self.prescribed = prescribed_drive(model)
+        #: The drive's reference profile (PD or prescribed), or None.
+        self.profile = None if model.controller is None else model.controller.profile
+        #: The constraint rows: the five of :data:`ROW_FOOT`, and the prescribed drive's.
+        self.nr = 6 if self.prescribed is not None else 5
+        #: The ``[load]``'s constant generalised force (6 + NM,) on ``[x, rotation, eta]``, or None: the cart's
+        #: ``F + m g`` at its mass centre (no moment), the plate's self-weight on the modes.
+        self.load = None
+        if model.load is not None:
+            self.load = np.concatenate([model.load.force + model.mass * model.load.gravity, np.zeros(3),
+                                        model.load.modal])
         #: The moving base (:class:`tricontact.sim.bodies.base_motion.MovingBase`) or None: its fictitious forces
         #: (:meth:`base_force`) join the applied forces of the state with the drive's (:meth:`applied_force`).
         self.base = model.base
-        #: Whether the step has applied forces of the state and time (the drive, the moving base).
-        self.applies = self.controller is not None or self.base is not None
+        #: Whether the step has applied forces (the drive, the moving base, the load).
+        self.applies = self.controller is not None or self.base is not None or self.load is not None
         self.m = model.mass
         self.Ib = model.inertia
         self.Ib_inv = model.inertia_inv
@@ -327,9 +353,12 @@ class TrigCore:
             self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
             self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
             self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
-        self._D0 = np.zeros((5, 3))                               # row directions: e_y, e_y, normals
+        self._D0 = np.zeros((self.nr, 3))                         # row directions: e_y, e_y, normals (, e_x)
         self._D0[:2, 1] = 0.0 if self.planar else 1.0             # planar: no rails, zero rows
-        self._D0[2:, 2] = 1.0
+        self._D0[2:5, 2] = 1.0
+        self._D0[5:, 0] = 1.0
+        #: The foot of each row (:data:`ROW_FOOT`, and foot A for the drive's).
+        self.row_foot = np.concatenate([ROW_FOOT, [0]])[:self.nr]
         self._slices = layout_of(model).slices()
         self._weights: dict[float, _Weights] = {}
         self._quadratures: dict[float, tuple] = {}
@@ -364,26 +393,30 @@ class TrigCore:
         return q
 
     def step_work(self, h: float, t: float, t_piece: float, start: dict, end: dict) -> np.ndarray:
-        """``(W_drive, D_damping, W_base)`` (:data:`N_WORKS`,) J over one step of length h (s, signed) from
+        """``(W_drive, D_damping, W_base, W_load)`` (:data:`N_WORKS`,) J over one step of length h (s, signed) from
         ``start`` (``x, R, v, L, eta, eta_dot``) at time t (s) to ``end`` (:meth:`step`'s result): the powers of
-        the drive (its force at the state, :meth:`drive_force`, on the velocities ``[v, omega, eta_dot]``), of
+        the drive (its force at the state, :meth:`drive_force`, on the velocities ``[v, omega, eta_dot]``; a
+        prescribed drive's, its row's force ``lam G`` linear in the step as the step takes it), of
         the damping (``sum c eta_dot^2``) and of the moving base's reactions (:meth:`base_power`, with the
         step's force at the node) integrated by :meth:`quadrature` along the step's own motion: the modes'
         exact response to the step's linear force ``f_a -> f_b``, the cart's translation and angular
         momentum under it, its rotation ``exp(tau [w_bar]) R``.  That motion is the same run backward from
         the end, so the step with its work is symmetric and trig4's composition integrates the work to
-        order 4 as it does the state."""
+        order 4 as it does the state.  The load's work is its force times the step's displacement (exact)."""
         taus, wts, modal = self.quadrature(h)
         fa, fb = end["fa"], end["fb"]
         df = (fb - fa) / h
         x0, R0, v0, L0, e0, d0 = (start[k] for k in ("x", "R", "v", "L", "eta", "eta_dot"))
         m = self.m
         out = np.zeros(N_WORKS)
+        if self.load is not None:
+            out[3] = self.load[:3] @ (end["x"] - x0) + self.load[6:] @ (end["eta"] - e0)
+        prescribed = self.prescribed is not None
         for tau, w, W in zip(taus.tolist(), wts.tolist(), modal):
             f = fa + df * tau
             eta_dot = W.msin * e0 + W.cos_d * d0 + W.pa * fa[6:] + W.pb * f[6:]
             x = R = v = omega = eta = None                     # the configuration: only the applied forces need it
-            if self.applies:
+            if self.applies or prescribed:
                 eta = W.cos * e0 + W.sin_over * d0 + W.qa * fa[6:] + W.qb * f[6:]
                 x = x0 + tau * v0 + (0.5 * tau * tau) * fa[:3] / m + (tau * tau * tau / 6.0) * df[:3] / m
                 v = v0 + tau * fa[:3] / m + (0.5 * tau * tau) * df[:3] / m
@@ -391,6 +424,9 @@ class TrigCore:
                 R = rotvec_matrix(tau * end["wbar"]) @ R0
                 omega = R @ (self.Ib_inv @ (R.T @ L))
             out[:2] += w * np.array(self.power(t + tau, x, R, v, omega, eta, eta_dot, t_piece))
+            if prescribed:
+                fd = end["fd_a"] + (end["fd_b"] - end["fd_a"]) * (tau / h)
+                out[0] += w * (fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot)
             if self.base is not None:
                 out[2] += w * self.base_power(t + tau, x, R, v, omega, eta, eta_dot, f)
         return out
@@ -446,9 +482,10 @@ class TrigCore:
         return tx.take(self.ii, axis=-1), ty.take(self.kk, axis=-1)
 
     def rows(self, x, R, eta):
-        """Constraint values ``g`` (5,) m, gradient ``G`` (5, 6 + NM) and the feet's levers ``r`` (3, 3).
+        """Constraint values ``g`` (nr,) m, gradient ``G`` (nr, 6 + NM) and the feet's levers ``r`` (3, 3).
 
-        Rows in the order A.y, B.y, A.z, B.z, C.z (:data:`ROW_FOOT`); ``G`` acts on
+        Rows in the order A.y, B.y, A.z, B.z, C.z (:data:`ROW_FOOT`), with a prescribed drive then its row
+        :data:`DRIVE_ROW`, whose value is ``xi1`` itself (the step subtracts the reference); ``G`` acts on
         ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.  Planar, the rail rows
         are zero (``g`` and ``G``).  The sines and
         cosines come from tables of the harmonics i pi x / a, k pi y / b at the three feet
@@ -474,14 +511,14 @@ class TrigCore:
         f = F.tolist()
         rail = 0.0 if self.planar else 1.0
         g = np.array([rail * (f[0][1] - self.yr), rail * (f[1][1] - self.yr),
-                      f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2]])
+                      f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2], f[0][0]][:self.nr])
         D = self._D0.copy()
-        D[2:, 0] = -wx
-        D[2:, 1] = -wy
-        G = np.zeros((5, 6 + self.nm))
+        D[2:5, 0] = -wx
+        D[2:5, 1] = -wy
+        G = np.zeros((self.nr, 6 + self.nm))
         G[:, :3] = D
-        G[:, 3:6] = cross(r[ROW_FOOT], D)
-        np.negative(psi, out=G[2:, 6:])
+        G[:, 3:6] = cross(r[self.row_foot], D)
+        np.negative(psi, out=G[2:5, 6:])
         return g, G, r, F
 
     def material(self, F: np.ndarray, eta: np.ndarray):
@@ -529,15 +566,17 @@ class TrigCore:
         ae = self.amp * eta
         At = np.transpose(A, (0, 2, 1))
         slope = np.stack([smp.ux[:, 2, :] @ ae, smp.uy[:, 2, :] @ ae], axis=1)     # (w_x, w_y) (3, 2)
-        D = np.zeros((5, 3))
+        D = np.zeros((self.nr, 3))
         D[:2, :2] = np.linalg.solve(At[:2], np.broadcast_to([0.0, 1.0], (2, 2))[:, :, None])[:, :, 0]
-        D[2:, :2] = -np.linalg.solve(At, slope[:, :, None])[:, :, 0]
-        D[2:, 2] = 1.0
-        g = np.concatenate([P[:2, 1] - self.yr, F[:, 2] - smp.u[:, 2, :] @ ae])
-        U = self.amp * smp.u[ROW_FOOT]                         # (5, 3, NM): each row's foot
-        G = np.empty((5, 6 + self.nm))
+        D[2:5, :2] = -np.linalg.solve(At, slope[:, :, None])[:, :, 0]
+        D[2:5, 2] = 1.0
+        g = np.concatenate([P[:2, 1] - self.yr, F[:, 2] - smp.u[:, 2, :] @ ae, P[:1, 0]])[:self.nr]
+        if self.prescribed is not None:                   # xi1 = P_A.x: d = (A^-T e_x, 0)
+            D[DRIVE_ROW, :2] = np.linalg.solve(At[0], [1.0, 0.0])
+        U = self.amp * smp.u[self.row_foot]                    # (nr, 3, NM): each row's foot
+        G = np.empty((self.nr, 6 + self.nm))
         G[:, :3] = D
-        G[:, 3:6] = cross(r[ROW_FOOT], D)
+        G[:, 3:6] = cross(r[self.row_foot], D)
         G[:, 6:] = -np.einsum("rc,rcn->rn", D, U)
         return g, G, r, F
 
@@ -602,9 +641,9 @@ class TrigCore:
 
     def applied_force(self, t: float, x, R, v, omega_s, eta, eta_dot, t_piece: float | None = None) -> np.ndarray:
         """The applied generalised forces of the state (6 + NM,) at time t (s): the drive's
-        (:meth:`drive_force`) and the moving base's (:meth:`base_force`), each where the model has it
-        (:attr:`applies`: at least one)."""
-        out = np.zeros(6 + self.nm)
+        (:meth:`drive_force`), the moving base's (:meth:`base_force`) and the load's (constant), each where the
+        model has it (:attr:`applies`: at least one)."""
+        out = np.zeros(6 + self.nm) if self.load is None else self.load.copy()
         if self.controller is not None:
             out += self.drive_force(t, x, R, v, omega_s, eta, eta_dot, t_piece)
         if self.base is not None:
@@ -612,7 +651,7 @@ class TrigCore:
         return out
 
     def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
-        """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (5, 5): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
+        """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (nr, nr): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
         return ((wt / self.m) * Gb[:, :3] @ Ga[:, :3].T + Gb[:, 3:6] @ (wt * Is_inv) @ Ga[:, 3:6].T
                 + (Gb[:, 6:] * we) @ Ga[:, 6:].T)
 
@@ -625,7 +664,7 @@ class TrigCore:
         three bullets, in order), which share the iterate's state; the compiled translation
         (:func:`tricontact.sim.integrators.trig_kernel._step`) follows it line by line.
 
-        ``lam_guess`` (10,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
+        ``lam_guess`` (2 nr,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
         start Newton's iteration; with good guesses one evaluation of the plate suffices.  ``t``: the
         step's start time, s (a drive's reference and the base's law; unused without them); ``t_piece`` a
         time inside the whole step (a composition's, default this step's middle): the drive's reference is
@@ -634,10 +673,13 @@ class TrigCore:
         forces at both ends, their end value taken at each iterate's end state until it moves by less
         than :data:`DRIVE_FORCE_TOL`.
 
+        A prescribed drive's row holds ``xi1 = s_ref`` and its rate ``v_ref`` at the step's end (the reference
+        of the profile's piece holding ``t_piece``).
+
         Returns a dict of the end state (``x, R, quat, v, L, eta, eta_dot``, ``G`` at the
-        end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (10,) N and the
-        generalised forces ``fa``, ``fb`` (6 + NM,) at the step's ends; or None when
-        Newton's method does not converge.
+        end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (2 nr,) N, the
+        generalised forces ``fa``, ``fb`` (6 + NM,) at the step's ends and the prescribed drive's part of
+        them ``fd_a``, ``fd_b`` (zero without one); or None when Newton's method does not converge.
         """
         W = self.weights(h)
         e_free = W.cos * eta + W.sin_over * eta_dot
@@ -653,17 +695,20 @@ class TrigCore:
         wq_b = W.full(hh6 / m, W.qb)                      # end-force weights on [v, ., eta_dot]
         wp_b = W.full(h2 / m, W.pb)
         u1 = np.empty(6 + self.nm)
-        J = np.empty((10, 10))
+        nr = self.nr
+        J = np.empty((2 * nr, 2 * nr))
         Ib_inv = self.Ib_inv
         previous = np.inf
         drive = self.applies
+        t_piece = t + 0.5 * h if t_piece is None else t_piece
         if drive:                                   # the applied forces at the start, and the end's first guess
-            t_piece = t + 0.5 * h if t_piece is None else t_piece
             fd_a = self.applied_force(t, x, R, v, Is_inv @ L, eta, eta_dot, t_piece)
             fd_b = fd_a
+        if self.prescribed is not None:             # the end's reference (s, v) of the prescribed row
+            s_end, v_end, _ = reference_on_piece(self.profile, t + h, t_piece)
         for it in range(NEWTON_MAX_ITER):
-            fa = lam[:5] @ G0
-            fb = lam[5:] @ G1
+            fa = lam[:nr] @ G0
+            fb = lam[nr:] @ G1
             if drive:
                 fa = fa + fd_a
                 fb = fb + fd_b
@@ -692,12 +737,15 @@ class TrigCore:
             u1[3:6] = R1 @ (Ib_inv @ (R1.T @ L1))
             g1, G1n, r1, F1 = self.rows(x1, R1, e1)
             gd1 = G1n @ u1
+            if self.prescribed is not None:
+                g1[DRIVE_ROW] -= s_end
+                gd1[DRIVE_ROW] -= v_end
             self.newton_iterations += 1
             # The end force was applied along the previous iterate's rows G1, and with the applied forces at
             # the previous iterate's end state; to first order, the residual had it been applied along the new
             # rows G1n and with the applied forces at this iterate's end (removes both lags; the second cut
             # mt-truss's Newton iterations at trig4 dt 0.05 s over 10 s from 2302 to 1396, X the same to 3e-13 m).
-            dfb = lam[5:] @ (G1n - G1)
+            dfb = lam[nr:] @ (G1n - G1)
             settled = True
             if drive:                                   # the applied end force at this iterate's end state
                 fd_new = self.applied_force(t + h, x1, R1, u1[:3], u1[3:6], e1, u1[6:], t_piece)
@@ -708,26 +756,30 @@ class TrigCore:
             res = np.concatenate([g1 + G1n @ (wq_b * dfb) + G1n[:, 3:6] @ (hh6 * rot),
                                   gd1 + G1n @ (wp_b * dfb) + G1n[:, 3:6] @ (h2 * rot)])
             a_res = np.abs(res)
-            pos = max(np.abs(g1).max(), a_res[:5].max())
-            vel = max(np.abs(gd1).max(), a_res[5:].max())
+            pos = max(np.abs(g1).max(), a_res[:nr].max())
+            vel = max(np.abs(gd1).max(), a_res[nr:].max())
             if not (math.isfinite(pos) and math.isfinite(vel)):
                 return None
             if pos <= POSITION_TOL and vel <= self.velocity_tol and settled:
                 quat1 = quat_multiply(quat_from_rotvec(h * wbar), quat)
+                k = DRIVE_ROW if self.prescribed is not None else None
                 return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1, wbar=wbar,
                             omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
-                            lam=lam, fa=fa, fb=fb)
+                            lam=lam, fa=fa, fb=fb,
+                            fd_a=0.0 * fa if k is None else lam[k] * G0[k],
+                            fd_b=0.0 * fb if k is None else lam[nr + k] * G1[k])
             size = pos + abs(h) * vel                       # residual in m (h < 0 in trig4's middle substep)
             if size > SLOW_RATE * previous:                 # slow: the Jacobian at the current rows
                 lu = None
             previous = size
             if lu is None:
-                J[:5, :5] = self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa)
-                J[:5, 5:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)
-                J[5:, :5] = self._block(G0, G1n, h2, Is_inv, W.pa)
-                J[5:, 5:] = self._block(G1n, G1n, h2, Is_inv, W.pb)
+                J[:nr, :nr] = self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa)
+                J[:nr, nr:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)
+                J[nr:, :nr] = self._block(G0, G1n, h2, Is_inv, W.pa)
+                J[nr:, nr:] = self._block(G1n, G1n, h2, Is_inv, W.pb)
                 if self.planar:                             # the rail rows: identity, their multipliers 0
-                    J[RAIL_ROWS, RAIL_ROWS] = 1.0
+                    rails = np.array(RAIL_ROWS + tuple(nr + i for i in RAIL_ROWS))
+                    J[rails, rails] = 1.0
                 lu = dgetrf(J)[:2]
             lam = lam - dgetrs(lu[0], lu[1], res)[0]
             G1 = G1n

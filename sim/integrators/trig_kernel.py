@@ -101,9 +101,13 @@ _NEWTON_MAX, _ROT_ITER, _MAT_ITER, _PLANAR = 0, 1, 2, 3
 #: The body kinds of :func:`_rows`: the analytic plate's sine tables, nodal BFS modes (FE, file), and
 #: the truss (modes with in-plane components: material points, every row with a modal part).
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
-#: Entries of the drive's constant vector ``ctl``: on (1.0) or off, and the controller's feed-forward
-#: mass (kg), gains kp (N/m), kd (N s/m) and saturation (N) (:class:`tricontact.sim.bodies.drive.Controller`).
-_CTL_ON, _CTL_FFM, _CTL_KP, _CTL_KD, _CTL_MAX = 0, 1, 2, 3, 4
+#: Entries of the drive's constant vector ``ctl``: the PD drive on (1.0) or off, and the controller's feed-forward
+#: mass (kg), gains kp (N/m), kd (N s/m) and saturation (N) (:class:`tricontact.sim.bodies.drive.Controller`); a
+#: prescribed drive on (its row ``trig_core.DRIVE_ROW``, the sixth), the ``[load]`` on (its constant force the
+#: ``load`` argument).
+_CTL_ON, _CTL_FFM, _CTL_KP, _CTL_KD, _CTL_MAX, _CTL_PRESCRIBED, _CTL_LOAD = 0, 1, 2, 3, 4, 5, 6
+#: Its length.
+CTL_SIZE = 7
 #: Entries of the moving base's law vector ``bl`` (:class:`tricontact.sim.bodies.base_motion.BaseMotion`): on (1.0)
 #: or off, rotates, translates, the axis n (3), the centre c (3, m), rate (rad/s) and angular acceleration
 #: (rad/s^2), the direction d (3), the law (1.0 sinusoid, 0.0 constant acceleration), velocity (m/s),
@@ -118,13 +122,25 @@ _BS_A0, _BS_OM, _BS_AL, _BS_V0, _BS_TMP = 0, 1, 2, 3, 4
 #: beam wavenumber b (1/m), sigma, the numerator and denominator of ``A e^z = N e^(z - bL) / D``, b L,
 #: and the mass normalisation; a torsion mode's: k (1/m), 0, 0, 0, 0, its normalisation.
 _TB_B, _TB_SIGMA, _TB_NUM, _TB_DEN, _TB_BL, _TB_NORM = 0, 1, 2, 3, 4, 5
-#: Buffers of G (5, 6 + NM) in the pool of :func:`_advance`: at most five are in use at once
+#: Buffers of G (nr, 6 + NM) in the pool of :func:`_advance`: at most five are in use at once
 #: (the committed end rows and their predecessor, a substep's start rows and its
 #: predecessor, the predicted guess), and Newton needs one more than the guess.
 _G_POOL = 6
 #: The five rows' order (:data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`): rails A.y, B.y (feet 0, 1; no modal
-#: part on a transverse body), then the surface rows A.z, B.z, C.z (row 2 + k on foot k).
+#: part on a transverse body), then the surface rows A.z, B.z, C.z (row 2 + k on foot k); a prescribed drive's
+#: row on foot A follows (:data:`_DRIVE_ROW`; no modal part on a transverse body).
 _SURFACE = 2
+_DRIVE_ROW = 5
+
+
+@_jit
+def _row_foot(row):
+    """The foot (0, 1, 2 = A, B, C) of a row: rails A, B; surfaces A, B, C; the drive's A."""
+    if row < _SURFACE:
+        return row
+    if row < _DRIVE_ROW:
+        return row - _SURFACE
+    return 0
 
 
 # ---------------------------------------------------------------------------- 3-vectors, rotations
@@ -375,7 +391,7 @@ def _material(F, eta, amp, tb, fam, geo, tol, lim, mat):
 
 @_jit
 def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
-    """``TrigCore._general_rows``: the five rows' values ``g`` and their foot directions and modal parts
+    """``TrigCore._general_rows``: the rows' values ``g`` (nr,) and their foot directions and modal parts
     (``G[:, :3]``, ``G[:, 6:]``; the levers' columns are :func:`_rows`' own) from the material points
     (:func:`_material`): rail ``d = (A^-T e_y, 0)``, surface ``d = (-A^-T (w_x, w_y), 1)``, modal part
     ``-d . U(P)`` with the filter's ``amp``."""
@@ -396,8 +412,12 @@ def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
             g[k] = P[k, 1] - yr
             G[k, 0], G[k, 1] = _solve2(A, k, 0.0, 1.0, True)
             G[k, 2] = 0.0
-    for row in range(5):
-        k = row if row < _SURFACE else row - _SURFACE
+    if g.size > _DRIVE_ROW:                     # a prescribed drive: xi1 = P_A.x, d = (A^-T e_x, 0)
+        g[_DRIVE_ROW] = P[0, 0]
+        G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1] = _solve2(A, 0, 1.0, 0.0, True)
+        G[_DRIVE_ROW, 2] = 0.0
+    for row in range(g.size):
+        k = _row_foot(row)
         d0, d1, d2 = G[row, 0], G[row, 1], G[row, 2]
         for n in range(nm):
             G[row, 6 + n] = -(d0 * (amp[n] * U[k, 0, n]) + d1 * (amp[n] * U[k, 1, n]) + d2 * (amp[n] * U[k, 2, n]))
@@ -501,17 +521,21 @@ def _base_state(bl, t, bs):
 
 
 @_jit
-def _applied_force(drive, base, ref, ctl, bc, t, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat,
-                   r, F, m, out):
+def _applied_force(drive, base, ref, ctl, bc, load, t, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim,
+                   mat, r, F, m, out):
     """``TrigCore.applied_force``: ``out`` (6 + NM,) = the drive's force (:func:`_drive_force`, with ``drive``)
-    plus the moving base's (:func:`_base_force`, with ``base``) at a state at time t (s), ``om`` the space-frame
-    (relative) angular velocity; ``r``, ``F`` the drive's scratch."""
+    plus the moving base's (:func:`_base_force`, with ``base``) plus the constant ``load`` (6 + NM,) (with
+    ``ctl[_CTL_LOAD]``) at a state at time t (s), ``om`` the space-frame (relative) angular velocity; ``r``,
+    ``F`` the drive's scratch."""
     if drive:
         _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, r, F, out)
     else:
         out[:] = 0.0
     if base:
         _base_force(bc, t, x, R, v, om, eta, eta_dot, m, out)
+    if ctl[_CTL_LOAD] > 0.0:
+        for c in range(out.size):
+            out[c] += load[c]
 
 
 @_jit
@@ -683,10 +707,11 @@ def _base_power(bc, t, x, R, v, om_rel, eta, eta_dot, f, damping, m):
 
 
 @_jit
-def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_dot, fa, fb, wbar, m, Ib_inv,
-                  rc, tol, lim, ww, bc, out):
-    """``TrigCore.step_work``: ``out`` (3,) += the drive's work, the damping's dissipation and the base's work
-    (J, :func:`_base_power`; ``bc`` its constants and scratch) over the
+def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_dot, fa, fb, fpa, fpb, wbar, m,
+                  Ib_inv, rc, tol, lim, ww, bc, out):
+    """``TrigCore.step_work``: ``out`` (4,) += the drive's work (the PD drive's at the state, a prescribed drive's
+    from its row's force ``fpa -> fpb`` (6 + NM,) linear in the step), the damping's dissipation and the base's
+    work (J, :func:`_base_power`; ``bc`` its constants and scratch; the load's, ``out[3]``, is :func:`_advance`'s) over the
     converged step of length h from time ``t0`` (s): the powers at the nodes ``tq`` (Q,) s of the rule
     ``wq`` (Q,) s (zero weights pad it), along the step's own motion (the modes by their weights
     ``Wq`` (Q, 8, NM) of length tau under the linear force ``fa -> fb``, the cart's translation and angular
@@ -697,6 +722,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
     E, Rq, dr, tmp = mats[0], mats[1], mats[2], mats[3]
     nm, ncol = eta.size, fa.size
     drive = ctl[_CTL_ON] > 0.0
+    prescribed = ctl[_CTL_PRESCRIBED] > 0.0
     base = bc[0][_BL_ON] > 0.0
     for i in range(tq.size):
         w = wq[i]
@@ -710,7 +736,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
             d_n[n] = W[1, n] * eta[n] + W[7, n] * eta_dot[n] + W[5, n] * fa[6 + n] + W[6, n] * f[6 + n]
         for n in range(nm):
             out[1] += w * (damping[n] * (d_n[n] * d_n[n]))
-        if not (drive or base):
+        if not (drive or base or prescribed):
             continue
         for n in range(nm):
             e_n[n] = W[0, n] * eta[n] + W[2, n] * eta_dot[n] + W[3, n] * fa[6 + n] + W[4, n] * f[6 + n]
@@ -729,6 +755,14 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
             for n in range(nm):
                 p += fd[6 + n] * d_n[n]
             out[0] += w * p
+        if prescribed:                          # the row's force at tau on the velocities
+            frac = tau / h
+            p = 0.0
+            for c in range(3):
+                p += (fpa[c] + (fpb[c] - fpa[c]) * frac) * vq[c] + (fpa[3 + c] + (fpb[3 + c] - fpa[3 + c]) * frac) * om[c]
+            for n in range(nm):
+                p += (fpa[6 + n] + (fpb[6 + n] - fpa[6 + n]) * frac) * d_n[n]
+            out[0] += w * p
         if base:
             out[2] += w * _base_power(bc, t0 + tau, xq, Rq, vq, om, e_n, d_n, f, damping, m)
 
@@ -736,12 +770,12 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
 @_jit
 def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
           tb, fam, geo, tol, lim, mat, g, G, r, F):
-    """``TrigCore.rows``: the five constraint values ``g`` (5,) m, their gradient ``G``
-    (5, 6 + NM) on ``[v, omega_space, eta_dot]``, the feet's levers ``r`` (3, 3) and the feet
+    """``TrigCore.rows``: the constraint values ``g`` (nr,) m, their gradient ``G``
+    (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, the feet's levers ``r`` (3, 3) and the feet
     ``F`` (3, 3), m, of the configuration ``x`` (3,) m, ``R`` (3, 3), ``eta`` (NM,).
 
-    Rows A.y, B.y, A.z, B.z, C.z; per row ``[d, r_k x d, -psi_k]`` with ``d = e_y`` (rails)
-    or the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``.  ``kind`` 0, the analytic plate: the
+    Rows A.y, B.y, A.z, B.z, C.z (and a prescribed drive's xi1, :data:`_DRIVE_ROW`); per row ``[d, r_k x d,
+    -psi_k]`` with ``d = e_y`` (rails), the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``, or e_x (the drive's).  ``kind`` 0, the analytic plate: the
     sines and cosines of the harmonics ``i pi x / a``, ``k pi y / b`` at the three feet go to
     ``tab`` (4, 3, max(I, K)): sin x, cos x, sin y, cos y (``TrigCore.tables``), gathered per mode by
     ``ii``, ``kk``; ``kind`` 1, nodal modes: :func:`_nodal_surface` (``tab`` its work array); ``kind`` 2,
@@ -787,8 +821,13 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
         G[row, 0], G[row, 1], G[row, 2] = 0.0, rail, 0.0
         for n in range(nm):
             G[row, 6 + n] = 0.0
-    for row in range(5):                        # r_k x d
-        k = row if row < _SURFACE else row - _SURFACE
+    if g.size > _DRIVE_ROW and kind != KIND_TRUSS:      # a prescribed drive: xi1 = F_A.x, direction e_x
+        g[_DRIVE_ROW] = F[0, 0]
+        G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1], G[_DRIVE_ROW, 2] = 1.0, 0.0, 0.0
+        for n in range(nm):
+            G[_DRIVE_ROW, 6 + n] = 0.0
+    for row in range(g.size):                   # r_k x d
+        k = _row_foot(row)
         d0, d1, d2 = G[row, 0], G[row, 1], G[row, 2]
         G[row, 3] = r[k, 1] * d2 - r[k, 2] * d1
         G[row, 4] = r[k, 2] * d0 - r[k, 0] * d2
@@ -828,10 +867,11 @@ def _modal_blocks(G0, G1, qa, qb, pa, pb, M):
 
 @_jit
 def _modal_blocks_all(G0, G1, qa, qb, pa, pb, M):
-    """:func:`_modal_blocks` over all five rows (the truss: the rails' rows have modal parts too),
-    ``M[b, i, j]`` (4, 5, 5), each sum over the modes in index order."""
-    for i in range(5):
-        for j in range(5):
+    """:func:`_modal_blocks` over all rows (the truss: the rails' and the drive's rows have modal parts too),
+    ``M[b, i, j]`` (4, nr, nr), each sum over the modes in index order."""
+    nr = G0.shape[0]
+    for i in range(nr):
+        for j in range(nr):
             q = Q = p = P = 0.0
             for n in range(qa.size):
                 b, a, e = G1[i, 6 + n], G0[j, 6 + n], G1[j, 6 + n]
@@ -843,21 +883,22 @@ def _modal_blocks_all(G0, G1, qa, qb, pa, pb, M):
 
 
 @_jit
-def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp, m0):
-    """``TrigCore._block`` into ``J[r0:r0 + 5, c0:c0 + 5]``: ``Gb diag(wt/m, wt Is^-1, we) Ga^T``,
-    d(Gb-rows of the update)/d(lambda on Ga-rows), its modal part on the rows from ``m0`` on
-    (:data:`_SURFACE`, or 0 on the truss) from :func:`_modal_blocks`; ``tmp`` (5, 3) scratch."""
+def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp, m0, m1):
+    """``TrigCore._block`` into ``J[r0:r0 + nr, c0:c0 + nr]``: ``Gb diag(wt/m, wt Is^-1, we) Ga^T``,
+    d(Gb-rows of the update)/d(lambda on Ga-rows), its modal part on the rows ``m0 .. m1 - 1`` (the surface
+    rows :data:`_SURFACE` .. 4, or all on the truss) from :func:`_modal_blocks`; ``tmp`` (nr, 3) scratch."""
     cm = wt / m
-    for i in range(5):                          # Gb[:, 3:6] @ (wt Is^-1)
+    nr = Ga.shape[0]
+    for i in range(nr):                         # Gb[:, 3:6] @ (wt Is^-1)
         for j in range(3):
             tmp[i, j] = (Gb[i, 3] * (wt * Is_inv[0, j]) + Gb[i, 4] * (wt * Is_inv[1, j])
                          + Gb[i, 5] * (wt * Is_inv[2, j]))
-    for i in range(5):
-        for j in range(5):
+    for i in range(nr):
+        for j in range(nr):
             cart = (cm * Gb[i, 0]) * Ga[j, 0] + (cm * Gb[i, 1]) * Ga[j, 1] + (cm * Gb[i, 2]) * Ga[j, 2]
             rot = tmp[i, 0] * Ga[j, 3] + tmp[i, 1] * Ga[j, 4] + tmp[i, 2] * Ga[j, 5]
             J[r0 + i, c0 + j] = cart + rot
-            if i >= m0 and j >= m0:
+            if m0 <= i < m1 and m0 <= j < m1:
                 J[r0 + i, c0 + j] += modal[i - m0, j - m0]
 
 
@@ -902,7 +943,7 @@ def _lu_solve(A, piv, b):
 
 # ---------------------------------------------------------------------------- one step
 @_jit
-def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
+def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
           x, R, quat, v, L, eta, eta_dot,
           Gs, i0, i1, sa, sb, lam,
           x1, R1, quat1, v1, L1, om1, e1, ed1, F1, r1, wk, mw):
@@ -912,26 +953,31 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
     ``W`` (8, NM) the step's weights (:data:`WEIGHT_NAMES`); ``rc`` the plate and cart
     constants of :func:`_rows` (a tuple); ``tol``, ``lim`` the tolerances and limits.  ``ctl`` the
     drive's constants (:data:`_CTL_ON` ...) and ``ref`` (2, 3) its reference at the step's start and
-    end (the profile's piece holding the whole step; unused without a drive); ``bt`` (2,) the step's start
-    and end times (s) and ``bc`` the moving base's constants (:func:`_base_force`; off: ``bc[0][_BL_ON] = 0``).  Newton
-    starts from the multipliers ``lam`` (10,) N and the end rows ``Gs[i1]`` (``i1`` is ``i0`` or
+    end (the profile's piece holding the whole step; a prescribed drive's row holds its end s and v; unused
+    without a drive); ``bt`` (2,) the step's start and end times (s), ``bc`` the moving base's constants
+    (:func:`_base_force`; off: ``bc[0][_BL_ON] = 0``) and ``load`` (6 + NM,) the ``[load]``'s constant force (with
+    ``ctl[_CTL_LOAD]``).  The rows are nr = ``Gs.shape[1]`` (5, or 6 with a prescribed drive).  Newton
+    starts from the multipliers ``lam`` (2 nr,) N and the end rows ``Gs[i1]`` (``i1`` is ``i0`` or
     ``sa``); each iterate's end rows go to ``Gs[sa]`` or ``Gs[sb]`` (neither ``i0`` nor ``i1``).
-    ``wk`` (10, 6 + NM) and ``mw`` (a tuple) work arrays (:func:`_advance`).
+    ``wk`` (12, 6 + NM) and ``mw`` (a tuple) work arrays (:func:`_advance`).
 
     Returns ``(converged, index in Gs of the end rows, Newton iterations)``; when converged,
     ``lam`` holds the multipliers, ``wk[2]``, ``wk[3]`` the generalised forces at the step's ends
-    (a drive's included) and the outputs ``x1 .. r1`` the end state (``om1`` the space-frame
-    angular velocity, ``F1``, ``r1`` the feet and levers).
+    (a drive's included; ``wk[10]``, ``wk[11]`` a prescribed drive's part of them) and the outputs ``x1 .. r1``
+    the end state (``om1`` the space-frame angular velocity, ``F1``, ``r1`` the feet and levers).
     """
     s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, tb, fam, geo, mat, _ = rc
     nm = eta.size
-    m0 = 0 if kind == KIND_TRUSS else _SURFACE  # the first row with a modal part
+    nr = Gs.shape[1]
+    m0 = 0 if kind == KIND_TRUSS else _SURFACE  # the rows with a modal part: m0 .. m1 - 1
+    m1 = nr if kind == KIND_TRUSS else _DRIVE_ROW
     cos, msin, sin_over, qa, qb, pa, pb, cos_d = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
     e_free, ed_free, fa, fb, dfb, s6, p6 = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6]
     fd_a, fd_b, fd_new = wk[7], wk[8], wk[9]
     drive = ctl[_CTL_ON] > 0.0
     base = bc[0][_BL_ON] > 0.0
-    applied = drive or base                     # applied forces of the state (TrigCore.applied_force)
+    prescribed = ctl[_CTL_PRESCRIBED] > 0.0
+    applied = drive or base or ctl[_CTL_LOAD] > 0.0     # applied forces (TrigCore.applied_force)
     Is_inv, E, Rm, tmp33 = mw[0], mw[1], mw[2], mw[3]
     J, piv, res, g1, gd1, v3, tmp53 = mw[4], mw[5], mw[6], mw[7], mw[8], mw[9], mw[10]
     M, aq, ap = mw[11], mw[12], mw[13]
@@ -955,8 +1001,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
     iterations = 0
     dr, dF = mw[14], mw[15]
     if applied:                                 # the applied forces at the start, and the end's first guess
-        _applied_force(drive, base, ref[0], ctl, bc, bt[0], x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo, tol,
-                       lim, mat, dr, dF, m, fd_a)
+        _applied_force(drive, base, ref[0], ctl, bc, load, bt[0], x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo,
+                       tol, lim, mat, dr, dF, m, fd_a)
         for c in range(fd_a.size):
             fd_b[c] = fd_a[c]
     for _ in range(lim[_NEWTON_MAX]):
@@ -964,15 +1010,15 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
         # The generalised forces at the step's ends, f_a = G0^T lam_a, f_b = G1^T lam_b.
         for c in range(6):
             a = b = 0.0
-            for i in range(5):
+            for i in range(nr):
                 a += lam[i] * G0[i, c]
-                b += lam[5 + i] * G1[i, c]
+                b += lam[nr + i] * G1[i, c]
             fa[c], fb[c] = a, b
         for n in range(nm):
             a = b = 0.0
-            for i in range(m0, 5):
+            for i in range(m0, m1):
                 a += lam[i] * G0[i, 6 + n]
-                b += lam[5 + i] * G1[i, 6 + n]
+                b += lam[nr + i] * G1[i, 6 + n]
             fa[6 + n], fb[6 + n] = a, b
         if applied:
             for c in range(fa.size):
@@ -1013,24 +1059,26 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
         G1n = Gs[new]
         _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
               tb, fam, geo, tol, lim, mat, g1, G1n, r1, F1)
+        if prescribed:                          # xi1 on the reference at the step's end
+            g1[_DRIVE_ROW] -= ref[1, 0]
         iterations += 1
         settled = True
         if applied:                             # the applied end force at this iterate's end state
-            _applied_force(drive, base, ref[1], ctl, bc, bt[1], x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo, tol,
-                           lim, mat, dr, dF, m, fd_new)
+            _applied_force(drive, base, ref[1], ctl, bc, load, bt[1], x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo,
+                           tol, lim, mat, dr, dF, m, fd_new)
         # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1, and with the
         # applied forces at this iterate's end): res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot,
         # g' + G1n W_p dfb + ...], dfb = lam_b (G1n - G1) + (fd_new - fd_b); the cart and rotation columns
         # first, then the modes in one pass.
         for c in range(6):
             a = 0.0
-            for i in range(5):
-                a += lam[5 + i] * (G1n[i, c] - G1[i, c])
+            for i in range(nr):
+                a += lam[nr + i] * (G1n[i, c] - G1[i, c])
             if applied:
                 a = a + (fd_new[c] - fd_b[c])
             dfb[c] = a
         _vec3(Is_inv, dfb[3:6], rot)
-        for i in range(5):
+        for i in range(nr):
             gd1[i] = (G1n[i, 0] * v1[0] + G1n[i, 1] * v1[1] + G1n[i, 2] * v1[2]
                       + G1n[i, 3] * om1[0] + G1n[i, 4] * om1[1] + G1n[i, 5] * om1[2])
             aq[i] = G1n[i, 0] * (wq0 * dfb[0]) + G1n[i, 1] * (wq0 * dfb[1]) + G1n[i, 2] * (wq0 * dfb[2])
@@ -1038,26 +1086,28 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
         for n in range(nm):
             c = 6 + n
             d = 0.0
-            for i in range(m0, 5):
-                d += lam[5 + i] * (G1n[i, c] - G1[i, c])
+            for i in range(m0, m1):
+                d += lam[nr + i] * (G1n[i, c] - G1[i, c])
             if applied:
                 d = d + (fd_new[c] - fd_b[c])
             dq, dp = qb[n] * d, pb[n] * d
-            for i in range(m0, 5):
+            for i in range(m0, m1):
                 gn = G1n[i, c]
                 gd1[i] += gn * ed1[n]
                 aq[i] += gn * dq
                 ap[i] += gn * dp
+        if prescribed:                          # its rate on the reference's
+            gd1[_DRIVE_ROW] -= ref[1, 1]
         pos = vel = 0.0
         finite = True
-        for i in range(5):
+        for i in range(nr):
             bq = G1n[i, 3] * (hh6 * rot[0]) + G1n[i, 4] * (hh6 * rot[1]) + G1n[i, 5] * (hh6 * rot[2])
             bp = G1n[i, 3] * (h2 * rot[0]) + G1n[i, 4] * (h2 * rot[1]) + G1n[i, 5] * (h2 * rot[2])
             res[i] = g1[i] + aq[i] + bq
-            res[5 + i] = gd1[i] + ap[i] + bp
+            res[nr + i] = gd1[i] + ap[i] + bp
             pos = max(pos, abs(g1[i]), abs(res[i]))
-            vel = max(vel, abs(gd1[i]), abs(res[5 + i]))
-            finite = finite and math.isfinite(res[i]) and math.isfinite(res[5 + i])
+            vel = max(vel, abs(gd1[i]), abs(res[nr + i]))
+            finite = finite and math.isfinite(res[i]) and math.isfinite(res[nr + i])
             finite = finite and math.isfinite(g1[i]) and math.isfinite(gd1[i])
         if not finite:
             return False, new, iterations
@@ -1071,6 +1121,10 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
             for i in range(3):
                 rot[i] = h * wbar[i]
             _turn_quat(rot, quat, quat1)
+            if prescribed:                      # the drive's row's force at the ends (its work)
+                for c in range(fa.size):
+                    wk[10, c] = lam[_DRIVE_ROW] * G0[_DRIVE_ROW, c]
+                    wk[11, c] = lam[nr + _DRIVE_ROW] * G1[_DRIVE_ROW, c]
             return True, new, iterations
         size = pos + abs(h) * vel               # residual in m (h < 0 in trig4's middle substep)
         if size > tol[_SLOW] * previous:        # slow: the Jacobian at the current rows
@@ -1081,16 +1135,16 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc,
                 _modal_blocks_all(G0, G1n, qa, qb, pa, pb, M)
             else:
                 _modal_blocks(G0, G1n, qa, qb, pa, pb, M)
-            _block(G0, G1n, h * h / 3.0, m, Is_inv, M[0], J, 0, 0, tmp53, m0)
-            _block(G1n, G1n, hh6, m, Is_inv, M[1], J, 0, 5, tmp53, m0)
-            _block(G0, G1n, h2, m, Is_inv, M[2], J, 5, 0, tmp53, m0)
-            _block(G1n, G1n, h2, m, Is_inv, M[3], J, 5, 5, tmp53, m0)
+            _block(G0, G1n, h * h / 3.0, m, Is_inv, M[0], J, 0, 0, tmp53, m0, m1)
+            _block(G1n, G1n, hh6, m, Is_inv, M[1], J, 0, nr, tmp53, m0, m1)
+            _block(G0, G1n, h2, m, Is_inv, M[2], J, nr, 0, tmp53, m0, m1)
+            _block(G1n, G1n, h2, m, Is_inv, M[3], J, nr, nr, tmp53, m0, m1)
             if lim[_PLANAR]:                    # the rail rows: identity, their multipliers stay 0
-                J[0, 0] = J[1, 1] = J[5, 5] = J[6, 6] = 1.0
+                J[0, 0] = J[1, 1] = J[nr, nr] = J[nr + 1, nr + 1] = 1.0
             _lu_factor(J, piv)
             lu_ok = True
         _lu_solve(J, piv, res)
-        for i in range(10):
+        for i in range(2 * nr):
             lam[i] = lam[i] - res[i]
         cur = new
     return False, cur, iterations
@@ -1193,18 +1247,19 @@ def _spare(a, b, c, d, e):
 
 @_jit
 def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_sub,
-             record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl, bc,
+             record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl, bc, load,
              work, damping, tq_sets, wq_sets, Wq_sets, works, works_old, works_out, G_out, Gp_out, fab_out, y_old):
     """``n_steps`` successive ``ConstrainedTrig._numpy_step`` calls from the flat state ``y``.
 
-    ``y`` (the inertial layout, offsets ``lay``), ``lam`` (10,) and ``h_prev`` are the committed
-    state, multipliers and last substep length (0: no history); ``G_in`` (5, 6 + NM) the rows
+    ``y`` (the inertial layout, offsets ``lay``), ``lam`` (2 nr,) and ``h_prev`` are the committed
+    state, multipliers and last substep length (0: no history); ``G_in`` (nr, 6 + NM) the rows
     at ``y`` and ``Gp_in`` the rows at the last substep's start.  Step k has ``n_sub`` substeps; substep j's length
     and weights are ``hs_sets[q]``, ``W_sets[q]`` (8, NM), ``q = step_set[k] n_sub + j``; step k starts
     at ``starts[k]`` s, and a drive (``ctl``) follows the profile's piece ``pieces[k]`` (4,)
-    (:func:`_reference`); ``bc`` the moving base's constants (:func:`_base_force`).  With ``work`` true each
-    substep adds its drive's work, the damping's dissipation and the base's work (:func:`_substep_work`, damping
-    ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``, ``wq_sets[q]``, ``Wq_sets[q]``) to ``works`` (3,) J, committed with the step; recorded rows get the
+    (:func:`_reference`); ``bc`` the moving base's constants (:func:`_base_force`), ``load`` the ``[load]``'s force
+    (6 + NM,).  With ``work`` true each substep adds its drive's work, the damping's dissipation, the base's work
+    (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``, ``wq_sets[q]``, ``Wq_sets[q]``)
+    and the load's (its force on the substep's displacement) to ``works`` (4,) J, committed with the step; recorded rows get the
     committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
 
     A step is committed (``y``, ``lam`` overwritten) only when its Newton iterations converge,
@@ -1215,12 +1270,12 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     committed step's generalised forces at its start and end (its first substep's f_a, its last's f_b:
     the dense output's) to ``fab_out`` (2, 6 + NM), the state it started from to ``y_old``.
     """
-    ncol = G_in.shape[1]
+    nr, ncol = G_in.shape
     nm = ncol - 6
     yr = rc[1]
     # G buffers: the committed end rows at cg, their predecessor at cp; a step's trial
     # substeps use the others, so a failed step leaves the committed ones untouched.
-    Gs = np.zeros((_G_POOL, 5, ncol))
+    Gs = np.zeros((_G_POOL, nr, ncol))
     Gs[0] = G_in
     Gs[1] = Gp_in
     cg, cp = 0, 1
@@ -1229,24 +1284,25 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     V, LL = np.empty((2, 3)), np.empty((2, 3))
     E, ED = np.empty((2, nm)), np.empty((2, nm))
     om, F, r = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    y_new, lam_w = np.empty_like(y), np.empty(10)
+    y_new, lam_w = np.empty_like(y), np.empty(2 * nr)
     fa_first = np.empty(ncol)
     refs2, trial, bt = np.empty((2, 3)), np.empty(works.size), np.empty(2)
     ww = (np.empty(nm), np.empty(nm), np.empty(ncol), np.empty(ncol), np.empty((5, 3)), np.empty((4, 3, 3)),
           np.empty((3, 3)))
     # _step's work arrays: e_free, ed_free, fa, fb, dfb, s6, p6 (rows of wk); Is_inv, E, Rm, a
-    # 3 x 3, J, piv, res, g1, gd1, seven 3-vectors, a 5 x 3, the modal blocks M, aq, ap (mw).
-    # fd_a, fd_b, fd_new (the drive's forces); the drive's levers and feet (mw[14], mw[15]).
-    wk = np.empty((10, ncol))
-    mw = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((10, 10)),
-          np.empty(10, dtype=np.int64), np.empty(10), np.empty(5), np.empty(5), np.empty((7, 3)),
-          np.empty((5, 3)), np.empty((4, 5, 5)), np.empty(5), np.empty(5), np.empty((3, 3)), np.empty((3, 3)))
+    # 3 x 3, J, piv, res, g1, gd1, seven 3-vectors, an nr x 3, the modal blocks M, aq, ap (mw).
+    # fd_a, fd_b, fd_new (the applied forces), the prescribed drive's at the ends; the drive's levers and
+    # feet (mw[14], mw[15]).
+    wk = np.zeros((12, ncol))
+    mw = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((2 * nr, 2 * nr)),
+          np.empty(2 * nr, dtype=np.int64), np.empty(2 * nr), np.empty(nr), np.empty(nr), np.empty((7, 3)),
+          np.empty((nr, 3)), np.empty((4, nr, nr)), np.empty(nr), np.empty(nr), np.empty((3, 3)), np.empty((3, 3)))
     kind, amp, mat = rc[10], rc[8], rc[19]
     done = rows = iterations = 0
     code = OK
     for k in range(n_steps):
         _unpack(y, lay, Ib, X[0], Q[0], RR[0], V[0], LL[0], E[0], ED[0])
-        for i in range(10):
+        for i in range(2 * nr):
             lam_w[i] = lam[i]
         hp, i0, ip, b = h_prev, cg, cp, 0
         ok = True
@@ -1261,12 +1317,12 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
             bt[0], bt[1] = t_sub, t_sub + hs
             if hp != 0.0:      # predictor: the force and the rows extrapolated linearly in time
                 ratio = hs / hp
-                for i in range(5):
-                    la, lb = lam_w[i], lam_w[5 + i]
-                    lam_w[i], lam_w[5 + i] = lb, lb + ratio * (lb - la)
+                for i in range(nr):
+                    la, lb = lam_w[i], lam_w[nr + i]
+                    lam_w[i], lam_w[nr + i] = lb, lb + ratio * (lb - la)
                 ig = _spare(cg, cp, i0, ip, -1)
                 Gi, Ga, Gb = Gs[ig], Gs[i0], Gs[ip]
-                for i in range(5):
+                for i in range(nr):
                     for c in range(ncol):
                         Gi[i, c] = Ga[i, c] + ratio * (Ga[i, c] - Gb[i, c])
                 sa = ig
@@ -1275,7 +1331,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
                 sa = _spare(cg, cp, i0, -1, -1)
             ip = i0
             sb = _spare(cg, cp, i0, sa, -1)
-            ok, i_end, it = _step(hs, W_sets[q], m, Ib_inv, rc, tol, lim, refs2, ctl, bt, bc,
+            ok, i_end, it = _step(hs, W_sets[q], m, Ib_inv, rc, tol, lim, refs2, ctl, bt, bc, load,
                                   X[b], RR[b], Q[b], V[b], LL[b], E[b], ED[b],
                                   Gs, i0, ig, sa, sb, lam_w,
                                   X[1 - b], RR[1 - b], Q[1 - b], V[1 - b], LL[1 - b], om, E[1 - b], ED[1 - b],
@@ -1287,8 +1343,13 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
                 fa_first[:] = wk[2]
             if work:
                 _substep_work(hs, t_sub, pieces[k], ctl, damping, tq_sets[q], wq_sets[q], Wq_sets[q],
-                              X[b], RR[b], V[b], LL[b], E[b], ED[b], wk[2], wk[3], mw[9][1], m, Ib_inv,
-                              rc, tol, lim, ww, bc, trial)
+                              X[b], RR[b], V[b], LL[b], E[b], ED[b], wk[2], wk[3], wk[10], wk[11], mw[9][1], m,
+                              Ib_inv, rc, tol, lim, ww, bc, trial)
+                if ctl[_CTL_LOAD] > 0.0:        # the load's work: its force on the substep's displacement
+                    for i in range(3):
+                        trial[3] += load[i] * (X[1 - b][i] - X[b][i])
+                    for n in range(nm):
+                        trial[3] += load[6 + n] * (E[1 - b][n] - E[b][n])
             t_sub += hs
             hp, i0, b = hs, i_end, 1 - b
         if not ok:
@@ -1307,7 +1368,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         # Commit the step.
         y_old[:] = y
         y[:] = y_new
-        for i in range(10):
+        for i in range(2 * nr):
             lam[i] = lam_w[i]
         h_prev, cg, cp = hp, i0, ip
         iterations += step_iterations

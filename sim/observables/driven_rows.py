@@ -12,14 +12,21 @@ damping, without the hinge chain.  It is :func:`tricontact.sim.dynamics.inertial
   tangent ``t_hat = t_x(A1) / |t_x(A1)|`` at the stored material point A1, on the cart at A2 (force ``F t_hat``,
   body-frame moment ``s_A x R^T F t_hat``) and, reacting, on the body at A1 (``-U(A1)^T F t_hat``): the
   hinge chain's ``Phi_A^T (F t_hat)``;
-* the modal damping ``-c eta_dot`` (``c = 2 zeta Omega``, ``model.damping``).
+* the modal damping ``-c eta_dot`` (``c = 2 zeta Omega``, ``model.damping``);
+* the ``[load]`` (:mod:`tricontact.sim.bodies.load`): the cart's ``F + m g`` at its mass centre, the plate's
+  self-weight on the modes;
+* a prescribed drive (``drive.mode = "prescribed"``): the contact coordinate's equation of foot A, ``-t_x . f_A =
+  0`` (no tangential force), gives way to the rheonomic ``xi1_ddot = a_ref(t)``, so that ``f_A`` carries the
+  drive's tangential force: its multiplier ``lam = f_A . t_x`` (conjugate to s), ``F = lam / |t_x|``, and
+  ``f_A - F t_hat`` the contact's own (frictionless) force, as the hinge chain reports them
+  (:func:`tricontact.sim.bodies.drive.prescribed_force`); ``P_drive = lam s_dot``.
 
 The contact forces are the multipliers of the 13 x 13 saddle-point system of the inertial formulation (its
 module docstring), the constraint forces alone (frictionless: normal to the tangents): the drive's own
 ``F t_hat`` at A is reported in the drive columns, as the hinge chain reports it.  The drive columns are
 :data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`: ``s_ref``, ``s``, ``s_dot``, ``s - s_ref``, ``F``,
 ``P_drive = F |t_x(A1)| s_dot`` and ``P_damping = sum c eta_dot^2``; the work column is nan (the runner fills it).
-The scenes it applies to (:func:`applies`): no moving base, no ``[load]``, no prescribed drive.
+The scenes it applies to (:func:`applies`): no moving base, no planar contact.
 
 All arrays in b1, SI units; a block of K states is ``Y`` (K, 2 NM + 24).
 """
@@ -31,7 +38,6 @@ from ..bodies.drive import has_loads, prescribed_drive
 from ..core.errors import SingularConstraints
 from ..core.rotations import cross, euler123_angles, quat_matrices
 from ..dynamics.inertial import feet_b2, layout_of
-from ..scenes.methods import has_load
 from .channel_blocks import in_blocks
 
 #: Points of the (K, 3, 3, NM) modal work arrays per block (six of them, from ``basis.evaluate``): blocks are
@@ -43,11 +49,10 @@ _XI_FOOT = (0, 1, 2, 2)
 
 
 def applies(model) -> bool:
-    """Whether :func:`driven_rows` gives a model's channels: the inertial formulation with at most the PD drive
-    and the modal damping on the rails (no moving base, no ``[load]``, no prescribed drive, whose force is a
-    multiplier; no planar contact, whose six contact coordinates these rows do not read)."""
-    return (model.base is None and not has_load(model.scene) and prescribed_drive(model) is None
-            and not model.planar)
+    """Whether :func:`driven_rows` gives a model's channels: the inertial formulation on the rails with the PD
+    or a prescribed drive, the modal damping and the ``[load]`` (no moving base; no planar contact, whose six
+    contact coordinates these rows do not read)."""
+    return model.base is None and not model.planar
 
 
 def driven_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -118,8 +123,13 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     Q1 = np.zeros((K, 6 + nm))
     Q1[:, 3:6] = -cross(om, om @ Ib.T)
     Q1[:, 6:] = -model.omega2 * eta - c * eta_d
+    ld = model.load
+    if ld is not None:                                         # the [load]: constant in b1
+        Q1[:, 0:3] += ld.force + m * ld.gravity
+        Q1[:, 6:] += ld.modal
     ctrl = model.controller
-    if ctrl is not None:
+    prescribed = prescribed_drive(model)
+    if ctrl is not None and prescribed is None:
         law = np.array([ctrl.force(float(t), float(a), float(b)) for t, a, b in zip(times, xi[:, 0], xi_d[:, 0])])
         force, s_ref = law[:, 0], law[:, 1]
         norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
@@ -139,18 +149,29 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     A[:, 9:, :9] = G2.transpose(0, 2, 1)
     b = np.zeros((K, 13))
     b[:, :9] = -g - np.einsum("krn,kn->kr", G1, Minv_Q1)
+    if prescribed is not None:                                 # xi1_ddot = a_ref(t) instead of -t_x . f_A = 0
+        ref = np.array([prescribed.profile.at(float(t)) for t in times]).reshape(K, 3)
+        s_ref = ref[:, 0]
+        A[:, 9, :] = 0.0
+        A[:, 9, 9] = 1.0
+        b[:, 9] = ref[:, 2]
     try:
         f = np.linalg.solve(A, b[..., None])[:, :9, 0]
     except np.linalg.LinAlgError:
         raise SingularConstraints(float(times[0]), "inertial saddle-point matrix is singular") from None
     forces = f.reshape(K, 3, 3)
+    if prescribed is not None:                                 # the drive's part of f_A, along the rail
+        norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
+        lam = (forces[:, 0] * tx[:, 0]).sum(axis=1)
+        force = lam / norm
+        forces[:, 0] -= (force / norm)[:, None] * tx[:, 0]
     n = cross(tx, ty)                                          # unit normals at xi, toward the cart
     n /= np.sqrt((n * n).sum(axis=2))[..., None]
     energy = 0.5 * (m * (v * v).sum(1) + ((om @ Ib) * om).sum(1) + (eta_d * eta_d).sum(1)
                     + (model.omega2 * eta * eta).sum(1))
     cols = [times, x, euler123_angles(R), eta @ model.mid_row, xi, eta, energy,
             np.abs(feet - S).max(axis=(1, 2)), forces.reshape(K, 9), (forces * n).sum(axis=2)]
-    if ctrl is not None:
+    if ctrl is not None:                                       # (prescribed: force * norm is its multiplier)
         sd = xi_d[:, 0]
         cols += [s_ref, xi[:, 0], sd, xi[:, 0] - s_ref, force, force * norm * sd, (eta_d * eta_d) @ c]
     if has_loads(model.scene):

@@ -88,16 +88,13 @@ def has_load(scene) -> bool:
 
 def trig_blocker(scene) -> tuple[str, object, str] | None:
     """What keeps the trigonometric methods from this scene, as ``(key, value, why)``, or None: they model
-    a basis of :data:`TRIG_BASES` under the rigid cart, on the rails or in planar contact, with the PD drive,
-    modal damping and a moving base, without a prescribed drive or an applied load (what
+    a basis of :data:`TRIG_BASES` under the rigid cart, on the rails or in planar contact, with the PD or a
+    prescribed drive, modal damping, the ``[load]`` and a moving base (what
     :mod:`tricontact.sim.integrators.trig_core` models; what a moving base excludes besides,
     :mod:`tricontact.sim.scenes.validate` checks)."""
     p = scene.plate
     checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
-              ("cart.modes", scene.cart.modes, scene.cart.modes == 0, "a flexible cart"),
-              ("drive.mode", scene.drive.mode, not scene.drive.enabled or scene.drive.mode == "controlled",
-               "a prescribed drive (a rheonomic constraint)"),
-              ("load", "[load]", not has_load(scene), "an applied load"))
+              ("cart.modes", scene.cart.modes, scene.cart.modes == 0, "a flexible cart"))
     for key, value, ok, why in checks:
         if not ok:
             return key, value, why
@@ -112,10 +109,12 @@ def trig_applies(scene) -> bool:
 def trig_compiled(scene) -> bool:
     """Whether the compiled kernel (:mod:`tricontact.sim.integrators.trig_kernel`) runs this scene's trig
     steps: every scene trig applies to, except a PD drive on a transverse basis (the kernel evaluates the
-    drive through the truss's material points only).  There trig runs its numpy step, correct but slower
+    PD drive through the truss's material points only; a prescribed drive and the load run compiled on every
+    basis).  There trig runs its numpy step, correct but slower
     than DOP853 (the numpy step on mt-truss: ~13 ms a trig4 step), so ``auto`` picks trig only where this
     holds."""
-    return trig_applies(scene) and not (scene.drive.enabled and scene.plate.basis in TRANSVERSE_BASES)
+    pd = scene.drive.enabled and scene.drive.mode == "controlled"
+    return trig_applies(scene) and not (pd and scene.plate.basis in TRANSVERSE_BASES)
 
 
 @functools.lru_cache(maxsize=1)

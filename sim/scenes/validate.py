@@ -180,8 +180,8 @@ def _validate_formulation_and_method(scene) -> None:
     if blocker is not None:
         key, value, why = blocker
         _check(False, key, value, f"{s.method} (tricontact.sim.integrators.trig) integrates the modes of "
-               f"{', '.join(TRIG_BASES)} under the rigid cart (on the rails or in planar contact), with the PD drive, modal damping "
-               f"and a moving base, without a prescribed drive or loads; this scene has {why}")
+               f"{', '.join(TRIG_BASES)} under the rigid cart (on the rails or in planar contact), with the PD or a "
+               f"prescribed drive, modal damping, the [load] and a moving base; this scene has {why}")
     _check(s.trig_filter == "none" or s.method in TRIG_METHODS + ("auto",), "solver.trig_filter", s.trig_filter,
            f"filters the contacts of the trigonometric methods (trig, trig4, trig6), not of {s.method}")
 
@@ -210,8 +210,8 @@ def _validate_truss_and_drive(scene) -> None:
     if d.enabled or (scene.plate.basis == "truss" and t.damping_ratio > 0) or has_load(scene):
         _check(s.formulation == "eliminated" or (s.method in TRIG_METHODS and trig_blocker(scene) is None),
                "solver.formulation", s.formulation,
-               "the drive, modal damping and [load] are applied in the eliminated formulation (and the PD drive "
-               "and damping by the trigonometric methods on the inertial one)")
+               "the drive, modal damping and [load] are applied in the eliminated formulation (and by the "
+               "trigonometric methods on the inertial one)")
         _check(s.stabilization != "energy", "solver.stabilization", s.stabilization,
                "energy constraint control restores a conserved energy; with a drive, damping or load it is not")
     if not d.enabled:
@@ -277,8 +277,9 @@ def _validate_load_and_static(scene) -> None:
            "a static start needs the plate's base at rest (base.motion = \"none\")")
     _check(scene.rails.mode == "rails", "initial.static", True,
            "a static start holds A1 at its station on rail 1: rails only (rails.mode = \"rails\")")
-    _check(s.formulation == "eliminated", "initial.static", True,
-           "the static start is assembled in the eliminated formulation only (solver.formulation = \"eliminated\")")
+    _check(s.formulation == "eliminated" or (s.formulation == "inertial" and scene.hinge.p_frame == "euler123"),
+           "initial.static", True, "the static start is assembled in the eliminated formulation (solver.formulation "
+           "= \"eliminated\"), or converted from it to the inertial one through hinge.p_frame = \"euler123\"")
 
 
 def _validate_base(scene) -> None:
@@ -326,9 +327,6 @@ def _validate_contact_mode(scene) -> None:
                f"must be finite with |value| <= {MAX_CART_SPEED:g} m/s")
     _check(math.isfinite(i.yaw_rate) and abs(i.yaw_rate) <= MAX_YAW_RATE, "initial.yaw_rate", i.yaw_rate,
            f"must be finite with |value| <= {MAX_YAW_RATE:g} rad/s")
-    _check(not r.unilateral or s.method not in TRIG_METHODS, "solver.method", s.method,
-           "rails.unilateral checks the feet's normal forces after every step; the trigonometric methods run "
-           "their steps in batches without that check: use another method")
     if r.mode == "rails":
         for key in ("cart_vx", "cart_vy", "yaw_rate"):
             _check(getattr(i, key) == 0.0, f"initial.{key}", getattr(i, key),

@@ -1,7 +1,8 @@
-"""The output rows of trig runs on the truss with the MT's drive and the damping, in the inertial coordinates
-(:mod:`tricontact.sim.observables.driven_rows`), held to the hinge chain's rows of the same states
-(:func:`tricontact.sim.observables.channels.outputs` of ``TrigInertial.to_eliminated``): two formulations of the
-contact forces, the drive's force and the damping agreeing at every channel."""
+"""The output rows of trig runs on the truss with the MT's drive and the damping, and with a prescribed drive and
+the ``[load]``, in the inertial coordinates (:mod:`tricontact.sim.observables.driven_rows`), held to the hinge
+chain's rows of the same states (:func:`tricontact.sim.observables.channels.outputs` of
+``TrigInertial.to_eliminated``): two formulations of the contact forces, the drive's force, the damping and the
+loads agreeing at every channel."""
 import numpy as np
 import pytest
 
@@ -12,6 +13,8 @@ from tricontact.sim.observables import driven_rows as dr
 from tricontact.sim.observables.channels import channel_names, outputs as outputs_eliminated, row
 from tricontact.sim.observables.energy_balance import fill_work_rows, fill_works
 from tricontact.sim.runner import Simulation
+
+from .test_trig_loads import LOADED, MOVING_LOAD
 
 #: Every channel against the hinge chain's, relative to the channel's largest |value| over the states: both
 #: solve the same equations at the same state in other coordinates (measured 1.1e-13 on fC_x, 1e-15 elsewhere).
@@ -38,11 +41,9 @@ def driven():
     return model, sim.formulation, np.array(ts), np.array(ys)
 
 
-def test_the_driven_rows_are_the_hinge_chains(driven):
-    """Every channel (pose, modes, energy, contact forces and their normal parts, the drive's columns) of the
-    inertial evaluation with the drive's generalised force and the damping in Q1, at states before, during and
-    after the move, against the hinge chain's equations of motion at the same states."""
-    model, f, ts, ys = driven
+def rows_against_the_hinge_chain(model, f, ts, ys) -> dict:
+    """Assert that every channel of ``f.output_rows`` at the states ``ys`` (at ``ts``) is the hinge chain's;
+    return the hinge chain's columns by name."""
     assert isinstance(f, TrigInertial)
     fast = f.output_rows(model, ts, ys)
     chain = np.array([row(model, t, outputs_eliminated(model, f.to_eliminated(model, y), t)) for t, y in zip(ts, ys)])
@@ -56,7 +57,15 @@ def test_the_driven_rows_are_the_hinge_chains(driven):
         else:
             scale = np.abs(chain[:, j]).max()
             assert np.abs(fast[:, j] - chain[:, j]).max() <= ROW_MATCH * scale, name
-    col = {n: chain[:, j] for j, n in enumerate(names)}
+    return {n: chain[:, j] for j, n in enumerate(names)}
+
+
+def test_the_driven_rows_are_the_hinge_chains(driven):
+    """Every channel (pose, modes, energy, contact forces and their normal parts, the drive's columns) of the
+    inertial evaluation with the drive's generalised force and the damping in Q1, at states before, during and
+    after the move, against the hinge chain's equations of motion at the same states."""
+    col = rows_against_the_hinge_chain(*driven)
+    ts = driven[2]
     moving = (ts > 1.0) & (ts < 10.0)
     assert np.abs(col["drive_force"][moving]).min() > 0.1          # the drive acts during the move ...
     assert np.abs(col["s_dot"][moving]).min() > 1e-3               # ... and the MT travels
@@ -97,3 +106,18 @@ def test_the_work_columns_are_filled_as_the_dicts_are(driven):
     block = fill_work_rows(channel_names(model), f.output_rows(model, ts, ys), works)
     rows = np.array([row(model, t, fill_works(f.outputs(model, y, t), w)) for t, y, w in zip(ts, ys, works)])
     assert np.allclose(block, rows, rtol=SPLIT_MATCH, atol=SPLIT_MATCH)
+
+
+@pytest.mark.parametrize("scene, overrides, t_end", [("paper", LOADED, 20.0), ("moving-load", MOVING_LOAD, 10.0)],
+                         ids=["loaded-paper", "moving-load"])
+def test_the_rows_of_a_prescribed_drive_under_loads_are_the_hinge_chains(scene, overrides, t_end):
+    """A prescribed travel (its row in the saddle-point system, its multiplier the drive's force) and the loads
+    (on the cart and the plate's self-weight): every channel against the hinge chain's, before, during and
+    after the move of the loaded paper scene, and along moving-load's constant-speed travel."""
+    model = build_model(load_scene(scene, overrides))
+    sim = Simulation(model, t_end, **TRIG)
+    ts, ys = map(np.array, zip(*sim.states_at(np.array([0.0, 1.0, 2.3, 5.5, 7.33, 9.5]))))
+    col = rows_against_the_hinge_chain(model, sim.formulation, ts, ys)
+    moving = (ts > 2.0) & (ts < 9.9)
+    assert np.abs(col["drive_force"][moving]).max() > 1e-3           # the drive acts (moving-load's light cart:
+    assert np.abs(col["s_dot"][moving]).min() > 0.01                 # ~0.01 N) ... and the cart travels

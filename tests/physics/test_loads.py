@@ -288,7 +288,7 @@ def test_bad_input_names_its_key(scene, key, value):
 
 
 @pytest.mark.parametrize("over", [{"plate.frozen": True}, {"rails.mode": "planar"},
-                                  {"solver.formulation": "inertial"}, {"base.motion": "rotation"}])
+                                  {"solver.formulation": "inertial", "hinge.p_frame": "exp"}, {"base.motion": "rotation"}])
 def test_static_start_refuses_what_it_cannot_settle(over):
     with pytest.raises(SceneError) as info:
         load_scene("paper", {"initial.static": True, **over})

@@ -251,8 +251,9 @@ def test_refused_combinations():
     load_scene("paper-rotating-base").replace(**trig)          # a moving base: trig's (tests/physics/test_trig_base.py)
     with pytest.raises(SceneError, match="solver.formulation"):   # ... but not the inertial formulation's rhs
         load_scene("paper-rotating-base").replace(**{"solver.method": "dop853", "solver.formulation": "inertial"})
-    with pytest.raises(SceneError, match="drive.mode = 'prescribed'.*a prescribed drive"):
-        load_scene("moving-load").replace(**trig)
+    load_scene("moving-load").replace(**trig)          # a prescribed drive and loads: trig's (test_trig_loads.py)
+    with pytest.raises(SceneError, match="flexible cart"):
+        load_scene("paper-flexible-cart").replace(**trig)
     with pytest.raises(InputError, match="solver.formulation"):
         run(model(), t_end=1.0, method="trig", dt=0.1, stabilization="none")
 

@@ -4,16 +4,18 @@ between compression and tension (no gravity, bilateral contacts), so its unilate
 the first zero of a normal force of the bilateral run.  Each tolerance is a named constant with its
 reason."""
 import numpy as np
-import pytest
 
 from tricontact.sim import Simulation, build_model, load_scene, run
-from tricontact.sim.core.errors import FootLiftsOff, SceneError
+from tricontact.sim.core.errors import FootLiftsOff
 from tricontact.sim.observables.channels import normal_forces
 
 #: The stop time is the root of the least normal force on the step's dense output, found to 1e-12 s
 #: (tricontact.sim.integrators.stepper.LIFT_OFF_XTOL); the force changes at ~1.5 N/s there, so the
 #: bilateral run's force at the stop is zero to ~1e-12 N: 1e-9 N leaves rounding room.
 ZERO_FORCE = 1e-9
+#: paper-fast's trig4 (dt 0.1 s) against DOP853 at tol 1e-12: the stop times agree to 8.3e-9 s (the force from
+#: the trig step's dense output, cubic in the cart, crossing zero at ~1.5 N/s); 12x that.
+TRIG_STOP_TOL = 1e-7
 
 
 def test_paper_scene_stops_where_the_bilateral_force_crosses_zero():
@@ -47,7 +49,12 @@ def test_moving_load_keeps_its_feet_down():
     assert a.finished and np.array_equal(a.data, b.data)
 
 
-def test_unilateral_with_a_batched_method_is_refused():
-    with pytest.raises(SceneError) as info:
-        load_scene("paper-fast", {"rails.unilateral": True})
-    assert info.value.parameter == "solver.method"
+def test_a_trig_run_stops_where_the_general_path_stops():
+    """paper-fast (trig4, batched otherwise) with unilateral contacts steps one step at a time, each step end's
+    normal forces checked, and stops at the root of the least force on the step's dense output: where DOP853
+    stops, to the trig4 run's error in the force over 3 s (its states within ~1e-10 m)."""
+    trig = run(build_model(load_scene("paper-fast", {"rails.unilateral": True, "output.t_end": 20.0})))
+    ref = run(build_model(load_scene("paper", {"rails.unilateral": True, "output.t_end": 20.0,
+                                                "solver.tol": 1e-12})))
+    assert "foot B lifts off" in trig.status and "foot B lifts off" in ref.status
+    assert abs(trig.stepper.stopped.t - ref.stepper.stopped.t) <= TRIG_STOP_TOL
