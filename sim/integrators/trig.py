@@ -727,22 +727,27 @@ class TrigInertial(Inertial):
         return outputs_eliminated(model, self.to_eliminated(model, y), t)
 
     def power_terms(self, model, y, t):
-        """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with the PD
-        drive and modal damping only (no base motion, no ``[load]``), in these coordinates, O(NM): the drive's
-        generalised force (:meth:`TrigCore.drive_force`) on the velocities ``[v, omega, eta_dot]``, and
-        ``sum c eta_dot^2``; with a moving base alone on a transverse body, its power from the output rows
+        """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with a drive,
+        modal damping and the ``[load]`` (no base motion), in these coordinates, O(NM): the PD drive's
+        generalised force (:meth:`TrigCore.drive_force`) on the velocities ``[v, omega, eta_dot]`` (a prescribed
+        drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_outputs`),
+        ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body, its power from the output rows
         (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise the hinge chain's (the
         formulation's default)."""
         core = self._core
         if model.base is not None and core.transverse and not has_loads(model.scene):
             # a moving base alone: its power from the output rows in these coordinates (channel_rows)
             return np.array([outputs_trig(core, y, t)["base"][1], 0.0, 0.0, 0.0])
-        if model.base is not None or has_load(model.scene) or prescribed_drive(model) is not None:
+        prescribed = prescribed_drive(model) is not None
+        if model.base is not None or ((has_load(model.scene) or prescribed) and not driven_rows_apply(model)):
             return super().power_terms(model, y, t)
         st = core.unpack(y)
         R = quat_matrix(st.quat / np.linalg.norm(st.quat))
         drive, damping = core.power(t, st.x, R, st.v, R @ st.omega, st.eta, st.eta_dot)
-        return np.array([0.0, drive, damping, 0.0])
+        if prescribed:                         # its multiplier's power, from the rows' saddle-point solve
+            drive = driven_outputs(model, y, t)["drive"][5]
+        load = 0.0 if core.load is None else float(core.load[:3] @ st.v + core.load[6:] @ st.eta_dot)
+        return np.array([0.0, drive, damping, load])
 
     def output_rows(self, model, times, states):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),

@@ -8,6 +8,7 @@ import pytest
 
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.dynamics.inertial import outputs_inertial
+from tricontact.sim.integrators.formulations import Formulation
 from tricontact.sim.integrators.trig import TrigInertial
 from tricontact.sim.observables import driven_rows as dr
 from tricontact.sim.observables.channels import channel_names, outputs as outputs_eliminated, row
@@ -113,11 +114,16 @@ def test_the_work_columns_are_filled_as_the_dicts_are(driven):
 def test_the_rows_of_a_prescribed_drive_under_loads_are_the_hinge_chains(scene, overrides, t_end):
     """A prescribed travel (its row in the saddle-point system, its multiplier the drive's force) and the loads
     (on the cart and the plate's self-weight): every channel against the hinge chain's, before, during and
-    after the move of the loaded paper scene, and along moving-load's constant-speed travel."""
+    after the move of the loaded paper scene, and along moving-load's constant-speed travel; and the power terms
+    (the drive's multiplier on s_dot, the load's force on the velocities) as the hinge chain's."""
     model = build_model(load_scene(scene, overrides))
     sim = Simulation(model, t_end, **TRIG)
     ts, ys = map(np.array, zip(*sim.states_at(np.array([0.0, 1.0, 2.3, 5.5, 7.33, 9.5]))))
-    col = rows_against_the_hinge_chain(model, sim.formulation, ts, ys)
+    f = sim.formulation
+    col = rows_against_the_hinge_chain(model, f, ts, ys)
+    fast = np.array([f.power_terms(model, y, t) for t, y in zip(ts, ys)])        # the powers, as the app's meter
+    chain = np.array([Formulation.power_terms(f, model, y, t) for t, y in zip(ts, ys)])   # takes them
+    assert np.abs(fast - chain).max() <= ROW_MATCH * np.abs(chain).max()
     moving = (ts > 2.0) & (ts < 9.9)
     assert np.abs(col["drive_force"][moving]).max() > 1e-3           # the drive acts (moving-load's light cart:
     assert np.abs(col["s_dot"][moving]).min() > 0.01                 # ~0.01 N) ... and the cart travels
