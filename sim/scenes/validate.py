@@ -365,6 +365,9 @@ def _validate_flexible_cart(scene) -> None:
            f"three legs must weigh less than the cart (cart.mass = {c.mass:g} kg)")
     _check(not s.small_angle, "solver.small_angle", s.small_angle,
            "the flexible cart (cart.modes > 0) uses the exact kinematics only")
+    _check(s.method not in TRIG_METHODS, "cart.modes", c.modes,
+           f"a flexible cart is not modelled by {s.method} (the trigonometric step moves a rigid cart, "
+           "tricontact.sim.integrators.trig_core): use another method, or cart.modes = 0")
     _check(s.formulation in FLEXIBLE_CART_FORMULATIONS, "solver.formulation", s.formulation,
            f"the flexible cart (cart.modes > 0) runs with {' or '.join(FLEXIBLE_CART_FORMULATIONS)}")
     _check(s.method != "nullspace", "solver.method", s.method,

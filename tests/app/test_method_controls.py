@@ -34,8 +34,9 @@ def test_the_model_judges_the_sets():
     assert compatible_set(paper, "rk45", mine)[0] == MethodSet("rk45", "projection", "eliminated")
     assert compatible_set(load_scene("mt-truss"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
     assert compatible_set(load_scene("paper-planar"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
-    choice, why = compatible_set(load_scene("moving-load"), "trig", mine)
-    assert choice is None and why.parameter == "drive.mode"         # trig has no rheonomic constraint
+    assert compatible_set(load_scene("moving-load"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
+    choice, why = compatible_set(load_scene("paper-flexible-cart"), "trig", mine)
+    assert choice is None and why.parameter == "cart.modes"         # trig moves a rigid cart
     fast = load_scene("paper-fast")
     assert reference_stabilization(fast) is None and keeps_constraints_itself(fast)
     unstab = load_scene("paper-unstabilised")
@@ -68,13 +69,13 @@ def test_picking_trig_brings_its_set_and_its_step(app):
 
 
 def test_a_method_the_body_refuses_is_put_back_with_the_reason(make_app):
-    app = make_app(load_scene("moving-load"), grid=15)
+    app = make_app(load_scene("paper-flexible-cart"), grid=15)
     run_with(app, lambda s: s.run_id >= 1, "first run")
     g = app.gui
     before = g.method.value
     g.method.value = "trig"
     assert g.method.value == before
-    wait_until(lambda: "trig refused" in g.method_note.content and "drive.mode" in g.method_note.content,
+    wait_until(lambda: "trig refused" in g.method_note.content and "cart.modes" in g.method_note.content,
                what="the reason under the dropdowns")
     assert app.runner.latest().model.scene.solver.method == before and app.runner.latest().error is None
 
