@@ -422,14 +422,18 @@ def plot_trig_scaling(rows, dt: float, out: Path) -> Path:
 SCENES_T = {"mt-truss": (30.0, 130.0), "paper-flexible-cart": (10.0, 40.0), "paper-rotating-base": (10.0, 60.0)}
 SCENES_T_DEFAULT = (20.0, 100.0)
 SCENES_REFERENCE_TOL = 1e-12
+#: Runs of each length whose least CPU time is taken (a shared machine's noise only adds time: the paper
+#: scene's 100 s take ~0.08 s, where one disturbance of 10 ms moved a single run's factor by 30 %).
+SCENES_REPEATS = 3
 
 
 def _marginal(model, t_short: float, t_long: float, **options):
-    """(long run, marginal real-time factor: (t_long - t_short) / (CPU long - CPU short))."""
+    """(long run, marginal real-time factor: (t_long - t_short) / (CPU long - CPU short), each CPU time the least
+    of :data:`SCENES_REPEATS` runs)."""
     from tricontact.sim import run
     run(model, t_end=t_long, **options)            # warm-up: the compiled kernel's load (a long run's), caches
-    short = run(model, t_end=t_short, **options)
-    long = run(model, t_end=t_long, **options)
+    short = min((run(model, t_end=t_short, **options) for _ in range(SCENES_REPEATS)), key=lambda r: r.cpu_seconds)
+    long = min((run(model, t_end=t_long, **options) for _ in range(SCENES_REPEATS)), key=lambda r: r.cpu_seconds)
     cpu = long.cpu_seconds - short.cpu_seconds
     return long, (t_long - t_short) / cpu if cpu > 0 else float("inf")
 

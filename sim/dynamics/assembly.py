@@ -69,14 +69,21 @@ def assemble(model: Model) -> tuple[np.ndarray, int]:
 #: below this fraction of the modal forces in play (the largest of the first residual and of
 #: Omega^2 eta): Newton converges in 2-3 iterations to rounding on the near-linear equations.
 STATIC_TOL = 1e-12
-#: Newton iterations allowed for the static start.
-STATIC_MAX_ITER = 20
+#: Newton iterations allowed for the static start (Broyden's from the modes' own stiffness: 5-8 on moving-load).
+STATIC_MAX_ITER = 30
 #: Relative step of its finite-difference Jacobian (on eta scaled by the deflection's size: the
 #: residual is linear in eta but for the geometry's small part, so the difference is exact to ~1e-8).
 STATIC_FD_STEP = 1e-6
 #: A chord step (the last Jacobian kept) must cut the modal accelerations by this factor, or the
 #: Jacobian is rebuilt: NM re-assemblies each, so it is kept while it serves.
 STATIC_CHORD_RATE = 0.1
+
+
+def _static_jacobian(accel, eta: np.ndarray, r: np.ndarray, size: float, om2: np.ndarray) -> np.ndarray:
+    """The static start's Jacobian d(eta_ddot)/d(eta) (NM, NM) by forward differences at ``eta`` (residual ``r``,
+    of size ``size``): NM re-assemblies (:data:`STATIC_FD_STEP`)."""
+    h = STATIC_FD_STEP * max(np.max(np.abs(eta)), size / max(np.max(om2), 1e-300), 1e-9)
+    return np.column_stack([(accel(eta + h * e)[1] - r) / h for e in np.eye(len(eta))])
 
 
 def settle_static(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
@@ -88,9 +95,11 @@ def settle_static(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
     ``Omega^2 eta = Q_eta + Phi_eta^T lambda``: the loads (:mod:`tricontact.sim.bodies.load`) and the contact
     forces that carry them, the cart held by the five kept constraints and the hold row.  At each
     trial eta the cart is re-assembled on the deflected plate (xi1 held at ``initial.a1_x``);
-    Newton's method with a finite-difference Jacobian (NM re-assemblies), kept as a chord while
-    each step cuts the residual by :data:`STATIC_CHORD_RATE`: the equations are linear in eta but
-    for the geometry's small part, so one Jacobian usually serves every step.
+    Broyden's method from the modes' own stiffness ``-Omega^2`` (the contacts' part of the Jacobian is of
+    the cart's low rank, which the rank-one updates learn in a few steps); where a step fails to cut the
+    residual, Newton's with a finite-difference Jacobian (NM re-assemblies, :func:`_static_jacobian`), kept
+    as a chord while each step cuts the residual by :data:`STATIC_CHORD_RATE`: the equations are linear in
+    eta but for the geometry's small part.
 
     Returns the assembled state with the modes at rest in that deflection and the cart launched
     as :func:`assemble` launches it (``initial.cart_speed``, or a prescribed travel's speed at
@@ -120,24 +129,33 @@ def settle_static(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
     eta = np.array(state[lay.q][6:], dtype=float)
     state, r = accel(eta)
     scale = max(np.max(np.abs(r)), np.max(np.abs(om2 * eta)))
-    Jac = None
+    # The residual is -Omega^2 eta plus the contacts' part, whose dependence on eta is of low rank (the cart's
+    # few degrees of freedom): Broyden's updates learn it from -Omega^2, and the finite-difference Jacobian
+    # (NM re-assemblies) is built only where a step fails to cut the residual.
+    Jac, exact = -np.diag(om2), False
     for _ in range(STATIC_MAX_ITER):
         size = np.max(np.abs(r))
         if size <= STATIC_TOL * scale:
             return state, total
-        if Jac is None:                # chord steps: the Jacobian is refreshed only when they stall
-            h = STATIC_FD_STEP * max(np.max(np.abs(eta)), size / max(np.max(om2), 1e-300), 1e-9)
-            Jac = np.column_stack([(accel(eta + h * e)[1] - r) / h for e in np.eye(len(eta))])
         try:
             step = np.linalg.solve(Jac, -r)
         except np.linalg.LinAlgError:
-            break
-        if not np.all(np.isfinite(step)):
-            break
-        eta = eta + step
-        state, r = accel(eta)
-        if np.max(np.abs(r)) > STATIC_CHORD_RATE * size:
-            Jac = None
+            step = None
+        if step is None or not np.all(np.isfinite(step)):
+            if exact:
+                break
+            Jac, exact = _static_jacobian(accel, eta, r, size, om2), True
+            continue
+        eta_new = eta + step
+        state_new, r_new = accel(eta_new)
+        if np.max(np.abs(r_new)) > (STATIC_CHORD_RATE if exact else 1.0) * size:
+            if not exact:                          # Broyden lost its way: the Jacobian itself, from here
+                Jac, exact = _static_jacobian(accel, eta, r, size, om2), True
+                continue
+            Jac = _static_jacobian(accel, eta_new, r_new, np.max(np.abs(r_new)), om2)
+        else:                                      # Broyden's ("good") rank-one update
+            Jac = Jac + np.outer(r_new - r - Jac @ step, step) / (step @ step)
+        eta, state, r = eta_new, state_new, r_new
     raise AssemblyError("initial.static", True, f"the static start did not converge in {STATIC_MAX_ITER} Newton "
                         f"iterations (modal accelerations {np.max(np.abs(r)):.3g} of {scale:.3g}); "
                         "start from initial.etaN instead with initial.static = false")

@@ -711,8 +711,9 @@ class TrigInertial(Inertial):
     functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate; on a moving
     base with the base's forces and channels) or, on the truss and with a drive, damping or the ``[load]``, of
     :func:`tricontact.sim.observables.driven_rows.driven_rows` (the inertial formulation's equations with the
-    drive, the damping and the load in its applied forces, a prescribed drive's row in its system).  (Its ``rhs``, the inertial formulation's, has no base forces:
-    a moving base is refused to the inertial formulation under other methods, :mod:`tricontact.sim.scenes.validate`.)"""
+    drive, the damping and the load in its applied forces, a prescribed drive's row in its system).  (Its ``rhs``,
+    the inertial formulation's, has no base forces: a moving base is refused to the inertial formulation under
+    other methods, :mod:`tricontact.sim.scenes.validate`.)"""
 
     def __init__(self, model: Model):
         check_trig_model(model)
@@ -731,9 +732,9 @@ class TrigInertial(Inertial):
         modal damping and the ``[load]`` (no base motion), in these coordinates, O(NM): the PD drive's
         generalised force (:meth:`TrigCore.drive_force`) on the velocities ``[v, omega, eta_dot]`` (a prescribed
         drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_outputs`),
-        ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body, its power from the output rows
-        (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise the hinge chain's (the
-        formulation's default)."""
+        ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body,
+        its power from the output rows (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise
+        the hinge chain's (the formulation's default)."""
         core = self._core
         if model.base is not None and core.transverse and not has_loads(model.scene):
             # a moving base alone: its power from the output rows in these coordinates (channel_rows)

@@ -39,8 +39,8 @@ changed constant there would otherwise keep its old value here.
 
 Agreement: the same operations in the same order where it is cheap to keep them; the sums
 over modes run in index order where numpy's BLAS blocks them (the Jacobian's 36 modal sums
-as three passes of twelve independent ones), and the 10 x 10 LU is a plain partial-pivoting
-one (LAPACK's dgetrf pivots the same way, rounds differently).  So the two paths agree to
+as three passes of twelve independent ones), and the 10 x 10 LU (12 x 12 with a prescribed drive) is a
+plain partial-pivoting one (LAPACK's dgetrf pivots the same way, rounds differently).  So the two paths agree to
 rounding, not bit for bit (tests/unit/test_trig_kernel.py measures it).  No ``fastmath``.
 ``error_model="numpy"``: a zero pivot or a square root of a negative number gives inf / nan,
 as in numpy, which Newton's finiteness check then turns into a clean failure, rather than
@@ -711,8 +711,8 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
                   Ib_inv, rc, tol, lim, ww, bc, out):
     """``TrigCore.step_work``: ``out`` (4,) += the drive's work (the PD drive's at the state, a prescribed drive's
     from its row's force ``fpa -> fpb`` (6 + NM,) linear in the step), the damping's dissipation and the base's
-    work (J, :func:`_base_power`; ``bc`` its constants and scratch; the load's, ``out[3]``, is :func:`_advance`'s) over the
-    converged step of length h from time ``t0`` (s): the powers at the nodes ``tq`` (Q,) s of the rule
+    work (J, :func:`_base_power`; ``bc`` its constants and scratch; the load's, ``out[3]``, is
+    :func:`_advance`'s) over the converged step of length h from time ``t0`` (s): the powers at the nodes ``tq`` (Q,) s of the rule
     ``wq`` (Q,) s (zero weights pad it), along the step's own motion (the modes by their weights
     ``Wq`` (Q, 8, NM) of length tau under the linear force ``fa -> fb``, the cart's translation and angular
     momentum under it, its rotation ``exp(tau [wbar]) R``).  ``ww`` work arrays (:func:`_advance`)."""
@@ -759,7 +759,8 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
             frac = tau / h
             p = 0.0
             for c in range(3):
-                p += (fpa[c] + (fpb[c] - fpa[c]) * frac) * vq[c] + (fpa[3 + c] + (fpb[3 + c] - fpa[3 + c]) * frac) * om[c]
+                p += ((fpa[c] + (fpb[c] - fpa[c]) * frac) * vq[c]
+                      + (fpa[3 + c] + (fpb[3 + c] - fpa[3 + c]) * frac) * om[c])
             for n in range(nm):
                 p += (fpa[6 + n] + (fpb[6 + n] - fpa[6 + n]) * frac) * d_n[n]
             out[0] += w * p
@@ -775,8 +776,8 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
     ``F`` (3, 3), m, of the configuration ``x`` (3,) m, ``R`` (3, 3), ``eta`` (NM,).
 
     Rows A.y, B.y, A.z, B.z, C.z (and a prescribed drive's xi1, :data:`_DRIVE_ROW`); per row ``[d, r_k x d,
-    -psi_k]`` with ``d = e_y`` (rails), the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``, or e_x (the drive's).  ``kind`` 0, the analytic plate: the
-    sines and cosines of the harmonics ``i pi x / a``, ``k pi y / b`` at the three feet go to
+    -psi_k]`` with ``d = e_y`` (rails), the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``, or e_x (the
+    drive's).  ``kind`` 0, the analytic plate: the sines and cosines of the harmonics ``i pi x / a``, ``k pi y / b`` at the three feet go to
     ``tab`` (4, 3, max(I, K)): sin x, cos x, sin y, cos y (``TrigCore.tables``), gathered per mode by
     ``ii``, ``kk``; ``kind`` 1, nodal modes: :func:`_nodal_surface` (``tab`` its work array); ``kind`` 2,
     the truss: :func:`_truss_rows` (``tb``, ``fam``, ``geo`` its constants, ``mat`` its work, ``tol`` and
@@ -1259,8 +1260,8 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     (:func:`_reference`); ``bc`` the moving base's constants (:func:`_base_force`), ``load`` the ``[load]``'s force
     (6 + NM,).  With ``work`` true each substep adds its drive's work, the damping's dissipation, the base's work
     (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``, ``wq_sets[q]``, ``Wq_sets[q]``)
-    and the load's (its force on the substep's displacement) to ``works`` (4,) J, committed with the step; recorded rows get the
-    committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
+    and the load's (its force on the substep's displacement) to ``works`` (4,) J, committed with the step;
+    recorded rows get the committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
 
     A step is committed (``y``, ``lam`` overwritten) only when its Newton iterations converge,
     its end state is finite and its contact points are on the plate; else the batch stops
