@@ -27,6 +27,10 @@ ORDER_4_RATIO = 11.0
 #: The prescribed drive's force (N; its multiplier, conjugate to s, in both formulations) against the
 #: reference's, relative to its peak (10.8 N): trig4 at dt 0.05 s measured 5.5e-10 N, 5e-11 of the peak.
 DRIVE_FORCE_REL = 1e-9
+#: The same on the truss (mt-truss, its move prescribed), relative to the peak (2.25 N, the MT's 900 kg at the
+#: profile's 0.0025 m/s^2): an acceleration-level channel that the truss's stiff modes amplify from the states'
+#: 1.5e-10 m; measured 7.6e-7 at trig4 dt 0.05 s over 8 s.
+TRUSS_DRIVE_FORCE_REL = 1e-5
 #: |E - E0 - W_external| / max |E| of trig6 at dt 0.1 s (its Newton stop VELOCITY_TOL_LONG): measured
 #: 5.7e-15 where the loads and the drive do work of 37 J, 1.7x max |E|; the bound is 100x that (rounding).
 BALANCE_REL = 1e-12
@@ -116,3 +120,16 @@ def test_the_kernel_steps_a_prescribed_drive_and_loads_as_the_numpy_step_does(sc
     assert a.stepper.nnewton == b.stepper.nnewton
     for c in a.names:
         assert np.abs(a[c] - b[c]).max() <= KERNEL_MATCH * (1 + np.abs(a[c]).max()), c
+
+
+def test_the_truss_takes_the_prescribed_row_with_its_modal_part():
+    """mt-truss with its move prescribed: on the truss the row's direction is ``(A^-T e_x, 0)`` at A's
+    material point and it has a modal part (bending's axial shortening moves the material point): trig4
+    against DOP853 over the move's first 8 s, and the drive's force (measured 1.5e-10 m, and 1.7e-6 N of 2.25 N)."""
+    model = build_model(load_scene("mt-truss", {"drive.mode": "prescribed", "drive.t_start": 1.0}))
+    ref = run(model, t_end=8.0, method="dop853", tol=REFERENCE_TOL)
+    fast = run(model, t_end=8.0, dt=DT, method="trig4", **TRIG)
+    assert fast.finished, fast.status
+    assert worst(fast, ref) <= FAST_PATH_TOL
+    force = ref["drive_force"]
+    assert np.abs(fast["drive_force"] - force).max() <= TRUSS_DRIVE_FORCE_REL * np.abs(force).max()
