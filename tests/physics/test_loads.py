@@ -126,6 +126,26 @@ def test_static_start_under_self_weight_is_navier():
         np.abs(model.load.modal))
 
 
+@pytest.mark.parametrize("mass, jacobians", [(0.01, 0), (1000.0, 1)], ids=["light cart", "heavy cart"])
+def test_the_static_start_settles_by_broyden_or_by_its_fallback(monkeypatch, mass, jacobians):
+    """moving-load's static start (its 100 modes): with the light cart, Broyden's updates from -Omega^2 alone; with a
+    1000 kg cart, whose inertia couples the modes strongly through the contacts, Broyden's first steps fail to
+    cut the residual and the finite-difference Jacobian takes over. Both end at rest in equilibrium (the
+    modal accelerations with every rate zero and A1 held)."""
+    from tricontact.sim.dynamics import assembly
+    built = []
+    real = assembly._static_jacobian
+    monkeypatch.setattr(assembly, "_static_jacobian", lambda *a: built.append(1) or real(*a))
+    with pytest.warns(UserWarning, match="plate.modes = 100"):        # the scene's split pair, noted
+        model = build_model(load_scene("moving-load", {"cart.mass": mass, "cart.inertia": [mass, mass, mass]}))
+    y0, _ = assemble(model)
+    assert len(built) == jacobians
+    rest = y0.copy()
+    rest[model.layout.v] = 0.0
+    forces = np.max(np.abs(model.omega2 * y0[model.layout.q][6:]))
+    assert np.max(np.abs(evaluate_staged(model, rest, 0.0, hold=True).nu_ddot[6:])) < 1e-12 * forces
+
+
 # ---- gravity on the cart -------------------------------------------------------------------------
 
 def _flat(**over):
