@@ -48,8 +48,8 @@ STEPS_6 = (0.2, 0.1)
 STIFF_HALVINGS = 2
 HORIZONS = (25.0, 50.0, 100.0)
 #: The horizons of a case whose scene ends before the shortest of HORIZONS (moving-load: the cart reaches
-#: the plate's far side at 10 s), as fractions of its t_end.  The planner takes such a run as
-#: MODEL_MIN_HORIZON long (25 s), which the growth from a shorter horizon overestimates: conservative.
+#: the plate's far side at 10 s), as fractions of its t_end; the shortest is stored (``[horizon]``), and the
+#: planner takes a shorter run as that long (tricontact.sim.scenes.methods.model_min_horizon).
 HORIZONS_SHORT = (0.25, 0.5, 1.0)
 ORDERS = TRIG_ORDERS
 DT_OUT = 0.2
@@ -121,6 +121,8 @@ def measure(scene: str, overrides: dict, t_end: float, methods=tuple(ORDERS)) ->
                   + ("" if (h, T) in fitted else " (below the floor: not fitted)"))
         out[method] = max(e / (h ** p * T ** q) for (h, T), e in fitted.items())
         out[f"{method}-growth"] = q
+    if min(horizons) < min(HORIZONS):
+        out["horizon"] = min(horizons)
     return out
 
 
@@ -170,6 +172,11 @@ def write(constants: dict[str, dict[str, float]], dop853: dict[str, float], path
             table.update({name: c[section] for name, c in constants.items() if section in c})
             note = "   # q of e = C h^p T^q" if section.endswith("growth") else ""
             lines += ["", f"[{section}]{note}"] + [f"{name} = {_up(v)}" for name, v in table.items()]
+    horizons = {k: float(v) for k, v in old.get("horizon", {}).items()}
+    horizons.update({name: c["horizon"] for name, c in constants.items() if "horizon" in c})
+    if horizons:
+        lines += ["", "[horizon]   # s: a case's shortest horizon, where below 25 s (a scene that ends sooner)"]
+        lines += [f"{name} = {v:g}" for name, v in horizons.items()]
     lines += ["", "[dop853]   # m of error per unit tol"] + [f"{k} = {c:.3g}" for k, c in dop853.items()]
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")

@@ -148,6 +148,13 @@ DEFAULT_GROWTH = 2.0
 MODEL_MIN_HORIZON = 25.0
 
 
+def model_min_horizon(scene) -> float:
+    """The shortest horizon (s) the error model is used at for ``scene``: its case's shortest calibrated
+    horizon where the case was measured on a scene that ends sooner (``[horizon]`` of the calibration file:
+    moving-load, 2.5 s), else :data:`MODEL_MIN_HORIZON`."""
+    return float(calibration().get("horizon", {}).get(calibration_key(scene), MODEL_MIN_HORIZON))
+
+
 def trig_error_model(method: str, scene) -> tuple[float, float, str]:
     """``(C, q, source)`` of the error model ``e = C h^p T^q`` of trig or trig4 on ``scene``: C as
     :func:`error_constant`, q the growth in T measured on the same case (``[METHOD-growth]`` of the
@@ -222,7 +229,7 @@ def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: 
     settings the method implies (:func:`implied_settings`)."""
     p, dt_out = TRIG_ORDERS[method], scene.output.dt_out
     C, q, source = trig_error_model(method, scene)
-    grown = max(horizon, MODEL_MIN_HORIZON) ** q
+    grown = max(horizon, model_min_horizon(scene)) ** q
     h = min((target / (C * grown)) ** (1.0 / p), TRIG_SAFE_FRACTION * math.pi / top_frequency, dt_out)
     h = dt_out / math.ceil(dt_out / h * (1.0 - 1e-12))
     predicted = C * h ** p * grown

@@ -115,3 +115,21 @@ def test_auto_picks_trig_on_the_truss_and_keeps_dop853_where_the_kernel_does_not
 #: at most linearly in T (benchmarks.calibrate --case truss-6-modes-driven; flat over 25-50 s, the model's
 #: floor is linear), which gives ~0.04 s; a T^2 growth would give 6e-4 s (half a million numpy steps).
 MIN_NAMED_TRUSS_STEP = 0.01
+
+
+def test_a_case_calibrated_on_a_shorter_scene_is_planned_at_its_own_horizons():
+    """moving-load ends at 10 s (its travel), so its case was calibrated over 2.5-10 s (benchmarks.calibrate's
+    HORIZONS_SHORT) and a 10 s run is planned as 10 s long; the paper scene's case (25-100 s) plans a 10 s run
+    as 25 s long. Both plans meet the target, on the fast core (the load, the prescribed drive: trig's)."""
+    from tricontact.sim.scenes.methods import MODEL_MIN_HORIZON, model_min_horizon, trig_error_model
+
+    moving = load_scene("moving-load", {"solver.accuracy": TARGET})
+    assert model_min_horizon(moving) < 10.0 and model_min_horizon(load_scene("paper")) == MODEL_MIN_HORIZON
+    plan = plan_auto(moving, 34.6, 10.0)
+    assert plan.method in ("trig4", "trig6") and plan.predicted <= TARGET
+    assert "analytic-100-modes-driven" in plan.reason
+    C, q, _ = trig_error_model(plan.method, moving)
+    p = {"trig4": 4, "trig6": 6}[plan.method]
+    assert plan.predicted == pytest.approx(C * plan.overrides["solver.dt"] ** p * 10.0 ** q)
+    paper = load_scene("paper", {"solver.accuracy": TARGET})
+    assert plan_auto(paper, 0.48, 10.0).predicted == pytest.approx(plan_auto(paper, 0.48, MODEL_MIN_HORIZON).predicted)
