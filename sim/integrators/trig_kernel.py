@@ -93,11 +93,12 @@ WEIGHT_NAMES = ("cos", "msin", "sin_over", "qa", "qb", "pa", "pb", "cos_d")
 #: The flat state's blocks in the offset vector ``lay`` (:meth:`tricontact.sim.core.state.InertialLayout.slices`).
 LAYOUT = ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot")
 _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
-#: Entries of the float tolerance vector ``tol`` and the integer limit vector ``lim`` (its last entry: 1 in
-#: planar contact, whose rail rows are zero and whose rail multipliers identity rows,
-#: ``tricontact.sim.integrators.trig_core.RAIL_ROWS``).
+#: Entries of the float tolerance vector ``tol`` and the integer limit vector ``lim`` (then 1 in planar contact,
+#: whose rail rows are zero and whose rail multipliers identity rows,
+#: ``tricontact.sim.integrators.trig_core.RAIL_ROWS``; and 1 with a prescribed drive, whose row :data:`_DRIVE_ROW`
+#: is otherwise an identity row).
 _POS, _VEL, _SLOW, _ROT_TOL, _ROT_MAX, _MAT_TOL, _DRIVE_TOL = 0, 1, 2, 3, 4, 5, 6
-_NEWTON_MAX, _ROT_ITER, _MAT_ITER, _PLANAR = 0, 1, 2, 3
+_NEWTON_MAX, _ROT_ITER, _MAT_ITER, _PLANAR, _PRESCRIBED = 0, 1, 2, 3, 4
 #: The body kinds of :func:`_rows`: the analytic plate's sine tables, nodal BFS modes (FE, file), and
 #: the truss (modes with in-plane components: material points, every row with a modal part).
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
@@ -131,6 +132,13 @@ _G_POOL = 6
 #: row on foot A follows (:data:`_DRIVE_ROW`; no modal part on a transverse body).
 _SURFACE = 2
 _DRIVE_ROW = 5
+#: The rows the kernel always carries: the five and the prescribed drive's, an identity row (``g = 0``, ``G = 0``,
+#: ``J[i, i] = 1``, its multipliers 0) without one, as planar contact's rail rows are.  A constant: loops over the
+#: rows with a trip count known to the compiler are faster than over ``G.shape[0]`` (the paper scene's 1000 s of
+#: trig4 in 0.41-0.46 s, as with the five rows written as constants before, against 0.52 s with the count read
+#: from the rows; with a constant five, 0.33 s: a specialisation per row count is the next step);
+#: :func:`_advance` maps the numpy step's five rows and multipliers in and out.
+_NR = 6
 
 
 @_jit
@@ -412,11 +420,13 @@ def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
             g[k] = P[k, 1] - yr
             G[k, 0], G[k, 1] = _solve2(A, k, 0.0, 1.0, True)
             G[k, 2] = 0.0
-    if g.size > _DRIVE_ROW:                     # a prescribed drive: xi1 = P_A.x, d = (A^-T e_x, 0)
+    if lim[_PRESCRIBED]:                        # a prescribed drive: xi1 = P_A.x, d = (A^-T e_x, 0)
         g[_DRIVE_ROW] = P[0, 0]
         G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1] = _solve2(A, 0, 1.0, 0.0, True)
-        G[_DRIVE_ROW, 2] = 0.0
-    for row in range(g.size):
+    else:                                       # none: an identity row
+        g[_DRIVE_ROW] = G[_DRIVE_ROW, 0] = G[_DRIVE_ROW, 1] = 0.0
+    G[_DRIVE_ROW, 2] = 0.0
+    for row in range(_NR):
         k = _row_foot(row)
         d0, d1, d2 = G[row, 0], G[row, 1], G[row, 2]
         for n in range(nm):
@@ -822,12 +832,13 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
         G[row, 0], G[row, 1], G[row, 2] = 0.0, rail, 0.0
         for n in range(nm):
             G[row, 6 + n] = 0.0
-    if g.size > _DRIVE_ROW and kind != KIND_TRUSS:      # a prescribed drive: xi1 = F_A.x, direction e_x
-        g[_DRIVE_ROW] = F[0, 0]
-        G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1], G[_DRIVE_ROW, 2] = 1.0, 0.0, 0.0
+    if kind != KIND_TRUSS:                      # a prescribed drive: xi1 = F_A.x, direction e_x (or an identity row)
+        on = 1.0 if lim[_PRESCRIBED] else 0.0
+        g[_DRIVE_ROW] = on * F[0, 0]
+        G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1], G[_DRIVE_ROW, 2] = on, 0.0, 0.0
         for n in range(nm):
             G[_DRIVE_ROW, 6 + n] = 0.0
-    for row in range(g.size):                   # r_k x d
+    for row in range(_NR):                      # r_k x d
         k = _row_foot(row)
         d0, d1, d2 = G[row, 0], G[row, 1], G[row, 2]
         G[row, 3] = r[k, 1] * d2 - r[k, 2] * d1
@@ -870,9 +881,8 @@ def _modal_blocks(G0, G1, qa, qb, pa, pb, M):
 def _modal_blocks_all(G0, G1, qa, qb, pa, pb, M):
     """:func:`_modal_blocks` over all rows (the truss: the rails' and the drive's rows have modal parts too),
     ``M[b, i, j]`` (4, nr, nr), each sum over the modes in index order."""
-    nr = G0.shape[0]
-    for i in range(nr):
-        for j in range(nr):
+    for i in range(_NR):
+        for j in range(_NR):
             q = Q = p = P = 0.0
             for n in range(qa.size):
                 b, a, e = G1[i, 6 + n], G0[j, 6 + n], G1[j, 6 + n]
@@ -889,7 +899,7 @@ def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp, m0, m1):
     d(Gb-rows of the update)/d(lambda on Ga-rows), its modal part on the rows ``m0 .. m1 - 1`` (the surface
     rows :data:`_SURFACE` .. 4, or all on the truss) from :func:`_modal_blocks`; ``tmp`` (nr, 3) scratch."""
     cm = wt / m
-    nr = Ga.shape[0]
+    nr = _NR
     for i in range(nr):                         # Gb[:, 3:6] @ (wt Is^-1)
         for j in range(3):
             tmp[i, j] = (Gb[i, 3] * (wt * Is_inv[0, j]) + Gb[i, 4] * (wt * Is_inv[1, j])
@@ -957,7 +967,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
     end (the profile's piece holding the whole step; a prescribed drive's row holds its end s and v; unused
     without a drive); ``bt`` (2,) the step's start and end times (s), ``bc`` the moving base's constants
     (:func:`_base_force`; off: ``bc[0][_BL_ON] = 0``) and ``load`` (6 + NM,) the ``[load]``'s constant force (with
-    ``ctl[_CTL_LOAD]``).  The rows are nr = ``Gs.shape[1]`` (5, or 6 with a prescribed drive).  Newton
+    ``ctl[_CTL_LOAD]``).  The rows are :data:`_NR` (the drive's an identity row without a prescribed drive).  Newton
     starts from the multipliers ``lam`` (2 nr,) N and the end rows ``Gs[i1]`` (``i1`` is ``i0`` or
     ``sa``); each iterate's end rows go to ``Gs[sa]`` or ``Gs[sb]`` (neither ``i0`` nor ``i1``).
     ``wk`` (12, 6 + NM) and ``mw`` (a tuple) work arrays (:func:`_advance`).
@@ -969,7 +979,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
     """
     s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, tb, fam, geo, mat, _ = rc
     nm = eta.size
-    nr = Gs.shape[1]
+    nr = _NR
     m0 = 0 if kind == KIND_TRUSS else _SURFACE  # the rows with a modal part: m0 .. m1 - 1
     m1 = nr if kind == KIND_TRUSS else _DRIVE_ROW
     cos, msin, sin_over, qa, qb, pa, pb, cos_d = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
@@ -1142,6 +1152,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
             _block(G1n, G1n, h2, m, Is_inv, M[3], J, nr, nr, tmp53, m0, m1)
             if lim[_PLANAR]:                    # the rail rows: identity, their multipliers stay 0
                 J[0, 0] = J[1, 1] = J[nr, nr] = J[nr + 1, nr + 1] = 1.0
+            if not prescribed:                  # no prescribed drive: its row is an identity row too
+                J[_DRIVE_ROW, _DRIVE_ROW] = J[nr + _DRIVE_ROW, nr + _DRIVE_ROW] = 1.0
             _lu_factor(J, piv)
             lu_ok = True
         _lu_solve(J, piv, res)
@@ -1271,14 +1283,19 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     committed step's generalised forces at its start and end (its first substep's f_a, its last's f_b:
     the dense output's) to ``fab_out`` (2, 6 + NM), the state it started from to ``y_old``.
     """
-    nr, ncol = G_in.shape
+    nr_in, ncol = G_in.shape                   # the numpy step's rows: 5, or 6 with a prescribed drive
+    nr = _NR
     nm = ncol - 6
     yr = rc[1]
     # G buffers: the committed end rows at cg, their predecessor at cp; a step's trial
-    # substeps use the others, so a failed step leaves the committed ones untouched.
+    # substeps use the others, so a failed step leaves the committed ones untouched.  The kernel's _NR rows:
+    # the numpy step's, then (without a prescribed drive) the drive's identity row, zero.
     Gs = np.zeros((_G_POOL, nr, ncol))
-    Gs[0] = G_in
-    Gs[1] = Gp_in
+    Gs[0, :nr_in] = G_in
+    Gs[1, :nr_in] = Gp_in
+    lam_c = np.zeros(2 * nr)                    # the committed multipliers in the kernel's rows
+    for i in range(nr_in):
+        lam_c[i], lam_c[nr + i] = lam[i], lam[nr_in + i]
     cg, cp = 0, 1
     # Two state buffers: substep j reads buffer b and writes 1 - b.
     X, Q, RR = np.empty((2, 3)), np.empty((2, 4)), np.empty((2, 3, 3))
@@ -1304,7 +1321,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     for k in range(n_steps):
         _unpack(y, lay, Ib, X[0], Q[0], RR[0], V[0], LL[0], E[0], ED[0])
         for i in range(2 * nr):
-            lam_w[i] = lam[i]
+            lam_w[i] = lam_c[i]
         hp, i0, ip, b = h_prev, cg, cp, 0
         ok = True
         step_iterations = 0
@@ -1370,7 +1387,7 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         y_old[:] = y
         y[:] = y_new
         for i in range(2 * nr):
-            lam[i] = lam_w[i]
+            lam_c[i] = lam_w[i]
         h_prev, cg, cp = hp, i0, ip
         iterations += step_iterations
         fab_out[0] = fa_first
@@ -1382,6 +1399,8 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
             out[rows] = y
             works_out[rows] = works
             rows += 1
-    G_out[:] = Gs[cg]
-    Gp_out[:] = Gs[cp]
+    G_out[:] = Gs[cg, :nr_in]
+    Gp_out[:] = Gs[cp, :nr_in]
+    for i in range(nr_in):
+        lam[i], lam[nr_in + i] = lam_c[i], lam_c[nr + i]
     return done, rows, code, iterations, h_prev
