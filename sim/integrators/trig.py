@@ -268,7 +268,6 @@ class ConstrainedTrig(OdeSolver):
         if c.controller is not None:
             d = c.controller
             ctl[:5] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
-        ctl[kernel._CTL_PRESCRIBED] = float(c.prescribed is not None)
         ctl[kernel._CTL_LOAD] = float(c.load is not None)
         bl = np.zeros(kernel.BASE_LAW_SIZE)
         base = (bl, np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))

@@ -319,12 +319,12 @@ class TrigCore:
         self.omega2 = model.omega2
         #: Modal damping 2 zeta Omega (NM,) 1/s, or None (the truss's ``damping_ratio``: exact in the step).
         self.damping = model.damping if model.damping is not None and np.any(model.damping > 0) else None
-        #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
-        #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_force`).
-        self.controller = None if prescribed_drive(model) is not None else model.controller
         #: The prescribed drive (:class:`tricontact.sim.bodies.drive.PrescribedDrive`) or None: its row
         #: :data:`DRIVE_ROW` holds ``xi1 = s_ref(t)``.
         self.prescribed = prescribed_drive(model)
+        #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
+        #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_force`).
+        self.controller = None if self.prescribed is not None else model.controller
         #: The drive's reference profile (PD or prescribed), or None.
         self.profile = None if model.controller is None else model.controller.profile
         #: The constraint rows: the five of :data:`ROW_FOOT`, and the prescribed drive's.

@@ -103,12 +103,11 @@ _NEWTON_MAX, _ROT_ITER, _MAT_ITER, _PLANAR, _PRESCRIBED = 0, 1, 2, 3, 4
 #: the truss (modes with in-plane components: material points, every row with a modal part).
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
 #: Entries of the drive's constant vector ``ctl``: the PD drive on (1.0) or off, and the controller's feed-forward
-#: mass (kg), gains kp (N/m), kd (N s/m) and saturation (N) (:class:`tricontact.sim.bodies.drive.Controller`); a
-#: prescribed drive on (its row ``trig_core.DRIVE_ROW``, the sixth), the ``[load]`` on (its constant force the
-#: ``load`` argument).
-_CTL_ON, _CTL_FFM, _CTL_KP, _CTL_KD, _CTL_MAX, _CTL_PRESCRIBED, _CTL_LOAD = 0, 1, 2, 3, 4, 5, 6
+#: mass (kg), gains kp (N/m), kd (N s/m) and saturation (N) (:class:`tricontact.sim.bodies.drive.Controller`); the
+#: ``[load]`` on (its constant force the ``load`` argument).  (A prescribed drive is ``lim[_PRESCRIBED]``.)
+_CTL_ON, _CTL_FFM, _CTL_KP, _CTL_KD, _CTL_MAX, _CTL_LOAD = 0, 1, 2, 3, 4, 5
 #: Its length.
-CTL_SIZE = 7
+CTL_SIZE = 6
 #: Entries of the moving base's law vector ``bl`` (:class:`tricontact.sim.bodies.base_motion.BaseMotion`): on (1.0)
 #: or off, rotates, translates, the axis n (3), the centre c (3, m), rate (rad/s) and angular acceleration
 #: (rad/s^2), the direction d (3), the law (1.0 sinusoid, 0.0 constant acceleration), velocity (m/s),
@@ -732,7 +731,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
     E, Rq, dr, tmp = mats[0], mats[1], mats[2], mats[3]
     nm, ncol = eta.size, fa.size
     drive = ctl[_CTL_ON] > 0.0
-    prescribed = ctl[_CTL_PRESCRIBED] > 0.0
+    prescribed = lim[_PRESCRIBED] > 0
     base = bc[0][_BL_ON] > 0.0
     for i in range(tq.size):
         w = wq[i]
@@ -987,7 +986,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
     fd_a, fd_b, fd_new = wk[7], wk[8], wk[9]
     drive = ctl[_CTL_ON] > 0.0
     base = bc[0][_BL_ON] > 0.0
-    prescribed = ctl[_CTL_PRESCRIBED] > 0.0
+    prescribed = lim[_PRESCRIBED] > 0
     applied = drive or base or ctl[_CTL_LOAD] > 0.0     # applied forces (TrigCore.applied_force)
     Is_inv, E, Rm, tmp33 = mw[0], mw[1], mw[2], mw[3]
     J, piv, res, g1, gd1, v3, tmp53 = mw[4], mw[5], mw[6], mw[7], mw[8], mw[9], mw[10]
