@@ -1,31 +1,41 @@
 """Pictures of a run: the paper's Fig. 4 panels (matplotlib, imported only when a picture is drawn)."""
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
 from .trajectory import Trajectory
 
+#: The figure's margins (fractions of its 10 x 6.5 in): fixed, so the picture takes one draw and no
+#: layout pass (``tight_layout`` drew it twice).  ``top`` leaves room for a two-line title.
+FIG4_MARGINS = dict(left=0.07, right=0.985, bottom=0.085, top=0.87, wspace=0.2, hspace=0.28)
+#: Characters per line of the title (a scene's description is wrapped, not clipped, at 11 pt on 10 in).
+TITLE_WIDTH = 120
+
 
 def plot_fig4(traj: Trajectory, path: str | Path, title: str = "") -> None:
-    """The paper's Fig. 4 panels: a) X, b) roll, c) pitch, d) plate midpoint deflection."""
-    import matplotlib
+    """The paper's Fig. 4 panels: a) X, b) roll, c) pitch, d) plate midpoint deflection, as a PNG at ``path``.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Drawn on a :class:`matplotlib.figure.Figure` of its own (no pyplot: no global figure state, so the web
+    app's export thread and a headless run can draw at once).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     t = traj.t
     panels = (("X", "a) cart mass centre X (m)", 1.0), ("roll", "b) roll (deg)", 180 / np.pi),
               ("pitch", "c) pitch (deg)", 180 / np.pi), ("w_mid", "d) plate midpoint deflection (m)", 1.0))
-    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    fig = Figure(figsize=(10, 6.5))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 2, sharex=True)
+    fig.subplots_adjust(**FIG4_MARGINS)
     for ax, (name, label, scale) in zip(axes.flat, panels):
         ax.plot(t, traj[name] * scale, lw=1.2)
         ax.set_title(label, fontsize=10, loc="left")
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
-    fig.suptitle(title or "tricontact: cart on flexible plate (paper Fig. 4)", fontsize=11)
-    fig.tight_layout()
+    fig.suptitle(textwrap.fill(title or "tricontact: cart on flexible plate (paper Fig. 4)", TITLE_WIDTH), fontsize=11)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
