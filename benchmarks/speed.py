@@ -422,6 +422,10 @@ def plot_trig_scaling(rows, dt: float, out: Path) -> Path:
 SCENES_T = {"mt-truss": (30.0, 130.0), "paper-flexible-cart": (10.0, 40.0), "paper-rotating-base": (10.0, 60.0)}
 SCENES_T_DEFAULT = (20.0, 100.0)
 SCENES_REFERENCE_TOL = 1e-12
+#: Rows of the scenes table that are a shipped scene with other keys (the issue's FE-plate variant, and the
+#: paper scene at 100 modes): name -> (scene, overrides).
+SCENE_VARIANTS = {"paper (FE plate)": ("paper", {"plate.basis": "fe"}),
+                  "paper (100 modes)": ("paper", {"plate.modes": 100})}
 #: Runs of each length whose least CPU time is taken (a shared machine's noise only adds time: the paper
 #: scene's 100 s take ~0.08 s, where one disturbance of 10 ms moved a single run's factor by 30 %).
 SCENES_REPEATS = 3
@@ -445,13 +449,14 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
     a target: DOP853 at the scene's tol, eliminated, projected)."""
     from tricontact.sim import FIXED_STEP, available_scenes, build_model, load_scene, run
     rows = []
-    for name in names or available_scenes():
+    for name in names or [*available_scenes(), *SCENE_VARIANTS]:
+        shipped, overrides = SCENE_VARIANTS.get(name, (name, {}))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             # the general path: auto without a target (DOP853 at the scene's tol), eliminated, projected
-            scene = load_scene(name, {"solver.method": "auto", "solver.formulation": "eliminated",
-                                      "solver.stabilization": "projection"})
-            t_short, t_long = SCENES_T.get(name, SCENES_T_DEFAULT)
+            scene = load_scene(shipped, {**overrides, "solver.method": "auto", "solver.formulation": "eliminated",
+                                         "solver.stabilization": "projection"})
+            t_short, t_long = SCENES_T.get(shipped, SCENES_T_DEFAULT)
             if 0 < scene.output.t_end <= t_long:         # a scene that ends (moving-load: its travel)
                 t_short, t_long = scene.output.t_end / 5.0, scene.output.t_end
             fast_model = build_model(scene.replace(**{"solver.accuracy": accuracy}))
@@ -499,7 +504,8 @@ def main(argv=None) -> None:
                          "(default: every channel)")
     ap.add_argument("--out", type=Path, default=Path("."), help="directory of the PNG (default: .)")
     ap.add_argument("--scenes", nargs="?", const="", default=None, metavar="NAMES",
-                    help="only the table of every shipped scene (or the comma-separated NAMES) at --accuracy: "
+                    help="only the table of every shipped scene and SCENE_VARIANTS (or the comma-separated NAMES) "
+                         "at --accuracy: "
                          "method auto picks, step, error against DOP853 tol 1e-12, marginal real-time factor, "
                          "and the general path's")
     ap.add_argument("--accuracy", type=float, default=1e-9, help="accuracy target of --scenes, m (default 1e-9)")
