@@ -475,6 +475,30 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
     return rows
 
 
+#: The off-grid table (--off-grid): per mode count, the trig step that divides dt_out 0.1 s, the one that does not,
+#: and the simulated time, s (1024 modes: the resonances' bound 0.1/11 s against 0.009 s, issue 13's pair).
+OFF_GRID_SETTINGS = {4: (0.01, 0.009, 100.0), 100: (0.01, 0.009, 100.0), 1024: (0.1 / 11, 0.009, 20.0)}
+
+
+def off_grid_table() -> list[dict]:
+    """CPU of a whole run (steps, samples every 0.1 s, channels; the kernel loaded, least of
+    :data:`SCENES_REPEATS`) with a ``trig`` step that divides dt_out against one that does not, whose samples
+    fall between step ends (their dense output, from the batches since this stop)."""
+    from tricontact.sim import run
+    rows = []
+    for modes, (dt_on, dt_off, t_end) in OFF_GRID_SETTINGS.items():
+        cpu = {}
+        for dt in (dt_on, dt_off):
+            model = build(modes, **{"solver.method": "trig", "solver.dt": dt, "solver.formulation": "inertial",
+                                    "solver.stabilization": "none", "solver.kernel": "numba"})
+            run(model, t_end=min(t_end, 5.0))
+            cpu[dt] = min(run(model, t_end=t_end).cpu_seconds for _ in range(SCENES_REPEATS))
+        rows.append(dict(modes=modes, dt_on=dt_on, dt_off=dt_off, cpu_on=cpu[dt_on], cpu_off=cpu[dt_off]))
+        print(f"| {modes} | {t_end:g} s | {dt_on:.4g} s: {cpu[dt_on]:.3f} s | {dt_off:.4g} s: {cpu[dt_off]:.3f} s "
+              f"| {cpu[dt_off] / cpu[dt_on]:.2f} | {t_end / cpu[dt_off]:.0f} |", flush=True)
+    return rows
+
+
 def main(argv=None) -> None:
     """Print the scaling table and the real-time factors; draw the scaling chart."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks.speed", description=__doc__.split("\n")[0])
@@ -509,8 +533,15 @@ def main(argv=None) -> None:
                          "method auto picks, step, error against DOP853 tol 1e-12, marginal real-time factor, "
                          "and the general path's")
     ap.add_argument("--accuracy", type=float, default=1e-9, help="accuracy target of --scenes, m (default 1e-9)")
+    ap.add_argument("--off-grid", action="store_true",
+                    help="only the table of trig steps that divide dt_out against steps that do not")
     args = ap.parse_args(argv)
     limits = _blas_single_thread()
+    if args.off_grid:
+        print("| modes | run | dividing step: CPU | non-dividing step: CPU | ratio | RTF of the latter |\n"
+              "|---|---|---|---|---|---|")
+        off_grid_table()
+        return
     if args.scenes is not None:
         print(f"accuracy {args.accuracy:g} m; real-time factors marginal (long run minus short run, CPU)")
         print("| scene | method auto picked | step | error (m) | RTF | RTF general path | speed-up |\n|---|---|---|---|---|---|---|")

@@ -179,22 +179,30 @@ class Simulation:
             k = np.rint((times - t0) / dt)
             on = np.abs(times - (t0 + k * dt)) <= GRID_TOL * dt     # samples on step ends
             k = k.astype(np.int64)                                   # ... and their step numbers
+            need = np.floor((times - t0) / dt + GRID_TOL).astype(np.int64) + 1     # steps to reach each sample
             size = len(st.y)
             most = max(1, min(BATCH_STEPS, BATCH_BYTES // (8 * size)))
             buf = np.empty((most, size))
             wbuf = np.empty((most, N_WORKS)) if works else None
         while grid is not None and i < n and st.status == "running":
-            if not on[i]:
-                # A sample between step ends (a dt that does not divide dt_out): the steps before it in
-                # batches, the one holding it alone (its dense output gives the sample).
-                below = int(np.floor((times[i] - t0) / dt + GRID_TOL))
+            if not on[i] and times[i] > st.t:
+                # Samples between step ends (a dt that does not divide dt_out): the steps up to the one holding
+                # the last sample within a batch, in one batch, and the samples (those on step ends among them)
+                # from the dense output of the steps holding them (Stepper.advance_sampling).
+                why = should_stop() if should_stop is not None else None
+                if why:
+                    st.status = "failed"
+                    st.stopped = Interrupted(st.t, why if isinstance(why, str) else "stop requested")
+                    return
                 n_cur = int(round((st.t - t0) / dt))
-                while below > n_cur and st.status == "running":
-                    done = st.advance_many(min(below - n_cur, most), buf, wbuf)
-                    if done == 0:
-                        break
-                    n_cur += done
-                for t, y in self.states_at(times[i:i + 1], should_stop):
+                j = max(i, int(np.searchsorted(need, n_cur + most, side="right")) - 1)  # the last within a batch
+                done, states = st.advance_sampling(times[i:j + 1], int(max(1, min(need[j] - n_cur, most))), buf)
+                if done:
+                    if len(states):
+                        yield times[i:i + len(states)], states, None
+                        i += len(states)
+                    continue
+                for t, y in self.states_at(times[i:i + 1], should_stop):     # a step that fails: alone
                     yield np.array([t]), y[None, :], None
                 i += 1
                 continue

@@ -317,12 +317,34 @@ class Stepper:
         """The times (s) where the method restarts (:func:`tricontact.sim.bodies.drive.rhs_breakpoints` inside the run)."""
         return list(self._breaks)
 
+    def advance_sampling(self, times: np.ndarray, n_steps: int, out: np.ndarray) -> tuple[int, np.ndarray]:
+        """Up to ``n_steps`` steps in one batch (:meth:`advance_many`, ``out`` its rows) and the states (K, len(y))
+        at the first K of the increasing ``times`` (all after :attr:`t`) that the steps done reach, each from the
+        dense output of the step holding it (``ConstrainedTrig.dense_states``, each step's part computed once per
+        sample): the samples between step ends of a
+        ``dt`` that does not divide ``dt_out``, at a batch's cost.  Returns ``(steps done, states)``."""
+        t_start, y_start = self.t, self.y.copy()
+        forces = np.empty((n_steps, 2, self._solver.n_force))
+        ends = np.empty(n_steps)
+        done = self.advance_many(n_steps, out, None, forces, ends)
+        if done == 0:
+            return 0, np.empty((0, y_start.size))
+        ends = ends[:done]
+        times = times[:int(np.searchsorted(times, ends[-1], side="right"))]
+        k = np.searchsorted(ends, times, side="left")            # the step holding each: ends[k - 1] < t <= ends[k]
+        starts = np.concatenate([[t_start], ends[:-1]])
+        start_states = np.concatenate([y_start[None], out[:done - 1]])
+        solver = self._solver
+        return done, solver.dense_states(times, solver.dense_steps(starts[k], start_states[k], ends[k], out[k],
+                                                                   forces[k, 0], forces[k, 1]))
+
     def step_grid(self) -> tuple[float, float] | None:
         """``(t0, dt)`` of a solver whose step ends are ``t0 + k dt`` and which batches steps
         (:meth:`advance_many`: ``trig``, ``trig4``, whose stabilisation is always "none"), else None."""
         return getattr(self._solver, "t_grid", None)
 
-    def advance_many(self, n_steps: int, out: np.ndarray, works_out: np.ndarray | None = None) -> int:
+    def advance_many(self, n_steps: int, out: np.ndarray, works_out: np.ndarray | None = None,
+                     forces_out: np.ndarray | None = None, times_out: np.ndarray | None = None) -> int:
         """Up to ``n_steps`` steps in one call of a solver that batches them (``trig``, ``trig4``):
         the state after each into the rows of ``out`` (>= n_steps, len(y)); returns the number done.
 
@@ -331,8 +353,9 @@ class Stepper:
         stop of this class; the wall-clock limit is checked after the batch (its steps are kept).
         A solver without batches does none (returns 0), nor does a run with unilateral contacts (every step's
         normal forces are checked, :meth:`step`).  ``works_out`` (rows of ``out``, ``N_WORKS``): the tracked work
-        ``(W_drive, D_damping)`` after each step (:meth:`track_work`).  A breakpoint inside the batch restarts
-        the method there, as :meth:`step` does, and the batch goes on.
+        ``(W_drive, D_damping)`` after each step (:meth:`track_work`); ``forces_out`` and ``times_out`` each step's
+        generalised constraint forces at its ends and its end time (``ConstrainedTrig.advance_many``).  A breakpoint
+        inside the batch restarts the method there, as :meth:`step` does, and the batch goes on.
         """
         n_steps = min(n_steps, self.max_steps - self.nsteps - 1)
         if self.step_grid() is None or n_steps <= 0 or self.status != "running" or self._unilateral:
@@ -340,7 +363,8 @@ class Stepper:
         done = 0
         while done < n_steps:
             part = self._restart_at_breakpoint().advance_many(
-                n_steps - done, 1, out[done:], None if works_out is None else works_out[done:])[0]
+                n_steps - done, 1, out[done:], *(None if a is None else a[done:] for a in (works_out, forces_out,
+                                                                                          times_out)))[0]
             done += part
             if part == 0 or not (self._solver.status == "finished" and self._solver.t < self._t_final):
                 break

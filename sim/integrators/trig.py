@@ -11,18 +11,17 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from scipy.integrate import OdeSolver
+from scipy.integrate import DenseOutput, OdeSolver
 
 from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
-from .fixed_step import HermiteDenseOutput
 from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS,
                         NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE,
-                        VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, TrigDenseOutput, _linear_force_flow)
+                        VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, _linear_force_flow)
 from .formulations import Inertial
-from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
+from ..dynamics.inertial import layout_of, quat_matrix
 from ..model import Model
-from ..core.rotations import cross
+from ..core.rotations import cross, quat_matrices
 from ..bodies.drive import has_loads, prescribed_drive
 from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
@@ -85,7 +84,7 @@ class ConstrainedTrig(OdeSolver):
         self.sl = self.lay.slices()
         self._t0 = float(t0)
         self._n = 0
-        self._old = None
+        self._old = None               # the last step's (t_old, y_old, fa, fb): its dense output's
         self._lam = np.zeros(2 * self.core.nr)
         self._h_prev = 0.0             # length of the last substep, s (0: no history)
         self._G_prev = None            # the rows at the last substep's start
@@ -172,14 +171,14 @@ class ConstrainedTrig(OdeSolver):
         self._works_old, self.works = self.works, works
         y1 = self._pack(last)
         # Dense output is built only when asked for (most samples fall on step ends).
-        self._old = (self.t, self.y, (st.x, R, quat, st.v, L, st.eta, st.eta_dot), first["fa"], last["fb"])
+        self._old = (self.t, self.y, first["fa"], last["fb"])
         self.t, self.y = t_next, y1
         self._cache = (y1, last["G"])
         self._n += 1
         return True, None
 
-    def advance_many(self, n_steps: int, record_every: int, out: np.ndarray,
-                     works_out: np.ndarray | None = None) -> tuple[int, int, str]:
+    def advance_many(self, n_steps: int, record_every: int, out: np.ndarray, works_out: np.ndarray | None = None,
+                     forces_out: np.ndarray | None = None, times_out: np.ndarray | None = None) -> tuple[int, int, str]:
         """Up to ``n_steps`` steps, as that many :meth:`step` calls would take them; ``(steps done,
         rows written, reason)``.
 
@@ -191,7 +190,9 @@ class ConstrainedTrig(OdeSolver):
         solver then stays at the last good step's end, so that the next :meth:`step` redoes that
         step and fails as it always does.  ``reason``: "" when all ``n_steps`` were done, else
         "newton", "non-finite", "left plate" or "t_bound".  ``works_out`` (rows of ``out``, ``N_WORKS``): the
-        work :attr:`works` after each recorded step (with :attr:`track_work`).  ``t``, ``y``, the multipliers, the
+        work :attr:`works` after each recorded step (with :attr:`track_work`); ``forces_out`` (rows, 2, :attr:`n_force`)
+        its generalised constraint forces at its start and end and ``times_out`` (rows,) its end, s (what
+        :meth:`dense_states` needs of the step).  ``t``, ``y``, the multipliers, the
         Newton count, ``t_old`` (the last step's start) and the last step's dense output end as after
         those steps.
 
@@ -214,14 +215,21 @@ class ConstrainedTrig(OdeSolver):
             from . import trig_kernel
             if trig_kernel.AVAILABLE:
                 if not _KERNEL_READY:
-                    return _first_compiled_call(self, trig_kernel, n_steps, record_every, out, works_out)
-                return self._advance_compiled(trig_kernel, n_steps, record_every, out, works_out)
+                    return _first_compiled_call(self, trig_kernel, n_steps, record_every, out, works_out,
+                                                forces_out, times_out)
+                return self._advance_compiled(trig_kernel, n_steps, record_every, out, works_out, forces_out,
+                                              times_out)
             if not self._kernel_auto:
                 raise InputError("solver.kernel", "numba", f"numba is installed but does not import: "
                                  f"{trig_kernel.IMPORT_ERROR}")
             warnings.warn(f"solver.kernel: numba did not import ({trig_kernel.IMPORT_ERROR}); the numpy loop runs")
             self.kernel = "numpy"
-        return self._advance_numpy(n_steps, record_every, out, works_out)
+        return self._advance_numpy(n_steps, record_every, out, works_out, forces_out, times_out)
+
+    @property
+    def n_force(self) -> int:
+        """The length of a generalised force, ``6 + NM`` (rows of ``forces_out``, :meth:`advance_many`)."""
+        return 6 + self.core.nm
 
     def ready_kernel(self) -> bool:
         """Load the compiled kernel now (compiling it on a cold cache, :func:`_first_compiled_call`) when
@@ -297,7 +305,8 @@ class ConstrainedTrig(OdeSolver):
                 "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float), "base": base,
                 "load": np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
                 "rules": {},
-                "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm)))}
+                "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
+                "no_forces": np.zeros((0, 2, ncol))}
 
     def _pieces(self, starts: np.ndarray, h: np.ndarray) -> np.ndarray:
         """The drive's reference per step, (steps, 4): the profile's piece holding the step's middle
@@ -328,7 +337,8 @@ class ConstrainedTrig(OdeSolver):
         return w
 
     def _advance_compiled(self, kernel, n_steps: int, record_every: int, out: np.ndarray,
-                          works_out: np.ndarray | None = None) -> tuple[int, int, str]:
+                          works_out: np.ndarray | None = None, forces_out: np.ndarray | None = None,
+                          times_out: np.ndarray | None = None) -> tuple[int, int, str]:
         """``ConstrainedTrig.advance_many`` through the compiled loop (its docstring; arguments
         checked there): returns ``(steps done, rows written, reason)`` and updates this solver
         (``kernel``: the module :mod:`tricontact.sim.integrators.trig_kernel`, imported by the caller)."""
@@ -369,7 +379,10 @@ class ConstrainedTrig(OdeSolver):
             data["lay"], data["length_x"], data["length_y"], data["tol"], data["lim"], starts,
             self._pieces(starts, h), data["ctl"], data["base"], data["load"],
             self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
-            works, works_old, works_out, G_out, Gp_out, fab, y_old)
+            works, works_old, works_out, G_out, Gp_out, fab, y_old,
+            data["no_forces"] if forces_out is None else forces_out)
+        if times_out is not None:
+            times_out[:rows] = ends[record_every - 1::record_every][:rows]
         if done:
             self.t_old = float(starts[done - 1])
             self.t = float(ends[done - 1])
@@ -377,7 +390,7 @@ class ConstrainedTrig(OdeSolver):
             self._n += done
             self._lam, self._h_prev, self._G_prev = lam, float(h_prev), Gp_out
             self._cache = (y, G_out)
-            self._old = (self.t_old, y_old, _configuration(self.core, y_old), fab[0], fab[1])
+            self._old = (self.t_old, y_old, fab[0], fab[1])
             self._works_old, self.works = works_old, works
             self.core.newton_iterations += int(iterations)
             if self.t >= self.t_bound:
@@ -387,8 +400,8 @@ class ConstrainedTrig(OdeSolver):
             reason = "t_bound"
         return int(done), int(rows), reason
 
-    def _advance_numpy(self, n_steps: int, record_every: int, out: np.ndarray,
-                       works_out: np.ndarray | None = None) -> tuple[int, int, str]:
+    def _advance_numpy(self, n_steps: int, record_every: int, out: np.ndarray, works_out: np.ndarray | None = None,
+                       forces_out: np.ndarray | None = None, times_out: np.ndarray | None = None) -> tuple[int, int, str]:
         """:meth:`advance_many` as a loop of :meth:`_step_impl`, a failing step undone."""
         from ..dynamics.assembly import check_xi_on_plate
         from ..core.errors import ContactLeftPlate
@@ -420,6 +433,10 @@ class ConstrainedTrig(OdeSolver):
                 out[rows] = self.y
                 if works_out is not None:
                     works_out[rows] = self.works
+                if forces_out is not None:
+                    forces_out[rows] = self._old[2], self._old[3]
+                if times_out is not None:
+                    times_out[rows] = self.t
                 rows += 1
         if done and self.t >= self.t_bound:
             self.status = "finished"
@@ -431,26 +448,74 @@ class ConstrainedTrig(OdeSolver):
         omega_b = self.core.Ib_inv @ (s["R"].T @ s["L"])
         return self.lay.pack(s["x"], s["quat"], s["eta"], s["v"], omega_b, s["eta_dot"], xi, xi_dot)
 
-    def _derivative(self, x, R, quat, v, L, eta, eta_dot, f) -> np.ndarray:
-        """Time derivative of the inertial state under the generalised constraint force f (6 + NM,)."""
-        c = self.core
-        omega_b = c.Ib_inv @ (R.T @ L)
-        a = f[:3] / c.m
-        wdot_b = c.Ib_inv @ (R.T @ f[3:6] - cross(omega_b, c.Ib @ omega_b))
-        w_s, alpha_s = R @ omega_b, R @ wdot_b
-        r = c.s @ R.T
+    def _derivatives(self, Y: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Time derivatives (K, n) of the flat inertial states ``Y`` (K, n) under the generalised constraint forces
+        ``F`` (K, 6 + NM) (the rigid cart's Newton and Euler equations, the loaded modes, the feet's x, y rates
+        and accelerations as xi's)."""
+        c, sl = self.core, self.sl
+        quat = Y[:, sl["quat"]] / np.linalg.norm(Y[:, sl["quat"]], axis=1)[:, None]
+        R = quat_matrices(quat)
+        omega_b, v = Y[:, sl["omega"]], Y[:, sl["v"]]
+        a = F[:, :3] / c.m
+        torque_b = np.einsum("kji,kj->ki", R, F[:, 3:6])
+        wdot_b = (torque_b - cross(omega_b, omega_b @ c.Ib.T)) @ c.Ib_inv.T
+        w_s, alpha_s = np.einsum("kij,kj->ki", R, omega_b)[:, None], np.einsum("kij,kj->ki", R, wdot_b)[:, None]
+        r = np.einsum("fj,kij->kfi", c.s, R)                # (K, 3, 3): the feet from the mass centre, b1
         wr = cross(w_s, r)
-        vf = v + wr
-        af = a + cross(alpha_s, r) + cross(w_s, wr)
+        vf = v[:, None] + wr
+        af = a[:, None] + cross(alpha_s, r) + cross(w_s, wr)
         if c.planar:             # xi are the feet's x, y (all six): their rates and accelerations
-            xi_dot, xi_ddot = vf[:, :2].ravel(), af[:, :2].ravel()
+            xi_dot, xi_ddot = vf[:, :, :2].reshape(len(Y), -1), af[:, :, :2].reshape(len(Y), -1)
         elif c.transverse:       # xi are the feet's x, y: their rates and accelerations
-            xi_dot, xi_ddot = (np.array([u[0, 0], u[1, 0], u[2, 0], u[2, 1]]) for u in (vf, af))
+            xi_dot, xi_ddot = (np.stack([u[:, 0, 0], u[:, 1, 0], u[:, 2, 0], u[:, 2, 1]], axis=1) for u in (vf, af))
         else:                    # unused: xi, xi_dot between step ends come from the state (_refresh_xi)
-            xi_dot = xi_ddot = np.zeros(4)
+            xi_dot = xi_ddot = 0.0
+        eta, eta_dot = Y[:, sl["eta"]], Y[:, sl["eta_dot"]]
         damping = 0.0 if c.damping is None else c.damping * eta_dot
-        return self.lay.pack(v, quat_rate(quat, omega_b), eta_dot, a, wdot_b, -c.omega2 * eta - damping + f[6:],
-                             xi_dot, xi_ddot)
+        out = np.empty_like(Y)
+        qw, qv = quat[:, :1], quat[:, 1:]
+        out[:, sl["x"]], out[:, sl["eta"]], out[:, sl["v"]], out[:, sl["omega"]] = v, eta_dot, a, wdot_b
+        out[:, sl["quat"]] = 0.5 * np.concatenate([-np.sum(qv * omega_b, axis=1, keepdims=True),
+                                                   qw * omega_b + cross(qv, omega_b)], axis=1)   # quat_rate
+        out[:, sl["eta_dot"]] = -c.omega2 * eta - damping + F[:, 6:]
+        out[:, sl["xi"]], out[:, sl["xi_dot"]] = xi_dot, xi_ddot
+        return out
+
+    def dense_steps(self, t0: np.ndarray, y0: np.ndarray, t1: np.ndarray, y1: np.ndarray, fa: np.ndarray,
+                    fb: np.ndarray) -> tuple:
+        """What the dense output of K steps of this method needs besides the steps: step j from ``(t0[j], y0[j])``
+        to ``(t1[j], y1[j])`` (s; flat states (K, n)) under the generalised constraint forces ``fa[j]`` at its start
+        and ``fb[j]`` at its end ((K, 6 + NM); a drive's and a base's included).  Returns the steps and their
+        lengths, the states' derivatives at both ends, and the defect of the modes' linear-force prediction at the
+        end (zero for ``trig``, the composition's for ``trig4``), for :meth:`dense_states`."""
+        c, se, sd = self.core, self.sl["eta"], self.sl["eta_dot"]
+        h = t1 - t0
+        e_end, d_end = _linear_force_flow(h, h, y0[:, se], y0[:, sd], fa[:, 6:], fb[:, 6:], c.Omega, c.damping)
+        return (t0, y0, y1, fa, fb, h, self._derivatives(y0, fa), self._derivatives(y1, fb), y1[:, se] - e_end,
+                y1[:, sd] - d_end)
+
+    def dense_states(self, t: np.ndarray, steps: tuple) -> np.ndarray:
+        """States (K, n) at the times ``t`` (K,) s, sample j inside step j of ``steps`` (:meth:`dense_steps`; or one
+        step for all): cubic Hermite for the cart and xi from the step's end states and derivatives; the modes by
+        their exact response to the step's linear force, the end defect spread linearly; on a body with in-plane
+        mode components xi and xi_dot recomputed from the interpolated configuration.  A step's dense output
+        (:meth:`dense_output`) and the samples between step ends of a batch
+        (:meth:`tricontact.sim.integrators.stepper.Stepper.advance_sampling`)."""
+        c, se, sd = self.core, self.sl["eta"], self.sl["eta_dot"]
+        t0, y0, y1, fa, fb, h, f0, f1, de, dd = steps
+        s = t - t0
+        u, hk = (s / h)[:, None], h[:, None]
+        out = ((2 * u**3 - 3 * u**2 + 1) * y0 + (u**3 - 2 * u**2 + u) * hk * f0 + (3 * u**2 - 2 * u**3) * y1
+               + (u**3 - u**2) * hk * f1)
+        k = len(t)
+        e, d = _linear_force_flow(s, np.broadcast_to(h, s.shape), *(np.broadcast_to(a, (k, a.shape[1])) for a in
+                                  (y0[:, se], y0[:, sd], fa[:, 6:], fb[:, 6:])), c.Omega, c.damping)
+        out[:, se] = e + u * de
+        out[:, sd] = d + u * dd
+        if not c.transverse:
+            for row in out:
+                self._refresh_xi(row)
+        return out
 
     def _refresh_xi(self, y: np.ndarray) -> None:
         """Set ``xi``, ``xi_dot`` of a flat state ``y`` in place from its cart and modes (a body with in-plane
@@ -464,19 +529,24 @@ class ConstrainedTrig(OdeSolver):
     def _dense_output_impl(self):
         if self._old is None:
             raise RuntimeError("no dense output before the first step")
-        t_old, y_old, start, fa, fb = self._old
-        x, R, quat, v, L, eta, eta_dot = start
-        end = _configuration(self.core, self.y)
-        f0 = self._derivative(x, R, quat, v, L, eta, eta_dot, fa)
-        f1 = self._derivative(*end, fb)
-        h = self.t - t_old
-        Om = self.core.Omega
-        damping = self.core.damping
-        e_pred, d_pred = _linear_force_flow(h, h, eta, eta_dot, fa[6:], fb[6:], Om, damping)
-        modal = (eta, eta_dot, fa[6:], fb[6:], end[5] - e_pred, end[6] - d_pred, Om, damping)
-        herm = HermiteDenseOutput(t_old, self.t, y_old, f0, self.y, f1)
-        return TrigDenseOutput(herm, self.sl["eta"], self.sl["eta_dot"], modal,
-                               None if self.core.transverse else self._refresh_xi)
+        t_old, y_old, fa, fb = self._old
+        return StepDenseOutput(self, t_old, y_old, self.t, self.y, fa, fb)
+
+
+class StepDenseOutput(DenseOutput):
+    """The dense output of one step of :class:`ConstrainedTrig` from ``(t_old, y_old)`` to ``(t, y)`` under the
+    generalised constraint forces ``fa``, ``fb`` at its ends: :meth:`ConstrainedTrig.dense_states` at the times
+    asked, the step's part (:meth:`ConstrainedTrig.dense_steps`) computed once."""
+
+    def __init__(self, solver: ConstrainedTrig, t_old: float, y_old: np.ndarray, t: float, y: np.ndarray,
+                 fa: np.ndarray, fb: np.ndarray):
+        super().__init__(t_old, t)
+        self._solver = solver
+        self._steps = solver.dense_steps(np.array([t_old]), y_old[None], np.array([t]), y[None], fa[None], fb[None])
+
+    def _call_impl(self, t):
+        out = self._solver.dense_states(np.atleast_1d(np.asarray(t, dtype=float)), self._steps)
+        return out[0] if np.ndim(t) == 0 else out.T
 
 
 def _weight_rows(kernel, W) -> np.ndarray:
@@ -503,7 +573,7 @@ BACKGROUND_NICE = 10
 
 
 def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record_every: int, out: np.ndarray,
-                         works_out: np.ndarray | None = None):
+                         *records):
     """The process's first call of the compiled kernel, saying what it does when numba must compile it
     (no cache on disk yet: once per install, ~20-40 s on this project's machines) and how long it took."""
     global _KERNEL_READY
@@ -518,7 +588,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
         print("tricontact: compiling the trig kernel with numba (once per install, about 20-40 s; "
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
-    result = solver._advance_compiled(kernel, n_steps, record_every, out, works_out)
+    result = solver._advance_compiled(kernel, n_steps, record_every, out, *records)
     took = time.perf_counter() - t0
     _KERNEL_READY = True
     if took > COMPILE_REPORT_SECONDS:

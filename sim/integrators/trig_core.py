@@ -110,7 +110,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import DenseOutput
 from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..bodies.base_motion import axial
@@ -123,7 +122,6 @@ from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
 from ..observables.channel_blocks import ROW_FOOT
 from ..observables.energy_balance import PIECE_PHASE, WORK_NODES, gauss_nodes
-from .fixed_step import HermiteDenseOutput
 
 #: Residual (m) at which the material point of a foot on a body with in-plane mode components (the
 #: truss) is taken as found: a tenth of :data:`POSITION_TOL`, so that the rows are exact to it.
@@ -786,44 +784,21 @@ class TrigCore:
         return None
 
 
-class TrigDenseOutput(DenseOutput):
-    """Cubic Hermite for the cart and xi; the modes by their exact response to a linear force; on a
-    body with in-plane mode components, xi and xi_dot recomputed from the interpolated configuration.
-
-    ``modal = (eta, eta_dot, Fe_a, Fe_b, d_eta, d_eta_dot, Omega, damping)``: the step's start values,
-    the modal forces at its ends, and the defect of the linear-force prediction at its end
-    (zero for ``trig``; for ``trig4`` the composition's difference), spread linearly.
-    """
-
-    def __init__(self, hermite: HermiteDenseOutput, eta_slice: slice, eta_dot_slice: slice, modal, refresh_xi=None):
-        super().__init__(hermite.t_old, hermite.t)
-        self.hermite, self.se, self.sd, self.modal = hermite, eta_slice, eta_dot_slice, modal
-        #: None, or a function setting xi, xi_dot of a state column in place from its configuration (the truss).
-        self.refresh_xi = refresh_xi
-
-    def _call_impl(self, t):
-        out = self.hermite(t)
-        e0, d0, fa, fb, de, dd, Omega, damping = self.modal
-        h = self.t - self.t_old
-        for j, tj in enumerate(np.atleast_1d(t)):
-            e, ed = _linear_force_flow(tj - self.t_old, h, e0, d0, fa, fb, Omega, damping)
-            frac = (tj - self.t_old) / h
-            col = out if np.ndim(t) == 0 else out[:, j]
-            col[self.se] = e + frac * de
-            col[self.sd] = ed + frac * dd
-            if self.refresh_xi is not None:
-                self.refresh_xi(col)
-        return out
-
-
-def _linear_force_flow(s: float, h: float, e0, d0, fa, fb, Omega, damping=None):
-    """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h`` (damped: through
-    :class:`_Weights` of length s)."""
+def _linear_force_flow(s, h, e0, d0, fa, fb, Omega, damping=None):
+    """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h``: one sample (s, h
+    floats; e0, d0, fa, fb (NM,)) or K samples each in its own step (s, h (K,); the others (K, NM)).  Damped:
+    through :class:`_Weights` of length s, a sample at a time."""
     if damping is not None:
+        if np.ndim(s):
+            flows = [_linear_force_flow(float(sj), float(hj), e0[j], d0[j], fa[j], fb[j], Omega, damping)
+                     for j, (sj, hj) in enumerate(zip(s, h))]
+            return np.array([f[0] for f in flows]), np.array([f[1] for f in flows])
         W = _Weights(s, Omega, damping)
         fs = fa + (fb - fa) * (s / h)
         return (W.cos * e0 + W.sin_over * d0 + W.qa * fa + W.qb * fs,
                 W.msin * e0 + W.cos_d * d0 + W.pa * fa + W.pb * fs)
+    if np.ndim(s):
+        s, h = np.asarray(s, dtype=float)[:, None], np.asarray(h, dtype=float)[:, None]
     h_omega = s * Omega
     c1, c2, c3 = phi_functions(h_omega)
     cs, sn = np.cos(h_omega), np.sin(h_omega)

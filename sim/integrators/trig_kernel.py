@@ -1260,7 +1260,8 @@ def _spare(a, b, c, d, e):
 @_jit
 def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_sub,
              record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl, bc, load,
-             work, damping, tq_sets, wq_sets, Wq_sets, works, works_old, works_out, G_out, Gp_out, fab_out, y_old):
+             work, damping, tq_sets, wq_sets, Wq_sets, works, works_old, works_out, G_out, Gp_out, fab_out, y_old,
+             fab_rows):
     """``n_steps`` successive ``ConstrainedTrig._numpy_step`` calls from the flat state ``y``.
 
     ``y`` (the inertial layout, offsets ``lay``), ``lam`` (2 nr,) and ``h_prev`` are the committed
@@ -1272,7 +1273,9 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     (6 + NM,).  With ``work`` true each substep adds its drive's work, the damping's dissipation, the base's work
     (:func:`_substep_work`, damping ``damping`` (NM,) 1/s, the rule ``tq_sets[q]``, ``wq_sets[q]``, ``Wq_sets[q]``)
     and the load's (its force on the substep's displacement) to ``works`` (4,) J, committed with the step;
-    recorded rows get the committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step.
+    recorded rows get the committed ``works`` in ``works_out``, and ``works_old`` is what they were before the last committed step;
+    where ``fab_rows`` (rows, 2, 6 + NM) has rows, a recorded step's generalised forces at its start and end go there too
+    (its dense output's: the samples between step ends of a batch, ``ConstrainedTrig.dense_states``).
 
     A step is committed (``y``, ``lam`` overwritten) only when its Newton iterations converge,
     its end state is finite and its contact points are on the plate; else the batch stops
@@ -1397,6 +1400,9 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         if done % record_every == 0:
             out[rows] = y
             works_out[rows] = works
+            if rows < fab_rows.shape[0]:
+                fab_rows[rows, 0] = fa_first
+                fab_rows[rows, 1] = wk[3]
             rows += 1
     G_out[:] = Gs[cg, :nr_in]
     Gp_out[:] = Gs[cp, :nr_in]

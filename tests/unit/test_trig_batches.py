@@ -72,23 +72,49 @@ def test_batched_run_is_the_single_step_run(unbatched, n_modes, method, dt, dt_o
 
 
 def test_a_step_that_does_not_divide_dt_out_keeps_the_batched_path(unbatched, monkeypatch):
-    """dt 0.03 s, samples every 0.1 s: the steps before each sample run in batches, the one holding it
-    alone (its dense output); the run is the single-step run."""
+    """dt 0.03 s, samples every 0.1 s: every step runs in a batch, the samples between step ends from the
+    dense output of the steps holding them (Stepper.advance_sampling); the run is the single-step run."""
     m = model(**{"initial.cart_speed": 0.05, "initial.eta_dot2": 1.0})
     batched_steps = []
     advance = Stepper.advance_many
 
-    def counted(self, n_steps, out, works_out=None):
-        done = advance(self, n_steps, out, works_out)
+    def counted(self, n_steps, out, *records):
+        done = advance(self, n_steps, out, *records)
         batched_steps.append(done)
         return done
 
     monkeypatch.setattr(Stepper, "advance_many", counted)
     batched = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, kernel="numpy", **TRIG)
-    assert sum(batched_steps) >= 0.5 * batched.stepper.nsteps         # most steps batched (2 of every 3.3)
+    assert sum(batched_steps) == batched.stepper.nsteps                  # every step batched
+    assert len(batched_steps) < 0.1 * len(batched.t)                     # a batch holds many samples
     unbatched()
     single = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, kernel="numpy", **TRIG)
     assert batched.stepper.nsteps == single.stepper.nsteps
+    assert_same(batched, single)
+
+
+def test_samples_between_step_ends_on_the_truss_are_the_single_step_runs(unbatched, monkeypatch):
+    """The truss, whose xi each sample recomputes from its configuration (the material points), undamped and
+    without the MT's drive (work sources sample one at a time, by quadrature): dt 0.045 s against samples
+    every 0.5 s, every step batched."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        m = build_model(load_scene("mt-truss", {"truss.damping_ratio": 0.0, "drive.enabled": False}))
+    sampled = []
+    advance_sampling = Stepper.advance_sampling
+
+    def counted(self, times, n_steps, out):
+        done, states = advance_sampling(self, times, n_steps, out)
+        sampled.append(len(states))
+        return done, states
+
+    monkeypatch.setattr(Stepper, "advance_sampling", counted)
+    opts = dict(t_end=3.0, method="trig", dt=0.045, kernel="numpy", **TRIG)
+    batched = run(m, **opts)
+    assert sum(sampled) == len(batched.t) - 1                            # all but t = 0 from the batches
+    unbatched()
+    single = run(m, **opts)
+    assert batched.finished and batched.stepper.nsteps == single.stepper.nsteps
     assert_same(batched, single)
 
 
