@@ -235,9 +235,10 @@ def quat_matrices(quat: np.ndarray) -> np.ndarray:
 
 
 def quat_rate(quat: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """``quat_dot = 1/2 quat (x) [0, omega]`` (4,) for the body angular velocity omega (3,) rad/s."""
-    w, qv = quat[0], quat[1:]
-    return 0.5 * np.concatenate([[-qv @ omega], w * omega + np.cross(qv, omega)])
+    """``quat_dot = 1/2 quat (x) [0, omega]`` (..., 4) for the body angular velocity omega (..., 3) rad/s (one
+    quaternion (4,) or a stack (K, 4))."""
+    w, qv = quat[..., :1], quat[..., 1:]
+    return 0.5 * np.concatenate([-np.sum(qv * omega, axis=-1, keepdims=True), w * omega + cross(qv, omega)], axis=-1)
 
 
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -40,13 +40,15 @@ class HermiteDenseOutput(DenseOutput):
 
     def _call_impl(self, t):
         s = (np.atleast_1d(t) - self.t_old) / self.h
-        h00 = 2 * s**3 - 3 * s**2 + 1
-        h10 = s**3 - 2 * s**2 + s
-        h01 = -2 * s**3 + 3 * s**2
-        h11 = s**3 - s**2
-        out = (np.outer(self.y_old, h00) + np.outer(self.f_old, h10 * self.h)
-               + np.outer(self.y1, h01) + np.outer(self.f1, h11 * self.h))
+        out = cubic_hermite(s, self.h, self.y_old[:, None], self.f_old[:, None], self.y1[:, None], self.f1[:, None])
         return out[:, 0] if np.ndim(t) == 0 else out
+
+
+def cubic_hermite(s, h, y0, f0, y1, f1):
+    """The cubic through ``y0`` and ``y1`` with slopes ``f0`` and ``f1`` at the fraction ``s`` of a step of length h
+    (every argument broadcast against the others: one step at K fractions, or K steps at one each)."""
+    return ((2 * s**3 - 3 * s**2 + 1) * y0 + (s**3 - 2 * s**2 + s) * h * f0 + (3 * s**2 - 2 * s**3) * y1
+            + (s**3 - s**2) * h * f1)
 
 
 class _FixedStep(OdeSolver):

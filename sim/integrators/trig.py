@@ -15,11 +15,12 @@ from scipy.integrate import DenseOutput, OdeSolver
 
 from ..scenes.methods import has_load, trig_compiled
 from ..core.errors import InputError
+from .fixed_step import cubic_hermite
 from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS,
                         NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE,
                         VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, _linear_force_flow)
 from .formulations import Inertial
-from ..dynamics.inertial import layout_of, quat_matrix
+from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
 from ..model import Model
 from ..core.rotations import cross, quat_matrices
 from ..bodies.drive import has_loads, prescribed_drive
@@ -473,10 +474,8 @@ class ConstrainedTrig(OdeSolver):
         eta, eta_dot = Y[:, sl["eta"]], Y[:, sl["eta_dot"]]
         damping = 0.0 if c.damping is None else c.damping * eta_dot
         out = np.empty_like(Y)
-        qw, qv = quat[:, :1], quat[:, 1:]
         out[:, sl["x"]], out[:, sl["eta"]], out[:, sl["v"]], out[:, sl["omega"]] = v, eta_dot, a, wdot_b
-        out[:, sl["quat"]] = 0.5 * np.concatenate([-np.sum(qv * omega_b, axis=1, keepdims=True),
-                                                   qw * omega_b + cross(qv, omega_b)], axis=1)   # quat_rate
+        out[:, sl["quat"]] = quat_rate(quat, omega_b)
         out[:, sl["eta_dot"]] = -c.omega2 * eta - damping + F[:, 6:]
         out[:, sl["xi"]], out[:, sl["xi_dot"]] = xi_dot, xi_ddot
         return out
@@ -505,16 +504,15 @@ class ConstrainedTrig(OdeSolver):
         t0, y0, y1, fa, fb, h, f0, f1, de, dd = steps
         s = t - t0
         u, hk = (s / h)[:, None], h[:, None]
-        out = ((2 * u**3 - 3 * u**2 + 1) * y0 + (u**3 - 2 * u**2 + u) * hk * f0 + (3 * u**2 - 2 * u**3) * y1
-               + (u**3 - u**2) * hk * f1)
+        out = cubic_hermite(u, hk, y0, f0, y1, f1)
         k = len(t)
         e, d = _linear_force_flow(s, np.broadcast_to(h, s.shape), *(np.broadcast_to(a, (k, a.shape[1])) for a in
                                   (y0[:, se], y0[:, sd], fa[:, 6:], fb[:, 6:])), c.Omega, c.damping)
         out[:, se] = e + u * de
         out[:, sd] = d + u * dd
         if not c.transverse:
-            for row in out:
-                self._refresh_xi(row)
+            for state in out:
+                self._refresh_xi(state)
         return out
 
     def _refresh_xi(self, y: np.ndarray) -> None:
