@@ -234,8 +234,8 @@ class Simulation:
                 yield np.array([t]), y[None, :], None
             i = j + 1
         # The rest: steps one at a time; or, after the last step (a step longer than the output interval),
-        # the samples inside it from its dense output.
-        if i < n and st.status in ("running", "finished"):
+        # the samples inside it from its dense output; or, of a run stopped before its first step, its start.
+        if i < n and (st.status in ("running", "finished") or st.nsteps == 0):
             for t, y in self.states_at(times[i:], should_stop):
                 yield np.array([t]), y[None, :], None
 

@@ -241,23 +241,24 @@ def _expm_batch(M: np.ndarray) -> np.ndarray:
     return E
 
 
-def damped_weights(h: float, Omega: np.ndarray, c: np.ndarray) -> np.ndarray:
+def damped_weights(h, Omega: np.ndarray, c: np.ndarray) -> np.ndarray:
     """The exact step of damped modes ``eta'' + c eta' + Omega^2 eta = f(t)``, f linear in time over the
     step: rows ``(cos, msin, sin_over, cos_d, qa, qb, pa, pb)`` (8, NM) of :class:`_Weights`, from the
     exponential of the augmented matrix ``[[A h, h b, 0], [0, 0, 1], [0, 0, 0]]`` per mode (A =
     [[0, 1], [-Omega^2, -c]], b = e_2): its first two columns give exp(A h), the third ``h phi_1(A h) b``
     (the response to a constant force), the fourth ``h phi_2(A h) b`` (to the ramp f_b - f_a) (N. J. Higham,
-    *Functions of Matrices*, 2008, Sec. 10.7.4; any h Omega, any damping)."""
-    M = np.zeros((Omega.size, 4, 4))
-    M[:, 0, 1] = h
-    M[:, 1, 0] = -Omega * Omega * h
-    M[:, 1, 1] = -c * h
-    M[:, 1, 2] = h
-    M[:, 2, 3] = 1.0
-    E = _expm_batch(M)
-    c1, c2 = E[:, :2, 2], E[:, :2, 3]
-    return np.stack([E[:, 0, 0], E[:, 1, 0], E[:, 0, 1], E[:, 1, 1], c1[:, 0] - c2[:, 0], c2[:, 0],
-                     c1[:, 1] - c2[:, 1], c2[:, 1]])
+    *Functions of Matrices*, 2008, Sec. 10.7.4; any h Omega, any damping).  ``h`` (K,) step lengths: (8, K, NM)."""
+    hh = np.asarray(h, dtype=float)[..., None]
+    M = np.zeros(hh.shape[:-1] + (Omega.size, 4, 4))
+    M[..., 0, 1] = hh
+    M[..., 1, 0] = -Omega * Omega * hh
+    M[..., 1, 1] = -c * hh
+    M[..., 1, 2] = hh
+    M[..., 2, 3] = 1.0
+    E = _expm_batch(M.reshape(-1, 4, 4)).reshape(M.shape)
+    c1, c2 = E[..., :2, 2], E[..., :2, 3]
+    return np.stack([E[..., 0, 0], E[..., 1, 0], E[..., 0, 1], E[..., 1, 1], c1[..., 0] - c2[..., 0], c2[..., 0],
+                     c1[..., 1] - c2[..., 1], c2[..., 1]])
 
 
 class _Weights:
@@ -786,19 +787,15 @@ class TrigCore:
 
 def _linear_force_flow(s, h, e0, d0, fa, fb, Omega, damping=None):
     """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h``: one sample (s, h
-    floats; e0, d0, fa, fb (NM,)) or K samples each in its own step (s, h (K,); the others (K, NM)).  Damped:
-    through :class:`_Weights` of length s, a sample at a time."""
-    if damping is not None:
-        if np.ndim(s):
-            flows = [_linear_force_flow(float(sj), float(hj), e0[j], d0[j], fa[j], fb[j], Omega, damping)
-                     for j, (sj, hj) in enumerate(zip(s, h))]
-            return np.array([f[0] for f in flows]), np.array([f[1] for f in flows])
-        W = _Weights(s, Omega, damping)
-        fs = fa + (fb - fa) * (s / h)
-        return (W.cos * e0 + W.sin_over * d0 + W.qa * fa + W.qb * fs,
-                W.msin * e0 + W.cos_d * d0 + W.pa * fa + W.pb * fs)
-    if np.ndim(s):
+    floats; e0, d0, fa, fb (NM,)) or K samples each in its own step (s, h (K,); the others (K, NM)); damped
+    modes through the weights of :func:`damped_weights` of length s."""
+    many = np.ndim(s) > 0
+    if many:
         s, h = np.asarray(s, dtype=float)[:, None], np.asarray(h, dtype=float)[:, None]
+    if damping is not None and np.any(damping > 0):
+        cos, msin, sin_over, cos_d, qa, qb, pa, pb = damped_weights(s[:, 0] if many else s, Omega, damping)
+        fs = fa + (fb - fa) * (s / h)
+        return cos * e0 + sin_over * d0 + qa * fa + qb * fs, msin * e0 + cos_d * d0 + pa * fa + pb * fs
     h_omega = s * Omega
     c1, c2, c3 = phi_functions(h_omega)
     cs, sn = np.cos(h_omega), np.sin(h_omega)

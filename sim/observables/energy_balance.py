@@ -153,7 +153,7 @@ class WorkSampler:
     """The states of a run at output times, with the work of its sources up to each.
 
     Iterating yields ``(t, state)`` at ``times`` (s, increasing, starting at the run's start)
-    as :meth:`tricontact.sim.runner.Simulation.states_at` does; :attr:`works` is then
+    as :meth:`tricontact.sim.runner.Simulation.states_at` does (from :meth:`~tricontact.sim.runner.Simulation.sample_blocks`); :attr:`works` is then
     ``(W_base, W_drive, D_damping, W_load)`` (J) up to that t, :attr:`work` their balance
     ``W = W_base + W_drive - D_damping + W_load`` of the balance (1).  Between two output times the power terms
     (:func:`power_terms`) are integrated by :func:`gauss_legendre` on each piece of the interval
@@ -193,7 +193,9 @@ class WorkSampler:
             grid.append(t0)
             for a, b in parts:
                 grid += list(gauss_nodes(a, b, self.nodes)[0])
-        stream = self.sim.states_at(np.array(grid), self.should_stop)
+        # The samples and the nodes in blocks (a method that batches its steps takes them from its batches).
+        stream = ((t, state) for tb, states in self.sim.sample_blocks(np.array(grid), self.should_stop)
+                  for t, state in zip(tb.tolist(), states))
         formulation_power = self.sim.formulation.power_terms
 
         def terms(t: float) -> np.ndarray:            # the next node's state: the one at t
