@@ -149,9 +149,10 @@ class Simulation:
 
         Where the solver batches its steps (``trig``, ``trig4``: :meth:`Stepper.advance_many`) and
         the times fall on its step ends (``dt_out`` a multiple of ``dt``), the steps up to a block's
-        last sample run in one call and its states are the recorded step ends; a time between step
-        ends has the steps before it batched and the one holding it taken alone, for its dense output
-        (so any ``dt`` keeps the batched path).  A batch stops short
+        last sample run in one call and its states are the recorded step ends; where they fall between
+        step ends, the steps up to the last sample a batch reaches run in one call and the samples come
+        from the dense output of the steps holding them (:meth:`Stepper.advance_sampling`: any ``dt``
+        keeps the batched path).  A batch stops short
         before a step that would fail (and at the step limit): the samples from there on come from
         :meth:`states_at`, whose normal :meth:`Stepper.step` stops the run with every check and
         sample of a run without batches.  Otherwise the blocks are single samples of :meth:`states_at`.

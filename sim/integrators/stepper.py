@@ -320,9 +320,9 @@ class Stepper:
     def advance_sampling(self, times: np.ndarray, n_steps: int, out: np.ndarray) -> tuple[int, np.ndarray]:
         """Up to ``n_steps`` steps in one batch (:meth:`advance_many`, ``out`` its rows) and the states (K, len(y))
         at the first K of the increasing ``times`` (all after :attr:`t`) that the steps done reach, each from the
-        dense output of the step holding it (``ConstrainedTrig.dense_states``, each step's part computed once per
-        sample): the samples between step ends of a
-        ``dt`` that does not divide ``dt_out``, at a batch's cost.  Returns ``(steps done, states)``."""
+        dense output of the step holding it (``ConstrainedTrig.dense_steps`` and ``dense_states``, K at once): the
+        samples between step ends of a ``dt`` that does not divide ``dt_out``, at a batch's cost.  Returns
+        ``(steps done, states)``."""
         t_start, y_start = self.t, self.y.copy()
         forces = np.empty((n_steps, 2, self._solver.n_force))
         ends = np.empty(n_steps)
