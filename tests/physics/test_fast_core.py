@@ -248,6 +248,12 @@ def test_the_damped_step_is_the_damped_oscillators_closed_form():
     rows = damped_weights(h, Omega, np.zeros_like(Omega))
     for got, name in zip(rows, ("cos", "msin", "sin_over", "cos_d", "qa", "qb", "pa", "pb")):
         assert np.allclose(got, getattr(undamped, name), rtol=WEIGHT_MATCH, atol=0), name
+    # K step lengths at once (the dense output's part steps): each the single length's, to the bit
+    lengths = np.array([h, 0.3 * h, 0.0, 2.7 * h])
+    many = damped_weights(lengths, Omega, c)
+    assert many.shape == (8, lengths.size, Omega.size)
+    for j, hj in enumerate(lengths):
+        assert np.array_equal(many[:, j], damped_weights(hj, Omega, c))
 
 
 #: The damped weights (a 4 x 4 matrix exponential by scaling and squaring) against closed forms, relative:
