@@ -127,10 +127,7 @@ class Simulation:
             yield float(times[i]), (st.y.copy() if times[i] == st.t else st.dense_output()(times[i]))
             i += 1
         while i < n and st.status == "running":
-            why = should_stop() if should_stop is not None else None
-            if why:
-                st.status = "failed"
-                st.stopped = Interrupted(st.t, why if isinstance(why, str) else "stop requested")
+            if _stop_requested(st, should_stop):
                 return
             st.step()
             dense = None
@@ -186,15 +183,12 @@ class Simulation:
             buf = np.empty((most, size))
             wbuf = np.empty((most, N_WORKS)) if works else None
         while grid is not None and i < n and st.status == "running":
+            if times[i] > st.t and _stop_requested(st, should_stop):     # before every batch
+                return
             if not on[i] and times[i] > st.t:
                 # Samples between step ends (a dt that does not divide dt_out): the steps up to the one holding
                 # the last sample within a batch, in one batch, and the samples (those on step ends among them)
                 # from the dense output of the steps holding them (Stepper.advance_sampling).
-                why = should_stop() if should_stop is not None else None
-                if why:
-                    st.status = "failed"
-                    st.stopped = Interrupted(st.t, why if isinstance(why, str) else "stop requested")
-                    return
                 n_cur = int(round((st.t - t0) / dt))
                 j = max(i, int(np.searchsorted(need, n_cur + most, side="right")) - 1)  # the last within a batch
                 done, states = st.advance_sampling(times[i:j + 1], int(max(1, min(need[j] - n_cur, most))), buf)
@@ -209,11 +203,6 @@ class Simulation:
                 continue
             j = i                                   # the block's last sample
             if times[i] > st.t:
-                why = should_stop() if should_stop is not None else None
-                if why:
-                    st.status = "failed"
-                    st.stopped = Interrupted(st.t, why if isinstance(why, str) else "stop requested")
-                    return
                 n_cur = int(round((st.t - t0) / dt))
                 if k[i] - n_cur > most:             # no sample within a batch: steps only
                     if st.advance_many(most, buf, wbuf) == most:
@@ -256,6 +245,16 @@ class Simulation:
     def outputs(self, state: np.ndarray, t: float = np.nan) -> dict:
         """Channel values of one of this run's states at time t, s (see :mod:`tricontact.sim.observables.channels`)."""
         return self.formulation.outputs(self.model, state, t)   # t: a drive's reference (tricontact.sim.bodies.drive)
+
+
+def _stop_requested(st, should_stop) -> bool:
+    """Whether ``should_stop()`` asks the run to stop now; if so the stepper is stopped, ``stopped`` saying why
+    (a string it returns is the reason)."""
+    why = should_stop() if should_stop is not None else None
+    if why:
+        st.status = "failed"
+        st.stopped = Interrupted(st.t, why if isinstance(why, str) else "stop requested")
+    return bool(why)
 
 
 def mode_order(basis) -> str:

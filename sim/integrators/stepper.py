@@ -331,12 +331,13 @@ class Stepper:
             return 0, np.empty((0, y_start.size))
         ends = ends[:done]
         times = times[:int(np.searchsorted(times, ends[-1], side="right"))]
-        k = np.searchsorted(ends, times, side="left")            # the step holding each: ends[k - 1] < t <= ends[k]
-        starts = np.concatenate([[t_start], ends[:-1]])
-        start_states = np.concatenate([y_start[None], out[:done - 1]])
+        # The steps holding the samples (ends[k - 1] < t <= ends[k]), each step's part of the dense output once.
+        k, per_sample = np.unique(np.searchsorted(ends, times, side="left"), return_inverse=True)
+        starts, start_states = ends[np.maximum(k - 1, 0)], out[np.maximum(k - 1, 0)]
+        starts[k == 0], start_states[k == 0] = t_start, y_start
         solver = self._solver
-        return done, solver.dense_states(times, solver.dense_steps(starts[k], start_states[k], ends[k], out[k],
-                                                                   forces[k, 0], forces[k, 1]))
+        steps = solver.dense_steps(starts, start_states, ends[k], out[k], forces[k, 0], forces[k, 1])
+        return done, solver.dense_states(times, tuple(a[per_sample] for a in steps))
 
     def step_grid(self) -> tuple[float, float] | None:
         """``(t0, dt)`` of a solver whose step ends are ``t0 + k dt`` and which batches steps
