@@ -116,7 +116,8 @@ class Model:
     #: The flexible cart (``cart.modes > 0``, :mod:`tricontact.sim.bodies.flexible_cart`), or None for the rigid cart.
     cart: FlexibleCart | None = None
     #: Flexible cart only: mode displacements (P, 3, NM) at the points of ``d_points`` (zero in
-    #: the plate's columns, at the mass centre and the deck centre), m per sqrt(kg) m, b2.
+    #: the plate's columns and at the mass centre; at the deck centre zero in the deck's frame, its rigid
+    #: motion in the mean axes), m per sqrt(kg) m, b2.
     cart_phi: np.ndarray | None = None
     #: Flexible cart only: mass (P,) at each point of ``d_points``, kg (the feet's own mass
     #: sits in the lumped-mass rows, so rows 0-3 are 0; row 4 is the deck).
@@ -145,6 +146,15 @@ class Model:
     def n_plate_modes(self) -> int:
         """Modes of the plate (the first ones); the rest, if any, are the flexible cart's."""
         return self.n_modes - (0 if self.cart is None else self.cart.n_modes)
+
+    @property
+    def foot_modes(self) -> np.ndarray | None:
+        """A flexible cart in its mean axes (``cart.frame = "mean"``): its modes' displacements at the feet A2, B2,
+        C2 (3, 3, NM), m per sqrt(kg) m, b2, zero in the plate's columns; None otherwise (the rigid cart, and the
+        deck frame's cart, whose feet the hinge chain moves)."""
+        if self.cart is None or self.cart.frame != "mean":
+            return None
+        return self.cart_phi[:3]
 
     @property
     def planar(self) -> bool:
@@ -227,6 +237,9 @@ def _flexible_cart_arrays(cart: FlexibleCart, n_modes: int) -> dict:
     nc = cart.n_modes
     phi = np.zeros((5 + len(cart.masses), 3, n_modes))
     phi[:3, :, n_modes - nc:] = cart.phi[cart.foot_rows]           # the feet A2, B2, C2
+    if cart.deck_modes is not None:                                  # mean axes: the deck moves rigidly
+        a, alpha = cart.deck_modes
+        phi[4, :, n_modes - nc:] = a + np.cross(alpha.T, cart.deck_centre).T
     phi[5:, :, n_modes - nc:] = cart.phi
     masses = np.concatenate([np.zeros(4), [cart.deck_mass], cart.masses])
     return dict(cart_phi=phi, point_masses=masses)

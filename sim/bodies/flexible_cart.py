@@ -121,6 +121,12 @@ class FlexibleCart:
     deck_mass: float
     deck_centre: np.ndarray
     deck_inertia: np.ndarray
+    #: ``"deck"``: the modes are the legs' clamped to the deck and b2 is the deck's frame (the exact lumped
+    #: model); ``"mean"``: the free-free modes of :func:`mean_axes`, b2 the mean axes (the linear model).
+    frame: str = "deck"
+    #: Mean axes only: the deck's rigid motion in each free-free mode, (2, 3, NMc): its translation (of the b2
+    #: origin, m per sqrt(kg) m) and its rotation (rad per sqrt(kg) m), b2; zero in the deck frame.
+    deck_modes: np.ndarray | None = None
 
     @property
     def n_modes(self) -> int:
@@ -149,7 +155,54 @@ class FlexibleCart:
 
 
 def build_flexible_cart(cart) -> FlexibleCart:
-    """The :class:`FlexibleCart` of the scene's ``cart`` section (:class:`tricontact.sim.scenes.scene.CartParams`)."""
+    """The :class:`FlexibleCart` of the scene's ``cart`` section (:class:`tricontact.sim.scenes.scene.CartParams`):
+    the legs' clamped modes in the deck's frame, or with ``cart.frame = "mean"`` their free-free modes in the
+    mean axes (:func:`mean_axes`)."""
+    clamped = _clamped_cart(cart)
+    return mean_axes(clamped) if cart.frame == "mean" else clamped
+
+
+def mean_axes(cart: FlexibleCart) -> FlexibleCart:
+    """The free-free modes of the cart in its mean axes, from its clamped modes (the linear floating-frame model).
+
+    Linearised about the undeformed cart, a small rigid motion (translation ``a``, rotation ``alpha`` of the deck,
+    b2) and the clamped modes ``zeta`` have the mass matrix ``[[m I, 0, S], [0, I_c, Srot], [S^T, Srot^T, I]]``
+    (:meth:`FlexibleCart.invariants` at zeta = 0; the undeformed mass centre is the b2 origin) and the stiffness
+    ``diag(0, 0, Omega^2)``.  Its elastic modes are orthogonal to the six rigid ones in the mass, which is the
+    mean-axis condition (the deformation carries no linear and no angular momentum about the mass centre):
+    ``m a + S z = 0``, ``I_c alpha + Srot z = 0``.  Eliminating ``a``, ``alpha`` leaves
+    ``(I - S^T S / m - Srot^T I_c^-1 Srot) z'' + Omega^2 z = 0``, whose eigenvectors, normalised in that reduced
+    mass, give the free-free modes ``a_j + alpha_j x r_k + Phi_k z_j`` at the lumped points, of unit modal mass
+    over the whole cart (deck included).  In those coordinates the kinetic energy is
+    ``1/2 m |v_c|^2 + 1/2 w.I_c w + 1/2 |zeta'|^2`` to first order in the deformation: the mean axes' model of
+    flexible vehicles (M. R. Waszak and D. K. Schmidt, J. Aircraft 25, 563-571, 1988) with the inertia held at
+    its undeformed value, the second-order terms (the inertia's change ``I(zeta)`` and the relative angular
+    momentum ``sum m u x u'``) dropped.  Frequencies ascending; labels ``F1`` .. (free-free mode j).
+    """
+    inv = cart.invariants()
+    m, Ic = inv["mass"], inv["inertia"]
+    S, Srot = inv["S"], inv["Srot"]
+    Ic_inv_Srot = np.linalg.solve(Ic, Srot)
+    reduced = np.eye(cart.n_modes) - S.T @ S / m - Srot.T @ Ic_inv_Srot
+    lam, Z = eigh(np.diag(cart.frequencies**2), reduced)
+    Z = Z * np.sign(Z[np.argmax(np.abs(Z), axis=0), np.arange(Z.shape[1])])   # largest clamped part positive
+    a, alpha = -S @ Z / m, -Ic_inv_Srot @ Z                                     # (3, NMc) each
+    phi = (a[None] + np.cross(alpha.T[None], cart.points[:, None, :]).transpose(0, 2, 1)
+           + np.einsum("kin,nj->kij", cart.phi, Z))
+    slopes = alpha[None] + np.einsum("kin,nj->kij", cart.foot_slopes, Z)
+    deck = np.stack([a, alpha])
+    for arr in (phi, slopes, deck):
+        arr.setflags(write=False)
+    freq = np.sqrt(np.maximum(lam, 0.0))
+    freq.setflags(write=False)
+    return FlexibleCart(points=cart.points, masses=cart.masses, foot_rows=cart.foot_rows, phi=phi,
+                        foot_slopes=slopes, frequencies=freq, labels=tuple(f"F{j + 1}" for j in range(len(lam))),
+                        deck_mass=cart.deck_mass, deck_centre=cart.deck_centre, deck_inertia=cart.deck_inertia,
+                        frame="mean", deck_modes=deck)
+
+
+def _clamped_cart(cart) -> FlexibleCart:
+    """The legs' clamped modes (the module docstring's deck-frame model)."""
     legs = np.array([cart.leg_a, cart.leg_b, cart.leg_c], dtype=float)
     n_el, L, EI = cart.leg_elements, cart.leg_length, cart.leg_bending_stiffness
     node_m = lumped_masses(n_el, cart.leg_mass)

@@ -172,15 +172,26 @@ SETTLE_FD_STEP = 1e-6
 
 
 def _settle_cart_modes(model: Model, state: np.ndarray) -> tuple[np.ndarray, int]:
+    """The legs of the hinge chain's flexible cart settled (:func:`settle_legs`) from ``state``."""
+    from .eliminated import evaluate_staged
+
+    npl = model.n_plate_modes
+    return settle_legs(model, state, lambda zeta: _assemble(model, zeta),
+                       lambda st: evaluate_staged(model, st, 0.0).nu_ddot[6 + npl:])
+
+
+def settle_legs(model: Model, state: np.ndarray, assemble_at, leg_accelerations) -> tuple[np.ndarray, int]:
     """Cart modes at rest and in equilibrium at t = 0: ``zeta_ddot(zeta) = 0`` with ``zeta_dot = 0``.
 
     The legs carry the contact forces, so their modal accelerations depend strongly on
     their deflection through the constraints (a foot held on the plate): Newton's method
     on ``zeta_ddot(zeta) = 0``, the cart re-assembled on the constraints at each trial
-    zeta, with a finite-difference Jacobian (NMc re-assemblies per iteration).
+    zeta, with a finite-difference Jacobian (NMc re-assemblies per iteration).  ``state`` is the
+    formulation's state assembled at zeta = 0, ``assemble_at(zeta)`` its assembly at ``zeta`` (NMc,) and its
+    Newton iterations, ``leg_accelerations(state)`` the cart modes' accelerations (NMc,) there: the hinge
+    chain's (clamped modes) or the inertial formulation's (free-free modes in the mean axes).
+    Returns the settled state and the assemblies' iterations.
     """
-    from .eliminated import evaluate_staged
-
     npl = model.n_plate_modes
     om2 = model.omega2[npl:]
     nc = len(om2)
@@ -188,12 +199,12 @@ def _settle_cart_modes(model: Model, state: np.ndarray) -> tuple[np.ndarray, int
 
     def accel(zeta):
         nonlocal total
-        st, more = _assemble(model, zeta)
+        st, more = assemble_at(zeta)
         total += more
-        return st, evaluate_staged(model, st, 0.0).nu_ddot[6 + npl:]
+        return st, leg_accelerations(st)
 
     zeta = np.zeros(nc)
-    zdd = evaluate_staged(model, state, 0.0).nu_ddot[6 + npl:]
+    zdd = leg_accelerations(state)
     for _ in range(SETTLE_MAX_ITER):
         if np.max(np.abs(zdd)) <= SETTLE_TOL * max(1.0, np.max(np.abs(om2 * zeta))):
             return state, total

@@ -110,10 +110,14 @@ class Contacts:
     G: np.ndarray
 
 
-def feet_b2(model: Model) -> np.ndarray:
-    """Feet A2, B2, C2 in b2 relative to the mass centre, (3, 3) m (the scene's legs)."""
+def feet_b2(model: Model, eta: np.ndarray | None = None) -> np.ndarray:
+    """Feet A2, B2, C2 in b2 relative to the mass centre, (3, 3) m: the scene's legs; with a flexible cart in its
+    mean axes (``model.foot_modes``) and the modal state ``eta`` (NM,), moved by its modes, ``s_k + Psi_k eta``."""
     c = model.scene.cart
-    return np.array([c.leg_a, c.leg_b, c.leg_c], dtype=float)
+    s = np.array([c.leg_a, c.leg_b, c.leg_c], dtype=float)
+    if eta is not None and model.foot_modes is not None:
+        s += model.foot_modes @ eta
+    return s
 
 
 def contact_material(model: Model, xi: np.ndarray) -> np.ndarray:
@@ -127,7 +131,7 @@ def contact_material(model: Model, xi: np.ndarray) -> np.ndarray:
 def contacts(model: Model, x, quat, eta, xi) -> Contacts:
     """Position-level quantities of the nine constraints (Eq. 15-17 for a free cart)."""
     nm = model.n_modes
-    s = feet_b2(model)
+    s = feet_b2(model, eta)
     R = quat_matrix(quat)
     feet = x + s @ R.T
     r = contact_material(model, xi)
@@ -144,6 +148,8 @@ def contacts(model: Model, x, quat, eta, xi) -> Contacts:
     for k in range(3):
         G[k, :, 3:6] = -R @ skew(s[k])
     G[:, :, 6:6 + nm] = -smp.u
+    if model.foot_modes is not None:   # a flexible cart in its mean axes: its modes move the feet by R Psi_k
+        G[:, :, 6:6 + nm] += np.einsum("ij,kjn->kin", R, model.foot_modes)
     o = 6 + nm
     if xi.size == 6:                   # planar: x, y of every foot
         for k in range(3):
@@ -173,11 +179,15 @@ def gamma(model: Model, c: Contacts, omega, eta, eta_dot, xi_dot) -> np.ndarray:
     """Quadratic-velocity part of the nine acceleration constraints, (9,) m/s^2.
 
     ``d2 Phi/dt2 = G z + gamma`` with ``z = [a, omega_dot, eta_ddot, xi_ddot]``.
-    Cart: ``R (w x (w x s_k))``.  Plate (a point sliding over a moving surface):
+    Cart: ``R (w x (w x s_k))``; a flexible cart in its mean axes, with ``s_k + Psi_k eta``, adds the Coriolis
+    term ``2 R (w x Psi_k eta_dot)``.  Plate (a point sliding over a moving surface):
     ``(sx^2 U_xx + 2 sx sy U_xy + sy^2 U_yy) eta + 2 (sx U_x + sy U_y) eta_dot``.
     """
-    s = feet_b2(model)
-    cart = np.cross(omega, np.cross(omega, s)) @ c.R.T
+    s = feet_b2(model, eta)
+    cart = np.cross(omega, np.cross(omega, s))
+    if model.foot_modes is not None:   # the feet's velocity in b2 from the cart's modes: Coriolis 2 w x Psi eta_dot
+        cart += 2.0 * np.cross(omega, model.foot_modes @ eta_dot)
+    cart = cart @ c.R.T
     sx, sy = material_rates(xi_dot)
     curv = (sx[:, None, None] ** 2 * c.Uxx + 2.0 * (sx * sy)[:, None, None] * c.Uxy
             + sy[:, None, None] ** 2 * c.Uyy) @ eta
@@ -313,8 +323,23 @@ def assemble_inertial(model: Model, hinge: np.ndarray | None = None) -> np.ndarr
     if sc.initial.static or prescribed_drive(model) is not None:
         from .assembly import assemble          # the static settle is written once, in the hinge chain
         return from_hinge_state(model, assemble(model)[0] if hinge is None else hinge)
+    y = _assemble_free(model)
+    if model.foot_modes is not None and sc.cart.start_deflected:   # the legs at rest in their deflection
+        from .assembly import settle_legs
+        npl, eta_dot = model.n_plate_modes, layout_of(model).slices()["eta_dot"]
+        y = settle_legs(model, y, lambda zeta: (_assemble_free(model, zeta), 0),
+                        lambda st: evaluate_inertial(model, st).derivative[eta_dot][npl:])[0]
+    return y
+
+
+def _assemble_free(model: Model, cart_zeta: np.ndarray | None = None) -> np.ndarray:
+    """:func:`assemble_inertial`'s state from the scene's modal state, a flexible cart's modes at ``cart_zeta``
+    (NMc,; default 0)."""
+    sc = model.scene
     lay = layout_of(model)
     eta, eta_dot = _scene_modal(model)
+    if cart_zeta is not None:
+        eta[model.n_plate_modes:] = cart_zeta
     s = feet_b2(model)
     a1 = sc.initial.a1_x
     yr = model.rail1_y

@@ -272,7 +272,8 @@ class ConstrainedTrig(OdeSolver):
         material = (np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64), np.zeros((3, 2, 2)),
                     np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
         material_w = tuple(np.zeros_like(a) for a in material)       # the work's material solves, apart
-        rc = (f(c.s, dtype=float), float(c.yr)) + plate + (material, material_w)
+        cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
+        rc = (f(c.s, dtype=float), float(c.yr)) + plate + (material, material_w, cart_feet)
         ctl = np.zeros(kernel.CTL_SIZE)
         if c.controller is not None:
             d = c.controller
@@ -302,7 +303,7 @@ class ConstrainedTrig(OdeSolver):
                 "tol": np.array([POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
                                  MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
                 "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER, int(c.planar),
-                                 int(c.prescribed is not None)], dtype=np.int64),
+                                 int(c.prescribed is not None), c.n_cart], dtype=np.int64),
                 "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float), "base": base,
                 "load": np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
                 "rules": {},
@@ -445,7 +446,8 @@ class ConstrainedTrig(OdeSolver):
 
     def _pack(self, s) -> np.ndarray:
         F, r, w = s["F"], s["r"], s["omega_s"]
-        xi, xi_dot = self.core.contact_coordinates(F, s["v"] + cross(w, r), s["eta"], s["eta_dot"])
+        Fdot = self.core.foot_velocities(s["R"], s["v"], w, r, s["eta_dot"])
+        xi, xi_dot = self.core.contact_coordinates(F, Fdot, s["eta"], s["eta_dot"])
         omega_b = self.core.Ib_inv @ (s["R"].T @ s["L"])
         return self.lay.pack(s["x"], s["quat"], s["eta"], s["v"], omega_b, s["eta_dot"], xi, xi_dot)
 
@@ -465,7 +467,9 @@ class ConstrainedTrig(OdeSolver):
         wr = cross(w_s, r)
         vf = v[:, None] + wr
         af = a[:, None] + cross(alpha_s, r) + cross(w_s, wr)
-        if c.planar:             # xi are the feet's x, y (all six): their rates and accelerations
+        if c.foot_modes is not None:   # unused: a flexible cart's feet between step ends from the state (_refresh_xi)
+            xi_dot = xi_ddot = 0.0
+        elif c.planar:           # xi are the feet's x, y (all six): their rates and accelerations
             xi_dot, xi_ddot = vf[:, :, :2].reshape(len(Y), -1), af[:, :, :2].reshape(len(Y), -1)
         elif c.transverse:       # xi are the feet's x, y: their rates and accelerations
             xi_dot, xi_ddot = (np.stack([u[:, 0, 0], u[:, 1, 0], u[:, 2, 0], u[:, 2, 1]], axis=1) for u in (vf, af))
@@ -510,18 +514,21 @@ class ConstrainedTrig(OdeSolver):
                                   (y0[:, se], y0[:, sd], fa[:, 6:], fb[:, 6:])), c.Omega, c.damping)
         out[:, se] = e + u * de
         out[:, sd] = d + u * dd
-        if not c.transverse:
+        if not c.transverse or c.foot_modes is not None:
             for state in out:
                 self._refresh_xi(state)
         return out
 
     def _refresh_xi(self, y: np.ndarray) -> None:
         """Set ``xi``, ``xi_dot`` of a flat state ``y`` in place from its cart and modes (a body with in-plane
-        mode components: the material points are functions of the configuration, not interpolated)."""
-        st = self.core.unpack(y)
+        mode components, a flexible cart: the contact points are functions of the configuration, not
+        interpolated)."""
+        c = self.core
+        st = c.unpack(y)
         R = quat_matrix(st.quat / np.linalg.norm(st.quat))
-        r = self.core.s @ R.T
-        xi, xi_dot = self.core.contact_coordinates(st.x + r, st.v + cross(R @ st.omega, r), st.eta, st.eta_dot)
+        r = c.levers(R, st.eta)
+        Fdot = c.foot_velocities(R, st.v, R @ st.omega, r, st.eta_dot)
+        xi, xi_dot = c.contact_coordinates(st.x + r, Fdot, st.eta, st.eta_dot)
         y[self.sl["xi"]], y[self.sl["xi_dot"]] = xi, xi_dot
 
     def _dense_output_impl(self):
@@ -788,6 +795,8 @@ class TrigInertial(Inertial):
         self._core = TrigCore(model)
 
     def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
+        if self._core.foot_modes is not None:  # a flexible cart in its mean axes: the inertial formulation's own
+            return super().outputs(model, y, t)
         if self._core.transverse and not has_loads(model.scene):
             return outputs_trig(self._core, y, 0.0 if np.isnan(t) else t)
         if driven_rows_apply(model):           # the truss, a drive, the damping, the load: in these coordinates
@@ -823,7 +832,7 @@ class TrigInertial(Inertial):
         computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss or
         with a drive, damping or load :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
         row by row from :meth:`outputs`)."""
-        if self._core.transverse and not has_loads(model.scene):
+        if self._core.transverse and not has_loads(model.scene) and self._core.foot_modes is None:
             return channel_rows(self._core, times, states)
         if driven_rows_apply(model):
             return driven_rows(model, times, states)

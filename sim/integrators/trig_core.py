@@ -301,7 +301,8 @@ class TrigCore:
         #: The analytic plate's modes are evaluated from sine tables (and compiled, in
         #: :mod:`tricontact.sim.integrators.trig_kernel`); any other transverse basis (an FE plate, a
         #: mode file) through its own point evaluation, ``basis.evaluate`` (shapes, slopes, curvatures).
-        self.sine_tables = isinstance(basis, SimplySupportedPlate)
+        plate = getattr(basis, "plate", basis)   # a flexible cart's modes come after the plate's (WithCartModes)
+        self.sine_tables = isinstance(plate, SimplySupportedPlate)
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
         #: otherwise (the truss) a foot's material point solves ``P + u_xy(P) eta = F_xy`` (:meth:`material`).
         self.transverse = model.scene.plate.basis in TRANSVERSE_BASES
@@ -309,8 +310,17 @@ class TrigCore:
         #: next solve's start (:meth:`material`).
         self._material_last = None
         self.basis = basis
-        if self.sine_tables:
-            self.kx, self.ky, self.amp = basis.kx, basis.ky, basis.amplitude
+        #: A flexible cart in its mean axes (:func:`tricontact.sim.bodies.flexible_cart.mean_axes`): its free-free
+        #: modes' displacements at the feet (3, 3, NM), b2, zero in the plate's columns, or None (a rigid cart).
+        #: The feet from the mass centre are then ``s_k + Psi_k eta`` (:meth:`levers`), every row has a modal
+        #: part in the cart's columns (``d . R Psi_k``), and the plate's quantities are zero there.
+        self.foot_modes = model.foot_modes
+        #: The cart's modes: the last ``n_cart`` of the NM.
+        self.n_cart = 0 if self.foot_modes is None else model.n_modes - model.n_plate_modes
+        if self.sine_tables:        # the cart's columns: amplitude 0 (no plate displacement), harmonics 0
+            pad = np.zeros(self.n_cart)
+            self.kx, self.ky = np.concatenate([plate.kx, pad]), np.concatenate([plate.ky, pad])
+            self.amp = np.concatenate([np.broadcast_to(plate.amplitude, plate.kx.shape), pad])
         else:
             self.kx = self.ky = None
             self.amp = 1.0                        # mode shapes as the basis gives them (the filter may scale them)
@@ -348,7 +358,7 @@ class TrigCore:
         self.planar = model.planar
         self.nm = model.n_modes
         if self.sine_tables:
-            ik = np.array(basis.modes)
+            ik = np.concatenate([np.array(plate.modes), np.ones((self.n_cart, 2), dtype=int)])
             self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
             self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
             self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
@@ -480,6 +490,20 @@ class TrigCore:
         np.cos(ay, out=ty[1])
         return tx.take(self.ii, axis=-1), ty.take(self.kk, axis=-1)
 
+    def levers(self, R, eta) -> np.ndarray:
+        """The feet from the mass centre ``r`` (3, 3) m, b1: ``R s_k``; with a flexible cart in its mean axes
+        ``R (s_k + Psi_k eta)``."""
+        s = self.s if self.foot_modes is None else self.s + self.foot_modes @ eta
+        return s @ R.T
+
+    def foot_velocities(self, R, v, omega_s, r, eta_dot) -> np.ndarray:
+        """The feet's velocities (3, 3) m/s, b1: ``v + omega x r_k`` (``omega_s`` space components, ``r`` from
+        :meth:`levers`); with a flexible cart in its mean axes plus ``R Psi_k eta_dot``."""
+        out = v + cross(omega_s, r)
+        if self.foot_modes is not None:
+            out += (self.foot_modes @ eta_dot) @ R.T
+        return out
+
     def rows(self, x, R, eta):
         """Constraint values ``g`` (nr,) m, gradient ``G`` (nr, 6 + NM) and the feet's levers ``r`` (3, 3).
 
@@ -490,7 +514,7 @@ class TrigCore:
         cosines come from tables of the harmonics i pi x / a, k pi y / b at the three feet
         (I + K of each instead of NM), gathered per mode.
         """
-        r = self.s @ R.T
+        r = self.levers(R, eta)
         F = x + r
         if self.sine_tables:
             SX, SY = self.tables(F)
@@ -518,6 +542,8 @@ class TrigCore:
         G[:, :3] = D
         G[:, 3:6] = cross(r[self.row_foot], D)
         np.negative(psi, out=G[2:5, 6:])
+        if self.foot_modes is not None:              # the cart's modes move the feet: d . R Psi_k on every row
+            G[:, 6:] += np.einsum("rc,rcn->rn", D @ R, self.foot_modes[self.row_foot])
         return g, G, r, F
 
     def material(self, F: np.ndarray, eta: np.ndarray):

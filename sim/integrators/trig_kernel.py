@@ -96,9 +96,10 @@ _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
 #: Entries of the float tolerance vector ``tol`` and the integer limit vector ``lim`` (then 1 in planar contact,
 #: whose rail rows are zero and whose rail multipliers identity rows,
 #: ``tricontact.sim.integrators.trig_core.RAIL_ROWS``; and 1 with a prescribed drive, whose row :data:`_DRIVE_ROW`
-#: is otherwise an identity row).
+#: is otherwise an identity row; then the number of a flexible cart's modes, the last of the NM, whose shapes at the
+#: feet ``cps`` (3, 3, NM) in b2 move the feet: ``TrigCore.foot_modes``, 0 for the rigid cart).
 _POS, _VEL, _SLOW, _ROT_TOL, _ROT_MAX, _MAT_TOL, _DRIVE_TOL = 0, 1, 2, 3, 4, 5, 6
-_NEWTON_MAX, _ROT_ITER, _MAT_ITER, _PLANAR, _PRESCRIBED = 0, 1, 2, 3, 4
+_NEWTON_MAX, _ROT_ITER, _MAT_ITER, _PLANAR, _PRESCRIBED, _CART = 0, 1, 2, 3, 4, 5
 #: The body kinds of :func:`_rows`: the analytic plate's sine tables, nodal BFS modes (FE, file), and
 #: the truss (modes with in-plane components: material points, every row with a modal part).
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
@@ -779,7 +780,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
 
 @_jit
 def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
-          tb, fam, geo, tol, lim, mat, g, G, r, F):
+          tb, fam, geo, tol, lim, mat, cps, g, G, r, F):
     """``TrigCore.rows``: the constraint values ``g`` (nr,) m, their gradient ``G``
     (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, the feet's levers ``r`` (3, 3) and the feet
     ``F`` (3, 3), m, of the configuration ``x`` (3,) m, ``R`` (3, 3), ``eta`` (NM,).
@@ -790,12 +791,20 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
     ``tab`` (4, 3, max(I, K)): sin x, cos x, sin y, cos y (``TrigCore.tables``), gathered per mode by
     ``ii``, ``kk``; ``kind`` 1, nodal modes: :func:`_nodal_surface` (``tab`` its work array); ``kind`` 2,
     the truss: :func:`_truss_rows` (``tb``, ``fam``, ``geo`` its constants, ``mat`` its work, ``tol`` and
-    ``lim`` its material solve's).
+    ``lim`` its material solve's).  A flexible cart in its mean axes (``lim[_CART]`` modes, the last, shapes ``cps``
+    (3, 3, NM) at the feet in b2): the feet ``s_k + Psi_k eta`` and every row's modal part ``d . R Psi_k`` in its
+    columns (``TrigCore.rows``).
     """
     nm = eta.size
-    for k in range(3):                          # r_k = R s_k, F_k = x + r_k
+    nc = lim[_CART]
+    for k in range(3):                          # r_k = R s_k (s_k + Psi_k eta), F_k = x + r_k
+        s0, s1, s2 = s[k, 0], s[k, 1], s[k, 2]
+        for n in range(nm - nc, nm):
+            s0 += cps[k, 0, n] * eta[n]
+            s1 += cps[k, 1, n] * eta[n]
+            s2 += cps[k, 2, n] * eta[n]
         for i in range(3):
-            r[k, i] = s[k, 0] * R[i, 0] + s[k, 1] * R[i, 1] + s[k, 2] * R[i, 2]
+            r[k, i] = s0 * R[i, 0] + s1 * R[i, 1] + s2 * R[i, 2]
             F[k, i] = x[i] + r[k, i]
     if kind == KIND_NODAL:
         _nodal_surface(F, eta, xs, ys, cell, elements, dofs, amp, g, G, tab[0])
@@ -843,6 +852,12 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
         G[row, 3] = r[k, 1] * d2 - r[k, 2] * d1
         G[row, 4] = r[k, 2] * d0 - r[k, 0] * d2
         G[row, 5] = r[k, 0] * d1 - r[k, 1] * d0
+        if nc > 0:                              # the cart's modes: (R^T d) . Psi_k
+            e0 = d0 * R[0, 0] + d1 * R[1, 0] + d2 * R[2, 0]
+            e1 = d0 * R[0, 1] + d1 * R[1, 1] + d2 * R[2, 1]
+            e2 = d0 * R[0, 2] + d1 * R[1, 2] + d2 * R[2, 2]
+            for n in range(nm - nc, nm):
+                G[row, 6 + n] += e0 * cps[k, 0, n] + e1 * cps[k, 1, n] + e2 * cps[k, 2, n]
 
 
 @_jit
@@ -976,11 +991,12 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
     (a drive's included; ``wk[10]``, ``wk[11]`` a prescribed drive's part of them) and the outputs ``x1 .. r1``
     the end state (``om1`` the space-frame angular velocity, ``F1``, ``r1`` the feet and levers).
     """
-    s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, tb, fam, geo, mat, _ = rc
+    s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs, tb, fam, geo, mat, _, cps = rc
     nm = eta.size
     nr = _NR
-    m0 = 0 if kind == KIND_TRUSS else _SURFACE  # the rows with a modal part: m0 .. m1 - 1
-    m1 = nr if kind == KIND_TRUSS else _DRIVE_ROW
+    every = kind == KIND_TRUSS or lim[_CART] > 0     # every row has a modal part (the truss, a flexible cart)
+    m0 = 0 if every else _SURFACE               # the rows with a modal part: m0 .. m1 - 1
+    m1 = nr if every else _DRIVE_ROW
     cos, msin, sin_over, qa, qb, pa, pb, cos_d = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
     e_free, ed_free, fa, fb, dfb, s6, p6 = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6]
     fd_a, fd_b, fd_new = wk[7], wk[8], wk[9]
@@ -1068,7 +1084,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
         new = sb if cur == sa else sa
         G1n = Gs[new]
         _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
-              tb, fam, geo, tol, lim, mat, g1, G1n, r1, F1)
+              tb, fam, geo, tol, lim, mat, cps, g1, G1n, r1, F1)
         if prescribed:                          # xi1 on the reference at the step's end
             g1[_DRIVE_ROW] -= ref[1, 0]
         iterations += 1
@@ -1188,12 +1204,13 @@ def _unpack(y, lay, Ib, x, quat, R, v, L, eta, eta_dot):
 
 
 @_jit
-def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat, y):
+def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat, cps, nc, y):
     """``ConstrainedTrig._pack``: the step's end into the flat inertial state ``y``
     (``omega_b = I_b^-1 R^T L``; xi the feet's x, y; xi_dot the feet's velocities
     ``v + om x r_k``, om in space components, all six in planar contact (``lay``'s xi block 6 long); on the
     truss (``kind``) the material points of the last :func:`_material` solve, the end state's, and their
-    rates); ``lay`` the layout's offsets."""
+    rates; a flexible cart's ``nc`` modes add ``R Psi_k eta_dot`` to the feet's velocities, ``Psi_k`` = ``cps[k]``);
+    ``lay`` the layout's offsets."""
     nm = eta.size
     for i in range(3):
         y[lay[_X] + i] = x[i]
@@ -1216,17 +1233,21 @@ def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat,
         y[d + 1] = _foot_rates(v, om, r, eta_dot, amp, mat, 1)[0]
         y[d + 2], y[d + 3] = _foot_rates(v, om, r, eta_dot, amp, mat, 2)
         return
-    if d - o == 6:                              # planar: x, y of every foot and their rates
-        for k in range(3):
+    planar = d - o == 6                         # planar: x, y of every foot and their rates; else A.x, B.x, C.x, C.y
+    for k in range(3):                          # foot k's x, y velocity
+        vx = v[0] + (om[1] * r[k, 2] - om[2] * r[k, 1])
+        vy = v[1] + (om[2] * r[k, 0] - om[0] * r[k, 2])
+        for n in range(nm - nc, nm):            # a flexible cart's modes: R Psi_k eta_dot
+            u0, u1, u2 = cps[k, 0, n] * eta_dot[n], cps[k, 1, n] * eta_dot[n], cps[k, 2, n] * eta_dot[n]
+            vx += R[0, 0] * u0 + R[0, 1] * u1 + R[0, 2] * u2
+            vy += R[1, 0] * u0 + R[1, 1] * u1 + R[1, 2] * u2
+        if planar:
             y[o + 2 * k], y[o + 2 * k + 1] = F[k, 0], F[k, 1]
-            y[d + 2 * k] = v[0] + (om[1] * r[k, 2] - om[2] * r[k, 1])
-            y[d + 2 * k + 1] = v[1] + (om[2] * r[k, 0] - om[0] * r[k, 2])
-        return
-    y[o], y[o + 1], y[o + 2], y[o + 3] = F[0, 0], F[1, 0], F[2, 0], F[2, 1]
-    y[d] = v[0] + (om[1] * r[0, 2] - om[2] * r[0, 1])
-    y[d + 1] = v[0] + (om[1] * r[1, 2] - om[2] * r[1, 1])
-    y[d + 2] = v[0] + (om[1] * r[2, 2] - om[2] * r[2, 1])
-    y[d + 3] = v[1] + (om[2] * r[2, 0] - om[0] * r[2, 2])
+            y[d + 2 * k], y[d + 2 * k + 1] = vx, vy
+        else:
+            y[o + k], y[d + k] = F[k, 0], vx
+            if k == 2:
+                y[o + 3], y[d + 3] = F[2, 1], vy
 
 
 @_jit
@@ -1375,7 +1396,8 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         if not ok:
             code = NEWTON
             break
-        _pack(X[b], Q[b], RR[b], V[b], LL[b], om, E[b], ED[b], F, r, Ib_inv, lay, kind, amp, mat, y_new)
+        _pack(X[b], Q[b], RR[b], V[b], LL[b], om, E[b], ED[b], F, r, Ib_inv, lay, kind, amp, mat, rc[21], lim[_CART],
+              y_new)
         finite = True
         for i in range(y_new.size):
             finite = finite and math.isfinite(y_new[i])

@@ -88,13 +88,14 @@ def has_load(scene) -> bool:
 
 def trig_blocker(scene) -> tuple[str, object, str] | None:
     """What keeps the trigonometric methods from this scene, as ``(key, value, why)``, or None: they model
-    a basis of :data:`TRIG_BASES` under the rigid cart, on the rails or in planar contact, with the PD or a
+    a basis of :data:`TRIG_BASES` under the rigid cart or the flexible cart in its mean axes, on the rails or in planar contact, with the PD or a
     prescribed drive, modal damping, the ``[load]`` and a moving base (what
     :mod:`tricontact.sim.integrators.trig_core` models; what a moving base excludes besides,
     :mod:`tricontact.sim.scenes.validate` checks)."""
     p = scene.plate
     checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
-              ("cart.modes", scene.cart.modes, scene.cart.modes == 0, "a flexible cart"))
+              ("cart.modes", scene.cart.modes, scene.cart.modes == 0 or scene.cart.frame == "mean",
+               "a flexible cart in the deck's frame (cart.frame = \"mean\" is modelled)"))
     for key, value, ok, why in checks:
         if not ok:
             return key, value, why
@@ -132,7 +133,7 @@ def calibration_key(scene) -> str:
     if scene.rails.mode == "planar":
         key += "-planar"
     if scene.cart.modes:
-        key += f"-cart-{scene.cart.modes}"
+        key += f"-cart-{scene.cart.modes}" + ("-mean" if scene.cart.frame == "mean" else "")
     if scene.base.motion != "none":
         key += "-base"
     if scene.drive.enabled or has_load(scene):

@@ -53,6 +53,10 @@ class CartParams:
     leg_axial_stiffness: float = math.inf  # EA of each leg, N (inf: rigid along the leg, no axial modes)
     leg_elements: int = 8              # beam elements per leg (lumped masses at their nodes)
     start_deflected: bool = True       # legs start at their quasi-static deflection (else undeformed)
+    # "deck": b2 is the deck's frame and the legs' modes are clamped to it (the exact lumped model, the hinge
+    # chain's formulations); "mean": b2 is the mean axes and the modes free-free (the linear floating-frame model,
+    # the inertial formulation and the trigonometric methods; tricontact.sim.bodies.flexible_cart.mean_axes)
+    frame: str = "deck"
 
 
 @dataclass(frozen=True)

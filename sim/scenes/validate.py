@@ -15,7 +15,8 @@ import numpy as np
 
 from ..core.errors import InputError, SceneError
 from ..core.rotations import ROTATION_MAPS
-from .methods import KERNELS, TRIG_BASES, TRIG_FILTERS, TRIG_METHODS, check_combination, has_load, trig_blocker
+from .methods import (KERNELS, TRANSVERSE_BASES, TRIG_BASES, TRIG_FILTERS, TRIG_METHODS, check_combination, has_load,
+                      trig_blocker)
 
 #: Largest initial rail speed accepted, m/s: a cart on a 25 m plate leaves it in 25 ms at
 #: this speed; beyond it the kinetic energy of a run overflows long before anything is learnt.
@@ -40,6 +41,8 @@ MAX_PLATE_MODES = 10_000
 MAX_LEG_ELEMENTS = 64
 #: Formulations that carry the flexible cart's modes (the inertial one has its own cart kinematics).
 FLEXIBLE_CART_FORMULATIONS = ("eliminated", "augmented")
+#: The flexible cart's reference frames (``cart.frame``, :func:`tricontact.sim.bodies.flexible_cart.build_flexible_cart`).
+CART_FRAMES = ("deck", "mean")
 
 #: Modal bases of the plate (``plate.basis``).
 PLATE_BASES = ("analytic", "fe", "truss", "file")
@@ -365,12 +368,27 @@ def _validate_flexible_cart(scene) -> None:
            f"three legs must weigh less than the cart (cart.mass = {c.mass:g} kg)")
     _check(not s.small_angle, "solver.small_angle", s.small_angle,
            "the flexible cart (cart.modes > 0) uses the exact kinematics only")
-    _check(s.method not in TRIG_METHODS, "cart.modes", c.modes,
-           f"a flexible cart is not modelled by {s.method} (the trigonometric step moves a rigid cart, "
-           "tricontact.sim.integrators.trig_core): use another method, or cart.modes = 0")
-    _check(s.formulation in FLEXIBLE_CART_FORMULATIONS, "solver.formulation", s.formulation,
-           f"the flexible cart (cart.modes > 0) runs with {' or '.join(FLEXIBLE_CART_FORMULATIONS)}")
+    _check(c.frame in CART_FRAMES, "cart.frame", c.frame, f"must be one of {', '.join(CART_FRAMES)}")
     _check(s.method != "nullspace", "solver.method", s.method,
            "the flexible cart (cart.modes > 0) is not implemented for the null-space method")
+    if c.frame == "mean":
+        _check(s.formulation == "inertial", "solver.formulation", s.formulation,
+               "the flexible cart in its mean axes (cart.frame = \"mean\") runs in the inertial formulation")
+        extras = (("drive.enabled", scene.drive.enabled, not scene.drive.enabled),
+                  ("load.force", list(scene.load.force), not any(scene.load.force)),
+                  ("load.gravity", list(scene.load.gravity), not any(scene.load.gravity)),
+                  ("initial.static", scene.initial.static, not scene.initial.static),
+                  ("plate.basis", scene.plate.basis, scene.plate.basis in TRANSVERSE_BASES))
+        for key, value, ok in extras:
+            _check(ok, key, value, "is not modelled with the flexible cart in its mean axes (cart.frame = "
+                   "\"mean\"): use cart.frame = \"deck\"")
+        return
+    _check(s.method not in TRIG_METHODS, "cart.modes", c.modes,
+           f"a flexible cart in the deck's frame is not modelled by {s.method} (the trigonometric step needs a "
+           "constant mass matrix, tricontact.sim.integrators.trig_core): use cart.frame = \"mean\", another "
+           "method, or cart.modes = 0")
+    _check(s.formulation in FLEXIBLE_CART_FORMULATIONS, "solver.formulation", s.formulation,
+           f"the flexible cart (cart.modes > 0) in the deck's frame runs with "
+           f"{' or '.join(FLEXIBLE_CART_FORMULATIONS)} (in its mean axes, cart.frame = \"mean\": inertial)")
 
 
