@@ -26,13 +26,15 @@ from pathlib import Path
 import numpy as np
 
 from tricontact.sim import available_scenes, build_model, load_scene, run
-from tricontact.sim.scenes.methods import CALIBRATION_FILE, TRIG_ORDERS, TRIG_SAFE_FRACTION, calibration_key
+from tricontact.sim.scenes.methods import (CALIBRATION_FILE, TRIG_ORDERS, TRIG_SAFE_FRACTION, calibration_key,
+                                           general_formulation)
 
 #: (case in the calibration file: basis-N-modes, tricontact.sim.scenes.methods.calibration_key; scene, overrides).
 CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basis": "fe"}),
          ("analytic-100-modes", "paper", {"plate.modes": 100}), ("analytic-1024-modes", "paper", {"plate.modes": 1024}),
          ("analytic-4-modes-planar", "paper-planar", {}),    # A, B, C free over the plate (x, y, yaw)
          ("analytic-4-modes-base", "paper-rotating-base", {}),   # the plate's base spinning at 0.01 rad/s
+         ("analytic-4-modes-cart-9-mean", "paper-flexible-cart", {}),   # nine free-free leg modes, 9.9-39 rad/s
          ("truss-6-modes-driven", "mt-truss", {}),
          # Fryba's moving load: 100 modes, the static start, the prescribed travel (its whole 10 s: HORIZONS_SHORT)
          ("analytic-100-modes-driven", "moving-load", {}),
@@ -69,13 +71,15 @@ SCIPY_T = {"mt-truss": 60.0, "paper-flexible-cart": 40.0, "paper-rotating-base":
 
 
 def measure_dop853() -> dict[str, float]:
-    """DOP853's error (X, Y, Z, w_mid) per unit tol per case, from every shipped scene (eliminated, projected)."""
+    """DOP853's error (X, Y, Z, w_mid) per unit tol per case, from every shipped scene (projected; eliminated, or
+    the inertial formulation where the scene's model has only that one, :func:`general_formulation`)."""
     out = {}
     for name in available_scenes():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            scene = load_scene(name, {"solver.method": "dop853", "solver.formulation": "eliminated",
-                                      "solver.stabilization": "projection"})
+            base = load_scene(name)
+            scene = base.replace(**{"solver.method": "dop853", "solver.formulation": general_formulation(base),
+                                    "solver.stabilization": "projection"})
             model = build_model(scene)
         T = min(SCIPY_T.get(name, max(HORIZONS)), scene.output.t_end) if scene.output.t_end > 0 else max(HORIZONS)
         ref = run(model, t_end=T, tol=REFERENCE_TOL)

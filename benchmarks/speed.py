@@ -446,16 +446,19 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
     """Per shipped scene: the method ``auto`` picks for ``accuracy`` (m), its step, its error against a
     DOP853 tol 1e-12 run of the same scene (X, Y, Z, w_mid; eliminated formulation, projected), its
     marginal real-time factor, and the marginal real-time factor of the general path (``auto`` without
-    a target: DOP853 at the scene's tol, eliminated, projected)."""
+    a target: DOP853 at the scene's tol, projected; eliminated, or inertial where the scene's model has only that
+    one, :func:`tricontact.sim.scenes.methods.general_formulation`)."""
     from tricontact.sim import FIXED_STEP, available_scenes, build_model, load_scene, run
+    from tricontact.sim.scenes.methods import general_formulation
     rows = []
     for name in names or [*available_scenes(), *SCENE_VARIANTS]:
         shipped, overrides = SCENE_VARIANTS.get(name, (name, {}))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             # the general path: auto without a target (DOP853 at the scene's tol), eliminated, projected
-            scene = load_scene(shipped, {**overrides, "solver.method": "auto", "solver.formulation": "eliminated",
-                                         "solver.stabilization": "projection"})
+            base = load_scene(shipped, overrides)
+            scene = base.replace(**{"solver.method": "auto", "solver.formulation": general_formulation(base),
+                                    "solver.stabilization": "projection"})
             t_short, t_long = SCENES_T.get(shipped, SCENES_T_DEFAULT)
             if 0 < scene.output.t_end <= t_long:         # a scene that ends (moving-load: its travel)
                 t_short, t_long = scene.output.t_end / 5.0, scene.output.t_end

@@ -83,7 +83,10 @@ class Simulation:
         dt = sv.dt if sv.dt > 0 else None
         from .dynamics.assembly import assemble
 
-        self.y0_eliminated, self.assembly_iterations = assemble(model)
+        if model.foot_modes is None:
+            self.y0_eliminated, self.assembly_iterations = assemble(model)
+        else:                   # the cart in its mean axes has no hinge-chain model: its formulation assembles it
+            self.y0_eliminated, self.assembly_iterations = None, 0
         self.formulation = make_formulation(model, sv.formulation, self.method,
                                             self.y0_eliminated)
         self.y0 = (self.y0_eliminated if self.formulation.name == "eliminated"

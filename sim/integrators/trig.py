@@ -794,13 +794,17 @@ class TrigInertial(Inertial):
         check_trig_model(model)
         self._core = TrigCore(model)
 
+    def _channel_blocks(self, model) -> bool:
+        """Whether :func:`outputs_trig` gives the channels (a transverse body, no loads, the rigid cart)."""
+        return self._core.transverse and not has_loads(model.scene) and self._core.foot_modes is None
+
     def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
-        if self._core.foot_modes is not None:  # a flexible cart in its mean axes: the inertial formulation's own
-            return super().outputs(model, y, t)
-        if self._core.transverse and not has_loads(model.scene):
+        if self._channel_blocks(model):
             return outputs_trig(self._core, y, 0.0 if np.isnan(t) else t)
-        if driven_rows_apply(model):           # the truss, a drive, the damping, the load: in these coordinates
+        if driven_rows_apply(model):           # the truss, a drive, the damping, the load, a flexible cart's modes
             return driven_outputs(model, y, t)
+        if self._core.foot_modes is not None:  # planar contact under a flexible cart: the inertial formulation's
+            return super().outputs(model, y, t)
         # a moving base with a drive or damping, planar contact with one: the hinge chain's channels of the state
         return outputs_eliminated(model, self.to_eliminated(model, y), t)
 
@@ -832,7 +836,7 @@ class TrigInertial(Inertial):
         computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss or
         with a drive, damping or load :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
         row by row from :meth:`outputs`)."""
-        if self._core.transverse and not has_loads(model.scene) and self._core.foot_modes is None:
+        if self._channel_blocks(model):
             return channel_rows(self._core, times, states)
         if driven_rows_apply(model):
             return driven_rows(model, times, states)

@@ -81,7 +81,10 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     x, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
     K, nm = len(Y), model.n_modes
     m, Ib, Ib_inv = model.mass, model.inertia, model.inertia_inv
-    s = feet_b2(model)                                         # (3, 3) feet in b2
+    Psi = model.foot_modes                                     # a flexible cart in its mean axes, or None
+    s = np.broadcast_to(feet_b2(model), (K, 3, 3))             # (K, 3, 3) feet in b2 (inertial.feet_b2)
+    if Psi is not None:
+        s = s + np.einsum("pcn,kn->kpc", Psi, eta)
     R = quat_matrices(Y[:, sl["quat"]])
     # Contacts (inertial.contacts): the body at the stored material points A1, B1, C1.
     P = np.empty((K, 3, 2))
@@ -98,19 +101,25 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     tx, ty = at(Ux, eta), at(Uy, eta)
     tx[..., 0] += 1.0
     ty[..., 1] += 1.0
-    feet = x[:, None, :] + np.einsum("kij,pj->kpi", R, s)
+    feet = x[:, None, :] + np.einsum("kij,kpj->kpi", R, s)
     # The velocity Jacobian G = [G1 | G2] on [v, omega (b2), eta_dot | xi_dot], (K, 9, 6 + NM) and (K, 9, 4).
     G1 = np.zeros((K, 3, 3, 6 + nm))
     G1[:, :, :, 0:3] = np.eye(3)
-    G1[:, :, :, 3:6] = -np.einsum("kij,pjl->kpil", R, _skews(s))    # -R skew(s_k)
+    G1[:, :, :, 3:6] = -np.einsum("kij,kpjl->kpil", R, _skews(s))   # -R skew(s_k)
     G1[:, :, :, 6:] = -U
+    if Psi is not None:                                        # the cart's modes move the feet by R Psi_k
+        G1[:, :, :, 6:] += np.einsum("kij,pjn->kpin", R, Psi)
     G1 = G1.reshape(K, 9, 6 + nm)
     G2 = np.zeros((K, 3, 3, 4))
     for j, foot in enumerate(_XI_FOOT):
         G2[:, foot, :, j] = -(ty[:, 2] if j == 3 else tx[:, foot])
     G2 = G2.reshape(K, 9, 4)
-    # gamma (inertial.gamma): the cart's R (w x (w x s_k)) less the point sliding over the moving body.
-    cart = np.einsum("kij,kpj->kpi", R, cross(om[:, None, :], cross(om[:, None, :], s[None, :, :])))
+    # gamma (inertial.gamma): the cart's R (w x (w x s_k)) (+ 2 R (w x Psi_k eta_dot)) less the point sliding over
+    # the moving body.
+    rel = cross(om[:, None, :], s)
+    if Psi is not None:
+        rel = rel + 2.0 * np.einsum("pcn,kn->kpc", Psi, eta_d)
+    cart = np.einsum("kij,kpj->kpi", R, cross(om[:, None, :], rel))
     sx = xi_d[:, :3]
     sy = np.zeros((K, 3))
     sy[:, 2] = xi_d[:, 3]
@@ -135,7 +144,7 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
         norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
         f_drive = (force / norm)[:, None] * tx[:, 0]          # F t_hat (K, 3) at A
         Q1[:, 0:3] += f_drive
-        Q1[:, 3:6] += cross(s[0], np.einsum("kji,kj->ki", R, f_drive))
+        Q1[:, 3:6] += cross(s[:, 0], np.einsum("kji,kj->ki", R, f_drive))
         Q1[:, 6:] -= np.einsum("kcn,kc->kn", U[:, 0], f_drive)
     # The partitioned saddle-point solve (inertial.solve_partitioned).
     Minv_G1T = np.empty((K, 6 + nm, 9))
@@ -180,8 +189,8 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
 
 
 def _skews(s: np.ndarray) -> np.ndarray:
-    """``skew(s_k)`` (3, 3, 3) of the three feet s (3, 3)."""
-    out = np.zeros((len(s), 3, 3))
-    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -s[:, 2], s[:, 1], -s[:, 0]
-    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = s[:, 2], -s[:, 1], s[:, 0]
+    """``skew(s_k)`` (..., 3, 3, 3) of the three feet s (..., 3, 3)."""
+    out = np.zeros(s.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -s[..., 2], s[..., 1], -s[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = s[..., 2], -s[..., 1], s[..., 0]
     return out

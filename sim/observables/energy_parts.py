@@ -16,7 +16,10 @@ rounding (their sum is regrouped, not recomputed):
   inertia ``I = R I_b R^T`` (``I_b`` in the small-angle model); a flexible cart
   (:mod:`tricontact.sim.bodies.flexible_cart`): ``1/2 sum_k m_k |J_k nu_dot|^2`` of its lumped
   points (the deck centre and the leg masses; the legs' elastic motion included) and
-  ``1/2 omega . I_0 omega`` of its deck;
+  ``1/2 omega . I_0 omega`` of its deck; in its mean axes (``cart.frame = "mean"``,
+  :func:`tricontact.sim.bodies.flexible_cart.mean_axes`) the rigid cart's two terms with the undeformed inertia,
+  the translation's including ``1/2 zeta_dot . zeta_dot`` of its masses' motion relative to the axes (the
+  inertial formulation's energy, :func:`tricontact.sim.dynamics.inertial.energy_inertial`);
 * ``V_cart = 1/2 zeta^T Omega_c^2 zeta`` -- a flexible cart's leg modes (0 for the rigid cart).
 
 With a moving base (:mod:`tricontact.sim.observables.base_energy`) these are relative to the base
@@ -51,10 +54,12 @@ def energy_parts(model: Model, flat: np.ndarray) -> dict[str, float]:
     plate_kinetic = 0.5 * eta_dot[:n] @ eta_dot[:n]
     plate_strain = 0.5 * (model.omega2[:n] * eta[:n]) @ eta[:n]
     cart_strain = 0.5 * (model.omega2[n:] * eta[n:]) @ eta[n:]
-    if model.cart is None:
+    if model.cart is None or model.foot_modes is not None:
         vc, omega, R = cart_velocity(model, q, v)
         inertia = model.inertia
         translational = 0.5 * model.mass * vc @ vc
+        if model.foot_modes is not None:     # the mean axes' cart: its masses' motion relative to them
+            translational += 0.5 * eta_dot[n:] @ eta_dot[n:]
     else:
         kin = cart_kinematics(model, q, v)
         velocities = np.einsum("kin,n->ki", kin.J[4:], v)       # (K, 3) lumped points' velocities, m/s

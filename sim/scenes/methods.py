@@ -102,6 +102,12 @@ def trig_blocker(scene) -> tuple[str, object, str] | None:
     return None
 
 
+def general_formulation(scene) -> str:
+    """The formulation of a scene's general path (DOP853, projected): the paper's approach 1, ``"eliminated"``,
+    or ``"inertial"`` where the scene's model has only that one (a flexible cart in its mean axes)."""
+    return "inertial" if scene.cart.modes and scene.cart.frame == "mean" else "eliminated"
+
+
 def trig_applies(scene) -> bool:
     """Whether the trigonometric methods integrate this scene (:func:`trig_blocker` finds nothing)."""
     return trig_blocker(scene) is None

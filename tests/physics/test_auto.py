@@ -56,7 +56,8 @@ def test_without_a_target_auto_keeps_dop853_at_the_scenes_tol():
 
 
 def test_where_trig_does_not_apply_auto_picks_dop853_at_the_tol_the_target_needs():
-    scene = load_scene("paper-flexible-cart", {"solver.accuracy": 1e-9})
+    scene = load_scene("paper-flexible-cart", {"solver.accuracy": 1e-9, "cart.frame": "deck",
+                                               "solver.formulation": "eliminated"})
     plan = plan_auto(scene, 0.48, 100.0)
     assert plan.method == "dop853" and plan.predicted <= 1e-9
     per_tol, _ = error_constant("dop853", scene)

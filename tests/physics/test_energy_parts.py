@@ -43,7 +43,7 @@ def _states(scene, span=SPAN, samples=SAMPLES):
     ("paper", {}),                                  # the analytic plate, rigid cart (the fast path)
     ("paper", {"plate.basis": "fe"}),               # the FE plate (staged path)
     ("mt-truss", {}),                               # the truss, driven and damped
-    ("paper-flexible-cart", {}),                    # a cart with leg modes: cart strain and lumped masses
+    ("paper-flexible-cart", {"cart.frame": "deck", "solver.formulation": "eliminated"}),   # leg modes, lumped masses
 ])
 def test_the_parts_sum_to_the_energy_channel(name, overrides):
     model, states = _states(load_scene(name, overrides) if overrides else load_scene(name))

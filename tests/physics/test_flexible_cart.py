@@ -1,4 +1,6 @@
-"""The flexible cart (tricontact.sim.bodies.flexible_cart): leg modes, inertia invariants, conservation, rigid limit.
+"""The flexible cart (tricontact.sim.bodies.flexible_cart) in the deck's frame, the exact lumped model (``cart.frame =
+"deck"``; the shipped scene runs the mean axes' model, tests/physics/test_mean_axes.py): leg modes, inertia invariants,
+conservation, rigid limit.
 
 Each tolerance is a named constant with its reason.
 """
@@ -24,9 +26,13 @@ FORMULATION_TOL = 1e-10
 INVARIANT_TOL = 1e-10
 
 
+#: The shipped scene in the deck's frame, on the hinge chain's formulation.
+DECK = {"cart.frame": "deck", "solver.formulation": "eliminated"}
+
+
 @pytest.fixture(scope="module")
 def flex_scene():
-    return load_scene("paper-flexible-cart")
+    return load_scene("paper-flexible-cart", DECK)
 
 
 @pytest.fixture(scope="module")
@@ -189,8 +195,10 @@ def test_legs_start_settled(flex_model, flex_scene):
     ("solver.formulation", "inertial", "flexible cart"),
     ("solver.small_angle", True, "exact"),
     ("solver.method", "nullspace", "null-space"),
+    ("solver.method", "trig4", "constant mass matrix"),
+    ("cart.frame", "floating", "deck, mean"),
 ])
 def test_bad_flexible_cart_input(key, value, match):
     with pytest.raises(SceneError, match=match) as err:
-        build_model(load_scene("paper-flexible-cart", {key: value}))
-    assert key in str(err.value)
+        build_model(load_scene("paper-flexible-cart", {**DECK, key: value}))
+    assert key in str(err.value) or (key == "solver.method" and "cart.modes" in str(err.value))

@@ -199,7 +199,8 @@ def test_load_work_is_its_potential_difference():
 def test_flexible_cart_under_gravity_balances_its_energy():
     """Gravity on each lumped mass of the flexible cart and on the plate, from a static start of every
     mode (plate and legs): at t = 0 the contacts carry the whole weight, then E - E0 = W."""
-    sc = load_scene("paper-flexible-cart", {"load.gravity": [0.0, 0.0, -0.01], "initial.static": True,
+    sc = load_scene("paper-flexible-cart", {"cart.frame": "deck", "solver.formulation": "eliminated",
+                                            "load.gravity": [0.0, 0.0, -0.01], "initial.static": True,
                                             "initial.eta1": 0.0, "output.t_end": 3.0, "output.dt_out": 0.5})
     model = build_model(sc)
     traj = run(model)

@@ -252,8 +252,9 @@ def test_refused_combinations():
     with pytest.raises(SceneError, match="solver.formulation"):   # ... but not the inertial formulation's rhs
         load_scene("paper-rotating-base").replace(**{"solver.method": "dop853", "solver.formulation": "inertial"})
     load_scene("moving-load").replace(**trig)          # a prescribed drive and loads: trig's (test_trig_loads.py)
-    with pytest.raises(SceneError, match="flexible cart"):
-        load_scene("paper-flexible-cart").replace(**trig)
+    load_scene("paper-flexible-cart").replace(**trig)  # the cart in its mean axes: trig's (test_mean_axes.py)
+    with pytest.raises(SceneError, match="flexible cart in the deck's frame"):
+        load_scene("paper-flexible-cart", {"cart.frame": "deck", "solver.formulation": "eliminated"}).replace(**trig)
     with pytest.raises(InputError, match="solver.formulation"):
         run(model(), t_end=1.0, method="trig", dt=0.1, stabilization="none")
 
