@@ -13,7 +13,9 @@ shape in b2 is ``d + k cart_phi @ eta``, and the rigid pose is the least-squares
 of those exaggerated feet onto the drawn contact points
 (:func:`tricontact.app.plate_view.exaggerated_cart_pose`), so the drawn legs end on the drawn
 plate.  At k = 1 the pose is the simulated one and every drawn leg point is its
-exact position (:func:`tricontact.sim.contact.kinematics.cart_points_exact`).
+exact position (:func:`tricontact.sim.contact.kinematics.cart_points_exact`).  In its mean axes (``cart.frame =
+"mean"``) b2 is the mean axes, the modes are free-free and the deck with its hips moves in them too
+(``FlexibleCart.deck_modes``).
 """
 from __future__ import annotations
 
@@ -71,6 +73,10 @@ def cart_figure(model: Model, q: np.ndarray, points: np.ndarray, rotation: np.nd
     if cart is not None:
         n = len(cart.masses) // 3                                  # lumped points per leg
         hips = model.d_points[:3] + model.r_q + np.array([0.0, 0.0, model.scene.cart.leg_length])
+        if cart.deck_modes is not None:                            # mean axes: the deck (and its hips) moves too
+            zeta = q[MODAL][model.n_plate_modes:]
+            a, alpha = cart.deck_modes @ zeta
+            hips = hips + exaggeration * (a + np.cross(alpha, hips))
         nodes = shape[FIRST_LEG_ROW:FIRST_LEG_ROW + 3 * n].reshape(3, n, 3)
         lines = np.concatenate([hips[:, None, :], nodes], axis=1) @ R.T + pos   # (3, n + 1, 3) in b1
         legs = np.stack([lines[:, :-1], lines[:, 1:]], axis=2).reshape(-1, 2, 3)

@@ -10,6 +10,7 @@ from tricontact.app.plate_view import (ModalGrid, PlateGrid, body_grid, drawn_co
                             modal_grid, plate_grid)
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.dynamics.assembly import assemble
+from tricontact.sim.integrators.formulations import Inertial
 from tricontact.sim.contact.constraints import material_points, plate_surface
 from tricontact.sim.contact.kinematics import cart_points_exact, cart_rotation
 
@@ -32,11 +33,26 @@ def paper9():
         return build_model(load_scene("paper", {"plate.modes": 9}))
 
 
-@pytest.fixture(scope="module")
-def flex():
+@pytest.fixture(scope="module", params=["deck", "mean"])
+def flex(request):
+    """The flexible cart's model and its start as an approach-1 state (the web UI draws from that): in the deck's
+    frame the hinge chain's assembly, in the mean axes the inertial formulation's, converted."""
+    if request.param == "deck":
+        model = build_model(load_scene("paper-flexible-cart", {"cart.frame": "deck",
+                                                               "solver.formulation": "eliminated"}))
+        return model, assemble(model)[0]
     model = build_model(load_scene("paper-flexible-cart"))
-    y0, _ = assemble(model)
-    return model, y0
+    return model, Inertial().to_eliminated(model, Inertial().assemble(model))
+
+
+def _hips(model, q):
+    """The hips in b2 (clamped to the deck, cart.leg_length above the undeformed feet; in the mean axes moved with
+    the deck, ``FlexibleCart.deck_modes``), (3, 3) m."""
+    hips = model.d_points[:3] + model.r_q + [0.0, 0.0, model.scene.cart.leg_length]
+    if model.cart.deck_modes is None:
+        return hips
+    a, alpha = model.cart.deck_modes @ q[6 + model.n_plate_modes:]
+    return hips + a + np.cross(alpha, hips)
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +148,7 @@ def test_flexible_cart_legs_run_from_the_hips_to_the_feet(flex):
     np.testing.assert_allclose(fig.rotation, R)
     np.testing.assert_allclose(legs[:, :, 1].reshape(-1, 3), pts[5:], rtol=0, atol=LEG_TOL)
     np.testing.assert_allclose(legs[:, 1:, 0], legs[:, :-1, 1], rtol=0, atol=0)     # connected polylines
-    hips = pts[3] + (model.d_points[:3] + model.r_q + [0.0, 0.0, model.scene.cart.leg_length]) @ R.T
+    hips = pts[3] + _hips(model, q) @ R.T
     np.testing.assert_allclose(legs[:, 0, 0], hips, rtol=0, atol=LEG_TOL)           # clamped to the deck
     # k = 10: the legs bend 10 times as much and their feet stay on the drawn plate
     k = 10.0

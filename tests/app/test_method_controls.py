@@ -14,6 +14,10 @@ from .conftest import status_time, wait_until
 pytestmark = pytest.mark.filterwarnings("ignore:plate.modes = .* of the same frequency")
 
 
+#: The flexible cart in the deck's frame (the exact lumped model): the trigonometric methods refuse it.
+DECK = {"cart.frame": "deck", "solver.formulation": "eliminated"}
+
+
 def run_with(app, predicate, what):
     return wait_until(lambda: (s := app.runner.latest()).model is not None and predicate(s) and s, what=what)
 
@@ -35,8 +39,9 @@ def test_the_model_judges_the_sets():
     assert compatible_set(load_scene("mt-truss"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
     assert compatible_set(load_scene("paper-planar"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
     assert compatible_set(load_scene("moving-load"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
-    choice, why = compatible_set(load_scene("paper-flexible-cart"), "trig", mine)
-    assert choice is None and why.parameter == "cart.modes"         # trig moves a rigid cart
+    assert compatible_set(load_scene("paper-flexible-cart"), "trig", mine)[0] == MethodSet("trig", "none", "inertial")
+    choice, why = compatible_set(load_scene("paper-flexible-cart", DECK), "trig", mine)
+    assert choice is None and why.parameter == "cart.modes"         # trig needs the cart's mean axes
     fast = load_scene("paper-fast")
     assert reference_stabilization(fast) is None and keeps_constraints_itself(fast)
     unstab = load_scene("paper-unstabilised")
@@ -69,7 +74,7 @@ def test_picking_trig_brings_its_set_and_its_step(app):
 
 
 def test_a_method_the_body_refuses_is_put_back_with_the_reason(make_app):
-    app = make_app(load_scene("paper-flexible-cart"), grid=15)
+    app = make_app(load_scene("paper-flexible-cart", DECK), grid=15)
     run_with(app, lambda s: s.run_id >= 1, "first run")
     g = app.gui
     before = g.method.value
