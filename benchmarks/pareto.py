@@ -1,9 +1,10 @@
 """Work against precision per scene: each method's Pareto front, the plain DOP853 path, and where ``auto`` lands.
 
-    python -m benchmarks.pareto [--out docs] [--t-end 50] [--cases paper,paper-100,paper-fe,paper-planar,mt-truss]
+    python -m benchmarks.pareto [--out docs] [--t-end 50] [--cases paper,paper-100,paper-fe,paper-planar,mt-truss,...]
     python -m benchmarks.work_precision --scenes [...]           (the same)
 
-Per case: a reference (DOP853 at tol 1e-13, eliminated formulation, projected), then DOP853 over a
+Per case: a reference (DOP853 at tol 1e-13, eliminated formulation, projected; the flexible cart's in its mean
+axes, inertial, :func:`tricontact.sim.scenes.methods.general_formulation`), then DOP853 over a
 tolerance sweep (the general path), ``trig6``, ``trig4`` and ``trig`` over a step sweep (the steps clear of
 the numerical resonances, h Omega_max < 0.9 pi, and dividing the 0.1 s output step; compiled kernel, loaded
 before the first timed run), and
@@ -29,19 +30,22 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tricontact.sim import build_model, load_scene, run  # noqa: E402
-from tricontact.sim.scenes.methods import TRIG_SAFE_FRACTION  # noqa: E402
+from tricontact.sim.scenes.methods import TRIG_SAFE_FRACTION, general_formulation  # noqa: E402
 
 #: case -> (scene, overrides).
 CASES = {"paper": ("paper", {}), "paper-100": ("paper", {"plate.modes": 100}),
          "paper-fe": ("paper", {"plate.basis": "fe"}), "paper-planar": ("paper-planar", {}),
-         "mt-truss": ("mt-truss", {})}
+         "mt-truss": ("mt-truss", {}), "paper-flexible-cart": ("paper-flexible-cart", {})}
 #: The trigonometric methods swept, and their colours.
 TRIG_CURVES = {"trig6": "tab:green", "trig4": "tab:blue", "trig": "tab:orange"}
 TOLS = (1e-5, 1e-7, 1e-9, 1e-11)
+#: Panels per row of the chart.
+PANELS_PER_ROW = 3
 STEPS = (0.1, 0.05, 0.1 / 3, 0.025, 0.1 / 6, 0.0125, 0.1 / 12)
 TARGETS = (1e-6, 1e-9)
 REFERENCE_TOL = 1e-13
-CANONICAL = {"solver.formulation": "eliminated", "solver.stabilization": "projection", "solver.method": "auto"}
+#: The general path's settings (the formulation: tricontact.sim.scenes.methods.general_formulation of the scene).
+CANONICAL = {"solver.stabilization": "projection", "solver.method": "auto"}
 
 
 def _error(traj, ref) -> float:
@@ -53,7 +57,8 @@ def measure(case: str, t_end: float) -> list[dict]:
     scene_name, overrides = CASES[case]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        scene = load_scene(scene_name, {**overrides, **CANONICAL})
+        scene = load_scene(scene_name, overrides)
+        scene = scene.replace(**CANONICAL, **{"solver.formulation": general_formulation(scene)})
         model = build_model(scene)
     ref = run(model, t_end=t_end, tol=REFERENCE_TOL)
     top = float(model.basis.frequencies.max())
@@ -99,9 +104,13 @@ def plot(rows: list[dict], out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     cases = list(dict.fromkeys(r["case"] for r in rows))
-    fig, axes = plt.subplots(1, len(cases), figsize=(4.2 * len(cases), 3.8), squeeze=False)
+    ncols = min(PANELS_PER_ROW, len(cases))
+    nrows = -(-len(cases) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.8 * nrows), squeeze=False)
+    for ax in axes.flat[len(cases):]:
+        ax.set_visible(False)
     colours = {"DOP853 (general path)": "tab:gray", **TRIG_CURVES}
-    for ax, case in zip(axes[0], cases):
+    for ax, case in zip(axes.flat, cases):
         sel = [r for r in rows if r["case"] == case and r["finished"] and r["error"] > 0]
         for curve, colour in colours.items():
             pts = front([(r["error"], r["cpu"]) for r in sel if r["curve"] == curve])
@@ -114,7 +123,8 @@ def plot(rows: list[dict], out: Path) -> Path:
         ax.set_title(case, fontsize=10)
         ax.set_xlabel("error of X, Y, Z, w_mid (m)")
         ax.grid(alpha=0.3, which="both")
-    axes[0][0].set_ylabel("CPU (s)")
+    for row in axes:
+        row[0].set_ylabel("CPU (s)")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     out.mkdir(parents=True, exist_ok=True)

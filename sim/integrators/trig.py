@@ -261,9 +261,11 @@ class ConstrainedTrig(OdeSolver):
                      f(c.kx, dtype=float), f(c.ky, dtype=float), f(amp, dtype=float),
                      np.empty((4, 3, max(c.hx.size, c.hy.size))), kernel.KIND_SINES) + nodal + truss
         elif c.transverse:      # nodal BFS modes (tricontact.sim.bodies.fe_plate.NodalPlateModes)
+            dofs = basis.mode_dofs                      # a flexible cart's columns: zero (they do not move the plate)
+            dofs = np.concatenate([dofs, np.zeros(dofs.shape[:2] + (c.n_cart,))], axis=2)
             plate = (z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)), kernel.KIND_NODAL,
                      f(basis.xs, dtype=float), f(basis.ys, dtype=float), f(basis.cell, dtype=np.int64),
-                     f(basis.elements, dtype=np.int64), f(basis.mode_dofs, dtype=float)) + truss
+                     f(basis.elements, dtype=np.int64), f(dofs, dtype=float)) + truss
         else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
             tb, fam = kernel_table(basis)
             plate = (z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)), kernel.KIND_TRUSS) + nodal + (

@@ -124,6 +124,15 @@ def test_fast_path_holds_to_the_general_path(mean_scene, general_run, kernel):
     assert max(np.abs(fast[f"zeta{j}"]).max() for j in range(1, 10)) > 1e-3
 
 
+def test_fast_path_holds_to_the_general_path_on_the_fe_plate(mean_scene):
+    """The compiled kernel's nodal plate under the mean axes' cart (the cart's columns padded with zero nodal
+    values)."""
+    fe = mean_scene.replace(**{"plate.basis": "fe"})
+    general = _run(fe, {"solver.method": "dop853", "solver.tol": 1e-12, "solver.accuracy": 0.0})
+    fast = _run(fe, {**TRIG, "solver.method": "trig6", "solver.dt": FAST_PATH_DT, "solver.kernel": "numba"})
+    assert _error(fast, general) < FAST_PATH_TOL
+
+
 def test_the_model_differs_from_the_lumped_one_at_second_order(mean_scene):
     """The mean axes' model drops the inertia's change and the legs' relative angular momentum, both
     second order in the deflection: against the exact lumped model (deck frame) at two amplitudes."""
