@@ -27,6 +27,10 @@ the legs are identical, so each frequency is six-fold (3 legs x 2 planes): modes
 built per leg and plane (never mixed by an eigensolver), ordered by frequency, then
 leg A, B, C, then bending along b21 before b22, and signed so the foot moves along
 +b21 / +b22.  Mass-normalised: ``Phi^T diag(m) Phi = I`` (units: m per sqrt(kg) m).
+
+With ``cart.frame = "mean"`` (:func:`mean_axes`) the same legs give the free-free modes of the whole cart and
+b2 is its mean axes: the linear floating-frame model, whose mass matrix is constant (the inertial formulation
+and the trigonometric methods run it); the model above is its exact reference, second order apart.
 """
 from __future__ import annotations
 

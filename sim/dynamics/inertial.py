@@ -23,7 +23,10 @@ Constraints: the nine position equations of paper Eq. 15-17 written for a free b
     Phi_k = x + R s_k - S_k(xi, eta) = 0,   k = A, B, C,
     S_k = (X_k, Y_k, 0) + U(X_k, Y_k) eta            (Eq. 11)
 
-with ``s_k`` the foot in b2.  Velocity level (Eq. 18-24):
+with ``s_k`` the foot in b2 (a flexible cart in its mean axes, ``cart.frame = "mean"``: ``s_k + Psi_k zeta``, its
+free-free modes ``zeta`` after the plate's in ``eta``, their columns of ``G`` ``R Psi_k``, and the mass matrix the
+rigid cart's with their unit modal mass, :func:`tricontact.sim.bodies.flexible_cart.mean_axes`).  Velocity level
+(Eq. 18-24):
 ``v - R skew(s_k) omega - U_k eta_dot - t_x,k xi_dot_x,k - t_y,k xi_dot_y,k = 0`` with
 the deformed tangents ``t_x = e1 + U_x eta``, ``t_y = e2 + U_y eta``.  Acceleration
 level: ``G z + gamma = 0`` with the complete quadratic-velocity term

@@ -91,6 +91,12 @@ Beyond the transverse plate (issue 13):
 * **The ``[load]``** (:mod:`tricontact.sim.bodies.load`): a constant generalised force (the cart's ``F + m g``
   at its mass centre, the plate's self-weight on the modes) among the applied forces; its work over a
   step is exactly ``F . (x_1 - x_0) + Q_eta . (eta_1 - eta_0)``.
+* **A flexible cart in its mean axes** (``cart.frame = "mean"``, :func:`tricontact.sim.bodies.flexible_cart.mean_axes`):
+  b2 is the mean axes, ``x`` the deformed cart's mass centre, the mass matrix the rigid cart's with the cart's
+  free-free modes (unit modal mass, their frequencies) after the plate's; the feet are ``s_k + Psi_k zeta``
+  (:meth:`TrigCore.levers`), so every row's modal part gains the cart's columns ``d . R Psi_k`` and the feet's
+  velocities ``R Psi_k zeta_dot`` (:meth:`TrigCore.foot_velocities`); the plate is zero in those columns.  The
+  step itself is unchanged: the cart's modes are propagated in closed form like the plate's.
 * **A moving base** (:mod:`tricontact.sim.bodies.base_motion`): every coordinate stays relative to b1 (``L``
   the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
   generalised force of the state and time (:meth:`TrigCore.base_force`: the cart's transport, centrifugal
