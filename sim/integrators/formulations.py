@@ -92,6 +92,11 @@ class Formulation:
         :func:`tricontact.sim.observables.energy_balance.power_terms` of the hinge chain's state."""
         return power_terms(model, self.to_eliminated(model, y), t)
 
+    def power_rows(self, model: Model, times: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """:meth:`power_terms` of K states ``states`` (K, n) at ``times`` (K,) s, (K, 4) W (state by state here;
+        a formulation that can, in one block)."""
+        return np.array([self.power_terms(model, y, t) for t, y in zip(times, states)]).reshape(len(times), 4)
+
 
 class Augmented(Formulation):
     name = "augmented"

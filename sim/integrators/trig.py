@@ -517,21 +517,20 @@ class ConstrainedTrig(OdeSolver):
         out[:, se] = e + u * de
         out[:, sd] = d + u * dd
         if not c.transverse or c.foot_modes is not None:
-            for state in out:
-                self._refresh_xi(state)
+            self._refresh_xi(out)
         return out
 
-    def _refresh_xi(self, y: np.ndarray) -> None:
-        """Set ``xi``, ``xi_dot`` of a flat state ``y`` in place from its cart and modes (a body with in-plane
-        mode components, a flexible cart: the contact points are functions of the configuration, not
-        interpolated)."""
-        c = self.core
-        st = c.unpack(y)
-        R = quat_matrix(st.quat / np.linalg.norm(st.quat))
-        r = c.levers(R, st.eta)
-        Fdot = c.foot_velocities(R, st.v, R @ st.omega, r, st.eta_dot)
-        xi, xi_dot = c.contact_coordinates(st.x + r, Fdot, st.eta, st.eta_dot)
-        y[self.sl["xi"]], y[self.sl["xi_dot"]] = xi, xi_dot
+    def _refresh_xi(self, Y: np.ndarray) -> None:
+        """Set ``xi``, ``xi_dot`` of the flat states ``Y`` (K, n) in place from their carts and modes (a body with
+        in-plane mode components, a flexible cart: the contact points are functions of the configuration, not
+        interpolated), all K at once (:meth:`TrigCore.contact_coordinates_many`)."""
+        c, sl = self.core, self.sl
+        quat = Y[:, sl["quat"]]
+        R = quat_matrices(quat / np.linalg.norm(quat, axis=1)[:, None])
+        eta, eta_dot = Y[:, sl["eta"]], Y[:, sl["eta_dot"]]
+        r = c.levers(R, eta)
+        Fdot = c.foot_velocities(R, Y[:, sl["v"]], np.einsum("kij,kj->ki", R, Y[:, sl["omega"]]), r, eta_dot)
+        Y[:, sl["xi"]], Y[:, sl["xi_dot"]] = c.contact_coordinates_many(Y[:, sl["x"]][:, None] + r, Fdot, eta, eta_dot)
 
     def _dense_output_impl(self):
         if self._old is None:
@@ -832,6 +831,24 @@ class TrigInertial(Inertial):
             drive = driven_outputs(model, y, t)["drive"][5]
         load = 0.0 if core.load is None else float(core.load[:3] @ st.v + core.load[6:] @ st.eta_dot)
         return np.array([0.0, drive, damping, load])
+
+    def power_rows(self, model, times, states):
+        """:meth:`power_terms` of K states (K, 4) W: with a PD drive, modal damping and the ``[load]`` (no moving
+        base, no prescribed drive) in one block (:meth:`TrigCore.powers`: the truss's material points of all K
+        states solved together); otherwise state by state."""
+        core = self._core
+        if (model.base is not None or prescribed_drive(model) is not None
+                or (has_load(model.scene) and not driven_rows_apply(model))):
+            return super().power_rows(model, times, states)
+        sl = core._slices
+        x, v, om_b, eta, eta_dot = (states[:, sl[k]] for k in ("x", "v", "omega", "eta", "eta_dot"))
+        quat = states[:, sl["quat"]]
+        R = quat_matrices(quat / np.linalg.norm(quat, axis=1)[:, None])
+        out = np.zeros((len(times), 4))
+        out[:, 1:3] = core.powers(times, x, R, v, np.einsum("kij,kj->ki", R, om_b), eta, eta_dot)
+        if core.load is not None:
+            out[:, 3] = v @ core.load[:3] + eta_dot @ core.load[6:]
+        return out
 
     def output_rows(self, model, times, states):
         """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),

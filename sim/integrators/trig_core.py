@@ -480,6 +480,18 @@ class TrigCore:
             drive = float(fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot)
         return drive, 0.0 if self.damping is None else float(self.damping @ (eta_dot * eta_dot))
 
+    def powers(self, times, x, R, v, omega, eta, eta_dot) -> np.ndarray:
+        """:meth:`power` of K states at the times ``times`` (K,) s (``x``, ``v``, ``omega`` (K, 3), ``R`` (K, 3, 3),
+        ``eta``, ``eta_dot`` (K, NM)): ``(P_drive, P_damping)`` (K, 2) W."""
+        out = np.zeros((len(times), 2))
+        if self.controller is not None:
+            r = self.levers(R, eta)
+            fd = self.drive_forces(times, x[:, None] + r, r, v, omega, eta, eta_dot)
+            out[:, 0] = np.einsum("kc,kc->k", fd, np.concatenate([v, omega, eta_dot], axis=1))
+        if self.damping is not None:
+            out[:, 1] = (eta_dot * eta_dot) @ self.damping
+        return out
+
     # ------------------------------------------------------------------ constraints
     def tables(self, P: np.ndarray):
         """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at points ``P`` (..., >= 2) m (the
@@ -498,16 +510,18 @@ class TrigCore:
 
     def levers(self, R, eta) -> np.ndarray:
         """The feet from the mass centre ``r`` (3, 3) m, b1: ``R s_k``; with a flexible cart in its mean axes
-        ``R (s_k + Psi_k eta)``."""
-        s = self.s if self.foot_modes is None else self.s + self.foot_modes @ eta
-        return s @ R.T
+        ``R (s_k + Psi_k eta)``.  Of one state (``R`` (3, 3), ``eta`` (NM,)) or of K ((K, 3, 3), (K, NM) ->
+        (K, 3, 3))."""
+        s = self.s if self.foot_modes is None else self.s + np.einsum("pcn,...n->...pc", self.foot_modes, eta)
+        return s @ R.T if R.ndim == 2 else np.einsum("kij,kpj->kpi", R, np.broadcast_to(s, R.shape))
 
     def foot_velocities(self, R, v, omega_s, r, eta_dot) -> np.ndarray:
         """The feet's velocities (3, 3) m/s, b1: ``v + omega x r_k`` (``omega_s`` space components, ``r`` from
-        :meth:`levers`); with a flexible cart in its mean axes plus ``R Psi_k eta_dot``."""
-        out = v + cross(omega_s, r)
+        :meth:`levers`); with a flexible cart in its mean axes plus ``R Psi_k eta_dot``.  Of one state or of K
+        (``v``, ``omega_s`` (K, 3), ``r`` (K, 3, 3), ``eta_dot`` (K, NM); ``R`` may be None without the cart)."""
+        out = v[..., None, :] + cross(omega_s[..., None, :], r)
         if self.foot_modes is not None:
-            out += (self.foot_modes @ eta_dot) @ R.T
+            out += np.einsum("...ij,...pj->...pi", R, np.einsum("pcn,...n->...pc", self.foot_modes, eta_dot))
         return out
 
     def rows(self, x, R, eta):
@@ -568,19 +582,29 @@ class TrigCore:
         # From F_xy, or the last solve moved with the feet (a Newton iterate, the next step: one or two
         # evaluations fewer); the start changes only how fast it converges.
         P = np.array(F[:, :2], dtype=float) if last is None else last[2][0] + (F[:, :2] - last[0][:, :2])
+        P, smp, A = self.material_points(P[None], F[None], eta[None])
+        solved = (P[0], smp, A[0])
+        self._material_last = (np.array(F, dtype=float), np.array(eta, dtype=float), solved)
+        return solved
+
+    def material_points(self, P: np.ndarray, F: np.ndarray, eta: np.ndarray):
+        """:meth:`material` for K states at once, Newton's method from the guesses ``P`` (K, 3, 2) m, the feet
+        ``F`` (K, 3, 3) m and the modes ``eta`` (K, NM); one point evaluation of the 3 K points per iteration.
+        Returns ``(P (K, 3, 2), sample, A (K, 3, 2, 2))``, the sample of the 3 K points in state order (its
+        arrays (3 K, 3, NM))."""
+        K = len(F)
+        ae = self.amp * eta
         for _ in range(MATERIAL_MAX_ITER):
-            smp = self.basis.evaluate(P[:, 0], P[:, 1])
-            ae = self.amp * eta
-            A = np.empty((3, 2, 2))
-            A[:, :, 0] = smp.ux[:, :2, :] @ ae
-            A[:, :, 1] = smp.uy[:, :2, :] @ ae
-            A[:, 0, 0] += 1.0
-            A[:, 1, 1] += 1.0
-            res = P + smp.u[:, :2, :] @ ae - F[:, :2]
+            smp = self.basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
+            A = np.empty((K, 3, 2, 2))
+            A[..., 0] = _per_state(smp.ux[:, :2], ae)
+            A[..., 1] = _per_state(smp.uy[:, :2], ae)
+            A[..., 0, 0] += 1.0
+            A[..., 1, 1] += 1.0
+            res = P + _per_state(smp.u[:, :2], ae) - F[..., :2]
             if np.abs(res).max() <= MATERIAL_TOL:
                 break
-            P = P - np.linalg.solve(A, res[:, :, None])[:, :, 0]
-        self._material_last = (np.array(F, dtype=float), np.array(eta, dtype=float), (P, smp, A))
+            P = P - np.linalg.solve(A, res[..., None])[..., 0]
         return P, smp, A
 
     def _general_rows(self, F, r, eta):
@@ -616,14 +640,28 @@ class TrigCore:
         their rates, from the feet ``F`` (3, 3) m and their velocities ``Fdot`` (3, 3) m/s: the feet's
         own x, y on a transverse body; on the truss from :meth:`material`, ``P_dot = A^-1 (Fdot_xy -
         u_xy(P) eta_dot)``.  Planar, (6,) each: the x, y of A, B, C."""
-        if self.planar:
-            return F[:, :2].ravel(), Fdot[:, :2].ravel()
-        if self.transverse:
-            P, Pd = F[:, :2], Fdot[:, :2]
-        else:
+        solved = None
+        if not (self.planar or self.transverse):
             P, smp, A = self.material(F, eta)
-            Pd = np.linalg.solve(A, (Fdot[:, :2] - smp.u[:, :2, :] @ (self.amp * eta_dot))[:, :, None])[:, :, 0]
-        return (np.array([P[0, 0], P[1, 0], P[2, 0], P[2, 1]]), np.array([Pd[0, 0], Pd[1, 0], Pd[2, 0], Pd[2, 1]]))
+            solved = (P[None], smp, A[None])
+        xi, xi_dot = self.contact_coordinates_many(F[None], Fdot[None], eta[None], eta_dot[None], solved)
+        return xi[0], xi_dot[0]
+
+    def contact_coordinates_many(self, F, Fdot, eta, eta_dot, solved=None):
+        """:meth:`contact_coordinates` of K states: ``xi``, ``xi_dot`` (K, 4) (planar (K, 6)) from ``F``, ``Fdot``
+        (K, 3, 3) and ``eta``, ``eta_dot`` (K, NM); on the truss the material points of :meth:`material_points`
+        (or ``solved``, its result for these feet)."""
+        K = len(F)
+        if self.planar:
+            return F[..., :2].reshape(K, 6), Fdot[..., :2].reshape(K, 6)
+        if self.transverse:
+            P, Pd = F[..., :2], Fdot[..., :2]
+        else:
+            P, smp, A = solved if solved is not None else self.material_points(F[..., :2].copy(), F, eta)
+            rel = Fdot[..., :2] - _per_state(smp.u[:, :2], self.amp * eta_dot)
+            Pd = np.linalg.solve(A, rel[..., None])[..., 0]
+        return (np.stack([P[:, 0, 0], P[:, 1, 0], P[:, 2, 0], P[:, 2, 1]], axis=1),
+                np.stack([Pd[:, 0, 0], Pd[:, 1, 0], Pd[:, 2, 0], Pd[:, 2, 1]], axis=1))
 
     def drive_force(self, t: float, x, R, v, omega_s, eta, eta_dot, t_piece: float | None = None) -> np.ndarray:
         """The MT drive's generalised force (6 + NM,) on ``[x, rotation, eta]`` at a state at time t (s).
@@ -634,15 +672,37 @@ class TrigCore:
         at A1 (``-U(A1)^T F t_hat``): ``Phi_A^T (F t_hat)`` of :func:`tricontact.sim.bodies.drive.applied_loads`
         in these coordinates.
         """
-        r = self.s @ R.T
+        r = self.levers(R, eta)
         F = x + r
-        xi, xi_dot = self.contact_coordinates(F, v + cross(omega_s, r), eta, eta_dot)
-        force = self.controller.force(t, float(xi[0]), float(xi_dot[0]), t_piece)[0]
+        solved = None
+        if not self.transverse:
+            P, smp, A = self.material(F, eta)
+            solved = (P[None], smp, A[None])
+        return self.drive_forces(np.array([t]), F[None], r[None], v[None], omega_s[None], eta[None], eta_dot[None],
+                                 None if t_piece is None else [t_piece], solved)[0]
+
+    def drive_forces(self, times, F, r, v, omega_s, eta, eta_dot, t_pieces=None, solved=None) -> np.ndarray:
+        """:meth:`drive_force` of K states (K, 6 + NM) at the times ``times`` (K,) s: feet ``F`` and their levers
+        ``r`` (K, 3, 3), ``v``, ``omega_s`` (K, 3), ``eta``, ``eta_dot`` (K, NM); ``t_pieces`` (K,) or None
+        (:meth:`drive_force`'s ``t_piece``), ``solved`` the truss's material points of these feet, or None."""
+        K = len(F)
+        if not self.transverse and solved is None:
+            solved = self.material_points(F[..., :2].copy(), F, eta)
+        xi, xi_dot = self.contact_coordinates_many(F, self.foot_velocities(None, v, omega_s, r, eta_dot), eta,
+                                                   eta_dot, solved)
+        force = np.array([self.controller.force(float(t), float(s), float(sd), None if t_pieces is None else tp)[0]
+                          for t, s, sd, tp in zip(times, xi[:, 0], xi_dot[:, 0],
+                                                  t_pieces if t_pieces is not None else times)])
         # The modes at A1: the material solve's sample at foot A (A1 to MATERIAL_TOL), or evaluated there.
-        smp = self.material(F, eta)[1] if not self.transverse else self.basis.evaluate(xi[:1], np.array([self.yr]))
-        tx = np.array([1.0, 0.0, 0.0]) + smp.ux[0] @ (self.amp * eta)
-        f_vec = force * tx / np.linalg.norm(tx)
-        return np.concatenate([f_vec, cross(r[0], f_vec), -(self.amp * smp.u[0]).T @ f_vec])
+        if solved is not None:
+            U, Ux = (a.reshape(K, 3, 3, -1)[:, 0] for a in (solved[1].u, solved[1].ux))
+        else:
+            smp = self.basis.evaluate(xi[:, 0], np.full(K, self.yr))
+            U, Ux = smp.u, smp.ux
+        tx = np.einsum("kcn,kn->kc", Ux, self.amp * eta)          # the deformed rail's tangent at A1
+        tx[:, 0] += 1.0
+        f_vec = (force / np.linalg.norm(tx, axis=1))[:, None] * tx
+        return np.concatenate([f_vec, cross(r[:, 0], f_vec), -np.einsum("kcn,kc->kn", self.amp * U, f_vec)], axis=1)
 
     def base_force(self, t: float, x, R, v, omega_s, eta, eta_dot) -> np.ndarray:
         """The moving base's fictitious generalised force (6 + NM,) on ``[x, rotation, eta]`` at a state at
@@ -815,6 +875,13 @@ class TrigCore:
             lam = lam - dgetrs(lu[0], lu[1], res)[0]
             G1 = G1n
         return None
+
+
+def _per_state(U: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``sum_n U[3 k + p, c, n] e[k, n]``: a sample of K states' three points (3 K, C, NM) against their modal
+    vectors ``e`` (K, NM) -> (K, 3, C)."""
+    K = len(e)
+    return np.einsum("kpcn,kn->kpc", U.reshape(K, 3, U.shape[1], U.shape[2]), e)
 
 
 def _linear_force_flow(s, h, e0, d0, fa, fb, Omega, damping=None):

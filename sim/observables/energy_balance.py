@@ -188,25 +188,38 @@ class WorkSampler:
     def __iter__(self):
         times = self.times
         pieces = [self._pieces(a, b) for a, b in zip(times[:-1], times[1:])] + [[]]
-        grid = []
+        grid, node = [], []
         for t0, parts in zip(times, pieces):
             grid.append(t0)
+            node.append(False)
             for a, b in parts:
                 grid += list(gauss_nodes(a, b, self.nodes)[0])
-        # The samples and the nodes in blocks (a method that batches its steps takes them from its batches).
-        stream = ((t, state) for tb, states in self.sim.sample_blocks(np.array(grid), self.should_stop)
-                  for t, state in zip(tb.tolist(), states))
-        formulation_power = self.sim.formulation.power_terms
+                node += [True] * self.nodes
+        node = np.array(node)
+        power_rows = self.sim.formulation.power_rows
 
-        def terms(t: float) -> np.ndarray:            # the next node's state: the one at t
-            ts, state = next(stream)
-            return formulation_power(self.model, state, ts)
+        def stream():
+            # The samples and the nodes in blocks (a method that batches its steps takes them from its batches),
+            # the nodes' powers a block at a time (power_rows).
+            done = 0
+            for tb, states in self.sim.sample_blocks(np.array(grid), self.should_stop):
+                at = node[done:done + len(tb)]
+                done += len(tb)
+                powers = np.full((len(tb), 4), np.nan)
+                if at.any():
+                    powers[at] = power_rows(self.model, tb[at], states[at])
+                yield from zip(tb.tolist(), states, powers)
+
+        samples = stream()
+
+        def terms(t: float) -> np.ndarray:            # the next node's power: the one at t
+            return next(samples)[2]
 
         for parts in pieces:
-            sample = next(stream, None)
+            sample = next(samples, None)
             if sample is None:                         # the run stopped
                 return
-            yield sample
+            yield sample[:2]
             try:
                 for a, b in parts:
                     self.works = self.works + gauss_legendre(terms, a, b, self.nodes)

@@ -153,6 +153,34 @@ def test_the_truss_material_points_solve_the_face_map(truss_model):
     assert np.allclose(A[:, :, 0], np.eye(2)[0] + smp.ux[:, :2, :] @ eta, rtol=0, atol=1e-15)
 
 
+#: K states' material points, contact coordinates and drive and damping powers at once against one state at a
+#: time: the same Newton to MATERIAL_TOL (1e-13 m) from other starts, so the points and rates agree to a few
+#: times it and the powers (~0.1 W) to rounding of that.
+BLOCK_MATCH = 1e-12
+
+
+def test_k_states_at_once_are_each_states_own():
+    """TrigCore.contact_coordinates_many and TrigInertial.power_rows (the samples between step ends and the work's
+    Gauss nodes of a batch) against contact_coordinates and power_terms of each state."""
+    from tricontact.sim.integrators.trig import ConstrainedTrig, TrigInertial
+
+    model = build_model(load_scene("mt-truss", {"output.t_end": 60.0, "solver.method": "trig4", "solver.dt": DT,
+                                                "solver.formulation": "inertial", "solver.stabilization": "none"}))
+    times = np.linspace(0.0, 60.0, 13)                     # the move starts, runs and settles
+    states = np.array([y for _, y in Simulation(model).states_at(times)])
+    form = TrigInertial(model)
+    powers = form.power_rows(model, times, states)
+    assert np.abs(powers[:, 1]).max() > 0.0 and np.abs(powers[:, 2]).max() > 0.0      # the drive and the damping
+    for t, y, p in zip(times, states, powers):
+        np.testing.assert_allclose(p, form.power_terms(model, y, t), rtol=BLOCK_MATCH, atol=BLOCK_MATCH)
+    solver = ConstrainedTrig(None, 0.0, states[0], 60.0, dt=DT, model=model, kernel="numpy")
+    refreshed = states.copy()
+    refreshed[:, solver.sl["xi"]] = refreshed[:, solver.sl["xi_dot"]] = 0.0
+    solver._refresh_xi(refreshed)
+    for got, y in zip(refreshed, states):
+        np.testing.assert_allclose(got, y, rtol=0, atol=BLOCK_MATCH)
+
+
 #: The shipped mt-truss (the MT's PD drive, 0.5 % modal damping) on trig4 at this step, s, against
 #: DOP853 on the hinge chain over T_END: measured 1.9e-10 m (Y) at 0.05 s, 2.3e-9 m at 0.1 s.
 DRIVEN_DT = 0.05
