@@ -480,24 +480,32 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
 
 #: The off-grid table (--off-grid): per mode count, the trig step that divides dt_out 0.1 s, the one that does not,
 #: and the simulated time, s (1024 modes: the resonances' bound 0.1/11 s against 0.009 s, issue 13's pair).
-OFF_GRID_SETTINGS = {4: (0.01, 0.009, 100.0), 100: (0.01, 0.009, 100.0), 1024: (0.1 / 11, 0.009, 20.0)}
+OFF_GRID_SETTINGS = (("paper, 4 modes", "paper", {"plate.modes": 4}, 0.01, 0.009, 100.0),
+                     ("paper, 100 modes", "paper", {"plate.modes": 100}, 0.01, 0.009, 100.0),
+                     ("paper, 1024 modes", "paper", {"plate.modes": 1024}, 0.1 / 11, 0.009, 20.0),
+                     # the MT's drive and damping: their work integrated between the samples (every 0.5 s)
+                     ("mt-truss", "mt-truss", {}, 0.05, 0.045, 60.0),
+                     ("paper-flexible-cart", "paper-flexible-cart", {}, 0.01, 0.009, 100.0))
 
 
 def off_grid_table() -> list[dict]:
     """CPU of a whole run (steps, samples every 0.1 s, channels; the kernel loaded, least of
     :data:`SCENES_REPEATS`) with a ``trig`` step that divides dt_out against one that does not, whose samples
     fall between step ends (their dense output, from the batches since this stop)."""
-    from tricontact.sim import run
+    from tricontact.sim import build_model, load_scene, run
     rows = []
-    for modes, (dt_on, dt_off, t_end) in OFF_GRID_SETTINGS.items():
+    for label, scene, overrides, dt_on, dt_off, t_end in OFF_GRID_SETTINGS:
         cpu = {}
         for dt in (dt_on, dt_off):
-            model = build(modes, **{"solver.method": "trig", "solver.dt": dt, "solver.formulation": "inertial",
-                                    "solver.stabilization": "none", "solver.kernel": "numba"})
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")          # equal-frequency pairs cut at some NM
+                model = build_model(load_scene(scene, {**overrides, "solver.method": "trig", "solver.dt": dt,
+                                                       "solver.formulation": "inertial", "solver.stabilization": "none",
+                                                       "solver.kernel": "numba"}))
             run(model, t_end=min(t_end, 5.0))
             cpu[dt] = min(run(model, t_end=t_end).cpu_seconds for _ in range(SCENES_REPEATS))
-        rows.append(dict(modes=modes, dt_on=dt_on, dt_off=dt_off, cpu_on=cpu[dt_on], cpu_off=cpu[dt_off]))
-        print(f"| {modes} | {t_end:g} s | {dt_on:.4g} s: {cpu[dt_on]:.3f} s | {dt_off:.4g} s: {cpu[dt_off]:.3f} s "
+        rows.append(dict(case=label, dt_on=dt_on, dt_off=dt_off, cpu_on=cpu[dt_on], cpu_off=cpu[dt_off]))
+        print(f"| {label} | {t_end:g} s | {dt_on:.4g} s: {cpu[dt_on]:.3f} s | {dt_off:.4g} s: {cpu[dt_off]:.3f} s "
               f"| {cpu[dt_off] / cpu[dt_on]:.2f} | {t_end / cpu[dt_off]:.0f} |", flush=True)
     return rows
 
@@ -541,7 +549,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     limits = _blas_single_thread()
     if args.off_grid:
-        print("| modes | run | dividing step: CPU | non-dividing step: CPU | ratio | RTF of the latter |\n"
+        print("| case | run | dividing step: CPU | non-dividing step: CPU | ratio | RTF of the latter |\n"
               "|---|---|---|---|---|---|")
         off_grid_table()
         return
