@@ -53,7 +53,9 @@ and the formulation (the paper's approach 1, "eliminated", or approach 2, "augme
 cart with it (its feet stay on the drawn plate); the simulation is not affected.
 
 **Other presets.** *paper-flexible-cart*: the same plate with a cart whose three legs bend
-and stretch (drawn as grey polylines; the exaggeration bends them too). *paper-planar*:
+and stretch (drawn as grey polylines; the exaggeration bends them too), modelled in its mean
+axes: the frame that follows the deformed cart's mass centre and mean rotation, in which the
+legs' motion carries no momentum of its own, so that the fast trigonometric step runs it. *paper-planar*:
 all three feet free over the plate, the cart drifting in x, y and yaw. *paper-rotating-base*:
 the plate's base spins slowly about its normal; the scene is drawn in the spinning frame,
 and since the base does work the readout shows the energy balance E - E0 - W instead of a
