@@ -640,12 +640,17 @@ class TrigCore:
         their rates, from the feet ``F`` (3, 3) m and their velocities ``Fdot`` (3, 3) m/s: the feet's
         own x, y on a transverse body; on the truss from :meth:`material`, ``P_dot = A^-1 (Fdot_xy -
         u_xy(P) eta_dot)``.  Planar, (6,) each: the x, y of A, B, C."""
-        solved = None
-        if not (self.planar or self.transverse):
-            P, smp, A = self.material(F, eta)
-            solved = (P[None], smp, A[None])
-        xi, xi_dot = self.contact_coordinates_many(F[None], Fdot[None], eta[None], eta_dot[None], solved)
+        xi, xi_dot = self.contact_coordinates_many(F[None], Fdot[None], eta[None], eta_dot[None],
+                                                   self._material_one(F, eta))
         return xi[0], xi_dot[0]
+
+    def _material_one(self, F, eta):
+        """:meth:`material` of one state's feet as the K = 1 result of :meth:`material_points` (its memo kept), or
+        None on a transverse body."""
+        if self.transverse:
+            return None
+        P, smp, A = self.material(F, eta)
+        return P[None], smp, A[None]
 
     def contact_coordinates_many(self, F, Fdot, eta, eta_dot, solved=None):
         """:meth:`contact_coordinates` of K states: ``xi``, ``xi_dot`` (K, 4) (planar (K, 6)) from ``F``, ``Fdot``
@@ -674,25 +679,22 @@ class TrigCore:
         """
         r = self.levers(R, eta)
         F = x + r
-        solved = None
-        if not self.transverse:
-            P, smp, A = self.material(F, eta)
-            solved = (P[None], smp, A[None])
         return self.drive_forces(np.array([t]), F[None], r[None], v[None], omega_s[None], eta[None], eta_dot[None],
-                                 None if t_piece is None else [t_piece], solved)[0]
+                                 [t_piece], self._material_one(F, eta))[0]
 
     def drive_forces(self, times, F, r, v, omega_s, eta, eta_dot, t_pieces=None, solved=None) -> np.ndarray:
         """:meth:`drive_force` of K states (K, 6 + NM) at the times ``times`` (K,) s: feet ``F`` and their levers
         ``r`` (K, 3, 3), ``v``, ``omega_s`` (K, 3), ``eta``, ``eta_dot`` (K, NM); ``t_pieces`` (K,) or None
-        (:meth:`drive_force`'s ``t_piece``), ``solved`` the truss's material points of these feet, or None."""
+        (:meth:`drive_force`'s ``t_piece`` per state, None: the piece holding t), ``solved`` the truss's material
+        points of these feet, or None.  (No flexible cart: a drive with one is refused.)"""
         K = len(F)
         if not self.transverse and solved is None:
             solved = self.material_points(F[..., :2].copy(), F, eta)
         xi, xi_dot = self.contact_coordinates_many(F, self.foot_velocities(None, v, omega_s, r, eta_dot), eta,
                                                    eta_dot, solved)
-        force = np.array([self.controller.force(float(t), float(s), float(sd), None if t_pieces is None else tp)[0]
-                          for t, s, sd, tp in zip(times, xi[:, 0], xi_dot[:, 0],
-                                                  t_pieces if t_pieces is not None else times)])
+        pieces = [None] * K if t_pieces is None else t_pieces
+        force = np.array([self.controller.force(float(t), float(s), float(sd), tp)[0]
+                          for t, s, sd, tp in zip(times, xi[:, 0], xi_dot[:, 0], pieces)])
         # The modes at A1: the material solve's sample at foot A (A1 to MATERIAL_TOL), or evaluated there.
         if solved is not None:
             U, Ux = (a.reshape(K, 3, 3, -1)[:, 0] for a in (solved[1].u, solved[1].ux))
