@@ -115,11 +115,12 @@ class Contacts:
 
 def feet_b2(model: Model, eta: np.ndarray | None = None) -> np.ndarray:
     """Feet A2, B2, C2 in b2 relative to the mass centre, (3, 3) m: the scene's legs; with a flexible cart in its
-    mean axes (``model.foot_modes``) and the modal state ``eta`` (NM,), moved by its modes, ``s_k + Psi_k eta``."""
+    mean axes (``model.foot_modes``) and the modal state ``eta`` (NM,) or K of them (K, NM), moved by its modes,
+    ``s_k + Psi_k eta`` ((3, 3) or (K, 3, 3))."""
     c = model.scene.cart
     s = np.array([c.leg_a, c.leg_b, c.leg_c], dtype=float)
     if eta is not None and model.foot_modes is not None:
-        s += model.foot_modes @ eta
+        s = s + np.einsum("pcn,...n->...pc", model.foot_modes, eta)
     return s
 
 

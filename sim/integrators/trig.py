@@ -465,18 +465,17 @@ class ConstrainedTrig(OdeSolver):
         torque_b = np.einsum("kji,kj->ki", R, F[:, 3:6])
         wdot_b = (torque_b - cross(omega_b, omega_b @ c.Ib.T)) @ c.Ib_inv.T
         w_s, alpha_s = np.einsum("kij,kj->ki", R, omega_b)[:, None], np.einsum("kij,kj->ki", R, wdot_b)[:, None]
-        r = np.einsum("fj,kij->kfi", c.s, R)                # (K, 3, 3): the feet from the mass centre, b1
-        wr = cross(w_s, r)
-        vf = v[:, None] + wr
-        af = a[:, None] + cross(alpha_s, r) + cross(w_s, wr)
-        if c.foot_modes is not None:   # unused: a flexible cart's feet between step ends from the state (_refresh_xi)
+        if c.xi_from_configuration:    # unused: xi, xi_dot between step ends come from the state (_refresh_xi)
             xi_dot = xi_ddot = 0.0
-        elif c.planar:           # xi are the feet's x, y (all six): their rates and accelerations
-            xi_dot, xi_ddot = vf[:, :, :2].reshape(len(Y), -1), af[:, :, :2].reshape(len(Y), -1)
-        elif c.transverse:       # xi are the feet's x, y: their rates and accelerations
-            xi_dot, xi_ddot = (np.stack([u[:, 0, 0], u[:, 1, 0], u[:, 2, 0], u[:, 2, 1]], axis=1) for u in (vf, af))
-        else:                    # unused: xi, xi_dot between step ends come from the state (_refresh_xi)
-            xi_dot = xi_ddot = 0.0
+        else:                    # xi are the rigid cart's feet's x, y: their rates and accelerations
+            r = np.einsum("fj,kij->kfi", c.s, R)            # (K, 3, 3): the feet from the mass centre, b1
+            wr = cross(w_s, r)
+            vf = v[:, None] + wr
+            af = a[:, None] + cross(alpha_s, r) + cross(w_s, wr)
+            if c.planar:         # all six
+                xi_dot, xi_ddot = vf[:, :, :2].reshape(len(Y), -1), af[:, :, :2].reshape(len(Y), -1)
+            else:
+                xi_dot, xi_ddot = (np.stack([u[:, 0, 0], u[:, 1, 0], u[:, 2, 0], u[:, 2, 1]], axis=1) for u in (vf, af))
         eta, eta_dot = Y[:, sl["eta"]], Y[:, sl["eta_dot"]]
         damping = 0.0 if c.damping is None else c.damping * eta_dot
         out = np.empty_like(Y)
@@ -503,7 +502,8 @@ class ConstrainedTrig(OdeSolver):
         """States (K, n) at the times ``t`` (K,) s, sample j inside step j of ``steps`` (:meth:`dense_steps`; or one
         step for all): cubic Hermite for the cart and xi from the step's end states and derivatives; the modes by
         their exact response to the step's linear force, the end defect spread linearly; on a body with in-plane
-        mode components xi and xi_dot recomputed from the interpolated configuration.  A step's dense output
+        mode components and under a flexible cart xi and xi_dot recomputed from the interpolated configuration
+        (``TrigCore.xi_from_configuration``).  A step's dense output
         (:meth:`dense_output`) and the samples between step ends of a batch
         (:meth:`tricontact.sim.integrators.stepper.Stepper.advance_sampling`)."""
         c, se, sd = self.core, self.sl["eta"], self.sl["eta_dot"]
@@ -516,7 +516,7 @@ class ConstrainedTrig(OdeSolver):
                                   (y0[:, se], y0[:, sd], fa[:, 6:], fb[:, 6:])), c.Omega, c.damping)
         out[:, se] = e + u * de
         out[:, sd] = d + u * dd
-        if not c.transverse or c.foot_modes is not None:
+        if c.xi_from_configuration:
             self._refresh_xi(out)
         return out
 
@@ -824,22 +824,24 @@ class TrigInertial(Inertial):
         prescribed = prescribed_drive(model) is not None
         if model.base is not None or ((has_load(model.scene) or prescribed) and not driven_rows_apply(model)):
             return super().power_terms(model, y, t)
-        st = core.unpack(y)
-        R = quat_matrix(st.quat / np.linalg.norm(st.quat))
-        drive, damping = core.power(t, st.x, R, st.v, R @ st.omega, st.eta, st.eta_dot)
+        out = self._block_powers(np.array([t]), y[None])[0]
         if prescribed:                         # its multiplier's power, from the rows' saddle-point solve
-            drive = driven_outputs(model, y, t)["drive"][5]
-        load = 0.0 if core.load is None else float(core.load[:3] @ st.v + core.load[6:] @ st.eta_dot)
-        return np.array([0.0, drive, damping, load])
+            out[1] = driven_outputs(model, y, t)["drive"][5]
+        return out
 
     def power_rows(self, model, times, states):
         """:meth:`power_terms` of K states (K, 4) W: with a PD drive, modal damping and the ``[load]`` (no moving
-        base, no prescribed drive) in one block (:meth:`TrigCore.powers`: the truss's material points of all K
-        states solved together); otherwise state by state."""
-        core = self._core
+        base, no prescribed drive) in one block (:meth:`_block_powers`); otherwise state by state."""
         if (model.base is not None or prescribed_drive(model) is not None
                 or (has_load(model.scene) and not driven_rows_apply(model))):
             return super().power_rows(model, times, states)
+        return self._block_powers(times, states)
+
+    def _block_powers(self, times, states) -> np.ndarray:
+        """``(0, P_drive, P_damping, P_load)`` (K, 4) W of K inertial states at ``times`` (K,) s: the PD drive's
+        and the damping's from :meth:`TrigCore.powers` (the truss's material points of all K states solved
+        together), the load's force on the velocities."""
+        core = self._core
         sl = core._slices
         x, v, om_b, eta, eta_dot = (states[:, sl[k]] for k in ("x", "v", "omega", "eta", "eta_dot"))
         quat = states[:, sl["quat"]]

@@ -323,6 +323,10 @@ class TrigCore:
         self.foot_modes = model.foot_modes
         #: The cart's modes: the last ``n_cart`` of the NM.
         self.n_cart = 0 if self.foot_modes is None else model.n_modes - model.n_plate_modes
+        #: Whether ``xi`` and ``xi_dot`` between step ends are recomputed from the interpolated configuration
+        #: (the truss's material points, a flexible cart's moving feet) instead of interpolated as the rigid
+        #: cart's feet's x, y (``ConstrainedTrig.dense_states``).
+        self.xi_from_configuration = not self.transverse or self.foot_modes is not None
         if self.sine_tables:        # the cart's columns: amplitude 0 (no plate displacement), harmonics 0
             pad = np.zeros(self.n_cart)
             self.kx, self.ky = np.concatenate([plate.kx, pad]), np.concatenate([plate.ky, pad])
@@ -473,20 +477,18 @@ class TrigCore:
         """``(P_drive, P_damping)`` W at a state at time t (s) (``omega`` the space-frame angular velocity):
         the drive's generalised force (:meth:`drive_force`) on the velocities ``[v, omega, eta_dot]``, and the
         damping's ``sum c eta_dot^2``; 0 for what the model does not have (the configuration is unused
-        without a drive)."""
-        drive = 0.0
-        if self.controller is not None:
-            fd = self.drive_force(t, x, R, v, omega, eta, eta_dot, t_piece)
-            drive = float(fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot)
-        return drive, 0.0 if self.damping is None else float(self.damping @ (eta_dot * eta_dot))
+        without a drive).  :meth:`powers` of one state."""
+        config = (None if a is None else a[None] for a in (x, R, v, omega, eta))   # None without a drive
+        drive, damping = self.powers(np.array([t]), *config, eta_dot[None], [t_piece])[0]
+        return float(drive), float(damping)
 
-    def powers(self, times, x, R, v, omega, eta, eta_dot) -> np.ndarray:
+    def powers(self, times, x, R, v, omega, eta, eta_dot, t_pieces=None) -> np.ndarray:
         """:meth:`power` of K states at the times ``times`` (K,) s (``x``, ``v``, ``omega`` (K, 3), ``R`` (K, 3, 3),
-        ``eta``, ``eta_dot`` (K, NM)): ``(P_drive, P_damping)`` (K, 2) W."""
+        ``eta``, ``eta_dot`` (K, NM); ``t_pieces`` as :meth:`drive_forces`'): ``(P_drive, P_damping)`` (K, 2) W."""
         out = np.zeros((len(times), 2))
         if self.controller is not None:
             r = self.levers(R, eta)
-            fd = self.drive_forces(times, x[:, None] + r, r, v, omega, eta, eta_dot)
+            fd = self.drive_forces(times, x[:, None] + r, r, v, omega, eta, eta_dot, t_pieces)
             out[:, 0] = np.einsum("kc,kc->k", fd, np.concatenate([v, omega, eta_dot], axis=1))
         if self.damping is not None:
             out[:, 1] = (eta_dot * eta_dot) @ self.damping

@@ -82,9 +82,7 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     K, nm = len(Y), model.n_modes
     m, Ib, Ib_inv = model.mass, model.inertia, model.inertia_inv
     Psi = model.foot_modes                                     # a flexible cart in its mean axes, or None
-    s = np.broadcast_to(feet_b2(model), (K, 3, 3))             # (K, 3, 3) feet in b2 (inertial.feet_b2)
-    if Psi is not None:
-        s = s + np.einsum("pcn,kn->kpc", Psi, eta)
+    s = np.broadcast_to(feet_b2(model, eta), (K, 3, 3))        # (K, 3, 3) feet in b2
     R = quat_matrices(Y[:, sl["quat"]])
     # Contacts (inertial.contacts): the body at the stored material points A1, B1, C1.
     P = np.empty((K, 3, 2))
