@@ -38,7 +38,7 @@ from .scenes.scene import CartParams, Scene, available_scenes, load_scene, parse
 from .scenes.methods import (FIXED_STEP, FORMULATIONS, HEADLESS_ACCURACY, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS,
                              AutoPlan, implied_settings, plan_auto)
 from .bodies.registry import BODIES, FlexibleBody, body_of
-from .bodies.drive import summary_lines as drive_summary_lines
+from .bodies.drive import arrival_time, summary_lines as drive_summary_lines
 from .model import Model, build_model
 from .contact.constraints import material_points
 from .contact.kinematics import cart_points_exact, cart_rotation, mass_centre
@@ -49,7 +49,7 @@ from .observables.energy_parts import ENERGY_PARTS, energy_parts, mode_energies
 from .integrators.trig import load_kernel_in_background, resonance_note
 from .io.trajectory import Trajectory, column_selection, read_csv, select_columns, write_csv
 from .io.plots import plot_fig4
-from .runner import Simulation, estimate_error, run, sample_times
+from .runner import PlannedEnd, Simulation, estimate_error, planned_end, run, sample_times
 
 __all__ = [
     "HEADLESS_ACCURACY",
@@ -68,6 +68,6 @@ __all__ = [
     "work_sources", "ENERGY_PARTS", "energy_parts", "mode_energies",
     "drive_summary_lines", "base_summary_lines", "resonance_note", "load_kernel_in_background",
     # runs and their files
-    "Simulation", "estimate_error", "run", "sample_times", "Trajectory", "column_selection", "read_csv", "select_columns",
+    "Simulation", "estimate_error", "run", "sample_times", "PlannedEnd", "planned_end", "arrival_time", "Trajectory", "column_selection", "read_csv", "select_columns",
     "write_csv", "plot_fig4", "__version__",
 ]

@@ -21,6 +21,7 @@ from .bodies.basis import SimplySupportedPlate
 from .core.errors import Interrupted, NonFiniteState, RunStopped
 from .scenes.methods import OPEN_HORIZON, HEADLESS_ACCURACY, TRIG_METHODS, TRIG_ORDERS, plan_auto, plan_trig
 from .model import Model
+from .bodies.drive import arrival_time, profile_from_scene, settled_from
 from .io.trajectory import Trajectory
 from .observables.channels import channel_names, row
 from .integrators.stepper import Stepper, make_formulation, work_terms
@@ -290,6 +291,44 @@ def sample_times(t_end: float, dt_out: float) -> np.ndarray:
     return times
 
 
+@dataclasses.dataclass(frozen=True)
+class PlannedEnd:
+    """How a run of a scene ends (:func:`planned_end`).
+
+    ``kind``: ``"t_end"`` (at ``t``), ``"arrival"`` (a prescribed travel's arrival, known before the run:
+    ``t = arrival + after``) or ``"settle"`` (a PD drive's arrival, found during the run when it has settled
+    at ``drive.target``: the run ends ``max(after, drive.settle_hold)`` s after it, or at the cap ``t`` =
+    ``output.t_end`` if it never settles).  ``t`` (s) bounds the stepper; ``arrival`` (s, nan when found
+    during the run or none); ``after`` (s) of free vibration after the arrival (``output.after_arrival``).
+    """
+
+    kind: str
+    t: float
+    arrival: float = math.nan
+    after: float = 0.0
+
+
+def planned_end(scene, t_end: float | None = None) -> PlannedEnd:
+    """How a run of ``scene`` ends: at ``t_end`` (s) when given; else as ``output.end`` says: ``"t_end"`` at
+    ``output.t_end``, ``"arrival"`` on the drive's arrival (:func:`tricontact.sim.bodies.drive.arrival_time`)
+    plus ``output.after_arrival`` s."""
+    o = scene.output
+    if t_end is not None or o.end != "arrival":
+        return PlannedEnd("t_end", o.t_end if t_end is None else float(t_end))
+    arrival = arrival_time(scene)
+    if math.isfinite(arrival):
+        return PlannedEnd("arrival", arrival + o.after_arrival, arrival, o.after_arrival)
+    return PlannedEnd("settle", o.t_end, math.nan, o.after_arrival)
+
+
+def _arrival_words(scene) -> str:
+    """Where a scene's travel arrives, for a status line."""
+    d = scene.drive
+    if d.mode == "prescribed" and d.profile == "constant":
+        return f"at drive.end_station = {d.end_station:g} m"
+    return f"at drive.target = {d.target:g} m" + (", settled" if d.mode != "prescribed" else "")
+
+
 def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         method: str | None = None, tol: float | None = None,
         progress: Callable[[float, float], None] | None = None,
@@ -303,7 +342,8 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     status naming the reason.
     """
     out = model.scene.output
-    t_end = out.t_end if t_end is None else float(t_end)
+    end = planned_end(model.scene, t_end)
+    t_end = end.t
     dt_out = out.dt_out if dt_out is None else float(dt_out)
     cpu0 = time.process_time()
     sim = Simulation(model, t_end, method=method, tol=tol, **solver)
@@ -328,6 +368,10 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
 
         def block_rows(tb, states):
             return row(model, tb[0], samples.fill(sim.outputs(states[0], tb[0])))[None, :]
+    arrival, t_stop = end.arrival, (t_end if end.kind == "arrival" else math.inf)
+    settle = None
+    if end.kind == "settle":        # a PD drive: its arrival from the samples of s and s_dot
+        settle = (names.index("s"), names.index("s_dot"), profile_from_scene(model.scene).t_end)
     for tb, states, *works in blocks:
         values = block_rows(tb, states, *works)
         good = np.all(np.isfinite(values), axis=1)
@@ -338,6 +382,14 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
             sim.stepper.stopped = NonFiniteState(float(tb[bad]), "an output channel became non-finite")
             break
         rows.append(values)
+        if settle is not None and tb[-1] >= settle[2] and not math.isfinite(arrival):
+            so_far = np.concatenate(rows)
+            arrival = settled_from(so_far[:, 0], so_far[:, settle[0]], so_far[:, settle[1]], model.scene, settle[2])
+            if math.isfinite(arrival):
+                t_stop = arrival + max(end.after, model.scene.drive.settle_hold)
+        if tb[-1] >= t_stop * (1.0 - GRID_TOL):        # the travel is done: a clean end
+            rows[-1] = values[tb <= t_stop * (1.0 + GRID_TOL)]
+            break
         if progress is not None and time.perf_counter() - last > PROGRESS_INTERVAL:
             progress(float(tb[-1]), t_end)
             last = time.perf_counter()
@@ -345,8 +397,15 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     cpu = time.process_time() - cpu0
     counters = (f"steps {st.nsteps}, rhs evaluations {st.nfev}, projections {st.nprojections}, "
                 f"newton iterations {st.nnewton}, cpu {cpu:.3f} s")
-    if sim.stopped is None:
-        status = f"finished at t = {st.t:.6g} s ({counters})"
+    arrived = sim.stopped is None and math.isfinite(arrival)
+    t_last = float(rows[-1][-1, 0]) if rows and len(rows[-1]) else st.t
+    if arrived:
+        status = (f"finished at t = {t_last:.6g} s: crossing done, arrived {_arrival_words(model.scene)} at "
+                  f"t = {arrival:.6g} s, then {t_last - arrival:.6g} s after ({counters})")
+    elif sim.stopped is None:
+        why = (f": not arrived (the drive did not settle at drive.target by output.t_end = {t_end:g} s) "
+               if end.kind == "settle" else " ")
+        status = f"finished at t = {st.t:.6g} s{why}({counters})"
     else:
         status = f"{sim.stopped} ({counters})"
     header = {
@@ -355,6 +414,8 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         "options": f"{sim.describe()} small_angle={model.small_angle} "
                    f"t_end={t_end:g} dt_out={dt_out:g} modes={model.n_modes}",
         "method": sim.method_reason if sim.method_reason != "given" else f"{sim.method} (given)",
+        "end": (f"arrival at t = {arrival:.9g} s (crossing done), then {t_last - arrival:.9g} s after"
+                if arrived else "t_end" if sim.stopped is None else "stopped"),
         "mode order": mode_order(model.basis),
         "scene toml": model.scene.to_toml().strip(),
     }
@@ -365,6 +426,10 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     traj.method = sim.method
     traj.model = model                          # with the scene as run (overrides and auto's plan applied)
     traj.predicted_error = sim.plan.predicted if sim.plan is not None else math.nan
+    #: Why the run ended: "arrival" (the travel done, :func:`planned_end`), "t_end", or "stopped" (see status).
+    traj.ended = "arrival" if arrived else "t_end" if sim.stopped is None else "stopped"
+    #: When the travel arrived, s (nan: it did not, or the scene has none).
+    traj.arrival_time = float(arrival) if arrived else math.nan
     return traj
 
 

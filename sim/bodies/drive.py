@@ -103,12 +103,23 @@ class Profile:
 
 @dataclass(frozen=True)
 class ConstantSpeed:
-    """The constant-speed reference ``s = s0 + speed t`` (m, m/s) from t = 0, with no end."""
+    """The constant-speed reference ``s = s0 + speed t`` (m, m/s) from t = 0, to the end station ``end``
+    (m; nan: no end) where it stops: from the arrival ``t_end = (end - s0) / speed`` on, ``s = end`` at rest
+    (a buffer stop: the velocity jumps to zero there, a breakpoint of the run)."""
 
     s0: float
     speed: float
-    corners = ()          # its acceleration never jumps
-    t_end = np.inf        # it never comes to rest
+    end: float = np.nan
+
+    @property
+    def t_end(self) -> float:
+        """Time of the arrival at the end station, s (inf without one: it never comes to rest)."""
+        return (self.end - self.s0) / self.speed if np.isfinite(self.end) and self.speed != 0 else np.inf
+
+    @property
+    def corners(self) -> tuple[float, ...]:
+        """Where the reference jumps: its arrival, if it has one (s)."""
+        return (self.t_end,) if np.isfinite(self.t_end) else ()
 
     @property
     def distance(self) -> float:
@@ -117,6 +128,8 @@ class ConstantSpeed:
 
     def at(self, t: float) -> tuple[float, float, float]:
         """Reference position (m), velocity (m/s) and acceleration (m/s^2) at one time t (s)."""
+        if t >= self.t_end:
+            return self.end, 0.0, 0.0
         return self.s0 + self.speed * t, self.speed, 0.0
 
 
@@ -124,8 +137,34 @@ def profile_from_scene(scene) -> Profile | ConstantSpeed:
     """The scene's drive reference (``drive.profile``) starting at ``initial.a1_x``."""
     d = scene.drive
     if d.profile == "constant":
-        return ConstantSpeed(float(scene.initial.a1_x), float(d.speed))
+        return ConstantSpeed(float(scene.initial.a1_x), float(d.speed),
+                             float(d.end_station) if d.end_station != 0 else np.nan)
     return make_profile(scene.initial.a1_x, d.target, d.t_start, d.top_speed, d.acceleration)
+
+
+def arrival_time(scene) -> float:
+    """When the scene's travel arrives, s, where that is known before the run: a prescribed drive's
+    reference at rest at its end (``drive.end_station`` of a constant-speed travel, ``drive.target`` of a
+    trapezoid: :attr:`Profile.t_end`); nan for a PD drive (it arrives when it has settled at the target,
+    found during the run: :func:`settled_from`), a travel without an end, or no drive."""
+    d = scene.drive
+    if not d.enabled or d.mode != "prescribed":
+        return float("nan")
+    t = float(profile_from_scene(scene).t_end)
+    return t if np.isfinite(t) else float("nan")
+
+
+def settled_from(t: np.ndarray, s: np.ndarray, s_dot: np.ndarray, scene, t_ref_end: float) -> float:
+    """The arrival of a PD drive on the samples so far, s: the first sample time from which
+    ``|s - drive.target| <= drive.settle_tolerance`` and ``|s_dot| <= drive.settle_speed`` hold at every
+    sample to the last, not before the reference's rest ``t_ref_end`` (s), once they have held
+    ``drive.settle_hold`` s; nan before then.  ``t``, ``s``, ``s_dot`` (K,) s, m, m/s."""
+    d = scene.drive
+    keep = t >= t_ref_end
+    if not keep.any():
+        return float("nan")
+    ts = settling_time(t[keep], s[keep], s_dot[keep], d.target, d.settle_tolerance, d.settle_speed, d.settle_hold)
+    return ts
 
 
 def make_profile(s0: float, target: float, t0: float, top_speed: float, acceleration: float) -> Profile:
@@ -275,11 +314,14 @@ def prescribed_force(elim, tx_a: np.ndarray, lam: float) -> tuple[np.ndarray, fl
 def rhs_breakpoints(model) -> tuple[float, ...]:
     """Times (s) where the right-hand side jumps: the reference's acceleration corners, where the
     feed-forward force steps (none without a drive or feed-forward), or where a prescribed
-    travel's acceleration steps.  :class:`~tricontact.sim.integrators.stepper.Stepper`
+    travel's acceleration steps, and a constant-speed travel's stop at its end station (its velocity
+    jumps: the PD force too).  :class:`~tricontact.sim.integrators.stepper.Stepper`
     ends a step on each and restarts its method there, so that no step straddles a jump (an
     embedded error estimate does not control the error across one)."""
     ctrl = getattr(model, "controller", None)
-    if ctrl is None or (not ctrl.prescribed and ctrl.feedforward_mass == 0):
+    if ctrl is None:
+        return ()
+    if not ctrl.prescribed and ctrl.feedforward_mass == 0 and not isinstance(ctrl.profile, ConstantSpeed):
         return ()
     return tuple(sorted(set(ctrl.profile.corners)))
 

@@ -152,6 +152,7 @@ class DriveParams:
     # (s = initial.a1_x + speed t from t = 0, no end: output.t_end bounds the travel)
     profile: str = "trapezoid"
     speed: float = 0.0                      # of the "constant" profile, m/s (signed: < 0 travels toward x = 0)
+    end_station: float = 0.0                # m, where a "constant" travel ends: A1's material x at which the cart stops (0: no end)
 
 
 @dataclass(frozen=True)
@@ -171,6 +172,8 @@ class LoadParams:
 class OutputParams:
     t_end: float = 100.0
     dt_out: float = 0.1
+    end: str = "t_end"                      # what ends a run: "t_end" (at output.t_end) or "arrival" (the drive's travel done, tricontact.sim.runner.planned_end)
+    after_arrival: float = 0.0              # s of free vibration after the arrival before an output.end = "arrival" run ends
 
 
 @dataclass(frozen=True)

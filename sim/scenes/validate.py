@@ -168,6 +168,7 @@ def validate(scene) -> None:
     _finite_positive("output.dt_out", o.dt_out)
     _validate_truss_and_drive(scene)
     _validate_load_and_static(scene)
+    _validate_end(scene)
 
 
 def _validate_formulation_and_method(scene) -> None:
@@ -230,7 +231,14 @@ def _validate_truss_and_drive(scene) -> None:
     _check(d.mode == "controlled" or s.method != "nullspace", "solver.method", s.method,
            "the null-space method integrates the cart's rail coordinate freely; a prescribed travel fixes it")
     p = scene.plate
-    if d.profile == "constant":         # s = a1_x + speed t over the whole run: every foot on the rails
+    if d.profile == "constant" and d.end_station != 0:     # the cart stops at its end station
+        offsets = (0.0, c.leg_b[0] - c.leg_a[0], c.leg_c[0] - c.leg_a[0])
+        e = d.end_station
+        _check(math.isfinite(e) and 0 < e + min(offsets) and e + max(offsets) < p.length_x, "drive.end_station", e,
+               f"puts a contact off the rails (0 < x < {p.length_x:g}) at the end of the travel")
+        _check(d.speed != 0 and (e - i.a1_x) * d.speed > 0, "drive.end_station", e,
+               f"lies behind the start (initial.a1_x = {i.a1_x:g} m) in the direction of drive.speed = {d.speed:g} m/s")
+    elif d.profile == "constant":       # s = a1_x + speed t over the whole run: every foot on the rails
         t_end = scene.output.t_end
         s_end = i.a1_x + d.speed * t_end
         offsets = (0.0, c.leg_b[0] - c.leg_a[0], c.leg_c[0] - c.leg_a[0])
@@ -254,6 +262,30 @@ def _validate_truss_and_drive(scene) -> None:
 DRIVE_MODES = ("controlled", "prescribed")
 #: Drive references (``drive.profile``): the trapezoid to ``drive.target``, or a constant ``drive.speed`` from t = 0.
 DRIVE_PROFILES = ("trapezoid", "constant")
+#: What ends a run (``output.end``, :func:`tricontact.sim.runner.planned_end`): ``output.t_end``, or the
+#: drive's arrival (a prescribed travel's end, a PD drive's target reached and settled) plus ``output.after_arrival``.
+RUN_ENDS = ("t_end", "arrival")
+
+
+def _validate_end(scene) -> None:
+    """``output.end``, ``output.after_arrival`` and ``drive.end_station``: an arrival needs a drive whose travel ends."""
+    o, d = scene.output, scene.drive
+    _check(o.end in RUN_ENDS, "output.end", o.end, f"must be one of {', '.join(RUN_ENDS)}")
+    _check(math.isfinite(o.after_arrival) and o.after_arrival >= 0, "output.after_arrival", o.after_arrival,
+           "must be finite and >= 0 (s)")
+    _check(math.isfinite(d.end_station), "drive.end_station", d.end_station, "must be finite (m; 0: no end)")
+    _check(d.end_station == 0 or (d.enabled and d.profile == "constant"), "drive.end_station", d.end_station,
+           "ends a drive's constant-speed travel (drive.enabled = true, drive.profile = \"constant\"); a "
+           "trapezoid ends at drive.target")
+    if o.end != "arrival":
+        return
+    _check(d.enabled, "output.end", o.end, "needs a drive whose travel arrives (drive.enabled = true)")
+    _check(d.profile != "constant" or d.mode != "prescribed" or d.end_station != 0, "output.end", o.end,
+           "a constant-speed travel has no arrival without drive.end_station (m, where it stops)")
+    _check(d.mode == "prescribed" or d.profile == "trapezoid", "output.end", o.end,
+           "a PD drive arrives when it has settled at drive.target: it needs drive.profile = \"trapezoid\"")
+
+
 #: Plate bases whose mass per area gives the self-weight of ``load.gravity`` (:mod:`tricontact.sim.bodies.load`).
 SELF_WEIGHT_BASES = ("analytic", "fe", "file")
 

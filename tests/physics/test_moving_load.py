@@ -42,7 +42,8 @@ KERNEL_TOL = 1e-10
 
 def _run(speed: float):
     sc = load_scene("moving-load", {"plate.modes": MODES, "initial.a1_x": A1_START, "drive.speed": speed,
-                                    "output.t_end": TRAVEL / speed, "output.dt_out": 0.05})
+                                    "output.t_end": TRAVEL / speed, "output.dt_out": 0.05,
+                                    "output.end": "t_end"})     # a shortened run, not the crossing
     model = build_model(sc)
     traj = run(model)
     assert traj.finished, traj.status
