@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tricontact.sim import (FORMULATIONS, HEADLESS_ACCURACY, KERNELS, METHODS, STABILIZATIONS, InputError, implied_settings, load_scene,
-                            parse_override)
+from tricontact.sim import (FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, InputError, DEFAULT_ACCURACY, default_accuracy, implied_settings,
+                            load_scene, parse_override)
 
 #: Exit status of bad input (scene, option, assembly).
 EXIT_BAD_INPUT = 2
@@ -71,7 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(independent check)")
     g = p.add_argument_group("headless run")
     g.add_argument("--headless", action="store_true", help="run without a server and write the trajectory files")
-    g.add_argument("--t-end", type=float, help="simulated time to run, s (default: the scene's, 100)")
+    g.add_argument("--t-end", type=float, help="simulated time to run, s (default: the scene's output.t_end, 100, or "
+                                               "its drive's arrival where output.end = \"arrival\")")
     g.add_argument("--dt-out", type=float, help="output sample interval, s (default: the scene's, 0.1)")
     g.add_argument("--out", default="run.csv", help="trajectory CSV path; the Fig. 4 PNG goes beside it (default: run.csv)")
     g.add_argument("--no-plot", action="store_true", help="do not write the Fig. 4 PNG")
@@ -111,12 +112,20 @@ def scene_from_args(args: argparse.Namespace):
                   "solver.dt": args.dt, "solver.kernel": args.kernel,
                   "output.t_end": args.t_end, "output.dt_out": args.dt_out}
     overrides.update({k: v for k, v in shorthands.items() if v is not None})
+    if args.t_end is not None:      # a time given ends the run there, not on the drive's arrival
+        overrides["output.end"] = "t_end"
     if args.method is not None:     # --method trig alone: the formulation and stabilisation it implies
         for key, value in implied_settings(args.method).items():
             overrides.setdefault(key, value)
     if args.small_angle:
         overrides["solver.small_angle"] = True
     return load_scene(args.scene, overrides)
+
+
+def solver_choices(args: argparse.Namespace) -> tuple[str, ...]:
+    """The solver options given on the command line, by :func:`tricontact.sim.runner.default_accuracy`'s names
+    (``--tol``, ``--stabilization``, ``--formulation`` turn the default accuracy target off)."""
+    return tuple(k for k in ("tol", "stabilization", "formulation", "method") if getattr(args, k, None) is not None)
 
 
 def web_ui_scene(scene, tol_given: bool = False, accuracy_given: bool = False):
@@ -142,8 +151,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.headless:
             from tricontact.app.headless import run_headless
 
-            if args.accuracy is None and args.tol is None and not scene.solver.accuracy > 0:
-                scene = scene.replace(**{"solver.accuracy": HEADLESS_ACCURACY})     # auto on the fast core
+            # the one default of run() and tricontact sweep: auto on the fast core at HEADLESS_ACCURACY
+            target = default_accuracy(scene, DEFAULT_ACCURACY if args.accuracy is None else args.accuracy,
+                                      solver_choices(args))
+            if target != scene.solver.accuracy:
+                scene = scene.replace(**{"solver.accuracy": target})
 
             return run_headless(scene, args)
         from tricontact.app.server import serve

@@ -12,7 +12,7 @@ import numpy as np
 
 from tricontact.sim import (estimate_error, build_model, run, drive_summary_lines as summary_lines, base_summary_lines,
                             channel_names, normal_force_events, column_selection, select_columns, write_csv,
-                            plot_fig4, TRIG_METHODS, Scene, resonance_note)
+                            plot_fig4, TRIG_METHODS, Scene, resonance_note, planned_end)
 
 #: Exit status of a run stopped before t_end.
 EXIT_STOPPED = 1
@@ -20,7 +20,15 @@ EXIT_STOPPED = 1
 
 
 def run_headless(scene: Scene, args: argparse.Namespace) -> int:
-    """Run ``scene`` to its ``output.t_end``; return the process exit status."""
+    """Run ``scene`` to its ``output.t_end`` (or its drive's arrival); return the process exit status."""
+    from tricontact.app.outputs import check_writable
+
+    out = Path(args.out)                                      # unwritable outputs fail before the run
+    check_writable("--out", out)
+    if not args.no_plot:
+        check_writable("--out", out.with_suffix(".png"))
+    if getattr(args, "html", None):
+        check_writable("--html", args.html)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model = build_model(scene)
@@ -34,7 +42,7 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
         from tricontact.app.export import check_replay_options
 
         check_replay_options(scene, args.html_fps, args.html_grid, args.html_max_mb)
-    t_end = scene.output.t_end
+    t_end = planned_end(scene).t        # output.t_end, or the drive's arrival (the cap of a PD drive's)
 
     def progress(t: float, t_end: float) -> None:
         if not args.quiet:
@@ -81,6 +89,8 @@ def run_headless(scene: Scene, args: argparse.Namespace) -> int:
     drift = float(np.max(np.abs(e - e[0])) / abs(e[0])) if len(e) and e[0] != 0 else float("nan")
     res = float(np.max(traj["residual"])) if len(e) else float("nan")
     t_final = float(traj.t[-1]) if len(e) else 0.0
+    if traj.ended == "arrival":
+        print(f"crossing done: arrived at t = {traj.arrival_time:g} s, ran {t_final - traj.arrival_time:g} s after")
     print(f"t = {t_final:g} s of {t_end:g} s, energy drift {drift:.2e} (relative), "
           f"largest residual {res:.2e} m, cpu {traj.cpu_seconds:.2f} s")
     for ev in normal_force_events(traj) if len(e) > 1 else []:

@@ -33,10 +33,11 @@ from typing import Any, Callable, Iterator, Sequence, TextIO
 
 import numpy as np
 
-from tricontact.sim import InputError, Scene, load_scene, parse_override, parse_value
+from tricontact.sim import InputError, Scene, default_accuracy, load_scene, parse_override, parse_value, planned_end
 from tricontact.sim.sweep import (DEFAULT_WORKERS, SUMMARY_COLUMNS, InlineExecutor, SweepOutcome, TableAppender,
-                                  canonical, check_metrics, done_points, grid_points, parse_metric, point_key,
-                                  read_csv, run_sweep, sweep_channels)
+                                  canonical, check_metrics, check_points, done_points, grid_points, parse_metric,
+                                  point_key, read_csv, run_sweep, sweep_channels, ENVELOPE_KEY, envelope_edges)
+from tricontact.app.outputs import check_writable
 
 #: Exit status of bad input, as ``tricontact``'s (:data:`tricontact.app.cli.EXIT_BAD_INPUT`; not imported
 #: from there: the cli imports this module, and the layering contract allows no cycle).
@@ -47,6 +48,8 @@ EXIT_INCOMPLETE = 1
 EXIT_INTERRUPTED = 130
 #: File names inside --out.
 CSV_NAME, JSON_NAME, PNG_NAME = "sweep.csv", "sweep.json", "sweep.png"
+#: The envelope's files inside --out (``--envelope``).
+ENVELOPE_CSV, ENVELOPE_PNG = "envelope.csv", "envelope.png"
 #: Version of the sweep.json layout (a rerun refuses a directory written with another).
 DEFINITION_FORMAT = 1
 #: Seconds to wait for a Dask scheduler to answer before --scheduler is refused.
@@ -86,16 +89,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="directory of sweep.csv, sweep.json and sweep.png; a rerun of the same sweep resumes it")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a scene key held fixed at every point, e.g. --set plate.modes=8 (repeatable)")
-    p.add_argument("--t-end", type=float, metavar="S", help="simulated time of each run, s (default: the scene's)")
+    p.add_argument("--t-end", type=float, metavar="S",
+                   help="simulated time of each run, s (default: the scene's output.t_end, or each point's whole "
+                        "crossing where the scene ends on its drive's arrival, output.end = \"arrival\")")
     p.add_argument("--dt-out", type=float, metavar="S",
                    help="sample interval the metrics reduce over, s (default: the scene's)")
-    p.add_argument("--tol", type=float, help="integrator tolerance (default: the scene's)")
+    p.add_argument("--tol", type=float, help="integrator tolerance (default: the scene's); turns the default "
+                                             "--accuracy off: DOP853 at this tol, as tricontact --headless --tol")
+    p.add_argument("--accuracy", type=float, metavar="METRES",
+                   help="the global error target of --method auto at every point, m (default: the scene's, else "
+                        "1e-9 as tricontact --headless: the same method and step per point as the headless run)")
     p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, metavar="N",
                    help="local worker processes; 1 runs the points serially in this process "
                         "(default: %(default)s; ignored with --scheduler)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the points on the Dask cluster at this address (needs dask.distributed on "
                         "this machine and tricontact on the workers)")
+    p.add_argument("--envelope", metavar="CHANNEL",
+                   help="also write DIR/envelope.csv and DIR/envelope.png: each point's largest and smallest CHANNEL "
+                        "(e.g. w_mid) against the station of A1 along the rail, in bins of 1/100 of its length")
     p.add_argument("--no-plot", action="store_true", help="do not write sweep.png")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -147,13 +159,14 @@ def _linspace(item: str, spec: str, param: str) -> list[Any]:
     return [float(v) for v in values]
 
 
-def sweep_definition(scene: str, grid: dict, overrides: dict, metrics: list[str], t_end: float) -> dict[str, Any]:
+def sweep_definition(scene: str, grid: dict, overrides: dict, metrics: list[str], t_end: float,
+                     envelope: str | None = None) -> dict[str, Any]:
     """What makes two runs of the command the same sweep (stored as sweep.json; JSON values only): the
     scene's name or path, the fixed values (``--set``, ``--t-end``, ``--dt-out``, ``--tol`` as scene keys),
     the grid, the metrics, and the simulated time of each run (s)."""
     return json.loads(json.dumps({
         "format": DEFINITION_FORMAT, "scene": scene, "set": overrides, "grid": grid, "metrics": metrics,
-        "t_end": t_end,
+        "t_end": t_end, **({"envelope": envelope} if envelope else {}),
     }))
 
 
@@ -231,13 +244,14 @@ def _order(v: Any) -> tuple:
 def plot_sweep(rows: list[dict[str, Any]], keys: list[str], metrics: list[str], path: Path) -> Path:
     """Each metric against the first key, one line per value of the second (if any); runs that did not
     finish as red crosses.  ``rows`` as :func:`tricontact.sim.sweep.read_csv` returns them."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
     first, rest = keys[0], keys[1:]
     ncols = min(CHART_COLUMNS, len(metrics))
     nrows = math.ceil(len(metrics) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.6 * nrows), squeeze=False)
+    fig = Figure(figsize=(4.6 * ncols, 3.6 * nrows))      # no pyplot: no global figure state
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False)
     groups: dict[Any, list[dict]] = {}
     for r in rows:
         groups.setdefault(r[rest[0]] if rest else None, []).append(r)
@@ -259,7 +273,61 @@ def plot_sweep(rows: list[dict[str, Any]], keys: list[str], metrics: list[str], 
         ax.set_visible(False)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return path
+
+
+def envelope_columns(keys: list[str], edges: np.ndarray) -> list[str]:
+    """Columns of envelope.csv: the grid keys, ``bound`` (max or min), then one per station bin, named by its
+    centre (m)."""
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    return list(keys) + ["bound"] + [f"s={c:.6g}" for c in centres]
+
+
+def envelope_rows(row: dict[str, Any], keys: list[str], names: list[str]) -> list[dict[str, Any]]:
+    """The two envelope.csv rows (max, min) of one point's row (its :data:`ENVELOPE_KEY`; nan if it has none)."""
+    hi, lo = row.get(ENVELOPE_KEY) or ([math.nan] * (len(names) - len(keys) - 1),) * 2
+    out = []
+    for bound, values in (("max", hi), ("min", lo)):
+        r: dict[str, Any] = {k: row[k] for k in keys}
+        r["bound"] = bound
+        r.update({n: float(v) for n, v in zip(names[len(keys) + 1:], values)})
+        out.append(r)
+    return out
+
+
+def plot_envelope(rows: list[dict[str, Any]], keys: list[str], channel: str, path: Path) -> Path:
+    """The envelope of ``channel`` against the station of A1: each point's max and min (thin lines coloured by
+    the first key), and the envelope over every point (thick).  ``rows``: envelope.csv read back."""
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    names = [k for k in rows[0] if k.startswith("s=")] if rows else []
+    s = np.array([float(n[2:]) for n in names])
+    fig = Figure(figsize=(8.0, 4.2))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    first = [r[keys[0]] for r in rows]
+    nums = [v for v in first if isinstance(v, (int, float))]
+    lo_v, hi_v = (min(nums), max(nums)) if nums else (0.0, 1.0)
+    cmap = colormaps["viridis"]
+    table = {b: np.array([[r[n] for n in names] for r in rows if r["bound"] == b], dtype=float) for b in ("max", "min")}
+    for r in rows:
+        v = r[keys[0]]
+        colour = cmap((v - lo_v) / (hi_v - lo_v) if isinstance(v, (int, float)) and hi_v > lo_v else 0.5)
+        ax.plot(s, [r[n] for n in names], lw=0.5, alpha=0.5, color=colour)
+    with np.errstate(all="ignore"):
+        if len(table["max"]):
+            ax.plot(s, np.nanmax(table["max"], axis=0), "k-", lw=1.6, label="envelope over the points")
+        if len(table["min"]):
+            ax.plot(s, np.nanmin(table["min"], axis=0), "k-", lw=1.6)
+    ax.set_xlabel("station of A1 along rail 1, s (m)")
+    ax.set_ylabel(channel)
+    ax.set_title(f"{channel} against the cart's position; thin lines coloured by {keys[0]} "
+                 f"({lo_v:g} to {hi_v:g})", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
     return path
 
 
@@ -274,6 +342,12 @@ class Plan:
     metrics: list[str]
     t_end: float
     definition: dict[str, Any]
+    #: The accuracy target of every point, m (0: none: DOP853 at the scene's tol), as the headless command's.
+    accuracy: float = 0.0
+    #: Whether each point ends on its drive's arrival (its own crossing) rather than at ``t_end``.
+    on_arrival: bool = False
+    #: The channel of envelope.csv (``--envelope``), or None.
+    envelope: str | None = None
 
     @property
     def columns(self) -> list[str]:
@@ -291,19 +365,29 @@ def plan_from_args(args: argparse.Namespace) -> Plan:
     if args.workers < 1:
         raise InputError("--workers", args.workers, "must be at least 1")
     for option, key, v in (("--t-end", "output.t_end", args.t_end), ("--dt-out", "output.dt_out", args.dt_out),
-                           ("--tol", "solver.tol", args.tol)):
+                           ("--tol", "solver.tol", args.tol), ("--accuracy", "solver.accuracy", args.accuracy)):
         if v is None:
             continue
-        if option != "--tol" and not (math.isfinite(v) and v > 0):
+        if option in ("--t-end", "--dt-out") and not (math.isfinite(v) and v > 0):
             raise InputError(option, v, "must be a positive number of seconds")
         if key in grid:
             raise InputError(option, v, f"sets {key}, which is also an axis of --grid")
         overrides[key] = v          # checked with the scene, and the same sweep as --set KEY=VALUE
+    if args.t_end is not None:      # a time given ends each run there, not on its drive's arrival
+        overrides["output.end"] = "t_end"
+    check_writable("--out", args.out, directory=True)
     scene = load_scene(args.scene, overrides)
     points = grid_points(grid)
-    check_metrics(metrics, sweep_channels(scene, points), "--metric")
-    return Plan(scene, grid, points, metrics, scene.output.t_end,
-                sweep_definition(args.scene, grid, overrides, metrics, scene.output.t_end))
+    check_points(scene, points)
+    channels = sweep_channels(scene, points)
+    check_metrics(metrics, channels, "--metric")
+    if args.envelope is not None and args.envelope not in channels:
+        raise InputError("--envelope", args.envelope, "no such channel in this scene's runs")
+    accuracy = default_accuracy(scene, given=("tol",) if args.tol is not None else ())
+    end = planned_end(scene)
+    return Plan(scene, grid, points, metrics, end.t,
+                sweep_definition(args.scene, grid, overrides, metrics, scene.output.t_end, args.envelope), accuracy,
+                end.kind != "t_end", args.envelope)
 
 
 @dataclass
@@ -353,12 +437,19 @@ def open_workers(args: argparse.Namespace) -> Iterator[Workers]:
 
 
 def run_plan(plan: Plan, workers: Workers, table: TableAppender,
-             bar: ProgressBar, todo: list[dict[str, Any]]) -> SweepOutcome:
-    """Run the points ``todo`` of ``plan``, appending each row to ``table`` as it arrives."""
+             bar: ProgressBar, todo: list[dict[str, Any]], envelope: TableAppender | None = None) -> SweepOutcome:
+    """Run the points ``todo`` of ``plan``, appending each row to ``table`` (and its envelope's two rows to
+    ``envelope``) as it arrives."""
+    keys = list(plan.grid)
+
     def on_row(_index: int, row: dict[str, Any]) -> None:
+        if envelope is not None:
+            for r in envelope_rows(row, keys, envelope.names):
+                envelope.write(r)
         table.write(row)
         bar.row(row)
-    return run_sweep(todo, workers.executor, scene=plan.scene, t_end=None, metrics=plan.metrics,
+    return run_sweep(todo, workers.executor, scene=plan.scene, t_end=None, metrics=plan.metrics, accuracy=plan.accuracy,
+                     envelope=plan.envelope,
                      max_in_flight=workers.max_in_flight,
                      new_executor=workers.new_executor, on_row=on_row, on_resubmit=bar.resubmit)
 
@@ -374,6 +465,8 @@ def main(argv: list[str] | None = None) -> int:
         keys = list(plan.grid)
         with open_workers(args) as workers:
             prepare_out(args.out, plan.definition)
+            env_table = (TableAppender(args.out / ENVELOPE_CSV, envelope_columns(keys, envelope_edges(plan.scene)),
+                                       "--out") if plan.envelope else None)
             with TableAppender(csv_path, plan.columns, "--out") as table:
                 done = done_points(csv_path, keys)
                 todo = [p for p in plan.points if point_key(p, keys) not in done]
@@ -382,7 +475,11 @@ def main(argv: list[str] | None = None) -> int:
                           f"{csv_path}", file=sys.stderr)
                 failed = sum(not r["finished"] for r in read_csv(csv_path)) if done else 0
                 bar = ProgressBar(len(plan.points), len(plan.points) - len(todo), failed, sys.stderr, not args.quiet)
-                outcome = run_plan(plan, workers, table, bar, todo) if todo else None
+                try:
+                    outcome = run_plan(plan, workers, table, bar, todo, env_table) if todo else None
+                finally:
+                    if env_table is not None:
+                        env_table.close()
                 bar.close()
     except InputError as exc:
         print(f"tricontact sweep: error: {exc}", file=sys.stderr)
@@ -397,11 +494,17 @@ def main(argv: list[str] | None = None) -> int:
     written = [str(csv_path)]
     if not args.no_plot and len(keys) <= CHART_KEYS:
         written.append(str(plot_sweep(read_csv(csv_path), keys, plan.metrics, args.out / PNG_NAME)))
+    if plan.envelope:
+        written.append(str(args.out / ENVELOPE_CSV))
+        if not args.no_plot:
+            written.append(str(plot_envelope(read_csv(args.out / ENVELOPE_CSV), keys, plan.envelope,
+                                             args.out / ENVELOPE_PNG)))
     if outcome is None:
         print(f"all {len(plan.points)} points already in {csv_path}; nothing to run")
         return 0
     cpu = sum(r["cpu_seconds"] for r in outcome.rows.values())
-    print(f"{len(outcome.rows)} points of {plan.t_end:g} s on {workers.where}: wall {wall:.2f} s, CPU of the runs "
+    length = "their whole crossing" if plan.on_arrival else f"{plan.t_end:g} s"
+    print(f"{len(outcome.rows)} points of {length} on {workers.where}: wall {wall:.2f} s, CPU of the runs "
           f"{cpu:.2f} s, {sum(not r['finished'] for r in outcome.rows.values())} did not finish, "
           f"{outcome.resubmitted} resubmitted; wrote {', '.join(written)}")
     for i, why in outcome.lost.items():

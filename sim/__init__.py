@@ -49,7 +49,8 @@ from .observables.energy_parts import ENERGY_PARTS, energy_parts, mode_energies
 from .integrators.trig import load_kernel_in_background, resonance_note
 from .io.trajectory import Trajectory, column_selection, read_csv, select_columns, write_csv
 from .io.plots import plot_fig4
-from .runner import PlannedEnd, Simulation, estimate_error, planned_end, run, sample_times
+from .runner import (DEFAULT_ACCURACY, PlannedEnd, Simulation, default_accuracy, estimate_error, planned_end, run,
+                     sample_times)
 
 __all__ = [
     "HEADLESS_ACCURACY",
@@ -68,6 +69,7 @@ __all__ = [
     "work_sources", "ENERGY_PARTS", "energy_parts", "mode_energies",
     "drive_summary_lines", "base_summary_lines", "resonance_note", "load_kernel_in_background",
     # runs and their files
-    "Simulation", "estimate_error", "run", "sample_times", "PlannedEnd", "planned_end", "arrival_time", "Trajectory", "column_selection", "read_csv", "select_columns",
+    "Simulation", "estimate_error", "run", "sample_times", "PlannedEnd", "planned_end", "arrival_time",
+    "DEFAULT_ACCURACY", "default_accuracy", "Trajectory", "column_selection", "read_csv", "select_columns",
     "write_csv", "plot_fig4", "__version__",
 ]

@@ -18,7 +18,7 @@ import numpy as np
 
 from .core.version import __version__
 from .bodies.basis import SimplySupportedPlate
-from .core.errors import Interrupted, NonFiniteState, RunStopped
+from .core.errors import InputError, Interrupted, NonFiniteState, RunStopped
 from .scenes.methods import OPEN_HORIZON, HEADLESS_ACCURACY, TRIG_METHODS, TRIG_ORDERS, plan_auto, plan_trig
 from .model import Model
 from .bodies.drive import arrival_time, profile_from_scene, settled_from
@@ -329,18 +329,57 @@ def _arrival_words(scene) -> str:
     return f"at drive.target = {d.target:g} m" + (", settled" if d.mode != "prescribed" else "")
 
 
+#: ``accuracy`` of :func:`run` (and of ``tricontact sweep`` and ``tricontact --headless``) when the caller
+#: gives none: :func:`default_accuracy`.
+DEFAULT_ACCURACY = "default"
+#: Solver options whose choice turns the default target off (:func:`default_accuracy`): ``auto`` would replace
+#: them (a trigonometric method implies its tol, formulation and stabilisation).
+CHOICES_WITHOUT_DEFAULT = ("tol", "stabilization", "formulation", "projection")
+
+
+def default_accuracy(scene, accuracy: float | str | None = DEFAULT_ACCURACY, given: tuple[str, ...] = ()) -> float:
+    """The accuracy target (m; 0: none) a run of ``scene`` takes: the one default of :func:`run`,
+    ``tricontact sweep`` and ``tricontact --headless``.
+
+    ``accuracy`` a number: that target.  None (or 0): none, the scene's solver as written (``auto`` then
+    runs DOP853 at ``solver.tol``: the reference runs of the tests).  :data:`DEFAULT_ACCURACY`: the scene's
+    ``solver.accuracy`` if it has one, else :data:`~tricontact.sim.scenes.methods.HEADLESS_ACCURACY` (``auto``
+    on the fast core where it applies), unless ``given`` (the solver options the caller chose) holds one
+    of :data:`CHOICES_WITHOUT_DEFAULT` (then none: DOP853 at that tol, as ``--tol`` asks).
+    """
+    if accuracy is None:
+        return 0.0
+    if not isinstance(accuracy, str):
+        return float(accuracy)
+    if accuracy != DEFAULT_ACCURACY:
+        raise InputError("accuracy", accuracy, f"must be a number of metres, None or {DEFAULT_ACCURACY!r}")
+    if scene.solver.accuracy > 0:
+        return float(scene.solver.accuracy)
+    return 0.0 if set(given) & set(CHOICES_WITHOUT_DEFAULT) else HEADLESS_ACCURACY
+
+
 def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         method: str | None = None, tol: float | None = None,
         progress: Callable[[float, float], None] | None = None,
-        should_stop: Callable[[], bool] | None = None, **solver) -> Trajectory:
+        should_stop: Callable[[], bool] | None = None, accuracy: float | str | None = DEFAULT_ACCURACY,
+        **solver) -> Trajectory:
     """Run a scene's model and sample it every ``dt_out`` up to ``t_end``.
 
-    ``solver`` takes the other :class:`Simulation` overrides (``stabilization``,
+    ``t_end`` None: as the scene's ``output.end`` says (:func:`planned_end`: ``output.t_end``, or the
+    drive's arrival plus ``output.after_arrival``).  ``accuracy`` (m): the global error target ``auto``
+    plans for (:func:`default_accuracy`: by default the scene's, else
+    :data:`~tricontact.sim.scenes.methods.HEADLESS_ACCURACY`, as ``tricontact --headless``; ``None`` for the
+    scene's solver as written, i.e. DOP853 at ``solver.tol`` under ``auto``; a ``tol`` given turns the
+    default off).  ``solver`` takes the other :class:`Simulation` overrides (``stabilization``,
     ``formulation``, ``dt``).  ``progress(t, t_end)`` is called about every
     :data:`PROGRESS_INTERVAL` s of wall clock.  Bad input raises before the run; a
     run that must stop returns the trajectory so far with ``finished = False`` and a
     status naming the reason.
     """
+    given = tuple(k for k, v in dict(solver, tol=tol, method=method).items() if v is not None)
+    target = default_accuracy(model.scene, accuracy, given)
+    if target != model.scene.solver.accuracy:
+        model = dataclasses.replace(model, scene=model.scene.replace(**{"solver.accuracy": target}))
     out = model.scene.output
     end = planned_end(model.scene, t_end)
     t_end = end.t
@@ -453,11 +492,11 @@ def estimate_error(traj: Trajectory) -> tuple[float, str]:
     orders = {**TRIG_ORDERS, "rk4": 4, "midpoint": 2}
     if sv.method in orders:
         p = orders[sv.method]
-        fine = run(model, t_end=t_end, dt_out=dt_out, dt=sv.dt / 2.0)
+        fine = run(model, t_end=t_end, dt_out=dt_out, dt=sv.dt / 2.0, accuracy=None)
         factor, how = 2.0 ** p / (2.0 ** p - 1.0), f"{sv.method} at dt {sv.dt / 2:.4g} s (Richardson, order {p})"
     else:
         tol = max(sv.tol / CHECK_TOL_FACTOR, 1e-14)
-        fine = run(model, t_end=t_end, dt_out=dt_out, tol=tol)
+        fine = run(model, t_end=t_end, dt_out=dt_out, tol=tol, method=traj.method, accuracy=None)
         factor, how = 1.0, f"{traj.method} at tol {tol:.2g}"
     n = min(len(fine.t), len(traj.t))
     diff = max(float(np.abs(traj[c][:n] - fine[c][:n]).max()) for c in ACCURACY_CHANNELS)

@@ -79,6 +79,29 @@ REDUCERS: dict[str, Callable[[np.ndarray], float]] = {
 }
 
 
+def _amplification(traj, channel: str) -> float:
+    from .observables.amplification import dynamic_amplification
+    return dynamic_amplification(traj, channel)
+
+
+#: Reducers of a metric over a whole trajectory (its model and its stations, not one channel's samples
+#: alone): ``amplification:w_mid`` is the dynamic amplification at the plate's midpoint
+#: (:func:`tricontact.sim.observables.amplification.dynamic_amplification`: the largest |w_mid| over the largest
+#: static midpoint deflection along the cart's load path; dimensionless).
+TRAJECTORY_REDUCERS: dict[str, Callable[[Any, str], float]] = {"amplification": _amplification}
+#: Channels each trajectory reducer takes.
+TRAJECTORY_CHANNELS = {"amplification": ("w_mid",)}
+#: Bins of stations along the rail of an envelope (:func:`run_point`'s ``envelope``): over the plate's length.
+ENVELOPE_BINS = 100
+#: The key of a row holding a point's envelope (not a CSV column): ``(max (B,), min (B,))``.
+ENVELOPE_KEY = "envelope"
+
+
+def envelope_edges(scene: "Scene") -> np.ndarray:
+    """Bin edges (:data:`ENVELOPE_BINS` + 1,) m of stations along the rail: 0 to ``plate.length_x``."""
+    return np.linspace(0.0, float(scene.plate.length_x), ENVELOPE_BINS + 1)
+
+
 @dataclass(frozen=True)
 class Metric:
     """One channel of a trajectory reduced to one number: ``reducer`` (a key of :data:`REDUCERS`)
@@ -94,6 +117,8 @@ class Metric:
 
     def __call__(self, traj) -> float:
         """The value over ``traj``'s samples (NaN for a trajectory without samples)."""
+        if self.reducer in TRAJECTORY_REDUCERS:
+            return float(TRAJECTORY_REDUCERS[self.reducer](traj, self.channel))
         v = traj[self.channel]
         return float(REDUCERS[self.reducer](v)) if len(v) else math.nan
 
@@ -102,11 +127,13 @@ def parse_metric(text: str, param: str = "metric") -> Metric:
     """``REDUCER:CHANNEL`` (e.g. ``max:w_mid``) as a :class:`Metric`; the channel is checked later
     (:func:`check_metrics`, it depends on the scene).  Raises :class:`InputError` naming ``param``."""
     reducer, sep, channel = str(text).strip().partition(":")
-    reducers = ", ".join(REDUCERS)
+    reducers = ", ".join([*REDUCERS, *TRAJECTORY_REDUCERS])
     if not sep or not reducer or not channel:
         raise InputError(param, text, f"must be REDUCER:CHANNEL, e.g. max:w_mid; reducers are {reducers}")
-    if reducer not in REDUCERS:
+    if reducer not in REDUCERS and reducer not in TRAJECTORY_REDUCERS:
         raise InputError(param, text, f"unknown reducer {reducer!r}; reducers are {reducers}")
+    if reducer in TRAJECTORY_CHANNELS and channel not in TRAJECTORY_CHANNELS[reducer]:
+        raise InputError(param, text, f"{reducer} is taken at {', '.join(TRAJECTORY_CHANNELS[reducer])}")
     return Metric(reducer, channel)
 
 
@@ -178,6 +205,24 @@ def sweep_channels(scene: "str | Path | Scene", points: Sequence[Mapping[str, An
     raise first
 
 
+def check_points(scene: "str | Path | Scene", points: Sequence[Mapping[str, Any]]) -> None:
+    """Raise before any run when every point's scene is refused (checked as each point loads it: the one
+    validation pass, no model built): :class:`InputError` naming the grid's key(s) and the first refusal.
+    A grid with some good points passes (the refused ones are rows saying why)."""
+    base = _scene_of(scene)
+    first: InputError | None = None
+    for p in points:
+        try:
+            base.replace(**dict(p))
+            return
+        except InputError as exc:
+            first = first or exc
+    if first is not None:
+        keys = ", ".join(points[0]) if points else ""
+        raise InputError(first.parameter, first.value,
+                         f"{first.reason}; every point of the grid ({keys}) is refused, so the sweep does not start")
+
+
 def failed_row(params: Mapping[str, Any], status: str, metrics: Sequence[Metric | str] = (),
                cpu_seconds: float = 0.0) -> dict[str, Any]:
     """The row of a point without a trajectory: ``finished`` False, ``status``, NaN numbers."""
@@ -190,7 +235,8 @@ def failed_row(params: Mapping[str, Any], status: str, metrics: Sequence[Metric 
 
 def run_point(params: Mapping[str, Any], scene: "str | Path | Scene" = "paper", t_end: float | None = DEFAULT_T_END,
               dt_out: float | None = None, tol: float | None = None,
-              metrics: Sequence[str] = ()) -> dict[str, Any]:
+              metrics: Sequence[str] = (), accuracy: float | str | None = "default",
+              envelope: str | None = None) -> dict[str, Any]:
     """One headless run of ``scene`` (name, TOML path or Scene) with ``params`` set; its summary row.
 
     Row: the parameters, then ``finished`` (bool), ``status`` (str), ``t_reached`` (s),
@@ -200,7 +246,11 @@ def run_point(params: Mapping[str, Any], scene: "str | Path | Scene" = "paper", 
     mass-centre x), ``steps`` and ``cpu_seconds`` (the run's CPU, s), then one column per
     metric (``"max:w_mid"``: the channel's units), over the samples the run has: a run that
     had to stop is reduced up to its stop (``t_reached``).  ``t_end`` None: the scene's.
-    A metric whose channel this point's run lacks makes the point refused.
+    A metric whose channel this point's run lacks makes the point refused.  ``accuracy``: as
+    :func:`tricontact.sim.runner.run`'s (by default the scene's, else the headless command's target: the same
+    method and step as ``tricontact --headless`` picks for the point's scene).  ``envelope``: a channel
+    whose envelope against the station of A1 (:func:`tricontact.sim.observables.amplification.envelope`
+    over :func:`envelope_edges`) the row carries under :data:`ENVELOPE_KEY` as two lists (max, min).
     """
     from .model import build_model
     from .observables.channels import channel_names
@@ -211,7 +261,7 @@ def run_point(params: Mapping[str, Any], scene: "str | Path | Scene" = "paper", 
     try:
         model = build_model(_scene_of(scene).replace(**dict(params)))
         check_metrics(parsed, channel_names(model))
-        traj = run(model, t_end, dt_out=dt_out, tol=tol)
+        traj = run(model, t_end, dt_out=dt_out, tol=tol, accuracy=accuracy)
     except TricontactError as exc:
         return failed_row(params, f"refused: {exc}", parsed, time.process_time() - cpu0)
     e = traj["energy"]
@@ -230,6 +280,10 @@ def run_point(params: Mapping[str, Any], scene: "str | Path | Scene" = "paper", 
         cpu_seconds=float(traj.cpu_seconds),
     )
     row.update({m.name: m(traj) for m in parsed})
+    if envelope is not None:
+        from .observables.amplification import STATION_CHANNEL, envelope as bins
+        hi, lo = bins(traj[STATION_CHANNEL], traj[envelope], envelope_edges(traj.model.scene))
+        row[ENVELOPE_KEY] = (hi.tolist(), lo.tolist())
     return row
 
 
@@ -263,7 +317,8 @@ class SweepOutcome:
 
 def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *, scene: "str | Path | Scene" = "paper",
               t_end: float | None = DEFAULT_T_END, dt_out: float | None = None, tol: float | None = None,
-              metrics: Sequence[str] = (), on_row: Callable[[int, dict], None] | None = None,
+              metrics: Sequence[str] = (), accuracy: float | str | None = "default",
+              envelope: str | None = None, on_row: Callable[[int, dict], None] | None = None,
               on_resubmit: Callable[[int, BaseException], None] | None = None,
               max_in_flight: int | None = None, new_executor: Callable[[], Executor] | None = None,
               max_resubmits: int = MAX_RESUBMITS) -> SweepOutcome:
@@ -281,7 +336,8 @@ def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *, scene:
        deterministic, so running it again would fail again.  ``KeyboardInterrupt`` propagates.
     """
     metrics = tuple(parse_metric(m).name for m in metrics)
-    fn = functools.partial(run_point, scene=scene, t_end=t_end, dt_out=dt_out, tol=tol, metrics=metrics)
+    fn = functools.partial(run_point, scene=scene, t_end=t_end, dt_out=dt_out, tol=tol, metrics=metrics,
+                           accuracy=accuracy, envelope=envelope)
     limit = max_in_flight or max(len(points), 1)
     queue = deque(range(len(points)))
     deaths = [0] * len(points)
@@ -346,21 +402,25 @@ def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *, scene:
 
 
 def sweep(grid: Mapping[str, Sequence[Any]], executor=None, scene: "str | Path | Scene" = "paper",
-          t_end: float = DEFAULT_T_END, dt_out: float | None = None, tol: float | None = None,
-          max_workers: int = DEFAULT_WORKERS, metrics: Sequence[str] = ()) -> list[dict[str, Any]]:
+          t_end: float | None = DEFAULT_T_END, dt_out: float | None = None, tol: float | None = None,
+          max_workers: int = DEFAULT_WORKERS, metrics: Sequence[str] = (),
+          accuracy: float | str | None = "default") -> list[dict[str, Any]]:
     """Run every point of ``grid`` on ``executor``; the rows in grid order.
 
     ``executor`` None makes (and shuts down) a ``ProcessPoolExecutor(max_workers)``, replaced by a
     new one if a process dies.  ``metrics`` (``REDUCER:CHANNEL`` texts) are checked against the
     scene's channels before any run (:class:`InputError`).  The scene's values are checked by each
     point (a refused point is a row saying why); a point lost to worker deaths (:func:`run_sweep`)
-    is a row with ``status = "lost: ..."``.  With a Dask client pass ``client.get_executor(pure=False)``,
+    is a row with ``status = "lost: ..."``; a grid whose every point is refused raises before any run
+    (:func:`check_points`).  ``t_end`` None: each point's scene's (``output.end``: its whole crossing
+    where the scene ends on arrival).  ``accuracy``: as :func:`run_point`'s.  With a Dask client pass ``client.get_executor(pure=False)``,
     so that a resubmitted point is a new task.
     """
     points = grid_points(grid)
+    check_points(scene, points)
     if metrics:
         check_metrics(metrics, sweep_channels(scene, points))
-    kwargs = dict(scene=scene, t_end=t_end, dt_out=dt_out, tol=tol, metrics=tuple(metrics))
+    kwargs = dict(scene=scene, t_end=t_end, dt_out=dt_out, tol=tol, metrics=tuple(metrics), accuracy=accuracy)
     if executor is not None:
         outcome = run_sweep(points, executor, **kwargs)
     else:
@@ -374,7 +434,7 @@ def sweep(grid: Mapping[str, Sequence[Any]], executor=None, scene: "str | Path |
 
 
 def _is_metric(name: str) -> bool:
-    return name.partition(":")[0] in REDUCERS and ":" in name
+    return (name.partition(":")[0] in REDUCERS or name.partition(":")[0] in TRAJECTORY_REDUCERS) and ":" in name
 
 
 def columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
@@ -384,7 +444,7 @@ def columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
     metrics: list[str] = []
     for r in rows:
         for k in r:
-            if k in SUMMARY_COLUMNS:
+            if k in SUMMARY_COLUMNS or k == ENVELOPE_KEY:
                 continue
             names = metrics if _is_metric(k) else params
             if k not in names:
@@ -418,7 +478,7 @@ def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
         w = csv.DictWriter(fh, fieldnames=names)
         w.writeheader()
         for r in rows:
-            w.writerow({k: _cell(v) for k, v in r.items()})
+            w.writerow({k: _cell(v) for k, v in r.items() if k != ENVELOPE_KEY})
     return path
 
 
@@ -448,7 +508,7 @@ class TableAppender:
 
     def write(self, row: Mapping[str, Any]) -> None:
         """Append one row (a :func:`run_point` dict) and flush it to the file."""
-        self._writer.writerow({k: _cell(v) for k, v in row.items()})
+        self._writer.writerow({k: _cell(v) for k, v in row.items() if k != ENVELOPE_KEY})
         self._fh.flush()
 
     def close(self) -> None:

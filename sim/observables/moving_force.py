@@ -88,3 +88,42 @@ def quasi_static_response(basis: SimplySupportedPlate, x0: np.ndarray, y: np.nda
 def point_row(basis: SimplySupportedPlate, x: float, y: float) -> np.ndarray:
     """psi_k at the material point (x, y), (NM,) m per sqrt(kg) m: ``w(x, y) = row @ eta``."""
     return basis.evaluate(x, y).u[0, 2]
+
+
+def modal_rates(basis: SimplySupportedPlate, x0: np.ndarray, y: np.ndarray, forces: np.ndarray,
+                speed: float, t: np.ndarray) -> np.ndarray:
+    """eta_k'(t) of Eq. (2), (T, NM) sqrt(kg) m/s: ``-A sin(Omega t)/Omega + A C' + B w C`` with
+    ``C' = (Omega sin Omega t - w sin w t) / (Omega^2 - w^2) = sin(Omega t)/(2 sigma) + w t cos(sigma t)
+    sinc(delta t)/(2 sigma)`` (through resonance) and ``S' = w C``."""
+    ik = np.array(basis.modes, dtype=float)
+    omega = np.asarray(basis.frequencies, dtype=float)
+    w = ik[:, 0] * np.pi / basis.length_x * speed
+    A, B = forcing_coefficients(basis, x0, y, forces)
+    t = np.asarray(t, dtype=float)
+    C, _ = _kernels(omega, w, t)
+    tt = t[:, None]
+    sigma, delta = 0.5 * (omega + w), 0.5 * (omega - w)
+    dC = (np.sin(omega * tt) + w * tt * np.cos(sigma * tt) * np.sinc(delta * tt / np.pi)) / (2.0 * sigma)
+    return -A * np.sin(omega * tt) / omega + A * dC + B * w * C
+
+
+def crossing_response(basis: SimplySupportedPlate, x0: np.ndarray, y: np.ndarray, forces: np.ndarray,
+                      speed: float, t_arrival: float, t: np.ndarray) -> np.ndarray:
+    """eta_k(t), (T, NM) sqrt(kg) m, of a crossing that stops at ``t_arrival`` s: Eq. (2) up to it, then the
+    free vibration about the static deflection under the forces parked where they arrived,
+
+        eta(t) = eta_p + (eta(t_a) - eta_p) cos(Omega tau) + eta'(t_a) / Omega sin(Omega tau),  tau = t - t_a,   (3)
+
+    ``eta_p`` the quasi-static deflection at t_a (the stop's own impulse is not modelled: a light cart's)."""
+    t = np.asarray(t, dtype=float)
+    out = modal_response(basis, x0, y, forces, speed, np.minimum(t, t_arrival))
+    after = t > t_arrival
+    if after.any():
+        ta = np.array([float(t_arrival)])
+        e_a = modal_response(basis, x0, y, forces, speed, ta)[0]
+        v_a = modal_rates(basis, x0, y, forces, speed, ta)[0]
+        e_p = quasi_static_response(basis, x0, y, forces, speed, ta)[0]
+        omega = np.asarray(basis.frequencies, dtype=float)
+        tau = (t[after] - t_arrival)[:, None]
+        out[after] = e_p + (e_a - e_p) * np.cos(omega * tau) + v_a / omega * np.sin(omega * tau)
+    return out

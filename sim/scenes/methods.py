@@ -95,7 +95,8 @@ def trig_blocker(scene) -> tuple[str, object, str] | None:
     p = scene.plate
     checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
               ("cart.modes", scene.cart.modes, scene.cart.modes == 0 or scene.cart.frame == "mean",
-               "a flexible cart in the deck's frame (cart.frame = \"mean\" is modelled)"))
+               "a flexible cart in the deck's frame (cart.frame = \"mean\" is modelled)"),
+              ("plate.frozen", p.frozen, not p.frozen, "a frozen plate (the inertial formulation has none)"))
     for key, value, ok, why in checks:
         if not ok:
             return key, value, why

@@ -227,7 +227,7 @@ def test_inertial_energy_and_base_power_equal_their_integrals(general):
 def frozen_flat_run(t_end, **base):
     model = model_of(**FLAT_FROZEN, **base, **{"initial.cart_speed": 0.02, "solver.tol": RUN_TOL,
                                                "output.t_end": t_end, "output.dt_out": 0.5})
-    traj = run(model)
+    traj = run(model, accuracy=None)
     assert traj.finished, traj.status
     return model, traj
 
@@ -285,7 +285,7 @@ def test_base_accelerating_along_the_rail_leaves_the_cart_behind():
 
 def general_run(general, tol, t_end=30.0):
     model = build_model(general.scene.replace(**{"solver.tol": tol, "output.t_end": t_end, "output.dt_out": 0.25}))
-    return model, run(model)
+    return model, run(model, accuracy=None)
 
 
 @pytest.mark.parametrize("tol", [1e-9, 1e-11])
@@ -306,7 +306,7 @@ def test_energy_balance_closes_on_the_fe_plate():
                                    "output.t_end": 10.0, "output.dt_out": 0.25})
     K = model.base.plate.K
     np.testing.assert_allclose(np.trace(K, axis1=0, axis2=1), np.eye(model.n_modes), atol=1e-13)   # FE modes
-    traj = run(model)
+    traj = run(model, accuracy=None)
     assert traj.finished, traj.status
     E, W = traj["energy_inertial"], traj["base_work"]
     gap = np.max(np.abs(E - E[0] - W))
@@ -325,7 +325,7 @@ def test_nullspace_method_agrees_and_balances(general):
     a = general_run(general, tol, 10.0)[1]
     model = build_model(general.scene.replace(**{"solver.method": "nullspace", "solver.stabilization": "none",
                                                  "solver.tol": tol, "output.t_end": 10.0, "output.dt_out": 0.25}))
-    b = run(model)
+    b = run(model, accuracy=None)
     assert b.finished, b.status
     for ch in ("X", "w_mid", "roll", "pitch"):
         assert np.max(np.abs(a[ch] - b[ch])) <= METHODS_AGREE_TOL, ch
@@ -380,13 +380,13 @@ def test_zero_motion_reproduces_the_fixed_base_exactly(paper_scene):
         assert np.array_equal(evaluate_staged(still, y, t).derivative, evaluate_staged(fixed, y, t).derivative)
         assert inertial_energy(still, y, t) == pytest.approx(energy(fixed, y), rel=1e-14)
         assert base_power(still, y, t) == 0.0
-    a = run(staged_fixed, t_end=20.0)
-    b = run(still, t_end=20.0)
+    a = run(staged_fixed, t_end=20.0, accuracy=None)
+    b = run(still, t_end=20.0, accuracy=None)
     n = len(a.names)
     assert b.names[:n] == a.names and np.array_equal(b.data[:, :n], a.data)
     assert np.all(b["base_work"] == 0.0)
     # and the fixed-base fast path agrees with it to the formulations' level (README: 1e-13 m)
-    c = run(fixed, t_end=20.0)
+    c = run(fixed, t_end=20.0, accuracy=None)
     assert np.max(np.abs(c["X"] - a["X"])) <= 1e-11
 
 
