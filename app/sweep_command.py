@@ -36,7 +36,8 @@ import numpy as np
 from tricontact.sim import InputError, Scene, default_accuracy, load_scene, parse_override, parse_value, planned_end
 from tricontact.sim.sweep import (DEFAULT_WORKERS, SUMMARY_COLUMNS, InlineExecutor, SweepOutcome, TableAppender,
                                   canonical, check_metrics, check_points, done_points, grid_points, parse_metric,
-                                  point_key, read_csv, run_sweep, sweep_channels, ENVELOPE_KEY, envelope_edges)
+                                  point_key, process_pool, read_csv, run_sweep, sweep_channels, ENVELOPE_KEY,
+                                  envelope_edges)
 from tricontact.app.outputs import check_writable
 
 #: Exit status of bad input, as ``tricontact``'s (:data:`tricontact.app.cli.EXIT_BAD_INPUT`; not imported
@@ -421,7 +422,7 @@ def open_workers(args: argparse.Namespace) -> Iterator[Workers]:
         workers = Workers(InlineExecutor(), 1, None, "this process (serial)")
     else:
         def pool() -> Executor:
-            return ProcessPoolExecutor(max_workers=args.workers)
+            return process_pool(args.workers)
         workers = Workers(pool(), args.workers, pool, f"{args.workers} local processes")
     try:
         yield workers

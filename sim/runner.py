@@ -82,10 +82,8 @@ class Simulation:
         self.tol = sv.tol
         self.stabilization = sv.stabilization
         dt = sv.dt if sv.dt > 0 else None
-        from .dynamics.assembly import assemble
-
         if model.foot_modes is None:
-            self.y0_eliminated, self.assembly_iterations = assemble(model)
+            self.y0_eliminated, self.assembly_iterations = initial_state(model)
         else:                   # the cart in its mean axes has no hinge-chain model: its formulation assembles it
             self.y0_eliminated, self.assembly_iterations = None, 0
         self.formulation = make_formulation(model, sv.formulation, self.method,
@@ -251,6 +249,57 @@ class Simulation:
         return self.formulation.outputs(self.model, state, t)   # t: a drive's reference (tricontact.sim.bodies.drive)
 
 
+#: Static starts (``initial.static``) solved in this process, by the static problem (:func:`static_key`): their
+#: plate modes' amplitudes (NM,) sqrt(kg) m, the next start's first guess.  A sweep's points that share a
+#: static problem (a speed sweep: the speed only launches the cart) pay for its solve once per worker.
+_STATIC_STARTS: dict[str, np.ndarray] = {}
+#: Most static starts kept per process (the oldest is dropped).
+STATIC_MEMO_SIZE = 64
+#: Keys the static start does not read: the cart's launch (``drive.speed``), where its travel ends, the run's
+#: length, output and solver (but the kinematics, ``solver.small_angle``), and the first guess (``initial.etaN``).
+STATIC_FREE_KEYS = {"drive": ("speed", "end_station"), "output": None, "solver": None}
+
+
+def static_key(scene) -> str | None:
+    """The static problem of ``scene`` as text (equal texts: the same static start), or None where no static
+    start is memoised: no ``initial.static``, or a flexible cart (its modes are not scene keys)."""
+    if not scene.initial.static or scene.cart.modes:
+        return None
+    from .scenes.scene import scene_to_dict
+    data = scene_to_dict(scene)
+    for key in ("name", "description"):
+        data.pop(key, None)
+    for section, names in STATIC_FREE_KEYS.items():
+        if names is None:
+            data.pop(section, None)
+        else:
+            for n in names:
+                data.get(section, {}).pop(n, None)
+    data["initial"] = {k: v for k, v in data["initial"].items() if not k.startswith("eta")}
+    data["small_angle"] = scene.solver.small_angle
+    return repr(sorted((k, sorted(v.items()) if isinstance(v, dict) else v) for k, v in data.items()))
+
+
+def initial_state(model: Model) -> tuple[np.ndarray, int]:
+    """:func:`tricontact.sim.dynamics.assembly.assemble`'s initial state of ``model`` and its Newton iterations; a
+    static start whose problem this process has solved (:data:`_STATIC_STARTS`) starts its Newton iteration from
+    that solution, which meets the static start's test at once (one residual: the same convergence test)."""
+    from .dynamics.assembly import assemble
+
+    key = static_key(model.scene)
+    eta = _STATIC_STARTS.get(key) if key is not None else None
+    if eta is None:
+        y0, iterations = assemble(model)
+    else:
+        guess = {f"initial.eta{k + 1}": float(v) for k, v in enumerate(eta)}
+        y0, iterations = assemble(dataclasses.replace(model, scene=model.scene.replace(**guess)))
+    if key is not None:
+        if len(_STATIC_STARTS) >= STATIC_MEMO_SIZE and key not in _STATIC_STARTS:
+            _STATIC_STARTS.pop(next(iter(_STATIC_STARTS)))
+        _STATIC_STARTS[key] = np.array(y0[model.layout.q][6:6 + model.n_plate_modes])
+    return y0, iterations
+
+
 def _stop_requested(st, should_stop) -> bool:
     """Whether ``should_stop()`` asks the run to stop now; if so the stepper is stopped, ``stopped`` saying why
     (a string it returns is the reason)."""
@@ -344,8 +393,10 @@ def default_accuracy(scene, accuracy: float | str | None = DEFAULT_ACCURACY, giv
     ``accuracy`` a number: that target.  None (or 0): none, the scene's solver as written (``auto`` then
     runs DOP853 at ``solver.tol``: the reference runs of the tests).  :data:`DEFAULT_ACCURACY`: the scene's
     ``solver.accuracy`` if it has one, else :data:`~tricontact.sim.scenes.methods.HEADLESS_ACCURACY` (``auto``
-    on the fast core where it applies), unless ``given`` (the solver options the caller chose) holds one
-    of :data:`CHOICES_WITHOUT_DEFAULT` (then none: DOP853 at that tol, as ``--tol`` asks).
+    on the fast core where it applies), unless the solver was asked for otherwise: ``given`` (the solver options
+    the caller chose) holds one of :data:`CHOICES_WITHOUT_DEFAULT`, or the scene sets one of them away from its
+    default (``solver.tol``, ``solver.stabilization``, ``solver.formulation``); then none: DOP853 at that
+    tol, as ``--tol`` asks.
     """
     if accuracy is None:
         return 0.0
@@ -355,7 +406,11 @@ def default_accuracy(scene, accuracy: float | str | None = DEFAULT_ACCURACY, giv
         raise InputError("accuracy", accuracy, f"must be a number of metres, None or {DEFAULT_ACCURACY!r}")
     if scene.solver.accuracy > 0:
         return float(scene.solver.accuracy)
-    return 0.0 if set(given) & set(CHOICES_WITHOUT_DEFAULT) else HEADLESS_ACCURACY
+    if set(given) & set(CHOICES_WITHOUT_DEFAULT):
+        return 0.0
+    sv, default = scene.solver, type(scene.solver)()
+    chosen = any(getattr(sv, k) != getattr(default, k) for k in CHOICES_WITHOUT_DEFAULT if hasattr(default, k))
+    return 0.0 if chosen else HEADLESS_ACCURACY
 
 
 def run(model: Model, t_end: float | None = None, dt_out: float | None = None,

@@ -59,6 +59,25 @@ MAX_RESUBMITS = 3
 #: (a process pool whose process died) is recognised by class.
 WORKER_LOSS_ERRORS = frozenset({"KilledWorker", "CommClosedError", "FutureCancelledError", "CancelledError"})
 
+#: Environment variables of the BLAS libraries' thread counts: a worker process runs one point at a time on one
+#: core (the sweep parallelises over points), so each gets one BLAS thread (:func:`process_pool`); BLAS threads
+#: on top of the workers oversubscribe the cores (on 2 loaded cores a point's static start took 50x longer).
+BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
+                    "NUMEXPR_NUM_THREADS")
+
+
+def process_pool(max_workers: int = DEFAULT_WORKERS) -> ProcessPoolExecutor:
+    """The default executor: ``max_workers`` fresh (spawned) processes with one BLAS thread each
+    (:data:`BLAS_THREAD_VARS`, set in this process's environment where unset, so that the workers read them when
+    they import numpy).  A worker keeps what a point sets up for the next: the compiled trig kernel, once
+    loaded, and the static starts it solved (:func:`tricontact.sim.runner.initial_state`)."""
+    import multiprocessing
+    import os
+    for var in BLAS_THREAD_VARS:
+        os.environ.setdefault(var, "1")
+    return ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("spawn"))
+
+
 #: Summary columns of a row after the parameters, in order (units in :func:`run_point`).
 SUMMARY_COLUMNS = ("finished", "status", "t_reached", "energy_drift", "max_residual", "peak_fA", "peak_fB",
                    "peak_fC", "X_min", "X_max", "steps", "cpu_seconds")
@@ -407,7 +426,7 @@ def sweep(grid: Mapping[str, Sequence[Any]], executor=None, scene: "str | Path |
           accuracy: float | str | None = "default") -> list[dict[str, Any]]:
     """Run every point of ``grid`` on ``executor``; the rows in grid order.
 
-    ``executor`` None makes (and shuts down) a ``ProcessPoolExecutor(max_workers)``, replaced by a
+    ``executor`` None makes (and shuts down) a :func:`process_pool` of ``max_workers``, replaced by a
     new one if a process dies.  ``metrics`` (``REDUCER:CHANNEL`` texts) are checked against the
     scene's channels before any run (:class:`InputError`).  The scene's values are checked by each
     point (a refused point is a row saying why); a point lost to worker deaths (:func:`run_sweep`)
@@ -425,7 +444,7 @@ def sweep(grid: Mapping[str, Sequence[Any]], executor=None, scene: "str | Path |
         outcome = run_sweep(points, executor, **kwargs)
     else:
         def pool() -> Executor:
-            return ProcessPoolExecutor(max_workers=max_workers)
+            return process_pool(max_workers)
         with pool() as ex:
             outcome = run_sweep(points, ex, max_in_flight=max_workers, new_executor=pool, **kwargs)
     for i, why in outcome.lost.items():

@@ -118,3 +118,22 @@ def test_a_trig_step_beyond_h_omega_pi_gets_the_resonance_note(tmp_path):
     assert "note: h Omega_max = 3.42 pi" in r.stderr and "dt < pi / Omega_max = 0.146 s" in r.stderr
     r = cli("--headless", "--scene", "paper-fast", "--t-end", "1", "--no-plot", "--out", out)  # 0.06 pi
     assert r.returncode == 0 and "note" not in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("option", ["--out", "--html"])
+def test_an_unwritable_output_is_refused_before_the_run(tmp_path, option):
+    """One line naming the option and the path, exit 2, before any step (nothing is run: no method line)."""
+    bad = "/dev/null/run." + ("csv" if option == "--out" else "html")
+    args = ["--headless", "--t-end", "1", "--out", str(tmp_path / "run.csv"), option, bad]
+    r = cli(*args)
+    assert r.returncode == 2 and r.stdout == "", r.stdout
+    assert r.stderr.strip().splitlines() == [f"tricontact: error: {option} = {bad!r}: cannot be written: "
+                                             "/dev/null is not a directory"]
+
+
+def test_an_unwritable_sweep_directory_is_refused_before_any_point():
+    r = cli("sweep", "--scene", "moving-load", "--grid", "drive.speed=1,2", "--metric", "max:w_mid",
+            "--out", "/dev/null/study")
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.strip().splitlines() == ["tricontact sweep: error: --out = '/dev/null/study': cannot be "
+                                             "written: /dev/null is not a directory"]

@@ -12,12 +12,17 @@ the static start is taken with the load near the midpoint where the deflection i
 the 4 m cover a quarter to a full period of the first mode at the three speeds, so the dynamic
 part of the response (the difference from the quasi-static deflection) is large against the
 tolerance (test_the_response_is_dynamic).  Each tolerance is a named constant with its reason.
+
+The whole crossing (the shipped 20 m, ended on the arrival at drive.end_station plus 2 s of free
+vibration, on the default method) is checked against the closed form continued after the stop (Eq. 3 of
+moving_force.crossing_response), with its dynamic amplification (sim/observables/amplification.py).
 """
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from tricontact.sim import build_model, load_scene, run
+from tricontact.sim.observables import amplification as am
 from tricontact.sim.observables import moving_force as mf
 
 #: Modes of the shortened runs (module docstring): 15 closes the (4,3)/(3,4) pair.
@@ -35,6 +40,11 @@ FOOT_FORCE_REL = 1e-3
 #: Energy balance |E - E0 - external_work| relative to the largest |E| (the issue's bound;
 #: measured 8e-12 to 4e-11 at tol 1e-9: the integrator's error, the quadrature's far below).
 BALANCE_REL = 1e-9
+#: The shipped scene's whole travel, m: A1 from 0.5 m to its end station at 20.5 m.
+TRAVEL_WHOLE = 20.0
+#: The closed form's rates against central differences of Eq. (2) at h = 1e-5 s, relative to their
+#: largest: the difference's truncation (h^2 Omega^2 / 6 ~ 1e-9) and rounding (1e-16 / h ~ 1e-11).
+RATE_TOL = 1e-7
 #: The closed form against a direct integration of one modal equation (solve_ivp DOP853 at
 #: rtol 1e-12, atol 1e-15 of a unit-size amplitude): the integrator's error, ~1e-12.
 KERNEL_TOL = 1e-10
@@ -117,3 +127,71 @@ def test_static_foot_loads_of_the_paper_plan():
     assert f == pytest.approx([2.5, 2.5, 5.0], rel=1e-14)
     f = mf.static_foot_loads(legs + [0.3, -0.1], 10.0)            # a mass centre off the legs' centroid
     assert f.sum() == pytest.approx(10.0) and f @ (legs + [0.3, -0.1]) == pytest.approx([0.0, 0.0], abs=1e-12)
+
+
+# --- the whole crossing: arrival at the end station, free vibration after it, the amplification -----------
+
+#: Free vibration after the arrival in the whole-crossing runs, s (the study's: docs/moving-load.md).
+AFTER_ARRIVAL = 2.0
+#: The dynamic amplification of a whole crossing against the closed form's, relative (the issue's bound;
+#: measured 2e-7 to 9e-7: the w_mid error of W_MID_TOL over a ~1 cm peak).
+AMPLIFICATION_REL = 1e-3
+#: The static deflection of (A2) against the closed form's quasi-static part on the same stations, m:
+#: the same sums in another order, rounding only (measured 1e-17).
+STATIC_TOL = 1e-15
+
+
+@pytest.fixture(scope="module", params=[0.5, 2.0, 5.0], ids=lambda v: f"{v:g}m/s")
+def whole_crossing(request):
+    """The shipped scene's whole 20 m crossing at a speed (15 modes), ended on its arrival at the end
+    station plus AFTER_ARRIVAL s, on the default method (the fast core), and its closed form (3)."""
+    speed = request.param
+    sc = load_scene("moving-load", {"plate.modes": MODES, "drive.speed": speed,
+                                    "output.after_arrival": AFTER_ARRIVAL})
+    model = build_model(sc)
+    traj = run(model)
+    dx, y, forces = am.foot_plan(sc)
+    x0 = sc.initial.a1_x + dx
+    eta = mf.crossing_response(model.basis, x0, y, forces, speed, traj.arrival_time, traj.t)
+    quasi = mf.quasi_static_response(model.basis, x0, y, forces, speed, np.minimum(traj.t, traj.arrival_time))
+    return speed, model, traj, eta @ model.mid_row, quasi @ model.mid_row
+
+
+def test_the_crossing_ends_on_arrival_and_follows_the_closed_form_after_it(whole_crossing):
+    speed, model, traj, w_exact, _ = whole_crossing
+    assert traj.finished and traj.ended == "arrival", traj.status
+    assert traj.arrival_time == pytest.approx(TRAVEL_WHOLE / speed, rel=1e-12)
+    assert traj.t[-1] == pytest.approx(traj.arrival_time + AFTER_ARRIVAL, rel=1e-12)
+    err = np.max(np.abs(traj["w_mid"] - w_exact))
+    assert err < W_MID_TOL, f"{speed} m/s: max |w_mid - closed form| over the crossing and after = {err:.3g} m"
+
+
+def test_the_amplification_follows_the_closed_form(whole_crossing):
+    speed, model, traj, w_exact, w_quasi = whole_crossing
+    w_static = am.static_deflection(model, traj["s"])
+    assert np.max(np.abs(w_static - w_quasi)) < STATIC_TOL          # (A2) is the quasi-static part of (2)
+    simulated, exact = am.dynamic_amplification(traj), am.amplification(w_exact, w_quasi)
+    assert abs(simulated / exact - 1.0) < AMPLIFICATION_REL, (speed, simulated, exact)
+
+
+def test_the_static_deflection_is_the_static_start():
+    """(A2) at the start station against the model's own static solve (initial.static), which includes what
+    (A2) leaves out (the legs' lever arms, the plate's slope under the feet): ~1e-6 of the deflection."""
+    sc = load_scene("moving-load", {"plate.modes": MODES, "output.end": "t_end", "output.t_end": 0.0})
+    model = build_model(sc)
+    traj = run(model)
+    w0 = float(am.static_deflection(model, [sc.initial.a1_x])[0])
+    assert abs(traj["w_mid"][0] - w0) < W_MID_TOL and abs(w0) > 1e-4
+
+
+def test_the_closed_form_rates_are_the_derivative_of_eq_2():
+    sc = load_scene("moving-load", {"plate.modes": MODES})
+    model = build_model(sc)
+    dx, y, forces = am.foot_plan(sc)
+    x0 = sc.initial.a1_x + dx
+    t, h = np.linspace(0.3, 9.7, 17), 1e-5
+    for speed in (2.0, float(model.basis.frequencies[0] * model.basis.length_x / np.pi)):   # and at resonance
+        rates = mf.modal_rates(model.basis, x0, y, forces, speed, t)
+        fd = (mf.modal_response(model.basis, x0, y, forces, speed, t + h)
+              - mf.modal_response(model.basis, x0, y, forces, speed, t - h)) / (2 * h)
+        assert np.max(np.abs(rates - fd)) < RATE_TOL * np.max(np.abs(rates))
