@@ -96,7 +96,9 @@ def trig_blocker(scene) -> tuple[str, object, str] | None:
     checks = (("plate.basis", p.basis, p.basis in TRIG_BASES, f"not one of {', '.join(TRIG_BASES)}"),
               ("cart.modes", scene.cart.modes, scene.cart.modes == 0 or scene.cart.frame == "mean",
                "a flexible cart in the deck's frame (cart.frame = \"mean\" is modelled)"),
-              ("plate.frozen", p.frozen, not p.frozen, "a frozen plate (the inertial formulation has none)"))
+              ("plate.frozen", p.frozen, not p.frozen, "a frozen plate (the inertial formulation has none)"),
+              ("solver.small_angle", scene.solver.small_angle, not scene.solver.small_angle,
+               "the small-angle kinematics (the inertial formulation is exact only)"))
     for key, value, ok, why in checks:
         if not ok:
             return key, value, why

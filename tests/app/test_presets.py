@@ -151,7 +151,7 @@ def test_moving_base_balance_and_work_agree_with_the_runner(paused):
     scene = load_scene("paper-rotating-base")
     th = paused(RunRequest(scene, label="paper-rotating-base"))
     snap = _stepped(th, 10, 1.0)                                      # dt_out = 0.1 s
-    traj = run(build_model(scene), t_end=1.0, dt_out=0.1)
+    traj = run(build_model(scene), t_end=1.0, dt_out=0.1, accuracy=None)
     assert traj.t[-1] == pytest.approx(1.0)
     work = snap.readout["work"]
     assert abs(work) > 1e-3                                           # J: the base does work (2.2e-3 J by t = 1 s)
@@ -165,7 +165,7 @@ def test_drive_work_agrees_with_the_runner(paused):
     scene = load_scene("mt-truss", {"drive.t_start": 0.0})
     th = paused(RunRequest(scene, label="mt-truss"))
     snap = _stepped(th, 4, 2.0)                                       # dt_out = 0.5 s
-    traj = run(build_model(scene), t_end=2.0)
+    traj = run(build_model(scene), t_end=2.0, accuracy=None)
     work = snap.readout["work"]
     assert work > 1e-3                                                # J: the drive does work (1.1e-2 J by t = 2 s)
     assert abs(work - traj["external_work"][-1]) < WORK_REL * abs(work)

@@ -71,7 +71,7 @@ def test_the_history_records_states_and_charts_of_the_run():
     speed = np.array([rail_speed(s) for s in samples])
     # A's speed from each state against the samples' own central differences (0.1 s apart: O(h^2))
     np.testing.assert_allclose((xi1[2:] - xi1[:-2]) / 0.2, speed[1:-1], atol=1e-5)
-    traj = run(build_model(load_scene("paper")), t_end=3.0, dt_out=0.1)    # the headless runner, same steps
+    traj = run(build_model(load_scene("paper")), t_end=3.0, dt_out=0.1, accuracy=None)    # the headless runner, same steps
     np.testing.assert_allclose([s.chart[0] for s in samples], traj["X"], atol=SAME_RUN_TOL)
     np.testing.assert_allclose([s.chart[4] for s in samples], traj["w_mid"], atol=SAME_RUN_TOL)
 

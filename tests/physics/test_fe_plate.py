@@ -264,6 +264,6 @@ def test_clamped_plate_scene_runs_and_conserves_energy():
     model = build_model(load_scene("paper", {"plate.basis": "fe", "plate.fe_elements": 8,
                                              "plate.edges": "clamped"}))
     assert model.basis.boundary == "clamped"
-    tr = run(model, t_end=10.0, dt_out=0.5)
+    tr = run(model, t_end=10.0, dt_out=0.5, accuracy=None)     # DOP853 projected: energy to its tol
     assert tr.finished, tr.status
     assert np.ptp(tr["energy"]) / tr["energy"][0] < 1e-10

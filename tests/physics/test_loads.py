@@ -292,8 +292,8 @@ def test_headless_moving_load(tmp_path):
     ("moving-load", "drive.mode", "pushed"),
     ("moving-load", "drive.profile", "sine"),
     ("moving-load", "drive.speed", float("nan")),
-    ("moving-load", "drive.speed", 3.0),                            # A1 would reach 30.5 m by t_end = 10 s
-    ("moving-load", "drive.speed", -0.1),                           # ... or pass x = 0
+    ("moving-load", "drive.end_station", 24.0),                     # B1 would stop beyond the plate
+    ("moving-load", "drive.end_station", 0.25),                     # ... or the station lies behind the start
     ("moving-load", "solver.method", "nullspace"),
     ("moving-load", "solver.formulation", "augmented"),
     ("moving-load", "solver.stabilization", "energy"),
