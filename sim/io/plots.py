@@ -1,12 +1,16 @@
-"""Pictures of a run: the paper's Fig. 4 panels (matplotlib, imported only when a picture is drawn)."""
+"""Pictures of a run: the paper's Fig. 4 panels (matplotlib, imported only when a picture is drawn).
+
+A :class:`~tricontact.sim.io.trajectory.Trajectory` is read by its channel names only, so this module imports
+nothing of it (the trajectory imports this one to show itself in a notebook).
+"""
 from __future__ import annotations
 
 import textwrap
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
-from .trajectory import Trajectory
 
 #: The figure's margins (fractions of its 10 x 6.5 in): fixed, so the picture takes one draw and no
 #: layout pass (``tight_layout`` drew it twice).  ``top`` leaves room for a two-line title.
@@ -15,11 +19,20 @@ FIG4_MARGINS = dict(left=0.07, right=0.985, bottom=0.085, top=0.87, wspace=0.2, 
 TITLE_WIDTH = 120
 
 
-def plot_fig4(traj: Trajectory, path: str | Path, title: str = "") -> None:
-    """The paper's Fig. 4 panels: a) X, b) roll, c) pitch, d) plate midpoint deflection, as a PNG at ``path``.
+def plot_fig4(traj: "Trajectory", path: str | Path | BinaryIO, title: str = "") -> None:
+    """The paper's Fig. 4 panels (Sec. V): a) X, b) roll, c) pitch, d) plate midpoint deflection, as a PNG.
 
     Drawn on a :class:`matplotlib.figure.Figure` of its own (no pyplot: no global figure state, so the web
     app's export thread and a headless run can draw at once).
+
+    Parameters
+    ----------
+    traj : tricontact.sim.Trajectory
+        A run with the channels ``t`` (s), ``X`` (m), ``roll``, ``pitch`` (rad, drawn in degrees) and ``w_mid`` (m).
+    path : str, Path or binary file
+        Where the PNG goes (a file object, e.g. :class:`io.BytesIO`, takes the bytes).
+    title : str
+        The figure's title (wrapped at :data:`TITLE_WIDTH` characters); empty: the default one.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -38,4 +51,4 @@ def plot_fig4(traj: Trajectory, path: str | Path, title: str = "") -> None:
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
     fig.suptitle(textwrap.fill(title or "tricontact: cart on flexible plate (paper Fig. 4)", TITLE_WIDTH), fontsize=11)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format="png")

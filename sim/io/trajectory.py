@@ -19,13 +19,33 @@ from ..core.errors import InputError
 
 #: Number format of the CSV rows: 16 significant digits (within one unit in the last place of a double).
 CSV_FORMAT = "%.16g"
+#: Channels the Fig. 4 panels draw (:func:`tricontact.sim.io.plots.plot_fig4`).
+FIG4_CHANNELS = ("t", "X", "roll", "pitch", "w_mid")
 #: Rows formatted per string operation (a third faster than np.savetxt's row at a time).
 CSV_BLOCK_ROWS = 1000
 
 
 @dataclass
 class Trajectory:
-    """Sampled run: ``data`` (K, C) with columns ``names``; ``status`` says how it ended."""
+    """A sampled run: K samples of C channels.
+
+    Attributes
+    ----------
+    names : tuple of str, (C,)
+        Channel names, ``"t"`` first (:func:`tricontact.sim.observables.channels.channel_names`).
+    data : ndarray, (K, C)
+        One row per sample, SI units (the channel reference on the command-line page gives each unit).
+    status : str
+        How the run ended: ``"finished at t = ... s (...)"``, or why and when it stopped.
+    finished : bool
+        True when the run reached its end time.
+    header : dict of str to str
+        Provenance: version, scene name, options, the method and why, mode order, the scene as TOML
+        (the CSV's ``#`` lines).
+
+    ``traj["X"]`` is one channel's column, (K,).  In Jupyter a trajectory shows a summary table and its
+    Fig. 4 panels (:meth:`_repr_html_`).
+    """
 
     names: tuple[str, ...]
     data: np.ndarray
@@ -34,11 +54,50 @@ class Trajectory:
     header: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
+        """The column of channel ``name``, (K,)."""
         return self.data[:, self.names.index(name)]
 
     @property
     def t(self) -> np.ndarray:
+        """Sample times, (K,) s."""
         return self["t"]
+
+    def summary(self) -> dict[str, str]:
+        """The figures a reader checks first, as text: scene, status, samples, span, energy drift, residual."""
+        out = {"scene": self.header.get("scene", "(unnamed)"), "status": self.status,
+               "samples": f"{len(self.data)} x {len(self.names)} channels"}
+        if len(self.data):
+            out["time span"] = f"{self.t[0]:g} .. {self.t[-1]:g} s"
+            if "energy" in self.names:
+                energy = self["energy"]
+                scale = max(float(np.max(np.abs(energy))), np.finfo(float).tiny)
+                out["energy drift"] = f"{float(np.max(np.abs(energy - energy[0]))) / scale:.3g} (relative to max |E|)"
+            if "residual" in self.names:
+                out["largest residual"] = f"{float(np.max(self['residual'])):.3g} m"
+            for name, unit in (("X", "m"), ("w_mid", "m")):
+                if name in self.names:
+                    col = self[name]
+                    out[f"{name} range"] = f"{float(col.min()):.6g} .. {float(col.max()):.6g} {unit}"
+        if "method" in self.header:
+            out["method"] = self.header["method"]
+        return out
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: the :meth:`summary` table and, when the run has the channels, its Fig. 4 as a PNG."""
+        import base64
+        import html
+
+        rows = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th><td style='text-align:left'>"
+                       f"{html.escape(v)}</td></tr>" for k, v in self.summary().items())
+        out = f"<table>{rows}</table>"
+        if len(self.data) > 1 and all(n in self.names for n in FIG4_CHANNELS):
+            from .plots import plot_fig4
+
+            buf = io.BytesIO()
+            plot_fig4(self, buf, title=self.header.get("scene", ""))
+            png = base64.b64encode(buf.getvalue()).decode("ascii")
+            out += f"<img alt='Fig. 4 panels' src='data:image/png;base64,{png}' style='max-width:100%'/>"
+        return out
 
 
 def column_selection(names: tuple[str, ...], spec: str | None) -> list[int]:

@@ -28,8 +28,8 @@ TRIG_SAFE_FRACTION = 0.9
 FIXED_STEP = ("rk4", "midpoint", "trig", "trig4", "trig6")
 #: The constrained trigonometric methods (:mod:`tricontact.sim.integrators.trig`): they move the inertial formulation's state.
 TRIG_METHODS = ("trig", "trig4", "trig6")
-#: Inner loops of the trigonometric methods (:mod:`tricontact.sim.integrators.trig_kernel`): ``numba`` compiled (the
-#: a dependency), ``numpy`` the reference path; ``auto`` = numba when it is installed
+#: Inner loops of the trigonometric methods (:mod:`tricontact.sim.integrators.trig_kernel`): ``numba`` compiled (a
+#: dependency), ``numpy`` the reference path; ``auto`` = numba when it is installed
 #: and the run has at least :data:`tricontact.sim.integrators.trig.AUTO_NUMBA_SUBSTEPS` substeps (its start-up repaid).
 KERNELS = ("auto", "numba", "numpy")
 #: How the contacts of ``trig``/``trig4`` see the plate's modes (:func:`tricontact.sim.integrators.trig.mode_filter`):

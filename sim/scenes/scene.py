@@ -21,94 +21,147 @@ from ..core.errors import SceneError
 from .validate import validate
 
 
+def key(default: Any, unit: str, doc: str, **kw: Any) -> Any:
+    """A scene key: a dataclass field with its default, unit and one-line description.
+
+    Parameters
+    ----------
+    default : object
+        The key's default value; a dict or list is copied for every instance (``default_factory``).
+    unit : str
+        SI unit of the value, ``"-"`` for a dimensionless number, a flag or a name.
+    doc : str
+        What the key sets, in one or two sentences (the scene-file reference prints it).
+    **kw
+        Passed on to :func:`dataclasses.field`.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, with ``metadata = {"unit": unit, "doc": doc}``.
+    """
+    metadata = {"unit": unit, "doc": doc}
+    if isinstance(default, (dict, list)):
+        return field(default_factory=lambda: type(default)(default), metadata=metadata, **kw)
+    return field(default=default, metadata=metadata, **kw)
+
+
 @dataclass(frozen=True)
 class PlateParams:
-    length_x: float = 25.0
-    length_y: float = 25.0
-    thickness: float = 0.01
-    density: float = 2770.0
-    youngs_modulus: float = 6.9e10
-    poisson_ratio: float = 0.3
-    modes: int = 4
-    frozen: bool = False  # hold the modal amplitudes at their initial values (a rigid, deformed plate)
-    basis: str = "analytic"  # "analytic" (Eq. 27-28) or "fe" (BFS finite elements, tricontact.sim.bodies.fe_plate)
-    fe_elements: int = 16  # elements per side of the FE mesh (plate.basis = "fe")
-    edges: str = "simply_supported"  # "simply_supported", "clamped" or "free" (plate.basis = "fe" only)
-    mode_file: str = ""    # plate.basis = "file": an .npz of nodal modes (tricontact.sim.bodies.fe_plate; path from the cwd)
+    """The flexible body: the paper's plate (Sec. V), an FE plate, a mode file or the MT's truss."""
+
+    length_x: float = key(25.0, "m", "Side a of the plate along b1's x (the truss: its length L, clamped at x = 0).")
+    length_y: float = key(25.0, "m", "Side b of the plate along b1's y (the truss: the width of its rail face).")
+    thickness: float = key(0.01, "m", "Plate thickness h.")
+    density: float = key(2770.0, "kg/m^3", "Mass density mu of the plate material.")
+    youngs_modulus: float = key(6.9e10, "Pa", "Young's modulus E of the plate material.")
+    poisson_ratio: float = key(0.3, "-", "Poisson's ratio nu of the plate material.")
+    modes: int = key(4, "-", "Number of modes kept: the N lowest, ordered by (i^2 + k^2, -i) on the analytic plate "
+                     "(4: (1,1), (2,1), (1,2), (2,2)).")
+    frozen: bool = key(False, "-", "true holds the modal amplitudes at their initial values (a rigid, deformed plate).")
+    basis: str = key("analytic", "-", "Modal basis: analytic (simply supported sine modes, Eq. 27-28), fe "
+                     "(Bogner-Fox-Schmit finite elements), file (plate.mode_file) or truss (the MT's truss, [truss]).")
+    fe_elements: int = key(16, "-", "Elements per side of the FE mesh (plate.basis = \"fe\").")
+    edges: str = key("simply_supported", "-", "Edge condition of the FE plate: simply_supported, clamped or free "
+                     "(plate.basis = \"fe\" only).")
+    mode_file: str = key("", "-", "Path (from the working directory) of an .npz of nodal modes that "
+                         "plate.basis = \"file\" reads.")
 
 
 @dataclass(frozen=True)
 class CartParams:
-    mass: float = 100.0
-    inertia: tuple[float, float, float] = (100.0, 100.0, 100.0)
-    leg_a: tuple[float, float, float] = (-2.0, -2.0, -1.0)
-    leg_b: tuple[float, float, float] = (2.0, -2.0, -1.0)
-    leg_c: tuple[float, float, float] = (0.0, 2.0, -1.0)
-    # A flexible cart (tricontact.sim.bodies.flexible_cart): cart.modes > 0 keeps that many leg modes of a rigid deck
-    # on three cantilever legs; 0 is the paper's rigid cart and the keys below are unused.
-    modes: int = 0
-    leg_length: float = 1.0            # hip (on the deck) to foot, along b23, m
-    leg_mass: float = 2.0              # per leg, kg (part of cart.mass)
-    leg_bending_stiffness: float = 2.5   # EI of each leg in both bending planes, N m^2
-    leg_axial_stiffness: float = math.inf  # EA of each leg, N (inf: rigid along the leg, no axial modes)
-    leg_elements: int = 8              # beam elements per leg (lumped masses at their nodes)
-    start_deflected: bool = True       # legs start at their quasi-static deflection (else undeformed)
-    # "deck": b2 is the deck's frame and the legs' modes are clamped to it (the exact lumped model, the hinge
-    # chain's formulations); "mean": b2 is the mean axes and the modes free-free (the linear floating-frame model,
-    # the inertial formulation and the trigonometric methods; tricontact.sim.bodies.flexible_cart.mean_axes)
-    frame: str = "deck"
+    """The body that translates: the paper's rigid cart, or a rigid deck on three flexible legs (cart.modes > 0)."""
+
+    mass: float = key(100.0, "kg", "Cart mass (a flexible cart: deck and legs together).")
+    inertia: tuple[float, float, float] = key((100.0, 100.0, 100.0), "kg m^2",
+                                              "Principal inertias Ixx, Iyy, Izz about the mass centre, in b2.")
+    leg_a: tuple[float, float, float] = key((-2.0, -2.0, -1.0), "m", "Contact point A2 (on rail 1) in the cart frame b2.")
+    leg_b: tuple[float, float, float] = key((2.0, -2.0, -1.0), "m",
+                                            "Contact point B2 (on rail 1) in b2; shares y and z with A2.")
+    leg_c: tuple[float, float, float] = key((0.0, 2.0, -1.0), "m", "Contact point C2 (free over the plate) in b2.")
+    modes: int = key(0, "-", "Leg modes kept of a flexible cart (tricontact.sim.bodies.flexible_cart); 0 is the "
+                     "paper's rigid cart and the leg keys below are unused.")
+    leg_length: float = key(1.0, "m", "Leg length, hip (on the deck) to foot, along b23.")
+    leg_mass: float = key(2.0, "kg", "Mass of each leg, lumped at its element nodes (part of cart.mass).")
+    leg_bending_stiffness: float = key(2.5, "N m^2", "Bending stiffness EI of each leg, in both bending planes.")
+    leg_axial_stiffness: float = key(math.inf, "N", "Axial stiffness EA of each leg (inf: rigid along the leg, "
+                                     "no axial modes).")
+    leg_elements: int = key(8, "-", "Euler-Bernoulli beam elements per leg.")
+    start_deflected: bool = key(True, "-", "true starts the legs at rest at their quasi-static deflection under the "
+                                "initial loads; false starts them undeformed.")
+    frame: str = key("deck", "-", "Reference frame b2 of a flexible cart: deck (the legs' modes clamped to the deck, "
+                     "the exact lumped model) or mean (the mean axes and free-free modes, the linear floating-frame "
+                     "model of the inertial formulation and the trigonometric methods).")
 
 
 @dataclass(frozen=True)
 class HingeParams:
-    p_node: tuple[float, float, float] = (8.0, 8.0, 0.0)
-    q_node: tuple[float, float, float] = (-2.0, 0.0, 0.0)
-    p_frame: str = "euler123"
+    """The six-DOF hinge between node p on the plate and node q on the cart (Eq. 1-10)."""
+
+    p_node: tuple[float, float, float] = key((8.0, 8.0, 0.0), "m", "Node p on the plate, material coordinates in b1.")
+    q_node: tuple[float, float, float] = key((-2.0, 0.0, 0.0), "m", "Node q on the cart, in b2.")
+    p_frame: str = key("euler123", "-", "Parametrisation of the p frame's elastic rotation: euler123 or exp "
+                       "(the exponential map).")
 
 
 @dataclass(frozen=True)
 class RailParams:
-    rail1_y: float = 15.0
-    rail2_y: float = 19.0
-    mode: str = "rails"  # "rails" (the paper) or "planar" (A, B, C free over the plate; tricontact.sim.contact.planar)
-    # true: the contacts push but cannot pull; a foot whose normal force would turn tensile lifts
-    # off and the run stops there (tricontact.sim.integrators.stepper); false: bilateral (the paper)
-    unilateral: bool = False
+    """The rails: material lines of the plate the contacts run on (Eq. 15-17)."""
+
+    rail1_y: float = key(15.0, "m", "Material line y of rail 1, carrying A and B (direction n1 = b11); in planar mode "
+                         "the initial y of A1 and B1.")
+    rail2_y: float = key(19.0, "m", "Material line y of rail 2, drawn under C (C is free in the plane).")
+    mode: str = key("rails", "-", "Contact model: rails (the paper: A and B on rail 1, one rigid DOF along it) or "
+                    "planar (A, B, C free over the plate: the cart in x, y and yaw; tricontact.sim.contact.planar).")
+    unilateral: bool = key(False, "-", "true: the contacts push but cannot pull, and a foot whose normal force would "
+                           "turn tensile lifts off and stops the run; false: bilateral (the paper).")
 
 
 @dataclass(frozen=True)
 class InitialParams:
-    """Initial conditions: ``eta`` and ``eta_dot`` map mode number (1-based) to value."""
+    """Initial conditions: ``eta`` and ``eta_dot`` map mode number (1-based) to value.
 
-    eta: Mapping[int, float] = field(default_factory=lambda: {1: -20.0})
-    eta_dot: Mapping[int, float] = field(default_factory=dict)
-    a1_x: float = 10.0
-    cart_speed: float = 0.0
-    # planar mode only: mass-centre velocity (x, y in b1), m/s, and yaw rate (about b1's z), rad/s
-    cart_vx: float = 0.0
-    cart_vy: float = 0.0
-    yaw_rate: float = 0.0
-    # true: the plate (and a flexible cart's legs) start at rest in their static deflection under the
-    # loads at t = 0, the cart held at its station (tricontact.sim.dynamics.assembly.settle_static); the
-    # etaN above are then only the Newton iteration's first guess
-    static: bool = False
+    In the file they are the keys ``etaN`` and ``eta_dotN`` (``eta1 = -20.0``); modes not given start at 0.
+    """
+
+    eta: Mapping[int, float] = key({1: -20.0}, "sqrt(kg) m", "Initial modal amplitudes, keys etaN (N = 1..plate.modes; "
+                                   "a truss's torsion modes in sqrt(kg m^2) rad); others 0. With initial.static, the "
+                                   "first guess of the static deflection.")
+    eta_dot: Mapping[int, float] = key({}, "sqrt(kg) m/s", "Initial modal rates, keys eta_dotN; others 0.")
+    a1_x: float = key(10.0, "m", "Material x of contact A1 on rail 1 at t = 0.")
+    cart_speed: float = key(0.0, "m/s", "Initial speed of A along rail 1 (rails mode).")
+    cart_vx: float = key(0.0, "m/s", "Planar mode: initial mass-centre velocity along b1's x.")
+    cart_vy: float = key(0.0, "m/s", "Planar mode: initial mass-centre velocity along b1's y.")
+    yaw_rate: float = key(0.0, "rad/s", "Planar mode: initial angular velocity about b1's z.")
+    static: bool = key(False, "-", "true starts the plate (and a flexible cart's legs) at rest in their static "
+                       "deflection under the loads, the cart held at its station "
+                       "(tricontact.sim.dynamics.assembly.settle_static).")
 
 
 @dataclass(frozen=True)
 class SolverParams:
-    method: str = "auto"
-    tol: float = 1e-9
-    accuracy: float = 0.0           # auto's global error target on X, Y, Z, w_mid, m (0: none; scipy at tol)
-    stabilization: str = "projection"
-    formulation: str = "eliminated"
-    dt: float = 0.0                 # step of fixed-step methods, s (0: not set)
-    baumgarte_alpha: float = 1.0    # 1/s
-    baumgarte_beta: float = 1.0     # 1/s
-    small_angle: bool = False
-    max_steps: int = 2_000_000
-    max_wall_time: float = 3600.0
-    kernel: str = "auto"            # inner loop of trig/trig4/trig6: auto | numba | numpy (tricontact.sim.integrators.trig_kernel)
-    trig_filter: str = "none"       # trig/trig4/trig6: none | average (modes of dt Omega >= pi seen by their step mean)
+    """The integrator, its stabilisation and formulation (tricontact.sim.scenes.methods)."""
+
+    method: str = key("auto", "-", "Integrator: auto (the cheapest method and step for solver.accuracy, else DOP853), "
+                      "a scipy method, rk4, midpoint, nullspace, trig, trig4 or trig6.")
+    tol: float = key(1e-9, "-", "Local relative error tolerance of the adaptive (scipy) methods; the absolute "
+                     "tolerance scales with it.")
+    accuracy: float = key(0.0, "m", "Global error target on X, Y, Z and w_mid over the run, from which auto picks "
+                          "method and step (0: no target; auto then runs DOP853 at solver.tol).")
+    stabilization: str = key("projection", "-", "Constraint stabilisation: none, baumgarte, projection (geometric "
+                             "constraint control after every step) or energy (projection plus energy control).")
+    formulation: str = key("eliminated", "-", "Equations of motion: eliminated (the paper's approach 1), augmented "
+                           "(approach 2) or inertial (the cart a free rigid body).")
+    dt: float = key(0.0, "s", "Step of the fixed-step methods (0: not set; the trigonometric methods then plan it).")
+    baumgarte_alpha: float = key(1.0, "1/s", "Baumgarte's velocity gain alpha (solver.stabilization = \"baumgarte\").")
+    baumgarte_beta: float = key(1.0, "1/s", "Baumgarte's position gain beta (solver.stabilization = \"baumgarte\").")
+    small_angle: bool = key(False, "-", "true runs the paper's small-angle kinematics (Sec. V) instead of the exact.")
+    max_steps: int = key(2_000_000, "-", "Most integrator steps of a run; beyond, it stops (LimitReached).")
+    max_wall_time: float = key(3600.0, "s", "Most wall-clock time of a run; beyond, it stops (LimitReached).")
+    kernel: str = key("auto", "-", "Inner loop of trig, trig4 and trig6: auto, numba or numpy "
+                      "(tricontact.sim.integrators.trig_kernel).")
+    trig_filter: str = key("none", "-", "Contact filter of the trigonometric methods: none, or average (a mode with "
+                           "dt Omega >= pi seen by its step mean).")
 
 
 @dataclass(frozen=True)
@@ -119,39 +172,37 @@ class TrussParams:
     ``length_y`` the width of its rail face; [plate]'s material keys are unused then.
     """
 
-    boundary: str = "cantilever"            # clamped at x = 0, free at x = L (the only one so far)
-    mass_per_length: float = 1000.0         # mu, kg/m
-    polar_inertia_per_length: float = 4000.0   # J_p about the beam axis, kg m
-    bending_stiffness_z: float = 3.0e9      # EI, deflection normal to the rail face, N m^2
-    bending_stiffness_y: float = 4.0e9      # EI, deflection across the face in its plane, N m^2
-    torsional_stiffness: float = 1.5e8      # GJ, N m^2
-    axis_depth: float = 2.25                # depth of the beam axis below the rail face, m
-    damping_ratio: float = 0.0              # modal damping ratio zeta of every truss mode
+    boundary: str = key("cantilever", "-", "Boundary conditions: cantilever (clamped at x = 0, free at x = L).")
+    mass_per_length: float = key(1000.0, "kg/m", "Mass per length mu of the truss.")
+    polar_inertia_per_length: float = key(4000.0, "kg m", "Polar inertia per length J_p about the beam axis.")
+    bending_stiffness_z: float = key(3.0e9, "N m^2", "Bending stiffness EI for deflection normal to the rail face.")
+    bending_stiffness_y: float = key(4.0e9, "N m^2", "Bending stiffness EI for deflection across the face, in its plane.")
+    torsional_stiffness: float = key(1.5e8, "N m^2", "Torsional stiffness GJ.")
+    axis_depth: float = key(2.25, "m", "Depth of the beam axis below the rail face.")
+    damping_ratio: float = key(0.0, "-", "Modal damping ratio zeta of every truss mode.")
 
 
 @dataclass(frozen=True)
 class DriveParams:
     """The MT's translation controller acting through the LDU at contact A (:mod:`tricontact.sim.bodies.drive`)."""
 
-    enabled: bool = False
-    target: float = 10.0                    # final station: material x of A1 (s), m
-    t_start: float = 0.0                    # start of the move, s
-    top_speed: float = 0.025                # m/s
-    acceleration: float = 0.0025            # of the trapezoidal profile, m/s^2
-    kp: float = 0.0                         # N/m
-    kd: float = 0.0                         # N s/m
-    feedforward_mass: float = 0.0           # kg (multiplies the reference acceleration)
-    max_force: float = 100.0                # actuator saturation, N
-    settle_tolerance: float = 0.00254       # |s - target| bound of "settled", m (0.1 in)
-    settle_speed: float = 0.001             # |s_dot| bound of "settled", m/s
-    settle_hold: float = 10.0               # settled must hold this long before the run ends, s
-    # "controlled": the PD law above drives A along the rail; "prescribed": s = xi1 follows the
-    # profile exactly, a rheonomic constraint whose multiplier is the drive force
-    mode: str = "controlled"
-    # the reference: "trapezoid" (target, t_start, top_speed, acceleration above) or "constant"
-    # (s = initial.a1_x + speed t from t = 0, no end: output.t_end bounds the travel)
-    profile: str = "trapezoid"
-    speed: float = 0.0                      # of the "constant" profile, m/s (signed: < 0 travels toward x = 0)
+    enabled: bool = key(False, "-", "true drives contact A along rail 1 (the keys below apply).")
+    target: float = key(10.0, "m", "Final station of the trapezoidal profile: material x of A1 (s).")
+    t_start: float = key(0.0, "s", "Start of the move.")
+    top_speed: float = key(0.025, "m/s", "Top speed of the trapezoidal profile.")
+    acceleration: float = key(0.0025, "m/s^2", "Acceleration of the trapezoidal profile.")
+    kp: float = key(0.0, "N/m", "Proportional gain of the PD law.")
+    kd: float = key(0.0, "N s/m", "Derivative gain of the PD law.")
+    feedforward_mass: float = key(0.0, "kg", "Mass multiplying the reference acceleration (the feed-forward).")
+    max_force: float = key(100.0, "N", "Actuator saturation: |F| <= max_force.")
+    settle_tolerance: float = key(0.00254, "m", "|s - target| bound of \"settled\" (0.1 in).")
+    settle_speed: float = key(0.001, "m/s", "|s_dot| bound of \"settled\".")
+    settle_hold: float = key(10.0, "s", "How long \"settled\" must hold before the run ends.")
+    mode: str = key("controlled", "-", "controlled (the PD law drives A along the rail) or prescribed (s = xi1 "
+                    "follows the profile exactly: a rheonomic constraint whose multiplier is the drive force).")
+    profile: str = key("trapezoid", "-", "Reference: trapezoid (target, t_start, top_speed, acceleration) or constant "
+                       "(s = initial.a1_x + speed t from t = 0; output.t_end bounds the travel).")
+    speed: float = key(0.0, "m/s", "Speed of the constant profile (signed: < 0 travels toward x = 0).")
 
 
 @dataclass(frozen=True)
@@ -163,46 +214,57 @@ class LoadParams:
     each of its lumped masses) and on the plate's own mass (its modal self-weight).
     """
 
-    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    force: tuple[float, float, float] = key((0.0, 0.0, 0.0), "N", "Constant force on the cart at its mass centre, "
+                                            "components in b1.")
+    gravity: tuple[float, float, float] = key((0.0, 0.0, 0.0), "m/s^2", "Gravitational acceleration in b1, on the cart "
+                                              "and on the plate's own mass (its modal self-weight).")
 
 
 @dataclass(frozen=True)
 class OutputParams:
-    t_end: float = 100.0
-    dt_out: float = 0.1
+    """What a run samples."""
+
+    t_end: float = key(100.0, "s", "Simulated time of the run.")
+    dt_out: float = key(0.1, "s", "Output sample interval.")
 
 
 @dataclass(frozen=True)
 class BaseParams:
-    """A prescribed rigid motion of the plate's base frame b1 (:mod:`tricontact.sim.bodies.base_motion`).
+    """A prescribed rigid motion of the plate's base frame b1 (:mod:`tricontact.sim.bodies.base_motion`, Eq. 18).
 
-    ``motion``: none (the paper: plate fixed to ground) | rotation | translation |
-    rotation+translation.  Rotation about the fixed axis ``rotation_axis`` through
-    ``rotation_centre`` (b1 at t = 0, m) at ``rotation_rate`` + ``rotation_acceleration`` t
-    (rad/s, rad/s^2); translation along the inertial ``translation_direction`` by
-    ``translation_law``: constant_acceleration (``translation_velocity`` m/s at t = 0,
-    ``translation_acceleration`` m/s^2) or sinusoid (``translation_amplitude`` m,
-    ``translation_frequency`` Hz, s = A sin(2 pi f t)).
+    Rotation about the fixed axis ``rotation_axis`` through ``rotation_centre`` at
+    ``rotation_rate`` + ``rotation_acceleration`` t; translation along the inertial
+    ``translation_direction`` by ``translation_law``.
     """
 
-    motion: str = "none"
-    rotation_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    rotation_centre: tuple[float, float, float] = (12.5, 12.5, 0.0)
-    rotation_rate: float = 0.0
-    rotation_acceleration: float = 0.0
-    translation_law: str = "constant_acceleration"
-    translation_direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    translation_velocity: float = 0.0
-    translation_acceleration: float = 0.0
-    translation_amplitude: float = 0.0
-    translation_frequency: float = 0.0
+    motion: str = key("none", "-", "none (the paper: plate fixed to ground), rotation, translation or "
+                      "rotation+translation.")
+    rotation_axis: tuple[float, float, float] = key((0.0, 0.0, 1.0), "-", "Axis of the rotation (b1 at t = 0; "
+                                                    "normalised).")
+    rotation_centre: tuple[float, float, float] = key((12.5, 12.5, 0.0), "m", "A point of the rotation axis "
+                                                      "(b1 at t = 0).")
+    rotation_rate: float = key(0.0, "rad/s", "Rotation rate at t = 0.")
+    rotation_acceleration: float = key(0.0, "rad/s^2", "Constant angular acceleration about the axis.")
+    translation_law: str = key("constant_acceleration", "-", "constant_acceleration (translation_velocity, "
+                               "translation_acceleration) or sinusoid (s = A sin(2 pi f t)).")
+    translation_direction: tuple[float, float, float] = key((1.0, 0.0, 0.0), "-", "Inertial direction of the "
+                                                            "translation (normalised).")
+    translation_velocity: float = key(0.0, "m/s", "Translation speed at t = 0 (constant_acceleration).")
+    translation_acceleration: float = key(0.0, "m/s^2", "Translation acceleration (constant_acceleration).")
+    translation_amplitude: float = key(0.0, "m", "Amplitude A of the sinusoid.")
+    translation_frequency: float = key(0.0, "Hz", "Frequency f of the sinusoid.")
 
 
 @dataclass(frozen=True)
 class Scene:
-    name: str = "paper"
-    description: str = ""
+    """A whole run's configuration: the top-level keys and one section per dataclass (``scene.cart.mass``).
+
+    Frozen: a changed parameter is a new scene (:meth:`replace`).  Built by :func:`load_scene` or
+    :func:`scene_from_dict`, which validate it once.
+    """
+
+    name: str = key("paper", "-", "Name of the scene (written into every CSV header).")
+    description: str = key("", "-", "One line saying what the scene shows.")
     plate: PlateParams = PlateParams()
     cart: CartParams = CartParams()
     hinge: HingeParams = HingeParams()
