@@ -159,8 +159,8 @@ def scene_reference_markdown() -> str:
         if sec != section:
             section = sec
             title = "Top-level keys" if sec == "(top level)" else f"`[{sec}]`"
-            lines += ["", f"### {title}", "", "| key | default | unit | description | bounds and refusals (the validator's words) |",
-                      "|---|---|---|---|---|"]
+            lines += ["", f"### {title}", "", "| key | default | unit | description | bounds and refusals "
+                      "(the validator's words) |", "|---|---|---|---|---|"]
         bounds = "; ".join(f"{b}" for b in k.bounds) or "(any value of its type)"
         lines.append(f"| `{k.key}` | `{_cell(_fmt(k.default))}` | {_cell(k.unit)} | {_cell(k.doc)} | {_cell(bounds)} |")
     return "\n".join(lines) + "\n"
