@@ -136,10 +136,12 @@ class Model:
 
     @property
     def n_modes(self) -> int:
+        """Modal coordinates NM: the plate's, then a flexible cart's."""
         return self.layout.n_modes
 
     @property
     def n_coords(self) -> int:
+        """Generalised coordinates of approach 1: 6 + NM (y, theta, eta)."""
         return self.layout.n_coords
 
     @property
@@ -163,10 +165,20 @@ class Model:
 
 
 def build_model(scene: Scene, small_angle: bool | None = None) -> Model:
-    """Build the constant model of a (validated) scene.
+    """Build the constant model of a (validated) scene: its modal basis at node p, the cart, the tables.
 
-    ``small_angle`` overrides ``solver.small_angle`` through the scene (validated there), so the
-    model's scene is always the run's whole configuration.
+    Parameters
+    ----------
+    scene : Scene
+        From :func:`~tricontact.sim.scenes.scene.load_scene`.
+    small_angle : bool, optional
+        Overrides ``solver.small_angle`` through the scene (validated there), so that the model's scene is
+        always the run's whole configuration.
+
+    Returns
+    -------
+    Model
+        Frozen; a changed parameter means a new scene and a new model.
     """
     if small_angle is not None and small_angle != scene.solver.small_angle:
         scene = scene.replace(**{"solver.small_angle": bool(small_angle)})

@@ -68,10 +68,19 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 def euler123_angles(R: np.ndarray) -> np.ndarray:
-    """Body-fixed 1-2-3 angles (roll, pitch, yaw) in rad of ``R = Rx Ry Rz``.
+    """Body-fixed 1-2-3 angles (roll, pitch, yaw) of ``R = Rx(roll) Ry(pitch) Rz(yaw)``.
 
-    roll = atan2(-R23, R33), pitch = asin(R13), yaw = atan2(-R12, R11).
-    ``R`` may be (3, 3) or stacked (..., 3, 3); returns (..., 3).
+    roll = atan2(-R23, R33), pitch = asin(R13), yaw = atan2(-R12, R11) (the CSV's attitude channels).
+
+    Parameters
+    ----------
+    R : ndarray, (3, 3) or (..., 3, 3)
+        Rotation matrices (of b2 in b1 for the cart).
+
+    Returns
+    -------
+    ndarray, (..., 3)
+        Roll, pitch, yaw, rad; pitch in [-pi/2, pi/2].
     """
     R = np.asarray(R)
     roll = np.arctan2(-R[..., 1, 2], R[..., 2, 2])

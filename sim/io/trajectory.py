@@ -29,6 +29,9 @@ CSV_BLOCK_ROWS = 1000
 class Trajectory:
     """A sampled run: K samples of C channels.
 
+    ``traj["X"]`` is one channel's column, (K,).  In Jupyter a trajectory shows a summary table and its
+    Fig. 4 panels (:meth:`_repr_html_`).
+
     Attributes
     ----------
     names : tuple of str, (C,)
@@ -42,9 +45,6 @@ class Trajectory:
     header : dict of str to str
         Provenance: version, scene name, options, the method and why, mode order, the scene as TOML
         (the CSV's ``#`` lines).
-
-    ``traj["X"]`` is one channel's column, (K,).  In Jupyter a trajectory shows a summary table and its
-    Fig. 4 panels (:meth:`_repr_html_`).
     """
 
     names: tuple[str, ...]
@@ -103,9 +103,23 @@ class Trajectory:
 def column_selection(names: tuple[str, ...], spec: str | None) -> list[int]:
     """Indices of the columns ``spec`` keeps, in the trajectory's order (``t`` always first).
 
-    ``spec``: comma-separated names or shell-style patterns (``"X,w_mid,eta1,f?_n"``,
-    ``"eta*"``); None or empty keeps every column.  A pattern that matches no column
-    raises :class:`~tricontact.sim.core.errors.InputError` naming it and listing the columns.
+    Parameters
+    ----------
+    names : tuple of str, (C,)
+        The trajectory's channel names.
+    spec : str or None
+        Comma-separated names or shell-style patterns (``"X,w_mid,eta1,f?_n"``, ``"eta*"``), as ``--columns``
+        takes them; None or empty keeps every column.
+
+    Returns
+    -------
+    list of int
+        Column indices, increasing.
+
+    Raises
+    ------
+    InputError
+        A pattern that matches no column, named, with the columns listed.
     """
     if not spec:
         return list(range(len(names)))
@@ -117,7 +131,8 @@ def column_selection(names: tuple[str, ...], spec: str | None) -> list[int]:
 
 
 def select_columns(traj: Trajectory, spec: str | None) -> Trajectory:
-    """The trajectory with only the columns of ``spec`` (:func:`column_selection`)."""
+    """The trajectory with only the columns of ``spec`` (:func:`column_selection`); ``traj`` itself when
+    ``spec`` keeps them all."""
     keep = column_selection(traj.names, spec)
     if len(keep) == len(traj.names):
         return traj
@@ -125,10 +140,16 @@ def select_columns(traj: Trajectory, spec: str | None) -> Trajectory:
 
 
 def write_csv(path: str | Path, traj: Trajectory) -> None:
-    """CSV: ``#`` provenance lines, one header, numeric rows, a last ``# status:`` line.
+    """Write a trajectory as CSV: ``#`` provenance lines, one header, numeric rows, a last ``# status:`` line.
 
-    Written to a temporary file beside ``path`` and renamed over it, so that a file
-    at ``path`` is always whole: an old one, or the new one with its status line.
+    Parameters
+    ----------
+    path : str or Path
+        The file. Written to a temporary file beside it and renamed over it, so that a file at ``path`` is
+        always whole: an old one, or the new one with its status line.
+    traj : Trajectory
+        Its ``header`` becomes the ``# key: value`` lines, ``names`` the header row, ``data`` the rows
+        (:data:`CSV_FORMAT`: 16 significant digits), ``status`` the last line.
     """
     buf = io.StringIO()
     for key, value in traj.header.items():
@@ -147,7 +168,19 @@ def write_csv(path: str | Path, traj: Trajectory) -> None:
 
 
 def read_csv(path: str | Path) -> Trajectory:
-    """Read a file written by :func:`write_csv`."""
+    """Read a file written by :func:`write_csv` (or by ``python -m tricontact --headless``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+
+    Returns
+    -------
+    Trajectory
+        Its channels, provenance header and status; ``finished`` is True when the status line says the run
+        finished, and a file without a status line (cut short) reads with the status saying so.
+    """
     header: dict[str, str] = {}
     names: tuple[str, ...] = ()
     rows = []

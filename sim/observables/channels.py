@@ -55,7 +55,14 @@ DRIVE_COLUMNS = ("s_target", "s", "s_dot", "tracking_error", "drive_force", "dri
 
 
 def channel_names(model: Model) -> tuple[str, ...]:
-    """Column names of a trajectory, in order."""
+    """Column names of a trajectory of ``model``, in order (the module docstring gives each one's meaning).
+
+    Returns
+    -------
+    tuple of str
+        ``t, X, Y, Z, roll, pitch, yaw, w_mid, xi1.., eta1.., zeta1.., energy, residual, fA_x .. fC_z,
+        fA_n, fB_n, fC_n``, then the drive's, the moving base's and the work's columns where the scene has them.
+    """
     etas = tuple(f"eta{k}" for k in range(1, model.n_plate_modes + 1))
     etas += tuple(f"zeta{k}" for k in range(1, model.n_modes - model.n_plate_modes + 1))   # cart modes
     xis = tuple(f"xi{k}" for k in range(1, model.layout.n_xi + 1))
@@ -109,7 +116,22 @@ def normal_forces(model: Model, out: dict) -> np.ndarray:
 
 
 def row(model: Model, t: float, out: dict) -> np.ndarray:
-    """One row in :func:`channel_names` order from an ``outputs`` dict of any formulation."""
+    """One row in :func:`channel_names` order from an ``outputs`` dict of any formulation.
+
+    Parameters
+    ----------
+    model : Model
+    t : float
+        Time of the state, s.
+    out : dict
+        Channel values as :func:`outputs` returns them (``X``, ..., ``xi`` (n_xi,), ``eta`` (NM,), ``forces``
+        (9,) N in b1, ...).
+
+    Returns
+    -------
+    ndarray, (C,)
+        SI units; the normal forces are formed here (:func:`normal_forces`).
+    """
     forces = np.asarray(out["forces"]).reshape(3, 3)
     normal = normal_forces(model, out)
     return np.concatenate([[t, out["X"], out["Y"], out["Z"], out["roll"], out["pitch"], out["yaw"],
@@ -119,9 +141,21 @@ def row(model: Model, t: float, out: dict) -> np.ndarray:
 
 
 def normal_force_events(traj: "Trajectory") -> list[dict]:
-    """Per foot: sign changes of the normal force (times, s, by linear interpolation) and the
-    peak compressive and tensile forces, N.  Information, not errors: with bilateral contacts
-    and no gravity they happen routinely in the paper scene."""
+    """Per foot, the sign changes of its normal force and its peaks.
+
+    Information, not errors: with bilateral contacts and no gravity they happen routinely in the paper scene.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run with the channels ``fA_n, fB_n, fC_n`` (N).
+
+    Returns
+    -------
+    list of dict
+        One per foot A, B, C: ``foot`` (str), ``sign_changes`` (ndarray, times s, by linear interpolation between
+        samples), ``peak_compression`` and ``peak_tension`` (float, N, >= 0).
+    """
     events = []
     t = traj.t
     for foot, col in zip("ABC", NORMAL_COLUMNS):
@@ -134,6 +168,19 @@ def normal_force_events(traj: "Trajectory") -> list[dict]:
 
 
 def channels(model: Model, t: float, flat: np.ndarray) -> np.ndarray:
-    """One row of channel values at an approach-1 state at time t (s), in :func:`channel_names` order
-    (t reaches :func:`outputs`: a drive's reference and a moving base depend on it)."""
+    """One row of channel values of an approach-1 state.
+
+    Parameters
+    ----------
+    model : Model
+    t : float
+        Time, s (a drive's reference and a moving base depend on it).
+    flat : ndarray, (2 n_coords + n_xi,)
+        The state in the eliminated formulation's layout (:mod:`tricontact.sim.core.state`): q, v, xi.
+
+    Returns
+    -------
+    ndarray, (C,)
+        In :func:`channel_names` order, SI units.
+    """
     return row(model, t, outputs(model, flat, t))

@@ -83,13 +83,24 @@ def fastest_frequency(model) -> float:
 
 
 def power_terms(model, flat: np.ndarray, t: float) -> np.ndarray:
-    """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an approach-1 state ``flat`` at time t (s).
+    """The four powers of the balance (1) at an approach-1 state.
 
-    P_base the power of the base's reactions (0 on a fixed base), P_drive the drive's power on
-    both bodies (a prescribed drive's from its multiplier), P_damping the modal damping's
-    dissipation (>= 0; 0 without drive or damping), P_load = Q_load . nu_dot the ``[load]``'s
-    (:mod:`tricontact.sim.bodies.load`).  One evaluation of the equations of motion serves all four; a
-    conservative scene costs none.
+    One evaluation of the equations of motion serves all four; a conservative scene costs none.
+
+    Parameters
+    ----------
+    model : Model
+    flat : ndarray, (2 n_coords + n_xi,)
+        The state in the eliminated formulation's layout.
+    t : float
+        Time, s.
+
+    Returns
+    -------
+    ndarray, (4,)
+        ``(P_base, P_drive, P_damping, P_load)``, W: the power of the base's reactions (0 on a fixed base), the
+        drive's power on both bodies (a prescribed drive's from its multiplier), the modal damping's dissipation
+        (>= 0), and the ``[load]``'s ``Q_load . nu_dot`` (:mod:`tricontact.sim.bodies.load`).
     """
     out = np.zeros(4)
     if model.base is None and not has_loads(model.scene):
@@ -135,11 +146,24 @@ def gauss_nodes(a: float, b: float, nodes: int = WORK_NODES) -> tuple[np.ndarray
 
 def gauss_legendre(power: Callable[[float], float | np.ndarray], a: float, b: float,
                    nodes: int = WORK_NODES) -> float | np.ndarray:
-    """``int_a^b power(t) dt`` by the ``nodes``-point Gauss-Legendre rule (0 for b <= a).
+    """``int_a^b power(t) dt`` by the ``nodes``-point Gauss-Legendre rule (exact for polynomials of degree
+    2 nodes - 1).
 
-    ``power(t)`` (W, a float or an array of powers) is called once at each of the nodes of
-    :func:`gauss_nodes`, in increasing order, so that a caller may serve it from a dense output
-    (the app) or from a stream of states sampled at those nodes (:class:`WorkSampler`).
+    Parameters
+    ----------
+    power : callable
+        ``power(t) -> float or ndarray``, W; called once at each node of :func:`gauss_nodes`, in increasing
+        order, so that a caller may serve it from a dense output (the app) or from a stream of states sampled at
+        those nodes (:class:`WorkSampler`).
+    a, b : float
+        The interval, s.
+    nodes : int
+        Nodes of the rule (:data:`WORK_NODES` by default).
+
+    Returns
+    -------
+    float or ndarray
+        The work, J (of the shape ``power`` returns); 0 for b <= a.
     """
     if b <= a:
         return 0.0

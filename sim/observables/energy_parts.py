@@ -41,11 +41,20 @@ ENERGY_PARTS = ("plate_kinetic", "plate_strain", "cart_kinetic", "cart_strain", 
 
 
 def energy_parts(model: Model, flat: np.ndarray) -> dict[str, float]:
-    """The parts of the energy of an approach-1 state ``flat`` (:mod:`tricontact.sim.core.state` layout), J.
+    """The parts of the energy of an approach-1 state, Eq. (1) of the module docstring.
 
-    Returns a dict with the keys of :data:`ENERGY_PARTS`; ``plate_kinetic + plate_strain +
-    cart_kinetic + cart_strain`` is :func:`tricontact.sim.dynamics.eliminated.energy` of the state to
-    rounding.  Another formulation's state converts first with ``formulation.to_eliminated``.
+    Parameters
+    ----------
+    model : Model
+    flat : ndarray, (2 n_coords + n_xi,)
+        The state in the eliminated formulation's layout (:mod:`tricontact.sim.core.state`); another
+        formulation's state converts first with ``formulation.to_eliminated``.
+
+    Returns
+    -------
+    dict of str to float
+        The keys of :data:`ENERGY_PARTS`, J; ``plate_kinetic + plate_strain + cart_kinetic + cart_strain`` is
+        :func:`tricontact.sim.dynamics.eliminated.energy` of the state to rounding.
     """
     lay = model.layout
     q, v = flat[lay.q], flat[lay.v]
@@ -73,11 +82,21 @@ def energy_parts(model: Model, flat: np.ndarray) -> dict[str, float]:
 
 
 def mode_energies(model: Model, flat: np.ndarray) -> np.ndarray:
-    """Energy of each plate mode of an approach-1 state, (n_plate_modes,) J:
-    ``1/2 eta_dot_i^2 + 1/2 Omega_i^2 eta_i^2`` (mass-normalised modes, see the module docstring).
+    """Energy of each plate mode of an approach-1 state: ``1/2 eta_dot_i^2 + 1/2 Omega_i^2 eta_i^2``.
 
-    The sum is ``plate_kinetic + plate_strain`` of :func:`energy_parts`.  The modes exchange energy
-    through the cart only; a light cart leaves each one a free oscillator of constant energy.
+    The modes are mass-normalised (paper Eq. 28); they exchange energy through the cart only, so a light cart
+    leaves each one a free oscillator of constant energy.
+
+    Parameters
+    ----------
+    model : Model
+    flat : ndarray, (2 n_coords + n_xi,)
+        The state in the eliminated formulation's layout.
+
+    Returns
+    -------
+    ndarray, (n_plate_modes,)
+        J, in the basis' mode order; the sum is ``plate_kinetic + plate_strain`` of :func:`energy_parts`.
     """
     lay = model.layout
     n = model.n_plate_modes

@@ -278,14 +278,37 @@ class Scene:
     load: LoadParams = LoadParams()
 
     def replace(self, **overrides: Any) -> "Scene":
-        """A new scene with dotted keys replaced, e.g. ``replace(**{"cart.mass": 50})``."""
+        """A new scene with dotted keys replaced, validated again.
+
+        Parameters
+        ----------
+        **overrides
+            Dotted keys (``"cart.mass"``, ``"initial.eta1"``) to values, e.g.
+            ``scene.replace(**{"cart.mass": 50.0})``.
+
+        Returns
+        -------
+        Scene
+            The new scene; this one is unchanged (frozen).
+
+        Raises
+        ------
+        SceneError
+            An unknown key or a bad value, named.
+        """
         data = scene_to_dict(self)
         for key, value in overrides.items():
             _set_dotted(data, key, value)
         return scene_from_dict(data)
 
     def to_toml(self) -> str:
-        """The scene as TOML text (round-trips through :func:`scene_from_dict`)."""
+        """The scene as TOML text, every key written (round-trips through :func:`load_scene`).
+
+        Returns
+        -------
+        str
+            The text a scene file holds; a CSV's header keeps it as the run's configuration.
+        """
         return _dict_to_toml(scene_to_dict(self))
 
 
@@ -305,15 +328,38 @@ _SECTIONS = {
 
 
 def available_scenes() -> list[str]:
-    """Names of the scenes shipped inside the package."""
+    """Names of the scenes shipped inside the package (``sim/scenes/*.toml``), sorted.
+
+    Returns
+    -------
+    list of str
+        E.g. ``["moving-load", "mt-truss", "paper", ...]``; each loads with :func:`load_scene`.
+    """
     return sorted(p.name[:-5] for p in resources.files("tricontact.sim.scenes").iterdir() if p.name.endswith(".toml"))
 
 
 def load_scene(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] | None = None) -> Scene:
-    """Load a shipped scene by name, or a TOML file by path, then apply overrides.
+    """Load a shipped scene by name, or a TOML file by path, then apply overrides and validate it once.
 
-    ``overrides`` maps dotted keys (``"cart.mass"``, ``"initial.eta1"``) to values;
-    string values are parsed as TOML values (``"1e-9"``, ``"[1, 2, 3]"``, ``"true"``).
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A shipped scene's name (:func:`available_scenes`) or the path of a TOML file (a name ending in
+        ``.toml``, or any existing path). Keys left out take their defaults (the paper's numbers).
+    overrides : mapping of str to object, optional
+        Dotted keys (``"cart.mass"``, ``"initial.eta1"``) to values, SI units; string values are parsed as
+        TOML values (``"1e-9"``, ``"[1, 2, 3]"``, ``"true"``), as ``--set`` takes them.
+
+    Returns
+    -------
+    Scene
+        The frozen, validated scene.
+
+    Raises
+    ------
+    SceneError
+        An unknown scene or key, a file that is not TOML, a value of the wrong type or out of its bounds, or a
+        combination the model does not implement; the message names the key and shows the value.
     """
     text = _scene_text(name_or_path)
     try:
@@ -326,7 +372,19 @@ def load_scene(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] 
 
 
 def parse_value(text: str) -> Any:
-    """Parse a command-line value as a TOML value; fall back to the bare string."""
+    """Parse a command-line value as a TOML value.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``"50"``, ``"1e-9"``, ``"[1, 2, 3]"``, ``"true"``, ``'"fe"'``.
+
+    Returns
+    -------
+    object
+        The TOML value (int, float, bool, list, str); the bare string when ``text`` is not a TOML value
+        (``fe`` without quotes).
+    """
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
@@ -334,7 +392,23 @@ def parse_value(text: str) -> Any:
 
 
 def parse_override(item: str) -> tuple[str, Any]:
-    """Split ``KEY=VALUE`` into a dotted key and a parsed value."""
+    """Split one ``--set`` item, ``KEY=VALUE``, into a dotted key and a parsed value (:func:`parse_value`).
+
+    Parameters
+    ----------
+    item : str
+        E.g. ``"cart.mass=50"``.
+
+    Returns
+    -------
+    tuple of (str, object)
+        ``("cart.mass", 50)``.
+
+    Raises
+    ------
+    SceneError
+        ``item`` has no ``=`` or no key.
+    """
     key, sep, value = item.partition("=")
     if not sep or not key.strip():
         raise SceneError("--set", item, "must have the form KEY=VALUE, e.g. cart.mass=50")
@@ -365,7 +439,11 @@ def _set_dotted(data: dict, key: str, value: Any) -> None:
 
 
 def scene_to_dict(scene: Scene) -> dict:
-    """Plain nested dict of a scene, in the TOML file's key layout."""
+    """A scene as a plain nested dict in the TOML file's key layout (``{"cart": {"mass": 100.0}, ...}``).
+
+    ``initial.eta``/``eta_dot`` become ``etaN``/``eta_dotN`` keys, vectors lists; the ``[base]`` and ``[load]``
+    sections are left out when they hold their defaults (a fixed base, no load).
+    """
     out: dict[str, Any] = {"name": scene.name, "description": scene.description}
     for sec in _SECTIONS:
         obj = getattr(scene, sec)
@@ -388,7 +466,14 @@ def scene_to_dict(scene: Scene) -> dict:
 
 
 def scene_from_dict(data: Mapping[str, Any]) -> Scene:
-    """Build and validate a :class:`Scene` from the TOML key layout."""
+    """Build and validate a :class:`Scene` from the TOML key layout (:func:`scene_to_dict`'s inverse).
+
+    Raises
+    ------
+    SceneError
+        An unknown section or key, a value of the wrong type, or what the validation pass
+        (:func:`tricontact.sim.scenes.validate.validate`) refuses.
+    """
     unknown = set(data) - set(_SECTIONS) - {"name", "description"}
     if unknown:
         key = sorted(unknown)[0]
