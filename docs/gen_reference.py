@@ -23,6 +23,12 @@ import warnings
 from pathlib import Path
 from typing import Any, Iterator
 
+try:
+    from mkdocs.plugins import event_priority
+except ImportError:                 # run as a script (python docs/gen_reference.py) without the docs extra
+    def event_priority(priority: int):
+        return lambda f: f
+
 #: Marker of the scene-key reference in a page.
 SCENE_MARKER = "<!-- generated: scene-keys -->"
 #: Marker of the command-line reference in a page.
@@ -271,8 +277,9 @@ def package_tree(top: Path) -> Path:
     return tree.parent
 
 
+@event_priority(100)        # before mkdocstrings' own on_config, which resolves its paths
 def on_config(config: Any) -> Any:
-    """MkDocs hook: make the package tree mkdocstrings reads before any page is rendered."""
+    """MkDocs hook: make the package tree mkdocstrings reads, before mkdocstrings looks for it."""
     package_tree(Path(config.config_file_path).parent)
     return config
 
