@@ -10,6 +10,8 @@ Two markers in the Markdown pages are replaced when the site is built:
 ``<!-- generated: command-line -->``
     every option of ``tricontact`` and ``tricontact sweep`` from their argparse parsers.
 
+The docstrings' Sphinx roles (``:func:`x```) are shown as code in the rendered pages.
+
 ``python docs/gen_reference.py scene-keys`` (or ``command-line``) prints the generated Markdown.
 """
 from __future__ import annotations
@@ -18,6 +20,7 @@ import argparse
 import ast
 import dataclasses
 import math
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -212,7 +215,7 @@ def public_constants() -> list[tuple[str, str, str]]:
     part of) in the module that defines it; ``__version__`` is the package version.
     """
     import inspect
-    import re
+
     import tricontact.sim as sim
 
     root = Path(sim.__file__).parent
@@ -293,6 +296,15 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
     if CONSTANTS_MARKER in markdown:
         markdown = markdown.replace(CONSTANTS_MARKER, constants_markdown())
     return markdown
+
+
+#: A Sphinx cross-reference role as the docstrings write it (``:func:`name```), once rendered to HTML.
+ROLE_HTML = re.compile(r":(?:func|mod|class|data|meth|attr|exc|obj):<code>(~?)([^<]*)</code>")
+
+
+def on_page_content(html: str, page: Any, config: Any, files: Any) -> str:
+    """MkDocs hook: the docstrings' Sphinx roles shown as code (``~a.b.C`` as ``C``), not as role markup."""
+    return ROLE_HTML.sub(lambda m: f"<code>{m.group(2).rsplit('.', 1)[-1] if m.group(1) else m.group(2)}</code>", html)
 
 
 def main(argv: list[str] | None = None) -> int:

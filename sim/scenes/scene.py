@@ -260,7 +260,13 @@ class Scene:
     """A whole run's configuration: the top-level keys and one section per dataclass (``scene.cart.mass``).
 
     Frozen: a changed parameter is a new scene (:meth:`replace`).  Built by :func:`load_scene` or
-    :func:`scene_from_dict`, which validate it once.
+    :func:`scene_from_dict`, which validate it once.  Every key, with its unit, default and bounds, is listed on
+    the documentation's scene-file page, generated from these dataclasses' field metadata (:func:`key`).
+
+    Attributes
+    ----------
+    plate, cart, hinge, rails, initial, solver, output, truss, drive, base, load
+        The sections (:class:`PlateParams`, :class:`CartParams`, ...), each a frozen dataclass of its keys.
     """
 
     name: str = key("paper", "-", "Name of the scene (written into every CSV header).")
