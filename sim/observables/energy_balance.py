@@ -51,8 +51,7 @@ WORK_NODES = 4
 #: Largest phase (rad) of the fastest motion (:func:`fastest_frequency`) over one piece of the
 #: runner's quadrature.  The power is quadratic in the rates (``F s_dot`` with ``F`` linear in
 #: ``s_dot``; ``2 zeta Omega eta_dot^2``), so its fastest terms run at twice the top frequency:
-#: pi gives them one period per 4-node piece.  mt-truss over its four corners (220 s, tol 1e-9):
-#: |E - E0 - W| 1.2e-8 J with whole 0.5 s intervals (9.2 rad), 4e-11 J at 4.6 rad, 6e-13 J at 3.1 rad.
+#: pi gives them one period per 4-node piece (the balance's closure against this phase: docs/mt-truss.md).
 PIECE_PHASE = np.pi
 #: Output channel of the total work W of the balance (1) in the module docstring (J), in scenes with a drive or modal damping
 #: (a moving base alone: its ``base_work`` column is W).
