@@ -19,13 +19,33 @@ from ..core.errors import InputError
 
 #: Number format of the CSV rows: 16 significant digits (within one unit in the last place of a double).
 CSV_FORMAT = "%.16g"
+#: Channels the Fig. 4 panels draw (:func:`tricontact.sim.io.plots.plot_fig4`).
+FIG4_CHANNELS = ("t", "X", "roll", "pitch", "w_mid")
 #: Rows formatted per string operation (a third faster than np.savetxt's row at a time).
 CSV_BLOCK_ROWS = 1000
 
 
 @dataclass
 class Trajectory:
-    """Sampled run: ``data`` (K, C) with columns ``names``; ``status`` says how it ended."""
+    """A sampled run: K samples of C channels.
+
+    ``traj["X"]`` is one channel's column, (K,).  In Jupyter a trajectory shows a summary table and its
+    Fig. 4 panels (:meth:`_repr_html_`).
+
+    Attributes
+    ----------
+    names : tuple of str, (C,)
+        Channel names, ``"t"`` first (:func:`tricontact.sim.observables.channels.channel_names`).
+    data : ndarray, (K, C)
+        One row per sample, SI units (the channel reference on the command-line page gives each unit).
+    status : str
+        How the run ended: ``"finished at t = ... s (...)"``, or why and when it stopped.
+    finished : bool
+        True when the run reached its end time.
+    header : dict of str to str
+        Provenance: version, scene name, options, the method and why, mode order, the scene as TOML
+        (the CSV's ``#`` lines).
+    """
 
     names: tuple[str, ...]
     data: np.ndarray
@@ -34,19 +54,72 @@ class Trajectory:
     header: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
+        """The column of channel ``name``, (K,)."""
         return self.data[:, self.names.index(name)]
 
     @property
     def t(self) -> np.ndarray:
+        """Sample times, (K,) s."""
         return self["t"]
+
+    def summary(self) -> dict[str, str]:
+        """The figures a reader checks first, as text: scene, status, samples, span, energy drift, residual."""
+        out = {"scene": self.header.get("scene", "(unnamed)"), "status": self.status,
+               "samples": f"{len(self.data)} x {len(self.names)} channels"}
+        if len(self.data):
+            out["time span"] = f"{self.t[0]:g} .. {self.t[-1]:g} s"
+            if "energy" in self.names:
+                energy = self["energy"]
+                scale = max(float(np.max(np.abs(energy))), np.finfo(float).tiny)
+                out["energy drift"] = f"{float(np.max(np.abs(energy - energy[0]))) / scale:.3g} (relative to max |E|)"
+            if "residual" in self.names:
+                out["largest residual"] = f"{float(np.max(self['residual'])):.3g} m"
+            for name, unit in (("X", "m"), ("w_mid", "m")):
+                if name in self.names:
+                    col = self[name]
+                    out[f"{name} range"] = f"{float(col.min()):.6g} .. {float(col.max()):.6g} {unit}"
+        if "method" in self.header:
+            out["method"] = self.header["method"]
+        return out
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: the :meth:`summary` table and, when the run has the channels, its Fig. 4 as a PNG."""
+        import base64
+        import html
+
+        rows = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th><td style='text-align:left'>"
+                       f"{html.escape(v)}</td></tr>" for k, v in self.summary().items())
+        out = f"<table>{rows}</table>"
+        if len(self.data) > 1 and all(n in self.names for n in FIG4_CHANNELS):
+            from .plots import plot_fig4
+
+            buf = io.BytesIO()
+            plot_fig4(self, buf, title=self.header.get("scene", ""))
+            png = base64.b64encode(buf.getvalue()).decode("ascii")
+            out += f"<img alt='Fig. 4 panels' src='data:image/png;base64,{png}' style='max-width:100%'/>"
+        return out
 
 
 def column_selection(names: tuple[str, ...], spec: str | None) -> list[int]:
     """Indices of the columns ``spec`` keeps, in the trajectory's order (``t`` always first).
 
-    ``spec``: comma-separated names or shell-style patterns (``"X,w_mid,eta1,f?_n"``,
-    ``"eta*"``); None or empty keeps every column.  A pattern that matches no column
-    raises :class:`~tricontact.sim.core.errors.InputError` naming it and listing the columns.
+    Parameters
+    ----------
+    names : tuple of str, (C,)
+        The trajectory's channel names.
+    spec : str or None
+        Comma-separated names or shell-style patterns (``"X,w_mid,eta1,f?_n"``, ``"eta*"``), as ``--columns``
+        takes them; None or empty keeps every column.
+
+    Returns
+    -------
+    list of int
+        Column indices, increasing.
+
+    Raises
+    ------
+    InputError
+        A pattern that matches no column, named, with the columns listed.
     """
     if not spec:
         return list(range(len(names)))
@@ -58,7 +131,8 @@ def column_selection(names: tuple[str, ...], spec: str | None) -> list[int]:
 
 
 def select_columns(traj: Trajectory, spec: str | None) -> Trajectory:
-    """The trajectory with only the columns of ``spec`` (:func:`column_selection`)."""
+    """The trajectory with only the columns of ``spec`` (:func:`column_selection`); ``traj`` itself when
+    ``spec`` keeps them all."""
     keep = column_selection(traj.names, spec)
     if len(keep) == len(traj.names):
         return traj
@@ -66,10 +140,16 @@ def select_columns(traj: Trajectory, spec: str | None) -> Trajectory:
 
 
 def write_csv(path: str | Path, traj: Trajectory) -> None:
-    """CSV: ``#`` provenance lines, one header, numeric rows, a last ``# status:`` line.
+    """Write a trajectory as CSV: ``#`` provenance lines, one header, numeric rows, a last ``# status:`` line.
 
-    Written to a temporary file beside ``path`` and renamed over it, so that a file
-    at ``path`` is always whole: an old one, or the new one with its status line.
+    Parameters
+    ----------
+    path : str or Path
+        The file. Written to a temporary file beside it and renamed over it, so that a file at ``path`` is
+        always whole: an old one, or the new one with its status line.
+    traj : Trajectory
+        Its ``header`` becomes the ``# key: value`` lines, ``names`` the header row, ``data`` the rows
+        (:data:`CSV_FORMAT`: 16 significant digits), ``status`` the last line.
     """
     buf = io.StringIO()
     for key, value in traj.header.items():
@@ -88,7 +168,19 @@ def write_csv(path: str | Path, traj: Trajectory) -> None:
 
 
 def read_csv(path: str | Path) -> Trajectory:
-    """Read a file written by :func:`write_csv`."""
+    """Read a file written by :func:`write_csv` (or by ``python -m tricontact --headless``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+
+    Returns
+    -------
+    Trajectory
+        Its channels, provenance header and status; ``finished`` is True when the status line says the run
+        finished, and a file without a status line (cut short) reads with the status saying so.
+    """
     header: dict[str, str] = {}
     names: tuple[str, ...] = ()
     rows = []

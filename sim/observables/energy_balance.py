@@ -51,8 +51,7 @@ WORK_NODES = 4
 #: Largest phase (rad) of the fastest motion (:func:`fastest_frequency`) over one piece of the
 #: runner's quadrature.  The power is quadratic in the rates (``F s_dot`` with ``F`` linear in
 #: ``s_dot``; ``2 zeta Omega eta_dot^2``), so its fastest terms run at twice the top frequency:
-#: pi gives them one period per 4-node piece.  mt-truss over its four corners (220 s, tol 1e-9):
-#: |E - E0 - W| 1.2e-8 J with whole 0.5 s intervals (9.2 rad), 4e-11 J at 4.6 rad, 6e-13 J at 3.1 rad.
+#: pi gives them one period per 4-node piece (the balance's closure against this phase: docs/mt-truss.md).
 PIECE_PHASE = np.pi
 #: Output channel of the total work W of the balance (1) in the module docstring (J), in scenes with a drive or modal damping
 #: (a moving base alone: its ``base_work`` column is W).
@@ -83,13 +82,24 @@ def fastest_frequency(model) -> float:
 
 
 def power_terms(model, flat: np.ndarray, t: float) -> np.ndarray:
-    """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an approach-1 state ``flat`` at time t (s).
+    """The four powers of the balance (1) at an approach-1 state.
 
-    P_base the power of the base's reactions (0 on a fixed base), P_drive the drive's power on
-    both bodies (a prescribed drive's from its multiplier), P_damping the modal damping's
-    dissipation (>= 0; 0 without drive or damping), P_load = Q_load . nu_dot the ``[load]``'s
-    (:mod:`tricontact.sim.bodies.load`).  One evaluation of the equations of motion serves all four; a
-    conservative scene costs none.
+    One evaluation of the equations of motion serves all four; a conservative scene costs none.
+
+    Parameters
+    ----------
+    model : Model
+    flat : ndarray, (2 n_coords + n_xi,)
+        The state in the eliminated formulation's layout.
+    t : float
+        Time, s.
+
+    Returns
+    -------
+    ndarray, (4,)
+        ``(P_base, P_drive, P_damping, P_load)``, W: the power of the base's reactions (0 on a fixed base), the
+        drive's power on both bodies (a prescribed drive's from its multiplier), the modal damping's dissipation
+        (>= 0), and the ``[load]``'s ``Q_load . nu_dot`` (:mod:`tricontact.sim.bodies.load`).
     """
     out = np.zeros(4)
     if model.base is None and not has_loads(model.scene):
@@ -135,11 +145,24 @@ def gauss_nodes(a: float, b: float, nodes: int = WORK_NODES) -> tuple[np.ndarray
 
 def gauss_legendre(power: Callable[[float], float | np.ndarray], a: float, b: float,
                    nodes: int = WORK_NODES) -> float | np.ndarray:
-    """``int_a^b power(t) dt`` by the ``nodes``-point Gauss-Legendre rule (0 for b <= a).
+    """``int_a^b power(t) dt`` by the ``nodes``-point Gauss-Legendre rule (exact for polynomials of degree
+    2 nodes - 1).
 
-    ``power(t)`` (W, a float or an array of powers) is called once at each of the nodes of
-    :func:`gauss_nodes`, in increasing order, so that a caller may serve it from a dense output
-    (the app) or from a stream of states sampled at those nodes (:class:`WorkSampler`).
+    Parameters
+    ----------
+    power : callable
+        ``power(t) -> float or ndarray``, W; called once at each node of :func:`gauss_nodes`, in increasing
+        order, so that a caller may serve it from a dense output (the app) or from a stream of states sampled at
+        those nodes (:class:`WorkSampler`).
+    a, b : float
+        The interval, s.
+    nodes : int
+        Nodes of the rule (:data:`WORK_NODES` by default).
+
+    Returns
+    -------
+    float or ndarray
+        The work, J (of the shape ``power`` returns); 0 for b <= a.
     """
     if b <= a:
         return 0.0
