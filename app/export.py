@@ -156,11 +156,12 @@ class ReplayStyle:
 
 def replay_html(samples: tuple[Sample, ...], title: str, parameters: str, style: ReplayStyle = ReplayStyle(),
                 fps: float = REPLAY_FPS, grid: int = REPLAY_GRID, max_mb: float = REPLAY_MAX_MB,
-                fig4: bytes | None = None, progress=None) -> str:
+                fig4: bytes | None = None, progress=None, run_scene=None) -> str:
     """One self-contained HTML page that replays ``samples`` (see the module docstring).
 
     ``parameters``: text of the run's parameters shown in the page's panel; ``fig4``: a PNG of
-    the window's Fig. 4 (made here when None); ``progress(done, total)`` is called while drawing.
+    the window's Fig. 4 (made here when None); ``progress(done, total)`` is called while drawing;
+    ``run_scene``: the scene as run, whose TOML the page shows (the samples' own when None).
     Raises :class:`ExportTooLarge` (before drawing) when the estimate exceeds ``max_mb`` MB.
     """
     import viser
@@ -213,13 +214,14 @@ def replay_html(samples: tuple[Sample, ...], title: str, parameters: str, style:
     finally:
         with _quiet_stdout():
             server.stop()
-    return _with_panel(page, title, parameters, fig4, frames)
+    return _with_panel(page, title, parameters, fig4, frames, run_scene)
 
 
-def _with_panel(page: str, title: str, parameters: str, fig4: bytes, frames: tuple[Sample, ...]) -> str:
+def _with_panel(page: str, title: str, parameters: str, fig4: bytes, frames: tuple[Sample, ...],
+                run_scene=None) -> str:
     """``page`` with a fixed panel (title, window, parameters, the Fig. 4 PNG) before ``</body>``."""
     png = base64.b64encode(fig4).decode("ascii")
-    toml = frames[-1].model.scene.to_toml().strip()
+    toml = (run_scene if run_scene is not None else frames[-1].model.scene).to_toml().strip()
     panel = (
         '<div id="tricontact-panel" style="position:fixed;left:10px;top:10px;z-index:1000;max-width:40%;'
         'max-height:75%;overflow:auto;background:rgba(255,255,255,0.94);border:1px solid #ccc;border-radius:6px;'
@@ -282,11 +284,14 @@ def write_replay(scene, path: str | Path, fps: float = REPLAY_FPS, grid: int = R
     return len(content), len(frame_samples(samples, fps)), stopped
 
 
-def window_trajectory(samples: tuple[Sample, ...]) -> Trajectory:
+def window_trajectory(samples: tuple[Sample, ...], run_scene=None, method: str = "") -> Trajectory:
     """Every channel of the samples' model at each sample, t the display time (s), as a Trajectory.
 
     The samples of the newest run's model only, when a resumed run changed the channels (its
     mode count); the work of a run's sources (``base_work``, ``external_work``) from the history.
+    ``run_scene``: the newest run's scene as run (:func:`tricontact.app.gui.run_scene`: ``auto``'s pick
+    and step written out), recorded in the header with ``method`` (what ran) so that a headless run of
+    the header's scene repeats the run; the samples' own scene (as asked) when None.
     """
     model = samples[-1].model
     names = channel_names(model)
@@ -299,13 +304,18 @@ def window_trajectory(samples: tuple[Sample, ...]) -> Trajectory:
         if work_col is not None and math.isfinite(s.work):
             row[work_col] = s.work
         rows.append(row)
+    scene = run_scene if run_scene is not None else model.scene
+    sv = scene.solver
+    step = f"dt={sv.dt:g}" if sv.dt > 0 else f"tol={sv.tol:g}"
     header = {
         "tricontact": __version__,
         "scene": model.scene.name,
         "options": f"history of the web UI: t = {keep[0].t:g} to {keep[-1].t:g} s every {SAMPLE_DT:g} s, "
                    f"modes={model.n_modes}" + (f" (resumed from t = {keep[-1].t - keep[-1].run_time:g} s)"
                                                if keep[-1].t != keep[-1].run_time else ""),
-        "scene toml": model.scene.to_toml().strip(),
+        "method": f"{method or sv.method} {step} stabilization={sv.stabilization} formulation={sv.formulation}"
+                  + (" (auto's pick)" if model.scene.solver.method == "auto" else ""),
+        "scene toml": scene.to_toml().strip(),
     }
     return Trajectory(names, np.array(rows).reshape(-1, len(names)), "history window", True, header)
 
@@ -335,8 +345,10 @@ class Exporter:
     """
 
     def __init__(self, timeline, describe, note, grid: int = REPLAY_GRID, max_mb: float = REPLAY_MAX_MB,
-                 deliver=None, export_dir: Path | None = None):
+                 deliver=None, export_dir: Path | None = None, ran=None):
         self.timeline = timeline
+        #: ``ran() -> (scene as run, method)`` of the newest run (None: the samples' own scene).
+        self.ran = ran
         self.describe = describe
         self.note = note
         self.grid = int(grid)
@@ -373,7 +385,8 @@ class Exporter:
             stamp = time.strftime("%Y%m%d-%H%M%S")
             t0 = time.perf_counter()
             if kind == "csv":
-                name, content = f"tricontact-{stamp}.csv", csv_bytes(window_trajectory(samples))
+                scene, method = self.ran() if self.ran is not None else (None, "")
+                name, content = f"tricontact-{stamp}.csv", csv_bytes(window_trajectory(samples, scene, method))
             else:
                 fps = fps_within(samples, self.grid, self.max_mb)
                 if fps <= 0:
@@ -386,7 +399,7 @@ class Exporter:
                     self.note(f"drawing the replay{note}: frame {done} of {total} ...")
 
                 page = replay_html(samples, title, parameters, style, fps=fps, grid=self.grid, max_mb=self.max_mb,
-                                   progress=progress)
+                                   progress=progress, run_scene=self.ran()[0] if self.ran is not None else None)
                 name, content = f"tricontact-{stamp}.html", page.encode("utf-8")
             where = self._hand_over(client, name, content)
             self.done.append((name, len(content)))

@@ -94,6 +94,12 @@ KP_RANGE = (0.0, 1500.0)
 KP_STEP = 1.0
 KD_RANGE = (0.0, 5000.0)
 KD_STEP = 1.0
+#: Speed slider of a prescribed constant-speed crossing (drive.mode = "prescribed", profile = "constant"):
+#: range and step, m/s (the moving load's 2 m/s sits in the lower part).
+SPEED_RANGE = (0.1, 10.0)
+SPEED_STEP = 0.1
+#: What a run whose prescribed travel ends does at its end (the teacher's choice).
+END_ACTIONS = ("pause", "loop")
 #: Step input of fixed-step methods: range and increment, s.
 DT_RANGE = (1e-4, 1.0)
 DT_STEP = 1e-4
@@ -122,6 +128,8 @@ TARGET_LABEL = "Target station (m)"
 TOP_SPEED_LABEL = "Top speed (m/s)"
 KP_LABEL = "kp (N/m)"
 KD_LABEL = "kd (N s/m)"
+SPEED_LABEL = "Speed (m/s)"
+END_LABEL = "At the end"
 VIEW_T_LABEL = "View t (s)"
 CAMERA_LABEL = "Camera"
 
@@ -164,6 +172,8 @@ class GuiHandles:
     top_speed: viser.GuiSliderHandle
     kp: viser.GuiSliderHandle
     kd: viser.GuiSliderHandle
+    speed: viser.GuiSliderHandle
+    end_action: viser.GuiDropdownHandle
     view_t: viser.GuiSliderHandle
     live: viser.GuiButtonHandle
     resume: viser.GuiButtonHandle
@@ -254,7 +264,12 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
                                    _clip(d.top_speed, TOP_SPEED_RANGE), hint="cruise speed of the reference")
         kp = gui.add_slider(KP_LABEL, *KP_RANGE, KP_STEP, _clip(d.kp, KP_RANGE), hint="position gain")
         kd = gui.add_slider(KD_LABEL, *KD_RANGE, KD_STEP, _clip(d.kd, KD_RANGE), hint="velocity gain")
+        speed = gui.add_slider(SPEED_LABEL, *SPEED_RANGE, SPEED_STEP, _clip(abs(d.speed), SPEED_RANGE),
+                               hint="the prescribed speed of the crossing (the same stretch of rail at any speed)")
+        end_action = gui.add_dropdown(END_LABEL, END_ACTIONS, initial_value=END_ACTIONS[0],
+                                      hint="what the run does when the crossing is done: pause, or start again")
     drive_folder.visible = bool(scene.drive.enabled)
+    _drive_visibility(scene, target, top_speed, kp, kd, speed, end_action)
     solver = presets[start].scene().solver
     with gui.add_folder("Method (changes restart the run)"):
         method = gui.add_dropdown(METHOD_LABEL, METHODS, initial_value=solver.method,
@@ -298,8 +313,70 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         teaching = gui.add_markdown(TEACHING_MARKDOWN)
     return GuiHandles(play, step, reset, preset, ts, eta1, eta1_eq, other, other_amp, mass, stiff, stiff_readout,
                       modes, method, stab, form, dt, tol, method_note, exag, forces, trace, colours, camera, legend,
-                      colour_bar, status, charts, teaching, drive_folder, target, top_speed, kp, kd, view_t, live,
+                      colour_bar, status, charts, teaching, drive_folder, target, top_speed, kp, kd, speed, end_action,
+                      view_t, live,
                       resume, timeline_info, export_html, export_csv, export_info, classroom, energy, mode_panel)
+
+
+#: Joins a dropdown entry's asked value and what ran when they differ ("auto → trig4, dt 0.1 s").
+RAN_ARROW = " → "
+
+
+def canonical(value):
+    """A dropdown value without the "what ran" it may show (:data:`RAN_ARROW`): "auto → trig4" -> "auto"."""
+    return value.split(RAN_ARROW)[0] if isinstance(value, str) else value
+
+
+def run_scene(snap: Snapshot) -> Scene | None:
+    """The scene as run of a snapshot: ``auto``'s plan applied and its pick named (``solver.method`` the
+    method that ran, with its step or tolerance), so that a headless run of it repeats the run; None
+    before the first run."""
+    scene = snap.solver_scene
+    if scene is None:
+        return None
+    if scene.solver.method == "auto" and snap.method and snap.method != "auto":
+        scene = scene.replace(**{"solver.method": snap.method})
+    return scene
+
+
+def ran_labels(snap: Snapshot) -> dict[str, str]:
+    """What the Method dropdowns show of a run where it differs from what was asked: ``{"method":
+    "auto → trig4, dt 0.1 s", "stabilization": "projection → none", ...}`` (empty when nothing differs)."""
+    ran = run_scene(snap)
+    if ran is None or snap.spec is None:
+        return {}
+    asked = {**{f"solver.{k}": getattr(snap.spec.base.solver, k) for k in ("method", "stabilization", "formulation")},
+             **dict(snap.spec.overrides)}
+    out = {}
+    rs = ran.solver
+    if asked["solver.method"] == "auto":
+        step = f"dt {rs.dt:g} s" if rs.method in FIXED_STEP else f"tol {rs.tol:g}"
+        out["method"] = f"auto{RAN_ARROW}{rs.method}, {step}"
+    for key in ("stabilization", "formulation"):
+        if getattr(rs, key) != asked[f"solver.{key}"]:
+            out[key] = f"{asked[f'solver.{key}']}{RAN_ARROW}{getattr(rs, key)}"
+    return out
+
+
+def drive_kind(scene: Scene) -> str:
+    """How a scene's drive runs: "" (none), "controlled" (the PD law), "prescribed-constant" (a crossing at a
+    prescribed constant speed) or "prescribed-trapezoid" (a prescribed move to the target)."""
+    d = scene.drive
+    if not d.enabled:
+        return ""
+    return "controlled" if d.mode != "prescribed" else f"prescribed-{d.profile}"
+
+
+def _drive_visibility(scene: Scene, target, top_speed, kp, kd, speed, end_action) -> None:
+    """Show only the drive controls that act on the run: a PD's target, speed and gains; a prescribed
+    move's target and speed (no gains); a prescribed crossing's speed and what its end does."""
+    kind = drive_kind(scene)
+    shown = {"controlled": (target, top_speed, kp, kd), "prescribed-trapezoid": (target, top_speed, end_action),
+             "prescribed-constant": (speed, end_action)}.get(kind, ())
+    for h in (target, top_speed, kp, kd, speed, end_action):
+        want = any(h is x for x in shown)
+        if h.visible != want:
+            h.visible = want
 
 
 def _log_marks(lo: float, hi: float, fmt) -> tuple[tuple[float, str], ...]:
@@ -479,18 +556,19 @@ class Controls:
         self._method_handles = (h.method, h.stabilization, h.formulation)
         self._guarded = (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes, h.exaggeration,
                          h.preset, h.other_mode, h.method, h.stabilization, h.formulation, h.dt, h.tol,
-                         h.target, h.top_speed, h.kp, h.kd, h.view_t)
+                         h.target, h.top_speed, h.kp, h.kd, h.speed, h.end_action, h.view_t)
         self._accepted: dict[int, Any] = {id(g): g.value for g in self._guarded}
         self._running_set = self.method_set()     # the accepted method set the last post carried
         self._chosen = self._running_set          # the stabilisation and formulation the user chose last
         #: Controls that change the run (refused to viewers in classroom mode).
         self._run_controls = {id(x) for x in (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes,
                                              h.preset, h.other_mode, h.method, h.stabilization, h.formulation, h.dt,
-                                             h.tol, h.target, h.top_speed, h.kp, h.kd, h.view_t, h.play, h.step,
+                                             h.tol, h.target, h.top_speed, h.kp, h.kd, h.speed, h.end_action,
+                                             h.view_t, h.play, h.step,
                                              h.reset, h.live, h.resume)}
         for g in self._guarded:
             g.on_update(lambda event: self._guard(event))
-        for handle in (h.eta1, h.mass, h.stiffness, h.dt, h.tol, h.target, h.top_speed, h.kp, h.kd):
+        for handle in (h.eta1, h.mass, h.stiffness, h.dt, h.tol, h.target, h.top_speed, h.kp, h.kd, h.speed):
             handle.on_update(self._admitted(self._on_model_change))
         h.method.on_update(self._admitted(self._on_method))
         h.stabilization.on_update(self._admitted(self._on_stab_or_form))
@@ -500,6 +578,7 @@ class Controls:
         h.other_amplitude.on_update(self._admitted(self._on_other_amplitude))
         h.preset.on_update(self._admitted(self._on_preset))
         h.time_scale.on_update(self._admitted(lambda _: self.runner.post_time_scale(self.time_scale())))
+        h.end_action.on_update(self._admitted(lambda _: self.runner.post_end_action(self.end_action())))
         h.view_t.on_update(self._admitted(self._on_view))
         h.play.on_click(self._admitted(self._on_play))
         h.step.on_click(self._admitted(self._on_step))
@@ -564,7 +643,8 @@ class Controls:
         options, else the last value that was (a value from a client is not checked by viser)."""
         v = handle.value
         if isinstance(handle, viser.GuiDropdownHandle):
-            ok = v in handle.options
+            v = canonical(v)
+            ok = v in [canonical(o) for o in handle.options]
         elif handle is self.h.view_t:          # any finite time: the history's nearest instant is shown (the
             ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)   # range lags it)
         else:
@@ -575,8 +655,8 @@ class Controls:
                 self._accepted[id(handle)] = v
                 return v
             last = self._accepted[id(handle)]
-            if isinstance(handle, viser.GuiDropdownHandle) and last not in handle.options:
-                last = handle.options[0]
+            if isinstance(handle, viser.GuiDropdownHandle) and last not in [canonical(o) for o in handle.options]:
+                last = canonical(handle.options[0])
             return last
 
     def _guard(self, event) -> None:
@@ -591,7 +671,7 @@ class Controls:
                 good = self._accepted[id(handle)]
         else:
             good = self.accepted(handle)
-        if handle.value != good:
+        if canonical(handle.value) != good:
             self._set(handle, good)
 
     def _set(self, handle, value) -> None:
@@ -599,11 +679,13 @@ class Controls:
         outer = getattr(self._local, "programmatic", False)
         self._local.programmatic = True
         try:
+            if isinstance(handle, viser.GuiDropdownHandle) and value not in handle.options:
+                value = next((o for o in handle.options if canonical(o) == value), value)   # its "what ran" entry
             handle.value = value
         finally:
             self._local.programmatic = outer
         with self._lock:
-            self._accepted[id(handle)] = value
+            self._accepted[id(handle)] = canonical(value)
             if handle is self.h.view_t:          # the program's value (a rejected one put back)
                 self._view_stamp = handle.update_timestamp
 
@@ -631,6 +713,10 @@ class Controls:
         text = str(self.accepted(self.h.time_scale))
         return float(text.rstrip("x"))
 
+    def end_action(self) -> str:
+        """What a run whose prescribed travel ends does then: "pause" or "loop" (:data:`END_ACTIONS`)."""
+        return str(self.accepted(self.h.end_action))
+
     def method_set(self) -> MethodSet:
         """The method, stabilisation, formulation and step the dropdowns show now."""
         h = self.h
@@ -648,11 +734,18 @@ class Controls:
                 section, name = key.split(".")
                 out[key] = getattr(getattr(base, section), name) * factor
             out.update({"plate.modes": n, "initial.eta1": float(self.accepted(self.h.eta1))})
-            if base.drive.enabled:
+            kind = drive_kind(base)
+            if kind in ("controlled", "prescribed-trapezoid"):
                 out.update({"drive.target": float(self.accepted(self.h.target)),
-                            "drive.top_speed": float(self.accepted(self.h.top_speed)),
-                            "drive.kp": float(self.accepted(self.h.kp)),
+                            "drive.top_speed": float(self.accepted(self.h.top_speed))})
+            if kind == "controlled":
+                out.update({"drive.kp": float(self.accepted(self.h.kp)),
                             "drive.kd": float(self.accepted(self.h.kd))})
+            if kind == "prescribed-constant":      # the same stretch of rail at the speed asked: t_end follows
+                speed = float(self.accepted(self.h.speed)) * (1.0 if base.drive.speed >= 0 else -1.0)
+                if speed != base.drive.speed:
+                    out["drive.speed"] = speed
+                    out["output.t_end"] = float(f"{abs(base.drive.speed) * base.output.t_end / abs(speed):.12g}")
             for k in base.initial.eta:            # modes beyond n are dropped, the rest set below
                 if k >= 2:
                     out[f"initial.eta{k}"] = 0.0
@@ -685,6 +778,31 @@ class Controls:
         with self._lock:
             base = self._preset.base
         return stiffness_text(base, 10.0 ** float(self.accepted(self.h.stiffness)))
+
+    def show_what_ran(self, snap: Snapshot) -> None:
+        """Label the Method dropdowns' entries with what ran where it differs from what was asked
+        (:func:`ran_labels`: "auto → trig4, dt 0.1 s"); called by the render loop.  Only the entry shown
+        is relabelled, and only while the dropdowns show the running run's values."""
+        labels = ran_labels(snap) if not snap.viewing else {}
+        h = self.h
+        with self._lock:
+            outer = getattr(self._local, "programmatic", False)
+            self._local.programmatic = True
+            try:
+                for key, handle, plain in (("method", h.method, METHODS), ("stabilization", h.stabilization,
+                                           STABILIZATIONS), ("formulation", h.formulation, FORMULATIONS)):
+                    shown = canonical(handle.value)
+                    label = labels.get(key)
+                    if label is not None and canonical(label) != shown:
+                        label = None
+                    want = tuple(label if (label is not None and o == shown) else o for o in plain)
+                    if tuple(handle.options) != want:
+                        handle.options = want
+                    value = label if label is not None else shown
+                    if handle.value != value:
+                        handle.value = value
+            finally:
+                self._local.programmatic = outer
 
     def method_note(self) -> str:
         """Readout text under the Method dropdowns: the last refusal or adjustment, and the step or
@@ -910,8 +1028,15 @@ class Controls:
                 h.other_mode.options = opts
                 self._set(h.other_mode, opts[0])
                 self._show_other_amplitude()
+                if preset.time_scale is not None:
+                    text = time_scale_text(preset.time_scale)
+                    if text not in h.time_scale.options:
+                        h.time_scale.options = time_scale_options(preset.time_scale)
+                    self._set(h.time_scale, text)
             finally:
                 self._suspended = outer
+        if preset.time_scale is not None:
+            self.runner.post_time_scale(self.time_scale())
         self._post()
 
     def _show_drive(self, base: Scene) -> None:
@@ -927,10 +1052,18 @@ class Controls:
         self._set(h.top_speed, _clip(d.top_speed, TOP_SPEED_RANGE))
         self._set(h.kp, _clip(d.kp, KP_RANGE))
         self._set(h.kd, _clip(d.kd, KD_RANGE))
+        self._set(h.speed, _clip(abs(d.speed), SPEED_RANGE))
+        _drive_visibility(base, h.target, h.top_speed, h.kp, h.kd, h.speed, h.end_action)
 
     def _on_play(self, _event) -> None:
+        snap = self.runner.latest()
+        if snap.finished and not (self._viewing or snap.viewing):     # done: Play runs it again
+            self._on_reset(_event)
+            with self._lock:
+                self._playing = True
+            self.runner.post_playing(True)
+            return
         with self._lock:
-            snap = self.runner.latest()
             viewing = self._viewing or snap.viewing
             self._playing = not (snap.playing and not viewing)   # Play leaves the history for the live run
             playing = self._playing

@@ -94,11 +94,25 @@ def parameters_text(scene: Scene, method: str = "", keeps_constraints: bool = Fa
     if scene.base.motion != "none":
         extra += f" · base {scene.base.motion}"
     if scene.drive.enabled:
-        d = scene.drive
-        extra += (f" · drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m")
+        extra += f" · {drive_words(scene)}"
     return (f"cart mass {c.mass:g} kg · {body_text(scene)} · "
             f"{etas or 'all eta = 0'}{extra} · {method_text(scene, method, keeps_constraints, solver_scene)}"
             + (" · small-angle" if scene.solver.small_angle else ""))
+
+
+def drive_words(scene: Scene) -> str:
+    """What a scene's drive does, in the words of its mode: a PD's target, speed and gains; a prescribed
+    move's target and speed; a prescribed crossing's speed and stretch of rail ('' without a drive)."""
+    d = scene.drive
+    if not d.enabled:
+        return ""
+    if d.mode != "prescribed":
+        return f"PD drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m"
+    if d.profile == "constant":
+        a, t_end = scene.initial.a1_x, scene.output.t_end
+        return (f"prescribed crossing at {d.speed:g} m/s (A from x = {a:g} m to {a + d.speed * t_end:g} m "
+                f"in {t_end:g} s)")
+    return f"prescribed move to {d.target:g} m at {d.top_speed:g} m/s"
 
 
 def energy_text(snap: Snapshot) -> str:
@@ -119,7 +133,10 @@ def drive_text(snap: Snapshot) -> str:
     r = snap.readout
     if "s_target" not in r:
         return ""
-    return (f"drive: s = {r['s']:.5f} m · s_target = {r['s_target']:.5f} m (goal {snap.model.scene.drive.target:g} m)"
+    d = snap.model.scene.drive
+    goal = (f"prescribed, {d.speed:g} m/s" if d.mode == "prescribed" and d.profile == "constant"
+            else f"goal {d.target:g} m")
+    return (f"drive: s = {r['s']:.5f} m · s_target = {r['s_target']:.5f} m ({goal})"
             f" · tracking error {si(r['tracking_error'], 'm')} · drive force {si(r['drive_force'], 'N')}")
 
 
@@ -133,6 +150,8 @@ def state_words(snap: Snapshot) -> str:
         return f"**stopped ({why})**"
     if snap.halted:
         return f"**stopped ({snap.error or 'an error'})**"
+    if snap.finished and not snap.viewing:
+        return f"**{snap.finished}**"
     if snap.viewing:
         return f"**paused** (showing the history; the live run waits at t = {snap.live_t:.3f} s)"
     return "**playing**" if snap.playing else "**paused**"
@@ -151,7 +170,7 @@ def status_markdown(snap: Snapshot) -> str:
         lines.append(state_words(snap))
     else:
         words = state_words(snap)
-        if snap.viewing or snap.stopped or snap.halted:
+        if snap.viewing or snap.stopped or snap.halted or snap.finished:
             lines.append(f"{words} · **t = {snap.t:.3f} s**")
         else:
             rtf = f"real-time factor {_fmt(snap.rtf)}x (requested {scale})" if snap.rtf is not None \
@@ -174,10 +193,14 @@ def status_markdown(snap: Snapshot) -> str:
             lines.append(f"contact forces on the cart: {forces_text(r)}")
         if snap.spec is not None:
             lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.method, snap.keeps_constraints, snap.solver_scene)}")
+        if snap.spec is not None and snap.spec.note:
+            lines.append(f"note: {snap.spec.note}")
         if snap.notice:
             lines.append(f"note: {snap.notice}")
         if snap.stopped:
             lines.append("the run stopped: press Reset")
+        elif snap.finished and not snap.viewing:
+            lines.append(f"{snap.finished}: Play or Reset runs it again (Drive: *At the end* chooses pause or loop)")
     if snap.error and not (snap.model is None or snap.halted):
         lines.append(f"**error:** {snap.error}")
     return "  \n".join(lines)

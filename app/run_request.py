@@ -9,7 +9,10 @@ Building the scene validates it and raises :class:`~tricontact.sim.core.errors.S
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 import sys
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +21,13 @@ from tricontact.sim import InputError, Scene, load_scene, available_scenes
 #: Overrides every app run gets: an interactive run is open-ended, so the scene's
 #: wall-clock and step limits (meant for batch runs) are lifted.
 APP_OVERRIDES: dict[str, Any] = {"solver.max_wall_time": 1e12, "solver.max_steps": 10**15}
+
+#: Most modes a preset runs with in the UI (a scene with more, e.g. the moving load's 100, is run with
+#: fewer: :func:`ui_modes`; its cost per simulated second grows with the square of the count).
+MAX_UI_MODES = 36
+#: Time scale a prescribed crossing plays at when its preset is chosen (simulated s per wall s): real
+#: speed, the moving load's 20 m in 10 s.
+CROSSING_TIME_SCALE = 1.0
 
 #: Label of the app's own method-failing preset (added only when no shipped scene is unstabilised).
 UNSTABILISED_PRESET = "paper: no stabilisation, rk45 at tol 1e-2"
@@ -40,12 +50,15 @@ class RunRequest:
         Display time at the run's t = 0, s: 0 for a run from the scene's initial conditions; a
         run resumed from an instant of the history (its state as the initial conditions) continues
         that instant's clock, and the history before it is kept.
+    note : str
+        What the preset changed from its scene and why (e.g. fewer modes), shown in the status.
     """
 
     base: Scene
     overrides: tuple[tuple[str, Any], ...] = ()
     label: str = ""
     clock_start: float = 0.0
+    note: str = ""
 
     def scene(self) -> Scene:
         """The validated scene of this run (raises ``SceneError`` naming the bad key)."""
@@ -54,7 +67,7 @@ class RunRequest:
     def with_overrides(self, overrides: dict[str, Any]) -> "RunRequest":
         """The same base and label with ``overrides`` added (later keys win)."""
         return RunRequest(self.base, tuple({**dict(self.overrides), **overrides}.items()), self.label,
-                          self.clock_start)
+                          self.clock_start, self.note)
 
 
 @dataclass(frozen=True)
@@ -64,6 +77,8 @@ class Preset:
     label: str
     base: Scene
     solver_overrides: dict[str, Any] = field(default_factory=dict)
+    note: str = ""
+    time_scale: float | None = None      # the time scale it plays at when chosen (None: the one set)
 
     def scene(self) -> Scene:
         """The preset's own scene (its solver overrides applied)."""
@@ -72,7 +87,38 @@ class Preset:
     def spec(self, gui_overrides: dict[str, Any]) -> RunRequest:
         """The run of this preset with the GUI's overrides on top."""
         merged = {**self.solver_overrides, **gui_overrides}
-        return RunRequest(self.base, tuple(merged.items()), self.label)
+        return RunRequest(self.base, tuple(merged.items()), self.label, note=self.note)
+
+
+def ui_modes(scene: Scene) -> int:
+    """The mode count the UI runs a scene with: its own, or at most :data:`MAX_UI_MODES` (the largest
+    count up to it that splits no equal-frequency pair of the analytic plate)."""
+    n = scene.plate.modes
+    if n <= MAX_UI_MODES:
+        return n
+    if scene.plate.basis != "analytic":
+        return MAX_UI_MODES
+    from tricontact.sim.bodies.basis import select_plate_modes
+
+    a, b = scene.plate.length_x, scene.plate.length_y
+    with warnings.catch_warnings():          # the split pairs are what is looked for here
+        warnings.simplefilter("ignore")
+        kept = select_plate_modes(MAX_UI_MODES + 1, a, b)
+    for k in range(MAX_UI_MODES, 0, -1):
+        key = [(i / a) ** 2 + (j / b) ** 2 for i, j in kept]
+        if not math.isclose(key[k - 1], key[k], rel_tol=1e-12):
+            return k
+    return MAX_UI_MODES
+
+
+def capped(preset: Preset) -> Preset:
+    """``preset`` with its scene's modes capped at :func:`ui_modes` (and a note saying so), or as it is."""
+    n, m = preset.base.plate.modes, ui_modes(preset.base)
+    if m == n:
+        return preset
+    note = (f"the UI runs {m} of the scene's {n} modes so that it plays in real time on a laptop; "
+            f"python -m tricontact run {preset.base.name} runs all {n}")
+    return Preset(preset.label, preset.base.replace(**{"plate.modes": m}), preset.solver_overrides, note)
 
 
 def stabilised(scene: Scene) -> bool:
@@ -84,21 +130,35 @@ def presets(start: Scene, start_label: str = "") -> dict[str, Preset]:
     """Presets by label: the start scene, every shipped scene, and a method failing.
 
     ``start`` is the scene the command line built (it may carry ``--set`` changes);
-    it is listed first under ``start_label`` (default: its name).  A shipped scene
+    it is listed first under ``start_label`` (default: its name).  The shipped scenes are served
+    as the command line serves its scene (:func:`tricontact.app.cli.web_ui_scene`: ``auto`` at the
+    UI's accuracy), with at most :func:`ui_modes` modes; a prescribed crossing plays at
+    :data:`CROSSING_TIME_SCALE`.  A shipped scene
     without stabilisation (the paper's failing method) is one of them; when there is
     none, the app adds its own, the paper scene by rk45 at tol 1e-2 without
     stabilisation.  A shipped scene that does not load is left out, with a message
     on stderr.
     """
+    from .cli import web_ui_scene          # the command line's scene is served so already
+
     label = start_label or start.name
     out = {label: Preset(label, start)}
     for name in available_scenes():
         if name in out:
             continue
         try:
-            out[name] = Preset(name, load_scene(name))
+            out[name] = Preset(name, web_ui_scene(load_scene(name)))
         except InputError as exc:
             print(f"tricontact: warning: scene {name!r} left out of the presets: {exc}", file=sys.stderr)
     if all(stabilised(p.base) for p in out.values()):
         out[UNSTABILISED_PRESET] = Preset(UNSTABILISED_PRESET, load_scene("paper"), dict(UNSTABILISED_OVERRIDES))
-    return out
+    out = {k: capped(p) for k, p in out.items()}
+    return {k: dataclasses.replace(p, time_scale=CROSSING_TIME_SCALE) if _crossing(p.base) else p
+            for k, p in out.items()}
+
+
+def _crossing(scene: Scene) -> bool:
+    """Whether a scene's run ends with its prescribed travel (:func:`tricontact.app.sim_thread.travel_end`)."""
+    from .sim_thread import travel_end
+
+    return math.isfinite(travel_end(scene))

@@ -410,6 +410,7 @@ class SceneWriter(BackgroundThread):
         self._write(g.eta1_equivalent, c.eta1_equivalent())
         self._write(g.stiffness_readout, c.stiffness_readout())
         self._write(g.method_note, c.method_note())
+        c.show_what_ran(snap)
         self._write(g.timeline_info, c.timeline_note() or summary(self.runner.timeline))
         self._write(g.export_info, c.export_note())
         if c.presenter_mode:

@@ -23,7 +23,7 @@ import viser
 from tricontact.sim import Scene, InputError, load_kernel_in_background, load_scene
 
 from .export import Exporter, ReplayStyle
-from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui
+from .gui import DEFAULT_EXAGGERATION, Controls, GuiHandles, build_gui, run_scene
 from .mode_panel import ModeView
 from .readouts import parameters_text
 from .scene_writer import DEFAULT_GRID, SceneWriter
@@ -139,7 +139,8 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     runner.post_restart(controls.current_spec())   # the sliders' values (clipped to their ranges)
     mode_view = ModeView(gui.mode_panel, runner, controls.refused)
     scene_writer = SceneWriter(server, runner, gui, controls, grid=grid, mode_view=mode_view)
-    exporter = Exporter(runner.timeline, lambda: _describe_export(runner, scene_writer), controls.set_export_note)
+    exporter = Exporter(runner.timeline, lambda: _describe_export(runner, scene_writer), controls.set_export_note,
+                        ran=lambda: (run_scene(runner.latest()), runner.latest().method))
     sinks["camera"] = scene_writer.post_camera
     sinks["export"] = exporter.post
     server.on_client_disconnect(lambda client: scene_writer.forget_client(client.client_id))
@@ -194,7 +195,8 @@ def _describe_export(runner: SimThread, writer: SceneWriter) -> tuple[str, str, 
     scene = snap.model.scene
     view = writer.view_settings()
     label = snap.spec.label if snap.spec is not None else scene.name
-    params = parameters_text(scene, snap.method, snap.keeps_constraints) + f" · drawn deflection x{view.exaggeration:g}"
+    params = parameters_text(scene, snap.method, snap.keeps_constraints, snap.solver_scene) + \
+        f" · drawn deflection x{view.exaggeration:g}"
     return (f"{label}: {scene.description}" if scene.description else label, params,
             ReplayStyle(view.exaggeration, view.forces, view.trace, view.colours))
 

@@ -75,6 +75,11 @@ DEFAULT_TIME_SCALE = 5.0
 #: Time-scale limits the thread accepts.
 TIME_SCALE_RANGE = (0.1, 100.0)
 
+#: What a run does at its clean end (:func:`travel_end`): wait there, or start again from t = 0.
+END_PAUSE, END_LOOP = "pause", "loop"
+#: Words of a prescribed crossing's clean end.
+CROSSING_DONE = "crossing done"
+
 #: Chart channels kept in the history, in order (lengths in m, angles in rad).
 HISTORY_CHANNELS = ("t",) + CHART_CHANNELS
 
@@ -111,6 +116,8 @@ class Snapshot:
     rtf : float or None -- achieved real-time factor (simulated s per wall s) over :data:`RTF_WINDOW`.
     lagging : bool -- the simulation cannot keep up with the requested time scale.
     stopped : str or None -- why the run stopped (e.g. a contact point left the plate).
+    finished : str or None -- the run reached its clean end ("crossing done": a prescribed travel's end,
+        :func:`travel_end`); it waits there, or starts again when the end action is "loop".
     halted : bool -- the run was halted by an exception (shown in ``error``).
     error : str or None -- the last change that could not be applied, or an exception.
     notice : str -- warnings from building the model (e.g. a split equal-frequency pair).
@@ -150,6 +157,7 @@ class Snapshot:
     rtf: float | None = None
     lagging: bool = False
     stopped: str | None = None
+    finished: str | None = None
     halted: bool = False
     error: str | None = None
     notice: str = ""
@@ -183,6 +191,7 @@ class _Intents:
     steps: int = 0
     view: float | None = None          # display time of the history instant to show, s
     view_at: float | None = None       # time.perf_counter() when it was asked for
+    end_action: str = END_PAUSE
 
 
 class _Cursor:
@@ -325,6 +334,8 @@ class _Run:
     raw: np.ndarray | None = None          # state in the formulation's layout
     state: np.ndarray | None = None        # the same state in the approach-1 layout
     stopped: str | None = None
+    finished: str | None = None
+    end: float = math.inf                  # run time of the clean end (travel_end), s
     halted: bool = False
     reference_stabilization: str | None = None
     keeps_constraints: bool = False
@@ -418,6 +429,14 @@ class SimThread(BackgroundThread):
                 self._intents.view = None
         self._wake.set()
 
+    def post_end_action(self, action: str) -> None:
+        """What a run does at its clean end: :data:`END_PAUSE` (wait there) or :data:`END_LOOP` (start again)."""
+        if action not in (END_PAUSE, END_LOOP):
+            raise InputError("end action", action, f"must be {END_PAUSE!r} or {END_LOOP!r}")
+        with self._lock:
+            self._intents.end_action = action
+        self._wake.set()
+
     def post_time_scale(self, time_scale: float) -> None:
         with self._lock:
             self._intents.time_scale = _clamp_scale(time_scale)
@@ -496,7 +515,11 @@ class SimThread(BackgroundThread):
             self._playing, self._scale = playing, scale
             self._reanchor(now)
         run = self._run
-        if run is None or run.halted or run.stopped is not None:
+        if run is not None and run.finished is not None and self._playing and self._end_action() == END_LOOP \
+                and self._view is None:
+            self._start_run(run.spec, None)            # the crossing again, from t = 0
+            run = self._run
+        if run is None or run.halted or run.stopped is not None or run.finished is not None:
             return
         if steps:
             if self._view is not None:       # Step leaves the history for the live run
@@ -514,6 +537,10 @@ class SimThread(BackgroundThread):
             if (sim0 + (after - wall0) * self._scale) - run.t > MAX_LAG * self._scale:
                 self._reanchor(after)
                 self._lag_until = after + LAG_HOLD
+
+    def _end_action(self) -> str:
+        with self._lock:
+            return self._intents.end_action
 
     def _set_view(self, view: float | None, requested_at: float | None) -> None:
         """Show the history instant nearest ``view`` (display time, s), or the live run (None)."""
@@ -564,7 +591,7 @@ class SimThread(BackgroundThread):
                          energy0, "; ".join(n for n in notes if n), requested_at,
                          work=_WorkMeter(cursor) if sources else None, t=t0, raw=raw,
                          state=cursor.eliminated(raw, t0), reference_stabilization=ref_stab, keeps_constraints=keeps,
-                         solver_scene=planned)
+                         solver_scene=planned, end=travel_end(scene))
         state = self._run.state
         self._error = None
         self._readout, self._reference = {}, None
@@ -581,6 +608,7 @@ class SimThread(BackgroundThread):
     def _advance(self, run: _Run, target: float, deadline: float) -> None:
         """Advance ``run`` toward ``target`` (s) within ``deadline``; record history samples on the way."""
         cur = run.cursor
+        target = min(target, run.end)
 
         def sample(c: _Cursor, t_valid: float) -> None:
             if run.work is not None:
@@ -598,6 +626,8 @@ class SimThread(BackgroundThread):
             run.state = cur.eliminated(run.raw, t_new)
         if cur.failed:
             run.stopped = str(cur.stepper.stopped)
+        elif run.t >= run.end:
+            run.finished = CROSSING_DONE
         if run.reference is not None and not run.reference.failed:
             t_ref = run.reference.reach(run.t, deadline + STEP_BUDGET_FRACTION * self._period)
             ref = run.reference.readout(t_ref, run.reference.state_at(t_ref))
@@ -631,7 +661,7 @@ class SimThread(BackgroundThread):
                     self._readout["work"] = net_of_terms(works)
                     self._readout.update(zip(WORK_TERMS, map(float, works)))
                 self._next_readout = now + 1.0 / READOUT_RATE
-            running = self._playing and not run.halted and run.stopped is None
+            running = self._playing and not run.halted and run.stopped is None and run.finished is None
             if running:
                 self._rtf_samples.append((now, run.t))
                 while len(self._rtf_samples) > 2 and now - self._rtf_samples[0][0] > RTF_WINDOW:
@@ -649,7 +679,7 @@ class SimThread(BackgroundThread):
                           rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
                           readout_state=self._readout_state,
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
-                          rtf=rtf, lagging=lagging, stopped=run.stopped, halted=run.halted, notice=run.notice,
+                          rtf=rtf, lagging=lagging, stopped=run.stopped, finished=run.finished, halted=run.halted, notice=run.notice,
                           method=run.cursor.simulation.method if hasattr(run.cursor.simulation, "method") else "",
                           keeps_constraints=run.keeps_constraints, solver_scene=run.solver_scene, live_t=live_t,
                           restart_requested_at=run.restart_requested_at)
@@ -692,7 +722,8 @@ def record_history(spec: RunRequest, t_end: float, window: float | None = None,
         raise InputError("scene", spec.label or spec.base.name, recorder._error or "could not be started")
     run.reference = None                      # no stabilised reference beside it: only this run is recorded
     last = time.perf_counter()
-    while recorder._next_history_t <= t_end + 1e-9 * max(1.0, t_end) and run.stopped is None:
+    while recorder._next_history_t <= t_end + 1e-9 * max(1.0, t_end) and run.stopped is None \
+            and run.finished is None:
         if should_stop is not None and should_stop():
             return recorder.timeline, "interrupted"
         recorder._advance(run, max(t_end, recorder._next_history_t), time.perf_counter() + 1.0)
@@ -700,6 +731,16 @@ def record_history(spec: RunRequest, t_end: float, window: float | None = None,
             progress(run.t, t_end)
             last = time.perf_counter()
     return recorder.timeline, run.stopped
+
+
+def travel_end(scene: Scene) -> float:
+    """Run time at which a scene's run ends cleanly, s: a prescribed constant-speed crossing's travel
+    (``drive.mode = "prescribed"``, ``profile = "constant"``) ends at ``output.t_end``, the scene's travel
+    time (beyond it the cart runs off the body); every other run is open-ended (inf)."""
+    d = scene.drive
+    if d.enabled and d.mode == "prescribed" and d.profile == "constant" and scene.output.t_end > 0:
+        return float(scene.output.t_end)
+    return math.inf
 
 
 def sample_readout(sample: Sample) -> dict[str, float]:

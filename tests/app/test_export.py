@@ -162,3 +162,41 @@ def test_the_export_buttons_hand_over_the_files(make_app, tmp_path):
     app.gui.export_html.value = True
     wait_until(lambda: got[-1][0].endswith(".html"), timeout=120, what="the replay")
     assert b"window.__VISER_EMBED_DATA__" in got[-1][1] and app.runner.alive and app.scene_writer.alive
+
+
+#: The exported scene, run headless, against the app's history it came from: the same method and step
+#: on the same states (trig4 at auto's step, every sample a step end), equal up to rounding; the issue's
+#: bound, m.
+REPRODUCE_TOL = 1e-9
+
+
+def test_the_exported_csv_names_what_ran_and_its_scene_reproduces_the_run(make_app, tmp_path):
+    """The command line's scene runs auto's pick (trig4, a step, no stabilisation, inertial): the CSV's
+    header records that method and step, and a headless run of the header's scene repeats the history's
+    lengths within :data:`REPRODUCE_TOL`.  The dropdowns show auto's pick as well."""
+    app = make_app(grid=15, time_scale=20.0)
+    got = []
+    app.exporter.deliver = lambda name, content: got.append((name, content))
+    wait_until(lambda: app.runner.latest().t > 3.0, what="t > 3 s")
+    app.gui.play.value = True                                      # pause: the window stops growing
+    wait_until(lambda: not app.runner.latest().playing, what="paused")
+    snap = app.runner.latest()
+    assert snap.method != "auto"
+    wait_until(lambda: app.gui.method.value.startswith(f"auto → {snap.method}, "), what="auto's pick in the dropdown")
+    app.gui.export_csv.value = True
+    wait_until(lambda: got and got[-1][0].endswith(".csv"), what="the CSV")
+    path = tmp_path / got[-1][0]
+    path.write_bytes(got[-1][1])
+    traj = read_csv(path)
+    assert traj.header["method"].startswith(f"{snap.method} dt=")
+    toml = tmp_path / "exported.toml"
+    toml.write_text(traj.header["scene toml"] + "\n")
+    scene = load_scene(toml)
+    assert scene.solver.method == snap.method and scene.solver.dt > 0
+    ref = run(build_model(scene), t_end=float(traj.t[-1]), dt_out=0.1)
+    assert ref.method == snap.method
+    lengths = [k for k, n in enumerate(traj.names) if n in ("X", "Y", "Z", "w_mid") or n.startswith("xi")]
+    n = min(len(traj.t), len(ref.t))
+    assert n > 30
+    np.testing.assert_allclose(traj.t[:n], ref.t[:n], atol=1e-9)
+    np.testing.assert_allclose(traj.data[:n, lengths], ref.data[:n, lengths], atol=REPRODUCE_TOL, rtol=0)

@@ -182,3 +182,45 @@ def test_drive_balance(paused):
     assert _balance_ok(snap)
     assert r["s_target"] == pytest.approx(20.0 + 0.5 * 0.0025 * r["t"] ** 2, rel=1e-12)   # the trapezoid's ramp
     assert r["tracking_error"] == pytest.approx(r["s"] - r["s_target"], abs=1e-15)
+
+
+#: The moving-load crossing's speed in these tests, m/s: the 20 m of rail in 2 s, so the crossing ends soon.
+FAST_CROSSING = 10.0
+
+
+def test_the_moving_load_preset_shows_what_runs_and_ends_its_crossing_cleanly(make_app):
+    """A prescribed crossing's Drive folder holds its speed (no PD target, top speed or gains); the speed
+    restarts the run at it, over the same stretch of rail; the crossing ends with "crossing done" (no
+    error), pauses there or loops, and Play runs it again.  The UI runs fewer modes and says so."""
+    from tricontact.app.run_request import CROSSING_TIME_SCALE, MAX_UI_MODES
+
+    app = make_app(grid=15, time_scale=10.0)
+    g = app.gui
+    g.preset.value = "moving-load"
+    assert g.drive_folder.visible and g.speed.visible and g.end_action.visible
+    assert not (g.target.visible or g.top_speed.visible or g.kp.visible or g.kd.visible)
+    assert g.speed.value == 2.0 and g.time_scale.value == "1x" and CROSSING_TIME_SCALE == 1.0
+    assert g.modes.value <= MAX_UI_MODES
+    snap = _showing(app, "moving-load")
+    assert snap.model.n_modes == g.modes.value < load_scene("moving-load").plate.modes
+    wait_until(lambda: "prescribed crossing at 2 m/s" in g.status.content and "of the scene's 100 modes"
+               in g.status.content, what="the crossing's words and the mode note")
+    assert "kp" not in g.status.content
+    g.time_scale.value = "10x"
+    g.speed.value = FAST_CROSSING
+    snap = wait_until(lambda: (s := app.runner.latest()).model is not None and s.model.scene.drive.speed ==
+                      FAST_CROSSING and s, timeout=PRESET_WAIT, what="the run at the new speed")
+    scene = snap.model.scene
+    assert scene.output.t_end == pytest.approx(2.0) and "prescribed crossing at 10 m/s" in \
+        wait_until(lambda: "at 10 m/s" in g.status.content and g.status.content, what="the new speed's words")
+    done = wait_until(lambda: (s := app.runner.latest()).finished and s, timeout=PRESET_WAIT, what="crossing done")
+    assert done.finished == "crossing done" and done.stopped is None and not done.halted and done.error is None
+    assert done.t == pytest.approx(2.0, abs=1e-9)
+    wait_until(lambda: "**crossing done**" in g.status.content, what="the status's clean end")
+    assert "press Reset" not in g.status.content
+    run_id = done.run_id
+    g.play.value = True                                  # Play after the end: the crossing again
+    wait_until(lambda: (s := app.runner.latest()).run_id > run_id and not s.finished, what="the crossing again")
+    g.end_action.value = "loop"
+    first = wait_until(lambda: (s := app.runner.latest()).finished and s, timeout=PRESET_WAIT, what="second end")
+    wait_until(lambda: app.runner.latest().run_id > first.run_id, timeout=PRESET_WAIT, what="the loop's restart")
