@@ -553,6 +553,7 @@ class Controls:
         self._notes: deque[tuple[Any, str]] = deque(maxlen=64)    # (client, text) for the render loop to deliver
         h = handles
         self._preset_label = start
+        self._scale_before: float | None = None   # the time scale set before a preset with its own (s per s)
         self._method_handles = (h.method, h.stabilization, h.formulation)
         self._guarded = (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes, h.exaggeration,
                          h.preset, h.other_mode, h.method, h.stabilization, h.formulation, h.dt, h.tol,
@@ -1028,14 +1029,19 @@ class Controls:
                 h.other_mode.options = opts
                 self._set(h.other_mode, opts[0])
                 self._show_other_amplitude()
-                if preset.time_scale is not None:
-                    text = time_scale_text(preset.time_scale)
+                scale = preset.time_scale
+                if scale is not None and self._scale_before is None:
+                    self._scale_before = self.time_scale()      # given back when a preset without one is chosen
+                elif scale is None and self._scale_before is not None:
+                    scale, self._scale_before = self._scale_before, None
+                if scale is not None:
+                    text = time_scale_text(scale)
                     if text not in h.time_scale.options:
-                        h.time_scale.options = time_scale_options(preset.time_scale)
+                        h.time_scale.options = time_scale_options(scale)
                     self._set(h.time_scale, text)
             finally:
                 self._suspended = outer
-        if preset.time_scale is not None:
+        if scale is not None:
             self.runner.post_time_scale(self.time_scale())
         self._post()
 

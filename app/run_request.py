@@ -112,13 +112,18 @@ def ui_modes(scene: Scene) -> int:
 
 
 def capped(preset: Preset) -> Preset:
-    """``preset`` with its scene's modes capped at :func:`ui_modes` (and a note saying so), or as it is."""
+    """``preset`` served lighter when its scene has more than :data:`MAX_UI_MODES` modes: :func:`ui_modes`
+    of them, run as the command line serves a scene (:func:`tricontact.app.cli.web_ui_scene`: ``auto`` at
+    the UI's accuracy), with a note saying so; else ``preset`` as it is."""
+    from .cli import web_ui_scene
+
     n, m = preset.base.plate.modes, ui_modes(preset.base)
     if m == n:
         return preset
-    note = (f"the UI runs {m} of the scene's {n} modes so that it plays in real time on a laptop; "
-            f"python -m tricontact run {preset.base.name} runs all {n}")
-    return Preset(preset.label, preset.base.replace(**{"plate.modes": m}), preset.solver_overrides, note)
+    note = (f"the UI runs {m} of the scene's {n} modes, auto at the UI's accuracy, so that it plays in real "
+            f"time on a laptop; python -m tricontact --headless --scene {preset.base.name} runs all {n}")
+    base = web_ui_scene(preset.base.replace(**{"plate.modes": m}))
+    return Preset(preset.label, base, preset.solver_overrides, note)
 
 
 def stabilised(scene: Scene) -> bool:
@@ -130,24 +135,21 @@ def presets(start: Scene, start_label: str = "") -> dict[str, Preset]:
     """Presets by label: the start scene, every shipped scene, and a method failing.
 
     ``start`` is the scene the command line built (it may carry ``--set`` changes);
-    it is listed first under ``start_label`` (default: its name).  The shipped scenes are served
-    as the command line serves its scene (:func:`tricontact.app.cli.web_ui_scene`: ``auto`` at the
-    UI's accuracy), with at most :func:`ui_modes` modes; a prescribed crossing plays at
+    it is listed first under ``start_label`` (default: its name).  A scene with more than
+    :data:`MAX_UI_MODES` modes is served lighter (:func:`capped`); a prescribed crossing plays at
     :data:`CROSSING_TIME_SCALE`.  A shipped scene
     without stabilisation (the paper's failing method) is one of them; when there is
     none, the app adds its own, the paper scene by rk45 at tol 1e-2 without
     stabilisation.  A shipped scene that does not load is left out, with a message
     on stderr.
     """
-    from .cli import web_ui_scene          # the command line's scene is served so already
-
     label = start_label or start.name
     out = {label: Preset(label, start)}
     for name in available_scenes():
         if name in out:
             continue
         try:
-            out[name] = Preset(name, web_ui_scene(load_scene(name)))
+            out[name] = Preset(name, load_scene(name))
         except InputError as exc:
             print(f"tricontact: warning: scene {name!r} left out of the presets: {exc}", file=sys.stderr)
     if all(stabilised(p.base) for p in out.values()):

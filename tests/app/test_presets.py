@@ -224,3 +224,5 @@ def test_the_moving_load_preset_shows_what_runs_and_ends_its_crossing_cleanly(ma
     g.end_action.value = "loop"
     first = wait_until(lambda: (s := app.runner.latest()).finished and s, timeout=PRESET_WAIT, what="second end")
     wait_until(lambda: app.runner.latest().run_id > first.run_id, timeout=PRESET_WAIT, what="the loop's restart")
+    g.preset.value = "paper"                             # a preset of no time scale of its own: the one before
+    assert g.time_scale.value == "10x" and not g.drive_folder.visible
