@@ -265,7 +265,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         kp = gui.add_slider(KP_LABEL, *KP_RANGE, KP_STEP, _clip(d.kp, KP_RANGE), hint="position gain")
         kd = gui.add_slider(KD_LABEL, *KD_RANGE, KD_STEP, _clip(d.kd, KD_RANGE), hint="velocity gain")
         speed = gui.add_slider(SPEED_LABEL, *SPEED_RANGE, SPEED_STEP, _clip(abs(d.speed), SPEED_RANGE),
-                               hint="the prescribed speed of the crossing (the same stretch of rail at any speed)")
+                               hint="the prescribed speed of the crossing (to the same end station at any speed)")
         end_action = gui.add_dropdown(END_LABEL, END_ACTIONS, initial_value=END_ACTIONS[0],
                                       hint="what the run does when the crossing is done: pause, or start again")
     drive_folder.visible = bool(scene.drive.enabled)
@@ -742,11 +742,10 @@ class Controls:
             if kind == "controlled":
                 out.update({"drive.kp": float(self.accepted(self.h.kp)),
                             "drive.kd": float(self.accepted(self.h.kd))})
-            if kind == "prescribed-constant":      # the same stretch of rail at the speed asked: t_end follows
+            if kind == "prescribed-constant":      # to the same end station at the speed asked
                 speed = float(self.accepted(self.h.speed)) * (1.0 if base.drive.speed >= 0 else -1.0)
                 if speed != base.drive.speed:
                     out["drive.speed"] = speed
-                    out["output.t_end"] = float(f"{abs(base.drive.speed) * base.output.t_end / abs(speed):.12g}")
             for k in base.initial.eta:            # modes beyond n are dropped, the rest set below
                 if k >= 2:
                     out[f"initial.eta{k}"] = 0.0

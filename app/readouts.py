@@ -109,9 +109,12 @@ def drive_words(scene: Scene) -> str:
     if d.mode != "prescribed":
         return f"PD drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m"
     if d.profile == "constant":
-        a, t_end = scene.initial.a1_x, scene.output.t_end
-        return (f"prescribed crossing at {d.speed:g} m/s (A from x = {a:g} m to {a + d.speed * t_end:g} m "
-                f"in {t_end:g} s)")
+        from tricontact.sim import arrival_time
+
+        a, t = scene.initial.a1_x, arrival_time(scene)
+        if d.end_station and math.isfinite(t):
+            return f"prescribed crossing at {d.speed:g} m/s (A from x = {a:g} m to {d.end_station:g} m in {t:.3g} s)"
+        return f"prescribed crossing at {d.speed:g} m/s (A from x = {a:g} m)"
     return f"prescribed move to {d.target:g} m at {d.top_speed:g} m/s"
 
 

@@ -42,7 +42,7 @@ import numpy as np
 
 from tricontact.sim import (InputError, Model, Scene, Simulation, build_model, cart_points_exact, cart_rotation,
                             mass_centre, channel_names, channels, row, energy_parts, euler123_angles,
-                            gauss_legendre, net_of_terms, power_terms, work_sources)
+                            gauss_legendre, net_of_terms, planned_end, power_terms, work_sources)
 
 from .background_thread import BackgroundThread
 from .method_choice import keeps_constraints_itself, reference_stabilization
@@ -116,7 +116,7 @@ class Snapshot:
     rtf : float or None -- achieved real-time factor (simulated s per wall s) over :data:`RTF_WINDOW`.
     lagging : bool -- the simulation cannot keep up with the requested time scale.
     stopped : str or None -- why the run stopped (e.g. a contact point left the plate).
-    finished : str or None -- the run reached its clean end ("crossing done": a prescribed travel's end,
+    finished : str or None -- the run reached its clean end ("crossing done": its travel arrived,
         :func:`travel_end`); it waits there, or starts again when the end action is "loop".
     halted : bool -- the run was halted by an exception (shown in ``error``).
     error : str or None -- the last change that could not be applied, or an exception.
@@ -734,13 +734,11 @@ def record_history(spec: RunRequest, t_end: float, window: float | None = None,
 
 
 def travel_end(scene: Scene) -> float:
-    """Run time at which a scene's run ends cleanly, s: a prescribed constant-speed crossing's travel
-    (``drive.mode = "prescribed"``, ``profile = "constant"``) ends at ``output.t_end``, the scene's travel
-    time (beyond it the cart runs off the body); every other run is open-ended (inf)."""
-    d = scene.drive
-    if d.enabled and d.mode == "prescribed" and d.profile == "constant" and scene.output.t_end > 0:
-        return float(scene.output.t_end)
-    return math.inf
+    """Run time at which a scene's run ends cleanly, s: a run that ends with its travel (``output.end =
+    "arrival"``: :func:`tricontact.sim.planned_end`, the arrival plus ``output.after_arrival``); every
+    other run is open-ended in the UI (inf)."""
+    end = planned_end(scene)
+    return float(end.t) if end.kind == "arrival" and math.isfinite(end.t) else math.inf
 
 
 def sample_readout(sample: Sample) -> dict[str, float]:

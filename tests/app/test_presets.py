@@ -211,7 +211,7 @@ def test_the_moving_load_preset_shows_what_runs_and_ends_its_crossing_cleanly(ma
     snap = wait_until(lambda: (s := app.runner.latest()).model is not None and s.model.scene.drive.speed ==
                       FAST_CROSSING and s, timeout=PRESET_WAIT, what="the run at the new speed")
     scene = snap.model.scene
-    assert scene.output.t_end == pytest.approx(2.0) and "prescribed crossing at 10 m/s" in \
+    assert scene.drive.end_station == 20.5 and "prescribed crossing at 10 m/s" in \
         wait_until(lambda: "at 10 m/s" in g.status.content and g.status.content, what="the new speed's words")
     done = wait_until(lambda: (s := app.runner.latest()).finished and s, timeout=PRESET_WAIT, what="crossing done")
     assert done.finished == "crossing done" and done.stopped is None and not done.halted and done.error is None
