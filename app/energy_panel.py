@@ -60,7 +60,7 @@ def build_energy_panel(gui, scene: Scene) -> EnergyPanelHandles:
         empty["work"] = np.full(1, math.nan)
         data, series, title, bands = energy_chart(empty, scene)
         chart = gui.add_uplot(data=data, series=series, bands=bands, scales={"x": {"time": False}}, title=title,
-                              aspect=2.0)
+                              aspect=2.0, legend={"live": False}, axes=({}, {"size": 64}))   # names, no "--" values
     return EnergyPanelHandles(table, chart)
 
 

@@ -26,11 +26,15 @@ CHARTS = {
 #: An angle chart is drawn in degrees when its largest value reaches this many degrees, else in
 #: mrad or µrad (a truss's cart tilts by micro-radians).
 DEGREES_FROM = 0.1
+#: Largest default view exaggeration of a body whose angle charts read in degrees (a plate's is 10; the
+#: truss's, which deflects by micrometres, far more): :func:`angle_unit`.
+DEGREES_UP_TO = 100.0
 #: Half width of the bar marking the instant shown on a chart, as a fraction of the samples drawn
 #: (0.3 %: about two pixels of a 300-pixel chart).
 CURSOR_HALF_WIDTH = 0.003
-#: A chart keeps its unit while its largest value reads between these in it (then it picks anew).
-UNIT_KEEP = (0.01, 10000.0)
+#: A chart keeps its unit while its largest value reads between these in it (then it picks anew; below
+#: 1000, so that no tick needs a thousands separator).
+UNIT_KEEP = (0.01, 1000.0)
 #: Colour of the chart lines and of the marker of the instant shown.
 CHART_COLOUR = "#1f77b4"
 CURSOR_COLOUR = "#d62728"
@@ -123,7 +127,7 @@ def energy_text(snap: Snapshot) -> str:
     (a moving base, a drive, damping) the balance ``E - E0 - W`` in J, which is what is conserved."""
     r = snap.readout
     if "work" not in r:
-        return f"energy drift {_fmt(energy_drift(snap), '.2e')}"
+        return f"energy drift {_fmt(energy_drift(snap), '.2e')} (relative: (E - E0)/|E0|)"
     sources = work_sources(snap.model)
     who = " and ".join({"base": "the moving base", "drive": "the drive and damping"}[k] for k in sources)
     kind = "inertial energy" if "base" in sources else "energy"
@@ -190,7 +194,7 @@ def status_markdown(snap: Snapshot) -> str:
         if snap.reference is not None:
             ref = snap.reference
             lines.append(f"stabilised reference run (same scene and method, {ref.get('stabilization', '')} "
-                         f"stabilisation): energy drift {_fmt(ref['drift'], '.2e')}"
+                         f"stabilisation): energy drift {_fmt(ref['drift'], '.2e')} (relative)"
                          f" · residual {si(ref['residual'], 'm')}")
         if "fA_z" in r:
             lines.append(f"contact forces on the cart: {forces_text(r)}")
@@ -225,9 +229,18 @@ def _length_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, flo
     return si_scale(values, "m", keep)
 
 
-def _angle_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, float]:
+def angle_unit(scene: Scene) -> str:
+    """The unit a scene's angle charts are drawn in, whatever the run: degrees for a body drawn at an
+    exaggeration up to :data:`DEGREES_UP_TO` (a plate tilts the cart by degrees), µrad for a stiffer one
+    (a truss tilts it by micro-radians)."""
+    return "deg" if body_of(scene).exaggeration[0] <= DEGREES_UP_TO else "µrad"
+
+
+def _angle_scale(values: np.ndarray, keep: str | None = None, preferred: str | None = None) -> tuple[str, float]:
     big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
     factors = {"deg": 180.0 / math.pi, **{f"{p}rad": 10.0 ** -e for e, p in PREFIXES.items() if e <= 0}}
+    if preferred in factors and big * factors[preferred] < UNIT_KEEP[1]:
+        return preferred, factors[preferred]
     if keep is not None and keep in factors and _keeps(big, factors[keep]):
         return keep, factors[keep]
     if math.degrees(big) >= DEGREES_FROM or big == 0.0:
@@ -259,7 +272,8 @@ def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate"
     channel, title, unit = CHARTS[key]
     t = np.asarray(history["t"], dtype=float).copy()
     y = np.asarray(history[channel], dtype=float)
-    label, factor = _length_scale(y, keep) if unit == "m" else _angle_scale(y, keep)
+    preferred = angle_unit(noun_or_scene) if isinstance(noun_or_scene, Scene) else None
+    label, factor = _length_scale(y, keep) if unit == "m" else _angle_scale(y, keep, preferred)
     if key == "w_mid":
         title = f"w_mid: {w_mid_title(noun_or_scene)}" if isinstance(noun_or_scene, Scene) \
             else f"w_mid: {noun_or_scene} midpoint deflection"
@@ -271,7 +285,7 @@ def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate"
 
 
 #: The two series of the bar marking the instant shown (:func:`cursor_bar`), drawn as bands only.
-CURSOR_SERIES = ({"label": "shown", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}},
+CURSOR_SERIES = ({"label": "instant shown", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}},
                  {"label": "", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}})
 
 

@@ -61,6 +61,11 @@ DEFAULT_GRID = 61
 STATUS_RATE = 5.0
 #: Chart updates per second, Hz (each chart update resends its arrays).
 CHART_RATE = 4.0
+#: A chart's x range is its data's, rounded out to a 1-2-5 step of about this fraction of their span
+#: (the axis changes once every few updates, and the curve fills at least ~90 % of the width) ...
+X_RANGE_QUANTUM = 0.1
+#: ... and of at least this span, s (a run's first instants).
+MIN_X_SPAN = 1.0
 #: Most points of the trace drawn (the history's samples, thinned evenly beyond this).
 TRACE_POINTS = 600
 #: The largest contact force seen is drawn about this fraction of the body's larger side long.
@@ -468,10 +473,30 @@ class SceneWriter(BackgroundThread):
         _update_chart(handle, *energy_chart(history, scene, cursor, chart_unit(handle)))
 
 
+def x_range(t: np.ndarray) -> tuple[float, float]:
+    """The x range a chart of times ``t`` (s, increasing) is drawn on: its first and last time, rounded out
+    to a 1-2-5 step of about :data:`X_RANGE_QUANTUM` of their span (so that it changes only every few
+    updates), s."""
+    t0, t1 = float(t[0]), float(t[-1])
+    q = nice_125(max(t1 - t0, MIN_X_SPAN) * X_RANGE_QUANTUM)
+    lo, hi = math.floor(t0 / q + 1e-9) * q, math.ceil(t1 / q - 1e-9) * q
+    if hi <= lo:
+        hi = lo + q
+    return float(f"{lo:.12g}"), float(f"{hi:.12g}")
+
+
 def _update_chart(handle, data, series, title, _bands=None) -> None:
-    """Send a uPlot chart its new data, and its title and series when they changed (a series change
-    re-draws the chart in the browser)."""
+    """Send a uPlot chart its new data, its x range when it changed (:func:`x_range`), and its title and
+    series when they changed (a series or range change re-draws the chart in the browser).
+
+    The x range is set from here: viser's client keeps an auto-ranged x axis at the bounds it had
+    relative to the data, which drifts (a chart in a closed folder, a restart) until the curve sits in
+    a corner; a range given is the axis, always."""
     handle.data = data
+    lo, hi = x_range(data[0])
+    scales = {"x": {"time": False, "range": (lo, hi)}}
+    if handle.scales != scales:
+        handle.scales = scales
     if handle.title != title:
         handle.title = title
     if tuple(s.get("label") for s in handle.series) != tuple(s["label"] for s in series):

@@ -3,7 +3,9 @@ the instant shown.  State read back from the page's uPlot instances (viser's ``_
 not pixels.
 
 A nan in a chart's data (uPlot's gap) or a y range set from the server stalled viser 1.1.1's charts after a
-while (the x scale went nan); this test holds the charts to the run over tens of seconds of it.
+while (the x scale went nan); this test holds the charts to the run over tens of seconds of it.  The x range
+is the app's (tricontact.app.scene_writer.x_range): tests/app/test_chart_axes.py holds it to the data over a
+long session.
 """
 from __future__ import annotations
 
@@ -23,10 +25,13 @@ MOVES = 4
 #: Seconds a browser step (charts moving on, catching up) may take: generous for a loaded CI machine,
 #: where a page evaluation under software rendering has taken seconds; the test reads no pace.
 BROWSER_WAIT = 90.0
+#: The newest sample may lie past the chart's x range by this much, s: the range and the data are two
+#: messages, read between them (the app rounds the range out, tricontact.app.scene_writer.x_range).
+X_LAG = 20.0
 
 CHARTS = """(ids) => { const u = (window.__viserTestpoints || {}).uplots || {}; const out = {};
   for (const [k, id] of Object.entries(ids)) { const v = u[id]; if (!v) return null; const c = v.chart; const x = c.data[0];
-    out[k] = {n: x.length, last: x[x.length - 1], xmin: c.scales.x.min, xmax: c.scales.x.max, created: v.createCount,
+    out[k] = {n: x.length, first: x[0], last: x[x.length - 1], xmin: c.scales.x.min, xmax: c.scales.x.max, created: v.createCount,
               top: Array.from(c.data[2]), curve: Array.from(c.data[1])}; }
   return out; }"""
 
@@ -51,9 +56,9 @@ def test_the_charts_keep_up_with_the_run_and_mark_the_instant_shown(paper_scene)
 
                 def read():
                     charts = page.evaluate(CHARTS, ids)
-                    for key, c in charts.items():
-                        assert c["created"] == 1, key                      # updated in place, never rebuilt
+                    for key, c in charts.items():      # (rebuilt when the x range moves on: it is set from the app)
                         assert np.isfinite(c["xmin"]) and np.isfinite(c["xmax"]), (key, c["xmin"], c["xmax"])
+                        assert c["xmin"] <= c["first"] + 1e-9 and c["last"] <= c["xmax"] + X_LAG, (key, c)
                     return charts
 
                 def moved_on():

@@ -52,7 +52,7 @@ def test_a_micrometre_chart_is_drawn_in_micrometres_with_the_unit_in_its_label()
     assert bands == ({"series": (2, 1), "fill": bands[0]["fill"]}, {"series": (1, 3), "fill": bands[1]["fill"]})
     assert np.isfinite(top).all() and np.isfinite(bottom).all()   # no nan: it stops viser's chart updates
     # a chart keeps its unit while the values read well in it
-    _, series, _, _ = chart_series({"t": t, "w_mid": w * 1e3}, "w_mid", truss, keep="µm")
+    _, series, _, _ = chart_series({"t": t, "w_mid": w * 1e2}, "w_mid", truss, keep="µm")   # 300 µm
     assert series[1]["label"] == "w_mid (µm)"
     _, series, _, _ = chart_series({"t": t, "w_mid": w * 1e5}, "w_mid", truss, keep="µm")
     assert series[1]["label"] == "w_mid (mm)"
@@ -98,3 +98,20 @@ def test_the_status_line_starts_with_the_state():
         "**stopped (contact A left the plate")
     assert state_words(Snapshot(model=model, halted=True, error="ValueError: x")) == "**stopped (ValueError: x)**"
     assert state_words(Snapshot(model=model, playing=False, viewing=True, t=3.0, live_t=9.0)).startswith("**paused**")
+
+
+def test_a_chart_reads_in_one_angle_unit_per_preset_and_ticks_below_1000():
+    """A preset's angle charts keep one unit from run to run (degrees on a plate, µrad on the truss), and no
+    chart reads 1000 or more in its unit (a tick "2,000" had its minus sign cut off)."""
+    t = np.linspace(0.0, 1.0, 5)
+    truss, paper = load_scene("mt-truss"), load_scene("paper")
+    for scale in (1e-9, 1e-7, 1e-5):                                # three runs of the paper's preset, rad
+        _, series, _, _ = chart_series({"t": t, "roll": scale * np.array([0, 1, -1, 0.5, 0.2])}, "roll", paper,
+                                       keep="µrad")
+        assert series[1]["label"] == "roll (deg)"
+    _, series, _, _ = chart_series({"t": t, "roll": 1e-2 * np.array([0, 1, -1, 0.5, 0.2])}, "roll", truss,
+                                   keep="deg")
+    assert series[1]["label"] == "roll (deg)"                      # 10 mrad: past the truss's µrad, read in deg
+    w = 2.5e-3 * np.array([0, 1, -1, 0.5, 0.2])
+    (_, y, _, _), series, _, _ = chart_series({"t": t, "w_mid": w}, "w_mid", truss, keep="µm")
+    assert series[1]["label"] == "w_mid (mm)" and np.max(np.abs(y)) < 1000.0
