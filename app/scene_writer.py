@@ -184,6 +184,7 @@ class SceneWriter(BackgroundThread):
         self._browser_requests: list[tuple[object, float | None]] = []
         self._browser_views: dict[int, tuple[object, ScenePainter, float]] = {}   # id -> (client, painter, t)
         self._browser_sliders: dict[int, object] = {}   # id -> the browser's own timeline slider
+        self._browser_lines: dict[int, object] = {}     # id -> the browser's own line of what it shows
         self._view_drawn_for: float | None = None
 
     # ---- for the tests and the benchmarks ------------------------------------------------------------------
@@ -213,6 +214,7 @@ class SceneWriter(BackgroundThread):
             self._following.pop(int(client_id), None)
             self._browser_views.pop(int(client_id), None)
             self._browser_sliders.pop(int(client_id), None)
+            self._browser_lines.pop(int(client_id), None)
 
     def post_browser_view(self, client, t: float | None) -> None:
         """Show ``client`` alone the history instant nearest display time ``t`` (s), or the shared view (None)."""
@@ -221,10 +223,14 @@ class SceneWriter(BackgroundThread):
         with self._camera_lock:
             self._browser_requests.append((client, t))
 
-    def add_browser_slider(self, client_id: int, slider) -> None:
-        """A browser's own timeline slider: its span follows the history's (written at the status rate)."""
+    def add_browser_slider(self, client_id: int, slider, line=None) -> None:
+        """A browser's own timeline slider: its span follows the history's, its value the live run's
+        while the browser shows the shared view; ``line``: a markdown of the browser's own that says
+        what it shows (both written at the status rate)."""
         with self._camera_lock:
             self._browser_sliders[int(client_id)] = slider
+            if line is not None:
+                self._browser_lines[int(client_id)] = line
 
     def browser_views(self) -> dict[int, float]:
         """Display time each browser with a view of its own shows, s (for the tests)."""
@@ -437,13 +443,25 @@ class SceneWriter(BackgroundThread):
             c.show_timeline(props["min"], props["max"], round(min(max(snap.t, lo), hi), 6), snap)
             with self._camera_lock:
                 sliders = list(self._browser_sliders.items())
+                lines = dict(self._browser_lines)
+                own = {cid: t for cid, (_, _, t) in self._browser_views.items()}
+                asked = {client.client_id for client, t in self._browser_requests if t is not None}
             connected = self.server.get_clients() if sliders else {}
-            for cid, slider in sliders:        # the span only: its value is the browser's own
+            live_t = round(min(max(snap.live_t if snap.model is not None else lo, lo), hi), 6)
+            for cid, slider in sliders:        # the span; the value too while the browser shows the shared view
                 if cid not in connected:
                     self.forget_client(cid)
                     continue
                 try:
-                    c.show(slider, min=props["min"], max=props["max"])
+                    if cid in own or cid in asked:      # the browser's own value
+                        c.show(slider, min=props["min"], max=props["max"])
+                    else:
+                        c.show(slider, min=props["min"], max=props["max"], value=live_t)
+                    line = lines.get(cid)
+                    if line is not None:
+                        text = own_view_text(own.get(cid), snap)
+                        if line.content != text:
+                            line.content = text
                 except Exception:        # the browser left meanwhile
                     self.forget_client(cid)
         self._next_status = now + 1.0 / STATUS_RATE
@@ -471,6 +489,15 @@ class SceneWriter(BackgroundThread):
                                                 chart_unit(handle)))
         handle = self.gui.energy.chart
         _update_chart(handle, *energy_chart(history, scene, cursor, chart_unit(handle)))
+
+
+def own_view_text(t: float | None, snap: Snapshot) -> str:
+    """A viewer's own line (classroom mode): what this browser shows, the history instant ``t`` (display
+    time, s) or the shared view (None), and where the run is."""
+    if t is None:
+        return "**your view: live**, the presenter's run"
+    return (f"**your view: paused at t = {t:.2f} s** (the history, in this browser only; the run is at "
+            f"t = {snap.live_t:.2f} s): *My view: live* returns")
 
 
 def x_range(t: np.ndarray) -> tuple[float, float]:

@@ -46,6 +46,8 @@ PRESENTER_KEY_BYTES = 6
 #: Labels of the per-browser controls of classroom mode: the key field, the viewer's own timeline.
 PRESENTER_KEY_LABEL = "Presenter key"
 OWN_VIEW_LABEL = "My view t (s)"
+#: A viewer's own line while it shows the shared view.
+OWN_VIEW_LIVE = "**your view: live**, the presenter's run"
 
 
 class PortBusyError(InputError):
@@ -155,16 +157,23 @@ def create_app(scene: Scene, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
 
 
 def _classroom_client(client: viser.ClientHandle, controls: Controls, writer: SceneWriter, key: str) -> None:
-    """A browser's own classroom controls: its role, its own view of the history, and the key field
-    that makes it a presenter (all in the browser's own GUI: other browsers do not see them)."""
+    """A browser's own classroom controls: its role, its own view of the history (with a line that says
+    what this browser shows), and the key field that makes it a presenter (all in the browser's own GUI:
+    other browsers do not see them).  The key field masks what is typed (viser 1.1.1 has no password
+    input: a style of this browser's page draws its characters as discs)."""
+    span = writer.runner.timeline.span() or (0.0, 1.0)
+    lo, hi = float(span[0]), float(max(span[1], span[0] + SAMPLE_DT))
     with client.gui.add_folder("Classroom", order=-100.0):
         role = client.gui.add_markdown("You are **watching**: the presenter runs the simulation. You can move "
                                        "your camera, look back in the history below and export it.")
-        own = client.gui.add_slider(OWN_VIEW_LABEL, 0.0, 1.0, SAMPLE_DT, 0.0,
+        mine = client.gui.add_markdown(OWN_VIEW_LIVE)
+        own = client.gui.add_slider(OWN_VIEW_LABEL, round(lo, 6), round(hi, 6), SAMPLE_DT, round(hi, 6),
                                     hint="show an earlier instant in this browser only")
         live = client.gui.add_button("My view: live", hint="back to the shared view")
         field = client.gui.add_text(PRESENTER_KEY_LABEL, "", hint="the key the app printed when it started")
-    writer.add_browser_slider(client.client_id, own)
+        mask = client.gui.add_html(f'<style>:has(> * > * > label[for="{field._impl.uuid}"]) input'
+                                   '{-webkit-text-security:disc}</style>')   # the field's row (its input has no id)
+    writer.add_browser_slider(client.client_id, own, mine)
 
     @own.on_update
     def _(event) -> None:
@@ -182,7 +191,7 @@ def _classroom_client(client: viser.ClientHandle, controls: Controls, writer: Sc
         if secrets.compare_digest(str(field.value).strip(), key):
             controls.admit(client.client_id)
             role.content = "You are **presenting**: your changes run the simulation for everyone."
-            field.visible = own.visible = live.visible = False
+            field.visible = own.visible = live.visible = mine.visible = mask.visible = False
             writer.post_browser_view(client, None)
         else:
             role.content = "That key is not the presenter key: you are **watching**."

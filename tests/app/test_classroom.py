@@ -86,6 +86,12 @@ def test_two_browsers_in_class(paper_scene, tmp_path):
             ctx_a, teacher, errors_a = open_page(browser, app.url, ready=ready)
             ctx_b, student, errors_b = open_page(browser, app.url, ready=ready)
             try:
+                # the key field masks what is typed; a viewer's own timeline starts inside the history
+                masked = "(el) => getComputedStyle(el).webkitTextSecurity"
+                assert _field(student, PRESENTER_KEY_LABEL).evaluate(masked) == "disc"
+                lo, hi = app.runner.timeline.span()
+                assert lo - 1e-6 <= float(_number(student, OWN_VIEW_LABEL).input_value()) <= hi + 1e-6 + 5.0
+                student.wait_for_function("() => document.body.innerText.includes('your view: live')")
                 # the teacher types the key and presents
                 key = _field(teacher, PRESENTER_KEY_LABEL)
                 key.fill("k-test")                       # sent as typed: the field goes once it matches
@@ -130,10 +136,13 @@ def test_two_browsers_in_class(paper_scene, tmp_path):
                 student.wait_for_function(f"() => {{ const s = ({PLATE_Z})({GRID * GRID}); "
                                           f"return s && Math.abs(s.z - ({expect})) < {FLOAT32_TOL}; }}")
                 assert app.runner.latest().playing and not app.runner.latest().viewing   # the class plays on
+                student.wait_for_function(f"() => document.body.innerText.includes("
+                                          f"'your view: paused at t = {shown:.2f} s')")   # its own line says so
                 teacher.wait_for_function(f"() => {{ const s = ({PLATE_Z})({GRID * GRID}); "
                                           f"return s && Math.abs(s.z - ({expect})) > 1e-3; }}")
                 student.get_by_role("button", name="My view: live").click()
                 wait_until(lambda: not app.scene_writer.browser_views(), timeout=30, what="back to the shared view")
+                student.wait_for_function("() => document.body.innerText.includes('your view: live')")
                 # the student exports the history: a download in its browser
                 with student.expect_download(timeout=120_000) as download:
                     student.get_by_role("button", name="Export history (CSV)").click()
