@@ -320,6 +320,15 @@ def window_trajectory(samples: tuple[Sample, ...], run_scene=None, method: str =
     return Trajectory(names, np.array(rows).reshape(-1, len(names)), "history window", True, header)
 
 
+def method_line(scene, method: str = "") -> str:
+    """The method and step that ran, in a line ("trig4 dt 0.1 s, none, inertial"; '' without a scene)."""
+    if scene is None:
+        return ""
+    sv = scene.solver
+    step = f"dt {sv.dt:g} s" if sv.dt > 0 else f"tol {sv.tol:g}"
+    return f"{method or sv.method} {step}, stabilisation {sv.stabilization}, {sv.formulation} formulation"
+
+
 def csv_bytes(traj: Trajectory) -> bytes:
     """The CSV text of a trajectory (:func:`tricontact.sim.write_csv`'s format), bytes."""
     with tempfile.TemporaryDirectory(prefix="tricontact-") as d:
@@ -360,7 +369,7 @@ class Exporter:
         self.done: list[tuple[str, int]] = []     # (file name, bytes) of the exports made, for the tests
 
     def post(self, client, kind: str) -> bool:
-        """Start an export of ``kind`` ("html" or "csv") for ``client``; False while one is being made."""
+        """Start an export of ``kind`` ("html", "csv" or "png") for ``client``; False while one is being made."""
         if not self._busy.acquire(blocking=False):
             self.note("an export is being made; wait for it to finish")
             return False
@@ -384,9 +393,12 @@ class Exporter:
             title, parameters, style = self.describe()
             stamp = time.strftime("%Y%m%d-%H%M%S")
             t0 = time.perf_counter()
+            scene, method = self.ran() if self.ran is not None else (None, "")
             if kind == "csv":
-                scene, method = self.ran() if self.ran is not None else (None, "")
                 name, content = f"tricontact-{stamp}.csv", csv_bytes(window_trajectory(samples, scene, method))
+            elif kind == "png":             # the paper's Fig. 4 panels of the window, as the headless run.png
+                name, content = f"tricontact-{stamp}.png", fig4_png(window_trajectory(samples, scene, method),
+                                                                     f"{title}\n{method_line(scene, method)}")
             else:
                 fps = fps_within(samples, self.grid, self.max_mb)
                 if fps <= 0:

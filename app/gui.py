@@ -106,11 +106,18 @@ DT_STEP = 1e-4
 #: Tolerances offered to the adaptive methods (a scene's own is added to them).
 TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 #: Camera views (buttons; each browser moves its own camera).
-CAMERA_VIEWS = ("Overview", "Along the rail", "Follow the cart")
+CAMERA_VIEWS = ("Overview", "Cart close-up", "Along the rail", "Follow the cart")
 #: The charts' axes: x, then y wide enough for a signed value of four digits and a decimal point, px.
 CHART_AXES = ({}, {"size": 64})
 #: Export buttons' kinds.
-EXPORT_HTML, EXPORT_CSV = "html", "csv"
+EXPORT_HTML, EXPORT_CSV, EXPORT_PNG = "html", "csv", "png"
+
+#: The play button's label while the run plays (a press pauses it) and while it is paused.
+PAUSE_TEXT, PLAY_TEXT = "Pause", "Play"
+
+#: The fold that holds the jargon (modal amplitudes in sqrt(kg) m, log10 stiffness, mode counts, the
+#: integrator and its formulation), closed at start.
+ADVANCED_FOLDER = "Advanced"
 
 #: Labels the tests use.
 MASS_LABEL = "Cart mass (kg)"
@@ -182,10 +189,12 @@ class GuiHandles:
     timeline_info: viser.GuiMarkdownHandle
     export_html: viser.GuiButtonHandle
     export_csv: viser.GuiButtonHandle
+    export_png: viser.GuiButtonHandle
     export_info: viser.GuiMarkdownHandle
     classroom: viser.GuiMarkdownHandle
     energy: EnergyPanelHandles
     mode_panel: ModePanelHandles
+    advanced: viser.GuiFolderHandle
 
 
 def time_scale_text(x: float) -> str:
@@ -216,7 +225,8 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
     gui = server.gui
     classroom = gui.add_markdown("", visible=False)
     with gui.add_folder("Simulation"):
-        play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
+        play = gui.add_button(PAUSE_TEXT, icon=viser.Icon.PLAYER_PAUSE, hint="play or pause the run (its label "
+                              "says what a press does)")
         step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT,
                               hint="pause and advance by one output interval (output.dt_out)")
         reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="restart from t = 0 with the values below")
@@ -238,8 +248,15 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
                                           "parameters and the Fig. 4 plot")
         export_csv = gui.add_button("Export history (CSV)", icon=viser.Icon.TABLE,
                                     hint="every channel of the history, one row per sample")
+        export_png = gui.add_button("Export plot (PNG)", icon=viser.Icon.PHOTO,
+                                    hint="the paper's Fig. 4 panels of the history (X, roll, pitch, w_mid)")
         export_info = gui.add_markdown("")
     with gui.add_folder("Model (changes restart the run)"):
+        lo, hi, mass_step = mass_range(scene)
+        mass = gui.add_slider(MASS_LABEL, lo, hi, mass_step, _clip(scene.cart.mass, (lo, hi)),
+                              hint=f"the preset's cart mass / {MASS_FACTOR:g} to x {MASS_FACTOR:g}")
+    advanced = gui.add_folder(ADVANCED_FOLDER, expand_by_default=False)
+    with advanced, gui.add_folder("Initial modes and stiffness (changes restart the run)"):
         eta0 = scene.initial.eta.get(1, 0.0)
         eta1 = gui.add_slider(ETA1_LABEL, *ETA_RANGE, ETA_STEP, _clip(eta0, ETA_RANGE),
                               hint="initial amplitude of mode 1: the plate's (1,1), the truss's z1")
@@ -248,9 +265,6 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         other = gui.add_dropdown(OTHER_MODE_LABEL, _other_mode_options(scene, modes_now))
         other_amp = gui.add_slider(OTHER_AMPLITUDE_LABEL, *ETA_RANGE, ETA_STEP, 0.0,
                                    hint="initial amplitude of the mode chosen above")
-        lo, hi, mass_step = mass_range(scene)
-        mass = gui.add_slider(MASS_LABEL, lo, hi, mass_step, _clip(scene.cart.mass, (lo, hi)),
-                              hint=f"the preset's cart mass / {MASS_FACTOR:g} to x {MASS_FACTOR:g}")
         lo, hi = STIFFNESS_LOG_RANGE
         stiff = gui.add_slider(STIFFNESS_LABEL, lo, hi, STIFFNESS_LOG_STEP, 0.0,
                                marks=_log_marks(lo, hi, lambda x: f"x{x:g}"),
@@ -273,7 +287,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
     drive_folder.visible = bool(scene.drive.enabled)
     _drive_visibility(scene, target, top_speed, kp, kd, speed, end_action)
     solver = presets[start].scene().solver
-    with gui.add_folder("Method (changes restart the run)"):
+    with advanced, gui.add_folder("Method (changes restart the run)"):
         method = gui.add_dropdown(METHOD_LABEL, METHODS, initial_value=solver.method,
                                   hint="time integrator; rk4, midpoint, trig, trig4 and trig6 are fixed-step (dt)")
         stab = gui.add_dropdown(STABILIZATION_LABEL, STABILIZATIONS, initial_value=solver.stabilization,
@@ -318,7 +332,8 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
                       modes, method, stab, form, dt, tol, method_note, exag, forces, trace, colours, camera, legend,
                       colour_bar, status, charts, teaching, drive_folder, target, top_speed, kp, kd, speed, end_action,
                       view_t, live,
-                      resume, timeline_info, export_html, export_csv, export_info, classroom, energy, mode_panel)
+                      resume, timeline_info, export_html, export_csv, export_png, export_info, classroom, energy, mode_panel,
+                      advanced)
 
 
 #: Joins a dropdown entry's asked value and what ran when they differ ("auto → trig4, dt 0.1 s").
@@ -592,6 +607,7 @@ class Controls:
         h.camera.on_click(self._on_camera)
         h.export_html.on_click(lambda event: self._on_export(event, EXPORT_HTML))
         h.export_csv.on_click(lambda event: self._on_export(event, EXPORT_CSV))
+        h.export_png.on_click(lambda event: self._on_export(event, EXPORT_PNG))
         self._posted = self.current_spec()        # what create_app starts with
 
     # ---- classroom ---------------------------------------------------------------------------------------

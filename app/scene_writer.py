@@ -47,7 +47,7 @@ from tricontact.sim import Model
 
 from .background_thread import BackgroundThread
 from .energy_panel import energy_chart, energy_markdown
-from .gui import Controls, GuiHandles
+from .gui import PAUSE_TEXT, PLAY_TEXT, Controls, GuiHandles
 from .mode_panel import ModeView, mode_amplitude, mode_frame, mode_markdown, mode_peak
 from .painter import Frame, ScenePainter, ViewSettings, colour_bar_css, forces_of, frame_of_sample
 from .readouts import CHARTS, chart_series, chart_unit, status_markdown
@@ -80,6 +80,11 @@ LOOK_SHIFT = (0.1, 0.0)
 RAIL_VIEW = (-0.35, 0.12)
 #: "Follow the cart": camera offset from the drawn cart, in plate lengths (x, y, z).
 FOLLOW_OFFSET = (-0.2, -0.35, 0.22)
+#: Cart close-up: camera offset from the drawn cart in units of the cart's foot span (the paper's 4 m
+#: legs: 7 m away, the cart a third of the view) ...
+CLOSE_UP_OFFSET = (-0.9, -1.5, 0.9)
+#: ... and the span taken when the cart has none, as a fraction of the body's larger side.
+CLOSE_UP_FALLBACK = 0.15
 
 
 @dataclass
@@ -103,12 +108,14 @@ def frame_camera(server: viser.ViserServer, length_x: float, length_y: float) ->
 
 
 def camera_view(view: str, length_x: float, length_y: float, rails: tuple[float, float],
-                cart: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+                cart: np.ndarray, cart_span: float = 0.0) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """Camera ``(position, look_at)`` in b1, m, of one of :data:`tricontact.app.gui.CAMERA_VIEWS`.
 
     Overview: the whole body from the front left, looking a little right of its centre (the
     control panel covers the right); along the rail: from behind x = 0 on the rails' mid-line,
-    low, down the length; follow the cart: from behind and left of the drawn cart ``cart`` (3,).
+    low, down the length; follow the cart: from behind and left of the drawn cart ``cart`` (3,); cart
+    close-up: the cart (its feet ``cart_span`` m apart at most) and the body around it, at
+    :data:`CLOSE_UP_OFFSET` spans.
     """
     cx, cy, size = length_x / 2, length_y / 2, max(length_x, length_y)
     if view == "Along the rail":
@@ -118,8 +125,20 @@ def camera_view(view: str, length_x: float, length_y: float, rails: tuple[float,
         c = np.asarray(cart, dtype=float)
         return (tuple(float(v) for v in c + np.array(FOLLOW_OFFSET) * size),
                 (float(c[0]), float(c[1]), float(c[2])))
+    if view == "Cart close-up":            # the cart and the plate it bends around it, from the front left
+        c = np.asarray(cart, dtype=float)
+        span = cart_span if cart_span and cart_span > 0 else CLOSE_UP_FALLBACK * size
+        return (tuple(float(v) for v in c + np.array(CLOSE_UP_OFFSET) * span),
+                (float(c[0]), float(c[1]), float(c[2])))
     ox, oy, oz = CAMERA_OFFSET
     return (cx + ox * size, cy + oy * size, oz * size), (cx + LOOK_SHIFT[0] * size, cy + LOOK_SHIFT[1] * size, 0.0)
+
+
+def cart_span(scene) -> float:
+    """The largest distance between two of the cart's feet A, B, C (its legs' x, y in b2), m."""
+    c = scene.cart
+    feet = np.array([c.leg_a, c.leg_b, c.leg_c], dtype=float)[:, :2]
+    return float(max(np.linalg.norm(feet[i] - feet[j]) for i in range(3) for j in range(i + 1, 3)))
 
 
 def arrow_scale(largest_force: float, size: float) -> float:
@@ -397,7 +416,8 @@ class SceneWriter(BackgroundThread):
         moves = [(client, view) for client, view in requests if view != "Follow the cart"]
         moves += [(client, "Follow the cart") for client in following]
         for client, view in moves:
-            position, look_at = camera_view(view, model.basis.length_x, model.basis.length_y, rails, cart)
+            position, look_at = camera_view(view, model.basis.length_x, model.basis.length_y, rails, cart,
+                                            cart_span(sc))
             try:
                 with client.atomic():
                     client.camera.up_direction = (0.0, 0.0, 1.0)
@@ -422,6 +442,10 @@ class SceneWriter(BackgroundThread):
         self._write(g.stiffness_readout, c.stiffness_readout())
         self._write(g.method_note, c.method_note())
         c.show_what_ran(snap)
+        label, icon = (PAUSE_TEXT, viser.Icon.PLAYER_PAUSE) if snap.playing else (PLAY_TEXT, viser.Icon.PLAYER_PLAY)
+        if g.play.label != label:          # the button says what a press does
+            g.play.label = label
+            g.play.icon = icon
         self._write(g.timeline_info, c.timeline_note() or summary(self.runner.timeline))
         self._write(g.export_info, c.export_note())
         if c.presenter_mode:

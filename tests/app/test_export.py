@@ -162,6 +162,9 @@ def test_the_export_buttons_hand_over_the_files(make_app, tmp_path):
     app.gui.export_html.value = True
     wait_until(lambda: got[-1][0].endswith(".html"), timeout=120, what="the replay")
     assert b"window.__VISER_EMBED_DATA__" in got[-1][1] and app.runner.alive and app.scene_writer.alive
+    app.gui.export_png.value = True                                # the Fig. 4 panels of the window
+    wait_until(lambda: got[-1][0].endswith(".png"), timeout=120, what="the PNG")
+    assert got[-1][1][:8] == b"\x89PNG\r\n\x1a\n" and len(got[-1][1]) > 10_000
 
 
 #: The exported scene, run headless, against the app's history it came from: the same method and step

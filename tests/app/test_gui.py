@@ -1,6 +1,8 @@
 """GUI logic without a browser: set handle values from Python, check restarts and parameters."""
 import time
 
+import numpy as np
+
 import pytest
 
 from tricontact.app.run_request import UNSTABILISED_PRESET
@@ -174,3 +176,26 @@ def test_render_loop_publishes_frames_and_measures_restart_latency(app):
     v = app.scene_writer._scene.plate.vertices.copy()
     time.sleep(0.4)
     assert (app.scene_writer._scene.plate.vertices != v).any()          # the plate moves
+
+
+def test_the_panel_for_a_room(app):
+    """The play button says what a press does; the jargon sits behind a closed Advanced fold; the cart
+    close-up frames the cart from a few of its spans."""
+    from tricontact.app.gui import ADVANCED_FOLDER, CAMERA_VIEWS, PAUSE_TEXT, PLAY_TEXT
+    from tricontact.app.scene_writer import camera_view, cart_span
+
+    g = app.gui
+    wait_until(lambda: g.play.label == PAUSE_TEXT, what="'Pause' while it plays")
+    g.play.value = True
+    wait_until(lambda: g.play.label == PLAY_TEXT, what="'Play' once paused")
+    g.play.value = True
+    wait_until(lambda: g.play.label == PAUSE_TEXT, what="'Pause' again")
+    assert g.advanced.label == ADVANCED_FOLDER and not g.advanced.expand_by_default
+    scene = app.runner.latest().model.scene
+    cart = np.array([10.0, 17.0, 0.0])
+    assert "Cart close-up" in CAMERA_VIEWS
+    position, look_at = camera_view("Cart close-up", 25.0, 25.0, (15.0, 19.0), cart, cart_span(scene))
+    distance = np.linalg.norm(np.array(position) - cart)
+    assert np.allclose(look_at, cart) and cart_span(scene) < distance < 3 * cart_span(scene)
+    far, _ = camera_view("Overview", 25.0, 25.0, (15.0, 19.0), cart)
+    assert distance < 0.5 * np.linalg.norm(np.array(far) - cart)
