@@ -223,11 +223,12 @@ def _with_panel(page: str, title: str, parameters: str, fig4: bytes, frames: tup
     png = base64.b64encode(fig4).decode("ascii")
     toml = (run_scene if run_scene is not None else frames[-1].model.scene).to_toml().strip()
     panel = (
-        '<div id="tricontact-panel" style="position:fixed;left:10px;top:10px;z-index:1000;max-width:40%;'
-        'max-height:75%;overflow:auto;background:rgba(255,255,255,0.94);border:1px solid #ccc;border-radius:6px;'
-        'padding:8px 10px;font:12px system-ui,sans-serif;color:#222">'
-        f'<details open><summary><b>{html.escape(title)}</b> &middot; replay of t = {frames[0].t:.1f} to '
-        f'{frames[-1].t:.1f} s ({len(frames)} frames)</summary>'
+        '<div id="tricontact-panel" style="position:fixed;left:10px;top:10px;z-index:1000;max-width:32%;'
+        'max-height:60%;overflow:auto;background:rgba(255,255,255,0.94);border:1px solid #ccc;border-radius:6px;'
+        'padding:6px 8px;font:12px system-ui,sans-serif;color:#222">'
+        f'<details><summary><b>{html.escape(title)}</b> &middot; replay of t = {frames[0].t:.1f} to '
+        f'{frames[-1].t:.1f} s ({len(frames)} frames; the player\'s clock counts from the first: its 0 s is '
+        f't = {frames[0].t:.1f} s) &middot; click for the parameters and the plot</summary>'
         f'<p style="margin:6px 0">{html.escape(parameters)}</p>'
         f'<img alt="Fig. 4 of this window" style="width:100%;max-width:520px" src="data:image/png;base64,{png}">'
         f'<details><summary>scene (TOML)</summary><pre style="white-space:pre-wrap">{html.escape(toml)}</pre>'

@@ -46,6 +46,9 @@ RAIL_COLOUR = (235, 235, 235)
 OUTLINE_COLOUR = (120, 120, 120)
 CONTACT_COLOUR = (220, 30, 30)
 FORCE_COLOUR = (20, 170, 60)
+#: The stabilised reference run's cart beside an unstabilised one: colour and opacity (a ghost).
+GHOST_COLOUR = (120, 200, 255)
+GHOST_OPACITY = 0.35
 TRACE_COLOUR = (250, 200, 0)
 #: Bodies drawn as a figure of members rather than as their surface (``plate.basis`` -> the figure of a
 #: model, :mod:`tricontact.app.truss_view`); every other body is drawn as its grid surface.  A body drawn
@@ -243,6 +246,7 @@ class ScenePainter:
         self.nodes: dict[str, object] = {}
         self.cart: list[MeshPart] = []
         self.cart_nodes: list = []
+        self.ghost_nodes: list = []     # the stabilised reference's cart (paint_ghost)
         self._legs_key = None
         self.figure: TrussFigure | None = None
         self._body_key = None
@@ -296,8 +300,9 @@ class ScenePainter:
             n["forces"] = s.add_arrows("/forces", np.zeros((3, 2, 3)), FORCE_COLOUR, shaft_radius=ARROW_SHAFT * size,
                                        head_radius=ARROW_HEAD * size, head_length=ARROW_HEAD_LENGTH * size)
         if self._legs_key != legs:
-            for part in self.cart_nodes:
+            for part in self.cart_nodes + self.ghost_nodes:
                 part.remove()
+            self.ghost_nodes = []
             self.cart = mesh_parts(load_cart_mesh(scene.cart, kind))
             self.cart_nodes = [s.add_mesh_simple(f"/cart/part{k}", part.vertices, part.faces, color=part.colour,
                                                  flat_shading=True) for k, part in enumerate(self.cart)]
@@ -351,9 +356,10 @@ class ScenePainter:
 
     def remove(self) -> None:
         """Remove every node this painter made (a browser's own view goes back to the shared one)."""
-        for node in list(self.nodes.values()) + list(self.cart_nodes):
+        for node in list(self.nodes.values()) + list(self.cart_nodes) + list(self.ghost_nodes):
             node.remove()
         self.nodes, self.cart_nodes, self.grid, self.model, self._legs_key = {}, [], None, None, None
+        self.ghost_nodes = []
         self.figure, self._body_key = None, None
 
     def size(self) -> float:
@@ -433,6 +439,31 @@ class ScenePainter:
                 handle.colors = _deflection_colours(figure.segment_values(group, w).ravel(), view)
             elif handle.colors.shape != (3,):
                 handle.colors = np.array(MEMBER_COLOUR, dtype=np.uint8)
+
+    def paint_ghost(self, pose: tuple | None, view: ViewSettings) -> None:
+        """Draw the stabilised reference run's cart, translucent, at ``pose`` = ``(q, xi, points, rotation)``
+        (:attr:`tricontact.app.sim_thread.Snapshot.reference_pose`), or hide it (None); inside ``atomic()``."""
+        if pose is None or self.model is None:
+            for handle in self.ghost_nodes:
+                if handle.visible:
+                    handle.visible = False
+            return
+        if len(self.ghost_nodes) != len(self.cart):
+            for handle in self.ghost_nodes:
+                handle.remove()
+            self.ghost_nodes = [self.scene.add_mesh_simple(f"/ghost/part{k}", part.vertices, part.faces,
+                                                           color=GHOST_COLOUR, opacity=GHOST_OPACITY,
+                                                           flat_shading=True, cast_shadow=False)
+                                for k, part in enumerate(self.cart)]
+        q, xi, points, rotation = pose
+        k = float(view.exaggeration)
+        r = _rounder(view.quantum)
+        feet = drawn_contact_points(points[:3], material_points(self.model, xi), k)
+        fig = cart_figure(self.model, q, points, rotation, feet, k)
+        for handle, part in zip(self.ghost_nodes, self.cart):
+            handle.vertices = r(part.vertices @ fig.rotation.T + fig.position)
+            if not handle.visible:
+                handle.visible = True
 
     def cart_position(self, frame: Frame, exaggeration: float) -> np.ndarray:
         """Where the cart is drawn (its b2 origin), (3,) m (for a camera that follows it)."""

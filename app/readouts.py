@@ -193,7 +193,8 @@ def status_markdown(snap: Snapshot) -> str:
             lines.append(drive_text(snap))
         if snap.reference is not None:
             ref = snap.reference
-            lines.append(f"stabilised reference run (same scene and method, {ref.get('stabilization', '')} "
+            lines.append(f"stabilised reference run (the translucent cart; same scene and method, "
+                         f"{ref.get('stabilization', '')} "
                          f"stabilisation): energy drift {_fmt(ref['drift'], '.2e')} (relative)"
                          f" · residual {si(ref['residual'], 'm')}")
         if "fA_z" in r:

@@ -319,6 +319,7 @@ class SceneWriter(BackgroundThread):
                 else:
                     frame, view = self._frame(snap), self.view_settings(snap)
                 self.painter.paint(frame, view)
+                self.painter.paint_ghost(snap.reference_pose if mode is None and not snap.viewing else None, view)
             if status_due:
                 self._write_status(snap, now)
             if now >= self._next_chart:

@@ -112,6 +112,8 @@ class Snapshot:
         inertial energy ``energy_inertial``, the one the base's work changes).
     reference : dict or None -- the stabilised reference run's ``t``, ``drift``, ``residual`` and
         ``stabilization`` (its name).
+    reference_pose : tuple or None -- the reference run's ``(q, xi, points, rotation)`` at ``reference["t"]``
+        (as ``q``, ``xi``, ``points``, ``rotation`` above): where its cart is, drawn as a ghost beside this one.
     playing, time_scale : the pacing the user asked for.
     rtf : float or None -- achieved real-time factor (simulated s per wall s) over :data:`RTF_WINDOW`.
     lagging : bool -- the simulation cannot keep up with the requested time scale.
@@ -152,6 +154,7 @@ class Snapshot:
     readout_state: np.ndarray | None = None
     energy0: float = math.nan
     reference: dict[str, float] | None = None
+    reference_pose: tuple | None = None
     playing: bool = True
     time_scale: float = DEFAULT_TIME_SCALE
     rtf: float | None = None
@@ -400,6 +403,7 @@ class SimThread(BackgroundThread):
         self._history_t0 = 0.0
         self._history_k = 0
         self._reference: dict[str, float] | None = None
+        self._reference_pose: tuple | None = None
         self._error: str | None = None
         self._view: Sample | None = None            # the history instant shown instead of the live run
         self._view_readout: dict[str, float] = {}
@@ -595,6 +599,7 @@ class SimThread(BackgroundThread):
         state = self._run.state
         self._error = None
         self._readout, self._reference = {}, None
+        self._reference_pose = None
         self._readout_state = None
         self._next_readout = 0.0
         self._view, self._view_readout = None, {}
@@ -633,6 +638,11 @@ class SimThread(BackgroundThread):
             ref = run.reference.readout(t_ref, run.reference.state_at(t_ref))
             self._reference = {"t": t_ref + run.spec.clock_start, "drift": _drift(ref["energy"], run.energy0),
                                "residual": ref["residual"], "stabilization": run.reference_stabilization}
+            rs = run.reference.eliminated(run.reference.state_at(t_ref), t_ref)
+            q_ref = rs[run.model.layout.q]
+            self._reference_pose = (_readonly(q_ref), _readonly(rs[run.model.layout.xi]),
+                                    _readonly(cart_points_exact(run.model, q_ref)),
+                                    _readonly(cart_rotation(run.model, q_ref)))
 
     def _record_history(self, run: _Run, t: float, state: np.ndarray, cursor: _Cursor) -> None:
         """Append the history sample of ``run`` at its time ``t`` (s), ``state`` its approach-1 state."""
@@ -679,6 +689,7 @@ class SimThread(BackgroundThread):
                           rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
                           readout_state=self._readout_state,
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
+                          reference_pose=self._reference_pose if self._reference else None,
                           rtf=rtf, lagging=lagging, stopped=run.stopped, finished=run.finished, halted=run.halted, notice=run.notice,
                           method=run.cursor.simulation.method if hasattr(run.cursor.simulation, "method") else "",
                           keeps_constraints=run.keeps_constraints, solver_scene=run.solver_scene, live_t=live_t,
@@ -689,7 +700,7 @@ class SimThread(BackgroundThread):
                               points=_readonly(cart_points_exact(view.model, view.q)),
                               rotation=_readonly(cart_rotation(view.model, view.q)),
                               readout=dict(self._view_readout), readout_state=view.state, energy0=view.energy0,
-                              reference=None, rtf=None,
+                              reference=None, reference_pose=None, rtf=None,
                               lagging=False, viewing=True, view_requested_at=self._view_requested_at)
         self._seq += 1
         snap = Snapshot(seq=self._seq, playing=self._playing and self._view is None, time_scale=self._scale,

@@ -137,7 +137,7 @@ def test_headless_html_writes_the_replay_and_refuses_past_the_cap(tmp_path, caps
     text = capsys.readouterr().out
     assert code == 0 and f"wrote {html}" in text and "16 frames" in text
     page = html.read_text()
-    assert "replay of t = 0.0 to 3.0 s (16 frames)" in page and "window.__VISER_EMBED_DATA__" in page
+    assert "replay of t = 0.0 to 3.0 s (16 frames;" in page and "window.__VISER_EMBED_DATA__" in page
     code = cli_main(["--headless", "--quiet", "--t-end", "1000", "--out", str(out), "--html", str(html)])
     err = capsys.readouterr().err
     assert code == 2 and "--html-max-mb" in err and "lower --html-fps" in err

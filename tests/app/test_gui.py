@@ -199,3 +199,20 @@ def test_the_panel_for_a_room(app):
     assert np.allclose(look_at, cart) and cart_span(scene) < distance < 3 * cart_span(scene)
     far, _ = camera_view("Overview", 25.0, 25.0, (15.0, 19.0), cart)
     assert distance < 0.5 * np.linalg.norm(np.array(far) - cart)
+
+
+def test_the_unstabilised_preset_draws_the_reference_cart_beside_the_failing_one(app):
+    """The failing method's preset runs a stabilised reference beside it: its cart is drawn translucent,
+    apart from the failing one once the drift shows, and hidden again on a stabilised preset."""
+    g, writer = app.gui, app.scene_writer
+    g.preset.value = "paper-unstabilised"
+    snap = run_with(app, lambda s: s.spec.label == "paper-unstabilised" and s.reference_pose is not None
+                    and s.t > 2.0, "the reference beside the failing run")
+    ghosts = wait_until(lambda: writer.painter.ghost_nodes and all(h.visible for h in writer.painter.ghost_nodes)
+                        and writer.painter.ghost_nodes, what="the ghost cart drawn")
+    assert len(ghosts) == len(writer.painter.cart_nodes) and all(h.opacity < 1 for h in ghosts)
+    assert "translucent cart" in wait_until(lambda: "stabilised reference" in g.status.content and g.status.content,
+                                            what="the reference's line")
+    g.preset.value = "paper"
+    run_with(app, lambda s: s.spec.label == "paper" and s.reference_pose is None, "a stabilised run")
+    wait_until(lambda: not any(h.visible for h in writer.painter.ghost_nodes), what="the ghost hidden")
