@@ -18,7 +18,10 @@ eta1 is mode 1's initial amplitude whatever the basis (the plate's (1,1), the tr
 first bending mode z1); its readout gives the midpoint deflection with the running
 model's mode.  The "Other mode" entries name the analytic plate's (i,k) or the
 truss's modes (z1, y1, t1 ...).  The Drive folder is shown only for a scene with a
-drive (``drive.enabled``, the Mobile Transporter); its values are ignored otherwise.
+drive (``drive.enabled``), with the controls that act on it (:func:`drive_kind`): a PD drive's
+target, top speed and gains; a prescribed crossing's speed and what its end does (pause or loop);
+its values are ignored otherwise.  The jargon (eta in sqrt(kg) m, the log10 stiffness, the mode
+count, the Method folder) sits behind the closed :data:`ADVANCED_FOLDER` fold.
 
 The Method folder's dropdowns are checked as a set by the model's own validation
 (:mod:`tricontact.app.method_choice`): picking a method brings the nearest accepted
@@ -29,7 +32,7 @@ dropdowns.  A fixed-step method shows its step dt, the others their tolerance.
 Classroom (``presenter`` mode): only presenters change the run.  A viewer's change is put back
 and answered with a message; the view buttons (camera) and the exports stay open to everyone.
 
-Size: one module (~980 lines; :func:`build_gui` ~100 lines) because the handles and the callbacks
+Size: one module (~1160 lines; :func:`build_gui` ~110 lines) because the handles and the callbacks
 that read them are one contract: :func:`build_gui` makes every element in the order the panel shows
 them, and :class:`Controls` is the only code that reads them; splitting the panel's folders into
 modules would spread that one dataclass's writers over several files.  The Energy and Modes panels,

@@ -171,7 +171,7 @@ def _classroom_client(client: viser.ClientHandle, controls: Controls, writer: Sc
                                     hint="show an earlier instant in this browser only")
         live = client.gui.add_button("My view: live", hint="back to the shared view")
         field = client.gui.add_text(PRESENTER_KEY_LABEL, "", hint="the key the app printed when it started")
-        mask = client.gui.add_html(f'<style>:has(> * > * > label[for="{field._impl.uuid}"]) input'
+        mask = client.gui.add_html(f'<style>.mantine-Flex-root:has(> * > * > label[for="{field._impl.uuid}"]) input'
                                    '{-webkit-text-security:disc}</style>')   # the field's row (its input has no id)
     writer.add_browser_slider(client.client_id, own, mine)
 

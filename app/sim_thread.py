@@ -22,7 +22,7 @@ Threads and who writes what (DESIGN.md, "The app"):
 States are read from the stepper's dense output (one interpolant per accepted
 step, cached), following the stepper contract of :mod:`tricontact.sim.integrators.stepper`.
 
-Size: one module (~710 lines) because it is the one owner of the simulation state: the intents it
+Size: one module (~810 lines) because it is the one owner of the simulation state: the intents it
 takes, the run it steps, the history it keeps and the snapshots it publishes share that state and
 its lock, and a split would let a second module write it.
 """
