@@ -26,11 +26,15 @@ CHARTS = {
 #: An angle chart is drawn in degrees when its largest value reaches this many degrees, else in
 #: mrad or µrad (a truss's cart tilts by micro-radians).
 DEGREES_FROM = 0.1
+#: Largest default view exaggeration of a body whose angle charts read in degrees (a plate's is 10; the
+#: truss's, which deflects by micrometres, far more): :func:`angle_unit`.
+DEGREES_UP_TO = 100.0
 #: Half width of the bar marking the instant shown on a chart, as a fraction of the samples drawn
 #: (0.3 %: about two pixels of a 300-pixel chart).
 CURSOR_HALF_WIDTH = 0.003
-#: A chart keeps its unit while its largest value reads between these in it (then it picks anew).
-UNIT_KEEP = (0.01, 10000.0)
+#: A chart keeps its unit while its largest value reads between these in it (then it picks anew; below
+#: 1000, so that no tick needs a thousands separator).
+UNIT_KEEP = (0.01, 1000.0)
 #: Colour of the chart lines and of the marker of the instant shown.
 CHART_COLOUR = "#1f77b4"
 CURSOR_COLOUR = "#d62728"
@@ -94,11 +98,28 @@ def parameters_text(scene: Scene, method: str = "", keeps_constraints: bool = Fa
     if scene.base.motion != "none":
         extra += f" · base {scene.base.motion}"
     if scene.drive.enabled:
-        d = scene.drive
-        extra += (f" · drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m")
+        extra += f" · {drive_words(scene)}"
     return (f"cart mass {c.mass:g} kg · {body_text(scene)} · "
             f"{etas or 'all eta = 0'}{extra} · {method_text(scene, method, keeps_constraints, solver_scene)}"
             + (" · small-angle" if scene.solver.small_angle else ""))
+
+
+def drive_words(scene: Scene) -> str:
+    """What a scene's drive does, in the words of its mode: a PD's target, speed and gains; a prescribed
+    move's target and speed; a prescribed crossing's speed and stretch of rail ('' without a drive)."""
+    d = scene.drive
+    if not d.enabled:
+        return ""
+    if d.mode != "prescribed":
+        return f"PD drive to {d.target:g} m at {d.top_speed:g} m/s, kp {d.kp:g} N/m, kd {d.kd:g} N s/m"
+    if d.profile == "constant":
+        from tricontact.sim import arrival_time
+
+        a, t = scene.initial.a1_x, arrival_time(scene)
+        if d.end_station and math.isfinite(t):
+            return f"prescribed crossing at {d.speed:g} m/s (A from x = {a:g} m to {d.end_station:g} m in {t:.3g} s)"
+        return f"prescribed crossing at {d.speed:g} m/s (A from x = {a:g} m)"
+    return f"prescribed move to {d.target:g} m at {d.top_speed:g} m/s"
 
 
 def energy_text(snap: Snapshot) -> str:
@@ -106,7 +127,7 @@ def energy_text(snap: Snapshot) -> str:
     (a moving base, a drive, damping) the balance ``E - E0 - W`` in J, which is what is conserved."""
     r = snap.readout
     if "work" not in r:
-        return f"energy drift {_fmt(energy_drift(snap), '.2e')}"
+        return f"energy drift {_fmt(energy_drift(snap), '.2e')} (relative: (E - E0)/|E0|)"
     sources = work_sources(snap.model)
     who = " and ".join({"base": "the moving base", "drive": "the drive and damping"}[k] for k in sources)
     kind = "inertial energy" if "base" in sources else "energy"
@@ -119,7 +140,10 @@ def drive_text(snap: Snapshot) -> str:
     r = snap.readout
     if "s_target" not in r:
         return ""
-    return (f"drive: s = {r['s']:.5f} m · s_target = {r['s_target']:.5f} m (goal {snap.model.scene.drive.target:g} m)"
+    d = snap.model.scene.drive
+    goal = (f"prescribed, {d.speed:g} m/s" if d.mode == "prescribed" and d.profile == "constant"
+            else f"goal {d.target:g} m")
+    return (f"drive: s = {r['s']:.5f} m · s_target = {r['s_target']:.5f} m ({goal})"
             f" · tracking error {si(r['tracking_error'], 'm')} · drive force {si(r['drive_force'], 'N')}")
 
 
@@ -133,6 +157,8 @@ def state_words(snap: Snapshot) -> str:
         return f"**stopped ({why})**"
     if snap.halted:
         return f"**stopped ({snap.error or 'an error'})**"
+    if snap.finished and not snap.viewing:
+        return f"**{snap.finished}**"
     if snap.viewing:
         return f"**paused** (showing the history; the live run waits at t = {snap.live_t:.3f} s)"
     return "**playing**" if snap.playing else "**paused**"
@@ -151,7 +177,7 @@ def status_markdown(snap: Snapshot) -> str:
         lines.append(state_words(snap))
     else:
         words = state_words(snap)
-        if snap.viewing or snap.stopped or snap.halted:
+        if snap.viewing or snap.stopped or snap.halted or snap.finished:
             lines.append(f"{words} · **t = {snap.t:.3f} s**")
         else:
             rtf = f"real-time factor {_fmt(snap.rtf)}x (requested {scale})" if snap.rtf is not None \
@@ -167,17 +193,22 @@ def status_markdown(snap: Snapshot) -> str:
             lines.append(drive_text(snap))
         if snap.reference is not None:
             ref = snap.reference
-            lines.append(f"stabilised reference run (same scene and method, {ref.get('stabilization', '')} "
-                         f"stabilisation): energy drift {_fmt(ref['drift'], '.2e')}"
+            lines.append(f"stabilised reference run (the translucent cart; same scene and method, "
+                         f"{ref.get('stabilization', '')} "
+                         f"stabilisation): energy drift {_fmt(ref['drift'], '.2e')} (relative)"
                          f" · residual {si(ref['residual'], 'm')}")
         if "fA_z" in r:
             lines.append(f"contact forces on the cart: {forces_text(r)}")
         if snap.spec is not None:
             lines.append(f"{snap.spec.label}: {parameters_text(snap.model.scene, snap.method, snap.keeps_constraints, snap.solver_scene)}")
+        if snap.spec is not None and snap.spec.note:
+            lines.append(f"note: {snap.spec.note}")
         if snap.notice:
             lines.append(f"note: {snap.notice}")
         if snap.stopped:
             lines.append("the run stopped: press Reset")
+        elif snap.finished and not snap.viewing:
+            lines.append(f"{snap.finished}: Play or Reset runs it again (Drive: *At the end* chooses pause or loop)")
     if snap.error and not (snap.model is None or snap.halted):
         lines.append(f"**error:** {snap.error}")
     return "  \n".join(lines)
@@ -199,9 +230,18 @@ def _length_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, flo
     return si_scale(values, "m", keep)
 
 
-def _angle_scale(values: np.ndarray, keep: str | None = None) -> tuple[str, float]:
+def angle_unit(scene: Scene) -> str:
+    """The unit a scene's angle charts are drawn in, whatever the run: degrees for a body drawn at an
+    exaggeration up to :data:`DEGREES_UP_TO` (a plate tilts the cart by degrees), µrad for a stiffer one
+    (a truss tilts it by micro-radians)."""
+    return "deg" if body_of(scene).exaggeration[0] <= DEGREES_UP_TO else "µrad"
+
+
+def _angle_scale(values: np.ndarray, keep: str | None = None, preferred: str | None = None) -> tuple[str, float]:
     big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
     factors = {"deg": 180.0 / math.pi, **{f"{p}rad": 10.0 ** -e for e, p in PREFIXES.items() if e <= 0}}
+    if preferred in factors and big * factors[preferred] < UNIT_KEEP[1]:
+        return preferred, factors[preferred]
     if keep is not None and keep in factors and _keeps(big, factors[keep]):
         return keep, factors[keep]
     if math.degrees(big) >= DEGREES_FROM or big == 0.0:
@@ -233,7 +273,8 @@ def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate"
     channel, title, unit = CHARTS[key]
     t = np.asarray(history["t"], dtype=float).copy()
     y = np.asarray(history[channel], dtype=float)
-    label, factor = _length_scale(y, keep) if unit == "m" else _angle_scale(y, keep)
+    preferred = angle_unit(noun_or_scene) if isinstance(noun_or_scene, Scene) else None
+    label, factor = _length_scale(y, keep) if unit == "m" else _angle_scale(y, keep, preferred)
     if key == "w_mid":
         title = f"w_mid: {w_mid_title(noun_or_scene)}" if isinstance(noun_or_scene, Scene) \
             else f"w_mid: {noun_or_scene} midpoint deflection"
@@ -245,7 +286,7 @@ def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate"
 
 
 #: The two series of the bar marking the instant shown (:func:`cursor_bar`), drawn as bands only.
-CURSOR_SERIES = ({"label": "shown", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}},
+CURSOR_SERIES = ({"label": "instant shown", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}},
                  {"label": "", "stroke": CURSOR_COLOUR, "width": 0, "points": {"show": False}})
 
 

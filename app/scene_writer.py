@@ -47,7 +47,7 @@ from tricontact.sim import Model
 
 from .background_thread import BackgroundThread
 from .energy_panel import energy_chart, energy_markdown
-from .gui import Controls, GuiHandles
+from .gui import PAUSE_TEXT, PLAY_TEXT, Controls, GuiHandles
 from .mode_panel import ModeView, mode_amplitude, mode_frame, mode_markdown, mode_peak
 from .painter import Frame, ScenePainter, ViewSettings, colour_bar_css, forces_of, frame_of_sample
 from .readouts import CHARTS, chart_series, chart_unit, status_markdown
@@ -61,6 +61,11 @@ DEFAULT_GRID = 61
 STATUS_RATE = 5.0
 #: Chart updates per second, Hz (each chart update resends its arrays).
 CHART_RATE = 4.0
+#: A chart's x range is its data's, rounded out to a 1-2-5 step of about this fraction of their span
+#: (the axis changes once every few updates, and the curve fills at least ~90 % of the width) ...
+X_RANGE_QUANTUM = 0.1
+#: ... and of at least this span, s (a run's first instants).
+MIN_X_SPAN = 1.0
 #: Most points of the trace drawn (the history's samples, thinned evenly beyond this).
 TRACE_POINTS = 600
 #: The largest contact force seen is drawn about this fraction of the body's larger side long.
@@ -75,6 +80,11 @@ LOOK_SHIFT = (0.1, 0.0)
 RAIL_VIEW = (-0.35, 0.12)
 #: "Follow the cart": camera offset from the drawn cart, in plate lengths (x, y, z).
 FOLLOW_OFFSET = (-0.2, -0.35, 0.22)
+#: Cart close-up: camera offset from the drawn cart in units of the cart's foot span (the paper's 4 m
+#: legs: 7 m away, the cart a third of the view) ...
+CLOSE_UP_OFFSET = (-0.9, -1.5, 0.9)
+#: ... and the span taken when the cart has none, as a fraction of the body's larger side.
+CLOSE_UP_FALLBACK = 0.15
 
 
 @dataclass
@@ -98,12 +108,14 @@ def frame_camera(server: viser.ViserServer, length_x: float, length_y: float) ->
 
 
 def camera_view(view: str, length_x: float, length_y: float, rails: tuple[float, float],
-                cart: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+                cart: np.ndarray, cart_span: float = 0.0) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """Camera ``(position, look_at)`` in b1, m, of one of :data:`tricontact.app.gui.CAMERA_VIEWS`.
 
     Overview: the whole body from the front left, looking a little right of its centre (the
     control panel covers the right); along the rail: from behind x = 0 on the rails' mid-line,
-    low, down the length; follow the cart: from behind and left of the drawn cart ``cart`` (3,).
+    low, down the length; follow the cart: from behind and left of the drawn cart ``cart`` (3,); cart
+    close-up: the cart (its feet ``cart_span`` m apart at most) and the body around it, at
+    :data:`CLOSE_UP_OFFSET` spans.
     """
     cx, cy, size = length_x / 2, length_y / 2, max(length_x, length_y)
     if view == "Along the rail":
@@ -113,8 +125,20 @@ def camera_view(view: str, length_x: float, length_y: float, rails: tuple[float,
         c = np.asarray(cart, dtype=float)
         return (tuple(float(v) for v in c + np.array(FOLLOW_OFFSET) * size),
                 (float(c[0]), float(c[1]), float(c[2])))
+    if view == "Cart close-up":            # the cart and the plate it bends around it, from the front left
+        c = np.asarray(cart, dtype=float)
+        span = cart_span if cart_span and cart_span > 0 else CLOSE_UP_FALLBACK * size
+        return (tuple(float(v) for v in c + np.array(CLOSE_UP_OFFSET) * span),
+                (float(c[0]), float(c[1]), float(c[2])))
     ox, oy, oz = CAMERA_OFFSET
     return (cx + ox * size, cy + oy * size, oz * size), (cx + LOOK_SHIFT[0] * size, cy + LOOK_SHIFT[1] * size, 0.0)
+
+
+def cart_span(scene) -> float:
+    """The largest distance between two of the cart's feet A, B, C (its legs' x, y in b2), m."""
+    c = scene.cart
+    feet = np.array([c.leg_a, c.leg_b, c.leg_c], dtype=float)[:, :2]
+    return float(max(np.linalg.norm(feet[i] - feet[j]) for i in range(3) for j in range(i + 1, 3)))
 
 
 def arrow_scale(largest_force: float, size: float) -> float:
@@ -179,6 +203,7 @@ class SceneWriter(BackgroundThread):
         self._browser_requests: list[tuple[object, float | None]] = []
         self._browser_views: dict[int, tuple[object, ScenePainter, float]] = {}   # id -> (client, painter, t)
         self._browser_sliders: dict[int, object] = {}   # id -> the browser's own timeline slider
+        self._browser_lines: dict[int, object] = {}     # id -> the browser's own line of what it shows
         self._view_drawn_for: float | None = None
 
     # ---- for the tests and the benchmarks ------------------------------------------------------------------
@@ -208,6 +233,7 @@ class SceneWriter(BackgroundThread):
             self._following.pop(int(client_id), None)
             self._browser_views.pop(int(client_id), None)
             self._browser_sliders.pop(int(client_id), None)
+            self._browser_lines.pop(int(client_id), None)
 
     def post_browser_view(self, client, t: float | None) -> None:
         """Show ``client`` alone the history instant nearest display time ``t`` (s), or the shared view (None)."""
@@ -216,10 +242,14 @@ class SceneWriter(BackgroundThread):
         with self._camera_lock:
             self._browser_requests.append((client, t))
 
-    def add_browser_slider(self, client_id: int, slider) -> None:
-        """A browser's own timeline slider: its span follows the history's (written at the status rate)."""
+    def add_browser_slider(self, client_id: int, slider, line=None) -> None:
+        """A browser's own timeline slider: its span follows the history's, its value the live run's
+        while the browser shows the shared view; ``line``: a markdown of the browser's own that says
+        what it shows (both written at the status rate)."""
         with self._camera_lock:
             self._browser_sliders[int(client_id)] = slider
+            if line is not None:
+                self._browser_lines[int(client_id)] = line
 
     def browser_views(self) -> dict[int, float]:
         """Display time each browser with a view of its own shows, s (for the tests)."""
@@ -289,6 +319,7 @@ class SceneWriter(BackgroundThread):
                 else:
                     frame, view = self._frame(snap), self.view_settings(snap)
                 self.painter.paint(frame, view)
+                self.painter.paint_ghost(snap.reference_pose if mode is None and not snap.viewing else None, view)
             if status_due:
                 self._write_status(snap, now)
             if now >= self._next_chart:
@@ -386,7 +417,8 @@ class SceneWriter(BackgroundThread):
         moves = [(client, view) for client, view in requests if view != "Follow the cart"]
         moves += [(client, "Follow the cart") for client in following]
         for client, view in moves:
-            position, look_at = camera_view(view, model.basis.length_x, model.basis.length_y, rails, cart)
+            position, look_at = camera_view(view, model.basis.length_x, model.basis.length_y, rails, cart,
+                                            cart_span(sc))
             try:
                 with client.atomic():
                     client.camera.up_direction = (0.0, 0.0, 1.0)
@@ -410,6 +442,11 @@ class SceneWriter(BackgroundThread):
         self._write(g.eta1_equivalent, c.eta1_equivalent())
         self._write(g.stiffness_readout, c.stiffness_readout())
         self._write(g.method_note, c.method_note())
+        c.show_what_ran(snap)
+        label, icon = (PAUSE_TEXT, viser.Icon.PLAYER_PAUSE) if snap.playing else (PLAY_TEXT, viser.Icon.PLAYER_PLAY)
+        if g.play.label != label:          # the button says what a press does
+            g.play.label = label
+            g.play.icon = icon
         self._write(g.timeline_info, c.timeline_note() or summary(self.runner.timeline))
         self._write(g.export_info, c.export_note())
         if c.presenter_mode:
@@ -431,13 +468,25 @@ class SceneWriter(BackgroundThread):
             c.show_timeline(props["min"], props["max"], round(min(max(snap.t, lo), hi), 6), snap)
             with self._camera_lock:
                 sliders = list(self._browser_sliders.items())
+                lines = dict(self._browser_lines)
+                own = {cid: t for cid, (_, _, t) in self._browser_views.items()}
+                asked = {client.client_id for client, t in self._browser_requests if t is not None}
             connected = self.server.get_clients() if sliders else {}
-            for cid, slider in sliders:        # the span only: its value is the browser's own
+            live_t = round(min(max(snap.live_t if snap.model is not None else lo, lo), hi), 6)
+            for cid, slider in sliders:        # the span; the value too while the browser shows the shared view
                 if cid not in connected:
                     self.forget_client(cid)
                     continue
                 try:
-                    c.show(slider, min=props["min"], max=props["max"])
+                    if cid in own or cid in asked:      # the browser's own value
+                        c.show(slider, min=props["min"], max=props["max"])
+                    else:
+                        c.show(slider, min=props["min"], max=props["max"], value=live_t)
+                    line = lines.get(cid)
+                    if line is not None:
+                        text = own_view_text(own.get(cid), snap)
+                        if line.content != text:
+                            line.content = text
                 except Exception:        # the browser left meanwhile
                     self.forget_client(cid)
         self._next_status = now + 1.0 / STATUS_RATE
@@ -467,10 +516,39 @@ class SceneWriter(BackgroundThread):
         _update_chart(handle, *energy_chart(history, scene, cursor, chart_unit(handle)))
 
 
+def own_view_text(t: float | None, snap: Snapshot) -> str:
+    """A viewer's own line (classroom mode): what this browser shows, the history instant ``t`` (display
+    time, s) or the shared view (None), and where the run is."""
+    if t is None:
+        return "**your view: live**, the presenter's run"
+    return (f"**your view: paused at t = {t:.2f} s** (the history, in this browser only; the run is at "
+            f"t = {snap.live_t:.2f} s): *My view: live* returns")
+
+
+def x_range(t: np.ndarray) -> tuple[float, float]:
+    """The x range a chart of times ``t`` (s, increasing) is drawn on: its first and last time, rounded out
+    to a 1-2-5 step of about :data:`X_RANGE_QUANTUM` of their span (so that it changes only every few
+    updates), s."""
+    t0, t1 = float(t[0]), float(t[-1])
+    q = nice_125(max(t1 - t0, MIN_X_SPAN) * X_RANGE_QUANTUM)
+    lo, hi = math.floor(t0 / q + 1e-9) * q, math.ceil(t1 / q - 1e-9) * q
+    if hi <= lo:
+        hi = lo + q
+    return float(f"{lo:.12g}"), float(f"{hi:.12g}")
+
+
 def _update_chart(handle, data, series, title, _bands=None) -> None:
-    """Send a uPlot chart its new data, and its title and series when they changed (a series change
-    re-draws the chart in the browser)."""
+    """Send a uPlot chart its new data, its x range when it changed (:func:`x_range`), and its title and
+    series when they changed (a series or range change re-draws the chart in the browser).
+
+    The x range is set from here: viser's client keeps an auto-ranged x axis at the bounds it had
+    relative to the data, which drifts (a chart in a closed folder, a restart) until the curve sits in
+    a corner; a range given is the axis, always."""
     handle.data = data
+    lo, hi = x_range(data[0])
+    scales = {"x": {"time": False, "range": (lo, hi)}}
+    if handle.scales != scales:
+        handle.scales = scales
     if handle.title != title:
         handle.title = title
     if tuple(s.get("label") for s in handle.series) != tuple(s["label"] for s in series):

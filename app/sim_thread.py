@@ -22,7 +22,7 @@ Threads and who writes what (DESIGN.md, "The app"):
 States are read from the stepper's dense output (one interpolant per accepted
 step, cached), following the stepper contract of :mod:`tricontact.sim.integrators.stepper`.
 
-Size: one module (~710 lines) because it is the one owner of the simulation state: the intents it
+Size: one module (~810 lines) because it is the one owner of the simulation state: the intents it
 takes, the run it steps, the history it keeps and the snapshots it publishes share that state and
 its lock, and a split would let a second module write it.
 """
@@ -42,7 +42,7 @@ import numpy as np
 
 from tricontact.sim import (InputError, Model, Scene, Simulation, build_model, cart_points_exact, cart_rotation,
                             mass_centre, channel_names, channels, row, energy_parts, euler123_angles,
-                            gauss_legendre, net_of_terms, power_terms, work_sources)
+                            gauss_legendre, net_of_terms, planned_end, power_terms, work_sources)
 
 from .background_thread import BackgroundThread
 from .method_choice import keeps_constraints_itself, reference_stabilization
@@ -74,6 +74,11 @@ SINGLE_STEP_BUDGET = 2.0
 DEFAULT_TIME_SCALE = 5.0
 #: Time-scale limits the thread accepts.
 TIME_SCALE_RANGE = (0.1, 100.0)
+
+#: What a run does at its clean end (:func:`travel_end`): wait there, or start again from t = 0.
+END_PAUSE, END_LOOP = "pause", "loop"
+#: Words of a prescribed crossing's clean end.
+CROSSING_DONE = "crossing done"
 
 #: Chart channels kept in the history, in order (lengths in m, angles in rad).
 HISTORY_CHANNELS = ("t",) + CHART_CHANNELS
@@ -107,10 +112,14 @@ class Snapshot:
         inertial energy ``energy_inertial``, the one the base's work changes).
     reference : dict or None -- the stabilised reference run's ``t``, ``drift``, ``residual`` and
         ``stabilization`` (its name).
+    reference_pose : tuple or None -- the reference run's ``(q, xi, points, rotation)`` at ``reference["t"]``
+        (as ``q``, ``xi``, ``points``, ``rotation`` above): where its cart is, drawn as a ghost beside this one.
     playing, time_scale : the pacing the user asked for.
     rtf : float or None -- achieved real-time factor (simulated s per wall s) over :data:`RTF_WINDOW`.
     lagging : bool -- the simulation cannot keep up with the requested time scale.
     stopped : str or None -- why the run stopped (e.g. a contact point left the plate).
+    finished : str or None -- the run reached its clean end ("crossing done": its travel arrived,
+        :func:`travel_end`); it waits there, or starts again when the end action is "loop".
     halted : bool -- the run was halted by an exception (shown in ``error``).
     error : str or None -- the last change that could not be applied, or an exception.
     notice : str -- warnings from building the model (e.g. a split equal-frequency pair).
@@ -145,11 +154,13 @@ class Snapshot:
     readout_state: np.ndarray | None = None
     energy0: float = math.nan
     reference: dict[str, float] | None = None
+    reference_pose: tuple | None = None
     playing: bool = True
     time_scale: float = DEFAULT_TIME_SCALE
     rtf: float | None = None
     lagging: bool = False
     stopped: str | None = None
+    finished: str | None = None
     halted: bool = False
     error: str | None = None
     notice: str = ""
@@ -183,6 +194,7 @@ class _Intents:
     steps: int = 0
     view: float | None = None          # display time of the history instant to show, s
     view_at: float | None = None       # time.perf_counter() when it was asked for
+    end_action: str = END_PAUSE
 
 
 class _Cursor:
@@ -325,6 +337,8 @@ class _Run:
     raw: np.ndarray | None = None          # state in the formulation's layout
     state: np.ndarray | None = None        # the same state in the approach-1 layout
     stopped: str | None = None
+    finished: str | None = None
+    end: float = math.inf                  # run time of the clean end (travel_end), s
     halted: bool = False
     reference_stabilization: str | None = None
     keeps_constraints: bool = False
@@ -389,6 +403,7 @@ class SimThread(BackgroundThread):
         self._history_t0 = 0.0
         self._history_k = 0
         self._reference: dict[str, float] | None = None
+        self._reference_pose: tuple | None = None
         self._error: str | None = None
         self._view: Sample | None = None            # the history instant shown instead of the live run
         self._view_readout: dict[str, float] = {}
@@ -416,6 +431,14 @@ class SimThread(BackgroundThread):
             self._intents.playing = bool(playing)
             if playing:
                 self._intents.view = None
+        self._wake.set()
+
+    def post_end_action(self, action: str) -> None:
+        """What a run does at its clean end: :data:`END_PAUSE` (wait there) or :data:`END_LOOP` (start again)."""
+        if action not in (END_PAUSE, END_LOOP):
+            raise InputError("end action", action, f"must be {END_PAUSE!r} or {END_LOOP!r}")
+        with self._lock:
+            self._intents.end_action = action
         self._wake.set()
 
     def post_time_scale(self, time_scale: float) -> None:
@@ -496,7 +519,11 @@ class SimThread(BackgroundThread):
             self._playing, self._scale = playing, scale
             self._reanchor(now)
         run = self._run
-        if run is None or run.halted or run.stopped is not None:
+        if run is not None and run.finished is not None and self._playing and self._end_action() == END_LOOP \
+                and self._view is None:
+            self._start_run(run.spec, None)            # the crossing again, from t = 0
+            run = self._run
+        if run is None or run.halted or run.stopped is not None or run.finished is not None:
             return
         if steps:
             if self._view is not None:       # Step leaves the history for the live run
@@ -514,6 +541,10 @@ class SimThread(BackgroundThread):
             if (sim0 + (after - wall0) * self._scale) - run.t > MAX_LAG * self._scale:
                 self._reanchor(after)
                 self._lag_until = after + LAG_HOLD
+
+    def _end_action(self) -> str:
+        with self._lock:
+            return self._intents.end_action
 
     def _set_view(self, view: float | None, requested_at: float | None) -> None:
         """Show the history instant nearest ``view`` (display time, s), or the live run (None)."""
@@ -564,10 +595,11 @@ class SimThread(BackgroundThread):
                          energy0, "; ".join(n for n in notes if n), requested_at,
                          work=_WorkMeter(cursor) if sources else None, t=t0, raw=raw,
                          state=cursor.eliminated(raw, t0), reference_stabilization=ref_stab, keeps_constraints=keeps,
-                         solver_scene=planned)
+                         solver_scene=planned, end=travel_end(scene))
         state = self._run.state
         self._error = None
         self._readout, self._reference = {}, None
+        self._reference_pose = None
         self._readout_state = None
         self._next_readout = 0.0
         self._view, self._view_readout = None, {}
@@ -581,6 +613,7 @@ class SimThread(BackgroundThread):
     def _advance(self, run: _Run, target: float, deadline: float) -> None:
         """Advance ``run`` toward ``target`` (s) within ``deadline``; record history samples on the way."""
         cur = run.cursor
+        target = min(target, run.end)
 
         def sample(c: _Cursor, t_valid: float) -> None:
             if run.work is not None:
@@ -598,11 +631,18 @@ class SimThread(BackgroundThread):
             run.state = cur.eliminated(run.raw, t_new)
         if cur.failed:
             run.stopped = str(cur.stepper.stopped)
+        elif run.t >= run.end:
+            run.finished = CROSSING_DONE
         if run.reference is not None and not run.reference.failed:
             t_ref = run.reference.reach(run.t, deadline + STEP_BUDGET_FRACTION * self._period)
             ref = run.reference.readout(t_ref, run.reference.state_at(t_ref))
             self._reference = {"t": t_ref + run.spec.clock_start, "drift": _drift(ref["energy"], run.energy0),
                                "residual": ref["residual"], "stabilization": run.reference_stabilization}
+            rs = run.reference.eliminated(run.reference.state_at(t_ref), t_ref)
+            q_ref = rs[run.model.layout.q]
+            self._reference_pose = (_readonly(q_ref), _readonly(rs[run.model.layout.xi]),
+                                    _readonly(cart_points_exact(run.model, q_ref)),
+                                    _readonly(cart_rotation(run.model, q_ref)))
 
     def _record_history(self, run: _Run, t: float, state: np.ndarray, cursor: _Cursor) -> None:
         """Append the history sample of ``run`` at its time ``t`` (s), ``state`` its approach-1 state."""
@@ -631,7 +671,7 @@ class SimThread(BackgroundThread):
                     self._readout["work"] = net_of_terms(works)
                     self._readout.update(zip(WORK_TERMS, map(float, works)))
                 self._next_readout = now + 1.0 / READOUT_RATE
-            running = self._playing and not run.halted and run.stopped is None
+            running = self._playing and not run.halted and run.stopped is None and run.finished is None
             if running:
                 self._rtf_samples.append((now, run.t))
                 while len(self._rtf_samples) > 2 and now - self._rtf_samples[0][0] > RTF_WINDOW:
@@ -649,7 +689,8 @@ class SimThread(BackgroundThread):
                           rotation=_readonly(cart_rotation(run.model, q)), readout=dict(self._readout),
                           readout_state=self._readout_state,
                           energy0=run.energy0, reference=dict(self._reference) if self._reference else None,
-                          rtf=rtf, lagging=lagging, stopped=run.stopped, halted=run.halted, notice=run.notice,
+                          reference_pose=self._reference_pose if self._reference else None,
+                          rtf=rtf, lagging=lagging, stopped=run.stopped, finished=run.finished, halted=run.halted, notice=run.notice,
                           method=run.cursor.simulation.method if hasattr(run.cursor.simulation, "method") else "",
                           keeps_constraints=run.keeps_constraints, solver_scene=run.solver_scene, live_t=live_t,
                           restart_requested_at=run.restart_requested_at)
@@ -659,7 +700,7 @@ class SimThread(BackgroundThread):
                               points=_readonly(cart_points_exact(view.model, view.q)),
                               rotation=_readonly(cart_rotation(view.model, view.q)),
                               readout=dict(self._view_readout), readout_state=view.state, energy0=view.energy0,
-                              reference=None, rtf=None,
+                              reference=None, reference_pose=None, rtf=None,
                               lagging=False, viewing=True, view_requested_at=self._view_requested_at)
         self._seq += 1
         snap = Snapshot(seq=self._seq, playing=self._playing and self._view is None, time_scale=self._scale,
@@ -692,7 +733,8 @@ def record_history(spec: RunRequest, t_end: float, window: float | None = None,
         raise InputError("scene", spec.label or spec.base.name, recorder._error or "could not be started")
     run.reference = None                      # no stabilised reference beside it: only this run is recorded
     last = time.perf_counter()
-    while recorder._next_history_t <= t_end + 1e-9 * max(1.0, t_end) and run.stopped is None:
+    while recorder._next_history_t <= t_end + 1e-9 * max(1.0, t_end) and run.stopped is None \
+            and run.finished is None:
         if should_stop is not None and should_stop():
             return recorder.timeline, "interrupted"
         recorder._advance(run, max(t_end, recorder._next_history_t), time.perf_counter() + 1.0)
@@ -700,6 +742,14 @@ def record_history(spec: RunRequest, t_end: float, window: float | None = None,
             progress(run.t, t_end)
             last = time.perf_counter()
     return recorder.timeline, run.stopped
+
+
+def travel_end(scene: Scene) -> float:
+    """Run time at which a scene's run ends cleanly, s: a run that ends with its travel (``output.end =
+    "arrival"``: :func:`tricontact.sim.planned_end`, the arrival plus ``output.after_arrival``); every
+    other run is open-ended in the UI (inf)."""
+    end = planned_end(scene)
+    return float(end.t) if end.kind == "arrival" and math.isfinite(end.t) else math.inf
 
 
 def sample_readout(sample: Sample) -> dict[str, float]:
