@@ -122,6 +122,8 @@ __all__ = ["FEPlate", "NodalPlateModes", "canonical_modes", "load_modes_npz", "s
 
 BOUNDARIES = ("simply_supported", "clamped", "free")
 FORMAT = "tricontact-fe-modes-1"
+#: Relative frequency split below which modes form one equal-frequency group ("Canonical eigenvectors").
+GROUP_RTOL = 1e-6
 
 # Element corner (ix, iy) of local node c, and (x-kind, y-kind) of DOF k (0 value, 1 slope).
 _CORNER = np.array([(0, 0), (1, 0), (1, 1), (0, 1)])
@@ -468,7 +470,7 @@ class FEPlate(NodalPlateModes):
                          source="FEPlate", margin=margin)
 
 
-def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h):
+def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, group_rtol=GROUP_RTOL):
     """Signs and equal-frequency rotations of the modes (module docstring, "Canonical eigenvectors")."""
     import warnings
 
@@ -481,7 +483,7 @@ def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h):
     Mphi = M @ phi
     one = np.zeros(phi.shape[0])
     one[0::4] = 1.0
-    tol_omega = 1e-6 * omega + 1e-6 * omega[omega > 1e-6 * omega.max()].min(initial=omega.max())
+    tol_omega = group_rtol * omega + 1e-6 * omega[omega > 1e-6 * omega.max()].min(initial=omega.max())
     groups, start = [], 0
     for i in range(1, n + 1):
         if i == n or omega[i] - omega[i - 1] > tol_omega[i]:
@@ -510,11 +512,14 @@ def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h):
     return out
 
 
-def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: float = 0.0) -> NodalPlateModes:
+def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: float = 0.0,
+                    group_rtol: float = GROUP_RTOL) -> NodalPlateModes:
     """The first ``n_modes`` modes of ``basis`` made canonical ("Canonical eigenvectors" above).
 
     All the basis's modes are canonicalised before the cut, so an equal-frequency group
-    that the cut would split is still rotated as a whole.  Raises
+    that the cut would split is still rotated as a whole.  ``group_rtol`` is the relative
+    frequency split within a group (a tool's shell mesh splits degenerate pairs more than
+    :data:`GROUP_RTOL`: :data:`tricontact.sim.bodies.mesh_modes.GROUP_RTOL`).  Raises
     :class:`~tricontact.sim.core.errors.InputError` when ``n_modes`` exceeds what the basis holds.
     """
     nm = basis.n_modes
@@ -525,7 +530,7 @@ def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: 
     phi = _canonical(basis.mode_dofs.reshape(-1, nm), np.asarray(basis.frequencies), basis.mass_matrix(), nodes,
                      basis.length_x, basis.length_y, basis.thickness, basis.density,
                      basis.youngs_modulus or 1.0, 0.3 if basis.poisson_ratio is None else basis.poisson_ratio,
-                     basis.density * basis.thickness)
+                     basis.density * basis.thickness, group_rtol)
     return NodalPlateModes(nodes, basis.elements, phi.reshape(nodes.shape[0], 4, nm)[:, :, :n],
                            np.asarray(basis.frequencies)[:n], basis.thickness, basis.density,
                            labels=basis.labels[:n], youngs_modulus=basis.youngs_modulus,

@@ -16,7 +16,8 @@ import numpy as np
 
 from ..core.errors import InputError, SceneError
 from .basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
-from .fe_plate import FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
+from .fe_plate import GROUP_RTOL as FE_GROUP_RTOL, FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
+from .mesh_modes import GROUP_RTOL as MESH_GROUP_RTOL, load_mesh_modes
 from .truss import modal_damping, truss_from_scene
 
 
@@ -75,19 +76,27 @@ def _fe(scene) -> FEPlate:
 def plate_from_file(scene) -> NodalPlateModes:
     """The first ``plate.modes`` modes of ``plate.mode_file``, canonical (:func:`tricontact.sim.bodies.fe_plate.canonical_modes`).
 
-    The file's mesh must span the scene's plate (``plate.length_x`` x ``plate.length_y``);
-    the feet may stray one element width off it before the run stops (as for ``"fe"``).
+    By suffix: ``.npz`` nodal modes (:func:`tricontact.sim.bodies.fe_plate.load_modes_npz`), or a tool's
+    shell mesh, ``.frd``, ``.vtu``, ``.xdmf``, resampled onto the nodal grid
+    (:func:`tricontact.sim.bodies.mesh_modes.load_mesh_modes`).  The file's mesh must span the scene's
+    plate (``plate.length_x`` x ``plate.length_y``); the feet may stray one element width off it before
+    the run stops (as for ``"fe"``).
     """
     p = scene.plate
+    mesh = not p.mode_file.endswith(".npz")
     try:
-        raw = load_modes_npz(p.mode_file)
+        raw = load_mesh_modes(p.mode_file, p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
+                              p.poisson_ratio, n_modes=p.modes) if mesh else load_modes_npz(p.mode_file)
     except InputError as exc:
+        if exc.parameter == "plate.mode_file":
+            raise SceneError(exc.parameter, exc.value, exc.reason) from None
         raise SceneError("plate.mode_file", p.mode_file, f"{exc.parameter}: {exc.reason}") from None
     if not (np.isclose(raw.length_x, p.length_x) and np.isclose(raw.length_y, p.length_y)):
         raise SceneError("plate.mode_file", p.mode_file, f"its mesh spans {raw.length_x:g} x {raw.length_y:g} m, "
                          f"not the scene's plate {p.length_x:g} x {p.length_y:g} m")
     hx, hy = raw.element_sizes()
-    return canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())))
+    return canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())),
+                           group_rtol=MESH_GROUP_RTOL if mesh else FE_GROUP_RTOL)
 
 
 def _plate_labels(scene, n: int) -> list[str]:

@@ -34,7 +34,7 @@ class PlateParams:
     basis: str = "analytic"  # "analytic" (Eq. 27-28) or "fe" (BFS finite elements, tricontact.sim.bodies.fe_plate)
     fe_elements: int = 16  # elements per side of the FE mesh (plate.basis = "fe")
     edges: str = "simply_supported"  # "simply_supported", "clamped" or "free" (plate.basis = "fe" only)
-    mode_file: str = ""    # plate.basis = "file": an .npz of nodal modes (tricontact.sim.bodies.fe_plate; path from the cwd)
+    mode_file: str = ""    # plate.basis = "file": .npz nodal modes, or a .frd/.vtu/.xdmf shell mesh (docs/fe-import.md; path from the cwd)
 
 
 @dataclass(frozen=True)

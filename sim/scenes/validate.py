@@ -50,6 +50,8 @@ PLATE_BASES = ("analytic", "fe", "truss", "file")
 PLATE_EDGES = ("simply_supported", "clamped", "free")
 #: Largest FE mesh per side (the modal analysis grows as its square).
 MAX_FE_ELEMENTS = 64
+#: The suffixes of plate.mode_file: nodal modes, CalculiX results, meshio meshes (tricontact.sim.bodies.mesh_files).
+MODE_FILE_SUFFIXES = (".npz", ".frd", ".vtu", ".xdmf")
 
 
 #: Prescribed base motions (``base.motion``, :mod:`tricontact.sim.bodies.base_motion`).
@@ -93,7 +95,9 @@ def validate(scene) -> None:
     _check(p.edges == "simply_supported" or p.basis == "fe", "plate.edges", p.edges,
            f"needs plate.basis = \"fe\" (the {p.basis} basis has its own edges)")
     _check((p.basis == "file") == bool(p.mode_file), "plate.mode_file", p.mode_file,
-           "is the .npz of nodal modes that plate.basis = \"file\" reads (give both, or neither)")
+           "is the file of modes that plate.basis = \"file\" reads (give both, or neither)")
+    _check(not p.mode_file or p.mode_file.endswith(MODE_FILE_SUFFIXES), "plate.mode_file", p.mode_file,
+           f"must end in {', '.join(MODE_FILE_SUFFIXES)} (nodal modes, CalculiX results, a meshio mesh)")
     _check(2 <= p.fe_elements <= MAX_FE_ELEMENTS, "plate.fe_elements", p.fe_elements,
            f"must be an integer in 2..{MAX_FE_ELEMENTS}")
     _finite_positive("cart.mass", c.mass)
