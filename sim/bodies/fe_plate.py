@@ -122,8 +122,9 @@ __all__ = ["FEPlate", "NodalPlateModes", "canonical_modes", "load_modes_npz", "s
 
 BOUNDARIES = ("simply_supported", "clamped", "free")
 FORMAT = "tricontact-fe-modes-1"
-#: Relative frequency split below which modes form one equal-frequency group ("Canonical eigenvectors").
-GROUP_RTOL = 1e-6
+#: Relative precision of the modes in the canonical rules ("Canonical eigenvectors"): frequencies that agree
+#: to it form one group; a normalised mode's integral below it (times sqrt(A/(mu h))) counts as zero.
+CANONICAL_RTOL = 1e-6
 
 # Element corner (ix, iy) of local node c, and (x-kind, y-kind) of DOF k (0 value, 1 slope).
 _CORNER = np.array([(0, 0), (1, 0), (1, 1), (0, 1)])
@@ -470,7 +471,7 @@ class FEPlate(NodalPlateModes):
                          source="FEPlate", margin=margin)
 
 
-def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, group_rtol=GROUP_RTOL):
+def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, rtol=CANONICAL_RTOL):
     """Signs and equal-frequency rotations of the modes (module docstring, "Canonical eigenvectors")."""
     import warnings
 
@@ -483,14 +484,14 @@ def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, group_rtol=GROUP_
     Mphi = M @ phi
     one = np.zeros(phi.shape[0])
     one[0::4] = 1.0
-    tol_omega = group_rtol * omega + 1e-6 * omega[omega > 1e-6 * omega.max()].min(initial=omega.max())
+    tol_omega = rtol * omega + 1e-6 * omega[omega > 1e-6 * omega.max()].min(initial=omega.max())
     groups, start = [], 0
     for i in range(1, n + 1):
         if i == n or omega[i] - omega[i - 1] > tol_omega[i]:
             groups.append((start, i))
             start = i
     out = phi.copy()
-    tol_int = 1e-6 * np.sqrt(a * b / mu_h)
+    tol_int = rtol * np.sqrt(a * b / mu_h)
     for i0, i1 in groups:
         g = slice(i0, i1)
         if i1 - i0 > 1:
@@ -513,13 +514,13 @@ def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, group_rtol=GROUP_
 
 
 def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: float = 0.0,
-                    group_rtol: float = GROUP_RTOL) -> NodalPlateModes:
+                    rtol: float = CANONICAL_RTOL) -> NodalPlateModes:
     """The first ``n_modes`` modes of ``basis`` made canonical ("Canonical eigenvectors" above).
 
     All the basis's modes are canonicalised before the cut, so an equal-frequency group
-    that the cut would split is still rotated as a whole.  ``group_rtol`` is the relative
-    frequency split within a group (a tool's shell mesh splits degenerate pairs more than
-    :data:`GROUP_RTOL`: :data:`tricontact.sim.bodies.mesh_modes.GROUP_RTOL`).  Raises
+    that the cut would split is still rotated as a whole.  ``rtol`` is the data's relative
+    precision in the rules (:data:`CANONICAL_RTOL`; a tool's shell mesh has less:
+    :data:`tricontact.sim.bodies.mesh_modes.CANONICAL_RTOL`).  Raises
     :class:`~tricontact.sim.core.errors.InputError` when ``n_modes`` exceeds what the basis holds.
     """
     nm = basis.n_modes
@@ -530,7 +531,7 @@ def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: 
     phi = _canonical(basis.mode_dofs.reshape(-1, nm), np.asarray(basis.frequencies), basis.mass_matrix(), nodes,
                      basis.length_x, basis.length_y, basis.thickness, basis.density,
                      basis.youngs_modulus or 1.0, 0.3 if basis.poisson_ratio is None else basis.poisson_ratio,
-                     basis.density * basis.thickness, group_rtol)
+                     basis.density * basis.thickness, rtol)
     return NodalPlateModes(nodes, basis.elements, phi.reshape(nodes.shape[0], 4, nm)[:, :, :n],
                            np.asarray(basis.frequencies)[:n], basis.thickness, basis.density,
                            labels=basis.labels[:n], youngs_modulus=basis.youngs_modulus,

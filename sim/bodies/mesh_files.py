@@ -9,9 +9,10 @@ Two sources (docs/fe-import.md describes both for a user of another tool):
   Without ``OUTPUT=2D`` CalculiX writes the shells expanded into 3-D bricks (he20, he8, pe15): such a
   file is refused with the hint to add ``OUTPUT=2D`` (the expanded nodes are not mapped back).
 * :func:`read_neutral` -- a mesh written by meshio (``.vtu``, or ``.xdmf`` with XML data) with the
-  point data ``mode_1`` ... ``mode_N`` (n, 3) and the frequencies in field data ``frequencies_rad_s``
-  or ``frequencies_hz`` (N,) (an XDMF file, where meshio keeps no field data, carries them as point
-  data of shape (n, N), every row the same).  :func:`write_neutral` writes it.
+  point data ``mode_1`` ... ``mode_N`` (n, 3) and the frequencies as point data ``frequencies_rad_s``
+  or ``frequencies_hz`` of shape (n, N), every row the same (meshio writes field data to neither
+  format); field data of that name and shape (N,), as VTK writes it, is read too.
+  :func:`write_neutral` writes it.
 
 :func:`write_plate_deck` writes a CalculiX input deck of a rectangular plate (the example's and the
 tests' models).  Every reader raises :class:`~tricontact.sim.core.errors.InputError` with the file as
@@ -252,8 +253,10 @@ def read_neutral(path) -> ShellModes:
     path = Path(path)
     try:
         mesh = meshio.read(path)
-    except ModuleNotFoundError as exc:
-        raise _bad(path, f"needs the package {exc.name} to be read (write the XDMF with XML data)") from None
+    except ModuleNotFoundError as exc:        # meshio's XDMF reader imports h5py even for XML data
+        if path.suffix != ".xdmf":
+            raise _bad(path, f"needs the package {exc.name} to be read") from None
+        mesh = _read_xdmf_xml(path, meshio)
     except Exception as exc:  # meshio raises many kinds for a broken file
         raise _bad(path, f"cannot be read by meshio: {exc}") from None
     blocks, bad = [], set()
@@ -295,13 +298,51 @@ def read_neutral(path) -> ShellModes:
     return _compact(pts, merged, phi, freq, used, str(path))
 
 
+#: XDMF topology types of the neutral format and their meshio cell types.
+_XDMF_TYPES = {"Triangle": "triangle", "Quadrilateral": "quad", "Triangle_6": "triangle6",
+               "Quadrilateral_8": "quad8", "Tri_6": "triangle6", "Quad_8": "quad8"}
+
+
+def _read_xdmf_xml(path, meshio):
+    """An XDMF file whose data items are all XML, read without h5py: one uniform grid, its topology,
+    geometry and node attributes, as a meshio Mesh."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        grid = ET.parse(path).getroot().find("Domain/Grid")
+    except ET.ParseError as exc:
+        raise _bad(path, f"is not XML: {exc}") from None
+    if grid is None:
+        raise _bad(path, "has no Domain/Grid")
+
+    def data(el, dtype):
+        item = el.find("DataItem") if el is not None else None
+        if item is None:
+            raise _bad(path, f"lacks a DataItem in {getattr(el, 'tag', 'its grid')}")
+        if item.get("Format", "XML") != "XML":
+            raise _bad(path, f"holds {item.get('Format')} data, which needs h5py; write the XDMF with XML data")
+        dims = [int(v) for v in item.get("Dimensions", "").split()]
+        vals = np.array(item.text.split(), dtype=dtype)
+        return vals.reshape(dims) if dims and int(np.prod(dims)) == vals.size else vals
+
+    topo = grid.find("Topology")
+    kind = topo.get("TopologyType", topo.get("Type")) if topo is not None else None
+    if kind not in _XDMF_TYPES:
+        raise _bad(path, f"has the topology {kind!r}; one of {', '.join(_XDMF_TYPES)} is read without h5py")
+    pts = data(grid.find("Geometry"), float)
+    point_data = {a.get("Name"): data(a, float) for a in grid.findall("Attribute") if a.get("Center") == "Node"}
+    geometry = grid.find("Geometry")
+    width = 2 if geometry is not None and geometry.get("GeometryType", geometry.get("Type")) == "XY" else 3
+    return meshio.Mesh(pts.reshape(-1, width), [(_XDMF_TYPES[kind], data(topo, np.int64))], point_data=point_data)
+
+
 def _frequencies(mesh, nm, path):
     found = {}
     for key, scale in (("frequencies_rad_s", 1.0), ("frequencies_hz", 2.0 * np.pi)):
         for store in (mesh.field_data, mesh.point_data):
             if key in store:
                 v = np.asarray(store[key], dtype=float)
-                if store is mesh.point_data:        # XDMF: every point carries the list
+                if store is mesh.point_data:        # every point carries the list
                     v = v.reshape(v.shape[0], -1)
                     if not np.all(v == v[:1]):
                         raise _bad(path, f"point data {key} must hold the same frequencies on every point")
@@ -321,18 +362,18 @@ def write_neutral(path, shell: ShellModes) -> None:
     path = Path(path)
     names = {v: k for k, v in _MESHIO.items()}
     point_data = {f"mode_{m + 1}": shell.modes[:, :, m] for m in range(shell.n_modes)}
+    point_data["frequencies_rad_s"] = np.ascontiguousarray(
+        np.broadcast_to(shell.frequencies, (shell.nodes.shape[0], shell.n_modes)))
     if path.suffix == ".vtu":
         import meshio
 
         cells = [(names[k], c) for k, c in shell.blocks]
-        meshio.write(path, meshio.Mesh(shell.nodes, cells, point_data=point_data,
-                                       field_data={"frequencies_rad_s": np.asarray(shell.frequencies)}))
+        meshio.write(path, meshio.Mesh(shell.nodes, cells, point_data=point_data))
         return
     if path.suffix != ".xdmf" or len(shell.blocks) != 1:
         raise InputError("path", str(path), "must end in .vtu, or in .xdmf for a mesh of one cell kind")
     kind, conn = shell.blocks[0]
     xdmf_type = {"tri3": "Triangle", "quad4": "Quadrilateral", "tri6": "Triangle_6", "quad8": "Quadrilateral_8"}
-    point_data["frequencies_rad_s"] = np.broadcast_to(shell.frequencies, (shell.nodes.shape[0], shell.n_modes))
 
     def item(a, fmt):
         a = np.asarray(a)

@@ -59,7 +59,7 @@ from .fe_plate import NodalPlateModes, element_matrices, shape_functions
 from .mesh_files import ShellModes, read_shell_modes
 
 __all__ = ["MeshField", "check_shell", "resample", "load_mesh_modes", "default_grid", "cache_dir",
-           "GROUP_RTOL"]
+           "CANONICAL_RTOL"]
 
 #: Largest distance of a node from the mesh's plane, relative to the plate's larger side.
 PLANE_TOLERANCE = 1e-6
@@ -84,9 +84,10 @@ LOCATE_CANDIDATES = 8
 LOCATE_ITERATIONS = 8
 #: Slack of the inside test in natural coordinates (a point on an edge belongs to both elements).
 INSIDE_TOLERANCE = 1e-9
-#: Relative frequency split below which a file's modes form one equal-frequency group for the
-#: canonical rotation (a shell solver splits a square plate's degenerate pairs by ~5e-5).
-GROUP_RTOL = 1e-4
+#: Relative precision of a file's modes in the canonical rules (:func:`tricontact.sim.bodies.fe_plate.canonical_modes`):
+#: a shell solver splits a square plate's degenerate pairs by ~5e-5 and leaves ~1e-5 of a normalised mode's
+#: integral on an antisymmetric mode.
+CANONICAL_RTOL = 1e-4
 #: Version of the cached table's layout and of the resampling; a change invalidates the cache.
 CACHE_VERSION = 1
 
@@ -297,7 +298,7 @@ def check_shell(shell: ShellModes, length_x, length_y, thickness, density, young
         inplane += mu_h * np.einsum("q,qcm->m", w, U[:, :2] ** 2)
         area += w.sum()
     if abs(area - length_x * length_y) > SPAN_TOLERANCE * length_x * length_y:
-        raise _bad(shell, f"its elements cover {area:.9g} m^2, not the plate's {length_x * length_y:.9g} m^2 "
+        raise _bad(shell, f"its elements do not cover the plate: {area:.9g} m^2 of its {length_x * length_y:.9g} m^2 "
                           "(a hole, a gap or overlapping elements)")
     dev = np.abs(gram - np.eye(nm))
     if dev.max() > MASS_TOLERANCE:

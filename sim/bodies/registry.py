@@ -16,8 +16,8 @@ import numpy as np
 
 from ..core.errors import InputError, SceneError
 from .basis import ModalBasis, SimplySupportedPlate, select_plate_modes, split_pair_notice
-from .fe_plate import GROUP_RTOL as FE_GROUP_RTOL, FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
-from .mesh_modes import GROUP_RTOL as MESH_GROUP_RTOL, load_mesh_modes
+from .fe_plate import CANONICAL_RTOL as FE_RTOL, FEPlate, NodalPlateModes, canonical_modes, load_modes_npz
+from .mesh_modes import CANONICAL_RTOL as MESH_RTOL, load_mesh_modes
 from .truss import modal_damping, truss_from_scene
 
 
@@ -96,7 +96,7 @@ def plate_from_file(scene) -> NodalPlateModes:
                          f"not the scene's plate {p.length_x:g} x {p.length_y:g} m")
     hx, hy = raw.element_sizes()
     return canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())),
-                           group_rtol=MESH_GROUP_RTOL if mesh else FE_GROUP_RTOL)
+                           rtol=MESH_RTOL if mesh else FE_RTOL)
 
 
 def _plate_labels(scene, n: int) -> list[str]:
