@@ -248,9 +248,11 @@ def _mode_keys(point_data):
 
 def read_neutral(path) -> ShellModes:
     """A meshio mesh of the neutral format (module docstring; docs/fe-import.md)."""
-    import meshio
-
     path = Path(path)
+    try:
+        import meshio
+    except ImportError:
+        raise _bad(path, "needs the package meshio to be read (pip install tricontact[fe])") from None
     try:
         mesh = meshio.read(path)
     except ModuleNotFoundError as exc:        # meshio's XDMF reader imports h5py even for XML data
