@@ -18,7 +18,8 @@ Checks (:func:`check_shell`), each refusing the file in one line with
 3. the mesh spans the plate: its extent is ``0..a x 0..b`` and its area ``a b`` (no hole), both to
    :data:`SPAN_TOLERANCE`; a factor of 1000 is named as a mm/m mix-up;
 4. unit modal mass, as CalculiX normalises: ``G_ik = int rho h u_i . u_k dA`` over the mesh with the
-   elements' own shape functions (consistent mass, all three components) has
+   elements' own shape functions (consistent mass, all three components), or with the row-sum lumped
+   mass where that is closer (a tool that lumps, as CalculiX does for S4), has
    ``max |G - I| <= MASS_TOLERANCE``; modal masses all off by one factor are named as a mass-unit or
    material mismatch with the scene's ``plate.density`` and ``plate.thickness``;
 5. the frequencies' unit: the highest mode's frequency within a factor :data:`FREQUENCY_UNIT_FACTOR`
@@ -256,7 +257,8 @@ def _bad(shell, reason):
 
 
 def check_shell(shell: ShellModes, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio) -> dict:
-    """Checks 1-5 of the module docstring; returns ``{"gram": (NM, NM), "in_plane": (NM,)}`` (and ``"field"``).
+    """Checks 1-5 of the module docstring; returns ``{"gram": (NM, NM), "mass": "consistent" | "lumped",
+    "in_plane": (NM,), "field": MeshField}``.
 
     The nodes of ``shell`` are moved to z = 0 in place of their plane's z (the arrays are the reader's).
     """
@@ -292,15 +294,21 @@ def check_shell(shell: ShellModes, length_x, length_y, thickness, density, young
     mu_h = density * thickness
     nm = shell.n_modes
     gram, inplane, area = np.zeros((nm, nm)), np.zeros(nm), 0.0
+    lumped = np.zeros(shell.nodes.shape[0])                          # row sums of the consistent mass, kg
     for kind, conn, N, _, w in field.gauss_points():
         U = np.einsum("qk,ekcm->eqcm", N, shell.modes[conn]).reshape(-1, 3, nm)    # (Q, 3, NM)
         gram += mu_h * np.einsum("q,qcm,qcn->mn", w, U, U)
         inplane += mu_h * np.einsum("q,qcm->m", w, U[:, :2] ** 2)
         area += w.sum()
+        np.add.at(lumped, conn, mu_h * np.einsum("eq,qk->ek", w.reshape(conn.shape[0], -1), N))
     if abs(area - length_x * length_y) > SPAN_TOLERANCE * length_x * length_y:
         raise _bad(shell, f"its elements do not cover the plate: {area:.9g} m^2 of its {length_x * length_y:.9g} m^2 "
                           "(a hole, a gap or overlapping elements)")
-    dev = np.abs(gram - np.eye(nm))
+    gram_lumped = np.einsum("n,ncm,nck->mk", lumped, shell.modes, shell.modes)
+    dev, dev_lumped = np.abs(gram - np.eye(nm)), np.abs(gram_lumped - np.eye(nm))
+    mass = "consistent"
+    if dev_lumped.max() < dev.max():                                  # the tool lumps its mass (CalculiX's S4)
+        gram, dev, mass = gram_lumped, dev_lumped, "lumped"
     if dev.max() > MASS_TOLERANCE:
         d = np.diag(gram)
         material = f"plate.density = {density:g} kg/m^3, plate.thickness = {thickness:g} m"
@@ -317,7 +325,7 @@ def check_shell(shell: ShellModes, length_x, length_y, thickness, density, young
         raise _bad(shell, f"its highest frequency {shell.frequencies[-1]:.6g} rad/s is {ratio:.3g} times what mode "
                           f"{nm} of a plate of the scene's material has (Weyl's law, {weyl:.6g} rad/s): a unit "
                           "mismatch (Hz for rad/s?) or another material than plate.youngs_modulus, plate.thickness")
-    return {"gram": gram, "in_plane": inplane / np.maximum(np.diag(gram), 1e-300), "field": field}
+    return {"gram": gram, "mass": mass, "in_plane": inplane / np.maximum(np.diag(gram), 1e-300), "field": field}
 
 
 def default_grid(shell: ShellModes, length_x, length_y) -> tuple[int, int]:
