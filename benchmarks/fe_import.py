@@ -9,7 +9,8 @@ Makes the paper's plate as CalculiX models (:func:`tricontact.sim.bodies.mesh_fi
    so that its Omega_11 is the file's (max |dX|, |dw_mid|, m); the neutral format (.vtu) against the .frd
    it was written from;
 2. resampling: the resampled modes against the element interpolation (L2 value error of a normalised mode,
-   relative L2 slope error) and against the analytic shapes, on grids coarser and finer than the default;
+   relative L2 slope error) and against the analytic shapes (the L2 norm of each mode's part outside the
+   analytic eigenspace of its index: a pair counts as a pair), on grids coarser and finer than the default;
 3. cost: S8R meshes of ``--sizes`` elements per side (18, 32, 56: about 1k, 3k and 10k nodes) with 100
    modes: ccx's time, the first import (read, checks, resampling), the cached import, and the paper scene
    on all 100 modes at ``--accuracy 1e-6`` over 100 s (``auto`` plans it; CPU seconds, real-time factor).
@@ -67,8 +68,7 @@ def agreement(work: Path, t_end: float) -> None:
     cases = [("16x16 S8R", make(work, "s8r16", (16, 16), 8)[0]),
              ("32x32 S8R", make(work, "s8r32", (32, 32), COST_MODES)[0]),
              ("16x16 S6, inner nodes moved 0.15 h", make(work, "s6m16", (16, 16), 8, "S6", 0.15)[0]),
-             ("24x24 S6, inner nodes moved 0.3 h", make(work, "s6m24", (24, 24), 8, "S6", 0.3)[0]),
-             ("16x16 S4", make(work, "s4r16", (16, 16), 8, "S4")[0])]
+             ("24x24 S6, inner nodes moved 0.3 h", make(work, "s6m24", (24, 24), 8, "S6", 0.3)[0])]
     vtu = work / "s8r16.vtu"
     write_neutral(vtu, read_frd(cases[0][1]))
     print(f"\n1. The paper scene ({t_end:g} s, 4 modes) against the analytic plate with E scaled to the file's Omega_11")
@@ -92,7 +92,7 @@ def resampling(work: Path) -> None:
 
     print("\n2. Resampling onto the Hermite grid: L2 errors of the modes (a normalised mode has 1)")
     print(f"{'model':12s} {'grid':>7s} {'modes':>6s} {'vs elements: value':>19s} {'slope (rel.)':>13s} "
-          f"{'vs analytic (value)':>20s} {'file mass error':>16s}")
+          f"{'outside analytic':>20s} {'file mass error':>16s}")
     g = np.linspace(0.0, 25.0, 61)
     x, y = (v.ravel() for v in np.meshgrid(g, g))
     for name, label, grids in (("s8r16", "16x16 S8R", (16, None, 48)), ("s8r32", "32x32 S8R", (None,)),
@@ -105,8 +105,12 @@ def resampling(work: Path) -> None:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     ref = SimplySupportedPlate(*PAPER, select_plate_modes(b.n_modes, 25.0, 25.0))
-                dw = canon.evaluate(x, y).u[:, 2, :n] - ref.evaluate(x, y).u[:, 2, :n]
-                shape = np.sqrt((dw**2).mean(axis=0) * 625.0 * PAPER[2] * PAPER[3])
+                # the part of each mode outside the analytic eigenspace of its reference (a pair for (2,1),
+                # (1,2)): basis-free, so a pair that the mesh splits and rotates counts only its shape error
+                w_fe, w_an = canon.evaluate(x, y).u[:, 2, :n], ref.evaluate(x, y).u[:, 2]
+                overlap = w_an.T @ w_fe * (PAPER[2] * PAPER[3] * (25.0 / (g.size - 1)) ** 2)   # (NM, n), trapezoid
+                same = np.isclose(ref.frequencies[:, None], ref.frequencies[None, :n], rtol=1e-9)
+                shape = np.sqrt(np.clip(1.0 - (overlap**2 * same).sum(axis=0), 0.0, None))
                 print(f"{label:12s} {r['grid'][0]:>3d}x{r['grid'][1]:<3d} {n:6d} {r['value_error'][:n].max():19.3g} "
                       f"{r['slope_error'][:n].max():13.3g} {shape.max():20.3g} {r['gram_error']:16.3g}")
 

@@ -18,8 +18,8 @@ Checks (:func:`check_shell`), each refusing the file in one line with
 3. the mesh spans the plate: its extent is ``0..a x 0..b`` and its area ``a b`` (no hole), both to
    :data:`SPAN_TOLERANCE`; a factor of 1000 is named as a mm/m mix-up;
 4. unit modal mass, as CalculiX normalises: ``G_ik = int rho h u_i . u_k dA`` over the mesh with the
-   elements' own shape functions (consistent mass, all three components), or with the row-sum lumped
-   mass where that is closer (a tool that lumps, as CalculiX does for S4), has
+   elements' own shape functions (consistent mass, all three components) -- or, where closer to I, by
+   the reduced 2 x 2 Gauss rule (CalculiX's S8R) or with the row-sum lumped mass (CalculiX's S4) -- has
    ``max |G - I| <= MASS_TOLERANCE``; modal masses all off by one factor are named as a mass-unit or
    material mismatch with the scene's ``plate.density`` and ``plate.thickness``;
 5. the frequencies' unit: the highest mode's frequency within a factor :data:`FREQUENCY_UNIT_FACTOR`
@@ -90,13 +90,16 @@ INSIDE_TOLERANCE = 1e-9
 #: integral on an antisymmetric mode.
 CANONICAL_RTOL = 1e-4
 #: Version of the cached table's layout and of the resampling; a change invalidates the cache.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 _G4, _W4 = np.polynomial.legendre.leggauss(4)
 _G4, _W4 = 0.5 * (_G4 + 1.0), 0.5 * _W4                       # on [0, 1]
 _G3, _W3 = np.polynomial.legendre.leggauss(3)                  # on [-1, 1]
 _QUAD_R = np.array([(a, b) for a in _G3 for b in _G3])
 _QUAD_W = np.array([wa * wb for wa in _W3 for wb in _W3])
+_G2 = np.array([-1.0, 1.0]) / np.sqrt(3.0)                       # 2 x 2 Gauss: the reduced rule of C3D20R's mass
+_QUAD2_R = np.array([(a, b) for a in _G2 for b in _G2])
+_QUAD2_W = np.ones(4)
 # Strang-Fix / Dunavant 6-point rule, degree 4, on the triangle (0,0), (1,0), (0,1) (weights sum to 1/2).
 _A, _B = 0.445948490915965, 0.091576213509771
 _TRI_R = np.array([(_A, _A), (1 - 2 * _A, _A), (_A, 1 - 2 * _A), (_B, _B), (1 - 2 * _B, _B), (_B, 1 - 2 * _B)])
@@ -143,8 +146,10 @@ def shell_shape(kind: str, r: np.ndarray):
     return np.hstack([Nc, Nm]), np.concatenate([dNc, dNm], axis=2)
 
 
-def _rule(kind):
-    return (_TRI_R, _TRI_W) if kind.startswith("tri") else (_QUAD_R, _QUAD_W)
+def _rule(kind, reduced=False):
+    if kind.startswith("tri"):
+        return _TRI_R, _TRI_W
+    return (_QUAD2_R, _QUAD2_W) if reduced else (_QUAD_R, _QUAD_W)
 
 
 class MeshField:
@@ -238,12 +243,12 @@ class MeshField:
         P, Dx, Dy = self.interpolation_matrices(pts)
         return P @ values, np.stack([Dx @ values, Dy @ values], axis=1)
 
-    def gauss_points(self):
-        """The mesh's quadrature: points (Q, 2) m, weights (Q,) m^2 (|det J| w), and per point its element's
-        block, element and the shape functions N (Q, k) -- as a list of per-block tuples."""
+    def gauss_points(self, reduced=False):
+        """The mesh's quadrature, per block ``(kind, conn, N (q, k), points (Q, 2) m, weights (Q,) m^2)``
+        (weights |det J| w); 3 x 3 Gauss points on quadrilaterals, 2 x 2 if ``reduced``, 6 on triangles."""
         out = []
         for kind, conn, X, _ in self.blocks:
-            r, w = _rule(kind)
+            r, w = _rule(kind, reduced)
             N, dN = shell_shape(kind, r)
             J = np.einsum("qak,ekd->eqda", dN, X)
             det = np.abs(np.linalg.det(J))                                  # (E, q)
@@ -257,7 +262,7 @@ def _bad(shell, reason):
 
 
 def check_shell(shell: ShellModes, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio) -> dict:
-    """Checks 1-5 of the module docstring; returns ``{"gram": (NM, NM), "mass": "consistent" | "lumped",
+    """Checks 1-5 of the module docstring; returns ``{"gram": (NM, NM), "mass": "consistent" | "reduced" | "lumped",
     "in_plane": (NM,), "field": MeshField}``.
 
     The nodes of ``shell`` are moved to z = 0 in place of their plane's z (the arrays are the reader's).
@@ -301,14 +306,20 @@ def check_shell(shell: ShellModes, length_x, length_y, thickness, density, young
         inplane += mu_h * np.einsum("q,qcm->m", w, U[:, :2] ** 2)
         area += w.sum()
         np.add.at(lumped, conn, mu_h * np.einsum("eq,qk->ek", w.reshape(conn.shape[0], -1), N))
+    reduced = np.zeros((nm, nm))
+    for kind, conn, N, _, w in field.gauss_points(reduced=True):
+        U = np.einsum("qk,ekcm->eqcm", N, shell.modes[conn]).reshape(-1, 3, nm)
+        reduced += mu_h * np.einsum("q,qcm,qcn->mn", w, U, U)
     if abs(area - length_x * length_y) > SPAN_TOLERANCE * length_x * length_y:
         raise _bad(shell, f"its elements do not cover the plate: {area:.9g} m^2 of its {length_x * length_y:.9g} m^2 "
                           "(a hole, a gap or overlapping elements)")
-    gram_lumped = np.einsum("n,ncm,nck->mk", lumped, shell.modes, shell.modes)
-    dev, dev_lumped = np.abs(gram - np.eye(nm)), np.abs(gram_lumped - np.eye(nm))
-    mass = "consistent"
-    if dev_lumped.max() < dev.max():                                  # the tool lumps its mass (CalculiX's S4)
-        gram, dev, mass = gram_lumped, dev_lumped, "lumped"
+    # The mass the tool normalised with: consistent, consistent by the reduced rule (CalculiX's S8R), or
+    # lumped (CalculiX's S4); they differ on the modes the mesh barely resolves.  The closest is checked.
+    masses = {"consistent": gram, "reduced": reduced,
+              "lumped": np.einsum("n,ncm,nck->mk", lumped, shell.modes, shell.modes)}
+    mass = min(masses, key=lambda k: np.abs(masses[k] - np.eye(nm)).max())
+    gram = masses[mass]
+    dev = np.abs(gram - np.eye(nm))
     if dev.max() > MASS_TOLERANCE:
         d = np.diag(gram)
         material = f"plate.density = {density:g} kg/m^3, plate.thickness = {thickness:g} m"
@@ -464,7 +475,8 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
         As stored (not yet canonical), with ``frequencies`` the file's (rad/s) and an ``import_report``
         dict: ``grid``, ``nodes`` (the mesh's), ``gram_error`` (file against the mesh's mass),
         ``projection_loss``, ``value_error`` and ``slope_error`` (NM,) (:func:`interpolation_error`),
-        ``in_plane`` (NM,), ``cached`` (bool).
+        ``in_plane`` (NM,), ``mass`` (the mass the file's modes are normalised with: "consistent", "reduced",
+        "lumped"), ``cached`` (bool).
     """
     path = Path(path)
     if not path.is_file():
@@ -495,7 +507,7 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
                  "grid": np.array(g), "mesh_nodes": np.array(shell.nodes.shape[0]),
                  "gram_error": np.array(np.abs(info["gram"] - np.eye(shell.n_modes)).max()),
                  "projection_loss": np.array(loss), "value_error": err["value"], "slope_error": err["slope"],
-                 "in_plane": info["in_plane"]}
+                 "in_plane": info["in_plane"], "mass": np.array(info["mass"])}
         cached = False
         if store is not None:
             try:
@@ -519,5 +531,5 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
     out.import_report = {"grid": tuple(int(v) for v in table["grid"]), "nodes": int(table["mesh_nodes"]),
                          "gram_error": float(table["gram_error"]), "projection_loss": float(table["projection_loss"]),
                          "value_error": table["value_error"], "slope_error": table["slope_error"],
-                         "in_plane": inplane, "cached": cached}
+                         "in_plane": inplane, "mass": str(table["mass"]), "cached": cached}
     return out

@@ -245,3 +245,19 @@ def test_mesh_field_interpolates_a_quadratic_exactly():
         np.testing.assert_allclose(val[:, 0], 0.3 + x - 2 * y + 0.5 * x * x + 0.25 * x * y, atol=1e-12)
         np.testing.assert_allclose(grad[:, 0, 0], 1 + x + 0.25 * y, atol=1e-12)
         np.testing.assert_allclose(grad[:, 1, 0], -2 + 0.25 * x, atol=1e-12)
+
+
+@requires_ccx
+def test_auto_plans_the_compiled_trig_step_on_a_mesh(models):
+    """The mesh body is nodal modes: auto at an accuracy target plans a compiled trigonometric step, and one
+    such step runs through the kernel as through the numpy step."""
+    from tricontact.sim.scenes.methods import plan_auto, trig_compiled
+
+    scene = _scene(models["paper"], **{"solver.accuracy": 1e-6})
+    model = build_model(scene)
+    assert trig_compiled(scene)
+    plan = plan_auto(scene, float(model.basis.frequencies.max()), scene.output.t_end)
+    assert plan.method.startswith("trig"), plan.reason
+    from tests.physics.test_fast_core import assert_the_kernel_takes_the_numpy_steps
+
+    assert_the_kernel_takes_the_numpy_steps(build_model(_scene(models["paper"], **{"output.dt_out": 0.5})))
