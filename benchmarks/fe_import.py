@@ -118,6 +118,7 @@ def resampling(work: Path) -> None:
 def cost(work: Path, sizes) -> None:
     from tricontact.sim import build_model, run
     from tricontact.sim.bodies.mesh_modes import load_mesh_modes
+    from tricontact.sim.scenes.methods import plan_auto
 
     print(f"\n3. Cost against mesh size (S8R, {COST_MODES} modes; paper scene on all of them, --accuracy "
           f"{COST_ACCURACY:g}, {COST_T_END:g} s)")
@@ -142,12 +143,12 @@ def cost(work: Path, sizes) -> None:
             run(m, t_end=1.0)
             warm = False
         traj = run(m, t_end=COST_T_END)
-        plan = getattr(traj, "plan", None)
+        plan = plan_auto(m.scene.replace(**{"output.t_end": COST_T_END}), float(m.basis.frequencies.max()), COST_T_END)
         r = b.import_report
         made = f"{t_ccx:7.1f}" if t_ccx else "reused"
         print(f"{n}x{n:<5d} {r['nodes']:6d} {made:>7s} {r['grid'][0]:>3d}x{r['grid'][1]:<3d} {t_first:9.2f} "
               f"{t_cached:9.2f} {traj.cpu_seconds:10.2f} {COST_T_END / traj.cpu_seconds:12.0f}  "
-              f"{getattr(plan, 'reason', '')[:60] if plan else ''}")
+              f"{plan.reason.split(':')[0]}")
 
 
 def main() -> None:
