@@ -52,11 +52,10 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..core.errors import InputError
-from .fe_plate import NodalPlateModes, element_matrices, shape_functions
+from .fe_plate import NodalPlateModes, shape_functions
 from .mesh_files import ShellModes, read_shell_modes
 
 __all__ = ["MeshField", "check_shell", "resample", "load_mesh_modes", "default_grid", "cache_dir",
@@ -358,8 +357,8 @@ def resample(field: MeshField, length_x, length_y, thickness, density, grid):
     """L2 projection of the mesh's ``w`` onto a BFS grid (module docstring), mass-orthonormal.
 
     Returns ``(nodes (N, 2), elements (E, 4), mode_dofs (N, 4, NM), loss)``: the grid, the nodal
-    ``w, w_x, w_y, w_xy`` per mode, and ``max |c^T M c - G_file|``-like ``loss`` = ``max |c^T M c - I|``
-    before the Lowdin correction.
+    ``w, w_x, w_y, w_xy`` per mode, and ``loss = max |c^T M c - I|`` of the projection before the Lowdin
+    correction.
     """
     nx, ny = grid
     xs, ys, nodes, elems = _grid(length_x, length_y, nx, ny)
@@ -367,8 +366,7 @@ def resample(field: MeshField, length_x, length_y, thickness, density, grid):
     s, t = np.repeat(_G4, 4), np.tile(_G4, 4)
     wg = np.repeat(_W4, 4) * np.tile(_W4, 4) * hx * hy
     N = shape_functions(s, t, hx, hy)[0]                               # (16 points, 4 nodes, 4 dofs)
-    cx = xs[:-1][None, :] + 0 * ys[:-1][:, None]                        # cell e = i + nx j: lower-left corner
-    cy = ys[:-1][:, None] + 0 * xs[:-1][None, :]
+    cx, cy = np.meshgrid(xs[:-1], ys[:-1], indexing="xy")              # cell e = i + nx j: lower-left corner
     pts = np.stack([cx.ravel()[:, None] + s * hx, cy.ravel()[:, None] + t * hy], axis=2).reshape(-1, 2)
     shell = field.shell
     w = field.interpolate(pts, shell.modes[:, 2, :])[0].reshape(nx * ny, 16, -1)   # (cells, 16, NM)

@@ -20,7 +20,6 @@ from tricontact.sim.bodies.basis import SimplySupportedPlate, select_plate_modes
 from tricontact.sim.bodies.fe_plate import canonical_modes
 from tricontact.sim.bodies.mesh_files import ShellModes, read_frd, read_shell_modes, write_neutral, write_plate_deck
 from tricontact.sim.bodies.mesh_modes import CANONICAL_RTOL, MeshField, load_mesh_modes, shell_shape
-from tricontact.sim.core.errors import InputError
 
 #: The paper's plate: a, b, h, mu, E, nu (sim/scenes/paper.toml).
 PAPER = (25.0, 25.0, 0.01, 2770.0, 6.9e10, 0.3)
@@ -58,9 +57,11 @@ def models(tmp_path_factory):
     if CCX is None and not os.environ.get("TRICONTACT_REQUIRE_CCX"):
         pytest.skip("CalculiX (ccx) is not installed")
     folder = tmp_path_factory.mktemp("ccx")
-    os.environ.setdefault("TRICONTACT_CACHE_DIR", str(folder / "cache"))
-    return {"small": _ccx(folder, "small", (4, 4), 6), "paper": _ccx(folder, "paper", (16, 16), 8),
-            "s6": _ccx(folder, "s6", (16, 16), 8, kind="S6", jitter=0.15), "folder": folder}
+    env = pytest.MonkeyPatch()
+    env.setenv("TRICONTACT_CACHE_DIR", str(folder / "cache"))          # no cache outside the test's folder
+    yield {"small": _ccx(folder, "small", (4, 4), 6), "paper": _ccx(folder, "paper", (16, 16), 8),
+           "s6": _ccx(folder, "s6", (16, 16), 8, kind="S6", jitter=0.15), "folder": folder}
+    env.undo()
 
 
 def _scene(path, **extra):
@@ -144,9 +145,9 @@ def test_the_neutral_format_runs_as_the_frd_it_came_from(models, tmp_path, suffi
 
 
 @requires_ccx
-def test_resampling_error_and_the_cache(models, tmp_path):
+def test_resampling_error_and_the_cache(models, tmp_path, monkeypatch):
     kw = dict(cache=True)
-    os.environ["TRICONTACT_CACHE_DIR"] = str(tmp_path / "cache")
+    monkeypatch.setenv("TRICONTACT_CACHE_DIR", str(tmp_path / "cache"))
     first = load_mesh_modes(models["paper"], *PAPER, **kw)
     again = load_mesh_modes(models["paper"], *PAPER, **kw)
     assert not first.import_report["cached"] and again.import_report["cached"]
