@@ -1,6 +1,6 @@
 """Modal models from CalculiX on the nodal grid: agreement, resampling error and cost against mesh size.
 
-    python -m benchmarks.fe_import [--work DIR] [--sizes 18,32,56] [--t-end 20] [--skip-cost]
+    python -m benchmarks.fe_import [--work DIR] [--sizes 18,32,56] [--t-end 20] [--tables 1,2,3]
 
 Makes the paper's plate as CalculiX models (:func:`tricontact.sim.bodies.mesh_files.write_plate_deck`, then
 ``ccx``; kept in ``--work`` and reused), imports them through ``plate.basis = "file"`` and prints three tables:
@@ -139,8 +139,8 @@ def cost(work: Path, sizes) -> None:
         load_mesh_modes(frd, *PAPER, cache=True)
         t_cached = time.perf_counter() - t
         m = build_model(scene(frd, **{"plate.modes": COST_MODES, "solver.accuracy": COST_ACCURACY}))
-        if warm:                                         # the compiled kernel loaded (or compiled) once
-            run(m, t_end=1.0)
+        if warm:                     # the compiled kernel loaded (or compiled) once, by a run long enough to take it
+            run(m, t_end=COST_T_END)
             warm = False
         traj = run(m, t_end=COST_T_END)
         plan = plan_auto(m.scene.replace(**{"output.t_end": COST_T_END}), float(m.basis.frequencies.max()), COST_T_END)
@@ -158,7 +158,7 @@ def main() -> None:
                         "default: a new temporary folder")
     parser.add_argument("--sizes", default="18,32,56", help="elements per side of the cost study's S8R meshes")
     parser.add_argument("--t-end", type=float, default=20.0, help="simulated time of the agreement runs, s")
-    parser.add_argument("--skip-cost", action="store_true", help="only the agreement and resampling tables")
+    parser.add_argument("--tables", default="1,2,3", help="which of the three tables to print (default 1,2,3)")
     args = parser.parse_args()
     if shutil.which("ccx") is None:
         raise SystemExit("ccx (CalculiX) is not on PATH: apt-get install calculix-ccx")
@@ -166,9 +166,12 @@ def main() -> None:
     work.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("TRICONTACT_CACHE_DIR", str(work / "cache"))
     print(f"models in {work}")
-    agreement(work, args.t_end)
-    resampling(work)
-    if not args.skip_cost:
+    tables = {int(v) for v in args.tables.split(",")}
+    if 1 in tables:
+        agreement(work, args.t_end)
+    if 2 in tables:
+        resampling(work)
+    if 3 in tables:
         cost(work, [int(v) for v in args.sizes.split(",")])
 
 
