@@ -188,26 +188,40 @@ class MeshField:
         return r, inside & np.all(np.isfinite(r), axis=1)
 
     def locate(self, pts):
-        """Block, element and natural coordinates of points ``pts`` (P, 2) in m; the rows not found."""
+        """Block, element and natural coordinates of points ``pts`` (P, 2) in m; the rows not found.
+
+        The :data:`LOCATE_CANDIDATES` nearest element centres are tried first, then, for the points still
+        not found (long, thin elements), four times as many.
+        """
         P = pts.shape[0]
-        k = min(LOCATE_CANDIDATES, self.n_elements)
-        cand = self.tree.query(pts, k=k)[1].reshape(P, k)
         blk = np.full(P, -1, dtype=np.int64)
         elem = np.zeros(P, dtype=np.int64)
         nat = np.zeros((P, 2))
-        todo = np.arange(P)
-        for j in range(k):
-            g = cand[todo, j]
-            for b, (kind, conn, X, start) in enumerate(self.blocks):
-                sel = (g >= start) & (g < start + conn.shape[0])
-                if not sel.any():
-                    continue
-                rows, e = todo[sel], g[sel] - start
-                r, ok = self._invert(kind, X[e], pts[rows])
-                blk[rows[ok]], elem[rows[ok]], nat[rows[ok]] = b, e[ok], r[ok]
-            todo = todo[blk[todo] < 0]
-            if not todo.size:
+        todo, tried = np.arange(P), 0
+        for k in (LOCATE_CANDIDATES, 4 * LOCATE_CANDIDATES):
+            k = min(k, self.n_elements)
+            if not todo.size or k <= tried:
                 break
+            cand = self.tree.query(pts[todo], k=k)[1].reshape(todo.size, k)
+            rows_all = todo
+            for j in range(tried, k):
+                live = blk[rows_all] < 0
+                g, rows_j = cand[live, j], rows_all[live]
+                for b, (kind, conn, X, start) in enumerate(self.blocks):
+                    sel = (g >= start) & (g < start + conn.shape[0])
+                    if not sel.any():
+                        continue
+                    rows, e = rows_j[sel], g[sel] - start
+                    try:
+                        r, ok = self._invert(kind, X[e], pts[rows])
+                    except np.linalg.LinAlgError:
+                        raise InputError("plate.mode_file", self.shell.source,
+                                         f"has a degenerate {kind} element (zero area) near "
+                                         f"({pts[rows[0], 0]:.6g}, {pts[rows[0], 1]:.6g}) m") from None
+                    blk[rows[ok]], elem[rows[ok]], nat[rows[ok]] = b, e[ok], r[ok]
+                if not np.any(blk[rows_all] < 0):
+                    break
+            todo, tried = todo[blk[todo] < 0], k
         return blk, elem, nat, todo
 
     def interpolation_matrices(self, pts):
