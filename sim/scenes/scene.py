@@ -64,8 +64,8 @@ class PlateParams:
     fe_elements: int = key(16, "-", "Elements per side of the FE mesh (plate.basis = \"fe\").")
     edges: str = key("simply_supported", "-", "Edge condition of the FE plate: simply_supported, clamped or free "
                      "(plate.basis = \"fe\" only).")
-    mode_file: str = key("", "-", "Path (from the working directory) of an .npz of nodal modes that "
-                         "plate.basis = \"file\" reads.")
+    mode_file: str = key("", "-", "Path (from the working directory) of the modes that plate.basis = \"file\" "
+                         "reads: an .npz of nodal modes, or a .frd, .vtu or .xdmf shell mesh (docs/fe-import.md).")
 
 
 @dataclass(frozen=True)
