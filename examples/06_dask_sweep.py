@@ -15,6 +15,7 @@ import argparse
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from tricontact.sim.sweep import sweep
 
@@ -57,11 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     mass = [row["cart.mass"] for row in rows]
     ax.semilogx(mass, [row["max:fC_n"] for row in rows], "o-", label="largest (compression)")
     ax.semilogx(mass, [row["min:fC_n"] for row in rows], "s--", label="smallest (< 0: tension)")
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("cart mass (kg)")
     ax.set_ylabel("normal force at foot C (N)")
     ax.set_title("Paper scene: the contact force at C against the cart's mass (one run per point)", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend()
+    fig.subplots_adjust(bottom=0.13)
     fig.savefig(args.out, dpi=100)
     print(f"wrote {args.out}")
     return 0
