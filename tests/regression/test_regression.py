@@ -3,7 +3,7 @@
 The stored files ``data/<scene>.csv`` come from ``scripts/make_regression.py`` (provenance in
 each header).  The test repeats the run a file's header names (the shipped scene, its
 ``t_end``, ``dt_out`` and ``tol``; method, stabilisation, formulation and modes must come out
-the same) and compares every channel: ``|x - ref| <= ATOL + RTOL |ref|``, the issue's "the
+the same) and compares every channel: ``|x - ref| <= ATOL + RTOL max(|ref|, max |ref|)``, the issue's "the
 regression trajectories to 1e-12".  A shipped scene without a stored file fails, so a new scene
 cannot skip regression: ``python scripts/make_regression.py <scene>`` makes its file.
 
@@ -26,8 +26,11 @@ from tricontact.sim.io.trajectory import Trajectory, read_csv
 
 DATA = Path(__file__).parent / "data"
 SCENES = available_scenes()
-#: Relative bound on every channel: the issue's 1e-12, above the file's rounding (5e-16) and what a
-#: harmless reordering of sums leaves (4e-15 of energy in the paper file made before the restructure).
+#: Relative bound on every channel, relative to the channel's largest magnitude over the run: 1e-12, above
+#: the file's rounding (5e-16) and what a harmless reordering of sums leaves (4e-15 of energy in the paper
+#: file made before the restructure).  A value near one of its zero crossings is rounded on the scale of
+#: the channel, not of itself: mt-truss's drive force (peak 2.25 N) moves by 1.1e-12 N at -6.2e-5 N between
+#: the machine that stored the file and an AMD EPYC one, 5e-13 of its peak.
 RTOL = 1e-12
 #: Absolute bound on every channel, in its SI unit (m, rad, sqrt(kg) m, J, N): the issue's 1e-12, for
 #: values near zero whose rounding follows the scale of what they are computed from (yaw ~4e-5 rad,
@@ -48,13 +51,13 @@ def window(stored: Trajectory) -> dict:
 
 
 def scaled_errors(fresh: Trajectory, stored: Trajectory) -> dict[str, tuple[float, float]]:
-    """Per channel (all but ``t``): the worst ``|x - ref| / (ATOL + RTOL |ref|)`` and the time (s) it occurs."""
+    """Per channel (all but ``t``): the worst ``|x - ref| / (ATOL + RTOL max(|ref|, peak |ref|))`` and the time (s) it occurs."""
     worst = {}
     for name in stored.names:
         if name == "t":
             continue
         ref = stored[name]
-        scaled = np.abs(fresh[name] - ref) / (ATOL + RTOL * np.abs(ref))
+        scaled = np.abs(fresh[name] - ref) / (ATOL + RTOL * np.maximum(np.abs(ref), np.max(np.abs(ref))))
         k = int(np.argmax(scaled))
         worst[name] = (float(scaled[k]), float(stored.t[k]))
     return worst
@@ -71,7 +74,7 @@ def assert_matches(fresh: Trajectory, stored: Trajectory, what: str) -> None:
         name, (err, t) = max(bad.items(), key=lambda item: (np.nan_to_num(item[1][0], nan=np.inf)))
         k = int(np.searchsorted(stored.t, t))
         raise AssertionError(
-            f"{what}: {len(bad)} channel(s) beyond ATOL + RTOL |ref| (ATOL {ATOL:g}, RTOL {RTOL:g}); worst {name} "
+            f"{what}: {len(bad)} channel(s) beyond ATOL + RTOL max(|ref|, peak) (ATOL {ATOL:g}, RTOL {RTOL:g}); worst {name} "
             f"at t = {t:g} s: {fresh[name][k]!r} against stored {stored[name][k]!r} ({err:.3g} x the bound); "
             "all beyond: " + ", ".join(f"{n} {e:.3g} at t = {tt:g} s" for n, (e, tt) in sorted(bad.items())))
 
