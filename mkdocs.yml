@@ -70,6 +70,7 @@ nav:
       - A moving base: base-motion.md
       - The Mobile Transporter: mt-truss.md
       - The moving load: moving-load.md
+      - "Your own FE model": fe-import.md
   - Methods and accuracy: methods.md
   - Performance:
       - Speed and scale: performance.md
