@@ -12,7 +12,15 @@ appends the others, while a different sweep into the same directory is refused. 
 ``--scheduler`` (``distributed`` is imported only then).  A point whose worker died is resubmitted
 (:data:`tricontact.sim.sweep.MAX_RESUBMITS` times); a point whose run failed is a row with its status.
 A one- or two-key grid also gets ``DIR/sweep.png``: each metric against the first key, one line per
-value of the second.
+value of the second.  ``--envelope CHANNEL`` adds ``DIR/envelope.csv`` (two rows per point: the largest and
+smallest CHANNEL while A1 stood in each bin of stations along the rail) and ``DIR/envelope.png``.
+
+Each point runs as ``tricontact --headless`` would run its scene: ``auto`` at the headless accuracy unless
+``--tol`` or ``--accuracy`` say otherwise (:func:`tricontact.sim.runner.default_accuracy`), to the scene's
+``output.t_end`` or, where the scene ends on its drive's arrival (``output.end = "arrival"``), over its own
+whole crossing (``--t-end`` gives every point one time instead).  The output directory is checked before
+any point runs, and a grid whose every point is refused stops before it starts
+(:func:`tricontact.sim.sweep.check_points`).
 
 Exit status: 0 when every point has a row (runs that stopped included: see ``finished``), 1 when a
 point was lost to worker deaths (rerun to retry it), 2 on bad input, 130 when interrupted (rerun to

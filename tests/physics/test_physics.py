@@ -171,7 +171,7 @@ SMALL_ANGLE_RESIDUAL_BOUND = 1e-2
 
 
 def test_small_angle_against_exact(paper_scene, paper_run):
-    sa = run(build_model(paper_scene.replace(**{"solver.small_angle": True})), t_end=100.0)
+    sa = run(build_model(paper_scene.replace(**{"solver.small_angle": True})), t_end=100.0, accuracy=None)
     assert sa.finished, sa.status
     for name, bound in SMALL_ANGLE_BOUNDS.items():
         diff = np.max(np.abs(sa[name] - paper_run[name]))

@@ -117,3 +117,14 @@ def test_a_speed_sweep_covers_every_crossing_with_amplification_and_envelope():
     assert np.all(np.isnan(hi[:2]))                     # A1 never stood in the first half metre
     with pytest.raises(InputError, match="amplification is taken at w_mid"):
         parse_metric("amplification:X")
+
+
+def test_a_pd_drive_arrives_when_it_has_settled():
+    """mt-truss's PD move ends on its arrival: settled at the target (drive.settle_*), the hold kept after it."""
+    sc = load_scene("mt-truss", {"output.end": "arrival", "output.after_arrival": 1.0})
+    traj = run(build_model(sc))
+    assert traj.finished and traj.ended == "arrival", traj.status
+    from tricontact.sim.bodies.drive import move_metrics
+    assert traj.arrival_time == move_metrics(traj, sc)["settling_time"]          # the same settled test
+    assert traj.t[-1] == pytest.approx(traj.arrival_time + sc.drive.settle_hold)  # max(after, hold) after it
+    assert "settled" in traj.status and traj.t[-1] < sc.output.t_end
