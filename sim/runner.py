@@ -52,6 +52,10 @@ class Simulation:
         ``solver`` settings (see :mod:`tricontact.sim.integrators.stepper` and :mod:`tricontact.sim.integrators.formulations`).
     projection : bool, optional
         Shorthand: True means ``stabilization = "projection"``, False ``"none"``.
+
+    The scene's solver is taken as it stands (the web UI sets its own target, ``VIEW_ACCURACY``);
+    :func:`run` is where the one default of the API, the sweep and the command line is applied
+    (:func:`default_accuracy`), and where a run ends on its drive's arrival (:func:`planned_end`).
     """
 
     def __init__(self, model: Model, t_end: float = math.inf, method: str | None = None,

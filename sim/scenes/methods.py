@@ -240,7 +240,8 @@ def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: 
     p, dt_out = TRIG_ORDERS[method], scene.output.dt_out
     C, q, source = trig_error_model(method, scene)
     grown = max(horizon, model_min_horizon(scene)) ** q
-    h = min((target / (C * grown)) ** (1.0 / p), TRIG_SAFE_FRACTION * math.pi / top_frequency, dt_out)
+    clear = TRIG_SAFE_FRACTION * math.pi / top_frequency if top_frequency > 0 else math.inf   # no mode to resonate
+    h = min((target / (C * grown)) ** (1.0 / p), clear, dt_out)
     h = dt_out / math.ceil(dt_out / h * (1.0 - 1e-12))
     predicted = C * h ** p * grown
     if h < CLEAN_TRIG_STEP:              # the Newton residuals' drift (CLEAN_TRIG_STEP)
