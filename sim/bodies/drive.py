@@ -104,7 +104,7 @@ class Profile:
 @dataclass(frozen=True)
 class ConstantSpeed:
     """The constant-speed reference ``s = s0 + speed t`` (m, m/s) from t = 0, to the end station ``end``
-    (m; nan: no end) where it stops: from the arrival ``t_end = (end - s0) / speed`` on, ``s = end`` at rest
+    (m; nan: no end) where it stops: after the arrival ``t_end = (end - s0) / speed``, ``s = end`` at rest
     (a buffer stop: the velocity jumps to zero there, a breakpoint of the run)."""
 
     s0: float
@@ -128,7 +128,7 @@ class ConstantSpeed:
 
     def at(self, t: float) -> tuple[float, float, float]:
         """Reference position (m), velocity (m/s) and acceleration (m/s^2) at one time t (s)."""
-        if t >= self.t_end:
+        if t > self.t_end:                # at the arrival itself the travel's left limit (still moving)
             return self.end, 0.0, 0.0
         return self.s0 + self.speed * t, self.speed, 0.0
 

@@ -43,9 +43,9 @@ def test_a_foot_pulling_at_the_start_stops_the_run_at_t0():
 
 def test_moving_load_keeps_its_feet_down():
     """The moving load presses every foot (P/4, P/4, P/2): unilateral contacts change nothing."""
-    over = {"plate.modes": 15, "initial.a1_x": 8.5, "output.t_end": 1.0}
-    a = run(build_model(load_scene("moving-load", {**over, "rails.unilateral": True})))
-    b = run(build_model(load_scene("moving-load", over)))
+    over = {"plate.modes": 15, "initial.a1_x": 8.5, "output.t_end": 1.0, "output.end": "t_end"}
+    a = run(build_model(load_scene("moving-load", {**over, "rails.unilateral": True})), accuracy=None)   # one path:
+    b = run(build_model(load_scene("moving-load", over)), accuracy=None)       # DOP853, the same steps
     assert a.finished and np.array_equal(a.data, b.data)
 
 

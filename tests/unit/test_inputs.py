@@ -133,6 +133,6 @@ def test_non_finite_output_stops_instead_of_being_written(paper_scene, monkeypat
 
     real = runner.row
     monkeypatch.setattr(runner, "row", lambda model, t, out: real(model, t, out) * (np.inf if t >= 1.0 else 1.0))
-    tr = run(build_model(paper_scene), t_end=3.0)
+    tr = run(build_model(paper_scene), t_end=3.0, accuracy=None)      # the single rows of DOP853's path
     assert not tr.finished and "output channel became non-finite" in tr.status
     assert np.all(np.isfinite(tr.data)) and tr.t[-1] == pytest.approx(0.9)
