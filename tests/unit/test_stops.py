@@ -56,7 +56,7 @@ def test_a_collapsing_step_size_stops_cleanly(paper_scene, monkeypatch):
 
     monkeypatch.setattr(Formulation, "rhs", jumping_rhs)
     model = build_model(paper_scene)
-    tr = run(model, t_end=5.0)
+    tr = run(model, t_end=5.0, accuracy=None)        # DOP853's adaptive step, which collapses
     st = tr.stepper
     assert not tr.finished and st.status == "failed"
     assert isinstance(st.stopped, StepSizeCollapse), st.stopped
@@ -73,7 +73,7 @@ def test_a_collapsing_step_size_stops_cleanly(paper_scene, monkeypatch):
 def test_the_wall_time_limit_stops_cleanly(paper_scene):
     model = build_model(paper_scene.replace(**{"solver.max_wall_time": WALL_LIMIT}))
     t0 = time.perf_counter()
-    tr = run(model, t_end=LONG_T_END)
+    tr = run(model, t_end=LONG_T_END, accuracy=None)
     wall = time.perf_counter() - t0
     st = tr.stepper
     assert not tr.finished and st.status == "failed"

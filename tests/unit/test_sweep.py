@@ -60,8 +60,10 @@ def test_metrics_are_columns_checked_before_any_run(process_rows, tmp_path):
 
 
 def test_refused_point_is_a_row_not_an_exception():
-    rows = sweep({"cart.mass": [-1.0]}, executor=None, t_end=T_END, max_workers=1)
-    assert not rows[0]["finished"] and "cart.mass" in rows[0]["status"]
+    rows = sweep({"cart.mass": [-1.0, 100.0]}, executor=None, t_end=T_END, max_workers=1)
+    assert not rows[0]["finished"] and "cart.mass" in rows[0]["status"] and rows[1]["finished"]
+    with pytest.raises(InputError, match="every point of the grid"):     # none would run: refused before
+        sweep({"cart.mass": [-1.0]}, executor=None, t_end=T_END, max_workers=1)
 
 
 def test_sweep_on_an_in_process_dask_cluster(process_rows):
