@@ -92,7 +92,7 @@ def test_moving_base_with_a_drive_keeps_base_work_and_balances_the_total():
                                             "drive.max_force": 100.0, "output.t_end": 8.0, "output.dt_out": 0.5})
     model = build_model(sc)
     assert work_sources(model) == ("base", "drive")
-    traj = run(model)
+    traj = run(model, accuracy=None)
     assert traj.finished, traj.status
     E, W, W_base = traj["energy_inertial"], traj["external_work"], traj["base_work"]
     assert np.max(np.abs(E - E[0] - W)) < BASE_DRIVE_BALANCE
@@ -111,7 +111,7 @@ def test_a_stopped_run_keeps_its_work_up_to_the_stop():
         return len(calls) > 40 and "enough"
 
     model = build_model(_brisk(**{"output.t_end": 30.0}))
-    traj = run(model, should_stop=stop)
+    traj = run(model, should_stop=stop, accuracy=None)
     assert not traj.finished and "enough" in traj.status
     assert 0 < len(traj.t) < 61 and np.all(np.isfinite(traj["external_work"]))
     assert traj.names[-1] == "external_work"
