@@ -89,7 +89,7 @@ INSIDE_TOLERANCE = 1e-9
 #: integral on an antisymmetric mode.
 CANONICAL_RTOL = 1e-4
 #: Version of the cached table's layout and of the resampling; a change invalidates the cache.
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 
 _G4, _W4 = np.polynomial.legendre.leggauss(4)
 _G4, _W4 = 0.5 * (_G4 + 1.0), 0.5 * _W4                       # on [0, 1]
@@ -274,6 +274,12 @@ def _bad(shell, reason):
     return InputError("plate.mode_file", shell.source, reason)
 
 
+def _weighted_gram(U, w):
+    """``sum_q w_q U_q^T U_q`` (NM, NM) of displacements ``U`` (Q, 3, NM) with weights ``w`` (Q,), as one product."""
+    flat = U.reshape(-1, U.shape[2])
+    return (flat * np.repeat(w, U.shape[1])[:, None]).T @ flat
+
+
 def check_shell(shell: ShellModes, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio) -> dict:
     """Checks 1-5 of the module docstring; returns ``{"gram": (NM, NM), "mass": "consistent" | "reduced" | "lumped",
     "in_plane": (NM,), "field": MeshField}``.
@@ -315,14 +321,14 @@ def check_shell(shell: ShellModes, length_x, length_y, thickness, density, young
     lumped = np.zeros(shell.nodes.shape[0])                          # row sums of the consistent mass, kg
     for kind, conn, N, _, w in field.gauss_points():
         U = np.einsum("qk,ekcm->eqcm", N, shell.modes[conn]).reshape(-1, 3, nm)    # (Q, 3, NM)
-        gram += mu_h * np.einsum("q,qcm,qcn->mn", w, U, U)
+        gram += _weighted_gram(U, mu_h * w)
         inplane += mu_h * np.einsum("q,qcm->m", w, U[:, :2] ** 2)
         area += w.sum()
         np.add.at(lumped, conn, mu_h * np.einsum("eq,qk->ek", w.reshape(conn.shape[0], -1), N))
     reduced = np.zeros((nm, nm))
     for kind, conn, N, _, w in field.gauss_points(reduced=True):
         U = np.einsum("qk,ekcm->eqcm", N, shell.modes[conn]).reshape(-1, 3, nm)
-        reduced += mu_h * np.einsum("q,qcm,qcn->mn", w, U, U)
+        reduced += _weighted_gram(U, mu_h * w)
     if abs(area - length_x * length_y) > SPAN_TOLERANCE * length_x * length_y:
         raise _bad(shell, f"its elements do not cover the plate: {area:.9g} m^2 of its {length_x * length_y:.9g} m^2 "
                           "(a hole, a gap or overlapping elements)")
