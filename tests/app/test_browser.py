@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tricontact.app.gui import ADVANCED_FOLDER
+
 from .browser import STATUS_SHOWS_TIME, app_and_browser
 from .browser import open_page as browser_page
 from .conftest import wait_until
@@ -119,6 +121,7 @@ def test_two_pages_see_the_same_simulation(browser_app):
             assert slider_number_input(page, "Cart mass (kg)").input_value() == "50"
         t1, t2 = page_time(page1), page_time(page2)
         assert abs(t1 - t2) < 10.0 * app.runner.latest().time_scale, (t1, t2)   # one run, not two
+        page2.get_by_text(ADVANCED_FOLDER, exact=True).first.click()   # eta1 sits behind the Advanced fold
         num = slider_number_input(page2, "eta1 (sqrt(kg) m)")
         num.fill("-10")
         num.press("Enter")
