@@ -12,18 +12,10 @@ import sys
 
 from tricontact.sim import (FORMULATIONS, KERNELS, METHODS, STABILIZATIONS, InputError, DEFAULT_ACCURACY, default_accuracy, implied_settings,
                             load_scene, parse_override)
+from .run_request import web_ui_scene
 
 #: Exit status of bad input (scene, option, assembly).
 EXIT_BAD_INPUT = 2
-#: Integrator tolerance of the web UI when --tol is not given: a viewer needs far less than
-#: the scene's 1e-9 (at 1e-6 the paper scene's error is 1e-8 m, README accuracy table), and at
-#: 256 modes it costs a third of the CPU.
-VIEW_TOL = 1e-6
-#: The web UI's accuracy target (m) when neither --accuracy nor --tol is given: ``auto`` then runs the
-#: fast core where it applies (the paper scene: trig4 at dt 0.1 s, predicted 5.5e-8 m over the 100 s the
-#: charts hold); a viewer needs no more, and at 256 modes it costs ~30 % of a core against DOP853's 48 %
-#: (``python -m benchmarks.app_frames --modes 256``, ``--trig 0.01``).
-VIEW_ACCURACY = 1e-6
 
 
 class _Parser(argparse.ArgumentParser):
@@ -126,17 +118,6 @@ def solver_choices(args: argparse.Namespace) -> tuple[str, ...]:
     """The solver options given on the command line, by :func:`tricontact.sim.runner.default_accuracy`'s names
     (``--tol``, ``--stabilization``, ``--formulation`` turn the default accuracy target off)."""
     return tuple(k for k in ("tol", "stabilization", "formulation", "method") if getattr(args, k, None) is not None)
-
-
-def web_ui_scene(scene, tol_given: bool = False, accuracy_given: bool = False):
-    """The scene as the web UI serves it: without a --tol, the integrator's tol at least :data:`VIEW_TOL` and,
-    without an --accuracy either (nor one in the scene), ``auto`` at :data:`VIEW_ACCURACY`."""
-    if tol_given:
-        return scene
-    scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
-    if not accuracy_given and not scene.solver.accuracy > 0:
-        scene = scene.replace(**{"solver.accuracy": VIEW_ACCURACY})
-    return scene
 
 
 def main(argv: list[str] | None = None) -> int:

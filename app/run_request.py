@@ -12,11 +12,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
-import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
-from tricontact.sim import InputError, Scene, load_scene, available_scenes
+from tricontact.sim import InputError, Scene, available_scenes, load_scene, planned_end, unsplit_mode_count
 
 #: Overrides every app run gets: an interactive run is open-ended, so the scene's
 #: wall-clock and step limits (meant for batch runs) are lifted.
@@ -90,6 +89,36 @@ class Preset:
         return RunRequest(self.base, tuple(merged.items()), self.label, note=self.note)
 
 
+#: Integrator tolerance of the web UI when --tol is not given: a viewer needs far less than
+#: the scene's 1e-9 (at 1e-6 the paper scene's error is 1e-8 m, README accuracy table), and at
+#: 256 modes it costs a third of the CPU.
+VIEW_TOL = 1e-6
+#: The web UI's accuracy target (m) when neither --accuracy nor --tol is given: ``auto`` then runs the
+#: fast core where it applies (the paper scene: trig4 at dt 0.1 s, predicted 5.5e-8 m over the 100 s the
+#: charts hold); a viewer needs no more, and at 256 modes it costs ~30 % of a core against DOP853's 48 %
+#: (``python -m benchmarks.app_frames --modes 256``, ``--trig 0.01``).
+VIEW_ACCURACY = 1e-6
+
+
+def web_ui_scene(scene, tol_given: bool = False, accuracy_given: bool = False):
+    """The scene as the web UI serves it: without a --tol, the integrator's tol at least :data:`VIEW_TOL` and,
+    without an --accuracy either (nor one in the scene), ``auto`` at :data:`VIEW_ACCURACY`."""
+    if tol_given:
+        return scene
+    scene = scene.replace(**{"solver.tol": max(scene.solver.tol, VIEW_TOL)})
+    if not accuracy_given and not scene.solver.accuracy > 0:
+        scene = scene.replace(**{"solver.accuracy": VIEW_ACCURACY})
+    return scene
+
+
+def travel_end(scene: Scene) -> float:
+    """Run time at which a scene's run ends cleanly, s: a run that ends with its travel (``output.end =
+    "arrival"``: :func:`tricontact.sim.planned_end`, the arrival plus ``output.after_arrival``); every
+    other run is open-ended in the UI (inf)."""
+    end = planned_end(scene)
+    return float(end.t) if end.kind == "arrival" and math.isfinite(end.t) else math.inf
+
+
 def ui_modes(scene: Scene) -> int:
     """The mode count the UI runs a scene with: its own, or at most :data:`MAX_UI_MODES` (the largest
     count up to it that splits no equal-frequency pair of the analytic plate)."""
@@ -98,25 +127,13 @@ def ui_modes(scene: Scene) -> int:
         return n
     if scene.plate.basis != "analytic":
         return MAX_UI_MODES
-    from tricontact.sim.bodies.basis import select_plate_modes
-
-    a, b = scene.plate.length_x, scene.plate.length_y
-    with warnings.catch_warnings():          # the split pairs are what is looked for here
-        warnings.simplefilter("ignore")
-        kept = select_plate_modes(MAX_UI_MODES + 1, a, b)
-    for k in range(MAX_UI_MODES, 0, -1):
-        key = [(i / a) ** 2 + (j / b) ** 2 for i, j in kept]
-        if not math.isclose(key[k - 1], key[k], rel_tol=1e-12):
-            return k
-    return MAX_UI_MODES
+    return unsplit_mode_count(MAX_UI_MODES, scene.plate.length_x, scene.plate.length_y)
 
 
 def capped(preset: Preset) -> Preset:
     """``preset`` served lighter when its scene has more than :data:`MAX_UI_MODES` modes: :func:`ui_modes`
     of them, run as the command line serves a scene (:func:`tricontact.app.cli.web_ui_scene`: ``auto`` at
     the UI's accuracy), with a note saying so; else ``preset`` as it is."""
-    from .cli import web_ui_scene
-
     n, m = preset.base.plate.modes, ui_modes(preset.base)
     if m == n:
         return preset
@@ -160,7 +177,6 @@ def presets(start: Scene, start_label: str = "") -> dict[str, Preset]:
 
 
 def _crossing(scene: Scene) -> bool:
-    """Whether a scene's run ends with its prescribed travel (:func:`tricontact.app.sim_thread.travel_end`)."""
-    from .sim_thread import travel_end
+    """Whether a scene's run ends with its prescribed travel (:func:`travel_end`)."""
 
     return math.isfinite(travel_end(scene))

@@ -42,11 +42,11 @@ import numpy as np
 
 from tricontact.sim import (InputError, Model, Scene, Simulation, build_model, cart_points_exact, cart_rotation,
                             mass_centre, channel_names, channels, row, energy_parts, euler123_angles,
-                            gauss_legendre, net_of_terms, planned_end, power_terms, work_sources)
+                            gauss_legendre, net_of_terms, power_terms, work_sources)
 
 from .background_thread import BackgroundThread
 from .method_choice import keeps_constraints_itself, reference_stabilization
-from .run_request import RunRequest
+from .run_request import RunRequest, travel_end
 from .timeline import CHART_CHANNELS, ENERGY_CHANNELS, SAMPLE_DT, WINDOW, WORK_TERMS, Sample, Timeline, make_sample
 
 #: Snapshots published per second of wall clock, Hz (the render loop runs at the same rate).
@@ -742,14 +742,6 @@ def record_history(spec: RunRequest, t_end: float, window: float | None = None,
             progress(run.t, t_end)
             last = time.perf_counter()
     return recorder.timeline, run.stopped
-
-
-def travel_end(scene: Scene) -> float:
-    """Run time at which a scene's run ends cleanly, s: a run that ends with its travel (``output.end =
-    "arrival"``: :func:`tricontact.sim.planned_end`, the arrival plus ``output.after_arrival``); every
-    other run is open-ended in the UI (inf)."""
-    end = planned_end(scene)
-    return float(end.t) if end.kind == "arrival" and math.isfinite(end.t) else math.inf
 
 
 def sample_readout(sample: Sample) -> dict[str, float]:

@@ -64,7 +64,7 @@ def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None,
     """Run the app at ``modes`` and return the figures (see the module docstring): what ``python -m
     tricontact`` serves (``auto`` at the web UI's accuracy), or with ``trig_dt`` ``trig`` at that step (s)
     on the inertial formulation, or with ``general`` DOP853 at the web UI's tol (the UI before its accuracy)."""
-    from tricontact.app.cli import VIEW_ACCURACY, VIEW_TOL
+    from tricontact.app.run_request import VIEW_ACCURACY, VIEW_TOL
     from tricontact.app.server import create_app
     from tricontact.sim import load_scene
 

@@ -38,6 +38,7 @@ from .scenes.scene import CartParams, Scene, available_scenes, load_scene, parse
 from .scenes.methods import (FIXED_STEP, FORMULATIONS, HEADLESS_ACCURACY, KERNELS, METHODS, STABILIZATIONS, TRIG_METHODS,
                              AutoPlan, implied_settings, plan_auto)
 from .bodies.registry import BODIES, FlexibleBody, body_of
+from .bodies.basis import unsplit_mode_count
 from .bodies.drive import arrival_time, summary_lines as drive_summary_lines
 from .model import Model, build_model
 from .contact.constraints import material_points
@@ -62,7 +63,7 @@ __all__ = [
     "FIXED_STEP", "FORMULATIONS", "KERNELS", "METHODS", "STABILIZATIONS", "TRIG_METHODS", "AutoPlan",
     "implied_settings", "plan_auto",
     # bodies and the model
-    "BODIES", "FlexibleBody", "body_of", "Model", "build_model",
+    "BODIES", "FlexibleBody", "body_of", "unsplit_mode_count", "Model", "build_model",
     # kinematics and observables of a state
     "MODAL", "RIGID", "ROTATION", "TRANSLATION", "euler123_angles", "material_points", "cart_points_exact", "cart_rotation", "mass_centre",
     "channel_names", "channels", "normal_force_events", "row", "external_power", "gauss_legendre", "net_of_terms", "power_terms",

@@ -82,6 +82,15 @@ def split_pair_notice(n_modes: int, length_x: float, length_y: float) -> str | N
     return None
 
 
+def unsplit_mode_count(n_modes: int, length_x: float, length_y: float) -> int:
+    """The largest mode count <= ``n_modes`` of the simply supported rectangle (a x b, m) that keeps every
+    equal-frequency pair whole (:func:`split_pair_notice` has nothing to say of it); at least 1."""
+    for k in range(n_modes, 0, -1):
+        if split_pair_notice(k, length_x, length_y) is None:
+            return k
+    return 1
+
+
 def select_plate_modes(n_modes: int, length_x: float, length_y: float) -> list[tuple[int, int]]:
     """The ``n_modes`` lowest (i, k) modes of a simply supported rectangle.
 
