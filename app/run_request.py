@@ -132,7 +132,7 @@ def ui_modes(scene: Scene) -> int:
 
 def capped(preset: Preset) -> Preset:
     """``preset`` served lighter when its scene has more than :data:`MAX_UI_MODES` modes: :func:`ui_modes`
-    of them, run as the command line serves a scene (:func:`tricontact.app.cli.web_ui_scene`: ``auto`` at
+    of them, run as the command line serves a scene (:func:`tricontact.app.run_request.web_ui_scene`: ``auto`` at
     the UI's accuracy), with a note saying so; else ``preset`` as it is."""
     n, m = preset.base.plate.modes, ui_modes(preset.base)
     if m == n:

@@ -51,7 +51,7 @@ def app_threads() -> list[threading.Thread]:
 @pytest.fixture
 def make_app(paper_scene):
     """Factory of apps on free ports (127.0.0.1, port 0), by default on the paper scene as ``python -m
-    tricontact`` serves it (:func:`tricontact.app.cli.web_ui_scene`: auto at the UI's accuracy, the fast
+    tricontact`` serves it (:func:`tricontact.app.run_request.web_ui_scene`: auto at the UI's accuracy, the fast
     core); every app is closed after the test, and the test fails if an app thread outlives it."""
     from tricontact.app.cli import web_ui_scene
     from tricontact.app.server import create_app

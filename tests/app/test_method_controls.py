@@ -110,7 +110,7 @@ def test_the_status_line_says_playing_paused_or_stopped(app, make_app):
 
 
 def test_the_status_says_what_auto_picked_with_its_settings(app):
-    """The web UI's default (auto at the UI's accuracy, tricontact.app.cli.web_ui_scene) runs trig4 on the
+    """The web UI's default (auto at the UI's accuracy, tricontact.app.run_request.web_ui_scene) runs trig4 on the
     paper scene; the status line names it with the step, stabilisation and formulation auto's plan set,
     not the scene's own (tol, projection, eliminated), which that run does not use."""
     wait_until(lambda: "paper" in app.gui.status.content and "(auto)" in app.gui.status.content, what="status")
