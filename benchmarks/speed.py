@@ -27,10 +27,7 @@
    energy drift and largest residual; beside it, in the same command, the default path
    (projected DOP853, fast right-hand side) at the loosest of :data:`TRIG_BASELINE_TOLS`
    whose error is at most the trig run's, and for the paper scene also the plain baseline
-   (dense solve) matched the same way; where numba is installed, also the numpy kernel at the
-   same setting (the compiled kernel's gain); the timed runs ask for the numba kernel (the
-   CLI's ``--kernel numba``: ``auto`` picks numpy for runs under 2000 steps, as the 100- and
-   1024-mode settings are).  The first ``trig`` run of each setting loads the
+   (dense solve) matched the same way.  The first ``trig`` run of each setting loads the
    compiled kernel and is not timed.  ``--trig paper`` is the default, so that ``python -m
    benchmarks.speed`` prints the paper scene's fastest accurate setting beside the plain
    baseline (``--trig ''`` skips it).  ``--trig-scaling`` adds CPU per step of ``trig`` at
@@ -288,12 +285,6 @@ def trig_run(model, t_end: float, method: str, dt: float, out_dir: Path, columns
     return traj, time.process_time() - t0
 
 
-def trig_kernel_available() -> bool:
-    """Whether ``kernel = "auto"`` runs the compiled (numba) kernel here."""
-    import importlib.util
-    return importlib.util.find_spec("numba") is not None
-
-
 def _err(traj, ref) -> float:
     n = min(len(traj["X"]), len(ref["X"]))
     return max(np.abs(traj["X"][:n] - ref["X"][:n]).max(), np.abs(traj["w_mid"][:n] - ref["w_mid"][:n]).max())
@@ -329,8 +320,8 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
                   f"CPU {time.process_time() - t0:.1f} s", flush=True)
             # The compiled kernel loads once per process (numba's cache; compiled on a cold cache):
             # a start-up cost paid before both timed runs, printed, so that long minus short cancels it.
-            kernel = "numba" if trig_kernel_available() else "numpy"     # --kernel numba: auto would pick
-            warm = trig_run(model, 2 * dt, method, dt, tmp, columns, kernel)[1]     # numpy below 2000 steps
+            kernel = "numba"
+            warm = trig_run(model, 2 * dt, method, dt, tmp, columns, kernel)[1]
             print(f"  first run in this process ({2 * dt:g} s simulated, the {kernel} kernel's load included): "
                   f"CPU {warm:.2f} s", flush=True)
             long_tr, cpu_l = trig_run(model, t_long, method, dt, tmp, columns, kernel)
@@ -343,13 +334,6 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
                   f"({long_tr.stepper.nsteps} steps, {long_tr.stepper.nnewton} Newton iterations; {long_tr.status[:8]})",
                   flush=True)
             row = dict(key=key, modes=nm, method=method, dt=dt, rt=rt, err=err)
-            if kernel == "numba":           # the compiled kernel's gain: the numpy kernel, same settings
-                np_long, np_cpu_l = trig_run(model, t_long, method, dt, tmp, columns, kernel="numpy")
-                np_cpu_s = trig_run(model, t_short, method, dt, tmp, columns, kernel="numpy")[1]
-                rt_np = (t_long - t_short) / (np_cpu_l - np_cpu_s)
-                print(f"  {method} with the numpy kernel: real-time factor {rt_np:8.1f}x  "
-                      f"error {_err(np_long, ref):.2e} m;  numba / numpy: {rt / rt_np:.2f}x", flush=True)
-                row.update(numpy_rt=rt_np)
             btol, err_b, rt_b = _matched(lambda m, t, tol, d: default_run(m, t, tol, d, columns), model, t_long, t_short,
                                          (ref, err), tmp)
             print(f"  default path (projected DOP853, fast RHS) at tol {btol:g}: real-time factor {rt_b:8.1f}x  "
@@ -367,9 +351,9 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
 
 def trig_scaling(modes_list, dt: float = TRIG_SCALING_DT, t_end: float = 10.0):
     """CPU per step and per simulated second of ``trig`` (stepping only: batches of steps, no
-    output) against NM, for the compiled kernel and the numpy one; rows for :func:`plot_trig_scaling`."""
+    output) against NM, for the compiled kernel; rows for :func:`plot_trig_scaling`."""
     from tricontact.sim.runner import Simulation
-    kernels = ("numba", "numpy") if trig_kernel_available() else ("numpy",)
+    kernels = ("numba",)
     print(f"\ntrig at dt {dt:g} s: CPU per step (stepping only, {t_end:g} s simulated), against NM")
     print(f"{'NM':>5} {'h Omega_max':>12} {'Newton/step':>12}"
           + "".join(f" {k + ' us/step':>16} {k + ' real-time':>16}" for k in kernels))
@@ -399,16 +383,14 @@ def trig_scaling(modes_list, dt: float = TRIG_SCALING_DT, t_end: float = 10.0):
 
 
 def plot_trig_scaling(rows, dt: float, out: Path) -> Path:
-    """CPU per step of ``trig`` against NM, log-log, per kernel, with a slope-1 guide."""
+    """CPU per step of ``trig`` against NM, log-log, with a slope-1 guide."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     nm = np.array([r["modes"] for r in rows])
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    for kernel, style in (("numba", "o-"), ("numpy", "s--")):
-        if kernel in rows[0]:
-            ax.loglog(nm, [r[kernel] * 1e6 for r in rows], style, label=f"trig, {kernel} kernel")
-    top = rows[-1].get("numba", rows[-1]["numpy"]) * 1e6
+    ax.loglog(nm, [r["numba"] * 1e6 for r in rows], "o-", label="trig, compiled kernel")
+    top = rows[-1]["numba"] * 1e6
     ax.loglog(nm, top * nm / nm[-1], ":", color="gray", label="slope 1 (~ NM)")
     ax.set_xlabel("modes NM")
     ax.set_ylabel("CPU per step (us)")

@@ -31,10 +31,10 @@ FILTERS = {"none": lambda xi: np.ones_like(xi), "sinc(xi/2)": lambda xi: np.sinc
 def filtered_run(model, dt: float, t_end: float, phi) -> tuple[np.ndarray, str, float]:
     """(rows every 1 s, status, CPU s) of trig with the solver's mode shapes at the feet scaled by phi(dt Omega)."""
     from tricontact.sim.runner import Simulation, sample_times
-    sim = Simulation(model, t_end, method="trig", dt=dt, formulation="inertial", stabilization="none",
-                     kernel="numpy")                    # the numpy step reads core.amp at every evaluation
+    sim = Simulation(model, t_end, method="trig", dt=dt, formulation="inertial", stabilization="none")
     core = sim.stepper._solver.core
-    core.amp = core.amp * phi(dt * core.Omega)          # the output channels keep the plate's own shapes
+    core.amp = core.amp * phi(dt * core.Omega)          # read by the kernel's constants at the first batch; the
+    #                                                     output channels keep the plate's own shapes
     t0 = time.process_time()
     rows = [sim.output_rows(tb, y) for tb, y in sim.sample_blocks(sample_times(t_end, 1.0))]
     return np.concatenate(rows), sim.stepper.status, time.process_time() - t0

@@ -1,11 +1,11 @@
-"""CPU per step of trig / trig4: the compiled kernel (tricontact.sim.integrators.trig_kernel) against the numpy loop.
+"""CPU per step of trig / trig4 through the compiled kernel (tricontact.sim.integrators.trig_kernel), and its start-up.
 
     python -m benchmarks.trig_kernel [--settings paper,100,1024,mt-truss] [--budget 1.0] [--no-compile]
 
 For each of issue 4's settings (:data:`benchmarks.speed.TRIG_SETTINGS`: the paper scene with
 4 modes, trig4 at dt 0.1 s over 1000 s; 100 modes, trig at 0.05 s over 20 s; 1024 modes, trig
 at 0.05 s over 5 s) and the shipped mt-truss (:data:`SCENE_SETTINGS`: the truss's material points,
-its damping and the MT's drive; trig4 at 0.05 s over 20 s, through the drive's start) a solver per kernel runs the setting's whole span from the assembled
+its damping and the MT's drive; trig4 at 0.05 s over 20 s, through the drive's start) a solver runs the setting's whole span from the assembled
 state in one ``ConstrainedTrig.advance_many(n, 1, out)`` batch (every state recorded, as
 ``tricontact.sim.run`` batches); CPU per step, the smallest of up to :data:`REPEATS` runs (fewer once
 ``--budget`` s are spent), the kernel compiled or loaded before.  Stepping only: no output
@@ -63,7 +63,7 @@ def solver(n_modes: int, method: str, dt: float, kernel: str, t_end: float, scen
     from tricontact.sim.integrators.trig import ConstrainedTrig, ConstrainedTrig4
     model = build(n_modes) if scene is None else build_model(load_scene(scene))
     y0 = np.array(Simulation(model, t_end, method=method, dt=dt, formulation="inertial",
-                             stabilization="none", kernel="numpy").stepper.y)
+                             stabilization="none").stepper.y)
     cls = ConstrainedTrig4 if method == "trig4" else ConstrainedTrig
     return cls(None, 0.0, y0, t_end, dt=dt, model=model, kernel=kernel)
 
@@ -88,24 +88,22 @@ def cpu_per_step(n_modes: int, method: str, dt: float, t_end: float, kernel: str
 
 
 def table(keys, budget: float):
-    """Print CPU per step of both kernels for each setting; returns the rows."""
-    print(f"{'setting':>8} {'method':>6} {'dt':>5} {'NM':>5} {'t_end':>6} {'Newton/step':>11} {'numba us/step':>13} "
-          f"{'numpy us/step':>13} {'ratio':>6} {'numba RT':>9} {'numpy RT':>9}")
+    """Print CPU per step for each setting; returns the rows."""
+    print(f"{'setting':>8} {'method':>6} {'dt':>5} {'NM':>5} {'t_end':>6} {'Newton/step':>11} {'us/step':>9} "
+          f"{'real-time':>10}")
     rows = []
     warm = solver(4, "trig", 0.1, "numba", 1.0)          # compile or load the kernel: not timed
     warm.advance_many(1, 1, np.empty((1, warm.y.size)))
     for key in keys:
         if key in SCENE_SETTINGS:
             scene, t_end, method, dt = SCENE_SETTINGS[key]
-            nm = solver(None, method, dt, "numpy", t_end, scene).core.nm
+            nm = solver(None, method, dt, "numba", t_end, scene).core.nm
         else:
             (nm, t_end, _, method, dt), scene = TRIG_SETTINGS[key], None
         fast, newton = cpu_per_step(nm, method, dt, t_end, "numba", budget, scene)
-        slow, _ = cpu_per_step(nm, method, dt, t_end, "numpy", budget, scene)
-        print(f"{key:>8} {method:>6} {dt:5g} {nm:5d} {t_end:6g} {newton:11.2f} {fast * 1e6:13.1f} "
-              f"{slow * 1e6:13.1f} {slow / fast:6.1f} {dt / fast:8.0f}x {dt / slow:8.0f}x", flush=True)
-        rows.append({"setting": key, "modes": nm, "method": method, "dt": dt, "newton": newton,
-                     "numba": fast, "numpy": slow})
+        print(f"{key:>8} {method:>6} {dt:5g} {nm:5d} {t_end:6g} {newton:11.2f} {fast * 1e6:9.1f} {dt / fast:9.0f}x",
+              flush=True)
+        rows.append({"setting": key, "modes": nm, "method": method, "dt": dt, "newton": newton, "numba": fast})
     return rows
 
 
@@ -128,14 +126,13 @@ def main(argv=None) -> None:
     ap.add_argument("--settings", default=",".join(settings),
                     help=f"comma-separated of {', '.join(settings)} (default: %(default)s)")
     ap.add_argument("--budget", type=float, default=2.0,
-                    help="CPU seconds after which a kernel's repeats stop, per setting (default: %(default)s)")
+                    help="CPU seconds after which the repeats stop, per setting (default: %(default)s)")
     ap.add_argument("--no-compile", action="store_true", help="skip the start-up (compile / cache load) times")
     args = ap.parse_args(argv)
     from tricontact.sim.integrators import trig_kernel
     if not trig_kernel.AVAILABLE:
         sys.exit(f"numba is not available ({trig_kernel.IMPORT_ERROR}): pip install numba")
-    print("trig / trig4 stepping only (advance_many, every state recorded): CPU per step, numba kernel "
-          "against the numpy loop")
+    print("trig / trig4 stepping only (advance_many, every state recorded): CPU per step of the compiled kernel")
     table([k for k in args.settings.split(",") if k], args.budget)
     if not args.no_compile:
         print("kernel start-up, fresh processes on a new NUMBA_CACHE_DIR:")

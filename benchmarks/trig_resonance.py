@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from benchmarks.speed import build, trig_kernel_available
+from benchmarks.speed import build
 
 
 def main(argv=None) -> None:
@@ -28,7 +28,7 @@ def main(argv=None) -> None:
     ap.add_argument("--filter", default="none", help="solver.trig_filter: none or average (default: %(default)s)")
     args = ap.parse_args(argv)
     from tricontact.sim import run
-    kernel = "numba" if trig_kernel_available() else "numpy"
+    kernel = "numba"
     print(f"trig, paper scene, {args.t_end:g} s per run, {kernel} kernel, filter {args.filter}: "
           "relative energy error against the step")
     print(f"{'NM':>5} {'dt (s)':>9} {'h Om_max/pi':>12} {'max |E/E0 - 1|':>15} {'CPU s':>7}  status")

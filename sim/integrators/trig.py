@@ -1,26 +1,26 @@
 """``trig`` and ``trig4`` as scipy ``OdeSolver`` s: the step of :mod:`tricontact.sim.integrators.trig_core` run
-one at a time or many per call (:meth:`ConstrainedTrig.advance_many`, through the compiled loop of
-:mod:`tricontact.sim.integrators.trig_kernel` or the numpy reference), and the checks and notes that go with it
+one at a time or many per call (:meth:`ConstrainedTrig.advance_many`), both through
+:mod:`tricontact.sim.integrators.trig_kernel`, and the checks and notes that go with it
 (the models the method applies to, the numerical resonances at h Omega ~ k pi, the mode filter).
 """
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
 
-from ..scenes.methods import has_load, trig_compiled
+from ..scenes.methods import has_load
 from ..core.errors import InputError
 from .fixed_step import cubic_hermite
 from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS,
                         NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE,
                         VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, _linear_force_flow)
 from .formulations import Inertial
-from ..dynamics.inertial import layout_of, quat_matrix, quat_rate
+from ..dynamics.inertial import layout_of, quat_rate
 from ..model import Model
 from ..core.rotations import cross, quat_matrices
 from ..bodies.drive import has_loads, prescribed_drive
@@ -28,21 +28,6 @@ from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
-#: Substeps (steps times the composition's substeps: 1, 3, 9) from which ``kernel = "auto"`` runs the compiled
-#: kernel: numba's start-up in a process (import 0.15-0.3 s, first batch 0.2-0.45 s; benchmarks/trig_kernel.py)
-#: is what the numpy substep (0.1-0.3 ms) spends in 2000 of them, so shorter runs are faster without it.  In
-#: substeps, since a trig6 step costs nine of them (100 modes, trig6 at dt 0.05 s: 40 s in 8.9 s of numpy).
-#: Open-ended runs (the web app) use it.
-AUTO_NUMBA_SUBSTEPS = 2000
-#: The same on a body with in-plane mode components (the truss), whose numpy step solves the material
-#: points and costs ~10 ms (mt-truss, trig4): 100 trig4 steps repay the start-up.
-AUTO_NUMBA_SUBSTEPS_MATERIAL = 300
-#: The same with applied forces or a prescribed drive (a moving base, the ``[load]``), whose numpy step evaluates
-#: them at every Newton iterate and, tracking the work, the power at every node of the work's rule: ~15 ms a
-#: trig4 step (paper-rotating-base at dt 1/30 s: 27.2 s CPU for 1800 steps; moving-load at dt 1/60 s: 5.4 ms),
-#: so 100 trig4 steps repay the start-up too.
-AUTO_NUMBA_SUBSTEPS_APPLIED = 300
-
 
 class ConstrainedTrig(OdeSolver):
     """``trig`` / ``trig4`` in scipy's ``OdeSolver`` contract (fixed step ``dt`` in s).
@@ -62,20 +47,12 @@ class ConstrainedTrig(OdeSolver):
                  trig_filter: str = "none", run_end: float | None = None, track_work: bool = False, **_ignored):
         check_trig_model(model, len(y0))
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
-        #: Inner loop of :meth:`advance_many`: "numba" (:mod:`tricontact.sim.integrators.trig_kernel`) or "numpy";
-        #: the keyword's "auto" is numba when it is installed and the run is long enough to repay
-        #: numba's start-up (:data:`AUTO_NUMBA_SUBSTEPS`; :data:`AUTO_NUMBA_SUBSTEPS_MATERIAL`,
-        #: :data:`AUTO_NUMBA_SUBSTEPS_APPLIED`) over the whole run (``run_end``, s: the stepper restarts the method at
-        #: a drive's corners, each solver a segment up to ``t_bound``).
         self.core = TrigCore(model)
         self.core.velocity_tol = self.VELOCITY_STOP
-        substeps = ((t_bound if run_end is None else run_end) - t0) / float(dt) * len(COMPOSITIONS[self.ORDER])
-        self.kernel = _resolve_kernel(kernel, substeps, compiled=trig_compiled(model.scene),
-                                      repaid=AUTO_NUMBA_SUBSTEPS_MATERIAL if not self.core.transverse else
-                                      AUTO_NUMBA_SUBSTEPS_APPLIED if self.core.applies or self.core.prescribed
-                                      else AUTO_NUMBA_SUBSTEPS)
-        self._kernel_auto = kernel == "auto"
-        self._kernel_data = None       # tricontact.sim.integrators.trig_kernel's constants of this solver, gathered at its first batch
+        #: The inner loop: always :mod:`tricontact.sim.integrators.trig_kernel` (compiled once loaded; its plain
+        #: Python source while a background load runs, :func:`load_kernel_in_background`).
+        self.kernel = _resolve_kernel(kernel)
+        self._kernel_data = None       # the kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
         self.order = self.ORDER
         if trig_filter != "none":       # the contacts see the mode shapes filtered (both kernels read core.amp)
@@ -91,7 +68,7 @@ class ConstrainedTrig(OdeSolver):
         self._G_prev = None            # the rows at the last substep's start
         self._cache = None          # (state array, G) of the last step's end
         self._row = np.empty((1, self.y.size))       # a single compiled step's output row
-        #: Whether steps integrate the work of the drive, damping and moving base (:meth:`TrigCore.step_work`), and
+        #: Whether steps integrate the work of the drive, damping and moving base (:func:`tricontact.sim.integrators.trig_kernel._substep_work`), and
         #: that work since the start, ``(W_drive, D_damping, W_base)`` J, at ``t`` (and at ``t_old``).
         self.track_work = bool(track_work)
         self.works = self._works_old = np.zeros(N_WORKS)
@@ -109,15 +86,6 @@ class ConstrainedTrig(OdeSolver):
         """``(t0, dt)``: the step ends are ``t0 + k dt`` (the last one ``t_bound``)."""
         return self._t0, self.dt
 
-    def _unpack(self, y):
-        st = self.core.unpack(y)
-        _, R, quat, _, L, _, _ = _configuration(self.core, y)
-        if self._cache is not None and self._cache[0] is y:
-            G = self._cache[1]
-        else:
-            G = self.core.rows(st.x, R, st.eta)[1]
-        return st, quat, R, L, G
-
     def step_ends(self, n_steps: int) -> np.ndarray:
         """The ends (s) of the next steps, at most ``n_steps``, up to and including ``t_bound``:
         ``min(t0 + n dt, t_bound)``, a last step shorter than ``DT_SNAP dt`` merged into the one
@@ -129,54 +97,12 @@ class ConstrainedTrig(OdeSolver):
         return ends[: last[0] + 1] if last.size else ends
 
     def _step_impl(self):
-        if self.kernel == "numba" and _KERNEL_READY:      # the compiled step, its dense output kept
-            from . import trig_kernel
-            t = self.t
-            if self._advance_compiled(trig_kernel, 1, 1, self._row)[0] == 1:
-                self.t_old = t
-                return True, None
-        return self._numpy_step()          # the numpy step (also where the compiled one stopped: it fails there)
-
-    def _numpy_step(self):
-        """One step of :class:`tricontact.sim.integrators.trig_core.TrigCore` in numpy (``_step_impl``'s contract)."""
-        t_next = float(self.step_ends(1)[0])
-        h = t_next - self.t
-        st, quat, R, L, G = self._unpack(self.y)
-        state = dict(x=st.x, R=R, quat=quat, v=st.v, L=L, eta=st.eta, eta_dot=st.eta_dot, G=G)
-        fractions = COMPOSITIONS[self.order]
-        lam, h_prev, G_prev = self._lam, self._h_prev, self._G_prev
-        first = last = None
-        t_sub = self.t
-        works = self.works
-        for frac in fractions:
-            hs = h * frac
-            G_guess = None
-            if h_prev:          # predictor: the force and the rows extrapolated linearly in time
-                la, lb = lam[:self.core.nr], lam[self.core.nr:]
-                lam = np.concatenate([lb, lb + (hs / h_prev) * (lb - la)])
-                G_guess = state["G"] + (hs / h_prev) * (state["G"] - G_prev)
-            G_prev = state["G"]
-            new = self.core.step(hs, state["x"], state["R"], state["quat"], state["v"], state["L"],
-                                 state["eta"], state["eta_dot"], state["G"], lam, G_guess, t_sub, self.t + 0.5 * h)
-            if new is None:
-                return False, f"the step's Newton iteration did not converge (dt = {self.dt:g} s)"
-            if self.track_work:
-                works = works + self.core.step_work(hs, t_sub, self.t + 0.5 * h, state, new)
-            t_sub += hs
-            first = first or new
-            last = new
-            lam, h_prev = new["lam"], hs
-            state = new
-        self._h_prev, self._G_prev = h_prev, G_prev
-        self._lam = lam
-        self._works_old, self.works = self.works, works
-        y1 = self._pack(last)
-        # Dense output is built only when asked for (most samples fall on step ends).
-        self._old = (self.t, self.y, first["fa"], last["fb"])
-        self.t, self.y = t_next, y1
-        self._cache = (y1, last["G"])
-        self._n += 1
-        return True, None
+        t = self.t
+        done, _, reason = self._advance_kernel(1, 1, self._row, check=False)
+        if done == 1:
+            self.t_old = t
+            return True, None
+        return False, f"the step's Newton iteration did not converge (dt = {self.dt:g} s)"
 
     def advance_many(self, n_steps: int, record_every: int, out: np.ndarray, works_out: np.ndarray | None = None,
                      forces_out: np.ndarray | None = None, times_out: np.ndarray | None = None) -> tuple[int, int, str]:
@@ -197,8 +123,7 @@ class ConstrainedTrig(OdeSolver):
         Newton count, ``t_old`` (the last step's start) and the last step's dense output end as after
         those steps.
 
-        ``kernel`` "numba": the compiled loop of :mod:`tricontact.sim.integrators.trig_kernel` (agrees to rounding);
-        "numpy": :meth:`_step_impl` in a Python loop, the reference.
+        The steps are :mod:`tricontact.sim.integrators.trig_kernel`'s (:meth:`_advance_kernel`).
         """
         if self.status != "running":
             raise RuntimeError(f"advance_many() called on a solver whose status is {self.status!r}")
@@ -211,21 +136,7 @@ class ConstrainedTrig(OdeSolver):
             return 0, 0, ""
         if self.t >= self.t_bound:                      # nothing to integrate: step() finishes it
             return 0, 0, "t_bound"
-        if self.kernel == "numba":
-            # Imports numba: only runs that batch their steps with it pay for the import.
-            from . import trig_kernel
-            if trig_kernel.AVAILABLE:
-                if not _KERNEL_READY:
-                    return _first_compiled_call(self, trig_kernel, n_steps, record_every, out, works_out,
-                                                forces_out, times_out)
-                return self._advance_compiled(trig_kernel, n_steps, record_every, out, works_out, forces_out,
-                                              times_out)
-            if not self._kernel_auto:
-                raise InputError("solver.kernel", "numba", f"numba is installed but does not import: "
-                                 f"{trig_kernel.IMPORT_ERROR}")
-            warnings.warn(f"solver.kernel: numba did not import ({trig_kernel.IMPORT_ERROR}); the numpy loop runs")
-            self.kernel = "numpy"
-        return self._advance_numpy(n_steps, record_every, out, works_out, forces_out, times_out)
+        return self._advance_kernel(n_steps, record_every, out, works_out, forces_out, times_out)
 
     @property
     def n_force(self) -> int:
@@ -233,17 +144,12 @@ class ConstrainedTrig(OdeSolver):
         return 6 + self.core.nm
 
     def ready_kernel(self) -> bool:
-        """Load the compiled kernel now (compiling it on a cold cache, :func:`_first_compiled_call`) when
-        this solver's inner loop is numba, so that single steps (:meth:`step`: samples between step ends,
-        the work's quadrature) take it too; whether they will.  A headless run calls it before its first
-        step (:func:`tricontact.sim.runner.run`); the web app does not wait for it
-        (:func:`load_kernel_in_background`: its steps run in numpy until the kernel is ready)."""
-        if self.kernel != "numba":
-            return False
-        from . import trig_kernel
-        if not trig_kernel.AVAILABLE:
-            return False
-        if not _KERNEL_READY:
+        """Load the compiled kernel now (compiling it on a cold cache, :func:`_first_compiled_call`), so that
+        single steps (:meth:`step`: samples between step ends, the work's quadrature) take it too; True.  A
+        headless run calls it before its first step (:func:`tricontact.sim.runner.run`); the web app does not
+        wait for it (:func:`load_kernel_in_background`: its steps run the kernel's plain source until then)."""
+        if not _KERNEL_READY and _BACKGROUND is None:
+            from . import trig_kernel
             _first_compiled_call(self, trig_kernel, 0, 1, self._row)
         return True
 
@@ -275,7 +181,7 @@ class ConstrainedTrig(OdeSolver):
                     np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
         material_w = tuple(np.zeros_like(a) for a in material)       # the work's material solves, apart
         cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
-        rc = (f(c.s, dtype=float), float(c.yr)) + plate + (material, material_w, cart_feet)
+        rc = kernel.Body(*((f(c.s, dtype=float), float(c.yr)) + plate + (material, material_w, cart_feet)))
         ctl = np.zeros(kernel.CTL_SIZE)
         if c.controller is not None:
             d = c.controller
@@ -314,7 +220,7 @@ class ConstrainedTrig(OdeSolver):
 
     def _pieces(self, starts: np.ndarray, h: np.ndarray) -> np.ndarray:
         """The drive's reference per step, (steps, 4): the profile's piece holding the step's middle
-        (``_numpy_step``'s ``t_piece``) as ``(t_piece, s, v, a)`` there (the kernel's ``_reference``); zeros
+        (``t_piece``) as ``(t_piece, s, v, a)`` there (the kernel's ``_reference``); zeros
         without a drive."""
         pieces = np.zeros((h.size, 4))
         if self.core.profile is not None:
@@ -340,15 +246,31 @@ class ConstrainedTrig(OdeSolver):
             w = data["weights"][hs] = _weight_rows(kernel, self.core.weights(hs))
         return w
 
-    def _advance_compiled(self, kernel, n_steps: int, record_every: int, out: np.ndarray,
-                          works_out: np.ndarray | None = None, forces_out: np.ndarray | None = None,
-                          times_out: np.ndarray | None = None) -> tuple[int, int, str]:
-        """``ConstrainedTrig.advance_many`` through the compiled loop (its docstring; arguments
-        checked there): returns ``(steps done, rows written, reason)`` and updates this solver
-        (``kernel``: the module :mod:`tricontact.sim.integrators.trig_kernel`, imported by the caller)."""
-        data = self._kernel_data
-        if data is None:
-            data = self._kernel_data = self._kernel_constants(kernel)
+    def _advance_kernel(self, n_steps: int, record_every: int, out: np.ndarray, works_out: np.ndarray | None = None,
+                        forces_out: np.ndarray | None = None, times_out: np.ndarray | None = None,
+                        check: bool = True) -> tuple[int, int, str]:
+        """:meth:`advance_many` (its docstring; arguments checked there) through the kernel: compiled once this
+        process has it (the first call compiles or loads it, :func:`_first_compiled_call`), its plain Python
+        source while a background load is under way (:func:`load_kernel_in_background`: the web UI does not
+        wait).  ``check`` False: a step whose end is non-finite or off the plate is committed (a single
+        :meth:`step`, whose caller checks it)."""
+        from . import trig_kernel
+        if _KERNEL_READY:
+            return self._run_kernel(trig_kernel, n_steps, record_every, out, works_out, forces_out, times_out, check)
+        if _BACKGROUND is not None:
+            return self._run_kernel(_plain_kernel(), n_steps, record_every, out, works_out, forces_out, times_out,
+                                    check)
+        return _first_compiled_call(self, trig_kernel, n_steps, record_every, out, works_out, forces_out, times_out,
+                                    check)
+
+    def _run_kernel(self, kernel, n_steps: int, record_every: int, out: np.ndarray,
+                    works_out: np.ndarray | None = None, forces_out: np.ndarray | None = None,
+                    times_out: np.ndarray | None = None, check: bool = True) -> tuple[int, int, str]:
+        """:meth:`_advance_kernel` through the module ``kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`,
+        compiled, or its plain copy): returns ``(steps done, rows written, reason)`` and updates this solver."""
+        if self._kernel_data is None or self._kernel_data[0] is not kernel:
+            self._kernel_data = (kernel, self._kernel_constants(kernel))
+        data = self._kernel_data[1]
         ends = self.step_ends(max(n_steps, 1))      # (n_steps 0: the kernel called for no step, to load it)
         n = ends.size if n_steps > 0 else 0
         if ends.size == 0:
@@ -372,11 +294,13 @@ class ConstrainedTrig(OdeSolver):
         if works_out is None:
             works_out = np.empty((max(n // record_every, 1), N_WORKS))
         y = np.array(self.y, dtype=float)
-        G = np.array(self._unpack(self.y)[4], dtype=float)
-        Gp = np.zeros_like(G) if self._G_prev is None else np.array(self._G_prev, dtype=float)
+        shape = (self.core.nr, self.n_force)
+        carried = self._cache is not None and self._cache[0] is self.y      # the rows at y, or none (the kernel's)
+        G = np.array(self._cache[1], dtype=float) if carried else np.zeros((0, shape[1]))
+        Gp = np.zeros(shape) if self._G_prev is None else np.array(self._G_prev, dtype=float)
         lam = np.array(self._lam, dtype=float)
-        G_out, Gp_out = np.empty_like(G), np.empty_like(G)
-        fab, y_old = np.empty((2, G.shape[1])), np.empty_like(y)
+        G_out, Gp_out = np.empty(shape), np.empty(shape)
+        fab, y_old = np.empty((2, shape[1])), np.empty_like(y)
         done, rows, code, iterations, h_prev = kernel._advance(
             y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
             len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
@@ -384,7 +308,7 @@ class ConstrainedTrig(OdeSolver):
             self._pieces(starts, h), data["ctl"], data["base"], data["load"],
             self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
             works, works_old, works_out, G_out, Gp_out, fab, y_old,
-            data["no_forces"] if forces_out is None else forces_out)
+            data["no_forces"] if forces_out is None else forces_out, check)
         if times_out is not None:
             times_out[:rows] = ends[record_every - 1::record_every][:rows]
         if done:
@@ -403,55 +327,6 @@ class ConstrainedTrig(OdeSolver):
         if code == kernel.OK and done < n_steps:
             reason = "t_bound"
         return int(done), int(rows), reason
-
-    def _advance_numpy(self, n_steps: int, record_every: int, out: np.ndarray, works_out: np.ndarray | None = None,
-                       forces_out: np.ndarray | None = None, times_out: np.ndarray | None = None) -> tuple[int, int, str]:
-        """:meth:`advance_many` as a loop of :meth:`_step_impl`, a failing step undone."""
-        from ..dynamics.assembly import check_xi_on_plate
-        from ..core.errors import ContactLeftPlate
-        core, xi = self.core, self.sl["xi"]
-        done = rows = 0
-        reason = ""
-        while done < n_steps:
-            if self.t >= self.t_bound:
-                reason = "t_bound"
-                break
-            before = (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
-                      core.newton_iterations, self.works, self._works_old)
-            if not self._numpy_step()[0]:
-                reason = "newton"
-            elif not np.all(np.isfinite(self.y)):
-                reason = "non-finite"
-            else:
-                try:
-                    check_xi_on_plate(core.model, self.y[xi], self.t)
-                except ContactLeftPlate:
-                    reason = "left plate"
-            if reason:                                  # back to the last good step's end
-                (self.t, self.y, self._n, self._lam, self._h_prev, self._G_prev, self._cache, self._old,
-                 core.newton_iterations, self.works, self._works_old) = before
-                break
-            self.t_old = before[0]
-            done += 1
-            if done % record_every == 0:
-                out[rows] = self.y
-                if works_out is not None:
-                    works_out[rows] = self.works
-                if forces_out is not None:
-                    forces_out[rows] = self._old[2], self._old[3]
-                if times_out is not None:
-                    times_out[rows] = self.t
-                rows += 1
-        if done and self.t >= self.t_bound:
-            self.status = "finished"
-        return done, rows, reason
-
-    def _pack(self, s) -> np.ndarray:
-        F, r, w = s["F"], s["r"], s["omega_s"]
-        Fdot = self.core.foot_velocities(s["R"], s["v"], w, r, s["eta_dot"])
-        xi, xi_dot = self.core.contact_coordinates(F, Fdot, s["eta"], s["eta_dot"])
-        omega_b = self.core.Ib_inv @ (s["R"].T @ s["L"])
-        return self.lay.pack(s["x"], s["quat"], s["eta"], s["v"], omega_b, s["eta_dot"], xi, xi_dot)
 
     def _derivatives(self, Y: np.ndarray, F: np.ndarray) -> np.ndarray:
         """Time derivatives (K, n) of the flat inertial states ``Y`` (K, n) under the generalised constraint forces
@@ -560,15 +435,6 @@ def _weight_rows(kernel, W) -> np.ndarray:
     return np.ascontiguousarray([getattr(W, name) for name in kernel.WEIGHT_NAMES], dtype=float)
 
 
-def _configuration(core: TrigCore, y: np.ndarray) -> tuple:
-    """``(x, R, quat, v, L, eta, eta_dot)`` of a flat inertial state (quat normalised, L the space-frame
-    angular momentum, kg m^2/s)."""
-    st = core.unpack(y)
-    quat = st.quat / np.linalg.norm(st.quat)
-    R = quat_matrix(quat)
-    return st.x, R, quat, st.v, R @ (core.Ib @ st.omega), st.eta, st.eta_dot
-
-
 #: Whether this process has run the compiled kernel once (compiled it, or loaded it from numba's cache).
 _KERNEL_READY = False
 #: A first compiled call longer than this is reported with its time, s (a cache load takes ~0.3 s).
@@ -594,7 +460,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
         print("tricontact: compiling the trig kernel with numba (once per install, about 20-40 s; "
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
-    result = solver._advance_compiled(kernel, n_steps, record_every, out, *records)
+    result = solver._run_kernel(kernel, n_steps, record_every, out, *records)
     took = time.perf_counter() - t0
     _KERNEL_READY = True
     if took > COMPILE_REPORT_SECONDS:
@@ -613,7 +479,9 @@ def compile_kernel() -> float:
     t0 = time.perf_counter()
     model = build_model(load_scene("paper"))
     solver = ConstrainedTrig(None, 0.0, Inertial().assemble(model), 1.0, dt=0.1, model=model, kernel="numba")
-    solver.ready_kernel()
+    if not _KERNEL_READY:
+        from . import trig_kernel
+        _first_compiled_call(solver, trig_kernel, 0, 1, solver._row)
     return time.perf_counter() - t0
 
 
@@ -694,30 +562,27 @@ def load_kernel_in_background(report=print) -> bool:
     return True
 
 
-def _resolve_kernel(kernel: str, n_substeps: float = math.inf, compiled: bool = True,
-                    repaid: int = AUTO_NUMBA_SUBSTEPS) -> str:
-    """``kernel`` ("auto", "numba" or "numpy") as the inner loop of a run of ``n_substeps`` substeps;
-    numba is looked for here, not imported (:mod:`tricontact.sim.integrators.trig_kernel` imports it at a run's first
-    batch).  "auto" is numba when installed and the run has at least ``repaid`` substeps (those whose
-    numpy cost repays numba's start-up: :data:`AUTO_NUMBA_SUBSTEPS`, :data:`AUTO_NUMBA_SUBSTEPS_MATERIAL`), or
-    when this process has run the compiled kernel already (its start-up paid).
-    ``compiled``: whether the kernel runs this scene (:func:`tricontact.sim.scenes.methods.trig_compiled`);
-    otherwise "auto" is numpy and "numba" is refused."""
-    import importlib.util
-
+def _resolve_kernel(kernel: str) -> str:
+    """``kernel`` ("auto" or "numba": the step is the kernel's either way) checked; "numba"."""
     from ..scenes.methods import KERNELS
     if kernel not in KERNELS:
-        raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)}")
-    installed = importlib.util.find_spec("numba") is not None
-    if kernel == "numba" and not compiled:
-        raise InputError("solver.kernel", kernel, "the compiled kernel evaluates the MT's drive on the truss "
-                         "only; this scene runs the numpy step (kernel auto or numpy)")
-    installed = installed and compiled
-    if kernel == "numba" and not installed:
-        raise InputError("solver.kernel", kernel, "numba is not installed (pip install numba, a dependency of tricontact)")
-    if kernel == "auto":      # numba once its start-up is repaid, or already paid in this process
-        return "numba" if installed and (n_substeps >= repaid or _KERNEL_READY) else "numpy"
-    return kernel
+        raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)} (the step is "
+                         "tricontact.sim.integrators.trig_kernel's: compiled, or plain Python under NUMBA_DISABLE_JIT=1)")
+    return "numba"
+
+
+@functools.lru_cache(maxsize=1)
+def _plain_kernel():
+    """A second, uncompiled copy of :mod:`tricontact.sim.integrators.trig_kernel` (the same source, its ``PLAIN``
+    flag set before it runs): the web UI's steps while the compiled one loads (:func:`load_kernel_in_background`)."""
+    import importlib.util
+
+    from . import trig_kernel
+    spec = importlib.util.spec_from_file_location(trig_kernel.__name__ + "_plain", trig_kernel.__file__)
+    module = importlib.util.module_from_spec(spec)
+    module.PLAIN = True
+    spec.loader.exec_module(module)
+    return module
 
 
 def mode_filter(name: str, h_omega: np.ndarray) -> np.ndarray:
@@ -812,7 +677,7 @@ class TrigInertial(Inertial):
     def power_terms(self, model, y, t):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with a drive,
         modal damping and the ``[load]`` (no base motion), in these coordinates, O(NM): the PD drive's
-        generalised force (:meth:`TrigCore.drive_force`) on the velocities ``[v, omega, eta_dot]`` (a prescribed
+        generalised force (:meth:`TrigCore.drive_forces`) on the velocities ``[v, omega, eta_dot]`` (a prescribed
         drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_outputs`),
         ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body,
         its power from the output rows (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise

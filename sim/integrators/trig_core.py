@@ -21,7 +21,7 @@ nine constraints of Eq. 15-17 reduce to five holonomic ones on ``q = (x, R, eta)
 constraint force is ``G^T lambda``: Newton, Euler in the space frame (angular momentum
 ``L = R I_b omega``) and the loaded modes ``eta'' + Omega^2 eta = Fe``.
 
-One step of length h (:meth:`TrigCore.step`; the solver that runs it is
+One step of length h (:func:`tricontact.sim.integrators.trig_kernel._step`; the solver that runs it is
 :class:`tricontact.sim.integrators.trig.ConstrainedTrig`).  Over the step the constraint force is
 taken linear in time, from ``G(q_n)^T lambda_a`` at its start to ``G(q_n+1)^T lambda_b``
 at its end.  Then every coordinate has a closed-form update:
@@ -62,16 +62,16 @@ Beyond the transverse plate (issue 13):
 
 * **Bodies whose modes move the face in its plane** (the truss: bending's axial shortening ``-d w'``,
   torsion's sideways ``-d theta``): a foot's material point P solves ``P + u_xy(P) eta = F_xy``
-  (:meth:`TrigCore.material`, Newton with the in-plane tangents ``A = I + [u_x eta, u_y eta]_xy``),
+  (:func:`tricontact.sim.integrators.trig_kernel._material`, Newton with the in-plane tangents ``A = I + [u_x eta, u_y eta]_xy``),
   the rails read ``P.y = y_r`` and the surface ``F.z = u_z(P) eta``; implicit differentiation gives a
   row's foot direction ``d = (A^-T e_y, 0)`` or ``(-A^-T (w_x, w_y), 1)`` and its modal part
-  ``-d . U(P)`` (:meth:`TrigCore._general_rows`), the rows above when u_xy = 0.  ``xi`` are the
-  material points and ``xi_dot = A^-1 (F_dot_xy - u_xy eta_dot)`` (:meth:`TrigCore.contact_coordinates`).
+  ``-d . U(P)`` (:func:`tricontact.sim.integrators.trig_kernel._truss_rows`), the rows above when u_xy = 0.  ``xi`` are the
+  material points and ``xi_dot = A^-1 (F_dot_xy - u_xy eta_dot)`` (:func:`tricontact.sim.integrators.trig_kernel._foot_rates`).
 * **Modal damping** ``eta'' + c eta' + Omega^2 eta = Fe`` (c = 2 zeta Omega): the same variation of
   constants with the damped propagator (:func:`damped_weights`); ``eta_1'`` then weighs eta_dot by
   ``cos_d``, not ``cos``.  Still exact for a force linear in time, and the flow of a group, so the
   step stays symmetric.
-* **The work of the drive and the damping** (:meth:`TrigCore.step_work`): their power integrated by
+* **The work of the drive and the damping** (:func:`tricontact.sim.integrators.trig_kernel._substep_work`): their power integrated by
   Gauss-Legendre along the step's own motion (the modes' exact response to the step's linear force, the
   cart's translation and angular momentum under it, its rotation ``exp(tau [w_bar]) R``), the same motion
   run backward from the end: with it the step stays symmetric, so trig4 integrates the work to order 4.
@@ -80,7 +80,7 @@ Beyond the transverse plate (issue 13):
   x, y.  The two rail rows stay in the system as identity rows, ``g = 0``, ``G = 0``, their multipliers
   identically zero (:data:`RAIL_ROWS`), so that one layout of rows serves both modes.
 * **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
-  ``Phi_A^T (F t_hat)`` (:meth:`TrigCore.drive_force`) at the step's ends joins the constraint forces'
+  ``Phi_A^T (F t_hat)`` (:func:`tricontact.sim.integrators.trig_kernel._drive_force`) at the step's ends joins the constraint forces'
   linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
   profile's piece that holds the step (whose corners the stepper makes step ends).
 * **A prescribed drive** (``drive.mode = "prescribed"``): the rheonomic constraint ``xi1 = s_ref(t)`` is a sixth
@@ -101,7 +101,7 @@ Beyond the transverse plate (issue 13):
   the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
   generalised force of the state and time (:meth:`TrigCore.base_force`: the cart's transport, centrifugal
   and Coriolis forces, the torque that turns Euler's equation in b1 into the inertial one, the plate's
-  modal inertial force), join the drive's as applied forces of the state (:meth:`TrigCore.applied_force`),
+  modal inertial force), join the drive's as applied forces of the state (:func:`tricontact.sim.integrators.trig_kernel._applied_force`),
   taken at the step's ends as it is.  The base's work is integrated in the steps with the drive's
   (:meth:`TrigCore.base_power`: the power ``v0 . F + omega . G`` of its reactions, from the step's force).
 
@@ -116,11 +116,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..bodies.base_motion import axial
-from ..bodies.drive import prescribed_drive, reference_on_piece
-from ..core.rotations import cross, quat_from_rotvec, quat_multiply, rotvec_matrix, skew
+from ..bodies.drive import prescribed_drive
+from ..core.rotations import cross, skew
 from ..bodies.basis import SimplySupportedPlate
 from ..scenes.methods import TRANSVERSE_BASES
 from ..core.state import InertialState
@@ -172,7 +171,7 @@ ROTATION_TOL = 1e-17
 #: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
 #: by milliradians per step at the steps this method is stable for).
 ROTATION_MAX_ANGLE = 1.0
-#: The works a step integrates (:meth:`TrigCore.step_work`): the drive's, the damping's dissipation, the base's,
+#: The works a step integrates (:func:`tricontact.sim.integrators.trig_kernel._substep_work`): the drive's, the damping's dissipation, the base's,
 #: the ``[load]``'s.
 N_WORKS = 4
 #: A last step shorter than this fraction of dt is merged into the one before it.
@@ -212,15 +211,6 @@ def phi_functions(h_omega: np.ndarray):
         s, c = np.sin(h_omega), np.cos(h_omega)
         direct = (s / h_omega, (1.0 - c) / x2, (h_omega - s) / (x2 * h_omega))
     return tuple(np.where(small, ser, d) for ser, d in zip(out, direct))
-
-
-def _rotation(phi) -> np.ndarray | None:
-    """``exp([phi])`` (3, 3) (:func:`tricontact.sim.core.rotations.rotvec_matrix`); None for a non-finite phi
-    or one larger than :data:`ROTATION_MAX_ANGLE` (a diverging step)."""
-    th2 = float(phi @ phi)
-    if not th2 <= ROTATION_MAX_ANGLE * ROTATION_MAX_ANGLE:
-        return None
-    return rotvec_matrix(phi)
 
 
 #: Terms of the Taylor series of :func:`_expm_batch`, and the norm its matrices are scaled below: the
@@ -289,10 +279,6 @@ class _Weights:
         self.qa, self.qb = h * h * (c2 - c3), h * h * c3
         self.pa, self.pb = h * (c1 - c2), h * c2
 
-    def full(self, cart: float, modal: np.ndarray) -> np.ndarray:
-        """A weight on ``[v (3), omega (3), eta_dot (NM)]``: ``cart`` on v, 0 on omega, ``modal``."""
-        return np.concatenate([[cart] * 3, [0.0] * 3, modal])
-
 
 class TrigCore:
     """The model's constants and one step of the method (module docstring).
@@ -310,11 +296,8 @@ class TrigCore:
         plate = getattr(basis, "plate", basis)   # a flexible cart's modes come after the plate's (WithCartModes)
         self.sine_tables = isinstance(plate, SimplySupportedPlate)
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
-        #: otherwise (the truss) a foot's material point solves ``P + u_xy(P) eta = F_xy`` (:meth:`material`).
+        #: otherwise (the truss) a foot's material point solves ``P + u_xy(P) eta = F_xy`` (:meth:`material_points`).
         self.transverse = model.scene.plate.basis in TRANSVERSE_BASES
-        #: The last material solve, ``(F, eta, (P, sample, A))``: a memo for the same feet and modes and the
-        #: next solve's start (:meth:`material`).
-        self._material_last = None
         self.basis = basis
         #: A flexible cart in its mean axes (:func:`tricontact.sim.bodies.flexible_cart.mean_axes`): its free-free
         #: modes' displacements at the feet (3, 3, NM), b2, zero in the plate's columns, or None (a rigid cart).
@@ -334,6 +317,10 @@ class TrigCore:
         else:
             self.kx = self.ky = None
             self.amp = 1.0                        # mode shapes as the basis gives them (the filter may scale them)
+        #: What ``basis.evaluate``'s shapes carry of :attr:`amp` already (the analytic plate's amplitude), so that
+        #: ``amp / evaluate_scale`` scales them as the step does.
+        self.evaluate_scale = (np.concatenate([np.broadcast_to(plate.amplitude, plate.kx.shape), np.ones(self.n_cart)])
+                               if self.sine_tables else 1.0)
         self.Omega = np.sqrt(model.omega2)
         self.omega2 = model.omega2
         #: Modal damping 2 zeta Omega (NM,) 1/s, or None (the truss's ``damping_ratio``: exact in the step).
@@ -342,7 +329,7 @@ class TrigCore:
         #: :data:`DRIVE_ROW` holds ``xi1 = s_ref(t)``.
         self.prescribed = prescribed_drive(model)
         #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
-        #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_force`).
+        #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_forces`).
         self.controller = None if self.prescribed is not None else model.controller
         #: The drive's reference profile (PD or prescribed), or None.
         self.profile = None if model.controller is None else model.controller.profile
@@ -355,7 +342,7 @@ class TrigCore:
             self.load = np.concatenate([model.load.force + model.mass * model.load.gravity, np.zeros(3),
                                         model.load.modal])
         #: The moving base (:class:`tricontact.sim.bodies.base_motion.MovingBase`) or None: its fictitious forces
-        #: (:meth:`base_force`) join the applied forces of the state with the drive's (:meth:`applied_force`).
+        #: (:meth:`base_force`) join the applied forces of the state with the drive's.
         self.base = model.base
         #: Whether the step has applied forces (the drive, the moving base, the load).
         self.applies = self.controller is not None or self.base is not None or self.load is not None
@@ -411,45 +398,6 @@ class TrigCore:
                                         [_Weights(float(tau), self.Omega, self.damping) for tau in taus])
         return q
 
-    def step_work(self, h: float, t: float, t_piece: float, start: dict, end: dict) -> np.ndarray:
-        """``(W_drive, D_damping, W_base, W_load)`` (:data:`N_WORKS`,) J over one step of length h (s, signed) from
-        ``start`` (``x, R, v, L, eta, eta_dot``) at time t (s) to ``end`` (:meth:`step`'s result): the powers of
-        the drive (its force at the state, :meth:`drive_force`, on the velocities ``[v, omega, eta_dot]``; a
-        prescribed drive's, its row's force ``lam G`` linear in the step as the step takes it), of
-        the damping (``sum c eta_dot^2``) and of the moving base's reactions (:meth:`base_power`, with the
-        step's force at the node) integrated by :meth:`quadrature` along the step's own motion: the modes'
-        exact response to the step's linear force ``f_a -> f_b``, the cart's translation and angular
-        momentum under it, its rotation ``exp(tau [w_bar]) R``.  That motion is the same run backward from
-        the end, so the step with its work is symmetric and trig4's composition integrates the work to
-        order 4 as it does the state.  The load's work is its force times the step's displacement (exact)."""
-        taus, wts, modal = self.quadrature(h)
-        fa, fb = end["fa"], end["fb"]
-        df = (fb - fa) / h
-        x0, R0, v0, L0, e0, d0 = (start[k] for k in ("x", "R", "v", "L", "eta", "eta_dot"))
-        m = self.m
-        out = np.zeros(N_WORKS)
-        if self.load is not None:
-            out[3] = self.load[:3] @ (end["x"] - x0) + self.load[6:] @ (end["eta"] - e0)
-        prescribed = self.prescribed is not None
-        for tau, w, W in zip(taus.tolist(), wts.tolist(), modal):
-            f = fa + df * tau
-            eta_dot = W.msin * e0 + W.cos_d * d0 + W.pa * fa[6:] + W.pb * f[6:]
-            x = R = v = omega = eta = None                     # the configuration: only the applied forces need it
-            if self.applies or prescribed:
-                eta = W.cos * e0 + W.sin_over * d0 + W.qa * fa[6:] + W.qb * f[6:]
-                x = x0 + tau * v0 + (0.5 * tau * tau) * fa[:3] / m + (tau * tau * tau / 6.0) * df[:3] / m
-                v = v0 + tau * fa[:3] / m + (0.5 * tau * tau) * df[:3] / m
-                L = L0 + tau * fa[3:6] + (0.5 * tau * tau) * df[3:6]
-                R = rotvec_matrix(tau * end["wbar"]) @ R0
-                omega = R @ (self.Ib_inv @ (R.T @ L))
-            out[:2] += w * np.array(self.power(t + tau, x, R, v, omega, eta, eta_dot, t_piece))
-            if prescribed:
-                fd = end["fd_a"] + (end["fd_b"] - end["fd_a"]) * (tau / h)
-                out[0] += w * (fd[:3] @ v + fd[3:6] @ omega + fd[6:] @ eta_dot)
-            if self.base is not None:
-                out[2] += w * self.base_power(t + tau, x, R, v, omega, eta, eta_dot, f)
-        return out
-
     def base_power(self, t: float, x, R, v, omega_s, eta, eta_dot, f) -> float:
         """The power P (W) of the base's reactions, ``v0 . F + omega . G`` of
         :mod:`tricontact.sim.observables.base_energy` (``F = int a dm``, ``G = int r x a dm`` over both bodies),
@@ -472,15 +420,6 @@ class TrigCore:
         G = (cross(centre, bs.a0) + axial(pl.second_moment(eta) @ B.T) + 2.0 * axial(pl.moment_of(eta, eta_dot) @ Wx.T)
              + axial(pl.moment_of(eta, eta_ddot)) + cross(x, fc[:3]) + fc[3:6])
         return float(bs.v0 @ F + w @ G)
-
-    def power(self, t: float, x, R, v, omega, eta, eta_dot, t_piece: float | None = None) -> tuple[float, float]:
-        """``(P_drive, P_damping)`` W at a state at time t (s) (``omega`` the space-frame angular velocity):
-        the drive's generalised force (:meth:`drive_force`) on the velocities ``[v, omega, eta_dot]``, and the
-        damping's ``sum c eta_dot^2``; 0 for what the model does not have (the configuration is unused
-        without a drive).  :meth:`powers` of one state."""
-        config = (None if a is None else a[None] for a in (x, R, v, omega, eta))   # None without a drive
-        drive, damping = self.powers(np.array([t]), *config, eta_dot[None], [t_piece])[0]
-        return float(drive), float(damping)
 
     def powers(self, times, x, R, v, omega, eta, eta_dot, t_pieces=None) -> np.ndarray:
         """:meth:`power` of K states at the times ``times`` (K,) s (``x``, ``v``, ``omega`` (K, 3), ``R`` (K, 3, 3),
@@ -526,71 +465,9 @@ class TrigCore:
             out += np.einsum("...ij,...pj->...pi", R, np.einsum("pcn,...n->...pc", self.foot_modes, eta_dot))
         return out
 
-    def rows(self, x, R, eta):
-        """Constraint values ``g`` (nr,) m, gradient ``G`` (nr, 6 + NM) and the feet's levers ``r`` (3, 3).
-
-        Rows in the order A.y, B.y, A.z, B.z, C.z (:data:`ROW_FOOT`), with a prescribed drive then its row
-        :data:`DRIVE_ROW`, whose value is ``xi1`` itself (the step subtracts the reference); ``G`` acts on
-        ``[v, omega_space, eta_dot]``; also returns the feet ``F`` (3, 3), m.  Planar, the rail rows
-        are zero (``g`` and ``G``).  The sines and
-        cosines come from tables of the harmonics i pi x / a, k pi y / b at the three feet
-        (I + K of each instead of NM), gathered per mode.
-        """
-        r = self.levers(R, eta)
-        F = x + r
-        if self.sine_tables:
-            SX, SY = self.tables(F)
-            unit = SX[0] * SY[0]                     # psi / amplitude at the feet
-            ae = self.amp * eta
-            w = (unit @ ae).tolist()
-            wx = (SX[1] * SY[0]) @ (self.kx * ae)
-            wy = (SX[0] * SY[1]) @ (self.ky * ae)
-            psi = self.amp * unit
-        elif self.transverse:                        # any transverse basis: u = psi e3 at the feet
-            smp = self.basis.evaluate(F[:, 0], F[:, 1])
-            psi = self.amp * smp.u[:, 2, :]
-            w = (psi @ eta).tolist()
-            wx, wy = (self.amp * smp.ux[:, 2, :]) @ eta, (self.amp * smp.uy[:, 2, :]) @ eta
-        else:
-            return self._general_rows(F, r, eta)
-        f = F.tolist()
-        rail = 0.0 if self.planar else 1.0
-        g = np.array([rail * (f[0][1] - self.yr), rail * (f[1][1] - self.yr),
-                      f[0][2] - w[0], f[1][2] - w[1], f[2][2] - w[2], f[0][0]][:self.nr])
-        D = self._D0.copy()
-        D[2:5, 0] = -wx
-        D[2:5, 1] = -wy
-        G = np.zeros((self.nr, 6 + self.nm))
-        G[:, :3] = D
-        G[:, 3:6] = cross(r[self.row_foot], D)
-        np.negative(psi, out=G[2:5, 6:])
-        if self.foot_modes is not None:              # the cart's modes move the feet: d . R Psi_k on every row
-            G[:, 6:] += np.einsum("rc,rcn->rn", D @ R, self.foot_modes[self.row_foot])
-        return g, G, r, F
-
-    def material(self, F: np.ndarray, eta: np.ndarray):
-        """The material points ``P`` (3, 2) m of the feet ``F`` (3, 3) m on a body whose modes move its
-        face in its plane (the truss): ``P + u_xy(P) eta = F_xy`` by Newton's method from ``F_xy``, with
-        the body's point evaluation (``basis.evaluate``; the filter's ``amp`` on eta); the same feet and
-        modes as the last call return its result.
-
-        Returns ``(P, sample, A)``: the modes at P (:class:`tricontact.sim.bodies.basis.ModalSample`, as
-        the basis gives them) and the in-plane part (3, 2, 2) of the deformed tangents
-        ``A = [t_x, t_y]_xy = I + [u_x eta, u_y eta]_xy``, Eq. 19-20.
-        """
-        last = self._material_last
-        if last is not None and np.array_equal(last[0], F) and np.array_equal(last[1], eta):
-            return last[2]                          # the same feet and modes: the rows' solve, reused by the drive
-        # From F_xy, or the last solve moved with the feet (a Newton iterate, the next step: one or two
-        # evaluations fewer); the start changes only how fast it converges.
-        P = np.array(F[:, :2], dtype=float) if last is None else last[2][0] + (F[:, :2] - last[0][:, :2])
-        P, smp, A = self.material_points(P[None], F[None], eta[None])
-        solved = (P[0], smp, A[0])
-        self._material_last = (np.array(F, dtype=float), np.array(eta, dtype=float), solved)
-        return solved
-
     def material_points(self, P: np.ndarray, F: np.ndarray, eta: np.ndarray):
-        """:meth:`material` for K states at once, Newton's method from the guesses ``P`` (K, 3, 2) m, the feet
+        """The feet's material points on a body whose modes move its face in its plane (the truss), ``P + u_xy(P)
+        eta = F_xy``, for K states at once, Newton's method from the guesses ``P`` (K, 3, 2) m, the feet
         ``F`` (K, 3, 3) m and the modes ``eta`` (K, NM); one point evaluation of the 3 K points per iteration.
         Returns ``(P (K, 3, 2), sample, A (K, 3, 2, 2))``, the sample of the 3 K points in state order (its
         arrays (3 K, 3, NM))."""
@@ -609,53 +486,8 @@ class TrigCore:
             P = P - np.linalg.solve(A, res[..., None])[..., 0]
         return P, smp, A
 
-    def _general_rows(self, F, r, eta):
-        """:meth:`rows` on a body with in-plane mode components (the truss).
-
-        With the feet's material points P (:meth:`material`), the five constraints of the
-        module docstring read ``g = [P_A.y - y_r, P_B.y - y_r, F_k.z - u_z(P_k) eta]``; by implicit
-        differentiation of ``P + u_xy(P) eta = F_xy``, a row's gradient on the foot is
-        ``d = (A^-T e_y, 0)`` (a rail) or ``(-A^-T (w_x, w_y), 1)`` (the surface, the deformed
-        normal scaled to unit z), and its modal part ``-d . U(P)``: the transverse rows of
-        :meth:`rows` when u_xy = 0.
-        """
-        P, smp, A = self.material(F, eta)
-        ae = self.amp * eta
-        At = np.transpose(A, (0, 2, 1))
-        slope = np.stack([smp.ux[:, 2, :] @ ae, smp.uy[:, 2, :] @ ae], axis=1)     # (w_x, w_y) (3, 2)
-        D = np.zeros((self.nr, 3))
-        D[:2, :2] = np.linalg.solve(At[:2], np.broadcast_to([0.0, 1.0], (2, 2))[:, :, None])[:, :, 0]
-        D[2:5, :2] = -np.linalg.solve(At, slope[:, :, None])[:, :, 0]
-        D[2:5, 2] = 1.0
-        g = np.concatenate([P[:2, 1] - self.yr, F[:, 2] - smp.u[:, 2, :] @ ae, P[:1, 0]])[:self.nr]
-        if self.prescribed is not None:                   # xi1 = P_A.x: d = (A^-T e_x, 0)
-            D[DRIVE_ROW, :2] = np.linalg.solve(At[0], [1.0, 0.0])
-        U = self.amp * smp.u[self.row_foot]                    # (nr, 3, NM): each row's foot
-        G = np.empty((self.nr, 6 + self.nm))
-        G[:, :3] = D
-        G[:, 3:6] = cross(r[self.row_foot], D)
-        G[:, 6:] = -np.einsum("rc,rcn->rn", D, U)
-        return g, G, r, F
-
-    def contact_coordinates(self, F, Fdot, eta, eta_dot):
-        """``xi`` (4,) m and ``xi_dot`` (4,) m/s, the material points of the feet (A.x, B.x, C.x, C.y) and
-        their rates, from the feet ``F`` (3, 3) m and their velocities ``Fdot`` (3, 3) m/s: the feet's
-        own x, y on a transverse body; on the truss from :meth:`material`, ``P_dot = A^-1 (Fdot_xy -
-        u_xy(P) eta_dot)``.  Planar, (6,) each: the x, y of A, B, C."""
-        xi, xi_dot = self.contact_coordinates_many(F[None], Fdot[None], eta[None], eta_dot[None],
-                                                   self._material_one(F, eta))
-        return xi[0], xi_dot[0]
-
-    def _material_one(self, F, eta):
-        """:meth:`material` of one state's feet as the K = 1 result of :meth:`material_points` (its memo kept), or
-        None on a transverse body."""
-        if self.transverse:
-            return None
-        P, smp, A = self.material(F, eta)
-        return P[None], smp, A[None]
-
     def contact_coordinates_many(self, F, Fdot, eta, eta_dot, solved=None):
-        """:meth:`contact_coordinates` of K states: ``xi``, ``xi_dot`` (K, 4) (planar (K, 6)) from ``F``, ``Fdot``
+        """The contact coordinates of K states (the feet's material points A.x, B.x, C.x, C.y and their rates): ``xi``, ``xi_dot`` (K, 4) (planar (K, 6)) from ``F``, ``Fdot``
         (K, 3, 3) and ``eta``, ``eta_dot`` (K, NM); on the truss the material points of :meth:`material_points`
         (or ``solved``, its result for these feet)."""
         K = len(F)
@@ -670,24 +502,10 @@ class TrigCore:
         return (np.stack([P[:, 0, 0], P[:, 1, 0], P[:, 2, 0], P[:, 2, 1]], axis=1),
                 np.stack([Pd[:, 0, 0], Pd[:, 1, 0], Pd[:, 2, 0], Pd[:, 2, 1]], axis=1))
 
-    def drive_force(self, t: float, x, R, v, omega_s, eta, eta_dot, t_piece: float | None = None) -> np.ndarray:
-        """The MT drive's generalised force (6 + NM,) on ``[x, rotation, eta]`` at a state at time t (s).
-
-        The controller's force F (N, :meth:`tricontact.sim.bodies.drive.Controller.force`) of ``s = xi1``
-        and its rate (:meth:`contact_coordinates`) acts along the deformed rail's unit tangent ``t_x``
-        at A1 on the cart at the foot A2 (force and moment ``r_A x F t_hat``) and, reacting, on the body
-        at A1 (``-U(A1)^T F t_hat``): ``Phi_A^T (F t_hat)`` of :func:`tricontact.sim.bodies.drive.applied_loads`
-        in these coordinates.
-        """
-        r = self.levers(R, eta)
-        F = x + r
-        return self.drive_forces(np.array([t]), F[None], r[None], v[None], omega_s[None], eta[None], eta_dot[None],
-                                 [t_piece], self._material_one(F, eta))[0]
-
     def drive_forces(self, times, F, r, v, omega_s, eta, eta_dot, t_pieces=None, solved=None) -> np.ndarray:
-        """:meth:`drive_force` of K states (K, 6 + NM) at the times ``times`` (K,) s: feet ``F`` and their levers
+        """The MT drive's generalised force ``Phi_A^T (F t_hat)`` on ``[x, rotation, eta]`` of K states (K, 6 + NM) at the times ``times`` (K,) s: feet ``F`` and their levers
         ``r`` (K, 3, 3), ``v``, ``omega_s`` (K, 3), ``eta``, ``eta_dot`` (K, NM); ``t_pieces`` (K,) or None
-        (:meth:`drive_force`'s ``t_piece`` per state, None: the piece holding t), ``solved`` the truss's material
+        (the drive's profile piece per state, None: the piece holding t), ``solved`` the truss's material
         points of these feet, or None.  (No flexible cart: a drive with one is refused.)"""
         K = len(F)
         if not self.transverse and solved is None:
@@ -703,10 +521,11 @@ class TrigCore:
         else:
             smp = self.basis.evaluate(xi[:, 0], np.full(K, self.yr))
             U, Ux = smp.u, smp.ux
-        tx = np.einsum("kcn,kn->kc", Ux, self.amp * eta)          # the deformed rail's tangent at A1
+        amp = self.amp / self.evaluate_scale
+        tx = np.einsum("kcn,kn->kc", Ux, amp * eta)          # the deformed rail's tangent at A1
         tx[:, 0] += 1.0
         f_vec = (force / np.linalg.norm(tx, axis=1))[:, None] * tx
-        return np.concatenate([f_vec, cross(r[:, 0], f_vec), -np.einsum("kcn,kc->kn", self.amp * U, f_vec)], axis=1)
+        return np.concatenate([f_vec, cross(r[:, 0], f_vec), -np.einsum("kcn,kc->kn", amp * U, f_vec)], axis=1)
 
     def base_force(self, t: float, x, R, v, omega_s, eta, eta_dot) -> np.ndarray:
         """The moving base's fictitious generalised force (6 + NM,) on ``[x, rotation, eta]`` at a state at
@@ -733,153 +552,6 @@ class TrigCore:
         out[3:6] = -(I_s @ (al + cross(om, omega_s)) + cross(W, I_s @ W) - cross(omega_s, I_s @ omega_s))
         out[6:] = -self.base.plate.modal_inertial_force(bs, eta, eta_dot)
         return out
-
-    def applied_force(self, t: float, x, R, v, omega_s, eta, eta_dot, t_piece: float | None = None) -> np.ndarray:
-        """The applied generalised forces of the state (6 + NM,) at time t (s): the drive's
-        (:meth:`drive_force`), the moving base's (:meth:`base_force`) and the load's (constant), each where the
-        model has it (:attr:`applies`: at least one)."""
-        out = np.zeros(6 + self.nm) if self.load is None else self.load.copy()
-        if self.controller is not None:
-            out += self.drive_force(t, x, R, v, omega_s, eta, eta_dot, t_piece)
-        if self.base is not None:
-            out += self.base_force(t, x, R, v, omega_s, eta, eta_dot)
-        return out
-
-    def _block(self, Ga, Gb, wt: float, Is_inv: np.ndarray, we: np.ndarray) -> np.ndarray:
-        """``Gb diag(wt/m, wt Is^-1, we) Ga^T`` (nr, nr): d(Gb-rows of the update)/d(lambda on Ga-rows)."""
-        return ((wt / self.m) * Gb[:, :3] @ Ga[:, :3].T + Gb[:, 3:6] @ (wt * Is_inv) @ Ga[:, 3:6].T
-                + (Gb[:, 6:] * we) @ Ga[:, 6:].T)
-
-    # ------------------------------------------------------------------ one step
-    def step(self, h: float, x, R, quat, v, L, eta, eta_dot, G0, lam_guess, G1_guess=None, t: float = math.nan,
-             t_piece: float | None = None):
-        """One step of length h (s) from a state on the constraints with gradient ``G0``.
-
-        ~90 lines: the Newton loop of one step and its closed-form updates (the module docstring's
-        three bullets, in order), which share the iterate's state; the compiled translation
-        (:func:`tricontact.sim.integrators.trig_kernel._step`) follows it line by line.
-
-        ``lam_guess`` (2 nr,) and ``G1_guess`` (the rows at the step's end; default ``G0``)
-        start Newton's iteration; with good guesses one evaluation of the plate suffices.  ``t``: the
-        step's start time, s (a drive's reference and the base's law; unused without them); ``t_piece`` a
-        time inside the whole step (a composition's, default this step's middle): the drive's reference is
-        that of the profile's piece holding it (its corners are step ends).  The applied forces of the
-        state (:meth:`applied_force`: the drive's, the moving base's fictitious ones) join the contact
-        forces at both ends, their end value taken at each iterate's end state until it moves by less
-        than :data:`DRIVE_FORCE_TOL`.
-
-        A prescribed drive's row holds ``xi1 = s_ref`` and its rate ``v_ref`` at the step's end (the reference
-        of the profile's piece holding ``t_piece``).
-
-        Returns a dict of the end state (``x, R, quat, v, L, eta, eta_dot``, ``G`` at the
-        end, the feet ``F`` and levers ``r``), the multipliers ``lam`` (2 nr,) N, the
-        generalised forces ``fa``, ``fb`` (6 + NM,) at the step's ends and the prescribed drive's part of
-        them ``fd_a``, ``fd_b`` (zero without one); or None when Newton's method does not converge.
-        """
-        W = self.weights(h)
-        e_free = W.cos * eta + W.sin_over * eta_dot
-        ed_free = W.msin * eta + W.cos_d * eta_dot
-        x_free = x + h * v
-        m = self.m
-        lam = np.array(lam_guess, dtype=float)
-        G1 = G0 if G1_guess is None else G1_guess
-        lu = None
-        Is_inv = R @ self.Ib_inv @ R.T              # space-frame inverse inertia at the start
-        wbar = Is_inv @ L
-        hh6, h2 = h * h / 6.0, h / 2.0
-        wq_b = W.full(hh6 / m, W.qb)                      # end-force weights on [v, ., eta_dot]
-        wp_b = W.full(h2 / m, W.pb)
-        u1 = np.empty(6 + self.nm)
-        nr = self.nr
-        J = np.empty((2 * nr, 2 * nr))
-        Ib_inv = self.Ib_inv
-        previous = np.inf
-        drive = self.applies
-        t_piece = t + 0.5 * h if t_piece is None else t_piece
-        if drive:                                   # the applied forces at the start, and the end's first guess
-            fd_a = self.applied_force(t, x, R, v, Is_inv @ L, eta, eta_dot, t_piece)
-            fd_b = fd_a
-        if self.prescribed is not None:             # the end's reference (s, v) of the prescribed row
-            s_end, v_end, _ = reference_on_piece(self.profile, t + h, t_piece)
-        for it in range(NEWTON_MAX_ITER):
-            fa = lam[:nr] @ G0
-            fb = lam[nr:] @ G1
-            if drive:
-                fa = fa + fd_a
-                fb = fb + fd_b
-            s6 = (2.0 * hh6) * (fa[:6] + 0.5 * fb[:6])      # h^2 (f_a/3 + f_b/6), cart rows
-            p6 = h2 * (fa[:6] + fb[:6])                     # h (f_a + f_b)/2
-            x1 = x_free + s6[:3] / m
-            Lbar = L + s6[3:] / h
-            u1[:3] = v + p6[:3] / m
-            L1 = L + p6[3:]
-            for _ in range(ROTATION_MAX_ITER):              # w_bar at the mid rotation
-                E = _rotation(h2 * wbar)
-                if E is None:
-                    return None                             # diverging: a clean failure
-                Rm = E @ R
-                w_new = Rm @ (Ib_inv @ (Rm.T @ Lbar))
-                dw = np.abs(w_new - wbar).max()
-                wbar = w_new
-                if dw <= ROTATION_TOL:
-                    break
-            E = _rotation(h * wbar)
-            if E is None:
-                return None
-            R1 = E @ R
-            e1 = e_free + W.qa * fa[6:] + W.qb * fb[6:]
-            u1[6:] = ed_free + W.pa * fa[6:] + W.pb * fb[6:]
-            u1[3:6] = R1 @ (Ib_inv @ (R1.T @ L1))
-            g1, G1n, r1, F1 = self.rows(x1, R1, e1)
-            gd1 = G1n @ u1
-            if self.prescribed is not None:
-                g1[DRIVE_ROW] -= s_end
-                gd1[DRIVE_ROW] -= v_end
-            self.newton_iterations += 1
-            # The end force was applied along the previous iterate's rows G1, and with the applied forces at
-            # the previous iterate's end state; to first order, the residual had it been applied along the new
-            # rows G1n and with the applied forces at this iterate's end (removes both lags; the second cut
-            # mt-truss's Newton iterations at trig4 dt 0.05 s over 10 s from 2302 to 1396, X the same to 3e-13 m).
-            dfb = lam[nr:] @ (G1n - G1)
-            settled = True
-            if drive:                                   # the applied end force at this iterate's end state
-                fd_new = self.applied_force(t + h, x1, R1, u1[:3], u1[3:6], e1, u1[6:], t_piece)
-                dfb = dfb + (fd_new - fd_b)
-                settled = np.abs(fd_new - fd_b).max() <= DRIVE_FORCE_TOL
-                fd_b = fd_new
-            rot = Is_inv @ dfb[3:6]
-            res = np.concatenate([g1 + G1n @ (wq_b * dfb) + G1n[:, 3:6] @ (hh6 * rot),
-                                  gd1 + G1n @ (wp_b * dfb) + G1n[:, 3:6] @ (h2 * rot)])
-            a_res = np.abs(res)
-            pos = max(np.abs(g1).max(), a_res[:nr].max())
-            vel = max(np.abs(gd1).max(), a_res[nr:].max())
-            if not (math.isfinite(pos) and math.isfinite(vel)):
-                return None
-            if pos <= POSITION_TOL and vel <= self.velocity_tol and settled:
-                quat1 = quat_multiply(quat_from_rotvec(h * wbar), quat)
-                k = DRIVE_ROW if self.prescribed is not None else None
-                return dict(x=x1, R=R1, quat=quat1 / np.linalg.norm(quat1), v=u1[:3].copy(), L=L1, wbar=wbar,
-                            omega_s=u1[3:6].copy(), eta=e1, eta_dot=u1[6:].copy(), G=G1n, F=F1, r=r1,
-                            lam=lam, fa=fa, fb=fb,
-                            fd_a=0.0 * fa if k is None else lam[k] * G0[k],
-                            fd_b=0.0 * fb if k is None else lam[nr + k] * G1[k])
-            size = pos + abs(h) * vel                       # residual in m (h < 0 in trig4's middle substep)
-            if size > SLOW_RATE * previous:                 # slow: the Jacobian at the current rows
-                lu = None
-            previous = size
-            if lu is None:
-                J[:nr, :nr] = self._block(G0, G1n, h * h / 3.0, Is_inv, W.qa)
-                J[:nr, nr:] = self._block(G1n, G1n, hh6, Is_inv, W.qb)
-                J[nr:, :nr] = self._block(G0, G1n, h2, Is_inv, W.pa)
-                J[nr:, nr:] = self._block(G1n, G1n, h2, Is_inv, W.pb)
-                if self.planar:                             # the rail rows: identity, their multipliers 0
-                    rails = np.array(RAIL_ROWS + tuple(nr + i for i in RAIL_ROWS))
-                    J[rails, rails] = 1.0
-                lu = dgetrf(J)[:2]
-            lam = lam - dgetrs(lu[0], lu[1], res)[0]
-            G1 = G1n
-        return None
-
 
 def _per_state(U: np.ndarray, e: np.ndarray) -> np.ndarray:
     """``sum_n U[3 k + p, c, n] e[k, n]``: a sample of K states' three points (3 K, C, NM) against their modal

@@ -1,89 +1,57 @@
-"""A compiled (numba) inner loop of the trig / trig4 step: the fast path of ``ConstrainedTrig.advance_many``.
+"""The step of trig / trig4 / trig6, written once in the numba-compilable subset of numpy.
 
-Issue 4 allows numba "only with a measured gain and a pure-numpy path that still works": the
-numpy code of :mod:`tricontact.sim.integrators.trig_core` and :mod:`tricontact.sim.integrators.trig` stays the
-reference and the fallback, and this module translates it into loops over plain float64 / int64
-arrays and scalars, helper by helper.  It imports nothing of the project: the solver
-(:meth:`tricontact.sim.integrators.trig.ConstrainedTrig.advance_many`) gathers its constants and calls
-:func:`_advance`.
+The physics of :mod:`tricontact.sim.integrators.trig_core`'s module docstring (paper Eq. 15-17 and 25-28): the
+body's point evaluation (:func:`_shapes_at`, one branch per body kind: the analytic plate's sine tables, nodal
+BFS modes, the truss), the feet-on-surface rows (:func:`_rows`; the truss's material points :func:`_material`),
+the applied forces (:func:`_drive_force`, :func:`_base_force`, the load), one step's Newton iteration with its
+closed-form updates (:func:`_step`), the work along a step (:func:`_substep_work`) and a batch of steps with its
+predictor and checks (:func:`_advance`).  :meth:`tricontact.sim.integrators.trig.ConstrainedTrig.advance_many`
+gathers the constants (:class:`Body` and arrays) once per solver and calls :func:`_advance`.  The weights of each
+substep length (the phi-functions, ``trig_core._Weights``) and the step ends are computed in Python and passed in.
 
-================================================  ======================================
-the numpy reference                               here
-================================================  ======================================
-``trig_core.TrigCore.tables``, ``.rows``          :func:`_rows`
-``fe_plate.NodalPlateModes.evaluate``             :func:`_nodal_surface`
-``truss.CantileverTruss.evaluate``                :func:`_truss_sample`
-``trig_core.TrigCore.material``                   :func:`_material`
-``trig_core.TrigCore._general_rows``              :func:`_truss_rows`
-``trig_core.TrigCore.contact_coordinates``        :func:`_foot_rates` (in :func:`_pack`)
-``trig_core.TrigCore.drive_force``                :func:`_drive_force`, :func:`_reference`
-``trig_core.TrigCore.base_force``                 :func:`_base_force`, :func:`_base_state` (``BaseMotion.at``)
-``trig_core.TrigCore.applied_force``              :func:`_applied_force`
-``trig_core.TrigCore.base_power``                 :func:`_base_power`, :func:`_plate_moment`, :func:`_axial_abt`
-``trig_core.TrigCore._block``                     :func:`_block`, :func:`_modal_blocks`, :func:`_modal_blocks_all`
-``trig_core.TrigCore.step`` (Newton, rotation)    :func:`_step`, :func:`_rotation`
-``trig_core.TrigCore.step_work``                  :func:`_substep_work`
-``trig.ConstrainedTrig._unpack`` / ``_pack``      :func:`_unpack`, :func:`_pack`
-``trig.ConstrainedTrig._numpy_step``              :func:`_advance` (the substeps, predictor, checks)
-``dgetrf`` / ``dgetrs``                           :func:`_lu_factor`, :func:`_lu_solve`
-================================================  ======================================
-
-Not translated: the phi-functions.  The weights of every distinct substep length (one for
-``trig``, three for ``trig4``'s triple jump, more when a step ends on ``t_bound`` or the step
-length moves by an ulp with t) come from ``TrigCore.weights`` (:class:`tricontact.sim.integrators.trig_core._Weights`),
-computed in Python and passed in as arrays, so they have one definition; so do the step ends
-(``ConstrainedTrig.step_ends``, which ``_numpy_step`` uses too).  Every tolerance and
-iteration limit is read from :mod:`tricontact.sim.integrators.trig_core` at each call and passed in as arguments: numba
-would freeze a global at compile time, and its cache is keyed on this file alone, so a
-changed constant there would otherwise keep its old value here.
-
-Agreement: the same operations in the same order where it is cheap to keep them; the sums
-over modes run in index order where numpy's BLAS blocks them (the Jacobian's 36 modal sums
-as three passes of twelve independent ones), and the 10 x 10 LU (12 x 12 with a prescribed drive) is a
-plain partial-pivoting one (LAPACK's dgetrf pivots the same way, rounds differently).  So the two paths agree to
-rounding, not bit for bit (tests/unit/test_trig_kernel.py measures it).  No ``fastmath``.
-``error_model="numpy"``: a zero pivot or a square root of a negative number gives inf / nan,
-as in numpy, which Newton's finiteness check then turns into a clean failure, rather than
-raising.  ``nogil``: a batch releases the GIL (the app's UI thread runs meanwhile).
-
-Import: numba is imported here only, inside ``try``; :mod:`tricontact.sim.integrators.trig` imports this module
-lazily, at the first batch of a run whose kernel is numba, so runs of other methods never pay
-numba's import.  Without numba the module imports, :data:`AVAILABLE` is False, the functions
-below stay plain (uncompiled) Python and are not called: ``advance_many`` takes its numpy
-path.  Compiled code is cached in ``sim/integrators/__pycache__`` (``cache=True``; numba's
-``NUMBA_CACHE_DIR`` moves it).  Start-up (``python -m benchmarks.trig_kernel``): the first
-compile of a cold cache takes 20-30 s; afterwards a process pays numba's import (0.15-0.3 s)
-and, at its first batch, numba's own initialisation and the cache load (0.3-0.45 s).
-
-Size: one module (~1050 lines, :func:`_step` ~170 and :func:`_advance` ~120 lines) because numba
-compiles and caches per file and inlines only what it sees: the translation stays one compilation
-unit, each function the counterpart of one numpy function named in the table above, its stages
-in the same order.
+Compiled with ``cache=True`` (numba caches per file, in ``sim/integrators/__pycache__``; ``NUMBA_CACHE_DIR``
+moves it), ``nogil`` (a batch releases the GIL), ``error_model="numpy"`` (a zero pivot or a square root of a
+negative number gives inf / nan, which Newton's finiteness check turns into a clean failure).  No ``fastmath``.
+The same functions run uncompiled: under ``NUMBA_DISABLE_JIT=1`` (debugging), without numba, and as the web UI's
+plain copy while the compiled kernel loads (:func:`tricontact.sim.integrators.trig._plain_kernel`, ``PLAIN``).
+Tolerances and iteration limits are passed in (``tol``, ``lim``), not read as globals: numba freezes a global at
+compile time and its cache is keyed on this file alone.  The module imports nothing of the project.
 """
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
 try:
     import numba
-except ImportError as exc:          # numba (a dependency) is missing or broken: the numpy loop runs
+except ImportError as exc:          # numba (a dependency) is missing or broken: the functions run as plain Python
     numba = None
     IMPORT_ERROR: str | None = str(exc)
 else:
     IMPORT_ERROR = None
 
-#: numba imports: the compiled kernel can run.
+#: numba imports (else the functions below stay plain Python).
 AVAILABLE: bool = numba is not None
 
 
 def _jit(fn):
     """``numba.njit`` with the module's options (module docstring); identity without numba."""
-    if numba is None:
+    if numba is None or globals().get("PLAIN"):        # the uncompiled copy (trig._plain_kernel)
         return fn
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
+
+#: The body and cart constants of the step (:func:`_rows`, :func:`_shapes_at`), built once per solver: the feet
+#: ``s`` (3, 3) m in b2 from the mass centre, the rails' ``yr`` m; the analytic plate's harmonics ``hx`` (I,),
+#: ``hy`` (K,) 1/m, mode -> harmonic ``ii``, ``kk`` (NM,), wavenumbers ``kx``, ``ky`` (NM,) 1/m; the modes' scale
+#: ``amp`` (NM,) (amplitude and filter); work ``tab``; the kind (:data:`KIND_SINES` ...); the nodal grid ``xs``,
+#: ``ys``, ``cell``, ``elements``, ``dofs`` (N, 4, NM); the truss's ``tb`` (NM, 6), ``fam`` (NM,), ``geo`` (2,);
+#: the material solves of the rows and of the work (``mat``, ``mat_w``, :func:`_material`); a flexible cart's
+#: shapes at the feet ``cps`` (3, 3, NM) in b2.  Placeholders of size 1 where the kind has none.
+Body = namedtuple("Body", ("s", "yr", "hx", "hy", "ii", "kk", "kx", "ky", "amp", "tab", "kind", "xs", "ys", "cell",
+                           "elements", "dofs", "tb", "fam", "geo", "mat", "mat_w", "cps"))
 
 #: Why :func:`_advance` stopped: index into :data:`REASONS` (``advance_many``'s reason strings).
 OK, NEWTON, NON_FINITE, LEFT_PLATE = 0, 1, 2, 3
@@ -133,11 +101,9 @@ _G_POOL = 6
 _SURFACE = 2
 _DRIVE_ROW = 5
 #: The rows the kernel always carries: the five and the prescribed drive's, an identity row (``g = 0``, ``G = 0``,
-#: ``J[i, i] = 1``, its multipliers 0) without one, as planar contact's rail rows are.  A constant: loops over the
-#: rows with a trip count known to the compiler are faster than over ``G.shape[0]`` (the paper scene's 1000 s of
-#: trig4 in 0.41-0.46 s, as with the five rows written as constants before, against 0.52 s with the count read
-#: from the rows; with a constant five, 0.33 s: a specialisation per row count is the next step);
-#: :func:`_advance` maps the numpy step's five rows and multipliers in and out.
+#: ``J[i, i] = 1``, its multipliers 0) without one, as planar contact's rail rows are.  A constant: loops with a trip
+#: count known to the compiler are faster than over ``G.shape[0]`` (docs/speed.md); :func:`_advance` maps the
+#: solver's five rows and multipliers in and out.
 _NR = 6
 
 
@@ -248,89 +214,110 @@ def _hermite(s, h, v, d):
 
 
 @_jit
-def _nodal_surface(F, eta, xs, ys, cell, elements, dofs, amp, g, G, hv):
-    """The surface rows of :func:`_rows` for a plate of nodal BFS modes (an FE plate, a mode file:
-    ``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``): per foot the element of the tensor grid
-    ``xs`` (NX,), ``ys`` (NY,) holding it (``cell`` (NX-1, NY-1) -> element, ``elements`` (E, 4) its
-    corner nodes counter-clockwise from the lower left), the Hermite products of the local
-    coordinates, and the nodal modes ``dofs`` (N, 4, NM) (w, w_x, w_y, w_xy per node).  ``hv`` (4, 4)
-    work: the Hermite values and slopes in x, then in y."""
-    nm = eta.size
-    nxs, nys = xs.size, ys.size
-    for k in range(3):
-        i = min(max(np.searchsorted(xs, F[k, 0], side="right") - 1, 0), nxs - 2)
-        j = min(max(np.searchsorted(ys, F[k, 1], side="right") - 1, 0), nys - 2)
-        hx, hy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
-        _hermite((F[k, 0] - xs[i]) / hx, hx, hv[0], hv[1])
-        _hermite((F[k, 1] - ys[j]) / hy, hy, hv[2], hv[3])
-        e = cell[i, j]
-        row = _SURFACE + k
-        psi = G[row, 6:]
-        for n in range(nm):
-            psi[n] = 0.0
-        wx_n = np.zeros(nm)
-        wy_n = np.zeros(nm)
-        for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
-            cx = 1 if (c == 1 or c == 2) else 0
-            cy = 1 if c >= 2 else 0
-            node = elements[e, c]
-            for q in range(4):                  # dofs w, w_x, w_y, w_xy
-                ax, ay = 2 * cx + (q & 1), 2 * cy + (q >> 1)
-                nv, nx_, ny_ = hv[0, ax] * hv[2, ay], hv[1, ax] * hv[2, ay], hv[0, ax] * hv[3, ay]
-                for n in range(nm):
-                    dn = dofs[node, q, n]
-                    psi[n] += nv * dn
-                    wx_n[n] += nx_ * dn
-                    wy_n[n] += ny_ * dn
-        w = wx = wy = 0.0
-        for n in range(nm):
-            ae = amp[n] * eta[n]
-            w += psi[n] * ae
-            wx += wx_n[n] * ae
-            wy += wy_n[n] * ae
-            psi[n] = psi[n] * -amp[n]
-        g[row] = F[k, 2] - w
-        G[row, 0], G[row, 1], G[row, 2] = -wx, -wy, 1.0
+def _truss_point(x, y, k, tb, fam, geo, U, UX, UY):
+    """``tricontact.sim.bodies.truss.CantileverTruss.evaluate`` at the rail-face point (x, y) m into point k of
+    ``U``, ``UX``, ``UY`` (K, 3, NM): the mode displacements (per component, mode) and their x- and y-derivatives,
+    as the basis gives them (the filter's ``amp`` not applied).  ``tb`` (NM, 6) the modes' constants
+    (:data:`_TB_B` ...), ``fam`` (NM,) 0 bending z, 1 bending y, 2 torsion (the module's ``FAMILIES``), ``geo``
+    (2,) the face's half width and the axis depth d, m."""
+    half, d = geo[0], geo[1]
+    Y = y - half
+    for n in range(fam.size):
+        b, norm = tb[n, _TB_B], tb[n, _TB_NORM]
+        z = b * x
+        c, sn = math.cos(z), math.sin(z)
+        if fam[n] == 2:                     # T_n = sin(k x) (cantilever_shape's torsion rows)
+            f, f1, f2 = norm * sn, norm * b * c, -norm * b * b * sn
+        else:                               # cantilever_shape, without cancellation
+            sigma = tb[n, _TB_SIGMA]
+            aez = tb[n, _TB_NUM] * math.exp(z - tb[n, _TB_BL]) / tb[n, _TB_DEN]
+            bez = 0.5 * (1.0 + sigma) * math.exp(-z)
+            f = norm * (aez + bez - c + sigma * sn)
+            f1 = norm * (b * (aez - bez + sn + sigma * c))
+            f2 = norm * (b * b * (aez + bez + c - sigma * sn))
+        for i in range(3):
+            U[k, i, n] = 0.0
+            UX[k, i, n] = 0.0
+            UY[k, i, n] = 0.0
+        if fam[n] == 0:                     # bending z: u = (-d w', 0, w)
+            U[k, 0, n], U[k, 2, n] = -d * f1, f
+            UX[k, 0, n], UX[k, 2, n] = -d * f2, f1
+        elif fam[n] == 1:                   # bending y: u = (-Y v', v, 0)
+            U[k, 0, n], U[k, 1, n] = -Y * f1, f
+            UX[k, 0, n], UX[k, 1, n] = -Y * f2, f1
+            UY[k, 0, n] = -f1
+        else:                               # torsion: u = (0, -d theta, Y theta)
+            U[k, 1, n], U[k, 2, n] = -d * f, Y * f
+            UX[k, 1, n], UX[k, 2, n] = -d * f1, Y * f1
+            UY[k, 2, n] = f
 
 
 @_jit
 def _truss_sample(P, tb, fam, geo, U, UX, UY):
-    """``tricontact.sim.bodies.truss.CantileverTruss.evaluate`` at the rail-face points ``P`` (3, 2) m: the
-    mode displacements ``U`` (3, 3, NM) (per point, component, mode) and their x- and y-derivatives
-    ``UX``, ``UY``, as the basis gives them (the filter's ``amp`` not applied).  ``tb`` (NM, 6) the
-    modes' constants (:data:`_TB_B` ...), ``fam`` (NM,) 0 bending z, 1 bending y, 2 torsion (the
-    module's ``FAMILIES``), ``geo`` (2,) the face's half width and the axis depth d, m."""
-    half, d = geo[0], geo[1]
+    """:func:`_truss_point` at the three rail-face points ``P`` (3, 2) m."""
     for k in range(3):
-        x, Y = P[k, 0], P[k, 1] - half
-        for n in range(fam.size):
-            b, norm = tb[n, _TB_B], tb[n, _TB_NORM]
-            z = b * x
-            c, sn = math.cos(z), math.sin(z)
-            if fam[n] == 2:                     # T_n = sin(k x) (cantilever_shape's torsion rows)
-                f, f1, f2 = norm * sn, norm * b * c, -norm * b * b * sn
-            else:                               # cantilever_shape, without cancellation
-                sigma = tb[n, _TB_SIGMA]
-                aez = tb[n, _TB_NUM] * math.exp(z - tb[n, _TB_BL]) / tb[n, _TB_DEN]
-                bez = 0.5 * (1.0 + sigma) * math.exp(-z)
-                f = norm * (aez + bez - c + sigma * sn)
-                f1 = norm * (b * (aez - bez + sn + sigma * c))
-                f2 = norm * (b * b * (aez + bez + c - sigma * sn))
-            for i in range(3):
-                U[k, i, n] = 0.0
-                UX[k, i, n] = 0.0
-                UY[k, i, n] = 0.0
-            if fam[n] == 0:                     # bending z: u = (-d w', 0, w)
-                U[k, 0, n], U[k, 2, n] = -d * f1, f
-                UX[k, 0, n], UX[k, 2, n] = -d * f2, f1
-            elif fam[n] == 1:                   # bending y: u = (-Y v', v, 0)
-                U[k, 0, n], U[k, 1, n] = -Y * f1, f
-                UX[k, 0, n], UX[k, 1, n] = -Y * f2, f1
-                UY[k, 0, n] = -f1
-            else:                               # torsion: u = (0, -d theta, Y theta)
-                U[k, 1, n], U[k, 2, n] = -d * f, Y * f
-                UX[k, 1, n], UX[k, 2, n] = -d * f1, Y * f1
-                UY[k, 2, n] = f
+        _truss_point(P[k, 0], P[k, 1], k, tb, fam, geo, U, UX, UY)
+
+
+@_jit
+def _sines_point(x, y, k, body, U, UX, UY):
+    """The analytic plate's modes ``sin(kx x) sin(ky y)`` (per unit amplitude: the amplitude is in ``body.amp``)
+    at (x, y) m into point k of ``U``, ``UX``, ``UY`` (K, 3, NM), the z component (u = psi e3: the in-plane ones
+    stay as allocated, zero); the harmonics' sines and cosines once per point in ``body.tab[:, 0]``, gathered per
+    mode by ``body.ii``, ``body.kk``."""
+    tab, hx, hy = body.tab, body.hx, body.hy
+    for j in range(hx.size):
+        tab[0, 0, j], tab[1, 0, j] = math.sin(x * hx[j]), math.cos(x * hx[j])
+    for j in range(hy.size):
+        tab[2, 0, j], tab[3, 0, j] = math.sin(y * hy[j]), math.cos(y * hy[j])
+    for n in range(body.ii.size):
+        i, j = body.ii[n], body.kk[n]
+        sx, cx, sy, cy = tab[0, 0, i], tab[1, 0, i], tab[2, 0, j], tab[3, 0, j]
+        U[k, 2, n], UX[k, 2, n], UY[k, 2, n] = sx * sy, body.kx[n] * (cx * sy), body.ky[n] * (sx * cy)
+
+
+@_jit
+def _nodal_point(x, y, k, body, U, UX, UY):
+    """Nodal BFS modes (an FE plate, a mode file: ``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``) at
+    (x, y) m into point k of ``U``, ``UX``, ``UY`` (K, 3, NM), the z component (the in-plane ones stay as
+    allocated, zero): the element of the tensor grid
+    ``body.xs`` (NX,), ``body.ys`` (NY,) holding the point (``body.cell`` -> element, ``body.elements`` (E, 4)
+    its corners counter-clockwise from the lower left), the Hermite products of the local coordinates and the
+    nodal modes ``body.dofs`` (N, 4, NM) (w, w_x, w_y, w_xy per node); ``body.tab[0]`` (4, 4) work."""
+    xs, ys, dofs, hv = body.xs, body.ys, body.dofs, body.tab[0]
+    i = min(max(np.searchsorted(xs, x, side="right") - 1, 0), xs.size - 2)
+    j = min(max(np.searchsorted(ys, y, side="right") - 1, 0), ys.size - 2)
+    hx, hy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
+    _hermite((x - xs[i]) / hx, hx, hv[0], hv[1])
+    _hermite((y - ys[j]) / hy, hy, hv[2], hv[3])
+    e = body.cell[i, j]
+    for n in range(dofs.shape[2]):
+        U[k, 2, n] = UX[k, 2, n] = UY[k, 2, n] = 0.0
+    for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
+        cx = 1 if (c == 1 or c == 2) else 0
+        cy = 1 if c >= 2 else 0
+        node = body.elements[e, c]
+        for q in range(4):                  # dofs w, w_x, w_y, w_xy
+            ax, ay = 2 * cx + (q & 1), 2 * cy + (q >> 1)
+            nv, nx_, ny_ = hv[0, ax] * hv[2, ay], hv[1, ax] * hv[2, ay], hv[0, ax] * hv[3, ay]
+            for n in range(dofs.shape[2]):
+                dn = dofs[node, q, n]
+                U[k, 2, n] += nv * dn
+                UX[k, 2, n] += nx_ * dn
+                UY[k, 2, n] += ny_ * dn
+
+
+@_jit
+def _shapes_at(body, x, y, k, U, UX, UY):
+    """The body's point evaluation, chosen by ``body.kind`` (:data:`KIND_SINES`, :data:`KIND_NODAL`,
+    :data:`KIND_TRUSS`): the mode shapes (K, 3, NM) and their x- and y-slopes at the material point (x, y) m into
+    point k of ``U``, ``UX``, ``UY``, per unit of ``body.amp``.  A new body kind adds one branch here."""
+    if body.kind == KIND_SINES:
+        _sines_point(x, y, k, body, U, UX, UY)
+    elif body.kind == KIND_NODAL:
+        _nodal_point(x, y, k, body, U, UX, UY)
+    else:
+        _truss_point(x, y, k, body.tb, body.fam, body.geo, U, UX, UY)
 
 
 @_jit
@@ -344,7 +331,7 @@ def _solve2(A, k, b0, b1, transposed):
 
 @_jit
 def _material(F, eta, amp, tb, fam, geo, tol, lim, mat):
-    """``TrigCore.material``: the feet's material points ``P`` (3, 2) m solving ``P + u_xy(P) eta = F_xy``
+    """The feet's material points ``P`` (3, 2) m solving ``P + u_xy(P) eta = F_xy``
     (Newton from the last solve moved with the feet, or from F_xy), with the modes at P and the
     in-plane tangents ``A = I + [u_x eta, u_y eta]_xy`` (3, 2, 2), into the work tuple ``mat`` =
     ``(P, F_last (3, 3), eta_last (NM,), has_last (1,), A, U, UX, UY, ae (NM,), res (3, 2))``; the same
@@ -399,7 +386,7 @@ def _material(F, eta, amp, tb, fam, geo, tol, lim, mat):
 
 @_jit
 def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
-    """``TrigCore._general_rows``: the rows' values ``g`` (nr,) and their foot directions and modal parts
+    """The truss's rows (trig_core's module docstring, bodies with in-plane mode components): the values ``g`` (nr,) and their foot directions and modal parts
     (``G[:, :3]``, ``G[:, 6:]``; the levers' columns are :func:`_rows`' own) from the material points
     (:func:`_material`): rail ``d = (A^-T e_y, 0)``, surface ``d = (-A^-T (w_x, w_y), 1)``, modal part
     ``-d . U(P)`` with the filter's ``amp``."""
@@ -436,7 +423,7 @@ def _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G):
 @_jit
 def _foot_rates(v, om, r, eta_dot, amp, mat, k):
     """The material rate ``P_dot`` of foot k, ``A^-1 (F_dot_xy - u_xy(P) eta_dot)`` with ``F_dot = v + om x
-    r_k`` (``TrigCore.contact_coordinates``), from the last :func:`_material` solve: (x, y) m/s."""
+    r_k``, from the last :func:`_material` solve: (x, y) m/s."""
     A, U = mat[4], mat[5]
     b0 = v[0] + (om[1] * r[k, 2] - om[2] * r[k, 1])
     b1 = v[1] + (om[2] * r[k, 0] - om[0] * r[k, 2])
@@ -448,18 +435,28 @@ def _foot_rates(v, om, r, eta_dot, amp, mat, k):
 
 
 @_jit
-def _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, r, F, out):
-    """``TrigCore.drive_force`` on the truss: the MT drive's generalised force ``out`` (6 + NM,) at a state
-    (``om`` the space-frame angular velocity), the controller's force (``ctl``, saturated) of
-    ``s = xi1`` and its rate against the reference ``ref`` (3,) (s, v, a of the profile's piece) along
-    the deformed rail's unit tangent at A1, on the cart at foot A and, reacting, on the body.
-    ``r``, ``F`` (3, 3) scratch: the levers and feet of this state."""
+def _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, body, mat, tol, lim, r, F, out):
+    """The MT drive's generalised force ``out`` (6 + NM,) at a state (``om`` the
+    space-frame angular velocity), ``Phi_A^T (F t_hat)``: the controller's force (``ctl``, saturated) of
+    ``s = xi1`` and its rate against the reference ``ref`` (3,) (s, v, a of the profile's piece) along the
+    deformed rail's unit tangent ``t_x`` at A1, on the cart at foot A and, reacting, on the body.  On the truss
+    A1 is foot A's material point (:func:`_material`, into ``mat``); on a transverse body ``(F_A.x, y_r)``,
+    evaluated by :func:`_shapes_at` into point 0 of ``mat``'s shapes.  ``r``, ``F`` (3, 3) scratch: the levers
+    and feet of this state."""
+    amp = body.amp
     for k in range(3):
         for i in range(3):
-            r[k, i] = s[k, 0] * R[i, 0] + s[k, 1] * R[i, 1] + s[k, 2] * R[i, 2]
+            r[k, i] = body.s[k, 0] * R[i, 0] + body.s[k, 1] * R[i, 1] + body.s[k, 2] * R[i, 2]
             F[k, i] = x[i] + r[k, i]
-    _material(F, eta, amp, tb, fam, geo, tol, lim, mat)
-    P, U, UX, ae = mat[0], mat[5], mat[6], mat[8]
+    P, A, U, UX, UY, ae = mat[0], mat[4], mat[5], mat[6], mat[7], mat[8]
+    if body.kind == KIND_TRUSS:
+        _material(F, eta, amp, body.tb, body.fam, body.geo, tol, lim, mat)
+    else:                                       # u_xy = 0: A1 = (F_A.x, y_r), A = I
+        P[0, 0], P[0, 1] = F[0, 0], body.yr
+        _shapes_at(body, P[0, 0], P[0, 1], 0, U, UX, UY)
+        A[0, 0, 0], A[0, 0, 1], A[0, 1, 0], A[0, 1, 1] = 1.0, 0.0, 0.0, 1.0
+        for n in range(eta.size):
+            ae[n] = amp[n] * eta[n]
     rate = _foot_rates(v, om, r, eta_dot, amp, mat, 0)[0]
     force = ctl[_CTL_FFM] * ref[2] + ctl[_CTL_KP] * (ref[0] - P[0, 0]) + ctl[_CTL_KD] * (ref[1] - rate)
     force = min(max(force, -ctl[_CTL_MAX]), ctl[_CTL_MAX])
@@ -531,14 +528,13 @@ def _base_state(bl, t, bs):
 
 
 @_jit
-def _applied_force(drive, base, ref, ctl, bc, load, t, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim,
-                   mat, r, F, m, out):
-    """``TrigCore.applied_force``: ``out`` (6 + NM,) = the drive's force (:func:`_drive_force`, with ``drive``)
-    plus the moving base's (:func:`_base_force`, with ``base``) plus the constant ``load`` (6 + NM,) (with
-    ``ctl[_CTL_LOAD]``) at a state at time t (s), ``om`` the space-frame (relative) angular velocity; ``r``,
-    ``F`` the drive's scratch."""
+def _applied_force(drive, base, ref, ctl, bc, load, t, x, R, v, om, eta, eta_dot, body, mat, tol, lim, r, F, m, out):
+    """``out`` (6 + NM,): the applied generalised forces of a state at time t (s), ``om`` the space-frame (relative)
+    angular velocity: the drive's (:func:`_drive_force`, with ``drive``; ``mat`` its material solve, ``r``, ``F``
+    its scratch), the moving base's (:func:`_base_force`, with ``base``) and the constant ``load`` (6 + NM,)
+    (with ``ctl[_CTL_LOAD]``)."""
     if drive:
-        _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, s, amp, tb, fam, geo, tol, lim, mat, r, F, out)
+        _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, body, mat, tol, lim, r, F, out)
     else:
         out[:] = 0.0
     if base:
@@ -550,7 +546,7 @@ def _applied_force(drive, base, ref, ctl, bc, load, t, x, R, v, om, eta, eta_dot
 
 @_jit
 def _base_force(bc, t, x, R, v, om_rel, eta, eta_dot, m, out):
-    """``TrigCore.base_force``: ``out`` (6 + NM,) += the moving base's fictitious generalised force at a state
+    """``out`` (6 + NM,) += the moving base's fictitious generalised force at a state
     at time t (s) (``om_rel`` the space-frame relative angular velocity): the cart's ``-m (a0 + alpha x x +
     omega x (omega x x) + 2 omega x v)``, the torque ``-(I (alpha + omega x w) + W x I W - w x I w)``, the
     modes' ``-f`` of ``PlateInertia.modal_inertial_force``.  ``bc = (bl, A, E, K, kmask, Ib, bs, I3, ...)``: the
@@ -665,7 +661,7 @@ def _axial_abt(M, B, scale, out):
 
 @_jit
 def _base_power(bc, t, x, R, v, om_rel, eta, eta_dot, f, damping, m):
-    """``TrigCore.base_power``: the power (W) of the base's reactions ``v0 . F + omega . G`` at a state at time
+    """The power (W) of the base's reactions ``v0 . F + omega . G`` at a state at time
     t (s) moved by the generalised force ``f`` (6 + NM,).  From ``bc`` (:func:`_base_force`) besides: ``pv``
     (5, 3) the plate's mass (kg, row 0), first (row 1) and second moments (rows 2-4), ``omega2`` (NM,) and the
     scratch ``bw = (fb (6 + NM,), eta_ddot (NM,), (3, 3, 3), (4, 3))``."""
@@ -719,7 +715,7 @@ def _base_power(bc, t, x, R, v, om_rel, eta, eta_dot, f, damping, m):
 @_jit
 def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_dot, fa, fb, fpa, fpb, wbar, m,
                   Ib_inv, rc, tol, lim, ww, bc, out):
-    """``TrigCore.step_work``: ``out`` (4,) += the drive's work (the PD drive's at the state, a prescribed drive's
+    """``out`` (4,) += the drive's work (the PD drive's at the state, a prescribed drive's
     from its row's force ``fpa -> fpb`` (6 + NM,) linear in the step), the damping's dissipation and the base's
     work (J, :func:`_base_power`; ``bc`` its constants and scratch; the load's, ``out[3]``, is
     :func:`_advance`'s) over the converged step of length h from time ``t0`` (s): the powers at the nodes ``tq`` (Q,) s of the rule
@@ -760,7 +756,7 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
         _body_to_space(Rq, Ib_inv, Lq, tmp[:2], om)
         if drive:
             _reference(piece, t0 + tau, ref)
-            _drive_force(ref, ctl, xq, Rq, vq, om, e_n, d_n, s, amp, tb, fam, geo, tol, lim, matw, dr, dF, fd)
+            _drive_force(ref, ctl, xq, Rq, vq, om, e_n, d_n, rc, matw, tol, lim, dr, dF, fd)
             p = fd[0] * vq[0] + fd[1] * vq[1] + fd[2] * vq[2] + fd[3] * om[0] + fd[4] * om[1] + fd[5] * om[2]
             for n in range(nm):
                 p += fd[6 + n] * d_n[n]
@@ -779,22 +775,19 @@ def _substep_work(h, t0, piece, ctl, damping, tq, wq, Wq, x, R, v, L, eta, eta_d
 
 
 @_jit
-def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
-          tb, fam, geo, tol, lim, mat, cps, g, G, r, F):
-    """``TrigCore.rows``: the constraint values ``g`` (nr,) m, their gradient ``G``
-    (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, the feet's levers ``r`` (3, 3) and the feet
+def _rows(x, R, eta, body, tol, lim, g, G, r, F):
+    """The feet-on-surface rows (paper Eq. 15-17 as five holonomic rows): the constraint values ``g`` (nr,) m,
+    their gradient ``G`` (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, the feet's levers ``r`` (3, 3) and the feet
     ``F`` (3, 3), m, of the configuration ``x`` (3,) m, ``R`` (3, 3), ``eta`` (NM,).
 
     Rows A.y, B.y, A.z, B.z, C.z (and a prescribed drive's xi1, :data:`_DRIVE_ROW`); per row ``[d, r_k x d,
-    -psi_k]`` with ``d = e_y`` (rails), the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``, or e_x (the
-    drive's).  ``kind`` 0, the analytic plate: the sines and cosines of the harmonics ``i pi x / a``, ``k pi y / b`` at the three feet go to
-    ``tab`` (4, 3, max(I, K)): sin x, cos x, sin y, cos y (``TrigCore.tables``), gathered per mode by
-    ``ii``, ``kk``; ``kind`` 1, nodal modes: :func:`_nodal_surface` (``tab`` its work array); ``kind`` 2,
-    the truss: :func:`_truss_rows` (``tb``, ``fam``, ``geo`` its constants, ``mat`` its work, ``tol`` and
-    ``lim`` its material solve's).  A flexible cart in its mean axes (``lim[_CART]`` modes, the last, shapes ``cps``
-    (3, 3, NM) at the feet in b2): the feet ``s_k + Psi_k eta`` and every row's modal part ``d . R Psi_k`` in its
-    columns (``TrigCore.rows``).
+    -psi_k]`` with ``d = e_y`` (rails), the normal ``(-w_x, -w_y, 1)``, ``w = psi . eta``, or e_x (the drive's);
+    the shapes from the body's point evaluation (:func:`_shapes_at`) at the feet, on the truss at their material
+    points (:func:`_truss_rows`).  A flexible cart in its mean axes (``lim[_CART]`` modes, the last, shapes
+    ``body.cps`` (3, 3, NM) at the feet in b2): the feet ``s_k + Psi_k eta`` and every row's modal part
+    ``d . R Psi_k`` in its columns.
     """
+    s, yr, amp, kind, mat, cps = body.s, body.yr, body.amp, body.kind, body.mat, body.cps
     nm = eta.size
     nc = lim[_CART]
     for k in range(3):                          # r_k = R s_k (s_k + Psi_k eta), F_k = x + r_k
@@ -806,34 +799,23 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
         for i in range(3):
             r[k, i] = s0 * R[i, 0] + s1 * R[i, 1] + s2 * R[i, 2]
             F[k, i] = x[i] + r[k, i]
-    if kind == KIND_NODAL:
-        _nodal_surface(F, eta, xs, ys, cell, elements, dofs, amp, g, G, tab[0])
-    elif kind == KIND_TRUSS:
-        _truss_rows(F, eta, yr, amp, tb, fam, geo, tol, lim, mat, g, G)
-    for k in range(3 if kind == 0 else 0):      # the analytic plate's harmonics at the feet
-        for j in range(hx.size):
-            a = F[k, 0] * hx[j]
-            tab[0, k, j] = math.sin(a)
-            tab[1, k, j] = math.cos(a)
-        for j in range(hy.size):
-            a = F[k, 1] * hy[j]
-            tab[2, k, j] = math.sin(a)
-            tab[3, k, j] = math.cos(a)
-    for k in range(3 if kind == 0 else 0):      # w, w_x, w_y at foot k; its row's modal part -psi_k
-        row = _SURFACE + k
-        sin_x, cos_x, sin_y, cos_y, psi = tab[0, k], tab[1, k], tab[2, k], tab[3, k], G[row, 6:]
-        w = wx = wy = 0.0
-        for n in range(nm):
-            i, j = ii[n], kk[n]
-            sx, cx, sy, cy = sin_x[i], cos_x[i], sin_y[j], cos_y[j]
-            unit = sx * sy                      # psi / amplitude
-            ae = amp[n] * eta[n]
-            w += unit * ae
-            wx += (cx * sy) * (kx[n] * ae)
-            wy += (sx * cy) * (ky[n] * ae)
-            psi[n] = unit * -amp[n]
-        g[row] = F[k, 2] - w
-        G[row, 0], G[row, 1], G[row, 2] = -wx, -wy, 1.0
+    if kind == KIND_TRUSS:
+        _truss_rows(F, eta, yr, amp, body.tb, body.fam, body.geo, tol, lim, mat, g, G)
+    else:                                       # u = psi e3: w, w_x, w_y at foot k; its row's modal part -psi_k
+        U, UX, UY = mat[5], mat[6], mat[7]
+        for k in range(3):
+            _shapes_at(body, F[k, 0], F[k, 1], k, U, UX, UY)
+            row = _SURFACE + k
+            psi = G[row, 6:]
+            w = wx = wy = 0.0
+            for n in range(nm):
+                ae = amp[n] * eta[n]
+                w += U[k, 2, n] * ae
+                wx += UX[k, 2, n] * ae
+                wy += UY[k, 2, n] * ae
+                psi[n] = U[k, 2, n] * -amp[n]
+            g[row] = F[k, 2] - w
+            G[row, 0], G[row, 1], G[row, 2] = -wx, -wy, 1.0
     rail = 0.0 if lim[_PLANAR] else 1.0         # planar contact: zero rail rows
     for row in range(_SURFACE if kind != KIND_TRUSS else 0):     # the rails: y of feet A, B; direction e_y
         g[row] = rail * (F[row, 1] - yr)
@@ -862,7 +844,7 @@ def _rows(x, R, eta, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell
 
 @_jit
 def _modal_blocks(G0, G1, qa, qb, pa, pb, M):
-    """The modal parts of the four Jacobian blocks (``TrigCore._block``'s last term),
+    """The modal parts of the four Jacobian blocks (:func:`_block`'s last term),
     ``M[b, i, j] = sum_n (G1[2 + i, 6 + n] w_b[n]) Ga[2 + j, 6 + n]`` with ``(w_b, Ga)`` =
     ``(qa, G0), (qb, G1), (pa, G0), (pb, G1)``, over the surface rows (the rails' rows have no
     modal part): per row i one pass over the modes with twelve independent sums."""
@@ -909,7 +891,7 @@ def _modal_blocks_all(G0, G1, qa, qb, pa, pb, M):
 
 @_jit
 def _block(Ga, Gb, wt, m, Is_inv, modal, J, r0, c0, tmp, m0, m1):
-    """``TrigCore._block`` into ``J[r0:r0 + nr, c0:c0 + nr]``: ``Gb diag(wt/m, wt Is^-1, we) Ga^T``,
+    """A Jacobian block into ``J[r0:r0 + nr, c0:c0 + nr]``: ``Gb diag(wt/m, wt Is^-1, we) Ga^T``,
     d(Gb-rows of the update)/d(lambda on Ga-rows), its modal part on the rows ``m0 .. m1 - 1`` (the surface
     rows :data:`_SURFACE` .. 4, or all on the truss) from :func:`_modal_blocks`; ``tmp`` (nr, 3) scratch."""
     cm = wt / m
@@ -972,7 +954,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
           x, R, quat, v, L, eta, eta_dot,
           Gs, i0, i1, sa, sb, lam,
           x1, R1, quat1, v1, L1, om1, e1, ed1, F1, r1, wk, mw):
-    """``TrigCore.step``: one step of length h (s, may be negative) from ``(x, R, quat, v, L,
+    """One step of length h (s, may be negative) from ``(x, R, quat, v, L,
     eta, eta_dot)`` on the constraints with rows ``Gs[i0]``.
 
     ``W`` (8, NM) the step's weights (:data:`WEIGHT_NAMES`); ``rc`` the plate and cart
@@ -1003,7 +985,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
     drive = ctl[_CTL_ON] > 0.0
     base = bc[0][_BL_ON] > 0.0
     prescribed = lim[_PRESCRIBED] > 0
-    applied = drive or base or ctl[_CTL_LOAD] > 0.0     # applied forces (TrigCore.applied_force)
+    applied = drive or base or ctl[_CTL_LOAD] > 0.0     # applied forces (_applied_force)
     Is_inv, E, Rm, tmp33 = mw[0], mw[1], mw[2], mw[3]
     J, piv, res, g1, gd1, v3, tmp53 = mw[4], mw[5], mw[6], mw[7], mw[8], mw[9], mw[10]
     M, aq, ap = mw[11], mw[12], mw[13]
@@ -1027,8 +1009,8 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
     iterations = 0
     dr, dF = mw[14], mw[15]
     if applied:                                 # the applied forces at the start, and the end's first guess
-        _applied_force(drive, base, ref[0], ctl, bc, load, bt[0], x, R, v, wbar, eta, eta_dot, s, amp, tb, fam, geo,
-                       tol, lim, mat, dr, dF, m, fd_a)
+        _applied_force(drive, base, ref[0], ctl, bc, load, bt[0], x, R, v, wbar, eta, eta_dot, rc, mat, tol, lim,
+                       dr, dF, m, fd_a)
         for c in range(fd_a.size):
             fd_b[c] = fd_a[c]
     for _ in range(lim[_NEWTON_MAX]):
@@ -1083,15 +1065,14 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
         _body_to_space(R1, Ib_inv, L1, tmp23, om1)
         new = sb if cur == sa else sa
         G1n = Gs[new]
-        _rows(x1, R1, e1, s, yr, hx, hy, ii, kk, kx, ky, amp, tab, kind, xs, ys, cell, elements, dofs,
-              tb, fam, geo, tol, lim, mat, cps, g1, G1n, r1, F1)
+        _rows(x1, R1, e1, rc, tol, lim, g1, G1n, r1, F1)
         if prescribed:                          # xi1 on the reference at the step's end
             g1[_DRIVE_ROW] -= ref[1, 0]
         iterations += 1
         settled = True
         if applied:                             # the applied end force at this iterate's end state
-            _applied_force(drive, base, ref[1], ctl, bc, load, bt[1], x1, R1, v1, om1, e1, ed1, s, amp, tb, fam, geo,
-                           tol, lim, mat, dr, dF, m, fd_new)
+            _applied_force(drive, base, ref[1], ctl, bc, load, bt[1], x1, R1, v1, om1, e1, ed1, rc, mat, tol, lim,
+                           dr, dF, m, fd_new)
         # g' = G1n u1 and the lag correction (the end force applied along G1n instead of G1, and with the
         # applied forces at this iterate's end): res = [g + G1n W_q dfb + G1n[:, 3:6] hh6 Is^-1 dfb_rot,
         # g' + G1n W_p dfb + ...], dfb = lam_b (G1n - G1) + (fd_new - fd_b); the cart and rotation columns
@@ -1181,7 +1162,7 @@ def _step(h, W, m, Ib_inv, rc, tol, lim, ref, ctl, bt, bc, load,
 # ---------------------------------------------------------------------------- the flat state
 @_jit
 def _unpack(y, lay, Ib, x, quat, R, v, L, eta, eta_dot):
-    """``ConstrainedTrig._unpack``: the flat inertial state ``y`` as the step's start (quat
+    """The flat inertial state ``y`` as the step's start (quat
     normalised, ``R = quat_matrix(quat)``, ``L = R (I_b omega_b)``); ``lay`` the layout's
     offsets (:data:`LAYOUT`)."""
     nm = eta.size
@@ -1205,7 +1186,7 @@ def _unpack(y, lay, Ib, x, quat, R, v, L, eta, eta_dot):
 
 @_jit
 def _pack(x, quat, R, v, L, om, eta, eta_dot, F, r, Ib_inv, lay, kind, amp, mat, cps, nc, y):
-    """``ConstrainedTrig._pack``: the step's end into the flat inertial state ``y``
+    """The step's end into the flat inertial state ``y``
     (``omega_b = I_b^-1 R^T L``; xi the feet's x, y; xi_dot the feet's velocities
     ``v + om x r_k``, om in space components, all six in planar contact (``lay``'s xi block 6 long); on the
     truss (``kind``) the material points of the last :func:`_material` solve, the end state's, and their
@@ -1282,8 +1263,8 @@ def _spare(a, b, c, d, e):
 def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_sub,
              record_every, out, m, Ib, Ib_inv, rc, lay, length_x, length_y, tol, lim, starts, pieces, ctl, bc, load,
              work, damping, tq_sets, wq_sets, Wq_sets, works, works_old, works_out, G_out, Gp_out, fab_out, y_old,
-             fab_rows):
-    """``n_steps`` successive ``ConstrainedTrig._numpy_step`` calls from the flat state ``y``.
+             fab_rows, check):
+    """``n_steps`` successive steps of ``ConstrainedTrig`` from the flat state ``y``.
 
     ``y`` (the inertial layout, offsets ``lay``), ``lam`` (2 nr,) and ``h_prev`` are the committed
     state, multipliers and last substep length (0: no history); ``G_in`` (nr, 6 + NM) the rows
@@ -1306,15 +1287,21 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
     committed step's generalised forces at its start and end (its first substep's f_a, its last's f_b:
     the dense output's) to ``fab_out`` (2, 6 + NM), the state it started from to ``y_old``.
     """
-    nr_in, ncol = G_in.shape                   # the numpy step's rows: 5, or 6 with a prescribed drive
+    nr_in, ncol = G_out.shape                  # the solver's rows: 5, or 6 with a prescribed drive
     nr = _NR
     nm = ncol - 6
     yr = rc[1]
     # G buffers: the committed end rows at cg, their predecessor at cp; a step's trial
     # substeps use the others, so a failed step leaves the committed ones untouched.  The kernel's _NR rows:
-    # the numpy step's, then (without a prescribed drive) the drive's identity row, zero.
+    # the solver's, then (without a prescribed drive) the drive's identity row, zero.
     Gs = np.zeros((_G_POOL, nr, ncol))
-    Gs[0, :nr_in] = G_in
+    if G_in.shape[0] == 0:                      # no rows carried in: those of y
+        x0, q0, R0, v0, L0, e0, d0 = np.empty(3), np.empty(4), np.empty((3, 3)), np.empty(3), np.empty(3), \
+            np.empty(nm), np.empty(nm)
+        _unpack(y, lay, Ib, x0, q0, R0, v0, L0, e0, d0)
+        _rows(x0, R0, e0, rc, tol, lim, np.empty(nr), Gs[0], np.empty((3, 3)), np.empty((3, 3)))
+    else:
+        Gs[0, :nr_in] = G_in
     Gs[1, :nr_in] = Gp_in
     lam_c = np.zeros(2 * nr)                    # the committed multipliers in the kernel's rows
     for i in range(nr_in):
@@ -1401,10 +1388,10 @@ def _advance(y, G_in, Gp_in, lam, h_prev, n_steps, step_set, hs_sets, W_sets, n_
         finite = True
         for i in range(y_new.size):
             finite = finite and math.isfinite(y_new[i])
-        if not finite:
+        if check and not finite:
             code = NON_FINITE
             break
-        if not _on_plate(y_new, lay, yr, length_x, length_y):
+        if check and not _on_plate(y_new, lay, yr, length_x, length_y):
             code = LEFT_PLATE
             break
         # Commit the step.

@@ -28,10 +28,10 @@ TRIG_SAFE_FRACTION = 0.9
 FIXED_STEP = ("rk4", "midpoint", "trig", "trig4", "trig6")
 #: The constrained trigonometric methods (:mod:`tricontact.sim.integrators.trig`): they move the inertial formulation's state.
 TRIG_METHODS = ("trig", "trig4", "trig6")
-#: Inner loops of the trigonometric methods (:mod:`tricontact.sim.integrators.trig_kernel`): ``numba`` compiled (the
-#: a dependency), ``numpy`` the reference path; ``auto`` = numba when it is installed
-#: and the run has at least :data:`tricontact.sim.integrators.trig.AUTO_NUMBA_SUBSTEPS` substeps (its start-up repaid).
-KERNELS = ("auto", "numba", "numpy")
+#: Values of ``solver.kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`, the trigonometric methods' step):
+#: ``numba`` compiled, waiting for a cold compile; ``auto`` the same (the web UI's steps run its plain source until
+#: the compiled one is loaded).  NUMBA_DISABLE_JIT=1 runs the step uncompiled, for debugging.
+KERNELS = ("auto", "numba")
 #: How the contacts of ``trig``/``trig4`` see the plate's modes (:func:`tricontact.sim.integrators.trig.mode_filter`):
 #: ``none`` as they are; ``average`` the modes of h Omega >= pi by their mean over a step.
 TRIG_FILTERS = ("none", "average")

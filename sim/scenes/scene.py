@@ -107,7 +107,7 @@ class SolverParams:
     small_angle: bool = False
     max_steps: int = 2_000_000
     max_wall_time: float = 3600.0
-    kernel: str = "auto"            # inner loop of trig/trig4/trig6: auto | numba | numpy (tricontact.sim.integrators.trig_kernel)
+    kernel: str = "auto"            # the step of trig/trig4/trig6: auto | numba (tricontact.sim.integrators.trig_kernel)
     trig_filter: str = "none"       # trig/trig4/trig6: none | average (modes of dt Omega >= pi seen by their step mean)
 
 

@@ -26,7 +26,7 @@ RESIDUAL_MATCH = 1e-13
 #: The same block computed whole and split into blocks, or one state at a time: the same arithmetic per state.
 SPLIT_MATCH = 1e-14
 #: trig4 on the numpy step (no compile); its step, s.
-TRIG = dict(method="trig4", dt=0.05, formulation="inertial", stabilization="none", kernel="numpy")
+TRIG = dict(method="trig4", dt=0.05, formulation="inertial", stabilization="none")
 #: A 5 cm move from 1 s: the triangular profile (0.0025 m/s^2) reaches 1.1 cm/s at 5.5 s and stops at 10 s.
 SHORT_MOVE = {"drive.target": 20.05, "drive.t_start": 1.0}
 #: States before (t < 1 s), during and after (t > 10 s) the move, s; between step ends as well as on them.

@@ -25,9 +25,6 @@ T_END, DT_OUT = 20.0, 0.5
 DT = 0.05
 #: Reference tolerance (DOP853); its own error is ~1e-12 m.
 REFERENCE_TOL = 1e-12
-#: The compiled kernel against the numpy step on the same run, every channel, relative to
-#: 1 + |value| (the same arithmetic in another order: measured 3.7e-13 absolute on energies of 45 J).
-KERNEL_MATCH = 1e-11
 #: The fast output channels against the inertial formulation's, relative to 1 + |value| (the
 #: analytic plate's bound in tests/physics/test_trig.py).
 OUTPUT_MATCH = 1e-12
@@ -49,27 +46,10 @@ def worst(a, b) -> float:
     return max(float(np.abs(a[c] - b[c]).max()) for c in CHANNELS)
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "numba"])
-def test_the_fe_plates_fast_path_holds_to_its_general_path(fe_model, fe_reference, kernel):
-    if kernel == "numba":
-        pytest.importorskip("numba")
-    tr = run(fe_model, t_end=T_END, kernel=kernel, **TRIG)
+def test_the_fe_plates_fast_path_holds_to_its_general_path(fe_model, fe_reference):
+    tr = run(fe_model, t_end=T_END, **TRIG)
     assert tr.finished, tr.status
     assert worst(tr, fe_reference) <= FAST_PATH_TOL
-
-
-def assert_the_kernel_takes_the_numpy_steps(model):
-    """The same run through the compiled kernel and the numpy step: equal Newton counts, every channel within
-    KERNEL_MATCH."""
-    pytest.importorskip("numba")
-    a = run(model, t_end=T_END, kernel="numpy", **TRIG)
-    b = run(model, t_end=T_END, kernel="numba", **TRIG)
-    assert a.stepper.nnewton == b.stepper.nnewton
-    assert np.all(np.abs(a.data - b.data) <= KERNEL_MATCH * (1.0 + np.abs(a.data)))
-
-
-def test_the_kernel_evaluates_nodal_modes_as_the_numpy_step_does(fe_model):
-    assert_the_kernel_takes_the_numpy_steps(fe_model)
 
 
 def test_a_mode_file_runs_the_fast_path_as_the_fe_plate_it_came_from(fe_model, tmp_path):
@@ -80,8 +60,8 @@ def test_a_mode_file_runs_the_fast_path_as_the_fe_plate_it_came_from(fe_model, t
     save_modes_npz(path, fe_model.basis)
     file_model = build_model(load_scene("paper", {"plate.basis": "file", "plate.mode_file": str(path),
                                                   "output.dt_out": DT_OUT}))
-    a = run(fe_model, t_end=5.0, kernel="numpy", **TRIG)
-    b = run(file_model, t_end=5.0, kernel="numpy", **TRIG)
+    a = run(fe_model, t_end=5.0, **TRIG)
+    b = run(file_model, t_end=5.0, **TRIG)
     assert worst(a, b) <= FAST_PATH_TOL
 
 
@@ -94,7 +74,7 @@ def test_the_fast_output_channels_on_the_fe_plate_match_the_inertial_formulation
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         m = build_model(load_scene("paper", {"plate.basis": "fe", "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0}))
-    sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none", kernel="numpy")
+    sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
     for _ in range(20):
         sim.stepper.step()
     a, b = outputs_inertial(m, sim.stepper.y), outputs_trig(TrigCore(m), sim.stepper.y)
@@ -140,14 +120,15 @@ def test_the_truss_fast_path_holds_to_its_general_path_at_order_4(truss_model, t
 
 
 def test_the_truss_material_points_solve_the_face_map(truss_model):
-    """TrigCore.material: P + u_xy(P) eta = F_xy to MATERIAL_TOL for feet on a deformed truss, and the
+    """TrigCore.material_points: P + u_xy(P) eta = F_xy to MATERIAL_TOL for feet on a deformed truss, and the
     in-plane tangents A = I + [u_x eta, u_y eta] of its last evaluation at P."""
     from tricontact.sim.integrators.trig_core import MATERIAL_TOL
 
     core = TrigCore(truss_model)
     eta = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.01])     # sqrt(kg) m / sqrt(kg m^2) rad: mm-scale face motion
     F = np.array([[20.0, 1.1, 0.0], [22.4, 1.1, 0.0], [21.2, 3.5, 0.0]])
-    P, smp, A = core.material(F, eta)
+    P, smp, A = core.material_points(F[None, :, :2].copy(), F[None], eta[None])
+    P, A = P[0], A[0]
     assert np.abs(P + smp.u[:, :2, :] @ eta - F[:, :2]).max() <= MATERIAL_TOL
     assert np.abs(P - F[:, :2]).max() > 1e3 * MATERIAL_TOL          # the face did move in its plane
     assert np.allclose(A[:, :, 0], np.eye(2)[0] + smp.ux[:, :2, :] @ eta, rtol=0, atol=1e-15)
@@ -173,7 +154,7 @@ def test_k_states_at_once_are_each_states_own():
     assert np.abs(powers[:, 1]).max() > 0.0 and np.abs(powers[:, 2]).max() > 0.0      # the drive and the damping
     for t, y, p in zip(times, states, powers):
         np.testing.assert_allclose(p, form.power_terms(model, y, t), rtol=BLOCK_MATCH, atol=BLOCK_MATCH)
-    solver = ConstrainedTrig(None, 0.0, states[0], 60.0, dt=DT, model=model, kernel="numpy")
+    solver = ConstrainedTrig(None, 0.0, states[0], 60.0, dt=DT, model=model)
     refreshed = states.copy()
     refreshed[:, solver.sl["xi"]] = refreshed[:, solver.sl["xi_dot"]] = 0.0
     solver._refresh_xi(refreshed)
@@ -319,23 +300,16 @@ def test_the_inertial_formulation_in_planar_contact_is_the_hinge_chains(planar_m
         assert np.abs(tr[c] - planar_reference[c]).max() <= FORMULATION_MATCH, c
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "numba"])
-def test_the_planar_fast_path_holds_to_its_general_path_at_order_4(planar_model, planar_reference, kernel):
+def test_the_planar_fast_path_holds_to_its_general_path_at_order_4(planar_model, planar_reference):
     """trig4 with the cart free in x, y and yaw: X, Y, Z, w_mid and the six contact coordinates within the
     issue's bound of DOP853 on the hinge chain, and the error of order 4 in the step."""
-    if kernel == "numba":
-        pytest.importorskip("numba")
-    fine = run(planar_model, t_end=T_END, kernel=kernel, **{**TRIG, "dt": PLANAR_DT})
-    coarse = run(planar_model, t_end=T_END, kernel=kernel, **{**TRIG, "dt": 2 * PLANAR_DT})
+    fine = run(planar_model, t_end=T_END, **{**TRIG, "dt": PLANAR_DT})
+    coarse = run(planar_model, t_end=T_END, **{**TRIG, "dt": 2 * PLANAR_DT})
     assert fine.finished and coarse.finished, (fine.status, coarse.status)
     assert worst(fine, planar_reference) <= FAST_PATH_TOL
     for xi in (f"xi{k}" for k in range(1, 7)):
         assert np.abs(fine[xi] - planar_reference[xi]).max() <= FAST_PATH_TOL, xi
     assert worst(coarse, planar_reference) / worst(fine, planar_reference) >= ORDER_4_RATIO
-
-
-def test_the_kernel_steps_planar_contact_as_the_numpy_step_does(planar_model):
-    assert_the_kernel_takes_the_numpy_steps(planar_model)
 
 
 def test_the_fast_output_channels_in_planar_contact_match_the_inertial_formulations(planar_model):
@@ -344,8 +318,7 @@ def test_the_fast_output_channels_in_planar_contact_match_the_inertial_formulati
     from tricontact.sim.dynamics.inertial import outputs_inertial
     from tricontact.sim.observables.channel_blocks import outputs_trig
 
-    sim = Simulation(planar_model, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none",
-                     kernel="numpy")
+    sim = Simulation(planar_model, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
     for _ in range(20):
         sim.stepper.step()
     a, b = outputs_inertial(planar_model, sim.stepper.y), outputs_trig(TrigCore(planar_model), sim.stepper.y)

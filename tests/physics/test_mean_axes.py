@@ -113,9 +113,8 @@ def general_run(mean_scene):
     return _run(mean_scene, {"solver.method": "dop853", "solver.tol": 1e-12, "solver.accuracy": 0.0})
 
 
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
-def test_fast_path_holds_to_the_general_path(mean_scene, general_run, kernel):
-    fast = _run(mean_scene, {**TRIG, "solver.method": "trig6", "solver.dt": FAST_PATH_DT, "solver.kernel": kernel})
+def test_fast_path_holds_to_the_general_path(mean_scene, general_run):
+    fast = _run(mean_scene, {**TRIG, "solver.method": "trig6", "solver.dt": FAST_PATH_DT})
     assert _error(fast, general_run) < FAST_PATH_TOL
     for tr in (fast, general_run):
         e = tr["energy"]

@@ -126,20 +126,28 @@ def test_trig6_is_of_order_6_down_to_its_newton_stop():
 
 
 def test_step_is_symmetric():
-    """Stepping h then -h returns to the start: the method is time-reversible."""
+    """A step, the velocities reversed, the same step again, the velocities reversed: back at the start (the
+    method is time-reversible on a reversible model)."""
+    from tricontact.sim.integrators.trig import ConstrainedTrig
+    from tricontact.sim.dynamics.inertial import layout_of
+
     m = model(**{"plate.modes": 16})
     sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
     for _ in range(5):
         sim.stepper.step()
-    s = sim.stepper._solver
-    st, quat, R, L, G = s._unpack(s.y)
-    core = TrigCore(m)
-    fwd = core.step(0.2, st.x, R, quat, st.v, L, st.eta, st.eta_dot, G, s._lam)
-    back = core.step(-0.2, fwd["x"], fwd["R"], fwd["quat"], fwd["v"], fwd["L"], fwd["eta"], fwd["eta_dot"],
-                     fwd["G"], np.concatenate([fwd["lam"][5:], fwd["lam"][:5]]))
-    for a, b in ((back["x"], st.x), (back["v"], st.v), (back["L"], L), (back["eta"], st.eta),
-                 (back["eta_dot"], st.eta_dot), (back["R"], R)):
-        assert np.max(np.abs(a - b)) <= REVERSAL_TOL * (1.0 + np.max(np.abs(b)))
+    y0 = np.array(sim.stepper.y)
+    sl = layout_of(m).slices()
+    flip = np.ones_like(y0)
+    for key in ("v", "omega", "eta_dot", "xi_dot"):
+        flip[sl[key]] = -1.0
+
+    def step(y):
+        solver = ConstrainedTrig(None, 0.0, y, 1.0, dt=0.2, model=m)
+        assert solver.step() is None
+        return solver.y
+
+    back = flip * step(flip * step(y0))
+    assert np.max(np.abs(back - y0)) <= REVERSAL_TOL * (1.0 + np.max(np.abs(y0)))
 
 
 def test_constraints_hold_at_step_ends():

@@ -38,11 +38,8 @@ BALANCE_REL = 1e-10
 #: forces among the applied ones, energy_inertial, base_power) against the hinge chain's channels of the same
 #: states, relative to 1 + |value| (measured 4.6e-15 on the general motion).
 ROWS_MATCH = 1e-12
-#: The compiled kernel against the numpy step, every channel (base_work: the steps' own work, _substep_work
-#: against TrigCore.step_work), relative to 1 + |value| (measured 1.1e-13 on the general motion over 10 s).
-KERNEL_MATCH = 1e-11
 CHANNELS = ("X", "Y", "Z", "w_mid")
-TRIG = dict(method="trig4", formulation="inertial", stabilization="none", kernel="numpy")
+TRIG = dict(method="trig4", formulation="inertial", stabilization="none")
 
 TRANSLATION = {"base.motion": "translation", "base.translation_acceleration": 0.02,
                "base.translation_velocity": 0.3, "base.translation_direction": [1.0, 0.3, 0.2]}
@@ -118,7 +115,7 @@ def test_the_fast_rows_are_the_hinge_chains_channels():
     gives every channel of the hinge chain's outputs of the same states: the contact forces, the inertial
     energy and the base's power (its plate and cart parts from the accelerations these coordinates give)."""
     m = build_model(load_scene("paper", GENERAL))
-    sim = Simulation(m, 10.0, method="trig4", dt=DT, formulation="inertial", stabilization="none", kernel="numpy")
+    sim = Simulation(m, 10.0, method="trig4", dt=DT, formulation="inertial", stabilization="none")
     times, states = zip(*[(t, np.array(y)) for t, y in sim.states_at(np.array([0.0, 1.3, 4.05, 7.7]))])
     form = TrigInertial(m)
     fast = form.output_rows(m, np.array(times), np.array(states))
@@ -128,18 +125,3 @@ def test_the_fast_rows_are_the_hinge_chains_channels():
     keep = [i for i, n in enumerate(names) if n != "base_work"]
     assert np.abs(fast[:, keep] - slow[:, keep]).max(axis=0).max() <= ROWS_MATCH * (1 + np.abs(slow[:, keep]).max())
     assert np.abs(slow[:, names.index("base_power")]).max() > 1.0                # the base does work
-
-
-@pytest.mark.parametrize("overrides", [{}, GENERAL, TRANSLATION], ids=["rotating", "general", "translation"])
-def test_the_kernel_steps_a_moving_base_as_the_numpy_step_does(overrides):
-    """The compiled step (_base_state, _base_force in _step; _base_power in _substep_work) against TrigCore's:
-    every channel, the base's work integrated in the steps, and the same Newton iterations."""
-    pytest.importorskip("numba")
-    m = build_model(load_scene("paper-rotating-base" if not overrides else "paper",
-                               {"output.dt_out": DT_OUT, **overrides}))
-    a = run(m, t_end=10.0, dt=DT, **TRIG)
-    b = run(m, t_end=10.0, dt=DT, **{**TRIG, "kernel": "numba"})
-    assert a.finished and b.finished, (a.status, b.status)
-    assert a.stepper.nnewton == b.stepper.nnewton
-    for c in a.names:
-        assert np.abs(a[c] - b[c]).max() <= KERNEL_MATCH * (1 + np.abs(a[c]).max()), c

@@ -6,7 +6,7 @@ against DOP853 on the eliminated formulation, where the travel is the row of
 :func:`tricontact.sim.bodies.drive.prescribed_row` in the saddle-point solve and the loads the generalised
 force of :func:`tricontact.sim.bodies.load.generalised_load`: two formulations of the same constrained
 system agreeing, at order 4 in the step; the drive's force (its multiplier in both) agreeing; the balance
-``E(t) - E(0) = W_external(t)`` closing with the work the steps integrate; the kernel against the numpy step.
+``E(t) - E(0) = W_external(t)`` closing with the work the steps integrate.
 """
 import numpy as np
 import pytest
@@ -34,10 +34,8 @@ TRUSS_DRIVE_FORCE_REL = 1e-5
 #: |E - E0 - W_external| / max |E| of trig6 at dt 0.1 s (its Newton stop VELOCITY_TOL_LONG): measured
 #: 5.7e-15 where the loads and the drive do work of 37 J, 1.7x max |E|; the bound is 100x that (rounding).
 BALANCE_REL = 1e-12
-#: The compiled kernel against the numpy step, every channel, relative to 1 + |value| (measured 2.3e-14).
-KERNEL_MATCH = 1e-11
 CHANNELS = ("X", "Y", "Z", "w_mid")
-TRIG = dict(formulation="inertial", stabilization="none", kernel="numpy")
+TRIG = dict(formulation="inertial", stabilization="none")
 #: The paper scene with a prescribed trapezoidal move of A1 from x = 10 m to 12 m (2 s to 14 s, 0.2 m/s top
 #: speed), a force on the cart and a weak gravity on cart and plate (its self-weight deflects it ~3.5 cm).
 LOADED = {"drive.enabled": True, "drive.mode": "prescribed", "drive.target": 12.0, "drive.t_start": 2.0,
@@ -107,21 +105,6 @@ def test_the_energy_balance_closes_with_the_work_the_steps_integrate(loaded):
     assert np.abs(E - E[0] - W).max() <= BALANCE_REL * np.abs(E).max()
 
 
-@pytest.mark.parametrize("scene, overrides", [("paper", LOADED), ("moving-load", MOVING_LOAD)],
-                         ids=["loaded-paper", "moving-load"])
-def test_the_kernel_steps_a_prescribed_drive_and_loads_as_the_numpy_step_does(scene, overrides):
-    """The compiled step (the sixth row in _rows and _step, the load in _applied_force, the drive's and the
-    load's work in _advance) against TrigCore's: every channel and the same Newton iterations."""
-    pytest.importorskip("numba")
-    m = build_model(load_scene(scene, overrides))
-    a = run(m, t_end=5.0, dt=DT, method="trig4", **TRIG)
-    b = run(m, t_end=5.0, dt=DT, method="trig4", **{**TRIG, "kernel": "numba"})
-    assert a.finished and b.finished, (a.status, b.status)
-    assert a.stepper.nnewton == b.stepper.nnewton
-    for c in a.names:
-        assert np.abs(a[c] - b[c]).max() <= KERNEL_MATCH * (1 + np.abs(a[c]).max()), c
-
-
 def test_the_truss_takes_the_prescribed_row_with_its_modal_part():
     """mt-truss with its move prescribed: on the truss the row's direction is ``(A^-T e_x, 0)`` at A's
     material point and it has a modal part (bending's axial shortening moves the material point): trig4
@@ -133,3 +116,23 @@ def test_the_truss_takes_the_prescribed_row_with_its_modal_part():
     assert worst(fast, ref) <= FAST_PATH_TOL
     force = ref["drive_force"]
     assert np.abs(fast["drive_force"] - force).max() <= TRUSS_DRIVE_FORCE_REL * np.abs(force).max()
+
+
+#: The PD drive on the analytic plate (A1 on the rail at (xi1, y_r), the plate's shapes there from the body's point
+#: evaluation, trig_kernel._shapes_at): its force against DOP853's, relative to its largest |value| (measured
+#: 3.2e-8 of 0.32 N at trig4 dt 0.05 s over 6 s; X, Y, Z, w_mid within 9e-11 m).
+PLATE_DRIVE_FORCE_REL = 1e-6
+
+
+def test_the_pd_drive_on_the_analytic_plate_holds_to_its_general_path():
+    """paper with the MT's PD drive: trig4 against DOP853 on the hinge chain over the start of the move (the
+    controller's force along the deformed rail's tangent, the plate's reaction at A1)."""
+    model = build_model(load_scene("paper", {"drive.enabled": True, "drive.kp": 50.0, "drive.kd": 100.0,
+                                             "drive.target": 15.0, "drive.t_start": 0.5}))
+    ref = run(model, t_end=6.0, method="dop853", tol=REFERENCE_TOL)
+    fast = run(model, t_end=6.0, dt=DT, method="trig4", **TRIG)
+    assert fast.finished, fast.status
+    assert worst(fast, ref) <= FAST_PATH_TOL
+    force = ref["drive_force"]
+    assert np.abs(force).max() > 0.0
+    assert np.abs(fast["drive_force"] - force).max() <= PLATE_DRIVE_FORCE_REL * np.abs(force).max()

@@ -5,7 +5,7 @@
 once (:func:`tricontact.sim.observables.channel_blocks.channel_rows`).  Neither may change a number beyond rounding, nor
 how or when a run stops: each test runs the same scene with batching switched off (the
 stepper reporting no step grid, so every sample comes from :meth:`Simulation.states_at`) and
-compares.  The numpy kernel is used where the comparison is exact arithmetic on both sides.
+compares.
 """
 import warnings
 
@@ -63,9 +63,9 @@ def assert_same(a, b, tol=SAME_RUN):
 ])
 def test_batched_run_is_the_single_step_run(unbatched, n_modes, method, dt, dt_out, t_end):
     m = model(**{"plate.modes": n_modes, "initial.cart_speed": 0.05, "initial.eta_dot2": 1.0})
-    batched = run(m, t_end=t_end, dt_out=dt_out, method=method, dt=dt, kernel="numpy", **TRIG)
+    batched = run(m, t_end=t_end, dt_out=dt_out, method=method, dt=dt, **TRIG)
     unbatched()
-    single = run(m, t_end=t_end, dt_out=dt_out, method=method, dt=dt, kernel="numpy", **TRIG)
+    single = run(m, t_end=t_end, dt_out=dt_out, method=method, dt=dt, **TRIG)
     assert batched.finished
     assert batched.stepper.nsteps == single.stepper.nsteps
     assert_same(batched, single)
@@ -84,11 +84,11 @@ def test_a_step_that_does_not_divide_dt_out_keeps_the_batched_path(unbatched, mo
         return done
 
     monkeypatch.setattr(Stepper, "advance_many", counted)
-    batched = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, kernel="numpy", **TRIG)
+    batched = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, **TRIG)
     assert sum(batched_steps) == batched.stepper.nsteps                  # every step batched
     assert len(batched_steps) < 0.1 * len(batched.t)                     # a batch holds many samples
     unbatched()
-    single = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, kernel="numpy", **TRIG)
+    single = run(m, t_end=10.0, dt_out=0.1, method="trig4", dt=0.03, **TRIG)
     assert batched.stepper.nsteps == single.stepper.nsteps
     assert_same(batched, single)
 
@@ -109,7 +109,7 @@ def test_samples_between_step_ends_on_the_truss_are_the_single_step_runs(unbatch
         return done, states
 
     monkeypatch.setattr(Stepper, "advance_sampling", counted)
-    opts = dict(t_end=3.0, method="trig", dt=0.045, kernel="numpy", **TRIG)
+    opts = dict(t_end=3.0, method="trig", dt=0.045, **TRIG)
     batched = run(m, **opts)
     assert sum(sampled) == len(batched.t) - 1                            # all but t = 0 from the batches
     unbatched()
@@ -123,19 +123,19 @@ def test_batches_of_any_length_give_the_same_run(unbatched, monkeypatch, batch_s
     """Short batches, samples several batches apart (steps without a sample), batches of one."""
     m = model(**{"initial.cart_speed": 0.05})
     monkeypatch.setattr(runner_module, "BATCH_STEPS", batch_steps)
-    batched = run(m, t_end=12.0, dt_out=dt_out, method="trig", dt=0.1, kernel="numpy", **TRIG)
+    batched = run(m, t_end=12.0, dt_out=dt_out, method="trig", dt=0.1, **TRIG)
     unbatched()
-    single = run(m, t_end=12.0, dt_out=dt_out, method="trig", dt=0.1, kernel="numpy", **TRIG)
+    single = run(m, t_end=12.0, dt_out=dt_out, method="trig", dt=0.1, **TRIG)
     assert_same(batched, single)
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "auto"])
+@pytest.mark.parametrize("kernel", ["auto"])
 def test_a_foot_leaving_the_plate_stops_a_batched_run_as_a_single_step_run(unbatched, kernel):
     """The batch stops before the failing step; the stepper's own step finds the crossing."""
     m = model(**{"initial.cart_speed": 1.0})
     batched = run(m, t_end=30.0, dt_out=0.2, method="trig", dt=0.2, kernel=kernel, **TRIG)
     unbatched()
-    single = run(m, t_end=30.0, dt_out=0.2, method="trig", dt=0.2, kernel="numpy", **TRIG)
+    single = run(m, t_end=30.0, dt_out=0.2, method="trig", dt=0.2, **TRIG)
     assert not batched.finished and "left the plate" in batched.status
     assert batched.stepper.valid_until == pytest.approx(single.stepper.valid_until, abs=1e-9)
     assert_same(batched, single, tol=SAME_RUN if kernel == "numpy" else 1e-9)
@@ -143,12 +143,12 @@ def test_a_foot_leaving_the_plate_stops_a_batched_run_as_a_single_step_run(unbat
 
 def test_newton_failure_and_step_limit_stop_a_batched_run_as_a_single_step_run(unbatched):
     m = model()
-    bad = run(m, t_end=60.0, dt_out=12.0, method="trig", dt=12.0, kernel="numpy", **TRIG)
+    bad = run(m, t_end=60.0, dt_out=12.0, method="trig", dt=12.0, **TRIG)
     m_lim = model(**{"solver.max_steps": 123})
-    lim = run(m_lim, t_end=60.0, dt_out=0.1, method="trig", dt=0.1, kernel="numpy", **TRIG)
+    lim = run(m_lim, t_end=60.0, dt_out=0.1, method="trig", dt=0.1, **TRIG)
     unbatched()
-    bad1 = run(m, t_end=60.0, dt_out=12.0, method="trig", dt=12.0, kernel="numpy", **TRIG)
-    lim1 = run(m_lim, t_end=60.0, dt_out=0.1, method="trig", dt=0.1, kernel="numpy", **TRIG)
+    bad1 = run(m, t_end=60.0, dt_out=12.0, method="trig", dt=12.0, **TRIG)
+    lim1 = run(m_lim, t_end=60.0, dt_out=0.1, method="trig", dt=0.1, **TRIG)
     assert "Newton" in bad.status and not bad.finished
     assert_same(bad, bad1)
     assert "max_steps = 123" in lim.status and lim.stepper.nsteps == 123
@@ -162,7 +162,7 @@ def test_a_stop_request_ends_a_batched_run_with_its_samples_kept():
     def should_stop():
         calls.append(1)
         return "test stop" if len(calls) > 3 else None
-    tr = run(m, t_end=1000.0, dt_out=0.1, method="trig", dt=0.1, kernel="numpy", should_stop=should_stop, **TRIG)
+    tr = run(m, t_end=1000.0, dt_out=0.1, method="trig", dt=0.1, should_stop=should_stop, **TRIG)
     assert not tr.finished and "test stop" in tr.status
     assert len(tr.t) > 1 and np.all(np.diff(tr.t) > 0) and tr.t[-1] < 1000.0
 
@@ -171,7 +171,7 @@ def test_a_stop_request_ends_a_batched_run_with_its_samples_kept():
 def test_block_channel_rows_are_the_rows_one_state_at_a_time(monkeypatch, n_modes):
     """channel_rows of K states (split into several blocks) against K calls of outputs_trig + row."""
     m = model(**{"plate.modes": n_modes, "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0})
-    sim = Simulation(m, 20.0, method="trig", dt=0.2, kernel="numpy", **TRIG)
+    sim = Simulation(m, 20.0, method="trig", dt=0.2, **TRIG)
     times, states = [], []
     for t, y in sim.states_at(np.arange(0.0, 20.0, 0.4)):
         times.append(t)
@@ -186,7 +186,7 @@ def test_block_channel_rows_are_the_rows_one_state_at_a_time(monkeypatch, n_mode
 
 def test_the_wall_clock_limit_stops_a_batched_run_after_its_good_steps():
     m = model(**{"solver.max_wall_time": 1e-9})
-    tr = run(m, t_end=1000.0, dt_out=0.1, method="trig", dt=0.1, kernel="numpy", **TRIG)
+    tr = run(m, t_end=1000.0, dt_out=0.1, method="trig", dt=0.1, **TRIG)
     assert not tr.finished and "max_wall_time" in tr.status
     assert tr.t[-1] == pytest.approx(tr.stepper.t, abs=1e-9) and tr.t[-1] < 1000.0   # every step's sample kept
     assert np.all(np.diff(tr.t) == pytest.approx(0.1))

@@ -1,11 +1,10 @@
-"""The compiled trig / trig4 loop (tricontact.sim.integrators.trig_kernel) against the numpy step it translates.
+"""The trig / trig4 kernel's batches (tricontact.sim.integrators.trig_kernel) against its single steps.
 
-``ConstrainedTrig.advance_many`` must leave a solver where that many ``_step_impl`` calls would
-(to rounding with the numba kernel, exactly with the numpy one), write the right rows, stop at
-``t_bound``, and stop *before* a step that would fail so that the next ``step()`` fails as it
-always does.  The numba tests skip without numba (a dependency; installed with the package).
-The first of them in a process compiles the kernel when its cache (``sim/__pycache__``) is cold:
-about 18 s on the 2-core development machine, 0.3 s to import numba and load the cache after.
+``ConstrainedTrig.advance_many`` must leave a solver where that many ``_step_impl`` calls would, write the right
+rows, stop at ``t_bound``, and stop *before* a step that would fail so that the next ``step()`` fails as it always
+does; the web UI's steps run the kernel's plain source until the compiled one is loaded.  The step's physics is
+checked against the general path in tests/physics/test_fast_core.py and test_trig*.py.  The first test in a
+process compiles the kernel when its cache (``sim/integrators/__pycache__``) is cold.
 """
 import subprocess
 import sys
@@ -22,19 +21,15 @@ from tricontact.sim.integrators.trig import ConstrainedTrig
 from tricontact.sim.integrators.trig_core import N_WORKS
 from tests.physics.test_trig import model
 
-#: Kernel against numpy states, per column relative to 1 + the column's largest |value|: sums
-#: over modes in another order and another LU round differently, and the step map amplifies
-#: rounding (a one-ulp change of the start's eta grows as much in the numpy path alone).
-#: Measured: 5e-15 (4 modes, trig4, dt 0.1 s, 200 steps), 7.4e-13 (100 modes, trig, dt 0.05 s,
-#: 100 steps); 1.7e-12 at 1024 modes.  A decade above the 100-mode figure.
+#: A batch's states against single steps', and the plain source's against the compiled one's, per column relative
+#: to 1 + the column's largest |value|: the same operations (LLVM may contract or reorder a sum; the step map
+#: amplifies a one-ulp change).  The bound the numpy mirror was held to, kept.
 KERNEL_MATCH = 1e-11
 #: The multipliers (N) of the last step, relative to their largest |value|: Newton stops at
-#: 1e-12 m / 1e-10 m/s, which fixes lambda only to ~1e-10 relative (measured 3e-11 at 4 modes,
-#: 2.9e-10 at 100), while the states stay within KERNEL_MATCH.  A decade above.
+#: 1e-12 m / 1e-10 m/s, which fixes lambda only to ~1e-10 relative, while the states stay within KERNEL_MATCH.
 LAM_MATCH = 3e-9
-#: Newton iterations, kernel against numpy, over a whole test run: equal in every run measured
-#: (4 to 1024 modes); the stopping and Jacobian-refresh tests compare rounding-level residuals
-#: with thresholds, so another BLAS may tip one borderline iteration.
+#: Newton iterations, batch against single steps, over a whole test run: the stopping and Jacobian-refresh tests
+#: compare rounding-level residuals with thresholds, which may tip one borderline iteration.
 NEWTON_SLACK = 2
 
 TRIG = {"formulation": "inertial", "stabilization": "none"}
@@ -46,7 +41,7 @@ def needs_numba(kernel: str) -> None:
         pytest.importorskip("numba")
 
 
-def solvers(n_modes, method, dt, t_bound, kernels=("numba", "numpy"), scene=None, track_work=False, **overrides):
+def solvers(n_modes, method, dt, t_bound, kernels=("numba", "numba"), scene=None, track_work=False, **overrides):
     """Solvers of the same assembled start (inertial state), one per kernel: the paper scene with
     ``n_modes`` modes, or the shipped ``scene``; ``track_work``: the steps integrate the work."""
     for k in kernels:
@@ -55,7 +50,7 @@ def solvers(n_modes, method, dt, t_bound, kernels=("numba", "numpy"), scene=None
         m = model(**{"plate.modes": n_modes, **overrides})
     else:
         m = build_model(load_scene(scene).replace(**overrides))
-    y0 = np.array(Simulation(m, t_bound, method=method, dt=dt, kernel="numpy", **TRIG).stepper.y)
+    y0 = np.array(Simulation(m, t_bound, method=method, dt=dt, **TRIG).stepper.y)
     cls = METHOD_CLASSES[method]
     return [cls(None, 0.0, y0, t_bound, dt=dt, model=m, kernel=k, track_work=track_work) for k in kernels]
 
@@ -79,7 +74,7 @@ def mismatch(a, b) -> float:
 
 @pytest.mark.parametrize("n_modes, method, dt, n_steps", [(4, "trig4", 0.1, 200), (100, "trig", 0.05, 100),
                                                         (4, "trig6", 0.5, 100)])
-def test_the_kernel_takes_the_steps_of_the_numpy_path(n_modes, method, dt, n_steps):
+def test_a_batch_takes_the_single_steps(n_modes, method, dt, n_steps):
     """Every state, the Newton count and what the next step starts from (t, rows, multipliers)."""
     fast, ref = solvers(n_modes, method, dt, 100.0)
     out = np.empty((n_steps, fast.y.size))
@@ -103,11 +98,11 @@ def test_the_kernel_takes_the_steps_of_the_numpy_path(n_modes, method, dt, n_ste
 
 @pytest.mark.parametrize("overrides", [{}, {"drive.enabled": False, "truss.damping_ratio": 0.0,
                                             "initial.eta_dot2": 0.05}])
-def test_the_kernel_takes_the_truss_steps_of_the_numpy_path(overrides):
+def test_a_batch_takes_the_single_truss_steps(overrides):
     """mt-truss (the truss's in-plane mode components: material points, a modal part on every row; its
     damping; the MT's PD drive through its acceleration, cruise and first braking) and the free truss
     ringing without either: every state, the work the steps integrate, the Newton count, the dense
-    output; and ``step()`` through the compiled kernel (once it is loaded) as the numpy step."""
+    output; and ``step()`` after the batch as after single steps."""
     fast, ref = solvers(None, "trig4", 0.05, 300.0, scene="mt-truss", track_work=True, **overrides)
     n = 300                                            # 15 s
     out, works = np.empty((n, fast.y.size)), np.empty((n, N_WORKS))
@@ -130,11 +125,10 @@ def test_the_kernel_takes_the_truss_steps_of_the_numpy_path(overrides):
     assert mismatch(fast.dense_output()(fast.t - 0.03), ref.dense_output()(ref.t - 0.03)) <= KERNEL_MATCH
 
 
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
 @pytest.mark.parametrize("t_bound, n_expected", [(2.03, 21),          # a last step of 0.03 s
                                                  (2.0 + 1e-11, 20)])  # shorter than DT_SNAP dt: merged
-def test_every_kth_state_is_recorded_and_the_batch_ends_on_t_bound(kernel, t_bound, n_expected):
-    fast, ref = solvers(4, "trig", 0.1, t_bound, kernels=(kernel, "numpy"))
+def test_every_kth_state_is_recorded_and_the_batch_ends_on_t_bound(t_bound, n_expected):
+    fast, ref = solvers(4, "trig", 0.1, t_bound)
     out = np.full((50 // 4, fast.y.size), np.nan)
     done, rows, reason = fast.advance_many(50, 4, out)
     assert (done, rows, reason) == (n_expected, n_expected // 4, "t_bound")
@@ -146,15 +140,14 @@ def test_every_kth_state_is_recorded_and_the_batch_ends_on_t_bound(kernel, t_bou
     with pytest.raises(RuntimeError, match="finished"):
         fast.advance_many(1, 1, out)
     # Exactly the steps left: all done, no reason.
-    again, = solvers(4, "trig", 0.1, t_bound, kernels=(kernel,))
+    again, = solvers(4, "trig", 0.1, t_bound, kernels=("numba",))
     assert again.advance_many(n_expected, 1, np.empty((n_expected, again.y.size))) == (n_expected, n_expected, "")
     assert again.status == "finished"
 
 
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
-def test_a_batch_stops_before_a_step_whose_newton_iteration_fails(kernel):
+def test_a_batch_stops_before_a_step_whose_newton_iteration_fails():
     """docs/speed.md: at dt = 12 s the step's Newton iteration fails at t = 24 s (the third step)."""
-    fast, ref = solvers(4, "trig", 12.0, 60.0, kernels=(kernel, "numpy"))
+    fast, ref = solvers(4, "trig", 12.0, 60.0)
     out = np.empty((10, fast.y.size))
     assert fast.advance_many(10, 1, out) == (2, 2, "newton")
     assert (fast.t, fast.t_old, fast.status) == (24.0, 12.0, "running")
@@ -168,13 +161,11 @@ def test_a_batch_stops_before_a_step_whose_newton_iteration_fails(kernel):
     assert fast.t == ref.t == 24.0
 
 
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
-def test_a_batch_stops_before_a_foot_leaves_the_plate(kernel):
+def test_a_batch_stops_before_a_foot_leaves_the_plate():
     """The stepper's next step then finds the crossing in that step's dense output, as without batches."""
-    needs_numba(kernel)
     m = model(**{"initial.cart_speed": 1.0})
-    batched = Simulation(m, 30.0, method="trig", dt=0.2, kernel=kernel, **TRIG).stepper
-    single = Simulation(m, 30.0, method="trig", dt=0.2, kernel="numpy", **TRIG).stepper
+    batched = Simulation(m, 30.0, method="trig", dt=0.2, **TRIG).stepper
+    single = Simulation(m, 30.0, method="trig", dt=0.2, **TRIG).stepper
     solver = batched._solver
     done, rows, reason = solver.advance_many(150, 1, np.empty((150, solver.y.size)))
     assert reason == "left plate" and 0 < done == rows < 150
@@ -189,21 +180,19 @@ def test_a_batch_stops_before_a_foot_leaves_the_plate(kernel):
     assert batched.valid_until == pytest.approx(single.valid_until, abs=1e-9)
 
 
-def test_the_numpy_kernel_is_the_loop_of_step_impl():
-    batch, ref = solvers(16, "trig4", 0.2, 10.0, kernels=("numpy", "numpy"), **{"initial.eta_dot2": 1.0})
+def test_a_batch_records_every_second_state_of_the_single_steps():
+    batch, ref = solvers(16, "trig4", 0.2, 10.0, **{"initial.eta_dot2": 1.0})
     out = np.empty((25, batch.y.size))
     assert batch.advance_many(50, 2, out) == (50, 25, "")
     states = step_impl_loop(ref, 50)
-    np.testing.assert_array_equal(out, states[1::2])
-    assert (batch.t, batch.t_old, batch.nnewton) == (ref.t, ref.t_old, ref.nnewton)
-    np.testing.assert_array_equal(batch._lam, ref._lam)
+    assert mismatch(out, states[1::2]) <= KERNEL_MATCH
+    assert (batch.t, batch.t_old) == (ref.t, ref.t_old) and abs(batch.nnewton - ref.nnewton) <= NEWTON_SLACK
 
 
-@pytest.mark.parametrize("kernel", ["numba", "numpy"])
-def test_a_batch_keeps_the_dense_output_of_its_last_step(kernel):
+def test_a_batch_keeps_the_dense_output_of_its_last_step():
     """After a batch, the dense output of its last step is the one ``step()`` would have left (the
     samples between step ends of a batched run: ``Simulation.sample_blocks``, the work's quadrature)."""
-    solver, ref = solvers(4, "trig4", 0.1, 10.0, kernels=(kernel, "numpy"))
+    solver, ref = solvers(4, "trig4", 0.1, 10.0)
     solver.advance_many(3, 1, np.empty((3, solver.y.size)))
     step_impl_loop(ref, 3)
     for t in (solver.t - 0.07, solver.t - 0.05, solver.t):
@@ -211,47 +200,15 @@ def test_a_batch_keeps_the_dense_output_of_its_last_step(kernel):
 
 
 def test_bad_arguments_are_refused():
-    solver, = solvers(4, "trig", 0.1, 10.0, kernels=("numpy",))
+    solver, = solvers(4, "trig", 0.1, 10.0, kernels=("numba",))
     with pytest.raises(ValueError, match="record_every"):
         solver.advance_many(10, 0, np.empty((10, solver.y.size)))
     with pytest.raises(ValueError, match="out"):
         solver.advance_many(10, 2, np.empty((4, solver.y.size)))
     with pytest.raises(InputError, match="solver.kernel"):
         ConstrainedTrig(None, 0.0, solver.y, 1.0, dt=0.1, model=solver.core.model, kernel="fortran")
-
-
-def test_a_numba_that_is_installed_but_does_not_import(monkeypatch):
-    """auto: a warning and the numpy loop; an explicit numba: refused, naming the key."""
-    from tricontact.sim.integrators import trig_kernel
-    auto, explicit = solvers(4, "trig", 0.1, 1000.0, kernels=("auto", "numba"))     # auto: 10000 steps, numba
-    monkeypatch.setattr(trig_kernel, "AVAILABLE", False)
-    monkeypatch.setattr(trig_kernel, "IMPORT_ERROR", "a broken install")
-    with pytest.warns(UserWarning, match="a broken install"):
-        assert auto.advance_many(3, 1, np.empty((3, auto.y.size))) == (3, 3, "")
-    assert auto.kernel == "numpy"
     with pytest.raises(InputError, match="solver.kernel"):
-        explicit.advance_many(3, 1, np.empty((3, explicit.y.size)))
-
-
-def test_auto_runs_numba_only_where_its_start_up_is_repaid(monkeypatch):
-    """kernel = "auto": numpy below AUTO_NUMBA_SUBSTEPS substeps, numba from there (and open-ended), counted in
-    substeps (a trig6 step is nine); once the compiled kernel has run in the process (its start-up paid), numba
-    for short runs too."""
-    from tricontact.sim.integrators import trig
-    from tricontact.sim.integrators.trig import AUTO_NUMBA_SUBSTEPS
-    dt = 0.1
-    monkeypatch.setattr(trig, "_KERNEL_READY", False)
-    short, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_SUBSTEPS - 1), kernels=("auto",))
-    long, = solvers(4, "trig", dt, dt * AUTO_NUMBA_SUBSTEPS, kernels=("auto",))
-    open_ended, = solvers(4, "trig", dt, 1e300, kernels=("auto",))
-    assert (short.kernel, long.kernel, open_ended.kernel) == ("numpy", "numba", "numba")
-    steps6 = -(-AUTO_NUMBA_SUBSTEPS // 9)                 # the trig6 steps that make as many substeps
-    short6, = solvers(4, "trig6", dt, dt * (steps6 - 1), kernels=("auto",))
-    long6, = solvers(4, "trig6", dt, dt * steps6, kernels=("auto",))
-    assert (short6.kernel, long6.kernel) == ("numpy", "numba")
-    monkeypatch.setattr(trig, "_KERNEL_READY", True)
-    warm, = solvers(4, "trig", dt, dt * (AUTO_NUMBA_SUBSTEPS - 1), kernels=("auto",))
-    assert warm.kernel == "numba"
+        ConstrainedTrig(None, 0.0, solver.y, 1.0, dt=0.1, model=solver.core.model, kernel="numpy")
 
 
 def run_python(code: str) -> None:
@@ -260,75 +217,62 @@ def run_python(code: str) -> None:
     assert done.returncode == 0, done.stderr
 
 
-def test_numba_is_imported_only_by_a_batch_with_the_numba_kernel():
-    """Other runs never pay numba's import: not importing sim, not a default run, not a trig solver's step."""
+def test_numba_is_imported_only_by_a_trig_run():
+    """Other runs never pay numba's import: not importing sim, not a default run."""
     run_python("""
-import sys, importlib.util
-import numpy as np
+import sys
 from tricontact.sim import build_model, load_scene, run
-from tricontact.sim import build_model, load_scene
-from tricontact.sim.runner import Simulation
 m = build_model(load_scene("paper"))
 run(m, t_end=0.5)
-st = Simulation(m, 1000.0, method="trig", dt=0.1, formulation="inertial", stabilization="none").stepper
-st.step()
-assert "numba" not in sys.modules, "numba imported before a batch"
-if importlib.util.find_spec("numba") is not None:
-    assert st._solver.kernel == "numba"
-    st._solver.advance_many(2, 1, np.empty((2, st.y.size)))
-    assert "numba" in sys.modules
+assert "numba" not in sys.modules, "numba imported without a trig run"
 """)
 
 
-def test_the_web_uis_steps_take_the_kernel_once_the_background_has_made_it_ready():
-    """``load_kernel_in_background`` (the web app's start): the caller does not wait, it runs once per
-    process, and a solver's single steps (the app's) run in numpy until it is done and compiled after,
-    the same steps to rounding."""
-    pytest.importorskip("numba")
+def test_the_web_uis_steps_run_the_plain_source_until_the_compiled_kernel_is_ready():
+    """While a background load is under way (``load_kernel_in_background``, the web app's start: the caller does
+    not wait, once per process) a solver's single steps run the kernel's plain Python source, and the compiled
+    kernel once it is ready: the same steps to rounding as a solver that waited for it."""
     run_python(f"""
 import numpy as np
 from tricontact.sim import build_model, load_scene, load_kernel_in_background
 from tricontact.sim.runner import Simulation
 from tricontact.sim.integrators import trig
 m = build_model(load_scene("paper"))
-fast, ref = (Simulation(m, float("inf"), method="trig4", dt=0.1, formulation="inertial", stabilization="none",
-                        kernel=k).stepper for k in ("auto", "numpy"))
-calls = []
-compiled = trig.ConstrainedTrig._advance_compiled
-trig.ConstrainedTrig._advance_compiled = lambda self, *a: calls.append(a[1]) or compiled(self, *a)
-fast.step(); ref.step()
-assert not calls and not trig._KERNEL_READY                 # numpy before the kernel is ready
+opts = dict(method="trig4", dt=0.1, formulation="inertial", stabilization="none")
+used = []
+run = trig.ConstrainedTrig._run_kernel
+trig.ConstrainedTrig._run_kernel = lambda self, kernel, *a: used.append(kernel.__name__) or run(self, kernel, *a)
+trig._BACKGROUND = "a load under way"
+fast = Simulation(m, float("inf"), **opts).stepper
+fast.step()
+fast.step()
+assert used == [trig._plain_kernel().__name__] * 2 and used[0].endswith("_plain") and not trig._KERNEL_READY
+trig._BACKGROUND = None
 assert load_kernel_in_background(lambda text: None) and not load_kernel_in_background(lambda text: None)
 trig._BACKGROUND.join(600)
 assert trig._KERNEL_READY
 for _ in range(5):
-    fast.step(); ref.step()
-assert calls[-5:] == [1] * 5                                  # five single compiled steps
+    fast.step()
+assert used[-5:] == ["tricontact.sim.integrators.trig_kernel"] * 5      # five single compiled steps
+ref = Simulation(m, float("inf"), **opts).stepper
+for _ in range(7):
+    ref.step()
 assert np.abs(fast.y - ref.y).max() <= {KERNEL_MATCH} * (1 + np.abs(ref.y).max())
 """)
 
 
-def test_without_numba_the_kernel_module_imports_and_auto_runs_numpy():
+def test_without_numba_the_kernel_runs_as_plain_python():
     run_python("""
 import sys
 sys.modules["numba"] = None                      # numba's import now fails
 import numpy as np
 from tricontact.sim.integrators import trig_kernel
 assert not trig_kernel.AVAILABLE and trig_kernel.IMPORT_ERROR
-from tricontact.sim.core.errors import InputError
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.runner import Simulation
-from tricontact.sim import build_model, load_scene
 from tricontact.sim.integrators.trig import ConstrainedTrig
 m = build_model(load_scene("paper"))
-y0 = Simulation(m, 1.0, method="trig", dt=0.1, formulation="inertial", stabilization="none", kernel="numpy").y0
+y0 = Simulation(m, 1.0, method="trig", dt=0.1, formulation="inertial", stabilization="none").y0
 s = ConstrainedTrig(None, 0.0, y0, 1.0, dt=0.1, model=m)
-assert s.kernel == "numpy"
 assert s.advance_many(20, 5, np.empty((4, y0.size))) == (10, 2, "t_bound")
-try:
-    ConstrainedTrig(None, 0.0, y0, 1.0, dt=0.1, model=m, kernel="numba")
-except InputError as exc:
-    assert "solver.kernel" in str(exc)
-else:
-    raise AssertionError("kernel = numba accepted without numba")
 """)
