@@ -216,7 +216,7 @@ BALANCE_ORDER_RATIO = 8.0
 
 def test_the_work_the_steps_integrate_closes_the_balance_at_order_4():
     """A batched trig run integrates the drive's work and the damping's dissipation in its own steps (the
-    power along each substep's motion: ``TrigCore.step_work``, the kernel's ``_substep_work``): the balance
+    power along each substep's motion: the kernel's ``_substep_work``): the balance
     E - E0 - W closes at order 4, and that work agrees with the runner's quadrature on the dense output
     of the same run (``WorkSampler``) to within the two quadratures' bounds."""
     from tricontact.sim.observables.energy_balance import WorkSampler
