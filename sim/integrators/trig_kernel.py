@@ -260,64 +260,65 @@ def _truss_sample(P, tb, fam, geo, U, UX, UY):
 
 
 @_jit
-def _sines_point(x, y, k, body, U, UX, UY):
-    """The analytic plate's modes ``sin(kx x) sin(ky y)`` (per unit amplitude: the amplitude is in ``body.amp``)
-    at (x, y) m into point k of ``U``, ``UX``, ``UY`` (K, 3, NM), the z component (u = psi e3: the in-plane ones
-    stay as allocated, zero); the harmonics' sines and cosines once per point in ``body.tab[:, 0]``, gathered per
-    mode by ``body.ii``, ``body.kk``."""
-    tab, hx, hy = body.tab, body.hx, body.hy
-    for j in range(hx.size):
-        tab[0, 0, j], tab[1, 0, j] = math.sin(x * hx[j]), math.cos(x * hx[j])
-    for j in range(hy.size):
-        tab[2, 0, j], tab[3, 0, j] = math.sin(y * hy[j]), math.cos(y * hy[j])
-    for n in range(body.ii.size):
-        i, j = body.ii[n], body.kk[n]
-        sx, cx, sy, cy = tab[0, 0, i], tab[1, 0, i], tab[2, 0, j], tab[3, 0, j]
-        U[k, 2, n], UX[k, 2, n], UY[k, 2, n] = sx * sy, body.kx[n] * (cx * sy), body.ky[n] * (sx * cy)
+def _sines_points(P, n_points, tab, hx, hy, ii, kk, kx, ky, U, UX, UY):
+    """The analytic plate's modes ``sin(kx x) sin(ky y)`` (per unit amplitude: the amplitude is in ``Body.amp``)
+    at the points ``P[:n_points]`` (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM), the z component (u = psi e3: the
+    in-plane ones stay as allocated, zero); the harmonics ``hx``, ``hy`` (1/m) once per point in ``tab[:, 0]``,
+    gathered per mode by ``ii``, ``kk``; ``kx``, ``ky`` (NM,) the modes' wavenumbers, 1/m."""
+    for k in range(n_points):
+        for j in range(hx.size):
+            tab[0, 0, j], tab[1, 0, j] = math.sin(P[k, 0] * hx[j]), math.cos(P[k, 0] * hx[j])
+        for j in range(hy.size):
+            tab[2, 0, j], tab[3, 0, j] = math.sin(P[k, 1] * hy[j]), math.cos(P[k, 1] * hy[j])
+        for n in range(ii.size):
+            i, j = ii[n], kk[n]
+            sx, cx, sy, cy = tab[0, 0, i], tab[1, 0, i], tab[2, 0, j], tab[3, 0, j]
+            U[k, 2, n], UX[k, 2, n], UY[k, 2, n] = sx * sy, kx[n] * (cx * sy), ky[n] * (sx * cy)
 
 
 @_jit
-def _nodal_point(x, y, k, body, U, UX, UY):
-    """Nodal BFS modes (an FE plate, a mode file: ``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``) at
-    (x, y) m into point k of ``U``, ``UX``, ``UY`` (K, 3, NM), the z component (the in-plane ones stay as
-    allocated, zero): the element of the tensor grid
-    ``body.xs`` (NX,), ``body.ys`` (NY,) holding the point (``body.cell`` -> element, ``body.elements`` (E, 4)
-    its corners counter-clockwise from the lower left), the Hermite products of the local coordinates and the
-    nodal modes ``body.dofs`` (N, 4, NM) (w, w_x, w_y, w_xy per node); ``body.tab[0]`` (4, 4) work."""
-    xs, ys, dofs, hv = body.xs, body.ys, body.dofs, body.tab[0]
-    i = min(max(np.searchsorted(xs, x, side="right") - 1, 0), xs.size - 2)
-    j = min(max(np.searchsorted(ys, y, side="right") - 1, 0), ys.size - 2)
-    hx, hy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
-    _hermite((x - xs[i]) / hx, hx, hv[0], hv[1])
-    _hermite((y - ys[j]) / hy, hy, hv[2], hv[3])
-    e = body.cell[i, j]
-    for n in range(dofs.shape[2]):
-        U[k, 2, n] = UX[k, 2, n] = UY[k, 2, n] = 0.0
-    for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
-        cx = 1 if (c == 1 or c == 2) else 0
-        cy = 1 if c >= 2 else 0
-        node = body.elements[e, c]
-        for q in range(4):                  # dofs w, w_x, w_y, w_xy
-            ax, ay = 2 * cx + (q & 1), 2 * cy + (q >> 1)
-            nv, nx_, ny_ = hv[0, ax] * hv[2, ay], hv[1, ax] * hv[2, ay], hv[0, ax] * hv[3, ay]
-            for n in range(dofs.shape[2]):
-                dn = dofs[node, q, n]
-                U[k, 2, n] += nv * dn
-                UX[k, 2, n] += nx_ * dn
-                UY[k, 2, n] += ny_ * dn
+def _nodal_points(P, n_points, xs, ys, cell, elements, dofs, hv, U, UX, UY):
+    """Nodal BFS modes (an FE plate, a mode file: ``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``) at the
+    points ``P[:n_points]`` (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM), the z component (the in-plane ones stay
+    as allocated, zero): the element of the tensor grid ``xs`` (NX,), ``ys`` (NY,) holding each point (``cell`` ->
+    element, ``elements`` (E, 4) its corners counter-clockwise from the lower left), the Hermite products of the
+    local coordinates and the nodal modes ``dofs`` (N, 4, NM) (w, w_x, w_y, w_xy per node); ``hv`` (4, 4) work."""
+    for k in range(n_points):
+        x, y = P[k, 0], P[k, 1]
+        i = min(max(np.searchsorted(xs, x, side="right") - 1, 0), xs.size - 2)
+        j = min(max(np.searchsorted(ys, y, side="right") - 1, 0), ys.size - 2)
+        hx, hy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
+        _hermite((x - xs[i]) / hx, hx, hv[0], hv[1])
+        _hermite((y - ys[j]) / hy, hy, hv[2], hv[3])
+        e = cell[i, j]
+        for n in range(dofs.shape[2]):
+            U[k, 2, n] = UX[k, 2, n] = UY[k, 2, n] = 0.0
+        for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
+            cx = 1 if (c == 1 or c == 2) else 0
+            cy = 1 if c >= 2 else 0
+            node = elements[e, c]
+            for q in range(4):                  # dofs w, w_x, w_y, w_xy
+                ax, ay = 2 * cx + (q & 1), 2 * cy + (q >> 1)
+                nv, nx_, ny_ = hv[0, ax] * hv[2, ay], hv[1, ax] * hv[2, ay], hv[0, ax] * hv[3, ay]
+                for n in range(dofs.shape[2]):
+                    dn = dofs[node, q, n]
+                    U[k, 2, n] += nv * dn
+                    UX[k, 2, n] += nx_ * dn
+                    UY[k, 2, n] += ny_ * dn
 
 
 @_jit
-def _shapes_at(body, x, y, k, U, UX, UY):
+def _shapes_at(body, P, n_points, U, UX, UY):
     """The body's point evaluation, chosen by ``body.kind`` (:data:`KIND_SINES`, :data:`KIND_NODAL`,
-    :data:`KIND_TRUSS`): the mode shapes (K, 3, NM) and their x- and y-slopes at the material point (x, y) m into
-    point k of ``U``, ``UX``, ``UY``, per unit of ``body.amp``.  A new body kind adds one branch here."""
+    :data:`KIND_TRUSS`): the mode shapes and their x- and y-slopes at the material points ``P[:n_points]`` (K, 2) m
+    into ``U``, ``UX``, ``UY`` (K, 3, NM), per unit of ``body.amp``.  A new body kind adds one branch here."""
     if body.kind == KIND_SINES:
-        _sines_point(x, y, k, body, U, UX, UY)
+        _sines_points(P, n_points, body.tab, body.hx, body.hy, body.ii, body.kk, body.kx, body.ky, U, UX, UY)
     elif body.kind == KIND_NODAL:
-        _nodal_point(x, y, k, body, U, UX, UY)
+        _nodal_points(P, n_points, body.xs, body.ys, body.cell, body.elements, body.dofs, body.tab[0], U, UX, UY)
     else:
-        _truss_point(x, y, k, body.tb, body.fam, body.geo, U, UX, UY)
+        for k in range(n_points):
+            _truss_point(P[k, 0], P[k, 1], k, body.tb, body.fam, body.geo, U, UX, UY)
 
 
 @_jit
@@ -453,7 +454,7 @@ def _drive_force(ref, ctl, x, R, v, om, eta, eta_dot, body, mat, tol, lim, r, F,
         _material(F, eta, amp, body.tb, body.fam, body.geo, tol, lim, mat)
     else:                                       # u_xy = 0: A1 = (F_A.x, y_r), A = I
         P[0, 0], P[0, 1] = F[0, 0], body.yr
-        _shapes_at(body, P[0, 0], P[0, 1], 0, U, UX, UY)
+        _shapes_at(body, P, 1, U, UX, UY)
         A[0, 0, 0], A[0, 0, 1], A[0, 1, 0], A[0, 1, 1] = 1.0, 0.0, 0.0, 1.0
         for n in range(eta.size):
             ae[n] = amp[n] * eta[n]
@@ -803,8 +804,8 @@ def _rows(x, R, eta, body, tol, lim, g, G, r, F):
         _truss_rows(F, eta, yr, amp, body.tb, body.fam, body.geo, tol, lim, mat, g, G)
     else:                                       # u = psi e3: w, w_x, w_y at foot k; its row's modal part -psi_k
         U, UX, UY = mat[5], mat[6], mat[7]
+        _shapes_at(body, F, 3, U, UX, UY)
         for k in range(3):
-            _shapes_at(body, F[k, 0], F[k, 1], k, U, UX, UY)
             row = _SURFACE + k
             psi = G[row, 6:]
             w = wx = wy = 0.0
