@@ -158,8 +158,9 @@ class SolverParams:
     small_angle: bool = key(False, "-", "true runs the paper's small-angle kinematics (Sec. V) instead of the exact.")
     max_steps: int = key(2_000_000, "-", "Most integrator steps of a run; beyond, it stops (LimitReached).")
     max_wall_time: float = key(3600.0, "s", "Most wall-clock time of a run; beyond, it stops (LimitReached).")
-    kernel: str = key("auto", "-", "Inner loop of trig, trig4 and trig6: auto, numba or numpy "
-                      "(tricontact.sim.integrators.trig_kernel).")
+    kernel: str = key("auto", "-", "The step of trig, trig4 and trig6: auto or numba, both compiled "
+                      "(tricontact.sim.integrators.trig_kernel; auto's web-UI steps run its plain source until "
+                      "the compiled one is loaded).")
     trig_filter: str = key("none", "-", "Contact filter of the trigonometric methods: none, or average (a mode with "
                            "dt Omega >= pi seen by its step mean).")
 
