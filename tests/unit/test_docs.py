@@ -28,9 +28,8 @@ INSTALL_TEST = 'python3 -m venv .venv && .venv/bin/pip install -e ".[test]" && .
 INSTALL_RUN = "python3 -m venv .venv && .venv/bin/pip install -e . && .venv/bin/python -m tricontact"
 #: An issue-tracker reference ("issue 4", "issues 5 and 16"): history, which belongs in git, not in the docs.
 ISSUE_RE = re.compile(r"\bissues? \d+", re.IGNORECASE)
-#: Pages exempt from the issue-number check: speed.md's measurement protocol still names its targets by number
-#: (remove it from here once that page is reworded).
-ISSUE_FREE_EXCEPTIONS = ("speed.md",)
+#: Pages exempt from the issue-number check: none.
+ISSUE_FREE_EXCEPTIONS: tuple[str, ...] = ()
 
 
 @pytest.fixture(scope="module")
