@@ -14,7 +14,7 @@ serialise-and-send cost is included; no browser renders).  Prints, per mode coun
 * scrub latency, measured on the server: a timeline-slider move arriving in the GUI callback
   to the first frame that draws that instant of the history (median and worst of a few).
 
-Targets (issue 5): >= 30 frames/s at <= 25 % of one core; restart latency <= 0.5 s.
+Targets: >= 30 frames/s at <= 25 % of one core; restart latency <= 0.5 s.
 
     python -m benchmarks.app_frames [--modes 4 256] [--grid 101] [--seconds 8] [--trig DT | --general]
 """
@@ -33,7 +33,7 @@ WARMUP = 2.0
 #: Number of restarts timed per mode count, and the pause between them, s.
 RESTARTS = 6
 RESTART_GAP = 0.8
-#: Timeline scrubs timed per mode count (issue 16's target: the view within 0.2 s at 256 modes).
+#: Timeline scrubs timed per mode count (target: the view within 0.2 s at 256 modes).
 SCRUBS = 8
 
 

@@ -2,7 +2,7 @@
 
 ``python -m benchmarks.speed [--modes 1,4,16,64,256,1024] [--out DIR]`` prints, in one process:
 
-1. **Scaling** (issue 4 item 2): per right-hand-side evaluation, the fast path
+1. **Scaling**: per right-hand-side evaluation, the fast path
    (:func:`tricontact.sim.dynamics.eliminated.rhs`: :mod:`tricontact.sim.dynamics.fused` with the structured solve of
    :mod:`tricontact.sim.core.saddle_point`) beside the staged path with the dense (6 + NM)-square
    null-space solve (:func:`tricontact.sim.dynamics.eliminated.evaluate_staged`), and their ratio; and per
@@ -10,7 +10,7 @@
    (CPU difference over the simulated-time difference; the dense path's figure measured up to ``--dense-run-max`` modes and
    estimated above it from its evaluation count, marked ``~``).  Draws both against NM,
    log-log, to ``DIR/speed_scaling.png``.
-2. **Real-time factor** (issue 4 item 1) of the paper scene at default settings
+2. **Real-time factor** of the paper scene at default settings
    (``tricontact.sim.run``: projected DOP853 at the scene's tol, output channels every dt_out,
    the CSV written) against a plain baseline in the same command: the same model
    with scipy ``solve_ivp`` DOP853 on the staged right-hand side with the dense
@@ -19,7 +19,7 @@
    w_mid every dt_out, a CSV written.  Protocol: CPU of a ``--t-long`` run minus a
    ``--t-short`` run (start-up cancels); errors in X and w_mid against a tol
    :data:`REFERENCE_TOL` run of the fast path over ``--t-long``.
-3. **The trigonometric method** (issue 4's integrator whose step is not bound by the top
+3. **The trigonometric method** (an integrator whose step is not bound by the top
    mode, :mod:`tricontact.sim.integrators.trig`; ``--trig paper,100,1024``) at each of the issue's three
    settings (:data:`TRIG_SETTINGS`): real-time factor by the same protocol (whole
    ``tricontact.sim.run`` with every channel every dt_out and the CSV, long minus short run), its
@@ -69,7 +69,7 @@ SHORT_FRACTION = 0.2
 SAMPLES_PER_RUN = 20
 #: Repeats of each timing; the smallest is kept (the least disturbed by other processes).
 TIMING_REPEATS = 5
-#: The trigonometric method at issue 4's three settings: key -> (modes, t_long, t_short,
+#: The trigonometric method at its three benchmark settings: key -> (modes, t_long, t_short,
 #: method, dt in s).  dt: the largest tried whose errors in X and w_mid stay below 1e-6 m over
 #: t_long (docs/speed.md has the sweeps: 4 modes over 1000 s, trig4 at 0.2 s gives 6.8e-6 m,
 #: at 0.1 s 4e-7 m; 100 modes, trig at 0.1 s 1.9e-6 m, 0.05 s 4.9e-7 m; 1024 modes, trig at
@@ -263,7 +263,7 @@ def realtime(t_long: float, t_short: float, tol, calibrate: bool, fast_tols=()):
         print(f"  plain baseline (solve_ivp DOP853, dense solve, tol {btol:g}): real-time factor "
               f"{rt_base:8.1f}x  error {err_b:.2e} m  ({nfev} evaluations)")
         print(f"  ratio default / baseline: {rt_fast / rt_base:.2f}x")
-        for ftol in fast_tols:          # looser settings of the default path, for the error budget of issue 4
+        for ftol in fast_tols:          # looser settings of the default path, for the error budget
             tr_l, cpu_l = default_run(model, t_long, ftol, tmp)
             _, cpu_s = default_run(model, t_short, ftol, tmp)
             err = max(np.abs(tr_l["X"] - ref["X"]).max(), np.abs(tr_l["w_mid"] - ref["w_mid"]).max())
@@ -301,7 +301,7 @@ def _matched(runner, model, t_long, t_short, target, tmp):
 
 
 def trig_figures(keys, out_dir: Path, columns: str | None = None):
-    """Issue 4's three settings with the trigonometric method, each beside a matched DOP853 baseline
+    """The three benchmark settings with the trigonometric method, each beside a matched DOP853 baseline
     (both writing the CSV columns ``columns``, every channel by default)."""
     from tricontact.sim import run
     rows = []
@@ -339,7 +339,7 @@ def trig_figures(keys, out_dir: Path, columns: str | None = None):
             print(f"  default path (projected DOP853, fast RHS) at tol {btol:g}: real-time factor {rt_b:8.1f}x  "
                   f"error {err_b:.2e} m;  {method} / default: {rt / rt_b:.2f}x", flush=True)
             row.update(default_tol=btol, default_rt=rt_b, default_err=err_b)
-            if nm <= 16:        # the plain baseline (dense solve) of issue 4 item 1
+            if nm <= 16:        # the plain baseline (dense solve)
                 ptol, err_p, rt_p = _matched(lambda m, t, tol, d: baseline_run(m, t, tol, d), model, t_long,
                                              t_short, (ref, err), tmp)
                 print(f"  plain baseline (solve_ivp DOP853, dense solve) at tol {ptol:g}: real-time factor "
@@ -461,7 +461,7 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
 
 
 #: The off-grid table (--off-grid): per mode count, the trig step that divides dt_out 0.1 s, the one that does not,
-#: and the simulated time, s (1024 modes: the resonances' bound 0.1/11 s against 0.009 s, issue 13's pair).
+#: and the simulated time, s (1024 modes: the resonances' bound 0.1/11 s against 0.009 s).
 OFF_GRID_SETTINGS = (("paper, 4 modes", "paper", {"plate.modes": 4}, 0.01, 0.009, 100.0),
                      ("paper, 100 modes", "paper", {"plate.modes": 100}, 0.01, 0.009, 100.0),
                      ("paper, 1024 modes", "paper", {"plate.modes": 1024}, 0.1 / 11, 0.009, 20.0),

@@ -2,7 +2,7 @@
 
     python -m benchmarks.trig_kernel [--settings paper,100,1024,mt-truss] [--budget 1.0] [--no-compile]
 
-For each of issue 4's settings (:data:`benchmarks.speed.TRIG_SETTINGS`: the paper scene with
+For each benchmark setting (:data:`benchmarks.speed.TRIG_SETTINGS`: the paper scene with
 4 modes, trig4 at dt 0.1 s over 1000 s; 100 modes, trig at 0.05 s over 20 s; 1024 modes, trig
 at 0.05 s over 5 s) and the shipped mt-truss (:data:`SCENE_SETTINGS`: the truss's material points,
 its damping and the MT's drive; trig4 at 0.05 s over 20 s, through the drive's start) a solver runs the setting's whole span from the assembled

@@ -1,4 +1,4 @@
-"""Plate modes from finite elements (issue 6 item 2; paper Sec. VI, Eq. 20).
+"""Plate modes from finite elements (paper Sec. VI, Eq. 20).
 
 The paper assumes the component modal analysis of each elastic body is done
 beforehand and that "the terms on the right side of Eq. (20) can be obtained by

@@ -1,4 +1,4 @@
-"""Independent check formulation: the cart in inertial coordinates (issue 3, item 2).
+"""Independent check formulation: the cart in inertial coordinates.
 
 Shares nothing with the hinge chain of :mod:`tricontact.sim.contact.kinematics` / :mod:`tricontact.sim.contact.constraints` /
 :mod:`tricontact.sim.dynamics.eliminated`: only the modal basis (``model.basis``) and the constants of the

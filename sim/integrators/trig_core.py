@@ -1,6 +1,6 @@
 """The step of the constrained trigonometric integrator: the plate's modes exact, the contact forces linear in a step.
 
-Issue 4's integrator whose step is not bound by the top plate mode (``solver.method =
+An integrator whose step is not bound by the top plate mode (``solver.method =
 "trig"``, order 2, ``"trig4"``, its fourth-order composition, or ``"trig6"``, a sixth-order one;
 ``solver.dt`` the step).
 It moves the state of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`: the cart a free rigid
@@ -58,7 +58,7 @@ Numerical Integration*, Sec. II.4) into order 4, ``trig6`` as Kahan and Li's nin
 composition of order 6 (W. Kahan and R.-C. Li, Math. Comp. 66, 1089-1099, 1997, s9odr6a; Hairer, Lubich
 and Wanner, Sec. V.3.2), whose long steps need the tighter Newton stop :data:`VELOCITY_TOL_LONG`.
 
-Beyond the transverse plate (issue 13):
+Beyond the transverse plate:
 
 * **Bodies whose modes move the face in its plane** (the truss: bending's axial shortening ``-d w'``,
   torsion's sideways ``-d theta``): a foot's material point P solves ``P + u_xy(P) eta = F_xy``

@@ -1,4 +1,4 @@
-"""The server under load (issue 8, item 4).
+"""The server under load.
 
 * ``python -m tricontact`` binds 127.0.0.1 only by default, survives 200 protocol-level
   connections and stops within 2 s of Ctrl-C afterwards;

@@ -28,7 +28,7 @@ RESUME_STATE_TOL = 1e-8
 #: The history's chart channels against the headless runner's samples of the same scene: the same
 #: stepper's steps read on the same dense output (rounding only).
 SAME_RUN_TOL = 1e-12
-#: The scrub target of issue 16: the view of a buffered instant within 0.2 s, server-side, at 256 modes.
+#: The scrub target: the view of a buffered instant within 0.2 s, server-side, at 256 modes.
 SCRUB_BUDGET = 0.2
 
 

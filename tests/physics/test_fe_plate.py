@@ -1,4 +1,4 @@
-"""BFS finite-element plate modes (sim/bodies/fe_plate.py; issue 6 item 2)."""
+"""BFS finite-element plate modes (sim/bodies/fe_plate.py)."""
 import warnings
 
 import numpy as np

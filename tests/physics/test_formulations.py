@@ -1,4 +1,4 @@
-"""Three formulations of the same physics must agree (issue 3, items 1-2).
+"""Three formulations of the same physics must agree.
 
 * approach 1 (``tricontact.sim.run``): hinge coordinates, xi_dot eliminated, five constraints;
 * approach 2 (:mod:`tricontact.sim.dynamics.augmented`): hinge coordinates plus massless xi, nine constraints;
@@ -6,7 +6,7 @@
   constraints, sharing nothing with the hinge chain but the modal basis.
 
 All start from the same assembled state and are integrated by DOP853 at rtol 1e-12.
-The 100 s comparisons of issue 3 are marked ``slow``; run them with
+The 100 s comparisons are marked ``slow``; run them with
 ``pytest -m slow tests/physics/test_formulations.py -s`` (``-s`` prints the measured errors).
 """
 import warnings
@@ -21,9 +21,9 @@ from tricontact.sim.dynamics.assembly import assemble
 from tricontact.sim.dynamics.eliminated import evaluate
 from tricontact.sim.observables.channels import FORCE_COLUMNS
 
-#: Cart and plate positions (m): issue 3's agreement target.
+#: Cart and plate positions (m): the agreement target.
 POS_TOL = 1e-9
-#: Angles (rad): issue 3's agreement target.
+#: Angles (rad): the agreement target.
 ANGLE_TOL = 1e-10
 #: Contact forces, relative to the largest force component of the run: the brief's target.
 FORCE_RTOL = 1e-6
@@ -51,7 +51,7 @@ def _model(**overrides):
     if overrides:
         scene = scene.replace(**overrides)
     with warnings.catch_warnings():
-        # 9 modes keeps (4,1) and drops (1,4): the variant issue 3 asks for, on purpose.
+        # 9 modes keeps (4,1) and drops (1,4): the split-pair variant, on purpose.
         warnings.simplefilter("ignore", UserWarning)
         return tricontact.sim.build_model(scene)
 

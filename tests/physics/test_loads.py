@@ -1,4 +1,4 @@
-"""Loads, prescribed travel and the static start (issue 15): the plate's self-weight against its
+"""Loads, prescribed travel and the static start: the plate's self-weight against its
 closed form and Navier's series, gravity on the cart against statics and free fall along the rail,
 the load's work against its potential, the energy balance with a load on a flexible cart, the
 prescribed drive against m s'' = F on a rigid truss and in balance on the flexible one, the

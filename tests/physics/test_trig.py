@@ -1,6 +1,6 @@
 """The constrained trigonometric integrator (tricontact.sim.integrators.trig): exactness, order, symmetry, energy, stability.
 
-Accuracy only (issue 4: speed lives in benchmarks/speed.py).  References are tight DOP853
+Accuracy only (speed lives in benchmarks/speed.py).  References are tight DOP853
 runs of the *eliminated* formulation (the hinge chain), so every comparison is also two
 independent formulations agreeing.  Runs are sampled at the method's own step ends
 (``dt_out`` a multiple of ``dt``).
@@ -49,7 +49,7 @@ OUTPUT_MATCH = 1e-12
 #: measured 8e-6 s).
 LEAVING_TIME_TOL = 5e-5
 #: The same accuracy as a tight run at many modes, dt far beyond the top mode's
-#: explicit limit: errors in X and w_mid below this, m (issue 4's error target).
+#: explicit limit: errors in X and w_mid below this, m.
 TARGET_ERROR = 1e-6
 
 

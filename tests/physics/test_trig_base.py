@@ -1,4 +1,4 @@
-"""The trigonometric methods on a moving base, held to the general path (issue 6's base in the fast core).
+"""The trigonometric methods on a moving base, held to the general path.
 
 ``trig4``'s step with the base's fictitious forces as applied forces of the state
 (:meth:`tricontact.sim.integrators.trig_core.TrigCore.base_force`) against DOP853 on the eliminated

@@ -1,4 +1,4 @@
-"""The trigonometric methods with a prescribed drive and the ``[load]``, held to the general path (issue 13).
+"""The trigonometric methods with a prescribed drive and the ``[load]``, held to the general path.
 
 ``trig4`` and ``trig6`` with the prescribed travel as a sixth, rheonomic row of the step
 (:data:`tricontact.sim.integrators.trig_core.DRIVE_ROW`) and the load's constant force among the applied forces,

@@ -1,6 +1,6 @@
 """Integrators and stabilisation: where each method fails, and what remedies it.
 
-Each test asserts the failure and the remedy (issue 3, item 6).  Step-end states are
+Each test asserts the failure and the remedy.  Step-end states are
 read from the stepper where the dense output between long steps would blur them.
 """
 import warnings
