@@ -251,7 +251,7 @@ def test_mesh_field_interpolates_a_quadratic_exactly():
 @requires_ccx
 def test_auto_plans_the_compiled_trig_step_on_a_mesh(models):
     """The mesh body is nodal modes: auto at an accuracy target plans a compiled trigonometric step, and one
-    such step runs through the kernel as through the numpy step."""
+    such run holds to the general path (DOP853 on the hinge chain) as the FE plate's does."""
     from tricontact.sim.scenes.methods import plan_auto, trig_compiled
 
     scene = _scene(models["paper"], **{"solver.accuracy": 1e-6})
@@ -259,6 +259,9 @@ def test_auto_plans_the_compiled_trig_step_on_a_mesh(models):
     assert trig_compiled(scene)
     plan = plan_auto(scene, float(model.basis.frequencies.max()), scene.output.t_end)
     assert plan.method.startswith("trig"), plan.reason
-    from tests.physics.test_fast_core import assert_the_kernel_takes_the_numpy_steps
+    from tests.physics.test_fast_core import FAST_PATH_TOL, REFERENCE_TOL, TRIG, worst
 
-    assert_the_kernel_takes_the_numpy_steps(build_model(_scene(models["paper"], **{"output.dt_out": 0.5})))
+    mesh = build_model(_scene(models["paper"], **{"output.dt_out": 0.5}))
+    fast = run(mesh, t_end=5.0, **TRIG)
+    assert fast.finished, fast.status
+    assert worst(fast, run(mesh, t_end=5.0, tol=REFERENCE_TOL)) <= FAST_PATH_TOL

@@ -218,12 +218,12 @@ def run_python(code: str) -> None:
 
 
 def test_numba_is_imported_only_by_a_trig_run():
-    """Other runs never pay numba's import: not importing sim, not a default run."""
+    """Other runs never pay numba's import: not importing sim, not a run of the scene's own solver (DOP853)."""
     run_python("""
 import sys
 from tricontact.sim import build_model, load_scene, run
 m = build_model(load_scene("paper"))
-run(m, t_end=0.5)
+run(m, t_end=0.5, accuracy=None)
 assert "numba" not in sys.modules, "numba imported without a trig run"
 """)
 
