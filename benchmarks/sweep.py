@@ -59,6 +59,12 @@ def run_command(args: argparse.Namespace, workers: int, out: Path) -> tuple[floa
         cmd += ["--metric", m]
     for item in args.set or ():
         cmd += ["--set", item]
+    return timed_sweep(cmd)[:3]
+
+
+def timed_sweep(cmd: list[str]) -> tuple[float, float, float, str]:
+    """Run the sweep command ``cmd`` with one BLAS thread per process: (whole wall s, the sweep's own wall s,
+    CPU s of the runs, its stdout); a failed sweep stops the benchmark with its output."""
     env = dict(os.environ, **{v: "1" for v in BLAS_THREAD_VARS})
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -66,7 +72,7 @@ def run_command(args: argparse.Namespace, workers: int, out: Path) -> tuple[floa
     m = SUMMARY.search(r.stdout)
     if r.returncode != 0 or m is None:
         raise SystemExit(f"tricontact sweep failed (exit {r.returncode}):\n{r.stdout}{r.stderr}")
-    return whole, float(m.group(2)), float(m.group(3))
+    return whole, float(m.group(2)), float(m.group(3)), r.stdout
 
 
 #: The moving-load study (``--study``): 200 speeds over every crossing plus STUDY_AFTER s of free vibration.
@@ -94,14 +100,7 @@ def study_command(out: Path, workers: int, grid: Sequence[str], extra: Sequence[
            "--workers", str(workers), "--out", str(out), "--quiet", *extra]
     for g in grid:
         cmd += ["--grid", g]
-    env = dict(os.environ, **{v: "1" for v in BLAS_THREAD_VARS})
-    t0 = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    whole = time.perf_counter() - t0
-    m = SUMMARY.search(r.stdout)
-    if r.returncode != 0 or m is None:
-        raise SystemExit(f"tricontact sweep failed (exit {r.returncode}):\n{r.stdout}{r.stderr}")
-    return whole, float(m.group(2)), float(m.group(3)), r.stdout
+    return timed_sweep(cmd)
 
 
 def headless_cpu(speed: float, tmp: Path) -> float:
