@@ -470,18 +470,14 @@ class SceneWriter(BackgroundThread):
                 sliders = list(self._browser_sliders.items())
                 lines = dict(self._browser_lines)
                 own = {cid: t for cid, (_, _, t) in self._browser_views.items()}
-                asked = {client.client_id for client, t in self._browser_requests if t is not None}
             connected = self.server.get_clients() if sliders else {}
-            live_t = round(min(max(snap.live_t if snap.model is not None else lo, lo), hi), 6)
             for cid, slider in sliders:        # the span; the value too while the browser shows the shared view
                 if cid not in connected:
                     self.forget_client(cid)
                     continue
                 try:
-                    if cid in own or cid in asked:      # the browser's own value
-                        c.show(slider, min=props["min"], max=props["max"])
-                    else:
-                        c.show(slider, min=props["min"], max=props["max"], value=live_t)
+                    # the span only: a value written while the viewer types would replace what it types
+                    c.show(slider, min=props["min"], max=props["max"])
                     line = lines.get(cid)
                     if line is not None:
                         text = own_view_text(own.get(cid), snap)
