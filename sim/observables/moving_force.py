@@ -63,13 +63,18 @@ def forcing_coefficients(basis: SimplySupportedPlate, x0: np.ndarray, y: np.ndar
     return A, B
 
 
+def _passage(basis: SimplySupportedPlate, x0: np.ndarray, y: np.ndarray, forces: np.ndarray, speed: float):
+    """Omega (NM,) rad/s, the passage frequencies w = i pi speed / a (NM,) rad/s and the forcing
+    coefficients A, B (NM,) of forces moving at ``speed`` m/s."""
+    omega = np.asarray(basis.frequencies, dtype=float)
+    w = np.array(basis.modes, dtype=float)[:, 0] * np.pi / basis.length_x * speed
+    return (omega, w, *forcing_coefficients(basis, x0, y, forces))
+
+
 def modal_response(basis: SimplySupportedPlate, x0: np.ndarray, y: np.ndarray, forces: np.ndarray,
                    speed: float, t: np.ndarray) -> np.ndarray:
     """eta_k(t) of Eq. (2) from the static start, (T, NM) sqrt(kg) m, at times ``t`` (T,) s."""
-    ik = np.array(basis.modes, dtype=float)
-    omega = np.asarray(basis.frequencies, dtype=float)
-    w = ik[:, 0] * np.pi / basis.length_x * speed
-    A, B = forcing_coefficients(basis, x0, y, forces)
+    omega, w, A, B = _passage(basis, x0, y, forces, speed)
     t = np.asarray(t, dtype=float)
     C, S = _kernels(omega, w, t)
     return A * np.cos(omega * t[:, None]) / omega**2 + A * C + B * S
@@ -95,10 +100,7 @@ def modal_rates(basis: SimplySupportedPlate, x0: np.ndarray, y: np.ndarray, forc
     """eta_k'(t) of Eq. (2), (T, NM) sqrt(kg) m/s: ``-A sin(Omega t)/Omega + A C' + B w C`` with
     ``C' = (Omega sin Omega t - w sin w t) / (Omega^2 - w^2) = sin(Omega t)/(2 sigma) + w t cos(sigma t)
     sinc(delta t)/(2 sigma)`` (through resonance) and ``S' = w C``."""
-    ik = np.array(basis.modes, dtype=float)
-    omega = np.asarray(basis.frequencies, dtype=float)
-    w = ik[:, 0] * np.pi / basis.length_x * speed
-    A, B = forcing_coefficients(basis, x0, y, forces)
+    omega, w, A, B = _passage(basis, x0, y, forces, speed)
     t = np.asarray(t, dtype=float)
     C, _ = _kernels(omega, w, t)
     tt = t[:, None]
