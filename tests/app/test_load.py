@@ -31,7 +31,8 @@ import viser
 import zstandard
 from websockets.sync.client import connect
 
-from tricontact.app.gui import ETA1_LABEL, EXAGGERATION_LABEL, MASS_LABEL, MODES_LABEL, STIFFNESS_LABEL, TIME_SCALE_LABEL
+from tricontact.app.gui import (ETA1_LABEL, EXAGGERATION_LABEL, MASS_LABEL, MODES_LABEL, STIFFNESS_LABEL,
+                                TIME_SCALE_LABEL, canonical)
 
 from .browser import launch, open_page, require_browser
 from .conftest import wait_until
@@ -175,8 +176,10 @@ def test_out_of_range_values_from_a_client_are_rejected(make_app, capfd, error_l
         assert snap.run_id == first.run_id, "a rejected value restarted the run"
         assert snap.model is first.model and snap.error is None
         assert snap.time_scale == pytest.approx(first.time_scale)
-        for h, v in before:                       # put back on the server (and sent to the clients)
-            assert h.value == v, (h.label, h.value, v)
+        # Put back on the server (and sent to the clients).  A Method dropdown may meanwhile have been
+        # relabelled with what ran ("auto" -> "auto → trig4, dt 0.1 s"): the same value, so compare values.
+        for h, v in before:
+            assert canonical(h.value) == canonical(v), (h.label, h.value, v)
         # A valid value sent after them is taken, and only that one.
         c.send_value(MASS_LABEL, 55.0)
         snap = wait_until(lambda: (s := app.runner.latest()).run_id > first.run_id and s, what="mass 55 run")
