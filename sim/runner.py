@@ -454,18 +454,14 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     if not work_sources(model):
         blocks = sim.sample_blocks(times, should_stop)
         block_rows = sim.output_rows
-    elif on_step_grid(sim, times) and sim.stepper.track_work():
-        # trig, trig4, trig6 (a drive, damping): the steps integrate the work themselves, batched
-        blocks = sim.sample_blocks(times, should_stop, works=True)
+    else:                           # a moving base, a drive, damping, a load: the work of each up to each sample
+        if on_step_grid(sim, times) and sim.stepper.track_work():
+            blocks = sim.sample_blocks(times, should_stop, works=True)   # trig*: integrated by the steps
+        else:                       # by quadrature on the dense output (tricontact.sim.observables.energy_balance)
+            blocks = iter(WorkSampler(model, sim, times, should_stop))
 
         def block_rows(tb, states, works):
             return fill_work_rows(names, sim.output_rows(tb, states), works)
-    else:                           # a moving base, a drive, damping: their work by quadrature (tricontact.sim.observables.energy_balance)
-        samples = WorkSampler(model, sim, times, should_stop)
-        blocks = ((np.array([t]), state[None, :]) for t, state in samples)
-
-        def block_rows(tb, states):
-            return row(model, tb[0], samples.fill(sim.outputs(states[0], tb[0])))[None, :]
     arrival, t_stop = end.arrival, (t_end if end.kind == "arrival" else math.inf)
     settle = None
     if end.kind == "settle":        # a PD drive: its arrival from the samples of s and s_dot

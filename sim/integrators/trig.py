@@ -25,7 +25,7 @@ from ..model import Model
 from ..core.rotations import cross, quat_matrices
 from ..bodies.drive import has_loads, prescribed_drive
 from ..bodies.truss import kernel_table
-from ..observables.channels import outputs as outputs_eliminated, row
+from ..observables.channels import channel_names, outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
 
@@ -686,26 +686,29 @@ class TrigInertial(Inertial):
         if model.base is not None and core.transverse and not has_loads(model.scene):
             # a moving base alone: its power from the output rows in these coordinates (channel_rows)
             return np.array([outputs_trig(core, y, t)["base"][1], 0.0, 0.0, 0.0])
-        prescribed = prescribed_drive(model) is not None
-        if model.base is not None or ((has_load(model.scene) or prescribed) and not driven_rows_apply(model)):
+        if self._hinge_powers(model):
             return super().power_terms(model, y, t)
-        out = self._block_powers(np.array([t]), y[None])[0]
-        if prescribed:                         # its multiplier's power, from the rows' saddle-point solve
-            out[1] = driven_outputs(model, y, t)["drive"][5]
-        return out
+        return self._block_powers(model, np.array([t]), y[None])[0]
 
     def power_rows(self, model, times, states):
-        """:meth:`power_terms` of K states (K, 4) W: with a PD drive, modal damping and the ``[load]`` (no moving
-        base, no prescribed drive) in one block (:meth:`_block_powers`); otherwise state by state."""
-        if (model.base is not None or prescribed_drive(model) is not None
-                or (has_load(model.scene) and not driven_rows_apply(model))):
+        """:meth:`power_terms` of K states (K, 4) W: in one block (:meth:`_block_powers`) unless the hinge chain
+        gives them (:meth:`_hinge_powers`: then state by state)."""
+        if self._hinge_powers(model):
             return super().power_rows(model, times, states)
-        return self._block_powers(times, states)
+        return self._block_powers(model, times, states)
 
-    def _block_powers(self, times, states) -> np.ndarray:
+    @staticmethod
+    def _hinge_powers(model) -> bool:
+        """Whether the powers are the hinge chain's: a moving base, or a load or prescribed drive on a scene
+        whose channels :func:`tricontact.sim.observables.driven_rows.driven_rows` does not give."""
+        return model.base is not None or ((has_load(model.scene) or prescribed_drive(model) is not None)
+                                          and not driven_rows_apply(model))
+
+    def _block_powers(self, model, times, states) -> np.ndarray:
         """``(0, P_drive, P_damping, P_load)`` (K, 4) W of K inertial states at ``times`` (K,) s: the PD drive's
         and the damping's from :meth:`TrigCore.powers` (the truss's material points of all K states solved
-        together), the load's force on the velocities."""
+        together), a prescribed drive's ``lam s_dot`` from its multiplier in the rows' saddle-point solve
+        (:func:`tricontact.sim.observables.driven_rows.driven_rows`), the load's force on the velocities."""
         core = self._core
         sl = core._slices
         x, v, om_b, eta, eta_dot = (states[:, sl[k]] for k in ("x", "v", "omega", "eta", "eta_dot"))
@@ -713,6 +716,8 @@ class TrigInertial(Inertial):
         R = quat_matrices(quat / np.linalg.norm(quat, axis=1)[:, None])
         out = np.zeros((len(times), 4))
         out[:, 1:3] = core.powers(times, x, R, v, np.einsum("kij,kj->ki", R, om_b), eta, eta_dot)
+        if prescribed_drive(model) is not None:
+            out[:, 1] = driven_rows(model, times, states)[:, channel_names(model).index("drive_power")]
         if core.load is not None:
             out[:, 3] = v @ core.load[:3] + eta_dot @ core.load[6:]
         return out

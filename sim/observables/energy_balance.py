@@ -112,11 +112,13 @@ def power_terms(model, flat: np.ndarray, t: float) -> np.ndarray:
     return out
 
 
-def net_of_terms(terms) -> float:
+def net_of_terms(terms) -> float | np.ndarray:
     """The net of the four terms ``(base, drive, damping, load)`` of :func:`power_terms` (W), or of their
-    integrals (J): ``base + drive - damping + load``, the right-hand side of the balance (1)."""
+    integrals (J): ``base + drive - damping + load``, the right-hand side of the balance (1); terms (4,) give a
+    float, terms (4, K) an array (K,)."""
     base, drive, damping, load = terms
-    return float(base + drive - damping + load)
+    net = base + drive - damping + load
+    return float(net) if np.ndim(net) == 0 else net
 
 
 def external_power(model, flat: np.ndarray, t: float) -> float:
@@ -173,29 +175,24 @@ def gauss_legendre(power: Callable[[float], float | np.ndarray], a: float, b: fl
 
 
 class WorkSampler:
-    """The states of a run at output times, with the work of its sources up to each.
+    """The states of a run at output times, in blocks, with the work of its sources up to each.
 
-    Iterating yields ``(t, state)`` at ``times`` (s, increasing, starting at the run's start)
-    as :meth:`tricontact.sim.runner.Simulation.states_at` does (from :meth:`~tricontact.sim.runner.Simulation.sample_blocks`); :attr:`works` is then
-    ``(W_base, W_drive, D_damping, W_load)`` (J) up to that t, :attr:`work` their balance
-    ``W = W_base + W_drive - D_damping + W_load`` of the balance (1).  Between two output times the power terms
-    (:func:`power_terms`) are integrated by :func:`gauss_legendre` on each piece of the interval
-    between the right-hand side's jumps (:func:`tricontact.sim.bodies.drive.rhs_breakpoints`), each cut into equal
-    parts of at most :data:`PIECE_PHASE` rad of :func:`fastest_frequency`, on the dense output.
+    Iterating yields blocks ``(tb, states, works)``: output times ``tb`` (K,) s (increasing, from the run's start,
+    as :meth:`tricontact.sim.runner.Simulation.sample_blocks` gives them), their states (K, n) and
+    ``works`` (K, 4) = ``(W_base, W_drive, D_damping, W_load)`` J up to each (their balance
+    ``W = W_base + W_drive - D_damping + W_load``, :func:`net_of_terms`, of the balance (1)).  Between two output
+    times the power terms are integrated by the :func:`gauss_legendre` rule on each piece of the interval between
+    the right-hand side's jumps (:func:`tricontact.sim.bodies.drive.rhs_breakpoints`), each cut into equal parts of
+    at most :data:`PIECE_PHASE` rad of :func:`fastest_frequency`, on the dense output; the nodes' powers a block
+    at a time (the formulation's ``power_rows``).  A run that stops ends the blocks at its last output time.
     """
 
     def __init__(self, model, sim, times: np.ndarray, should_stop=None, nodes: int = WORK_NODES):
         self.model, self.sim, self.should_stop = model, sim, should_stop
         self.times = np.asarray(times, dtype=float)
         self.nodes = nodes
-        self.works = np.zeros(4)
         self._breaks = rhs_breakpoints(model)
         self._omega = fastest_frequency(model)
-
-    @property
-    def work(self) -> float:
-        """W = W_base + W_drive - D_damping + W_load up to the last time yielded, J."""
-        return net_of_terms(self.works)
 
     def _pieces(self, a: float, b: float) -> list[tuple[float, float]]:
         """The quadrature's pieces of the output interval [a, b] (see the class docstring)."""
@@ -209,71 +206,42 @@ class WorkSampler:
         return out
 
     def __iter__(self):
+        # One grid of the output times and, after each, the nodes of its interval's pieces, with each entry's
+        # quadrature weight (s; 0 at an output time): the work up to an output time is the weighted sum of the
+        # nodes' powers before it, the rule of gauss_legendre piece by piece.
+        grid, weight = [], []
         times = self.times
-        pieces = [self._pieces(a, b) for a, b in zip(times[:-1], times[1:])] + [[]]
-        grid, node = [], []
-        for t0, parts in zip(times, pieces):
+        for t0, t1 in zip(times, [*times[1:], None]):
             grid.append(t0)
-            node.append(False)
-            for a, b in parts:
-                grid += list(gauss_nodes(a, b, self.nodes)[0])
-                node += [True] * self.nodes
-        node = np.array(node)
+            weight.append(0.0)
+            for a, b in (self._pieces(t0, t1) if t1 is not None else ()):
+                tn, wn = gauss_nodes(a, b, self.nodes)
+                grid += tn.tolist()
+                weight += wn.tolist()
+        weight = np.array(weight)
         power_rows = self.sim.formulation.power_rows
-
-        def stream():
-            # The samples and the nodes in blocks (a method that batches its steps takes them from its batches),
-            # the nodes' powers a block at a time (power_rows).
-            done = 0
-            for tb, states in self.sim.sample_blocks(np.array(grid), self.should_stop):
-                at = node[done:done + len(tb)]
-                done += len(tb)
-                powers = np.full((len(tb), 4), np.nan)
-                if at.any():
-                    powers[at] = power_rows(self.model, tb[at], states[at])
-                yield from zip(tb.tolist(), states, powers)
-
-        samples = stream()
-
-        def terms(t: float) -> np.ndarray:            # the next node's power: the one at t
-            return next(samples)[2]
-
-        for parts in pieces:
-            sample = next(samples, None)
-            if sample is None:                         # the run stopped
-                return
-            yield sample[:2]
-            try:
-                for a, b in parts:
-                    self.works = self.works + gauss_legendre(terms, a, b, self.nodes)
-            except StopIteration:                      # ... inside this interval
-                return
-
-    def fill(self, out: dict) -> dict:
-        """An ``outputs`` dict (:func:`tricontact.sim.observables.channels.outputs`) of the time last yielded with its work
-        channels filled in (:func:`fill_works`)."""
-        return fill_works(out, self.works)
-
-
-def fill_works(out: dict, works) -> dict:
-    """An ``outputs`` dict (:func:`tricontact.sim.observables.channels.outputs`) with its work channels filled in from
-    ``works`` = ``(W_base, W_drive, D_damping, W_load)`` (J): ``base_work`` (W_base) and ``external_work``
-    (W, :func:`net_of_terms`)."""
-    if "base" in out:
-        out["base"] = (*out["base"][:2], float(works[0]))
-    if "work" in out:
-        out["work"] = (net_of_terms(works),)
-    return out
+        works, done = np.zeros(4), 0
+        for tb, states in self.sim.sample_blocks(np.array(grid), self.should_stop):
+            w = weight[done:done + len(tb)]
+            done += len(tb)
+            node = w > 0.0
+            energy = np.zeros((len(tb), 4))
+            if node.any():
+                energy[node] = w[node, None] * power_rows(self.model, tb[node], states[node])
+            cum = works + np.cumsum(energy, axis=0)           # the work up to each entry
+            works = cum[-1]
+            out = ~node
+            if out.any():
+                yield tb[out], states[out], cum[out]
 
 
 def fill_work_rows(names, rows: np.ndarray, works: np.ndarray) -> np.ndarray:
     """Channel rows (K, C) (columns ``names``, :func:`tricontact.sim.observables.channels.channel_names`) with their
     work columns filled in, in place, from ``works`` (K, 4) = ``(W_base, W_drive, D_damping, W_load)`` J per row:
-    ``base_work`` (W_base) and ``external_work`` (W, :func:`net_of_terms`), as :func:`fill_works` fills a dict."""
+    ``base_work`` (W_base) and ``external_work`` (W, :func:`net_of_terms`)."""
     works = np.asarray(works, dtype=float)
     if "base_work" in names:
         rows[:, names.index("base_work")] = works[:, 0]
     if "external_work" in names:
-        base, drive, damping, load = works.T
-        rows[:, names.index("external_work")] = base + drive - damping + load
+        rows[:, names.index("external_work")] = net_of_terms(works.T)
     return rows

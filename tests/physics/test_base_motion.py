@@ -339,7 +339,7 @@ def test_work_quadrature_is_converged(general):
     model, traj = general_run(general, tol, t_end)
     times = sample_times(t_end, 0.25)
     sampler = WorkSampler(model, Simulation(model, t_end), times, nodes=8)
-    w8 = np.array([sampler.work for _ in sampler])
+    w8 = np.concatenate([works[:, 0] for _, _, works in sampler])      # W_base at each output time
     bound = QUADRATURE_SHARE * BALANCE_GAP_PER_TOL * tol * np.max(np.abs(traj["energy_inertial"]))
     assert np.max(np.abs(w8 - traj["base_work"])) <= bound
 

@@ -12,7 +12,6 @@ from tricontact.sim.integrators.formulations import Formulation
 from tricontact.sim.integrators.trig import TrigInertial
 from tricontact.sim.observables import driven_rows as dr
 from tricontact.sim.observables.channels import channel_names, outputs as outputs_eliminated, row
-from tricontact.sim.observables.energy_balance import fill_work_rows, fill_works
 from tricontact.sim.runner import Simulation
 
 from .test_trig_loads import LOADED, MOVING_LOAD
@@ -98,15 +97,6 @@ def test_without_drive_or_damping_the_rows_are_the_inertial_formulations():
     assert "drive_force" not in channel_names(model)
     scale = np.abs(ref).max(axis=0)
     assert (np.abs(fast - ref) <= ROW_MATCH * scale + RESIDUAL_MATCH).all()
-
-
-def test_the_work_columns_are_filled_as_the_dicts_are(driven):
-    """``fill_work_rows`` on a block writes the runner's work columns as ``fill_works`` writes them in a dict."""
-    model, f, ts, ys = driven
-    works = np.random.default_rng(3).normal(size=(len(ts), 4))
-    block = fill_work_rows(channel_names(model), f.output_rows(model, ts, ys), works)
-    rows = np.array([row(model, t, fill_works(f.outputs(model, y, t), w)) for t, y, w in zip(ts, ys, works)])
-    assert np.allclose(block, rows, rtol=SPLIT_MATCH, atol=SPLIT_MATCH)
 
 
 @pytest.mark.parametrize("scene, overrides, t_end", [("paper", LOADED, 20.0), ("moving-load", MOVING_LOAD, 10.0)],

@@ -219,7 +219,7 @@ def test_the_work_the_steps_integrate_closes_the_balance_at_order_4():
     power along each substep's motion: the kernel's ``_substep_work``): the balance
     E - E0 - W closes at order 4, and that work agrees with the runner's quadrature on the dense output
     of the same run (``WorkSampler``) to within the two quadratures' bounds."""
-    from tricontact.sim.observables.energy_balance import WorkSampler
+    from tricontact.sim.observables.energy_balance import WorkSampler, net_of_terms
     from tricontact.sim.runner import sample_times
     model = build_model(load_scene("mt-truss", {"output.t_end": T_END}))
     errors = []
@@ -231,7 +231,7 @@ def test_the_work_the_steps_integrate_closes_the_balance_at_order_4():
     scale = BALANCE_REL * np.abs(tr["energy"]).max()
     assert errors[1] <= scale
     sampler = WorkSampler(model, Simulation(model, T_END, **{**TRIG, "dt": DRIVEN_DT}), sample_times(T_END, 0.5))
-    sampled = np.array([sampler.work for _ in sampler])
+    sampled = np.concatenate([net_of_terms(works.T) for _, _, works in sampler])
     # two quadratures of the same work, each within the balance's bound of the run's energy change
     # (the steps' 1.8e-10 J, the dense output's 5e-10 J here): apart by at most twice it (measured 3.0e-10 J)
     assert np.abs(tr["external_work"] - sampled).max() <= 2 * scale
