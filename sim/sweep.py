@@ -47,8 +47,6 @@ if TYPE_CHECKING:
 
 #: Worker processes of the default executor.
 DEFAULT_WORKERS = 2
-#: Simulated time of each point when the caller gives none, s.
-DEFAULT_T_END = 10.0
 #: Times one point is resubmitted after its worker or process died before it is given up: a point that
 #: kills every worker it meets (a crash in compiled code) must not loop forever, and three deaths in a
 #: row of innocent points is far beyond chance.
@@ -252,7 +250,7 @@ def failed_row(params: Mapping[str, Any], status: str, metrics: Sequence[Metric 
     return row
 
 
-def run_point(params: Mapping[str, Any], scene: "str | Path | Scene" = "paper", t_end: float | None = DEFAULT_T_END,
+def run_point(params: Mapping[str, Any], scene: "str | Path | Scene" = "paper", t_end: float | None = None,
               dt_out: float | None = None, tol: float | None = None,
               metrics: Sequence[str] = (), accuracy: float | str | None = "default",
               envelope: str | None = None) -> dict[str, Any]:
@@ -335,7 +333,7 @@ class SweepOutcome:
 
 
 def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *, scene: "str | Path | Scene" = "paper",
-              t_end: float | None = DEFAULT_T_END, dt_out: float | None = None, tol: float | None = None,
+              t_end: float | None = None, dt_out: float | None = None, tol: float | None = None,
               metrics: Sequence[str] = (), accuracy: float | str | None = "default",
               envelope: str | None = None, on_row: Callable[[int, dict], None] | None = None,
               on_resubmit: Callable[[int, BaseException], None] | None = None,
@@ -421,7 +419,7 @@ def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *, scene:
 
 
 def sweep(grid: Mapping[str, Sequence[Any]], executor=None, scene: "str | Path | Scene" = "paper",
-          t_end: float | None = DEFAULT_T_END, dt_out: float | None = None, tol: float | None = None,
+          t_end: float | None = None, dt_out: float | None = None, tol: float | None = None,
           max_workers: int = DEFAULT_WORKERS, metrics: Sequence[str] = (),
           accuracy: float | str | None = "default") -> list[dict[str, Any]]:
     """Run every point of ``grid`` on ``executor``; the rows in grid order.

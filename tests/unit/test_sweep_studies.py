@@ -77,11 +77,11 @@ def test_default_accuracy_and_its_opt_outs():
 
 
 def test_the_api_the_sweep_and_the_command_line_agree(tmp_path):
-    """One scene, three ways in: the same method, step and numbers."""
+    """One scene, three ways in, each on its defaults (no method, step or end given): the same method, step and
+    numbers over the same whole crossing."""
     over = {**CHEAP, "drive.speed": 5.0}
     traj = run(build_model(load_scene("moving-load", over)))
-    row = run_point({"drive.speed": 5.0}, scene=load_scene("moving-load", CHEAP), t_end=None,
-                    metrics=("final:X", "max:w_mid"))
+    row = run_point({"drive.speed": 5.0}, scene=load_scene("moving-load", CHEAP), metrics=("final:X", "max:w_mid"))
     out = tmp_path / "ml.csv"
     r = subprocess.run([sys.executable, "-m", "tricontact", "--headless", "--scene", "moving-load", "--set",
                         "plate.modes=15", "--set", "drive.speed=5", "--out", str(out), "--no-plot", "--quiet"],
@@ -105,7 +105,7 @@ def test_a_grid_of_refused_points_stops_before_it_starts():
 
 def test_a_speed_sweep_covers_every_crossing_with_amplification_and_envelope():
     rows = sweep({"drive.speed": [2.0, 5.0]}, executor=InlineExecutor(), scene=load_scene("moving-load", CHEAP),
-                 t_end=None, metrics=["amplification:w_mid", "maxabs:w_mid"])
+                 metrics=["amplification:w_mid", "maxabs:w_mid"])      # each point its own crossing by default
     for r, v in zip(rows, (2.0, 5.0)):
         assert r["finished"] and r["t_reached"] == pytest.approx(20.0 / v)
         assert 0.5 < r["amplification:w_mid"] < 2.0       # against the closed form: tests/physics/test_moving_load.py
