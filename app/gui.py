@@ -118,6 +118,36 @@ EXPORT_HTML, EXPORT_CSV, EXPORT_PNG = "html", "csv", "png"
 #: The play button's label while the run plays (a press pauses it) and while it is paused.
 PAUSE_TEXT, PLAY_TEXT = "Pause", "Play"
 
+#: Steps through the history (a button group, and the keys "," and "."): one sample, SAMPLE_DT s, back or on.
+HISTORY_LABEL = "Step through history"
+HISTORY_BACK, HISTORY_ON = f"◀ {SAMPLE_DT:g} s", f"{SAMPLE_DT:g} s ▶"
+#: Slow-motion presets (a button group): time scales, s per s, that set the time-scale dropdown.
+SLOW_MOTION_LABEL = "Slow motion"
+SLOW_MOTION = (0.1, 0.2, 0.5, 1.0)
+#: The keyboard's shortcuts, as the panel lists them: key (``KeyboardEvent.key``) -> the button it presses.
+#: Not the arrow keys: viser's camera takes them (and W, A, S, D, Q, E) to move the view.
+KEYS = {" ": (PLAY_TEXT, PAUSE_TEXT), ",": (HISTORY_BACK,), ".": (HISTORY_ON,)}
+
+
+def keys_html() -> str:
+    """The panel's key list, with the script that presses a button for a key (:data:`KEYS`).
+
+    viser 1.1.1 has no keyboard hook for the app, and its HTML element sets ``innerHTML``, where a
+    ``<script>`` does not run but an image's ``onerror`` does: a data URL that is no image runs the handler
+    once per page, which installs one ``keydown`` listener.  A key typed into a text field, with a
+    modifier, or on a focused button (which presses it itself) is left alone."""
+    import json
+    table = json.dumps(KEYS, ensure_ascii=False).replace('"', "&quot;")
+    script = ("if(!window.tricontactKeys){window.tricontactKeys=1;var K=" + table + ";"
+              "document.addEventListener('keydown',function(e){var t=e.target,w=K[e.key];"
+              "if(!w||e.ctrlKey||e.metaKey||e.altKey||e.repeat)return;"
+              "if(t&&(t.isContentEditable||/^(INPUT|TEXTAREA|SELECT|BUTTON)$/.test(t.tagName)))return;"
+              "var b=[].slice.call(document.querySelectorAll('button')).find(function(x){"
+              "return w.indexOf(x.textContent.trim())>=0});if(b){e.preventDefault();b.click();}});}")
+    return ('<div style="font-size:0.8em;opacity:0.75">Keys: Space play / pause · , and . step back / on '
+            f'through the history<img alt="" src="data:," style="display:none" onerror="{script}"></div>')
+
+
 #: The fold that holds the jargon (modal amplitudes in sqrt(kg) m, log10 stiffness, mode counts, the
 #: integrator and its formulation), closed at start.
 ADVANCED_FOLDER = "Advanced"
@@ -198,6 +228,9 @@ class GuiHandles:
     energy: EnergyPanelHandles
     mode_panel: ModePanelHandles
     advanced: viser.GuiFolderHandle
+    slow_motion: viser.GuiButtonGroupHandle
+    keys: viser.GuiHtmlHandle
+    history_step: viser.GuiButtonGroupHandle
 
 
 def time_scale_text(x: float) -> str:
@@ -237,9 +270,14 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         ts = gui.add_dropdown(TIME_SCALE_LABEL, time_scale_options(time_scale),
                               initial_value=time_scale_text(time_scale),
                               hint="simulated seconds per wall-clock second")
+        slow = gui.add_button_group(SLOW_MOTION_LABEL, tuple(time_scale_text(x) for x in SLOW_MOTION),
+                                    hint="set the time scale to a slow motion (or back to real time)")
+        keys = gui.add_html(keys_html())
     with gui.add_folder("Timeline"):
         view_t = gui.add_slider(VIEW_T_LABEL, 0.0, 1.0, SAMPLE_DT, 0.0,
                                 hint="drag to pause and show an earlier instant of the history")
+        history_step = gui.add_button_group(HISTORY_LABEL, (HISTORY_BACK, HISTORY_ON),
+                                            hint="pause and show the history one sample earlier or later")
         with gui.add_folder("", expand_by_default=True):
             live = gui.add_button("Back to live", icon=viser.Icon.PLAYER_PLAY,
                                   hint="leave the history and play the live run on")
@@ -336,7 +374,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
                       colour_bar, status, charts, teaching, drive_folder, target, top_speed, kp, kd, speed, end_action,
                       view_t, live,
                       resume, timeline_info, export_html, export_csv, export_png, export_info, classroom, energy, mode_panel,
-                      advanced)
+                      advanced, slow, keys, history_step)
 
 
 #: Joins a dropdown entry's asked value and what ran when they differ ("auto → trig4, dt 0.1 s").
@@ -586,7 +624,7 @@ class Controls:
         self._run_controls = {id(x) for x in (h.time_scale, h.eta1, h.other_amplitude, h.mass, h.stiffness, h.modes,
                                              h.preset, h.other_mode, h.method, h.stabilization, h.formulation, h.dt,
                                              h.tol, h.target, h.top_speed, h.kp, h.kd, h.speed, h.end_action,
-                                             h.view_t, h.play, h.step,
+                                             h.view_t, h.play, h.step, h.slow_motion, h.history_step,
                                              h.reset, h.live, h.resume)}
         for g in self._guarded:
             g.on_update(lambda event: self._guard(event))
@@ -608,6 +646,8 @@ class Controls:
         h.live.on_click(self._admitted(self._on_live))
         h.resume.on_click(self._admitted(self._on_resume))
         h.camera.on_click(self._on_camera)
+        h.slow_motion.on_click(self._admitted(self._on_slow_motion))
+        h.history_step.on_click(self._admitted(self._on_history_step))
         h.export_html.on_click(lambda event: self._on_export(event, EXPORT_HTML))
         h.export_csv.on_click(lambda event: self._on_export(event, EXPORT_CSV))
         h.export_png.on_click(lambda event: self._on_export(event, EXPORT_PNG))
@@ -1121,6 +1161,25 @@ class Controls:
             self._view_stamp = self.h.view_t.update_timestamp
             self._view_asked_at = asked = time.perf_counter()
             self.runner.post_view(float(self.accepted(self.h.view_t)), asked)
+
+    def _on_slow_motion(self, event) -> None:
+        """A slow-motion preset: the time-scale dropdown set to it (its own callback posts the scale)."""
+        text = str(event.target.value)
+        if text in self.h.time_scale.options:
+            self.h.time_scale.value = text
+
+    def _on_history_step(self, event) -> None:
+        """Pause and show the history one sample (:data:`SAMPLE_DT`) before or after the instant shown, within
+        the history's span."""
+        span = self.runner.timeline.span()
+        if span is None:
+            return
+        step = -SAMPLE_DT if str(event.target.value) == HISTORY_BACK else SAMPLE_DT
+        with self._lock:                   # from the instant last asked for (its snapshot may lag), else the live one
+            shown = float(self.accepted(self.h.view_t)) if self._viewing else self.runner.latest().t
+        t = min(max(shown + step, span[0]), span[1])
+        self._set(self.h.view_t, t)
+        self._on_view(event)
 
     def _on_live(self, _event) -> None:
         with self._lock:
