@@ -72,10 +72,11 @@ TRACE_POINTS = 600
 ARROW_FRACTION = 0.1
 #: Smallest deflection range of the colour map, m (a body at rest is not coloured by rounding noise).
 MIN_COLOUR_LIMIT = 1e-9
-#: Camera placement relative to the plate centre, in plate lengths (x, y, z).
-CAMERA_OFFSET = (-0.45, -1.1, 0.75)
-#: Shift of the camera's look-at point from the plate centre, in plate lengths (x, y).
-LOOK_SHIFT = (0.1, 0.0)
+#: Overview: camera placement relative to the plate centre, in plate lengths (x, y, z) ...
+CAMERA_OFFSET = (-0.26, -1.02, 0.79)
+#: ... and the shift of its look-at point from the plate centre, in plate lengths (x, y): toward the view's
+#: right, so that the whole plate stands left of the control panel (which covers the right third).
+LOOK_SHIFT = (0.4, -0.08)
 #: "Along the rail": camera behind the plate's x = 0 edge on the rails' mid-line, in plate lengths (x, z).
 RAIL_VIEW = (-0.35, 0.12)
 #: "Follow the cart": camera offset from the drawn cart, in plate lengths (x, y, z).

@@ -31,6 +31,21 @@ GHOST = """() => { const m = window.__viserMutable; if (!m || !m.scene) return n
   return out; }"""
 
 
+#: The drawn plate's corners (its mesh of GRID x GRID vertices, in the world) projected by the client's camera:
+#: pixels in the page, [[x, y], ...].
+PLATE_CORNERS = """(nv) => { const m = window.__viserMutable; if (!m || !m.scene || !m.camera) return null; let o = null;
+  m.scene.traverse(c => { if (!o && c.isMesh && c.geometry?.attributes?.position?.count === nv) o = c; });
+  if (!o) return null; o.geometry.computeBoundingBox(); const b = o.geometry.boundingBox;
+  const r = document.querySelector('canvas').getBoundingClientRect(); const out = [];
+  for (const x of [b.min.x, b.max.x]) for (const y of [b.min.y, b.max.y]) {
+    const v = new o.position.constructor(x, y, 0.5 * (b.min.z + b.max.z)).applyMatrix4(o.matrixWorld).project(m.camera);
+    out.push([r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height]); }
+  return out; }"""
+#: Share of the page's width left of the control panel that the overview's plate spans at least: a picture a
+#: room can read (the plate used to sit in about a third of the page, partly behind the panel).
+OVERVIEW_SHARE = 0.6
+
+
 def _text(page) -> str:
     return page.evaluate("() => document.body.innerText")
 
@@ -50,6 +65,13 @@ def test_the_room_view(paper_scene, tmp_path):
             ctx, page, errors = open_page(browser, app.url)
             page.set_default_timeout(BROWSER_WAIT * 1000)
             try:
+                # the overview frames the whole plate, large, left of the control panel
+                corners = page.evaluate(PLATE_CORNERS, GRID * GRID)
+                panel = page.get_by_role("button", name=PAUSE_TEXT, exact=True).bounding_box()["x"]
+                xs, ys = [c[0] for c in corners], [c[1] for c in corners]
+                height = page.viewport_size["height"]
+                assert 0 < min(xs) and max(xs) < panel and 0 < min(ys) and max(ys) < height, (corners, panel)
+                assert max(xs) - min(xs) >= OVERVIEW_SHARE * panel, (corners, panel)
                 # the jargon is folded away; opened, the integrator reads auto's pick
                 assert page.get_by_role("combobox", name=METHOD_LABEL, exact=True).count() == 0
                 page.get_by_text(ADVANCED_FOLDER, exact=True).first.click()
