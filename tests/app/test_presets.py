@@ -226,3 +226,27 @@ def test_the_moving_load_preset_shows_what_runs_and_ends_its_crossing_cleanly(ma
     wait_until(lambda: app.runner.latest().run_id > first.run_id, timeout=PRESET_WAIT, what="the loop's restart")
     g.preset.value = "paper"                             # a preset of no time scale of its own: the one before
     assert g.time_scale.value == "10x" and not g.drive_folder.visible
+
+
+#: A short trapezoid move on mt-truss, so that it arrives within seconds: its length (m), speed and acceleration.
+SHORT_MOVE_LENGTH = 0.5
+SHORT_MOVE = {"drive.top_speed": 0.1, "drive.acceleration": 0.05}
+
+
+def test_a_trapezoid_travel_ends_cleanly_where_its_scene_ends_on_arrival(make_app):
+    """A prescribed trapezoid-profile move (mt-truss's travel as a constraint) in a scene that ends on its arrival
+    (``output.end = "arrival"``) ends in the UI with "crossing done" when its reference comes to rest at the
+    target, at the headless run's planned end (a short move, so that it arrives soon)."""
+    from tricontact.app.cli import web_ui_scene
+    from tricontact.sim import planned_end
+
+    base = load_scene("mt-truss")
+    scene = web_ui_scene(base.replace(**{"drive.mode": "prescribed", "output.end": "arrival", **SHORT_MOVE,
+                                         "drive.target": base.initial.a1_x + SHORT_MOVE_LENGTH}))
+    end = planned_end(scene)
+    assert end.kind == "arrival" and np.isfinite(end.t)
+    app = make_app(scene, grid=15, time_scale=100.0)
+    done = wait_until(lambda: (s := app.runner.latest()).finished and s, timeout=PRESET_WAIT, what="crossing done")
+    assert done.finished == "crossing done" and done.stopped is None and done.error is None
+    assert done.t == pytest.approx(end.t, abs=1e-9)
+    wait_until(lambda: "**crossing done**" in app.gui.status.content, what="the status's clean end")
