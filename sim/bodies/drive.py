@@ -96,6 +96,11 @@ class Profile:
         t1 = self.t0 + self.ta
         return (self.t0, t1, t1 + self.tc, self.t_end)
 
+    def velocity_after(self, t: float) -> float | None:
+        """The reference's velocity just after t (m/s) where it jumps at t (s), else None: never here (the
+        trapezoid's velocity is continuous)."""
+        return None
+
     def at(self, t: float) -> tuple[float, float, float]:
         """Reference position (m), velocity (m/s) and acceleration (m/s^2) at one time t (s)."""
         return reference_at(self, t)
@@ -125,6 +130,11 @@ class ConstantSpeed:
     def distance(self) -> float:
         """The direction of travel as a signed number (m per s of travel)."""
         return self.speed
+
+    def velocity_after(self, t: float) -> float | None:
+        """The reference's velocity just after t (m/s) where it jumps at t (s), else None: 0 at the arrival at
+        the end station (the buffer stop)."""
+        return 0.0 if t == self.t_end and self.speed != 0 else None
 
     def at(self, t: float) -> tuple[float, float, float]:
         """Reference position (m), velocity (m/s) and acceleration (m/s^2) at one time t (s)."""

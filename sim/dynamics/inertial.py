@@ -421,6 +421,45 @@ def project_inertial(model: Model, y: np.ndarray, t: float = np.nan) -> np.ndarr
     return lay.pack(x, quat, st.eta, wc[0:3], wc[3:6], st.eta_dot, xi, wc[6:])
 
 
+def stop_impulse(model: Model, y: np.ndarray, s_dot: float) -> np.ndarray:
+    """The state right after a prescribed travel's velocity jumps to ``s_dot`` (m/s; a buffer stop): the
+    perfectly plastic impact that sets A1's rate ``xi1_dot`` to it and keeps the feet on the surface.
+
+    The impulses ``p`` (9,) N s of the plate on the cart at A, B, C solve the saddle-point system of the
+    accelerations (module docstring) at velocity level,
+
+        [[G1 M1^-1 G1^T, G2], [G2^T, 0]] [p; xi_dot+] = [-G1 nu-; 0],   nu+ = nu- + M1^-1 G1^T p,
+
+    the frictionless row of A's rail coordinate replaced by the drive's ``xi1_dot+ = s_dot`` (its impulse
+    along the rail is the drive's).  So ``nu+`` is the M1-orthogonal projection of ``nu- = [v, omega, eta_dot]``
+    onto the velocity constraints, and the energy lost is the kinetic energy of the velocity change,
+    ``(1/2) dnu^T M1 dnu`` (Carnot's theorem).  Positions are unchanged.  Rails only (no planar contact).
+    """
+    lay = layout_of(model)
+    st = lay.unpack(np.array(y, dtype=float))
+    if st.xi.size != 4:
+        raise InputError("rails.mode", "planar", "a buffer stop needs the rails (A1 and B1 on rail 1)")
+    c = contacts(model, st.x, st.quat, st.eta, st.xi)
+    nm = model.n_modes
+    G1, G2 = c.G[:, :6 + nm], c.G[:, 6 + nm:]
+    Minv_G1T = np.empty((6 + nm, 9))                   # M1^-1 G1^T, block by block
+    Minv_G1T[0:3] = G1[:, 0:3].T / model.mass
+    Minv_G1T[3:6] = np.linalg.solve(model.inertia, G1[:, 3:6].T)
+    Minv_G1T[6:] = G1[:, 6:].T
+    nu = np.concatenate([st.v, st.omega, st.eta_dot])
+    A = np.zeros((13, 13))
+    A[:9, :9] = G1 @ Minv_G1T
+    A[:9, 9:] = G2
+    A[9:, :9] = G2.T
+    b = np.concatenate([-(G1 @ nu), np.zeros(4)])
+    A[9] = 0.0                                         # xi1_dot+ = s_dot instead of -t_x(A) . p_A = 0
+    A[9, 9] = 1.0
+    b[9] = s_dot
+    sol = np.linalg.solve(A, b)
+    nu = nu + Minv_G1T @ sol[:9]
+    return lay.pack(st.x, st.quat, st.eta, nu[0:3], nu[3:6], nu[6:], st.xi, sol[9:])
+
+
 def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     """Convert an approach-1 flat state (:mod:`tricontact.sim.core.state` layout) to the inertial state.
 

@@ -33,7 +33,7 @@ from ..dynamics.assembly import ProjectionStats, position_system, assemble as as
 from ..dynamics.assembly import project as project_eliminated
 from ..dynamics.eliminated import energy as energy_eliminated
 from ..dynamics.eliminated import evaluate
-from ..core.errors import SingularConstraints
+from ..core.errors import InputError, SingularConstraints
 from ..contact.kinematics import cart_kinematics
 from ..model import Model
 from ..observables.channels import outputs as outputs_eliminated
@@ -87,6 +87,13 @@ class Formulation:
     def to_eliminated(self, model: Model, y: np.ndarray) -> np.ndarray:
         return y
 
+    def stop(self, model: Model, y: np.ndarray, s_dot: float) -> np.ndarray:
+        """The state right after a prescribed travel's velocity jumps to ``s_dot`` (m/s; a buffer stop): the
+        plastic impact of :func:`tricontact.sim.dynamics.inertial.stop_impulse`, through the inertial state of
+        the same configuration (:func:`tricontact.sim.dynamics.inertial.from_hinge_state` and back)."""
+        after = inertial.stop_impulse(model, inertial.from_hinge_state(model, y), s_dot)
+        return Inertial().to_eliminated(model, after)
+
     def power_terms(self, model: Model, y: np.ndarray, t: float) -> np.ndarray:
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at this formulation's state y at time t (s):
         :func:`tricontact.sim.observables.energy_balance.power_terms` of the hinge chain's state."""
@@ -131,6 +138,10 @@ class Augmented(Formulation):
     def to_eliminated(self, model, y):
         return augmented.layout_of(model).to_eliminated(model, y)
 
+    def stop(self, model, y, s_dot):
+        raise InputError("solver.formulation", self.name, "has no buffer stop (a prescribed travel that ends): "
+                         "use eliminated or inertial")
+
 
 class Inertial(Formulation):
     name = "inertial"
@@ -167,6 +178,9 @@ class Inertial(Formulation):
         s = self._slices(model)
         idx = np.arange(self.size(model))
         return np.concatenate([idx[s[k]] for k in ("v", "omega", "eta_dot", "xi_dot")])
+
+    def stop(self, model, y, s_dot):
+        return inertial.stop_impulse(model, y, s_dot)
 
     def to_eliminated(self, model, y):
         """The hinge state of the same configuration: theta, y by inverting the chain of Eq. 2-3."""
@@ -223,6 +237,10 @@ class NullSpace(Formulation):
 
     def assemble(self, model, hinge=None):
         return self.reduce(self._y0_full)
+
+    def stop(self, model, y, s_dot):
+        raise InputError("solver.method", "nullspace", "has no buffer stop (a prescribed travel that ends): use "
+                         "another method")
 
     def to_eliminated(self, model, z, t: float = np.nan):
         """Rebuild the full state: Newton on the nine constraints, then the velocity constraints."""

@@ -50,7 +50,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 from scipy.optimize import brentq
 
 from ..dynamics.assembly import ProjectionStats, check_xi_on_plate, plate_margin
-from ..bodies.drive import rhs_breakpoints
+from ..bodies.drive import prescribed_drive, rhs_breakpoints
 from ..core.errors import (ContactLeftPlate, FootLiftsOff, InputError, LimitReached, NonFiniteState, RunStopped,
                            StepSizeCollapse)
 from ..observables.channels import normal_forces
@@ -92,6 +92,10 @@ def _lift_off_text(mask: np.ndarray) -> str:
 #: A time within this fraction of a step end (of 1 s) is that step end, for :meth:`Stepper.works_at` (the
 #: samples' grid against the steps' accumulated ends: a few ulps apart).
 WORK_TIME_TOL = 1e-9
+
+
+#: Where a trig solver keeps W_drive among its ``N_WORKS`` works (the order :func:`work_terms` undoes).
+TRIG_DRIVE_WORK = 0
 
 
 def work_terms(works) -> np.ndarray:
@@ -148,6 +152,9 @@ class Stepper:
         self._proj = ProjectionStats()
         self.status = "running" if t_bound > t0 else "finished"
         self.stopped: RunStopped | None = None
+        #: The prescribed travel's impulsive stops so far (:meth:`_restart_at_breakpoint`): ``(t, dW)``, the
+        #: time (s) and the work of the stop's impulse on the system (J, <= 0: the energy the plastic impact took).
+        self.stops: list[tuple[float, float]] = []
         #: After a failure: the last time up to which ``dense_output()`` is still valid, s.
         self.valid_until = t0
         self._started = time.perf_counter()
@@ -306,11 +313,19 @@ class Stepper:
         """The solver, restarted on a breakpoint its segment ended on (the work it tracks carried on)."""
         s = self._solver
         if s.status == "finished" and s.t < self._t_final:
-            old = s
-            s = self._solver = METHOD_CLASSES[self.method](self._fun, s.t, s.y, self._segment_end(s.t),
+            old, y, work = s, s.y, 0.0
+            drive = prescribed_drive(self.model)
+            jump = drive.profile.velocity_after(s.t) if drive is not None else None
+            if jump is not None:        # a buffer stop: its plastic impact, and the work of its impulse
+                y = self.formulation.stop(self.model, s.y, jump)
+                work = self.formulation.energy(self.model, y) - self.formulation.energy(self.model, s.y)
+                self.stops.append((float(s.t), work))
+            s = self._solver = METHOD_CLASSES[self.method](self._fun, old.t, y, self._segment_end(old.t),
                                                            **self._options)
             if getattr(old, "track_work", False):
-                s.works = s._works_old = old.works
+                s._works_old = old.works
+                s.works = np.array(old.works, dtype=float)
+                s.works[TRIG_DRIVE_WORK] += work
         return s
 
     def breakpoints(self) -> list[float]:

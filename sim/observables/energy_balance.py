@@ -53,6 +53,8 @@ WORK_NODES = 4
 #: ``s_dot``; ``2 zeta Omega eta_dot^2``), so its fastest terms run at twice the top frequency:
 #: pi gives them one period per 4-node piece (the balance's closure against this phase: docs/mt-truss.md).
 PIECE_PHASE = np.pi
+#: Index of W_drive in the terms ``(W_base, W_drive, D_damping, W_load)``.
+DRIVE_TERM = 1
 #: Output channel of the total work W of the balance (1) in the module docstring (J), in scenes with a drive or modal damping
 #: (a moving base alone: its ``base_work`` column is W).
 WORK_COLUMNS = ("external_work",)
@@ -184,7 +186,8 @@ class WorkSampler:
     times the power terms are integrated by the :func:`gauss_legendre` rule on each piece of the interval between
     the right-hand side's jumps (:func:`tricontact.sim.bodies.drive.rhs_breakpoints`), each cut into equal parts of
     at most :data:`PIECE_PHASE` rad of :func:`fastest_frequency`, on the dense output; the nodes' powers a block
-    at a time (the formulation's ``power_rows``).  A run that stops ends the blocks at its last output time.
+    at a time (the formulation's ``power_rows``); a buffer stop's impulse (the stepper's ``stops``) adds its work
+    to W_drive after its time.  A run that stops ends the blocks at its last output time.
     """
 
     def __init__(self, model, sim, times: np.ndarray, should_stop=None, nodes: int = WORK_NODES):
@@ -221,6 +224,7 @@ class WorkSampler:
         weight = np.array(weight)
         power_rows = self.sim.formulation.power_rows
         works, done = np.zeros(4), 0
+        stops, applied = self.sim.stepper.stops, 0          # (t, dW) of each impulsive stop, as the run meets it
         for tb, states in self.sim.sample_blocks(np.array(grid), self.should_stop):
             w = weight[done:done + len(tb)]
             done += len(tb)
@@ -229,6 +233,10 @@ class WorkSampler:
             if node.any():
                 energy[node] = w[node, None] * power_rows(self.model, tb[node], states[node])
             cum = works + np.cumsum(energy, axis=0)           # the work up to each entry
+            while applied < len(stops) and stops[applied][0] < tb[-1]:
+                t_stop, work = stops[applied]                 # a buffer stop's impulse: the drive's work
+                cum[tb > t_stop, DRIVE_TERM] += work
+                applied += 1
             works = cum[-1]
             out = ~node
             if out.any():
