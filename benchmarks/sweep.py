@@ -80,8 +80,7 @@ STUDY_SPEEDS = "drive.speed=0.5:10:200"
 #: Free vibration after each crossing in the study, s.
 STUDY_AFTER = 2.0
 #: The study's 2-D grid: speeds x cart masses from 10 g to 1000 kg (log-spaced), the heat map's axes; each
-#: point its crossing alone (no free vibration after it: a heavy cart's buffer stop fails the trig step's
-#: Newton iteration, docs/moving-load.md).
+#: point its whole crossing plus STUDY_AFTER s (the buffer stop a plastic impact, docs/moving-load.md).
 STUDY_GRID = ("cart.mass=0.01,0.1,1,10,100,1000", "drive.speed=0.5:10:12")
 #: The speed of the study's point timed against the same run of ``tricontact --headless``, m/s.
 STUDY_HEADLESS_SPEED = 2.0
@@ -91,12 +90,12 @@ STUDY_HEADLESS_REPEAT = 3
 CURVE_SPEEDS = np.linspace(0.5, 10.0, 400)
 
 
-def study_command(out: Path, workers: int, grid: Sequence[str], extra: Sequence[str] = (),
-                  after: float = STUDY_AFTER) -> tuple[float, float, float, str]:
-    """One ``tricontact sweep`` of moving-load (every crossing plus ``after`` s): (whole wall s,
+def study_command(out: Path, workers: int, grid: Sequence[str],
+                  extra: Sequence[str] = ()) -> tuple[float, float, float, str]:
+    """One ``tricontact sweep`` of moving-load (every crossing plus :data:`STUDY_AFTER` s): (whole wall s,
     the sweep's wall s, CPU s of the runs, stdout)."""
     cmd = [sys.executable, "-m", "tricontact", "sweep", "--scene", "moving-load", "--set",
-           f"output.after_arrival={after:g}", "--metric", "amplification:w_mid", "--metric", "maxabs:w_mid",
+           f"output.after_arrival={STUDY_AFTER:g}", "--metric", "amplification:w_mid", "--metric", "maxabs:w_mid",
            "--workers", str(workers), "--out", str(out), "--quiet", *extra]
     for g in grid:
         cmd += ["--grid", g]
@@ -210,7 +209,7 @@ def study(args: argparse.Namespace) -> None:
               f"ratio {point['cpu_seconds'] / cpu_cli:.2f}", flush=True)
         grid_rows = None
         if not args.no_grid:
-            g = study_command(tmp / "grid", args.workers, STUDY_GRID, after=0.0)
+            g = study_command(tmp / "grid", args.workers, STUDY_GRID)
             grid_rows = read_csv(tmp / "grid" / "sweep.csv")
             print(f"{len(grid_rows)} points of speed x mass, {args.workers} processes: sweep wall {g[1]:.2f} s, "
                   f"CPU of the runs {g[2]:.2f} s, {sum(not r['finished'] for r in grid_rows)} did not finish",
