@@ -312,8 +312,10 @@ class _WorkMeter:
 
     def terms_at(self, t: float) -> np.ndarray:
         """Each source's work up to t (:data:`tricontact.app.timeline.WORK_TERMS`) (4,) J, for t within the
-        last accepted step."""
-        return self.done + self._integral(self.done_until, t) - self._integral(t, self.done_until)
+        last accepted step; a buffer stop's impulse before t (the stepper's ``stops``) in the drive's."""
+        out = self.done + self._integral(self.done_until, t) - self._integral(t, self.done_until)
+        out[WORK_TERMS.index("work_drive")] += sum(w for t_stop, w in self.cursor.stepper.stops if t_stop < t)
+        return out
 
     def at(self, t: float) -> float:
         """W(t), J, for t within the last accepted step."""

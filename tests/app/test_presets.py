@@ -172,6 +172,17 @@ def test_drive_work_agrees_with_the_runner(paused):
     assert _balance_ok(snap)
 
 
+def test_a_buffer_stop_enters_the_app_balance(paused):
+    """A heavy cart's stop at its end station (a plastic impact taking about 2000 J): the app's meter enters the
+    stop's work as the drive's, and E - E0 - W stays closed after it."""
+    scene = load_scene("moving-load", {"plate.modes": 15, "cart.mass": 1000.0, "initial.a1_x": 18.5,
+                                       "output.after_arrival": 0.5})        # 2 m at 2 m/s: arrival at t = 1 s
+    th = paused(RunRequest(scene, label="moving-load"))
+    snap = _stepped(th, 30, 1.5)                                      # dt_out = 0.05 s
+    assert snap.readout["work"] == pytest.approx(-0.5 * 1000.0 * 2.0 ** 2, rel=0.05)
+    assert _balance_ok(snap)
+
+
 def test_drive_balance(paused):
     scene = load_scene("mt-truss", {"drive.t_start": 0.0})
     th = paused(RunRequest(scene, label="mt-truss"))
