@@ -110,8 +110,11 @@ DT_STEP = 1e-4
 TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 #: Camera views (buttons; each browser moves its own camera).
 CAMERA_VIEWS = ("Overview", "Cart close-up", "Along the rail", "Follow the cart")
-#: The charts' axes: x, then y wide enough for a signed value of four digits and a decimal point, px.
-CHART_AXES = ({}, {"size": 64})
+#: The charts' axes: x, then y wide enough for a signed value of four digits and a decimal point (px), with
+#: ticks at least ``space`` px apart (uPlot's default 30 px leaves a chart this short one tick, "0").
+CHART_AXES = ({}, {"size": 64, "space": 16})
+#: The charts' width over height.
+CHART_ASPECT = 2.0
 #: Export buttons' kinds.
 EXPORT_HTML, EXPORT_CSV, EXPORT_PNG = "html", "csv", "png"
 
@@ -363,7 +366,7 @@ def build_gui(server: viser.ViserServer, presets: dict[str, Preset], start: str,
         for key in CHARTS:
             data, series, title, bands = chart_series({"t": np.zeros(1), CHARTS[key][0]: np.zeros(1)}, key, scene)
             charts[key] = gui.add_uplot(data=data, series=series, bands=bands, scales={"x": {"time": False}},
-                                        title=title, aspect=2.5, legend={"show": False},   # the title names it
+                                        title=title, aspect=CHART_ASPECT, legend={"show": False},   # the title names it
                                         axes=CHART_AXES)
     energy = build_energy_panel(gui, scene)
     mode_panel = build_mode_panel(gui, scene)

@@ -26,6 +26,10 @@ CHARTS = {
 #: An angle chart is drawn in degrees when its largest value reaches this many degrees, else in
 #: mrad or µrad (a truss's cart tilts by micro-radians).
 DEGREES_FROM = 0.1
+#: Degrees and powers of a thousand of them (unit -> factor on degrees): a plate's angle charts read in degrees
+#: from run to run, a tiny angle (the moving load's cart rolls by 0.003 deg) in 10⁻³ deg, so that its ticks
+#: resolve it (uPlot prints at most three decimals).
+DEGREE_UNITS = {"deg": 1.0, "10⁻³ deg": 1e3, "10⁻⁶ deg": 1e6, "10⁻⁹ deg": 1e9}
 #: Largest default view exaggeration of a body whose angle charts read in degrees (a plate's is 10; the
 #: truss's, which deflects by micrometres, far more): :func:`angle_unit`.
 DEGREES_UP_TO = 100.0
@@ -35,6 +39,11 @@ CURSOR_HALF_WIDTH = 0.003
 #: A chart keeps its unit while its largest value reads between these in it (then it picks anew; below
 #: 1000, so that no tick needs a thousands separator).
 UNIT_KEEP = (0.01, 1000.0)
+#: The X chart (a position along the rail, far from 0), when its curve varies by less than this fraction of its
+#: level, is drawn less a round offset
+#: (:func:`axis_offset`: X = 12.0023 .. 12.0061 m as "X − 12 m" in mm), so that its ticks resolve the variation
+#: (uPlot prints at most three decimals: 12.0025 and 12.003 would both read "12.003").
+OFFSET_BELOW = 0.1
 #: Colour of the chart lines and of the marker of the instant shown.
 CHART_COLOUR = "#1f77b4"
 CURSOR_COLOUR = "#d62728"
@@ -239,13 +248,20 @@ def angle_unit(scene: Scene) -> str:
 
 def _angle_scale(values: np.ndarray, keep: str | None = None, preferred: str | None = None) -> tuple[str, float]:
     big = float(np.max(np.abs(values))) if len(values) and np.all(np.isfinite(values)) else 0.0
-    factors = {"deg": 180.0 / math.pi, **{f"{p}rad": 10.0 ** -e for e, p in PREFIXES.items() if e <= 0}}
+    deg = 180.0 / math.pi
+    degrees = {unit: deg * k for unit, k in DEGREE_UNITS.items()}
+    factors = {**degrees, **{f"{p}rad": 10.0 ** -e for e, p in PREFIXES.items() if e <= 0}}
+    if preferred == "deg":                # degrees whatever the run; a power of a thousand of them when tiny
+        if keep in degrees and _keeps(big, degrees[keep]):
+            return keep, degrees[keep]
+        return next(((u, f) for u, f in degrees.items() if big == 0.0 or big * f >= UNIT_KEEP[0]),
+                    list(degrees.items())[-1])
     if preferred in factors and big * factors[preferred] < UNIT_KEEP[1]:
         return preferred, factors[preferred]
     if keep is not None and keep in factors and _keeps(big, factors[keep]):
         return keep, factors[keep]
     if math.degrees(big) >= DEGREES_FROM or big == 0.0:
-        return "deg", 180.0 / math.pi
+        return "deg", deg
     prefix, factor = prefix_for(big)
     return f"{prefix}rad", factor
 
@@ -254,6 +270,21 @@ def _keeps(big: float, factor: float | None) -> bool:
     """Whether values of size ``big`` (SI) still read well in a unit of ``factor``: between
     :data:`UNIT_KEEP` below 1 and above 1000 of it (a chart keeps its unit until then)."""
     return factor is not None and (big == 0.0 or UNIT_KEEP[0] <= big * factor < UNIT_KEEP[1])
+
+
+def axis_offset(values: np.ndarray) -> float:
+    """A round number (SI) to draw a curve less (0 for none): where its variation is below :data:`OFFSET_BELOW`
+    of its level, its middle rounded to a decade above the variation (12.0023 .. 12.0061 m -> 12 m), so that
+    the offset holds while the curve moves within that decade."""
+    finite = values[np.isfinite(values)]
+    if not len(finite):
+        return 0.0
+    lo, hi = float(finite.min()), float(finite.max())
+    level, span = max(abs(lo), abs(hi)), hi - lo
+    if level == 0.0 or span >= OFFSET_BELOW * level:
+        return 0.0
+    step = 10.0 ** math.ceil(math.log10(10.0 * max(span, 1e-12 * level)))
+    return float(np.round(round(0.5 * (lo + hi) / step) * step, 12))
 
 
 def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate", cursor: int | None = None,
@@ -274,15 +305,18 @@ def chart_series(history: dict[str, np.ndarray], key: str, noun_or_scene="plate"
     t = np.asarray(history["t"], dtype=float).copy()
     y = np.asarray(history[channel], dtype=float)
     preferred = angle_unit(noun_or_scene) if isinstance(noun_or_scene, Scene) else None
+    offset = axis_offset(y) if key == "X" else 0.0
+    y = y - offset
     label, factor = _length_scale(y, keep) if unit == "m" else _angle_scale(y, keep, preferred)
     if key == "w_mid":
         title = f"w_mid: {w_mid_title(noun_or_scene)}" if isinstance(noun_or_scene, Scene) \
             else f"w_mid: {noun_or_scene} midpoint deflection"
     ys = y * factor
     top, bottom = cursor_bar(ys, ys, cursor)
-    series = ({"label": "t (s)"}, {"label": f"{key} ({label})", "stroke": CHART_COLOUR, "width": 1.5},
+    less = f" − {offset:g} m" if offset else ""
+    series = ({"label": "t (s)"}, {"label": f"{key}{less} ({label})", "stroke": CHART_COLOUR, "width": 1.5},
               *CURSOR_SERIES)
-    return (t, ys, top, bottom), series, f"{title} ({label})", cursor_bands(1, 2)
+    return (t, ys, top, bottom), series, f"{title}{less} ({label})", cursor_bands(1, 2)
 
 
 #: The two series of the bar marking the instant shown (:func:`cursor_bar`), drawn as bands only.

@@ -1,6 +1,7 @@
 """The charts' axes in a real browser (Debian's chromium through playwright) after a long session, compressed:
 many preset switches, scrubs, resumes and mode animations, as half an hour in front of a class.  Each chart's
-x axis spans its data (no curve squeezed into the left edge), and its ticks are signed and readable.
+x axis spans its data (no curve squeezed into the left edge), and each axis has several ticks, each its own
+value (a curve that varies little against its level is drawn less a round offset).
 
 State read back from the page's uPlot instances (viser's ``__viserTestpoints.uplots``), not pixels.
 """
@@ -25,11 +26,13 @@ BROWSER_WAIT = 90.0
 #: own x range is the data's first and last time exactly; the slack covers one chart update in flight).
 X_SLACK = 0.15
 
+#: Fewest tick labels on each axis of a chart (x and y): a chart that reads "0" alone says nothing.
+MIN_TICKS = 3
+
 AXES = """(ids) => { const u = (window.__viserTestpoints || {}).uplots || {}; const out = {};
   for (const [k, id] of Object.entries(ids)) { const v = u[id]; if (!v) return null; const c = v.chart;
     const x = c.data[0]; if (!x || x.length < 2) return null;
-    const ticks = Array.from(c.root.querySelectorAll('.u-axis')).map(a => Array.from(a.querySelectorAll(
-      '.u-value')).map(e => e.textContent));
+    const ticks = c.axes.map(a => (a._values || []).map(String));    // uPlot's tick labels as drawn
     out[k] = {n: x.length, first: x[0], last: x[x.length - 1], xmin: c.scales.x.min, xmax: c.scales.x.max,
               ticks: ticks, legend: c.root.querySelector('.u-legend') ? c.root.querySelector('.u-legend').innerText : ''}; }
   return out; }"""
@@ -91,8 +94,11 @@ def test_the_chart_axes_hold_to_the_data_after_a_long_session(paper_scene):
                     raise AssertionError({k: {f: c[f] for f in ("n", "first", "last", "xmin", "xmax")}
                                           for k, c in (seen[0] or {}).items()}) from None
                 for key, c in charts.items():
-                    for axis in c["ticks"]:
-                        for tick in axis:                           # a minus sign is a minus, never cut
+                    if key == "energy":                             # its folder closed here: not drawn
+                        continue
+                    for axis in c["ticks"]:                         # enough ticks to read, each its own value
+                        assert len(axis) >= MIN_TICKS and len(set(axis)) == len(axis), (key, axis)
+                        for tick in axis:                           # no thousands separator
                             assert tick.strip() and "," not in tick, (key, axis)
                     assert "--" not in c["legend"], (key, c["legend"])
                 assert not errors, errors

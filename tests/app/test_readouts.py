@@ -16,6 +16,9 @@ from tricontact.sim import load_scene
 
 #: Scaled chart values against the SI values times the prefix's factor: one product, rounding only.
 SCALE_RTOL = 1e-15
+#: A curve drawn less its offset, in its unit (µm here): 12 m + w holds w only to 12 m's rounding (2.7e-15 m,
+#: 2.7e-9 µm).
+OFFSET_ATOL = 1e-8
 
 
 def test_si_prefixes_and_significant_digits():
@@ -57,6 +60,9 @@ def test_a_micrometre_chart_is_drawn_in_micrometres_with_the_unit_in_its_label()
     _, series, _, _ = chart_series({"t": t, "w_mid": w * 1e5}, "w_mid", truss, keep="µm")
     assert series[1]["label"] == "w_mid (mm)"
     (_, y, _, _), series, title, _ = chart_series({"t": t, "X": 12.0 + w}, "X", truss)
+    assert series[1]["label"] == "X − 12 m (µm)" and title.endswith("− 12 m (µm)")   # a round offset, then µm
+    np.testing.assert_allclose(y, w * 1e6, rtol=0, atol=OFFSET_ATOL)
+    (_, y, _, _), series, _, _ = chart_series({"t": t, "X": 4.0 * t}, "X", truss)      # a travel: no offset
     assert series[1]["label"] == "X (m)"
     (_, y, _, _), series, _, _ = chart_series({"t": t, "roll": np.radians([0.0, 1.0, -1.0, 0.5, 0.2])}, "roll", truss)
     assert series[1]["label"] == "roll (deg)" and y[1] == pytest.approx(1.0)
@@ -101,14 +107,16 @@ def test_the_status_line_starts_with_the_state():
 
 
 def test_a_chart_reads_in_one_angle_unit_per_preset_and_ticks_below_1000():
-    """A preset's angle charts keep one unit from run to run (degrees on a plate, µrad on the truss), and no
-    chart reads 1000 or more in its unit (a tick "2,000" had its minus sign cut off)."""
+    """A preset's angle charts keep one unit from run to run (degrees on a plate, a power of a thousand of them
+    for a tiny angle; µrad on the truss), and no chart reads 1000 or more, nor below 0.01, in its unit (a tick
+    "2,000" had its minus sign cut off; 0.0025 deg read "0.003" beside 0.003)."""
     t = np.linspace(0.0, 1.0, 5)
     truss, paper = load_scene("mt-truss"), load_scene("paper")
-    for scale in (1e-9, 1e-7, 1e-5):                                # three runs of the paper's preset, rad
-        _, series, _, _ = chart_series({"t": t, "roll": scale * np.array([0, 1, -1, 0.5, 0.2])}, "roll", paper,
-                                       keep="µrad")
-        assert series[1]["label"] == "roll (deg)"
+    for scale in (1e-9, 1e-7, 1e-5, 1e-2):                          # four runs of the paper's preset, rad
+        (_, y, _, _), series, _, _ = chart_series({"t": t, "roll": scale * np.array([0, 1, -1, 0.5, 0.2])}, "roll",
+                                                  paper, keep="µrad")
+        assert series[1]["label"].endswith("deg)") and 0.01 <= np.max(np.abs(y)) < 1000.0, series[1]["label"]
+    assert series[1]["label"] == "roll (deg)"                      # 0.57 deg: degrees themselves
     _, series, _, _ = chart_series({"t": t, "roll": 1e-2 * np.array([0, 1, -1, 0.5, 0.2])}, "roll", truss,
                                    keep="deg")
     assert series[1]["label"] == "roll (deg)"                      # 10 mrad: past the truss's µrad, read in deg
