@@ -99,7 +99,7 @@ def test_moving_base_with_a_drive_keeps_base_work_and_balances_the_total():
     assert np.max(np.abs(W - W_base)) > 1e6 * BASE_DRIVE_BALANCE       # the drive's share is seen
     times = sample_times(2.0, 0.5)
     sampler = WorkSampler(model, Simulation(model, sc.output.t_end), times)     # the run's steps
-    w_base = [sampler.works[0] for _ in sampler]
+    w_base = np.concatenate([works[:, 0] for _, _, works in sampler])
     assert np.array_equal(w_base, W_base[:len(times)])                  # the runner's column is this sampler's
 
 
