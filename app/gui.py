@@ -127,9 +127,11 @@ HISTORY_BACK, HISTORY_ON = f"◀ {SAMPLE_DT:g} s", f"{SAMPLE_DT:g} s ▶"
 #: Slow-motion presets (a button group): time scales, s per s, that set the time-scale dropdown.
 SLOW_MOTION_LABEL = "Slow motion"
 SLOW_MOTION = (0.1, 0.2, 0.5, 1.0)
-#: The keyboard's shortcuts, as the panel lists them: key (``KeyboardEvent.key``) -> the button it presses.
-#: Not the arrow keys: viser's camera takes them (and W, A, S, D, Q, E) to move the view.
-KEYS = {" ": (PLAY_TEXT, PAUSE_TEXT), ",": (HISTORY_BACK,), ".": (HISTORY_ON,)}
+#: The keyboard's shortcuts, as the panel lists them: key (``KeyboardEvent.key``) -> the button it presses.  The
+#: arrow keys are taken from viser's camera (which keeps W, A, S, D, Q, E and the mouse); "," and "." as in video
+#: players.
+KEYS = {" ": (PLAY_TEXT, PAUSE_TEXT), "ArrowLeft": (HISTORY_BACK,), "ArrowRight": (HISTORY_ON,),
+        ",": (HISTORY_BACK,), ".": (HISTORY_ON,)}
 
 
 def keys_html() -> str:
@@ -137,17 +139,19 @@ def keys_html() -> str:
 
     viser 1.1.1 has no keyboard hook for the app, and its HTML element sets ``innerHTML``, where a
     ``<script>`` does not run but an image's ``onerror`` does: a data URL that is no image runs the handler
-    once per page, which installs one ``keydown`` listener.  A key typed into a text field, with a
-    modifier, or on a focused button (which presses it itself) is left alone."""
+    once per page, which installs one ``keydown`` listener on the window, in the capture phase, so that a key it
+    takes reaches no other listener (viser's camera listens on the document).  A key typed into a text field,
+    with a modifier, or on a focused button (which presses it itself) is left alone."""
     import json
     table = json.dumps(KEYS, ensure_ascii=False).replace('"', "&quot;")
     script = ("if(!window.tricontactKeys){window.tricontactKeys=1;var K=" + table + ";"
-              "document.addEventListener('keydown',function(e){var t=e.target,w=K[e.key];"
+              "window.addEventListener('keydown',function(e){var t=e.target,w=K[e.key];"
               "if(!w||e.ctrlKey||e.metaKey||e.altKey||e.repeat)return;"
               "if(t&&(t.isContentEditable||/^(INPUT|TEXTAREA|SELECT|BUTTON)$/.test(t.tagName)))return;"
               "var b=[].slice.call(document.querySelectorAll('button')).find(function(x){"
-              "return w.indexOf(x.textContent.trim())>=0});if(b){e.preventDefault();b.click();}});}")
-    return ('<div style="font-size:0.8em;opacity:0.75">Keys: Space play / pause · , and . step back / on '
+              "return w.indexOf(x.textContent.trim())>=0});if(b){e.preventDefault();e.stopPropagation();b.click();}"
+              "},true);}")
+    return ('<div style="font-size:0.8em;opacity:0.75">Keys: Space play / pause · ← → (or , .) step back / on '
             f'through the history<img alt="" src="data:," style="display:none" onerror="{script}"></div>')
 
 

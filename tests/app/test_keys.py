@@ -1,6 +1,6 @@
 """The keyboard and the slow-motion presets, in a real browser (Debian's chromium through playwright): Space plays
-and pauses, "," and "." step through the history one sample, a slow-motion button sets the time scale; the panel
-lists the keys."""
+and pauses, the arrow keys (taken from viser's camera) and "," and "." step through the history one sample, a
+slow-motion button sets the time scale; the panel lists the keys."""
 from __future__ import annotations
 
 import pytest
@@ -23,6 +23,9 @@ STEP_TOL = 1e-6
 #: How long a Space typed into a field is given to (wrongly) pause the run, ms: the key's round trip to the
 #: server takes well under this.
 FIELD_WAIT_MS = 1500
+#: The client's camera pose: position and orientation.
+CAMERA = """() => { const c = window.__viserMutable.camera; return [c.position.x, c.position.y, c.position.z,
+  c.quaternion.x, c.quaternion.y, c.quaternion.z, c.quaternion.w]; }"""
 #: The slow motion pressed here (one of the panel's presets), s per s.
 SLOW = 0.2
 
@@ -60,6 +63,16 @@ def test_space_pauses_comma_and_period_step_and_slow_motion_sets_the_scale(paper
                 page.keyboard.press(".")
                 wait_until(lambda: abs(app.runner.latest().t - back.t) <= STEP_TOL, timeout=BROWSER_WAIT,
                            what="'.' one sample on")
+                # the arrow keys step too, and the camera (which listens for them as well) stays put
+                camera = page.evaluate(CAMERA)
+                page.keyboard.press("ArrowLeft")
+                wait_until(lambda: abs(app.runner.latest().t - (back.t - SAMPLE_DT)) <= STEP_TOL,
+                           timeout=BROWSER_WAIT, what="ArrowLeft one sample back")
+                page.keyboard.press("ArrowRight")
+                wait_until(lambda: abs(app.runner.latest().t - back.t) <= STEP_TOL, timeout=BROWSER_WAIT,
+                           what="ArrowRight one sample on")
+                page.wait_for_timeout(FIELD_WAIT_MS)
+                assert page.evaluate(CAMERA) == camera
                 assert app.runner.latest().viewing and not app.runner.latest().playing
                 assert page.get_by_role("button", name=HISTORY_BACK, exact=True).count() == 1
                 # a slow-motion preset sets the time-scale dropdown, and the run takes it
