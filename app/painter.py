@@ -320,16 +320,16 @@ class ScenePainter:
         if resized or "outline" not in n:
             n["outline"] = s.add_line_segments(f"/{noun}_outline", grid.outline(), OUTLINE_COLOUR,
                                                thickness=OUTLINE_THICKNESS)
-        V = grid.vertices(zero)
+        V, faces = grid.surface_vertices(zero), grid.surface_faces    # the grid's, or a tool's own mesh
         if "plate" not in n or len(n["plate"].vertices) != len(V):   # a new vertex count: the old faces would not fit
             if "plate" in n:
                 n["plate"].remove()
-            n["plate"] = s.add_mesh_simple(f"/{noun}", V, grid.faces, color=PLATE_COLOUR, flat_shading=True,
+            n["plate"] = s.add_mesh_simple(f"/{noun}", V, faces, color=PLATE_COLOUR, flat_shading=True,
                                            side="double", cast_shadow=False, receive_shadow=True)
         else:
             n["plate"].vertices = V
-            if len(n["plate"].faces) != len(grid.faces) or not np.array_equal(n["plate"].faces, grid.faces):
-                n["plate"].faces = grid.faces
+            if len(n["plate"].faces) != len(faces) or not np.array_equal(n["plate"].faces, faces):
+                n["plate"].faces = faces
         if resized or "colours" not in n:
             if "colours" in n:
                 n["colours"].remove()
@@ -411,7 +411,7 @@ class ScenePainter:
     def _paint_surface(self, V: np.ndarray, eta: np.ndarray, k: float, view: ViewSettings, r) -> None:
         """The surface of this frame: the mesh (vertices V (V, 3), m), its colour lines or grid lines."""
         n, grid = self.nodes, self.grid
-        n["plate"].vertices = r(V)
+        n["plate"].vertices = r(grid.surface_vertices(eta, k, V))
         colour = NEUTRAL_PLATE_COLOUR if view.colours else PLATE_COLOUR
         if n["plate"].color != colour:
             n["plate"].color = colour

@@ -17,6 +17,12 @@ Two ways to deflect the grid, chosen by :func:`body_grid`:
   (the truss's modes are vector-valued; a component no mode moves, as x and y of an
   FE plate, is left out of the table) (:class:`ModalGrid`).
 
+A basis read from a finite-element tool's mesh (``plate.basis = "file"`` with a ``.frd``, ``.vtu`` or
+``.xdmf``: its ``surface_mesh``) is drawn as that mesh: its own nodes, its elements split into linear
+triangles (a quadratic element's mid-side nodes are vertices), each node deflected by the modes the
+simulation evaluates there (:class:`MeshGrid`); the grid lines, colour lines, rails and trace stay on the
+regular grid over it.
+
 Exaggeration k is view-only: a material point r of the reference surface z = 0
 with displacement u is drawn at ``r + k u`` (for the transverse plate, z = k w).
 A contact point is drawn the same way from its material point
@@ -52,6 +58,17 @@ class _GridView:
 
     def vertices(self, eta: np.ndarray, exaggeration: float = 1.0) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
+
+    @property
+    def surface_faces(self) -> np.ndarray:
+        """Triangles (F, 3) of the drawn surface mesh: the grid's ``faces`` (a tool's mesh: its own)."""
+        return self.faces
+
+    def surface_vertices(self, eta: np.ndarray, exaggeration: float = 1.0,
+                         vertices: np.ndarray | None = None) -> np.ndarray:
+        """Vertices of the drawn surface mesh, m: the grid's :meth:`vertices` (``vertices`` if already
+        computed this frame); a tool's mesh: its nodes (:class:`MeshGrid`)."""
+        return self.vertices(eta, exaggeration) if vertices is None else vertices
 
     def grid_lines(self, eta: np.ndarray, exaggeration: float = 1.0, every: int = 5,
                    vertices: np.ndarray | None = None, step: int = 1) -> np.ndarray:
@@ -165,6 +182,32 @@ class ModalGrid(_GridView):
         return np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in (pts[:nx], pts[nx:])])
 
 
+@dataclass(frozen=True, eq=False)
+class MeshGrid(ModalGrid):
+    """A :class:`ModalGrid` whose surface is drawn as a finite-element tool's own mesh.
+
+    mesh_reference : (M, 3) the mesh's nodes (x, y, 0), m.
+    mesh_faces : (T, 3) uint32 its elements as linear triangles on those nodes
+        (:func:`tricontact.sim.bodies.mesh_files.linear_triangles`).
+    mesh_table : (C M, NM) the modes' displacements at the nodes, as ``table`` (the basis evaluated
+        there: the field the contact points move on).
+    The grid (``xs``, ``ys``, ``table``) still carries the grid lines, colour lines, rails and trace.
+    """
+
+    mesh_reference: np.ndarray = None
+    mesh_faces: np.ndarray = None
+    mesh_table: np.ndarray = None
+
+    @property
+    def surface_faces(self) -> np.ndarray:
+        return self.mesh_faces
+
+    def surface_vertices(self, eta: np.ndarray, exaggeration: float = 1.0,
+                         vertices: np.ndarray | None = None) -> np.ndarray:
+        """The mesh's nodes deflected, (M, 3) m: ``mesh_reference + exaggeration x u``."""
+        return deflect(self.mesh_reference, self.components, self.mesh_table, eta, exaggeration)
+
+
 def deflect(reference: np.ndarray, components: np.ndarray, table: np.ndarray, eta: np.ndarray,
             exaggeration: float) -> np.ndarray:
     """Drawn points (P, 3), m: ``reference`` (P, 3) moved by ``exaggeration`` x the displacement
@@ -206,6 +249,8 @@ def body_grid(basis, n: int, rail_ys: tuple[float, float]) -> PlateGrid | ModalG
     flexible cart's modes), else the general mode table (:class:`ModalGrid`)."""
     if hasattr(basis, "sine_tables"):
         return plate_grid(basis, n, rail_ys)
+    if getattr(basis, "surface_mesh", None) is not None:
+        return mesh_grid(basis, n, rail_ys)
     return modal_grid(basis, n, rail_ys)
 
 
@@ -238,6 +283,20 @@ def modal_grid(basis, n: int, rail_ys: tuple[float, float]) -> ModalGrid:
     comps = np.flatnonzero(moved) if moved.any() else np.array([2])
     tables = [np.ascontiguousarray(a[:, comps, :].reshape(-1, a.shape[2])) for a in (u, ur)]
     return ModalGrid(xs, ys, grid_faces(nx, ny), reference, comps, tables[0], rail_reference, tables[1])
+
+
+def mesh_grid(basis, n: int, rail_ys: tuple[float, float]) -> MeshGrid:
+    """:func:`modal_grid` over a basis read from a tool's mesh, with that mesh (``basis.surface_mesh``:
+    nodes (M, 2) m, triangles (T, 3)) as the drawn surface, its nodes deflected by ``basis.evaluate``."""
+    grid = modal_grid(basis, n, rail_ys)
+    nodes, triangles = basis.surface_mesh
+    nodes = np.asarray(nodes, dtype=float)
+    reference = np.column_stack([nodes, np.zeros(len(nodes))])
+    u = basis.evaluate(nodes[:, 0], nodes[:, 1]).u                     # (M, 3, NM)
+    table = np.ascontiguousarray(u[:, grid.components, :].reshape(-1, u.shape[2]))
+    return MeshGrid(grid.xs, grid.ys, grid.faces, grid.reference, grid.components, grid.table,
+                    grid.rail_reference, grid.rail_table, reference,
+                    np.ascontiguousarray(triangles, dtype=np.uint32), table)
 
 
 def grid_faces(nx: int, ny: int) -> np.ndarray:

@@ -29,7 +29,7 @@ import numpy as np
 from ..core.errors import InputError
 
 __all__ = ["ShellModes", "ELEMENT_KINDS", "read_frd", "read_neutral", "write_neutral", "read_shell_modes",
-           "write_plate_deck", "MESH_SUFFIXES"]
+           "write_plate_deck", "linear_triangles", "MESH_SUFFIXES"]
 
 #: Element kinds a shell mesh may hold: kind -> nodes per element (corners counter-clockwise, then the
 #: mid-side nodes of edges 1-2, 2-3, ...: CalculiX's and VTK's order, the same).
@@ -391,6 +391,21 @@ def write_neutral(path, shell: ShellModes) -> None:
         parts.append(f'<Attribute Name="{k}" AttributeType="{kind_attr}" Center="Node">{item(v, "%.17g")}</Attribute>')
     path.write_text('<?xml version="1.0"?>\n<Xdmf Version="3.0">\n<Domain>\n<Grid Name="modes" GridType="Uniform">\n'
                     + "\n".join(parts) + "\n</Grid>\n</Domain>\n</Xdmf>\n")
+
+
+#: Each element kind split into linear triangles through all its nodes (local node numbers, counter-clockwise
+#: as the element): a quadratic element's mid-side nodes become vertices (tri6: 4 triangles, quad8: the four
+#: corner triangles and the quad of the mid-side nodes as two).
+LINEAR_SPLIT = {"tri3": ((0, 1, 2),), "quad4": ((0, 1, 2), (0, 2, 3)),
+                "tri6": ((0, 3, 5), (3, 1, 4), (5, 4, 2), (3, 4, 5)),
+                "quad8": ((0, 4, 7), (4, 1, 5), (5, 2, 6), (6, 3, 7), (4, 5, 6), (4, 6, 7))}
+
+
+def linear_triangles(blocks) -> np.ndarray:
+    """The mesh's elements (``ShellModes.blocks``) as linear triangles on its own nodes, (T, 3) int, node
+    rows, counter-clockwise as the elements (:data:`LINEAR_SPLIT`): what a viewer draws."""
+    out = [conn[:, list(tri)] for kind, conn in blocks for tri in LINEAR_SPLIT[kind]]
+    return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
 
 
 def read_shell_modes(path) -> ShellModes:

@@ -95,8 +95,9 @@ def plate_from_file(scene) -> NodalPlateModes:
         raise SceneError("plate.mode_file", p.mode_file, f"its mesh spans {raw.length_x:g} x {raw.length_y:g} m, "
                          f"not the scene's plate {p.length_x:g} x {p.length_y:g} m")
     hx, hy = raw.element_sizes()
-    return canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())),
-                           rtol=MESH_RTOL if mesh else FE_RTOL)
+    out = canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())), rtol=MESH_RTOL if mesh else FE_RTOL)
+    out.surface_mesh = getattr(raw, "surface_mesh", None)      # a tool's own mesh, for the viewer
+    return out
 
 
 def _plate_labels(scene, n: int) -> list[str]:
