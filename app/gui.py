@@ -452,7 +452,9 @@ def midpoint_per_eta1(scene: Scene) -> float:
     """Midpoint deflection (normal to the body) per unit eta1, m per sqrt(kg) m: the analytic
     plate's (1,1) mode (an FE plate's mode 1 is close to it), or the truss's mode 1."""
     p = scene.plate
-    one = scene.replace(**{"plate.modes": 1, "plate.basis": "analytic" if body_of(scene).noun == "plate" else p.basis})
+    plate = body_of(scene).noun == "plate"       # an imported plate's mode file goes with its basis
+    one = scene.replace(**{"plate.modes": 1, "plate.basis": "analytic" if plate else p.basis,
+                           "plate.mode_file": "" if plate else p.mode_file})
     basis = body_of(one).build(one)
     return float(basis.evaluate(p.length_x / 2, p.length_y / 2).u[0, 2, 0])
 
