@@ -64,8 +64,9 @@ class PlateParams:
     fe_elements: int = key(16, "-", "Elements per side of the FE mesh (plate.basis = \"fe\").")
     edges: str = key("simply_supported", "-", "Edge condition of the FE plate: simply_supported, clamped or free "
                      "(plate.basis = \"fe\" only).")
-    mode_file: str = key("", "-", "Path (from the working directory) of the modes that plate.basis = \"file\" "
-                         "reads: an .npz of nodal modes, or a .frd, .vtu or .xdmf shell mesh (docs/fe-import.md).")
+    mode_file: str = key("", "-", "Path (from the working directory, else from the scene file's folder) of "
+                         "the modes that plate.basis = \"file\" reads: an .npz of nodal modes, or a .frd, .vtu "
+                         "or .xdmf shell mesh (docs/fe-import.md).")
 
 
 @dataclass(frozen=True)
@@ -378,9 +379,22 @@ def load_scene(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] 
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError("scene", str(name_or_path), f"is not valid TOML ({exc})") from None
+    _mode_file_beside(data, name_or_path)
     for key, value in (overrides or {}).items():
         _set_dotted(data, key, parse_value(value) if isinstance(value, str) else value)
     return scene_from_dict(data)
+
+
+def _mode_file_beside(data: dict, name_or_path: str | Path) -> None:
+    """A scene file's relative ``plate.mode_file`` that is not found from the working directory but lies
+    beside the scene file is taken from there (``--scene examples/fe_plate_calculix/scene.toml`` runs from
+    anywhere)."""
+    mode_file = data.get("plate", {}).get("mode_file") if isinstance(data.get("plate"), dict) else None
+    path = Path(name_or_path)
+    if not (isinstance(mode_file, str) and mode_file and path.is_file()):
+        return
+    if not Path(mode_file).is_absolute() and not Path(mode_file).exists() and (path.parent / mode_file).is_file():
+        data["plate"]["mode_file"] = str(path.parent / mode_file)
 
 
 def parse_value(text: str) -> Any:

@@ -41,7 +41,7 @@ MESH_Z = """([nv, ni]) => { const m = window.__viserMutable; if (!m || !m.scene)
 @pytest.fixture
 def fe_scene(tmp_path, monkeypatch):
     monkeypatch.setenv("TRICONTACT_CACHE_DIR", str(tmp_path / "cache"))
-    return load_scene(EXAMPLE / "scene.toml", {"plate.mode_file": str(EXAMPLE / "plate.frd")})
+    return load_scene(EXAMPLE / "scene.toml")       # its plate.frd found beside it
 
 
 def _expected(frd: Path) -> tuple[int, int]:
