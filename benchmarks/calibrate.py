@@ -3,7 +3,8 @@
     python -m benchmarks.calibrate [--write] [--t-end 100]
     python -m benchmarks.work_precision --calibrate [--write]      (the same)
 
-For each case (a shipped scene, with overrides for the FE plate and 100 modes), a reference run
+For each case (a shipped scene, with overrides for the FE plate and 100 modes; the paper scene on modes
+from CalculiX, :data:`FILE_CASES`, its models in ``--work``), a reference run
 (DOP853 at tol 1e-13, eliminated formulation), then ``trig4`` and ``trig`` at steps h of 0.2, 0.1,
 0.05, 0.025 s, ``trig6`` at 0.2 and 0.1 s (its error at 0.05 s is near the rounding floor; all
 steps those with h Omega_max below the resonance-free bound
@@ -41,6 +42,10 @@ CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basi
          # the truss without its drive: the MT coasting at 2 cm/s, z1, y1 and t1 ringing (tests/physics/test_fast_core.py)
          ("truss-6-modes", "mt-truss", {"drive.enabled": False, "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
                                         "initial.eta3": 0.01, "initial.cart_speed": 0.02}))
+#: Cases on a finite-element tool's mesh (``plate.basis = "file"``): the paper scene on the paper's plate as
+#: CalculiX S8R shells, simply supported -- (case, elements per side, modes in the file, plate.modes); the
+#: models made by ``ccx`` into ``--work`` unless there (benchmarks.fe_import.make, its names: reused).
+FILE_CASES = (("file-4-modes", (16, 16), 8, 4), ("file-100-modes", (32, 32), 100, 100))
 STEPS = (0.2, 0.1, 0.05, 0.025)
 #: trig6's steps: they divide DT_OUT (samples on step ends, as auto plans; a longer step's samples come from
 #: the dense output, cubic in the cart); at half of 0.1 s its error on the paper scene is near the floor
@@ -130,6 +135,18 @@ def measure(scene: str, overrides: dict, t_end: float, methods=tuple(ORDERS)) ->
     return out
 
 
+def file_model(work: Path | None, elements, n_modes) -> Path:
+    """The ``.frd`` of a file case (:data:`FILE_CASES`): the paper's plate as S8R shells, made by ``ccx`` in
+    ``work`` unless there (benchmarks.fe_import.make)."""
+    import tempfile
+
+    from benchmarks.fe_import import make
+
+    work = Path(work) if work is not None else Path(tempfile.mkdtemp(prefix="calibrate-fe-"))
+    work.mkdir(parents=True, exist_ok=True)
+    return make(work, f"s8r{elements[0]}", elements, n_modes)[0]
+
+
 def clear_steps(top: float, steps: tuple[float, ...] = STEPS) -> tuple[float, ...]:
     """``steps``, or, where fewer than two of them are clear of the resonances (h Omega_max below
     :data:`TRIG_SAFE_FRACTION` pi; 1024 modes: 322 rad/s), the largest ``steps[0] / 2^k`` that is and its
@@ -192,6 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write", action="store_true", help="store the constants in sim/scenes/calibration/trig.toml")
     ap.add_argument("--case", action="append",
                     help="measure only this trig case (repeatable; --write then keeps the file's other values)")
+    ap.add_argument("--work", type=Path, default=None,
+                    help="folder of the CalculiX models of the file cases (made by ccx unless there; default: a "
+                         "temporary folder)")
     ap.add_argument("--methods", default=",".join(ORDERS),
                     help="the trig methods to measure, comma-separated (default: %(default)s; --write keeps the others)")
     args = ap.parse_args(argv)
@@ -205,6 +225,13 @@ def main(argv: list[str] | None = None) -> int:
             continue
         print(f"{name}: scene {scene} {overrides or ''}")
         constants[name] = measure(scene, overrides, args.t_end, methods)
+    for name, elements, in_file, kept in FILE_CASES:
+        if args.case and name not in args.case:
+            continue
+        frd = file_model(args.work, elements, in_file)
+        print(f"{name}: scene paper on {frd}")
+        constants[name] = measure("paper", {"plate.basis": "file", "plate.mode_file": str(frd), "plate.modes": kept},
+                                  args.t_end, methods)
     print("\n| case | " + " | ".join(f"C {m} | q {m}" for m in methods) + " |\n|---|" + "---|---|" * len(methods))
     for name, c in constants.items():
         print(f"| {name} | " + " | ".join(f"{c[m]:.3g} | {c[m + '-growth']:.3g}" for m in methods) + " |")

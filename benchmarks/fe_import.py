@@ -13,7 +13,10 @@ Makes the paper's plate as CalculiX models (:func:`tricontact.sim.bodies.mesh_fi
    analytic eigenspace of its index: a pair counts as a pair), on grids coarser and finer than the default;
 3. cost: S8R meshes of ``--sizes`` elements per side (18, 32, 56: about 1k, 3k and 10k nodes) with 100
    modes: ccx's time, the first import (read, checks, resampling), the cached import, and the paper scene
-   on all 100 modes at ``--accuracy 1e-6`` over 100 s (``auto`` plans it; CPU seconds, real-time factor).
+   on all 100 modes at ``--accuracy 1e-6`` over 20 s (``auto`` plans it; CPU seconds of the run with the
+   compiled kernel loaded, the fastest of :data:`COST_REPEATS`, and the real-time factor) and its error
+   (the largest deviation of X, Y, Z and w_mid from DOP853 at tol :data:`REFERENCE_TOL`, m; ``--no-check``
+   leaves it out).
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import math  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
@@ -37,7 +41,11 @@ PAPER = (25.0, 25.0, 0.01, 2770.0, 6.9e10, 0.3)
 #: Modes in the cost study's models.
 COST_MODES = 100
 #: Simulated time of the cost study's runs, s, and their accuracy target, m.
-COST_T_END, COST_ACCURACY = 100.0, 1e-6
+COST_T_END, COST_ACCURACY = 20.0, 1e-6
+#: Timed runs per model in the cost study (the fastest is printed: the machine is shared).
+COST_REPEATS = 3
+#: DOP853's tol of the reference the cost study's runs are checked against (benchmarks.calibrate's).
+REFERENCE_TOL = 1e-13
 
 
 def make(work: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> tuple[Path, float]:
@@ -115,7 +123,7 @@ def resampling(work: Path) -> None:
                       f"{r['slope_error'][:n].max():13.3g} {shape.max():20.3g} {r['gram_error']:16.3g}")
 
 
-def cost(work: Path, sizes) -> None:
+def cost(work: Path, sizes, check: bool = True) -> None:
     from tricontact.sim import build_model, run
     from tricontact.sim.bodies.mesh_modes import load_mesh_modes
     from tricontact.sim.scenes.methods import plan_auto
@@ -123,7 +131,7 @@ def cost(work: Path, sizes) -> None:
     print(f"\n3. Cost against mesh size (S8R, {COST_MODES} modes; paper scene on all of them, --accuracy "
           f"{COST_ACCURACY:g}, {COST_T_END:g} s)")
     print(f"{'mesh':8s} {'nodes':>6s} {'ccx s':>7s} {'grid':>7s} {'import s':>9s} {'cached s':>9s} "
-          f"{'run cpu s':>10s} {'x real time':>12s}  plan")
+          f"{'run cpu s':>10s} {'x real time':>12s} {'error m':>9s}  plan")
     warm = True
     for n in sizes:
         frd, t_ccx = make(work, f"s8r{n}", (n, n), COST_MODES)
@@ -142,13 +150,17 @@ def cost(work: Path, sizes) -> None:
         if warm:                     # the compiled kernel loaded (or compiled) once, by a run long enough to take it
             run(m, t_end=COST_T_END)
             warm = False
-        traj = run(m, t_end=COST_T_END)
+        traj = min((run(m, t_end=COST_T_END) for _ in range(COST_REPEATS)), key=lambda tr: tr.cpu_seconds)
         plan = plan_auto(m.scene.replace(**{"output.t_end": COST_T_END}), float(m.basis.frequencies.max()), COST_T_END)
+        error = math.nan
+        if check:                    # against DOP853 on the same model (the scene's target off: its solver as written)
+            ref = run(m, t_end=COST_T_END, tol=REFERENCE_TOL, accuracy=None)
+            error = max(float(np.abs(traj[c] - ref[c]).max()) for c in ("X", "Y", "Z", "w_mid"))
         r = b.import_report
         made = f"{t_ccx:7.1f}" if t_ccx else "reused"
         print(f"{n}x{n:<5d} {r['nodes']:6d} {made:>7s} {r['grid'][0]:>3d}x{r['grid'][1]:<3d} {t_first:9.2f} "
-              f"{t_cached:9.2f} {traj.cpu_seconds:10.2f} {COST_T_END / traj.cpu_seconds:12.0f}  "
-              f"{plan.reason.split(':')[0]}")
+              f"{t_cached:9.2f} {traj.cpu_seconds:10.2f} {COST_T_END / traj.cpu_seconds:12.0f} {error:9.2g}  "
+              f"{plan.reason.split(':')[0]}", flush=True)
 
 
 def main() -> None:
@@ -158,6 +170,7 @@ def main() -> None:
                         "default: a new temporary folder")
     parser.add_argument("--sizes", default="18,32,56", help="elements per side of the cost study's S8R meshes")
     parser.add_argument("--t-end", type=float, default=20.0, help="simulated time of the agreement runs, s")
+    parser.add_argument("--no-check", action="store_true", help="table 3 without the runs' errors (no reference runs)")
     parser.add_argument("--tables", default="1,2,3", help="which of the three tables to print (default 1,2,3)")
     args = parser.parse_args()
     if shutil.which("ccx") is None:
@@ -172,7 +185,7 @@ def main() -> None:
     if 2 in tables:
         resampling(work)
     if 3 in tables:
-        cost(work, [int(v) for v in args.sizes.split(",")])
+        cost(work, [int(v) for v in args.sizes.split(",")], check=not args.no_check)
 
 
 if __name__ == "__main__":
