@@ -411,7 +411,9 @@ class ScenePainter:
     def _paint_surface(self, V: np.ndarray, eta: np.ndarray, k: float, view: ViewSettings, r) -> None:
         """The surface of this frame: the mesh (vertices V (V, 3), m), its colour lines or grid lines."""
         n, grid = self.nodes, self.grid
-        n["plate"].vertices = r(grid.surface_vertices(eta, k, V))
+        S = grid.surface_vertices(eta, k, V)           # the grid's, or a tool's own mesh
+        n["plate"].vertices = r(S)
+        V = S if grid.lines_on_surface else V          # the lines: the grid's, or the mesh's element edges
         colour = NEUTRAL_PLATE_COLOUR if view.colours else PLATE_COLOUR
         if n["plate"].color != colour:
             n["plate"].color = colour

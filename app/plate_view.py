@@ -20,8 +20,9 @@ Two ways to deflect the grid, chosen by :func:`body_grid`:
 A basis read from a finite-element tool's mesh (``plate.basis = "file"`` with a ``.frd``, ``.vtu`` or
 ``.xdmf``: its ``surface_mesh``) is drawn as that mesh: its own nodes, its elements split into linear
 triangles (a quadratic element's mid-side nodes are vertices), each node deflected by the modes the
-simulation evaluates there (:class:`MeshGrid`); the grid lines, colour lines, rails and trace stay on the
-regular grid over it.
+simulation evaluates there (:class:`MeshGrid`); its grid lines and colour lines are the elements' edges
+(up to :data:`MAX_EDGE_SEGMENTS`; a finer mesh keeps the regular grid's), and the rails and trace stay on
+the regular grid over it.
 
 Exaggeration k is view-only: a material point r of the reference surface z = 0
 with displacement u is drawn at ``r + k u`` (for the transverse plate, z = k w).
@@ -39,6 +40,11 @@ import numpy as np
 
 #: Height of the drawn rails above the drawn surface, m (keeps them from z-fighting the plate).
 RAIL_LIFT = 0.03
+
+
+#: Most element-edge segments drawn as a tool's mesh's lines (each frame sends them, twice with the
+#: colours); a finer mesh is drawn with the regular grid's lines over its triangles.
+MAX_EDGE_SEGMENTS = 6000
 
 
 #: Fewest grid vertices along the shorter side of an elongated body (the truss's face is 11 times
@@ -63,6 +69,10 @@ class _GridView:
     def surface_faces(self) -> np.ndarray:
         """Triangles (F, 3) of the drawn surface mesh: the grid's ``faces`` (a tool's mesh: its own)."""
         return self.faces
+
+    #: Whether :meth:`grid_lines` and :meth:`grid_line_values` take the surface mesh's vertices and values
+    #: (:meth:`surface_vertices`; a tool's mesh drawn with its element edges) rather than the grid's.
+    lines_on_surface = False
 
     def surface_vertices(self, eta: np.ndarray, exaggeration: float = 1.0,
                          vertices: np.ndarray | None = None) -> np.ndarray:
@@ -191,12 +201,38 @@ class MeshGrid(ModalGrid):
         (:func:`tricontact.sim.bodies.mesh_files.linear_triangles`).
     mesh_table : (C M, NM) the modes' displacements at the nodes, as ``table`` (the basis evaluated
         there: the field the contact points move on).
-    The grid (``xs``, ``ys``, ``table``) still carries the grid lines, colour lines, rails and trace.
+    mesh_edges : (S, 2) node pairs of the elements' edges drawn as the lines, or None (more than
+        :data:`MAX_EDGE_SEGMENTS`: the grid's lines).
+    The grid (``xs``, ``ys``, ``table``) carries the rails and the trace (and the lines without ``mesh_edges``).
     """
 
     mesh_reference: np.ndarray = None
     mesh_faces: np.ndarray = None
     mesh_table: np.ndarray = None
+    mesh_edges: np.ndarray | None = None
+
+    @property
+    def lines_on_surface(self) -> bool:
+        return self.mesh_edges is not None
+
+    def grid_lines(self, eta: np.ndarray, exaggeration: float = 1.0, every: int = 5,
+                   vertices: np.ndarray | None = None, step: int = 1) -> np.ndarray:
+        """The elements' edges on the drawn mesh, (S, 2, 3) m (``vertices``: this frame's
+        :meth:`surface_vertices`; ``every`` and ``step`` unused); without ``mesh_edges`` the grid's lines
+        (``vertices`` then the grid's)."""
+        if self.mesh_edges is None:
+            return super().grid_lines(eta, exaggeration, every, vertices, step)
+        V = self.surface_vertices(eta, exaggeration) if vertices is None else np.asarray(vertices)
+        out = V[self.mesh_edges]
+        out[:, :, 2] += RAIL_LIFT / 2
+        return out
+
+    def grid_line_values(self, values: np.ndarray, every: int = 5, step: int = 1) -> np.ndarray:
+        """Per-node ``values`` (M, ...) at the ends of :meth:`grid_lines`' segments, (S, 2, ...) (without
+        ``mesh_edges``: per grid vertex, as the grid's)."""
+        if self.mesh_edges is None:
+            return super().grid_line_values(values, every, step)
+        return np.asarray(values)[self.mesh_edges]
 
     @property
     def surface_faces(self) -> np.ndarray:
@@ -287,16 +323,18 @@ def modal_grid(basis, n: int, rail_ys: tuple[float, float]) -> ModalGrid:
 
 def mesh_grid(basis, n: int, rail_ys: tuple[float, float]) -> MeshGrid:
     """:func:`modal_grid` over a basis read from a tool's mesh, with that mesh (``basis.surface_mesh``:
-    nodes (M, 2) m, triangles (T, 3)) as the drawn surface, its nodes deflected by ``basis.evaluate``."""
+    nodes (M, 2) m, triangles (T, 3), edges (S, 2)) as the drawn surface and its lines, its nodes deflected
+    by ``basis.evaluate``."""
     grid = modal_grid(basis, n, rail_ys)
-    nodes, triangles = basis.surface_mesh
+    nodes, triangles, edges = basis.surface_mesh
     nodes = np.asarray(nodes, dtype=float)
     reference = np.column_stack([nodes, np.zeros(len(nodes))])
     u = basis.evaluate(nodes[:, 0], nodes[:, 1]).u                     # (M, 3, NM)
     table = np.ascontiguousarray(u[:, grid.components, :].reshape(-1, u.shape[2]))
     return MeshGrid(grid.xs, grid.ys, grid.faces, grid.reference, grid.components, grid.table,
                     grid.rail_reference, grid.rail_table, reference,
-                    np.ascontiguousarray(triangles, dtype=np.uint32), table)
+                    np.ascontiguousarray(triangles, dtype=np.uint32), table,
+                    np.asarray(edges, dtype=np.intp) if len(edges) <= MAX_EDGE_SEGMENTS else None)
 
 
 def grid_faces(nx: int, ny: int) -> np.ndarray:

@@ -29,7 +29,7 @@ import numpy as np
 from ..core.errors import InputError
 
 __all__ = ["ShellModes", "ELEMENT_KINDS", "read_frd", "read_neutral", "write_neutral", "read_shell_modes",
-           "write_plate_deck", "linear_triangles", "MESH_SUFFIXES"]
+           "write_plate_deck", "linear_triangles", "element_edges", "MESH_SUFFIXES"]
 
 #: Element kinds a shell mesh may hold: kind -> nodes per element (corners counter-clockwise, then the
 #: mid-side nodes of edges 1-2, 2-3, ...: CalculiX's and VTK's order, the same).
@@ -406,6 +406,20 @@ def linear_triangles(blocks) -> np.ndarray:
     rows, counter-clockwise as the elements (:data:`LINEAR_SPLIT`): what a viewer draws."""
     out = [conn[:, list(tri)] for kind, conn in blocks for tri in LINEAR_SPLIT[kind]]
     return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
+
+
+#: Each element kind's outline as a loop of its local nodes (corners and mid-side nodes in turn).
+OUTLINE = {"tri3": (0, 1, 2), "quad4": (0, 1, 2, 3), "tri6": (0, 3, 1, 4, 2, 5), "quad8": (0, 4, 1, 5, 2, 6, 3, 7)}
+
+
+def element_edges(blocks) -> np.ndarray:
+    """The elements' outlines as straight segments between consecutive nodes, each once, (S, 2) int node
+    rows (a quadratic element's edge is two segments, through its mid-side node)."""
+    out = [np.stack([conn[:, list(loop)], conn[:, list(loop[1:] + loop[:1])]], axis=2).reshape(-1, 2)
+           for kind, conn in blocks for loop in (OUTLINE[kind],)]
+    if not out:
+        return np.zeros((0, 2), dtype=np.int64)
+    return np.unique(np.sort(np.concatenate(out), axis=1), axis=0).astype(np.int64)
 
 
 def read_shell_modes(path) -> ShellModes:

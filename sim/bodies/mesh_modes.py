@@ -56,7 +56,7 @@ from scipy.spatial import cKDTree
 
 from ..core.errors import InputError
 from .fe_plate import NodalPlateModes, shape_functions
-from .mesh_files import ShellModes, linear_triangles, read_shell_modes
+from .mesh_files import ShellModes, element_edges, linear_triangles, read_shell_modes
 
 __all__ = ["MeshField", "check_shell", "resample", "load_mesh_modes", "default_grid", "cache_dir",
            "CANONICAL_RTOL"]
@@ -89,7 +89,7 @@ INSIDE_TOLERANCE = 1e-9
 #: integral on an antisymmetric mode.
 CANONICAL_RTOL = 1e-4
 #: Version of the cached table's layout and of the resampling; a change invalidates the cache.
-CACHE_VERSION = 4
+CACHE_VERSION = 5
 
 _G4, _W4 = np.polynomial.legendre.leggauss(4)
 _G4, _W4 = 0.5 * (_G4 + 1.0), 0.5 * _W4                       # on [0, 1]
@@ -495,7 +495,8 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
         ``projection_loss``, ``value_error`` and ``slope_error`` (NM,) (:func:`interpolation_error`),
         ``in_plane`` (NM,), ``mass`` (the mass the file's modes are normalised with: "consistent", "reduced",
         "lumped"), ``cached`` (bool); and ``surface_mesh``, the file's own mesh as a viewer draws it:
-        ``(nodes (n, 2) m, triangles (T, 3) int)`` (:func:`~tricontact.sim.bodies.mesh_files.linear_triangles`).
+        ``(nodes (n, 2) m, triangles (T, 3) int, edges (S, 2) int)``
+        (:func:`~tricontact.sim.bodies.mesh_files.linear_triangles`, :func:`~tricontact.sim.bodies.mesh_files.element_edges`).
     """
     path = Path(path)
     if not path.is_file():
@@ -528,7 +529,7 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
                  "projection_loss": np.array(loss), "value_error": err["value"], "slope_error": err["slope"],
                  "in_plane": info["in_plane"], "mass": np.array(info["mass"]),
                  "surface_nodes": np.ascontiguousarray(shell.nodes[:, :2]),
-                 "surface_triangles": linear_triangles(shell.blocks)}
+                 "surface_triangles": linear_triangles(shell.blocks), "surface_edges": element_edges(shell.blocks)}
         cached = False
         if store is not None:
             try:
@@ -553,5 +554,5 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
                          "gram_error": float(table["gram_error"]), "projection_loss": float(table["projection_loss"]),
                          "value_error": table["value_error"], "slope_error": table["slope_error"],
                          "in_plane": inplane, "mass": str(table["mass"]), "cached": cached}
-    out.surface_mesh = (table["surface_nodes"], table["surface_triangles"])
+    out.surface_mesh = (table["surface_nodes"], table["surface_triangles"], table["surface_edges"])
     return out

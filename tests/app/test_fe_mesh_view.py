@@ -4,7 +4,7 @@ The example's CalculiX model (``examples/fe_plate_calculix/plate.frd``: 16 x 16 
 
 * without a browser: the drawn surface has the file's nodes and its elements split into linear triangles
   (six per S8R, through its mid-side nodes), which tile the plate exactly once; the drawn nodes are deflected
-  by the modes the simulation evaluates there;
+  by the modes the simulation evaluates there; its lines are the elements' edges;
 * in a real browser (Debian's chromium): the three.js scene holds a mesh with the file's node count and
   triangle count, and its vertex heights change as the run plays, each frame a combination of the modes
   at the nodes (what the server's mesh handle holds).
@@ -29,6 +29,10 @@ BROWSER_WAIT = 90.0
 #: Relative residual of a drawn frame against the span of the modes at the nodes: float32 vertices (6e-8)
 #: on heights of up to a few tenths of a metre, and the painter's rounding of what it sends.
 SPAN_RESIDUAL = 1e-4
+
+#: Error of a segment's length from the .frd's coordinates, m: 6 significant digits of up to 25 m (5e-5 m
+#: each) at both ends, in x and in y.
+FRD_LENGTH = 2e-4
 
 MESH_Z = """([nv, ni]) => { const m = window.__viserMutable; if (!m || !m.scene) return null; let g = null;
   m.scene.traverse(o => { if (!g && o.isMesh && o.geometry?.attributes?.position?.count === nv
@@ -74,6 +78,11 @@ def test_the_drawn_surface_is_the_files_mesh(fe_scene):
     w = model.basis.evaluate(V0[:, 0], V0[:, 1]).u[:, 2, :] @ eta
     np.testing.assert_allclose(V[:, 2], 10.0 * w, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(V[:, :2], V0[:, :2])
+    # its lines are the elements' edges, each once, through the mid-side nodes: 2 x 16 x 17 edges of two segments
+    lines = grid.grid_lines(eta, 10.0, vertices=V)
+    assert lines.shape == (2 * 2 * 16 * 17, 2, 3)
+    length = np.linalg.norm(lines[:, 1, :2] - lines[:, 0, :2], axis=1)
+    np.testing.assert_allclose(length, fe_scene.plate.length_x / 32, rtol=0, atol=FRD_LENGTH)
 
 
 @pytest.mark.browser
