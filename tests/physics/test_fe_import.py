@@ -265,3 +265,23 @@ def test_auto_plans_the_compiled_trig_step_on_a_mesh(models):
     fast = run(mesh, t_end=5.0, **TRIG)
     assert fast.finished, fast.status
     assert worst(fast, run(mesh, t_end=5.0, tol=REFERENCE_TOL)) <= FAST_PATH_TOL
+
+
+#: The accuracy target of the calibrated plan's test, m (the example scene's), and its horizon, s.
+PLAN_TARGET, PLAN_T_END = 1e-6, 20.0
+
+
+@requires_ccx
+def test_auto_plans_a_mesh_body_by_its_own_calibration_and_meets_the_target(models):
+    """The paper scene on 16 x 16 S8R modes at an accuracy target: auto plans by the constants measured on
+    such a model (``file-4-modes`` of the calibration file, not its safety fallback), and the run at the step
+    it picks stays within the target of DOP853 at tol 1e-13 on the same model."""
+    from tests.physics.test_auto import REFERENCE_TOL, true_error
+
+    model = build_model(_scene(models["paper"], **{"solver.accuracy": PLAN_TARGET}))
+    traj = run(model, t_end=PLAN_T_END)
+    assert traj.finished and traj.method.startswith("trig"), traj.header["method"]
+    assert "calibrated on file-4-modes" in traj.header["method"]
+    assert traj.predicted_error <= PLAN_TARGET
+    ref = run(build_model(_scene(models["paper"])), t_end=PLAN_T_END, tol=REFERENCE_TOL)
+    assert true_error(traj, ref) <= PLAN_TARGET
