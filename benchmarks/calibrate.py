@@ -46,6 +46,9 @@ CASES = (("analytic-4-modes", "paper", {}), ("fe-4-modes", "paper", {"plate.basi
 #: CalculiX S8R shells, simply supported -- (case, elements per side, modes in the file, plate.modes); the
 #: models made by ``ccx`` into ``--work`` unless there (benchmarks.fe_import.make, its names: reused).
 FILE_CASES = (("file-4-modes", (16, 16), 8, 4), ("file-100-modes", (32, 32), 100, 100))
+#: Wall-clock limit of a file case's runs, s: DOP853 at tol 1e-13 on 100 nodal modes takes ~10 ms an
+#: evaluation on the general path, about 30 min of CPU for 100 s (the paper scene's own limit is 1 h of wall).
+FILE_WALL_TIME = 6 * 3600.0
 STEPS = (0.2, 0.1, 0.05, 0.025)
 #: trig6's steps: they divide DT_OUT (samples on step ends, as auto plans; a longer step's samples come from
 #: the dense output, cubic in the cart); at half of 0.1 s its error on the paper scene is near the floor
@@ -110,6 +113,8 @@ def measure(scene: str, overrides: dict, t_end: float, methods=tuple(ORDERS)) ->
     top = float(model.basis.frequencies.max())
     cpu = time.process_time()
     ref = run(model, t_end=t_end, tol=REFERENCE_TOL)
+    if not ref.finished:             # a reference cut short (the scene's max_wall_time) would fit e to its end only
+        raise SystemExit(f"{scene} {overrides}: the reference stopped early ({ref.status}); raise solver.max_wall_time")
     print(f"  reference: DOP853 tol {REFERENCE_TOL:g}, {time.process_time() - cpu:.1f} s CPU; top mode {top:.3g} rad/s")
     out = {}
     for method in methods:
@@ -230,8 +235,8 @@ def main(argv: list[str] | None = None) -> int:
             continue
         frd = file_model(args.work, elements, in_file)
         print(f"{name}: scene paper on {frd}")
-        constants[name] = measure("paper", {"plate.basis": "file", "plate.mode_file": str(frd), "plate.modes": kept},
-                                  args.t_end, methods)
+        constants[name] = measure("paper", {"plate.basis": "file", "plate.mode_file": str(frd), "plate.modes": kept,
+                                            "solver.max_wall_time": FILE_WALL_TIME}, args.t_end, methods)
     print("\n| case | " + " | ".join(f"C {m} | q {m}" for m in methods) + " |\n|---|" + "---|---|" * len(methods))
     for name, c in constants.items():
         print(f"| {name} | " + " | ".join(f"{c[m]:.3g} | {c[m + '-growth']:.3g}" for m in methods) + " |")
