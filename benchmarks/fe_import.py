@@ -15,7 +15,7 @@ Makes the paper's plate as CalculiX models (:func:`tricontact.sim.bodies.mesh_fi
    modes: ccx's time, the first import (read, checks, resampling), the cached import, and the paper scene
    on all 100 modes at ``--accuracy 1e-6`` over 20 s (``auto`` plans it; CPU seconds of the run with the
    compiled kernel loaded, the fastest of :data:`COST_REPEATS`, and the real-time factor) and its error
-   (the largest deviation of X, Y, Z and w_mid from DOP853 at tol :data:`REFERENCE_TOL`, m; ``--no-check``
+   (the largest deviation of X, Y, Z and w_mid from trig6 at :data:`REFERENCE_DT`, m; ``--no-check``
    leaves it out).
 """
 from __future__ import annotations
@@ -44,8 +44,10 @@ COST_MODES = 100
 COST_T_END, COST_ACCURACY = 20.0, 1e-6
 #: Timed runs per model in the cost study (the fastest is printed: the machine is shared).
 COST_REPEATS = 3
-#: DOP853's tol of the reference the cost study's runs are checked against (benchmarks.calibrate's).
-REFERENCE_TOL = 1e-13
+#: The reference the cost study's runs are checked against: trig6 at this step, s (on the 32 x 32 model it
+#: agrees with DOP853 at tol 1e-13 to 1e-13 m over 25 s, and with trig4 at the same step to 6e-10 m over
+#: 100 s; DOP853 itself takes ~10 ms an evaluation on 100 nodal modes, half an hour of CPU for 100 s).
+REFERENCE_DT = 0.00625
 
 
 def make(work: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> tuple[Path, float]:
@@ -153,13 +155,14 @@ def cost(work: Path, sizes, check: bool = True) -> None:
         traj = min((run(m, t_end=COST_T_END) for _ in range(COST_REPEATS)), key=lambda tr: tr.cpu_seconds)
         plan = plan_auto(m.scene.replace(**{"output.t_end": COST_T_END}), float(m.basis.frequencies.max()), COST_T_END)
         error = math.nan
-        if check:                    # against DOP853 on the same model (the scene's target off: its solver as written)
-            ref = run(m, t_end=COST_T_END, tol=REFERENCE_TOL, accuracy=None)
+        if check:                    # against a tight reference on the same model
+            ref = run(m, t_end=COST_T_END, method="trig6", dt=REFERENCE_DT, formulation="inertial",
+                      stabilization="none")
             error = max(float(np.abs(traj[c] - ref[c]).max()) for c in ("X", "Y", "Z", "w_mid"))
         r = b.import_report
         made = f"{t_ccx:7.1f}" if t_ccx else "reused"
         print(f"{n}x{n:<5d} {r['nodes']:6d} {made:>7s} {r['grid'][0]:>3d}x{r['grid'][1]:<3d} {t_first:9.2f} "
-              f"{t_cached:9.2f} {traj.cpu_seconds:10.2f} {COST_T_END / traj.cpu_seconds:12.0f} {error:9.2g}  "
+              f"{t_cached:9.2f} {traj.cpu_seconds:10.3f} {COST_T_END / traj.cpu_seconds:12.0f} {error:9.2g}  "
               f"{plan.reason.split(':')[0]}", flush=True)
 
 
