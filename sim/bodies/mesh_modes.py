@@ -496,7 +496,8 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
         ``in_plane`` (NM,), ``mass`` (the mass the file's modes are normalised with: "consistent", "reduced",
         "lumped"), ``cached`` (bool); and ``surface_mesh``, the file's own mesh as a viewer draws it:
         ``(nodes (n, 2) m, triangles (T, 3) int, edges (S, 2) int)``
-        (:func:`~tricontact.sim.bodies.mesh_files.linear_triangles`, :func:`~tricontact.sim.bodies.mesh_files.element_edges`).
+        (:func:`~tricontact.sim.bodies.mesh_files.linear_triangles`,
+        :func:`~tricontact.sim.bodies.mesh_files.element_edges`).
     """
     path = Path(path)
     if not path.is_file():
