@@ -11,6 +11,9 @@ The example's CalculiX model (``examples/fe_plate_calculix/plate.frd``: 16 x 16 
 """
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -44,8 +47,18 @@ MESH_Z = """([nv, ni]) => { const m = window.__viserMutable; if (!m || !m.scene)
 
 @pytest.fixture
 def fe_scene(tmp_path, monkeypatch):
+    """The example's scene on the modes CalculiX computes from its deck, in a folder of this test's own (the
+    example's plate.frd is made by its run.py, not kept in the repository)."""
+    ccx = shutil.which("ccx")
+    if ccx is None:
+        if os.environ.get("TRICONTACT_REQUIRE_CCX"):
+            pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
+        pytest.skip("CalculiX (ccx) is not installed (CI installs it: apt-get install calculix-ccx)")
+    for name in ("plate.inp", "scene.toml"):
+        shutil.copy(EXAMPLE / name, tmp_path / name)
+    subprocess.run([ccx, "plate"], cwd=tmp_path, check=True, capture_output=True, timeout=120)
     monkeypatch.setenv("TRICONTACT_CACHE_DIR", str(tmp_path / "cache"))
-    return load_scene(EXAMPLE / "scene.toml")       # its plate.frd found beside it
+    return load_scene(tmp_path / "scene.toml")       # its plate.frd found beside it
 
 
 def _expected(frd: Path) -> tuple[int, int]:
@@ -60,7 +73,7 @@ def test_the_drawn_surface_is_the_files_mesh(fe_scene):
     model = build_model(fe_scene)
     grid = body_grid(model.basis, GRID, (fe_scene.rails.rail1_y, fe_scene.rails.rail2_y))
     assert isinstance(grid, MeshGrid)
-    n_nodes, n_tri = _expected(EXAMPLE / "plate.frd")
+    n_nodes, n_tri = _expected(Path(fe_scene.plate.mode_file))
     assert (n_nodes, n_tri) == (833, 256 * 6)
     assert grid.surface_faces.shape == (n_tri, 3)
     eta = np.zeros(model.n_modes)
@@ -91,7 +104,7 @@ def test_the_browser_draws_the_files_mesh_moving_with_its_modes(fe_scene):
 
     from .browser import app_and_browser, open_page
 
-    n_nodes, n_tri = _expected(EXAMPLE / "plate.frd")
+    n_nodes, n_tri = _expected(Path(fe_scene.plate.mode_file))
     with app_and_browser(web_ui_scene(fe_scene), grid=GRID, time_scale=10.0) as (app, browser):
         ctx, page, errors = open_page(browser, app.url)
         page.set_default_timeout(BROWSER_WAIT * 1000)
