@@ -53,6 +53,8 @@ class Simulation:
     projection : bool, optional
         Shorthand: True means ``stabilization = "projection"``, False ``"none"``.
 
+    Notes
+    -----
     The scene's solver is taken as it stands (the web UI sets its own target, ``VIEW_ACCURACY``);
     :func:`run` is where the one default of the API, the sweep and the command line is applied
     (:func:`default_accuracy`), and where a run ends on its drive's arrival (:func:`planned_end`).
