@@ -294,7 +294,7 @@ class Stepper:
         if not getattr(s, "track_work", False):
             return None
         near = lambda a: a is not None and abs(t - a) <= WORK_TIME_TOL * max(1.0, abs(t))   # noqa: E731
-        return work_terms(s.works if near(s.t) else s._works_old if near(s.t_old) else np.full(N_WORKS, np.nan))
+        return work_terms(s.works if near(s.t) else s.works_old if near(s.t_old) else np.full(N_WORKS, np.nan))
 
     def ready_kernel(self) -> bool:
         """Load a compiled inner loop of the solver now, if it has one (``trig``, ``trig4``:
@@ -310,7 +310,7 @@ class Stepper:
             s = self._solver = METHOD_CLASSES[self.method](self._fun, s.t, s.y, self._segment_end(s.t),
                                                            **self._options)
             if getattr(old, "track_work", False):
-                s.works = s._works_old = old.works
+                s.start_works(old.works)
         return s
 
     def breakpoints(self) -> list[float]:

@@ -10,6 +10,8 @@ import functools
 import math
 from pathlib import Path
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
 
@@ -28,6 +30,25 @@ from ..bodies.truss import kernel_table
 from ..observables.channels import outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
+
+class StepCarry(NamedTuple):
+    """What a trig solver's steps carry from one to the next besides ``t`` and ``y`` (replaced, not edited, by
+    every batch of steps)."""
+
+    #: The multipliers (2 nr,) N of the last step's end: its position rows, then its velocity rows.
+    lam: np.ndarray
+    #: The last substep's length, s (0: no history, no predictor).
+    h_prev: float
+    #: ``(y, G)``: the rows G (nr, 6 + NM) at the state array y (the step's end), or None.
+    rows: tuple | None
+    #: The rows (nr, 6 + NM) at the last substep's start (the predictor's), or None.
+    G_prev: np.ndarray | None
+    #: The work since the start (N_WORKS,) J at ``t``, and at ``t_old``.
+    works: np.ndarray
+    works_old: np.ndarray
+    #: ``(t_old, y_old, fa, fb)``: the last step and its generalised forces at both ends (its dense output), or None.
+    dense: tuple | None
+
 
 class ConstrainedTrig(OdeSolver):
     """``trig`` / ``trig4`` in scipy's ``OdeSolver`` contract (fixed step ``dt`` in s).
@@ -62,16 +83,27 @@ class ConstrainedTrig(OdeSolver):
         self.sl = self.lay.slices()
         self._t0 = float(t0)
         self._n = 0
-        self._old = None               # the last step's (t_old, y_old, fa, fb): its dense output's
-        self._lam = np.zeros(2 * self.core.nr)
-        self._h_prev = 0.0             # length of the last substep, s (0: no history)
-        self._G_prev = None            # the rows at the last substep's start
-        self._cache = None          # (state array, G) of the last step's end
+        #: What the steps carry from one to the next besides ``t`` and ``y`` (:class:`StepCarry`).
+        self.carry = StepCarry(np.zeros(2 * self.core.nr), 0.0, None, None, np.zeros(N_WORKS), np.zeros(N_WORKS),
+                               None)
         self._row = np.empty((1, self.y.size))       # a single compiled step's output row
-        #: Whether steps integrate the work of the drive, damping and moving base (:func:`tricontact.sim.integrators.trig_kernel._substep_work`), and
-        #: that work since the start, ``(W_drive, D_damping, W_base)`` J, at ``t`` (and at ``t_old``).
+        #: Whether steps integrate the work of the drive, damping, moving base and load
+        #: (:func:`tricontact.sim.integrators.trig_kernel._substep_work`; :attr:`works`).
         self.track_work = bool(track_work)
-        self.works = self._works_old = np.zeros(N_WORKS)
+
+    @property
+    def works(self) -> np.ndarray:
+        """The work since the start, ``(W_drive, D_damping, W_base, W_load)`` (N_WORKS,) J, at ``t``."""
+        return self.carry.works
+
+    @property
+    def works_old(self) -> np.ndarray:
+        """:attr:`works` at ``t_old``."""
+        return self.carry.works_old
+
+    def start_works(self, works: np.ndarray) -> None:
+        """Count the work on from ``works`` (N_WORKS,) J (a solver restarted where another stopped)."""
+        self.carry = self.carry._replace(works=works, works_old=works)
 
     @property
     def nnewton(self) -> int:
@@ -154,67 +186,51 @@ class ConstrainedTrig(OdeSolver):
         return True
 
     def _kernel_constants(self, kernel) -> dict:
-        """This solver's model constants as contiguous arrays for the compiled loop, gathered once."""
-        c = self.core
-        f = np.ascontiguousarray
-        basis = c.model.basis
-        amp = np.broadcast_to(np.asarray(c.amp, dtype=float), c.Omega.shape)
-        z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
-        nodal = (z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64), np.zeros((1, 4, 1)))
-        truss = (np.zeros((1, 6)), zi, z)
-        if c.sine_tables:       # the analytic plate's harmonics (the nodal and truss arrays unused)
-            plate = (f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64), f(c.kk, dtype=np.int64),
-                     f(c.kx, dtype=float), f(c.ky, dtype=float), f(amp, dtype=float),
-                     np.empty((4, 3, max(c.hx.size, c.hy.size))), kernel.KIND_SINES) + nodal + truss
-        elif c.transverse:      # nodal BFS modes (tricontact.sim.bodies.fe_plate.NodalPlateModes)
-            dofs = basis.mode_dofs                      # a flexible cart's columns: zero (they do not move the plate)
-            dofs = np.concatenate([dofs, np.zeros(dofs.shape[:2] + (c.n_cart,))], axis=2)
-            plate = (z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)), kernel.KIND_NODAL,
-                     f(basis.xs, dtype=float), f(basis.ys, dtype=float), f(basis.cell, dtype=np.int64),
-                     f(basis.elements, dtype=np.int64), f(dofs, dtype=float)) + truss
-        else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
-            tb, fam = kernel_table(basis)
-            plate = (z, z, zi, zi, z, z, f(amp, dtype=float), np.empty((4, 4, 4)), kernel.KIND_TRUSS) + nodal + (
-                f(tb), f(fam), np.array([0.5 * basis.length_y, basis.axis_depth]))
-        nm = c.nm
-        material = (np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64), np.zeros((3, 2, 2)),
-                    np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
-        material_w = tuple(np.zeros_like(a) for a in material)       # the work's material solves, apart
-        cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
-        rc = kernel.Body(*((f(c.s, dtype=float), float(c.yr)) + plate + (material, material_w, cart_feet)))
-        ctl = np.zeros(kernel.CTL_SIZE)
-        if c.controller is not None:
-            d = c.controller
-            ctl[:5] = (1.0, d.feedforward_mass, d.kp, d.kd, d.max_force)
-        ctl[kernel._CTL_LOAD] = float(c.load is not None)
-        bl = np.zeros(kernel.BASE_LAW_SIZE)
-        base = (bl, np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
-        pv = np.zeros((5, 3))
-        if c.base is not None:                  # the moving base's law and the plate's modal invariants
-            bm, pl = c.base.motion, c.base.plate
-            bl[kernel._BL_ON], bl[kernel._BL_ROT], bl[kernel._BL_TRANS] = 1.0, float(bm.rotates), float(bm.translates)
-            bl[kernel._BL_N:kernel._BL_N + 3], bl[kernel._BL_C:kernel._BL_C + 3] = bm.axis, bm.centre
-            bl[kernel._BL_RATE], bl[kernel._BL_ACC] = bm.rate, bm.angular_acceleration
-            bl[kernel._BL_D:kernel._BL_D + 3] = bm.direction
-            bl[kernel._BL_SIN] = 1.0 if bm.law == "sinusoid" else 0.0
-            bl[kernel._BL_VEL], bl[kernel._BL_TACC] = bm.velocity, bm.acceleration
-            bl[kernel._BL_AMP], bl[kernel._BL_FREQ] = bm.amplitude, bm.frequency
-            base = (bl, f(pl.A, dtype=float), f(pl.E, dtype=float), f(pl.K, dtype=float),
-                    f(np.any(pl.K != 0.0, axis=(2, 3)), dtype=np.int64))
-            pv[0, 0], pv[1], pv[2:] = pl.mass, pl.first, pl.second
+        """This solver's constants for the kernel (its :class:`~tricontact.sim.integrators.trig_kernel.System`), the
+        weight and rule caches and placeholders, gathered once."""
+        c, f = self.core, _writable
+        basis, nm = c.model.basis, c.nm
         ncol = 6 + nm
-        base = base + (f(c.Ib, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)), pv, f(c.omega2, dtype=float),
-                       (np.zeros(ncol), np.zeros(nm), np.zeros((3, 3, 3)), np.zeros((4, 3))))
+        amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
+        z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
+        sines = kernel.Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1)))
+        nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
+                             np.zeros((1, 4, 1)), np.zeros((4, 4)))
+        truss = kernel.Truss(np.zeros((1, 6)), zi, z)
+        if c.sine_tables:       # the analytic plate's harmonics
+            kind = kernel.KIND_SINES
+            sines = kernel.Sines(f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64),
+                                 f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
+                                 np.empty((4, 3, max(c.hx.size, c.hy.size))))
+        elif c.transverse:      # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
+            kind = kernel.KIND_NODAL
+            dofs = np.concatenate([basis.mode_dofs, np.zeros(basis.mode_dofs.shape[:2] + (c.n_cart,))], axis=2)
+            nodal = kernel.Nodal(f(basis.xs, dtype=float), f(basis.ys, dtype=float), f(basis.cell, dtype=np.int64),
+                                 f(basis.elements, dtype=np.int64), f(dofs, dtype=float), np.empty((4, 4)))
+        else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
+            kind = kernel.KIND_TRUSS
+            tb, fam = kernel_table(basis)
+            truss = kernel.Truss(f(tb), f(fam, dtype=np.int64), np.array([0.5 * basis.length_y, basis.axis_depth]))
+        cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
+        body = kernel.Body(kind, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart), cart_feet,
+                           sines, nodal, truss)
+
+        def material():
+            return kernel.Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
+                                   np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
+                                   np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
+        d = c.controller
+        ctl = kernel.Control(d is not None, *((float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force)) if d is not None
+                                              else (0.0,) * 4), c.load is not None, c.prescribed is not None)
+        tol = kernel.Tolerances(POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
+                                MATERIAL_TOL, DRIVE_FORCE_TOL)
+        lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)
         lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
-        return {"rc": rc, "m": float(c.m), "Ib": f(c.Ib, dtype=float), "Ib_inv": f(c.Ib_inv, dtype=float), "lay": lay,
-                "length_x": float(basis.length_x), "length_y": float(basis.length_y), "weights": {}, "ctl": ctl,
-                "tol": np.array([POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
-                                 MATERIAL_TOL, DRIVE_FORCE_TOL], dtype=float),
-                "lim": np.array([NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER, int(c.planar),
-                                 int(c.prescribed is not None), c.n_cart], dtype=np.int64),
-                "damping": np.zeros(nm) if c.damping is None else f(c.damping, dtype=float), "base": base,
-                "load": np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
-                "rules": {},
+        system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, material(),
+                               material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
+                               _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
+                               np.zeros(nm) if c.damping is None else f(c.damping, dtype=float))
+        return {"system": system, "weights": {}, "rules": {},
                 "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
                 "no_forces": np.zeros((0, 2, ncol))}
 
@@ -290,25 +306,25 @@ class ConstrainedTrig(OdeSolver):
                 tq_sets[q, :tq.size], wq_sets[q, :tq.size], Wq_sets[q, :tq.size] = tq, wq, Wq
         else:
             tq_sets, wq_sets, Wq_sets = data["no_rule"]
-        works, works_old = np.array(self.works, dtype=float), np.array(self._works_old, dtype=float)
+        c = self.carry
+        works, works_old = np.array(c.works, dtype=float), np.array(c.works_old, dtype=float)
         if works_out is None:
             works_out = np.empty((max(n // record_every, 1), N_WORKS))
         y = np.array(self.y, dtype=float)
         shape = (self.core.nr, self.n_force)
-        carried = self._cache is not None and self._cache[0] is self.y      # the rows at y, or none (the kernel's)
-        G = np.array(self._cache[1], dtype=float) if carried else np.zeros((0, shape[1]))
-        Gp = np.zeros(shape) if self._G_prev is None else np.array(self._G_prev, dtype=float)
-        lam = np.array(self._lam, dtype=float)
+        carried = c.rows is not None and c.rows[0] is self.y      # the rows at y, or none (the kernel's)
+        G = np.array(c.rows[1], dtype=float) if carried else np.zeros((0, shape[1]))
+        Gp = np.zeros(shape) if c.G_prev is None else np.array(c.G_prev, dtype=float)
+        lam = np.array(c.lam, dtype=float)
         G_out, Gp_out = np.empty(shape), np.empty(shape)
         fab, y_old = np.empty((2, shape[1])), np.empty_like(y)
+        schedule = kernel.Schedule(n, int(record_every), len(fractions), step_set.astype(np.int64).ravel(), hs_sets,
+                                   W_sets, starts, self._pieces(starts, h), self.track_work, tq_sets, wq_sets, Wq_sets,
+                                   check)
+        records = kernel.Records(out, works_out, data["no_forces"] if forces_out is None else forces_out, G_out,
+                                 Gp_out, fab, y_old)
         done, rows, code, iterations, h_prev = kernel._advance(
-            y, G, Gp, lam, float(self._h_prev), n, step_set.astype(np.int64).ravel(), hs_sets, W_sets,
-            len(fractions), int(record_every), out, data["m"], data["Ib"], data["Ib_inv"], data["rc"],
-            data["lay"], data["length_x"], data["length_y"], data["tol"], data["lim"], starts,
-            self._pieces(starts, h), data["ctl"], data["base"], data["load"],
-            self.track_work, data["damping"], tq_sets, wq_sets, Wq_sets,
-            works, works_old, works_out, G_out, Gp_out, fab, y_old,
-            data["no_forces"] if forces_out is None else forces_out, check)
+            data["system"], schedule, kernel.Carry(y, G, Gp, lam, works, works_old), float(c.h_prev), records)
         if times_out is not None:
             times_out[:rows] = ends[record_every - 1::record_every][:rows]
         if done:
@@ -316,10 +332,8 @@ class ConstrainedTrig(OdeSolver):
             self.t = float(ends[done - 1])
             self.y = y
             self._n += done
-            self._lam, self._h_prev, self._G_prev = lam, float(h_prev), Gp_out
-            self._cache = (y, G_out)
-            self._old = (self.t_old, y_old, fab[0], fab[1])
-            self._works_old, self.works = works_old, works
+            self.carry = StepCarry(lam, float(h_prev), (y, G_out), Gp_out, works, works_old,
+                                   (self.t_old, y_old, fab[0], fab[1]))
             self.core.newton_iterations += int(iterations)
             if self.t >= self.t_bound:
                 self.status = "finished"
@@ -408,9 +422,9 @@ class ConstrainedTrig(OdeSolver):
         Y[:, sl["xi"]], Y[:, sl["xi_dot"]] = c.contact_coordinates_many(Y[:, sl["x"]][:, None] + r, Fdot, eta, eta_dot)
 
     def _dense_output_impl(self):
-        if self._old is None:
+        if self.carry.dense is None:
             raise RuntimeError("no dense output before the first step")
-        t_old, y_old, fa, fb = self._old
+        t_old, y_old, fa, fb = self.carry.dense
         return StepDenseOutput(self, t_old, y_old, self.t, self.y, fa, fb)
 
 
@@ -428,6 +442,34 @@ class StepDenseOutput(DenseOutput):
     def _call_impl(self, t):
         out = self._solver.dense_states(np.atleast_1d(np.asarray(t, dtype=float)), self._steps)
         return out[0] if np.ndim(t) == 0 else out.T
+
+
+def _writable(a, dtype=float) -> np.ndarray:
+    """A writable C-contiguous copy of ``a`` (the model's arrays are read-only, and numba compiles another
+    signature of the kernel for a read-only array)."""
+    return np.array(a, dtype=dtype, order="C")
+
+
+def _base_constants(kernel, core):
+    """The moving base's :class:`~tricontact.sim.integrators.trig_kernel.Base` of a :class:`TrigCore` (placeholders
+    and ``on`` False without one)."""
+    f, nm = _writable, core.nm
+    moments = np.zeros((5, 3))
+    if core.base is None:
+        law = kernel.BaseLaw(False, False, np.zeros(3), np.zeros(3), 0.0, 0.0, np.zeros(3), False, 0.0, 0.0, 0.0, 0.0)
+        plate = (np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
+    else:                       # its law and the plate's modal invariants
+        bm, pl = core.base.motion, core.base.plate
+        law = kernel.BaseLaw(bool(bm.rotates), bool(bm.translates), f(bm.axis, dtype=float),
+                             f(bm.centre, dtype=float), float(bm.rate), float(bm.angular_acceleration),
+                             f(bm.direction, dtype=float), bm.law == "sinusoid", float(bm.velocity),
+                             float(bm.acceleration), float(bm.amplitude), float(bm.frequency))
+        plate = (f(pl.A, dtype=float), f(pl.E, dtype=float), f(pl.K, dtype=float),
+                 f(np.any(pl.K != 0.0, axis=(2, 3)), dtype=np.int64))
+        moments[0, 0], moments[1], moments[2:] = pl.mass, pl.first, pl.second
+    return kernel.Base(core.base is not None, law, *plate, f(core.Ib, dtype=float), moments,
+                       f(core.omega2, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)), np.zeros(6 + nm),
+                       np.zeros(nm), np.zeros((3, 3, 3)), np.zeros((4, 3)))
 
 
 def _weight_rows(kernel, W) -> np.ndarray:

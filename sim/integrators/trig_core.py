@@ -78,7 +78,7 @@ Beyond the transverse plate:
 * **Planar contact** (``rails.mode = "planar"``, :mod:`tricontact.sim.contact.planar`): no rail holds A and B,
   so only the three surface rows constrain the cart (x, y and yaw free) and ``xi`` (6,) are the feet's
   x, y.  The two rail rows stay in the system as identity rows, ``g = 0``, ``G = 0``, their multipliers
-  identically zero (:data:`RAIL_ROWS`), so that one layout of rows serves both modes.
+  identically zero (rows 0 and 1), so that one layout of rows serves both modes.
 * **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
   ``Phi_A^T (F t_hat)`` (:func:`tricontact.sim.integrators.trig_kernel._drive_force`) at the step's ends joins the constraint forces'
   linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
@@ -99,11 +99,11 @@ Beyond the transverse plate:
   step itself is unchanged: the cart's modes are propagated in closed form like the plate's.
 * **A moving base** (:mod:`tricontact.sim.bodies.base_motion`): every coordinate stays relative to b1 (``L``
   the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
-  generalised force of the state and time (:meth:`TrigCore.base_force`: the cart's transport, centrifugal
+  generalised force of the state and time (:func:`tricontact.sim.integrators.trig_kernel._base_force`: the cart's transport, centrifugal
   and Coriolis forces, the torque that turns Euler's equation in b1 into the inertial one, the plate's
   modal inertial force), join the drive's as applied forces of the state (:func:`tricontact.sim.integrators.trig_kernel._applied_force`),
   taken at the step's ends as it is.  The base's work is integrated in the steps with the drive's
-  (:meth:`TrigCore.base_power`: the power ``v0 . F + omega . G`` of its reactions, from the step's force).
+  (:func:`tricontact.sim.integrators.trig_kernel._base_power`: the power ``v0 . F + omega . G`` of its reactions, from the step's force).
 
 Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
 Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
@@ -117,15 +117,12 @@ import math
 
 import numpy as np
 
-from ..bodies.base_motion import axial
 from ..bodies.drive import prescribed_drive
-from ..core.rotations import cross, skew
+from ..core.rotations import cross
 from ..bodies.basis import SimplySupportedPlate
 from ..scenes.methods import TRANSVERSE_BASES
-from ..core.state import InertialState
 from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
-from ..observables.channel_blocks import ROW_FOOT
 from ..observables.energy_balance import PIECE_PHASE, WORK_NODES, gauss_nodes
 
 #: Residual (m) at which the material point of a foot on a body with in-plane mode components (the
@@ -178,11 +175,8 @@ N_WORKS = 4
 DT_SNAP = 1e-9
 #: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
 _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
-#: The rail rows' indices among the rows (A.y, B.y; their velocity rows are nr later in the multipliers): planar
-#: mode keeps them as identity rows (``J[i, i] = 1``, a zero residual), so their multipliers stay 0.
-RAIL_ROWS = (0, 1)
 #: The prescribed drive's row (``xi1 = s_ref(t)``, a rheonomic constraint on foot A's material x): the sixth
-#: row when the model has one (:attr:`TrigCore.nr`), after the five of :data:`ROW_FOOT`.
+#: row when the model has one (:attr:`TrigCore.nr`), after the five of :data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`.
 DRIVE_ROW = 5
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
 #: Kahan and Li's s9odr6a: nine symmetric substeps of order 6 (Math. Comp. 66, 1997, Table 3).
@@ -333,7 +327,7 @@ class TrigCore:
         self.controller = None if self.prescribed is not None else model.controller
         #: The drive's reference profile (PD or prescribed), or None.
         self.profile = None if model.controller is None else model.controller.profile
-        #: The constraint rows: the five of :data:`ROW_FOOT`, and the prescribed drive's.
+        #: The constraint rows: the five of :data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`, and the prescribed drive's.
         self.nr = 6 if self.prescribed is not None else 5
         #: The ``[load]``'s constant generalised force (6 + NM,) on ``[x, rotation, eta]``, or None: the cart's
         #: ``F + m g`` at its mass centre (no moment), the plate's self-weight on the modes.
@@ -342,10 +336,8 @@ class TrigCore:
             self.load = np.concatenate([model.load.force + model.mass * model.load.gravity, np.zeros(3),
                                         model.load.modal])
         #: The moving base (:class:`tricontact.sim.bodies.base_motion.MovingBase`) or None: its fictitious forces
-        #: (:meth:`base_force`) join the applied forces of the state with the drive's.
+        #: (:func:`tricontact.sim.integrators.trig_kernel._base_force`) join the applied forces of the state with the drive's.
         self.base = model.base
-        #: Whether the step has applied forces (the drive, the moving base, the load).
-        self.applies = self.controller is not None or self.base is not None or self.load is not None
         self.m = model.mass
         self.Ib = model.inertia
         self.Ib_inv = model.inertia_inv
@@ -359,22 +351,12 @@ class TrigCore:
             self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
             self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
             self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
-        self._D0 = np.zeros((self.nr, 3))                         # row directions: e_y, e_y, normals (, e_x)
-        self._D0[:2, 1] = 0.0 if self.planar else 1.0             # planar: no rails, zero rows
-        self._D0[2:5, 2] = 1.0
-        self._D0[5:, 0] = 1.0
-        #: The foot of each row (:data:`ROW_FOOT`, and foot A for the drive's).
-        self.row_foot = np.concatenate([ROW_FOOT, [0]])[:self.nr]
         self._slices = layout_of(model).slices()
         self._weights: dict[float, _Weights] = {}
         self._quadratures: dict[float, tuple] = {}
         self.newton_iterations = 0
         #: Newton's velocity stop, m/s (:data:`VELOCITY_TOL`; ``trig6`` sets :data:`VELOCITY_TOL_LONG`).
         self.velocity_tol = VELOCITY_TOL
-
-    def unpack(self, y: np.ndarray) -> InertialState:
-        """Named views of an inertial flat state (the layout's slices computed once)."""
-        return InertialState(**{k: y[sl] for k, sl in self._slices.items()})
 
     def weights(self, h: float) -> _Weights:
         w = self._weights.get(h)
@@ -397,29 +379,6 @@ class TrigCore:
             q = self._quadratures[h] = (taus, np.concatenate([n[1] for n in nodes]),
                                         [_Weights(float(tau), self.Omega, self.damping) for tau in taus])
         return q
-
-    def base_power(self, t: float, x, R, v, omega_s, eta, eta_dot, f) -> float:
-        """The power P (W) of the base's reactions, ``v0 . F + omega . G`` of
-        :mod:`tricontact.sim.observables.base_energy` (``F = int a dm``, ``G = int r x a dm`` over both bodies),
-        at a state at time t (s) moved by the generalised force ``f`` (6 + NM,) (contact and applied, as the
-        step's ``fa``, ``fb``): the cart's inertial ``m a = f[:3] - f_base[:3]`` and ``d/dt_N (I W) = f[3:6] -
-        f_base[3:6]`` (:meth:`base_force`: what remains is the force of the plate and the drive on it), the
-        plate's from its ``eta'' = -Omega^2 eta - c eta' + f[6:]`` and the transport field as
-        :func:`tricontact.sim.observables.base_energy.base_power` has it."""
-        bs = self.base.motion.at(t)
-        pl = self.base.plate
-        fc = f - self.base_force(t, x, R, v, omega_s, eta, eta_dot)
-        eta_ddot = -self.omega2 * eta + f[6:]
-        if self.damping is not None:
-            eta_ddot = eta_ddot - self.damping * eta_dot
-        w = bs.omega
-        Wx = skew(w)
-        B = skew(bs.alpha) + Wx @ Wx
-        centre = pl.first + pl.A @ eta
-        F = pl.mass * bs.a0 + B @ centre + 2.0 * cross(w, pl.A @ eta_dot) + pl.A @ eta_ddot + fc[:3]
-        G = (cross(centre, bs.a0) + axial(pl.second_moment(eta) @ B.T) + 2.0 * axial(pl.moment_of(eta, eta_dot) @ Wx.T)
-             + axial(pl.moment_of(eta, eta_ddot)) + cross(x, fc[:3]) + fc[3:6])
-        return float(bs.v0 @ F + w @ G)
 
     def powers(self, times, x, R, v, omega, eta, eta_dot, t_pieces=None) -> np.ndarray:
         """:meth:`power` of K states at the times ``times`` (K,) s (``x``, ``v``, ``omega`` (K, 3), ``R`` (K, 3, 3),
@@ -527,31 +486,6 @@ class TrigCore:
         f_vec = (force / np.linalg.norm(tx, axis=1))[:, None] * tx
         return np.concatenate([f_vec, cross(r[:, 0], f_vec), -np.einsum("kcn,kc->kn", amp * U, f_vec)], axis=1)
 
-    def base_force(self, t: float, x, R, v, omega_s, eta, eta_dot) -> np.ndarray:
-        """The moving base's fictitious generalised force (6 + NM,) on ``[x, rotation, eta]`` at a state at
-        time t (s) (:mod:`tricontact.sim.bodies.base_motion`; every coordinate relative to b1, b1 components).
-
-        With the base's ``a0, omega, alpha`` (:meth:`~tricontact.sim.bodies.base_motion.BaseMotion.at`):
-
-        * the cart's mass centre ``x``: ``-m (a0 + alpha x x + omega x (omega x x) + 2 omega x v)``;
-        * its rotation, on the angular momentum relative to b1 ``L = I w`` (``w = omega_s`` the relative
-          angular velocity, ``I = R I_b R^T``): Euler's equation in N, ``d/dt_N (I W) = tau`` with
-          ``W = omega + w``, read in b1 (``d/dt_N = d/dt_b1 + omega x``, ``dI/dt_b1 = [w] I - I [w]``) is
-          ``dL/dt = tau - omega x I W - (dI/dt) omega - I alpha``, i.e. the torque
-          ``-(I (alpha + omega x w) + W x I W - w x I w)`` (the same expression as the eliminated
-          formulation's :func:`~tricontact.sim.bodies.base_motion.base_forces`, there on ``I w' + w x I w``,
-          which is ``dL/dt``);
-        * the modes: ``-f`` of :meth:`~tricontact.sim.bodies.base_motion.PlateInertia.modal_inertial_force`.
-        """
-        bs = self.base.motion.at(t)
-        om, al = bs.omega, bs.alpha
-        I_s = R @ self.Ib @ R.T
-        W = om + omega_s
-        out = np.empty(6 + self.nm)
-        out[:3] = -self.m * (bs.a0 + cross(al, x) + cross(om, cross(om, x)) + 2.0 * cross(om, v))
-        out[3:6] = -(I_s @ (al + cross(om, omega_s)) + cross(W, I_s @ W) - cross(omega_s, I_s @ omega_s))
-        out[6:] = -self.base.plate.modal_inertial_force(bs, eta, eta_dot)
-        return out
 
 def _per_state(U: np.ndarray, e: np.ndarray) -> np.ndarray:
     """``sum_n U[3 k + p, c, n] e[k, n]``: a sample of K states' three points (3 K, C, NM) against their modal

@@ -82,13 +82,13 @@ def test_a_batch_takes_the_single_steps(n_modes, method, dt, n_steps):
     states = step_impl_loop(ref, n_steps)
     assert mismatch(out, states) <= KERNEL_MATCH
     assert abs(fast.nnewton - ref.nnewton) <= NEWTON_SLACK, (fast.nnewton, ref.nnewton)
-    assert (fast.t, fast.t_old, fast._n, fast._h_prev) == (ref.t, ref.t_old, ref._n, ref._h_prev)
+    assert (fast.t, fast.t_old, fast._n, fast.carry.h_prev) == (ref.t, ref.t_old, ref._n, ref.carry.h_prev)
     assert fast.status == "running"
     assert mismatch(fast.dense_output()(fast.t - dt / 2), ref.dense_output()(ref.t - dt / 2)) <= KERNEL_MATCH
-    assert np.array_equal(fast.y, out[-1]) and fast._cache[0] is fast.y
-    assert mismatch(fast._cache[1], ref._cache[1]) <= KERNEL_MATCH
-    assert mismatch(fast._G_prev, ref._G_prev) <= KERNEL_MATCH
-    assert np.abs(fast._lam - ref._lam).max() <= LAM_MATCH * np.abs(ref._lam).max()
+    assert np.array_equal(fast.y, out[-1]) and fast.carry.rows[0] is fast.y
+    assert mismatch(fast.carry.rows[1], ref.carry.rows[1]) <= KERNEL_MATCH
+    assert mismatch(fast.carry.G_prev, ref.carry.G_prev) <= KERNEL_MATCH
+    assert np.abs(fast.carry.lam - ref.carry.lam).max() <= LAM_MATCH * np.abs(ref.carry.lam).max()
     # The next ordinary step continues from there (and has its dense output).
     fast.step()
     ref.step()
@@ -113,7 +113,7 @@ def test_a_batch_takes_the_single_truss_steps(overrides):
         ref_works.append(ref.works)
     assert mismatch(out, np.array(states)) <= KERNEL_MATCH
     assert mismatch(works, np.array(ref_works)) <= KERNEL_MATCH
-    assert np.array_equal(fast.works, works[-1]) and mismatch(fast._works_old, ref._works_old) <= KERNEL_MATCH
+    assert np.array_equal(fast.works, works[-1]) and mismatch(fast.works_old, ref.works_old) <= KERNEL_MATCH
     if overrides == {}:
         assert works[-1, 0] > 0.1 and works[-1, 1] > 0                   # the drive worked, the damping dissipated
     assert abs(fast.nnewton - ref.nnewton) <= NEWTON_SLACK, (fast.nnewton, ref.nnewton)
