@@ -118,13 +118,9 @@ def trig_applies(scene) -> bool:
 
 def trig_compiled(scene) -> bool:
     """Whether the compiled kernel (:mod:`tricontact.sim.integrators.trig_kernel`) runs this scene's trig
-    steps: every scene trig applies to, except a PD drive on a transverse basis (the kernel evaluates the
-    PD drive through the truss's material points only; a prescribed drive and the load run compiled on every
-    basis).  There trig runs its numpy step, correct but slower
-    than DOP853 (the numpy step on mt-truss: ~13 ms a trig4 step), so ``auto`` picks trig only where this
-    holds."""
-    pd = scene.drive.enabled and scene.drive.mode == "controlled"
-    return trig_applies(scene) and not (pd and scene.plate.basis in TRANSVERSE_BASES)
+    steps: every scene trig applies to (the PD drive, a prescribed drive and the load on every basis), so
+    ``auto`` weighs trig wherever trig models the scene."""
+    return trig_applies(scene)
 
 
 @functools.lru_cache(maxsize=1)

@@ -91,11 +91,11 @@ def test_a_bad_accuracy_is_refused_by_name():
         load_scene("paper", {"solver.accuracy": -1e-9})
 
 
-def test_auto_picks_trig_on_the_truss_and_keeps_dop853_where_the_kernel_does_not_run():
+def test_auto_picks_trig_on_the_truss_and_for_a_pd_drive_on_the_plate():
     """mt-truss (the MT's drive, damping): the compiled kernel runs it (the truss's material points, its
     damping, the drive), so auto picks a trigonometric method that meets the target by the calibrated
     growth of the truss's error (not the 1e-4 s a T^2 growth over 300 s would ask); a PD drive on the
-    analytic plate runs on the numpy step only, slower than DOP853, so auto keeps DOP853 there and says why."""
+    analytic plate runs compiled too (the drive's point evaluation is the body's), so auto weighs trig there."""
     from tricontact.sim.scenes.methods import plan_trig, trig_applies, trig_compiled
 
     scene = load_scene("mt-truss", {"solver.accuracy": TARGET})
@@ -107,9 +107,9 @@ def test_auto_picks_trig_on_the_truss_and_keeps_dop853_where_the_kernel_does_not
     assert trig4.predicted <= TARGET and trig4.overrides["solver.dt"] >= MIN_NAMED_TRUSS_STEP
     driven_plate = load_scene("paper", {"drive.enabled": True, "drive.kp": 50.0, "drive.kd": 100.0,
                                         "drive.target": 15.0, "solver.accuracy": TARGET})
-    assert trig_applies(driven_plate) and not trig_compiled(driven_plate)
+    assert trig_applies(driven_plate) and trig_compiled(driven_plate)
     plan = plan_auto(driven_plate, 10.0, 100.0)
-    assert plan.method == "dop853" and "numpy step only" in plan.reason
+    assert plan.method in ("trig", "trig4", "trig6") and plan.predicted <= TARGET
 
 
 #: The shortest step auto or trig4 named alone may plan for mt-truss over its 300 s at 1e-9 m, s: its error grows
