@@ -479,7 +479,7 @@ def _weight_rows(kernel, W) -> np.ndarray:
 
 #: Whether this process has run the compiled kernel once (compiled it, or loaded it from numba's cache).
 _KERNEL_READY = False
-#: A first compiled call longer than this is reported with its time, s (a cache load takes ~0.3 s).
+#: A first compiled call longer than this is reported with its time, s (a cache load takes a fraction of it).
 COMPILE_REPORT_SECONDS = 2.0
 #: Niceness of the web UI's background compile (:func:`load_kernel_in_background`): it takes what CPU the
 #: server and its simulation leave.
@@ -489,7 +489,7 @@ BACKGROUND_NICE = 10
 def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record_every: int, out: np.ndarray,
                          *records):
     """The process's first call of the compiled kernel, saying what it does when numba must compile it
-    (no cache on disk yet: once per install, ~20-40 s on this project's machines) and how long it took."""
+    (no cache on disk yet: once per install) and how long it took."""
     global _KERNEL_READY
     import sys
     import time
@@ -499,7 +499,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
     except AttributeError:          # another numba's internals: say nothing beforehand
         cached = True
     if not cached:
-        print("tricontact: compiling the trig kernel with numba (once per install, about 20-40 s; "
+        print("tricontact: compiling the trig kernel with numba (once per install, a minute or more; "
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     result = solver._run_kernel(kernel, n_steps, record_every, out, *records)
@@ -534,11 +534,9 @@ _BACKGROUND = None
 @contextlib.contextmanager
 def _cache_lock():
     """An exclusive lock, across processes, on numba's cache of the kernel (a file beside its index): one
-    process compiles and writes the cache at a time, and none loads it half written.  Without it every web UI
-    and CLI process on a cold cache compiled at once, and a process that found an index while another wrote
-    it could compile again in-process, holding its GIL (in a clean-clone test run two CLI processes did not
-    exit within 10 s of Ctrl-C while the suite's own background compile ran).  Waiting for the lock releases
-    the GIL.  No lock where fcntl is missing."""
+    process compiles and writes the cache at a time, and none loads it half written (nor compiles it again
+    in-process, holding its GIL, on finding an index another process is writing).  Waiting for the lock
+    releases the GIL.  No lock where fcntl is missing."""
     try:
         import fcntl
 
@@ -566,8 +564,8 @@ def compile_kernel_locked() -> float:
 def load_kernel_in_background(report=print) -> bool:
     """Make the compiled kernel ready without the caller waiting (the web UI: its steps run in numpy until
     then, and take the kernel from the next step on): a background thread runs :func:`compile_kernel` in a
-    child process at low priority (a cold cache compiles there, 20-40 s, holding neither this process's GIL
-    nor its core), then loads numba's cache here (~0.5 s).  ``report(text)`` is told when a compile starts
+    child process at low priority (a cold cache compiles there, holding neither this process's GIL nor its
+    core), then loads numba's cache here.  ``report(text)`` is told when a compile starts
     and when the kernel is ready (not for a cache that was warm).  Once per process; False when numba is
     not installed or the kernel is ready already."""
     global _BACKGROUND
@@ -590,7 +588,7 @@ def load_kernel_in_background(report=print) -> bool:
         except AttributeError:
             cached = True
         if not cached:
-            report("tricontact: compiling the trig kernel in the background (once per install, about 20-40 s); "
+            report("tricontact: compiling the trig kernel in the background (once per install, a minute or more); "
                    "the steps run in numpy meanwhile")
             subprocess.run([sys.executable, "-c", "from tricontact.sim.integrators.trig import compile_kernel_locked; "
                             "compile_kernel_locked()"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

@@ -150,11 +150,9 @@ POSITION_TOL = 1e-12
 #: a few seconds it moves a foot off the surface by well under 1e-9 m, which the next step's
 #: position equations remove (1e-12 m/s would cost a third iteration per step).
 VELOCITY_TOL = 1e-10
-#: The same for ``trig6``: a residual left at a step end is not random but biased (the predictor's error
-#: has a sign), and its effect on the free coordinate (the cart's X along the rail) adds up over the
-#: steps.  At VELOCITY_TOL the paper scene's X drifted 1.1e-9 m in 100 s at trig6 dt 0.25 s and 0.125 s
-#: alike (trig4 at dt 0.01 s: 2.5e-9 m), at this tol 8.6e-12 m and 4.9e-13 m (trig4 at 0.01 s: 1.7e-12 m),
-#: order 6 down to the rounding, for a third Newton iteration in some substeps (2.6 -> 3.0 per substep).
+#: The same for ``trig6``: a residual left at a step end is biased (the predictor's error has a sign) and its
+#: effect on the free coordinate (the cart's X along the rail) adds up over the steps; at this tol order 6 holds
+#: down to the rounding (docs/performance.md).
 VELOCITY_TOL_LONG = 1e-13
 #: A Newton iteration that shrinks the residual by less than this factor rebuilds the Jacobian
 #: at the current end rows (the contact normals turned within the step).
@@ -214,8 +212,8 @@ EXPM_TERMS, EXPM_NORM = 18, 0.5
 
 def _expm_batch(M: np.ndarray) -> np.ndarray:
     """``exp(M_k)`` of a stack of small matrices (K, n, n) at once: scaling and squaring with a Taylor
-    series (C. Moler and C. Van Loan, SIAM Rev. 45, 3-49, 2003, method 3; scipy's ``expm`` costs ~5 ms
-    per 4 x 4 here, this ~0.1 ms for a stack of a hundred)."""
+    series (C. Moler and C. Van Loan, SIAM Rev. 45, 3-49, 2003, method 3), the whole stack in one pass
+    (scipy's ``expm`` takes one matrix a call)."""
     norm = np.abs(M).sum(axis=1).max(axis=1)                  # the 1-norm of each
     squarings = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / EXPM_NORM))).astype(int)
     A = M / (2.0 ** squarings)[:, None, None]
