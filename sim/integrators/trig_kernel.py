@@ -107,17 +107,24 @@ Records = namedtuple("Records", ("out", "works", "forces", "G", "Gp", "fab", "y_
 #: momentum ``L`` (3,) kg m^2/s and velocity ``om`` (3,) rad/s (space frame), ``eta``, ``eta_dot`` (NM,), the
 #: feet ``F`` and their levers ``r`` (3, 3) m.
 State = namedtuple("State", ("x", "quat", "R", "v", "L", "om", "eta", "eta_dot", "F", "r"))
-#: A step's work arrays (:func:`_buffers`): the free flow ``e_free``, ``ed_free`` (NM,), ``x_free`` (3,); the end
-#: forces ``fa``, ``fb``, their lag ``dfb``, the applied ones ``fd_a``, ``fd_b``, ``fd_new`` and a prescribed
-#: drive's ``fp_a``, ``fp_b`` (6 + NM,); ``s6``, ``p6`` (6,); ``Is_inv``, ``E``, ``Rm``, ``T`` (3, 3); the Newton
-#: system ``J`` (2 nr, 2 nr), ``piv``, ``res`` (2 nr,), ``g1``, ``gd1``, ``aq``, ``ap`` (nr,), ``M`` (4, nr, nr),
-#: ``tmp`` (nr, 3); ``wbar``, ``w_new``, ``Lbar``, ``rot`` (3,), ``t23`` (2, 3); the drive's levers (2, 3, 3); a
-#: quadrature node's :class:`State` ``q``, its force ``f``, drive force ``fd`` (6 + NM,) and reference ``ref`` (3,);
-#: the substep's references ``refs`` (2, 3) and times ``bt`` (2,) s; the step's start force ``fa_first``.
-Buffers = namedtuple("Buffers", ("e_free", "ed_free", "x_free", "fa", "fb", "dfb", "fd_a", "fd_b", "fd_new", "fp_a",
-                                 "fp_b", "s6", "p6", "Is_inv", "E", "Rm", "T", "J", "piv", "res", "g1", "gd1", "aq",
-                                 "ap", "M", "tmp", "wbar", "w_new", "Lbar", "rot", "t23", "lever", "q", "f", "fd",
-                                 "ref", "refs", "bt", "fa_first"))
+#: A step's free flow and rotation scratch: the modes' free update ``e_free``, ``ed_free`` (NM,), the cart's drift
+#: ``x_free`` (3,), ``s6``, ``p6`` (6,), ``Is_inv``, ``E``, ``Rm``, ``T`` (3, 3), ``wbar``, ``w_new``, ``Lbar``,
+#: ``rot`` (3,), ``t23`` (2, 3).
+Flow = namedtuple("Flow", ("e_free", "ed_free", "x_free", "s6", "p6", "Is_inv", "E", "Rm", "T", "wbar", "w_new",
+                           "Lbar", "rot", "t23"))
+#: A step's generalised forces (6 + NM,): at its ends ``fa``, ``fb``, the end force's lag ``dfb``, the applied
+#: ones ``fd_a``, ``fd_b``, ``fd_new``, a prescribed drive's ``fp_a``, ``fp_b``, the step's start force
+#: ``fa_first``.
+Forces = namedtuple("Forces", ("fa", "fb", "dfb", "fd_a", "fd_b", "fd_new", "fp_a", "fp_b", "fa_first"))
+#: The Newton system: ``J`` (2 nr, 2 nr), ``piv``, ``res`` (2 nr,), ``g1``, ``gd1``, ``aq``, ``ap`` (nr,), the
+#: modal blocks ``M`` (4, nr, nr), ``tmp`` (nr, 3).
+Newton = namedtuple("Newton", ("J", "piv", "res", "g1", "gd1", "aq", "ap", "M", "tmp"))
+#: The work's quadrature node and the substep's references: the drive's levers and feet ``lever`` (2, 3, 3), the
+#: node's :class:`State` ``q``, its force ``f`` and drive force ``fd`` (6 + NM,), its reference ``ref`` (3,); the
+#: substep's references ``refs`` (2, 3) and times ``bt`` (2,) s.
+Node = namedtuple("Node", ("lever", "q", "f", "fd", "ref", "refs", "bt"))
+#: A batch's work arrays (:func:`_buffers`), in groups so that a stage takes only its own.
+Buffers = namedtuple("Buffers", ("flow", "forces", "newton", "node"))
 
 #: Why :func:`_advance` stopped: index into :data:`REASONS` (``advance_many``'s reason strings).
 OK, NEWTON, NON_FINITE, LEFT_PLATE = 0, 1, 2, 3
@@ -417,11 +424,11 @@ def _material(F, eta, body, tol, lim, mat):
 
 
 @_jit
-def _truss_rows(F, eta, body, sys, mat, g, G):
+def _truss_rows(F, eta, body, tol, lim, prescribed, mat, g, G):
     """The truss's rows (bodies with in-plane mode components, trig_core's module docstring): values ``g`` (nr,)
     and foot directions and modal parts (``G[:, :3]``, ``G[:, 6:]``) from the material points (:func:`_material`):
     rail ``d = (A^-T e_y, 0)``, surface ``d = (-A^-T (w_x, w_y), 1)``, modal part ``-d . U(P)`` scaled by ``amp``."""
-    _material(F, eta, body, sys.tol, sys.lim, mat)
+    _material(F, eta, body, tol, lim, mat)
     P, A, U, UX, UY, ae = mat.P, mat.A, mat.U, mat.UX, mat.UY, mat.ae
     amp = body.amp
     nm = eta.size
@@ -439,7 +446,7 @@ def _truss_rows(F, eta, body, sys, mat, g, G):
             g[k] = P[k, 1] - body.yr
             G[k, 0], G[k, 1] = _solve2(A, k, 0.0, 1.0, True)
             G[k, 2] = 0.0
-    if sys.ctl.prescribed:                      # a prescribed drive: xi1 = P_A.x, d = (A^-T e_x, 0)
+    if prescribed:                              # a prescribed drive: xi1 = P_A.x, d = (A^-T e_x, 0)
         g[_DRIVE_ROW] = P[0, 0]
         G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1] = _solve2(A, 0, 1.0, 0.0, True)
     else:                                       # none: an identity row
@@ -453,7 +460,7 @@ def _truss_rows(F, eta, body, sys, mat, g, G):
 
 
 @_jit
-def _transverse_rows(F, eta, body, sys, mat, g, G):
+def _transverse_rows(F, eta, body, prescribed, mat, g, G):
     """The rows of a transverse body (``u = psi e3``): surface values ``g = F.z - w``, normals ``(-w_x, -w_y, 1)``
     and modal parts ``-psi_k`` at the feet; the rails' ``F.y - y_r`` along e_y (zero rows in planar contact); a
     prescribed drive's ``xi1 = F_A.x`` along e_x (an identity row without one)."""
@@ -478,7 +485,7 @@ def _transverse_rows(F, eta, body, sys, mat, g, G):
         G[row, 0], G[row, 1], G[row, 2] = 0.0, rail, 0.0
         for n in range(nm):
             G[row, 6 + n] = 0.0
-    on = 1.0 if sys.ctl.prescribed else 0.0
+    on = 1.0 if prescribed else 0.0
     g[_DRIVE_ROW] = on * F[0, 0]
     G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1], G[_DRIVE_ROW, 2] = on, 0.0, 0.0
     for n in range(nm):
@@ -486,13 +493,12 @@ def _transverse_rows(F, eta, body, sys, mat, g, G):
 
 
 @_jit
-def _rows(st, sys, mat, g, G):
+def _rows(st, body, tol, lim, prescribed, mat, g, G):
     """The feet-on-surface rows (paper Eq. 15-17 as five holonomic rows, and a prescribed drive's
     :data:`_DRIVE_ROW`) of the configuration ``st.x``, ``st.R``, ``st.eta``: values ``g`` (nr,) m, gradient
     ``G`` (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, per row ``[d, r_k x d, -psi_k]``; the feet ``st.F`` and
     levers ``st.r`` (3, 3) m.  A flexible cart's ``n_cart`` modes move the feet (``s_k + Psi_k eta``, ``cps``) and
     add ``d . R Psi_k`` to every row's modal part."""
-    body = sys.body
     s, cps, x, R, eta, r, F = body.s, body.cps, st.x, st.R, st.eta, st.r, st.F
     nm, nc = eta.size, body.n_cart
     for k in range(3):                          # r_k = R (s_k + Psi_k eta), F_k = x + r_k
@@ -505,9 +511,9 @@ def _rows(st, sys, mat, g, G):
             r[k, i] = s0 * R[i, 0] + s1 * R[i, 1] + s2 * R[i, 2]
             F[k, i] = x[i] + r[k, i]
     if body.kind == KIND_TRUSS:
-        _truss_rows(F, eta, body, sys, mat, g, G)
+        _truss_rows(F, eta, body, tol, lim, prescribed, mat, g, G)
     else:
-        _transverse_rows(F, eta, body, sys, mat, g, G)
+        _transverse_rows(F, eta, body, prescribed, mat, g, G)
     for row in range(_NR):                      # r_k x d
         k = _row_foot(row)
         d0, d1, d2 = G[row, 0], G[row, 1], G[row, 2]
@@ -814,10 +820,10 @@ def _base_power(base, t, st, om_rel, f, damping, m):
 # ---------------------------------------------------------------------------- the work along a step
 @_jit
 def _node_motion(h, tau, W, a, ws, sys):
-    """The step's own motion at tau s into it, into ``ws.q``: the modes by the weights ``W`` (8, NM) of length
-    tau under the linear force ``fa -> fb`` (``ws.f`` its value at tau), the cart's translation and angular
+    """The step's own motion at tau s into it, into ``ws.node.q``: the modes by the weights ``W`` (8, NM) of length
+    tau under the linear force ``fa -> fb`` (``ws.node.f`` its value at tau), the cart's translation and angular
     momentum under it, its rotation ``exp(tau [w_bar]) R`` and angular velocity."""
-    fa, fb, f, q, m = ws.fa, ws.fb, ws.f, ws.q, sys.m
+    fa, fb, f, q, m = ws.forces.fa, ws.forces.fb, ws.node.f, ws.node.q, sys.m
     for n in range(a.eta.size):
         q.eta[n] = W[0, n] * a.eta[n] + W[2, n] * a.eta_dot[n] + W[3, n] * fa[6 + n] + W[4, n] * f[6 + n]
     for k in range(3):
@@ -825,27 +831,27 @@ def _node_motion(h, tau, W, a, ws, sys):
         q.x[k] = a.x[k] + tau * a.v[k] + (0.5 * tau * tau) * fa[k] / m + (tau * tau * tau / 6.0) * dfk / m
         q.v[k] = a.v[k] + tau * fa[k] / m + (0.5 * tau * tau) * dfk / m
         q.L[k] = a.L[k] + tau * fa[3 + k] + (0.5 * tau * tau) * ((fb[3 + k] - fa[3 + k]) / h)
-    wbar = ws.wbar
-    _rotation(tau * wbar[0], tau * wbar[1], tau * wbar[2], math.inf, ws.E)       # (the step's turn: no guard)
-    _mat3(ws.E, a.R, q.R)
-    _body_to_space(q.R, sys.Ib_inv, q.L, ws.t23, q.om)
+    wbar, E = ws.flow.wbar, ws.flow.E
+    _rotation(tau * wbar[0], tau * wbar[1], tau * wbar[2], math.inf, E)       # (the step's turn: no guard)
+    _mat3(E, a.R, q.R)
+    _body_to_space(q.R, sys.Ib_inv, q.L, ws.flow.t23, q.om)
 
 
 @_jit
 def _node_drive_power(h, tau, t, piece, sys, ws):
-    """The drive's power (W) at tau s into the step (time t s) along its motion ``ws.q``: the PD drive's force
+    """The drive's power (W) at tau s into the step (time t s) along its motion ``ws.node.q``: the PD drive's force
     (:func:`_drive_force`, the work's own material solve) or a prescribed drive's row force ``fp_a -> fp_b``
     linear in the step, on the velocities."""
-    q, fd, p = ws.q, ws.fd, 0.0
+    q, fd, p = ws.node.q, ws.node.fd, 0.0
     nm = q.eta.size
     if sys.ctl.drive:
-        _reference(piece, t, ws.ref)
-        _drive_force(sys, ws.ref, q, q.om, sys.mat_w, ws.lever, fd)
+        _reference(piece, t, ws.node.ref)
+        _drive_force(sys, ws.node.ref, q, q.om, sys.mat_w, ws.node.lever, fd)
         p = fd[0] * q.v[0] + fd[1] * q.v[1] + fd[2] * q.v[2] + fd[3] * q.om[0] + fd[4] * q.om[1] + fd[5] * q.om[2]
         for n in range(nm):
             p += fd[6 + n] * q.eta_dot[n]
     if sys.ctl.prescribed:                      # the row's force at tau on the velocities
-        fpa, fpb, frac = ws.fp_a, ws.fp_b, tau / h
+        fpa, fpb, frac = ws.forces.fp_a, ws.forces.fp_b, tau / h
         for c in range(3):
             p += ((fpa[c] + (fpb[c] - fpa[c]) * frac) * q.v[c]
                   + (fpa[3 + c] + (fpb[3 + c] - fpa[3 + c]) * frac) * q.om[c])
@@ -860,7 +866,7 @@ def _substep_work(h, t0, piece, sys, tq, wq, Wq, a, ws, out):
     is :func:`_advance`'s) over the converged step of length h from the state ``a`` at time ``t0`` (s): the powers
     at the nodes ``tq`` (Q,) s of the rule ``wq`` (Q,) s (zero weights pad it) along the step's own motion
     (:func:`_node_motion`, the modes' weights ``Wq`` (Q, 8, NM)), the same motion run backward from the end."""
-    fa, fb, f, q, damping = ws.fa, ws.fb, ws.f, ws.q, sys.damping
+    fa, fb, f, q, damping = ws.forces.fa, ws.forces.fb, ws.node.f, ws.node.q, sys.damping
     nm, ncol = a.eta.size, fa.size
     moved = sys.ctl.drive or sys.base.on or sys.ctl.prescribed
     for i in range(tq.size):
@@ -991,12 +997,12 @@ def _lu_solve(A, piv, b):
 
 
 @_jit
-def _jacobian(h, W, sys, G0, G1, ws, m0, m1):
-    """The Newton matrix ``ws.J`` (2 nr, 2 nr) of the step-end equations in the multipliers, LU-factorised:
+def _jacobian(h, W, m, Is_inv, G0, G1, nw, m0, m1, planar, prescribed):
+    """The Newton matrix ``nw.J`` (2 nr, 2 nr) of the step-end equations in the multipliers, LU-factorised:
     blocks ``G1 W G0^T``, ``G1 W G1^T`` with the weights h^2/3, h^2/6, h/2, h/2 on the cart, ``qa .. pb`` on the
     modes (trig_core's module docstring); identity rows for planar contact's rails and an absent drive row."""
     qa, qb, pa, pb = W[3], W[4], W[5], W[6]
-    M, J, nr, m, Is_inv, tmp = ws.M, ws.J, _NR, sys.m, ws.Is_inv, ws.tmp
+    M, J, nr, tmp = nw.M, nw.J, _NR, nw.tmp
     hh6, h2 = h * h / 6.0, h / 2.0
     if m0 == 0:
         _modal_blocks_all(G0, G1, qa, qb, pa, pb, M)
@@ -1006,34 +1012,35 @@ def _jacobian(h, W, sys, G0, G1, ws, m0, m1):
     _block(G1, G1, hh6, m, Is_inv, M[1], J, 0, nr, tmp, m0, m1)
     _block(G0, G1, h2, m, Is_inv, M[2], J, nr, 0, tmp, m0, m1)
     _block(G1, G1, h2, m, Is_inv, M[3], J, nr, nr, tmp, m0, m1)
-    if sys.body.planar:                         # the rail rows: identity, their multipliers stay 0
+    if planar:                                  # the rail rows: identity, their multipliers stay 0
         J[0, 0] = J[1, 1] = J[nr, nr] = J[nr + 1, nr + 1] = 1.0
-    if not sys.ctl.prescribed:                  # no prescribed drive: its row is an identity row too
+    if not prescribed:                          # no prescribed drive: its row is an identity row too
         J[_DRIVE_ROW, _DRIVE_ROW] = J[nr + _DRIVE_ROW, nr + _DRIVE_ROW] = 1.0
-    _lu_factor(J, ws.piv)
+    _lu_factor(J, nw.piv)
 
 
 # ---------------------------------------------------------------------------- one step
 @_jit
-def _free_flow(h, W, a, sys, ws):
-    """The step's free flow from the state ``a``: the modes' cos/sin update ``ws.e_free``, ``ws.ed_free``, the
-    cart's drift ``ws.x_free``, the space-frame inverse inertia ``ws.Is_inv`` and angular velocity ``ws.wbar``."""
+def _free_flow(h, W, a, Ib_inv, fl):
+    """The step's free flow from the state ``a``: the modes' cos/sin update ``fl.e_free``, ``fl.ed_free``, the
+    cart's drift ``fl.x_free``, the space-frame inverse inertia ``fl.Is_inv`` and angular velocity ``fl.wbar``."""
     cos, msin, sin_over, cos_d = W[0], W[1], W[2], W[7]
     for n in range(a.eta.size):
-        ws.e_free[n] = cos[n] * a.eta[n] + sin_over[n] * a.eta_dot[n]
-        ws.ed_free[n] = msin[n] * a.eta[n] + cos_d[n] * a.eta_dot[n]
+        fl.e_free[n] = cos[n] * a.eta[n] + sin_over[n] * a.eta_dot[n]
+        fl.ed_free[n] = msin[n] * a.eta[n] + cos_d[n] * a.eta_dot[n]
     for i in range(3):
-        ws.x_free[i] = a.x[i] + h * a.v[i]
-    _mat3(a.R, sys.Ib_inv, ws.T)
-    _mat3_bt(ws.T, a.R, ws.Is_inv)
-    _vec3(ws.Is_inv, a.L, ws.wbar)
+        fl.x_free[i] = a.x[i] + h * a.v[i]
+    _mat3(a.R, Ib_inv, fl.T)
+    _mat3_bt(fl.T, a.R, fl.Is_inv)
+    _vec3(fl.Is_inv, a.L, fl.wbar)
 
 
 @_jit
-def _end_forces(lam, G0, G1, ws, m0, m1, applied):
+def _end_forces(lam, G0, G1, fo, rows):
     """The generalised forces at the step's ends (6 + NM,), ``fa = G0^T lam_a``, ``fb = G1^T lam_b`` (the modal
-    part from the rows ``m0 .. m1 - 1``), plus the applied ``fd_a``, ``fd_b``."""
-    fa, fb, nr = ws.fa, ws.fb, _NR
+    part from the rows ``m0 .. m1 - 1``, ``rows = (m0, m1, applied)``), plus the applied ``fd_a``, ``fd_b``."""
+    m0, m1, applied = rows
+    fa, fb, nr = fo.fa, fo.fb, _NR
     for c in range(6):
         a = b = 0.0
         for i in range(nr):
@@ -1048,62 +1055,64 @@ def _end_forces(lam, G0, G1, ws, m0, m1, applied):
         fa[6 + n], fb[6 + n] = a, b
     if applied:
         for c in range(fa.size):
-            fa[c] = fa[c] + ws.fd_a[c]
-            fb[c] = fb[c] + ws.fd_b[c]
+            fa[c] = fa[c] + fo.fd_a[c]
+            fb[c] = fb[c] + fo.fd_b[c]
 
 
 @_jit
-def _update(h, W, sys, a, b, ws):
+def _update(h, W, a, b, fo, fl, m, Ib_inv, tol, n_rot):
     """The closed-form end state ``b`` under the linear force ``fa -> fb``: the cart's translation h^2 (f_a/3 +
     f_b/6), h (f_a + f_b)/2 and angular momentum; ``R_1 = exp(h [w_bar]) R`` with ``w_bar`` at the mid rotation
-    ``exp(h/2 [w_bar]) R`` (a fixed point); the modes exactly (Eq. of trig_core's module docstring).  False when
-    the rotation diverges (a clean failure)."""
-    fa, fb, s6, p6, wbar, m, tol = ws.fa, ws.fb, ws.s6, ws.p6, ws.wbar, sys.m, sys.tol
+    ``exp(h/2 [w_bar]) R`` (a fixed point, at most ``n_rot`` iterations); the modes exactly (trig_core's module
+    docstring).  False when the rotation diverges (a clean failure)."""
+    fa, fb, s6, p6, wbar = fo.fa, fo.fb, fl.s6, fl.p6, fl.wbar
     hh6, h2 = h * h / 6.0, h / 2.0
     for i in range(6):
         s6[i] = (2.0 * hh6) * (fa[i] + 0.5 * fb[i])
         p6[i] = h2 * (fa[i] + fb[i])
     for i in range(3):
-        b.x[i] = ws.x_free[i] + s6[i] / m
-        ws.Lbar[i] = a.L[i] + s6[3 + i] / h
+        b.x[i] = fl.x_free[i] + s6[i] / m
+        fl.Lbar[i] = a.L[i] + s6[3 + i] / h
         b.v[i] = a.v[i] + p6[i] / m
         b.L[i] = a.L[i] + p6[3 + i]
-    for _r in range(sys.lim.rotation):
-        if not _rotation(h2 * wbar[0], h2 * wbar[1], h2 * wbar[2], tol.max_angle, ws.E):
+    for _r in range(n_rot):
+        if not _rotation(h2 * wbar[0], h2 * wbar[1], h2 * wbar[2], tol.max_angle, fl.E):
             return False
-        _mat3(ws.E, a.R, ws.Rm)
-        _body_to_space(ws.Rm, sys.Ib_inv, ws.Lbar, ws.t23, ws.w_new)
+        _mat3(fl.E, a.R, fl.Rm)
+        _body_to_space(fl.Rm, Ib_inv, fl.Lbar, fl.t23, fl.w_new)
         dw = 0.0
         for i in range(3):
-            d = abs(ws.w_new[i] - wbar[i])
+            d = abs(fl.w_new[i] - wbar[i])
             if not math.isnan(dw) and (d > dw or math.isnan(d)):     # numpy's max: nan wins
                 dw = d
-            wbar[i] = ws.w_new[i]
+            wbar[i] = fl.w_new[i]
         if dw <= tol.rotation:
             break
-    if not _rotation(h * wbar[0], h * wbar[1], h * wbar[2], tol.max_angle, ws.E):
+    if not _rotation(h * wbar[0], h * wbar[1], h * wbar[2], tol.max_angle, fl.E):
         return False
-    _mat3(ws.E, a.R, b.R)
+    _mat3(fl.E, a.R, b.R)
     qa, qb, pa, pb = W[3], W[4], W[5], W[6]
     for n in range(a.eta.size):
-        b.eta[n] = ws.e_free[n] + qa[n] * fa[6 + n] + qb[n] * fb[6 + n]
-        b.eta_dot[n] = ws.ed_free[n] + pa[n] * fa[6 + n] + pb[n] * fb[6 + n]
-    _body_to_space(b.R, sys.Ib_inv, b.L, ws.t23, b.om)
+        b.eta[n] = fl.e_free[n] + qa[n] * fa[6 + n] + qb[n] * fb[6 + n]
+        b.eta_dot[n] = fl.ed_free[n] + pa[n] * fa[6 + n] + pb[n] * fb[6 + n]
+    _body_to_space(b.R, Ib_inv, b.L, fl.t23, b.om)
     return True
 
 
 @_jit
-def _residual(h, W, sys, b, G1, G1n, lam, ref, ws, m0, m1, applied):
-    """The step-end residual ``ws.res`` (2 nr,) = ``[g + G1n W_q dfb + ..., g' + G1n W_p dfb + ...]``: the rows'
-    values ``ws.g1`` and rates ``ws.gd1`` at the end state ``b``, corrected to first order for the end force
-    applied along the iterate's rows ``G1`` instead of its new ones ``G1n`` and for the applied end force's change
-    (``dfb = lam_b (G1n - G1) + (fd_new - fd_b)``); the cart and rotation columns first, then the modes in one
-    pass.  Returns ``(max |g|, |res| m, max |g'|, |res'| m/s, all finite)``."""
+def _residual(h, W, b, G1, G1n, lam, v_ref, fo, nw, fl, m, rows):
+    """The step-end residual ``nw.res`` (2 nr,) = ``[g + G1n W_q dfb + ..., g' + G1n W_p dfb + ...]``: the rows'
+    values ``nw.g1`` and rates ``nw.gd1`` at the end state ``b`` (the drive's row's rate less ``v_ref`` m/s),
+    corrected to first order for the end force applied along the iterate's rows ``G1`` instead of its new ones
+    ``G1n`` and for the applied end force's change (``dfb = lam_b (G1n - G1) + (fd_new - fd_b)``); the cart and
+    rotation columns first, then the modes in one pass.  Returns ``(max |g|, |res| m, max |g'|, |res'| m/s, all
+    finite)``."""
+    m0, m1, applied = rows
     qb, pb, nr = W[4], W[6], _NR
-    dfb, gd1, aq, ap, rot, res, g1 = ws.dfb, ws.gd1, ws.aq, ws.ap, ws.rot, ws.res, ws.g1
-    fd_new, fd_b, v1, om1, ed1 = ws.fd_new, ws.fd_b, b.v, b.om, b.eta_dot
+    dfb, gd1, aq, ap, rot, res, g1 = fo.dfb, nw.gd1, nw.aq, nw.ap, fl.rot, nw.res, nw.g1
+    fd_new, fd_b, v1, om1, ed1 = fo.fd_new, fo.fd_b, b.v, b.om, b.eta_dot
     hh6, h2 = h * h / 6.0, h / 2.0
-    wq0, wp0 = hh6 / sys.m, h2 / sys.m          # the cart entries of the end-force weights
+    wq0, wp0 = hh6 / m, h2 / m                  # the cart entries of the end-force weights
     for c in range(6):
         a = 0.0
         for i in range(nr):
@@ -1111,7 +1120,7 @@ def _residual(h, W, sys, b, G1, G1n, lam, ref, ws, m0, m1, applied):
         if applied:
             a = a + (fd_new[c] - fd_b[c])
         dfb[c] = a
-    _vec3(ws.Is_inv, dfb[3:6], rot)
+    _vec3(fl.Is_inv, dfb[3:6], rot)
     for i in range(nr):
         gd1[i] = (G1n[i, 0] * v1[0] + G1n[i, 1] * v1[1] + G1n[i, 2] * v1[2]
                   + G1n[i, 3] * om1[0] + G1n[i, 4] * om1[1] + G1n[i, 5] * om1[2])
@@ -1130,8 +1139,7 @@ def _residual(h, W, sys, b, G1, G1n, lam, ref, ws, m0, m1, applied):
             gd1[i] += gn * ed1[n]
             aq[i] += gn * dq
             ap[i] += gn * dp
-    if sys.ctl.prescribed:                      # its rate on the reference's
-        gd1[_DRIVE_ROW] -= ref[1, 1]
+    gd1[_DRIVE_ROW] -= v_ref                    # a prescribed drive's rate on the reference's
     pos = vel = 0.0
     finite = True
     for i in range(nr):
@@ -1155,76 +1163,79 @@ def _step(sys, h, W, ref, bt, a, b, Gs, slots, lam, ws):
     ``W`` (8, NM) the step's weights (:data:`WEIGHT_NAMES`), ``ref`` (2, 3) the drive's reference at the step's
     start and end (a prescribed drive's row holds the end's s and v), ``bt`` (2,) the start and end times (s).
     Returns ``(converged, index in Gs of the end rows, Newton iterations)``; converged, ``lam`` holds the
-    multipliers, ``ws.fa``, ``ws.fb`` the generalised forces at the ends (applied ones included; ``ws.fp_a``,
-    ``ws.fp_b`` a prescribed drive's part) and ``b`` the end state.
+    multipliers, ``ws.forces.fa``, ``.fb`` the generalised forces at the ends (applied ones included; ``.fp_a``,
+    ``.fp_b`` a prescribed drive's part) and ``b`` the end state.
     """
     i0, cur, sa, sb = slots
-    nr, ctl, tol = _NR, sys.ctl, sys.tol
-    every = sys.body.kind == KIND_TRUSS or sys.body.n_cart > 0     # every row has a modal part
+    body, ctl, tol, lim, m, Ib_inv = sys.body, sys.ctl, sys.tol, sys.lim, sys.m, sys.Ib_inv
+    fl, fo, nw, mat, lever = ws.flow, ws.forces, ws.newton, sys.mat, ws.node.lever
+    every = body.kind == KIND_TRUSS or body.n_cart > 0     # every row has a modal part
     m0 = 0 if every else _SURFACE               # the rows with a modal part: m0 .. m1 - 1
-    m1 = nr if every else _DRIVE_ROW
+    m1 = _NR if every else _DRIVE_ROW
     applied = ctl.drive or sys.base.on or ctl.load
-    _free_flow(h, W, a, sys, ws)
+    rows = (m0, m1, applied)
+    v_ref = ref[1, 1] if ctl.prescribed else 0.0
+    _free_flow(h, W, a, Ib_inv, fl)
     G0 = Gs[i0]
     lu_ok = False
     previous = np.inf
     iterations = 0
     if applied:                                 # the applied forces at the start, and the end's first guess
-        _applied_force(sys, ref[0], bt[0], a, ws.wbar, sys.mat, ws.lever, ws.fd_a)
-        for c in range(ws.fd_a.size):
-            ws.fd_b[c] = ws.fd_a[c]
-    for _ in range(sys.lim.newton):
+        _applied_force(sys, ref[0], bt[0], a, fl.wbar, mat, lever, fo.fd_a)
+        for c in range(fo.fd_a.size):
+            fo.fd_b[c] = fo.fd_a[c]
+    for _ in range(lim.newton):
         G1 = Gs[cur]
-        _end_forces(lam, G0, G1, ws, m0, m1, applied)
-        if not _update(h, W, sys, a, b, ws):
+        _end_forces(lam, G0, G1, fo, rows)
+        if not _update(h, W, a, b, fo, fl, m, Ib_inv, tol, lim.rotation):
             return False, cur, iterations
         new = sb if cur == sa else sa
         G1n = Gs[new]
-        _rows(b, sys, sys.mat, ws.g1, G1n)
+        _rows(b, body, tol, lim, ctl.prescribed, mat, nw.g1, G1n)
         if ctl.prescribed:                      # xi1 on the reference at the step's end
-            ws.g1[_DRIVE_ROW] -= ref[1, 0]
+            nw.g1[_DRIVE_ROW] -= ref[1, 0]
         iterations += 1
         settled = True
         if applied:                             # the applied end force at this iterate's end state
-            _applied_force(sys, ref[1], bt[1], b, b.om, sys.mat, ws.lever, ws.fd_new)
-        pos, vel, finite = _residual(h, W, sys, b, G1, G1n, lam, ref, ws, m0, m1, applied)
+            _applied_force(sys, ref[1], bt[1], b, b.om, mat, lever, fo.fd_new)
+        pos, vel, finite = _residual(h, W, b, G1, G1n, lam, v_ref, fo, nw, fl, m, rows)
         if not finite:
             return False, new, iterations
         if applied:
             change = 0.0
-            for c in range(ws.fd_new.size):
-                change = max(change, abs(ws.fd_new[c] - ws.fd_b[c]))
-                ws.fd_b[c] = ws.fd_new[c]
+            for c in range(fo.fd_new.size):
+                change = max(change, abs(fo.fd_new[c] - fo.fd_b[c]))
+                fo.fd_b[c] = fo.fd_new[c]
             settled = change <= tol.drive
         if pos <= tol.position and vel <= tol.velocity and settled:
-            _finish(h, a, b, G0, G1, lam, ws, ctl.prescribed)
+            _finish(h, a, b, G0, G1, lam, fo, fl, ctl.prescribed)
             return True, new, iterations
         size = pos + abs(h) * vel               # residual in m (h < 0 in trig4's middle substep)
         if size > tol.slow * previous:          # slow: the Jacobian at the current rows
             lu_ok = False
         previous = size
         if not lu_ok:
-            _jacobian(h, W, sys, G0, G1n, ws, m0, m1)
+            _jacobian(h, W, m, fl.Is_inv, G0, G1n, nw, m0, m1, body.planar, ctl.prescribed)
             lu_ok = True
-        _lu_solve(ws.J, ws.piv, ws.res)
-        for i in range(2 * nr):
-            lam[i] = lam[i] - ws.res[i]
+        _lu_solve(nw.J, nw.piv, nw.res)
+        for i in range(2 * _NR):
+            lam[i] = lam[i] - nw.res[i]
         cur = new
     return False, cur, iterations
 
 
 @_jit
-def _finish(h, a, b, G0, G1, lam, ws, prescribed):
+def _finish(h, a, b, G0, G1, lam, fo, fl, prescribed):
     """A converged step's quaternion ``b.quat = q(h w_bar) (x) a.quat`` and a prescribed drive's row force at
-    its ends ``ws.fp_a``, ``ws.fp_b`` (its work)."""
-    rot = ws.rot
+    its ends ``fo.fp_a``, ``fo.fp_b`` (its work)."""
+    rot = fl.rot
     for i in range(3):
-        rot[i] = h * ws.wbar[i]
+        rot[i] = h * fl.wbar[i]
     _turn_quat(rot, a.quat, b.quat)
     if prescribed:
-        for c in range(ws.fa.size):
-            ws.fp_a[c] = lam[_DRIVE_ROW] * G0[_DRIVE_ROW, c]
-            ws.fp_b[c] = lam[_NR + _DRIVE_ROW] * G1[_DRIVE_ROW, c]
+        for c in range(fo.fa.size):
+            fo.fp_a[c] = lam[_DRIVE_ROW] * G0[_DRIVE_ROW, c]
+            fo.fp_b[c] = lam[_NR + _DRIVE_ROW] * G1[_DRIVE_ROW, c]
 
 
 # ---------------------------------------------------------------------------- the flat state
@@ -1335,15 +1346,17 @@ def _new_state(nm):
 
 @_jit(allocates=True)
 def _buffers(nm):
-    """A step's :class:`Buffers` for NM modes (zeros)."""
-    ncol, nr, z3, z33 = 6 + nm, _NR, np.zeros(3), np.zeros((3, 3))
-    return Buffers(np.zeros(nm), np.zeros(nm), np.zeros(3), np.zeros(ncol), np.zeros(ncol), np.zeros(ncol),
-                   np.zeros(ncol), np.zeros(ncol), np.zeros(ncol), np.zeros(ncol), np.zeros(ncol), np.zeros(6),
-                   np.zeros(6), z33, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)),
-                   np.zeros((2 * nr, 2 * nr)), np.zeros(2 * nr, dtype=np.int64), np.zeros(2 * nr), np.zeros(nr),
-                   np.zeros(nr), np.zeros(nr), np.zeros(nr), np.zeros((4, nr, nr)), np.zeros((nr, 3)), z3,
-                   np.zeros(3), np.zeros(3), np.zeros(3), np.zeros((2, 3)), np.zeros((2, 3, 3)), _new_state(nm),
-                   np.zeros(ncol), np.zeros(ncol), np.zeros(3), np.zeros((2, 3)), np.zeros(2), np.zeros(ncol))
+    """A batch's :class:`Buffers` for NM modes (zeros)."""
+    ncol, nr = 6 + nm, _NR
+    flow = Flow(np.zeros(nm), np.zeros(nm), np.zeros(3), np.zeros(6), np.zeros(6), np.zeros((3, 3)), np.zeros((3, 3)),
+                np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros((2, 3)))
+    forces = Forces(np.zeros(ncol), np.zeros(ncol), np.zeros(ncol), np.zeros(ncol), np.zeros(ncol), np.zeros(ncol),
+                    np.zeros(ncol), np.zeros(ncol), np.zeros(ncol))
+    newton = Newton(np.zeros((2 * nr, 2 * nr)), np.zeros(2 * nr, dtype=np.int64), np.zeros(2 * nr), np.zeros(nr),
+                    np.zeros(nr), np.zeros(nr), np.zeros(nr), np.zeros((4, nr, nr)), np.zeros((nr, 3)))
+    node = Node(np.zeros((2, 3, 3)), _new_state(nm), np.zeros(ncol), np.zeros(ncol), np.zeros(3), np.zeros((2, 3)),
+                np.zeros(2))
+    return Buffers(flow, forces, newton, node)
 
 
 @_jit
@@ -1370,7 +1383,7 @@ def _substeps(sys, sch, k, h_prev, a, b, Gs, pool, lam, ws, works):
     iterations = 0
     t_sub = sch.starts[k]
     piece = sch.pieces[k]
-    refs, bt = ws.refs, ws.bt
+    refs, bt = ws.node.refs, ws.node.bt
     for j in range(sch.n_sub):
         q = sch.step_set[k] * sch.n_sub + j
         hs = sch.hs[q]
@@ -1391,8 +1404,8 @@ def _substeps(sys, sch, k, h_prev, a, b, Gs, pool, lam, ws, works):
         if not ok:
             return False, i0, ip, hp, iterations
         if j == 0:
-            for c in range(ws.fa.size):         # the step's start force (the dense output's)
-                ws.fa_first[c] = ws.fa[c]
+            for c in range(ws.forces.fa.size):  # the step's start force (the dense output's)
+                ws.forces.fa_first[c] = ws.forces.fa[c]
         if sch.work:
             _substep_work(hs, t_sub, piece, sys, sch.tq[q], sch.wq[q], sch.Wq[q], a, ws, works)
             if sys.ctl.load:                    # the load's work: its force on the substep's displacement
@@ -1427,7 +1440,7 @@ def _advance(sys, sch, carry, h_prev, rec):
     s0, s1, ws = _new_state(nm), _new_state(nm), _buffers(nm)
     if carry.G.shape[0] == 0:                   # no rows carried in: those of y
         _unpack(y, sys.lay, sys.Ib, s0)
-        _rows(s0, sys, sys.mat, np.empty(nr), Gs[0])
+        _rows(s0, sys.body, sys.tol, sys.lim, sys.ctl.prescribed, sys.mat, np.empty(nr), Gs[0])
     else:
         Gs[0, :nr_in] = carry.G
     Gs[1, :nr_in] = carry.Gp
@@ -1435,7 +1448,7 @@ def _advance(sys, sch, carry, h_prev, rec):
     for i in range(nr_in):
         lam_c[i], lam_c[nr + i] = lam[i], lam[nr_in + i]
     cg, cp = 0, 1
-    y_new, trial, fa_first = np.empty_like(y), np.empty(carry.works.size), ws.fa_first
+    y_new, trial, fa_first = np.empty_like(y), np.empty(carry.works.size), ws.forces.fa_first
     end = s1 if sch.n_sub % 2 == 1 else s0
     done = rows = iterations = 0
     code = OK
@@ -1457,12 +1470,12 @@ def _advance(sys, sch, carry, h_prev, rec):
         h_prev, cg, cp = hp, i0, ip
         iterations += it
         rec.fab[0] = fa_first
-        rec.fab[1] = ws.fb
+        rec.fab[1] = ws.forces.fb
         carry.works_old[:] = carry.works
         carry.works[:] = trial
         done += 1
         if done % sch.record_every == 0:
-            _record(rows, y, carry.works, fa_first, ws.fb, rec)
+            _record(rows, y, carry.works, fa_first, ws.forces.fb, rec)
             rows += 1
     rec.G[:] = Gs[cg, :nr_in]
     rec.Gp[:] = Gs[cp, :nr_in]
