@@ -301,7 +301,7 @@ class Stepper:
         if not getattr(s, "track_work", False):
             return None
         near = lambda a: a is not None and abs(t - a) <= WORK_TIME_TOL * max(1.0, abs(t))   # noqa: E731
-        return work_terms(s.works if near(s.t) else s._works_old if near(s.t_old) else np.full(N_WORKS, np.nan))
+        return work_terms(s.works if near(s.t) else s.works_old if near(s.t_old) else np.full(N_WORKS, np.nan))
 
     def ready_kernel(self) -> bool:
         """Load a compiled inner loop of the solver now, if it has one (``trig``, ``trig4``:
@@ -323,9 +323,9 @@ class Stepper:
             s = self._solver = METHOD_CLASSES[self.method](self._fun, old.t, y, self._segment_end(old.t),
                                                            **self._options)
             if getattr(old, "track_work", False):
-                s._works_old = old.works
-                s.works = np.array(old.works, dtype=float)
-                s.works[TRIG_DRIVE_WORK] += work
+                impulse = np.zeros(N_WORKS)
+                impulse[TRIG_DRIVE_WORK] = work
+                s.start_works(old.works, impulse)
         return s
 
     def breakpoints(self) -> list[float]:
