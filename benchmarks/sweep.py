@@ -196,6 +196,10 @@ def study(args: argparse.Namespace) -> None:
         print(f"200 speeds, {args.workers} processes: command {par[0]:.2f} s, sweep wall {par[1]:.2f} s, "
               f"CPU of the runs {par[2]:.2f} s", flush=True)
         rows = read_csv(tmp / "par" / "sweep.csv")
+        speeds = np.array([r["drive.speed"] for r in rows])
+        gap = np.abs(np.array([r["amplification:w_mid"] for r in rows]) / closed_form_curve(speeds) - 1.0)
+        print(f"amplification against the closed form over the {len(rows)} crossings: largest relative gap "
+              f"{gap.max():.2g} (at {speeds[np.argmax(gap)]:.3g} m/s)", flush=True)
         ser = None
         if not args.no_serial:
             ser = study_command(tmp / "ser", 1, (STUDY_SPEEDS,))
