@@ -42,6 +42,7 @@ which hold no run parameter, are built by their own modules (:mod:`tricontact.ap
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import threading
 import time
@@ -142,7 +143,6 @@ def keys_html() -> str:
     once per page, which installs one ``keydown`` listener on the window, in the capture phase, so that a key it
     takes reaches no other listener (viser's camera listens on the document).  A key typed into a text field,
     with a modifier, or on a focused button (which presses it itself) is left alone."""
-    import json
     table = json.dumps(KEYS, ensure_ascii=False).replace('"', "&quot;")
     script = ("if(!window.tricontactKeys){window.tricontactKeys=1;var K=" + table + ";"
               "window.addEventListener('keydown',function(e){var t=e.target,w=K[e.key];"
