@@ -721,7 +721,8 @@ class TrigInertial(Inertial):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with a drive,
         modal damping and the ``[load]`` (no base motion), in these coordinates, O(NM): the PD drive's
         generalised force (:meth:`TrigCore.drive_forces`) on the velocities ``[v, omega, eta_dot]`` (a prescribed
-        drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_outputs`),
+        drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_rows`), as
+        :meth:`power_rows` of one state,
         ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body,
         its power from the output rows (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise
         the hinge chain's (the formulation's default)."""
