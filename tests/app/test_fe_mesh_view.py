@@ -48,7 +48,7 @@ MESH_Z = """([nv, ni]) => { const m = window.__viserMutable; if (!m || !m.scene)
 @pytest.fixture
 def fe_scene(tmp_path, monkeypatch):
     """The example's scene on the modes CalculiX computes from its deck, in a folder of this test's own (the
-    example's plate.frd is made by its run.py, not kept in the repository)."""
+    example's plate.frd is made by examples/08_fe_plate_calculix.py, not kept in the repository)."""
     ccx = shutil.which("ccx")
     if ccx is None:
         if os.environ.get("TRICONTACT_REQUIRE_CCX"):

@@ -95,8 +95,12 @@ def test_readme_is_a_front_page_with_cis_commands():
 
 
 def test_no_page_names_an_issue_number():
+    """No issue number in a page, a shipped scene, an example, or the source's comments and docstrings."""
     pages = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").glob("*.md"))]
-    found = [(p.name, m.group(0)) for p in pages if p.name not in ISSUE_FREE_EXCEPTIONS
+    for folder in ("sim", "app", "examples", "benchmarks"):
+        pages += sorted(p for p in (ROOT / folder).rglob("*")
+                        if p.suffix in (".py", ".toml", ".md") and "__pycache__" not in p.parts)
+    found = [(str(p.relative_to(ROOT)), m.group(0)) for p in pages if p.name not in ISSUE_FREE_EXCEPTIONS
              for m in ISSUE_RE.finditer(p.read_text())]
     assert not found, found
 

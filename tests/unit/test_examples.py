@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import importlib.util
 import inspect
+import os
 import re
+import shutil
 import sys
 import warnings
 from pathlib import Path
@@ -18,7 +20,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("[0-9][0-9]_*.py"))
 #: Longest an example may be, lines: one thing taught, readable in one screen or two.
-MAX_EXAMPLE_LINES = 90
+MAX_EXAMPLE_LINES = 80
+#: Set where a missing external program (an example's ``REQUIRES``, e.g. CalculiX's ``ccx``) is a failure, not a
+#: skip: CI installs them.
+REQUIRE_ENV = "TRICONTACT_REQUIRE_CCX"
 
 
 def load(path: Path):
@@ -41,10 +46,15 @@ def test_example_runs_quick_and_draws(path: Path, tmp_path: Path):
     assert len(path.read_text().splitlines()) <= MAX_EXAMPLE_LINES
     hints = inspect.get_annotations(module.main)
     assert hints.get("return") == "int", "main() -> int"
+    missing = [program for program in getattr(module, "REQUIRES", ()) if shutil.which(program) is None]
+    if missing:
+        assert not os.environ.get(REQUIRE_ENV), f"{REQUIRE_ENV} is set but {missing} is not on PATH"
+        pytest.skip(f"{missing} not installed (CI installs them)")
+    work = ["--work", str(tmp_path)] if hasattr(module, "REQUIRES") else []   # an external tool's files: here
     out = tmp_path / f"{path.stem}.png"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)      # a mode count that splits an equal-frequency pair
-        status = module.main(["--quick", "--out", str(out)])
+        status = module.main(["--quick", "--out", str(out), *work])
     assert status == 0
     assert out.stat().st_size > 10_000                    # a drawn figure, not an empty canvas
 
