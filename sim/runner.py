@@ -426,16 +426,45 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
         **solver) -> Trajectory:
     """Run a scene's model and sample it every ``dt_out`` up to ``t_end``.
 
-    ``t_end`` None: as the scene's ``output.end`` says (:func:`planned_end`: ``output.t_end``, or the
-    drive's arrival plus ``output.after_arrival``).  ``accuracy`` (m): the global error target ``auto``
-    plans for (:func:`default_accuracy`: by default the scene's, else
-    :data:`~tricontact.sim.scenes.methods.HEADLESS_ACCURACY`, as ``tricontact --headless``; ``None`` for the
-    scene's solver as written, i.e. DOP853 at ``solver.tol`` under ``auto``; a ``tol`` given turns the
-    default off).  ``solver`` takes the other :class:`Simulation` overrides (``stabilization``,
-    ``formulation``, ``dt``).  ``progress(t, t_end)`` is called about every
-    :data:`PROGRESS_INTERVAL` s of wall clock.  Bad input raises before the run; a
-    run that must stop returns the trajectory so far with ``finished = False`` and a
-    status naming the reason.
+    Parameters
+    ----------
+    model : Model
+        The constant model (:func:`tricontact.sim.build_model`); its scene's ``[solver]`` is the default of every
+        option below.
+    t_end : float, optional
+        End time, s. None: as the scene's ``output.end`` says (:func:`planned_end`: ``output.t_end``, or the
+        drive's arrival plus ``output.after_arrival``).
+    dt_out : float, optional
+        Output interval, s (default the scene's ``output.dt_out``); the samples are :func:`sample_times`.
+    method : str, optional
+        ``"auto"``, ``"dop853"``, ``"trig"``, ``"trig4"``, ``"trig6"``, ... (``solver.method``).
+    tol : float, optional
+        DOP853's relative and absolute tolerance (``solver.tol``); a ``tol`` given turns the default ``accuracy``
+        off.
+    progress : callable ``(t, t_end)``, optional
+        Called about every :data:`PROGRESS_INTERVAL` s of wall clock, with the times in s.
+    should_stop : callable ``() -> bool | str``, optional
+        Polled between output blocks; a true value ends the run there (a string is the reason the status
+        gives; ``Trajectory.ended`` is then "stopped").
+    accuracy : float or None
+        The global error target ``auto`` plans for, m (:func:`default_accuracy`: by default the scene's
+        ``solver.accuracy``, else :data:`~tricontact.sim.scenes.methods.HEADLESS_ACCURACY`, as
+        ``tricontact --headless``). None: the scene's solver as written (DOP853 at ``solver.tol`` under auto).
+    **solver
+        The other :class:`Simulation` overrides: ``stabilization``, ``formulation``, ``dt`` (s).
+
+    Returns
+    -------
+    Trajectory
+        Every channel (:func:`~tricontact.sim.observables.channels.channel_names`) at every sample, (n, channels),
+        SI units; ``finished``, ``status`` and the provenance ``header``. A run that must stop (a diverging step,
+        the cart off the plate, a stop asked for) returns the samples so far with ``finished = False`` and a
+        status naming the reason and the time.
+
+    Raises
+    ------
+    InputError
+        On bad input, before the run, naming the parameter and its value.
     """
     given = tuple(k for k, v in dict(solver, tol=tol, method=method).items() if v is not None)
     target = default_accuracy(model.scene, accuracy, given)
