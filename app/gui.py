@@ -490,7 +490,8 @@ def _other_mode_options(scene: Scene, n_modes: int) -> tuple[str, ...]:
 
 def _same_shapes(a, b) -> bool:
     """Whether two [plate] sections give the same mode shapes (the GUI changes only E and the count)."""
-    return dataclasses.replace(a, youngs_modulus=b.youngs_modulus, modes=b.modes) == b
+    return dataclasses.replace(a, youngs_modulus=b.youngs_modulus, modes=b.modes,
+                               mode_file_youngs_modulus=b.mode_file_youngs_modulus) == b
 
 
 def midpoint_per_eta1(scene: Scene) -> float:
@@ -802,9 +803,7 @@ class Controls:
             n = int(self.accepted(self.h.modes))
             factor = 10.0 ** float(self.accepted(self.h.stiffness))
             out: dict[str, Any] = {"cart.mass": float(self.accepted(self.h.mass))}
-            for key in body_of(base).stiffness_keys:     # E of a plate, EI and GJ of the truss
-                section, name = key.split(".")
-                out[key] = getattr(getattr(base, section), name) * factor
+            out.update(body_of(base).stiffness_overrides(base, factor))     # E of a plate, EI and GJ of the truss
             out.update({"plate.modes": n, "initial.eta1": float(self.accepted(self.h.eta1))})
             kind = drive_kind(base)
             if kind in ("controlled", "prescribed-trapezoid"):

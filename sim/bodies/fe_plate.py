@@ -110,6 +110,8 @@ import the others' internals.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -351,6 +353,24 @@ class NodalPlateModes:
                              f"modes are not mass-normalised (max |Phi^T M Phi - I| = {dev.max():.3g} "
                              f"> {tolerance:g}, with mu = {self.density:g} kg/m^3, h = "
                              f"{self.thickness:g} m); scale each mode by 1/sqrt(its modal mass)")
+
+    def stiffened(self, factor: float) -> "NodalPlateModes":
+        """The same modes on a plate ``factor`` times as stiff (E scaled by it): frequencies times ``sqrt(factor)``.
+
+        A plate's stiffness is ``E`` times a matrix fixed by its geometry and Poisson's ratio, its mass does
+        not depend on ``E``, so ``K phi = Omega^2 M phi`` keeps its eigenvectors ``phi`` (and their mass
+        normalisation) and scales ``Omega^2`` by ``factor`` (Kirchhoff plate, Eq. 27 of the paper for the
+        analytic plate, whose ``Omega_ik`` goes as ``sqrt(E)``).  A new basis; this one is unchanged.
+        """
+        factor = float(factor)
+        if not (np.isfinite(factor) and factor > 0.0):
+            raise InputError(f"{self.source}.stiffness factor", factor, "must be a finite number > 0")
+        out = copy.copy(self)
+        out.frequencies = self.frequencies * np.sqrt(factor)
+        out.frequencies.setflags(write=False)
+        if self.youngs_modulus is not None:
+            out.youngs_modulus = self.youngs_modulus * factor
+        return out
 
     # -- ModalBasis ---------------------------------------------------------------------------
     @property

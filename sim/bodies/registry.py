@@ -35,6 +35,9 @@ class FlexibleBody:
     split_pairs : whether dropping one of two equal-frequency modes is to be noted
         (:func:`tricontact.sim.bodies.basis.split_pair_notice`; the plates' modes come in pairs).
     stiffness_text : ``stiffness_text(scene) -> str`` -- the body's stiffness and modes in words.
+    stiffness_reference : ``stiffness_reference(scene) -> dict`` -- the dotted keys that hold what the
+        body's modes were computed at (a mode file's E), which a stiffness factor must leave as they are;
+        None where the modes are rebuilt from the stiffness keys.
     exaggeration : (default, (lowest, highest)) -- the view-only factor a picture of this body
         needs for its deflection to show (a plate deflects by tenths of a metre, the truss by
         micrometres), for the web UI's slider.
@@ -49,9 +52,21 @@ class FlexibleBody:
     mode_labels: Callable[..., list[str]]
     stiffness_text: Callable[..., str]
     damping: Callable[..., np.ndarray] | None = None
+    stiffness_reference: Callable[..., dict] | None = None
     split_pairs: bool = True
     exaggeration: tuple[float, tuple[float, float]] = (10.0, (1.0, 50.0))
     middle: str = "midpoint"
+
+    def stiffness_overrides(self, base, factor: float) -> dict:
+        """The dotted keys (SI values) of ``base`` made ``factor`` times as stiff: each stiffness key times
+        ``factor``, and the modes' reference (``stiffness_reference``) pinned at ``base``'s."""
+        out = {}
+        for key in self.stiffness_keys:
+            section, name = key.split(".")
+            out[key] = getattr(getattr(base, section), name) * factor
+        if self.stiffness_reference is not None:
+            out.update(self.stiffness_reference(base))
+        return out
 
     def notices(self, scene) -> tuple[str, ...]:
         """Warnings the body's mode selection gives (a split equal-frequency pair), else ()."""
@@ -84,8 +99,9 @@ def plate_from_file(scene) -> NodalPlateModes:
     """
     p = scene.plate
     mesh = not p.mode_file.endswith(".npz")
+    reference = mode_file_youngs_modulus(scene)
     try:
-        raw = load_mesh_modes(p.mode_file, p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus,
+        raw = load_mesh_modes(p.mode_file, p.length_x, p.length_y, p.thickness, p.density, reference,
                               p.poisson_ratio, n_modes=p.modes) if mesh else load_modes_npz(p.mode_file)
     except InputError as exc:
         if exc.parameter == "plate.mode_file":
@@ -96,8 +112,25 @@ def plate_from_file(scene) -> NodalPlateModes:
                          f"not the scene's plate {p.length_x:g} x {p.length_y:g} m")
     hx, hy = raw.element_sizes()
     out = canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())), rtol=MESH_RTOL if mesh else FE_RTOL)
+    if p.youngs_modulus != reference:
+        out = out.stiffened(p.youngs_modulus / reference)
     out.surface_mesh = getattr(raw, "surface_mesh", None)      # a tool's own mesh, for the viewer
     return out
+
+
+def mode_file_youngs_modulus(scene) -> float:
+    """The Young's modulus (Pa) the modes of ``plate.mode_file`` belong to: ``plate.mode_file_youngs_modulus``,
+    or ``plate.youngs_modulus`` where that is 0.
+
+    The file is checked against a plate of this E (its frequencies' unit, Weyl's law), and its frequencies
+    are scaled by ``sqrt(plate.youngs_modulus / E_file)`` (:meth:`NodalPlateModes.stiffened`).
+    """
+    p = scene.plate
+    return float(p.mode_file_youngs_modulus or p.youngs_modulus)
+
+
+def _file_reference(scene) -> dict:
+    return {"plate.mode_file_youngs_modulus": mode_file_youngs_modulus(scene)}
 
 
 def _plate_labels(scene, n: int) -> list[str]:
@@ -124,15 +157,16 @@ def _truss_labels(scene, n: int) -> list[str]:
     return list(truss_from_scene(scene.replace(**{"plate.modes": n})).labels)
 
 
-#: The plate's stiffness key (the FE plate and a mode file carry their own frequencies; the UI
-#: scales E for them as for the analytic plate, which rebuilds their modes).
+#: The plate's stiffness key: the analytic and the FE plate are rebuilt at the new E; a mode file's
+#: frequencies are scaled from the E its modes belong to (:func:`mode_file_youngs_modulus`).
 PLATE_STIFFNESS = ("plate.youngs_modulus",)
 
 #: The flexible bodies a scene can name (``plate.basis``), in the order the documentation lists them.
 BODIES: dict[str, FlexibleBody] = {
     "analytic": FlexibleBody("analytic", "plate", _analytic, PLATE_STIFFNESS, _plate_labels, _plate_text),
     "fe": FlexibleBody("fe", "plate", _fe, PLATE_STIFFNESS, _no_labels, _plate_text),
-    "file": FlexibleBody("file", "plate", plate_from_file, PLATE_STIFFNESS, _no_labels, _plate_text),
+    "file": FlexibleBody("file", "plate", plate_from_file, PLATE_STIFFNESS, _no_labels, _plate_text,
+                         stiffness_reference=_file_reference),
     # The Mobile Transporter's drive bends the 50 m truss by micrometres (w_mid ~1e-6 m), so only
     # ~1e5 shows it (~0.1 m at mid-length).
     "truss": FlexibleBody("truss", "truss", truss_from_scene,

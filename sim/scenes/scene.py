@@ -67,6 +67,10 @@ class PlateParams:
     mode_file: str = key("", "-", "Path (from the working directory, else from the scene file's folder) of "
                          "the modes that plate.basis = \"file\" reads: an .npz of nodal modes, or a .frd, .vtu "
                          "or .xdmf shell mesh (docs/fe-import.md).")
+    mode_file_youngs_modulus: float = key(0.0, "Pa", "Young's modulus the modes of plate.mode_file belong to: their "
+                                          "frequencies are scaled by sqrt(plate.youngs_modulus / it) (shapes and mass "
+                                          "normalisation unchanged); 0 takes plate.youngs_modulus (the file's "
+                                          "frequencies as they are); unused by the other bases.")
 
 
 @dataclass(frozen=True)

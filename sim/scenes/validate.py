@@ -98,6 +98,8 @@ def validate(scene) -> None:
            "is the file of modes that plate.basis = \"file\" reads (give both, or neither)")
     _check(not p.mode_file or p.mode_file.endswith(MODE_FILE_SUFFIXES), "plate.mode_file", p.mode_file,
            f"must end in {', '.join(MODE_FILE_SUFFIXES)} (nodal modes, CalculiX results, a meshio mesh)")
+    _check(math.isfinite(p.mode_file_youngs_modulus) and p.mode_file_youngs_modulus >= 0.0,
+           "plate.mode_file_youngs_modulus", p.mode_file_youngs_modulus, "must be a finite number >= 0 (0: plate.youngs_modulus)")
     _check(2 <= p.fe_elements <= MAX_FE_ELEMENTS, "plate.fe_elements", p.fe_elements,
            f"must be an integer in 2..{MAX_FE_ELEMENTS}")
     _finite_positive("cart.mass", c.mass)

@@ -98,6 +98,30 @@ def test_the_drawn_surface_is_the_files_mesh(fe_scene):
     np.testing.assert_allclose(length, fe_scene.plate.length_x / 32, rtol=0, atol=FRD_LENGTH)
 
 
+#: The stiffness slider's value in the slider test, log10(E / E0): the file's frequencies times 10^0.3.
+STIFFNESS_LOG = 0.6
+
+
+def test_the_stiffness_slider_rescales_the_files_modes(fe_scene, make_app):
+    """The slider scales plate.youngs_modulus from the preset's and pins the E the file's modes belong to at
+    the preset's, so the run's modes are the file's with every frequency times sqrt(E / E0)."""
+    from tricontact.app.cli import web_ui_scene
+
+    plain = build_model(fe_scene).basis.frequencies
+    app = make_app(web_ui_scene(fe_scene), grid=GRID)
+    g, c = app.gui, app.controls
+    wait_until(lambda: app.runner.latest().model is not None, what="first run")
+    g.stiffness.value = STIFFNESS_LOG
+    over = dict(c.current_spec().overrides)
+    E0 = fe_scene.plate.youngs_modulus
+    assert over["plate.youngs_modulus"] == pytest.approx(E0 * 10**STIFFNESS_LOG, rel=1e-12)
+    assert over["plate.mode_file_youngs_modulus"] == E0
+    snap = wait_until(lambda: (s := app.runner.latest()).model is not None
+                      and s.model.scene.plate.youngs_modulus != E0 and s, what="the run at the new stiffness")
+    assert snap.error is None
+    np.testing.assert_allclose(snap.model.basis.frequencies, plain * 10 ** (STIFFNESS_LOG / 2), rtol=1e-12)
+
+
 @pytest.mark.browser
 def test_the_browser_draws_the_files_mesh_moving_with_its_modes(fe_scene):
     from tricontact.app.cli import web_ui_scene

@@ -285,3 +285,40 @@ def test_auto_plans_a_mesh_body_by_its_own_calibration_and_meets_the_target(mode
     assert traj.predicted_error <= PLAN_TARGET
     ref = run(build_model(_scene(models["paper"])), t_end=PLAN_T_END, tol=REFERENCE_TOL)
     assert true_error(traj, ref) <= PLAN_TARGET
+
+
+#: E / E_file of the stiffened file's tests: every frequency of the file's modes doubles.
+STIFFNESS_FACTOR = 4.0
+
+
+@requires_ccx
+def test_a_files_modes_on_a_stiffer_plate(models):
+    """``plate.youngs_modulus = f E_file`` (``plate.mode_file_youngs_modulus = E_file``): the file's modes keep
+    their shapes and mass normalisation and every frequency is ``sqrt(f)`` times the file's (``K = E K_1`` at
+    fixed mass); the run on them tracks the analytic plate at ``f`` times the E matched to the file's Omega_11
+    as the unscaled run does, and the fast path holds to the general path on them."""
+    from tests.physics.test_fast_core import FAST_PATH_TOL, REFERENCE_TOL, TRIG, worst
+
+    E = PAPER[4]
+    plain = build_model(_scene(models["paper"]))
+    stiff_scene = _scene(models["paper"], **{"plate.youngs_modulus": STIFFNESS_FACTOR * E,
+                                             "plate.mode_file_youngs_modulus": E, "output.dt_out": 0.5})
+    stiff = build_model(stiff_scene)
+    np.testing.assert_allclose(stiff.basis.frequencies / plain.basis.frequencies, np.sqrt(STIFFNESS_FACTOR),
+                               rtol=1e-15)
+    np.testing.assert_array_equal(stiff.basis.mode_dofs, plain.basis.mode_dofs)
+    # without the reference the file's modes are taken as the scene's E's: unscaled
+    same = build_model(_scene(models["paper"], **{"plate.youngs_modulus": STIFFNESS_FACTOR * E}))
+    np.testing.assert_array_equal(same.basis.frequencies, plain.basis.frequencies)
+    dx, dw = _against_analytic(stiff)
+    print(f"\n16x16 S8R at E = {STIFFNESS_FACTOR:g} E_file vs analytic (E scaled), 20 s: "
+          f"max |dX| = {dx:.3g} m, max |dw_mid| = {dw:.3g} m")
+    assert dx < S8R_AGREEMENT and dw < S8R_AGREEMENT
+    fast = run(stiff, t_end=5.0, **TRIG)
+    assert fast.finished, fast.status
+    assert worst(fast, run(stiff, t_end=5.0, tol=REFERENCE_TOL)) <= FAST_PATH_TOL
+
+
+def test_the_mode_files_youngs_modulus_is_checked():
+    with pytest.raises(SceneError, match="plate.mode_file_youngs_modulus"):
+        load_scene("paper", {"plate.mode_file_youngs_modulus": -1.0})
