@@ -62,6 +62,8 @@ WINDOWS = {
     "moving-load": Window(1.0, dt_out=0.25, why="the static start (a 100-mode Newton) and the first 2 m of "
                           "the prescribed travel with the load; the staged path at 100 modes is ~1 ms a "
                           "right-hand side (3.8 ms with threaded BLAS on 2 shared cores)"),
+    "paper-fe-mesh": Window(20.0, why="its whole run on the CalculiX modes it ships: auto's trig step (calibrated "
+                            "on file-4-modes) on the compiled kernel; 0.6 s CPU once the file's resampled table is cached"),
     "mt-truss": Window(20.0, why="at rest to 5 s, the drive's acceleration to top speed (5-15 s), the start "
                        "of the cruise; ~7x real time"),
 }

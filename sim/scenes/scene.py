@@ -392,10 +392,14 @@ def load_scene(name_or_path: str | Path = "paper", overrides: Mapping[str, Any] 
 def _mode_file_beside(data: dict, name_or_path: str | Path) -> None:
     """A scene file's relative ``plate.mode_file`` that is not found from the working directory but lies
     beside the scene file is taken from there (``--scene examples/fe_plate_calculix/scene.toml`` runs from
-    anywhere)."""
+    anywhere); a shipped scene's, from the package's scenes (``paper-fe-mesh.frd``)."""
     mode_file = data.get("plate", {}).get("mode_file") if isinstance(data.get("plate"), dict) else None
     path = Path(name_or_path)
-    if not (isinstance(mode_file, str) and mode_file and path.is_file()):
+    if not (isinstance(mode_file, str) and mode_file):
+        return
+    if not (path.suffix == ".toml" or path.exists()):       # a shipped scene: its mode file ships beside it
+        path = Path(str(resources.files("tricontact.sim.scenes") / f"{name_or_path}.toml"))
+    if not path.is_file():
         return
     if not Path(mode_file).is_absolute() and not Path(mode_file).exists() and (path.parent / mode_file).is_file():
         data["plate"]["mode_file"] = str(path.parent / mode_file)

@@ -9,7 +9,7 @@ import pytest
 from tricontact.app.gui import DEFAULT_EXAGGERATION
 
 from tricontact.app.painter import FIGURE_OF_BODY, MEMBER_PREFIX
-from tricontact.app.plate_view import ModalGrid, PlateGrid
+from tricontact.app.plate_view import MeshGrid, ModalGrid, PlateGrid
 from tricontact.app.run_request import RunRequest
 from tricontact.app.sim_thread import SimThread, energy_balance
 from tricontact.sim import BODIES, body_of, build_model, load_scene, run
@@ -74,8 +74,11 @@ def test_every_shipped_scene_runs_and_draws_finite_geometry(make_app):
             assert members and "plate" not in painter.nodes, label
             assert all(np.all(np.isfinite(node.points)) for node in members), label
         else:
-            V = h.plate.vertices
-            assert len(V) == len(app.scene_writer._grid.xs) * len(app.scene_writer._grid.ys) and np.all(np.isfinite(V)), label
+            V, grid = h.plate.vertices, app.scene_writer._grid
+            # a tool's mesh (paper-fe-mesh) is drawn on its own nodes, every other plate on the grid
+            drawn = len(grid.mesh_reference) if isinstance(grid, MeshGrid) else len(grid.xs) * len(grid.ys)
+            assert isinstance(grid, MeshGrid) == (getattr(model.basis, "surface_mesh", None) is not None), label
+            assert len(V) == drawn and np.all(np.isfinite(V)), label
         assert np.all(np.isfinite(h.contacts.vertices)), label
         assert all(np.all(np.isfinite(part.vertices)) for part in h.cart_parts), label
         assert h.legs.visible == (model.cart is not None), label

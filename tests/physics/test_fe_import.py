@@ -322,3 +322,33 @@ def test_a_files_modes_on_a_stiffer_plate(models):
 def test_the_mode_files_youngs_modulus_is_checked():
     with pytest.raises(SceneError, match="plate.mode_file_youngs_modulus"):
         load_scene("paper", {"plate.mode_file_youngs_modulus": -1.0})
+
+
+#: The shipped preset's Omega_11 against the analytic plate's, relative: the 16 x 16 S8R model's own error
+#: (1.25e-3: 0.4764103 against 0.4770051 rad/s).
+PRESET_OMEGA11 = 2e-3
+
+
+@requires_ccx
+def test_the_shipped_preset_is_what_its_script_makes(tmp_path, monkeypatch):
+    """``paper-fe-mesh`` loads by name from anywhere, its mode file found in the package; the file is what
+    ``scripts/make_fe_preset.py`` makes now (the same nodes, modes and frequencies), and its modes are the
+    paper's plate's: Omega_11 within :data:`PRESET_OMEGA11` of the analytic plate's."""
+    import importlib.util
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("TRICONTACT_CACHE_DIR", str(tmp_path / "cache"))
+    scene = load_scene("paper-fe-mesh")
+    shipped = Path(scene.plate.mode_file)
+    assert shipped.is_file() and shipped.parent.name == "scenes"
+    spec = importlib.util.spec_from_file_location("make_fe_preset", Path(__file__).resolve().parents[2]
+                                                  / "scripts" / "make_fe_preset.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    assert script.main(["--out", str(tmp_path / "again.frd")]) == 0
+    a, b = read_frd(shipped), read_frd(tmp_path / "again.frd")
+    for name in ("nodes", "modes", "frequencies"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    model = build_model(scene)
+    omega11 = SimplySupportedPlate(*PAPER, [(1, 1)]).frequencies[0]
+    assert model.n_modes == 4 and abs(model.basis.frequencies[0] / omega11 - 1.0) < PRESET_OMEGA11
