@@ -1,6 +1,6 @@
 """Modal models from CalculiX on the nodal grid: agreement, resampling error and cost against mesh size.
 
-    python -m benchmarks.fe_import [--work DIR] [--sizes 18,32,56] [--t-end 20] [--tables 1,2,3]
+    python -m benchmarks.fe_import [--work DIR] [--sizes 18,32,56] [--t-end 20] [--tables 1,2,3,4]
 
 Makes the paper's plate as CalculiX models (:func:`tricontact.sim.bodies.mesh_files.write_plate_deck`, then
 ``ccx``; kept in ``--work`` and reused), imports them through ``plate.basis = "file"`` and prints three tables:
@@ -16,7 +16,11 @@ Makes the paper's plate as CalculiX models (:func:`tricontact.sim.bodies.mesh_fi
    on all 100 modes at ``--accuracy 1e-6`` over 20 s (``auto`` plans it; CPU seconds of the run with the
    compiled kernel loaded, the fastest of :data:`COST_REPEATS`, and the real-time factor) and its error
    (the largest deviation of X, Y, Z and w_mid from trig6 at :data:`REFERENCE_DT`, m; ``--no-check``
-   leaves it out).
+   leaves it out);
+4. counts not calibrated: the paper scene over :data:`COST_T_END` s at ``--accuracy`` :data:`COST_ACCURACY` on
+   :data:`COUNT_MODES` of the 16 x 16 S8R model's 8 modes (``auto``'s calibration has 4 and 100): the plan,
+   its predicted error, the run's CPU (the fastest of :data:`COST_REPEATS`) and its error against DOP853 at
+   tol 1e-13 on the same model.
 """
 from __future__ import annotations
 
@@ -48,6 +52,8 @@ COST_REPEATS = 3
 #: agrees with DOP853 at tol 1e-13 to 1e-13 m over 25 s, and with trig4 at the same step to 6e-10 m over
 #: 100 s; DOP853 itself takes ~10 ms an evaluation on 100 nodal modes, half an hour of CPU for 100 s).
 REFERENCE_DT = 0.00625
+#: The mode counts of table 4 (the calibration's file cases have 4 and 100).
+COUNT_MODES = (6, 8)
 
 
 def make(work: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> tuple[Path, float]:
@@ -166,15 +172,32 @@ def cost(work: Path, sizes, check: bool = True) -> None:
               f"{plan.reason.split(':')[0]}", flush=True)
 
 
+def counts(work: Path) -> None:
+    from tricontact.sim import build_model, run
+
+    print(f"\n4. Mode counts not calibrated (16 x 16 S8R, paper scene, --accuracy {COST_ACCURACY:g}, {COST_T_END:g} s)")
+    print(f"{'modes':>5s} {'run cpu s':>10s} {'error m':>9s} {'predicted m':>12s}  plan")
+    frd, _ = make(work, "s8r16", (16, 16), 8)
+    for n in COUNT_MODES:
+        m = build_model(scene(frd, **{"plate.modes": n, "solver.accuracy": COST_ACCURACY}))
+        run(m, t_end=COST_T_END)                     # the compiled kernel loaded
+        traj = min((run(m, t_end=COST_T_END) for _ in range(COST_REPEATS)), key=lambda tr: tr.cpu_seconds)
+        ref = run(build_model(scene(frd, **{"plate.modes": n})), t_end=COST_T_END, tol=1e-13)
+        error = max(float(np.abs(traj[c] - ref[c]).max()) for c in ("X", "Y", "Z", "w_mid"))
+        why = traj.header["method"]
+        print(f"{n:5d} {traj.cpu_seconds:10.3f} {error:9.2g} {traj.predicted_error:12.2g}  {why.split(':')[0]}; "
+              f"{why[why.index('(') + 1:why.index(';')]}", flush=True)
+
+
 def main() -> None:
-    """Print the three tables of the module docstring."""
+    """Print the four tables of the module docstring."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--work", type=Path, default=None, help="folder for the CalculiX models (kept, reused); "
                         "default: a new temporary folder")
     parser.add_argument("--sizes", default="18,32,56", help="elements per side of the cost study's S8R meshes")
     parser.add_argument("--t-end", type=float, default=20.0, help="simulated time of the agreement runs, s")
     parser.add_argument("--no-check", action="store_true", help="table 3 without the runs' errors (no reference runs)")
-    parser.add_argument("--tables", default="1,2,3", help="which of the three tables to print (default 1,2,3)")
+    parser.add_argument("--tables", default="1,2,3,4", help="which of the four tables to print (default 1,2,3,4)")
     args = parser.parse_args()
     if shutil.which("ccx") is None:
         raise SystemExit("ccx (CalculiX) is not on PATH: apt-get install calculix-ccx")
@@ -189,6 +212,8 @@ def main() -> None:
         resampling(work)
     if 3 in tables:
         cost(work, [int(v) for v in args.sizes.split(",")], check=not args.no_check)
+    if 4 in tables:
+        counts(work)
 
 
 if __name__ == "__main__":

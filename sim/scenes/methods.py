@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -146,6 +147,44 @@ def calibration_key(scene) -> str:
     return key
 
 
+#: A case's name (:func:`calibration_key`): the basis, the mode count, what changes the dynamics.
+CASE_NAME = re.compile(r"^(?P<basis>[a-z]+)-(?P<modes>[0-9]+)-modes(?P<rest>.*)$")
+
+
+def calibrated_cases(table: dict, scene) -> tuple[str, ...]:
+    """The cases of ``table`` (one method's constants, case -> C) that ``scene`` is planned by.
+
+    Its own case (:func:`calibration_key`) where measured.  Else, among the cases that differ from it in
+    the mode count alone, the nearest calibrated count below it and the nearest above (the one above only,
+    below the smallest): the trigonometric methods' error grows with the modes kept (the top frequency, h
+    Omega_max, rises with them), so a count between two measured ones is planned by the larger of their
+    models (:func:`error_constant`, :func:`trig_error_model`).  () where no count above it was measured
+    (the file's ``safety`` fallback).
+    """
+    key = calibration_key(scene)
+    if key in table:
+        return (key,)
+    own = CASE_NAME.match(key)
+    if own is None:
+        return ()
+    n = int(own["modes"])
+    counts = sorted(int(m["modes"]) for m in map(CASE_NAME.match, table)
+                    if m is not None and (m["basis"], m["rest"]) == (own["basis"], own["rest"]))
+    above, below = [c for c in counts if c > n], [c for c in counts if c < n]
+    if not above:
+        return ()
+    return tuple(f"{own['basis']}-{c}-modes{own['rest']}" for c in below[-1:] + above[:1])
+
+
+def _source(cases: tuple[str, ...], scene) -> str:
+    if len(cases) == 1 and cases[0] == calibration_key(scene):
+        return f"calibrated on {cases[0]}"
+    n = scene.plate.modes
+    if len(cases) == 1:
+        return f"{n} mode{'s' if n != 1 else ''} planned by {cases[0]}, the nearest calibrated count above"
+    return f"{n} modes planned by {cases[0]} and {cases[1]}, the nearest calibrated counts (the larger of their models)"
+
+
 #: The growth exponent q of a case the calibration file gives none for (a phase error's drift: T^2).
 DEFAULT_GROWTH = 2.0
 #: The shortest horizon the error model is used at, s: the calibration's shortest (benchmarks.calibrate's
@@ -157,28 +196,33 @@ MODEL_MIN_HORIZON = 25.0
 def model_min_horizon(scene) -> float:
     """The shortest horizon (s) the error model is used at for ``scene``: its case's shortest calibrated
     horizon where the case was measured on a scene that ends sooner (``[horizon]`` of the calibration file:
-    moving-load, 2.5 s), else :data:`MODEL_MIN_HORIZON`."""
-    return float(calibration().get("horizon", {}).get(calibration_key(scene), MODEL_MIN_HORIZON))
+    moving-load, 2.5 s), else :data:`MODEL_MIN_HORIZON`; the longer of two neighbours' (:func:`calibrated_cases`)."""
+    horizons = calibration().get("horizon", {})
+    cases = calibrated_cases(calibration()["trig"], scene) or (calibration_key(scene),)
+    return max(float(horizons.get(c, MODEL_MIN_HORIZON)) for c in cases)
 
 
 def trig_error_model(method: str, scene) -> tuple[float, float, str]:
     """``(C, q, source)`` of the error model ``e = C h^p T^q`` of trig or trig4 on ``scene``: C as
     :func:`error_constant`, q the growth in T measured on the same case (``[METHOD-growth]`` of the
-    calibration file; :data:`DEFAULT_GROWTH` where none was measured, or for an uncalibrated case)."""
+    calibration file, the larger of two neighbours' (:func:`calibrated_cases`); :data:`DEFAULT_GROWTH` where
+    none was measured, or for an uncalibrated case).  With C and q each the larger, the model is at least
+    either neighbour's at every horizon of 1 s or more."""
     C, source = error_constant(method, scene)
     growth = calibration().get(f"{method}-growth", {})
-    key = calibration_key(scene)
-    q = float(growth[key]) if key in growth and key in calibration()[method] else DEFAULT_GROWTH
+    cases = calibrated_cases(calibration()[method], scene)
+    q = max(float(growth[c]) for c in cases) if cases and all(c in growth for c in cases) else DEFAULT_GROWTH
     return C, q, source
 
 
 def error_constant(method: str, scene) -> tuple[float, str]:
     """C of ``method`` for ``scene`` (trig, trig4, trig6: m per s^(p+2); dop853: m per unit tol) and where it
-    comes from: the scene's own case, else the largest measured times the file's safety factor."""
+    comes from: the scene's own case, else the larger of its neighbours' in mode count (:func:`calibrated_cases`),
+    else the largest measured times the file's safety factor."""
     table, safety = calibration()[method], float(calibration()["safety"])
-    key = calibration_key(scene)
-    if key in table:
-        return float(table[key]), f"calibrated on {key}"
+    cases = calibrated_cases(table, scene)
+    if cases:
+        return max(float(table[c]) for c in cases), _source(cases, scene)
     return safety * max(float(v) for v in table.values()), f"not calibrated: {safety:g} x the largest measured"
 
 

@@ -352,3 +352,39 @@ def test_the_shipped_preset_is_what_its_script_makes(tmp_path, monkeypatch):
     model = build_model(scene)
     omega11 = SimplySupportedPlate(*PAPER, [(1, 1)]).frequencies[0]
     assert model.n_modes == 4 and abs(model.basis.frequencies[0] / omega11 - 1.0) < PRESET_OMEGA11
+
+
+def test_a_mode_count_between_calibrated_ones_is_planned_by_its_neighbours():
+    """A count that was not measured is planned by the nearest measured counts of the same case (the larger of
+    their constants and growths, so at least either's model from 1 s on); above the largest, by the fallback."""
+    from tricontact.sim.scenes.methods import calibrated_cases, calibration, trig_error_model
+
+    for n, cases in ((8, ("file-4-modes", "file-100-modes")), (2, ("file-4-modes",)), (4, ("file-4-modes",)),
+                     (150, ())):
+        scene = load_scene("paper-fe-mesh", {"plate.modes": min(n, 6)}).replace(**{"plate.modes": n})
+        assert calibrated_cases(calibration()["trig4"], scene) == cases, n
+    scene = load_scene("paper", {"plate.modes": 8, "plate.basis": "file", "plate.mode_file": "m.frd"})
+    for method in ("trig", "trig4", "trig6"):
+        C, q, source = trig_error_model(method, scene)
+        for case in ("file-4-modes", "file-100-modes"):
+            assert C >= calibration()[method][case] and q >= calibration()[f"{method}-growth"][case]
+        assert "8 modes planned by file-4-modes and file-100-modes" in source
+
+
+@requires_ccx
+def test_auto_meets_its_target_on_a_mode_count_not_calibrated(models):
+    """The paper scene on all 8 modes of the 16 x 16 S8R model (calibrated at 4 and 100 modes only): auto plans
+    it by the two neighbouring counts, not the fallback, and the run stays within the target of DOP853 at tol
+    1e-13 on the same model."""
+    from tests.physics.test_auto import REFERENCE_TOL, true_error
+
+    over = {"plate.modes": 8}
+    model = build_model(_scene(models["paper"], **over, **{"solver.accuracy": PLAN_TARGET}))
+    traj = run(model, t_end=PLAN_T_END)
+    assert traj.finished and traj.method.startswith("trig"), traj.header["method"]
+    assert "8 modes planned by file-4-modes and file-100-modes" in traj.header["method"]
+    assert traj.predicted_error <= PLAN_TARGET
+    ref = run(build_model(_scene(models["paper"], **over)), t_end=PLAN_T_END, tol=REFERENCE_TOL)
+    err = true_error(traj, ref)
+    print(f"\n8 modes of 16x16 S8R, {traj.header['method'][:20]}: error {err:.3g} m, predicted {traj.predicted_error:.3g} m")
+    assert err <= PLAN_TARGET
