@@ -155,11 +155,11 @@ def calibrated_cases(table: dict, scene) -> tuple[str, ...]:
     """The cases of ``table`` (one method's constants, case -> C) that ``scene`` is planned by.
 
     Its own case (:func:`calibration_key`) where measured.  Else, among the cases that differ from it in
-    the mode count alone, the nearest calibrated count below it and the nearest above (the one above only,
-    below the smallest): the trigonometric methods' error grows with the modes kept (the top frequency, h
-    Omega_max, rises with them), so a count between two measured ones is planned by the larger of their
-    models (:func:`error_constant`, :func:`trig_error_model`).  () where no count above it was measured
-    (the file's ``safety`` fallback).
+    the mode count alone, the nearest calibrated count below it and the nearest above: the trigonometric
+    methods' error grows with the modes kept (the top frequency, h Omega_max, rises with them), so a count
+    between two measured ones is planned by the larger of their models (:func:`error_constant`,
+    :func:`trig_error_model`).  () where it has no measured count on both sides (the file's ``safety``
+    fallback: below the smallest count, or above the largest).
     """
     key = calibration_key(scene)
     if key in table:
@@ -171,18 +171,16 @@ def calibrated_cases(table: dict, scene) -> tuple[str, ...]:
     counts = sorted(int(m["modes"]) for m in map(CASE_NAME.match, table)
                     if m is not None and (m["basis"], m["rest"]) == (own["basis"], own["rest"]))
     above, below = [c for c in counts if c > n], [c for c in counts if c < n]
-    if not above:
+    if not (above and below):
         return ()
-    return tuple(f"{own['basis']}-{c}-modes{own['rest']}" for c in below[-1:] + above[:1])
+    return tuple(f"{own['basis']}-{c}-modes{own['rest']}" for c in (below[-1], above[0]))
 
 
 def _source(cases: tuple[str, ...], scene) -> str:
     if len(cases) == 1 and cases[0] == calibration_key(scene):
         return f"calibrated on {cases[0]}"
-    n = scene.plate.modes
-    if len(cases) == 1:
-        return f"{n} mode{'s' if n != 1 else ''} planned by {cases[0]}, the nearest calibrated count above"
-    return f"{n} modes planned by {cases[0]} and {cases[1]}, the nearest calibrated counts (the larger of their models)"
+    return (f"{scene.plate.modes} modes planned by {cases[0]} and {cases[1]}, the nearest calibrated counts "
+            "(the larger of their models)")
 
 
 #: The growth exponent q of a case the calibration file gives none for (a phase error's drift: T^2).

@@ -356,11 +356,11 @@ def test_the_shipped_preset_is_what_its_script_makes(tmp_path, monkeypatch):
 
 def test_a_mode_count_between_calibrated_ones_is_planned_by_its_neighbours():
     """A count that was not measured is planned by the nearest measured counts of the same case (the larger of
-    their constants and growths, so at least either's model from 1 s on); above the largest, by the fallback."""
+    their constants and growths, so at least either's model from 1 s on); below the smallest or above the
+    largest, by the fallback."""
     from tricontact.sim.scenes.methods import calibrated_cases, calibration, trig_error_model
 
-    for n, cases in ((8, ("file-4-modes", "file-100-modes")), (2, ("file-4-modes",)), (4, ("file-4-modes",)),
-                     (150, ())):
+    for n, cases in ((8, ("file-4-modes", "file-100-modes")), (2, ()), (4, ("file-4-modes",)), (150, ())):
         scene = load_scene("paper-fe-mesh", {"plate.modes": min(n, 6)}).replace(**{"plate.modes": n})
         assert calibrated_cases(calibration()["trig4"], scene) == cases, n
     scene = load_scene("paper", {"plate.modes": 8, "plate.basis": "file", "plate.mode_file": "m.frd"})
