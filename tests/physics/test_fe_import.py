@@ -285,3 +285,106 @@ def test_auto_plans_a_mesh_body_by_its_own_calibration_and_meets_the_target(mode
     assert traj.predicted_error <= PLAN_TARGET
     ref = run(build_model(_scene(models["paper"])), t_end=PLAN_T_END, tol=REFERENCE_TOL)
     assert true_error(traj, ref) <= PLAN_TARGET
+
+
+#: E / E_file of the stiffened file's tests: every frequency of the file's modes doubles.
+STIFFNESS_FACTOR = 4.0
+
+
+@requires_ccx
+def test_a_files_modes_on_a_stiffer_plate(models):
+    """``plate.youngs_modulus = f E_file`` (``plate.mode_file_youngs_modulus = E_file``): the file's modes keep
+    their shapes and mass normalisation and every frequency is ``sqrt(f)`` times the file's (``K = E K_1`` at
+    fixed mass); the run on them tracks the analytic plate at ``f`` times the E matched to the file's Omega_11
+    as the unscaled run does, and the fast path holds to the general path on them."""
+    from tests.physics.test_fast_core import FAST_PATH_TOL, REFERENCE_TOL, TRIG, worst
+
+    E = PAPER[4]
+    plain = build_model(_scene(models["paper"]))
+    stiff_scene = _scene(models["paper"], **{"plate.youngs_modulus": STIFFNESS_FACTOR * E,
+                                             "plate.mode_file_youngs_modulus": E, "output.dt_out": 0.5})
+    stiff = build_model(stiff_scene)
+    np.testing.assert_allclose(stiff.basis.frequencies / plain.basis.frequencies, np.sqrt(STIFFNESS_FACTOR),
+                               rtol=1e-15)
+    np.testing.assert_array_equal(stiff.basis.mode_dofs, plain.basis.mode_dofs)
+    # without the reference the file's modes are taken as the scene's E's: unscaled
+    same = build_model(_scene(models["paper"], **{"plate.youngs_modulus": STIFFNESS_FACTOR * E}))
+    np.testing.assert_array_equal(same.basis.frequencies, plain.basis.frequencies)
+    dx, dw = _against_analytic(stiff)
+    print(f"\n16x16 S8R at E = {STIFFNESS_FACTOR:g} E_file vs analytic (E scaled), 20 s: "
+          f"max |dX| = {dx:.3g} m, max |dw_mid| = {dw:.3g} m")
+    assert dx < S8R_AGREEMENT and dw < S8R_AGREEMENT
+    fast = run(stiff, t_end=5.0, **TRIG)
+    assert fast.finished, fast.status
+    assert worst(fast, run(stiff, t_end=5.0, tol=REFERENCE_TOL)) <= FAST_PATH_TOL
+
+
+def test_the_mode_files_youngs_modulus_is_checked():
+    with pytest.raises(SceneError, match="plate.mode_file_youngs_modulus"):
+        load_scene("paper", {"plate.mode_file_youngs_modulus": -1.0})
+
+
+#: The shipped preset's Omega_11 against the analytic plate's, relative: the 16 x 16 S8R model's own error
+#: (1.25e-3: 0.4764103 against 0.4770051 rad/s).
+PRESET_OMEGA11 = 2e-3
+
+
+@requires_ccx
+def test_the_shipped_preset_is_what_its_script_makes(tmp_path, monkeypatch):
+    """``paper-fe-mesh`` loads by name from anywhere, its mode file found in the package; the file is what
+    ``scripts/make_fe_preset.py`` makes now (the same nodes, modes and frequencies), and its modes are the
+    paper's plate's: Omega_11 within :data:`PRESET_OMEGA11` of the analytic plate's."""
+    import importlib.util
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("TRICONTACT_CACHE_DIR", str(tmp_path / "cache"))
+    scene = load_scene("paper-fe-mesh")
+    shipped = Path(scene.plate.mode_file)
+    assert shipped.is_file() and shipped.parent.name == "scenes"
+    spec = importlib.util.spec_from_file_location("make_fe_preset", Path(__file__).resolve().parents[2]
+                                                  / "scripts" / "make_fe_preset.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    assert script.main(["--out", str(tmp_path / "again.frd")]) == 0
+    a, b = read_frd(shipped), read_frd(tmp_path / "again.frd")
+    for name in ("nodes", "modes", "frequencies"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    model = build_model(scene)
+    omega11 = SimplySupportedPlate(*PAPER, [(1, 1)]).frequencies[0]
+    assert model.n_modes == 4 and abs(model.basis.frequencies[0] / omega11 - 1.0) < PRESET_OMEGA11
+
+
+def test_a_mode_count_between_calibrated_ones_is_planned_by_its_neighbours():
+    """A count that was not measured is planned by the nearest measured counts of the same case (the larger of
+    their constants and growths, so at least either's model from 1 s on); below the smallest or above the
+    largest, by the fallback."""
+    from tricontact.sim.scenes.methods import calibrated_cases, calibration, trig_error_model
+
+    for n, cases in ((8, ("file-4-modes", "file-100-modes")), (2, ()), (4, ("file-4-modes",)), (150, ())):
+        scene = load_scene("paper-fe-mesh", {"plate.modes": min(n, 6)}).replace(**{"plate.modes": n})
+        assert calibrated_cases(calibration()["trig4"], scene) == cases, n
+    scene = load_scene("paper", {"plate.modes": 8, "plate.basis": "file", "plate.mode_file": "m.frd"})
+    for method in ("trig", "trig4", "trig6"):
+        C, q, source = trig_error_model(method, scene)
+        for case in ("file-4-modes", "file-100-modes"):
+            assert C >= calibration()[method][case] and q >= calibration()[f"{method}-growth"][case]
+        assert "8 modes planned by file-4-modes and file-100-modes" in source
+
+
+@requires_ccx
+def test_auto_meets_its_target_on_a_mode_count_not_calibrated(models):
+    """The paper scene on all 8 modes of the 16 x 16 S8R model (calibrated at 4 and 100 modes only): auto plans
+    it by the two neighbouring counts, not the fallback, and the run stays within the target of DOP853 at tol
+    1e-13 on the same model."""
+    from tests.physics.test_auto import REFERENCE_TOL, true_error
+
+    over = {"plate.modes": 8}
+    model = build_model(_scene(models["paper"], **over, **{"solver.accuracy": PLAN_TARGET}))
+    traj = run(model, t_end=PLAN_T_END)
+    assert traj.finished and traj.method.startswith("trig"), traj.header["method"]
+    assert "8 modes planned by file-4-modes and file-100-modes" in traj.header["method"]
+    assert traj.predicted_error <= PLAN_TARGET
+    ref = run(build_model(_scene(models["paper"], **over)), t_end=PLAN_T_END, tol=REFERENCE_TOL)
+    err = true_error(traj, ref)
+    print(f"\n8 modes of 16x16 S8R, {traj.header['method'][:20]}: error {err:.3g} m, predicted {traj.predicted_error:.3g} m")
+    assert err <= PLAN_TARGET
