@@ -87,7 +87,7 @@ def cantilever_constants(beta_l) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def kernel_table(truss: "CantileverTruss") -> tuple[np.ndarray, np.ndarray]:
-    """The truss's modes for the compiled step (:func:`tricontact.sim.integrators.trig_kernel._truss_sample`):
+    """The truss's modes for the compiled step (:func:`tricontact.sim.integrators.trig_kernel.points._truss_point`):
     ``tb`` (NM, 6), per mode the wavenumber b or k (1/m), sigma, N, D (:func:`cantilever_constants`;
     zeros for torsion), b L and the mass normalisation, and ``fam`` (NM,) the index of its family in
     :data:`FAMILIES`."""

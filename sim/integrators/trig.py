@@ -88,7 +88,7 @@ class ConstrainedTrig(OdeSolver):
                                None)
         self._row = np.empty((1, self.y.size))       # a single compiled step's output row
         #: Whether steps integrate the work of the drive, damping, moving base and load
-        #: (:func:`tricontact.sim.integrators.trig_kernel._substep_work`; :attr:`works`).
+        #: (:func:`tricontact.sim.integrators.trig_kernel.forces._substep_work`; :attr:`works`).
         self.track_work = bool(track_work)
 
     @property
@@ -544,7 +544,7 @@ def _cache_lock():
         import fcntl
 
         from . import trig_kernel
-        folder = Path(trig_kernel._advance._cache._cache_file._index_path).parent
+        folder = Path(trig_kernel.step._advance._cache._cache_file._index_path).parent
         folder.mkdir(parents=True, exist_ok=True)
         handle = open(folder / "trig_kernel.compile.lock", "w")
     except (ImportError, AttributeError, OSError):
@@ -587,7 +587,7 @@ def load_kernel_in_background(report=print) -> bool:
         from . import trig_kernel
         t0 = time.perf_counter()
         try:
-            cached = Path(trig_kernel._advance._cache._cache_file._index_path).exists()
+            cached = Path(trig_kernel.step._advance._cache._cache_file._index_path).exists()
         except AttributeError:
             cached = True
         if not cached:
@@ -616,14 +616,19 @@ def _resolve_kernel(kernel: str) -> str:
 
 @functools.lru_cache(maxsize=1)
 def _plain_kernel():
-    """A second, uncompiled copy of :mod:`tricontact.sim.integrators.trig_kernel` (the same source, its ``PLAIN``
-    flag set before it runs): the web UI's steps while the compiled one loads (:func:`load_kernel_in_background`)."""
+    """A second, uncompiled copy of the package :mod:`tricontact.sim.integrators.trig_kernel` (the same source, its
+    ``PLAIN`` flag set before its modules run): the web UI's steps while the compiled one loads
+    (:func:`load_kernel_in_background`)."""
     import importlib.util
+    import sys
 
     from . import trig_kernel
-    spec = importlib.util.spec_from_file_location(trig_kernel.__name__ + "_plain", trig_kernel.__file__)
+    name = trig_kernel.__name__ + "_plain"
+    spec = importlib.util.spec_from_file_location(name, trig_kernel.__file__,
+                                                  submodule_search_locations=list(trig_kernel.__path__))
     module = importlib.util.module_from_spec(spec)
     module.PLAIN = True
+    sys.modules[name] = module              # its modules' relative imports find the copy's own
     spec.loader.exec_module(module)
     return module
 

@@ -21,7 +21,7 @@ nine constraints of Eq. 15-17 reduce to five holonomic ones on ``q = (x, R, eta)
 constraint force is ``G^T lambda``: Newton, Euler in the space frame (angular momentum
 ``L = R I_b omega``) and the loaded modes ``eta'' + Omega^2 eta = Fe``.
 
-One step of length h (:func:`tricontact.sim.integrators.trig_kernel._step`; the solver that runs it is
+One step of length h (:func:`tricontact.sim.integrators.trig_kernel.step._step`; the solver that runs it is
 :class:`tricontact.sim.integrators.trig.ConstrainedTrig`).  Over the step the constraint force is
 taken linear in time, from ``G(q_n)^T lambda_a`` at its start to ``G(q_n+1)^T lambda_b``
 at its end.  Then every coordinate has a closed-form update:
@@ -62,16 +62,16 @@ Beyond the transverse plate:
 
 * **Bodies whose modes move the face in its plane** (the truss: bending's axial shortening ``-d w'``,
   torsion's sideways ``-d theta``): a foot's material point P solves ``P + u_xy(P) eta = F_xy``
-  (:func:`tricontact.sim.integrators.trig_kernel._material`, Newton with the in-plane tangents ``A = I + [u_x eta, u_y eta]_xy``),
+  (:func:`tricontact.sim.integrators.trig_kernel.points._material`, Newton with the in-plane tangents ``A = I + [u_x eta, u_y eta]_xy``),
   the rails read ``P.y = y_r`` and the surface ``F.z = u_z(P) eta``; implicit differentiation gives a
   row's foot direction ``d = (A^-T e_y, 0)`` or ``(-A^-T (w_x, w_y), 1)`` and its modal part
-  ``-d . U(P)`` (:func:`tricontact.sim.integrators.trig_kernel._truss_rows`), the rows above when u_xy = 0.  ``xi`` are the
-  material points and ``xi_dot = A^-1 (F_dot_xy - u_xy eta_dot)`` (:func:`tricontact.sim.integrators.trig_kernel._foot_rates`).
+  ``-d . U(P)`` (:func:`tricontact.sim.integrators.trig_kernel.points._truss_rows`), the rows above when u_xy = 0.  ``xi`` are the
+  material points and ``xi_dot = A^-1 (F_dot_xy - u_xy eta_dot)`` (:func:`tricontact.sim.integrators.trig_kernel.points._foot_rates`).
 * **Modal damping** ``eta'' + c eta' + Omega^2 eta = Fe`` (c = 2 zeta Omega): the same variation of
   constants with the damped propagator (:func:`damped_weights`); ``eta_1'`` then weighs eta_dot by
   ``cos_d``, not ``cos``.  Still exact for a force linear in time, and the flow of a group, so the
   step stays symmetric.
-* **The work of the drive and the damping** (:func:`tricontact.sim.integrators.trig_kernel._substep_work`): their power integrated by
+* **The work of the drive and the damping** (:func:`tricontact.sim.integrators.trig_kernel.forces._substep_work`): their power integrated by
   Gauss-Legendre along the step's own motion (the modes' exact response to the step's linear force, the
   cart's translation and angular momentum under it, its rotation ``exp(tau [w_bar]) R``), the same motion
   run backward from the end: with it the step stays symmetric, so trig4 integrates the work to order 4.
@@ -80,7 +80,7 @@ Beyond the transverse plate:
   x, y.  The two rail rows stay in the system as identity rows, ``g = 0``, ``G = 0``, their multipliers
   identically zero (rows 0 and 1), so that one layout of rows serves both modes.
 * **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
-  ``Phi_A^T (F t_hat)`` (:func:`tricontact.sim.integrators.trig_kernel._drive_force`) at the step's ends joins the constraint forces'
+  ``Phi_A^T (F t_hat)`` (:func:`tricontact.sim.integrators.trig_kernel.forces._drive_force`) at the step's ends joins the constraint forces'
   linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
   profile's piece that holds the step (whose corners the stepper makes step ends).
 * **A prescribed drive** (``drive.mode = "prescribed"``): the rheonomic constraint ``xi1 = s_ref(t)`` is a sixth
@@ -99,11 +99,11 @@ Beyond the transverse plate:
   step itself is unchanged: the cart's modes are propagated in closed form like the plate's.
 * **A moving base** (:mod:`tricontact.sim.bodies.base_motion`): every coordinate stays relative to b1 (``L``
   the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
-  generalised force of the state and time (:func:`tricontact.sim.integrators.trig_kernel._base_force`: the cart's transport, centrifugal
+  generalised force of the state and time (:func:`tricontact.sim.integrators.trig_kernel.forces._base_force`: the cart's transport, centrifugal
   and Coriolis forces, the torque that turns Euler's equation in b1 into the inertial one, the plate's
-  modal inertial force), join the drive's as applied forces of the state (:func:`tricontact.sim.integrators.trig_kernel._applied_force`),
+  modal inertial force), join the drive's as applied forces of the state (:func:`tricontact.sim.integrators.trig_kernel.forces._applied_force`),
   taken at the step's ends as it is.  The base's work is integrated in the steps with the drive's
-  (:func:`tricontact.sim.integrators.trig_kernel._base_power`: the power ``v0 . F + omega . G`` of its reactions, from the step's force).
+  (:func:`tricontact.sim.integrators.trig_kernel.forces._base_power`: the power ``v0 . F + omega . G`` of its reactions, from the step's force).
 
 Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
 Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
@@ -166,7 +166,7 @@ ROTATION_TOL = 1e-17
 #: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
 #: by milliradians per step at the steps this method is stable for).
 ROTATION_MAX_ANGLE = 1.0
-#: The works a step integrates (:func:`tricontact.sim.integrators.trig_kernel._substep_work`): the drive's, the damping's dissipation, the base's,
+#: The works a step integrates (:func:`tricontact.sim.integrators.trig_kernel.forces._substep_work`): the drive's, the damping's dissipation, the base's,
 #: the ``[load]``'s.
 N_WORKS = 4
 #: A last step shorter than this fraction of dt is merged into the one before it.
@@ -334,7 +334,7 @@ class TrigCore:
             self.load = np.concatenate([model.load.force + model.mass * model.load.gravity, np.zeros(3),
                                         model.load.modal])
         #: The moving base (:class:`tricontact.sim.bodies.base_motion.MovingBase`) or None: its fictitious forces
-        #: (:func:`tricontact.sim.integrators.trig_kernel._base_force`) join the applied forces of the state with the drive's.
+        #: (:func:`tricontact.sim.integrators.trig_kernel.forces._base_force`) join the applied forces of the state with the drive's.
         self.base = model.base
         self.m = model.mass
         self.Ib = model.inertia

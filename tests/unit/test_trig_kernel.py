@@ -4,7 +4,7 @@
 rows, stop at ``t_bound``, and stop *before* a step that would fail so that the next ``step()`` fails as it always
 does; the web UI's steps run the kernel's plain source until the compiled one is loaded.  The step's physics is
 checked against the general path in tests/physics/test_fast_core.py and test_trig*.py.  The first test in a
-process compiles the kernel when its cache (``sim/integrators/__pycache__``) is cold.
+process compiles the kernel when its cache (``sim/integrators/trig_kernel/__pycache__``) is cold.
 """
 import subprocess
 import sys
