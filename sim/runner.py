@@ -99,9 +99,7 @@ class Simulation:
         bound = t_end if math.isfinite(t_end) else 1e300
         self.stepper = Stepper(model, self.y0, 0.0, bound, method=self.method, tol=self.tol,
                                stabilization=self.stabilization, formulation=self.formulation, dt=dt,
-                               baumgarte=(sv.baumgarte_alpha, sv.baumgarte_beta),
-                               max_steps=sv.max_steps, max_wall_time=sv.max_wall_time,
-                               kernel=sv.kernel, trig_filter=sv.trig_filter)
+                               baumgarte=(sv.baumgarte_alpha, sv.baumgarte_beta))
 
     @property
     def stopped(self) -> RunStopped | None:
@@ -441,35 +439,41 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
     target = default_accuracy(model.scene, accuracy, given)
     if target != model.scene.solver.accuracy:
         model = dataclasses.replace(model, scene=model.scene.replace(**{"solver.accuracy": target}))
-    out = model.scene.output
     end = planned_end(model.scene, t_end)
-    t_end = end.t
-    dt_out = out.dt_out if dt_out is None else float(dt_out)
+    dt_out = model.scene.output.dt_out if dt_out is None else float(dt_out)
     cpu0 = time.process_time()
-    sim = Simulation(model, t_end, method=method, tol=tol, **solver)
-    model = sim.model                  # its scene holds the overrides: the CSV header is the run
+    sim = Simulation(model, end.t, method=method, tol=tol, **solver)
     sim.stepper.ready_kernel()         # a compiled kernel for every step, also those taken one at a time
-    names = channel_names(model)
-    rows = []
-    last = time.perf_counter()
-    times = sample_times(t_end, dt_out)
-    if not work_sources(model):
-        blocks = sim.sample_blocks(times, should_stop)
-        block_rows = sim.output_rows
-    else:                           # a moving base, a drive, damping, a load: the work of each up to each sample
-        if on_step_grid(sim, times) and sim.stepper.track_work():
-            blocks = sim.sample_blocks(times, should_stop, works=True)   # trig*: integrated by the steps
-        else:                       # by quadrature on the dense output (tricontact.sim.observables.energy_balance)
-            blocks = iter(WorkSampler(model, sim, times, should_stop))
+    names = channel_names(sim.model)   # its scene holds the overrides: the CSV header is the run
+    blocks = _blocks(sim, names, sample_times(end.t, dt_out), should_stop)
+    rows, arrival = _collect(sim, names, end, blocks, progress)
+    return _trajectory(sim, names, rows, end, arrival, dt_out, time.process_time() - cpu0)
 
-        def block_rows(tb, states, works):
-            return fill_work_rows(names, sim.output_rows(tb, states), works)
-    arrival, t_stop = end.arrival, (t_end if end.kind == "arrival" else math.inf)
+
+def _blocks(sim: Simulation, names: list[str], times: np.ndarray, should_stop):
+    """The run's output as blocks ``(channel rows (B, channels), t (B,))`` at the sample ``times`` (s): the
+    channels of each block's states, and where the model has work sources their works up to each sample
+    (integrated by the trig steps on their grid, else by quadrature on the dense output)."""
+    model = sim.model
+    if not work_sources(model):
+        return ((sim.output_rows(tb, states), tb) for tb, states in sim.sample_blocks(times, should_stop))
+    if on_step_grid(sim, times) and sim.stepper.track_work():
+        blocks = sim.sample_blocks(times, should_stop, works=True)   # trig*: integrated by the steps
+    else:                           # by quadrature on the dense output (tricontact.sim.observables.energy_balance)
+        blocks = iter(WorkSampler(model, sim, times, should_stop))
+    return ((fill_work_rows(names, sim.output_rows(tb, states), works), tb) for tb, states, works in blocks)
+
+
+def _collect(sim: Simulation, names: list[str], end, blocks, progress) -> tuple[list[np.ndarray], float]:
+    """The channel rows of ``blocks`` (:func:`_blocks`) up to the travel's end (``end``: :func:`planned_end`; a PD
+    drive's arrival found from the samples of s and s_dot), and the arrival time s (nan: none); a non-finite row
+    stops the run (``sim.stepper`` failed)."""
+    model, rows, last = sim.model, [], time.perf_counter()
+    arrival, t_stop = end.arrival, (end.t if end.kind == "arrival" else math.inf)
     settle = None
     if end.kind == "settle":        # a PD drive: its arrival from the samples of s and s_dot
         settle = (names.index("s"), names.index("s_dot"), profile_from_scene(model.scene).t_end)
-    for tb, states, *works in blocks:
-        values = block_rows(tb, states, *works)
+    for values, tb in blocks:
         good = np.all(np.isfinite(values), axis=1)
         if not good.all():          # e.g. an energy that overflows: stop, do not write it
             bad = int(np.argmin(good))
@@ -487,10 +491,16 @@ def run(model: Model, t_end: float | None = None, dt_out: float | None = None,
             rows[-1] = values[tb <= t_stop * (1.0 + GRID_TOL)]
             break
         if progress is not None and time.perf_counter() - last > PROGRESS_INTERVAL:
-            progress(float(tb[-1]), t_end)
+            progress(float(tb[-1]), end.t)
             last = time.perf_counter()
-    st = sim.stepper
-    cpu = time.process_time() - cpu0
+    return rows, arrival
+
+
+def _trajectory(sim: Simulation, names: list[str], rows: list[np.ndarray], end, arrival: float, dt_out: float,
+                cpu: float) -> Trajectory:
+    """The :class:`Trajectory` of a run: its rows, its status line (how it ended, the counters, ``cpu`` s) and
+    its header (the version, the scene and options as run, the method and why)."""
+    st, model, t_end = sim.stepper, sim.model, end.t
     counters = (f"steps {st.nsteps}, rhs evaluations {st.nfev}, projections {st.nprojections}, "
                 f"newton iterations {st.nnewton}, cpu {cpu:.3f} s")
     arrived = sim.stopped is None and math.isfinite(arrival)

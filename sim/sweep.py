@@ -332,13 +332,26 @@ class SweepOutcome:
     resubmitted: int = 0
 
 
-def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *, scene: "str | Path | Scene" = "paper",
-              t_end: float | None = None, dt_out: float | None = None, tol: float | None = None,
-              metrics: Sequence[str] = (), accuracy: float | str | None = "default",
-              envelope: str | None = None, on_row: Callable[[int, dict], None] | None = None,
+@dataclass(frozen=True)
+class PointRun:
+    """The run options every point of a sweep shares: :func:`run_point`'s keywords (``scene`` a name, TOML path or
+    Scene; ``t_end``, ``dt_out`` s; ``tol``; ``metrics`` ``REDUCER:CHANNEL`` texts; ``accuracy`` m; ``envelope``
+    a channel)."""
+
+    scene: "str | Path | Scene" = "paper"
+    t_end: float | None = None
+    dt_out: float | None = None
+    tol: float | None = None
+    metrics: Sequence[str] = ()
+    accuracy: float | str | None = "default"
+    envelope: str | None = None
+
+
+def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *,
+              on_row: Callable[[int, dict], None] | None = None,
               on_resubmit: Callable[[int, BaseException], None] | None = None,
               max_in_flight: int | None = None, new_executor: Callable[[], Executor] | None = None,
-              max_resubmits: int = MAX_RESUBMITS) -> SweepOutcome:
+              max_resubmits: int = MAX_RESUBMITS, **run: Any) -> SweepOutcome:
     """Run ``points`` (a list of ``{key: value}``) on ``executor`` as :func:`run_point` rows.
 
     1. At most ``max_in_flight`` points are submitted at a time (None: all at once).  With a process
@@ -351,10 +364,13 @@ def run_sweep(points: Sequence[Mapping[str, Any]], executor: Executor, *, scene:
        ``new_executor`` the points not yet run are lost.  Executors made here are shut down here.
     4. Any other exception of a future is the point's row, ``status = "error: ..."``: a run is
        deterministic, so running it again would fail again.  ``KeyboardInterrupt`` propagates.
+
+    ``run``: the points' run options, the fields of :class:`PointRun` (``scene``, ``t_end``, ``dt_out``, ``tol``,
+    ``metrics``, ``accuracy``, ``envelope``).
     """
-    metrics = tuple(parse_metric(m).name for m in metrics)
-    fn = functools.partial(run_point, scene=scene, t_end=t_end, dt_out=dt_out, tol=tol, metrics=metrics,
-                           accuracy=accuracy, envelope=envelope)
+    options = PointRun(**run)
+    metrics = tuple(parse_metric(m).name for m in options.metrics)
+    fn = functools.partial(run_point, **{**options.__dict__, "metrics": metrics})
     limit = max_in_flight or max(len(points), 1)
     queue = deque(range(len(points)))
     deaths = [0] * len(points)

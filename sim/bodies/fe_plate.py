@@ -110,6 +110,8 @@ import the others' internals.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -191,6 +193,16 @@ def _assemble(elements, n_nodes, mats):
     return sp.coo_matrix((mats.ravel(), (rows, cols)), shape=(n, n)).tocsc()
 
 
+@dataclass(frozen=True)
+class PlateMaterial:
+    """What a nodal basis records of the plate its modes are of: Young's modulus E (Pa) and Poisson's ratio nu
+    (None: unknown) and the edges' condition (one of :data:`BOUNDARIES`, or "unknown")."""
+
+    youngs_modulus: float | None = None
+    poisson_ratio: float | None = None
+    boundary: str = "unknown"
+
+
 class NodalPlateModes:
     """Transverse plate modes given by nodal BFS DOFs, interpolated with the element's shape functions.
 
@@ -208,6 +220,8 @@ class NodalPlateModes:
         h (m), mu (kg/m^3); the mass-normalisation check uses them.
     labels : sequence of str, optional
         Defaults to "fe1", "fe2", ...
+    material : PlateMaterial
+        What is known of the plate the modes are of (E, nu, edges); unknown by default.
     tolerance : float
         Allowed ``max |Phi^T M Phi - I|``.
     source : str
@@ -222,8 +236,7 @@ class NodalPlateModes:
     """
 
     def __init__(self, nodes, elements, mode_dofs, frequencies, thickness, density, labels=None,
-                 youngs_modulus=None, poisson_ratio=None, boundary="unknown", tolerance=1e-6,
-                 source="modes", margin=0.0):
+                 material: PlateMaterial = PlateMaterial(), tolerance=1e-6, source="modes", margin=0.0):
         self.source = source
         self.margin = float(margin)
         nodes = self._array("nodes", nodes, float, 2, (None, 2))
@@ -273,9 +286,10 @@ class NodalPlateModes:
         self.frequencies.setflags(write=False)
         self.thickness = float(thickness)
         self.density = float(density)
-        self.youngs_modulus = None if youngs_modulus is None else float(youngs_modulus)
-        self.poisson_ratio = None if poisson_ratio is None else float(poisson_ratio)
-        self.boundary = str(boundary)
+        E, nu = material.youngs_modulus, material.poisson_ratio
+        self.youngs_modulus = None if E is None else float(E)
+        self.poisson_ratio = None if nu is None else float(nu)
+        self.boundary = str(material.boundary)
         if labels is None:
             labels = [f"fe{i + 1}" for i in range(n_modes)]
         labels = tuple(str(s) for s in labels)
@@ -466,8 +480,8 @@ class FEPlate(NodalPlateModes):
                          mu_h)
         self.n_elements = (nx, ny)
         super().__init__(nodes, elems, phi.reshape(nodes.shape[0], 4, n_extra)[:, :, :n_modes],
-                         omega[:n_modes], thickness, density, youngs_modulus=youngs_modulus,
-                         poisson_ratio=poisson_ratio, boundary=boundary, tolerance=1e-8,
+                         omega[:n_modes], thickness, density,
+                         material=PlateMaterial(youngs_modulus, poisson_ratio, boundary), tolerance=1e-8,
                          source="FEPlate", margin=margin)
 
 
@@ -534,8 +548,8 @@ def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: 
                      basis.density * basis.thickness, rtol)
     return NodalPlateModes(nodes, basis.elements, phi.reshape(nodes.shape[0], 4, nm)[:, :, :n],
                            np.asarray(basis.frequencies)[:n], basis.thickness, basis.density,
-                           labels=basis.labels[:n], youngs_modulus=basis.youngs_modulus,
-                           poisson_ratio=basis.poisson_ratio, boundary=basis.boundary,
+                           labels=basis.labels[:n],
+                           material=PlateMaterial(basis.youngs_modulus, basis.poisson_ratio, basis.boundary),
                            tolerance=1e-6, source=basis.source, margin=margin)
 
 
@@ -585,7 +599,7 @@ def load_modes_npz(path, tolerance: float = 1e-6) -> NodalPlateModes:
             data["nodes"], data["elements"], data["mode_dofs"], data["frequencies"],
             scalar("thickness"), scalar("density"),
             labels=[str(s) for s in data["labels"]] if "labels" in keys else None,
-            youngs_modulus=scalar("youngs_modulus") if "youngs_modulus" in keys else None,
-            poisson_ratio=scalar("poisson_ratio") if "poisson_ratio" in keys else None,
-            boundary=str(data["boundary"]) if "boundary" in keys else "unknown",
+            material=PlateMaterial(scalar("youngs_modulus") if "youngs_modulus" in keys else None,
+                                   scalar("poisson_ratio") if "poisson_ratio" in keys else None,
+                                   str(data["boundary"]) if "boundary" in keys else "unknown"),
             tolerance=tolerance, source=src)

@@ -159,9 +159,9 @@ def evaluate_fused(model: Model, flat: np.ndarray, t: float = np.nan,
                   baumgarte: tuple[float, float] | None = None):
     """Right-hand side of approach 1 for a transverse-mode plate (module docstring).
 
-    One function of ~100 lines on purpose: it is the fused rewrite of the staged stages, numbered
-    1-6 in the module docstring and marked in the body, and its intermediates stay local arrays
-    (one call per right-hand side evaluation is what makes it O(NM) in few numpy calls).
+    The fused rewrite of the staged stages, numbered 1-6 in the module docstring and marked in the body; its
+    intermediates stay local arrays (one call per right-hand side evaluation is what makes it O(NM) in few numpy
+    calls), the last stage in :func:`_hinge_accelerations`.
 
     Parameters
     ----------
@@ -237,7 +237,20 @@ def evaluate_fused(model: Model, flat: np.ndarray, t: float = np.nan,
     x_c[:3] = ls * y[:3]
     x_c[3:] = Lr @ y[3:6]
     x_e = np.zeros(nm) if frozen else y[6:]
-    # Back to nu_ddot: A [y_dd; th_dd] = x_c - B eta_dd (tricontact.sim.core.saddle_point), A, B of the cart Jacobian.
+    a_c = _hinge_accelerations(model, k, x_c, x_e, t)
+    deriv = np.empty(2 * n + 4)
+    deriv[:n] = X[1]
+    deriv[n:n + 6] = a_c
+    deriv[n + 6:2 * n] = x_e
+    deriv[2 * n:] = xi_dot
+    forces = ROW_TO_FOOT @ (lam[:, None] * Kc[:, :3])
+    return deriv, deriv[n:2 * n], xi_dot, forces
+
+
+def _hinge_accelerations(model: Model, k: dict, x_c: np.ndarray, x_e: np.ndarray, t: float) -> np.ndarray:
+    """Stage 6 back to nu_ddot: the hinge chain's accelerations ``[y_dd; th_dd]`` (6,) (m/s^2, rad/s^2) solving
+    ``A [y_dd; th_dd] = x_c - B eta_dd`` (:mod:`tricontact.sim.core.saddle_point`; A, B of the cart Jacobian) from
+    the cart-space accelerations ``x_c`` (6,) and the modes' ``x_e`` (NM,); ``k`` :func:`_cart`'s."""
     e6 = model.W_p @ x_e                            # [U_p eta_dd, B_p eta_dd]
     o1, o2, o3 = (k["Hb"] @ e6[3:]).tolist()
     p1, p2, p3 = k["rho_c"].tolist()
@@ -253,13 +266,7 @@ def evaluate_fused(model: Model, flat: np.ndarray, t: float = np.nan,
     _, _, a_c, info = dgesv(A6, rhs6)
     if info:
         raise SingularConstraints(t, "the hinge angles are singular (Euler 1-2-3 at pitch +-pi/2)")
-    deriv = np.empty(2 * n + 4)
-    deriv[:n] = X[1]
-    deriv[n:n + 6] = a_c
-    deriv[n + 6:2 * n] = x_e
-    deriv[2 * n:] = xi_dot
-    forces = ROW_TO_FOOT @ (lam[:, None] * Kc[:, :3])
-    return deriv, deriv[n:2 * n], xi_dot, forces
+    return a_c
 
 
 def _residual(model: Model, k: dict, psi: np.ndarray, eta: np.ndarray, xi: np.ndarray) -> np.ndarray:

@@ -124,27 +124,26 @@ class Stepper:
     dt : float, optional
         Step of fixed-step methods, s.
     baumgarte : (alpha, beta), 1/s
-    max_steps : int
-    max_wall_time : float, s
-    kernel : str
-        Inner loop of the trigonometric methods (:data:`tricontact.sim.scenes.methods.KERNELS`).
-    trig_filter : str
-        How the trigonometric methods' contacts see the modes (:data:`tricontact.sim.scenes.methods.TRIG_FILTERS`).
+
+    The run's limits and the trigonometric methods' options are the scene's (``model.scene.solver``, where
+    :class:`tricontact.sim.runner.Simulation` puts its overrides): ``max_steps``, ``max_wall_time`` s, ``kernel``
+    (:data:`tricontact.sim.scenes.methods.KERNELS`) and ``trig_filter``
+    (:data:`tricontact.sim.scenes.methods.TRIG_FILTERS`).
     """
 
     def __init__(self, model: Model, y0, t0: float, t_bound: float, method: str = "dop853",
                  tol: float = 1e-9, stabilization: str = "projection", formulation: Formulation | None = None,
-                 dt: float | None = None, baumgarte: tuple[float, float] = (1.0, 1.0),
-                 max_steps: int = 2_000_000, max_wall_time: float = 3600.0, kernel: str = "auto",
-                 trig_filter: str = "none"):
+                 dt: float | None = None, baumgarte: tuple[float, float] = (1.0, 1.0)):
         self.formulation = formulation or FORMULATIONS["eliminated"]
         check_combination(method, stabilization, "eliminated" if method == "nullspace" else self.formulation.name, dt)
+        sv = model.scene.solver
+        kernel, trig_filter = sv.kernel, sv.trig_filter
         self.model = model
         self.method = method
         self.stabilization = stabilization
         self.baumgarte = baumgarte
-        self.max_steps = max_steps
-        self.max_wall_time = max_wall_time
+        self.max_steps = sv.max_steps
+        self.max_wall_time = sv.max_wall_time
         self.nfev = 0
         self.nsteps = 0
         self.nprojections = 0

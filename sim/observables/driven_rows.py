@@ -80,7 +80,7 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     sl = layout_of(model).slices()
     x, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
     K, nm = len(Y), model.n_modes
-    m, Ib, Ib_inv = model.mass, model.inertia, model.inertia_inv
+    m, Ib = model.mass, model.inertia
     Psi = model.foot_modes                                     # a flexible cart in its mean axes, or None
     s = np.broadcast_to(feet_b2(model, eta), (K, 3, 3))        # (K, 3, 3) feet in b2
     R = quat_matrices(Y[:, sl["quat"]])
@@ -144,30 +144,9 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
         Q1[:, 0:3] += f_drive
         Q1[:, 3:6] += cross(s[:, 0], np.einsum("kji,kj->ki", R, f_drive))
         Q1[:, 6:] -= np.einsum("kcn,kc->kn", U[:, 0], f_drive)
-    # The partitioned saddle-point solve (inertial.solve_partitioned).
-    Minv_G1T = np.empty((K, 6 + nm, 9))
-    Minv_G1T[:, 0:3] = G1[:, :, 0:3].transpose(0, 2, 1) / m
-    Minv_G1T[:, 3:6] = np.einsum("ij,krj->kir", Ib_inv, G1[:, :, 3:6])
-    Minv_G1T[:, 6:] = G1[:, :, 6:].transpose(0, 2, 1)
-    Minv_Q1 = np.concatenate([Q1[:, 0:3] / m, Q1[:, 3:6] @ Ib_inv.T, Q1[:, 6:]], axis=1)
-    A = np.zeros((K, 13, 13))
-    A[:, :9, :9] = G1 @ Minv_G1T
-    A[:, :9, 9:] = G2
-    A[:, 9:, :9] = G2.transpose(0, 2, 1)
-    b = np.zeros((K, 13))
-    b[:, :9] = -g - np.einsum("krn,kn->kr", G1, Minv_Q1)
-    if prescribed is not None:                                 # xi1_ddot = a_ref(t) instead of -t_x . f_A = 0
-        ref = np.array([prescribed.profile.at(float(t)) for t in times]).reshape(K, 3)
-        s_ref = ref[:, 0]
-        A[:, 9, :] = 0.0
-        A[:, 9, 9] = 1.0
-        b[:, 9] = ref[:, 2]
-    try:
-        f = np.linalg.solve(A, b[..., None])[:, :9, 0]
-    except np.linalg.LinAlgError:
-        raise SingularConstraints(float(times[0]), "inertial saddle-point matrix is singular") from None
-    forces = f.reshape(K, 3, 3)
+    forces, ref = _solve_partitioned(model, times, G1, G2, g, Q1, prescribed)
     if prescribed is not None:                                 # the drive's part of f_A, along the rail
+        s_ref = ref[:, 0]
         norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
         lam = (forces[:, 0] * tx[:, 0]).sum(axis=1)
         force = lam / norm
@@ -184,6 +163,37 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     if has_loads(model.scene):
         cols.append(np.full(K, np.nan))
     return np.column_stack(cols)
+
+
+def _solve_partitioned(model, times: np.ndarray, G1: np.ndarray, G2: np.ndarray, g: np.ndarray, Q1: np.ndarray,
+                       prescribed):
+    """The partitioned saddle-point solve (inertial.solve_partitioned) at K states: the contact forces (K, 3, 3) N
+    of the rows ``G1`` (K, 9, 6 + NM), ``G2`` (K, 9, 4), their bias ``g`` (K, 9) and the applied forces ``Q1``
+    (K, 6 + NM); with a prescribed drive ``xi1_ddot = a_ref(t)`` replaces ``-t_x . f_A = 0`` and its reference
+    (K, 3) (s m, v m/s, a m/s^2 at ``times``) is returned too (else None)."""
+    K, m, Ib_inv = len(times), model.mass, model.inertia_inv
+    Minv_G1T = np.empty((K, G1.shape[2], 9))
+    Minv_G1T[:, 0:3] = G1[:, :, 0:3].transpose(0, 2, 1) / m
+    Minv_G1T[:, 3:6] = np.einsum("ij,krj->kir", Ib_inv, G1[:, :, 3:6])
+    Minv_G1T[:, 6:] = G1[:, :, 6:].transpose(0, 2, 1)
+    Minv_Q1 = np.concatenate([Q1[:, 0:3] / m, Q1[:, 3:6] @ Ib_inv.T, Q1[:, 6:]], axis=1)
+    A = np.zeros((K, 13, 13))
+    A[:, :9, :9] = G1 @ Minv_G1T
+    A[:, :9, 9:] = G2
+    A[:, 9:, :9] = G2.transpose(0, 2, 1)
+    b = np.zeros((K, 13))
+    b[:, :9] = -g - np.einsum("krn,kn->kr", G1, Minv_Q1)
+    ref = None
+    if prescribed is not None:                                 # xi1_ddot = a_ref(t) instead of -t_x . f_A = 0
+        ref = np.array([prescribed.profile.at(float(t)) for t in times]).reshape(K, 3)
+        A[:, 9, :] = 0.0
+        A[:, 9, 9] = 1.0
+        b[:, 9] = ref[:, 2]
+    try:
+        f = np.linalg.solve(A, b[..., None])[:, :9, 0]
+    except np.linalg.LinAlgError:
+        raise SingularConstraints(float(times[0]), "inertial saddle-point matrix is singular") from None
+    return f.reshape(K, 3, 3), ref
 
 
 def _skews(s: np.ndarray) -> np.ndarray:
