@@ -159,7 +159,7 @@ def _material(F, eta, body, tol, lim, mat):
     for n in range(nm):
         ae[n] = body.amp[n] * eta[n]
     for _ in range(lim.material):
-        _shapes_at(body, P, 3, U, UX, UY)
+        _shapes_at(body, P, P.shape[0], U, UX, UY)
         big = 0.0
         for k in range(3):
             for i in range(2):
@@ -230,7 +230,7 @@ def _transverse_rows(F, eta, body, prescribed, mat, g, G):
     prescribed drive's ``xi1 = F_A.x`` along e_x (an identity row without one)."""
     amp, nm = body.amp, eta.size
     U, UX, UY = mat.U, mat.UX, mat.UY
-    _shapes_at(body, F, 3, U, UX, UY)
+    _shapes_at(body, F, F.shape[0], U, UX, UY)
     for k in range(3):
         row = _SURFACE + k
         psi = G[row, 6:]

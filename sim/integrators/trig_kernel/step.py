@@ -130,15 +130,16 @@ def _jacobian(h, W, m, Is_inv, G0, G1, nw, m0, m1, planar, prescribed):
     blocks ``G1 W G0^T``, ``G1 W G1^T`` with the weights h^2/3, h^2/6, h/2, h/2 on the cart, ``qa .. pb`` on the
     modes (trig_core's module docstring); identity rows for planar contact's rails and an absent drive row."""
     qa, qb, pa, pb = W[3], W[4], W[5], W[6]
-    M, J, nr, tmp = nw.M, nw.J, _NR, nw.tmp
+    M, J, tmp = nw.M, nw.J, nw.tmp
+    z, nr = np.int64(0), np.int64(_NR)           # typed offsets: one compiled _block
     hh6, h2 = h * h / 6.0, h / 2.0
     if m0 == 0:
         _modal_blocks_all(G0, G1, qa, qb, pa, pb, M)
     else:
         _modal_blocks(G0, G1, qa, qb, pa, pb, M)
-    _block(G0, G1, h * h / 3.0, m, Is_inv, M[0], J, 0, 0, tmp, m0, m1)
-    _block(G1, G1, hh6, m, Is_inv, M[1], J, 0, nr, tmp, m0, m1)
-    _block(G0, G1, h2, m, Is_inv, M[2], J, nr, 0, tmp, m0, m1)
+    _block(G0, G1, h * h / 3.0, m, Is_inv, M[0], J, z, z, tmp, m0, m1)
+    _block(G1, G1, hh6, m, Is_inv, M[1], J, z, nr, tmp, m0, m1)
+    _block(G0, G1, h2, m, Is_inv, M[2], J, nr, z, tmp, m0, m1)
     _block(G1, G1, h2, m, Is_inv, M[3], J, nr, nr, tmp, m0, m1)
     if planar:                                  # the rail rows: identity, their multipliers stay 0
         J[0, 0] = J[1, 1] = J[nr, nr] = J[nr + 1, nr + 1] = 1.0
@@ -519,14 +520,14 @@ def _substeps(sys, sch, k, h_prev, a, b, Gs, pool, lam, ws, works):
         _reference(piece, t_sub + hs, refs[1])
         bt[0], bt[1] = t_sub, t_sub + hs
         if hp != 0.0:                           # the predictor: the force and the rows extrapolated in time
-            ig = _spare(cg, cp, i0, ip, -1)
+            ig = _spare(cg, cp, i0, ip, ip)
             _predict(hs / hp, lam, Gs[i0], Gs[ip], Gs[ig])
             sa = ig
         else:
             ig = i0
-            sa = _spare(cg, cp, i0, -1, -1)
+            sa = _spare(cg, cp, i0, i0, i0)
         ip = i0
-        sb = _spare(cg, cp, i0, sa, -1)
+        sb = _spare(cg, cp, i0, sa, sa)
         ok, i_end, it = _step(sys, hs, sch.W[q], refs, bt, a, b, Gs, (i0, ig, sa, sb), lam, ws)
         iterations += it
         if not ok:
@@ -575,10 +576,10 @@ def _advance(sys, sch, carry, h_prev, rec):
     lam_c, lam_w = np.zeros(2 * nr), np.empty(2 * nr)      # the committed multipliers in the kernel's rows
     for i in range(nr_in):
         lam_c[i], lam_c[nr + i] = lam[i], lam[nr_in + i]
-    cg, cp = 0, 1
+    cg, cp = np.int64(0), np.int64(1)          # typed, not literal: one compiled _substeps and _step
     y_new, trial, fa_first = np.empty_like(y), np.empty(carry.works.size), ws.forces.fa_first
     end = s1 if sch.n_sub % 2 == 1 else s0
-    done = rows = iterations = 0
+    done, rows, iterations = np.int64(0), np.int64(0), np.int64(0)
     code = OK
     for k in range(sch.n_steps):
         _unpack(y, sys.lay, sys.Ib, s0)
