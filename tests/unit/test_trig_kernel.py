@@ -276,3 +276,24 @@ y0 = Simulation(m, 1.0, method="trig", dt=0.1, formulation="inertial", stabiliza
 s = ConstrainedTrig(None, 0.0, y0, 1.0, dt=0.1, model=m)
 assert s.advance_many(20, 5, np.empty((4, y0.size))) == (10, 2, "t_bound")
 """)
+
+
+def test_the_kernel_cache_is_stamped_with_every_module_of_the_package(tmp_path):
+    """A cached function holds the compiled code of what it calls in the package's other modules, so its cache's
+    freshness is the whole package's: a copy of the package with one module edited no longer matches."""
+    from tricontact.sim.integrators.trig_kernel import common, step
+    if not common.AVAILABLE:
+        pytest.skip("numba is not installed")
+    assert step._advance._cache._impl.locator.get_source_stamp() == common._package_stamp()
+    run_python(f"""
+import shutil, sys
+from pathlib import Path
+from tricontact.sim.integrators.trig_kernel import common
+copy = Path({str(tmp_path)!r}) / "kernel_copy"
+shutil.copytree(Path(common.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
+sys.path.insert(0, str(copy.parent))
+import kernel_copy.common as same
+assert same._package_stamp() == common._package_stamp()
+(copy / "points.py").write_text((copy / "points.py").read_text() + "\\n# edited\\n")
+assert same._package_stamp() != common._package_stamp()
+""")
