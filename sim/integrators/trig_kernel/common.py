@@ -57,11 +57,12 @@ _CACHE = _cache_class() if numba is not None and not PLAIN else None
 
 def _jit(fn=None, *, allocates=False):
     """``numba.njit`` with the package's options (its docstring) and its cache (:func:`_package_stamp`); identity
-    without numba and in the plain copy.  Only a function that ``allocates`` arrays keeps numba's reference
-    counting: the others take their NamedTuples of arrays without an incref and decref of every array per call."""
+    without numba, under ``NUMBA_DISABLE_JIT=1`` and in the plain copy.  Only a function that ``allocates`` arrays
+    keeps numba's reference counting: the others take their NamedTuples of arrays without an incref and decref of
+    every array per call."""
     if fn is None:
         return lambda f: _jit(f, allocates=allocates)
-    if numba is None or PLAIN:
+    if numba is None or PLAIN or numba.config.DISABLE_JIT:        # njit returns fn itself under DISABLE_JIT
         return fn
     if _CACHE is None:
         return numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=allocates)(fn)
