@@ -549,8 +549,10 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
         raise InputError("plate.mode_file", str(path),
                          f"its mode {worst + 1} is not a bending mode (in-plane share of its modal mass "
                          f"{inplane[worst]:.3g} > {IN_PLANE_TOLERANCE:g}); keep plate.modes below {worst + 1}")
-    out = basis if basis is not None else NodalPlateModes(table["nodes"], table["elements"], table["mode_dofs"], table["frequencies"],
-                                   thickness, density, source=str(path), margin=margin)
+    if basis is None:
+        basis = NodalPlateModes(table["nodes"], table["elements"], table["mode_dofs"], table["frequencies"],
+                                thickness, density, source=str(path), margin=margin)
+    out = basis
     out.import_report = {"grid": tuple(int(v) for v in table["grid"]), "nodes": int(table["mesh_nodes"]),
                          "gram_error": float(table["gram_error"]), "projection_loss": float(table["projection_loss"]),
                          "value_error": table["value_error"], "slope_error": table["slope_error"],
