@@ -137,7 +137,7 @@ def read_frd(path) -> ShellModes:
     if not lines or not lines[0].startswith("    1C"):
         raise _bad(path, "is not a CalculiX .frd result file (its first line is not the 1C header)")
     ids = coords = None
-    blocks, modes, freqs, kinds, other = {}, [], [], set(), set()
+    blocks, modes, freqs, other = {}, [], [], set()
     eig = None
     i, n = 0, len(lines)
     while i < n:
@@ -154,25 +154,8 @@ def read_frd(path) -> ShellModes:
             tab = _fixed(lines[i + 1:j], (3, w, 12, 12, 12), path)
             ids, coords = tab[:, 1].astype(np.int64), tab[:, 2:5]
             i = j
-        elif key == "    3C":            # elements: " -1" header (number, type, group, material), " -2" node lines
-            long = s[73:75].strip() != "0" if len(s) > 73 else True
-            w = 10 if long else 5
-            j = i + 1
-            while j < n and lines[j].startswith(" -1"):
-                etype = int(lines[j][3 + w:3 + w + 5])
-                j += 1
-                conn = []
-                while j < n and lines[j].startswith(" -2"):
-                    body = lines[j][3:]
-                    conn += [int(body[k:k + w]) for k in range(0, len(body.rstrip()), w)]
-                    j += 1
-                if etype in _FRD_SHELLS:
-                    kind = _FRD_SHELLS[etype][0]
-                    blocks.setdefault(kind, []).append(conn[:ELEMENT_KINDS[kind]])
-                    kinds.add(kind)
-                else:
-                    other.add(etype)
-            i = j
+        elif key == "    3C":            # elements
+            i = _frd_elements(lines, i, blocks, other)
         elif s.startswith("    1PGK"):
             eig = float(s[8:].split()[0])
             i += 1
@@ -204,6 +187,36 @@ def read_frd(path) -> ShellModes:
             i += 1
     if ids is None:
         raise _bad(path, "has no node block (2C)")
+    return _frd_shells(path, ids, coords, blocks, other, modes, np.array(freqs))
+
+
+def _frd_elements(lines, i, blocks, other) -> int:
+    """Read the element block (``3C``) at line ``i``: each element a ``-1`` line (number, type, group,
+    material) and ``-2`` lines of node numbers.  Shells go to ``blocks`` (kind -> node-number lists), other
+    types' numbers to ``other``.  Returns the line after the block."""
+    s, n = lines[i], len(lines)
+    w = 10 if (s[73:75].strip() != "0" if len(s) > 73 else True) else 5
+    j = i + 1
+    while j < n and lines[j].startswith(" -1"):
+        etype = int(lines[j][3 + w:3 + w + 5])
+        j += 1
+        conn = []
+        while j < n and lines[j].startswith(" -2"):
+            body = lines[j][3:]
+            conn += [int(body[k:k + w]) for k in range(0, len(body.rstrip()), w)]
+            j += 1
+        if etype in _FRD_SHELLS:
+            kind = _FRD_SHELLS[etype][0]
+            blocks.setdefault(kind, []).append(conn[:ELEMENT_KINDS[kind]])
+        else:
+            other.add(etype)
+    return j
+
+
+def _frd_shells(path, ids, coords, blocks, other, modes, freqs) -> ShellModes:
+    """The shell mesh and modes of an ``.frd`` from its blocks as read: node numbers ``ids`` (N,) and
+    ``coords`` (N, 3) m, ``blocks`` (kind -> node numbers), the other element types, ``modes`` (node numbers,
+    (n, 3) displacements) and ``freqs`` (NM,) rad/s; refuses 3-D elements, other types and an empty result."""
     solid = sorted(other & _SOLID)
     if solid:
         names = ", ".join(_FRD_OTHER[t] for t in solid)
@@ -212,7 +225,7 @@ def read_frd(path) -> ShellModes:
     if other:
         names = ", ".join(_FRD_OTHER.get(t, f"type {t}") for t in sorted(other))
         raise _bad(path, f"has unsupported element types ({names}); shells S3, S4, S4R, S6, S8, S8R are read")
-    if not kinds:
+    if not blocks:
         raise _bad(path, "has no elements")
     if not modes:
         raise _bad(path, "holds no modes (a *FREQUENCY step with *NODE FILE, OUTPUT=2D and U writes them)")
@@ -232,7 +245,7 @@ def read_frd(path) -> ShellModes:
         if nid.max() >= row.size or np.any(row[nid] < 0):
             raise _bad(path, f"mode {m + 1} has displacements of nodes that are not in its node block")
         phi[row[nid], :, m] = u
-    return _compact(coords, out_blocks, phi, np.array(freqs), used, str(path))
+    return _compact(coords, out_blocks, phi, freqs, used, str(path))
 
 
 def _compact(coords, blocks, phi, freqs, used, source) -> ShellModes:

@@ -76,32 +76,12 @@ MAX_RIGIDITY_LOG10 = 150.0
 def validate(scene) -> None:
     """Check every parameter of a scene; raise :class:`SceneError` on the first bad one.
 
-    The generic checks of each section in the order the scene lists them (~90 lines, one check a
+    The generic checks of each section in the order the scene lists them (one check a
     line), then each feature's combinations in its own function below.
     """
     p, c, h, r, i, s, o = (scene.plate, scene.cart, scene.hinge, scene.rails, scene.initial,
                            scene.solver, scene.output)
-    for key in ("length_x", "length_y", "thickness", "density", "youngs_modulus"):
-        _finite_positive(f"plate.{key}", getattr(p, key))
-    _check(math.isfinite(p.poisson_ratio) and -1.0 < p.poisson_ratio < 0.5,
-           "plate.poisson_ratio", p.poisson_ratio, "must lie in (-1, 0.5)")
-    # the bending rigidity E h^3 / 12 (1 - nu^2) and its frequencies must be floats, not overflow
-    _check(math.log10(p.youngs_modulus) + 3.0 * math.log10(p.thickness) < MAX_RIGIDITY_LOG10, "plate.thickness",
-           p.thickness, f"with plate.youngs_modulus = {p.youngs_modulus:g} gives a bending rigidity beyond 1e{MAX_RIGIDITY_LOG10:g} N m")
-    _check(1 <= p.modes <= MAX_PLATE_MODES, "plate.modes", p.modes,
-           f"must be an integer in 1..{MAX_PLATE_MODES}")
-    _check(p.basis in PLATE_BASES, "plate.basis", p.basis, f"must be one of {', '.join(PLATE_BASES)}")
-    _check(p.edges in PLATE_EDGES, "plate.edges", p.edges, f"must be one of {', '.join(PLATE_EDGES)}")
-    _check(p.edges == "simply_supported" or p.basis == "fe", "plate.edges", p.edges,
-           f"needs plate.basis = \"fe\" (the {p.basis} basis has its own edges)")
-    _check((p.basis == "file") == bool(p.mode_file), "plate.mode_file", p.mode_file,
-           "is the file of modes that plate.basis = \"file\" reads (give both, or neither)")
-    _check(not p.mode_file or p.mode_file.endswith(MODE_FILE_SUFFIXES), "plate.mode_file", p.mode_file,
-           f"must end in {', '.join(MODE_FILE_SUFFIXES)} (nodal modes, CalculiX results, a meshio mesh)")
-    _check(math.isfinite(p.mode_file_youngs_modulus) and p.mode_file_youngs_modulus >= 0.0,
-           "plate.mode_file_youngs_modulus", p.mode_file_youngs_modulus, "must be a finite number >= 0 (0: plate.youngs_modulus)")
-    _check(2 <= p.fe_elements <= MAX_FE_ELEMENTS, "plate.fe_elements", p.fe_elements,
-           f"must be an integer in 2..{MAX_FE_ELEMENTS}")
+    _validate_plate(p)
     _finite_positive("cart.mass", c.mass)
     for k, v in enumerate(c.inertia):
         _finite_positive(f"cart.inertia[{k}]", v)
@@ -175,6 +155,31 @@ def validate(scene) -> None:
     _validate_truss_and_drive(scene)
     _validate_load_and_static(scene)
     _validate_end(scene)
+
+
+def _validate_plate(p) -> None:
+    """The ``[plate]`` section's own keys: its size and material, its modes, basis, edges and mode file."""
+    for key in ("length_x", "length_y", "thickness", "density", "youngs_modulus"):
+        _finite_positive(f"plate.{key}", getattr(p, key))
+    _check(math.isfinite(p.poisson_ratio) and -1.0 < p.poisson_ratio < 0.5,
+           "plate.poisson_ratio", p.poisson_ratio, "must lie in (-1, 0.5)")
+    # the bending rigidity E h^3 / 12 (1 - nu^2) and its frequencies must be floats, not overflow
+    _check(math.log10(p.youngs_modulus) + 3.0 * math.log10(p.thickness) < MAX_RIGIDITY_LOG10, "plate.thickness",
+           p.thickness, f"with plate.youngs_modulus = {p.youngs_modulus:g} gives a bending rigidity beyond 1e{MAX_RIGIDITY_LOG10:g} N m")
+    _check(1 <= p.modes <= MAX_PLATE_MODES, "plate.modes", p.modes,
+           f"must be an integer in 1..{MAX_PLATE_MODES}")
+    _check(p.basis in PLATE_BASES, "plate.basis", p.basis, f"must be one of {', '.join(PLATE_BASES)}")
+    _check(p.edges in PLATE_EDGES, "plate.edges", p.edges, f"must be one of {', '.join(PLATE_EDGES)}")
+    _check(p.edges == "simply_supported" or p.basis == "fe", "plate.edges", p.edges,
+           f"needs plate.basis = \"fe\" (the {p.basis} basis has its own edges)")
+    _check((p.basis == "file") == bool(p.mode_file), "plate.mode_file", p.mode_file,
+           "is the file of modes that plate.basis = \"file\" reads (give both, or neither)")
+    _check(not p.mode_file or p.mode_file.endswith(MODE_FILE_SUFFIXES), "plate.mode_file", p.mode_file,
+           f"must end in {', '.join(MODE_FILE_SUFFIXES)} (nodal modes, CalculiX results, a meshio mesh)")
+    _check(math.isfinite(p.mode_file_youngs_modulus) and p.mode_file_youngs_modulus >= 0.0,
+           "plate.mode_file_youngs_modulus", p.mode_file_youngs_modulus, "must be a finite number >= 0 (0: plate.youngs_modulus)")
+    _check(2 <= p.fe_elements <= MAX_FE_ELEMENTS, "plate.fe_elements", p.fe_elements,
+           f"must be an integer in 2..{MAX_FE_ELEMENTS}")
 
 
 def _validate_formulation_and_method(scene) -> None:
