@@ -216,13 +216,14 @@ class InertialEvaluation:
     contacts: Contacts
 
 
-def _minv_g1t(model: Model, G1: np.ndarray) -> np.ndarray:
-    """``M1^-1 G1^T`` (6 + NM, 9), block by block: ``M1 = blockdiag(m I, I_b, I_NM)`` (module docstring), G1
-    (9, 6 + NM) the constraint rows on ``[v, omega, eta_dot]``."""
-    out = np.empty((G1.shape[1], G1.shape[0]))
-    out[0:3] = G1[:, 0:3].T / model.mass
-    out[3:6] = np.linalg.solve(model.inertia, G1[:, 3:6].T)
-    out[6:] = G1[:, 6:].T
+def m1_solve(model: Model, B: np.ndarray) -> np.ndarray:
+    """``M1^-1 B`` block by block, for B (..., 6 + NM, N) on ``[v, omega, eta_dot]`` (a stack of K states' in
+    front, or none): ``M1 = blockdiag(m I, I_b, I_NM)`` (module docstring).  ``B = G1^T`` gives the constraint
+    rows' ``M1^-1 G1^T``, ``B = Q1[..., None]`` the applied forces' accelerations."""
+    out = np.empty(B.shape)
+    out[..., 0:3, :] = B[..., 0:3, :] / model.mass
+    out[..., 3:6, :] = np.linalg.solve(model.inertia, B[..., 3:6, :])
+    out[..., 6:, :] = B[..., 6:, :]
     return out
 
 
@@ -233,11 +234,11 @@ def solve_partitioned(model: Model, c: Contacts, omega, eta, g, t: float = np.na
     multipliers ``f`` (9,) = forces of the plate on the cart, N.
     """
     nm = model.n_modes
-    m, Ib = model.mass, model.inertia
+    Ib = model.inertia
     G1, G2 = c.G[:, :6 + nm], c.G[:, 6 + nm:]
     Q1 = np.concatenate([np.zeros(3), -np.cross(omega, Ib @ omega), -model.omega2 * eta])
-    Minv_G1T = _minv_g1t(model, G1)
-    Minv_Q1 = np.concatenate([Q1[0:3] / m, np.linalg.solve(Ib, Q1[3:6]), Q1[6:]])
+    Minv_G1T = m1_solve(model, G1.T)
+    Minv_Q1 = m1_solve(model, Q1[:, None])[:, 0]
     f, xi_ddot = solve_massless(G1 @ Minv_G1T, G2, -g - G1 @ Minv_Q1, t, "inertial saddle-point")
     z1 = Minv_Q1 + Minv_G1T @ f
     return z1, xi_ddot, f
@@ -449,7 +450,7 @@ def stop_impulse(model: Model, y: np.ndarray, s_dot: float) -> np.ndarray:
     c = contacts(model, st.x, st.quat, st.eta, st.xi)
     nm = model.n_modes
     G1, G2 = c.G[:, :6 + nm], c.G[:, 6 + nm:]
-    Minv_G1T = _minv_g1t(model, G1)
+    Minv_G1T = m1_solve(model, G1.T)
     nu = np.concatenate([st.v, st.omega, st.eta_dot])
     A = np.zeros((13, 13))
     A[:9, :9] = G1 @ Minv_G1T

@@ -37,7 +37,7 @@ import numpy as np
 from ..bodies.drive import has_loads, prescribed_drive
 from ..core.errors import SingularConstraints
 from ..core.rotations import cross, euler123_angles, quat_matrices
-from ..dynamics.inertial import feet_b2, layout_of
+from ..dynamics.inertial import feet_b2, layout_of, m1_solve
 from .channel_blocks import in_blocks
 
 #: Points of the (K, 3, 3, NM) modal work arrays per block (six of them, from ``basis.evaluate``): blocks are
@@ -171,12 +171,9 @@ def _solve_partitioned(model, times: np.ndarray, G1: np.ndarray, G2: np.ndarray,
     of the rows ``G1`` (K, 9, 6 + NM), ``G2`` (K, 9, 4), their bias ``g`` (K, 9) and the applied forces ``Q1``
     (K, 6 + NM); with a prescribed drive ``xi1_ddot = a_ref(t)`` replaces ``-t_x . f_A = 0`` and its reference
     (K, 3) (s m, v m/s, a m/s^2 at ``times``) is returned too (else None)."""
-    K, m, Ib_inv = len(times), model.mass, model.inertia_inv
-    Minv_G1T = np.empty((K, G1.shape[2], 9))
-    Minv_G1T[:, 0:3] = G1[:, :, 0:3].transpose(0, 2, 1) / m
-    Minv_G1T[:, 3:6] = np.einsum("ij,krj->kir", Ib_inv, G1[:, :, 3:6])
-    Minv_G1T[:, 6:] = G1[:, :, 6:].transpose(0, 2, 1)
-    Minv_Q1 = np.concatenate([Q1[:, 0:3] / m, Q1[:, 3:6] @ Ib_inv.T, Q1[:, 6:]], axis=1)
+    K = len(times)
+    Minv_G1T = m1_solve(model, G1.transpose(0, 2, 1))
+    Minv_Q1 = m1_solve(model, Q1[..., None])[..., 0]
     A = np.zeros((K, 13, 13))
     A[:, :9, :9] = G1 @ Minv_G1T
     A[:, :9, 9:] = G2
