@@ -32,7 +32,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import math  # noqa: E402
 import shutil  # noqa: E402
-import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
@@ -58,14 +57,14 @@ COUNT_MODES = (6, 8)
 
 def make(work: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> tuple[Path, float]:
     """The model's .frd in ``work`` (made by ccx unless there) and ccx's wall time (0 when reused)."""
-    from tricontact.sim.bodies.mesh_files import write_plate_deck
+    from tricontact.sim.bodies.mesh_files import run_calculix, write_plate_deck
 
     frd = work / f"{name}.frd"
     if frd.exists():
         return frd, 0.0
     write_plate_deck(work / f"{name}.inp", *PAPER, elements, n_modes, kind=kind, jitter=jitter)
     t = time.perf_counter()
-    subprocess.run(["ccx", name], cwd=work, check=True, capture_output=True)
+    run_calculix(work / f"{name}.inp")
     return frd, time.perf_counter() - t
 
 

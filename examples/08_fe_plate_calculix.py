@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from tricontact.sim import build_model, load_scene, run
+from tricontact.sim.bodies.mesh_files import run_calculix
 
 DECK = Path(__file__).resolve().parent / "fe_plate_calculix"
 #: What the script needs beyond the Python packages (Debian: apt-get install calculix-ccx).
@@ -31,12 +31,10 @@ def make_modes(work: Path) -> Path:
     """``plate.frd`` in ``work``, from ``ccx plate`` on the example's deck where it is not there yet."""
     frd = work / "plate.frd"
     if not frd.exists():
-        if shutil.which("ccx") is None:
-            raise SystemExit("ccx (CalculiX) is not on PATH: apt-get install calculix-ccx")
         work.mkdir(parents=True, exist_ok=True)
         if work.resolve() != DECK:
             shutil.copy(DECK / "plate.inp", work / "plate.inp")
-        subprocess.run(["ccx", "plate"], cwd=work, check=True, capture_output=True)
+        run_calculix(work / "plate.inp")
     return frd
 
 

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import argparse
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 from tricontact.sim import load_scene
-from tricontact.sim.bodies.mesh_files import write_plate_deck
+from tricontact.sim.bodies.mesh_files import run_calculix, write_plate_deck
 
 #: Where the shipped scenes live (the package's sim/scenes).
 SCENES = Path(__file__).resolve().parent.parent / "sim" / "scenes"
@@ -38,16 +37,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=SCENES / FILE, help=f"the .frd written (default: {SCENES / FILE})")
     args = parser.parse_args(argv)
-    ccx = shutil.which("ccx")
-    if ccx is None:
-        parser.error("ccx (CalculiX) is not on PATH: apt-get install calculix-ccx")
     p = load_scene("paper").plate
     with tempfile.TemporaryDirectory() as tmp:
         deck = Path(tmp) / "plate.inp"
         write_plate_deck(deck, p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus, p.poisson_ratio,
                          ELEMENTS, MODES, kind="S8R")
-        subprocess.run([ccx, "plate"], cwd=tmp, check=True, capture_output=True, timeout=600)
-        shutil.copy(Path(tmp) / "plate.frd", args.out)
+        shutil.copy(run_calculix(deck), args.out)
     print(f"wrote {args.out} ({args.out.stat().st_size} bytes): {ELEMENTS[0]} x {ELEMENTS[1]} S8R, {MODES} modes")
     return 0
 

@@ -20,6 +20,8 @@ its value and one line saying what is wrong.
 """
 from __future__ import annotations
 
+import shutil
+import subprocess
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +31,7 @@ import numpy as np
 from ..core.errors import InputError
 
 __all__ = ["ShellModes", "ELEMENT_KINDS", "read_frd", "read_neutral", "write_neutral", "read_shell_modes",
-           "write_plate_deck", "linear_triangles", "element_edges", "MESH_SUFFIXES"]
+           "write_plate_deck", "run_calculix", "linear_triangles", "element_edges", "MESH_SUFFIXES"]
 
 #: Element kinds a shell mesh may hold: kind -> nodes per element (corners counter-clockwise, then the
 #: mid-side nodes of edges 1-2, 2-3, ...: CalculiX's and VTK's order, the same).
@@ -514,3 +516,19 @@ def write_plate_deck(path, length_x, length_y, thickness, density, youngs_modulu
             "*DENSITY", f"{density:.15g}", "*SHELL SECTION, ELSET=PLATE, MATERIAL=PLATE", f"{thickness:.15g}",
             "*STEP", "*FREQUENCY", f"{int(n_modes)}", "*NODE FILE, OUTPUT=2D", "U", "*END STEP"]
     Path(path).write_text("\n".join(out) + "\n")
+
+
+#: Longest a CalculiX run may take, s (a 100-mode 32 x 32 S8R model takes seconds).
+CALCULIX_TIMEOUT = 600.0
+
+
+def run_calculix(deck) -> Path:
+    """Solve the CalculiX input deck ``deck`` (``NAME.inp``) with ``ccx NAME`` in its folder, and return its
+    result ``NAME.frd`` beside it.  ``FileNotFoundError`` where ``ccx`` is not on PATH (Debian:
+    ``apt-get install calculix-ccx``); ``subprocess.CalledProcessError`` where it fails."""
+    deck = Path(deck)
+    ccx = shutil.which("ccx")
+    if ccx is None:
+        raise FileNotFoundError("ccx (CalculiX) is not on PATH: apt-get install calculix-ccx")
+    subprocess.run([ccx, deck.stem], cwd=deck.parent, check=True, capture_output=True, timeout=CALCULIX_TIMEOUT)
+    return deck.with_suffix(".frd")

@@ -9,7 +9,6 @@ import contextlib
 import functools
 import math
 from pathlib import Path
-
 from typing import NamedTuple
 
 import numpy as np
@@ -30,6 +29,7 @@ from ..bodies.truss import kernel_table
 from ..observables.channels import channel_names, outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
+
 
 class StepCarry(NamedTuple):
     """What a trig solver's steps carry from one to the next besides ``t`` and ``y`` (replaced, not edited, by
@@ -223,8 +223,8 @@ class ConstrainedTrig(OdeSolver):
                                    np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
                                    np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
         d = c.controller
-        ctl = kernel.Control(d is not None, *((float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force)) if d is not None
-                                              else (0.0,) * 4), c.load is not None, c.prescribed is not None)
+        gains = (0.0,) * 4 if d is None else (float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force))
+        ctl = kernel.Control(d is not None, *gains, c.load is not None, c.prescribed is not None)
         tol = kernel.Tolerances(POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
                                 MATERIAL_TOL, DRIVE_FORCE_TOL)
         lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)

@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tricontact.sim import build_model, load_scene
-from tricontact.sim.bodies.mesh_files import LINEAR_SPLIT, read_shell_modes
+from tricontact.sim.bodies.mesh_files import LINEAR_SPLIT, read_shell_modes, run_calculix
 
 from .conftest import wait_until
 
@@ -49,14 +48,13 @@ MESH_Z = """([nv, ni]) => { const m = window.__viserMutable; if (!m || !m.scene)
 def fe_scene(tmp_path, monkeypatch):
     """The example's scene on the modes CalculiX computes from its deck, in a folder of this test's own (the
     example's plate.frd is made by examples/08_fe_plate_calculix.py, not kept in the repository)."""
-    ccx = shutil.which("ccx")
-    if ccx is None:
+    if shutil.which("ccx") is None:
         if os.environ.get("TRICONTACT_REQUIRE_CCX"):
             pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
         pytest.skip("CalculiX (ccx) is not installed (CI installs it: apt-get install calculix-ccx)")
     for name in ("plate.inp", "scene.toml"):
         shutil.copy(EXAMPLE / name, tmp_path / name)
-    subprocess.run([ccx, "plate"], cwd=tmp_path, check=True, capture_output=True, timeout=120)
+    run_calculix(tmp_path / "plate.inp")
     monkeypatch.setenv("TRICONTACT_CACHE_DIR", str(tmp_path / "cache"))
     return load_scene(tmp_path / "scene.toml")       # its plate.frd found beside it
 

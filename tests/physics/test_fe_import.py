@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import warnings
 from pathlib import Path
 
@@ -18,7 +17,8 @@ import pytest
 from tricontact.sim import SceneError, build_model, load_scene, run
 from tricontact.sim.bodies.basis import SimplySupportedPlate, select_plate_modes
 from tricontact.sim.bodies.fe_plate import canonical_modes
-from tricontact.sim.bodies.mesh_files import ShellModes, read_frd, read_shell_modes, write_neutral, write_plate_deck
+from tricontact.sim.bodies.mesh_files import (ShellModes, read_frd, read_shell_modes, run_calculix, write_neutral,
+                                             write_plate_deck)
 from tricontact.sim.bodies.mesh_modes import CANONICAL_RTOL, MeshField, load_mesh_modes, shell_shape
 
 #: The paper's plate: a, b, h, mu, E, nu (sim/scenes/paper.toml).
@@ -47,8 +47,7 @@ def _ccx(folder: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> 
     if CCX is None:
         pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
     write_plate_deck(folder / f"{name}.inp", *PAPER, elements, n_modes, kind=kind, jitter=jitter)
-    subprocess.run([CCX, name], cwd=folder, check=True, capture_output=True, timeout=120)
-    return folder / f"{name}.frd"
+    return run_calculix(folder / f"{name}.inp")
 
 
 @pytest.fixture(scope="module")
@@ -210,8 +209,7 @@ def test_bad_files_are_refused_in_one_line_naming_the_file(models, tmp_path):
     three_d = tmp_path / "solid.inp"
     write_plate_deck(three_d, *PAPER, (2, 2), 2)
     _edit(three_d, three_d, "*NODE FILE, OUTPUT=2D", "*NODE FILE")
-    subprocess.run([CCX, "solid"], cwd=tmp_path, check=True, capture_output=True, timeout=60)
-    cases.append((tmp_path / "solid.frd", "OUTPUT=2D"))
+    cases.append((run_calculix(three_d), "OUTPUT=2D"))
     cases.append((small, "not the scene's plate"))          # against a wider plate, below
     for path, words in cases:
         over = {"plate.length_x": 30.0} if words == "not the scene's plate" else {}
