@@ -92,6 +92,8 @@ File format (``.npz``)
 ``mode_dofs`` (N, 4, NM) float
     Per node and mode: ``w, w_x, w_y, w_xy`` in m, 1, 1, 1/m per sqrt(kg) m of
     modal amplitude (the slopes are required: they are what Eq. 20 interpolates).
+    Modes that also move the face in its plane give (N, 3, 4, NM): the same four
+    for each of ``u_x, u_y, w`` (the mass check then sums all three components).
 ``frequencies`` (NM,) float
     Natural frequencies in rad/s.
 ``thickness``, ``density`` float
@@ -103,7 +105,7 @@ On loading, the modes must be mass-normalised with the BFS consistent mass of
 the file's mesh: ``max |Phi^T M Phi - I|`` below ``tolerance`` (default 1e-6),
 else :class:`tricontact.sim.core.errors.InputError` says so (they are not renormalised silently).
 
-Size: one module (~580 lines) because the element's shape functions are used by all of it -- the
+Size: one module (~660 lines) because the element's shape functions are used by all of it -- the
 modal analysis, the interpolation at the moving contacts, the canonical signs and the file
 format, whose ``mode_dofs`` are those shape functions' nodal values; split, each part would
 import the others' internals.
@@ -205,7 +207,8 @@ class PlateMaterial:
 
 
 class NodalPlateModes:
-    """Transverse plate modes given by nodal BFS DOFs, interpolated with the element's shape functions.
+    """Plate modes given by nodal BFS DOFs, interpolated with the element's shape functions: transverse
+    (``u = w e3``), or with in-plane components ``u_x``, ``u_y`` interpolated as ``w`` is.
 
     Parameters
     ----------
@@ -213,8 +216,10 @@ class NodalPlateModes:
         Material coordinates in m, a tensor-product grid from (0, 0).
     elements : (E, 4) int array
         Node indices, counter-clockwise from the lower-left corner.
-    mode_dofs : (N, 4, NM) array
-        ``w, w_x, w_y, w_xy`` per node and mode (mass-normalised).
+    mode_dofs : (N, 4, NM) or (N, 3, 4, NM) array
+        ``w, w_x, w_y, w_xy`` per node and mode (mass-normalised): transverse modes, ``u = w e3``; or the same
+        four per component ``u_x, u_y, w`` (modes that move the face in its plane too, read by
+        :attr:`in_plane_dofs`; the mass is then ``int mu h u_i . u_k dA`` over all three).
     frequencies : (NM,) array
         rad/s.
     thickness, density : float
@@ -249,12 +254,18 @@ class NodalPlateModes:
         elements = elements.astype(np.int64)
         mode_dofs = np.asarray(mode_dofs, dtype=float)
         n_nodes = nodes.shape[0]
+        #: The in-plane components' nodal DOFs (N, 2, 4, NM) (``u_x``, ``u_y``, each as ``w``), or None (transverse).
+        self.in_plane_dofs = None
+        if mode_dofs.ndim == 4 and mode_dofs.shape[:3] == (n_nodes, 3, 4):
+            self.in_plane_dofs = mode_dofs[:, :2].copy()
+            mode_dofs = mode_dofs[:, 2]
         if mode_dofs.ndim == 2 and mode_dofs.shape[0] == n_nodes:
             raise InputError(f"{source}.mode_dofs", mode_dofs.shape,
                              "missing slopes: nodal w only; need (N, 4, NM) = w, w_x, w_y, w_xy per node")
         if mode_dofs.ndim != 3 or mode_dofs.shape[0] != n_nodes:
             raise InputError(f"{source}.mode_dofs", mode_dofs.shape,
-                             f"must have shape (N, 4, NM) with N = {n_nodes} nodes")
+                             f"must have shape (N, 4, NM), or (N, 3, 4, NM) with the in-plane components, with "
+                             f"N = {n_nodes} nodes")
         if mode_dofs.shape[1] != 4:
             raise InputError(f"{source}.mode_dofs", mode_dofs.shape,
                              f"missing slopes: {mode_dofs.shape[1]} DOFs per node, need 4 "
@@ -355,13 +366,17 @@ class NodalPlateModes:
         return _assemble(self.elements, self.nodes.shape[0], mats)
 
     def _check_mass(self, tolerance):
-        phi = self.mode_dofs.reshape(-1, self.n_modes)
-        gram = phi.T @ (self.mass_matrix() @ phi)
+        M = self.mass_matrix()
+        gram = np.zeros((self.n_modes, self.n_modes))
+        for dofs in self.components():
+            phi = dofs.reshape(-1, self.n_modes)
+            gram += phi.T @ (M @ phi)
         dev = np.abs(gram - np.eye(self.n_modes))
         if dev.max() > tolerance:
             i, k = np.unravel_index(np.argmax(dev), dev.shape)
-            what = (f"int mu h w_{i + 1}^2 dA = {gram[i, i]:.6g}" if i == k
-                    else f"int mu h w_{i + 1} w_{k + 1} dA = {gram[i, k]:.3g}")
+            u = "w" if self.in_plane_dofs is None else "u"
+            what = (f"int mu h {u}_{i + 1}^2 dA = {gram[i, i]:.6g}" if i == k
+                    else f"int mu h {u}_{i + 1} {u}_{k + 1} dA = {gram[i, k]:.3g}")
             raise InputError(f"{self.source}.mode_dofs", what,
                              f"modes are not mass-normalised (max |Phi^T M Phi - I| = {dev.max():.3g} "
                              f"> {tolerance:g}, with mu = {self.density:g} kg/m^3, h = "
@@ -384,6 +399,21 @@ class NodalPlateModes:
         if self.youngs_modulus is not None:
             out.youngs_modulus = self.youngs_modulus * factor
         return out
+
+    @property
+    def in_plane(self) -> bool:
+        """Whether the modes move the face in its plane (:attr:`in_plane_dofs`), not only along its normal."""
+        return self.in_plane_dofs is not None
+
+    def components(self) -> list[np.ndarray]:
+        """The nodal DOFs (N, 4, NM) of each displacement component the modes have: ``[w]``, or
+        ``[u_x, u_y, w]``."""
+        return [self.mode_dofs] if self.in_plane_dofs is None else [*self.in_plane_dofs.transpose(1, 0, 2, 3),
+                                                                    self.mode_dofs]
+
+    def all_dofs(self) -> np.ndarray:
+        """The constructor's ``mode_dofs``: (N, 4, NM), or (N, 3, 4, NM) with the in-plane components."""
+        return self.mode_dofs if self.in_plane_dofs is None else np.stack(self.components(), axis=1)
 
     # -- ModalBasis ---------------------------------------------------------------------------
     @property
@@ -413,11 +443,13 @@ class NodalPlateModes:
         second derivatives are those of that element (see the module docstring).
         """
         e, s, t, hx, hy = self.locate(x, y)
-        dofs = self.mode_dofs[self.elements[e]]  # (P, 4 nodes, 4 dofs, NM)
         fns = shape_functions(s, t, hx, hy)
         out = np.zeros((6, e.size, 3, self.n_modes))
-        for j, N in enumerate(fns):
-            out[j, :, 2, :] = np.einsum("pnk,pnkm->pm", N, dofs)
+        comps = self.components()
+        for c, nodal in zip(range(3 - len(comps), 3), comps):
+            dofs = nodal[self.elements[e]]  # (P, 4 nodes, 4 dofs, NM)
+            for j, N in enumerate(fns):
+                out[j, :, c, :] = np.einsum("pnk,pnkm->pm", N, dofs)
         return ModalSample(*out)
 
     def rotation(self, sample: ModalSample) -> np.ndarray:
@@ -495,8 +527,7 @@ class FEPlate(NodalPlateModes):
         phi = np.zeros((4 * nodes.shape[0], n_extra))
         phi[free] = vec
         omega = np.sqrt(np.clip(lam, 0.0, None))
-        phi = _canonical(phi, omega, M, nodes, a, b, thickness, density, youngs_modulus, poisson_ratio,
-                         mu_h)
+        phi = phi @ _canonical(phi, omega, M, nodes, a, b, thickness, density, youngs_modulus, poisson_ratio, mu_h)
         self.n_elements = (nx, ny)
         super().__init__(nodes, elems, phi.reshape(nodes.shape[0], 4, n_extra)[:, :, :n_modes],
                          omega[:n_modes], thickness, density,
@@ -505,7 +536,9 @@ class FEPlate(NodalPlateModes):
 
 
 def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, rtol=CANONICAL_RTOL):
-    """Signs and equal-frequency rotations of the modes (module docstring, "Canonical eigenvectors")."""
+    """Signs and equal-frequency rotations of the modes (module docstring, "Canonical eigenvectors"): the
+    orthogonal ``T`` (NM, NM), block-diagonal over the groups, that makes ``phi @ T`` canonical (``phi`` the
+    nodal w DOFs (4 N, NM); an in-plane component's DOFs take the same ``T``)."""
     import warnings
 
     n = phi.shape[1]
@@ -523,14 +556,14 @@ def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, rtol=CANONICAL_RT
         if i == n or omega[i] - omega[i - 1] > tol_omega[i]:
             groups.append((start, i))
             start = i
-    out = phi.copy()
+    T = np.eye(n)
     tol_int = rtol * np.sqrt(a * b / mu_h)
     for i0, i1 in groups:
         g = slice(i0, i1)
         if i1 - i0 > 1:
             C = Mphi[:, g].T @ R[:, g]
             U, _, Vt = np.linalg.svd(C)
-            out[:, g] = phi[:, g] @ (U @ Vt)
+            T[g, g] = U @ Vt
             continue
         v = phi[:, i0]
         integral = one @ Mphi[:, i0] / mu_h
@@ -542,8 +575,8 @@ def _canonical(phi, omega, M, nodes, a, b, h, mu, E, nu, mu_h, rtol=CANONICAL_RT
         else:
             w = v[0::4]
             sgn = np.sign(w[np.argmax(np.abs(w))]) or 1.0
-        out[:, i0] = sgn * v
-    return out
+        T[i0, i0] = sgn
+    return T
 
 
 def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: float = 0.0,
@@ -561,11 +594,11 @@ def canonical_modes(basis: NodalPlateModes, n_modes: int | None = None, margin: 
     if not 1 <= n <= nm:
         raise InputError("plate.modes", n, f"the modes file {basis.source} holds {nm} modes")
     nodes = basis.nodes
-    phi = _canonical(basis.mode_dofs.reshape(-1, nm), np.asarray(basis.frequencies), basis.mass_matrix(), nodes,
-                     basis.length_x, basis.length_y, basis.thickness, basis.density,
-                     basis.youngs_modulus or 1.0, 0.3 if basis.poisson_ratio is None else basis.poisson_ratio,
-                     basis.density * basis.thickness, rtol)
-    return NodalPlateModes(nodes, basis.elements, phi.reshape(nodes.shape[0], 4, nm)[:, :, :n],
+    T = _canonical(basis.mode_dofs.reshape(-1, nm), np.asarray(basis.frequencies), basis.mass_matrix(), nodes,
+                   basis.length_x, basis.length_y, basis.thickness, basis.density,
+                   basis.youngs_modulus or 1.0, 0.3 if basis.poisson_ratio is None else basis.poisson_ratio,
+                   basis.density * basis.thickness, rtol)
+    return NodalPlateModes(nodes, basis.elements, (basis.all_dofs() @ T)[..., :n],
                            np.asarray(basis.frequencies)[:n], basis.thickness, basis.density,
                            labels=basis.labels[:n],
                            material=PlateMaterial(basis.youngs_modulus, basis.poisson_ratio, basis.boundary),
@@ -579,7 +612,7 @@ def save_modes_npz(path, basis: NodalPlateModes) -> None:
         extra["youngs_modulus"] = basis.youngs_modulus
     if basis.poisson_ratio is not None:
         extra["poisson_ratio"] = basis.poisson_ratio
-    np.savez(path, format=FORMAT, nodes=basis.nodes, elements=basis.elements, mode_dofs=basis.mode_dofs,
+    np.savez(path, format=FORMAT, nodes=basis.nodes, elements=basis.elements, mode_dofs=basis.all_dofs(),
              frequencies=np.asarray(basis.frequencies), thickness=basis.thickness, density=basis.density,
              boundary=basis.boundary, labels=np.array(basis.labels), **extra)
 

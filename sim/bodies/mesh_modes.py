@@ -25,18 +25,22 @@ Checks (:func:`check_shell`), each refusing the file in one line with
 5. the frequencies' unit: the highest mode's frequency within a factor :data:`FREQUENCY_UNIT_FACTOR`
    of Weyl's law for a plate of the scene's material, ``Omega_N ~ 4 pi N sqrt(D/(rho h)) / A``
    (the count of a plate's modes below Omega, whatever its edges), which catches Hz given as rad/s;
-6. (at the scene) every kept mode is a bending mode: the in-plane share of its modal mass below
-   :data:`IN_PLANE_TOLERANCE`.  A flat plate's bending modes have no in-plane displacement of the
-   mid-surface in linear theory, so the nodal grid's transverse modes ``u = w e3`` carry them.
+Transverse or not (at the scene): a flat plate's bending modes have no in-plane displacement of the
+mid-surface in linear theory, so where the in-plane share of every kept mode's modal mass is below
+:data:`IN_PLANE_NEGLIGIBLE` the modes are transverse, ``u = w e3``, and only ``w`` is kept.  Otherwise
+(a reference surface off the mid-surface, a deck with in-plane flexibility, membrane modes) all three
+components are kept, ``u_x`` and ``u_y`` resampled as ``w`` is, and the feet find their material points
+on the moving face (:class:`tricontact.sim.bodies.fe_plate.NodalPlateModes` with in-plane DOFs).
 
-Resampling (:func:`resample`): the L2 (mass-weighted least-squares) projection of each mode's ``w``,
-as the elements interpolate it, onto the BFS space of a uniform ``nx x ny`` grid: ``M c = int rho h
+Resampling (:func:`resample`): the L2 (mass-weighted least-squares) projection of each mode's ``w``
+(and of ``u_x``, ``u_y``), as the elements interpolate it, onto the BFS space of a uniform ``nx x ny`` grid: ``M c = int rho h
 N^T w_FE dA`` with the BFS consistent mass M, the right side by 4 x 4 Gauss points in each grid cell,
 where the mesh's elements are located and evaluated.  The BFS interpolant is C1: where the FE slopes
 jump at an element edge, the projection takes the least-squares compromise between the two sides
 (its slope there is neither side's but lies between them, to the projection's O(h^3) accuracy for
 smooth modes).  The projected modes are then made exactly mass-orthonormal under M by the symmetric
-(Lowdin) correction ``c (c^T M c)^(-1/2)``, the smallest change that does so.  The grid has the mesh's
+(Lowdin) correction ``c (c^T M c)^(-1/2)`` (:func:`orthonormal`; ``c^T M c`` summed over the kept
+components), the smallest change that does so.  The grid has the mesh's
 node spacing by default (``sqrt(a b / n)``).  The errors against the element interpolation (values
 and slopes, at the mesh's own Gauss points) go into the basis's ``import_report``.
 
@@ -58,7 +62,7 @@ from ..core.errors import InputError
 from .fe_plate import NodalPlateModes, shape_functions
 from .mesh_files import ShellModes, element_edges, linear_triangles, read_shell_modes
 
-__all__ = ["MeshField", "check_shell", "resample", "load_mesh_modes", "default_grid", "cache_dir",
+__all__ = ["MeshField", "check_shell", "resample", "orthonormal", "load_mesh_modes", "default_grid", "cache_dir",
            "CANONICAL_RTOL"]
 
 #: Largest distance of a node from the mesh's plane, relative to the plate's larger side.
@@ -69,8 +73,12 @@ SPAN_TOLERANCE = 1e-6
 #: displacements, the shell's rotary inertia (h^2/12 |grad w|^2) and a tool's own mass matrix
 #: (lumped, or the expanded bricks') all lie below it; a wrong unit or material lies far above.
 MASS_TOLERANCE = 5e-3
-#: Largest in-plane share of a kept mode's modal mass (the nodal grid's modes are transverse).
-IN_PLANE_TOLERANCE = 1e-3
+#: In-plane share of a mode's modal mass below which the modes are taken as transverse (``u = w e3``): their
+#: in-plane displacement is then below 1e-6 of the transverse one (1e-7 m at the paper's 0.3 m deflections, under
+#: the 1e-6 m the fast core is run to), while a flat plate's bending modes carry ~1e-26 (the reader's rounding).
+IN_PLANE_NEGLIGIBLE = 1e-12
+#: The cached table's keys of the modes with all three components (``mode_dofs`` + FULL, ...).
+FULL = "_3d"
 #: How far the highest frequency may lie from Weyl's law before its unit is doubted (a factor 2 pi
 #: separates Hz from rad/s; a plate's N-th mode lies within ~1.6 of Weyl's estimate once N >= 4).
 FREQUENCY_UNIT_FACTOR = 4.0
@@ -89,7 +97,7 @@ INSIDE_TOLERANCE = 1e-9
 #: integral on an antisymmetric mode.
 CANONICAL_RTOL = 1e-4
 #: Version of the cached table's layout and of the resampling; a change invalidates the cache.
-CACHE_VERSION = 5
+CACHE_VERSION = 6
 
 _G4, _W4 = np.polynomial.legendre.leggauss(4)
 _G4, _W4 = 0.5 * (_G4 + 1.0), 0.5 * _W4                       # on [0, 1]
@@ -373,12 +381,13 @@ def _grid(length_x, length_y, nx, ny):
     return xs, ys, nodes, np.column_stack([n0, n0 + 1, n0 + nx + 2, n0 + nx + 1])
 
 
-def resample(field: MeshField, length_x, length_y, thickness, density, grid):
-    """L2 projection of the mesh's ``w`` onto a BFS grid (module docstring), mass-orthonormal.
+def resample(field: MeshField, length_x, length_y, thickness, density, grid, components=(2,)):
+    """L2 projection of the mesh's displacement components ``components`` (0 u_x, 1 u_y, 2 w) onto a BFS grid
+    (module docstring), unnormalised.
 
-    Returns ``(nodes (N, 2), elements (E, 4), mode_dofs (N, 4, NM), loss)``: the grid, the nodal
-    ``w, w_x, w_y, w_xy`` per mode, and ``loss = max |c^T M c - I|`` of the projection before the Lowdin
-    correction.
+    Returns ``(nodes (N, 2), elements (E, 4), dofs (N, C, 4, NM), grams (C, NM, NM))``: the grid, the nodal
+    value, x- and y-slope and twist of each component per mode, and each component's share
+    ``c^T M c`` of the projected modes' Gram matrix (:func:`orthonormal` corrects them).
     """
     nx, ny = grid
     xs, ys, nodes, elems = _grid(length_x, length_y, nx, ny)
@@ -389,23 +398,33 @@ def resample(field: MeshField, length_x, length_y, thickness, density, grid):
     cx, cy = np.meshgrid(xs[:-1], ys[:-1], indexing="xy")              # cell e = i + nx j: lower-left corner
     pts = np.stack([cx.ravel()[:, None] + s * hx, cy.ravel()[:, None] + t * hy], axis=2).reshape(-1, 2)
     shell = field.shell
-    w = field.interpolate(pts, shell.modes[:, 2, :])[0].reshape(nx * ny, 16, -1)   # (cells, 16, NM)
-    nm = w.shape[2]
+    nm, nc = shell.n_modes, len(components)
+    u = field.interpolate(pts, shell.modes[:, list(components), :].reshape(-1, nc * nm))[0]
+    u = u.reshape(nx * ny, 16, nc * nm)                                 # (cells, 16, C NM)
     mu_h = density * thickness
-    rhs_e = mu_h * np.einsum("g,gnk,cgm->cnkm", wg, N, w)
-    rhs = np.zeros((nodes.shape[0], 4, nm))
+    rhs_e = mu_h * np.einsum("g,gnk,cgm->cnkm", wg, N, u)
+    rhs = np.zeros((nodes.shape[0], 4, nc * nm))
     np.add.at(rhs, elems, rhs_e)
     # The BFS mass is rho h (Mx kron My) with the 1-D Hermite masses (the shape functions are products):
     # the DOF (node i + (nx+1) j, kind (kx, ky)) is (2 i + kx, 2 j + ky) of the two 1-D spaces.
     mx, my = _hermite_mass(nx, hx), _hermite_mass(ny, hy)
-    R = _to_kron(rhs, nx, ny)                                          # (2(nx+1), 2(ny+1), NM)
+    R = _to_kron(rhs, nx, ny)                                          # (2(nx+1), 2(ny+1), C NM)
     C = np.einsum("ab,cd,bdm->acm", np.linalg.inv(mx), np.linalg.inv(my), R, optimize=True) / mu_h
     MC = mu_h * np.einsum("ab,cd,bdm->acm", mx, my, C, optimize=True)
-    gram = C.reshape(-1, nm).T @ MC.reshape(-1, nm)
-    loss = float(np.abs(gram - np.eye(nm)).max())
+    C, MC = C.reshape(-1, nc, nm), MC.reshape(-1, nc, nm)
+    grams = np.einsum("ncm,nck->cmk", C, MC)
+    dofs = _from_kron(C.reshape(C.shape[0], nc * nm), nx, ny).reshape(nodes.shape[0], 4, nc, nm)
+    return nodes, elems, dofs.transpose(0, 2, 1, 3), grams
+
+
+def orthonormal(dofs, grams):
+    """The projected modes ``dofs`` (N, C, 4, NM) made exactly mass-orthonormal by the symmetric (Lowdin)
+    correction ``c (c^T M c)^(-1/2)``, ``c^T M c`` the sum of the components' ``grams`` (C, NM, NM); with
+    ``loss = max |c^T M c - I|`` before it."""
+    gram = grams.sum(axis=0)
+    loss = float(np.abs(gram - np.eye(gram.shape[0])).max())
     lam, V = np.linalg.eigh(0.5 * (gram + gram.T))
-    c = _from_kron(C, nx, ny) @ ((V / np.sqrt(lam)) @ V.T)
-    return nodes, elems, c, loss
+    return dofs @ ((V / np.sqrt(lam)) @ V.T), loss
 
 
 def _hermite_mass(n, h):
@@ -431,21 +450,25 @@ def _from_kron(C, nx, ny):
 
 
 def interpolation_error(field: MeshField, basis: NodalPlateModes, density, thickness) -> dict:
-    """The resampled modes against the element interpolation at the mesh's own Gauss points.
+    """The resampled modes against the element interpolation at the mesh's own Gauss points, over the
+    components the basis has (w; or u_x, u_y, w).
 
-    ``value`` (NM,): ``sqrt(int rho h (w_grid - w_FE)^2 dA)`` (a mass-normalised mode has norm 1);
-    ``slope`` (NM,): ``|grad w_grid - grad w_FE|`` over ``|grad w_FE|``, both L2 over the plate.
+    ``value`` (NM,): ``sqrt(int rho h |u_grid - u_FE|^2 dA)`` (a mass-normalised mode has norm 1);
+    ``slope`` (NM,): ``|grad u_grid - grad u_FE|`` over ``|grad u_FE|``, both L2 over the plate.
     """
     shell, mu_h = field.shell, density * thickness
+    comps = [0, 1, 2] if basis.in_plane else [2]
+    nm = shell.n_modes
     num_v = num_s = den_s = 0.0
     for kind, conn, _, pts, w in field.gauss_points():
-        fe, gfe = field.interpolate(pts, shell.modes[:, 2, :])
+        fe, gfe = field.interpolate(pts, shell.modes[:, comps, :].reshape(-1, len(comps) * nm))
+        fe, gfe = fe.reshape(-1, len(comps), nm), gfe.reshape(-1, 2, len(comps), nm)
         smp = basis.evaluate(pts[:, 0], pts[:, 1])
-        dv = smp.u[:, 2] - fe
-        ds = np.stack([smp.ux[:, 2], smp.uy[:, 2]], axis=1) - gfe
-        num_v = num_v + mu_h * np.einsum("q,qm->m", w, dv**2)
-        num_s = num_s + mu_h * np.einsum("q,qdm->m", w, ds**2)
-        den_s = den_s + mu_h * np.einsum("q,qdm->m", w, gfe**2)
+        dv = smp.u[:, comps] - fe
+        ds = np.stack([smp.ux[:, comps], smp.uy[:, comps]], axis=1) - gfe
+        num_v = num_v + mu_h * np.einsum("q,qcm->m", w, dv**2)
+        num_s = num_s + mu_h * np.einsum("q,qdcm->m", w, ds**2)
+        den_s = den_s + mu_h * np.einsum("q,qdcm->m", w, gfe**2)
     return {"value": np.sqrt(num_v), "slope": np.sqrt(num_s / np.maximum(den_s, 1e-300))}
 
 
@@ -520,17 +543,24 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
         info = check_shell(shell, *material)
         field = info["field"]
         g = default_grid(shell, length_x, length_y) if grid is None else tuple(int(v) for v in grid)
-        nodes, elems, dofs, loss = resample(field, length_x, length_y, thickness, density, g)
-        basis = NodalPlateModes(nodes, elems, dofs, shell.frequencies, thickness, density, source=str(path),
-                                margin=margin)
-        err = interpolation_error(field, basis, density, thickness)
-        table = {"nodes": nodes, "elements": elems, "mode_dofs": dofs, "frequencies": shell.frequencies,
+        table = {"nodes": None, "elements": None, "frequencies": shell.frequencies,
                  "grid": np.array(g), "mesh_nodes": np.array(shell.nodes.shape[0]),
                  "gram_error": np.array(np.abs(info["gram"] - np.eye(shell.n_modes)).max()),
-                 "projection_loss": np.array(loss), "value_error": err["value"], "slope_error": err["slope"],
                  "in_plane": info["in_plane"], "mass": np.array(info["mass"]),
                  "surface_nodes": np.ascontiguousarray(shell.nodes[:, :2]),
                  "surface_triangles": linear_triangles(shell.blocks), "surface_edges": element_edges(shell.blocks)}
+        # Both variants where a mode has an in-plane part (the scene's kept modes choose), else the transverse one.
+        comps = (0, 1, 2) if info["in_plane"].max() > IN_PLANE_NEGLIGIBLE else (2,)
+        table["nodes"], table["elements"], raw, grams = resample(field, length_x, length_y, thickness, density, g,
+                                                                 comps)
+        variants = [("", [len(comps) - 1])] + ([(FULL, [0, 1, 2])] if len(comps) == 3 else [])
+        for suffix, keep in variants:
+            dofs, loss = orthonormal(raw[:, keep], grams[keep])
+            variant = NodalPlateModes(table["nodes"], table["elements"], dofs if len(keep) == 3 else dofs[:, 0],
+                                      shell.frequencies, thickness, density, source=str(path), margin=margin)
+            err = interpolation_error(field, variant, density, thickness)
+            table.update({"mode_dofs" + suffix: variant.all_dofs(), "projection_loss" + suffix: np.array(loss),
+                          "value_error" + suffix: err["value"], "slope_error" + suffix: err["slope"]})
         cached = False
         if store is not None:
             try:
@@ -541,21 +571,15 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
             except OSError:
                 pass                                   # an unwritable cache: the import still works
     else:
-        cached, basis = True, None
+        cached = True
     inplane = table["in_plane"]
     n = inplane.size if n_modes is None else min(int(n_modes), inplane.size)
-    worst = int(np.argmax(inplane[:n]))
-    if inplane[worst] > IN_PLANE_TOLERANCE:
-        raise InputError("plate.mode_file", str(path),
-                         f"its mode {worst + 1} is not a bending mode (in-plane share of its modal mass "
-                         f"{inplane[worst]:.3g} > {IN_PLANE_TOLERANCE:g}); keep plate.modes below {worst + 1}")
-    if basis is None:
-        basis = NodalPlateModes(table["nodes"], table["elements"], table["mode_dofs"], table["frequencies"],
-                                thickness, density, source=str(path), margin=margin)
-    out = basis
+    key = FULL if inplane[:n].max() > IN_PLANE_NEGLIGIBLE else ""
+    out = NodalPlateModes(table["nodes"], table["elements"], table["mode_dofs" + key], table["frequencies"],
+                          thickness, density, source=str(path), margin=margin)
     out.import_report = {"grid": tuple(int(v) for v in table["grid"]), "nodes": int(table["mesh_nodes"]),
-                         "gram_error": float(table["gram_error"]), "projection_loss": float(table["projection_loss"]),
-                         "value_error": table["value_error"], "slope_error": table["slope_error"],
+                         "gram_error": float(table["gram_error"]), "projection_loss": float(table["projection_loss" + key]),
+                         "value_error": table["value_error" + key], "slope_error": table["slope_error" + key],
                          "in_plane": inplane, "mass": str(table["mass"]), "cached": cached}
     out.surface_mesh = (table["surface_nodes"], table["surface_triangles"], table["surface_edges"])
     return out

@@ -112,6 +112,9 @@ def plate_from_file(scene) -> NodalPlateModes:
                          f"not the scene's plate {p.length_x:g} x {p.length_y:g} m")
     hx, hy = raw.element_sizes()
     out = canonical_modes(raw, p.modes, margin=float(max(hx.max(), hy.max())), rtol=MESH_RTOL if mesh else FE_RTOL)
+    if out.in_plane and scene.cart.modes > 0 and scene.cart.frame == "mean":
+        raise SceneError("plate.mode_file", p.mode_file, "its modes move the face in its plane, which the flexible "
+                         "cart in its mean axes (cart.frame = \"mean\") does not model: use cart.frame = \"deck\"")
     if p.youngs_modulus != reference:
         out = out.stiffened(p.youngs_modulus / reference)
     out.surface_mesh = getattr(raw, "surface_mesh", None)      # a tool's own mesh, for the viewer

@@ -198,24 +198,29 @@ class ConstrainedTrig(OdeSolver):
         z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
         sines = kernel.Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1)))
         nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
-                             np.zeros((1, 4, 1)), np.zeros((4, 4)))
+                             np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4)))
         truss = kernel.Truss(np.zeros((1, 6)), zi, z)
         if c.sine_tables:       # the analytic plate's harmonics
             kind = kernel.KIND_SINES
             sines = kernel.Sines(f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64),
                                  f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
                                  np.empty((4, 3, max(c.hx.size, c.hy.size))))
-        elif c.transverse:      # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
+        elif c.nodal:           # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
             kind = kernel.KIND_NODAL
-            dofs = np.concatenate([basis.mode_dofs, np.zeros(basis.mode_dofs.shape[:2] + (c.n_cart,))], axis=2)
-            nodal = kernel.Nodal(f(basis.xs, dtype=float), f(basis.ys, dtype=float), f(basis.cell, dtype=np.int64),
-                                 f(basis.elements, dtype=np.int64), f(dofs, dtype=float), np.empty((4, 4)))
+            plate = getattr(basis, "plate", basis)
+
+            def cart_padded(a):
+                return f(np.concatenate([a, np.zeros(a.shape[:-1] + (c.n_cart,))], axis=-1), dtype=float)
+            membrane = (np.zeros((1, 2, 4, 1)) if plate.in_plane_dofs is None else cart_padded(plate.in_plane_dofs))
+            nodal = kernel.Nodal(f(plate.xs, dtype=float), f(plate.ys, dtype=float), f(plate.cell, dtype=np.int64),
+                                 f(plate.elements, dtype=np.int64), cart_padded(plate.mode_dofs), membrane,
+                                 np.empty((4, 4)))
         else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
             kind = kernel.KIND_TRUSS
             tb, fam = kernel_table(basis)
             truss = kernel.Truss(f(tb), f(fam, dtype=np.int64), np.array([0.5 * basis.length_y, basis.axis_depth]))
         cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
-        body = kernel.Body(kind, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart), cart_feet,
+        body = kernel.Body(kind, not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart), cart_feet,
                            sines, nodal, truss)
 
         def material():

@@ -61,11 +61,11 @@ and Wanner, Sec. V.3.2), whose long steps need the tighter Newton stop :data:`VE
 Beyond the transverse plate:
 
 * **Bodies whose modes move the face in its plane** (the truss: bending's axial shortening ``-d w'``,
-  torsion's sideways ``-d theta``): a foot's material point P solves ``P + u_xy(P) eta = F_xy``
+  torsion's sideways ``-d theta``; a mode file's in-plane components, ``u_x``, ``u_y``): a foot's material point P solves ``P + u_xy(P) eta = F_xy``
   (:func:`tricontact.sim.integrators.trig_kernel.points._material`, Newton with the in-plane tangents ``A = I + [u_x eta, u_y eta]_xy``),
   the rails read ``P.y = y_r`` and the surface ``F.z = u_z(P) eta``; implicit differentiation gives a
   row's foot direction ``d = (A^-T e_y, 0)`` or ``(-A^-T (w_x, w_y), 1)`` and its modal part
-  ``-d . U(P)`` (:func:`tricontact.sim.integrators.trig_kernel.points._truss_rows`), the rows above when u_xy = 0.  ``xi`` are the
+  ``-d . U(P)`` (:func:`tricontact.sim.integrators.trig_kernel.points._in_plane_rows`), the rows above when u_xy = 0.  ``xi`` are the
   material points and ``xi_dot = A^-1 (F_dot_xy - u_xy eta_dot)`` (:func:`tricontact.sim.integrators.trig_kernel.points._foot_rates`).
 * **Modal damping** ``eta'' + c eta' + Omega^2 eta = Fe`` (c = 2 zeta Omega): the same variation of
   constants with the damped propagator (:func:`damped_weights`); ``eta_1'`` then weighs eta_dot by
@@ -120,6 +120,7 @@ import numpy as np
 from ..bodies.drive import prescribed_drive
 from ..core.rotations import cross
 from ..bodies.basis import SimplySupportedPlate
+from ..bodies.fe_plate import NodalPlateModes
 from ..scenes.methods import TRANSVERSE_BASES
 from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
@@ -288,8 +289,11 @@ class TrigCore:
         plate = getattr(basis, "plate", basis)   # a flexible cart's modes come after the plate's (WithCartModes)
         self.sine_tables = isinstance(plate, SimplySupportedPlate)
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
-        #: otherwise (the truss) a foot's material point solves ``P + u_xy(P) eta = F_xy`` (:meth:`material_points`).
-        self.transverse = model.scene.plate.basis in TRANSVERSE_BASES
+        #: otherwise (the truss, a mode file with in-plane components) a foot's material point solves
+        #: ``P + u_xy(P) eta = F_xy`` (:meth:`material_points`).
+        self.transverse = model.scene.plate.basis in TRANSVERSE_BASES and not getattr(plate, "in_plane", False)
+        #: Nodal BFS modes (an FE plate, a mode file; :class:`tricontact.sim.bodies.fe_plate.NodalPlateModes`).
+        self.nodal = isinstance(plate, NodalPlateModes)
         self.basis = basis
         #: A flexible cart in its mean axes (:func:`tricontact.sim.bodies.flexible_cart.mean_axes`): its free-free
         #: modes' displacements at the feet (3, 3, NM), b2, zero in the plate's columns, or None (a rigid cart).

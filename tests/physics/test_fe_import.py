@@ -185,8 +185,6 @@ def test_bad_files_are_refused_in_one_line_naming_the_file(models, tmp_path):
     shell, paper = read_frd(small), read_frd(models["paper"])
     text = small.read_text()
     rot = np.array([[1, 0, 0], [0, np.cos(0.3), -np.sin(0.3)], [0, np.sin(0.3), np.cos(0.3)]])
-    inplane = shell.modes.copy()
-    inplane[:, 0, 0] = inplane[:, 2, 0] = shell.modes[:, 2, 0] * np.sqrt(0.5)     # half its mass in-plane
     bumpy = shell.nodes.copy()
     bumpy[10, 2] = 0.05
     cases = [
@@ -203,7 +201,6 @@ def test_bad_files_are_refused_in_one_line_naming_the_file(models, tmp_path):
         (_neutral(tmp_path, shell, "tilted.vtu", nodes=shell.nodes @ rot.T), "tilted"),
         (_neutral(tmp_path, shell, "bumpy.vtu", nodes=bumpy), "is not plane"),
         (_neutral(tmp_path, shell, "hole.vtu", blocks=(("quad8", shell.blocks[0][1][1:]),)), "not cover the plate"),
-        (_neutral(tmp_path, shell, "membrane.vtu", modes=inplane), "not a bending mode"),
     ]
     (tmp_path / "nomodes.frd").write_text(text[:text.index("    1PSTEP")] + "9999\n")
     three_d = tmp_path / "solid.inp"
@@ -213,8 +210,6 @@ def test_bad_files_are_refused_in_one_line_naming_the_file(models, tmp_path):
     cases.append((small, "not the scene's plate"))          # against a wider plate, below
     for path, words in cases:
         over = {"plate.length_x": 30.0} if words == "not the scene's plate" else {}
-        if words == "not a bending mode":
-            over = {"plate.modes": 2}
         with pytest.raises(SceneError) as info, warnings.catch_warnings():
             warnings.simplefilter("ignore")
             build_model(_scene(path, **over))

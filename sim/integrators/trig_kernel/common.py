@@ -95,16 +95,19 @@ Base = namedtuple("Base", ("on", "law", "A", "E", "K", "kmask", "Ib", "moments",
 #: (NM,), wavenumbers ``kx``, ``ky`` (NM,) 1/m, ``tab`` (4, 1, max(I, K)) scratch.
 Sines = namedtuple("Sines", ("hx", "hy", "ii", "kk", "kx", "ky", "tab"))
 #: Nodal BFS modes on a tensor grid ``xs`` (NX,), ``ys`` (NY,) m: ``cell`` (NX - 1, NY - 1) -> element,
-#: ``elements`` (E, 4) corners, ``dofs`` (N, 4, NM) nodal values; ``hv`` (4, 4) scratch.
-Nodal = namedtuple("Nodal", ("xs", "ys", "cell", "elements", "dofs", "hv"))
+#: ``elements`` (E, 4) corners, ``dofs`` (N, 4, NM) nodal values of w, ``in_plane`` (N, 2, 4, NM) those of u_x,
+#: u_y (a placeholder (1, 2, 4, 1) for transverse modes); ``hv`` (4, 4) scratch.
+Nodal = namedtuple("Nodal", ("xs", "ys", "cell", "elements", "dofs", "in_plane", "hv"))
 #: The truss's modes: ``tb`` (NM, 6) (:data:`_TB_B` ...), family ``fam`` (NM,), ``geo`` (2,) m: the face's half
 #: width and the axis depth.
 Truss = namedtuple("Truss", ("tb", "fam", "geo"))
-#: The body and the cart: ``kind`` (:data:`KIND_SINES` ...), the feet ``s`` (3, 3) m in b2 from the mass centre,
-#: the rails' ``yr`` m, the modes' scale ``amp`` (NM,), planar contact, a flexible cart's ``n_cart`` modes (the
-#: last of the NM) with shapes at the feet ``cps`` (3, 3, NM) in b2, and the kind's tables (placeholders of size 1
-#: for the other kinds).
-Body = namedtuple("Body", ("kind", "s", "yr", "amp", "planar", "n_cart", "cps", "sines", "nodal", "truss"))
+#: The body and the cart: ``kind`` (:data:`KIND_SINES` ...), whether its modes move the face ``in_plane`` (the
+#: truss, a mode file's in-plane components: material points, every row with a modal part), the feet ``s`` (3, 3)
+#: m in b2 from the mass centre, the rails' ``yr`` m, the modes' scale ``amp`` (NM,), planar contact, a flexible
+#: cart's ``n_cart`` modes (the last of the NM) with shapes at the feet ``cps`` (3, 3, NM) in b2, and the kind's
+#: tables (placeholders of size 1 for the other kinds).
+Body = namedtuple("Body", ("kind", "in_plane", "s", "yr", "amp", "planar", "n_cart", "cps", "sines", "nodal",
+                           "truss"))
 #: A material-point solve (:func:`_material`) and the shapes at K = 3 points: ``P`` (3, 2) m, the feet and modes
 #: of the last solve ``F_last`` (3, 3), ``eta_last`` (NM,), ``has`` (1,), the tangents ``A`` (3, 2, 2), shapes
 #: and slopes ``U``, ``UX``, ``UY`` (3, 3, NM), ``ae = amp eta`` (NM,), residual ``res`` (3, 2).
@@ -160,8 +163,7 @@ WEIGHT_NAMES = ("cos", "msin", "sin_over", "qa", "qb", "pa", "pb", "cos_d")
 #: The flat state's blocks in the offset vector ``lay`` (:meth:`tricontact.sim.core.state.InertialLayout.slices`).
 LAYOUT = ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot")
 _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
-#: The body kinds of :func:`_shapes_at`: the analytic plate's sine tables, nodal BFS modes (FE, file), and the
-#: truss (modes with in-plane components: material points, every row with a modal part).
+#: The body kinds of :func:`_shapes_at`: the analytic plate's sine tables, nodal BFS modes (FE, file), the truss.
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
 #: Rows of the base frame ``Base.frame`` (5, 3) of :func:`_base_state`: a0, omega, alpha, v0 (b1), scratch.
 _BS_A0, _BS_OM, _BS_AL, _BS_V0, _BS_TMP = 0, 1, 2, 3, 4

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .common import (_body_to_space, _BS_A0, _BS_AL, _BS_OM, _BS_TMP, _BS_V0, _jit, KIND_TRUSS, _mat3, _mat3_bt,
+from .common import (_body_to_space, _BS_A0, _BS_AL, _BS_OM, _BS_TMP, _BS_V0, _jit, _mat3, _mat3_bt,
                      _rotation)
 from .points import _foot_rates, _material, _shapes_at
 
@@ -30,7 +30,7 @@ def _drive_force(sys, ref, st, om, mat, lever, out):
             r[k, i] = body.s[k, 0] * R[i, 0] + body.s[k, 1] * R[i, 1] + body.s[k, 2] * R[i, 2]
             F[k, i] = x[i] + r[k, i]
     P, A, U, UX, ae = mat.P, mat.A, mat.U, mat.UX, mat.ae
-    if body.kind == KIND_TRUSS:
+    if body.in_plane:
         _material(F, st.eta, body, sys.tol, sys.lim, mat)
     else:                                       # u_xy = 0: A1 = (F_A.x, y_r), A = I
         P[0, 0], P[0, 1] = F[0, 0], body.yr

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .common import (_DRIVE_ROW, _jit, KIND_NODAL, KIND_SINES, KIND_TRUSS, _NR, _row_foot, _SURFACE, _TB_B, _TB_BL,
+from .common import (_DRIVE_ROW, _jit, KIND_NODAL, KIND_SINES, _NR, _row_foot, _SURFACE, _TB_B, _TB_BL,
                      _TB_DEN, _TB_NORM, _TB_NUM, _TB_SIGMA)
 
 
@@ -83,9 +83,12 @@ def _sines_points(sines, P, n_points, U, UX, UY):
 @_jit
 def _nodal_points(nodal, P, n_points, U, UX, UY):
     """Nodal BFS modes (``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``) at the points ``P[:n_points]``
-    (K, 2) m into the z component of ``U``, ``UX``, ``UY`` (K, 3, NM): the grid element holding each point, the
-    Hermite products of its local coordinates and the nodal values (w, w_x, w_y, w_xy per node)."""
-    xs, ys, cell, elements, dofs, hv = nodal
+    (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM): the grid element holding each point, the Hermite products of its
+    local coordinates and the nodal values (w, w_x, w_y, w_xy per node) of w into the z component, and of u_x, u_y
+    into the others where the modes have them (``nodal.in_plane``; else those stay zero)."""
+    xs, ys, cell, elements, dofs, membrane, hv = nodal
+    nm = dofs.shape[2]
+    lo = 0 if membrane.shape[0] == dofs.shape[0] else 2     # the first component the modes have
     for k in range(n_points):
         x, y = P[k, 0], P[k, 1]
         i = min(max(np.searchsorted(xs, x, side="right") - 1, 0), xs.size - 2)
@@ -94,8 +97,9 @@ def _nodal_points(nodal, P, n_points, U, UX, UY):
         _hermite((x - xs[i]) / hx, hx, hv[0], hv[1])
         _hermite((y - ys[j]) / hy, hy, hv[2], hv[3])
         e = cell[i, j]
-        for n in range(dofs.shape[2]):
-            U[k, 2, n] = UX[k, 2, n] = UY[k, 2, n] = 0.0
+        for c in range(lo, 3):
+            for n in range(nm):
+                U[k, c, n] = UX[k, c, n] = UY[k, c, n] = 0.0
         for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
             cx = 1 if (c == 1 or c == 2) else 0
             cy = 1 if c >= 2 else 0
@@ -103,11 +107,17 @@ def _nodal_points(nodal, P, n_points, U, UX, UY):
             for q in range(4):                  # dofs w, w_x, w_y, w_xy
                 ax, ay = 2 * cx + (q & 1), 2 * cy + (q >> 1)
                 nv, nx_, ny_ = hv[0, ax] * hv[2, ay], hv[1, ax] * hv[2, ay], hv[0, ax] * hv[3, ay]
-                for n in range(dofs.shape[2]):
+                for n in range(nm):
                     dn = dofs[node, q, n]
                     U[k, 2, n] += nv * dn
                     UX[k, 2, n] += nx_ * dn
                     UY[k, 2, n] += ny_ * dn
+                for comp in range(lo, 2):       # u_x, u_y
+                    for n in range(nm):
+                        dn = membrane[node, comp, q, n]
+                        U[k, comp, n] += nv * dn
+                        UX[k, comp, n] += nx_ * dn
+                        UY[k, comp, n] += ny_ * dn
 
 
 @_jit
@@ -188,8 +198,9 @@ def _material(F, eta, body, tol, lim, mat):
 
 
 @_jit
-def _truss_rows(F, eta, body, tol, lim, prescribed, mat, g, G):
-    """The truss's rows (bodies with in-plane mode components, trig_core's module docstring): values ``g`` (nr,)
+def _in_plane_rows(F, eta, body, tol, lim, prescribed, mat, g, G):
+    """The rows of a body whose modes move its face in its plane (the truss, a mode file's in-plane components;
+    trig_core's module docstring): values ``g`` (nr,)
     and foot directions and modal parts (``G[:, :3]``, ``G[:, 6:]``) from the material points (:func:`_material`):
     rail ``d = (A^-T e_y, 0)``, surface ``d = (-A^-T (w_x, w_y), 1)``, modal part ``-d . U(P)`` scaled by ``amp``."""
     _material(F, eta, body, tol, lim, mat)
@@ -274,8 +285,8 @@ def _rows(st, body, tol, lim, prescribed, mat, g, G):
         for i in range(3):
             r[k, i] = s0 * R[i, 0] + s1 * R[i, 1] + s2 * R[i, 2]
             F[k, i] = x[i] + r[k, i]
-    if body.kind == KIND_TRUSS:
-        _truss_rows(F, eta, body, tol, lim, prescribed, mat, g, G)
+    if body.in_plane:
+        _in_plane_rows(F, eta, body, tol, lim, prescribed, mat, g, G)
     else:
         _transverse_rows(F, eta, body, prescribed, mat, g, G)
     for row in range(_NR):                      # r_k x d

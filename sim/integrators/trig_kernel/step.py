@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .common import (_body_to_space, Buffers, _DRIVE_ROW, _ETA, _ETA_DOT, Flow, Forces, _G_POOL, _jit, KIND_TRUSS,
+from .common import (_body_to_space, Buffers, _DRIVE_ROW, _ETA, _ETA_DOT, Flow, Forces, _G_POOL, _jit,
                      LEFT_PLATE, _mat3, _mat3_bt, NEWTON, Newton, Node, NON_FINITE, _NR, OK, _OMEGA, _QUAT,
                      _quat_matrix, _rotation, State, _SURFACE, _turn_quat, _V, _vec3, _X, _XI, _XI_DOT)
 from .points import _foot_rates, _rows
@@ -298,7 +298,7 @@ def _step(sys, h, W, ref, bt, a, b, Gs, slots, lam, ws):
     i0, cur, sa, sb = slots
     body, ctl, tol, lim, m, Ib_inv = sys.body, sys.ctl, sys.tol, sys.lim, sys.m, sys.Ib_inv
     fl, fo, nw, mat, lever = ws.flow, ws.forces, ws.newton, sys.mat, ws.node.lever
-    every = body.kind == KIND_TRUSS or body.n_cart > 0     # every row has a modal part
+    every = body.in_plane or body.n_cart > 0     # every row has a modal part
     m0 = 0 if every else _SURFACE               # the rows with a modal part: m0 .. m1 - 1
     m1 = _NR if every else _DRIVE_ROW
     applied = ctl.drive or sys.base.on or ctl.load
@@ -413,7 +413,7 @@ def _pack(st, sys, y):
         y[lay[_ETA] + n] = st.eta[n]
         y[lay[_ETA_DOT] + n] = eta_dot[n]
     o, d = lay[_XI], lay[_XI_DOT]
-    if body.kind == KIND_TRUSS:
+    if body.in_plane:
         P, mat, amp = sys.mat.P, sys.mat, body.amp
         y[o], y[o + 1], y[o + 2], y[o + 3] = P[0, 0], P[1, 0], P[2, 0], P[2, 1]
         y[d] = _foot_rates(v, om, st.r, eta_dot, amp, mat, 0)[0]
