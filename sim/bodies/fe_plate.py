@@ -277,7 +277,8 @@ class NodalPlateModes:
         if frequencies.shape != (n_modes,):
             raise InputError(f"{source}.frequencies", frequencies.shape,
                              f"must have shape ({n_modes},), one per mode in mode_dofs")
-        for name, arr in (("nodes", nodes), ("mode_dofs", mode_dofs), ("frequencies", frequencies)):
+        in_plane = () if self.in_plane_dofs is None else (("mode_dofs", self.in_plane_dofs),)
+        for name, arr in (("nodes", nodes), ("mode_dofs", mode_dofs), *in_plane, ("frequencies", frequencies)):
             bad = ~np.isfinite(arr)
             if bad.any():
                 raise InputError(f"{source}.{name}", f"{int(bad.sum())} non-finite entries",

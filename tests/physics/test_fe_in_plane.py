@@ -167,3 +167,21 @@ def test_the_flexible_cart_in_its_mean_axes_refuses_in_plane_modes_by_name(offse
     with pytest.raises(SceneError) as info:
         build_model(load_scene("paper-flexible-cart", {"plate.basis": "file", "plate.mode_file": str(offset_file)}))
     assert info.value.parameter == "plate.mode_file" and 'cart.frame = "deck"' in str(info.value)
+
+
+def test_nodal_modes_with_zero_in_plane_components_are_the_transverse_ones_and_bad_ones_are_named():
+    from tricontact.sim.bodies.fe_plate import FEPlate
+    from tricontact.sim.core.errors import InputError
+    plate = FEPlate(*PAPER, 4, elements=(4, 4))
+    dofs = np.stack([np.zeros_like(plate.mode_dofs), np.zeros_like(plate.mode_dofs), plate.mode_dofs], axis=1)
+    three = NodalPlateModes(plate.nodes, plate.elements, dofs, plate.frequencies, PAPER[2], PAPER[3])
+    x, y = np.array([3.0, 12.5, 24.0]), np.array([4.0, 15.0, 0.5])
+    assert three.in_plane
+    for a, b in zip(vars(three.evaluate(x, y)).values(), vars(plate.evaluate(x, y)).values()):
+        np.testing.assert_array_equal(a, b)
+    for value, words in ((np.nan, "non-finite"), (1.0, "not mass-normalised")):
+        bad = dofs.copy()
+        bad[0, 0, 0, 0] = value
+        with pytest.raises(InputError, match=words) as info:
+            NodalPlateModes(plate.nodes, plate.elements, bad, plate.frequencies, PAPER[2], PAPER[3])
+        assert info.value.parameter == "modes.mode_dofs"
