@@ -450,7 +450,7 @@ def read_shell_modes(path) -> ShellModes:
 
 
 def write_plate_deck(path, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio, elements,
-                     n_modes, kind="S8R", jitter=0.0, seed=0) -> None:
+                     n_modes, kind="S8R", jitter=0.0, seed=0, edges="held", in_plane_shear_modulus=None) -> None:
     """A CalculiX input deck of a uniform rectangular plate, simply supported, for its ``n_modes`` lowest modes.
 
     ``elements`` (nx, ny) rectangles, as ``kind`` "S8R"/"S8"/"S4"/"S4R" elements or, for "S6"/"S3", each
@@ -458,8 +458,24 @@ def write_plate_deck(path, length_x, length_y, thickness, density, youngs_modulu
     element side (seeded), with straight edges (the mid-side nodes at the middle).  The edges hold
     ``w = 0`` and the in-plane displacements (the bending modes do not depend on the latter).  The step
     writes ``*NODE FILE, OUTPUT=2D`` and ``U``, which :func:`read_frd` reads.
+
+    A deck with in-plane modes among its lowest: ``in_plane_shear_modulus`` G12, Pa, makes the material
+    orthotropic in the plate's plane (``*ELASTIC, TYPE=ENGINEERING CONSTANTS``: E and nu in every
+    direction, the transverse shear moduli ``E / (2 (1 + nu))``, the in-plane one G12), so a soft G12
+    brings the membrane shear modes down among the bending modes (the twisting rigidity is then
+    ``G12 h^3 / 12``).  ``edges="sliding"`` holds ``w`` and the in-plane displacement along each edge
+    only (the one normal to it free, and no normal stress): the plate's membrane modes are then
+    ``u = A cos(i pi x/a) sin(k pi y/b), v = B sin(i pi x/a) cos(k pi y/b)``, as its bending modes
+    ``sin sin``.  (CalculiX's ``OUTPUT=2D`` writes a shell node's displacement as the mean of its
+    expanded nodes, the mid-surface's whatever ``*SHELL SECTION, OFFSET``: a flat plate's bending modes
+    have no in-plane displacement there.)
     """
     nx, ny = elements
+    if edges not in ("held", "sliding"):
+        raise InputError("edges", edges, 'must be "held" (w and the in-plane displacements) or "sliding" '
+                                         "(w and the in-plane displacement along the edge)")
+    if in_plane_shear_modulus is not None and not in_plane_shear_modulus > 0:
+        raise InputError("in_plane_shear_modulus", in_plane_shear_modulus, "must be > 0 Pa (or None: isotropic)")
     quad, quadratic = kind in ("S8R", "S8", "S4", "S4R"), kind in ("S8R", "S8", "S6")
     if kind not in ("S8R", "S8", "S4", "S4R", "S6", "S3"):
         raise InputError("kind", kind, "must be one of S3, S4, S4R, S6, S8, S8R")
@@ -509,11 +525,24 @@ def write_plate_deck(path, length_x, length_y, thickness, density, youngs_modulu
             if used[i, j]]
     out.append(f"*ELEMENT, TYPE={kind}, ELSET=PLATE")
     out += [f"{e + 1}, " + ", ".join(str(v) for v in nodes) for e, nodes in enumerate(elems)]
-    out.append("*NSET, NSET=EDGES")
-    ev = sorted(num[edge & used].tolist())
-    out += [", ".join(str(v) for v in ev[k:k + 16]) + "," for k in range(0, len(ev), 16)]
-    out += ["*BOUNDARY", "EDGES, 1, 3", "*MATERIAL, NAME=PLATE", "*ELASTIC", f"{youngs_modulus:.15g}, {poisson_ratio:.15g}",
-            "*DENSITY", f"{density:.15g}", "*SHELL SECTION, ELSET=PLATE, MATERIAL=PLATE", f"{thickness:.15g}",
+    sets = {"EDGES": edge}
+    if edges == "sliding":
+        sets["XEDGES"], sets["YEDGES"] = np.zeros_like(edge), np.zeros_like(edge)
+        sets["XEDGES"][[0, -1], :] = True                 # x = 0, a: v held
+        sets["YEDGES"][:, [0, -1]] = True                 # y = 0, b: u held
+    for name, nodes in sets.items():
+        out.append(f"*NSET, NSET={name}")
+        ev = sorted(num[nodes & used].tolist())
+        out += [", ".join(str(v) for v in ev[k:k + 16]) + "," for k in range(0, len(ev), 16)]
+    out += ["*BOUNDARY", *(["EDGES, 1, 3"] if edges == "held" else ["EDGES, 3, 3", "XEDGES, 2, 2", "YEDGES, 1, 1"])]
+    E, nu = f"{youngs_modulus:.15g}", f"{poisson_ratio:.15g}"
+    if in_plane_shear_modulus is None:
+        out += ["*MATERIAL, NAME=PLATE", "*ELASTIC", f"{E}, {nu}"]
+    else:                   # E1, E2, E3, nu12, nu13, nu23, G12, G13, G23 (eight to a line)
+        g = f"{youngs_modulus / (2.0 * (1.0 + poisson_ratio)):.15g}"
+        out += ["*MATERIAL, NAME=PLATE", "*ELASTIC, TYPE=ENGINEERING CONSTANTS",
+                f"{E}, {E}, {E}, {nu}, {nu}, {nu}, {in_plane_shear_modulus:.15g}, {g}", g]
+    out += ["*DENSITY", f"{density:.15g}", "*SHELL SECTION, ELSET=PLATE, MATERIAL=PLATE", f"{thickness:.15g}",
             "*STEP", "*FREQUENCY", f"{int(n_modes)}", "*NODE FILE, OUTPUT=2D", "U", "*END STEP"]
     Path(path).write_text("\n".join(out) + "\n")
 
