@@ -137,6 +137,7 @@ def measure(scene: str, overrides: dict, t_end: float, methods=tuple(ORDERS)) ->
         out[f"{method}-growth"] = q
     if min(horizons) < min(HORIZONS):
         out["horizon"] = min(horizons)
+    out["fundamental"] = model.fundamental
     return out
 
 
@@ -184,6 +185,12 @@ def _up(x: float) -> str:
     return f"{math.ceil(x / scale - 1e-9) * scale:.3g}"
 
 
+def _down(x: float) -> str:
+    """x > 0 to four significant digits, rounded down: a body at the case's own fundamental is not above it."""
+    scale = 10.0 ** (math.floor(math.log10(x)) - 3)
+    return f"{math.floor(x / scale + 1e-9) * scale:.4g}"
+
+
 def write(constants: dict[str, dict[str, float]], dop853: dict[str, float], path: Path = CALIBRATION_FILE) -> None:
     """Store the constants: the cases measured now, beside those of the file not measured now (kept as
     they are, with their growth where the file has one)."""
@@ -198,11 +205,14 @@ def write(constants: dict[str, dict[str, float]], dop853: dict[str, float], path
             table.update({name: c[section] for name, c in constants.items() if section in c})
             note = "   # q of e = C h^p T^q" if section.endswith("growth") else ""
             lines += ["", f"[{section}]{note}"] + [f"{name} = {_up(v)}" for name, v in table.items()]
-    horizons = {k: float(v) for k, v in old.get("horizon", {}).items()}
-    horizons.update({name: c["horizon"] for name, c in constants.items() if "horizon" in c})
-    if horizons:
-        lines += ["", "[horizon]   # s: a case's shortest horizon, where below 25 s (a scene that ends sooner)"]
-        lines += [f"{name} = {v:g}" for name, v in horizons.items()]
+    for section, note, text in (("horizon", "s: a case's shortest horizon, where below 25 s (a scene that ends sooner)",
+                                 "{:g}".format),
+                                ("fundamental", "rad/s, 4 digits rounded down: the lowest nonzero mode of the case's "
+                                 "flexible body", _down)):
+        table = {k: float(v) for k, v in old.get(section, {}).items()}
+        table.update({name: c[section] for name, c in constants.items() if section in c})
+        if table:
+            lines += ["", f"[{section}]   # {note}"] + [f"{name} = {text(v)}" for name, v in table.items()]
     lines += ["", "[dop853]   # m of error per unit tol"] + [f"{k} = {c:.3g}" for k, c in dop853.items()]
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")

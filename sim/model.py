@@ -150,6 +150,12 @@ class Model:
         return self.n_modes - (0 if self.cart is None else self.cart.n_modes)
 
     @property
+    def fundamental(self) -> float:
+        """The flexible body's lowest nonzero natural frequency, rad/s (the cart's modes left out); 0 without one."""
+        f = np.asarray(self.basis.frequencies)[:self.n_plate_modes]
+        return float(f[f > 0].min()) if np.any(f > 0) else 0.0
+
+    @property
     def foot_modes(self) -> np.ndarray | None:
         """A flexible cart in its mean axes (``cart.frame = "mean"``): its modes' displacements at the feet A2, B2,
         C2 (3, 3, NM), m per sqrt(kg) m, b2, zero in the plate's columns; None otherwise (the rigid cart, and the

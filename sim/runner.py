@@ -75,9 +75,10 @@ class Simulation:
         sv, top = model.scene.solver, float(model.basis.frequencies.max())
         horizon = t_end if math.isfinite(t_end) else OPEN_HORIZON
         if sv.method == "auto":
-            self.plan = plan_auto(model.scene, top, horizon)
+            self.plan = plan_auto(model.scene, top, horizon, model.fundamental)
         elif sv.method in TRIG_METHODS and not sv.dt > 0:      # a trig method without a step: plan it
-            self.plan = plan_trig(model.scene, sv.method, top, horizon, sv.accuracy or HEADLESS_ACCURACY)
+            self.plan = plan_trig(model.scene, sv.method, top, horizon, sv.accuracy or HEADLESS_ACCURACY,
+                                  model.fundamental)
         if self.plan is not None and self.plan.overrides:     # what it implies, through the scene as well
             model = dataclasses.replace(model, scene=model.scene.replace(**self.plan.overrides))
         sv = model.scene.solver

@@ -458,10 +458,10 @@ def interpolation_error(field: MeshField, basis: NodalPlateModes, density, thick
     """
     shell, mu_h = field.shell, density * thickness
     comps = [0, 1, 2] if basis.in_plane else [2]
-    nm = shell.n_modes
+    nm = basis.n_modes                                               # the file's first nm modes
     num_v = num_s = den_s = 0.0
     for kind, conn, _, pts, w in field.gauss_points():
-        fe, gfe = field.interpolate(pts, shell.modes[:, comps, :].reshape(-1, len(comps) * nm))
+        fe, gfe = field.interpolate(pts, shell.modes[:, comps, :nm].reshape(-1, len(comps) * nm))
         fe, gfe = fe.reshape(-1, len(comps), nm), gfe.reshape(-1, 2, len(comps), nm)
         smp = basis.evaluate(pts[:, 0], pts[:, 1])
         dv = smp.u[:, comps] - fe
@@ -549,15 +549,19 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
                  "in_plane": info["in_plane"], "mass": np.array(info["mass"]),
                  "surface_nodes": np.ascontiguousarray(shell.nodes[:, :2]),
                  "surface_triangles": linear_triangles(shell.blocks), "surface_edges": element_edges(shell.blocks)}
-        # Both variants where a mode has an in-plane part (the scene's kept modes choose), else the transverse one.
-        comps = (0, 1, 2) if info["in_plane"].max() > IN_PLANE_NEGLIGIBLE else (2,)
+        # The transverse variant holds the modes before the first with an in-plane part (the scene's kept modes
+        # choose it when they are all before it), the variant with three components all modes, where one has.
+        moving = np.flatnonzero(info["in_plane"] > IN_PLANE_NEGLIGIBLE)
+        n_bending = int(moving[0]) if moving.size else shell.n_modes
+        comps = (0, 1, 2) if moving.size else (2,)
         table["nodes"], table["elements"], raw, grams = resample(field, length_x, length_y, thickness, density, g,
                                                                  comps)
-        variants = [("", [len(comps) - 1])] + ([(FULL, [0, 1, 2])] if len(comps) == 3 else [])
-        for suffix, keep in variants:
-            dofs, loss = orthonormal(raw[:, keep], grams[keep])
+        variants = ([("", [len(comps) - 1], n_bending)] if n_bending else []) + \
+            ([(FULL, [0, 1, 2], shell.n_modes)] if moving.size else [])
+        for suffix, keep, count in variants:
+            dofs, loss = orthonormal(raw[:, keep, :, :count], grams[keep][:, :count, :count])
             variant = NodalPlateModes(table["nodes"], table["elements"], dofs if len(keep) == 3 else dofs[:, 0],
-                                      shell.frequencies, thickness, density, source=str(path), margin=margin)
+                                      shell.frequencies[:count], thickness, density, source=str(path), margin=margin)
             err = interpolation_error(field, variant, density, thickness)
             table.update({"mode_dofs" + suffix: variant.all_dofs(), "projection_loss" + suffix: np.array(loss),
                           "value_error" + suffix: err["value"], "slope_error" + suffix: err["slope"]})
@@ -575,7 +579,8 @@ def load_mesh_modes(path, length_x, length_y, thickness, density, youngs_modulus
     inplane = table["in_plane"]
     n = inplane.size if n_modes is None else min(int(n_modes), inplane.size)
     key = FULL if inplane[:n].max() > IN_PLANE_NEGLIGIBLE else ""
-    out = NodalPlateModes(table["nodes"], table["elements"], table["mode_dofs" + key], table["frequencies"],
+    dofs = table["mode_dofs" + key]
+    out = NodalPlateModes(table["nodes"], table["elements"], dofs, table["frequencies"][:dofs.shape[-1]],
                           thickness, density, source=str(path), margin=margin)
     out.import_report = {"grid": tuple(int(v) for v in table["grid"]), "nodes": int(table["mesh_nodes"]),
                          "gram_error": float(table["gram_error"]), "projection_loss": float(table["projection_loss" + key]),

@@ -200,17 +200,46 @@ def model_min_horizon(scene) -> float:
     return max(float(horizons.get(c, MODEL_MIN_HORIZON)) for c in cases)
 
 
-def trig_error_model(method: str, scene) -> tuple[float, float, str]:
+def trig_error_model(method: str, scene, fundamental: float | None = None) -> tuple[float, float, str]:
     """``(C, q, source)`` of the error model ``e = C h^p T^q`` of trig or trig4 on ``scene``: C as
     :func:`error_constant`, q the growth in T measured on the same case (``[METHOD-growth]`` of the
     calibration file, the larger of two neighbours' (:func:`calibrated_cases`); :data:`DEFAULT_GROWTH` where
     none was measured, or for an uncalibrated case).  With C and q each the larger, the model is at least
-    either neighbour's at every horizon of 1 s or more."""
+    either neighbour's at every horizon of 1 s or more.  C times :func:`stiffness_factor` for a body whose
+    lowest mode is ``fundamental`` rad/s (None: the case's own)."""
     C, source = error_constant(method, scene)
     growth = calibration().get(f"{method}-growth", {})
     cases = calibrated_cases(calibration()[method], scene)
     q = max(float(growth[c]) for c in cases) if cases and all(c in growth for c in cases) else DEFAULT_GROWTH
-    return C, q, source
+    factor, why = stiffness_factor(cases, fundamental, TRIG_ORDERS[method] + q)
+    return C * factor, q, source + why
+
+
+def stiffness_factor(cases: tuple[str, ...], fundamental: float | None, exponent: float) -> tuple[float, str]:
+    """The factor on a trigonometric method's error constant C for a body whose lowest mode is ``fundamental``
+    rad/s, planned by ``cases`` (() for the uncalibrated fallback: every case of the file), and the words
+    saying so: ``s^exponent`` (``exponent = p + q``) with ``s = Omega_1 / Omega_case`` where s > 1,
+    ``Omega_case`` the lowest ``[fundamental]`` of the cases; 1 and "" otherwise.
+
+    A body s times faster in every mode runs, in its own time, the case it is planned by: its run of T s at the
+    step h is the case's of s T at s h, whose error is ``C (s h)^p (s T)^q``.  The cart's own time scales (its
+    inertia, its drive) do not follow the body's, so for a stiffer body this bounds the error from above; a
+    softer one (s < 1) keeps the case's C, which its slower motion makes the larger.
+    """
+    table = calibration().get("fundamental", {})
+    known = [float(table[c]) for c in (cases or tuple(table)) if c in table]
+    if fundamental is None or not known or not fundamental > min(known):
+        return 1.0, ""
+    s = fundamental / min(known)
+    if s < 1.0 + STIFFNESS_NOTE:
+        return s ** exponent, ""
+    return s ** exponent, (f"; times {s:.3g}^{exponent:.3g}: the body's lowest mode {fundamental:.3g} rad/s against "
+                           f"the calibrated {min(known):.3g}")
+
+
+#: A body's fundamental within this fraction above its case's is the case's own (the file stores 4 digits,
+#: rounded down): its factor on C (at most 1.001^8) is applied but not named in the plan's words.
+STIFFNESS_NOTE = 1e-3
 
 
 def error_constant(method: str, scene) -> tuple[float, str]:
@@ -235,9 +264,10 @@ class AutoPlan:
     overrides: dict = field(default_factory=dict)
 
 
-def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
+def plan_auto(scene, top_frequency: float, horizon: float, fundamental: float | None = None) -> AutoPlan:
     """``auto`` for ``scene`` (its ``solver.accuracy`` target, m; 0: none) over ``horizon`` s, with the top
-    mode at ``top_frequency`` rad/s.
+    mode at ``top_frequency`` rad/s and the body's lowest nonzero one at ``fundamental`` rad/s (None: the
+    calibrated case's; :func:`stiffness_factor`).
 
     With a target and a scene the compiled trig kernel runs (:func:`trig_compiled`): for trig6, trig4
     and trig, the longest step that meets the target by the calibrated model ``e = C h^p T^q``, stays
@@ -252,7 +282,7 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
         return AutoPlan(method, reason)
     T = horizon if math.isfinite(horizon) and horizon > 0 else OPEN_HORIZON
     if trig_compiled(scene):
-        plans = [plan_trig(scene, method, top_frequency, T, target) for method in TRIG_ORDERS]
+        plans = [plan_trig(scene, method, top_frequency, T, target, fundamental) for method in TRIG_ORDERS]
         plans = [p for p in plans if p.overrides["solver.dt"] >= MIN_TRIG_STEP and p.predicted <= target]
         if plans:
             best = min(plans, key=lambda p: TRIG_STEP_COST[p.method] / p.overrides["solver.dt"])
@@ -270,13 +300,14 @@ def plan_auto(scene, top_frequency: float, horizon: float) -> AutoPlan:
                     predicted, {"solver.tol": tol})
 
 
-def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: float) -> AutoPlan:
+def plan_trig(scene, method: str, top_frequency: float, horizon: float, target: float,
+              fundamental: float | None = None) -> AutoPlan:
     """The step of ``method`` (trig or trig4) for ``scene`` that meets ``target`` (m) over ``horizon`` s by
-    the calibrated model ``e = C h^p T^q`` (:func:`trig_error_model`), clear of the numerical resonances (h Omega_max <
-    :data:`TRIG_SAFE_FRACTION` pi, ``top_frequency`` in rad/s) and dividing the output step; with the
-    settings the method implies (:func:`implied_settings`)."""
+    the calibrated model ``e = C h^p T^q`` (:func:`trig_error_model`, scaled to the body's ``fundamental``
+    rad/s), clear of the numerical resonances (h Omega_max < :data:`TRIG_SAFE_FRACTION` pi, ``top_frequency``
+    in rad/s) and dividing the output step; with the settings the method implies (:func:`implied_settings`)."""
     p, dt_out = TRIG_ORDERS[method], scene.output.dt_out
-    C, q, source = trig_error_model(method, scene)
+    C, q, source = trig_error_model(method, scene, fundamental)
     grown = max(horizon, model_min_horizon(scene)) ** q
     clear = TRIG_SAFE_FRACTION * math.pi / top_frequency if top_frequency > 0 else math.inf   # no mode to resonate
     h = min((target / (C * grown)) ** (1.0 / p), clear, dt_out)

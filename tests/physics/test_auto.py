@@ -134,3 +134,31 @@ def test_a_case_calibrated_on_a_shorter_scene_is_planned_at_its_own_horizons():
     assert plan.predicted == pytest.approx(C * plan.overrides["solver.dt"] ** p * 10.0 ** q)
     paper = load_scene("paper", {"solver.accuracy": TARGET})
     assert plan_auto(paper, 0.48, 10.0).predicted == pytest.approx(plan_auto(paper, 0.48, MODEL_MIN_HORIZON).predicted)
+
+
+#: Stiffness factors of the plate (E over the paper's) at which auto must still meet its target: the paper's
+#: plate is its calibrated case, so these run the same constants scaled to the fundamental (Omega_1 ~ sqrt(E)).
+STIFFER = (4.0, 100.0)
+#: The target of those runs, m, over their horizon, s.
+STIFF_TARGET, STIFF_T_END = 1e-6, 20.0
+
+
+@pytest.mark.parametrize("factor", STIFFER)
+def test_auto_meets_its_target_on_a_stiffer_plate_than_its_calibration(factor):
+    """The calibrated constants belong to the paper's plate (Omega_1 0.477 rad/s); a plate ``factor`` times as
+    stiff is planned with C times (Omega_1 / 0.477)^(p + q) (its own time), and the run stays within the
+    target of DOP853 (without the factor, trig at 0.05 s missed 1e-6 m by 7x at 4 E and 2000x at 100 E)."""
+    over = {"plate.youngs_modulus": 6.9e10 * factor}
+    model = build_model(load_scene("paper", {**over, "solver.accuracy": STIFF_TARGET}))
+    traj = run(model, t_end=STIFF_T_END)
+    assert traj.finished and "the body's lowest mode" in traj.header["method"], traj.header["method"]
+    ref = run(build_model(load_scene("paper", over)), t_end=STIFF_T_END, tol=REFERENCE_TOL)
+    assert traj.predicted_error <= STIFF_TARGET and true_error(traj, ref) <= STIFF_TARGET
+
+
+def test_a_softer_plate_keeps_the_calibrated_constant():
+    from tricontact.sim.scenes.methods import stiffness_factor
+    assert stiffness_factor(("analytic-4-modes",), 0.2, 3.9) == (1.0, "")
+    assert stiffness_factor(("analytic-4-modes",), None, 3.9) == (1.0, "")
+    factor, words = stiffness_factor(("analytic-4-modes",), 2 * 0.477, 4.0)
+    assert factor == pytest.approx(16.0) and "0.954 rad/s" in words

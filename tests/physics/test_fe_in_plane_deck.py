@@ -27,6 +27,7 @@ import os
 import numpy as np
 import pytest
 
+from tricontact.sim import build_model, load_scene, run
 from tricontact.sim.bodies.mesh_files import read_shell_modes, run_calculix, write_plate_deck
 from tricontact.sim.bodies.mesh_modes import check_shell
 from tricontact.sim.core.errors import InputError
@@ -98,6 +99,10 @@ def _shapes(modes, pts):
 
 
 def _deck(folder, name, elements=ELEMENTS, offset=None):
+    return read_shell_modes(_frd(folder, name, elements, offset))
+
+
+def _frd(folder, name, elements=ELEMENTS, offset=None):
     if CCX is None:
         pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
     deck = folder / f"{name}.inp"
@@ -107,15 +112,25 @@ def _deck(folder, name, elements=ELEMENTS, offset=None):
                                         f"*SHELL SECTION, ELSET=PLATE, MATERIAL=PLATE, OFFSET={offset}")
         assert "OFFSET" in text
         deck.write_text(text)
-    return read_shell_modes(run_calculix(deck))
+    return run_calculix(deck)
 
 
 @pytest.fixture(scope="module")
-def deck(tmp_path_factory):
-    """The model's modes as read and checked: (ShellModes, check_shell's dict)."""
+def deck_file(tmp_path_factory):
+    """The model's .frd, made once (the resampled tables cached in the test's folder only)."""
     if CCX is None and not os.environ.get("TRICONTACT_REQUIRE_CCX"):
         pytest.skip("CalculiX (ccx) is not installed")
-    shell = _deck(tmp_path_factory.mktemp("ccx_in_plane"), "in_plane")
+    folder = tmp_path_factory.mktemp("ccx_in_plane")
+    env = pytest.MonkeyPatch()
+    env.setenv("TRICONTACT_CACHE_DIR", str(folder / "cache"))
+    yield _frd(folder, "in_plane")
+    env.undo()
+
+
+@pytest.fixture(scope="module")
+def deck(deck_file):
+    """The model's modes as read and checked: (ShellModes, check_shell's dict)."""
+    shell = read_shell_modes(deck_file)
     return shell, check_shell(shell, *PLATE[:3], *PLATE[3:])
 
 
@@ -180,3 +195,51 @@ def test_the_deck_writer_names_a_bad_option(tmp_path, kw, name):
     with pytest.raises(InputError) as err:
         write_plate_deck(tmp_path / "plate.inp", *PLATE, ELEMENTS, N_MODES, **kw)
     assert name in str(err.value)
+
+
+# ---------------------------------------------------------------------------- the paper's cart on this deck
+#: The paper scene's horizon on the deck, s, and the reference: DOP853 at this tol on the hinge chain.
+DECK_T_END, DECK_REFERENCE_TOL = 5.0, 1e-11
+#: Largest |X|, |Y|, |Z|, |w_mid| difference (m) of the compiled trig step at dt = 0.01 s from the reference:
+#: the step's O(dt^2) error on X (8.3e-6 m measured; the membrane modes' 25-50 rad/s make it 400 times the
+#: paper plate's at the same step) with a margin of 2.5.
+DECK_TRIG_AGREEMENT = 2e-5
+#: The order the step must show between dt = 0.02 and 0.01 s (2 in theory): the errors' ratio >= 2^ORDER_LOW.
+ORDER_LOW = 1.8
+#: The membrane modes are driven (the rails' lateral reactions on the moving face): their amplitude
+#: exceeds this, sqrt(kg) m (1.8e-4 measured over 5 s; 0 on a transverse import).
+MEMBRANE_DRIVEN = 1e-5
+#: Relative energy drift of the trig run at dt = 0.01 s (5.5e-10 measured; bounded: the step is symmetric).
+DECK_ENERGY_DRIFT = 1e-8
+#: auto's target on the deck, m: planned by the paper plate's calibration scaled to the deck's fundamental.
+DECK_ACCURACY = 1e-6
+
+
+def _deck_scene(path, **extra):
+    return load_scene("paper", {"plate.basis": "file", "plate.mode_file": str(path), "plate.thickness": PLATE[2],
+                                "plate.modes": N_MODES, **extra})
+
+
+def _worst(traj, ref):
+    return max(float(np.abs(traj[c] - ref[c]).max()) for c in ("X", "Y", "Z", "w_mid"))
+
+
+@requires_ccx
+def test_the_paper_cart_on_the_membrane_deck_runs_the_compiled_step_to_the_hinge_chain(deck_file):
+    """All three components through the import (the membrane modes kept), the feet's material points on the
+    moving face in the compiled step, against the general path's hinge chain; energy; auto's target."""
+    model = build_model(_deck_scene(deck_file))
+    assert model.basis.in_plane
+    ref = run(model, t_end=DECK_T_END, method="dop853", tol=DECK_REFERENCE_TOL)
+    errors = []
+    for dt in (0.02, 0.01):
+        tr = run(model, t_end=DECK_T_END, method="trig", dt=dt, formulation="inertial", stabilization="none")
+        assert tr.finished, tr.status
+        errors.append(_worst(tr, ref))
+    assert errors[1] <= DECK_TRIG_AGREEMENT and errors[0] / errors[1] >= 2.0**ORDER_LOW, errors
+    membrane = [n for n, (_, kind, *_) in enumerate(_closed_form()[:N_MODES]) if kind == "membrane"]
+    assert max(np.abs(tr[f"eta{n + 1}"]).max() for n in membrane) >= MEMBRANE_DRIVEN
+    assert np.abs(tr["energy"] / tr["energy"][0] - 1.0).max() <= DECK_ENERGY_DRIFT
+    planned = run(build_model(_deck_scene(deck_file, **{"solver.accuracy": DECK_ACCURACY})), t_end=DECK_T_END)
+    assert planned.method.startswith("trig") and "the body's lowest mode" in planned.header["method"]
+    assert _worst(planned, ref) <= DECK_ACCURACY
