@@ -94,8 +94,9 @@ Beyond the transverse plate:
 * **A flexible cart in its mean axes** (``cart.frame = "mean"``, :func:`tricontact.sim.bodies.flexible_cart.mean_axes`):
   b2 is the mean axes, ``x`` the deformed cart's mass centre, the mass matrix the rigid cart's with the cart's
   free-free modes (unit modal mass, their frequencies) after the plate's; the feet are ``s_k + Psi_k zeta``
-  (:meth:`TrigCore.levers`), so every row's modal part gains the cart's columns ``d . R Psi_k`` and the feet's
-  velocities ``R Psi_k zeta_dot`` (:meth:`TrigCore.foot_velocities`); the plate is zero in those columns.  The
+  (:func:`tricontact.sim.integrators.trig_kernel.points._feet`), so every row's modal part gains the cart's columns
+  ``d . R Psi_k`` and the feet's velocities ``R Psi_k zeta_dot``
+  (:func:`tricontact.sim.integrators.trig_kernel.points._contact_coordinates`); the plate is zero in those columns.  The
   step itself is unchanged: the cart's modes are propagated in closed form like the plate's.
 * **A moving base** (:mod:`tricontact.sim.bodies.base_motion`): every coordinate stays relative to b1 (``L``
   the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
@@ -118,7 +119,6 @@ import math
 import numpy as np
 
 from ..bodies.drive import prescribed_drive
-from ..core.rotations import cross
 from ..bodies.basis import SimplySupportedPlate
 from ..bodies.fe_plate import NodalPlateModes
 from ..scenes.methods import TRANSVERSE_BASES
@@ -290,14 +290,14 @@ class TrigCore:
         self.sine_tables = isinstance(plate, SimplySupportedPlate)
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
         #: otherwise (the truss, a mode file with in-plane components) a foot's material point solves
-        #: ``P + u_xy(P) eta = F_xy`` (:meth:`material_points`).
+        #: ``P + u_xy(P) eta = F_xy`` (:func:`tricontact.sim.integrators.trig_kernel.points._material`).
         self.transverse = model.scene.plate.basis in TRANSVERSE_BASES and not getattr(plate, "in_plane", False)
         #: Nodal BFS modes (an FE plate, a mode file; :class:`tricontact.sim.bodies.fe_plate.NodalPlateModes`).
         self.nodal = isinstance(plate, NodalPlateModes)
         self.basis = basis
         #: A flexible cart in its mean axes (:func:`tricontact.sim.bodies.flexible_cart.mean_axes`): its free-free
         #: modes' displacements at the feet (3, 3, NM), b2, zero in the plate's columns, or None (a rigid cart).
-        #: The feet from the mass centre are then ``s_k + Psi_k eta`` (:meth:`levers`), every row has a modal
+        #: The feet from the mass centre are then ``s_k + Psi_k eta`` (the kernel's ``_feet``), every row has a modal
         #: part in the cart's columns (``d . R Psi_k``), and the plate's quantities are zero there.
         self.foot_modes = model.foot_modes
         #: The cart's modes: the last ``n_cart`` of the NM.
@@ -313,10 +313,6 @@ class TrigCore:
         else:
             self.kx = self.ky = None
             self.amp = 1.0                        # mode shapes as the basis gives them (the filter may scale them)
-        #: What ``basis.evaluate``'s shapes carry of :attr:`amp` already (the analytic plate's amplitude), so that
-        #: ``amp / evaluate_scale`` scales them as the step does.
-        self.evaluate_scale = (np.concatenate([np.broadcast_to(plate.amplitude, plate.kx.shape), np.ones(self.n_cart)])
-                               if self.sine_tables else 1.0)
         self.Omega = np.sqrt(model.omega2)
         self.omega2 = model.omega2
         #: Modal damping 2 zeta Omega (NM,) 1/s, or None (the truss's ``damping_ratio``: exact in the step).
@@ -325,7 +321,8 @@ class TrigCore:
         #: :data:`DRIVE_ROW` holds ``xi1 = s_ref(t)``.
         self.prescribed = prescribed_drive(model)
         #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
-        #: steps' ends joins the contact forces' linear-in-time interpolation (:meth:`drive_forces`).
+        #: steps' ends joins the contact forces' linear-in-time interpolation
+        #: (:func:`tricontact.sim.integrators.trig_kernel.forces._drive_force`).
         self.controller = None if self.prescribed is not None else model.controller
         #: The drive's reference profile (PD or prescribed), or None.
         self.profile = None if model.controller is None else model.controller.profile
@@ -359,6 +356,9 @@ class TrigCore:
         self.newton_iterations = 0
         #: Newton's velocity stop, m/s (:data:`VELOCITY_TOL`; ``trig6`` sets :data:`VELOCITY_TOL_LONG`).
         self.velocity_tol = VELOCITY_TOL
+        #: ``(kernel module, its constants of this core)`` (:func:`tricontact.sim.integrators.trig.kernel_data`), or
+        #: None before the first use.
+        self.kernel_data = None
 
     def weights(self, h: float) -> _Weights:
         w = self._weights.get(h)
@@ -382,18 +382,6 @@ class TrigCore:
                                         [_Weights(float(tau), self.Omega, self.damping) for tau in taus])
         return q
 
-    def powers(self, times, x, R, v, omega, eta, eta_dot, t_pieces=None) -> np.ndarray:
-        """:meth:`power` of K states at the times ``times`` (K,) s (``x``, ``v``, ``omega`` (K, 3), ``R`` (K, 3, 3),
-        ``eta``, ``eta_dot`` (K, NM); ``t_pieces`` as :meth:`drive_forces`'): ``(P_drive, P_damping)`` (K, 2) W."""
-        out = np.zeros((len(times), 2))
-        if self.controller is not None:
-            r = self.levers(R, eta)
-            fd = self.drive_forces(times, x[:, None] + r, r, v, omega, eta, eta_dot, t_pieces)
-            out[:, 0] = np.einsum("kc,kc->k", fd, np.concatenate([v, omega, eta_dot], axis=1))
-        if self.damping is not None:
-            out[:, 1] = (eta_dot * eta_dot) @ self.damping
-        return out
-
     # ------------------------------------------------------------------ constraints
     def tables(self, P: np.ndarray):
         """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at points ``P`` (..., >= 2) m (the
@@ -409,91 +397,6 @@ class TrigCore:
         np.sin(ay, out=ty[0])
         np.cos(ay, out=ty[1])
         return tx.take(self.ii, axis=-1), ty.take(self.kk, axis=-1)
-
-    def levers(self, R, eta) -> np.ndarray:
-        """The feet from the mass centre ``r`` (3, 3) m, b1: ``R s_k``; with a flexible cart in its mean axes
-        ``R (s_k + Psi_k eta)``.  Of one state (``R`` (3, 3), ``eta`` (NM,)) or of K ((K, 3, 3), (K, NM) ->
-        (K, 3, 3))."""
-        s = self.s if self.foot_modes is None else self.s + np.einsum("pcn,...n->...pc", self.foot_modes, eta)
-        return s @ R.T if R.ndim == 2 else np.einsum("kij,kpj->kpi", R, np.broadcast_to(s, R.shape))
-
-    def foot_velocities(self, R, v, omega_s, r, eta_dot) -> np.ndarray:
-        """The feet's velocities (3, 3) m/s, b1: ``v + omega x r_k`` (``omega_s`` space components, ``r`` from
-        :meth:`levers`); with a flexible cart in its mean axes plus ``R Psi_k eta_dot``.  Of one state or of K
-        (``v``, ``omega_s`` (K, 3), ``r`` (K, 3, 3), ``eta_dot`` (K, NM); ``R`` may be None without the cart)."""
-        out = v[..., None, :] + cross(omega_s[..., None, :], r)
-        if self.foot_modes is not None:
-            out += np.einsum("...ij,...pj->...pi", R, np.einsum("pcn,...n->...pc", self.foot_modes, eta_dot))
-        return out
-
-    def material_points(self, P: np.ndarray, F: np.ndarray, eta: np.ndarray):
-        """The feet's material points on a body whose modes move its face in its plane (the truss), ``P + u_xy(P)
-        eta = F_xy``, for K states at once, Newton's method from the guesses ``P`` (K, 3, 2) m, the feet
-        ``F`` (K, 3, 3) m and the modes ``eta`` (K, NM); one point evaluation of the 3 K points per iteration.
-        Returns ``(P (K, 3, 2), sample, A (K, 3, 2, 2))``, the sample of the 3 K points in state order (its
-        arrays (3 K, 3, NM))."""
-        K = len(F)
-        ae = self.amp * eta
-        for _ in range(MATERIAL_MAX_ITER):
-            smp = self.basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
-            A = np.empty((K, 3, 2, 2))
-            A[..., 0] = _per_state(smp.ux[:, :2], ae)
-            A[..., 1] = _per_state(smp.uy[:, :2], ae)
-            A[..., 0, 0] += 1.0
-            A[..., 1, 1] += 1.0
-            res = P + _per_state(smp.u[:, :2], ae) - F[..., :2]
-            if np.abs(res).max() <= MATERIAL_TOL:
-                break
-            P = P - np.linalg.solve(A, res[..., None])[..., 0]
-        return P, smp, A
-
-    def contact_coordinates_many(self, F, Fdot, eta, eta_dot, solved=None):
-        """The contact coordinates of K states (the feet's material points A.x, B.x, C.x, C.y and their rates): ``xi``, ``xi_dot`` (K, 4) (planar (K, 6)) from ``F``, ``Fdot``
-        (K, 3, 3) and ``eta``, ``eta_dot`` (K, NM); on the truss the material points of :meth:`material_points`
-        (or ``solved``, its result for these feet)."""
-        K = len(F)
-        if self.planar:
-            return F[..., :2].reshape(K, 6), Fdot[..., :2].reshape(K, 6)
-        if self.transverse:
-            P, Pd = F[..., :2], Fdot[..., :2]
-        else:
-            P, smp, A = solved if solved is not None else self.material_points(F[..., :2].copy(), F, eta)
-            rel = Fdot[..., :2] - _per_state(smp.u[:, :2], self.amp * eta_dot)
-            Pd = np.linalg.solve(A, rel[..., None])[..., 0]
-        return (np.stack([P[:, 0, 0], P[:, 1, 0], P[:, 2, 0], P[:, 2, 1]], axis=1),
-                np.stack([Pd[:, 0, 0], Pd[:, 1, 0], Pd[:, 2, 0], Pd[:, 2, 1]], axis=1))
-
-    def drive_forces(self, times, F, r, v, omega_s, eta, eta_dot, t_pieces=None, solved=None) -> np.ndarray:
-        """The MT drive's generalised force ``Phi_A^T (F t_hat)`` on ``[x, rotation, eta]`` of K states (K, 6 + NM) at the times ``times`` (K,) s: feet ``F`` and their levers
-        ``r`` (K, 3, 3), ``v``, ``omega_s`` (K, 3), ``eta``, ``eta_dot`` (K, NM); ``t_pieces`` (K,) or None
-        (the drive's profile piece per state, None: the piece holding t), ``solved`` the truss's material
-        points of these feet, or None.  (No flexible cart: a drive with one is refused.)"""
-        K = len(F)
-        if not self.transverse and solved is None:
-            solved = self.material_points(F[..., :2].copy(), F, eta)
-        xi, xi_dot = self.contact_coordinates_many(F, self.foot_velocities(None, v, omega_s, r, eta_dot), eta,
-                                                   eta_dot, solved)
-        pieces = [None] * K if t_pieces is None else t_pieces
-        force = np.array([self.controller.force(float(t), float(s), float(sd), tp)[0]
-                          for t, s, sd, tp in zip(times, xi[:, 0], xi_dot[:, 0], pieces)])
-        # The modes at A1: the material solve's sample at foot A (A1 to MATERIAL_TOL), or evaluated there.
-        if solved is not None:
-            U, Ux = (a.reshape(K, 3, 3, -1)[:, 0] for a in (solved[1].u, solved[1].ux))
-        else:
-            smp = self.basis.evaluate(xi[:, 0], np.full(K, self.yr))
-            U, Ux = smp.u, smp.ux
-        amp = self.amp / self.evaluate_scale
-        tx = np.einsum("kcn,kn->kc", Ux, amp * eta)          # the deformed rail's tangent at A1
-        tx[:, 0] += 1.0
-        f_vec = (force / np.linalg.norm(tx, axis=1))[:, None] * tx
-        return np.concatenate([f_vec, cross(r[:, 0], f_vec), -np.einsum("kcn,kc->kn", amp * U, f_vec)], axis=1)
-
-
-def _per_state(U: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """``sum_n U[3 k + p, c, n] e[k, n]``: a sample of K states' three points (3 K, C, NM) against their modal
-    vectors ``e`` (K, NM) -> (K, 3, C)."""
-    K = len(e)
-    return np.einsum("kpcn,kn->kpc", U.reshape(K, 3, U.shape[1], U.shape[2]), e)
 
 
 def _linear_force_flow(s, h, e0, d0, fa, fb, Omega, damping=None):

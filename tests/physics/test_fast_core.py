@@ -120,18 +120,40 @@ def test_the_truss_fast_path_holds_to_its_general_path_at_order_4(truss_model, t
 
 
 def test_the_truss_material_points_solve_the_face_map(truss_model):
-    """TrigCore.material_points: P + u_xy(P) eta = F_xy to MATERIAL_TOL for feet on a deformed truss, and the
-    in-plane tangents A = I + [u_x eta, u_y eta] of its last evaluation at P."""
-    from tricontact.sim.integrators.trig_core import MATERIAL_TOL
+    """The kernel's contact coordinates of a state on a deformed truss (``contact_coordinates``, what the samples
+    between step ends get): xi are the feet's material points, P + u_xy(P) eta = F_xy to MATERIAL_TOL by the
+    truss's own point evaluation, and xi_dot their rates A^-1 (F_dot_xy - u_xy(P) eta_dot) with the in-plane
+    tangents A = I + [u_x eta, u_y eta] there."""
+    from tricontact.sim.core.rotations import cross, quat_matrices
+    from tricontact.sim.dynamics.inertial import feet_b2, layout_of
+    from tricontact.sim.integrators.formulations import Inertial
+    from tricontact.sim.integrators.trig import ConstrainedTrig
+    from tricontact.sim.integrators.trig_core import MATERIAL_MAX_ITER, MATERIAL_TOL
 
-    core = TrigCore(truss_model)
-    eta = np.array([0.3, -0.2, 0.1, 0.05, 0.02, -0.01])     # sqrt(kg) m / sqrt(kg m^2) rad: mm-scale face motion
-    F = np.array([[20.0, 1.1, 0.0], [22.4, 1.1, 0.0], [21.2, 3.5, 0.0]])
-    P, smp, A = core.material_points(F[None, :, :2].copy(), F[None], eta[None])
-    P, A = P[0], A[0]
-    assert np.abs(P + smp.u[:, :2, :] @ eta - F[:, :2]).max() <= MATERIAL_TOL
+    sl = layout_of(truss_model).slices()
+    y = Inertial().assemble(truss_model)
+    y[sl["eta"]] = [0.3, -0.2, 0.1, 0.05, 0.02, -0.01]     # sqrt(kg) m / sqrt(kg m^2) rad: mm-scale face motion
+    y[sl["eta_dot"]] = [0.01, 0.02, -0.03, 0.01, 0.0, 0.02]
+    y[sl["v"]], y[sl["omega"]] = [0.1, 0.02, 0.0], [0.001, -0.002, 0.003]
+    Y = y[None].copy()
+    ConstrainedTrig(None, 0.0, y, 1.0, dt=DT, model=truss_model)._refresh_xi(Y)
+    xi, xi_dot = Y[0, sl["xi"]], Y[0, sl["xi_dot"]]
+    R = quat_matrices(y[None, sl["quat"]])[0]
+    r = feet_b2(truss_model) @ R.T
+    F, Fdot = y[sl["x"]] + r, y[sl["v"]] + cross(R @ y[sl["omega"]], r)
+    eta, eta_dot = y[sl["eta"]], y[sl["eta_dot"]]
+    P = F[:, :2].copy()                                     # the face map solved here, by the truss's evaluate
+    for _ in range(MATERIAL_MAX_ITER):
+        smp = truss_model.basis.evaluate(P[:, 0], P[:, 1])
+        A = np.eye(2) + np.stack([smp.ux[:, :2] @ eta, smp.uy[:, :2] @ eta], axis=-1)
+        P = P - np.linalg.solve(A, (P + smp.u[:, :2] @ eta - F[:, :2])[..., None])[..., 0]
+    smp = truss_model.basis.evaluate(P[:, 0], P[:, 1])
+    A = np.eye(2) + np.stack([smp.ux[:, :2] @ eta, smp.uy[:, :2] @ eta], axis=-1)
+    assert np.abs(P + smp.u[:, :2] @ eta - F[:, :2]).max() <= MATERIAL_TOL
     assert np.abs(P - F[:, :2]).max() > 1e3 * MATERIAL_TOL          # the face did move in its plane
-    assert np.allclose(A[:, :, 0], np.eye(2)[0] + smp.ux[:, :2, :] @ eta, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(xi, [P[0, 0], P[1, 0], P[2, 0], P[2, 1]], rtol=0, atol=BLOCK_MATCH)
+    rates = np.linalg.solve(A, (Fdot[:, :2] - smp.u[:, :2] @ eta_dot)[..., None])[..., 0]
+    np.testing.assert_allclose(xi_dot, [rates[0, 0], rates[1, 0], rates[2, 0], rates[2, 1]], rtol=0, atol=BLOCK_MATCH)
 
 
 #: K states' material points, contact coordinates and drive and damping powers at once against one state at a

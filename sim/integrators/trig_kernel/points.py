@@ -1,7 +1,7 @@
 """The body's point evaluation and the feet-on-surface rows (paper Eq. 11, 15-17): one evaluation per body kind
 (:func:`_sines_points` Eq. 27, :func:`_nodal_points` Sec. VI, :func:`_truss_point` Sec. VII) dispatched by
-:func:`_shapes_at`, a material-point solve (:func:`_material`), the rows (:func:`_rows`) and the feet's material
-rates (:func:`_foot_rates`).
+:func:`_shapes_at`, the feet (:func:`_feet`), a material-point solve (:func:`_material`), the rows (:func:`_rows`),
+the feet's material rates (:func:`_foot_rates`) and the contact coordinates of a state (:func:`_contact_coordinates`).
 """
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from .common import (_DRIVE_ROW, _jit, KIND_NODAL, KIND_SINES, _NR, _row_foot, _SURFACE, _TB_B, _TB_BL,
-                     _TB_DEN, _TB_NORM, _TB_NUM, _TB_SIGMA)
+                     _TB_DEN, _TB_NORM, _TB_NUM, _TB_SIGMA, _XI, _XI_DOT)
 
 
 # ---------------------------------------------------------------------------- the body's point evaluation
@@ -268,15 +268,12 @@ def _transverse_rows(F, eta, body, prescribed, mat, g, G):
 
 
 @_jit
-def _rows(st, body, tol, lim, prescribed, mat, g, G):
-    """The feet-on-surface rows (paper Eq. 15-17 as five holonomic rows, and a prescribed drive's
-    :data:`_DRIVE_ROW`) of the configuration ``st.x``, ``st.R``, ``st.eta``: values ``g`` (nr,) m, gradient
-    ``G`` (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, per row ``[d, r_k x d, -psi_k]``; the feet ``st.F`` and
-    levers ``st.r`` (3, 3) m.  A flexible cart's ``n_cart`` modes move the feet (``s_k + Psi_k eta``, ``cps``) and
-    add ``d . R Psi_k`` to every row's modal part."""
+def _feet(st, body):
+    """The feet ``st.F = x + r_k`` and their levers ``st.r``, ``r_k = R (s_k + Psi_k eta)`` (3, 3) m of the
+    configuration ``st.x``, ``st.R``, ``st.eta`` (``Psi_k`` a flexible cart's modes at the feet, ``body.cps``)."""
     s, cps, x, R, eta, r, F = body.s, body.cps, st.x, st.R, st.eta, st.r, st.F
     nm, nc = eta.size, body.n_cart
-    for k in range(3):                          # r_k = R (s_k + Psi_k eta), F_k = x + r_k
+    for k in range(3):
         s0, s1, s2 = s[k, 0], s[k, 1], s[k, 2]
         for n in range(nm - nc, nm):
             s0 += cps[k, 0, n] * eta[n]
@@ -285,6 +282,18 @@ def _rows(st, body, tol, lim, prescribed, mat, g, G):
         for i in range(3):
             r[k, i] = s0 * R[i, 0] + s1 * R[i, 1] + s2 * R[i, 2]
             F[k, i] = x[i] + r[k, i]
+
+
+@_jit
+def _rows(st, body, tol, lim, prescribed, mat, g, G):
+    """The feet-on-surface rows (paper Eq. 15-17 as five holonomic rows, and a prescribed drive's
+    :data:`_DRIVE_ROW`) of the configuration ``st.x``, ``st.R``, ``st.eta``: values ``g`` (nr,) m, gradient
+    ``G`` (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, per row ``[d, r_k x d, -psi_k]``; the feet ``st.F`` and
+    levers ``st.r`` (3, 3) m (:func:`_feet`).  A flexible cart's ``n_cart`` modes move the feet (``s_k + Psi_k eta``, ``cps``) and
+    add ``d . R Psi_k`` to every row's modal part."""
+    cps, R, eta, r, F = body.cps, st.R, st.eta, st.r, st.F
+    nm, nc = eta.size, body.n_cart
+    _feet(st, body)
     if body.in_plane:
         _in_plane_rows(F, eta, body, tol, lim, prescribed, mat, g, G)
     else:
@@ -315,3 +324,37 @@ def _foot_rates(v, om, r, eta_dot, amp, mat, k):
         b0 -= U[k, 0, n] * ad
         b1 -= U[k, 1, n] * ad
     return _solve2(A, k, b0, b1, False)
+
+
+@_jit
+def _contact_coordinates(st, body, mat, lay, y):
+    """The contact coordinates of the state ``st`` into the flat state ``y`` (``lay`` its offsets): ``xi`` the
+    feet's x, y (A.x, B.x, C.x, C.y; all six in planar contact) and ``xi_dot`` their velocities ``v + om x r_k``
+    (``st.F``, ``st.r`` from :func:`_feet`), a flexible cart's modes adding ``R Psi_k eta_dot``; on a body whose
+    modes move the face in its plane the material points of the last :func:`_material` solve (``mat``, of these
+    feet) and their rates (:func:`_foot_rates`)."""
+    v, om, r, R, F, eta_dot = st.v, st.om, st.r, st.R, st.F, st.eta_dot
+    nm, nc, cps = eta_dot.size, body.n_cart, body.cps
+    o, d = lay[_XI], lay[_XI_DOT]
+    if body.in_plane:
+        P, amp = mat.P, body.amp
+        y[o], y[o + 1], y[o + 2], y[o + 3] = P[0, 0], P[1, 0], P[2, 0], P[2, 1]
+        y[d] = _foot_rates(v, om, r, eta_dot, amp, mat, 0)[0]
+        y[d + 1] = _foot_rates(v, om, r, eta_dot, amp, mat, 1)[0]
+        y[d + 2], y[d + 3] = _foot_rates(v, om, r, eta_dot, amp, mat, 2)
+        return
+    planar = d - o == 6                         # planar: x, y of every foot and their rates; else A.x, B.x, C.x, C.y
+    for k in range(3):                          # foot k's x, y velocity
+        vx = v[0] + (om[1] * r[k, 2] - om[2] * r[k, 1])
+        vy = v[1] + (om[2] * r[k, 0] - om[0] * r[k, 2])
+        for n in range(nm - nc, nm):            # a flexible cart's modes: R Psi_k eta_dot
+            u0, u1, u2 = cps[k, 0, n] * eta_dot[n], cps[k, 1, n] * eta_dot[n], cps[k, 2, n] * eta_dot[n]
+            vx += R[0, 0] * u0 + R[0, 1] * u1 + R[0, 2] * u2
+            vy += R[1, 0] * u0 + R[1, 1] * u1 + R[1, 2] * u2
+        if planar:
+            y[o + 2 * k], y[o + 2 * k + 1] = F[k, 0], F[k, 1]
+            y[d + 2 * k], y[d + 2 * k + 1] = vx, vy
+        else:
+            y[o + k], y[d + k] = F[k, 0], vx
+            if k == 2:
+                y[o + 3], y[d + 3] = F[2, 1], vy

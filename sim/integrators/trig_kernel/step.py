@@ -1,8 +1,9 @@
 """One step and a batch of steps (paper Eq. 25-28 in the closed-form updates of trig_core's module docstring):
 the Newton system in the multipliers (:func:`_jacobian`), the free flow and closed-form end state
 (:func:`_free_flow`, :func:`_update`), the step-end residual (:func:`_residual`), one step's Newton iteration
-(:func:`_step`), the flat state's unpacking and packing (:func:`_unpack`, :func:`_pack`) and a batch
-(:func:`_advance`).
+(:func:`_step`), the flat state's unpacking and packing (:func:`_unpack`, :func:`_pack`), a batch
+(:func:`_advance`) and the same stages over K given states between step ends (:func:`contact_coordinates`,
+:func:`drive_powers`).
 """
 from __future__ import annotations
 
@@ -11,10 +12,10 @@ import math
 import numpy as np
 
 from .common import (_body_to_space, Buffers, _DRIVE_ROW, _ETA, _ETA_DOT, Flow, Forces, _G_POOL, _jit,
-                     LEFT_PLATE, _mat3, _mat3_bt, NEWTON, Newton, Node, NON_FINITE, _NR, OK, _OMEGA, _QUAT,
+                     LEFT_PLATE, _mat3, _mat3_bt, Material, NEWTON, Newton, Node, NON_FINITE, _NR, OK, _OMEGA, _QUAT,
                      _quat_matrix, _rotation, State, _SURFACE, _turn_quat, _V, _vec3, _X, _XI, _XI_DOT)
-from .points import _foot_rates, _rows
-from .forces import _applied_force, _reference, _substep_work
+from .points import _contact_coordinates, _feet, _material, _rows
+from .forces import _applied_force, _drive_force, _reference, _substep_work
 
 
 # ---------------------------------------------------------------------------- the Newton system
@@ -392,13 +393,11 @@ def _unpack(y, lay, Ib, st):
 
 @_jit
 def _pack(st, sys, y):
-    """The step's end ``st`` into the flat inertial state ``y`` (``omega_b = I_b^-1 R^T L``; xi the feet's x, y and
-    xi_dot their velocities ``v + om x r_k``, all six in planar contact; on the truss the material points of the
-    last :func:`_material` solve, the end state's, and their rates; a flexible cart's modes add ``R Psi_k
-    eta_dot`` to the feet's velocities)."""
+    """The step's end ``st`` into the flat inertial state ``y`` (``omega_b = I_b^-1 R^T L``; xi and xi_dot by
+    :func:`_contact_coordinates`, on the truss from the last :func:`_material` solve, the end state's)."""
     lay, body = sys.lay, sys.body
-    x, R, v, L, om, eta_dot, F = st.x, st.R, st.v, st.L, st.om, st.eta_dot, st.F
-    nm, nc, cps, Ib_inv = st.eta.size, body.n_cart, body.cps, sys.Ib_inv
+    x, R, v, L, eta_dot = st.x, st.R, st.v, st.L, st.eta_dot
+    nm, Ib_inv = st.eta.size, sys.Ib_inv
     for i in range(3):
         y[lay[_X] + i] = x[i]
         y[lay[_V] + i] = v[i]
@@ -412,30 +411,7 @@ def _pack(st, sys, y):
     for n in range(nm):
         y[lay[_ETA] + n] = st.eta[n]
         y[lay[_ETA_DOT] + n] = eta_dot[n]
-    o, d = lay[_XI], lay[_XI_DOT]
-    if body.in_plane:
-        P, mat, amp = sys.mat.P, sys.mat, body.amp
-        y[o], y[o + 1], y[o + 2], y[o + 3] = P[0, 0], P[1, 0], P[2, 0], P[2, 1]
-        y[d] = _foot_rates(v, om, st.r, eta_dot, amp, mat, 0)[0]
-        y[d + 1] = _foot_rates(v, om, st.r, eta_dot, amp, mat, 1)[0]
-        y[d + 2], y[d + 3] = _foot_rates(v, om, st.r, eta_dot, amp, mat, 2)
-        return
-    r = st.r
-    planar = d - o == 6                         # planar: x, y of every foot and their rates; else A.x, B.x, C.x, C.y
-    for k in range(3):                          # foot k's x, y velocity
-        vx = v[0] + (om[1] * r[k, 2] - om[2] * r[k, 1])
-        vy = v[1] + (om[2] * r[k, 0] - om[0] * r[k, 2])
-        for n in range(nm - nc, nm):            # a flexible cart's modes: R Psi_k eta_dot
-            u0, u1, u2 = cps[k, 0, n] * eta_dot[n], cps[k, 1, n] * eta_dot[n], cps[k, 2, n] * eta_dot[n]
-            vx += R[0, 0] * u0 + R[0, 1] * u1 + R[0, 2] * u2
-            vy += R[1, 0] * u0 + R[1, 1] * u1 + R[1, 2] * u2
-        if planar:
-            y[o + 2 * k], y[o + 2 * k + 1] = F[k, 0], F[k, 1]
-            y[d + 2 * k], y[d + 2 * k + 1] = vx, vy
-        else:
-            y[o + k], y[d + k] = F[k, 0], vx
-            if k == 2:
-                y[o + 3], y[d + 3] = F[2, 1], vy
+    _contact_coordinates(st, body, sys.mat, lay, y)
 
 
 @_jit
@@ -637,3 +613,57 @@ def _record(row, y, works, fa, fb, rec):
         for c in range(fa.size):
             rec.forces[row, 0, c] = fa[c]
             rec.forces[row, 1, c] = fb[c]
+
+
+# ---------------------------------------------------------------------------- K given states
+@_jit(allocates=True)
+def _new_material(nm):
+    """A :class:`Material` solve of NM modes (none yet: ``has`` 0)."""
+    return Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
+                    np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
+                    np.zeros(nm), np.zeros((3, 2)))
+
+
+@_jit
+def _given_state(y, sys, st, mat):
+    """The flat state ``y`` as ``st`` (:func:`_unpack`) with its space-frame angular velocity ``om = R omega_b``
+    and its feet (:func:`_feet`); ``mat`` emptied, so that a material solve starts from the feet (each state's
+    own, whatever came before it)."""
+    _unpack(y, sys.lay, sys.Ib, st)
+    o = sys.lay[_OMEGA]
+    for i in range(3):
+        st.om[i] = st.R[i, 0] * y[o] + st.R[i, 1] * y[o + 1] + st.R[i, 2] * y[o + 2]
+    _feet(st, sys.body)
+    mat.has[0] = 0
+
+
+@_jit(allocates=True)
+def contact_coordinates(sys, Y):
+    """Set ``xi``, ``xi_dot`` of the flat states ``Y`` (K, n) in place from their carts and modes, as the steps'
+    ends have them (:func:`_contact_coordinates`; on a body whose modes move the face in its plane each state's
+    material points, :func:`_material`): the samples between step ends of a body with in-plane mode components
+    or a flexible cart."""
+    nm = sys.body.amp.size
+    st, mat = _new_state(nm), _new_material(nm)
+    for k in range(Y.shape[0]):
+        _given_state(Y[k], sys, st, mat)
+        if sys.body.in_plane:
+            _material(st.F, st.eta, sys.body, sys.tol, sys.lim, mat)
+        _contact_coordinates(st, sys.body, mat, sys.lay, Y[k])
+
+
+@_jit(allocates=True)
+def drive_powers(sys, refs, Y, out):
+    """The MT drive's power ``out`` (K,) W of the flat states ``Y`` (K, n) against the references ``refs`` (K, 3)
+    (s m, v m/s, a m/s^2): its generalised force (:func:`_drive_force`) on the velocities ``[v, omega, eta_dot]``."""
+    nm = sys.body.amp.size
+    st, mat, lever, fd = _new_state(nm), _new_material(nm), np.zeros((2, 3, 3)), np.zeros(6 + nm)
+    for k in range(Y.shape[0]):
+        _given_state(Y[k], sys, st, mat)
+        _drive_force(sys, refs[k], st, st.om, mat, lever, fd)
+        p = 0.0
+        for i in range(3):
+            p += fd[i] * st.v[i] + fd[3 + i] * st.om[i]
+        for n in range(nm):
+            p += fd[6 + n] * st.eta_dot[n]
+        out[k] = p
