@@ -382,22 +382,6 @@ class TrigCore:
                                         [_Weights(float(tau), self.Omega, self.damping) for tau in taus])
         return q
 
-    # ------------------------------------------------------------------ constraints
-    def tables(self, P: np.ndarray):
-        """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at points ``P`` (..., >= 2) m (the
-        three feet, or K states' three points): two (2, ..., NM) arrays, from tables of the
-        I + K harmonics gathered per mode."""
-        lead = P.shape[:-1]
-        tx = np.empty((2, *lead, self.hx.size))
-        ax = np.multiply.outer(P[..., 0], self.hx)
-        np.sin(ax, out=tx[0])
-        np.cos(ax, out=tx[1])
-        ty = np.empty((2, *lead, self.hy.size))
-        ay = np.multiply.outer(P[..., 1], self.hy)
-        np.sin(ay, out=ty[0])
-        np.cos(ay, out=ty[1])
-        return tx.take(self.ii, axis=-1), ty.take(self.kk, axis=-1)
-
 
 def _linear_force_flow(s, h, e0, d0, fa, fb, Omega, damping=None):
     """Modes at time s into a step of length h under the force ``fa + (fb - fa) s/h``: one sample (s, h

@@ -39,13 +39,13 @@ BLOCK_ELEMENTS = 1 << 21
 
 class _SineSurface:
     """The analytic plate at three points per state, ``P`` (K, 3, >= 2) m, from the products of the
-    sines and cosines (K, 3, NM) of ``kx x`` and ``ky y`` (:meth:`tricontact.sim.integrators.trig_core.TrigCore.tables`;
+    sines and cosines (K, 3, NM) of ``kx x`` and ``ky y`` (:func:`_sine_tables`;
     ``core``: a :class:`tricontact.sim.integrators.trig_core.TrigCore`).  Each method contracts a derivative
     of the mode shapes the contacts see (``core.amp`` times the unit sines) with modal amplitudes ``e`` (K, NM):
     ``value`` w, ``dx``, ``dy`` its slopes, ``dxx``, ``dxy``, ``dyy`` its curvatures, (K, 3) each."""
 
     def __init__(self, core, P: np.ndarray):
-        (sx, cx), (sy, cy) = core.tables(P)
+        (sx, cx), (sy, cy) = _sine_tables(core, P)
         self.ss, self.cs, self.sc = sx * sy, cx * sy, sx * cy
         self._cx, self._cy = cx, cy
         self.core = core
@@ -71,6 +71,22 @@ class _SineSurface:
 
     def dxy(self, e):
         return _dot(self._cx * self._cy, self.core.kx * self.core.ky * (self.core.amp * e))
+
+
+def _sine_tables(core, P: np.ndarray):
+    """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at points ``P`` (..., >= 2) m (K states' three points):
+    two (2, ..., NM) arrays, from tables of the I + K harmonics (``core.hx``, ``core.hy`` 1/m) gathered per mode
+    (``core.ii``, ``core.kk``)."""
+    lead = P.shape[:-1]
+    tx = np.empty((2, *lead, core.hx.size))
+    ax = np.multiply.outer(P[..., 0], core.hx)
+    np.sin(ax, out=tx[0])
+    np.cos(ax, out=tx[1])
+    ty = np.empty((2, *lead, core.hy.size))
+    ay = np.multiply.outer(P[..., 1], core.hy)
+    np.sin(ay, out=ty[0])
+    np.cos(ay, out=ty[1])
+    return tx.take(core.ii, axis=-1), ty.take(core.kk, axis=-1)
 
 
 class _ModalSurface(_SineSurface):

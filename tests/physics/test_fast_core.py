@@ -157,14 +157,14 @@ def test_the_truss_material_points_solve_the_face_map(truss_model):
 
 
 #: K states' material points, contact coordinates and drive and damping powers at once against one state at a
-#: time: the same Newton to MATERIAL_TOL (1e-13 m) from other starts, so the points and rates agree to a few
-#: times it and the powers (~0.1 W) to rounding of that.
+#: time and against the steps' ends: the same Newton to MATERIAL_TOL (1e-13 m) from other starts, so the points
+#: and rates agree to a few times it and the powers (~0.1 W) to rounding of that.
 BLOCK_MATCH = 1e-12
 
 
 def test_k_states_at_once_are_each_states_own():
-    """TrigCore.contact_coordinates_many and TrigInertial.power_rows (the samples between step ends and the work's
-    Gauss nodes of a batch) against contact_coordinates and power_terms of each state."""
+    """The kernel's contact_coordinates and TrigInertial.power_rows over K states (the samples between step ends
+    and the work's Gauss nodes of a batch) against the steps' own ends and power_terms of each state."""
     from tricontact.sim.integrators.trig import ConstrainedTrig, TrigInertial
 
     model = build_model(load_scene("mt-truss", {"output.t_end": 60.0, "solver.method": "trig4", "solver.dt": DT,
