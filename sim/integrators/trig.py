@@ -187,6 +187,62 @@ class ConstrainedTrig(OdeSolver):
             _first_compiled_call(self, trig_kernel, 0, 1, self._row)
         return True
 
+    @staticmethod
+    def _kernel_constants(kernel, c: TrigCore) -> dict:
+        """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (its
+        :class:`~tricontact.sim.integrators.trig_kernel.System`), the weight and rule caches and placeholders
+        (:func:`kernel_data` keeps them)."""
+        f = _writable
+        basis, nm = c.model.basis, c.nm
+        ncol = 6 + nm
+        amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
+        z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
+        sines = kernel.Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1)))
+        nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
+                             np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4)))
+        truss = kernel.Truss(np.zeros((1, 6)), zi, z)
+        if c.sine_tables:       # the analytic plate's harmonics
+            kind = kernel.KIND_SINES
+            sines = kernel.Sines(f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64),
+                                 f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
+                                 np.empty((4, 3, max(c.hx.size, c.hy.size))))
+        elif c.nodal:           # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
+            kind = kernel.KIND_NODAL
+            plate = getattr(basis, "plate", basis)
+
+            def cart_padded(a):
+                return f(np.concatenate([a, np.zeros(a.shape[:-1] + (c.n_cart,))], axis=-1), dtype=float)
+            membrane = (np.zeros((1, 2, 4, 1)) if plate.in_plane_dofs is None else cart_padded(plate.in_plane_dofs))
+            nodal = kernel.Nodal(f(plate.xs, dtype=float), f(plate.ys, dtype=float), f(plate.cell, dtype=np.int64),
+                                 f(plate.elements, dtype=np.int64), cart_padded(plate.mode_dofs), membrane,
+                                 np.empty((4, 4)))
+        else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
+            kind = kernel.KIND_TRUSS
+            tb, fam = kernel_table(basis)
+            truss = kernel.Truss(f(tb), f(fam, dtype=np.int64), np.array([0.5 * basis.length_y, basis.axis_depth]))
+        cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
+        body = kernel.Body(kind, not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart), cart_feet,
+                           sines, nodal, truss)
+
+        def material():
+            return kernel.Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
+                                   np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
+                                   np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
+        d = c.controller
+        gains = (0.0,) * 4 if d is None else (float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force))
+        ctl = kernel.Control(d is not None, *gains, c.load is not None, c.prescribed is not None)
+        tol = kernel.Tolerances(POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
+                                MATERIAL_TOL, DRIVE_FORCE_TOL)
+        lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)
+        lay = np.array([c._slices[name].start for name in kernel.LAYOUT], dtype=np.int64)
+        system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, material(),
+                               material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
+                               _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
+                               np.zeros(nm) if c.damping is None else f(c.damping, dtype=float))
+        return {"system": system, "weights": {}, "rules": {},
+                "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
+                "no_forces": np.zeros((0, 2, ncol))}
+
     def _pieces(self, starts: np.ndarray, h: np.ndarray) -> np.ndarray:
         """The drive's reference per step, (steps, 4): the profile's piece holding the step's middle
         (``t_piece``) as ``(t_piece, s, v, a)`` there (the kernel's ``_reference``); zeros
@@ -238,10 +294,8 @@ class ConstrainedTrig(OdeSolver):
         """:meth:`_advance_kernel` through the module ``kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`,
         compiled, or its plain copy): returns ``(steps done, rows written, reason)`` and updates this solver."""
         data = kernel_data(self.core, kernel)
-        if n_steps == 0:        # the kernel's load: its entries over K states too (not compiled at a first sample)
-            none = np.zeros((0, self.y.size))
-            kernel.contact_coordinates(data["system"], none)
-            kernel.drive_powers(data["system"], np.zeros((0, 3)), none, np.zeros(0))
+        if n_steps == 0:        # the kernel's load: its entry at K states too (not compiled at a first sample)
+            kernel.at_states(data["system"], np.zeros((0, self.y.size)), np.zeros((0, 3)), np.zeros(0))
         ends = self.step_ends(max(n_steps, 1))      # (n_steps 0: the kernel called for no step, to load it)
         n = ends.size if n_steps > 0 else 0
         if ends.size == 0:
@@ -367,10 +421,10 @@ class ConstrainedTrig(OdeSolver):
     def _refresh_xi(self, Y: np.ndarray) -> None:
         """Set ``xi``, ``xi_dot`` of the flat states ``Y`` (K, n) in place from their carts and modes (a body with
         in-plane mode components, a flexible cart: the contact points are functions of the configuration, not
-        interpolated), as the steps' ends have them (the kernel's ``contact_coordinates``)."""
+        interpolated), as the steps' ends have them (the kernel's ``at_states``)."""
         kernel = kernel_in_use()
         Z = np.ascontiguousarray(Y, dtype=float)
-        kernel.contact_coordinates(kernel_data(self.core, kernel)["system"], Z)
+        kernel.at_states(kernel_data(self.core, kernel)["system"], Z, np.zeros((0, 3)), np.zeros(0))
         if Z is not Y:
             Y[:] = Z
 
@@ -397,66 +451,11 @@ class StepDenseOutput(DenseOutput):
         return out[0] if np.ndim(t) == 0 else out.T
 
 
-def _kernel_constants(kernel, c: TrigCore) -> dict:
-    """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (its
-    :class:`~tricontact.sim.integrators.trig_kernel.System`), the weight and rule caches and placeholders."""
-    f = _writable
-    basis, nm = c.model.basis, c.nm
-    ncol = 6 + nm
-    amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
-    z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
-    sines = kernel.Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1)))
-    nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
-                         np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4)))
-    truss = kernel.Truss(np.zeros((1, 6)), zi, z)
-    if c.sine_tables:       # the analytic plate's harmonics
-        kind = kernel.KIND_SINES
-        sines = kernel.Sines(f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64),
-                             f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
-                             np.empty((4, 3, max(c.hx.size, c.hy.size))))
-    elif c.nodal:           # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
-        kind = kernel.KIND_NODAL
-        plate = getattr(basis, "plate", basis)
-
-        def cart_padded(a):
-            return f(np.concatenate([a, np.zeros(a.shape[:-1] + (c.n_cart,))], axis=-1), dtype=float)
-        membrane = (np.zeros((1, 2, 4, 1)) if plate.in_plane_dofs is None else cart_padded(plate.in_plane_dofs))
-        nodal = kernel.Nodal(f(plate.xs, dtype=float), f(plate.ys, dtype=float), f(plate.cell, dtype=np.int64),
-                             f(plate.elements, dtype=np.int64), cart_padded(plate.mode_dofs), membrane,
-                             np.empty((4, 4)))
-    else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
-        kind = kernel.KIND_TRUSS
-        tb, fam = kernel_table(basis)
-        truss = kernel.Truss(f(tb), f(fam, dtype=np.int64), np.array([0.5 * basis.length_y, basis.axis_depth]))
-    cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
-    body = kernel.Body(kind, not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart), cart_feet,
-                       sines, nodal, truss)
-
-    def material():
-        return kernel.Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
-                               np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
-                               np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
-    d = c.controller
-    gains = (0.0,) * 4 if d is None else (float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force))
-    ctl = kernel.Control(d is not None, *gains, c.load is not None, c.prescribed is not None)
-    tol = kernel.Tolerances(POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
-                            MATERIAL_TOL, DRIVE_FORCE_TOL)
-    lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)
-    lay = np.array([c._slices[name].start for name in kernel.LAYOUT], dtype=np.int64)
-    system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, material(),
-                           material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
-                           _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
-                           np.zeros(nm) if c.damping is None else f(c.damping, dtype=float))
-    return {"system": system, "weights": {}, "rules": {},
-            "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
-            "no_forces": np.zeros((0, 2, ncol))}
-
-
 def kernel_data(core: TrigCore, kernel) -> dict:
-    """:func:`_kernel_constants` of ``core`` for the module ``kernel``, gathered once per module (kept on the core:
+    """:meth:`ConstrainedTrig._kernel_constants` of ``core`` for the module ``kernel``, gathered once per module (kept on the core:
     its material solves carry from one step to the next)."""
     if core.kernel_data is None or core.kernel_data[0] is not kernel:
-        core.kernel_data = (kernel, _kernel_constants(kernel, core))
+        core.kernel_data = (kernel, ConstrainedTrig._kernel_constants(kernel, core))
     return core.kernel_data[1]
 
 
@@ -745,7 +744,7 @@ class TrigInertial(Inertial):
     def power_terms(self, model, y, t):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with a drive,
         modal damping and the ``[load]`` (no base motion), in these coordinates, O(NM): the PD drive's
-        generalised force (the kernel's ``drive_powers``) on the velocities ``[v, omega, eta_dot]`` (a prescribed
+        generalised force (the kernel's ``at_states``) on the velocities ``[v, omega, eta_dot]`` (a prescribed
         drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_rows`), as
         :meth:`power_rows` of one state,
         ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body,
@@ -775,7 +774,7 @@ class TrigInertial(Inertial):
 
     def _block_powers(self, model, times, states) -> np.ndarray:
         """``(0, P_drive, P_damping, P_load)`` (K, 4) W of K inertial states at ``times`` (K,) s: the PD drive's
-        from the kernel's ``drive_powers`` (each state's force at the profile's reference) and ``sum c eta_dot^2``,
+        from the kernel's ``at_states`` (each state's force at the profile's reference) and ``sum c eta_dot^2``,
         a prescribed drive's ``lam s_dot`` from its multiplier in the rows' saddle-point solve
         (:func:`tricontact.sim.observables.driven_rows.driven_rows`), the load's force on the velocities."""
         core = self._core
@@ -786,8 +785,7 @@ class TrigInertial(Inertial):
             kernel = kernel_in_use()
             refs = np.array([core.profile.at(float(t)) for t in times], dtype=float).reshape(len(times), 3)
             power = np.empty(len(times))
-            kernel.drive_powers(kernel_data(core, kernel)["system"], refs, np.ascontiguousarray(states, dtype=float),
-                                power)
+            kernel.at_states(kernel_data(core, kernel)["system"], np.array(states, dtype=float), refs, power)
             out[:, 1] = power
         if core.damping is not None:
             out[:, 2] = (eta_dot * eta_dot) @ core.damping

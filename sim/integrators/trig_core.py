@@ -112,8 +112,8 @@ Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
 ends.  Dense output: cubic Hermite for the cart and xi; for the modes the exact response
 to the step's linear force; where xi is a function of the configuration (in-plane mode components, a flexible
 cart) xi and xi_dot of the interpolated state as a step's end has them, the kernel's one-state functions looped
-over the samples (:func:`tricontact.sim.integrators.trig_kernel.step.contact_coordinates`; the drive's power
-between step ends likewise, :func:`tricontact.sim.integrators.trig_kernel.step.drive_powers`).
+over the samples (:func:`tricontact.sim.integrators.trig_kernel.step.at_states`, which gives the drive's power
+between step ends too).
 """
 from __future__ import annotations
 

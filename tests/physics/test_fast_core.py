@@ -120,7 +120,7 @@ def test_the_truss_fast_path_holds_to_its_general_path_at_order_4(truss_model, t
 
 
 def test_the_truss_material_points_solve_the_face_map(truss_model):
-    """The kernel's contact coordinates of a state on a deformed truss (``contact_coordinates``, what the samples
+    """The kernel's contact coordinates of a state on a deformed truss (``at_states``, what the samples
     between step ends get): xi are the feet's material points, P + u_xy(P) eta = F_xy to MATERIAL_TOL by the
     truss's own point evaluation, and xi_dot their rates A^-1 (F_dot_xy - u_xy(P) eta_dot) with the in-plane
     tangents A = I + [u_x eta, u_y eta] there."""
@@ -163,7 +163,7 @@ BLOCK_MATCH = 1e-12
 
 
 def test_k_states_at_once_are_each_states_own():
-    """The kernel's contact_coordinates and TrigInertial.power_rows over K states (the samples between step ends
+    """The kernel's at_states and TrigInertial.power_rows over K states (the samples between step ends
     and the work's Gauss nodes of a batch) against the steps' own ends and power_terms of each state."""
     from tricontact.sim.integrators.trig import ConstrainedTrig, TrigInertial
 

@@ -11,8 +11,8 @@ four modules, each importing only those before it:
 * :mod:`.forces`: the applied forces (``_applied_force``: drive, moving base, load) and the work along a step
   (``_substep_work``);
 * :mod:`.step`: one step's Newton iteration over its closed-form updates (``_step``), a batch of steps
-  (``_advance``, the entry point) and the entries over K given states between step ends, each looping the step's
-  own one-state functions (``contact_coordinates``: the dense output's xi, xi_dot; ``drive_powers``).
+  (``_advance``, the entry point) and the entry at K given states between step ends, looping the step's own
+  one-state functions (``at_states``: the dense output's xi, xi_dot, the drive's power).
 
 The phi-function weights of each substep length (``trig_core._Weights``) and the step ends come from Python.
 Compiled with ``nogil``, ``error_model="numpy"`` (a zero pivot or the square root of a negative number gives inf
@@ -26,9 +26,9 @@ so that editing any of its modules recompiles what depends on it.  The same func
 from .common import (AVAILABLE, IMPORT_ERROR, KIND_NODAL, KIND_SINES, KIND_TRUSS, LAYOUT, LEFT_PLATE, NEWTON,
                      NON_FINITE, OK, REASONS, WEIGHT_NAMES, Base, BaseLaw, Body, Buffers, Carry, Control, Limits,
                      Material, Nodal, Records, Schedule, Sines, State, System, Tolerances, Truss)
-from .step import _advance, contact_coordinates, drive_powers
+from .step import _advance, at_states
 
 __all__ = ["AVAILABLE", "IMPORT_ERROR", "KIND_NODAL", "KIND_SINES", "KIND_TRUSS", "LAYOUT", "LEFT_PLATE", "NEWTON",
            "NON_FINITE", "OK", "REASONS", "WEIGHT_NAMES", "Base", "BaseLaw", "Body", "Buffers", "Carry", "Control",
            "Limits", "Material", "Nodal", "Records", "Schedule", "Sines", "State", "System", "Tolerances", "Truss",
-           "_advance", "contact_coordinates", "drive_powers"]
+           "_advance", "at_states"]

@@ -11,7 +11,7 @@ import numpy as np
 
 from .common import (_body_to_space, _BS_A0, _BS_AL, _BS_OM, _BS_TMP, _BS_V0, _jit, _mat3, _mat3_bt,
                      _rotation)
-from .points import _foot_rates, _material, _shapes_at
+from .points import _feet, _foot_rates, _material, _shapes_at
 
 
 # ---------------------------------------------------------------------------- the applied forces
@@ -25,10 +25,7 @@ def _drive_force(sys, ref, st, om, mat, lever, out):
     body, ctl = sys.body, sys.ctl
     amp, x, R = body.amp, st.x, st.R
     r, F = lever[0], lever[1]
-    for k in range(3):
-        for i in range(3):
-            r[k, i] = body.s[k, 0] * R[i, 0] + body.s[k, 1] * R[i, 1] + body.s[k, 2] * R[i, 2]
-            F[k, i] = x[i] + r[k, i]
+    _feet(body, x, R, st.eta, r, F)             # (no flexible cart: a drive with one is refused)
     P, A, U, UX, ae = mat.P, mat.A, mat.U, mat.UX, mat.ae
     if body.in_plane:
         _material(F, st.eta, body, sys.tol, sys.lim, mat)

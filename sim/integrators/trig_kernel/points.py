@@ -268,10 +268,10 @@ def _transverse_rows(F, eta, body, prescribed, mat, g, G):
 
 
 @_jit
-def _feet(st, body):
-    """The feet ``st.F = x + r_k`` and their levers ``st.r``, ``r_k = R (s_k + Psi_k eta)`` (3, 3) m of the
-    configuration ``st.x``, ``st.R``, ``st.eta`` (``Psi_k`` a flexible cart's modes at the feet, ``body.cps``)."""
-    s, cps, x, R, eta, r, F = body.s, body.cps, st.x, st.R, st.eta, st.r, st.F
+def _feet(body, x, R, eta, r, F):
+    """The feet ``F = x + r_k`` and their levers ``r``, ``r_k = R (s_k + Psi_k eta)`` (3, 3) m of the configuration
+    ``x`` (3,) m, ``R`` (3, 3), ``eta`` (NM,) (``Psi_k`` a flexible cart's modes at the feet, ``body.cps``)."""
+    s, cps = body.s, body.cps
     nm, nc = eta.size, body.n_cart
     for k in range(3):
         s0, s1, s2 = s[k, 0], s[k, 1], s[k, 2]
@@ -289,11 +289,11 @@ def _rows(st, body, tol, lim, prescribed, mat, g, G):
     """The feet-on-surface rows (paper Eq. 15-17 as five holonomic rows, and a prescribed drive's
     :data:`_DRIVE_ROW`) of the configuration ``st.x``, ``st.R``, ``st.eta``: values ``g`` (nr,) m, gradient
     ``G`` (nr, 6 + NM) on ``[v, omega_space, eta_dot]``, per row ``[d, r_k x d, -psi_k]``; the feet ``st.F`` and
-    levers ``st.r`` (3, 3) m (:func:`_feet`).  A flexible cart's ``n_cart`` modes move the feet (``s_k + Psi_k eta``, ``cps``) and
-    add ``d . R Psi_k`` to every row's modal part."""
+    levers ``st.r`` (3, 3) m (:func:`_feet`).  A flexible cart's ``n_cart`` modes move the feet (``s_k + Psi_k
+    eta``, ``cps``) and add ``d . R Psi_k`` to every row's modal part."""
     cps, R, eta, r, F = body.cps, st.R, st.eta, st.r, st.F
     nm, nc = eta.size, body.n_cart
-    _feet(st, body)
+    _feet(body, st.x, R, eta, r, F)
     if body.in_plane:
         _in_plane_rows(F, eta, body, tol, lim, prescribed, mat, g, G)
     else:

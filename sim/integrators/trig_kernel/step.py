@@ -2,8 +2,7 @@
 the Newton system in the multipliers (:func:`_jacobian`), the free flow and closed-form end state
 (:func:`_free_flow`, :func:`_update`), the step-end residual (:func:`_residual`), one step's Newton iteration
 (:func:`_step`), the flat state's unpacking and packing (:func:`_unpack`, :func:`_pack`), a batch
-(:func:`_advance`) and the same stages over K given states between step ends (:func:`contact_coordinates`,
-:func:`drive_powers`).
+(:func:`_advance`) and the same stages at K given states between step ends (:func:`at_states`).
 """
 from __future__ import annotations
 
@@ -633,37 +632,30 @@ def _given_state(y, sys, st, mat):
     o = sys.lay[_OMEGA]
     for i in range(3):
         st.om[i] = st.R[i, 0] * y[o] + st.R[i, 1] * y[o + 1] + st.R[i, 2] * y[o + 2]
-    _feet(st, sys.body)
+    _feet(sys.body, st.x, st.R, st.eta, st.r, st.F)
     mat.has[0] = 0
 
 
 @_jit(allocates=True)
-def contact_coordinates(sys, Y):
-    """Set ``xi``, ``xi_dot`` of the flat states ``Y`` (K, n) in place from their carts and modes, as the steps'
-    ends have them (:func:`_contact_coordinates`; on a body whose modes move the face in its plane each state's
-    material points, :func:`_material`): the samples between step ends of a body with in-plane mode components
-    or a flexible cart."""
+def at_states(sys, Y, refs, power):
+    """The step's stages at K given flat states ``Y`` (K, n) (the samples between step ends, the work's nodes): their
+    ``xi``, ``xi_dot`` set in place as the steps' ends have them (:func:`_contact_coordinates`; on a body whose
+    modes move the face in its plane each state's material points, :func:`_material`), and, with references
+    ``refs`` (K, 3) (s m, v m/s, a m/s^2; (0, 3): none), the MT drive's power ``power`` (K,) W: its generalised
+    force (:func:`_drive_force`) on the velocities ``[v, omega, eta_dot]``.  One compiled entry for both."""
     nm = sys.body.amp.size
-    st, mat = _new_state(nm), _new_material(nm)
+    st, mat, lever, fd = _new_state(nm), _new_material(nm), np.zeros((2, 3, 3)), np.zeros(6 + nm)
     for k in range(Y.shape[0]):
         _given_state(Y[k], sys, st, mat)
         if sys.body.in_plane:
             _material(st.F, st.eta, sys.body, sys.tol, sys.lim, mat)
         _contact_coordinates(st, sys.body, mat, sys.lay, Y[k])
-
-
-@_jit(allocates=True)
-def drive_powers(sys, refs, Y, out):
-    """The MT drive's power ``out`` (K,) W of the flat states ``Y`` (K, n) against the references ``refs`` (K, 3)
-    (s m, v m/s, a m/s^2): its generalised force (:func:`_drive_force`) on the velocities ``[v, omega, eta_dot]``."""
-    nm = sys.body.amp.size
-    st, mat, lever, fd = _new_state(nm), _new_material(nm), np.zeros((2, 3, 3)), np.zeros(6 + nm)
-    for k in range(Y.shape[0]):
-        _given_state(Y[k], sys, st, mat)
-        _drive_force(sys, refs[k], st, st.om, mat, lever, fd)
+        if refs.shape[0] == 0:
+            continue
+        _drive_force(sys, refs[k], st, st.om, mat, lever, fd)      # (on the truss: the material points above)
         p = 0.0
         for i in range(3):
             p += fd[i] * st.v[i] + fd[3 + i] * st.om[i]
         for n in range(nm):
             p += fd[6 + n] * st.eta_dot[n]
-        out[k] = p
+        power[k] = p
