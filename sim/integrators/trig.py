@@ -73,7 +73,6 @@ class ConstrainedTrig(OdeSolver):
         #: The inner loop: always :mod:`tricontact.sim.integrators.trig_kernel` (compiled once loaded; its plain
         #: Python source while a background load runs, :func:`load_kernel_in_background`).
         self.kernel = _resolve_kernel(kernel)
-        self._kernel_data = None       # the kernel's constants of this solver, gathered at its first batch
         self.dt = float(dt)
         self.order = self.ORDER
         if trig_filter != "none":       # the contacts see the mode shapes filtered (both kernels read core.amp)
@@ -188,10 +187,12 @@ class ConstrainedTrig(OdeSolver):
             _first_compiled_call(self, trig_kernel, 0, 1, self._row)
         return True
 
-    def _kernel_constants(self, kernel) -> dict:
-        """This solver's constants for the kernel (its :class:`~tricontact.sim.integrators.trig_kernel.System`), the
-        weight and rule caches and placeholders, gathered once."""
-        c, f = self.core, _writable
+    @staticmethod
+    def _kernel_constants(kernel, c: TrigCore) -> dict:
+        """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (its
+        :class:`~tricontact.sim.integrators.trig_kernel.System`), the weight and rule caches and placeholders
+        (:func:`kernel_data` keeps them)."""
+        f = _writable
         basis, nm = c.model.basis, c.nm
         ncol = 6 + nm
         amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
@@ -233,7 +234,7 @@ class ConstrainedTrig(OdeSolver):
         tol = kernel.Tolerances(POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
                                 MATERIAL_TOL, DRIVE_FORCE_TOL)
         lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)
-        lay = np.array([self.sl[name].start for name in kernel.LAYOUT], dtype=np.int64)
+        lay = np.array([c._slices[name].start for name in kernel.LAYOUT], dtype=np.int64)
         system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, material(),
                                material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
                                _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
@@ -292,9 +293,9 @@ class ConstrainedTrig(OdeSolver):
                     times_out: np.ndarray | None = None, check: bool = True) -> tuple[int, int, str]:
         """:meth:`_advance_kernel` through the module ``kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`,
         compiled, or its plain copy): returns ``(steps done, rows written, reason)`` and updates this solver."""
-        if self._kernel_data is None or self._kernel_data[0] is not kernel:
-            self._kernel_data = (kernel, self._kernel_constants(kernel))
-        data = self._kernel_data[1]
+        data = kernel_data(self.core, kernel)
+        if n_steps == 0:        # the kernel's load: its entry at K states too (not compiled at a first sample)
+            kernel.at_states(data["system"], np.zeros((0, self.y.size)), np.zeros((0, 3)), np.zeros(0))
         ends = self.step_ends(max(n_steps, 1))      # (n_steps 0: the kernel called for no step, to load it)
         n = ends.size if n_steps > 0 else 0
         if ends.size == 0:
@@ -420,14 +421,12 @@ class ConstrainedTrig(OdeSolver):
     def _refresh_xi(self, Y: np.ndarray) -> None:
         """Set ``xi``, ``xi_dot`` of the flat states ``Y`` (K, n) in place from their carts and modes (a body with
         in-plane mode components, a flexible cart: the contact points are functions of the configuration, not
-        interpolated), all K at once (:meth:`TrigCore.contact_coordinates_many`)."""
-        c, sl = self.core, self.sl
-        quat = Y[:, sl["quat"]]
-        R = quat_matrices(quat / np.linalg.norm(quat, axis=1)[:, None])
-        eta, eta_dot = Y[:, sl["eta"]], Y[:, sl["eta_dot"]]
-        r = c.levers(R, eta)
-        Fdot = c.foot_velocities(R, Y[:, sl["v"]], np.einsum("kij,kj->ki", R, Y[:, sl["omega"]]), r, eta_dot)
-        Y[:, sl["xi"]], Y[:, sl["xi_dot"]] = c.contact_coordinates_many(Y[:, sl["x"]][:, None] + r, Fdot, eta, eta_dot)
+        interpolated), as the steps' ends have them (the kernel's ``at_states``)."""
+        kernel = kernel_in_use()
+        Z = np.ascontiguousarray(Y, dtype=float)
+        kernel.at_states(kernel_data(self.core, kernel)["system"], Z, np.zeros((0, 3)), np.zeros(0))
+        if Z is not Y:
+            Y[:] = Z
 
     def _dense_output_impl(self):
         if self.carry.dense is None:
@@ -450,6 +449,21 @@ class StepDenseOutput(DenseOutput):
     def _call_impl(self, t):
         out = self._solver.dense_states(np.atleast_1d(np.asarray(t, dtype=float)), self._steps)
         return out[0] if np.ndim(t) == 0 else out.T
+
+
+def kernel_data(core: TrigCore, kernel) -> dict:
+    """:meth:`ConstrainedTrig._kernel_constants` of ``core`` for the module ``kernel``, gathered once per module (kept on the core:
+    its material solves carry from one step to the next)."""
+    if core.kernel_data is None or core.kernel_data[0] is not kernel:
+        core.kernel_data = (kernel, ConstrainedTrig._kernel_constants(kernel, core))
+    return core.kernel_data[1]
+
+
+def kernel_in_use():
+    """The kernel module the steps run now, which no call waits for: the compiled one once this process has it
+    (:func:`_first_compiled_call`), else its plain copy (:func:`_plain_kernel`)."""
+    from . import trig_kernel
+    return trig_kernel if _KERNEL_READY else _plain_kernel()
 
 
 def _writable(a, dtype=float) -> np.ndarray:
@@ -730,7 +744,7 @@ class TrigInertial(Inertial):
     def power_terms(self, model, y, t):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with a drive,
         modal damping and the ``[load]`` (no base motion), in these coordinates, O(NM): the PD drive's
-        generalised force (:meth:`TrigCore.drive_forces`) on the velocities ``[v, omega, eta_dot]`` (a prescribed
+        generalised force (the kernel's ``at_states``) on the velocities ``[v, omega, eta_dot]`` (a prescribed
         drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_rows`), as
         :meth:`power_rows` of one state,
         ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body,
@@ -760,16 +774,21 @@ class TrigInertial(Inertial):
 
     def _block_powers(self, model, times, states) -> np.ndarray:
         """``(0, P_drive, P_damping, P_load)`` (K, 4) W of K inertial states at ``times`` (K,) s: the PD drive's
-        and the damping's from :meth:`TrigCore.powers` (the truss's material points of all K states solved
-        together), a prescribed drive's ``lam s_dot`` from its multiplier in the rows' saddle-point solve
+        from the kernel's ``at_states`` (each state's force at the profile's reference) and ``sum c eta_dot^2``,
+        a prescribed drive's ``lam s_dot`` from its multiplier in the rows' saddle-point solve
         (:func:`tricontact.sim.observables.driven_rows.driven_rows`), the load's force on the velocities."""
         core = self._core
         sl = core._slices
-        x, v, om_b, eta, eta_dot = (states[:, sl[k]] for k in ("x", "v", "omega", "eta", "eta_dot"))
-        quat = states[:, sl["quat"]]
-        R = quat_matrices(quat / np.linalg.norm(quat, axis=1)[:, None])
+        v, eta_dot = states[:, sl["v"]], states[:, sl["eta_dot"]]
         out = np.zeros((len(times), 4))
-        out[:, 1:3] = core.powers(times, x, R, v, np.einsum("kij,kj->ki", R, om_b), eta, eta_dot)
+        if core.controller is not None:         # the PD drive's, at the profile's reference
+            kernel = kernel_in_use()
+            refs = np.array([core.profile.at(float(t)) for t in times], dtype=float).reshape(len(times), 3)
+            power = np.empty(len(times))
+            kernel.at_states(kernel_data(core, kernel)["system"], np.array(states, dtype=float), refs, power)
+            out[:, 1] = power
+        if core.damping is not None:
+            out[:, 2] = (eta_dot * eta_dot) @ core.damping
         if prescribed_drive(model) is not None:
             out[:, 1] = driven_rows(model, times, states)[:, channel_names(model).index("drive_power")]
         if core.load is not None:
