@@ -120,7 +120,20 @@ def solver_choices(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(k for k in ("tol", "stabilization", "formulation", "method") if getattr(args, k, None) is not None)
 
 
+def _ending_process() -> None:
+    """This process exits next (a headless run of the command itself, not a caller's :func:`main`): the
+    objects it made are left out of the collector's passes at shutdown (:func:`gc.freeze`), which would
+    otherwise traverse every object numba, scipy and the run created before the interpreter can exit.
+    Every output file is closed by then, and the interpreter still flushes stdout and stderr."""
+    import gc
+
+    gc.freeze()
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The command: ``argv`` (default ``sys.argv[1:]``, the program's own: then a headless run ends the
+    process quickly, :func:`_ending_process`); the exit status."""
+    program = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["sweep"]:            # tricontact sweep ...: parameter studies (tricontact.app.sweep_command)
         from tricontact.app.sweep_command import main as sweep_main
@@ -138,7 +151,10 @@ def main(argv: list[str] | None = None) -> int:
             if target != scene.solver.accuracy:
                 scene = scene.replace(**{"solver.accuracy": target})
 
-            return run_headless(scene, args)
+            status = run_headless(scene, args)
+            if program:
+                _ending_process()
+            return status
         from tricontact.app.server import serve
 
         scene = web_ui_scene(scene, tol_given=args.tol is not None, accuracy_given=args.accuracy is not None)
