@@ -15,6 +15,9 @@ import numpy as np
 #: The figure's margins (fractions of its 10 x 6.5 in): fixed, so the picture takes one draw and no
 #: layout pass (``tight_layout`` drew it twice).  ``top`` leaves room for a two-line title.
 FIG4_MARGINS = dict(left=0.07, right=0.985, bottom=0.085, top=0.87, wspace=0.2, hspace=0.28)
+#: Height of each panel's title, in axes fractions: the top of the panel, where matplotlib's automatic placement
+#: puts it too (nothing is drawn above a panel), given so that drawing needs no placement pass per panel.
+TITLE_Y = 1.0
 #: Characters per line of the title (a scene's description is wrapped, not clipped, at 11 pt on 10 in).
 TITLE_WIDTH = 120
 
@@ -46,7 +49,7 @@ def plot_fig4(traj: "Trajectory", path: str | Path | BinaryIO, title: str = "") 
     fig.subplots_adjust(**FIG4_MARGINS)
     for ax, (name, label, scale) in zip(axes.flat, panels):
         ax.plot(t, traj[name] * scale, lw=1.2)
-        ax.set_title(label, fontsize=10, loc="left")
+        ax.set_title(label, fontsize=10, loc="left", y=TITLE_Y)
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
