@@ -17,15 +17,12 @@ from scipy.integrate import DenseOutput, OdeSolver
 from ..scenes.methods import has_load
 from ..core.errors import InputError
 from .fixed_step import cubic_hermite
-from .trig_core import (COMPOSITIONS, DRIVE_FORCE_TOL, DT_SNAP, MATERIAL_MAX_ITER, MATERIAL_TOL, N_WORKS,
-                        NEWTON_MAX_ITER, POSITION_TOL, ROTATION_MAX_ANGLE, ROTATION_MAX_ITER, ROTATION_TOL, SLOW_RATE,
-                        VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, _linear_force_flow)
+from .trig_core import COMPOSITIONS, DT_SNAP, N_WORKS, VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, _linear_force_flow
 from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_rate
 from ..model import Model
 from ..core.rotations import cross, quat_matrices
 from ..bodies.drive import has_loads, prescribed_drive
-from ..bodies.truss import kernel_table
 from ..observables.channels import channel_names, outputs as outputs_eliminated, row
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
@@ -187,62 +184,6 @@ class ConstrainedTrig(OdeSolver):
             _first_compiled_call(self, trig_kernel, 0, 1, self._row)
         return True
 
-    @staticmethod
-    def _kernel_constants(kernel, c: TrigCore) -> dict:
-        """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (its
-        :class:`~tricontact.sim.integrators.trig_kernel.System`), the weight and rule caches and placeholders
-        (:func:`kernel_data` keeps them)."""
-        f = _writable
-        basis, nm = c.model.basis, c.nm
-        ncol = 6 + nm
-        amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
-        z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
-        sines = kernel.Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1)))
-        nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
-                             np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4)))
-        truss = kernel.Truss(np.zeros((1, 6)), zi, z)
-        if c.sine_tables:       # the analytic plate's harmonics
-            kind = kernel.KIND_SINES
-            sines = kernel.Sines(f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64),
-                                 f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
-                                 np.empty((4, 3, max(c.hx.size, c.hy.size))))
-        elif c.nodal:           # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
-            kind = kernel.KIND_NODAL
-            plate = getattr(basis, "plate", basis)
-
-            def cart_padded(a):
-                return f(np.concatenate([a, np.zeros(a.shape[:-1] + (c.n_cart,))], axis=-1), dtype=float)
-            membrane = (np.zeros((1, 2, 4, 1)) if plate.in_plane_dofs is None else cart_padded(plate.in_plane_dofs))
-            nodal = kernel.Nodal(f(plate.xs, dtype=float), f(plate.ys, dtype=float), f(plate.cell, dtype=np.int64),
-                                 f(plate.elements, dtype=np.int64), cart_padded(plate.mode_dofs), membrane,
-                                 np.empty((4, 4)))
-        else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
-            kind = kernel.KIND_TRUSS
-            tb, fam = kernel_table(basis)
-            truss = kernel.Truss(f(tb), f(fam, dtype=np.int64), np.array([0.5 * basis.length_y, basis.axis_depth]))
-        cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
-        body = kernel.Body(kind, not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart), cart_feet,
-                           sines, nodal, truss)
-
-        def material():
-            return kernel.Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
-                                   np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
-                                   np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
-        d = c.controller
-        gains = (0.0,) * 4 if d is None else (float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force))
-        ctl = kernel.Control(d is not None, *gains, c.load is not None, c.prescribed is not None)
-        tol = kernel.Tolerances(POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
-                                MATERIAL_TOL, DRIVE_FORCE_TOL)
-        lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)
-        lay = np.array([c._slices[name].start for name in kernel.LAYOUT], dtype=np.int64)
-        system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, material(),
-                               material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
-                               _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
-                               np.zeros(nm) if c.damping is None else f(c.damping, dtype=float))
-        return {"system": system, "weights": {}, "rules": {},
-                "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
-                "no_forces": np.zeros((0, 2, ncol))}
-
     def _pieces(self, starts: np.ndarray, h: np.ndarray) -> np.ndarray:
         """The drive's reference per step, (steps, 4): the profile's piece holding the step's middle
         (``t_piece``) as ``(t_piece, s, v, a)`` there (the kernel's ``_reference``); zeros
@@ -293,7 +234,7 @@ class ConstrainedTrig(OdeSolver):
                     times_out: np.ndarray | None = None, check: bool = True) -> tuple[int, int, str]:
         """:meth:`_advance_kernel` through the module ``kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`,
         compiled, or its plain copy): returns ``(steps done, rows written, reason)`` and updates this solver."""
-        data = kernel_data(self.core, kernel)
+        data = self.core.kernel_constants(kernel)
         if n_steps == 0:        # the kernel's load: its entry at K states too (not compiled at a first sample)
             kernel.at_states(data["system"], np.zeros((0, self.y.size)), np.zeros((0, 3)), np.zeros(0))
         ends = self.step_ends(max(n_steps, 1))      # (n_steps 0: the kernel called for no step, to load it)
@@ -424,7 +365,7 @@ class ConstrainedTrig(OdeSolver):
         interpolated), as the steps' ends have them (the kernel's ``at_states``)."""
         kernel = kernel_in_use()
         Z = np.ascontiguousarray(Y, dtype=float)
-        kernel.at_states(kernel_data(self.core, kernel)["system"], Z, np.zeros((0, 3)), np.zeros(0))
+        kernel.at_states(self.core.kernel_constants(kernel)["system"], Z, np.zeros((0, 3)), np.zeros(0))
         if Z is not Y:
             Y[:] = Z
 
@@ -451,47 +392,11 @@ class StepDenseOutput(DenseOutput):
         return out[0] if np.ndim(t) == 0 else out.T
 
 
-def kernel_data(core: TrigCore, kernel) -> dict:
-    """:meth:`ConstrainedTrig._kernel_constants` of ``core`` for the module ``kernel``, gathered once per module (kept on the core:
-    its material solves carry from one step to the next)."""
-    if core.kernel_data is None or core.kernel_data[0] is not kernel:
-        core.kernel_data = (kernel, ConstrainedTrig._kernel_constants(kernel, core))
-    return core.kernel_data[1]
-
-
 def kernel_in_use():
     """The kernel module the steps run now, which no call waits for: the compiled one once this process has it
     (:func:`_first_compiled_call`), else its plain copy (:func:`_plain_kernel`)."""
     from . import trig_kernel
     return trig_kernel if _KERNEL_READY else _plain_kernel()
-
-
-def _writable(a, dtype=float) -> np.ndarray:
-    """A writable C-contiguous copy of ``a`` (the model's arrays are read-only, and numba compiles another
-    signature of the kernel for a read-only array)."""
-    return np.array(a, dtype=dtype, order="C")
-
-
-def _base_constants(kernel, core):
-    """The moving base's :class:`~tricontact.sim.integrators.trig_kernel.Base` of a :class:`TrigCore` (placeholders
-    and ``on`` False without one)."""
-    f, nm = _writable, core.nm
-    moments = np.zeros((5, 3))
-    if core.base is None:
-        law = kernel.BaseLaw(False, False, np.zeros(3), np.zeros(3), 0.0, 0.0, np.zeros(3), False, 0.0, 0.0, 0.0, 0.0)
-        plate = (np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
-    else:                       # its law and the plate's modal invariants
-        bm, pl = core.base.motion, core.base.plate
-        law = kernel.BaseLaw(bool(bm.rotates), bool(bm.translates), f(bm.axis, dtype=float),
-                             f(bm.centre, dtype=float), float(bm.rate), float(bm.angular_acceleration),
-                             f(bm.direction, dtype=float), bm.law == "sinusoid", float(bm.velocity),
-                             float(bm.acceleration), float(bm.amplitude), float(bm.frequency))
-        plate = (f(pl.A, dtype=float), f(pl.E, dtype=float), f(pl.K, dtype=float),
-                 f(np.any(pl.K != 0.0, axis=(2, 3)), dtype=np.int64))
-        moments[0, 0], moments[1], moments[2:] = pl.mass, pl.first, pl.second
-    return kernel.Base(core.base is not None, law, *plate, f(core.Ib, dtype=float), moments,
-                       f(core.omega2, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)), np.zeros(6 + nm),
-                       np.zeros(nm), np.zeros((3, 3, 3)), np.zeros((4, 3)))
 
 
 def _weight_rows(kernel, W) -> np.ndarray:
@@ -785,7 +690,7 @@ class TrigInertial(Inertial):
             kernel = kernel_in_use()
             refs = np.array([core.profile.at(float(t)) for t in times], dtype=float).reshape(len(times), 3)
             power = np.empty(len(times))
-            kernel.at_states(kernel_data(core, kernel)["system"], np.array(states, dtype=float), refs, power)
+            kernel.at_states(core.kernel_constants(kernel)["system"], np.array(states, dtype=float), refs, power)
             out[:, 1] = power
         if core.damping is not None:
             out[:, 2] = (eta_dot * eta_dot) @ core.damping

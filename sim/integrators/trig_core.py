@@ -123,6 +123,7 @@ import numpy as np
 
 from ..bodies.drive import prescribed_drive
 from ..bodies.basis import SimplySupportedPlate
+from ..bodies.truss import kernel_table
 from ..bodies.fe_plate import NodalPlateModes
 from ..scenes.methods import TRANSVERSE_BASES
 from ..dynamics.inertial import feet_b2, layout_of
@@ -359,7 +360,7 @@ class TrigCore:
         self.newton_iterations = 0
         #: Newton's velocity stop, m/s (:data:`VELOCITY_TOL`; ``trig6`` sets :data:`VELOCITY_TOL_LONG`).
         self.velocity_tol = VELOCITY_TOL
-        #: ``(kernel module, its constants of this core)`` (:func:`tricontact.sim.integrators.trig.kernel_data`), or
+        #: ``(kernel module, its constants of this core)`` (:meth:`kernel_constants`), or
         #: None before the first use.
         self.kernel_data = None
 
@@ -384,6 +385,97 @@ class TrigCore:
             q = self._quadratures[h] = (taus, np.concatenate([n[1] for n in nodes]),
                                         [_Weights(float(tau), self.Omega, self.damping) for tau in taus])
         return q
+
+    def kernel_constants(self, kernel) -> dict:
+        """This core's constants for the module ``kernel`` (:func:`_kernel_constants`), gathered once per module and
+        kept: its material solves carry from one step to the next."""
+        if self.kernel_data is None or self.kernel_data[0] is not kernel:
+            self.kernel_data = (kernel, _kernel_constants(kernel, self))
+        return self.kernel_data[1]
+
+
+def _kernel_constants(kernel, c: TrigCore) -> dict:
+    """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (its
+    :class:`~tricontact.sim.integrators.trig_kernel.System`), the weight and rule caches and placeholders
+    (:meth:`TrigCore.kernel_constants` keeps them)."""
+    f = _writable
+    basis, nm = c.model.basis, c.nm
+    ncol = 6 + nm
+    amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
+    z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
+    sines = kernel.Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1)))
+    nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
+                         np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4)))
+    truss = kernel.Truss(np.zeros((1, 6)), zi, z)
+    if c.sine_tables:       # the analytic plate's harmonics
+        kind = kernel.KIND_SINES
+        sines = kernel.Sines(f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64),
+                             f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
+                             np.empty((4, 3, max(c.hx.size, c.hy.size))))
+    elif c.nodal:           # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
+        kind = kernel.KIND_NODAL
+        plate = getattr(basis, "plate", basis)
+
+        def cart_padded(a):
+            return f(np.concatenate([a, np.zeros(a.shape[:-1] + (c.n_cart,))], axis=-1), dtype=float)
+        membrane = (np.zeros((1, 2, 4, 1)) if plate.in_plane_dofs is None else cart_padded(plate.in_plane_dofs))
+        nodal = kernel.Nodal(f(plate.xs, dtype=float), f(plate.ys, dtype=float), f(plate.cell, dtype=np.int64),
+                             f(plate.elements, dtype=np.int64), cart_padded(plate.mode_dofs), membrane,
+                             np.empty((4, 4)))
+    else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
+        kind = kernel.KIND_TRUSS
+        tb, fam = kernel_table(basis)
+        truss = kernel.Truss(f(tb), f(fam, dtype=np.int64), np.array([0.5 * basis.length_y, basis.axis_depth]))
+    cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
+    body = kernel.Body(kind, not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart),
+                       cart_feet, sines, nodal, truss)
+
+    def material():
+        return kernel.Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
+                               np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
+                               np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
+    d = c.controller
+    gains = (0.0,) * 4 if d is None else (float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force))
+    ctl = kernel.Control(d is not None, *gains, c.load is not None, c.prescribed is not None)
+    tol = kernel.Tolerances(POSITION_TOL, c.velocity_tol, SLOW_RATE, ROTATION_TOL, ROTATION_MAX_ANGLE,
+                            MATERIAL_TOL, DRIVE_FORCE_TOL)
+    lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)
+    lay = np.array([c._slices[name].start for name in kernel.LAYOUT], dtype=np.int64)
+    system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, material(),
+                           material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
+                           _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
+                           np.zeros(nm) if c.damping is None else f(c.damping, dtype=float))
+    return {"system": system, "weights": {}, "rules": {},
+            "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
+            "no_forces": np.zeros((0, 2, ncol))}
+
+
+def _writable(a, dtype=float) -> np.ndarray:
+    """A writable C-contiguous copy of ``a`` (the model's arrays are read-only, and numba compiles another
+    signature of the kernel for a read-only array)."""
+    return np.array(a, dtype=dtype, order="C")
+
+
+def _base_constants(kernel, core):
+    """The moving base's :class:`~tricontact.sim.integrators.trig_kernel.Base` of a :class:`TrigCore` (placeholders
+    and ``on`` False without one)."""
+    f, nm = _writable, core.nm
+    moments = np.zeros((5, 3))
+    if core.base is None:
+        law = kernel.BaseLaw(False, False, np.zeros(3), np.zeros(3), 0.0, 0.0, np.zeros(3), False, 0.0, 0.0, 0.0, 0.0)
+        plate = (np.zeros((3, nm)), np.zeros((3, 3, nm)), np.zeros((1, 1, 1, 1)), np.zeros((3, 3), dtype=np.int64))
+    else:                       # its law and the plate's modal invariants
+        bm, pl = core.base.motion, core.base.plate
+        law = kernel.BaseLaw(bool(bm.rotates), bool(bm.translates), f(bm.axis, dtype=float),
+                             f(bm.centre, dtype=float), float(bm.rate), float(bm.angular_acceleration),
+                             f(bm.direction, dtype=float), bm.law == "sinusoid", float(bm.velocity),
+                             float(bm.acceleration), float(bm.amplitude), float(bm.frequency))
+        plate = (f(pl.A, dtype=float), f(pl.E, dtype=float), f(pl.K, dtype=float),
+                 f(np.any(pl.K != 0.0, axis=(2, 3)), dtype=np.int64))
+        moments[0, 0], moments[1], moments[2:] = pl.mass, pl.first, pl.second
+    return kernel.Base(core.base is not None, law, *plate, f(core.Ib, dtype=float), moments,
+                       f(core.omega2, dtype=float), np.zeros((5, 3)), np.zeros((4, 3, 3)), np.zeros(6 + nm),
+                       np.zeros(nm), np.zeros((3, 3, 3)), np.zeros((4, 3)))
 
 
 def _linear_force_flow(s, h, e0, d0, fa, fb, Omega, damping=None):
