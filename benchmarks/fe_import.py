@@ -62,7 +62,7 @@ def make(work: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> tu
     frd = work / f"{name}.frd"
     if frd.exists():
         return frd, 0.0
-    write_plate_deck(work / f"{name}.inp", *PAPER, elements, n_modes, kind=kind, jitter=jitter)
+    write_plate_deck(work / f"{name}.inp", PAPER, elements, n_modes, kind=kind, jitter=jitter)
     t = time.perf_counter()
     run_calculix(work / f"{name}.inp")
     return frd, time.perf_counter() - t

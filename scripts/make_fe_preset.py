@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     p = load_scene("paper").plate
     with tempfile.TemporaryDirectory() as tmp:
         deck = Path(tmp) / "plate.inp"
-        write_plate_deck(deck, p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus, p.poisson_ratio,
+        write_plate_deck(deck, (p.length_x, p.length_y, p.thickness, p.density, p.youngs_modulus, p.poisson_ratio),
                          ELEMENTS, MODES, kind="S8R")
         shutil.copy(run_calculix(deck), args.out)
     print(f"wrote {args.out} ({args.out.stat().st_size} bytes): {ELEMENTS[0]} x {ELEMENTS[1]} S8R, {MODES} modes")

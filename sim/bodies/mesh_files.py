@@ -449,9 +449,12 @@ def read_shell_modes(path) -> ShellModes:
     raise _bad(path, f"has the suffix {path.suffix!r}; modes are read from .npz, {', '.join(MESH_SUFFIXES)}")
 
 
-def write_plate_deck(path, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio, elements,
-                     n_modes, kind="S8R", jitter=0.0, seed=0, edges="held", in_plane_shear_modulus=None) -> None:
+def write_plate_deck(path, plate, elements, n_modes, kind="S8R", jitter=0.0, seed=0, edges="held",
+                     in_plane_shear_modulus=None) -> None:
     """A CalculiX input deck of a uniform rectangular plate, simply supported, for its ``n_modes`` lowest modes.
+
+    ``plate`` is ``(length_x, length_y, thickness, density, youngs_modulus, poisson_ratio)`` (m, m, m, kg/m^3,
+    Pa, 1), as a scene's ``[plate]`` has them.
 
     ``elements`` (nx, ny) rectangles, as ``kind`` "S8R"/"S8"/"S4"/"S4R" elements or, for "S6"/"S3", each
     split into two triangles.  ``jitter`` moves every inner corner node by up to that fraction of an
@@ -470,6 +473,7 @@ def write_plate_deck(path, length_x, length_y, thickness, density, youngs_modulu
     expanded nodes, the mid-surface's whatever ``*SHELL SECTION, OFFSET``: a flat plate's bending modes
     have no in-plane displacement there.)
     """
+    length_x, length_y, thickness, density, youngs_modulus, poisson_ratio = plate
     nx, ny = elements
     if edges not in ("held", "sliding"):
         raise InputError("edges", edges, 'must be "held" (w and the in-plane displacements) or "sliding" '

@@ -46,7 +46,7 @@ requires_ccx = pytest.mark.skipif(CCX is None and not os.environ.get("TRICONTACT
 def _ccx(folder: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> Path:
     if CCX is None:
         pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
-    write_plate_deck(folder / f"{name}.inp", *PAPER, elements, n_modes, kind=kind, jitter=jitter)
+    write_plate_deck(folder / f"{name}.inp", PAPER, elements, n_modes, kind=kind, jitter=jitter)
     return run_calculix(folder / f"{name}.inp")
 
 
@@ -204,7 +204,7 @@ def test_bad_files_are_refused_in_one_line_naming_the_file(models, tmp_path):
     ]
     (tmp_path / "nomodes.frd").write_text(text[:text.index("    1PSTEP")] + "9999\n")
     three_d = tmp_path / "solid.inp"
-    write_plate_deck(three_d, *PAPER, (2, 2), 2)
+    write_plate_deck(three_d, PAPER, (2, 2), 2)
     _edit(three_d, three_d, "*NODE FILE, OUTPUT=2D", "*NODE FILE")
     cases.append((run_calculix(three_d), "OUTPUT=2D"))
     cases.append((small, "not the scene's plate"))          # against a wider plate, below

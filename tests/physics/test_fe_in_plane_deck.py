@@ -106,7 +106,7 @@ def _frd(folder, name, elements=ELEMENTS, offset=None):
     if CCX is None:
         pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
     deck = folder / f"{name}.inp"
-    write_plate_deck(deck, *PLATE, elements, N_MODES, edges="sliding", in_plane_shear_modulus=SHEAR_MODULUS)
+    write_plate_deck(deck, PLATE, elements, N_MODES, edges="sliding", in_plane_shear_modulus=SHEAR_MODULUS)
     if offset is not None:
         text = deck.read_text().replace("*SHELL SECTION, ELSET=PLATE, MATERIAL=PLATE",
                                         f"*SHELL SECTION, ELSET=PLATE, MATERIAL=PLATE, OFFSET={offset}")
@@ -193,7 +193,7 @@ def test_calculix_writes_the_mid_surface_whatever_the_shell_offset(tmp_path):
                                                                       "in_plane_shear_modulus")])
 def test_the_deck_writer_names_a_bad_option(tmp_path, kw, name):
     with pytest.raises(InputError) as err:
-        write_plate_deck(tmp_path / "plate.inp", *PLATE, ELEMENTS, N_MODES, **kw)
+        write_plate_deck(tmp_path / "plate.inp", PLATE, ELEMENTS, N_MODES, **kw)
     assert name in str(err.value)
 
 
