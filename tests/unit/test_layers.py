@@ -154,3 +154,26 @@ def test_the_contract_sees_an_import_that_climbs(tmp_path):
     targets = imports("tricontact.sim.core.errors", f, known)
     assert targets == {"tricontact.sim.integrators.stepper"}
     assert layer_of("tricontact.sim.integrators.stepper") > layer_of("tricontact.sim.core.errors")
+
+
+#: The house's size limits on ``sim``: a module's lines, a function's lines (``def`` to its end) and parameters
+#: (every kind): past them a unit does more than one thing or takes what belongs in a named value.
+MAX_MODULE_LINES, MAX_FUNCTION_LINES, MAX_PARAMETERS = 800, 100, 12
+
+
+def test_no_sim_module_or_function_is_over_the_size_limits():
+    over = []
+    for path in sorted((ROOT / "sim").rglob("*.py")):
+        text = path.read_text()
+        name = path.relative_to(ROOT)
+        if len(text.splitlines()) > MAX_MODULE_LINES:
+            over.append(f"{name}: {len(text.splitlines())} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                a = node.args
+                n_params = len(a.posonlyargs) + len(a.args) + len(a.kwonlyargs) + (a.vararg is not None) + \
+                    (a.kwarg is not None)
+                if node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES or n_params > MAX_PARAMETERS:
+                    over.append(f"{name}:{node.lineno} {node.name}: {node.end_lineno - node.lineno + 1} lines, "
+                                f"{n_params} parameters")
+    assert not over, over
