@@ -235,8 +235,6 @@ class ConstrainedTrig(OdeSolver):
         """:meth:`_advance_kernel` through the module ``kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`,
         compiled, or its plain copy): returns ``(steps done, rows written, reason)`` and updates this solver."""
         data = self.core.kernel_constants(kernel)
-        if n_steps == 0:        # the kernel's load: its entry at K states too (not compiled at a first sample)
-            kernel.at_states(data["system"], np.zeros((0, self.y.size)), np.zeros((0, 3)), np.zeros(0))
         ends = self.step_ends(max(n_steps, 1))      # (n_steps 0: the kernel called for no step, to load it)
         n = ends.size if n_steps > 0 else 0
         if ends.size == 0:
@@ -421,20 +419,28 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
     import sys
     import time
 
-    try:
-        cached = Path(kernel._advance._cache._cache_file._index_path).exists()
-    except AttributeError:          # another numba's internals: say nothing beforehand
-        cached = True
-    if not cached:
+    if not _kernel_cached(kernel):
         print("tricontact: compiling the trig kernel with numba (once per install, a minute or more; "
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
+    # Both entries at once, whatever the first call needs: a later first sample (at_states) compiles nothing.
+    kernel.at_states(solver.core.kernel_constants(kernel)["system"], np.zeros((0, solver.y.size)), np.zeros((0, 3)),
+                     np.zeros(0))
     result = solver._run_kernel(kernel, n_steps, record_every, out, *records)
     took = time.perf_counter() - t0
     _KERNEL_READY = True
     if took > COMPILE_REPORT_SECONDS:
         print(f"tricontact: the trig kernel was ready after {took:.1f} s", file=sys.stderr, flush=True)
     return result
+
+
+def _kernel_cached(kernel) -> bool:
+    """Whether numba's cache on disk holds both entries of the compiled package ``kernel`` (``_advance``,
+    ``at_states``: each is cached apart); True where numba's internals differ (nothing said beforehand)."""
+    try:
+        return all(Path(f._cache._cache_file._index_path).exists() for f in (kernel._advance, kernel.at_states))
+    except AttributeError:
+        return True
 
 
 def compile_kernel() -> float:
@@ -510,10 +516,7 @@ def load_kernel_in_background(report=print) -> bool:
 
         from . import trig_kernel
         t0 = time.perf_counter()
-        try:
-            cached = Path(trig_kernel.step._advance._cache._cache_file._index_path).exists()
-        except AttributeError:
-            cached = True
+        cached = _kernel_cached(trig_kernel)
         if not cached:
             report("tricontact: compiling the trig kernel in the background (once per install, a minute or more); "
                    "the steps run in numpy meanwhile")
