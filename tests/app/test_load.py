@@ -14,15 +14,10 @@ from __future__ import annotations
 
 import logging
 import math
-import os
-import signal
 import socket
-import subprocess
-import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import msgspec
 import psutil
@@ -35,9 +30,9 @@ from tricontact.app.gui import (ETA1_LABEL, EXAGGERATION_LABEL, MASS_LABEL, MODE
                                 TIME_SCALE_LABEL, canonical)
 
 from .browser import launch, open_page, require_browser
+from .cli_process import free_port, interrupt, kill, read_to_url, start_cli
 from .conftest import wait_until
 
-ROOT = Path(__file__).resolve().parents[2]
 #: Connect/disconnect cycles of the churn (the issue's figure).
 CHURN_CONNECTIONS = 200
 #: Clients churning at once (a few at a time: 2 cores, one of them busy with the browser).
@@ -245,25 +240,13 @@ def test_churn_of_200_connections_and_a_browser_while_the_simulation_runs(make_a
 
 
 # ---- python -m tricontact: loopback by default, churn, Ctrl-C ---------------------------------------------------
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.timing
 def test_cli_binds_loopback_by_default_survives_churn_and_stops_on_ctrl_c_within_2_s():
-    port = _free_port()
-    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "tricontact", "--port", str(port), "--grid", str(GRID)], cwd=ROOT,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    port = free_port()
+    proc = start_cli("--port", str(port), "--grid", str(GRID))
     try:
-        deadline = time.time() + 60
-        while time.time() < deadline:
-            line = proc.stdout.readline()
-            if not line or "serving" in line:
-                break
-        assert f"http://127.0.0.1:{port}/" in line, line
+        lines = read_to_url(proc)
+        assert lines and f"http://127.0.0.1:{port}/" in lines[-1], lines
         listening = [c for c in psutil.Process(proc.pid).net_connections(kind="inet")
                      if c.status == psutil.CONN_LISTEN]
         assert listening and all(c.laddr.ip == "127.0.0.1" for c in listening), listening   # no --host given
@@ -271,15 +254,9 @@ def test_cli_binds_loopback_by_default_survives_churn_and_stops_on_ctrl_c_within
         c = ProtocolClient(port)                            # still serving: a new client gets the controls
         c.read_controls([MASS_LABEL])
         c.close()
-        t0 = time.perf_counter()
-        proc.send_signal(signal.SIGINT)
-        rc = proc.wait(timeout=10)
-        stop = time.perf_counter() - t0
-        out, err = proc.communicate(timeout=5)
+        stop, rc, out, err = interrupt(proc)
         print(f"python -m tricontact stopped {stop:.2f} s after SIGINT (after {CHURN_CONNECTIONS} connections)")
         assert stop < STOP_BUDGET and rc == 0, (stop, rc, err)
         assert "stopped in" in out and not _server_errors(err), err
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
+        kill(proc)

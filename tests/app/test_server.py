@@ -1,27 +1,17 @@
 """The server: 127.0.0.1 only, a busy port refused with a hint, clean Ctrl-C stop, URL last."""
-import os
-import signal
 import socket
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import psutil
 import pytest
 
 from tricontact.app.server import PortBusyError, check_port_free, serve
 
+from .cli_process import free_port, interrupt, kill, read_to_url, start_cli
 
-ROOT = Path(__file__).resolve().parents[2]
+
 #: The issue's stop budget, s (sim thread, render loop, server).
 STOP_BUDGET = 2.0
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_listens_on_loopback_only(make_app):
@@ -61,37 +51,19 @@ def test_a_busy_port_is_refused_with_a_hint(make_app, capsys, paper_scene):
         assert f"--port = {port}" in err and "already in use" in err and f"--port {port + 1}" in err
 
 
-def _start_cli(*args):
-    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "tricontact", *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
-
 @pytest.mark.timing
 def test_cli_serves_prints_the_url_last_and_stops_on_ctrl_c_within_2_s():
     port = free_port()
-    proc = _start_cli("--port", str(port), "--grid", "21")
+    proc = start_cli("--port", str(port), "--grid", "21")
     try:
-        lines = []
-        deadline = time.time() + 60
-        while time.time() < deadline:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line.rstrip())
-            if "serving" in line:
-                break
+        lines = read_to_url(proc)
         assert lines and lines[-1].endswith(f"http://127.0.0.1:{port}/  (Ctrl-C to stop)"), lines
         time.sleep(1.0)
-        t0 = time.perf_counter()
-        proc.send_signal(signal.SIGINT)
-        rc = proc.wait(timeout=10)
-        assert time.perf_counter() - t0 < STOP_BUDGET
-        assert rc == 0
+        took, rc, out, err = interrupt(proc)
+        assert took < STOP_BUDGET and rc == 0, (took, rc, err)
+        assert "stopped in" in out, out
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
+        kill(proc)
 
 
 def test_cli_busy_port_exits_2_with_a_hint():
@@ -99,7 +71,7 @@ def test_cli_busy_port_exits_2_with_a_hint():
         s.bind(("127.0.0.1", 0))
         s.listen()
         port = s.getsockname()[1]
-        proc = _start_cli("--port", str(port))
+        proc = start_cli("--port", str(port))
         out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2
     assert "--port" in err and "already in use" in err
