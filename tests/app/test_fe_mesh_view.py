@@ -11,7 +11,6 @@ The example's CalculiX model (``examples/fe_plate_calculix/plate.frd``: 16 x 16 
 """
 from __future__ import annotations
 
-import os
 import shutil
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import pytest
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.bodies.mesh_files import LINEAR_SPLIT, read_shell_modes, run_calculix
 
+from ..ccx import require_ccx
 from .conftest import wait_until
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "fe_plate_calculix"
@@ -48,10 +48,7 @@ MESH_Z = """([nv, ni]) => { const m = window.__viserMutable; if (!m || !m.scene)
 def fe_scene(tmp_path, monkeypatch):
     """The example's scene on the modes CalculiX computes from its deck, in a folder of this test's own (the
     example's plate.frd is made by examples/08_fe_plate_calculix.py, not kept in the repository)."""
-    if shutil.which("ccx") is None:
-        if os.environ.get("TRICONTACT_REQUIRE_CCX"):
-            pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
-        pytest.skip("CalculiX (ccx) is not installed (CI installs it: apt-get install calculix-ccx)")
+    require_ccx()
     for name in ("plate.inp", "scene.toml"):
         shutil.copy(EXAMPLE / name, tmp_path / name)
     run_calculix(tmp_path / "plate.inp")

@@ -6,8 +6,6 @@ unless ``TRICONTACT_REQUIRE_CCX`` is set (CI sets it and installs CalculiX), whe
 """
 from __future__ import annotations
 
-import os
-import shutil
 import warnings
 from pathlib import Path
 
@@ -20,6 +18,8 @@ from tricontact.sim.bodies.fe_plate import canonical_modes
 from tricontact.sim.bodies.mesh_files import (ShellModes, read_frd, read_shell_modes, run_calculix, write_neutral,
                                              write_plate_deck)
 from tricontact.sim.bodies.mesh_modes import CANONICAL_RTOL, MeshField, load_mesh_modes, shell_shape
+
+from ..ccx import ccx_folder, require_ccx, requires_ccx
 
 #: The paper's plate: a, b, h, mu, E, nu (sim/scenes/paper.toml).
 PAPER = (25.0, 25.0, 0.01, 2770.0, 6.9e10, 0.3)
@@ -38,14 +38,8 @@ ANALYTIC_SHAPE_ERROR = 1e-2
 #: Relative agreement of the frequencies read with the .dat's 7-digit eigenvalue table.
 DAT_DIGITS = 1e-6
 
-CCX = shutil.which("ccx")
-requires_ccx = pytest.mark.skipif(CCX is None and not os.environ.get("TRICONTACT_REQUIRE_CCX"),
-                                  reason="CalculiX (ccx) is not installed (CI installs it: apt-get install calculix-ccx)")
-
-
 def _ccx(folder: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> Path:
-    if CCX is None:
-        pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
+    require_ccx()
     write_plate_deck(folder / f"{name}.inp", PAPER, elements, n_modes, kind=kind, jitter=jitter)
     return run_calculix(folder / f"{name}.inp")
 
@@ -53,14 +47,9 @@ def _ccx(folder: Path, name: str, elements, n_modes, kind="S8R", jitter=0.0) -> 
 @pytest.fixture(scope="module")
 def models(tmp_path_factory):
     """The .frd files made once: small (4 x 4 S8R), paper (16 x 16 S8R), triangles (S6, inner nodes moved)."""
-    if CCX is None and not os.environ.get("TRICONTACT_REQUIRE_CCX"):
-        pytest.skip("CalculiX (ccx) is not installed")
-    folder = tmp_path_factory.mktemp("ccx")
-    env = pytest.MonkeyPatch()
-    env.setenv("TRICONTACT_CACHE_DIR", str(folder / "cache"))          # no cache outside the test's folder
-    yield {"small": _ccx(folder, "small", (4, 4), 6), "paper": _ccx(folder, "paper", (16, 16), 8),
-           "s6": _ccx(folder, "s6", (16, 16), 8, kind="S6", jitter=0.15), "folder": folder}
-    env.undo()
+    with ccx_folder(tmp_path_factory, "ccx") as folder:
+        yield {"small": _ccx(folder, "small", (4, 4), 6), "paper": _ccx(folder, "paper", (16, 16), 8),
+               "s6": _ccx(folder, "s6", (16, 16), 8, kind="S6", jitter=0.15), "folder": folder}
 
 
 def _scene(path, **extra):

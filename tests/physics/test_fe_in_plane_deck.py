@@ -22,7 +22,6 @@ Without ``ccx`` these tests skip, unless ``TRICONTACT_REQUIRE_CCX`` is set, when
 """
 from __future__ import annotations
 
-import os
 
 import numpy as np
 import pytest
@@ -32,7 +31,7 @@ from tricontact.sim.bodies.mesh_files import read_shell_modes, run_calculix, wri
 from tricontact.sim.bodies.mesh_modes import check_shell
 from tricontact.sim.core.errors import InputError
 
-from .test_fe_import import CCX, requires_ccx
+from ..ccx import ccx_folder, require_ccx, requires_ccx
 
 #: The plate: a, b, h (m), rho (kg/m^3), E (Pa), nu -- the paper's material, 25 times its thickness.
 PLATE = (25.0, 25.0, 0.25, 2770.0, 6.9e10, 0.3)
@@ -103,8 +102,7 @@ def _deck(folder, name, elements=ELEMENTS, offset=None):
 
 
 def _frd(folder, name, elements=ELEMENTS, offset=None):
-    if CCX is None:
-        pytest.fail("TRICONTACT_REQUIRE_CCX is set but ccx is not on PATH")
+    require_ccx()
     deck = folder / f"{name}.inp"
     write_plate_deck(deck, PLATE, elements, N_MODES, edges="sliding", in_plane_shear_modulus=SHEAR_MODULUS)
     if offset is not None:
@@ -118,13 +116,8 @@ def _frd(folder, name, elements=ELEMENTS, offset=None):
 @pytest.fixture(scope="module")
 def deck_file(tmp_path_factory):
     """The model's .frd, made once (the resampled tables cached in the test's folder only)."""
-    if CCX is None and not os.environ.get("TRICONTACT_REQUIRE_CCX"):
-        pytest.skip("CalculiX (ccx) is not installed")
-    folder = tmp_path_factory.mktemp("ccx_in_plane")
-    env = pytest.MonkeyPatch()
-    env.setenv("TRICONTACT_CACHE_DIR", str(folder / "cache"))
-    yield _frd(folder, "in_plane")
-    env.undo()
+    with ccx_folder(tmp_path_factory, "ccx_in_plane") as folder:
+        yield _frd(folder, "in_plane")
 
 
 @pytest.fixture(scope="module")

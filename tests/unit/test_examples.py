@@ -17,13 +17,12 @@ from pathlib import Path
 
 import pytest
 
+from ..ccx import REQUIRE_ENV
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("[0-9][0-9]_*.py"))
 #: Longest an example may be, lines: one thing taught, readable in one screen or two.
 MAX_EXAMPLE_LINES = 80
-#: Set where a missing external program (an example's ``REQUIRES``, e.g. CalculiX's ``ccx``) is a failure, not a
-#: skip: CI installs them.
-REQUIRE_ENV = "TRICONTACT_REQUIRE_CCX"
 
 
 def load(path: Path):
