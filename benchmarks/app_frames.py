@@ -16,7 +16,10 @@ serialise-and-send cost is included; no browser renders).  Prints, per mode coun
 
 Targets: >= 30 frames/s at <= 25 % of one core; restart latency <= 0.5 s.
 
-    python -m benchmarks.app_frames [--modes 4 256] [--grid 101] [--seconds 8] [--trig DT | --general]
+    python -m benchmarks.app_frames [--modes 4 256] [--grid 101] [--seconds 8] [--trig DT | --general] [--plain]
+
+``--plain``: the steps run the kernel's plain Python source throughout, as the web UI steps them on a cold
+cache until its background compile is done (``tricontact.sim.integrators.trig.load_kernel_in_background``).
 """
 from __future__ import annotations
 
@@ -60,13 +63,20 @@ def _thread_cpu(proc: psutil.Process) -> dict[int, float]:
 
 
 def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None,
-            general: bool = False) -> dict[str, float]:
+            general: bool = False, plain: bool = False) -> dict[str, float]:
     """Run the app at ``modes`` and return the figures (see the module docstring): what ``python -m
     tricontact`` serves (``auto`` at the web UI's accuracy), or with ``trig_dt`` ``trig`` at that step (s)
-    on the inertial formulation, or with ``general`` DOP853 at the web UI's tol (the UI before its accuracy)."""
+    on the inertial formulation, or with ``general`` DOP853 at the web UI's tol (the UI before its accuracy);
+    ``plain``: the kernel's plain source (the module docstring)."""
     from tricontact.app.run_request import VIEW_ACCURACY, VIEW_TOL
     from tricontact.app.server import create_app
     from tricontact.sim import load_scene
+    from tricontact.sim.integrators import trig
+
+    if plain:       # as while a background load is under way: the steps take the plain source, none is loaded
+        if trig._KERNEL_READY:
+            raise SystemExit("--plain: this process has the compiled kernel already")
+        trig._BACKGROUND = "app_frames --plain"
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -140,15 +150,17 @@ def main(argv: list[str] | None = None) -> int:
                    help="run the trig method at this step (s) on the inertial formulation instead of DOP853")
     p.add_argument("--general", action="store_true",
                    help="DOP853 at the web UI's tol (the general path) instead of auto at its accuracy")
+    p.add_argument("--plain", action="store_true",
+                   help="the kernel's plain Python source, as the web UI steps before its compiled kernel is ready")
     args = p.parse_args(argv)
     print(f"app_frames: {args.grid} x {args.grid} plate, time scale 1x, one draining websocket client, "
           f"{args.seconds:g} s window; CPU in % of one core ({psutil.cpu_count()} cores); "
           + (f"trig at dt {args.trig:g} s" if args.trig else "DOP853 at the app's tol" if args.general
-             else "auto at the app's accuracy"))
+             else "auto at the app's accuracy") + ("; the kernel's plain source" if args.plain else ""))
     print(f"{'modes':>5} {'frames/s':>9} {'rtf':>6} {'CPU':>6} {'sim':>6} {'render':>7} {'viser+':>7} "
           f"{'restart median / max (s)':>26} {'scrub median / max (ms)':>24}")
     for modes in args.modes:
-        r = measure(modes, args.grid, args.seconds, args.trig, args.general)
+        r = measure(modes, args.grid, args.seconds, args.trig, args.general, args.plain)
         print(f"{r['modes']:>5} {r['fps']:>9.1f} {r['rtf']:>6.2f} {r['cpu']:>5.1f}% {r['cpu_sim']:>5.1f}% "
               f"{r['cpu_render']:>6.1f}% {r['cpu_rest']:>6.1f}%   {r['restart_median']:>8.3f} / "
               f"{r['restart_max']:.3f} (n={r['restarts']})   {1e3 * r['scrub_median']:>8.1f} / "
