@@ -196,20 +196,20 @@ class ConstrainedTrig(OdeSolver):
                 pieces[k] = (middle, *profile.at(middle))
         return pieces
 
-    def _kernel_rule(self, kernel, data: dict, hs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _kernel_rule(self, kernel, data, hs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The work's rule over a substep of length hs (:meth:`TrigCore.quadrature`) as the kernel's arrays:
         nodes (Q,) s, weights (Q,) s and the modes' weights at each node (Q, 8, NM) (cached)."""
-        rule = data["rules"].get(hs)
+        rule = data.rules.get(hs)
         if rule is None:
             taus, wts, modal = self.core.quadrature(hs)
-            rule = data["rules"][hs] = (taus, wts, np.stack([_weight_rows(kernel, W) for W in modal]))
+            rule = data.rules[hs] = (taus, wts, np.stack([_weight_rows(kernel, W) for W in modal]))
         return rule
 
-    def _kernel_weights(self, kernel, data: dict, hs: float) -> np.ndarray:
+    def _kernel_weights(self, kernel, data, hs: float) -> np.ndarray:
         """The weights (8, NM) of a substep of length hs from ``TrigCore.weights`` (cached)."""
-        w = data["weights"].get(hs)
+        w = data.weights.get(hs)
         if w is None:
-            w = data["weights"][hs] = _weight_rows(kernel, self.core.weights(hs))
+            w = data.weights[hs] = _weight_rows(kernel, self.core.weights(hs))
         return w
 
     def _advance_kernel(self, n_steps: int, record_every: int, out: np.ndarray, works_out: np.ndarray | None = None,
@@ -253,7 +253,7 @@ class ConstrainedTrig(OdeSolver):
             for q, (tq, wq, Wq) in enumerate(rules):
                 tq_sets[q, :tq.size], wq_sets[q, :tq.size], Wq_sets[q, :tq.size] = tq, wq, Wq
         else:
-            tq_sets, wq_sets, Wq_sets = data["no_rule"]
+            tq_sets, wq_sets, Wq_sets = data.no_rule
         c = self.carry
         works, works_old = np.array(c.works, dtype=float), np.array(c.works_old, dtype=float)
         if works_out is None:
@@ -269,10 +269,10 @@ class ConstrainedTrig(OdeSolver):
         schedule = kernel.Schedule(n, int(record_every), len(fractions), step_set.astype(np.int64).ravel(), hs_sets,
                                    W_sets, starts, self._pieces(starts, h), self.track_work, tq_sets, wq_sets, Wq_sets,
                                    check)
-        records = kernel.Records(out, works_out, data["no_forces"] if forces_out is None else forces_out, G_out,
+        records = kernel.Records(out, works_out, data.no_forces if forces_out is None else forces_out, G_out,
                                  Gp_out, fab, y_old)
         done, rows, code, iterations, h_prev = kernel._advance(
-            data["system"], schedule, kernel.Carry(y, G, Gp, lam, works, works_old), float(c.h_prev), records)
+            data.system, schedule, kernel.Carry(y, G, Gp, lam, works, works_old), float(c.h_prev), records)
         if times_out is not None:
             times_out[:rows] = ends[record_every - 1::record_every][:rows]
         if done:
@@ -363,7 +363,7 @@ class ConstrainedTrig(OdeSolver):
         interpolated), as the steps' ends have them (the kernel's ``at_states``)."""
         kernel = kernel_in_use()
         Z = np.ascontiguousarray(Y, dtype=float)
-        kernel.at_states(self.core.kernel_constants(kernel)["system"], Z, np.zeros((0, 3)), np.zeros(0))
+        kernel.at_states(self.core.kernel_constants(kernel).system, Z, np.zeros((0, 3)), np.zeros(0))
         if Z is not Y:
             Y[:] = Z
 
@@ -424,7 +424,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     # Both entries at once, whatever the first call needs: a later first sample (at_states) compiles nothing.
-    kernel.at_states(solver.core.kernel_constants(kernel)["system"], np.zeros((0, solver.y.size)), np.zeros((0, 3)),
+    kernel.at_states(solver.core.kernel_constants(kernel).system, np.zeros((0, solver.y.size)), np.zeros((0, 3)),
                      np.zeros(0))
     result = solver._run_kernel(kernel, n_steps, record_every, out, *records)
     took = time.perf_counter() - t0
@@ -693,7 +693,7 @@ class TrigInertial(Inertial):
             kernel = kernel_in_use()
             refs = np.array([core.profile.at(float(t)) for t in times], dtype=float).reshape(len(times), 3)
             power = np.empty(len(times))
-            kernel.at_states(core.kernel_constants(kernel)["system"], np.array(states, dtype=float), refs, power)
+            kernel.at_states(core.kernel_constants(kernel).system, np.array(states, dtype=float), refs, power)
             out[:, 1] = power
         if core.damping is not None:
             out[:, 2] = (eta_dot * eta_dot) @ core.damping

@@ -118,6 +118,7 @@ between step ends too).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -386,7 +387,7 @@ class TrigCore:
                                         [_Weights(float(tau), self.Omega, self.damping) for tau in taus])
         return q
 
-    def kernel_constants(self, kernel) -> dict:
+    def kernel_constants(self, kernel) -> KernelConstants:
         """This core's constants for the module ``kernel`` (:func:`_kernel_constants`), gathered once per module and
         kept: its material solves carry from one step to the next."""
         if self.kernel_data is None or self.kernel_data[0] is not kernel:
@@ -394,10 +395,22 @@ class TrigCore:
         return self.kernel_data[1]
 
 
-def _kernel_constants(kernel, c: TrigCore) -> dict:
-    """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (its
-    :class:`~tricontact.sim.integrators.trig_kernel.System`), the weight and rule caches and placeholders
-    (:meth:`TrigCore.kernel_constants` keeps them)."""
+class KernelConstants(NamedTuple):
+    """A :class:`TrigCore`'s constants for one kernel module (:meth:`TrigCore.kernel_constants`)."""
+    #: The kernel's :class:`~tricontact.sim.integrators.trig_kernel.System` (its material solves carry over steps).
+    system: tuple
+    #: Substep length h (s) -> the kernel's weight rows (8, NM) of :meth:`TrigCore.weights`.
+    weights: dict
+    #: Substep length h (s) -> the work's rule as the kernel's arrays (nodes, weights, modal weights).
+    rules: dict
+    #: The rule's placeholders (1, 1), (1, 1), (1, 1, 8, NM) where no work is tracked.
+    no_rule: tuple
+    #: The forces' placeholder (0, 2, 6 + NM) where none are recorded.
+    no_forces: np.ndarray
+
+
+def _kernel_constants(kernel, c: TrigCore) -> KernelConstants:
+    """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (:class:`KernelConstants`)."""
     f = _writable
     basis, nm = c.model.basis, c.nm
     ncol = 6 + nm
@@ -445,9 +458,8 @@ def _kernel_constants(kernel, c: TrigCore) -> dict:
                            material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
                            _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
                            np.zeros(nm) if c.damping is None else f(c.damping, dtype=float))
-    return {"system": system, "weights": {}, "rules": {},
-            "no_rule": (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
-            "no_forces": np.zeros((0, 2, ncol))}
+    return KernelConstants(system, {}, {}, (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),
+                           np.zeros((0, 2, ncol)))
 
 
 def _writable(a, dtype=float) -> np.ndarray:
