@@ -413,18 +413,18 @@ SCENE_VARIANTS = {"paper (FE plate)": ("paper", {"plate.basis": "fe"}),
 SCENES_REPEATS = 3
 
 
-def _marginal(model, t_short: float, t_long: float, **options):
+def _marginal(model, t_short: float, t_long: float, repeats: int = SCENES_REPEATS, **options):
     """(long run, marginal real-time factor: (t_long - t_short) / (CPU long - CPU short), each CPU time the least
-    of :data:`SCENES_REPEATS` runs)."""
+    of ``repeats`` runs)."""
     from tricontact.sim import run
     run(model, t_end=t_long, **options)            # warm-up: the compiled kernel's load (a long run's), caches
-    short = min((run(model, t_end=t_short, **options) for _ in range(SCENES_REPEATS)), key=lambda r: r.cpu_seconds)
-    long = min((run(model, t_end=t_long, **options) for _ in range(SCENES_REPEATS)), key=lambda r: r.cpu_seconds)
+    short = min((run(model, t_end=t_short, **options) for _ in range(repeats)), key=lambda r: r.cpu_seconds)
+    long = min((run(model, t_end=t_long, **options) for _ in range(repeats)), key=lambda r: r.cpu_seconds)
     cpu = long.cpu_seconds - short.cpu_seconds
     return long, (t_long - t_short) / cpu if cpu > 0 else float("inf")
 
 
-def scenes_table(accuracy: float, names=None) -> list[dict]:
+def scenes_table(accuracy: float, names=None, repeats: int = SCENES_REPEATS) -> list[dict]:
     """Per shipped scene: the method ``auto`` picks for ``accuracy`` (m), its step, its error against a
     DOP853 tol 1e-12 run of the same scene (X, Y, Z, w_mid; eliminated formulation, projected), its
     marginal real-time factor, and the marginal real-time factor of the general path (``auto`` without
@@ -446,8 +446,8 @@ def scenes_table(accuracy: float, names=None) -> list[dict]:
                 t_short, t_long = scene.output.t_end / 5.0, scene.output.t_end
             fast_model = build_model(scene.replace(**{"solver.accuracy": accuracy}))
             general_model = build_model(scene)
-            fast, rtf = _marginal(fast_model, t_short, t_long)
-            general, rtf0 = _marginal(general_model, t_short, t_long)
+            fast, rtf = _marginal(fast_model, t_short, t_long, repeats)
+            general, rtf0 = _marginal(general_model, t_short, t_long, repeats)
             ref = run(general_model, t_end=t_long, tol=SCENES_REFERENCE_TOL)
         n = min(len(ref.t), len(fast.t))
         err = max(float(np.abs(fast[c][:n] - ref[c][:n]).max()) for c in ("X", "Y", "Z", "w_mid"))
@@ -526,6 +526,9 @@ def main(argv=None) -> None:
                          "method auto picks, step, error against DOP853 tol 1e-12, marginal real-time factor, "
                          "and the general path's")
     ap.add_argument("--accuracy", type=float, default=1e-9, help="accuracy target of --scenes, m (default 1e-9)")
+    ap.add_argument("--repeats", type=int, default=SCENES_REPEATS,
+                    help="--scenes: runs of each length whose least CPU time is taken (default: %(default)s; more on a "
+                         "busy machine, where an A/B of a few per cent needs them)")
     ap.add_argument("--off-grid", action="store_true",
                     help="only the table of trig steps that divide dt_out against steps that do not")
     args = ap.parse_args(argv)
@@ -538,7 +541,7 @@ def main(argv=None) -> None:
     if args.scenes is not None:
         print(f"accuracy {args.accuracy:g} m; real-time factors marginal (long run minus short run, CPU)")
         print("| scene | method auto picked | step | error (m) | RTF | RTF general path | speed-up |\n|---|---|---|---|---|---|---|")
-        scenes_table(args.accuracy, [n for n in args.scenes.split(",") if n] or None)
+        scenes_table(args.accuracy, [n for n in args.scenes.split(",") if n] or None, args.repeats)
         return
     if not args.skip_scaling:
         modes = [int(m) for m in args.modes.split(",")]
