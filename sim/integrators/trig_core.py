@@ -443,10 +443,7 @@ def _kernel_constants(kernel, c: TrigCore) -> KernelConstants:
     body = kernel.Body(kind, not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart),
                        cart_feet, sines, nodal, truss)
 
-    def material():
-        return kernel.Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
-                               np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
-                               np.zeros((3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
+    new_material = getattr(kernel.new_material, "py_func", kernel.new_material)   # its Python source, not a call
     d = c.controller
     gains = (0.0,) * 4 if d is None else (float(d.feedforward_mass), float(d.kp), float(d.kd), float(d.max_force))
     ctl = kernel.Control(d is not None, *gains, c.load is not None, c.prescribed is not None)
@@ -454,8 +451,8 @@ def _kernel_constants(kernel, c: TrigCore) -> KernelConstants:
                             MATERIAL_TOL, DRIVE_FORCE_TOL)
     lim = kernel.Limits(NEWTON_MAX_ITER, ROTATION_MAX_ITER, MATERIAL_MAX_ITER)
     lay = np.array([c._slices[name].start for name in kernel.LAYOUT], dtype=np.int64)
-    system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, material(),
-                           material(), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
+    system = kernel.System(float(c.m), f(c.Ib, dtype=float), f(c.Ib_inv, dtype=float), body, new_material(nm),
+                           new_material(nm), lay, float(basis.length_x), float(basis.length_y), tol, lim, ctl,
                            _base_constants(kernel, c), np.zeros(ncol) if c.load is None else f(c.load, dtype=float),
                            np.zeros(nm) if c.damping is None else f(c.damping, dtype=float))
     return KernelConstants(system, {}, {}, (np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 8, nm))),

@@ -26,9 +26,9 @@ so that editing any of its modules recompiles what depends on it.  The same func
 from .common import (AVAILABLE, IMPORT_ERROR, KIND_NODAL, KIND_SINES, KIND_TRUSS, LAYOUT, LEFT_PLATE, NEWTON,
                      NON_FINITE, OK, REASONS, WEIGHT_NAMES, Base, BaseLaw, Body, Buffers, Carry, Control, Limits,
                      Material, Nodal, Records, Schedule, Sines, State, System, Tolerances, Truss)
-from .step import _advance, at_states
+from .step import _advance, at_states, new_material
 
 __all__ = ["AVAILABLE", "IMPORT_ERROR", "KIND_NODAL", "KIND_SINES", "KIND_TRUSS", "LAYOUT", "LEFT_PLATE", "NEWTON",
            "NON_FINITE", "OK", "REASONS", "WEIGHT_NAMES", "Base", "BaseLaw", "Body", "Buffers", "Carry", "Control",
            "Limits", "Material", "Nodal", "Records", "Schedule", "Sines", "State", "System", "Tolerances", "Truss",
-           "_advance", "at_states"]
+           "_advance", "at_states", "new_material"]

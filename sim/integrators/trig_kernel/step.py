@@ -616,8 +616,9 @@ def _record(row, y, works, fa, fb, rec):
 
 # ---------------------------------------------------------------------------- K given states
 @_jit(allocates=True)
-def _new_material(nm):
-    """A :class:`Material` solve of NM modes (none yet: ``has`` 0)."""
+def new_material(nm):
+    """A :class:`Material` solve of NM modes (none yet: ``has`` 0): the solver's (``System.mat``, ``mat_w``, built
+    from Python by :func:`tricontact.sim.integrators.trig_core._kernel_constants`) and :func:`at_states`' own."""
     return Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
                     np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
                     np.zeros(nm), np.zeros((3, 2)))
@@ -644,7 +645,7 @@ def at_states(sys, Y, refs, power):
     ``refs`` (K, 3) (s m, v m/s, a m/s^2; (0, 3): none), the MT drive's power ``power`` (K,) W: its generalised
     force (:func:`_drive_force`) on the velocities ``[v, omega, eta_dot]``.  One compiled entry for both."""
     nm = sys.body.amp.size
-    st, mat, lever, fd = _new_state(nm), _new_material(nm), np.zeros((2, 3, 3)), np.zeros(6 + nm)
+    st, mat, lever, fd = _new_state(nm), new_material(nm), np.zeros((2, 3, 3)), np.zeros(6 + nm)
     for k in range(Y.shape[0]):
         _given_state(Y[k], sys, st, mat)
         if sys.body.in_plane:
