@@ -251,8 +251,8 @@ def build_moving_base(scene, basis) -> MovingBase | None:
 
 
 def axial(Y: np.ndarray) -> np.ndarray:
-    """``eps_ijk Y_jk`` (3,) of a (3, 3) matrix: ``int r x s dm = axial(int r s^T dm)``."""
-    return np.array([Y[1, 2] - Y[2, 1], Y[2, 0] - Y[0, 2], Y[0, 1] - Y[1, 0]])
+    """``eps_ijk Y_jk`` (..., 3) of (..., 3, 3) matrices: ``int r x s dm = axial(int r s^T dm)``."""
+    return np.stack([Y[..., 1, 2] - Y[..., 2, 1], Y[..., 2, 0] - Y[..., 0, 2], Y[..., 0, 1] - Y[..., 1, 0]], axis=-1)
 
 
 def base_forces(model, kin, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:

@@ -63,8 +63,12 @@ def skew3(v) -> np.ndarray:
 
 
 def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix: ``skew(v) @ x == np.cross(v, x)``. (3,) -> (3, 3)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    """Cross-product matrix: ``skew(v) @ x == np.cross(v, x)``. (..., 3) -> (..., 3, 3)."""
+    v = np.asarray(v)
+    out = np.zeros(v.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
 
 
 def euler123_angles(R: np.ndarray) -> np.ndarray:

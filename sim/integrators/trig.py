@@ -14,7 +14,6 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
 
-from ..scenes.methods import has_load
 from ..core.errors import InputError
 from .fixed_step import cubic_hermite
 from .trig_core import COMPOSITIONS, DT_SNAP, N_WORKS, VELOCITY_TOL, VELOCITY_TOL_LONG, TrigCore, _linear_force_flow
@@ -22,10 +21,8 @@ from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_rate
 from ..model import Model
 from ..core.rotations import cross, quat_matrices
-from ..bodies.drive import has_loads, prescribed_drive
-from ..observables.channels import channel_names, outputs as outputs_eliminated, row
+from ..observables.channels import channel_names
 from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
-from ..observables.driven_rows import applies as driven_rows_apply, driven_outputs, driven_rows
 
 
 class StepCarry(NamedTuple):
@@ -623,93 +620,54 @@ class ConstrainedTrig6(ConstrainedTrig):
 
 
 class TrigInertial(Inertial):
-    """The inertial formulation as the trigonometric methods run it: the same state and
-    functions, with the output channels of :func:`outputs_trig` (O(NM), for the transverse plate; on a moving
-    base with the base's forces and channels) or, on the truss and with a drive, damping or the ``[load]``, of
-    :func:`tricontact.sim.observables.driven_rows.driven_rows` (the inertial formulation's equations with the
-    drive, the damping and the load in its applied forces, a prescribed drive's row in its system).  (Its ``rhs``,
-    the inertial formulation's, has no base forces: a moving base is refused to the inertial formulation under
-    other methods, :mod:`tricontact.sim.scenes.validate`.)"""
+    """The inertial formulation as the trigonometric methods run it: the same state and functions, with the output
+    channels and powers of K states at once (:func:`tricontact.sim.observables.channel_blocks.channel_rows`: the
+    inertial formulation's equations with the drive, the damping, the load and a moving base's fictitious forces in
+    its applied forces, a prescribed drive's row in its system).  (Its ``rhs``, the inertial formulation's, has no
+    base forces: a moving base is refused to the inertial formulation under other methods,
+    :mod:`tricontact.sim.scenes.validate`.)"""
 
     def __init__(self, model: Model):
         check_trig_model(model)
         self._core = TrigCore(model)
 
-    def _channel_blocks(self, model) -> bool:
-        """Whether :func:`outputs_trig` gives the channels (a transverse body, no loads, the rigid cart)."""
-        return self._core.transverse and not has_loads(model.scene) and self._core.foot_modes is None
-
     def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
-        if self._channel_blocks(model):
-            return outputs_trig(self._core, y, 0.0 if np.isnan(t) else t)
-        if driven_rows_apply(model):           # the truss, a drive, the damping, the load, a flexible cart's modes
-            return driven_outputs(model, y, t)
-        if self._core.foot_modes is not None:  # planar contact under a flexible cart: the inertial formulation's
-            return super().outputs(model, y, t)
-        # a moving base with a drive or damping, planar contact with one: the hinge chain's channels of the state
-        return outputs_eliminated(model, self.to_eliminated(model, y), t)
+        return outputs_trig(self._core, y, t)
+
+    def output_rows(self, model, times, states):
+        """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at
+        ``times`` (K,) s (:func:`tricontact.sim.observables.channel_blocks.channel_rows`)."""
+        return channel_rows(self._core, times, states)
 
     def power_terms(self, model, y, t):
-        """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): with a drive,
-        modal damping and the ``[load]`` (no base motion), in these coordinates, O(NM): the PD drive's
-        generalised force (the kernel's ``at_states``) on the velocities ``[v, omega, eta_dot]`` (a prescribed
-        drive's ``lam s_dot`` from :func:`tricontact.sim.observables.driven_rows.driven_rows`), as
-        :meth:`power_rows` of one state,
-        ``sum c eta_dot^2`` and the load's force on the velocities; with a moving base alone on a transverse body,
-        its power from the output rows (:func:`tricontact.sim.observables.channel_blocks.channel_rows`); otherwise
-        the hinge chain's (the formulation's default)."""
-        core = self._core
-        if model.base is not None and core.transverse and not has_loads(model.scene):
-            # a moving base alone: its power from the output rows in these coordinates (channel_rows)
-            return np.array([outputs_trig(core, y, t)["base"][1], 0.0, 0.0, 0.0])
-        if self._hinge_powers(model):
-            return super().power_terms(model, y, t)
-        return self._block_powers(model, np.array([t]), y[None])[0]
+        """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): :meth:`power_rows`
+        of one state."""
+        return self.power_rows(model, np.array([t], dtype=float), np.asarray(y)[None])[0]
 
-    def power_rows(self, model, times, states):
-        """:meth:`power_terms` of K states (K, 4) W: in one block (:meth:`_block_powers`) unless the hinge chain
-        gives them (:meth:`_hinge_powers`: then state by state)."""
-        if self._hinge_powers(model):
-            return super().power_rows(model, times, states)
-        return self._block_powers(model, times, states)
-
-    @staticmethod
-    def _hinge_powers(model) -> bool:
-        """Whether the powers are the hinge chain's: a moving base, or a load or prescribed drive on a scene
-        whose channels :func:`tricontact.sim.observables.driven_rows.driven_rows` does not give."""
-        return model.base is not None or ((has_load(model.scene) or prescribed_drive(model) is not None)
-                                          and not driven_rows_apply(model))
-
-    def _block_powers(self, model, times, states) -> np.ndarray:
-        """``(0, P_drive, P_damping, P_load)`` (K, 4) W of K inertial states at ``times`` (K,) s: the PD drive's
-        from the kernel's ``at_states`` (each state's force at the profile's reference) and ``sum c eta_dot^2``,
-        a prescribed drive's ``lam s_dot`` from its multiplier in the rows' saddle-point solve
-        (:func:`tricontact.sim.observables.driven_rows.driven_rows`), the load's force on the velocities."""
+    def power_rows(self, model, times, states) -> np.ndarray:
+        """``(P_base, P_drive, P_damping, P_load)`` (K, 4) W of K inertial states at ``times`` (K,) s: the base's
+        power and a prescribed drive's ``lam s_dot`` from the output rows (:meth:`output_rows`), the PD drive's from
+        the kernel's ``at_states`` (each state's generalised force at the profile's reference, on the velocities
+        ``[v, omega, eta_dot]``), ``sum c eta_dot^2`` and the load's force on the velocities."""
         core = self._core
         sl = core._slices
+        states = np.array(states, dtype=float)
         v, eta_dot = states[:, sl["v"]], states[:, sl["eta_dot"]]
         out = np.zeros((len(times), 4))
+        if core.base is not None or core.prescribed is not None:
+            rows, names = self.output_rows(model, times, states), channel_names(model)
+            if core.base is not None:
+                out[:, 0] = rows[:, names.index("base_power")]
+            if core.prescribed is not None:
+                out[:, 1] = rows[:, names.index("drive_power")]
         if core.controller is not None:         # the PD drive's, at the profile's reference
             kernel = kernel_in_use()
             refs = np.array([core.profile.at(float(t)) for t in times], dtype=float).reshape(len(times), 3)
             power = np.empty(len(times))
-            kernel.at_states(core.kernel_constants(kernel).system, np.array(states, dtype=float), refs, power)
+            kernel.at_states(core.kernel_constants(kernel).system, states, refs, power)
             out[:, 1] = power
         if core.damping is not None:
             out[:, 2] = (eta_dot * eta_dot) @ core.damping
-        if prescribed_drive(model) is not None:
-            out[:, 1] = driven_rows(model, times, states)[:, channel_names(model).index("drive_power")]
         if core.load is not None:
             out[:, 3] = v @ core.load[:3] + eta_dot @ core.load[6:]
         return out
-
-    def output_rows(self, model, times, states):
-        """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at ``times`` (K,),
-        computed as one block (:func:`tricontact.sim.observables.channel_blocks.channel_rows`; on the truss or
-        with a drive, damping or load :func:`tricontact.sim.observables.driven_rows.driven_rows`; otherwise
-        row by row from :meth:`outputs`)."""
-        if self._channel_blocks(model):
-            return channel_rows(self._core, times, states)
-        if driven_rows_apply(model):
-            return driven_rows(model, times, states)
-        return np.array([row(model, t, self.outputs(model, y, t)) for t, y in zip(times, states)])

@@ -180,7 +180,7 @@ DT_SNAP = 1e-9
 #: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
 _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 #: The prescribed drive's row (``xi1 = s_ref(t)``, a rheonomic constraint on foot A's material x): the sixth
-#: row when the model has one (:attr:`TrigCore.nr`), after the five of :data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`.
+#: row when the model has one (:attr:`TrigCore.nr`), after the five of :func:`tricontact.sim.integrators.trig_kernel.common._row_foot`.
 DRIVE_ROW = 5
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
 #: Kahan and Li's s9odr6a: nine symmetric substeps of order 6 (Math. Comp. 66, 1997, Table 3).
@@ -331,7 +331,7 @@ class TrigCore:
         self.controller = None if self.prescribed is not None else model.controller
         #: The drive's reference profile (PD or prescribed), or None.
         self.profile = None if model.controller is None else model.controller.profile
-        #: The constraint rows: the five of :data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`, and the prescribed drive's.
+        #: The constraint rows: the five of :func:`tricontact.sim.integrators.trig_kernel.common._row_foot`, and the prescribed drive's.
         self.nr = 6 if self.prescribed is not None else 5
         #: The ``[load]``'s constant generalised force (6 + NM,) on ``[x, rotation, eta]``, or None: the cart's
         #: ``F + m g`` at its mass centre (no moment), the plate's self-weight on the modes.

@@ -1,76 +1,100 @@
-"""Output channels of many inertial states at once, for the trigonometric methods.
+"""Output channels of K states of a trigonometric run at once: one evaluation for every body, load and base.
 
-:func:`channel_rows` turns K states of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`) on the
-analytic plate with transverse modes (the scenes :mod:`tricontact.sim.integrators.trig` integrates) into K rows of
-:func:`tricontact.sim.observables.channels.channel_names`, each array operation done once for the whole block rather
-than once per sample (a sample's channels cost ~0.3 ms one at a time, ~10 us in a block of a
-thousand); :func:`outputs_trig` is the same at K = 1, as a dict.  The equations:
+:func:`channel_rows` turns K states of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`) of any
+model the trigonometric methods run (:mod:`tricontact.sim.integrators.trig`) into K rows of
+:func:`tricontact.sim.observables.channels.channel_names`, each array operation done once for the block;
+:func:`outputs_trig` is one state (K = 1) as an ``outputs`` dict.  It is
+:func:`tricontact.sim.dynamics.inertial.evaluate_inertial` (``contacts``, ``gamma``, ``solve_partitioned``) for a
+block, with every applied load of the scene in ``Q1`` on ``[x, rotation (b2), eta]``:
 
-* the contact forces from the five constraint rows' acceleration equations
-  ``G [a, alpha, eta''] + c = 0`` with Newton, Euler in the space frame and the loaded modes:
-  ``(G M^-1 G^T) lambda = -c + G [0, Is^-1 (omega x L), Omega^2 eta]``,
-  ``M^-1 = diag(1/m, Is^-1, I)``, where for a surface row ``c = n . (omega x (omega x r))
-  - (w_xx Fx'^2 + 2 w_xy Fx' Fy' + w_yy Fy'^2) - 2 (psi_x . eta') Fx' - 2 (psi_y . eta') Fy'``
-  (``F'`` the foot's velocity) and for a rail row ``c = e_y . (omega x (omega x r))`` (planar contact:
-  the three surface rows only, :mod:`tricontact.sim.contact.planar`);
-* the residual: the nine position constraints of paper Eq. 15-17 for the free cart, the feet
-  against the plate's points at the stored contact coordinates xi;
-* the normal components along the deformed plate's unit normal at xi (toward the cart);
-* on a moving base (:mod:`tricontact.sim.bodies.base_motion`), the base's fictitious forces among the applied
-  ones of the multipliers' solve (:func:`_base_forces`), and the channels of
-  :mod:`tricontact.sim.observables.base_energy` in these coordinates (:func:`_base_columns`): ``energy_inertial``
-  and ``base_power`` (the plate's momentum rates from its modal accelerations, the cart's from the contact
-  forces on it), ``base_work`` nan (the runner fills it: the steps' own work).
+* gyroscopic ``-w x I_b w``, modal stiffness ``-Omega^2 eta`` and damping ``-c eta_dot`` (``c = 2 zeta Omega``,
+  ``model.damping``);
+* the MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`): its force F of ``s = xi1``, ``s_dot =
+  xi1_dot`` along the deformed rail's unit tangent ``t_hat = t_x(A1) / |t_x(A1)|``, on the cart at A2 and, reacting,
+  on the body at A1 (``-U(A1)^T F t_hat``): the hinge chain's ``Phi_A^T (F t_hat)``;
+* the ``[load]`` (:mod:`tricontact.sim.bodies.load`): the cart's ``F + m g`` at its mass centre, the plate's
+  self-weight on the modes;
+* a moving base (:mod:`tricontact.sim.bodies.base_motion`): its fictitious forces (:func:`_base_forces`), and the
+  channels of :mod:`tricontact.sim.observables.base_energy` in these coordinates (:func:`_base_columns`);
+* a prescribed drive (``drive.mode = "prescribed"``): foot A's frictionless equation ``-t_x . f_A = 0`` gives way
+  to the rheonomic ``xi1_ddot = a_ref(t)``; its multiplier ``lam = f_A . t_x`` gives ``F = lam / |t_x|``, and
+  ``f_A - F t_hat`` is the contact's own force, as the hinge chain reports them
+  (:func:`tricontact.sim.bodies.drive.prescribed_force`).
 
-All arrays are in b1, SI units; a block of K states is ``Y`` (K, 2 NM + 24).
+The contact forces are the multipliers of the (9 + n_xi)-square saddle-point system of the inertial formulation
+(its module docstring; planar contact: six contact coordinates, every foot's tangents), the constraint forces
+alone: a drive's own ``F t_hat`` at A is reported in the drive columns.  The body enters through one point
+evaluation per kind (:func:`_surface`): the analytic plate's sine tables, or any other basis's own ``evaluate``
+(an FE plate, a mode file, the truss).  The drive columns are
+:data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`; the works (``base_work``, ``external_work``) are nan
+(the runner fills them).
+
+All arrays in b1, SI units; a block of K states is ``Y`` (K, 2 NM + 17 + 2 n_xi).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..core.rotations import quat_matrices, cross, euler123_angles
+from ..bodies.base_motion import axial
+from ..bodies.drive import has_loads
+from ..core.errors import SingularConstraints
+from ..core.rotations import cross, euler123_angles, quat_matrices, skew
+from ..dynamics.inertial import feet_b2
 
-#: Foot (0 = A, 1 = B, 2 = C) of each of the five constraint rows (A.y, B.y, A.z, B.z, C.z) of
-#: :mod:`tricontact.sim.integrators.trig_core`: two rail-y rows, then the three rows on the plate's surface.
-ROW_FOOT = np.array([0, 1, 0, 1, 2])
-#: Elements of the (K, 3, NM) work arrays per block: blocks are split to stay near 16 MB each.
-BLOCK_ELEMENTS = 1 << 21
+#: Elements of the (K, 3, 3, NM) work arrays per block (six of them): blocks are split to stay near 8 MB each.
+BLOCK_ELEMENTS = 1 << 20
+#: The foot whose tangent each contact coordinate of the rails carries: xi1 A's t_x, xi2 B's, xi3 C's t_x and xi4
+#: C's t_y (``G2`` of :func:`tricontact.sim.dynamics.inertial.contacts`).
+_XI_FOOT = (0, 1, 2, 2)
+#: The derivatives a point evaluation gives (:class:`tricontact.sim.bodies.basis.ModalSample`): displacement,
+#: slopes, curvatures.
+_DERIVATIVES = ("u", "x", "y", "xx", "xy", "yy")
 
 
-class _SineSurface:
-    """The analytic plate at three points per state, ``P`` (K, 3, >= 2) m, from the products of the
-    sines and cosines (K, 3, NM) of ``kx x`` and ``ky y`` (:func:`_sine_tables`;
-    ``core``: a :class:`tricontact.sim.integrators.trig_core.TrigCore`).  Each method contracts a derivative
-    of the mode shapes the contacts see (``core.amp`` times the unit sines) with modal amplitudes ``e`` (K, NM):
-    ``value`` w, ``dx``, ``dy`` its slopes, ``dxx``, ``dxy``, ``dyy`` its curvatures, (K, 3) each."""
+class _Sines:
+    """The analytic plate (``u = psi e3``) at three points per state ``P`` (K, 3, 2) m, from the products of the
+    sines and cosines (K, 3, NM) of ``kx x`` and ``ky y`` (:func:`_sine_tables`; ``core``: a
+    :class:`tricontact.sim.integrators.trig_core.TrigCore`).  ``U`` (K, 3, 3, NM) the mode shapes at the points;
+    ``at(d, e)`` (K, 3, 3) the derivative ``d`` (:data:`_DERIVATIVES`) of the displacement for amplitudes e (K, NM)."""
 
     def __init__(self, core, P: np.ndarray):
         (sx, cx), (sy, cy) = _sine_tables(core, P)
-        self.ss, self.cs, self.sc = sx * sy, cx * sy, sx * cy
-        self._cx, self._cy = cx, cy
-        self.core = core
+        a, kx, ky = core.amp, core.kx, core.ky
+        ss = sx * sy
+        self._z = dict(u=(ss, a), x=(cx * sy, kx * a), y=(sx * cy, ky * a), xx=(ss, -kx * kx * a),
+                       xy=(cx * cy, kx * ky * a), yy=(ss, -ky * ky * a))
+        self.U = _normal(a * ss)
 
-    def shapes(self) -> np.ndarray:
-        """psi (K, 3, NM) at the points."""
-        return self.core.amp * self.ss
+    def at(self, d: str, e: np.ndarray) -> np.ndarray:
+        table, factor = self._z[d]
+        return _normal(np.einsum("kpm,km->kp", table, factor * e))
 
-    def value(self, e):
-        return _dot(self.ss, self.core.amp * e)
 
-    def dx(self, e):
-        return _dot(self.cs, self.core.kx * (self.core.amp * e))
+class _Evaluated:
+    """Any basis at the points ``P`` (K, 3, 2) m through its own point evaluation (``basis.evaluate``: an FE plate, a
+    mode file, the truss, every displacement component): ``U`` and ``at`` as :class:`_Sines`."""
 
-    def dy(self, e):
-        return _dot(self.sc, self.core.ky * (self.core.amp * e))
+    def __init__(self, core, P: np.ndarray):
+        K = P.shape[0]
+        smp = core.basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
+        self._d = {d: core.amp * a.reshape(K, 3, 3, -1)
+                   for d, a in zip(_DERIVATIVES, (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy))}
+        self.U = self._d["u"]
 
-    def dxx(self, e):
-        return _dot(self.ss, -self.core.kx * self.core.kx * (self.core.amp * e))
+    def at(self, d: str, e: np.ndarray) -> np.ndarray:
+        return np.einsum("kpcn,kn->kpc", self._d[d], e)
 
-    def dyy(self, e):
-        return _dot(self.ss, -self.core.ky * self.core.ky * (self.core.amp * e))
 
-    def dxy(self, e):
-        return _dot(self._cx * self._cy, self.core.kx * self.core.ky * (self.core.amp * e))
+def _surface(core, P: np.ndarray):
+    """The body at the points ``P`` (K, 3, 2) m of a block: its kind's point evaluation."""
+    return _Sines(core, P) if core.sine_tables else _Evaluated(core, P)
+
+
+def _normal(z: np.ndarray) -> np.ndarray:
+    """The vectors ``z e3`` (K, 3, 3, ...) of normal components z (K, 3, ...)."""
+    out = np.zeros(z.shape[:2] + (3,) + z.shape[2:])
+    out[:, :, 2] = z
+    return out
 
 
 def _sine_tables(core, P: np.ndarray):
@@ -89,153 +113,177 @@ def _sine_tables(core, P: np.ndarray):
     return tx.take(core.ii, axis=-1), ty.take(core.kk, axis=-1)
 
 
-class _ModalSurface(_SineSurface):
-    """Any transverse basis (``u = psi e3``: an FE plate, a mode file) at the points ``P`` (K, 3, >= 2) m,
-    through its own point evaluation (``basis.evaluate``): the same methods as :class:`_SineSurface`."""
-
-    def __init__(self, core, P: np.ndarray):
-        K = P.shape[0]
-        smp = core.basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
-        self._d = [core.amp * a[:, 2, :].reshape(K, 3, -1)            # psi, _x, _y, _xx, _xy, _yy
-                   for a in (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy)]
-
-    def shapes(self):
-        return self._d[0]
-
-    def value(self, e):
-        return _dot(self._d[0], e)
-
-    def dx(self, e):
-        return _dot(self._d[1], e)
-
-    def dy(self, e):
-        return _dot(self._d[2], e)
-
-    def dxx(self, e):
-        return _dot(self._d[3], e)
-
-    def dxy(self, e):
-        return _dot(self._d[4], e)
-
-    def dyy(self, e):
-        return _dot(self._d[5], e)
-
-
-def _surface(core, P: np.ndarray):
-    """The plate at points ``P`` (K, 3, >= 2) m of a block: from sine tables for the analytic plate."""
-    return _SineSurface(core, P) if core.sine_tables else _ModalSurface(core, P)
-
-
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``sum_m a[k, p, m] b[k, m]``: (K, 3, NM) against (K, NM) -> (K, 3)."""
-    return np.einsum("kpm,km->kp", a, b)
-
-
 def channel_rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the states ``Y`` (K, n) at ``times`` (K,) s.
+    """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the states ``Y`` (K, n) at
+    ``times`` (K,) s (a drive's reference and a base's motion depend on them).
 
     ``core`` is the run's :class:`tricontact.sim.integrators.trig_core.TrigCore` (the model's constants).  Split into
     blocks of about :data:`BLOCK_ELEMENTS` work elements so 1024-mode runs stay in cache-sized arrays.
     """
-    return in_blocks(lambda tb, Yb: _rows(core, tb, Yb), times, Y, 3 * core.nm)
+    return in_blocks(lambda tb, Yb: _rows(core, tb, Yb), times, Y, 9 * core.nm)
 
 
-def in_blocks(rows, times: np.ndarray, Y: np.ndarray, per_state: int, elements: int = BLOCK_ELEMENTS) -> np.ndarray:
+def in_blocks(rows, times: np.ndarray, Y: np.ndarray, per_state: int, elements: int | None = None) -> np.ndarray:
     """``rows(times, Y)`` (K, C) for K states ``Y`` (K, n) at ``times`` (K,) s, evaluated in blocks of about
-    ``elements`` work elements, ``per_state`` of them a state (the (K, 3, NM) arrays: 3 NM)."""
+    ``elements`` work elements (default :data:`BLOCK_ELEMENTS`), ``per_state`` of them a state."""
     Y = np.atleast_2d(np.asarray(Y, dtype=float))
     times = np.atleast_1d(np.asarray(times, dtype=float))
-    per = max(1, elements // per_state)
+    per = max(1, (BLOCK_ELEMENTS if elements is None else elements) // per_state)
     if len(Y) <= per:
         return rows(times, Y)
     return np.concatenate([rows(times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
 
 
 def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    model = core.model
     sl = core._slices
-    x, eta, v, om_b, eta_d, xi = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi"))
-    K = len(Y)
+    x, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
+    K, nm, n_xi = len(Y), core.nm, xi.shape[1]
     R = quat_matrices(Y[:, sl["quat"]])
-    r = np.einsum("kij,fj->kfi", R, core.s)                 # levers of the feet (K, 3, 3)
-    F = x[:, None, :] + r                                   # feet
-    feet = _surface(core, F)
-    wx, wy = feet.dx(eta), feet.dy(eta)
-    D = np.zeros((K, 5, 3))                                 # row directions: e_y, e_y, then the normals
-    D[:, :2, 1] = 1.0
-    kept = slice(2, 5) if core.planar else slice(0, 5)     # planar: no rail rows
-    D[:, 2:, 0], D[:, 2:, 1], D[:, 2:, 2] = -wx, -wy, 1.0
-    Grot = cross(r[:, ROW_FOOT], D)                        # (K, 5, 3): r_k x d
-    Gm = -feet.shapes()                                     # (K, 3, NM): modal part of the surface rows
-    w_s = np.einsum("kij,kj->ki", R, om_b)
-    L = np.einsum("kij,kj->ki", R, om_b @ core.Ib.T)
-    Is_inv = R @ core.Ib_inv @ R.transpose(0, 2, 1)
-    wr = cross(w_s[:, None, :], r)
-    vf = v[:, None, :] + wr                                 # foot velocities (K, 3, 3)
-    cen = cross(w_s[:, None, :], wr)                       # omega x (omega x r)
-    wxx, wyy, wxy = feet.dxx(eta), feet.dyy(eta), feet.dxy(eta)
-    pxd, pyd = feet.dx(eta_d), feet.dy(eta_d)
-    c = (D * cen[:, ROW_FOOT]).sum(axis=2)
-    fx, fy = vf[..., 0], vf[..., 1]
-    c[:, 2:] -= wxx * fx * fx + 2.0 * wxy * fx * fy + wyy * fy * fy + 2.0 * (pxd * fx + pyd * fy)
-    A = D @ D.transpose(0, 2, 1) / core.m + Grot @ Is_inv @ Grot.transpose(0, 2, 1)
-    A[:, 2:, 2:] += Gm @ Gm.transpose(0, 2, 1)
-    b = -c + np.einsum("kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, cross(w_s, L)))
-    b[:, 2:] += _dot(Gm, core.omega2 * eta)
-    moving = getattr(core, "base", None) is not None
-    if moving:                                              # the base's fictitious forces join the applied ones
-        bstate = [core.base.motion.at(float(t)) for t in times]
-        Qb = _base_forces(core, bstate, x, R, v, w_s, eta, eta_d)
-        b -= (D @ (Qb[:, :3, None] / core.m))[..., 0] + np.einsum(
-            "kri,ki->kr", Grot, np.einsum("kij,kj->ki", Is_inv, Qb[:, 3:6]))
-        b[:, 2:] -= _dot(Gm, Qb[:, 6:])
-    lam = np.zeros((K, 5))
-    lam[:, kept] = np.linalg.solve(A[:, kept, kept], b[:, kept, None])[..., 0]
-    rowf = lam[..., None] * D                               # (K, 5, 3) force of each row
-    forces = rowf[:, 2:].copy()                             # surface rows of A, B, C ...
-    forces[:, :2] += rowf[:, :2]                            # ... plus the rail rows of A, B
-    # The nine position constraints at the material points xi (Eq. 15-17 for the free cart).
-    if core.planar:
-        P = xi.reshape(K, 3, 2)
-    else:
-        P = np.empty((K, 3, 2))
-        P[:, :2, 1] = core.yr
-        P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
-    at = _surface(core, P)
-    S = np.concatenate([P, at.value(eta)[..., None]], axis=2)
-    residual = np.abs(F - S).max(axis=(1, 2))
-    n = np.ones((K, 3, 3))                                  # unit normals at xi, toward the cart
-    n[..., 0], n[..., 1] = -at.dx(eta), -at.dy(eta)
+    s = np.broadcast_to(feet_b2(model, eta), (K, 3, 3))        # feet in b2 (a flexible cart's moved by its modes)
+    r = np.einsum("kij,kpj->kpi", R, s)                        # levers in b1
+    P = _material_points(core, xi)
+    body = _surface(core, P)
+    S = body.at("u", eta)                                      # the body's points at xi (Eq. 11)
+    S[..., :2] += P
+    tx, ty = body.at("x", eta), body.at("y", eta)              # deformed tangents
+    tx[..., 0] += 1.0
+    ty[..., 1] += 1.0
+    # The velocity Jacobian G = [G1 | G2] on [v, omega (b2), eta_dot | xi_dot]: per foot G1 = [I, J, Gm].
+    J = -(R[:, None] @ skew(s)).reshape(K, 9, 3)               # -R skew(s_k)
+    Gm = -body.U
+    if core.foot_modes is not None:                            # the cart's modes move the feet by R Psi_k
+        Gm = Gm + np.einsum("kij,pjn->kpin", R, core.foot_modes)
+    Gm = Gm.reshape(K, 9, nm)
+    G2 = np.zeros((K, 3, 3, n_xi))
+    sx, sy = np.zeros((K, 3)), np.zeros((K, 3))                # the contact points' material rates
+    for j in range(n_xi):
+        foot, along_y = (j // 2, j % 2 == 1) if n_xi == 6 else (_XI_FOOT[j], j == 3)
+        G2[:, foot, :, j] = -(ty if along_y else tx)[:, foot]
+        (sy if along_y else sx)[:, foot] = xi_d[:, j]
+    G2 = G2.reshape(K, 9, n_xi)
+    # gamma (inertial.gamma): the cart's R (w x (w x s_k)) (+ 2 R (w x Psi_k eta_dot)) less the point sliding over
+    # the moving body.
+    rel = cross(om[:, None, :], s)
+    if core.foot_modes is not None:
+        rel = rel + 2.0 * np.einsum("pcn,kn->kpc", core.foot_modes, eta_d)
+    ex, ey = sx[..., None], sy[..., None]
+    g = (np.einsum("kij,kpj->kpi", R, cross(om[:, None, :], rel))
+         - ex * ex * body.at("xx", eta) - 2.0 * ex * ey * body.at("xy", eta) - ey * ey * body.at("yy", eta)
+         - 2.0 * (ex * body.at("x", eta_d) + ey * body.at("y", eta_d))).reshape(K, 9)
+    Q1, drive = _applied_forces(core, times, xi, xi_d, om, eta, eta_d, tx)
+    if drive is not None:                                       # the PD drive's force at A: G1_A^T (F t_hat)
+        f_a = drive[0]
+        Q1[:, 0:3] += f_a
+        Q1[:, 3:6] += np.einsum("kri,kr->ki", J[:, :3], f_a)
+        Q1[:, 6:] += np.einsum("krn,kr->kn", Gm[:, :3], f_a)
+    moving = core.base is not None
+    if moving:                                                  # the base's fictitious forces join the applied ones
+        bstate = [core.base.motion.at(0.0 if np.isnan(t) else float(t)) for t in times]
+        Qb = _base_forces(core, bstate, x, R, v, np.einsum("kij,kj->ki", R, om), eta, eta_d)
+        Q1[:, 0:3] += Qb[:, :3]
+        Q1[:, 3:6] += np.einsum("kji,kj->ki", R, Qb[:, 3:6])
+        Q1[:, 6:] += Qb[:, 6:]
+    forces, ref = _solve_partitioned(core, times, J, Gm, G2, g, Q1)
+    multipliers = forces.copy()                                # f of the saddle point (a prescribed drive's in f_A)
+    if core.prescribed is not None:                            # the drive's part of f_A, along the rail
+        norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
+        lam = (forces[:, 0] * tx[:, 0]).sum(axis=1)
+        drive = (None, ref[:, 0], lam / norm, norm)
+        forces[:, 0] -= (lam / norm ** 2)[:, None] * tx[:, 0]
+    n = cross(tx, ty)                                          # unit normals at xi, toward the cart
     n /= np.sqrt((n * n).sum(axis=2))[..., None]
-    energy = 0.5 * (core.m * (v * v).sum(1) + ((om_b @ core.Ib) * om_b).sum(1)
-                    + (eta_d * eta_d).sum(1) + (core.omega2 * eta * eta).sum(1))
-    cols = [times, x, euler123_angles(R), eta @ core.model.mid_row, xi, eta, energy, residual, forces.reshape(K, 9),
-            (forces * n).sum(axis=2)]
+    energy = 0.5 * (core.m * (v * v).sum(1) + ((om @ core.Ib) * om).sum(1) + (eta_d * eta_d).sum(1)
+                    + (core.omega2 * eta * eta).sum(1))
+    cols = [times, x, euler123_angles(R), eta @ model.mid_row, xi, eta, energy,
+            np.abs(x[:, None, :] + r - S).max(axis=(1, 2)), forces.reshape(K, 9), (forces * n).sum(axis=2)]
+    if model.controller is not None:                           # (prescribed: force * norm is its multiplier)
+        _, s_ref, force, norm = drive
+        c = np.zeros(nm) if model.damping is None else model.damping
+        cols += [s_ref, xi[:, 0], xi_d[:, 0], xi[:, 0] - s_ref, force, force * norm * xi_d[:, 0], (eta_d * eta_d) @ c]
     if moving:                 # energy_inertial, base_power; base_work nan (the runner fills it)
-        fc = np.concatenate([(lam[..., None] * D).sum(axis=1), (lam[..., None] * Grot).sum(axis=1)], axis=1)
-        eta_dd = -core.omega2 * eta + np.einsum("kr,krn->kn", lam[:, 2:], Gm) + Qb[:, 6:]
-        cols += list(_base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc)) + [np.full(K, np.nan)]
+        on_cart = multipliers.copy()                           # every force of the body on the cart: the drive's too
+        if drive is not None and drive[0] is not None:
+            on_cart[:, 0] += drive[0]
+        fc = np.concatenate([on_cart.sum(axis=1), cross(r, on_cart).sum(axis=1)], axis=1)
+        eta_dd = Q1[:, 6:] + np.einsum("krn,kr->kn", Gm, multipliers.reshape(K, 9))
+        cols += list(_base_columns(core, bstate, x, R, v, np.einsum("kij,kj->ki", R, om), eta, eta_d, eta_dd, fc))
+        cols.append(np.full(K, np.nan))
+    if has_loads(model.scene):
+        cols.append(np.full(K, np.nan))
     return np.column_stack(cols)
+
+
+def _material_points(core, xi: np.ndarray) -> np.ndarray:
+    """The material points (K, 3, 2) m of A1, B1, C1 from the contact coordinates ``xi`` (K, n_xi): on the rails
+    ``(xi1, y_r), (xi2, y_r), (xi3, xi4)``; planar the six x, y."""
+    if core.planar:
+        return xi.reshape(len(xi), 3, 2).copy()
+    P = np.empty((len(xi), 3, 2))
+    P[:, :2, 1] = core.yr
+    P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
+    return P
+
+
+def _applied_forces(core, times, xi, xi_d, om, eta, eta_d, tx):
+    """The applied forces ``Q1`` (K, 6 + NM) on ``[x, rotation (b2), eta]`` of a block but the base's and the PD
+    drive's, and the PD drive's ``(F t_hat at A (K, 3) N, s_ref (K,) m, F (K,) N, |t_x(A1)| (K,))``, or None."""
+    Q1 = np.zeros((len(xi), 6 + core.nm))
+    Q1[:, 3:6] = -cross(om, om @ core.Ib.T)
+    Q1[:, 6:] = -core.omega2 * eta
+    if core.damping is not None:
+        Q1[:, 6:] -= core.damping * eta_d
+    if core.load is not None:                                  # the [load]: constant in b1
+        Q1 += core.load
+    ctrl = core.controller
+    if ctrl is None:
+        return Q1, None
+    law = np.array([ctrl.force(float(t), float(a), float(b)) for t, a, b in zip(times, xi[:, 0], xi_d[:, 0])])
+    norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
+    return Q1, ((law[:, 0] / norm)[:, None] * tx[:, 0], law[:, 1], law[:, 0], norm)
+
+
+def _solve_partitioned(core, times: np.ndarray, J: np.ndarray, Gm: np.ndarray, G2: np.ndarray, g: np.ndarray,
+                       Q1: np.ndarray):
+    """The partitioned saddle-point solve (inertial.solve_partitioned) at K states: the contact forces (K, 3, 3) N
+    of the rows ``G1 = [I, J, Gm]`` (J (K, 9, 3) on omega in b2, Gm (K, 9, NM) on eta_dot), ``G2`` (K, 9, n_xi),
+    their bias ``g`` (K, 9) and the applied forces ``Q1`` (K, 6 + NM); with a prescribed drive ``xi1_ddot =
+    a_ref(t)`` replaces ``-t_x . f_A = 0`` and its reference (K, 3) (s m, v m/s, a m/s^2 at ``times``) is returned
+    too (else None)."""
+    K, n_xi = len(times), G2.shape[2]
+    n = 9 + n_xi
+    JI = J @ core.Ib_inv
+    A = np.zeros((K, n, n))
+    A[:, :9, :9] = np.kron(np.ones((3, 3)), np.eye(3)) / core.m + JI @ J.transpose(0, 2, 1) + Gm @ Gm.transpose(0, 2, 1)
+    A[:, :9, 9:] = G2
+    A[:, 9:, :9] = G2.transpose(0, 2, 1)
+    b = np.zeros((K, n))
+    b[:, :9] = -g - (np.tile(Q1[:, 0:3] / core.m, 3) + np.einsum("kri,ki->kr", JI, Q1[:, 3:6])
+                     + np.einsum("krn,kn->kr", Gm, Q1[:, 6:]))
+    ref = None
+    if core.prescribed is not None:                            # xi1_ddot = a_ref(t) instead of -t_x . f_A = 0
+        ref = np.array([core.prescribed.profile.at(float(t)) for t in times]).reshape(K, 3)
+        A[:, 9, :] = 0.0
+        A[:, 9, 9] = 1.0
+        b[:, 9] = ref[:, 2]
+    try:
+        f = np.linalg.solve(A, b[..., None])[:, :9, 0]
+    except np.linalg.LinAlgError:
+        raise SingularConstraints(float(times[0]), "inertial saddle-point matrix is singular") from None
+    return f.reshape(K, 3, 3), ref
 
 
 def _base_arrays(bstate):
     """a0, v0, omega, alpha (K, 3) each and skew(omega), B = skew(alpha) + skew(omega)^2 (K, 3, 3) of the
     :class:`tricontact.sim.bodies.base_motion.BaseState` s of a block."""
     a0, v0, om, al = (np.array([getattr(b, k) for b in bstate]) for k in ("a0", "v0", "omega", "alpha"))
-    Wx, Al = _skew(om), _skew(al)
+    Wx, Al = skew(om), skew(al)
     return a0, v0, om, al, Wx, Al + Wx @ Wx
-
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    """skew(w) (K, 3, 3) of vectors w (K, 3)."""
-    out = np.zeros(w.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return out
 
 
 def _base_forces(core, bstate, x, R, v, w_s, eta, eta_d) -> np.ndarray:
     """The moving base's fictitious generalised forces (K, 6 + NM) of a block of states
-    (:meth:`tricontact.sim.integrators.trig_core.TrigCore.base_force`, one state at a time there): the cart's
+    (:func:`tricontact.sim.integrators.trig_kernel.forces._base_force`, one state at a time there): the cart's
     ``-m (a0 + alpha x x + omega x (omega x x) + 2 omega x v)``, the torque ``-(I (alpha + omega x w) + W x I W
     - w x I w)`` (``w = w_s`` the relative angular velocity, I = R I_b R^T, W = omega + w), the modes' ``-f``
     of :meth:`tricontact.sim.bodies.base_motion.PlateInertia.modal_inertial_force`."""
@@ -250,11 +298,6 @@ def _base_forces(core, bstate, x, R, v, w_s, eta, eta_d) -> np.ndarray:
     Q[:, 6:] = -(a0 @ pl.A + np.einsum("kij,ijn->kn", B, pl.E) + np.einsum("kij,ijnl,kl->kn", B, pl.K, eta)
                  + 2.0 * np.einsum("kij,ijnl,kl->kn", Wx, pl.K, eta_d))
     return Q
-
-
-def _axial(Y: np.ndarray) -> np.ndarray:
-    """``eps_ijk Y_jk`` (K, 3) of (K, 3, 3) matrices (:func:`tricontact.sim.bodies.base_motion.axial`)."""
-    return np.stack([Y[:, 1, 2] - Y[:, 2, 1], Y[:, 2, 0] - Y[:, 0, 2], Y[:, 0, 1] - Y[:, 1, 0]], axis=1)
 
 
 def _base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
@@ -276,7 +319,7 @@ def _base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
     Ae, Aed, Aedd = eta @ pl.A.T, eta_d @ pl.A.T, eta_dd @ pl.A.T
     N_d = moment(eta_d)
     t_plate = (0.5 * pl.mass * dot(v0, v0) + dot(v0, cross(om, pl.first + Ae)) + dot(v0, Aed)
-               + 0.5 * dot(om, np.einsum("kij,kj->ki", Jp, om)) + dot(om, _axial(N_d)) + 0.5 * dot(eta_d, eta_d))
+               + 0.5 * dot(om, np.einsum("kij,kj->ki", Jp, om)) + dot(om, axial(N_d)) + 0.5 * dot(eta_d, eta_d))
     strain = 0.5 * (core.omega2 * eta * eta).sum(axis=1)
     Is = R @ core.Ib @ R.transpose(0, 2, 1)
     V = v0 + cross(om, x) + v
@@ -284,20 +327,25 @@ def _base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
     t_cart = 0.5 * core.m * dot(V, V) + 0.5 * dot(W, np.einsum("kij,kj->ki", Is, W))
     centre = pl.first + Ae
     F = pl.mass * a0 + np.einsum("kij,kj->ki", B, centre) + 2.0 * cross(om, Aed) + Aedd + fc[:, :3]
-    G = (cross(centre, a0) + _axial(M2 @ B.transpose(0, 2, 1)) + 2.0 * _axial(N_d @ Wx.transpose(0, 2, 1))
-         + _axial(moment(eta_dd)) + cross(x, fc[:, :3]) + fc[:, 3:6])
+    G = (cross(centre, a0) + axial(M2 @ B.transpose(0, 2, 1)) + 2.0 * axial(N_d @ Wx.transpose(0, 2, 1))
+         + axial(moment(eta_dd)) + cross(x, fc[:, :3]) + fc[:, 3:6])
     return t_plate + strain + t_cart, dot(v0, F) + dot(om, G)
 
 
-def outputs_trig(core, y: np.ndarray, t: float = 0.0) -> dict:
-    """The inertial formulation's output channels of one state ``y`` at time t (s: a moving base's law) (the keys
-    and values of :func:`tricontact.sim.dynamics.inertial.outputs_inertial`, and a moving base's ``base``), from
-    :func:`channel_rows`; a test holds them to it."""
-    r = channel_rows(core, np.array([t], dtype=float), y[None, :])[0]
-    nm, o = core.nm, 8 + (6 if core.planar else 4)          # o: the first modal column, after xi
+def outputs_trig(core, y: np.ndarray, t: float = np.nan) -> dict:
+    """:func:`channel_rows` of one state ``y`` at time t (s: a drive's reference, a moving base's law) as an
+    ``outputs`` dict (the keys of :func:`tricontact.sim.observables.channels.outputs`)."""
+    model = core.model
+    r = _rows(core, np.array([t], dtype=float), np.asarray(y, dtype=float)[None, :])[0]
+    nm, o = core.nm, 8 + model.layout.n_xi                     # o: the first modal column, after xi
     out = dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:o],
                eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm],
                forces=r[o + 2 + nm:o + 11 + nm].reshape(3, 3))
-    if getattr(core, "base", None) is not None:             # energy_inertial, base_power, base_work (nan)
-        out["base"] = tuple(r[o + 14 + nm:o + 17 + nm])
+    i = o + 14 + nm
+    if model.controller is not None:
+        out["drive"], i = tuple(r[i:i + 7]), i + 7
+    if core.base is not None:             # energy_inertial, base_power, base_work (nan)
+        out["base"], i = tuple(r[i:i + 3]), i + 3
+    if has_loads(model.scene):
+        out["work"] = (np.nan,)
     return out

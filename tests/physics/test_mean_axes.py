@@ -14,7 +14,8 @@ from tricontact.sim.core.errors import SceneError
 from tricontact.sim.contact.kinematics import cart_points_exact
 from tricontact.sim.dynamics.inertial import contacts, energy_inertial, evaluate_inertial, layout_of, outputs_inertial
 from tricontact.sim.integrators.formulations import Inertial
-from tricontact.sim.observables.driven_rows import driven_rows
+from tricontact.sim.integrators.trig_core import TrigCore
+from tricontact.sim.observables.channel_blocks import channel_rows
 from tricontact.sim.observables.channels import channel_names, row
 from tricontact.sim.observables.energy_parts import energy_parts
 
@@ -144,7 +145,7 @@ def test_the_model_differs_from_the_lumped_one_at_second_order(mean_scene):
 
 
 def test_output_rows_are_the_inertial_formulations(mean_model):
-    """The vectorised channels (tricontact.sim.observables.driven_rows, the trig runs') against
+    """The vectorised channels (tricontact.sim.observables.channel_blocks, the trig runs') against
     the inertial formulation's outputs of each state (forces, residual, energy)."""
     sim_states = []
     lay = layout_of(mean_model)
@@ -156,7 +157,7 @@ def test_output_rows_are_the_inertial_formulations(mean_model):
         z[lay.slices()["omega"]] += 0.01 * rng.standard_normal(3)
         sim_states.append(z)
     times = np.arange(len(sim_states), dtype=float)
-    rows = driven_rows(mean_model, times, np.array(sim_states))
+    rows = channel_rows(TrigCore(mean_model), times, np.array(sim_states))
     for t, z, got in zip(times, sim_states, rows):
         want = row(mean_model, t, outputs_inertial(mean_model, z))
         np.testing.assert_allclose(got, want, rtol=OUTPUT_RTOL, atol=OUTPUT_RTOL * 3.0)

@@ -280,8 +280,9 @@ def test_stability_limit_is_set_by_the_cart_not_the_top_mode(n_modes):
 
 
 def test_fast_output_channels_match_the_inertial_formulations():
-    """outputs_trig (the five rows' acceleration equations) against tricontact.sim.dynamics.inertial.outputs_inertial
-    (all nine constraints, the partitioned 13 x 13 solve), on a moving cart over a vibrating plate."""
+    """outputs_trig (the block evaluation at K = 1, the plate's sine tables) against
+    tricontact.sim.dynamics.inertial.outputs_inertial (one state's own code, the basis's evaluate), on a moving cart
+    over a vibrating plate at 64 modes."""
     from tricontact.sim.dynamics.inertial import outputs_inertial
     from tricontact.sim.integrators.trig import outputs_trig
     m = model(**{"plate.modes": 64, "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0})

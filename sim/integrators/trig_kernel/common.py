@@ -174,7 +174,7 @@ _TB_B, _TB_SIGMA, _TB_NUM, _TB_DEN, _TB_BL, _TB_NORM = 0, 1, 2, 3, 4, 5
 #: Buffers of G (nr, 6 + NM) in :func:`_advance`'s pool: at most five in use at once (the committed end rows and
 #: their predecessor, a substep's start rows and its predecessor, the predicted guess), Newton needs one more.
 _G_POOL = 6
-#: The rows (:data:`tricontact.sim.observables.channel_blocks.ROW_FOOT`): rails A.y, B.y, surfaces A.z, B.z, C.z
+#: The rows (:func:`_row_foot`): rails A.y, B.y, surfaces A.z, B.z, C.z
 #: (row 2 + k on foot k), then a prescribed drive's on foot A (an identity row without one, as planar contact's
 #: rail rows are: ``g = 0``, ``G = 0``, ``J[i, i] = 1``, multipliers 0).  :data:`_NR` a constant trip count.
 _SURFACE = 2

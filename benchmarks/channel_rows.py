@@ -1,0 +1,69 @@
+"""CPU per sample of a trig run's output channels (tricontact.sim.observables.channel_blocks.channel_rows).
+
+    python -m benchmarks.channel_rows [--scenes paper-fast,paper-fe-mesh,paper-flexible-cart,mt-truss]
+                                      [--modes 4,64,256,1024] [--states 2000] [--repeats 5]
+
+For each scene (and, on ``paper-fast``, each plate mode count of ``--modes``) a trig4 run (:data:`TRIG`)
+gives ``--states`` states 0.1 s apart; the rows of them all, in the runner's blocks, are timed ``--repeats``
+times and the least is printed as us per sample.  The states are computed once, outside the timing.
+"""
+from __future__ import annotations
+
+import os
+
+from benchmarks.common import BLAS_THREAD_VARS
+
+for _var in BLAS_THREAD_VARS:          # single-threaded BLAS, before numpy loads
+    os.environ.setdefault(_var, "1")
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+from tricontact.sim import build_model, load_scene
+from tricontact.sim.runner import Simulation
+
+#: Sample interval of the timed states, s.
+DT_SAMPLE = 0.1
+#: The run giving the states: trig4 at 0.05 s on the inertial formulation.
+TRIG = dict(method="trig4", dt=0.05, formulation="inertial", stabilization="none")
+
+
+def per_sample(scene: str, overrides: dict, states: int, repeats: int) -> tuple[int, float]:
+    """(states computed, least CPU per sample in us) of the output rows of ``states`` states of a run."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")               # a mode count that splits a frequency pair
+        model = build_model(load_scene(scene, overrides))
+    sim = Simulation(model, **TRIG)
+    times = DT_SAMPLE * np.arange(1, states + 1)
+    Y = np.array([y for _, y in sim.states_at(times)])
+    times = times[:len(Y)]
+    rows = sim.formulation.output_rows                # a trig run's: TrigInertial's, channel_rows
+    rows(model, times, Y)                             # the first call's imports and caches
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        rows(model, times, Y)
+        best = min(best, time.process_time() - t0)
+    return len(Y), best / len(Y) * 1e6
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.channel_rows", description=__doc__.split("\n")[0])
+    ap.add_argument("--scenes", default="paper-fast,paper-fe-mesh,paper-flexible-cart,mt-truss")
+    ap.add_argument("--modes", default="4,64,256,1024", help="plate modes of the paper-fast rows")
+    ap.add_argument("--states", type=int, default=2000)
+    ap.add_argument("--repeats", type=int, default=5)
+    a = ap.parse_args(argv)
+    print("| scene | modes | states | us per sample |\n|---|---|---|---|")
+    for scene in a.scenes.split(","):
+        counts = [int(m) for m in a.modes.split(",")] if scene == "paper-fast" else [None]
+        for nm in counts:
+            n, us = per_sample(scene, {} if nm is None else {"plate.modes": nm}, a.states, a.repeats)
+            print(f"| {scene} | {'scene' if nm is None else nm} | {n} | {us:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
