@@ -29,7 +29,7 @@ evaluation per kind (:func:`_surface`): the analytic plate's sine tables, or any
 :data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`; the works (``base_work``, ``external_work``) are nan
 (the runner fills them).
 
-All arrays in b1, SI units; a block of K states is ``Y`` (K, 2 NM + 17 + 2 n_xi).
+All arrays in b1, SI units; a block of K states is ``Y`` (K, 13 + 2 NM + 2 n_xi).
 """
 from __future__ import annotations
 
@@ -135,6 +135,7 @@ def in_blocks(rows, times: np.ndarray, Y: np.ndarray, per_state: int, elements: 
 
 
 def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """:func:`channel_rows` of one block (module docstring)."""
     model = core.model
     sl = core._slices
     x, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
@@ -180,7 +181,8 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     moving = core.base is not None
     if moving:                                                  # the base's fictitious forces join the applied ones
         bstate = [core.base.motion.at(0.0 if np.isnan(t) else float(t)) for t in times]
-        Qb = _base_forces(core, bstate, x, R, v, np.einsum("kij,kj->ki", R, om), eta, eta_d)
+        w_s = np.einsum("kij,kj->ki", R, om)                   # the angular velocity in b1
+        Qb = _base_forces(core, bstate, x, R, v, w_s, eta, eta_d)
         Q1[:, 0:3] += Qb[:, :3]
         Q1[:, 3:6] += np.einsum("kji,kj->ki", R, Qb[:, 3:6])
         Q1[:, 6:] += Qb[:, 6:]
@@ -207,7 +209,7 @@ def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
             on_cart[:, 0] += drive[0]
         fc = np.concatenate([on_cart.sum(axis=1), cross(r, on_cart).sum(axis=1)], axis=1)
         eta_dd = Q1[:, 6:] + np.einsum("krn,kr->kn", Gm, multipliers.reshape(K, 9))
-        cols += list(_base_columns(core, bstate, x, R, v, np.einsum("kij,kj->ki", R, om), eta, eta_d, eta_dd, fc))
+        cols += list(_base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc))
         cols.append(np.full(K, np.nan))
     if has_loads(model.scene):
         cols.append(np.full(K, np.nan))
