@@ -1,11 +1,14 @@
-"""CPU per sample of a trig run's output channels (tricontact.sim.observables.channel_blocks.channel_rows).
+"""CPU per sample of the inertial formulation's block evaluation: a run's output channels, and one state's rhs.
 
     python -m benchmarks.channel_rows [--scenes paper-fast,paper-fe-mesh,paper-flexible-cart,mt-truss]
                                       [--modes 4,64,256,1024] [--states 2000] [--repeats 5]
 
 For each scene (and, on ``paper-fast``, each plate mode count of ``--modes``) a trig4 run (:data:`TRIG`)
-gives ``--states`` states 0.1 s apart; the rows of them all, in the runner's blocks, are timed ``--repeats``
-times and the least is printed as us per sample.  The states are computed once, outside the timing.
+gives ``--states`` states 0.1 s apart; the rows of them all, in the runner's blocks
+(:func:`tricontact.sim.observables.channel_blocks.channel_rows`), are timed ``--repeats`` times and the least is
+printed as us per sample; and the same functions at K = 1, the inertial formulation's right-hand side of one
+state (:func:`tricontact.sim.dynamics.inertial.rhs_inertial`, what DOP853 calls on the general path), as us per
+call (the least of ``--repeats`` loops of :data:`RHS_CALLS`).  The states are computed once, outside the timing.
 """
 from __future__ import annotations
 
@@ -23,16 +26,20 @@ import warnings
 import numpy as np
 
 from tricontact.sim import build_model, load_scene
+from tricontact.sim.dynamics.inertial import rhs_inertial
 from tricontact.sim.runner import Simulation
 
 #: Sample interval of the timed states, s.
 DT_SAMPLE = 0.1
+#: Calls of the right-hand side per timed loop.
+RHS_CALLS = 500
 #: The run giving the states: trig4 at 0.05 s on the inertial formulation.
 TRIG = dict(method="trig4", dt=0.05, formulation="inertial", stabilization="none")
 
 
-def per_sample(scene: str, overrides: dict, states: int, repeats: int) -> tuple[int, float]:
-    """(states computed, least CPU per sample in us) of the output rows of ``states`` states of a run."""
+def per_sample(scene: str, overrides: dict, states: int, repeats: int) -> tuple[int, float, float]:
+    """(states computed, least CPU per sample in us of the output rows of ``states`` states of a run, least CPU per
+    call in us of the right-hand side at the last of them)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")               # a mode count that splits a frequency pair
         model = build_model(load_scene(scene, overrides))
@@ -47,7 +54,13 @@ def per_sample(scene: str, overrides: dict, states: int, repeats: int) -> tuple[
         t0 = time.process_time()
         rows(model, times, Y)
         best = min(best, time.process_time() - t0)
-    return len(Y), best / len(Y) * 1e6
+    rhs = np.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for _ in range(RHS_CALLS):
+            rhs_inertial(model, float(times[-1]), Y[-1])
+        rhs = min(rhs, (time.process_time() - t0) / RHS_CALLS)
+    return len(Y), best / len(Y) * 1e6, rhs * 1e6
 
 
 def main(argv=None) -> None:
@@ -57,12 +70,12 @@ def main(argv=None) -> None:
     ap.add_argument("--states", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
     a = ap.parse_args(argv)
-    print("| scene | modes | states | us per sample |\n|---|---|---|---|")
+    print("| scene | modes | states | rows, us per sample | rhs, us per call |\n|---|---|---|---|---|")
     for scene in a.scenes.split(","):
         counts = [int(m) for m in a.modes.split(",")] if scene == "paper-fast" else [None]
         for nm in counts:
-            n, us = per_sample(scene, {} if nm is None else {"plate.modes": nm}, a.states, a.repeats)
-            print(f"| {scene} | {'scene' if nm is None else nm} | {n} | {us:.1f} |", flush=True)
+            n, us, rhs = per_sample(scene, {} if nm is None else {"plate.modes": nm}, a.states, a.repeats)
+            print(f"| {scene} | {'scene' if nm is None else nm} | {n} | {us:.1f} | {rhs:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

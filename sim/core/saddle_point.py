@@ -130,23 +130,34 @@ def solve_saddle_structured(Mc: np.ndarray, Jcart: np.ndarray, Q: np.ndarray, J:
     return a, lam
 
 
-def solve_massless(A: np.ndarray, G2: np.ndarray, r: np.ndarray, t: float = np.nan, what: str = "saddle-point"):
-    """Multipliers and massless-coordinate accelerations of a partitioned saddle-point system.
+def solve_massless(A: np.ndarray, G2: np.ndarray, r: np.ndarray, t: float = np.nan, what: str = "saddle-point",
+                   fixed: tuple[int, np.ndarray] | None = None):
+    """Multipliers and massless-coordinate accelerations of a partitioned saddle-point system, of one state or a
+    stack of K (a leading axis on every argument and result).
 
     With the invertible mass block already eliminated, solve
     ``[[A, G2], [G2^T, 0]] [lam; s] = [r; 0]`` for ``lam`` (m,) and ``s`` (k,), where
     ``A = G1 M1^-1 G1^T`` (m, m), ``G2`` (m, k) the columns of the massless coordinates
-    (the contact coordinates xi: their force ``G2^T lam`` vanishes, frictionless) and ``r`` (m,).
-    Used by approach 2 (:mod:`tricontact.sim.dynamics.augmented`) and the inertial formulation; raises
-    :class:`~tricontact.sim.core.errors.SingularConstraints` naming ``what`` when the matrix is singular.
+    (the contact coordinates xi: their force ``G2^T lam`` vanishes, frictionless) and ``r`` (m,).  ``fixed = (j,
+    value)`` replaces the massless coordinate j's equation ``G2[:, j]^T lam = 0`` by ``s_j = value`` (a prescribed
+    drive's rheonomic row).  Used by approach 2 (:mod:`tricontact.sim.dynamics.augmented`) and the inertial
+    formulation; raises :class:`~tricontact.sim.core.errors.SingularConstraints` naming ``what`` when the matrix is
+    singular.
     """
-    m, k = G2.shape
-    K = np.zeros((m + k, m + k))
-    K[:m, :m] = A
-    K[:m, m:] = G2
-    K[m:, :m] = G2.T
+    m, k = G2.shape[-2:]
+    K = np.zeros(A.shape[:-2] + (m + k, m + k))
+    K[..., :m, :m] = A
+    K[..., :m, m:] = G2
+    K[..., m:, :m] = np.swapaxes(G2, -1, -2)
+    b = np.zeros(A.shape[:-2] + (m + k,))
+    b[..., :m] = r
+    if fixed is not None:
+        j, value = fixed
+        K[..., m + j, :] = 0.0
+        K[..., m + j, m + j] = 1.0
+        b[..., m + j] = value
     try:
-        sol = np.linalg.solve(K, np.concatenate([r, np.zeros(k)]))
+        sol = np.linalg.solve(K, b[..., None])[..., 0]
     except np.linalg.LinAlgError:
         raise SingularConstraints(t, f"{what} matrix is singular") from None
-    return sol[:m], sol[m:]
+    return sol[..., :m], sol[..., m:]

@@ -69,7 +69,8 @@ import numpy as np
 from ..bodies.drive import prescribed_drive
 from ..core.errors import AssemblyError, InputError, SingularConstraints
 from ..model import Model
-from ..core.rotations import euler123_angles, skew
+from ..bodies.surface_points import body_points
+from ..core.rotations import cross, quat_matrices, skew
 from ..core.saddle_point import solve_massless
 from ..core.rotations import quat_from_matrix, quat_from_rotvec, quat_matrix, quat_multiply, quat_rate  # noqa: F401 (inertial's API)
 from ..core.state import InertialLayout
@@ -85,32 +86,52 @@ def layout_of(model: Model) -> InertialLayout:
     return InertialLayout(model.n_modes, model.layout.n_xi)
 
 
-# --------------------------------------------------------------------------- rotations
 # --------------------------------------------------------------------------- kinematics
-@dataclass(frozen=True)
-class Contacts:
-    """Cart feet and plate surface at the contact points; arrays per k = A, B, C.
+#: The foot whose tangent each contact coordinate of the rails carries: xi1 A's t_x, xi2 B's, xi3 C's t_x, xi4
+#: C's t_y (planar: xi[2k] foot k's t_x, xi[2k + 1] its t_y).
+_XI_FOOT = (0, 1, 2, 2)
+#: The nine rows' translation columns ``[I; I; I]`` (9, 3) and their ``G1 M1^-1 G1^T`` part times m (9, 9).
+_ROWS_ON_X = np.tile(np.eye(3), (3, 1))
+_XX = np.tile(np.eye(3), (3, 3))
 
-    R : (3, 3) b2 -> b1
-    feet : (3, 3) foot positions x + R s_k in b1, m
-    S : (3, 3) plate points S_k in b1, m
-    U, Ux, Uy, Uxx, Uxy, Uyy : (3, 3, NM) modes and derivatives at A1, B1, C1
-    tx, ty : (3, 3) deformed tangents
-    G : (9, 6 + NM + n_xi) velocity Jacobian on ``w = [v, omega, eta_dot, xi_dot]``
+
+@dataclass(frozen=True)
+class ContactBlock:
+    """The nine constraints' position-level quantities (Eq. 15-17 for a free cart) at K states, per foot k = A, B, C.
+
+    R : (K, 3, 3) b2 -> b1
+    s : (K, 3, 3) feet in b2 from the mass centre, m (a flexible cart's moved by its modes, :func:`feet_b2`)
+    feet : (K, 3, 3) foot positions ``x + R s_k`` in b1, m
+    P : (K, 3, 2) material points A1, B1, C1, m
+    S : (K, 3, 3) the body's points ``S_k`` in b1, m
+    tx, ty : (K, 3, 3) deformed tangents
+    body : the modes at P (:func:`tricontact.sim.bodies.surface_points.body_points`: ``U`` (K, 3, 3, NM), ``at``)
+    J : (K, 9, 3) the rows on omega (b2), ``-R skew(s_k)``
+    Gm : (K, 9, NM) the rows on eta_dot, ``-U_k`` (a flexible cart: ``+ R Psi_k``)
+    G2 : (K, 9, n_xi) the rows on xi_dot, ``-t_x,k``, ``-t_y,C`` (planar: ``-t_x,k``, ``-t_y,k``)
     """
 
     R: np.ndarray
+    s: np.ndarray
     feet: np.ndarray
+    P: np.ndarray
     S: np.ndarray
-    U: np.ndarray
-    Ux: np.ndarray
-    Uy: np.ndarray
-    Uxx: np.ndarray
-    Uxy: np.ndarray
-    Uyy: np.ndarray
     tx: np.ndarray
     ty: np.ndarray
-    G: np.ndarray
+    body: object
+    J: np.ndarray
+    Gm: np.ndarray
+    G2: np.ndarray
+
+    @property
+    def G(self) -> np.ndarray:
+        """The velocity Jacobian (K, 9, 6 + NM + n_xi) on ``w = [v, omega, eta_dot, xi_dot]``."""
+        K = self.J.shape[0]
+        return np.concatenate([np.broadcast_to(_ROWS_ON_X, (K, 9, 3)), self.J, self.Gm, self.G2], axis=2)
+
+    def residual(self) -> np.ndarray:
+        """The nine position constraints ``Phi_k = x + R s_k - S_k`` (K, 9) m."""
+        return (self.feet - self.S).reshape(len(self.R), 9)
 
 
 def feet_b2(model: Model, eta: np.ndarray | None = None) -> np.ndarray:
@@ -125,135 +146,148 @@ def feet_b2(model: Model, eta: np.ndarray | None = None) -> np.ndarray:
 
 
 def contact_material(model: Model, xi: np.ndarray) -> np.ndarray:
-    """Material (x, y) of A1, B1, C1, (3, 2) m, from ``xi`` (4,) or, planar, (6,)."""
-    if xi.size == 6:
-        return np.array(xi, dtype=float).reshape(3, 2)
-    yr = model.rail1_y
-    return np.array([[xi[0], yr], [xi[1], yr], [xi[2], xi[3]]])
+    """Material (x, y) of A1, B1, C1, (K, 3, 2) m, from the contact coordinates ``xi`` (K, 4) or, planar, (K, 6)."""
+    xi = np.asarray(xi, dtype=float)
+    if xi.shape[-1] == 6:
+        return xi.reshape(len(xi), 3, 2).copy()
+    P = np.empty((len(xi), 3, 2))
+    P[:, :2, 1] = model.rail1_y
+    P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
+    return P
 
 
-def contacts(model: Model, x, quat, eta, xi) -> Contacts:
-    """Position-level quantities of the nine constraints (Eq. 15-17 for a free cart)."""
-    nm = model.n_modes
-    s = feet_b2(model, eta)
-    R = quat_matrix(quat)
-    feet = x + s @ R.T
-    r = contact_material(model, xi)
-    smp = model.basis.evaluate(r[:, 0], r[:, 1])
-    S = np.zeros((3, 3))
-    S[:, :2] = r
-    S += smp.u @ eta
-    tx = smp.ux @ eta
-    tx[:, 0] += 1.0
-    ty = smp.uy @ eta
-    ty[:, 1] += 1.0
-    G = np.zeros((3, 3, 6 + nm + xi.size))
-    G[:, :, 0:3] = np.eye(3)
-    for k in range(3):
-        G[k, :, 3:6] = -R @ skew(s[k])
-    G[:, :, 6:6 + nm] = -smp.u
+def contact_block(model: Model, x: np.ndarray, R: np.ndarray, eta: np.ndarray, xi: np.ndarray) -> ContactBlock:
+    """:class:`ContactBlock` of K configurations: ``x`` (K, 3) m, ``R`` (K, 3, 3), ``eta`` (K, NM), ``xi`` (K, n_xi) m."""
+    K, nm, n_xi = len(x), model.n_modes, xi.shape[1]
+    s = np.broadcast_to(feet_b2(model, eta), (K, 3, 3))
+    feet = x[:, None, :] + np.einsum("kij,kpj->kpi", R, s)
+    P = contact_material(model, xi)
+    body = body_points(model.basis, P)
+    S = body.at("u", eta)                                      # Eq. 11
+    S[..., :2] += P
+    tx, ty = body.at("x", eta), body.at("y", eta)
+    tx[..., 0] += 1.0
+    ty[..., 1] += 1.0
+    J = -(R[:, None] @ skew(s)).reshape(K, 9, 3)
+    Gm = -body.U
     if model.foot_modes is not None:   # a flexible cart in its mean axes: its modes move the feet by R Psi_k
-        G[:, :, 6:6 + nm] += np.einsum("ij,kjn->kin", R, model.foot_modes)
-    o = 6 + nm
-    if xi.size == 6:                   # planar: x, y of every foot
-        for k in range(3):
-            G[k, :, o + 2 * k] = -tx[k]
-            G[k, :, o + 2 * k + 1] = -ty[k]
-    else:
-        G[0, :, o + 0] = -tx[0]
-        G[1, :, o + 1] = -tx[1]
-        G[2, :, o + 2] = -tx[2]
-        G[2, :, o + 3] = -ty[2]
-    return Contacts(R, feet, S, smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy, tx, ty, G.reshape(9, -1))
+        Gm = Gm + np.einsum("kij,pjn->kpin", R, model.foot_modes)
+    G2 = np.zeros((K, 3, 3, n_xi))
+    for j in range(n_xi):
+        foot, along_y = _xi_tangent(j, n_xi)
+        G2[:, foot, :, j] = -(ty if along_y else tx)[:, foot]
+    return ContactBlock(R, s, feet, P, S, tx, ty, body, J, Gm.reshape(K, 9, nm), G2.reshape(K, 9, n_xi))
 
 
-def residual(c: Contacts) -> np.ndarray:
-    """Nine position constraints (9,) m."""
-    return (c.feet - c.S).reshape(9)
+def _xi_tangent(j: int, n_xi: int) -> tuple[int, bool]:
+    """The foot of contact coordinate j and whether it moves along y (:data:`_XI_FOOT`)."""
+    return (j // 2, j % 2 == 1) if n_xi == 6 else (_XI_FOOT[j], j == 3)
 
 
 def material_rates(xi_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Material x- and y-rates (3,) of A1, B1, C1 from xi_dot (4,) or, planar, (6,), m/s."""
-    if xi_dot.size == 6:
-        return xi_dot[0::2].copy(), xi_dot[1::2].copy()
-    return (np.array([xi_dot[0], xi_dot[1], xi_dot[2]]), np.array([0.0, 0.0, xi_dot[3]]))
+    """Material x- and y-rates (K, 3) of A1, B1, C1 from ``xi_dot`` (K, 4) or, planar, (K, 6), m/s."""
+    n_xi = xi_dot.shape[1]
+    sx, sy = np.zeros((len(xi_dot), 3)), np.zeros((len(xi_dot), 3))
+    for j in range(n_xi):
+        foot, along_y = _xi_tangent(j, n_xi)
+        (sy if along_y else sx)[:, foot] = xi_dot[:, j]
+    return sx, sy
 
 
-def gamma(model: Model, c: Contacts, omega, eta, eta_dot, xi_dot) -> np.ndarray:
-    """Quadratic-velocity part of the nine acceleration constraints, (9,) m/s^2.
+def gamma(model: Model, c: ContactBlock, omega, eta, eta_dot, xi_dot) -> np.ndarray:
+    """Quadratic-velocity part of the nine acceleration constraints of K states, (K, 9) m/s^2.
 
-    ``d2 Phi/dt2 = G z + gamma`` with ``z = [a, omega_dot, eta_ddot, xi_ddot]``.
-    Cart: ``R (w x (w x s_k))``; a flexible cart in its mean axes, with ``s_k + Psi_k eta``, adds the Coriolis
-    term ``2 R (w x Psi_k eta_dot)``.  Plate (a point sliding over a moving surface):
+    ``d2 Phi/dt2 = G z + gamma`` with ``z = [a, omega_dot, eta_ddot, xi_ddot]``; ``omega`` (K, 3) b2, ``eta``,
+    ``eta_dot`` (K, NM), ``xi_dot`` (K, n_xi).  Cart: ``R (w x (w x s_k))``; a flexible cart in its mean axes adds
+    the Coriolis term ``2 R (w x Psi_k eta_dot)``.  Body (a point sliding over a moving surface):
     ``(sx^2 U_xx + 2 sx sy U_xy + sy^2 U_yy) eta + 2 (sx U_x + sy U_y) eta_dot``.
     """
-    s = feet_b2(model, eta)
-    cart = np.cross(omega, np.cross(omega, s))
+    rel = cross(omega[:, None, :], c.s)
     if model.foot_modes is not None:   # the feet's velocity in b2 from the cart's modes: Coriolis 2 w x Psi eta_dot
-        cart += 2.0 * np.cross(omega, model.foot_modes @ eta_dot)
-    cart = cart @ c.R.T
+        rel = rel + 2.0 * np.einsum("pcn,kn->kpc", model.foot_modes, eta_dot)
     sx, sy = material_rates(xi_dot)
-    curv = (sx[:, None, None] ** 2 * c.Uxx + 2.0 * (sx * sy)[:, None, None] * c.Uxy
-            + sy[:, None, None] ** 2 * c.Uyy) @ eta
-    conv = 2.0 * (sx[:, None, None] * c.Ux + sy[:, None, None] * c.Uy) @ eta_dot
-    return (cart - curv - conv).reshape(9)
+    ex, ey, b = sx[..., None], sy[..., None], c.body
+    return (np.einsum("kij,kpj->kpi", c.R, cross(omega[:, None, :], rel))
+            - ex * ex * b.at("xx", eta) - 2.0 * ex * ey * b.at("xy", eta) - ey * ey * b.at("yy", eta)
+            - 2.0 * (ex * b.at("x", eta_dot) + ey * b.at("y", eta_dot))).reshape(len(omega), 9)
 
 
 # --------------------------------------------------------------------------- dynamics
 @dataclass(frozen=True)
 class InertialEvaluation:
-    """Right-hand side at one state.
+    """The right-hand side at K states (of one state, :func:`evaluate_inertial`: no leading axis).
 
-    derivative : (size,) time derivative of the flat state
-    forces : (3, 3) force of the plate on the cart at A, B, C in b1, N
-    xi_ddot : (n_xi,) m/s^2
-    contacts : Contacts
+    derivative : (K, size) time derivative of the flat states
+    forces : (K, 3, 3) force of the plate on the cart at A, B, C in b1, N (the multipliers)
+    z1 : (K, 6 + NM) ``[a (b1), omega_dot (b2), eta_ddot]``
+    xi_ddot : (K, n_xi) m/s^2
+    contacts : ContactBlock (K states, or K = 1)
     """
 
     derivative: np.ndarray
     forces: np.ndarray
+    z1: np.ndarray
     xi_ddot: np.ndarray
-    contacts: Contacts
+    contacts: ContactBlock
 
 
-def m1_solve(model: Model, B: np.ndarray) -> np.ndarray:
-    """``M1^-1 B`` block by block, for B (..., 6 + NM, N) on ``[v, omega, eta_dot]`` (a stack of K states' in
-    front, or none): ``M1 = blockdiag(m I, I_b, I_NM)`` (module docstring).  ``B = G1^T`` gives the constraint
-    rows' ``M1^-1 G1^T``, ``B = Q1[..., None]`` the applied forces' accelerations."""
-    out = np.empty(B.shape)
-    out[..., 0:3, :] = B[..., 0:3, :] / model.mass
-    out[..., 3:6, :] = np.linalg.solve(model.inertia, B[..., 3:6, :])
-    out[..., 6:, :] = B[..., 6:, :]
-    return out
+def intrinsic_forces(model: Model, omega: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """The applied forces ``Q1`` (K, 6 + NM) on ``[x, rotation (b2), eta]`` of the free system: gyroscopic
+    ``-w x I_b w`` and the modes' stiffness ``-Omega^2 eta`` (paper Eq. 28)."""
+    Q1 = np.zeros((len(omega), 6 + model.n_modes))
+    Q1[:, 3:6] = -cross(omega, omega @ model.inertia.T)
+    Q1[:, 6:] = -model.omega2 * eta
+    return Q1
 
 
-def solve_partitioned(model: Model, c: Contacts, omega, eta, g, t: float = np.nan):
-    """Partitioned solve of the singular-mass saddle-point system (module docstring).
+def solve_partitioned(model: Model, c: ContactBlock, g: np.ndarray, Q1: np.ndarray, t: float = np.nan,
+                      xi1_ddot: np.ndarray | None = None):
+    """Partitioned solve of the singular-mass saddle-point system (module docstring) at K states, with the
+    applied forces ``Q1`` (K, 6 + NM) and the bias ``g`` (K, 9).
 
-    Returns ``z1 = [a (3), omega_dot (3), eta_ddot (NM)]``, ``xi_ddot`` (n_xi,) and the
-    multipliers ``f`` (9,) = forces of the plate on the cart, N.
+    Returns ``z1`` (K, 6 + NM) ``[a, omega_dot, eta_ddot]``, ``xi_ddot`` (K, n_xi) and the multipliers ``f`` (K, 9)
+    = forces of the plate on the cart, N.  ``xi1_ddot`` (K,) m/s^2 replaces foot A's frictionless equation
+    ``-t_x . f_A = 0`` by the rheonomic ``xi1_ddot = a_ref(t)`` (a prescribed drive).
     """
-    nm = model.n_modes
-    Ib = model.inertia
-    G1, G2 = c.G[:, :6 + nm], c.G[:, 6 + nm:]
-    Q1 = np.concatenate([np.zeros(3), -np.cross(omega, Ib @ omega), -model.omega2 * eta])
-    Minv_G1T = m1_solve(model, G1.T)
-    Minv_Q1 = m1_solve(model, Q1[:, None])[:, 0]
-    f, xi_ddot = solve_massless(G1 @ Minv_G1T, G2, -g - G1 @ Minv_Q1, t, "inertial saddle-point")
-    z1 = Minv_Q1 + Minv_G1T @ f
+    JI = c.J @ model.inertia_inv
+    A = _XX / model.mass + JI @ c.J.transpose(0, 2, 1) + c.Gm @ c.Gm.transpose(0, 2, 1)   # G1 M1^-1 G1^T
+    Minv_Q1 = np.concatenate([Q1[:, 0:3] / model.mass, Q1[:, 3:6] @ model.inertia_inv.T, Q1[:, 6:]], axis=1)
+    r = -g - (Minv_Q1[:, 0:3] @ _ROWS_ON_X.T + (c.J @ Minv_Q1[:, 3:6, None])[..., 0]
+              + (c.Gm @ Minv_Q1[:, 6:, None])[..., 0])
+    f, xi_ddot = solve_massless(A, c.G2, r, t, "inertial saddle-point", None if xi1_ddot is None else (0, xi1_ddot))
+    z1 = Minv_Q1 + np.concatenate([f.reshape(-1, 3, 3).sum(axis=1) / model.mass, np.einsum("kri,kr->ki", JI, f),
+                                   np.einsum("krn,kr->kn", c.Gm, f)], axis=1)
     return z1, xi_ddot, f
 
 
+def evaluate_block(model: Model, Y: np.ndarray, t: float = np.nan) -> InertialEvaluation:
+    """Contacts -> gamma -> partitioned saddle-point solve -> state derivatives, of K flat states ``Y`` (K, size)."""
+    sl = layout_of(model).slices()
+    x, quat, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in
+                                            ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
+    c = contact_block(model, x, quat_matrices(quat), eta, xi)
+    g = gamma(model, c, om, eta, eta_d, xi_d)
+    z1, xi_ddot, f = solve_partitioned(model, c, g, intrinsic_forces(model, om, eta), t)
+    der = np.concatenate([v, quat_rate(quat, om), eta_d, z1, xi_d, xi_ddot], axis=1)
+    return InertialEvaluation(der, f.reshape(-1, 3, 3), z1, xi_ddot, c)
+
+
 def evaluate_inertial(model: Model, y: np.ndarray, t: float = np.nan) -> InertialEvaluation:
-    """Contacts -> gamma -> partitioned saddle-point solve -> state derivative."""
-    st = layout_of(model).unpack(y)
-    c = contacts(model, st.x, st.quat, st.eta, st.xi)
-    g = gamma(model, c, st.omega, st.eta, st.eta_dot, st.xi_dot)
-    z1, xi_ddot, f = solve_partitioned(model, c, st.omega, st.eta, g, t)
-    nm = model.n_modes
-    der = np.concatenate([st.v, quat_rate(st.quat, st.omega), st.eta_dot,
-                          z1[0:3], z1[3:6], z1[6:6 + nm], st.xi_dot, xi_ddot])
-    return InertialEvaluation(der, f.reshape(3, 3), xi_ddot, c)
+    """:func:`evaluate_block` of one flat state ``y`` (size,): its arrays without the leading axis, but
+    ``contacts`` (K = 1)."""
+    ev = evaluate_block(model, np.asarray(y, dtype=float)[None], t)
+    return InertialEvaluation(ev.derivative[0], ev.forces[0], ev.z1[0], ev.xi_ddot[0], ev.contacts)
+
+
+def contacts(model: Model, x, quat, eta, xi) -> ContactBlock:
+    """:func:`contact_block` of one configuration (x (3,), quat (4,), eta (NM,), xi (n_xi,)): K = 1."""
+    return contact_block(model, np.asarray(x, dtype=float)[None], quat_matrix(quat)[None],
+                         np.asarray(eta, dtype=float)[None], np.asarray(xi, dtype=float)[None])
+
+
+def residual(c: ContactBlock) -> np.ndarray:
+    """Nine position constraints (9,) m of one configuration's :func:`contacts`."""
+    return c.residual()[0]
 
 
 def rhs_inertial(model: Model, t: float, y: np.ndarray) -> np.ndarray:
@@ -272,23 +306,7 @@ def velocity_residual(model: Model, y: np.ndarray) -> np.ndarray:
     """Nine velocity constraints ``G w`` (9,) m/s."""
     st = layout_of(model).unpack(y)
     c = contacts(model, st.x, st.quat, st.eta, st.xi)
-    return c.G @ np.concatenate([st.v, st.omega, st.eta_dot, st.xi_dot])
-
-
-def outputs_inertial(model: Model, y: np.ndarray) -> dict:
-    """Output channels of one state (b1 components, SI; angles Euler 1-2-3 of b2 in b1).
-
-    Keys: ``X, Y, Z`` m; ``roll, pitch, yaw`` rad; ``w_mid`` m; ``xi`` (4,) m;
-    ``eta`` (NM,) sqrt(kg) m; ``energy`` J; ``residual`` max |Phi| m;
-    ``forces`` (3, 3) N (plate on cart at A, B, C).
-    """
-    ev = evaluate_inertial(model, y)
-    st = layout_of(model).unpack(y)
-    roll, pitch, yaw = euler123_angles(ev.contacts.R)
-    return dict(X=st.x[0], Y=st.x[1], Z=st.x[2], roll=roll, pitch=pitch, yaw=yaw,
-                w_mid=float(model.mid_row @ st.eta), xi=st.xi.copy(), eta=st.eta.copy(),
-                energy=energy_inertial(model, y), residual=float(np.max(np.abs(residual(ev.contacts)))),
-                forces=ev.forces)
+    return c.G[0] @ np.concatenate([st.v, st.omega, st.eta_dot, st.xi_dot])
 
 
 # --------------------------------------------------------------------------- assembly / projection
@@ -304,10 +322,10 @@ def _scene_modal(model: Model):
     return eta, eta_dot
 
 
-def _position_jacobian(model: Model, c: Contacts) -> np.ndarray:
-    """d Phi / d [x (3), body rotation increment (3), xi (4)], (9, 10)."""
-    nm = model.n_modes
-    return np.hstack([c.G[:, :6], c.G[:, 6 + nm:]])
+def _position_jacobian(model: Model, c: ContactBlock) -> np.ndarray:
+    """d Phi / d [x (3), body rotation increment (3), xi (n_xi)], (9, 6 + n_xi), of one configuration."""
+    G = c.G[0]
+    return np.hstack([G[:, :6], G[:, 6 + model.n_modes:]])
 
 
 def _rotate(quat: np.ndarray, dphi: np.ndarray) -> np.ndarray:
@@ -379,15 +397,14 @@ def _assemble_free(model: Model, cart_zeta: np.ndarray | None = None) -> np.ndar
     if not res <= ASSEMBLY_TOL:
         raise AssemblyError("initial.eta", dict(sc.initial.eta),
                             f"inertial assembly did not converge (residual {res:.3g} m)")
-    nm = model.n_modes
     if lay.n_xi == 6:                               # v_x, v_y and the yaw rate about b1's z
         launch = np.zeros((3, 12))
-        launch[0, 0], launch[1, 1], launch[2, 3:6] = 1.0, 1.0, c.R[2]
+        launch[0, 0], launch[1, 1], launch[2, 3:6] = 1.0, 1.0, c.R[0, 2]
         rates = [sc.initial.cart_vx, sc.initial.cart_vy, sc.initial.yaw_rate]
     else:                                           # the speed along the rail
         launch, rates = np.eye(10)[6:7], [sc.initial.cart_speed]
-    A = np.vstack([np.hstack([c.G[:, :6], c.G[:, 6 + nm:]]), launch])
-    b = np.concatenate([-c.G[:, 6:6 + nm] @ eta_dot, rates])
+    A = np.vstack([_position_jacobian(model, c), launch])
+    b = np.concatenate([-c.Gm[0] @ eta_dot, rates])
     w = np.linalg.solve(A, b)
     return lay.pack(x, quat, eta, w[0:3], w[3:6], eta_dot, xi, w[6:])
 
@@ -418,9 +435,8 @@ def project_inertial(model: Model, y: np.ndarray, t: float = np.nan) -> np.ndarr
     else:
         raise SingularConstraints(t, f"inertial position projection did not converge "
                                      f"(residual {np.max(np.abs(phi)):.3g} m)")
-    nm = model.n_modes
     wc = np.concatenate([st.v, st.omega, st.xi_dot])
-    err = c.G[:, :6] @ wc[:6] + c.G[:, 6 + nm:] @ wc[6:] + c.G[:, 6:6 + nm] @ st.eta_dot
+    err = _position_jacobian(model, c) @ wc + c.Gm[0] @ st.eta_dot
     if np.max(np.abs(err)) > VELOCITY_TOL:
         wc = wc - np.linalg.lstsq(_position_jacobian(model, c), err, rcond=None)[0]
         changed = True
@@ -448,21 +464,11 @@ def stop_impulse(model: Model, y: np.ndarray, s_dot: float) -> np.ndarray:
     if st.xi.size != 4:
         raise InputError("rails.mode", "planar", "a buffer stop needs the rails (A1 and B1 on rail 1)")
     c = contacts(model, st.x, st.quat, st.eta, st.xi)
-    nm = model.n_modes
-    G1, G2 = c.G[:, :6 + nm], c.G[:, 6 + nm:]
-    Minv_G1T = m1_solve(model, G1.T)
     nu = np.concatenate([st.v, st.omega, st.eta_dot])
-    A = np.zeros((13, 13))
-    A[:9, :9] = G1 @ Minv_G1T
-    A[:9, 9:] = G2
-    A[9:, :9] = G2.T
-    b = np.concatenate([-(G1 @ nu), np.zeros(4)])
-    A[9] = 0.0                                         # xi1_dot+ = s_dot instead of -t_x(A) . p_A = 0
-    A[9, 9] = 1.0
-    b[9] = s_dot
-    sol = np.linalg.solve(A, b)
-    nu = nu + Minv_G1T @ sol[:9]
-    return lay.pack(st.x, st.quat, st.eta, nu[0:3], nu[3:6], nu[6:], st.xi, sol[9:])
+    g = c.G[0, :, :nu.size] @ nu                        # G1 nu-: the velocity rows' bias, no applied force
+    dnu, xi_dot, _ = solve_partitioned(model, c, g[None], np.zeros((1, nu.size)), xi1_ddot=np.array([s_dot]))
+    nu = nu + dnu[0]
+    return lay.pack(st.x, st.quat, st.eta, nu[0:3], nu[3:6], nu[6:], st.xi, xi_dot[0])
 
 
 def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
@@ -496,7 +502,7 @@ def from_hinge_state(model: Model, flat: np.ndarray) -> np.ndarray:
     quat = quat_from_matrix(R)
     eta, eta_dot = q[6:], v[6:]
     c = contacts(model, x, quat, eta, xi)
-    nm = model.n_modes
-    rhs = -(c.G[:, :6] @ np.concatenate([xdot, omega]) + c.G[:, 6:6 + nm] @ eta_dot)
-    xi_dot = np.linalg.lstsq(c.G[:, 6 + nm:], rhs, rcond=None)[0]
+    G = c.G[0]
+    rhs = -(G[:, :6] @ np.concatenate([xdot, omega]) + c.Gm[0] @ eta_dot)
+    xi_dot = np.linalg.lstsq(c.G2[0], rhs, rcond=None)[0]
     return layout_of(model).pack(x, quat, eta, xdot, omega, eta_dot, xi, xi_dot)

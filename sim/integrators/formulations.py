@@ -36,6 +36,7 @@ from ..dynamics.eliminated import evaluate
 from ..core.errors import InputError, SingularConstraints
 from ..contact.kinematics import cart_kinematics
 from ..model import Model
+from ..observables.channel_blocks import channel_outputs, channel_rows
 from ..observables.channels import outputs as outputs_eliminated
 from ..observables.energy_balance import power_terms
 from ..core.rotations import euler123_angles
@@ -159,8 +160,13 @@ class Inertial(Formulation):
     def project(self, model, y, t, stats):
         return inertial.project_inertial(model, y, t)
 
-    def outputs(self, model, y, t=np.nan):     # t unused: no drive here (refused at scene load)
-        return inertial.outputs_inertial(model, y)
+    def outputs(self, model, y, t=np.nan):     # t: a drive's reference, a base's law (the trig methods run them)
+        return channel_outputs(model, y, t)
+
+    def output_rows(self, model, times, states):
+        """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at
+        ``times`` (K,) s, in blocks (:func:`tricontact.sim.observables.channel_blocks.channel_rows`)."""
+        return channel_rows(model, times, states)
 
     def energy(self, model, y):
         return inertial.energy_inertial(model, y)

@@ -22,7 +22,6 @@ from ..dynamics.inertial import layout_of, quat_rate
 from ..model import Model
 from ..core.rotations import cross, quat_matrices
 from ..observables.channels import channel_names
-from ..observables.channel_blocks import channel_rows, outputs_trig  # noqa: F401 (outputs_trig: tricontact.sim.integrators.trig's API)
 
 
 class StepCarry(NamedTuple):
@@ -620,24 +619,16 @@ class ConstrainedTrig6(ConstrainedTrig):
 
 
 class TrigInertial(Inertial):
-    """The inertial formulation as the trigonometric methods run it: the same state and functions, with the output
-    channels and powers of K states at once (:func:`tricontact.sim.observables.channel_blocks.channel_rows`: the
-    inertial formulation's equations with the drive, the damping, the load and a moving base's fictitious forces in
-    its applied forces, a prescribed drive's row in its system).  (Its ``rhs``, the inertial formulation's, has no
+    """The inertial formulation as the trigonometric methods run it: the same state, functions and output channels
+    (:func:`tricontact.sim.observables.channel_blocks.channel_rows`: the inertial formulation's equations with the
+    drive, the damping, the load and a moving base's fictitious forces in its applied forces, a prescribed drive's
+    row in its system), with the powers of K states at once.  (Its ``rhs``, the inertial formulation's, has no
     base forces: a moving base is refused to the inertial formulation under other methods,
     :mod:`tricontact.sim.scenes.validate`.)"""
 
     def __init__(self, model: Model):
         check_trig_model(model)
         self._core = TrigCore(model)
-
-    def outputs(self, model, y, t=np.nan):     # t: a drive's reference, the base's law
-        return outputs_trig(self._core, y, t)
-
-    def output_rows(self, model, times, states):
-        """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for ``states`` (K, n) at
-        ``times`` (K,) s (:func:`tricontact.sim.observables.channel_blocks.channel_rows`)."""
-        return channel_rows(self._core, times, states)
 
     def power_terms(self, model, y, t):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): :meth:`power_rows`

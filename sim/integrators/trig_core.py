@@ -123,7 +123,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..bodies.drive import prescribed_drive
-from ..bodies.basis import SimplySupportedPlate
+from ..bodies.surface_points import sine_tables
 from ..bodies.truss import kernel_table
 from ..bodies.fe_plate import NodalPlateModes
 from ..scenes.methods import TRANSVERSE_BASES
@@ -292,7 +292,8 @@ class TrigCore:
         #: :mod:`tricontact.sim.integrators.trig_kernel`); any other transverse basis (an FE plate, a
         #: mode file) through its own point evaluation, ``basis.evaluate`` (shapes, slopes, curvatures).
         plate = getattr(basis, "plate", basis)   # a flexible cart's modes come after the plate's (WithCartModes)
-        self.sine_tables = isinstance(plate, SimplySupportedPlate)
+        tables = sine_tables(basis)
+        self.sine_tables = tables is not None
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
         #: otherwise (the truss, a mode file with in-plane components) a foot's material point solves
         #: ``P + u_xy(P) eta = F_xy`` (:func:`tricontact.sim.integrators.trig_kernel.points._material`).
@@ -311,10 +312,9 @@ class TrigCore:
         #: (the truss's material points, a flexible cart's moving feet) instead of interpolated as the rigid
         #: cart's feet's x, y (``ConstrainedTrig.dense_states``).
         self.xi_from_configuration = not self.transverse or self.foot_modes is not None
-        if self.sine_tables:        # the cart's columns: amplitude 0 (no plate displacement), harmonics 0
-            pad = np.zeros(self.n_cart)
-            self.kx, self.ky = np.concatenate([plate.kx, pad]), np.concatenate([plate.ky, pad])
-            self.amp = np.concatenate([np.broadcast_to(plate.amplitude, plate.kx.shape), pad])
+        if self.sine_tables:        # the cart's columns: amplitude 0 (no plate displacement)
+            self.kx, self.ky, self.amp = tables.kx, tables.ky, tables.amp.copy()
+            self.ii, self.kk, self.hx, self.hy = tables.ii, tables.kk, tables.hx, tables.hy   # mode -> harmonic
         else:
             self.kx = self.ky = None
             self.amp = 1.0                        # mode shapes as the basis gives them (the filter may scale them)
@@ -350,11 +350,6 @@ class TrigCore:
         #: Planar contact (xi (6,): the feet's x, y; no rail rows): module docstring.
         self.planar = model.planar
         self.nm = model.n_modes
-        if self.sine_tables:
-            ik = np.concatenate([np.array(plate.modes), np.ones((self.n_cart, 2), dtype=int)])
-            self.ii, self.kk = ik[:, 0] - 1, ik[:, 1] - 1          # mode -> harmonic index
-            self.hx = np.arange(1, ik[:, 0].max() + 1) * np.pi / basis.length_x
-            self.hy = np.arange(1, ik[:, 1].max() + 1) * np.pi / basis.length_y
         self._slices = layout_of(model).slices()
         self._weights: dict[float, _Weights] = {}
         self._quadratures: dict[float, tuple] = {}

@@ -36,91 +36,20 @@ from __future__ import annotations
 import numpy as np
 
 from ..bodies.base_motion import axial
-from ..bodies.drive import has_loads
-from ..core.errors import SingularConstraints
+from ..bodies.drive import has_loads, prescribed_drive
 from ..core.rotations import cross, euler123_angles, quat_matrices, skew
-from ..dynamics.inertial import feet_b2
+from ..dynamics.inertial import contact_block, gamma, intrinsic_forces, layout_of, solve_partitioned
 
 #: Elements of the (K, 3, 3, NM) work arrays per block (six of them): blocks are split to stay near 8 MB each.
 BLOCK_ELEMENTS = 1 << 20
-#: The foot whose tangent each contact coordinate of the rails carries: xi1 A's t_x, xi2 B's, xi3 C's t_x and xi4
-#: C's t_y (``G2`` of :func:`tricontact.sim.dynamics.inertial.contacts`).
-_XI_FOOT = (0, 1, 2, 2)
-#: The derivatives a point evaluation gives (:class:`tricontact.sim.bodies.basis.ModalSample`): displacement,
-#: slopes, curvatures.
-_DERIVATIVES = ("u", "x", "y", "xx", "xy", "yy")
-
-
-class _Sines:
-    """The analytic plate (``u = psi e3``) at three points per state ``P`` (K, 3, 2) m, from the products of the
-    sines and cosines (K, 3, NM) of ``kx x`` and ``ky y`` (:func:`_sine_tables`; ``core``: a
-    :class:`tricontact.sim.integrators.trig_core.TrigCore`).  ``U`` (K, 3, 3, NM) the mode shapes at the points;
-    ``at(d, e)`` (K, 3, 3) the derivative ``d`` (:data:`_DERIVATIVES`) of the displacement for amplitudes e (K, NM)."""
-
-    def __init__(self, core, P: np.ndarray):
-        (sx, cx), (sy, cy) = _sine_tables(core, P)
-        a, kx, ky = core.amp, core.kx, core.ky
-        ss = sx * sy
-        self._z = dict(u=(ss, a), x=(cx * sy, kx * a), y=(sx * cy, ky * a), xx=(ss, -kx * kx * a),
-                       xy=(cx * cy, kx * ky * a), yy=(ss, -ky * ky * a))
-        self.U = _normal(a * ss)
-
-    def at(self, d: str, e: np.ndarray) -> np.ndarray:
-        table, factor = self._z[d]
-        return _normal(np.einsum("kpm,km->kp", table, factor * e))
-
-
-class _Evaluated:
-    """Any basis at the points ``P`` (K, 3, 2) m through its own point evaluation (``basis.evaluate``: an FE plate, a
-    mode file, the truss, every displacement component): ``U`` and ``at`` as :class:`_Sines`."""
-
-    def __init__(self, core, P: np.ndarray):
-        K = P.shape[0]
-        smp = core.basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
-        self._d = {d: core.amp * a.reshape(K, 3, 3, -1)
-                   for d, a in zip(_DERIVATIVES, (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy))}
-        self.U = self._d["u"]
-
-    def at(self, d: str, e: np.ndarray) -> np.ndarray:
-        return np.einsum("kpcn,kn->kpc", self._d[d], e)
-
-
-def _surface(core, P: np.ndarray):
-    """The body at the points ``P`` (K, 3, 2) m of a block: its kind's point evaluation."""
-    return _Sines(core, P) if core.sine_tables else _Evaluated(core, P)
-
-
-def _normal(z: np.ndarray) -> np.ndarray:
-    """The vectors ``z e3`` (K, 3, 3, ...) of normal components z (K, 3, ...)."""
-    out = np.zeros(z.shape[:2] + (3,) + z.shape[2:])
-    out[:, :, 2] = z
-    return out
-
-
-def _sine_tables(core, P: np.ndarray):
-    """``sin, cos`` of ``kx x`` and of ``ky y`` per mode at points ``P`` (..., >= 2) m (K states' three points):
-    two (2, ..., NM) arrays, from tables of the I + K harmonics (``core.hx``, ``core.hy`` 1/m) gathered per mode
-    (``core.ii``, ``core.kk``)."""
-    lead = P.shape[:-1]
-    tx = np.empty((2, *lead, core.hx.size))
-    ax = np.multiply.outer(P[..., 0], core.hx)
-    np.sin(ax, out=tx[0])
-    np.cos(ax, out=tx[1])
-    ty = np.empty((2, *lead, core.hy.size))
-    ay = np.multiply.outer(P[..., 1], core.hy)
-    np.sin(ay, out=ty[0])
-    np.cos(ay, out=ty[1])
-    return tx.take(core.ii, axis=-1), ty.take(core.kk, axis=-1)
-
-
-def channel_rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+def channel_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the states ``Y`` (K, n) at
     ``times`` (K,) s (a drive's reference and a base's motion depend on them).
 
-    ``core`` is the run's :class:`tricontact.sim.integrators.trig_core.TrigCore` (the model's constants).  Split into
-    blocks of about :data:`BLOCK_ELEMENTS` work elements so 1024-mode runs stay in cache-sized arrays.
+    ``model``: the :class:`~tricontact.sim.model.Model`.  Split into blocks of about :data:`BLOCK_ELEMENTS` work
+    elements so 1024-mode runs stay in cache-sized arrays.
     """
-    return in_blocks(lambda tb, Yb: _rows(core, tb, Yb), times, Y, 9 * core.nm)
+    return in_blocks(lambda tb, Yb: _rows(model, tb, Yb), times, Y, 9 * model.n_modes)
 
 
 def in_blocks(rows, times: np.ndarray, Y: np.ndarray, per_state: int, elements: int | None = None) -> np.ndarray:
@@ -134,145 +63,79 @@ def in_blocks(rows, times: np.ndarray, Y: np.ndarray, per_state: int, elements: 
     return np.concatenate([rows(times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
 
 
-def _rows(core, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """:func:`channel_rows` of one block (module docstring)."""
-    model = core.model
-    sl = core._slices
-    x, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in ("x", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
-    K, nm, n_xi = len(Y), core.nm, xi.shape[1]
-    R = quat_matrices(Y[:, sl["quat"]])
-    s = np.broadcast_to(feet_b2(model, eta), (K, 3, 3))        # feet in b2 (a flexible cart's moved by its modes)
-    r = np.einsum("kij,kpj->kpi", R, s)                        # levers in b1
-    P = _material_points(core, xi)
-    body = _surface(core, P)
-    S = body.at("u", eta)                                      # the body's points at xi (Eq. 11)
-    S[..., :2] += P
-    tx, ty = body.at("x", eta), body.at("y", eta)              # deformed tangents
-    tx[..., 0] += 1.0
-    ty[..., 1] += 1.0
-    # The velocity Jacobian G = [G1 | G2] on [v, omega (b2), eta_dot | xi_dot]: per foot G1 = [I, J, Gm].
-    J = -(R[:, None] @ skew(s)).reshape(K, 9, 3)               # -R skew(s_k)
-    Gm = -body.U
-    if core.foot_modes is not None:                            # the cart's modes move the feet by R Psi_k
-        Gm = Gm + np.einsum("kij,pjn->kpin", R, core.foot_modes)
-    Gm = Gm.reshape(K, 9, nm)
-    G2 = np.zeros((K, 3, 3, n_xi))
-    sx, sy = np.zeros((K, 3)), np.zeros((K, 3))                # the contact points' material rates
-    for j in range(n_xi):
-        foot, along_y = (j // 2, j % 2 == 1) if n_xi == 6 else (_XI_FOOT[j], j == 3)
-        G2[:, foot, :, j] = -(ty if along_y else tx)[:, foot]
-        (sy if along_y else sx)[:, foot] = xi_d[:, j]
-    G2 = G2.reshape(K, 9, n_xi)
-    # gamma (inertial.gamma): the cart's R (w x (w x s_k)) (+ 2 R (w x Psi_k eta_dot)) less the point sliding over
-    # the moving body.
-    rel = cross(om[:, None, :], s)
-    if core.foot_modes is not None:
-        rel = rel + 2.0 * np.einsum("pcn,kn->kpc", core.foot_modes, eta_d)
-    ex, ey = sx[..., None], sy[..., None]
-    g = (np.einsum("kij,kpj->kpi", R, cross(om[:, None, :], rel))
-         - ex * ex * body.at("xx", eta) - 2.0 * ex * ey * body.at("xy", eta) - ey * ey * body.at("yy", eta)
-         - 2.0 * (ex * body.at("x", eta_d) + ey * body.at("y", eta_d))).reshape(K, 9)
-    Q1, drive = _applied_forces(core, times, xi, xi_d, om, eta, eta_d, tx)
+    sl = layout_of(model).slices()
+    x, quat, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in
+                                            ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
+    K, nm = len(Y), model.n_modes
+    R = quat_matrices(quat)
+    c = contact_block(model, x, R, eta, xi)
+    g = gamma(model, c, om, eta, eta_d, xi_d)
+    Q1, drive = _applied_forces(model, times, xi, xi_d, om, eta, eta_d, c.tx)
     if drive is not None:                                       # the PD drive's force at A: G1_A^T (F t_hat)
         f_a = drive[0]
         Q1[:, 0:3] += f_a
-        Q1[:, 3:6] += np.einsum("kri,kr->ki", J[:, :3], f_a)
-        Q1[:, 6:] += np.einsum("krn,kr->kn", Gm[:, :3], f_a)
-    moving = core.base is not None
+        Q1[:, 3:6] += np.einsum("kri,kr->ki", c.J[:, :3], f_a)
+        Q1[:, 6:] += np.einsum("krn,kr->kn", c.Gm[:, :3], f_a)
+    moving = model.base is not None
     if moving:                                                  # the base's fictitious forces join the applied ones
-        bstate = [core.base.motion.at(0.0 if np.isnan(t) else float(t)) for t in times]
+        bstate = [model.base.motion.at(0.0 if np.isnan(t) else float(t)) for t in times]
         w_s = np.einsum("kij,kj->ki", R, om)                   # the angular velocity in b1
-        Qb = _base_forces(core, bstate, x, R, v, w_s, eta, eta_d)
+        Qb = _base_forces(model, bstate, x, R, v, w_s, eta, eta_d)
         Q1[:, 0:3] += Qb[:, :3]
         Q1[:, 3:6] += np.einsum("kji,kj->ki", R, Qb[:, 3:6])
         Q1[:, 6:] += Qb[:, 6:]
-    forces, ref = _solve_partitioned(core, times, J, Gm, G2, g, Q1)
-    multipliers = forces.copy()                                # f of the saddle point (a prescribed drive's in f_A)
-    if core.prescribed is not None:                            # the drive's part of f_A, along the rail
+    prescribed = prescribed_drive(model)
+    ref = None if prescribed is None else np.array([prescribed.profile.at(float(t)) for t in times]).reshape(K, 3)
+    z1, _, multipliers = solve_partitioned(model, c, g, Q1, float(times[0]), None if ref is None else ref[:, 2])
+    forces = multipliers.reshape(K, 3, 3).copy()
+    tx = c.tx
+    if prescribed is not None:                                 # the drive's part of f_A, along the rail
         norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
         lam = (forces[:, 0] * tx[:, 0]).sum(axis=1)
         drive = (None, ref[:, 0], lam / norm, norm)
         forces[:, 0] -= (lam / norm ** 2)[:, None] * tx[:, 0]
-    n = cross(tx, ty)                                          # unit normals at xi, toward the cart
+    n = cross(tx, c.ty)                                        # unit normals at xi, toward the cart
     n /= np.sqrt((n * n).sum(axis=2))[..., None]
-    energy = 0.5 * (core.m * (v * v).sum(1) + ((om @ core.Ib) * om).sum(1) + (eta_d * eta_d).sum(1)
-                    + (core.omega2 * eta * eta).sum(1))
+    energy = 0.5 * (model.mass * (v * v).sum(1) + ((om @ model.inertia) * om).sum(1) + (eta_d * eta_d).sum(1)
+                    + (model.omega2 * eta * eta).sum(1))
     cols = [times, x, euler123_angles(R), eta @ model.mid_row, xi, eta, energy,
-            np.abs(x[:, None, :] + r - S).max(axis=(1, 2)), forces.reshape(K, 9), (forces * n).sum(axis=2)]
+            np.abs(c.residual()).max(axis=1), forces.reshape(K, 9), (forces * n).sum(axis=2)]
     if model.controller is not None:                           # (prescribed: force * norm is its multiplier)
         _, s_ref, force, norm = drive
-        c = np.zeros(nm) if model.damping is None else model.damping
-        cols += [s_ref, xi[:, 0], xi_d[:, 0], xi[:, 0] - s_ref, force, force * norm * xi_d[:, 0], (eta_d * eta_d) @ c]
+        damping = np.zeros(nm) if model.damping is None else model.damping
+        cols += [s_ref, xi[:, 0], xi_d[:, 0], xi[:, 0] - s_ref, force, force * norm * xi_d[:, 0],
+                 (eta_d * eta_d) @ damping]
     if moving:                 # energy_inertial, base_power; base_work nan (the runner fills it)
-        on_cart = multipliers.copy()                           # every force of the body on the cart: the drive's too
+        on_cart = multipliers.reshape(K, 3, 3).copy()          # every force of the body on the cart: the drive's too
         if drive is not None and drive[0] is not None:
             on_cart[:, 0] += drive[0]
+        r = c.feet - x[:, None, :]
         fc = np.concatenate([on_cart.sum(axis=1), cross(r, on_cart).sum(axis=1)], axis=1)
-        eta_dd = Q1[:, 6:] + np.einsum("krn,kr->kn", Gm, multipliers.reshape(K, 9))
-        cols += list(_base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc))
+        cols += list(_base_columns(model, bstate, x, R, v, w_s, eta, eta_d, z1[:, 6:], fc))
         cols.append(np.full(K, np.nan))
     if has_loads(model.scene):
         cols.append(np.full(K, np.nan))
     return np.column_stack(cols)
 
 
-def _material_points(core, xi: np.ndarray) -> np.ndarray:
-    """The material points (K, 3, 2) m of A1, B1, C1 from the contact coordinates ``xi`` (K, n_xi): on the rails
-    ``(xi1, y_r), (xi2, y_r), (xi3, xi4)``; planar the six x, y."""
-    if core.planar:
-        return xi.reshape(len(xi), 3, 2).copy()
-    P = np.empty((len(xi), 3, 2))
-    P[:, :2, 1] = core.yr
-    P[:, :, 0], P[:, 2, 1] = xi[:, :3], xi[:, 3]
-    return P
-
-
-def _applied_forces(core, times, xi, xi_d, om, eta, eta_d, tx):
+def _applied_forces(model, times, xi, xi_d, om, eta, eta_d, tx):
     """The applied forces ``Q1`` (K, 6 + NM) on ``[x, rotation (b2), eta]`` of a block but the base's and the PD
     drive's, and the PD drive's ``(F t_hat at A (K, 3) N, s_ref (K,) m, F (K,) N, |t_x(A1)| (K,))``, or None."""
-    Q1 = np.zeros((len(xi), 6 + core.nm))
-    Q1[:, 3:6] = -cross(om, om @ core.Ib.T)
-    Q1[:, 6:] = -core.omega2 * eta
-    if core.damping is not None:
-        Q1[:, 6:] -= core.damping * eta_d
-    if core.load is not None:                                  # the [load]: constant in b1
-        Q1 += core.load
-    ctrl = core.controller
-    if ctrl is None:
+    Q1 = intrinsic_forces(model, om, eta)
+    if model.damping is not None:
+        Q1[:, 6:] -= model.damping * eta_d
+    ld = model.load
+    if ld is not None:                                         # the [load]: constant in b1
+        Q1[:, 0:3] += ld.force + model.mass * ld.gravity
+        Q1[:, 6:] += ld.modal
+    ctrl = model.controller
+    if ctrl is None or prescribed_drive(model) is not None:
         return Q1, None
     law = np.array([ctrl.force(float(t), float(a), float(b)) for t, a, b in zip(times, xi[:, 0], xi_d[:, 0])])
     norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
     return Q1, ((law[:, 0] / norm)[:, None] * tx[:, 0], law[:, 1], law[:, 0], norm)
-
-
-def _solve_partitioned(core, times: np.ndarray, J: np.ndarray, Gm: np.ndarray, G2: np.ndarray, g: np.ndarray,
-                       Q1: np.ndarray):
-    """The partitioned saddle-point solve (inertial.solve_partitioned) at K states: the contact forces (K, 3, 3) N
-    of the rows ``G1 = [I, J, Gm]`` (J (K, 9, 3) on omega in b2, Gm (K, 9, NM) on eta_dot), ``G2`` (K, 9, n_xi),
-    their bias ``g`` (K, 9) and the applied forces ``Q1`` (K, 6 + NM); with a prescribed drive ``xi1_ddot =
-    a_ref(t)`` replaces ``-t_x . f_A = 0`` and its reference (K, 3) (s m, v m/s, a m/s^2 at ``times``) is returned
-    too (else None)."""
-    K, n_xi = len(times), G2.shape[2]
-    n = 9 + n_xi
-    JI = J @ core.Ib_inv
-    A = np.zeros((K, n, n))
-    A[:, :9, :9] = np.kron(np.ones((3, 3)), np.eye(3)) / core.m + JI @ J.transpose(0, 2, 1) + Gm @ Gm.transpose(0, 2, 1)
-    A[:, :9, 9:] = G2
-    A[:, 9:, :9] = G2.transpose(0, 2, 1)
-    b = np.zeros((K, n))
-    b[:, :9] = -g - (np.tile(Q1[:, 0:3] / core.m, 3) + np.einsum("kri,ki->kr", JI, Q1[:, 3:6])
-                     + np.einsum("krn,kn->kr", Gm, Q1[:, 6:]))
-    ref = None
-    if core.prescribed is not None:                            # xi1_ddot = a_ref(t) instead of -t_x . f_A = 0
-        ref = np.array([core.prescribed.profile.at(float(t)) for t in times]).reshape(K, 3)
-        A[:, 9, :] = 0.0
-        A[:, 9, 9] = 1.0
-        b[:, 9] = ref[:, 2]
-    try:
-        f = np.linalg.solve(A, b[..., None])[:, :9, 0]
-    except np.linalg.LinAlgError:
-        raise SingularConstraints(float(times[0]), "inertial saddle-point matrix is singular") from None
-    return f.reshape(K, 3, 3), ref
 
 
 def _base_arrays(bstate):
@@ -283,33 +146,33 @@ def _base_arrays(bstate):
     return a0, v0, om, al, Wx, Al + Wx @ Wx
 
 
-def _base_forces(core, bstate, x, R, v, w_s, eta, eta_d) -> np.ndarray:
+def _base_forces(model, bstate, x, R, v, w_s, eta, eta_d) -> np.ndarray:
     """The moving base's fictitious generalised forces (K, 6 + NM) of a block of states
     (:func:`tricontact.sim.integrators.trig_kernel.forces._base_force`, one state at a time there): the cart's
     ``-m (a0 + alpha x x + omega x (omega x x) + 2 omega x v)``, the torque ``-(I (alpha + omega x w) + W x I W
     - w x I w)`` (``w = w_s`` the relative angular velocity, I = R I_b R^T, W = omega + w), the modes' ``-f``
     of :meth:`tricontact.sim.bodies.base_motion.PlateInertia.modal_inertial_force`."""
     a0, _, om, al, Wx, B = _base_arrays(bstate)
-    pl = core.base.plate
-    Is = R @ core.Ib @ R.transpose(0, 2, 1)
+    pl = model.base.plate
+    Is = R @ model.inertia @ R.transpose(0, 2, 1)
     W = om + w_s
     iw = lambda u: np.einsum("kij,kj->ki", Is, u)        # noqa: E731
-    Q = np.empty((len(x), 6 + core.nm))
-    Q[:, :3] = -core.m * (a0 + cross(al, x) + cross(om, cross(om, x)) + 2.0 * cross(om, v))
+    Q = np.empty((len(x), 6 + model.n_modes))
+    Q[:, :3] = -model.mass * (a0 + cross(al, x) + cross(om, cross(om, x)) + 2.0 * cross(om, v))
     Q[:, 3:6] = -(iw(al + cross(om, w_s)) + cross(W, iw(W)) - cross(w_s, iw(w_s)))
     Q[:, 6:] = -(a0 @ pl.A + np.einsum("kij,ijn->kn", B, pl.E) + np.einsum("kij,ijnl,kl->kn", B, pl.K, eta)
                  + 2.0 * np.einsum("kij,ijnl,kl->kn", Wx, pl.K, eta_d))
     return Q
 
 
-def _base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
+def _base_columns(model, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
     """``energy_inertial`` (K,) J and ``base_power`` (K,) W of a block (:mod:`tricontact.sim.observables.base_energy`
     in these coordinates): the plate's kinetic energy with its transport, its strain energy and the cart's with
     its absolute velocity ``v0 + omega x x + v`` and angular velocity ``omega + w``; the power ``v0 . F + omega . G``
     of the base's reactions with the plate's ``int a dm``, ``int r x a dm`` from ``eta_dd`` (K, NM) and the cart's
     from the contact forces on it ``fc`` (K, 6) (force, moment about its mass centre: ``m a`` and ``d/dt_N (I W)``)."""
     a0, v0, om, _, Wx, B = _base_arrays(bstate)
-    pl = core.base.plate
+    pl = model.base.plate
     Ee = np.einsum("ijn,kn->kij", pl.E, eta)
 
     def moment(e):                                      # int r (Phi e)^T dm (K, 3, 3): PlateInertia.moment_of
@@ -322,11 +185,11 @@ def _base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
     N_d = moment(eta_d)
     t_plate = (0.5 * pl.mass * dot(v0, v0) + dot(v0, cross(om, pl.first + Ae)) + dot(v0, Aed)
                + 0.5 * dot(om, np.einsum("kij,kj->ki", Jp, om)) + dot(om, axial(N_d)) + 0.5 * dot(eta_d, eta_d))
-    strain = 0.5 * (core.omega2 * eta * eta).sum(axis=1)
-    Is = R @ core.Ib @ R.transpose(0, 2, 1)
+    strain = 0.5 * (model.omega2 * eta * eta).sum(axis=1)
+    Is = R @ model.inertia @ R.transpose(0, 2, 1)
     V = v0 + cross(om, x) + v
     W = om + w_s
-    t_cart = 0.5 * core.m * dot(V, V) + 0.5 * dot(W, np.einsum("kij,kj->ki", Is, W))
+    t_cart = 0.5 * model.mass * dot(V, V) + 0.5 * dot(W, np.einsum("kij,kj->ki", Is, W))
     centre = pl.first + Ae
     F = pl.mass * a0 + np.einsum("kij,kj->ki", B, centre) + 2.0 * cross(om, Aed) + Aedd + fc[:, :3]
     G = (cross(centre, a0) + axial(M2 @ B.transpose(0, 2, 1)) + 2.0 * axial(N_d @ Wx.transpose(0, 2, 1))
@@ -334,19 +197,18 @@ def _base_columns(core, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
     return t_plate + strain + t_cart, dot(v0, F) + dot(om, G)
 
 
-def outputs_trig(core, y: np.ndarray, t: float = np.nan) -> dict:
+def channel_outputs(model, y: np.ndarray, t: float = np.nan) -> dict:
     """:func:`channel_rows` of one state ``y`` at time t (s: a drive's reference, a moving base's law) as an
     ``outputs`` dict (the keys of :func:`tricontact.sim.observables.channels.outputs`)."""
-    model = core.model
-    r = _rows(core, np.array([t], dtype=float), np.asarray(y, dtype=float)[None, :])[0]
-    nm, o = core.nm, 8 + model.layout.n_xi                     # o: the first modal column, after xi
+    r = _rows(model, np.array([t], dtype=float), np.asarray(y, dtype=float)[None, :])[0]
+    nm, o = model.n_modes, 8 + model.layout.n_xi               # o: the first modal column, after xi
     out = dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:o],
                eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm],
                forces=r[o + 2 + nm:o + 11 + nm].reshape(3, 3))
     i = o + 14 + nm
     if model.controller is not None:
         out["drive"], i = tuple(r[i:i + 7]), i + 7
-    if core.base is not None:             # energy_inertial, base_power, base_work (nan)
+    if model.base is not None:            # energy_inertial, base_power, base_work (nan)
         out["base"], i = tuple(r[i:i + 3]), i + 3
     if has_loads(model.scene):
         out["work"] = (np.nan,)

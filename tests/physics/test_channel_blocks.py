@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from tricontact.sim import build_model, load_scene
-from tricontact.sim.dynamics.inertial import outputs_inertial
 from tricontact.sim.integrators.formulations import Formulation
 from tricontact.sim.integrators.trig import TrigInertial
 from tricontact.sim.observables import channel_blocks as cb
@@ -79,24 +78,9 @@ def test_one_state_and_split_blocks_give_the_blocks_rows(driven, monkeypatch):
     whole = f.output_rows(model, ts, ys)
     single = np.array([row(model, t, f.outputs(model, y, t)) for t, y in zip(ts, ys)])
     monkeypatch.setattr(cb, "BLOCK_ELEMENTS", 9 * model.n_modes * 3)     # blocks of three states
-    split = cb.channel_rows(f._core, ts, ys)
+    split = cb.channel_rows(model, ts, ys)
     for other in (single, split):
         assert np.allclose(other, whole, rtol=SPLIT_MATCH, atol=SPLIT_MATCH, equal_nan=True)
-
-
-def test_without_drive_or_damping_the_rows_are_the_inertial_formulations():
-    """On the free truss the block's rows are :func:`tricontact.sim.dynamics.inertial.outputs_inertial`'s (the
-    formulation's own evaluation, one state at a time), which it translates to K states."""
-    model = build_model(load_scene("mt-truss", {"drive.enabled": False, "truss.damping_ratio": 0.0,
-                                                "initial.eta1": 0.05, "initial.eta_dot2": 0.02,
-                                                "initial.cart_speed": 0.02}))
-    sim = Simulation(model, 2.0, **TRIG)
-    ts, ys = map(np.array, zip(*sim.states_at(np.array([0.0, 0.7, 1.5]))))
-    fast = sim.formulation.output_rows(model, ts, ys)
-    ref = np.array([row(model, t, outputs_inertial(model, y)) for t, y in zip(ts, ys)])
-    assert "drive_force" not in channel_names(model)
-    scale = np.abs(ref).max(axis=0)
-    assert (np.abs(fast - ref) <= ROW_MATCH * scale + RESIDUAL_MATCH).all()
 
 
 @pytest.mark.parametrize("scene, overrides, t_end", [("paper", LOADED, 20.0), ("moving-load", MOVING_LOAD, 10.0)],
@@ -122,15 +106,17 @@ def test_the_rows_of_a_prescribed_drive_under_loads_are_the_hinge_chains(scene, 
 #: A PD drive from rest to x = 14 m on a scene without one (5 cm/s, 2.5 cm/s^2).
 PD_MOVE = {"drive.enabled": True, "drive.kp": 20.0, "drive.kd": 50.0, "drive.target": 14.0, "drive.top_speed": 0.05,
            "drive.acceleration": 0.025}
+#: A moving cart over a vibrating plate of 64 modes.
+MOVING_64 = {"plate.modes": 64, "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0}
 #: A prescribed travel at 0.1 m/s to x = 15 m.
 PRESCRIBED_MOVE = {"drive.enabled": True, "drive.mode": "prescribed", "drive.profile": "constant", "drive.speed": 0.1,
                    "drive.end_station": 15.0}
 
 
 @pytest.mark.parametrize("scene, overrides", [
-    ("paper", {}), ("paper-fe-mesh", PD_MOVE), ("paper-planar", {"load.gravity": [0.0, 0.0, -1.0]}),
+    ("paper", {}), ("paper", MOVING_64), ("paper-fe-mesh", PD_MOVE), ("paper-planar", {"load.gravity": [0.0, 0.0, -1.0]}),
     ("paper-rotating-base", {}), ("paper-rotating-base", PD_MOVE), ("paper-rotating-base", PRESCRIBED_MOVE)],
-    ids=["sines", "fe-plate-pd-drive", "planar-gravity", "moving-base", "moving-base-pd-drive",
+    ids=["sines", "sines-64-modes", "fe-plate-pd-drive", "planar-gravity", "moving-base", "moving-base-pd-drive",
          "moving-base-prescribed"])
 def test_the_rows_of_every_kind_of_scene_are_the_hinge_chains(scene, overrides):
     """Every channel of the one evaluation against the hinge chain's at states on and between step ends: the

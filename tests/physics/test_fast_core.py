@@ -7,13 +7,10 @@ BFS modes of both (:func:`tricontact.sim.integrators.trig_kernel.points._nodal_p
 DOP853 runs of the eliminated formulation (the hinge chain, staged): two independent formulations
 agreeing.
 """
-import warnings
-
 import numpy as np
 import pytest
 
 from tricontact.sim import build_model, load_scene, run
-from tricontact.sim.integrators.trig_core import TrigCore
 from tricontact.sim.runner import Simulation
 
 #: Each body's fast path against its general path, m, on X, Y, Z and w_mid over :data:`T_END`
@@ -25,9 +22,6 @@ T_END, DT_OUT = 20.0, 0.5
 DT = 0.05
 #: Reference tolerance (DOP853); its own error is ~1e-12 m.
 REFERENCE_TOL = 1e-12
-#: The fast output channels against the inertial formulation's, relative to 1 + |value| (the
-#: analytic plate's bound in tests/physics/test_trig.py).
-OUTPUT_MATCH = 1e-12
 CHANNELS = ("X", "Y", "Z", "w_mid")
 TRIG = dict(method="trig4", dt=DT, formulation="inertial", stabilization="none")
 
@@ -63,24 +57,6 @@ def test_a_mode_file_runs_the_fast_path_as_the_fe_plate_it_came_from(fe_model, t
     a = run(fe_model, t_end=5.0, **TRIG)
     b = run(file_model, t_end=5.0, **TRIG)
     assert worst(a, b) <= FAST_PATH_TOL
-
-
-def test_the_fast_output_channels_on_the_fe_plate_match_the_inertial_formulations(fe_model):
-    """channel_rows through the FE plate's own evaluate (feet and the contact points xi) against
-    tricontact.sim.dynamics.inertial.outputs_inertial, on a moving cart over a vibrating plate."""
-    from tricontact.sim.dynamics.inertial import outputs_inertial
-    from tricontact.sim.observables.channel_blocks import outputs_trig
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        m = build_model(load_scene("paper", {"plate.basis": "fe", "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0}))
-    sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
-    for _ in range(20):
-        sim.stepper.step()
-    a, b = outputs_inertial(m, sim.stepper.y), outputs_trig(TrigCore(m), sim.stepper.y)
-    for key in a:
-        scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
-        assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key
 
 
 #: The truss: its modes move the rail face in its plane (bending's axial shortening, torsion's
@@ -332,19 +308,3 @@ def test_the_planar_fast_path_holds_to_its_general_path_at_order_4(planar_model,
     for xi in (f"xi{k}" for k in range(1, 7)):
         assert np.abs(fine[xi] - planar_reference[xi]).max() <= FAST_PATH_TOL, xi
     assert worst(coarse, planar_reference) / worst(fine, planar_reference) >= ORDER_4_RATIO
-
-
-def test_the_fast_output_channels_in_planar_contact_match_the_inertial_formulations(planar_model):
-    """channel_rows with three surface rows and six contact coordinates against
-    tricontact.sim.dynamics.inertial.outputs_inertial, the cart turning over a vibrating plate."""
-    from tricontact.sim.dynamics.inertial import outputs_inertial
-    from tricontact.sim.observables.channel_blocks import outputs_trig
-
-    sim = Simulation(planar_model, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
-    for _ in range(20):
-        sim.stepper.step()
-    a, b = outputs_inertial(planar_model, sim.stepper.y), outputs_trig(TrigCore(planar_model), sim.stepper.y)
-    assert a["xi"].size == 6
-    for key in a:
-        scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
-        assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key

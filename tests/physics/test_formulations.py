@@ -157,11 +157,11 @@ def test_inertial_jacobian_and_gamma_against_finite_differences(paper, seed):
     cp, cm = (ine.contacts(m, *_free_path(m, y, s)) for s in (h, -h))
     c0 = ine.contacts(m, st.x, st.quat, st.eta, st.xi)
     phi_dot_fd = (ine.residual(cp) - ine.residual(cm)) / (2 * h)
-    phi_dot = c0.G @ w
+    phi_dot = c0.G[0] @ w
     assert np.allclose(phi_dot, phi_dot_fd, rtol=0, atol=FD_RTOL * np.abs(phi_dot).max()), \
         f"G w {phi_dot} vs FD {phi_dot_fd}"
-    g_fd = (cp.G @ w - cm.G @ w) / (2 * h)
-    g = ine.gamma(m, c0, st.omega, st.eta, st.eta_dot, st.xi_dot)
+    g_fd = (cp.G[0] @ w - cm.G[0] @ w) / (2 * h)
+    g = ine.gamma(m, c0, *(a[None] for a in (st.omega, st.eta, st.eta_dot, st.xi_dot)))[0]
     assert np.allclose(g, g_fd, rtol=0, atol=FD_RTOL * np.abs(g).max()), f"gamma {g} vs FD {g_fd}"
 
 
@@ -174,10 +174,10 @@ def test_inertial_rhs_satisfies_its_equations(paper):
     st = ine.layout_of(m).unpack(y)
     d = ev.derivative
     z = np.concatenate([d[s["v"]], d[s["omega"]], d[s["eta_dot"]], d[s["xi_dot"]]])
-    g = ine.gamma(m, ev.contacts, st.omega, st.eta, st.eta_dot, st.xi_dot)
-    assert np.abs(ev.contacts.G @ z + g).max() < 1e-12 * max(1.0, np.abs(g).max())
-    c, f = ev.contacts, ev.forces
-    tangential = [c.tx[0] @ f[0], c.tx[1] @ f[1], c.tx[2] @ f[2], c.ty[2] @ f[2]]
+    g = ine.gamma(m, ev.contacts, *(a[None] for a in (st.omega, st.eta, st.eta_dot, st.xi_dot)))[0]
+    assert np.abs(ev.contacts.G[0] @ z + g).max() < 1e-12 * max(1.0, np.abs(g).max())
+    (tx,), (ty,), f = ev.contacts.tx, ev.contacts.ty, ev.forces
+    tangential = [tx[0] @ f[0], tx[1] @ f[1], tx[2] @ f[2], ty[2] @ f[2]]
     assert np.abs(tangential).max() < 1e-12 * np.abs(f).max(), tangential
     assert np.allclose(m.mass * d[s["v"]], f.sum(axis=0), rtol=0, atol=1e-12 * np.abs(f).max())
 
@@ -224,7 +224,8 @@ def test_projection_returns_to_the_manifold(paper, name):
         y = ine.from_hinge_state(m, y1)
         y = y + 1e-6 * rng.normal(size=y.size)
         p = ine.project_inertial(m, y)
-        pos = ine.outputs_inertial(m, p)["residual"]
+        st = ine.layout_of(m).unpack(p)
+        pos = np.abs(ine.residual(ine.contacts(m, st.x, st.quat, st.eta, st.xi))).max()
         vel = np.abs(ine.velocity_residual(m, p)).max()
         s = ine.layout_of(m).slices()
         fixed = np.r_[s["eta"], s["eta_dot"]]

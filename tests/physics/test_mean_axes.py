@@ -12,12 +12,12 @@ from tricontact.sim import build_model, load_scene, run
 from tricontact.sim.bodies.flexible_cart import build_flexible_cart
 from tricontact.sim.core.errors import SceneError
 from tricontact.sim.contact.kinematics import cart_points_exact
-from tricontact.sim.dynamics.inertial import contacts, energy_inertial, evaluate_inertial, layout_of, outputs_inertial
+from tricontact.sim.dynamics.inertial import contacts, energy_inertial, evaluate_inertial, layout_of
 from tricontact.sim.integrators.formulations import Inertial
-from tricontact.sim.integrators.trig_core import TrigCore
 from tricontact.sim.observables.channel_blocks import channel_rows
 from tricontact.sim.observables.channels import channel_names, row
 from tricontact.sim.observables.energy_parts import energy_parts
+from tricontact.sim.runner import Simulation
 
 #: The shipped scene in the deck's frame (the exact lumped model, the hinge chain's formulation).
 DECK = {"cart.frame": "deck", "solver.formulation": "eliminated"}
@@ -41,9 +41,14 @@ ENERGY_REL_BOUND = 1e-10
 SECOND_ORDER_RATIO = 3.0
 #: ... and small: 7.7e-6 m over 20 s at the scene's amplitude, where the legs deflect by up to 1e-2 m (README).
 MODEL_DIFFERENCE_BOUND = 2e-5
-#: The output rows (vectorised) against the inertial formulation's outputs of each state: the same equations
-#: solved by two codes, rounding on forces of ~3 N.
-OUTPUT_RTOL = 1e-9
+#: Half the central difference's interval, s, for the cart's momentum rate from the dense output (truncation
+#: ``h^2 |d^3 v/dt^3| / 6``, the legs' modes at up to 35 rad/s ringing in it).
+NEWTON_STEP = 1e-3
+#: The output rows' total contact force against ``m dv/dt``, relative to its largest value: the difference's
+#: truncation and the run's error (measured 6.4e-8 on 5.3 N).
+NEWTON_MATCH = 1e-6
+#: A block's rows against its states' rows one at a time: the same arithmetic per state.
+SAME_ROWS = 1e-13
 #: The legs' settle (tricontact.sim.dynamics.assembly.SETTLE_TOL): cart-mode accelerations against elastic ones.
 SETTLED_TOL = 1e-11
 
@@ -144,24 +149,25 @@ def test_the_model_differs_from_the_lumped_one_at_second_order(mean_scene):
     assert diffs[0] / diffs[1] > SECOND_ORDER_RATIO, diffs
 
 
-def test_output_rows_are_the_inertial_formulations(mean_model):
-    """The vectorised channels (tricontact.sim.observables.channel_blocks, the trig runs') against
-    the inertial formulation's outputs of each state (forces, residual, energy)."""
-    sim_states = []
-    lay = layout_of(mean_model)
-    y = Inertial().assemble(mean_model)
-    rng = np.random.default_rng(7)
-    for _ in range(4):                  # the start and states off it: rates and modes perturbed
-        z = y.copy()
-        z[lay.slices()["eta_dot"]] += 0.01 * rng.standard_normal(mean_model.n_modes)
-        z[lay.slices()["omega"]] += 0.01 * rng.standard_normal(3)
-        sim_states.append(z)
-    times = np.arange(len(sim_states), dtype=float)
-    rows = channel_rows(TrigCore(mean_model), times, np.array(sim_states))
-    for t, z, got in zip(times, sim_states, rows):
-        want = row(mean_model, t, outputs_inertial(mean_model, z))
-        np.testing.assert_allclose(got, want, rtol=OUTPUT_RTOL, atol=OUTPUT_RTOL * 3.0)
-    assert rows.shape[1] == len(channel_names(mean_model))
+def test_the_contact_forces_of_the_output_rows_move_the_cart_by_newtons_law(mean_model):
+    """The contact forces of the output channels (tricontact.sim.observables.channel_blocks, what every inertial run
+    reports) against the cart's momentum rate along a DOP853 run of the mean axes' model: ``m dv/dt = sum f_k``
+    (no load), dv/dt by central differences of the run's dense output; and the rows of a block are its states'
+    rows one at a time."""
+    sim = Simulation(mean_model, 3.0, method="dop853", tol=1e-12, formulation="inertial", stabilization="none")
+    centres = np.array([0.5, 1.3, 2.1, 2.9])
+    times = (centres[:, None] + np.array([-NEWTON_STEP, 0.0, NEWTON_STEP])).ravel()
+    ts, ys = map(np.array, zip(*sim.states_at(times)))
+    v = ys[:, layout_of(mean_model).slices()["v"]].reshape(len(centres), 3, 3)
+    momentum_rate = mean_model.mass * (v[:, 2] - v[:, 0]) / (2.0 * NEWTON_STEP)
+    rows = channel_rows(mean_model, ts, ys)
+    names = channel_names(mean_model)
+    forces = rows[:, [names.index(f"f{p}_{c}") for p in "ABC" for c in "xyz"]].reshape(len(centres), 3, 3, 3)
+    total = forces[:, 1].sum(axis=1)                          # at the centre times
+    assert np.abs(total).max() > 1.0                          # the feet carry force ...
+    assert np.abs(total - momentum_rate).max() <= NEWTON_MATCH * np.abs(total).max()   # ... that moves the cart
+    single = np.array([row(mean_model, t, Inertial().outputs(mean_model, y, t)) for t, y in zip(ts, ys)])
+    np.testing.assert_allclose(single, rows, rtol=SAME_ROWS, atol=SAME_ROWS)
 
 
 def test_the_hinge_chain_draws_the_cart_where_it_is(mean_model):
@@ -169,7 +175,7 @@ def test_the_hinge_chain_draws_the_cart_where_it_is(mean_model):
     mean axes' model's."""
     y = Inertial().assemble(mean_model)
     st = layout_of(mean_model).unpack(y)
-    feet = contacts(mean_model, st.x, st.quat, st.eta, st.xi).feet
+    feet = contacts(mean_model, st.x, st.quat, st.eta, st.xi).feet[0]
     hinge = Inertial().to_eliminated(mean_model, y)
     np.testing.assert_allclose(cart_points_exact(mean_model, hinge[mean_model.layout.q])[:3], feet,
                                atol=ALGEBRA_TOL * 100.0)

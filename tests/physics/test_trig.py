@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from tricontact.sim import SceneError, build_model, load_scene, run
 from tricontact.sim.core.errors import InputError
 from tricontact.sim.runner import Simulation
-from tricontact.sim.integrators.trig_core import SERIES_H_OMEGA, TrigCore, _linear_force_flow, phi_functions
+from tricontact.sim.integrators.trig_core import SERIES_H_OMEGA, _linear_force_flow, phi_functions
 
 #: Tolerance of the reference runs (DOP853 on the eliminated formulation); their error
 #: (~1e-12 m) is far below the smallest error measured here (~1e-9 m).
@@ -41,9 +41,6 @@ ENERGY_HALVES_RATIO = 1.5
 #: step-end sampling of its motion under the feet costs up to 3e-2 at 64 modes, dt 0.5 s:
 #: bounded, not accurate; RK4 beyond its limit grows without bound, tests/unit/test_methods.py).
 BOUNDED_ENERGY = 0.1
-#: The fast output channels against the inertial formulation's, relative to 1 + |value|
-#: (two solves of the same multipliers: rounding, measured 5e-14 N on ~2 N forces).
-OUTPUT_MATCH = 1e-12
 #: Time at which a contact leaves the plate, against the default path's, s (at dt 0.2 s the
 #: 2nd-order method is ~1e-5 m off the tight trajectory after 11 s; at 1 m/s that is ~1e-5 s;
 #: measured 8e-6 s).
@@ -277,23 +274,6 @@ def test_stability_limit_is_set_by_the_cart_not_the_top_mode(n_modes):
     assert np.abs(ok["energy"] / ok["energy"][0] - 1).max() <= BOUNDED_ENERGY
     bad = trig_run(n_modes, "trig", 12.0, 60.0, 12.0)
     assert not bad.finished and "Newton" in bad.status, bad.status
-
-
-def test_fast_output_channels_match_the_inertial_formulations():
-    """outputs_trig (the block evaluation at K = 1, the plate's sine tables) against
-    tricontact.sim.dynamics.inertial.outputs_inertial (one state's own code, the basis's evaluate), on a moving cart
-    over a vibrating plate at 64 modes."""
-    from tricontact.sim.dynamics.inertial import outputs_inertial
-    from tricontact.sim.integrators.trig import outputs_trig
-    m = model(**{"plate.modes": 64, "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0})
-    sim = Simulation(m, 10.0, method="trig", dt=0.2, formulation="inertial", stabilization="none")
-    core = TrigCore(m)
-    for _ in range(20):
-        sim.stepper.step()
-    a, b = outputs_inertial(m, sim.stepper.y), outputs_trig(core, sim.stepper.y)
-    for key in a:
-        scale = 1.0 + np.max(np.abs(np.asarray(a[key])))
-        assert np.max(np.abs(np.asarray(a[key]) - np.asarray(b[key]))) <= OUTPUT_MATCH * scale, key
 
 
 def test_a_contact_leaving_the_plate_stops_the_run_when_the_default_path_does():

@@ -18,8 +18,7 @@ from tricontact.sim.observables import channel_blocks as trig_output
 from tricontact.sim.observables.channels import row
 from tricontact.sim.runner import Simulation
 from tricontact.sim.integrators.stepper import Stepper
-from tricontact.sim.integrators.trig import TrigCore
-from tricontact.sim.observables.channel_blocks import channel_rows, outputs_trig
+from tricontact.sim.observables.channel_blocks import channel_outputs, channel_rows
 
 #: Batched against single-step runs, relative to 1 + |value| per column: the same steps, and
 #: channels that differ only in the summation order of a block's einsums (measured 2e-15).
@@ -169,17 +168,16 @@ def test_a_stop_request_ends_a_batched_run_with_its_samples_kept():
 
 @pytest.mark.parametrize("n_modes", [4, 64])
 def test_block_channel_rows_are_the_rows_one_state_at_a_time(monkeypatch, n_modes):
-    """channel_rows of K states (split into several blocks) against K calls of outputs_trig + row."""
+    """channel_rows of K states (split into several blocks) against K calls of channel_outputs + row."""
     m = model(**{"plate.modes": n_modes, "initial.cart_speed": 0.3, "initial.eta_dot2": 3.0})
     sim = Simulation(m, 20.0, method="trig", dt=0.2, **TRIG)
     times, states = [], []
     for t, y in sim.states_at(np.arange(0.0, 20.0, 0.4)):
         times.append(t)
         states.append(y)
-    core = TrigCore(m)
-    monkeypatch.setattr(trig_output, "BLOCK_ELEMENTS", 3 * core.nm * 7)     # blocks of 7 states
-    block = channel_rows(core, np.array(times), np.array(states))
-    single = np.array([row(m, t, outputs_trig(core, y)) for t, y in zip(times, states)])
+    monkeypatch.setattr(trig_output, "BLOCK_ELEMENTS", 9 * m.n_modes * 7)   # blocks of 7 states
+    block = channel_rows(m, np.array(times), np.array(states))
+    single = np.array([row(m, t, channel_outputs(m, y)) for t, y in zip(times, states)])
     scale = 1.0 + np.abs(single).max(axis=0)
     assert (np.abs(block - single) / scale).max() <= SAME_ROWS
 
