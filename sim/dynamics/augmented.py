@@ -163,7 +163,7 @@ def velocity_residual(model: Model, y: np.ndarray) -> np.ndarray:
 
 
 def outputs_augmented(model: Model, y: np.ndarray) -> dict:
-    """Output channels of one state; same keys and units as :func:`tricontact.sim.dynamics.inertial.outputs_inertial`."""
+    """Output channels of one state; same keys and units as :func:`tricontact.sim.observables.channels.outputs`."""
     lay = layout_of(model)
     q, xi = y[lay.q], y[lay.xi]
     cm = mass_centre(model, q)

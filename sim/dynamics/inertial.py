@@ -90,9 +90,9 @@ def layout_of(model: Model) -> InertialLayout:
 #: The foot whose tangent each contact coordinate of the rails carries: xi1 A's t_x, xi2 B's, xi3 C's t_x, xi4
 #: C's t_y (planar: xi[2k] foot k's t_x, xi[2k + 1] its t_y).
 _XI_FOOT = (0, 1, 2, 2)
-#: The nine rows' translation columns ``[I; I; I]`` (9, 3) and their ``G1 M1^-1 G1^T`` part times m (9, 9).
+#: The nine rows' translation columns ``[I; I; I]`` (9, 3), and their part of ``G1 M1^-1 G1^T`` times m (9, 9).
 _ROWS_ON_X = np.tile(np.eye(3), (3, 1))
-_XX = np.tile(np.eye(3), (3, 3))
+_XX = _ROWS_ON_X @ _ROWS_ON_X.T
 
 
 @dataclass(frozen=True)

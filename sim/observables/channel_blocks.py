@@ -1,11 +1,11 @@
-"""Output channels of K states of a trigonometric run at once: one evaluation for every body, load and base.
+"""Output channels of K states of the inertial formulation at once: one evaluation for every body, load and base.
 
-:func:`channel_rows` turns K states of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`) of any
-model the trigonometric methods run (:mod:`tricontact.sim.integrators.trig`) into K rows of
+:func:`channel_rows` turns K states of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`: the
+trigonometric methods' runs and the general path's on that formulation) into K rows of
 :func:`tricontact.sim.observables.channels.channel_names`, each array operation done once for the block;
-:func:`outputs_trig` is one state (K = 1) as an ``outputs`` dict.  It is
-:func:`tricontact.sim.dynamics.inertial.evaluate_inertial` (``contacts``, ``gamma``, ``solve_partitioned``) for a
-block, with every applied load of the scene in ``Q1`` on ``[x, rotation (b2), eta]``:
+:func:`channel_outputs` is one state (K = 1) as an ``outputs`` dict.  It is the formulation's own evaluation
+(``contact_block``, ``gamma``, ``solve_partitioned``, whose K = 1 is its right-hand side), with every applied load of
+the scene in ``Q1`` on ``[x, rotation (b2), eta]``:
 
 * gyroscopic ``-w x I_b w``, modal stiffness ``-Omega^2 eta`` and damping ``-c eta_dot`` (``c = 2 zeta Omega``,
   ``model.damping``);
@@ -24,8 +24,7 @@ block, with every applied load of the scene in ``Q1`` on ``[x, rotation (b2), et
 The contact forces are the multipliers of the (9 + n_xi)-square saddle-point system of the inertial formulation
 (its module docstring; planar contact: six contact coordinates, every foot's tangents), the constraint forces
 alone: a drive's own ``F t_hat`` at A is reported in the drive columns.  The body enters through one point
-evaluation per kind (:func:`_surface`): the analytic plate's sine tables, or any other basis's own ``evaluate``
-(an FE plate, a mode file, the truss).  The drive columns are
+evaluation per kind (:func:`tricontact.sim.bodies.surface_points.body_points`).  The drive columns are
 :data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`; the works (``base_work``, ``external_work``) are nan
 (the runner fills them).
 
@@ -39,28 +38,25 @@ from ..bodies.base_motion import axial
 from ..bodies.drive import has_loads, prescribed_drive
 from ..core.rotations import cross, euler123_angles, quat_matrices, skew
 from ..dynamics.inertial import contact_block, gamma, intrinsic_forces, layout_of, solve_partitioned
+from .channels import channel_names
 
 #: Elements of the (K, 3, 3, NM) work arrays per block (six of them): blocks are split to stay near 8 MB each.
 BLOCK_ELEMENTS = 1 << 20
+
+
 def channel_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the states ``Y`` (K, n) at
-    ``times`` (K,) s (a drive's reference and a base's motion depend on them).
-
-    ``model``: the :class:`~tricontact.sim.model.Model`.  Split into blocks of about :data:`BLOCK_ELEMENTS` work
-    elements so 1024-mode runs stay in cache-sized arrays.
-    """
-    return in_blocks(lambda tb, Yb: _rows(model, tb, Yb), times, Y, 9 * model.n_modes)
-
-
-def in_blocks(rows, times: np.ndarray, Y: np.ndarray, per_state: int, elements: int | None = None) -> np.ndarray:
-    """``rows(times, Y)`` (K, C) for K states ``Y`` (K, n) at ``times`` (K,) s, evaluated in blocks of about
-    ``elements`` work elements (default :data:`BLOCK_ELEMENTS`), ``per_state`` of them a state."""
+    ``times`` (K,) s (a drive's reference and a base's motion depend on them), of the
+    :class:`~tricontact.sim.model.Model` ``model``; in blocks of about :data:`BLOCK_ELEMENTS` work elements, so
+    1024-mode runs stay in cache-sized arrays."""
     Y = np.atleast_2d(np.asarray(Y, dtype=float))
     times = np.atleast_1d(np.asarray(times, dtype=float))
-    per = max(1, (BLOCK_ELEMENTS if elements is None else elements) // per_state)
+    if len(Y) == 0:
+        return np.empty((0, len(channel_names(model))))
+    per = max(1, BLOCK_ELEMENTS // (9 * model.n_modes))
     if len(Y) <= per:
-        return rows(times, Y)
-    return np.concatenate([rows(times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
+        return _rows(model, times, Y)
+    return np.concatenate([_rows(model, times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
 
 
 def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
