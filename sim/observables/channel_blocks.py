@@ -32,6 +32,8 @@ All arrays in b1, SI units; a block of K states is ``Y`` (K, 13 + 2 NM + 2 n_xi)
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..bodies.base_motion import axial
@@ -70,10 +72,9 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     g = gamma(model, c, om, eta, eta_d, xi_d)
     Q1, drive = _applied_forces(model, times, xi, xi_d, om, eta, eta_d, c.tx)
     if drive is not None:                                       # the PD drive's force at A: G1_A^T (F t_hat)
-        f_a = drive[0]
-        Q1[:, 0:3] += f_a
-        Q1[:, 3:6] += np.einsum("kri,kr->ki", c.J[:, :3], f_a)
-        Q1[:, 6:] += np.einsum("krn,kr->kn", c.Gm[:, :3], f_a)
+        Q1[:, 0:3] += drive.at_a
+        Q1[:, 3:6] += np.einsum("kri,kr->ki", c.J[:, :3], drive.at_a)
+        Q1[:, 6:] += np.einsum("krn,kr->kn", c.Gm[:, :3], drive.at_a)
     moving = model.base is not None
     if moving:                                                  # the base's fictitious forces join the applied ones
         bstate = [model.base.motion.at(0.0 if np.isnan(t) else float(t)) for t in times]
@@ -90,7 +91,7 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     if prescribed is not None:                                 # the drive's part of f_A, along the rail
         norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
         lam = (forces[:, 0] * tx[:, 0]).sum(axis=1)
-        drive = (None, ref[:, 0], lam / norm, norm)
+        drive = _Drive(None, ref[:, 0], lam / norm, norm)
         forces[:, 0] -= (lam / norm ** 2)[:, None] * tx[:, 0]
     n = cross(tx, c.ty)                                        # unit normals at xi, toward the cart
     n /= np.sqrt((n * n).sum(axis=2))[..., None]
@@ -99,14 +100,13 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     cols = [times, x, euler123_angles(R), eta @ model.mid_row, xi, eta, energy,
             np.abs(c.residual()).max(axis=1), forces.reshape(K, 9), (forces * n).sum(axis=2)]
     if model.controller is not None:                           # (prescribed: force * norm is its multiplier)
-        _, s_ref, force, norm = drive
         damping = np.zeros(nm) if model.damping is None else model.damping
-        cols += [s_ref, xi[:, 0], xi_d[:, 0], xi[:, 0] - s_ref, force, force * norm * xi_d[:, 0],
-                 (eta_d * eta_d) @ damping]
+        cols += [drive.s_ref, xi[:, 0], xi_d[:, 0], xi[:, 0] - drive.s_ref, drive.force,
+                 drive.force * drive.norm * xi_d[:, 0], (eta_d * eta_d) @ damping]
     if moving:                 # energy_inertial, base_power; base_work nan (the runner fills it)
         on_cart = multipliers.reshape(K, 3, 3).copy()          # every force of the body on the cart: the drive's too
-        if drive is not None and drive[0] is not None:
-            on_cart[:, 0] += drive[0]
+        if drive is not None and drive.at_a is not None:
+            on_cart[:, 0] += drive.at_a
         r = c.feet - x[:, None, :]
         fc = np.concatenate([on_cart.sum(axis=1), cross(r, on_cart).sum(axis=1)], axis=1)
         cols += list(_base_columns(model, bstate, x, R, v, w_s, eta, eta_d, z1[:, 6:], fc))
@@ -116,9 +116,19 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return np.column_stack(cols)
 
 
+class _Drive(NamedTuple):
+    """The drive of a block's states: its force on the cart at A ``F t_hat`` (K, 3) N (None for a prescribed
+    drive, whose force is in the multiplier f_A), reference ``s_ref`` (K,) m, force ``F`` (K,) N along the
+    rail's unit tangent and ``|t_x(A1)|`` (K,)."""
+    at_a: np.ndarray | None
+    s_ref: np.ndarray
+    force: np.ndarray
+    norm: np.ndarray
+
+
 def _applied_forces(model, times, xi, xi_d, om, eta, eta_d, tx):
     """The applied forces ``Q1`` (K, 6 + NM) on ``[x, rotation (b2), eta]`` of a block but the base's and the PD
-    drive's, and the PD drive's ``(F t_hat at A (K, 3) N, s_ref (K,) m, F (K,) N, |t_x(A1)| (K,))``, or None."""
+    drive's, and the PD drive (:class:`_Drive`), or None."""
     Q1 = intrinsic_forces(model, om, eta)
     if model.damping is not None:
         Q1[:, 6:] -= model.damping * eta_d
@@ -131,7 +141,7 @@ def _applied_forces(model, times, xi, xi_d, om, eta, eta_d, tx):
         return Q1, None
     law = np.array([ctrl.force(float(t), float(a), float(b)) for t, a, b in zip(times, xi[:, 0], xi_d[:, 0])])
     norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
-    return Q1, ((law[:, 0] / norm)[:, None] * tx[:, 0], law[:, 1], law[:, 0], norm)
+    return Q1, _Drive((law[:, 0] / norm)[:, None] * tx[:, 0], law[:, 1], law[:, 0], norm)
 
 
 def _base_arrays(bstate):
