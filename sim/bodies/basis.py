@@ -146,6 +146,12 @@ class SimplySupportedPlate:
         rigidity = youngs_modulus * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
         self.frequencies = np.sqrt(rigidity / (density * thickness)) * (self.kx**2 + self.ky**2)
         self.frequencies.setflags(write=False)
+        #: The harmonics ``i pi / a`` (I,) and ``k pi / b`` (K,) rad/m up to the highest of the modes, and each
+        #: mode's zero-based (i - 1, k - 1) (NM, 2) into them: ``kx = harmonics_x[harmonic_index[:, 0]]``.
+        self.harmonic_index = ik.astype(int) - 1
+        imax, kmax = self.harmonic_index.max(axis=0) + 1
+        self.harmonics_x = np.arange(1, imax + 1) * np.pi / self.length_x
+        self.harmonics_y = np.arange(1, kmax + 1) * np.pi / self.length_y
 
     @property
     def n_modes(self) -> int:
@@ -188,11 +194,8 @@ class SimplySupportedPlate:
         ``Sy`` (ny, K) likewise, and ``index`` (NM, 2) the zero-based (i-1, k-1) of
         each mode, so that ``w(grid) = c Sx E Sy^T`` with ``E[i-1, k-1] = eta``.
         """
-        ik = np.array(self.modes)
-        imax, kmax = ik.max(axis=0)
-        Sx = np.sin(np.outer(xs, np.arange(1, imax + 1)) * np.pi / self.length_x)
-        Sy = np.sin(np.outer(ys, np.arange(1, kmax + 1)) * np.pi / self.length_y)
-        return Sx, Sy, ik - 1
+        return (np.sin(np.outer(xs, self.harmonics_x)), np.sin(np.outer(ys, self.harmonics_y)),
+                self.harmonic_index)
 
 
 def mid_surface_rotation(sample: ModalSample) -> np.ndarray:

@@ -51,11 +51,13 @@ def sine_tables(basis) -> SineTables | None:
 @lru_cache(maxsize=16)
 def _tables(plate: SimplySupportedPlate, n_cart: int) -> SineTables:
     pad = np.zeros(n_cart)
-    ik = np.concatenate([np.array(plate.modes), np.ones((n_cart, 2), dtype=int)])
-    return SineTables(np.concatenate([plate.kx, pad]), np.concatenate([plate.ky, pad]),
-                      np.concatenate([np.broadcast_to(plate.amplitude, plate.kx.shape), pad]),
-                      ik[:, 0] - 1, ik[:, 1] - 1, np.arange(1, ik[:, 0].max() + 1) * np.pi / plate.length_x,
-                      np.arange(1, ik[:, 1].max() + 1) * np.pi / plate.length_y)
+    index = np.concatenate([plate.harmonic_index, np.zeros((n_cart, 2), dtype=int)])
+    arrays = (np.concatenate([plate.kx, pad]), np.concatenate([plate.ky, pad]),
+              np.concatenate([np.broadcast_to(plate.amplitude, plate.kx.shape), pad]), index[:, 0], index[:, 1],
+              plate.harmonics_x.copy(), plate.harmonics_y.copy())
+    for a in arrays:                         # shared by every caller (cached)
+        a.setflags(write=False)
+    return SineTables(*arrays)
 
 
 class SinePoints:

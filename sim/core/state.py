@@ -169,7 +169,7 @@ class InertialLayout:
 
     @property
     def size(self) -> int:
-        return 2 * self.n_modes + 16 + 2 * self.n_xi
+        return 13 + 2 * self.n_modes + 2 * self.n_xi
 
     def slices(self):
         nm, nx = self.n_modes, self.n_xi
@@ -181,7 +181,8 @@ class InertialLayout:
         return np.concatenate([x, quat, eta, v, omega, eta_dot, xi, xi_dot]).astype(float)
 
     def unpack(self, y: np.ndarray) -> "InertialState":
-        return InertialState(**{k: y[s] for k, s in self.slices().items()})
+        """Named views of one state ``y`` (size,) or of K states' (K, size) (their leading axis kept)."""
+        return InertialState(**{k: y[..., s] for k, s in self.slices().items()})
 
 
 @dataclass(frozen=True)

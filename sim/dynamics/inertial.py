@@ -262,13 +262,11 @@ def solve_partitioned(model: Model, c: ContactBlock, g: np.ndarray, Q1: np.ndarr
 
 def evaluate_block(model: Model, Y: np.ndarray, t: float = np.nan) -> InertialEvaluation:
     """Contacts -> gamma -> partitioned saddle-point solve -> state derivatives, of K flat states ``Y`` (K, size)."""
-    sl = layout_of(model).slices()
-    x, quat, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in
-                                            ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
-    c = contact_block(model, x, quat_matrices(quat), eta, xi)
-    g = gamma(model, c, om, eta, eta_d, xi_d)
-    z1, xi_ddot, f = solve_partitioned(model, c, g, intrinsic_forces(model, om, eta), t)
-    der = np.concatenate([v, quat_rate(quat, om), eta_d, z1, xi_d, xi_ddot], axis=1)
+    st = layout_of(model).unpack(Y)
+    c = contact_block(model, st.x, quat_matrices(st.quat), st.eta, st.xi)
+    g = gamma(model, c, st.omega, st.eta, st.eta_dot, st.xi_dot)
+    z1, xi_ddot, f = solve_partitioned(model, c, g, intrinsic_forces(model, st.omega, st.eta), t)
+    der = np.concatenate([st.v, quat_rate(st.quat, st.omega), st.eta_dot, z1, st.xi_dot, xi_ddot], axis=1)
     return InertialEvaluation(der, f.reshape(-1, 3, 3), z1, xi_ddot, c)
 
 
@@ -295,11 +293,13 @@ def rhs_inertial(model: Model, t: float, y: np.ndarray) -> np.ndarray:
     return evaluate_inertial(model, y, t).derivative
 
 
-def energy_inertial(model: Model, y: np.ndarray) -> float:
-    """Total energy, J: cart translation + rotation + plate kinetic + strain."""
+def energy_inertial(model: Model, y: np.ndarray):
+    """Total energy, J: cart translation + rotation + plate kinetic + strain, of one state ``y`` (size,) (a float)
+    or of K states (K, size) ((K,))."""
     st = layout_of(model).unpack(y)
-    return float(0.5 * model.mass * st.v @ st.v + 0.5 * st.omega @ model.inertia @ st.omega
-                 + 0.5 * st.eta_dot @ st.eta_dot + 0.5 * (model.omega2 * st.eta) @ st.eta)
+    e = 0.5 * (model.mass * (st.v * st.v).sum(-1) + ((st.omega @ model.inertia) * st.omega).sum(-1)
+               + (st.eta_dot * st.eta_dot).sum(-1) + (model.omega2 * st.eta * st.eta).sum(-1))
+    return float(e) if np.ndim(e) == 0 else e
 
 
 def velocity_residual(model: Model, y: np.ndarray) -> np.ndarray:

@@ -292,8 +292,9 @@ class TrigCore:
         #: :mod:`tricontact.sim.integrators.trig_kernel`); any other transverse basis (an FE plate, a
         #: mode file) through its own point evaluation, ``basis.evaluate`` (shapes, slopes, curvatures).
         plate = getattr(basis, "plate", basis)   # a flexible cart's modes come after the plate's (WithCartModes)
-        tables = sine_tables(basis)
-        self.sine_tables = tables is not None
+        #: The analytic plate's :class:`tricontact.sim.bodies.surface_points.SineTables` (the kernel evaluates its
+        #: modes from them), or None.
+        self.tables = sine_tables(basis)
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
         #: otherwise (the truss, a mode file with in-plane components) a foot's material point solves
         #: ``P + u_xy(P) eta = F_xy`` (:func:`tricontact.sim.integrators.trig_kernel.points._material`).
@@ -312,12 +313,9 @@ class TrigCore:
         #: (the truss's material points, a flexible cart's moving feet) instead of interpolated as the rigid
         #: cart's feet's x, y (``ConstrainedTrig.dense_states``).
         self.xi_from_configuration = not self.transverse or self.foot_modes is not None
-        if self.sine_tables:        # the cart's columns: amplitude 0 (no plate displacement)
-            self.kx, self.ky, self.amp = tables.kx, tables.ky, tables.amp.copy()
-            self.ii, self.kk, self.hx, self.hy = tables.ii, tables.kk, tables.hx, tables.hy   # mode -> harmonic
-        else:
-            self.kx = self.ky = None
-            self.amp = 1.0                        # mode shapes as the basis gives them (the filter may scale them)
+        #: The modes' amplitudes the contacts see (the trig filter scales them): the sine tables' (the cart's
+        #: columns 0), else 1 (mode shapes as the basis gives them).
+        self.amp = 1.0 if self.tables is None else self.tables.amp.copy()
         self.Omega = np.sqrt(model.omega2)
         self.omega2 = model.omega2
         #: Modal damping 2 zeta Omega (NM,) 1/s, or None (the truss's ``damping_ratio``: exact in the step).
@@ -415,11 +413,12 @@ def _kernel_constants(kernel, c: TrigCore) -> KernelConstants:
     nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
                          np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4)))
     truss = kernel.Truss(np.zeros((1, 6)), zi, z)
-    if c.sine_tables:       # the analytic plate's harmonics
+    tb = c.tables
+    if tb is not None:      # the analytic plate's harmonics
         kind = kernel.KIND_SINES
-        sines = kernel.Sines(f(c.hx, dtype=float), f(c.hy, dtype=float), f(c.ii, dtype=np.int64),
-                             f(c.kk, dtype=np.int64), f(c.kx, dtype=float), f(c.ky, dtype=float),
-                             np.empty((4, 3, max(c.hx.size, c.hy.size))))
+        sines = kernel.Sines(f(tb.hx, dtype=float), f(tb.hy, dtype=float), f(tb.ii, dtype=np.int64),
+                             f(tb.kk, dtype=np.int64), f(tb.kx, dtype=float), f(tb.ky, dtype=float),
+                             np.empty((4, 3, max(tb.hx.size, tb.hy.size))))
     elif c.nodal:           # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
         kind = kernel.KIND_NODAL
         plate = getattr(basis, "plate", basis)

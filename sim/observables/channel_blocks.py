@@ -39,7 +39,7 @@ import numpy as np
 from ..bodies.base_motion import axial
 from ..bodies.drive import has_loads, prescribed_drive
 from ..core.rotations import cross, euler123_angles, quat_matrices, skew
-from ..dynamics.inertial import contact_block, gamma, intrinsic_forces, layout_of, solve_partitioned
+from ..dynamics.inertial import contact_block, energy_inertial, gamma, intrinsic_forces, layout_of, solve_partitioned
 from .channels import channel_names
 
 #: Elements of the (K, 3, 3, NM) work arrays per block (six of them): blocks are split to stay near 8 MB each.
@@ -63,14 +63,14 @@ def channel_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
 
 def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """:func:`channel_rows` of one block (module docstring)."""
-    sl = layout_of(model).slices()
-    x, quat, eta, v, om, eta_d, xi, xi_d = (Y[:, sl[k]] for k in
-                                            ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
+    st = layout_of(model).unpack(Y)
+    x, eta, v, om, eta_d, xi, xi_d = st.x, st.eta, st.v, st.omega, st.eta_dot, st.xi, st.xi_dot
     K, nm = len(Y), model.n_modes
-    R = quat_matrices(quat)
+    R = quat_matrices(st.quat)
     c = contact_block(model, x, R, eta, xi)
     g = gamma(model, c, om, eta, eta_d, xi_d)
-    Q1, drive = _applied_forces(model, times, xi, xi_d, om, eta, eta_d, c.tx)
+    prescribed = prescribed_drive(model)
+    Q1, drive = _applied_forces(model, times, st, c.tx, prescribed is not None)
     if drive is not None:                                       # the PD drive's force at A: G1_A^T (F t_hat)
         Q1[:, 0:3] += drive.at_a
         Q1[:, 3:6] += np.einsum("kri,kr->ki", c.J[:, :3], drive.at_a)
@@ -83,7 +83,6 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
         Q1[:, 0:3] += Qb[:, :3]
         Q1[:, 3:6] += np.einsum("kji,kj->ki", R, Qb[:, 3:6])
         Q1[:, 6:] += Qb[:, 6:]
-    prescribed = prescribed_drive(model)
     ref = None if prescribed is None else np.array([prescribed.profile.at(float(t)) for t in times]).reshape(K, 3)
     z1, _, multipliers = solve_partitioned(model, c, g, Q1, float(times[0]), None if ref is None else ref[:, 2])
     forces = multipliers.reshape(K, 3, 3).copy()
@@ -95,9 +94,7 @@ def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
         forces[:, 0] -= (lam / norm ** 2)[:, None] * tx[:, 0]
     n = cross(tx, c.ty)                                        # unit normals at xi, toward the cart
     n /= np.sqrt((n * n).sum(axis=2))[..., None]
-    energy = 0.5 * (model.mass * (v * v).sum(1) + ((om @ model.inertia) * om).sum(1) + (eta_d * eta_d).sum(1)
-                    + (model.omega2 * eta * eta).sum(1))
-    cols = [times, x, euler123_angles(R), eta @ model.mid_row, xi, eta, energy,
+    cols = [times, x, euler123_angles(R), eta @ model.mid_row, xi, eta, energy_inertial(model, Y),
             np.abs(c.residual()).max(axis=1), forces.reshape(K, 9), (forces * n).sum(axis=2)]
     if model.controller is not None:                           # (prescribed: force * norm is its multiplier)
         damping = np.zeros(nm) if model.damping is None else model.damping
@@ -126,20 +123,21 @@ class _Drive(NamedTuple):
     norm: np.ndarray
 
 
-def _applied_forces(model, times, xi, xi_d, om, eta, eta_d, tx):
-    """The applied forces ``Q1`` (K, 6 + NM) on ``[x, rotation (b2), eta]`` of a block but the base's and the PD
-    drive's, and the PD drive (:class:`_Drive`), or None."""
-    Q1 = intrinsic_forces(model, om, eta)
+def _applied_forces(model, times, st, tx, prescribed: bool):
+    """The applied forces ``Q1`` (K, 6 + NM) on ``[x, rotation (b2), eta]`` of a block's states ``st``
+    (:class:`tricontact.sim.core.state.InertialState` of K) but the base's and the PD drive's, and the PD drive
+    (:class:`_Drive`), or None (none, or a ``prescribed`` one)."""
+    Q1 = intrinsic_forces(model, st.omega, st.eta)
     if model.damping is not None:
-        Q1[:, 6:] -= model.damping * eta_d
+        Q1[:, 6:] -= model.damping * st.eta_dot
     ld = model.load
     if ld is not None:                                         # the [load]: constant in b1
         Q1[:, 0:3] += ld.force + model.mass * ld.gravity
         Q1[:, 6:] += ld.modal
     ctrl = model.controller
-    if ctrl is None or prescribed_drive(model) is not None:
+    if ctrl is None or prescribed:
         return Q1, None
-    law = np.array([ctrl.force(float(t), float(a), float(b)) for t, a, b in zip(times, xi[:, 0], xi_d[:, 0])])
+    law = np.array([ctrl.force(float(t), float(a), float(b)) for t, a, b in zip(times, st.xi[:, 0], st.xi_dot[:, 0])])
     norm = np.sqrt((tx[:, 0] * tx[:, 0]).sum(axis=1))
     return Q1, _Drive((law[:, 0] / norm)[:, None] * tx[:, 0], law[:, 1], law[:, 0], norm)
 
