@@ -64,6 +64,7 @@ nav:
   - Theory:
       - Conventions and idealisations: theory.md
       - The paper's equations in the code: equations.md
+      - The constrained trigonometric step: trig-step.md
   - Models:
       - General bodies: bodies.md
       - Planar contact: planar.md

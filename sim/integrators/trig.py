@@ -416,7 +416,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
     import time
 
     if not _kernel_cached(kernel):
-        print("tricontact: compiling the trig kernel with numba (once per install, a minute or more; "
+        print("tricontact: compiling the trig kernel with numba (once per install, about a minute; "
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     # Both entries at once, whatever the first call needs: a later first sample (at_states) compiles nothing.
@@ -514,7 +514,7 @@ def load_kernel_in_background(report=print) -> bool:
         t0 = time.perf_counter()
         cached = _kernel_cached(trig_kernel)
         if not cached:
-            report("tricontact: compiling the trig kernel in the background (once per install, a minute or more); "
+            report("tricontact: compiling the trig kernel in the background (once per install, about a minute); "
                    "the steps run in numpy meanwhile")
             subprocess.run([sys.executable, "-c", "from tricontact.sim.integrators.trig import compile_kernel_locked; "
                             "compile_kernel_locked()"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

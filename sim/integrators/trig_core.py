@@ -1,119 +1,14 @@
-"""The step of the constrained trigonometric integrator: the plate's modes exact, the contact forces linear in a step.
+"""The constrained trigonometric step's constants: phi-function weights, compositions, tolerances, the kernel's tables.
 
-An integrator whose step is not bound by the top plate mode (``solver.method =
-"trig"``, order 2, ``"trig4"``, its fourth-order composition, or ``"trig6"``, a sixth-order one;
-``solver.dt`` the step).
-It moves the state of the inertial formulation (:mod:`tricontact.sim.dynamics.inertial`: the cart a free rigid
-body, constant mass matrix ``diag(m I3, I_b, I_NM)``), first described here on a plate with
-transverse modes (``u = psi e3``, paper Eq. 26-28; the truss, damping and the drive at the end).
-
-Equations (paper Eq. 25 for these coordinates).  With the feet ``F_k = x + R s_k``
-(k = A, B, C; ``s_k`` in b2 from the mass centre), the transverse plate makes the
-contact coordinates the feet's own x, y (``xi = (F_A.x, F_B.x, F_C.x, F_C.y)``), and the
-nine constraints of Eq. 15-17 reduce to five holonomic ones on ``q = (x, R, eta)``::
-
-    g = [F_A.y - y_r,  F_B.y - y_r,  F_A.z - w(F_A),  F_B.z - w(F_B),  F_C.z - w(F_C)] = 0,
-    w(F) = psi(F.x, F.y) . eta
-
-(the same five rows as :mod:`tricontact.sim.dynamics.fused` keeps).  Their gradient ``G`` (5, 6 + NM) has per row
-``[d, r_k x d, -psi_k]`` with ``d`` = e_y or the normal ``n_k = (-w_x, -w_y, 1)`` and
-``r_k = R s_k`` (the modal part on the three surface rows only); the generalised
-constraint force is ``G^T lambda``: Newton, Euler in the space frame (angular momentum
-``L = R I_b omega``) and the loaded modes ``eta'' + Omega^2 eta = Fe``.
-
-One step of length h (:func:`tricontact.sim.integrators.trig_kernel.step._step`; the solver that runs it is
-:class:`tricontact.sim.integrators.trig.ConstrainedTrig`).  Over the step the constraint force is
-taken linear in time, from ``G(q_n)^T lambda_a`` at its start to ``G(q_n+1)^T lambda_b``
-at its end.  Then every coordinate has a closed-form update:
-
-* the modes, exactly by variation of constants (h_omega = h Omega, per mode; not the paper's
-  contact coordinates xi)::
-
-      eta_1  = cos(h_omega) eta + h c1 eta_dot + h^2 (c2 - c3) Fe_a + h^2 c3 Fe_b
-      eta_1' = -Omega sin(h_omega) eta + cos(h_omega) eta_dot + h (c1 - c2) Fe_a + h c2 Fe_b
-      c1 = sin(h_omega)/h_omega,  c2 = (1 - cos h_omega)/h_omega^2,  c3 = (h_omega - sin h_omega)/h_omega^3
-
-  (exact for the free plate at any h and for any force linear in time; every weight is
-  bounded, the step-end force's position weight c3 is > 0 for every mode, and a constant
-  force gets a stiff mode's quasi-static response ``Fe / Omega^2`` exactly);
-* the cart's translation, the same formulas at Omega = 0 (weights h^2/3, h^2/6, h/2, h/2);
-* its rotation: ``L_1 = L + h/2 (tau_a + tau_b)``; the step's mean angular momentum
-  ``L_bar = L + h (tau_a/3 + tau_b/6)`` turns R by ``R_1 = exp(h [w_bar]) R`` with
-  ``w_bar = R_m I_b^-1 R_m^T L_bar`` at the mid rotation ``R_m = exp(h/2 [w_bar]) R``
-  (a fixed point; time-symmetric).
-
-The ten multipliers solve the ten step-end equations ``g(q_1) = 0`` and
-``G(q_1) [v_1, omega_1, eta_1'] = 0`` (positions and velocities on the constraints at
-every step end: the projection is part of the step) by Newton's method with the
-Jacobian of the linear updates (blocks ``G_1 W G_0^T``, ``G_1 W G_1^T`` with the weights
-above and the inverse mass ``diag(1/m, I_s^-1, 1)``; O(NM) to build), its residual
-corrected to first order for the end rows lagging one iterate behind, the Jacobian rebuilt
-when an iteration gains less than :data:`SLOW_RATE`.  Each iteration evaluates the plate at
-the three feet only: O(NM).  Hence ``stabilization = "none"``: the step is its own projection.
-
-The step map is symmetric (the reversed step from the end state solves the same ten
-equations), consistent of order 1, hence of order 2.  ``trig4`` composes it as Yoshida's triple jump
-(H. Yoshida, Phys. Lett. A 150, 262-268, 1990; Hairer, Lubich and Wanner, *Geometric
-Numerical Integration*, Sec. II.4) into order 4, ``trig6`` as Kahan and Li's nine-stage symmetric
-composition of order 6 (W. Kahan and R.-C. Li, Math. Comp. 66, 1089-1099, 1997, s9odr6a; Hairer, Lubich
-and Wanner, Sec. V.3.2), whose long steps need the tighter Newton stop :data:`VELOCITY_TOL_LONG`.
-
-Beyond the transverse plate:
-
-* **Bodies whose modes move the face in its plane** (the truss: bending's axial shortening ``-d w'``,
-  torsion's sideways ``-d theta``; a mode file's in-plane components, ``u_x``, ``u_y``): a foot's material point P solves ``P + u_xy(P) eta = F_xy``
-  (:func:`tricontact.sim.integrators.trig_kernel.points._material`, Newton with the in-plane tangents ``A = I + [u_x eta, u_y eta]_xy``),
-  the rails read ``P.y = y_r`` and the surface ``F.z = u_z(P) eta``; implicit differentiation gives a
-  row's foot direction ``d = (A^-T e_y, 0)`` or ``(-A^-T (w_x, w_y), 1)`` and its modal part
-  ``-d . U(P)`` (:func:`tricontact.sim.integrators.trig_kernel.points._in_plane_rows`), the rows above when u_xy = 0.  ``xi`` are the
-  material points and ``xi_dot = A^-1 (F_dot_xy - u_xy eta_dot)`` (:func:`tricontact.sim.integrators.trig_kernel.points._foot_rates`).
-* **Modal damping** ``eta'' + c eta' + Omega^2 eta = Fe`` (c = 2 zeta Omega): the same variation of
-  constants with the damped propagator (:func:`damped_weights`); ``eta_1'`` then weighs eta_dot by
-  ``cos_d``, not ``cos``.  Still exact for a force linear in time, and the flow of a group, so the
-  step stays symmetric.
-* **The work of the drive and the damping** (:func:`tricontact.sim.integrators.trig_kernel.forces._substep_work`): their power integrated by
-  Gauss-Legendre along the step's own motion (the modes' exact response to the step's linear force, the
-  cart's translation and angular momentum under it, its rotation ``exp(tau [w_bar]) R``), the same motion
-  run backward from the end: with it the step stays symmetric, so trig4 integrates the work to order 4.
-* **Planar contact** (``rails.mode = "planar"``, :mod:`tricontact.sim.contact.planar`): no rail holds A and B,
-  so only the three surface rows constrain the cart (x, y and yaw free) and ``xi`` (6,) are the feet's
-  x, y.  The two rail rows stay in the system as identity rows, ``g = 0``, ``G = 0``, their multipliers
-  identically zero (rows 0 and 1), so that one layout of rows serves both modes.
-* **The MT's PD drive** (:class:`tricontact.sim.bodies.drive.Controller`): its generalised force
-  ``Phi_A^T (F t_hat)`` (:func:`tricontact.sim.integrators.trig_kernel.forces._drive_force`) at the step's ends joins the constraint forces'
-  linear interpolation, the end value taken at each Newton iterate's end state; the reference is the
-  profile's piece that holds the step (whose corners the stepper makes step ends).
-* **A prescribed drive** (``drive.mode = "prescribed"``): the rheonomic constraint ``xi1 = s_ref(t)`` is a sixth
-  row (:data:`DRIVE_ROW`; ``d = e_x`` at foot A on a transverse body, ``(A^-T e_x, 0)`` with its modal part on
-  the truss), held at every step end with its rate ``v_ref`` as the others are (RATTLE's rheonomic form:
-  the step stays symmetric); its multiplier is the drive's generalised force along the row, and the
-  Newton system is 12 x 12.
-* **The ``[load]``** (:mod:`tricontact.sim.bodies.load`): a constant generalised force (the cart's ``F + m g``
-  at its mass centre, the plate's self-weight on the modes) among the applied forces; its work over a
-  step is exactly ``F . (x_1 - x_0) + Q_eta . (eta_1 - eta_0)``.
-* **A flexible cart in its mean axes** (``cart.frame = "mean"``, :func:`tricontact.sim.bodies.flexible_cart.mean_axes`):
-  b2 is the mean axes, ``x`` the deformed cart's mass centre, the mass matrix the rigid cart's with the cart's
-  free-free modes (unit modal mass, their frequencies) after the plate's; the feet are ``s_k + Psi_k zeta``
-  (:func:`tricontact.sim.integrators.trig_kernel.points._feet`), so every row's modal part gains the cart's columns
-  ``d . R Psi_k`` and the feet's velocities ``R Psi_k zeta_dot``
-  (:func:`tricontact.sim.integrators.trig_kernel.points._contact_coordinates`); the plate is zero in those columns.  The
-  step itself is unchanged: the cart's modes are propagated in closed form like the plate's.
-* **A moving base** (:mod:`tricontact.sim.bodies.base_motion`): every coordinate stays relative to b1 (``L``
-  the angular momentum of the relative rotation, ``R I_b omega_b``), and the base's fictitious forces, a
-  generalised force of the state and time (:func:`tricontact.sim.integrators.trig_kernel.forces._base_force`: the cart's transport, centrifugal
-  and Coriolis forces, the torque that turns Euler's equation in b1 into the inertial one, the plate's
-  modal inertial force), join the drive's as applied forces of the state (:func:`tricontact.sim.integrators.trig_kernel.forces._applied_force`),
-  taken at the step's ends as it is.  The base's work is integrated in the steps with the drive's
-  (:func:`tricontact.sim.integrators.trig_kernel.forces._base_power`: the power ``v0 . F + omega . G`` of its reactions, from the step's force).
-
-Background: trigonometric and Gautschi-type methods (Hairer, Lubich and Wanner,
-Ch. XIII; M. Hochbruck and Ch. Lubich, Numer. Math. 83, 403-426, 1999); RATTLE
-(H. C. Andersen, J. Comput. Phys. 52, 24-34, 1983) for constraints held at the step
-ends.  Dense output: cubic Hermite for the cart and xi; for the modes the exact response
-to the step's linear force; where xi is a function of the configuration (in-plane mode components, a flexible
-cart) xi and xi_dot of the interpolated state as a step's end has them, the kernel's one-state functions looped
-over the samples (:func:`tricontact.sim.integrators.trig_kernel.step.at_states`, which gives the drive's power
-between step ends too).
+``solver.method = "trig"`` (order 2), ``"trig4"`` (Yoshida's triple jump, order 4) or ``"trig6"`` (Kahan and Li's
+s9odr6a, order 6), ``solver.dt`` the step, on the inertial formulation's state
+(:mod:`tricontact.sim.dynamics.inertial`).  A step takes the constraint forces ``G^T lambda`` linear in time over
+it, advances the modes exactly by variation of constants (:func:`phi_functions`, :func:`damped_weights`), the
+cart by the same weights at Omega = 0 and its rotation by the mean angular momentum, and solves the step-end
+positions and velocities onto the contact rows of paper Eq. 15-17 by Newton's method, so the step is its own
+projection.  The derivation, each body's rows and the applied forces: ``docs/trig-step.md``.  The step itself is
+:mod:`tricontact.sim.integrators.trig_kernel` (its constants from :meth:`TrigCore.kernel_constants`); the solver
+that runs it, :class:`tricontact.sim.integrators.trig.ConstrainedTrig`.
 """
 from __future__ import annotations
 
@@ -279,7 +174,7 @@ class _Weights:
 
 
 class TrigCore:
-    """The model's constants and one step of the method (module docstring).
+    """The model's constants and one step of the method (docs/trig-step.md).
 
     A configuration is ``(x (3,) m, R (3, 3), eta (NM,))``, velocities ``(v (3,) m/s,
     L (3,) kg m^2/s space-frame angular momentum, eta_dot (NM,))``, all in b1.
@@ -345,7 +240,7 @@ class TrigCore:
         self.Ib_inv = model.inertia_inv
         self.s = feet_b2(model)                   # (3, 3) feet from the mass centre, b2
         self.yr = model.rail1_y
-        #: Planar contact (xi (6,): the feet's x, y; no rail rows): module docstring.
+        #: Planar contact (xi (6,): the feet's x, y; no rail rows): docs/trig-step.md.
         self.planar = model.planar
         self.nm = model.n_modes
         self._slices = layout_of(model).slices()

@@ -297,3 +297,25 @@ assert same._package_stamp() == common._package_stamp()
 (copy / "points.py").write_text((copy / "points.py").read_text() + "\\n# edited\\n")
 assert same._package_stamp() != common._package_stamp()
 """)
+
+
+def test_the_kernel_compiles_at_its_level_and_leaves_numba_s_own():
+    """An entry's compile runs at ``KERNEL_OPT`` and puts numba's optimisation level back afterwards, also when the
+    compile raises (a user's own numba code compiles at the level it chose)."""
+    numba = pytest.importorskip("numba")
+    from tricontact.sim.integrators.trig_kernel import common
+
+    before = numba.config.OPT
+    seen = []
+
+    def compile_signature(sig):
+        seen.append(int(numba.config.OPT))
+        if sig == "bad":
+            raise ValueError(sig)
+        return sig
+
+    at_opt = common._at_kernel_opt(compile_signature)
+    assert at_opt("ok") == "ok"
+    with pytest.raises(ValueError):
+        at_opt("bad")
+    assert seen == [common.KERNEL_OPT] * 2 and numba.config.OPT == before and type(numba.config.OPT) is type(before)

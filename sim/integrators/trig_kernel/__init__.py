@@ -1,6 +1,6 @@
 """The step of trig / trig4 / trig6, written once in the numba-compilable subset of numpy.
 
-The physics of :mod:`tricontact.sim.integrators.trig_core`'s module docstring (paper Eq. 15-17 and 25-28), in
+The physics of docs/trig-step.md (paper Eq. 15-17 and 25-28), in
 four modules, each importing only those before it:
 
 * :mod:`.common`: the constants and work arrays as NamedTuples (:class:`System`, built once per solver by

@@ -55,20 +55,52 @@ def _cache_class():
 _CACHE = _cache_class() if numba is not None and not PLAIN else None
 
 
-def _jit(fn=None, *, allocates=False):
+def _jit(fn=None, *, allocates=False, entry=False):
     """``numba.njit`` with the package's options (its docstring) and its cache (:func:`_package_stamp`); identity
     without numba, under ``NUMBA_DISABLE_JIT=1`` and in the plain copy.  Only a function that ``allocates`` arrays
     keeps numba's reference counting: the others take their NamedTuples of arrays without an incref and decref of
-    every array per call."""
+    every array per call.  Only an ``entry`` (called from Python) gets numba's Python wrapper, whose unboxing of
+    the NamedTuples is a large part of a small function's compile, and is compiled at :data:`KERNEL_OPT`
+    (:func:`_at_kernel_opt`) with all it calls."""
     if fn is None:
-        return lambda f: _jit(f, allocates=allocates)
+        return lambda f: _jit(f, allocates=allocates, entry=entry)
     if numba is None or PLAIN or numba.config.DISABLE_JIT:        # njit returns fn itself under DISABLE_JIT
         return fn
+    options = dict(nogil=True, error_model="numpy", _nrt=allocates, no_cpython_wrapper=not entry,
+                   no_cfunc_wrapper=True)
     if _CACHE is None:
-        return numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=allocates)(fn)
-    dispatcher = numba.njit(nogil=True, error_model="numpy", _nrt=allocates)(fn)
-    dispatcher._cache = _CACHE(fn)                # what cache=True does (Dispatcher.enable_caching)
+        dispatcher = numba.njit(cache=True, **options)(fn)
+    else:
+        dispatcher = numba.njit(**options)(fn)
+        dispatcher._cache = _CACHE(fn)                # what cache=True does (Dispatcher.enable_caching)
+    if entry:
+        dispatcher.compile = _at_kernel_opt(dispatcher.compile)
     return dispatcher
+
+
+#: LLVM's optimisation level for the kernel's compile (numba's default is 3): level 1 steps as fast on the
+#: benchmark settings and compiles in about two thirds of the time (docs/speed.md, "The cold compile").
+KERNEL_OPT = 1
+
+
+def _at_kernel_opt(compile_signature):
+    """``Dispatcher.compile`` run with numba's optimisation level at :data:`KERNEL_OPT` (its pass pipelines read
+    ``numba.config.OPT`` as each library is finalised: the entry and every function it compiles), under numba's
+    compiler lock so that no other thread's compile runs at that level; unchanged where numba's config differs."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    def compile_at_opt(sig):
+        with global_compiler_lock:
+            level = numba.config.OPT
+            try:
+                numba.config.OPT = type(level)(KERNEL_OPT)
+            except (TypeError, ValueError):
+                return compile_signature(sig)
+            try:
+                return compile_signature(sig)
+            finally:
+                numba.config.OPT = level
+    return compile_at_opt
 
 
 #: Newton's stops (trig_core): position m, velocity m/s, the gain below which the Jacobian is rebuilt, the mid

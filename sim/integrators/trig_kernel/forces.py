@@ -237,7 +237,7 @@ def _axial_abt(M, B, scale, out):
 
 @_jit
 def _base_power(base, t, st, om_rel, f, damping, m):
-    """The power (W) of the base's reactions ``v0 . F + omega . G`` (``TrigCore``'s module docstring) at the state
+    """The power (W) of the base's reactions ``v0 . F + omega . G`` (docs/trig-step.md) at the state
     ``st`` at time t (s) moved by the generalised force ``f`` (6 + NM,)."""
     x, eta, eta_dot = st.x, st.eta, st.eta_dot
     fbase, edd, M3, V4 = base.force, base.eta_ddot, base.m3, base.v4

@@ -200,7 +200,7 @@ def _material(F, eta, body, tol, lim, mat):
 @_jit
 def _in_plane_rows(F, eta, body, tol, lim, prescribed, mat, g, G):
     """The rows of a body whose modes move its face in its plane (the truss, a mode file's in-plane components;
-    trig_core's module docstring): values ``g`` (nr,)
+    docs/trig-step.md): values ``g`` (nr,)
     and foot directions and modal parts (``G[:, :3]``, ``G[:, 6:]``) from the material points (:func:`_material`):
     rail ``d = (A^-T e_y, 0)``, surface ``d = (-A^-T (w_x, w_y), 1)``, modal part ``-d . U(P)`` scaled by ``amp``."""
     _material(F, eta, body, tol, lim, mat)

@@ -1,4 +1,4 @@
-"""One step and a batch of steps (paper Eq. 25-28 in the closed-form updates of trig_core's module docstring):
+"""One step and a batch of steps (paper Eq. 25-28 in the closed-form updates of docs/trig-step.md):
 the Newton system in the multipliers (:func:`_jacobian`), the free flow and closed-form end state
 (:func:`_free_flow`, :func:`_update`), the step-end residual (:func:`_residual`), one step's Newton iteration
 (:func:`_step`), the flat state's unpacking and packing (:func:`_unpack`, :func:`_pack`), a batch
@@ -128,7 +128,7 @@ def _lu_solve(A, piv, b):
 def _jacobian(h, W, m, Is_inv, G0, G1, nw, m0, m1, planar, prescribed):
     """The Newton matrix ``nw.J`` (2 nr, 2 nr) of the step-end equations in the multipliers, LU-factorised:
     blocks ``G1 W G0^T``, ``G1 W G1^T`` with the weights h^2/3, h^2/6, h/2, h/2 on the cart, ``qa .. pb`` on the
-    modes (trig_core's module docstring); identity rows for planar contact's rails and an absent drive row."""
+    modes (docs/trig-step.md); identity rows for planar contact's rails and an absent drive row."""
     qa, qb, pa, pb = W[3], W[4], W[5], W[6]
     M, J, tmp = nw.M, nw.J, nw.tmp
     z, nr = np.int64(0), np.int64(_NR)           # typed offsets: one compiled _block
@@ -192,8 +192,8 @@ def _end_forces(lam, G0, G1, fo, rows):
 def _update(h, W, a, b, fo, fl, m, Ib_inv, tol, n_rot):
     """The closed-form end state ``b`` under the linear force ``fa -> fb``: the cart's translation h^2 (f_a/3 +
     f_b/6), h (f_a + f_b)/2 and angular momentum; ``R_1 = exp(h [w_bar]) R`` with ``w_bar`` at the mid rotation
-    ``exp(h/2 [w_bar]) R`` (a fixed point, at most ``n_rot`` iterations); the modes exactly (trig_core's module
-    docstring).  False when the rotation diverges (a clean failure)."""
+    ``exp(h/2 [w_bar]) R`` (a fixed point, at most ``n_rot`` iterations); the modes exactly
+    (docs/trig-step.md).  False when the rotation diverges (a clean failure)."""
     fa, fb, s6, p6, wbar = fo.fa, fo.fb, fl.s6, fl.p6, fl.wbar
     hh6, h2 = h * h / 6.0, h / 2.0
     for i in range(6):
@@ -286,7 +286,7 @@ def _residual(h, W, b, G1, G1n, lam, v_ref, fo, nw, fl, m, rows):
 @_jit
 def _step(sys, h, W, ref, bt, a, b, Gs, slots, lam, ws):
     """One step of length h (s, may be negative) from the state ``a`` into ``b`` on the constraints with rows
-    ``Gs[i0]`` (trig_core's module docstring): Newton on the multipliers ``lam`` (2 nr,) N from the end rows
+    ``Gs[i0]`` (docs/trig-step.md): Newton on the multipliers ``lam`` (2 nr,) N from the end rows
     ``Gs[i1]``, each iterate's end rows into ``Gs[sa]`` or ``Gs[sb]`` (``slots = (i0, i1, sa, sb)``).
 
     ``W`` (8, NM) the step's weights (:data:`WEIGHT_NAMES`), ``ref`` (2, 3) the drive's reference at the step's
@@ -523,7 +523,7 @@ def _substeps(sys, sch, k, h_prev, a, b, Gs, pool, lam, ws, works):
     return True, i0, ip, hp, iterations
 
 
-@_jit(allocates=True)
+@_jit(allocates=True, entry=True)
 def _advance(sys, sch, carry, h_prev, rec):
     """``sch.n_steps`` successive steps of ``ConstrainedTrig`` from ``carry`` (:class:`Carry`, ``h_prev`` the last
     substep length s, 0: no history) under the constants ``sys`` (:class:`System`) and the batch ``sch``
@@ -615,7 +615,7 @@ def _record(row, y, works, fa, fb, rec):
 
 
 # ---------------------------------------------------------------------------- K given states
-@_jit(allocates=True)
+@_jit(allocates=True, entry=True)
 def new_material(nm):
     """A :class:`Material` solve of NM modes (none yet: ``has`` 0): the solver's (``System.mat``, ``mat_w``, built
     from Python by :func:`tricontact.sim.integrators.trig_core._kernel_constants`) and :func:`at_states`' own."""
@@ -637,7 +637,7 @@ def _given_state(y, sys, st, mat):
     mat.has[0] = 0
 
 
-@_jit(allocates=True)
+@_jit(allocates=True, entry=True)
 def at_states(sys, Y, refs, power):
     """The step's stages at K given flat states ``Y`` (K, n) (the samples between step ends, the work's nodes): their
     ``xi``, ``xi_dot`` set in place as the steps' ends have them (:func:`_contact_coordinates`; on a body whose
