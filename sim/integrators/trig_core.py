@@ -174,7 +174,7 @@ class _Weights:
 
 
 class TrigCore:
-    """The model's constants and one step of the method (docs/trig-step.md).
+    """The model's constants as the trigonometric step reads them (docs/trig-step.md), and the step's weights.
 
     A configuration is ``(x (3,) m, R (3, 3), eta (NM,))``, velocities ``(v (3,) m/s,
     L (3,) kg m^2/s space-frame angular momentum, eta_dot (NM,))``, all in b1.
@@ -183,9 +183,6 @@ class TrigCore:
     def __init__(self, model: Model):
         self.model = model
         basis = model.basis
-        #: The analytic plate's modes are evaluated from sine tables (and compiled, in
-        #: :mod:`tricontact.sim.integrators.trig_kernel`); any other transverse basis (an FE plate, a
-        #: mode file) through its own point evaluation, ``basis.evaluate`` (shapes, slopes, curvatures).
         plate = getattr(basis, "plate", basis)   # a flexible cart's modes come after the plate's (WithCartModes)
         #: The analytic plate's :class:`tricontact.sim.bodies.surface_points.SineTables` (the kernel evaluates its
         #: modes from them), or None.

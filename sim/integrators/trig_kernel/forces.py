@@ -35,7 +35,7 @@ def _drive_force(sys, ref, st, om, mat, lever, out):
         A[0, 0, 0], A[0, 0, 1], A[0, 1, 0], A[0, 1, 1] = 1.0, 0.0, 0.0, 1.0
         for n in range(st.eta.size):
             ae[n] = amp[n] * st.eta[n]
-    rate = _foot_rates(st.v, om, r, st.eta_dot, amp, mat, 0)[0]
+    rate = _foot_rates(st.v, om, r, st.eta_dot, amp, mat, np.int64(0))[0]
     force = ctl.feedforward_mass * ref[2] + ctl.kp * (ref[0] - P[0, 0]) + ctl.kd * (ref[1] - rate)
     force = min(max(force, -ctl.max_force), ctl.max_force)
     t0, t1, t2 = 1.0, 0.0, 0.0

@@ -223,7 +223,7 @@ def _in_plane_rows(F, eta, body, tol, lim, prescribed, mat, g, G):
             G[k, 2] = 0.0
     if prescribed:                              # a prescribed drive: xi1 = P_A.x, d = (A^-T e_x, 0)
         g[_DRIVE_ROW] = P[0, 0]
-        G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1] = _solve2(A, 0, 1.0, 0.0, True)
+        G[_DRIVE_ROW, 0], G[_DRIVE_ROW, 1] = _solve2(A, np.int64(0), 1.0, 0.0, True)
     else:                                       # none: an identity row
         g[_DRIVE_ROW] = G[_DRIVE_ROW, 0] = G[_DRIVE_ROW, 1] = 0.0
     G[_DRIVE_ROW, 2] = 0.0
@@ -339,9 +339,9 @@ def _contact_coordinates(st, body, mat, lay, y):
     if body.in_plane:
         P, amp = mat.P, body.amp
         y[o], y[o + 1], y[o + 2], y[o + 3] = P[0, 0], P[1, 0], P[2, 0], P[2, 1]
-        y[d] = _foot_rates(v, om, r, eta_dot, amp, mat, 0)[0]
-        y[d + 1] = _foot_rates(v, om, r, eta_dot, amp, mat, 1)[0]
-        y[d + 2], y[d + 3] = _foot_rates(v, om, r, eta_dot, amp, mat, 2)
+        y[d] = _foot_rates(v, om, r, eta_dot, amp, mat, np.int64(0))[0]
+        y[d + 1] = _foot_rates(v, om, r, eta_dot, amp, mat, np.int64(1))[0]
+        y[d + 2], y[d + 3] = _foot_rates(v, om, r, eta_dot, amp, mat, np.int64(2))
         return
     planar = d - o == 6                         # planar: x, y of every foot and their rates; else A.x, B.x, C.x, C.y
     for k in range(3):                          # foot k's x, y velocity
