@@ -14,7 +14,9 @@ alone (dt over CPU per step).
 
 Then, unless ``--no-compile``, the kernel's start-up in fresh processes sharing a new,
 empty ``NUMBA_CACHE_DIR``: the first compiles (cold cache), the second loads the cache;
-each prints numba's import and its first batch of one step.
+each prints numba's import and its first batch of one step; a third compiles at numba's default
+optimisation level (3) on a cache of its own, the baseline of the kernel's level
+(``trig_kernel.common.KERNEL_OPT``), and the ratio of the two compiles is printed.
 """
 from __future__ import annotations
 
@@ -108,15 +110,24 @@ def table(keys, budget: float):
 
 
 def startup():
-    """Compile (cold cache) and cache-load times of the kernel, each in a fresh process."""
+    """Compile (cold cache) and cache-load times of the kernel, each in a fresh process; then, as the baseline in
+    the same command, a cold compile at numba's default optimisation level 3 (``TRICONTACT_KERNEL_OPT``), and the
+    ratio of the two compiles."""
+    from tricontact.sim.integrators.trig_kernel.common import KERNEL_OPT
     root = Path(__file__).resolve().parents[1]
+    runs = (("cold cache (compiles)", KERNEL_OPT), ("cached", KERNEL_OPT), ("cold cache, level 3", 3))
+    firsts = {}
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        for label in ("cold cache (compiles)", "cached"):
+        for label, level in runs:
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(cache) / f"opt{level}"),
+                       TRICONTACT_KERNEL_OPT=str(level))
             done = subprocess.run([sys.executable, "-c", STARTUP], cwd=root, env=env, capture_output=True,
                                   text=True, check=True)
-            imp, first = (float(v) for v in done.stdout.split())
-            print(f"  {label:22s}: import numba {imp:.2f} s, first batch (1 step) {first:.2f} s", flush=True)
+            imp, firsts[label] = (float(v) for v in done.stdout.split())
+            print(f"  {label:22s}: LLVM level {level}, import numba {imp:.2f} s, first batch (1 step) "
+                  f"{firsts[label]:.2f} s", flush=True)
+    print(f"  cold compile at level {KERNEL_OPT} / at level 3: "
+          f"{firsts[runs[0][0]] / firsts[runs[2][0]]:.2f}", flush=True)
 
 
 def main(argv=None) -> None:

@@ -319,3 +319,16 @@ def test_the_kernel_compiles_at_its_level_and_leaves_numba_s_own():
     with pytest.raises(ValueError):
         at_opt("bad")
     assert seen == [common.KERNEL_OPT] * 2 and numba.config.OPT == before and type(numba.config.OPT) is type(before)
+
+
+@pytest.mark.parametrize("text", ["0", "4", "max", ""])
+def test_a_kernel_level_out_of_range_is_refused_by_name(monkeypatch, text):
+    """``TRICONTACT_KERNEL_OPT`` other than 1, 2, 3 is refused with the variable's name and value (level 0 leaves
+    code numba cannot cache)."""
+    from tricontact.sim.integrators.trig_kernel import common
+
+    monkeypatch.setenv("TRICONTACT_KERNEL_OPT", text)
+    with pytest.raises(ValueError, match=f"TRICONTACT_KERNEL_OPT = {text!r}"):
+        common._kernel_opt()
+    monkeypatch.setenv("TRICONTACT_KERNEL_OPT", "2")
+    assert common._kernel_opt() == 2

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import sys
 from collections import namedtuple
 from pathlib import Path
@@ -26,10 +27,27 @@ AVAILABLE: bool = numba is not None
 PLAIN: bool = bool(getattr(sys.modules.get(__package__ or ""), "PLAIN", False))
 
 
+def _kernel_opt() -> int:
+    """LLVM's optimisation level for the kernel's compile: ``TRICONTACT_KERNEL_OPT`` (1, 2 or 3; level 0 leaves
+    code numba cannot cache), by default 1."""
+    text = os.environ.get("TRICONTACT_KERNEL_OPT", "1").strip()
+    if text not in ("1", "2", "3"):
+        raise ValueError(f"TRICONTACT_KERNEL_OPT = {text!r}: must be 1, 2 or 3 (LLVM's optimisation level of the "
+                         "trig kernel's compile; unset: 1)")
+    return int(text)
+
+
+#: LLVM's optimisation level for the kernel's compile (numba's default is 3): level 1 steps as fast on the
+#: benchmark settings and compiles in about half the time (docs/speed.md, "The cold compile"); part of the
+#: cache's stamp (:func:`_package_stamp`).
+KERNEL_OPT = _kernel_opt()
+
+
 def _package_stamp() -> str:
-    """SHA-256 of every module of the package: the freshness of each cached function (numba's own stamp is its
-    file's, and a function's cache holds the compiled code of what it calls in the package's other modules)."""
-    digest = hashlib.sha256()
+    """SHA-256 of :data:`KERNEL_OPT` and every module of the package: the freshness of each cached function
+    (numba's own stamp is its file's, and a function's cache holds the compiled code of what it calls in the
+    package's other modules)."""
+    digest = hashlib.sha256(f"opt {KERNEL_OPT}".encode())
     for path in sorted(Path(__file__).parent.glob("*.py")):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
@@ -76,11 +94,6 @@ def _jit(fn=None, *, allocates=False, entry=False):
     if entry:
         dispatcher.compile = _at_kernel_opt(dispatcher.compile)
     return dispatcher
-
-
-#: LLVM's optimisation level for the kernel's compile (numba's default is 3): level 1 steps as fast on the
-#: benchmark settings and compiles in about two thirds of the time (docs/speed.md, "The cold compile").
-KERNEL_OPT = 1
 
 
 def _at_kernel_opt(compile_signature):
