@@ -38,7 +38,7 @@ def _kernel_opt() -> int:
 
 
 #: LLVM's optimisation level for the kernel's compile (numba's default is 3): level 1 steps as fast on the
-#: benchmark settings and compiles in about half the time (docs/speed.md, "The cold compile"); part of the
+#: benchmark settings and compiles in 0.71 of the time (docs/speed.md, "The cold compile"); part of the
 #: cache's stamp (:func:`_package_stamp`).
 KERNEL_OPT = _kernel_opt()
 
