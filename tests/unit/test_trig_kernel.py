@@ -332,3 +332,16 @@ def test_a_kernel_level_out_of_range_is_refused_by_name(monkeypatch, text):
         common._kernel_opt()
     monkeypatch.setenv("TRICONTACT_KERNEL_OPT", "2")
     assert common._kernel_opt() == 2
+
+
+def test_the_kernel_level_is_part_of_the_cache_stamp():
+    """A cache compiled at one level is not loaded at another: ``TRICONTACT_KERNEL_OPT`` enters the stamp."""
+    import os
+
+    from tricontact.sim.integrators.trig_kernel import common
+
+    code = "from tricontact.sim.integrators.trig_kernel import common; print(common._package_stamp())"
+    stamps = {level: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                                    env=dict(os.environ, TRICONTACT_KERNEL_OPT=level)).stdout.strip()
+              for level in {"1", "2", str(common.KERNEL_OPT)}}
+    assert stamps["1"] != stamps["2"] and stamps[str(common.KERNEL_OPT)] == common._package_stamp()
