@@ -231,10 +231,11 @@ def quat_matrix(quat: np.ndarray) -> np.ndarray:
 
 
 def quat_matrices(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (K, 3, 3) of quaternions (K, 4), normalised here (:func:`quat_matrix`, stacked)."""
+    """Rotation matrices (K, 3, 3) of quaternions (K, 4), normalised here (:func:`quat_matrix`, stacked), in the
+    quaternions' floating type."""
     q = quat / np.linalg.norm(quat, axis=1)[:, None]
     w, x, y, z = q.T
-    R = np.empty((len(q), 3, 3))
+    R = np.empty((len(q), 3, 3), dtype=q.dtype)
     R[:, 0, 0] = 1 - 2 * (y * y + z * z)
     R[:, 0, 1] = 2 * (x * y - w * z)
     R[:, 0, 2] = 2 * (x * z + w * y)

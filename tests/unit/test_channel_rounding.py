@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tricontact.sim import build_model, load_scene
+from tricontact.sim.core.rotations import quat_matrices
 from tricontact.sim.dynamics import inertial
 from tricontact.sim.observables.channel_blocks import channel_rows
 from tricontact.sim.observables.channels import FORCE_COLUMNS, channel_names
@@ -56,13 +57,10 @@ def _gauss(K: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _long_forces(model, y, monkeypatch) -> np.ndarray:
     """The nine contact forces (9,) N of one inertial state ``y`` in extended precision."""
     monkeypatch.setattr(inertial, "body_points", _LongSines)
-    sl = inertial.layout_of(model).slices()
-    x, quat, eta, v, om, eta_d, xi, xi_d = (y.astype(L)[None, sl[k]] for k in
-                                            ("x", "quat", "eta", "v", "omega", "eta_dot", "xi", "xi_dot"))
-    w, a, b, c = quat[0] / np.sqrt((quat[0] ** 2).sum())
-    R = np.array([[1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b)],
-                  [2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a)],
-                  [2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)]], dtype=L)[None]
+    st = inertial.layout_of(model).unpack(y.astype(L)[None])
+    x, eta, om, eta_d, xi, xi_d = st.x, st.eta, st.omega, st.eta_dot, st.xi, st.xi_dot
+    R = quat_matrices(st.quat)
+    assert R.dtype == L
     blk = inertial.contact_block(model, x, R, eta, xi)
     g = inertial.gamma(model, blk, om, eta, eta_d, xi_d)[0]
     Ib, Ib_inv = model.inertia.astype(L), np.linalg.inv(model.inertia).astype(L)
