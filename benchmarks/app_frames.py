@@ -71,12 +71,12 @@ def measure(modes: int, grid: int, seconds: float, trig_dt: float | None = None,
     from tricontact.app.run_request import VIEW_ACCURACY, VIEW_TOL
     from tricontact.app.server import create_app
     from tricontact.sim import load_scene
-    from tricontact.sim.integrators import trig
+    from tricontact.sim.kernel import loading
 
     if plain:       # as while a background load is under way: the steps take the plain source, none is loaded
-        if trig._KERNEL_READY:
+        if loading.ready:
             raise SystemExit("--plain: this process has the compiled kernel already")
-        trig._BACKGROUND = "app_frames --plain"
+        loading.background = "app_frames --plain"
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -1,4 +1,4 @@
-"""CPU per step of trig / trig4 through the compiled kernel (tricontact.sim.integrators.trig_kernel), and its start-up.
+"""CPU per step of trig / trig4 through the compiled kernel (tricontact.sim.kernel), and its start-up.
 
     python -m benchmarks.trig_kernel [--settings paper,100,1024,mt-truss] [--budget 1.0] [--no-compile]
 
@@ -113,7 +113,7 @@ def startup():
     """Compile (cold cache) and cache-load times of the kernel, each in a fresh process; then, as the baseline in
     the same command, a cold compile at numba's default optimisation level 3 (``TRICONTACT_KERNEL_OPT``), and the
     ratio of the two compiles."""
-    from tricontact.sim.integrators.trig_kernel.common import KERNEL_OPT
+    from tricontact.sim.kernel.common import KERNEL_OPT
     root = Path(__file__).resolve().parents[1]
     runs = (("cold cache (compiles)", KERNEL_OPT), ("cached", KERNEL_OPT), ("cold cache, level 3", 3))
     firsts = {}

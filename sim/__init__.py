@@ -17,13 +17,14 @@ users import.  The layers behind them (each a sub-package; they import downward 
 
 ======================  =====================================================================
 ``core``                exceptions, rotations, state layouts, saddle-point solve, tolerances
+``kernel``              the trigonometric step compiled with numba, its body-kind point evaluations (a leaf)
 ``scenes``              scenes as data, the one validation pass, the method catalogue
 ``bodies``              the flexible and moving bodies and their registry
 ``model``               the constant model of a scene
 ``contact``             hinge kinematics (Eq. 1-10) and the three moving contacts (Eq. 15-24)
 ``dynamics``            the equations of motion of each formulation (Eq. 25), assembly
 ``observables``         output channels, energies, the work of non-conservative sources
-``integrators``         the stepper, fixed-step and trigonometric methods, the compiled kernel
+``integrators``         the stepper, fixed-step and trigonometric methods
 ``io``                  trajectory files and plots
 ``runner``, ``sweep``   a run sampled into a trajectory; parameter sweeps
 ======================  =====================================================================

@@ -282,6 +282,10 @@ class WithCartModes:
         out[..., :self.n_plate] = a
         return out
 
+    def kernel_table(self, n_cart: int = 0):
+        """The plate's table for the compiled step (its ``kernel_table``) with the cart's modes after its own."""
+        return self.plate.kernel_table(n_cart + len(self.frequencies) - self.n_plate)
+
     def evaluate(self, x, y) -> ModalSample:
         s = self.plate.evaluate(x, y)
         return ModalSample(*(self._pad(getattr(s, f.name)) for f in fields(ModalSample)))

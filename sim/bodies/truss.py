@@ -86,24 +86,6 @@ def cantilever_constants(beta_l) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return sigma, np.sin(beta_l) - np.cos(beta_l) - e, 1.0 - e * e + 2.0 * e * np.sin(beta_l)
 
 
-def kernel_table(truss: "CantileverTruss") -> tuple[np.ndarray, np.ndarray]:
-    """The truss's modes for the compiled step (:func:`tricontact.sim.integrators.trig_kernel.points._truss_point`):
-    ``tb`` (NM, 6), per mode the wavenumber b or k (1/m), sigma, N, D (:func:`cantilever_constants`;
-    zeros for torsion), b L and the mass normalisation, and ``fam`` (NM,) the index of its family in
-    :data:`FAMILIES`."""
-    tb = np.zeros((truss.n_modes, 6))
-    bend = truss._bending
-    bl = truss._wavenumbers[bend]
-    tb[bend, 0] = bl / truss.length_x
-    tb[bend, 1], tb[bend, 2], tb[bend, 3] = cantilever_constants(bl)
-    tb[bend, 4] = bl
-    tb[bend, 5] = truss._bend_norm
-    tb[truss._tw, 0] = truss._wavenumbers[truss._tw]
-    tb[truss._tw, 5] = truss._twist_norm
-    fam = np.array([FAMILIES.index(m.family) for m in truss.modes], dtype=np.int64)
-    return tb, fam
-
-
 def cantilever_shape(beta_l, length: float, x: np.ndarray) -> np.ndarray:
     """Clamped-free beam function W and its first three x-derivatives, (4, P).
 
@@ -196,6 +178,27 @@ class CantileverTruss:
     @property
     def n_modes(self) -> int:
         return len(self.modes)
+
+    def kernel_table(self, n_cart: int = 0):
+        """This truss for the compiled step's point evaluation (:func:`tricontact.sim.kernel.points._truss_point`):
+        its :class:`tricontact.sim.kernel.Truss`, ``tb`` (NM, 6) per mode the wavenumber b or k (1/m), sigma, N, D
+        (:func:`cantilever_constants`; zeros for torsion), b L and the mass normalisation, ``fam`` (NM,) the index
+        of its family in :data:`FAMILIES`, and the face's half width and axis depth (m).  ``n_cart`` must be 0 (a
+        flexible cart on the truss is refused by the scene's validation)."""
+        from ..kernel import Truss
+        if n_cart:
+            raise ValueError(f"CantileverTruss.kernel_table: n_cart = {n_cart}; the truss carries a rigid cart only")
+        tb = np.zeros((self.n_modes, 6))
+        bend, tw = self._bending, self._tw
+        bl = self._wavenumbers[bend]
+        tb[bend, 0] = bl / self.length_x
+        tb[bend, 1], tb[bend, 2], tb[bend, 3] = cantilever_constants(bl)
+        tb[bend, 4] = bl
+        tb[bend, 5] = self._bend_norm
+        tb[tw, 0] = self._wavenumbers[tw]
+        tb[tw, 5] = self._twist_norm
+        fam = np.array([FAMILIES.index(m.family) for m in self.modes], dtype=np.int64)
+        return Truss(tb, fam, np.array([0.5 * self.length_y, self.axis_depth]))
 
     def axial_functions(self, x) -> np.ndarray:
         """Mass-normalised shape functions of x and three derivatives, (4, P, NM).

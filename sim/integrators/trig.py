@@ -1,12 +1,11 @@
 """``trig`` and ``trig4`` as scipy ``OdeSolver`` s: the step of :mod:`tricontact.sim.integrators.trig_core` run
 one at a time or many per call (:meth:`ConstrainedTrig.advance_many`), both through
-:mod:`tricontact.sim.integrators.trig_kernel`, and the checks and notes that go with it
+:mod:`tricontact.sim.kernel`, and the checks and notes that go with it
 (the models the method applies to, the numerical resonances at h Omega ~ k pi, the mode filter).
 """
 from __future__ import annotations
 
 import contextlib
-import functools
 import math
 from pathlib import Path
 from typing import NamedTuple
@@ -63,7 +62,7 @@ class ConstrainedTrig(OdeSolver):
         super().__init__(fun, t0, y0, t_bound, vectorized=False)
         self.core = TrigCore(model)
         self.core.velocity_tol = self.VELOCITY_STOP
-        #: The inner loop: always :mod:`tricontact.sim.integrators.trig_kernel` (compiled once loaded; its plain
+        #: The inner loop: always :mod:`tricontact.sim.kernel` (compiled once loaded; its plain
         #: Python source while a background load runs, :func:`load_kernel_in_background`).
         self.kernel = _resolve_kernel(kernel)
         self.dt = float(dt)
@@ -80,7 +79,7 @@ class ConstrainedTrig(OdeSolver):
                                None)
         self._row = np.empty((1, self.y.size))       # a single compiled step's output row
         #: Whether steps integrate the work of the drive, damping, moving base and load
-        #: (:func:`tricontact.sim.integrators.trig_kernel.forces._substep_work`; :attr:`works`).
+        #: (:func:`tricontact.sim.kernel.forces._substep_work`; :attr:`works`).
         self.track_work = bool(track_work)
 
     @property
@@ -116,7 +115,7 @@ class ConstrainedTrig(OdeSolver):
     def step_ends(self, n_steps: int) -> np.ndarray:
         """The ends (s) of the next steps, at most ``n_steps``, up to and including ``t_bound``:
         ``min(t0 + n dt, t_bound)``, a last step shorter than ``DT_SNAP dt`` merged into the one
-        before it.  One definition for :meth:`_step_impl` and :mod:`tricontact.sim.integrators.trig_kernel`."""
+        before it.  One definition for :meth:`_step_impl` and :mod:`tricontact.sim.kernel`."""
         n_steps = min(n_steps, int((self.t_bound - self.t) / self.dt) + 2)
         ends = np.minimum(self._t0 + np.arange(self._n + 1, self._n + 1 + n_steps) * self.dt, self.t_bound)
         ends[self.t_bound - ends < DT_SNAP * self.dt] = self.t_bound
@@ -150,7 +149,7 @@ class ConstrainedTrig(OdeSolver):
         Newton count, ``t_old`` (the last step's start) and the last step's dense output end as after
         those steps.
 
-        The steps are :mod:`tricontact.sim.integrators.trig_kernel`'s (:meth:`_advance_kernel`).
+        The steps are :mod:`tricontact.sim.kernel`'s (:meth:`_advance_kernel`).
         """
         if self.status != "running":
             raise RuntimeError(f"advance_many() called on a solver whose status is {self.status!r}")
@@ -175,8 +174,9 @@ class ConstrainedTrig(OdeSolver):
         single steps (:meth:`step`: samples between step ends, the work's quadrature) take it too; True.  A
         headless run calls it before its first step (:func:`tricontact.sim.runner.run`); the web app does not
         wait for it (:func:`load_kernel_in_background`: its steps run the kernel's plain source until then)."""
-        if not _KERNEL_READY and _BACKGROUND is None:
-            from . import trig_kernel
+        from ..kernel import loading
+        if not loading.ready and loading.background is None:
+            from .. import kernel as trig_kernel
             _first_compiled_call(self, trig_kernel, 0, 1, self._row)
         return True
 
@@ -216,11 +216,12 @@ class ConstrainedTrig(OdeSolver):
         source while a background load is under way (:func:`load_kernel_in_background`: the web UI does not
         wait).  ``check`` False: a step whose end is non-finite or off the plate is committed (a single
         :meth:`step`, whose caller checks it)."""
-        from . import trig_kernel
-        if _KERNEL_READY:
+        from ..kernel import loading
+        from .. import kernel as trig_kernel
+        if loading.ready:
             return self._run_kernel(trig_kernel, n_steps, record_every, out, works_out, forces_out, times_out, check)
-        if _BACKGROUND is not None:
-            return self._run_kernel(_plain_kernel(), n_steps, record_every, out, works_out, forces_out, times_out,
+        if loading.background is not None:
+            return self._run_kernel(loading.plain_copy(), n_steps, record_every, out, works_out, forces_out, times_out,
                                     check)
         return _first_compiled_call(self, trig_kernel, n_steps, record_every, out, works_out, forces_out, times_out,
                                     check)
@@ -228,7 +229,7 @@ class ConstrainedTrig(OdeSolver):
     def _run_kernel(self, kernel, n_steps: int, record_every: int, out: np.ndarray,
                     works_out: np.ndarray | None = None, forces_out: np.ndarray | None = None,
                     times_out: np.ndarray | None = None, check: bool = True) -> tuple[int, int, str]:
-        """:meth:`_advance_kernel` through the module ``kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`,
+        """:meth:`_advance_kernel` through the module ``kernel`` (:mod:`tricontact.sim.kernel`,
         compiled, or its plain copy): returns ``(steps done, rows written, reason)`` and updates this solver."""
         data = self.core.kernel_constants(kernel)
         ends = self.step_ends(max(n_steps, 1))      # (n_steps 0: the kernel called for no step, to load it)
@@ -357,7 +358,8 @@ class ConstrainedTrig(OdeSolver):
         """Set ``xi``, ``xi_dot`` of the flat states ``Y`` (K, n) in place from their carts and modes (a body with
         in-plane mode components, a flexible cart: the contact points are functions of the configuration, not
         interpolated), as the steps' ends have them (the kernel's ``at_states``)."""
-        kernel = kernel_in_use()
+        from ..kernel import loading
+        kernel = loading.in_use()
         Z = np.ascontiguousarray(Y, dtype=float)
         kernel.at_states(self.core.kernel_constants(kernel).system, Z, np.zeros((0, 3)), np.zeros(0))
         if Z is not Y:
@@ -386,20 +388,11 @@ class StepDenseOutput(DenseOutput):
         return out[0] if np.ndim(t) == 0 else out.T
 
 
-def kernel_in_use():
-    """The kernel module the steps run now, which no call waits for: the compiled one once this process has it
-    (:func:`_first_compiled_call`), else its plain copy (:func:`_plain_kernel`)."""
-    from . import trig_kernel
-    return trig_kernel if _KERNEL_READY else _plain_kernel()
-
-
 def _weight_rows(kernel, W) -> np.ndarray:
     """A :class:`tricontact.sim.integrators.trig_core._Weights` as the kernel's rows (8, NM) (its ``WEIGHT_NAMES``)."""
     return np.ascontiguousarray([getattr(W, name) for name in kernel.WEIGHT_NAMES], dtype=float)
 
 
-#: Whether this process has run the compiled kernel once (compiled it, or loaded it from numba's cache).
-_KERNEL_READY = False
 #: A first compiled call longer than this is reported with its time, s (a cache load takes a fraction of it).
 COMPILE_REPORT_SECONDS = 2.0
 #: Niceness of the web UI's background compile (:func:`load_kernel_in_background`): it takes what CPU the
@@ -411,7 +404,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
                          *records):
     """The process's first call of the compiled kernel, saying what it does when numba must compile it
     (no cache on disk yet: once per install) and how long it took."""
-    global _KERNEL_READY
+    from ..kernel import loading
     import sys
     import time
 
@@ -424,7 +417,7 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
                      np.zeros(0))
     result = solver._run_kernel(kernel, n_steps, record_every, out, *records)
     took = time.perf_counter() - t0
-    _KERNEL_READY = True
+    loading.ready = True
     if took > COMPILE_REPORT_SECONDS:
         print(f"tricontact: the trig kernel was ready after {took:.1f} s", file=sys.stderr, flush=True)
     return result
@@ -443,6 +436,7 @@ def compile_kernel() -> float:
     """Compile the kernel (or load it from numba's cache) in this process, on a small solver of the paper
     scene (one signature serves every body); the seconds it took.  What the web UI's background process
     runs (:func:`load_kernel_in_background`)."""
+    from ..kernel import loading
     import time
 
     from ..model import build_model
@@ -450,14 +444,10 @@ def compile_kernel() -> float:
     t0 = time.perf_counter()
     model = build_model(load_scene("paper"))
     solver = ConstrainedTrig(None, 0.0, Inertial().assemble(model), 1.0, dt=0.1, model=model, kernel="numba")
-    if not _KERNEL_READY:
-        from . import trig_kernel
+    if not loading.ready:
+        from .. import kernel as trig_kernel
         _first_compiled_call(solver, trig_kernel, 0, 1, solver._row)
     return time.perf_counter() - t0
-
-
-#: The web UI's background start of the kernel: None (not asked), or its thread.
-_BACKGROUND = None
 
 
 @contextlib.contextmanager
@@ -469,7 +459,7 @@ def _cache_lock():
     try:
         import fcntl
 
-        from . import trig_kernel
+        from .. import kernel as trig_kernel
         folder = Path(trig_kernel.step._advance._cache._cache_file._index_path).parent
         folder.mkdir(parents=True, exist_ok=True)
         handle = open(folder / "trig_kernel.compile.lock", "w")
@@ -497,11 +487,11 @@ def load_kernel_in_background(report=print) -> bool:
     core), then loads numba's cache here.  ``report(text)`` is told when a compile starts
     and when the kernel is ready (not for a cache that was warm).  Once per process; False when numba is
     not installed or the kernel is ready already."""
-    global _BACKGROUND
+    from ..kernel import loading
     import importlib.util
     import threading
 
-    if _KERNEL_READY or _BACKGROUND is not None or importlib.util.find_spec("numba") is None:
+    if loading.ready or loading.background is not None or importlib.util.find_spec("numba") is None:
         return False
 
     def run():
@@ -510,7 +500,7 @@ def load_kernel_in_background(report=print) -> bool:
         import sys
         import time
 
-        from . import trig_kernel
+        from .. import kernel as trig_kernel
         t0 = time.perf_counter()
         cached = _kernel_cached(trig_kernel)
         if not cached:
@@ -523,8 +513,8 @@ def load_kernel_in_background(report=print) -> bool:
         if not cached:
             report(f"tricontact: the trig kernel was ready after {time.perf_counter() - t0:.0f} s; the steps use it")
 
-    _BACKGROUND = threading.Thread(target=run, name="tricontact-kernel", daemon=True)
-    _BACKGROUND.start()
+    loading.background = threading.Thread(target=run, name="tricontact-kernel", daemon=True)
+    loading.background.start()
     return True
 
 
@@ -533,27 +523,8 @@ def _resolve_kernel(kernel: str) -> str:
     from ..scenes.methods import KERNELS
     if kernel not in KERNELS:
         raise InputError("solver.kernel", kernel, f"must be one of {', '.join(KERNELS)} (the step is "
-                         "tricontact.sim.integrators.trig_kernel's: compiled, or plain Python under NUMBA_DISABLE_JIT=1)")
+                         "tricontact.sim.kernel's: compiled, or plain Python under NUMBA_DISABLE_JIT=1)")
     return "numba"
-
-
-@functools.lru_cache(maxsize=1)
-def _plain_kernel():
-    """A second, uncompiled copy of the package :mod:`tricontact.sim.integrators.trig_kernel` (the same source, its
-    ``PLAIN`` flag set before its modules run): the web UI's steps while the compiled one loads
-    (:func:`load_kernel_in_background`)."""
-    import importlib.util
-    import sys
-
-    from . import trig_kernel
-    name = trig_kernel.__name__ + "_plain"
-    spec = importlib.util.spec_from_file_location(name, trig_kernel.__file__,
-                                                  submodule_search_locations=list(trig_kernel.__path__))
-    module = importlib.util.module_from_spec(spec)
-    module.PLAIN = True
-    sys.modules[name] = module              # its modules' relative imports find the copy's own
-    spec.loader.exec_module(module)
-    return module
 
 
 def mode_filter(name: str, h_omega: np.ndarray) -> np.ndarray:
@@ -640,6 +611,7 @@ class TrigInertial(Inertial):
         power and a prescribed drive's ``lam s_dot`` from the output rows (:meth:`output_rows`), the PD drive's from
         the kernel's ``at_states`` (each state's generalised force at the profile's reference, on the velocities
         ``[v, omega, eta_dot]``), ``sum c eta_dot^2`` and the load's force on the velocities."""
+        from ..kernel import loading
         core = self._core
         sl = core._slices
         states = np.array(states, dtype=float)
@@ -652,7 +624,7 @@ class TrigInertial(Inertial):
             if core.prescribed is not None:
                 out[:, 1] = rows[:, names.index("drive_power")]
         if core.controller is not None:         # the PD drive's, at the profile's reference
-            kernel = kernel_in_use()
+            kernel = loading.in_use()
             refs = np.array([core.profile.at(float(t)) for t in times], dtype=float).reshape(len(times), 3)
             power = np.empty(len(times))
             kernel.at_states(core.kernel_constants(kernel).system, states, refs, power)

@@ -7,7 +7,7 @@ it, advances the modes exactly by variation of constants (:func:`phi_functions`,
 cart by the same weights at Omega = 0 and its rotation by the mean angular momentum, and solves the step-end
 positions and velocities onto the contact rows of paper Eq. 15-17 by Newton's method, so the step is its own
 projection.  The derivation, each body's rows and the applied forces: ``docs/trig-step.md``.  The step itself is
-:mod:`tricontact.sim.integrators.trig_kernel` (its constants from :meth:`TrigCore.kernel_constants`); the solver
+:mod:`tricontact.sim.kernel` (its constants from :meth:`TrigCore.kernel_constants`); the solver
 that runs it, :class:`tricontact.sim.integrators.trig.ConstrainedTrig`.
 """
 from __future__ import annotations
@@ -19,8 +19,6 @@ import numpy as np
 
 from ..bodies.drive import prescribed_drive
 from ..bodies.surface_points import sine_tables
-from ..bodies.truss import kernel_table
-from ..bodies.fe_plate import NodalPlateModes
 from ..scenes.methods import TRANSVERSE_BASES
 from ..dynamics.inertial import feet_b2, layout_of
 from ..model import Model
@@ -67,7 +65,7 @@ ROTATION_TOL = 1e-17
 #: A step turning the cart by more than this (rad) is a diverging iteration (the cart turns
 #: by milliradians per step at the steps this method is stable for).
 ROTATION_MAX_ANGLE = 1.0
-#: The works a step integrates (:func:`tricontact.sim.integrators.trig_kernel.forces._substep_work`): the drive's, the damping's dissipation, the base's,
+#: The works a step integrates (:func:`tricontact.sim.kernel.forces._substep_work`): the drive's, the damping's dissipation, the base's,
 #: the ``[load]``'s.
 N_WORKS = 4
 #: A last step shorter than this fraction of dt is merged into the one before it.
@@ -75,7 +73,7 @@ DT_SNAP = 1e-9
 #: Yoshida's triple jump: substeps g1 h, g2 h, g1 h give order 4 from a symmetric order-2 step.
 _G1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 #: The prescribed drive's row (``xi1 = s_ref(t)``, a rheonomic constraint on foot A's material x): the sixth
-#: row when the model has one (:attr:`TrigCore.nr`), after the five of :func:`tricontact.sim.integrators.trig_kernel.common._row_foot`.
+#: row when the model has one (:attr:`TrigCore.nr`), after the five of :func:`tricontact.sim.kernel.common._row_foot`.
 DRIVE_ROW = 5
 TRIPLE_JUMP = (_G1, 1.0 - 2.0 * _G1, _G1)
 #: Kahan and Li's s9odr6a: nine symmetric substeps of order 6 (Math. Comp. 66, 1997, Table 3).
@@ -184,15 +182,10 @@ class TrigCore:
         self.model = model
         basis = model.basis
         plate = getattr(basis, "plate", basis)   # a flexible cart's modes come after the plate's (WithCartModes)
-        #: The analytic plate's :class:`tricontact.sim.bodies.surface_points.SineTables` (the kernel evaluates its
-        #: modes from them), or None.
-        self.tables = sine_tables(basis)
         #: Whether the modes are transverse (``u = psi e3``: the feet's x, y are their material points);
         #: otherwise (the truss, a mode file with in-plane components) a foot's material point solves
-        #: ``P + u_xy(P) eta = F_xy`` (:func:`tricontact.sim.integrators.trig_kernel.points._material`).
+        #: ``P + u_xy(P) eta = F_xy`` (:func:`tricontact.sim.kernel.points._material`).
         self.transverse = model.scene.plate.basis in TRANSVERSE_BASES and not getattr(plate, "in_plane", False)
-        #: Nodal BFS modes (an FE plate, a mode file; :class:`tricontact.sim.bodies.fe_plate.NodalPlateModes`).
-        self.nodal = isinstance(plate, NodalPlateModes)
         self.basis = basis
         #: A flexible cart in its mean axes (:func:`tricontact.sim.bodies.flexible_cart.mean_axes`): its free-free
         #: modes' displacements at the feet (3, 3, NM), b2, zero in the plate's columns, or None (a rigid cart).
@@ -207,7 +200,8 @@ class TrigCore:
         self.xi_from_configuration = not self.transverse or self.foot_modes is not None
         #: The modes' amplitudes the contacts see (the trig filter scales them): the sine tables' (the cart's
         #: columns 0), else 1 (mode shapes as the basis gives them).
-        self.amp = 1.0 if self.tables is None else self.tables.amp.copy()
+        tables = sine_tables(basis)
+        self.amp = 1.0 if tables is None else tables.amp.copy()
         self.Omega = np.sqrt(model.omega2)
         self.omega2 = model.omega2
         #: Modal damping 2 zeta Omega (NM,) 1/s, or None (the truss's ``damping_ratio``: exact in the step).
@@ -217,11 +211,11 @@ class TrigCore:
         self.prescribed = prescribed_drive(model)
         #: The MT's PD drive (:class:`tricontact.sim.bodies.drive.Controller`) or None: its force at the
         #: steps' ends joins the contact forces' linear-in-time interpolation
-        #: (:func:`tricontact.sim.integrators.trig_kernel.forces._drive_force`).
+        #: (:func:`tricontact.sim.kernel.forces._drive_force`).
         self.controller = None if self.prescribed is not None else model.controller
         #: The drive's reference profile (PD or prescribed), or None.
         self.profile = None if model.controller is None else model.controller.profile
-        #: The constraint rows: the five of :func:`tricontact.sim.integrators.trig_kernel.common._row_foot`, and the prescribed drive's.
+        #: The constraint rows: the five of :func:`tricontact.sim.kernel.common._row_foot`, and the prescribed drive's.
         self.nr = 6 if self.prescribed is not None else 5
         #: The ``[load]``'s constant generalised force (6 + NM,) on ``[x, rotation, eta]``, or None: the cart's
         #: ``F + m g`` at its mass centre (no moment), the plate's self-weight on the modes.
@@ -230,7 +224,7 @@ class TrigCore:
             self.load = np.concatenate([model.load.force + model.mass * model.load.gravity, np.zeros(3),
                                         model.load.modal])
         #: The moving base (:class:`tricontact.sim.bodies.base_motion.MovingBase`) or None: its fictitious forces
-        #: (:func:`tricontact.sim.integrators.trig_kernel.forces._base_force`) join the applied forces of the state with the drive's.
+        #: (:func:`tricontact.sim.kernel.forces._base_force`) join the applied forces of the state with the drive's.
         self.base = model.base
         self.m = model.mass
         self.Ib = model.inertia
@@ -282,7 +276,7 @@ class TrigCore:
 
 class KernelConstants(NamedTuple):
     """A :class:`TrigCore`'s constants for one kernel module (:meth:`TrigCore.kernel_constants`)."""
-    #: The kernel's :class:`~tricontact.sim.integrators.trig_kernel.System` (its material solves carry over steps).
+    #: The kernel's :class:`~tricontact.sim.kernel.System` (its material solves carry over steps).
     system: tuple
     #: Substep length h (s) -> the kernel's weight rows (8, NM) of :meth:`TrigCore.weights`.
     weights: dict
@@ -300,34 +294,9 @@ def _kernel_constants(kernel, c: TrigCore) -> KernelConstants:
     basis, nm = c.model.basis, c.nm
     ncol = 6 + nm
     amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
-    z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
-    sines = kernel.Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1)))
-    nodal = kernel.Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
-                         np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4)))
-    truss = kernel.Truss(np.zeros((1, 6)), zi, z)
-    tb = c.tables
-    if tb is not None:      # the analytic plate's harmonics
-        kind = kernel.KIND_SINES
-        sines = kernel.Sines(f(tb.hx, dtype=float), f(tb.hy, dtype=float), f(tb.ii, dtype=np.int64),
-                             f(tb.kk, dtype=np.int64), f(tb.kx, dtype=float), f(tb.ky, dtype=float),
-                             np.empty((4, 3, max(tb.hx.size, tb.hy.size))))
-    elif c.nodal:           # nodal BFS modes (a flexible cart's columns zero: they do not move the plate)
-        kind = kernel.KIND_NODAL
-        plate = getattr(basis, "plate", basis)
-
-        def cart_padded(a):
-            return f(np.concatenate([a, np.zeros(a.shape[:-1] + (c.n_cart,))], axis=-1), dtype=float)
-        membrane = (np.zeros((1, 2, 4, 1)) if plate.in_plane_dofs is None else cart_padded(plate.in_plane_dofs))
-        nodal = kernel.Nodal(f(plate.xs, dtype=float), f(plate.ys, dtype=float), f(plate.cell, dtype=np.int64),
-                             f(plate.elements, dtype=np.int64), cart_padded(plate.mode_dofs), membrane,
-                             np.empty((4, 4)))
-    else:                   # the truss (tricontact.sim.bodies.truss.CantileverTruss)
-        kind = kernel.KIND_TRUSS
-        tb, fam = kernel_table(basis)
-        truss = kernel.Truss(f(tb), f(fam, dtype=np.int64), np.array([0.5 * basis.length_y, basis.axis_depth]))
     cart_feet = np.zeros((3, 3, nm)) if c.foot_modes is None else f(c.foot_modes, dtype=float)
-    body = kernel.Body(kind, not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart),
-                       cart_feet, sines, nodal, truss)
+    body = kernel.Body(not c.transverse, f(c.s, dtype=float), float(c.yr), amp, bool(c.planar), int(c.n_cart),
+                       cart_feet, kernel.surface_of(basis.kernel_table()))
 
     new_material = getattr(kernel.new_material, "py_func", kernel.new_material)   # its Python source, not a call
     d = c.controller
@@ -352,7 +321,7 @@ def _writable(a, dtype=float) -> np.ndarray:
 
 
 def _base_constants(kernel, core):
-    """The moving base's :class:`~tricontact.sim.integrators.trig_kernel.Base` of a :class:`TrigCore` (placeholders
+    """The moving base's :class:`~tricontact.sim.kernel.Base` of a :class:`TrigCore` (placeholders
     and ``on`` False without one)."""
     f, nm = _writable, core.nm
     moments = np.zeros((5, 3))

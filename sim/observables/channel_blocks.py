@@ -152,7 +152,7 @@ def _base_arrays(bstate):
 
 def _base_forces(model, bstate, x, R, v, w_s, eta, eta_d) -> np.ndarray:
     """The moving base's fictitious generalised forces (K, 6 + NM) of a block of states
-    (:func:`tricontact.sim.integrators.trig_kernel.forces._base_force`, one state at a time there): the cart's
+    (:func:`tricontact.sim.kernel.forces._base_force`, one state at a time there): the cart's
     ``-m (a0 + alpha x x + omega x (omega x x) + 2 omega x v)``, the torque ``-(I (alpha + omega x w) + W x I W
     - w x I w)`` (``w = w_s`` the relative angular velocity, I = R I_b R^T, W = omega + w), the modes' ``-f``
     of :meth:`tricontact.sim.bodies.base_motion.PlateInertia.modal_inertial_force`."""

@@ -18,7 +18,7 @@ Channel meanings (all in the plate frame b1 = inertial frame):
   done on the system since t = 0 by all its sources, J: the drive's work less the damping's
   dissipation plus the load's work, plus the base's work with a moving base, by Gauss-Legendre quadrature of the
   power on the dense output (:class:`~tricontact.sim.observables.energy_balance.WorkSampler`), or, on a batched
-  trig run, along each step's own motion (``trig_kernel.forces._substep_work``); ``E(t) - E(0) = external_work(t)``, E the ``energy`` (with a
+  trig run, along each step's own motion (``kernel.forces._substep_work``); ``E(t) - E(0) = external_work(t)``, E the ``energy`` (with a
   moving base, ``energy_inertial``).  A moving base alone has no such column: its
   ``base_work`` is that work;
 * ``residual`` -- largest |component| of the nine position constraints Eq. 15-17

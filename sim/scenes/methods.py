@@ -29,7 +29,7 @@ TRIG_SAFE_FRACTION = 0.9
 FIXED_STEP = ("rk4", "midpoint", "trig", "trig4", "trig6")
 #: The constrained trigonometric methods (:mod:`tricontact.sim.integrators.trig`): they move the inertial formulation's state.
 TRIG_METHODS = ("trig", "trig4", "trig6")
-#: Values of ``solver.kernel`` (:mod:`tricontact.sim.integrators.trig_kernel`, the trigonometric methods' step):
+#: Values of ``solver.kernel`` (:mod:`tricontact.sim.kernel`, the trigonometric methods' step):
 #: ``numba`` compiled, waiting for a cold compile; ``auto`` the same (the web UI's steps run its plain source until
 #: the compiled one is loaded).  NUMBA_DISABLE_JIT=1 runs the step uncompiled, for debugging.
 KERNELS = ("auto", "numba")
@@ -118,7 +118,7 @@ def trig_applies(scene) -> bool:
 
 
 def trig_compiled(scene) -> bool:
-    """Whether the compiled kernel (:mod:`tricontact.sim.integrators.trig_kernel`) runs this scene's trig
+    """Whether the compiled kernel (:mod:`tricontact.sim.kernel`) runs this scene's trig
     steps: every scene trig applies to (the PD drive, a prescribed drive and the load on every basis), so
     ``auto`` weighs trig wherever trig models the scene."""
     return trig_applies(scene)

@@ -164,7 +164,7 @@ class SolverParams:
     max_steps: int = key(2_000_000, "-", "Most integrator steps of a run; beyond, it stops (LimitReached).")
     max_wall_time: float = key(3600.0, "s", "Most wall-clock time of a run; beyond, it stops (LimitReached).")
     kernel: str = key("auto", "-", "The step of trig, trig4 and trig6: auto or numba, both compiled "
-                      "(tricontact.sim.integrators.trig_kernel; auto's web-UI steps run its plain source until "
+                      "(tricontact.sim.kernel; auto's web-UI steps run its plain source until "
                       "the compiled one is loaded).")
     trig_filter: str = key("none", "-", "Contact filter of the trigonometric methods: none, or average (a mode with "
                            "dt Omega >= pi seen by its step mean).")

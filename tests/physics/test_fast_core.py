@@ -3,7 +3,7 @@
 The trigonometric step (:mod:`tricontact.sim.integrators.trig_core`) needs of a body only its point
 evaluation at the feet: the analytic plate's from sine tables, any other transverse basis (the FE
 plate, an imported mode file) from its own ``evaluate``; the compiled kernel evaluates the nodal
-BFS modes of both (:func:`tricontact.sim.integrators.trig_kernel.points._nodal_points`).  References are
+BFS modes of both (:func:`tricontact.sim.kernel.points._nodal_points`).  References are
 DOP853 runs of the eliminated formulation (the hinge chain, staged): two independent formulations
 agreeing.
 """

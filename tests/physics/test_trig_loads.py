@@ -119,7 +119,7 @@ def test_the_truss_takes_the_prescribed_row_with_its_modal_part():
 
 
 #: The PD drive on the analytic plate (A1 on the rail at (xi1, y_r), the plate's shapes there from the body's point
-#: evaluation, trig_kernel.points._shapes_at): its force against DOP853's, relative to its largest |value| (measured
+#: evaluation, kernel.points._shapes_at): its force against DOP853's, relative to its largest |value| (measured
 #: 3.2e-8 of 0.32 N at trig4 dt 0.05 s over 6 s; X, Y, Z, w_mid within 9e-11 m).
 PLATE_DRIVE_FORCE_REL = 1e-6
 

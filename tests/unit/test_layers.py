@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: Installed package name of each top-level folder (pyproject.toml's package-dir).
 FOLDERS = {"sim": "tricontact.sim", "app": "tricontact.app", "assets": "tricontact.assets"}
 #: sim's layers, bottom to top (sim/__init__.py's docstring describes each).
-SIM_LAYERS = ("core", "scenes", "bodies", "model", "contact", "dynamics", "observables", "integrators", "io",
+SIM_LAYERS = ("core", "kernel", "scenes", "bodies", "model", "contact", "dynamics", "observables", "integrators", "io",
               "runner", "sweep")
 #: What app may import of sim: the package's public names and the sweep layer's API.
 SIM_PUBLIC = ("tricontact.sim", "tricontact.sim.sweep")

@@ -1,10 +1,10 @@
-"""The trig / trig4 kernel's batches (tricontact.sim.integrators.trig_kernel) against its single steps.
+"""The trig / trig4 kernel's batches (tricontact.sim.kernel) against its single steps.
 
 ``ConstrainedTrig.advance_many`` must leave a solver where that many ``_step_impl`` calls would, write the right
 rows, stop at ``t_bound``, and stop *before* a step that would fail so that the next ``step()`` fails as it always
 does; the web UI's steps run the kernel's plain source until the compiled one is loaded.  The step's physics is
 checked against the general path in tests/physics/test_fast_core.py and test_trig*.py.  The first test in a
-process compiles the kernel when its cache (``sim/integrators/trig_kernel/__pycache__``) is cold.
+process compiles the kernel when its cache (``sim/kernel/__pycache__``) is cold.
 """
 import subprocess
 import sys
@@ -237,23 +237,24 @@ import numpy as np
 from tricontact.sim import build_model, load_scene, load_kernel_in_background
 from tricontact.sim.runner import Simulation
 from tricontact.sim.integrators import trig
+from tricontact.sim.kernel import loading
 m = build_model(load_scene("paper"))
 opts = dict(method="trig4", dt=0.1, formulation="inertial", stabilization="none")
 used = []
 run = trig.ConstrainedTrig._run_kernel
 trig.ConstrainedTrig._run_kernel = lambda self, kernel, *a: used.append(kernel.__name__) or run(self, kernel, *a)
-trig._BACKGROUND = "a load under way"
+loading.background = "a load under way"
 fast = Simulation(m, float("inf"), **opts).stepper
 fast.step()
 fast.step()
-assert used == [trig._plain_kernel().__name__] * 2 and used[0].endswith("_plain") and not trig._KERNEL_READY
-trig._BACKGROUND = None
+assert used == [loading.plain_copy().__name__] * 2 and used[0].endswith("_plain") and not loading.ready
+loading.background = None
 assert load_kernel_in_background(lambda text: None) and not load_kernel_in_background(lambda text: None)
-trig._BACKGROUND.join(600)
-assert trig._KERNEL_READY
+loading.background.join(600)
+assert loading.ready
 for _ in range(5):
     fast.step()
-assert used[-5:] == ["tricontact.sim.integrators.trig_kernel"] * 5      # five single compiled steps
+assert used[-5:] == ["tricontact.sim.kernel"] * 5      # five single compiled steps
 ref = Simulation(m, float("inf"), **opts).stepper
 for _ in range(7):
     ref.step()
@@ -266,7 +267,7 @@ def test_without_numba_the_kernel_runs_as_plain_python():
 import sys
 sys.modules["numba"] = None                      # numba's import now fails
 import numpy as np
-from tricontact.sim.integrators import trig_kernel
+from tricontact.sim import kernel as trig_kernel
 assert not trig_kernel.AVAILABLE and trig_kernel.IMPORT_ERROR
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.runner import Simulation
@@ -281,14 +282,14 @@ assert s.advance_many(20, 5, np.empty((4, y0.size))) == (10, 2, "t_bound")
 def test_the_kernel_cache_is_stamped_with_every_module_of_the_package(tmp_path):
     """A cached function holds the compiled code of what it calls in the package's other modules, so its cache's
     freshness is the whole package's: a copy of the package with one module edited no longer matches."""
-    from tricontact.sim.integrators.trig_kernel import common, step
+    from tricontact.sim.kernel import common, step
     if not common.AVAILABLE:
         pytest.skip("numba is not installed")
     assert step._advance._cache._impl.locator.get_source_stamp() == common._package_stamp()
     run_python(f"""
 import shutil, sys
 from pathlib import Path
-from tricontact.sim.integrators.trig_kernel import common
+from tricontact.sim.kernel import common
 copy = Path({str(tmp_path)!r}) / "kernel_copy"
 shutil.copytree(Path(common.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
 sys.path.insert(0, str(copy.parent))
@@ -303,7 +304,7 @@ def test_the_kernel_compiles_at_its_level_and_leaves_numba_s_own():
     """An entry's compile runs at ``KERNEL_OPT`` and puts numba's optimisation level back afterwards, also when the
     compile raises (a user's own numba code compiles at the level it chose)."""
     numba = pytest.importorskip("numba")
-    from tricontact.sim.integrators.trig_kernel import common
+    from tricontact.sim.kernel import common
 
     before = numba.config.OPT
     seen = []
@@ -325,7 +326,7 @@ def test_the_kernel_compiles_at_its_level_and_leaves_numba_s_own():
 def test_a_kernel_level_out_of_range_is_refused_by_name(monkeypatch, text):
     """``TRICONTACT_KERNEL_OPT`` other than 1, 2, 3 is refused with the variable's name and value (level 0 leaves
     code numba cannot cache)."""
-    from tricontact.sim.integrators.trig_kernel import common
+    from tricontact.sim.kernel import common
 
     monkeypatch.setenv("TRICONTACT_KERNEL_OPT", text)
     with pytest.raises(ValueError, match=f"TRICONTACT_KERNEL_OPT = {text!r}"):
@@ -338,9 +339,9 @@ def test_the_kernel_level_is_part_of_the_cache_stamp():
     """A cache compiled at one level is not loaded at another: ``TRICONTACT_KERNEL_OPT`` enters the stamp."""
     import os
 
-    from tricontact.sim.integrators.trig_kernel import common
+    from tricontact.sim.kernel import common
 
-    code = "from tricontact.sim.integrators.trig_kernel import common; print(common._package_stamp())"
+    code = "from tricontact.sim.kernel import common; print(common._package_stamp())"
     stamps = {level: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                                     env=dict(os.environ, TRICONTACT_KERNEL_OPT=level)).stdout.strip()
               for level in {"1", "2", str(common.KERNEL_OPT)}}

@@ -121,17 +121,17 @@ def _nodal_points(nodal, P, n_points, U, UX, UY):
 
 
 @_jit
-def _shapes_at(body, P, n_points, U, UX, UY):
-    """The body's point evaluation by ``body.kind``: the mode shapes and their x- and y-slopes at the material
-    points ``P[:n_points]`` (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM), per unit of ``body.amp``.  A new body
-    kind adds one branch here."""
-    if body.kind == KIND_SINES:
-        _sines_points(body.sines, P, n_points, U, UX, UY)
-    elif body.kind == KIND_NODAL:
-        _nodal_points(body.nodal, P, n_points, U, UX, UY)
+def _shapes_at(surface, P, n_points, U, UX, UY):
+    """The body's point evaluation by ``surface.kind`` (a :class:`~tricontact.sim.kernel.common.Surface`): the
+    mode shapes and their x- and y-slopes at the material points ``P[:n_points]`` (K, 2) m into ``U``, ``UX``,
+    ``UY`` (K, 3, NM), per unit of the body's ``amp``.  A new body kind adds one branch here."""
+    if surface.kind == KIND_SINES:
+        _sines_points(surface.sines, P, n_points, U, UX, UY)
+    elif surface.kind == KIND_NODAL:
+        _nodal_points(surface.nodal, P, n_points, U, UX, UY)
     else:
         for k in range(n_points):
-            _truss_point(body.truss, P[k, 0], P[k, 1], k, U, UX, UY)
+            _truss_point(surface.truss, P[k, 0], P[k, 1], k, U, UX, UY)
 
 
 # ---------------------------------------------------------------------------- the rows (Eq. 15-17)
@@ -169,7 +169,7 @@ def _material(F, eta, body, tol, lim, mat):
     for n in range(nm):
         ae[n] = body.amp[n] * eta[n]
     for _ in range(lim.material):
-        _shapes_at(body, P, P.shape[0], U, UX, UY)
+        _shapes_at(body.surface, P, P.shape[0], U, UX, UY)
         big = 0.0
         for k in range(3):
             for i in range(2):
@@ -241,7 +241,7 @@ def _transverse_rows(F, eta, body, prescribed, mat, g, G):
     prescribed drive's ``xi1 = F_A.x`` along e_x (an identity row without one)."""
     amp, nm = body.amp, eta.size
     U, UX, UY = mat.U, mat.UX, mat.UY
-    _shapes_at(body, F, F.shape[0], U, UX, UY)
+    _shapes_at(body.surface, F, F.shape[0], U, UX, UY)
     for k in range(3):
         row = _SURFACE + k
         psi = G[row, 6:]

@@ -17,18 +17,19 @@ four modules, each importing only those before it:
 The phi-function weights of each substep length (``trig_core._Weights``) and the step ends come from Python.
 Compiled with ``nogil``, ``error_model="numpy"`` (a zero pivot or the square root of a negative number gives inf
 or nan, which Newton's finiteness check turns into a clean failure), no ``fastmath``, and cached (numba's cache,
-in ``sim/integrators/trig_kernel/__pycache__``; ``NUMBA_CACHE_DIR`` moves it) under a stamp of the whole package,
+in ``sim/kernel/__pycache__``; ``NUMBA_CACHE_DIR`` moves it) under a stamp of the whole package,
 so that editing any of its modules recompiles what depends on it.  The same functions run uncompiled under
 ``NUMBA_DISABLE_JIT=1``, without numba, and as the web UI's plain copy while the compiled kernel loads
-(:func:`tricontact.sim.integrators.trig._plain_kernel`, ``PLAIN``).  Tolerances are passed in, not read as globals
+(:func:`tricontact.sim.kernel.loading.plain_copy`, ``PLAIN``).  Tolerances are passed in, not read as globals
 (numba freezes a global at compile time); the package imports nothing of the project.
 """
 from .common import (AVAILABLE, IMPORT_ERROR, KIND_NODAL, KIND_SINES, KIND_TRUSS, LAYOUT, LEFT_PLATE, NEWTON,
                      NON_FINITE, OK, REASONS, WEIGHT_NAMES, Base, BaseLaw, Body, Buffers, Carry, Control, Limits,
-                     Material, Nodal, Records, Schedule, Sines, State, System, Tolerances, Truss)
+                     Material, Nodal, Records, Schedule, Sines, State, Surface, System, Tolerances, Truss,
+                     surface_of)
 from .step import _advance, at_states, new_material
 
 __all__ = ["AVAILABLE", "IMPORT_ERROR", "KIND_NODAL", "KIND_SINES", "KIND_TRUSS", "LAYOUT", "LEFT_PLATE", "NEWTON",
            "NON_FINITE", "OK", "REASONS", "WEIGHT_NAMES", "Base", "BaseLaw", "Body", "Buffers", "Carry", "Control",
-           "Limits", "Material", "Nodal", "Records", "Schedule", "Sines", "State", "System", "Tolerances", "Truss",
-           "_advance", "at_states", "new_material"]
+           "Limits", "Material", "Nodal", "Records", "Schedule", "Sines", "State", "Surface", "System", "Tolerances",
+           "Truss", "surface_of", "_advance", "at_states", "new_material"]

@@ -23,7 +23,7 @@ else:
 
 #: numba imports (else the functions below stay plain Python).
 AVAILABLE: bool = numba is not None
-#: The uncompiled copy of the package (:func:`tricontact.sim.integrators.trig._plain_kernel` sets its ``PLAIN``).
+#: The uncompiled copy of the package (:func:`tricontact.sim.kernel.loading.plain_copy` sets its ``PLAIN``).
 PLAIN: bool = bool(getattr(sys.modules.get(__package__ or ""), "PLAIN", False))
 
 
@@ -146,13 +146,14 @@ Nodal = namedtuple("Nodal", ("xs", "ys", "cell", "elements", "dofs", "in_plane",
 #: The truss's modes: ``tb`` (NM, 6) (:data:`_TB_B` ...), family ``fam`` (NM,), ``geo`` (2,) m: the face's half
 #: width and the axis depth.
 Truss = namedtuple("Truss", ("tb", "fam", "geo"))
-#: The body and the cart: ``kind`` (:data:`KIND_SINES` ...), whether its modes move the face ``in_plane`` (the
-#: truss, a mode file's in-plane components: material points, every row with a modal part), the feet ``s`` (3, 3)
-#: m in b2 from the mass centre, the rails' ``yr`` m, the modes' scale ``amp`` (NM,), planar contact, a flexible
-#: cart's ``n_cart`` modes (the last of the NM) with shapes at the feet ``cps`` (3, 3, NM) in b2, and the kind's
-#: tables (placeholders of size 1 for the other kinds).
-Body = namedtuple("Body", ("kind", "in_plane", "s", "yr", "amp", "planar", "n_cart", "cps", "sines", "nodal",
-                           "truss"))
+#: A body's point evaluation as :func:`tricontact.sim.kernel.points._shapes_at` reads it: its ``kind``
+#: (:data:`KIND_SINES` ...) and the kind's tables (:func:`surface_of`: placeholders of size 1 for the others).
+Surface = namedtuple("Surface", ("kind", "sines", "nodal", "truss"))
+#: The body and the cart: whether the body's modes move its face ``in_plane`` (the truss, a mode file's in-plane
+#: components: material points, every row with a modal part), the feet ``s`` (3, 3) m in b2 from the mass
+#: centre, the rails' ``yr`` m, the modes' scale ``amp`` (NM,), planar contact, a flexible cart's ``n_cart``
+#: modes (the last of the NM) with shapes at the feet ``cps`` (3, 3, NM) in b2, and the body's :class:`Surface`.
+Body = namedtuple("Body", ("in_plane", "s", "yr", "amp", "planar", "n_cart", "cps", "surface"))
 #: A material-point solve (:func:`_material`) and the shapes at K = 3 points: ``P`` (3, 2) m, the feet and modes
 #: of the last solve ``F_last`` (3, 3), ``eta_last`` (NM,), ``has`` (1,), the tangents ``A`` (3, 2, 2), shapes
 #: and slopes ``U``, ``UX``, ``UY`` (3, 3, NM), ``ae = amp eta`` (NM,), residual ``res`` (3, 2).
@@ -200,6 +201,23 @@ Node = namedtuple("Node", ("lever", "q", "f", "fd", "ref", "refs", "bt"))
 #: A batch's work arrays (:func:`_buffers`), in groups so that a stage takes only its own.
 Buffers = namedtuple("Buffers", ("flow", "forces", "newton", "node"))
 
+def surface_of(table) -> Surface:
+    """The :class:`Surface` of a body kind's table (a :class:`Sines`, :class:`Nodal` or :class:`Truss`, which a
+    body's module builds: its ``kernel_table``), the other kinds' tables placeholders of size 1 (one signature of
+    the kernel for every body)."""
+    z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
+    tables = dict(sines=Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1))),
+                  nodal=Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
+                              np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4))),
+                  truss=Truss(np.zeros((1, 6)), zi, z))
+    kinds = {"Sines": ("sines", KIND_SINES), "Nodal": ("nodal", KIND_NODAL), "Truss": ("truss", KIND_TRUSS)}
+    name, kind = kinds.get(type(table).__name__, (None, None))       # by name: the plain copy's too
+    if name is None:
+        raise TypeError(f"surface_of: {type(table).__name__} is not a body kind's table (Sines, Nodal or Truss)")
+    tables[name] = table
+    return Surface(kind, **tables)
+
+
 #: Why :func:`_advance` stopped: index into :data:`REASONS` (``advance_many``'s reason strings).
 OK, NEWTON, NON_FINITE, LEFT_PLATE = 0, 1, 2, 3
 REASONS = ("", "newton", "non-finite", "left plate")
@@ -212,7 +230,7 @@ _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
 #: Rows of the base frame ``Base.frame`` (5, 3) of :func:`_base_state`: a0, omega, alpha, v0 (b1), scratch.
 _BS_A0, _BS_OM, _BS_AL, _BS_V0, _BS_TMP = 0, 1, 2, 3, 4
-#: A truss mode's row of ``tb`` (:func:`tricontact.sim.bodies.truss.kernel_table`): the beam wavenumber b 1/m,
+#: A truss mode's row of ``tb`` (:meth:`tricontact.sim.bodies.truss.CantileverTruss.kernel_table`): the beam wavenumber b 1/m,
 #: sigma, the numerator and denominator of ``A e^z = N e^(z - bL) / D``, b L, the mass normalisation (torsion: k
 #: 1/m, 0, 0, 0, 0, its normalisation).
 _TB_B, _TB_SIGMA, _TB_NUM, _TB_DEN, _TB_BL, _TB_NORM = 0, 1, 2, 3, 4, 5
