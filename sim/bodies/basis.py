@@ -134,6 +134,9 @@ class SimplySupportedPlate:
         Half-wave numbers along x and y, in mode order.
     """
 
+    #: The modes move the plate along its normal only (``u = psi e3``).
+    in_plane = False
+
     def __init__(self, length_x, length_y, thickness, density, youngs_modulus, poisson_ratio, modes):
         self.length_x = float(length_x)
         self.length_y = float(length_y)

@@ -447,7 +447,7 @@ class NodalPlateModes:
             return _writable(np.concatenate([a, np.zeros(a.shape[:-1] + (n_cart,))], axis=-1))
         in_plane = np.zeros((1, 2, 4, 1)) if self.in_plane_dofs is None else padded(self.in_plane_dofs)
         return Nodal(_writable(self.xs), _writable(self.ys), _writable(self.cell, np.int64),
-                     _writable(self.elements, np.int64), padded(self.mode_dofs), in_plane, np.empty((4, 4)))
+                     _writable(self.elements, np.int64), padded(self.mode_dofs), in_plane, np.empty((6, 4)))
 
     def evaluate(self, x, y) -> ModalSample:
         """Modes and derivatives at material points ``(x[j], y[j])`` (m); arrays (P, 3, NM).

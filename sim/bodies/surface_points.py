@@ -5,7 +5,9 @@
 :data:`DERIVATIVES` of the displacement field ``u = U e`` (paper Eq. 11) for modal amplitudes ``e`` (K, NM).
 The analytic plate (paper Eq. 27) is evaluated from sine tables (:class:`SineTables`: the sines of its I + K
 harmonics, gathered per mode, transverse only); any other basis (an FE plate, a mode file, the truss) through its
-own ``evaluate``.  A flexible cart's modes are columns after the plate's that move no point of it.
+own ``evaluate``: the general runs' evaluation.  A trig run's goes through the compiled step's own
+(:func:`kernel_points`), so that its steps and its channels share one point evaluation per body kind.  A flexible
+cart's modes are columns after the plate's that move no point of it.
 """
 from __future__ import annotations
 
@@ -78,24 +80,50 @@ class SinePoints:
 
 
 class EvaluatedPoints:
-    """Any basis at the points ``P`` (K, 3, 2) m through its own point evaluation (``basis.evaluate``, every
-    displacement component): ``U`` and ``at`` (module docstring)."""
+    """A body at the points ``P`` (K, 3, 2) m from arrays of its modes there, per derivative of
+    :data:`DERIVATIVES` (K, 3, 3, NM) each, times the modes' scale ``amp`` (NM,): ``U`` and ``at`` (module
+    docstring); of a ``transverse`` body (``u = psi e3``) only the normal components are summed.  Any basis through
+    its own point evaluation (``basis.evaluate``, every displacement component: :meth:`of_basis`), or the compiled
+    step's (:func:`kernel_points`)."""
 
-    def __init__(self, basis, P: np.ndarray):
+    def __init__(self, arrays: dict, amp: np.ndarray | float = 1.0, transverse: bool = False):
+        self._d = {d: a[:, :, 2] for d, a in arrays.items()} if transverse else arrays
+        self._amp, self._transverse = amp, transverse
+        self.U = _normal(self._d["u"] * amp) if transverse else arrays["u"] * amp
+
+    @classmethod
+    def of_basis(cls, basis, P: np.ndarray) -> "EvaluatedPoints":
         K = P.shape[0]
         smp = basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
-        self._d = {d: a.reshape(K, 3, 3, -1)
-                   for d, a in zip(DERIVATIVES, (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy))}
-        self.U = self._d["u"]
+        return cls({d: a.reshape(K, 3, 3, -1)
+                    for d, a in zip(DERIVATIVES, (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy))},
+                   transverse=getattr(basis, "in_plane", None) is False)
 
     def at(self, d: str, e: np.ndarray) -> np.ndarray:
-        return np.einsum("kpcn,kn->kpc", self._d[d], e)
+        if self._transverse:
+            return _normal(np.einsum("kpn,kn->kp", self._d[d], self._amp * e))
+        return np.einsum("kpcn,kn->kpc", self._d[d], self._amp * e)
+
+
+def kernel_points(points_at, surface, amp: np.ndarray, P: np.ndarray, transverse: bool) -> EvaluatedPoints:
+    """The body at the points ``P`` (K, 3, 2) m through the compiled step's own point evaluation: ``points_at``
+    (:func:`tricontact.sim.kernel.points.points_at`, compiled or its plain copy) of the body's ``surface``
+    (:class:`tricontact.sim.kernel.Surface`: the tables of its ``kernel_table``), whose shapes are per unit of
+    ``amp`` (NM,); ``transverse``: the body's modes move its face along its normal only."""
+    K, nm = P.shape[0], amp.size
+    n = 3 * K
+    blank = np.empty if transverse else np.zeros     # (a transverse body's in-plane components are never read)
+    U, UX, UY = blank((3, n, 3, nm))
+    C = blank((n, 3, 3, nm))
+    points_at(surface, np.ascontiguousarray(P, dtype=float).reshape(n, 2), U, UX, UY, C)
+    arrays = (U, UX, UY, C[:, 0], C[:, 1], C[:, 2])
+    return EvaluatedPoints({d: a.reshape(K, 3, 3, nm) for d, a in zip(DERIVATIVES, arrays)}, amp, transverse)
 
 
 def body_points(basis, P: np.ndarray) -> SinePoints | EvaluatedPoints:
     """The body's modes at the points ``P`` (K, 3, 2) m: its kind's point evaluation (module docstring)."""
     tables = sine_tables(basis)
-    return EvaluatedPoints(basis, P) if tables is None else SinePoints(tables, P)
+    return EvaluatedPoints.of_basis(basis, P) if tables is None else SinePoints(tables, P)
 
 
 def _sines(tables: SineTables, P: np.ndarray):

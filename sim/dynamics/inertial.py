@@ -156,13 +156,17 @@ def contact_material(model: Model, xi: np.ndarray) -> np.ndarray:
     return P
 
 
-def contact_block(model: Model, x: np.ndarray, R: np.ndarray, eta: np.ndarray, xi: np.ndarray) -> ContactBlock:
-    """:class:`ContactBlock` of K configurations: ``x`` (K, 3) m, ``R`` (K, 3, 3), ``eta`` (K, NM), ``xi`` (K, n_xi) m."""
+def contact_block(model: Model, x: np.ndarray, R: np.ndarray, eta: np.ndarray, xi: np.ndarray,
+                  points=None) -> ContactBlock:
+    """:class:`ContactBlock` of K configurations: ``x`` (K, 3) m, ``R`` (K, 3, 3), ``eta`` (K, NM), ``xi`` (K, n_xi) m;
+    the body's modes at the material points from ``points(P)`` (the trig runs': the compiled step's own evaluation,
+    :meth:`tricontact.sim.integrators.trig.TrigInertial.points`), by default its kind's numpy evaluation
+    (:func:`tricontact.sim.bodies.surface_points.body_points`)."""
     K, nm, n_xi = len(x), model.n_modes, xi.shape[1]
     s = np.broadcast_to(feet_b2(model, eta), (K, 3, 3))
     feet = x[:, None, :] + np.einsum("kij,kpj->kpi", R, s)
     P = contact_material(model, xi)
-    body = body_points(model.basis, P)
+    body = body_points(model.basis, P) if points is None else points(P)
     S = body.at("u", eta)                                      # Eq. 11
     S[..., :2] += P
     tx, ty = body.at("x", eta), body.at("y", eta)

@@ -20,6 +20,8 @@ from .formulations import Inertial
 from ..dynamics.inertial import layout_of, quat_rate
 from ..model import Model
 from ..core.rotations import cross, quat_matrices
+from ..bodies.surface_points import kernel_points
+from ..observables.channel_blocks import channel_outputs, channel_rows
 from ..observables.channels import channel_names
 
 
@@ -412,9 +414,11 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
         print("tricontact: compiling the trig kernel with numba (once per install, about a minute; "
               "cached for later runs) ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
-    # Both entries at once, whatever the first call needs: a later first sample (at_states) compiles nothing.
-    kernel.at_states(solver.core.kernel_constants(kernel).system, np.zeros((0, solver.y.size)), np.zeros((0, 3)),
-                     np.zeros(0))
+    # Every entry at once, whatever the first call needs: a later first sample (at_states) or output row
+    # (points_at) compiles nothing.
+    system, nm = solver.core.kernel_constants(kernel).system, solver.core.nm
+    kernel.at_states(system, np.zeros((0, solver.y.size)), np.zeros((0, 3)), np.zeros(0))
+    kernel.points_at(system.body.surface, np.zeros((0, 2)), *np.zeros((3, 0, 3, nm)), np.zeros((0, 3, 3, nm)))
     result = solver._run_kernel(kernel, n_steps, record_every, out, *records)
     took = time.perf_counter() - t0
     loading.ready = True
@@ -424,10 +428,12 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
 
 
 def _kernel_cached(kernel) -> bool:
-    """Whether numba's cache on disk holds both entries of the compiled package ``kernel`` (``_advance``,
-    ``at_states``: each is cached apart); True where numba's internals differ (nothing said beforehand)."""
+    """Whether numba's cache on disk holds every entry of the compiled package ``kernel`` (``_advance``,
+    ``at_states``, ``points_at``: each is cached apart); True where numba's internals differ (nothing said
+    beforehand)."""
     try:
-        return all(Path(f._cache._cache_file._index_path).exists() for f in (kernel._advance, kernel.at_states))
+        return all(Path(f._cache._cache_file._index_path).exists()
+                   for f in (kernel._advance, kernel.at_states, kernel.points_at))
     except AttributeError:
         return True
 
@@ -600,6 +606,22 @@ class TrigInertial(Inertial):
     def __init__(self, model: Model):
         check_trig_model(model)
         self._core = TrigCore(model)
+
+    def points(self, P: np.ndarray):
+        """The body's modes at the material points ``P`` (K, 3, 2) m through the step's own point evaluation
+        (:func:`tricontact.sim.bodies.surface_points.kernel_points`: the kernel's ``points_at``, compiled, or its
+        plain copy while a background compile is under way), with their curvatures for the acceleration rows."""
+        from ..kernel import loading
+        kernel = loading.for_now()
+        body = self._core.kernel_constants(kernel).system.body
+        return kernel_points(kernel.points_at, body.surface, body.amp, P, not body.in_plane)
+
+    def outputs(self, model, y, t=np.nan):
+        return channel_outputs(model, y, t, self.points)
+
+    def output_rows(self, model, times, states):
+        """:meth:`Inertial.output_rows` through the step's own point evaluation (:meth:`points`)."""
+        return channel_rows(model, times, states, self.points)
 
     def power_terms(self, model, y, t):
         """``(P_base, P_drive, P_damping, P_load)`` (4,) W at an inertial state y at time t (s): :meth:`power_rows`

@@ -6,8 +6,8 @@ four modules, each importing only those before it:
 * :mod:`.common`: the constants and work arrays as NamedTuples (:class:`System`, built once per solver by
   :meth:`tricontact.sim.integrators.trig.ConstrainedTrig.advance_many`; :class:`State`, :class:`Buffers`, ...),
   :func:`_jit` and the 3-vector and rotation helpers;
-* :mod:`.points`: the body's point evaluation (``_shapes_at``, one entry per body kind) and the feet-on-surface
-  rows (``_rows``);
+* :mod:`.points`: the body's point evaluation (``_shapes_at``, one entry per body kind; ``points_at`` at any
+  points, with curvatures: the trig runs' output channels) and the feet-on-surface rows (``_rows``);
 * :mod:`.forces`: the applied forces (``_applied_force``: drive, moving base, load) and the work along a step
   (``_substep_work``);
 * :mod:`.step`: one step's Newton iteration over its closed-form updates (``_step``), a batch of steps
@@ -27,9 +27,10 @@ from .common import (AVAILABLE, IMPORT_ERROR, KIND_NODAL, KIND_SINES, KIND_TRUSS
                      NON_FINITE, OK, REASONS, WEIGHT_NAMES, Base, BaseLaw, Body, Buffers, Carry, Control, Limits,
                      Material, Nodal, Records, Schedule, Sines, State, Surface, System, Tolerances, Truss,
                      surface_of)
+from .points import points_at
 from .step import _advance, at_states, new_material
 
 __all__ = ["AVAILABLE", "IMPORT_ERROR", "KIND_NODAL", "KIND_SINES", "KIND_TRUSS", "LAYOUT", "LEFT_PLATE", "NEWTON",
            "NON_FINITE", "OK", "REASONS", "WEIGHT_NAMES", "Base", "BaseLaw", "Body", "Buffers", "Carry", "Control",
            "Limits", "Material", "Nodal", "Records", "Schedule", "Sines", "State", "Surface", "System", "Tolerances",
-           "Truss", "surface_of", "_advance", "at_states", "new_material"]
+           "Truss", "surface_of", "_advance", "at_states", "new_material", "points_at"]

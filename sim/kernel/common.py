@@ -141,7 +141,7 @@ Base = namedtuple("Base", ("on", "law", "A", "E", "K", "kmask", "Ib", "moments",
 Sines = namedtuple("Sines", ("hx", "hy", "ii", "kk", "kx", "ky", "tab"))
 #: Nodal BFS modes on a tensor grid ``xs`` (NX,), ``ys`` (NY,) m: ``cell`` (NX - 1, NY - 1) -> element,
 #: ``elements`` (E, 4) corners, ``dofs`` (N, 4, NM) nodal values of w, ``in_plane`` (N, 2, 4, NM) those of u_x,
-#: u_y (a placeholder (1, 2, 4, 1) for transverse modes); ``hv`` (4, 4) scratch.
+#: u_y (a placeholder (1, 2, 4, 1) for transverse modes); ``hv`` (6, 4) scratch.
 Nodal = namedtuple("Nodal", ("xs", "ys", "cell", "elements", "dofs", "in_plane", "hv"))
 #: The truss's modes: ``tb`` (NM, 6) (:data:`_TB_B` ...), family ``fam`` (NM,), ``geo`` (2,) m: the face's half
 #: width and the axis depth.
@@ -156,8 +156,9 @@ Surface = namedtuple("Surface", ("kind", "sines", "nodal", "truss"))
 Body = namedtuple("Body", ("in_plane", "s", "yr", "amp", "planar", "n_cart", "cps", "surface"))
 #: A material-point solve (:func:`_material`) and the shapes at K = 3 points: ``P`` (3, 2) m, the feet and modes
 #: of the last solve ``F_last`` (3, 3), ``eta_last`` (NM,), ``has`` (1,), the tangents ``A`` (3, 2, 2), shapes
-#: and slopes ``U``, ``UX``, ``UY`` (3, 3, NM), ``ae = amp eta`` (NM,), residual ``res`` (3, 2).
-Material = namedtuple("Material", ("P", "F_last", "eta_last", "has", "A", "U", "UX", "UY", "ae", "res"))
+#: and slopes ``U``, ``UX``, ``UY`` (3, 3, NM), the curvatures' placeholder ``C`` (0, 3, 3, NM: the step needs
+#: none), ``ae = amp eta`` (NM,), residual ``res`` (3, 2).
+Material = namedtuple("Material", ("P", "F_last", "eta_last", "has", "A", "U", "UX", "UY", "C", "ae", "res"))
 #: A solver's constants: cart mass ``m`` kg, ``Ib``, ``Ib_inv`` (3, 3), the :class:`Body`, the material solves of
 #: the rows and of the work, ``lay`` (8,) the flat state's offsets (:data:`LAYOUT`), the plate's ``length_x``,
 #: ``length_y`` m, :class:`Tolerances`, :class:`Limits`, :class:`Control`, :class:`Base`, the ``[load]``'s force
@@ -208,7 +209,7 @@ def surface_of(table) -> Surface:
     z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
     tables = dict(sines=Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1))),
                   nodal=Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
-                              np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((4, 4))),
+                              np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((6, 4))),
                   truss=Truss(np.zeros((1, 6)), zi, z))
     kinds = {"Sines": ("sines", KIND_SINES), "Nodal": ("nodal", KIND_NODAL), "Truss": ("truss", KIND_TRUSS)}
     name, kind = kinds.get(type(table).__name__, (None, None))       # by name: the plain copy's too

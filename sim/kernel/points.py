@@ -15,21 +15,24 @@ from .common import (_DRIVE_ROW, _jit, KIND_NODAL, KIND_SINES, _NR, _row_foot, _
 
 # ---------------------------------------------------------------------------- the body's point evaluation
 @_jit
-def _hermite(s, h, v, d):
-    """1-D cubic Hermite functions on [0, h] at local s: values ``v`` (4,) and x-derivatives ``d`` (4,)
-    (``tricontact.sim.bodies.fe_plate._hermite``: value and slope at node 0, then at node 1)."""
+def _hermite(s, h, v, d, dd):
+    """1-D cubic Hermite functions on [0, h] at local s: values ``v`` (4,), first and second x-derivatives ``d``,
+    ``dd`` (4,) (``tricontact.sim.bodies.fe_plate._hermite``: value and slope at node 0, then at node 1)."""
     s2 = s * s
     s3 = s2 * s
     v[0], v[1], v[2], v[3] = 1.0 - 3.0 * s2 + 2.0 * s3, h * (s - 2.0 * s2 + s3), 3.0 * s2 - 2.0 * s3, h * (s3 - s2)
     d[0], d[1] = (6.0 * s2 - 6.0 * s) / h, 1.0 - 4.0 * s + 3.0 * s2
     d[2], d[3] = (6.0 * s - 6.0 * s2) / h, 3.0 * s2 - 2.0 * s
+    dd[0], dd[1] = (12.0 * s - 6.0) / (h * h), (6.0 * s - 4.0) / h
+    dd[2], dd[3] = (6.0 - 12.0 * s) / (h * h), (6.0 * s - 2.0) / h
 
 
 @_jit
-def _truss_point(truss, x, y, k, U, UX, UY):
+def _truss_point(truss, x, y, k, U, UX, UY, C):
     """``tricontact.sim.bodies.truss.CantileverTruss.evaluate`` at the rail-face point (x, y) m into point k of
-    ``U``, ``UX``, ``UY`` (K, 3, NM): the mode displacements and their x- and y-derivatives per unit of ``amp``;
-    ``fam`` 0 bending z, 1 bending y, 2 torsion (the module's ``FAMILIES``)."""
+    ``U``, ``UX``, ``UY`` (K, 3, NM), and of ``C`` (K, 3, 3, NM: xx, xy, yy) where it has rows: the mode
+    displacements and their derivatives per unit of ``amp``; ``fam`` 0 bending z, 1 bending y, 2 torsion (the
+    module's ``FAMILIES``)."""
     tb, fam = truss.tb, truss.fam
     half, d = truss.geo[0], truss.geo[1]
     Y = y - half
@@ -38,7 +41,7 @@ def _truss_point(truss, x, y, k, U, UX, UY):
         z = b * x
         c, sn = math.cos(z), math.sin(z)
         if fam[n] == 2:                     # T_n = sin(k x) (cantilever_shape's torsion rows)
-            f, f1, f2 = norm * sn, norm * b * c, -norm * b * b * sn
+            f, f1, f2, f3 = norm * sn, norm * b * c, -norm * b * b * sn, -norm * b * b * b * c
         else:                               # cantilever_shape, without cancellation
             sigma = tb[n, _TB_SIGMA]
             aez = tb[n, _TB_NUM] * math.exp(z - tb[n, _TB_BL]) / tb[n, _TB_DEN]
@@ -46,29 +49,43 @@ def _truss_point(truss, x, y, k, U, UX, UY):
             f = norm * (aez + bez - c + sigma * sn)
             f1 = norm * (b * (aez - bez + sn + sigma * c))
             f2 = norm * (b * b * (aez + bez + c - sigma * sn))
+            f3 = norm * (b * b * b * (aez - bez - sn - sigma * c))
         for i in range(3):
             U[k, i, n] = 0.0
             UX[k, i, n] = 0.0
             UY[k, i, n] = 0.0
+        curvatures = C.shape[0] > k
+        if curvatures:
+            for j in range(3):
+                for i in range(3):
+                    C[k, j, i, n] = 0.0
         if fam[n] == 0:                     # bending z: u = (-d w', 0, w)
             U[k, 0, n], U[k, 2, n] = -d * f1, f
             UX[k, 0, n], UX[k, 2, n] = -d * f2, f1
+            if curvatures:
+                C[k, 0, 0, n], C[k, 0, 2, n] = -d * f3, f2
         elif fam[n] == 1:                   # bending y: u = (-Y v', v, 0)
             U[k, 0, n], U[k, 1, n] = -Y * f1, f
             UX[k, 0, n], UX[k, 1, n] = -Y * f2, f1
             UY[k, 0, n] = -f1
+            if curvatures:
+                C[k, 0, 0, n], C[k, 0, 1, n], C[k, 1, 0, n] = -Y * f3, f2, -f2
         else:                               # torsion: u = (0, -d theta, Y theta)
             U[k, 1, n], U[k, 2, n] = -d * f, Y * f
             UX[k, 1, n], UX[k, 2, n] = -d * f1, Y * f1
             UY[k, 2, n] = f
+            if curvatures:
+                C[k, 0, 1, n], C[k, 0, 2, n], C[k, 1, 2, n] = -d * f2, Y * f2, f1
 
 
 @_jit
-def _sines_points(sines, P, n_points, U, UX, UY):
+def _sines_points(sines, P, n_points, U, UX, UY, C):
     """The analytic plate's modes ``sin(kx x) sin(ky y)`` per unit amplitude at the points ``P[:n_points]`` (K, 2)
-    m into the z component of ``U``, ``UX``, ``UY`` (K, 3, NM) (the in-plane ones stay zero); the harmonics once
-    per point in ``tab[:, 0]``, gathered per mode by ``ii``, ``kk``."""
+    m into the z component of ``U``, ``UX``, ``UY`` (K, 3, NM), and of ``C`` (K, 3, 3, NM: xx, xy, yy) where it
+    has rows (the in-plane ones stay zero); the harmonics once per point in ``tab[:, 0]``, gathered per mode by
+    ``ii``, ``kk``."""
     hx, hy, ii, kk, kx, ky, tab = sines
+    curvatures = C.shape[0] >= n_points
     for k in range(n_points):
         for j in range(hx.size):
             tab[0, 0, j], tab[1, 0, j] = math.sin(P[k, 0] * hx[j]), math.cos(P[k, 0] * hx[j])
@@ -78,60 +95,86 @@ def _sines_points(sines, P, n_points, U, UX, UY):
             i, j = ii[n], kk[n]
             sx, cx, sy, cy = tab[0, 0, i], tab[1, 0, i], tab[2, 0, j], tab[3, 0, j]
             U[k, 2, n], UX[k, 2, n], UY[k, 2, n] = sx * sy, kx[n] * (cx * sy), ky[n] * (sx * cy)
+            if curvatures:
+                C[k, 0, 2, n], C[k, 1, 2, n] = -(kx[n] * kx[n]) * (sx * sy), (kx[n] * ky[n]) * (cx * cy)
+                C[k, 2, 2, n] = -(ky[n] * ky[n]) * (sx * sy)
 
 
 @_jit
-def _nodal_points(nodal, P, n_points, U, UX, UY):
+def _nodal_points(nodal, P, n_points, U, UX, UY, C):
     """Nodal BFS modes (``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``) at the points ``P[:n_points]``
-    (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM): the grid element holding each point, the Hermite products of its
-    local coordinates and the nodal values (w, w_x, w_y, w_xy per node) of w into the z component, and of u_x, u_y
-    into the others where the modes have them (``nodal.in_plane``; else those stay zero)."""
+    (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM), and ``C`` (K, 3, 3, NM: xx, xy, yy) where it has rows: the grid
+    element holding each point, the Hermite products of its local coordinates and the nodal values (w, w_x, w_y,
+    w_xy per node) of w into the z component, and of u_x, u_y into the others where the modes have them
+    (``nodal.in_plane``; else those stay zero); ``hv`` (6, 4) the Hermite rows of x (value, d, dd), then of y."""
     xs, ys, cell, elements, dofs, membrane, hv = nodal
     nm = dofs.shape[2]
     lo = 0 if membrane.shape[0] == dofs.shape[0] else 2     # the first component the modes have
+    curvatures = C.shape[0] >= n_points
     for k in range(n_points):
         x, y = P[k, 0], P[k, 1]
         i = min(max(np.searchsorted(xs, x, side="right") - 1, 0), xs.size - 2)
         j = min(max(np.searchsorted(ys, y, side="right") - 1, 0), ys.size - 2)
         hx, hy = xs[i + 1] - xs[i], ys[j + 1] - ys[j]
-        _hermite((x - xs[i]) / hx, hx, hv[0], hv[1])
-        _hermite((y - ys[j]) / hy, hy, hv[2], hv[3])
+        _hermite((x - xs[i]) / hx, hx, hv[0], hv[1], hv[2])
+        _hermite((y - ys[j]) / hy, hy, hv[3], hv[4], hv[5])
         e = cell[i, j]
         for c in range(lo, 3):
             for n in range(nm):
                 U[k, c, n] = UX[k, c, n] = UY[k, c, n] = 0.0
+                if curvatures:
+                    C[k, 0, c, n] = C[k, 1, c, n] = C[k, 2, c, n] = 0.0
         for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
             cx = 1 if (c == 1 or c == 2) else 0
             cy = 1 if c >= 2 else 0
             node = elements[e, c]
             for q in range(4):                  # dofs w, w_x, w_y, w_xy
                 ax, ay = 2 * cx + (q & 1), 2 * cy + (q >> 1)
-                nv, nx_, ny_ = hv[0, ax] * hv[2, ay], hv[1, ax] * hv[2, ay], hv[0, ax] * hv[3, ay]
+                nv, nx_, ny_ = hv[0, ax] * hv[3, ay], hv[1, ax] * hv[3, ay], hv[0, ax] * hv[4, ay]
+                nxx, nxy, nyy = hv[2, ax] * hv[3, ay], hv[1, ax] * hv[4, ay], hv[0, ax] * hv[5, ay]
                 for n in range(nm):
                     dn = dofs[node, q, n]
                     U[k, 2, n] += nv * dn
                     UX[k, 2, n] += nx_ * dn
                     UY[k, 2, n] += ny_ * dn
+                    if curvatures:
+                        C[k, 0, 2, n] += nxx * dn
+                        C[k, 1, 2, n] += nxy * dn
+                        C[k, 2, 2, n] += nyy * dn
                 for comp in range(lo, 2):       # u_x, u_y
                     for n in range(nm):
                         dn = membrane[node, comp, q, n]
                         U[k, comp, n] += nv * dn
                         UX[k, comp, n] += nx_ * dn
                         UY[k, comp, n] += ny_ * dn
+                        if curvatures:
+                            C[k, 0, comp, n] += nxx * dn
+                            C[k, 1, comp, n] += nxy * dn
+                            C[k, 2, comp, n] += nyy * dn
 
 
 @_jit
-def _shapes_at(surface, P, n_points, U, UX, UY):
+def _shapes_at(surface, P, n_points, U, UX, UY, C):
     """The body's point evaluation by ``surface.kind`` (a :class:`~tricontact.sim.kernel.common.Surface`): the
     mode shapes and their x- and y-slopes at the material points ``P[:n_points]`` (K, 2) m into ``U``, ``UX``,
-    ``UY`` (K, 3, NM), per unit of the body's ``amp``.  A new body kind adds one branch here."""
+    ``UY`` (K, 3, NM), and their curvatures xx, xy, yy into ``C`` (K, 3, 3, NM) where it has rows for the
+    points (the step's placeholder has none), per unit of the body's ``amp``.  A new body kind adds one branch
+    here."""
     if surface.kind == KIND_SINES:
-        _sines_points(surface.sines, P, n_points, U, UX, UY)
+        _sines_points(surface.sines, P, n_points, U, UX, UY, C)
     elif surface.kind == KIND_NODAL:
-        _nodal_points(surface.nodal, P, n_points, U, UX, UY)
+        _nodal_points(surface.nodal, P, n_points, U, UX, UY, C)
     else:
         for k in range(n_points):
-            _truss_point(surface.truss, P[k, 0], P[k, 1], k, U, UX, UY)
+            _truss_point(surface.truss, P[k, 0], P[k, 1], k, U, UX, UY, C)
+
+
+@_jit(entry=True)
+def points_at(surface, P, U, UX, UY, C):
+    """The body's point evaluation (:func:`_shapes_at`) at the material points ``P`` (n, 2) m (K states' three feet
+    are n = 3 K points): shapes, slopes ``U``, ``UX``, ``UY`` (n, 3, NM) and curvatures ``C`` (n, 3, 3, NM: xx, xy,
+    yy), zero on entry, per unit of the body's ``amp``; b1 components."""
+    _shapes_at(surface, P, P.shape[0], U, UX, UY, C)
 
 
 # ---------------------------------------------------------------------------- the rows (Eq. 15-17)
@@ -149,7 +192,7 @@ def _material(F, eta, body, tol, lim, mat):
     """The feet's material points ``mat.P`` (3, 2) m solving ``P + u_xy(P) eta = F_xy`` (Newton from the last
     solve moved with the feet, or from F_xy), with the shapes at P and the tangents ``A = I + [u_x eta,
     u_y eta]_xy``; the same feet and modes as the last call keep its result."""
-    P, Fl, el, has, A, U, UX, UY, ae, res = mat
+    P, Fl, el, has, A, U, UX, UY, C, ae, res = mat
     nm = eta.size
     if has[0] == 1:
         same = True
@@ -169,7 +212,7 @@ def _material(F, eta, body, tol, lim, mat):
     for n in range(nm):
         ae[n] = body.amp[n] * eta[n]
     for _ in range(lim.material):
-        _shapes_at(body.surface, P, P.shape[0], U, UX, UY)
+        _shapes_at(body.surface, P, P.shape[0], U, UX, UY, C)
         big = 0.0
         for k in range(3):
             for i in range(2):
@@ -241,7 +284,7 @@ def _transverse_rows(F, eta, body, prescribed, mat, g, G):
     prescribed drive's ``xi1 = F_A.x`` along e_x (an identity row without one)."""
     amp, nm = body.amp, eta.size
     U, UX, UY = mat.U, mat.UX, mat.UY
-    _shapes_at(body.surface, F, F.shape[0], U, UX, UY)
+    _shapes_at(body.surface, F, F.shape[0], U, UX, UY, mat.C)
     for k in range(3):
         row = _SURFACE + k
         psi = G[row, 6:]

@@ -24,7 +24,8 @@ the scene in ``Q1`` on ``[x, rotation (b2), eta]``:
 The contact forces are the multipliers of the (9 + n_xi)-square saddle-point system of the inertial formulation
 (its module docstring; planar contact: six contact coordinates, every foot's tangents), the constraint forces
 alone: a drive's own ``F t_hat`` at A is reported in the drive columns.  The body enters through one point
-evaluation per kind (:func:`tricontact.sim.bodies.surface_points.body_points`).  The drive columns are
+evaluation per kind (:func:`tricontact.sim.bodies.surface_points.body_points`, or the ``points`` a caller gives:
+a trig run's, the compiled step's own, :meth:`tricontact.sim.integrators.trig.TrigInertial.points`).  The drive columns are
 :data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`; the works (``base_work``, ``external_work``) are nan
 (the runner fills them).
 
@@ -46,28 +47,29 @@ from .channels import channel_names
 BLOCK_ELEMENTS = 1 << 20
 
 
-def channel_rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+def channel_rows(model, times: np.ndarray, Y: np.ndarray, points=None) -> np.ndarray:
     """Rows (K, C) of :func:`tricontact.sim.observables.channels.channel_names` for the states ``Y`` (K, n) at
     ``times`` (K,) s (a drive's reference and a base's motion depend on them), of the
-    :class:`~tricontact.sim.model.Model` ``model``; in blocks of about :data:`BLOCK_ELEMENTS` work elements, so
-    1024-mode runs stay in cache-sized arrays."""
+    :class:`~tricontact.sim.model.Model` ``model``, the body's modes at the contacts from ``points``
+    (:func:`tricontact.sim.dynamics.inertial.contact_block`'s); in blocks of about :data:`BLOCK_ELEMENTS` work
+    elements, so 1024-mode runs stay in cache-sized arrays."""
     Y = np.atleast_2d(np.asarray(Y, dtype=float))
     times = np.atleast_1d(np.asarray(times, dtype=float))
     if len(Y) == 0:
         return np.empty((0, len(channel_names(model))))
     per = max(1, BLOCK_ELEMENTS // (9 * model.n_modes))
     if len(Y) <= per:
-        return _rows(model, times, Y)
-    return np.concatenate([_rows(model, times[a:a + per], Y[a:a + per]) for a in range(0, len(Y), per)])
+        return _rows(model, times, Y, points)
+    return np.concatenate([_rows(model, times[a:a + per], Y[a:a + per], points) for a in range(0, len(Y), per)])
 
 
-def _rows(model, times: np.ndarray, Y: np.ndarray) -> np.ndarray:
+def _rows(model, times: np.ndarray, Y: np.ndarray, points=None) -> np.ndarray:
     """:func:`channel_rows` of one block (module docstring)."""
     st = layout_of(model).unpack(Y)
     x, eta, v, om, eta_d, xi, xi_d = st.x, st.eta, st.v, st.omega, st.eta_dot, st.xi, st.xi_dot
     K, nm = len(Y), model.n_modes
     R = quat_matrices(st.quat)
-    c = contact_block(model, x, R, eta, xi)
+    c = contact_block(model, x, R, eta, xi, points)
     g = gamma(model, c, om, eta, eta_d, xi_d)
     prescribed = prescribed_drive(model)
     Q1, drive = _applied_forces(model, times, st, c.tx, prescribed is not None)
@@ -201,10 +203,10 @@ def _base_columns(model, bstate, x, R, v, w_s, eta, eta_d, eta_dd, fc):
     return t_plate + strain + t_cart, dot(v0, F) + dot(om, G)
 
 
-def channel_outputs(model, y: np.ndarray, t: float = np.nan) -> dict:
+def channel_outputs(model, y: np.ndarray, t: float = np.nan, points=None) -> dict:
     """:func:`channel_rows` of one state ``y`` at time t (s: a drive's reference, a moving base's law) as an
     ``outputs`` dict (the keys of :func:`tricontact.sim.observables.channels.outputs`)."""
-    r = _rows(model, np.array([t], dtype=float), np.asarray(y, dtype=float)[None, :])[0]
+    r = _rows(model, np.array([t], dtype=float), np.asarray(y, dtype=float)[None, :], points)[0]
     nm, o = model.n_modes, 8 + model.layout.n_xi               # o: the first modal column, after xi
     out = dict(X=r[1], Y=r[2], Z=r[3], roll=r[4], pitch=r[5], yaw=r[6], w_mid=r[7], xi=r[8:o],
                eta=r[o:o + nm], energy=r[o + nm], residual=r[o + 1 + nm],

@@ -8,6 +8,7 @@ import pytest
 from tricontact.sim import build_model, load_scene
 from tricontact.sim.core.rotations import quat_matrices
 from tricontact.sim.dynamics import inertial
+from tricontact.sim.integrators.trig import TrigInertial
 from tricontact.sim.observables.channel_blocks import channel_rows
 from tricontact.sim.observables.channels import FORCE_COLUMNS, channel_names
 from tricontact.sim.runner import Simulation
@@ -76,11 +77,13 @@ def _long_forces(model, y, monkeypatch) -> np.ndarray:
 
 
 @pytest.mark.skipif(np.finfo(np.longdouble).eps >= np.finfo(float).eps, reason="no extended precision here")
-def test_the_channel_forces_are_the_equations_to_rounding(monkeypatch):
+@pytest.mark.parametrize("evaluation", ["numpy", "kernel"])
+def test_the_channel_forces_are_the_equations_to_rounding(monkeypatch, evaluation):
+    """Through the body's numpy point evaluation (the general runs') and the compiled step's (the trig runs')."""
     model = build_model(load_scene("paper-fast"))
     sim = Simulation(model, float(TIMES[-1]))
     ts, ys = map(np.array, zip(*sim.states_at(TIMES)))
-    rows = channel_rows(model, ts, ys)
+    rows = channel_rows(model, ts, ys, TrigInertial(model).points if evaluation == "kernel" else None)
     forces = rows[:, [channel_names(model).index(n) for n in FORCE_COLUMNS]]
     for got, y in zip(forces, ys):
         want = _long_forces(model, y, monkeypatch)
