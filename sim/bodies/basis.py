@@ -170,7 +170,7 @@ class SimplySupportedPlate:
         return Sines(_writable(self.harmonics_x), _writable(self.harmonics_y), _writable(index[:, 0], np.int64),
                      _writable(index[:, 1], np.int64), _writable(np.concatenate([self.kx, pad])),
                      _writable(np.concatenate([self.ky, pad])),
-                     np.empty((4, 3, max(self.harmonics_x.size, self.harmonics_y.size))))
+                     np.empty((4, 1, max(self.harmonics_x.size, self.harmonics_y.size))))
 
     def evaluate(self, x, y) -> ModalSample:
         """Modes and derivatives at material points ``(x[j], y[j])`` (m); arrays (P, 3, NM)."""

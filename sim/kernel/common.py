@@ -156,9 +156,8 @@ Surface = namedtuple("Surface", ("kind", "sines", "nodal", "truss"))
 Body = namedtuple("Body", ("in_plane", "s", "yr", "amp", "planar", "n_cart", "cps", "surface"))
 #: A material-point solve (:func:`_material`) and the shapes at K = 3 points: ``P`` (3, 2) m, the feet and modes
 #: of the last solve ``F_last`` (3, 3), ``eta_last`` (NM,), ``has`` (1,), the tangents ``A`` (3, 2, 2), shapes
-#: and slopes ``U``, ``UX``, ``UY`` (3, 3, NM), the curvatures' placeholder ``C`` (0, 3, 3, NM: the step needs
-#: none), ``ae = amp eta`` (NM,), residual ``res`` (3, 2).
-Material = namedtuple("Material", ("P", "F_last", "eta_last", "has", "A", "U", "UX", "UY", "C", "ae", "res"))
+#: and slopes ``U``, ``UX``, ``UY`` (3, 3, NM), ``ae = amp eta`` (NM,), residual ``res`` (3, 2).
+Material = namedtuple("Material", ("P", "F_last", "eta_last", "has", "A", "U", "UX", "UY", "ae", "res"))
 #: A solver's constants: cart mass ``m`` kg, ``Ib``, ``Ib_inv`` (3, 3), the :class:`Body`, the material solves of
 #: the rows and of the work, ``lay`` (8,) the flat state's offsets (:data:`LAYOUT`), the plate's ``length_x``,
 #: ``length_y`` m, :class:`Tolerances`, :class:`Limits`, :class:`Control`, :class:`Base`, the ``[load]``'s force
@@ -207,7 +206,7 @@ def surface_of(table) -> Surface:
     body's module builds: its ``kernel_table``), the other kinds' tables placeholders of size 1 (one signature of
     the kernel for every body)."""
     z, zi = np.zeros(1), np.zeros(1, dtype=np.int64)
-    tables = dict(sines=Sines(z, z, zi, zi, z, z, np.zeros((4, 3, 1))),
+    tables = dict(sines=Sines(z, z, zi, zi, z, z, np.zeros((4, 1, 1))),
                   nodal=Nodal(z, z, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 4), dtype=np.int64),
                               np.zeros((1, 4, 1)), np.zeros((1, 2, 4, 1)), np.zeros((6, 4))),
                   truss=Truss(np.zeros((1, 6)), zi, z))

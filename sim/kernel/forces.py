@@ -31,7 +31,7 @@ def _drive_force(sys, ref, st, om, mat, lever, out):
         _material(F, st.eta, body, sys.tol, sys.lim, mat)
     else:                                       # u_xy = 0: A1 = (F_A.x, y_r), A = I
         P[0, 0], P[0, 1] = F[0, 0], body.yr
-        _shapes_at(body.surface, P, np.int64(1), U, UX, mat.UY, mat.C)
+        _shapes_at(body.surface, P, np.int64(1), U, UX, mat.UY, None)
         A[0, 0, 0], A[0, 0, 1], A[0, 1, 0], A[0, 1, 1] = 1.0, 0.0, 0.0, 1.0
         for n in range(st.eta.size):
             ae[n] = amp[n] * st.eta[n]

@@ -30,7 +30,7 @@ def _hermite(s, h, v, d, dd):
 @_jit
 def _truss_point(truss, x, y, k, U, UX, UY, C):
     """``tricontact.sim.bodies.truss.CantileverTruss.evaluate`` at the rail-face point (x, y) m into point k of
-    ``U``, ``UX``, ``UY`` (K, 3, NM), and of ``C`` (K, 3, 3, NM: xx, xy, yy) where it has rows: the mode
+    ``U``, ``UX``, ``UY`` (K, 3, NM), and of ``C`` (K, 3, 3, NM: xx, xy, yy) unless None: the mode
     displacements and their derivatives per unit of ``amp``; ``fam`` 0 bending z, 1 bending y, 2 torsion (the
     module's ``FAMILIES``)."""
     tb, fam = truss.tb, truss.fam
@@ -54,38 +54,36 @@ def _truss_point(truss, x, y, k, U, UX, UY, C):
             U[k, i, n] = 0.0
             UX[k, i, n] = 0.0
             UY[k, i, n] = 0.0
-        curvatures = C.shape[0] > k
-        if curvatures:
+        if C is not None:
             for j in range(3):
                 for i in range(3):
                     C[k, j, i, n] = 0.0
         if fam[n] == 0:                     # bending z: u = (-d w', 0, w)
             U[k, 0, n], U[k, 2, n] = -d * f1, f
             UX[k, 0, n], UX[k, 2, n] = -d * f2, f1
-            if curvatures:
+            if C is not None:
                 C[k, 0, 0, n], C[k, 0, 2, n] = -d * f3, f2
         elif fam[n] == 1:                   # bending y: u = (-Y v', v, 0)
             U[k, 0, n], U[k, 1, n] = -Y * f1, f
             UX[k, 0, n], UX[k, 1, n] = -Y * f2, f1
             UY[k, 0, n] = -f1
-            if curvatures:
+            if C is not None:
                 C[k, 0, 0, n], C[k, 0, 1, n], C[k, 1, 0, n] = -Y * f3, f2, -f2
         else:                               # torsion: u = (0, -d theta, Y theta)
             U[k, 1, n], U[k, 2, n] = -d * f, Y * f
             UX[k, 1, n], UX[k, 2, n] = -d * f1, Y * f1
             UY[k, 2, n] = f
-            if curvatures:
+            if C is not None:
                 C[k, 0, 1, n], C[k, 0, 2, n], C[k, 1, 2, n] = -d * f2, Y * f2, f1
 
 
 @_jit
 def _sines_points(sines, P, n_points, U, UX, UY, C):
     """The analytic plate's modes ``sin(kx x) sin(ky y)`` per unit amplitude at the points ``P[:n_points]`` (K, 2)
-    m into the z component of ``U``, ``UX``, ``UY`` (K, 3, NM), and of ``C`` (K, 3, 3, NM: xx, xy, yy) where it
-    has rows (the in-plane ones stay zero); the harmonics once per point in ``tab[:, 0]``, gathered per mode by
+    m into the z component of ``U``, ``UX``, ``UY`` (K, 3, NM), and of ``C`` (K, 3, 3, NM: xx, xy, yy) unless
+    None (the in-plane ones stay zero); the harmonics once per point in ``tab[:, 0]``, gathered per mode by
     ``ii``, ``kk``."""
     hx, hy, ii, kk, kx, ky, tab = sines
-    curvatures = C.shape[0] >= n_points
     for k in range(n_points):
         for j in range(hx.size):
             tab[0, 0, j], tab[1, 0, j] = math.sin(P[k, 0] * hx[j]), math.cos(P[k, 0] * hx[j])
@@ -95,7 +93,7 @@ def _sines_points(sines, P, n_points, U, UX, UY, C):
             i, j = ii[n], kk[n]
             sx, cx, sy, cy = tab[0, 0, i], tab[1, 0, i], tab[2, 0, j], tab[3, 0, j]
             U[k, 2, n], UX[k, 2, n], UY[k, 2, n] = sx * sy, kx[n] * (cx * sy), ky[n] * (sx * cy)
-            if curvatures:
+            if C is not None:
                 C[k, 0, 2, n], C[k, 1, 2, n] = -(kx[n] * kx[n]) * (sx * sy), (kx[n] * ky[n]) * (cx * cy)
                 C[k, 2, 2, n] = -(ky[n] * ky[n]) * (sx * sy)
 
@@ -103,14 +101,13 @@ def _sines_points(sines, P, n_points, U, UX, UY, C):
 @_jit
 def _nodal_points(nodal, P, n_points, U, UX, UY, C):
     """Nodal BFS modes (``tricontact.sim.bodies.fe_plate.NodalPlateModes.evaluate``) at the points ``P[:n_points]``
-    (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM), and ``C`` (K, 3, 3, NM: xx, xy, yy) where it has rows: the grid
+    (K, 2) m into ``U``, ``UX``, ``UY`` (K, 3, NM), and ``C`` (K, 3, 3, NM: xx, xy, yy) unless None: the grid
     element holding each point, the Hermite products of its local coordinates and the nodal values (w, w_x, w_y,
     w_xy per node) of w into the z component, and of u_x, u_y into the others where the modes have them
     (``nodal.in_plane``; else those stay zero); ``hv`` (6, 4) the Hermite rows of x (value, d, dd), then of y."""
     xs, ys, cell, elements, dofs, membrane, hv = nodal
     nm = dofs.shape[2]
     lo = 0 if membrane.shape[0] == dofs.shape[0] else 2     # the first component the modes have
-    curvatures = C.shape[0] >= n_points
     for k in range(n_points):
         x, y = P[k, 0], P[k, 1]
         i = min(max(np.searchsorted(xs, x, side="right") - 1, 0), xs.size - 2)
@@ -122,7 +119,7 @@ def _nodal_points(nodal, P, n_points, U, UX, UY, C):
         for c in range(lo, 3):
             for n in range(nm):
                 U[k, c, n] = UX[k, c, n] = UY[k, c, n] = 0.0
-                if curvatures:
+                if C is not None:
                     C[k, 0, c, n] = C[k, 1, c, n] = C[k, 2, c, n] = 0.0
         for c in range(4):                      # corners (0,0), (1,0), (1,1), (0,1)
             cx = 1 if (c == 1 or c == 2) else 0
@@ -137,7 +134,7 @@ def _nodal_points(nodal, P, n_points, U, UX, UY, C):
                     U[k, 2, n] += nv * dn
                     UX[k, 2, n] += nx_ * dn
                     UY[k, 2, n] += ny_ * dn
-                    if curvatures:
+                    if C is not None:
                         C[k, 0, 2, n] += nxx * dn
                         C[k, 1, 2, n] += nxy * dn
                         C[k, 2, 2, n] += nyy * dn
@@ -147,7 +144,7 @@ def _nodal_points(nodal, P, n_points, U, UX, UY, C):
                         U[k, comp, n] += nv * dn
                         UX[k, comp, n] += nx_ * dn
                         UY[k, comp, n] += ny_ * dn
-                        if curvatures:
+                        if C is not None:
                             C[k, 0, comp, n] += nxx * dn
                             C[k, 1, comp, n] += nxy * dn
                             C[k, 2, comp, n] += nyy * dn
@@ -157,9 +154,9 @@ def _nodal_points(nodal, P, n_points, U, UX, UY, C):
 def _shapes_at(surface, P, n_points, U, UX, UY, C):
     """The body's point evaluation by ``surface.kind`` (a :class:`~tricontact.sim.kernel.common.Surface`): the
     mode shapes and their x- and y-slopes at the material points ``P[:n_points]`` (K, 2) m into ``U``, ``UX``,
-    ``UY`` (K, 3, NM), and their curvatures xx, xy, yy into ``C`` (K, 3, 3, NM) where it has rows for the
-    points (the step's placeholder has none), per unit of the body's ``amp``.  A new body kind adds one branch
-    here."""
+    ``UY`` (K, 3, NM), and their curvatures xx, xy, yy into ``C`` (K, 3, 3, NM) unless it is None (the step's
+    rows need none: numba compiles that call without the curvatures' code), per unit of the body's ``amp``.  A new
+    body kind adds one branch here."""
     if surface.kind == KIND_SINES:
         _sines_points(surface.sines, P, n_points, U, UX, UY, C)
     elif surface.kind == KIND_NODAL:
@@ -192,7 +189,7 @@ def _material(F, eta, body, tol, lim, mat):
     """The feet's material points ``mat.P`` (3, 2) m solving ``P + u_xy(P) eta = F_xy`` (Newton from the last
     solve moved with the feet, or from F_xy), with the shapes at P and the tangents ``A = I + [u_x eta,
     u_y eta]_xy``; the same feet and modes as the last call keep its result."""
-    P, Fl, el, has, A, U, UX, UY, C, ae, res = mat
+    P, Fl, el, has, A, U, UX, UY, ae, res = mat
     nm = eta.size
     if has[0] == 1:
         same = True
@@ -212,7 +209,7 @@ def _material(F, eta, body, tol, lim, mat):
     for n in range(nm):
         ae[n] = body.amp[n] * eta[n]
     for _ in range(lim.material):
-        _shapes_at(body.surface, P, P.shape[0], U, UX, UY, C)
+        _shapes_at(body.surface, P, P.shape[0], U, UX, UY, None)
         big = 0.0
         for k in range(3):
             for i in range(2):
@@ -284,7 +281,7 @@ def _transverse_rows(F, eta, body, prescribed, mat, g, G):
     prescribed drive's ``xi1 = F_A.x`` along e_x (an identity row without one)."""
     amp, nm = body.amp, eta.size
     U, UX, UY = mat.U, mat.UX, mat.UY
-    _shapes_at(body.surface, F, F.shape[0], U, UX, UY, mat.C)
+    _shapes_at(body.surface, F, F.shape[0], U, UX, UY, None)
     for k in range(3):
         row = _SURFACE + k
         psi = G[row, 6:]

@@ -621,7 +621,7 @@ def new_material(nm):
     from Python by :func:`tricontact.sim.integrators.trig_core._kernel_constants`) and :func:`at_states`' own."""
     return Material(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros(nm), np.zeros(1, dtype=np.int64),
                     np.zeros((3, 2, 2)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)), np.zeros((3, 3, nm)),
-                    np.zeros((0, 3, 3, nm)), np.zeros(nm), np.zeros((3, 2)))
+                    np.zeros(nm), np.zeros((3, 2)))
 
 
 @_jit
