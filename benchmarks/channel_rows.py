@@ -100,7 +100,8 @@ def main(argv=None) -> None:
                     help="time the rows through the numpy and the kernel's point evaluation (module docstring)")
     a = ap.parse_args(argv)
     if a.compare_points:
-        print("| scene | modes | states | rows, numpy points, us | kernel points, us | ratio |\n|---|---|---|---|---|---|")
+        print("| scene | modes | states | rows, numpy points, us | kernel points, us | ratio |\n"
+              "|---|---|---|---|---|---|")
     else:
         print("| scene | modes | states | rows, us per sample | rhs, us per call |\n|---|---|---|---|---|")
     for scene in a.scenes.split(","):

@@ -140,9 +140,9 @@ def main(argv=None) -> None:
                     help="CPU seconds after which the repeats stop, per setting (default: %(default)s)")
     ap.add_argument("--no-compile", action="store_true", help="skip the start-up (compile / cache load) times")
     args = ap.parse_args(argv)
-    from tricontact.sim.integrators import trig_kernel
-    if not trig_kernel.AVAILABLE:
-        sys.exit(f"numba is not available ({trig_kernel.IMPORT_ERROR}): pip install numba")
+    from tricontact.sim import kernel
+    if not kernel.AVAILABLE:
+        sys.exit(f"numba is not available ({kernel.IMPORT_ERROR}): pip install numba")
     print("trig / trig4 stepping only (advance_many, every state recorded): CPU per step of the compiled kernel")
     table([k for k in args.settings.split(",") if k], args.budget)
     if not args.no_compile:

@@ -230,9 +230,9 @@ _X, _QUAT, _ETA, _V, _OMEGA, _ETA_DOT, _XI, _XI_DOT = range(8)
 KIND_SINES, KIND_NODAL, KIND_TRUSS = 0, 1, 2
 #: Rows of the base frame ``Base.frame`` (5, 3) of :func:`_base_state`: a0, omega, alpha, v0 (b1), scratch.
 _BS_A0, _BS_OM, _BS_AL, _BS_V0, _BS_TMP = 0, 1, 2, 3, 4
-#: A truss mode's row of ``tb`` (:meth:`tricontact.sim.bodies.truss.CantileverTruss.kernel_table`): the beam wavenumber b 1/m,
-#: sigma, the numerator and denominator of ``A e^z = N e^(z - bL) / D``, b L, the mass normalisation (torsion: k
-#: 1/m, 0, 0, 0, 0, its normalisation).
+#: A truss mode's row of ``tb`` (:meth:`tricontact.sim.bodies.truss.CantileverTruss.kernel_table`): the beam
+#: wavenumber b 1/m, sigma, the numerator and denominator of ``A e^z = N e^(z - bL) / D``, b L, the mass
+#: normalisation (torsion: k 1/m, 0, 0, 0, 0, its normalisation).
 _TB_B, _TB_SIGMA, _TB_NUM, _TB_DEN, _TB_BL, _TB_NORM = 0, 1, 2, 3, 4, 5
 #: Buffers of G (nr, 6 + NM) in :func:`_advance`'s pool: at most five in use at once (the committed end rows and
 #: their predecessor, a substep's start rows and its predecessor, the predicted guess), Newton needs one more.

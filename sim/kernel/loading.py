@@ -42,7 +42,8 @@ def plain_copy():
     """A second, uncompiled copy of the package (the same source, its ``PLAIN`` flag set before its modules run)."""
     folder = Path(__file__).parent
     name = __package__ + "_plain"
-    spec = importlib.util.spec_from_file_location(name, folder / "__init__.py", submodule_search_locations=[str(folder)])
+    spec = importlib.util.spec_from_file_location(name, folder / "__init__.py",
+                                                  submodule_search_locations=[str(folder)])
     module = importlib.util.module_from_spec(spec)
     module.PLAIN = True
     sys.modules[name] = module              # its modules' relative imports find the copy's own

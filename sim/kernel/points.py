@@ -1,7 +1,8 @@
 """The body's point evaluation and the feet-on-surface rows (paper Eq. 11, 15-17): one evaluation per body kind
 (:func:`_sines_points` Eq. 27, :func:`_nodal_points` Sec. VI, :func:`_truss_point` Sec. VII) dispatched by
-:func:`_shapes_at`, the feet (:func:`_feet`), a material-point solve (:func:`_material`), the rows (:func:`_rows`),
-the feet's material rates (:func:`_foot_rates`) and the contact coordinates of a state (:func:`_contact_coordinates`).
+:func:`_shapes_at` (at any points, with the curvatures: :func:`points_at`, the trig runs' output channels), the
+feet (:func:`_feet`), a material-point solve (:func:`_material`), the rows (:func:`_rows`), the feet's material
+rates (:func:`_foot_rates`) and the contact coordinates of a state (:func:`_contact_coordinates`).
 """
 from __future__ import annotations
 
@@ -170,7 +171,8 @@ def _shapes_at(surface, P, n_points, U, UX, UY, C):
 def points_at(surface, P, U, UX, UY, C):
     """The body's point evaluation (:func:`_shapes_at`) at the material points ``P`` (n, 2) m (K states' three feet
     are n = 3 K points): shapes, slopes ``U``, ``UX``, ``UY`` (n, 3, NM) and curvatures ``C`` (n, 3, 3, NM: xx, xy,
-    yy), zero on entry, per unit of the body's ``amp``; b1 components."""
+    yy), per unit of the body's ``amp``; b1 components.  The components a kind never moves (the analytic plate's
+    in-plane ones) are left as passed."""
     _shapes_at(surface, P, P.shape[0], U, UX, UY, C)
 
 
