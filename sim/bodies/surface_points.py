@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .basis import SimplySupportedPlate
 
@@ -81,23 +82,22 @@ class SinePoints:
 
 class EvaluatedPoints:
     """A body at the points ``P`` (K, 3, 2) m from arrays of its modes there, per derivative of
-    :data:`DERIVATIVES` (K, 3, 3, NM) each, times the modes' scale ``amp`` (NM,): ``U`` and ``at`` (module
-    docstring); of a ``transverse`` body (``u = psi e3``) only the normal components are summed.  Any basis through
-    its own point evaluation (``basis.evaluate``, every displacement component: :meth:`of_basis`), or the compiled
-    step's (:func:`kernel_points`)."""
+    :data:`DERIVATIVES` (K, 3, 3, NM) each, or of a ``transverse`` body (``u = psi e3``) their normal components
+    (K, 3, NM), times the modes' scale ``amp`` (NM,): ``U`` and ``at`` (module docstring).  Any basis through its
+    own point evaluation (``basis.evaluate``: :meth:`of_basis`), or the compiled step's (:func:`kernel_points`)."""
 
     def __init__(self, arrays: dict, amp: np.ndarray | float = 1.0, transverse: bool = False):
-        self._d = {d: a[:, :, 2] for d, a in arrays.items()} if transverse else arrays
-        self._amp, self._transverse = amp, transverse
-        self.U = _normal(self._d["u"] * amp) if transverse else arrays["u"] * amp
+        self._d, self._amp, self._transverse = arrays, amp, transverse
+        self.U = _normal(arrays["u"] * amp) if transverse else arrays["u"] * amp
 
     @classmethod
     def of_basis(cls, basis, P: np.ndarray) -> "EvaluatedPoints":
         K = P.shape[0]
         smp = basis.evaluate(P[..., 0].ravel(), P[..., 1].ravel())
-        return cls({d: a.reshape(K, 3, 3, -1)
-                    for d, a in zip(DERIVATIVES, (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy))},
-                   transverse=getattr(basis, "in_plane", None) is False)
+        transverse = getattr(basis, "in_plane", None) is False
+        arrays = (smp.u, smp.ux, smp.uy, smp.uxx, smp.uxy, smp.uyy)
+        return cls({d: a.reshape(K, 3, 3, -1)[:, :, 2] if transverse else a.reshape(K, 3, 3, -1)
+                    for d, a in zip(DERIVATIVES, arrays)}, transverse=transverse)
 
     def at(self, d: str, e: np.ndarray) -> np.ndarray:
         if self._transverse:
@@ -109,15 +109,24 @@ def kernel_points(points_at, surface, amp: np.ndarray, P: np.ndarray, transverse
     """The body at the points ``P`` (K, 3, 2) m through the compiled step's own point evaluation: ``points_at``
     (:func:`tricontact.sim.kernel.points.points_at`, compiled or its plain copy) of the body's ``surface``
     (:class:`tricontact.sim.kernel.Surface`: the tables of its ``kernel_table``), whose shapes are per unit of
-    ``amp`` (NM,); ``transverse``: the body's modes move its face along its normal only."""
+    ``amp`` (NM,); ``transverse``: the body's modes move its face along its normal only, and the kind writes the
+    normal components alone, so its three components share one plane (n, NM) per array (a zero stride).  The arrays
+    are passed strided either way: numba compiles ``points_at`` once."""
     K, nm = P.shape[0], amp.size
     n = 3 * K
-    blank = np.empty if transverse else np.zeros     # (a transverse body's in-plane components are never read)
-    U, UX, UY = blank((3, n, 3, nm))
-    C = blank((n, 3, 3, nm))
+    if transverse:
+        planes = np.empty((6, n, nm))
+        s0, s1, s2 = planes.strides
+        U, UX, UY = (as_strided(plane, (n, 3, nm), (s1, 0, s2)) for plane in planes[:3])
+        C = as_strided(planes[3:], (n, 3, 3, nm), (s1, s0, 0, s2))
+    else:                                           # (the last column dropped: strided as above)
+        U, UX, UY = np.zeros((3, n, 3, nm + 1))[..., :nm]
+        C = np.zeros((n, 3, 3, nm + 1))[..., :nm]
     points_at(surface, np.ascontiguousarray(P, dtype=float).reshape(n, 2), U, UX, UY, C)
+    if transverse:
+        return EvaluatedPoints({d: a.reshape(K, 3, nm) for d, a in zip(DERIVATIVES, planes)}, amp, True)
     arrays = (U, UX, UY, C[:, 0], C[:, 1], C[:, 2])
-    return EvaluatedPoints({d: a.reshape(K, 3, 3, nm) for d, a in zip(DERIVATIVES, arrays)}, amp, transverse)
+    return EvaluatedPoints({d: a.reshape(K, 3, 3, nm) for d, a in zip(DERIVATIVES, arrays)}, amp)
 
 
 def body_points(basis, P: np.ndarray) -> SinePoints | EvaluatedPoints:

@@ -416,9 +416,10 @@ def _first_compiled_call(solver: "ConstrainedTrig", kernel, n_steps: int, record
     t0 = time.perf_counter()
     # Every entry at once, whatever the first call needs: a later first sample (at_states) or output row
     # (points_at) compiles nothing.
-    system, nm = solver.core.kernel_constants(kernel).system, solver.core.nm
+    system = solver.core.kernel_constants(kernel).system
     kernel.at_states(system, np.zeros((0, solver.y.size)), np.zeros((0, 3)), np.zeros(0))
-    kernel.points_at(system.body.surface, np.zeros((0, 2)), *np.zeros((3, 0, 3, nm)), np.zeros((0, 3, 3, nm)))
+    body = system.body
+    kernel_points(kernel.points_at, body.surface, body.amp, np.zeros((1, 3, 2)), not body.in_plane)
     result = solver._run_kernel(kernel, n_steps, record_every, out, *records)
     took = time.perf_counter() - t0
     loading.ready = True

@@ -15,7 +15,7 @@ import pytest
 from tricontact.sim import build_model, kernel, load_scene
 from tricontact.sim.bodies.fe_plate import FEPlate, NodalPlateModes
 from tricontact.sim.bodies.surface_points import DERIVATIVES, EvaluatedPoints, kernel_points
-from tricontact.sim.integrators.trig import TrigInertial
+from tricontact.sim.integrators.trig import TrigInertial, compile_kernel
 
 #: Agreement per derivative, relative to its largest |value| over the points: the same closed forms summed in
 #: another order (rounding, a few ulp; 3e-16 measured).
@@ -84,3 +84,17 @@ def test_a_trig_runs_channels_take_the_kernels_points():
     assert called == [(1, 3, 2)]
     ref = super(TrigInertial, trig).outputs(model, y, 0.0)
     assert np.abs(out["forces"] - ref["forces"]).max() <= POINTS_MATCH * np.abs(ref["forces"]).max()
+
+
+def test_every_body_shares_one_compiled_signature():
+    """The arrays :func:`kernel_points` passes are strided for every body (a transverse body's components share one
+    plane), so numba compiles ``points_at`` once, and the install-time compile (``compile_kernel``) is that one."""
+    if not hasattr(kernel.points_at, "signatures"):
+        pytest.skip("the kernel runs uncompiled (NUMBA_DISABLE_JIT=1)")
+    compile_kernel()
+    for make in BODIES.values():
+        basis = make()
+        nm = len(basis.frequencies)
+        kernel_points(kernel.points_at, kernel.surface_of(basis.kernel_table()), np.ones(nm), np.ones((2, 3, 2)),
+                      getattr(basis, "in_plane", None) is False)
+    assert len(kernel.points_at.signatures) == 1
