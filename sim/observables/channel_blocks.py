@@ -25,9 +25,9 @@ The contact forces are the multipliers of the (9 + n_xi)-square saddle-point sys
 (its module docstring; planar contact: six contact coordinates, every foot's tangents), the constraint forces
 alone: a drive's own ``F t_hat`` at A is reported in the drive columns.  The body enters through one point
 evaluation per kind (:func:`tricontact.sim.bodies.surface_points.body_points`, or the ``points`` a caller gives:
-a trig run's, the compiled step's own, :meth:`tricontact.sim.integrators.trig.TrigInertial.points`).  The drive columns are
-:data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`; the works (``base_work``, ``external_work``) are nan
-(the runner fills them).
+a trig run's, the compiled step's own, :meth:`tricontact.sim.integrators.trig.TrigInertial.points`).  The drive
+columns are :data:`tricontact.sim.observables.channels.DRIVE_COLUMNS`; the works (``base_work``,
+``external_work``) are nan (the runner fills them).
 
 All arrays in b1, SI units; a block of K states is ``Y`` (K, 13 + 2 NM + 2 n_xi).
 """
