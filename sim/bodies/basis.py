@@ -164,12 +164,12 @@ class SimplySupportedPlate:
         """This plate for the compiled step's point evaluation (:func:`tricontact.sim.kernel.points._sines_points`):
         its :class:`tricontact.sim.kernel.Sines`, with ``n_cart`` modes after its own that move no point of it (a
         flexible cart's: harmonic 1, wavenumber 0; their amplitude is 0 in ``amp``)."""
-        from ..kernel import Sines
+        from ..kernel import Sines, writable
         index = np.concatenate([self.harmonic_index, np.zeros((n_cart, 2), dtype=int)])
         pad = np.zeros(n_cart)
-        return Sines(_writable(self.harmonics_x), _writable(self.harmonics_y), _writable(index[:, 0], np.int64),
-                     _writable(index[:, 1], np.int64), _writable(np.concatenate([self.kx, pad])),
-                     _writable(np.concatenate([self.ky, pad])),
+        return Sines(writable(self.harmonics_x), writable(self.harmonics_y), writable(index[:, 0], np.int64),
+                     writable(index[:, 1], np.int64), writable(np.concatenate([self.kx, pad])),
+                     writable(np.concatenate([self.ky, pad])),
                      np.empty((4, 1, max(self.harmonics_x.size, self.harmonics_y.size))))
 
     def evaluate(self, x, y) -> ModalSample:
@@ -220,9 +220,3 @@ def mid_surface_rotation(sample: ModalSample) -> np.ndarray:
     rot[:, 1, :] = -sample.ux[:, 2, :]
     rot[:, 2, :] = 0.5 * (sample.ux[:, 1, :] - sample.uy[:, 0, :])
     return rot
-
-
-def _writable(a, dtype=float) -> np.ndarray:
-    """A writable C-contiguous copy of ``a`` of ``dtype``: what the compiled step takes (numba compiles another
-    signature of it for a read-only array)."""
-    return np.array(a, dtype=dtype, order="C")

@@ -119,7 +119,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .basis import ModalSample, SimplySupportedPlate, _writable, mid_surface_rotation, select_plate_modes
+from .basis import ModalSample, SimplySupportedPlate, mid_surface_rotation, select_plate_modes
 from ..core.errors import InputError
 
 __all__ = ["FEPlate", "NodalPlateModes", "canonical_modes", "load_modes_npz", "save_modes_npz", "element_matrices",
@@ -441,13 +441,13 @@ class NodalPlateModes:
         """These modes for the compiled step's point evaluation (:func:`tricontact.sim.kernel.points._nodal_points`):
         their :class:`tricontact.sim.kernel.Nodal`, with ``n_cart`` zero modes after their own (a flexible cart's,
         which move no point of the plate)."""
-        from ..kernel import Nodal
+        from ..kernel import Nodal, writable
 
         def padded(a):
-            return _writable(np.concatenate([a, np.zeros(a.shape[:-1] + (n_cart,))], axis=-1))
+            return writable(np.concatenate([a, np.zeros(a.shape[:-1] + (n_cart,))], axis=-1))
         in_plane = np.zeros((1, 2, 4, 1)) if self.in_plane_dofs is None else padded(self.in_plane_dofs)
-        return Nodal(_writable(self.xs), _writable(self.ys), _writable(self.cell, np.int64),
-                     _writable(self.elements, np.int64), padded(self.mode_dofs), in_plane, np.empty((6, 4)))
+        return Nodal(writable(self.xs), writable(self.ys), writable(self.cell, np.int64),
+                     writable(self.elements, np.int64), padded(self.mode_dofs), in_plane, np.empty((6, 4)))
 
     def evaluate(self, x, y) -> ModalSample:
         """Modes and derivatives at material points ``(x[j], y[j])`` (m); arrays (P, 3, NM).

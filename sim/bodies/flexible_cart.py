@@ -221,7 +221,7 @@ def _clamped_cart(cart) -> FlexibleCart:
     masses = np.tile(node_m, 3)
     order = sorted(((per_axis[axis][0][j], leg, axis, j) for leg in range(3) for axis in range(len(per_axis))
                     for j in range(n_el)))
-    # cart.modes <= len(order): checked when the scene is loaded (tricontact.sim.scenes.scene._validate_flexible_cart)
+    # cart.modes <= len(order): checked when the scene is loaded (tricontact.sim.scenes.validate._validate_flexible_cart)
     kept = order[:cart.modes]
     phi = np.zeros((3 * n_el, 3, len(kept)))
     slopes = np.zeros((3, 3, len(kept)))

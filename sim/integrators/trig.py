@@ -178,8 +178,7 @@ class ConstrainedTrig(OdeSolver):
         wait for it (:func:`load_kernel_in_background`: its steps run the kernel's plain source until then)."""
         from ..kernel import loading
         if not loading.ready and loading.background is None:
-            from .. import kernel as trig_kernel
-            _first_compiled_call(self, trig_kernel, 0, 1, self._row)
+            _first_compiled_call(self, loading.compiled(), 0, 1, self._row)
         return True
 
     def _pieces(self, starts: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -219,14 +218,10 @@ class ConstrainedTrig(OdeSolver):
         wait).  ``check`` False: a step whose end is non-finite or off the plate is committed (a single
         :meth:`step`, whose caller checks it)."""
         from ..kernel import loading
-        from .. import kernel as trig_kernel
-        if loading.ready:
-            return self._run_kernel(trig_kernel, n_steps, record_every, out, works_out, forces_out, times_out, check)
-        if loading.background is not None:
-            return self._run_kernel(loading.plain_copy(), n_steps, record_every, out, works_out, forces_out, times_out,
-                                    check)
-        return _first_compiled_call(self, trig_kernel, n_steps, record_every, out, works_out, forces_out, times_out,
-                                    check)
+        kernel = loading.in_use()
+        if loading.ready or kernel is not loading.compiled():     # loaded already, or the plain copy meanwhile
+            return self._run_kernel(kernel, n_steps, record_every, out, works_out, forces_out, times_out, check)
+        return _first_compiled_call(self, kernel, n_steps, record_every, out, works_out, forces_out, times_out, check)
 
     def _run_kernel(self, kernel, n_steps: int, record_every: int, out: np.ndarray,
                     works_out: np.ndarray | None = None, forces_out: np.ndarray | None = None,
@@ -452,8 +447,7 @@ def compile_kernel() -> float:
     model = build_model(load_scene("paper"))
     solver = ConstrainedTrig(None, 0.0, Inertial().assemble(model), 1.0, dt=0.1, model=model, kernel="numba")
     if not loading.ready:
-        from .. import kernel as trig_kernel
-        _first_compiled_call(solver, trig_kernel, 0, 1, solver._row)
+        _first_compiled_call(solver, loading.compiled(), 0, 1, solver._row)
     return time.perf_counter() - t0
 
 
@@ -507,9 +501,8 @@ def load_kernel_in_background(report=print) -> bool:
         import sys
         import time
 
-        from .. import kernel as trig_kernel
         t0 = time.perf_counter()
-        cached = _kernel_cached(trig_kernel)
+        cached = _kernel_cached(loading.compiled())
         if not cached:
             report("tricontact: compiling the trig kernel in the background (once per install, about a minute); "
                    "the steps run in numpy meanwhile")
@@ -613,7 +606,7 @@ class TrigInertial(Inertial):
         (:func:`tricontact.sim.bodies.surface_points.kernel_points`: the kernel's ``points_at``, compiled, or its
         plain copy while a background compile is under way), with their curvatures for the acceleration rows."""
         from ..kernel import loading
-        kernel = loading.for_now()
+        kernel = loading.in_use()
         body = self._core.kernel_constants(kernel).system.body
         return kernel_points(kernel.points_at, body.surface, body.amp, P, not body.in_plane)
 

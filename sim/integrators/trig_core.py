@@ -290,7 +290,7 @@ class KernelConstants(NamedTuple):
 
 def _kernel_constants(kernel, c: TrigCore) -> KernelConstants:
     """The constants of a :class:`TrigCore` ``c`` for the module ``kernel`` (:class:`KernelConstants`)."""
-    f = _writable
+    f = kernel.writable
     basis, nm = c.model.basis, c.nm
     ncol = 6 + nm
     amp = np.array(np.broadcast_to(c.amp, c.Omega.shape), dtype=float)     # writable: one signature
@@ -314,16 +314,11 @@ def _kernel_constants(kernel, c: TrigCore) -> KernelConstants:
                            np.zeros((0, 2, ncol)))
 
 
-def _writable(a, dtype=float) -> np.ndarray:
-    """A writable C-contiguous copy of ``a`` (the model's arrays are read-only, and numba compiles another
-    signature of the kernel for a read-only array)."""
-    return np.array(a, dtype=dtype, order="C")
-
 
 def _base_constants(kernel, core):
     """The moving base's :class:`~tricontact.sim.kernel.Base` of a :class:`TrigCore` (placeholders
     and ``on`` False without one)."""
-    f, nm = _writable, core.nm
+    f, nm = kernel.writable, core.nm
     moments = np.zeros((5, 3))
     if core.base is None:
         law = kernel.BaseLaw(False, False, np.zeros(3), np.zeros(3), 0.0, 0.0, np.zeros(3), False, 0.0, 0.0, 0.0, 0.0)

@@ -26,11 +26,11 @@ so that editing any of its modules recompiles what depends on it.  The same func
 from .common import (AVAILABLE, IMPORT_ERROR, KIND_NODAL, KIND_SINES, KIND_TRUSS, LAYOUT, LEFT_PLATE, NEWTON,
                      NON_FINITE, OK, REASONS, WEIGHT_NAMES, Base, BaseLaw, Body, Buffers, Carry, Control, Limits,
                      Material, Nodal, Records, Schedule, Sines, State, Surface, System, Tolerances, Truss,
-                     surface_of)
+                     surface_of, writable)
 from .points import points_at
 from .step import _advance, at_states, new_material
 
 __all__ = ["AVAILABLE", "IMPORT_ERROR", "KIND_NODAL", "KIND_SINES", "KIND_TRUSS", "LAYOUT", "LEFT_PLATE", "NEWTON",
            "NON_FINITE", "OK", "REASONS", "WEIGHT_NAMES", "Base", "BaseLaw", "Body", "Buffers", "Carry", "Control",
            "Limits", "Material", "Nodal", "Records", "Schedule", "Sines", "State", "Surface", "System", "Tolerances",
-           "Truss", "surface_of", "_advance", "at_states", "new_material", "points_at"]
+           "Truss", "surface_of", "writable", "_advance", "at_states", "new_material", "points_at"]

@@ -201,6 +201,12 @@ Node = namedtuple("Node", ("lever", "q", "f", "fd", "ref", "refs", "bt"))
 #: A batch's work arrays (:func:`_buffers`), in groups so that a stage takes only its own.
 Buffers = namedtuple("Buffers", ("flow", "forces", "newton", "node"))
 
+def writable(a, dtype=float) -> np.ndarray:
+    """A writable C-contiguous copy of ``a`` of ``dtype``: what the kernel's tables take (a model's arrays are
+    read-only, and numba compiles another signature for a read-only array)."""
+    return np.array(a, dtype=dtype, order="C")
+
+
 def surface_of(table) -> Surface:
     """The :class:`Surface` of a body kind's table (a :class:`Sines`, :class:`Nodal` or :class:`Truss`, which a
     body's module builds: its ``kernel_table``), the other kinds' tables placeholders of size 1 (one signature of
@@ -291,7 +297,7 @@ def _body_to_space(R, Ib_inv, L, tmp, out):
 
 @_jit
 def _rotation(p0, p1, p2, max_angle, E):
-    """``E = exp([phi])`` (3, 3) by Rodrigues' formula (``tricontact.sim.integrators.trig_core._rotation``); False (E
+    """``E = exp([phi])`` (3, 3) by Rodrigues' formula (the compiled twin of ``tricontact.sim.core.rotations.rotvec_matrix``); False (E
     untouched) for a non-finite phi or one larger than ``max_angle`` rad (a diverging step)."""
     th2 = p0 * p0 + p1 * p1 + p2 * p2
     if not th2 <= max_angle * max_angle:
@@ -311,7 +317,7 @@ def _rotation(p0, p1, p2, max_angle, E):
 @_jit
 def _turn_quat(phi, quat, out):
     """``out = q(phi) (x) quat``, normalised: the rotation vector phi (3,) rad as a quaternion
-    (``tricontact.sim.integrators.trig_core._quat_of_rotvec``) times ``quat`` (``_quat_product``), ``[w, x, y, z]``."""
+    (``tricontact.sim.core.rotations.quat_from_rotvec``) times ``quat`` (``quat_multiply``), ``[w, x, y, z]``."""
     th = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
     if th < 1e-8:
         pw, f = 1.0 - th * th / 8.0, 0.5 - th * th / 48.0

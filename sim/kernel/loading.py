@@ -21,20 +21,9 @@ def compiled():
 
 
 def in_use():
-    """The kernel module that runs now without waiting: the compiled one once :data:`ready`, else the plain copy."""
-    return compiled() if ready else plain_copy()
-
-
-def waits_for_compile() -> bool:
-    """Whether a call of the compiled package now would wait for a compile that another thread has started (a
-    background compile under way): then the plain copy serves (:func:`for_now`)."""
-    return background is not None and not ready
-
-
-def for_now():
-    """The kernel module a call takes now: the compiled one (compiling it if no one has started to), or the plain
-    copy while a background compile is under way."""
-    return plain_copy() if waits_for_compile() else compiled()
+    """The kernel module a call takes now: the plain copy while a background compile is under way and not done,
+    else the compiled one (whose first call compiles or loads it)."""
+    return plain_copy() if background is not None and not ready else compiled()
 
 
 @functools.lru_cache(maxsize=1)

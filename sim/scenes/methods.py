@@ -49,7 +49,7 @@ BAUMGARTE_FORMULATIONS = ("eliminated",)
 #: Bases whose modes are transverse (``u = psi e3``), which the trigonometric methods integrate.
 TRANSVERSE_BASES = ("analytic", "fe", "file")
 #: Bases the trigonometric methods integrate: the transverse ones, and the truss, whose modes move its
-#: face in its plane too (the feet's material points solved for, :meth:`tricontact.sim.integrators.trig_core.TrigCore.material`).
+#: face in its plane too (the feet's material points solved for, :func:`tricontact.sim.kernel.points._material`).
 TRIG_BASES = TRANSVERSE_BASES + ("truss",)
 #: The error constants of the trigonometric methods per scene (``e = C h^p T^q``), measured by
 #: ``python -m benchmarks.work_precision --calibrate``.

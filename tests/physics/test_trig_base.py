@@ -1,7 +1,7 @@
 """The trigonometric methods on a moving base, held to the general path.
 
 ``trig4``'s step with the base's fictitious forces as applied forces of the state
-(:meth:`tricontact.sim.integrators.trig_core.TrigCore.base_force`) against DOP853 on the eliminated
+(:func:`tricontact.sim.kernel.forces._base_force`) against DOP853 on the eliminated
 formulation, whose base terms enter through :func:`tricontact.sim.bodies.base_motion.base_forces`: two
 formulations of the moving frame (the inertial one with ``dL/dt`` of the relative angular momentum, the
 hinge chain's with Kane's partial velocities) agreeing, at order 4 in the step; and the balance
